@@ -1,0 +1,49 @@
+cmake_minimum_required(VERSION 3.25)
+project(dcoupling VERSION 0.1.0 LANGUAGES CXX
+        DESCRIPTION "Distance-coupled position and formation control")
+
+option(DCOUPLING_BUILD_TESTS "Build the test suite" ON)
+option(DCOUPLING_BUILD_APPS "Build the dcoupling command-line program" ON)
+option(DCOUPLING_BUILD_BENCHMARKS "Build the Google Benchmark suite" OFF)
+option(DCOUPLING_BUILD_FUZZERS "Build the libFuzzer targets (clang only)" OFF)
+
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+
+include(GNUInstallDirs)
+find_package(Eigen3 3.4 REQUIRED NO_MODULE)
+
+# Warnings for the project's own targets only.
+add_library(dcoupling_warnings INTERFACE)
+target_compile_options(dcoupling_warnings INTERFACE
+  $<$<CXX_COMPILER_ID:GNU,Clang>:-Wall -Wextra -Wpedantic -Wshadow -Wnon-virtual-dtor>)
+
+add_subdirectory(src)
+if(DCOUPLING_BUILD_APPS)
+  add_subdirectory(apps)
+endif()
+if(DCOUPLING_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()
+if(DCOUPLING_BUILD_BENCHMARKS)
+  add_subdirectory(bench)
+endif()
+if(DCOUPLING_BUILD_FUZZERS)
+  add_subdirectory(fuzz)
+endif()
+
+# Installed, exported package: find_package(dcoupling) gives dcoupling::dcoupling and dcoupling::io.
+include(CMakePackageConfigHelpers)
+install(DIRECTORY include/dcoupling DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+install(EXPORT dcouplingTargets NAMESPACE dcoupling::
+        DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/dcoupling)
+configure_package_config_file(cmake/dcouplingConfig.cmake.in
+  ${CMAKE_CURRENT_BINARY_DIR}/dcouplingConfig.cmake
+  INSTALL_DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/dcoupling)
+write_basic_package_version_file(${CMAKE_CURRENT_BINARY_DIR}/dcouplingConfigVersion.cmake
+  COMPATIBILITY SameMajorVersion)
+install(FILES ${CMAKE_CURRENT_BINARY_DIR}/dcouplingConfig.cmake
+              ${CMAKE_CURRENT_BINARY_DIR}/dcouplingConfigVersion.cmake
+        DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/dcoupling)

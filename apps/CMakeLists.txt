@@ -1,0 +1,1 @@
+# dcoupling program (filled in below)

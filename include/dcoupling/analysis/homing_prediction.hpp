@@ -1,0 +1,35 @@
+#pragma once
+/// What the linear analysis predicts before simulating (NOTES.md, § stability under
+/// transformations). With true anchors a_i = T ã_i + r and exact distances the estimate is
+/// x̃ = T^T (x - r) + c_T, so the closed loop is x' = C T^T (x - x*) with
+/// x* = r + T^{-T} (x_eq - c_T).
+#include <Eigen/Core>
+#include <complex>
+#include <vector>
+
+#include "dcoupling/control/homing_controller.hpp"
+#include "dcoupling/estimation/distance_coupled_estimator.hpp"
+#include "dcoupling/geometry/transform.hpp"
+
+namespace dcoupling {
+
+struct HomingPrediction {
+  Eigen::MatrixXd closed_loop_matrix;             ///< C T^T
+  std::vector<std::complex<double>> eigenvalues;  ///< of C T^T, sorted by real part, descending
+  bool stable = false;                            ///< all real parts < 0 (Hurwitz)
+  Eigen::VectorXd estimate_offset;                ///< c_T (zero for orthogonal T)
+};
+
+/// believed: estimator on ã; world_T_anchor: the true placement error.
+HomingPrediction predict_homing(const DistanceCoupledEstimator& believed, const AffineTransform& world_T_anchor,
+                                const HomingController& controller);
+
+/// Equilibrium x* = r + T^{-T} (x_eq - c_T) for one target x_eq.
+Eigen::VectorXd predicted_equilibrium(const HomingPrediction& prediction, const AffineTransform& world_T_anchor,
+                                      const Eigen::VectorXd& target);
+
+/// The estimate's affine map under placement error: c_T = W (|T ã_i|^2 - |ã_i|^2)_i.
+Eigen::VectorXd placement_estimate_offset(const DistanceCoupledEstimator& believed,
+                                          const AffineTransform& world_T_anchor);
+
+}  // namespace dcoupling

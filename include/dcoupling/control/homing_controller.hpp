@@ -1,0 +1,26 @@
+#pragma once
+/// Distance-coupled homing controller u = C (K (h - b) - x_eq) (eq:distance-coupled_control).
+#include <Eigen/Core>
+
+#include "dcoupling/estimation/distance_coupled_estimator.hpp"
+
+namespace dcoupling {
+
+struct HomingController {
+  Eigen::MatrixXd gain;  ///< C, n x n (the paper: C = alpha I, alpha = -5)
+
+  static HomingController scalar(double alpha, int n) {
+    return {alpha * Eigen::MatrixXd::Identity(n, n)};
+  }
+  /// Throws std::invalid_argument unless C is n x n and finite.
+  void validate(int n) const;
+
+  /// u = C (estimate - target); all vectors of size n. Never allocates.
+  template <class Estimate, class Target, class Command>
+  void command(const Eigen::MatrixBase<Estimate>& estimate, const Eigen::MatrixBase<Target>& target,
+               const Eigen::MatrixBase<Command>& command_out) const noexcept {
+    const_cast<Eigen::MatrixBase<Command>&>(command_out).noalias() = gain * (estimate - target);
+  }
+};
+
+}  // namespace dcoupling

@@ -1,0 +1,97 @@
+#pragma once
+/// Distance-coupled position estimate (eq:policy_components, eq:distance-coupled_position).
+///
+/// The estimate x = K (h - b) is linear in the squared distances for every pair set:
+/// with P the |I| x p signed incidence matrix of the pairs, h - b = P g where
+/// g_i = d_i^2 - |a_i|^2, so x = K P g. Writing L = P^T P (the pair graph's Laplacian),
+/// A^T A = 4 Ã L Ã^T and K P = -1/2 (Ã L Ã^T)^{-1} Ã L. For all pairs L = p I - 1 1^T and
+/// this is the centred closed form of NOTES.md: x = -1/2 S^{-1} sum_i (a_i - ā) g_i.
+/// The model stores W = K P (n x p) and c = -W |a|^2, so one estimate is O(p n).
+#include <Eigen/Core>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "dcoupling/estimation/pair_set.hpp"
+
+namespace dcoupling {
+
+struct EstimatorOptions {
+  /// Anchors are refused when cond(A^T A) exceeds this (numerically rank-deficient).
+  double max_condition_number = 1e12;
+  /// Two anchors closer than this, relative to the anchor set's extent, are "repeated".
+  double repeated_anchor_tolerance = 1e-9;
+};
+
+class DistanceCoupledEstimator {
+ public:
+  /// anchors: n x p, one anchor per column (n >= 1, p >= n + 1).
+  /// Throws std::invalid_argument naming the problem for degenerate input.
+  explicit DistanceCoupledEstimator(Eigen::MatrixXd anchors, PairSet pair_set = PairSet::all_pairs(),
+                                    const EstimatorOptions& options = {});
+
+  int dimension() const { return static_cast<int>(anchors_.rows()); }
+  int anchor_count() const { return static_cast<int>(anchors_.cols()); }
+  const Eigen::MatrixXd& anchors() const { return anchors_; }
+  const PairSet& pair_set() const { return pair_set_; }
+  /// The expanded pair list (i, j): row r of A is -2 (a_i - a_j)^T.
+  const std::vector<std::pair<int, int>>& pairs() const { return pairs_; }
+
+  /// cond(A^T A) in the 2-norm (ratio of its extreme eigenvalues).
+  double gram_condition_number() const { return condition_number_; }
+
+  /// W = K P, n x p: the estimate's weights on the squared distances.
+  const Eigen::MatrixXd& squared_distance_weights() const { return weights_; }
+  /// c = -K b: the estimate's constant term.
+  const Eigen::VectorXd& offset() const { return offset_; }
+
+  /// x = K (h - b) from measured distances d (length p). O(p n), never allocates.
+  template <class Distances, class Position>
+  void estimate(const Eigen::MatrixBase<Distances>& distances,
+                const Eigen::MatrixBase<Position>& position_out) const noexcept {
+    auto& x = const_cast<Eigen::MatrixBase<Position>&>(position_out);
+    x = offset_;
+    for (Eigen::Index i = 0; i < weights_.cols(); ++i) {
+      const double d = distances[i];
+      x += (d * d) * weights_.col(i);
+    }
+  }
+
+  Eigen::VectorXd estimate(const Eigen::VectorXd& distances) const;
+
+  /// The matrices of eq:policy_components, built on request (|I| rows: O(p^2) for all pairs).
+  Eigen::MatrixXd matrix_A() const;
+  Eigen::VectorXd vector_b() const;
+  /// K = (A^T A)^{-1} A^T, n x |I|.
+  Eigen::MatrixXd matrix_K() const;
+  /// h(x) of eq:policy_components from distances d.
+  Eigen::VectorXd measurement_vector(const Eigen::VectorXd& distances) const;
+
+ private:
+  Eigen::MatrixXd anchors_;
+  PairSet pair_set_;
+  std::vector<std::pair<int, int>> pairs_;
+  Eigen::MatrixXd weights_;
+  Eigen::VectorXd offset_;
+  double condition_number_ = 0.0;
+};
+
+/// The paper's literal form x = K (h - b) with K, b stored: O(|I| n) per estimate.
+/// Kept as the oracle for the closed form and as the benchmark's baseline.
+class MatrixFormEstimator {
+ public:
+  explicit MatrixFormEstimator(const DistanceCoupledEstimator& estimator);
+
+  /// workspace_h must have |I| entries; never allocates.
+  void estimate(const Eigen::Ref<const Eigen::VectorXd>& distances, Eigen::Ref<Eigen::VectorXd> workspace_h,
+                Eigen::Ref<Eigen::VectorXd> position_out) const noexcept;
+  Eigen::VectorXd estimate(const Eigen::VectorXd& distances) const;
+  Eigen::Index pair_count() const { return b_.size(); }
+
+ private:
+  std::vector<std::pair<int, int>> pairs_;
+  Eigen::MatrixXd K_;
+  Eigen::VectorXd b_;
+};
+
+}  // namespace dcoupling

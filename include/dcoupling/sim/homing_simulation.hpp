@@ -1,0 +1,58 @@
+#pragma once
+/// Single-integrator homing agents x' = u under the distance-coupled controller.
+#include <Eigen/Core>
+#include <cstdint>
+#include <vector>
+
+#include "dcoupling/control/homing_controller.hpp"
+#include "dcoupling/estimation/distance_coupled_estimator.hpp"
+#include "dcoupling/sim/measurement.hpp"
+#include "dcoupling/sim/simulation_options.hpp"
+
+namespace dcoupling {
+
+/// The constant description of a homing run (the "model").
+struct HomingProblem {
+  DistanceCoupledEstimator estimator;  ///< built on the anchors the controller believes (ã)
+  Eigen::MatrixXd true_anchors;        ///< where the anchors are (a = T ã + r), n x p
+  HomingController controller;
+  NoiseModel noise;
+};
+
+struct HomingAgent {
+  Eigen::VectorXd start;
+  Eigen::VectorXd target;       ///< x_eq in the anchor frame
+  Eigen::VectorXd equilibrium;  ///< predicted x*: V = |x - x*|^2
+};
+
+struct HomingAgentResult {
+  Eigen::VectorXd final_position;
+  double final_V = 0.0;
+  RunStatus status = RunStatus::max_time;
+  std::int64_t steps = 0;
+  double time = 0.0;
+};
+
+struct HomingResult {
+  RunStatus status = RunStatus::converged;  ///< worst over agents
+  std::int64_t steps = 0;                   ///< steps of the longest-running agent
+  double time = 0.0;
+  std::vector<HomingAgentResult> agents;
+};
+
+/// Receives recorded samples; on_sample must not throw.
+class HomingObserver {
+ public:
+  virtual ~HomingObserver() = default;
+  /// position and estimate are the state at t and the estimate the controller used there.
+  virtual void on_sample(double t, int agent, const Eigen::VectorXd& position, const Eigen::VectorXd& estimate,
+                         double V) = 0;
+};
+
+/// Runs every agent in lockstep until each converged, diverged, or the duration ran out.
+/// Agent k's noise comes from Rng(seed, {k}) alone. Throws std::invalid_argument on
+/// inconsistent sizes or invalid options.
+HomingResult simulate_homing(const HomingProblem& problem, const std::vector<HomingAgent>& agents,
+                             const SimulationOptions& options, std::uint64_t seed, HomingObserver* observer = nullptr);
+
+}  // namespace dcoupling

@@ -1,0 +1,41 @@
+#pragma once
+/// Range measurement models: exact, d + U[-eps, eps] (the paper's omega_eps), d + N(0, sigma^2).
+#include <Eigen/Core>
+#include <string>
+
+#include "dcoupling/core/random.hpp"
+
+namespace dcoupling {
+
+struct NoiseModel {
+  enum class Kind { none, uniform, gaussian };
+  Kind kind = Kind::none;
+  double magnitude = 0.0;  ///< eps for uniform, sigma for gaussian
+
+  static NoiseModel exact() { return {}; }
+  static NoiseModel uniform(double eps) { return {Kind::uniform, eps}; }
+  static NoiseModel gaussian(double sigma) { return {Kind::gaussian, sigma}; }
+
+  bool is_valid(std::string* why) const;
+  bool is_exact() const { return kind == Kind::none || magnitude == 0.0; }
+  /// One additive error sample.
+  double sample(Rng& rng) const noexcept {
+    switch (kind) {
+      case Kind::none: return 0.0;
+      case Kind::uniform: return rng.uniform(-magnitude, magnitude);
+      case Kind::gaussian: return magnitude * rng.normal();
+    }
+    return 0.0;
+  }
+  std::string name() const;
+};
+
+/// distances_out[i] = |x - a_i| + noise, a_i the columns of `anchors` (n x p). Never allocates.
+template <class Position, class Distances>
+void measure_distances(const Eigen::MatrixXd& anchors, const Eigen::MatrixBase<Position>& x, const NoiseModel& noise,
+                       Rng& rng, const Eigen::MatrixBase<Distances>& distances_out) noexcept {
+  auto& d = const_cast<Eigen::MatrixBase<Distances>&>(distances_out);
+  for (Eigen::Index i = 0; i < anchors.cols(); ++i) d[i] = (x - anchors.col(i)).norm() + noise.sample(rng);
+}
+
+}  // namespace dcoupling

@@ -1,0 +1,30 @@
+#pragma once
+/// Fixed-step integration settings and run outcomes shared by every simulator.
+#include <cstdint>
+#include <string>
+#include <string_view>
+
+namespace dcoupling {
+
+enum class Integrator { euler, rk4 };
+std::string_view to_string(Integrator integrator);
+
+/// Outcome of one run; `worst` orders them diverged > max_time > converged.
+enum class RunStatus { converged, max_time, diverged };
+std::string_view to_string(RunStatus status);
+inline RunStatus worst(RunStatus a, RunStatus b) { return static_cast<int>(a) > static_cast<int>(b) ? a : b; }
+
+struct SimulationOptions {
+  Integrator integrator = Integrator::euler;
+  double dt = 0.01;
+  double duration = 10.0;
+  double converged_below = 1e-9;  ///< stop an agent when its error value falls below
+  double diverged_above = 1e6;    ///< stop when a state norm exceeds (or is not finite)
+  int record_every = 1;           ///< record every k-th step (the final state always)
+  std::int64_t max_steps = 100'000'000;  ///< sanity limit on duration / dt
+
+  std::int64_t step_count() const;
+  bool is_valid(std::string* why) const;
+};
+
+}  // namespace dcoupling

@@ -1,0 +1,37 @@
+#include "dcoupling/analysis/homing_prediction.hpp"
+
+#include <Eigen/Eigenvalues>
+#include <Eigen/LU>
+#include <algorithm>
+
+namespace dcoupling {
+
+Eigen::VectorXd placement_estimate_offset(const DistanceCoupledEstimator& believed,
+                                          const AffineTransform& world_T_anchor) {
+  const Eigen::MatrixXd& believed_anchors = believed.anchors();
+  const Eigen::RowVectorXd norm_change =
+      (world_T_anchor.linear * believed_anchors).colwise().squaredNorm() - believed_anchors.colwise().squaredNorm();
+  return believed.squared_distance_weights() * norm_change.transpose();
+}
+
+HomingPrediction predict_homing(const DistanceCoupledEstimator& believed, const AffineTransform& world_T_anchor,
+                                const HomingController& controller) {
+  HomingPrediction out;
+  out.closed_loop_matrix = controller.gain * world_T_anchor.linear.transpose();
+  Eigen::EigenSolver<Eigen::MatrixXd> eig(out.closed_loop_matrix, false);
+  for (Eigen::Index i = 0; i < eig.eigenvalues().size(); ++i) out.eigenvalues.push_back(eig.eigenvalues()[i]);
+  std::sort(out.eigenvalues.begin(), out.eigenvalues.end(), [](auto a, auto b) {
+    return a.real() != b.real() ? a.real() > b.real() : a.imag() > b.imag();
+  });
+  out.stable = std::all_of(out.eigenvalues.begin(), out.eigenvalues.end(), [](auto z) { return z.real() < 0.0; });
+  out.estimate_offset = placement_estimate_offset(believed, world_T_anchor);
+  return out;
+}
+
+Eigen::VectorXd predicted_equilibrium(const HomingPrediction& prediction, const AffineTransform& world_T_anchor,
+                                      const Eigen::VectorXd& target) {
+  return world_T_anchor.translation +
+         world_T_anchor.linear.transpose().partialPivLu().solve(target - prediction.estimate_offset);
+}
+
+}  // namespace dcoupling

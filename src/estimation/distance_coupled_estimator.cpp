@@ -1,0 +1,183 @@
+#include "dcoupling/estimation/distance_coupled_estimator.hpp"
+
+#include <Eigen/Cholesky>
+#include <Eigen/Eigenvalues>
+#include <cmath>
+#include <set>
+#include <sstream>
+#include <stdexcept>
+
+namespace dcoupling {
+namespace {
+
+std::string format_point(const Eigen::VectorXd& v) {
+  std::ostringstream os;
+  os << '[';
+  for (Eigen::Index i = 0; i < v.size(); ++i) os << (i ? ", " : "") << v[i];
+  os << ']';
+  return os.str();
+}
+
+std::string affine_dependence_name(int n) {
+  if (n == 1) return "all at one point";
+  if (n == 2) return "collinear";
+  if (n == 3) return "coplanar";
+  return "on one affine subspace of dimension < " + std::to_string(n);
+}
+
+void check_anchor_values(const Eigen::MatrixXd& anchors, const EstimatorOptions& options) {
+  const int n = static_cast<int>(anchors.rows());
+  const int p = static_cast<int>(anchors.cols());
+  if (n < 1) throw std::invalid_argument("anchors: expected dimension n >= 1, got 0 coordinates");
+  if (p < n + 1)
+    throw std::invalid_argument("anchors: expected at least n + 1 = " + std::to_string(n + 1) + " anchors in " +
+                                std::to_string(n) + "-D, got " + std::to_string(p));
+  if (!anchors.allFinite()) {
+    for (int i = 0; i < p; ++i)
+      if (!anchors.col(i).allFinite())
+        throw std::invalid_argument("anchors[" + std::to_string(i) + "]: expected finite coordinates, got " +
+                                    format_point(anchors.col(i)));
+  }
+  const double extent = (anchors.rowwise().maxCoeff() - anchors.rowwise().minCoeff()).norm();
+  const double tolerance = options.repeated_anchor_tolerance * std::max(extent, 1e-300);
+  for (int i = 0; i < p; ++i)
+    for (int j = i + 1; j < p; ++j)
+      if ((anchors.col(i) - anchors.col(j)).norm() <= tolerance)
+        throw std::invalid_argument("anchors[" + std::to_string(i) + "] and anchors[" + std::to_string(j) +
+                                    "]: expected distinct anchors, got the same point " +
+                                    format_point(anchors.col(i)));
+}
+
+std::vector<std::pair<int, int>> checked_pairs(const PairSet& set, int p) {
+  if (set.kind == PairSet::Kind::reference && (set.reference_anchor < 0 || set.reference_anchor >= p))
+    throw std::invalid_argument("pairs: expected a reference anchor in [0, " + std::to_string(p - 1) + "], got " +
+                                std::to_string(set.reference_anchor));
+  auto pairs = set.expand(p);
+  std::set<std::pair<int, int>> seen;
+  for (std::size_t r = 0; r < pairs.size(); ++r) {
+    const auto [i, j] = pairs[r];
+    const std::string where = "pairs[" + std::to_string(r) + "]";
+    if (i < 0 || i >= p || j < 0 || j >= p)
+      throw std::invalid_argument(where + ": expected anchor indices in [0, " + std::to_string(p - 1) + "], got [" +
+                                  std::to_string(i) + ", " + std::to_string(j) + "]");
+    if (i == j)
+      throw std::invalid_argument(where + ": expected two different anchors, got [" + std::to_string(i) + ", " +
+                                  std::to_string(j) + "]");
+    if (!seen.insert({std::min(i, j), std::max(i, j)}).second)
+      throw std::invalid_argument(where + ": expected each pair once, got [" + std::to_string(i) + ", " +
+                                  std::to_string(j) + "] again");
+  }
+  return pairs;
+}
+
+// Condition number of a symmetric positive semi-definite matrix (inf when singular).
+double spd_condition_number(const Eigen::MatrixXd& m) {
+  Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eig(m, Eigen::EigenvaluesOnly);
+  const double lo = eig.eigenvalues().minCoeff();
+  const double hi = eig.eigenvalues().maxCoeff();
+  if (!(hi > 0.0) || !(lo > 0.0)) return std::numeric_limits<double>::infinity();
+  return hi / lo;
+}
+
+}  // namespace
+
+DistanceCoupledEstimator::DistanceCoupledEstimator(Eigen::MatrixXd anchors, PairSet pair_set,
+                                                   const EstimatorOptions& options)
+    : anchors_(std::move(anchors)), pair_set_(std::move(pair_set)) {
+  check_anchor_values(anchors_, options);
+  const int n = dimension();
+  const int p = anchor_count();
+  pairs_ = checked_pairs(pair_set_, p);
+
+  // Affine dependence of the anchors themselves, independent of the pair set.
+  const Eigen::VectorXd centroid = anchors_.rowwise().mean();
+  const Eigen::MatrixXd centred = anchors_.colwise() - centroid;
+  const Eigen::MatrixXd scatter = centred * centred.transpose();  // S
+  if (spd_condition_number(scatter) > options.max_condition_number)
+    throw std::invalid_argument("anchors: expected anchors that span " + std::to_string(n) +
+                                "-D (not affinely dependent), got " + std::to_string(p) + " anchors " +
+                                affine_dependence_name(n) + " (cond(S) = " +
+                                std::to_string(spd_condition_number(scatter)) + ")");
+
+  // anchor_laplacian = Ã L, n x p; gram = Ã L Ã^T = A^T A / 4.
+  Eigen::MatrixXd anchor_laplacian;
+  if (pair_set_.kind == PairSet::Kind::all) {
+    anchor_laplacian = static_cast<double>(p) * centred;
+  } else {
+    anchor_laplacian = Eigen::MatrixXd::Zero(n, p);
+    for (const auto& [i, j] : pairs_) {
+      const Eigen::VectorXd diff = anchors_.col(i) - anchors_.col(j);
+      anchor_laplacian.col(i) += diff;
+      anchor_laplacian.col(j) -= diff;
+    }
+  }
+  const Eigen::MatrixXd gram = anchor_laplacian * anchors_.transpose();
+  condition_number_ = spd_condition_number(gram);
+  if (!(condition_number_ <= options.max_condition_number))
+    throw std::invalid_argument("pairs: expected a pair set that makes A full column rank " + std::to_string(n) +
+                                ", got a rank-deficient A from " + pair_set_.describe() + " (cond(A^T A) = " +
+                                std::to_string(condition_number_) + ")");
+
+  // W = -1/2 gram^{-1} Ã L ; c = -W |a|^2.
+  weights_ = -0.5 * gram.ldlt().solve(anchor_laplacian);
+  offset_ = -(weights_ * anchors_.colwise().squaredNorm().transpose());
+}
+
+Eigen::VectorXd DistanceCoupledEstimator::estimate(const Eigen::VectorXd& distances) const {
+  if (distances.size() != anchor_count())
+    throw std::invalid_argument("distances: expected " + std::to_string(anchor_count()) + " values, got " +
+                                std::to_string(distances.size()));
+  Eigen::VectorXd x(dimension());
+  estimate(distances, x);
+  return x;
+}
+
+Eigen::MatrixXd DistanceCoupledEstimator::matrix_A() const {
+  Eigen::MatrixXd A(static_cast<Eigen::Index>(pairs_.size()), dimension());
+  for (std::size_t r = 0; r < pairs_.size(); ++r)
+    A.row(static_cast<Eigen::Index>(r)) = -2.0 * (anchors_.col(pairs_[r].first) - anchors_.col(pairs_[r].second)).transpose();
+  return A;
+}
+
+Eigen::VectorXd DistanceCoupledEstimator::vector_b() const {
+  Eigen::VectorXd b(static_cast<Eigen::Index>(pairs_.size()));
+  for (std::size_t r = 0; r < pairs_.size(); ++r)
+    b[static_cast<Eigen::Index>(r)] =
+        anchors_.col(pairs_[r].first).squaredNorm() - anchors_.col(pairs_[r].second).squaredNorm();
+  return b;
+}
+
+Eigen::MatrixXd DistanceCoupledEstimator::matrix_K() const {
+  const Eigen::MatrixXd A = matrix_A();
+  return (A.transpose() * A).ldlt().solve(A.transpose());
+}
+
+Eigen::VectorXd DistanceCoupledEstimator::measurement_vector(const Eigen::VectorXd& distances) const {
+  Eigen::VectorXd h(static_cast<Eigen::Index>(pairs_.size()));
+  for (std::size_t r = 0; r < pairs_.size(); ++r) {
+    const double di = distances[pairs_[r].first], dj = distances[pairs_[r].second];
+    h[static_cast<Eigen::Index>(r)] = di * di - dj * dj;
+  }
+  return h;
+}
+
+MatrixFormEstimator::MatrixFormEstimator(const DistanceCoupledEstimator& estimator)
+    : pairs_(estimator.pairs()), K_(estimator.matrix_K()), b_(estimator.vector_b()) {}
+
+void MatrixFormEstimator::estimate(const Eigen::Ref<const Eigen::VectorXd>& distances,
+                                   Eigen::Ref<Eigen::VectorXd> workspace_h,
+                                   Eigen::Ref<Eigen::VectorXd> position_out) const noexcept {
+  for (std::size_t r = 0; r < pairs_.size(); ++r) {
+    const double di = distances[pairs_[r].first], dj = distances[pairs_[r].second];
+    workspace_h[static_cast<Eigen::Index>(r)] = di * di - dj * dj - b_[static_cast<Eigen::Index>(r)];
+  }
+  position_out.noalias() = K_ * workspace_h;
+}
+
+Eigen::VectorXd MatrixFormEstimator::estimate(const Eigen::VectorXd& distances) const {
+  Eigen::VectorXd h(b_.size()), x(K_.rows());
+  estimate(distances, h, x);
+  return x;
+}
+
+}  // namespace dcoupling
