@@ -8,6 +8,7 @@ add_library(dcoupling
   sim/measurement.cpp
   sim/simulation_options.cpp
   sim/homing_simulation.cpp
+  sim/homing_scenario.cpp
 )
 add_library(dcoupling::dcoupling ALIAS dcoupling)
 target_compile_features(dcoupling PUBLIC cxx_std_20)
@@ -18,5 +19,22 @@ target_link_libraries(dcoupling PUBLIC Eigen3::Eigen PRIVATE dcoupling_warnings)
 set_target_properties(dcoupling PROPERTIES POSITION_INDEPENDENT_CODE ON)
 
 install(TARGETS dcoupling dcoupling_warnings EXPORT dcouplingTargets
+        ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
+        LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR})
+
+# File formats and scenario files: the core plus yaml-cpp and nlohmann-json.
+find_package(yaml-cpp REQUIRED)
+find_package(nlohmann_json 3 REQUIRED)
+add_library(dcoupling_io
+  io/input_error.cpp
+  io/output_files.cpp
+  io/yaml_reader.cpp
+  io/scenario.cpp
+  io/homing_output.cpp
+)
+add_library(dcoupling::io ALIAS dcoupling_io)
+set_target_properties(dcoupling_io PROPERTIES EXPORT_NAME io POSITION_INDEPENDENT_CODE ON)
+target_link_libraries(dcoupling_io PUBLIC dcoupling yaml-cpp nlohmann_json::nlohmann_json PRIVATE dcoupling_warnings)
+install(TARGETS dcoupling_io EXPORT dcouplingTargets
         ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
         LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR})

@@ -1,0 +1,32 @@
+#pragma once
+/// Writers for `dcoupling run` on a homing scenario: trajectory.csv, metrics.csv, summary.json.
+#include <nlohmann/json.hpp>
+#include <string>
+
+#include "dcoupling/io/scenario.hpp"
+#include "dcoupling/sim/homing_scenario.hpp"
+
+namespace dcoupling::io {
+
+/// Coordinate column names: x,y (2-D), x,y,z (3-D), x1..xn otherwise; `prefix` is prepended.
+std::string coordinate_header(int dimension, const std::string& prefix = "");
+
+/// Collects recorded samples as CSV text (trajectory: t,agent,<coords>,est_<coords>; metrics: t,agent,V).
+class HomingCsvRecorder : public HomingObserver {
+ public:
+  explicit HomingCsvRecorder(int dimension);
+  void on_sample(double t, int agent, const Eigen::VectorXd& position, const Eigen::VectorXd& estimate,
+                 double V) override;
+  const std::string& trajectory_csv() const { return trajectory_; }
+  const std::string& metrics_csv() const { return metrics_; }
+
+ private:
+  std::string trajectory_, metrics_;
+};
+
+nlohmann::json to_json(const Eigen::VectorXd& v);
+nlohmann::json to_json_points(const Eigen::MatrixXd& columns);
+nlohmann::json prediction_json(const HomingPrediction& prediction, const std::vector<HomingAgent>& agents);
+nlohmann::json homing_summary(const Scenario& scenario, const PreparedHoming& prepared, const HomingResult& result);
+
+}  // namespace dcoupling::io

@@ -1,0 +1,34 @@
+#pragma once
+/// Scenario files (YAML): the documented contract is docs/scenarios.md.
+#include <cstdint>
+#include <string>
+
+#include "dcoupling/io/yaml_reader.hpp"
+#include "dcoupling/sim/homing_scenario.hpp"
+#include "dcoupling/sim/simulation_options.hpp"
+
+namespace dcoupling::io {
+
+enum class Task { homing };
+
+struct Scenario {
+  std::string source;  ///< file name, for messages
+  Task task = Task::homing;
+  std::uint64_t seed = 1;
+  SimulationOptions simulation;
+  HomingScenario homing;  ///< task: homing
+};
+
+/// Reads and validates a scenario; every problem is an InputError with file, line, key.
+Scenario load_scenario(const std::string& path);
+Scenario parse_scenario(const YamlValue& root);
+
+/// Pieces shared by the scenario readers of every task.
+SimulationOptions parse_simulation(const YamlValue& value);
+NoiseModel parse_noise(const YamlValue& value);
+/// A scalar alpha (-> alpha I) or an n x n matrix.
+Eigen::MatrixXd parse_gain(const YamlValue& value, int dimension);
+/// 2-D: degrees; 3-D: {axis: [x, y, z], angle: degrees}.
+Eigen::MatrixXd parse_rotation(const YamlValue& value, int dimension);
+
+}  // namespace dcoupling::io

@@ -1,0 +1,74 @@
+#pragma once
+/// Strict, located reading of YAML: every value knows its file, line, column and key path,
+/// so any complaint reads "FILE:LINE:COL: key.path: expected ..., got ...".
+#include <yaml-cpp/yaml.h>
+
+#include <Eigen/Core>
+#include <cstdint>
+#include <initializer_list>
+#include <memory>
+#include <optional>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "dcoupling/io/input_error.hpp"
+
+namespace dcoupling::io {
+
+class YamlValue {
+ public:
+  YamlValue(YAML::Node node, std::string key_path, std::shared_ptr<const std::string> file);
+
+  const std::string& key_path() const { return key_path_; }
+  SourceLocation location() const;
+  const YAML::Node& node() const { return node_; }
+
+  bool is_map() const { return node_.IsMap(); }
+  bool is_sequence() const { return node_.IsSequence(); }
+  bool is_scalar() const { return node_.IsScalar(); }
+  bool is_null() const { return node_.IsNull(); }
+
+  /// How the value looks, for "got ...": "the text 'abc'", "a list of 3 items", "a mapping".
+  std::string describe() const;
+  [[noreturn]] void fail(const std::string& expected) const;
+  [[noreturn]] void fail_message(const std::string& message) const;
+
+  double as_number() const;  ///< finite number
+  double as_number_at_least(double lower, bool inclusive = true) const;
+  std::int64_t as_integer() const;
+  std::uint64_t as_unsigned() const;
+  bool as_bool() const;
+  std::string as_string() const;
+  /// One of `choices`.
+  std::string as_choice(std::initializer_list<std::string_view> choices) const;
+
+  std::vector<YamlValue> items() const;  ///< a sequence's items (fails otherwise)
+  std::optional<YamlValue> find(std::string_view key) const;
+  YamlValue at(std::string_view key) const;  ///< required key
+  /// Fails on any key outside `allowed`, suggesting the nearest allowed key.
+  void expect_keys(std::initializer_list<std::string_view> allowed) const;
+
+  /// A list of numbers; size checked when expected_size >= 0.
+  Eigen::VectorXd as_vector(int expected_size = -1) const;
+  /// A list of points [[..], [..]] -> n x count matrix (one point per column); every point
+  /// has `dimension` coordinates (or the first point's count when dimension < 0).
+  Eigen::MatrixXd as_points(int dimension = -1, int min_count = 1) const;
+  /// A list of rows -> rows x cols matrix (square when cols < 0 and rows given).
+  Eigen::MatrixXd as_matrix(int rows, int cols) const;
+
+ private:
+  YAML::Node node_;
+  std::string key_path_;
+  std::shared_ptr<const std::string> file_;
+};
+
+/// Parses `path`; throws InputError with the line and column on a syntax error.
+YamlValue load_yaml_file(const std::string& path);
+/// Parses text (for tests and fuzzing); `name` is used in messages.
+YamlValue load_yaml_text(const std::string& text, const std::string& name = "<text>");
+
+/// Levenshtein distance, for "did you mean".
+std::size_t edit_distance(std::string_view a, std::string_view b);
+
+}  // namespace dcoupling::io

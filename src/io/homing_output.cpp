@@ -1,0 +1,86 @@
+#include "dcoupling/io/homing_output.hpp"
+
+#include "dcoupling/io/number_format.hpp"
+
+namespace dcoupling::io {
+
+std::string coordinate_header(int dimension, const std::string& prefix) {
+  static const char* names[] = {"x", "y", "z"};
+  std::string out;
+  for (int i = 0; i < dimension; ++i) {
+    if (i) out += ',';
+    out += prefix + (dimension <= 3 ? std::string(names[i]) : "x" + std::to_string(i + 1));
+  }
+  return out;
+}
+
+HomingCsvRecorder::HomingCsvRecorder(int dimension) {
+  trajectory_ = "t,agent," + coordinate_header(dimension) + "," + coordinate_header(dimension, "est_") + "\n";
+  metrics_ = "t,agent,V\n";
+}
+
+void HomingCsvRecorder::on_sample(double t, int agent, const Eigen::VectorXd& position,
+                                  const Eigen::VectorXd& estimate, double V) {
+  const std::string prefix = format_number(t) + "," + std::to_string(agent);
+  trajectory_ += prefix;
+  for (Eigen::Index i = 0; i < position.size(); ++i) trajectory_ += ',', append_number(trajectory_, position[i]);
+  for (Eigen::Index i = 0; i < estimate.size(); ++i) trajectory_ += ',', append_number(trajectory_, estimate[i]);
+  trajectory_ += '\n';
+  metrics_ += prefix + ",";
+  append_number(metrics_, V);
+  metrics_ += '\n';
+}
+
+nlohmann::json to_json(const Eigen::VectorXd& v) {
+  nlohmann::json a = nlohmann::json::array();
+  for (Eigen::Index i = 0; i < v.size(); ++i) a.push_back(v[i]);
+  return a;
+}
+
+nlohmann::json to_json_points(const Eigen::MatrixXd& columns) {
+  nlohmann::json a = nlohmann::json::array();
+  for (Eigen::Index k = 0; k < columns.cols(); ++k) a.push_back(to_json(columns.col(k)));
+  return a;
+}
+
+nlohmann::json prediction_json(const HomingPrediction& prediction, const std::vector<HomingAgent>& agents) {
+  nlohmann::json eig = nlohmann::json::array();
+  for (const auto& z : prediction.eigenvalues) eig.push_back({z.real(), z.imag()});
+  nlohmann::json equilibria = nlohmann::json::array();
+  for (const auto& a : agents) equilibria.push_back(to_json(a.equilibrium));
+  nlohmann::json out{{"stable", prediction.stable},
+                     {"eigenvalues", eig},
+                     {"closed_loop_matrix", nlohmann::json::array()},
+                     {"estimate_offset", to_json(prediction.estimate_offset)},
+                     {"equilibrium", agents.size() == 1 ? equilibria[0] : equilibria}};
+  for (Eigen::Index r = 0; r < prediction.closed_loop_matrix.rows(); ++r)
+    out["closed_loop_matrix"].push_back(to_json(prediction.closed_loop_matrix.row(r).transpose()));
+  return out;
+}
+
+nlohmann::json homing_summary(const Scenario& scenario, const PreparedHoming& prepared, const HomingResult& result) {
+  nlohmann::json agents = nlohmann::json::array();
+  for (std::size_t k = 0; k < prepared.agents.size(); ++k) {
+    const auto& a = prepared.agents[k];
+    const auto& r = result.agents[k];
+    agents.push_back({{"start", to_json(a.start)},
+                      {"target", to_json(a.target)},
+                      {"equilibrium", to_json(a.equilibrium)},
+                      {"final", to_json(r.final_position)},
+                      {"final_V", r.final_V},
+                      {"status", std::string(to_string(r.status))},
+                      {"steps", r.steps}});
+  }
+  return {{"task", "homing"},
+          {"scenario", scenario.source},
+          {"status", std::string(to_string(result.status))},
+          {"steps", result.steps},
+          {"time", result.time},
+          {"seed", scenario.seed},
+          {"dimension", scenario.homing.dimension()},
+          {"anchor_condition_number", prepared.problem.estimator.gram_condition_number()},
+          {"prediction", prediction_json(prepared.prediction, prepared.agents)},
+          {"agents", agents}};
+}
+
+}  // namespace dcoupling::io

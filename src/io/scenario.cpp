@@ -1,0 +1,192 @@
+#include "dcoupling/io/scenario.hpp"
+
+#include <cmath>
+#include <stdexcept>
+
+#include "dcoupling/geometry/transform.hpp"
+#include "dcoupling/io/number_format.hpp"
+
+namespace dcoupling::io {
+namespace {
+
+constexpr std::int64_t kMaxAgents = 1'000'000;
+
+PairSet parse_pairs(const YamlValue& value, int anchor_count) {
+  if (value.is_scalar()) {
+    const std::string kind = value.as_choice({"all", "reference"});
+    return kind == "all" ? PairSet::all_pairs() : PairSet::reference_to(0);
+  }
+  if (value.is_map()) {
+    value.expect_keys({"reference"});
+    const auto ref = value.at("reference");
+    const std::int64_t k = ref.as_integer();
+    if (k < 0 || k >= anchor_count)
+      throw InputError(ref.location(), ref.key_path(), "an anchor index in [0, " + std::to_string(anchor_count - 1) + "]",
+                       std::to_string(k));
+    return PairSet::reference_to(static_cast<int>(k));
+  }
+  std::vector<std::pair<int, int>> list;
+  for (const auto& item : value.items()) {
+    if (!item.is_sequence() || item.node().size() != 2) item.fail("a pair [i, j] of anchor indices");
+    const auto ij = item.items();
+    const std::int64_t i = ij[0].as_integer(), j = ij[1].as_integer();
+    for (const auto& [idx, node] : {std::pair{i, ij[0]}, std::pair{j, ij[1]}})
+      if (idx < 0 || idx >= anchor_count)
+        throw InputError(node.location(), node.key_path(),
+                         "an anchor index in [0, " + std::to_string(anchor_count - 1) + "]", std::to_string(idx));
+    list.emplace_back(static_cast<int>(i), static_cast<int>(j));
+  }
+  if (list.empty()) value.fail("'all', 'reference', {reference: k} or a non-empty list of pairs");
+  return PairSet::from_list(std::move(list));
+}
+
+AffineTransform parse_anchor_error(const YamlValue& value, int n) {
+  value.expect_keys({"rotation", "matrix", "translation"});
+  AffineTransform t = AffineTransform::identity(n);
+  const auto rotation = value.find("rotation");
+  const auto matrix = value.find("matrix");
+  if (rotation && matrix) matrix->fail_message("give either 'rotation' or 'matrix', not both");
+  if (rotation) t.linear = parse_rotation(*rotation, n);
+  if (matrix) {
+    t.linear = matrix->as_matrix(n, n);
+    try {
+      t.validate();
+    } catch (const std::invalid_argument& e) {
+      matrix->fail_message(e.what());
+    }
+  }
+  if (const auto translation = value.find("translation")) t.translation = translation->as_vector(n);
+  return t;
+}
+
+Eigen::MatrixXd parse_agent_field(const std::vector<YamlValue>& agents, const char* key, int n,
+                                  const Eigen::VectorXd* fallback) {
+  Eigen::MatrixXd out(n, static_cast<Eigen::Index>(agents.size()));
+  for (std::size_t k = 0; k < agents.size(); ++k) {
+    const auto v = agents[k].find(key);
+    if (v)
+      out.col(static_cast<Eigen::Index>(k)) = v->as_vector(n);
+    else if (fallback)
+      out.col(static_cast<Eigen::Index>(k)) = *fallback;
+    else
+      agents[k].at(key);  // throws "required"
+  }
+  return out;
+}
+
+void locate_core_error(const std::invalid_argument& e, const YamlValue& root) {
+  const std::string msg = e.what();
+  auto starts_with = [&](const char* prefix) { return msg.rfind(prefix, 0) == 0; };
+  if (starts_with("pairs")) {
+    if (auto controller = root.find("controller"))
+      if (auto pairs = controller->find("pairs")) pairs->fail_message(msg);
+  }
+  if (starts_with("gain")) root.at("controller").at("gain").fail_message(msg);
+  if (starts_with("anchor_error") || starts_with("transform")) root.at("anchor_error").fail_message(msg);
+  root.at("anchors").fail_message(msg);
+}
+
+HomingScenario parse_homing(const YamlValue& root) {
+  HomingScenario s;
+  const YamlValue anchors = root.at("anchors");
+  s.believed_anchors = anchors.as_points(-1, 2);
+  const int n = static_cast<int>(s.believed_anchors.rows());
+  const int p = static_cast<int>(s.believed_anchors.cols());
+  s.world_T_anchor = AffineTransform::identity(n);
+  if (const auto err = root.find("anchor_error")) s.world_T_anchor = parse_anchor_error(*err, n);
+
+  const YamlValue controller = root.at("controller");
+  controller.expect_keys({"gain", "pairs"});
+  s.gain = parse_gain(controller.at("gain"), n);
+  s.pairs = PairSet::all_pairs();
+  if (const auto pairs = controller.find("pairs")) s.pairs = parse_pairs(*pairs, p);
+
+  const YamlValue agents_value = root.at("agents");
+  const auto agents = agents_value.items();
+  if (agents.empty()) agents_value.fail("a list of at least 1 agent {start, target}");
+  if (static_cast<std::int64_t>(agents.size()) > kMaxAgents)
+    agents_value.fail("at most " + std::to_string(kMaxAgents) + " agents");
+  for (const auto& a : agents) a.expect_keys({"start", "target"});
+  s.starts = parse_agent_field(agents, "start", n, nullptr);
+  const Eigen::VectorXd origin = Eigen::VectorXd::Zero(n);
+  s.targets = parse_agent_field(agents, "target", n, &origin);
+  s.noise = NoiseModel::exact();
+  if (const auto noise = root.find("noise")) s.noise = parse_noise(*noise);
+
+  try {
+    (void)prepare_homing(s);
+  } catch (const std::invalid_argument& e) {
+    locate_core_error(e, root);
+  }
+  return s;
+}
+
+}  // namespace
+
+Eigen::MatrixXd parse_rotation(const YamlValue& value, int n) {
+  if (n == 2) return rotation_2d(value.as_number());
+  if (n == 3) {
+    if (!value.is_map()) value.fail("{axis: [x, y, z], angle: degrees} for a 3-D rotation");
+    value.expect_keys({"axis", "angle"});
+    const auto axis_value = value.at("axis");
+    const Eigen::Vector3d axis = axis_value.as_vector(3);
+    if (axis.norm() == 0.0) axis_value.fail("a non-zero axis");
+    return rotation_3d(axis, value.at("angle").as_number());
+  }
+  value.fail_message("a rotation is defined here for 2-D and 3-D only; give 'matrix' in " + std::to_string(n) + "-D");
+}
+
+Eigen::MatrixXd parse_gain(const YamlValue& value, int n) {
+  if (value.is_scalar()) return value.as_number() * Eigen::MatrixXd::Identity(n, n);
+  if (!value.is_sequence()) value.fail("a number or a " + std::to_string(n) + "x" + std::to_string(n) + " matrix");
+  return value.as_matrix(n, n);
+}
+
+NoiseModel parse_noise(const YamlValue& value) {
+  value.expect_keys({"model", "magnitude"});
+  const std::string model = value.at("model").as_choice({"none", "uniform", "gaussian"});
+  if (model == "none") return NoiseModel::exact();
+  const double magnitude = value.at("magnitude").as_number_at_least(0.0);
+  return model == "uniform" ? NoiseModel::uniform(magnitude) : NoiseModel::gaussian(magnitude);
+}
+
+SimulationOptions parse_simulation(const YamlValue& value) {
+  value.expect_keys({"integrator", "dt", "duration", "converged_below", "diverged_above", "record_every", "max_steps"});
+  SimulationOptions o;
+  if (auto v = value.find("integrator")) o.integrator = v->as_choice({"euler", "rk4"}) == "euler" ? Integrator::euler : Integrator::rk4;
+  if (auto v = value.find("dt")) o.dt = v->as_number_at_least(0.0, false);
+  if (auto v = value.find("duration")) o.duration = v->as_number_at_least(0.0, false);
+  if (auto v = value.find("converged_below")) o.converged_below = v->as_number_at_least(0.0);
+  if (auto v = value.find("diverged_above")) o.diverged_above = v->as_number_at_least(0.0, false);
+  if (auto v = value.find("record_every")) {
+    const std::int64_t k = v->as_integer();
+    if (k < 1 || k > 1'000'000'000) v->fail("an integer in [1, 1e9]");
+    o.record_every = static_cast<int>(k);
+  }
+  if (auto v = value.find("max_steps")) {
+    const std::int64_t k = v->as_integer();
+    if (k < 1) v->fail("an integer >= 1");
+    o.max_steps = k;
+  }
+  std::string why;
+  if (!o.is_valid(&why)) value.fail_message(why);
+  return o;
+}
+
+Scenario parse_scenario(const YamlValue& root) {
+  if (!root.is_map()) root.fail("a mapping of scenario keys (task, anchors, ...)");
+  root.expect_keys({"task", "name", "description", "anchors", "anchor_error", "controller", "agents", "noise", "seed",
+                    "simulation"});
+  Scenario s;
+  s.source = root.location().file;
+  root.at("task").as_choice({"homing"});
+  s.task = Task::homing;
+  if (auto v = root.find("seed")) s.seed = v->as_unsigned();
+  if (auto v = root.find("simulation")) s.simulation = parse_simulation(*v);
+  s.homing = parse_homing(root);
+  return s;
+}
+
+Scenario load_scenario(const std::string& path) { return parse_scenario(load_yaml_file(path)); }
+
+}  // namespace dcoupling::io

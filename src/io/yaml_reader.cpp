@@ -1,0 +1,232 @@
+#include "dcoupling/io/yaml_reader.hpp"
+
+#include <algorithm>
+#include <charconv>
+#include <cmath>
+#include <fstream>
+#include <sstream>
+
+#include "dcoupling/io/number_format.hpp"
+
+namespace dcoupling::io {
+
+YamlValue::YamlValue(YAML::Node node, std::string key_path, std::shared_ptr<const std::string> file)
+    : node_(std::move(node)), key_path_(std::move(key_path)), file_(std::move(file)) {}
+
+SourceLocation YamlValue::location() const {
+  SourceLocation where{file_ ? *file_ : std::string(), 0, 0};
+  const YAML::Mark mark = node_.Mark();
+  if (mark.line >= 0) {
+    where.line = mark.line + 1;
+    where.column = mark.column + 1;
+  }
+  return where;
+}
+
+std::string YamlValue::describe() const {
+  if (!node_.IsDefined() || node_.IsNull()) return "nothing (null)";
+  if (node_.IsScalar()) {
+    std::string s = node_.Scalar();
+    if (s.size() > 40) s = s.substr(0, 37) + "...";
+    return "'" + s + "'";
+  }
+  if (node_.IsSequence()) return "a list of " + std::to_string(node_.size()) + " item" + (node_.size() == 1 ? "" : "s");
+  if (node_.IsMap()) return "a mapping";
+  return "an unknown node";
+}
+
+void YamlValue::fail(const std::string& expected) const { throw InputError(location(), key_path_, expected, describe()); }
+void YamlValue::fail_message(const std::string& message) const { throw InputError(location(), key_path_, message); }
+
+double YamlValue::as_number() const {
+  if (!node_.IsScalar()) fail("a number");
+  const std::string& s = node_.Scalar();
+  static const std::vector<std::string> non_finite{".inf", "+.inf", "-.inf", ".Inf", "-.Inf", ".INF", "-.INF",
+                                                   ".nan", ".NaN", ".NAN", "inf", "-inf", "nan", "NaN"};
+  if (std::find(non_finite.begin(), non_finite.end(), s) != non_finite.end()) fail("a finite number");
+  double value = 0.0;
+  const char* begin = s.data();
+  const char* end = s.data() + s.size();
+  if (begin != end && *begin == '+') ++begin;
+  const auto [ptr, ec] = std::from_chars(begin, end, value);
+  if (ec == std::errc::result_out_of_range) fail("a finite number");
+  if (ec != std::errc() || ptr != end || begin == end) fail("a number");
+  if (!std::isfinite(value)) fail("a finite number");
+  return value;
+}
+
+double YamlValue::as_number_at_least(double lower, bool inclusive) const {
+  const double v = as_number();
+  if (inclusive ? v < lower : v <= lower)
+    throw InputError(location(), key_path_, std::string("a number ") + (inclusive ? ">= " : "> ") + format_number(lower),
+                     format_number(v));
+  return v;
+}
+
+std::int64_t YamlValue::as_integer() const {
+  if (!node_.IsScalar()) fail("an integer");
+  const std::string& s = node_.Scalar();
+  std::int64_t value = 0;
+  const auto [ptr, ec] = std::from_chars(s.data(), s.data() + s.size(), value);
+  if (ec != std::errc() || ptr != s.data() + s.size() || s.empty()) fail("an integer");
+  return value;
+}
+
+std::uint64_t YamlValue::as_unsigned() const {
+  const std::int64_t v = as_integer();
+  if (v < 0) fail("an integer >= 0");
+  return static_cast<std::uint64_t>(v);
+}
+
+bool YamlValue::as_bool() const {
+  if (node_.IsScalar()) {
+    const std::string& s = node_.Scalar();
+    if (s == "true" || s == "True" || s == "yes") return true;
+    if (s == "false" || s == "False" || s == "no") return false;
+  }
+  fail("true or false");
+}
+
+std::string YamlValue::as_string() const {
+  if (!node_.IsScalar()) fail("a text value");
+  return node_.Scalar();
+}
+
+std::string YamlValue::as_choice(std::initializer_list<std::string_view> choices) const {
+  std::string expected = "one of";
+  for (auto c : choices) expected += std::string(expected.size() > 6 ? ", " : " ") + std::string(c);
+  if (!node_.IsScalar()) fail(expected);
+  const std::string s = node_.Scalar();
+  for (auto c : choices)
+    if (s == c) return s;
+  fail(expected);
+}
+
+std::vector<YamlValue> YamlValue::items() const {
+  if (!node_.IsSequence()) fail("a list");
+  std::vector<YamlValue> out;
+  out.reserve(node_.size());
+  for (std::size_t i = 0; i < node_.size(); ++i)
+    out.emplace_back(node_[i], key_path_ + "[" + std::to_string(i) + "]", file_);
+  return out;
+}
+
+std::optional<YamlValue> YamlValue::find(std::string_view key) const {
+  if (!node_.IsMap()) fail("a mapping");
+  const std::string k(key);
+  const std::string child_path = key_path_.empty() ? k : key_path_ + "." + k;
+  for (auto it = node_.begin(); it != node_.end(); ++it)
+    if (it->first.IsScalar() && it->first.Scalar() == k) return YamlValue(it->second, child_path, file_);
+  return std::nullopt;
+}
+
+YamlValue YamlValue::at(std::string_view key) const {
+  auto v = find(key);
+  if (!v) {
+    const std::string k(key);
+    throw InputError(location(), key_path_.empty() ? k : key_path_ + "." + k, "a value (the key is required)",
+                     "no such key");
+  }
+  return *v;
+}
+
+std::size_t edit_distance(std::string_view a, std::string_view b) {
+  std::vector<std::size_t> row(b.size() + 1);
+  for (std::size_t j = 0; j <= b.size(); ++j) row[j] = j;
+  for (std::size_t i = 1; i <= a.size(); ++i) {
+    std::size_t diagonal = row[0];
+    row[0] = i;
+    for (std::size_t j = 1; j <= b.size(); ++j) {
+      const std::size_t up = row[j];
+      row[j] = std::min({row[j] + 1, row[j - 1] + 1, diagonal + (a[i - 1] == b[j - 1] ? 0 : 1)});
+      diagonal = up;
+    }
+  }
+  return row[b.size()];
+}
+
+void YamlValue::expect_keys(std::initializer_list<std::string_view> allowed) const {
+  if (!node_.IsMap()) fail("a mapping");
+  for (auto it = node_.begin(); it != node_.end(); ++it) {
+    const std::string key = it->first.IsScalar() ? it->first.Scalar() : std::string("?");
+    if (std::find(allowed.begin(), allowed.end(), key) != allowed.end()) continue;
+    std::string_view best;
+    std::size_t best_distance = 3;  // suggest only near misses
+    for (auto candidate : allowed) {
+      const std::size_t d = edit_distance(key, candidate);
+      if (d < best_distance) best = candidate, best_distance = d;
+    }
+    std::string known;
+    for (auto candidate : allowed) known += (known.empty() ? "" : ", ") + std::string(candidate);
+    const YamlValue key_node(it->first, key_path_.empty() ? key : key_path_ + "." + key, file_);
+    std::string message = "unknown key";
+    if (!best.empty()) message += " (did you mean '" + std::string(best) + "'?)";
+    message += "; expected one of: " + known;
+    key_node.fail_message(message);
+  }
+}
+
+Eigen::VectorXd YamlValue::as_vector(int expected_size) const {
+  const auto list = items();
+  if (expected_size >= 0 && static_cast<int>(list.size()) != expected_size)
+    fail("a list of " + std::to_string(expected_size) + " number" + (expected_size == 1 ? "" : "s"));
+  Eigen::VectorXd v(static_cast<Eigen::Index>(list.size()));
+  for (std::size_t i = 0; i < list.size(); ++i) v[static_cast<Eigen::Index>(i)] = list[i].as_number();
+  return v;
+}
+
+Eigen::MatrixXd YamlValue::as_points(int dimension, int min_count) const {
+  const auto list = items();
+  if (static_cast<int>(list.size()) < min_count)
+    fail("a list of at least " + std::to_string(min_count) + " point" + (min_count == 1 ? "" : "s"));
+  if (list.empty()) return Eigen::MatrixXd(std::max(dimension, 0), 0);
+  if (dimension < 0) {
+    if (!list[0].is_sequence() || list[0].node().size() == 0) list[0].fail("a point [x, y, ...]");
+    dimension = static_cast<int>(list[0].node().size());
+  }
+  Eigen::MatrixXd points(dimension, static_cast<Eigen::Index>(list.size()));
+  for (std::size_t i = 0; i < list.size(); ++i) {
+    if (!list[i].is_sequence() || static_cast<int>(list[i].node().size()) != dimension)
+      list[i].fail("a point of " + std::to_string(dimension) + " coordinates");
+    points.col(static_cast<Eigen::Index>(i)) = list[i].as_vector(dimension);
+  }
+  return points;
+}
+
+Eigen::MatrixXd YamlValue::as_matrix(int rows, int cols) const {
+  const auto list = items();
+  const std::string shape = std::to_string(rows) + "x" + std::to_string(cols) + " matrix (a list of " +
+                            std::to_string(rows) + " rows of " + std::to_string(cols) + ")";
+  if (static_cast<int>(list.size()) != rows) fail("a " + shape);
+  Eigen::MatrixXd m(rows, cols);
+  for (int r = 0; r < rows; ++r) {
+    if (!list[r].is_sequence() || static_cast<int>(list[r].node().size()) != cols) list[r].fail("a row of " + std::to_string(cols) + " numbers");
+    m.row(r) = list[r].as_vector(cols).transpose();
+  }
+  return m;
+}
+
+namespace {
+YamlValue parse(const std::string& text, const std::string& name) {
+  auto file = std::make_shared<const std::string>(name);
+  try {
+    YAML::Node root = YAML::Load(text);
+    return YamlValue(root, "", file);
+  } catch (const YAML::Exception& e) {
+    SourceLocation where{name, e.mark.line >= 0 ? e.mark.line + 1 : 0, e.mark.column >= 0 ? e.mark.column + 1 : 0};
+    throw InputError(where, "", "YAML syntax error: " + e.msg);
+  }
+}
+}  // namespace
+
+YamlValue load_yaml_file(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw InputError({path, 0, 0}, "", "cannot open the file for reading");
+  std::ostringstream buffer;
+  buffer << in.rdbuf();
+  return parse(buffer.str(), path);
+}
+
+YamlValue load_yaml_text(const std::string& text, const std::string& name) { return parse(text, name); }
+
+}  // namespace dcoupling::io

@@ -1,0 +1,28 @@
+#include "dcoupling/sim/homing_scenario.hpp"
+
+#include <stdexcept>
+#include <string>
+
+namespace dcoupling {
+
+PreparedHoming prepare_homing(const HomingScenario& scenario) {
+  scenario.world_T_anchor.validate();
+  if (scenario.world_T_anchor.dimension() != scenario.dimension())
+    throw std::invalid_argument("anchor_error: expected a " + std::to_string(scenario.dimension()) +
+                                "-D transform, got " + std::to_string(scenario.world_T_anchor.dimension()) + "-D");
+  DistanceCoupledEstimator estimator(scenario.believed_anchors, scenario.pairs);
+  HomingController controller{scenario.gain};
+  controller.validate(scenario.dimension());
+  Eigen::MatrixXd true_anchors = scenario.world_T_anchor.apply(scenario.believed_anchors);
+  HomingPrediction prediction = predict_homing(estimator, scenario.world_T_anchor, controller);
+  std::vector<HomingAgent> agents;
+  for (Eigen::Index k = 0; k < scenario.starts.cols(); ++k) {
+    const Eigen::VectorXd target = scenario.targets.col(k);
+    agents.push_back({scenario.starts.col(k), target,
+                      predicted_equilibrium(prediction, scenario.world_T_anchor, target)});
+  }
+  return {HomingProblem{std::move(estimator), std::move(true_anchors), std::move(controller), scenario.noise},
+          std::move(agents), std::move(prediction)};
+}
+
+}  // namespace dcoupling
