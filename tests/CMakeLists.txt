@@ -12,3 +12,17 @@ target_link_libraries(dcoupling_unit_tests PRIVATE dcoupling_test_support GTest:
 target_compile_definitions(dcoupling_unit_tests PRIVATE
   DCOUPLING_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 gtest_discover_tests(dcoupling_unit_tests DISCOVERY_TIMEOUT 60)
+
+# End-to-end tests that run the real dcoupling binary (tests/cli/*.cpp).
+if(TARGET dcoupling_cli)
+  file(GLOB DCOUPLING_CLI_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/cli/*.cpp)
+  add_executable(dcoupling_cli_tests ${DCOUPLING_CLI_TESTS})
+  target_include_directories(dcoupling_cli_tests PRIVATE cli)
+  target_link_libraries(dcoupling_cli_tests PRIVATE dcoupling_test_support dcoupling::io GTest::gtest_main)
+  target_compile_definitions(dcoupling_cli_tests PRIVATE
+    DCOUPLING_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+    DCOUPLING_BINARY="$<TARGET_FILE:dcoupling_cli>"
+    DCOUPLING_TEST_TMP="${CMAKE_CURRENT_BINARY_DIR}/tmp")
+  add_dependencies(dcoupling_cli_tests dcoupling_cli)
+  gtest_discover_tests(dcoupling_cli_tests DISCOVERY_TIMEOUT 60)
+endif()
