@@ -26,3 +26,15 @@ if(TARGET dcoupling_cli)
   add_dependencies(dcoupling_cli_tests dcoupling_cli)
   gtest_discover_tests(dcoupling_cli_tests DISCOVERY_TIMEOUT 60)
 endif()
+
+# find_package(dcoupling) against the installed tree.
+add_test(NAME install.find_package_consumer
+         COMMAND ${CMAKE_COMMAND} -D BUILD_DIR=${PROJECT_BINARY_DIR} -D SOURCE_DIR=${PROJECT_SOURCE_DIR}
+                 -D WORK_DIR=${CMAKE_CURRENT_BINARY_DIR}/consumer_work
+                 -P ${CMAKE_CURRENT_SOURCE_DIR}/consumer/run_consumer_test.cmake)
+
+# Allocation counting: a binary with a replaced global operator new (tests/alloc/*.cpp).
+file(GLOB DCOUPLING_ALLOC_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/alloc/*.cpp)
+add_executable(dcoupling_alloc_tests ${DCOUPLING_ALLOC_TESTS})
+target_link_libraries(dcoupling_alloc_tests PRIVATE dcoupling::dcoupling GTest::gtest_main)
+gtest_discover_tests(dcoupling_alloc_tests DISCOVERY_TIMEOUT 60)

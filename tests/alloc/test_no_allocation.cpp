@@ -1,0 +1,62 @@
+// No heap allocation inside a step loop: a run of 2N steps allocates exactly as often as a
+// run of N steps (set-up allocations are the same; the loop adds none).
+#include <gtest/gtest.h>
+
+#include "allocation_counter.hpp"
+#include "dcoupling/estimation/distance_coupled_estimator.hpp"
+#include "dcoupling/sim/homing_scenario.hpp"
+
+using namespace dcoupling;
+using dcoupling::testing::allocation_count;
+
+namespace {
+
+std::size_t homing_allocations(double duration, Integrator integrator, NoiseModel noise) {
+  HomingScenario s;
+  s.believed_anchors.resize(2, 4);
+  s.believed_anchors << -5, 5, 0, 1, -5, -5, 5, 2;
+  s.world_T_anchor = {rotation_2d(30), Eigen::Vector2d(1, -1)};
+  s.gain = -Eigen::MatrixXd::Identity(2, 2);
+  s.starts.resize(2, 3);
+  s.starts << 3, -4, 8, 4, 1, -2;
+  s.targets = Eigen::MatrixXd::Zero(2, 3);
+  s.noise = noise;
+  const PreparedHoming prepared = prepare_homing(s);
+  SimulationOptions o;
+  o.integrator = integrator;
+  o.dt = 0.01;
+  o.duration = duration;
+  o.converged_below = 0.0;
+  const std::size_t before = allocation_count();
+  const auto result = simulate_homing(prepared.problem, prepared.agents, o, 3);
+  const std::size_t used = allocation_count() - before;
+  EXPECT_EQ(result.steps, static_cast<std::int64_t>(duration / 0.01 + 0.5));
+  return used;
+}
+
+}  // namespace
+
+TEST(NoAllocation, CounterSeesAllocations) {
+  const std::size_t before = allocation_count();
+  auto* p = new std::vector<double>(100);
+  delete p;
+  EXPECT_GE(allocation_count() - before, 2u);
+}
+
+TEST(NoAllocation, EstimatorEstimateDoesNotAllocate) {
+  Eigen::MatrixXd anchors(3, 8);
+  anchors.setRandom();
+  const DistanceCoupledEstimator estimator(anchors);
+  const Eigen::VectorXd d = Eigen::VectorXd::Constant(8, 2.0);
+  Eigen::Vector3d x;
+  const std::size_t before = allocation_count();
+  for (int i = 0; i < 1000; ++i) estimator.estimate(d, x);
+  EXPECT_EQ(allocation_count() - before, 0u);
+}
+
+TEST(NoAllocation, HomingStepLoop) {
+  for (Integrator integrator : {Integrator::euler, Integrator::rk4})
+    for (NoiseModel noise : {NoiseModel::exact(), NoiseModel::uniform(0.5), NoiseModel::gaussian(0.2)})
+      EXPECT_EQ(homing_allocations(2.0, integrator, noise), homing_allocations(1.0, integrator, noise))
+          << to_string(integrator) << " " << noise.name();
+}
