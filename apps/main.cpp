@@ -12,6 +12,7 @@ int main(int argc, char** argv) {
   Action action;
   register_run(app, action);
   register_check(app, action);
+  register_sweep(app, action);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

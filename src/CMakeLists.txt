@@ -9,13 +9,15 @@ add_library(dcoupling
   sim/simulation_options.cpp
   sim/homing_simulation.cpp
   sim/homing_scenario.cpp
+  analysis/sweep.cpp
 )
 add_library(dcoupling::dcoupling ALIAS dcoupling)
 target_compile_features(dcoupling PUBLIC cxx_std_20)
 target_include_directories(dcoupling PUBLIC
   $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/include>
   $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
-target_link_libraries(dcoupling PUBLIC Eigen3::Eigen PRIVATE dcoupling_warnings)
+find_package(Threads REQUIRED)
+target_link_libraries(dcoupling PUBLIC Eigen3::Eigen Threads::Threads PRIVATE dcoupling_warnings)
 set_target_properties(dcoupling PROPERTIES POSITION_INDEPENDENT_CODE ON)
 
 install(TARGETS dcoupling dcoupling_warnings EXPORT dcouplingTargets
@@ -36,5 +38,14 @@ add_library(dcoupling::io ALIAS dcoupling_io)
 set_target_properties(dcoupling_io PROPERTIES EXPORT_NAME io POSITION_INDEPENDENT_CODE ON)
 target_link_libraries(dcoupling_io PUBLIC dcoupling yaml-cpp nlohmann_json::nlohmann_json PRIVATE dcoupling_warnings)
 install(TARGETS dcoupling_io EXPORT dcouplingTargets
+        ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
+        LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR})
+
+# Figures: data + gnuplot script + rendered SVG/PNG.
+add_library(dcoupling_plot plot/gnuplot.cpp)
+add_library(dcoupling::plot ALIAS dcoupling_plot)
+set_target_properties(dcoupling_plot PROPERTIES EXPORT_NAME plot POSITION_INDEPENDENT_CODE ON)
+target_link_libraries(dcoupling_plot PUBLIC dcoupling_io PRIVATE dcoupling_warnings)
+install(TARGETS dcoupling_plot EXPORT dcouplingTargets
         ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
         LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR})

@@ -20,6 +20,17 @@ constexpr std::uint64_t splitmix64(std::uint64_t& state) noexcept {
   return z ^ (z >> 31);
 }
 
+/// A seed that depends only on `seed` and the ordered `streams` (for handing to a
+/// function that derives its own streams, e.g. one simulation inside a sweep).
+inline std::uint64_t derive_seed(std::uint64_t seed, std::initializer_list<std::uint64_t> streams) noexcept {
+  std::uint64_t mix = seed ^ 0xD1B54A32D192ED03ULL;
+  for (std::uint64_t s : streams) {
+    std::uint64_t t = mix ^ (s * 0x9E3779B97F4A7C15ULL + 0x2545F4914F6CDD1DULL);
+    mix = splitmix64(t);
+  }
+  return mix;
+}
+
 class Rng {
  public:
   /// A generator whose stream depends only on `seed` and the ordered `streams` indices.

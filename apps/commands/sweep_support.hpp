@@ -1,0 +1,25 @@
+#pragma once
+// Shared between `sweep` and `reproduce`: one scenario's trial and prediction functions.
+#include <string>
+
+#include "dcoupling/analysis/sweep.hpp"
+#include "dcoupling/io/scenario.hpp"
+#include "dcoupling/plot/gnuplot.hpp"
+
+namespace dcoupling::cli {
+
+struct ScenarioSweep {
+  std::string label;
+  TrialFunction trial;
+  PredictionFunction predicted;
+};
+
+/// Trial and prediction for the scenario's task; `sweep_rotation` replaces its rotation.
+ScenarioSweep make_scenario_sweep(const io::Scenario& scenario, bool sweep_rotation);
+
+std::vector<double> parse_range(const std::string& text, const std::string& option);
+std::function<void(std::size_t, std::size_t)> terminal_progress(const char* label);
+std::string roa_csv(const std::vector<SweepCell>& cells, bool rotations, bool perturbations);
+plot::Figure roa_figure(const std::string& name, const std::string& data_file, const std::string& title, bool rotations);
+
+}  // namespace dcoupling::cli

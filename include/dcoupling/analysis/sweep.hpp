@@ -1,0 +1,59 @@
+#pragma once
+/// Region-of-attraction sweeps: many seeded trials per grid point (rotation angle and/or
+/// start perturbation size), run in parallel, counted by outcome. Trial t at grid point
+/// (i, j) draws its randomness from derive_seed(seed, {i, j, t}) alone, so the counts are
+/// identical for every thread count.
+#include <cstdint>
+#include <functional>
+#include <vector>
+
+#include "dcoupling/sim/homing_scenario.hpp"
+#include "dcoupling/sim/simulation_options.hpp"
+
+namespace dcoupling {
+
+struct SweepPoint {
+  int rotation_index = 0;
+  int perturbation_index = 0;
+  double rotation_deg = 0.0;
+  double perturbation = 0.0;
+};
+
+struct SweepCell {
+  SweepPoint point;
+  int trials = 0, converged = 0, diverged = 0, undecided = 0;
+  bool predicted_stable = false;
+  double diverged_fraction() const { return trials ? static_cast<double>(diverged) / trials : 0.0; }
+};
+
+struct SweepSpec {
+  std::vector<double> rotations_deg;  ///< empty: the scenario's own
+  std::vector<double> perturbations;  ///< empty: the scenario's own
+  int trials = 100;
+  int threads = 1;
+  std::uint64_t seed = 1;
+};
+
+/// One trial: (grid point, its derived seed) -> outcome (max_time counts as undecided).
+using TrialFunction = std::function<RunStatus(const SweepPoint&, std::uint64_t trial_seed)>;
+using PredictionFunction = std::function<bool(const SweepPoint&)>;
+
+/// The grid (rotations x perturbations, rotation-major) and its cells, in grid order.
+std::vector<SweepCell> run_sweep(const SweepSpec& spec, const TrialFunction& trial, const PredictionFunction& predicted,
+                                 const std::function<void(std::size_t done, std::size_t total)>& progress = {});
+
+/// Values FROM, FROM+STEP, ... up to TO (inclusive, to rounding); throws std::invalid_argument.
+std::vector<double> inclusive_range(double from, double to, double step);
+
+/// The scenario's placement error with its linear part replaced by a rotation of `degrees`
+/// (2-D; about z in 3-D), translation kept.
+AffineTransform with_rotation(const AffineTransform& transform, double degrees);
+
+/// Homing trial: anchors rotated by point.rotation_deg (unless `keep_rotation`), every
+/// agent's start moved by U[-perturbation, perturbation] per coordinate, fresh noise.
+RunStatus homing_trial(const HomingScenario& scenario, const SimulationOptions& options, const SweepPoint& point,
+                       bool keep_rotation, std::uint64_t trial_seed);
+/// C T(theta)^T Hurwitz.
+bool homing_predicted_stable(const HomingScenario& scenario, const SweepPoint& point, bool keep_rotation);
+
+}  // namespace dcoupling

@@ -1,0 +1,101 @@
+#include "dcoupling/analysis/sweep.hpp"
+
+#include <cmath>
+#include <stdexcept>
+#include <string>
+
+#include "dcoupling/analysis/parallel.hpp"
+#include "dcoupling/core/random.hpp"
+
+namespace dcoupling {
+
+std::vector<double> inclusive_range(double from, double to, double step) {
+  if (!std::isfinite(from) || !std::isfinite(to) || !std::isfinite(step))
+    throw std::invalid_argument("range: expected finite FROM:TO:STEP");
+  if (step == 0.0 || (to - from) / step < -1e-9)
+    throw std::invalid_argument("range: expected a STEP that goes from FROM towards TO, got step " + std::to_string(step));
+  const double count = std::floor((to - from) / step + 1e-9) + 1;
+  if (count > 1e6) throw std::invalid_argument("range: expected at most 1e6 values, got " + std::to_string(count));
+  std::vector<double> values;
+  for (long i = 0; i < static_cast<long>(count); ++i) values.push_back(from + static_cast<double>(i) * step);
+  return values;
+}
+
+std::vector<SweepCell> run_sweep(const SweepSpec& spec, const TrialFunction& trial, const PredictionFunction& predicted,
+                                 const std::function<void(std::size_t, std::size_t)>& progress) {
+  if (spec.trials < 1) throw std::invalid_argument("trials: expected at least 1, got " + std::to_string(spec.trials));
+  const bool own_rotation = spec.rotations_deg.empty(), own_perturbation = spec.perturbations.empty();
+  const std::vector<double> rotations = own_rotation ? std::vector<double>{0.0} : spec.rotations_deg;
+  const std::vector<double> perturbations = own_perturbation ? std::vector<double>{0.0} : spec.perturbations;
+
+  std::vector<SweepCell> cells;
+  for (std::size_t i = 0; i < rotations.size(); ++i)
+    for (std::size_t j = 0; j < perturbations.size(); ++j) {
+      SweepCell cell;
+      cell.point = {static_cast<int>(i), static_cast<int>(j), rotations[i], perturbations[j]};
+      cell.trials = spec.trials;
+      cell.predicted_stable = predicted(cell.point);
+      cells.push_back(cell);
+    }
+
+  const std::size_t total = cells.size() * static_cast<std::size_t>(spec.trials);
+  std::vector<RunStatus> outcomes(total, RunStatus::max_time);
+  parallel_for(
+      total, spec.threads,
+      [&](std::size_t task, int) {
+        const std::size_t c = task / static_cast<std::size_t>(spec.trials);
+        const std::size_t t = task % static_cast<std::size_t>(spec.trials);
+        const SweepPoint& p = cells[c].point;
+        outcomes[task] = trial(p, derive_seed(spec.seed, {static_cast<std::uint64_t>(p.rotation_index),
+                                                          static_cast<std::uint64_t>(p.perturbation_index), t}));
+      },
+      progress ? std::function<void(std::size_t)>([&](std::size_t done) { progress(done, total); })
+               : std::function<void(std::size_t)>());
+
+  for (std::size_t task = 0; task < total; ++task) {
+    SweepCell& cell = cells[task / static_cast<std::size_t>(spec.trials)];
+    switch (outcomes[task]) {
+      case RunStatus::converged: ++cell.converged; break;
+      case RunStatus::diverged: ++cell.diverged; break;
+      case RunStatus::max_time: ++cell.undecided; break;
+    }
+  }
+  return cells;
+}
+
+AffineTransform with_rotation(const AffineTransform& transform, double degrees) {
+  AffineTransform out = transform;
+  const int n = transform.dimension();
+  if (n == 2)
+    out.linear = rotation_2d(degrees);
+  else if (n == 3)
+    out.linear = rotation_3d(Eigen::Vector3d::UnitZ(), degrees);
+  else
+    throw std::invalid_argument("rotation sweep: defined for 2-D and 3-D scenarios, got " + std::to_string(n) + "-D");
+  return out;
+}
+
+namespace {
+HomingScenario rotated(const HomingScenario& scenario, const SweepPoint& point, bool keep_rotation) {
+  HomingScenario s = scenario;
+  if (!keep_rotation) s.world_T_anchor = with_rotation(scenario.world_T_anchor, point.rotation_deg);
+  return s;
+}
+}  // namespace
+
+RunStatus homing_trial(const HomingScenario& scenario, const SimulationOptions& options, const SweepPoint& point,
+                       bool keep_rotation, std::uint64_t trial_seed) {
+  HomingScenario s = rotated(scenario, point, keep_rotation);
+  Rng rng(trial_seed, {0});
+  for (Eigen::Index k = 0; k < s.starts.size(); ++k) s.starts(k) += rng.uniform(-point.perturbation, point.perturbation);
+  const PreparedHoming prepared = prepare_homing(s);
+  return simulate_homing(prepared.problem, prepared.agents, options, derive_seed(trial_seed, {1})).status;
+}
+
+bool homing_predicted_stable(const HomingScenario& scenario, const SweepPoint& point, bool keep_rotation) {
+  const HomingScenario s = rotated(scenario, point, keep_rotation);
+  const DistanceCoupledEstimator estimator(s.believed_anchors, s.pairs);
+  return predict_homing(estimator, s.world_T_anchor, HomingController{s.gain}).stable;
+}
+
+}  // namespace dcoupling
