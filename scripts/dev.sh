@@ -1,7 +1,10 @@
 #!/usr/bin/env bash
 # One entry point for the README's Quick start and for CI.
 #   bash scripts/dev.sh main   install what is missing, build (release), run the main job
-#   bash scripts/dev.sh test   install what is missing, build (release), run every test
+#   bash scripts/dev.sh test   install what is missing, build, run every test: the release
+#                              suite, the suite again under ASan+UBSan, and each fuzzer
+#                              for a bounded time (FUZZ_SECONDS, default 60)
+#   bash scripts/dev.sh quick  the release suite only
 set -euo pipefail
 cd "$(dirname "$0")/.."
 job="${1:-main}"
@@ -17,11 +20,31 @@ case "$job" in
       ./build/release/apps/dcoupling run examples/homing.yaml --out out/homing
     fi
     ;;
-  test)
+  quick)
     ctest --preset release -j "$jobs"
     ;;
+  test)
+    ctest --preset release -j "$jobs"
+    echo "== ASan+UBSan suite"
+    cmake --preset asan >/dev/null
+    cmake --build --preset asan -j "$jobs"
+    ASAN_OPTIONS=detect_leaks=1 UBSAN_OPTIONS=print_stacktrace=1 ctest --preset asan -j "$jobs"
+    echo "== fuzzers"
+    cmake --preset fuzz >/dev/null
+    cmake --build --preset fuzz -j "$jobs"
+    for fuzzer in build/fuzz/fuzz/fuzz_*; do
+      name=$(basename "$fuzzer")
+      corpus="fuzz/corpus/${name#fuzz_}"
+      work=$(mktemp -d)
+      echo "-- $name for ${FUZZ_SECONDS:-60} s"
+      "$fuzzer" -max_total_time="${FUZZ_SECONDS:-60}" -timeout=10 -rss_limit_mb=2048 -print_final_stats=1 \
+        -artifact_prefix="$work/" "$work" "$corpus" 2>"$work/log" || { tail -50 "$work/log"; exit 1; }
+      grep -E "stat::number_of_executed_units|Done" "$work/log" | tail -2
+      rm -rf "$work"
+    done
+    ;;
   *)
-    echo "usage: bash scripts/dev.sh main|test" >&2
+    echo "usage: bash scripts/dev.sh main|test|quick" >&2
     exit 2
     ;;
 esac
