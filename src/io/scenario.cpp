@@ -75,8 +75,11 @@ Eigen::MatrixXd parse_agent_field(const std::vector<YamlValue>& agents, const ch
 }
 
 void locate_core_error(const std::invalid_argument& e, const YamlValue& root) {
-  const std::string msg = e.what();
-  auto starts_with = [&](const char* prefix) { return msg.rfind(prefix, 0) == 0; };
+  const std::string full = e.what();
+  auto starts_with = [&](const char* prefix) { return full.rfind(prefix, 0) == 0; };
+  // The key is named by the location; drop the core's own "key: " prefix.
+  const std::size_t colon = full.find(": ");
+  const std::string msg = colon == std::string::npos || starts_with("anchors[") ? full : full.substr(colon + 2);
   if (starts_with("pairs")) {
     if (auto controller = root.find("controller"))
       if (auto pairs = controller->find("pairs")) pairs->fail_message(msg);

@@ -1,8 +1,16 @@
 #include "dcoupling/sim/simulation_options.hpp"
 
 #include <cmath>
+#include <sstream>
 
 namespace dcoupling {
+namespace {
+std::string show(double v) {
+  std::ostringstream os;
+  os << v;
+  return os.str();
+}
+}  // namespace
 
 std::string_view to_string(Integrator integrator) {
   return integrator == Integrator::euler ? "euler" : "rk4";
@@ -26,17 +34,17 @@ bool SimulationOptions::is_valid(std::string* why) const {
     if (why) *why = std::move(msg);
     return false;
   };
-  if (!std::isfinite(dt) || dt <= 0.0) return fail("dt: expected a finite number > 0, got " + std::to_string(dt));
+  if (!std::isfinite(dt) || dt <= 0.0) return fail("dt: expected a finite number > 0, got " + show(dt));
   if (!std::isfinite(duration) || duration <= 0.0)
-    return fail("duration: expected a finite number > 0, got " + std::to_string(duration));
+    return fail("duration: expected a finite number > 0, got " + show(duration));
   if (!std::isfinite(converged_below) || converged_below < 0.0)
-    return fail("converged_below: expected a finite number >= 0, got " + std::to_string(converged_below));
+    return fail("converged_below: expected a finite number >= 0, got " + show(converged_below));
   if (!(diverged_above > 0.0))
-    return fail("diverged_above: expected a number > 0, got " + std::to_string(diverged_above));
+    return fail("diverged_above: expected a number > 0, got " + show(diverged_above));
   if (record_every < 1) return fail("record_every: expected an integer >= 1, got " + std::to_string(record_every));
   if (duration / dt > static_cast<double>(max_steps))
     return fail("duration/dt: expected at most " + std::to_string(max_steps) + " steps, got " +
-                std::to_string(duration / dt));
+                show(duration / dt));
   return true;
 }
 
