@@ -120,6 +120,7 @@ DistanceCoupledEstimator::DistanceCoupledEstimator(Eigen::MatrixXd anchors, Pair
 
   // W = -1/2 gram^{-1} Ã L ; c = -W |a|^2.
   weights_ = -0.5 * gram.ldlt().solve(anchor_laplacian);
+  weights_transposed_ = weights_.transpose();
   offset_ = -(weights_ * anchors_.colwise().squaredNorm().transpose());
 }
 

@@ -4,8 +4,8 @@ namespace dcoupling::io {
 
 std::string format_location(const SourceLocation& where) {
   std::string out = where.file.empty() ? std::string("<input>") : where.file;
-  if (where.line > 0) out += ":" + std::to_string(where.line);
-  if (where.line > 0 && where.column > 0) out += ":" + std::to_string(where.column);
+  if (where.line > 0) out.append(1, ':').append(std::to_string(where.line));
+  if (where.line > 0 && where.column > 0) out.append(1, ':').append(std::to_string(where.column));
   return out;
 }
 

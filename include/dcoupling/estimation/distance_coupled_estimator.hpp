@@ -50,11 +50,10 @@ class DistanceCoupledEstimator {
   void estimate(const Eigen::MatrixBase<Distances>& distances,
                 const Eigen::MatrixBase<Position>& position_out) const noexcept {
     auto& x = const_cast<Eigen::MatrixBase<Position>&>(position_out);
-    x = offset_;
-    for (Eigen::Index i = 0; i < weights_.cols(); ++i) {
-      const double d = distances[i];
-      x += (d * d) * weights_.col(i);
-    }
+    // One contiguous dot product per coordinate (W^T is stored column-major).
+    const auto squared = distances.derived().array().square().matrix();
+    for (Eigen::Index j = 0; j < weights_transposed_.cols(); ++j)
+      x[j] = offset_[j] + weights_transposed_.col(j).dot(squared);
   }
 
   Eigen::VectorXd estimate(const Eigen::VectorXd& distances) const;
@@ -72,6 +71,7 @@ class DistanceCoupledEstimator {
   PairSet pair_set_;
   std::vector<std::pair<int, int>> pairs_;
   Eigen::MatrixXd weights_;
+  Eigen::MatrixXd weights_transposed_;  ///< W^T, p x n, for the hot path
   Eigen::VectorXd offset_;
   double condition_number_ = 0.0;
 };

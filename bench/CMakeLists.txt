@@ -1,0 +1,9 @@
+# Google Benchmark suite: cmake --preset bench && cmake --build --preset bench
+# Each bench_*.cpp is its own binary; bench/run.sh runs them all and writes docs/performance.md.
+find_package(benchmark REQUIRED)
+file(GLOB DCOUPLING_BENCHES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/bench_*.cpp)
+foreach(source ${DCOUPLING_BENCHES})
+  get_filename_component(name ${source} NAME_WE)
+  add_executable(dcoupling_${name} ${source})
+  target_link_libraries(dcoupling_${name} PRIVATE dcoupling::dcoupling benchmark::benchmark dcoupling_warnings)
+endforeach()
