@@ -17,7 +17,9 @@ find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 # Warnings for the project's own targets only.
 add_library(dcoupling_warnings INTERFACE)
 target_compile_options(dcoupling_warnings INTERFACE
-  $<$<CXX_COMPILER_ID:GNU,Clang>:-Wall -Wextra -Wpedantic -Wshadow -Wnon-virtual-dtor>)
+  $<$<CXX_COMPILER_ID:GNU,Clang>:-Wall -Wextra -Wpedantic -Wshadow -Wnon-virtual-dtor>
+  # GCC 12 reports std::string concatenations as overlapping memcpy (GCC PR 105329).
+  $<$<CXX_COMPILER_ID:GNU>:-Wno-restrict>)
 
 add_subdirectory(src)
 if(DCOUPLING_BUILD_APPS)

@@ -13,6 +13,7 @@ int main(int argc, char** argv) {
   register_run(app, action);
   register_check(app, action);
   register_sweep(app, action);
+  register_reproduce(app, action);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

@@ -42,10 +42,23 @@ install(TARGETS dcoupling_io EXPORT dcouplingTargets
         LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR})
 
 # Figures: data + gnuplot script + rendered SVG/PNG.
-add_library(dcoupling_plot plot/gnuplot.cpp)
+add_library(dcoupling_plot plot/gnuplot.cpp plot/figures.cpp)
 add_library(dcoupling::plot ALIAS dcoupling_plot)
 set_target_properties(dcoupling_plot PROPERTIES EXPORT_NAME plot POSITION_INDEPENDENT_CODE ON)
 target_link_libraries(dcoupling_plot PUBLIC dcoupling_io PRIVATE dcoupling_warnings)
 install(TARGETS dcoupling_plot EXPORT dcouplingTargets
+        ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
+        LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR})
+
+# The paper's experiments and the reproduction report (core + io + plot).
+add_library(dcoupling_experiments
+  experiments/reproduce.cpp
+  experiments/experiment_support.cpp
+  experiments/homing_experiments.cpp
+)
+add_library(dcoupling::experiments ALIAS dcoupling_experiments)
+set_target_properties(dcoupling_experiments PROPERTIES EXPORT_NAME experiments POSITION_INDEPENDENT_CODE ON)
+target_link_libraries(dcoupling_experiments PUBLIC dcoupling_plot PRIVATE dcoupling_warnings)
+install(TARGETS dcoupling_experiments EXPORT dcouplingTargets
         ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
         LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR})

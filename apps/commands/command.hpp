@@ -11,5 +11,6 @@ using Action = std::function<int()>;
 void register_run(CLI::App& app, Action& action);
 void register_check(CLI::App& app, Action& action);
 void register_sweep(CLI::App& app, Action& action);
+void register_reproduce(CLI::App& app, Action& action);
 
 }  // namespace dcoupling::cli

@@ -14,21 +14,33 @@ std::string coordinate_header(int dimension, const std::string& prefix) {
   return out;
 }
 
-HomingCsvRecorder::HomingCsvRecorder(int dimension) {
-  trajectory_ = "t,agent," + coordinate_header(dimension) + "," + coordinate_header(dimension, "est_") + "\n";
-  metrics_ = "t,agent,V\n";
-}
+HomingCsvRecorder::HomingCsvRecorder(int dimension)
+    : trajectory_header_("t,agent," + coordinate_header(dimension) + "," + coordinate_header(dimension, "est_") + "\n") {}
 
 void HomingCsvRecorder::on_sample(double t, int agent, const Eigen::VectorXd& position,
                                   const Eigen::VectorXd& estimate, double V) {
+  if (agent >= static_cast<int>(agents_.size())) agents_.resize(static_cast<std::size_t>(agent) + 1);
+  AgentRows& rows = agents_[static_cast<std::size_t>(agent)];
   const std::string prefix = format_number(t) + "," + std::to_string(agent);
-  trajectory_ += prefix;
-  for (Eigen::Index i = 0; i < position.size(); ++i) trajectory_ += ',', append_number(trajectory_, position[i]);
-  for (Eigen::Index i = 0; i < estimate.size(); ++i) trajectory_ += ',', append_number(trajectory_, estimate[i]);
-  trajectory_ += '\n';
-  metrics_ += prefix + ",";
-  append_number(metrics_, V);
-  metrics_ += '\n';
+  rows.trajectory += prefix;
+  for (Eigen::Index i = 0; i < position.size(); ++i) rows.trajectory += ',', append_number(rows.trajectory, position[i]);
+  for (Eigen::Index i = 0; i < estimate.size(); ++i) rows.trajectory += ',', append_number(rows.trajectory, estimate[i]);
+  rows.trajectory += '\n';
+  rows.metrics += prefix + ",";
+  append_number(rows.metrics, V);
+  rows.metrics += '\n';
+}
+
+std::string HomingCsvRecorder::trajectory_csv() const {
+  std::string out = trajectory_header_;
+  for (const auto& a : agents_) out += a.trajectory;
+  return out;
+}
+
+std::string HomingCsvRecorder::metrics_csv() const {
+  std::string out = "t,agent,V\n";
+  for (const auto& a : agents_) out += a.metrics;
+  return out;
 }
 
 nlohmann::json to_json(const Eigen::VectorXd& v) {

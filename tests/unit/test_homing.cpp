@@ -115,7 +115,7 @@ TEST(Homing, Rotation135Diverges) {
 }
 
 TEST(Homing, TranslationMovesEquilibriumByExactlyR) {
-  for (const Eigen::Vector2d r : {Eigen::Vector2d(1, 0), Eigen::Vector2d(-3, 2.5), Eigen::Vector2d(10, -10)}) {
+  for (const Eigen::Vector2d& r : {Eigen::Vector2d(1, 0), Eigen::Vector2d(-3, 2.5), Eigen::Vector2d(10, -10)}) {
     const Eigen::Vector2d target(0, 0);
     const auto prepared = prepare_homing(scenario_2d(0, r, target, target));
     SimulationOptions o = options(Integrator::euler, 0.01, 20.0);

@@ -11,17 +11,23 @@ namespace dcoupling::io {
 /// Coordinate column names: x,y (2-D), x,y,z (3-D), x1..xn otherwise; `prefix` is prepended.
 std::string coordinate_header(int dimension, const std::string& prefix = "");
 
-/// Collects recorded samples as CSV text (trajectory: t,agent,<coords>,est_<coords>; metrics: t,agent,V).
+/// Collects recorded samples as CSV text (trajectory: t,agent,<coords>,est_<coords>; metrics:
+/// t,agent,V), grouped by agent (agent 0's rows first, each agent's in time order), so
+/// each agent's path is one contiguous block for plotting.
 class HomingCsvRecorder : public HomingObserver {
  public:
   explicit HomingCsvRecorder(int dimension);
   void on_sample(double t, int agent, const Eigen::VectorXd& position, const Eigen::VectorXd& estimate,
                  double V) override;
-  const std::string& trajectory_csv() const { return trajectory_; }
-  const std::string& metrics_csv() const { return metrics_; }
+  std::string trajectory_csv() const;
+  std::string metrics_csv() const;
 
  private:
-  std::string trajectory_, metrics_;
+  struct AgentRows {
+    std::string trajectory, metrics;
+  };
+  std::string trajectory_header_;
+  std::vector<AgentRows> agents_;
 };
 
 nlohmann::json to_json(const Eigen::VectorXd& v);

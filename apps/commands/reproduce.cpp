@@ -1,0 +1,49 @@
+// `dcoupling reproduce [--out DIR] [--quick] [--threads T]`: every experiment of the paper.
+#include <chrono>
+#include <iostream>
+
+#include "command.hpp"
+#include "dcoupling/analysis/parallel.hpp"
+#include "dcoupling/experiments/reproduce.hpp"
+
+namespace dcoupling::cli {
+namespace {
+
+struct ReproduceArgs {
+  std::string out = "out/reproduce";
+  bool quick = false;
+  int threads = 0;
+  std::uint64_t seed = 1;
+};
+
+int run_reproduce(const ReproduceArgs& args) {
+  experiments::ReproduceOptions options;
+  options.out_dir = args.out;
+  options.quick = args.quick;
+  options.threads = args.threads > 0 ? args.threads : hardware_threads();
+  options.seed = args.seed;
+  std::cout << "reproducing the paper's experiments" << (args.quick ? " (quick)" : "") << " into " << args.out << "\n";
+  const auto start = std::chrono::steady_clock::now();
+  const auto results = experiments::reproduce_all(options, std::cout);
+  const double elapsed = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  experiments::write_report(results, options, elapsed);
+  int agreeing = 0;
+  for (const auto& r : results) agreeing += r.agrees;
+  std::cout << agreeing << "/" << results.size() << " experiments agree with the paper; " << elapsed
+            << " s; report: " << args.out << "/report.md\n";
+  return kOk;
+}
+
+}  // namespace
+
+void register_reproduce(CLI::App& app, Action& action) {
+  auto* cmd = app.add_subcommand("reproduce", "Rerun every experiment of the paper: figures, report.md, report.json");
+  auto args = std::make_shared<ReproduceArgs>();
+  cmd->add_option("--out", args->out, "Output folder (default out/reproduce); existing files are replaced");
+  cmd->add_flag("--quick", args->quick, "Fewer trials in the statistical experiments (well under a minute)");
+  cmd->add_option("--threads", args->threads, "Worker threads (default: all cores)")->check(CLI::Range(0, 4096));
+  cmd->add_option("--seed", args->seed, "Base seed of every random draw");
+  cmd->callback([&action, args] { action = [args] { return run_reproduce(*args); }; });
+}
+
+}  // namespace dcoupling::cli
