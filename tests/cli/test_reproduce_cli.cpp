@@ -1,0 +1,91 @@
+// `dcoupling reproduce --quick`: every file, real figures, and numbers that agree with the
+// paper's claims.
+#include <gtest/gtest.h>
+
+#include <nlohmann/json.hpp>
+
+#include "cli_harness.hpp"
+
+using namespace dcoupling::testing;
+namespace fs = std::filesystem;
+
+namespace {
+
+// One run shared by the tests below (it takes a few seconds).
+const fs::path& reproduced() {
+  static TempDir dir("reproduce");
+  static const bool ran = [] {
+    const auto r = run_dcoupling({"reproduce", "--quick", "--out", dir.path().string()});
+    EXPECT_EQ(r.exit_code, 0) << r.err;
+    return true;
+  }();
+  (void)ran;
+  return dir.path();
+}
+
+nlohmann::json experiment(const std::string& id) {
+  const auto report = nlohmann::json::parse(read_file(reproduced() / "report.json"));
+  for (const auto& e : report["experiments"])
+    if (e["id"] == id) return e;
+  ADD_FAILURE() << "no experiment " << id;
+  return {};
+}
+
+bool is_png(const std::string& bytes) { return bytes.size() > 1000 && bytes.substr(0, 8) == std::string("\x89PNG\r\n\x1a\n", 8); }
+
+}  // namespace
+
+TEST(ReproduceCli, EveryFigureIsARealImageWithItsDataAndScript) {
+  const auto report = nlohmann::json::parse(read_file(reproduced() / "report.json"));
+  const std::string md = read_file(reproduced() / "report.md");
+  ASSERT_GE(report["experiments"].size(), 4u);
+  for (const auto& e : report["experiments"]) {
+    SCOPED_TRACE(e["id"].get<std::string>());
+    ASSERT_FALSE(e["figures"].empty());
+    EXPECT_FALSE(e["parameters"].empty());
+    for (const auto& f : e["figures"]) {
+      const fs::path png = reproduced() / f["file"].get<std::string>();
+      EXPECT_TRUE(is_png(read_file(png))) << png;
+      fs::path svg = png, gp = png;
+      svg.replace_extension(".svg");
+      gp.replace_extension(".gp");
+      const std::string svg_text = read_file(svg), script = read_file(gp);
+      EXPECT_NE(svg_text.find("<svg"), std::string::npos) << svg;
+      EXPECT_NE(svg_text.find("<path"), std::string::npos) << "no plotted series in " << svg;
+      // Every data file the script plots exists beside it.
+      for (std::size_t at = script.find(".csv'"); at != std::string::npos; at = script.find(".csv'", at + 1)) {
+        const std::size_t open = script.rfind('\'', at);
+        const std::string data = script.substr(open + 1, at + 4 - open - 1);
+        EXPECT_TRUE(fs::exists(png.parent_path() / data)) << data;
+      }
+      EXPECT_NE(md.find("](" + f["file"].get<std::string>() + ")"), std::string::npos) << "report.md lacks " << f["file"];
+    }
+  }
+  for (const auto& name : list_files(reproduced())) EXPECT_EQ(name.find(".partial"), std::string::npos) << name;
+}
+
+TEST(ReproduceCli, HomingNumbersAgreeWithThePaper) {
+  const auto noise = experiment("1-homing-noise");
+  EXPECT_TRUE(noise["agrees"]);
+  EXPECT_LT(noise["numbers"]["eps_0"]["worst_final_distance"].get<double>(), 1e-6);
+  EXPECT_LT(noise["numbers"]["eps_0"]["max_estimate_error"].get<double>(), 1e-9);
+  EXPECT_GT(noise["numbers"]["eps_1"]["max_estimate_error"].get<double>(), 0.1);  // noise visibly moves the estimate
+  const auto spin = experiment("2-rotated-translated");
+  EXPECT_TRUE(spin["agrees"]);
+  EXPECT_EQ(spin["numbers"]["rotation_status"], "max_time");  // converged_below = 0: ran the whole time
+  EXPECT_LT(spin["numbers"]["rotation_worst_final_distance"].get<double>(), 1e-6);
+  EXPECT_LT(spin["numbers"]["translation_worst_error"].get<double>(), 1e-6);
+  const auto unstable = experiment("3-instability");
+  EXPECT_EQ(unstable["numbers"]["status"], "diverged");
+  EXPECT_EQ(unstable["numbers"]["predicted_stable"], false);
+  const auto steady = experiment("7-steady-state-error");
+  EXPECT_TRUE(steady["agrees"]);
+  EXPECT_NEAR(steady["numbers"]["gaussian_over_uniform_at_2.5"].get<double>(), std::sqrt(3.0), 0.35);
+}
+
+TEST(ReproduceCli, SameSeedGivesTheSameNumbers) {
+  TempDir other("reproduce");
+  ASSERT_EQ(run_dcoupling({"reproduce", "--quick", "--threads", "1", "--out", other.path().string()}).exit_code, 0);
+  for (const char* csv : {"1-homing-noise/trajectory_eps1.csv", "7-steady-state-error/steady_state_error.csv"})
+    EXPECT_EQ(read_file(other / csv), read_file(reproduced() / csv)) << csv;
+}
