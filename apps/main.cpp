@@ -14,6 +14,8 @@ int main(int argc, char** argv) {
   register_check(app, action);
   register_sweep(app, action);
   register_reproduce(app, action);
+  register_locate(app, action);
+  register_calibrate(app, action);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

@@ -10,6 +10,10 @@ add_library(dcoupling
   sim/homing_simulation.cpp
   sim/homing_scenario.cpp
   analysis/sweep.cpp
+  localization/anchor_geometry.cpp
+  localization/range_localizer.cpp
+  localization/range_bias.cpp
+  localization/error_statistics.cpp
 )
 add_library(dcoupling::dcoupling ALIAS dcoupling)
 target_compile_features(dcoupling PUBLIC cxx_std_20)
@@ -33,6 +37,9 @@ add_library(dcoupling_io
   io/yaml_reader.cpp
   io/scenario.cpp
   io/homing_output.cpp
+  io/csv_stream.cpp
+  io/localization_csv.cpp
+  io/localization_pipeline.cpp
 )
 add_library(dcoupling::io ALIAS dcoupling_io)
 set_target_properties(dcoupling_io PROPERTIES EXPORT_NAME io POSITION_INDEPENDENT_CODE ON)

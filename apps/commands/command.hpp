@@ -12,5 +12,7 @@ void register_run(CLI::App& app, Action& action);
 void register_check(CLI::App& app, Action& action);
 void register_sweep(CLI::App& app, Action& action);
 void register_reproduce(CLI::App& app, Action& action);
+void register_locate(CLI::App& app, Action& action);
+void register_calibrate(CLI::App& app, Action& action);
 
 }  // namespace dcoupling::cli

@@ -1,0 +1,142 @@
+// `dcoupling locate` and `dcoupling calibrate`: range-only localization of CSV recordings.
+#include <unistd.h>
+
+#include <iostream>
+#include <optional>
+
+#include "command.hpp"
+#include "dcoupling/io/localization_pipeline.hpp"
+#include "dcoupling/io/output_files.hpp"
+
+namespace dcoupling::cli {
+namespace {
+
+struct LocateArgs {
+  std::string anchors, ranges = "-", weights, bias, summary, epochs, times;
+  std::optional<double> height;
+  int dimension = 0;
+  bool refine = false, skip_bad = false;
+  double min_flatness = LocalizerOptions{}.min_flatness;
+};
+
+void warn(const std::string& message) { std::cerr << "warning: " << message << "\n"; }
+
+io::EpochWindow parse_window(const std::string& epochs, const std::string& times) {
+  io::EpochWindow window;
+  if (!epochs.empty()) io::EpochWindow::parse_epochs(epochs, window);
+  if (!times.empty()) io::EpochWindow::parse_times(times, window);
+  return window;
+}
+
+// The localizer refuses degenerate anchors; for a free 3-D solve on (nearly) coplanar
+// anchors the way out is a known height, so the message says how to give it.
+void check_anchor_geometry(const io::AnchorTable& anchors, const LocalizerOptions& options) {
+  try {
+    const RangeLocalizer probe(anchors.positions, options);
+  } catch (const std::invalid_argument& e) {
+    std::string message = anchors.file + ": " + e.what();
+    const int solve_dimension = options.dimension == 0 ? anchors.dimension() : options.dimension;
+    if (anchors.dimension() == 3 && solve_dimension == 3 &&
+        is_degenerate(analyze_anchor_geometry(anchors.positions), options.min_flatness))
+      message +=
+          ". A free 3-D solve is ill-posed here: give the tag height with --height Z to solve x, y in the plane "
+          "from horizontal ranges sqrt(r^2 - (z_a - Z)^2), or --dimension 2 to take the ranges as horizontal";
+    throw std::invalid_argument(message);
+  }
+}
+
+int run_locate(const LocateArgs& args) {
+  const io::AnchorTable anchors = io::read_anchors_csv(args.anchors);
+  io::LocateSettings settings;
+  settings.localizer.dimension = args.height && args.dimension == 0 ? 2 : args.dimension;
+  settings.localizer.tag_height = args.height;
+  settings.localizer.refine = args.refine;
+  settings.localizer.min_flatness = args.min_flatness;
+  if (!args.weights.empty()) settings.localizer.range_sigma = io::read_weights_csv(args.weights, anchors);
+  settings.window = parse_window(args.epochs, args.times);
+  check_anchor_geometry(anchors, settings.localizer);
+
+  io::IdIndex tags;
+  std::optional<RangeBias> bias;
+  if (!args.bias.empty()) {
+    bias = io::read_bias_csv(args.bias, anchors, tags);
+    settings.bias = &*bias;
+    settings.bias_file = args.bias;
+  }
+  io::FileSource source(args.ranges);
+  io::CsvScanner scanner(source, source.name());
+  io::FdSink out(STDOUT_FILENO, "<stdout>");
+  io::BadRowPolicy policy(args.skip_bad, warn);
+  const io::LocateSummary summary = io::locate_stream(anchors, tags, settings, scanner, out, policy, warn);
+  if (policy.unreported()) warn(std::to_string(policy.unreported()) + " more bad rows skipped (see the counts)");
+  std::cerr << io::format_summary(summary);
+  if (!args.summary.empty()) io::write_file_atomically(args.summary, io::to_json(summary).dump(2) + "\n");
+  return kOk;
+}
+
+int run_calibrate(const LocateArgs& args) {
+  const io::AnchorTable anchors = io::read_anchors_csv(args.anchors);
+  io::CalibrateSettings settings;
+  settings.dimension = args.dimension;
+  settings.tag_height = args.height;
+  settings.window = parse_window(args.epochs, args.times);
+  io::IdIndex tags;
+  io::FileSource source(args.ranges);
+  io::CsvScanner scanner(source, source.name());
+  io::BadRowPolicy policy(args.skip_bad, warn);
+  const io::CalibrateResult result = io::calibrate_stream(anchors, tags, settings, scanner, policy);
+  if (policy.unreported()) warn(std::to_string(policy.unreported()) + " more bad rows skipped");
+  if (result.pairs.empty())
+    throw std::invalid_argument(source.name() + ": expected ranges with ground truth in the chosen epochs, got none (" +
+                                std::to_string(result.epochs) + " epochs in the window, " +
+                                std::to_string(result.epochs_outside_window) + " outside)");
+  io::FdSink out(STDOUT_FILENO, "<stdout>");
+  out.write(io::format_bias_csv(result.pairs, anchors, tags));
+  double lo = result.pairs.front().bias, hi = lo;
+  for (const auto& p : result.pairs) lo = std::min(lo, p.bias), hi = std::max(hi, p.bias);
+  std::cerr << "calibrate: " << result.pairs.size() << " (anchor, tag) biases from " << result.rows_used
+            << " ranges in " << result.epochs << " epochs of " << source.name() << " (true distance "
+            << result.truth_model << "); bias " << lo << " to " << hi << " m\n";
+  if (result.epochs_outside_window) std::cerr << "  outside the window: " << result.epochs_outside_window << " epochs\n";
+  if (result.rows_without_truth) std::cerr << "  ranges without ground truth: " << result.rows_without_truth << "\n";
+  if (result.bad_rows) std::cerr << "  bad rows skipped: " << result.bad_rows << "\n";
+  return kOk;
+}
+
+void add_common(CLI::App* cmd, LocateArgs& args) {
+  cmd->add_option("--anchors", args.anchors, "Anchors CSV: anchor_id,x,y[,z]")->required();
+  cmd->add_option("--ranges", args.ranges,
+                  "Ranges CSV: t,epoch,anchor_id,tag_id,range[,gt_x,gt_y[,gt_z]] (default: standard input)");
+  cmd->add_option("--height", args.height, "Known tag height Z: solve x, y in the plane (horizontal ranges)");
+  cmd->add_option("--dimension", args.dimension, "Coordinates to solve: 2 or 3 (default: the anchors')")
+      ->check(CLI::IsMember({2, 3}));
+  cmd->add_option("--epochs", args.epochs, "Only epochs FROM:TO (TO excluded; either side may be empty)");
+  cmd->add_option("--time", args.times, "Only epochs whose t is in FROM:TO (TO excluded)");
+  cmd->add_flag("--skip-bad", args.skip_bad, "Skip bad rows with a warning (counted) instead of stopping");
+}
+
+}  // namespace
+
+void register_locate(CLI::App& app, Action& action) {
+  auto* cmd = app.add_subcommand("locate", "Locate tags from range CSV (streams: one row per epoch and tag)");
+  auto args = std::make_shared<LocateArgs>();
+  add_common(cmd, *args);
+  auto* refine = cmd->add_flag("--refine", args->refine, "Gauss-Newton on the range residuals after the linear estimate");
+  cmd->add_option("--weights", args->weights, "Per-anchor range sigma CSV anchor_id,sigma (weights the refinement)")
+      ->needs(refine);
+  cmd->add_option("--bias", args->bias, "Per-pair bias CSV anchor_id,tag_id,bias (from calibrate) to subtract");
+  cmd->add_option("--summary", args->summary, "Write the summary as JSON to this file");
+  cmd->add_option("--min-flatness", args->min_flatness,
+                  "Anchor sets flatter than this (least / largest principal spread) are degenerate")
+      ->check(CLI::Range(0.0, 0.999));
+  cmd->callback([&action, args] { action = [args] { return run_locate(*args); }; });
+}
+
+void register_calibrate(CLI::App& app, Action& action) {
+  auto* cmd = app.add_subcommand("calibrate", "Per (anchor, tag) range bias: median of range - true distance");
+  auto args = std::make_shared<LocateArgs>();
+  add_common(cmd, *args);
+  cmd->callback([&action, args] { action = [args] { return run_calibrate(*args); }; });
+}
+
+}  // namespace dcoupling::cli

@@ -1,0 +1,89 @@
+#pragma once
+/// The streams behind `dcoupling locate` and `dcoupling calibrate`: ranges CSV in,
+/// positions CSV (or per-pair biases) out, and a summary of what happened to every row
+/// and epoch.
+#include <nlohmann/json.hpp>
+#include <cstdint>
+#include <functional>
+#include <map>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "dcoupling/io/localization_csv.hpp"
+#include "dcoupling/localization/error_statistics.hpp"
+
+namespace dcoupling::io {
+
+using Warn = std::function<void(const std::string&)>;
+
+struct LocateSettings {
+  LocalizerOptions localizer;
+  const RangeBias* bias = nullptr;  ///< subtracted per (anchor, tag) when set
+  std::string bias_file;            ///< for messages
+  EpochWindow window;
+  std::size_t max_warnings = 10;    ///< skipped-epoch and missing-bias warnings shown
+};
+
+struct LocateSummary {
+  std::string ranges_file;
+  int anchors = 0;
+  int dimension = 0;  ///< coordinates solved for
+  std::optional<double> tag_height;
+  bool refine = false;
+  bool bias = false;
+  std::uint64_t bytes = 0;
+  std::uint64_t rows_read = 0;       ///< data lines
+  std::uint64_t bad_rows = 0;        ///< skipped with --skip-bad
+  std::map<std::string, std::uint64_t> bad_rows_by_reason;
+  std::uint64_t rows_outside_window = 0;
+  std::uint64_t epochs = 0;          ///< distinct epochs inside the window
+  std::uint64_t epochs_outside_window = 0;
+  std::uint64_t fixes = 0;           ///< (epoch, tag) groups
+  std::uint64_t located = 0;
+  std::map<std::string, std::uint64_t> skipped_by_reason;
+  std::uint64_t short_ranges = 0;    ///< r < |z_a - Z| (planar solve with known height)
+  std::uint64_t clamped_ranges = 0;  ///< range - bias < 0, set to 0
+  std::vector<std::string> pairs_without_bias;  ///< "anchor A, tag T"
+  std::map<std::string, std::uint64_t> refine_status;
+  /// Position error: present when the file has ground truth for the solved coordinates.
+  bool has_error = false;
+  std::string error_note;            ///< why there is no error when truth came in
+  ErrorStatistics error;             ///< of x (refined with --refine)
+  ErrorStatistics error_linear;      ///< of x_linear (with --refine)
+
+  std::uint64_t skipped() const;
+};
+
+/// Reads `ranges`, writes `t,epoch,tag_id,x,y[,z]` (with --refine `x_linear,...`, with truth
+/// `err` and `err_linear`) to `out`: each epoch's rows as soon as the epoch is complete,
+/// flushed before every read of the input that may block. Throws what the readers throw
+/// (InputError) and std::invalid_argument from the localizer set-up.
+LocateSummary locate_stream(const AnchorTable& anchors, IdIndex& tags, const LocateSettings& settings,
+                            CsvScanner& ranges, ByteSink& out, BadRowPolicy& policy, const Warn& warn);
+
+nlohmann::json to_json(const LocateSummary& summary);
+/// A few lines for stderr.
+std::string format_summary(const LocateSummary& summary);
+
+struct CalibrateSettings {
+  /// How the true distance is formed: 3-D |gt - a| with gt_z; else with the tag at
+  /// `tag_height`; dimension 2 without a height: horizontal (anchors' z ignored).
+  int dimension = 0;
+  std::optional<double> tag_height;
+  EpochWindow window;
+};
+
+struct CalibrateResult {
+  std::vector<BiasCalibrator::PairBias> pairs;
+  std::uint64_t rows_read = 0, rows_used = 0, rows_without_truth = 0, bad_rows = 0;
+  std::uint64_t epochs = 0, epochs_outside_window = 0;
+  std::string truth_model;  ///< "3-D with gt_z", "3-D with tag height Z", "horizontal"
+};
+
+/// Median of (range - true distance) per (anchor, tag) over the epochs in the window.
+/// Throws InputError when the file has no ground truth or the true distance cannot be formed.
+CalibrateResult calibrate_stream(const AnchorTable& anchors, IdIndex& tags, const CalibrateSettings& settings,
+                                 CsvScanner& ranges, BadRowPolicy& policy);
+
+}  // namespace dcoupling::io

@@ -1,0 +1,127 @@
+#pragma once
+/// Range-only localization: one tag's position per epoch from whichever anchors reported.
+///
+/// Linear step: the all-pairs distance-coupled position (eq:distance-coupled_position,
+/// closed form x = W d^2 + c) over the anchors present in that epoch; the estimator of each
+/// anchor subset is built once and cached by the subset's bitmask. Optional refinement:
+/// Gauss-Newton on the range residuals r_i - |x - a_i| from the linear start.
+///
+/// Planar solve with known height Z (anchors 3-D, dimension 2): the horizontal position is
+/// solved from squared horizontal ranges r_i^2 - (z_i - Z)^2. When r_i < |z_i - Z| that
+/// number is negative; it is used as is, because the estimate is linear in squared ranges
+/// (clamping would bias it), and counted in `short_ranges`. The refinement fits the full
+/// 3-D range sqrt(|x - a_i,xy|^2 + (z_i - Z)^2), which needs no horizontal range.
+#include <Eigen/Core>
+#include <cstdint>
+#include <optional>
+#include <span>
+#include <string>
+#include <string_view>
+#include <unordered_map>
+#include <vector>
+
+#include "dcoupling/localization/anchor_geometry.hpp"
+
+namespace dcoupling {
+
+/// Subsets are keyed by a 64-bit mask, so at most this many anchors.
+inline constexpr int kMaxLocalizerAnchors = 64;
+
+/// A solved position: 2 or 3 coordinates stored inline (no heap).
+using SolvedPosition = Eigen::Matrix<double, Eigen::Dynamic, 1, 0, 3, 1>;
+
+struct RangeMeasurement {
+  int anchor = 0;      ///< column of the localizer's anchors
+  double range = 0.0;  ///< metres; finite and >= 0
+};
+
+struct LocalizerOptions {
+  /// Coordinates solved for. 0: the anchors' dimension (a free solve). 2 with 3-D anchors:
+  /// x, y in the plane, the tag at `tag_height` (or, if unset, ranges taken as horizontal).
+  int dimension = 0;
+  /// Known tag height Z; needs 3-D anchors and dimension 2.
+  std::optional<double> tag_height;
+  /// Gauss-Newton on the range residuals after the linear estimate.
+  bool refine = false;
+  int max_iterations = 20;
+  /// Converged when a step is below this times (1 + |x|).
+  double step_tolerance = 1e-12;
+  /// Per-anchor range standard deviations (metres), weights 1 / sigma^2 for the refinement.
+  /// Empty: equal weights.
+  std::vector<double> range_sigma;
+  /// An anchor set (whole, or one epoch's subset) whose flatness (AnchorGeometry) is below
+  /// this is degenerate: refused for the whole set, the epoch skipped for a subset.
+  double min_flatness = 0.05;
+
+  /// False (and `why` set) for inconsistent options, given anchors of `anchor_dimension`.
+  bool is_valid(int anchor_count, int anchor_dimension, std::string* why) const;
+};
+
+enum class LocateStatus { located, too_few_anchors, degenerate_anchors };
+enum class RefineStatus { not_run, converged, max_iterations, failed };
+const char* to_string(LocateStatus status);
+const char* to_string(RefineStatus status);
+
+struct LocateResult {
+  LocateStatus status = LocateStatus::too_few_anchors;
+  int anchors_used = 0;
+  int short_ranges = 0;     ///< ranges with r < |z_a - Z| (see the file comment)
+  SolvedPosition linear;    ///< distance-coupled position
+  SolvedPosition refined;   ///< after Gauss-Newton; equals `linear` when not run or failed
+  RefineStatus refine_status = RefineStatus::not_run;
+  int iterations = 0;
+  double linear_rms_residual = 0.0;   ///< weighted RMS of r - |x - a| at `linear`
+  double refined_rms_residual = 0.0;  ///< same at `refined`
+  /// For degenerate_anchors: why; points into the localizer's cache (lives as long as it).
+  std::string_view reason;
+};
+
+/// Holds the anchors, the options, the per-subset estimators and a workspace: one per
+/// thread. locate() never allocates once its subset has been seen.
+class RangeLocalizer {
+ public:
+  /// anchors: d x p, d = 2 or 3, 1 <= p <= 64, one anchor per column (metres).
+  /// Throws std::invalid_argument for invalid options or when the whole anchor set is
+  /// degenerate in the solved coordinates (the message says which coordinate is not
+  /// observable).
+  explicit RangeLocalizer(Eigen::MatrixXd anchors, LocalizerOptions options = {});
+
+  int solve_dimension() const { return solve_dimension_; }
+  int anchor_count() const { return static_cast<int>(anchors_.cols()); }
+  const Eigen::MatrixXd& anchors() const { return anchors_; }
+  const LocalizerOptions& options() const { return options_; }
+  /// Geometry of the anchors in the solved coordinates.
+  const AnchorGeometry& geometry() const { return geometry_; }
+
+  /// One epoch's ranges from one tag, each anchor at most once, any order. Throws
+  /// std::invalid_argument for an anchor index out of range, a repeated anchor, or a range
+  /// that is negative or not finite (callers validate input first; this guards the contract).
+  LocateResult locate(std::span<const RangeMeasurement> measurements);
+
+  /// Number of distinct anchor subsets seen so far (each built its estimator once).
+  std::size_t cached_subsets() const { return cache_.size(); }
+
+ private:
+  struct Subset {
+    std::vector<int> anchors;  // increasing indices
+    Eigen::MatrixXd weights;   // W, solve_dimension x k
+    Eigen::VectorXd offset;    // c
+    std::string degenerate_reason;  // non-empty: cannot locate from this subset
+  };
+  const Subset& subset_for(std::uint64_t mask);
+  double weighted_cost(const Subset& subset, const SolvedPosition& x) const;
+  void refine(const Subset& subset, LocateResult& result) const;
+
+  Eigen::MatrixXd anchors_;
+  LocalizerOptions options_;
+  int solve_dimension_ = 0;
+  Eigen::MatrixXd solve_anchors_;  // solve_dimension x p
+  Eigen::VectorXd height_offset_;  // z_a - Z (0 without a known height)
+  Eigen::VectorXd weight_;         // 1 / sigma^2
+  AnchorGeometry geometry_;
+  std::unordered_map<std::uint64_t, Subset> cache_;
+  // Workspace, indexed by anchor: this epoch's ranges.
+  std::vector<double> range_;
+};
+
+}  // namespace dcoupling

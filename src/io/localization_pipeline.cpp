@@ -1,0 +1,288 @@
+#include "dcoupling/io/localization_pipeline.hpp"
+
+#include <array>
+#include <charconv>
+#include <cmath>
+#include <sstream>
+
+#include "dcoupling/io/number_format.hpp"
+
+namespace dcoupling::io {
+namespace {
+
+void append_integer(std::string& out, std::int64_t value) {
+  char buffer[24];
+  const auto result = std::to_chars(buffer, buffer + sizeof buffer, value);
+  out.append(buffer, result.ptr);
+}
+
+void append_coordinates(std::string& out, const SolvedPosition& x) {
+  for (Eigen::Index k = 0; k < x.size(); ++k) {
+    out += ',';
+    append_number(out, x[k]);
+  }
+}
+
+std::string position_header(int n, bool refine, bool error) {
+  static const char* const names[3] = {"x", "y", "z"};
+  std::string h = "t,epoch,tag_id";
+  for (int k = 0; k < n; ++k) h += std::string(",") + names[k];
+  if (refine)
+    for (int k = 0; k < n; ++k) h += std::string(",") + names[k] + "_linear";
+  if (error) h += refine ? ",err,err_linear" : ",err";
+  return h + "\n";
+}
+
+nlohmann::json statistics_json(const ErrorStatistics& s) {
+  return {{"count", s.count}, {"mean", s.mean}, {"median", s.median}, {"rmse", s.rmse}, {"p95", s.p95}, {"max", s.max}};
+}
+
+std::string counts_text(const std::map<std::string, std::uint64_t>& counts) {
+  std::string s;
+  for (const auto& [reason, n] : counts) s += (s.empty() ? "" : ", ") + reason + " " + std::to_string(n);
+  return s;
+}
+
+std::string statistics_text(const ErrorStatistics& s) {
+  std::ostringstream os;
+  os.precision(4);
+  os << "n " << s.count << ", mean " << s.mean << ", median " << s.median << ", rmse " << s.rmse << ", p95 " << s.p95
+     << ", max " << s.max;
+  return os.str();
+}
+
+}  // namespace
+
+std::uint64_t LocateSummary::skipped() const {
+  std::uint64_t n = 0;
+  for (const auto& [reason, count] : skipped_by_reason) n += count;
+  return n;
+}
+
+LocateSummary locate_stream(const AnchorTable& anchors, IdIndex& tags, const LocateSettings& settings,
+                            CsvScanner& ranges, ByteSink& out, BadRowPolicy& policy, const Warn& warn) {
+  RangeLocalizer localizer(anchors.positions, settings.localizer);
+  RangesReader reader(ranges, anchors, tags, policy);
+  const RangeColumns columns = reader.columns();
+  const int n = localizer.solve_dimension();
+  const bool refine = settings.localizer.refine;
+
+  LocateSummary summary;
+  summary.ranges_file = ranges.file_name();
+  summary.anchors = anchors.count();
+  summary.dimension = n;
+  summary.tag_height = settings.localizer.tag_height;
+  summary.refine = refine;
+  summary.bias = settings.bias != nullptr;
+  summary.has_error = columns.truth && (n == 2 || columns.truth_z);
+  if (columns.truth && !summary.has_error) summary.error_note = "the ground truth has no gt_z: no error for a 3-D solve";
+
+  std::string buffer = position_header(n, refine, summary.has_error);
+  const auto flush = [&] {
+    if (!buffer.empty()) out.write(buffer);
+    buffer.clear();
+  };
+  ranges.set_before_read(flush);
+
+  std::vector<RangeMeasurement> corrected;
+  corrected.reserve(static_cast<std::size_t>(anchors.count()));
+  std::vector<double> errors, errors_linear;
+  std::vector<char> bias_reported;
+  std::array<std::uint64_t, 4> refine_counts{};
+  std::size_t skip_warnings = 0;
+
+  const auto on_epoch = [&](const CompletedEpoch& epoch) {
+    for (const TagFix* fix : epoch.fixes) {
+      ++summary.fixes;
+      corrected.assign(fix->ranges.begin(), fix->ranges.end());
+      if (settings.bias) {
+        for (const RangeMeasurement& m : corrected) {
+          if (settings.bias->has(m.anchor, fix->tag)) continue;
+          const auto index = static_cast<std::size_t>(fix->tag) * static_cast<std::size_t>(anchors.count()) +
+                             static_cast<std::size_t>(m.anchor);
+          if (index >= bias_reported.size()) bias_reported.resize(index + 1, 0);
+          if (bias_reported[index]) continue;
+          bias_reported[index] = 1;
+          const std::string pair = "anchor '" + anchors.ids.id(m.anchor) + "', tag '" + tags.id(fix->tag) + "'";
+          summary.pairs_without_bias.push_back(pair);
+          if (warn) warn(settings.bias_file + ": no bias for " + pair + "; its ranges are used uncorrected");
+        }
+        summary.clamped_ranges += static_cast<std::uint64_t>(settings.bias->subtract(fix->tag, corrected));
+      }
+      const LocateResult result = localizer.locate(corrected);
+      if (result.status != LocateStatus::located) {
+        ++summary.skipped_by_reason[to_string(result.status)];
+        if (warn && skip_warnings++ < settings.max_warnings) {
+          std::string why = result.status == LocateStatus::too_few_anchors
+                                ? std::to_string(result.anchors_used) + " anchor(s) reported, a " + std::to_string(n) +
+                                      "-D solve needs at least " + std::to_string(n + 1)
+                                : std::string(result.reason);
+          warn(summary.ranges_file + ":" + std::to_string(fix->line) + ": epoch " + std::to_string(epoch.epoch) +
+               ", tag '" + tags.id(fix->tag) + "' skipped: " + why);
+        }
+        continue;
+      }
+      ++summary.located;
+      summary.short_ranges += static_cast<std::uint64_t>(result.short_ranges);
+      ++refine_counts[static_cast<std::size_t>(result.refine_status)];
+      append_number(buffer, fix->t);
+      buffer += ',';
+      append_integer(buffer, epoch.epoch);
+      buffer += ',';
+      buffer += tags.id(fix->tag);
+      append_coordinates(buffer, result.refined);
+      if (refine) append_coordinates(buffer, result.linear);
+      if (summary.has_error) {
+        buffer += ',';
+        if (fix->has_truth) {
+          const double err = (result.refined - fix->truth.head(n)).norm();
+          append_number(buffer, err);
+          errors.push_back(err);
+          if (refine) {
+            const double err_linear = (result.linear - fix->truth.head(n)).norm();
+            buffer += ',';
+            append_number(buffer, err_linear);
+            errors_linear.push_back(err_linear);
+          }
+        } else if (refine) {
+          buffer += ',';
+        }
+      }
+      buffer += '\n';
+    }
+    if (buffer.size() >= (std::size_t{1} << 16)) flush();
+  };
+
+  EpochAssembler assembler(anchors, tags, columns.epoch, ranges.file_name(), policy, settings.window, on_epoch);
+  try {
+    RangeRow row;
+    while (reader.next(row)) assembler.add(row);
+    assembler.finish();
+  } catch (...) {
+    flush();  // what was complete before the error, as a live pipe would have seen it
+    throw;
+  }
+  flush();
+
+  summary.bytes = ranges.bytes_read();
+  summary.rows_read = reader.rows_read();
+  summary.bad_rows = policy.skipped();
+  for (const auto& [reason, count] : policy.by_reason()) summary.bad_rows_by_reason[reason] = count;
+  summary.rows_outside_window = assembler.rows_outside_window();
+  summary.epochs = assembler.epochs_seen();
+  summary.epochs_outside_window = assembler.epochs_outside_window();
+  if (refine)
+    for (std::size_t s = 1; s < refine_counts.size(); ++s)
+      if (refine_counts[s]) summary.refine_status[to_string(static_cast<RefineStatus>(s))] = refine_counts[s];
+  summary.error = summarize_errors(std::move(errors));
+  summary.error_linear = summarize_errors(std::move(errors_linear));
+  return summary;
+}
+
+nlohmann::json to_json(const LocateSummary& s) {
+  nlohmann::json j;
+  j["ranges"] = s.ranges_file;
+  j["anchors"] = s.anchors;
+  j["dimension"] = s.dimension;
+  j["tag_height"] = s.tag_height ? nlohmann::json(*s.tag_height) : nlohmann::json(nullptr);
+  j["refine"] = s.refine;
+  j["bias"] = s.bias;
+  j["bytes"] = s.bytes;
+  j["rows"] = {{"read", s.rows_read},
+               {"bad_skipped", s.bad_rows},
+               {"bad_by_reason", s.bad_rows_by_reason},
+               {"outside_window", s.rows_outside_window}};
+  j["epochs"] = {{"in_window", s.epochs}, {"outside_window", s.epochs_outside_window}};
+  j["fixes"] = {{"total", s.fixes},
+                {"located", s.located},
+                {"skipped", s.skipped()},
+                {"skipped_by_reason", s.skipped_by_reason}};
+  j["short_ranges"] = s.short_ranges;
+  j["clamped_ranges"] = s.clamped_ranges;
+  j["pairs_without_bias"] = s.pairs_without_bias;
+  if (s.refine) j["refine_status"] = s.refine_status;
+  j["error"] = s.has_error ? statistics_json(s.error) : nlohmann::json(nullptr);
+  if (s.refine) j["error_linear"] = s.has_error ? statistics_json(s.error_linear) : nlohmann::json(nullptr);
+  if (!s.error_note.empty()) j["error_note"] = s.error_note;
+  return j;
+}
+
+std::string format_summary(const LocateSummary& s) {
+  std::ostringstream os;
+  os << "locate: " << s.located << " of " << s.fixes << " (epoch, tag) fixes located from " << s.epochs
+     << " epochs, " << s.rows_read << " rows of " << s.ranges_file << " (" << s.dimension << "-D";
+  if (s.tag_height) os << ", tag height " << *s.tag_height;
+  os << (s.refine ? ", refined" : "") << (s.bias ? ", bias subtracted" : "") << ")\n";
+  if (s.skipped()) os << "  skipped fixes: " << s.skipped() << " (" << counts_text(s.skipped_by_reason) << ")\n";
+  if (s.bad_rows) os << "  bad rows skipped: " << s.bad_rows << " (" << counts_text(s.bad_rows_by_reason) << ")\n";
+  if (s.epochs_outside_window)
+    os << "  outside the window: " << s.epochs_outside_window << " epochs, " << s.rows_outside_window << " rows\n";
+  if (s.short_ranges) os << "  ranges shorter than the anchor-tag height difference: " << s.short_ranges << "\n";
+  if (s.clamped_ranges) os << "  ranges below their bias (set to 0): " << s.clamped_ranges << "\n";
+  if (!s.refine_status.empty()) os << "  refinement: " << counts_text(s.refine_status) << "\n";
+  if (s.has_error) {
+    os << "  error (" << s.dimension << "-D, m): " << statistics_text(s.error) << "\n";
+    if (s.refine) os << "  error linear (" << s.dimension << "-D, m): " << statistics_text(s.error_linear) << "\n";
+  } else if (!s.error_note.empty()) {
+    os << "  " << s.error_note << "\n";
+  }
+  return os.str();
+}
+
+CalibrateResult calibrate_stream(const AnchorTable& anchors, IdIndex& tags, const CalibrateSettings& settings,
+                                 CsvScanner& ranges, BadRowPolicy& policy) {
+  RangesReader reader(ranges, anchors, tags, policy);
+  const RangeColumns columns = reader.columns();
+  const SourceLocation header{ranges.file_name(), ranges.line(), 0};
+  if (!columns.truth)
+    throw InputError(header, "header", "ground-truth columns gt_x,gt_y[,gt_z] (calibrate compares ranges with true distances)",
+                     "none");
+  if (settings.tag_height && anchors.dimension() != 3)
+    throw std::invalid_argument("--height: expected anchors with a z column (" + anchors.file + " has none)");
+  // How the true distance is formed (see CalibrateSettings).
+  enum class Truth { horizontal, with_gt_z, with_height } model;
+  CalibrateResult result;
+  if (anchors.dimension() == 2 || (settings.dimension == 2 && !settings.tag_height)) {
+    model = Truth::horizontal;
+    result.truth_model = "horizontal";
+  } else if (columns.truth_z) {
+    model = Truth::with_gt_z;
+    result.truth_model = "3-D with gt_z";
+  } else if (settings.tag_height) {
+    model = Truth::with_height;
+    result.truth_model = "3-D with tag height " + format_number(*settings.tag_height);
+  } else {
+    throw InputError(header, "header",
+                     "a gt_z column or --height Z (the true distance to 3-D anchors needs the tag height)",
+                     "gt_x,gt_y only");
+  }
+  BiasCalibrator calibrator(anchors.count());
+  const auto on_epoch = [&](const CompletedEpoch& epoch) {
+    for (const TagFix* fix : epoch.fixes) {
+      if (!fix->has_truth) {
+        result.rows_without_truth += fix->ranges.size();
+        continue;
+      }
+      for (const RangeMeasurement& m : fix->ranges) {
+        const auto a = anchors.positions.col(m.anchor);
+        double squared = (fix->truth.head<2>() - a.head<2>()).squaredNorm();
+        if (model == Truth::with_gt_z) squared += std::pow(fix->truth.z() - a[2], 2);
+        if (model == Truth::with_height) squared += std::pow(*settings.tag_height - a[2], 2);
+        calibrator.add(m.anchor, fix->tag, m.range - std::sqrt(squared));
+        ++result.rows_used;
+      }
+    }
+  };
+  EpochAssembler assembler(anchors, tags, columns.epoch, ranges.file_name(), policy, settings.window, on_epoch);
+  RangeRow row;
+  while (reader.next(row)) assembler.add(row);
+  assembler.finish();
+  result.pairs = calibrator.estimate();
+  result.rows_read = reader.rows_read();
+  result.bad_rows = policy.skipped();
+  result.epochs = assembler.epochs_seen();
+  result.epochs_outside_window = assembler.epochs_outside_window();
+  return result;
+}
+
+}  // namespace dcoupling::io

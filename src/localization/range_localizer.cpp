@@ -1,0 +1,261 @@
+#include "dcoupling/localization/range_localizer.hpp"
+
+#include <Eigen/Cholesky>
+#include <bit>
+#include <cmath>
+#include <stdexcept>
+
+#include "dcoupling/estimation/distance_coupled_estimator.hpp"
+
+namespace dcoupling {
+namespace {
+
+using SmallMatrix = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, 3, 3>;
+
+std::string mask_to_list(std::uint64_t mask) {
+  std::string s;
+  for (int i = 0; i < 64; ++i)
+    if (mask >> i & 1U) s += (s.empty() ? "" : ", ") + std::to_string(i);
+  return "[" + s + "]";
+}
+
+}  // namespace
+
+const char* to_string(LocateStatus status) {
+  switch (status) {
+    case LocateStatus::located: return "located";
+    case LocateStatus::too_few_anchors: return "too_few_anchors";
+    case LocateStatus::degenerate_anchors: return "degenerate_anchors";
+  }
+  return "unknown";
+}
+
+const char* to_string(RefineStatus status) {
+  switch (status) {
+    case RefineStatus::not_run: return "not_run";
+    case RefineStatus::converged: return "converged";
+    case RefineStatus::max_iterations: return "max_iterations";
+    case RefineStatus::failed: return "failed";
+  }
+  return "unknown";
+}
+
+bool LocalizerOptions::is_valid(int anchor_count, int anchor_dimension, std::string* why) const {
+  auto fail = [why](std::string message) {
+    if (why) *why = std::move(message);
+    return false;
+  };
+  if (anchor_dimension != 2 && anchor_dimension != 3)
+    return fail("anchors: expected 2 or 3 coordinates per anchor, got " + std::to_string(anchor_dimension));
+  if (anchor_count < 1 || anchor_count > kMaxLocalizerAnchors)
+    return fail("anchors: expected 1 to " + std::to_string(kMaxLocalizerAnchors) + " anchors, got " +
+                std::to_string(anchor_count));
+  if (dimension != 0 && dimension != 2 && dimension != 3)
+    return fail("dimension: expected 2 or 3 (or 0 for the anchors' dimension), got " + std::to_string(dimension));
+  if (dimension > anchor_dimension)
+    return fail("dimension: expected at most the anchors' dimension " + std::to_string(anchor_dimension) + ", got " +
+                std::to_string(dimension));
+  if (tag_height) {
+    if (anchor_dimension != 3)
+      return fail("tag height: expected 3-D anchors (a height needs anchor heights), got " +
+                  std::to_string(anchor_dimension) + "-D anchors");
+    if (dimension == 3)
+      return fail("tag height: a known height fixes z, so expected dimension 2, got dimension 3");
+    if (!std::isfinite(*tag_height)) return fail("tag height: expected a finite number, got " + std::to_string(*tag_height));
+  }
+  if (max_iterations < 1) return fail("max iterations: expected >= 1, got " + std::to_string(max_iterations));
+  if (!(step_tolerance > 0)) return fail("step tolerance: expected > 0, got " + std::to_string(step_tolerance));
+  if (!(min_flatness >= 0 && min_flatness < 1))
+    return fail("min flatness: expected a number in [0, 1), got " + std::to_string(min_flatness));
+  if (!range_sigma.empty()) {
+    if (static_cast<int>(range_sigma.size()) != anchor_count)
+      return fail("range sigma: expected one per anchor (" + std::to_string(anchor_count) + "), got " +
+                  std::to_string(range_sigma.size()));
+    for (std::size_t i = 0; i < range_sigma.size(); ++i)
+      if (!(range_sigma[i] > 0 && std::isfinite(range_sigma[i])))
+        return fail("range sigma[" + std::to_string(i) + "]: expected a finite number > 0, got " +
+                    std::to_string(range_sigma[i]));
+  }
+  return true;
+}
+
+RangeLocalizer::RangeLocalizer(Eigen::MatrixXd anchors, LocalizerOptions options)
+    : anchors_(std::move(anchors)), options_(std::move(options)) {
+  std::string why;
+  if (!options_.is_valid(static_cast<int>(anchors_.cols()), static_cast<int>(anchors_.rows()), &why))
+    throw std::invalid_argument(why);
+  if (!anchors_.allFinite()) throw std::invalid_argument("anchors: expected finite coordinates, got a NaN or inf");
+  solve_dimension_ = options_.dimension == 0 ? static_cast<int>(anchors_.rows()) : options_.dimension;
+  solve_anchors_ = anchors_.topRows(solve_dimension_);
+  height_offset_ = Eigen::VectorXd::Zero(anchors_.cols());
+  if (options_.tag_height) height_offset_ = anchors_.row(2).transpose().array() - *options_.tag_height;
+  weight_ = Eigen::VectorXd::Ones(anchors_.cols());
+  for (std::size_t i = 0; i < options_.range_sigma.size(); ++i)
+    weight_[static_cast<Eigen::Index>(i)] = 1.0 / (options_.range_sigma[i] * options_.range_sigma[i]);
+  range_.assign(static_cast<std::size_t>(anchors_.cols()), 0.0);
+
+  geometry_ = analyze_anchor_geometry(solve_anchors_);
+  if (is_degenerate(geometry_, options_.min_flatness))
+    throw std::invalid_argument("anchors: expected anchors that span " + std::to_string(solve_dimension_) +
+                                "-D for a " + std::to_string(solve_dimension_) + "-D solve, got " +
+                                explain_degeneracy(geometry_, options_.min_flatness));
+  // Builds (and so checks: repeated anchors...) the full set's estimator up front.
+  const std::uint64_t all = anchors_.cols() == 64 ? ~std::uint64_t{0} : (std::uint64_t{1} << anchors_.cols()) - 1;
+  const Subset& full = subset_for(all);
+  if (!full.degenerate_reason.empty()) throw std::invalid_argument("anchors: " + full.degenerate_reason);
+}
+
+const RangeLocalizer::Subset& RangeLocalizer::subset_for(std::uint64_t mask) {
+  const auto found = cache_.find(mask);
+  if (found != cache_.end()) return found->second;
+  Subset subset;
+  for (int i = 0; i < anchor_count(); ++i)
+    if (mask >> i & 1U) subset.anchors.push_back(i);
+  Eigen::MatrixXd chosen(solve_dimension_, static_cast<Eigen::Index>(subset.anchors.size()));
+  for (std::size_t j = 0; j < subset.anchors.size(); ++j)
+    chosen.col(static_cast<Eigen::Index>(j)) = solve_anchors_.col(subset.anchors[j]);
+  const AnchorGeometry g = analyze_anchor_geometry(chosen);
+  if (is_degenerate(g, options_.min_flatness)) {
+    subset.degenerate_reason = "anchors " + mask_to_list(mask) + ": " + explain_degeneracy(g, options_.min_flatness);
+  } else {
+    try {
+      const DistanceCoupledEstimator estimator(chosen);
+      subset.weights = estimator.squared_distance_weights();
+      subset.offset = estimator.offset();
+    } catch (const std::invalid_argument& e) {
+      subset.degenerate_reason = "anchors " + mask_to_list(mask) + ": " + e.what();
+    }
+  }
+  return cache_.emplace(mask, std::move(subset)).first->second;
+}
+
+LocateResult RangeLocalizer::locate(std::span<const RangeMeasurement> measurements) {
+  LocateResult result;
+  std::uint64_t mask = 0;
+  for (const RangeMeasurement& m : measurements) {
+    if (m.anchor < 0 || m.anchor >= anchor_count())
+      throw std::invalid_argument("measurements: expected anchor indices in [0, " + std::to_string(anchor_count() - 1) +
+                                  "], got " + std::to_string(m.anchor));
+    if (!(m.range >= 0) || !std::isfinite(m.range))
+      throw std::invalid_argument("measurements: expected a finite range >= 0 for anchor " + std::to_string(m.anchor) +
+                                  ", got " + std::to_string(m.range));
+    const std::uint64_t bit = std::uint64_t{1} << m.anchor;
+    if (mask & bit)
+      throw std::invalid_argument("measurements: expected each anchor once, got anchor " + std::to_string(m.anchor) +
+                                  " twice");
+    mask |= bit;
+    range_[static_cast<std::size_t>(m.anchor)] = m.range;
+  }
+  result.anchors_used = std::popcount(mask);
+  result.linear = SolvedPosition::Constant(solve_dimension_, std::numeric_limits<double>::quiet_NaN());
+  result.refined = result.linear;
+  if (result.anchors_used < solve_dimension_ + 1) {
+    result.status = LocateStatus::too_few_anchors;
+    return result;
+  }
+  const Subset& subset = subset_for(mask);
+  if (!subset.degenerate_reason.empty()) {
+    result.status = LocateStatus::degenerate_anchors;
+    result.reason = subset.degenerate_reason;
+    return result;
+  }
+  // x = c + W s, s_j the squared (horizontal) range.
+  result.linear = subset.offset;
+  for (std::size_t j = 0; j < subset.anchors.size(); ++j) {
+    const int a = subset.anchors[j];
+    const double r = range_[static_cast<std::size_t>(a)];
+    const double dz = height_offset_[a];
+    if (r < std::abs(dz)) ++result.short_ranges;
+    result.linear += (r * r - dz * dz) * subset.weights.col(static_cast<Eigen::Index>(j));
+  }
+  result.status = LocateStatus::located;
+  result.refined = result.linear;
+  result.linear_rms_residual = weighted_cost(subset, result.linear);
+  result.refined_rms_residual = result.linear_rms_residual;
+  if (options_.refine) refine(subset, result);
+  double total_weight = 0;
+  for (int a : subset.anchors) total_weight += weight_[a];
+  result.linear_rms_residual = std::sqrt(result.linear_rms_residual / total_weight);
+  result.refined_rms_residual = std::sqrt(result.refined_rms_residual / total_weight);
+  return result;
+}
+
+double RangeLocalizer::weighted_cost(const Subset& subset, const SolvedPosition& x) const {
+  double cost = 0;
+  for (int a : subset.anchors) {
+    const double dz = height_offset_[a];
+    const double rho = std::sqrt((x - solve_anchors_.col(a)).squaredNorm() + dz * dz);
+    const double e = range_[static_cast<std::size_t>(a)] - rho;
+    cost += weight_[a] * e * e;
+  }
+  return cost;
+}
+
+void RangeLocalizer::refine(const Subset& subset, LocateResult& result) const {
+  const int n = solve_dimension_;
+  SolvedPosition x = result.linear;
+  double cost = result.refined_rms_residual;  // still the unnormalised cost here
+  result.refine_status = RefineStatus::max_iterations;
+  if (!std::isfinite(cost)) {
+    result.refine_status = RefineStatus::failed;
+    return;
+  }
+  SmallMatrix normal(n, n);
+  SolvedPosition gradient(n), step(n), trial(n);
+  for (int it = 0; it < options_.max_iterations; ++it) {
+    if (cost == 0.0) {
+      result.refine_status = RefineStatus::converged;
+      break;
+    }
+    // Normal equations of min sum w (r - rho)^2: (J^T W J) step = J^T W (r - rho), J = (x - a)^T / rho.
+    normal.setZero();
+    gradient.setZero();
+    for (int a : subset.anchors) {
+      const double dz = height_offset_[a];
+      const SolvedPosition diff = x - solve_anchors_.col(a);
+      const double rho = std::sqrt(diff.squaredNorm() + dz * dz);
+      if (!(rho > 1e-12)) continue;  // at the anchor: the range has no direction
+      const SolvedPosition jac = diff / rho;
+      normal.noalias() += weight_[a] * jac * jac.transpose();
+      gradient += weight_[a] * (range_[static_cast<std::size_t>(a)] - rho) * jac;
+    }
+    const Eigen::LDLT<SmallMatrix> ldlt(normal);
+    if (ldlt.info() != Eigen::Success || !(ldlt.vectorD().minCoeff() > 1e-14 * std::max(1.0, ldlt.vectorD().maxCoeff()))) {
+      result.refine_status = RefineStatus::failed;
+      break;
+    }
+    step = ldlt.solve(gradient);
+    if (!step.allFinite()) {
+      result.refine_status = RefineStatus::failed;
+      break;
+    }
+    ++result.iterations;
+    // Backtrack until the cost does not increase (GN can overshoot far from the minimum).
+    double scale = 1.0, trial_cost = 0.0;
+    bool accepted = false;
+    for (int halving = 0; halving < 30; ++halving, scale *= 0.5) {
+      trial = x + scale * step;
+      trial_cost = weighted_cost(subset, trial);
+      if (trial_cost <= cost) {
+        accepted = true;
+        break;
+      }
+    }
+    if (!accepted) {  // no descent along the step: x is a minimum to rounding
+      result.refine_status = RefineStatus::converged;
+      break;
+    }
+    const bool small = scale * step.norm() <= options_.step_tolerance * (1.0 + x.norm());
+    x = trial;
+    cost = trial_cost;
+    if (small) {
+      result.refine_status = RefineStatus::converged;
+      break;
+    }
+  }
+  if (result.refine_status == RefineStatus::failed) return;
+  result.refined = x;
+  result.refined_rms_residual = cost;
+}
+
+}  // namespace dcoupling
