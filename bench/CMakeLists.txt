@@ -7,3 +7,5 @@ foreach(source ${DCOUPLING_BENCHES})
   add_executable(dcoupling_${name} ${source})
   target_link_libraries(dcoupling_${name} PRIVATE dcoupling::dcoupling benchmark::benchmark dcoupling_warnings)
 endforeach()
+# bench_locate also streams CSV through the io layer.
+target_link_libraries(dcoupling_bench_locate PRIVATE dcoupling::io)
