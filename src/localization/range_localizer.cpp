@@ -170,13 +170,12 @@ LocateResult RangeLocalizer::locate(std::span<const RangeMeasurement> measuremen
   }
   result.status = LocateStatus::located;
   result.refined = result.linear;
-  result.linear_rms_residual = weighted_cost(subset, result.linear);
-  result.refined_rms_residual = result.linear_rms_residual;
-  if (options_.refine) refine(subset, result);
+  const double linear_cost = weighted_cost(subset, result.linear);
+  const double refined_cost = options_.refine ? refine(subset, linear_cost, result) : linear_cost;
   double total_weight = 0;
   for (int a : subset.anchors) total_weight += weight_[a];
-  result.linear_rms_residual = std::sqrt(result.linear_rms_residual / total_weight);
-  result.refined_rms_residual = std::sqrt(result.refined_rms_residual / total_weight);
+  result.linear_rms_residual = std::sqrt(linear_cost / total_weight);
+  result.refined_rms_residual = std::sqrt(refined_cost / total_weight);
   return result;
 }
 
@@ -191,14 +190,14 @@ double RangeLocalizer::weighted_cost(const Subset& subset, const SolvedPosition&
   return cost;
 }
 
-void RangeLocalizer::refine(const Subset& subset, LocateResult& result) const {
+double RangeLocalizer::refine(const Subset& subset, double linear_cost, LocateResult& result) const {
   const int n = solve_dimension_;
   SolvedPosition x = result.linear;
-  double cost = result.refined_rms_residual;  // still the unnormalised cost here
+  double cost = linear_cost;
   result.refine_status = RefineStatus::max_iterations;
   if (!std::isfinite(cost)) {
     result.refine_status = RefineStatus::failed;
-    return;
+    return linear_cost;
   }
   SmallMatrix normal(n, n);
   SolvedPosition gradient(n), step(n), trial(n);
@@ -253,9 +252,9 @@ void RangeLocalizer::refine(const Subset& subset, LocateResult& result) const {
       break;
     }
   }
-  if (result.refine_status == RefineStatus::failed) return;
+  if (result.refine_status == RefineStatus::failed) return linear_cost;
   result.refined = x;
-  result.refined_rms_residual = cost;
+  return cost;
 }
 
 }  // namespace dcoupling

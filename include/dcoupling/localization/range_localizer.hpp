@@ -110,7 +110,8 @@ class RangeLocalizer {
   };
   const Subset& subset_for(std::uint64_t mask);
   double weighted_cost(const Subset& subset, const SolvedPosition& x) const;
-  void refine(const Subset& subset, LocateResult& result) const;
+  /// Gauss-Newton from result.linear; sets refined, status, iterations; returns the final cost.
+  double refine(const Subset& subset, double linear_cost, LocateResult& result) const;
 
   Eigen::MatrixXd anchors_;
   LocalizerOptions options_;
