@@ -107,9 +107,6 @@ void add_common(CLI::App* cmd, LocateArgs& args) {
   cmd->add_option("--anchors", args.anchors, "Anchors CSV: anchor_id,x,y[,z]")->required();
   cmd->add_option("--ranges", args.ranges,
                   "Ranges CSV: t,epoch,anchor_id,tag_id,range[,gt_x,gt_y[,gt_z]] (default: standard input)");
-  cmd->add_option("--height", args.height, "Known tag height Z: solve x, y in the plane (horizontal ranges)");
-  cmd->add_option("--dimension", args.dimension, "Coordinates to solve: 2 or 3 (default: the anchors')")
-      ->check(CLI::IsMember({2, 3}));
   cmd->add_option("--epochs", args.epochs, "Only epochs FROM:TO (TO excluded; either side may be empty)");
   cmd->add_option("--time", args.times, "Only epochs whose t is in FROM:TO (TO excluded)");
   cmd->add_flag("--skip-bad", args.skip_bad, "Skip bad rows with a warning (counted) instead of stopping");
@@ -121,6 +118,9 @@ void register_locate(CLI::App& app, Action& action) {
   auto* cmd = app.add_subcommand("locate", "Locate tags from range CSV (streams: one row per epoch and tag)");
   auto args = std::make_shared<LocateArgs>();
   add_common(cmd, *args);
+  cmd->add_option("--height", args->height, "Known tag height Z: solve x, y in the plane (horizontal ranges)");
+  cmd->add_option("--dimension", args->dimension, "Coordinates to solve: 2 or 3 (default: the anchors')")
+      ->check(CLI::IsMember({2, 3}));
   auto* refine = cmd->add_flag("--refine", args->refine, "Gauss-Newton on the range residuals after the linear estimate");
   cmd->add_option("--weights", args->weights, "Per-anchor range sigma CSV anchor_id,sigma (weights the refinement)")
       ->needs(refine);
@@ -136,6 +136,9 @@ void register_calibrate(CLI::App& app, Action& action) {
   auto* cmd = app.add_subcommand("calibrate", "Per (anchor, tag) range bias: median of range - true distance");
   auto args = std::make_shared<LocateArgs>();
   add_common(cmd, *args);
+  cmd->add_option("--height", args->height, "Tag height Z for the true distance when the ranges have no gt_z");
+  cmd->add_option("--dimension", args->dimension, "2: true distances horizontal (anchors' z ignored) unless --height")
+      ->check(CLI::IsMember({2, 3}));
   cmd->callback([&action, args] { action = [args] { return run_calibrate(*args); }; });
 }
 
