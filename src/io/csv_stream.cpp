@@ -1,6 +1,7 @@
 #include "dcoupling/io/csv_stream.hpp"
 
 #include <fcntl.h>
+#include <sys/stat.h>
 #include <unistd.h>
 
 #include <cerrno>
@@ -21,6 +22,12 @@ FileSource::FileSource(const std::string& path) : name_(path == "-" ? "<stdin>" 
   } while (fd_ < 0 && errno == EINTR);
   if (fd_ < 0) throw InputError(SourceLocation{path, 0, 0}, "", std::string("cannot open: ") + std::strerror(errno));
   owned_ = true;
+  struct stat info {};
+  if (::fstat(fd_, &info) == 0 && S_ISDIR(info.st_mode)) {
+    ::close(fd_);
+    owned_ = false;
+    throw InputError(SourceLocation{path, 0, 0}, "", "expected a file, got a directory");
+  }
 }
 
 FileSource::~FileSource() {

@@ -404,6 +404,8 @@ TEST(LocateCli, BadSideFilesAndOptionsAreExitCode2WithTheirMessage) {
   expect_error({"locate", "--anchors", (dir / "missing.csv").string(), "--ranges", ranges},
                (dir / "missing.csv").string() + ": cannot open: No such file or directory");
   expect_error({"locate", "--anchors", anchors, "--ranges", (dir / "missing.csv").string()}, "cannot open");
+  expect_error({"locate", "--anchors", anchors, "--ranges", dir.string()},
+               dir.string() + ": expected a file, got a directory");
   write_file(dir / "bias.csv", "anchor_id,tag_id,bias\n0,0,0.1\n7,0,0.1\n");
   expect_error({"locate", "--anchors", anchors, "--ranges", ranges, "--bias", (dir / "bias.csv").string()},
                (dir / "bias.csv").string() + ":3:1: anchor_id: expected one of the anchors");
