@@ -31,6 +31,8 @@ endif()
 add_test(NAME install.find_package_consumer
          COMMAND ${CMAKE_COMMAND} -D BUILD_DIR=${PROJECT_BINARY_DIR} -D SOURCE_DIR=${PROJECT_SOURCE_DIR}
                  -D WORK_DIR=${CMAKE_CURRENT_BINARY_DIR}/consumer_work
+                 "-D CONSUMER_CXX_FLAGS=${CMAKE_CXX_FLAGS}" "-D CONSUMER_LINKER_FLAGS=${CMAKE_EXE_LINKER_FLAGS}"
+                 -D CONSUMER_CXX_COMPILER=${CMAKE_CXX_COMPILER}
                  -P ${CMAKE_CURRENT_SOURCE_DIR}/consumer/run_consumer_test.cmake)
 
 # Allocation counting: a binary with a replaced global operator new (tests/alloc/*.cpp).
