@@ -3,7 +3,10 @@ add_library(dcoupling
   estimation/pair_set.cpp
   estimation/distance_coupled_estimator.cpp
   geometry/transform.cpp
+  geometry/kabsch.cpp
   control/homing_controller.cpp
+  control/formation_controller.cpp
+  control/gradient_formation.cpp
   analysis/homing_prediction.cpp
   sim/measurement.cpp
   sim/simulation_options.cpp
@@ -14,6 +17,8 @@ add_library(dcoupling
   localization/range_localizer.cpp
   localization/range_bias.cpp
   localization/error_statistics.cpp
+  sim/formation_simulation.cpp
+  sim/formation_scenario.cpp
 )
 add_library(dcoupling::dcoupling ALIAS dcoupling)
 target_compile_features(dcoupling PUBLIC cxx_std_20)

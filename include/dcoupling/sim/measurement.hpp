@@ -38,4 +38,16 @@ void measure_distances(const Eigen::MatrixXd& anchors, const Eigen::MatrixBase<P
   for (Eigen::Index i = 0; i < anchors.cols(); ++i) d[i] = (x - anchors.col(i)).norm() + noise.sample(rng);
 }
 
+/// Agent k's ranges to every agent of the group X (n x m): distances_out[j] = |x_k - x_j| +
+/// noise for j != k, one draw each in order j = 0, 1, ...; distances_out[k] = 0 exactly (its
+/// distance to itself is not a measurement). Never allocates.
+template <class Positions, class Distances>
+void measure_agent_distances(const Eigen::MatrixBase<Positions>& positions, Eigen::Index agent,
+                             const NoiseModel& noise, Rng& rng,
+                             const Eigen::MatrixBase<Distances>& distances_out) noexcept {
+  auto& d = const_cast<Eigen::MatrixBase<Distances>&>(distances_out);
+  for (Eigen::Index j = 0; j < positions.cols(); ++j)
+    d[j] = j == agent ? 0.0 : (positions.col(agent) - positions.col(j)).norm() + noise.sample(rng);
+}
+
 }  // namespace dcoupling

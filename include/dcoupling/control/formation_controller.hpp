@@ -1,0 +1,101 @@
+#pragma once
+/// Distance-coupled formation control (§ distance-coupled formation control):
+///   h(x_k) = vstack(d^2(x_k, x_i) - d^2(x_k, x_j)),  (i, j) in I   (eq:formation_distance-coupling)
+///   X̃ = K (H(X) - B),  B = b 1^T                                  (eq:formation_position)
+///   U(X) = C (K (H(X) - B) - X_eq)                                 (eq:formation_control)
+/// The target formation X_eq is also the anchor set, so A, b, K come from X_eq.
+///
+/// Three ways to the same U, cheapest last:
+///  (a) LiteralFormationController: H is |I| x m, K (H - B) as written; O(|I| m n) per call.
+///  (b) estimate_agent(): agent k's own measured distances d_k (possibly noisy),
+///      x̃_k = W d_k^2 + c (the estimator's closed form): O(m n) per agent, O(m^2 n) per group.
+///  (c) estimate_exact(): with exact distances d_i^2 = |x_k - x_i|^2, and W 1 = 0 (each pair
+///      row of the incidence matrix sums to zero), so the |x_k|^2 term cancels:
+///        x̃_k = W d^2 + c = L(X) x_k + W q(X) + c,   L(X) = -2 W X^T,  q_i = |x_i|^2.
+///      For all pairs W = -1/2 S^{-1} (A - ā 1^T), so L(X) = S^{-1} M(X), M = sum_i (a_i - ā) x_i^T
+///      (NOTES.md). Every estimate is the same affine map of the agent's own position: O(m n^2).
+///      It is evaluated on the centred positions Y = X - x̄ 1^T (the estimate is translation
+///      invariant), so rounding scales with the formation's size, not its distance from 0.
+#include <Eigen/Core>
+#include <utility>
+#include <vector>
+
+#include "dcoupling/estimation/distance_coupled_estimator.hpp"
+#include "dcoupling/estimation/pair_set.hpp"
+
+namespace dcoupling {
+
+/// Buffers for one group update, sized once for n x m; the (b) and (c) paths never allocate.
+struct FormationWorkspace {
+  FormationWorkspace(int dimension, int agent_count);
+
+  Eigen::VectorXd distances;        ///< m: one agent's measured distances to every agent
+  Eigen::VectorXd centroid;         ///< x̄, n
+  Eigen::MatrixXd centred;          ///< Y = X - x̄ 1^T, n x m
+  Eigen::VectorXd squared_norms;    ///< q_i = |y_i|^2, m
+  Eigen::MatrixXd estimate_linear;  ///< L(X), n x n
+  Eigen::VectorXd estimate_offset;  ///< W q(Y) + c, n
+};
+
+/// The constant description of the distance-coupled formation controller.
+class DistanceCoupledFormation {
+ public:
+  /// target: X_eq, n x m, one agent per column (m >= n + 1, not affinely dependent);
+  /// gain: C, n x n (the paper: C = alpha I, alpha < 0). Throws std::invalid_argument.
+  DistanceCoupledFormation(Eigen::MatrixXd target, Eigen::MatrixXd gain, PairSet pairs = PairSet::all_pairs());
+  DistanceCoupledFormation(Eigen::MatrixXd target, double alpha, PairSet pairs = PairSet::all_pairs());
+
+  int dimension() const { return estimator_.dimension(); }
+  int agent_count() const { return estimator_.anchor_count(); }
+  const Eigen::MatrixXd& target() const { return estimator_.anchors(); }
+  const Eigen::MatrixXd& gain() const { return gain_; }
+  const DistanceCoupledEstimator& estimator() const { return estimator_; }
+
+  /// (b) Agent k's estimate from its own m measured distances (entry k is its distance to
+  /// itself, 0): x̃_k = W d_k^2 + c. O(m n), never allocates.
+  template <class Distances, class Estimate>
+  void estimate_agent(const Eigen::MatrixBase<Distances>& distances,
+                      const Eigen::MatrixBase<Estimate>& estimate_out) const noexcept {
+    estimator_.estimate(distances, estimate_out);
+  }
+
+  /// (c) Every agent's estimate with exact distances: X̃ = L(X) Y + (W q(Y) + c) 1^T.
+  /// positions: X, n x m; estimates_out: n x m (not aliasing positions). O(m n^2), never allocates.
+  void estimate_exact(const Eigen::MatrixXd& positions, FormationWorkspace& workspace,
+                      Eigen::MatrixXd& estimates_out) const noexcept;
+
+  /// U = C (X̃ - X_eq) (eq:formation_control); estimates and command_out n x m. Never allocates.
+  void command(const Eigen::MatrixXd& estimates, Eigen::MatrixXd& command_out) const noexcept;
+
+ private:
+  DistanceCoupledEstimator estimator_;
+  Eigen::MatrixXd gain_;
+  Eigen::MatrixXd gain_times_target_;  ///< C X_eq, so U = C X̃ - C X_eq needs no temporary
+};
+
+/// (a) The paper's literal group update, kept as the oracle and the benchmark baseline.
+/// Allocates; O(|I| m n) per call.
+class LiteralFormationController {
+ public:
+  explicit LiteralFormationController(const DistanceCoupledFormation& formation);
+
+  /// H(X) of eq:formation_distance-coupling, |I| x m. Column k of `distances` (m x m) is
+  /// agent k's measurement vector D(x_k, X): entry i is its distance to agent i.
+  Eigen::MatrixXd measurement_matrix(const Eigen::MatrixXd& distances) const;
+  /// X̃ = K (H - B) (eq:formation_position), n x m.
+  Eigen::MatrixXd estimates(const Eigen::MatrixXd& distances) const;
+  /// U = C (K (H - B) - X_eq) (eq:formation_control), n x m.
+  Eigen::MatrixXd command(const Eigen::MatrixXd& distances) const;
+
+  /// Exact m x m distances D_ik = |x_k - x_i| for positions X (n x m).
+  static Eigen::MatrixXd exact_distances(const Eigen::MatrixXd& positions);
+
+ private:
+  std::vector<std::pair<int, int>> pairs_;
+  Eigen::MatrixXd K_;       ///< n x |I|
+  Eigen::VectorXd b_;       ///< |I|
+  Eigen::MatrixXd gain_;    ///< C
+  Eigen::MatrixXd target_;  ///< X_eq
+};
+
+}  // namespace dcoupling

@@ -1,0 +1,47 @@
+#pragma once
+/// A formation experiment as plain data (what a scenario file says), its initial condition
+/// and its preparation into the simulator's model.
+#include <Eigen/Core>
+#include <cstdint>
+#include <utility>
+#include <vector>
+
+#include "dcoupling/estimation/pair_set.hpp"
+#include "dcoupling/sim/formation_simulation.hpp"
+#include "dcoupling/sim/measurement.hpp"
+
+namespace dcoupling {
+
+/// X(0) = R (X_eq + ω) + r, ω_ik ~ U[-eps, eps], drawn from Rng(seed, {kFormationStartStream}).
+inline constexpr std::uint64_t kFormationStartStream = 1;
+
+struct FormationStart {
+  Eigen::MatrixXd positions;    ///< explicit X(0), n x m; when empty X(0) is generated
+  double perturbation = 0.0;    ///< eps
+  Eigen::MatrixXd rotation;     ///< R, n x n, about the origin (identity when empty)
+  Eigen::VectorXd translation;  ///< r (zeros when empty)
+};
+
+struct FormationScenario {
+  Eigen::MatrixXd formation;  ///< X_eq, n x m, one agent per column
+  FormationLaw law = FormationLaw::distance_coupled;
+  Eigen::MatrixXd gain;       ///< distance-coupled: C, n x n (C = alpha I, alpha < 0)
+  double gradient_gain = 0.0; ///< gradient: k > 0
+  PairSet pairs;              ///< distance-coupled: the pair set I over the m agents
+  std::vector<std::pair<int, int>> edges;  ///< gradient: the graph E; empty = complete
+  FormationStart start;
+  NoiseModel noise;
+
+  int dimension() const { return static_cast<int>(formation.rows()); }
+  int agent_count() const { return static_cast<int>(formation.cols()); }
+};
+
+/// X(0): the explicit positions, or R (X_eq + ω) + r with ω drawn coordinate by coordinate,
+/// agent 0 first (column order). Both laws get the same X(0) from the same seed.
+Eigen::MatrixXd formation_start(const FormationScenario& scenario, std::uint64_t seed);
+
+/// Builds the controller of the chosen law. Throws std::invalid_argument whose message
+/// starts with the offending key (formation, gain, pairs, edges, start).
+FormationProblem prepare_formation(const FormationScenario& scenario);
+
+}  // namespace dcoupling

@@ -1,0 +1,79 @@
+#pragma once
+/// A group of m single integrators x_k' = u_k moving in lockstep under a formation law:
+/// the distance-coupled controller (eq:formation_control) or the gradient baseline.
+/// The state is X, n x m; the formation error W is eq:formation_error.
+#include <Eigen/Core>
+#include <cstdint>
+#include <string_view>
+#include <variant>
+
+#include "dcoupling/control/formation_controller.hpp"
+#include "dcoupling/control/gradient_formation.hpp"
+#include "dcoupling/core/random.hpp"
+#include "dcoupling/geometry/kabsch.hpp"
+#include "dcoupling/sim/measurement.hpp"
+#include "dcoupling/sim/simulation_options.hpp"
+
+namespace dcoupling {
+
+enum class FormationLaw { distance_coupled, gradient };
+std::string_view to_string(FormationLaw law);
+
+/// Agent k's range noise is drawn from Rng(seed, {kFormationNoiseStream, k}), m - 1 draws per
+/// controller evaluation (one per other agent, in index order) whatever the law or the edge
+/// list, so both laws see the same measurement errors.
+inline constexpr std::uint64_t kFormationNoiseStream = 2;
+
+/// The constant description of a formation run (the "model").
+struct FormationProblem {
+  std::variant<DistanceCoupledFormation, GradientFormation> controller;
+  NoiseModel noise;
+  /// With exact distances the distance-coupled law takes the O(m n^2) affine path (c);
+  /// false forces the per-agent measured path (b) (for tests and benchmarks).
+  bool exact_fast_path = true;
+
+  FormationLaw law() const {
+    return std::holds_alternative<DistanceCoupledFormation>(controller) ? FormationLaw::distance_coupled
+                                                                        : FormationLaw::gradient;
+  }
+  const Eigen::MatrixXd& target() const;
+  int dimension() const { return static_cast<int>(target().rows()); }
+  int agent_count() const { return static_cast<int>(target().cols()); }
+};
+
+struct FormationResult {
+  RunStatus status = RunStatus::max_time;
+  std::int64_t steps = 0;
+  double time = 0.0;
+  double initial_W = 0.0;
+  double final_W = 0.0;
+  Eigen::MatrixXd final_positions;  ///< n x m, the last finite state
+  RigidAlignment alignment;         ///< Kabsch of the final positions onto X_eq
+  Eigen::MatrixXd aligned;          ///< Ψ X + ψ 1^T: the final formation in X_eq's frame
+};
+
+/// Receives recorded samples; on_sample must not throw.
+class FormationObserver {
+ public:
+  virtual ~FormationObserver() = default;
+  /// positions: X(t), n x m. estimates: the X̃ the distance-coupled controller used at t
+  /// (n x m), or nullptr under the gradient law (it estimates nothing). W: eq:formation_error at X(t).
+  virtual void on_sample(double t, const Eigen::MatrixXd& positions, const Eigen::MatrixXd* estimates, double W) = 0;
+};
+
+/// (b) for the whole group: each agent measures its ranges to the others (noise from its own
+/// generator rngs[k]) and forms x̃_k = W d_k^2 + c. O(m^2 n); never allocates.
+void measured_formation_estimates(const DistanceCoupledFormation& formation, const Eigen::MatrixXd& positions,
+                                  const NoiseModel& noise, Rng* rngs, FormationWorkspace& workspace,
+                                  Eigen::MatrixXd& estimates_out) noexcept;
+
+/// Runs from X(0) = start (n x m) until W < converged_below (converged), a coordinate leaves
+/// [-diverged_above, diverged_above] or stops being finite (diverged), or the duration runs
+/// out (max_time). W is evaluated after every step (a preallocated Kabsch, no allocation);
+/// the step loop itself never allocates. Throws std::invalid_argument on inconsistent sizes,
+/// a non-finite start or invalid options.
+FormationResult simulate_formation(const FormationProblem& problem, const Eigen::MatrixXd& start,
+                                   const SimulationOptions& options, std::uint64_t seed,
+                                   FormationObserver* observer = nullptr);
+
+}  // namespace dcoupling

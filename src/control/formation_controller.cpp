@@ -1,0 +1,102 @@
+#include "dcoupling/control/formation_controller.hpp"
+
+#include <stdexcept>
+#include <string>
+
+#include "dcoupling/control/homing_controller.hpp"
+
+namespace dcoupling {
+namespace {
+
+DistanceCoupledEstimator formation_estimator(Eigen::MatrixXd target, PairSet pairs) {
+  try {
+    return DistanceCoupledEstimator(std::move(target), std::move(pairs));
+  } catch (const std::invalid_argument& e) {
+    // The estimator speaks of anchors; here the anchors are the target formation.
+    std::string message = e.what();
+    if (message.rfind("anchors", 0) == 0) message = "formation" + message.substr(7);
+    throw std::invalid_argument(message);
+  }
+}
+
+}  // namespace
+
+FormationWorkspace::FormationWorkspace(int dimension, int agent_count)
+    : distances(agent_count),
+      centroid(dimension),
+      centred(dimension, agent_count),
+      squared_norms(agent_count),
+      estimate_linear(dimension, dimension),
+      estimate_offset(dimension) {}
+
+DistanceCoupledFormation::DistanceCoupledFormation(Eigen::MatrixXd target, Eigen::MatrixXd gain, PairSet pairs)
+    : estimator_(formation_estimator(std::move(target), std::move(pairs))), gain_(std::move(gain)) {
+  HomingController{gain_}.validate(dimension());
+  gain_times_target_ = gain_ * estimator_.anchors();
+}
+
+DistanceCoupledFormation::DistanceCoupledFormation(Eigen::MatrixXd target, double alpha, PairSet pairs)
+    : DistanceCoupledFormation(target, alpha * Eigen::MatrixXd::Identity(target.rows(), target.rows()),
+                               std::move(pairs)) {}
+
+void DistanceCoupledFormation::estimate_exact(const Eigen::MatrixXd& positions, FormationWorkspace& ws,
+                                              Eigen::MatrixXd& estimates_out) const noexcept {
+  const Eigen::MatrixXd& W = estimator_.squared_distance_weights();
+  ws.centroid = positions.rowwise().mean();
+  ws.centred = positions.colwise() - ws.centroid;
+  ws.squared_norms = ws.centred.colwise().squaredNorm().transpose();
+  // L = -2 W Y^T; lazyProduct keeps Eigen from reaching for a GEMM workspace.
+  ws.estimate_linear.noalias() = W.lazyProduct(ws.centred.transpose());
+  ws.estimate_linear *= -2.0;
+  ws.estimate_offset.noalias() = W.lazyProduct(ws.squared_norms);
+  ws.estimate_offset += estimator_.offset();
+  estimates_out.noalias() = ws.estimate_linear.lazyProduct(ws.centred);
+  estimates_out.colwise() += ws.estimate_offset;
+}
+
+void DistanceCoupledFormation::command(const Eigen::MatrixXd& estimates, Eigen::MatrixXd& command_out) const noexcept {
+  command_out.noalias() = gain_.lazyProduct(estimates);
+  command_out -= gain_times_target_;
+}
+
+LiteralFormationController::LiteralFormationController(const DistanceCoupledFormation& formation)
+    : pairs_(formation.estimator().pairs()),
+      K_(formation.estimator().matrix_K()),
+      b_(formation.estimator().vector_b()),
+      gain_(formation.gain()),
+      target_(formation.target()) {}
+
+Eigen::MatrixXd LiteralFormationController::measurement_matrix(const Eigen::MatrixXd& distances) const {
+  const Eigen::Index m = target_.cols();
+  if (distances.rows() != m || distances.cols() != m)
+    throw std::invalid_argument("distances: expected an " + std::to_string(m) + "x" + std::to_string(m) +
+                                " matrix (column k: agent k's distances), got " + std::to_string(distances.rows()) +
+                                "x" + std::to_string(distances.cols()));
+  Eigen::MatrixXd H(static_cast<Eigen::Index>(pairs_.size()), m);
+  for (Eigen::Index k = 0; k < m; ++k)
+    for (std::size_t r = 0; r < pairs_.size(); ++r) {
+      const double di = distances(pairs_[r].first, k), dj = distances(pairs_[r].second, k);
+      H(static_cast<Eigen::Index>(r), k) = di * di - dj * dj;
+    }
+  return H;
+}
+
+Eigen::MatrixXd LiteralFormationController::estimates(const Eigen::MatrixXd& distances) const {
+  const Eigen::MatrixXd H = measurement_matrix(distances);
+  const Eigen::MatrixXd B = b_ * Eigen::RowVectorXd::Ones(H.cols());
+  return K_ * (H - B);
+}
+
+Eigen::MatrixXd LiteralFormationController::command(const Eigen::MatrixXd& distances) const {
+  return gain_ * (estimates(distances) - target_);
+}
+
+Eigen::MatrixXd LiteralFormationController::exact_distances(const Eigen::MatrixXd& positions) {
+  const Eigen::Index m = positions.cols();
+  Eigen::MatrixXd D(m, m);
+  for (Eigen::Index k = 0; k < m; ++k)
+    for (Eigen::Index i = 0; i < m; ++i) D(i, k) = (positions.col(k) - positions.col(i)).norm();
+  return D;
+}
+
+}  // namespace dcoupling

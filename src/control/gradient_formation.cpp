@@ -1,0 +1,106 @@
+#include "dcoupling/control/gradient_formation.hpp"
+
+#include <Eigen/SVD>
+#include <cmath>
+#include <set>
+#include <sstream>
+#include <stdexcept>
+#include <string>
+
+namespace dcoupling {
+namespace {
+
+std::string pair_text(int i, int j) { return "[" + std::to_string(i) + ", " + std::to_string(j) + "]"; }
+
+std::string number_text(double v) {
+  std::ostringstream os;
+  os << v;
+  return os.str();
+}
+
+}  // namespace
+
+std::vector<std::pair<int, int>> GradientFormation::complete_graph(int agent_count) {
+  std::vector<std::pair<int, int>> edges;
+  for (int i = 0; i < agent_count; ++i)
+    for (int j = i + 1; j < agent_count; ++j) edges.emplace_back(i, j);
+  return edges;
+}
+
+GradientFormation::GradientFormation(Eigen::MatrixXd target, double gain, std::vector<std::pair<int, int>> edges)
+    : target_(std::move(target)), gain_(gain), edges_(std::move(edges)) {
+  const int n = dimension(), m = agent_count();
+  if (n < 1) throw std::invalid_argument("formation: expected points with at least 1 coordinate, got 0");
+  if (m < 2) throw std::invalid_argument("formation: expected at least 2 agents, got " + std::to_string(m));
+  if (!target_.allFinite()) throw std::invalid_argument("formation: expected finite coordinates");
+  if (!std::isfinite(gain_) || gain_ <= 0.0)
+    throw std::invalid_argument("gain: expected k > 0 for the gradient law u_i = -k sum (|x_i - x_j|^2 - d*^2)(x_i - x_j) "
+                                "(k < 0 climbs the potential away from the formation, k = 0 never moves), got " +
+                                number_text(gain_));
+  if (edges_.empty()) edges_ = complete_graph(m);
+
+  std::set<std::pair<int, int>> seen;
+  std::vector<int> degree(m, 0);
+  for (std::size_t r = 0; r < edges_.size(); ++r) {
+    const auto [i, j] = edges_[r];
+    const std::string where = "edges[" + std::to_string(r) + "]";
+    if (i < 0 || i >= m || j < 0 || j >= m)
+      throw std::invalid_argument(where + ": expected agent indices in [0, " + std::to_string(m - 1) + "], got " +
+                                  pair_text(i, j));
+    if (i == j) throw std::invalid_argument(where + ": expected two different agents, got " + pair_text(i, j));
+    if (!seen.insert({std::min(i, j), std::max(i, j)}).second)
+      throw std::invalid_argument(where + ": expected each edge once, got " + pair_text(i, j) + " again");
+    if ((target_.col(i) - target_.col(j)).norm() == 0.0)
+      throw std::invalid_argument(where + ": expected agents at distinct target positions, got " + pair_text(i, j) +
+                                  " both at the same point");
+    ++degree[i];
+    ++degree[j];
+  }
+
+  neighbour_begin_.assign(m + 1, 0);
+  for (int i = 0; i < m; ++i) neighbour_begin_[i + 1] = neighbour_begin_[i] + degree[i];
+  neighbours_.resize(neighbour_begin_[m]);
+  target_squared_.resize(neighbour_begin_[m]);
+  std::vector<int> fill(neighbour_begin_.begin(), neighbour_begin_.end() - 1);
+  edge_target_squared_.reserve(edges_.size());
+  for (const auto& [i, j] : edges_) {
+    const double d2 = (target_.col(i) - target_.col(j)).squaredNorm();
+    edge_target_squared_.push_back(d2);
+    neighbours_[fill[i]] = j;
+    target_squared_[fill[i]++] = d2;
+    neighbours_[fill[j]] = i;
+    target_squared_[fill[j]++] = d2;
+  }
+}
+
+int GradientFormation::rigidity_rank() const {
+  const int n = dimension(), m = agent_count();
+  Eigen::MatrixXd rigidity = Eigen::MatrixXd::Zero(static_cast<Eigen::Index>(edges_.size()), n * m);
+  for (std::size_t r = 0; r < edges_.size(); ++r) {
+    const auto [i, j] = edges_[r];
+    const Eigen::VectorXd e = target_.col(i) - target_.col(j);
+    rigidity.block(static_cast<Eigen::Index>(r), n * i, 1, n) = e.transpose();
+    rigidity.block(static_cast<Eigen::Index>(r), n * j, 1, n) = -e.transpose();
+  }
+  Eigen::JacobiSVD<Eigen::MatrixXd> svd(rigidity);
+  svd.setThreshold(1e-10);
+  return static_cast<int>(svd.rank());
+}
+
+int GradientFormation::rigid_rank() const {
+  const int n = dimension(), m = agent_count();
+  return m >= n + 1 ? n * m - n * (n + 1) / 2 : m * (m - 1) / 2;
+}
+
+void GradientFormation::command(const Eigen::MatrixXd& positions, Eigen::MatrixXd& command_out) const noexcept {
+  command_out.setZero();
+  for (std::size_t r = 0; r < edges_.size(); ++r) {
+    const auto [i, j] = edges_[r];
+    const double d2 = (positions.col(i) - positions.col(j)).squaredNorm();
+    const double weight = gain_ * (d2 - edge_target_squared_[r]);
+    command_out.col(i) -= weight * (positions.col(i) - positions.col(j));
+    command_out.col(j) += weight * (positions.col(i) - positions.col(j));
+  }
+}
+
+}  // namespace dcoupling

@@ -1,0 +1,123 @@
+#include "dcoupling/geometry/kabsch.hpp"
+
+#include <cmath>
+#include <stdexcept>
+#include <string>
+
+namespace dcoupling {
+namespace {
+
+std::string shape(const Eigen::MatrixXd& m) { return std::to_string(m.rows()) + "x" + std::to_string(m.cols()); }
+
+void check_pair(const Eigen::MatrixXd& points, const Eigen::MatrixXd& reference) {
+  if (points.rows() != reference.rows() || points.cols() != reference.cols())
+    throw std::invalid_argument("kabsch: expected points and reference of the same size (n x m, one point per column), got " +
+                                shape(points) + " and " + shape(reference));
+  const auto n = points.rows(), m = points.cols();
+  if (n < 1) throw std::invalid_argument("kabsch: expected points of dimension n >= 1, got 0 rows");
+  if (m < n)
+    throw std::invalid_argument("kabsch: expected at least n = " + std::to_string(n) + " points in " +
+                                std::to_string(n) + "-D to determine a rotation, got " + std::to_string(m));
+  if (!points.allFinite() || !reference.allFinite())
+    throw std::invalid_argument("kabsch: expected finite coordinates, got a NaN or infinity");
+}
+
+}  // namespace
+
+Eigen::MatrixXd RigidAlignment::apply(const Eigen::MatrixXd& points) const {
+  if (points.rows() != rotation.rows())
+    throw std::invalid_argument("alignment: expected points with " + std::to_string(rotation.rows()) +
+                                " coordinates, got " + std::to_string(points.rows()));
+  return (rotation * points).colwise() + translation;
+}
+
+KabschAligner::KabschAligner(int dimension, int point_count)
+    : centred_points_(dimension, point_count),
+      centred_reference_(dimension, point_count),
+      points_centroid_(dimension),
+      reference_centroid_(dimension),
+      residual_(dimension),
+      cross_covariance_(dimension, dimension),
+      signed_v_(dimension, dimension),
+      rotation_(Eigen::MatrixXd::Identity(dimension, dimension)),
+      translation_(Eigen::VectorXd::Zero(dimension)),
+      svd_(dimension, dimension, Eigen::ComputeFullU | Eigen::ComputeFullV),
+      lu_(dimension) {
+  if (dimension < 1) throw std::invalid_argument("kabsch: expected dimension n >= 1, got " + std::to_string(dimension));
+  if (point_count < dimension)
+    throw std::invalid_argument("kabsch: expected at least n = " + std::to_string(dimension) + " points in " +
+                                std::to_string(dimension) + "-D to determine a rotation, got " +
+                                std::to_string(point_count));
+}
+
+void KabschAligner::align(const Eigen::MatrixXd& points, const Eigen::MatrixXd& reference) {
+  check_pair(points, reference);
+  if (points.rows() != dimension() || points.cols() != point_count())
+    throw std::invalid_argument("kabsch: this aligner was sized for " + std::to_string(dimension()) + "x" +
+                                std::to_string(point_count()) + " point sets, got " + shape(points));
+  const Eigen::Index n = dimension(), m = point_count();
+  points_centroid_ = points.rowwise().mean();
+  reference_centroid_ = reference.rowwise().mean();
+  centred_points_ = points.colwise() - points_centroid_;
+  centred_reference_ = reference.colwise() - reference_centroid_;
+
+  // H = sum_k p_k q_k^T (centred); explicit loops keep this free of GEMM workspaces.
+  cross_covariance_.setZero();
+  for (Eigen::Index k = 0; k < m; ++k)
+    for (Eigen::Index c = 0; c < n; ++c) {
+      const double q = centred_reference_(c, k);
+      for (Eigen::Index r = 0; r < n; ++r) cross_covariance_(r, c) += centred_points_(r, k) * q;
+    }
+
+  // H = U S V^T; tr(Ψ H) is largest at Ψ = V U^T. If that is a reflection, flipping the
+  // direction of the smallest singular value gives the best proper rotation.
+  svd_.compute(cross_covariance_, Eigen::ComputeFullU | Eigen::ComputeFullV);
+  signed_v_ = svd_.matrixV();
+  rotation_.noalias() = signed_v_.lazyProduct(svd_.matrixU().transpose());
+  lu_.compute(rotation_);
+  if (lu_.determinant() < 0.0) {
+    signed_v_.col(n - 1) *= -1.0;
+    rotation_.noalias() = signed_v_.lazyProduct(svd_.matrixU().transpose());
+  }
+  translation_.noalias() = rotation_.lazyProduct(points_centroid_);
+  translation_ = reference_centroid_ - translation_;
+
+  double squared = 0.0, norms = 0.0;
+  for (Eigen::Index k = 0; k < m; ++k) {
+    residual_.noalias() = rotation_.lazyProduct(centred_points_.col(k));
+    residual_ -= centred_reference_.col(k);
+    const double r2 = residual_.squaredNorm();
+    squared += r2;
+    norms += std::sqrt(r2);
+  }
+  rmsd_ = std::sqrt(squared / static_cast<double>(m));
+  residual_norm_sum_ = norms;
+}
+
+double KabschAligner::formation_error(const Eigen::MatrixXd& points, const Eigen::MatrixXd& reference) {
+  align(points, reference);
+  return residual_norm_sum_;
+}
+
+RigidAlignment kabsch(const Eigen::MatrixXd& points, const Eigen::MatrixXd& reference) {
+  check_pair(points, reference);
+  KabschAligner aligner(static_cast<int>(points.rows()), static_cast<int>(points.cols()));
+  aligner.align(points, reference);
+  return aligner.alignment();
+}
+
+double rmsd(const Eigen::MatrixXd& points, const Eigen::MatrixXd& reference) {
+  if (points.rows() != reference.rows() || points.cols() != reference.cols())
+    throw std::invalid_argument("rmsd: expected point sets of the same size, got " + shape(points) + " and " +
+                                shape(reference));
+  if (points.cols() == 0) throw std::invalid_argument("rmsd: expected at least one point, got none");
+  return std::sqrt((points - reference).colwise().squaredNorm().mean());
+}
+
+double formation_error(const Eigen::MatrixXd& positions, const Eigen::MatrixXd& target) {
+  check_pair(positions, target);
+  KabschAligner aligner(static_cast<int>(positions.rows()), static_cast<int>(positions.cols()));
+  return aligner.formation_error(positions, target);
+}
+
+}  // namespace dcoupling

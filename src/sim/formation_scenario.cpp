@@ -1,0 +1,63 @@
+#include "dcoupling/sim/formation_scenario.hpp"
+
+#include <cmath>
+#include <stdexcept>
+#include <string>
+
+#include "dcoupling/core/random.hpp"
+
+namespace dcoupling {
+namespace {
+
+std::string shape(const Eigen::MatrixXd& m) { return std::to_string(m.rows()) + "x" + std::to_string(m.cols()); }
+
+void check_start(const FormationScenario& s) {
+  const auto n = s.dimension(), m = s.agent_count();
+  const FormationStart& start = s.start;
+  if (start.positions.size() > 0) {
+    if (start.positions.rows() != n || start.positions.cols() != m)
+      throw std::invalid_argument("start.positions: expected " + std::to_string(m) + " agents of " +
+                                  std::to_string(n) + " coordinates, got " + shape(start.positions));
+    if (!start.positions.allFinite()) throw std::invalid_argument("start.positions: expected finite coordinates");
+    return;
+  }
+  if (!std::isfinite(start.perturbation) || start.perturbation < 0.0)
+    throw std::invalid_argument("start.perturbation: expected a finite eps >= 0, got " +
+                                std::to_string(start.perturbation));
+  if (start.rotation.size() > 0 && (start.rotation.rows() != n || start.rotation.cols() != n))
+    throw std::invalid_argument("start.rotation: expected a " + std::to_string(n) + "x" + std::to_string(n) +
+                                " matrix, got " + shape(start.rotation));
+  if (start.translation.size() > 0 && start.translation.size() != n)
+    throw std::invalid_argument("start.translation: expected " + std::to_string(n) + " coordinates, got " +
+                                std::to_string(start.translation.size()));
+}
+
+}  // namespace
+
+Eigen::MatrixXd formation_start(const FormationScenario& s, std::uint64_t seed) {
+  check_start(s);
+  if (s.start.positions.size() > 0) return s.start.positions;
+  const int n = s.dimension(), m = s.agent_count();
+  Rng rng(seed, {kFormationStartStream});
+  Eigen::MatrixXd x = s.formation;
+  for (int k = 0; k < m; ++k)
+    for (int i = 0; i < n; ++i) x(i, k) += rng.uniform(-s.start.perturbation, s.start.perturbation);
+  if (s.start.rotation.size() > 0) x = s.start.rotation * x;
+  if (s.start.translation.size() > 0) x.colwise() += s.start.translation;
+  return x;
+}
+
+FormationProblem prepare_formation(const FormationScenario& s) {
+  check_start(s);
+  std::string why;
+  if (!s.noise.is_valid(&why)) throw std::invalid_argument("noise: " + why);
+  if (s.agent_count() < s.dimension())
+    throw std::invalid_argument("formation: expected at least n = " + std::to_string(s.dimension()) + " agents in " +
+                                std::to_string(s.dimension()) + "-D (W needs them to fix a rotation), got " +
+                                std::to_string(s.agent_count()));
+  if (s.law == FormationLaw::distance_coupled)
+    return {DistanceCoupledFormation(s.formation, s.gain, s.pairs), s.noise};
+  return {GradientFormation(s.formation, s.gradient_gain, s.edges), s.noise};
+}
+
+}  // namespace dcoupling

@@ -1,0 +1,185 @@
+#include "dcoupling/sim/formation_simulation.hpp"
+
+#include <cmath>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include "dcoupling/sim/integrator.hpp"
+
+namespace dcoupling {
+namespace {
+
+std::string shape(const Eigen::MatrixXd& m) { return std::to_string(m.rows()) + "x" + std::to_string(m.cols()); }
+
+// Everything the loop touches, sized before it starts.
+struct GroupWorkspace {
+  GroupWorkspace(int n, int m, std::uint64_t seed)
+      : previous(n, m), estimates(n, m), recorded_estimates(n, m), formation(n, m), aligner(n, m) {
+    integrator.resize_like(previous);
+    rngs.reserve(static_cast<std::size_t>(m));
+    for (int k = 0; k < m; ++k) rngs.emplace_back(seed, std::initializer_list<std::uint64_t>{kFormationNoiseStream,
+                                                                                            static_cast<std::uint64_t>(k)});
+  }
+  Eigen::MatrixXd previous, estimates, recorded_estimates;
+  IntegratorWorkspace<Eigen::MatrixXd> integrator;
+  FormationWorkspace formation;
+  KabschAligner aligner;
+  std::vector<Rng> rngs;
+};
+
+// The law-specific part of x' = u: fills dx from x; `stage` 0 is the evaluation at t.
+class DistanceCoupledDynamics {
+ public:
+  DistanceCoupledDynamics(const DistanceCoupledFormation& law, const FormationProblem& problem, GroupWorkspace& ws)
+      : law_(law), noise_(problem.noise), exact_(problem.exact_fast_path && problem.noise.is_exact()), ws_(ws) {}
+  static constexpr bool has_estimates = true;
+
+  void estimate(const Eigen::MatrixXd& x) {
+    if (exact_)
+      law_.estimate_exact(x, ws_.formation, ws_.estimates);
+    else
+      measured_formation_estimates(law_, x, noise_, ws_.rngs.data(), ws_.formation, ws_.estimates);
+  }
+  void operator()(const Eigen::MatrixXd& x, Eigen::MatrixXd& dx, int stage) {
+    estimate(x);
+    if (stage == 0) ws_.recorded_estimates = ws_.estimates;
+    law_.command(ws_.estimates, dx);
+  }
+
+ private:
+  const DistanceCoupledFormation& law_;
+  const NoiseModel& noise_;
+  bool exact_;
+  GroupWorkspace& ws_;
+};
+
+class GradientDynamics {
+ public:
+  GradientDynamics(const GradientFormation& law, const FormationProblem& problem, GroupWorkspace& ws)
+      : law_(law), noise_(problem.noise), ws_(ws) {}
+  static constexpr bool has_estimates = false;
+
+  void estimate(const Eigen::MatrixXd&) {}
+  void operator()(const Eigen::MatrixXd& x, Eigen::MatrixXd& dx, int /*stage*/) {
+    if (noise_.is_exact()) {
+      law_.command(x, dx);
+      return;
+    }
+    for (Eigen::Index k = 0; k < x.cols(); ++k) {
+      measure_agent_distances(x, k, noise_, ws_.rngs[static_cast<std::size_t>(k)], ws_.formation.distances);
+      law_.agent_command(x, static_cast<int>(k), ws_.formation.distances, dx.col(k));
+    }
+  }
+
+ private:
+  const GradientFormation& law_;
+  const NoiseModel& noise_;
+  GroupWorkspace& ws_;
+};
+
+template <class Dynamics>
+FormationResult run(Dynamics dynamics, const FormationProblem& problem, const Eigen::MatrixXd& start,
+                    const SimulationOptions& options, GroupWorkspace& ws, FormationObserver* observer) {
+  const Eigen::MatrixXd& target = problem.target();
+  const std::int64_t total_steps = options.step_count();
+  FormationResult result;
+  Eigen::MatrixXd x = start;
+  auto error = [&](const Eigen::MatrixXd& state) { return ws.aligner.formation_error(state, target); };
+  auto emit = [&](double t, const Eigen::MatrixXd& state, const Eigen::MatrixXd& estimates, double w) {
+    observer->on_sample(t, state, Dynamics::has_estimates ? &estimates : nullptr, w);
+  };
+  bool finished = false;
+  auto finish = [&](RunStatus status, std::int64_t steps, const Eigen::MatrixXd& final_x, double w, bool record) {
+    finished = true;
+    result.status = status;
+    result.steps = steps;
+    result.time = static_cast<double>(steps) * options.dt;
+    result.final_positions = final_x;
+    result.final_W = w;
+    if (observer && record) {
+      dynamics.estimate(final_x);
+      emit(result.time, final_x, ws.estimates, w);
+    }
+  };
+
+  double w = error(x);
+  result.initial_W = w;
+  if (w < options.converged_below) finish(RunStatus::converged, 0, x, w, true);
+
+  for (std::int64_t step = 0; step < total_steps && !finished; ++step) {
+    const double t = static_cast<double>(step) * options.dt;
+    const bool record = observer && step % options.record_every == 0;
+    ws.previous = x;
+    integrate_step(options.integrator, dynamics, x, options.dt, ws.integrator);
+    if (record) emit(t, ws.previous, ws.recorded_estimates, w);
+
+    const std::int64_t done = step + 1;
+    if (!x.allFinite()) {
+      finish(RunStatus::diverged, step, ws.previous, w, !record);
+      continue;
+    }
+    const double next_w = error(x);
+    if (x.cwiseAbs().maxCoeff() > options.diverged_above) {
+      finish(RunStatus::diverged, done, x, next_w, true);
+    } else if (!std::isfinite(next_w)) {
+      finish(RunStatus::diverged, step, ws.previous, w, !record);
+    } else if (next_w < options.converged_below) {
+      finish(RunStatus::converged, done, x, next_w, true);
+    } else if (done == total_steps) {
+      finish(RunStatus::max_time, done, x, next_w, true);
+    }
+    w = next_w;
+  }
+  if (!finished) finish(RunStatus::max_time, 0, x, w, true);  // duration shorter than one step
+  return result;
+}
+
+}  // namespace
+
+std::string_view to_string(FormationLaw law) {
+  return law == FormationLaw::distance_coupled ? "distance-coupled" : "gradient";
+}
+
+const Eigen::MatrixXd& FormationProblem::target() const {
+  return std::visit([](const auto& law) -> const Eigen::MatrixXd& { return law.target(); }, controller);
+}
+
+void measured_formation_estimates(const DistanceCoupledFormation& formation, const Eigen::MatrixXd& positions,
+                                  const NoiseModel& noise, Rng* rngs, FormationWorkspace& ws,
+                                  Eigen::MatrixXd& estimates_out) noexcept {
+  for (Eigen::Index k = 0; k < positions.cols(); ++k) {
+    measure_agent_distances(positions, k, noise, rngs[k], ws.distances);
+    formation.estimate_agent(ws.distances, estimates_out.col(k));
+  }
+}
+
+FormationResult simulate_formation(const FormationProblem& problem, const Eigen::MatrixXd& start,
+                                   const SimulationOptions& options, std::uint64_t seed, FormationObserver* observer) {
+  std::string why;
+  if (!options.is_valid(&why)) throw std::invalid_argument("simulation: " + why);
+  if (!problem.noise.is_valid(&why)) throw std::invalid_argument("noise: " + why);
+  const int n = problem.dimension(), m = problem.agent_count();
+  if (start.rows() != n || start.cols() != m)
+    throw std::invalid_argument("start: expected " + std::to_string(m) + " agents of " + std::to_string(n) +
+                                " coordinates (" + std::to_string(n) + "x" + std::to_string(m) + "), got " +
+                                shape(start));
+  if (!start.allFinite()) throw std::invalid_argument("start: expected finite coordinates");
+
+  GroupWorkspace ws(n, m, seed);
+  FormationResult result = std::visit(
+      [&](const auto& law) {
+        using Law = std::decay_t<decltype(law)>;
+        if constexpr (std::is_same_v<Law, DistanceCoupledFormation>)
+          return run(DistanceCoupledDynamics(law, problem, ws), problem, start, options, ws, observer);
+        else
+          return run(GradientDynamics(law, problem, ws), problem, start, options, ws, observer);
+      },
+      problem.controller);
+  ws.aligner.align(result.final_positions, problem.target());
+  result.alignment = ws.aligner.alignment();
+  result.aligned = result.alignment.apply(result.final_positions);
+  return result;
+}
+
+}  // namespace dcoupling
