@@ -1,0 +1,168 @@
+// The hot paths never allocate: formation commands (paths b and c, gradient), Kabsch on
+// preallocated buffers, and the simulator's step loop. malloc is interposed in this test
+// binary (forwarding to glibc) to count calls; skipped under AddressSanitizer, which owns malloc.
+#include <gtest/gtest.h>
+
+#include <atomic>
+#include <cstddef>
+#include <vector>
+
+#include "dcoupling/control/formation_controller.hpp"
+#include "dcoupling/control/gradient_formation.hpp"
+#include "dcoupling/geometry/kabsch.hpp"
+#include "dcoupling/sim/formation_scenario.hpp"
+#include "dcoupling/sim/formation_simulation.hpp"
+#include "eigen_testing.hpp"
+
+#if defined(__SANITIZE_ADDRESS__)
+#define DCOUPLING_COUNT_MALLOC 0
+#elif defined(__has_feature)
+#if __has_feature(address_sanitizer) || __has_feature(memory_sanitizer)
+#define DCOUPLING_COUNT_MALLOC 0
+#endif
+#endif
+#if !defined(DCOUPLING_COUNT_MALLOC) && defined(__GLIBC__)
+#define DCOUPLING_COUNT_MALLOC 1
+#endif
+#if !defined(DCOUPLING_COUNT_MALLOC)
+#define DCOUPLING_COUNT_MALLOC 0
+#endif
+
+namespace {
+std::atomic<long> g_allocations{0};
+long allocations() { return g_allocations.load(std::memory_order_relaxed); }
+}  // namespace
+
+#if DCOUPLING_COUNT_MALLOC
+extern "C" {
+void* __libc_malloc(std::size_t size);
+void* __libc_calloc(std::size_t count, std::size_t size);
+void* __libc_realloc(void* pointer, std::size_t size);
+
+void* malloc(std::size_t size) {
+  g_allocations.fetch_add(1, std::memory_order_relaxed);
+  return __libc_malloc(size);
+}
+void* calloc(std::size_t count, std::size_t size) {
+  g_allocations.fetch_add(1, std::memory_order_relaxed);
+  return __libc_calloc(count, size);
+}
+void* realloc(void* pointer, std::size_t size) {
+  g_allocations.fetch_add(1, std::memory_order_relaxed);
+  return __libc_realloc(pointer, size);
+}
+}
+#endif
+
+using namespace dcoupling;
+using dcoupling::testing::random_matrix;
+
+namespace {
+
+int* volatile g_sink = nullptr;
+
+#define SKIP_WITHOUT_COUNTER() \
+  if (!DCOUPLING_COUNT_MALLOC) GTEST_SKIP() << "malloc cannot be counted in this build (sanitizer or not glibc)"
+
+// Records the allocation count at every sample, into storage reserved up front.
+class AllocationProbe : public FormationObserver {
+ public:
+  explicit AllocationProbe(std::size_t capacity) { counts.reserve(capacity); }
+  void on_sample(double, const Eigen::MatrixXd&, const Eigen::MatrixXd*, double) override {
+    counts.push_back(allocations());
+  }
+  std::vector<long> counts;
+};
+
+Eigen::MatrixXd ring(int n, int m) {
+  Eigen::MatrixXd X = Eigen::MatrixXd::Zero(n, m);
+  for (int k = 0; k < m; ++k) {
+    X(0, k) = 10 * std::cos(6.283185307179586 * k / m);
+    X(1, k) = 10 * std::sin(6.283185307179586 * k / m);
+    if (n > 2) X(2, k) = (k % 3) - 1.0;
+  }
+  return X;
+}
+
+}  // namespace
+
+TEST(NoAllocation, CounterSeesEigenAndNewAllocations) {
+  SKIP_WITHOUT_COUNTER();
+  const long before = allocations();
+  Eigen::VectorXd v(100);
+  v.setZero();
+  g_sink = new int(3);
+  delete g_sink;
+  EXPECT_GE(allocations() - before, 2);
+}
+
+TEST(NoAllocation, FormationCommandsAndKabschOnPreallocatedBuffers) {
+  SKIP_WITHOUT_COUNTER();
+  for (int n : {2, 3}) {
+    for (int m : {n + 1, 12, 40}) {
+      Rng rng(51, {static_cast<std::uint64_t>(n), static_cast<std::uint64_t>(m)});
+      const Eigen::MatrixXd Xeq = ring(n, m);
+      const DistanceCoupledFormation dc(Xeq, random_matrix(rng, n, n, 3.0));
+      const GradientFormation gradient(Xeq, 0.01);
+      const Eigen::MatrixXd X = Xeq + random_matrix(rng, n, m, 2.0);
+      FormationWorkspace ws(n, m);
+      KabschAligner aligner(n, m);
+      Eigen::MatrixXd estimates(n, m), U(n, m);
+      std::vector<Rng> rngs(static_cast<std::size_t>(m), Rng(1));
+      const NoiseModel noise = NoiseModel::gaussian(0.1);
+      const long before = allocations();
+      dc.estimate_exact(X, ws, estimates);
+      dc.command(estimates, U);
+      measured_formation_estimates(dc, X, noise, rngs.data(), ws, estimates);
+      dc.command(estimates, U);
+      gradient.command(X, U);
+      for (int k = 0; k < m; ++k) {
+        measure_agent_distances(X, k, noise, rngs[static_cast<std::size_t>(k)], ws.distances);
+        gradient.agent_command(X, k, ws.distances, U.col(k));
+      }
+      const double W = aligner.formation_error(X, Xeq);
+      EXPECT_EQ(allocations() - before, 0) << "n=" << n << " m=" << m;
+      EXPECT_GT(W, 0.0);
+    }
+  }
+  // Kabsch in higher dimensions too (the LU for the determinant sign is preallocated).
+  Rng rng(52);
+  KabschAligner aligner(6, 9);
+  const Eigen::MatrixXd P = random_matrix(rng, 6, 9), Q = random_matrix(rng, 6, 9);
+  const long before = allocations();
+  aligner.align(P, Q);
+  EXPECT_EQ(allocations() - before, 0);
+}
+
+TEST(NoAllocation, SimulatorStepLoop) {
+  SKIP_WITHOUT_COUNTER();
+  for (int n : {2, 3}) {
+    for (FormationLaw law : {FormationLaw::distance_coupled, FormationLaw::gradient}) {
+      for (bool noisy : {false, true}) {
+        for (Integrator integrator : {Integrator::euler, Integrator::rk4}) {
+          FormationScenario s;
+          s.formation = ring(n, 16);
+          s.law = law;
+          s.gain = -5.0 * Eigen::MatrixXd::Identity(n, n);
+          s.gradient_gain = 0.001;
+          s.start.perturbation = 1.0;
+          if (noisy) s.noise = NoiseModel::uniform(0.1);
+          SimulationOptions o;
+          o.integrator = integrator;
+          o.dt = 0.01;
+          o.duration = 0.5;
+          o.converged_below = 0.0;
+          AllocationProbe probe(100);
+          simulate_formation(prepare_formation(s), formation_start(s, 1), o, 1, &probe);
+          ASSERT_EQ(probe.counts.size(), 51u);
+          // Between consecutive samples lies exactly one loop iteration; the last sample is
+          // the final state, recorded after the loop.
+          for (std::size_t i = 1; i + 1 < probe.counts.size(); ++i)
+            ASSERT_EQ(probe.counts[i] - probe.counts[i - 1], 0)
+                << "step " << i << " n=" << n << " " << to_string(law) << (noisy ? " noisy " : " exact ")
+                << to_string(integrator);
+        }
+      }
+    }
+  }
+}
