@@ -8,6 +8,7 @@ add_library(dcoupling
   control/formation_controller.cpp
   control/gradient_formation.cpp
   analysis/homing_prediction.cpp
+  analysis/formation_linearization.cpp
   sim/measurement.cpp
   sim/simulation_options.cpp
   sim/homing_simulation.cpp
