@@ -46,6 +46,8 @@ add_library(dcoupling_io
   io/csv_stream.cpp
   io/localization_csv.cpp
   io/localization_pipeline.cpp
+  io/formation_scenario.cpp
+  io/formation_output.cpp
 )
 add_library(dcoupling::io ALIAS dcoupling_io)
 set_target_properties(dcoupling_io PROPERTIES EXPORT_NAME io POSITION_INDEPENDENT_CODE ON)

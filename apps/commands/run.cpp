@@ -2,8 +2,10 @@
 #include <filesystem>
 #include <iomanip>
 #include <iostream>
+#include <optional>
 
 #include "command.hpp"
+#include "dcoupling/io/formation_output.hpp"
 #include "dcoupling/io/homing_output.hpp"
 #include "dcoupling/io/output_files.hpp"
 #include "dcoupling/io/scenario.hpp"
@@ -21,8 +23,100 @@ void warn_unstable(const HomingPrediction& prediction) {
               << prediction.eigenvalues.front().real() << "); expect divergence\n";
 }
 
-int run_scenario(const std::string& path, const std::string& out_dir) {
-  const io::Scenario scenario = io::load_scenario(path);
+void print_points(const char* label, const Eigen::MatrixXd& points, std::size_t limit = 8) {
+  std::cout << "  " << label;
+  for (Eigen::Index k = 0; k < points.cols() && static_cast<std::size_t>(k) < limit; ++k) {
+    std::cout << " [";
+    for (Eigen::Index i = 0; i < points.rows(); ++i) std::cout << (i ? ", " : "") << points(i, k);
+    std::cout << "]";
+  }
+  if (static_cast<std::size_t>(points.cols()) > limit) std::cout << " ... (" << points.cols() << " agents)";
+  std::cout << "\n";
+}
+
+std::optional<FormationLinearization> formation_linearization(const FormationProblem& problem) {
+  if (!io::linearization_affordable(problem)) return std::nullopt;
+  return linearize_formation(problem);
+}
+
+void warn_formation_unstable(const std::optional<FormationLinearization>& lin) {
+  if (lin && !lin->locally_stable && !lin->marginal)
+    std::cerr << "warning: linearised at X_eq the formation loop has an eigenvalue with real part "
+              << lin->largest_transverse_real_part << " > 0 (besides the rigid motions); expect divergence\n";
+}
+
+int run_formation(const io::Scenario& scenario, const std::string& out_dir) {
+  const FormationProblem problem = prepare_formation(scenario.formation);
+  const Eigen::MatrixXd start = formation_start(scenario.formation, scenario.seed);
+  const auto linearization = formation_linearization(problem);
+  warn_formation_unstable(linearization);
+  io::FormationCsvRecorder recorder(problem.dimension(), problem.law() == FormationLaw::distance_coupled);
+  const FormationResult result = simulate_formation(problem, start, scenario.simulation, scenario.seed, &recorder);
+  io::StagedOutput out(out_dir);
+  out.write("trajectory.csv", recorder.trajectory_csv());
+  out.write("metrics.csv", recorder.metrics_csv());
+  out.write("summary.json", io::formation_summary(scenario, problem, start, result, linearization).dump(2) + "\n");
+  out.commit();
+  std::cout << "formation (" << to_string(problem.law()) << "): " << to_string(result.status) << " after "
+            << result.steps << " steps (t = " << result.time << "), " << problem.agent_count() << " agents, W "
+            << result.initial_W << " -> " << result.final_W << "; wrote " << out_dir
+            << "/{trajectory.csv,metrics.csv,summary.json}\n";
+  return kOk;
+}
+
+int check_formation(const io::Scenario& scenario, const std::string& path) {
+  const FormationScenario& f = scenario.formation;
+  const FormationProblem problem = prepare_formation(f);
+  const Eigen::MatrixXd start = formation_start(f, scenario.seed);
+  std::cout << path << ": valid formation scenario\n"
+            << "  dimension " << problem.dimension() << ", " << problem.agent_count() << " agents, law "
+            << to_string(problem.law()) << ", noise " << f.noise.name();
+  if (!f.noise.is_exact()) std::cout << " (" << f.noise.magnitude << ")";
+  std::cout << "\n" << std::setprecision(6);
+  if (const auto* dc = std::get_if<DistanceCoupledFormation>(&problem.controller)) {
+    const auto& est = dc->estimator();
+    std::cout << "  pairs " << est.pair_set().describe() << " (" << est.pairs().size() << "), cond(A^T A) = "
+              << est.gram_condition_number() << "\n  gain C =";
+    const Eigen::MatrixXd& C = dc->gain();
+    if (C.isApprox(C(0, 0) * Eigen::MatrixXd::Identity(C.rows(), C.cols()), 0.0)) {
+      std::cout << " " << C(0, 0) << " I";
+    } else {
+      for (Eigen::Index r = 0; r < C.rows(); ++r) {
+        std::cout << " [";
+        for (Eigen::Index c = 0; c < C.cols(); ++c) std::cout << (c ? ", " : "") << C(r, c) + 0.0;
+        std::cout << "]";
+      }
+    }
+    std::cout << "\n";
+  } else {
+    const auto& g = std::get<GradientFormation>(problem.controller);
+    std::cout << "  gain k = " << g.gain() << ", edges "
+              << (g.is_complete_graph() ? std::string("complete") : std::string("listed")) << " (" << g.edges().size()
+              << ")";
+    if (io::linearization_affordable(problem)) {
+      const int rank = g.rigidity_rank();
+      std::cout << ", rigidity rank " << rank << " of " << g.rigid_rank() << " needed: "
+                << (rank == g.rigid_rank() ? "infinitesimally rigid" : "FLEXIBLE (the edges do not fix the shape)");
+    }
+    std::cout << "\n";
+  }
+  print_points("start", start);
+  std::cout << "  W(start) = " << formation_error(start, problem.target()) << ", simulation " << to_string(scenario.simulation.integrator)
+            << " dt " << scenario.simulation.dt << " for " << scenario.simulation.duration << " ("
+            << scenario.simulation.step_count() << " steps)\n";
+  const auto lin = formation_linearization(problem);
+  if (lin) {
+    std::cout << "  linearised at X_eq: " << lin->rigid_modes << " rigid-motion modes set aside, largest other real part "
+              << lin->largest_transverse_real_part << ": "
+              << (lin->locally_stable ? "locally stable" : lin->marginal ? "MARGINAL" : "UNSTABLE") << "\n";
+  } else {
+    std::cout << "  linearisation skipped (n m = " << problem.dimension() * problem.agent_count() << " is large)\n";
+  }
+  warn_formation_unstable(lin);
+  return kOk;
+}
+
+int run_homing(const io::Scenario& scenario, const std::string& out_dir) {
   const PreparedHoming prepared = prepare_homing(scenario.homing);
   warn_unstable(prepared.prediction);
   io::HomingCsvRecorder recorder(scenario.homing.dimension());
@@ -38,8 +132,12 @@ int run_scenario(const std::string& path, const std::string& out_dir) {
   return kOk;
 }
 
-int check_scenario(const std::string& path) {
+int run_scenario(const std::string& path, const std::string& out_dir) {
   const io::Scenario scenario = io::load_scenario(path);
+  return scenario.task == io::Task::formation ? run_formation(scenario, out_dir) : run_homing(scenario, out_dir);
+}
+
+int check_homing(const io::Scenario& scenario, const std::string& path) {
   const PreparedHoming prepared = prepare_homing(scenario.homing);
   const auto& est = prepared.problem.estimator;
   std::cout << path << ": valid homing scenario\n"
@@ -57,6 +155,11 @@ int check_scenario(const std::string& path) {
   }
   warn_unstable(prepared.prediction);
   return kOk;
+}
+
+int check_scenario(const std::string& path) {
+  const io::Scenario scenario = io::load_scenario(path);
+  return scenario.task == io::Task::formation ? check_formation(scenario, path) : check_homing(scenario, path);
 }
 
 }  // namespace

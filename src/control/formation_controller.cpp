@@ -12,9 +12,10 @@ DistanceCoupledEstimator formation_estimator(Eigen::MatrixXd target, PairSet pai
   try {
     return DistanceCoupledEstimator(std::move(target), std::move(pairs));
   } catch (const std::invalid_argument& e) {
-    // The estimator speaks of anchors; here the anchors are the target formation.
+    // The estimator speaks of anchors; here the anchors are the agents of the target formation.
     std::string message = e.what();
-    if (message.rfind("anchors", 0) == 0) message = "formation" + message.substr(7);
+    for (std::size_t at = message.find("anchors"); at != std::string::npos; at = message.find("anchors", at))
+      message.replace(at, 7, at == 0 || message[at + 7] == '[' ? "formation" : "agents");
     throw std::invalid_argument(message);
   }
 }

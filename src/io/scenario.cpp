@@ -11,6 +11,8 @@ namespace {
 
 constexpr std::int64_t kMaxAgents = 1'000'000;
 
+}  // namespace
+
 PairSet parse_pairs(const YamlValue& value, int anchor_count) {
   if (value.is_scalar()) {
     const std::string kind = value.as_choice({"all", "reference"});
@@ -39,6 +41,8 @@ PairSet parse_pairs(const YamlValue& value, int anchor_count) {
   if (list.empty()) value.fail("'all', 'reference', {reference: k} or a non-empty list of pairs");
   return PairSet::from_list(std::move(list));
 }
+
+namespace {
 
 AffineTransform parse_anchor_error(const YamlValue& value, int n) {
   value.expect_keys({"rotation", "matrix", "translation"});
@@ -178,15 +182,25 @@ SimulationOptions parse_simulation(const YamlValue& value) {
 
 Scenario parse_scenario(const YamlValue& root) {
   if (!root.is_map()) root.fail("a mapping of scenario keys (task, anchors, ...)");
-  root.expect_keys({"task", "name", "description", "anchors", "anchor_error", "controller", "agents", "noise", "seed",
-                    "simulation"});
+  if (!root.find("task")) {  // a near miss of 'task' gets its "did you mean" first
+    root.expect_keys({"task", "name", "description", "anchors", "anchor_error", "controller", "agents", "formation",
+                      "start", "noise", "seed", "simulation"});
+    root.at("task");
+  }
   Scenario s;
   s.source = root.location().file;
-  root.at("task").as_choice({"homing"});
-  s.task = Task::homing;
+  s.task = root.at("task").as_choice({"homing", "formation"}) == "homing" ? Task::homing : Task::formation;
+  if (s.task == Task::homing)
+    root.expect_keys({"task", "name", "description", "anchors", "anchor_error", "controller", "agents", "noise", "seed",
+                      "simulation"});
+  else
+    root.expect_keys({"task", "name", "description", "formation", "start", "controller", "noise", "seed", "simulation"});
   if (auto v = root.find("seed")) s.seed = v->as_unsigned();
   if (auto v = root.find("simulation")) s.simulation = parse_simulation(*v);
-  s.homing = parse_homing(root);
+  if (s.task == Task::homing)
+    s.homing = parse_homing(root);
+  else
+    s.formation = parse_formation(root);
   return s;
 }
 

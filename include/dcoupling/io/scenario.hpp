@@ -4,19 +4,21 @@
 #include <string>
 
 #include "dcoupling/io/yaml_reader.hpp"
+#include "dcoupling/sim/formation_scenario.hpp"
 #include "dcoupling/sim/homing_scenario.hpp"
 #include "dcoupling/sim/simulation_options.hpp"
 
 namespace dcoupling::io {
 
-enum class Task { homing };
+enum class Task { homing, formation };
 
 struct Scenario {
   std::string source;  ///< file name, for messages
   Task task = Task::homing;
   std::uint64_t seed = 1;
   SimulationOptions simulation;
-  HomingScenario homing;  ///< task: homing
+  HomingScenario homing;        ///< task: homing
+  FormationScenario formation;  ///< task: formation
 };
 
 /// Reads and validates a scenario; every problem is an InputError with file, line, key.
@@ -30,5 +32,9 @@ NoiseModel parse_noise(const YamlValue& value);
 Eigen::MatrixXd parse_gain(const YamlValue& value, int dimension);
 /// 2-D: degrees; 3-D: {axis: [x, y, z], angle: degrees}.
 Eigen::MatrixXd parse_rotation(const YamlValue& value, int dimension);
+/// 'all', 'reference', {reference: k} or a list of pairs [i, j] over `anchor_count` anchors.
+PairSet parse_pairs(const YamlValue& value, int anchor_count);
+/// The keys of task: formation (root is the whole scenario mapping).
+FormationScenario parse_formation(const YamlValue& root);
 
 }  // namespace dcoupling::io

@@ -1,0 +1,41 @@
+#pragma once
+/// Writers for `dcoupling run` on a formation scenario: trajectory.csv, metrics.csv, summary.json
+/// (the contract is docs/scenarios.md).
+#include <nlohmann/json.hpp>
+#include <optional>
+#include <string>
+
+#include "dcoupling/analysis/formation_linearization.hpp"
+#include "dcoupling/io/scenario.hpp"
+#include "dcoupling/sim/formation_simulation.hpp"
+
+namespace dcoupling::io {
+
+/// trajectory: t,agent,<coords>[,est_<coords>] — one row per agent per sample; the est_
+/// columns only for the distance-coupled law (the gradient law estimates nothing).
+/// metrics: t,W — one row per sample.
+class FormationCsvRecorder : public FormationObserver {
+ public:
+  FormationCsvRecorder(int dimension, bool with_estimates);
+  void on_sample(double t, const Eigen::MatrixXd& positions, const Eigen::MatrixXd* estimates, double W) override;
+  const std::string& trajectory_csv() const { return trajectory_; }
+  const std::string& metrics_csv() const { return metrics_; }
+
+ private:
+  bool with_estimates_;
+  std::string trajectory_, metrics_;
+};
+
+/// Largest | |x_i - x_j| - |x_eq,i - x_eq,j| | over all pairs: the frame-free distance error.
+double max_distance_error(const Eigen::MatrixXd& positions, const Eigen::MatrixXd& target);
+
+/// Whether `dcoupling` computes the linearisation for this group (n m small enough).
+bool linearization_affordable(const FormationProblem& problem);
+
+nlohmann::json formation_controller_json(const FormationProblem& problem);
+nlohmann::json linearization_json(const FormationLinearization& linearization);
+nlohmann::json formation_summary(const Scenario& scenario, const FormationProblem& problem,
+                                 const Eigen::MatrixXd& start, const FormationResult& result,
+                                 const std::optional<FormationLinearization>& linearization);
+
+}  // namespace dcoupling::io

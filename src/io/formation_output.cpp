@@ -1,0 +1,127 @@
+#include "dcoupling/io/formation_output.hpp"
+
+#include <cmath>
+
+#include "dcoupling/io/homing_output.hpp"
+#include "dcoupling/io/number_format.hpp"
+
+namespace dcoupling::io {
+namespace {
+
+constexpr int kMaxLinearizedCoordinates = 400;  // n m; the eigenproblem is O((n m)^3)
+
+// Adding +0.0 writes the -0 entries of alpha I as 0.
+nlohmann::json matrix_rows(const Eigen::MatrixXd& m) {
+  nlohmann::json rows = nlohmann::json::array();
+  for (Eigen::Index r = 0; r < m.rows(); ++r) rows.push_back(to_json((m.row(r).array() + 0.0).matrix().transpose()));
+  return rows;
+}
+
+}  // namespace
+
+FormationCsvRecorder::FormationCsvRecorder(int dimension, bool with_estimates) : with_estimates_(with_estimates) {
+  trajectory_ = "t,agent,";
+  trajectory_ += coordinate_header(dimension);
+  if (with_estimates_) {
+    trajectory_ += ',';
+    trajectory_ += coordinate_header(dimension, "est_");
+  }
+  trajectory_ += '\n';
+  metrics_ = "t,W\n";
+}
+
+void FormationCsvRecorder::on_sample(double t, const Eigen::MatrixXd& positions, const Eigen::MatrixXd* estimates,
+                                     double W) {
+  const std::string time = format_number(t);
+  for (Eigen::Index k = 0; k < positions.cols(); ++k) {
+    trajectory_ += time;
+    trajectory_ += ',';
+    trajectory_ += std::to_string(k);
+    for (Eigen::Index i = 0; i < positions.rows(); ++i) trajectory_ += ',', append_number(trajectory_, positions(i, k));
+    if (with_estimates_ && estimates)
+      for (Eigen::Index i = 0; i < estimates->rows(); ++i)
+        trajectory_ += ',', append_number(trajectory_, (*estimates)(i, k));
+    trajectory_ += '\n';
+  }
+  metrics_ += time;
+  metrics_ += ',';
+  append_number(metrics_, W);
+  metrics_ += '\n';
+}
+
+double max_distance_error(const Eigen::MatrixXd& positions, const Eigen::MatrixXd& target) {
+  double worst = 0.0;
+  for (Eigen::Index i = 0; i < positions.cols(); ++i)
+    for (Eigen::Index j = i + 1; j < positions.cols(); ++j)
+      worst = std::max(worst, std::abs((positions.col(i) - positions.col(j)).norm() -
+                                       (target.col(i) - target.col(j)).norm()));
+  return worst;
+}
+
+bool linearization_affordable(const FormationProblem& problem) {
+  return problem.dimension() * problem.agent_count() <= kMaxLinearizedCoordinates;
+}
+
+nlohmann::json formation_controller_json(const FormationProblem& problem) {
+  nlohmann::json out{{"law", std::string(to_string(problem.law()))}};
+  if (const auto* dc = std::get_if<DistanceCoupledFormation>(&problem.controller)) {
+    out["gain"] = matrix_rows(dc->gain());
+    out["pairs"] = dc->estimator().pair_set().describe();
+    out["pair_count"] = dc->estimator().pairs().size();
+    out["condition_number"] = dc->estimator().gram_condition_number();
+  } else {
+    const auto& gradient = std::get<GradientFormation>(problem.controller);
+    out["gain"] = gradient.gain();
+    out["edges"] = gradient.is_complete_graph() ? nlohmann::json("complete") : nlohmann::json::array();
+    if (!gradient.is_complete_graph())
+      for (const auto& [i, j] : gradient.edges()) out["edges"].push_back({i, j});
+    out["edge_count"] = gradient.edges().size();
+    if (linearization_affordable(problem)) {
+      out["rigidity_rank"] = gradient.rigidity_rank();
+      out["rigid_rank"] = gradient.rigid_rank();
+    }
+  }
+  return out;
+}
+
+nlohmann::json linearization_json(const FormationLinearization& lin) {
+  nlohmann::json eig = nlohmann::json::array();
+  for (const auto& z : lin.eigenvalues) eig.push_back({z.real(), z.imag()});
+  return {{"rigid_modes", lin.rigid_modes},
+          {"largest_transverse_real_part", lin.largest_transverse_real_part},
+          {"locally_stable", lin.locally_stable},
+          {"marginal", lin.marginal},
+          {"eigenvalues", eig}};
+}
+
+nlohmann::json formation_summary(const Scenario& scenario, const FormationProblem& problem,
+                                 const Eigen::MatrixXd& start, const FormationResult& result,
+                                 const std::optional<FormationLinearization>& linearization) {
+  const FormationScenario& f = scenario.formation;
+  nlohmann::json out{{"task", "formation"},
+                     {"scenario", scenario.source},
+                     {"law", std::string(to_string(problem.law()))},
+                     {"status", std::string(to_string(result.status))},
+                     {"steps", result.steps},
+                     {"time", result.time},
+                     {"seed", scenario.seed},
+                     {"dimension", problem.dimension()},
+                     {"agents", problem.agent_count()},
+                     {"noise", {{"model", f.noise.name()}, {"magnitude", f.noise.magnitude}}},
+                     {"controller", formation_controller_json(problem)},
+                     {"initial_W", result.initial_W},
+                     {"final_W", result.final_W},
+                     {"max_distance_error", max_distance_error(result.final_positions, problem.target())},
+                     {"target", to_json_points(problem.target())},
+                     {"start", to_json_points(start)},
+                     {"final", to_json_points(result.final_positions)},
+                     {"aligned", to_json_points(result.aligned)},
+                     {"alignment",
+                      {{"rotation", matrix_rows(result.alignment.rotation)},
+                       {"translation", to_json(result.alignment.translation)},
+                       {"rmsd", result.alignment.rmsd}}}};
+  if (linearization) out["linearization"] = linearization_json(*linearization);
+  return out;
+}
+
+}  // namespace dcoupling::io

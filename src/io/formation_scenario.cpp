@@ -1,0 +1,129 @@
+// task: formation — the keys are documented in docs/scenarios.md.
+#include <stdexcept>
+#include <string>
+
+#include "dcoupling/io/number_format.hpp"
+#include "dcoupling/io/scenario.hpp"
+
+namespace dcoupling::io {
+namespace {
+
+constexpr std::int64_t kMaxFormationAgents = 100'000;
+
+std::vector<std::pair<int, int>> parse_edges(const YamlValue& value, int m) {
+  if (value.is_scalar()) {
+    value.as_choice({"complete"});
+    return {};
+  }
+  std::vector<std::pair<int, int>> edges;
+  for (const auto& item : value.items()) {
+    if (!item.is_sequence() || item.node().size() != 2) item.fail("an edge [i, j] of agent indices");
+    const auto ij = item.items();
+    for (const auto& end : ij) {
+      const std::int64_t k = end.as_integer();
+      if (k < 0 || k >= m)
+        throw InputError(end.location(), end.key_path(), "an agent index in [0, " + std::to_string(m - 1) + "]",
+                         std::to_string(k));
+    }
+    edges.emplace_back(static_cast<int>(ij[0].as_integer()), static_cast<int>(ij[1].as_integer()));
+  }
+  if (edges.empty()) value.fail("'complete' or a non-empty list of edges [i, j]");
+  return edges;
+}
+
+FormationStart parse_start(const YamlValue& value, int n, int m) {
+  if (!value.is_map()) value.fail("a mapping with 'positions', or 'perturbation' / 'rotation' / 'translation'");
+  value.expect_keys({"positions", "perturbation", "rotation", "translation"});
+  FormationStart start;
+  if (const auto positions = value.find("positions")) {
+    for (const char* other : {"perturbation", "rotation", "translation"})
+      if (const auto v = value.find(other))
+        v->fail_message("give either 'positions' or 'perturbation'/'rotation'/'translation', not both");
+    start.positions = positions->as_points(n, 1);
+    if (start.positions.cols() != m)
+      positions->fail("a list of " + std::to_string(m) + " points, one per agent of 'formation'");
+    return start;
+  }
+  if (const auto v = value.find("perturbation")) start.perturbation = v->as_number_at_least(0.0);
+  if (const auto v = value.find("rotation")) start.rotation = parse_rotation(*v, n);
+  if (const auto v = value.find("translation")) start.translation = v->as_vector(n);
+  return start;
+}
+
+// A core complaint ("key: ..." or "key[r]: ...") pinned to that key, or to item r of it.
+[[noreturn]] void fail_at(const YamlValue& value, const std::string& key, const std::string& msg) {
+  const std::string rest = msg.substr(key.size());
+  if (rest.rfind(": ", 0) == 0) value.fail_message(rest.substr(2));
+  const std::size_t digits = rest.find_first_not_of("0123456789", 1);
+  if (rest.size() > 1 && rest[0] == '[' && digits > 1 && digits != std::string::npos &&
+      rest.compare(digits, 3, "]: ") == 0 && value.is_sequence()) {
+    const auto items = value.items();
+    const std::size_t r = std::stoul(rest.substr(1, digits - 1));
+    if (r < items.size()) items[r].fail_message(rest.substr(digits + 3));
+  }
+  value.fail_message(msg);
+}
+
+[[noreturn]] void locate_formation_error(const std::invalid_argument& e, const YamlValue& root) {
+  const std::string msg = e.what();
+  auto starts_with = [&](const char* prefix) { return msg.rfind(prefix, 0) == 0; };
+  const YamlValue controller = root.at("controller");
+  if (starts_with("gain")) fail_at(controller.at("gain"), "gain", msg);
+  if (starts_with("pairs"))
+    if (const auto v = controller.find("pairs")) fail_at(*v, "pairs", msg);
+  if (starts_with("edges"))
+    if (const auto v = controller.find("edges")) fail_at(*v, "edges", msg);
+  if (starts_with("start")) root.at("start").fail_message(msg);
+  if (starts_with("noise"))
+    if (const auto v = root.find("noise")) fail_at(*v, "noise", msg);
+  if (starts_with("formation")) fail_at(root.at("formation"), "formation", msg);
+  root.at("formation").fail_message(msg);
+}
+
+}  // namespace
+
+FormationScenario parse_formation(const YamlValue& root) {
+  FormationScenario s;
+  const YamlValue formation = root.at("formation");
+  s.formation = formation.as_points(-1, 2);
+  const int n = s.dimension(), m = s.agent_count();
+  if (m > kMaxFormationAgents) formation.fail("at most " + std::to_string(kMaxFormationAgents) + " agents");
+
+  const YamlValue controller = root.at("controller");
+  controller.expect_keys({"law", "gain", "pairs", "edges"});
+  if (const auto law = controller.find("law"))
+    s.law = law->as_choice({"distance-coupled", "gradient"}) == "gradient" ? FormationLaw::gradient
+                                                                            : FormationLaw::distance_coupled;
+  const YamlValue gain = controller.at("gain");
+  if (s.law == FormationLaw::distance_coupled) {
+    if (const auto edges = controller.find("edges"))
+      edges->fail_message("'edges' belongs to law: gradient; the distance-coupled law takes 'pairs'");
+    s.gain = parse_gain(gain, n);
+    s.pairs = PairSet::all_pairs();
+    if (const auto pairs = controller.find("pairs")) s.pairs = parse_pairs(*pairs, m);
+  } else {
+    if (const auto pairs = controller.find("pairs"))
+      pairs->fail_message("'pairs' belongs to law: distance-coupled; the gradient law takes 'edges'");
+    if (!gain.is_scalar()) gain.fail("a number k > 0 (the gradient law takes a scalar gain)");
+    s.gradient_gain = gain.as_number();
+    if (!(s.gradient_gain > 0.0))
+      throw InputError(gain.location(), gain.key_path(),
+                       "k > 0 for law: gradient (u_i = -k sum (|x_i - x_j|^2 - d*_ij^2)(x_i - x_j); unlike the "
+                       "distance-coupled alpha, a negative k climbs away from the formation)",
+                       format_number(s.gradient_gain));
+    if (const auto edges = controller.find("edges")) s.edges = parse_edges(*edges, m);
+  }
+
+  s.start = parse_start(root.at("start"), n, m);
+  s.noise = NoiseModel::exact();
+  if (const auto noise = root.find("noise")) s.noise = parse_noise(*noise);
+
+  try {
+    (void)prepare_formation(s);
+  } catch (const std::invalid_argument& e) {
+    locate_formation_error(e, root);
+  }
+  return s;
+}
+
+}  // namespace dcoupling::io

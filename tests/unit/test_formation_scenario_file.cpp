@@ -1,0 +1,121 @@
+// task: formation scenario files (docs/scenarios.md): every key read, both laws on the same
+// start, located errors for the mistakes people make.
+#include <gtest/gtest.h>
+
+#include <string>
+
+#include "dcoupling/geometry/transform.hpp"
+#include "dcoupling/io/formation_output.hpp"
+#include "dcoupling/io/scenario.hpp"
+#include "eigen_testing.hpp"
+
+using namespace dcoupling;
+using namespace dcoupling::io;
+
+namespace {
+
+Scenario parse(const std::string& text) { return parse_scenario(load_yaml_text(text, "test.yaml")); }
+
+std::string error_of(const std::string& text) {
+  try {
+    parse(text);
+  } catch (const InputError& e) {
+    return e.what();
+  }
+  return "(accepted)";
+}
+
+const std::string kHead = "task: formation\nformation: [[0, 0], [10, 0], [10, 10], [0, 10]]\n";
+
+}  // namespace
+
+TEST(FormationScenarioFile, ReadsEveryKey) {
+  const Scenario s = parse(kHead +
+                           "start: {perturbation: 2.5, rotation: 30, translation: [1, 2]}\n"
+                           "controller: {law: distance-coupled, gain: [[-5, 1], [0, -4]], pairs: reference}\n"
+                           "noise: {model: gaussian, magnitude: 0.2}\n"
+                           "seed: 12\n"
+                           "simulation: {integrator: rk4, dt: 0.005, duration: 3, record_every: 4}\n");
+  ASSERT_EQ(s.task, Task::formation);
+  const FormationScenario& f = s.formation;
+  EXPECT_EQ(f.agent_count(), 4);
+  EXPECT_EQ(f.dimension(), 2);
+  EXPECT_EQ(f.formation.col(2), Eigen::Vector2d(10, 10));
+  EXPECT_EQ(f.law, FormationLaw::distance_coupled);
+  EXPECT_EQ(f.gain, (Eigen::MatrixXd(2, 2) << -5, 1, 0, -4).finished());
+  EXPECT_EQ(f.pairs.kind, PairSet::Kind::reference);
+  EXPECT_DOUBLE_EQ(f.start.perturbation, 2.5);
+  EXPECT_EIGEN_NEAR(f.start.rotation, Eigen::MatrixXd(rotation_2d(30)), 1e-15);
+  EXPECT_EQ(f.start.translation, Eigen::Vector2d(1, 2));
+  EXPECT_EQ(f.noise.kind, NoiseModel::Kind::gaussian);
+  EXPECT_EQ(s.seed, 12u);
+  EXPECT_EQ(s.simulation.integrator, Integrator::rk4);
+  EXPECT_EQ(s.simulation.record_every, 4);
+}
+
+TEST(FormationScenarioFile, GradientLawWithEdgesAnd3DRotation) {
+  const Scenario s = parse(
+      "task: formation\n"
+      "formation: [[0, 0, 0], [10, 0, 0], [0, 10, 0], [0, 0, 10]]\n"
+      "start: {perturbation: 1, rotation: {axis: [0, 0, 1], angle: 90}}\n"
+      "controller: {law: gradient, gain: 0.02, edges: [[0, 1], [0, 2], [0, 3], [1, 2], [1, 3], [2, 3]]}\n");
+  const FormationScenario& f = s.formation;
+  EXPECT_EQ(f.law, FormationLaw::gradient);
+  EXPECT_DOUBLE_EQ(f.gradient_gain, 0.02);
+  EXPECT_EQ(f.edges.size(), 6u);
+  EXPECT_EIGEN_NEAR(f.start.rotation, Eigen::MatrixXd(rotation_3d(Eigen::Vector3d(0, 0, 1), 90)), 1e-15);
+  const FormationProblem problem = prepare_formation(f);
+  EXPECT_TRUE(std::get<GradientFormation>(problem.controller).is_complete_graph());
+}
+
+TEST(FormationScenarioFile, BothLawsGetTheSameStartFromTheSameFile) {
+  const std::string rest = "start: {perturbation: 3}\nseed: 4\n";
+  const Scenario dc = parse(kHead + rest + "controller: {gain: -5}\n");
+  const Scenario gr = parse(kHead + rest + "controller: {law: gradient, gain: 0.01}\n");
+  EXPECT_EQ(dc.formation.law, FormationLaw::distance_coupled);  // the default law
+  EXPECT_EQ(formation_start(dc.formation, dc.seed), formation_start(gr.formation, gr.seed));
+}
+
+TEST(FormationScenarioFile, ExplicitPositions) {
+  const Scenario s = parse(kHead + "start: {positions: [[1, 2], [9, 1], [11, 9], [0, 12]]}\ncontroller: {gain: -5}\n");
+  EXPECT_EQ(formation_start(s.formation, s.seed).col(3), Eigen::Vector2d(0, 12));
+}
+
+TEST(FormationScenarioFile, LocatedErrors) {
+  EXPECT_EQ(error_of(kHead + "start: {positions: [[1, 2], [9, 1]]}\ncontroller: {gain: -5}\n"),
+            "test.yaml:3:20: start.positions: expected a list of 4 points, one per agent of 'formation', got a list of 2 items");
+  EXPECT_NE(error_of(kHead + "start: {positions: [[1, 2], [9, 1], [0, 0], [1, 1]], perturbation: 1}\ncontroller: {gain: -5}\n")
+                .find("start.perturbation: give either 'positions' or"),
+            std::string::npos);
+  EXPECT_NE(error_of(kHead + "start: {perturbation: 1}\ncontroller: {law: gradient, gain: 0.1, pairs: all}\n")
+                .find("controller.pairs: 'pairs' belongs to law: distance-coupled"),
+            std::string::npos);
+  EXPECT_NE(error_of(kHead + "start: {perturbation: 1}\ncontroller: {law: gradient, gain: [[1, 0], [0, 1]]}\n")
+                .find("controller.gain: expected a number k > 0"),
+            std::string::npos);
+  EXPECT_NE(error_of(kHead + "start: {perturbation: 1}\ncontroller: {law: gradient, gain: 0.1, edges: [[0, 9]]}\n")
+                .find("controller.edges[0][1]: expected an agent index in [0, 3], got 9"),
+            std::string::npos);
+  EXPECT_NE(error_of(kHead + "start: {perturbation: 1}\ncontroller: {law: gradient, gain: 0.1, edges: [[0, 1], [1, 0]]}\n")
+                .find("test.yaml:4:56: controller.edges[1]: expected each edge once"),
+            std::string::npos)
+      << error_of(kHead + "start: {perturbation: 1}\ncontroller: {law: gradient, gain: 0.1, edges: [[0, 1], [1, 0]]}\n");
+  EXPECT_NE(error_of(kHead + "start: {perturbation: 1}\ncontroller: {law: swarm, gain: 1}\n").find("controller.law"),
+            std::string::npos);
+  EXPECT_NE(error_of(kHead + "start: {perturbation: -1}\ncontroller: {gain: -5}\n").find("start.perturbation"),
+            std::string::npos);
+  EXPECT_NE(error_of(kHead + "controller: {gain: -5}\n").find("start"), std::string::npos);
+  EXPECT_NE(error_of(kHead + "start: {}\ncontroller: {gain: -5}\nagents: []\n").find("agents: unknown key"),
+            std::string::npos);
+  EXPECT_NE(error_of("task: formation\nformation: [[0, 0], [1, 1], [2, 2]]\nstart: {}\ncontroller: {gain: -5}\n")
+                .find("test.yaml:2:12: formation: expected agents that span 2-D"),
+            std::string::npos);
+}
+
+TEST(FormationScenarioFile, ExamplesParseAndPrepare) {
+  for (const char* name : {"formation.yaml", "formation_gradient.yaml"}) {
+    const Scenario s = load_scenario(std::string(DCOUPLING_SOURCE_DIR) + "/examples/" + name);
+    EXPECT_EQ(s.task, Task::formation) << name;
+    EXPECT_NO_THROW(prepare_formation(s.formation)) << name;
+  }
+}
