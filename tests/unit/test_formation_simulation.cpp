@@ -279,3 +279,19 @@ TEST(FormationSimulation, RefusesInconsistentInput) {
   FormationScenario thin = scenario(Eigen::MatrixXd::Random(3, 2), FormationLaw::gradient, 0.5);
   EXPECT_THROW(prepare_formation(thin), std::invalid_argument);
 }
+
+TEST(FormationSimulation, WithRangeNoiseBothLawsSettleInANeighbourhoodThatScalesWithTheNoise) {
+  for (FormationLaw law : {FormationLaw::distance_coupled, FormationLaw::gradient}) {
+    for (double eps : {0.1, 1.0}) {
+      for (std::uint64_t seed = 1; seed <= 5; ++seed) {
+        FormationScenario s = scenario(square(), law, 1.0);
+        s.noise = NoiseModel::uniform(eps);
+        const FormationResult r =
+            simulate_formation(prepare_formation(s), formation_start(s, seed), options(20.0, 1e-9), seed);
+        EXPECT_EQ(r.status, RunStatus::max_time);
+        EXPECT_LT(r.final_W, 0.6 * eps) << to_string(law) << " eps=" << eps << " seed=" << seed;
+        EXPECT_GT(r.final_W, 1e-3 * eps) << to_string(law) << " eps=" << eps << " seed=" << seed;
+      }
+    }
+  }
+}

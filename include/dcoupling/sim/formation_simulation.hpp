@@ -69,9 +69,13 @@ void measured_formation_estimates(const DistanceCoupledFormation& formation, con
 
 /// Runs from X(0) = start (n x m) until W < converged_below (converged), a coordinate leaves
 /// [-diverged_above, diverged_above] or stops being finite (diverged), or the duration runs
-/// out (max_time). W is evaluated after every step (a preallocated Kabsch, no allocation);
-/// the step loop itself never allocates. Throws std::invalid_argument on inconsistent sizes,
-/// a non-finite start or invalid options.
+/// out (max_time).
+///
+/// W is evaluated after every step: centroids, the n x n cross-covariance, its JacobiSVD
+/// and an LU for the reflection test, all in buffers of a KabschAligner sized before the
+/// loop; O(m n^2 + n^3) per step. Nothing in the step loop (commands, integration, W,
+/// status checks) allocates; only the observer may (tests/unit/test_no_allocation.cpp).
+/// Throws std::invalid_argument on inconsistent sizes, a non-finite start or invalid options.
 FormationResult simulate_formation(const FormationProblem& problem, const Eigen::MatrixXd& start,
                                    const SimulationOptions& options, std::uint64_t seed,
                                    FormationObserver* observer = nullptr);
