@@ -1,6 +1,8 @@
-// The hot paths never allocate: formation commands (paths b and c, gradient), Kabsch on
-// preallocated buffers, and the simulator's step loop. malloc is interposed in this test
-// binary (forwarding to glibc) to count calls; skipped under AddressSanitizer, which owns malloc.
+// The formation hot paths never allocate: commands (paths b and c, gradient), Kabsch on
+// preallocated buffers, and the simulator's step loop. Eigen's heap buffers come from
+// std::malloc, not operator new, so this file interposes malloc/calloc/realloc in the test
+// binary (forwarding to glibc) and counts those calls; operator new lands there too. Skipped
+// under AddressSanitizer, which owns malloc.
 #include <gtest/gtest.h>
 
 #include <atomic>
@@ -12,7 +14,6 @@
 #include "dcoupling/geometry/kabsch.hpp"
 #include "dcoupling/sim/formation_scenario.hpp"
 #include "dcoupling/sim/formation_simulation.hpp"
-#include "eigen_testing.hpp"
 
 #if defined(__SANITIZE_ADDRESS__)
 #define DCOUPLING_COUNT_MALLOC 0
@@ -29,7 +30,7 @@
 #endif
 
 namespace {
-std::atomic<long> g_allocations{0};
+std::atomic<long> g_allocations{0};  // malloc-family calls
 long allocations() { return g_allocations.load(std::memory_order_relaxed); }
 }  // namespace
 
@@ -55,11 +56,17 @@ void* realloc(void* pointer, std::size_t size) {
 #endif
 
 using namespace dcoupling;
-using dcoupling::testing::random_matrix;
 
 namespace {
 
 int* volatile g_sink = nullptr;
+
+Eigen::MatrixXd random_matrix(Rng& rng, int rows, int cols, double scale = 1.0) {
+  Eigen::MatrixXd m(rows, cols);
+  for (int j = 0; j < cols; ++j)
+    for (int i = 0; i < rows; ++i) m(i, j) = rng.uniform(-scale, scale);
+  return m;
+}
 
 #define SKIP_WITHOUT_COUNTER() \
   if (!DCOUPLING_COUNT_MALLOC) GTEST_SKIP() << "malloc cannot be counted in this build (sanitizer or not glibc)"
@@ -86,7 +93,7 @@ Eigen::MatrixXd ring(int n, int m) {
 
 }  // namespace
 
-TEST(NoAllocation, CounterSeesEigenAndNewAllocations) {
+TEST(FormationNoAllocation, MallocCounterSeesEigenAndNewAllocations) {
   SKIP_WITHOUT_COUNTER();
   const long before = allocations();
   Eigen::VectorXd v(100);
@@ -96,7 +103,7 @@ TEST(NoAllocation, CounterSeesEigenAndNewAllocations) {
   EXPECT_GE(allocations() - before, 2);
 }
 
-TEST(NoAllocation, FormationCommandsAndKabschOnPreallocatedBuffers) {
+TEST(FormationNoAllocation, CommandsAndKabschOnPreallocatedBuffers) {
   SKIP_WITHOUT_COUNTER();
   for (int n : {2, 3}) {
     for (int m : {n + 1, 12, 40}) {
@@ -134,7 +141,7 @@ TEST(NoAllocation, FormationCommandsAndKabschOnPreallocatedBuffers) {
   EXPECT_EQ(allocations() - before, 0);
 }
 
-TEST(NoAllocation, SimulatorStepLoop) {
+TEST(FormationNoAllocation, SimulatorStepLoop) {
   SKIP_WITHOUT_COUNTER();
   for (int n : {2, 3}) {
     for (FormationLaw law : {FormationLaw::distance_coupled, FormationLaw::gradient}) {
