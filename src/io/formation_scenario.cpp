@@ -8,7 +8,8 @@
 namespace dcoupling::io {
 namespace {
 
-constexpr std::int64_t kMaxFormationAgents = 100'000;
+// All pairs (the estimator's and the complete graph's) grow as m^2; beyond this the set-up alone is slow.
+constexpr std::int64_t kMaxFormationAgents = 2'000;
 
 std::vector<std::pair<int, int>> parse_edges(const YamlValue& value, int m) {
   if (value.is_scalar()) {

@@ -119,3 +119,12 @@ TEST(FormationScenarioFile, ExamplesParseAndPrepare) {
     EXPECT_NO_THROW(prepare_formation(s.formation)) << name;
   }
 }
+
+TEST(FormationScenarioFile, RefusesMoreAgentsThanTheDocumentedLimit) {
+  std::string points = "[";
+  for (int k = 0; k < 2001; ++k) points += (k ? ", [" : "[") + std::to_string(k) + ", " + std::to_string(k * k % 7) + "]";
+  points += "]";
+  EXPECT_NE(error_of("task: formation\nformation: " + points + "\nstart: {}\ncontroller: {gain: -5}\n")
+                .find("formation: expected at most 2000 agents"),
+            std::string::npos);
+}
