@@ -20,33 +20,45 @@ nlohmann::json matrix_rows(const Eigen::MatrixXd& m) {
 }  // namespace
 
 FormationCsvRecorder::FormationCsvRecorder(int dimension, bool with_estimates) : with_estimates_(with_estimates) {
-  trajectory_ = "t,agent,";
-  trajectory_ += coordinate_header(dimension);
+  trajectory_header_ = "t,agent,";
+  trajectory_header_ += coordinate_header(dimension);
   if (with_estimates_) {
-    trajectory_ += ',';
-    trajectory_ += coordinate_header(dimension, "est_");
+    trajectory_header_ += ',';
+    trajectory_header_ += coordinate_header(dimension, "est_");
   }
-  trajectory_ += '\n';
+  trajectory_header_ += '\n';
   metrics_ = "t,W\n";
 }
 
 void FormationCsvRecorder::on_sample(double t, const Eigen::MatrixXd& positions, const Eigen::MatrixXd* estimates,
                                      double W) {
+  if (agent_rows_.size() < static_cast<std::size_t>(positions.cols()))
+    agent_rows_.resize(static_cast<std::size_t>(positions.cols()));
   const std::string time = format_number(t);
   for (Eigen::Index k = 0; k < positions.cols(); ++k) {
-    trajectory_ += time;
-    trajectory_ += ',';
-    trajectory_ += std::to_string(k);
-    for (Eigen::Index i = 0; i < positions.rows(); ++i) trajectory_ += ',', append_number(trajectory_, positions(i, k));
+    std::string& rows = agent_rows_[static_cast<std::size_t>(k)];
+    rows += time;
+    rows += ',';
+    rows += std::to_string(k);
+    for (Eigen::Index i = 0; i < positions.rows(); ++i) rows += ',', append_number(rows, positions(i, k));
     if (with_estimates_ && estimates)
-      for (Eigen::Index i = 0; i < estimates->rows(); ++i)
-        trajectory_ += ',', append_number(trajectory_, (*estimates)(i, k));
-    trajectory_ += '\n';
+      for (Eigen::Index i = 0; i < estimates->rows(); ++i) rows += ',', append_number(rows, (*estimates)(i, k));
+    rows += '\n';
   }
   metrics_ += time;
   metrics_ += ',';
   append_number(metrics_, W);
   metrics_ += '\n';
+}
+
+std::string FormationCsvRecorder::trajectory_csv() const {
+  std::size_t size = trajectory_header_.size();
+  for (const auto& rows : agent_rows_) size += rows.size();
+  std::string out;
+  out.reserve(size);
+  out += trajectory_header_;
+  for (const auto& rows : agent_rows_) out += rows;
+  return out;
 }
 
 double max_distance_error(const Eigen::MatrixXd& positions, const Eigen::MatrixXd& target) {

@@ -4,6 +4,7 @@
 #include <nlohmann/json.hpp>
 #include <optional>
 #include <string>
+#include <vector>
 
 #include "dcoupling/analysis/formation_linearization.hpp"
 #include "dcoupling/io/scenario.hpp"
@@ -11,19 +12,21 @@
 
 namespace dcoupling::io {
 
-/// trajectory: t,agent,<coords>[,est_<coords>] — one row per agent per sample; the est_
-/// columns only for the distance-coupled law (the gradient law estimates nothing).
-/// metrics: t,W — one row per sample.
+/// trajectory: t,agent,<coords>[,est_<coords>], one row per agent per sample, grouped by
+/// agent as for homing (agent 0's rows first, each agent's in time order); the est_ columns
+/// only for the distance-coupled law (the gradient law estimates nothing).
+/// metrics: t,W, one row per sample.
 class FormationCsvRecorder : public FormationObserver {
  public:
   FormationCsvRecorder(int dimension, bool with_estimates);
   void on_sample(double t, const Eigen::MatrixXd& positions, const Eigen::MatrixXd* estimates, double W) override;
-  const std::string& trajectory_csv() const { return trajectory_; }
+  std::string trajectory_csv() const;
   const std::string& metrics_csv() const { return metrics_; }
 
  private:
   bool with_estimates_;
-  std::string trajectory_, metrics_;
+  std::string trajectory_header_, metrics_;
+  std::vector<std::string> agent_rows_;  ///< trajectory rows, one string per agent
 };
 
 /// Largest | |x_i - x_j| - |x_eq,i - x_eq,j| | over all pairs: the frame-free distance error.
