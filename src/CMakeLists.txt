@@ -70,6 +70,7 @@ add_library(dcoupling_experiments
   experiments/reproduce.cpp
   experiments/experiment_support.cpp
   experiments/homing_experiments.cpp
+  experiments/formation_experiments.cpp
 )
 add_library(dcoupling::experiments ALIAS dcoupling_experiments)
 set_target_properties(dcoupling_experiments PROPERTIES EXPORT_NAME experiments POSITION_INDEPENDENT_CODE ON)

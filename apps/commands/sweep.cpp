@@ -101,7 +101,7 @@ int run_sweep_command(const SweepArgs& args) {
   spec.trials = args.trials;
   spec.threads = args.threads > 0 ? args.threads : hardware_threads();
   spec.seed = scenario.seed;
-  const ScenarioSweep sweep = make_scenario_sweep(scenario, !spec.rotations_deg.empty());
+  const ScenarioSweep sweep = make_scenario_sweep(scenario, !spec.rotations_deg.empty(), !spec.perturbations.empty());
   const auto cells = run_sweep(spec, sweep.trial, sweep.predicted, terminal_progress("sweep"));
 
   const bool rotations = !spec.rotations_deg.empty(), perturbations = !spec.perturbations.empty();

@@ -2,7 +2,19 @@
 
 namespace dcoupling::cli {
 
-ScenarioSweep make_scenario_sweep(const io::Scenario& scenario, bool sweep_rotation) {
+ScenarioSweep make_scenario_sweep(const io::Scenario& scenario, bool sweep_rotation, bool sweep_perturbation) {
+  if (scenario.task == io::Task::formation) {
+    const auto problem = std::make_shared<const FormationProblem>(prepare_formation(scenario.formation));
+    const FormationScenario formation = scenario.formation;
+    const SimulationOptions options = scenario.simulation;
+    Eigen::MatrixXd gain = formation.gain;
+    if (gain.size() == 0) gain = -Eigen::MatrixXd::Identity(formation.dimension(), formation.dimension());
+    return {std::string("formation (") + std::string(to_string(formation.law)) + ") " + scenario.source,
+            [problem, formation, options, sweep_rotation, sweep_perturbation](const SweepPoint& p, std::uint64_t seed) {
+              return formation_trial(*problem, formation, options, p, sweep_rotation, sweep_perturbation, seed);
+            },
+            [gain](const SweepPoint& p) { return formation_predicted_stable(gain, p); }};
+  }
   const bool keep = !sweep_rotation;
   const HomingScenario homing = scenario.homing;
   const SimulationOptions options = scenario.simulation;

@@ -14,8 +14,11 @@ struct ScenarioSweep {
   PredictionFunction predicted;
 };
 
-/// Trial and prediction for the scenario's task; `sweep_rotation` replaces its rotation.
-ScenarioSweep make_scenario_sweep(const io::Scenario& scenario, bool sweep_rotation);
+/// Trial and prediction for the scenario's task. Homing: `sweep_rotation` replaces the
+/// anchors' rotation and the perturbation axis jitters the starts. Formation: they replace
+/// start.rotation and start.perturbation. For formations `predicted_stable` is the homing
+/// bound C R^T Hurwitz (with C = -I for the gradient law, i.e. cos(theta) > 0 in 2-D).
+ScenarioSweep make_scenario_sweep(const io::Scenario& scenario, bool sweep_rotation, bool sweep_perturbation);
 
 std::vector<double> parse_range(const std::string& text, const std::string& option);
 std::function<void(std::size_t, std::size_t)> terminal_progress(const char* label);

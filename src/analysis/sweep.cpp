@@ -1,5 +1,6 @@
 #include "dcoupling/analysis/sweep.hpp"
 
+#include <Eigen/Eigenvalues>
 #include <cmath>
 #include <stdexcept>
 #include <string>
@@ -96,6 +97,23 @@ bool homing_predicted_stable(const HomingScenario& scenario, const SweepPoint& p
   const HomingScenario s = rotated(scenario, point, keep_rotation);
   const DistanceCoupledEstimator estimator(s.believed_anchors, s.pairs);
   return predict_homing(estimator, s.world_T_anchor, HomingController{s.gain}).stable;
+}
+
+RunStatus formation_trial(const FormationProblem& problem, const FormationScenario& scenario,
+                          const SimulationOptions& options, const SweepPoint& point, bool sweep_rotation,
+                          bool sweep_perturbation, std::uint64_t trial_seed) {
+  FormationScenario s = scenario;
+  if (sweep_rotation) s.start.rotation = with_rotation(AffineTransform::identity(s.dimension()), point.rotation_deg).linear;
+  if (sweep_perturbation) s.start.perturbation = point.perturbation;
+  const Eigen::MatrixXd start = formation_start(s, derive_seed(trial_seed, {0}));
+  return simulate_formation(problem, start, options, derive_seed(trial_seed, {1})).status;
+}
+
+bool formation_predicted_stable(const Eigen::MatrixXd& gain, const SweepPoint& point) {
+  const int n = static_cast<int>(gain.rows());
+  const Eigen::MatrixXd rotation = with_rotation(AffineTransform::identity(n), point.rotation_deg).linear;
+  Eigen::EigenSolver<Eigen::MatrixXd> eig(gain * rotation.transpose(), false);
+  return (eig.eigenvalues().real().array() < 0.0).all();
 }
 
 }  // namespace dcoupling

@@ -12,7 +12,12 @@ namespace dcoupling::experiments {
 
 std::vector<ExperimentResult> reproduce_all(const ReproduceOptions& options, std::ostream& log) {
   using Experiment = ExperimentResult (*)(const ReproduceOptions&);
-  const Experiment experiments[] = {homing_with_noise, homing_rotated_translated, homing_instability,
+  const Experiment experiments[] = {homing_with_noise,
+                                    homing_rotated_translated,
+                                    homing_instability,
+                                    formation_large_perturbation,
+                                    formation_translated_groups,
+                                    formation_region_of_attraction,
                                     homing_steady_state_error};
   std::vector<ExperimentResult> results;
   for (Experiment experiment : experiments) {

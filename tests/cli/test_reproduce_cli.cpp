@@ -89,3 +89,21 @@ TEST(ReproduceCli, SameSeedGivesTheSameNumbers) {
   for (const char* csv : {"1-homing-noise/trajectory_eps1.csv", "7-steady-state-error/steady_state_error.csv"})
     EXPECT_EQ(read_file(other / csv), read_file(reproduced() / csv)) << csv;
 }
+
+TEST(ReproduceCli, FormationNumbersAgreeWithThePaper) {
+  const auto formation = experiment("4-formation");
+  EXPECT_EQ(formation["numbers"]["shown_status"], "converged");
+  EXPECT_LT(formation["numbers"]["shown_final_W"].get<double>(), 1e-6);
+  EXPECT_GT(formation["numbers"]["trials"].get<int>(), 10);
+  const auto groups = experiment("5-translated-groups");
+  EXPECT_TRUE(groups["agrees"]);
+  EXPECT_LT(groups["numbers"]["max_offset_error_any_step"].get<double>(), 1e-9);
+  const auto roa = experiment("6-region-of-attraction");
+  EXPECT_TRUE(roa["agrees"]);
+  EXPECT_LT(roa["numbers"]["mean_diverged_fraction_cos_above_0.3"].get<double>(), 0.05);
+  EXPECT_GT(roa["numbers"]["mean_diverged_fraction_cos_below_-0.3"].get<double>(), 0.5);
+  EXPECT_EQ(roa["numbers"]["gradient_max_diverged_fraction"].get<double>(), 0.0);
+  const auto report = nlohmann::json::parse(read_file(reproduced() / "report.json"));
+  EXPECT_EQ(report["experiments"].size(), 7u);
+  for (const auto& e : report["experiments"]) EXPECT_TRUE(e["agrees"]) << e["id"] << ": " << e["finding"];
+}

@@ -7,6 +7,7 @@
 #include <functional>
 #include <vector>
 
+#include "dcoupling/sim/formation_scenario.hpp"
 #include "dcoupling/sim/homing_scenario.hpp"
 #include "dcoupling/sim/simulation_options.hpp"
 
@@ -55,5 +56,14 @@ RunStatus homing_trial(const HomingScenario& scenario, const SimulationOptions& 
                        bool keep_rotation, std::uint64_t trial_seed);
 /// C T(theta)^T Hurwitz.
 bool homing_predicted_stable(const HomingScenario& scenario, const SweepPoint& point, bool keep_rotation);
+
+/// Formation trial: the start rotated by point.rotation_deg about the origin (when
+/// `sweep_rotation`) and perturbed by point.perturbation (when `sweep_perturbation`), else
+/// the scenario's own; fresh start perturbation and noise from `trial_seed`.
+RunStatus formation_trial(const FormationProblem& problem, const FormationScenario& scenario,
+                          const SimulationOptions& options, const SweepPoint& point, bool sweep_rotation,
+                          bool sweep_perturbation, std::uint64_t trial_seed);
+/// The homing bound the paper compares formations with: C R(theta)^T Hurwitz.
+bool formation_predicted_stable(const Eigen::MatrixXd& gain, const SweepPoint& point);
 
 }  // namespace dcoupling

@@ -44,6 +44,9 @@ void write_report(const std::vector<ExperimentResult>& results, const ReproduceO
 ExperimentResult homing_with_noise(const ReproduceOptions& options);         // 1
 ExperimentResult homing_rotated_translated(const ReproduceOptions& options); // 2
 ExperimentResult homing_instability(const ReproduceOptions& options);        // 3
+ExperimentResult formation_large_perturbation(const ReproduceOptions& options);   // 4
+ExperimentResult formation_translated_groups(const ReproduceOptions& options);    // 5
+ExperimentResult formation_region_of_attraction(const ReproduceOptions& options); // 6 (+ gradient baseline)
 ExperimentResult homing_steady_state_error(const ReproduceOptions& options); // beyond: error vs eps
 
 }  // namespace dcoupling::experiments

@@ -1,0 +1,283 @@
+// Experiments 4-6 of the paper (§ distance-coupled formation results), experiment 6 also for
+// the gradient baseline on the same starts.
+#include <cmath>
+#include <numbers>
+#include <sstream>
+
+#include "dcoupling/analysis/parallel.hpp"
+#include "dcoupling/analysis/sweep.hpp"
+#include "dcoupling/experiments/reproduce.hpp"
+#include "dcoupling/geometry/transform.hpp"
+#include "dcoupling/io/formation_output.hpp"
+#include "dcoupling/io/homing_output.hpp"
+#include "dcoupling/io/number_format.hpp"
+#include "dcoupling/io/output_files.hpp"
+#include "dcoupling/plot/figures.hpp"
+#include "dcoupling/sim/formation_scenario.hpp"
+#include "experiment_support.hpp"
+
+namespace dcoupling::experiments {
+namespace {
+
+constexpr double kAlpha = -5.0;
+
+// Chosen here: an irregular pentagon about 40 units across (the paper's shape is not given).
+Eigen::MatrixXd pentagon() {
+  Eigen::MatrixXd x(2, 5);
+  x << 0, 30, 40, 15, -10, 0, 0, 25, 40, 25;
+  return x;
+}
+
+// Chosen here for experiment 6 (p = 4 in the paper): a 10 x 10 square centred on the origin,
+// so R rotates the group about its own centroid.
+Eigen::MatrixXd square() {
+  Eigen::MatrixXd x(2, 4);
+  x << -5, 5, 5, -5, -5, -5, 5, 5;
+  return x;
+}
+
+FormationScenario formation_scenario(const Eigen::MatrixXd& target, FormationLaw law, double perturbation) {
+  FormationScenario s;
+  s.formation = target;
+  s.law = law;
+  s.gain = kAlpha * Eigen::MatrixXd::Identity(2, 2);
+  s.gradient_gain = 0.05;
+  s.pairs = PairSet::all_pairs();
+  s.start.perturbation = perturbation;
+  s.noise = NoiseModel::exact();
+  return s;
+}
+
+SimulationOptions formation_options(double duration) {
+  SimulationOptions o;
+  o.dt = 0.01;
+  o.duration = duration;
+  o.converged_below = 1e-6;
+  o.diverged_above = 1e6;
+  return o;
+}
+
+std::vector<std::string> formation_parameters() {
+  return {"C = alpha I with alpha = -5 (paper); pairs: all (paper)", "integrator: explicit Euler, dt = 0.01 (chosen here)",
+          "converged when W < 1e-6, diverged when a coordinate leaves [-1e6, 1e6] (chosen here)"};
+}
+
+}  // namespace
+
+ExperimentResult formation_large_perturbation(const ReproduceOptions& options) {
+  ExperimentResult r;
+  r.id = "4-formation";
+  r.title = "Formation from X_eq + U[-25, 25] (fig:multi_formation)";
+  r.claim = "The formation error W(X) converges \"in this case\" (a single run).";
+  r.parameters = formation_parameters();
+  r.parameters.push_back("X_eq: pentagon (0,0), (30,0), (40,25), (15,40), (-10,25) (chosen here); R = I (paper)");
+  r.parameters.push_back("X(0) = X_eq + U[-25, 25] (paper); duration 20 (chosen here)");
+  const int trials = options.quick ? 40 : 400;
+  r.parameters.push_back("fraction that converge: " + std::to_string(trials) + " seeded starts of the same size (beyond the paper)");
+  const std::filesystem::path dir = options.out_dir / r.id;
+  const FormationScenario s = formation_scenario(pentagon(), FormationLaw::distance_coupled, 25.0);
+  const FormationProblem problem = prepare_formation(s);
+  const SimulationOptions o = formation_options(20.0);
+  // The shown run: the first seed whose start converges (the paper shows one such run).
+  std::vector<RunStatus> outcomes(static_cast<std::size_t>(trials));
+  parallel_for(outcomes.size(), options.threads, [&](std::size_t t, int) {
+    outcomes[t] = simulate_formation(problem, formation_start(s, derive_seed(options.seed, {4, t})), o,
+                                     derive_seed(options.seed, {4, t, 1})).status;
+  });
+  int converged = 0, diverged = 0;
+  std::size_t shown = 0;
+  bool found = false;
+  for (std::size_t t = 0; t < outcomes.size(); ++t) {
+    converged += outcomes[t] == RunStatus::converged;
+    diverged += outcomes[t] == RunStatus::diverged;
+    if (!found && outcomes[t] == RunStatus::converged) shown = t, found = true;
+  }
+  const Eigen::MatrixXd start = formation_start(s, derive_seed(options.seed, {4, shown}));
+  io::FormationCsvRecorder recorder(2, true);
+  const FormationResult run = simulate_formation(problem, start, o, derive_seed(options.seed, {4, shown, 1}), &recorder);
+  io::StagedOutput out(dir);
+  out.write("trajectory.csv", recorder.trajectory_csv());
+  out.write("metrics.csv", recorder.metrics_csv());
+  std::string fractions = "trials,converged,diverged,undecided\n" + std::to_string(trials) + "," +
+                          std::to_string(converged) + "," + std::to_string(diverged) + "," +
+                          std::to_string(trials - converged - diverged) + "\n";
+  out.write("convergence_fraction.csv", fractions);
+  out.commit();
+  render_or_warn(plot::trajectory_figure("trajectory", "Formation from X_eq + U[-25, 25]: agent paths",
+                                         "trajectory.csv", 5, false),
+                 dir);
+  render_or_warn(plot::error_figure("formation_error", "Formation error W(X) over time", "metrics.csv", "W", 0, true), dir);
+  r.figures = {{r.id + "/trajectory.png", "Paths of the five agents from a start perturbed by up to 25 per coordinate."},
+               {r.id + "/formation_error.png", "W(X) (eq:formation_error) on a log scale for the same run."}};
+  const double fraction = static_cast<double>(converged) / trials;
+  r.numbers = {{"shown_seed_index", shown},
+               {"shown_status", std::string(to_string(run.status))},
+               {"shown_initial_W", run.initial_W},
+               {"shown_final_W", run.final_W},
+               {"trials", trials},
+               {"converged", converged},
+               {"diverged", diverged},
+               {"converged_fraction", fraction}};
+  r.agrees = found && run.status == RunStatus::converged;
+  std::ostringstream f;
+  f << "the shown run (seed index " << shown << ") goes from W = " << run.initial_W << " to " << run.final_W << " ("
+    << to_string(run.status) << "); of " << trials << " seeded starts of this size " << converged << " converge ("
+    << fraction * 100 << "%), " << diverged << " diverge.";
+  r.finding = f.str();
+  return r;
+}
+
+ExperimentResult formation_translated_groups(const ReproduceOptions& options) {
+  ExperimentResult r;
+  r.id = "5-translated-groups";
+  r.title = "Two groups, X2(0) = X1(0) + r (fig:multi_offset)";
+  r.claim = "Both groups follow the same trajectory, offset by r, and end offset by r.";
+  r.parameters = formation_parameters();
+  r.parameters.push_back("X_eq: the pentagon of experiment 4 (chosen here); X1(0) = X_eq + U[-10, 10] (paper)");
+  r.parameters.push_back("r = (60, -45) (chosen here); exact distances; duration 10 (chosen here)");
+  const std::filesystem::path dir = options.out_dir / r.id;
+  const FormationScenario s = formation_scenario(pentagon(), FormationLaw::distance_coupled, 10.0);
+  const FormationProblem problem = prepare_formation(s);
+  SimulationOptions o = formation_options(10.0);
+  o.converged_below = 0.0;  // the same number of steps for both groups
+  const Eigen::MatrixXd x1 = formation_start(s, derive_seed(options.seed, {5}));
+  const Eigen::Vector2d r_offset(60, -45);
+  const Eigen::MatrixXd x2 = x1.colwise() + Eigen::VectorXd(r_offset);
+  struct Positions : FormationObserver {
+    std::vector<Eigen::MatrixXd> samples;
+    void on_sample(double, const Eigen::MatrixXd& x, const Eigen::MatrixXd*, double) override { samples.push_back(x); }
+  };
+  Positions p1, p2;
+  io::FormationCsvRecorder rec1(2, false), rec2(2, false);
+  struct Both : FormationObserver {
+    FormationObserver *a, *b;
+    void on_sample(double t, const Eigen::MatrixXd& x, const Eigen::MatrixXd* e, double W) override {
+      a->on_sample(t, x, e, W);
+      b->on_sample(t, x, e, W);
+    }
+  };
+  Both b1, b2;
+  b1.a = &p1, b1.b = &rec1, b2.a = &p2, b2.b = &rec2;
+  const FormationResult r1 = simulate_formation(problem, x1, o, options.seed, &b1);
+  const FormationResult r2 = simulate_formation(problem, x2, o, options.seed, &b2);
+  double worst = 0;
+  for (std::size_t i = 0; i < std::min(p1.samples.size(), p2.samples.size()); ++i)
+    worst = std::max(worst, ((p2.samples[i] - p1.samples[i]).colwise() - Eigen::VectorXd(r_offset)).cwiseAbs().maxCoeff());
+  const double final_offset_error =
+      ((r2.final_positions - r1.final_positions).colwise() - Eigen::VectorXd(r_offset)).cwiseAbs().maxCoeff();
+  io::StagedOutput out(dir);
+  out.write("trajectory_group1.csv", rec1.trajectory_csv());
+  out.write("trajectory_group2.csv", rec2.trajectory_csv());
+  out.write("metrics_group1.csv", rec1.metrics_csv());
+  out.write("metrics_group2.csv", rec2.metrics_csv());
+  out.commit();
+  plot::Figure paths = plot::trajectory_figure("trajectories", "Group 1 and its copy translated by r = (60, -45)",
+                                               "trajectory_group1.csv", 5, false);
+  plot::Figure copy = plot::trajectory_figure("", "", "trajectory_group2.csv", 5, false);
+  for (auto& series : copy.series) series.title = "", paths.series.push_back(series);
+  render_or_warn(paths, dir);
+  plot::Figure w = plot::error_figure("formation_error", "W(X) of both groups (identical curves)", "metrics_group1.csv",
+                                      "W", 0, true);
+  plot::add_error_series(w, "metrics_group2.csv", "W", 0, "group 2 (translated)", plot::colour(3));
+  w.series[0].title = "group 1";
+  w.series[1].style = "points pt 6 ps 0.6 lc rgb '" + plot::colour(3) + "'";
+  render_or_warn(w, dir);
+  r.figures = {{r.id + "/trajectories.png", "Both groups' paths: the second is the first moved by r."},
+               {r.id + "/formation_error.png", "W(X) of both groups over time: the curves coincide."}};
+  r.numbers = {{"r", io::to_json(r_offset)},
+               {"max_offset_error_any_step", worst},
+               {"final_offset_error", final_offset_error},
+               {"samples", p1.samples.size()},
+               {"final_W_group1", r1.final_W},
+               {"final_W_group2", r2.final_W}};
+  r.agrees = worst < 1e-6 && p1.samples.size() == p2.samples.size();
+  std::ostringstream f;
+  f << "over " << p1.samples.size() << " recorded steps X2 - X1 - r stays within " << worst
+    << " (rounding); final W " << r1.final_W << " and " << r2.final_W << ".";
+  r.finding = f.str();
+  return r;
+}
+
+ExperimentResult formation_region_of_attraction(const ReproduceOptions& options) {
+  ExperimentResult r;
+  r.id = "6-region-of-attraction";
+  r.title = "Region of attraction in rotation, p = 4 (fig:multi_rotation), and the gradient baseline";
+  r.claim = "The diverged fraction correlates with the homing bound: near 0 where cos(theta) > 0, high where "
+            "cos(theta) < 0.";
+  const int trials = options.quick ? 20 : 100;
+  const double step = options.quick ? 10.0 : 5.0;
+  r.parameters = formation_parameters();
+  r.parameters.push_back("X_eq: 10 x 10 square centred on the origin (chosen here); X(0) = R(X_eq + U[-0.1, 0.1]) (paper)");
+  r.parameters.push_back("theta from -360 to 360 degrees every " + io::format_number(step) + " (grid chosen here), " +
+                         std::to_string(trials) + " trials per angle (paper: 100)");
+  r.parameters.push_back("duration 30 (chosen here); gradient law u_i = -k sum_j (|x_i - x_j|^2 - d*^2)(x_i - x_j), k = 0.05, "
+                         "complete graph, same starts (beyond the paper)");
+  const std::filesystem::path dir = options.out_dir / r.id;
+  SweepSpec spec;
+  spec.rotations_deg = inclusive_range(-360, 360, step);
+  spec.trials = trials;
+  spec.threads = options.threads;
+  spec.seed = derive_seed(options.seed, {6});
+  const SimulationOptions o = formation_options(30.0);
+  nlohmann::json numbers;
+  std::string csv = "rotation_deg,trials,dc_diverged_fraction,dc_converged,dc_diverged,dc_undecided,"
+                    "gradient_diverged_fraction,gradient_converged,gradient_diverged,gradient_undecided,predicted_stable\n";
+  std::vector<SweepCell> laws[2];
+  for (int law = 0; law < 2; ++law) {
+    const FormationScenario s = formation_scenario(
+        square(), law == 0 ? FormationLaw::distance_coupled : FormationLaw::gradient, 0.1);
+    const FormationProblem problem = prepare_formation(s);
+    laws[law] = run_sweep(
+        spec,
+        [&](const SweepPoint& p, std::uint64_t seed) { return formation_trial(problem, s, o, p, true, false, seed); },
+        [&](const SweepPoint& p) { return formation_predicted_stable(s.gain, p); });
+  }
+  double high_cos_diverged = 0, low_cos_diverged = 0, gradient_diverged = 0;
+  int high_cos = 0, low_cos = 0;
+  for (std::size_t i = 0; i < laws[0].size(); ++i) {
+    const SweepCell &dc = laws[0][i], &gr = laws[1][i];
+    io::append_number(csv, dc.point.rotation_deg);
+    csv += "," + std::to_string(trials) + ",";
+    io::append_number(csv, dc.diverged_fraction());
+    csv += "," + std::to_string(dc.converged) + "," + std::to_string(dc.diverged) + "," + std::to_string(dc.undecided) + ",";
+    io::append_number(csv, gr.diverged_fraction());
+    csv += "," + std::to_string(gr.converged) + "," + std::to_string(gr.diverged) + "," + std::to_string(gr.undecided) +
+           (dc.predicted_stable ? ",1\n" : ",0\n");
+    const double c = std::cos(dc.point.rotation_deg * std::numbers::pi / 180);
+    if (c > 0.3) high_cos_diverged += dc.diverged_fraction(), ++high_cos;
+    if (c < -0.3) low_cos_diverged += dc.diverged_fraction(), ++low_cos;
+    gradient_diverged = std::max(gradient_diverged, gr.diverged_fraction());
+  }
+  io::StagedOutput out(dir);
+  out.write("roa.csv", csv);
+  out.commit();
+  plot::Figure f;
+  f.name = "roa";
+  f.title = "Diverged fraction against rotation theta, " + std::to_string(trials) + " trials per angle";
+  f.xlabel = "rotation theta (degrees)";
+  f.ylabel = "diverged fraction";
+  f.preamble = {"set yrange [-0.02:1.05]", "set xtics 90"};
+  f.series = {{"roa.csv", "1:(1-column('predicted_stable'))", "homing bound: cos(theta) < 0 (C R^T not Hurwitz)",
+               "filledcurves y1=0 fs transparent solid 0.25 noborder lc rgb '#d62728'", ""},
+              {"roa.csv", "1:(column('dc_diverged_fraction'))", "distance-coupled", "linespoints pt 7 ps 0.5 lw 2 lc rgb '" + plot::colour(0) + "'", ""},
+              {"roa.csv", "1:(column('gradient_diverged_fraction'))", "gradient baseline", "linespoints pt 5 ps 0.5 lw 2 lc rgb '" + plot::colour(2) + "'", ""}};
+  render_or_warn(f, dir);
+  r.figures = {{r.id + "/roa.png",
+                "Fraction of runs that diverge at each rotation, with the homing bound's unstable band shaded."}};
+  const double mean_high = high_cos ? high_cos_diverged / high_cos : 0, mean_low = low_cos ? low_cos_diverged / low_cos : 0;
+  r.numbers = {{"trials_per_angle", trials},
+               {"angles", laws[0].size()},
+               {"mean_diverged_fraction_cos_above_0.3", mean_high},
+               {"mean_diverged_fraction_cos_below_-0.3", mean_low},
+               {"gradient_max_diverged_fraction", gradient_diverged}};
+  // "High" read as a clear majority: about a fifth of the starts still converge where cos(theta) < 0.
+  r.agrees = mean_high < 0.05 && mean_low > 0.5;
+  std::ostringstream text;
+  text << "distance-coupled: mean diverged fraction " << mean_high << " where cos(theta) > 0.3 and " << mean_low
+       << " where cos(theta) < -0.3; the gradient law, blind to rotation, diverges at most " << gradient_diverged
+       << " of the time at any angle.";
+  r.finding = text.str();
+  return r;
+}
+
+}  // namespace dcoupling::experiments
