@@ -9,6 +9,7 @@
 #include "dcoupling/io/homing_output.hpp"
 #include "dcoupling/io/output_files.hpp"
 #include "dcoupling/io/scenario.hpp"
+#include "dcoupling/plot/figures.hpp"
 
 namespace dcoupling::cli {
 namespace {
@@ -34,6 +35,22 @@ void print_points(const char* label, const Eigen::MatrixXd& points, std::size_t 
   std::cout << "\n";
 }
 
+// trajectory.{svg,png} (2-D only) and error.{svg,png} beside the CSVs; a missing gnuplot is a warning.
+void draw_run_figures(const std::string& out_dir, int dimension, int agents, bool with_estimates,
+                      const std::string& error_column, bool per_agent_error) {
+  std::string error;
+  const int shown = std::min(agents, 16);
+  if (dimension == 2 &&
+      !plot::render(plot::trajectory_figure("trajectory", "Paths (lines) and estimates (dots)", "trajectory.csv", shown,
+                                            with_estimates),
+                    out_dir, &error))
+    std::cerr << "warning: " << error << "\n";
+  const std::string title = error_column == "V" ? "V(t) = |x - x*|^2" : "Formation error W(t) (eq:formation_error)";
+  if (!plot::render(plot::error_figure("error", title, "metrics.csv", error_column, per_agent_error ? shown : 0, true),
+                    out_dir, &error))
+    std::cerr << "warning: " << error << "\n";
+}
+
 std::optional<FormationLinearization> formation_linearization(const FormationProblem& problem) {
   if (!io::linearization_affordable(problem)) return std::nullopt;
   return linearize_formation(problem);
@@ -57,6 +74,8 @@ int run_formation(const io::Scenario& scenario, const std::string& out_dir) {
   out.write("metrics.csv", recorder.metrics_csv());
   out.write("summary.json", io::formation_summary(scenario, problem, start, result, linearization).dump(2) + "\n");
   out.commit();
+  draw_run_figures(out_dir, problem.dimension(), problem.agent_count(), problem.law() == FormationLaw::distance_coupled,
+                   "W", false);
   std::cout << "formation (" << to_string(problem.law()) << "): " << to_string(result.status) << " after "
             << result.steps << " steps (t = " << result.time << "), " << problem.agent_count() << " agents, W "
             << result.initial_W << " -> " << result.final_W << "; wrote " << out_dir
@@ -127,6 +146,7 @@ int run_homing(const io::Scenario& scenario, const std::string& out_dir) {
   out.write("metrics.csv", recorder.metrics_csv());
   out.write("summary.json", io::homing_summary(scenario, prepared, result).dump(2) + "\n");
   out.commit();
+  draw_run_figures(out_dir, scenario.homing.dimension(), static_cast<int>(prepared.agents.size()), true, "V", true);
   std::cout << "homing: " << to_string(result.status) << " after " << result.steps << " steps (t = " << result.time
             << "), " << prepared.agents.size() << " agent(s); wrote " << out_dir << "/{trajectory.csv,metrics.csv,summary.json}\n";
   return kOk;

@@ -37,6 +37,11 @@ TEST(RunCli, EveryExampleWritesTheContractFiles) {
     const auto r = run_dcoupling({"run", example.string(), "--out", dir.path().string()});
     ASSERT_EQ(r.exit_code, 0) << r.err;
     for (const auto& name : list_files(dir.path())) EXPECT_EQ(name.find(".partial"), std::string::npos) << name;
+    // The error-over-time figure always; the trajectory figure for planar scenarios.
+    const std::string png = read_file(dir / "error.png");
+    EXPECT_GT(png.size(), 1000u);
+    EXPECT_EQ(png.substr(0, 4), std::string("\x89PNG", 4));
+    EXPECT_NE(read_file(dir / "error.svg").find("<path"), std::string::npos);
     const auto summary = nlohmann::json::parse(read_file(dir / "summary.json"));
     for (const char* key : {"task", "status", "steps", "time"}) EXPECT_TRUE(summary.contains(key)) << key;
     const std::string status = summary["status"];

@@ -67,3 +67,26 @@ TEST(SweepCli, BadRangesAndMissingAxesExitTwo) {
   EXPECT_EQ(run_dcoupling({"sweep", s, "--rotations", "0:1:1", "--trials", "0"}).exit_code, 2);
   EXPECT_FALSE(std::filesystem::exists(dir / "o"));
 }
+
+TEST(SweepCli, FormationRotationSweepIsDeterministicAndFollowsTheHomingBound) {
+  TempDir dir("sweep");
+  write_file(dir / "f.yaml",
+             "task: formation\n"
+             "formation: [[-5, -5], [5, -5], [5, 5], [-5, 5]]\n"
+             "start: {perturbation: 0.1}\n"
+             "controller: {law: distance-coupled, gain: -5}\n"
+             "seed: 3\n"
+             "simulation: {dt: 0.01, duration: 30, converged_below: 1.0e-6, diverged_above: 1.0e6}\n");
+  const std::string s = (dir / "f.yaml").string();
+  const auto one = run_dcoupling({"sweep", s, "--rotations", "0:180:60", "--trials", "6", "--threads", "1", "--out",
+                                  (dir / "one").string()});
+  const auto two = run_dcoupling({"sweep", s, "--rotations", "0:180:60", "--trials", "6", "--threads", "2", "--out",
+                                  (dir / "two").string()});
+  ASSERT_EQ(one.exit_code, 0) << one.err;
+  ASSERT_EQ(two.exit_code, 0) << two.err;
+  const std::string csv = read_file(dir / "one/roa.csv");
+  EXPECT_EQ(csv, read_file(dir / "two/roa.csv"));
+  EXPECT_NE(csv.find("\n0,6,6,0,0,0,1\n"), std::string::npos) << csv;  // theta = 0: every trial converges
+  EXPECT_NE(csv.find("\n60,6,6,0,0,0,1\n"), std::string::npos) << csv;
+  EXPECT_NE(csv.find(",0\n"), std::string::npos) << csv;  // 120 and 180 lie in the predicted unstable band
+}
