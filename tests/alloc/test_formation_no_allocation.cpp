@@ -15,45 +15,12 @@
 #include "dcoupling/sim/formation_scenario.hpp"
 #include "dcoupling/sim/formation_simulation.hpp"
 
-#if defined(__SANITIZE_ADDRESS__)
-#define DCOUPLING_COUNT_MALLOC 0
-#elif defined(__has_feature)
-#if __has_feature(address_sanitizer) || __has_feature(memory_sanitizer)
-#define DCOUPLING_COUNT_MALLOC 0
-#endif
-#endif
-#if !defined(DCOUPLING_COUNT_MALLOC) && defined(__GLIBC__)
-#define DCOUPLING_COUNT_MALLOC 1
-#endif
-#if !defined(DCOUPLING_COUNT_MALLOC)
-#define DCOUPLING_COUNT_MALLOC 0
-#endif
+#include "allocation_counter.hpp"
 
 namespace {
-std::atomic<long> g_allocations{0};  // malloc-family calls
-long allocations() { return g_allocations.load(std::memory_order_relaxed); }
+long allocations() { return static_cast<long>(dcoupling::testing::allocation_count()); }
 }  // namespace
-
-#if DCOUPLING_COUNT_MALLOC
-extern "C" {
-void* __libc_malloc(std::size_t size);
-void* __libc_calloc(std::size_t count, std::size_t size);
-void* __libc_realloc(void* pointer, std::size_t size);
-
-void* malloc(std::size_t size) {
-  g_allocations.fetch_add(1, std::memory_order_relaxed);
-  return __libc_malloc(size);
-}
-void* calloc(std::size_t count, std::size_t size) {
-  g_allocations.fetch_add(1, std::memory_order_relaxed);
-  return __libc_calloc(count, size);
-}
-void* realloc(void* pointer, std::size_t size) {
-  g_allocations.fetch_add(1, std::memory_order_relaxed);
-  return __libc_realloc(pointer, size);
-}
-}
-#endif
+#define DCOUPLING_COUNT_MALLOC (dcoupling::testing::allocation_counting())
 
 using namespace dcoupling;
 

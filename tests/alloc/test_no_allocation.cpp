@@ -36,14 +36,24 @@ std::size_t homing_allocations(double duration, Integrator integrator, NoiseMode
 
 }  // namespace
 
-TEST(NoAllocation, CounterSeesAllocations) {
+// The allocations must escape so the compiler cannot elide them.
+std::vector<double>* volatile g_escape = nullptr;
+
+TEST(NoAllocation, CounterSeesOperatorNewAndEigenBuffers) {
+  if (!dcoupling::testing::allocation_counting()) GTEST_SKIP() << "malloc cannot be counted in this build";
   const std::size_t before = allocation_count();
-  auto* p = new std::vector<double>(100);
-  delete p;
+  g_escape = new std::vector<double>(100);
+  delete g_escape;
   EXPECT_GE(allocation_count() - before, 2u);
+  const std::size_t before_eigen = allocation_count();
+  Eigen::MatrixXd m = Eigen::MatrixXd::Random(20, 20);
+  Eigen::MatrixXd product = m * m;
+  EXPECT_GT(product.norm(), 0.0);
+  EXPECT_GE(allocation_count() - before_eigen, 2u);
 }
 
 TEST(NoAllocation, EstimatorEstimateDoesNotAllocate) {
+  if (!dcoupling::testing::allocation_counting()) GTEST_SKIP() << "malloc cannot be counted in this build";
   Eigen::MatrixXd anchors(3, 8);
   anchors.setRandom();
   const DistanceCoupledEstimator estimator(anchors);
@@ -55,6 +65,7 @@ TEST(NoAllocation, EstimatorEstimateDoesNotAllocate) {
 }
 
 TEST(NoAllocation, HomingStepLoop) {
+  if (!dcoupling::testing::allocation_counting()) GTEST_SKIP() << "malloc cannot be counted in this build";
   for (Integrator integrator : {Integrator::euler, Integrator::rk4})
     for (NoiseModel noise : {NoiseModel::exact(), NoiseModel::uniform(0.5), NoiseModel::gaussian(0.2)})
       EXPECT_EQ(homing_allocations(2.0, integrator, noise), homing_allocations(1.0, integrator, noise))

@@ -19,7 +19,11 @@ struct HomingController {
   template <class Estimate, class Target, class Command>
   void command(const Eigen::MatrixBase<Estimate>& estimate, const Eigen::MatrixBase<Target>& target,
                const Eigen::MatrixBase<Command>& command_out) const noexcept {
-    const_cast<Eigen::MatrixBase<Command>&>(command_out).noalias() = gain * (estimate - target);
+    // Two products of plain vectors: a product with the expression (estimate - target)
+    // would evaluate it into a heap temporary.
+    auto& u = const_cast<Eigen::MatrixBase<Command>&>(command_out);
+    u.noalias() = gain * estimate;
+    u.noalias() -= gain * target;
   }
 };
 
