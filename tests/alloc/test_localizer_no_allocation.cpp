@@ -51,6 +51,7 @@ std::size_t allocations_for(const LocalizerOptions& options, int epochs) {
 }  // namespace
 
 TEST(NoAllocation, LocalizerEpochsAfterTheSubsetIsCached) {
+  if (!dcoupling::testing::allocation_counting()) GTEST_SKIP() << "malloc cannot be counted in this build";
   LocalizerOptions planar;
   planar.dimension = 2;
   planar.tag_height = 0.96;
@@ -64,6 +65,7 @@ TEST(NoAllocation, LocalizerEpochsAfterTheSubsetIsCached) {
 }
 
 TEST(NoAllocation, LocalizerCacheMissAllocatesSoTheCounterIsLive) {
+  if (!dcoupling::testing::allocation_counting()) GTEST_SKIP() << "malloc cannot be counted in this build";
   LocalizerOptions planar;
   planar.dimension = 2;
   planar.tag_height = 0.96;
