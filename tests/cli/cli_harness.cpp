@@ -56,7 +56,6 @@ TempDir::~TempDir() {
 }
 
 CommandResult run_dcoupling(const std::vector<std::string>& args, const std::string& stdin_text) {
-  static std::atomic<int> counter{0};
   const TempDir io("cmd");
   const fs::path in = io / "stdin", out = io / "stdout", err = io / "stderr";
   write_file(in, stdin_text);
@@ -68,7 +67,6 @@ CommandResult run_dcoupling(const std::vector<std::string>& args, const std::str
   r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
   r.out = read_file(out);
   r.err = read_file(err);
-  ++counter;
   return r;
 }
 
