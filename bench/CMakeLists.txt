@@ -9,3 +9,6 @@ foreach(source ${DCOUPLING_BENCHES})
 endforeach()
 # bench_locate also streams CSV through the io layer.
 target_link_libraries(dcoupling_bench_locate PRIVATE dcoupling::io)
+# The C++ side of the numpy comparison and the peak-RSS run (bench/peers/compare.py, bench/run.sh).
+add_executable(dcoupling_bench_peer_driver peers/peer_driver.cpp)
+target_link_libraries(dcoupling_bench_peer_driver PRIVATE dcoupling::dcoupling dcoupling_warnings)

@@ -3,6 +3,7 @@
 #include <benchmark/benchmark.h>
 
 #include "dcoupling/core/random.hpp"
+#include "statistics.hpp"
 #include "dcoupling/estimation/distance_coupled_estimator.hpp"
 
 using namespace dcoupling;
@@ -29,6 +30,7 @@ void sizes(benchmark::internal::Benchmark* b) {
     for (int p : {3, 4, 8, 32, 128, 512})
       if (p >= n + 1) b->Args({n, p});
   b->ArgNames({"n", "p"});
+  bench::add_min_max(b);
 }
 
 void BM_EstimateMatrixForm(benchmark::State& state) {
@@ -70,7 +72,7 @@ void BM_EstimateClosedForm2DFixed8(benchmark::State& state) {
   }
   state.SetItemsProcessed(state.iterations());
 }
-BENCHMARK(BM_EstimateClosedForm2DFixed8);
+BENCHMARK(BM_EstimateClosedForm2DFixed8)->Apply(bench::add_min_max);
 
 }  // namespace
 

@@ -6,7 +6,7 @@ packages=(
   build-essential cmake git pkg-config
   libeigen3-dev libyaml-cpp-dev libcli11-dev nlohmann-json3-dev
   libgtest-dev libgmock-dev libbenchmark-dev
-  gnuplot-nox python3 python3-numpy
+  gnuplot-nox python3 python3-numpy time
   clang libclang-rt-14-dev
 )
 missing=()

@@ -94,7 +94,7 @@ int check_formation(const io::Scenario& scenario, const std::string& path) {
   std::cout << "\n" << std::setprecision(6);
   if (const auto* dc = std::get_if<DistanceCoupledFormation>(&problem.controller)) {
     const auto& est = dc->estimator();
-    std::cout << "  pairs " << est.pair_set().describe() << " (" << est.pairs().size() << "), cond(A^T A) = "
+    std::cout << "  pairs " << est.pair_set().describe() << " (" << est.pair_count() << "), cond(A^T A) = "
               << est.gram_condition_number() << "\n  gain C =";
     const Eigen::MatrixXd& C = dc->gain();
     if (C.isApprox(C(0, 0) * Eigen::MatrixXd::Identity(C.rows(), C.cols()), 0.0)) {
@@ -162,7 +162,7 @@ int check_homing(const io::Scenario& scenario, const std::string& path) {
   const auto& est = prepared.problem.estimator;
   std::cout << path << ": valid homing scenario\n"
             << "  dimension " << est.dimension() << ", " << est.anchor_count() << " anchors, pairs "
-            << est.pair_set().describe() << " (" << est.pairs().size() << ")\n"
+            << est.pair_set().describe() << " (" << est.pair_count() << ")\n"
             << "  cond(A^T A) = " << std::setprecision(6) << est.gram_condition_number() << "\n"
             << "  closed-loop eigenvalues of C T^T:";
   for (const auto& z : prepared.prediction.eigenvalues) std::cout << " (" << z.real() << (z.imag() < 0 ? "" : "+") << z.imag() << "i)";

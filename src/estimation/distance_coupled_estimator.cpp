@@ -87,7 +87,8 @@ DistanceCoupledEstimator::DistanceCoupledEstimator(Eigen::MatrixXd anchors, Pair
   check_anchor_values(anchors_, options);
   const int n = dimension();
   const int p = anchor_count();
-  pairs_ = checked_pairs(pair_set_, p);
+  // All pairs are valid by construction and never stored; other sets are checked and kept.
+  if (pair_set_.kind != PairSet::Kind::all) pairs_ = checked_pairs(pair_set_, p);
 
   // Affine dependence of the anchors themselves, independent of the pair set.
   const Eigen::VectorXd centroid = anchors_.rowwise().mean();
@@ -124,6 +125,32 @@ DistanceCoupledEstimator::DistanceCoupledEstimator(Eigen::MatrixXd anchors, Pair
   offset_ = -(weights_ * anchors_.colwise().squaredNorm().transpose());
 }
 
+template <class F>
+void DistanceCoupledEstimator::for_each_pair(F&& f) const {
+  if (pair_set_.kind == PairSet::Kind::all) {
+    const int p = anchor_count();
+    Eigen::Index r = 0;
+    for (int i = 0; i < p; ++i)
+      for (int j = i + 1; j < p; ++j) f(r++, i, j);
+    return;
+  }
+  for (std::size_t r = 0; r < pairs_.size(); ++r) f(static_cast<Eigen::Index>(r), pairs_[r].first, pairs_[r].second);
+}
+
+std::size_t DistanceCoupledEstimator::pair_count() const {
+  if (pair_set_.kind != PairSet::Kind::all) return pairs_.size();
+  const auto p = static_cast<std::size_t>(anchor_count());
+  return p * (p - 1) / 2;
+}
+
+std::vector<std::pair<int, int>> DistanceCoupledEstimator::pairs() const {
+  if (pair_set_.kind != PairSet::Kind::all) return pairs_;
+  std::vector<std::pair<int, int>> out;
+  out.reserve(pair_count());
+  for_each_pair([&](Eigen::Index, int i, int j) { out.emplace_back(i, j); });
+  return out;
+}
+
 Eigen::VectorXd DistanceCoupledEstimator::estimate(const Eigen::VectorXd& distances) const {
   if (distances.size() != anchor_count())
     throw std::invalid_argument("distances: expected " + std::to_string(anchor_count()) + " values, got " +
@@ -134,17 +161,14 @@ Eigen::VectorXd DistanceCoupledEstimator::estimate(const Eigen::VectorXd& distan
 }
 
 Eigen::MatrixXd DistanceCoupledEstimator::matrix_A() const {
-  Eigen::MatrixXd A(static_cast<Eigen::Index>(pairs_.size()), dimension());
-  for (std::size_t r = 0; r < pairs_.size(); ++r)
-    A.row(static_cast<Eigen::Index>(r)) = -2.0 * (anchors_.col(pairs_[r].first) - anchors_.col(pairs_[r].second)).transpose();
+  Eigen::MatrixXd A(static_cast<Eigen::Index>(pair_count()), dimension());
+  for_each_pair([&](Eigen::Index r, int i, int j) { A.row(r) = -2.0 * (anchors_.col(i) - anchors_.col(j)).transpose(); });
   return A;
 }
 
 Eigen::VectorXd DistanceCoupledEstimator::vector_b() const {
-  Eigen::VectorXd b(static_cast<Eigen::Index>(pairs_.size()));
-  for (std::size_t r = 0; r < pairs_.size(); ++r)
-    b[static_cast<Eigen::Index>(r)] =
-        anchors_.col(pairs_[r].first).squaredNorm() - anchors_.col(pairs_[r].second).squaredNorm();
+  Eigen::VectorXd b(static_cast<Eigen::Index>(pair_count()));
+  for_each_pair([&](Eigen::Index r, int i, int j) { b[r] = anchors_.col(i).squaredNorm() - anchors_.col(j).squaredNorm(); });
   return b;
 }
 
@@ -154,11 +178,8 @@ Eigen::MatrixXd DistanceCoupledEstimator::matrix_K() const {
 }
 
 Eigen::VectorXd DistanceCoupledEstimator::measurement_vector(const Eigen::VectorXd& distances) const {
-  Eigen::VectorXd h(static_cast<Eigen::Index>(pairs_.size()));
-  for (std::size_t r = 0; r < pairs_.size(); ++r) {
-    const double di = distances[pairs_[r].first], dj = distances[pairs_[r].second];
-    h[static_cast<Eigen::Index>(r)] = di * di - dj * dj;
-  }
+  Eigen::VectorXd h(static_cast<Eigen::Index>(pair_count()));
+  for_each_pair([&](Eigen::Index r, int i, int j) { h[r] = distances[i] * distances[i] - distances[j] * distances[j]; });
   return h;
 }
 

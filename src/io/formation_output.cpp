@@ -79,7 +79,7 @@ nlohmann::json formation_controller_json(const FormationProblem& problem) {
   if (const auto* dc = std::get_if<DistanceCoupledFormation>(&problem.controller)) {
     out["gain"] = matrix_rows(dc->gain());
     out["pairs"] = dc->estimator().pair_set().describe();
-    out["pair_count"] = dc->estimator().pairs().size();
+    out["pair_count"] = dc->estimator().pair_count();
     out["condition_number"] = dc->estimator().gram_condition_number();
   } else {
     const auto& gradient = std::get<GradientFormation>(problem.controller);

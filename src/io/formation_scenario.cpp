@@ -8,8 +8,11 @@
 namespace dcoupling::io {
 namespace {
 
-// All pairs (the estimator's and the complete graph's) grow as m^2; beyond this the set-up alone is slow.
-constexpr std::int64_t kMaxFormationAgents = 2'000;
+// The gradient law stores its graph (the complete graph has m(m-1)/2 edges): beyond this its
+// set-up alone is slow. The distance-coupled model is O(m n) (its all-pairs set is generated on
+// demand), but its set-up checks every pair of agents for repeats once: O(m^2) time.
+constexpr std::int64_t kMaxGradientAgents = 2'000;
+constexpr std::int64_t kMaxDistanceCoupledAgents = 10'000;
 
 std::vector<std::pair<int, int>> parse_edges(const YamlValue& value, int m) {
   if (value.is_scalar()) {
@@ -88,13 +91,16 @@ FormationScenario parse_formation(const YamlValue& root) {
   const YamlValue formation = root.at("formation");
   s.formation = formation.as_points(-1, 2);
   const int n = s.dimension(), m = s.agent_count();
-  if (m > kMaxFormationAgents) formation.fail("at most " + std::to_string(kMaxFormationAgents) + " agents");
+  if (m > kMaxDistanceCoupledAgents)
+    formation.fail("at most " + std::to_string(kMaxDistanceCoupledAgents) + " agents");
 
   const YamlValue controller = root.at("controller");
   controller.expect_keys({"law", "gain", "pairs", "edges"});
   if (const auto law = controller.find("law"))
     s.law = law->as_choice({"distance-coupled", "gradient"}) == "gradient" ? FormationLaw::gradient
                                                                             : FormationLaw::distance_coupled;
+  if (s.law == FormationLaw::gradient && m > kMaxGradientAgents)
+    formation.fail("at most " + std::to_string(kMaxGradientAgents) + " agents for law: gradient");
   const YamlValue gain = controller.at("gain");
   if (s.law == FormationLaw::distance_coupled) {
     if (const auto edges = controller.find("edges"))

@@ -14,6 +14,7 @@
 #include "dcoupling/geometry/kabsch.hpp"
 #include "dcoupling/sim/formation_scenario.hpp"
 #include "dcoupling/sim/formation_simulation.hpp"
+#include "dcoupling/sim/homing_scenario.hpp"
 
 #include "allocation_counter.hpp"
 
@@ -139,4 +140,81 @@ TEST(FormationNoAllocation, SimulatorStepLoop) {
       }
     }
   }
+}
+
+// The whole run without an observer: 2N steps allocate exactly as often as N steps (set-up
+// and result are the same; the loop adds nothing), for every law, path and integrator.
+namespace {
+
+long formation_run_allocations(FormationLaw law, NoiseModel noise, bool fast_path, Integrator integrator,
+                               double duration) {
+  FormationScenario s;
+  s.formation = ring(2, 12);
+  s.law = law;
+  s.gain = -2.0 * Eigen::MatrixXd::Identity(2, 2);
+  s.gradient_gain = 0.001;
+  s.start.perturbation = 0.5;
+  s.noise = noise;
+  FormationProblem problem = prepare_formation(s);
+  problem.exact_fast_path = fast_path;
+  const Eigen::MatrixXd start = formation_start(s, 2);
+  SimulationOptions o;
+  o.integrator = integrator;
+  o.dt = 0.01;
+  o.duration = duration;
+  o.converged_below = 0.0;
+  const long before = allocations();
+  const FormationResult r = simulate_formation(problem, start, o, 4);
+  const long used = allocations() - before;
+  EXPECT_EQ(r.steps, static_cast<std::int64_t>(duration / 0.01 + 0.5));
+  return used;
+}
+
+long homing_run_allocations(NoiseModel noise, Integrator integrator, double duration) {
+  HomingScenario s;
+  s.believed_anchors.resize(2, 4);
+  s.believed_anchors << -5, 5, 0, 1, -5, -5, 5, 2;
+  s.world_T_anchor = {rotation_2d(30), Eigen::Vector2d(1, -1)};
+  s.gain = -Eigen::MatrixXd::Identity(2, 2);
+  s.starts.resize(2, 3);
+  s.starts << 3, -4, 8, 4, 1, -2;
+  s.targets = Eigen::MatrixXd::Zero(2, 3);
+  s.noise = noise;
+  const PreparedHoming prepared = prepare_homing(s);
+  SimulationOptions o;
+  o.integrator = integrator;
+  o.dt = 0.01;
+  o.duration = duration;
+  o.converged_below = 0.0;
+  const long before = allocations();
+  simulate_homing(prepared.problem, prepared.agents, o, 3);
+  return allocations() - before;
+}
+
+}  // namespace
+
+TEST(FormationNoAllocation, WholeRunsAllocateNothingPerStep) {
+  SKIP_WITHOUT_COUNTER();
+  for (Integrator integrator : {Integrator::euler, Integrator::rk4}) {
+    for (NoiseModel noise : {NoiseModel::exact(), NoiseModel::uniform(0.1), NoiseModel::gaussian(0.05)}) {
+      // (c) fast path, (b) measured path (forced even with exact distances), gradient.
+      for (bool fast : {true, false})
+        EXPECT_EQ(formation_run_allocations(FormationLaw::distance_coupled, noise, fast, integrator, 1.0),
+                  formation_run_allocations(FormationLaw::distance_coupled, noise, fast, integrator, 0.5))
+            << noise.name() << (fast ? " fast" : " measured") << " " << to_string(integrator);
+      EXPECT_EQ(formation_run_allocations(FormationLaw::gradient, noise, true, integrator, 1.0),
+                formation_run_allocations(FormationLaw::gradient, noise, true, integrator, 0.5))
+          << "gradient " << noise.name() << " " << to_string(integrator);
+      // Homing, counted at malloc too (Eigen's buffers bypass operator new).
+      EXPECT_EQ(homing_run_allocations(noise, integrator, 1.0), homing_run_allocations(noise, integrator, 0.5))
+          << "homing " << noise.name() << " " << to_string(integrator);
+    }
+  }
+}
+
+TEST(FormationNoAllocation, RunsDoAllocateAtSetUp) {
+  SKIP_WITHOUT_COUNTER();  // the N-vs-2N comparisons above are not vacuous
+  EXPECT_GT(formation_run_allocations(FormationLaw::distance_coupled, NoiseModel::uniform(0.1), false,
+                                      Integrator::euler, 0.1), 0);
+  EXPECT_GT(homing_run_allocations(NoiseModel::exact(), Integrator::euler, 0.1), 0);
 }

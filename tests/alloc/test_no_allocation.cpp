@@ -2,6 +2,9 @@
 // run of N steps (set-up allocations are the same; the loop adds none).
 #include <gtest/gtest.h>
 
+#include <cstddef>
+#include <new>
+
 #include "allocation_counter.hpp"
 #include "dcoupling/estimation/distance_coupled_estimator.hpp"
 #include "dcoupling/sim/homing_scenario.hpp"
@@ -50,6 +53,22 @@ TEST(NoAllocation, CounterSeesOperatorNewAndEigenBuffers) {
   Eigen::MatrixXd product = m * m;
   EXPECT_GT(product.norm(), 0.0);
   EXPECT_GE(allocation_count() - before_eigen, 2u);
+}
+
+// Called through volatile pointers, so the optimiser can neither see nor elide the pair
+// (GCC removes a `new`/`delete` pair whose result does not escape).
+void* (*volatile g_operator_new)(std::size_t) = ::operator new;
+void (*volatile g_operator_delete)(void*) noexcept = ::operator delete;
+void* volatile g_raw_escape = nullptr;
+
+TEST(NoAllocation, CounterSeesRawOperatorNew) {
+  if (!dcoupling::testing::allocation_counting()) GTEST_SKIP() << "malloc cannot be counted in this build";
+  const std::size_t before = allocation_count();
+  g_raw_escape = g_operator_new(100 * sizeof(double));
+  g_operator_delete(g_raw_escape);
+  g_raw_escape = g_operator_new(8);
+  g_operator_delete(g_raw_escape);
+  EXPECT_GE(allocation_count() - before, 2u);
 }
 
 TEST(NoAllocation, EstimatorEstimateDoesNotAllocate) {

@@ -120,11 +120,26 @@ TEST(FormationScenarioFile, ExamplesParseAndPrepare) {
   }
 }
 
-TEST(FormationScenarioFile, RefusesMoreAgentsThanTheDocumentedLimit) {
+namespace {
+std::string agent_list(int m) {
   std::string points = "[";
-  for (int k = 0; k < 2001; ++k) points += (k ? ", [" : "[") + std::to_string(k) + ", " + std::to_string(k * k % 7) + "]";
-  points += "]";
-  EXPECT_NE(error_of("task: formation\nformation: " + points + "\nstart: {}\ncontroller: {gain: -5}\n")
-                .find("formation: expected at most 2000 agents"),
+  for (int k = 0; k < m; ++k) points += (k ? ", [" : "[") + std::to_string(k) + ", " + std::to_string(k * k % 7) + "]";
+  return points + "]";
+}
+}  // namespace
+
+TEST(FormationScenarioFile, RefusesMoreAgentsThanTheDocumentedLimit) {
+  EXPECT_NE(error_of("task: formation\nformation: " + agent_list(10001) + "\nstart: {}\ncontroller: {gain: -5}\n")
+                .find("formation: expected at most 10000 agents"),
             std::string::npos);
+  EXPECT_NE(error_of("task: formation\nformation: " + agent_list(2001) +
+                     "\nstart: {}\ncontroller: {law: gradient, gain: 0.1}\n")
+                .find("formation: expected at most 2000 agents for law: gradient"),
+            std::string::npos);
+}
+
+TEST(FormationScenarioFile, AcceptsLargeDistanceCoupledGroups) {
+  // 4096 agents parse and prepare: the all-pairs model is no longer stored pair by pair.
+  const std::string text = "task: formation\nformation: " + agent_list(4096) + "\nstart: {}\ncontroller: {gain: -5}\n";
+  EXPECT_EQ(error_of(text), "(accepted)");
 }

@@ -34,8 +34,11 @@ class DistanceCoupledEstimator {
   int anchor_count() const { return static_cast<int>(anchors_.cols()); }
   const Eigen::MatrixXd& anchors() const { return anchors_; }
   const PairSet& pair_set() const { return pair_set_; }
-  /// The expanded pair list (i, j): row r of A is -2 (a_i - a_j)^T.
-  const std::vector<std::pair<int, int>>& pairs() const { return pairs_; }
+  /// |I|: p(p-1)/2 for all pairs, p-1 for a reference anchor, the list's length otherwise.
+  std::size_t pair_count() const;
+  /// The expanded pair list (i, j): row r of A is -2 (a_i - a_j)^T. Built on request: the
+  /// all-pairs set is not stored (it would make set-up memory O(p^2); the model is O(p n)).
+  std::vector<std::pair<int, int>> pairs() const;
 
   /// cond(A^T A) in the 2-norm (ratio of its extreme eigenvalues).
   double gram_condition_number() const { return condition_number_; }
@@ -68,8 +71,12 @@ class DistanceCoupledEstimator {
 
  private:
   Eigen::MatrixXd anchors_;
+  /// Calls f(r, i, j) for every pair r = (i, j) of I, in row order.
+  template <class F>
+  void for_each_pair(F&& f) const;
+
   PairSet pair_set_;
-  std::vector<std::pair<int, int>> pairs_;
+  std::vector<std::pair<int, int>> pairs_;  ///< validated pairs; empty for Kind::all (generated on demand)
   Eigen::MatrixXd weights_;
   Eigen::MatrixXd weights_transposed_;  ///< W^T, p x n, for the hot path
   Eigen::VectorXd offset_;

@@ -1,0 +1,202 @@
+// Formation group step (one Euler step X + dt U(X) of all m agents, n = 2) along the three
+// paths of formation_controller.hpp, the measurement floor of path (b), and the gradient
+// baseline; plus the throughput of the paper's region-of-attraction sweep (fig:multi_rotation).
+//   (a) literal K (H - B) from the m x m noisy distance matrix: O(m^3) (m <= 256)
+//   (b) noisy distances, closed form per agent x̃_k = W d_k^2 + c: O(m^2 n)
+//   (c) exact distances, affine fast path: O(m n^2)
+//   floor: only the m(m-1) noisy range measurements, the work (b) cannot skip.
+#include <benchmark/benchmark.h>
+
+#include <cmath>
+#include <vector>
+
+#include "dcoupling/analysis/parallel.hpp"
+#include "dcoupling/control/formation_controller.hpp"
+#include "dcoupling/control/gradient_formation.hpp"
+#include "dcoupling/sim/formation_scenario.hpp"
+#include "dcoupling/sim/formation_simulation.hpp"
+#include "statistics.hpp"
+
+using namespace dcoupling;
+
+namespace {
+
+constexpr double kDt = 0.01;
+const NoiseModel kNoise = NoiseModel::uniform(0.1);
+
+// m agents on a ring of radius 10, and a state perturbed by U[-1, 1] per coordinate.
+struct Group {
+  explicit Group(int m) : target(2, m), positions(2, m), next(2, m), command(2, m), estimates(2, m), ws(2, m) {
+    Rng rng(7, {static_cast<std::uint64_t>(m)});
+    for (int k = 0; k < m; ++k) {
+      const double angle = 6.283185307179586 * k / m;
+      target(0, k) = 10.0 * std::cos(angle);
+      target(1, k) = 10.0 * std::sin(angle);
+      for (int i = 0; i < 2; ++i) positions(i, k) = target(i, k) + rng.uniform(-1.0, 1.0);
+    }
+    rngs.reserve(static_cast<std::size_t>(m));
+    for (int k = 0; k < m; ++k) rngs.emplace_back(3, std::initializer_list<std::uint64_t>{static_cast<std::uint64_t>(k)});
+  }
+  int m() const { return static_cast<int>(target.cols()); }
+  void integrate() { next = positions + kDt * command; }
+
+  Eigen::MatrixXd target, positions, next, command, estimates;
+  FormationWorkspace ws;
+  std::vector<Rng> rngs;
+};
+
+void agent_counts(benchmark::internal::Benchmark* b, int largest) {
+  for (int m : {4, 16, 64, 256, 1024, 4096})
+    if (m <= largest) b->Arg(m);
+  b->ArgName("m")->Unit(benchmark::kMicrosecond);
+  bench::add_min_max(b);
+}
+void all_sizes(benchmark::internal::Benchmark* b) { agent_counts(b, 4096); }
+void literal_sizes(benchmark::internal::Benchmark* b) { agent_counts(b, 256); }
+
+void finish(benchmark::State& state, const Group& g) {
+  state.SetComplexityN(g.m());
+  state.SetItemsProcessed(state.iterations() * g.m());  // agent updates per second
+}
+
+// Column k of D: agent k's noisy ranges, drawn exactly as the simulator draws them.
+void measure_all(Group& g, Eigen::MatrixXd& distances) {
+  for (int k = 0; k < g.m(); ++k)
+    measure_agent_distances(g.positions, k, kNoise, g.rngs[static_cast<std::size_t>(k)], distances.col(k));
+}
+
+void BM_FormationStep_a_Literal(benchmark::State& state) {
+  Group g(static_cast<int>(state.range(0)));
+  const DistanceCoupledFormation formation(g.target, -1.0);
+  const LiteralFormationController literal(formation);
+  Eigen::MatrixXd distances(g.m(), g.m());
+  for (auto _ : state) {
+    measure_all(g, distances);
+    g.command = literal.command(distances);
+    g.integrate();
+    benchmark::DoNotOptimize(g.next.data());
+    benchmark::ClobberMemory();
+  }
+  finish(state, g);
+}
+BENCHMARK(BM_FormationStep_a_Literal)->Apply(literal_sizes)->Complexity();
+
+void BM_FormationStep_b_Measured(benchmark::State& state) {
+  Group g(static_cast<int>(state.range(0)));
+  const DistanceCoupledFormation formation(g.target, -1.0);
+  for (auto _ : state) {
+    measured_formation_estimates(formation, g.positions, kNoise, g.rngs.data(), g.ws, g.estimates);
+    formation.command(g.estimates, g.command);
+    g.integrate();
+    benchmark::DoNotOptimize(g.next.data());
+    benchmark::ClobberMemory();
+  }
+  finish(state, g);
+}
+BENCHMARK(BM_FormationStep_b_Measured)->Apply(all_sizes)->Complexity();
+
+void BM_FormationStep_b_Floor(benchmark::State& state) {
+  Group g(static_cast<int>(state.range(0)));
+  for (auto _ : state) {
+    for (int k = 0; k < g.m(); ++k) {
+      measure_agent_distances(g.positions, k, kNoise, g.rngs[static_cast<std::size_t>(k)], g.ws.distances);
+      benchmark::DoNotOptimize(g.ws.distances.data());
+    }
+    benchmark::ClobberMemory();
+  }
+  finish(state, g);
+}
+BENCHMARK(BM_FormationStep_b_Floor)->Apply(all_sizes)->Complexity();
+
+void BM_FormationStep_c_Exact(benchmark::State& state) {
+  Group g(static_cast<int>(state.range(0)));
+  const DistanceCoupledFormation formation(g.target, -1.0);
+  for (auto _ : state) {
+    formation.estimate_exact(g.positions, g.ws, g.estimates);
+    formation.command(g.estimates, g.command);
+    g.integrate();
+    benchmark::DoNotOptimize(g.next.data());
+    benchmark::ClobberMemory();
+  }
+  finish(state, g);
+}
+BENCHMARK(BM_FormationStep_c_Exact)->Apply(all_sizes)->Complexity();
+
+void BM_GradientStep_Noisy(benchmark::State& state) {
+  Group g(static_cast<int>(state.range(0)));
+  const GradientFormation gradient(g.target, 0.01);
+  for (auto _ : state) {
+    for (int k = 0; k < g.m(); ++k) {
+      measure_agent_distances(g.positions, k, kNoise, g.rngs[static_cast<std::size_t>(k)], g.ws.distances);
+      gradient.agent_command(g.positions, k, g.ws.distances, g.command.col(k));
+    }
+    g.integrate();
+    benchmark::DoNotOptimize(g.next.data());
+    benchmark::ClobberMemory();
+  }
+  finish(state, g);
+}
+BENCHMARK(BM_GradientStep_Noisy)->Apply(all_sizes)->Complexity();
+
+void BM_GradientStep_Exact(benchmark::State& state) {
+  Group g(static_cast<int>(state.range(0)));
+  const GradientFormation gradient(g.target, 0.01);
+  for (auto _ : state) {
+    gradient.command(g.positions, g.command);
+    g.integrate();
+    benchmark::DoNotOptimize(g.next.data());
+    benchmark::ClobberMemory();
+  }
+  finish(state, g);
+}
+BENCHMARK(BM_GradientStep_Exact)->Apply(all_sizes)->Complexity();
+
+// Region of attraction (NOTES.md experiment 6): p = 4, the square (+-1, +-1) centred at the
+// origin, C = -I, X(0) = R(theta) (X_eq + U[-0.1, 0.1]) with theta spread over [-2 pi, 2 pi],
+// Euler dt 0.01 for at most 30 s, converged when W < 1e-6, diverged past 1e6.
+// One iteration = kTrials trials on `threads` workers; items/s = trials per second.
+constexpr int kTrials = 64;
+
+void BM_RegionOfAttractionSweep(benchmark::State& state) {
+  const int threads = static_cast<int>(state.range(0));
+  FormationScenario s;
+  s.formation.resize(2, 4);
+  s.formation << 1, -1, -1, 1, 1, 1, -1, -1;
+  s.gain = -Eigen::MatrixXd::Identity(2, 2);
+  s.start.perturbation = 0.1;
+  const FormationProblem problem = prepare_formation(s);
+  SimulationOptions options;
+  options.dt = 0.01;
+  options.duration = 30.0;
+  options.converged_below = 1e-6;
+  options.diverged_above = 1e6;
+  options.record_every = 1'000'000;
+  std::vector<FormationScenario> trials(kTrials, s);
+  for (int i = 0; i < kTrials; ++i) {
+    const double theta = -2.0 * 3.141592653589793 + 4.0 * 3.141592653589793 * (i + 0.5) / kTrials;
+    trials[static_cast<std::size_t>(i)].start.rotation.resize(2, 2);
+    trials[static_cast<std::size_t>(i)].start.rotation << std::cos(theta), -std::sin(theta), std::sin(theta),
+        std::cos(theta);
+  }
+  std::vector<int> diverged(kTrials);
+  std::int64_t steps = 0;
+  for (auto _ : state) {
+    std::vector<std::int64_t> trial_steps(kTrials);
+    parallel_for(kTrials, threads, [&](std::size_t i, int) {
+      const FormationResult r = simulate_formation(problem, formation_start(trials[i], i), options, i);
+      diverged[i] = r.status == RunStatus::diverged;
+      trial_steps[i] = r.steps;
+    });
+    for (auto t : trial_steps) steps += t;
+  }
+  int diverged_count = 0;
+  for (int d : diverged) diverged_count += d;
+  state.SetItemsProcessed(state.iterations() * kTrials);
+  state.counters["diverged_fraction"] = static_cast<double>(diverged_count) / kTrials;
+  state.counters["steps_per_trial"] = static_cast<double>(steps) / (static_cast<double>(state.iterations()) * kTrials);
+}
+BENCHMARK(BM_RegionOfAttractionSweep)->Arg(1)->Arg(2)->ArgName("threads")->UseRealTime()->Unit(benchmark::kMillisecond)->Apply(bench::add_min_max);
+
+}  // namespace
+
+BENCHMARK_MAIN();

@@ -1,0 +1,121 @@
+// The C++ side of the numpy comparison (bench/peers/compare.py) and of the peak-RSS
+// measurement (bench/run.sh): one formation run of m agents on a ring of radius 10, n = 2,
+// C = -I, X(0) = X_eq + U[-1, 1] (seed 1), Euler dt 0.01 for a fixed number of steps.
+//
+//   dcoupling_bench_peer_driver --agents M --steps N [--path fast|measured] [--noise EPS]
+//       [--repeat R] [--snapshot-every K] [--start FILE] [--out FILE]
+//
+// Prints "seconds_per_step median min max" (process CPU time) over R runs. --start writes X_eq and X(0)
+// (2n rows of m values) so the peer starts from the same bytes; --out writes the snapshots
+// X(0), X(K), X(2K), ..., X(N), 2 rows each, at full precision.
+#include <algorithm>
+#include <ctime>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <fstream>
+#include <iomanip>
+#include <iostream>
+#include <string>
+#include <vector>
+
+#include "dcoupling/sim/formation_scenario.hpp"
+#include "dcoupling/sim/formation_simulation.hpp"
+
+using namespace dcoupling;
+
+namespace {
+
+class Snapshots : public FormationObserver {
+ public:
+  void on_sample(double, const Eigen::MatrixXd& positions, const Eigen::MatrixXd*, double) override {
+    states.push_back(positions);
+  }
+  std::vector<Eigen::MatrixXd> states;
+};
+
+void write_rows(std::ostream& os, const Eigen::MatrixXd& m) {
+  for (Eigen::Index i = 0; i < m.rows(); ++i) {
+    for (Eigen::Index j = 0; j < m.cols(); ++j) os << (j ? " " : "") << m(i, j);
+    os << '\n';
+  }
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  int agents = 16, repeat = 1;
+  long steps = 100, snapshot_every = 0;
+  double noise = 0.0;
+  std::string path = "fast", start_file, out_file;
+  for (int a = 1; a + 1 < argc; a += 2) {
+    const std::string key = argv[a], value = argv[a + 1];
+    if (key == "--agents") agents = std::stoi(value);
+    else if (key == "--steps") steps = std::stol(value);
+    else if (key == "--path") path = value;
+    else if (key == "--noise") noise = std::stod(value);
+    else if (key == "--repeat") repeat = std::stoi(value);
+    else if (key == "--snapshot-every") snapshot_every = std::stol(value);
+    else if (key == "--start") start_file = value;
+    else if (key == "--out") out_file = value;
+    else {
+      std::cerr << "unknown option " << key << "\n";
+      return 2;
+    }
+  }
+  if (path != "fast" && path != "measured") {
+    std::cerr << "--path: expected fast or measured\n";
+    return 2;
+  }
+  FormationScenario s;
+  s.formation.resize(2, agents);
+  for (int k = 0; k < agents; ++k) {
+    const double angle = 6.283185307179586 * k / agents;
+    s.formation(0, k) = 10.0 * std::cos(angle);
+    s.formation(1, k) = 10.0 * std::sin(angle);
+  }
+  s.gain = -Eigen::MatrixXd::Identity(2, 2);
+  s.start.perturbation = 1.0;
+  if (noise > 0.0) s.noise = NoiseModel::uniform(noise);
+  FormationProblem problem = prepare_formation(s);
+  problem.exact_fast_path = path == "fast";
+  const Eigen::MatrixXd start = formation_start(s, 1);
+
+  SimulationOptions options;
+  options.dt = 0.01;
+  options.duration = static_cast<double>(steps) * options.dt;
+  options.converged_below = 0.0;  // run every step
+  options.record_every = static_cast<int>(snapshot_every > 0 ? snapshot_every : steps + 1);
+
+  std::vector<double> per_step;
+  Snapshots snapshots;
+  for (int r = 0; r < repeat; ++r) {
+    Snapshots* observer = r == 0 && !out_file.empty() ? &snapshots : nullptr;
+    const std::clock_t t0 = std::clock();  // process CPU time: the machine may be shared
+    const FormationResult result = simulate_formation(problem, start, options, 1, observer);
+    const std::clock_t t1 = std::clock();
+    if (result.steps != steps) {
+      std::cerr << "run stopped after " << result.steps << " of " << steps << " steps\n";
+      return 1;
+    }
+    per_step.push_back(static_cast<double>(t1 - t0) / CLOCKS_PER_SEC / static_cast<double>(steps));
+  }
+  std::sort(per_step.begin(), per_step.end());
+  std::cout << std::setprecision(6) << "seconds_per_step " << per_step[per_step.size() / 2] << " " << per_step.front()
+            << " " << per_step.back() << "\n";
+
+  std::cout << std::setprecision(17);
+  if (!start_file.empty()) {
+    std::ofstream os(start_file);
+    os << std::setprecision(17);
+    write_rows(os, s.formation);
+    write_rows(os, start);
+  }
+  if (!out_file.empty()) {
+    std::ofstream os(out_file);
+    os << std::setprecision(17);
+    for (const auto& x : snapshots.states) write_rows(os, x);
+  }
+  return 0;
+}
