@@ -185,7 +185,7 @@ def main():
     if peer:
         md.append("## Side by side: numpy peer (`bench/peers/formation_numpy.py`)\n")
         md.append("Same scenario (ring of radius 10, X(0) = X_eq + U[−1, 1], seed 1, C = −I, Euler dt 0.01), "
-                  "exact distances, same start bytes; process CPU seconds per step, median [min, max] of 5 runs. C++ (c) is "
+                  "exact distances, same start bytes; both sides evaluate the formation error W (Kabsch) after every step, as the simulator does; process CPU seconds per step, median [min, max] of 5 runs. C++ (c) is "
                   "the tool's default with exact distances; C++ (b) is forced to the per-agent measured path "
                   "(the same O(m² n) work as numpy's all-pairs form).\n")
         md.append("| m | steps | C++ (c) | C++ (b) | numpy all-pairs | numpy literal | best numpy / C++ (c) | "

@@ -2,7 +2,8 @@
 """The formation simulation as a researcher would write it in numpy (vectorised).
 
 Same model as dcoupling's simulate_formation with exact distances: n = 2, C = -I, Euler
-x <- x + dt C (X̃ - X_eq), X̃ the distance-coupled estimates of all agents. Two forms:
+x <- x + dt C (X̃ - X_eq), X̃ the distance-coupled estimates of all agents, and the
+formation error W (Kabsch) after every step as the simulator computes it. Two forms:
 
   literal   the paper's formula: A, b, K = (A^T A)^{-1} A^T from X_eq over all pairs I,
             H(X) (|I| x m) from the all-pairs distance matrix, X̃ = K (H - B).
@@ -51,14 +52,26 @@ def allpairs_estimator(Xeq):
     return estimates
 
 
+def formation_error(X, Xeq):
+    """W(X) of eq:formation_error: Kabsch (proper rotation) of X onto X_eq, sum of norms."""
+    x_bar, a_bar = X.mean(axis=1, keepdims=True), Xeq.mean(axis=1, keepdims=True)
+    U, _, Vt = np.linalg.svd((Xeq - a_bar) @ (X - x_bar).T)
+    D = np.eye(X.shape[0])
+    D[-1, -1] = np.sign(np.linalg.det(U @ Vt))
+    R = U @ D @ Vt
+    return np.linalg.norm(R @ (X - x_bar) + a_bar - Xeq, axis=0).sum()
+
+
 def simulate(estimates, Xeq, X0, steps, dt, snapshot_every):
+    """Like simulate_formation: W is evaluated after every step (for W(t) and the stop rules)."""
     C = -np.eye(Xeq.shape[0])
     X = X0.copy()
-    snapshots = []
+    snapshots, W = [], [formation_error(X, Xeq)]
     for step in range(steps):
         if step % snapshot_every == 0:
             snapshots.append(X.copy())
         X = X + dt * (C @ (estimates(X) - Xeq))
+        W.append(formation_error(X, Xeq))
     snapshots.append(X.copy())
     return snapshots
 
