@@ -3,8 +3,11 @@
 #include <chrono>
 #include <fstream>
 #include <iostream>
+#include <iterator>
+#include <mutex>
 #include <sstream>
 
+#include "dcoupling/analysis/parallel.hpp"
 #include "dcoupling/io/output_files.hpp"
 #include "dcoupling/plot/gnuplot.hpp"
 
@@ -19,14 +22,31 @@ std::vector<ExperimentResult> reproduce_all(const ReproduceOptions& options, std
                                     formation_translated_groups,
                                     formation_region_of_attraction,
                                     homing_steady_state_error};
-  std::vector<ExperimentResult> results;
-  for (Experiment experiment : experiments) {
+  constexpr std::size_t count = std::size(experiments);
+  // Experiments are independent (own folder, own seeds), and most of their wall time is
+  // gnuplot rendering in a child process, so they run side by side. Longest first, so the
+  // last to start is a short one; the log still lists them in the paper's order.
+  constexpr std::size_t longest_first[count] = {0, 4, 5, 1, 3, 2, 6};
+  std::vector<ExperimentResult> results(count);
+  std::vector<double> seconds(count, 0.0);
+  std::vector<bool> finished(count, false);
+  std::size_t next_to_log = 0;
+  std::mutex log_mutex;
+  parallel_for(count, options.threads, [&](std::size_t task, int) {
+    const std::size_t e = longest_first[task];
     const auto start = std::chrono::steady_clock::now();
-    results.push_back(experiment(options));
-    const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-    const auto& r = results.back();
-    log << (r.agrees ? "  agrees   " : "  DIFFERS  ") << r.id << " (" << seconds << " s): " << r.finding << "\n";
-  }
+    ExperimentResult result = experiments[e](options);
+    const double elapsed = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    std::lock_guard lock(log_mutex);
+    results[e] = std::move(result);
+    seconds[e] = elapsed;
+    finished[e] = true;
+    for (; next_to_log < count && finished[next_to_log]; ++next_to_log) {
+      const auto& r = results[next_to_log];
+      log << (r.agrees ? "  agrees   " : "  DIFFERS  ") << r.id << " (" << seconds[next_to_log] << " s): " << r.finding
+          << "\n" << std::flush;
+    }
+  });
   return results;
 }
 

@@ -13,7 +13,7 @@ namespace dcoupling::experiments {
 struct ReproduceOptions {
   std::filesystem::path out_dir = "out/reproduce";
   bool quick = false;  ///< fewer trials (the region-of-attraction study), same experiments
-  int threads = 1;
+  int threads = 1;  ///< experiments run side by side on these, and so do the trials inside them
   std::uint64_t seed = 1;
 };
 
