@@ -45,9 +45,39 @@ template <class Positions, class Distances>
 void measure_agent_distances(const Eigen::MatrixBase<Positions>& positions, Eigen::Index agent,
                              const NoiseModel& noise, Rng& rng,
                              const Eigen::MatrixBase<Distances>& distances_out) noexcept {
-  auto& d = const_cast<Eigen::MatrixBase<Distances>&>(distances_out);
-  for (Eigen::Index j = 0; j < positions.cols(); ++j)
-    d[j] = j == agent ? 0.0 : (positions.col(agent) - positions.col(j)).norm() + noise.sample(rng);
+  auto& d = const_cast<Eigen::MatrixBase<Distances>&>(distances_out).derived();
+  const auto& X = positions.derived();
+  const Eigen::Index m = X.cols();
+  // Squared distances first (plain loops for the planar and spatial cases), then one
+  // vectorised square root over the column: this loop is the floor of the O(m^2) path (b).
+  if (X.rows() == 2) {
+    const double x0 = X(0, agent), x1 = X(1, agent);
+    for (Eigen::Index j = 0; j < m; ++j) {
+      const double e0 = x0 - X(0, j), e1 = x1 - X(1, j);
+      d[j] = e0 * e0 + e1 * e1;
+    }
+  } else if (X.rows() == 3) {
+    const double x0 = X(0, agent), x1 = X(1, agent), x2 = X(2, agent);
+    for (Eigen::Index j = 0; j < m; ++j) {
+      const double e0 = x0 - X(0, j), e1 = x1 - X(1, j), e2 = x2 - X(2, j);
+      d[j] = e0 * e0 + e1 * e1 + e2 * e2;
+    }
+  } else {
+    for (Eigen::Index j = 0; j < m; ++j) d[j] = (X.col(agent) - X.col(j)).squaredNorm();
+  }
+  d.array() = d.array().sqrt();
+  d[agent] = 0.0;
+  if (noise.is_exact()) return;
+  // One draw per measured range, in order, none for the agent itself.
+  auto add_noise = [&](auto draw) {
+    for (Eigen::Index j = 0; j < agent; ++j) d[j] += draw();
+    for (Eigen::Index j = agent + 1; j < m; ++j) d[j] += draw();
+  };
+  const double eps = noise.magnitude;
+  if (noise.kind == NoiseModel::Kind::uniform)
+    add_noise([&] { return rng.uniform(-eps, eps); });
+  else
+    add_noise([&] { return noise.sample(rng); });
 }
 
 }  // namespace dcoupling

@@ -1,0 +1,61 @@
+// Range measurement models: measure_agent_distances against a one-line-per-range oracle
+// (|x_k - x_j| + one draw, in index order, none for the agent itself), bit for bit.
+#include <gtest/gtest.h>
+
+#include <bit>
+
+#include "dcoupling/sim/measurement.hpp"
+#include "eigen_testing.hpp"
+
+using namespace dcoupling;
+using dcoupling::testing::random_matrix;
+
+namespace {
+
+Eigen::VectorXd oracle_distances(const Eigen::MatrixXd& X, Eigen::Index k, const NoiseModel& noise, Rng& rng) {
+  Eigen::VectorXd d(X.cols());
+  for (Eigen::Index j = 0; j < X.cols(); ++j) d[j] = j == k ? 0.0 : (X.col(k) - X.col(j)).norm() + noise.sample(rng);
+  return d;
+}
+
+}  // namespace
+
+TEST(Measurement, AgentDistancesMatchTheOracleBitForBit) {
+  Rng cases(2026, {1});
+  int compared = 0;
+  for (int n : {1, 2, 3, 4}) {
+    for (int m : {1, 2, 5, 17}) {
+      const Eigen::MatrixXd X = random_matrix(cases, n, m, 50.0);
+      for (const NoiseModel& noise : {NoiseModel::exact(), NoiseModel::uniform(0.7), NoiseModel::gaussian(0.3)}) {
+        for (Eigen::Index k : {Eigen::Index{0}, Eigen::Index{m / 2}, Eigen::Index{m - 1}}) {
+          Rng rng(9, {static_cast<std::uint64_t>(n), static_cast<std::uint64_t>(m), static_cast<std::uint64_t>(k)});
+          Rng oracle_rng = rng;
+          Eigen::VectorXd d(m);
+          measure_agent_distances(X, k, noise, rng, d);
+          const Eigen::VectorXd expected = oracle_distances(X, k, noise, oracle_rng);
+          for (Eigen::Index j = 0; j < m; ++j) {
+            EXPECT_EQ(std::bit_cast<std::uint64_t>(d[j]), std::bit_cast<std::uint64_t>(expected[j]))
+                << "n=" << n << " m=" << m << " k=" << k << " j=" << j << " " << noise.name() << ": " << d[j]
+                << " vs " << expected[j];
+            ++compared;
+          }
+          // Same number of draws: both generators are in the same state afterwards.
+          EXPECT_EQ(rng.next(), oracle_rng.next()) << "n=" << n << " m=" << m << " k=" << k << " " << noise.name();
+        }
+      }
+    }
+  }
+  EXPECT_EQ(compared, 4 * (1 + 2 + 5 + 17) * 3 * 3);
+}
+
+TEST(Measurement, OwnDistanceIsExactlyZeroOthersAreEuclidean) {
+  Rng rng(3, {});
+  const Eigen::MatrixXd X = random_matrix(rng, 2, 9, 10.0);
+  Eigen::VectorXd d(9);
+  measure_agent_distances(X, 4, NoiseModel::exact(), rng, d);
+  EXPECT_EQ(d[4], 0.0);
+  for (int j = 0; j < 9; ++j) {
+    if (j == 4) continue;
+    EXPECT_NEAR(d[j], (X.col(4) - X.col(j)).norm(), 1e-12 * d[j]);
+  }
+}
