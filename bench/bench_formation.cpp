@@ -7,6 +7,8 @@
 //   floor: only the m(m-1) noisy range measurements, the work (b) cannot skip.
 #include <benchmark/benchmark.h>
 
+#include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <vector>
 
@@ -151,51 +153,92 @@ void BM_GradientStep_Exact(benchmark::State& state) {
 }
 BENCHMARK(BM_GradientStep_Exact)->Apply(all_sizes)->Complexity();
 
-// Region of attraction (NOTES.md experiment 6): p = 4, the square (+-1, +-1) centred at the
-// origin, C = -I, X(0) = R(theta) (X_eq + U[-0.1, 0.1]) with theta spread over [-2 pi, 2 pi],
+// The paper's region-of-attraction sweep (NOTES.md experiment 6, fig:multi_rotation): p = 4,
+// the square (+-1, +-1) at the origin, C = -I, X(0) = R(theta) (X_eq + U[-0.1, 0.1]) with theta spread over [-2 pi, 2 pi],
 // Euler dt 0.01 for at most 30 s, converged when W < 1e-6, diverged past 1e6.
-// One iteration = kTrials trials on `threads` workers; items/s = trials per second.
-constexpr int kTrials = 64;
+constexpr int kTrials = 128;
 
+class RegionOfAttractionSweep {
+ public:
+  RegionOfAttractionSweep() : problem_(prepare_formation(base())), trials_(kTrials, base()) {
+    options_.dt = 0.01;
+    options_.duration = 30.0;
+    options_.converged_below = 1e-6;
+    options_.diverged_above = 1e6;
+    options_.record_every = 1'000'000;
+    for (int i = 0; i < kTrials; ++i) {
+      const double theta = -2.0 * 3.141592653589793 + 4.0 * 3.141592653589793 * (i + 0.5) / kTrials;
+      auto& rotation = trials_[static_cast<std::size_t>(i)].start.rotation;
+      rotation.resize(2, 2);
+      rotation << std::cos(theta), -std::sin(theta), std::sin(theta), std::cos(theta);
+    }
+  }
+
+  /// Runs every trial on `threads` workers; returns the steps taken and counts divergences.
+  std::int64_t run(int threads) {
+    std::vector<std::int64_t> steps(kTrials);
+    parallel_for(kTrials, threads, [&](std::size_t i, int) {
+      const FormationResult r = simulate_formation(problem_, formation_start(trials_[i], i), options_, i);
+      diverged_[i] = r.status == RunStatus::diverged;
+      steps[i] = r.steps;
+    });
+    std::int64_t total = 0;
+    for (auto t : steps) total += t;
+    return total;
+  }
+  double diverged_fraction() const {
+    int count = 0;
+    for (int d : diverged_) count += d;
+    return static_cast<double>(count) / kTrials;
+  }
+
+ private:
+  static FormationScenario base() {
+    FormationScenario s;
+    s.formation.resize(2, 4);
+    s.formation << 1, -1, -1, 1, 1, 1, -1, -1;
+    s.gain = -Eigen::MatrixXd::Identity(2, 2);
+    s.start.perturbation = 0.1;
+    return s;
+  }
+  FormationProblem problem_;
+  SimulationOptions options_;
+  std::vector<FormationScenario> trials_;
+  std::vector<int> diverged_ = std::vector<int>(kTrials);
+};
+
+// One iteration = kTrials trials on `threads` workers; items/s = trials per second.
 void BM_RegionOfAttractionSweep(benchmark::State& state) {
   const int threads = static_cast<int>(state.range(0));
-  FormationScenario s;
-  s.formation.resize(2, 4);
-  s.formation << 1, -1, -1, 1, 1, 1, -1, -1;
-  s.gain = -Eigen::MatrixXd::Identity(2, 2);
-  s.start.perturbation = 0.1;
-  const FormationProblem problem = prepare_formation(s);
-  SimulationOptions options;
-  options.dt = 0.01;
-  options.duration = 30.0;
-  options.converged_below = 1e-6;
-  options.diverged_above = 1e6;
-  options.record_every = 1'000'000;
-  std::vector<FormationScenario> trials(kTrials, s);
-  for (int i = 0; i < kTrials; ++i) {
-    const double theta = -2.0 * 3.141592653589793 + 4.0 * 3.141592653589793 * (i + 0.5) / kTrials;
-    trials[static_cast<std::size_t>(i)].start.rotation.resize(2, 2);
-    trials[static_cast<std::size_t>(i)].start.rotation << std::cos(theta), -std::sin(theta), std::sin(theta),
-        std::cos(theta);
-  }
-  std::vector<int> diverged(kTrials);
+  RegionOfAttractionSweep sweep;
   std::int64_t steps = 0;
-  for (auto _ : state) {
-    std::vector<std::int64_t> trial_steps(kTrials);
-    parallel_for(kTrials, threads, [&](std::size_t i, int) {
-      const FormationResult r = simulate_formation(problem, formation_start(trials[i], i), options, i);
-      diverged[i] = r.status == RunStatus::diverged;
-      trial_steps[i] = r.steps;
-    });
-    for (auto t : trial_steps) steps += t;
-  }
-  int diverged_count = 0;
-  for (int d : diverged) diverged_count += d;
+  for (auto _ : state) steps += sweep.run(threads);
   state.SetItemsProcessed(state.iterations() * kTrials);
-  state.counters["diverged_fraction"] = static_cast<double>(diverged_count) / kTrials;
+  state.counters["diverged_fraction"] = sweep.diverged_fraction();
   state.counters["steps_per_trial"] = static_cast<double>(steps) / (static_cast<double>(state.iterations()) * kTrials);
 }
 BENCHMARK(BM_RegionOfAttractionSweep)->Arg(1)->Arg(2)->ArgName("threads")->UseRealTime()->Unit(benchmark::kMillisecond)->Apply(bench::add_min_max);
+
+// The speed-up 1 -> 2 threads measured in pairs: each iteration times the sweep on one
+// thread and then on two, back to back, so both see the same machine (a shared machine's
+// speed drifts by 2x over seconds, which separate benchmarks would turn into the ratio).
+// Counter `speedup` = median over the iterations of t(1 thread) / t(2 threads).
+void BM_RegionOfAttractionSpeedup(benchmark::State& state) {
+  RegionOfAttractionSweep sweep;
+  std::vector<double> ratios;
+  using Clock = std::chrono::steady_clock;
+  for (auto _ : state) {
+    const auto t0 = Clock::now();
+    sweep.run(1);
+    const auto t1 = Clock::now();
+    sweep.run(2);
+    const auto t2 = Clock::now();
+    ratios.push_back(std::chrono::duration<double>(t1 - t0).count() / std::chrono::duration<double>(t2 - t1).count());
+  }
+  std::sort(ratios.begin(), ratios.end());
+  state.counters["speedup"] = ratios[ratios.size() / 2];
+}
+BENCHMARK(BM_RegionOfAttractionSpeedup)->Iterations(15)->UseRealTime()->Unit(benchmark::kMillisecond)->Apply(bench::add_min_max);
 
 }  // namespace
 

@@ -13,7 +13,7 @@ UNIT = {"ns": 1e-9, "us": 1e-6, "ms": 1e-3, "s": 1.0}
 
 
 def load_bench(path):
-    """{run_name: {aggregate: seconds, 'items': {aggregate: items/s}}}: CPU time of the benchmark
+    """{run_name: {aggregate: seconds, 'items': {aggregate: items/s}, 'counters': {name: {aggregate: value}}}}: CPU time of the benchmark
     thread, except for UseRealTime() benchmarks (the threaded sweep), which are wall clock."""
     out = {}
     if not os.path.exists(path):
@@ -21,8 +21,11 @@ def load_bench(path):
     for b in json.load(open(path))["benchmarks"]:
         if b.get("run_type") != "aggregate" or "real_time" not in b or b.get("aggregate_name") in ("BigO", "RMS"):
             continue
-        entry = out.setdefault(b["run_name"], {"items": {}})
+        entry = out.setdefault(b["run_name"], {"items": {}, "counters": {}})
         agg = b["aggregate_name"]
+        for counter in ("speedup", "diverged_fraction", "steps_per_trial"):
+            if counter in b:
+                entry["counters"].setdefault(counter, {})[agg] = b[counter]
         if b.get("aggregate_unit", "time") == "time":
             clock = "real_time" if b["run_name"].endswith("/real_time") else "cpu_time"
             entry[agg] = b[clock] * UNIT[b["time_unit"]]
@@ -166,8 +169,8 @@ def main():
     md.append("## Sweep throughput: region of attraction (fig:multi_rotation)\n")
     md.append("p = 4, square (±1, ±1) centred at the origin, C = −I, X(0) = R(θ)(X_eq + U[−0.1, 0.1]), "
               "θ spread over [−2π, 2π], Euler dt 0.01, at most 30 s, converged W < 1e−6, diverged beyond 1e6; "
-              "64 trials per benchmark iteration.\n")
-    md.append("| threads | trials / s | time per 64 trials |")
+              "128 trials per benchmark iteration.\n")
+    md.append("| threads | trials / s | time per 128 trials |")
     md.append("|---|---|---|")
     rates = {}
     for t in (1, 2):
@@ -177,8 +180,17 @@ def main():
         rates[t] = e["items"].get("median", float("nan"))
         lo, hi = sorted((e["items"].get("min", float("nan")), e["items"].get("max", float("nan"))))
         md.append(f"| {t} | {rates[t]:.0f} [{lo:.0f}, {hi:.0f}] | {cell(e)} |")
-    speedup = rates.get(2, float("nan")) / rates.get(1, float("nan")) if rates else float("nan")
-    md.append(f"\nSpeed-up 1 → 2 threads: **{speedup:.2f}×** (on a machine whose other users were busy).\n")
+    separate = rates.get(2, float("nan")) / rates.get(1, float("nan")) if rates else float("nan")
+    paired = form.get("BM_RegionOfAttractionSpeedup/iterations:15/real_time")
+    speedup = paired["counters"]["speedup"]["median"] if paired else separate
+    spread = ""
+    if paired:
+        lo, hi = paired["counters"]["speedup"]["min"], paired["counters"]["speedup"]["max"]
+        spread = f" [{lo:.2f}, {hi:.2f}]"
+    md.append(f"\nSpeed-up 1 → 2 threads: **{speedup:.2f}×**{spread}, measured in pairs (each of 15 iterations "
+              "times the sweep on 1 thread and then on 2, back to back, and takes the ratio; the figure is the "
+              "median over iterations, then over repetitions). From the two rows above, timed minutes apart "
+              f"on a shared machine, it would read {separate:.2f}×.\n")
     targets.append(("Sweep ≥ 1.8× from 1 to 2 threads", f"{speedup:.2f}×", speedup >= 1.8))
 
     # Peer

@@ -30,7 +30,10 @@ fi
   echo "numpy=$("$py" -c 'import numpy; print(numpy.__version__)')"
 } > "$results/machine.txt"
 
-flags=(--benchmark_repetitions=5 --benchmark_report_aggregates_only=true --benchmark_out_format=json)
+# Random interleaving spreads the repetitions of every benchmark over the whole run, so a slow
+# spell of the shared machine does not land on one benchmark alone.
+flags=(--benchmark_repetitions=5 --benchmark_enable_random_interleaving=true --benchmark_report_aggregates_only=true
+       --benchmark_out_format=json)
 for b in estimator formation locate; do
   echo "== bench_$b"
   "$bin/dcoupling_bench_$b" "${flags[@]}" --benchmark_out="$results/$b.json"

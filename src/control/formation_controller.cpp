@@ -40,9 +40,44 @@ DistanceCoupledFormation::DistanceCoupledFormation(Eigen::MatrixXd target, doubl
     : DistanceCoupledFormation(target, alpha * Eigen::MatrixXd::Identity(target.rows(), target.rows()),
                                std::move(pairs)) {}
 
+namespace {
+
+// (c) for a dimension known at compile time (the planar and spatial cases): one pass builds
+// L = -2 sum_k w_k y_k^T and W q + c = sum_k w_k |y_k|^2 + c, a second applies them, all in
+// registers. Same arithmetic as the general path below, without its dynamic-size loops.
+template <int N>
+void estimate_exact_fixed(const Eigen::MatrixXd& weights, const Eigen::VectorXd& offset,
+                          const Eigen::MatrixXd& positions, FormationWorkspace& ws,
+                          Eigen::MatrixXd& estimates_out) noexcept {
+  using Points = Eigen::Matrix<double, N, Eigen::Dynamic>;
+  using Vector = Eigen::Matrix<double, N, 1>;
+  const Eigen::Index m = positions.cols();
+  const Eigen::Map<const Points> X(positions.data(), N, m), W(weights.data(), N, m);
+  Eigen::Map<Points> estimates(estimates_out.data(), N, m);
+  const Vector centroid = X.rowwise().mean();
+  Eigen::Matrix<double, N, N> linear = Eigen::Matrix<double, N, N>::Zero();
+  Vector affine_offset = offset;
+  for (Eigen::Index k = 0; k < m; ++k) {
+    const Vector y = X.col(k) - centroid;
+    linear.noalias() += W.col(k) * y.transpose();
+    affine_offset += W.col(k) * y.squaredNorm();
+  }
+  linear *= -2.0;
+  for (Eigen::Index k = 0; k < m; ++k) estimates.col(k).noalias() = linear * (X.col(k) - centroid) + affine_offset;
+  ws.estimate_linear = linear;  // kept for inspection, like the general path
+  ws.estimate_offset = affine_offset;
+}
+
+}  // namespace
+
 void DistanceCoupledFormation::estimate_exact(const Eigen::MatrixXd& positions, FormationWorkspace& ws,
                                               Eigen::MatrixXd& estimates_out) const noexcept {
   const Eigen::MatrixXd& W = estimator_.squared_distance_weights();
+  switch (dimension()) {
+    case 2: return estimate_exact_fixed<2>(W, estimator_.offset(), positions, ws, estimates_out);
+    case 3: return estimate_exact_fixed<3>(W, estimator_.offset(), positions, ws, estimates_out);
+    default: break;
+  }
   ws.centroid = positions.rowwise().mean();
   ws.centred = positions.colwise() - ws.centroid;
   ws.squared_norms = ws.centred.colwise().squaredNorm().transpose();

@@ -50,17 +50,90 @@ KabschAligner::KabschAligner(int dimension, int point_count)
                                 std::to_string(point_count));
 }
 
+void KabschAligner::set_reference(const Eigen::MatrixXd& reference) {
+  if (reference.rows() != dimension() || reference.cols() != point_count())
+    throw std::invalid_argument("kabsch: this aligner was sized for " + std::to_string(dimension()) + "x" +
+                                std::to_string(point_count()) + " point sets, got a reference of " + shape(reference));
+  if (!reference.allFinite()) throw std::invalid_argument("kabsch: expected finite coordinates, got a NaN or infinity");
+  reference_centroid_ = reference.rowwise().mean();
+  centred_reference_ = reference.colwise() - reference_centroid_;
+  has_reference_ = true;
+}
+
 void KabschAligner::align(const Eigen::MatrixXd& points, const Eigen::MatrixXd& reference) {
   check_pair(points, reference);
+  set_reference(reference);
+  align_to_reference(points);
+}
+
+double KabschAligner::formation_error(const Eigen::MatrixXd& points, const Eigen::MatrixXd& reference) {
+  align(points, reference);
+  return residual_norm_sum_;
+}
+
+double KabschAligner::formation_error_to_reference(const Eigen::MatrixXd& points) {
+  align_to_reference(points);
+  return residual_norm_sum_;
+}
+
+void KabschAligner::align_to_reference(const Eigen::MatrixXd& points) {
+  if (!has_reference_) throw std::logic_error("kabsch: align_to_reference() before set_reference()");
   if (points.rows() != dimension() || points.cols() != point_count())
     throw std::invalid_argument("kabsch: this aligner was sized for " + std::to_string(dimension()) + "x" +
                                 std::to_string(point_count()) + " point sets, got " + shape(points));
-  const Eigen::Index n = dimension(), m = point_count();
+  if (!points.allFinite()) throw std::invalid_argument("kabsch: expected finite coordinates, got a NaN or infinity");
   points_centroid_ = points.rowwise().mean();
-  reference_centroid_ = reference.rowwise().mean();
   centred_points_ = points.colwise() - points_centroid_;
-  centred_reference_ = reference.colwise() - reference_centroid_;
+  switch (dimension()) {
+    case 2: align_fixed<2>(); break;
+    case 3: align_fixed<3>(); break;
+    default: align_general(); break;
+  }
+  translation_.noalias() = rotation_.lazyProduct(points_centroid_);
+  translation_ = reference_centroid_ - translation_;
+}
 
+// The planar and spatial cases with fixed-size arithmetic (every formation step aligns once).
+// In 2-D the best proper rotation has a closed form: tr(Ψ H) = cos θ (H00 + H11) + sin θ (H01 - H10)
+// is largest at (cos θ, sin θ) parallel to (H00 + H11, H01 - H10); no SVD, never a reflection.
+template <int N>
+void KabschAligner::align_fixed() {
+  using Points = Eigen::Matrix<double, N, Eigen::Dynamic>;
+  using Square = Eigen::Matrix<double, N, N>;
+  const Eigen::Index m = point_count();
+  const Eigen::Map<const Points> P(centred_points_.data(), N, m), Q(centred_reference_.data(), N, m);
+  Square H = Square::Zero();  // sum_k p_k q_k^T
+  for (Eigen::Index k = 0; k < m; ++k) H.noalias() += P.col(k) * Q.col(k).transpose();
+  Square rotation;
+  if constexpr (N == 2) {
+    const double c = H(0, 0) + H(1, 1), s = H(0, 1) - H(1, 0), r = std::hypot(c, s);
+    const double cos_t = r > 0.0 ? c / r : 1.0, sin_t = r > 0.0 ? s / r : 0.0;
+    rotation << cos_t, -sin_t, sin_t, cos_t;
+  } else {
+    // H = U S V^T; tr(Ψ H) is largest at Ψ = V U^T. If that is a reflection, flipping the
+    // direction of the smallest singular value gives the best proper rotation.
+    const Eigen::JacobiSVD<Square> svd(H, Eigen::ComputeFullU | Eigen::ComputeFullV);
+    Square v = svd.matrixV();
+    rotation.noalias() = v * svd.matrixU().transpose();
+    if (rotation.determinant() < 0.0) {
+      v.col(N - 1) *= -1.0;
+      rotation.noalias() = v * svd.matrixU().transpose();
+    }
+  }
+  cross_covariance_ = H;
+  rotation_ = rotation;
+  double squared = 0.0, norms = 0.0;
+  for (Eigen::Index k = 0; k < m; ++k) {
+    const double r2 = (rotation * P.col(k) - Q.col(k)).squaredNorm();
+    squared += r2;
+    norms += std::sqrt(r2);
+  }
+  rmsd_ = std::sqrt(squared / static_cast<double>(m));
+  residual_norm_sum_ = norms;
+}
+
+void KabschAligner::align_general() {
+  const Eigen::Index n = dimension(), m = point_count();
   // H = sum_k p_k q_k^T (centred); explicit loops keep this free of GEMM workspaces.
   cross_covariance_.setZero();
   for (Eigen::Index k = 0; k < m; ++k)
@@ -69,8 +142,7 @@ void KabschAligner::align(const Eigen::MatrixXd& points, const Eigen::MatrixXd& 
       for (Eigen::Index r = 0; r < n; ++r) cross_covariance_(r, c) += centred_points_(r, k) * q;
     }
 
-  // H = U S V^T; tr(Ψ H) is largest at Ψ = V U^T. If that is a reflection, flipping the
-  // direction of the smallest singular value gives the best proper rotation.
+  // As in align_fixed: Ψ = V U^T, with the smallest singular direction flipped on a reflection.
   svd_.compute(cross_covariance_, Eigen::ComputeFullU | Eigen::ComputeFullV);
   signed_v_ = svd_.matrixV();
   rotation_.noalias() = signed_v_.lazyProduct(svd_.matrixU().transpose());
@@ -79,8 +151,6 @@ void KabschAligner::align(const Eigen::MatrixXd& points, const Eigen::MatrixXd& 
     signed_v_.col(n - 1) *= -1.0;
     rotation_.noalias() = signed_v_.lazyProduct(svd_.matrixU().transpose());
   }
-  translation_.noalias() = rotation_.lazyProduct(points_centroid_);
-  translation_ = reference_centroid_ - translation_;
 
   double squared = 0.0, norms = 0.0;
   for (Eigen::Index k = 0; k < m; ++k) {
@@ -92,11 +162,6 @@ void KabschAligner::align(const Eigen::MatrixXd& points, const Eigen::MatrixXd& 
   }
   rmsd_ = std::sqrt(squared / static_cast<double>(m));
   residual_norm_sum_ = norms;
-}
-
-double KabschAligner::formation_error(const Eigen::MatrixXd& points, const Eigen::MatrixXd& reference) {
-  align(points, reference);
-  return residual_norm_sum_;
 }
 
 RigidAlignment kabsch(const Eigen::MatrixXd& points, const Eigen::MatrixXd& reference) {

@@ -85,7 +85,8 @@ FormationResult run(Dynamics dynamics, const FormationProblem& problem, const Ei
   const std::int64_t total_steps = options.step_count();
   FormationResult result;
   Eigen::MatrixXd x = start;
-  auto error = [&](const Eigen::MatrixXd& state) { return ws.aligner.formation_error(state, target); };
+  ws.aligner.set_reference(target);
+  auto error = [&](const Eigen::MatrixXd& state) { return ws.aligner.formation_error_to_reference(state); };
   auto emit = [&](double t, const Eigen::MatrixXd& state, const Eigen::MatrixXd& estimates, double w) {
     observer->on_sample(t, state, Dynamics::has_estimates ? &estimates : nullptr, w);
   };

@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 
 #include <Eigen/LU>
+#include <algorithm>
 #include <functional>
 #include <stdexcept>
 #include <string>
@@ -63,10 +64,11 @@ double command_scale(const DistanceCoupledFormation& f) {
 }  // namespace
 
 TEST(FormationController, LiteralMeasuredAndExactFormsAgreeWithExactDistances) {
-  for (int n : {2, 3}) {
+  // n = 2 and 3 take the fixed-size fast path of (c), n = 1 and 4 the general one.
+  for (int n : {1, 2, 3, 4}) {
     for (int trial = 0; trial < 12; ++trial) {
       Rng rng(31, {static_cast<std::uint64_t>(n), static_cast<std::uint64_t>(trial)});
-      const int m = n + 1 + trial % 6;
+      const int m = std::max(3, n + 1 + trial % 6);  // a cycle needs 3 agents
       const Eigen::MatrixXd Xeq = random_matrix(rng, n, m, 10.0);
       for (const PairSet& pairs : pair_sets_for(m)) {
         const DistanceCoupledFormation f(Xeq, random_gain(rng, n, trial), pairs);
@@ -103,7 +105,7 @@ TEST(FormationController, LiteralAndMeasuredFormsAgreeOnTheSameNoisyDistances) {
 }
 
 TEST(FormationController, CommandVanishesOnEveryFormationCongruentToTheTarget) {
-  for (int n : {2, 3}) {
+  for (int n : {2, 3, 4}) {
     for (int trial = 0; trial < 20; ++trial) {
       Rng rng(33, {static_cast<std::uint64_t>(n), static_cast<std::uint64_t>(trial)});
       const int m = n + 1 + trial % 5;
@@ -154,7 +156,7 @@ TEST(FormationController, CommandIgnoresTranslationsOfTheGroup) {
 
 TEST(FormationController, ExactEstimateIsTheAffineMapOfNotes) {
   // All pairs: x̃_k = S^{-1} M(X) x_k + c(X), S = sum (a_i - ā)(a_i - ā)^T, M = sum (a_i - ā) x_i^T.
-  for (int n : {2, 3}) {
+  for (int n : {2, 3, 4}) {
     Rng rng(35, {static_cast<std::uint64_t>(n)});
     const int m = n + 4;
     const DistanceCoupledFormation f(random_matrix(rng, n, m, 10.0), -5.0);

@@ -183,6 +183,29 @@ TEST(Kabsch, AlignerReusedAcrossCallsGivesTheOneShotAnswer) {
   }
 }
 
+TEST(Kabsch, KeptReferenceGivesTheSameAnswerAsPassingItEachTime) {
+  for (int n : {2, 3, 4}) {
+    Rng rng(26, {static_cast<std::uint64_t>(n)});
+    const Eigen::MatrixXd Q = random_matrix(rng, n, 9, 3.0);
+    KabschAligner kept(n, 9), passed(n, 9);
+    EXPECT_THROW(kept.align_to_reference(Q), std::logic_error);
+    kept.set_reference(Q);
+    for (int trial = 0; trial < 5; ++trial) {
+      const Eigen::MatrixXd P = random_matrix(rng, n, 9, 3.0);
+      const double w = kept.formation_error_to_reference(P);
+      EXPECT_EQ(w, passed.formation_error(P, Q)) << "n=" << n;
+      EXPECT_EQ(kept.rotation(), passed.rotation()) << "n=" << n;
+      EXPECT_EQ(kept.translation(), passed.translation()) << "n=" << n;
+      EXPECT_EQ(kept.rmsd(), passed.rmsd()) << "n=" << n;
+    }
+    Eigen::MatrixXd bad = Q;
+    bad(0, 3) = std::numeric_limits<double>::quiet_NaN();
+    EXPECT_THROW(kept.align_to_reference(bad), std::invalid_argument);
+    EXPECT_THROW(kept.set_reference(bad), std::invalid_argument);
+    EXPECT_THROW(kept.set_reference(Eigen::MatrixXd::Zero(n, 8)), std::invalid_argument);
+  }
+}
+
 TEST(Kabsch, RefusesMismatchedSizesAndTooFewPoints) {
   const Eigen::MatrixXd a = Eigen::MatrixXd::Random(2, 4), b = Eigen::MatrixXd::Random(2, 5);
   EXPECT_NE(expect_invalid([&] { kabsch(a, b); }).find("same size"), std::string::npos);

@@ -39,6 +39,13 @@ class KabschAligner {
   /// W = sum_k |Ψ p_k + ψ - q_k| (eq:formation_error) after align(points, reference).
   double formation_error(const Eigen::MatrixXd& points, const Eigen::MatrixXd& reference);
 
+  /// Keeps the reference Q (centred once) for the calls below: a simulation aligns every
+  /// step onto the same target. Throws like align().
+  void set_reference(const Eigen::MatrixXd& reference);
+  /// align(points, Q) and formation_error(points, Q) for the reference of set_reference().
+  void align_to_reference(const Eigen::MatrixXd& points);
+  double formation_error_to_reference(const Eigen::MatrixXd& points);
+
   /// Results of the last align().
   const Eigen::MatrixXd& rotation() const { return rotation_; }
   const Eigen::VectorXd& translation() const { return translation_; }
@@ -58,6 +65,11 @@ class KabschAligner {
   Eigen::PartialPivLU<Eigen::MatrixXd> lu_;
   double rmsd_ = 0.0;
   double residual_norm_sum_ = 0.0;
+  bool has_reference_ = false;
+
+  template <int N>
+  void align_fixed();
+  void align_general();
 };
 
 /// One-shot Kabsch: the proper rigid motion taking `points` onto `reference` (both n x m).
