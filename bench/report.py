@@ -82,7 +82,7 @@ def main():
     md.append("# Performance\n")
     md.append("Written by `bench/run.sh` (Google Benchmark, 5 repetitions each; every figure is the "
               "**median [min, max]** of the repetitions). Single-threaded figures are the benchmark thread's CPU "
-              "time (on a shared, oversubscribed machine wall time measures the other users more than this code); "
+              "time (on a shared machine wall time measures the other users more than this code); "
               "the numpy comparison is process CPU time on both sides; the threaded sweep and `reproduce` are wall clock. "
               "Regenerate with `bash bench/run.sh`.\n")
     md.append("## Machine\n")
@@ -91,9 +91,15 @@ def main():
               f"run {machine.get('date', '?')}")
     md.append(f"- Load average (1, 5, 15 min) before: {machine.get('load_before', '?')}, after: "
               f"{machine.get('load_after', '?')}")
-    md.append("- **The machine is shared**: other engineers were compiling on the same 2 cores while these "
-              "numbers were taken, so absolute times are noisy (see the [min, max] spreads) and the thread "
-              "scaling is pessimistic.\n")
+    try:
+        load = max(float(machine.get("load_before", "nan").split()[0]), float(machine.get("load_after", "nan").split()[0]))
+    except ValueError:
+        load = float("nan")
+    busy = "busy (other users' work was running)" if load >= 1.0 else "fairly quiet"
+    md.append(f"- **The machine is shared** with other engineers, and was {busy} during this run; its speed "
+              "drifts by up to 2× over seconds, so absolute times are noisy (see the [min, max] spreads). Ratios "
+              "that matter are measured so that both sides see the same machine: the thread speed-up in pairs, "
+              "the numpy comparison as process CPU time.\n")
 
     # Estimator
     md.append("## Estimator: literal K(h − b) vs closed form W d² + c\n")
@@ -156,7 +162,7 @@ def main():
             vals = [form.get(f"{k}/m:{m}", {}).get("median", float("nan")) for k in
                     ("BM_FormationStep_a_Literal", "BM_FormationStep_b_Measured", "BM_FormationStep_c_Exact")]
             f.write(f"{m} " + " ".join("nan" if math.isnan(v) else f"{v:.6g}" for v in vals) + "\n")
-    plot = (f"set logscale xy; set xlabel 'agents m'; set ylabel 'seconds per group step'; set key left top; "
+    plot = (f"set logscale xy; set format y '10^{{%L}}'; set xlabel 'agents m'; set ylabel 'seconds per group step'; set key left top; "
             f"set grid; set title 'Formation step cost (n = 2), median of 5'; "
             f"plot '{dat}' u 1:2 w lp t '(a) literal, exponent {exps['a'][0]:.2f}', "
             f"'' u 1:3 w lp t '(b) measured, exponent {exps['b'][0]:.2f}', "
@@ -216,6 +222,17 @@ def main():
                       f"{row['ratio_allpairs_over_cpp_measured']:.1f}× | {diffs:.1e} |")
         md.append(f"\nTrajectories (5 snapshots each) agree to 1e−9: **{'yes' if peer['agree'] else 'NO'}**. "
                   "numpy's literal form stops at m = 256: its |I| × m matrix H needs 4 GB at m = 1024.\n")
+        like = [(row["m"], row["ratio_allpairs_over_cpp_measured"]) for row in peer["rows"]]
+        md.append("The target compares the tool as a user runs it (the default path (c) for exact distances) with "
+                  "the faster of numpy's two forms. The like-for-like column, C++ (b) against numpy's all-pairs form "
+                  "(both compute all m² distances, take square roots and form W d² + c), is "
+                  + ", ".join(f"{x:.0f}× at m = {m}" for m, x in like) +
+                  ". It is smallest where numpy's step is already mostly vectorised work rather than interpreter "
+                  "overhead: from m = 64 its square roots run over whole m × m arrays with loops numpy picks for the "
+                  "CPU at run time, and at m = 4096 its W (D∘D) is a BLAS matrix product. Both sides are then bound "
+                  "by the m² square roots, which this portable build (SSE2, no -march) issues two at a time. That "
+                  "work is what the affine path (c) does not need, so the tool takes (b) only when ranges are noisy; "
+                  "the 20× target is read on the default path.\n")
         targets.append(("≥ 20× faster than numpy at every size (C++ default vs numpy's faster form)",
                         ", ".join(f"m={m}: {x:.0f}×" for m, x in ratios_peer),
                         all(x >= 20 for _, x in ratios_peer)))

@@ -10,6 +10,9 @@ cd "$(dirname "$0")/.."
 job="${1:-main}"
 bash scripts/install-deps.sh
 jobs=$(nproc 2>/dev/null || echo 2)
+# Elapsed seconds at each stage, so a slow CI run shows where its time went.
+stage() { echo "== [$(date -u +%H:%M:%S), ${SECONDS} s] $*"; }
+stage "release build"
 cmake --preset release >/dev/null
 cmake --build --preset release -j "$jobs"
 case "$job" in
@@ -24,12 +27,13 @@ case "$job" in
     ctest --preset release -j "$jobs"
     ;;
   test)
+    stage "release suite"
     ctest --preset release -j "$jobs"
-    echo "== ASan+UBSan suite"
+    stage "ASan+UBSan build and suite"
     cmake --preset asan >/dev/null
     cmake --build --preset asan -j "$jobs"
     ASAN_OPTIONS=detect_leaks=1 UBSAN_OPTIONS=print_stacktrace=1 ctest --preset asan -j "$jobs"
-    echo "== fuzzers"
+    stage "fuzzers"
     cmake --preset fuzz >/dev/null
     cmake --build --preset fuzz -j "$jobs"
     for fuzzer in build/fuzz/fuzz/fuzz_*; do
@@ -42,6 +46,7 @@ case "$job" in
       grep -E "stat::number_of_executed_units|Done" "$work/log" | tail -2
       rm -rf "$work"
     done
+    stage "all tests passed"
     ;;
   *)
     echo "usage: bash scripts/dev.sh main|test|quick" >&2

@@ -107,7 +107,7 @@ FormationScenario parse_formation(const YamlValue& root) {
       edges->fail_message("'edges' belongs to law: gradient; the distance-coupled law takes 'pairs'");
     s.gain = parse_gain(gain, n);
     s.pairs = PairSet::all_pairs();
-    if (const auto pairs = controller.find("pairs")) s.pairs = parse_pairs(*pairs, m);
+    if (const auto pairs = controller.find("pairs")) s.pairs = parse_pairs(*pairs, m, "agent");
   } else {
     if (const auto pairs = controller.find("pairs"))
       pairs->fail_message("'pairs' belongs to law: distance-coupled; the gradient law takes 'edges'");

@@ -13,7 +13,8 @@ constexpr std::int64_t kMaxAgents = 1'000'000;
 
 }  // namespace
 
-PairSet parse_pairs(const YamlValue& value, int anchor_count) {
+PairSet parse_pairs(const YamlValue& value, int anchor_count, const std::string& member) {
+  const std::string index_in_range = "an " + member + " index in [0, " + std::to_string(anchor_count - 1) + "]";
   if (value.is_scalar()) {
     const std::string kind = value.as_choice({"all", "reference"});
     return kind == "all" ? PairSet::all_pairs() : PairSet::reference_to(0);
@@ -23,19 +24,17 @@ PairSet parse_pairs(const YamlValue& value, int anchor_count) {
     const auto ref = value.at("reference");
     const std::int64_t k = ref.as_integer();
     if (k < 0 || k >= anchor_count)
-      throw InputError(ref.location(), ref.key_path(), "an anchor index in [0, " + std::to_string(anchor_count - 1) + "]",
-                       std::to_string(k));
+      throw InputError(ref.location(), ref.key_path(), index_in_range, std::to_string(k));
     return PairSet::reference_to(static_cast<int>(k));
   }
   std::vector<std::pair<int, int>> list;
   for (const auto& item : value.items()) {
-    if (!item.is_sequence() || item.node().size() != 2) item.fail("a pair [i, j] of anchor indices");
+    if (!item.is_sequence() || item.node().size() != 2) item.fail("a pair [i, j] of " + member + " indices");
     const auto ij = item.items();
     const std::int64_t i = ij[0].as_integer(), j = ij[1].as_integer();
     for (const auto& [idx, node] : {std::pair{i, ij[0]}, std::pair{j, ij[1]}})
       if (idx < 0 || idx >= anchor_count)
-        throw InputError(node.location(), node.key_path(),
-                         "an anchor index in [0, " + std::to_string(anchor_count - 1) + "]", std::to_string(idx));
+        throw InputError(node.location(), node.key_path(), index_in_range, std::to_string(idx));
     list.emplace_back(static_cast<int>(i), static_cast<int>(j));
   }
   if (list.empty()) value.fail("'all', 'reference', {reference: k} or a non-empty list of pairs");

@@ -93,6 +93,11 @@ TEST(FormationScenarioFile, LocatedErrors) {
   EXPECT_NE(error_of(kHead + "start: {perturbation: 1}\ncontroller: {law: gradient, gain: [[1, 0], [0, 1]]}\n")
                 .find("controller.gain: expected a number k > 0"),
             std::string::npos);
+  // The estimator's pairs are over agents here: the message says so (not "anchor").
+  EXPECT_EQ(error_of(kHead + "start: {perturbation: 1}\ncontroller: {gain: -5, pairs: [[0, 1], [2, 7]]}\n"),
+            "test.yaml:4:44: controller.pairs[1][1]: expected an agent index in [0, 3], got 7");
+  EXPECT_EQ(error_of(kHead + "start: {perturbation: 1}\ncontroller: {gain: -5, pairs: {reference: 4}}\n"),
+            "test.yaml:4:43: controller.pairs.reference: expected an agent index in [0, 3], got 4");
   EXPECT_NE(error_of(kHead + "start: {perturbation: 1}\ncontroller: {law: gradient, gain: 0.1, edges: [[0, 9]]}\n")
                 .find("controller.edges[0][1]: expected an agent index in [0, 3], got 9"),
             std::string::npos);

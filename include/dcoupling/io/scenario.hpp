@@ -33,7 +33,8 @@ Eigen::MatrixXd parse_gain(const YamlValue& value, int dimension);
 /// 2-D: degrees; 3-D: {axis: [x, y, z], angle: degrees}.
 Eigen::MatrixXd parse_rotation(const YamlValue& value, int dimension);
 /// 'all', 'reference', {reference: k} or a list of pairs [i, j] over `anchor_count` anchors.
-PairSet parse_pairs(const YamlValue& value, int anchor_count);
+/// `member` names what the indices count in messages: "anchor" (homing) or "agent" (formation).
+PairSet parse_pairs(const YamlValue& value, int anchor_count, const std::string& member = "anchor");
 /// The keys of task: formation (root is the whole scenario mapping).
 FormationScenario parse_formation(const YamlValue& root);
 
