@@ -14,7 +14,6 @@
 #include "dcoupling/geometry/kabsch.hpp"
 #include "dcoupling/sim/formation_scenario.hpp"
 #include "dcoupling/sim/formation_simulation.hpp"
-#include "dcoupling/sim/homing_scenario.hpp"
 
 #include "allocation_counter.hpp"
 
@@ -144,6 +143,7 @@ TEST(FormationNoAllocation, SimulatorStepLoop) {
 
 // The whole run without an observer: 2N steps allocate exactly as often as N steps (set-up
 // and result are the same; the loop adds nothing), for every law, path and integrator.
+// (Homing runs: tests/alloc/test_no_allocation.cpp.)
 namespace {
 
 long formation_run_allocations(FormationLaw law, NoiseModel noise, bool fast_path, Integrator integrator,
@@ -170,27 +170,6 @@ long formation_run_allocations(FormationLaw law, NoiseModel noise, bool fast_pat
   return used;
 }
 
-long homing_run_allocations(NoiseModel noise, Integrator integrator, double duration) {
-  HomingScenario s;
-  s.believed_anchors.resize(2, 4);
-  s.believed_anchors << -5, 5, 0, 1, -5, -5, 5, 2;
-  s.world_T_anchor = {rotation_2d(30), Eigen::Vector2d(1, -1)};
-  s.gain = -Eigen::MatrixXd::Identity(2, 2);
-  s.starts.resize(2, 3);
-  s.starts << 3, -4, 8, 4, 1, -2;
-  s.targets = Eigen::MatrixXd::Zero(2, 3);
-  s.noise = noise;
-  const PreparedHoming prepared = prepare_homing(s);
-  SimulationOptions o;
-  o.integrator = integrator;
-  o.dt = 0.01;
-  o.duration = duration;
-  o.converged_below = 0.0;
-  const long before = allocations();
-  simulate_homing(prepared.problem, prepared.agents, o, 3);
-  return allocations() - before;
-}
-
 }  // namespace
 
 TEST(FormationNoAllocation, WholeRunsAllocateNothingPerStep) {
@@ -205,9 +184,6 @@ TEST(FormationNoAllocation, WholeRunsAllocateNothingPerStep) {
       EXPECT_EQ(formation_run_allocations(FormationLaw::gradient, noise, true, integrator, 1.0),
                 formation_run_allocations(FormationLaw::gradient, noise, true, integrator, 0.5))
           << "gradient " << noise.name() << " " << to_string(integrator);
-      // Homing, counted at malloc too (Eigen's buffers bypass operator new).
-      EXPECT_EQ(homing_run_allocations(noise, integrator, 1.0), homing_run_allocations(noise, integrator, 0.5))
-          << "homing " << noise.name() << " " << to_string(integrator);
     }
   }
 }
@@ -216,5 +192,4 @@ TEST(FormationNoAllocation, RunsDoAllocateAtSetUp) {
   SKIP_WITHOUT_COUNTER();  // the N-vs-2N comparisons above are not vacuous
   EXPECT_GT(formation_run_allocations(FormationLaw::distance_coupled, NoiseModel::uniform(0.1), false,
                                       Integrator::euler, 0.1), 0);
-  EXPECT_GT(homing_run_allocations(NoiseModel::exact(), Integrator::euler, 0.1), 0);
 }
