@@ -83,11 +83,27 @@ TEST(ReproduceCli, HomingNumbersAgreeWithThePaper) {
   EXPECT_NEAR(steady["numbers"]["gaussian_over_uniform_at_2.5"].get<double>(), std::sqrt(3.0), 0.35);
 }
 
-TEST(ReproduceCli, SameSeedGivesTheSameNumbers) {
+TEST(ReproduceCli, SameSeedGivesTheSameBytesWhateverTheThreadCount) {
+  // The shared run used every core (experiments side by side); this one runs them one by one.
   TempDir other("reproduce");
   ASSERT_EQ(run_dcoupling({"reproduce", "--quick", "--threads", "1", "--out", other.path().string()}).exit_code, 0);
-  for (const char* csv : {"1-homing-noise/trajectory_eps1.csv", "7-steady-state-error/steady_state_error.csv"})
-    EXPECT_EQ(read_file(other / csv), read_file(reproduced() / csv)) << csv;
+  int compared = 0;
+  for (const auto& folder : list_files(reproduced())) {
+    if (!fs::is_directory(reproduced() / folder)) continue;
+    for (const auto& name : list_files(reproduced() / folder)) {
+      const std::string ext = fs::path(name).extension().string();
+      if (ext != ".csv" && ext != ".gp" && ext != ".svg") continue;
+      EXPECT_EQ(read_file(other / folder / name), read_file(reproduced() / folder / name)) << folder << "/" << name;
+      ++compared;
+    }
+  }
+  EXPECT_GE(compared, 40);  // 15 figures: their data, scripts and SVGs
+  auto numbers = [](const fs::path& dir) {
+    nlohmann::json report = nlohmann::json::parse(read_file(dir / "report.json"));
+    report.erase("elapsed_seconds");
+    return report.dump();
+  };
+  EXPECT_EQ(numbers(other.path()), numbers(reproduced()));
 }
 
 TEST(ReproduceCli, FormationNumbersAgreeWithThePaper) {
