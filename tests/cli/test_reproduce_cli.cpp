@@ -2,7 +2,10 @@
 // paper's claims.
 #include <gtest/gtest.h>
 
+#include <fcntl.h>
 #include <nlohmann/json.hpp>
+#include <sys/file.h>
+#include <unistd.h>
 
 #include "cli_harness.hpp"
 
@@ -11,16 +14,31 @@ namespace fs = std::filesystem;
 
 namespace {
 
-// One run shared by the tests below (it takes a few seconds).
+// One run shared by the tests below, and by their processes: ctest runs each test as its own
+// process, and a reproduction takes seconds (half a minute under ASan). The first process
+// to take the lock runs it; the others wait and reuse it while the binary is unchanged.
 const fs::path& reproduced() {
-  static TempDir dir("reproduce");
-  static const bool ran = [] {
-    const auto r = run_dcoupling({"reproduce", "--quick", "--out", dir.path().string()});
-    EXPECT_EQ(r.exit_code, 0) << r.err;
-    return true;
+  static const fs::path dir = [] {
+    const fs::path root = fs::path(DCOUPLING_TEST_TMP) / "reproduce-shared";
+    fs::create_directories(root.parent_path());
+    const fs::path binary = DCOUPLING_BINARY;
+    const std::string stamp = std::to_string(fs::file_size(binary)) + " " +
+                              std::to_string(fs::last_write_time(binary).time_since_epoch().count()) + "\n";
+    const fs::path stamp_file = root.string() + ".stamp";
+    const int lock = ::open((root.string() + ".lock").c_str(), O_CREAT | O_RDWR, 0644);
+    EXPECT_GE(lock, 0) << "cannot open the lock file beside " << root;
+    if (lock >= 0) ::flock(lock, LOCK_EX);
+    if (!fs::exists(stamp_file) || read_file(stamp_file) != stamp) {
+      fs::remove(stamp_file);
+      fs::remove_all(root);
+      const auto r = run_dcoupling({"reproduce", "--quick", "--out", root.string()});
+      EXPECT_EQ(r.exit_code, 0) << r.err;
+      if (r.exit_code == 0) write_file(stamp_file, stamp);
+    }
+    if (lock >= 0) ::close(lock);  // releases the lock
+    return root;
   }();
-  (void)ran;
-  return dir.path();
+  return dir;
 }
 
 nlohmann::json experiment(const std::string& id) {
