@@ -35,7 +35,7 @@ case "$job" in
     ASAN_OPTIONS=detect_leaks=1 UBSAN_OPTIONS=print_stacktrace=1 ctest --preset asan -j "$jobs"
     stage "fuzzers"
     cmake --preset fuzz >/dev/null
-    cmake --build --preset fuzz -j "$jobs"
+    cmake --build --preset fuzz -j "$jobs" --target fuzzers
     for fuzzer in build/fuzz/fuzz/fuzz_*; do
       name=$(basename "$fuzzer")
       corpus="fuzz/corpus/${name#fuzz_}"
