@@ -217,7 +217,14 @@ void BM_RegionOfAttractionSweep(benchmark::State& state) {
   state.counters["diverged_fraction"] = sweep.diverged_fraction();
   state.counters["steps_per_trial"] = static_cast<double>(steps) / (static_cast<double>(state.iterations()) * kTrials);
 }
-BENCHMARK(BM_RegionOfAttractionSweep)->Arg(1)->Arg(2)->ArgName("threads")->UseRealTime()->Unit(benchmark::kMillisecond)->Apply(bench::add_min_max);
+// 1 thread, 2 (the speed-up target) and all of the machine's threads.
+void sweep_thread_counts(benchmark::internal::Benchmark* b) {
+  b->ArgName("threads");
+  for (int threads : {1, 2})
+    if (threads <= hardware_threads()) b->Arg(threads);
+  if (hardware_threads() > 2) b->Arg(hardware_threads());
+}
+BENCHMARK(BM_RegionOfAttractionSweep)->Apply(sweep_thread_counts)->UseRealTime()->Unit(benchmark::kMillisecond)->Apply(bench::add_min_max);
 
 // The speed-up 1 -> 2 threads measured in pairs: each iteration times the sweep on one
 // thread and then on two, back to back, so both see the same machine (a shared machine's

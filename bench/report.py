@@ -179,7 +179,9 @@ def main():
     md.append("| threads | trials / s | time per 128 trials |")
     md.append("|---|---|---|")
     rates = {}
-    for t in (1, 2):
+    thread_counts = sorted(int(k.split("threads:")[1].split("/")[0]) for k in form
+                           if k.startswith("BM_RegionOfAttractionSweep/threads:"))
+    for t in thread_counts:
         e = form.get(f"BM_RegionOfAttractionSweep/threads:{t}/real_time")
         if not e:
             continue
