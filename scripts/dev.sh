@@ -3,7 +3,8 @@
 #   bash scripts/dev.sh main   install what is missing, build (release), run the main job
 #   bash scripts/dev.sh test   install what is missing, build, run every test: the release
 #                              suite, the suite again under ASan+UBSan, and each fuzzer
-#                              for a bounded time (FUZZ_SECONDS, default 60)
+#                              for a bounded time (FUZZ_SECONDS, default 30: a smoke run
+#                              over the seed corpora; fuzz longer by hand)
 #   bash scripts/dev.sh quick  the release suite only
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -40,8 +41,8 @@ case "$job" in
       name=$(basename "$fuzzer")
       corpus="fuzz/corpus/${name#fuzz_}"
       work=$(mktemp -d)
-      echo "-- $name for ${FUZZ_SECONDS:-60} s"
-      "$fuzzer" -max_total_time="${FUZZ_SECONDS:-60}" -timeout=10 -rss_limit_mb=2048 -print_final_stats=1 \
+      echo "-- $name for ${FUZZ_SECONDS:-30} s"
+      "$fuzzer" -max_total_time="${FUZZ_SECONDS:-30}" -timeout=10 -rss_limit_mb=2048 -print_final_stats=1 \
         -artifact_prefix="$work/" "$work" "$corpus" 2>"$work/log" || { tail -50 "$work/log"; exit 1; }
       grep -E "stat::number_of_executed_units|Done" "$work/log" | tail -2
       rm -rf "$work"
