@@ -16,6 +16,7 @@ int main(int argc, char** argv) {
   register_reproduce(app, action);
   register_locate(app, action);
   register_calibrate(app, action);
+  register_export(app, action);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

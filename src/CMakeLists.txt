@@ -48,6 +48,7 @@ add_library(dcoupling_io
   io/localization_pipeline.cpp
   io/formation_scenario.cpp
   io/formation_output.cpp
+  io/c_header.cpp
 )
 add_library(dcoupling::io ALIAS dcoupling_io)
 set_target_properties(dcoupling_io PROPERTIES EXPORT_NAME io POSITION_INDEPENDENT_CODE ON)

@@ -1,0 +1,47 @@
+// `dcoupling export SCENARIO.yaml [--out FILE] [--prefix NAME]`: the scenario's estimator and
+// controller as a self-contained C header for firmware.
+#include <iostream>
+
+#include "command.hpp"
+#include "dcoupling/io/c_header.hpp"
+#include "dcoupling/io/output_files.hpp"
+#include "dcoupling/io/scenario.hpp"
+
+namespace dcoupling::cli {
+namespace {
+
+struct ExportArgs {
+  std::string scenario, out, prefix = "dc";
+};
+
+int run_export(const ExportArgs& args) {
+  if (!io::is_c_prefix(args.prefix)) {
+    std::cerr << "error: --prefix: expected a C identifier ([A-Za-z_][A-Za-z0-9_]*, at most 32 characters), got '"
+              << args.prefix << "'\n";
+    return kBadInput;
+  }
+  const io::YamlValue root = io::load_yaml_file(args.scenario);
+  const io::Scenario scenario = io::parse_scenario(root);
+  const std::string header = io::c_header(io::controller_export(scenario, &root), args.prefix);
+  if (args.out.empty()) {
+    std::cout << header;
+  } else {
+    io::write_file_atomically(args.out, header);
+    std::cerr << "wrote " << args.out << "\n";
+  }
+  return kOk;
+}
+
+}  // namespace
+
+void register_export(CLI::App& app, Action& action) {
+  auto* cmd = app.add_subcommand("export", "Write the scenario's estimator and controller as a C header for firmware");
+  auto args = std::make_shared<ExportArgs>();
+  cmd->add_option("scenario", args->scenario, "Scenario file (YAML): homing, or formation with law: distance-coupled")
+      ->required();
+  cmd->add_option("--out", args->out, "Header file to write (default: standard output); replaced atomically");
+  cmd->add_option("--prefix", args->prefix, "Prefix of every name in the header (default dc)");
+  cmd->callback([&action, args] { action = [args] { return run_export(*args); }; });
+}
+
+}  // namespace dcoupling::cli
