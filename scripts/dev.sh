@@ -30,14 +30,15 @@ case "$job" in
   test)
     stage "release suite"
     ctest --preset release -j "$jobs"
-    stage "ASan+UBSan build and suite"
+    # One clang build serves both: the suite under ASan+UBSan, and the fuzzers (the library
+    # is compiled once, with coverage instrumentation, instead of twice).
+    stage "ASan+UBSan build (clang, with the fuzzers)"
     cmake --preset asan >/dev/null
     cmake --build --preset asan -j "$jobs"
+    stage "ASan+UBSan suite"
     ASAN_OPTIONS=detect_leaks=1 UBSAN_OPTIONS=print_stacktrace=1 ctest --preset asan -j "$jobs"
     stage "fuzzers"
-    cmake --preset fuzz >/dev/null
-    cmake --build --preset fuzz -j "$jobs" --target fuzzers
-    for fuzzer in build/fuzz/fuzz/fuzz_*; do
+    for fuzzer in build/asan/fuzz/fuzz_*; do
       name=$(basename "$fuzzer")
       corpus="fuzz/corpus/${name#fuzz_}"
       work=$(mktemp -d)
