@@ -22,6 +22,14 @@ void check_pair(const Eigen::MatrixXd& points, const Eigen::MatrixXd& reference)
     throw std::invalid_argument("kabsch: expected finite coordinates, got a NaN or infinity");
 }
 
+// A point set this aligner can take: its n x m, finite. `what` names it in the message.
+void check_sized(const Eigen::MatrixXd& points, Eigen::Index n, Eigen::Index m, const std::string& what) {
+  if (points.rows() != n || points.cols() != m)
+    throw std::invalid_argument("kabsch: this aligner was sized for " + std::to_string(n) + "x" + std::to_string(m) +
+                                " point sets, got " + what + shape(points));
+  if (!points.allFinite()) throw std::invalid_argument("kabsch: expected finite coordinates, got a NaN or infinity");
+}
+
 }  // namespace
 
 Eigen::MatrixXd RigidAlignment::apply(const Eigen::MatrixXd& points) const {
@@ -51,10 +59,7 @@ KabschAligner::KabschAligner(int dimension, int point_count)
 }
 
 void KabschAligner::set_reference(const Eigen::MatrixXd& reference) {
-  if (reference.rows() != dimension() || reference.cols() != point_count())
-    throw std::invalid_argument("kabsch: this aligner was sized for " + std::to_string(dimension()) + "x" +
-                                std::to_string(point_count()) + " point sets, got a reference of " + shape(reference));
-  if (!reference.allFinite()) throw std::invalid_argument("kabsch: expected finite coordinates, got a NaN or infinity");
+  check_sized(reference, dimension(), point_count(), "a reference of ");
   reference_centroid_ = reference.rowwise().mean();
   centred_reference_ = reference.colwise() - reference_centroid_;
   has_reference_ = true;
@@ -78,10 +83,7 @@ double KabschAligner::formation_error_to_reference(const Eigen::MatrixXd& points
 
 void KabschAligner::align_to_reference(const Eigen::MatrixXd& points) {
   if (!has_reference_) throw std::logic_error("kabsch: align_to_reference() before set_reference()");
-  if (points.rows() != dimension() || points.cols() != point_count())
-    throw std::invalid_argument("kabsch: this aligner was sized for " + std::to_string(dimension()) + "x" +
-                                std::to_string(point_count()) + " point sets, got " + shape(points));
-  if (!points.allFinite()) throw std::invalid_argument("kabsch: expected finite coordinates, got a NaN or infinity");
+  check_sized(points, dimension(), point_count(), "");
   points_centroid_ = points.rowwise().mean();
   centred_points_ = points.colwise() - points_centroid_;
   switch (dimension()) {
