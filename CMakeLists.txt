@@ -11,6 +11,13 @@ if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
   set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
 endif()
 
+# ccache, when installed, makes rebuilds and fresh clones cheap; never required.
+find_program(DCOUPLING_CCACHE ccache)
+if(DCOUPLING_CCACHE AND NOT CMAKE_CXX_COMPILER_LAUNCHER)
+  set(CMAKE_CXX_COMPILER_LAUNCHER ${DCOUPLING_CCACHE})
+  set(CMAKE_C_COMPILER_LAUNCHER ${DCOUPLING_CCACHE})
+endif()
+
 include(GNUInstallDirs)
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 

@@ -7,7 +7,12 @@ packages=(
   libeigen3-dev libyaml-cpp-dev libcli11-dev nlohmann-json3-dev
   libgtest-dev libgmock-dev libbenchmark-dev
   gnuplot-nox python3 python3-numpy time
-  clang libclang-rt-14-dev
+  clang libclang-rt-14-dev ccache
+  libceres-dev
+  pybind11-dev python3-dev python3-pytest python3-matplotlib python3-scipy
+  libopenmpi-dev openmpi-bin
+  gcc-arm-none-eabi libnewlib-arm-none-eabi qemu-system-arm
+  help2man bash-completion
 )
 missing=()
 for p in "${packages[@]}"; do
