@@ -25,6 +25,8 @@ if(TARGET dcoupling_cli)
     DCOUPLING_TEST_TMP="${CMAKE_CURRENT_BINARY_DIR}/tmp")
   add_dependencies(dcoupling_cli_tests dcoupling_cli)
   gtest_discover_tests(dcoupling_cli_tests DISCOVERY_TIMEOUT 60)
+  # The exported header on an emulated Cortex-M4F (label firmware; skips without the cross tools).
+  add_subdirectory(firmware)
 endif()
 
 # find_package(dcoupling) against the installed tree.

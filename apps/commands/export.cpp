@@ -1,5 +1,5 @@
-// `dcoupling export SCENARIO.yaml [--out FILE] [--prefix NAME]`: the scenario's estimator and
-// controller as a self-contained C header for firmware.
+// `dcoupling export SCENARIO.yaml [--out FILE] [--prefix NAME] [--precision float|double]`: the
+// scenario's estimator and controller as a self-contained C header for firmware.
 #include <iostream>
 
 #include "command.hpp"
@@ -11,7 +11,7 @@ namespace dcoupling::cli {
 namespace {
 
 struct ExportArgs {
-  std::string scenario, out, prefix = "dc";
+  std::string scenario, out, prefix = "dc", precision = "double";
 };
 
 int run_export(const ExportArgs& args) {
@@ -20,15 +20,23 @@ int run_export(const ExportArgs& args) {
               << args.prefix << "'\n";
     return kBadInput;
   }
+  const auto precision =
+      args.precision == "float" ? io::HeaderPrecision::single_precision : io::HeaderPrecision::double_precision;
   const io::YamlValue root = io::load_yaml_file(args.scenario);
   const io::Scenario scenario = io::parse_scenario(root);
-  const std::string header = io::c_header(io::controller_export(scenario, &root), args.prefix);
+  io::HeaderAccuracy accuracy;
+  const std::string header = io::c_header(io::controller_export(scenario, &root), args.prefix, precision, &accuracy);
   if (args.out.empty()) {
     std::cout << header;
   } else {
     io::write_file_atomically(args.out, header);
     std::cerr << "wrote " << args.out << "\n";
   }
+  // A firmware engineer reads this before flashing: the figure the header states.
+  std::cerr << "accuracy (" << args.precision << ", exact ranges, twice the anchors' box): estimate "
+            << accuracy.estimate_bound << " m, estimate_available " << accuracy.available_bound << " m\n";
+  if (precision == io::HeaderPrecision::single_precision && accuracy.available_bound > 1e-3)
+    std::cerr << "warning: float arithmetic loses more than 1 mm for these anchors; consider --precision double\n";
   return kOk;
 }
 
@@ -41,6 +49,9 @@ void register_export(CLI::App& app, Action& action) {
       ->required();
   cmd->add_option("--out", args->out, "Header file to write (default: standard output); replaced atomically");
   cmd->add_option("--prefix", args->prefix, "Prefix of every name in the header (default dc)");
+  cmd->add_option("--precision", args->precision,
+                  "float (single-precision FPU, e.g. Cortex-M4F) or double (default); the type of every number")
+      ->check(CLI::IsMember({"float", "double"}));
   cmd->callback([&action, args] { action = [args] { return run_export(*args); }; });
 }
 

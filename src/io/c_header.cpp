@@ -1,10 +1,18 @@
 #include "dcoupling/io/c_header.hpp"
 
+#include <algorithm>
+#include <bit>
 #include <cctype>
+#include <charconv>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <optional>
 #include <sstream>
 #include <stdexcept>
 #include <variant>
 
+#include "dcoupling/io/input_error.hpp"
 #include "dcoupling/io/number_format.hpp"
 #include "dcoupling/sim/formation_scenario.hpp"
 #include "dcoupling/sim/formation_simulation.hpp"
@@ -17,64 +25,356 @@ std::string upper(std::string s) {
   return s;
 }
 
+// Pivots of L D L^T at or below this x trace(Gram) mean a degenerate subset. In float a
+// subset this ill-conditioned (cond >~ 1 / (n pivot)) would lose millimetres to rounding.
+constexpr float kFloatPivot = 1e-4f;
+constexpr double kDoublePivot = 1e-10;
+
 // Exactly the library's double; -0 printed as 0 (same arithmetic, tidier text).
 void append_c_number(std::string& out, double value) { append_number(out, value == 0.0 ? 0.0 : value); }
 
-// rows x cols as a C initializer {{..}, {..}}, row by row.
-std::string c_array(const Eigen::MatrixXd& m, const std::string& indent) {
-  std::string out = "{";
-  for (Eigen::Index r = 0; r < m.rows(); ++r) {
-    out += r ? ",\n" + indent + "{" : "{";
-    for (Eigen::Index c = 0; c < m.cols(); ++c) {
-      if (c) out += c % 6 ? ", " : ",\n" + indent + " ";
-      append_c_number(out, m(r, c));
-    }
-    out += "}";
-  }
-  return out + "}";
+// The nearest float, shortest round-trip, as a C float constant ("10.0f", "1e-05f").
+void append_c_float(std::string& out, double value) {
+  const float f = value == 0.0 ? 0.0f : static_cast<float>(value);
+  char buffer[32];
+  const auto result = std::to_chars(buffer, buffer + sizeof buffer, f);
+  std::string text(buffer, result.ptr);
+  if (text.find_first_of(".e") == std::string::npos) text += ".0";
+  out += text + "f";
 }
 
-std::string c_vector(const Eigen::VectorXd& v) {
-  std::string out = "{";
-  for (Eigen::Index i = 0; i < v.size(); ++i) {
-    if (i) out += ", ";
-    append_c_number(out, v[i]);
+struct Printer {
+  HeaderPrecision precision;
+  bool single() const { return precision == HeaderPrecision::single_precision; }
+  void number(std::string& out, double v) const { single() ? append_c_float(out, v) : append_c_number(out, v); }
+  // A literal of the header's type: "0.5" -> "0.5f" in float.
+  std::string literal(const std::string& text) const { return single() ? text + "f" : text; }
+
+  // rows x cols as a C initializer {{..}, {..}}, row by row.
+  std::string array(const Eigen::MatrixXd& m, const std::string& indent) const {
+    std::string out = "{";
+    for (Eigen::Index r = 0; r < m.rows(); ++r) {
+      out += r ? ",\n" + indent + "{" : "{";
+      for (Eigen::Index c = 0; c < m.cols(); ++c) {
+        if (c) out += c % 6 ? ", " : ",\n" + indent + " ";
+        number(out, m(r, c));
+      }
+      out += "}";
+    }
+    return out + "}";
   }
-  return out + "}";
+
+  std::string vector(const Eigen::VectorXd& v) const {
+    std::string out = "{";
+    for (Eigen::Index i = 0; i < v.size(); ++i) {
+      if (i) out += v.size() > 6 && i % 6 == 0 ? ",\n    " : ", ";
+      number(out, v[i]);
+    }
+    return out + "}";
+  }
+};
+
+// ---- The header's arithmetic, statement for statement (see the C text in c_header). ----
+
+template <class Real>
+struct Tables {
+  int n = 0, p = 0;
+  std::vector<Real> weights;   // n x p, row-major like PREFIX_weights
+  std::vector<Real> offset;    // n
+  std::vector<Real> centroid;  // n
+  std::vector<Real> centred;   // p x n, row-major like PREFIX_centred
+  std::vector<Real> norms;     // p
+  bool all_pairs = true;
+  std::vector<std::pair<int, int>> pairs;
+  Real pivot = 0;
+  // Workspace of PREFIX_estimate_available (its locals).
+  mutable std::vector<Real> mean, gram, rhs, e;
+};
+
+template <class Real>
+Tables<Real> make_tables(const ControllerExport& m) {
+  Tables<Real> t;
+  t.n = static_cast<int>(m.weights.rows());
+  t.p = static_cast<int>(m.weights.cols());
+  for (int r = 0; r < t.n; ++r)
+    for (int i = 0; i < t.p; ++i) t.weights.push_back(static_cast<Real>(m.weights(r, i)));
+  for (int r = 0; r < t.n; ++r) {
+    t.offset.push_back(static_cast<Real>(m.offset[r]));
+    t.centroid.push_back(static_cast<Real>(m.centroid[r]));
+  }
+  for (int i = 0; i < t.p; ++i) {
+    for (int r = 0; r < t.n; ++r) t.centred.push_back(static_cast<Real>(m.centred(r, i)));
+    t.norms.push_back(static_cast<Real>(m.centred_squared_norms[i]));
+  }
+  t.all_pairs = m.all_pairs;
+  t.pairs = m.pair_list;
+  if constexpr (sizeof(Real) == sizeof(float))
+    t.pivot = kFloatPivot;
+  else
+    t.pivot = kDoublePivot;
+  t.mean.resize(static_cast<std::size_t>(t.n));
+  t.gram.resize(static_cast<std::size_t>(t.n * t.n));
+  t.rhs.resize(static_cast<std::size_t>(t.n));
+  t.e.resize(static_cast<std::size_t>(t.n));
+  return t;
+}
+
+// PREFIX_estimate: x = c + sum_{i >= 1} W_ri (d_i - d_0)(d_i + d_0).
+template <class Real>
+void run_estimate(const Tables<Real>& t, const Real* ranges, Real* position) {
+  for (int r = 0; r < t.n; ++r) {
+    Real x = t.offset[static_cast<std::size_t>(r)];
+    for (int i = 1; i < t.p; ++i)
+      x += t.weights[static_cast<std::size_t>(r * t.p + i)] * ((ranges[i] - ranges[0]) * (ranges[i] + ranges[0]));
+    position[r] = x;
+  }
+}
+
+// PREFIX_estimate_available.
+template <class Real>
+int run_estimate_available(const Tables<Real>& t, const Real* ranges, const unsigned char* available,
+                           Real* position) {
+  const int n = t.n;
+  Real* mean = t.mean.data();
+  Real* rhs = t.rhs.data();
+  Real* e = t.e.data();
+  auto g = [&](int r, int c) -> Real& { return t.gram[static_cast<std::size_t>(r * n + c)]; };
+  auto b = [&](int i, int r) { return t.centred[static_cast<std::size_t>(i * n + r)]; };
+  Real trace = 0, reference = 0, h;
+  int heard = 0;
+  for (int i = 0; i < t.p; ++i) heard += available[i] != 0;
+  if (heard < n + 1) return 1;
+  for (int r = 0; r < n; ++r) {
+    mean[r] = 0;
+    rhs[r] = 0;
+    for (int c = 0; c < n; ++c) g(r, c) = 0;
+  }
+  auto accumulate = [&](Real hh) {
+    for (int r = 0; r < n; ++r) {
+      rhs[r] += e[r] * hh;
+      for (int c = 0; c <= r; ++c) g(r, c) += e[r] * e[c];
+    }
+  };
+  if (t.all_pairs) {
+    heard = 0;
+    for (int i = 0; i < t.p; ++i)
+      if (available[i]) {
+        if (heard++ == 0) reference = ranges[i];
+        for (int r = 0; r < n; ++r) mean[r] += b(i, r);
+      }
+    for (int r = 0; r < n; ++r) mean[r] /= static_cast<Real>(heard);
+    for (int i = 0; i < t.p; ++i)
+      if (available[i]) {
+        h = (ranges[i] - reference) * (ranges[i] + reference) - t.norms[static_cast<std::size_t>(i)];
+        for (int r = 0; r < n; ++r) e[r] = b(i, r) - mean[r];
+        accumulate(h);
+      }
+  } else {
+    for (const auto& [i, j] : t.pairs) {
+      if (!available[i] || !available[j]) continue;
+      h = (ranges[i] - ranges[j]) * (ranges[i] + ranges[j]) -
+          (t.norms[static_cast<std::size_t>(i)] - t.norms[static_cast<std::size_t>(j)]);
+      for (int r = 0; r < n; ++r) e[r] = b(i, r) - b(j, r);
+      accumulate(h);
+    }
+  }
+  for (int r = 0; r < n; ++r) trace += g(r, r);
+  for (int k = 0; k < n; ++k) {
+    for (int c = 0; c < k; ++c) g(k, k) -= g(k, c) * g(k, c) * g(c, c);
+    if (!(g(k, k) > t.pivot * trace)) return 2;
+    for (int r = k + 1; r < n; ++r) {
+      for (int c = 0; c < k; ++c) g(r, k) -= g(r, c) * g(k, c) * g(c, c);
+      g(r, k) /= g(k, k);
+    }
+  }
+  for (int r = 0; r < n; ++r)
+    for (int c = 0; c < r; ++c) rhs[r] -= g(r, c) * rhs[c];
+  for (int r = 0; r < n; ++r) rhs[r] /= g(r, r);
+  for (int r = n - 1; r >= 0; --r)
+    for (int c = r + 1; c < n; ++c) rhs[r] -= g(c, r) * rhs[c];
+  for (int r = 0; r < n; ++r)
+    position[r] = t.centroid[static_cast<std::size_t>(r)] - static_cast<Real>(0.5) * rhs[r];
+  return 0;
+}
+
+// 2 x the largest error, rounded up to two significant digits (shown as printed).
+double stated_bound(double largest) {
+  if (!(largest > 0.0)) return 0.0;
+  const double twice = 2.0 * largest;
+  int exponent = static_cast<int>(std::floor(std::log10(twice)));
+  double mantissa = std::ceil(twice / std::pow(10.0, exponent - 1) * (1.0 - 1e-12));
+  if (mantissa >= 100.0) {
+    mantissa = 10.0;
+    ++exponent;
+  }
+  char text[32];
+  std::snprintf(text, sizeof text, "%d.%de%d", static_cast<int>(mantissa) / 10, static_cast<int>(mantissa) % 10,
+                exponent);
+  double value = std::strtod(text, nullptr);
+  if (value < twice) value = std::nextafter(value, 1e300);  // never below 2 x largest
+  return value;
+}
+
+std::string short_number(double v, int digits = 2) {
+  char text[32];
+  std::snprintf(text, sizeof text, "%.*g", digits, v);
+  return text;
+}
+
+template <class Real>
+HeaderAccuracy accuracy_in(const ControllerExport& m) {
+  const Tables<Real> t = make_tables<Real>(m);
+  const int n = t.n, p = t.p;
+  HeaderAccuracy a;
+  const Eigen::VectorXd lo = m.anchors.rowwise().minCoeff(), hi = m.anchors.rowwise().maxCoeff();
+  const Eigen::VectorXd centre = (lo + hi) / 2, half = hi - lo;  // twice the box: half-width = width
+  a.grid_low = centre - half;
+  a.grid_high = centre + half;
+  int per_axis = static_cast<int>(std::lround(std::pow(1e4, 1.0 / n)));
+  if (per_axis % 2 == 0) ++per_axis;  // the box centre is a grid point
+  a.grid_per_axis = std::max(per_axis, 3);
+  long points = 1;
+  for (int r = 0; r < n; ++r) points *= a.grid_per_axis;
+
+  // Subsets: every one of >= n + 1 anchors when there are few, else those missing one.
+  std::vector<std::vector<unsigned char>> subsets;
+  a.every_subset = p <= 8;
+  if (a.every_subset) {
+    for (unsigned mask = 1; mask < (1u << p); ++mask)
+      if (std::popcount(mask) >= n + 1) {
+        std::vector<unsigned char> s(static_cast<std::size_t>(p));
+        for (int i = 0; i < p; ++i) s[static_cast<std::size_t>(i)] = (mask >> i) & 1u;
+        subsets.push_back(std::move(s));
+      }
+  } else {
+    subsets.emplace_back(static_cast<std::size_t>(p), 1);
+    if (p - 1 >= n + 1)
+      for (int i = 0; i < p; ++i) {
+        std::vector<unsigned char> s(static_cast<std::size_t>(p), 1);
+        s[static_cast<std::size_t>(i)] = 0;
+        subsets.push_back(std::move(s));
+      }
+  }
+
+  std::vector<Eigen::VectorXd> grid;
+  grid.reserve(static_cast<std::size_t>(points));
+  for (long k = 0; k < points; ++k) {
+    Eigen::VectorXd x(n);
+    long rest = k;
+    for (int r = 0; r < n; ++r) {
+      const long j = rest % a.grid_per_axis;
+      rest /= a.grid_per_axis;
+      x[r] = a.grid_low[r] + (a.grid_high[r] - a.grid_low[r]) * static_cast<double>(j) / (a.grid_per_axis - 1);
+    }
+    grid.push_back(std::move(x));
+  }
+  std::vector<Real> ranges(static_cast<std::size_t>(p)), estimate(static_cast<std::size_t>(n));
+  auto set_ranges = [&](const Eigen::VectorXd& x) {
+    for (int i = 0; i < p; ++i) ranges[static_cast<std::size_t>(i)] = static_cast<Real>((x - m.anchors.col(i)).norm());
+  };
+  auto error = [&](const Eigen::VectorXd& x) {
+    double s = 0.0;
+    for (int r = 0; r < n; ++r) {
+      const double d = static_cast<double>(estimate[static_cast<std::size_t>(r)]) - x[r];
+      s += d * d;
+    }
+    return std::sqrt(s);
+  };
+  for (const auto& x : grid) {
+    set_ranges(x);
+    run_estimate(t, ranges.data(), estimate.data());
+    a.estimate_error = std::max(a.estimate_error, error(x));
+  }
+  for (const auto& subset : subsets) {
+    set_ranges(grid.front());
+    if (run_estimate_available(t, ranges.data(), subset.data(), estimate.data()) != 0) {
+      ++a.subsets_refused;  // geometry alone decides: the same at every point
+      continue;
+    }
+    ++a.subsets_checked;
+    for (const auto& x : grid) {
+      set_ranges(x);
+      if (run_estimate_available(t, ranges.data(), subset.data(), estimate.data()) != 0)
+        throw std::logic_error("estimate_available: a subset's verdict changed with the ranges");
+      a.available_error = std::max(a.available_error, error(x));
+    }
+  }
+  a.estimate_bound = stated_bound(a.estimate_error);
+  a.available_bound = stated_bound(a.available_error);
+  return a;
+}
+
+// ---- Which scenario keys the header expresses. ----
+
+void expect_only(const YamlValue& map, std::initializer_list<std::string_view> keys, const std::string& why) {
+  if (!map.is_map()) return;
+  for (const auto& item : map.node()) {
+    const std::string key = item.first.as<std::string>();
+    if (std::find(keys.begin(), keys.end(), key) == keys.end()) {
+      YamlValue value = map.at(key);
+      // Name the setting itself (control.period), not only its section.
+      if (value.is_map() && value.node().size() > 0) value = value.at(value.node().begin()->first.as<std::string>());
+      value.fail_message("the exported header does not express this key (" + why +
+                               "); export refuses rather than drop it");
+    }
+  }
 }
 
 }  // namespace
 
+void check_exportable_keys(const YamlValue& root) {
+  // Read by the export, or left to the simulated world (where the anchors really are, the
+  // starts, the measurement noise, the integrator): neither changes the controller's code.
+  // Sampled-data control (control.period, control.delay) and saturation (agent_model.max_speed)
+  // go here, with their C text in c_header, when the scenario reader has them.
+  expect_only(root,
+              {"task", "name", "description", "seed", "anchors", "anchor_error", "formation", "start", "controller",
+               "agents", "noise", "simulation"},
+              "sampled-data control, saturation and agent models are not exported yet");
+  if (const auto controller = root.find("controller"))
+    expect_only(*controller, {"law", "gain", "pairs", "edges"}, "the controller is u = C (x - x_eq)");
+  if (const auto agents = root.find("agents"); agents && agents->is_sequence())
+    for (const auto& agent : agents->items())
+      expect_only(agent, {"start", "target"}, "each agent is a target x_eq");
+}
+
 ControllerExport controller_export(const Scenario& scenario, const YamlValue* root) {
   ControllerExport e;
   e.source = scenario.source;
+  const DistanceCoupledEstimator* est = nullptr;
+  std::optional<PreparedHoming> homing;
+  std::optional<FormationProblem> problem;
   if (scenario.task == Task::homing) {
-    const PreparedHoming prepared = prepare_homing(scenario.homing);
-    const DistanceCoupledEstimator& est = prepared.problem.estimator;
+    homing = prepare_homing(scenario.homing);
+    est = &homing->problem.estimator;
     e.task = "homing";
-    e.anchors = est.anchors();
-    e.weights = est.squared_distance_weights();
-    e.offset = est.offset();
     e.gain = scenario.homing.gain;
     e.targets = scenario.homing.targets;
-    e.pairs = est.pair_set().describe();
-    return e;
+  } else {
+    const FormationScenario& f = scenario.formation;
+    if (f.law != FormationLaw::distance_coupled) {
+      const std::string expected = "law: distance-coupled (the gradient law has no position estimate to export)";
+      if (root) root->at("controller").at("law").fail(expected);
+      throw std::invalid_argument("controller.law: expected " + expected + ", got gradient");
+    }
+    problem = prepare_formation(f);
+    const auto& law = std::get<DistanceCoupledFormation>(problem->controller);
+    est = &law.estimator();
+    e.task = "formation";
+    e.gain = law.gain();
+    e.targets = law.target();
   }
-  const FormationScenario& f = scenario.formation;
-  if (f.law != FormationLaw::distance_coupled) {
-    const std::string expected = "law: distance-coupled (the gradient law has no position estimate to export)";
-    if (root) root->at("controller").at("law").fail(expected);
-    throw std::invalid_argument("controller.law: expected " + expected + ", got gradient");
-  }
-  const FormationProblem problem = prepare_formation(f);
-  const auto& law = std::get<DistanceCoupledFormation>(problem.controller);
-  e.task = "formation";
-  e.anchors = law.target();
-  e.weights = law.estimator().squared_distance_weights();
-  e.offset = law.estimator().offset();
-  e.gain = law.gain();
-  e.targets = law.target();
-  e.pairs = law.estimator().pair_set().describe();
+  if (root) check_exportable_keys(*root);
+  e.anchors = est->anchors();
+  e.weights = est->squared_distance_weights();
+  e.offset = est->offset();
+  e.centroid = e.anchors.rowwise().mean();
+  e.centred = e.anchors.colwise() - e.centroid;
+  e.centred_squared_norms = e.centred.colwise().squaredNorm().transpose();
+  e.pairs = est->pair_set().describe();
+  e.all_pairs = est->pair_set().kind == PairSet::Kind::all;
+  if (!e.all_pairs) e.pair_list = est->pairs();
+  e.condition_number = est->gram_condition_number();
   return e;
 }
 
@@ -86,57 +386,236 @@ bool is_c_prefix(const std::string& prefix) {
   return true;
 }
 
-std::string c_header(const ControllerExport& e, const std::string& prefix) {
+double degenerate_pivot(HeaderPrecision precision) {
+  return precision == HeaderPrecision::single_precision ? static_cast<double>(kFloatPivot) : kDoublePivot;
+}
+
+HeaderAccuracy header_accuracy(const ControllerExport& model, HeaderPrecision precision) {
+  return precision == HeaderPrecision::single_precision ? accuracy_in<float>(model) : accuracy_in<double>(model);
+}
+
+namespace {
+template <class Real>
+Eigen::VectorXd emulate_estimate_in(const ControllerExport& model, const Eigen::VectorXd& ranges) {
+  const Tables<Real> t = make_tables<Real>(model);
+  if (ranges.size() != t.p) throw std::invalid_argument("ranges: expected one per anchor");
+  std::vector<Real> d(static_cast<std::size_t>(t.p)), x(static_cast<std::size_t>(t.n));
+  for (int i = 0; i < t.p; ++i) d[static_cast<std::size_t>(i)] = static_cast<Real>(ranges[i]);
+  run_estimate(t, d.data(), x.data());
+  Eigen::VectorXd out(t.n);
+  for (int r = 0; r < t.n; ++r) out[r] = static_cast<double>(x[static_cast<std::size_t>(r)]);
+  return out;
+}
+
+template <class Real>
+int emulate_available_in(const ControllerExport& model, const Eigen::VectorXd& ranges,
+                         const std::vector<unsigned char>& available, Eigen::VectorXd& position) {
+  const Tables<Real> t = make_tables<Real>(model);
+  if (ranges.size() != t.p || available.size() != static_cast<std::size_t>(t.p))
+    throw std::invalid_argument("ranges, available: expected one per anchor");
+  std::vector<Real> d(static_cast<std::size_t>(t.p)), x(static_cast<std::size_t>(t.n));
+  for (int i = 0; i < t.p; ++i) d[static_cast<std::size_t>(i)] = static_cast<Real>(ranges[i]);
+  const int code = run_estimate_available(t, d.data(), available.data(), x.data());
+  if (code == 0) {
+    position.resize(t.n);
+    for (int r = 0; r < t.n; ++r) position[r] = static_cast<double>(x[static_cast<std::size_t>(r)]);
+  }
+  return code;
+}
+}  // namespace
+
+Eigen::VectorXd emulate_header_estimate(const ControllerExport& model, HeaderPrecision precision,
+                                        const Eigen::VectorXd& ranges) {
+  return precision == HeaderPrecision::single_precision ? emulate_estimate_in<float>(model, ranges)
+                                                        : emulate_estimate_in<double>(model, ranges);
+}
+
+int emulate_header_estimate_available(const ControllerExport& model, HeaderPrecision precision,
+                                      const Eigen::VectorXd& ranges, const std::vector<unsigned char>& available,
+                                      Eigen::VectorXd& position) {
+  return precision == HeaderPrecision::single_precision
+             ? emulate_available_in<float>(model, ranges, available, position)
+             : emulate_available_in<double>(model, ranges, available, position);
+}
+
+std::string c_header(const ControllerExport& e, const std::string& prefix, HeaderPrecision precision,
+                     HeaderAccuracy* accuracy_out) {
   if (!is_c_prefix(prefix))
     throw std::invalid_argument("prefix: expected a C identifier ([A-Za-z_][A-Za-z0-9_]*, at most 32 characters), got '" +
                                 prefix + "'");
-  const std::string p = prefix, P = upper(prefix);
+  const Printer pr{precision};
+  const bool single = pr.single();
+  const std::string p = prefix, P = upper(prefix), real = p + "_real", type = single ? "float" : "double";
   const auto n = e.weights.rows(), anchors = e.weights.cols(), agents = e.targets.cols();
   const bool formation = e.task == "formation";
+  const HeaderAccuracy acc = header_accuracy(e, precision);
+  if (accuracy_out) *accuracy_out = acc;
+  const std::string D = P + "_DIMENSION", A = P + "_ANCHORS", zero = pr.literal("0.0");
+
+  std::string box;
+  for (Eigen::Index r = 0; r < n; ++r)
+    box += (r ? " x [" : "[") + short_number(acc.grid_low[r], 4) + ", " + short_number(acc.grid_high[r], 4) + "]";
+  std::string grid = std::to_string(acc.grid_per_axis);
+  for (Eigen::Index r = 1; r < n; ++r) grid += " x " + std::to_string(acc.grid_per_axis);
+  std::string pivot;
+  single ? append_c_float(pivot, degenerate_pivot(precision)) : append_c_number(pivot, degenerate_pivot(precision));
+  std::string bound_text, available_bound_text;
+  pr.number(bound_text, acc.estimate_bound);
+  pr.number(available_bound_text, acc.available_bound);
+
   std::ostringstream h;
   h << "/* " << p << ".h: distance-coupled " << e.task << " controller, generated by `dcoupling export` from\n"
     << "   " << e.source << ". Regenerate instead of editing.\n\n"
     << "   Position estimate, closed form of eq:distance-coupled_position (pairs: " << e.pairs << "):\n"
     << "     x = W d^2 + c,  d_i the measured range to " << (formation ? "agent" : "anchor") << " i, in the order of\n"
-    << "     " << p << "_anchors" << (formation ? " (agent k passes its own range to itself as 0)" : "") << ".\n"
-    << "   Control (eq:" << (formation ? "formation_control" : "control") << "): u = C (x - x_eq), x_eq = "
-    << p << "_targets[agent].\n"
-    << "   C99 or C++, no allocation, no library: " << P << "_DIMENSION x " << P << "_ANCHORS multiply-adds per estimate. */\n"
+    << "     " << p << "_anchors" << (formation ? " (agent k passes its own range to itself as 0, available)" : "")
+    << ".\n"
+    << "   Control (eq:" << (formation ? "formation_control" : "control") << "): u = C (x - x_eq), x_eq = " << p
+    << "_targets[agent].\n"
+    << "   C99 or C++, no allocation, no library; every number and argument is " << real << " (" << type << ").\n\n"
+    << "   Arithmetic chosen for accuracy in " << type << ": the rows of W sum to 0, so " << p
+    << "_estimate forms\n"
+    << "   x = c + sum_i W_i (d_i - d_0)(d_i + d_0), differences of squares that are never large squares\n"
+    << "   cancelling; " << p << "_estimate_available works on the anchors centred on their centroid\n"
+    << "   (" << p << "_centred, " << p << "_centroid), ranges relative to each other the same way.\n\n"
+    << "   Accuracy, checked by `dcoupling export` running this header's arithmetic in " << type << " with\n"
+    << "   exact ranges on a " << grid << " grid over twice the anchors' bounding box " << box << ":\n"
+    << "     " << p << "_estimate: largest error " << short_number(acc.estimate_error) << " m; stated bound "
+    << P << "_ACCURACY = " << short_number(acc.estimate_bound) << " m.\n"
+    << "     " << p << "_estimate_available: largest error " << short_number(acc.available_error) << " m over "
+    << (acc.every_subset ? "every subset" : "all and every one-missing subset") << " of >= "
+    << n + 1 << " anchors (" << acc.subsets_checked << " checked, " << acc.subsets_refused
+    << " refused as degenerate);\n"
+    << "       stated bound " << P << "_ACCURACY_AVAILABLE = " << short_number(acc.available_bound) << " m.\n"
+    << "     cond(A^T A) = " << short_number(e.condition_number, 6) << ".\n"
+    << "   Range errors add to this: the estimate is linear in d^2. */\n"
     << "#ifndef " << P << "_H\n#define " << P << "_H\n\n"
-    << "#define " << P << "_DIMENSION " << n << "\n"
-    << "#define " << P << "_ANCHORS " << anchors << "\n"
-    << "#define " << P << "_AGENTS " << agents << "\n\n"
-    << "/* " << (formation ? "X_eq, the target formation (also the anchors of every agent's estimate)"
-                           : "The anchors where the controller believes they are") << ", one per row. */\n"
-    << "static const double " << p << "_anchors[" << P << "_ANCHORS][" << P << "_DIMENSION] = "
-    << c_array(e.anchors.transpose(), "    ") << ";\n\n"
+    << "typedef " << type << " " << real << ";\n\n"
+    << "#define " << D << " " << n << "\n"
+    << "#define " << A << " " << anchors << "\n"
+    << "#define " << P << "_AGENTS " << agents << "\n"
+    << "#define " << P << "_ACCURACY " << bound_text << " /* metres, " << p << "_estimate, see above */\n"
+    << "#define " << P << "_ACCURACY_AVAILABLE " << available_bound_text << " /* metres, " << p
+    << "_estimate_available */\n"
+    << "/* " << p << "_estimate_available refuses a subset whose L D L^T pivot is <= this x the trace of its\n"
+    << "   Gram matrix (cond >~ 1 / (" << D << " x this)); changing it voids " << P << "_ACCURACY_AVAILABLE. */\n"
+    << "#ifndef " << P << "_DEGENERATE_PIVOT\n#define " << P << "_DEGENERATE_PIVOT " << pivot << "\n#endif\n";
+  if (!e.all_pairs) h << "#define " << P << "_PAIRS " << e.pair_list.size() << "\n";
+  h << "\n/* " << (formation ? "X_eq, the target formation (also the anchors of every agent's estimate)"
+                             : "The anchors where the controller believes they are")
+    << ", one per row. */\n"
+    << "static const " << real << " " << p << "_anchors[" << A << "][" << D << "] = "
+    << pr.array(e.anchors.transpose(), "    ") << ";\n\n"
     << "/* W: row r weighs the squared ranges for coordinate r. */\n"
-    << "static const double " << p << "_weights[" << P << "_DIMENSION][" << P << "_ANCHORS] = "
-    << c_array(e.weights, "    ") << ";\n"
-    << "static const double " << p << "_offset[" << P << "_DIMENSION] = " << c_vector(e.offset) << ";\n\n"
-    << "/* C, the gain (the loop is stable when C T^T is Hurwitz: `dcoupling check`). */\n"
-    << "static const double " << p << "_gain[" << P << "_DIMENSION][" << P << "_DIMENSION] = "
-    << c_array(e.gain, "    ") << ";\n"
+    << "static const " << real << " " << p << "_weights[" << D << "][" << A << "] = " << pr.array(e.weights, "    ")
+    << ";\n"
+    << "static const " << real << " " << p << "_offset[" << D << "] = " << pr.vector(e.offset) << ";\n\n"
+    << "/* The anchors' centroid, each anchor relative to it, and its squared norm. */\n"
+    << "static const " << real << " " << p << "_centroid[" << D << "] = " << pr.vector(e.centroid) << ";\n"
+    << "static const " << real << " " << p << "_centred[" << A << "][" << D << "] = "
+    << pr.array(e.centred.transpose(), "    ") << ";\n"
+    << "static const " << real << " " << p << "_centred_norms[" << A << "] = " << pr.vector(e.centred_squared_norms)
+    << ";\n";
+  if (!e.all_pairs) {
+    h << "/* The pairs (i, j) of the estimate. */\nstatic const unsigned short " << p << "_pairs[" << P
+      << "_PAIRS][2] = {";
+    for (std::size_t r = 0; r < e.pair_list.size(); ++r)
+      h << (r ? (r % 8 ? ", " : ",\n    ") : "") << "{" << e.pair_list[r].first << ", " << e.pair_list[r].second
+        << "}";
+    h << "};\n";
+  }
+  h << "\n/* C, the gain (the loop is stable when C T^T is Hurwitz: `dcoupling check`). */\n"
+    << "static const " << real << " " << p << "_gain[" << D << "][" << D << "] = " << pr.array(e.gain, "    ")
+    << ";\n"
     << "/* x_eq of each agent, one per row. */\n"
-    << "static const double " << p << "_targets[" << P << "_AGENTS][" << P << "_DIMENSION] = "
-    << c_array(e.targets.transpose(), "    ") << ";\n\n"
-    << "/* x = W d^2 + c from the " << P << "_ANCHORS measured ranges. */\n"
-    << "static inline void " << p << "_estimate(const double ranges[" << P << "_ANCHORS], double position["
-    << P << "_DIMENSION]) {\n"
+    << "static const " << real << " " << p << "_targets[" << P << "_AGENTS][" << D << "] = "
+    << pr.array(e.targets.transpose(), "    ") << ";\n\n"
+    << "/* x = W d^2 + c from all " << A << " measured ranges. */\n"
+    << "static inline void " << p << "_estimate(const " << real << " ranges[" << A << "], " << real << " position["
+    << D << "]) {\n"
     << "  int r, i;\n"
-    << "  for (r = 0; r < " << P << "_DIMENSION; ++r) {\n"
-    << "    double x = " << p << "_offset[r];\n"
-    << "    for (i = 0; i < " << P << "_ANCHORS; ++i) x += " << p << "_weights[r][i] * ranges[i] * ranges[i];\n"
+    << "  for (r = 0; r < " << D << "; ++r) {\n"
+    << "    " << real << " x = " << p << "_offset[r];\n"
+    << "    for (i = 1; i < " << A << "; ++i) x += " << p
+    << "_weights[r][i] * ((ranges[i] - ranges[0]) * (ranges[i] + ranges[0]));\n"
     << "    position[r] = x;\n"
     << "  }\n"
     << "}\n\n"
-    << "/* u = C (x - x_eq) for agent `agent` (0 <= agent < " << P << "_AGENTS) at estimate `position`. */\n"
-    << "static inline void " << p << "_command(const double position[" << P << "_DIMENSION], int agent, double command["
-    << P << "_DIMENSION]) {\n"
+    << "/* The estimate from the anchors heard (available[i] != 0), the same estimator on that subset:\n"
+    << "   x = centroid - 1/2 G^-1 y with G the Gram matrix of the heard " << (e.all_pairs ? "anchors" : "pairs")
+    << " and y their weighted range\n"
+    << "   differences (A^T A = 4 G, eq:distance-coupled_position), solved by L D L^T on the stack.\n"
+    << "   Returns 0; 1 when fewer than " << D << " + 1 anchors are heard; 2 when they are degenerate\n"
+    << "   (collinear in 2-D, coplanar in 3-D, or close to it). On nonzero, position is unchanged. */\n"
+    << "static inline int " << p << "_estimate_available(const " << real << " ranges[" << A
+    << "], const unsigned char available[" << A << "],\n"
+    << "    " << std::string(p.size(), ' ') << "                         " << real << " position[" << D << "]) {\n"
+    << "  " << real << (e.all_pairs ? " mean[" + D + "], " : " ") << "gram[" << D << "][" << D << "], rhs[" << D
+    << "], e[" << D << "];\n"
+    << "  " << real << " trace = " << zero << (e.all_pairs ? ", reference = " + zero : std::string()) << ", h;\n"
+    << "  int heard = 0, i, " << (e.all_pairs ? "" : "j, ") << "r, c, k;\n"
+    << "  for (i = 0; i < " << A << "; ++i) heard += available[i] != 0;\n"
+    << "  if (heard < " << D << " + 1) return 1;\n"
+    << "  for (r = 0; r < " << D << "; ++r) {\n"
+    << "    " << (e.all_pairs ? "mean[r] = " : "") << "rhs[r] = " << zero << ";\n"
+    << "    for (c = 0; c < " << D << "; ++c) gram[r][c] = " << zero << ";\n"
+    << "  }\n";
+  if (e.all_pairs) {
+    h << "  /* All pairs: G = q S about the heard anchors' mean, so one pass per anchor (Laplacian q I - 1 1^T). */\n"
+      << "  heard = 0;\n"
+      << "  for (i = 0; i < " << A << "; ++i)\n"
+      << "    if (available[i]) {\n"
+      << "      if (heard++ == 0) reference = ranges[i];\n"
+      << "      for (r = 0; r < " << D << "; ++r) mean[r] += " << p << "_centred[i][r];\n"
+      << "    }\n"
+      << "  for (r = 0; r < " << D << "; ++r) mean[r] /= (" << real << ")heard;\n"
+      << "  for (i = 0; i < " << A << "; ++i)\n"
+      << "    if (available[i]) {\n"
+      << "      h = (ranges[i] - reference) * (ranges[i] + reference) - " << p << "_centred_norms[i];\n"
+      << "      for (r = 0; r < " << D << "; ++r) e[r] = " << p << "_centred[i][r] - mean[r];\n";
+  } else {
+    h << "  for (k = 0; k < " << P << "_PAIRS; ++k) {\n"
+      << "    i = " << p << "_pairs[k][0];\n"
+      << "    j = " << p << "_pairs[k][1];\n"
+      << "    if (available[i] && available[j]) {\n"
+      << "      h = (ranges[i] - ranges[j]) * (ranges[i] + ranges[j]) - (" << p << "_centred_norms[i] - " << p
+      << "_centred_norms[j]);\n"
+      << "      for (r = 0; r < " << D << "; ++r) e[r] = " << p << "_centred[i][r] - " << p << "_centred[j][r];\n";
+  }
+  h << "      for (r = 0; r < " << D << "; ++r) {\n"
+    << "        rhs[r] += e[r] * h;\n"
+    << "        for (c = 0; c <= r; ++c) gram[r][c] += e[r] * e[c];\n"
+    << "      }\n"
+    << "    }\n";
+  if (!e.all_pairs) h << "  }\n";
+  h << "  /* G = L D L^T in place (L below the diagonal, D on it): no square root. */\n"
+    << "  for (r = 0; r < " << D << "; ++r) trace += gram[r][r];\n"
+    << "  for (k = 0; k < " << D << "; ++k) {\n"
+    << "    for (c = 0; c < k; ++c) gram[k][k] -= gram[k][c] * gram[k][c] * gram[c][c];\n"
+    << "    if (!(gram[k][k] > " << P << "_DEGENERATE_PIVOT * trace)) return 2;\n"
+    << "    for (r = k + 1; r < " << D << "; ++r) {\n"
+    << "      for (c = 0; c < k; ++c) gram[r][k] -= gram[r][c] * gram[k][c] * gram[c][c];\n"
+    << "      gram[r][k] /= gram[k][k];\n"
+    << "    }\n"
+    << "  }\n"
+    << "  for (r = 0; r < " << D << "; ++r)\n"
+    << "    for (c = 0; c < r; ++c) rhs[r] -= gram[r][c] * rhs[c];\n"
+    << "  for (r = 0; r < " << D << "; ++r) rhs[r] /= gram[r][r];\n"
+    << "  for (r = " << D << " - 1; r >= 0; --r)\n"
+    << "    for (c = r + 1; c < " << D << "; ++c) rhs[r] -= gram[c][r] * rhs[c];\n"
+    << "  for (r = 0; r < " << D << "; ++r) position[r] = " << p << "_centroid[r] - " << pr.literal("0.5")
+    << " * rhs[r];\n"
+    << "  return 0;\n"
+    << "}\n\n"
+    << "/* u = C (x - x_eq) for agent `agent` (0 <= agent < " << P << "_AGENTS) at estimate `position`.\n"
+    << "   The continuous-time law the simulation integrates; a sampled-data period, delay or\n"
+    << "   saturation would be exported here (none in this scenario). */\n"
+    << "static inline void " << p << "_command(const " << real << " position[" << D << "], int agent, " << real
+    << " command[" << D << "]) {\n"
     << "  int r, c;\n"
-    << "  for (r = 0; r < " << P << "_DIMENSION; ++r) {\n"
-    << "    double u = 0.0;\n"
-    << "    for (c = 0; c < " << P << "_DIMENSION; ++c) u += " << p << "_gain[r][c] * (position[c] - " << p
+    << "  for (r = 0; r < " << D << "; ++r) {\n"
+    << "    " << real << " u = " << zero << ";\n"
+    << "    for (c = 0; c < " << D << "; ++c) u += " << p << "_gain[r][c] * (position[c] - " << p
     << "_targets[agent][c]);\n"
     << "    command[r] = u;\n"
     << "  }\n"

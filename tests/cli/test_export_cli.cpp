@@ -3,12 +3,16 @@
 // exact ranges (homing), the library's per-agent estimate (formation), u = C (x - x_eq).
 #include <gtest/gtest.h>
 
+#include <cstdint>
 #include <cstdio>
 #include <cstdlib>
+#include <cstring>
 #include <sstream>
 
 #include "cli_harness.hpp"
 #include "dcoupling/core/random.hpp"
+#include "dcoupling/io/c_header.hpp"
+#include "dcoupling/io/input_error.hpp"
 #include "dcoupling/io/scenario.hpp"
 #include "dcoupling/sim/formation_simulation.hpp"
 
@@ -173,4 +177,293 @@ TEST(ExportCli, RefusesTheGradientLawAndBadPrefixesWritingNothing) {
   EXPECT_NE(prefix.err.find("--prefix: expected a C identifier"), std::string::npos) << prefix.err;
   EXPECT_NE(prefix.err.find("got '9lives'"), std::string::npos) << prefix.err;
   EXPECT_TRUE(list_files(dir.path()).empty());
+}
+
+namespace {
+
+// Reads "bits available" per anchor (the range's bits in hex); prints the bits of dc_estimate,
+// the code of dc_estimate_available and the bits of its position (-7 when refused).
+const char* kBitsDriver = R"(#include <stdio.h>
+#include <string.h>
+#include "dc.h"
+static void put(const dc_real* v) {
+  int r;
+  for (r = 0; r < DC_DIMENSION; ++r) {
+    if (sizeof(dc_real) == 4) {
+      unsigned int b;
+      memcpy(&b, &v[r], 4);
+      printf("%08x ", b);
+    } else {
+      unsigned long long b;
+      memcpy(&b, &v[r], 8);
+      printf("%016llx ", b);
+    }
+  }
+}
+int main(void) {
+  dc_real ranges[DC_ANCHORS], x[DC_DIMENSION], y[DC_DIMENSION];
+  unsigned char available[DC_ANCHORS];
+  unsigned long long bits;
+  int i, a, code;
+  for (;;) {
+    for (i = 0; i < DC_ANCHORS; ++i) {
+      if (scanf("%llx %d", &bits, &a) != 2) return 0;
+      if (sizeof(dc_real) == 4) {
+        unsigned int b = (unsigned int)bits;
+        memcpy(&ranges[i], &b, 4);
+      } else {
+        memcpy(&ranges[i], &bits, 8);
+      }
+      available[i] = (unsigned char)a;
+    }
+    dc_estimate(ranges, x);
+    for (i = 0; i < DC_DIMENSION; ++i) y[i] = (dc_real)-7;
+    code = dc_estimate_available(ranges, available, y);
+    put(x);
+    printf("%d ", code);
+    put(y);
+    printf("\n");
+  }
+}
+)";
+
+std::uint64_t bits_of(double v, bool single) {
+  if (single) {
+    const float f = static_cast<float>(v);
+    std::uint32_t b;
+    std::memcpy(&b, &f, 4);
+    return b;
+  }
+  std::uint64_t b;
+  std::memcpy(&b, &v, 8);
+  return b;
+}
+
+// A homing scenario written for the test (5 anchors, 2-D) with the given pair set.
+fs::path write_scenario(const TempDir& dir, const std::string& pairs) {
+  const fs::path path = dir / "pairs.yaml";
+  write_file(path, "task: homing\nanchors: [[0, 0], [8, 1], [9, 7], [1, 6], [4, 3.5]]\ncontroller: {gain: -2, pairs: " +
+                       pairs + "}\nagents:\n  - {start: [1, 1], target: [4, 4]}\n");
+  return path;
+}
+
+}  // namespace
+
+TEST(ExportCli, FloatHeaderCompilesWithoutOneDoubleOperation) {
+  TempDir dir("export");
+  for (const char* name : {"homing.yaml", "formation.yaml", "firmware/room_8_anchors.yaml"}) {
+    const auto r = run_dcoupling({"export", (source_dir() / "examples" / name).string(), "--precision", "float",
+                                  "--out", (dir / "dc.h").string()});
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+    const std::string header = read_file(dir / "dc.h");
+    EXPECT_NE(header.find("typedef float dc_real;"), std::string::npos);
+    EXPECT_EQ(header.find("double"), std::string::npos) << name;  // not even in a comment's code
+    write_file(dir / "use.c", "#include \"dc.h\"\nfloat use(const float* d, const unsigned char* a, float* x) {\n"
+                              "  float u[DC_DIMENSION];\n  dc_estimate(d, x);\n  dc_command(x, 0, u);\n"
+                              "  return (float)dc_estimate_available(d, a, x) + u[0];\n}\n");
+    // -Wdouble-promotion and -Wfloat-conversion catch any double constant or operation.
+    for (const std::string compiler : {"cc -std=c99 -x c", "c++ -std=c++17 -x c++"}) {
+      const std::string build = compiler + " -c -Wall -Wextra -pedantic -Wdouble-promotion -Wfloat-conversion -Werror -I" +
+                                dir.path().string() + " " + (dir / "use.c").string() + " -o " +
+                                (dir / "use.o").string() + " 2>" + (dir / "build.log").string();
+      EXPECT_EQ(shell(build), 0) << name << "\n" << read_file(dir / "build.log");
+    }
+  }
+}
+
+TEST(ExportCli, HeaderArithmeticIsWhatTheToolEmulatesBitForBit) {
+  // The accuracy the header states is computed by emulating its arithmetic; the compiled
+  // header (no FMA contraction, as the emulation) must give exactly the emulated bits.
+  TempDir dir("export");
+  std::vector<fs::path> scenarios = {source_dir() / "examples" / "homing.yaml",
+                                     source_dir() / "examples" / "homing_3d.yaml",
+                                     source_dir() / "examples" / "formation.yaml",
+                                     source_dir() / "examples" / "firmware" / "room_8_anchors.yaml"};
+  TempDir scenario_dir("export");
+  const fs::path reference_pairs = write_scenario(scenario_dir, "{reference: 2}");
+  scenarios.push_back(reference_pairs);
+  for (const auto& scenario : scenarios) {
+    const dcoupling::io::Scenario s = dcoupling::io::load_scenario(scenario.string());
+    const auto model = dcoupling::io::controller_export(s);
+    for (const auto precision :
+         {dcoupling::io::HeaderPrecision::single_precision, dcoupling::io::HeaderPrecision::double_precision}) {
+      const bool single = precision == dcoupling::io::HeaderPrecision::single_precision;
+      write_file(dir / "dc.h", dcoupling::io::c_header(model, "dc", precision));
+      write_file(dir / "driver.c", kBitsDriver);
+      const std::string build = "cc -std=c99 -O2 -ffp-contract=off -Wall -Wextra -Werror -I" + dir.path().string() +
+                                " " + (dir / "driver.c").string() + " -o " + (dir / "driver").string() + " 2>" +
+                                (dir / "build.log").string();
+      ASSERT_EQ(shell(build), 0) << read_file(dir / "build.log");
+      const auto n = model.anchors.rows(), p = model.anchors.cols();
+      Rng rng(43, {static_cast<std::uint64_t>(p)});
+      std::ostringstream input;
+      std::vector<Eigen::VectorXd> ranges;
+      std::vector<std::vector<unsigned char>> heard;
+      for (int trial = 0; trial < 300; ++trial) {
+        Eigen::VectorXd x(n), d(p);
+        for (Eigen::Index r = 0; r < n; ++r) x[r] = rng.uniform(-15, 25);
+        std::vector<unsigned char> h;
+        for (Eigen::Index i = 0; i < p; ++i) {
+          d[i] = (x - model.anchors.col(i)).norm() + (trial % 2 ? rng.uniform(-0.1, 0.1) : 0.0);
+          h.push_back(rng.uniform01() < 0.75 ? 1 : 0);
+          char text[40];
+          std::snprintf(text, sizeof text, "%llx %d ", static_cast<unsigned long long>(bits_of(d[i], single)), h.back());
+          input << text;
+        }
+        input << "\n";
+        ranges.push_back(d);
+        heard.push_back(h);
+      }
+      write_file(dir / "input.txt", input.str());
+      ASSERT_EQ(shell((dir / "driver").string() + " < " + (dir / "input.txt").string() + " > " +
+                      (dir / "output.txt").string()),
+                0);
+      std::istringstream lines(read_file(dir / "output.txt"));
+      std::size_t trial = 0;
+      int accepted = 0;
+      for (std::string line; std::getline(lines, line); ++trial) {
+        ASSERT_LT(trial, ranges.size());
+        std::string expected;
+        char text[40];
+        const Eigen::VectorXd x = dcoupling::io::emulate_header_estimate(model, precision, ranges[trial]);
+        for (Eigen::Index r = 0; r < n; ++r) {
+          std::snprintf(text, sizeof text, single ? "%08llx " : "%016llx ",
+                        static_cast<unsigned long long>(bits_of(x[r], single)));
+          expected += text;
+        }
+        Eigen::VectorXd y = Eigen::VectorXd::Constant(n, -7.0);
+        const int code = dcoupling::io::emulate_header_estimate_available(model, precision, ranges[trial], heard[trial], y);
+        accepted += code == 0;
+        expected += std::to_string(code) + " ";
+        for (Eigen::Index r = 0; r < n; ++r) {
+          std::snprintf(text, sizeof text, single ? "%08llx " : "%016llx ",
+                        static_cast<unsigned long long>(bits_of(y[r], single)));
+          expected += text;
+        }
+        EXPECT_EQ(line, expected) << scenario.filename() << (single ? " float" : " double") << " trial " << trial;
+      }
+      EXPECT_EQ(trial, ranges.size());
+      EXPECT_GT(accepted, 30) << scenario.filename();
+    }
+  }
+}
+
+TEST(ExportCli, FloatHeaderStatesItsAccuracyAndKeepsIt) {
+  const fs::path scenario = source_dir() / "examples" / "firmware" / "room_8_anchors.yaml";
+  const dcoupling::io::Scenario s = dcoupling::io::load_scenario(scenario.string());
+  const auto model = dcoupling::io::controller_export(s);
+  const auto single = dcoupling::io::HeaderPrecision::single_precision;
+  dcoupling::io::HeaderAccuracy accuracy;
+  const std::string header = dcoupling::io::c_header(model, "dc", single, &accuracy);
+  // Stated in the comment and as macros; under a millimetre for this room (float).
+  EXPECT_NE(header.find("cond(A^T A) = "), std::string::npos);
+  EXPECT_NE(header.find("101 x 101 grid over twice the anchors' bounding box [-5, 15] x [-3, 9]"), std::string::npos)
+      << header.substr(0, 2500);
+  EXPECT_GT(accuracy.estimate_error, 0.0);
+  EXPECT_LT(accuracy.estimate_bound, 1e-3);
+  EXPECT_LT(accuracy.available_bound, 1e-3);
+  EXPECT_GE(accuracy.estimate_bound, 2 * accuracy.estimate_error);
+  EXPECT_TRUE(accuracy.every_subset);
+  // 2^8 subsets, 219 of them with >= 3 anchors; three anchors on one wall are refused (4 walls).
+  EXPECT_EQ(accuracy.subsets_checked + accuracy.subsets_refused, 219);
+  EXPECT_EQ(accuracy.subsets_refused, 4);
+  // Independent draws inside the grid's box (not grid points): within the stated bound.
+  Rng rng(44);
+  double worst = 0.0;
+  for (int trial = 0; trial < 20000; ++trial) {
+    Eigen::Vector2d x(rng.uniform(-5, 15), rng.uniform(-3, 9));
+    Eigen::VectorXd d(model.anchors.cols());
+    for (Eigen::Index i = 0; i < d.size(); ++i) d[i] = (x - model.anchors.col(i)).norm();
+    worst = std::max(worst, (dcoupling::io::emulate_header_estimate(model, single, d) - x).norm());
+  }
+  EXPECT_LE(worst, accuracy.estimate_bound);
+  // The double header's figure is at rounding level.
+  dcoupling::io::HeaderAccuracy in_double;
+  (void)dcoupling::io::c_header(model, "dc", dcoupling::io::HeaderPrecision::double_precision, &in_double);
+  EXPECT_LT(in_double.estimate_bound, 1e-12);
+  EXPECT_LT(in_double.estimate_bound, accuracy.estimate_bound * 1e-6);
+}
+
+TEST(ExportCli, CentredFormKeepsFloatAccurateFarFromTheOrigin) {
+  // A room 1 km from the origin. On the device, the subset estimate needs g_i = d_i^2 - |a_i|^2;
+  // in float |a_i|^2 ~ 2e6 carries errors of ~0.1 m^2 that do not cancel. The header works
+  // with a_i - centroid instead, and stays under a millimetre.
+  TempDir dir("export");
+  const fs::path scenario = dir / "far.yaml";
+  write_file(scenario, "task: homing\nanchors: [[1000, 1000], [1010, 1000], [1010, 1006], [1000, 1006]]\n"
+                       "controller: {gain: -1}\nagents:\n  - {start: [1001, 1001], target: [1005, 1003]}\n");
+  const auto model = dcoupling::io::controller_export(dcoupling::io::load_scenario(scenario.string()));
+  const auto acc = dcoupling::io::header_accuracy(model, dcoupling::io::HeaderPrecision::single_precision);
+  EXPECT_LT(acc.estimate_bound, 1e-3);
+  EXPECT_LT(acc.available_bound, 1e-3);
+  // The oracle of the alternative: x = -1/2 S^-1 sum (a_i - mean)(d_i^2 - |a_i|^2), all in float.
+  double naive_worst = 0.0;
+  for (const Eigen::Vector2d& x : {Eigen::Vector2d(995, 997), Eigen::Vector2d(1003.3, 1002.1)}) {
+    float mean[2] = {0, 0}, S[2][2] = {{0, 0}, {0, 0}}, y[2] = {0, 0};
+    for (Eigen::Index i = 0; i < 4; ++i)
+      for (int r = 0; r < 2; ++r) mean[r] += static_cast<float>(model.anchors(r, i)) / 4.0f;
+    for (Eigen::Index i = 0; i < 4; ++i) {
+      const float a0 = static_cast<float>(model.anchors(0, i)), a1 = static_cast<float>(model.anchors(1, i));
+      const float d = static_cast<float>((x - model.anchors.col(i)).norm());
+      const float g = d * d - (a0 * a0 + a1 * a1);
+      const float e[2] = {a0 - mean[0], a1 - mean[1]};
+      for (int r = 0; r < 2; ++r) {
+        y[r] += e[r] * g;
+        for (int c = 0; c < 2; ++c) S[r][c] += e[r] * e[c];
+      }
+    }
+    const float det = S[0][0] * S[1][1] - S[0][1] * S[1][0];
+    const float x0 = -0.5f * (S[1][1] * y[0] - S[0][1] * y[1]) / det;
+    const float x1 = -0.5f * (S[0][0] * y[1] - S[1][0] * y[0]) / det;
+    naive_worst = std::max(naive_worst, std::hypot(x0 - x[0], x1 - x[1]));
+  }
+  EXPECT_GT(naive_worst, 10 * acc.available_bound) << "naive " << naive_worst << ", header " << acc.available_error;
+}
+
+TEST(ExportCli, RefusesWhatTheHeaderCannotExpressNamingTheKey) {
+  // Keys another part of the tool may add (sampled-data control, saturation): the export
+  // must refuse them, located, rather than write a controller that differs from the simulation.
+  for (const auto& [text, key] : std::vector<std::pair<std::string, std::string>>{
+           {"control: {period: 0.05}\n", "control.period"},
+           {"agent_model: {max_speed: 1.5}\n", "agent_model.max_speed"},
+           {"controller: {gain: -1, saturation: 2}\n", "controller.saturation"},
+           {"agents:\n  - {target: [0, 0], heading: 90}\n", "agents[0].heading"}}) {
+    const auto root = dcoupling::io::load_yaml_text("task: homing\n" + text, "s.yaml");
+    try {
+      dcoupling::io::check_exportable_keys(root);
+      ADD_FAILURE() << "accepted " << text;
+    } catch (const dcoupling::io::InputError& e) {
+      const std::string what = e.what();
+      EXPECT_NE(what.find("s.yaml:"), std::string::npos) << what;
+      EXPECT_NE(what.find(key + ": the exported header does not express this key"), std::string::npos) << what;
+    }
+  }
+  const auto fine = dcoupling::io::load_yaml_text(
+      "task: homing\nanchors: [[0, 0], [1, 0], [0, 1]]\nanchor_error: {rotation: 10}\ncontroller: {gain: -1, pairs: all}\n"
+      "agents:\n  - {start: [1, 1], target: [0, 0]}\nnoise: {model: none}\nseed: 3\nsimulation: {dt: 0.1}\n",
+      "s.yaml");
+  EXPECT_NO_THROW(dcoupling::io::check_exportable_keys(fine));
+  // A precision the header does not have: a usage error, exit 2, nothing written.
+  TempDir dir("export");
+  const auto r = run_dcoupling({"export", (source_dir() / "examples" / "homing.yaml").string(), "--precision", "half",
+                                "--out", (dir / "dc.h").string()});
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.err.find("--precision"), std::string::npos) << r.err;
+  EXPECT_TRUE(list_files(dir.path()).empty());
+}
+
+TEST(ExportCli, DoubleIsTheDefaultAndStatesItsAccuracyOnStandardError) {
+  const std::string scenario = (source_dir() / "examples" / "homing.yaml").string();
+  const auto plain = run_dcoupling({"export", scenario});
+  const auto explicit_double = run_dcoupling({"export", scenario, "--precision", "double"});
+  ASSERT_EQ(plain.exit_code, 0) << plain.err;
+  EXPECT_EQ(plain.out, explicit_double.out);
+  EXPECT_NE(plain.out.find("typedef double dc_real;"), std::string::npos);
+  EXPECT_NE(plain.out.find("static inline int dc_estimate_available(const dc_real ranges[DC_ANCHORS]"),
+            std::string::npos);
+  EXPECT_NE(plain.err.find("accuracy (double"), std::string::npos) << plain.err;
+  const auto single = run_dcoupling({"export", scenario, "--precision", "float"});
+  ASSERT_EQ(single.exit_code, 0) << single.err;
+  EXPECT_NE(single.out.find("typedef float dc_real;"), std::string::npos);
+  EXPECT_EQ(single.err.find("warning"), std::string::npos) << single.err;
 }
