@@ -5,18 +5,21 @@ find_program(DCOUPLING_ARM_NM arm-none-eabi-nm)
 find_program(DCOUPLING_ARM_SIZE arm-none-eabi-size)
 find_program(DCOUPLING_QEMU_ARM qemu-system-arm)
 find_program(DCOUPLING_MAKE_PROGRAM NAMES make gmake)
-set(firmware_tools ${DCOUPLING_ARM_GCC} ${DCOUPLING_ARM_NM} ${DCOUPLING_ARM_SIZE} ${DCOUPLING_QEMU_ARM}
-    ${DCOUPLING_MAKE_PROGRAM})
+set(firmware_tools_found TRUE)
+foreach(tool DCOUPLING_ARM_GCC DCOUPLING_ARM_NM DCOUPLING_ARM_SIZE DCOUPLING_QEMU_ARM DCOUPLING_MAKE_PROGRAM)
+  if(NOT ${tool})
+    set(firmware_tools_found FALSE)
+  endif()
+endforeach()
 if(DCOUPLING_ARM_GCC)
   # gcc-arm-none-eabi without libnewlib-arm-none-eabi has no rdimon.specs (semihosting).
   execute_process(COMMAND ${DCOUPLING_ARM_GCC} -print-file-name=rdimon.specs OUTPUT_VARIABLE rdimon_specs
                   OUTPUT_STRIP_TRAILING_WHITESPACE)
   if(NOT IS_ABSOLUTE "${rdimon_specs}")
-    set(firmware_tools "")
+    set(firmware_tools_found FALSE)
   endif()
 endif()
-list(LENGTH firmware_tools found_tools)
-if(found_tools EQUAL 5)
+if(firmware_tools_found)
   set(firmware_defs DCOUPLING_ARM_GCC="${DCOUPLING_ARM_GCC}" DCOUPLING_ARM_NM="${DCOUPLING_ARM_NM}"
       DCOUPLING_ARM_SIZE="${DCOUPLING_ARM_SIZE}" DCOUPLING_QEMU="${DCOUPLING_QEMU_ARM}"
       DCOUPLING_MAKE="${DCOUPLING_MAKE_PROGRAM}")
