@@ -549,7 +549,7 @@ std::string c_header(const ControllerExport& e, const std::string& prefix, Heade
     << "   (collinear in 2-D, coplanar in 3-D, or close to it). On nonzero, position is unchanged. */\n"
     << "static inline int " << p << "_estimate_available(const " << real << " ranges[" << A
     << "], const unsigned char available[" << A << "],\n"
-    << "    " << std::string(p.size(), ' ') << "                         " << real << " position[" << D << "]) {\n"
+    << std::string(p.size() + 38, ' ') << real << " position[" << D << "]) {\n"
     << "  " << real << (e.all_pairs ? " mean[" + D + "], " : " ") << "gram[" << D << "][" << D << "], rhs[" << D
     << "], e[" << D << "];\n"
     << "  " << real << " trace = " << zero << (e.all_pairs ? ", reference = " + zero : std::string()) << ", h;\n"
