@@ -3,6 +3,7 @@
 
 #include "commands/command.hpp"
 #include "dcoupling/io/input_error.hpp"
+#include "mpi/cluster.hpp"
 
 int main(int argc, char** argv) {
   using namespace dcoupling::cli;
@@ -20,6 +21,8 @@ int main(int argc, char** argv) {
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
+    // Under mpirun/srun every rank parses the same line: rank 0 alone reports, and its exit code is the job's.
+    if (launcher_rank() > 0) return kOk;
     const int code = app.exit(e);
     return code == 0 ? kOk : kBadInput;
   }

@@ -14,6 +14,7 @@ add_library(dcoupling
   sim/homing_simulation.cpp
   sim/homing_scenario.cpp
   analysis/sweep.cpp
+  analysis/sweep_schedule.cpp
   localization/anchor_geometry.cpp
   localization/range_localizer.cpp
   localization/range_bias.cpp
@@ -49,6 +50,7 @@ add_library(dcoupling_io
   io/formation_scenario.cpp
   io/formation_output.cpp
   io/c_header.cpp
+  io/sweep_checkpoint.cpp
 )
 add_library(dcoupling::io ALIAS dcoupling_io)
 set_target_properties(dcoupling_io PROPERTIES EXPORT_NAME io POSITION_INDEPENDENT_CODE ON)

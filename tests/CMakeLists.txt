@@ -42,3 +42,25 @@ file(GLOB DCOUPLING_ALLOC_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/al
 add_executable(dcoupling_alloc_tests ${DCOUPLING_ALLOC_TESTS})
 target_link_libraries(dcoupling_alloc_tests PRIVATE dcoupling::dcoupling GTest::gtest_main)
 gtest_discover_tests(dcoupling_alloc_tests DISCOVERY_TIMEOUT 60)
+
+# Distributed and checkpointed sweeps (tests/mpi, label mpi): mpirun -np 2 and 3 when the
+# MPI transport is built; those cases skip with a message otherwise.
+if(TARGET dcoupling_cli)
+  file(GLOB DCOUPLING_MPI_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/mpi/*.cpp)
+  add_executable(dcoupling_mpi_tests ${DCOUPLING_MPI_TESTS} cli/cli_harness.cpp)
+  target_include_directories(dcoupling_mpi_tests PRIVATE cli)
+  target_link_libraries(dcoupling_mpi_tests PRIVATE GTest::gtest_main dcoupling_warnings)
+  if(DCOUPLING_HAVE_MPI AND MPIEXEC_EXECUTABLE)
+    set(DCOUPLING_TEST_MPI 1)
+  else()
+    set(DCOUPLING_TEST_MPI 0)
+  endif()
+  target_compile_definitions(dcoupling_mpi_tests PRIVATE
+    DCOUPLING_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+    DCOUPLING_BINARY="$<TARGET_FILE:dcoupling_cli>"
+    DCOUPLING_TEST_TMP="${CMAKE_CURRENT_BINARY_DIR}/tmp"
+    DCOUPLING_TEST_MPI=${DCOUPLING_TEST_MPI}
+    DCOUPLING_MPIEXEC="${MPIEXEC_EXECUTABLE}")
+  add_dependencies(dcoupling_mpi_tests dcoupling_cli)
+  gtest_discover_tests(dcoupling_mpi_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS mpi TIMEOUT 600)
+endif()

@@ -1,17 +1,27 @@
 // `dcoupling sweep SCENARIO.yaml --rotations FROM:TO:STEP --trials N [--perturbations FROM:TO:STEP]
-//  [--threads T] [--out DIR]`: region of attraction by seeded trials.
+//  [--threads T] [--out DIR] [--checkpoint FILE]`: region of attraction by seeded trials, on
+//  one process or on the ranks of an MPI job (mpirun/srun).
 #include <unistd.h>
 
 #include <charconv>
+#include <cstdlib>
+#include <fstream>
 #include <iostream>
+#include <optional>
+#include <sstream>
 
 #include "command.hpp"
 #include "dcoupling/analysis/parallel.hpp"
 #include "dcoupling/analysis/sweep.hpp"
+#include "dcoupling/analysis/sweep_schedule.hpp"
+#include "dcoupling/io/input_error.hpp"
 #include "dcoupling/io/number_format.hpp"
 #include "dcoupling/io/output_files.hpp"
 #include "dcoupling/io/scenario.hpp"
+#include "dcoupling/io/sweep_checkpoint.hpp"
+#include "dcoupling/io/yaml_reader.hpp"
 #include "dcoupling/plot/gnuplot.hpp"
+#include "sweep_ranks.hpp"
 #include "sweep_support.hpp"
 
 namespace dcoupling::cli {
@@ -86,25 +96,64 @@ plot::Figure roa_figure(const std::string& name, const std::string& data_file, c
 namespace {
 
 struct SweepArgs {
-  std::string scenario, rotations, perturbations, out;
+  std::string scenario, rotations, perturbations, out, checkpoint;
   int trials = 100;
   int threads = 0;
 };
 
-int run_sweep_command(const SweepArgs& args) {
-  const io::Scenario scenario = io::load_scenario(args.scenario);
+// Everything that decides the counts: the command line and the scenario file's bytes.
+struct SweepSetup {
   SweepSpec spec;
+  ScenarioSweep sweep;
+  std::vector<SweepCell> cells;  ///< the grid with its predictions, no outcomes yet
+  bool rotations = false, perturbations = false;
+};
+
+std::string read_scenario_bytes(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw io::InputError({path, 0, 0}, "", "cannot open the file for reading");
+  std::ostringstream buffer;
+  buffer << in.rdbuf();
+  return buffer.str();
+}
+
+SweepSetup setup_sweep(const SweepArgs& args, const std::string& scenario_text, int threads) {
+  const io::Scenario scenario = io::parse_scenario(io::load_yaml_text(scenario_text, args.scenario));
+  SweepSetup setup;
+  SweepSpec& spec = setup.spec;
   if (!args.rotations.empty()) spec.rotations_deg = parse_range(args.rotations, "--rotations");
   if (!args.perturbations.empty()) spec.perturbations = parse_range(args.perturbations, "--perturbations");
   if (spec.rotations_deg.empty() && spec.perturbations.empty())
     throw std::invalid_argument("sweep: expected --rotations and/or --perturbations");
   spec.trials = args.trials;
-  spec.threads = args.threads > 0 ? args.threads : hardware_threads();
+  spec.threads = threads;
   spec.seed = scenario.seed;
-  const ScenarioSweep sweep = make_scenario_sweep(scenario, !spec.rotations_deg.empty(), !spec.perturbations.empty());
-  const auto cells = run_sweep(spec, sweep.trial, sweep.predicted, terminal_progress("sweep"));
+  setup.sweep = make_scenario_sweep(scenario, !spec.rotations_deg.empty(), !spec.perturbations.empty());
+  setup.rotations = !spec.rotations_deg.empty();
+  setup.perturbations = !spec.perturbations.empty();
+  setup.cells = sweep_grid(spec, setup.sweep.predicted);
+  return setup;
+}
 
-  const bool rotations = !spec.rotations_deg.empty(), perturbations = !spec.perturbations.empty();
+std::unique_ptr<io::SweepCheckpoint> open_checkpoint(const SweepArgs& args, const SweepSetup& setup,
+                                                     const std::string& scenario_text) {
+  if (args.checkpoint.empty()) return nullptr;
+  const SweepSpec& spec = setup.spec;
+  const io::SweepIdentity identity{scenario_text,      spec.seed,         spec.trials, setup.rotations,
+                                   setup.perturbations, spec.rotations_deg, spec.perturbations, DCOUPLING_VERSION};
+  return std::make_unique<io::SweepCheckpoint>(args.checkpoint, io::sweep_fingerprint(identity), setup.cells.size(),
+                                               spec.trials);
+}
+
+std::function<void(std::size_t, const SweepCell&)> append_to(io::SweepCheckpoint* checkpoint) {
+  if (!checkpoint) return {};
+  return [checkpoint](std::size_t index, const SweepCell& cell) { checkpoint->append(index, cell); };
+}
+
+int write_sweep_outputs(const SweepArgs& args, const SweepSetup& setup, const std::vector<SweepCell>& cells,
+                        const io::SweepCheckpoint* checkpoint) {
+  const SweepSpec& spec = setup.spec;
+  const bool rotations = setup.rotations, perturbations = setup.perturbations;
   const std::string out_dir = args.out.empty() ? "out/" + std::filesystem::path(args.scenario).stem().string() + "-sweep" : args.out;
   {
     io::StagedOutput out(out_dir);
@@ -114,14 +163,60 @@ int run_sweep_command(const SweepArgs& args) {
   std::string error;
   if (rotations != perturbations) {
     const auto figure = roa_figure("roa", "roa.csv",
-                                   sweep.label + ": " + std::to_string(spec.trials) + " trials per point", rotations);
+                                   setup.sweep.label + ": " + std::to_string(spec.trials) + " trials per point", rotations);
     if (!plot::render(figure, out_dir, &error)) std::cerr << "warning: " << error << "\n";
   }
   int diverged = 0, total = 0;
   for (const auto& c : cells) diverged += c.diverged, total += c.trials;
+  if (checkpoint)
+    std::cout << "checkpoint: " << checkpoint->done_count() << " of " << cells.size()
+              << " points were done before this run (" << checkpoint->path().string() << ")\n";
   std::cout << "sweep: " << cells.size() << " points x " << spec.trials << " trials, " << diverged << "/" << total
             << " diverged; wrote " << out_dir << "/roa.csv\n";
   return kOk;
+}
+
+// mpirun/srun: rank 0 validates and writes; every rank runs trials (sweep_ranks.hpp).
+int run_sweep_on_cluster(const SweepArgs& args) {
+  const auto cluster = join_cluster();
+  if (const char* tasks = std::getenv("SLURM_NTASKS"); tasks && cluster->size() == 1 && std::atoi(tasks) > 1)
+    std::cerr << "warning: Slurm started " << tasks << " tasks but MPI sees one rank (srun needs --mpi=pmix): "
+              << "each task runs the whole sweep\n";
+  const int threads = args.threads > 0 ? args.threads : default_rank_threads(*cluster);
+  std::optional<SweepSetup> setup;
+  std::unique_ptr<io::SweepCheckpoint> checkpoint;
+  const auto input = share_sweep_input(*cluster, [&] {
+    SweepInput in;
+    in.scenario_text = read_scenario_bytes(args.scenario);
+    setup.emplace(setup_sweep(args, in.scenario_text, threads));
+    checkpoint = open_checkpoint(args, *setup, in.scenario_text);
+    if (checkpoint) in.done = checkpoint->done();
+    return in;
+  });
+  if (!input) return kOk;  // rank 0 reported the bad input and exits 2 for the job
+  if (!setup) setup.emplace(setup_sweep(args, input->scenario_text, threads));
+  std::vector<SweepCell> cells = setup->cells;
+  if (checkpoint) checkpoint->fill(cells);
+  const SweepLayout layout(std::move(cells), setup->spec.trials, input->done);
+  const auto result = run_sweep_on_ranks(*cluster, layout, setup->spec.seed, setup->sweep.trial, threads,
+                                         append_to(checkpoint.get()), terminal_progress("sweep"));
+  if (!result) return kOk;
+  return write_sweep_outputs(args, *setup, *result, checkpoint.get());
+}
+
+int run_sweep_command(const SweepArgs& args) {
+  const int rank = launcher_rank();
+  if (rank >= 0 && mpi_built()) return run_sweep_on_cluster(args);
+  if (rank > 0) return kOk;  // built without MPI: rank 0 runs the whole sweep alone
+  if (rank == 0) std::cerr << "warning: built without MPI; rank 0 runs the whole sweep\n";
+  const std::string text = read_scenario_bytes(args.scenario);
+  const SweepSetup setup = setup_sweep(args, text, args.threads > 0 ? args.threads : hardware_threads());
+  const auto checkpoint = open_checkpoint(args, setup, text);
+  std::vector<SweepCell> cells = setup.cells;
+  if (checkpoint) checkpoint->fill(cells);
+  cells = run_scheduled_sweep(setup.spec, std::move(cells), checkpoint ? checkpoint->done() : std::vector<bool>{},
+                              setup.sweep.trial, append_to(checkpoint.get()), terminal_progress("sweep"));
+  return write_sweep_outputs(args, setup, cells, checkpoint.get());
 }
 
 }  // namespace
@@ -135,6 +230,8 @@ void register_sweep(CLI::App& app, Action& action) {
   cmd->add_option("--trials", args->trials, "Trials per grid point")->check(CLI::Range(1, 10'000'000));
   cmd->add_option("--threads", args->threads, "Worker threads (default: all cores)")->check(CLI::Range(0, 4096));
   cmd->add_option("--out", args->out, "Output folder (default out/<scenario>-sweep)");
+  cmd->add_option("--checkpoint", args->checkpoint,
+                  "Append finished grid points to FILE; a rerun of the same sweep skips them");
   cmd->callback([&action, args] { action = [args] { return run_sweep_command(*args); }; });
 }
 

@@ -22,8 +22,7 @@ std::vector<double> inclusive_range(double from, double to, double step) {
   return values;
 }
 
-std::vector<SweepCell> run_sweep(const SweepSpec& spec, const TrialFunction& trial, const PredictionFunction& predicted,
-                                 const std::function<void(std::size_t, std::size_t)>& progress) {
+std::vector<SweepCell> sweep_grid(const SweepSpec& spec, const PredictionFunction& predicted) {
   if (spec.trials < 1) throw std::invalid_argument("trials: expected at least 1, got " + std::to_string(spec.trials));
   const bool own_rotation = spec.rotations_deg.empty(), own_perturbation = spec.perturbations.empty();
   const std::vector<double> rotations = own_rotation ? std::vector<double>{0.0} : spec.rotations_deg;
@@ -38,7 +37,16 @@ std::vector<SweepCell> run_sweep(const SweepSpec& spec, const TrialFunction& tri
       cell.predicted_stable = predicted(cell.point);
       cells.push_back(cell);
     }
+  return cells;
+}
 
+std::uint64_t sweep_trial_seed(std::uint64_t seed, const SweepPoint& p, std::uint64_t trial) {
+  return derive_seed(seed, {static_cast<std::uint64_t>(p.rotation_index), static_cast<std::uint64_t>(p.perturbation_index), trial});
+}
+
+std::vector<SweepCell> run_sweep(const SweepSpec& spec, const TrialFunction& trial, const PredictionFunction& predicted,
+                                 const std::function<void(std::size_t, std::size_t)>& progress) {
+  std::vector<SweepCell> cells = sweep_grid(spec, predicted);
   const std::size_t total = cells.size() * static_cast<std::size_t>(spec.trials);
   std::vector<RunStatus> outcomes(total, RunStatus::max_time);
   parallel_for(
@@ -47,8 +55,7 @@ std::vector<SweepCell> run_sweep(const SweepSpec& spec, const TrialFunction& tri
         const std::size_t c = task / static_cast<std::size_t>(spec.trials);
         const std::size_t t = task % static_cast<std::size_t>(spec.trials);
         const SweepPoint& p = cells[c].point;
-        outcomes[task] = trial(p, derive_seed(spec.seed, {static_cast<std::uint64_t>(p.rotation_index),
-                                                          static_cast<std::uint64_t>(p.perturbation_index), t}));
+        outcomes[task] = trial(p, sweep_trial_seed(spec.seed, p, t));
       },
       progress ? std::function<void(std::size_t)>([&](std::size_t done) { progress(done, total); })
                : std::function<void(std::size_t)>());

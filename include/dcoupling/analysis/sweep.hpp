@@ -43,6 +43,11 @@ using PredictionFunction = std::function<bool(const SweepPoint&)>;
 std::vector<SweepCell> run_sweep(const SweepSpec& spec, const TrialFunction& trial, const PredictionFunction& predicted,
                                  const std::function<void(std::size_t done, std::size_t total)>& progress = {});
 
+/// The cells of that grid with their predictions and no outcomes yet (what run_sweep fills).
+std::vector<SweepCell> sweep_grid(const SweepSpec& spec, const PredictionFunction& predicted);
+/// The seed of trial t at grid point (i, j): derive_seed(seed, {i, j, t}).
+std::uint64_t sweep_trial_seed(std::uint64_t seed, const SweepPoint& point, std::uint64_t trial);
+
 /// Values FROM, FROM+STEP, ... up to TO (inclusive, to rounding); throws std::invalid_argument.
 std::vector<double> inclusive_range(double from, double to, double step);
 

@@ -1,0 +1,195 @@
+#include "sweep_ranks.hpp"
+
+#include <atomic>
+#include <chrono>
+#include <csignal>
+#include <cstdlib>
+#include <cstring>
+#include <exception>
+#include <iostream>
+#include <stdexcept>
+#include <thread>
+
+#include "dcoupling/analysis/parallel.hpp"
+
+namespace dcoupling::cli {
+namespace {
+
+enum Tag : int { kRequest = 1, kReply = 2, kDone = 3, kFail = 4 };
+
+void put_u64(std::string& s, std::uint64_t v) {
+  for (int k = 0; k < 8; ++k) s.push_back(static_cast<char>((v >> (8 * k)) & 0xff));
+}
+std::uint64_t get_u64(const std::string& s, std::size_t at) {
+  if (at + 8 > s.size()) throw std::runtime_error("sweep: a truncated message between ranks");
+  std::uint64_t v = 0;
+  for (int k = 0; k < 8; ++k) v |= static_cast<std::uint64_t>(static_cast<unsigned char>(s[at + k])) << (8 * k);
+  return v;
+}
+
+std::string encode_range(std::optional<TrialRange> range) {
+  std::string s;
+  put_u64(s, range ? 1 : 0);
+  put_u64(s, range ? range->begin : 0);
+  put_u64(s, range ? range->end : 0);
+  return s;
+}
+std::optional<TrialRange> decode_range(const std::string& s) {
+  if (get_u64(s, 0) == 0) return std::nullopt;
+  const TrialRange r{get_u64(s, 8), get_u64(s, 16)};
+  if (r.end < r.begin) throw std::runtime_error("sweep: a malformed range between ranks");
+  return r;
+}
+
+// Test hook (tests/mpi): DCOUPLING_TEST_FAULT=throw@R or kill@R makes rank R fail after its
+// first finished range, with an exception or SIGKILL.
+void maybe_inject_fault(int rank) {
+  static const char* spec = std::getenv("DCOUPLING_TEST_FAULT");
+  if (!spec) return;
+  const std::string s = spec;
+  const std::size_t at = s.find('@');
+  if (at == std::string::npos || std::atoi(s.c_str() + at + 1) != rank) return;
+  if (s.compare(0, at, "kill") == 0) std::raise(SIGKILL);
+  if (s.compare(0, at, "throw") == 0) throw std::runtime_error("injected fault (DCOUPLING_TEST_FAULT)");
+}
+
+std::string describe(const std::exception_ptr& error) {
+  try {
+    std::rethrow_exception(error);
+  } catch (const std::exception& e) {
+    return e.what();
+  } catch (...) {
+    return "unknown exception";
+  }
+}
+
+}  // namespace
+
+int default_rank_threads(const Cluster& cluster) { return std::max(1, hardware_threads() / std::max(1, cluster.local_size())); }
+
+std::optional<SweepInput> share_sweep_input(Cluster& cluster, const std::function<SweepInput()>& validate) {
+  cluster.set_orderly(false);
+  std::string payload;
+  std::exception_ptr error;
+  if (cluster.rank() == 0) {
+    try {
+      const SweepInput input = validate();
+      payload = "1";
+      put_u64(payload, input.scenario_text.size());
+      payload += input.scenario_text;
+      for (bool d : input.done) payload.push_back(d ? '1' : '0');
+    } catch (...) {
+      error = std::current_exception();
+      payload = "0";
+    }
+  }
+  payload = cluster.broadcast(payload);
+  cluster.set_orderly(true);
+  if (error) std::rethrow_exception(error);
+  if (payload.empty() || payload[0] != '1') return std::nullopt;
+  SweepInput input;
+  const std::uint64_t length = get_u64(payload, 1);
+  if (9 + length > payload.size()) throw std::runtime_error("sweep: a truncated input from rank 0");
+  input.scenario_text = payload.substr(9, length);
+  for (std::size_t k = 9 + length; k < payload.size(); ++k) input.done.push_back(payload[k] == '1');
+  return input;
+}
+
+std::optional<std::vector<SweepCell>> run_sweep_on_ranks(
+    Cluster& cluster, const SweepLayout& layout, std::uint64_t seed, const TrialFunction& trial, int threads,
+    const std::function<void(std::size_t, const SweepCell&)>& on_cell_done,
+    const std::function<void(std::size_t, std::size_t)>& progress) {
+  const int rank = cluster.rank();
+  threads = std::max(1, threads);
+  if (threads > 1 && !cluster.serialized_threads())
+    throw std::runtime_error("sweep: this MPI library allows calls from one thread only; use --threads 1");
+  cluster.set_orderly(false);
+
+  if (rank != 0) {
+    // Worker: every range comes from rank 0, and goes back with its outcomes.
+    std::exception_ptr error;
+    try {
+      run_range_workers(layout, seed, trial, threads,
+                        [&](std::optional<TrialRange> finished, std::span<const TrialOutcome> outcomes) {
+                          if (finished) maybe_inject_fault(rank);
+                          std::string request = encode_range(finished);
+                          request.append(reinterpret_cast<const char*>(outcomes.data()), outcomes.size());
+                          cluster.send(0, kRequest, request);
+                          const ClusterMessage reply = cluster.receive(0);
+                          if (reply.tag != kReply) throw std::runtime_error("sweep: unexpected message from rank 0");
+                          return decode_range(reply.bytes);
+                        });
+    } catch (...) {
+      error = std::current_exception();
+    }
+    if (error)
+      cluster.send(0, kFail, describe(error));
+    else
+      cluster.send(0, kDone, "");
+    cluster.set_orderly(true);
+    return std::nullopt;  // rank 0 reports a failure (and exits non-zero) for the whole job
+  }
+
+  // Rank 0: its own threads take ranges straight from the scheduler; this thread serves the
+  // other ranks (MPI is called from this thread only).
+  SweepScheduler scheduler(layout, cluster.size() * threads, on_cell_done, progress);
+  std::exception_ptr local_error;
+  std::atomic<bool> local_finished{false};
+  std::thread local([&] {
+    try {
+      run_range_workers(layout, seed, trial, threads,
+                        [&](std::optional<TrialRange> finished, std::span<const TrialOutcome> outcomes) {
+                          if (finished) {
+                            maybe_inject_fault(0);
+                            scheduler.record(*finished, outcomes);
+                          }
+                          return scheduler.next();
+                        });
+    } catch (...) {
+      local_error = std::current_exception();
+      scheduler.stop();
+    }
+    local_finished = true;
+  });
+  std::string remote_error;
+  int remaining = cluster.size() - 1;
+  try {
+    while (remaining > 0 || !local_finished.load()) {
+      auto message = cluster.try_receive();
+      if (!message) {
+        std::this_thread::sleep_for(std::chrono::microseconds(50));
+        continue;
+      }
+      switch (message->tag) {
+        case kRequest: {
+          if (const auto finished = decode_range(message->bytes)) {
+            const std::string& b = message->bytes;
+            const auto* data = reinterpret_cast<const TrialOutcome*>(b.data() + 24);
+            scheduler.record(*finished, std::span<const TrialOutcome>(data, b.size() - 24));
+          }
+          cluster.send(message->source, kReply, encode_range(scheduler.next()));
+          break;
+        }
+        case kDone: --remaining; break;
+        case kFail:
+          --remaining;
+          if (remote_error.empty()) remote_error = "rank " + std::to_string(message->source) + " failed: " + message->bytes;
+          scheduler.stop();
+          break;
+        default: throw std::runtime_error("sweep: unexpected message tag " + std::to_string(message->tag));
+      }
+    }
+  } catch (...) {
+    scheduler.stop();
+    local.join();
+    throw;  // not orderly: the job is aborted
+  }
+  local.join();
+  cluster.set_orderly(true);
+  if (local_error) throw std::runtime_error("rank 0 failed: " + describe(local_error));
+  if (!remote_error.empty()) throw std::runtime_error(remote_error);
+  if (!scheduler.complete()) throw std::runtime_error("sweep: some trials never came back");
+  return scheduler.cells();
+}
+
+}  // namespace dcoupling::cli

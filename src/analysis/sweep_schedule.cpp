@@ -1,0 +1,155 @@
+#include "dcoupling/analysis/sweep_schedule.hpp"
+
+#include <algorithm>
+#include <atomic>
+#include <exception>
+#include <stdexcept>
+#include <string>
+#include <thread>
+
+namespace dcoupling {
+
+SweepLayout::SweepLayout(std::vector<SweepCell> cells, int trials, const std::vector<bool>& done)
+    : cells_(std::move(cells)), trials_(trials) {
+  if (trials_ < 1) throw std::invalid_argument("trials: expected at least 1, got " + std::to_string(trials_));
+  if (!done.empty() && done.size() != cells_.size())
+    throw std::invalid_argument("sweep layout: expected " + std::to_string(cells_.size()) + " done flags, got " +
+                                std::to_string(done.size()));
+  for (std::size_t c = 0; c < cells_.size(); ++c)
+    if (done.empty() || !done[c]) pending_.push_back(c);
+}
+
+void run_trial_range(const SweepLayout& layout, std::uint64_t seed, const TrialFunction& trial, TrialRange range,
+                     std::span<TrialOutcome> outcomes) {
+  if (range.end > layout.tasks() || range.begin > range.end || outcomes.size() != range.size())
+    throw std::invalid_argument("trial range: expected a range within the " + std::to_string(layout.tasks()) +
+                                " pending trials, got [" + std::to_string(range.begin) + ", " +
+                                std::to_string(range.end) + ")");
+  for (std::size_t task = range.begin; task < range.end; ++task) {
+    const SweepPoint& p = layout.cells()[layout.cell_of(task)].point;
+    outcomes[task - range.begin] = static_cast<TrialOutcome>(trial(p, sweep_trial_seed(seed, p, layout.trial_of(task))));
+  }
+}
+
+SweepScheduler::SweepScheduler(const SweepLayout& layout, int workers,
+                               std::function<void(std::size_t, const SweepCell&)> on_cell_done,
+                               std::function<void(std::size_t, std::size_t)> progress)
+    : layout_(layout),
+      workers_(static_cast<std::size_t>(std::max(1, workers))),
+      on_cell_done_(std::move(on_cell_done)),
+      progress_(std::move(progress)),
+      cells_(layout.cells()),
+      missing_(layout.cells().size(), 0) {
+  for (std::size_t c : layout.pending_cells()) {
+    SweepCell& cell = cells_[c];
+    cell.trials = layout.trials();
+    cell.converged = cell.diverged = cell.undecided = 0;
+    missing_[c] = layout.trials();
+  }
+}
+
+std::optional<TrialRange> SweepScheduler::next() {
+  std::lock_guard lock(mutex_);
+  const std::size_t total = layout_.tasks();
+  if (stopped_ || next_ >= total) return std::nullopt;
+  // Guided self-scheduling: an eighth of each worker's share of what is left, at most one
+  // grid point's trials (one slow point then never holds a worker for long), at least one.
+  const std::size_t left = total - next_;
+  const std::size_t size =
+      std::clamp<std::size_t>((left + 8 * workers_ - 1) / (8 * workers_), 1, static_cast<std::size_t>(layout_.trials()));
+  const TrialRange range{next_, next_ + std::min(size, left)};
+  next_ = range.end;
+  return range;
+}
+
+void SweepScheduler::record(TrialRange range, std::span<const TrialOutcome> outcomes) {
+  std::lock_guard lock(mutex_);
+  if (range.end > layout_.tasks() || range.begin > range.end || outcomes.size() != range.size())
+    throw std::invalid_argument("sweep scheduler: a range outside the pending trials came back");
+  for (std::size_t task = range.begin; task < range.end; ++task) {
+    const std::size_t c = layout_.cell_of(task);
+    SweepCell& cell = cells_[c];
+    switch (static_cast<RunStatus>(outcomes[task - range.begin])) {
+      case RunStatus::converged: ++cell.converged; break;
+      case RunStatus::diverged: ++cell.diverged; break;
+      case RunStatus::max_time: ++cell.undecided; break;
+      default: throw std::invalid_argument("sweep scheduler: unknown trial outcome " + std::to_string(outcomes[task - range.begin]));
+    }
+    if (--missing_[c] == 0 && on_cell_done_) on_cell_done_(c, cell);
+  }
+  recorded_ += range.size();
+  if (progress_) progress_(recorded_, layout_.tasks());
+}
+
+void SweepScheduler::stop() {
+  std::lock_guard lock(mutex_);
+  stopped_ = true;
+}
+
+bool SweepScheduler::complete() const {
+  std::lock_guard lock(mutex_);
+  return recorded_ == layout_.tasks();
+}
+
+std::vector<SweepCell> SweepScheduler::cells() const {
+  std::lock_guard lock(mutex_);
+  return cells_;
+}
+
+void run_range_workers(const SweepLayout& layout, std::uint64_t seed, const TrialFunction& trial, int threads,
+                       const RangeExchange& exchange) {
+  threads = std::max(1, threads);
+  std::mutex exchange_mutex;
+  std::atomic<bool> failed{false};
+  std::exception_ptr error;
+  auto worker = [&] {
+    std::optional<TrialRange> finished;
+    std::vector<TrialOutcome> outcomes;
+    try {
+      for (;;) {
+        std::optional<TrialRange> range;
+        {
+          std::lock_guard lock(exchange_mutex);
+          if (failed.load()) return;
+          range = exchange(finished, outcomes);
+        }
+        if (!range) return;
+        outcomes.assign(range->size(), 0);
+        run_trial_range(layout, seed, trial, *range, outcomes);
+        finished = range;
+      }
+    } catch (...) {
+      std::lock_guard lock(exchange_mutex);
+      if (!error) error = std::current_exception();
+      failed = true;
+    }
+  };
+  std::vector<std::thread> pool;
+  pool.reserve(static_cast<std::size_t>(threads - 1));
+  try {
+    for (int t = 1; t < threads; ++t) pool.emplace_back(worker);
+  } catch (...) {
+    failed = true;
+    for (auto& t : pool) t.join();
+    throw;
+  }
+  worker();
+  for (auto& t : pool) t.join();
+  if (error) std::rethrow_exception(error);
+}
+
+std::vector<SweepCell> run_scheduled_sweep(const SweepSpec& spec, std::vector<SweepCell> cells,
+                                           const std::vector<bool>& done, const TrialFunction& trial,
+                                           const std::function<void(std::size_t, const SweepCell&)>& on_cell_done,
+                                           const std::function<void(std::size_t, std::size_t)>& progress) {
+  const SweepLayout layout(std::move(cells), spec.trials, done);
+  SweepScheduler scheduler(layout, spec.threads, on_cell_done, progress);
+  run_range_workers(layout, spec.seed, trial, spec.threads,
+                    [&](std::optional<TrialRange> finished, std::span<const TrialOutcome> outcomes) {
+                      if (finished) scheduler.record(*finished, outcomes);
+                      return scheduler.next();
+                    });
+  return scheduler.cells();
+}
+
+}  // namespace dcoupling

@@ -1,0 +1,173 @@
+#include "dcoupling/io/sweep_checkpoint.hpp"
+
+#include <fcntl.h>
+#include <unistd.h>
+
+#include <bit>
+#include <cerrno>
+#include <charconv>
+#include <cstring>
+#include <fstream>
+#include <sstream>
+#include <stdexcept>
+
+#include "dcoupling/io/input_error.hpp"
+#include "dcoupling/io/output_files.hpp"
+
+namespace dcoupling::io {
+namespace fs = std::filesystem;
+
+namespace {
+
+constexpr const char* kTitle =
+    "# dcoupling sweep checkpoint: finished grid points (cell INDEX CONVERGED DIVERGED UNDECIDED)";
+constexpr int kFormatVersion = 1;
+
+void put_u64(std::string& s, std::uint64_t v) {
+  for (int k = 0; k < 8; ++k) s.push_back(static_cast<char>((v >> (8 * k)) & 0xff));
+}
+void put_values(std::string& s, const char* tag, bool swept, const std::vector<double>& values) {
+  s += tag;
+  s.push_back(swept ? '1' : '0');
+  put_u64(s, values.size());
+  for (double v : values) put_u64(s, std::bit_cast<std::uint64_t>(v));
+}
+
+std::string hex64(std::uint64_t v) {
+  static const char* digits = "0123456789abcdef";
+  std::string out(16, '0');
+  for (int k = 15; k >= 0; --k, v >>= 4) out[static_cast<std::size_t>(k)] = digits[v & 0xf];
+  return out;
+}
+
+std::string quoted(const std::string& line) { return "'" + (line.size() > 60 ? line.substr(0, 60) + "..." : line) + "'"; }
+
+}  // namespace
+
+std::string sweep_fingerprint(const SweepIdentity& id) {
+  std::string s = "dcoupling-sweep/" + std::to_string(kFormatVersion) + "/" + id.version + "/";
+  put_u64(s, id.scenario_bytes.size());
+  s += id.scenario_bytes;
+  put_u64(s, id.seed);
+  put_u64(s, static_cast<std::uint64_t>(id.trials));
+  put_values(s, "R", id.rotations, id.rotation_values);
+  put_values(s, "P", id.perturbations, id.perturbation_values);
+  std::uint64_t h = 0xcbf29ce484222325ull;  // FNV-1a 64
+  for (unsigned char c : s) h = (h ^ c) * 0x100000001b3ull;
+  return hex64(h);
+}
+
+SweepCheckpoint::SweepCheckpoint(fs::path path, const std::string& fingerprint, std::size_t cells, int trials)
+    : path_(std::move(path)), trials_(trials), done_(cells, false), counts_(cells) {
+  const std::string file = path_.string();
+  std::error_code ec;
+  const bool exists = fs::exists(path_, ec);
+  std::string text;
+  if (exists) {
+    std::ifstream in(path_, std::ios::binary);
+    if (!in) throw InputError({file, 0, 0}, "checkpoint", "cannot open the file for reading");
+    std::ostringstream buffer;
+    buffer << in.rdbuf();
+    text = buffer.str();
+  }
+  const std::string header = std::string(kTitle) + "\nversion " + std::to_string(kFormatVersion) + "\nfingerprint " +
+                             fingerprint + "\ncells " + std::to_string(cells) + "\n";
+  std::size_t keep = 0;  // bytes of whole lines to keep
+  if (text.empty()) {
+    write_file_atomically(path_, header);  // never a torn header
+    keep = header.size();
+  } else {
+    std::size_t pos = 0;
+    int line_no = 0;
+    // Header: four lines, each compared whole; the fingerprint line names the mismatch.
+    std::istringstream expected(header);
+    std::string want;
+    while (std::getline(expected, want)) {
+      ++line_no;
+      const std::size_t eol = text.find('\n', pos);
+      const std::string got = text.substr(pos, eol == std::string::npos ? std::string::npos : eol - pos);
+      if (got != want || eol == std::string::npos) {
+        if (line_no == 1)
+          throw InputError({file, 1, 1}, "checkpoint", "a dcoupling sweep checkpoint", quoted(got));
+        if (line_no == 3 && got.rfind("fingerprint ", 0) == 0)
+          throw InputError({file, 3, 13}, "fingerprint",
+                           fingerprint + " (this scenario, seed, grid, trials and version)",
+                           got.substr(12) + ", a checkpoint of another sweep (use another file, or delete this one)");
+        throw InputError({file, line_no, 1}, "checkpoint", "'" + want + "'", quoted(got));
+      }
+      pos = eol + 1;
+    }
+    keep = pos;
+    for (;;) {
+      if (pos >= text.size()) break;
+      const std::size_t eol = text.find('\n', pos);
+      if (eol == std::string::npos) break;  // torn last line: dropped below
+      ++line_no;
+      const std::string line = text.substr(pos, eol - pos);
+      auto bad = [&](const std::string& what) {
+        return InputError({file, line_no, 1}, "cell", what, quoted(line));
+      };
+      if (line.rfind("cell ", 0) != 0) throw bad("'cell INDEX CONVERGED DIVERGED UNDECIDED'");
+      long long v[4] = {0, 0, 0, 0};
+      const char* p = line.data() + 5;
+      const char* end = line.data() + line.size();
+      for (int k = 0; k < 4; ++k) {
+        if (k > 0) {
+          if (p >= end || *p != ' ') throw bad("four whole numbers after 'cell'");
+          ++p;
+        }
+        const auto [q, err] = std::from_chars(p, end, v[k]);
+        if (err != std::errc() || q == p || v[k] < 0) throw bad("four whole numbers after 'cell'");
+        p = q;
+      }
+      if (p != end) throw bad("four whole numbers after 'cell'");
+      if (static_cast<unsigned long long>(v[0]) >= cells)
+        throw bad("a grid point index below " + std::to_string(cells));
+      if (v[1] + v[2] + v[3] != trials) throw bad("counts that add up to " + std::to_string(trials) + " trials");
+      const auto c = static_cast<std::size_t>(v[0]);
+      if (done_[c]) throw bad("each grid point once (point " + std::to_string(c) + " is listed twice)");
+      done_[c] = true;
+      counts_[c] = {static_cast<int>(v[1]), static_cast<int>(v[2]), static_cast<int>(v[3])};
+      pos = eol + 1;
+      keep = pos;
+    }
+  }
+  fd_ = ::open(path_.c_str(), O_WRONLY | O_APPEND | O_CLOEXEC);
+  if (fd_ < 0) throw std::runtime_error(file + ": cannot open the checkpoint for appending (" + std::strerror(errno) + ")");
+  if (!text.empty() && keep < text.size() && ::ftruncate(fd_, static_cast<off_t>(keep)) != 0)
+    throw std::runtime_error(file + ": cannot drop the torn last line (" + std::strerror(errno) + ")");
+}
+
+SweepCheckpoint::~SweepCheckpoint() {
+  if (fd_ >= 0) ::close(fd_);
+}
+
+std::size_t SweepCheckpoint::done_count() const {
+  std::size_t n = 0;
+  for (bool d : done_) n += d ? 1 : 0;
+  return n;
+}
+
+void SweepCheckpoint::fill(std::vector<SweepCell>& cells) const {
+  if (cells.size() != done_.size())
+    throw std::invalid_argument("checkpoint: expected " + std::to_string(done_.size()) + " grid points, got " +
+                                std::to_string(cells.size()));
+  for (std::size_t c = 0; c < cells.size(); ++c) {
+    if (!done_[c]) continue;
+    cells[c].trials = trials_;
+    cells[c].converged = counts_[c].converged;
+    cells[c].diverged = counts_[c].diverged;
+    cells[c].undecided = counts_[c].undecided;
+  }
+}
+
+void SweepCheckpoint::append(std::size_t index, const SweepCell& cell) {
+  const std::string line = "cell " + std::to_string(index) + " " + std::to_string(cell.converged) + " " +
+                           std::to_string(cell.diverged) + " " + std::to_string(cell.undecided) + "\n";
+  // One write(2) per line: with O_APPEND a kill leaves at most this line torn.
+  const ssize_t n = ::write(fd_, line.data(), line.size());
+  if (n != static_cast<ssize_t>(line.size()) || ::fdatasync(fd_) != 0)
+    throw std::runtime_error(path_.string() + ": cannot append to the checkpoint (" + std::strerror(errno) + ")");
+}
+
+}  // namespace dcoupling::io

@@ -1,0 +1,152 @@
+// Sweep checkpoints: what is appended is read back; a torn last line (a kill mid-write) is
+// dropped; another sweep's checkpoint, or a file that is no checkpoint, is refused.
+#include <gtest/gtest.h>
+#include <unistd.h>
+
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+
+#include "dcoupling/io/input_error.hpp"
+#include "dcoupling/io/sweep_checkpoint.hpp"
+
+using namespace dcoupling;
+namespace fs = std::filesystem;
+
+namespace {
+
+struct Scratch {
+  fs::path dir = fs::temp_directory_path() / ("dcoupling-ckpt-" + std::to_string(::getpid()) + "-" +
+                                              ::testing::UnitTest::GetInstance()->current_test_info()->name());
+  Scratch() {
+    fs::remove_all(dir);
+    fs::create_directories(dir);
+  }
+  ~Scratch() { fs::remove_all(dir); }
+};
+
+std::string slurp(const fs::path& p) {
+  std::ifstream in(p, std::ios::binary);
+  std::ostringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+void spit(const fs::path& p, const std::string& text) { std::ofstream(p, std::ios::binary) << text; }
+
+SweepCell cell(int converged, int diverged, int undecided) {
+  SweepCell c;
+  c.trials = converged + diverged + undecided;
+  c.converged = converged, c.diverged = diverged, c.undecided = undecided;
+  return c;
+}
+
+io::SweepIdentity identity() {
+  io::SweepIdentity id;
+  id.scenario_bytes = "task: homing\n";
+  id.seed = 5;
+  id.trials = 4;
+  id.rotations = true;
+  id.rotation_values = {0, 90, 180};
+  id.version = "0.1.0";
+  return id;
+}
+
+std::string error_of(const fs::path& path, const std::string& fingerprint, std::size_t cells = 3) {
+  try {
+    io::SweepCheckpoint c(path, fingerprint, cells, 4);
+  } catch (const io::InputError& e) {
+    return e.what();
+  }
+  return "";
+}
+
+}  // namespace
+
+TEST(SweepCheckpoint, FingerprintChangesWithEveryIngredient) {
+  const std::string base = io::sweep_fingerprint(identity());
+  EXPECT_EQ(base.size(), 16u);
+  EXPECT_EQ(base, io::sweep_fingerprint(identity()));
+  auto changed = [&](auto edit) {
+    io::SweepIdentity id = identity();
+    edit(id);
+    return io::sweep_fingerprint(id);
+  };
+  EXPECT_NE(base, changed([](auto& id) { id.scenario_bytes += " "; }));
+  EXPECT_NE(base, changed([](auto& id) { id.seed = 6; }));
+  EXPECT_NE(base, changed([](auto& id) { id.trials = 5; }));
+  EXPECT_NE(base, changed([](auto& id) { id.rotation_values[1] = std::nextafter(90.0, 91.0); }));
+  EXPECT_NE(base, changed([](auto& id) { id.perturbations = true; }));
+  EXPECT_NE(base, changed([](auto& id) { id.version = "0.2.0"; }));
+  EXPECT_NE(base, changed([](auto& id) {  // values moved from one axis to the other
+    id.perturbation_values = id.rotation_values;
+    id.rotation_values.clear();
+  }));
+}
+
+TEST(SweepCheckpoint, AppendedPointsAreReadBackAndATornLastLineIsDropped) {
+  Scratch s;
+  const fs::path file = s.dir / "c.ckpt";
+  const std::string fp = io::sweep_fingerprint(identity());
+  {
+    io::SweepCheckpoint c(file, fp, 3, 4);
+    EXPECT_EQ(c.done_count(), 0u);
+    c.append(2, cell(1, 2, 1));
+    c.append(0, cell(4, 0, 0));
+  }
+  spit(file, slurp(file) + "cell 1 3");  // killed mid-write
+  {
+    io::SweepCheckpoint c(file, fp, 3, 4);
+    EXPECT_EQ(c.done(), (std::vector<bool>{true, false, true}));
+    std::vector<SweepCell> cells(3);
+    c.fill(cells);
+    EXPECT_EQ(cells[2].converged, 1);
+    EXPECT_EQ(cells[2].diverged, 2);
+    EXPECT_EQ(cells[2].undecided, 1);
+    EXPECT_EQ(cells[0].converged, 4);
+    EXPECT_EQ(cells[1].trials, 0);
+    EXPECT_EQ(slurp(file).find("cell 1 3"), std::string::npos);  // torn line cut off before appending
+    c.append(1, cell(0, 0, 4));
+  }
+  const std::string text = slurp(file);
+  EXPECT_EQ(text.substr(text.size() - 26), "cell 0 4 0 0\ncell 1 0 0 4\n") << text;
+  io::SweepCheckpoint again(file, fp, 3, 4);
+  EXPECT_EQ(again.done_count(), 3u);
+}
+
+TEST(SweepCheckpoint, AnotherSweepsCheckpointIsRefusedWithTheLocation) {
+  Scratch s;
+  const fs::path file = s.dir / "c.ckpt";
+  { io::SweepCheckpoint c(file, io::sweep_fingerprint(identity()), 3, 4); }
+  io::SweepIdentity other = identity();
+  other.seed = 6;
+  const std::string e = error_of(file, io::sweep_fingerprint(other));
+  EXPECT_EQ(e.rfind(file.string() + ":3:13: fingerprint: expected " + io::sweep_fingerprint(other), 0), 0u) << e;
+  EXPECT_NE(e.find("got " + io::sweep_fingerprint(identity())), std::string::npos) << e;
+  // Same fingerprint but another grid size: refused on the cells line.
+  EXPECT_NE(error_of(file, io::sweep_fingerprint(identity()), 4).find(":4:1: checkpoint: expected 'cells 4'"),
+            std::string::npos);
+}
+
+TEST(SweepCheckpoint, MalformedFilesAreRefusedAndLeftAlone) {
+  Scratch s;
+  const std::string fp = io::sweep_fingerprint(identity());
+  const fs::path csv = s.dir / "roa.csv";
+  spit(csv, "rotation_deg,trials\n0,4\n");
+  EXPECT_NE(error_of(csv, fp).find("roa.csv:1:1: checkpoint: expected a dcoupling sweep checkpoint, got 'rotation_deg"),
+            std::string::npos);
+  EXPECT_EQ(slurp(csv), "rotation_deg,trials\n0,4\n");
+
+  const fs::path file = s.dir / "c.ckpt";
+  { io::SweepCheckpoint c(file, fp, 3, 4); }
+  const std::string header = slurp(file);
+  spit(file, header + "cell 0 1 1 1\n");
+  EXPECT_NE(error_of(file, fp).find(":5:1: cell: expected counts that add up to 4 trials"), std::string::npos);
+  spit(file, header + "cell 3 4 0 0\n");
+  EXPECT_NE(error_of(file, fp).find("a grid point index below 3"), std::string::npos);
+  spit(file, header + "cell 1 4 0 0\ncell 1 4 0 0\n");
+  EXPECT_NE(error_of(file, fp).find(":6:1: cell: expected each grid point once"), std::string::npos);
+  spit(file, header + "cell 1 4 0 x\n");
+  EXPECT_NE(error_of(file, fp).find("four whole numbers"), std::string::npos);
+  spit(file, header + "cell 1 -4 8 0\n");
+  EXPECT_NE(error_of(file, fp).find("four whole numbers"), std::string::npos);
+}
