@@ -5,7 +5,10 @@
 #   unbalanced: rotations 0..180: the converging half (|theta| < 90, the whole duration) comes
 #               first in grid order and the diverging half (stops within a few steps, ~100x
 #               cheaper) last, so fixed slices would leave one rank with nearly all the work.
-# Also one run without mpirun (MPI never initialised) as the reference. Writes
+# Also one run without mpirun (MPI never initialised) as the reference. Ranks are not bound to
+# cores (--bind-to none): on a shared machine a bound rank is stuck on whichever core the other
+# jobs crowd (the scheduler then rightly hands it little work). DCOUPLING_SWEEP_STATS makes rank 0
+# print each rank's trials and CPU seconds: the split of the work, whatever the load. Writes
 # bench/results/mpi_sweep.md (bench/report.py copies it into docs/performance.md).
 #   bash bench/mpi_sweep.sh [PAIRS]     (default 3 pairs per grid)
 # Environment: DCOUPLING_CLI (default build/release/apps/dcoupling), MPIEXEC (default mpirun).
@@ -37,8 +40,9 @@ run() {  # run RANKS ROTATIONS TRIALS
   if [ "$1" = 0 ]; then
     "$cli" sweep "$work/s.yaml" --rotations "$2" --perturbations 0:0:1 --trials "$3" --threads 1 --out "$work/out0" >/dev/null
   else
-    "$mpiexec" --allow-run-as-root --oversubscribe -np "$1" "$cli" sweep "$work/s.yaml" --rotations "$2" \
-      --perturbations 0:0:1 --trials "$3" --threads 1 --out "$work/out$1" >/dev/null
+    DCOUPLING_SWEEP_STATS=1 "$mpiexec" --bind-to none --allow-run-as-root --oversubscribe -np "$1" "$cli" sweep \
+      "$work/s.yaml" --rotations "$2" --perturbations 0:0:1 --trials "$3" --threads 1 --out "$work/out$1" \
+      >/dev/null 2>"$work/stats$1"
   fi
   end=$(date +%s.%N)
   echo "$end - $start" | bc -l
@@ -53,12 +57,12 @@ load_before=$(cut -d' ' -f1-3 /proc/loadavg)
   echo "$(grep -m1 'model name' /proc/cpuinfo | cut -d: -f2- | sed 's/^ *//'), $(nproc) cores, shared with other"
   echo "builds: load average before $load_before."
   echo
-  echo "| grid | points x trials | no mpirun | 1 rank (s) | 2 ranks (s) | speed-up per pair | median |"
-  echo "|---|---|---|---|---|---|---|"
+  echo "| grid | points x trials | no mpirun | 1 rank (s) | 2 ranks (s) | speed-up per pair | median | last 2-rank run: trials, CPU s per rank |"
+  echo "|---|---|---|---|---|---|---|---|"
 } > "$work/report.md"
 
 for grid in balanced unbalanced; do
-  if [ "$grid" = balanced ]; then rotations=-60:60:2; trials=40; else rotations=0:180:2; trials=80; fi
+  if [ "$grid" = balanced ]; then rotations=-60:60:2; trials=60; else rotations=0:180:2; trials=80; fi
   points=$(( $(echo "$rotations" | awk -F: '{print int(($2 - $1) / $3) + 1}') ))
   plain=$(run 0 "$rotations" "$trials")
   ones=() twos=() ratios=()
@@ -72,7 +76,8 @@ for grid in balanced unbalanced; do
     echo "$grid pair $p: 1 rank ${ones[-1]} s, 2 ranks ${twos[-1]} s, speed-up ${ratios[-1]}" >&2
   done
   median=$(printf '%s\n' "${ratios[@]}" | sort -n | awk '{a[NR] = $1} END {print (NR % 2) ? a[(NR + 1) / 2] : (a[NR / 2] + a[NR / 2 + 1]) / 2}')
-  echo "| $grid ($rotations) | $points x $trials | $(printf '%.2f' "$plain") s | ${ones[*]} | ${twos[*]} | ${ratios[*]} | **$median** |" >> "$work/report.md"
+  split=$(sed -n 's/^rank \([0-9]*\) trials,cpu_seconds: \([0-9]*\) \([0-9.]*\)$/r\1: \2, \3/p' "$work/stats2" | awk '{printf "%s%s", sep, $0; sep = "; "}')
+  echo "| $grid ($rotations) | $points x $trials | $(printf '%.2f' "$plain") s | ${ones[*]} | ${twos[*]} | ${ratios[*]} | **$median** | $split |" >> "$work/report.md"
 done
 {
   echo

@@ -262,6 +262,10 @@ def main():
         targets.append(("Full reproduction well under 10 s", f"{rs:.2f} s", rs < 5))
     except ValueError:
         targets.append(("Full reproduction well under 10 s", repro, False))
+    # Written by bench/mpi_sweep.sh (its own run, not part of run.sh): copied as it is.
+    mpi = os.path.join(r, "mpi_sweep.md")
+    if os.path.exists(mpi):
+        md.append(open(mpi).read().rstrip() + "\n")
     md.append("## Allocation\n")
     md.append("Not timed here: `tests/alloc` (ctest) counts malloc/calloc/realloc and operator new in its own "
               "binary and checks that homing, formation paths (b) and (c), the gradient law and the whole "

@@ -209,6 +209,9 @@ int run_sweep_command(const SweepArgs& args) {
   if (rank >= 0 && mpi_built()) return run_sweep_on_cluster(args);
   if (rank > 0) return kOk;  // built without MPI: rank 0 runs the whole sweep alone
   if (rank == 0) std::cerr << "warning: built without MPI; rank 0 runs the whole sweep\n";
+  if (const char* tasks = std::getenv("SLURM_NTASKS"); tasks && rank < 0 && std::getenv("SLURM_PROCID") && std::atoi(tasks) > 1)
+    std::cerr << "warning: Slurm started " << tasks << " tasks without an MPI environment (srun needs --mpi=pmix): "
+              << "each task runs the whole sweep\n";
   const std::string text = read_scenario_bytes(args.scenario);
   const SweepSetup setup = setup_sweep(args, text, args.threads > 0 ? args.threads : hardware_threads());
   const auto checkpoint = open_checkpoint(args, setup, text);

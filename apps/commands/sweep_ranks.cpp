@@ -5,6 +5,7 @@
 #include <csignal>
 #include <cstdlib>
 #include <cstring>
+#include <ctime>
 #include <exception>
 #include <iostream>
 #include <stdexcept>
@@ -63,6 +64,9 @@ std::string describe(const std::exception_ptr& error) {
   }
 }
 
+// CPU time of this process (all its threads), for DCOUPLING_SWEEP_STATS.
+double cpu_seconds() { return static_cast<double>(std::clock()) / CLOCKS_PER_SEC; }
+
 }  // namespace
 
 int default_rank_threads(const Cluster& cluster) { return std::max(1, hardware_threads() / std::max(1, cluster.local_size())); }
@@ -108,10 +112,14 @@ std::optional<std::vector<SweepCell>> run_sweep_on_ranks(
   if (rank != 0) {
     // Worker: every range comes from rank 0, and goes back with its outcomes.
     std::exception_ptr error;
+    std::size_t ran = 0;
     try {
       run_range_workers(layout, seed, trial, threads,
                         [&](std::optional<TrialRange> finished, std::span<const TrialOutcome> outcomes) {
-                          if (finished) maybe_inject_fault(rank);
+                          if (finished) {
+                            maybe_inject_fault(rank);
+                            ran += finished->size();
+                          }
                           std::string request = encode_range(finished);
                           request.append(reinterpret_cast<const char*>(outcomes.data()), outcomes.size());
                           cluster.send(0, kRequest, request);
@@ -125,7 +133,7 @@ std::optional<std::vector<SweepCell>> run_sweep_on_ranks(
     if (error)
       cluster.send(0, kFail, describe(error));
     else
-      cluster.send(0, kDone, "");
+      cluster.send(0, kDone, std::to_string(ran) + " " + std::to_string(cpu_seconds()));
     cluster.set_orderly(true);
     return std::nullopt;  // rank 0 reports a failure (and exits non-zero) for the whole job
   }
@@ -135,12 +143,15 @@ std::optional<std::vector<SweepCell>> run_sweep_on_ranks(
   SweepScheduler scheduler(layout, cluster.size() * threads, on_cell_done, progress);
   std::exception_ptr local_error;
   std::atomic<bool> local_finished{false};
+  std::size_t local_trials = 0;  // under run_range_workers' exchange lock
+  std::vector<std::string> stats(static_cast<std::size_t>(cluster.size()));
   std::thread local([&] {
     try {
       run_range_workers(layout, seed, trial, threads,
                         [&](std::optional<TrialRange> finished, std::span<const TrialOutcome> outcomes) {
                           if (finished) {
                             maybe_inject_fault(0);
+                            local_trials += finished->size();
                             scheduler.record(*finished, outcomes);
                           }
                           return scheduler.next();
@@ -170,7 +181,10 @@ std::optional<std::vector<SweepCell>> run_sweep_on_ranks(
           cluster.send(message->source, kReply, encode_range(scheduler.next()));
           break;
         }
-        case kDone: --remaining; break;
+        case kDone:
+          --remaining;
+          stats[static_cast<std::size_t>(message->source)] = message->bytes;
+          break;
         case kFail:
           --remaining;
           if (remote_error.empty()) remote_error = "rank " + std::to_string(message->source) + " failed: " + message->bytes;
@@ -186,6 +200,9 @@ std::optional<std::vector<SweepCell>> run_sweep_on_ranks(
   }
   local.join();
   cluster.set_orderly(true);
+  stats[0] = std::to_string(local_trials) + " " + std::to_string(cpu_seconds());
+  if (std::getenv("DCOUPLING_SWEEP_STATS"))  // bench/mpi_sweep.sh: the balance, free of the machine's load
+    for (std::size_t r = 0; r < stats.size(); ++r) std::cerr << "rank " << r << " trials,cpu_seconds: " << stats[r] << "\n";
   if (local_error) throw std::runtime_error("rank 0 failed: " + describe(local_error));
   if (!remote_error.empty()) throw std::runtime_error(remote_error);
   if (!scheduler.complete()) throw std::runtime_error("sweep: some trials never came back");
