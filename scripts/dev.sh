@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # One entry point for the README's Quick start and for CI.
-#   bash scripts/dev.sh main   install what is missing, build (release), run the main job
+#   bash scripts/dev.sh main   install what is missing, build the dcoupling program only
+#                              (preset app: no tests, benchmarks or fuzzers), run the main job
 #   bash scripts/dev.sh test   install what is missing, build, run every test: the release
 #                              suite, the suite again under ASan+UBSan, and each fuzzer
 #                              for a bounded time (FUZZ_SECONDS, default 30: a smoke run
@@ -13,16 +14,21 @@ bash scripts/install-deps.sh
 jobs=$(nproc 2>/dev/null || echo 2)
 # Elapsed seconds at each stage, so a slow CI run shows where its time went.
 stage() { echo "== [$(date -u +%H:%M:%S), ${SECONDS} s] $*"; }
-stage "release build"
-cmake --preset release >/dev/null
-cmake --build --preset release -j "$jobs"
+if [ "$job" = main ]; then
+  # The main job runs only the program: build it and what it links, nothing else.
+  stage "build the dcoupling program (preset app)"
+  cmake --preset app >/dev/null
+  cmake --build --preset app -j "$jobs"
+else
+  stage "release build"
+  cmake --preset release >/dev/null
+  cmake --build --preset release -j "$jobs"
+fi
 case "$job" in
   main)
-    if ./build/release/apps/dcoupling reproduce --help >/dev/null 2>&1; then
-      ./build/release/apps/dcoupling reproduce --out out/reproduce
-    else
-      ./build/release/apps/dcoupling run examples/homing.yaml --out out/homing
-    fi
+    stage "reproduce"
+    ./build/app/apps/dcoupling reproduce --out out/reproduce
+    stage "done"
     ;;
   quick)
     ctest --preset release -j "$jobs"
