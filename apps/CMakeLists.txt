@@ -31,3 +31,21 @@ else()
 endif()
 set(DCOUPLING_HAVE_MPI ${MPI_CXX_FOUND} PARENT_SCOPE)
 target_link_libraries(dcoupling_cli PRIVATE dcoupling_mpi_cluster)
+
+# Shell completion, into the folders bash-completion and zsh look in.
+install(FILES ${PROJECT_SOURCE_DIR}/completion/dcoupling.bash
+        DESTINATION ${CMAKE_INSTALL_DATADIR}/bash-completion/completions RENAME dcoupling)
+install(FILES ${PROJECT_SOURCE_DIR}/completion/_dcoupling DESTINATION ${CMAKE_INSTALL_DATADIR}/zsh/site-functions)
+
+# The man page, made from `dcoupling --help` and each verb's --help by help2man (optional).
+find_program(DCOUPLING_HELP2MAN help2man)
+if(DCOUPLING_HELP2MAN)
+  set(DCOUPLING_MAN ${CMAKE_CURRENT_BINARY_DIR}/dcoupling.1)
+  add_custom_command(OUTPUT ${DCOUPLING_MAN}
+    COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/man_page.sh ${DCOUPLING_HELP2MAN} $<TARGET_FILE:dcoupling_cli> ${DCOUPLING_MAN}
+    DEPENDS dcoupling_cli ${CMAKE_CURRENT_SOURCE_DIR}/man_page.sh VERBATIM)
+  add_custom_target(dcoupling_man ALL DEPENDS ${DCOUPLING_MAN})
+  install(FILES ${DCOUPLING_MAN} DESTINATION ${CMAKE_INSTALL_MANDIR}/man1)
+else()
+  message(STATUS "help2man not found: the dcoupling.1 man page is skipped (apt-get install help2man)")
+endif()

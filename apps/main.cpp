@@ -11,6 +11,7 @@ int main(int argc, char** argv) {
   app.require_subcommand(1);
   app.set_version_flag("--version", "dcoupling 0.1.0");
   Action action;
+  register_new(app, action);
   register_run(app, action);
   register_check(app, action);
   register_sweep(app, action);
@@ -18,8 +19,11 @@ int main(int argc, char** argv) {
   register_locate(app, action);
   register_calibrate(app, action);
   register_export(app, action);
+  add_quiet_flags(app);
+  describe_verbs(app);
   try {
     app.parse(argc, argv);
+    apply_quiet(app);
   } catch (const CLI::ParseError& e) {
     // Under mpirun/srun every rank parses the same line: rank 0 alone reports, and its exit code is the job's.
     if (launcher_rank() > 0) return kOk;

@@ -12,6 +12,9 @@ cd "$(dirname "$0")/.."
 job="${1:-main}"
 bash scripts/install-deps.sh
 jobs=$(nproc 2>/dev/null || echo 2)
+# With ccache (used when installed), paths relative to this folder: a fresh clone anywhere
+# reuses what another clone compiled.
+export CCACHE_BASEDIR="${CCACHE_BASEDIR:-$PWD}"
 # Elapsed seconds at each stage, so a slow CI run shows where its time went.
 stage() { echo "== [$(date -u +%H:%M:%S), ${SECONDS} s] $*"; }
 if [ "$job" = main ]; then

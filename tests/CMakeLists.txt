@@ -24,9 +24,16 @@ if(TARGET dcoupling_cli)
     DCOUPLING_BINARY="$<TARGET_FILE:dcoupling_cli>"
     DCOUPLING_TEST_TMP="${CMAKE_CURRENT_BINARY_DIR}/tmp")
   add_dependencies(dcoupling_cli_tests dcoupling_cli)
+  if(TARGET dcoupling_man)  # the man page, checked by tests/cli/test_onboarding_cli.cpp
+    add_dependencies(dcoupling_cli_tests dcoupling_man)
+    target_compile_definitions(dcoupling_cli_tests PRIVATE DCOUPLING_MAN_PAGE="$<TARGET_FILE_DIR:dcoupling_cli>/dcoupling.1")
+  endif()
   gtest_discover_tests(dcoupling_cli_tests DISCOVERY_TIMEOUT 60)
   # The exported header on an emulated Cortex-M4F (label firmware; skips without the cross tools).
   add_subdirectory(firmware)
+  # The bash completion, sourced and driven as bash would (COMP_WORDS, compgen).
+  add_test(NAME completion.bash
+           COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/test_completion.sh ${PROJECT_SOURCE_DIR} $<TARGET_FILE:dcoupling_cli>)
 endif()
 
 # find_package(dcoupling) against the installed tree.

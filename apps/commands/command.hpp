@@ -2,6 +2,8 @@
 // Each verb registers a CLI11 subcommand and, when chosen, sets `action`.
 #include <CLI/CLI.hpp>
 #include <functional>
+#include <string>
+#include <vector>
 
 namespace dcoupling::cli {
 
@@ -15,5 +17,17 @@ void register_reproduce(CLI::App& app, Action& action);
 void register_locate(CLI::App& app, Action& action);
 void register_calibrate(CLI::App& app, Action& action);
 void register_export(CLI::App& app, Action& action);
+void register_new(CLI::App& app, Action& action);
+
+/// One example command per verb, shown by `dcoupling --help` (and so in the man page).
+struct VerbExample {
+  std::string verb, example;
+};
+const std::vector<VerbExample>& verb_examples();
+/// After every verb is registered: the help footer listing each verb with its example.
+void describe_verbs(CLI::App& app);
+/// -q/--quiet on every verb; apply_quiet after parsing silences all but errors.
+void add_quiet_flags(CLI::App& app);
+void apply_quiet(const CLI::App& app);
 
 }  // namespace dcoupling::cli

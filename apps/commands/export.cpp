@@ -45,7 +45,7 @@ int run_export(const ExportArgs& args) {
 void register_export(CLI::App& app, Action& action) {
   auto* cmd = app.add_subcommand("export", "Write the scenario's estimator and controller as a C header for firmware");
   auto args = std::make_shared<ExportArgs>();
-  cmd->add_option("scenario", args->scenario, "Scenario file (YAML): homing, or formation with law: distance-coupled")
+  cmd->add_option("scenario", args->scenario, "Scenario file (YAML; - reads standard input): homing, or formation with law: distance-coupled")
       ->required();
   cmd->add_option("--out", args->out, "Header file to write (default: standard output); replaced atomically");
   cmd->add_option("--prefix", args->prefix, "Prefix of every name in the header (default dc)");

@@ -3,6 +3,7 @@
 #include <iostream>
 
 #include "command.hpp"
+#include "console.hpp"
 #include "dcoupling/analysis/parallel.hpp"
 #include "dcoupling/experiments/reproduce.hpp"
 
@@ -24,7 +25,14 @@ int run_reproduce(const ReproduceArgs& args) {
   options.seed = args.seed;
   std::cout << "reproducing the paper's experiments" << (args.quick ? " (quick)" : "") << " into " << args.out << "\n";
   const auto start = std::chrono::steady_clock::now();
-  const auto results = experiments::reproduce_all(options, std::cout);
+  std::vector<experiments::ExperimentResult> results;
+  {
+    // Always longer than a couple of seconds: the line shows from the start (on a terminal).
+    ProgressLine line("reproduce");
+    AboveProgress log(std::cout, line);
+    if (line.enabled()) options.progress = [&line](std::size_t done, std::size_t total) { line.update(done, total); };
+    results = experiments::reproduce_all(options, log.stream());
+  }
   const double elapsed = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   experiments::write_report(results, options, elapsed);
   int agreeing = 0;

@@ -1,10 +1,12 @@
-// `dcoupling run SCENARIO.yaml [--out DIR]` and `dcoupling check SCENARIO.yaml`.
+// `dcoupling run SCENARIO.yaml [--out DIR]` and `dcoupling check [--json] SCENARIO.yaml`.
+#include <cmath>
 #include <filesystem>
 #include <iomanip>
 #include <iostream>
 #include <optional>
 
 #include "command.hpp"
+#include "console.hpp"
 #include "dcoupling/io/formation_output.hpp"
 #include "dcoupling/io/homing_output.hpp"
 #include "dcoupling/io/output_files.hpp"
@@ -15,8 +17,45 @@ namespace dcoupling::cli {
 namespace {
 
 std::string default_out_dir(const std::string& scenario_path) {
-  return (std::filesystem::path("out") / std::filesystem::path(scenario_path).stem()).string();
+  return (std::filesystem::path("out") / scenario_stem(scenario_path)).string();
 }
+
+// Forwards samples to the recorder and moves the progress line (steps = t / dt).
+class HomingProgress : public HomingObserver {
+ public:
+  HomingProgress(HomingObserver& inner, ProgressLine& line, const SimulationOptions& options)
+      : inner_(inner), line_(line), dt_(options.dt), total_(static_cast<std::size_t>(options.step_count())) {}
+  void on_sample(double t, int agent, const Eigen::VectorXd& position, const Eigen::VectorXd& estimate,
+                 double V) override {
+    inner_.on_sample(t, agent, position, estimate, V);
+    if (line_.enabled()) line_.update(static_cast<std::size_t>(std::llround(t / dt_)), total_);
+  }
+
+ private:
+  HomingObserver& inner_;
+  ProgressLine& line_;
+  double dt_;
+  std::size_t total_;
+};
+
+class FormationProgress : public FormationObserver {
+ public:
+  FormationProgress(FormationObserver& inner, ProgressLine& line, const SimulationOptions& options)
+      : inner_(inner), line_(line), dt_(options.dt), total_(static_cast<std::size_t>(options.step_count())) {}
+  void on_sample(double t, const Eigen::MatrixXd& positions, const Eigen::MatrixXd* estimates, double W) override {
+    inner_.on_sample(t, positions, estimates, W);
+    if (line_.enabled()) line_.update(static_cast<std::size_t>(std::llround(t / dt_)), total_);
+  }
+
+ private:
+  FormationObserver& inner_;
+  ProgressLine& line_;
+  double dt_;
+  std::size_t total_;
+};
+
+// A run shows its progress only when it looks like taking more than this.
+constexpr double kProgressAfterSeconds = 2.0;
 
 void warn_unstable(const HomingPrediction& prediction) {
   if (!prediction.stable)
@@ -68,7 +107,12 @@ int run_formation(const io::Scenario& scenario, const std::string& out_dir) {
   const auto linearization = formation_linearization(problem);
   warn_formation_unstable(linearization);
   io::FormationCsvRecorder recorder(problem.dimension(), problem.law() == FormationLaw::distance_coupled);
-  const FormationResult result = simulate_formation(problem, start, scenario.simulation, scenario.seed, &recorder);
+  FormationResult result;
+  {
+    ProgressLine line("run", kProgressAfterSeconds);
+    FormationProgress observer(recorder, line, scenario.simulation);
+    result = simulate_formation(problem, start, scenario.simulation, scenario.seed, &observer);
+  }
   io::StagedOutput out(out_dir);
   out.write("trajectory.csv", recorder.trajectory_csv());
   out.write("metrics.csv", recorder.metrics_csv());
@@ -139,8 +183,12 @@ int run_homing(const io::Scenario& scenario, const std::string& out_dir) {
   const PreparedHoming prepared = prepare_homing(scenario.homing);
   warn_unstable(prepared.prediction);
   io::HomingCsvRecorder recorder(scenario.homing.dimension());
-  const HomingResult result =
-      simulate_homing(prepared.problem, prepared.agents, scenario.simulation, scenario.seed, &recorder);
+  HomingResult result;
+  {
+    ProgressLine line("run", kProgressAfterSeconds);
+    HomingProgress observer(recorder, line, scenario.simulation);
+    result = simulate_homing(prepared.problem, prepared.agents, scenario.simulation, scenario.seed, &observer);
+  }
   io::StagedOutput out(out_dir);
   out.write("trajectory.csv", recorder.trajectory_csv());
   out.write("metrics.csv", recorder.metrics_csv());
@@ -182,13 +230,75 @@ int check_scenario(const std::string& path) {
   return scenario.task == io::Task::formation ? check_formation(scenario, path) : check_homing(scenario, path);
 }
 
+// `check --json`: the validation result, the conditioning and the prediction, with the
+// prediction objects built by the same functions that write summary.json.
+nlohmann::json check_json(const io::Scenario& scenario) {
+  nlohmann::json out{{"scenario", scenario.source}, {"valid", true}};
+  if (scenario.task == io::Task::formation) {
+    const FormationProblem problem = prepare_formation(scenario.formation);
+    out["task"] = "formation";
+    out["dimension"] = problem.dimension();
+    out["agents"] = problem.agent_count();
+    out["controller"] = io::formation_controller_json(problem);
+    nlohmann::json conditioning = nlohmann::json::object();
+    for (const char* key : {"condition_number", "rigidity_rank", "rigid_rank"})
+      if (out["controller"].contains(key)) conditioning[key] = out["controller"][key];
+    out["conditioning"] = conditioning;
+    const Eigen::MatrixXd start = formation_start(scenario.formation, scenario.seed);
+    out["start"] = io::to_json_points(start);
+    out["initial_W"] = formation_error(start, problem.target());
+    if (const auto lin = formation_linearization(problem)) out["linearization"] = io::linearization_json(*lin);
+  } else {
+    const PreparedHoming prepared = prepare_homing(scenario.homing);
+    out["task"] = "homing";
+    out["dimension"] = scenario.homing.dimension();
+    out["conditioning"] = {{"condition_number", prepared.problem.estimator.gram_condition_number()}};
+    out["anchor_condition_number"] = prepared.problem.estimator.gram_condition_number();
+    out["prediction"] = io::prediction_json(prepared.prediction, prepared.agents);
+  }
+  out["simulation"] = {{"integrator", std::string(to_string(scenario.simulation.integrator))},
+                       {"dt", scenario.simulation.dt},
+                       {"duration", scenario.simulation.duration},
+                       {"steps", scenario.simulation.step_count()}};
+  return out;
+}
+
+nlohmann::json error_json(const std::string& file, int line, int column, const std::string& key,
+                          const std::string& message) {
+  const auto or_null = [](int v) { return v > 0 ? nlohmann::json(v) : nlohmann::json(nullptr); };
+  return {{"error",
+           {{"file", file},
+            {"line", or_null(line)},
+            {"column", or_null(column)},
+            {"key", key.empty() ? nlohmann::json(nullptr) : nlohmann::json(key)},
+            {"message", message}}}};
+}
+
+// Every failure is a JSON document too (on stdout, with the usual exit code), so a script
+// reads one stream; the text message still goes to stderr.
+int check_scenario_json(const std::string& path) {
+  const std::string file = path == "-" ? "<stdin>" : path;
+  try {
+    std::cout << check_json(io::load_scenario(path)).dump(2) << "\n";
+    return kOk;
+  } catch (const io::InputError& e) {
+    std::cout << error_json(e.where().file, e.where().line, e.where().column, e.key(), e.message()).dump(2) << "\n";
+    std::cerr << "error: " << e.what() << "\n";
+    return kBadInput;
+  } catch (const std::invalid_argument& e) {
+    std::cout << error_json(file, 0, 0, "", e.what()).dump(2) << "\n";
+    std::cerr << "error: " << file << ": " << e.what() << "\n";
+    return kBadInput;
+  }
+}
+
 }  // namespace
 
 void register_run(CLI::App& app, Action& action) {
   auto* cmd = app.add_subcommand("run", "Simulate a scenario and write trajectory.csv, metrics.csv, summary.json");
   auto scenario = std::make_shared<std::string>();
   auto out = std::make_shared<std::string>();
-  cmd->add_option("scenario", *scenario, "Scenario file (YAML)")->required();
+  cmd->add_option("scenario", *scenario, "Scenario file (YAML; - reads standard input)")->required();
   cmd->add_option("--out", *out, "Output folder (default out/<scenario name>); existing files are replaced");
   cmd->callback([&action, scenario, out] {
     action = [scenario, out] { return run_scenario(*scenario, out->empty() ? default_out_dir(*scenario) : *out); };
@@ -198,8 +308,14 @@ void register_run(CLI::App& app, Action& action) {
 void register_check(CLI::App& app, Action& action) {
   auto* cmd = app.add_subcommand("check", "Validate a scenario and print the prediction without simulating");
   auto scenario = std::make_shared<std::string>();
-  cmd->add_option("scenario", *scenario, "Scenario file (YAML)")->required();
-  cmd->callback([&action, scenario] { action = [scenario] { return check_scenario(*scenario); }; });
+  auto json = std::make_shared<bool>(false);
+  cmd->add_option("scenario", *scenario, "Scenario file (YAML; - reads standard input)")->required();
+  cmd->add_flag("--json", *json,
+                "Print one JSON document: validity, conditioning, prediction (as in summary.json); errors as "
+                "{\"error\": {file, line, column, key, message}}");
+  cmd->callback([&action, scenario, json] {
+    action = [scenario, json] { return *json ? check_scenario_json(*scenario) : check_scenario(*scenario); };
+  });
 }
 
 }  // namespace dcoupling::cli

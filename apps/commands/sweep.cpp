@@ -48,18 +48,6 @@ std::vector<double> parse_range(const std::string& text, const std::string& opti
   }
 }
 
-std::function<void(std::size_t, std::size_t)> terminal_progress(const char* label) {
-  if (!::isatty(STDERR_FILENO)) return {};
-  return [label](std::size_t done, std::size_t total) {
-    const std::size_t step = std::max<std::size_t>(1, total / 200);
-    if (done % step != 0 && done != total) return;
-    const int width = 40;
-    const int filled = static_cast<int>(width * done / total);
-    std::cerr << "\r" << label << " [" << std::string(filled, '#') << std::string(width - filled, '.') << "] " << done
-              << "/" << total << (done == total ? "\n" : "") << std::flush;
-  };
-}
-
 std::string roa_csv(const std::vector<SweepCell>& cells, bool rotations, bool perturbations) {
   std::string csv;
   if (rotations) csv += "rotation_deg,";
@@ -110,6 +98,11 @@ struct SweepSetup {
 };
 
 std::string read_scenario_bytes(const std::string& path) {
+  if (path == "-") {  // standard input
+    std::ostringstream buffer;
+    buffer << std::cin.rdbuf();
+    return buffer.str();
+  }
   std::ifstream in(path, std::ios::binary);
   if (!in) throw io::InputError({path, 0, 0}, "", "cannot open the file for reading");
   std::ostringstream buffer;
@@ -118,7 +111,7 @@ std::string read_scenario_bytes(const std::string& path) {
 }
 
 SweepSetup setup_sweep(const SweepArgs& args, const std::string& scenario_text, int threads) {
-  const io::Scenario scenario = io::parse_scenario(io::load_yaml_text(scenario_text, args.scenario));
+  const io::Scenario scenario = io::parse_scenario(io::load_yaml_text(scenario_text, args.scenario == "-" ? "<stdin>" : args.scenario));
   SweepSetup setup;
   SweepSpec& spec = setup.spec;
   if (!args.rotations.empty()) spec.rotations_deg = parse_range(args.rotations, "--rotations");
@@ -154,7 +147,7 @@ int write_sweep_outputs(const SweepArgs& args, const SweepSetup& setup, const st
                         const io::SweepCheckpoint* checkpoint) {
   const SweepSpec& spec = setup.spec;
   const bool rotations = setup.rotations, perturbations = setup.perturbations;
-  const std::string out_dir = args.out.empty() ? "out/" + std::filesystem::path(args.scenario).stem().string() + "-sweep" : args.out;
+  const std::string out_dir = args.out.empty() ? "out/" + scenario_stem(args.scenario) + "-sweep" : args.out;
   {
     io::StagedOutput out(out_dir);
     out.write("roa.csv", roa_csv(cells, rotations, perturbations));
@@ -227,7 +220,7 @@ int run_sweep_command(const SweepArgs& args) {
 void register_sweep(CLI::App& app, Action& action) {
   auto* cmd = app.add_subcommand("sweep", "Region of attraction: seeded trials over rotation angles and/or perturbations");
   auto args = std::make_shared<SweepArgs>();
-  cmd->add_option("scenario", args->scenario, "Scenario file (YAML)")->required();
+  cmd->add_option("scenario", args->scenario, "Scenario file (YAML; - reads standard input)")->required();
   cmd->add_option("--rotations", args->rotations, "Angles in degrees FROM:TO:STEP (homing: anchors; formation: start)");
   cmd->add_option("--perturbations", args->perturbations, "Start perturbation sizes FROM:TO:STEP");
   cmd->add_option("--trials", args->trials, "Trials per grid point")->check(CLI::Range(1, 10'000'000));

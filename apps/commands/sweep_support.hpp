@@ -5,6 +5,7 @@
 #include "dcoupling/analysis/sweep.hpp"
 #include "dcoupling/io/scenario.hpp"
 #include "dcoupling/plot/gnuplot.hpp"
+#include "console.hpp"  // terminal_progress
 
 namespace dcoupling::cli {
 
@@ -21,7 +22,6 @@ struct ScenarioSweep {
 ScenarioSweep make_scenario_sweep(const io::Scenario& scenario, bool sweep_rotation, bool sweep_perturbation);
 
 std::vector<double> parse_range(const std::string& text, const std::string& option);
-std::function<void(std::size_t, std::size_t)> terminal_progress(const char* label);
 std::string roa_csv(const std::vector<SweepCell>& cells, bool rotations, bool perturbations);
 plot::Figure roa_figure(const std::string& name, const std::string& data_file, const std::string& title, bool rotations);
 

@@ -1,5 +1,6 @@
 #include "dcoupling/experiments/reproduce.hpp"
 
+#include <algorithm>
 #include <chrono>
 #include <fstream>
 #include <iostream>
@@ -32,6 +33,7 @@ std::vector<ExperimentResult> reproduce_all(const ReproduceOptions& options, std
   std::vector<bool> finished(count, false);
   std::size_t next_to_log = 0;
   std::mutex log_mutex;
+  if (options.progress) options.progress(0, count);
   parallel_for(count, options.threads, [&](std::size_t task, int) {
     const std::size_t e = longest_first[task];
     const auto start = std::chrono::steady_clock::now();
@@ -46,6 +48,7 @@ std::vector<ExperimentResult> reproduce_all(const ReproduceOptions& options, std
       log << (r.agrees ? "  agrees   " : "  DIFFERS  ") << r.id << " (" << seconds[next_to_log] << " s): " << r.finding
           << "\n" << std::flush;
     }
+    if (options.progress) options.progress(static_cast<std::size_t>(std::count(finished.begin(), finished.end(), true)), count);
   });
   return results;
 }

@@ -18,9 +18,13 @@ std::string compose(const SourceLocation& where, const std::string& key, const s
 InputError::InputError(SourceLocation where, std::string key, std::string expected, std::string got)
     : std::runtime_error(compose(where, key, "expected " + expected + ", got " + got)),
       where_(std::move(where)),
-      key_(std::move(key)) {}
+      key_(std::move(key)),
+      message_("expected " + expected + ", got " + got) {}
 
 InputError::InputError(SourceLocation where, std::string key, std::string message)
-    : std::runtime_error(compose(where, key, message)), where_(std::move(where)), key_(std::move(key)) {}
+    : std::runtime_error(compose(where, key, message)),
+      where_(std::move(where)),
+      key_(std::move(key)),
+      message_(std::move(message)) {}
 
 }  // namespace dcoupling::io

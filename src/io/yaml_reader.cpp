@@ -4,6 +4,7 @@
 #include <charconv>
 #include <cmath>
 #include <fstream>
+#include <iostream>
 #include <sstream>
 
 #include "dcoupling/io/number_format.hpp"
@@ -220,6 +221,11 @@ YamlValue parse(const std::string& text, const std::string& name) {
 }  // namespace
 
 YamlValue load_yaml_file(const std::string& path) {
+  if (path == "-") {  // standard input, named as such in messages
+    std::ostringstream buffer;
+    buffer << std::cin.rdbuf();
+    return parse(buffer.str(), "<stdin>");
+  }
   std::ifstream in(path, std::ios::binary);
   if (!in) throw InputError({path, 0, 0}, "", "cannot open the file for reading");
   std::ostringstream buffer;

@@ -3,6 +3,7 @@
 /// few beyond it, each written as CSV data + gnuplot script + SVG/PNG figure, then a
 /// report.json with the key numbers and a report.md that shows every figure.
 #include <filesystem>
+#include <functional>
 #include <iosfwd>
 #include <nlohmann/json.hpp>
 #include <string>
@@ -15,6 +16,8 @@ struct ReproduceOptions {
   bool quick = false;  ///< fewer trials (the region-of-attraction study), same experiments
   int threads = 1;  ///< experiments run side by side on these, and so do the trials inside them
   std::uint64_t seed = 1;
+  /// Called (serialised) as experiments finish: (finished, total); may be empty.
+  std::function<void(std::size_t, std::size_t)> progress;
 };
 
 struct FigureRef {

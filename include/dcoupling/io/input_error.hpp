@@ -20,10 +20,13 @@ class InputError : public std::runtime_error {
 
   const SourceLocation& where() const { return where_; }
   const std::string& key() const { return key_; }
+  /// The message without the location and key prefix (for structured reports).
+  const std::string& message() const { return message_; }
 
  private:
   SourceLocation where_;
   std::string key_;
+  std::string message_;
 };
 
 std::string format_location(const SourceLocation& where);

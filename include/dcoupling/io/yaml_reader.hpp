@@ -63,7 +63,8 @@ class YamlValue {
   std::shared_ptr<const std::string> file_;
 };
 
-/// Parses `path`; throws InputError with the line and column on a syntax error.
+/// Parses `path` ("-": standard input, named "<stdin>" in messages); throws InputError with
+/// the line and column on a syntax error.
 YamlValue load_yaml_file(const std::string& path);
 /// Parses text (for tests and fuzzing); `name` is used in messages.
 YamlValue load_yaml_text(const std::string& text, const std::string& name = "<text>");

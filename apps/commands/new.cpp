@@ -1,0 +1,246 @@
+// `dcoupling new homing|formation [--dimension 2|3] [--law distance-coupled|gradient]
+//  [--out FILE] [--force]`: a scenario that runs as it is, every key set or commented out
+// with its type, default and meaning. The key table below is the one source: it also
+// prints the key tables of docs/scenarios.md (`dcoupling new --keys SECTION`), and a test
+// checks that the document's generated blocks equal that output.
+#include <filesystem>
+#include <iostream>
+#include <set>
+
+#include "command.hpp"
+#include "dcoupling/io/output_files.hpp"
+
+namespace dcoupling::cli {
+namespace {
+
+enum class Section { common, homing, formation };
+enum Laws : unsigned { kDistanceCoupled = 1, kGradient = 2, kBothLaws = 3 };
+
+struct KeyRow {
+  Section section;
+  std::vector<std::string> paths;  ///< keys with dots for nesting; several share one row
+  std::string type, default_value, meaning;  ///< Markdown, as in docs/scenarios.md
+  bool set = false;                ///< in use in the templates (else commented out)
+  std::string value2, value3;      ///< the template's value in 2-D / 3-D (value3 empty: as 2-D)
+  std::string gradient_value;      ///< the value under the gradient law, when it differs
+  unsigned laws = kBothLaws;       ///< formation rows: the laws the key applies to
+  bool doc_only = false;           ///< a row of the document with no key of its own
+};
+
+KeyRow key(Section section, std::vector<std::string> paths, std::string type, std::string default_value,
+           std::string meaning, bool set, std::string value2, std::string value3 = "", std::string gradient_value = "",
+           unsigned laws = kBothLaws, bool doc_only = false) {
+  return {section, std::move(paths), std::move(type), std::move(default_value), std::move(meaning), set,
+          std::move(value2), std::move(value3), std::move(gradient_value), laws, doc_only};
+}
+
+const std::vector<KeyRow>& key_rows() {
+  static const std::vector<KeyRow> rows = {
+      key(Section::common, {"task"}, "`homing` \\| `formation`", "required", "which experiment", true, "", ""),
+      key(Section::common, {"name", "description"}, "text", "none", "free text, ignored", false, "my scenario", ""),
+      key(Section::common, {"seed"}, "integer >= 0", "1", "base seed; every random draw derives from it", true, "1", ""),
+      key(Section::common, {"simulation.integrator"}, "`euler` \\| `rk4`", "`euler`", "fixed-step integrator", true,
+          "euler", ""),
+      key(Section::common, {"simulation.dt"}, "number > 0", "0.01", "step", true, "0.01", ""),
+      key(Section::common, {"simulation.duration"}, "number > 0", "10", "final time", true, "10", ""),
+      key(Section::common, {"simulation.converged_below"}, "number >= 0", "1e-9",
+          "stop an agent when its error value (V or W) drops below", false, "1.0e-9", ""),
+      key(Section::common, {"simulation.diverged_above"}, "number > 0", "1e6",
+          "stop when the state leaves it or is not finite (homing: an agent's norm; formation: any coordinate's "
+          "magnitude)",
+          false, "1.0e6", ""),
+      key(Section::common, {"simulation.record_every"}, "integer >= 1", "1",
+          "write every k-th step to trajectory/metrics (the final state always)", false, "1", ""),
+      key(Section::common, {"simulation.max_steps"}, "integer >= 1", "1e8", "sanity limit on duration/dt", false,
+          "100000000", ""),
+      key(Section::common, {"noise.model"}, "`none` \\| `uniform` \\| `gaussian`", "`none`",
+          "range error: d + U[-eps, eps] or d + N(0, sigma^2)", true, "none", ""),
+      key(Section::common, {"noise.magnitude"}, "number >= 0", "required unless `none`", "eps or sigma", false, "0.1",
+          ""),
+
+      key(Section::homing, {"anchors"}, "list of p points, each n numbers", "required",
+          "ã: where the controller believes the anchors are; p >= n+1, not affinely dependent", true,
+          "[[0, 0], [10, 0], [0, 10]]", "[[0, 0, 0], [10, 0, 0], [0, 10, 0], [0, 0, 10]]"),
+      key(Section::homing, {"anchor_error.rotation"}, "degrees (2-D) or `{axis: [x,y,z], angle: deg}` (3-D)", "none",
+          "T of a = T ã + r", true, "30", "{axis: [0, 0, 1], angle: 30}"),
+      key(Section::homing, {"anchor_error.matrix"}, "n x n list of rows", "none", "any invertible T instead of a rotation",
+          false, "[[1, 0], [0, 1]]", "[[1, 0, 0], [0, 1, 0], [0, 0, 1]]"),
+      key(Section::homing, {"anchor_error.translation"}, "n numbers", "zeros", "r", true, "[1, 2]", "[1, 2, 3]"),
+      key(Section::homing, {"controller.gain"}, "number alpha (C = alpha I) or n x n matrix", "required", "C", true, "-5",
+          ""),
+      key(Section::homing, {"controller.pairs"}, "`all` \\| `reference` \\| `{reference: k}` \\| `[[i, j], ...]`",
+          "`all`", "the pair set I", false, "all", ""),
+      key(Section::homing, {"agents"}, "list of `{start: [..], target: [..]}`", "required",
+          "independent agents; `target` (x_eq, anchor frame) defaults to the origin", true,
+          "[{start: [8, 6], target: [2, 3]}, {start: [-4, 5], target: [0, 0]}]",
+          "[{start: [8, 6, 4], target: [2, 3, 1]}, {start: [-4, 5, 2], target: [0, 0, 0]}]"),
+
+      key(Section::formation, {"formation"}, "list of m points, each n numbers", "required",
+          "X_eq, one row per agent. Distance-coupled: m >= n+1, not affinely dependent (2-D: not collinear). "
+          "Gradient: m >= max(2, n). At most 10000 agents (distance-coupled; its model is O(m n)), 2000 for the "
+          "gradient law (it stores its graph)",
+          true, "[[0, 0], [10, 0], [10, 10], [0, 10]]", "[[0, 0, 0], [10, 0, 0], [0, 10, 0], [0, 0, 10]]"),
+      key(Section::formation, {"start.positions"}, "list of m points", "none",
+          "explicit X(0); excludes the three keys below", false, "[[1, 2], [9, 1], [11, 9], [0, 12]]",
+          "[[1, 0, 0], [9, 1, 0], [0, 11, 1], [1, 0, 9]]"),
+      key(Section::formation, {"start.perturbation"}, "number >= 0", "0",
+          "eps of X(0) = R (X_eq + omega) + r, omega_ik ~ U[-eps, eps]", true, "1", ""),
+      key(Section::formation, {"start.rotation"}, "degrees (2-D) or `{axis: [x,y,z], angle: deg}` (3-D)", "0",
+          "R, about the origin", true, "30", "{axis: [0, 0, 1], angle: 30}"),
+      key(Section::formation, {"start.translation"}, "n numbers", "zeros", "r", true, "[5, 5]", "[5, 5, 5]"),
+      key(Section::formation, {"controller.law"}, "`distance-coupled` \\| `gradient`", "`distance-coupled`", "which law",
+          true, "distance-coupled", "", "gradient"),
+      key(Section::formation, {"controller.gain"},
+          "distance-coupled: number alpha (C = alpha I) or n x n matrix; gradient: number k", "required",
+          "C (stable for alpha < 0, the paper uses -5) or k (must be > 0)", true, "-5", "", "0.01"),
+      key(Section::formation, {"controller.pairs"}, "`all` \\| `reference` \\| `{reference: k}` \\| `[[i, j], ...]`",
+          "`all`", "distance-coupled only: the pair set I over the agents", false, "all", "", "", kDistanceCoupled),
+      key(Section::formation, {"controller.edges"}, "`complete` \\| `[[i, j], ...]`", "`complete`",
+          "gradient only: the undirected graph; d*_ij = \\|x_eq,i - x_eq,j\\|", false, "complete", "", "", kGradient),
+      key(Section::formation, {"noise"}, "as above", "`none`", "range error, one draw per measurement", false, "", "", "",
+          kBothLaws, true),
+  };
+  return rows;
+}
+
+std::string markdown_table(Section section) {
+  std::string out = "| key | type | default | meaning |\n|---|---|---|---|\n";
+  for (const KeyRow& row : key_rows()) {
+    if (row.section != section) continue;
+    std::string keys;
+    for (const auto& p : row.paths) keys += (keys.empty() ? "`" : ", `") + p + "`";
+    out += "| " + keys + " | " + row.type + " | " + row.default_value + " | " + row.meaning + " |\n";
+  }
+  return out;
+}
+
+// Markdown cell -> comment text: no code quotes, no table escapes.
+std::string plain(const std::string& markdown) {
+  std::string out;
+  for (std::size_t i = 0; i < markdown.size(); ++i) {
+    if (markdown[i] == '`') continue;
+    if (markdown[i] == '\\' && i + 1 < markdown.size() && markdown[i + 1] == '|') continue;
+    out += markdown[i];
+  }
+  return out;
+}
+
+struct TemplateSpec {
+  std::string task;
+  int dimension = 2;
+  std::string law = "distance-coupled";
+};
+
+struct Entry {
+  std::string path;
+  const KeyRow* row;
+};
+
+std::string entry_line(const std::string& indent, const std::string& key, const Entry& e, const TemplateSpec& spec) {
+  const KeyRow& row = *e.row;
+  std::string value = spec.dimension == 3 && !row.value3.empty() ? row.value3 : row.value2;
+  if (spec.law == "gradient" && !row.gradient_value.empty()) value = row.gradient_value;
+  if (e.path == "task") value = spec.task;
+  std::string line = (row.set ? indent : indent + "# ") + key + ": " + value;
+  line.resize(std::max<std::size_t>(line.size() + 2, 44), ' ');
+  const std::string default_text = plain(row.default_value);
+  const bool required = default_text.rfind("required", 0) == 0;
+  return line + "# " + plain(row.type) + "; " + (required ? "" : "default ") + default_text + ". " + plain(row.meaning) +
+         "\n";
+}
+
+std::string scenario_template(const TemplateSpec& spec) {
+  const Section task = spec.task == "homing" ? Section::homing : Section::formation;
+  const unsigned law = spec.law == "gradient" ? kGradient : kDistanceCoupled;
+  // Order: the common top-level keys, the task's keys, then simulation and noise.
+  std::vector<Entry> entries;
+  const auto is_tail = [](const std::string& p) { return p.rfind("simulation.", 0) == 0 || p.rfind("noise.", 0) == 0; };
+  for (int pass = 0; pass < 3; ++pass)
+    for (const KeyRow& row : key_rows()) {
+      if (row.doc_only || (row.section == Section::formation && !(row.laws & law))) continue;
+      const bool wanted = pass == 1 ? row.section == task
+                                    : row.section == Section::common && is_tail(row.paths.front()) == (pass == 2);
+      if (!wanted) continue;
+      for (const auto& p : row.paths) entries.push_back({p, &row});
+    }
+
+  std::string name = "dcoupling new " + spec.task + " --dimension " + std::to_string(spec.dimension);
+  if (spec.task == "formation") name += " --law " + spec.law;
+  std::string out = "# A " + spec.task + " scenario in " + std::to_string(spec.dimension) + "-D, written by `" + name +
+                    "`.\n"
+                    "# It runs as it is: dcoupling check FILE; dcoupling run FILE.\n"
+                    "# Every key is listed: the ones set are in use, the commented ones show their default or an\n"
+                    "# example. Each comment says: type; default. meaning (the tables of docs/scenarios.md).\n";
+  for (std::size_t i = 0; i < entries.size();) {
+    const std::string& path = entries[i].path;
+    const std::size_t dot = path.find('.');
+    if (dot == std::string::npos) {
+      out += entry_line("", path, entries[i], spec);
+      ++i;
+      continue;
+    }
+    const std::string parent = path.substr(0, dot);
+    std::size_t end = i;
+    bool any_set = false;
+    while (end < entries.size() && entries[end].path.rfind(parent + ".", 0) == 0) any_set |= entries[end++].row->set;
+    out += (any_set ? "" : "# ") + parent + ":\n";
+    for (; i < end; ++i) out += entry_line("  ", entries[i].path.substr(dot + 1), entries[i], spec);
+  }
+  return out;
+}
+
+struct NewArgs {
+  std::string task, law, out, keys;
+  int dimension = 2;
+  bool force = false;
+};
+
+int run_new(const NewArgs& args) {
+  if (!args.keys.empty()) {
+    const Section section = args.keys == "common" ? Section::common
+                            : args.keys == "homing" ? Section::homing
+                                                    : Section::formation;
+    std::cout << markdown_table(section);
+    return kOk;
+  }
+  if (args.task.empty()) {
+    std::cerr << "error: new: expected the task, homing or formation (or --keys SECTION)\n";
+    return kBadInput;
+  }
+  if (args.task == "homing" && !args.law.empty()) {
+    std::cerr << "error: --law: applies to formations only (homing has one law)\n";
+    return kBadInput;
+  }
+  TemplateSpec spec{args.task, args.dimension, args.law.empty() ? "distance-coupled" : args.law};
+  const std::string text = scenario_template(spec);
+  if (args.out.empty() || args.out == "-") {
+    std::cout << text;
+    return kOk;
+  }
+  if (std::filesystem::exists(args.out) && !args.force) {
+    std::cerr << "error: " << args.out << ": the file exists; --force replaces it\n";
+    return kBadInput;
+  }
+  io::write_file_atomically(args.out, text);
+  std::cout << "wrote " << args.out << "; next: dcoupling check " << args.out << " && dcoupling run " << args.out
+            << "\n";
+  return kOk;
+}
+
+}  // namespace
+
+void register_new(CLI::App& app, Action& action) {
+  auto* cmd = app.add_subcommand("new", "Write a scenario template that runs as it is, every key explained");
+  auto args = std::make_shared<NewArgs>();
+  cmd->add_option("task", args->task, "homing or formation")->check(CLI::IsMember({"homing", "formation"}));
+  cmd->add_option("--dimension", args->dimension, "2 or 3 (default 2)")->check(CLI::IsMember({2, 3}));
+  cmd->add_option("--law", args->law, "Formation law: distance-coupled (default) or gradient")
+      ->check(CLI::IsMember({"distance-coupled", "gradient"}));
+  cmd->add_option("--out", args->out, "File to write (default: standard output)");
+  cmd->add_flag("--force", args->force, "Replace an existing --out file");
+  cmd->add_option("--keys", args->keys, "Print the key table of one section of docs/scenarios.md instead")
+      ->check(CLI::IsMember({"common", "homing", "formation"}));
+  cmd->callback([&action, args] { action = [args] { return run_new(*args); }; });
+}
+
+}  // namespace dcoupling::cli
