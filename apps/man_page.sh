@@ -10,7 +10,7 @@ include="$output.include"
   for verb in $("$program" --help | sed -n '/^Subcommands:/,/^$/s/^  \([a-z][a-z0-9-]*\) .*/\1/p'); do
     echo ".SS \"dcoupling $verb\""
     echo ".nf"
-    "$program" "$verb" --help | sed -e 's/\\/\\e/g' -e 's/^\./\\\&./'
+    "$program" "$verb" --help | sed -e 's/\\/\\e/g' -e 's/^\./\\\&./' -e "s|$program|dcoupling|g"
     echo ".fi"
   done
   echo "[SEE ALSO]"

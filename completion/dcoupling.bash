@@ -24,8 +24,7 @@ _dcoupling_fallback_verbs="new run check sweep reproduce locate calibrate export
 _dcoupling_flags() {
   "$1" "$2" --help 2>/dev/null | sed -n -e 's/^  \(-[^ ]*\) [^ ].*/\1 1/p' -e 's/^  \(-[^ ]*\)\(  .*\)\{0,1\}$/\1 0/p' |
     while read -r names takes; do
-      local IFS=,
-      for n in $names; do echo "$n $takes"; done
+      for n in ${names//,/ }; do echo "$n $takes"; done
     done
 }
 

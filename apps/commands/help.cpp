@@ -25,12 +25,16 @@ const std::vector<VerbExample>& verb_examples() {
 void describe_verbs(CLI::App& app) {
   // CLI11 lists each verb with its one line under "Subcommands:"; the footer adds one
   // example per verb, in the same order.
-  std::string text =
-      "Examples (one per verb; dcoupling VERB --help for its options; - as SCENARIO reads standard input):\n";
+  std::string text = "Examples:\n";
   for (const CLI::App* sub : app.get_subcommands([](CLI::App*) { return true; }))
     for (const auto& e : verb_examples())
-      if (e.verb == sub->get_name()) text += "  " + e.example + "\n";
-  text += "\nExit status: 0 the job ran, 2 bad input (FILE:LINE:COL: key: expected ..., got ...), 1 anything else.\n";
+      if (e.verb == sub->get_name()) {
+        std::string verb = "  " + e.verb;
+        verb.resize(std::max<std::size_t>(verb.size() + 2, 14), ' ');
+        text += verb + e.example + "\n";
+      }
+  text += "\ndcoupling VERB --help shows a verb's options; - as SCENARIO reads it from standard input.\n";
+  text += "Exit status: 0 the job ran, 2 bad input (FILE:LINE:COL: key: expected ..., got ...), 1 anything else.\n";
   app.footer(text);
 }
 

@@ -220,7 +220,11 @@ TEST(StdinCli, DashReadsTheScenarioFromStandardInput) {
   // check and export.
   const auto checked = run_dcoupling({"check", "-"}, kHoming);
   EXPECT_EQ(checked.exit_code, 0) << checked.err;
-  EXPECT_EQ(run_dcoupling({"export", "-"}, kHoming).out, run_dcoupling({"export", (dir / "h.yaml").string()}).out);
+  const std::string from_stdin = run_dcoupling({"export", "-"}, kHoming).out;
+  const std::string from_file = run_dcoupling({"export", (dir / "h.yaml").string()}).out;
+  EXPECT_NE(from_stdin.find("<stdin>"), std::string::npos);  // the header names its source
+  ASSERT_NE(from_file.find("#ifndef"), std::string::npos);
+  EXPECT_EQ(from_stdin.substr(from_stdin.find("#ifndef")), from_file.substr(from_file.find("#ifndef")));
   // sweep.
   const auto swept = run_dcoupling(
       {"sweep", "-", "--rotations", "0:180:90", "--trials", "2", "--out", (dir / "s").string()}, kHoming);
@@ -268,17 +272,19 @@ TEST(QuietCli, OnlyErrorsAreLeft) {
   EXPECT_EQ(failed.exit_code, 2);
   EXPECT_NE(failed.err.find("error: "), std::string::npos);
   // Data on standard output stays: check --json, export, new.
-  EXPECT_NO_THROW((void)json::parse(run_dcoupling({"check", "--json", "--quiet", (dir / "h.yaml").string()}).out));
+  json quiet_json;
+  EXPECT_NO_THROW(quiet_json = json::parse(run_dcoupling({"check", "--json", "--quiet", (dir / "h.yaml").string()}).out));
+  EXPECT_EQ(quiet_json["valid"], true);
   EXPECT_NE(run_dcoupling({"export", "--quiet", (dir / "h.yaml").string()}).out.find("#"), std::string::npos);
   EXPECT_EQ(run_dcoupling({"new", "homing", "--quiet"}).out, run_dcoupling({"new", "homing"}).out);
 }
 
 TEST(ProgressCli, ALongRunShowsProgressOnATerminalOnly) {
   TempDir dir("progress");
-  // About 4e7 Euler steps of one agent: several seconds, recorded sparsely.
+  // 6e7 Euler steps of one agent: about 4 s on an idle core, recorded sparsely.
   std::string slow = kHoming;
   slow.replace(slow.find("simulation: {dt: 0.01, duration: 2}"), std::string::npos,
-               "simulation: {dt: 1.0e-6, duration: 40, converged_below: 0, record_every: 1000000}\n");
+               "simulation: {dt: 1.0e-6, duration: 60, converged_below: 0, record_every: 1000000}\n");
   write_file(dir / "slow.yaml", slow);
   // In a pipe (as every test runs): no progress line.
   const auto piped = run_dcoupling({"run", (dir / "slow.yaml").string(), "--out", (dir / "a").string()});
@@ -291,7 +297,7 @@ TEST(ProgressCli, ALongRunShowsProgressOnATerminalOnly) {
                               log.string() + "' >/dev/null 2>&1";
   ASSERT_EQ(std::system(command.c_str()), 0);
   const std::string screen = read_file(log);
-  EXPECT_TRUE(std::regex_search(screen, std::regex("run \\[#*\\.*\\] [0-9]+/40000000, [0-9]+ s left"))) << screen;
+  EXPECT_TRUE(std::regex_search(screen, std::regex("run \\[#*\\.*\\] [0-9]+/60000000, [0-9]+ s left"))) << screen;
 }
 
 TEST(HelpCli, EveryVerbHasOneLineAndAnExample) {
@@ -308,7 +314,7 @@ TEST(HelpCli, EveryVerbHasOneLineAndAnExample) {
     // One line under "Subcommands:", one example under "Examples".
     EXPECT_TRUE(std::regex_search(help.out, std::regex("\n  " + verb + " +[A-Z][^\n]+\n"))) << help.out;
     const std::string examples = help.out.substr(help.out.find("\nExamples"));
-    EXPECT_TRUE(std::regex_search(examples, std::regex("\n  dcoupling " + verb + " [^\n]+\n"))) << help.out;
+    EXPECT_TRUE(std::regex_search(examples, std::regex("\n  " + verb + " +dcoupling " + verb + " [^\n]+\n"))) << help.out;
   }
 }
 
