@@ -1,12 +1,11 @@
 // `dcoupling run SCENARIO.yaml [--out DIR]` and `dcoupling check [--json] SCENARIO.yaml`.
-#include <cmath>
 #include <filesystem>
 #include <iomanip>
 #include <iostream>
 #include <optional>
 
 #include "command.hpp"
-#include "console.hpp"
+#include "run_progress.hpp"
 #include "dcoupling/io/formation_output.hpp"
 #include "dcoupling/io/homing_output.hpp"
 #include "dcoupling/io/output_files.hpp"
@@ -19,43 +18,6 @@ namespace {
 std::string default_out_dir(const std::string& scenario_path) {
   return (std::filesystem::path("out") / scenario_stem(scenario_path)).string();
 }
-
-// Forwards samples to the recorder and moves the progress line (steps = t / dt).
-class HomingProgress : public HomingObserver {
- public:
-  HomingProgress(HomingObserver& inner, ProgressLine& line, const SimulationOptions& options)
-      : inner_(inner), line_(line), dt_(options.dt), total_(static_cast<std::size_t>(options.step_count())) {}
-  void on_sample(double t, int agent, const Eigen::VectorXd& position, const Eigen::VectorXd& estimate,
-                 double V) override {
-    inner_.on_sample(t, agent, position, estimate, V);
-    if (line_.enabled()) line_.update(static_cast<std::size_t>(std::llround(t / dt_)), total_);
-  }
-
- private:
-  HomingObserver& inner_;
-  ProgressLine& line_;
-  double dt_;
-  std::size_t total_;
-};
-
-class FormationProgress : public FormationObserver {
- public:
-  FormationProgress(FormationObserver& inner, ProgressLine& line, const SimulationOptions& options)
-      : inner_(inner), line_(line), dt_(options.dt), total_(static_cast<std::size_t>(options.step_count())) {}
-  void on_sample(double t, const Eigen::MatrixXd& positions, const Eigen::MatrixXd* estimates, double W) override {
-    inner_.on_sample(t, positions, estimates, W);
-    if (line_.enabled()) line_.update(static_cast<std::size_t>(std::llround(t / dt_)), total_);
-  }
-
- private:
-  FormationObserver& inner_;
-  ProgressLine& line_;
-  double dt_;
-  std::size_t total_;
-};
-
-// A run shows its progress only when it looks like taking more than this.
-constexpr double kProgressAfterSeconds = 2.0;
 
 void warn_unstable(const HomingPrediction& prediction) {
   if (!prediction.stable)
