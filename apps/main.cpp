@@ -1,12 +1,43 @@
-// dcoupling: command-line front end. Exit codes: 0 ran, 2 bad input, 1 anything else.
+// dcoupling: command-line front end. Exit codes: 0 ran, 2 bad input, 1 anything else
+// (including a failed write, to a file or to standard output), 130/143 on SIGINT/SIGTERM.
+#include <cstdio>
+#include <cstring>
 #include <iostream>
 
 #include "commands/command.hpp"
 #include "dcoupling/io/input_error.hpp"
 #include "mpi/cluster.hpp"
+#include "dcoupling/io/output_files.hpp"
+
+namespace {
+
+// Output that did not reach standard output is an error, not a silent success.
+int finish_stdout(int code) {
+  std::cout.flush();
+  const bool failed = !std::cout || std::fflush(stdout) != 0 || std::ferror(stdout);
+  if (!failed) return code;
+  std::cerr << "error: cannot write to standard output (" << std::strerror(errno ? errno : EIO) << ")\n";
+  return dcoupling::cli::kFailure;
+}
+
+// CLI11 says "The following arguments were not expected"; name the verb and the choices.
+bool unknown_verb(const CLI::App& app, int argc, char** argv) {
+  if (argc < 2 || argv[1][0] == '-') return false;
+  const std::string verb = argv[1];
+  std::string names;
+  for (const auto* sub : app.get_subcommands([](const CLI::App*) { return true; })) {
+    if (sub->get_name() == verb) return false;
+    names += (names.empty() ? "" : ", ") + sub->get_name();
+  }
+  std::cerr << "error: unknown command '" << verb << "'; commands: " << names << " (see dcoupling --help)\n";
+  return true;
+}
+
+}  // namespace
 
 int main(int argc, char** argv) {
   using namespace dcoupling::cli;
+  dcoupling::io::install_interrupt_cleanup();
   CLI::App app{"dcoupling: distance-coupled position and formation control"};
   app.require_subcommand(1);
   app.set_version_flag("--version", "dcoupling 0.1.0");
@@ -18,24 +49,27 @@ int main(int argc, char** argv) {
   register_locate(app, action);
   register_calibrate(app, action);
   register_export(app, action);
+  if (unknown_verb(app, argc, argv)) return kBadInput;
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
     // Under mpirun/srun every rank parses the same line: rank 0 alone reports, and its exit code is the job's.
     if (launcher_rank() > 0) return kOk;
     const int code = app.exit(e);
-    return code == 0 ? kOk : kBadInput;
+    return finish_stdout(code == 0 ? kOk : kBadInput);
   }
+  int code = kFailure;
   try {
-    return action ? action() : kBadInput;
+    code = action ? action() : kBadInput;
   } catch (const dcoupling::io::InputError& e) {
     std::cerr << "error: " << e.what() << "\n";
-    return kBadInput;
+    code = kBadInput;
   } catch (const std::invalid_argument& e) {
     std::cerr << "error: " << e.what() << "\n";
-    return kBadInput;
+    code = kBadInput;
   } catch (const std::exception& e) {
     std::cerr << "error: " << e.what() << "\n";
-    return kFailure;
+    code = kFailure;
   }
+  return finish_stdout(code);
 }

@@ -8,6 +8,14 @@ namespace dcoupling::cli {
 enum ExitCode : int { kOk = 0, kFailure = 1, kBadInput = 2 };
 using Action = std::function<int()>;
 
+/// `--figures all|png|svg|none` on run, sweep and reproduce (default all).
+inline CLI::Option* add_figures_option(CLI::App* cmd, std::string& value) {
+  return cmd
+      ->add_option("--figures", value, "Images to draw: all (SVG and PNG), png, svg, or none (data only)")
+      ->check(CLI::IsMember({"all", "png", "svg", "none"}))
+      ->capture_default_str();
+}
+
 void register_run(CLI::App& app, Action& action);
 void register_check(CLI::App& app, Action& action);
 void register_sweep(CLI::App& app, Action& action);

@@ -1,4 +1,6 @@
 // `dcoupling locate` and `dcoupling calibrate`: range-only localization of CSV recordings.
+#include <cmath>
+#include <cstdlib>
 #include <unistd.h>
 
 #include <iostream>
@@ -114,11 +116,25 @@ void add_common(CLI::App* cmd, LocateArgs& args) {
 
 }  // namespace
 
+// A height whose square overflows would make every fix non-finite.
+static CLI::Validator finite_height() {
+  return CLI::Validator(
+      [](std::string& text) -> std::string {
+        char* end = nullptr;
+        const double z = std::strtod(text.c_str(), &end);
+        if (end == text.c_str() || *end != '\0' || !(std::abs(z) <= 1e6))
+          return "expected a finite height within +-1e6 (a larger one overflows the squared ranges), got " + text;
+        return {};
+      },
+      "HEIGHT");
+}
+
 void register_locate(CLI::App& app, Action& action) {
   auto* cmd = app.add_subcommand("locate", "Locate tags from range CSV (streams: one row per epoch and tag)");
   auto args = std::make_shared<LocateArgs>();
   add_common(cmd, *args);
-  cmd->add_option("--height", args->height, "Known tag height Z: solve x, y in the plane (horizontal ranges)");
+  cmd->add_option("--height", args->height, "Known tag height Z: solve x, y in the plane (horizontal ranges)")
+      ->check(finite_height());
   cmd->add_option("--dimension", args->dimension, "Coordinates to solve: 2 or 3 (default: the anchors')")
       ->check(CLI::IsMember({2, 3}));
   auto* refine = cmd->add_flag("--refine", args->refine, "Gauss-Newton on the range residuals after the linear estimate");
@@ -136,7 +152,8 @@ void register_calibrate(CLI::App& app, Action& action) {
   auto* cmd = app.add_subcommand("calibrate", "Per (anchor, tag) range bias: median of range - true distance");
   auto args = std::make_shared<LocateArgs>();
   add_common(cmd, *args);
-  cmd->add_option("--height", args->height, "Tag height Z for the true distance when the ranges have no gt_z");
+  cmd->add_option("--height", args->height, "Tag height Z for the true distance when the ranges have no gt_z")
+      ->check(finite_height());
   cmd->add_option("--dimension", args->dimension, "2: true distances horizontal (anchors' z ignored) unless --height")
       ->check(CLI::IsMember({2, 3}));
   cmd->callback([&action, args] { action = [args] { return run_calibrate(*args); }; });

@@ -1,4 +1,5 @@
 // `dcoupling reproduce [--out DIR] [--quick] [--threads T]`: every experiment of the paper.
+#include <charconv>
 #include <chrono>
 #include <iostream>
 
@@ -13,15 +14,26 @@ struct ReproduceArgs {
   std::string out = "out/reproduce";
   bool quick = false;
   int threads = 0;
-  std::uint64_t seed = 1;
+  std::string seed = "1";
+  std::string figures = "all";
 };
+
+// A seed is a non-negative integer that fits 64 bits: "-1" or 2^64 are refused, not wrapped.
+std::uint64_t parse_seed(const std::string& text) {
+  std::uint64_t value = 0;
+  const auto [ptr, ec] = std::from_chars(text.data(), text.data() + text.size(), value);
+  if (text.empty() || text[0] == '-' || text[0] == '+' || ec != std::errc() || ptr != text.data() + text.size())
+    throw std::invalid_argument("--seed: expected an integer from 0 to 18446744073709551615, got '" + text + "'");
+  return value;
+}
 
 int run_reproduce(const ReproduceArgs& args) {
   experiments::ReproduceOptions options;
   options.out_dir = args.out;
   options.quick = args.quick;
   options.threads = args.threads > 0 ? args.threads : hardware_threads();
-  options.seed = args.seed;
+  options.seed = parse_seed(args.seed);
+  options.figures = plot::FigureFormats::parse(args.figures);
   std::cout << "reproducing the paper's experiments" << (args.quick ? " (quick)" : "") << " into " << args.out << "\n";
   const auto start = std::chrono::steady_clock::now();
   const auto results = experiments::reproduce_all(options, std::cout);
@@ -42,7 +54,8 @@ void register_reproduce(CLI::App& app, Action& action) {
   cmd->add_option("--out", args->out, "Output folder (default out/reproduce); existing files are replaced");
   cmd->add_flag("--quick", args->quick, "Fewer trials in the statistical experiments (well under a minute)");
   cmd->add_option("--threads", args->threads, "Worker threads (default: all cores)")->check(CLI::Range(0, 4096));
-  cmd->add_option("--seed", args->seed, "Base seed of every random draw");
+  cmd->add_option("--seed", args->seed, "Base seed of every random draw (integer >= 0)")->capture_default_str();
+  add_figures_option(cmd, args->figures);
   cmd->callback([&action, args] { action = [args] { return run_reproduce(*args); }; });
 }
 

@@ -1,5 +1,6 @@
 // `dcoupling run SCENARIO.yaml [--out DIR]` and `dcoupling check SCENARIO.yaml`.
 #include <filesystem>
+#include <fstream>
 #include <iomanip>
 #include <iostream>
 #include <optional>
@@ -7,12 +8,18 @@
 #include "command.hpp"
 #include "dcoupling/io/formation_output.hpp"
 #include "dcoupling/io/homing_output.hpp"
+#include "dcoupling/io/number_format.hpp"
 #include "dcoupling/io/output_files.hpp"
 #include "dcoupling/io/scenario.hpp"
 #include "dcoupling/plot/figures.hpp"
 
 namespace dcoupling::cli {
 namespace {
+
+struct RunArgs {
+  std::string out_dir;
+  plot::FigureFormats formats;
+};
 
 std::string default_out_dir(const std::string& scenario_path) {
   return (std::filesystem::path("out") / std::filesystem::path(scenario_path).stem()).string();
@@ -35,21 +42,83 @@ void print_points(const char* label, const Eigen::MatrixXd& points, std::size_t 
   std::cout << "\n";
 }
 
-// trajectory.{svg,png} (2-D only) and error.{svg,png} beside the CSVs; a missing gnuplot is a warning.
-void draw_run_figures(const std::string& out_dir, int dimension, int agents, bool with_estimates,
-                      const std::string& error_column, bool per_agent_error) {
-  std::string error;
-  const int shown = std::min(agents, 16);
-  if (dimension == 2 &&
-      !plot::render(plot::trajectory_figure("trajectory", "Paths (lines) and estimates (dots)", "trajectory.csv", shown,
-                                            with_estimates),
-                    out_dir, &error))
-    std::cerr << "warning: " << error << "\n";
-  const std::string title = error_column == "V" ? "V(t) = |x - x*|^2" : "Formation error W(t) (eq:formation_error)";
-  if (!plot::render(plot::error_figure("error", title, "metrics.csv", error_column, per_agent_error ? shown : 0, true),
-                    out_dir, &error))
-    std::cerr << "warning: " << error << "\n";
+// Everything `run` may leave in its folder: a rerun removes the previous run's files that
+// this one does not write (a 2-D run after a 3-D one, a run with --figures none).
+std::vector<std::string> run_output_names() {
+  std::vector<std::string> names{"trajectory.csv", "metrics.csv", "summary.json"};
+  for (const auto& f : plot::figure_files("trajectory", {"trajectory.dat"})) names.push_back(f);
+  for (const auto& f : plot::figure_files("error", {"error.dat"})) names.push_back(f);
+  return names;
 }
+
+// Before a run whose CSVs would pass 1 GB, say so (and how to thin them).
+void warn_large_output(const SimulationOptions& sim, std::int64_t agents, int trajectory_columns, int metrics_columns,
+                       std::int64_t metrics_rows) {
+  const std::int64_t samples = sim.step_count() / sim.record_every + 2;
+  const double bytes = io::estimated_csv_bytes(samples, agents, trajectory_columns, metrics_columns, metrics_rows);
+  if (bytes < 1e9) return;
+  std::cerr << "note: this run writes about " << std::setprecision(3) << bytes / 1e9 << " GB of trajectory.csv and "
+            << "metrics.csv (" << samples << " recorded steps x " << agents << " agents); "
+            << "set simulation.record_every to record every k-th step\n";
+}
+
+void draw(plot::Renderer& renderer, const std::string& out_dir, const plot::Figure& figure) {
+  renderer.render(figure, out_dir);
+}
+
+// Tees the simulator's samples into the streamed CSVs and the figures' bounded data.
+class HomingRunObserver : public HomingObserver {
+ public:
+  HomingRunObserver(io::HomingCsvStream& csv, int agents, int dimension)
+      : csv_(csv), paths_(agents, 2 * dimension), values_(agents, 2), row_(static_cast<std::size_t>(2 * dimension)) {}
+  void on_sample(double t, int agent, const Eigen::VectorXd& position, const Eigen::VectorXd& estimate,
+                 double V) override {
+    csv_.on_sample(t, agent, position, estimate, V);
+    const auto n = static_cast<std::size_t>(position.size());
+    for (std::size_t i = 0; i < n; ++i) row_[i] = position[static_cast<Eigen::Index>(i)], row_[n + i] = estimate[static_cast<Eigen::Index>(i)];
+    paths_.add(agent, row_.data());
+    const double tv[2] = {io::rounded_time(t), V};
+    values_.add(agent, tv);
+  }
+  const plot::DecimatedBlocks& paths() const { return paths_; }
+  const plot::DecimatedBlocks& values() const { return values_; }
+
+ private:
+  io::HomingCsvStream& csv_;
+  plot::DecimatedBlocks paths_, values_;
+  std::vector<double> row_;
+};
+
+class FormationRunObserver : public FormationObserver {
+ public:
+  FormationRunObserver(io::FormationCsvStream& csv, int agents, int dimension, bool with_estimates)
+      : csv_(csv),
+        paths_(agents, with_estimates ? 2 * dimension : dimension),
+        values_(1, 2),
+        row_(static_cast<std::size_t>(2 * dimension)),
+        with_estimates_(with_estimates) {}
+  void on_sample(double t, const Eigen::MatrixXd& positions, const Eigen::MatrixXd* estimates, double W) override {
+    csv_.on_sample(t, positions, estimates, W);
+    const auto n = static_cast<std::size_t>(positions.rows());
+    for (Eigen::Index k = 0; k < positions.cols(); ++k) {
+      for (std::size_t i = 0; i < n; ++i) {
+        row_[i] = positions(static_cast<Eigen::Index>(i), k);
+        if (with_estimates_ && estimates) row_[n + i] = (*estimates)(static_cast<Eigen::Index>(i), k);
+      }
+      paths_.add(static_cast<int>(k), row_.data());
+    }
+    const double tw[2] = {io::rounded_time(t), W};
+    values_.add(0, tw);
+  }
+  const plot::DecimatedBlocks& paths() const { return paths_; }
+  const plot::DecimatedBlocks& values() const { return values_; }
+
+ private:
+  io::FormationCsvStream& csv_;
+  plot::DecimatedBlocks paths_, values_;
+  std::vector<double> row_;
+  bool with_estimates_;
+};
 
 std::optional<FormationLinearization> formation_linearization(const FormationProblem& problem) {
   if (!io::linearization_affordable(problem)) return std::nullopt;
@@ -62,23 +131,47 @@ void warn_formation_unstable(const std::optional<FormationLinearization>& lin) {
               << lin->largest_transverse_real_part << " > 0 (besides the rigid motions); expect divergence\n";
 }
 
-int run_formation(const io::Scenario& scenario, const std::string& out_dir) {
+int run_formation(const io::Scenario& scenario, const RunArgs& args) {
   const FormationProblem problem = prepare_formation(scenario.formation);
   const Eigen::MatrixXd start = formation_start(scenario.formation, scenario.seed);
   const auto linearization = formation_linearization(problem);
   warn_formation_unstable(linearization);
-  io::FormationCsvRecorder recorder(problem.dimension(), problem.law() == FormationLaw::distance_coupled);
-  const FormationResult result = simulate_formation(problem, start, scenario.simulation, scenario.seed, &recorder);
-  io::StagedOutput out(out_dir);
-  out.write("trajectory.csv", recorder.trajectory_csv());
-  out.write("metrics.csv", recorder.metrics_csv());
+  const bool with_estimates = problem.law() == FormationLaw::distance_coupled;
+  const int n = problem.dimension(), m = problem.agent_count();
+  warn_large_output(scenario.simulation, m, 2 + (with_estimates ? 2 : 1) * n, 2, 1);
+  io::StagedOutput out(args.out_dir);
+  out.replaces(run_output_names());
+  std::ofstream& trajectory = out.open("trajectory.csv");
+  std::ofstream& metrics = out.open("metrics.csv");
+  io::FormationCsvStream csv(trajectory, metrics, n, with_estimates);
+  FormationRunObserver observer(csv, m, n, with_estimates);
+  const FormationResult result = simulate_formation(problem, start, scenario.simulation, scenario.seed, &observer);
+  csv.flush();
   out.write("summary.json", io::formation_summary(scenario, problem, start, result, linearization).dump(2) + "\n");
+  plot::Renderer renderer(args.formats);
+  std::vector<plot::Figure> figures;
+  if (args.formats.any()) {
+    plot::PathFigureSpec spec;
+    spec.title = with_estimates ? "Formation paths (lines) and each agent's estimate of itself (dots)"
+                                : "Formation paths under the gradient law";
+    spec.dimension = n;
+    spec.with_estimates = with_estimates;
+    spec.final_positions = result.final_positions;
+    // X_eq moved onto the final positions: the inverse of the Kabsch fit aligned = R X + t.
+    const auto& fit = result.alignment;
+    if (fit.rotation.size())
+      spec.target_outline = fit.rotation.transpose() * (problem.target().colwise() - fit.translation);
+    out.write("trajectory.dat", observer.paths().text());
+    out.write("error.dat", observer.values().text());
+    figures.push_back(plot::path_figure(spec, observer.paths()));
+    figures.push_back(plot::value_figure("error", "Formation error W(t) after the best rigid alignment", "W", "error.dat",
+                                         "W(t)", observer.values()));
+  }
   out.commit();
-  draw_run_figures(out_dir, problem.dimension(), problem.agent_count(), problem.law() == FormationLaw::distance_coupled,
-                   "W", false);
+  for (const auto& f : figures) draw(renderer, args.out_dir, f);
   std::cout << "formation (" << to_string(problem.law()) << "): " << to_string(result.status) << " after "
-            << result.steps << " steps (t = " << result.time << "), " << problem.agent_count() << " agents, W "
-            << result.initial_W << " -> " << result.final_W << "; wrote " << out_dir
+            << result.steps << " steps (t = " << io::rounded_time(result.time) << "), " << m << " agents, W "
+            << result.initial_W << " -> " << result.final_W << "; wrote " << args.out_dir
             << "/{trajectory.csv,metrics.csv,summary.json}\n";
   return kOk;
 }
@@ -135,26 +228,54 @@ int check_formation(const io::Scenario& scenario, const std::string& path) {
   return kOk;
 }
 
-int run_homing(const io::Scenario& scenario, const std::string& out_dir) {
+int run_homing(const io::Scenario& scenario, const RunArgs& args) {
   const PreparedHoming prepared = prepare_homing(scenario.homing);
   warn_unstable(prepared.prediction);
-  io::HomingCsvRecorder recorder(scenario.homing.dimension());
+  const int n = scenario.homing.dimension();
+  const int agents = static_cast<int>(prepared.agents.size());
+  warn_large_output(scenario.simulation, agents, 2 + 2 * n, 3, agents);
+  io::StagedOutput out(args.out_dir);
+  out.replaces(run_output_names());
+  std::ofstream& trajectory = out.open("trajectory.csv");
+  std::ofstream& metrics = out.open("metrics.csv");
+  io::HomingCsvStream csv(trajectory, metrics, n);
+  HomingRunObserver observer(csv, agents, n);
   const HomingResult result =
-      simulate_homing(prepared.problem, prepared.agents, scenario.simulation, scenario.seed, &recorder);
-  io::StagedOutput out(out_dir);
-  out.write("trajectory.csv", recorder.trajectory_csv());
-  out.write("metrics.csv", recorder.metrics_csv());
+      simulate_homing(prepared.problem, prepared.agents, scenario.simulation, scenario.seed, &observer);
+  csv.flush();
   out.write("summary.json", io::homing_summary(scenario, prepared, result).dump(2) + "\n");
+  plot::Renderer renderer(args.formats);
+  std::vector<plot::Figure> figures;
+  if (args.formats.any()) {
+    plot::PathFigureSpec spec;
+    spec.title = "Homing paths (lines) and position estimates in the anchor frame (dots)";
+    spec.dimension = n;
+    spec.with_estimates = true;
+    spec.anchors = prepared.problem.true_anchors;
+    spec.targets = scenario.homing.targets;
+    spec.equilibria.resize(n, agents);
+    spec.final_positions.resize(n, agents);
+    for (int k = 0; k < agents; ++k) {
+      spec.equilibria.col(k) = prepared.agents[static_cast<std::size_t>(k)].equilibrium;
+      spec.final_positions.col(k) = result.agents[static_cast<std::size_t>(k)].final_position;
+    }
+    out.write("trajectory.dat", observer.paths().text());
+    out.write("error.dat", observer.values().text());
+    figures.push_back(plot::path_figure(spec, observer.paths()));
+    figures.push_back(plot::value_figure("error", "V(t) = |x - x*|^2, x* the predicted equilibrium", "V", "error.dat",
+                                         "V(t)", observer.values()));
+  }
   out.commit();
-  draw_run_figures(out_dir, scenario.homing.dimension(), static_cast<int>(prepared.agents.size()), true, "V", true);
-  std::cout << "homing: " << to_string(result.status) << " after " << result.steps << " steps (t = " << result.time
-            << "), " << prepared.agents.size() << " agent(s); wrote " << out_dir << "/{trajectory.csv,metrics.csv,summary.json}\n";
+  for (const auto& f : figures) draw(renderer, args.out_dir, f);
+  std::cout << "homing: " << to_string(result.status) << " after " << result.steps << " steps (t = "
+            << io::rounded_time(result.time) << "), " << prepared.agents.size() << " agent(s); wrote " << args.out_dir
+            << "/{trajectory.csv,metrics.csv,summary.json}\n";
   return kOk;
 }
 
-int run_scenario(const std::string& path, const std::string& out_dir) {
+int run_scenario(const std::string& path, const RunArgs& args) {
   const io::Scenario scenario = io::load_scenario(path);
-  return scenario.task == io::Task::formation ? run_formation(scenario, out_dir) : run_homing(scenario, out_dir);
+  return scenario.task == io::Task::formation ? run_formation(scenario, args) : run_homing(scenario, args);
 }
 
 int check_homing(const io::Scenario& scenario, const std::string& path) {
@@ -188,10 +309,15 @@ void register_run(CLI::App& app, Action& action) {
   auto* cmd = app.add_subcommand("run", "Simulate a scenario and write trajectory.csv, metrics.csv, summary.json");
   auto scenario = std::make_shared<std::string>();
   auto out = std::make_shared<std::string>();
+  auto figures = std::make_shared<std::string>("all");
   cmd->add_option("scenario", *scenario, "Scenario file (YAML)")->required();
-  cmd->add_option("--out", *out, "Output folder (default out/<scenario name>); existing files are replaced");
-  cmd->callback([&action, scenario, out] {
-    action = [scenario, out] { return run_scenario(*scenario, out->empty() ? default_out_dir(*scenario) : *out); };
+  cmd->add_option("--out", *out, "Output folder (default out/<scenario name>); the previous run's files are replaced");
+  add_figures_option(cmd, *figures);
+  cmd->callback([&action, scenario, out, figures] {
+    action = [scenario, out, figures] {
+      RunArgs args{out->empty() ? default_out_dir(*scenario) : *out, plot::FigureFormats::parse(*figures)};
+      return run_scenario(*scenario, args);
+    };
   });
 }
 

@@ -43,8 +43,10 @@ std::vector<double> parse_range(const std::string& text, const std::string& opti
   if (parts.size() != 3) throw std::invalid_argument(option + ": expected FROM:TO:STEP, got '" + text + "'");
   try {
     return inclusive_range(parts[0], parts[1], parts[2]);
-  } catch (const std::invalid_argument& e) {
-    throw std::invalid_argument(option + ": " + e.what());
+  } catch (const std::invalid_argument&) {
+    // The numbers as the user wrote them, not as to_string prints them.
+    throw std::invalid_argument(option + ": expected finite FROM:TO:STEP with a nonzero STEP going from FROM towards "
+                                "TO, at most 1e6 values, got '" + text + "'");
   }
 }
 
@@ -96,7 +98,7 @@ plot::Figure roa_figure(const std::string& name, const std::string& data_file, c
 namespace {
 
 struct SweepArgs {
-  std::string scenario, rotations, perturbations, out, checkpoint;
+  std::string scenario, rotations, perturbations, out, checkpoint, figures = "all";
   int trials = 100;
   int threads = 0;
 };
@@ -123,6 +125,10 @@ SweepSetup setup_sweep(const SweepArgs& args, const std::string& scenario_text, 
   SweepSpec& spec = setup.spec;
   if (!args.rotations.empty()) spec.rotations_deg = parse_range(args.rotations, "--rotations");
   if (!args.perturbations.empty()) spec.perturbations = parse_range(args.perturbations, "--perturbations");
+  for (double eps : spec.perturbations)
+    if (eps < 0)
+      throw std::invalid_argument("--perturbations: expected sizes >= 0 (as start.perturbation), got '" +
+                                  args.perturbations + "'");
   if (spec.rotations_deg.empty() && spec.perturbations.empty())
     throw std::invalid_argument("sweep: expected --rotations and/or --perturbations");
   spec.trials = args.trials;
@@ -157,14 +163,15 @@ int write_sweep_outputs(const SweepArgs& args, const SweepSetup& setup, const st
   const std::string out_dir = args.out.empty() ? "out/" + std::filesystem::path(args.scenario).stem().string() + "-sweep" : args.out;
   {
     io::StagedOutput out(out_dir);
+    out.replaces(plot::figure_files("roa", {"roa.csv"}));
     out.write("roa.csv", roa_csv(cells, rotations, perturbations));
     out.commit();
   }
-  std::string error;
+  plot::Renderer renderer(plot::FigureFormats::parse(args.figures));
   if (rotations != perturbations) {
     const auto figure = roa_figure("roa", "roa.csv",
                                    setup.sweep.label + ": " + std::to_string(spec.trials) + " trials per point", rotations);
-    if (!plot::render(figure, out_dir, &error)) std::cerr << "warning: " << error << "\n";
+    renderer.render(figure, out_dir);
   }
   int diverged = 0, total = 0;
   for (const auto& c : cells) diverged += c.diverged, total += c.trials;
@@ -230,11 +237,14 @@ void register_sweep(CLI::App& app, Action& action) {
   cmd->add_option("scenario", args->scenario, "Scenario file (YAML)")->required();
   cmd->add_option("--rotations", args->rotations, "Angles in degrees FROM:TO:STEP (homing: anchors; formation: start)");
   cmd->add_option("--perturbations", args->perturbations, "Start perturbation sizes FROM:TO:STEP");
-  cmd->add_option("--trials", args->trials, "Trials per grid point")->check(CLI::Range(1, 10'000'000));
+  cmd->add_option("--trials", args->trials, "Trials per grid point")
+      ->check(CLI::Range(1, 10'000'000))
+      ->capture_default_str();
   cmd->add_option("--threads", args->threads, "Worker threads (default: all cores)")->check(CLI::Range(0, 4096));
   cmd->add_option("--out", args->out, "Output folder (default out/<scenario>-sweep)");
   cmd->add_option("--checkpoint", args->checkpoint,
                   "Append finished grid points to FILE; a rerun of the same sweep skips them");
+  add_figures_option(cmd, args->figures);
   cmd->callback([&action, args] { action = [args] { return run_sweep_command(*args); }; });
 }
 

@@ -1,5 +1,6 @@
 #include "experiment_support.hpp"
 
+#include <atomic>
 #include <cmath>
 #include <cstdlib>
 #include <iostream>
@@ -7,11 +8,21 @@
 
 namespace dcoupling::experiments {
 
+namespace {
+// Set for the duration of reproduce_all; a global so the experiments keep their signatures.
+std::atomic<plot::Renderer*> current_renderer{nullptr};
+}  // namespace
+
+void use_renderer(plot::Renderer* r) { current_renderer.store(r); }
+
+plot::Renderer& renderer() {
+  static plot::Renderer fallback;
+  plot::Renderer* r = current_renderer.load();
+  return r ? *r : fallback;
+}
+
 bool render_or_warn(const plot::Figure& figure, const std::filesystem::path& folder) {
-  std::string error;
-  if (plot::render(figure, folder, &error)) return true;
-  std::cerr << "warning: " << error << "\n";
-  return false;
+  return renderer().render(figure, folder);
 }
 
 namespace {

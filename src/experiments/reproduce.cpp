@@ -10,6 +10,7 @@
 #include "dcoupling/analysis/parallel.hpp"
 #include "dcoupling/io/output_files.hpp"
 #include "dcoupling/plot/gnuplot.hpp"
+#include "experiment_support.hpp"
 
 namespace dcoupling::experiments {
 
@@ -32,6 +33,8 @@ std::vector<ExperimentResult> reproduce_all(const ReproduceOptions& options, std
   std::vector<bool> finished(count, false);
   std::size_t next_to_log = 0;
   std::mutex log_mutex;
+  plot::Renderer figure_renderer(options.figures);
+  use_renderer(&figure_renderer);
   parallel_for(count, options.threads, [&](std::size_t task, int) {
     const std::size_t e = longest_first[task];
     const auto start = std::chrono::steady_clock::now();
@@ -47,6 +50,16 @@ std::vector<ExperimentResult> reproduce_all(const ReproduceOptions& options, std
           << "\n" << std::flush;
     }
   });
+  use_renderer(nullptr);
+  // The report links only figures that exist.
+  for (auto& r : results)
+    for (auto& f : r.figures) {
+      const std::filesystem::path file(f.file);
+      const std::string name = file.stem().string();
+      const std::filesystem::path folder = options.out_dir / file.parent_path();
+      f.drawn = figure_renderer.drawn(folder, name);
+      if (f.drawn && !options.figures.png) f.file = (file.parent_path() / (name + ".svg")).string();
+    }
   return results;
 }
 
@@ -69,7 +82,7 @@ void write_report(const std::vector<ExperimentResult>& results, const ReproduceO
      << "paper does not give.\n\n";
   for (const auto& r : results) {
     nlohmann::json figures = nlohmann::json::array();
-    for (const auto& f : r.figures) figures.push_back({{"file", f.file}, {"caption", f.caption}});
+    for (const auto& f : r.figures) figures.push_back({{"file", f.file}, {"caption", f.caption}, {"drawn", f.drawn}});
     report["experiments"].push_back({{"id", r.id},
                                      {"title", r.title},
                                      {"claim", r.claim},
@@ -81,7 +94,17 @@ void write_report(const std::vector<ExperimentResult>& results, const ReproduceO
     md << "## " << r.id << ": " << r.title << "\n\n"
        << "**Paper's claim.** " << r.claim << "\n\n"
        << "**This run " << (r.agrees ? "agrees" : "does not agree") << ".** " << r.finding << "\n\n";
-    for (const auto& f : r.figures) md << "![" << f.caption << "](" << f.file << ")\n\n" << f.caption << "\n\n";
+    for (const auto& f : r.figures) {
+      if (f.drawn) {
+        md << "![" << f.caption << "](" << f.file << ")\n\n" << f.caption << "\n\n";
+      } else {
+        const std::string script = (std::filesystem::path(f.file).parent_path() /
+                                    (std::filesystem::path(f.file).stem().string() + ".gp")).string();
+        md << "*Figure not drawn (" << (options.figures.any() ? "gnuplot missing or failed" : "--figures none")
+           << "): " << f.caption << " Its data is in the folder" << (options.figures.any() ? "; draw it with `gnuplot " + script + "`" : "")
+           << ".*\n\n";
+      }
+    }
     md << "Parameters:\n";
     for (const auto& p : r.parameters) md << "- " << p << "\n";
     md << "\n";

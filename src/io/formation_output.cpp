@@ -34,7 +34,8 @@ void FormationCsvRecorder::on_sample(double t, const Eigen::MatrixXd& positions,
                                      double W) {
   if (agent_rows_.size() < static_cast<std::size_t>(positions.cols()))
     agent_rows_.resize(static_cast<std::size_t>(positions.cols()));
-  const std::string time = format_number(t);
+  std::string time;
+  append_time(time, t);
   for (Eigen::Index k = 0; k < positions.cols(); ++k) {
     std::string& rows = agent_rows_[static_cast<std::size_t>(k)];
     rows += time;
@@ -59,6 +60,44 @@ std::string FormationCsvRecorder::trajectory_csv() const {
   out += trajectory_header_;
   for (const auto& rows : agent_rows_) out += rows;
   return out;
+}
+
+FormationCsvStream::FormationCsvStream(std::ostream& trajectory, std::ostream& metrics, int dimension,
+                                       bool with_estimates)
+    : trajectory_out_(trajectory), metrics_out_(metrics), with_estimates_(with_estimates) {
+  trajectory_ = "t,agent," + coordinate_header(dimension);
+  if (with_estimates_) trajectory_ += "," + coordinate_header(dimension, "est_");
+  trajectory_ += '\n';
+  metrics_ = "t,W\n";
+}
+
+void FormationCsvStream::on_sample(double t, const Eigen::MatrixXd& positions, const Eigen::MatrixXd* estimates,
+                                   double W) {
+  // Non-finite samples are never written (the simulator ends such a run as diverged).
+  if (!std::isfinite(W) || !positions.allFinite() || (with_estimates_ && estimates && !estimates->allFinite())) return;
+  std::string time;
+  append_time(time, t);
+  for (Eigen::Index k = 0; k < positions.cols(); ++k) {
+    trajectory_ += time;
+    trajectory_ += ',';
+    trajectory_ += std::to_string(k);
+    for (Eigen::Index i = 0; i < positions.rows(); ++i) trajectory_ += ',', append_number(trajectory_, positions(i, k));
+    if (with_estimates_ && estimates)
+      for (Eigen::Index i = 0; i < estimates->rows(); ++i) trajectory_ += ',', append_number(trajectory_, (*estimates)(i, k));
+    trajectory_ += '\n';
+  }
+  metrics_ += time;
+  metrics_ += ',';
+  append_number(metrics_, W);
+  metrics_ += '\n';
+  if (trajectory_.size() > (1u << 20)) flush();
+}
+
+void FormationCsvStream::flush() {
+  trajectory_out_.write(trajectory_.data(), static_cast<std::streamsize>(trajectory_.size()));
+  metrics_out_.write(metrics_.data(), static_cast<std::streamsize>(metrics_.size()));
+  trajectory_.clear();
+  metrics_.clear();
 }
 
 double max_distance_error(const Eigen::MatrixXd& positions, const Eigen::MatrixXd& target) {
@@ -115,7 +154,7 @@ nlohmann::json formation_summary(const Scenario& scenario, const FormationProble
                      {"law", std::string(to_string(problem.law()))},
                      {"status", std::string(to_string(result.status))},
                      {"steps", result.steps},
-                     {"time", result.time},
+                     {"time", rounded_time(result.time)},
                      {"seed", scenario.seed},
                      {"dimension", problem.dimension()},
                      {"agents", problem.agent_count()},

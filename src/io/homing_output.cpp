@@ -1,5 +1,7 @@
 #include "dcoupling/io/homing_output.hpp"
 
+#include <cmath>
+
 #include "dcoupling/io/number_format.hpp"
 
 namespace dcoupling::io {
@@ -21,7 +23,9 @@ void HomingCsvRecorder::on_sample(double t, int agent, const Eigen::VectorXd& po
                                   const Eigen::VectorXd& estimate, double V) {
   if (agent >= static_cast<int>(agents_.size())) agents_.resize(static_cast<std::size_t>(agent) + 1);
   AgentRows& rows = agents_[static_cast<std::size_t>(agent)];
-  const std::string prefix = format_number(t) + "," + std::to_string(agent);
+  std::string prefix;
+  append_time(prefix, t);
+  prefix += "," + std::to_string(agent);
   rows.trajectory += prefix;
   for (Eigen::Index i = 0; i < position.size(); ++i) rows.trajectory += ',', append_number(rows.trajectory, position[i]);
   for (Eigen::Index i = 0; i < estimate.size(); ++i) rows.trajectory += ',', append_number(rows.trajectory, estimate[i]);
@@ -43,6 +47,59 @@ std::string HomingCsvRecorder::metrics_csv() const {
   return out;
 }
 
+namespace {
+constexpr std::size_t kFlushBytes = 1 << 20;
+}
+
+HomingCsvStream::HomingCsvStream(std::ostream& trajectory, std::ostream& metrics, int dimension)
+    : trajectory_out_(trajectory), metrics_out_(metrics) {
+  trajectory_ = "t,agent," + coordinate_header(dimension) + "," + coordinate_header(dimension, "est_") + "\n";
+  metrics_ = "t,agent,V\n";
+}
+
+void HomingCsvStream::on_sample(double t, int agent, const Eigen::VectorXd& position, const Eigen::VectorXd& estimate,
+                                double V) {
+  const std::size_t row_start = trajectory_.size(), metrics_start = metrics_.size();
+  append_time(trajectory_, t);
+  trajectory_ += ',';
+  trajectory_ += std::to_string(agent);
+  metrics_.append(trajectory_, row_start, std::string::npos);
+  bool finite = std::isfinite(V);
+  for (Eigen::Index i = 0; i < position.size(); ++i) {
+    finite = finite && std::isfinite(position[i]);
+    trajectory_ += ',', append_number(trajectory_, position[i]);
+  }
+  for (Eigen::Index i = 0; i < estimate.size(); ++i) {
+    finite = finite && std::isfinite(estimate[i]);
+    trajectory_ += ',', append_number(trajectory_, estimate[i]);
+  }
+  if (!finite) {  // never written (the simulator ends such a run as diverged)
+    trajectory_.resize(row_start);
+    metrics_.resize(metrics_start);
+    return;
+  }
+  trajectory_ += '\n';
+  metrics_ += ',';
+  append_number(metrics_, V);
+  metrics_ += '\n';
+  if (trajectory_.size() > kFlushBytes || metrics_.size() > kFlushBytes) flush();
+}
+
+void HomingCsvStream::flush() {
+  trajectory_out_.write(trajectory_.data(), static_cast<std::streamsize>(trajectory_.size()));
+  metrics_out_.write(metrics_.data(), static_cast<std::streamsize>(metrics_.size()));
+  trajectory_.clear();
+  metrics_.clear();
+}
+
+double estimated_csv_bytes(std::int64_t samples, std::int64_t rows_per_sample, int trajectory_columns,
+                           int metrics_columns, std::int64_t metrics_rows_per_sample) {
+  constexpr double kBytesPerNumber = 22.0;
+  return static_cast<double>(samples) * kBytesPerNumber *
+         (static_cast<double>(rows_per_sample) * trajectory_columns +
+          static_cast<double>(metrics_rows_per_sample) * metrics_columns);
+}
+
 nlohmann::json to_json(const Eigen::VectorXd& v) {
   nlohmann::json a = nlohmann::json::array();
   for (Eigen::Index i = 0; i < v.size(); ++i) a.push_back(v[i]);
@@ -54,6 +111,14 @@ nlohmann::json to_json_points(const Eigen::MatrixXd& columns) {
   for (Eigen::Index k = 0; k < columns.cols(); ++k) a.push_back(to_json(columns.col(k)));
   return a;
 }
+
+namespace {
+nlohmann::json homing_gain_rows(const Eigen::MatrixXd& gain) {
+  nlohmann::json rows = nlohmann::json::array();
+  for (Eigen::Index r = 0; r < gain.rows(); ++r) rows.push_back(to_json((gain.row(r).array() + 0.0).matrix().transpose()));
+  return rows;
+}
+}  // namespace
 
 nlohmann::json prediction_json(const HomingPrediction& prediction, const std::vector<HomingAgent>& agents) {
   nlohmann::json eig = nlohmann::json::array();
@@ -87,9 +152,14 @@ nlohmann::json homing_summary(const Scenario& scenario, const PreparedHoming& pr
           {"scenario", scenario.source},
           {"status", std::string(to_string(result.status))},
           {"steps", result.steps},
-          {"time", result.time},
+          {"time", rounded_time(result.time)},
           {"seed", scenario.seed},
           {"dimension", scenario.homing.dimension()},
+          {"noise", {{"model", scenario.homing.noise.name()}, {"magnitude", scenario.homing.noise.magnitude}}},
+          {"controller",
+           {{"gain", homing_gain_rows(scenario.homing.gain)},
+            {"pairs", prepared.problem.estimator.pair_set().describe()},
+            {"pair_count", prepared.problem.estimator.pair_count()}}},
           {"anchor_condition_number", prepared.problem.estimator.gram_condition_number()},
           {"prediction", prediction_json(prepared.prediction, prepared.agents)},
           {"agents", agents}};

@@ -149,9 +149,17 @@ Eigen::MatrixXd parse_gain(const YamlValue& value, int n) {
 }
 
 NoiseModel parse_noise(const YamlValue& value) {
+  if (value.is_null()) return NoiseModel::exact();  // `noise:` with nothing: the default, none
   value.expect_keys({"model", "magnitude"});
-  const std::string model = value.at("model").as_choice({"none", "uniform", "gaussian"});
-  if (model == "none") return NoiseModel::exact();
+  const auto model_value = value.find("model");
+  const std::string model = model_value ? model_value->as_choice({"none", "uniform", "gaussian"}) : "none";
+  if (model == "none") {
+    // A magnitude with no model would be silently ignored: say which model it needs.
+    if (const auto m = value.find("magnitude"))
+      m->fail_message(std::string("a magnitude needs noise.model uniform or gaussian") +
+                      (model_value ? " (model is none)" : " (no model given, so none)"));
+    return NoiseModel::exact();
+  }
   const double magnitude = value.at("magnitude").as_number_at_least(0.0);
   return model == "uniform" ? NoiseModel::uniform(magnitude) : NoiseModel::gaussian(magnitude);
 }
@@ -196,10 +204,24 @@ Scenario parse_scenario(const YamlValue& root) {
     root.expect_keys({"task", "name", "description", "formation", "start", "controller", "noise", "seed", "simulation"});
   if (auto v = root.find("seed")) s.seed = v->as_unsigned();
   if (auto v = root.find("simulation")) s.simulation = parse_simulation(*v);
-  if (s.task == Task::homing)
+  if (s.task == Task::homing) {
     s.homing = parse_homing(root);
-  else
+    // A start beyond diverged_above would end the run at t = 0 with overflowing ranges.
+    const auto agents = root.at("agents").items();
+    for (Eigen::Index k = 0; k < s.homing.starts.cols(); ++k)
+      if (!(s.homing.starts.col(k).norm() <= s.simulation.diverged_above))
+        agents[static_cast<std::size_t>(k)].at("start").fail_message(
+            "expected a start within simulation.diverged_above = " + format_number(s.simulation.diverged_above) +
+            " of the origin, got norm " + format_number(s.homing.starts.col(k).norm()));
+  } else {
     s.formation = parse_formation(root);
+    const Eigen::MatrixXd start = formation_start(s.formation, s.seed);
+    const double largest = start.size() ? start.cwiseAbs().maxCoeff() : 0.0;
+    if (!(largest <= s.simulation.diverged_above))
+      root.at("start").fail_message("expected X(0) within simulation.diverged_above = " +
+                                    format_number(s.simulation.diverged_above) + " in every coordinate, got " +
+                                    format_number(largest));
+  }
   return s;
 }
 

@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <charconv>
 #include <cmath>
+#include <cstdio>
+#include <filesystem>
 #include <fstream>
 #include <sstream>
 
@@ -38,8 +40,14 @@ std::string YamlValue::describe() const {
 void YamlValue::fail(const std::string& expected) const { throw InputError(location(), key_path_, expected, describe()); }
 void YamlValue::fail_message(const std::string& message) const { throw InputError(location(), key_path_, message); }
 
+namespace {
+// yaml-cpp tags quoted scalars "!": '5' is text, not the number 5.
+bool quoted_scalar(const YAML::Node& node) { return node.IsScalar() && node.Tag() == "!"; }
+}  // namespace
+
 double YamlValue::as_number() const {
   if (!node_.IsScalar()) fail("a number");
+  if (quoted_scalar(node_)) fail("a number (without quotes)");
   const std::string& s = node_.Scalar();
   static const std::vector<std::string> non_finite{".inf", "+.inf", "-.inf", ".Inf", "-.Inf", ".INF", "-.INF",
                                                    ".nan", ".NaN", ".NAN", "inf", "-inf", "nan", "NaN"};
@@ -65,17 +73,25 @@ double YamlValue::as_number_at_least(double lower, bool inclusive) const {
 
 std::int64_t YamlValue::as_integer() const {
   if (!node_.IsScalar()) fail("an integer");
+  if (quoted_scalar(node_)) fail("an integer (without quotes)");
   const std::string& s = node_.Scalar();
   std::int64_t value = 0;
   const auto [ptr, ec] = std::from_chars(s.data(), s.data() + s.size(), value);
+  if (ec == std::errc::result_out_of_range) fail("an integer that fits 64 bits");
   if (ec != std::errc() || ptr != s.data() + s.size() || s.empty()) fail("an integer");
   return value;
 }
 
 std::uint64_t YamlValue::as_unsigned() const {
-  const std::int64_t v = as_integer();
-  if (v < 0) fail("an integer >= 0");
-  return static_cast<std::uint64_t>(v);
+  if (!node_.IsScalar()) fail("an integer >= 0");
+  if (quoted_scalar(node_)) fail("an integer >= 0 (without quotes)");
+  const std::string& s = node_.Scalar();
+  std::uint64_t value = 0;
+  const auto [ptr, ec] = std::from_chars(s.data(), s.data() + s.size(), value);
+  if (!s.empty() && s[0] == '-') fail("an integer >= 0");
+  if (ec == std::errc::result_out_of_range) fail("an integer from 0 to 18446744073709551615");
+  if (ec != std::errc() || ptr != s.data() + s.size() || s.empty()) fail("an integer >= 0");
+  return value;
 }
 
 bool YamlValue::as_bool() const {
@@ -207,10 +223,65 @@ Eigen::MatrixXd YamlValue::as_matrix(int rows, int cols) const {
 }
 
 namespace {
+
+// A control byte other than tab/newline/return, or bytes that are not UTF-8: a binary file.
+// The position is reported, the bytes are not echoed.
+void require_text(const std::string& text, const std::string& name) {
+  int line = 1, column = 1;
+  for (std::size_t i = 0; i < text.size();) {
+    const auto c = static_cast<unsigned char>(text[i]);
+    std::size_t length = 1;
+    bool ok = true;
+    if (c == '\n') {
+      ++line, column = 1, ++i;
+      continue;
+    }
+    if (c < 0x20) ok = c == '\t' || c == '\r';
+    else if (c == 0x7f) ok = false;
+    else if (c >= 0x80) {
+      length = c >= 0xf0 && c <= 0xf4 ? 4 : c >= 0xe0 ? 3 : c >= 0xc2 && c < 0xe0 ? 2 : 0;
+      ok = length > 0 && c < 0xf5 && i + length <= text.size();
+      for (std::size_t k = 1; ok && k < length; ++k) ok = (static_cast<unsigned char>(text[i + k]) & 0xc0) == 0x80;
+    }
+    if (!ok) {
+      char code[8];
+      std::snprintf(code, sizeof code, "0x%02x", c);
+      throw InputError({name, line, column}, "",
+                       std::string("not a text file (byte ") + code + " here); expected a YAML scenario");
+    }
+    i += length;
+    ++column;
+  }
+}
+
+// yaml-cpp keeps both entries of a repeated key and lookups see the first: refuse instead.
+void reject_duplicate_keys(const YAML::Node& node, const std::string& name) {
+  if (node.IsMap()) {
+    std::vector<std::pair<std::string, YAML::Mark>> seen;
+    for (auto it = node.begin(); it != node.end(); ++it) {
+      if (it->first.IsScalar()) {
+        const std::string key = it->first.Scalar();
+        for (const auto& [k, mark] : seen)
+          if (k == key) {
+            const YAML::Mark here = it->first.Mark();
+            throw InputError({name, here.line + 1, here.column + 1}, key,
+                             "duplicate key (first given at line " + std::to_string(mark.line + 1) + ")");
+          }
+        seen.emplace_back(key, it->first.Mark());
+      }
+      reject_duplicate_keys(it->second, name);
+    }
+  } else if (node.IsSequence()) {
+    for (const auto& item : node) reject_duplicate_keys(item, name);
+  }
+}
+
 YamlValue parse(const std::string& text, const std::string& name) {
   auto file = std::make_shared<const std::string>(name);
+  require_text(text, name);
   try {
     YAML::Node root = YAML::Load(text);
+    reject_duplicate_keys(root, name);
     return YamlValue(root, "", file);
   } catch (const YAML::Exception& e) {
     SourceLocation where{name, e.mark.line >= 0 ? e.mark.line + 1 : 0, e.mark.column >= 0 ? e.mark.column + 1 : 0};
@@ -220,6 +291,8 @@ YamlValue parse(const std::string& text, const std::string& name) {
 }  // namespace
 
 YamlValue load_yaml_file(const std::string& path) {
+  std::error_code ec;
+  if (std::filesystem::is_directory(path, ec)) throw InputError({path, 0, 0}, "", "expected a file, got a directory");
   std::ifstream in(path, std::ios::binary);
   if (!in) throw InputError({path, 0, 0}, "", "cannot open the file for reading");
   std::ostringstream buffer;

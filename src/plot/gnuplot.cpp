@@ -1,11 +1,15 @@
 #include "dcoupling/plot/gnuplot.hpp"
 
-#include <cstdlib>
-#include <fstream>
-#include <sstream>
+#include <fcntl.h>
+#include <sys/wait.h>
 #include <unistd.h>
 
-#include "dcoupling/io/output_files.hpp"
+#include <cerrno>
+#include <cstdlib>
+#include <fstream>
+#include <iostream>
+#include <sstream>
+#include <stdexcept>
 
 namespace dcoupling::plot {
 namespace fs = std::filesystem;
@@ -17,27 +21,7 @@ std::string quoted(const std::string& s) {
   return out + "'";
 }
 
-std::string shell_quoted(const std::string& s) {
-  std::string out = "'";
-  for (char c : s) out += c == '\'' ? std::string("'\\''") : std::string(1, c);
-  return out + "'";
-}
-}  // namespace
-
-std::string script(const Figure& f) {
-  std::ostringstream gp;
-  gp << "# " << f.title << "\n# Written by dcoupling; rerun with: gnuplot " << f.name << ".gp\n"
-     << "if (!exists('svg_out')) svg_out = " << quoted(f.name + ".svg") << "\n"
-     << "if (!exists('png_out')) png_out = " << quoted(f.name + ".png") << "\n"
-     << "set datafile separator ','\nset datafile columnheaders\n"
-     << "set key below box\n"
-     << "set grid lc rgb '#dddddd'\n"
-     << "set title " << quoted(f.title) << " noenhanced\n"
-     << "set xlabel " << quoted(f.xlabel) << "\n"
-     << "set ylabel " << quoted(f.ylabel) << "\n";
-  if (f.log_y) gp << "set logscale y\nset format y '10^{%L}'\n";
-  if (f.equal_axes) gp << "set size ratio -1\n";
-  for (const auto& line : f.preamble) gp << line << "\n";
+std::string series_plot(const Figure& f) {
   std::ostringstream plot;
   plot << "plot ";
   for (std::size_t i = 0; i < f.series.size(); ++i) {
@@ -56,12 +40,123 @@ std::string script(const Figure& f) {
     plot << (i ? ", \\\n     " : "") << quoted(s.data_file) << " using " << columns << " with " << s.style
          << " title " << quoted(s.title) << " noenhanced";
   }
-  gp << "set terminal svg size 900,600 dynamic font 'Sans,12' background rgb 'white'\n"
-     << "set output svg_out\n"
-     << plot.str() << "\n"
-     << "set terminal pngcairo size 900,600 font 'Sans,10' background rgb 'white'\n"
-     << "set output png_out\n"
-     << "replot\nunset output\n";
+  return plot.str();
+}
+
+// Runs gnuplot in `folder` with stderr to `log`; returns its exit status (-1: not run).
+int run_gnuplot(const std::string& gnuplot, const fs::path& folder, const std::string& variables,
+                const std::string& script_name, const fs::path& log) {
+  const char* log_path = log.c_str();
+  const char* folder_path = folder.c_str();
+  const pid_t pid = ::fork();
+  if (pid < 0) return -1;
+  if (pid == 0) {
+    const int in = ::open("/dev/null", O_RDONLY);
+    const int out = ::open("/dev/null", O_WRONLY);
+    const int err = ::open(log_path, O_WRONLY | O_CREAT | O_TRUNC, 0644);
+    if (in >= 0) ::dup2(in, 0);
+    if (out >= 0) ::dup2(out, 1);
+    if (err >= 0) ::dup2(err, 2);
+    if (::chdir(folder_path) != 0) ::_exit(127);
+    ::execl(gnuplot.c_str(), gnuplot.c_str(), "-e", variables.c_str(), script_name.c_str(), static_cast<char*>(nullptr));
+    ::_exit(127);
+  }
+  int status = 0;
+  while (::waitpid(pid, &status, 0) < 0) {
+    if (errno != EINTR) return -1;
+  }
+  return WIFEXITED(status) ? WEXITSTATUS(status) : 128 + (WIFSIGNALED(status) ? WTERMSIG(status) : 0);
+}
+
+std::string read_text(const fs::path& path) {
+  std::ifstream in(path);
+  std::ostringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+
+// First line of gnuplot's complaint, without control bytes.
+std::string first_error_line(const std::string& log) {
+  std::string line;
+  std::istringstream lines(log);
+  for (std::string l; std::getline(lines, l);) {
+    if (l.find_first_not_of(" \t^") == std::string::npos) continue;
+    line = l;
+    if (l.find("error") != std::string::npos || l.find("rror") != std::string::npos) break;
+  }
+  std::string clean;
+  for (char c : line) clean += (static_cast<unsigned char>(c) < 0x20 && c != '\t') ? ' ' : c;
+  return clean.substr(0, 300);
+}
+
+// Renders in `folder`; on failure sets `error` (one line).
+bool render_images(const Figure& f, const fs::path& folder, const std::string& gnuplot, const FigureFormats& formats,
+                   std::string* error) {
+  io::StagedOutput images(folder);
+  const fs::path svg_tmp = images.temporary_path(f.name + ".svg"), png_tmp = images.temporary_path(f.name + ".png");
+  const fs::path log = images.temporary_path(f.name + ".log");
+  const int log_slot = io::register_temporary(log);
+  if (formats.svg) images.adopt(f.name + ".svg", svg_tmp);
+  if (formats.png) images.adopt(f.name + ".png", png_tmp);
+  const std::string variables = "svg_out=" + quoted(formats.svg ? svg_tmp.filename().string() : "") +
+                                "; png_out=" + quoted(formats.png ? png_tmp.filename().string() : "");
+  const int status = run_gnuplot(gnuplot, folder, variables, f.name + ".gp", log);
+  const std::string log_text = read_text(log);
+  std::error_code ec;
+  fs::remove(log, ec);
+  io::unregister_temporary(log_slot);
+  if (status != 0 || (formats.svg && !fs::exists(svg_tmp)) || (formats.png && !fs::exists(png_tmp))) {
+    if (error) *error = "gnuplot failed on " + (folder / (f.name + ".gp")).string() + ": " + first_error_line(log_text);
+    return false;
+  }
+  try {
+    images.commit();
+  } catch (const std::exception& e) {
+    if (error) *error = e.what();
+    return false;
+  }
+  return true;
+}
+
+}  // namespace
+
+FigureFormats FigureFormats::parse(const std::string& text) {
+  if (text == "all") return {true, true};
+  if (text == "png") return {false, true};
+  if (text == "svg") return {true, false};
+  if (text == "none") return {false, false};
+  throw std::invalid_argument("--figures: expected all, png, svg or none, got '" + text + "'");
+}
+
+std::string script(const Figure& f) {
+  std::ostringstream gp;
+  gp << "# " << f.title << "\n# Written by dcoupling; rerun with: gnuplot " << f.name << ".gp\n"
+     << "if (!exists('svg_out')) svg_out = " << quoted(f.name + ".svg") << "\n"
+     << "if (!exists('png_out')) png_out = " << quoted(f.name + ".png") << "\n";
+  if (f.csv_data) gp << "set datafile separator ','\nset datafile columnheaders\n";
+  for (const auto& block : f.data_blocks) gp << "$" << block.name << " << EOD\n" << block.rows << "EOD\n";
+  gp << "set key outside right top vertical box noenhanced\n"
+     << "set grid lc rgb '#dddddd'\n"
+     << "set title " << quoted(f.title) << " noenhanced\n"
+     << "set xlabel " << quoted(f.xlabel) << " noenhanced\n"
+     << "set ylabel " << quoted(f.ylabel) << " noenhanced\n";
+  if (f.log_y) gp << "set logscale y\nset format y '10^{%L}'\n";
+  if (f.equal_axes) gp << "set size ratio -1\n";
+  for (const auto& line : f.preamble) gp << line << "\n";
+  std::string body;
+  if (!f.commands.empty()) {
+    for (const auto& c : f.commands) body += "  " + c + "\n";
+  } else {
+    body = "  " + series_plot(f) + "\n";
+  }
+  gp << "if (svg_out ne '') {\n"
+     << "  set terminal svg size 900,600 dynamic font 'Sans,12' background rgb 'white'\n"
+     << "  set output svg_out\n"
+     << body << "  unset output\n}\n"
+     << "if (png_out ne '') {\n"
+     << "  set terminal pngcairo size 900,600 font 'Sans,10' background rgb 'white'\n"
+     << "  set output png_out\n"
+     << body << "  unset output\n}\n";
   return gp.str();
 }
 
@@ -69,10 +164,66 @@ std::optional<std::string> find_gnuplot() {
   const char* path = std::getenv("PATH");
   std::stringstream dirs(path ? path : "/usr/bin:/bin");
   for (std::string dir; std::getline(dirs, dir, ':');) {
+    if (dir.empty()) continue;
     const fs::path candidate = fs::path(dir) / "gnuplot";
-    if (::access(candidate.c_str(), X_OK) == 0) return candidate.string();
+    if (::access(candidate.c_str(), X_OK) == 0 && !fs::is_directory(candidate)) return candidate.string();
   }
   return std::nullopt;
+}
+
+std::vector<std::string> figure_files(const std::string& name, const std::vector<std::string>& extra) {
+  std::vector<std::string> files{name + ".gp", name + ".svg", name + ".png"};
+  files.insert(files.end(), extra.begin(), extra.end());
+  return files;
+}
+
+Renderer::Renderer(FigureFormats formats) : formats_(formats), gnuplot_(formats.any() ? find_gnuplot() : std::nullopt) {}
+
+bool Renderer::render(const Figure& f, const fs::path& folder) {
+  // Images this call will not (re)draw must not survive from an earlier run.
+  auto remove_stale = [&](bool svg, bool png) {
+    std::error_code ec;
+    if (svg) fs::remove(folder / (f.name + ".svg"), ec);
+    if (png) fs::remove(folder / (f.name + ".png"), ec);
+  };
+  if (!formats_.any()) {
+    std::error_code ec;
+    fs::remove(folder / (f.name + ".gp"), ec);
+    remove_stale(true, true);
+    return true;
+  }
+  io::write_file_atomically(folder / (f.name + ".gp"), script(f));
+  remove_stale(!formats_.svg, !formats_.png);
+  if (!gnuplot_) {
+    remove_stale(true, true);
+    std::lock_guard lock(mutex_);
+    not_drawn_.push_back((folder / f.name).string());
+    if (!warned_missing_)
+      std::cerr << "warning: gnuplot not found on PATH (install gnuplot-nox): figures not drawn; their data and "
+                   ".gp scripts are written\n";
+    warned_missing_ = true;
+    return false;
+  }
+  std::string error;
+  if (render_images(f, folder, *gnuplot_, formats_, &error)) return true;
+  remove_stale(true, true);
+  std::lock_guard lock(mutex_);
+  not_drawn_.push_back((folder / f.name).string());
+  std::cerr << "warning: " << error << "\n";
+  return false;
+}
+
+std::vector<std::string> Renderer::not_drawn() const {
+  std::lock_guard lock(mutex_);
+  return not_drawn_;
+}
+
+bool Renderer::drawn(const fs::path& folder, const std::string& name) const {
+  if (!formats_.any()) return false;
+  std::lock_guard lock(mutex_);
+  for (const auto& n : not_drawn_)
+    if (n == (folder / name).string()) return false;
+  return true;
 }
 
 bool render(const Figure& f, const fs::path& folder, std::string* error) {
@@ -82,35 +233,7 @@ bool render(const Figure& f, const fs::path& folder, std::string* error) {
     if (error) *error = "gnuplot not found (install gnuplot-nox); wrote " + f.name + ".gp only";
     return false;
   }
-  const std::string pid = std::to_string(::getpid());
-  const std::string svg_tmp = "." + f.name + ".svg.partial-" + pid, png_tmp = "." + f.name + ".png.partial-" + pid;
-  const std::string command = "cd " + shell_quoted(folder.string()) + " && " + shell_quoted(*gnuplot) + " -e " +
-                              shell_quoted("svg_out=" + quoted(svg_tmp) + "; png_out=" + quoted(png_tmp)) + " " +
-                              shell_quoted(f.name + ".gp") + " 2>" + shell_quoted("." + f.name + ".log-" + pid);
-  const int status = std::system(command.c_str());
-  std::error_code ec;
-  const fs::path log = folder / ("." + f.name + ".log-" + pid);
-  std::string log_text;
-  {
-    std::ifstream in(log);
-    std::ostringstream s;
-    s << in.rdbuf();
-    log_text = s.str();
-  }
-  fs::remove(log, ec);
-  if (status != 0 || !fs::exists(folder / svg_tmp) || !fs::exists(folder / png_tmp)) {
-    fs::remove(folder / svg_tmp, ec);
-    fs::remove(folder / png_tmp, ec);
-    if (error) *error = "gnuplot failed on " + f.name + ".gp: " + log_text.substr(0, 500);
-    return false;
-  }
-  fs::rename(folder / svg_tmp, folder / (f.name + ".svg"), ec);
-  if (!ec) fs::rename(folder / png_tmp, folder / (f.name + ".png"), ec);
-  if (ec) {
-    if (error) *error = "cannot rename " + f.name + " images into place: " + ec.message();
-    return false;
-  }
-  return true;
+  return render_images(f, folder, *gnuplot, FigureFormats{}, error);
 }
 
 }  // namespace dcoupling::plot

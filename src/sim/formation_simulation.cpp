@@ -121,10 +121,10 @@ FormationResult run(Dynamics dynamics, const FormationProblem& problem, const Ei
       continue;
     }
     const double next_w = error(x);
-    if (x.cwiseAbs().maxCoeff() > options.diverged_above) {
-      finish(RunStatus::diverged, done, x, next_w, true);
-    } else if (!std::isfinite(next_w)) {
+    if (!std::isfinite(next_w)) {  // first, so no infinite W is reported
       finish(RunStatus::diverged, step, ws.previous, w, !record);
+    } else if (x.cwiseAbs().maxCoeff() > options.diverged_above) {
+      finish(RunStatus::diverged, done, x, next_w, true);
     } else if (next_w < options.converged_below) {
       finish(RunStatus::converged, done, x, next_w, true);
     } else if (done == total_steps) {

@@ -1,5 +1,6 @@
 #include "dcoupling/sim/homing_simulation.hpp"
 
+#include <cmath>
 #include <stdexcept>
 #include <string>
 
@@ -104,7 +105,7 @@ HomingResult simulate_homing(const HomingProblem& problem, const std::vector<Hom
         observer->on_sample(t, static_cast<int>(k), ws.previous, ws.recorded_estimate, lyapunov(k, ws.previous));
 
       const std::int64_t done = step + 1;
-      if (!ws.x.allFinite()) {
+      if (!ws.x.allFinite() || !std::isfinite(lyapunov(k, ws.x))) {
         finish(k, RunStatus::diverged, step, ws.previous);
       } else if (ws.x.norm() > options.diverged_above) {
         finish(k, RunStatus::diverged, done, ws.x);

@@ -26,7 +26,8 @@ std::string_view to_string(RunStatus status) {
 }
 
 std::int64_t SimulationOptions::step_count() const {
-  return static_cast<std::int64_t>(std::ceil(duration / dt - 1e-9));
+  // Whole steps only, so a run never passes `duration` (dt 0.03, duration 1: 33 steps, t = 0.99).
+  return static_cast<std::int64_t>(std::floor(duration / dt + 1e-9));
 }
 
 bool SimulationOptions::is_valid(std::string* why) const {
@@ -37,6 +38,8 @@ bool SimulationOptions::is_valid(std::string* why) const {
   if (!std::isfinite(dt) || dt <= 0.0) return fail("dt: expected a finite number > 0, got " + show(dt));
   if (!std::isfinite(duration) || duration <= 0.0)
     return fail("duration: expected a finite number > 0, got " + show(duration));
+  if (duration / dt < 1.0 - 1e-9)
+    return fail("duration: expected at least one step (>= dt = " + show(dt) + "), got " + show(duration));
   if (!std::isfinite(converged_below) || converged_below < 0.0)
     return fail("converged_below: expected a finite number >= 0, got " + show(converged_below));
   if (!(diverged_above > 0.0))

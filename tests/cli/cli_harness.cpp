@@ -55,6 +55,47 @@ TempDir::~TempDir() {
   fs::remove_all(path_, ec);
 }
 
+CommandResult run_dcoupling_with(const std::vector<std::string>& args, const std::vector<std::string>& env,
+                                 const std::string& stdout_path) {
+  const TempDir io("cmd");
+  const fs::path out = io / "stdout", err = io / "stderr";
+  std::string command = "env";
+  for (const auto& e : env) command += " " + quote(e);
+  command += " " + quote(DCOUPLING_BINARY);
+  for (const auto& a : args) command += " " + quote(a);
+  command += " </dev/null >" + quote(stdout_path.empty() ? out.string() : stdout_path) + " 2>" + quote(err.string());
+  const int status = std::system(command.c_str());
+  CommandResult r;
+  r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
+  if (stdout_path.empty()) r.out = read_file(out);
+  r.err = read_file(err);
+  return r;
+}
+
+int spawn_dcoupling(const std::vector<std::string>& args, const fs::path& dir) {
+  const std::string out = (dir / "spawn.stdout").string(), err = (dir / "spawn.stderr").string();
+  std::vector<std::string> argv_text{DCOUPLING_BINARY};
+  argv_text.insert(argv_text.end(), args.begin(), args.end());
+  std::vector<char*> argv;
+  for (auto& a : argv_text) argv.push_back(a.data());
+  argv.push_back(nullptr);
+  const pid_t pid = ::fork();
+  if (pid == 0) {
+    std::freopen("/dev/null", "r", stdin);
+    std::freopen(out.c_str(), "w", stdout);
+    std::freopen(err.c_str(), "w", stderr);
+    ::execv(argv[0], argv.data());
+    ::_exit(127);
+  }
+  return static_cast<int>(pid);
+}
+
+int wait_dcoupling(int pid) {
+  int status = 0;
+  if (::waitpid(pid, &status, 0) < 0) return -1;
+  return WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
+}
+
 CommandResult run_dcoupling(const std::vector<std::string>& args, const std::string& stdin_text) {
   const TempDir io("cmd");
   const fs::path in = io / "stdin", out = io / "stdout", err = io / "stderr";

@@ -14,6 +14,16 @@ struct CommandResult {
 /// Runs `dcoupling <args>` (each arg shell-quoted) with optional stdin text.
 CommandResult run_dcoupling(const std::vector<std::string>& args, const std::string& stdin_text = "");
 
+/// Like run_dcoupling, with `env` ("NAME=value" entries) set for the binary and stdout sent
+/// to `stdout_path` when given (e.g. "/dev/full"; CommandResult::out is then empty).
+CommandResult run_dcoupling_with(const std::vector<std::string>& args, const std::vector<std::string>& env,
+                                 const std::string& stdout_path = "");
+
+/// Starts the binary in the background (stdout/stderr to files in `dir`), returns its pid.
+int spawn_dcoupling(const std::vector<std::string>& args, const std::filesystem::path& dir);
+/// Waits for a spawned binary; returns its exit code (128 + signal when killed).
+int wait_dcoupling(int pid);
+
 /// A fresh empty folder under the build tree, removed by the destructor.
 class TempDir {
  public:

@@ -52,20 +52,18 @@ void expect_formation_outputs(const fs::path& out, bool with_estimates, const nl
   EXPECT_EQ(samples, static_cast<std::size_t>(s["steps"].get<int>()) + 1);  // record_every 1, plus the final state
   EXPECT_EQ(trajectory.size() - 1, 4 * samples);
   EXPECT_EQ(trajectory[1].rfind("0,0,", 0), 0u);
-  // Grouped by agent (as for homing): agent ids never decrease, time increases within an agent.
-  int previous_agent = 0;
+  // Streamed in time order: row i is agent i mod 4 at sample i / 4, times increasing.
   double previous_t = -1.0;
   for (std::size_t i = 1; i < trajectory.size(); ++i) {
     const std::string& row = trajectory[i];
     const std::size_t c1 = row.find(','), c2 = row.find(',', c1 + 1);
     const double t = std::stod(row.substr(0, c1));
     const int agent = std::stoi(row.substr(c1 + 1, c2 - c1 - 1));
-    ASSERT_GE(agent, previous_agent) << "row " << i;
-    if (agent == previous_agent) ASSERT_GT(t, previous_t) << "row " << i;
-    previous_agent = agent;
+    ASSERT_EQ(agent, static_cast<int>((i - 1) % 4)) << "row " << i;
+    if (agent == 0) ASSERT_GT(t, previous_t) << "row " << i;
+    else ASSERT_EQ(t, previous_t) << "row " << i;
     previous_t = t;
   }
-  EXPECT_EQ(previous_agent, 3);
   const std::string last = metrics.back();
   EXPECT_NEAR(std::stod(last.substr(last.find(',') + 1)), s["final_W"].get<double>(), 1e-15);
   EXPECT_NEAR(std::stod(last.substr(0, last.find(','))), s["time"].get<double>(), 1e-12);

@@ -8,6 +8,8 @@
 #include <string>
 #include <vector>
 
+#include "dcoupling/plot/gnuplot.hpp"
+
 namespace dcoupling::experiments {
 
 struct ReproduceOptions {
@@ -15,11 +17,13 @@ struct ReproduceOptions {
   bool quick = false;  ///< fewer trials (the region-of-attraction study), same experiments
   int threads = 1;  ///< experiments run side by side on these, and so do the trials inside them
   std::uint64_t seed = 1;
+  plot::FigureFormats figures;  ///< `--figures`: which images to draw (data is always written)
 };
 
 struct FigureRef {
   std::string file;     ///< relative to the output folder, e.g. "1-homing-noise/trajectories.png"
   std::string caption;  ///< one sentence: what it shows
+  bool drawn = true;    ///< false when the image was not drawn (--figures none, no gnuplot)
 };
 
 struct ExperimentResult {

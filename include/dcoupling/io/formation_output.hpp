@@ -3,6 +3,7 @@
 /// (the contract is docs/scenarios.md).
 #include <nlohmann/json.hpp>
 #include <optional>
+#include <ostream>
 #include <string>
 #include <vector>
 
@@ -27,6 +28,22 @@ class FormationCsvRecorder : public FormationObserver {
   bool with_estimates_;
   std::string trajectory_header_, metrics_;
   std::vector<std::string> agent_rows_;  ///< trajectory rows, one string per agent
+};
+
+/// Streams the same rows as FormationCsvRecorder as they are produced, in time order
+/// (at each time the agents in index order); memory O(agents) whatever the number of steps.
+class FormationCsvStream : public FormationObserver {
+ public:
+  FormationCsvStream(std::ostream& trajectory, std::ostream& metrics, int dimension, bool with_estimates);
+  ~FormationCsvStream() override { flush(); }
+  void on_sample(double t, const Eigen::MatrixXd& positions, const Eigen::MatrixXd* estimates, double W) override;
+  void flush();
+
+ private:
+  std::ostream& trajectory_out_;
+  std::ostream& metrics_out_;
+  bool with_estimates_;
+  std::string trajectory_, metrics_;
 };
 
 /// Largest | |x_i - x_j| - |x_eq,i - x_eq,j| | over all pairs: the frame-free distance error.

@@ -1,6 +1,7 @@
 #pragma once
 /// Writers for `dcoupling run` on a homing scenario: trajectory.csv, metrics.csv, summary.json.
 #include <nlohmann/json.hpp>
+#include <ostream>
 #include <string>
 
 #include "dcoupling/io/scenario.hpp"
@@ -29,6 +30,28 @@ class HomingCsvRecorder : public HomingObserver {
   std::string trajectory_header_;
   std::vector<AgentRows> agents_;
 };
+
+/// Writes rows as the simulator produces them (memory O(agents), whatever the number of
+/// steps): time order, and at each time the agents in index order (an agent that stopped
+/// early has no later rows). Columns as HomingCsvRecorder; text is buffered and handed to
+/// the streams in large pieces; their state is checked by whoever commits them.
+class HomingCsvStream : public HomingObserver {
+ public:
+  HomingCsvStream(std::ostream& trajectory, std::ostream& metrics, int dimension);
+  ~HomingCsvStream() override { flush(); }
+  void on_sample(double t, int agent, const Eigen::VectorXd& position, const Eigen::VectorXd& estimate,
+                 double V) override;
+  void flush();
+
+ private:
+  std::ostream& trajectory_out_;
+  std::ostream& metrics_out_;
+  std::string trajectory_, metrics_;
+};
+
+/// Bytes of trajectory.csv + metrics.csv a run would write (about 24 per number).
+double estimated_csv_bytes(std::int64_t samples, std::int64_t rows_per_sample, int trajectory_columns,
+                           int metrics_columns, std::int64_t metrics_rows_per_sample);
 
 nlohmann::json to_json(const Eigen::VectorXd& v);
 nlohmann::json to_json_points(const Eigen::MatrixXd& columns);
