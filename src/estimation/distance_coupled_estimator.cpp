@@ -1,5 +1,7 @@
 #include "dcoupling/estimation/distance_coupled_estimator.hpp"
 
+#include <charconv>
+#include <string_view>
 #include <Eigen/Cholesky>
 #include <Eigen/Eigenvalues>
 #include <cmath>
@@ -13,8 +15,19 @@ namespace {
 std::string format_point(const Eigen::VectorXd& v) {
   std::ostringstream os;
   os << '[';
-  for (Eigen::Index i = 0; i < v.size(); ++i) os << (i ? ", " : "") << v[i];
+  // Shortest round-trip text, as given: two anchors 1e-12 apart must not print alike.
+  for (Eigen::Index i = 0; i < v.size(); ++i) {
+    char text[32];
+    const auto end = std::to_chars(text, text + sizeof text, v[i]).ptr;
+    os << (i ? ", " : "") << std::string_view(text, static_cast<std::size_t>(end - text));
+  }
   os << ']';
+  return os.str();
+}
+
+std::string format_scalar(double v) {
+  std::ostringstream os;
+  os << v;
   return os.str();
 }
 
@@ -44,8 +57,9 @@ void check_anchor_values(const Eigen::MatrixXd& anchors, const EstimatorOptions&
     for (int j = i + 1; j < p; ++j)
       if ((anchors.col(i) - anchors.col(j)).norm() <= tolerance)
         throw std::invalid_argument("anchors[" + std::to_string(i) + "] and anchors[" + std::to_string(j) +
-                                    "]: expected distinct anchors, got the same point " +
-                                    format_point(anchors.col(i)));
+                                    "]: expected distinct anchors, got " + format_point(anchors.col(i)) + " and " +
+                                    format_point(anchors.col(j)) + ", closer than the tolerance " + format_scalar(tolerance) + " (" +
+                                    format_scalar(options.repeated_anchor_tolerance) + " x the anchors' extent)");
 }
 
 std::vector<std::pair<int, int>> checked_pairs(const PairSet& set, int p) {

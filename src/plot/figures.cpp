@@ -50,6 +50,14 @@ struct Bounds {
   }
 };
 
+// 1, 2 or 5 times a power of ten, at least `raw`.
+double nice_step(double raw) {
+  const double power = std::pow(10.0, std::floor(std::log10(raw)));
+  for (double m : {1.0, 2.0, 5.0, 10.0})
+    if (m * power >= raw) return m * power;
+  return 10 * power;
+}
+
 void add_points(Bounds& b, const Eigen::MatrixXd& points, int row) {
   if (points.size() == 0 || row >= points.rows()) return;
   for (Eigen::Index k = 0; k < points.cols(); ++k) b.add(points(row, k));
@@ -137,8 +145,6 @@ Figure path_figure(const PathFigureSpec& spec, const DecimatedBlocks& paths) {
 
   for (int k = 0; k < 8; ++k) f.preamble.push_back("set linetype " + std::to_string(k + 1) + " lc rgb '" + colour(k) + "' lw 2");
   f.preamble.push_back("set linetype cycle 8");
-  f.preamble.push_back("set format x '%.3g'");
-  f.preamble.push_back("set format y '%.3g'");
   f.preamble.push_back("set size ratio -1");
   if (!per_agent) {
     f.preamble.push_back("set palette rgbformulae 33,13,10");
@@ -174,8 +180,8 @@ Figure path_figure(const PathFigureSpec& spec, const DecimatedBlocks& paths) {
       parts.push_back(file + " using " + std::to_string(n + a + 1) + ":" + std::to_string(n + b + 1) + ":" +
                       colour_using + " with points pt 7 ps 0.3 " + colour_spec + " title 'estimates (anchor frame)'");
     if (!paths.empty())
-      parts.push_back(file + " every ::0::0 using " + A + ":" + B + ":" + colour_using + " with points pt 4 ps 1.6 lw 2 " +
-                      colour_spec + " title 'start'");
+      parts.push_back(file + " every ::0::0 using " + A + ":" + B + ":" + colour_using + " with points pt 4 ps " +
+                      (per_agent ? "1.6" : "0.7") + " lw 2 " + colour_spec + " title 'start'");
     if (spec.target_outline.size())
       parts.push_back(std::string("$outline using ") + A + ":" + B + " with " +
                       (closed_shapes ? "linespoints dt 2 lw 1.5" : "points") +
@@ -184,7 +190,7 @@ Figure path_figure(const PathFigureSpec& spec, const DecimatedBlocks& paths) {
       parts.push_back("$final_shape using " + A + ":" + B + " with lines lw 1.5 lc rgb 'black' title 'final shape'");
     if (spec.final_positions.size())
       parts.push_back("$final using " + A + ":" + B + ":(" + "$" + std::to_string(n + 1) + (per_agent ? "+1" : "") +
-                      ") with points pt 7 ps 1.2 " + colour_spec + " title 'end'");
+                      ") with points pt 7 ps " + (per_agent ? "1.2" : "0.5") + " " + colour_spec + " title 'end'");
     if (spec.anchors.size())
       parts.push_back("$anchors using " + A + ":" + B + " with points pt 9 ps 2 lc rgb 'black' title 'anchors'");
     if (spec.targets.size())
@@ -207,11 +213,24 @@ Figure path_figure(const PathFigureSpec& spec, const DecimatedBlocks& paths) {
            {&spec.anchors, &spec.targets, &spec.equilibria, &spec.final_positions, &spec.target_outline})
         add_points(bounds, *points, column);
     }
+    // Diverging runs reach 1e6 and beyond: SI prefixes ("500k", "1M") keep tick labels short.
+    auto format = [](const Bounds& bounds) {
+      const double big = std::max(std::abs(bounds.lo), std::abs(bounds.hi));
+      return std::isfinite(big) && big >= 1e4 ? std::string("'%.0s%c'") : std::string("'%.3g'");
+    };
     static const char* names[] = {"x", "y", "z"};
     const std::string xl = n <= 3 ? names[a] : "x" + std::to_string(a + 1);
     const std::string yl = n <= 3 ? names[b] : "x" + std::to_string(b + 1);
-    return std::vector<std::string>{"set xlabel '" + xl + "' noenhanced", "set ylabel '" + yl + "' noenhanced",
-                                    "set xrange " + bx.range(), "set yrange " + by.range(), plot};
+    std::vector<std::string> lines{"set xlabel '" + xl + "' noenhanced", "set ylabel '" + yl + "' noenhanced",
+                                   "set format x " + format(bx), "set format y " + format(by),
+                                   "set xrange " + bx.range(), "set yrange " + by.range()};
+    // Wide labels on a narrow equal-scale axis: at most four ticks, slanted.
+    if (format(bx) != "'%.3g'" && bx.lo < bx.hi)
+      lines.push_back("set xtics " + num(nice_step((bx.hi - bx.lo) / 3)) + " rotate by -30");
+    else
+      lines.push_back("set xtics autofreq norotate");
+    lines.push_back(plot);
+    return lines;
   };
   if (n == 2 || n < 2) {
     f.xlabel = "x";
@@ -219,12 +238,16 @@ Figure path_figure(const PathFigureSpec& spec, const DecimatedBlocks& paths) {
     for (auto& c : projection(0, std::min(1, n - 1))) f.commands.push_back(c);
   } else {
     // 3-D (or more): the x-y and x-z projections side by side.
-    f.commands.push_back("set multiplot layout 1,2 title " + quoted(spec.title) + " noenhanced");
+    // Fixed margins give both panels the same size; the legend goes below them, at page
+    // coordinates, where it covers no axis.
+    f.commands.push_back("set multiplot layout 1,2 title " + quoted(spec.title) +
+                         " noenhanced margins 0.08,0.97,0.3,0.9 spacing 0.1");
     f.commands.push_back("set title 'x-y projection' noenhanced");
     f.commands.push_back("unset key");
     for (auto& c : projection(0, 1)) f.commands.push_back(c);
     f.commands.push_back("set title 'x-z projection' noenhanced");
-    f.commands.push_back("set key outside right top vertical box noenhanced");
+    f.commands.push_back("set key at screen 0.5,0.12 center center horizontal maxrows 3 box noenhanced");
+    if (!per_agent) f.commands.push_back("set colorbox user origin screen 0.92,0.3 size screen 0.015,0.6");
     for (auto& c : projection(0, 2)) f.commands.push_back(c);
     f.commands.push_back("unset multiplot");
     f.commands.push_back("set title " + quoted(spec.title) + " noenhanced");

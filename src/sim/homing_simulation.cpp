@@ -59,6 +59,8 @@ HomingResult simulate_homing(const HomingProblem& problem, const std::vector<Hom
     work.push_back(std::move(ws));
   }
 
+  std::vector<std::size_t> pending_final;
+  pending_final.reserve(agents.size());
   auto lyapunov = [&](std::size_t k, const Eigen::VectorXd& x) { return (x - agents[k].equilibrium).squaredNorm(); };
   auto sample_estimate = [&](AgentWorkspace& ws, const Eigen::VectorXd& x) {
     measure_distances(problem.true_anchors, x, problem.noise, ws.rng, ws.distances);
@@ -73,10 +75,16 @@ HomingResult simulate_homing(const HomingProblem& problem, const std::vector<Hom
     out.time = static_cast<double>(steps) * options.dt;
     out.final_position = final_x;
     out.final_V = lyapunov(k, final_x);
-    if (observer) {
-      sample_estimate(ws, final_x);
-      observer->on_sample(out.time, static_cast<int>(k), final_x, ws.estimate, out.final_V);
+    if (observer) pending_final.push_back(k);  // emitted after this step's samples: rows stay in time order
+  };
+  auto emit_finals = [&] {
+    for (const std::size_t k : pending_final) {
+      auto& ws = work[k];
+      const auto& out = result.agents[k];
+      sample_estimate(ws, out.final_position);
+      observer->on_sample(out.time, static_cast<int>(k), out.final_position, ws.estimate, out.final_V);
     }
+    pending_final.clear();
   };
 
   std::size_t active = agents.size();
@@ -86,6 +94,7 @@ HomingResult simulate_homing(const HomingProblem& problem, const std::vector<Hom
       --active;
     }
   }
+  if (observer) emit_finals();
 
   for (std::int64_t step = 0; step < total_steps && active > 0; ++step) {
     const double t = static_cast<double>(step) * options.dt;
@@ -116,6 +125,7 @@ HomingResult simulate_homing(const HomingProblem& problem, const std::vector<Hom
       }
       if (!ws.active) --active;
     }
+    if (observer) emit_finals();
   }
 
   result.status = RunStatus::converged;

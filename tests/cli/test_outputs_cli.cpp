@@ -194,7 +194,7 @@ TEST(OutputsCli, RowsInTimeOrderWithExactTimesAndNoStepPastDuration) {
   ASSERT_EQ(rows.size(), 2u * 34) << "t = 0, 0.03, ..., 0.99 for two agents";
   for (std::size_t i = 0; i < rows.size(); ++i) {
     const int k = static_cast<int>(i / 2);
-    EXPECT_EQ(rows[i][1], std::to_string(i % 2)) << "time order, agents in index order";
+    EXPECT_EQ(rows[i][1], std::to_string(i % 2)) << "time order, agents in index order; row " << i;
     // Written as k dt rounded to 15 digits: parses back to k dt within 1e-15 relative.
     const double t = std::stod(rows[i][0]);
     EXPECT_NEAR(t, k * 0.03, 1e-15);
@@ -357,7 +357,7 @@ TEST(OutputsCli, SweepRefusesNegativePerturbationsAndShowsItsDefaults) {
   EXPECT_EQ(r.err.find("5.000000"), std::string::npos) << r.err;
   r = run_dcoupling({"sweep", "--help"});
   EXPECT_EQ(r.exit_code, 0);
-  EXPECT_NE(r.out.find("[100]"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("=100"), std::string::npos) << r.out;
   EXPECT_NE(r.out.find("--figures"), std::string::npos) << r.out;
 }
 
@@ -419,4 +419,13 @@ TEST(OutputsCli, FigureDataIsThinnedToABoundKeepingTheFirstAndLastSample) {
   // Evenly thinned: every kept sample is the same number of steps after the previous one.
   const double stride = t[1] - t[0];
   for (std::size_t i = 1; i + 1 < t.size(); ++i) EXPECT_NEAR(t[i] - t[i - 1], stride, 1e-9) << i;
+}
+
+TEST(OutputsCli, NearDuplicateAnchorsArePrintedAsGiven) {
+  TempDir dir("near");
+  write_file(dir / "s.yaml", "task: homing\nanchors: [[0, 0], [1.0e-12, 0], [5, 0], [0, 5]]\ncontroller: {gain: -5}\n"
+                             "agents: [{start: [1, 1]}]\n");
+  const auto r = run_dcoupling({"check", (dir / "s.yaml").string()});
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.err.find("[0, 0] and [1e-12, 0], closer than the tolerance"), std::string::npos) << r.err;
 }
