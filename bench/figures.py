@@ -12,6 +12,7 @@ import argparse
 import json
 import math
 import os
+import resource
 import subprocess
 import sys
 import tempfile
@@ -28,11 +29,16 @@ def scenario(agents, steps):
             f"simulation: {{dt: {dt}, duration: {steps * dt:.6g}, converged_below: 0}}\n")
 
 
-def wall(cli, path, out, figures):
+def measure(cli, path, out, figures):
+    """(wall seconds, CPU seconds of the run and its gnuplot children): CPU time is what a
+    shared, loaded machine does not inflate."""
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
     start = time.perf_counter()
     subprocess.run([cli, "run", path, "--out", out, "--figures", figures], check=True,
                    stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    return time.perf_counter() - start
+    wall = time.perf_counter() - start
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return wall, (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
 
 
 def main():
@@ -49,12 +55,14 @@ def main():
             with open(path, "w") as f:
                 f.write(scenario(agents, steps))
             out = os.path.join(tmp, "out")
-            none = min(wall(args.cli, path, out, "none") for _ in range(args.repeat))
-            full = min(wall(args.cli, path, out, "all") for _ in range(args.repeat))
-            rows.append({"agents": agents, "steps": steps, "rows": agents * (steps + 1), "run_seconds": full,
-                         "data_only_seconds": none, "figure_seconds": max(0.0, full - none)})
-            print(f"{agents:6d} agents x {steps:5d} steps: run {full:7.2f} s, data only {none:6.2f} s, "
-                  f"figures {full - none:6.2f} s", flush=True)
+            none = min(measure(args.cli, path, out, "none") for _ in range(args.repeat))
+            full = min(measure(args.cli, path, out, "all") for _ in range(args.repeat))
+            rows.append({"agents": agents, "steps": steps, "rows": agents * (steps + 1), "run_seconds": full[0],
+                         "data_only_seconds": none[0], "figure_seconds": max(0.0, full[0] - none[0]),
+                         "run_cpu_seconds": full[1], "figure_cpu_seconds": max(0.0, full[1] - none[1])})
+            print(f"{agents:6d} agents x {steps:5d} steps: run {full[0]:7.2f} s wall ({full[1]:6.2f} s CPU), "
+                  f"data only {none[0]:6.2f} s, figures {full[0] - none[0]:6.2f} s wall "
+                  f"({full[1] - none[1]:6.2f} s CPU)", flush=True)
     machine = {"cpu": next((l.split(":", 1)[1].strip() for l in open("/proc/cpuinfo") if l.startswith("model name")), "?"),
                "cores": os.cpu_count(), "load": open("/proc/loadavg").read().split()[:3],
                "date": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())}

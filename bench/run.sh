@@ -61,5 +61,8 @@ else
 fi
 echo "load_after=$(cut -d' ' -f1-3 /proc/loadavg)" >> "$results/machine.txt"
 
+# Figure time of `dcoupling run` against agents and steps (writes results/figures.json).
+if [ -x "$cli" ]; then "$py" bench/figures.py --cli "$cli"; fi
+
 "$py" bench/report.py --results "$results" --docs "$root/docs"
 echo "wrote docs/performance.md"

@@ -1,6 +1,7 @@
 #include "dcoupling/io/output_files.hpp"
 
 #include <signal.h>
+#include <sys/wait.h>
 #include <unistd.h>
 
 #include <algorithm>
@@ -24,7 +25,18 @@ struct Slot {
 };
 std::array<Slot, kSlots> slots;
 
+// Children writing into staged files (gnuplot) are stopped first, so none recreates one.
+constexpr std::size_t kChildren = 64;
+std::array<std::atomic<pid_t>, kChildren> children{};
+
 extern "C" void remove_temporaries_and_exit(int signal_number) {
+  for (auto& c : children) {
+    const pid_t pid = c.load();
+    if (pid > 0) {
+      ::kill(pid, SIGKILL);
+      ::waitpid(pid, nullptr, 0);
+    }
+  }
   for (auto& s : slots)
     if (s.ready.load()) ::unlink(s.path);
   ::_exit(128 + signal_number);
@@ -55,6 +67,18 @@ int register_temporary(const fs::path& path) {
     return static_cast<int>(i);
   }
   return -1;
+}
+
+int register_child(pid_t pid) {
+  for (std::size_t i = 0; i < kChildren; ++i) {
+    pid_t expected = 0;
+    if (children[i].compare_exchange_strong(expected, pid)) return static_cast<int>(i);
+  }
+  return -1;
+}
+
+void unregister_child(int slot) {
+  if (slot >= 0 && slot < static_cast<int>(kChildren)) children[static_cast<std::size_t>(slot)].store(0);
 }
 
 void unregister_temporary(int slot) {

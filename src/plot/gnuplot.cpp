@@ -61,10 +61,15 @@ int run_gnuplot(const std::string& gnuplot, const fs::path& folder, const std::s
     ::execl(gnuplot.c_str(), gnuplot.c_str(), "-e", variables.c_str(), script_name.c_str(), static_cast<char*>(nullptr));
     ::_exit(127);
   }
+  const int child_slot = io::register_child(pid);
   int status = 0;
   while (::waitpid(pid, &status, 0) < 0) {
-    if (errno != EINTR) return -1;
+    if (errno != EINTR) {
+      io::unregister_child(child_slot);
+      return -1;
+    }
   }
+  io::unregister_child(child_slot);
   return WIFEXITED(status) ? WEXITSTATUS(status) : 128 + (WIFSIGNALED(status) ? WTERMSIG(status) : 0);
 }
 

@@ -20,6 +20,11 @@ void install_interrupt_cleanup();
 int register_temporary(const std::filesystem::path& path);
 void unregister_temporary(int slot);
 
+/// Registers a child process that writes staged files: the handler kills it before
+/// removing them. Returns a slot for unregister_child (-1 when the table is full).
+int register_child(int pid);
+void unregister_child(int slot);
+
 class StagedOutput {
  public:
   /// Creates `directory` (and parents) if needed. Throws std::runtime_error when it cannot.
