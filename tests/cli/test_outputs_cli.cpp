@@ -266,8 +266,8 @@ TEST(OutputsCli, AFailedWriteToStandardOutputExitsOne) {
            {"export", scenario}, {"check", scenario}, {"run", scenario, "--out", (dir / "o").string(), "--figures", "none"}}) {
     const auto r = run_dcoupling_with(args, {}, "/dev/full");
     EXPECT_EQ(r.exit_code, 1) << args[0] << ": " << r.err;
-    EXPECT_EQ(count(r.err, "\n"), 1u) << r.err;
-    EXPECT_NE(r.err.find("standard output"), std::string::npos) << r.err;
+    EXPECT_EQ(count(r.err, "error:"), 1u) << r.err;  // one message (export also notes its accuracy)
+    EXPECT_NE(r.err.find("error: cannot write to standard output"), std::string::npos) << r.err;
   }
 }
 
