@@ -9,6 +9,8 @@
 #include <string>
 #include <vector>
 
+#include "dcoupling/plot/gnuplot.hpp"
+
 namespace dcoupling::experiments {
 
 struct ReproduceOptions {
@@ -18,11 +20,13 @@ struct ReproduceOptions {
   std::uint64_t seed = 1;
   /// Called (serialised) as experiments finish: (finished, total); may be empty.
   std::function<void(std::size_t, std::size_t)> progress;
+  plot::FigureFormats figures;  ///< `--figures`: which images to draw (data is always written)
 };
 
 struct FigureRef {
   std::string file;     ///< relative to the output folder, e.g. "1-homing-noise/trajectories.png"
   std::string caption;  ///< one sentence: what it shows
+  bool drawn = true;    ///< false when the image was not drawn (--figures none, no gnuplot)
 };
 
 struct ExperimentResult {
