@@ -7,6 +7,7 @@ add_library(dcoupling
   control/homing_controller.cpp
   control/formation_controller.cpp
   control/gradient_formation.cpp
+  analysis/stability.cpp
   analysis/homing_prediction.cpp
   analysis/formation_linearization.cpp
   sim/measurement.cpp

@@ -1,4 +1,5 @@
 // `dcoupling run SCENARIO.yaml [--out DIR]` and `dcoupling check [--json] SCENARIO.yaml`.
+#include <cmath>
 #include <filesystem>
 #include <iomanip>
 #include <iostream>
@@ -20,9 +21,48 @@ std::string default_out_dir(const std::string& scenario_path) {
 }
 
 void warn_unstable(const HomingPrediction& prediction) {
-  if (!prediction.stable)
+  if (prediction.verdict == Verdict::unstable)
     std::cerr << "warning: the closed loop C T^T is not Hurwitz (largest eigenvalue real part "
               << prediction.eigenvalues.front().real() << "); expect divergence\n";
+  else if (prediction.verdict == Verdict::marginal)
+    std::cerr << "warning: the closed loop C T^T is " << prediction.stability.describe()
+              << " (an eigenvalue on the imaginary axis); expect no convergence\n";
+}
+
+void print_warnings(const std::vector<std::string>& warnings) {
+  for (const auto& w : warnings) std::cerr << "warning: " << w << "\n";
+}
+
+// The verdict in words, for `check`.
+std::string verdict_words(const StabilityClassification& c, const char* what) {
+  switch (c.verdict) {
+    case Verdict::stable:
+      return std::string("stable: every eigenvalue of ") + what + " has real part < 0 beyond rounding";
+    case Verdict::marginal:
+      return c.polynomial_growth
+                 ? std::string("marginal (polynomial growth): a defective eigenvalue of ") + what +
+                       " on the imaginary axis; the error grows like a power of t, neither converging nor diverging exponentially"
+                 : std::string("marginal: eigenvalues of ") + what +
+                       " on the imaginary axis (to rounding); expect an orbit or no motion, not convergence";
+    case Verdict::unstable:
+      return std::string("UNSTABLE: an eigenvalue of ") + what + " has real part > 0; expect divergence";
+  }
+  return "";
+}
+
+void print_integrator(const IntegratorCheck& check, const SimulationOptions& options, Verdict verdict) {
+  std::cout << "  integrator " << to_string(options.integrator) << " at dt " << options.dt << ": max |R(dt lambda)| = "
+            << check.worst_amplification;
+  if (verdict != Verdict::stable) {
+    std::cout << " (the loop itself is " << to_string(verdict) << ")\n";
+    return;
+  }
+  std::cout << (check.stable ? ", keeps the linearised loop stable" : ", does NOT keep the linearised loop stable")
+            << "; largest stable dt ";
+  if (std::isfinite(check.largest_stable_dt))
+    std::cout << check.largest_stable_dt << "\n";
+  else
+    std::cout << "unbounded\n";
 }
 
 void print_points(const char* label, const Eigen::MatrixXd& points, std::size_t limit = 8) {
@@ -52,22 +92,21 @@ void draw_run_figures(const std::string& out_dir, int dimension, int agents, boo
     std::cerr << "warning: " << error << "\n";
 }
 
-std::optional<FormationLinearization> formation_linearization(const FormationProblem& problem) {
-  if (!io::linearization_affordable(problem)) return std::nullopt;
-  return linearize_formation(problem);
-}
-
-void warn_formation_unstable(const std::optional<FormationLinearization>& lin) {
-  if (lin && !lin->locally_stable && !lin->marginal)
-    std::cerr << "warning: linearised at X_eq the formation loop has an eigenvalue with real part "
-              << lin->largest_transverse_real_part << " > 0 (besides the rigid motions); expect divergence\n";
+void warn_formation_unstable(const std::optional<FormationPrediction>& prediction) {
+  if (!prediction) return;
+  const FormationLinearization& lin = prediction->deciding();
+  const char* where = prediction->at_start ? "at the rotated start's equilibrium R X_eq + r" : "at X_eq";
+  if (lin.verdict == Verdict::unstable)
+    std::cerr << "warning: linearised " << where << " the formation loop has an eigenvalue with real part "
+              << lin.largest_transverse_real_part << " > 0 (besides the rigid motions); expect divergence\n";
 }
 
 int run_formation(const io::Scenario& scenario, const std::string& out_dir) {
   const FormationProblem problem = prepare_formation(scenario.formation);
   const Eigen::MatrixXd start = formation_start(scenario.formation, scenario.seed);
-  const auto linearization = formation_linearization(problem);
-  warn_formation_unstable(linearization);
+  const auto prediction = predict_formation(problem, scenario.formation, scenario.simulation);
+  warn_formation_unstable(prediction);
+  print_warnings(io::formation_warnings(problem, prediction, scenario.simulation));
   io::FormationCsvRecorder recorder(problem.dimension(), problem.law() == FormationLaw::distance_coupled);
   FormationResult result;
   {
@@ -78,7 +117,7 @@ int run_formation(const io::Scenario& scenario, const std::string& out_dir) {
   io::StagedOutput out(out_dir);
   out.write("trajectory.csv", recorder.trajectory_csv());
   out.write("metrics.csv", recorder.metrics_csv());
-  out.write("summary.json", io::formation_summary(scenario, problem, start, result, linearization).dump(2) + "\n");
+  out.write("summary.json", io::formation_summary(scenario, problem, start, result, prediction).dump(2) + "\n");
   out.commit();
   draw_run_figures(out_dir, problem.dimension(), problem.agent_count(), problem.law() == FormationLaw::distance_coupled,
                    "W", false);
@@ -129,21 +168,30 @@ int check_formation(const io::Scenario& scenario, const std::string& path) {
   std::cout << "  W(start) = " << formation_error(start, problem.target()) << ", simulation " << to_string(scenario.simulation.integrator)
             << " dt " << scenario.simulation.dt << " for " << scenario.simulation.duration << " ("
             << scenario.simulation.step_count() << " steps)\n";
-  const auto lin = formation_linearization(problem);
-  if (lin) {
-    std::cout << "  linearised at X_eq: " << lin->rigid_modes << " rigid-motion modes set aside, largest other real part "
-              << lin->largest_transverse_real_part << ": "
-              << (lin->locally_stable ? "locally stable" : lin->marginal ? "MARGINAL" : "UNSTABLE") << "\n";
+  const auto prediction = predict_formation(problem, f, scenario.simulation);
+  if (prediction) {
+    const auto describe = [](const FormationLinearization& lin, const char* where) {
+      std::cout << "  linearised " << where << ": " << lin.rigid_modes
+                << " rigid-motion modes set aside, largest other real part " << lin.largest_transverse_real_part << ": "
+                << (lin.locally_stable ? "locally stable" : lin.stability.describe()) << "\n"
+                << "    " << verdict_words(lin.stability, "the linearised loop") << "\n";
+    };
+    describe(prediction->at_target, "at X_eq");
+    if (prediction->at_start) describe(*prediction->at_start, "at R X_eq + r (the rotated start's equilibrium)");
+    std::cout << "  prediction for this run: " << prediction->deciding().stability.describe() << "\n";
+    print_integrator(prediction->integrator, scenario.simulation, prediction->deciding().verdict);
   } else {
     std::cout << "  linearisation skipped (n m = " << problem.dimension() * problem.agent_count() << " is large)\n";
   }
-  warn_formation_unstable(lin);
+  warn_formation_unstable(prediction);
+  print_warnings(io::formation_warnings(problem, prediction, scenario.simulation));
   return kOk;
 }
 
 int run_homing(const io::Scenario& scenario, const std::string& out_dir) {
   const PreparedHoming prepared = prepare_homing(scenario.homing);
   warn_unstable(prepared.prediction);
+  print_warnings(io::homing_warnings(prepared, scenario.simulation));
   io::HomingCsvRecorder recorder(scenario.homing.dimension());
   HomingResult result;
   {
@@ -176,7 +224,11 @@ int check_homing(const io::Scenario& scenario, const std::string& path) {
             << "  cond(A^T A) = " << std::setprecision(6) << est.gram_condition_number() << "\n"
             << "  closed-loop eigenvalues of C T^T:";
   for (const auto& z : prepared.prediction.eigenvalues) std::cout << " (" << z.real() << (z.imag() < 0 ? "" : "+") << z.imag() << "i)";
-  std::cout << "\n  predicted " << (prepared.prediction.stable ? "stable" : "UNSTABLE") << "\n";
+  std::cout << "\n  predicted " << (prepared.prediction.verdict == Verdict::unstable ? std::string("UNSTABLE")
+                                                                                    : prepared.prediction.stability.describe())
+            << "\n    " << verdict_words(prepared.prediction.stability, "C T^T") << "\n";
+  print_integrator(check_integrator(prepared.prediction.stability, scenario.simulation.integrator, scenario.simulation.dt),
+                   scenario.simulation, prepared.prediction.verdict);
   for (std::size_t k = 0; k < prepared.agents.size(); ++k) {
     std::cout << "  agent " << k << " equilibrium [";
     const auto& e = prepared.agents[k].equilibrium;
@@ -184,6 +236,7 @@ int check_homing(const io::Scenario& scenario, const std::string& path) {
     std::cout << "]\n";
   }
   warn_unstable(prepared.prediction);
+  print_warnings(io::homing_warnings(prepared, scenario.simulation));
   return kOk;
 }
 
@@ -209,14 +262,21 @@ nlohmann::json check_json(const io::Scenario& scenario) {
     const Eigen::MatrixXd start = formation_start(scenario.formation, scenario.seed);
     out["start"] = io::to_json_points(start);
     out["initial_W"] = formation_error(start, problem.target());
-    if (const auto lin = formation_linearization(problem)) out["linearization"] = io::linearization_json(*lin);
+    if (const auto prediction = predict_formation(problem, scenario.formation, scenario.simulation)) {
+      out["linearization"] = io::linearization_json(prediction->at_target);
+      out["prediction"] = io::formation_prediction_json(*prediction, scenario.simulation);
+      out["warnings"] = io::formation_warnings(problem, prediction, scenario.simulation);
+    } else {
+      out["warnings"] = io::formation_warnings(problem, std::nullopt, scenario.simulation);
+    }
   } else {
     const PreparedHoming prepared = prepare_homing(scenario.homing);
     out["task"] = "homing";
     out["dimension"] = scenario.homing.dimension();
     out["conditioning"] = {{"condition_number", prepared.problem.estimator.gram_condition_number()}};
     out["anchor_condition_number"] = prepared.problem.estimator.gram_condition_number();
-    out["prediction"] = io::prediction_json(prepared.prediction, prepared.agents);
+    out["prediction"] = io::prediction_json(prepared.prediction, prepared.agents, scenario.simulation);
+    out["warnings"] = io::homing_warnings(prepared, scenario.simulation);
   }
   out["simulation"] = {{"integrator", std::string(to_string(scenario.simulation.integrator))},
                        {"dt", scenario.simulation.dt},

@@ -52,14 +52,16 @@ std::string roa_csv(const std::vector<SweepCell>& cells, bool rotations, bool pe
   std::string csv;
   if (rotations) csv += "rotation_deg,";
   if (perturbations) csv += "perturbation,";
-  csv += "trials,converged,diverged,undecided,diverged_fraction,predicted_stable\n";
+  csv += "trials,converged,diverged,undecided,diverged_fraction,predicted_stable,prediction\n";
   for (const auto& c : cells) {
     if (rotations) io::append_number(csv, c.point.rotation_deg), csv += ',';
     if (perturbations) io::append_number(csv, c.point.perturbation), csv += ',';
     csv += std::to_string(c.trials) + "," + std::to_string(c.converged) + "," + std::to_string(c.diverged) + "," +
            std::to_string(c.undecided) + ",";
     io::append_number(csv, c.diverged_fraction());
-    csv += c.predicted_stable ? ",1\n" : ",0\n";
+    csv += c.predicted_stable ? ",1," : ",0,";
+    csv += to_string(c.prediction);
+    csv += '\n';
   }
   return csv;
 }
@@ -71,11 +73,12 @@ plot::Figure roa_figure(const std::string& name, const std::string& data_file, c
   f.xlabel = rotations ? "rotation theta (degrees)" : "start perturbation eps";
   f.ylabel = "diverged fraction";
   f.preamble = {"set yrange [-0.02:1.05]"};
-  if (rotations) {
-    f.preamble.push_back("set xtics 90");
-    f.series.push_back({data_file, "1:(1-column('predicted_stable'))", "predicted unstable (C R^T not Hurwitz)",
-                        "filledcurves y1=0 fs transparent solid 0.25 noborder lc rgb '#d62728'", ""});
-  }
+  if (rotations) f.preamble.push_back("set xtics 90");
+  // One box per grid point (adjacent boxes touch), shaded from the prediction column.
+  f.series.push_back({data_file, "1:(strcol('prediction') eq 'unstable' ? 1.05 : 0)", "predicted unstable",
+                      "boxes fs transparent solid 0.25 noborder lc rgb '#d62728'", ""});
+  f.series.push_back({data_file, "1:(strcol('prediction') eq 'marginal' ? 1.05 : 0)", "predicted marginal",
+                      "boxes fs transparent solid 0.25 noborder lc rgb '#ff7f0e'", ""});
   f.series.push_back({data_file, "1:(column('diverged_fraction'))", "diverged fraction (simulated)",
                       "linespoints pt 7 ps 0.5 lw 2 lc rgb '#1f77b4'", ""});
   return f;
@@ -221,8 +224,13 @@ void register_sweep(CLI::App& app, Action& action) {
   auto* cmd = app.add_subcommand("sweep", "Region of attraction: seeded trials over rotation angles and/or perturbations");
   auto args = std::make_shared<SweepArgs>();
   cmd->add_option("scenario", args->scenario, "Scenario file (YAML; - reads standard input)")->required();
-  cmd->add_option("--rotations", args->rotations, "Angles in degrees FROM:TO:STEP (homing: anchors; formation: start)");
-  cmd->add_option("--perturbations", args->perturbations, "Start perturbation sizes FROM:TO:STEP");
+  cmd->add_option("--rotations", args->rotations,
+                  "Angles in degrees FROM:TO:STEP, applied on top of the scenario's own rotation (homing: the "
+                  "anchor_error map T becomes R T, translation kept; formation: start.rotation R0 becomes R R0)");
+  cmd->add_option("--perturbations", args->perturbations,
+                  "Start perturbation sizes FROM:TO:STEP (the scenario's rotation is kept and predicted with)");
+  cmd->footer("roa.csv's last column `prediction` is the verdict (stable | marginal | unstable) of the law that is run,\n"
+              "linearised at the trial's equilibrium; predicted_stable is 1 only for stable. The figure shades it.");
   cmd->add_option("--trials", args->trials, "Trials per grid point")->check(CLI::Range(1, 10'000'000));
   cmd->add_option("--threads", args->threads, "Worker threads (default: all cores)")->check(CLI::Range(0, 4096));
   cmd->add_option("--out", args->out, "Output folder (default out/<scenario>-sweep)");

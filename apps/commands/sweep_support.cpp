@@ -7,13 +7,13 @@ ScenarioSweep make_scenario_sweep(const io::Scenario& scenario, bool sweep_rotat
     const auto problem = std::make_shared<const FormationProblem>(prepare_formation(scenario.formation));
     const FormationScenario formation = scenario.formation;
     const SimulationOptions options = scenario.simulation;
-    Eigen::MatrixXd gain = formation.gain;
-    if (gain.size() == 0) gain = -Eigen::MatrixXd::Identity(formation.dimension(), formation.dimension());
     return {std::string("formation (") + std::string(to_string(formation.law)) + ") " + scenario.source,
             [problem, formation, options, sweep_rotation, sweep_perturbation](const SweepPoint& p, std::uint64_t seed) {
               return formation_trial(*problem, formation, options, p, sweep_rotation, sweep_perturbation, seed);
             },
-            [gain](const SweepPoint& p) { return formation_predicted_stable(gain, p); }};
+            [problem, formation, sweep_rotation](const SweepPoint& p) {
+              return formation_sweep_prediction(*problem, formation, p, sweep_rotation);
+            }};
   }
   const bool keep = !sweep_rotation;
   const HomingScenario homing = scenario.homing;
@@ -22,7 +22,7 @@ ScenarioSweep make_scenario_sweep(const io::Scenario& scenario, bool sweep_rotat
           [homing, options, keep](const SweepPoint& p, std::uint64_t seed) {
             return homing_trial(homing, options, p, keep, seed);
           },
-          [homing, keep](const SweepPoint& p) { return homing_predicted_stable(homing, p, keep); }};
+          [homing, keep](const SweepPoint& p) { return homing_sweep_prediction(homing, p, keep); }};
 }
 
 }  // namespace dcoupling::cli

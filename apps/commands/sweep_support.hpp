@@ -15,10 +15,11 @@ struct ScenarioSweep {
   PredictionFunction predicted;
 };
 
-/// Trial and prediction for the scenario's task. Homing: `sweep_rotation` replaces the
-/// anchors' rotation and the perturbation axis jitters the starts. Formation: they replace
-/// start.rotation and start.perturbation. For formations `predicted_stable` is the homing
-/// bound C R^T Hurwitz (with C = -I for the gradient law, i.e. cos(theta) > 0 in 2-D).
+/// Trial and prediction for the scenario's task. Homing: the swept rotation is applied on
+/// top of the scenario's anchor_error (T becomes R T) and the perturbation axis jitters the
+/// starts. Formation: the swept rotation is applied on top of start.rotation and the
+/// perturbation replaces start.perturbation. The prediction is the shared verdict on the
+/// law that is run: C (R T)^T for homing, the formation law's own linearisation at R X_eq.
 ScenarioSweep make_scenario_sweep(const io::Scenario& scenario, bool sweep_rotation, bool sweep_perturbation);
 
 std::vector<double> parse_range(const std::string& text, const std::string& option);

@@ -1,9 +1,9 @@
 #include "dcoupling/analysis/formation_linearization.hpp"
 
-#include <Eigen/Eigenvalues>
 #include <algorithm>
 #include <cmath>
-#include <limits>
+#include <stdexcept>
+#include <string>
 #include <type_traits>
 #include <variant>
 
@@ -11,35 +11,38 @@ namespace dcoupling {
 namespace {
 
 // With exact distances the distance-coupled X̃(X) is quadratic in X (L(Y) Y + W q(Y) + c),
-// so U is too and a central difference is its exact derivative, up to rounding.
-Eigen::MatrixXd distance_coupled_jacobian(const DistanceCoupledFormation& law) {
-  const Eigen::MatrixXd& target = law.target();
-  const Eigen::Index n = target.rows(), m = target.cols(), size = n * m;
-  const double h = 1e-3 * std::max(1.0, target.cwiseAbs().maxCoeff());
+// so U is too and a central difference is its exact derivative for any step: a step of the
+// formation's own size keeps the rounding error near eps ‖J‖ (a small step would amplify it
+// by 1/h, and split a defective eigenvalue far beyond the classifier's tolerance).
+Eigen::MatrixXd distance_coupled_jacobian(const DistanceCoupledFormation& law, const Eigen::MatrixXd& at) {
+  const Eigen::Index n = at.rows(), m = at.cols(), size = n * m;
+  const Eigen::VectorXd centroid = at.rowwise().mean();
+  const double h = std::max(1.0, (at.colwise() - centroid).cwiseAbs().maxCoeff());
   FormationWorkspace ws(static_cast<int>(n), static_cast<int>(m));
   Eigen::MatrixXd estimates(n, m), plus(n, m), minus(n, m), X(n, m);
   Eigen::MatrixXd jacobian(size, size);
   for (Eigen::Index c = 0; c < size; ++c) {
-    X = target;
+    X = at;
     X(c % n, c / n) += h;
     law.estimate_exact(X, ws, estimates);
     law.command(estimates, plus);
     X(c % n, c / n) -= 2.0 * h;
     law.estimate_exact(X, ws, estimates);
     law.command(estimates, minus);
-    jacobian.col(c) = Eigen::Map<const Eigen::VectorXd>(plus.data(), size) / (2.0 * h) -
-                      Eigen::Map<const Eigen::VectorXd>(minus.data(), size) / (2.0 * h);
+    jacobian.col(c) = (Eigen::Map<const Eigen::VectorXd>(plus.data(), size) -
+                       Eigen::Map<const Eigen::VectorXd>(minus.data(), size)) /
+                      (2.0 * h);
   }
   return jacobian;
 }
 
-// u = -grad V with V = k/4 sum_E (|e|^2 - d*^2)^2; at X_eq the Hessian is 2k R^T R.
-Eigen::MatrixXd gradient_jacobian(const GradientFormation& law) {
-  const Eigen::MatrixXd& target = law.target();
-  const Eigen::Index n = target.rows(), m = target.cols();
+// u = -grad V with V = k/4 sum_E (|e|^2 - d*^2)^2; at an equilibrium (|e| = d*) the
+// Hessian is 2k R^T R, R the rigidity matrix there.
+Eigen::MatrixXd gradient_jacobian(const GradientFormation& law, const Eigen::MatrixXd& at) {
+  const Eigen::Index n = at.rows(), m = at.cols();
   Eigen::MatrixXd jacobian = Eigen::MatrixXd::Zero(n * m, n * m);
   for (const auto& [i, j] : law.edges()) {
-    const Eigen::VectorXd e = target.col(i) - target.col(j);
+    const Eigen::VectorXd e = at.col(i) - at.col(j);
     const Eigen::MatrixXd block = -2.0 * law.gain() * e * e.transpose();
     jacobian.block(n * i, n * i, n, n) += block;
     jacobian.block(n * j, n * j, n, n) += block;
@@ -52,38 +55,50 @@ Eigen::MatrixXd gradient_jacobian(const GradientFormation& law) {
 }  // namespace
 
 FormationLinearization linearize_formation(const FormationProblem& problem) {
+  return linearize_formation(problem, problem.target());
+}
+
+FormationLinearization linearize_formation(const FormationProblem& problem, const Eigen::MatrixXd& at) {
+  if (at.rows() != problem.dimension() || at.cols() != problem.agent_count())
+    throw std::invalid_argument("linearisation point: expected " + std::to_string(problem.agent_count()) +
+                                " agents of " + std::to_string(problem.dimension()) + " coordinates, got " +
+                                std::to_string(at.cols()) + "x" + std::to_string(at.rows()));
   FormationLinearization out;
   out.jacobian = std::visit(
-      [](const auto& law) {
+      [&at](const auto& law) {
         if constexpr (std::is_same_v<std::decay_t<decltype(law)>, DistanceCoupledFormation>)
-          return distance_coupled_jacobian(law);
+          return distance_coupled_jacobian(law, at);
         else
-          return gradient_jacobian(law);
+          return gradient_jacobian(law, at);
       },
       problem.controller);
   const int n = problem.dimension();
   out.rigid_modes = n * (n + 1) / 2;
+  out.stability = classify_stability(out.jacobian, out.rigid_modes);
+  out.eigenvalues = out.stability.eigenvalues;
+  out.verdict = out.stability.verdict;
+  out.largest_transverse_real_part = out.stability.largest_real_part;
+  out.locally_stable = out.verdict == Verdict::stable;
+  out.marginal = out.verdict == Verdict::marginal;
+  return out;
+}
 
-  const Eigen::EigenSolver<Eigen::MatrixXd> solver(out.jacobian, false);
-  std::vector<std::complex<double>> eigenvalues(solver.eigenvalues().begin(), solver.eigenvalues().end());
-  double scale = 1.0;
-  for (const auto& z : eigenvalues) scale = std::max(scale, std::abs(z));
-
-  // Set aside the rigid_modes eigenvalues nearest 0; the rest decide.
-  std::vector<std::complex<double>> by_modulus = eigenvalues;
-  std::sort(by_modulus.begin(), by_modulus.end(),
-            [](const auto& a, const auto& b) { return std::abs(a) < std::abs(b); });
-  const auto skip = std::min<std::size_t>(static_cast<std::size_t>(out.rigid_modes), by_modulus.size());
-  double largest = -std::numeric_limits<double>::infinity();
-  for (std::size_t i = skip; i < by_modulus.size(); ++i) largest = std::max(largest, by_modulus[i].real());
-  if (skip == by_modulus.size()) largest = 0.0;
-  const double tolerance = 1e-8 * scale;
-  out.largest_transverse_real_part = std::abs(largest) <= tolerance ? 0.0 : largest;
-  out.marginal = std::abs(largest) <= tolerance;
-  out.locally_stable = largest < -tolerance;
-
-  std::sort(eigenvalues.begin(), eigenvalues.end(), [](const auto& a, const auto& b) { return a.real() > b.real(); });
-  out.eigenvalues = std::move(eigenvalues);
+std::optional<FormationPrediction> predict_formation(const FormationProblem& problem,
+                                                     const FormationScenario& scenario,
+                                                     const SimulationOptions& options) {
+  if (!linearization_affordable(problem.dimension(), problem.agent_count())) return std::nullopt;
+  FormationPrediction out;
+  out.at_target = linearize_formation(problem);
+  out.start_equilibrium = problem.target();
+  const FormationStart& start = scenario.start;
+  const int n = problem.dimension();
+  if (start.positions.size() == 0 && start.rotation.size() > 0 &&
+      !start.rotation.isApprox(Eigen::MatrixXd::Identity(n, n), 1e-15)) {
+    out.start_equilibrium = start.rotation * problem.target();
+    if (start.translation.size() > 0) out.start_equilibrium.colwise() += start.translation;
+    out.at_start = linearize_formation(problem, out.start_equilibrium);
+  }
+  out.integrator = check_integrator(out.deciding().stability, options.integrator, options.dt);
   return out;
 }
 

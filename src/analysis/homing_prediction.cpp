@@ -1,6 +1,5 @@
 #include "dcoupling/analysis/homing_prediction.hpp"
 
-#include <Eigen/Eigenvalues>
 #include <Eigen/LU>
 #include <algorithm>
 
@@ -18,12 +17,10 @@ HomingPrediction predict_homing(const DistanceCoupledEstimator& believed, const 
                                 const HomingController& controller) {
   HomingPrediction out;
   out.closed_loop_matrix = controller.gain * world_T_anchor.linear.transpose();
-  Eigen::EigenSolver<Eigen::MatrixXd> eig(out.closed_loop_matrix, false);
-  for (Eigen::Index i = 0; i < eig.eigenvalues().size(); ++i) out.eigenvalues.push_back(eig.eigenvalues()[i]);
-  std::sort(out.eigenvalues.begin(), out.eigenvalues.end(), [](auto a, auto b) {
-    return a.real() != b.real() ? a.real() > b.real() : a.imag() > b.imag();
-  });
-  out.stable = std::all_of(out.eigenvalues.begin(), out.eigenvalues.end(), [](auto z) { return z.real() < 0.0; });
+  out.stability = classify_stability(out.closed_loop_matrix);
+  out.eigenvalues = out.stability.eigenvalues;
+  out.verdict = out.stability.verdict;
+  out.stable = out.verdict == Verdict::stable;
   out.estimate_offset = placement_estimate_offset(believed, world_T_anchor);
   return out;
 }

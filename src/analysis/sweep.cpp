@@ -1,10 +1,11 @@
 #include "dcoupling/analysis/sweep.hpp"
 
-#include <Eigen/Eigenvalues>
 #include <cmath>
 #include <stdexcept>
 #include <string>
+#include <variant>
 
+#include "dcoupling/analysis/formation_linearization.hpp"
 #include "dcoupling/analysis/parallel.hpp"
 #include "dcoupling/core/random.hpp"
 
@@ -34,7 +35,8 @@ std::vector<SweepCell> sweep_grid(const SweepSpec& spec, const PredictionFunctio
       SweepCell cell;
       cell.point = {static_cast<int>(i), static_cast<int>(j), rotations[i], perturbations[j]};
       cell.trials = spec.trials;
-      cell.predicted_stable = predicted(cell.point);
+      cell.prediction = predicted(cell.point);
+      cell.predicted_stable = cell.prediction == Verdict::stable;
       cells.push_back(cell);
     }
   return cells;
@@ -71,15 +73,15 @@ std::vector<SweepCell> run_sweep(const SweepSpec& spec, const TrialFunction& tri
   return cells;
 }
 
+Eigen::MatrixXd sweep_rotation_matrix(int n, double degrees) {
+  if (n == 2) return rotation_2d(degrees);
+  if (n == 3) return rotation_3d(Eigen::Vector3d::UnitZ(), degrees);
+  throw std::invalid_argument("rotation sweep: defined for 2-D and 3-D scenarios, got " + std::to_string(n) + "-D");
+}
+
 AffineTransform with_rotation(const AffineTransform& transform, double degrees) {
   AffineTransform out = transform;
-  const int n = transform.dimension();
-  if (n == 2)
-    out.linear = rotation_2d(degrees);
-  else if (n == 3)
-    out.linear = rotation_3d(Eigen::Vector3d::UnitZ(), degrees);
-  else
-    throw std::invalid_argument("rotation sweep: defined for 2-D and 3-D scenarios, got " + std::to_string(n) + "-D");
+  out.linear = sweep_rotation_matrix(transform.dimension(), degrees) * transform.linear;
   return out;
 }
 
@@ -100,27 +102,47 @@ RunStatus homing_trial(const HomingScenario& scenario, const SimulationOptions& 
   return simulate_homing(prepared.problem, prepared.agents, options, derive_seed(trial_seed, {1})).status;
 }
 
-bool homing_predicted_stable(const HomingScenario& scenario, const SweepPoint& point, bool keep_rotation) {
+Verdict homing_sweep_prediction(const HomingScenario& scenario, const SweepPoint& point, bool keep_rotation) {
   const HomingScenario s = rotated(scenario, point, keep_rotation);
-  const DistanceCoupledEstimator estimator(s.believed_anchors, s.pairs);
-  return predict_homing(estimator, s.world_T_anchor, HomingController{s.gain}).stable;
+  return classify_stability(s.gain * s.world_T_anchor.linear.transpose()).verdict;
+}
+
+Eigen::MatrixXd formation_trial_rotation(const FormationScenario& scenario, const SweepPoint& point,
+                                         bool sweep_rotation) {
+  const int n = scenario.dimension();
+  Eigen::MatrixXd rotation =
+      scenario.start.rotation.size() > 0 ? scenario.start.rotation : Eigen::MatrixXd::Identity(n, n);
+  if (sweep_rotation) rotation = sweep_rotation_matrix(n, point.rotation_deg) * rotation;
+  return rotation;
 }
 
 RunStatus formation_trial(const FormationProblem& problem, const FormationScenario& scenario,
                           const SimulationOptions& options, const SweepPoint& point, bool sweep_rotation,
                           bool sweep_perturbation, std::uint64_t trial_seed) {
   FormationScenario s = scenario;
-  if (sweep_rotation) s.start.rotation = with_rotation(AffineTransform::identity(s.dimension()), point.rotation_deg).linear;
+  if (sweep_rotation) s.start.rotation = formation_trial_rotation(scenario, point, true);
   if (sweep_perturbation) s.start.perturbation = point.perturbation;
   const Eigen::MatrixXd start = formation_start(s, derive_seed(trial_seed, {0}));
   return simulate_formation(problem, start, options, derive_seed(trial_seed, {1})).status;
 }
 
-bool formation_predicted_stable(const Eigen::MatrixXd& gain, const SweepPoint& point) {
+Verdict formation_sweep_prediction(const FormationProblem& problem, const FormationScenario& scenario,
+                                   const SweepPoint& point, bool sweep_rotation) {
+  // Explicit start positions are never rotated (formation_start returns them as given).
+  const int n = problem.dimension();
+  const Eigen::MatrixXd rotation = scenario.start.positions.size() > 0
+                                       ? Eigen::MatrixXd::Identity(n, n)
+                                       : formation_trial_rotation(scenario, point, sweep_rotation);
+  if (linearization_affordable(problem.dimension(), problem.agent_count()))
+    return linearize_formation(problem, rotation * problem.target()).verdict;
+  if (const auto* dc = std::get_if<DistanceCoupledFormation>(&problem.controller))
+    return classify_stability(dc->gain() * rotation.transpose()).verdict;
+  return Verdict::stable;
+}
+
+Verdict homing_bound_prediction(const Eigen::MatrixXd& gain, double rotation_deg) {
   const int n = static_cast<int>(gain.rows());
-  const Eigen::MatrixXd rotation = with_rotation(AffineTransform::identity(n), point.rotation_deg).linear;
-  Eigen::EigenSolver<Eigen::MatrixXd> eig(gain * rotation.transpose(), false);
-  return (eig.eigenvalues().real().array() < 0.0).all();
+  return classify_stability(gain * sweep_rotation_matrix(n, rotation_deg).transpose()).verdict;
 }
 
 }  // namespace dcoupling

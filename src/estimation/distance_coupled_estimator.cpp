@@ -1,7 +1,9 @@
 #include "dcoupling/estimation/distance_coupled_estimator.hpp"
 
 #include <Eigen/Cholesky>
-#include <Eigen/Eigenvalues>
+#include <Eigen/QR>
+#include <Eigen/SVD>
+#include <limits>
 #include <cmath>
 #include <set>
 #include <sstream>
@@ -70,13 +72,13 @@ std::vector<std::pair<int, int>> checked_pairs(const PairSet& set, int p) {
   return pairs;
 }
 
-// Condition number of a symmetric positive semi-definite matrix (inf when singular).
-double spd_condition_number(const Eigen::MatrixXd& m) {
-  Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eig(m, Eigen::EigenvaluesOnly);
-  const double lo = eig.eigenvalues().minCoeff();
-  const double hi = eig.eigenvalues().maxCoeff();
+// cond(Bᵀ B) = (sigma_max / sigma_min)^2 from B's singular values (inf when rank-deficient).
+double squared_condition_number(const Eigen::MatrixXd& b) {
+  const Eigen::JacobiSVD<Eigen::MatrixXd> svd(b);
+  const auto& sigma = svd.singularValues();
+  const double hi = sigma.maxCoeff(), lo = sigma.minCoeff();
   if (!(hi > 0.0) || !(lo > 0.0)) return std::numeric_limits<double>::infinity();
-  return hi / lo;
+  return (hi / lo) * (hi / lo);
 }
 
 }  // namespace
@@ -90,37 +92,43 @@ DistanceCoupledEstimator::DistanceCoupledEstimator(Eigen::MatrixXd anchors, Pair
   // All pairs are valid by construction and never stored; other sets are checked and kept.
   if (pair_set_.kind != PairSet::Kind::all) pairs_ = checked_pairs(pair_set_, p);
 
-  // Affine dependence of the anchors themselves, independent of the pair set.
+  // Affine dependence of the anchors themselves, independent of the pair set. Everything
+  // below works on the centred anchors M = Ã - ā 1ᵀ (or on B = P Ãᵀ) through an orthogonal
+  // factorisation, never on S = M Mᵀ: squaring the matrix would square its condition number,
+  // so the exact-distance estimate would lose eps cond(AᵀA) instead of eps sqrt(cond(AᵀA)).
   const Eigen::VectorXd centroid = anchors_.rowwise().mean();
   const Eigen::MatrixXd centred = anchors_.colwise() - centroid;
-  const Eigen::MatrixXd scatter = centred * centred.transpose();  // S
-  if (spd_condition_number(scatter) > options.max_condition_number)
+  const double scatter_condition = squared_condition_number(centred.transpose());  // cond(S)
+  if (!(scatter_condition <= options.max_condition_number))
     throw std::invalid_argument("anchors: expected anchors that span " + std::to_string(n) +
                                 "-D (not affinely dependent), got " + std::to_string(p) + " anchors " +
-                                affine_dependence_name(n) + " (cond(S) = " +
-                                std::to_string(spd_condition_number(scatter)) + ")");
+                                affine_dependence_name(n) + " (cond(S) = " + std::to_string(scatter_condition) + ")");
 
-  // anchor_laplacian = Ã L, n x p; gram = Ã L Ã^T = A^T A / 4.
-  Eigen::MatrixXd anchor_laplacian;
+  // W = -1/2 (Ã L Ãᵀ)^{-1} Ã L with L = PᵀP. For all pairs L = p I - 1 1ᵀ, so W = -1/2 (Mᵀ)⁺;
+  // otherwise with B = P Ãᵀ (row r: (a_i - a_j)ᵀ for pair r = (i, j)), W = -1/2 B⁺ P.
   if (pair_set_.kind == PairSet::Kind::all) {
-    anchor_laplacian = static_cast<double>(p) * centred;
+    condition_number_ = scatter_condition;  // AᵀA = 4 p S
+    weights_ = -0.5 * Eigen::CompleteOrthogonalDecomposition<Eigen::MatrixXd>(centred.transpose()).pseudoInverse();
+    // W 1 = 0 holds exactly in exact arithmetic (M 1 = 0); rounded, the |x|^2 part of the
+    // squared distances would leak through the smallest singular direction at eps cond(AᵀA).
+    weights_.colwise() -= weights_.rowwise().mean();
   } else {
-    anchor_laplacian = Eigen::MatrixXd::Zero(n, p);
-    for (const auto& [i, j] : pairs_) {
-      const Eigen::VectorXd diff = anchors_.col(i) - anchors_.col(j);
-      anchor_laplacian.col(i) += diff;
-      anchor_laplacian.col(j) -= diff;
+    Eigen::MatrixXd differences(static_cast<Eigen::Index>(pairs_.size()), n);
+    for (std::size_t r = 0; r < pairs_.size(); ++r)
+      differences.row(static_cast<Eigen::Index>(r)) = (anchors_.col(pairs_[r].first) - anchors_.col(pairs_[r].second)).transpose();
+    condition_number_ = squared_condition_number(differences);
+    if (!(condition_number_ <= options.max_condition_number))
+      throw std::invalid_argument("pairs: expected a pair set that makes A full column rank " + std::to_string(n) +
+                                  ", got a rank-deficient A from " + pair_set_.describe() + " (cond(A^T A) = " +
+                                  std::to_string(condition_number_) + ")");
+    const Eigen::MatrixXd pseudo_inverse =
+        Eigen::CompleteOrthogonalDecomposition<Eigen::MatrixXd>(differences).pseudoInverse();  // n x |I|
+    weights_ = Eigen::MatrixXd::Zero(n, p);
+    for (std::size_t r = 0; r < pairs_.size(); ++r) {
+      weights_.col(pairs_[r].first) -= 0.5 * pseudo_inverse.col(static_cast<Eigen::Index>(r));
+      weights_.col(pairs_[r].second) += 0.5 * pseudo_inverse.col(static_cast<Eigen::Index>(r));
     }
   }
-  const Eigen::MatrixXd gram = anchor_laplacian * anchors_.transpose();
-  condition_number_ = spd_condition_number(gram);
-  if (!(condition_number_ <= options.max_condition_number))
-    throw std::invalid_argument("pairs: expected a pair set that makes A full column rank " + std::to_string(n) +
-                                ", got a rank-deficient A from " + pair_set_.describe() + " (cond(A^T A) = " +
-                                std::to_string(condition_number_) + ")");
-
-  // W = -1/2 gram^{-1} Ã L ; c = -W |a|^2.
-  weights_ = -0.5 * gram.ldlt().solve(anchor_laplacian);
   weights_transposed_ = weights_.transpose();
   offset_ = -(weights_ * anchors_.colwise().squaredNorm().transpose());
 }

@@ -221,7 +221,8 @@ ExperimentResult formation_region_of_attraction(const ReproduceOptions& options)
   const SimulationOptions o = formation_options(30.0);
   nlohmann::json numbers;
   std::string csv = "rotation_deg,trials,dc_diverged_fraction,dc_converged,dc_diverged,dc_undecided,"
-                    "gradient_diverged_fraction,gradient_converged,gradient_diverged,gradient_undecided,predicted_stable\n";
+                    "gradient_diverged_fraction,gradient_converged,gradient_diverged,gradient_undecided,predicted_stable,"
+                    "dc_prediction,gradient_prediction\n";
   std::vector<SweepCell> laws[2];
   for (int law = 0; law < 2; ++law) {
     const FormationScenario s = formation_scenario(
@@ -230,7 +231,7 @@ ExperimentResult formation_region_of_attraction(const ReproduceOptions& options)
     laws[law] = run_sweep(
         spec,
         [&](const SweepPoint& p, std::uint64_t seed) { return formation_trial(problem, s, o, p, true, false, seed); },
-        [&](const SweepPoint& p) { return formation_predicted_stable(s.gain, p); });
+        [&](const SweepPoint& p) { return formation_sweep_prediction(problem, s, p, true); });
   }
   double high_cos_diverged = 0, low_cos_diverged = 0, gradient_diverged = 0;
   int high_cos = 0, low_cos = 0;
@@ -241,8 +242,12 @@ ExperimentResult formation_region_of_attraction(const ReproduceOptions& options)
     io::append_number(csv, dc.diverged_fraction());
     csv += "," + std::to_string(dc.converged) + "," + std::to_string(dc.diverged) + "," + std::to_string(dc.undecided) + ",";
     io::append_number(csv, gr.diverged_fraction());
+    // predicted_stable: the homing bound the claim compares with; then each law's own verdict.
+    const bool bound_stable =
+        homing_bound_prediction(kAlpha * Eigen::MatrixXd::Identity(2, 2), dc.point.rotation_deg) == Verdict::stable;
     csv += "," + std::to_string(gr.converged) + "," + std::to_string(gr.diverged) + "," + std::to_string(gr.undecided) +
-           (dc.predicted_stable ? ",1\n" : ",0\n");
+           (bound_stable ? ",1," : ",0,") + std::string(to_string(dc.prediction)) + "," +
+           std::string(to_string(gr.prediction)) + "\n";
     const double c = std::cos(dc.point.rotation_deg * std::numbers::pi / 180);
     if (c > 0.3) high_cos_diverged += dc.diverged_fraction(), ++high_cos;
     if (c < -0.3) low_cos_diverged += dc.diverged_fraction(), ++low_cos;
@@ -257,8 +262,15 @@ ExperimentResult formation_region_of_attraction(const ReproduceOptions& options)
   f.xlabel = "rotation theta (degrees)";
   f.ylabel = "diverged fraction";
   f.preamble = {"set yrange [-0.02:1.05]", "set xtics 90"};
-  f.series = {{"roa.csv", "1:(1-column('predicted_stable'))", "homing bound: cos(theta) < 0 (C R^T not Hurwitz)",
-               "filledcurves y1=0 fs transparent solid 0.25 noborder lc rgb '#d62728'", ""},
+  // The exact band where C R^T = alpha R(theta)^T is not Hurwitz: alpha cos(theta) >= 0, i.e.
+  // cos(theta) <= 0 for alpha < 0, edges at 90 + 180 k degrees (not interpolated between grid points).
+  for (double lo = -270; lo < 360; lo += 360)
+    f.preamble.push_back("set object rectangle from " + io::format_number(std::max(-360.0, lo)) + ", graph 0 to " +
+                         io::format_number(std::min(360.0, lo + 180)) +
+                         ", graph 1 behind fillcolor rgb '#d62728' fillstyle transparent solid 0.25 noborder");
+  // Zero-height boxes: only the key entry of the band drawn by the rectangles above.
+  f.series = {{"roa.csv", "1:(0)", "homing bound: cos(theta) <= 0 (C R^T not Hurwitz)",
+               "boxes fs transparent solid 0.25 noborder lc rgb '#d62728'", ""},
               {"roa.csv", "1:(column('dc_diverged_fraction'))", "distance-coupled", "linespoints pt 7 ps 0.5 lw 2 lc rgb '" + plot::colour(0) + "'", ""},
               {"roa.csv", "1:(column('gradient_diverged_fraction'))", "gradient baseline", "linespoints pt 5 ps 0.5 lw 2 lc rgb '" + plot::colour(2) + "'", ""}};
   render_or_warn(f, dir);

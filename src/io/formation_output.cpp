@@ -8,8 +8,6 @@
 namespace dcoupling::io {
 namespace {
 
-constexpr int kMaxLinearizedCoordinates = 400;  // n m; the eigenproblem is O((n m)^3)
-
 // Adding +0.0 writes the -0 entries of alpha I as 0.
 nlohmann::json matrix_rows(const Eigen::MatrixXd& m) {
   nlohmann::json rows = nlohmann::json::array();
@@ -71,7 +69,7 @@ double max_distance_error(const Eigen::MatrixXd& positions, const Eigen::MatrixX
 }
 
 bool linearization_affordable(const FormationProblem& problem) {
-  return problem.dimension() * problem.agent_count() <= kMaxLinearizedCoordinates;
+  return dcoupling::linearization_affordable(problem.dimension(), problem.agent_count());
 }
 
 nlohmann::json formation_controller_json(const FormationProblem& problem) {
@@ -103,12 +101,42 @@ nlohmann::json linearization_json(const FormationLinearization& lin) {
           {"largest_transverse_real_part", lin.largest_transverse_real_part},
           {"locally_stable", lin.locally_stable},
           {"marginal", lin.marginal},
+          {"verdict", std::string(to_string(lin.verdict))},
+          {"polynomial_growth", lin.stability.polynomial_growth},
           {"eigenvalues", eig}};
+}
+
+nlohmann::json formation_prediction_json(const FormationPrediction& prediction, const SimulationOptions& options) {
+  const FormationLinearization& deciding = prediction.deciding();
+  nlohmann::json out{{"verdict", std::string(to_string(deciding.verdict))},
+                     {"stable", deciding.verdict == Verdict::stable},
+                     {"polynomial_growth", deciding.stability.polynomial_growth},
+                     {"at", prediction.at_start ? "start_equilibrium" : "target"},
+                     {"largest_transverse_real_part", deciding.largest_transverse_real_part}};
+  add_integrator_json(out, prediction.integrator, options);
+  out["at_target"] = {{"verdict", std::string(to_string(prediction.at_target.verdict))},
+                      {"polynomial_growth", prediction.at_target.stability.polynomial_growth}};
+  if (prediction.at_start) {
+    out["at_start"] = linearization_json(*prediction.at_start);
+    out["at_start"]["equilibrium"] = to_json_points(prediction.start_equilibrium);
+  }
+  return out;
+}
+
+std::vector<std::string> formation_warnings(const FormationProblem& problem,
+                                            const std::optional<FormationPrediction>& prediction,
+                                            const SimulationOptions& options) {
+  std::vector<std::string> out;
+  if (const auto* dc = std::get_if<DistanceCoupledFormation>(&problem.controller))
+    if (dc->estimator().ill_conditioned()) out.push_back(conditioning_warning(dc->estimator().gram_condition_number()));
+  if (prediction && prediction->deciding().verdict == Verdict::stable && !prediction->integrator.stable)
+    out.push_back(integrator_warning(prediction->integrator, options));
+  return out;
 }
 
 nlohmann::json formation_summary(const Scenario& scenario, const FormationProblem& problem,
                                  const Eigen::MatrixXd& start, const FormationResult& result,
-                                 const std::optional<FormationLinearization>& linearization) {
+                                 const std::optional<FormationPrediction>& prediction) {
   const FormationScenario& f = scenario.formation;
   nlohmann::json out{{"task", "formation"},
                      {"scenario", scenario.source},
@@ -132,7 +160,11 @@ nlohmann::json formation_summary(const Scenario& scenario, const FormationProble
                       {{"rotation", matrix_rows(result.alignment.rotation)},
                        {"translation", to_json(result.alignment.translation)},
                        {"rmsd", result.alignment.rmsd}}}};
-  if (linearization) out["linearization"] = linearization_json(*linearization);
+  if (prediction) {
+    out["linearization"] = linearization_json(prediction->at_target);
+    out["prediction"] = formation_prediction_json(*prediction, scenario.simulation);
+  }
+  out["warnings"] = formation_warnings(problem, prediction, scenario.simulation);
   return out;
 }
 

@@ -1,5 +1,7 @@
 #include "dcoupling/io/homing_output.hpp"
 
+#include <cmath>
+
 #include "dcoupling/io/number_format.hpp"
 
 namespace dcoupling::io {
@@ -55,18 +57,56 @@ nlohmann::json to_json_points(const Eigen::MatrixXd& columns) {
   return a;
 }
 
-nlohmann::json prediction_json(const HomingPrediction& prediction, const std::vector<HomingAgent>& agents) {
+void add_integrator_json(nlohmann::json& out, const IntegratorCheck& check, const SimulationOptions& options) {
+  out["integrator"] = std::string(to_string(options.integrator));
+  out["dt"] = options.dt;
+  out["integrator_stable"] = check.stable;
+  out["largest_stable_dt"] =
+      std::isfinite(check.largest_stable_dt) ? nlohmann::json(check.largest_stable_dt) : nlohmann::json(nullptr);
+}
+
+std::string conditioning_warning(double condition_number) {
+  return "anchors: cond(A^T A) = " + format_number(condition_number) + " > " + format_number(kIllConditionedAnchors) +
+         ": nearly affinely dependent anchors; range errors are amplified by about sqrt(cond) = " +
+         format_number(std::sqrt(condition_number));
+}
+
+std::string integrator_warning(const IntegratorCheck& check, const SimulationOptions& options) {
+  std::string text = "simulation: " + std::string(to_string(options.integrator)) + " at dt = " +
+                     format_number(options.dt) + " makes the stable linearised loop unstable (|R(dt lambda)| = " +
+                     format_number(check.worst_amplification) + " >= 1); ";
+  if (check.largest_stable_dt > 0.0 && std::isfinite(check.largest_stable_dt))
+    text += "the largest stable dt is " + format_number(check.largest_stable_dt) + " (use a smaller dt)";
+  else
+    text += "no dt is stable";
+  return text;
+}
+
+std::vector<std::string> homing_warnings(const PreparedHoming& prepared, const SimulationOptions& options) {
+  std::vector<std::string> out;
+  const auto& estimator = prepared.problem.estimator;
+  if (estimator.ill_conditioned()) out.push_back(conditioning_warning(estimator.gram_condition_number()));
+  const IntegratorCheck check = check_integrator(prepared.prediction.stability, options.integrator, options.dt);
+  if (prepared.prediction.verdict == Verdict::stable && !check.stable) out.push_back(integrator_warning(check, options));
+  return out;
+}
+
+nlohmann::json prediction_json(const HomingPrediction& prediction, const std::vector<HomingAgent>& agents,
+                               const SimulationOptions& options) {
   nlohmann::json eig = nlohmann::json::array();
   for (const auto& z : prediction.eigenvalues) eig.push_back({z.real(), z.imag()});
   nlohmann::json equilibria = nlohmann::json::array();
   for (const auto& a : agents) equilibria.push_back(to_json(a.equilibrium));
-  nlohmann::json out{{"stable", prediction.stable},
+  nlohmann::json out{{"verdict", std::string(to_string(prediction.verdict))},
+                     {"polynomial_growth", prediction.stability.polynomial_growth},
+                     {"stable", prediction.stable},
                      {"eigenvalues", eig},
                      {"closed_loop_matrix", nlohmann::json::array()},
                      {"estimate_offset", to_json(prediction.estimate_offset)},
                      {"equilibrium", agents.size() == 1 ? equilibria[0] : equilibria}};
   for (Eigen::Index r = 0; r < prediction.closed_loop_matrix.rows(); ++r)
     out["closed_loop_matrix"].push_back(to_json(prediction.closed_loop_matrix.row(r).transpose()));
+  add_integrator_json(out, check_integrator(prediction.stability, options.integrator, options.dt), options);
   return out;
 }
 
@@ -91,7 +131,8 @@ nlohmann::json homing_summary(const Scenario& scenario, const PreparedHoming& pr
           {"seed", scenario.seed},
           {"dimension", scenario.homing.dimension()},
           {"anchor_condition_number", prepared.problem.estimator.gram_condition_number()},
-          {"prediction", prediction_json(prepared.prediction, prepared.agents)},
+          {"prediction", prediction_json(prepared.prediction, prepared.agents, scenario.simulation)},
+          {"warnings", homing_warnings(prepared, scenario.simulation)},
           {"agents", agents}};
 }
 

@@ -137,6 +137,15 @@ TEST(ReproduceCli, FormationNumbersAgreeWithThePaper) {
   EXPECT_LT(roa["numbers"]["mean_diverged_fraction_cos_above_0.3"].get<double>(), 0.05);
   EXPECT_GT(roa["numbers"]["mean_diverged_fraction_cos_below_-0.3"].get<double>(), 0.5);
   EXPECT_EQ(roa["numbers"]["gradient_max_diverged_fraction"].get<double>(), 0.0);
+  // The figure shades the exact band cos(theta) <= 0, not an interpolation between grid points.
+  const std::string gp = read_file(reproduced() / "6-region-of-attraction" / "roa.gp");
+  EXPECT_NE(gp.find("set object rectangle from 90, graph 0 to 270, graph 1"), std::string::npos) << gp;
+  EXPECT_NE(gp.find("set object rectangle from -270, graph 0 to -90, graph 1"), std::string::npos) << gp;
+  // Each law's own verdict beside the homing bound: the gradient law is stable at every angle.
+  const std::string csv = read_file(reproduced() / "6-region-of-attraction" / "roa.csv");
+  EXPECT_NE(csv.find(",predicted_stable,dc_prediction,gradient_prediction\n"), std::string::npos);
+  EXPECT_EQ(csv.find("stable,unstable\n"), std::string::npos) << csv;  // gradient column never unstable
+  EXPECT_NE(csv.find("\n180,"), std::string::npos);
   const auto report = nlohmann::json::parse(read_file(reproduced() / "report.json"));
   EXPECT_EQ(report["experiments"].size(), 7u);
   for (const auto& e : report["experiments"]) EXPECT_TRUE(e["agrees"]) << e["id"] << ": " << e["finding"];

@@ -30,7 +30,7 @@ TEST(SweepCli, OutputIsByteIdenticalForOneAndTwoThreads) {
   const std::string csv = read_file(dir / "one/roa.csv");
   EXPECT_EQ(csv, read_file(dir / "two/roa.csv"));
   EXPECT_EQ(csv.substr(0, csv.find('\n')),
-            "rotation_deg,perturbation,trials,converged,diverged,undecided,diverged_fraction,predicted_stable");
+            "rotation_deg,perturbation,trials,converged,diverged,undecided,diverged_fraction,predicted_stable,prediction");
   EXPECT_EQ(std::count(csv.begin(), csv.end(), '\n'), 1 + 25 * 3);
 }
 
@@ -42,9 +42,9 @@ TEST(SweepCli, RotationSweepWritesTheContractColumnsAndARealFigure) {
   ASSERT_EQ(r.exit_code, 0) << r.err;
   const std::string csv = read_file(dir / "out/roa.csv");
   EXPECT_EQ(csv.substr(0, csv.find('\n')),
-            "rotation_deg,trials,converged,diverged,undecided,diverged_fraction,predicted_stable");
-  EXPECT_NE(csv.find("\n0,4,4,0,0,0,1\n"), std::string::npos) << csv;       // theta = 0 converges
-  EXPECT_NE(csv.find("\n180,4,0,4,0,1,0\n"), std::string::npos) << csv;     // theta = 180 diverges
+            "rotation_deg,trials,converged,diverged,undecided,diverged_fraction,predicted_stable,prediction");
+  EXPECT_NE(csv.find("\n0,4,4,0,0,0,1,stable\n"), std::string::npos) << csv;       // theta = 0 converges
+  EXPECT_NE(csv.find("\n180,4,0,4,0,1,0,unstable\n"), std::string::npos) << csv;   // theta = 180 diverges
   const std::string png = read_file(dir / "out/roa.png");
   ASSERT_GT(png.size(), 1000u);
   EXPECT_EQ(png.substr(0, 8), std::string("\x89PNG\r\n\x1a\n", 8));
@@ -86,7 +86,7 @@ TEST(SweepCli, FormationRotationSweepIsDeterministicAndFollowsTheHomingBound) {
   ASSERT_EQ(two.exit_code, 0) << two.err;
   const std::string csv = read_file(dir / "one/roa.csv");
   EXPECT_EQ(csv, read_file(dir / "two/roa.csv"));
-  EXPECT_NE(csv.find("\n0,6,6,0,0,0,1\n"), std::string::npos) << csv;  // theta = 0: every trial converges
-  EXPECT_NE(csv.find("\n60,6,6,0,0,0,1\n"), std::string::npos) << csv;
-  EXPECT_NE(csv.find(",0\n"), std::string::npos) << csv;  // 120 and 180 lie in the predicted unstable band
+  EXPECT_NE(csv.find("\n0,6,6,0,0,0,1,stable\n"), std::string::npos) << csv;  // theta = 0: every trial converges
+  EXPECT_NE(csv.find("\n60,6,6,0,0,0,1,stable\n"), std::string::npos) << csv;
+  EXPECT_NE(csv.find(",0,unstable\n"), std::string::npos) << csv;  // 120 and 180 lie in the predicted unstable band
 }

@@ -43,7 +43,7 @@ std::vector<SweepCell> homing_sweep(int threads, const std::vector<double>& pert
   spec.seed = 99;
   return run_sweep(
       spec, [&](const SweepPoint& p, std::uint64_t seed) { return homing_trial(s, o, p, false, seed); },
-      [&](const SweepPoint& p) { return homing_predicted_stable(s, p, false); });
+      [&](const SweepPoint& p) { return homing_sweep_prediction(s, p, false); });
 }
 
 bool same_counts(const std::vector<SweepCell>& a, const std::vector<SweepCell>& b) {

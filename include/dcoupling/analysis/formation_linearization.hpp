@@ -10,9 +10,13 @@
 /// For the gradient law the Jacobian is -2k R^T R, R the rigidity matrix at X_eq.
 #include <Eigen/Core>
 #include <complex>
+#include <optional>
 #include <vector>
 
+#include "dcoupling/analysis/stability.hpp"
+#include "dcoupling/sim/formation_scenario.hpp"
 #include "dcoupling/sim/formation_simulation.hpp"
+#include "dcoupling/sim/simulation_options.hpp"
 
 namespace dcoupling {
 
@@ -23,14 +27,44 @@ struct FormationLinearization {
   int rigid_modes = 0;                            ///< n(n+1)/2 eigenvalues that are 0 by invariance
   /// Largest real part once the rigid_modes eigenvalues nearest 0 are set aside.
   double largest_transverse_real_part = 0.0;
-  /// largest_transverse_real_part < 0 beyond rounding; false when it is 0 (a flexible graph)
-  /// or positive (expect divergence from near X_eq).
+  /// The shared classifier (analysis/stability.hpp) with the rigid modes set aside.
+  StabilityClassification stability;
+  Verdict verdict = Verdict::unstable;
+  /// verdict == stable: every other real part < 0 beyond rounding.
   bool locally_stable = false;
-  /// |largest_transverse_real_part| within rounding of 0: neither stable nor unstable to first order.
+  /// verdict == marginal: on the imaginary axis to rounding (a flexible graph, a skew gain);
+  /// stability.polynomial_growth when defective.
   bool marginal = false;
 };
 
+/// n m at most this: the O((n m)^3) linearisation is computed by `check`, `run` and sweeps.
+inline constexpr int kMaxLinearizedCoordinates = 400;
+inline bool linearization_affordable(int dimension, int agents) {
+  return dimension * agents <= kMaxLinearizedCoordinates;
+}
+
 /// Cost O((n m)^3): meant for groups with n m in the hundreds at most.
 FormationLinearization linearize_formation(const FormationProblem& problem);
+
+/// The same at another equilibrium `at` (n x m) congruent to X_eq, e.g. R X_eq + r, the
+/// one a start rotated by R meets. Distance-coupled: U(R X) = C (X̃(X) - X_eq), so the
+/// Jacobian there is J (I ⊗ Rᵀ) and its spectrum that of a loop like C Rᵀ. Gradient:
+/// U(R X) = R U(X), the same spectrum as at X_eq.
+FormationLinearization linearize_formation(const FormationProblem& problem, const Eigen::MatrixXd& at);
+
+/// What `check`, `run` and summary.json predict for a formation scenario.
+struct FormationPrediction {
+  FormationLinearization at_target;  ///< at X_eq
+  /// At R X_eq + r when start.rotation R is not the identity: the equilibrium the run meets.
+  std::optional<FormationLinearization> at_start;
+  Eigen::MatrixXd start_equilibrium;  ///< R X_eq + r (X_eq when the start is not rotated)
+  IntegratorCheck integrator;         ///< the scenario's integrator and dt on deciding()
+  const FormationLinearization& deciding() const { return at_start ? *at_start : at_target; }
+};
+
+/// nullopt when !linearization_affordable (n m > kMaxLinearizedCoordinates).
+std::optional<FormationPrediction> predict_formation(const FormationProblem& problem,
+                                                     const FormationScenario& scenario,
+                                                     const SimulationOptions& options);
 
 }  // namespace dcoupling

@@ -7,6 +7,7 @@
 #include <complex>
 #include <vector>
 
+#include "dcoupling/analysis/stability.hpp"
 #include "dcoupling/control/homing_controller.hpp"
 #include "dcoupling/estimation/distance_coupled_estimator.hpp"
 #include "dcoupling/geometry/transform.hpp"
@@ -16,7 +17,9 @@ namespace dcoupling {
 struct HomingPrediction {
   Eigen::MatrixXd closed_loop_matrix;             ///< C T^T
   std::vector<std::complex<double>> eigenvalues;  ///< of C T^T, sorted by real part, descending
-  bool stable = false;                            ///< all real parts < 0 (Hurwitz)
+  StabilityClassification stability;              ///< the shared classifier on C T^T
+  Verdict verdict = Verdict::unstable;            ///< stability.verdict
+  bool stable = false;                            ///< verdict == stable (Hurwitz beyond rounding)
   Eigen::VectorXd estimate_offset;                ///< c_T (zero for orthogonal T)
 };
 

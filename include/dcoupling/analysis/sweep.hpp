@@ -7,6 +7,7 @@
 #include <functional>
 #include <vector>
 
+#include "dcoupling/analysis/stability.hpp"
 #include "dcoupling/sim/formation_scenario.hpp"
 #include "dcoupling/sim/homing_scenario.hpp"
 #include "dcoupling/sim/simulation_options.hpp"
@@ -23,7 +24,8 @@ struct SweepPoint {
 struct SweepCell {
   SweepPoint point;
   int trials = 0, converged = 0, diverged = 0, undecided = 0;
-  bool predicted_stable = false;
+  Verdict prediction = Verdict::unstable;  ///< the shared classifier's verdict at this point
+  bool predicted_stable = false;           ///< prediction == stable
   double diverged_fraction() const { return trials ? static_cast<double>(diverged) / trials : 0.0; }
 };
 
@@ -37,7 +39,7 @@ struct SweepSpec {
 
 /// One trial: (grid point, its derived seed) -> outcome (max_time counts as undecided).
 using TrialFunction = std::function<RunStatus(const SweepPoint&, std::uint64_t trial_seed)>;
-using PredictionFunction = std::function<bool(const SweepPoint&)>;
+using PredictionFunction = std::function<Verdict(const SweepPoint&)>;
 
 /// The grid (rotations x perturbations, rotation-major) and its cells, in grid order.
 std::vector<SweepCell> run_sweep(const SweepSpec& spec, const TrialFunction& trial, const PredictionFunction& predicted,
@@ -51,24 +53,38 @@ std::uint64_t sweep_trial_seed(std::uint64_t seed, const SweepPoint& point, std:
 /// Values FROM, FROM+STEP, ... up to TO (inclusive, to rounding); throws std::invalid_argument.
 std::vector<double> inclusive_range(double from, double to, double step);
 
-/// The scenario's placement error with its linear part replaced by a rotation of `degrees`
-/// (2-D; about z in 3-D), translation kept.
+/// The rotation of `degrees` in n-D (2-D; about z in 3-D); throws for other dimensions.
+Eigen::MatrixXd sweep_rotation_matrix(int dimension, double degrees);
+
+/// The scenario's placement error with the swept rotation applied on top of it:
+/// T becomes R(degrees) T, the translation r is kept.
 AffineTransform with_rotation(const AffineTransform& transform, double degrees);
 
-/// Homing trial: anchors rotated by point.rotation_deg (unless `keep_rotation`), every
-/// agent's start moved by U[-perturbation, perturbation] per coordinate, fresh noise.
+/// Homing trial: the swept rotation composed with the scenario's anchor_error (unless
+/// `keep_rotation`), every agent's start moved by U[-perturbation, perturbation] per
+/// coordinate, fresh noise.
 RunStatus homing_trial(const HomingScenario& scenario, const SimulationOptions& options, const SweepPoint& point,
                        bool keep_rotation, std::uint64_t trial_seed);
-/// C T(theta)^T Hurwitz.
-bool homing_predicted_stable(const HomingScenario& scenario, const SweepPoint& point, bool keep_rotation);
+/// The verdict on C (R(theta) T)^T (the composed map).
+Verdict homing_sweep_prediction(const HomingScenario& scenario, const SweepPoint& point, bool keep_rotation);
 
-/// Formation trial: the start rotated by point.rotation_deg about the origin (when
-/// `sweep_rotation`) and perturbed by point.perturbation (when `sweep_perturbation`), else
-/// the scenario's own; fresh start perturbation and noise from `trial_seed`.
+/// The start rotation of a formation trial: R(theta) start.rotation when `sweep_rotation`,
+/// else start.rotation (identity when empty).
+Eigen::MatrixXd formation_trial_rotation(const FormationScenario& scenario, const SweepPoint& point,
+                                         bool sweep_rotation);
+/// Formation trial: the start rotated by formation_trial_rotation about the origin and
+/// perturbed by point.perturbation (when `sweep_perturbation`), else the scenario's own;
+/// fresh start perturbation and noise from `trial_seed`.
 RunStatus formation_trial(const FormationProblem& problem, const FormationScenario& scenario,
                           const SimulationOptions& options, const SweepPoint& point, bool sweep_rotation,
                           bool sweep_perturbation, std::uint64_t trial_seed);
-/// The homing bound the paper compares formations with: C R(theta)^T Hurwitz.
-bool formation_predicted_stable(const Eigen::MatrixXd& gain, const SweepPoint& point);
+/// The law's own linearisation (formation_linearization.hpp) at R X_eq, R the trial's start
+/// rotation. Beyond kMaxLinearizedCoordinates: the homing bound C Rᵀ for the
+/// distance-coupled law, and `stable` for the gradient law (its Jacobian -2k RᵀR is
+/// symmetric negative semi-definite, so never unstable, marginal only for a flexible graph).
+Verdict formation_sweep_prediction(const FormationProblem& problem, const FormationScenario& scenario,
+                                   const SweepPoint& point, bool sweep_rotation);
+/// The homing bound the paper compares formations with: the verdict on C R(theta)^T.
+Verdict homing_bound_prediction(const Eigen::MatrixXd& gain, double rotation_deg);
 
 }  // namespace dcoupling

@@ -16,6 +16,11 @@
 
 namespace dcoupling {
 
+/// Above this cond(AᵀA) the anchors are accepted but `run` and `check` warn: the estimate
+/// amplifies range errors by about sqrt(cond(AᵀA)) (the weights themselves stay accurate to
+/// eps sqrt(cond(AᵀA)), from an orthogonal factorisation of the centred anchors).
+inline constexpr double kIllConditionedAnchors = 1e8;
+
 struct EstimatorOptions {
   /// Anchors are refused when cond(A^T A) exceeds this (numerically rank-deficient).
   double max_condition_number = 1e12;
@@ -40,8 +45,10 @@ class DistanceCoupledEstimator {
   /// all-pairs set is not stored (it would make set-up memory O(p^2); the model is O(p n)).
   std::vector<std::pair<int, int>> pairs() const;
 
-  /// cond(A^T A) in the 2-norm (ratio of its extreme eigenvalues).
+  /// cond(A^T A) in the 2-norm: (sigma_max / sigma_min)^2 of A's singular values.
   double gram_condition_number() const { return condition_number_; }
+  /// gram_condition_number() > kIllConditionedAnchors.
+  bool ill_conditioned() const { return condition_number_ > kIllConditionedAnchors; }
 
   /// W = K P, n x p: the estimate's weights on the squared distances.
   const Eigen::MatrixXd& squared_distance_weights() const { return weights_; }

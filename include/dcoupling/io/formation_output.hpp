@@ -37,8 +37,17 @@ bool linearization_affordable(const FormationProblem& problem);
 
 nlohmann::json formation_controller_json(const FormationProblem& problem);
 nlohmann::json linearization_json(const FormationLinearization& linearization);
+/// summary.json's `prediction` for a formation (the one conversion; `check` uses it too):
+/// the deciding verdict (at the rotated start's equilibrium R X_eq + r when the start is
+/// rotated, else at X_eq), `stable`, `polynomial_growth`, `at`, the integrator check, and
+/// `at_start` (that linearisation and its `equilibrium`) when the start is rotated.
+nlohmann::json formation_prediction_json(const FormationPrediction& prediction, const SimulationOptions& options);
+/// Ill-conditioned X_eq (distance-coupled) and a stable loop the integrator destabilises.
+std::vector<std::string> formation_warnings(const FormationProblem& problem,
+                                            const std::optional<FormationPrediction>& prediction,
+                                            const SimulationOptions& options);
 nlohmann::json formation_summary(const Scenario& scenario, const FormationProblem& problem,
                                  const Eigen::MatrixXd& start, const FormationResult& result,
-                                 const std::optional<FormationLinearization>& linearization);
+                                 const std::optional<FormationPrediction>& prediction);
 
 }  // namespace dcoupling::io

@@ -32,7 +32,19 @@ class HomingCsvRecorder : public HomingObserver {
 
 nlohmann::json to_json(const Eigen::VectorXd& v);
 nlohmann::json to_json_points(const Eigen::MatrixXd& columns);
-nlohmann::json prediction_json(const HomingPrediction& prediction, const std::vector<HomingAgent>& agents);
+/// The integrator check's fields (`integrator`, `dt`, `integrator_stable`, `largest_stable_dt`,
+/// null when every dt is stable) merged into `out`.
+void add_integrator_json(nlohmann::json& out, const IntegratorCheck& check, const SimulationOptions& options);
+/// summary.json's `prediction` (the one conversion; `check` uses it too): verdict, stable,
+/// polynomial_growth, eigenvalues, closed_loop_matrix, estimate_offset, equilibrium, integrator.
+nlohmann::json prediction_json(const HomingPrediction& prediction, const std::vector<HomingAgent>& agents,
+                               const SimulationOptions& options);
+/// What `run` and `check` warn about (stderr, and summary.json `warnings`): ill-conditioned
+/// anchors (cond(A^T A) > kIllConditionedAnchors), a stable loop the integrator destabilises at dt.
+std::vector<std::string> homing_warnings(const PreparedHoming& prepared, const SimulationOptions& options);
+/// The wording shared by both tasks.
+std::string conditioning_warning(double condition_number);
+std::string integrator_warning(const IntegratorCheck& check, const SimulationOptions& options);
 nlohmann::json homing_summary(const Scenario& scenario, const PreparedHoming& prepared, const HomingResult& result);
 
 }  // namespace dcoupling::io

@@ -1,0 +1,62 @@
+#pragma once
+/// The one stability classifier every prediction uses (homing C Tᵀ, the formation
+/// linearisation, the sweep column), and the integrator check on the same eigenvalues.
+///
+/// Rounding moves a simple eigenvalue by about eps ‖J‖, but splits a k x k Jordan block by
+/// about (eps ‖J‖)^(1/k) ‖J‖^(1-1/k): a defective eigenvalue on the imaginary axis comes out
+/// as a pair ±sqrt(eps) ‖J‖ off it. So a real part within 1e-9 max(1, ‖J‖) of 0 is
+/// `marginal`, and so is a cluster of eigenvalues within ~sqrt(eps) ‖J‖ of the axis and of
+/// each other; a cluster whose eigenvectors do not span it (numerical null space of J - μI
+/// smaller than the cluster) is reported as polynomial growth.
+#include <Eigen/Core>
+#include <complex>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "dcoupling/sim/simulation_options.hpp"
+
+namespace dcoupling {
+
+enum class Verdict { stable, marginal, unstable };
+/// "stable", "marginal" or "unstable" (the strings of summary.json and roa.csv).
+std::string_view to_string(Verdict verdict);
+
+struct StabilityClassification {
+  Verdict verdict = Verdict::unstable;
+  /// Marginal with a defective eigenvalue on the imaginary axis: ‖x(t)‖ grows like a
+  /// polynomial in t, not bounded (e.g. C = [[0, 5], [-5, 0]] in a formation).
+  bool polynomial_growth = false;
+  /// Largest real part among the eigenvalues that decide (0 when within the tolerance).
+  double largest_real_part = 0.0;
+  double scale = 1.0;              ///< max(1, ‖J‖_F)
+  double tolerance = 0.0;          ///< 1e-9 scale: |Re λ| below is "on the axis"
+  double cluster_tolerance = 0.0;  ///< 10 sqrt(eps) scale: the Jordan-block splitting allowed
+  std::vector<std::complex<double>> eigenvalues;  ///< all of J's, sorted by real part, descending
+  /// Indices into `eigenvalues` set aside (invariance zeros, e.g. rigid motions).
+  std::vector<std::size_t> set_aside;
+  /// Per eigenvalue: on the imaginary axis to rounding (its real part is taken as 0).
+  std::vector<bool> on_axis;
+  /// "stable", "marginal", "marginal (polynomial growth)" or "unstable".
+  std::string describe() const;
+};
+
+/// Classifies x' = J x. `invariant_zero_modes` eigenvalues nearest 0 are set aside first
+/// (the rigid motions of a formation; 0 for homing).
+StabilityClassification classify_stability(const Eigen::MatrixXd& J, int invariant_zero_modes = 0);
+
+/// The chosen integrator at step dt on x' = J x, per eigenvalue z = dt λ: the amplification
+/// R(z) = 1 + z (Euler) or 1 + z + z²/2 + z³/6 + z⁴/24 (RK4) must have |R(z)| < 1.
+struct IntegratorCheck {
+  bool stable = false;            ///< |R(dt λ)| < 1 for every deciding eigenvalue
+  double largest_stable_dt = 0.0; ///< sup of dt' with |R(s λ)| < 1 for all s in (0, dt'] (0: none)
+  double worst_amplification = 0.0;  ///< max |R(dt λ)|
+};
+
+/// |R(z)| of one step of `integrator` on z' = λ z with z = dt λ.
+double amplification(Integrator integrator, std::complex<double> z);
+
+/// Over the eigenvalues of `classification` that decide (the set-aside ones excluded).
+IntegratorCheck check_integrator(const StabilityClassification& classification, Integrator integrator, double dt);
+
+}  // namespace dcoupling
