@@ -74,6 +74,7 @@ std::vector<std::pair<int, int>> checked_pairs(const PairSet& set, int p) {
 
 // cond(Bᵀ B) = (sigma_max / sigma_min)^2 from B's singular values (inf when rank-deficient).
 double squared_condition_number(const Eigen::MatrixXd& b) {
+  if (b.rows() < b.cols()) return std::numeric_limits<double>::infinity();  // fewer rows than unknowns
   const Eigen::JacobiSVD<Eigen::MatrixXd> svd(b);
   const auto& sigma = svd.singularValues();
   const double hi = sigma.maxCoeff(), lo = sigma.minCoeff();

@@ -255,3 +255,10 @@ TEST(LocalizerContract, WeightedRefinementReachesTheInverseVarianceOptimum) {
     EXPECT_GT(gradient(1), 1e-4) << "trial " << trial;
   }
 }
+
+// Fewer pairs than coordinates cannot fix a position: refused, whatever the factorisation.
+TEST(EstimatorConditioning, TooFewPairsAreRankDeficient) {
+  const Eigen::MatrixXd anchors = (Eigen::MatrixXd(2, 3) << -5, 5, 0, -5, -5, 5).finished();
+  EXPECT_THROW(DistanceCoupledEstimator(anchors, PairSet::from_list({{0, 1}})), std::invalid_argument);
+  EXPECT_NO_THROW(DistanceCoupledEstimator(anchors, PairSet::from_list({{0, 1}, {1, 2}})));
+}
