@@ -31,7 +31,7 @@ SweepSpec spec(int threads) {
   return s;
 }
 
-bool predicted(const SweepPoint& p) { return p.rotation_deg > 0; }
+Verdict predicted(const SweepPoint& p) { return p.rotation_deg > 0 ? Verdict::stable : Verdict::unstable; }
 
 void expect_same(const std::vector<SweepCell>& a, const std::vector<SweepCell>& b) {
   ASSERT_EQ(a.size(), b.size());
