@@ -48,6 +48,8 @@ include(CMakePackageConfigHelpers)
 install(DIRECTORY include/dcoupling DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
 install(EXPORT dcouplingTargets NAMESPACE dcoupling::
         DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/dcoupling)
+install(EXPORT dcouplingSurveyTargets NAMESPACE dcoupling::
+        DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/dcoupling)
 configure_package_config_file(cmake/dcouplingConfig.cmake.in
   ${CMAKE_CURRENT_BINARY_DIR}/dcouplingConfig.cmake
   INSTALL_DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/dcoupling)

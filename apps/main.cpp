@@ -18,6 +18,7 @@ int main(int argc, char** argv) {
   register_locate(app, action);
   register_calibrate(app, action);
   register_export(app, action);
+  register_survey(app, action);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

@@ -18,6 +18,7 @@ add_library(dcoupling
   localization/anchor_geometry.cpp
   localization/range_localizer.cpp
   localization/range_bias.cpp
+  localization/range_tracker.cpp
   localization/error_statistics.cpp
   sim/formation_simulation.cpp
   sim/formation_scenario.cpp
@@ -47,6 +48,7 @@ add_library(dcoupling_io
   io/csv_stream.cpp
   io/localization_csv.cpp
   io/localization_pipeline.cpp
+  io/localization_survey.cpp
   io/formation_scenario.cpp
   io/formation_output.cpp
   io/c_header.cpp
@@ -56,6 +58,18 @@ add_library(dcoupling::io ALIAS dcoupling_io)
 set_target_properties(dcoupling_io PROPERTIES EXPORT_NAME io POSITION_INDEPENDENT_CODE ON)
 target_link_libraries(dcoupling_io PUBLIC dcoupling yaml-cpp nlohmann_json::nlohmann_json PRIVATE dcoupling_warnings)
 install(TARGETS dcoupling_io EXPORT dcouplingTargets
+        ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
+        LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR})
+
+# Anchor survey (joint anchors + tag path, robust NLS): the only target that needs Ceres,
+# so the core stays Eigen-only. Exported in its own set; find_package(dcoupling COMPONENTS
+# survey) finds Ceres for it.
+find_package(Ceres REQUIRED)
+add_library(dcoupling_survey localization/anchor_survey.cpp)
+add_library(dcoupling::survey ALIAS dcoupling_survey)
+set_target_properties(dcoupling_survey PROPERTIES EXPORT_NAME survey POSITION_INDEPENDENT_CODE ON)
+target_link_libraries(dcoupling_survey PUBLIC dcoupling PRIVATE Ceres::ceres dcoupling_warnings)
+install(TARGETS dcoupling_survey EXPORT dcouplingSurveyTargets
         ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
         LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR})
 

@@ -15,5 +15,6 @@ void register_reproduce(CLI::App& app, Action& action);
 void register_locate(CLI::App& app, Action& action);
 void register_calibrate(CLI::App& app, Action& action);
 void register_export(CLI::App& app, Action& action);
+void register_survey(CLI::App& app, Action& action);
 
 }  // namespace dcoupling::cli

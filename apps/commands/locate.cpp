@@ -17,6 +17,15 @@ struct LocateArgs {
   int dimension = 0;
   bool refine = false, skip_bad = false;
   double min_flatness = LocalizerOptions{}.min_flatness;
+  bool track = false, smooth = false;
+  std::string robust = "on";
+  double robust_threshold = LocalizerOptions{}.robust_threshold;
+  std::optional<double> range_sigma;
+  double process_noise = TrackerOptions{}.process_noise;
+  double gate = TrackerOptions{}.gate;
+  std::optional<double> inject_nlos;
+  std::uint64_t nlos_seed = 1;
+  std::string nlos_extra = "0.5:3";
 };
 
 void warn(const std::string& message) { std::cerr << "warning: " << message << "\n"; }
@@ -52,6 +61,40 @@ int run_locate(const LocateArgs& args) {
   settings.localizer.tag_height = args.height;
   settings.localizer.refine = args.refine;
   settings.localizer.min_flatness = args.min_flatness;
+  settings.localizer.robust = args.robust == "on";
+  settings.localizer.robust_threshold = args.robust_threshold;
+  settings.track = args.track || args.smooth;
+  settings.smooth = args.smooth;
+  settings.tracker.process_noise = args.process_noise;
+  settings.tracker.gate = args.gate;
+  settings.tracker.robust_threshold = args.robust_threshold;
+  if (args.range_sigma) {
+    settings.localizer.default_range_sigma = *args.range_sigma;
+    settings.tracker.range_sigma = *args.range_sigma;
+  }
+  if (args.inject_nlos) {
+    NlosInjection nlos;
+    nlos.fraction = *args.inject_nlos;
+    nlos.seed = args.nlos_seed;
+    const auto colon = args.nlos_extra.find(':');
+    try {
+      if (colon == std::string::npos) throw std::invalid_argument("no colon");
+      nlos.min_extra = std::stod(args.nlos_extra.substr(0, colon));
+      nlos.max_extra = std::stod(args.nlos_extra.substr(colon + 1));
+    } catch (const std::exception&) {
+      throw std::invalid_argument("--nlos-extra: expected MIN:MAX in metres, got '" + args.nlos_extra + "'");
+    }
+    std::string why;
+    if (!nlos.is_valid(&why)) throw std::invalid_argument("--inject-nlos: " + why);
+    settings.nlos = nlos;
+  }
+  if (settings.track) {
+    std::string why;
+    TrackerOptions probe = settings.tracker;
+    probe.dimension = settings.localizer.dimension;
+    probe.tag_height = settings.localizer.tag_height;
+    if (!probe.is_valid(anchors.count(), anchors.dimension(), &why)) throw std::invalid_argument(why);
+  }
   if (!args.weights.empty()) settings.localizer.range_sigma = io::read_weights_csv(args.weights, anchors);
   settings.window = parse_window(args.epochs, args.times);
   check_anchor_geometry(anchors, settings.localizer);
@@ -129,6 +172,33 @@ void register_locate(CLI::App& app, Action& action) {
   cmd->add_option("--min-flatness", args->min_flatness,
                   "Anchor sets flatter than this (least / largest principal spread) are degenerate")
       ->check(CLI::Range(0.0, 0.999));
+  auto* track = cmd->add_flag("--track", args->track,
+                              "Track each tag with an EKF on the ranges (constant velocity, NLOS gate); adds vx,vy");
+  auto* smooth = cmd->add_flag("--smooth", args->smooth,
+                               "Track, then RTS-smooth each tag offline (rows written at the end of input)");
+  track->excludes(refine);
+  smooth->excludes(refine);
+  cmd->add_option("--process-noise", args->process_noise,
+                  "Tracking: white-acceleration spectral density q (m^2/s^3)")
+      ->capture_default_str()
+      ->check(CLI::NonNegativeNumber);
+  cmd->add_option("--range-sigma", args->range_sigma,
+                  "Range standard deviation (m): covariance columns and tracker (default 0.09 single-epoch, 0.12 tracking)")
+      ->check(CLI::PositiveNumber);
+  cmd->add_option("--gate", args->gate, "Tracking: innovation gate in standard deviations (0: no gating)")
+      ->capture_default_str()
+      ->check(CLI::NonNegativeNumber);
+  cmd->add_option("--robust", args->robust, "Robust single-epoch fixes with >= n+2 anchors: on (default) or off")
+      ->check(CLI::IsMember({"on", "off"}));
+  cmd->add_option("--robust-threshold", args->robust_threshold,
+                  "Robust test: reject a range whose leave-one-out prediction error exceeds this (m)")
+      ->capture_default_str()
+      ->check(CLI::PositiveNumber);
+  auto* inject = cmd->add_option("--inject-nlos", args->inject_nlos,
+                                 "Add NLOS error to this fraction of the ranges (seeded; for measurements)")
+                     ->check(CLI::Range(0.0, 1.0));
+  cmd->add_option("--nlos-seed", args->nlos_seed, "Seed of --inject-nlos")->capture_default_str()->needs(inject);
+  cmd->add_option("--nlos-extra", args->nlos_extra, "Extra NLOS length MIN:MAX, uniform (m)")->capture_default_str()->needs(inject);
   cmd->callback([&action, args] { action = [args] { return run_locate(*args); }; });
 }
 

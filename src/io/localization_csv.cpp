@@ -235,8 +235,25 @@ void BadRowPolicy::reject(const InputError& error, std::string_view reason) {
   if (warn_ && skipped_ <= max_warnings_) warn_(std::string(error.what()) + " (row skipped)");
 }
 
+namespace {
+const AnchorTable& no_anchors() {
+  static const AnchorTable empty;
+  return empty;
+}
+}  // namespace
+
 RangesReader::RangesReader(CsvScanner& scanner, const AnchorTable& anchors, IdIndex& tags, BadRowPolicy& policy)
     : scanner_(scanner), anchors_(anchors), tags_(tags), policy_(policy) {
+  read_header();
+}
+
+RangesReader::RangesReader(CsvScanner& scanner, IdIndex& anchor_ids, IdIndex& tags, BadRowPolicy& policy)
+    : scanner_(scanner), anchors_(no_anchors()), open_anchors_(&anchor_ids), tags_(tags), policy_(policy) {
+  read_header();
+}
+
+void RangesReader::read_header() {
+  CsvScanner& scanner = scanner_;
   const Header header(scanner, "t,anchor_id,range (and optional epoch,tag_id,gt_x,gt_y,gt_z)");
   field_count_ = header.count();
   t_ = header.require("t");
@@ -285,7 +302,7 @@ bool RangesReader::parse(RangeRow& row) {
     policy_.reject(InputError(where(epoch_), "epoch", "an integer", quote_field(field(epoch_))), "bad_epoch");
     return false;
   }
-  row.anchor = anchors_.ids.find(field(anchor_));
+  row.anchor = open_anchors_ ? 0 : anchors_.ids.find(field(anchor_));
   if (row.anchor < 0) {
     policy_.reject(InputError(where(anchor_), "anchor_id",
                               "one of the anchors in " + anchors_.file + " (" + anchors_.describe_ids() + ")",
@@ -334,8 +351,9 @@ bool RangesReader::parse(RangeRow& row) {
       row.has_truth = true;
     }
   }
-  // Interned last, so a rejected row adds no tag.
+  // Interned last, so a rejected row adds no tag (or anchor).
   row.tag = tag_ >= 0 ? tags_.intern(field(tag_)) : 0;
+  if (open_anchors_) row.anchor = open_anchors_->intern(field(anchor_));
   return true;
 }
 
@@ -477,6 +495,47 @@ void EpochAssembler::finish() {
   if (started_) complete();
   started_ = false;
   in_window_ = false;
+}
+
+}  // namespace dcoupling::io
+
+namespace dcoupling::io {
+
+std::vector<AnchorToAnchorRange> read_anchor_ranges_csv(const std::string& path, const IdIndex& anchors) {
+  FileSource source(path);
+  return parse_anchor_ranges_csv(source, path, anchors);
+}
+
+std::vector<AnchorToAnchorRange> parse_anchor_ranges_csv(ByteSource& source, const std::string& name,
+                                                        const IdIndex& anchors) {
+  CsvScanner scanner(source, name);
+  const Header header(scanner, "anchor_a,anchor_b,range");
+  const int a = header.require("anchor_a"), b = header.require("anchor_b"), r = header.require("range");
+  std::vector<AnchorToAnchorRange> out;
+  std::string known;
+  for (int i = 0; i < anchors.size(); ++i) known += (i ? ", " : "") + anchors.id(i);
+  while (scanner.next()) {
+    if (scanner.field_count() != header.count()) throw wrong_field_count(scanner, header.count());
+    AnchorToAnchorRange row;
+    int* ends[2] = {&row.first, &row.second};
+    const int cols[2] = {a, b};
+    const char* names[2] = {"anchor_a", "anchor_b"};
+    for (int k = 0; k < 2; ++k) {
+      const auto i = static_cast<std::size_t>(cols[k]);
+      *ends[k] = anchors.find(scanner.field(i));
+      if (*ends[k] < 0)
+        throw InputError(scanner.where(i), names[k], "one of the anchors in the ranges (" + known + ")",
+                         quote_field(scanner.field(i)));
+    }
+    if (row.first == row.second)
+      throw InputError(scanner.where(static_cast<std::size_t>(b)), "anchor_b", "an anchor other than anchor_a",
+                       quote_field(scanner.field(static_cast<std::size_t>(b))));
+    const auto ri = static_cast<std::size_t>(r);
+    if (!parse_number(scanner.field(ri), row.range) || !std::isfinite(row.range) || row.range < 0)
+      throw InputError(scanner.where(ri), "range", "a finite number >= 0 (metres)", quote_field(scanner.field(ri)));
+    out.push_back(row);
+  }
+  return out;
 }
 
 }  // namespace dcoupling::io

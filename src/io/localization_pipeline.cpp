@@ -1,5 +1,6 @@
 #include "dcoupling/io/localization_pipeline.hpp"
 
+#include <Eigen/Cholesky>
 #include <array>
 #include <charconv>
 #include <cmath>
@@ -23,15 +24,23 @@ void append_coordinates(std::string& out, const SolvedPosition& x) {
   }
 }
 
-std::string position_header(int n, bool refine, bool error) {
+std::string position_header(int n, bool refine, bool velocity, bool error) {
   static const char* const names[3] = {"x", "y", "z"};
   std::string h = "t,epoch,tag_id";
   for (int k = 0; k < n; ++k) h += std::string(",") + names[k];
   if (refine)
     for (int k = 0; k < n; ++k) h += std::string(",") + names[k] + "_linear";
+  if (velocity)
+    for (int k = 0; k < n; ++k) h += std::string(",v") + names[k];
+  for (int i = 0; i < n; ++i)
+    for (int j = i; j < n; ++j) h += std::string(",cov_") + names[i] + names[j];
+  h += ",rejected";
   if (error) h += refine ? ",err,err_linear" : ",err";
   return h + "\n";
 }
+
+// 95 % quantile of chi-square with n degrees of freedom.
+double chi2_95(int n) { return n == 2 ? 5.991464547107979 : 7.814727903251178; }
 
 nlohmann::json statistics_json(const ErrorStatistics& s) {
   return {{"count", s.count}, {"mean", s.mean}, {"median", s.median}, {"rmse", s.rmse}, {"p95", s.p95}, {"max", s.max}};
@@ -62,10 +71,19 @@ std::uint64_t LocateSummary::skipped() const {
 LocateSummary locate_stream(const AnchorTable& anchors, IdIndex& tags, const LocateSettings& settings,
                             CsvScanner& ranges, ByteSink& out, BadRowPolicy& policy, const Warn& warn) {
   RangeLocalizer localizer(anchors.positions, settings.localizer);
+  const bool track = settings.track || settings.smooth;
+  std::optional<RangeTracker> tracker;
+  if (track) {
+    TrackerOptions options = settings.tracker;
+    options.dimension = settings.localizer.dimension;
+    options.tag_height = settings.localizer.tag_height;
+    options.min_flatness = settings.localizer.min_flatness;
+    tracker.emplace(anchors.positions, options);
+  }
   RangesReader reader(ranges, anchors, tags, policy);
   const RangeColumns columns = reader.columns();
   const int n = localizer.solve_dimension();
-  const bool refine = settings.localizer.refine;
+  const bool refine = settings.localizer.refine && !track;
 
   LocateSummary summary;
   summary.ranges_file = ranges.file_name();
@@ -76,8 +94,14 @@ LocateSummary locate_stream(const AnchorTable& anchors, IdIndex& tags, const Loc
   summary.bias = settings.bias != nullptr;
   summary.has_error = columns.truth && (n == 2 || columns.truth_z);
   if (columns.truth && !summary.has_error) summary.error_note = "the ground truth has no gt_z: no error for a 3-D solve";
+  summary.mode = settings.smooth ? "smooth" : track ? "track" : "single";
+  summary.robust = settings.localizer.robust;
+  summary.nlos = settings.nlos;
+  if (track) summary.tracker = tracker->options();
+  std::optional<NlosInjector> injector;
+  if (settings.nlos) injector.emplace(*settings.nlos);
 
-  std::string buffer = position_header(n, refine, summary.has_error);
+  std::string buffer = position_header(n, refine, track, summary.has_error);
   const auto flush = [&] {
     if (!buffer.empty()) out.write(buffer);
     buffer.clear();
@@ -90,6 +114,93 @@ LocateSummary locate_stream(const AnchorTable& anchors, IdIndex& tags, const Loc
   std::vector<char> bias_reported;
   std::array<std::uint64_t, 4> refine_counts{};
   std::size_t skip_warnings = 0;
+  double nees_sum = 0;
+  std::uint64_t nees_inside = 0;
+  const double nees_bound = chi2_95(n);
+
+  // One output row. velocity / linear may be null.
+  const auto write_row = [&](double t, std::int64_t epoch, int tag, const auto& x, const SolvedPosition* linear,
+                             const auto* velocity, const auto& cov, int rejected, bool has_truth,
+                             const Eigen::Vector3d& truth) {
+    append_number(buffer, t);
+    buffer += ',';
+    append_integer(buffer, epoch);
+    buffer += ',';
+    buffer += tags.id(tag);
+    for (int k = 0; k < n; ++k) {
+      buffer += ',';
+      append_number(buffer, x[k]);
+    }
+    if (linear) append_coordinates(buffer, *linear);
+    if (velocity)
+      for (int k = 0; k < n; ++k) {
+        buffer += ',';
+        append_number(buffer, (*velocity)[k]);
+      }
+    for (int i = 0; i < n; ++i)
+      for (int j = i; j < n; ++j) {
+        buffer += ',';
+        append_number(buffer, cov(i, j));
+      }
+    buffer += ',';
+    append_integer(buffer, rejected);
+    summary.rejected_ranges += static_cast<std::uint64_t>(rejected);
+    if (summary.has_error) {
+      buffer += ',';
+      if (has_truth) {
+        Eigen::Matrix<double, Eigen::Dynamic, 1, 0, 3, 1> e(n);
+        for (int k = 0; k < n; ++k) e[k] = x[k] - truth[k];
+        const double err = e.norm();
+        append_number(buffer, err);
+        errors.push_back(err);
+        PositionCovariance c(n, n);
+        for (int i = 0; i < n; ++i)
+          for (int j = 0; j < n; ++j) c(i, j) = cov(i, j);
+        const Eigen::LDLT<PositionCovariance> ldlt(c);
+        if (ldlt.info() == Eigen::Success && ldlt.isPositive()) {
+          const double nees = e.dot(ldlt.solve(e));
+          if (std::isfinite(nees)) {
+            ++summary.nees_count;
+            nees_sum += nees;
+            if (nees <= nees_bound) ++nees_inside;
+          }
+        }
+        if (linear) {
+          const double err_linear = (*linear - truth.head(n)).norm();
+          buffer += ',';
+          append_number(buffer, err_linear);
+          errors_linear.push_back(err_linear);
+        }
+      } else if (linear) {
+        buffer += ',';
+      }
+    }
+    buffer += '\n';
+  };
+
+  // Tracking state per tag; with smoothing, every step is kept for the backward pass.
+  std::vector<TrackState> states;
+  struct Kept {
+    double t;
+    std::int64_t epoch;
+    int tag;
+    bool has_truth;
+    Eigen::Vector3d truth;
+    TrackStep step;
+  };
+  std::vector<Kept> kept;
+
+  const auto skip = [&](LocateStatus status, int used, const TagFix* fix, std::int64_t epoch) {
+    ++summary.skipped_by_reason[to_string(status)];
+    if (warn && skip_warnings++ < settings.max_warnings) {
+      std::string why = status == LocateStatus::too_few_anchors
+                            ? std::to_string(used) + " anchor(s) reported, a " + std::to_string(n) +
+                                  "-D solve needs at least " + std::to_string(n + 1) + (track ? " to start a track" : "")
+                            : "degenerate anchors (see the anchors' geometry)";
+      warn(summary.ranges_file + ":" + std::to_string(fix->line) + ": epoch " + std::to_string(epoch) + ", tag '" +
+           tags.id(fix->tag) + "' skipped: " + why);
+    }
+  };
 
   const auto on_epoch = [&](const CompletedEpoch& epoch) {
     for (const TagFix* fix : epoch.fixes) {
@@ -109,6 +220,25 @@ LocateSummary locate_stream(const AnchorTable& anchors, IdIndex& tags, const Loc
         }
         summary.clamped_ranges += static_cast<std::uint64_t>(settings.bias->subtract(fix->tag, corrected));
       }
+      if (injector) injector->apply(corrected);
+      if (track) {
+        if (static_cast<std::size_t>(fix->tag) >= states.size()) states.resize(static_cast<std::size_t>(fix->tag) + 1);
+        TrackStep step = tracker->update(states[static_cast<std::size_t>(fix->tag)], fix->t, corrected);
+        if (step.status == TrackStatus::waiting) {
+          skip(step.locate_status, static_cast<int>(corrected.size()), fix, epoch.epoch);
+          continue;
+        }
+        ++summary.located;
+        if (step.status == TrackStatus::restarted) ++summary.track_restarts;
+        if (settings.smooth) {
+          kept.push_back({fix->t, epoch.epoch, fix->tag, fix->has_truth, fix->truth, std::move(step)});
+          continue;
+        }
+        const auto velocity = step.filtered.tail(n);
+        write_row(fix->t, epoch.epoch, fix->tag, step.filtered.head(n), nullptr, &velocity,
+                  step.filtered_cov.topLeftCorner(n, n), step.rejected, fix->has_truth, fix->truth);
+        continue;
+      }
       const LocateResult result = localizer.locate(corrected);
       if (result.status != LocateStatus::located) {
         ++summary.skipped_by_reason[to_string(result.status)];
@@ -125,30 +255,9 @@ LocateSummary locate_stream(const AnchorTable& anchors, IdIndex& tags, const Loc
       ++summary.located;
       summary.short_ranges += static_cast<std::uint64_t>(result.short_ranges);
       ++refine_counts[static_cast<std::size_t>(result.refine_status)];
-      append_number(buffer, fix->t);
-      buffer += ',';
-      append_integer(buffer, epoch.epoch);
-      buffer += ',';
-      buffer += tags.id(fix->tag);
-      append_coordinates(buffer, result.refined);
-      if (refine) append_coordinates(buffer, result.linear);
-      if (summary.has_error) {
-        buffer += ',';
-        if (fix->has_truth) {
-          const double err = (result.refined - fix->truth.head(n)).norm();
-          append_number(buffer, err);
-          errors.push_back(err);
-          if (refine) {
-            const double err_linear = (result.linear - fix->truth.head(n)).norm();
-            buffer += ',';
-            append_number(buffer, err_linear);
-            errors_linear.push_back(err_linear);
-          }
-        } else if (refine) {
-          buffer += ',';
-        }
-      }
-      buffer += '\n';
+      const SolvedPosition* no_velocity = nullptr;
+      write_row(fix->t, epoch.epoch, fix->tag, result.refined, refine ? &result.linear : nullptr, no_velocity,
+                result.refined_covariance, result.rejected, fix->has_truth, fix->truth);
     }
     if (buffer.size() >= (std::size_t{1} << 16)) flush();
   };
@@ -162,9 +271,37 @@ LocateSummary locate_stream(const AnchorTable& anchors, IdIndex& tags, const Loc
     flush();  // what was complete before the error, as a live pipe would have seen it
     throw;
   }
+  if (settings.smooth) {
+    // Backward pass per tag, then the rows in input order.
+    std::vector<std::vector<std::size_t>> by_tag(states.size());
+    for (std::size_t i = 0; i < kept.size(); ++i) by_tag[static_cast<std::size_t>(kept[i].tag)].push_back(i);
+    std::vector<TrackStep> steps;
+    std::vector<TrackVector> smoothed;
+    std::vector<TrackMatrix> smoothed_cov;
+    for (const auto& indices : by_tag) {
+      steps.clear();
+      for (std::size_t i : indices) steps.push_back(kept[i].step);
+      rts_smooth(steps, smoothed, smoothed_cov);
+      for (std::size_t j = 0; j < indices.size(); ++j) {
+        kept[indices[j]].step.filtered = smoothed[j];
+        kept[indices[j]].step.filtered_cov = smoothed_cov[j];
+      }
+    }
+    for (const Kept& k : kept) {
+      const auto velocity = k.step.filtered.tail(n);
+      write_row(k.t, k.epoch, k.tag, k.step.filtered.head(n), nullptr, &velocity,
+                k.step.filtered_cov.topLeftCorner(n, n), k.step.rejected, k.has_truth, k.truth);
+      if (buffer.size() >= (std::size_t{1} << 16)) flush();
+    }
+  }
   flush();
 
   summary.bytes = ranges.bytes_read();
+  summary.injected_nlos = injector ? injector->injected() : 0;
+  if (summary.nees_count) {
+    summary.nees_inside_95 = static_cast<double>(nees_inside) / static_cast<double>(summary.nees_count);
+    summary.nees_mean = nees_sum / static_cast<double>(summary.nees_count);
+  }
   summary.rows_read = reader.rows_read();
   summary.bad_rows = policy.skipped();
   for (const auto& [reason, count] : policy.by_reason()) summary.bad_rows_by_reason[reason] = count;
@@ -204,6 +341,24 @@ nlohmann::json to_json(const LocateSummary& s) {
   j["error"] = s.has_error ? statistics_json(s.error) : nlohmann::json(nullptr);
   if (s.refine) j["error_linear"] = s.has_error ? statistics_json(s.error_linear) : nlohmann::json(nullptr);
   if (!s.error_note.empty()) j["error_note"] = s.error_note;
+  j["mode"] = s.mode;
+  j["robust"] = s.robust;
+  j["rejected_ranges"] = s.rejected_ranges;
+  if (s.mode != "single")
+    j["tracker"] = {{"process_noise", s.tracker.process_noise},
+                    {"range_sigma", s.tracker.range_sigma},
+                    {"gate", s.tracker.gate},
+                    {"restarts", s.track_restarts}};
+  if (s.nlos)
+    j["nlos_injection"] = {{"fraction", s.nlos->fraction},
+                           {"min_extra", s.nlos->min_extra},
+                           {"max_extra", s.nlos->max_extra},
+                           {"seed", s.nlos->seed},
+                           {"injected", s.injected_nlos}};
+  j["nees"] = s.nees_count ? nlohmann::json{{"count", s.nees_count},
+                                            {"mean", s.nees_mean},
+                                            {"inside_95", s.nees_inside_95}}
+                           : nlohmann::json(nullptr);
   return j;
 }
 
@@ -212,7 +367,13 @@ std::string format_summary(const LocateSummary& s) {
   os << "locate: " << s.located << " of " << s.fixes << " (epoch, tag) fixes located from " << s.epochs
      << " epochs, " << s.rows_read << " rows of " << s.ranges_file << " (" << s.dimension << "-D";
   if (s.tag_height) os << ", tag height " << *s.tag_height;
-  os << (s.refine ? ", refined" : "") << (s.bias ? ", bias subtracted" : "") << ")\n";
+  os << (s.refine ? ", refined" : "") << (s.bias ? ", bias subtracted" : "")
+     << (s.mode == "track" ? ", tracked" : s.mode == "smooth" ? ", tracked and smoothed" : "")
+     << (s.mode == "single" && s.robust ? ", robust" : "") << ")\n";
+  if (s.rejected_ranges) os << "  ranges rejected: " << s.rejected_ranges << "\n";
+  if (s.nlos) os << "  NLOS injected: " << s.injected_nlos << " ranges (fraction " << s.nlos->fraction << ", seed "
+                 << s.nlos->seed << ")\n";
+  if (s.track_restarts) os << "  track restarts: " << s.track_restarts << "\n";
   if (s.skipped()) os << "  skipped fixes: " << s.skipped() << " (" << counts_text(s.skipped_by_reason) << ")\n";
   if (s.bad_rows) os << "  bad rows skipped: " << s.bad_rows << " (" << counts_text(s.bad_rows_by_reason) << ")\n";
   if (s.epochs_outside_window)
@@ -223,6 +384,8 @@ std::string format_summary(const LocateSummary& s) {
   if (s.has_error) {
     os << "  error (" << s.dimension << "-D, m): " << statistics_text(s.error) << "\n";
     if (s.refine) os << "  error linear (" << s.dimension << "-D, m): " << statistics_text(s.error_linear) << "\n";
+    if (s.nees_count)
+      os << "  NEES: mean " << s.nees_mean << ", inside the 95% chi-square bound " << s.nees_inside_95 << "\n";
   } else if (!s.error_note.empty()) {
     os << "  " << s.error_note << "\n";
   }

@@ -3,6 +3,7 @@
 #include <Eigen/Cholesky>
 #include <bit>
 #include <cmath>
+#include <limits>
 #include <stdexcept>
 
 #include "dcoupling/estimation/distance_coupled_estimator.hpp"
@@ -67,6 +68,10 @@ bool LocalizerOptions::is_valid(int anchor_count, int anchor_dimension, std::str
   if (!(step_tolerance > 0)) return fail("step tolerance: expected > 0, got " + std::to_string(step_tolerance));
   if (!(min_flatness >= 0 && min_flatness < 1))
     return fail("min flatness: expected a number in [0, 1), got " + std::to_string(min_flatness));
+  if (!(default_range_sigma > 0 && std::isfinite(default_range_sigma)))
+    return fail("range sigma: expected a finite number > 0, got " + std::to_string(default_range_sigma));
+  if (!(robust_threshold > 0 && std::isfinite(robust_threshold)))
+    return fail("robust threshold: expected a finite number > 0 (metres), got " + std::to_string(robust_threshold));
   if (!range_sigma.empty()) {
     if (static_cast<int>(range_sigma.size()) != anchor_count)
       return fail("range sigma: expected one per anchor (" + std::to_string(anchor_count) + "), got " +
@@ -90,8 +95,12 @@ RangeLocalizer::RangeLocalizer(Eigen::MatrixXd anchors, LocalizerOptions options
   height_offset_ = Eigen::VectorXd::Zero(anchors_.cols());
   if (options_.tag_height) height_offset_ = anchors_.row(2).transpose().array() - *options_.tag_height;
   weight_ = Eigen::VectorXd::Ones(anchors_.cols());
-  for (std::size_t i = 0; i < options_.range_sigma.size(); ++i)
-    weight_[static_cast<Eigen::Index>(i)] = 1.0 / (options_.range_sigma[i] * options_.range_sigma[i]);
+  variance_ = Eigen::VectorXd::Constant(anchors_.cols(), options_.default_range_sigma * options_.default_range_sigma);
+  for (std::size_t i = 0; i < options_.range_sigma.size(); ++i) {
+    const auto k = static_cast<Eigen::Index>(i);
+    variance_[k] = options_.range_sigma[i] * options_.range_sigma[i];
+    weight_[k] = 1.0 / variance_[k];
+  }
   range_.assign(static_cast<std::size_t>(anchors_.cols()), 0.0);
 
   geometry_ = analyze_anchor_geometry(solve_anchors_);
@@ -147,11 +156,20 @@ LocateResult RangeLocalizer::locate(std::span<const RangeMeasurement> measuremen
     range_[static_cast<std::size_t>(m.anchor)] = m.range;
   }
   result.anchors_used = std::popcount(mask);
+  result.used_mask = mask;
   result.linear = SolvedPosition::Constant(solve_dimension_, std::numeric_limits<double>::quiet_NaN());
   result.refined = result.linear;
+  result.linear_covariance = PositionCovariance::Constant(solve_dimension_, solve_dimension_,
+                                                          std::numeric_limits<double>::quiet_NaN());
+  result.refined_covariance = result.linear_covariance;
   if (result.anchors_used < solve_dimension_ + 1) {
     result.status = LocateStatus::too_few_anchors;
     return result;
+  }
+  if (options_.robust && result.anchors_used >= solve_dimension_ + 2) {
+    mask = reject_outliers(mask, result.rejected);
+    result.used_mask = mask;
+    result.anchors_used = std::popcount(mask);
   }
   const Subset& subset = subset_for(mask);
   if (!subset.degenerate_reason.empty()) {
@@ -159,24 +177,97 @@ LocateResult RangeLocalizer::locate(std::span<const RangeMeasurement> measuremen
     result.reason = subset.degenerate_reason;
     return result;
   }
-  // x = c + W s, s_j the squared (horizontal) range.
-  result.linear = subset.offset;
-  for (std::size_t j = 0; j < subset.anchors.size(); ++j) {
-    const int a = subset.anchors[j];
-    const double r = range_[static_cast<std::size_t>(a)];
-    const double dz = height_offset_[a];
-    if (r < std::abs(dz)) ++result.short_ranges;
-    result.linear += (r * r - dz * dz) * subset.weights.col(static_cast<Eigen::Index>(j));
-  }
+  for (int a : subset.anchors)
+    if (range_[static_cast<std::size_t>(a)] < std::abs(height_offset_[a])) ++result.short_ranges;
+  linear_estimate(subset, result.linear);
+  linear_covariance(subset, result.linear_covariance);
   result.status = LocateStatus::located;
   result.refined = result.linear;
+  result.refined_covariance = result.linear_covariance;
   const double linear_cost = weighted_cost(subset, result.linear);
   const double refined_cost = options_.refine ? refine(subset, linear_cost, result) : linear_cost;
+  if (options_.refine && result.refine_status != RefineStatus::failed)
+    if (!gauss_newton_covariance(subset, result.refined, result.refined_covariance))
+      result.refined_covariance = result.linear_covariance;
   double total_weight = 0;
   for (int a : subset.anchors) total_weight += weight_[a];
   result.linear_rms_residual = std::sqrt(linear_cost / total_weight);
   result.refined_rms_residual = std::sqrt(refined_cost / total_weight);
   return result;
+}
+
+void RangeLocalizer::linear_estimate(const Subset& subset, SolvedPosition& x) const {
+  // x = c + W s, s_j the squared (horizontal) range.
+  x = subset.offset;
+  for (std::size_t j = 0; j < subset.anchors.size(); ++j) {
+    const int a = subset.anchors[j];
+    const double r = range_[static_cast<std::size_t>(a)];
+    const double dz = height_offset_[a];
+    x += (r * r - dz * dz) * subset.weights.col(static_cast<Eigen::Index>(j));
+  }
+}
+
+void RangeLocalizer::linear_covariance(const Subset& subset, PositionCovariance& cov) const {
+  cov.setZero(solve_dimension_, solve_dimension_);
+  for (std::size_t j = 0; j < subset.anchors.size(); ++j) {
+    const int a = subset.anchors[j];
+    const double r = range_[static_cast<std::size_t>(a)];
+    const auto w = subset.weights.col(static_cast<Eigen::Index>(j));
+    cov.noalias() += (4.0 * r * r * variance_[a]) * w * w.transpose();
+  }
+}
+
+bool RangeLocalizer::gauss_newton_covariance(const Subset& subset, const SolvedPosition& x,
+                                             PositionCovariance& cov) const {
+  PositionCovariance information = PositionCovariance::Zero(solve_dimension_, solve_dimension_);
+  for (int a : subset.anchors) {
+    const double dz = height_offset_[a];
+    const SolvedPosition diff = x - solve_anchors_.col(a);
+    const double rho = std::sqrt(diff.squaredNorm() + dz * dz);
+    if (!(rho > 1e-12)) continue;
+    information.noalias() += (1.0 / (variance_[a] * rho * rho)) * diff * diff.transpose();
+  }
+  const Eigen::LDLT<PositionCovariance> ldlt(information);
+  if (ldlt.info() != Eigen::Success || !(ldlt.vectorD().minCoeff() > 1e-12 * std::max(1.0, ldlt.vectorD().maxCoeff())))
+    return false;
+  cov = ldlt.solve(PositionCovariance::Identity(solve_dimension_, solve_dimension_));
+  return cov.allFinite();
+}
+
+std::uint64_t RangeLocalizer::reject_outliers(std::uint64_t mask, int& rejected) {
+  const double threshold = options_.robust_threshold;
+  SolvedPosition x(solve_dimension_), x_without(solve_dimension_);
+  const auto residual = [&](int a, const SolvedPosition& at) {
+    const double dz = height_offset_[a];
+    return range_[static_cast<std::size_t>(a)] - std::sqrt((at - solve_anchors_.col(a)).squaredNorm() + dz * dz);
+  };
+  while (std::popcount(mask) >= solve_dimension_ + 2) {
+    const Subset& all = subset_for(mask);
+    if (!all.degenerate_reason.empty()) break;
+    linear_estimate(all, x);
+    double worst = 0;
+    for (int a : all.anchors) worst = std::max(worst, std::abs(residual(a, x)));
+    if (worst <= 0.5 * threshold) break;  // every range fits: nothing to test
+    // The outlier is the range whose removal leaves the others most consistent.
+    std::uint64_t best_mask = 0;
+    double best_cost = std::numeric_limits<double>::infinity(), best_prediction = 0;
+    for (int left_out : all.anchors) {
+      const std::uint64_t candidate = mask & ~(std::uint64_t{1} << left_out);
+      const Subset& without = subset_for(candidate);
+      if (!without.degenerate_reason.empty()) continue;
+      linear_estimate(without, x_without);
+      const double cost = weighted_cost(without, x_without);
+      if (cost < best_cost) {
+        best_cost = cost;
+        best_mask = candidate;
+        best_prediction = residual(left_out, x_without);
+      }
+    }
+    if (best_mask == 0 || !(std::abs(best_prediction) > threshold)) break;
+    mask = best_mask;
+    ++rejected;
+  }
+  return mask;
 }
 
 double RangeLocalizer::weighted_cost(const Subset& subset, const SolvedPosition& x) const {

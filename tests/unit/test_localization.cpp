@@ -242,6 +242,7 @@ TEST(Localizer, RefinementReachesALocalMinimumOfTheRangeResiduals) {
     const Eigen::MatrixXd anchors = spread_anchors(rng, 2, 6, 5.0);
     LocalizerOptions options;
     options.refine = true;
+    options.robust = false;  // the cost below sums every range
     RangeLocalizer localizer(anchors, options);
     const Eigen::VectorXd x = random_matrix(rng, 2, 1, 3.0);
     auto m = ranges_to(anchors, x, all_of(6));
@@ -273,6 +274,7 @@ TEST(Localizer, WeightsDiscountANoisyAnchor) {
     m[3].range += 0.8;  // anchor 3 is bad
     LocalizerOptions plain;
     plain.refine = true;
+    plain.robust = false;  // weights, not rejection, discount the anchor here
     LocalizerOptions weighted = plain;
     weighted.range_sigma = {0.01, 0.01, 0.01, 1.0, 0.01, 0.01};
     unweighted_error += (RangeLocalizer(anchors, plain).locate(m).refined - x).norm();

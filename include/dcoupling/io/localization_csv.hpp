@@ -19,6 +19,7 @@
 #include <vector>
 
 #include "dcoupling/io/csv_stream.hpp"
+#include "dcoupling/localization/anchor_survey.hpp"
 #include "dcoupling/localization/range_bias.hpp"
 #include "dcoupling/localization/range_localizer.hpp"
 
@@ -64,6 +65,12 @@ RangeBias parse_bias_csv(ByteSource& source, const std::string& name, const Anch
 /// One sigma per anchor, in anchor order; every anchor must have one.
 std::vector<double> read_weights_csv(const std::string& path, const AnchorTable& anchors);
 std::vector<double> parse_weights_csv(ByteSource& source, const std::string& name, const AnchorTable& anchors);
+
+/// Anchor-to-anchor ranges `anchor_a,anchor_b,range` (dcoupling survey --anchor-ranges);
+/// ids must be in `anchors`.
+std::vector<AnchorToAnchorRange> read_anchor_ranges_csv(const std::string& path, const IdIndex& anchors);
+std::vector<AnchorToAnchorRange> parse_anchor_ranges_csv(ByteSource& source, const std::string& name,
+                                                        const IdIndex& anchors);
 
 /// `anchor_id,tag_id,bias,n,mad` rows (bias and mad in metres, shortest round-trip text).
 std::string format_bias_csv(std::span<const BiasCalibrator::PairBias> pairs, const AnchorTable& anchors,
@@ -120,6 +127,9 @@ class RangesReader {
   /// Reads the header. Throws InputError for an empty input, a missing required column
   /// (t, anchor_id, range) or half of the truth columns (gt_x without gt_y).
   RangesReader(CsvScanner& scanner, const AnchorTable& anchors, IdIndex& tags, BadRowPolicy& policy);
+  /// Without an anchors file (dcoupling survey): anchor ids are interned into `anchor_ids`
+  /// in order of first appearance instead of looked up.
+  RangesReader(CsvScanner& scanner, IdIndex& anchor_ids, IdIndex& tags, BadRowPolicy& policy);
 
   const RangeColumns& columns() const { return columns_; }
   /// The next valid row; false at the end of input.
@@ -131,7 +141,10 @@ class RangesReader {
   bool parse(RangeRow& row);
 
   CsvScanner& scanner_;
+  void read_header();
+
   const AnchorTable& anchors_;
+  IdIndex* open_anchors_ = nullptr;
   IdIndex& tags_;
   BadRowPolicy& policy_;
   RangeColumns columns_;

@@ -12,6 +12,7 @@
 
 #include "dcoupling/io/localization_csv.hpp"
 #include "dcoupling/localization/error_statistics.hpp"
+#include "dcoupling/localization/range_tracker.hpp"
 
 namespace dcoupling::io {
 
@@ -23,6 +24,14 @@ struct LocateSettings {
   std::string bias_file;            ///< for messages
   EpochWindow window;
   std::size_t max_warnings = 10;    ///< skipped-epoch and missing-bias warnings shown
+  /// Track each tag with the EKF (RangeTracker) instead of single-epoch fixes; its
+  /// dimension, height and flatness come from `localizer`.
+  bool track = false;
+  /// With track: RTS-smooth each tag's track; the rows are then written at the end of input.
+  bool smooth = false;
+  TrackerOptions tracker;
+  /// Seeded extra NLOS length added to ranges after bias subtraction (measurements, tests).
+  std::optional<NlosInjection> nlos;
 };
 
 struct LocateSummary {
@@ -51,12 +60,25 @@ struct LocateSummary {
   std::string error_note;            ///< why there is no error when truth came in
   ErrorStatistics error;             ///< of x (refined with --refine)
   ErrorStatistics error_linear;      ///< of x_linear (with --refine)
+  std::string mode = "single";       ///< "single", "track" or "smooth"
+  bool robust = false;
+  std::uint64_t rejected_ranges = 0; ///< ranges the fixes did not use (robust test or gate)
+  std::uint64_t injected_nlos = 0;
+  std::optional<NlosInjection> nlos;
+  std::uint64_t track_restarts = 0;
+  TrackerOptions tracker;
+  /// NEES e^T P^-1 e of the fixes with truth, and the fraction inside the 95 % chi-square
+  /// bound for n degrees of freedom (5.991 in 2-D, 7.815 in 3-D).
+  std::uint64_t nees_count = 0;
+  double nees_inside_95 = 0.0;
+  double nees_mean = 0.0;
 
   std::uint64_t skipped() const;
 };
 
-/// Reads `ranges`, writes `t,epoch,tag_id,x,y[,z]` (with --refine `x_linear,...`, with truth
-/// `err` and `err_linear`) to `out`: each epoch's rows as soon as the epoch is complete,
+/// Reads `ranges`, writes `t,epoch,tag_id,x,y[,z]` (with --refine `x_linear,...`; tracking
+/// `vx,vy[,vz]`; always the covariance `cov_xx,cov_xy,cov_yy` (3-D: xx,xy,xz,yy,yz,zz) and
+/// `rejected`; with truth `err` and `err_linear`) to `out`: each epoch's rows as soon as the epoch is complete,
 /// flushed before every read of the input that may block. Throws what the readers throw
 /// (InputError) and std::invalid_argument from the localizer set-up.
 LocateSummary locate_stream(const AnchorTable& anchors, IdIndex& tags, const LocateSettings& settings,

@@ -11,6 +11,14 @@
 /// number is negative; it is used as is, because the estimate is linear in squared ranges
 /// (clamping would bias it), and counted in `short_ranges`. The refinement fits the full
 /// 3-D range sqrt(|x - a_i,xy|^2 + (z_i - Z)^2), which needs no horizontal range.
+///
+/// Robust fix (on by default): with at least n + 2 anchors, the ranges that do not fit are
+/// found by a residual test over the leave-one-out subsets (each an estimator from the same
+/// cache) and dropped before the estimate; see LocalizerOptions::robust.
+///
+/// Covariance: the linear estimate's from first-order propagation of the range sigma
+/// through x = c + W s, s_j = r_j^2 - dz_j^2 (so d x / d r_j = 2 r_j W_j); the refined
+/// one's is the Gauss-Newton (J^T Sigma^-1 J)^-1 at the solution.
 #include <Eigen/Core>
 #include <cstdint>
 #include <optional>
@@ -29,6 +37,8 @@ inline constexpr int kMaxLocalizerAnchors = 64;
 
 /// A solved position: 2 or 3 coordinates stored inline (no heap).
 using SolvedPosition = Eigen::Matrix<double, Eigen::Dynamic, 1, 0, 3, 1>;
+/// Its covariance (n x n, m^2), inline.
+using PositionCovariance = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, 3, 3>;
 
 struct RangeMeasurement {
   int anchor = 0;      ///< column of the localizer's anchors
@@ -52,6 +62,16 @@ struct LocalizerOptions {
   /// An anchor set (whole, or one epoch's subset) whose flatness (AnchorGeometry) is below
   /// this is degenerate: refused for the whole set, the epoch skipped for a subset.
   double min_flatness = 0.05;
+  /// Range standard deviation (metres) for the reported covariance when `range_sigma` is
+  /// empty. Default tuned on data/uwb-planar (docs/localization.md).
+  double default_range_sigma = 0.09;
+  /// Robust fix: with >= n + 2 anchors, while a range's residual at the current estimate
+  /// exceeds robust_threshold / 2, the leave-one-out subset with the smallest residual sum
+  /// of squares is found; its left-out range is rejected when its prediction error (range
+  /// minus the distance from the subset's estimate) exceeds robust_threshold. At most
+  /// k - n - 1 ranges are rejected (n + 1 remain).
+  bool robust = true;
+  double robust_threshold = 0.5;  ///< metres
 
   /// False (and `why` set) for inconsistent options, given anchors of `anchor_dimension`.
   bool is_valid(int anchor_count, int anchor_dimension, std::string* why) const;
@@ -64,7 +84,9 @@ const char* to_string(RefineStatus status);
 
 struct LocateResult {
   LocateStatus status = LocateStatus::too_few_anchors;
-  int anchors_used = 0;
+  int anchors_used = 0;      ///< ranges used by the estimate (after any rejection)
+  int rejected = 0;          ///< ranges the robust test rejected
+  std::uint64_t used_mask = 0;  ///< bit a set: anchor a's range was used
   int short_ranges = 0;     ///< ranges with r < |z_a - Z| (see the file comment)
   SolvedPosition linear;    ///< distance-coupled position
   SolvedPosition refined;   ///< after Gauss-Newton; equals `linear` when not run or failed
@@ -72,6 +94,8 @@ struct LocateResult {
   int iterations = 0;
   double linear_rms_residual = 0.0;   ///< weighted RMS of r - |x - a| at `linear`
   double refined_rms_residual = 0.0;  ///< same at `refined`
+  PositionCovariance linear_covariance;   ///< of `linear` (see the file comment)
+  PositionCovariance refined_covariance;  ///< of `refined`; equals linear_covariance when not run
   /// For degenerate_anchors: why; points into the localizer's cache (lives as long as it).
   std::string_view reason;
 };
@@ -110,6 +134,12 @@ class RangeLocalizer {
   };
   const Subset& subset_for(std::uint64_t mask);
   double weighted_cost(const Subset& subset, const SolvedPosition& x) const;
+  void linear_estimate(const Subset& subset, SolvedPosition& x) const;
+  /// The robust test (LocalizerOptions::robust) from `mask`; returns the kept mask.
+  std::uint64_t reject_outliers(std::uint64_t mask, int& rejected);
+  void linear_covariance(const Subset& subset, PositionCovariance& cov) const;
+  /// (J^T Sigma^-1 J)^-1 at x; false when singular.
+  bool gauss_newton_covariance(const Subset& subset, const SolvedPosition& x, PositionCovariance& cov) const;
   /// Gauss-Newton from result.linear; sets refined, status, iterations; returns the final cost.
   double refine(const Subset& subset, double linear_cost, LocateResult& result) const;
 
@@ -118,7 +148,8 @@ class RangeLocalizer {
   int solve_dimension_ = 0;
   Eigen::MatrixXd solve_anchors_;  // solve_dimension x p
   Eigen::VectorXd height_offset_;  // z_a - Z (0 without a known height)
-  Eigen::VectorXd weight_;         // 1 / sigma^2
+  Eigen::VectorXd weight_;         // 1 / sigma^2 (ones without range_sigma: the refinement's weights)
+  Eigen::VectorXd variance_;       // sigma^2 for the covariance
   AnchorGeometry geometry_;
   std::unordered_map<std::uint64_t, Subset> cache_;
   // Workspace, indexed by anchor: this epoch's ranges.

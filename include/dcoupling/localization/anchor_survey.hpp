@@ -1,0 +1,114 @@
+#pragma once
+/// Anchors surveyed from ranges alone: the anchor positions and the tag path estimated
+/// jointly by robust nonlinear least squares (Ceres Solver; library dcoupling::survey).
+///
+/// Unknowns: every anchor a_j and every tag position p_k (one per (epoch, tag)). Residuals:
+///   r_jk - sqrt(|p_k - a_j|^2 + dz^2)   for each tag range (dz = ZA - ZT in planar mode)
+///   r_ij - |a_i - a_j|                  for each anchor-to-anchor range, if given
+/// under a robust loss (Huber or Cauchy, scale in metres) against NLOS ranges. The tag
+/// positions are eliminated by the Schur complement (each sees only anchors), so a solve
+/// costs about O(ranges) per iteration.
+///
+/// Gauge (without a prior): anchor 0 at the origin, anchor 1 on the +x axis, anchor 2 on the
+/// +y side (2-D); in 3-D also anchor 2 in the z = 0 plane and anchor 3 on the +z side.
+/// With a prior the solution is moved into the prior's frame by the proper rigid motion
+/// that best superposes it on the prior (Kabsch), and the prior seeds the solve.
+///
+/// Initialisation without a prior (several starts, the lowest final cost wins): anchor-to-
+/// anchor distances from the ranges' triangle bounds |r_ik - r_jk| <= |a_i - a_j| <=
+/// r_ik + r_jk over all shared tag positions (the upper bound, the lower bound and their
+/// mean: three starts; measured anchor-to-anchor ranges replace them where given),
+/// classical multidimensional scaling of each, then every tag position by the robust
+/// single-epoch fix (RangeLocalizer) from those anchors.
+#include <Eigen/Core>
+#include <limits>
+#include <optional>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+namespace dcoupling {
+
+struct SurveyRange {
+  int anchor = 0;    ///< in [0, anchor_count)
+  int position = 0;  ///< tag position index in [0, position_count)
+  double range = 0;  ///< metres, finite, >= 0
+};
+
+struct AnchorToAnchorRange {
+  int first = 0, second = 0;
+  double range = 0;
+};
+
+struct SurveyProblem {
+  int anchor_count = 0;
+  int position_count = 0;
+  int dimension = 2;  ///< 2: anchors and tags in horizontal planes; 3: free
+  /// Planar mode: heights of the anchor plane ZA and the tag plane ZT (dz = ZA - ZT);
+  /// both 0 when unset.
+  double anchor_height = 0.0, tag_height = 0.0;
+  std::vector<SurveyRange> ranges;
+  std::vector<AnchorToAnchorRange> anchor_ranges;
+  /// Approximate anchors (dimension x anchor_count) in the frame wanted for the output.
+  std::optional<Eigen::MatrixXd> prior;
+};
+
+enum class SurveyLoss { huber, cauchy };
+
+struct SurveyOptions {
+  SurveyLoss loss = SurveyLoss::huber;
+  double loss_scale = 0.1;    ///< metres: residuals beyond it are down-weighted
+  int max_iterations = 200;
+  int start_iterations = 15;  ///< per start before the best one is run to convergence
+  /// A tag position with fewer ranges than dimension + 1 is left out (it would float).
+  bool covariance = true;     ///< per-anchor standard deviations (ceres::Covariance)
+  /// Ranges whose final |residual| exceeds this times loss_scale count as rejected.
+  double reject_factor = 3.0;
+  /// An anchor's tag positions flatter than this (AnchorGeometry flatness) are a
+  /// collinear (3-D: coplanar) path: its position is ambiguous, the survey refuses.
+  double min_path_flatness = 0.02;
+
+  bool is_valid(std::string* why) const;
+};
+
+/// Bad or insufficient data, naming the anchor (-1 when it is about no one anchor).
+class SurveyDataError : public std::invalid_argument {
+ public:
+  SurveyDataError(int anchor, std::string field, const std::string& message)
+      : std::invalid_argument(message), anchor_(anchor), field_(std::move(field)) {}
+  int anchor() const { return anchor_; }
+  const std::string& field() const { return field_; }
+
+ private:
+  int anchor_;
+  std::string field_;
+};
+
+struct SurveyResult {
+  Eigen::MatrixXd anchors;    ///< dimension x anchor_count (prior frame with a prior, else the gauge frame)
+  Eigen::MatrixXd positions;  ///< dimension x position_count (NaN for positions left out)
+  /// Per-anchor standard deviation of each coordinate (dimension x anchor_count, metres),
+  /// from the solver's covariance in the gauge frame scaled by the residual variance; the
+  /// gauge anchors' fixed coordinates have 0. NaN when not computed.
+  Eigen::MatrixXd anchor_std;
+  int ranges_used = 0;        ///< in the problem (tag and anchor-to-anchor)
+  int ranges_rejected = 0;    ///< |residual| > reject_factor * loss_scale at the solution
+  int ranges_left_out = 0;    ///< at positions with too few ranges
+  int positions_left_out = 0;
+  double residual_rms = 0;    ///< of all ranges used, metres
+  double residual_rms_inliers = 0;
+  int iterations = 0;         ///< of the final solve
+  int starts = 0;
+  int chosen_start = 0;
+  double seconds = 0;
+  bool converged = false;
+  std::string termination;    ///< Ceres' message
+  double prior_rmsd = std::numeric_limits<double>::quiet_NaN();  ///< of the alignment to the prior
+};
+
+/// Throws SurveyDataError for bad or insufficient data (an index out of range, a range
+/// that is negative or not finite, an anchor seen from too few tag positions or from a
+/// collinear path), std::invalid_argument for bad options.
+SurveyResult survey_anchors(const SurveyProblem& problem, const SurveyOptions& options = {});
+
+}  // namespace dcoupling

@@ -1,0 +1,148 @@
+#pragma once
+/// Tracking on the ranges themselves: one extended Kalman filter per tag with a
+/// constant-velocity model, every range a scalar measurement (tightly coupled), so an epoch
+/// with one or two anchors still updates the track.
+///
+/// State [p; v] (2n: n = 2 planar, 3 free), transition over dt
+///   F = [I, dt I; 0, I],  Q = q [dt^3/3 I, dt^2/2 I; dt^2/2 I, dt I]
+/// (q = process_noise, the white-acceleration spectral density, m^2/s^3). A range r to
+/// anchor a has the model rho(p) = sqrt(|p - a|^2 + dz^2) (dz = z_a - Z with a known tag
+/// height, else 0) and variance range_sigma^2.
+///
+/// NLOS gating: each range's innovation nu = r - rho(p) against its variance
+/// S = H P H^T + sigma^2 is tested, nu^2 / S <= gate^2 (a chi-square test with 1 degree of
+/// freedom; gate 3 keeps 99.73 % of good ranges). Ranges are processed in order of their
+/// normalised innovation at the prediction, the most consistent first, so an outlier is
+/// tested against a state the good ranges have already tightened.
+///
+/// Start and restart: the first epoch with a (robust, refined) single-epoch fix initialises
+/// the position and its covariance from that fix, the velocity at 0 with standard deviation
+/// initial_speed_sigma. After restart_after consecutive epochs in which the gate rejected
+/// more ranges than it kept (the track has lost the tag), the filter restarts the same way.
+#include <Eigen/Core>
+#include <cstdint>
+#include <optional>
+#include <span>
+#include <string>
+#include <vector>
+
+#include "dcoupling/core/random.hpp"
+#include "dcoupling/localization/range_localizer.hpp"
+
+namespace dcoupling {
+
+/// [p; v], 2n entries (n = 2 or 3), inline.
+using TrackVector = Eigen::Matrix<double, Eigen::Dynamic, 1, 0, 6, 1>;
+using TrackMatrix = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, 6, 6>;
+
+struct TrackerOptions {
+  /// As LocalizerOptions: 0 = the anchors' dimension; 2 with 3-D anchors = planar.
+  int dimension = 0;
+  std::optional<double> tag_height;
+  /// White-acceleration spectral density q (m^2/s^3). Default tuned on data/uwb-planar.
+  double process_noise = 0.5;
+  /// Range standard deviation (metres). Default tuned on data/uwb-planar.
+  double range_sigma = 0.12;
+  /// Innovation gate in standard deviations (nu^2 / S <= gate^2); 0 disables gating.
+  double gate = 3.0;
+  double initial_speed_sigma = 1.0;  ///< m/s
+  int restart_after = 5;             ///< epochs
+  /// Options of the single-epoch fix that starts the track (dimension and height are
+  /// taken from above; robust and refined by default).
+  double min_flatness = 0.05;
+  double robust_threshold = 0.5;
+
+  bool is_valid(int anchor_count, int anchor_dimension, std::string* why) const;
+};
+
+/// What one tag's filter knows between epochs; default: not started.
+struct TrackState {
+  bool started = false;
+  double t = 0.0;     ///< time of the last update (seconds)
+  TrackVector x;      ///< [p; v]
+  TrackMatrix P;
+  int lost_epochs = 0;  ///< consecutive epochs with more ranges rejected than kept
+};
+
+enum class TrackStatus {
+  waiting,   ///< not started: no single-epoch fix yet (nothing to report)
+  started,   ///< initialised from this epoch's fix
+  restarted, ///< the track was lost and restarted from this epoch's fix
+  updated,   ///< predicted and updated with this epoch's ranges (maybe all rejected)
+};
+const char* to_string(TrackStatus status);
+
+/// One epoch of one tag: enough for the fixed-interval smoother.
+struct TrackStep {
+  TrackStatus status = TrackStatus::waiting;
+  double t = 0.0;
+  double dt = 0.0;            ///< since the previous step (0 for started / restarted)
+  TrackVector predicted;      ///< F x (equals `filtered` for started / restarted)
+  TrackMatrix predicted_cov;  ///< F P F^T + Q
+  TrackVector filtered;
+  TrackMatrix filtered_cov;
+  int used = 0;      ///< ranges in the update (or in the starting fix)
+  int rejected = 0;  ///< ranges the gate (or the starting fix's robust test) rejected
+  /// For waiting: why there is no fix (LocateStatus of the single-epoch attempt).
+  LocateStatus locate_status = LocateStatus::located;
+};
+
+/// The model (anchors, noise, the single-epoch localizer that starts tracks); each tag
+/// has its own TrackState. update() does not allocate once the starting fix's anchor
+/// subsets are cached.
+class RangeTracker {
+ public:
+  /// anchors: d x p as for RangeLocalizer. Throws std::invalid_argument for bad options or
+  /// degenerate anchors (the RangeLocalizer's message).
+  RangeTracker(Eigen::MatrixXd anchors, TrackerOptions options = {});
+
+  int solve_dimension() const { return localizer_.solve_dimension(); }
+  int anchor_count() const { return localizer_.anchor_count(); }
+  const TrackerOptions& options() const { return options_; }
+
+  /// One epoch of one tag at time t (not before state.t once started; an earlier t is
+  /// taken as dt = 0). Measurements as for RangeLocalizer::locate (any number, each
+  /// anchor at most once; the same contract checks).
+  TrackStep update(TrackState& state, double t, std::span<const RangeMeasurement> measurements);
+
+ private:
+  void start(TrackState& state, double t, const LocateResult& fix, TrackStep& step) const;
+
+  TrackerOptions options_;
+  RangeLocalizer localizer_;
+  Eigen::MatrixXd solve_anchors_;
+  Eigen::VectorXd height_offset_;
+  // Workspace: this epoch's ranges in processing order.
+  std::vector<std::pair<double, int>> order_;
+};
+
+/// Rauch-Tung-Striebel fixed-interval smoothing of one tag's steps in time order. A started
+/// or restarted step begins a new segment (nothing flows across it); waiting steps are
+/// skipped. smoothed[k] / smoothed_cov[k] for each step (waiting ones left as filtered).
+void rts_smooth(std::span<const TrackStep> steps, std::vector<TrackVector>& smoothed,
+                std::vector<TrackMatrix>& smoothed_cov);
+
+/// Seeded NLOS injection for tests and measurements: each range, with probability
+/// `fraction`, gets an extra U[min_extra, max_extra) metres (a non-line-of-sight path is
+/// longer, never shorter). The draws depend only on the seed and the order of the calls.
+struct NlosInjection {
+  double fraction = 0.0;
+  double min_extra = 0.5, max_extra = 3.0;
+  std::uint64_t seed = 1;
+  bool is_valid(std::string* why) const;
+};
+
+class NlosInjector {
+ public:
+  explicit NlosInjector(const NlosInjection& injection);
+  /// Adds the extra length to the chosen ranges in place; returns how many were changed.
+  int apply(std::span<RangeMeasurement> measurements);
+  std::uint64_t injected() const { return injected_; }
+
+ private:
+  NlosInjection injection_;
+  Rng rng_;
+  std::uint64_t injected_ = 0;
+};
+
+}  // namespace dcoupling

@@ -1,0 +1,454 @@
+// Joint anchors + tag path by robust nonlinear least squares (Ceres). Only this file sees
+// Ceres: the public header is plain Eigen, so the core library stays Eigen-only.
+#include "dcoupling/localization/anchor_survey.hpp"
+
+#include <ceres/ceres.h>
+
+#include <Eigen/Eigenvalues>
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <memory>
+
+#include "dcoupling/geometry/kabsch.hpp"
+#include "dcoupling/localization/anchor_geometry.hpp"
+#include "dcoupling/localization/range_localizer.hpp"
+
+namespace dcoupling {
+namespace {
+
+template <int D>
+struct TagRangeResidual {
+  double range, dz2;
+  template <typename T>
+  bool operator()(const T* anchor, const T* position, T* residual) const {
+    T s = T(dz2 + 1e-12);  // 1e-12: a finite derivative even at the anchor
+    for (int k = 0; k < D; ++k) {
+      const T d = position[k] - anchor[k];
+      s += d * d;
+    }
+    residual[0] = T(range) - sqrt(s);
+    return true;
+  }
+};
+
+template <int D>
+struct AnchorRangeResidual {
+  double range;
+  template <typename T>
+  bool operator()(const T* first, const T* second, T* residual) const {
+    T s = T(1e-12);
+    for (int k = 0; k < D; ++k) {
+      const T d = first[k] - second[k];
+      s += d * d;
+    }
+    residual[0] = T(range) - sqrt(s);
+    return true;
+  }
+};
+
+std::string anchor_name(int j) { return "anchor " + std::to_string(j); }
+
+/// Classical MDS: d coordinates whose distances best match `distance` (p x p).
+Eigen::MatrixXd classical_mds(const Eigen::MatrixXd& distance, int d) {
+  const auto p = distance.rows();
+  const Eigen::MatrixXd centering = Eigen::MatrixXd::Identity(p, p) - Eigen::MatrixXd::Constant(p, p, 1.0 / p);
+  const Eigen::MatrixXd gram = -0.5 * centering * distance.array().square().matrix() * centering;
+  const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eig(gram);
+  Eigen::MatrixXd x(d, p);
+  for (int k = 0; k < d; ++k) {
+    const auto col = p - 1 - k;  // eigenvalues ascending
+    x.row(k) = std::sqrt(std::max(eig.eigenvalues()[col], 0.0)) * eig.eigenvectors().col(col).transpose();
+  }
+  return x;
+}
+
+/// The rigid motion (with a reflection if needed) that puts anchor 0 at the origin, anchor 1
+/// on +x, anchor 2 on the +y side (3-D: in z = 0, anchor 3 on the +z side). Applied to
+/// anchors and positions together. Throws when the gauge anchors are degenerate.
+void to_gauge(Eigen::MatrixXd& anchors, Eigen::MatrixXd& positions) {
+  const auto d = anchors.rows();
+  const Eigen::VectorXd origin = anchors.col(0);
+  anchors.colwise() -= origin;
+  positions.colwise() -= origin;
+  const double scale = std::max(1e-9, anchors.colwise().norm().maxCoeff());
+  Eigen::MatrixXd frame(d, d);  // rows: the new axes
+  const Eigen::VectorXd e1 = anchors.col(1);
+  if (e1.norm() < 1e-6 * scale)
+    throw SurveyDataError(1, "anchor", "anchor 1: expected apart from anchor 0 to fix the frame, got the same place");
+  frame.row(0) = e1.normalized().transpose();
+  Eigen::VectorXd e2 = anchors.col(2) - anchors.col(2).dot(frame.row(0).transpose()) * frame.row(0).transpose();
+  if (e2.norm() < 1e-6 * scale)
+    throw SurveyDataError(2, "anchor", "anchor 2: expected off the line through anchors 0 and 1 to fix the frame, got it on the line");
+  frame.row(1) = e2.normalized().transpose();
+  if (d == 3) {
+    const Eigen::Vector3d a = frame.row(0).transpose(), b = frame.row(1).transpose();
+    frame.row(2) = a.cross(b).transpose();
+  }
+  anchors = frame * anchors;
+  positions = frame * positions;
+  if (d == 3 && anchors.cols() > 3 && anchors(2, 3) < 0) {
+    anchors.row(2) *= -1.0;
+    positions.row(2) *= -1.0;
+  }
+  // Exactly on the gauge (rounding leaves 1e-16s), as the solve then holds them.
+  anchors.col(0).setZero();
+  anchors.col(1).tail(d - 1).setZero();
+  if (d == 3) anchors(2, 2) = 0.0;
+}
+
+struct Layout {
+  int d = 2;
+  std::vector<int> position_begin;  // CSR over ranges by position
+  std::vector<int> by_position;     // indices into problem.ranges
+  std::vector<char> included;       // position has >= d + 1 ranges
+};
+
+}  // namespace
+
+bool SurveyOptions::is_valid(std::string* why) const {
+  std::string m;
+  if (!(loss_scale > 0 && std::isfinite(loss_scale))) m = "loss scale: expected a finite number > 0 (metres), got " + std::to_string(loss_scale);
+  else if (max_iterations < 1) m = "max iterations: expected >= 1, got " + std::to_string(max_iterations);
+  else if (start_iterations < 1) m = "start iterations: expected >= 1, got " + std::to_string(start_iterations);
+  else if (!(reject_factor > 0)) m = "reject factor: expected > 0, got " + std::to_string(reject_factor);
+  else if (!(min_path_flatness >= 0 && min_path_flatness < 1)) m = "min path flatness: expected [0, 1), got " + std::to_string(min_path_flatness);
+  if (!m.empty() && why) *why = m;
+  return m.empty();
+}
+
+SurveyResult survey_anchors(const SurveyProblem& problem, const SurveyOptions& options) {
+  const auto started = std::chrono::steady_clock::now();
+  std::string why;
+  if (!options.is_valid(&why)) throw std::invalid_argument(why);
+  const int d = problem.dimension;
+  const int p = problem.anchor_count;
+  const int m = problem.position_count;
+  if (d != 2 && d != 3) throw SurveyDataError(-1, "dimension", "dimension: expected 2 or 3, got " + std::to_string(d));
+  if (p < d + 1)
+    throw SurveyDataError(-1, "anchors", "anchors: expected at least " + std::to_string(d + 1) + " for a " +
+                                             std::to_string(d) + "-D survey, got " + std::to_string(p));
+  if (p > kMaxLocalizerAnchors)
+    throw SurveyDataError(-1, "anchors", "anchors: expected at most " + std::to_string(kMaxLocalizerAnchors) + ", got " +
+                                             std::to_string(p));
+  if (m < 0) throw SurveyDataError(-1, "positions", "positions: expected a count >= 0, got " + std::to_string(m));
+  if (problem.prior && (problem.prior->rows() != d || problem.prior->cols() != p || !problem.prior->allFinite()))
+    throw SurveyDataError(-1, "prior", "prior: expected " + std::to_string(d) + " x " + std::to_string(p) +
+                                           " finite coordinates, got " + std::to_string(problem.prior->rows()) + " x " +
+                                           std::to_string(problem.prior->cols()));
+  const double dz = d == 2 ? problem.anchor_height - problem.tag_height : 0.0;
+  if (!std::isfinite(dz)) throw SurveyDataError(-1, "height", "heights: expected finite numbers");
+  for (std::size_t i = 0; i < problem.ranges.size(); ++i) {
+    const SurveyRange& r = problem.ranges[i];
+    if (r.anchor < 0 || r.anchor >= p || r.position < 0 || r.position >= m)
+      throw SurveyDataError(r.anchor, "ranges", "ranges[" + std::to_string(i) + "]: expected anchor in [0, " +
+                                                    std::to_string(p) + ") and position in [0, " + std::to_string(m) +
+                                                    "), got " + std::to_string(r.anchor) + ", " + std::to_string(r.position));
+    if (!(r.range >= 0) || !std::isfinite(r.range))
+      throw SurveyDataError(r.anchor, "ranges", "ranges[" + std::to_string(i) + "]: expected a finite range >= 0, got " +
+                                                    std::to_string(r.range));
+  }
+  for (std::size_t i = 0; i < problem.anchor_ranges.size(); ++i) {
+    const AnchorToAnchorRange& r = problem.anchor_ranges[i];
+    if (r.first < 0 || r.first >= p || r.second < 0 || r.second >= p || r.first == r.second)
+      throw SurveyDataError(r.first, "anchor_ranges", "anchor_ranges[" + std::to_string(i) +
+                                                          "]: expected two different anchors in [0, " + std::to_string(p) + ")");
+    if (!(r.range >= 0) || !std::isfinite(r.range))
+      throw SurveyDataError(r.first, "anchor_ranges",
+                            "anchor_ranges[" + std::to_string(i) + "]: expected a finite range >= 0, got " + std::to_string(r.range));
+  }
+
+  // Ranges grouped by position; positions with too few ranges float and are left out.
+  Layout layout;
+  layout.d = d;
+  layout.position_begin.assign(static_cast<std::size_t>(m) + 1, 0);
+  for (const SurveyRange& r : problem.ranges) ++layout.position_begin[static_cast<std::size_t>(r.position) + 1];
+  for (int k = 0; k < m; ++k) layout.position_begin[k + 1] += layout.position_begin[k];
+  layout.by_position.resize(problem.ranges.size());
+  {
+    std::vector<int> fill(layout.position_begin.begin(), layout.position_begin.end() - 1);
+    for (std::size_t i = 0; i < problem.ranges.size(); ++i)
+      layout.by_position[static_cast<std::size_t>(fill[problem.ranges[i].position]++)] = static_cast<int>(i);
+  }
+  SurveyResult result;
+  layout.included.assign(static_cast<std::size_t>(m), 0);
+  std::vector<int> seen_from(static_cast<std::size_t>(p), 0);
+  for (int k = 0; k < m; ++k) {
+    const int count = layout.position_begin[k + 1] - layout.position_begin[k];
+    if (count >= d + 1) {
+      layout.included[k] = 1;
+      for (int i = layout.position_begin[k]; i < layout.position_begin[k + 1]; ++i)
+        ++seen_from[problem.ranges[layout.by_position[i]].anchor];
+    } else {
+      ++result.positions_left_out;
+      result.ranges_left_out += count;
+    }
+  }
+  for (int j = 0; j < p; ++j)
+    if (seen_from[j] < d + 1)
+      throw SurveyDataError(j, "anchor", anchor_name(j) + ": expected ranges from at least " + std::to_string(d + 1) +
+                                             " tag positions (each with " + std::to_string(d + 1) +
+                                             " or more anchors), got " + std::to_string(seen_from[j]));
+
+  // Horizontal ranges for the linear starts.
+  const auto horizontal = [&](double r) { return std::sqrt(std::max(r * r - dz * dz, 0.0)); };
+
+  // Candidate starting anchors.
+  std::vector<Eigen::MatrixXd> starts;
+  if (problem.prior) {
+    starts.push_back(*problem.prior);
+  } else {
+    Eigen::MatrixXd lower = Eigen::MatrixXd::Zero(p, p);
+    Eigen::MatrixXd upper = Eigen::MatrixXd::Constant(p, p, std::numeric_limits<double>::infinity());
+    std::vector<double> at(static_cast<std::size_t>(p));
+    std::vector<int> present;
+    for (int k = 0; k < m; ++k) {
+      if (!layout.included[k]) continue;
+      present.clear();
+      for (int i = layout.position_begin[k]; i < layout.position_begin[k + 1]; ++i) {
+        const SurveyRange& r = problem.ranges[layout.by_position[i]];
+        at[r.anchor] = horizontal(r.range);
+        present.push_back(r.anchor);
+      }
+      for (int a : present)
+        for (int b : present) {
+          if (a >= b) continue;
+          lower(a, b) = std::max(lower(a, b), std::abs(at[a] - at[b]));
+          upper(a, b) = std::min(upper(a, b), at[a] + at[b]);
+        }
+    }
+    double largest = 0;
+    for (int a = 0; a < p; ++a)
+      for (int b = a + 1; b < p; ++b)
+        if (std::isfinite(upper(a, b))) largest = std::max(largest, upper(a, b));
+    Eigen::MatrixXd measured = Eigen::MatrixXd::Constant(p, p, -1.0);
+    for (const AnchorToAnchorRange& r : problem.anchor_ranges) {
+      measured(std::min(r.first, r.second), std::max(r.first, r.second)) = r.range;
+    }
+    for (double mix : {1.0, 0.5, 0.0}) {  // upper bound, mean, lower bound
+      Eigen::MatrixXd distance = Eigen::MatrixXd::Zero(p, p);
+      for (int a = 0; a < p; ++a)
+        for (int b = a + 1; b < p; ++b) {
+          double value = measured(a, b);
+          if (value < 0) value = std::isfinite(upper(a, b)) ? mix * upper(a, b) + (1 - mix) * lower(a, b) : largest;
+          distance(a, b) = distance(b, a) = value;
+        }
+      starts.push_back(classical_mds(distance, d));
+    }
+  }
+
+  // Solution storage per start: anchors then positions, d doubles each.
+  struct Start {
+    std::vector<double> anchors, positions;
+    double cost = std::numeric_limits<double>::infinity();
+    ceres::Solver::Summary summary;
+  };
+  std::vector<Start> solved;
+  std::vector<RangeMeasurement> epoch;
+  for (const Eigen::MatrixXd& start_anchors : starts) {
+    Eigen::MatrixXd anchors = start_anchors;
+    Eigen::MatrixXd positions = Eigen::MatrixXd::Zero(d, m);
+    // Every tag position by the robust single-epoch fix from these anchors.
+    try {
+      LocalizerOptions lo;
+      lo.min_flatness = 0.0;
+      RangeLocalizer localizer(anchors, lo);
+      const Eigen::VectorXd centroid = anchors.rowwise().mean();
+      for (int k = 0; k < m; ++k) {
+        positions.col(k) = centroid;
+        if (!layout.included[k]) continue;
+        epoch.clear();
+        for (int i = layout.position_begin[k]; i < layout.position_begin[k + 1]; ++i) {
+          const SurveyRange& r = problem.ranges[layout.by_position[i]];
+          epoch.push_back({r.anchor, horizontal(r.range)});
+        }
+        bool duplicate = false;
+        std::uint64_t mask = 0;
+        for (const auto& e : epoch) {
+          if (mask >> e.anchor & 1U) duplicate = true;
+          mask |= std::uint64_t{1} << e.anchor;
+        }
+        if (duplicate || p > kMaxLocalizerAnchors) continue;
+        const LocateResult fix = localizer.locate(epoch);
+        if (fix.status == LocateStatus::located && fix.linear.allFinite()) positions.col(k) = fix.linear;
+      }
+    } catch (const std::invalid_argument&) {
+      // A degenerate start (MDS collapsed): positions at the centroid; the solve may still recover.
+    }
+    to_gauge(anchors, positions);
+    Start s;
+    s.anchors.assign(anchors.data(), anchors.data() + anchors.size());
+    s.positions.assign(positions.data(), positions.data() + positions.size());
+    solved.push_back(std::move(s));
+  }
+
+  // One loss shared by every residual of every problem; the problems do not own it.
+  const std::unique_ptr<ceres::LossFunction> shared_loss(
+      options.loss == SurveyLoss::huber ? static_cast<ceres::LossFunction*>(new ceres::HuberLoss(options.loss_scale))
+                                        : static_cast<ceres::LossFunction*>(new ceres::CauchyLoss(options.loss_scale)));
+  const auto build = [&](Start& s, ceres::Problem& cp) {
+    ceres::LossFunction* loss = shared_loss.get();
+    for (int k = 0; k < m; ++k) {
+      if (!layout.included[k]) continue;
+      double* position = s.positions.data() + static_cast<std::size_t>(k) * d;
+      for (int i = layout.position_begin[k]; i < layout.position_begin[k + 1]; ++i) {
+        const SurveyRange& r = problem.ranges[layout.by_position[i]];
+        double* anchor = s.anchors.data() + static_cast<std::size_t>(r.anchor) * d;
+        ceres::CostFunction* cost =
+            d == 2 ? static_cast<ceres::CostFunction*>(new ceres::AutoDiffCostFunction<TagRangeResidual<2>, 1, 2, 2>(
+                         new TagRangeResidual<2>{r.range, dz * dz}))
+                   : new ceres::AutoDiffCostFunction<TagRangeResidual<3>, 1, 3, 3>(new TagRangeResidual<3>{r.range, 0.0});
+        cp.AddResidualBlock(cost, loss, anchor, position);
+      }
+    }
+    for (const AnchorToAnchorRange& r : problem.anchor_ranges) {
+      double* a = s.anchors.data() + static_cast<std::size_t>(r.first) * d;
+      double* b = s.anchors.data() + static_cast<std::size_t>(r.second) * d;
+      ceres::CostFunction* cost =
+          d == 2 ? static_cast<ceres::CostFunction*>(
+                       new ceres::AutoDiffCostFunction<AnchorRangeResidual<2>, 1, 2, 2>(new AnchorRangeResidual<2>{r.range}))
+                 : new ceres::AutoDiffCostFunction<AnchorRangeResidual<3>, 1, 3, 3>(new AnchorRangeResidual<3>{r.range});
+      cp.AddResidualBlock(cost, loss, a, b);
+    }
+    // Gauge: anchor 0 fixed, anchor 1 only along x, (3-D) anchor 2 only in z = 0.
+    cp.SetParameterBlockConstant(s.anchors.data());
+    cp.SetManifold(s.anchors.data() + d, d == 2 ? new ceres::SubsetManifold(2, {1}) : new ceres::SubsetManifold(3, {1, 2}));
+    if (d == 3) cp.SetManifold(s.anchors.data() + 2 * d, new ceres::SubsetManifold(3, {2}));
+  };
+  ceres::Problem::Options problem_options;
+  problem_options.loss_function_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
+  const auto solve = [&](Start& s, int iterations, std::unique_ptr<ceres::Problem>& kept) {
+    auto cp = std::make_unique<ceres::Problem>(problem_options);
+    build(s, *cp);
+    ceres::Solver::Options so;
+    so.linear_solver_type = ceres::DENSE_SCHUR;
+    auto* ordering = new ceres::ParameterBlockOrdering;
+    for (int k = 0; k < m; ++k)
+      if (layout.included[k]) ordering->AddElementToGroup(s.positions.data() + static_cast<std::size_t>(k) * d, 0);
+    for (int j = 0; j < p; ++j) ordering->AddElementToGroup(s.anchors.data() + static_cast<std::size_t>(j) * d, 1);
+    so.linear_solver_ordering.reset(ordering);
+    so.max_num_iterations = iterations;
+    so.num_threads = 1;  // same bytes whatever the machine
+    so.function_tolerance = 1e-10;
+    so.gradient_tolerance = 1e-12;
+    so.parameter_tolerance = 1e-10;
+    so.logging_type = ceres::SILENT;
+    ceres::Solve(so, cp.get(), &s.summary);
+    s.cost = s.summary.final_cost;
+    kept = std::move(cp);
+  };
+  std::unique_ptr<ceres::Problem> final_problem;
+  int best = 0;
+  if (solved.size() > 1) {
+    for (std::size_t i = 0; i < solved.size(); ++i) {
+      std::unique_ptr<ceres::Problem> cp;
+      solve(solved[i], options.start_iterations, cp);
+      if (solved[i].cost < solved[static_cast<std::size_t>(best)].cost) best = static_cast<int>(i);
+    }
+  }
+  Start& chosen = solved[static_cast<std::size_t>(best)];
+  solve(chosen, options.max_iterations, final_problem);
+  result.starts = static_cast<int>(solved.size());
+  result.chosen_start = best;
+  result.iterations = static_cast<int>(chosen.summary.iterations.size()) - 1;
+  result.termination = chosen.summary.message;
+  result.converged = chosen.summary.termination_type == ceres::CONVERGENCE;
+
+  Eigen::MatrixXd anchors = Eigen::Map<const Eigen::MatrixXd>(chosen.anchors.data(), d, p);
+  Eigen::MatrixXd positions = Eigen::Map<const Eigen::MatrixXd>(chosen.positions.data(), d, m);
+  // Reflection into the gauge's +y side (the solve keeps anchors 0 and 1 on the x axis).
+  // With a prior the prior's handedness is kept: the proper alignment below needs it.
+  Eigen::MatrixXd reflect = Eigen::MatrixXd::Identity(d, d);
+  if (!problem.prior && anchors(1, 2) < 0) reflect(1, 1) = -1;
+  if (!problem.prior && d == 3 && p > 3 && anchors(2, 3) < 0) reflect(2, 2) = -1;
+  anchors = reflect * anchors;
+  positions = reflect * positions;
+
+  // Residuals at the solution.
+  double sum2 = 0, sum2_in = 0;
+  int in = 0;
+  const double reject = options.reject_factor * options.loss_scale;
+  const auto account = [&](double e) {
+    sum2 += e * e;
+    ++result.ranges_used;
+    if (std::abs(e) > reject) {
+      ++result.ranges_rejected;
+    } else {
+      sum2_in += e * e;
+      ++in;
+    }
+  };
+  for (int k = 0; k < m; ++k) {
+    if (!layout.included[k]) continue;
+    for (int i = layout.position_begin[k]; i < layout.position_begin[k + 1]; ++i) {
+      const SurveyRange& r = problem.ranges[layout.by_position[i]];
+      account(r.range - std::sqrt((positions.col(k) - anchors.col(r.anchor)).squaredNorm() + dz * dz));
+    }
+  }
+  for (const AnchorToAnchorRange& r : problem.anchor_ranges) account(r.range - (anchors.col(r.first) - anchors.col(r.second)).norm());
+  result.residual_rms = result.ranges_used ? std::sqrt(sum2 / result.ranges_used) : 0.0;
+  result.residual_rms_inliers = in ? std::sqrt(sum2_in / in) : 0.0;
+
+  // An anchor seen only from a (nearly) collinear path has a mirror image across it.
+  for (int j = 0; j < p; ++j) {
+    Eigen::MatrixXd seen(d, seen_from[j]);
+    int c = 0;
+    for (const SurveyRange& r : problem.ranges)
+      if (r.anchor == j && layout.included[r.position]) seen.col(c++) = positions.col(r.position);
+    const AnchorGeometry g = analyze_anchor_geometry(seen);
+    if (g.flatness < options.min_path_flatness)
+      throw SurveyDataError(j, "anchor", anchor_name(j) + ": expected ranges from tag positions that span " +
+                                             std::to_string(d) + "-D, got a (nearly) " +
+                                             (d == 2 ? "collinear" : "coplanar") + " path (flatness " +
+                                             std::to_string(g.flatness) + " < " +
+                                             std::to_string(options.min_path_flatness) +
+                                             "): the anchor's mirror image across it fits the ranges as well");
+  }
+
+  // Per-anchor covariance in the gauge frame, scaled by the residual variance.
+  std::vector<Eigen::MatrixXd> cov(static_cast<std::size_t>(p), Eigen::MatrixXd::Zero(d, d));
+  result.anchor_std = Eigen::MatrixXd::Constant(d, p, std::numeric_limits<double>::quiet_NaN());
+  if (options.covariance) {
+    ceres::Covariance::Options co;
+    co.num_threads = 1;
+    co.algorithm_type = ceres::SPARSE_QR;
+    ceres::Covariance covariance(co);
+    std::vector<std::pair<const double*, const double*>> blocks;
+    for (int j = 1; j < p; ++j) {
+      const double* block = chosen.anchors.data() + static_cast<std::size_t>(j) * d;
+      blocks.emplace_back(block, block);
+    }
+    const int free_parameters = d * (p - 1) - (d == 2 ? 1 : 3) + d * (m - result.positions_left_out);
+    const double variance = result.ranges_used > free_parameters ? sum2 / (result.ranges_used - free_parameters) : sum2;
+    if (covariance.Compute(blocks, final_problem.get())) {
+      for (int j = 1; j < p; ++j) {
+        const double* block = chosen.anchors.data() + static_cast<std::size_t>(j) * d;
+        Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> c(d, d);
+        covariance.GetCovarianceBlock(block, block, c.data());
+        cov[static_cast<std::size_t>(j)] = variance * reflect * c * reflect;
+      }
+      for (int j = 0; j < p; ++j) result.anchor_std.col(j) = cov[static_cast<std::size_t>(j)].diagonal().cwiseMax(0).cwiseSqrt();
+    }
+  }
+
+  if (problem.prior) {
+    KabschAligner aligner(d, p);
+    aligner.align(anchors, *problem.prior);
+    const Eigen::MatrixXd R = aligner.rotation();
+    const Eigen::VectorXd t = aligner.translation();
+    anchors = (R * anchors).colwise() + t;
+    positions = (R * positions).colwise() + t;
+    result.prior_rmsd = std::sqrt((anchors - *problem.prior).colwise().squaredNorm().mean());
+    if (options.covariance && result.anchor_std.allFinite())
+      for (int j = 0; j < p; ++j)
+        result.anchor_std.col(j) = (R * cov[static_cast<std::size_t>(j)] * R.transpose()).diagonal().cwiseMax(0).cwiseSqrt();
+  }
+  for (int k = 0; k < m; ++k)
+    if (!layout.included[k]) positions.col(k).setConstant(std::numeric_limits<double>::quiet_NaN());
+  result.anchors = std::move(anchors);
+  result.positions = std::move(positions);
+  result.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count();
+  return result;
+}
+
+}  // namespace dcoupling

@@ -1,0 +1,260 @@
+#include "dcoupling/localization/range_tracker.hpp"
+
+#include <Eigen/Cholesky>
+#include <algorithm>
+#include <bit>
+#include <cmath>
+#include <stdexcept>
+
+namespace dcoupling {
+namespace {
+
+LocalizerOptions starting_fix_options(const TrackerOptions& o) {
+  LocalizerOptions l;
+  l.dimension = o.dimension;
+  l.tag_height = o.tag_height;
+  l.refine = true;
+  l.robust = true;
+  l.robust_threshold = o.robust_threshold;
+  l.min_flatness = o.min_flatness;
+  l.default_range_sigma = o.range_sigma;
+  return l;
+}
+
+void check_finite_positive(const char* name, double value, bool allow_zero, std::string& why) {
+  if (!why.empty()) return;
+  if (!std::isfinite(value) || value < 0 || (!allow_zero && value == 0))
+    why = std::string(name) + ": expected a finite number " + (allow_zero ? ">= 0" : "> 0") + ", got " +
+          std::to_string(value);
+}
+
+}  // namespace
+
+const char* to_string(TrackStatus status) {
+  switch (status) {
+    case TrackStatus::waiting: return "waiting";
+    case TrackStatus::started: return "started";
+    case TrackStatus::restarted: return "restarted";
+    case TrackStatus::updated: return "updated";
+  }
+  return "unknown";
+}
+
+bool TrackerOptions::is_valid(int anchor_count, int anchor_dimension, std::string* why) const {
+  std::string message;
+  check_finite_positive("process noise", process_noise, true, message);
+  check_finite_positive("range sigma", range_sigma, false, message);
+  check_finite_positive("gate", gate, true, message);
+  check_finite_positive("initial speed sigma", initial_speed_sigma, false, message);
+  if (message.empty() && restart_after < 1)
+    message = "restart after: expected >= 1 epochs, got " + std::to_string(restart_after);
+  if (message.empty()) {
+    const LocalizerOptions fix = starting_fix_options(*this);
+    if (!fix.is_valid(anchor_count, anchor_dimension, &message)) {
+      if (why) *why = message;
+      return false;
+    }
+  }
+  if (!message.empty() && why) *why = message;
+  return message.empty();
+}
+
+RangeTracker::RangeTracker(Eigen::MatrixXd anchors, TrackerOptions options)
+    : options_(std::move(options)), localizer_(std::move(anchors), starting_fix_options(options_)) {
+  std::string why;
+  if (!options_.is_valid(localizer_.anchor_count(), static_cast<int>(localizer_.anchors().rows()), &why))
+    throw std::invalid_argument(why);
+  const int n = localizer_.solve_dimension();
+  solve_anchors_ = localizer_.anchors().topRows(n);
+  height_offset_ = Eigen::VectorXd::Zero(localizer_.anchor_count());
+  if (options_.tag_height) height_offset_ = localizer_.anchors().row(2).transpose().array() - *options_.tag_height;
+  order_.reserve(static_cast<std::size_t>(localizer_.anchor_count()));
+}
+
+void RangeTracker::start(TrackState& state, double t, const LocateResult& fix, TrackStep& step) const {
+  const int n = solve_dimension();
+  state.started = true;
+  state.t = t;
+  state.lost_epochs = 0;
+  state.x = TrackVector::Zero(2 * n);
+  state.x.head(n) = fix.refined;
+  state.P = TrackMatrix::Zero(2 * n, 2 * n);
+  state.P.topLeftCorner(n, n) = fix.refined_covariance;
+  state.P.bottomRightCorner(n, n).diagonal().setConstant(options_.initial_speed_sigma * options_.initial_speed_sigma);
+  step.dt = 0;
+  step.predicted = step.filtered = state.x;
+  step.predicted_cov = step.filtered_cov = state.P;
+  step.used = fix.anchors_used;
+  step.rejected = fix.rejected;
+}
+
+TrackStep RangeTracker::update(TrackState& state, double t, std::span<const RangeMeasurement> measurements) {
+  TrackStep step;
+  step.t = t;
+  const int n = solve_dimension();
+  if (!state.started) {
+    const LocateResult fix = localizer_.locate(measurements);  // also checks the contract
+    if (fix.status != LocateStatus::located) {
+      step.status = TrackStatus::waiting;
+      step.locate_status = fix.status;
+      return step;
+    }
+    start(state, t, fix, step);
+    step.status = TrackStatus::started;
+    return step;
+  }
+  std::uint64_t mask = 0;
+  for (const RangeMeasurement& m : measurements) {
+    if (m.anchor < 0 || m.anchor >= anchor_count())
+      throw std::invalid_argument("measurements: expected anchor indices in [0, " + std::to_string(anchor_count() - 1) +
+                                  "], got " + std::to_string(m.anchor));
+    if (!(m.range >= 0) || !std::isfinite(m.range))
+      throw std::invalid_argument("measurements: expected a finite range >= 0 for anchor " + std::to_string(m.anchor) +
+                                  ", got " + std::to_string(m.range));
+    const std::uint64_t bit = std::uint64_t{1} << m.anchor;
+    if (mask & bit)
+      throw std::invalid_argument("measurements: expected each anchor once, got anchor " + std::to_string(m.anchor) +
+                                  " twice");
+    mask |= bit;
+  }
+
+  // Predict: constant velocity, white acceleration of density q.
+  const double dt = std::max(0.0, t - state.t);
+  const double q = options_.process_noise;
+  TrackVector& x = state.x;
+  TrackMatrix& P = state.P;
+  x.head(n) += dt * x.tail(n);
+  // F P F^T with F = [I, dt I; 0, I], by blocks.
+  P.topLeftCorner(n, n) += dt * (P.topRightCorner(n, n) + P.bottomLeftCorner(n, n)) + dt * dt * P.bottomRightCorner(n, n);
+  P.topRightCorner(n, n) += dt * P.bottomRightCorner(n, n);
+  P.bottomLeftCorner(n, n) = P.topRightCorner(n, n).transpose();
+  P.topLeftCorner(n, n).diagonal().array() += q * dt * dt * dt / 3.0;
+  P.topRightCorner(n, n).diagonal().array() += q * dt * dt / 2.0;
+  P.bottomLeftCorner(n, n).diagonal().array() += q * dt * dt / 2.0;
+  P.bottomRightCorner(n, n).diagonal().array() += q * dt;
+  step.dt = dt;
+  step.predicted = x;
+  step.predicted_cov = P;
+
+  const double variance = options_.range_sigma * options_.range_sigma;
+  const double gate2 = options_.gate * options_.gate;
+  Eigen::Matrix<double, Eigen::Dynamic, 1, 0, 3, 1> u(n);
+  TrackVector ph(2 * n);
+  // h(p) = sqrt(|p - a|^2 + dz^2), H = [u^T, 0], u = (p - a) / h. Returns false at the anchor.
+  const auto linearize = [&](int a, double& h) {
+    const double dz = height_offset_[a];
+    u = x.head(n) - solve_anchors_.col(a);
+    h = std::sqrt(u.squaredNorm() + dz * dz);
+    if (!(h > 1e-9)) return false;
+    u /= h;
+    return true;
+  };
+  order_.clear();
+  for (std::size_t i = 0; i < measurements.size(); ++i) {
+    double h = 0;
+    if (!linearize(measurements[i].anchor, h)) {
+      order_.emplace_back(0.0, static_cast<int>(i));
+      continue;
+    }
+    const double s = u.dot(P.topLeftCorner(n, n) * u) + variance;
+    const double nu = measurements[i].range - h;
+    order_.emplace_back(nu * nu / s, static_cast<int>(i));
+  }
+  std::sort(order_.begin(), order_.end());
+  for (const auto& [score, i] : order_) {
+    const RangeMeasurement& m = measurements[static_cast<std::size_t>(i)];
+    double h = 0;
+    if (!linearize(m.anchor, h)) {  // on top of the anchor: the range has no direction
+      ++step.rejected;
+      continue;
+    }
+    ph.noalias() = P.leftCols(n) * u;
+    const double s = u.dot(ph.head(n)) + variance;
+    const double nu = m.range - h;
+    if (gate2 > 0 && nu * nu > gate2 * s) {
+      ++step.rejected;
+      continue;
+    }
+    x.noalias() += (nu / s) * ph;
+    P.noalias() -= (1.0 / s) * ph * ph.transpose();
+    ++step.used;
+  }
+  P = 0.5 * (P + P.transpose()).eval();
+  state.t = std::max(state.t, t);
+
+  const int ranges = step.used + step.rejected;
+  if (ranges >= n + 1 && step.rejected > step.used)
+    ++state.lost_epochs;
+  else if (step.used > 0)
+    state.lost_epochs = 0;
+  step.status = TrackStatus::updated;
+  if (state.lost_epochs >= options_.restart_after) {
+    const LocateResult fix = localizer_.locate(measurements);
+    if (fix.status == LocateStatus::located) {
+      start(state, t, fix, step);
+      step.status = TrackStatus::restarted;
+      return step;
+    }
+  }
+  step.filtered = x;
+  step.filtered_cov = P;
+  return step;
+}
+
+void rts_smooth(std::span<const TrackStep> steps, std::vector<TrackVector>& smoothed,
+                std::vector<TrackMatrix>& smoothed_cov) {
+  smoothed.resize(steps.size());
+  smoothed_cov.resize(steps.size());
+  for (std::size_t k = 0; k < steps.size(); ++k) {
+    smoothed[k] = steps[k].filtered;
+    smoothed_cov[k] = steps[k].filtered_cov;
+  }
+  for (std::size_t k = steps.size(); k-- > 1;) {
+    const TrackStep& next = steps[k];
+    const TrackStep& here = steps[k - 1];
+    if (next.status != TrackStatus::updated || here.status == TrackStatus::waiting) continue;
+    const auto dim = here.filtered.size();
+    const auto n = dim / 2;
+    TrackMatrix F = TrackMatrix::Identity(dim, dim);
+    F.topRightCorner(n, n).diagonal().setConstant(next.dt);
+    // C = P_f F^T P_pred^-1, so C^T = P_pred^-1 F P_f (both covariances symmetric).
+    const Eigen::LDLT<TrackMatrix> ldlt(next.predicted_cov);
+    if (ldlt.info() != Eigen::Success) continue;
+    const TrackMatrix gain = ldlt.solve(F * here.filtered_cov).transpose();
+    smoothed[k - 1] = here.filtered + gain * (smoothed[k] - next.predicted);
+    smoothed_cov[k - 1] = here.filtered_cov + gain * (smoothed_cov[k] - next.predicted_cov) * gain.transpose();
+    smoothed_cov[k - 1] = 0.5 * (smoothed_cov[k - 1] + smoothed_cov[k - 1].transpose()).eval();
+  }
+}
+
+bool NlosInjection::is_valid(std::string* why) const {
+  std::string message;
+  if (!(fraction >= 0 && fraction <= 1)) message = "NLOS fraction: expected a number in [0, 1], got " + std::to_string(fraction);
+  else if (!(std::isfinite(min_extra) && std::isfinite(max_extra) && min_extra >= 0 && max_extra >= min_extra))
+    message = "NLOS extra range: expected 0 <= min <= max (metres), got " + std::to_string(min_extra) + ":" +
+              std::to_string(max_extra);
+  if (!message.empty() && why) *why = message;
+  return message.empty();
+}
+
+NlosInjector::NlosInjector(const NlosInjection& injection) : injection_(injection), rng_(injection.seed, {0x4E4C4F53}) {
+  std::string why;
+  if (!injection_.is_valid(&why)) throw std::invalid_argument(why);
+}
+
+int NlosInjector::apply(std::span<RangeMeasurement> measurements) {
+  int changed = 0;
+  for (RangeMeasurement& m : measurements) {
+    // Two draws per range whatever the outcome, so the choice of one range does not shift the others'.
+    const double pick = rng_.uniform01();
+    const double extra = rng_.uniform(injection_.min_extra, injection_.max_extra);
+    if (pick < injection_.fraction) {
+      m.range += extra;
+      ++changed;
+    }
+  }
+  injected_ += static_cast<std::uint64_t>(changed);
+  return changed;
+}
+
+}  // namespace dcoupling

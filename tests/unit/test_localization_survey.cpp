@@ -1,0 +1,190 @@
+// The anchor survey (core API, dcoupling::survey): exact recovery up to a rigid motion from
+// exact ranges in 2-D (planar, with heights) and 3-D, the gauge, the prior's frame,
+// robustness to NLOS ranges, anchor-to-anchor ranges, covariance scaling, bad data.
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "dcoupling/core/random.hpp"
+#include "dcoupling/geometry/kabsch.hpp"
+#include "dcoupling/localization/anchor_survey.hpp"
+#include "eigen_testing.hpp"
+
+using namespace dcoupling;
+
+namespace {
+
+struct Scene {
+  Eigen::MatrixXd anchors;  // d x p
+  Eigen::MatrixXd path;     // d x m
+  SurveyProblem problem;
+};
+
+/// Anchors around a room, a random walk inside it, ranges from every position to every
+/// anchor (planar: anchors at za, tags at zt).
+Scene make_scene(std::uint64_t seed, int d, int p, int m, double noise, double za = 1.0, double zt = 0.9) {
+  Rng rng(seed);
+  Scene s;
+  s.anchors.resize(d, p);
+  for (int j = 0; j < p; ++j) {
+    const double angle = 2 * 3.141592653589793 * j / p + rng.uniform(-0.2, 0.2);
+    s.anchors(0, j) = 4 * std::cos(angle);
+    s.anchors(1, j) = 3 * std::sin(angle);
+    if (d == 3) s.anchors(2, j) = rng.uniform(0, 3);
+  }
+  s.path.resize(d, m);
+  Eigen::VectorXd x = Eigen::VectorXd::Zero(d);
+  for (int k = 0; k < m; ++k) {
+    for (int c = 0; c < d; ++c) x[c] = std::clamp(x[c] + rng.uniform(-0.3, 0.3), c == 2 ? 0.2 : -2.5, c == 2 ? 2.8 : 2.5);
+    s.path.col(k) = x;
+  }
+  s.problem.anchor_count = p;
+  s.problem.position_count = m;
+  s.problem.dimension = d;
+  if (d == 2) {
+    s.problem.anchor_height = za;
+    s.problem.tag_height = zt;
+  }
+  const double dz = d == 2 ? za - zt : 0;
+  for (int k = 0; k < m; ++k)
+    for (int j = 0; j < p; ++j) {
+      const double r = std::sqrt((s.path.col(k) - s.anchors.col(j)).squaredNorm() + dz * dz);
+      s.problem.ranges.push_back({j, k, r + noise * rng.normal()});
+    }
+  return s;
+}
+
+double aligned_rmsd(const Eigen::MatrixXd& estimate, const Eigen::MatrixXd& truth) {
+  KabschAligner aligner(static_cast<int>(truth.rows()), static_cast<int>(truth.cols()));
+  aligner.align(estimate, truth);
+  return aligner.rmsd();
+}
+
+}  // namespace
+
+TEST(AnchorSurvey, ExactPlanarRangesRecoverAnchorsUpToARigidMotionInTheGauge) {
+  for (std::uint64_t seed : {1u, 2u, 3u}) {
+    const Scene s = make_scene(seed, 2, 6, 300, 0.0);
+    const SurveyResult r = survey_anchors(s.problem);
+    EXPECT_LT(aligned_rmsd(r.anchors, s.anchors), 1e-6) << "seed " << seed;
+    EXPECT_LT(aligned_rmsd(r.positions, s.path), 1e-6) << "seed " << seed;
+    EXPECT_EQ(r.anchors.col(0).norm(), 0.0) << "anchor 0 is the origin";
+    EXPECT_EQ(r.anchors(1, 1), 0.0) << "anchor 1 on the x axis";
+    EXPECT_GT(r.anchors(0, 1), 0.0) << "on +x";
+    EXPECT_GT(r.anchors(1, 2), 0.0) << "anchor 2 on the +y side";
+    EXPECT_EQ(r.ranges_rejected, 0);
+    EXPECT_EQ(r.ranges_used, 6 * 300);
+    EXPECT_LT(r.residual_rms, 1e-6);
+    EXPECT_EQ(r.starts, 3);
+  }
+}
+
+// 3-D from the bound-MDS starts alone can end in a local minimum (docs/localization.md):
+// the gauge is checked without a prior, recovery with a rough one (0.3 m).
+TEST(AnchorSurvey, Exact3DRangesRecoverAnchors) {
+  Scene s = make_scene(4, 3, 7, 300, 0.0);
+  const SurveyResult r = survey_anchors(s.problem);
+  EXPECT_EQ(r.anchors.col(0).norm(), 0.0);
+  EXPECT_EQ(r.anchors(1, 1), 0.0);
+  EXPECT_EQ(r.anchors(2, 1), 0.0);
+  EXPECT_EQ(r.anchors(2, 2), 0.0) << "anchor 2 in the z = 0 plane";
+  EXPECT_GT(r.anchors(1, 2), 0.0);
+  EXPECT_GT(r.anchors(2, 3), 0.0) << "anchor 3 on the +z side";
+  Rng rng(4, {1});
+  Eigen::MatrixXd prior = s.anchors;
+  for (Eigen::Index i = 0; i < prior.size(); ++i) prior.data()[i] += rng.uniform(-0.3, 0.3);
+  s.problem.prior = prior;
+  const SurveyResult seeded = survey_anchors(s.problem);
+  EXPECT_LT(aligned_rmsd(seeded.anchors, s.anchors), 1e-6);
+  EXPECT_LT(seeded.residual_rms, 1e-6);
+}
+
+TEST(AnchorSurvey, PriorGivesItsFrame) {
+  Scene s = make_scene(5, 2, 6, 300, 0.0);
+  Rng rng(5, {1});
+  Eigen::MatrixXd prior = s.anchors;
+  for (Eigen::Index i = 0; i < prior.size(); ++i) prior.data()[i] += rng.uniform(-0.1, 0.1);
+  s.problem.prior = prior;
+  const SurveyResult r = survey_anchors(s.problem);
+  EXPECT_EQ(r.starts, 1);
+  // The exact anchors, moved by the best superposition onto the noisy prior: within the
+  // prior's noise of the truth, and exactly congruent to it.
+  EXPECT_LT(aligned_rmsd(r.anchors, s.anchors), 1e-6);
+  EXPECT_LT((r.anchors - s.anchors).colwise().norm().maxCoeff(), 0.15);
+  KabschAligner aligner(2, 6);
+  aligner.align(r.anchors, prior);
+  EXPECT_LT((aligner.rotation() - Eigen::MatrixXd::Identity(2, 2)).norm(), 1e-9) << "already aligned";
+  EXPECT_NEAR(r.prior_rmsd, aligner.rmsd(), 1e-9);
+}
+
+TEST(AnchorSurvey, HuberLossSurvivesNlosRanges) {
+  Scene s = make_scene(6, 2, 8, 400, 0.02);
+  Rng rng(6, {2});
+  int injected = 0;
+  for (SurveyRange& r : s.problem.ranges)
+    if (rng.uniform01() < 0.05) {
+      r.range += rng.uniform(0.5, 3.0);
+      ++injected;
+    }
+  const SurveyResult robust = survey_anchors(s.problem);
+  EXPECT_LT(aligned_rmsd(robust.anchors, s.anchors), 0.02);
+  EXPECT_NEAR(robust.ranges_rejected, injected, 0.1 * injected);
+  SurveyOptions plain;
+  plain.loss_scale = 100;  // Huber with a huge scale: plain least squares
+  const SurveyResult squared = survey_anchors(s.problem, plain);
+  EXPECT_GT(aligned_rmsd(squared.anchors, s.anchors), 3 * aligned_rmsd(robust.anchors, s.anchors));
+}
+
+TEST(AnchorSurvey, AnchorRangesJoinTheProblem) {
+  Scene s = make_scene(7, 2, 5, 200, 0.0);
+  for (int a = 0; a < 5; ++a)
+    for (int b = a + 1; b < 5; ++b) s.problem.anchor_ranges.push_back({a, b, (s.anchors.col(a) - s.anchors.col(b)).norm()});
+  const SurveyResult r = survey_anchors(s.problem);
+  EXPECT_EQ(r.ranges_used, 5 * 200 + 10);
+  EXPECT_LT(aligned_rmsd(r.anchors, s.anchors), 1e-6);
+}
+
+TEST(AnchorSurvey, StandardDeviationsScaleWithTheNoise) {
+  const SurveyResult low = survey_anchors(make_scene(8, 2, 6, 300, 0.01).problem);
+  const SurveyResult high = survey_anchors(make_scene(8, 2, 6, 300, 0.03).problem);
+  EXPECT_EQ(low.anchor_std.col(0).norm(), 0.0) << "the origin anchor is fixed by the gauge";
+  EXPECT_EQ(low.anchor_std(1, 1), 0.0) << "anchor 1's y is fixed by the gauge";
+  for (int j = 1; j < 6; ++j) {
+    EXPECT_GT(low.anchor_std(0, j), 0.0);
+    EXPECT_NEAR(high.anchor_std(0, j) / low.anchor_std(0, j), 3.0, 0.5) << "anchor " << j;
+  }
+}
+
+TEST(AnchorSurvey, BadDataNamesTheAnchor) {
+  Scene s = make_scene(9, 2, 5, 100, 0.0);
+  // Anchor 4 heard from two positions only.
+  std::erase_if(s.problem.ranges, [](const SurveyRange& r) { return r.anchor == 4 && r.position >= 2; });
+  try {
+    survey_anchors(s.problem);
+    FAIL() << "expected a SurveyDataError";
+  } catch (const SurveyDataError& e) {
+    EXPECT_EQ(e.anchor(), 4);
+    EXPECT_STREQ(e.what(),
+                 "anchor 4: expected ranges from at least 3 tag positions (each with 3 or more anchors), got 2");
+  }
+  // A straight path: every anchor's mirror image fits too.
+  Scene line = make_scene(10, 2, 5, 100, 0.0);
+  for (int k = 0; k < 100; ++k) line.path.col(k) << -2.0 + 0.04 * k, 0.3;
+  line.problem.ranges.clear();
+  for (int k = 0; k < 100; ++k)
+    for (int j = 0; j < 5; ++j)
+      line.problem.ranges.push_back({j, k, std::sqrt((line.path.col(k) - line.anchors.col(j)).squaredNorm() + 0.01)});
+  try {
+    survey_anchors(line.problem);
+    FAIL() << "expected a SurveyDataError";
+  } catch (const SurveyDataError& e) {
+    EXPECT_EQ(e.anchor(), 0);
+    EXPECT_NE(std::string(e.what()).find("collinear path"), std::string::npos) << e.what();
+  }
+  SurveyProblem bad = s.problem;
+  bad.ranges[3].range = -1;
+  EXPECT_THROW(survey_anchors(bad), SurveyDataError);
+  SurveyOptions options;
+  options.loss_scale = 0;
+  EXPECT_THROW(survey_anchors(s.problem, options), std::invalid_argument);
+}
