@@ -66,7 +66,8 @@ Eigen::MatrixXd classical_mds(const Eigen::MatrixXd& distance, int d) {
 /// The rigid motion (with a reflection if needed) that puts anchor 0 at the origin, anchor 1
 /// on +x, anchor 2 on the +y side (3-D: in z = 0, anchor 3 on the +z side). Applied to
 /// anchors and positions together. Throws when the gauge anchors are degenerate.
-void to_gauge(Eigen::MatrixXd& anchors, Eigen::MatrixXd& positions) {
+/// With a prior, no reflection: the prior's handedness is kept for the proper alignment.
+void to_gauge(Eigen::MatrixXd& anchors, Eigen::MatrixXd& positions, bool reflect) {
   const auto d = anchors.rows();
   const Eigen::VectorXd origin = anchors.col(0);
   anchors.colwise() -= origin;
@@ -80,14 +81,20 @@ void to_gauge(Eigen::MatrixXd& anchors, Eigen::MatrixXd& positions) {
   Eigen::VectorXd e2 = anchors.col(2) - anchors.col(2).dot(frame.row(0).transpose()) * frame.row(0).transpose();
   if (e2.norm() < 1e-6 * scale)
     throw SurveyDataError(2, "anchor", "anchor 2: expected off the line through anchors 0 and 1 to fix the frame, got it on the line");
-  frame.row(1) = e2.normalized().transpose();
-  if (d == 3) {
+  if (d == 2) {
+    frame.row(1) << -frame(0, 1), frame(0, 0);  // +90 degrees: a proper rotation
+  } else {
+    frame.row(1) = e2.normalized().transpose();
     const Eigen::Vector3d a = frame.row(0).transpose(), b = frame.row(1).transpose();
     frame.row(2) = a.cross(b).transpose();
   }
   anchors = frame * anchors;
   positions = frame * positions;
-  if (d == 3 && anchors.cols() > 3 && anchors(2, 3) < 0) {
+  if (reflect && d == 2 && anchors(1, 2) < 0) {
+    anchors.row(1) *= -1.0;
+    positions.row(1) *= -1.0;
+  }
+  if (reflect && d == 3 && anchors.cols() > 3 && anchors(2, 3) < 0) {
     anchors.row(2) *= -1.0;
     positions.row(2) *= -1.0;
   }
@@ -275,7 +282,7 @@ SurveyResult survey_anchors(const SurveyProblem& problem, const SurveyOptions& o
     } catch (const std::invalid_argument&) {
       // A degenerate start (MDS collapsed): positions at the centroid; the solve may still recover.
     }
-    to_gauge(anchors, positions);
+    to_gauge(anchors, positions, !problem.prior.has_value());
     Start s;
     s.anchors.assign(anchors.data(), anchors.data() + anchors.size());
     s.positions.assign(positions.data(), positions.data() + positions.size());

@@ -129,7 +129,7 @@ TEST(LocateCli, SyntheticExactRanges3DRecoverPositionsTo1e9) {
   const CommandResult r = run_cli({"locate", "--anchors", (dir / "anchors.csv").string(), "--ranges",
                                (dir / "ranges.csv").string(), "--summary", (dir / "summary.json").string()});
   ASSERT_EQ(r.exit_code, 0) << r.err;
-  EXPECT_EQ(r.out.substr(0, r.out.find('\n')), "t,epoch,tag_id,x,y,z,err");
+  EXPECT_EQ(r.out.substr(0, r.out.find('\n')), "t,epoch,tag_id,x,y,z,cov_xx,cov_xy,cov_xz,cov_yy,cov_yz,cov_zz,rejected,err");
   EXPECT_LT(max_position_error(r.out, s.truth, 3), 1e-9);
   const nlohmann::json summary = read_json(dir / "summary.json");
   EXPECT_EQ(summary["fixes"]["located"], 120);
@@ -152,7 +152,7 @@ TEST(LocateCli, SyntheticExactRangesPlanarWithHeightRecoverTo1e9BothLinearAndRef
   const CommandResult r = run_cli({"locate", "--anchors", (dir / "anchors.csv").string(), "--ranges",
                                (dir / "ranges.csv").string(), "--height", "0.8", "--refine"});
   ASSERT_EQ(r.exit_code, 0) << r.err;
-  EXPECT_EQ(r.out.substr(0, r.out.find('\n')), "t,epoch,tag_id,x,y,x_linear,y_linear,err,err_linear");
+  EXPECT_EQ(r.out.substr(0, r.out.find('\n')), "t,epoch,tag_id,x,y,x_linear,y_linear,cov_xx,cov_xy,cov_yy,rejected,err,err_linear");
   EXPECT_LT(max_position_error(r.out, s.truth, 2, 3), 1e-9);
   EXPECT_LT(max_position_error(r.out, s.truth, 2, 5), 1e-9);
   // The same anchors without --height are (nearly) coplanar: a free solve is refused.
@@ -247,7 +247,8 @@ TEST(LocateCli, MidRecordingRawRangesPlanarRmseAbout15cm) {
   const double rmse = s["error"]["rmse"];
   EXPECT_GT(rmse, 0.13);  // raw ranges read long: not suspiciously good either
   EXPECT_LT(rmse, 0.16);
-  EXPECT_NE(r.err.find("rmse 0.14"), std::string::npos) << r.err;  // the summary is on stderr too
+  // 0.1505 with the robust test (default), 0.1485 without it (docs/localization.md).
+  EXPECT_NE(r.err.find("rmse 0.15"), std::string::npos) << r.err;  // the summary is on stderr too
   EXPECT_EQ(parse_csv(r.out).size(), 3874u);
 }
 

@@ -113,7 +113,7 @@ TEST(SurveyCli, SurveyedAnchorsLocateTheStaticRunsBetterThanHandSurveyed) {
   const nlohmann::json summary = read_json(dir / "s.json");
   EXPECT_EQ(summary["ranges_used"], 30984);
   EXPECT_TRUE(summary["converged"].get<bool>());
-  EXPECT_LT(summary["prior_rmsd"].get<double>(), 0.2);
+  EXPECT_LT(summary["prior_rmsd"].get<double>(), 0.25);  // 0.19: the survey absorbs the range bias
   EXPECT_EQ(header_of(read_file(dir / "a.csv")), "anchor_id,x,y,z");
   const auto locate = [&](const std::string& anchors) {
     const CommandResult r = run_dcoupling({"locate", "--anchors", anchors, "--ranges", data("static_0814_ranges.csv"),

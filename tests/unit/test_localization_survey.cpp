@@ -99,8 +99,11 @@ TEST(AnchorSurvey, Exact3DRangesRecoverAnchors) {
   EXPECT_LT(seeded.residual_rms, 1e-6);
 }
 
-TEST(AnchorSurvey, PriorGivesItsFrame) {
+TEST(AnchorSurvey, PriorGivesItsFrameWhicheverItsHandedness) {
+  for (const bool mirrored : {false, true}) {
   Scene s = make_scene(5, 2, 6, 300, 0.0);
+  if (mirrored) s.anchors.row(1) *= -1.0;  // clockwise anchors: the ranges are the mirrored scene's
+  if (mirrored) s.path.row(1) *= -1.0;
   Rng rng(5, {1});
   Eigen::MatrixXd prior = s.anchors;
   for (Eigen::Index i = 0; i < prior.size(); ++i) prior.data()[i] += rng.uniform(-0.1, 0.1);
@@ -115,6 +118,7 @@ TEST(AnchorSurvey, PriorGivesItsFrame) {
   aligner.align(r.anchors, prior);
   EXPECT_LT((aligner.rotation() - Eigen::MatrixXd::Identity(2, 2)).norm(), 1e-9) << "already aligned";
   EXPECT_NEAR(r.prior_rmsd, aligner.rmsd(), 1e-9);
+  }
 }
 
 TEST(AnchorSurvey, HuberLossSurvivesNlosRanges) {
