@@ -69,6 +69,7 @@ TEST(NoAllocation, LocalizerCacheMissAllocatesSoTheCounterIsLive) {
   LocalizerOptions planar;
   planar.dimension = 2;
   planar.tag_height = 0.96;
+  planar.robust = false;  // the robust test would also build the leave-one-out subsets
   RangeLocalizer localizer(room(), planar);
   const std::vector<RangeMeasurement> subset{{0, 4.0}, {2, 4.0}, {4, 4.0}, {6, 4.0}};
   const std::size_t before = allocation_count();

@@ -228,7 +228,7 @@ TEST(LocateStream, ExactRangesGiveExactPositionsAcrossBufferBoundaries) {
     std::istringstream lines(run.out);
     std::string header, row;
     std::getline(lines, header);
-    EXPECT_EQ(header, "t,epoch,tag_id,x,y");
+    EXPECT_EQ(header, "t,epoch,tag_id,x,y,cov_xx,cov_xy,cov_yy,rejected");
     const double expected[3][2] = {{1.0, 1.0}, {3.0, 2.5}, {1.5, 1.25}};
     const char* tags[3] = {"t1", "t2", "t1"};
     for (int k = 0; k < 3; ++k) {
@@ -236,7 +236,8 @@ TEST(LocateStream, ExactRangesGiveExactPositionsAcrossBufferBoundaries) {
       std::vector<std::string> f;
       std::stringstream ss(row);
       for (std::string part; std::getline(ss, part, ',');) f.push_back(part);
-      ASSERT_EQ(f.size(), 5u) << row;
+      ASSERT_EQ(f.size(), 9u) << row;
+      EXPECT_EQ(f[8], "0") << "exact ranges: nothing rejected";
       EXPECT_EQ(f[2], tags[k]);
       EXPECT_NEAR(std::stod(f[3]), expected[k][0], 1e-9) << row;
       EXPECT_NEAR(std::stod(f[4]), expected[k][1], 1e-9) << row;
@@ -274,7 +275,7 @@ TEST(LocateStream, GroundTruthGivesErrorAndRefineAddsLinearColumns) {
   LocateSettings settings;
   settings.localizer.refine = true;
   const StreamRun run = locate_text(ranges, settings);
-  EXPECT_EQ(run.out.substr(0, run.out.find('\n')), "t,epoch,tag_id,x,y,x_linear,y_linear,err,err_linear");
+  EXPECT_EQ(run.out.substr(0, run.out.find('\n')), "t,epoch,tag_id,x,y,x_linear,y_linear,cov_xx,cov_xy,cov_yy,rejected,err,err_linear");
   ASSERT_TRUE(run.summary.has_error);
   EXPECT_EQ(run.summary.error.count, 1u);
   EXPECT_EQ(run.summary.refine_status.at("converged"), 1u);
