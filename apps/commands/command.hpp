@@ -37,5 +37,6 @@ void describe_verbs(CLI::App& app);
 /// -q/--quiet on every verb; apply_quiet after parsing silences all but errors.
 void add_quiet_flags(CLI::App& app);
 void apply_quiet(const CLI::App& app);
+void register_survey(CLI::App& app, Action& action);
 
 }  // namespace dcoupling::cli

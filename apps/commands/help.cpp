@@ -18,6 +18,7 @@ const std::vector<VerbExample>& verb_examples() {
       {"locate", "dcoupling locate --anchors anchors.csv --ranges ranges.csv > positions.csv"},
       {"calibrate", "dcoupling calibrate --anchors anchors.csv --ranges survey.csv > bias.csv"},
       {"export", "dcoupling export examples/homing.yaml --out dc_controller.h"},
+      {"survey", "dcoupling survey --ranges ranges.csv --dimension 2 --anchor-height 1.2 --tag-height 0.9 --out anchors.csv"},
   };
   return examples;
 }
