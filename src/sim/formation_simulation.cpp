@@ -109,6 +109,10 @@ FormationResult run(Dynamics dynamics, const FormationProblem& problem, const Ei
   if (w < options.converged_below) finish(RunStatus::converged, 0, x, w, true);
 
   for (std::int64_t step = 0; step < total_steps && !finished; ++step) {
+    if (options.cancelled()) {
+      finish(RunStatus::max_time, step, x, w, true);
+      break;
+    }
     const double t = static_cast<double>(step) * options.dt;
     const bool record = observer && step % options.record_every == 0;
     ws.previous = x;

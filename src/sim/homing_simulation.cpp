@@ -87,6 +87,11 @@ HomingResult simulate_homing(const HomingProblem& problem, const std::vector<Hom
   }
 
   for (std::int64_t step = 0; step < total_steps && active > 0; ++step) {
+    if (options.cancelled()) {
+      for (std::size_t k = 0; k < agents.size(); ++k)
+        if (work[k].active) finish(k, RunStatus::max_time, step, work[k].x);
+      break;
+    }
     const double t = static_cast<double>(step) * options.dt;
     const bool record = observer && step % options.record_every == 0;
     for (std::size_t k = 0; k < agents.size(); ++k) {

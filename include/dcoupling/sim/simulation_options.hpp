@@ -1,5 +1,6 @@
 #pragma once
 /// Fixed-step integration settings and run outcomes shared by every simulator.
+#include <atomic>
 #include <cstdint>
 #include <string>
 #include <string_view>
@@ -22,6 +23,11 @@ struct SimulationOptions {
   double diverged_above = 1e6;    ///< stop when a state norm exceeds (or is not finite)
   int record_every = 1;           ///< record every k-th step (the final state always)
   std::int64_t max_steps = 100'000'000;  ///< sanity limit on duration / dt
+  /// Polled once per step when set (the Python bindings' Ctrl-C): once true, the run ends
+  /// where it is, as if the duration had run out (status max_time).
+  const std::atomic<bool>* cancel = nullptr;
+
+  bool cancelled() const { return cancel && cancel->load(std::memory_order_relaxed); }
 
   std::int64_t step_count() const;
   bool is_valid(std::string* why) const;
