@@ -51,6 +51,7 @@ add_library(dcoupling_io
   io/formation_output.cpp
   io/c_header.cpp
   io/sweep_checkpoint.cpp
+  io/scenario_sweep.cpp
 )
 add_library(dcoupling::io ALIAS dcoupling_io)
 set_target_properties(dcoupling_io PROPERTIES EXPORT_NAME io POSITION_INDEPENDENT_CODE ON)

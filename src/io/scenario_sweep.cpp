@@ -1,9 +1,11 @@
-#include "sweep_support.hpp"
+#include "dcoupling/io/scenario_sweep.hpp"
 
-namespace dcoupling::cli {
+#include <memory>
 
-ScenarioSweep make_scenario_sweep(const io::Scenario& scenario, bool sweep_rotation, bool sweep_perturbation) {
-  if (scenario.task == io::Task::formation) {
+namespace dcoupling::io {
+
+ScenarioSweep make_scenario_sweep(const Scenario& scenario, bool sweep_rotation, bool sweep_perturbation) {
+  if (scenario.task == Task::formation) {
     const auto problem = std::make_shared<const FormationProblem>(prepare_formation(scenario.formation));
     const FormationScenario formation = scenario.formation;
     const SimulationOptions options = scenario.simulation;
@@ -25,4 +27,4 @@ ScenarioSweep make_scenario_sweep(const io::Scenario& scenario, bool sweep_rotat
           [homing, keep](const SweepPoint& p) { return homing_predicted_stable(homing, p, keep); }};
 }
 
-}  // namespace dcoupling::cli
+}  // namespace dcoupling::io
