@@ -71,3 +71,8 @@ if(TARGET dcoupling_cli)
   add_dependencies(dcoupling_mpi_tests dcoupling_cli)
   gtest_discover_tests(dcoupling_mpi_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS mpi TIMEOUT 600)
 endif()
+
+# The Python package's pytest suite (tests/python/, label `python`) when the package is built.
+if(TARGET dcoupling_python)
+  add_subdirectory(python)
+endif()

@@ -1,0 +1,270 @@
+// simulate() and predict(): the library's simulators with in-memory recorders that fill
+// numpy arrays, and summary.json's content from the same writers as `dcoupling run`.
+#include <pybind11/stl.h>
+
+#include <algorithm>
+#include <limits>
+#include <memory>
+#include <variant>
+
+#include "common.hpp"
+#include "dcoupling/analysis/formation_linearization.hpp"
+#include "dcoupling/io/formation_output.hpp"
+#include "dcoupling/io/homing_output.hpp"
+#include "dcoupling/io/scenario.hpp"
+
+namespace dcoupling::python {
+namespace {
+
+using io::Scenario;
+
+// Samples a run records: every record_every-th step plus the final state.
+std::size_t expected_samples(const SimulationOptions& o) {
+  return static_cast<std::size_t>(o.step_count() / o.record_every) + 2;
+}
+constexpr std::size_t kMaxReservedDoubles = std::size_t{1} << 27;  // 1 GiB: beyond, grow as needed
+
+// Formation samples as flat row-major blocks: X (n x m, column-major) is already the
+// (m, n) C-order block numpy wants, so each sample is one contiguous copy.
+class FormationArrays final : public FormationObserver {
+ public:
+  FormationArrays(std::size_t block, bool with_estimates, std::size_t samples) : with_estimates_(with_estimates) {
+    if (samples * block * 2 < kMaxReservedDoubles) {
+      t.reserve(samples), W.reserve(samples), positions.reserve(samples * block);
+      if (with_estimates) estimates.reserve(samples * block);
+    }
+  }
+  void on_sample(double time, const Eigen::MatrixXd& X, const Eigen::MatrixXd* estimate, double w) override {
+    t.push_back(time);
+    W.push_back(w);
+    positions.insert(positions.end(), X.data(), X.data() + X.size());
+    if (with_estimates_ && estimate) estimates.insert(estimates.end(), estimate->data(), estimate->data() + estimate->size());
+  }
+  bool with_estimates_;
+  std::vector<double> t, W, positions, estimates;
+};
+
+// Homing agents run (and stop) independently: samples per agent, merged on a common t later.
+class HomingArrays final : public HomingObserver {
+ public:
+  HomingArrays(int agents, int n, std::size_t samples) : agents_(static_cast<std::size_t>(agents)), n_(n) {
+    if (samples * agents_.size() * static_cast<std::size_t>(n) * 2 < kMaxReservedDoubles)
+      for (auto& a : agents_) {
+        a.t.reserve(samples), a.V.reserve(samples);
+        a.positions.reserve(samples * static_cast<std::size_t>(n));
+        a.estimates.reserve(samples * static_cast<std::size_t>(n));
+      }
+  }
+  void on_sample(double time, int agent, const Eigen::VectorXd& x, const Eigen::VectorXd& estimate,
+                 double V) override {
+    Agent& a = agents_[static_cast<std::size_t>(agent)];
+    a.t.push_back(time);
+    a.V.push_back(V);
+    a.positions.insert(a.positions.end(), x.data(), x.data() + x.size());
+    a.estimates.insert(a.estimates.end(), estimate.data(), estimate.data() + estimate.size());
+  }
+  struct Agent {
+    std::vector<double> t, V, positions, estimates;
+  };
+  std::vector<Agent> agents_;
+  int n_;
+};
+
+struct FormationRun {
+  std::shared_ptr<const Scenario> scenario;
+  std::shared_ptr<const FormationProblem> problem;
+  Eigen::MatrixXd start;
+  FormationResult result;
+};
+
+struct HomingRun {
+  std::shared_ptr<const Scenario> scenario;
+  std::shared_ptr<const PreparedHoming> prepared;
+  HomingResult result;
+};
+
+py::object json_to_python(const nlohmann::json& j) {
+  return py::module_::import("json").attr("loads")(j.dump());
+}
+
+/// What simulate() returns: arrays filled during the run, the summary built on request.
+struct Result {
+  py::object t, positions, estimates, metric, recorded;
+  std::string status, metric_name;
+  std::int64_t steps = 0;
+  double time = 0.0;
+  std::variant<FormationRun, HomingRun> run;
+  py::object summary_cache;
+
+  py::object summary() {
+    if (summary_cache) return summary_cache;
+    if (const auto* f = std::get_if<FormationRun>(&run)) {
+      std::optional<FormationLinearization> linearization;
+      if (io::linearization_affordable(*f->problem)) linearization = linearize_formation(*f->problem);
+      summary_cache = json_to_python(io::formation_summary(*f->scenario, *f->problem, f->start, f->result, linearization));
+    } else {
+      const auto& h = std::get<HomingRun>(run);
+      summary_cache = json_to_python(io::homing_summary(*h.scenario, *h.prepared, h.result));
+    }
+    return summary_cache;
+  }
+};
+
+std::shared_ptr<Scenario> with_seed(const std::shared_ptr<Scenario>& scenario, std::optional<std::uint64_t> seed) {
+  if (!seed || *seed == scenario->seed) return scenario;
+  auto copy = std::make_shared<Scenario>(*scenario);
+  copy->seed = *seed;
+  return copy;
+}
+
+Result simulate_formation_arrays(std::shared_ptr<const Scenario> scenario, bool record) {
+  struct Out {
+    std::shared_ptr<FormationProblem> problem;
+    Eigen::MatrixXd start;
+    FormationResult result;
+    std::unique_ptr<FormationArrays> arrays;
+  };
+  Out out = run_interruptible([&](const std::atomic<bool>& cancel) {
+    Out o;
+    o.problem = std::make_shared<FormationProblem>(prepare_formation(scenario->formation));
+    o.start = formation_start(scenario->formation, scenario->seed);
+    SimulationOptions options = scenario->simulation;
+    options.cancel = &cancel;
+    const bool with_estimates = o.problem->law() == FormationLaw::distance_coupled;
+    if (record)
+      o.arrays = std::make_unique<FormationArrays>(static_cast<std::size_t>(o.problem->dimension()) *
+                                                       static_cast<std::size_t>(o.problem->agent_count()),
+                                                   with_estimates, expected_samples(options));
+    o.result = simulate_formation(*o.problem, o.start, options, scenario->seed, o.arrays.get());
+    if (cancel.load()) throw Cancelled();
+    return o;
+  });
+  Result r;
+  r.status = std::string(to_string(out.result.status));
+  r.steps = out.result.steps;
+  r.time = out.result.time;
+  r.metric_name = "W";
+  const py::ssize_t m = out.problem->agent_count(), n = out.problem->dimension();
+  if (out.arrays) {
+    FormationArrays& a = *out.arrays;
+    const py::ssize_t samples = static_cast<py::ssize_t>(a.t.size());
+    r.t = adopt(std::move(a.t), {samples});
+    r.metric = adopt(std::move(a.W), {samples});
+    r.positions = adopt(std::move(a.positions), {samples, m, n});
+    r.estimates = a.with_estimates_ ? py::object(adopt(std::move(a.estimates), {samples, m, n})) : py::none();
+  } else {
+    r.t = r.metric = r.positions = r.estimates = py::none();
+  }
+  r.recorded = py::none();
+  r.run = FormationRun{std::move(scenario), std::move(out.problem), std::move(out.start), std::move(out.result)};
+  return r;
+}
+
+Result simulate_homing_arrays(std::shared_ptr<const Scenario> scenario, bool record) {
+  struct Out {
+    std::shared_ptr<PreparedHoming> prepared;
+    HomingResult result;
+    std::unique_ptr<HomingArrays> arrays;
+  };
+  Out out = run_interruptible([&](const std::atomic<bool>& cancel) {
+    Out o;
+    o.prepared = std::make_shared<PreparedHoming>(prepare_homing(scenario->homing));
+    SimulationOptions options = scenario->simulation;
+    options.cancel = &cancel;
+    const int agents = static_cast<int>(o.prepared->agents.size());
+    if (record) o.arrays = std::make_unique<HomingArrays>(agents, scenario->homing.dimension(), expected_samples(options));
+    o.result = simulate_homing(o.prepared->problem, o.prepared->agents, options, scenario->seed, o.arrays.get());
+    if (cancel.load()) throw Cancelled();
+    return o;
+  });
+  Result r;
+  r.status = std::string(to_string(out.result.status));
+  r.steps = out.result.steps;
+  r.time = out.result.time;
+  r.metric_name = "V";
+  if (out.arrays) {
+    // The common time axis: every sample time of any agent. Agents that have stopped (or,
+    // with record_every > 1, one that stopped between two recorded steps) are NaN there.
+    auto& agents = out.arrays->agents_;
+    const std::size_t n = static_cast<std::size_t>(out.arrays->n_), count = agents.size();
+    std::vector<double> t;
+    for (const auto& a : agents) t.insert(t.end(), a.t.begin(), a.t.end());
+    std::sort(t.begin(), t.end());
+    t.erase(std::unique(t.begin(), t.end()), t.end());
+    const std::size_t samples = t.size();
+    const double nan = std::numeric_limits<double>::quiet_NaN();
+    std::vector<double> positions(samples * count * n, nan), estimates(samples * count * n, nan), V(samples * count, nan);
+    std::vector<bool> mask(samples * count, false);
+    for (std::size_t k = 0; k < count; ++k) {
+      const auto& a = agents[k];
+      std::size_t row = 0;
+      for (std::size_t s = 0; s < a.t.size(); ++s) {
+        while (t[row] != a.t[s]) ++row;
+        const std::size_t cell = row * count + k;
+        std::copy_n(a.positions.begin() + static_cast<std::ptrdiff_t>(s * n), n, positions.begin() + static_cast<std::ptrdiff_t>(cell * n));
+        std::copy_n(a.estimates.begin() + static_cast<std::ptrdiff_t>(s * n), n, estimates.begin() + static_cast<std::ptrdiff_t>(cell * n));
+        V[cell] = a.V[s];
+        mask[cell] = true;
+      }
+    }
+    const auto S = static_cast<py::ssize_t>(samples), A = static_cast<py::ssize_t>(count), N = static_cast<py::ssize_t>(n);
+    r.t = adopt(std::move(t), {S});
+    r.positions = adopt(std::move(positions), {S, A, N});
+    r.estimates = adopt(std::move(estimates), {S, A, N});
+    r.metric = adopt(std::move(V), {S, A});
+    py::array_t<bool> recorded({S, A});
+    bool* flags = recorded.mutable_data();
+    for (std::size_t i = 0; i < mask.size(); ++i) flags[i] = mask[i];
+    r.recorded = recorded;
+  } else {
+    r.t = r.metric = r.positions = r.estimates = r.recorded = py::none();
+  }
+  r.run = HomingRun{std::move(scenario), std::move(out.prepared), std::move(out.result)};
+  return r;
+}
+
+py::object predict(const Scenario& s) {
+  if (s.task == io::Task::homing) {
+    const PreparedHoming prepared = prepare_homing(s.homing);
+    return json_to_python(io::prediction_json(prepared.prediction, prepared.agents));
+  }
+  const FormationProblem problem = prepare_formation(s.formation);
+  if (!io::linearization_affordable(problem)) return py::none();
+  const FormationLinearization lin = [&] {
+    py::gil_scoped_release release;
+    return linearize_formation(problem);
+  }();
+  return json_to_python(io::linearization_json(lin));
+}
+
+}  // namespace
+
+void init_simulate(py::module_& m) {
+  py::class_<Result>(m, "Result")
+      .def_readonly("t", &Result::t)
+      .def_readonly("positions", &Result::positions)
+      .def_readonly("estimates", &Result::estimates)
+      .def_readonly("metric", &Result::metric)
+      .def_readonly("metric_name", &Result::metric_name)
+      .def_readonly("recorded", &Result::recorded)
+      .def_readonly("status", &Result::status)
+      .def_readonly("steps", &Result::steps)
+      .def_readonly("time", &Result::time)
+      .def_property_readonly("summary", &Result::summary)
+      .def("__repr__", [](const Result& r) {
+        const std::string samples = r.t.is_none() ? "not recorded" : std::to_string(py::len(r.t)) + " samples";
+        return "<dcoupling.Result " + r.status + " after " + std::to_string(r.steps) + " steps (t = " +
+               std::string(py::str(py::float_(r.time))) + "), " + samples + ">";
+      });
+
+  m.def(
+      "_simulate",
+      [](const std::shared_ptr<Scenario>& scenario, std::optional<std::uint64_t> seed, bool record) {
+        auto s = with_seed(scenario, seed);
+        return s->task == io::Task::formation ? simulate_formation_arrays(s, record) : simulate_homing_arrays(s, record);
+      },
+      py::arg("scenario"), py::arg("seed") = py::none(), py::arg("record") = true);
+  m.def("_predict", &predict, py::arg("scenario"));
+}
+
+}  // namespace dcoupling::python

@@ -1,0 +1,92 @@
+// sweep(): the same trials, seeds and counts as `dcoupling sweep` (roa.csv) as numpy columns.
+#include <pybind11/stl.h>
+
+#include "common.hpp"
+#include "dcoupling/analysis/parallel.hpp"
+#include "dcoupling/analysis/sweep.hpp"
+#include "dcoupling/io/scenario_sweep.hpp"
+
+namespace dcoupling::python {
+namespace {
+
+std::vector<double> range_from(py::handle range, const char* name) {
+  std::vector<double> parts;
+  try {
+    parts = range.cast<std::vector<double>>();
+  } catch (const py::cast_error&) {
+    throw py::value_error(std::string(name) + ": expected (from, to, step) numbers, got " + std::string(py::repr(range)));
+  }
+  if (parts.size() != 3)
+    throw py::value_error(std::string(name) + ": expected (from, to, step), got " + std::to_string(parts.size()) +
+                          " numbers");
+  try {
+    return inclusive_range(parts[0], parts[1], parts[2]);
+  } catch (const std::invalid_argument& e) {
+    throw py::value_error(std::string(name) + ": " + e.what());
+  }
+}
+
+py::dict sweep(const io::Scenario& scenario, py::handle rotations, py::handle perturbations, int trials,
+               std::optional<int> threads, std::optional<std::uint64_t> seed) {
+  SweepSpec spec;
+  if (!rotations.is_none()) spec.rotations_deg = range_from(rotations, "rotations");
+  if (!perturbations.is_none()) spec.perturbations = range_from(perturbations, "perturbations");
+  if (spec.rotations_deg.empty() && spec.perturbations.empty())
+    throw py::value_error("sweep: expected rotations and/or perturbations, got neither");
+  if (trials < 1) throw py::value_error("trials: expected at least 1, got " + std::to_string(trials));
+  if (threads && *threads < 1) throw py::value_error("threads: expected at least 1, got " + std::to_string(*threads));
+  spec.trials = trials;
+  spec.threads = threads ? *threads : hardware_threads();
+  spec.seed = seed ? *seed : scenario.seed;
+  const bool by_rotation = !spec.rotations_deg.empty(), by_perturbation = !spec.perturbations.empty();
+
+  const std::vector<SweepCell> cells = run_interruptible([&](const std::atomic<bool>& cancel) {
+    io::Scenario s = scenario;
+    s.simulation.cancel = &cancel;  // a trial under way stops within one step
+    const io::ScenarioSweep sw = io::make_scenario_sweep(s, by_rotation, by_perturbation);
+    const TrialFunction trial = [&](const SweepPoint& p, std::uint64_t trial_seed) {
+      if (cancel.load(std::memory_order_relaxed)) throw Cancelled();
+      const RunStatus status = sw.trial(p, trial_seed);
+      if (cancel.load(std::memory_order_relaxed)) throw Cancelled();  // its outcome is not a real one
+      return status;
+    };
+    return run_sweep(spec, trial, sw.predicted);
+  });
+
+  const auto count = static_cast<py::ssize_t>(cells.size());
+  py::array_t<double> rotation(count), perturbation(count), fraction(count);
+  py::array_t<std::int64_t> trial_count(count), converged(count), diverged(count), undecided(count);
+  py::array_t<bool> predicted(count);
+  for (py::ssize_t i = 0; i < count; ++i) {
+    const SweepCell& c = cells[static_cast<std::size_t>(i)];
+    rotation.mutable_at(i) = c.point.rotation_deg;
+    perturbation.mutable_at(i) = c.point.perturbation;
+    trial_count.mutable_at(i) = c.trials;
+    converged.mutable_at(i) = c.converged;
+    diverged.mutable_at(i) = c.diverged;
+    undecided.mutable_at(i) = c.undecided;
+    fraction.mutable_at(i) = c.diverged_fraction();
+    predicted.mutable_at(i) = c.predicted_stable;
+  }
+  // The columns of roa.csv, in its order.
+  py::dict out;
+  if (by_rotation) out["rotation_deg"] = rotation;
+  if (by_perturbation) out["perturbation"] = perturbation;
+  out["trials"] = trial_count;
+  out["converged"] = converged;
+  out["diverged"] = diverged;
+  out["undecided"] = undecided;
+  out["diverged_fraction"] = fraction;
+  out["predicted_stable"] = predicted;
+  return out;
+}
+
+}  // namespace
+
+void init_sweep(py::module_& m) {
+  m.def("_sweep", &sweep, py::arg("scenario"), py::arg("rotations") = py::none(),
+        py::arg("perturbations") = py::none(), py::arg("trials") = 100, py::arg("threads") = py::none(),
+        py::arg("seed") = py::none());
+}
+
+}  // namespace dcoupling::python

@@ -1,0 +1,26 @@
+# pytest files, one ctest entry each (label `python`), against the package in <build>/python.
+execute_process(COMMAND ${DCOUPLING_PYTHON_EXECUTABLE} -c "import pytest" RESULT_VARIABLE no_pytest
+                OUTPUT_QUIET ERROR_QUIET)
+if(no_pytest)
+  message(STATUS "dcoupling Python tests: skipped (${DCOUPLING_PYTHON_EXECUTABLE} has no pytest; Debian: python3-pytest)")
+  return()
+endif()
+set(environment "PYTHONPATH=${PROJECT_BINARY_DIR}/python" "DCOUPLING_SOURCE_DIR=${PROJECT_SOURCE_DIR}"
+    "MPLBACKEND=Agg" "PYTHONDONTWRITEBYTECODE=1")
+if(TARGET dcoupling_cli)
+  list(APPEND environment "DCOUPLING_BINARY=$<TARGET_FILE:dcoupling_cli>")
+endif()
+file(GLOB DCOUPLING_PYTESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/test_*.py)
+foreach(file ${DCOUPLING_PYTESTS})
+  get_filename_component(name ${file} NAME_WE)
+  add_test(NAME python.${name}
+           COMMAND ${DCOUPLING_PYTHON_EXECUTABLE} -m pytest -q -p no:cacheprovider
+                   --basetemp=${CMAKE_CURRENT_BINARY_DIR}/tmp_${name} ${file})
+  set_tests_properties(python.${name} PROPERTIES LABELS python ENVIRONMENT "${environment}")
+endforeach()
+# cmake --install puts an importable package under the prefix's site directory.
+add_test(NAME python.install
+         COMMAND ${CMAKE_COMMAND} -D BUILD_DIR=${PROJECT_BINARY_DIR} -D WORK_DIR=${CMAKE_CURRENT_BINARY_DIR}/install_work
+                 -D PYTHON=${DCOUPLING_PYTHON_EXECUTABLE} -D SITE_DIR=${DCOUPLING_PYTHON_INSTALL_DIR}
+                 -P ${CMAKE_CURRENT_SOURCE_DIR}/install_check.cmake)
+set_tests_properties(python.install PROPERTIES LABELS python)

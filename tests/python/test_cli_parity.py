@@ -1,0 +1,93 @@
+"""The same scenario through dcoupling.simulate / sweep and through the command line: the
+same numbers to the last bit (CSV text parsed back, compared as float.hex)."""
+import csv
+import json
+
+import numpy as np
+import pytest
+
+import dcoupling
+
+
+def read_csv(path):
+    with open(path, newline="") as f:
+        rows = list(csv.reader(f))
+    return rows[0], rows[1:]
+
+
+def hexes(values):
+    return [float(v).hex() for v in values]
+
+
+def by_agent_rows(result, agent, with_estimates):
+    """Result samples of one agent as trajectory.csv writes them: t, agent, coords, est_coords."""
+    rows = []
+    recorded = result.recorded[:, agent] if result.recorded is not None else np.ones(len(result.t), bool)
+    for i in np.flatnonzero(recorded):
+        row = [result.t[i], agent, *result.positions[i, agent]]
+        if with_estimates:
+            row += list(result.estimates[i, agent])
+        rows.append(row)
+    return rows
+
+
+@pytest.mark.parametrize("example", ["formation.yaml", "formation_gradient.yaml", "homing.yaml", "homing_3d.yaml"])
+def test_run_outputs_are_bit_identical(cli, source_dir, tmp_path, example):
+    path = source_dir / "examples" / example
+    cli("run", path, "--out", tmp_path)
+    result = dcoupling.simulate(dcoupling.load_scenario(path))
+
+    header, rows = read_csv(tmp_path / "trajectory.csv")
+    with_estimates = any(h.startswith("est_") for h in header)
+    assert with_estimates == (result.estimates is not None)
+    m = result.positions.shape[1]
+    expected = [r for k in range(m) for r in by_agent_rows(result, k, with_estimates)]
+    assert len(rows) == len(expected)
+    for got, want in zip(rows, expected):
+        assert int(got[1]) == want[1]
+        assert hexes(got[:1] + got[2:]) == hexes([want[0], *want[2:]])
+
+    header, rows = read_csv(tmp_path / "metrics.csv")
+    if header == ["t", "W"]:
+        assert hexes(r[0] for r in rows) == hexes(result.t)
+        assert hexes(r[1] for r in rows) == hexes(result.metric)
+    else:
+        assert header == ["t", "agent", "V"]
+        want = [(result.t[i], k, result.metric[i, k]) for k in range(m) for i in np.flatnonzero(result.recorded[:, k])]
+        assert [(float(t).hex(), int(k), float(v).hex()) for t, k, v in rows] == [
+            (t.hex(), k, v.hex()) for t, k, v in want]
+
+    with open(tmp_path / "summary.json") as f:
+        summary = json.load(f)
+    assert summary == result.summary  # same keys, same values (JSON numbers round-trip)
+    assert list(summary) == list(result.summary)
+    prediction_key = "prediction" if summary["task"] == "homing" else "linearization"
+    assert dcoupling.predict(dcoupling.load_scenario(path)) == summary.get(prediction_key)
+
+
+@pytest.mark.parametrize("example,rotations,perturbations", [
+    ("homing.yaml", (-180, 180, 60), None),
+    ("formation.yaml", (0, 180, 45), None),
+    ("formation.yaml", None, (0, 10, 5)),
+    ("homing.yaml", (0, 90, 90), (0, 2, 1)),
+])
+def test_sweep_counts_match_roa_csv(cli, source_dir, tmp_path, example, rotations, perturbations):
+    path = source_dir / "examples" / example
+    args = ["sweep", path, "--trials", 6, "--threads", 2, "--out", tmp_path]
+    if rotations:
+        args += ["--rotations", ":".join(map(str, rotations))]
+    if perturbations:
+        args += ["--perturbations", ":".join(map(str, perturbations))]
+    cli(*args)
+    header, rows = read_csv(tmp_path / "roa.csv")
+    columns = dcoupling.sweep(dcoupling.load_scenario(path), rotations=rotations, perturbations=perturbations,
+                              trials=6, threads=1)
+    assert list(columns) == header
+    for k, name in enumerate(header):
+        got = [r[k] for r in rows]
+        if columns[name].dtype == bool:
+            assert columns[name].astype(int).tolist() == [int(v) for v in got]
+        elif columns[name].dtype.kind == "i":
+            assert columns[name].tolist() == [int(v) for v in got]
+        else:
+            assert hexes(columns[name]) == hexes(got)

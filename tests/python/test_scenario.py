@@ -1,0 +1,84 @@
+"""Scenarios: the YAML loader's keys and messages, dicts through the same loader."""
+import numpy as np
+import pytest
+
+import dcoupling
+
+FORMATION = """task: formation
+formation: [[0, 0], [10, 0], [10, 10], [0, 10]]
+start: {perturbation: 2}
+controller: {gain: -5}
+simulation: {dt: 0.05, duration: 2}
+"""
+
+
+def test_attributes_are_rows_as_points(tmp_path):
+    path = tmp_path / "f.yaml"
+    path.write_text(FORMATION)
+    s = dcoupling.load_scenario(path)
+    assert s.task == "formation" and s.law == "distance-coupled" and s.dimension == 2 and s.agent_count == 4
+    assert s.formation.tolist() == [[0, 0], [10, 0], [10, 10], [0, 10]]
+    np.testing.assert_array_equal(s.gain, -5 * np.eye(2))
+    assert s.simulation["dt"] == 0.05 and s.simulation["steps"] == 40 and s.seed == 1
+    assert s.pairs == "all" and s.anchors is None and s.noise == {"model": "none", "magnitude": 0.0}
+    assert s.start["perturbation"] == 2 and s.start_positions.shape == (4, 2)
+    assert s.source == str(path)
+
+
+def test_input_error_has_the_cli_message(cli, tmp_path):
+    path = tmp_path / "bad.yaml"
+    path.write_text(FORMATION.replace("controller: {gain: -5}", "controller: {gian: -5}"))
+    with pytest.raises(dcoupling.InputError) as e:
+        dcoupling.load_scenario(path)
+    err = e.value
+    assert isinstance(err, ValueError)
+    assert (err.file, err.line, err.column) == (str(path), 4, 14)
+    assert err.key == "controller.gian"
+    done = cli("check", path, check=False)
+    assert done.returncode == 2
+    assert done.stderr.strip() == "error: " + str(err)
+
+
+def test_input_error_without_the_cli(tmp_path):
+    path = tmp_path / "bad.yaml"
+    path.write_text(FORMATION.replace("dt: 0.05", "dt: -1"))
+    with pytest.raises(dcoupling.InputError) as e:
+        dcoupling.load_scenario(path)
+    assert e.value.key == "simulation.dt" and e.value.line == 5
+    assert str(e.value).startswith(f"{path}:5:") and "expected" in str(e.value)
+
+
+def test_dict_goes_through_the_same_loader(tmp_path):
+    path = tmp_path / "f.yaml"
+    path.write_text(FORMATION)
+    d = {"task": "formation", "formation": np.array([[0, 0], [10, 0], [10, 10], [0, 10]]),
+         "start": {"perturbation": np.float64(2)}, "controller": {"gain": -5},
+         "simulation": {"dt": 0.05, "duration": 2}}
+    a = dcoupling.simulate(dcoupling.load_scenario(path))
+    b = dcoupling.simulate(dcoupling.scenario_from_dict(d))
+    assert a.positions.tolist() == b.positions.tolist()
+    assert b.summary["scenario"] == "<dict>"
+
+
+@pytest.mark.parametrize("change,key", [
+    ({"controller": {"gain": -5, "pairs": [[0, 9]]}}, "controller.pairs[0][1]"),
+    ({"simulation": {"dt": float("nan")}}, "simulation.dt"),
+    ({"start": {"perturbation": 1, "positions": [[0, 0]] * 4}}, "start.perturbation"),
+    ({"extra": 1}, "extra"),
+])
+def test_dict_errors_name_the_key(change, key):
+    d = {"task": "formation", "formation": [[0, 0], [10, 0], [10, 10], [0, 10]], "start": {}, "controller": {"gain": -5}}
+    d.update(change)
+    with pytest.raises(dcoupling.InputError) as e:
+        dcoupling.scenario_from_dict(d)
+    assert e.value.key == key and e.value.file == "<dict>"
+
+
+def test_homing_attributes():
+    s = dcoupling.scenario_from_dict({
+        "task": "homing", "anchors": [[0, 0], [4, 0], [0, 4]], "anchor_error": {"translation": [1, 2]},
+        "controller": {"gain": -1, "pairs": {"reference": 1}}, "agents": [{"start": [1, 1]}]})
+    assert s.anchors.tolist() == [[0, 0], [4, 0], [0, 4]]
+    assert s.true_anchors.tolist() == [[1, 2], [5, 2], [1, 6]]
+    assert s.starts.tolist() == [[1, 1]] and s.targets.tolist() == [[0, 0]]
+    assert s.pairs == {"reference": 1} and s.formation is None

@@ -1,0 +1,143 @@
+"""simulate() against numpy oracles written here: a homing Euler path, a formation Euler path."""
+import numpy as np
+import pytest
+
+import dcoupling
+
+
+def homing_dict(**over):
+    d = {
+        "task": "homing",
+        "anchors": [[-5, -5], [5, -5], [0, 5], [6, 6]],
+        "anchor_error": {"rotation": 30, "translation": [1, -2]},
+        "controller": {"gain": -2.0, "pairs": "all"},
+        "agents": [{"start": [3, 4], "target": [0, 0]}, {"start": [-6, 2], "target": [1, -1]}],
+        "seed": 3,
+        "simulation": {"integrator": "euler", "dt": 0.01, "duration": 1.5, "converged_below": 0},
+    }
+    d.update(over)
+    return d
+
+
+def rotation(deg):
+    c, s = np.cos(np.radians(deg)), np.sin(np.radians(deg))
+    return np.array([[c, -s], [s, c]])
+
+
+def ls_estimate(believed, distances):
+    """The least-squares position from all anchor pairs (the paper's K (h - b))."""
+    p = len(believed)
+    rows = [(i, j) for i in range(p) for j in range(i + 1, p)]
+    A = np.array([-2.0 * (believed[i] - believed[j]) for i, j in rows])
+    sq = np.sum(believed ** 2, axis=1)
+    rhs = np.array([distances[i] ** 2 - distances[j] ** 2 - sq[i] + sq[j] for i, j in rows])
+    return np.linalg.lstsq(A, rhs, rcond=None)[0]
+
+
+def test_homing_euler_path_matches_oracle():
+    s = dcoupling.scenario_from_dict(homing_dict())
+    r = dcoupling.simulate(s)
+    believed = np.array(homing_dict()["anchors"], dtype=float)
+    true = believed @ rotation(30).T + np.array([1.0, -2.0])
+    np.testing.assert_allclose(s.true_anchors, true, atol=1e-12)
+    C, dt, steps = -2.0 * np.eye(2), 0.01, 150
+    assert r.status == "max_time" and r.steps == steps
+    assert r.t.shape == (steps + 1,) and r.positions.shape == (steps + 1, 2, 2)
+    assert r.metric.shape == (steps + 1, 2) and r.recorded.all()
+    np.testing.assert_allclose(r.t, np.arange(steps + 1) * dt, rtol=0, atol=1e-12)
+    equilibria = np.array(r.summary["prediction"]["equilibrium"])
+    for k, agent in enumerate(homing_dict()["agents"]):
+        x, target = np.array(agent["start"], float), np.array(agent["target"], float)
+        for i in range(steps + 1):
+            est = ls_estimate(believed, np.linalg.norm(true - x, axis=1))
+            np.testing.assert_allclose(r.positions[i, k], x, rtol=1e-10, atol=1e-10)
+            np.testing.assert_allclose(r.estimates[i, k], est, rtol=1e-10, atol=1e-10)
+            assert r.metric[i, k] == pytest.approx(np.sum((x - equilibria[k]) ** 2), rel=1e-9, abs=1e-12)
+            x = x + dt * C @ (est - target)
+
+
+def test_homing_prediction_is_the_summarys():
+    s = dcoupling.scenario_from_dict(homing_dict())
+    p = dcoupling.predict(s)
+    assert p == dcoupling.simulate(s).summary["prediction"]
+    # C T^T for T = R(30): eigenvalues -2 e^{-+i 30 deg}.
+    eig = sorted((complex(*z) for z in p["eigenvalues"]), key=lambda z: (z.real, z.imag))
+    expected = sorted([-2 * np.exp(-1j * np.radians(30)), -2 * np.exp(1j * np.radians(30))], key=lambda z: (z.real, z.imag))
+    np.testing.assert_allclose([z.real for z in eig], [z.real for z in expected], atol=1e-12)
+    assert p["stable"] is True
+
+
+def test_agents_that_stop_are_nan_after_their_last_sample():
+    d = homing_dict(simulation={"dt": 0.01, "duration": 20, "converged_below": 1e-6})
+    d["anchor_error"] = {"rotation": 0}
+    d["agents"] = [{"start": [0.1, 0], "target": [0, 0]}, {"start": [8, 8], "target": [0, 0]}]
+    r = dcoupling.simulate(dcoupling.scenario_from_dict(d))
+    last = [np.flatnonzero(r.recorded[:, k])[-1] for k in range(2)]
+    assert last[0] < last[1] == len(r.t) - 1
+    assert np.isnan(r.positions[last[0] + 1:, 0]).all() and not np.isnan(r.positions[: last[0] + 1, 0]).any()
+    s = r.summary["agents"]
+    assert r.positions[last[0], 0].tolist() == s[0]["final"] and r.metric[last[0], 0] == s[0]["final_V"]
+
+
+def formation_dict(**over):
+    d = {
+        "task": "formation",
+        "formation": [[0, 0], [10, 0], [10, 10], [0, 10], [5, 14]],
+        "start": {"perturbation": 3, "rotation": 20, "translation": [4, -2]},
+        "controller": {"law": "distance-coupled", "gain": -1.5},
+        "seed": 7,
+        "simulation": {"dt": 0.02, "duration": 1.0, "converged_below": 0},
+    }
+    d.update(over)
+    return d
+
+
+def oracle_W(X, Y):
+    """eq:formation_error: the sum of residual norms after the best proper rigid motion of X onto Y."""
+    xc, yc = X.mean(axis=0), Y.mean(axis=0)
+    U, _, Vt = np.linalg.svd((X - xc).T @ (Y - yc))
+    D = np.eye(X.shape[1])
+    D[-1, -1] = np.sign(np.linalg.det(Vt.T @ U.T))
+    R = Vt.T @ D @ U.T
+    return np.sum(np.linalg.norm((X - xc) @ R.T + yc - Y, axis=1))
+
+
+def test_formation_euler_path_matches_oracle():
+    s = dcoupling.scenario_from_dict(formation_dict())
+    r = dcoupling.simulate(s)
+    target = s.formation
+    X = s.start_positions
+    assert X.shape == (5, 2) and r.positions.shape == (51, 5, 2) and r.metric.shape == (51,)
+    C, dt = -1.5 * np.eye(2), 0.02
+    for i in range(51):
+        # Agent k locates itself from its ranges to the others, the target formation as anchors.
+        est = np.array([ls_estimate(target, np.linalg.norm(X - X[k], axis=1)) for k in range(5)])
+        np.testing.assert_allclose(r.positions[i], X, rtol=1e-10, atol=1e-10)
+        np.testing.assert_allclose(r.estimates[i], est, rtol=1e-9, atol=1e-9)
+        assert r.metric[i] == pytest.approx(oracle_W(X, target), rel=1e-8, abs=1e-10)
+        X = X + dt * (est - target) @ C.T
+    assert r.summary["start"] == s.start_positions.tolist()
+
+
+def test_seed_override_and_record_off():
+    s = dcoupling.scenario_from_dict(formation_dict())
+    a = dcoupling.simulate(s, seed=99)
+    b = dcoupling.simulate(dcoupling.scenario_from_dict(formation_dict(seed=99)))
+    assert a.positions.tolist() == b.positions.tolist() and a.summary["seed"] == 99
+    assert dcoupling.simulate(s).positions.tolist() != a.positions.tolist()
+    c = dcoupling.simulate(s, record=False)
+    assert c.positions is None and c.summary["final_W"] == dcoupling.simulate(s).summary["final_W"]
+
+
+def test_gradient_law_has_no_estimates():
+    d = formation_dict(controller={"law": "gradient", "gain": 0.01})
+    r = dcoupling.simulate(dcoupling.scenario_from_dict(d))
+    assert r.estimates is None and r.positions.shape == (51, 5, 2)
+    assert dcoupling.scenario_from_dict(d).gain == 0.01
+
+
+def test_arrays_are_owned_and_writable():
+    r = dcoupling.simulate(dcoupling.scenario_from_dict(formation_dict()))
+    for a in (r.t, r.positions, r.estimates, r.metric):
+        assert a.flags.c_contiguous and a.flags.writeable and a.flags.owndata is False  # handed over, not copied
+        assert a.dtype == np.float64
