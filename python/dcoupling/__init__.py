@@ -15,7 +15,8 @@ Conventions
   (``Estimator.estimate``'s distances), otherwise converted once. Every array returned is
   new and owned by the caller (simulation arrays are handed over without a further copy).
 * Long calls (:func:`simulate`, :func:`sweep`, large ``Estimator.estimate`` batches) run
-  without the GIL and stop on Ctrl-C (``KeyboardInterrupt``) within about 50 ms.
+  without the GIL and stop on Ctrl-C (``KeyboardInterrupt``) within about 50 ms (a
+  simulation estimated to take only a few milliseconds runs to its end first).
 * Units: distances and positions in the scenario's length unit (metres for
   localization), time in the scenario's time unit (``simulation.dt``), angles in degrees.
 """

@@ -110,6 +110,34 @@ struct Result {
   }
 };
 
+// Rough operation count of a run, to decide whether it needs the interruptible worker.
+double work_estimate(const Scenario& s) {
+  const SimulationOptions& o = s.simulation;
+  const double steps = static_cast<double>(o.step_count()) * (o.integrator == Integrator::rk4 ? 4.0 : 1.0);
+  if (s.task == io::Task::homing) {
+    const double agents = static_cast<double>(s.homing.starts.cols());
+    return steps * agents * static_cast<double>(s.homing.believed_anchors.size());
+  }
+  const double m = s.formation.agent_count(), n = s.formation.dimension();
+  const bool quadratic = s.formation.law == FormationLaw::gradient || !s.formation.noise.is_exact();
+  return steps * m * ((quadratic ? m : n * n) + n * n);
+}
+
+// Below this (a few ms here) a run goes on the calling thread, still without the GIL: a
+// worker thread's hand-over costs about 60 us, 6% of a 1000-step, 64-agent formation, and
+// Ctrl-C waits at most for the run itself. Above it, run_interruptible.
+constexpr double kInlineWork = 4e6;
+
+template <class Work>
+auto run_short_or_interruptible(const Scenario& s, Work&& work) {
+  if (work_estimate(s) < kInlineWork) {
+    static const std::atomic<bool> never{false};
+    py::gil_scoped_release release;
+    return work(never);
+  }
+  return run_interruptible(std::forward<Work>(work));
+}
+
 std::shared_ptr<Scenario> with_seed(const std::shared_ptr<Scenario>& scenario, std::optional<std::uint64_t> seed) {
   if (!seed || *seed == scenario->seed) return scenario;
   auto copy = std::make_shared<Scenario>(*scenario);
@@ -124,7 +152,7 @@ Result simulate_formation_arrays(std::shared_ptr<const Scenario> scenario, bool 
     FormationResult result;
     std::unique_ptr<FormationArrays> arrays;
   };
-  Out out = run_interruptible([&](const std::atomic<bool>& cancel) {
+  Out out = run_short_or_interruptible(*scenario, [&](const std::atomic<bool>& cancel) {
     Out o;
     o.problem = std::make_shared<FormationProblem>(prepare_formation(scenario->formation));
     o.start = formation_start(scenario->formation, scenario->seed);
@@ -166,7 +194,7 @@ Result simulate_homing_arrays(std::shared_ptr<const Scenario> scenario, bool rec
     HomingResult result;
     std::unique_ptr<HomingArrays> arrays;
   };
-  Out out = run_interruptible([&](const std::atomic<bool>& cancel) {
+  Out out = run_short_or_interruptible(*scenario, [&](const std::atomic<bool>& cancel) {
     Out o;
     o.prepared = std::make_shared<PreparedHoming>(prepare_homing(scenario->homing));
     SimulationOptions options = scenario->simulation;

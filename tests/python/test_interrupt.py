@@ -51,12 +51,13 @@ def test_sweep_stops_on_ctrl_c():
 
 def test_calls_from_several_threads_run_and_agree():
     # One call occupies the shared worker; the others get threads of their own.
-    s = dcoupling.scenario_from_dict(dict(LONG_FORMATION, simulation={"dt": 0.001, "duration": 2, "converged_below": 0}))
-    expected = [dcoupling.simulate(s, seed=k).summary["final"] for k in range(4)]
+    # 1e5 noisy steps: long enough to take the worker path (short runs stay on the calling thread).
+    s = dcoupling.scenario_from_dict(dict(LONG_FORMATION, simulation={"dt": 0.001, "duration": 100, "converged_below": 0}))
+    expected = [dcoupling.simulate(s, seed=k, record=False).summary["final"] for k in range(4)]
     got = [None] * 4
 
     def run(k):
-        got[k] = dcoupling.simulate(s, seed=k).summary["final"]
+        got[k] = dcoupling.simulate(s, seed=k, record=False).summary["final"]
 
     threads = [threading.Thread(target=run, args=(k,)) for k in range(4)]
     for t in threads:
