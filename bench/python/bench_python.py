@@ -13,7 +13,8 @@
 
 The machine is shared and noisy, so both sides are timed in process CPU time (wall time
 there mostly measures the other users), each Python timing is paired with a C++ timing
-taken right after it, and the figure is the median of the per-pair ratios. Fresh memory
+taken right after (or before: the order alternates) it, and the figure is the median of the
+per-pair ratios. Fresh memory
 costs a page fault per 4 KB on first touch (about 15 us each on this VM under load, more than
 the whole run's arithmetic), and glibc hands freed blocks of these sizes back to the system,
 so whichever side happens to get recycled memory wins by several x. The script therefore
@@ -64,10 +65,22 @@ def bench_simulate(pairs):
     r = dcoupling.simulate(scenario)
     assert r.steps == 1000 and r.positions.shape == (1001, 64, 2)
     py, core, core_bare, ratios = [], [], [], []
-    for _ in range(pairs):
-        t_py, res = timed(lambda: dcoupling.simulate(scenario))
+
+    def python_side():
+        t, res = timed(lambda: dcoupling.simulate(scenario))
         assert res.positions is not None
-        t_core, _ = timed(lambda: _core._bench.formation_core_seconds(scenario, True, 1))
+        del res  # freed before the C++ side runs, as the C++ side frees its buffers
+        return t
+
+    def core_side():
+        return timed(lambda: _core._bench.formation_core_seconds(scenario, True, 1))[0]
+
+    for i in range(pairs):
+        # Alternate which side goes first, so neither always inherits the other's cache state.
+        if i % 2 == 0:
+            t_py, t_core = python_side(), core_side()
+        else:
+            t_core, t_py = core_side(), python_side()
         t_bare, _ = timed(lambda: _core._bench.formation_core_seconds(scenario, False, 1))
         py.append(t_py), core.append(t_core), core_bare.append(t_bare), ratios.append(t_py / t_core)
     return {"python_s": median_range(py), "core_recording_s": median_range(core), "core_no_observer_s": median_range(core_bare),
@@ -137,7 +150,7 @@ def markdown(result):
         "",
         f"Machine: {m['cpu']}, {m['cores']} cores, **shared** (load average before: "
         f"{', '.join(f'{v:.2f}' for v in m['load_before'])}); Python {m['python']}, numpy {m['numpy']}; run {m['date']}. "
-        f"Each Python call is paired with the C++ core timed right after it in the same process "
+        f"Each Python call is paired with the C++ core timed right before or after it (alternating) in the same process "
         f"(`dcoupling._core._bench`, same build); process CPU time, median [min, max] over {result['pairs']} pairs; "
         f"the ratio is the median of the per-pair ratios. Run with `GLIBC_TUNABLES={TUNABLES}` "
         f"(the script sets it) so that neither side pays page faults on recycled memory (see the script's docstring).",
