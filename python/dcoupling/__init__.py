@@ -153,6 +153,9 @@ def simulate(scenario, seed=None, record=True):
         ``status`` : "converged", "max_time" or "diverged"; ``steps``, ``time``.
         ``summary`` : dict with exactly the keys and values of summary.json (built on
         first access, from the same function that writes the file).
+
+    Units: times in the scenario's time unit (``simulation.dt``), positions in its length
+    unit, V in length^2, W in length.
     """
     if not isinstance(scenario, Scenario):
         raise TypeError(f"scenario: expected a dcoupling.Scenario, got {type(scenario).__name__}")
