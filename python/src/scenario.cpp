@@ -55,7 +55,13 @@ auto for_task(io::Task task, F f) {
 }  // namespace
 
 void init_scenario(py::module_& m) {
-  py::class_<Scenario, std::shared_ptr<Scenario>>(m, "Scenario")
+  py::class_<Scenario, std::shared_ptr<Scenario>>(m, "Scenario", R"(
+A validated scenario (dcoupling.load_scenario / scenario_from_dict), read-only. Points as
+rows. Common: task, source, seed, dimension, agent_count, simulation (dict), noise (dict),
+gain, pairs. Homing: anchors (p, n) (believed), true_anchors (p, n), anchor_error,
+starts / targets (agents, n). Formation: formation (m, n) X_eq, law, edges, start (dict),
+start_positions (m, n) X(0). Attributes of the other task are None.
+)")
       .def_property_readonly("task", [](const Scenario& s) { return homing(s) ? "homing" : "formation"; })
       .def_property_readonly("source", [](const Scenario& s) { return s.source; })
       .def_property_readonly("seed", [](const Scenario& s) { return s.seed; })

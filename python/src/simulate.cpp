@@ -268,7 +268,12 @@ py::object predict(const Scenario& s) {
 }  // namespace
 
 void init_simulate(py::module_& m) {
-  py::class_<Result>(m, "Result")
+  py::class_<Result>(m, "Result", R"(
+What dcoupling.simulate returns (see help(dcoupling.simulate)): t (steps,), positions and
+estimates (steps, m, n), metric (homing V (steps, m), formation W (steps,)), metric_name,
+recorded (homing, (steps, m) bool), status, steps, time, and summary (summary.json as a dict,
+built on first access).
+)")
       .def_readonly("t", &Result::t)
       .def_readonly("positions", &Result::positions)
       .def_readonly("estimates", &Result::estimates)
