@@ -153,7 +153,7 @@ void BM_GradientStep_Exact(benchmark::State& state) {
 }
 BENCHMARK(BM_GradientStep_Exact)->Apply(all_sizes)->Complexity();
 
-// The paper's region-of-attraction sweep (NOTES.md experiment 6, fig:multi_rotation): p = 4,
+// The paper's region-of-attraction sweep (§ formation results, fig:multi_rotation): p = 4,
 // the square (+-1, +-1) at the origin, C = -I, X(0) = R(theta) (X_eq + U[-0.1, 0.1]) with theta spread over [-2 pi, 2 pi],
 // Euler dt 0.01 for at most 30 s, converged when W < 1e-6, diverged past 1e6.
 constexpr int kTrials = 128;

@@ -7,7 +7,7 @@ formation error W (Kabsch) after every step as the simulator computes it. Two fo
 
   literal   the paper's formula: A, b, K = (A^T A)^{-1} A^T from X_eq over all pairs I,
             H(X) (|I| x m) from the all-pairs distance matrix, X̃ = K (H - B).
-  allpairs  the all-pairs distances D (m x m) and the closed form of NOTES.md,
+  allpairs  the all-pairs distances D (m x m) and the closed form of docs/theory.md §4,
             X̃ = W (D∘D) + c 1^T with W = -1/2 S^{-1} (X_eq - x̄ 1^T), c = -W |x_eq|^2.
 
 Reads X_eq and X(0) from the file the C++ driver wrote (2n rows of m values), runs

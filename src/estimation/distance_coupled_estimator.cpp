@@ -200,12 +200,6 @@ Eigen::MatrixXd DistanceCoupledEstimator::matrix_K() const {
   return (A.transpose() * A).ldlt().solve(A.transpose());
 }
 
-Eigen::VectorXd DistanceCoupledEstimator::measurement_vector(const Eigen::VectorXd& distances) const {
-  Eigen::VectorXd h(static_cast<Eigen::Index>(pair_count()));
-  for_each_pair([&](Eigen::Index r, int i, int j) { h[r] = distances[i] * distances[i] - distances[j] * distances[j]; });
-  return h;
-}
-
 MatrixFormEstimator::MatrixFormEstimator(const DistanceCoupledEstimator& estimator)
     : pairs_(estimator.pairs()), K_(estimator.matrix_K()), b_(estimator.vector_b()) {}
 

@@ -154,7 +154,7 @@ TEST(FormationController, CommandIgnoresTranslationsOfTheGroup) {
   }
 }
 
-TEST(FormationController, ExactEstimateIsTheAffineMapOfNotes) {
+TEST(FormationController, ExactEstimateIsTheCentredAffineMap) {
   // All pairs: x̃_k = S^{-1} M(X) x_k + c(X), S = sum (a_i - ā)(a_i - ā)^T, M = sum (a_i - ā) x_i^T.
   for (int n : {2, 3, 4}) {
     Rng rng(35, {static_cast<std::uint64_t>(n)});

@@ -1,8 +1,8 @@
 #pragma once
-/// What the linear analysis predicts before simulating (NOTES.md, § stability under
-/// transformations). With true anchors a_i = T ã_i + r and exact distances the estimate is
-/// x̃ = T^T (x - r) + c_T, so the closed loop is x' = C T^T (x - x*) with
-/// x* = r + T^{-T} (x_eq - c_T).
+/// What the linear analysis predicts before simulating (docs/theory.md §3, the paper's
+/// eq. (7) [eq:distance-coupled_control_shifted]). With true anchors a_i = T ã_i + r and
+/// exact distances the estimate is x̃ = T^T (x - r) + c_T, so the closed loop is
+/// x' = C T^T (x - x*) with x* = r + T^{-T} (x_eq - c_T).
 #include <Eigen/Core>
 #include <complex>
 #include <vector>

@@ -13,7 +13,7 @@
 ///      row of the incidence matrix sums to zero), so the |x_k|^2 term cancels:
 ///        x̃_k = W d^2 + c = L(X) x_k + W q(X) + c,   L(X) = -2 W X^T,  q_i = |x_i|^2.
 ///      For all pairs W = -1/2 S^{-1} (A - ā 1^T), so L(X) = S^{-1} M(X), M = sum_i (a_i - ā) x_i^T
-///      (NOTES.md). Every estimate is the same affine map of the agent's own position: O(m n^2).
+///      (docs/theory.md §4.1). Every estimate is the same affine map of the agent's own position: O(m n^2).
 ///      It is evaluated on the centred positions Y = X - x̄ 1^T (the estimate is translation
 ///      invariant), so rounding scales with the formation's size, not its distance from 0.
 #include <Eigen/Core>

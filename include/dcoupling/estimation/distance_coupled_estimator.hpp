@@ -5,7 +5,7 @@
 /// with P the |I| x p signed incidence matrix of the pairs, h - b = P g where
 /// g_i = d_i^2 - |a_i|^2, so x = K P g. Writing L = P^T P (the pair graph's Laplacian),
 /// A^T A = 4 Ã L Ã^T and K P = -1/2 (Ã L Ã^T)^{-1} Ã L. For all pairs L = p I - 1 1^T and
-/// this is the centred closed form of NOTES.md: x = -1/2 S^{-1} sum_i (a_i - ā) g_i.
+/// this is the centred closed form x = -1/2 S^{-1} sum_i (a_i - ā) g_i (docs/theory.md §2).
 /// The model stores W = K P (n x p) and c = -W |a|^2, so one estimate is O(p n).
 #include <Eigen/Core>
 #include <string>
@@ -73,8 +73,6 @@ class DistanceCoupledEstimator {
   Eigen::VectorXd vector_b() const;
   /// K = (A^T A)^{-1} A^T, n x |I|.
   Eigen::MatrixXd matrix_K() const;
-  /// h(x) of eq:policy_components from distances d.
-  Eigen::VectorXd measurement_vector(const Eigen::VectorXd& distances) const;
 
  private:
   Eigen::MatrixXd anchors_;

@@ -1,5 +1,5 @@
 #pragma once
-/// `dcoupling reproduce`: every experiment of the paper (NOTES.md, "The experiments") and a
+/// `dcoupling reproduce`: every experiment of the paper (§ homing and formation results) and a
 /// few beyond it, each written as CSV data + gnuplot script + SVG/PNG figure, then a
 /// report.json with the key numbers and a report.md that shows every figure.
 #include <filesystem>

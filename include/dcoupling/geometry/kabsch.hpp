@@ -23,7 +23,8 @@ struct RigidAlignment {
 };
 
 /// Buffers for aligning n x m point sets, sized once: align() and formation_error() never
-/// allocate (a JacobiSVD and an LU of the n x n cross-covariance preallocated here).
+/// allocate (n = 2, 3 on fixed-size paths; otherwise a JacobiSVD of the n x n cross-covariance
+/// and an LU of the candidate rotation, for the reflection test, preallocated here).
 class KabschAligner {
  public:
   /// dimension n >= 1, point_count m >= max(n, 1) (fewer points leave the rotation undetermined).
@@ -50,8 +51,6 @@ class KabschAligner {
   const Eigen::MatrixXd& rotation() const { return rotation_; }
   const Eigen::VectorXd& translation() const { return translation_; }
   double rmsd() const { return rmsd_; }
-  /// sum_k |Ψ p_k + ψ - q_k| of the last align().
-  double residual_norm_sum() const { return residual_norm_sum_; }
   RigidAlignment alignment() const { return {rotation_, translation_, rmsd_}; }
 
  private:
@@ -64,7 +63,7 @@ class KabschAligner {
   Eigen::JacobiSVD<Eigen::MatrixXd> svd_;
   Eigen::PartialPivLU<Eigen::MatrixXd> lu_;
   double rmsd_ = 0.0;
-  double residual_norm_sum_ = 0.0;
+  double residual_norm_sum_ = 0.0;  ///< W = sum_k |Ψ p_k + ψ - q_k| of the last align()
   bool has_reference_ = false;
 
   template <int N>

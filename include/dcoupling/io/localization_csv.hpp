@@ -3,7 +3,8 @@
 ///   anchors  `anchor_id,x,y[,z]`
 ///   ranges   `t,epoch,anchor_id,tag_id,range[,gt_x,gt_y[,gt_z]]`, one range per row,
 ///            epoch and tag_id optional (without epoch, rows with equal t form an epoch)
-///   bias     `anchor_id,tag_id,bias` (what `dcoupling calibrate` writes)
+///   bias     `anchor_id,tag_id,bias[,n,mad]`: `dcoupling calibrate` writes all five, the
+///            reader needs the first three
 ///   weights  `anchor_id,sigma` (range standard deviation per anchor)
 /// Every reader looks columns up by header name (any order, extra columns ignored) and
 /// reports bad input as an InputError "FILE:LINE:COL: column: expected ..., got ...".
@@ -34,7 +35,6 @@ class IdIndex {
   int intern(std::string_view id);
   const std::string& id(int index) const { return ids_[static_cast<std::size_t>(index)]; }
   int size() const { return static_cast<int>(ids_.size()); }
-  const std::vector<std::string>& ids() const { return ids_; }
 
  private:
   struct Hash {

@@ -1,9 +1,9 @@
 #pragma once
 /// How well a set of anchors pins a position down: their spread along each principal axis.
 ///
-/// The distance-coupled estimate divides by the anchor scatter S (NOTES.md, "the all-pairs
-/// sum collapses"), so a direction in which the anchors barely spread is one in which range
-/// noise is amplified by roughly extent / spread; for exactly coplanar 3-D anchors the
+/// The distance-coupled estimate divides by the anchor scatter S (docs/theory.md §2.2, the
+/// all-pairs centred form), so a direction in which the anchors barely spread is one in which
+/// range noise is amplified by roughly extent / spread; for exactly coplanar 3-D anchors the
 /// coordinate along the normal is not observable at all (a point and its mirror image in
 /// the anchor plane have the same ranges).
 #include <Eigen/Core>

@@ -71,10 +71,10 @@ void measured_formation_estimates(const DistanceCoupledFormation& formation, con
 /// [-diverged_above, diverged_above] or stops being finite (diverged), or the duration runs
 /// out (max_time).
 ///
-/// W is evaluated after every step: centroids, the n x n cross-covariance, its JacobiSVD
-/// and an LU for the reflection test, all in buffers of a KabschAligner sized before the
+/// W is evaluated after every step: centroids, the n x n cross-covariance and its best
+/// proper rotation (docs/theory.md §5), all in buffers of a KabschAligner sized before the
 /// loop; O(m n^2 + n^3) per step. Nothing in the step loop (commands, integration, W,
-/// status checks) allocates; only the observer may (tests/unit/test_no_allocation.cpp).
+/// status checks) allocates; only the observer may (tests/alloc/test_formation_no_allocation.cpp).
 /// Throws std::invalid_argument on inconsistent sizes, a non-finite start or invalid options.
 FormationResult simulate_formation(const FormationProblem& problem, const Eigen::MatrixXd& start,
                                    const SimulationOptions& options, std::uint64_t seed,
