@@ -4,6 +4,7 @@
 #include <string>
 
 #include "dcoupling/control/homing_controller.hpp"
+#include "dcoupling/core/argument_checks.hpp"
 
 namespace dcoupling {
 namespace {
@@ -72,6 +73,9 @@ void estimate_exact_fixed(const Eigen::MatrixXd& weights, const Eigen::VectorXd&
 
 void DistanceCoupledFormation::estimate_exact(const Eigen::MatrixXd& positions, FormationWorkspace& ws,
                                               Eigen::MatrixXd& estimates_out) const noexcept {
+  DCOUPLING_CHECK_ARGUMENT_SHAPE(positions, dimension(), agent_count());
+  DCOUPLING_CHECK_ARGUMENT_SHAPE(estimates_out, dimension(), agent_count());
+  DCOUPLING_CHECK_ARGUMENT_SHAPE(ws.centred, dimension(), agent_count());
   const Eigen::MatrixXd& W = estimator_.squared_distance_weights();
   switch (dimension()) {
     case 2: return estimate_exact_fixed<2>(W, estimator_.offset(), positions, ws, estimates_out);
@@ -91,6 +95,8 @@ void DistanceCoupledFormation::estimate_exact(const Eigen::MatrixXd& positions, 
 }
 
 void DistanceCoupledFormation::command(const Eigen::MatrixXd& estimates, Eigen::MatrixXd& command_out) const noexcept {
+  DCOUPLING_CHECK_ARGUMENT_SHAPE(estimates, dimension(), agent_count());
+  DCOUPLING_CHECK_ARGUMENT_SHAPE(command_out, dimension(), agent_count());
   command_out.noalias() = gain_.lazyProduct(estimates);
   command_out -= gain_times_target_;
 }

@@ -93,6 +93,8 @@ int GradientFormation::rigid_rank() const {
 }
 
 void GradientFormation::command(const Eigen::MatrixXd& positions, Eigen::MatrixXd& command_out) const noexcept {
+  DCOUPLING_CHECK_ARGUMENT_SHAPE(positions, dimension(), agent_count());
+  DCOUPLING_CHECK_ARGUMENT_SHAPE(command_out, dimension(), agent_count());
   command_out.setZero();
   for (std::size_t r = 0; r < edges_.size(); ++r) {
     const auto [i, j] = edges_[r];

@@ -206,6 +206,8 @@ MatrixFormEstimator::MatrixFormEstimator(const DistanceCoupledEstimator& estimat
 void MatrixFormEstimator::estimate(const Eigen::Ref<const Eigen::VectorXd>& distances,
                                    Eigen::Ref<Eigen::VectorXd> workspace_h,
                                    Eigen::Ref<Eigen::VectorXd> position_out) const noexcept {
+  DCOUPLING_CHECK_ARGUMENT_SIZE(workspace_h.size(), b_.size());
+  DCOUPLING_CHECK_ARGUMENT_SIZE(position_out.size(), K_.rows());
   for (std::size_t r = 0; r < pairs_.size(); ++r) {
     const double di = distances[pairs_[r].first], dj = distances[pairs_[r].second];
     workspace_h[static_cast<Eigen::Index>(r)] = di * di - dj * dj - b_[static_cast<Eigen::Index>(r)];

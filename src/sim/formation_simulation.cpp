@@ -149,6 +149,8 @@ const Eigen::MatrixXd& FormationProblem::target() const {
 void measured_formation_estimates(const DistanceCoupledFormation& formation, const Eigen::MatrixXd& positions,
                                   const NoiseModel& noise, Rng* rngs, FormationWorkspace& ws,
                                   Eigen::MatrixXd& estimates_out) noexcept {
+  DCOUPLING_CHECK_ARGUMENT_SHAPE(positions, formation.dimension(), formation.agent_count());
+  DCOUPLING_CHECK_ARGUMENT_SHAPE(estimates_out, formation.dimension(), formation.agent_count());
   for (Eigen::Index k = 0; k < positions.cols(); ++k) {
     measure_agent_distances(positions, k, noise, rngs[k], ws.distances);
     formation.estimate_agent(ws.distances, estimates_out.col(k));

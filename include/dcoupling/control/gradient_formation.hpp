@@ -12,6 +12,8 @@
 #include <utility>
 #include <vector>
 
+#include "dcoupling/core/argument_checks.hpp"
+
 namespace dcoupling {
 
 class GradientFormation {
@@ -42,6 +44,9 @@ class GradientFormation {
   void agent_command(const Eigen::MatrixBase<Positions>& positions, int agent,
                      const Eigen::MatrixBase<Distances>& distances,
                      const Eigen::MatrixBase<Command>& command_out) const noexcept {
+    DCOUPLING_CHECK_ARGUMENT_SHAPE(positions, dimension(), agent_count());
+    DCOUPLING_CHECK_ARGUMENT_SIZE(distances.size(), agent_count());
+    DCOUPLING_CHECK_ARGUMENT_SIZE(command_out.size(), dimension());
     auto& u = const_cast<Eigen::MatrixBase<Command>&>(command_out);
     u.setZero();
     for (int e = neighbour_begin_[agent]; e < neighbour_begin_[agent + 1]; ++e) {

@@ -12,6 +12,7 @@
 #include <utility>
 #include <vector>
 
+#include "dcoupling/core/argument_checks.hpp"
 #include "dcoupling/estimation/pair_set.hpp"
 
 namespace dcoupling {
@@ -59,6 +60,8 @@ class DistanceCoupledEstimator {
   template <class Distances, class Position>
   void estimate(const Eigen::MatrixBase<Distances>& distances,
                 const Eigen::MatrixBase<Position>& position_out) const noexcept {
+    DCOUPLING_CHECK_ARGUMENT_SIZE(distances.size(), anchor_count());
+    DCOUPLING_CHECK_ARGUMENT_SIZE(position_out.size(), dimension());
     auto& x = const_cast<Eigen::MatrixBase<Position>&>(position_out);
     // One contiguous dot product per coordinate (W^T is stored column-major).
     const auto squared = distances.derived().array().square().matrix();

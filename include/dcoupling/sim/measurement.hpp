@@ -3,6 +3,7 @@
 #include <Eigen/Core>
 #include <string>
 
+#include "dcoupling/core/argument_checks.hpp"
 #include "dcoupling/core/random.hpp"
 
 namespace dcoupling {
@@ -34,6 +35,8 @@ struct NoiseModel {
 template <class Position, class Distances>
 void measure_distances(const Eigen::MatrixXd& anchors, const Eigen::MatrixBase<Position>& x, const NoiseModel& noise,
                        Rng& rng, const Eigen::MatrixBase<Distances>& distances_out) noexcept {
+  DCOUPLING_CHECK_ARGUMENT_SIZE(x.size(), anchors.rows());
+  DCOUPLING_CHECK_ARGUMENT_SIZE(distances_out.size(), anchors.cols());
   auto& d = const_cast<Eigen::MatrixBase<Distances>&>(distances_out);
   for (Eigen::Index i = 0; i < anchors.cols(); ++i) d[i] = (x - anchors.col(i)).norm() + noise.sample(rng);
 }
@@ -45,6 +48,7 @@ template <class Positions, class Distances>
 void measure_agent_distances(const Eigen::MatrixBase<Positions>& positions, Eigen::Index agent,
                              const NoiseModel& noise, Rng& rng,
                              const Eigen::MatrixBase<Distances>& distances_out) noexcept {
+  DCOUPLING_CHECK_ARGUMENT_SIZE(distances_out.size(), positions.cols());
   auto& d = const_cast<Eigen::MatrixBase<Distances>&>(distances_out).derived();
   const auto& X = positions.derived();
   const Eigen::Index m = X.cols();
