@@ -6,6 +6,14 @@ option(DCOUPLING_BUILD_TESTS "Build the test suite" ON)
 option(DCOUPLING_BUILD_APPS "Build the dcoupling command-line program" ON)
 option(DCOUPLING_BUILD_BENCHMARKS "Build the Google Benchmark suite" OFF)
 option(DCOUPLING_BUILD_FUZZERS "Build the libFuzzer targets (clang only)" OFF)
+option(DCOUPLING_BUILD_IO "Build io, plot and experiments (yaml-cpp, nlohmann-json); OFF: the core alone" ON)
+option(BUILD_SHARED_LIBS "Build the libraries as shared objects (soname lib*.so.MAJOR.MINOR)" OFF)
+if(NOT DCOUPLING_BUILD_IO AND (DCOUPLING_BUILD_APPS OR DCOUPLING_BUILD_TESTS OR DCOUPLING_BUILD_FUZZERS
+                                OR DCOUPLING_BUILD_BENCHMARKS))
+  message(FATAL_ERROR "DCOUPLING_BUILD_IO=OFF builds the core alone: also set DCOUPLING_BUILD_APPS, "
+                      "DCOUPLING_BUILD_TESTS, DCOUPLING_BUILD_FUZZERS and DCOUPLING_BUILD_BENCHMARKS to OFF")
+endif()
+set(CMAKE_CXX_EXTENSIONS OFF)
 
 if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
   set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
@@ -19,9 +27,14 @@ if(DCOUPLING_CCACHE AND NOT CMAKE_CXX_COMPILER_LAUNCHER)
 endif()
 
 include(GNUInstallDirs)
+include(cmake/dcouplingPackage.cmake)
+# An installed program finds the installed shared libraries beside it.
+if(BUILD_SHARED_LIBS AND NOT DEFINED CMAKE_INSTALL_RPATH)
+  set(CMAKE_INSTALL_RPATH "$ORIGIN/../${CMAKE_INSTALL_LIBDIR}")
+endif()
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 
-# Warnings for the project's own targets only.
+# Warnings for the project's own targets only: linked as $<BUILD_INTERFACE:...>, never installed.
 add_library(dcoupling_warnings INTERFACE)
 target_compile_options(dcoupling_warnings INTERFACE
   $<$<CXX_COMPILER_ID:GNU,Clang>:-Wall -Wextra -Wpedantic -Wshadow -Wnon-virtual-dtor>
@@ -43,18 +56,19 @@ if(DCOUPLING_BUILD_FUZZERS)
   add_subdirectory(fuzz)
 endif()
 
-# Installed, exported package: find_package(dcoupling) gives dcoupling::dcoupling and dcoupling::io.
+# Installed, exported package: find_package(dcoupling COMPONENTS core io plot experiments);
+# components and their dependencies: cmake/dcouplingConfig.cmake.in. Each library's export
+# set is installed by dcoupling_package_library() (cmake/dcouplingPackage.cmake).
 include(CMakePackageConfigHelpers)
 install(DIRECTORY include/dcoupling DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
-install(EXPORT dcouplingTargets NAMESPACE dcoupling::
-        DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/dcoupling)
-install(EXPORT dcouplingSurveyTargets NAMESPACE dcoupling::
-        DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/dcoupling)
+install(FILES ${PROJECT_BINARY_DIR}/include/dcoupling/version.hpp ${PROJECT_BINARY_DIR}/include/dcoupling/export.hpp
+        DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/dcoupling)
 configure_package_config_file(cmake/dcouplingConfig.cmake.in
   ${CMAKE_CURRENT_BINARY_DIR}/dcouplingConfig.cmake
   INSTALL_DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/dcoupling)
+# 0.x: a minor release may break the API, so only the same major.minor is compatible.
 write_basic_package_version_file(${CMAKE_CURRENT_BINARY_DIR}/dcouplingConfigVersion.cmake
-  COMPATIBILITY SameMajorVersion)
+  COMPATIBILITY SameMinorVersion)
 install(FILES ${CMAKE_CURRENT_BINARY_DIR}/dcouplingConfig.cmake
               ${CMAKE_CURRENT_BINARY_DIR}/dcouplingConfigVersion.cmake
         DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/dcoupling)

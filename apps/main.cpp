@@ -8,6 +8,7 @@
 #include "dcoupling/io/input_error.hpp"
 #include "mpi/cluster.hpp"
 #include "dcoupling/io/output_files.hpp"
+#include "dcoupling/version.hpp"
 
 namespace {
 
@@ -40,7 +41,7 @@ int main(int argc, char** argv) {
   dcoupling::io::install_interrupt_cleanup();
   CLI::App app{"dcoupling: distance-coupled position and formation control"};
   app.require_subcommand(1);
-  app.set_version_flag("--version", "dcoupling 0.1.0");
+  app.set_version_flag("--version", std::string("dcoupling ") + dcoupling::version_string);
   Action action;
   register_new(app, action);
   register_run(app, action);

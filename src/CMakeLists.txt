@@ -28,14 +28,25 @@ add_library(dcoupling::dcoupling ALIAS dcoupling)
 target_compile_features(dcoupling PUBLIC cxx_std_20)
 target_include_directories(dcoupling PUBLIC
   $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/include>
+  $<BUILD_INTERFACE:${PROJECT_BINARY_DIR}/include>
   $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
 find_package(Threads REQUIRED)
-target_link_libraries(dcoupling PUBLIC Eigen3::Eigen Threads::Threads PRIVATE dcoupling_warnings)
-set_target_properties(dcoupling PROPERTIES POSITION_INDEPENDENT_CODE ON)
+target_link_libraries(dcoupling PUBLIC Eigen3::Eigen Threads::Threads PRIVATE $<BUILD_INTERFACE:dcoupling_warnings>)
+# Generated headers: dcoupling/version.hpp (from project(VERSION)) and dcoupling/export.hpp
+# (DCOUPLING_EXPORT, for annotating the API once the library hides symbols by default).
+configure_file(${PROJECT_SOURCE_DIR}/cmake/version.hpp.in ${PROJECT_BINARY_DIR}/include/dcoupling/version.hpp @ONLY)
+include(GenerateExportHeader)
+generate_export_header(dcoupling BASE_NAME dcoupling
+                       EXPORT_FILE_NAME ${PROJECT_BINARY_DIR}/include/dcoupling/export.hpp)
+if(NOT BUILD_SHARED_LIBS)
+  target_compile_definitions(dcoupling PUBLIC DCOUPLING_STATIC_DEFINE)
+endif()
+dcoupling_package_library(dcoupling COMPONENT core)
 
-install(TARGETS dcoupling dcoupling_warnings EXPORT dcouplingTargets
-        ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
-        LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR})
+# The rest needs yaml-cpp and nlohmann-json; -DDCOUPLING_BUILD_IO=OFF stops at the core.
+if(NOT DCOUPLING_BUILD_IO)
+  return()
+endif()
 
 # File formats and scenario files: the core plus yaml-cpp and nlohmann-json.
 find_package(yaml-cpp REQUIRED)
@@ -56,32 +67,24 @@ add_library(dcoupling_io
   io/sweep_checkpoint.cpp
 )
 add_library(dcoupling::io ALIAS dcoupling_io)
-set_target_properties(dcoupling_io PROPERTIES EXPORT_NAME io POSITION_INDEPENDENT_CODE ON)
-target_link_libraries(dcoupling_io PUBLIC dcoupling yaml-cpp nlohmann_json::nlohmann_json PRIVATE dcoupling_warnings)
-install(TARGETS dcoupling_io EXPORT dcouplingTargets
-        ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
-        LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR})
+target_link_libraries(dcoupling_io PUBLIC dcoupling yaml-cpp nlohmann_json::nlohmann_json
+                      PRIVATE $<BUILD_INTERFACE:dcoupling_warnings>)
+dcoupling_package_library(dcoupling_io COMPONENT io EXPORT_NAME io)
 
 # Anchor survey (joint anchors + tag path, robust NLS): the only target that needs Ceres,
-# so the core stays Eigen-only. Exported in its own set; find_package(dcoupling COMPONENTS
-# survey) finds Ceres for it.
+# so the core stays Eigen-only. Its own component: find_package(dcoupling COMPONENTS survey)
+# finds Ceres for it (cmake/dcouplingConfig.cmake.in).
 find_package(Ceres REQUIRED)
 add_library(dcoupling_survey localization/anchor_survey.cpp)
 add_library(dcoupling::survey ALIAS dcoupling_survey)
-set_target_properties(dcoupling_survey PROPERTIES EXPORT_NAME survey POSITION_INDEPENDENT_CODE ON)
-target_link_libraries(dcoupling_survey PUBLIC dcoupling PRIVATE Ceres::ceres dcoupling_warnings)
-install(TARGETS dcoupling_survey EXPORT dcouplingSurveyTargets
-        ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
-        LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR})
+target_link_libraries(dcoupling_survey PUBLIC dcoupling PRIVATE Ceres::ceres $<BUILD_INTERFACE:dcoupling_warnings>)
+dcoupling_package_library(dcoupling_survey COMPONENT survey EXPORT_NAME survey)
 
 # Figures: data + gnuplot script + rendered SVG/PNG.
 add_library(dcoupling_plot plot/gnuplot.cpp plot/figures.cpp)
 add_library(dcoupling::plot ALIAS dcoupling_plot)
-set_target_properties(dcoupling_plot PROPERTIES EXPORT_NAME plot POSITION_INDEPENDENT_CODE ON)
-target_link_libraries(dcoupling_plot PUBLIC dcoupling_io PRIVATE dcoupling_warnings)
-install(TARGETS dcoupling_plot EXPORT dcouplingTargets
-        ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
-        LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR})
+target_link_libraries(dcoupling_plot PUBLIC dcoupling_io PRIVATE $<BUILD_INTERFACE:dcoupling_warnings>)
+dcoupling_package_library(dcoupling_plot COMPONENT plot EXPORT_NAME plot)
 
 # The paper's experiments and the reproduction report (core + io + plot).
 add_library(dcoupling_experiments
@@ -91,8 +94,5 @@ add_library(dcoupling_experiments
   experiments/formation_experiments.cpp
 )
 add_library(dcoupling::experiments ALIAS dcoupling_experiments)
-set_target_properties(dcoupling_experiments PROPERTIES EXPORT_NAME experiments POSITION_INDEPENDENT_CODE ON)
-target_link_libraries(dcoupling_experiments PUBLIC dcoupling_plot PRIVATE dcoupling_warnings)
-install(TARGETS dcoupling_experiments EXPORT dcouplingTargets
-        ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
-        LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR})
+target_link_libraries(dcoupling_experiments PUBLIC dcoupling_plot PRIVATE $<BUILD_INTERFACE:dcoupling_warnings>)
+dcoupling_package_library(dcoupling_experiments COMPONENT experiments EXPORT_NAME experiments)

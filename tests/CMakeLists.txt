@@ -11,7 +11,7 @@ add_executable(dcoupling_unit_tests ${DCOUPLING_UNIT_TESTS})
 target_link_libraries(dcoupling_unit_tests PRIVATE dcoupling_test_support dcoupling::io dcoupling::survey GTest::gtest_main dcoupling_warnings)
 target_compile_definitions(dcoupling_unit_tests PRIVATE
   DCOUPLING_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
-gtest_discover_tests(dcoupling_unit_tests DISCOVERY_TIMEOUT 60)
+gtest_discover_tests(dcoupling_unit_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS unit)
 
 # End-to-end tests that run the real dcoupling binary (tests/cli/*.cpp).
 if(TARGET dcoupling_cli)
@@ -28,27 +28,33 @@ if(TARGET dcoupling_cli)
     add_dependencies(dcoupling_cli_tests dcoupling_man)
     target_compile_definitions(dcoupling_cli_tests PRIVATE DCOUPLING_MAN_PAGE="$<TARGET_FILE_DIR:dcoupling_cli>/dcoupling.1")
   endif()
-  gtest_discover_tests(dcoupling_cli_tests DISCOVERY_TIMEOUT 60)
+  gtest_discover_tests(dcoupling_cli_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS cli)
   # The exported header on an emulated Cortex-M4F (label firmware; skips without the cross tools).
   add_subdirectory(firmware)
   # The bash completion, sourced and driven as bash would (COMP_WORDS, compgen).
   add_test(NAME completion.bash
            COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/test_completion.sh ${PROJECT_SOURCE_DIR} $<TARGET_FILE:dcoupling_cli>)
+  set_tests_properties(completion.bash PROPERTIES LABELS cli)
 endif()
 
-# find_package(dcoupling) against the installed tree.
-add_test(NAME install.find_package_consumer
-         COMMAND ${CMAKE_COMMAND} -D BUILD_DIR=${PROJECT_BINARY_DIR} -D SOURCE_DIR=${PROJECT_SOURCE_DIR}
-                 -D WORK_DIR=${CMAKE_CURRENT_BINARY_DIR}/consumer_work
-                 "-D CONSUMER_CXX_FLAGS=${CMAKE_CXX_FLAGS}" "-D CONSUMER_LINKER_FLAGS=${CMAKE_EXE_LINKER_FLAGS}"
-                 -D CONSUMER_CXX_COMPILER=${CMAKE_CXX_COMPILER}
-                 -P ${CMAKE_CURRENT_SOURCE_DIR}/consumer/run_consumer_test.cmake)
+# find_package(dcoupling) against an installed tree: this build (core + io, then core alone
+# with yaml-cpp and nlohmann_json unavailable), and the core alone built as a shared library.
+foreach(mode static shared)
+  add_test(NAME install.find_package_consumer_${mode}
+           COMMAND ${CMAKE_COMMAND} -D MODE=${mode} -D BUILD_DIR=${PROJECT_BINARY_DIR} -D SOURCE_DIR=${PROJECT_SOURCE_DIR}
+                   -D WORK_DIR=${CMAKE_CURRENT_BINARY_DIR}/consumer_${mode} -D VERSION=${PROJECT_VERSION}
+                   -D NM=${CMAKE_NM} -D CONSUMER_CXX_COMPILER=${CMAKE_CXX_COMPILER}
+                   "-D CONSUMER_CXX_FLAGS=${CMAKE_CXX_FLAGS}" "-D CONSUMER_LINKER_FLAGS=${CMAKE_EXE_LINKER_FLAGS}"
+                   "-D CONSUMER_SHARED_LINKER_FLAGS=${CMAKE_SHARED_LINKER_FLAGS}"
+                   -P ${CMAKE_CURRENT_SOURCE_DIR}/consumer/run_consumer_test.cmake)
+  set_tests_properties(install.find_package_consumer_${mode} PROPERTIES LABELS consumer)
+endforeach()
 
 # Allocation counting: a binary with a replaced global operator new (tests/alloc/*.cpp).
 file(GLOB DCOUPLING_ALLOC_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/alloc/*.cpp)
 add_executable(dcoupling_alloc_tests ${DCOUPLING_ALLOC_TESTS})
 target_link_libraries(dcoupling_alloc_tests PRIVATE dcoupling::dcoupling GTest::gtest_main)
-gtest_discover_tests(dcoupling_alloc_tests DISCOVERY_TIMEOUT 60)
+gtest_discover_tests(dcoupling_alloc_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS alloc)
 
 # Distributed and checkpointed sweeps (tests/mpi, label mpi): mpirun -np 2 and 3 when the
 # MPI transport is built; those cases skip with a message otherwise.

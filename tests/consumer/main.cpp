@@ -1,7 +1,12 @@
-// Estimates a point from exact distances with the installed library; exit 0 when exact.
+// Estimates a point from exact distances with the installed library (and, with io, reads a
+// YAML text); exit 0 when exact and the generated version header matches the package's.
 #include <dcoupling/estimation/distance_coupled_estimator.hpp>
-#include <dcoupling/io/yaml_reader.hpp>
+#include <dcoupling/version.hpp>
 #include <iostream>
+#include <string_view>
+#ifdef CONSUMER_WITH_IO
+#include <dcoupling/io/yaml_reader.hpp>
+#endif
 
 int main() {
   Eigen::MatrixXd anchors(2, 3);
@@ -10,7 +15,14 @@ int main() {
   const Eigen::Vector2d x(1.5, -2.0);
   const Eigen::VectorXd d = (anchors.colwise() - x).colwise().norm().transpose();
   const Eigen::VectorXd estimate = estimator.estimate(d);
+  bool ok = (estimate - x).norm() < 1e-12;
+  std::cout << "dcoupling " << dcoupling::version_string << " estimate " << estimate.transpose();
+  ok = ok && std::string_view(dcoupling::version_string) == EXPECTED_VERSION;
+#ifdef CONSUMER_WITH_IO
   const auto doc = dcoupling::io::load_yaml_text("a: 1\n");
-  std::cout << "estimate " << estimate.transpose() << " yaml a=" << doc.at("a").as_number() << "\n";
-  return (estimate - x).norm() < 1e-12 && doc.at("a").as_number() == 1.0 ? 0 : 1;
+  std::cout << " yaml a=" << doc.at("a").as_number();
+  ok = ok && doc.at("a").as_number() == 1.0;
+#endif
+  std::cout << "\n";
+  return ok ? 0 : 1;
 }

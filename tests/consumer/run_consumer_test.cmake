@@ -1,34 +1,87 @@
-# Installs the build tree into a scratch prefix, then configures, builds and runs the consumer.
-# -D BUILD_DIR=... -D SOURCE_DIR=... -D WORK_DIR=... and the build's compiler and flags
-# (a sanitizer build's library needs a sanitizer-built consumer).
+# find_package(dcoupling) from outside, against an installed tree.
+#   -D MODE=static  install this build tree; build the consumer with core + io, then with the
+#                   core alone while yaml-cpp and nlohmann_json cannot be found
+#   -D MODE=shared  configure and build the core alone as a shared library
+#                   (BUILD_SHARED_LIBS=ON, DCOUPLING_BUILD_IO=OFF), install it, build the
+#                   core-only consumer against it and check the soname and the export list
+# Also -D BUILD_DIR=... -D SOURCE_DIR=... -D WORK_DIR=... -D NM=... and the build's compiler
+# and flags (a sanitizer build's library needs a sanitizer-built consumer).
 file(REMOVE_RECURSE ${WORK_DIR})
-execute_process(COMMAND ${CMAKE_COMMAND} --install ${BUILD_DIR} --prefix ${WORK_DIR}/prefix
-                RESULT_VARIABLE rc OUTPUT_QUIET)
-if(rc)
-  message(FATAL_ERROR "install failed: ${rc}")
-endif()
-foreach(f include/dcoupling/estimation/distance_coupled_estimator.hpp bin/dcoupling)
-  if(NOT EXISTS ${WORK_DIR}/prefix/${f})
-    message(FATAL_ERROR "not installed: ${f}")
+
+function(run what)
+  execute_process(COMMAND ${ARGN} RESULT_VARIABLE rc OUTPUT_VARIABLE out ERROR_VARIABLE out)
+  if(rc)
+    message(FATAL_ERROR "${what} failed (${rc}):\n${out}")
   endif()
-endforeach()
-execute_process(COMMAND ${CMAKE_COMMAND} -S ${SOURCE_DIR}/tests/consumer -B ${WORK_DIR}/build
-                        -DCMAKE_PREFIX_PATH=${WORK_DIR}/prefix -DCMAKE_BUILD_TYPE=Release
-                        -DCMAKE_CXX_COMPILER=${CONSUMER_CXX_COMPILER}
-                        "-DCMAKE_CXX_FLAGS=${CONSUMER_CXX_FLAGS}" "-DCMAKE_EXE_LINKER_FLAGS=${CONSUMER_LINKER_FLAGS}"
-                RESULT_VARIABLE rc)
-if(rc)
-  message(FATAL_ERROR "consumer configure failed: ${rc}")
-endif()
-execute_process(COMMAND ${CMAKE_COMMAND} --build ${WORK_DIR}/build RESULT_VARIABLE rc)
-if(rc)
-  message(FATAL_ERROR "consumer build failed: ${rc}")
-endif()
-execute_process(COMMAND ${WORK_DIR}/build/consumer RESULT_VARIABLE rc)
-if(rc)
-  message(FATAL_ERROR "consumer run failed: ${rc}")
-endif()
-execute_process(COMMAND ${WORK_DIR}/prefix/bin/dcoupling --version RESULT_VARIABLE rc)
-if(rc)
-  message(FATAL_ERROR "installed dcoupling --version failed: ${rc}")
+  set(run_output "${out}" PARENT_SCOPE)
+endfunction()
+
+set(flags -DCMAKE_BUILD_TYPE=Release -DCMAKE_CXX_COMPILER=${CONSUMER_CXX_COMPILER}
+          "-DCMAKE_CXX_FLAGS=${CONSUMER_CXX_FLAGS}" "-DCMAKE_EXE_LINKER_FLAGS=${CONSUMER_LINKER_FLAGS}"
+          "-DCMAKE_SHARED_LINKER_FLAGS=${CONSUMER_SHARED_LINKER_FLAGS}")
+set(prefix ${WORK_DIR}/prefix)
+
+# Configures, builds and runs the consumer: consumer(<name> <components> <expect io> [cmake args...]).
+function(consumer name components expect_io)
+  run("consumer ${name} configure" ${CMAKE_COMMAND} -S ${SOURCE_DIR}/tests/consumer -B ${WORK_DIR}/${name}
+      -DCMAKE_PREFIX_PATH=${prefix} ${flags} "-DCONSUMER_COMPONENTS=${components}" -DEXPECT_IO=${expect_io} ${ARGN})
+  run("consumer ${name} build" ${CMAKE_COMMAND} --build ${WORK_DIR}/${name})
+  run("consumer ${name} run" ${WORK_DIR}/${name}/consumer)
+  message(STATUS "${name}: ${run_output}")
+endfunction()
+
+set(core_only -DCMAKE_DISABLE_FIND_PACKAGE_yaml-cpp=ON -DCMAKE_DISABLE_FIND_PACKAGE_nlohmann_json=ON)
+
+if(MODE STREQUAL "static")
+  run("install" ${CMAKE_COMMAND} --install ${BUILD_DIR} --prefix ${prefix})
+  foreach(f include/dcoupling/estimation/distance_coupled_estimator.hpp include/dcoupling/version.hpp
+            include/dcoupling/export.hpp bin/dcoupling)
+    if(NOT EXISTS ${prefix}/${f})
+      message(FATAL_ERROR "not installed: ${f}")
+    endif()
+  endforeach()
+  # The warnings target is build-only: nothing installed may name it.
+  file(GLOB exports ${prefix}/lib*/cmake/dcoupling/*.cmake)
+  foreach(f IN LISTS exports)
+    file(READ ${f} text)
+    if(text MATCHES "dcoupling_warnings")
+      message(FATAL_ERROR "${f} names the build-only dcoupling_warnings target")
+    endif()
+  endforeach()
+  consumer(with_io "core;io" TRUE)
+  consumer(core_only "core" FALSE ${core_only})
+  run("installed dcoupling --version" ${prefix}/bin/dcoupling --version)
+  if(NOT run_output MATCHES "dcoupling ${VERSION}")
+    message(FATAL_ERROR "dcoupling --version printed '${run_output}', expected 'dcoupling ${VERSION}'")
+  endif()
+elseif(MODE STREQUAL "shared")
+  run("shared core configure" ${CMAKE_COMMAND} -S ${SOURCE_DIR} -B ${WORK_DIR}/library ${flags}
+      -DBUILD_SHARED_LIBS=ON -DDCOUPLING_BUILD_IO=OFF -DDCOUPLING_BUILD_APPS=OFF -DDCOUPLING_BUILD_TESTS=OFF
+      -DDCOUPLING_BUILD_FUZZERS=OFF -DDCOUPLING_BUILD_BENCHMARKS=OFF)
+  run("shared core build" ${CMAKE_COMMAND} --build ${WORK_DIR}/library --parallel 2)
+  run("shared core install" ${CMAKE_COMMAND} --install ${WORK_DIR}/library --prefix ${prefix})
+  file(GLOB_RECURSE library ${prefix}/lib*/libdcoupling.so.${VERSION})
+  if(NOT library)
+    message(FATAL_ERROR "no libdcoupling.so.${VERSION} installed")
+  endif()
+  string(REGEX MATCH "^[0-9]+\\.[0-9]+" major_minor "${VERSION}")
+  get_filename_component(libdir ${library} DIRECTORY)
+  if(NOT EXISTS ${libdir}/libdcoupling.so.${major_minor})
+    message(FATAL_ERROR "no soname link libdcoupling.so.${major_minor}")
+  endif()
+  if(EXISTS ${libdir}/libdcoupling_io.so OR EXISTS ${libdir}/cmake/dcoupling/dcoupling-io-targets.cmake)
+    message(FATAL_ERROR "DCOUPLING_BUILD_IO=OFF installed the io component")
+  endif()
+  # The export list: the API is there, Eigen's template instances are not.
+  run("nm" ${NM} -D --defined-only ${library})
+  if(NOT run_output MATCHES "_ZN9dcoupling24DistanceCoupledEstimatorC[12]E")
+    message(FATAL_ERROR "the shared core does not export the estimator's constructor")
+  endif()
+  if(run_output MATCHES "\n[0-9a-f]+ [A-Za-z] _ZNK?5Eigen")
+    string(REGEX MATCH "_ZNK?5Eigen[^\n]*" first "${run_output}")
+    message(FATAL_ERROR "the shared core exports Eigen's template instances, e.g. ${first}")
+  endif()
+  consumer(shared_core_only "core" FALSE ${core_only})
+else()
+  message(FATAL_ERROR "MODE must be static or shared, got '${MODE}'")
 endif()
