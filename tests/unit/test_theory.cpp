@@ -96,7 +96,9 @@ TEST(Theory, ReferencePairsAreTheFormCentredOnTheReference) {
       const Eigen::VectorXd expected = -0.5 * S_r.ldlt().solve(offsets * gap);
       EXPECT_EIGEN_NEAR(estimator.estimate(d), expected, 1e-10) << "n=" << n << " p=" << p << " ref=" << ref;
       // It is a different estimator from all pairs once the distances are noisy.
-      if (p > n + 1) EXPECT_GT((DistanceCoupledEstimator(anchors).estimate(d) - expected).norm(), 1e-6);
+      if (p > n + 1) {
+        EXPECT_GT((DistanceCoupledEstimator(anchors).estimate(d) - expected).norm(), 1e-6);
+      }
     }
   }
 }
@@ -153,7 +155,9 @@ TEST(Theory, AnchorErrorMakesTheEstimateAffine) {
     }
     const Eigen::VectorXd c_T = estimator.matrix_K() * stacked;
     EXPECT_EIGEN_NEAR(placement_estimate_offset(estimator, world_T_anchor), c_T, 1e-10) << "trial " << trial;
-    if (orthogonal) EXPECT_LT(c_T.norm(), 1e-10);
+    if (orthogonal) {
+      EXPECT_LT(c_T.norm(), 1e-10);
+    }
 
     for (int k = 0; k < 3; ++k) {
       const Eigen::VectorXd x = random_matrix(rng, n, 1, 12.0);
