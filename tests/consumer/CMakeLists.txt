@@ -1,12 +1,17 @@
 # A tiny project that uses an installed dcoupling through find_package.
-#   -D CONSUMER_COMPONENTS="core;io"  what to ask for (core alone: no yaml-cpp, no json)
-#   -D EXPECT_IO=ON|OFF               whether the optional io component must be found
+#   -D CONSUMER_COMPONENTS=core,io    what to ask for (core alone: no yaml-cpp, no json)
+#   -D EXPECT_IO=TRUE|FALSE           whether the optional io component must be found
 cmake_minimum_required(VERSION 3.25)
 project(dcoupling_consumer LANGUAGES CXX)
-set(CONSUMER_COMPONENTS "core;io" CACHE STRING "dcoupling components to require")
+set(CONSUMER_COMPONENTS "core,io" CACHE STRING "dcoupling components to require, comma-separated")
+string(REPLACE "," ";" CONSUMER_COMPONENTS "${CONSUMER_COMPONENTS}")
 set(optional io)
 list(REMOVE_ITEM optional ${CONSUMER_COMPONENTS})
-find_package(dcoupling 0.1 REQUIRED COMPONENTS ${CONSUMER_COMPONENTS} OPTIONAL_COMPONENTS ${optional})
+if(optional)
+  find_package(dcoupling 0.1 REQUIRED COMPONENTS ${CONSUMER_COMPONENTS} OPTIONAL_COMPONENTS ${optional})
+else()
+  find_package(dcoupling 0.1 REQUIRED COMPONENTS ${CONSUMER_COMPONENTS})
+endif()
 if(DEFINED EXPECT_IO AND NOT "${dcoupling_io_FOUND}" STREQUAL "${EXPECT_IO}")
   message(FATAL_ERROR "dcoupling_io_FOUND is '${dcoupling_io_FOUND}', expected ${EXPECT_IO}")
 endif()

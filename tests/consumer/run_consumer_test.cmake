@@ -48,7 +48,7 @@ if(MODE STREQUAL "static")
       message(FATAL_ERROR "${f} names the build-only dcoupling_warnings target")
     endif()
   endforeach()
-  consumer(with_io "core;io" TRUE)
+  consumer(with_io "core,io" TRUE)  # commas: a ";" would split the argument
   consumer(core_only "core" FALSE ${core_only})
   run("installed dcoupling --version" ${prefix}/bin/dcoupling --version)
   if(NOT run_output MATCHES "dcoupling ${VERSION}")
