@@ -6,9 +6,9 @@
 
 #include "commands/command.hpp"
 #include "dcoupling/io/input_error.hpp"
-#include "mpi/cluster.hpp"
 #include "dcoupling/io/output_files.hpp"
 #include "dcoupling/version.hpp"
+#include "mpi/cluster.hpp"
 
 namespace {
 
