@@ -200,18 +200,14 @@ Eigen::MatrixXd DistanceCoupledEstimator::matrix_K() const {
   return (A.transpose() * A).ldlt().solve(A.transpose());
 }
 
-Eigen::VectorXd DistanceCoupledEstimator::measurement_vector(const Eigen::VectorXd& distances) const {
-  Eigen::VectorXd h(static_cast<Eigen::Index>(pair_count()));
-  for_each_pair([&](Eigen::Index r, int i, int j) { h[r] = distances[i] * distances[i] - distances[j] * distances[j]; });
-  return h;
-}
-
 MatrixFormEstimator::MatrixFormEstimator(const DistanceCoupledEstimator& estimator)
     : pairs_(estimator.pairs()), K_(estimator.matrix_K()), b_(estimator.vector_b()) {}
 
 void MatrixFormEstimator::estimate(const Eigen::Ref<const Eigen::VectorXd>& distances,
                                    Eigen::Ref<Eigen::VectorXd> workspace_h,
                                    Eigen::Ref<Eigen::VectorXd> position_out) const noexcept {
+  DCOUPLING_CHECK_ARGUMENT_SIZE(workspace_h.size(), b_.size());
+  DCOUPLING_CHECK_ARGUMENT_SIZE(position_out.size(), K_.rows());
   for (std::size_t r = 0; r < pairs_.size(); ++r) {
     const double di = distances[pairs_[r].first], dj = distances[pairs_[r].second];
     workspace_h[static_cast<Eigen::Index>(r)] = di * di - dj * dj - b_[static_cast<Eigen::Index>(r)];

@@ -5,13 +5,14 @@
 /// with P the |I| x p signed incidence matrix of the pairs, h - b = P g where
 /// g_i = d_i^2 - |a_i|^2, so x = K P g. Writing L = P^T P (the pair graph's Laplacian),
 /// A^T A = 4 Ã L Ã^T and K P = -1/2 (Ã L Ã^T)^{-1} Ã L. For all pairs L = p I - 1 1^T and
-/// this is the centred closed form of NOTES.md: x = -1/2 S^{-1} sum_i (a_i - ā) g_i.
+/// this is the centred closed form x = -1/2 S^{-1} sum_i (a_i - ā) g_i (docs/theory.md §2).
 /// The model stores W = K P (n x p) and c = -W |a|^2, so one estimate is O(p n).
 #include <Eigen/Core>
 #include <string>
 #include <utility>
 #include <vector>
 
+#include "dcoupling/core/argument_checks.hpp"
 #include "dcoupling/estimation/pair_set.hpp"
 
 namespace dcoupling {
@@ -59,6 +60,8 @@ class DistanceCoupledEstimator {
   template <class Distances, class Position>
   void estimate(const Eigen::MatrixBase<Distances>& distances,
                 const Eigen::MatrixBase<Position>& position_out) const noexcept {
+    DCOUPLING_CHECK_ARGUMENT_SIZE(distances.size(), anchor_count());
+    DCOUPLING_CHECK_ARGUMENT_SIZE(position_out.size(), dimension());
     auto& x = const_cast<Eigen::MatrixBase<Position>&>(position_out);
     // One contiguous dot product per coordinate (W^T is stored column-major).
     const auto squared = distances.derived().array().square().matrix();
@@ -73,8 +76,6 @@ class DistanceCoupledEstimator {
   Eigen::VectorXd vector_b() const;
   /// K = (A^T A)^{-1} A^T, n x |I|.
   Eigen::MatrixXd matrix_K() const;
-  /// h(x) of eq:policy_components from distances d.
-  Eigen::VectorXd measurement_vector(const Eigen::VectorXd& distances) const;
 
  private:
   Eigen::MatrixXd anchors_;
