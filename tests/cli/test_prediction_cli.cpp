@@ -323,7 +323,7 @@ TEST(ContractCli, LocateRefineWeightsReachesTheInverseVarianceOptimum) {
   write_file(dir / "w.csv", weights_csv);
   write_file(dir / "r.csv", ranges_csv);
   const auto r = run_dcoupling({"locate", "--anchors", (dir / "a.csv").string(), "--ranges", (dir / "r.csv").string(),
-                                "--refine", "--weights", (dir / "w.csv").string()});
+                                "--refine", "--robust", "off", "--weights", (dir / "w.csv").string()});
   ASSERT_EQ(r.exit_code, 0) << r.err;
   const auto rows = csv_rows(r.out);
   ASSERT_EQ(rows.size(), 2u) << r.out;

@@ -19,6 +19,11 @@ def hexes(values):
     return [float(v).hex() for v in values]
 
 
+def cli_time(t):
+    """The CLI writes t = k dt rounded to 15 significant digits (0.35, not 0.35000000000000003)."""
+    return float("%.15g" % t)
+
+
 def by_agent_rows(result, agent, with_estimates):
     """Result samples of one agent as trajectory.csv writes them: t, agent, coords, est_coords."""
     rows = []
@@ -42,20 +47,23 @@ def test_run_outputs_are_bit_identical(cli, source_dir, tmp_path, example):
     assert with_estimates == (result.estimates is not None)
     m = result.positions.shape[1]
     expected = [r for k in range(m) for r in by_agent_rows(result, k, with_estimates)]
+    rows = sorted(rows, key=lambda r: int(r[1]))  # the CLI streams in time order; stable within an agent
     assert len(rows) == len(expected)
     for got, want in zip(rows, expected):
         assert int(got[1]) == want[1]
-        assert hexes(got[:1] + got[2:]) == hexes([want[0], *want[2:]])
+        assert float(got[0]).hex() == cli_time(want[0]).hex()
+        assert hexes(got[2:]) == hexes(want[2:])
 
     header, rows = read_csv(tmp_path / "metrics.csv")
     if header == ["t", "W"]:
-        assert hexes(r[0] for r in rows) == hexes(result.t)
+        assert hexes(r[0] for r in rows) == [cli_time(t).hex() for t in result.t]
         assert hexes(r[1] for r in rows) == hexes(result.metric)
     else:
         assert header == ["t", "agent", "V"]
         want = [(result.t[i], k, result.metric[i, k]) for k in range(m) for i in np.flatnonzero(result.recorded[:, k])]
+        rows = sorted(rows, key=lambda r: int(r[1]))
         assert [(float(t).hex(), int(k), float(v).hex()) for t, k, v in rows] == [
-            (t.hex(), k, v.hex()) for t, k, v in want]
+            (cli_time(t).hex(), k, v.hex()) for t, k, v in want]
 
     with open(tmp_path / "summary.json") as f:
         summary = json.load(f)

@@ -230,6 +230,7 @@ TEST(LocalizerContract, WeightedRefinementReachesTheInverseVarianceOptimum) {
     const Eigen::Vector2d truth(rng.uniform(-3, 3), rng.uniform(-3, 3));
     LocalizerOptions options;
     options.refine = true;
+    options.robust = false;  // every range takes part: the optimum over all of them
     options.max_iterations = 500;  // Gauss-Newton converges linearly when the residuals are not small
     std::vector<RangeMeasurement> m;
     for (int i = 0; i < 6; ++i) {
