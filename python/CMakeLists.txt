@@ -8,6 +8,12 @@ function(dcoupling_python_skip why)
   message(STATUS "dcoupling Python package: skipped (${why})")
 endfunction()
 
+# The bindings need the io layer (scenario files, summary.json).
+if(NOT TARGET dcoupling::io)
+  dcoupling_python_skip("the io library is not built (DCOUPLING_BUILD_IO=OFF)")
+  return()
+endif()
+
 # A sanitizer-built module would need its runtime preloaded into python.
 if(CMAKE_CXX_FLAGS MATCHES "-fsanitize")
   dcoupling_python_skip("sanitizer build")

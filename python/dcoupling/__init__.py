@@ -205,7 +205,7 @@ def sweep(scenario, rotations=None, perturbations=None, trials=100, threads=None
     dict of numpy arrays, one entry per grid point (rotation-major), the columns of
     roa.csv: ``rotation_deg`` (when swept), ``perturbation`` (when swept), ``trials``,
     ``converged``, ``diverged``, ``undecided`` (int64), ``diverged_fraction`` (float64),
-    ``predicted_stable`` (bool).
+    ``predicted_stable`` (bool), ``prediction`` (the verdict: stable | marginal | unstable).
     """
     if not isinstance(scenario, Scenario):
         raise TypeError(f"scenario: expected a dcoupling.Scenario, got {type(scenario).__name__}")

@@ -57,6 +57,7 @@ py::dict sweep(const io::Scenario& scenario, py::handle rotations, py::handle pe
   py::array_t<double> rotation(count), perturbation(count), fraction(count);
   py::array_t<std::int64_t> trial_count(count), converged(count), diverged(count), undecided(count);
   py::array_t<bool> predicted(count);
+  py::list verdicts;
   for (py::ssize_t i = 0; i < count; ++i) {
     const SweepCell& c = cells[static_cast<std::size_t>(i)];
     rotation.mutable_at(i) = c.point.rotation_deg;
@@ -67,6 +68,7 @@ py::dict sweep(const io::Scenario& scenario, py::handle rotations, py::handle pe
     undecided.mutable_at(i) = c.undecided;
     fraction.mutable_at(i) = c.diverged_fraction();
     predicted.mutable_at(i) = c.predicted_stable;
+    verdicts.append(std::string(to_string(c.prediction)));
   }
   // The columns of roa.csv, in its order.
   py::dict out;
@@ -78,6 +80,7 @@ py::dict sweep(const io::Scenario& scenario, py::handle rotations, py::handle pe
   out["undecided"] = undecided;
   out["diverged_fraction"] = fraction;
   out["predicted_stable"] = predicted;
+  out["prediction"] = py::module_::import("numpy").attr("array")(verdicts);
   return out;
 }
 

@@ -94,6 +94,8 @@ def test_sweep_counts_match_roa_csv(cli, source_dir, tmp_path, example, rotation
         got = [r[k] for r in rows]
         if columns[name].dtype == bool:
             assert columns[name].astype(int).tolist() == [int(v) for v in got]
+        elif columns[name].dtype.kind == "U":  # the verdict: stable | marginal | unstable
+            assert columns[name].tolist() == got
         elif columns[name].dtype.kind == "i":
             assert columns[name].tolist() == [int(v) for v in got]
         else:
