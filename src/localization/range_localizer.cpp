@@ -138,12 +138,11 @@ const RangeLocalizer::Subset& RangeLocalizer::subset_for(std::uint64_t mask) {
   return cache_.emplace(mask, std::move(subset)).first->second;
 }
 
-LocateResult RangeLocalizer::locate(std::span<const RangeMeasurement> measurements) {
-  LocateResult result;
+std::uint64_t measured_anchor_mask(std::span<const RangeMeasurement> measurements, int anchor_count) {
   std::uint64_t mask = 0;
   for (const RangeMeasurement& m : measurements) {
-    if (m.anchor < 0 || m.anchor >= anchor_count())
-      throw std::invalid_argument("measurements: expected anchor indices in [0, " + std::to_string(anchor_count() - 1) +
+    if (m.anchor < 0 || m.anchor >= anchor_count)
+      throw std::invalid_argument("measurements: expected anchor indices in [0, " + std::to_string(anchor_count - 1) +
                                   "], got " + std::to_string(m.anchor));
     if (!(m.range >= 0) || !std::isfinite(m.range))
       throw std::invalid_argument("measurements: expected a finite range >= 0 for anchor " + std::to_string(m.anchor) +
@@ -153,6 +152,14 @@ LocateResult RangeLocalizer::locate(std::span<const RangeMeasurement> measuremen
       throw std::invalid_argument("measurements: expected each anchor once, got anchor " + std::to_string(m.anchor) +
                                   " twice");
     mask |= bit;
+  }
+  return mask;
+}
+
+LocateResult RangeLocalizer::locate(std::span<const RangeMeasurement> measurements) {
+  LocateResult result;
+  std::uint64_t mask = measured_anchor_mask(measurements, anchor_count());
+  for (const RangeMeasurement& m : measurements) {
     range_[static_cast<std::size_t>(m.anchor)] = m.range;
   }
   result.anchors_used = std::popcount(mask);

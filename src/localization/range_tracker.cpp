@@ -103,20 +103,7 @@ TrackStep RangeTracker::update(TrackState& state, double t, std::span<const Rang
     step.status = TrackStatus::started;
     return step;
   }
-  std::uint64_t mask = 0;
-  for (const RangeMeasurement& m : measurements) {
-    if (m.anchor < 0 || m.anchor >= anchor_count())
-      throw std::invalid_argument("measurements: expected anchor indices in [0, " + std::to_string(anchor_count() - 1) +
-                                  "], got " + std::to_string(m.anchor));
-    if (!(m.range >= 0) || !std::isfinite(m.range))
-      throw std::invalid_argument("measurements: expected a finite range >= 0 for anchor " + std::to_string(m.anchor) +
-                                  ", got " + std::to_string(m.range));
-    const std::uint64_t bit = std::uint64_t{1} << m.anchor;
-    if (mask & bit)
-      throw std::invalid_argument("measurements: expected each anchor once, got anchor " + std::to_string(m.anchor) +
-                                  " twice");
-    mask |= bit;
-  }
+  const std::uint64_t mask = measured_anchor_mask(measurements, anchor_count());
 
   // Predict: constant velocity, white acceleration of density q.
   const double dt = std::max(0.0, t - state.t);

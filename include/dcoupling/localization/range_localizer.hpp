@@ -45,6 +45,11 @@ struct RangeMeasurement {
   double range = 0.0;  ///< metres; finite and >= 0
 };
 
+/// The set of anchors an epoch measured, as a bit mask; throws std::invalid_argument for an
+/// anchor index outside [0, anchor_count), a range that is not finite and >= 0, or an anchor
+/// measured twice. Shared by the single-epoch localizer and the tracker.
+std::uint64_t measured_anchor_mask(std::span<const RangeMeasurement> measurements, int anchor_count);
+
 struct LocalizerOptions {
   /// Coordinates solved for. 0: the anchors' dimension (a free solve). 2 with 3-D anchors:
   /// x, y in the plane, the tag at `tag_height` (or, if unset, ranges taken as horizontal).
