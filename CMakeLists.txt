@@ -1,6 +1,10 @@
 cmake_minimum_required(VERSION 3.25)
 project(dcoupling VERSION 0.1.0 LANGUAGES CXX
         DESCRIPTION "Distance-coupled position and formation control")
+# Every target of this project is C++20, also those that link no dcoupling library (clang
+# defaults to C++14; the exported targets carry cxx_std_20 for consumers).
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
 
 option(DCOUPLING_BUILD_TESTS "Build the test suite" ON)
 option(DCOUPLING_BUILD_APPS "Build the dcoupling command-line program" ON)
