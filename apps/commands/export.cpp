@@ -24,8 +24,10 @@ int run_export(const ExportArgs& args) {
       args.precision == "float" ? io::HeaderPrecision::single_precision : io::HeaderPrecision::double_precision;
   const io::YamlValue root = io::load_yaml_file(args.scenario);
   const io::Scenario scenario = io::parse_scenario(root);
+  const io::ControllerExport model = io::controller_export(scenario, &root);
+  io::check_representable(model, precision, &root);
   io::HeaderAccuracy accuracy;
-  const std::string header = io::c_header(io::controller_export(scenario, &root), args.prefix, precision, &accuracy);
+  const std::string header = io::c_header(model, args.prefix, precision, &accuracy);
   if (args.out.empty()) {
     std::cout << header;
   } else {

@@ -7,6 +7,7 @@
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <limits>
 #include <optional>
 #include <sstream>
 #include <stdexcept>
@@ -376,6 +377,40 @@ ControllerExport controller_export(const Scenario& scenario, const YamlValue* ro
   if (!e.all_pairs) e.pair_list = est->pairs();
   e.condition_number = est->gram_condition_number();
   return e;
+}
+
+void check_representable(const ControllerExport& e, HeaderPrecision precision, const YamlValue* root) {
+  if (precision != HeaderPrecision::single_precision) return;  // the scenario's doubles, as read
+  constexpr double kMax = std::numeric_limits<float>::max(), kMin = std::numeric_limits<float>::min();
+  const std::string points = e.task == "homing" ? "anchors" : "formation";
+  const std::string targets = e.task == "homing" ? "agents" : "formation";
+  struct Table {
+    const char* what;
+    const std::string& key;
+    Eigen::MatrixXd values;
+  };
+  const Table tables[] = {{"the gain C", "controller", e.gain},
+                          {"the anchors", points, e.anchors},
+                          {"the targets x_eq", targets, e.targets},
+                          {"the estimator's weights W", points, e.weights},
+                          {"the estimator's offset c", points, e.offset},
+                          {"the centred anchors' squared norms", points, e.centred_squared_norms}};
+  for (const Table& t : tables)
+    for (Eigen::Index i = 0; i < t.values.size(); ++i) {
+      const double v = std::abs(t.values.data()[i]);
+      if (v <= kMax && (v == 0.0 || v >= kMin)) continue;
+      std::string message = std::string(t.what) + " holds " + format_number(t.values.data()[i]) + ", which " +
+                            (v > kMax ? "is beyond float's largest magnitude 3.40282e+38 (the header would say inf)"
+                                      : "is below float's smallest normal 1.17549e-38 (the header would flush it to 0)") +
+                            "; expected every number of a --precision float header within float's range "
+                            "(use --precision double, or rescale the scenario)";
+      if (root) {
+        const YamlValue node = root->at(t.key);
+        if (t.key == "controller") node.at("gain").fail_message(message);
+        node.fail_message(message);
+      }
+      throw std::invalid_argument(t.key + ": " + message);
+    }
 }
 
 bool is_c_prefix(const std::string& prefix) {

@@ -179,6 +179,36 @@ TEST(ExportCli, RefusesTheGradientLawAndBadPrefixesWritingNothing) {
   EXPECT_TRUE(list_files(dir.path()).empty());
 }
 
+TEST(ExportCli, FloatRefusesNumbersFloatCannotHoldAndDoubleKeepsThem) {
+  TempDir dir("export");
+  const std::string formation =
+      "task: formation\nformation: [[0, 0], [10, 0], [10, 10], [0, 10]]\n"
+      "start: {perturbation: 1}\nseed: 1\ncontroller: {gain: GAIN}\n";
+  auto scenario = [&](const std::string& gain) {
+    std::string text = formation;
+    text.replace(text.find("GAIN"), 4, gain);
+    write_file(dir / "f.yaml", text);
+    return (dir / "f.yaml").string();
+  };
+  const auto huge = run_dcoupling({"export", scenario("-1e300"), "--precision", "float", "--out",
+                                   (dir / "dc.h").string()});
+  EXPECT_EQ(huge.exit_code, 2) << huge.err;
+  EXPECT_NE(huge.err.find("f.yaml:5:"), std::string::npos) << huge.err;
+  EXPECT_NE(huge.err.find("controller.gain: the gain C holds -1e+300, which is beyond float's largest"),
+            std::string::npos)
+      << huge.err;
+  EXPECT_EQ(huge.out.find("inf"), std::string::npos);
+  const auto tiny = run_dcoupling({"export", scenario("-1e-40"), "--precision", "float"});
+  EXPECT_EQ(tiny.exit_code, 2) << tiny.err;
+  EXPECT_NE(tiny.err.find("below float's smallest normal"), std::string::npos) << tiny.err;
+  EXPECT_TRUE(tiny.out.empty()) << tiny.out;
+  EXPECT_TRUE(list_files(dir.path()) == std::vector<std::string>{"f.yaml"});
+  // In double the same numbers are the scenario's own, exactly.
+  const auto exact = run_dcoupling({"export", scenario("-1e300")});
+  EXPECT_EQ(exact.exit_code, 0) << exact.err;
+  EXPECT_NE(exact.out.find("{{-1e+300, 0},"), std::string::npos) << exact.out;
+}
+
 namespace {
 
 // Reads "bits available" per anchor (the range's bits in hex); prints the bits of dc_estimate,

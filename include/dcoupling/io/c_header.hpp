@@ -49,6 +49,11 @@ ControllerExport controller_export(const Scenario& scenario, const YamlValue* ro
 /// seed, simulation, task, name, description.
 void check_exportable_keys(const YamlValue& root);
 
+/// Throws InputError (located at the key that causes it when `root` is given) when a number of
+/// the header does not fit `precision`: in float, a magnitude above FLT_MAX would print as inf
+/// and a nonzero one below FLT_MIN would flush to zero (gain -1e300, anchors 1e-40 apart).
+void check_representable(const ControllerExport& model, HeaderPrecision precision, const YamlValue* root = nullptr);
+
 /// True when `prefix` is a C identifier prefix: [A-Za-z_][A-Za-z0-9_]*, at most 32 characters.
 bool is_c_prefix(const std::string& prefix);
 
