@@ -1,5 +1,6 @@
 // `dcoupling locate` and `dcoupling calibrate`: range-only localization of CSV recordings.
 #include <cmath>
+#include <cstdio>
 #include <cstdlib>
 #include <unistd.h>
 
@@ -8,6 +9,8 @@
 
 #include "command.hpp"
 #include "dcoupling/io/localization_pipeline.hpp"
+#include "dcoupling/estimation/distance_coupled_estimator.hpp"
+#include "dcoupling/io/number_format.hpp"
 #include "dcoupling/io/output_files.hpp"
 
 namespace dcoupling::cli {
@@ -42,11 +45,38 @@ io::EpochWindow parse_window(const std::string& epochs, const std::string& times
 // The localizer refuses degenerate anchors; for a free 3-D solve on (nearly) coplanar
 // anchors the way out is a known height, so the message says how to give it.
 void check_anchor_geometry(const io::AnchorTable& anchors, const LocalizerOptions& options) {
+  const int solve_dimension = options.dimension == 0 ? anchors.dimension() : options.dimension;
+  // A 2-D solve on 3-D anchors drops z: anchors distinct in space may coincide in the plane.
+  // Named here by their ids and both coordinates, since the estimator sees only the projection.
+  if (anchors.dimension() == 3 && solve_dimension == 2) {
+    const Eigen::MatrixXd plane = anchors.positions.topRows(2);
+    const double extent = (plane.rowwise().maxCoeff() - plane.rowwise().minCoeff()).norm();
+    const double relative = EstimatorOptions{}.repeated_anchor_tolerance;
+    const double tolerance = relative * std::max(extent, 1e-300);
+    auto six_digits = [](double v) {
+      char text[32];
+      std::snprintf(text, sizeof text, "%.6g", v);
+      return std::string(text);
+    };
+    auto point = [](const Eigen::VectorXd& v) {
+      std::string s = "(";
+      for (Eigen::Index r = 0; r < v.size(); ++r) s += (r ? ", " : "") + io::format_number(v[r]);
+      return s + ")";
+    };
+    for (int i = 0; i < anchors.count(); ++i)
+      for (int j = i + 1; j < anchors.count(); ++j)
+        if ((plane.col(i) - plane.col(j)).norm() <= tolerance)
+          throw std::invalid_argument(
+              anchors.file + ": anchors '" + anchors.ids.id(i) + "' " + point(anchors.positions.col(i)) + " and '" +
+              anchors.ids.id(j) + "' " + point(anchors.positions.col(j)) + ": expected anchors distinct in the x-y plane " +
+              (options.tag_height ? "(--height solves x, y from horizontal ranges)" : "(--dimension 2 drops z)") +
+              ", got the same projection " + point(plane.col(i)) + ", closer than the tolerance " +
+              six_digits(tolerance) + " (" + io::format_number(relative) + " x the projected anchors' extent)");
+  }
   try {
     const RangeLocalizer probe(anchors.positions, options);
   } catch (const std::invalid_argument& e) {
     std::string message = anchors.file + ": " + e.what();
-    const int solve_dimension = options.dimension == 0 ? anchors.dimension() : options.dimension;
     if (anchors.dimension() == 3 && solve_dimension == 3 &&
         is_degenerate(analyze_anchor_geometry(anchors.positions), options.min_flatness))
       message +=

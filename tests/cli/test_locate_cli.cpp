@@ -421,6 +421,15 @@ TEST(LocateCli, BadSideFilesAndOptionsAreExitCode2WithTheirMessage) {
                "tag height: expected 3-D anchors");
   expect_error({"calibrate", "--anchors", anchors, "--ranges", ranges},
                "header: expected ground-truth columns gt_x,gt_y[,gt_z]");
+  // Distinct in space, the same point once z is dropped: named by id, with both coordinates.
+  const std::string stacked = (dir / "stacked.csv").string();
+  write_file(stacked, "anchor_id,x,y,z\nA,0,0,0\nB,5,0,0\nC,0,5,0\nD,0,0,3\n");
+  expect_error({"locate", "--anchors", stacked, "--ranges", ranges, "--height", "1"},
+               stacked + ": anchors 'A' (0, 0, 0) and 'D' (0, 0, 3): expected anchors distinct in the x-y plane "
+                         "(--height solves x, y from horizontal ranges), got the same projection (0, 0), closer than "
+                         "the tolerance 7.07107e-09 (1e-09 x the projected anchors' extent)");
+  expect_error({"locate", "--anchors", stacked, "--ranges", ranges, "--dimension", "2"},
+               "(--dimension 2 drops z), got the same projection (0, 0)");
 }
 
 TEST(LocateCli, EpochsThatCannotBeSolvedAreWarnedAndCounted) {
