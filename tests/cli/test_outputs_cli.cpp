@@ -4,6 +4,7 @@
 #include <signal.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <nlohmann/json.hpp>
@@ -400,6 +401,27 @@ TEST(OutputsCli, ReproduceWithoutFiguresSaysSoInTheReport) {
     const auto ext = entry.path().extension();
     EXPECT_TRUE(ext != ".png" && ext != ".svg" && ext != ".gp") << entry.path();
   }
+}
+
+TEST(OutputsCli, ReproduceRerunHoldsOnlyTheNewRunsFiles) {
+  TempDir dir("repro-rerun");
+  auto tree = [](const fs::path& root) {
+    std::vector<std::string> names;
+    for (const auto& entry : fs::recursive_directory_iterator(root))
+      names.push_back(fs::relative(entry.path(), root).string());
+    std::sort(names.begin(), names.end());
+    return names;
+  };
+  auto reproduce = [&](const std::string& figures, const std::string& out) {
+    const auto r = run_dcoupling({"reproduce", "--quick", "--figures", figures, "--out", (dir / out).string(), "-q"});
+    EXPECT_EQ(r.exit_code, 0) << r.err;
+  };
+  reproduce("svg", "r");
+  const auto with_images = tree(dir / "r");
+  reproduce("none", "r");
+  reproduce("none", "fresh");
+  EXPECT_EQ(tree(dir / "r"), tree(dir / "fresh")) << "the svg run's files must not survive the rerun";
+  EXPECT_GT(with_images.size(), tree(dir / "fresh").size()) << "the svg run drew no figure: nothing was checked";
 }
 
 TEST(OutputsCli, FigureDataIsThinnedToABoundKeepingTheFirstAndLastSample) {
