@@ -1,12 +1,15 @@
-// `dcoupling reproduce [--out DIR] [--quick] [--threads T]`: every experiment of the paper.
+// `dcoupling reproduce [--out DIR] [--quick] [--threads T]`: every experiment of the paper, in
+// one process or with its region-of-attraction sweeps spread over the ranks of an MPI job.
 #include <charconv>
 #include <chrono>
 #include <iostream>
+#include <optional>
 
 #include "command.hpp"
 #include "console.hpp"
 #include "dcoupling/analysis/parallel.hpp"
 #include "dcoupling/experiments/reproduce.hpp"
+#include "sweep_ranks.hpp"
 
 namespace dcoupling::cli {
 namespace {
@@ -28,15 +31,20 @@ std::uint64_t parse_seed(const std::string& text) {
   return value;
 }
 
-int run_reproduce(const ReproduceArgs& args) {
+experiments::ReproduceOptions reproduce_options(const ReproduceArgs& args, int threads) {
   experiments::ReproduceOptions options;
   options.out_dir = args.out;
   options.quick = args.quick;
-  options.threads = args.threads > 0 ? args.threads : hardware_threads();
+  options.threads = threads;
   options.seed = parse_seed(args.seed);
   options.figures = plot::FigureFormats::parse(args.figures);
+  return options;
+}
+
+// `start`: when the work began (under MPI, before the distributed sweeps).
+int reproduce_with(const ReproduceArgs& args, experiments::ReproduceOptions options,
+                   std::chrono::steady_clock::time_point start = std::chrono::steady_clock::now()) {
   std::cout << "reproducing the paper's experiments" << (args.quick ? " (quick)" : "") << " into " << args.out << "\n";
-  const auto start = std::chrono::steady_clock::now();
   std::vector<experiments::ExperimentResult> results;
   {
     // Always longer than a couple of seconds: the line shows from the start (on a terminal).
@@ -52,6 +60,40 @@ int run_reproduce(const ReproduceArgs& args) {
   std::cout << agreeing << "/" << results.size() << " experiments agree with the paper; " << elapsed
             << " s; report: " << args.out << "/report.md\n";
   return kOk;
+}
+
+// mpirun/srun: every rank runs its share of the region-of-attraction sweeps (the grids and
+// trials of experiments::reproduce_sweeps, handed out as `sweep` does); rank 0 then runs the
+// experiments with those cells and alone writes the outputs.
+int reproduce_on_cluster(const ReproduceArgs& args) {
+  const auto start = std::chrono::steady_clock::now();
+  const auto cluster = join_cluster();
+  const int threads = args.threads > 0 ? args.threads : default_rank_threads(*cluster);
+  std::optional<experiments::ReproduceOptions> options;
+  const auto input = share_sweep_input(*cluster, [&] {
+    options.emplace(reproduce_options(args, threads));
+    return SweepInput{};
+  });
+  if (!input) return kOk;  // rank 0 reported the bad input and exits 2 for the job
+  if (!options) options.emplace(reproduce_options(args, threads));
+  const std::vector<experiments::ReproduceSweep> sweeps = experiments::reproduce_sweeps(*options);
+  std::vector<std::vector<SweepCell>> cells(sweeps.size());
+  for (std::size_t i = 0; i < sweeps.size(); ++i) {
+    const SweepLayout layout(sweeps[i].grid, sweeps[i].spec.trials, {});
+    auto result = run_sweep_on_ranks(*cluster, layout, sweeps[i].spec.seed, sweeps[i].trial, threads, {}, {});
+    if (result) cells[i] = std::move(*result);
+  }
+  if (cluster->rank() != 0) return kOk;
+  options->sweep_runner = [&cells](std::size_t index, const experiments::ReproduceSweep&) { return cells[index]; };
+  return reproduce_with(args, std::move(*options), start);
+}
+
+int run_reproduce(const ReproduceArgs& args) {
+  const int rank = launcher_rank();
+  if (rank >= 0 && mpi_built()) return reproduce_on_cluster(args);
+  if (rank > 0) return kOk;  // built without MPI: rank 0 runs everything alone
+  if (rank == 0) std::cerr << "warning: built without MPI; rank 0 runs the whole reproduction\n";
+  return reproduce_with(args, reproduce_options(args, args.threads > 0 ? args.threads : hardware_threads()));
 }
 
 }  // namespace

@@ -1,11 +1,13 @@
 // Experiments 4-6 of the paper (§ distance-coupled formation results), experiment 6 also for
 // the gradient baseline on the same starts.
 #include <cmath>
+#include <memory>
 #include <numbers>
 #include <sstream>
 
 #include "dcoupling/analysis/parallel.hpp"
 #include "dcoupling/analysis/sweep.hpp"
+#include "dcoupling/analysis/sweep_schedule.hpp"
 #include "dcoupling/experiments/reproduce.hpp"
 #include "dcoupling/geometry/transform.hpp"
 #include "dcoupling/io/formation_output.hpp"
@@ -198,14 +200,38 @@ ExperimentResult formation_translated_groups(const ReproduceOptions& options) {
   return r;
 }
 
+std::vector<ReproduceSweep> reproduce_sweeps(const ReproduceOptions& options) {
+  SweepSpec spec;
+  spec.rotations_deg = inclusive_range(-360, 360, options.quick ? 10.0 : 5.0);
+  spec.trials = options.quick ? 20 : 100;
+  spec.threads = options.threads;
+  spec.seed = derive_seed(options.seed, {6});
+  const SimulationOptions o = formation_options(30.0);
+  std::vector<ReproduceSweep> sweeps;
+  for (const FormationLaw law : {FormationLaw::distance_coupled, FormationLaw::gradient}) {
+    const auto s = std::make_shared<const FormationScenario>(formation_scenario(square(), law, 0.1));
+    const auto problem = std::make_shared<const FormationProblem>(prepare_formation(*s));
+    ReproduceSweep sweep;
+    sweep.name = std::string("6-region-of-attraction/") + (law == FormationLaw::gradient ? "gradient" : "distance-coupled");
+    sweep.spec = spec;
+    sweep.grid = sweep_grid(spec, [&](const SweepPoint& p) { return formation_sweep_prediction(*problem, *s, p, true); });
+    sweep.trial = [problem, s, o](const SweepPoint& p, std::uint64_t seed) {
+      return formation_trial(*problem, *s, o, p, true, false, seed);
+    };
+    sweeps.push_back(std::move(sweep));
+  }
+  return sweeps;
+}
+
 ExperimentResult formation_region_of_attraction(const ReproduceOptions& options) {
   ExperimentResult r;
   r.id = "6-region-of-attraction";
   r.title = "Region of attraction in rotation, p = 4 (fig:multi_rotation), and the gradient baseline";
   r.claim = "The diverged fraction correlates with the homing bound: near 0 where cos(theta) > 0, high where "
             "cos(theta) < 0.";
-  const int trials = options.quick ? 20 : 100;
-  const double step = options.quick ? 10.0 : 5.0;
+  const std::vector<ReproduceSweep> sweeps = reproduce_sweeps(options);
+  const int trials = sweeps[0].spec.trials;
+  const double step = sweeps[0].spec.rotations_deg[1] - sweeps[0].spec.rotations_deg[0];
   r.parameters = formation_parameters();
   r.parameters.push_back("X_eq: 10 x 10 square centred on the origin (chosen here); X(0) = R(X_eq + U[-0.1, 0.1]) (paper)");
   r.parameters.push_back("theta from -360 to 360 degrees every " + io::format_number(step) + " (grid chosen here), " +
@@ -213,26 +239,15 @@ ExperimentResult formation_region_of_attraction(const ReproduceOptions& options)
   r.parameters.push_back("duration 30 (chosen here); gradient law u_i = -k sum_j (|x_i - x_j|^2 - d*^2)(x_i - x_j), k = 0.05, "
                          "complete graph, same starts (beyond the paper)");
   const std::filesystem::path dir = options.out_dir / r.id;
-  SweepSpec spec;
-  spec.rotations_deg = inclusive_range(-360, 360, step);
-  spec.trials = trials;
-  spec.threads = options.threads;
-  spec.seed = derive_seed(options.seed, {6});
-  const SimulationOptions o = formation_options(30.0);
   nlohmann::json numbers;
   std::string csv = "rotation_deg,trials,dc_diverged_fraction,dc_converged,dc_diverged,dc_undecided,"
                     "gradient_diverged_fraction,gradient_converged,gradient_diverged,gradient_undecided,predicted_stable,"
                     "dc_prediction,gradient_prediction\n";
   std::vector<SweepCell> laws[2];
-  for (int law = 0; law < 2; ++law) {
-    const FormationScenario s = formation_scenario(
-        square(), law == 0 ? FormationLaw::distance_coupled : FormationLaw::gradient, 0.1);
-    const FormationProblem problem = prepare_formation(s);
-    laws[law] = run_sweep(
-        spec,
-        [&](const SweepPoint& p, std::uint64_t seed) { return formation_trial(problem, s, o, p, true, false, seed); },
-        [&](const SweepPoint& p) { return formation_sweep_prediction(problem, s, p, true); });
-  }
+  for (std::size_t law = 0; law < 2; ++law)
+    laws[law] = options.sweep_runner
+                    ? options.sweep_runner(law, sweeps[law])
+                    : run_scheduled_sweep(sweeps[law].spec, sweeps[law].grid, {}, sweeps[law].trial);
   double high_cos_diverged = 0, low_cos_diverged = 0, gradient_diverged = 0;
   int high_cos = 0, low_cos = 0;
   for (std::size_t i = 0; i < laws[0].size(); ++i) {

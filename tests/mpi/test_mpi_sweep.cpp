@@ -131,6 +131,57 @@ TEST(MpiSweep, RanksAndThreadsGiveTheBytesOfOneProcess) {
   }
 }
 
+// reproduce spreads its region-of-attraction sweeps over the ranks: every experiment's folder
+// holds the bytes of a one-process run (report.* differ only in the elapsed seconds).
+TEST(MpiReproduce, RanksGiveTheBytesOfOneProcessAndRankZeroAloneReports) {
+  REQUIRE_MPI();
+  TempDir dir("mpi-reproduce");
+  auto args = [&](const fs::path& out, int threads) {
+    return std::vector<std::string>{"reproduce", "--quick", "--figures", "none", "--threads", std::to_string(threads),
+                                    "--out", out.string()};
+  };
+  const auto one = run_dcoupling(args(dir / "one", 1));
+  ASSERT_EQ(one.exit_code, 0) << one.err;
+  const auto without_seconds = [](std::string text) {
+    for (const std::string key : {"\"elapsed_seconds\": ", "(seed 1, "}) {
+      const auto at = text.find(key);
+      if (at != std::string::npos) text.erase(at + key.size(), text.find_first_of(",\n s", at + key.size()) - at - key.size());
+    }
+    return text;
+  };
+  for (const auto& [ranks, threads] : {std::pair{2, 1}, std::pair{3, 1}}) {
+    const fs::path out = dir / ("np" + std::to_string(ranks));
+    const auto r = run_mpi(ranks, args(out, threads));
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+    EXPECT_EQ(count(r.out, "experiments agree with the paper"), 1) << "rank 0 alone reports:\n" << r.out;
+    EXPECT_EQ(list_files(out), list_files(dir / "one"));
+    for (const auto& name : list_files(dir / "one")) {
+      if (fs::is_directory(dir / "one" / name)) {
+        EXPECT_TRUE(same_folder(out / name, dir / "one" / name)) << name << ", " << ranks << " ranks";
+      } else {
+        EXPECT_EQ(without_seconds(read_file(out / name)), without_seconds(read_file(dir / "one" / name))) << name;
+      }
+    }
+  }
+  const auto bad = run_mpi(2, {"reproduce", "--quick", "--seed", "-1", "--out", (dir / "bad").string()});
+  EXPECT_EQ(bad.exit_code, 2) << bad.err;
+  EXPECT_EQ(count(bad.err, "--seed: expected an integer"), 1) << bad.err;
+  EXPECT_FALSE(fs::exists(dir / "bad"));
+}
+
+TEST(MpiOtherVerbs, RankZeroRunsThemAloneOnce) {
+  REQUIRE_MPI();
+  TempDir dir("mpi-run");
+  write_file(dir / "s.yaml", kScenario);
+  const auto one = run_dcoupling({"run", (dir / "s.yaml").string(), "--figures", "none", "--out", (dir / "one").string()});
+  ASSERT_EQ(one.exit_code, 0) << one.err;
+  const auto r = run_mpi(2, {"run", (dir / "s.yaml").string(), "--figures", "none", "--out", (dir / "np2").string()});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_EQ(count(r.err, "warning: only sweep and reproduce use MPI ranks; rank 0 runs run alone"), 1) << r.err;
+  EXPECT_EQ(count(r.out, "\n"), count(one.out, "\n")) << "one report, from rank 0:\n" << r.out;
+  EXPECT_TRUE(same_folder(dir / "np2", dir / "one"));
+}
+
 TEST(MpiSweep, BadInputIsReportedOnceWithExitTwoAndNoOutput) {
   REQUIRE_MPI();
   TempDir dir("mpi");

@@ -9,9 +9,20 @@
 #include <string>
 #include <vector>
 
+#include "dcoupling/analysis/sweep.hpp"
 #include "dcoupling/plot/gnuplot.hpp"
 
 namespace dcoupling::experiments {
+
+/// One region-of-attraction sweep of the reproduction as data, so that it can run elsewhere
+/// (the ranks of an MPI job) and its cells come back: the grid with its predictions, and a
+/// trial function that owns what it simulates.
+struct ReproduceSweep {
+  std::string name;  ///< e.g. "6-region-of-attraction/gradient"
+  SweepSpec spec;
+  std::vector<SweepCell> grid;  ///< sweep_grid(spec, prediction): no outcomes yet
+  TrialFunction trial;
+};
 
 struct ReproduceOptions {
   std::filesystem::path out_dir = "out/reproduce";
@@ -21,7 +32,14 @@ struct ReproduceOptions {
   /// Called (serialised) as experiments finish: (finished, total); may be empty.
   std::function<void(std::size_t, std::size_t)> progress;
   plot::FigureFormats figures;  ///< `--figures`: which images to draw (data is always written)
+  /// Runs reproduce_sweeps(*this)[index] and returns its counted cells, as run_sweep would;
+  /// empty: run_sweep on `threads` here. `dcoupling reproduce` under mpirun sets it.
+  std::function<std::vector<SweepCell>(std::size_t index, const ReproduceSweep&)> sweep_runner;
 };
+
+/// The sweeps reproduce_all runs, in that order (the same for the same options, whichever
+/// process builds them: every rank of a job builds its own).
+std::vector<ReproduceSweep> reproduce_sweeps(const ReproduceOptions& options);
 
 struct FigureRef {
   std::string file;     ///< relative to the output folder, e.g. "1-homing-noise/trajectories.png"
