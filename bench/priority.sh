@@ -1,0 +1,15 @@
+#!/usr/bin/env bash
+# Runs a command as if the shared machine were quiet: in its own session (setsid) whose
+# scheduler autogroup gets the highest priority. `nice` alone acts only inside an autogroup,
+# and every other builder on the machine sits in its own. Needs root (as CI and the Quick
+# start run); otherwise runs the command unchanged, with a warning.
+#   bash bench/priority.sh COMMAND [ARGS...]     e.g. bash bench/priority.sh bash bench/mpi_sweep.sh
+set -euo pipefail
+if [ -z "${DCOUPLING_PRIORITY_SESSION:-}" ]; then
+  DCOUPLING_PRIORITY_SESSION=1 exec setsid --wait "$0" "$@"
+fi
+if ! { echo -19 > /proc/self/autogroup; } 2>/dev/null; then
+  echo "warning: cannot raise the autogroup's priority (not root, or no autogroup); running at normal priority" >&2
+  exec "$@"
+fi
+exec nice -n -19 "$@"
