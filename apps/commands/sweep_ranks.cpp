@@ -1,6 +1,5 @@
 #include "sweep_ranks.hpp"
 
-#include <atomic>
 #include <chrono>
 #include <csignal>
 #include <cstdlib>
@@ -142,7 +141,6 @@ std::optional<std::vector<SweepCell>> run_sweep_on_ranks(
   // other ranks (MPI is called from this thread only).
   SweepScheduler scheduler(layout, cluster.size() * threads, on_cell_done, progress);
   std::exception_ptr local_error;
-  std::atomic<bool> local_finished{false};
   std::size_t local_trials = 0;  // under run_range_workers' exchange lock
   std::vector<std::string> stats(static_cast<std::size_t>(cluster.size()));
   std::thread local([&] {
@@ -160,17 +158,23 @@ std::optional<std::vector<SweepCell>> run_sweep_on_ranks(
       local_error = std::current_exception();
       scheduler.stop();
     }
-    local_finished = true;
   });
   std::string remote_error;
   int remaining = cluster.size() - 1;
+  // Polling backs off from 50 us to 1 ms while no message comes: a worker asks again only
+  // when it has run a whole range, and a tight poll would take a share of the cores the
+  // trials need (at 1 rank it made the sweep 1.6x slower than without mpirun).
+  constexpr std::chrono::microseconds kFirstPoll{50}, kLongestPoll{1000};
+  std::chrono::microseconds poll = kFirstPoll;
   try {
-    while (remaining > 0 || !local_finished.load()) {
+    while (remaining > 0) {
       auto message = cluster.try_receive();
       if (!message) {
-        std::this_thread::sleep_for(std::chrono::microseconds(50));
+        std::this_thread::sleep_for(poll);
+        poll = std::min(poll * 2, kLongestPoll);
         continue;
       }
+      poll = kFirstPoll;
       switch (message->tag) {
         case kRequest: {
           if (const auto finished = decode_range(message->bytes)) {

@@ -2,6 +2,7 @@
 #define OMPI_SKIP_MPICXX 1  // no C++ bindings
 #include <mpi.h>
 
+#include <algorithm>
 #include <chrono>
 #include <stdexcept>
 #include <thread>
@@ -19,9 +20,10 @@ void check(int code, const char* what) {
   throw std::runtime_error(std::string("MPI: ") + what + ": " + std::string(text, static_cast<std::size_t>(length)));
 }
 
-// Polling sleeps: short enough that a worker waits far less than one trial for its next
-// range, long enough that an idle rank 0 costs next to nothing on a shared core.
-constexpr std::chrono::microseconds kPoll{50};
+// Polling sleeps, doubling from the first to the longest while nothing comes: a reply a
+// worker waits for comes within microseconds, and a long wait costs next to nothing on a
+// shared core.
+constexpr std::chrono::microseconds kFirstPoll{50}, kLongestPoll{1000};
 
 class MpiCluster final : public Cluster {
  public:
@@ -64,9 +66,9 @@ class MpiCluster final : public Cluster {
   std::optional<ClusterMessage> try_receive() override { return probe(MPI_ANY_SOURCE); }
 
   ClusterMessage receive(int from) override {
-    for (;;) {
+    for (auto poll = kFirstPoll;; poll = std::min(poll * 2, kLongestPoll)) {
       if (auto m = probe(from)) return std::move(*m);
-      std::this_thread::sleep_for(kPoll);
+      std::this_thread::sleep_for(poll);
     }
   }
 
