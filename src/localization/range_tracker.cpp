@@ -103,7 +103,7 @@ TrackStep RangeTracker::update(TrackState& state, double t, std::span<const Rang
     step.status = TrackStatus::started;
     return step;
   }
-  const std::uint64_t mask = measured_anchor_mask(measurements, anchor_count());
+  measured_anchor_mask(measurements, anchor_count());  // validates the ranges: throws on a bad index or range
 
   // Predict: constant velocity, white acceleration of density q.
   const double dt = std::max(0.0, t - state.t);
