@@ -34,7 +34,12 @@ void run(std::uint8_t mode, std::string_view text) {
     case 1: {
       io::CsvScanner scanner(source, "ranges.csv", 4096);
       io::LocateSettings settings;
-      settings.localizer.refine = mode & 8;
+      // Bits 64 and 128: the tracker, and the smoother on top (both exclude --refine), so
+      // the cov_* / vx,vy / rejected columns and the gate are reached too.
+      settings.track = (mode & 64) != 0;
+      settings.smooth = settings.track && (mode & 128) != 0;
+      settings.localizer.refine = !settings.track && (mode & 8);
+      settings.localizer.robust = (mode & 128) == 0;
       if (mode & 16) {  // planar with known height; else a free 3-D solve (anchor 5 is high)
         settings.localizer.dimension = 2;
         settings.localizer.tag_height = 0.96;
