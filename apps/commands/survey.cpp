@@ -2,13 +2,10 @@
 #include <unistd.h>
 
 #include <iostream>
-#include <nlohmann/json.hpp>
 #include <optional>
-#include <sstream>
 
 #include "command.hpp"
 #include "dcoupling/io/localization_survey.hpp"
-#include "dcoupling/io/number_format.hpp"
 #include "dcoupling/io/output_files.hpp"
 
 namespace dcoupling::cli {
@@ -25,46 +22,33 @@ struct SurveyArgs {
 void warn(const std::string& message) { std::cerr << "warning: " << message << "\n"; }
 
 int run_survey(const SurveyArgs& args) {
-  if (args.dimension == 3 && (args.anchor_height || args.tag_height))
-    throw std::invalid_argument("--anchor-height/--tag-height: expected only with --dimension 2 (planar), got --dimension 3");
+  io::SurveySettings settings;
+  settings.dimension = args.dimension;
+  settings.anchor_height = args.anchor_height;
+  settings.tag_height = args.tag_height;
+  settings.loss = args.loss;
+  settings.loss_scale = args.loss_scale;
+  settings.prior_name = args.prior;
+  if (!args.epochs.empty()) io::EpochWindow::parse_epochs(args.epochs, settings.window);
+  if (!args.times.empty()) io::EpochWindow::parse_times(args.times, settings.window);
   std::optional<io::AnchorTable> prior;
-  if (!args.prior.empty()) {
-    prior = io::read_anchors_csv(args.prior);
-    if (prior->dimension() < args.dimension)
-      throw std::invalid_argument(args.prior + ": expected anchors with " + std::to_string(args.dimension) +
-                                  " coordinates for a " + std::to_string(args.dimension) + "-D survey, got " +
-                                  std::to_string(prior->dimension()));
-  }
-  io::EpochWindow window;
-  if (!args.epochs.empty()) io::EpochWindow::parse_epochs(args.epochs, window);
-  if (!args.times.empty()) io::EpochWindow::parse_times(args.times, window);
+  if (!args.prior.empty()) prior = io::read_anchors_csv(args.prior);
   io::FileSource source(args.ranges);
+  settings.ranges_name = source.name();
   io::CsvScanner scanner(source, source.name());
   io::BadRowPolicy policy(args.skip_bad, warn);
+  std::optional<io::FileSource> anchor_ranges;
+  if (!args.anchor_ranges.empty()) anchor_ranges.emplace(args.anchor_ranges);
   io::SurveyInput input;
-  io::read_survey_ranges(scanner, prior ? &*prior : nullptr, policy, window, input);
-  SurveyProblem& problem = input.problem;
-  problem.dimension = args.dimension;
-  problem.anchor_height = args.anchor_height.value_or(0.0);
-  problem.tag_height = args.tag_height.value_or(args.anchor_height.value_or(0.0));
-  if (prior) problem.prior = Eigen::MatrixXd(prior->positions.topRows(args.dimension));
-  if (!args.anchor_ranges.empty()) problem.anchor_ranges = io::read_anchor_ranges_csv(args.anchor_ranges, input.anchors);
+  io::prepare_survey(settings, scanner, prior ? &*prior : nullptr, anchor_ranges ? &*anchor_ranges : nullptr,
+                     args.anchor_ranges, policy, input);
 
-  SurveyOptions options;
-  options.loss = args.loss == "cauchy" ? SurveyLoss::cauchy : SurveyLoss::huber;
-  options.loss_scale = args.loss_scale;
+  const SurveyOptions options = io::survey_options(settings);
   SurveyResult result;
   try {
-    result = survey_anchors(problem, options);
+    result = survey_anchors(input.problem, options);
   } catch (const SurveyDataError& e) {
-    // The core names anchors by index; say the id from the file.
-    std::string message = e.what();
-    if (e.anchor() >= 0 && e.anchor() < input.anchors.size()) {
-      const std::string prefix = "anchor " + std::to_string(e.anchor()) + ": ";
-      if (message.rfind(prefix, 0) == 0) message = message.substr(prefix.size());
-      message = "anchor '" + input.anchors.id(e.anchor()) + "': " + message;
-    }
-    throw std::invalid_argument(source.name() + ": " + message);
+    throw std::invalid_argument(io::survey_error_message(e, input, source.name()));
   }
   const std::optional<double> z = args.dimension == 2 ? args.anchor_height : std::nullopt;
   const std::string csv = io::format_anchors_csv(input.anchors, result.anchors, z);
@@ -74,63 +58,9 @@ int run_survey(const SurveyArgs& args) {
   } else {
     io::write_file_atomically(args.out, csv);
   }
-
-  nlohmann::json j;
-  j["ranges"] = source.name();
-  j["dimension"] = args.dimension;
-  j["anchors"] = input.anchors.size();
-  j["positions"] = problem.position_count;
-  j["rows"] = {{"read", input.rows_read}, {"bad_skipped", input.bad_rows}, {"outside_window", input.rows_outside_window}};
-  j["ranges_used"] = result.ranges_used;
-  j["ranges_rejected"] = result.ranges_rejected;
-  j["ranges_left_out"] = result.ranges_left_out;
-  j["positions_left_out"] = result.positions_left_out;
-  j["residual_rms"] = result.residual_rms;
-  j["residual_rms_inliers"] = result.residual_rms_inliers;
-  j["iterations"] = result.iterations;
-  j["starts"] = result.starts;
-  j["chosen_start"] = result.chosen_start;
-  j["converged"] = result.converged;
-  j["termination"] = result.termination;
-  j["seconds"] = result.seconds;
-  j["loss"] = {{"type", args.loss}, {"scale", args.loss_scale}};
-  j["frame"] = prior ? "prior " + args.prior : std::string("gauge: first anchor at the origin, second on +x, third on the +y side");
-  if (prior) j["prior_rmsd"] = result.prior_rmsd;
-  nlohmann::json per_anchor = nlohmann::json::array();
-  static const char* const names[3] = {"x", "y", "z"};
-  for (int a = 0; a < input.anchors.size(); ++a) {
-    nlohmann::json e{{"anchor_id", input.anchors.id(a)}};
-    for (int k = 0; k < args.dimension; ++k) {
-      e[names[k]] = result.anchors(k, a);
-      const double s = result.anchor_std(k, a);
-      e[std::string("std_") + names[k]] = std::isfinite(s) ? nlohmann::json(s) : nlohmann::json(nullptr);
-    }
-    per_anchor.push_back(e);
-  }
-  j["anchor_estimates"] = per_anchor;
-  if (!args.summary.empty()) io::write_file_atomically(args.summary, j.dump(2) + "\n");
-
-  std::ostringstream os;
-  os.precision(4);
-  os << "survey: " << input.anchors.size() << " anchors and " << problem.position_count - result.positions_left_out
-     << " tag positions from " << result.ranges_used << " ranges of " << source.name() << " (" << args.dimension
-     << "-D, " << args.loss << " loss " << args.loss_scale << " m) in " << result.seconds << " s, " << result.iterations
-     << " iterations, start " << result.chosen_start + 1 << " of " << result.starts << ": " << result.termination << "\n";
-  os << "  residual RMS " << result.residual_rms << " m (inliers " << result.residual_rms_inliers << " m); rejected "
-     << result.ranges_rejected << " ranges (|residual| > " << options.reject_factor * options.loss_scale << " m)";
-  if (result.positions_left_out)
-    os << "; left out " << result.positions_left_out << " positions with too few anchors (" << result.ranges_left_out
-       << " ranges)";
-  os << "\n";
-  if (prior) os << "  aligned to " << args.prior << ": RMS anchor distance " << result.prior_rmsd << " m\n";
-  os << "  anchor std (m, " << (prior ? "prior frame" : "gauge frame") << "):";
-  for (int a = 0; a < input.anchors.size(); ++a) {
-    os << " " << input.anchors.id(a) << " (";
-    for (int k = 0; k < args.dimension; ++k) os << (k ? ", " : "") << result.anchor_std(k, a);
-    os << ")";
-  }
-  os << "\n";
-  std::cerr << os.str();
+  if (!args.summary.empty())
+    io::write_file_atomically(args.summary, io::survey_summary(settings, input, result, prior.has_value()).dump(2) + "\n");
+  std::cerr << io::format_survey_summary(settings, input, result, options, prior.has_value());
   return kOk;
 }
 

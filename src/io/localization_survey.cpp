@@ -1,6 +1,9 @@
 #include "dcoupling/io/localization_survey.hpp"
 
+#include <cmath>
 #include <map>
+#include <sstream>
+#include <stdexcept>
 
 #include "dcoupling/io/number_format.hpp"
 
@@ -29,7 +32,11 @@ void read_survey_ranges(CsvScanner& ranges, const AnchorTable* prior, BadRowPoli
     }
     const auto key = std::make_pair(static_cast<double>(epoch), row.tag);
     const auto [it, fresh] = position_of.emplace(key, static_cast<int>(position_of.size()));
-    (void)fresh;
+    if (fresh) {
+      input.position_epoch.push_back(epoch);
+      input.position_tag.push_back(row.tag);
+      input.position_t.push_back(row.t);
+    }
     input.problem.ranges.push_back({row.anchor, it->second, row.range});
   }
   input.problem.anchor_count = input.anchors.size();
@@ -54,6 +61,118 @@ std::string format_anchors_csv(const IdIndex& ids, const Eigen::MatrixXd& anchor
     out += '\n';
   }
   return out;
+}
+
+void prepare_survey(const SurveySettings& settings, CsvScanner& ranges, const AnchorTable* prior,
+                    ByteSource* anchor_ranges, const std::string& anchor_ranges_name, BadRowPolicy& policy,
+                    SurveyInput& input) {
+  if (settings.dimension != 2 && settings.dimension != 3)
+    throw std::invalid_argument("--dimension: expected 2 or 3, got " + std::to_string(settings.dimension));
+  if (settings.dimension == 3 && (settings.anchor_height || settings.tag_height))
+    throw std::invalid_argument("--anchor-height/--tag-height: expected only with --dimension 2 (planar), got --dimension 3");
+  if (settings.tag_height && !settings.anchor_height)
+    throw std::invalid_argument("--tag-height: expected together with --anchor-height, got it alone");
+  if (!(settings.loss == "huber" || settings.loss == "cauchy"))
+    throw std::invalid_argument("--loss: expected huber or cauchy, got '" + settings.loss + "'");
+  if (!(settings.loss_scale > 0) || !std::isfinite(settings.loss_scale))
+    throw std::invalid_argument("--loss-scale: expected a positive number of metres, got " +
+                                std::to_string(settings.loss_scale));
+  if (prior && prior->dimension() < settings.dimension)
+    throw std::invalid_argument(settings.prior_name + ": expected anchors with " + std::to_string(settings.dimension) +
+                                " coordinates for a " + std::to_string(settings.dimension) + "-D survey, got " +
+                                std::to_string(prior->dimension()));
+  read_survey_ranges(ranges, prior, policy, settings.window, input);
+  SurveyProblem& problem = input.problem;
+  problem.dimension = settings.dimension;
+  problem.anchor_height = settings.anchor_height.value_or(0.0);
+  problem.tag_height = settings.tag_height.value_or(settings.anchor_height.value_or(0.0));
+  if (prior) problem.prior = Eigen::MatrixXd(prior->positions.topRows(settings.dimension));
+  if (anchor_ranges) problem.anchor_ranges = parse_anchor_ranges_csv(*anchor_ranges, anchor_ranges_name, input.anchors);
+}
+
+SurveyOptions survey_options(const SurveySettings& settings) {
+  SurveyOptions options;
+  options.loss = settings.loss == "cauchy" ? SurveyLoss::cauchy : SurveyLoss::huber;
+  options.loss_scale = settings.loss_scale;
+  return options;
+}
+
+std::string survey_error_message(const SurveyDataError& error, const SurveyInput& input, const std::string& ranges_name) {
+  // The core names anchors by index; say the id from the file.
+  std::string message = error.what();
+  if (error.anchor() >= 0 && error.anchor() < input.anchors.size()) {
+    const std::string prefix = "anchor " + std::to_string(error.anchor()) + ": ";
+    if (message.rfind(prefix, 0) == 0) message = message.substr(prefix.size());
+    message = "anchor '" + input.anchors.id(error.anchor()) + "': " + message;
+  }
+  return ranges_name + ": " + message;
+}
+
+nlohmann::json survey_summary(const SurveySettings& settings, const SurveyInput& input, const SurveyResult& result,
+                              bool has_prior) {
+  const SurveyProblem& problem = input.problem;
+  nlohmann::json j;
+  j["ranges"] = settings.ranges_name;
+  j["dimension"] = settings.dimension;
+  j["anchors"] = input.anchors.size();
+  j["positions"] = problem.position_count;
+  j["rows"] = {{"read", input.rows_read}, {"bad_skipped", input.bad_rows}, {"outside_window", input.rows_outside_window}};
+  j["ranges_used"] = result.ranges_used;
+  j["ranges_rejected"] = result.ranges_rejected;
+  j["ranges_left_out"] = result.ranges_left_out;
+  j["positions_left_out"] = result.positions_left_out;
+  j["residual_rms"] = result.residual_rms;
+  j["residual_rms_inliers"] = result.residual_rms_inliers;
+  j["iterations"] = result.iterations;
+  j["starts"] = result.starts;
+  j["chosen_start"] = result.chosen_start;
+  j["converged"] = result.converged;
+  j["termination"] = result.termination;
+  j["seconds"] = result.seconds;
+  j["loss"] = {{"type", settings.loss}, {"scale", settings.loss_scale}};
+  j["frame"] = has_prior ? "prior " + settings.prior_name
+                         : std::string("gauge: first anchor at the origin, second on +x, third on the +y side");
+  if (has_prior) j["prior_rmsd"] = result.prior_rmsd;
+  nlohmann::json per_anchor = nlohmann::json::array();
+  static const char* const names[3] = {"x", "y", "z"};
+  for (int a = 0; a < input.anchors.size(); ++a) {
+    nlohmann::json e{{"anchor_id", input.anchors.id(a)}};
+    for (int k = 0; k < settings.dimension; ++k) {
+      e[names[k]] = result.anchors(k, a);
+      const double s = result.anchor_std(k, a);
+      e[std::string("std_") + names[k]] = std::isfinite(s) ? nlohmann::json(s) : nlohmann::json(nullptr);
+    }
+    per_anchor.push_back(e);
+  }
+  j["anchor_estimates"] = per_anchor;
+  return j;
+}
+
+std::string format_survey_summary(const SurveySettings& settings, const SurveyInput& input,
+                                  const SurveyResult& result, const SurveyOptions& options, bool has_prior) {
+  const SurveyProblem& problem = input.problem;
+  std::ostringstream os;
+  os.precision(4);
+  os << "survey: " << input.anchors.size() << " anchors and " << problem.position_count - result.positions_left_out
+     << " tag positions from " << result.ranges_used << " ranges of " << settings.ranges_name << " ("
+     << settings.dimension << "-D, " << settings.loss << " loss " << settings.loss_scale << " m) in " << result.seconds
+     << " s, " << result.iterations << " iterations, start " << result.chosen_start + 1 << " of " << result.starts
+     << ": " << result.termination << "\n";
+  os << "  residual RMS " << result.residual_rms << " m (inliers " << result.residual_rms_inliers << " m); rejected "
+     << result.ranges_rejected << " ranges (|residual| > " << options.reject_factor * options.loss_scale << " m)";
+  if (result.positions_left_out)
+    os << "; left out " << result.positions_left_out << " positions with too few anchors (" << result.ranges_left_out
+       << " ranges)";
+  os << "\n";
+  if (has_prior) os << "  aligned to " << settings.prior_name << ": RMS anchor distance " << result.prior_rmsd << " m\n";
+  os << "  anchor std (m, " << (has_prior ? "prior frame" : "gauge frame") << "):";
+  for (int a = 0; a < input.anchors.size(); ++a) {
+    os << " " << input.anchors.id(a) << " (";
+    for (int k = 0; k < settings.dimension; ++k) os << (k ? ", " : "") << result.anchor_std(k, a);
+    os << ")";
+  }
+  os << "\n";
+  return os.str();
 }
 
 }  // namespace dcoupling::io

@@ -104,6 +104,18 @@ void to_gauge(Eigen::MatrixXd& anchors, Eigen::MatrixXd& positions, bool reflect
   if (d == 3) anchors(2, 2) = 0.0;
 }
 
+// Stops a solve when the caller's cancel flag is set (Ctrl-C in the Python package).
+class CancelCallback final : public ceres::IterationCallback {
+ public:
+  explicit CancelCallback(const SurveyOptions& options) : options_(options) {}
+  ceres::CallbackReturnType operator()(const ceres::IterationSummary&) override {
+    return options_.cancelled() ? ceres::SOLVER_ABORT : ceres::SOLVER_CONTINUE;
+  }
+
+ private:
+  const SurveyOptions& options_;
+};
+
 struct Layout {
   int d = 2;
   std::vector<int> position_begin;  // CSR over ranges by position
@@ -264,6 +276,7 @@ SurveyResult survey_anchors(const SurveyProblem& problem, const SurveyOptions& o
       for (int k = 0; k < m; ++k) {
         positions.col(k) = centroid;
         if (!layout.included[k]) continue;
+        if (options.cancelled()) break;  // a robust fix from poor starts can take milliseconds
         epoch.clear();
         for (int i = layout.position_begin[k]; i < layout.position_begin[k + 1]; ++i) {
           const SurveyRange& r = problem.ranges[layout.by_position[i]];
@@ -297,6 +310,7 @@ SurveyResult survey_anchors(const SurveyProblem& problem, const SurveyOptions& o
     ceres::LossFunction* loss = shared_loss.get();
     for (int k = 0; k < m; ++k) {
       if (!layout.included[k]) continue;
+      if (options.cancelled()) return;  // building 10^5 residual blocks takes a while
       double* position = s.positions.data() + static_cast<std::size_t>(k) * d;
       for (int i = layout.position_begin[k]; i < layout.position_begin[k + 1]; ++i) {
         const SurveyRange& r = problem.ranges[layout.by_position[i]];
@@ -327,6 +341,7 @@ SurveyResult survey_anchors(const SurveyProblem& problem, const SurveyOptions& o
   const auto solve = [&](Start& s, int iterations, std::unique_ptr<ceres::Problem>& kept) {
     auto cp = std::make_unique<ceres::Problem>(problem_options);
     build(s, *cp);
+    if (options.cancelled()) return;
     ceres::Solver::Options so;
     so.linear_solver_type = ceres::DENSE_SCHUR;
     auto* ordering = new ceres::ParameterBlockOrdering;
@@ -340,21 +355,30 @@ SurveyResult survey_anchors(const SurveyProblem& problem, const SurveyOptions& o
     so.gradient_tolerance = 1e-12;
     so.parameter_tolerance = 1e-10;
     so.logging_type = ceres::SILENT;
+    CancelCallback cancel_callback(options);
+    if (options.cancel) so.callbacks.push_back(&cancel_callback);
     ceres::Solve(so, cp.get(), &s.summary);
     s.cost = s.summary.final_cost;
     kept = std::move(cp);
   };
   std::unique_ptr<ceres::Problem> final_problem;
   int best = 0;
-  if (solved.size() > 1) {
+  if (solved.size() > 1 && !options.cancelled()) {
     for (std::size_t i = 0; i < solved.size(); ++i) {
       std::unique_ptr<ceres::Problem> cp;
       solve(solved[i], options.start_iterations, cp);
       if (solved[i].cost < solved[static_cast<std::size_t>(best)].cost) best = static_cast<int>(i);
     }
   }
+  const auto cancelled = [&] {
+    result.termination = "cancelled";
+    result.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count();
+    return result;
+  };
+  if (options.cancelled()) return cancelled();
   Start& chosen = solved[static_cast<std::size_t>(best)];
   solve(chosen, options.max_iterations, final_problem);
+  if (options.cancelled()) return cancelled();
   result.starts = static_cast<int>(solved.size());
   result.chosen_start = best;
   result.iterations = static_cast<int>(chosen.summary.iterations.size()) - 1;

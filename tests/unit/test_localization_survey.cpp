@@ -192,3 +192,21 @@ TEST(AnchorSurvey, BadDataNamesTheAnchor) {
   options.loss_scale = 0;
   EXPECT_THROW(survey_anchors(s.problem, options), std::invalid_argument);
 }
+
+// SurveyOptions::cancel (the Python package's Ctrl-C): a set flag stops the solve at its
+// first iteration and the result says so; a clear flag changes nothing.
+TEST(AnchorSurvey, CancelFlagStopsTheSolve) {
+  const Scene s = make_scene(4, 2, 6, 300, 0.05);
+  const SurveyResult plain = survey_anchors(s.problem);
+  std::atomic<bool> cancel{false};
+  SurveyOptions options;
+  options.cancel = &cancel;
+  const SurveyResult clear = survey_anchors(s.problem, options);
+  EXPECT_EQ(clear.anchors, plain.anchors);
+  EXPECT_EQ(clear.termination, plain.termination);
+  cancel = true;
+  const SurveyResult stopped = survey_anchors(s.problem, options);
+  EXPECT_EQ(stopped.termination, "cancelled");
+  EXPECT_FALSE(stopped.converged);
+  EXPECT_NE(plain.termination, "cancelled");
+}

@@ -3,9 +3,11 @@
 /// truth ignored) turned into a SurveyProblem, one tag position per (epoch, tag), and the
 /// anchors CSV written from the result. The solve itself is dcoupling::survey.
 #include <Eigen/Core>
+#include <nlohmann/json.hpp>
 #include <cstdint>
 #include <optional>
 #include <string>
+#include <vector>
 
 #include "dcoupling/io/localization_csv.hpp"
 #include "dcoupling/localization/anchor_survey.hpp"
@@ -17,7 +19,42 @@ struct SurveyInput {
   IdIndex tags;
   SurveyProblem problem;  ///< dimension, heights and prior left for the caller
   std::uint64_t rows_read = 0, bad_rows = 0, rows_outside_window = 0;
+  /// Per tag position (problem index): its epoch, tag index and the t of its first row.
+  std::vector<std::int64_t> position_epoch;
+  std::vector<int> position_tag;
+  std::vector<double> position_t;
 };
+
+/// What `dcoupling survey` was asked for (its options), shared by the command line and the
+/// Python package so both build the same problem and the same summary.
+struct SurveySettings {
+  int dimension = 2;
+  std::optional<double> anchor_height, tag_height;
+  std::string loss = "huber";  ///< "huber" or "cauchy"
+  double loss_scale = SurveyOptions{}.loss_scale;
+  EpochWindow window;
+  std::string ranges_name;  ///< for messages and the summary
+  std::string prior_name;   ///< with a prior
+};
+
+/// Checks the settings, reads the ranges (and the anchor-to-anchor ranges when given) and
+/// completes the problem: dimension, heights (ZT defaults to ZA) and the prior. Throws
+/// InputError for bad rows and std::invalid_argument for bad settings.
+void prepare_survey(const SurveySettings& settings, CsvScanner& ranges, const AnchorTable* prior,
+                    ByteSource* anchor_ranges, const std::string& anchor_ranges_name, BadRowPolicy& policy,
+                    SurveyInput& input);
+
+SurveyOptions survey_options(const SurveySettings& settings);
+
+/// A SurveyDataError as the command line reports it: "RANGES: anchor 'ID': ...".
+std::string survey_error_message(const SurveyDataError& error, const SurveyInput& input, const std::string& ranges_name);
+
+/// The `--summary` JSON of `dcoupling survey`.
+nlohmann::json survey_summary(const SurveySettings& settings, const SurveyInput& input, const SurveyResult& result,
+                              bool has_prior);
+/// The lines `dcoupling survey` prints on stderr.
+std::string format_survey_summary(const SurveySettings& settings, const SurveyInput& input,
+                                  const SurveyResult& result, const SurveyOptions& options, bool has_prior);
 
 /// Reads every row into `input.problem.ranges`. With `prior`, an anchor id not in it is bad
 /// input (as for locate); without, ids are collected. Throws InputError.

@@ -21,6 +21,7 @@
 /// classical multidimensional scaling of each, then every tag position by the robust
 /// single-epoch fix (RangeLocalizer) from those anchors.
 #include <Eigen/Core>
+#include <atomic>
 #include <limits>
 #include <optional>
 #include <stdexcept>
@@ -67,7 +68,11 @@ struct SurveyOptions {
   /// An anchor's tag positions flatter than this (AnchorGeometry flatness) are a
   /// collinear (3-D: coplanar) path: its position is ambiguous, the survey refuses.
   double min_path_flatness = 0.02;
+  /// Polled during the starts and every solver iteration: when set, survey_anchors returns
+  /// soon with termination "cancelled" (the anchors are then not a solution).
+  const std::atomic<bool>* cancel = nullptr;
 
+  bool cancelled() const { return cancel && cancel->load(std::memory_order_relaxed); }
   bool is_valid(std::string* why) const;
 };
 
