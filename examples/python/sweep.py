@@ -22,7 +22,7 @@ scenario = dcoupling.scenario_from_dict({
     "simulation": {"dt": 0.01, "duration": 30, "converged_below": 1e-6},
 })
 roa = dcoupling.sweep(scenario, rotations=(-180, 180, 10), trials=20)  # dict of numpy columns
-unstable = ~roa["predicted_stable"]
+unstable = roa["prediction"] == "unstable"  # roa.csv's verdicts: stable | marginal | unstable
 print(f"{int(roa['diverged'].sum())}/{int(roa['trials'].sum())} trials diverged; "
       f"predicted unstable for |theta| > 90: {roa['rotation_deg'][unstable].min()} .. {roa['rotation_deg'][unstable].max()}")
 

@@ -45,6 +45,7 @@ __all__ = [
     "predict",
     "sweep",
     "locate",
+    "survey",
 ]
 
 __version__ = "0.1.0"
@@ -214,8 +215,7 @@ def sweep(scenario, rotations=None, perturbations=None, trials=100, threads=None
 
 # ---------------------------------------------------------------------------------------
 # Localization: the `dcoupling locate` stream, fed with columns instead of files.
-# (Survey and tracking, `dcoupling.survey(...)` and `locate(..., track=True)`, go here
-# once the localization commands have them: same route, a new _core entry per stream.)
+# Survey and tracking go the same way: columns -> CSV text -> the command's io functions.
 
 _RANGE_COLUMNS = ("t", "epoch", "anchor_id", "tag_id", "range", "gt_x", "gt_y", "gt_z")
 
@@ -238,18 +238,17 @@ def _columns(table, name, allowed):
 def _csv_text(columns):
     """Columns -> CSV text; floats in shortest round-trip form (repr), so nothing changes."""
     names = list(columns)
-    out = _io.StringIO()
-    out.write(",".join(names) + "\n")
     cells = []
     for key in names:
         col = columns[key]
         if col.dtype.kind == "f":
-            cells.append(["" if _math.isnan(v) else repr(v) for v in col.tolist()])
+            text = list(map(repr, col.astype(_np.float64).tolist()))
+            if _np.isnan(col).any():
+                text = ["" if v == "nan" else v for v in text]
+            cells.append(text)
         else:
-            cells.append([str(v) for v in col.tolist()])
-    for row in zip(*cells):
-        out.write(",".join(row) + "\n")
-    return out.getvalue()
+            cells.append(list(map(str, col.tolist())))
+    return ",".join(names) + "\n" + "".join(map(lambda row: ",".join(row) + "\n", zip(*cells)))
 
 
 def _anchor_text(anchors):
@@ -264,55 +263,8 @@ def _anchor_text(anchors):
     return _csv_text(columns)
 
 
-def locate(anchors, ranges, height=None, bias=None, dimension=None, refine=False, weights=None,
-           epochs=None, times=None, min_flatness=0.05, skip_bad=False):
-    """Locate tags from ranges to known anchors, as ``dcoupling locate`` (same rows, same numbers).
-
-    One position per (epoch, tag) from the anchors that reported in that epoch: the
-    all-pairs distance-coupled estimate (eq:distance-coupled_position), optionally refined
-    by Gauss-Newton. See docs/localization.md.
-
-    Parameters
-    ----------
-    anchors : (p, 2) or (p, 3) array (ids 0 .. p-1), or columns ``anchor_id, x, y[, z]``
-        Metres.
-    ranges : structured array or dict of columns
-        The ranges CSV's columns: ``t, anchor_id, range`` and optionally ``epoch``,
-        ``tag_id``, ``gt_x, gt_y[, gt_z]`` (metres; NaN truth = no truth on that row).
-    height : float, optional
-        Known tag height Z: solve x, y in the plane (``--height``).
-    bias : columns ``anchor_id, tag_id, bias``, optional
-        Per-pair range bias (metres) subtracted first (``--bias``).
-    dimension : 2 or 3, optional
-        Coordinates to solve (default: the anchors'; 2 with ``height``).
-    refine : bool
-        Gauss-Newton on the range residuals (``--refine``).
-    weights : columns ``anchor_id, sigma``, optional
-        Range standard deviation per anchor for the refinement (``--weights``).
-    epochs, times : "FROM:TO" text, optional
-        Keep these epochs / first-row times (``--epochs``, ``--time``).
-    skip_bad : bool
-        Skip bad rows (counted, warned) instead of raising InputError.
-
-    Returns
-    -------
-    (positions, summary)
-        positions: dict of numpy columns as the command writes them: ``t``, ``epoch``,
-        ``tag_id`` (str), ``x``, ``y`` [, ``z``], with refine ``x_linear`` ...; with truth
-        ``err`` (and ``err_linear``), NaN where a row has no truth. summary: dict (the
-        ``--summary`` JSON). Warnings (skipped epochs, missing biases) go to
-        ``warnings.warn``.
-    """
-    anchor_csv = _anchor_text(anchors)
-    range_csv = _csv_text(_columns(ranges, "ranges", _RANGE_COLUMNS))
-    bias_csv = None if bias is None else _csv_text(_columns(bias, "bias", ("anchor_id", "tag_id", "bias")))
-    weights_csv = None if weights is None else _csv_text(_columns(weights, "weights", ("anchor_id", "sigma")))
-    text, summary, messages = _core._locate_csv(
-        anchor_csv, range_csv, bias_csv, weights_csv, None if height is None else float(height),
-        0 if dimension is None else int(dimension), bool(refine), float(min_flatness),
-        epochs or "", times or "", bool(skip_bad))
-    for message in messages:
-        _warnings.warn(message, stacklevel=2)
+def _parse_positions(text):
+    """The positions CSV `dcoupling locate` writes -> dict of numpy columns."""
     rows = list(_csv.reader(_io.StringIO(text)))
     header, body = rows[0], rows[1:]
     positions = {}
@@ -320,8 +272,190 @@ def locate(anchors, ranges, height=None, bias=None, dimension=None, refine=False
         values = [row[k] for row in body]
         if key == "tag_id":
             positions[key] = _np.array(values, dtype=str)
-        elif key == "epoch":
+        elif key in ("epoch", "rejected"):
             positions[key] = _np.array([int(v) for v in values], dtype=_np.int64)
         else:
             positions[key] = _np.array([float(v) if v else _math.nan for v in values], dtype=_np.float64)
-    return positions, _json.loads(summary)
+    return positions
+
+
+def _extra_range(extra):
+    try:
+        lo, hi = (float(v) for v in extra)
+    except (TypeError, ValueError):
+        raise ValueError(f"nlos_extra: expected (min, max) in metres, got {extra!r}") from None
+    return lo, hi
+
+
+def locate(anchors, ranges, height=None, bias=None, dimension=None, refine=False, weights=None,
+           epochs=None, times=None, min_flatness=0.05, skip_bad=False, robust=True, robust_threshold=0.5,
+           range_sigma=None, track=False, smooth=False, process_noise=0.5, gate=3.0, inject_nlos=None,
+           nlos_seed=1, nlos_extra=(0.5, 3.0)):
+    """Locate tags from ranges to known anchors, as ``dcoupling locate`` (same rows, same numbers).
+
+    Single-epoch (default): one position per (epoch, tag) from the anchors that reported in
+    that epoch: the all-pairs distance-coupled estimate (eq:distance-coupled_position), robust
+    to outliers with n + 2 or more anchors, optionally refined by Gauss-Newton. ``track``: an
+    EKF per tag on the ranges (constant velocity, innovation gate); ``smooth``: the same,
+    then a Rauch-Tung-Striebel pass per tag. See docs/localization.md.
+
+    Runs without the GIL; Ctrl-C raises ``KeyboardInterrupt`` while the ranges are read
+    (every 64 KiB of CSV text).
+
+    Parameters
+    ----------
+    anchors : (p, 2) or (p, 3) array (ids 0 .. p-1), or columns ``anchor_id, x, y[, z]``
+        Metres (the ``anchors`` columns :func:`survey` returns fit).
+    ranges : structured array or dict of columns
+        The ranges CSV's columns: ``t, anchor_id, range`` and optionally ``epoch``,
+        ``tag_id``, ``gt_x, gt_y[, gt_z]`` (metres, seconds; NaN truth = no truth on that row).
+    height : float, optional
+        Known tag height Z: solve x, y in the plane (``--height``).
+    bias : columns ``anchor_id, tag_id, bias``, optional
+        Per-pair range bias (metres) subtracted first (``--bias``).
+    dimension : 2 or 3, optional
+        Coordinates to solve (default: the anchors'; 2 with ``height``).
+    refine : bool
+        Gauss-Newton on the range residuals (``--refine``; not with ``track``/``smooth``).
+    weights : columns ``anchor_id, sigma``, optional
+        Range standard deviation per anchor for the refinement (``--weights``).
+    epochs, times : "FROM:TO" text, optional
+        Keep these epochs / first-row times (``--epochs``, ``--time``).
+    min_flatness : float
+        Anchor sets flatter than this are degenerate (``--min-flatness``).
+    skip_bad : bool
+        Skip bad rows (counted, warned) instead of raising InputError.
+    robust : bool
+        Robust single-epoch fixes (``--robust on|off``).
+    robust_threshold : float
+        Metres (``--robust-threshold``); also the tracker's start fix.
+    range_sigma : float, optional
+        Range standard deviation (m) of the covariance columns and the tracker
+        (``--range-sigma``; default 0.09 single-epoch, 0.12 tracking).
+    track, smooth : bool
+        ``--track`` / ``--smooth`` (smooth implies track).
+    process_noise : float
+        Tracking: white-acceleration spectral density q, m^2/s^3 (``--process-noise``).
+    gate : float
+        Tracking: innovation gate in standard deviations, 0 = none (``--gate``).
+    inject_nlos : float, optional
+        Add seeded NLOS error to this fraction of the ranges (``--inject-nlos``), with
+        ``nlos_seed`` (``--nlos-seed``) and ``nlos_extra = (min, max)`` metres (``--nlos-extra``).
+
+    Returns
+    -------
+    (positions, summary)
+        positions: dict of numpy columns as the command writes them: ``t``, ``epoch``
+        (int64), ``tag_id`` (str), ``x``, ``y`` [, ``z``]; with refine ``x_linear`` ...;
+        tracking ``vx``, ``vy`` [, ``vz``]; the covariance ``cov_xx, cov_xy, cov_yy``
+        (3-D: ``xx, xy, xz, yy, yz, zz``, m^2); ``rejected`` (int64: ranges not used); with
+        truth ``err`` (and ``err_linear``), NaN where a row has no truth. summary: dict (the
+        ``--summary`` JSON). Warnings (skipped epochs, missing biases) go to ``warnings.warn``.
+    """
+    if refine and (track or smooth):
+        raise ValueError("refine: expected without track/smooth (the command's --refine excludes --track), got both")
+    if weights is not None and not refine:
+        raise ValueError("weights: expected only with refine=True (--weights needs --refine)")
+    if dimension not in (None, 2, 3):
+        raise ValueError(f"dimension: expected 2 or 3, got {dimension!r}")
+    anchor_csv = _anchor_text(anchors)
+    range_csv = _csv_text(_columns(ranges, "ranges", _RANGE_COLUMNS))
+    bias_csv = None if bias is None else _csv_text(_columns(bias, "bias", ("anchor_id", "tag_id", "bias")))
+    weights_csv = None if weights is None else _csv_text(_columns(weights, "weights", ("anchor_id", "sigma")))
+    args = _core._LocateArgs()
+    args.height = None if height is None else float(height)
+    args.dimension = 0 if dimension is None else int(dimension)
+    args.refine, args.min_flatness = bool(refine), float(min_flatness)
+    args.robust, args.robust_threshold = bool(robust), float(robust_threshold)
+    args.range_sigma = None if range_sigma is None else float(range_sigma)
+    args.track, args.smooth = bool(track), bool(smooth)
+    args.process_noise, args.gate = float(process_noise), float(gate)
+    if inject_nlos is not None:
+        args.inject_nlos, args.nlos_seed = float(inject_nlos), int(nlos_seed)
+        args.nlos_min_extra, args.nlos_max_extra = _extra_range(nlos_extra)
+    args.epochs, args.times, args.skip_bad = epochs or "", times or "", bool(skip_bad)
+    text, summary, messages = _core._locate_csv(anchor_csv, range_csv, bias_csv, weights_csv, args)
+    for message in messages:
+        _warnings.warn(message, stacklevel=2)
+    return _parse_positions(text), _json.loads(summary)
+
+
+def survey(ranges, dimension=2, anchor_height=None, tag_height=None, prior=None, anchor_ranges=None,
+           loss="huber", loss_scale=0.1, epochs=None, times=None, skip_bad=False):
+    """Anchor positions (and the tag path) from ranges alone, as ``dcoupling survey``.
+
+    Robust nonlinear least squares (Ceres) over every anchor and every tag position (one
+    per (epoch, tag)); see docs/localization.md. Same problem, same solve, same numbers as
+    the command line (the anchors to the last bit, the summary's statistics equal).
+    Runs without the GIL; Ctrl-C raises ``KeyboardInterrupt`` (the solver is stopped at
+    its next iteration).
+
+    Parameters
+    ----------
+    ranges : structured array or dict of columns
+        The ranges CSV's columns ``t, anchor_id, range`` and optionally ``epoch``,
+        ``tag_id`` (metres, seconds; ground-truth columns are ignored).
+    dimension : 2 or 3
+        2: anchors and tags in horizontal planes (``--dimension``); 3: free.
+    anchor_height, tag_height : float, optional
+        Planar: the anchors' height ZA (written as the anchors' ``z``) and the tags' ZT
+        (default ZA), metres (``--anchor-height``, ``--tag-height``).
+    prior : (p, n) array (ids 0 .. p-1) or columns ``anchor_id, x, y[, z]``, optional
+        Approximate anchors: seed the solve; the result is in their frame (``--prior``).
+    anchor_ranges : columns ``anchor_a, anchor_b, range``, optional
+        Measured anchor-to-anchor ranges (``--anchor-ranges``).
+    loss : "huber" or "cauchy"; loss_scale : float, metres
+        The robust loss (``--loss``, ``--loss-scale``).
+    epochs, times : "FROM:TO" text, optional
+        Only these epochs / times (``--epochs``, ``--time``).
+    skip_bad : bool
+        Skip bad rows (warned, counted) instead of raising InputError.
+
+    Returns
+    -------
+    (anchors, path, summary)
+        anchors: dict of numpy columns, those of the anchors CSV the command writes
+        (``anchor_id`` (str), ``x``, ``y`` [, ``z``]) plus ``std_x``, ``std_y`` [, ``std_z``]
+        (per-anchor standard deviations, metres; 0 for the gauge's fixed coordinates).
+        path: the tag positions, dict of ``t`` (the first row's time), ``epoch`` (int64),
+        ``tag_id`` (str), ``x``, ``y`` [, ``z``] (NaN where a position had too few ranges;
+        planar ``z`` = ZT when heights are given). summary: the ``--summary`` JSON as a dict
+        (``residual_rms``, ``residual_rms_inliers``, ``ranges_rejected``, ``iterations``,
+        ``converged``, ``anchor_estimates`` ...; ``ranges`` is "ranges", a prior "prior").
+
+    Raises
+    ------
+    InputError
+        Bad rows (``.line`` is the line of the generated CSV text: header + one row each).
+    ValueError
+        Bad options or data the survey cannot use (an anchor seen from too few positions or
+        from a collinear path), with the command line's message.
+    """
+    if dimension not in (2, 3):
+        raise ValueError(f"dimension: expected 2 or 3, got {dimension!r}")
+    range_csv = _csv_text(_columns(ranges, "ranges", _RANGE_COLUMNS[:5]))
+    prior_csv = None if prior is None else _anchor_text(prior)
+    pair_csv = None if anchor_ranges is None else _csv_text(
+        _columns(anchor_ranges, "anchor_ranges", ("anchor_a", "anchor_b", "range")))
+    out = _core._survey_csv(
+        range_csv, prior_csv, pair_csv, int(dimension), None if anchor_height is None else float(anchor_height),
+        None if tag_height is None else float(tag_height), str(loss), float(loss_scale), epochs or "", times or "",
+        bool(skip_bad))
+    for message in out["warnings"]:
+        _warnings.warn(message, stacklevel=2)
+    axes = "xyz"[:dimension]
+    planar_z = dimension == 2 and anchor_height is not None
+    anchors = {"anchor_id": _np.array(out["anchor_ids"], dtype=str)}
+    for k, axis in enumerate(axes):
+        anchors[axis] = out["anchors"][:, k].copy()
+    if planar_z:
+        anchors["z"] = _np.full(len(out["anchor_ids"]), float(anchor_height))
+    for k, axis in enumerate(axes):
+        anchors["std_" + axis] = out["anchor_std"][:, k].copy()
+    path = {"t": out["position_t"], "epoch": out["position_epoch"],
+            "tag_id": _np.array(out["position_tag"], dtype=str)}
+    for k, axis in enumerate(axes):
+        path[axis] = out["positions"][:, k].copy()
+    if planar_z:
+        path["z"] = _np.full(len(path["t"]), float(anchor_height if tag_height is None else tag_height))
+    return anchors, path, _json.loads(out["summary"])

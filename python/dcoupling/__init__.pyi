@@ -107,16 +107,41 @@ def sweep(
     threads: int | None = None,
     seed: int | None = None,
 ) -> dict[str, npt.NDArray[Any]]: ...
+Columns = dict[str, npt.NDArray[Any]]
+
 def locate(
     anchors: Any,
     ranges: Any,
     height: float | None = None,
     bias: Any = None,
-    dimension: int | None = None,
+    dimension: Literal[2, 3] | None = None,
     refine: bool = False,
     weights: Any = None,
     epochs: str | None = None,
     times: str | None = None,
     min_flatness: float = 0.05,
     skip_bad: bool = False,
-) -> Tuple[dict[str, npt.NDArray[Any]], dict[str, Any]]: ...
+    robust: bool = True,
+    robust_threshold: float = 0.5,
+    range_sigma: float | None = None,
+    track: bool = False,
+    smooth: bool = False,
+    process_noise: float = 0.5,
+    gate: float = 3.0,
+    inject_nlos: float | None = None,
+    nlos_seed: int = 1,
+    nlos_extra: Tuple[float, float] = (0.5, 3.0),
+) -> Tuple[Columns, dict[str, Any]]: ...
+def survey(
+    ranges: Any,
+    dimension: Literal[2, 3] = 2,
+    anchor_height: float | None = None,
+    tag_height: float | None = None,
+    prior: Any = None,
+    anchor_ranges: Any = None,
+    loss: Literal["huber", "cauchy"] = "huber",
+    loss_scale: float = 0.1,
+    epochs: str | None = None,
+    times: str | None = None,
+    skip_bad: bool = False,
+) -> Tuple[Columns, Columns, dict[str, Any]]: ...

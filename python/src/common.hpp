@@ -113,6 +113,7 @@ void init_scenario(py::module_& m);
 void init_simulate(py::module_& m);
 void init_sweep(py::module_& m);
 void init_localization(py::module_& m);
+void init_survey(py::module_& m);
 void init_bench(py::module_& m);
 
 }  // namespace dcoupling::python

@@ -1,7 +1,8 @@
 // locate(): the stream behind `dcoupling locate`, fed from memory. The package turns numpy
 // columns into the CSV text the command reads (shortest round-trip numbers, so no value
 // changes) and parses the positions it writes back into columns: same rows, same numbers,
-// same validation and messages as the command line.
+// same validation and messages as the command line. Runs without the GIL; Ctrl-C stops the
+// read of the ranges (tracking and smoothing included).
 #include <pybind11/stl.h>
 
 #include "common.hpp"
@@ -10,28 +11,90 @@
 namespace dcoupling::python {
 namespace {
 
+// The ranges from memory in 64 KiB reads, each a look at the cancel flag (Ctrl-C).
+class CancellableSource final : public io::ByteSource {
+ public:
+  CancellableSource(std::string_view data, const std::atomic<bool>& cancel) : source_(data, 1 << 16), cancel_(cancel) {}
+  std::size_t read(char* buffer, std::size_t capacity) override {
+    if (cancel_.load(std::memory_order_relaxed)) throw Cancelled();
+    return source_.read(buffer, capacity);
+  }
+
+ private:
+  io::MemorySource source_;
+  const std::atomic<bool>& cancel_;
+};
+
+struct LocateOut {
+  std::string text, summary;
+  std::vector<std::string> warnings;
+};
+
+// The options of `dcoupling locate`, set exactly as apps/commands/locate.cpp sets them.
+struct LocateArgs {
+  std::optional<double> height;
+  int dimension = 0;
+  bool refine = false;
+  double min_flatness = LocalizerOptions{}.min_flatness;
+  bool robust = true;
+  double robust_threshold = LocalizerOptions{}.robust_threshold;
+  std::optional<double> range_sigma;
+  bool track = false, smooth = false;
+  double process_noise = TrackerOptions{}.process_noise;
+  double gate = TrackerOptions{}.gate;
+  std::optional<double> inject_nlos;
+  std::uint64_t nlos_seed = 1;
+  double nlos_min_extra = NlosInjection{}.min_extra, nlos_max_extra = NlosInjection{}.max_extra;
+  std::string epochs, times;
+  bool skip_bad = false;
+};
+
 py::tuple locate_csv(const std::string& anchors_csv, const std::string& ranges_csv,
                      const std::optional<std::string>& bias_csv, const std::optional<std::string>& weights_csv,
-                     std::optional<double> height, int dimension, bool refine, double min_flatness,
-                     const std::string& epochs, const std::string& times, bool skip_bad) {
-  std::vector<std::string> warnings;
-  io::StringSink out;
-  io::LocateSummary summary;
-  {
-    py::gil_scoped_release release;
+                     const LocateArgs& args) {
+  LocateOut out = run_interruptible([&](const std::atomic<bool>& cancel) {
+    LocateOut o;
     io::MemorySource anchor_source(anchors_csv);
     const io::AnchorTable anchors = io::parse_anchors_csv(anchor_source, "anchors");
     io::LocateSettings settings;
-    settings.localizer.dimension = height && dimension == 0 ? 2 : dimension;
-    settings.localizer.tag_height = height;
-    settings.localizer.refine = refine;
-    settings.localizer.min_flatness = min_flatness;
+    settings.localizer.dimension = args.height && args.dimension == 0 ? 2 : args.dimension;
+    settings.localizer.tag_height = args.height;
+    settings.localizer.refine = args.refine;
+    settings.localizer.min_flatness = args.min_flatness;
+    settings.localizer.robust = args.robust;
+    settings.localizer.robust_threshold = args.robust_threshold;
+    settings.track = args.track || args.smooth;
+    settings.smooth = args.smooth;
+    settings.tracker.process_noise = args.process_noise;
+    settings.tracker.gate = args.gate;
+    settings.tracker.robust_threshold = args.robust_threshold;
+    if (args.range_sigma) {
+      settings.localizer.default_range_sigma = *args.range_sigma;
+      settings.tracker.range_sigma = *args.range_sigma;
+    }
+    if (args.inject_nlos) {
+      NlosInjection nlos;
+      nlos.fraction = *args.inject_nlos;
+      nlos.seed = args.nlos_seed;
+      nlos.min_extra = args.nlos_min_extra;
+      nlos.max_extra = args.nlos_max_extra;
+      std::string why;
+      if (!nlos.is_valid(&why)) throw std::invalid_argument("inject_nlos: " + why);
+      settings.nlos = nlos;
+    }
+    if (settings.track) {
+      std::string why;
+      TrackerOptions probe = settings.tracker;
+      probe.dimension = settings.localizer.dimension;
+      probe.tag_height = settings.localizer.tag_height;
+      if (!probe.is_valid(anchors.count(), anchors.dimension(), &why)) throw std::invalid_argument(why);
+    }
     if (weights_csv) {
       io::MemorySource source(*weights_csv);
       settings.localizer.range_sigma = io::parse_weights_csv(source, "weights", anchors);
     }
-    if (!epochs.empty()) io::EpochWindow::parse_epochs(epochs, settings.window);
-    if (!times.empty()) io::EpochWindow::parse_times(times, settings.window);
+    if (!args.epochs.empty()) io::EpochWindow::parse_epochs(args.epochs, settings.window);
+    if (!args.times.empty()) io::EpochWindow::parse_times(args.times, settings.window);
     io::IdIndex tags;
     std::optional<RangeBias> bias;
     if (bias_csv) {
@@ -40,21 +103,44 @@ py::tuple locate_csv(const std::string& anchors_csv, const std::string& ranges_c
       settings.bias = &*bias;
       settings.bias_file = "bias";
     }
-    io::MemorySource range_source(ranges_csv);
+    CancellableSource range_source(ranges_csv, cancel);
     io::CsvScanner scanner(range_source, "ranges");
-    const io::Warn warn = [&](const std::string& message) { warnings.push_back(message); };
-    io::BadRowPolicy policy(skip_bad, warn);
-    summary = io::locate_stream(anchors, tags, settings, scanner, out, policy, warn);
-  }
-  return py::make_tuple(out.text, io::to_json(summary).dump(), warnings);
+    io::StringSink sink;
+    const io::Warn warn = [&](const std::string& message) { o.warnings.push_back(message); };
+    io::BadRowPolicy policy(args.skip_bad, warn);
+    const io::LocateSummary summary = io::locate_stream(anchors, tags, settings, scanner, sink, policy, warn);
+    o.text = std::move(sink.text);
+    o.summary = io::to_json(summary).dump();
+    return o;
+  });
+  return py::make_tuple(out.text, out.summary, out.warnings);
 }
 
 }  // namespace
 
 void init_localization(py::module_& m) {
+  py::class_<LocateArgs>(m, "_LocateArgs")
+      .def(py::init<>())
+      .def_readwrite("height", &LocateArgs::height)
+      .def_readwrite("dimension", &LocateArgs::dimension)
+      .def_readwrite("refine", &LocateArgs::refine)
+      .def_readwrite("min_flatness", &LocateArgs::min_flatness)
+      .def_readwrite("robust", &LocateArgs::robust)
+      .def_readwrite("robust_threshold", &LocateArgs::robust_threshold)
+      .def_readwrite("range_sigma", &LocateArgs::range_sigma)
+      .def_readwrite("track", &LocateArgs::track)
+      .def_readwrite("smooth", &LocateArgs::smooth)
+      .def_readwrite("process_noise", &LocateArgs::process_noise)
+      .def_readwrite("gate", &LocateArgs::gate)
+      .def_readwrite("inject_nlos", &LocateArgs::inject_nlos)
+      .def_readwrite("nlos_seed", &LocateArgs::nlos_seed)
+      .def_readwrite("nlos_min_extra", &LocateArgs::nlos_min_extra)
+      .def_readwrite("nlos_max_extra", &LocateArgs::nlos_max_extra)
+      .def_readwrite("epochs", &LocateArgs::epochs)
+      .def_readwrite("times", &LocateArgs::times)
+      .def_readwrite("skip_bad", &LocateArgs::skip_bad);
   m.def("_locate_csv", &locate_csv, py::arg("anchors_csv"), py::arg("ranges_csv"), py::arg("bias_csv"),
-        py::arg("weights_csv"), py::arg("height"), py::arg("dimension"), py::arg("refine"), py::arg("min_flatness"),
-        py::arg("epochs"), py::arg("times"), py::arg("skip_bad"));
+        py::arg("weights_csv"), py::arg("args"));
 }
 
 }  // namespace dcoupling::python

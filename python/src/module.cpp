@@ -44,5 +44,6 @@ PYBIND11_MODULE(_core, m) {
   init_simulate(m);
   init_sweep(m);
   init_localization(m);
+  init_survey(m);
   init_bench(m);
 }

@@ -11,6 +11,7 @@
 #include "dcoupling/analysis/formation_linearization.hpp"
 #include "dcoupling/io/formation_output.hpp"
 #include "dcoupling/io/homing_output.hpp"
+#include "dcoupling/io/number_format.hpp"
 #include "dcoupling/io/scenario.hpp"
 
 namespace dcoupling::python {
@@ -35,7 +36,7 @@ class FormationArrays final : public FormationObserver {
     }
   }
   void on_sample(double time, const Eigen::MatrixXd& X, const Eigen::MatrixXd* estimate, double w) override {
-    t.push_back(time);
+    t.push_back(io::rounded_time(time));  // as trajectory.csv writes t (15 significant digits)
     W.push_back(w);
     positions.insert(positions.end(), X.data(), X.data() + X.size());
     if (with_estimates_ && estimate) estimates.insert(estimates.end(), estimate->data(), estimate->data() + estimate->size());
@@ -58,7 +59,7 @@ class HomingArrays final : public HomingObserver {
   void on_sample(double time, int agent, const Eigen::VectorXd& x, const Eigen::VectorXd& estimate,
                  double V) override {
     Agent& a = agents_[static_cast<std::size_t>(agent)];
-    a.t.push_back(time);
+    a.t.push_back(io::rounded_time(time));  // as trajectory.csv writes t (15 significant digits)
     a.V.push_back(V);
     a.positions.insert(a.positions.end(), x.data(), x.data() + x.size());
     a.estimates.insert(a.estimates.end(), estimate.data(), estimate.data() + estimate.size());
@@ -169,7 +170,7 @@ Result simulate_formation_arrays(std::shared_ptr<const Scenario> scenario, bool 
   Result r;
   r.status = std::string(to_string(out.result.status));
   r.steps = out.result.steps;
-  r.time = out.result.time;
+  r.time = io::rounded_time(out.result.time);  // as summary.json writes it
   r.metric_name = "W";
   const py::ssize_t m = out.problem->agent_count(), n = out.problem->dimension();
   if (out.arrays) {
@@ -207,7 +208,7 @@ Result simulate_homing_arrays(std::shared_ptr<const Scenario> scenario, bool rec
   Result r;
   r.status = std::string(to_string(out.result.status));
   r.steps = out.result.steps;
-  r.time = out.result.time;
+  r.time = io::rounded_time(out.result.time);  // as summary.json writes it
   r.metric_name = "V";
   if (out.arrays) {
     // The common time axis: every sample time of any agent. Agents that have stopped (or,

@@ -44,3 +44,25 @@ def random_rotation(rng, n):
     if np.linalg.det(q) < 0:
         q[:, 0] = -q[:, 0]
     return q
+
+
+def read_columns(path):
+    """A CSV file as {column: list of text}."""
+    import csv
+    with open(path, newline="") as f:
+        rows = list(csv.reader(f))
+    return {name: [r[k] for r in rows[1:]] for k, name in enumerate(rows[0])}
+
+
+def uwb_columns(name):
+    """data/uwb-planar/NAME as numpy columns (ids as text, epochs as int, NaN for empty cells)."""
+    import math
+    columns = {}
+    for key, values in read_columns(SOURCE_DIR / "data" / "uwb-planar" / name).items():
+        if key in ("anchor_id", "tag_id"):
+            columns[key] = np.array(values)
+        elif key == "epoch":
+            columns[key] = np.array([int(v) for v in values])
+        else:
+            columns[key] = np.array([float(v) if v else math.nan for v in values])
+    return columns

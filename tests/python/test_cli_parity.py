@@ -19,11 +19,6 @@ def hexes(values):
     return [float(v).hex() for v in values]
 
 
-def cli_time(t):
-    """The CLI writes t = k dt rounded to 15 significant digits (0.35, not 0.35000000000000003)."""
-    return float("%.15g" % t)
-
-
 def by_agent_rows(result, agent, with_estimates):
     """Result samples of one agent as trajectory.csv writes them: t, agent, coords, est_coords."""
     rows = []
@@ -51,23 +46,24 @@ def test_run_outputs_are_bit_identical(cli, source_dir, tmp_path, example):
     assert len(rows) == len(expected)
     for got, want in zip(rows, expected):
         assert int(got[1]) == want[1]
-        assert float(got[0]).hex() == cli_time(want[0]).hex()
+        assert float(got[0]).hex() == want[0].hex()  # Result.t is rounded as the CLI writes t
         assert hexes(got[2:]) == hexes(want[2:])
 
     header, rows = read_csv(tmp_path / "metrics.csv")
     if header == ["t", "W"]:
-        assert hexes(r[0] for r in rows) == [cli_time(t).hex() for t in result.t]
+        assert hexes(r[0] for r in rows) == hexes(result.t)
         assert hexes(r[1] for r in rows) == hexes(result.metric)
     else:
         assert header == ["t", "agent", "V"]
         want = [(result.t[i], k, result.metric[i, k]) for k in range(m) for i in np.flatnonzero(result.recorded[:, k])]
         rows = sorted(rows, key=lambda r: int(r[1]))
         assert [(float(t).hex(), int(k), float(v).hex()) for t, k, v in rows] == [
-            (cli_time(t).hex(), k, v.hex()) for t, k, v in want]
+            (t.hex(), k, v.hex()) for t, k, v in want]
 
     with open(tmp_path / "summary.json") as f:
         summary = json.load(f)
     assert summary == result.summary  # same keys, same values (JSON numbers round-trip)
+    assert result.time == summary["time"] == result.t[-1]
     assert list(summary) == list(result.summary)
     assert dcoupling.predict(dcoupling.load_scenario(path)) == summary.get("prediction")
 

@@ -10,7 +10,7 @@ import dcoupling
 PACKAGE_PARENT = os.path.dirname(os.path.dirname(os.path.abspath(dcoupling.__file__)))
 
 
-@pytest.mark.parametrize("script", ["formation_plot.py", "sweep.py"])
+@pytest.mark.parametrize("script", ["formation_plot.py", "sweep.py", "survey_track.py"])
 def test_example_writes_a_png(source_dir, tmp_path, script):
     pytest.importorskip("matplotlib")
     out = tmp_path / "figure.png"

@@ -1,5 +1,6 @@
 """locate() on the shipped UWB recording: the same rows and numbers as `dcoupling locate`."""
 import csv
+import json
 import math
 
 import numpy as np
@@ -41,16 +42,82 @@ def test_same_rows_as_the_cli(cli, source_dir, tmp_path):
     out.write_text(done.stdout)
     want = read_columns(out)
     positions, summary = dcoupling.locate(anchors, ranges, height=0.964, epochs="0:200", refine=True)
+    assert_same_columns(positions, want)
+    assert summary["fixes"]["located"] == len(want["x"]) > 0
+
+
+def assert_same_columns(positions, want):
     assert list(positions) == list(want)
     for name, values in want.items():
         if name == "tag_id":
             assert positions[name].tolist() == values
-        elif name == "epoch":
-            assert positions[name].tolist() == [int(v) for v in values]
+        elif name in ("epoch", "rejected"):
+            assert positions[name].dtype == np.int64 and positions[name].tolist() == [int(v) for v in values]
         else:
             assert [float(v).hex() if v else "nan" for v in values] == [
-                "nan" if math.isnan(v) else v.hex() for v in positions[name].tolist()]
-    assert summary["fixes"]["located"] == len(want["x"]) > 0
+                "nan" if math.isnan(v) else v.hex() for v in positions[name].tolist()], name
+
+
+@pytest.mark.parametrize("mode", ["track", "smooth"])
+def test_tracking_gives_the_cli_rows(cli, source_dir, tmp_path, mode):
+    # With injected NLOS ranges, so the gate rejects some (the `rejected` column is not all 0).
+    anchors, ranges = load(source_dir)
+    args = ["locate", "--anchors", source_dir / "data/uwb-planar/anchors.csv", "--ranges",
+            source_dir / "data/uwb-planar/dynamic_mid_ranges.csv", "--height", 0.964, "--epochs", "100:400",
+            "--" + mode, "--inject-nlos", 0.05, "--nlos-seed", 7, "--process-noise", 0.4, "--gate", 2.5,
+            "--summary", tmp_path / "summary.json"]
+    out = tmp_path / "positions.csv"
+    out.write_text(cli(*args).stdout)
+    want = read_columns(out)
+    positions, summary = dcoupling.locate(anchors, ranges, height=0.964, epochs="100:400", track=mode == "track",
+                                          smooth=mode == "smooth", inject_nlos=0.05, nlos_seed=7, process_noise=0.4,
+                                          gate=2.5)
+    assert {"vx", "vy", "cov_xx", "cov_xy", "cov_yy", "rejected", "err"} <= set(positions)
+    assert_same_columns(positions, want)
+    assert positions["rejected"].sum() > 0
+    with open(tmp_path / "summary.json") as f:
+        want_summary = json.load(f)
+    assert want_summary.pop("ranges") == str(source_dir / "data/uwb-planar/dynamic_mid_ranges.csv")
+    assert summary.pop("ranges") == "ranges"
+    assert summary.pop("bytes") > 0 and want_summary.pop("bytes") > 0  # the file's bytes, not the generated text's
+    assert summary == want_summary and summary["mode"] == mode
+
+
+def test_track_follows_a_constant_velocity_tag_with_exact_ranges():
+    # A numpy oracle: the tag moves at v = (0.3, -0.2) m/s from (1, 3); exact ranges every
+    # 0.1 s. The filter's position and velocity converge to the truth.
+    anchors = np.array([[0.0, 0.0], [6.0, 0.0], [6.0, 5.0], [0.0, 5.0], [3.0, -1.0]])
+    t = np.arange(200) * 0.1
+    v = np.array([0.3, -0.2])
+    path = np.array([1.0, 3.0]) + t[:, None] * v
+    r = np.linalg.norm(path[:, None, :] - anchors[None, :, :], axis=2)
+    ranges = {"t": np.repeat(t, 5), "anchor_id": np.tile(np.arange(5), 200), "range": r.ravel(),
+              "gt_x": np.repeat(path[:, 0], 5), "gt_y": np.repeat(path[:, 1], 5)}
+    positions, summary = dcoupling.locate(anchors, ranges, track=True)
+    assert len(positions["x"]) == 200 and summary["mode"] == "track"
+    np.testing.assert_allclose(positions["t"], t)
+    late = slice(100, None)
+    np.testing.assert_allclose(positions["x"][late], path[late, 0], atol=2e-3)
+    np.testing.assert_allclose(positions["y"][late], path[late, 1], atol=2e-3)
+    np.testing.assert_allclose(positions["vx"][late], v[0], atol=2e-2)
+    np.testing.assert_allclose(positions["vy"][late], v[1], atol=2e-2)
+    np.testing.assert_allclose(positions["err"], np.hypot(positions["x"] - path[:, 0], positions["y"] - path[:, 1]),
+                               atol=1e-12)
+    assert np.all(positions["rejected"] == 0)
+    # The covariance shrinks as ranges come in and stays positive definite.
+    det = positions["cov_xx"] * positions["cov_yy"] - positions["cov_xy"] ** 2
+    assert np.all(positions["cov_xx"] > 0) and np.all(det > 0) and positions["cov_xx"][-1] < positions["cov_xx"][0]
+    smoothed, _ = dcoupling.locate(anchors, ranges, smooth=True)
+    assert np.abs(smoothed["err"]).mean() <= np.abs(positions["err"]).mean()
+
+
+def test_tracking_options_are_checked():
+    anchors = np.array([[0.0, 0.0], [5.0, 0.0], [0.0, 5.0]])
+    ranges = {"t": [0, 0, 0], "anchor_id": [0, 1, 2], "range": [1.0, 4.5, 4.5]}
+    with pytest.raises(ValueError, match="refine"):
+        dcoupling.locate(anchors, ranges, refine=True, track=True)
+    with pytest.raises(ValueError, match="inject_nlos"):
+        dcoupling.locate(anchors, ranges, inject_nlos=0.1, nlos_extra=(3.0, 1.0))
 
 
 def test_structured_array_and_plain_anchor_array():

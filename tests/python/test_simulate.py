@@ -45,6 +45,9 @@ def test_homing_euler_path_matches_oracle():
     assert r.t.shape == (steps + 1,) and r.positions.shape == (steps + 1, 2, 2)
     assert r.metric.shape == (steps + 1, 2) and r.recorded.all()
     np.testing.assert_allclose(r.t, np.arange(steps + 1) * dt, rtol=0, atol=1e-12)
+    # t as trajectory.csv writes it: k dt rounded to 15 significant digits (0.35, not 0.35000000000000003).
+    assert r.t.tolist() == [float("%.15g" % (k * dt)) for k in range(steps + 1)]
+    assert r.t[35] == 0.35 and 35 * dt != 0.35
     equilibria = np.array(r.summary["prediction"]["equilibrium"])
     for k, agent in enumerate(homing_dict()["agents"]):
         x, target = np.array(agent["start"], float), np.array(agent["target"], float)

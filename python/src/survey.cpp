@@ -1,0 +1,95 @@
+// survey(): the anchor survey behind `dcoupling survey` (library dcoupling::survey, Ceres),
+// fed from memory. The package writes the columns as the CSV text the command reads; the
+// problem, the solve and the summary come from the same io functions as the command's, so
+// the anchors and the statistics are the same numbers.
+#include <pybind11/stl.h>
+
+#include "common.hpp"
+#include "dcoupling/io/localization_survey.hpp"
+
+namespace dcoupling::python {
+namespace {
+
+struct SurveyOut {
+  std::vector<std::string> anchor_ids, tag_ids;
+  Eigen::MatrixXd anchors, anchor_std, positions;
+  std::vector<std::int64_t> position_epoch;
+  std::vector<double> position_t;
+  std::vector<int> position_tag;
+  std::string summary;
+  std::vector<std::string> warnings;
+};
+
+py::dict survey_csv(const std::string& ranges_csv, const std::optional<std::string>& prior_csv,
+                    const std::optional<std::string>& anchor_ranges_csv, int dimension,
+                    std::optional<double> anchor_height, std::optional<double> tag_height, const std::string& loss,
+                    double loss_scale, const std::string& epochs, const std::string& times, bool skip_bad) {
+  SurveyOut out = run_interruptible([&](const std::atomic<bool>& cancel) {
+    SurveyOut o;
+    io::SurveySettings settings;
+    settings.dimension = dimension;
+    settings.anchor_height = anchor_height;
+    settings.tag_height = tag_height;
+    settings.loss = loss;
+    settings.loss_scale = loss_scale;
+    settings.ranges_name = "ranges";
+    settings.prior_name = "prior";
+    if (!epochs.empty()) io::EpochWindow::parse_epochs(epochs, settings.window);
+    if (!times.empty()) io::EpochWindow::parse_times(times, settings.window);
+    std::optional<io::AnchorTable> prior;
+    if (prior_csv) {
+      io::MemorySource source(*prior_csv);
+      prior = io::parse_anchors_csv(source, "prior");
+    }
+    io::MemorySource range_source(ranges_csv);
+    io::CsvScanner scanner(range_source, "ranges");
+    std::optional<io::MemorySource> anchor_ranges;
+    if (anchor_ranges_csv) anchor_ranges.emplace(*anchor_ranges_csv);
+    io::BadRowPolicy policy(skip_bad, [&](const std::string& message) { o.warnings.push_back(message); });
+    io::SurveyInput input;
+    io::prepare_survey(settings, scanner, prior ? &*prior : nullptr, anchor_ranges ? &*anchor_ranges : nullptr,
+                       "anchor_ranges", policy, input);
+    SurveyOptions options = io::survey_options(settings);
+    options.cancel = &cancel;
+    SurveyResult result;
+    try {
+      result = survey_anchors(input.problem, options);
+    } catch (const SurveyDataError& e) {
+      throw std::invalid_argument(io::survey_error_message(e, input, settings.ranges_name));
+    }
+    if (cancel.load()) throw Cancelled();
+    o.summary = io::survey_summary(settings, input, result, prior.has_value()).dump();
+    for (int a = 0; a < input.anchors.size(); ++a) o.anchor_ids.push_back(input.anchors.id(a));
+    for (int k = 0; k < input.tags.size(); ++k) o.tag_ids.push_back(input.tags.id(k));
+    o.anchors = std::move(result.anchors);
+    o.anchor_std = std::move(result.anchor_std);
+    o.positions = std::move(result.positions);
+    o.position_epoch = std::move(input.position_epoch);
+    o.position_t = std::move(input.position_t);
+    o.position_tag = std::move(input.position_tag);
+    return o;
+  });
+  py::dict d;
+  d["anchor_ids"] = out.anchor_ids;
+  d["anchors"] = rows_of(out.anchors);
+  d["anchor_std"] = rows_of(out.anchor_std);
+  d["positions"] = rows_of(out.positions);
+  py::list tags;
+  for (int tag : out.position_tag) tags.append(out.tag_ids[static_cast<std::size_t>(tag)]);
+  d["position_tag"] = tags;
+  d["position_epoch"] = adopt(std::move(out.position_epoch), {static_cast<py::ssize_t>(out.positions.cols())});
+  d["position_t"] = adopt(std::move(out.position_t), {static_cast<py::ssize_t>(out.positions.cols())});
+  d["summary"] = out.summary;
+  d["warnings"] = out.warnings;
+  return d;
+}
+
+}  // namespace
+
+void init_survey(py::module_& m) {
+  m.def("_survey_csv", &survey_csv, py::arg("ranges_csv"), py::arg("prior_csv"), py::arg("anchor_ranges_csv"),
+        py::arg("dimension"), py::arg("anchor_height"), py::arg("tag_height"), py::arg("loss"), py::arg("loss_scale"),
+        py::arg("epochs"), py::arg("times"), py::arg("skip_bad"));
+}
+
+}  // namespace dcoupling::python
