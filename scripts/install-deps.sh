@@ -12,7 +12,7 @@ packages=(
   pybind11-dev python3-dev python3-pytest python3-matplotlib python3-scipy
   libopenmpi-dev openmpi-bin
   gcc-arm-none-eabi libnewlib-arm-none-eabi qemu-system-arm
-  help2man bash-completion
+  help2man bash-completion zsh
 )
 missing=()
 for p in "${packages[@]}"; do

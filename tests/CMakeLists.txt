@@ -35,6 +35,11 @@ if(TARGET dcoupling_cli)
   add_test(NAME completion.bash
            COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/test_completion.sh ${PROJECT_SOURCE_DIR} $<TARGET_FILE:dcoupling_cli>)
   set_tests_properties(completion.bash PROPERTIES LABELS cli)
+  # The zsh completion under `zsh -f` + compinit; skipped (exit 77) when zsh is not installed.
+  add_test(NAME completion.zsh
+           COMMAND sh -c "command -v zsh >/dev/null || { echo 'skipped: zsh is not installed (Debian: zsh)'; exit 77; }; exec zsh -f \"$0\" \"$1\" \"$2\""
+                   ${CMAKE_CURRENT_SOURCE_DIR}/cli/test_completion.zsh ${PROJECT_SOURCE_DIR} $<TARGET_FILE:dcoupling_cli>)
+  set_tests_properties(completion.zsh PROPERTIES LABELS cli SKIP_RETURN_CODE 77)
 endif()
 
 # find_package(dcoupling) against an installed tree: this build (core + io, then core alone
