@@ -91,6 +91,10 @@ expect "gradient" dcoupling new formation --law g
 expect "all none png svg" dcoupling run x.yaml --figures ""
 expect "double float" dcoupling export x.yaml --precision ""
 expect "euler rk4" dcoupling run x.yaml --integrator ""
+# Sets CLI11 prints in --help ("--loss TEXT:{huber,cauchy}").
+expect "cauchy huber" dcoupling survey --loss ""
+expect "off on" dcoupling locate --robust ""
+expect "FILES" dcoupling survey --ranges ""
 # Positionals: new's task, else file names; a file-valued flag gets files.
 expect "formation homing" dcoupling new ""
 expect "FILES" dcoupling run exa
