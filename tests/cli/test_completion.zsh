@@ -78,10 +78,12 @@ sorted_verbs=(${(o)verbs})
 expect "${(j: :)sorted_verbs}" dcoupling ""
 expect "reproduce" dcoupling rep
 expect "calibrate check" dcoupling c
-# Flags: every flag each verb's --help prints completes after "--".
+# Flags: every flag each verb's --help prints completes after "--" (one completion per verb).
 for v in $verbs; do
+  got=" $(complete_line dcoupling $v --) "
   for flag in ${(f)"$(dcoupling $v --help | sed -n 's/^  \(-[^ ]*\).*/\1/p' | tr ',' '\n')"}; do
-    [[ $flag == --* ]] && expect_has $flag dcoupling $v --
+    [[ $flag == --* ]] || continue
+    [[ $got == *" $flag "* ]] && ok || fail "'dcoupling $v --' completed to '$got', which lacks '$flag'"
   done
 done
 expect "--out" dcoupling run --ou
