@@ -236,19 +236,9 @@ def _columns(table, name, allowed):
 
 
 def _csv_text(columns):
-    """Columns -> CSV text; floats in shortest round-trip form (repr), so nothing changes."""
+    """Columns -> CSV text; floats in shortest round-trip form, so no value changes (NaN: empty)."""
     names = list(columns)
-    cells = []
-    for key in names:
-        col = columns[key]
-        if col.dtype.kind == "f":
-            text = list(map(repr, col.astype(_np.float64).tolist()))
-            if _np.isnan(col).any():
-                text = ["" if v == "nan" else v for v in text]
-            cells.append(text)
-        else:
-            cells.append(list(map(str, col.tolist())))
-    return ",".join(names) + "\n" + "".join(map(lambda row: ",".join(row) + "\n", zip(*cells)))
+    return _core._csv_text(names, [columns[key] for key in names])
 
 
 def _anchor_text(anchors):
