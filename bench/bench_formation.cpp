@@ -12,7 +12,7 @@
 #include <cmath>
 #include <vector>
 
-#include "dcoupling/analysis/parallel.hpp"
+#include "dcoupling/studies/parallel.hpp"
 #include "dcoupling/control/formation_controller.hpp"
 #include "dcoupling/control/gradient_formation.hpp"
 #include "dcoupling/sim/formation_scenario.hpp"

@@ -14,8 +14,9 @@ add_library(dcoupling
   sim/simulation_options.cpp
   sim/homing_simulation.cpp
   sim/homing_scenario.cpp
-  analysis/sweep.cpp
-  analysis/sweep_schedule.cpp
+  studies/sweep.cpp
+  studies/sweep_schedule.cpp
+  studies/formation_prediction.cpp
   localization/anchor_geometry.cpp
   localization/range_localizer.cpp
   localization/range_bias.cpp

@@ -82,3 +82,13 @@ endif()
 if(TARGET dcoupling_python)
   add_subdirectory(python)
 endif()
+
+# Include direction between layers (docs/architecture.md): the real tree passes, and a tree
+# with a prediction that includes sim/ must fail (so the check itself can fail).
+add_test(NAME layers.include_direction
+         COMMAND ${CMAKE_COMMAND} -D ROOT=${PROJECT_SOURCE_DIR} -P ${CMAKE_CURRENT_SOURCE_DIR}/layers/check_layers.cmake)
+add_test(NAME layers.rejects_upward_include
+         COMMAND ${CMAKE_COMMAND} -D ROOT=${CMAKE_CURRENT_SOURCE_DIR}/layers/bad_tree -P ${CMAKE_CURRENT_SOURCE_DIR}/layers/check_layers.cmake)
+set_tests_properties(layers.rejects_upward_include PROPERTIES
+  PASS_REGULAR_EXPRESSION "analysis/ may not include sim/")
+set_tests_properties(layers.include_direction layers.rejects_upward_include PROPERTIES LABELS unit)

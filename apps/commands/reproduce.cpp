@@ -7,7 +7,7 @@
 
 #include "command.hpp"
 #include "console.hpp"
-#include "dcoupling/analysis/parallel.hpp"
+#include "dcoupling/studies/parallel.hpp"
 #include "dcoupling/experiments/reproduce.hpp"
 #include "sweep_ranks.hpp"
 

@@ -11,9 +11,9 @@
 #include <sstream>
 
 #include "command.hpp"
-#include "dcoupling/analysis/parallel.hpp"
-#include "dcoupling/analysis/sweep.hpp"
-#include "dcoupling/analysis/sweep_schedule.hpp"
+#include "dcoupling/studies/parallel.hpp"
+#include "dcoupling/studies/sweep.hpp"
+#include "dcoupling/studies/sweep_schedule.hpp"
 #include "dcoupling/io/input_error.hpp"
 #include "dcoupling/io/number_format.hpp"
 #include "dcoupling/io/output_files.hpp"

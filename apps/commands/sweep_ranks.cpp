@@ -10,7 +10,7 @@
 #include <stdexcept>
 #include <thread>
 
-#include "dcoupling/analysis/parallel.hpp"
+#include "dcoupling/studies/parallel.hpp"
 
 namespace dcoupling::cli {
 namespace {

@@ -9,7 +9,7 @@
 #include <vector>
 
 #include "../mpi/cluster.hpp"
-#include "dcoupling/analysis/sweep_schedule.hpp"
+#include "dcoupling/studies/sweep_schedule.hpp"
 
 namespace dcoupling::cli {
 

@@ -2,7 +2,7 @@
 // Shared between `sweep` and `reproduce`: one scenario's trial and prediction functions.
 #include <string>
 
-#include "dcoupling/analysis/sweep.hpp"
+#include "dcoupling/studies/sweep.hpp"
 #include "dcoupling/io/scenario.hpp"
 #include "dcoupling/io/scenario_sweep.hpp"
 #include "dcoupling/plot/gnuplot.hpp"

@@ -8,7 +8,7 @@
 #include <variant>
 
 #include "common.hpp"
-#include "dcoupling/analysis/formation_linearization.hpp"
+#include "dcoupling/studies/formation_prediction.hpp"
 #include "dcoupling/io/formation_output.hpp"
 #include "dcoupling/io/homing_output.hpp"
 #include "dcoupling/io/scenario.hpp"

@@ -2,8 +2,8 @@
 #include <pybind11/stl.h>
 
 #include "common.hpp"
-#include "dcoupling/analysis/parallel.hpp"
-#include "dcoupling/analysis/sweep.hpp"
+#include "dcoupling/studies/parallel.hpp"
+#include "dcoupling/studies/sweep.hpp"
 #include "dcoupling/io/scenario_sweep.hpp"
 
 namespace dcoupling::python {

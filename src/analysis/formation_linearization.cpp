@@ -54,25 +54,32 @@ Eigen::MatrixXd gradient_jacobian(const GradientFormation& law, const Eigen::Mat
 
 }  // namespace
 
-FormationLinearization linearize_formation(const FormationProblem& problem) {
-  return linearize_formation(problem, problem.target());
+namespace {
+const Eigen::MatrixXd& law_target(const FormationLawVariant& law) {
+  return std::visit([](const auto& l) -> const Eigen::MatrixXd& { return l.target(); }, law);
+}
+}  // namespace
+
+FormationLinearization linearize_formation(const FormationLawVariant& law) {
+  return linearize_formation(law, law_target(law));
 }
 
-FormationLinearization linearize_formation(const FormationProblem& problem, const Eigen::MatrixXd& at) {
-  if (at.rows() != problem.dimension() || at.cols() != problem.agent_count())
-    throw std::invalid_argument("linearisation point: expected " + std::to_string(problem.agent_count()) +
-                                " agents of " + std::to_string(problem.dimension()) + " coordinates, got " +
+FormationLinearization linearize_formation(const FormationLawVariant& law, const Eigen::MatrixXd& at) {
+  const Eigen::MatrixXd& target = law_target(law);
+  if (at.rows() != target.rows() || at.cols() != target.cols())
+    throw std::invalid_argument("linearisation point: expected " + std::to_string(target.cols()) +
+                                " agents of " + std::to_string(target.rows()) + " coordinates, got " +
                                 std::to_string(at.cols()) + "x" + std::to_string(at.rows()));
   FormationLinearization out;
   out.jacobian = std::visit(
-      [&at](const auto& law) {
-        if constexpr (std::is_same_v<std::decay_t<decltype(law)>, DistanceCoupledFormation>)
-          return distance_coupled_jacobian(law, at);
+      [&at](const auto& l) {
+        if constexpr (std::is_same_v<std::decay_t<decltype(l)>, DistanceCoupledFormation>)
+          return distance_coupled_jacobian(l, at);
         else
-          return gradient_jacobian(law, at);
+          return gradient_jacobian(l, at);
       },
-      problem.controller);
-  const int n = problem.dimension();
+      law);
+  const int n = static_cast<int>(target.rows());
   out.rigid_modes = n * (n + 1) / 2;
   out.stability = classify_stability(out.jacobian, out.rigid_modes);
   out.eigenvalues = out.stability.eigenvalues;
@@ -83,22 +90,20 @@ FormationLinearization linearize_formation(const FormationProblem& problem, cons
   return out;
 }
 
-std::optional<FormationPrediction> predict_formation(const FormationProblem& problem,
-                                                     const FormationScenario& scenario,
-                                                     const SimulationOptions& options) {
-  if (!linearization_affordable(problem.dimension(), problem.agent_count())) return std::nullopt;
+std::optional<FormationPrediction> predict_formation(const FormationLawVariant& law,
+                                                     const std::optional<Eigen::MatrixXd>& start_equilibrium,
+                                                     Integrator integrator, double dt) {
+  const Eigen::MatrixXd& target = law_target(law);
+  if (!linearization_affordable(static_cast<int>(target.rows()), static_cast<int>(target.cols())))
+    return std::nullopt;
   FormationPrediction out;
-  out.at_target = linearize_formation(problem);
-  out.start_equilibrium = problem.target();
-  const FormationStart& start = scenario.start;
-  const int n = problem.dimension();
-  if (start.positions.size() == 0 && start.rotation.size() > 0 &&
-      !start.rotation.isApprox(Eigen::MatrixXd::Identity(n, n), 1e-15)) {
-    out.start_equilibrium = start.rotation * problem.target();
-    if (start.translation.size() > 0) out.start_equilibrium.colwise() += start.translation;
-    out.at_start = linearize_formation(problem, out.start_equilibrium);
+  out.at_target = linearize_formation(law, target);
+  out.start_equilibrium = target;
+  if (start_equilibrium) {
+    out.start_equilibrium = *start_equilibrium;
+    out.at_start = linearize_formation(law, out.start_equilibrium);
   }
-  out.integrator = check_integrator(out.deciding().stability, options.integrator, options.dt);
+  out.integrator = check_integrator(out.deciding().stability, integrator, dt);
   return out;
 }
 

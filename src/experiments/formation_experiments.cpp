@@ -5,9 +5,9 @@
 #include <numbers>
 #include <sstream>
 
-#include "dcoupling/analysis/parallel.hpp"
-#include "dcoupling/analysis/sweep.hpp"
-#include "dcoupling/analysis/sweep_schedule.hpp"
+#include "dcoupling/studies/parallel.hpp"
+#include "dcoupling/studies/sweep.hpp"
+#include "dcoupling/studies/sweep_schedule.hpp"
 #include "dcoupling/experiments/reproduce.hpp"
 #include "dcoupling/geometry/transform.hpp"
 #include "dcoupling/io/formation_output.hpp"

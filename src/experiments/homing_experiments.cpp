@@ -3,7 +3,7 @@
 #include <numbers>
 #include <sstream>
 
-#include "dcoupling/analysis/parallel.hpp"
+#include "dcoupling/studies/parallel.hpp"
 #include "dcoupling/experiments/reproduce.hpp"
 #include "dcoupling/io/homing_output.hpp"
 #include "dcoupling/io/number_format.hpp"

@@ -8,7 +8,7 @@
 #include <mutex>
 #include <sstream>
 
-#include "dcoupling/analysis/parallel.hpp"
+#include "dcoupling/studies/parallel.hpp"
 #include "dcoupling/io/output_files.hpp"
 #include "dcoupling/plot/gnuplot.hpp"
 #include "experiment_support.hpp"

@@ -12,10 +12,6 @@ std::string show(double v) {
 }
 }  // namespace
 
-std::string_view to_string(Integrator integrator) {
-  return integrator == Integrator::euler ? "euler" : "rk4";
-}
-
 std::string_view to_string(RunStatus status) {
   switch (status) {
     case RunStatus::converged: return "converged";

@@ -6,6 +6,7 @@
 #include <complex>
 
 #include "dcoupling/analysis/formation_linearization.hpp"
+#include "dcoupling/sim/formation_simulation.hpp"
 #include "eigen_testing.hpp"
 
 using namespace dcoupling;
@@ -26,7 +27,7 @@ TEST(FormationLinearization, DistanceCoupledScalarGainHasAlphaAndTwoAlphaModes) 
       Rng rng(61, {static_cast<std::uint64_t>(n), static_cast<std::uint64_t>(m)});
       const double alpha = -rng.uniform(0.5, 8.0);
       const FormationProblem problem{DistanceCoupledFormation(random_matrix(rng, n, m, 10.0), alpha), {}};
-      const FormationLinearization lin = linearize_formation(problem);
+      const FormationLinearization lin = linearize_formation(problem.controller);
       const int rigid = n * (n + 1) / 2;
       ASSERT_EQ(static_cast<int>(lin.eigenvalues.size()), n * m);
       EXPECT_EQ(lin.rigid_modes, rigid);
@@ -44,7 +45,7 @@ TEST(FormationLinearization, DistanceCoupledScalarGainHasAlphaAndTwoAlphaModes) 
 
 TEST(FormationLinearization, PositiveGainIsFlaggedUnstable) {
   const Eigen::MatrixXd square = (Eigen::MatrixXd(2, 4) << 0, 10, 10, 0, 0, 0, 10, 10).finished();
-  const FormationLinearization lin = linearize_formation({DistanceCoupledFormation(square, 5.0), {}});
+  const FormationLinearization lin = linearize_formation(DistanceCoupledFormation(square, 5.0));
   EXPECT_FALSE(lin.locally_stable);
   EXPECT_NEAR(lin.largest_transverse_real_part, 10.0, 1e-7);
   EXPECT_NEAR(lin.eigenvalues.front().real(), 10.0, 1e-7);
@@ -54,7 +55,7 @@ TEST(FormationLinearization, GradientJacobianMatchesFiniteDifferencesAndSeesFlex
   Rng rng(62);
   const Eigen::MatrixXd target = random_matrix(rng, 2, 5, 5.0);
   const GradientFormation law(target, 0.3);
-  const FormationLinearization lin = linearize_formation({law, {}});
+  const FormationLinearization lin = linearize_formation(law);
   Eigen::MatrixXd numeric(10, 10), plus(2, 5), minus(2, 5);
   for (int c = 0; c < 10; ++c) {
     Eigen::MatrixXd X = target;
@@ -69,7 +70,7 @@ TEST(FormationLinearization, GradientJacobianMatchesFiniteDifferencesAndSeesFlex
 
   const Eigen::MatrixXd square = (Eigen::MatrixXd(2, 4) << 0, 10, 10, 0, 0, 0, 10, 10).finished();
   const FormationLinearization ring =
-      linearize_formation({GradientFormation(square, 0.01, {{0, 1}, {1, 2}, {2, 3}, {3, 0}}), {}});
+      linearize_formation(GradientFormation(square, 0.01, {{0, 1}, {1, 2}, {2, 3}, {3, 0}}));
   EXPECT_FALSE(ring.locally_stable);
   EXPECT_TRUE(ring.marginal);  // the square can shear at no cost
 }

@@ -10,7 +10,8 @@
 
 #include "dcoupling/analysis/formation_linearization.hpp"
 #include "dcoupling/analysis/stability.hpp"
-#include "dcoupling/analysis/sweep.hpp"
+#include "dcoupling/studies/formation_prediction.hpp"
+#include "dcoupling/studies/sweep.hpp"
 #include "dcoupling/sim/homing_scenario.hpp"
 #include "dcoupling/sim/integrator.hpp"
 #include "eigen_testing.hpp"
@@ -150,7 +151,7 @@ TEST(Verdict, DefectiveEigenvaluesOnTheAxisAreMarginalWithPolynomialGrowth) {
 TEST(Verdict, SkewFormationGainIsMarginalWithPolynomialGrowth) {
   const Eigen::MatrixXd C = (Eigen::MatrixXd(2, 2) << 0, 5, -5, 0).finished();
   const FormationProblem problem = prepare_formation(square_formation(FormationLaw::distance_coupled, C));
-  const FormationLinearization lin = linearize_formation(problem);
+  const FormationLinearization lin = linearize_formation(problem.controller);
   EXPECT_EQ(lin.verdict, Verdict::marginal);
   EXPECT_TRUE(lin.stability.polynomial_growth);
   EXPECT_TRUE(lin.marginal);
@@ -203,7 +204,7 @@ TEST(Integrator, LargestStableDtSeparatesDecayFromGrowthOfTheRealIntegrator) {
 TEST(Integrator, RigidModesOfAFormationAreNotCounted) {
   const FormationProblem problem =
       prepare_formation(square_formation(FormationLaw::distance_coupled, -5 * Eigen::MatrixXd::Identity(2, 2)));
-  const FormationLinearization lin = linearize_formation(problem);
+  const FormationLinearization lin = linearize_formation(problem.controller);
   // Eigenvalues -5 and -10 besides the zeros: Euler is stable for dt < 2/10.
   EXPECT_NEAR(check_integrator(lin.stability, Integrator::euler, 0.01).largest_stable_dt, 0.2, 1e-9);
   EXPECT_TRUE(check_integrator(lin.stability, Integrator::euler, 0.19).stable);
@@ -218,8 +219,8 @@ TEST(SweepPrediction, GradientLawIsPredictedFromItsOwnLinearisationAtEveryAngle)
   for (double deg = -360; deg <= 360; deg += 15) {
     const SweepPoint point{0, 0, deg, 0.1};
     EXPECT_EQ(formation_sweep_prediction(problem, s, point, true), Verdict::stable) << deg;
-    const FormationLinearization rotated = linearize_formation(problem, sweep_rotation_matrix(2, deg) * square());
-    const FormationLinearization at_target = linearize_formation(problem);
+    const FormationLinearization rotated = linearize_formation(problem.controller, sweep_rotation_matrix(2, deg) * square());
+    const FormationLinearization at_target = linearize_formation(problem.controller);
     for (std::size_t i = 0; i < rotated.eigenvalues.size(); ++i)
       EXPECT_NEAR(std::abs(rotated.eigenvalues[i] - at_target.eigenvalues[i]), 0.0, 1e-12) << deg;
   }
@@ -230,10 +231,10 @@ TEST(SweepPrediction, GradientLawIsPredictedFromItsOwnLinearisationAtEveryAngle)
 TEST(SweepPrediction, DistanceCoupledFormationUsesTheRotatedEquilibrium) {
   const FormationScenario s = square_formation(FormationLaw::distance_coupled, -5 * Eigen::MatrixXd::Identity(2, 2));
   const FormationProblem problem = prepare_formation(s);
-  const FormationLinearization at_target = linearize_formation(problem);
+  const FormationLinearization at_target = linearize_formation(problem.controller);
   for (double deg = -355; deg <= 360; deg += 10) {
     const Eigen::MatrixXd R = sweep_rotation_matrix(2, deg);
-    const FormationLinearization lin = linearize_formation(problem, R * square());
+    const FormationLinearization lin = linearize_formation(problem.controller, R * square());
     Eigen::MatrixXd blockR = Eigen::MatrixXd::Zero(8, 8);
     for (int k = 0; k < 4; ++k) blockR.block(2 * k, 2 * k, 2, 2) = R.transpose();
     EXPECT_EIGEN_NEAR(lin.jacobian, Eigen::MatrixXd(at_target.jacobian * blockR), 1e-12);

@@ -4,8 +4,8 @@
 #include <cmath>
 #include <numbers>
 
-#include "dcoupling/analysis/parallel.hpp"
-#include "dcoupling/analysis/sweep.hpp"
+#include "dcoupling/studies/parallel.hpp"
+#include "dcoupling/studies/sweep.hpp"
 
 using namespace dcoupling;
 

@@ -5,7 +5,7 @@
 #include <algorithm>
 #include <random>
 
-#include "dcoupling/analysis/sweep_schedule.hpp"
+#include "dcoupling/studies/sweep_schedule.hpp"
 
 using namespace dcoupling;
 

@@ -13,6 +13,7 @@
 #include <numbers>
 
 #include "dcoupling/analysis/formation_linearization.hpp"
+#include "dcoupling/sim/formation_simulation.hpp"
 #include "dcoupling/analysis/homing_prediction.hpp"
 #include "dcoupling/estimation/distance_coupled_estimator.hpp"
 #include "eigen_testing.hpp"
@@ -221,7 +222,7 @@ TEST(Theory, FormationLinearizationSpectrumComesFromTheGainAlone) {
     const Eigen::MatrixXd gain = -(Eigen::MatrixXd::Identity(n, n) + random_matrix(rng, n, n, 0.6));
     const PairSet pairs = trial % 2 ? PairSet::reference_to(m - 1) : PairSet::all_pairs();
     const FormationProblem problem{DistanceCoupledFormation(target, gain, pairs), {}};
-    const FormationLinearization lin = linearize_formation(problem);
+    const FormationLinearization lin = linearize_formation(problem.controller);
 
     const Eigen::VectorXcd lambda = Eigen::EigenSolver<Eigen::MatrixXd>(gain, false).eigenvalues();
     std::vector<std::complex<double>> expected(static_cast<std::size_t>(n * (n + 1) / 2), 0.0);

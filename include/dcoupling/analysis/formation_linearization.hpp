@@ -11,14 +11,18 @@
 #include <Eigen/Core>
 #include <complex>
 #include <optional>
+#include <variant>
 #include <vector>
 
 #include "dcoupling/analysis/stability.hpp"
-#include "dcoupling/sim/formation_scenario.hpp"
-#include "dcoupling/sim/formation_simulation.hpp"
-#include "dcoupling/sim/simulation_options.hpp"
+#include "dcoupling/control/formation_controller.hpp"
+#include "dcoupling/control/gradient_formation.hpp"
+#include "dcoupling/core/integration_scheme.hpp"
 
 namespace dcoupling {
+
+/// The formation laws this linearises (what FormationProblem::controller holds).
+using FormationLawVariant = std::variant<DistanceCoupledFormation, GradientFormation>;
 
 struct FormationLinearization {
   /// dvec(U)/dvec(X) at X_eq, n m x n m; vec stacks agents: agent k at rows n k .. n k + n - 1.
@@ -44,15 +48,16 @@ inline bool linearization_affordable(int dimension, int agents) {
 }
 
 /// Cost O((n m)^3): meant for groups with n m in the hundreds at most.
-FormationLinearization linearize_formation(const FormationProblem& problem);
+FormationLinearization linearize_formation(const FormationLawVariant& law);
 
 /// The same at another equilibrium `at` (n x m) congruent to X_eq, e.g. R X_eq + r, the
 /// one a start rotated by R meets. Distance-coupled: U(R X) = C (X̃(X) - X_eq), so the
 /// Jacobian there is J (I ⊗ Rᵀ) and its spectrum that of a loop like C Rᵀ. Gradient:
 /// U(R X) = R U(X), the same spectrum as at X_eq.
-FormationLinearization linearize_formation(const FormationProblem& problem, const Eigen::MatrixXd& at);
+FormationLinearization linearize_formation(const FormationLawVariant& law, const Eigen::MatrixXd& at);
 
-/// What `check`, `run` and summary.json predict for a formation scenario.
+/// What `check`, `run` and summary.json predict for a formation scenario
+/// (studies/formation_prediction.hpp reads the start from the scenario).
 struct FormationPrediction {
   FormationLinearization at_target;  ///< at X_eq
   /// At R X_eq + r when start.rotation R is not the identity: the equilibrium the run meets.
@@ -62,9 +67,11 @@ struct FormationPrediction {
   const FormationLinearization& deciding() const { return at_start ? *at_start : at_target; }
 };
 
-/// nullopt when !linearization_affordable (n m > kMaxLinearizedCoordinates).
-std::optional<FormationPrediction> predict_formation(const FormationProblem& problem,
-                                                     const FormationScenario& scenario,
-                                                     const SimulationOptions& options);
+/// At X_eq, and at `start_equilibrium` too when given (the rotated start's R X_eq + r);
+/// the integrator check on the deciding one. nullopt when !linearization_affordable
+/// (n m > kMaxLinearizedCoordinates).
+std::optional<FormationPrediction> predict_formation(const FormationLawVariant& law,
+                                                     const std::optional<Eigen::MatrixXd>& start_equilibrium,
+                                                     Integrator integrator, double dt);
 
 }  // namespace dcoupling

@@ -14,7 +14,7 @@
 #include <string_view>
 #include <vector>
 
-#include "dcoupling/sim/simulation_options.hpp"
+#include "dcoupling/core/integration_scheme.hpp"
 
 namespace dcoupling {
 

@@ -9,7 +9,7 @@
 #include <string>
 #include <vector>
 
-#include "dcoupling/analysis/sweep.hpp"
+#include "dcoupling/studies/sweep.hpp"
 #include "dcoupling/plot/gnuplot.hpp"
 
 namespace dcoupling::experiments {

@@ -7,7 +7,7 @@
 #include <string>
 #include <vector>
 
-#include "dcoupling/analysis/formation_linearization.hpp"
+#include "dcoupling/studies/formation_prediction.hpp"
 #include "dcoupling/io/scenario.hpp"
 #include "dcoupling/sim/formation_simulation.hpp"
 

@@ -3,7 +3,7 @@
 /// `dcoupling sweep`, `dcoupling reproduce` and the Python bindings.
 #include <string>
 
-#include "dcoupling/analysis/sweep.hpp"
+#include "dcoupling/studies/sweep.hpp"
 #include "dcoupling/io/scenario.hpp"
 
 namespace dcoupling::io {

@@ -14,7 +14,7 @@
 #include <string>
 #include <vector>
 
-#include "dcoupling/analysis/sweep.hpp"
+#include "dcoupling/studies/sweep.hpp"
 
 namespace dcoupling::io {
 

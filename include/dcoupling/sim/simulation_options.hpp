@@ -5,10 +5,9 @@
 #include <string>
 #include <string_view>
 
-namespace dcoupling {
+#include "dcoupling/core/integration_scheme.hpp"
 
-enum class Integrator { euler, rk4 };
-std::string_view to_string(Integrator integrator);
+namespace dcoupling {
 
 /// Outcome of one run; `worst` orders them diverged > max_time > converged.
 enum class RunStatus { converged, max_time, diverged };

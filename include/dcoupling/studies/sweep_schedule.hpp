@@ -15,7 +15,7 @@
 #include <span>
 #include <vector>
 
-#include "dcoupling/analysis/sweep.hpp"
+#include "dcoupling/studies/sweep.hpp"
 
 namespace dcoupling {
 

@@ -1,4 +1,4 @@
-#include "dcoupling/analysis/sweep.hpp"
+#include "dcoupling/studies/sweep.hpp"
 
 #include <cmath>
 #include <stdexcept>
@@ -6,7 +6,7 @@
 #include <variant>
 
 #include "dcoupling/analysis/formation_linearization.hpp"
-#include "dcoupling/analysis/parallel.hpp"
+#include "dcoupling/studies/parallel.hpp"
 #include "dcoupling/core/random.hpp"
 
 namespace dcoupling {
@@ -134,7 +134,7 @@ Verdict formation_sweep_prediction(const FormationProblem& problem, const Format
                                        ? Eigen::MatrixXd::Identity(n, n)
                                        : formation_trial_rotation(scenario, point, sweep_rotation);
   if (linearization_affordable(problem.dimension(), problem.agent_count()))
-    return linearize_formation(problem, rotation * problem.target()).verdict;
+    return linearize_formation(problem.controller, rotation * problem.target()).verdict;
   if (const auto* dc = std::get_if<DistanceCoupledFormation>(&problem.controller))
     return classify_stability(dc->gain() * rotation.transpose()).verdict;
   return Verdict::stable;

@@ -1,4 +1,4 @@
-#include "dcoupling/analysis/sweep_schedule.hpp"
+#include "dcoupling/studies/sweep_schedule.hpp"
 
 #include <algorithm>
 #include <atomic>
