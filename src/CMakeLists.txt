@@ -4,6 +4,7 @@ add_library(dcoupling
   estimation/distance_coupled_estimator.cpp
   geometry/transform.cpp
   geometry/kabsch.cpp
+  geometry/distance_error.cpp
   control/homing_controller.cpp
   control/formation_controller.cpp
   control/gradient_formation.cpp
@@ -67,6 +68,7 @@ add_library(dcoupling_io
   io/c_header.cpp
   io/sweep_checkpoint.cpp
   io/scenario_sweep.cpp
+  io/roa_output.cpp
 )
 add_library(dcoupling::io ALIAS dcoupling_io)
 # GCC 12 -O2 reports Eigen's packet loads on vectors of at most 3 rows (Matrix<double, Dynamic,

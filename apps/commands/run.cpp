@@ -250,10 +250,9 @@ int check_formation(const io::Scenario& scenario, const std::string& path) {
     std::cout << "  gain k = " << g.gain() << ", edges "
               << (g.is_complete_graph() ? std::string("complete") : std::string("listed")) << " (" << g.edges().size()
               << ")";
-    if (io::linearization_affordable(problem)) {
-      const int rank = g.rigidity_rank();
-      std::cout << ", rigidity rank " << rank << " of " << g.rigid_rank() << " needed: "
-                << (rank == g.rigid_rank() ? "infinitesimally rigid" : "FLEXIBLE (the edges do not fix the shape)");
+    if (const auto rigidity = framework_rigidity(g)) {
+      std::cout << ", rigidity rank " << rigidity->rank << " of " << rigidity->rigid_rank << " needed: "
+                << (rigidity->rigid() ? "infinitesimally rigid" : "FLEXIBLE (the edges do not fix the shape)");
     }
     std::cout << "\n";
   }

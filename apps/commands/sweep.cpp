@@ -17,6 +17,7 @@
 #include "dcoupling/io/input_error.hpp"
 #include "dcoupling/io/number_format.hpp"
 #include "dcoupling/io/output_files.hpp"
+#include "dcoupling/io/roa_output.hpp"
 #include "dcoupling/io/scenario.hpp"
 #include "dcoupling/io/sweep_checkpoint.hpp"
 #include "dcoupling/io/yaml_reader.hpp"
@@ -48,24 +49,6 @@ std::vector<double> parse_range(const std::string& text, const std::string& opti
     throw std::invalid_argument(option + ": expected finite FROM:TO:STEP with a nonzero STEP going from FROM towards "
                                 "TO, at most 1e6 values, got '" + text + "'");
   }
-}
-
-std::string roa_csv(const std::vector<SweepCell>& cells, bool rotations, bool perturbations) {
-  std::string csv;
-  if (rotations) csv += "rotation_deg,";
-  if (perturbations) csv += "perturbation,";
-  csv += "trials,converged,diverged,undecided,diverged_fraction,predicted_stable,prediction\n";
-  for (const auto& c : cells) {
-    if (rotations) io::append_number(csv, c.point.rotation_deg), csv += ',';
-    if (perturbations) io::append_number(csv, c.point.perturbation), csv += ',';
-    csv += std::to_string(c.trials) + "," + std::to_string(c.converged) + "," + std::to_string(c.diverged) + "," +
-           std::to_string(c.undecided) + ",";
-    io::append_number(csv, c.diverged_fraction());
-    csv += c.predicted_stable ? ",1," : ",0,";
-    csv += to_string(c.prediction);
-    csv += '\n';
-  }
-  return csv;
 }
 
 plot::Figure roa_figure(const std::string& name, const std::string& data_file, const std::string& title, bool rotations) {
@@ -160,7 +143,7 @@ int write_sweep_outputs(const SweepArgs& args, const SweepSetup& setup, const st
   {
     io::StagedOutput out(out_dir);
     out.replaces(plot::figure_files("roa", {"roa.csv"}));
-    out.write("roa.csv", roa_csv(cells, rotations, perturbations));
+    out.write("roa.csv", io::roa_csv(cells, rotations, perturbations));
     out.commit();
   }
   plot::Renderer renderer(plot::FigureFormats::parse(args.figures));

@@ -15,7 +15,6 @@ using io::make_scenario_sweep;
 using io::ScenarioSweep;
 
 std::vector<double> parse_range(const std::string& text, const std::string& option);
-std::string roa_csv(const std::vector<SweepCell>& cells, bool rotations, bool perturbations);
 plot::Figure roa_figure(const std::string& name, const std::string& data_file, const std::string& title, bool rotations);
 
 }  // namespace dcoupling::cli

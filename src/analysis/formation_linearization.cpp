@@ -60,6 +60,17 @@ const Eigen::MatrixXd& law_target(const FormationLawVariant& law) {
 }
 }  // namespace
 
+bool linearization_affordable(const FormationLawVariant& law) {
+  const Eigen::MatrixXd& target = law_target(law);
+  return linearization_affordable(static_cast<int>(target.rows()), static_cast<int>(target.cols()));
+}
+
+std::optional<FrameworkRigidity> framework_rigidity(const GradientFormation& law) {
+  if (!linearization_affordable(static_cast<int>(law.target().rows()), static_cast<int>(law.target().cols())))
+    return std::nullopt;
+  return FrameworkRigidity{law.rigidity_rank(), law.rigid_rank()};
+}
+
 FormationLinearization linearize_formation(const FormationLawVariant& law) {
   return linearize_formation(law, law_target(law));
 }
@@ -93,9 +104,8 @@ FormationLinearization linearize_formation(const FormationLawVariant& law, const
 std::optional<FormationPrediction> predict_formation(const FormationLawVariant& law,
                                                      const std::optional<Eigen::MatrixXd>& start_equilibrium,
                                                      Integrator integrator, double dt) {
+  if (!linearization_affordable(law)) return std::nullopt;
   const Eigen::MatrixXd& target = law_target(law);
-  if (!linearization_affordable(static_cast<int>(target.rows()), static_cast<int>(target.cols())))
-    return std::nullopt;
   FormationPrediction out;
   out.at_target = linearize_formation(law, target);
   out.start_equilibrium = target;

@@ -14,6 +14,7 @@
 #include "dcoupling/io/homing_output.hpp"
 #include "dcoupling/io/number_format.hpp"
 #include "dcoupling/io/output_files.hpp"
+#include "dcoupling/io/roa_output.hpp"
 #include "dcoupling/plot/figures.hpp"
 #include "dcoupling/sim/formation_scenario.hpp"
 #include "experiment_support.hpp"
@@ -240,9 +241,6 @@ ExperimentResult formation_region_of_attraction(const ReproduceOptions& options)
                          "complete graph, same starts (beyond the paper)");
   const std::filesystem::path dir = options.out_dir / r.id;
   nlohmann::json numbers;
-  std::string csv = "rotation_deg,trials,dc_diverged_fraction,dc_converged,dc_diverged,dc_undecided,"
-                    "gradient_diverged_fraction,gradient_converged,gradient_diverged,gradient_undecided,predicted_stable,"
-                    "dc_prediction,gradient_prediction\n";
   std::vector<SweepCell> laws[2];
   for (std::size_t law = 0; law < 2; ++law)
     laws[law] = options.sweep_runner
@@ -250,19 +248,25 @@ ExperimentResult formation_region_of_attraction(const ReproduceOptions& options)
                     : run_scheduled_sweep(sweeps[law].spec, sweeps[law].grid, {}, sweeps[law].trial);
   double high_cos_diverged = 0, low_cos_diverged = 0, gradient_diverged = 0;
   int high_cos = 0, low_cos = 0;
+  // predicted_stable: the homing bound the claim compares with (a third series of
+  // predictions on the same grid); then each law's own verdict.
+  std::vector<SweepCell> bound = laws[0];
+  for (SweepCell& cell : bound) {
+    cell.prediction = homing_bound_prediction(kAlpha * Eigen::MatrixXd::Identity(2, 2), cell.point.rotation_deg);
+    cell.predicted_stable = cell.prediction == Verdict::stable;
+  }
+  using Field = io::RoaColumn::Field;
+  const std::string csv = io::roa_csv(
+      {&laws[0], &laws[1], &bound},
+      {{"rotation_deg", Field::rotation_deg, 0}, {"trials", Field::trials, 0},
+       {"dc_diverged_fraction", Field::diverged_fraction, 0}, {"dc_converged", Field::converged, 0},
+       {"dc_diverged", Field::diverged, 0}, {"dc_undecided", Field::undecided, 0},
+       {"gradient_diverged_fraction", Field::diverged_fraction, 1}, {"gradient_converged", Field::converged, 1},
+       {"gradient_diverged", Field::diverged, 1}, {"gradient_undecided", Field::undecided, 1},
+       {"predicted_stable", Field::predicted_stable, 2}, {"dc_prediction", Field::prediction, 0},
+       {"gradient_prediction", Field::prediction, 1}});
   for (std::size_t i = 0; i < laws[0].size(); ++i) {
     const SweepCell &dc = laws[0][i], &gr = laws[1][i];
-    io::append_number(csv, dc.point.rotation_deg);
-    csv += "," + std::to_string(trials) + ",";
-    io::append_number(csv, dc.diverged_fraction());
-    csv += "," + std::to_string(dc.converged) + "," + std::to_string(dc.diverged) + "," + std::to_string(dc.undecided) + ",";
-    io::append_number(csv, gr.diverged_fraction());
-    // predicted_stable: the homing bound the claim compares with; then each law's own verdict.
-    const bool bound_stable =
-        homing_bound_prediction(kAlpha * Eigen::MatrixXd::Identity(2, 2), dc.point.rotation_deg) == Verdict::stable;
-    csv += "," + std::to_string(gr.converged) + "," + std::to_string(gr.diverged) + "," + std::to_string(gr.undecided) +
-           (bound_stable ? ",1," : ",0,") + std::string(to_string(dc.prediction)) + "," +
-           std::string(to_string(gr.prediction)) + "\n";
     const double c = std::cos(dc.point.rotation_deg * std::numbers::pi / 180);
     if (c > 0.3) high_cos_diverged += dc.diverged_fraction(), ++high_cos;
     if (c < -0.3) low_cos_diverged += dc.diverged_fraction(), ++low_cos;

@@ -2,6 +2,7 @@
 
 #include <cmath>
 
+#include "dcoupling/geometry/distance_error.hpp"
 #include "dcoupling/io/homing_output.hpp"
 #include "dcoupling/io/number_format.hpp"
 
@@ -98,19 +99,6 @@ void FormationCsvStream::flush() {
   metrics_.clear();
 }
 
-double max_distance_error(const Eigen::MatrixXd& positions, const Eigen::MatrixXd& target) {
-  double worst = 0.0;
-  for (Eigen::Index i = 0; i < positions.cols(); ++i)
-    for (Eigen::Index j = i + 1; j < positions.cols(); ++j)
-      worst = std::max(worst, std::abs((positions.col(i) - positions.col(j)).norm() -
-                                       (target.col(i) - target.col(j)).norm()));
-  return worst;
-}
-
-bool linearization_affordable(const FormationProblem& problem) {
-  return dcoupling::linearization_affordable(problem.dimension(), problem.agent_count());
-}
-
 nlohmann::json formation_controller_json(const FormationProblem& problem) {
   nlohmann::json out{{"law", std::string(to_string(problem.law()))}};
   if (const auto* dc = std::get_if<DistanceCoupledFormation>(&problem.controller)) {
@@ -125,9 +113,9 @@ nlohmann::json formation_controller_json(const FormationProblem& problem) {
     if (!gradient.is_complete_graph())
       for (const auto& [i, j] : gradient.edges()) out["edges"].push_back({i, j});
     out["edge_count"] = gradient.edges().size();
-    if (linearization_affordable(problem)) {
-      out["rigidity_rank"] = gradient.rigidity_rank();
-      out["rigid_rank"] = gradient.rigid_rank();
+    if (const auto rigidity = framework_rigidity(gradient)) {
+      out["rigidity_rank"] = rigidity->rank;
+      out["rigid_rank"] = rigidity->rigid_rank;
     }
   }
   return out;

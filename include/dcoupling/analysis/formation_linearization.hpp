@@ -46,6 +46,19 @@ inline constexpr int kMaxLinearizedCoordinates = 400;
 inline bool linearization_affordable(int dimension, int agents) {
   return dimension * agents <= kMaxLinearizedCoordinates;
 }
+/// The same for a law's group (its X_eq's n and m).
+bool linearization_affordable(const FormationLawVariant& law);
+
+/// The gradient law's framework at X_eq: the rank of its rigidity matrix and the rank that
+/// makes it infinitesimally rigid (GradientFormation::rigidity_rank, one SVD).
+struct FrameworkRigidity {
+  int rank = 0;
+  int rigid_rank = 0;
+  bool rigid() const { return rank == rigid_rank; }
+};
+/// nullopt when !linearization_affordable: the SVD costs O(|E| (n m)²), computed for the
+/// groups whose linearisation is computed too (`check`, `run`, summary.json).
+std::optional<FrameworkRigidity> framework_rigidity(const GradientFormation& law);
 
 /// Cost O((n m)^3): meant for groups with n m in the hundreds at most.
 FormationLinearization linearize_formation(const FormationLawVariant& law);

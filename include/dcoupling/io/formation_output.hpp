@@ -46,12 +46,6 @@ class FormationCsvStream : public FormationObserver {
   std::string trajectory_, metrics_;
 };
 
-/// Largest | |x_i - x_j| - |x_eq,i - x_eq,j| | over all pairs: the frame-free distance error.
-double max_distance_error(const Eigen::MatrixXd& positions, const Eigen::MatrixXd& target);
-
-/// Whether `dcoupling` computes the linearisation for this group (n m small enough).
-bool linearization_affordable(const FormationProblem& problem);
-
 nlohmann::json formation_controller_json(const FormationProblem& problem);
 nlohmann::json linearization_json(const FormationLinearization& linearization);
 /// summary.json's `prediction` for a formation (the one conversion; `check` uses it too):

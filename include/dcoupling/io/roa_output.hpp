@@ -1,0 +1,31 @@
+#pragma once
+/// roa.csv, the region-of-attraction table of `dcoupling sweep` and of reproduce's
+/// experiment 6: one writer, the columns chosen by the caller (docs/scenarios.md).
+#include <cstddef>
+#include <string>
+#include <vector>
+
+#include "dcoupling/studies/sweep.hpp"
+
+namespace dcoupling::io {
+
+/// One column: a field of the cells of one series (series: sweeps over the same grid, e.g.
+/// one per law).
+struct RoaColumn {
+  enum class Field { rotation_deg, perturbation, trials, converged, diverged, undecided, diverged_fraction,
+                     predicted_stable, prediction };
+  std::string name;
+  Field field = Field::trials;
+  std::size_t series = 0;
+};
+
+/// The header (the column names), then one row per grid point. Every series has the cells
+/// of the same grid in grid order; throws std::invalid_argument when the sizes differ or a
+/// column names a series that is not there.
+std::string roa_csv(const std::vector<const std::vector<SweepCell>*>& series, const std::vector<RoaColumn>& columns);
+
+/// `dcoupling sweep`'s file: [rotation_deg,][perturbation,]trials,converged,diverged,
+/// undecided,diverged_fraction,predicted_stable,prediction.
+std::string roa_csv(const std::vector<SweepCell>& cells, bool rotations, bool perturbations);
+
+}  // namespace dcoupling::io

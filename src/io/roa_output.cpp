@@ -1,0 +1,59 @@
+#include "dcoupling/io/roa_output.hpp"
+
+#include <stdexcept>
+
+#include "dcoupling/io/number_format.hpp"
+
+namespace dcoupling::io {
+
+std::string roa_csv(const std::vector<const std::vector<SweepCell>*>& series, const std::vector<RoaColumn>& columns) {
+  const std::size_t rows = series.empty() ? 0 : series.front()->size();
+  for (const auto* cells : series)
+    if (cells->size() != rows)
+      throw std::invalid_argument("roa.csv: expected series of " + std::to_string(rows) + " cells, got " +
+                                  std::to_string(cells->size()));
+  std::string csv;
+  for (std::size_t c = 0; c < columns.size(); ++c) {
+    if (columns[c].series >= series.size())
+      throw std::invalid_argument("roa.csv: column " + columns[c].name + ": expected a series below " +
+                                  std::to_string(series.size()) + ", got " + std::to_string(columns[c].series));
+    csv += c ? "," : "";
+    csv += columns[c].name;
+  }
+  csv += '\n';
+  using Field = RoaColumn::Field;
+  for (std::size_t r = 0; r < rows; ++r) {
+    for (std::size_t c = 0; c < columns.size(); ++c) {
+      const SweepCell& cell = (*series[columns[c].series])[r];
+      if (c) csv += ',';
+      switch (columns[c].field) {
+        case Field::rotation_deg: append_number(csv, cell.point.rotation_deg); break;
+        case Field::perturbation: append_number(csv, cell.point.perturbation); break;
+        case Field::trials: csv += std::to_string(cell.trials); break;
+        case Field::converged: csv += std::to_string(cell.converged); break;
+        case Field::diverged: csv += std::to_string(cell.diverged); break;
+        case Field::undecided: csv += std::to_string(cell.undecided); break;
+        case Field::diverged_fraction: append_number(csv, cell.diverged_fraction()); break;
+        case Field::predicted_stable: csv += cell.predicted_stable ? '1' : '0'; break;
+        case Field::prediction: csv += to_string(cell.prediction); break;
+      }
+    }
+    csv += '\n';
+  }
+  return csv;
+}
+
+std::string roa_csv(const std::vector<SweepCell>& cells, bool rotations, bool perturbations) {
+  using Field = RoaColumn::Field;
+  std::vector<RoaColumn> columns;
+  if (rotations) columns.push_back({"rotation_deg", Field::rotation_deg});
+  if (perturbations) columns.push_back({"perturbation", Field::perturbation});
+  for (const auto& [name, field] : {std::pair{"trials", Field::trials}, {"converged", Field::converged},
+                                    {"diverged", Field::diverged}, {"undecided", Field::undecided},
+                                    {"diverged_fraction", Field::diverged_fraction},
+                                    {"predicted_stable", Field::predicted_stable}, {"prediction", Field::prediction}})
+    columns.push_back({name, field});
+  return roa_csv({&cells}, columns);
+}
+
+}  // namespace dcoupling::io

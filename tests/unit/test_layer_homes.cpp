@@ -1,0 +1,78 @@
+// The pieces issue 13 moved out of the io writers into their layers: the frame-free
+// distance error (geometry), the rigidity policy (predictions) and the one roa.csv writer.
+#include <gtest/gtest.h>
+
+#include <Eigen/Core>
+#include <cmath>
+#include <stdexcept>
+
+#include "dcoupling/analysis/formation_linearization.hpp"
+#include "dcoupling/geometry/distance_error.hpp"
+#include "dcoupling/io/roa_output.hpp"
+
+namespace dcoupling {
+namespace {
+
+TEST(MaxDistanceError, ZeroForCongruentSetsAndTheWorstPairOtherwise) {
+  const Eigen::MatrixXd square = (Eigen::MatrixXd(2, 4) << 0, 10, 10, 0, 0, 0, 10, 10).finished();
+  // A rotation by 30 degrees, a reflection and a translation keep every distance.
+  const double c = std::cos(M_PI / 6), s = std::sin(M_PI / 6);
+  const Eigen::Matrix2d R = (Eigen::Matrix2d() << c, s, s, -c).finished();
+  const Eigen::MatrixXd moved = (R * square).colwise() + Eigen::Vector2d(3, -7);
+  EXPECT_LT(max_distance_error(moved, square), 1e-13);
+  // Agent 2 moved 1 along x: pair (2, 3) grows from 10 to 11, pair (1, 2) to sqrt(101),
+  // pair (0, 2) to sqrt(221) - sqrt(200); the largest is 1.
+  Eigen::MatrixXd stretched = square;
+  stretched(0, 2) += 1.0;
+  EXPECT_DOUBLE_EQ(max_distance_error(stretched, square), 1.0);
+}
+
+TEST(FrameworkRigidity, RanksForSmallGroupsNothingBeyondTheLinearisationLimit) {
+  const Eigen::MatrixXd square = (Eigen::MatrixXd(2, 4) << 0, 10, 10, 0, 0, 0, 10, 10).finished();
+  const auto ring = framework_rigidity(GradientFormation(square, 1.0, {{0, 1}, {1, 2}, {2, 3}, {3, 0}}));
+  ASSERT_TRUE(ring.has_value());
+  EXPECT_EQ(ring->rank, 4);
+  EXPECT_EQ(ring->rigid_rank, 5);
+  EXPECT_FALSE(ring->rigid());
+  EXPECT_TRUE(framework_rigidity(GradientFormation(square, 1.0))->rigid());
+  // n m = 2 x 201 > kMaxLinearizedCoordinates: the SVD is not computed.
+  Eigen::MatrixXd line(2, 201);
+  for (int k = 0; k < 201; ++k) line.col(k) << k, (k * k) % 7;
+  EXPECT_FALSE(framework_rigidity(GradientFormation(line, 1.0, {{0, 1}})).has_value());
+  EXPECT_FALSE(linearization_affordable(FormationLawVariant(GradientFormation(line, 1.0, {{0, 1}}))));
+  EXPECT_TRUE(linearization_affordable(FormationLawVariant(GradientFormation(square, 1.0))));
+}
+
+std::vector<SweepCell> two_cells() {
+  SweepCell a, b;
+  a.point = {0, 0, -45.0, 0.0};
+  a.trials = 4, a.converged = 3, a.diverged = 1, a.undecided = 0;
+  a.prediction = Verdict::stable, a.predicted_stable = true;
+  b.point = {1, 0, 90.0, 0.0};
+  b.trials = 4, b.converged = 0, b.diverged = 3, b.undecided = 1;
+  b.prediction = Verdict::marginal, b.predicted_stable = false;
+  return {a, b};
+}
+
+TEST(RoaCsv, SweepColumnsWrittenExactly) {
+  EXPECT_EQ(io::roa_csv(two_cells(), true, false),
+            "rotation_deg,trials,converged,diverged,undecided,diverged_fraction,predicted_stable,prediction\n"
+            "-45,4,3,1,0,0.25,1,stable\n"
+            "90,4,0,3,1,0.75,0,marginal\n");
+  EXPECT_EQ(io::roa_csv(two_cells(), true, true).substr(0, 26), "rotation_deg,perturbation,");
+}
+
+TEST(RoaCsv, ColumnsFromSeveralSeriesAndRefusesMismatchedGrids) {
+  std::vector<SweepCell> a = two_cells(), b = two_cells();
+  b[0].diverged = 4;
+  using Field = io::RoaColumn::Field;
+  EXPECT_EQ(io::roa_csv({&a, &b}, {{"deg", Field::rotation_deg, 0}, {"a_div", Field::diverged, 0},
+                                   {"b_div", Field::diverged, 1}, {"b_fraction", Field::diverged_fraction, 1}}),
+            "deg,a_div,b_div,b_fraction\n-45,1,4,1\n90,3,3,0.75\n");
+  b.pop_back();
+  EXPECT_THROW(io::roa_csv({&a, &b}, {{"deg", Field::rotation_deg, 0}}), std::invalid_argument);
+  EXPECT_THROW(io::roa_csv({&a}, {{"deg", Field::rotation_deg, 1}}), std::invalid_argument);
+}
+
+}  // namespace
+}  // namespace dcoupling
