@@ -16,11 +16,4 @@ plot::Renderer& renderer();
 /// Renders the figure; on failure prints a warning on stderr and returns false.
 bool render_or_warn(const plot::Figure& figure, const std::filesystem::path& folder);
 
-/// Largest Euclidean distance, over the CSV's data rows, between columns `a` and `b`
-/// (0-based column indices, same count).
-double max_line_difference(const std::string& csv, const std::vector<int>& a, const std::vector<int>& b);
-
-/// The CSV's data rows (header dropped) with the `agent` column (index 1) set to `agent`.
-std::string relabel_agent(const std::string& csv, int agent);
-
 }  // namespace dcoupling::experiments

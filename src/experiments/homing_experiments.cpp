@@ -96,7 +96,13 @@ ExperimentResult homing_with_noise(const ReproduceOptions& options) {
     out.write("metrics_eps" + tag + ".csv", run->recorder.metrics_csv());
     double worst_final_distance = 0, max_estimate_error = 0;
     for (const auto& a : run->result.agents) worst_final_distance = std::max(worst_final_distance, std::sqrt(a.final_V));
-    max_estimate_error = max_line_difference(run->recorder.trajectory_csv(), {2, 3}, {4, 5});
+    for (const auto& samples : run->recorder.samples())
+      for (const io::HomingSample& sample : samples) {
+        double sq = 0;
+        for (Eigen::Index i = 0; i < sample.position.size(); ++i)
+          sq += (sample.position[i] - sample.estimate[i]) * (sample.position[i] - sample.estimate[i]);
+        max_estimate_error = std::max(max_estimate_error, std::sqrt(sq));
+      }
     numbers["eps_" + tag] = {{"worst_final_distance", worst_final_distance},
                              {"max_estimate_error", max_estimate_error},
                              {"initial_V_max", 100.0}};
@@ -164,7 +170,7 @@ ExperimentResult homing_rotated_translated(const ReproduceOptions& options) {
     const Eigen::VectorXd final = run->result.agents[0].final_position;
     translation_worst = std::max(translation_worst, (final - translations[k]).norm());
     moved.push_back({{"r", io::to_json(translations[k])}, {"final", io::to_json(final)}});
-    translation_csv += relabel_agent(run->recorder.trajectory_csv(), k);
+    translation_csv += run->recorder.trajectory_rows(k);
   }
   out.write("trajectory_translations.csv", translation_csv);
   out.commit();

@@ -22,28 +22,36 @@ HomingCsvRecorder::HomingCsvRecorder(int dimension)
 void HomingCsvRecorder::on_sample(double t, int agent, const Eigen::VectorXd& position,
                                   const Eigen::VectorXd& estimate, double V) {
   if (agent >= static_cast<int>(agents_.size())) agents_.resize(static_cast<std::size_t>(agent) + 1);
-  AgentRows& rows = agents_[static_cast<std::size_t>(agent)];
-  std::string prefix;
-  append_time(prefix, t);
-  prefix += "," + std::to_string(agent);
-  rows.trajectory += prefix;
-  for (Eigen::Index i = 0; i < position.size(); ++i) rows.trajectory += ',', append_number(rows.trajectory, position[i]);
-  for (Eigen::Index i = 0; i < estimate.size(); ++i) rows.trajectory += ',', append_number(rows.trajectory, estimate[i]);
-  rows.trajectory += '\n';
-  rows.metrics += prefix + ",";
-  append_number(rows.metrics, V);
-  rows.metrics += '\n';
+  agents_[static_cast<std::size_t>(agent)].push_back({t, position, estimate, V});
 }
 
-std::string HomingCsvRecorder::trajectory_csv() const {
-  std::string out = trajectory_header_;
-  for (const auto& a : agents_) out += a.trajectory;
+std::string HomingCsvRecorder::trajectory_rows(std::optional<int> agent_label) const {
+  std::string out;
+  for (std::size_t k = 0; k < agents_.size(); ++k)
+    for (const HomingSample& sample : agents_[k]) {
+      append_time(out, sample.t);
+      out += ',';
+      out += std::to_string(agent_label ? *agent_label : static_cast<int>(k));
+      for (Eigen::Index i = 0; i < sample.position.size(); ++i) out += ',', append_number(out, sample.position[i]);
+      for (Eigen::Index i = 0; i < sample.estimate.size(); ++i) out += ',', append_number(out, sample.estimate[i]);
+      out += '\n';
+    }
   return out;
 }
 
+std::string HomingCsvRecorder::trajectory_csv() const { return trajectory_header_ + trajectory_rows(); }
+
 std::string HomingCsvRecorder::metrics_csv() const {
   std::string out = "t,agent,V\n";
-  for (const auto& a : agents_) out += a.metrics;
+  for (std::size_t k = 0; k < agents_.size(); ++k)
+    for (const HomingSample& sample : agents_[k]) {
+      append_time(out, sample.t);
+      out += ',';
+      out += std::to_string(k);
+      out += ',';
+      append_number(out, sample.V);
+      out += '\n';
+    }
   return out;
 }
 

@@ -8,6 +8,7 @@
 
 #include "dcoupling/analysis/formation_linearization.hpp"
 #include "dcoupling/geometry/distance_error.hpp"
+#include "dcoupling/io/homing_output.hpp"
 #include "dcoupling/io/roa_output.hpp"
 
 namespace dcoupling {
@@ -72,6 +73,23 @@ TEST(RoaCsv, ColumnsFromSeveralSeriesAndRefusesMismatchedGrids) {
   b.pop_back();
   EXPECT_THROW(io::roa_csv({&a, &b}, {{"deg", Field::rotation_deg, 0}}), std::invalid_argument);
   EXPECT_THROW(io::roa_csv({&a}, {{"deg", Field::rotation_deg, 1}}), std::invalid_argument);
+}
+
+// The experiments compute from the recorder's numbers; its text is written from the same numbers.
+TEST(HomingCsvRecorder, SamplesAsNumbersAndRowsRelabelled) {
+  io::HomingCsvRecorder recorder(2);
+  recorder.on_sample(0.0, 1, Eigen::Vector2d(1.5, -2), Eigen::Vector2d(1, 0), 0.25);
+  recorder.on_sample(0.0, 0, Eigen::Vector2d(3, 4), Eigen::Vector2d(0, 0), 25);
+  recorder.on_sample(0.1 + 0.2, 0, Eigen::Vector2d(3, 3), Eigen::Vector2d(3, 3), 1e-300);
+  ASSERT_EQ(recorder.samples().size(), 2u);
+  ASSERT_EQ(recorder.samples()[0].size(), 2u);
+  EXPECT_EQ(recorder.samples()[0][1].t, 0.1 + 0.2);  // kept exactly; the text rounds it
+  EXPECT_EQ(recorder.samples()[1][0].position, Eigen::Vector2d(1.5, -2));
+  EXPECT_EQ(recorder.samples()[0][0].V, 25.0);
+  EXPECT_EQ(recorder.trajectory_csv(),
+            "t,agent,x,y,est_x,est_y\n0,0,3,4,0,0\n0.3,0,3,3,3,3\n0,1,1.5,-2,1,0\n");
+  EXPECT_EQ(recorder.trajectory_rows(7), "0,7,3,4,0,0\n0.3,7,3,3,3,3\n0,7,1.5,-2,1,0\n");
+  EXPECT_EQ(recorder.metrics_csv(), "t,agent,V\n0,0,25\n0.3,0,1e-300\n0,1,0.25\n");
 }
 
 }  // namespace

@@ -1,8 +1,10 @@
 #pragma once
 /// Writers for `dcoupling run` on a homing scenario: trajectory.csv, metrics.csv, summary.json.
 #include <nlohmann/json.hpp>
+#include <optional>
 #include <ostream>
 #include <string>
+#include <vector>
 
 #include "dcoupling/io/scenario.hpp"
 #include "dcoupling/sim/homing_scenario.hpp"
@@ -12,23 +14,33 @@ namespace dcoupling::io {
 /// Coordinate column names: x,y (2-D), x,y,z (3-D), x1..xn otherwise; `prefix` is prepended.
 std::string coordinate_header(int dimension, const std::string& prefix = "");
 
-/// Collects recorded samples as CSV text (trajectory: t,agent,<coords>,est_<coords>; metrics:
-/// t,agent,V), grouped by agent (agent 0's rows first, each agent's in time order), so
-/// each agent's path is one contiguous block for plotting.
+/// One recorded sample of one agent.
+struct HomingSample {
+  double t = 0.0;
+  Eigen::VectorXd position, estimate;
+  double V = 0.0;
+};
+
+/// Keeps the recorded samples as numbers, per agent in time order (what the experiments
+/// compute from), and writes them as CSV text (trajectory: t,agent,<coords>,est_<coords>;
+/// metrics: t,agent,V) grouped by agent (agent 0's rows first, each agent's in time order),
+/// so each agent's path is one contiguous block for plotting.
 class HomingCsvRecorder : public HomingObserver {
  public:
   explicit HomingCsvRecorder(int dimension);
   void on_sample(double t, int agent, const Eigen::VectorXd& position, const Eigen::VectorXd& estimate,
                  double V) override;
+  /// samples()[k]: agent k's samples in time order.
+  const std::vector<std::vector<HomingSample>>& samples() const { return agents_; }
   std::string trajectory_csv() const;
+  /// The trajectory rows without the header; every row's agent column reads `agent_label`
+  /// when given (runs of one agent gathered into one file).
+  std::string trajectory_rows(std::optional<int> agent_label = std::nullopt) const;
   std::string metrics_csv() const;
 
  private:
-  struct AgentRows {
-    std::string trajectory, metrics;
-  };
   std::string trajectory_header_;
-  std::vector<AgentRows> agents_;
+  std::vector<std::vector<HomingSample>> agents_;
 };
 
 /// Writes rows as the simulator produces them (memory O(agents), whatever the number of
