@@ -13,11 +13,15 @@ Eigen::VectorXd placement_estimate_offset(const DistanceCoupledEstimator& believ
   return believed.squared_distance_weights() * norm_change.transpose();
 }
 
+StabilityClassification classify_homing_loop(const Eigen::MatrixXd& gain, const Eigen::MatrixXd& anchor_linear) {
+  return classify_stability(gain * anchor_linear.transpose());
+}
+
 HomingPrediction predict_homing(const DistanceCoupledEstimator& believed, const AffineTransform& world_T_anchor,
                                 const HomingController& controller) {
   HomingPrediction out;
   out.closed_loop_matrix = controller.gain * world_T_anchor.linear.transpose();
-  out.stability = classify_stability(out.closed_loop_matrix);
+  out.stability = classify_homing_loop(controller.gain, world_T_anchor.linear);
   out.eigenvalues = out.stability.eigenvalues;
   out.verdict = out.stability.verdict;
   out.stable = out.verdict == Verdict::stable;

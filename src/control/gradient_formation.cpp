@@ -2,10 +2,11 @@
 
 #include <Eigen/SVD>
 #include <cmath>
-#include <set>
 #include <sstream>
 #include <stdexcept>
 #include <string>
+
+#include "dcoupling/estimation/pair_set.hpp"
 
 namespace dcoupling {
 namespace {
@@ -39,17 +40,11 @@ GradientFormation::GradientFormation(Eigen::MatrixXd target, double gain, std::v
                                 number_text(gain_));
   if (edges_.empty()) edges_ = complete_graph(m);
 
-  std::set<std::pair<int, int>> seen;
+  check_index_pairs(edges_, m, "edges", "agent", "edge");
   std::vector<int> degree(m, 0);
   for (std::size_t r = 0; r < edges_.size(); ++r) {
     const auto [i, j] = edges_[r];
     const std::string where = "edges[" + std::to_string(r) + "]";
-    if (i < 0 || i >= m || j < 0 || j >= m)
-      throw std::invalid_argument(where + ": expected agent indices in [0, " + std::to_string(m - 1) + "], got " +
-                                  pair_text(i, j));
-    if (i == j) throw std::invalid_argument(where + ": expected two different agents, got " + pair_text(i, j));
-    if (!seen.insert({std::min(i, j), std::max(i, j)}).second)
-      throw std::invalid_argument(where + ": expected each edge once, got " + pair_text(i, j) + " again");
     if ((target_.col(i) - target_.col(j)).norm() == 0.0)
       throw std::invalid_argument(where + ": expected agents at distinct target positions, got " + pair_text(i, j) +
                                   " both at the same point");

@@ -7,7 +7,6 @@
 #include <Eigen/SVD>
 #include <limits>
 #include <cmath>
-#include <set>
 #include <sstream>
 #include <stdexcept>
 
@@ -69,20 +68,7 @@ std::vector<std::pair<int, int>> checked_pairs(const PairSet& set, int p) {
     throw std::invalid_argument("pairs: expected a reference anchor in [0, " + std::to_string(p - 1) + "], got " +
                                 std::to_string(set.reference_anchor));
   auto pairs = set.expand(p);
-  std::set<std::pair<int, int>> seen;
-  for (std::size_t r = 0; r < pairs.size(); ++r) {
-    const auto [i, j] = pairs[r];
-    const std::string where = "pairs[" + std::to_string(r) + "]";
-    if (i < 0 || i >= p || j < 0 || j >= p)
-      throw std::invalid_argument(where + ": expected anchor indices in [0, " + std::to_string(p - 1) + "], got [" +
-                                  std::to_string(i) + ", " + std::to_string(j) + "]");
-    if (i == j)
-      throw std::invalid_argument(where + ": expected two different anchors, got [" + std::to_string(i) + ", " +
-                                  std::to_string(j) + "]");
-    if (!seen.insert({std::min(i, j), std::max(i, j)}).second)
-      throw std::invalid_argument(where + ": expected each pair once, got [" + std::to_string(i) + ", " +
-                                  std::to_string(j) + "] again");
-  }
+  check_index_pairs(pairs, p, "pairs", "anchor", "pair");
   return pairs;
 }
 

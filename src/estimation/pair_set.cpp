@@ -1,5 +1,9 @@
 #include "dcoupling/estimation/pair_set.hpp"
 
+#include <algorithm>
+#include <set>
+#include <stdexcept>
+
 namespace dcoupling {
 
 std::vector<std::pair<int, int>> PairSet::expand(int anchor_count) const {
@@ -28,6 +32,24 @@ std::string PairSet::describe() const {
     case Kind::explicit_list: return "list of " + std::to_string(pairs.size()) + " pairs";
   }
   return "?";
+}
+
+void check_index_pairs(const std::vector<std::pair<int, int>>& pairs, int count, std::string_view list,
+                       std::string_view item, std::string_view entry) {
+  const auto text = [](int i, int j) { return "[" + std::to_string(i) + ", " + std::to_string(j) + "]"; };
+  std::set<std::pair<int, int>> seen;
+  for (std::size_t r = 0; r < pairs.size(); ++r) {
+    const auto [i, j] = pairs[r];
+    const std::string where = std::string(list) + "[" + std::to_string(r) + "]";
+    if (i < 0 || i >= count || j < 0 || j >= count)
+      throw std::invalid_argument(where + ": expected " + std::string(item) + " indices in [0, " +
+                                  std::to_string(count - 1) + "], got " + text(i, j));
+    if (i == j)
+      throw std::invalid_argument(where + ": expected two different " + std::string(item) + "s, got " + text(i, j));
+    if (!seen.insert({std::min(i, j), std::max(i, j)}).second)
+      throw std::invalid_argument(where + ": expected each " + std::string(entry) + " once, got " + text(i, j) +
+                                  " again");
+  }
 }
 
 }  // namespace dcoupling

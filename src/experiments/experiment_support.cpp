@@ -22,4 +22,15 @@ bool render_or_warn(const plot::Figure& figure, const std::filesystem::path& fol
   return renderer().render(figure, folder);
 }
 
+ExperimentResult new_experiment(std::string id, std::string title, std::string claim,
+                                std::vector<std::string> parameters, std::initializer_list<std::string> more) {
+  ExperimentResult r;
+  r.id = std::move(id);
+  r.title = std::move(title);
+  r.claim = std::move(claim);
+  r.parameters = std::move(parameters);
+  r.parameters.insert(r.parameters.end(), more.begin(), more.end());
+  return r;
+}
+
 }  // namespace dcoupling::experiments

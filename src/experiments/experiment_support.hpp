@@ -1,9 +1,11 @@
 #pragma once
 // Small helpers the experiments share.
 #include <filesystem>
+#include <initializer_list>
 #include <string>
 #include <vector>
 
+#include "dcoupling/experiments/reproduce.hpp"
 #include "dcoupling/plot/gnuplot.hpp"
 
 namespace dcoupling::experiments {
@@ -15,5 +17,10 @@ plot::Renderer& renderer();
 
 /// Renders the figure; on failure prints a warning on stderr and returns false.
 bool render_or_warn(const plot::Figure& figure, const std::filesystem::path& folder);
+
+/// An experiment's result with what it states before it runs: its id (the folder name),
+/// title, the paper's claim, and its parameters (the shared ones, then its own).
+ExperimentResult new_experiment(std::string id, std::string title, std::string claim,
+                                std::vector<std::string> parameters, std::initializer_list<std::string> more);
 
 }  // namespace dcoupling::experiments

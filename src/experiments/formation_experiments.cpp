@@ -68,15 +68,14 @@ std::vector<std::string> formation_parameters() {
 }  // namespace
 
 ExperimentResult formation_large_perturbation(const ReproduceOptions& options) {
-  ExperimentResult r;
-  r.id = "4-formation";
-  r.title = "Formation from X_eq + U[-25, 25] (fig:multi_formation)";
-  r.claim = "The formation error W(X) converges \"in this case\" (a single run).";
-  r.parameters = formation_parameters();
-  r.parameters.push_back("X_eq: pentagon (0,0), (30,0), (40,25), (15,40), (-10,25) (chosen here); R = I (paper)");
-  r.parameters.push_back("X(0) = X_eq + U[-25, 25] (paper); duration 20 (chosen here)");
   const int trials = options.quick ? 40 : 400;
-  r.parameters.push_back("fraction that converge: " + std::to_string(trials) + " seeded starts of the same size (beyond the paper)");
+  ExperimentResult r = new_experiment(
+      "4-formation", "Formation from X_eq + U[-25, 25] (fig:multi_formation)",
+      "The formation error W(X) converges \"in this case\" (a single run).", formation_parameters(),
+      {"X_eq: pentagon (0,0), (30,0), (40,25), (15,40), (-10,25) (chosen here); R = I (paper)",
+       "X(0) = X_eq + U[-25, 25] (paper); duration 20 (chosen here)",
+       "fraction that converge: " + std::to_string(trials) +
+           " seeded starts of the same size (beyond the paper)"});
   const std::filesystem::path dir = options.out_dir / r.id;
   const FormationScenario s = formation_scenario(pentagon(), FormationLaw::distance_coupled, 25.0);
   const FormationProblem problem = prepare_formation(s);
@@ -131,13 +130,11 @@ ExperimentResult formation_large_perturbation(const ReproduceOptions& options) {
 }
 
 ExperimentResult formation_translated_groups(const ReproduceOptions& options) {
-  ExperimentResult r;
-  r.id = "5-translated-groups";
-  r.title = "Two groups, X2(0) = X1(0) + r (fig:multi_offset)";
-  r.claim = "Both groups follow the same trajectory, offset by r, and end offset by r.";
-  r.parameters = formation_parameters();
-  r.parameters.push_back("X_eq: the pentagon of experiment 4 (chosen here); X1(0) = X_eq + U[-10, 10] (paper)");
-  r.parameters.push_back("r = (60, -45) (chosen here); exact distances; duration 10 (chosen here)");
+  ExperimentResult r = new_experiment(
+      "5-translated-groups", "Two groups, X2(0) = X1(0) + r (fig:multi_offset)",
+      "Both groups follow the same trajectory, offset by r, and end offset by r.", formation_parameters(),
+      {"X_eq: the pentagon of experiment 4 (chosen here); X1(0) = X_eq + U[-10, 10] (paper)",
+       "r = (60, -45) (chosen here); exact distances; duration 10 (chosen here)"});
   const std::filesystem::path dir = options.out_dir / r.id;
   const FormationScenario s = formation_scenario(pentagon(), FormationLaw::distance_coupled, 10.0);
   const FormationProblem problem = prepare_formation(s);
@@ -225,20 +222,20 @@ std::vector<ReproduceSweep> reproduce_sweeps(const ReproduceOptions& options) {
 }
 
 ExperimentResult formation_region_of_attraction(const ReproduceOptions& options) {
-  ExperimentResult r;
-  r.id = "6-region-of-attraction";
-  r.title = "Region of attraction in rotation, p = 4 (fig:multi_rotation), and the gradient baseline";
-  r.claim = "The diverged fraction correlates with the homing bound: near 0 where cos(theta) > 0, high where "
-            "cos(theta) < 0.";
   const std::vector<ReproduceSweep> sweeps = reproduce_sweeps(options);
   const int trials = sweeps[0].spec.trials;
   const double step = sweeps[0].spec.rotations_deg[1] - sweeps[0].spec.rotations_deg[0];
-  r.parameters = formation_parameters();
-  r.parameters.push_back("X_eq: 10 x 10 square centred on the origin (chosen here); X(0) = R(X_eq + U[-0.1, 0.1]) (paper)");
-  r.parameters.push_back("theta from -360 to 360 degrees every " + io::format_number(step) + " (grid chosen here), " +
-                         std::to_string(trials) + " trials per angle (paper: 100)");
-  r.parameters.push_back("duration 30 (chosen here); gradient law u_i = -k sum_j (|x_i - x_j|^2 - d*^2)(x_i - x_j), k = 0.05, "
-                         "complete graph, same starts (beyond the paper)");
+  ExperimentResult r = new_experiment(
+      "6-region-of-attraction",
+      "Region of attraction in rotation, p = 4 (fig:multi_rotation), and the gradient baseline",
+      "The diverged fraction correlates with the homing bound: near 0 where cos(theta) > 0, high where "
+      "cos(theta) < 0.",
+      formation_parameters(),
+      {"X_eq: 10 x 10 square centred on the origin (chosen here); X(0) = R(X_eq + U[-0.1, 0.1]) (paper)",
+       "theta from -360 to 360 degrees every " + io::format_number(step) + " (grid chosen here), " +
+           std::to_string(trials) + " trials per angle (paper: 100)",
+       "duration 30 (chosen here); gradient law u_i = -k sum_j (|x_i - x_j|^2 - d*^2)(x_i - x_j), k = 0.05, "
+       "complete graph, same starts (beyond the paper)"});
   const std::filesystem::path dir = options.out_dir / r.id;
   nlohmann::json numbers;
   std::vector<SweepCell> laws[2];

@@ -70,14 +70,13 @@ std::vector<std::string> common_parameters() {
 }  // namespace
 
 ExperimentResult homing_with_noise(const ReproduceOptions& options) {
-  ExperimentResult r;
-  r.id = "1-homing-noise";
-  r.title = "Homing with measurement noise (fig:single_homing)";
-  r.claim = "With eps = 0 the estimate equals the true position and V -> 0; with eps = 1 and 2.5 the agents still "
-            "converge to a neighbourhood of x_eq.";
-  r.parameters = common_parameters();
-  r.parameters.push_back("x_eq = origin (paper); 4 agents from (8,6), (-7,5), (-6,-8), (9,-4) (chosen here)");
-  r.parameters.push_back("noise d_i + U[-eps, eps], eps in {0, 1, 2.5} (paper); duration 4 (chosen here)");
+  ExperimentResult r = new_experiment(
+      "1-homing-noise", "Homing with measurement noise (fig:single_homing)",
+      "With eps = 0 the estimate equals the true position and V -> 0; with eps = 1 and 2.5 the agents still "
+      "converge to a neighbourhood of x_eq.",
+      common_parameters(),
+      {"x_eq = origin (paper); 4 agents from (8,6), (-7,5), (-6,-8), (9,-4) (chosen here)",
+       "noise d_i + U[-eps, eps], eps in {0, 1, 2.5} (paper); duration 4 (chosen here)"});
   const std::filesystem::path dir = options.out_dir / r.id;
   io::StagedOutput out(dir);
   plot::Figure v_figure = plot::error_figure("lyapunov", "V(t) = |x - x_eq|^2 for eps = 0, 1, 2.5", "", "V", 0, true);
@@ -139,15 +138,16 @@ ExperimentResult homing_with_noise(const ReproduceOptions& options) {
 }
 
 ExperimentResult homing_rotated_translated(const ReproduceOptions& options) {
-  ExperimentResult r;
-  r.id = "2-rotated-translated";
-  r.title = "Anchors rotated by pi/4 and translated, policy not updated (fig:single_offset_spin)";
-  r.claim = "theta = pi/4: the agents converge (to R x_eq + r); translations r with x(0) = x_eq move the agent to "
-            "x_eq + r.";
-  r.parameters = common_parameters();
-  r.parameters.push_back("rotation theta = pi/4 with starts around the origin (paper); x_eq = origin");
-  r.parameters.push_back("translations r in {(3,0), (0,-4), (-2.5,2.5)} with x(0) = x_eq = origin (chosen here)");
-  r.parameters.push_back("no noise; duration 8 for the rotation (it converges at rate alpha cos(theta)), 4 for the translations (chosen here)");
+  ExperimentResult r = new_experiment(
+      "2-rotated-translated",
+      "Anchors rotated by pi/4 and translated, policy not updated (fig:single_offset_spin)",
+      "theta = pi/4: the agents converge (to R x_eq + r); translations r with x(0) = x_eq move the agent to "
+      "x_eq + r.",
+      common_parameters(),
+      {"rotation theta = pi/4 with starts around the origin (paper); x_eq = origin",
+       "translations r in {(3,0), (0,-4), (-2.5,2.5)} with x(0) = x_eq = origin (chosen here)",
+       "no noise; duration 8 for the rotation (it converges at rate alpha cos(theta)), 4 for the "
+       "translations (chosen here)"});
   const std::filesystem::path dir = options.out_dir / r.id;
   io::StagedOutput out(dir);
 
@@ -199,13 +199,11 @@ ExperimentResult homing_rotated_translated(const ReproduceOptions& options) {
 }
 
 ExperimentResult homing_instability(const ReproduceOptions& options) {
-  ExperimentResult r;
-  r.id = "3-instability";
-  r.title = "Anchors rotated by 3 pi/4: the controller diverges (fig:single_break)";
-  r.claim = "theta = 3 pi/4 lies outside cos(theta) > 0, so the agent diverges.";
-  r.parameters = common_parameters();
-  r.parameters.push_back("theta = 3 pi/4 (paper); start (1, 1), x_eq = origin, no noise (chosen here)");
-  r.parameters.push_back("stop when |x| > 1e6; duration 10 (chosen here)");
+  ExperimentResult r = new_experiment(
+      "3-instability", "Anchors rotated by 3 pi/4: the controller diverges (fig:single_break)",
+      "theta = 3 pi/4 lies outside cos(theta) > 0, so the agent diverges.", common_parameters(),
+      {"theta = 3 pi/4 (paper); start (1, 1), x_eq = origin, no noise (chosen here)",
+       "stop when |x| > 1e6; duration 10 (chosen here)"});
   const std::filesystem::path dir = options.out_dir / r.id;
   io::StagedOutput out(dir);
   HomingScenario s = base_scenario(Eigen::Vector2d(1, 1));
@@ -234,15 +232,15 @@ ExperimentResult homing_instability(const ReproduceOptions& options) {
 }
 
 ExperimentResult homing_steady_state_error(const ReproduceOptions& options) {
-  ExperimentResult r;
-  r.id = "7-steady-state-error";
-  r.title = "Beyond the paper: homing steady-state error against eps, uniform and Gaussian noise";
-  r.claim = "Not in the paper. The steady-state error should grow linearly with the noise magnitude.";
-  r.parameters = common_parameters();
-  r.parameters.push_back("eps in 0, 0.25, ..., 2.5; uniform U[-eps, eps] and Gaussian N(0, eps^2) (chosen here)");
   const int trials = options.quick ? 8 : 32;
-  r.parameters.push_back("start at x_eq = origin, so only noise moves the agent; RMS of |x - x_eq| over t in [1, 4], " + std::to_string(trials) +
-                         " seeded trials per point (chosen here)");
+  ExperimentResult r = new_experiment(
+      "7-steady-state-error",
+      "Beyond the paper: homing steady-state error against eps, uniform and Gaussian noise",
+      "Not in the paper. The steady-state error should grow linearly with the noise magnitude.",
+      common_parameters(),
+      {"eps in 0, 0.25, ..., 2.5; uniform U[-eps, eps] and Gaussian N(0, eps^2) (chosen here)",
+       "start at x_eq = origin, so only noise moves the agent; RMS of |x - x_eq| over t in [1, 4], " +
+           std::to_string(trials) + " seeded trials per point (chosen here)"});
   const std::filesystem::path dir = options.out_dir / r.id;
   std::vector<double> eps_values;
   for (int i = 0; i <= 10; ++i) eps_values.push_back(0.25 * i);

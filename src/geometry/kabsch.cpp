@@ -4,15 +4,15 @@
 #include <stdexcept>
 #include <string>
 
+#include "dcoupling/core/shape_text.hpp"
+
 namespace dcoupling {
 namespace {
-
-std::string shape(const Eigen::MatrixXd& m) { return std::to_string(m.rows()) + "x" + std::to_string(m.cols()); }
 
 void check_pair(const Eigen::MatrixXd& points, const Eigen::MatrixXd& reference) {
   if (points.rows() != reference.rows() || points.cols() != reference.cols())
     throw std::invalid_argument("kabsch: expected points and reference of the same size (n x m, one point per column), got " +
-                                shape(points) + " and " + shape(reference));
+                                shape_text(points) + " and " + shape_text(reference));
   const auto n = points.rows(), m = points.cols();
   if (n < 1) throw std::invalid_argument("kabsch: expected points of dimension n >= 1, got 0 rows");
   if (m < n)
@@ -26,7 +26,7 @@ void check_pair(const Eigen::MatrixXd& points, const Eigen::MatrixXd& reference)
 void check_sized(const Eigen::MatrixXd& points, Eigen::Index n, Eigen::Index m, const std::string& what) {
   if (points.rows() != n || points.cols() != m)
     throw std::invalid_argument("kabsch: this aligner was sized for " + std::to_string(n) + "x" + std::to_string(m) +
-                                " point sets, got " + what + shape(points));
+                                " point sets, got " + what + shape_text(points));
   if (!points.allFinite()) throw std::invalid_argument("kabsch: expected finite coordinates, got a NaN or infinity");
 }
 
@@ -175,8 +175,8 @@ RigidAlignment kabsch(const Eigen::MatrixXd& points, const Eigen::MatrixXd& refe
 
 double rmsd(const Eigen::MatrixXd& points, const Eigen::MatrixXd& reference) {
   if (points.rows() != reference.rows() || points.cols() != reference.cols())
-    throw std::invalid_argument("rmsd: expected point sets of the same size, got " + shape(points) + " and " +
-                                shape(reference));
+    throw std::invalid_argument("rmsd: expected point sets of the same size, got " + shape_text(points) + " and " +
+                                shape_text(reference));
   if (points.cols() == 0) throw std::invalid_argument("rmsd: expected at least one point, got none");
   return std::sqrt((points - reference).colwise().squaredNorm().mean());
 }

@@ -5,11 +5,10 @@
 #include <string>
 
 #include "dcoupling/core/random.hpp"
+#include "dcoupling/core/shape_text.hpp"
 
 namespace dcoupling {
 namespace {
-
-std::string shape(const Eigen::MatrixXd& m) { return std::to_string(m.rows()) + "x" + std::to_string(m.cols()); }
 
 void check_start(const FormationScenario& s) {
   const auto n = s.dimension(), m = s.agent_count();
@@ -17,7 +16,7 @@ void check_start(const FormationScenario& s) {
   if (start.positions.size() > 0) {
     if (start.positions.rows() != n || start.positions.cols() != m)
       throw std::invalid_argument("start.positions: expected " + std::to_string(m) + " agents of " +
-                                  std::to_string(n) + " coordinates, got " + shape(start.positions));
+                                  std::to_string(n) + " coordinates, got " + shape_text(start.positions));
     if (!start.positions.allFinite()) throw std::invalid_argument("start.positions: expected finite coordinates");
     return;
   }
@@ -26,7 +25,7 @@ void check_start(const FormationScenario& s) {
                                 std::to_string(start.perturbation));
   if (start.rotation.size() > 0 && (start.rotation.rows() != n || start.rotation.cols() != n))
     throw std::invalid_argument("start.rotation: expected a " + std::to_string(n) + "x" + std::to_string(n) +
-                                " matrix, got " + shape(start.rotation));
+                                " matrix, got " + shape_text(start.rotation));
   if (start.translation.size() > 0 && start.translation.size() != n)
     throw std::invalid_argument("start.translation: expected " + std::to_string(n) + " coordinates, got " +
                                 std::to_string(start.translation.size()));

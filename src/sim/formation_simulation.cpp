@@ -5,12 +5,11 @@
 #include <string>
 #include <vector>
 
+#include "dcoupling/core/shape_text.hpp"
 #include "dcoupling/sim/integrator.hpp"
 
 namespace dcoupling {
 namespace {
-
-std::string shape(const Eigen::MatrixXd& m) { return std::to_string(m.rows()) + "x" + std::to_string(m.cols()); }
 
 // Everything the loop touches, sized before it starts.
 struct GroupWorkspace {
@@ -170,7 +169,7 @@ FormationResult simulate_formation(const FormationProblem& problem, const Eigen:
   if (start.rows() != n || start.cols() != m)
     throw std::invalid_argument("start: expected " + std::to_string(m) + " agents of " + std::to_string(n) +
                                 " coordinates (" + std::to_string(n) + "x" + std::to_string(m) + "), got " +
-                                shape(start));
+                                shape_text(start));
   if (!start.allFinite()) throw std::invalid_argument("start: expected finite coordinates");
 
   GroupWorkspace ws(n, m, seed);

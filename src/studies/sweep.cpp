@@ -6,6 +6,7 @@
 #include <variant>
 
 #include "dcoupling/analysis/formation_linearization.hpp"
+#include "dcoupling/analysis/homing_prediction.hpp"
 #include "dcoupling/studies/parallel.hpp"
 #include "dcoupling/core/random.hpp"
 
@@ -104,7 +105,7 @@ RunStatus homing_trial(const HomingScenario& scenario, const SimulationOptions& 
 
 Verdict homing_sweep_prediction(const HomingScenario& scenario, const SweepPoint& point, bool keep_rotation) {
   const HomingScenario s = rotated(scenario, point, keep_rotation);
-  return classify_stability(s.gain * s.world_T_anchor.linear.transpose()).verdict;
+  return classify_homing_loop(s.gain, s.world_T_anchor.linear).verdict;
 }
 
 Eigen::MatrixXd formation_trial_rotation(const FormationScenario& scenario, const SweepPoint& point,
@@ -136,13 +137,13 @@ Verdict formation_sweep_prediction(const FormationProblem& problem, const Format
   if (linearization_affordable(problem.dimension(), problem.agent_count()))
     return linearize_formation(problem.controller, rotation * problem.target()).verdict;
   if (const auto* dc = std::get_if<DistanceCoupledFormation>(&problem.controller))
-    return classify_stability(dc->gain() * rotation.transpose()).verdict;
+    return classify_homing_loop(dc->gain(), rotation).verdict;
   return Verdict::stable;
 }
 
 Verdict homing_bound_prediction(const Eigen::MatrixXd& gain, double rotation_deg) {
   const int n = static_cast<int>(gain.rows());
-  return classify_stability(gain * sweep_rotation_matrix(n, rotation_deg).transpose()).verdict;
+  return classify_homing_loop(gain, sweep_rotation_matrix(n, rotation_deg)).verdict;
 }
 
 }  // namespace dcoupling

@@ -7,6 +7,8 @@
 #include <stdexcept>
 
 #include "dcoupling/analysis/formation_linearization.hpp"
+#include "dcoupling/analysis/homing_prediction.hpp"
+#include "dcoupling/estimation/pair_set.hpp"
 #include "dcoupling/geometry/distance_error.hpp"
 #include "dcoupling/io/homing_output.hpp"
 #include "dcoupling/io/roa_output.hpp"
@@ -73,6 +75,48 @@ TEST(RoaCsv, ColumnsFromSeveralSeriesAndRefusesMismatchedGrids) {
   b.pop_back();
   EXPECT_THROW(io::roa_csv({&a, &b}, {{"deg", Field::rotation_deg, 0}}), std::invalid_argument);
   EXPECT_THROW(io::roa_csv({&a}, {{"deg", Field::rotation_deg, 1}}), std::invalid_argument);
+}
+
+std::string refusal(const std::vector<std::pair<int, int>>& pairs, int count) {
+  try {
+    check_index_pairs(pairs, count, "pairs", "anchor", "pair");
+  } catch (const std::invalid_argument& e) {
+    return e.what();
+  }
+  return "";
+}
+
+// One check for the estimator's pairs and the gradient law's edges (the edges' messages are
+// in test_gradient_formation.cpp).
+TEST(CheckIndexPairs, OutOfRangeSameAndRepeatedPairs) {
+  EXPECT_EQ(refusal({{0, 1}, {2, 0}, {1, 2}}, 3), "");
+  EXPECT_EQ(refusal({{0, 1}, {0, 3}}, 3), "pairs[1]: expected anchor indices in [0, 2], got [0, 3]");
+  EXPECT_EQ(refusal({{-1, 1}}, 3), "pairs[0]: expected anchor indices in [0, 2], got [-1, 1]");
+  EXPECT_EQ(refusal({{1, 1}}, 3), "pairs[0]: expected two different anchors, got [1, 1]");
+  EXPECT_EQ(refusal({{0, 2}, {1, 2}, {2, 0}}, 3), "pairs[2]: expected each pair once, got [2, 0] again");
+  EXPECT_THROW(DistanceCoupledEstimator(Eigen::MatrixXd::Identity(2, 3), PairSet::from_list({{0, 1}, {1, 0}})),
+               std::invalid_argument);
+}
+
+// The homing loop's one Hurwitz test: C R(theta)^T with C = -5 I is stable iff cos(theta) > 0.
+TEST(ClassifyHomingLoop, RotatedAnchorsCrossTheImaginaryAxisAtNinetyDegrees) {
+  const Eigen::MatrixXd C = -5.0 * Eigen::MatrixXd::Identity(2, 2);
+  const auto rotation = [](double deg) {
+    const double t = deg * M_PI / 180;
+    return (Eigen::MatrixXd(2, 2) << std::cos(t), -std::sin(t), std::sin(t), std::cos(t)).finished();
+  };
+  EXPECT_EQ(classify_homing_loop(C, rotation(45)).verdict, Verdict::stable);
+  EXPECT_EQ(classify_homing_loop(C, rotation(90)).verdict, Verdict::marginal);
+  EXPECT_EQ(classify_homing_loop(C, rotation(135)).verdict, Verdict::unstable);
+  // Eigenvalues -5 e^{±i theta}: real part -5 cos(theta).
+  EXPECT_NEAR(classify_homing_loop(C, rotation(60)).largest_real_part, -2.5, 1e-12);
+  // C T^T, not C T: with C = [[0, 1], [-1, 0]] and T = [[1, 2], [0, 1]], C T^T =
+  // [[2, 1], [-1, 0]] (double eigenvalue 1: unstable) but C T = [[0, 1], [-1, -2]] (double
+  // eigenvalue -1: stable).
+  const Eigen::MatrixXd skew = (Eigen::MatrixXd(2, 2) << 0, 1, -1, 0).finished();
+  const Eigen::MatrixXd shear = (Eigen::MatrixXd(2, 2) << 1, 2, 0, 1).finished();
+  EXPECT_EQ(classify_homing_loop(skew, shear).verdict, Verdict::unstable);
+  EXPECT_EQ(classify_homing_loop(skew, shear.transpose()).verdict, Verdict::stable);
 }
 
 // The experiments compute from the recorder's numbers; its text is written from the same numbers.

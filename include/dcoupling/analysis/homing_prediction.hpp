@@ -23,6 +23,11 @@ struct HomingPrediction {
   Eigen::VectorXd estimate_offset;                ///< c_T (zero for orthogonal T)
 };
 
+/// The one Hurwitz test of the homing loop x' = C T^T (x - x*): the shared classifier on
+/// C T^T (gain C, the placement error's linear part T, both n x n). predict_homing, the
+/// sweeps' homing column and the formation's homing bound (T = R(theta)) all use it.
+StabilityClassification classify_homing_loop(const Eigen::MatrixXd& gain, const Eigen::MatrixXd& anchor_linear);
+
 /// believed: estimator on ã; world_T_anchor: the true placement error.
 HomingPrediction predict_homing(const DistanceCoupledEstimator& believed, const AffineTransform& world_T_anchor,
                                 const HomingController& controller);

@@ -1,6 +1,7 @@
 #pragma once
 /// Which anchor pairs (i, j) enter the distance-coupled estimate (the paper's set I).
 #include <string>
+#include <string_view>
 #include <utility>
 #include <vector>
 
@@ -26,5 +27,12 @@ struct PairSet {
   std::vector<std::pair<int, int>> expand(int anchor_count) const;
   std::string describe() const;
 };
+
+/// Checks index pairs over `count` items (the estimator's anchor pairs, the gradient law's
+/// edges): each index in [0, count - 1], two different items, each unordered pair once.
+/// Throws std::invalid_argument "<list>[r]: expected <item> indices in [0, count - 1], got
+/// [i, j]" (likewise "two different <item>s", "each <entry> once ... again").
+void check_index_pairs(const std::vector<std::pair<int, int>>& pairs, int count, std::string_view list,
+                       std::string_view item, std::string_view entry);
 
 }  // namespace dcoupling
