@@ -4,6 +4,7 @@ add_library(dcoupling
   estimation/distance_coupled_estimator.cpp
   geometry/transform.cpp
   geometry/kabsch.cpp
+  geometry/distance_error.cpp
   control/homing_controller.cpp
   control/formation_controller.cpp
   control/gradient_formation.cpp
@@ -14,8 +15,9 @@ add_library(dcoupling
   sim/simulation_options.cpp
   sim/homing_simulation.cpp
   sim/homing_scenario.cpp
-  analysis/sweep.cpp
-  analysis/sweep_schedule.cpp
+  studies/sweep.cpp
+  studies/sweep_schedule.cpp
+  studies/formation_prediction.cpp
   localization/anchor_geometry.cpp
   localization/range_localizer.cpp
   localization/range_bias.cpp
@@ -66,6 +68,7 @@ add_library(dcoupling_io
   io/c_header.cpp
   io/sweep_checkpoint.cpp
   io/scenario_sweep.cpp
+  io/roa_output.cpp
 )
 add_library(dcoupling::io ALIAS dcoupling_io)
 # GCC 12 -O2 reports Eigen's packet loads on vectors of at most 3 rows (Matrix<double, Dynamic,

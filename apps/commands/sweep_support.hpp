@@ -2,7 +2,7 @@
 // Shared between `sweep` and `reproduce`: one scenario's trial and prediction functions.
 #include <string>
 
-#include "dcoupling/analysis/sweep.hpp"
+#include "dcoupling/studies/sweep.hpp"
 #include "dcoupling/io/scenario.hpp"
 #include "dcoupling/io/scenario_sweep.hpp"
 #include "dcoupling/plot/gnuplot.hpp"
@@ -15,7 +15,6 @@ using io::make_scenario_sweep;
 using io::ScenarioSweep;
 
 std::vector<double> parse_range(const std::string& text, const std::string& option);
-std::string roa_csv(const std::vector<SweepCell>& cells, bool rotations, bool perturbations);
 plot::Figure roa_figure(const std::string& name, const std::string& data_file, const std::string& title, bool rotations);
 
 }  // namespace dcoupling::cli

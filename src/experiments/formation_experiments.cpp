@@ -5,15 +5,16 @@
 #include <numbers>
 #include <sstream>
 
-#include "dcoupling/analysis/parallel.hpp"
-#include "dcoupling/analysis/sweep.hpp"
-#include "dcoupling/analysis/sweep_schedule.hpp"
+#include "dcoupling/studies/parallel.hpp"
+#include "dcoupling/studies/sweep.hpp"
+#include "dcoupling/studies/sweep_schedule.hpp"
 #include "dcoupling/experiments/reproduce.hpp"
 #include "dcoupling/geometry/transform.hpp"
 #include "dcoupling/io/formation_output.hpp"
 #include "dcoupling/io/homing_output.hpp"
 #include "dcoupling/io/number_format.hpp"
 #include "dcoupling/io/output_files.hpp"
+#include "dcoupling/io/roa_output.hpp"
 #include "dcoupling/plot/figures.hpp"
 #include "dcoupling/sim/formation_scenario.hpp"
 #include "experiment_support.hpp"
@@ -67,15 +68,14 @@ std::vector<std::string> formation_parameters() {
 }  // namespace
 
 ExperimentResult formation_large_perturbation(const ReproduceOptions& options) {
-  ExperimentResult r;
-  r.id = "4-formation";
-  r.title = "Formation from X_eq + U[-25, 25] (fig:multi_formation)";
-  r.claim = "The formation error W(X) converges \"in this case\" (a single run).";
-  r.parameters = formation_parameters();
-  r.parameters.push_back("X_eq: pentagon (0,0), (30,0), (40,25), (15,40), (-10,25) (chosen here); R = I (paper)");
-  r.parameters.push_back("X(0) = X_eq + U[-25, 25] (paper); duration 20 (chosen here)");
   const int trials = options.quick ? 40 : 400;
-  r.parameters.push_back("fraction that converge: " + std::to_string(trials) + " seeded starts of the same size (beyond the paper)");
+  ExperimentResult r = new_experiment(
+      "4-formation", "Formation from X_eq + U[-25, 25] (fig:multi_formation)",
+      "The formation error W(X) converges \"in this case\" (a single run).", formation_parameters(),
+      {"X_eq: pentagon (0,0), (30,0), (40,25), (15,40), (-10,25) (chosen here); R = I (paper)",
+       "X(0) = X_eq + U[-25, 25] (paper); duration 20 (chosen here)",
+       "fraction that converge: " + std::to_string(trials) +
+           " seeded starts of the same size (beyond the paper)"});
   const std::filesystem::path dir = options.out_dir / r.id;
   const FormationScenario s = formation_scenario(pentagon(), FormationLaw::distance_coupled, 25.0);
   const FormationProblem problem = prepare_formation(s);
@@ -130,13 +130,11 @@ ExperimentResult formation_large_perturbation(const ReproduceOptions& options) {
 }
 
 ExperimentResult formation_translated_groups(const ReproduceOptions& options) {
-  ExperimentResult r;
-  r.id = "5-translated-groups";
-  r.title = "Two groups, X2(0) = X1(0) + r (fig:multi_offset)";
-  r.claim = "Both groups follow the same trajectory, offset by r, and end offset by r.";
-  r.parameters = formation_parameters();
-  r.parameters.push_back("X_eq: the pentagon of experiment 4 (chosen here); X1(0) = X_eq + U[-10, 10] (paper)");
-  r.parameters.push_back("r = (60, -45) (chosen here); exact distances; duration 10 (chosen here)");
+  ExperimentResult r = new_experiment(
+      "5-translated-groups", "Two groups, X2(0) = X1(0) + r (fig:multi_offset)",
+      "Both groups follow the same trajectory, offset by r, and end offset by r.", formation_parameters(),
+      {"X_eq: the pentagon of experiment 4 (chosen here); X1(0) = X_eq + U[-10, 10] (paper)",
+       "r = (60, -45) (chosen here); exact distances; duration 10 (chosen here)"});
   const std::filesystem::path dir = options.out_dir / r.id;
   const FormationScenario s = formation_scenario(pentagon(), FormationLaw::distance_coupled, 10.0);
   const FormationProblem problem = prepare_formation(s);
@@ -224,25 +222,22 @@ std::vector<ReproduceSweep> reproduce_sweeps(const ReproduceOptions& options) {
 }
 
 ExperimentResult formation_region_of_attraction(const ReproduceOptions& options) {
-  ExperimentResult r;
-  r.id = "6-region-of-attraction";
-  r.title = "Region of attraction in rotation, p = 4 (fig:multi_rotation), and the gradient baseline";
-  r.claim = "The diverged fraction correlates with the homing bound: near 0 where cos(theta) > 0, high where "
-            "cos(theta) < 0.";
   const std::vector<ReproduceSweep> sweeps = reproduce_sweeps(options);
   const int trials = sweeps[0].spec.trials;
   const double step = sweeps[0].spec.rotations_deg[1] - sweeps[0].spec.rotations_deg[0];
-  r.parameters = formation_parameters();
-  r.parameters.push_back("X_eq: 10 x 10 square centred on the origin (chosen here); X(0) = R(X_eq + U[-0.1, 0.1]) (paper)");
-  r.parameters.push_back("theta from -360 to 360 degrees every " + io::format_number(step) + " (grid chosen here), " +
-                         std::to_string(trials) + " trials per angle (paper: 100)");
-  r.parameters.push_back("duration 30 (chosen here); gradient law u_i = -k sum_j (|x_i - x_j|^2 - d*^2)(x_i - x_j), k = 0.05, "
-                         "complete graph, same starts (beyond the paper)");
+  ExperimentResult r = new_experiment(
+      "6-region-of-attraction",
+      "Region of attraction in rotation, p = 4 (fig:multi_rotation), and the gradient baseline",
+      "The diverged fraction correlates with the homing bound: near 0 where cos(theta) > 0, high where "
+      "cos(theta) < 0.",
+      formation_parameters(),
+      {"X_eq: 10 x 10 square centred on the origin (chosen here); X(0) = R(X_eq + U[-0.1, 0.1]) (paper)",
+       "theta from -360 to 360 degrees every " + io::format_number(step) + " (grid chosen here), " +
+           std::to_string(trials) + " trials per angle (paper: 100)",
+       "duration 30 (chosen here); gradient law u_i = -k sum_j (|x_i - x_j|^2 - d*^2)(x_i - x_j), k = 0.05, "
+       "complete graph, same starts (beyond the paper)"});
   const std::filesystem::path dir = options.out_dir / r.id;
   nlohmann::json numbers;
-  std::string csv = "rotation_deg,trials,dc_diverged_fraction,dc_converged,dc_diverged,dc_undecided,"
-                    "gradient_diverged_fraction,gradient_converged,gradient_diverged,gradient_undecided,predicted_stable,"
-                    "dc_prediction,gradient_prediction\n";
   std::vector<SweepCell> laws[2];
   for (std::size_t law = 0; law < 2; ++law)
     laws[law] = options.sweep_runner
@@ -250,19 +245,25 @@ ExperimentResult formation_region_of_attraction(const ReproduceOptions& options)
                     : run_scheduled_sweep(sweeps[law].spec, sweeps[law].grid, {}, sweeps[law].trial);
   double high_cos_diverged = 0, low_cos_diverged = 0, gradient_diverged = 0;
   int high_cos = 0, low_cos = 0;
+  // predicted_stable: the homing bound the claim compares with (a third series of
+  // predictions on the same grid); then each law's own verdict.
+  std::vector<SweepCell> bound = laws[0];
+  for (SweepCell& cell : bound) {
+    cell.prediction = homing_bound_prediction(kAlpha * Eigen::MatrixXd::Identity(2, 2), cell.point.rotation_deg);
+    cell.predicted_stable = cell.prediction == Verdict::stable;
+  }
+  using Field = io::RoaColumn::Field;
+  const std::string csv = io::roa_csv(
+      {&laws[0], &laws[1], &bound},
+      {{"rotation_deg", Field::rotation_deg, 0}, {"trials", Field::trials, 0},
+       {"dc_diverged_fraction", Field::diverged_fraction, 0}, {"dc_converged", Field::converged, 0},
+       {"dc_diverged", Field::diverged, 0}, {"dc_undecided", Field::undecided, 0},
+       {"gradient_diverged_fraction", Field::diverged_fraction, 1}, {"gradient_converged", Field::converged, 1},
+       {"gradient_diverged", Field::diverged, 1}, {"gradient_undecided", Field::undecided, 1},
+       {"predicted_stable", Field::predicted_stable, 2}, {"dc_prediction", Field::prediction, 0},
+       {"gradient_prediction", Field::prediction, 1}});
   for (std::size_t i = 0; i < laws[0].size(); ++i) {
     const SweepCell &dc = laws[0][i], &gr = laws[1][i];
-    io::append_number(csv, dc.point.rotation_deg);
-    csv += "," + std::to_string(trials) + ",";
-    io::append_number(csv, dc.diverged_fraction());
-    csv += "," + std::to_string(dc.converged) + "," + std::to_string(dc.diverged) + "," + std::to_string(dc.undecided) + ",";
-    io::append_number(csv, gr.diverged_fraction());
-    // predicted_stable: the homing bound the claim compares with; then each law's own verdict.
-    const bool bound_stable =
-        homing_bound_prediction(kAlpha * Eigen::MatrixXd::Identity(2, 2), dc.point.rotation_deg) == Verdict::stable;
-    csv += "," + std::to_string(gr.converged) + "," + std::to_string(gr.diverged) + "," + std::to_string(gr.undecided) +
-           (bound_stable ? ",1," : ",0,") + std::string(to_string(dc.prediction)) + "," +
-           std::string(to_string(gr.prediction)) + "\n";
     const double c = std::cos(dc.point.rotation_deg * std::numbers::pi / 180);
     if (c > 0.3) high_cos_diverged += dc.diverged_fraction(), ++high_cos;
     if (c < -0.3) low_cos_diverged += dc.diverged_fraction(), ++low_cos;
