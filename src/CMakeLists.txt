@@ -10,6 +10,7 @@ add_library(dcoupling
   analysis/stability.cpp
   analysis/homing_prediction.cpp
   analysis/formation_linearization.cpp
+  sim/agent_model.cpp
   sim/measurement.cpp
   sim/simulation_options.cpp
   sim/homing_simulation.cpp

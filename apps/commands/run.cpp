@@ -72,6 +72,17 @@ void print_integrator(const IntegratorCheck& check, const SimulationOptions& opt
     std::cout << "unbounded\n";
 }
 
+// The agents' body, for `check` (nothing for the paper's unsaturated single integrator).
+void print_agent_model(const AgentModel& model) {
+  if (!io::writes_agent_model(model)) return;
+  std::cout << "  agent model " << to_string(model.dynamics);
+  if (model.dynamics == AgentDynamics::unicycle) std::cout << ", offset " << model.offset;
+  if (model.has_speed_limit()) std::cout << ", max_speed " << model.max_speed;
+  if (std::isfinite(model.max_turn_rate)) std::cout << ", max_turn_rate " << model.max_turn_rate;
+  if (model.saturates()) std::cout << " (saturating: the prediction below is local)";
+  std::cout << "\n";
+}
+
 void print_points(const char* label, const Eigen::MatrixXd& points, std::size_t limit = 8) {
   std::cout << "  " << label;
   for (Eigen::Index k = 0; k < points.cols() && static_cast<std::size_t>(k) < limit; ++k) {
@@ -121,6 +132,9 @@ class HomingRunObserver : public HomingObserver {
     const double tv[2] = {io::rounded_time(t), V};
     values_.add(agent, tv);
   }
+  void on_state_columns(double t, int agent, const Eigen::VectorXd& columns) override {
+    csv_.on_state_columns(t, agent, columns);
+  }
   const plot::DecimatedBlocks& paths() const { return paths_; }
   const plot::DecimatedBlocks& values() const { return values_; }
 
@@ -151,6 +165,7 @@ class FormationRunObserver : public FormationObserver {
     const double tw[2] = {io::rounded_time(t), W};
     values_.add(0, tw);
   }
+  void on_state_columns(double t, const Eigen::MatrixXd& columns) override { csv_.on_state_columns(t, columns); }
   const plot::DecimatedBlocks& paths() const { return paths_; }
   const plot::DecimatedBlocks& values() const { return values_; }
 
@@ -178,12 +193,14 @@ int run_formation(const io::Scenario& scenario, const RunArgs& args) {
   print_warnings(io::formation_warnings(problem, prediction, scenario.simulation));
   const bool with_estimates = problem.law() == FormationLaw::distance_coupled;
   const int n = problem.dimension(), m = problem.agent_count();
-  warn_large_output(scenario.simulation, m, 2 + (with_estimates ? 2 : 1) * n, 2, 1);
+  const auto state_columns = problem.model.state_column_names(n);
+  warn_large_output(scenario.simulation, m, 2 + (with_estimates ? 2 : 1) * n + static_cast<int>(state_columns.size()),
+                    2, 1);
   io::StagedOutput out(args.out_dir);
   out.replaces(run_output_names());
   std::ofstream& trajectory = out.open("trajectory.csv");
   std::ofstream& metrics = out.open("metrics.csv");
-  io::FormationCsvStream csv(trajectory, metrics, n, with_estimates);
+  io::FormationCsvStream csv(trajectory, metrics, n, with_estimates, state_columns);
   FormationRunObserver observer(csv, m, n, with_estimates);
   FormationResult result;
   {
@@ -257,6 +274,7 @@ int check_formation(const io::Scenario& scenario, const std::string& path) {
     }
     std::cout << "\n";
   }
+  print_agent_model(problem.model);
   print_points("start", start);
   std::cout << "  W(start) = " << formation_error(start, problem.target()) << ", simulation " << to_string(scenario.simulation.integrator)
             << " dt " << scenario.simulation.dt << " for " << scenario.simulation.duration << " ("
@@ -287,12 +305,13 @@ int run_homing(const io::Scenario& scenario, const RunArgs& args) {
   print_warnings(io::homing_warnings(prepared, scenario.simulation));
   const int n = scenario.homing.dimension();
   const int agents = static_cast<int>(prepared.agents.size());
-  warn_large_output(scenario.simulation, agents, 2 + 2 * n, 3, agents);
+  const auto state_columns = prepared.problem.model.state_column_names(n);
+  warn_large_output(scenario.simulation, agents, 2 + 2 * n + static_cast<int>(state_columns.size()), 3, agents);
   io::StagedOutput out(args.out_dir);
   out.replaces(run_output_names());
   std::ofstream& trajectory = out.open("trajectory.csv");
   std::ofstream& metrics = out.open("metrics.csv");
-  io::HomingCsvStream csv(trajectory, metrics, n);
+  io::HomingCsvStream csv(trajectory, metrics, n, state_columns);
   HomingRunObserver observer(csv, agents, n);
   HomingResult result;
   {
@@ -342,7 +361,9 @@ int check_homing(const io::Scenario& scenario, const std::string& path) {
   std::cout << path << ": valid homing scenario\n"
             << "  dimension " << est.dimension() << ", " << est.anchor_count() << " anchors, pairs "
             << est.pair_set().describe() << " (" << est.pair_count() << ")\n"
-            << "  cond(A^T A) = " << std::setprecision(6) << est.gram_condition_number() << "\n"
+            << "  cond(A^T A) = " << std::setprecision(6) << est.gram_condition_number() << "\n";
+  print_agent_model(prepared.problem.model);
+  std::cout
             << "  closed-loop eigenvalues of C T^T:";
   for (const auto& z : prepared.prediction.eigenvalues) std::cout << " (" << z.real() << (z.imag() < 0 ? "" : "+") << z.imag() << "i)";
   std::cout << "\n  predicted " << (prepared.prediction.verdict == Verdict::unstable ? std::string("UNSTABLE")
@@ -383,6 +404,7 @@ nlohmann::json check_json(const io::Scenario& scenario) {
     const Eigen::MatrixXd start = formation_start(scenario.formation, scenario.seed);
     out["start"] = io::to_json_points(start);
     out["initial_W"] = formation_error(start, problem.target());
+    if (io::writes_agent_model(problem.model)) out["agent_model"] = io::agent_model_json(problem.model);
     if (const auto prediction = predict_formation(problem, scenario.formation, scenario.simulation)) {
       out["linearization"] = io::linearization_json(prediction->at_target);
       out["prediction"] = io::formation_prediction_json(*prediction, scenario.simulation);
@@ -397,6 +419,8 @@ nlohmann::json check_json(const io::Scenario& scenario) {
     out["conditioning"] = {{"condition_number", prepared.problem.estimator.gram_condition_number()}};
     out["anchor_condition_number"] = prepared.problem.estimator.gram_condition_number();
     out["prediction"] = io::prediction_json(prepared.prediction, prepared.agents, scenario.simulation);
+    if (io::writes_agent_model(prepared.problem.model))
+      out["agent_model"] = io::agent_model_json(prepared.problem.model);
     out["warnings"] = io::homing_warnings(prepared, scenario.simulation);
   }
   out["simulation"] = {{"integrator", std::string(to_string(scenario.simulation.integrator))},

@@ -19,6 +19,9 @@ class HomingProgress : public HomingObserver {
     inner_.on_sample(t, agent, position, estimate, V);
     if (line_.enabled()) line_.update(static_cast<std::size_t>(std::llround(t / dt_)), total_);
   }
+  void on_state_columns(double t, int agent, const Eigen::VectorXd& columns) override {
+    inner_.on_state_columns(t, agent, columns);
+  }
 
  private:
   HomingObserver& inner_;
@@ -35,6 +38,7 @@ class FormationProgress : public FormationObserver {
     inner_.on_sample(t, positions, estimates, W);
     if (line_.enabled()) line_.update(static_cast<std::size_t>(std::llround(t / dt_)), total_);
   }
+  void on_state_columns(double t, const Eigen::MatrixXd& columns) override { inner_.on_state_columns(t, columns); }
 
  private:
   FormationObserver& inner_;

@@ -17,14 +17,9 @@ nlohmann::json matrix_rows(const Eigen::MatrixXd& m) {
 
 }  // namespace
 
-FormationCsvRecorder::FormationCsvRecorder(int dimension, bool with_estimates) : with_estimates_(with_estimates) {
-  trajectory_header_ = "t,agent,";
-  trajectory_header_ += coordinate_header(dimension);
-  if (with_estimates_) {
-    trajectory_header_ += ',';
-    trajectory_header_ += coordinate_header(dimension, "est_");
-  }
-  trajectory_header_ += '\n';
+FormationCsvRecorder::FormationCsvRecorder(int dimension, bool with_estimates,
+                                           const std::vector<std::string>& state_columns)
+    : with_estimates_(with_estimates), trajectory_header_(trajectory_header(dimension, with_estimates, state_columns)) {
   metrics_ = "t,W\n";
 }
 
@@ -42,6 +37,8 @@ void FormationCsvRecorder::on_sample(double t, const Eigen::MatrixXd& positions,
     for (Eigen::Index i = 0; i < positions.rows(); ++i) rows += ',', append_number(rows, positions(i, k));
     if (with_estimates_ && estimates)
       for (Eigen::Index i = 0; i < estimates->rows(); ++i) rows += ',', append_number(rows, (*estimates)(i, k));
+    if (state_columns_.cols() == positions.cols())
+      for (Eigen::Index i = 0; i < state_columns_.rows(); ++i) rows += ',', append_number(rows, state_columns_(i, k));
     rows += '\n';
   }
   metrics_ += time;
@@ -61,18 +58,18 @@ std::string FormationCsvRecorder::trajectory_csv() const {
 }
 
 FormationCsvStream::FormationCsvStream(std::ostream& trajectory, std::ostream& metrics, int dimension,
-                                       bool with_estimates)
+                                       bool with_estimates, const std::vector<std::string>& state_columns)
     : trajectory_out_(trajectory), metrics_out_(metrics), with_estimates_(with_estimates) {
-  trajectory_ = "t,agent," + coordinate_header(dimension);
-  if (with_estimates_) trajectory_ += "," + coordinate_header(dimension, "est_");
-  trajectory_ += '\n';
+  trajectory_ = trajectory_header(dimension, with_estimates, state_columns);
   metrics_ = "t,W\n";
 }
 
 void FormationCsvStream::on_sample(double t, const Eigen::MatrixXd& positions, const Eigen::MatrixXd* estimates,
                                    double W) {
   // Non-finite samples are never written (the simulator ends such a run as diverged).
-  if (!std::isfinite(W) || !positions.allFinite() || (with_estimates_ && estimates && !estimates->allFinite())) return;
+  if (!std::isfinite(W) || !positions.allFinite() || (with_estimates_ && estimates && !estimates->allFinite()) ||
+      !state_columns_.allFinite())
+    return;
   std::string time;
   append_time(time, t);
   for (Eigen::Index k = 0; k < positions.cols(); ++k) {
@@ -82,6 +79,9 @@ void FormationCsvStream::on_sample(double t, const Eigen::MatrixXd& positions, c
     for (Eigen::Index i = 0; i < positions.rows(); ++i) trajectory_ += ',', append_number(trajectory_, positions(i, k));
     if (with_estimates_ && estimates)
       for (Eigen::Index i = 0; i < estimates->rows(); ++i) trajectory_ += ',', append_number(trajectory_, (*estimates)(i, k));
+    if (state_columns_.cols() == positions.cols())
+      for (Eigen::Index i = 0; i < state_columns_.rows(); ++i)
+        trajectory_ += ',', append_number(trajectory_, state_columns_(i, k));
     trajectory_ += '\n';
   }
   metrics_ += time;
@@ -199,6 +199,16 @@ nlohmann::json formation_summary(const Scenario& scenario, const FormationProble
                       {{"rotation", matrix_rows(result.alignment.rotation)},
                        {"translation", to_json(result.alignment.translation)},
                        {"rmsd", result.alignment.rmsd}}}};
+  if (writes_agent_model(problem.model)) {
+    out["agent_model"] = agent_model_json(problem.model);
+    if (problem.model.dynamics == AgentDynamics::unicycle) {
+      nlohmann::json headings = nlohmann::json::array();
+      for (Eigen::Index k = 0; k < problem.agent_count(); ++k)
+        headings.push_back(problem.start_headings.size() ? problem.start_headings[k] * (180.0 / 3.14159265358979323846)
+                                                         : 0.0);
+      out["start_heading"] = headings;
+    }
+  }
   if (prediction) {
     out["linearization"] = linearization_json(prediction->at_target);
     out["prediction"] = formation_prediction_json(*prediction, scenario.simulation);

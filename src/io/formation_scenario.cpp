@@ -35,10 +35,26 @@ std::vector<std::pair<int, int>> parse_edges(const YamlValue& value, int m) {
   return edges;
 }
 
-FormationStart parse_start(const YamlValue& value, int n, int m) {
+// start.heading: one number for every agent or a list of m (degrees).
+Eigen::VectorXd parse_start_headings(const YamlValue& start, int m, const AgentModel& model) {
+  const auto value = start.find("heading");
+  if (!value) return {};
+  if (value->is_sequence()) {
+    const auto items = value->items();
+    if (static_cast<int>(items.size()) != m)
+      value->fail("one heading for every agent or a list of " + std::to_string(m) + " headings (degrees)");
+    Eigen::VectorXd out(m);
+    for (int k = 0; k < m; ++k) out[k] = *parse_heading(items[static_cast<std::size_t>(k)], model);
+    return out;
+  }
+  return Eigen::VectorXd::Constant(m, *parse_heading(value, model));
+}
+
+FormationStart parse_start(const YamlValue& value, int n, int m, const AgentModel& model) {
   if (!value.is_map()) value.fail("a mapping with 'positions', or 'perturbation' / 'rotation' / 'translation'");
-  value.expect_keys({"positions", "perturbation", "rotation", "translation"});
+  value.expect_keys({"positions", "perturbation", "rotation", "translation", "heading"});
   FormationStart start;
+  start.headings = parse_start_headings(value, m, model);
   if (const auto positions = value.find("positions")) {
     for (const char* other : {"perturbation", "rotation", "translation"})
       if (const auto v = value.find(other))
@@ -121,7 +137,8 @@ FormationScenario parse_formation(const YamlValue& root) {
     if (const auto edges = controller.find("edges")) s.edges = parse_edges(*edges, m);
   }
 
-  s.start = parse_start(root.at("start"), n, m);
+  if (const auto model = root.find("agent_model")) s.model = parse_agent_model(*model, n);
+  s.start = parse_start(root.at("start"), n, m, s.model);
   s.noise = NoiseModel::exact();
   if (const auto noise = root.find("noise")) s.noise = parse_noise(*noise);
 

@@ -16,8 +16,17 @@ std::string coordinate_header(int dimension, const std::string& prefix) {
   return out;
 }
 
-HomingCsvRecorder::HomingCsvRecorder(int dimension)
-    : trajectory_header_("t,agent," + coordinate_header(dimension) + "," + coordinate_header(dimension, "est_") + "\n") {}
+std::string trajectory_header(int dimension, bool with_estimates, const std::vector<std::string>& state_columns) {
+  std::string out = "t,agent," + coordinate_header(dimension);
+  if (with_estimates) out += "," + coordinate_header(dimension, "est_");
+  for (const auto& name : state_columns) out += "," + name;
+  return out + "\n";
+}
+
+HomingCsvRecorder::HomingCsvRecorder(int dimension, const std::vector<std::string>& state_columns)
+    : trajectory_header_(trajectory_header(dimension, true, state_columns)) {}
+
+void HomingCsvRecorder::on_state_columns(double, int, const Eigen::VectorXd& columns) { state_columns_ = columns; }
 
 void HomingCsvRecorder::on_sample(double t, int agent, const Eigen::VectorXd& position,
                                   const Eigen::VectorXd& estimate, double V) {
@@ -29,6 +38,8 @@ void HomingCsvRecorder::on_sample(double t, int agent, const Eigen::VectorXd& po
   rows.trajectory += prefix;
   for (Eigen::Index i = 0; i < position.size(); ++i) rows.trajectory += ',', append_number(rows.trajectory, position[i]);
   for (Eigen::Index i = 0; i < estimate.size(); ++i) rows.trajectory += ',', append_number(rows.trajectory, estimate[i]);
+  for (Eigen::Index i = 0; i < state_columns_.size(); ++i)
+    rows.trajectory += ',', append_number(rows.trajectory, state_columns_[i]);
   rows.trajectory += '\n';
   rows.metrics += prefix + ",";
   append_number(rows.metrics, V);
@@ -51,9 +62,10 @@ namespace {
 constexpr std::size_t kFlushBytes = 1 << 20;
 }
 
-HomingCsvStream::HomingCsvStream(std::ostream& trajectory, std::ostream& metrics, int dimension)
+HomingCsvStream::HomingCsvStream(std::ostream& trajectory, std::ostream& metrics, int dimension,
+                                 const std::vector<std::string>& state_columns)
     : trajectory_out_(trajectory), metrics_out_(metrics) {
-  trajectory_ = "t,agent," + coordinate_header(dimension) + "," + coordinate_header(dimension, "est_") + "\n";
+  trajectory_ = trajectory_header(dimension, true, state_columns);
   metrics_ = "t,agent,V\n";
 }
 
@@ -73,6 +85,10 @@ void HomingCsvStream::on_sample(double t, int agent, const Eigen::VectorXd& posi
     finite = finite && std::isfinite(estimate[i]);
     trajectory_ += ',', append_number(trajectory_, estimate[i]);
   }
+  for (Eigen::Index i = 0; i < state_columns_.size(); ++i) {
+    finite = finite && std::isfinite(state_columns_[i]);
+    trajectory_ += ',', append_number(trajectory_, state_columns_[i]);
+  }
   if (!finite) {  // never written (the simulator ends such a run as diverged)
     trajectory_.resize(row_start);
     metrics_.resize(metrics_start);
@@ -84,6 +100,8 @@ void HomingCsvStream::on_sample(double t, int agent, const Eigen::VectorXd& posi
   metrics_ += '\n';
   if (trajectory_.size() > kFlushBytes || metrics_.size() > kFlushBytes) flush();
 }
+
+void HomingCsvStream::on_state_columns(double, int, const Eigen::VectorXd& columns) { state_columns_ = columns; }
 
 void HomingCsvStream::flush() {
   trajectory_out_.write(trajectory_.data(), static_cast<std::streamsize>(trajectory_.size()));
@@ -174,6 +192,19 @@ nlohmann::json prediction_json(const HomingPrediction& prediction, const std::ve
   return out;
 }
 
+bool writes_agent_model(const AgentModel& model) { return !model.is_single_integrator() || model.saturates(); }
+
+nlohmann::json agent_model_json(const AgentModel& model) {
+  const auto limit = [](double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(nullptr); };
+  nlohmann::json out{{"dynamics", std::string(to_string(model.dynamics))}, {"max_speed", limit(model.max_speed)}};
+  if (model.dynamics == AgentDynamics::double_integrator) out["damping"] = homing_gain_rows(model.damping);
+  if (model.dynamics == AgentDynamics::unicycle) {
+    out["offset"] = model.offset;
+    out["max_turn_rate"] = limit(model.max_turn_rate);
+  }
+  return out;
+}
+
 nlohmann::json homing_summary(const Scenario& scenario, const PreparedHoming& prepared, const HomingResult& result) {
   nlohmann::json agents = nlohmann::json::array();
   for (std::size_t k = 0; k < prepared.agents.size(); ++k) {
@@ -186,8 +217,10 @@ nlohmann::json homing_summary(const Scenario& scenario, const PreparedHoming& pr
                       {"final_V", r.final_V},
                       {"status", std::string(to_string(r.status))},
                       {"steps", r.steps}});
+    if (prepared.problem.model.dynamics == AgentDynamics::unicycle)
+      agents.back()["heading"] = a.heading * (180.0 / 3.14159265358979323846);
   }
-  return {{"task", "homing"},
+  nlohmann::json out = {{"task", "homing"},
           {"scenario", scenario.source},
           {"status", std::string(to_string(result.status))},
           {"steps", result.steps},
@@ -203,6 +236,8 @@ nlohmann::json homing_summary(const Scenario& scenario, const PreparedHoming& pr
           {"prediction", prediction_json(prepared.prediction, prepared.agents, scenario.simulation)},
           {"warnings", homing_warnings(prepared, scenario.simulation)},
           {"agents", agents}};
+  if (writes_agent_model(prepared.problem.model)) out["agent_model"] = agent_model_json(prepared.problem.model);
+  return out;
 }
 
 }  // namespace dcoupling::io

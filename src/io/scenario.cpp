@@ -1,6 +1,7 @@
 #include "dcoupling/io/scenario.hpp"
 
 #include <cmath>
+#include <optional>
 #include <stdexcept>
 
 #include "dcoupling/geometry/transform.hpp"
@@ -112,10 +113,16 @@ HomingScenario parse_homing(const YamlValue& root) {
   if (agents.empty()) agents_value.fail("a list of at least 1 agent {start, target}");
   if (static_cast<std::int64_t>(agents.size()) > kMaxAgents)
     agents_value.fail("at most " + std::to_string(kMaxAgents) + " agents");
-  for (const auto& a : agents) a.expect_keys({"start", "target"});
+  for (const auto& a : agents) a.expect_keys({"start", "target", "heading"});
   s.starts = parse_agent_field(agents, "start", n, nullptr);
   const Eigen::VectorXd origin = Eigen::VectorXd::Zero(n);
   s.targets = parse_agent_field(agents, "target", n, &origin);
+  if (const auto model = root.find("agent_model")) s.model = parse_agent_model(*model, n);
+  for (std::size_t k = 0; k < agents.size(); ++k)
+    if (const auto heading = parse_heading(agents[k].find("heading"), s.model)) {
+      if (s.headings.size() == 0) s.headings = Eigen::VectorXd::Zero(static_cast<Eigen::Index>(agents.size()));
+      s.headings[static_cast<Eigen::Index>(k)] = *heading;
+    }
   s.noise = NoiseModel::exact();
   if (const auto noise = root.find("noise")) s.noise = parse_noise(*noise);
 
@@ -146,6 +153,52 @@ Eigen::MatrixXd parse_gain(const YamlValue& value, int n) {
   if (value.is_scalar()) return value.as_number() * Eigen::MatrixXd::Identity(n, n);
   if (!value.is_sequence()) value.fail("a number or a " + std::to_string(n) + "x" + std::to_string(n) + " matrix");
   return value.as_matrix(n, n);
+}
+
+AgentModel parse_agent_model(const YamlValue& value, int n) {
+  if (!value.is_map()) value.fail("a mapping {dynamics, damping, offset, max_speed, max_turn_rate}");
+  value.expect_keys({"dynamics", "damping", "offset", "max_speed", "max_turn_rate"});
+  AgentModel model;
+  const auto dynamics = value.find("dynamics");
+  if (dynamics) {
+    const std::string name = dynamics->as_choice({"single-integrator", "double-integrator", "unicycle"});
+    model.dynamics = name == "unicycle"            ? AgentDynamics::unicycle
+                     : name == "double-integrator" ? AgentDynamics::double_integrator
+                                                   : AgentDynamics::single_integrator;
+  }
+  const std::string named = "dynamics: " + std::string(to_string(model.dynamics)) + (dynamics ? "" : " (the default)");
+  // A key another model reads would be silently ignored: say which model it belongs to.
+  auto only_for = [&](const char* key, AgentDynamics owner) {
+    const auto v = value.find(key);
+    if (v && model.dynamics != owner)
+      v->fail_message(std::string("'") + key + "' belongs to dynamics: " + std::string(to_string(owner)) + ", not " +
+                      named);
+    return v;
+  };
+  if (model.dynamics == AgentDynamics::unicycle && n != 2)
+    dynamics->fail_message("the unicycle moves in the plane: expected a 2-D scenario, got " + std::to_string(n) + "-D");
+  if (const auto v = only_for("damping", AgentDynamics::double_integrator)) model.damping = parse_gain(*v, n);
+  if (model.dynamics == AgentDynamics::double_integrator && !value.find("damping"))
+    value.at("damping");  // required: the loop's behaviour hangs on it (0 is allowed, written out)
+  if (const auto v = only_for("offset", AgentDynamics::unicycle)) model.offset = v->as_number_at_least(0.0, false);
+  if (model.dynamics == AgentDynamics::unicycle && !value.find("offset")) value.at("offset");
+  if (const auto v = value.find("max_speed")) model.max_speed = v->as_number_at_least(0.0, false);
+  if (const auto v = only_for("max_turn_rate", AgentDynamics::unicycle))
+    model.max_turn_rate = v->as_number_at_least(0.0, false);
+  try {
+    model.validate(n);
+  } catch (const std::invalid_argument& e) {
+    value.fail_message(e.what());
+  }
+  return model;
+}
+
+std::optional<double> parse_heading(const std::optional<YamlValue>& value, const AgentModel& model) {
+  if (!value) return std::nullopt;
+  if (model.dynamics != AgentDynamics::unicycle)
+    value->fail_message("a heading belongs to agent_model.dynamics: unicycle, not " +
+                        std::string(to_string(model.dynamics)));
+  return value->as_number() * (3.14159265358979323846 / 180.0);
 }
 
 NoiseModel parse_noise(const YamlValue& value) {
@@ -191,7 +244,7 @@ Scenario parse_scenario(const YamlValue& root) {
   if (!root.is_map()) root.fail("a mapping of scenario keys (task, anchors, ...)");
   if (!root.find("task")) {  // a near miss of 'task' gets its "did you mean" first
     root.expect_keys({"task", "name", "description", "anchors", "anchor_error", "controller", "agents", "formation",
-                      "start", "noise", "seed", "simulation"});
+                      "start", "noise", "seed", "simulation", "agent_model"});
     root.at("task");
   }
   Scenario s;
@@ -199,9 +252,10 @@ Scenario parse_scenario(const YamlValue& root) {
   s.task = root.at("task").as_choice({"homing", "formation"}) == "homing" ? Task::homing : Task::formation;
   if (s.task == Task::homing)
     root.expect_keys({"task", "name", "description", "anchors", "anchor_error", "controller", "agents", "noise", "seed",
-                      "simulation"});
+                      "simulation", "agent_model"});
   else
-    root.expect_keys({"task", "name", "description", "formation", "start", "controller", "noise", "seed", "simulation"});
+    root.expect_keys({"task", "name", "description", "formation", "start", "controller", "noise", "seed", "simulation",
+                      "agent_model"});
   if (auto v = root.find("seed")) s.seed = v->as_unsigned();
   if (auto v = root.find("simulation")) s.simulation = parse_simulation(*v);
   if (s.task == Task::homing) {

@@ -55,9 +55,13 @@ FormationProblem prepare_formation(const FormationScenario& s) {
     throw std::invalid_argument("formation: expected at least n = " + std::to_string(s.dimension()) + " agents in " +
                                 std::to_string(s.dimension()) + "-D (W needs them to fix a rotation), got " +
                                 std::to_string(s.agent_count()));
+  s.model.validate(s.dimension());
+  if (s.start.headings.size() != 0 && s.start.headings.size() != s.agent_count())
+    throw std::invalid_argument("start.heading: expected " + std::to_string(s.agent_count()) + " headings, got " +
+                                std::to_string(s.start.headings.size()));
   if (s.law == FormationLaw::distance_coupled)
-    return {DistanceCoupledFormation(s.formation, s.gain, s.pairs), s.noise};
-  return {GradientFormation(s.formation, s.gradient_gain, s.edges), s.noise};
+    return {DistanceCoupledFormation(s.formation, s.gain, s.pairs), s.noise, true, s.model, s.start.headings};
+  return {GradientFormation(s.formation, s.gradient_gain, s.edges), s.noise, true, s.model, s.start.headings};
 }
 
 }  // namespace dcoupling

@@ -13,22 +13,34 @@ namespace {
 std::string shape(const Eigen::MatrixXd& m) { return std::to_string(m.rows()) + "x" + std::to_string(m.cols()); }
 
 // Everything the loop touches, sized before it starts.
+// previous is the model's state (s x m); positions are ranging points (n x m).
 struct GroupWorkspace {
-  GroupWorkspace(int n, int m, std::uint64_t seed)
-      : previous(n, m), estimates(n, m), recorded_estimates(n, m), formation(n, m), aligner(n, m) {
+  GroupWorkspace(int n, int m, int state_rows, int column_rows, std::uint64_t seed)
+      : previous(state_rows, m),
+        positions(n, m),
+        previous_positions(n, m),
+        stage_positions(n, m),
+        command(n, m),
+        columns(column_rows, m),
+        estimates(n, m),
+        recorded_estimates(n, m),
+        formation(n, m),
+        aligner(n, m) {
     integrator.resize_like(previous);
     rngs.reserve(static_cast<std::size_t>(m));
     for (int k = 0; k < m; ++k) rngs.emplace_back(seed, std::initializer_list<std::uint64_t>{kFormationNoiseStream,
                                                                                             static_cast<std::uint64_t>(k)});
   }
-  Eigen::MatrixXd previous, estimates, recorded_estimates;
+  Eigen::MatrixXd previous, positions, previous_positions, stage_positions, command, columns;
+  Eigen::MatrixXd estimates, recorded_estimates;
   IntegratorWorkspace<Eigen::MatrixXd> integrator;
   FormationWorkspace formation;
   KabschAligner aligner;
   std::vector<Rng> rngs;
 };
 
-// The law-specific part of x' = u: fills dx from x; `stage` 0 is the evaluation at t.
+// The law-specific part: fills the command U from the ranging points X; `stage` 0 is the
+// evaluation at t.
 class DistanceCoupledDynamics {
  public:
   DistanceCoupledDynamics(const DistanceCoupledFormation& law, const FormationProblem& problem, GroupWorkspace& ws)
@@ -78,65 +90,101 @@ class GradientDynamics {
   GroupWorkspace& ws_;
 };
 
-template <class Dynamics>
-FormationResult run(Dynamics dynamics, const FormationProblem& problem, const Eigen::MatrixXd& start,
+template <class Law>
+FormationResult run(Law law, const FormationProblem& problem, const Eigen::MatrixXd& start_state,
                     const SimulationOptions& options, GroupWorkspace& ws, FormationObserver* observer) {
   const Eigen::MatrixXd& target = problem.target();
+  const AgentModel& model = problem.model;
   const std::int64_t total_steps = options.step_count();
+  const Eigen::Index m = start_state.cols();
+  // The paper's unsaturated single integrator: state = ranging points, x' = U.
+  const bool plain = model.is_single_integrator() && !model.saturates();
+  auto points = [&](const Eigen::MatrixXd& state, Eigen::MatrixXd& out) {
+    if (plain) {
+      out = state;
+      return;
+    }
+    for (Eigen::Index k = 0; k < m; ++k) model.ranging_point(state.col(k), out.col(k));
+  };
+  auto dynamics = [&](const Eigen::MatrixXd& state, Eigen::MatrixXd& dstate, int stage) {
+    if (plain) {
+      law(state, dstate, stage);
+      return;
+    }
+    points(state, ws.stage_positions);
+    law(ws.stage_positions, ws.command, stage);
+    for (Eigen::Index k = 0; k < m; ++k) model.derivative(state.col(k), ws.command.col(k), dstate.col(k));
+  };
+  // W, plus sum_k |v_k| for a double integrator (converged also means stopped).
+  auto settle_value = [&](double w, const Eigen::MatrixXd& state) {
+    if (model.dynamics != AgentDynamics::double_integrator) return w;
+    for (Eigen::Index k = 0; k < m; ++k) w += model.speed(state.col(k));
+    return w;
+  };
   FormationResult result;
-  Eigen::MatrixXd x = start;
+  Eigen::MatrixXd x = start_state;
   ws.aligner.set_reference(target);
-  auto error = [&](const Eigen::MatrixXd& state) { return ws.aligner.formation_error_to_reference(state); };
-  auto emit = [&](double t, const Eigen::MatrixXd& state, const Eigen::MatrixXd& estimates, double w) {
-    observer->on_sample(t, state, Dynamics::has_estimates ? &estimates : nullptr, w);
+  auto error = [&](const Eigen::MatrixXd& positions) { return ws.aligner.formation_error_to_reference(positions); };
+  auto emit = [&](double t, const Eigen::MatrixXd& state, const Eigen::MatrixXd& positions,
+                  const Eigen::MatrixXd& estimates, double w) {
+    if (ws.columns.rows() > 0) {
+      for (Eigen::Index k = 0; k < m; ++k) model.state_columns(state.col(k), ws.columns.col(k));
+      observer->on_state_columns(t, ws.columns);
+    }
+    observer->on_sample(t, positions, Law::has_estimates ? &estimates : nullptr, w);
   };
   bool finished = false;
-  auto finish = [&](RunStatus status, std::int64_t steps, const Eigen::MatrixXd& final_x, double w, bool record) {
+  auto finish = [&](RunStatus status, std::int64_t steps, const Eigen::MatrixXd& final_state,
+                    const Eigen::MatrixXd& final_positions, double w, bool record) {
     finished = true;
     result.status = status;
     result.steps = steps;
     result.time = static_cast<double>(steps) * options.dt;
-    result.final_positions = final_x;
+    result.final_positions = final_positions;
     result.final_W = w;
     if (observer && record) {
-      dynamics.estimate(final_x);
-      emit(result.time, final_x, ws.estimates, w);
+      law.estimate(final_positions);
+      emit(result.time, final_state, final_positions, ws.estimates, w);
     }
   };
 
-  double w = error(x);
+  points(x, ws.positions);
+  double w = error(ws.positions);
   result.initial_W = w;
-  if (w < options.converged_below) finish(RunStatus::converged, 0, x, w, true);
+  if (settle_value(w, x) < options.converged_below) finish(RunStatus::converged, 0, x, ws.positions, w, true);
 
   for (std::int64_t step = 0; step < total_steps && !finished; ++step) {
     if (options.cancelled()) {
-      finish(RunStatus::max_time, step, x, w, true);
+      finish(RunStatus::max_time, step, x, ws.positions, w, true);
       break;
     }
     const double t = static_cast<double>(step) * options.dt;
     const bool record = observer && step % options.record_every == 0;
     ws.previous = x;
+    ws.previous_positions = ws.positions;
     integrate_step(options.integrator, dynamics, x, options.dt, ws.integrator);
-    if (record) emit(t, ws.previous, ws.recorded_estimates, w);
+    for (Eigen::Index k = 0; k < m; ++k) model.constrain(x.col(k));
+    if (record) emit(t, ws.previous, ws.previous_positions, ws.recorded_estimates, w);
 
     const std::int64_t done = step + 1;
     if (!x.allFinite()) {
-      finish(RunStatus::diverged, step, ws.previous, w, !record);
+      finish(RunStatus::diverged, step, ws.previous, ws.previous_positions, w, !record);
       continue;
     }
-    const double next_w = error(x);
+    points(x, ws.positions);
+    const double next_w = error(ws.positions);
     if (!std::isfinite(next_w)) {  // first, so no infinite W is reported
-      finish(RunStatus::diverged, step, ws.previous, w, !record);
-    } else if (x.cwiseAbs().maxCoeff() > options.diverged_above) {
-      finish(RunStatus::diverged, done, x, next_w, true);
-    } else if (next_w < options.converged_below) {
-      finish(RunStatus::converged, done, x, next_w, true);
+      finish(RunStatus::diverged, step, ws.previous, ws.previous_positions, w, !record);
+    } else if (ws.positions.cwiseAbs().maxCoeff() > options.diverged_above) {
+      finish(RunStatus::diverged, done, x, ws.positions, next_w, true);
+    } else if (settle_value(next_w, x) < options.converged_below) {
+      finish(RunStatus::converged, done, x, ws.positions, next_w, true);
     } else if (done == total_steps) {
-      finish(RunStatus::max_time, done, x, next_w, true);
+      finish(RunStatus::max_time, done, x, ws.positions, next_w, true);
     }
     w = next_w;
   }
-  if (!finished) finish(RunStatus::max_time, 0, x, w, true);  // duration shorter than one step
+  if (!finished) finish(RunStatus::max_time, 0, x, ws.positions, w, true);  // duration shorter than one step
   return result;
 }
 
@@ -173,14 +221,24 @@ FormationResult simulate_formation(const FormationProblem& problem, const Eigen:
                                 shape(start));
   if (!start.allFinite()) throw std::invalid_argument("start: expected finite coordinates");
 
-  GroupWorkspace ws(n, m, seed);
+  const AgentModel& model = problem.model;
+  model.validate(n);
+  if (problem.start_headings.size() != 0 && problem.start_headings.size() != m)
+    throw std::invalid_argument("start.heading: expected " + std::to_string(m) + " headings, got " +
+                                std::to_string(problem.start_headings.size()));
+  if (!problem.start_headings.allFinite()) throw std::invalid_argument("start.heading: expected finite headings");
+  Eigen::MatrixXd state(model.state_size(n), m);
+  for (int k = 0; k < m; ++k)
+    state.col(k) = model.initial_state(start.col(k), problem.start_headings.size() ? problem.start_headings[k] : 0.0);
+
+  GroupWorkspace ws(n, m, model.state_size(n), model.state_column_count(n), seed);
   FormationResult result = std::visit(
       [&](const auto& law) {
         using Law = std::decay_t<decltype(law)>;
         if constexpr (std::is_same_v<Law, DistanceCoupledFormation>)
-          return run(DistanceCoupledDynamics(law, problem, ws), problem, start, options, ws, observer);
+          return run(DistanceCoupledDynamics(law, problem, ws), problem, state, options, ws, observer);
         else
-          return run(GradientDynamics(law, problem, ws), problem, start, options, ws, observer);
+          return run(GradientDynamics(law, problem, ws), problem, state, options, ws, observer);
       },
       problem.controller);
   ws.aligner.align(result.final_positions, problem.target());

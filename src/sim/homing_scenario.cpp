@@ -13,15 +13,21 @@ PreparedHoming prepare_homing(const HomingScenario& scenario) {
   DistanceCoupledEstimator estimator(scenario.believed_anchors, scenario.pairs);
   HomingController controller{scenario.gain};
   controller.validate(scenario.dimension());
+  scenario.model.validate(scenario.dimension());
+  if (scenario.headings.size() > 0 && scenario.headings.size() != scenario.starts.cols())
+    throw std::invalid_argument("agents: expected one heading per agent, got " +
+                                std::to_string(scenario.headings.size()) + " for " +
+                                std::to_string(scenario.starts.cols()) + " agents");
   Eigen::MatrixXd true_anchors = scenario.world_T_anchor.apply(scenario.believed_anchors);
   HomingPrediction prediction = predict_homing(estimator, scenario.world_T_anchor, controller);
   std::vector<HomingAgent> agents;
   for (Eigen::Index k = 0; k < scenario.starts.cols(); ++k) {
     const Eigen::VectorXd target = scenario.targets.col(k);
-    agents.push_back({scenario.starts.col(k), target,
-                      predicted_equilibrium(prediction, scenario.world_T_anchor, target)});
+    agents.push_back({scenario.starts.col(k), target, predicted_equilibrium(prediction, scenario.world_T_anchor, target),
+                      scenario.headings.size() > 0 ? scenario.headings[k] : 0.0});
   }
-  return {HomingProblem{std::move(estimator), std::move(true_anchors), std::move(controller), scenario.noise},
+  return {HomingProblem{std::move(estimator), std::move(true_anchors), std::move(controller), scenario.noise,
+                        scenario.model},
           std::move(agents), std::move(prediction)};
 }
 

@@ -11,8 +11,10 @@ namespace dcoupling {
 namespace {
 
 // Everything one agent needs during the loop, sized before it starts.
+// x and previous are the model's state; point the ranging point of the state at hand.
 struct AgentWorkspace {
   Eigen::VectorXd x, previous, distances, estimate, recorded_estimate;
+  Eigen::VectorXd point, command, columns, final_state;
   IntegratorWorkspace<Eigen::VectorXd> integrator;
   Rng rng;
   bool active = true;
@@ -26,6 +28,7 @@ void check_sizes(const HomingProblem& problem, const std::vector<HomingAgent>& a
                                 std::to_string(problem.true_anchors.rows()) + "x" +
                                 std::to_string(problem.true_anchors.cols()));
   problem.controller.validate(n);
+  problem.model.validate(n);
   std::string why;
   if (!problem.noise.is_valid(&why)) throw std::invalid_argument("noise: " + why);
   if (agents.empty()) throw std::invalid_argument("agents: expected at least one agent, got none");
@@ -34,6 +37,8 @@ void check_sizes(const HomingProblem& problem, const std::vector<HomingAgent>& a
     if (a.start.size() != n || a.target.size() != n || a.equilibrium.size() != n)
       throw std::invalid_argument("agents[" + std::to_string(k) + "]: expected start, target and equilibrium of " +
                                   std::to_string(n) + " coordinates");
+    if (!std::isfinite(a.heading))
+      throw std::invalid_argument("agents[" + std::to_string(k) + "]: expected a finite heading");
   }
 }
 
@@ -48,33 +53,48 @@ HomingResult simulate_homing(const HomingProblem& problem, const std::vector<Hom
   const int p = problem.estimator.anchor_count();
   const std::int64_t total_steps = options.step_count();
 
+  const AgentModel& model = problem.model;
+  const int columns = model.state_column_count(n);
   std::vector<AgentWorkspace> work;
   work.reserve(agents.size());
   HomingResult result;
   result.agents.resize(agents.size());
   for (std::size_t k = 0; k < agents.size(); ++k) {
-    AgentWorkspace ws{agents[k].start, Eigen::VectorXd(n), Eigen::VectorXd(p), Eigen::VectorXd(n),
-                      Eigen::VectorXd(n), {}, Rng(seed, {k}), true};
+    AgentWorkspace ws{model.initial_state(agents[k].start, agents[k].heading), {}, Eigen::VectorXd(p),
+                      Eigen::VectorXd(n), Eigen::VectorXd(n), Eigen::VectorXd(n), Eigen::VectorXd(n),
+                      Eigen::VectorXd(columns), {}, {}, Rng(seed, {k}), true};
+    ws.previous.resizeLike(ws.x);
+    ws.final_state.resizeLike(ws.x);
     ws.integrator.resize_like(ws.x);
     work.push_back(std::move(ws));
   }
 
   std::vector<std::size_t> pending_final;
   pending_final.reserve(agents.size());
-  auto lyapunov = [&](std::size_t k, const Eigen::VectorXd& x) { return (x - agents[k].equilibrium).squaredNorm(); };
-  auto sample_estimate = [&](AgentWorkspace& ws, const Eigen::VectorXd& x) {
-    measure_distances(problem.true_anchors, x, problem.noise, ws.rng, ws.distances);
+  // V = |p - x*|^2 at the ranging point of `state` (left in ws.point).
+  auto lyapunov = [&](std::size_t k, AgentWorkspace& ws, const Eigen::VectorXd& state) {
+    model.ranging_point(state, ws.point);
+    return (ws.point - agents[k].equilibrium).squaredNorm();
+  };
+  auto sample_estimate = [&](AgentWorkspace& ws, const Eigen::VectorXd& point) {
+    measure_distances(problem.true_anchors, point, problem.noise, ws.rng, ws.distances);
     problem.estimator.estimate(ws.distances, ws.estimate);
   };
-  auto finish = [&](std::size_t k, RunStatus status, std::int64_t steps, const Eigen::VectorXd& final_x) {
+  auto emit_columns = [&](double t, std::size_t k, AgentWorkspace& ws, const Eigen::VectorXd& state) {
+    if (columns == 0) return;
+    model.state_columns(state, ws.columns);
+    observer->on_state_columns(t, static_cast<int>(k), ws.columns);
+  };
+  auto finish = [&](std::size_t k, RunStatus status, std::int64_t steps, const Eigen::VectorXd& final_state) {
     auto& ws = work[k];
     ws.active = false;
     auto& out = result.agents[k];
     out.status = status;
     out.steps = steps;
     out.time = static_cast<double>(steps) * options.dt;
-    out.final_position = final_x;
-    out.final_V = lyapunov(k, final_x);
+    ws.final_state = final_state;
+    out.final_V = lyapunov(k, ws, final_state);
+    out.final_position = ws.point;
     if (observer) pending_final.push_back(k);  // emitted after this step's samples: rows stay in time order
   };
   auto emit_finals = [&] {
@@ -82,14 +102,20 @@ HomingResult simulate_homing(const HomingProblem& problem, const std::vector<Hom
       auto& ws = work[k];
       const auto& out = result.agents[k];
       sample_estimate(ws, out.final_position);
+      emit_columns(out.time, k, ws, ws.final_state);
       observer->on_sample(out.time, static_cast<int>(k), out.final_position, ws.estimate, out.final_V);
     }
     pending_final.clear();
   };
+  // The convergence value: V, plus |v|^2 for a double integrator (it must also stop).
+  auto settle_value = [&](double V, const Eigen::VectorXd& state) {
+    const double speed = model.speed(state);
+    return speed == 0.0 ? V : V + speed * speed;
+  };
 
   std::size_t active = agents.size();
   for (std::size_t k = 0; k < agents.size(); ++k) {
-    if (lyapunov(k, work[k].x) < options.converged_below) {
+    if (settle_value(lyapunov(k, work[k], work[k].x), work[k].x) < options.converged_below) {
       finish(k, RunStatus::converged, 0, work[k].x);
       --active;
     }
@@ -109,21 +135,28 @@ HomingResult simulate_homing(const HomingProblem& problem, const std::vector<Hom
       if (!ws.active) continue;
       const Eigen::VectorXd& target = agents[k].target;
       auto derivative = [&](const Eigen::VectorXd& x, Eigen::VectorXd& dx, int stage) {
-        sample_estimate(ws, x);
+        model.ranging_point(x, ws.point);
+        sample_estimate(ws, ws.point);
         if (stage == 0) ws.recorded_estimate = ws.estimate;
-        problem.controller.command(ws.estimate, target, dx);
+        problem.controller.command(ws.estimate, target, ws.command);
+        model.derivative(x, ws.command, dx);
       };
       ws.previous = ws.x;
       integrate_step(options.integrator, derivative, ws.x, options.dt, ws.integrator);
-      if (record)
-        observer->on_sample(t, static_cast<int>(k), ws.previous, ws.recorded_estimate, lyapunov(k, ws.previous));
+      model.constrain(ws.x);
+      if (record) {
+        const double V = lyapunov(k, ws, ws.previous);
+        emit_columns(t, k, ws, ws.previous);
+        observer->on_sample(t, static_cast<int>(k), ws.point, ws.recorded_estimate, V);
+      }
 
       const std::int64_t done = step + 1;
-      if (!ws.x.allFinite() || !std::isfinite(lyapunov(k, ws.x))) {
+      const double V = lyapunov(k, ws, ws.x);
+      if (!ws.x.allFinite() || !std::isfinite(V)) {
         finish(k, RunStatus::diverged, step, ws.previous);
-      } else if (ws.x.norm() > options.diverged_above) {
+      } else if (ws.point.norm() > options.diverged_above) {
         finish(k, RunStatus::diverged, done, ws.x);
-      } else if (lyapunov(k, ws.x) < options.converged_below) {
+      } else if (settle_value(V, ws.x) < options.converged_below) {
         finish(k, RunStatus::converged, done, ws.x);
       } else if (done == total_steps) {
         finish(k, RunStatus::max_time, done, ws.x);

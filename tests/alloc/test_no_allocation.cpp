@@ -14,7 +14,8 @@ using dcoupling::testing::allocation_count;
 
 namespace {
 
-std::size_t homing_allocations(double duration, Integrator integrator, NoiseModel noise) {
+std::size_t homing_allocations(double duration, Integrator integrator, NoiseModel noise,
+                               const AgentModel& model = {}) {
   HomingScenario s;
   s.believed_anchors.resize(2, 4);
   s.believed_anchors << -5, 5, 0, 1, -5, -5, 5, 2;
@@ -24,6 +25,7 @@ std::size_t homing_allocations(double duration, Integrator integrator, NoiseMode
   s.starts << 3, -4, 8, 4, 1, -2;
   s.targets = Eigen::MatrixXd::Zero(2, 3);
   s.noise = noise;
+  s.model = model;
   const PreparedHoming prepared = prepare_homing(s);
   SimulationOptions o;
   o.integrator = integrator;
@@ -89,4 +91,22 @@ TEST(NoAllocation, HomingStepLoop) {
     for (NoiseModel noise : {NoiseModel::exact(), NoiseModel::uniform(0.5), NoiseModel::gaussian(0.2)})
       EXPECT_EQ(homing_allocations(2.0, integrator, noise), homing_allocations(1.0, integrator, noise))
           << to_string(integrator) << " " << noise.name();
+}
+
+TEST(NoAllocation, HomingStepLoopEveryAgentModel) {
+  if (!dcoupling::testing::allocation_counting()) GTEST_SKIP() << "malloc cannot be counted in this build";
+  std::vector<AgentModel> models(3);
+  models[0].max_speed = 0.5;
+  models[1].dynamics = AgentDynamics::double_integrator;
+  models[1].damping = 3.0 * Eigen::MatrixXd::Identity(2, 2);
+  models[1].max_speed = 0.5;
+  models[2].dynamics = AgentDynamics::unicycle;
+  models[2].offset = 0.2;
+  models[2].max_speed = 1.0;
+  models[2].max_turn_rate = 2.0;
+  for (const AgentModel& model : models)
+    for (Integrator integrator : {Integrator::euler, Integrator::rk4})
+      for (NoiseModel noise : {NoiseModel::exact(), NoiseModel::uniform(0.1)})
+        EXPECT_EQ(homing_allocations(2.0, integrator, noise, model), homing_allocations(1.0, integrator, noise, model))
+            << to_string(model.dynamics) << " " << to_string(integrator) << " " << noise.name();
 }

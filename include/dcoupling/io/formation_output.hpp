@@ -19,8 +19,9 @@ namespace dcoupling::io {
 /// metrics: t,W, one row per sample.
 class FormationCsvRecorder : public FormationObserver {
  public:
-  FormationCsvRecorder(int dimension, bool with_estimates);
+  FormationCsvRecorder(int dimension, bool with_estimates, const std::vector<std::string>& state_columns = {});
   void on_sample(double t, const Eigen::MatrixXd& positions, const Eigen::MatrixXd* estimates, double W) override;
+  void on_state_columns(double, const Eigen::MatrixXd& columns) override { state_columns_ = columns; }
   std::string trajectory_csv() const;
   const std::string& metrics_csv() const { return metrics_; }
 
@@ -28,15 +29,18 @@ class FormationCsvRecorder : public FormationObserver {
   bool with_estimates_;
   std::string trajectory_header_, metrics_;
   std::vector<std::string> agent_rows_;  ///< trajectory rows, one string per agent
+  Eigen::MatrixXd state_columns_;        ///< the model's columns for the next on_sample
 };
 
 /// Streams the same rows as FormationCsvRecorder as they are produced, in time order
 /// (at each time the agents in index order); memory O(agents) whatever the number of steps.
 class FormationCsvStream : public FormationObserver {
  public:
-  FormationCsvStream(std::ostream& trajectory, std::ostream& metrics, int dimension, bool with_estimates);
+  FormationCsvStream(std::ostream& trajectory, std::ostream& metrics, int dimension, bool with_estimates,
+                     const std::vector<std::string>& state_columns = {});
   ~FormationCsvStream() override { flush(); }
   void on_sample(double t, const Eigen::MatrixXd& positions, const Eigen::MatrixXd* estimates, double W) override;
+  void on_state_columns(double, const Eigen::MatrixXd& columns) override { state_columns_ = columns; }
   void flush();
 
  private:
@@ -44,6 +48,7 @@ class FormationCsvStream : public FormationObserver {
   std::ostream& metrics_out_;
   bool with_estimates_;
   std::string trajectory_, metrics_;
+  Eigen::MatrixXd state_columns_;
 };
 
 /// Largest | |x_i - x_j| - |x_eq,i - x_eq,j| | over all pairs: the frame-free distance error.

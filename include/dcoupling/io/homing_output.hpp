@@ -3,6 +3,7 @@
 #include <nlohmann/json.hpp>
 #include <ostream>
 #include <string>
+#include <vector>
 
 #include "dcoupling/io/scenario.hpp"
 #include "dcoupling/sim/homing_scenario.hpp"
@@ -17,9 +18,11 @@ std::string coordinate_header(int dimension, const std::string& prefix = "");
 /// each agent's path is one contiguous block for plotting.
 class HomingCsvRecorder : public HomingObserver {
  public:
-  explicit HomingCsvRecorder(int dimension);
+  /// state_columns: the agent model's extra columns (AgentModel::state_column_names), last.
+  explicit HomingCsvRecorder(int dimension, const std::vector<std::string>& state_columns = {});
   void on_sample(double t, int agent, const Eigen::VectorXd& position, const Eigen::VectorXd& estimate,
                  double V) override;
+  void on_state_columns(double t, int agent, const Eigen::VectorXd& columns) override;
   std::string trajectory_csv() const;
   std::string metrics_csv() const;
 
@@ -29,6 +32,7 @@ class HomingCsvRecorder : public HomingObserver {
   };
   std::string trajectory_header_;
   std::vector<AgentRows> agents_;
+  Eigen::VectorXd state_columns_;  ///< the values for the next on_sample
 };
 
 /// Writes rows as the simulator produces them (memory O(agents), whatever the number of
@@ -37,17 +41,23 @@ class HomingCsvRecorder : public HomingObserver {
 /// the streams in large pieces; their state is checked by whoever commits them.
 class HomingCsvStream : public HomingObserver {
  public:
-  HomingCsvStream(std::ostream& trajectory, std::ostream& metrics, int dimension);
+  HomingCsvStream(std::ostream& trajectory, std::ostream& metrics, int dimension,
+                  const std::vector<std::string>& state_columns = {});
   ~HomingCsvStream() override { flush(); }
   void on_sample(double t, int agent, const Eigen::VectorXd& position, const Eigen::VectorXd& estimate,
                  double V) override;
+  void on_state_columns(double t, int agent, const Eigen::VectorXd& columns) override;
   void flush();
 
  private:
   std::ostream& trajectory_out_;
   std::ostream& metrics_out_;
   std::string trajectory_, metrics_;
+  Eigen::VectorXd state_columns_;
 };
+
+/// trajectory.csv's header: t,agent,<coords>[,est_<coords>][,<state columns>].
+std::string trajectory_header(int dimension, bool with_estimates, const std::vector<std::string>& state_columns);
 
 /// Bytes of trajectory.csv + metrics.csv a run would write (about 24 per number).
 double estimated_csv_bytes(std::int64_t samples, std::int64_t rows_per_sample, int trajectory_columns,
@@ -68,6 +78,10 @@ std::vector<std::string> homing_warnings(const PreparedHoming& prepared, const S
 /// The wording shared by both tasks.
 std::string conditioning_warning(double condition_number);
 std::string integrator_warning(const IntegratorCheck& check, const SimulationOptions& options);
+/// summary.json's `agent_model` (dynamics and the keys it reads); written only when the
+/// model is not the default unsaturated single integrator, so default runs keep their bytes.
+bool writes_agent_model(const AgentModel& model);
+nlohmann::json agent_model_json(const AgentModel& model);
 nlohmann::json homing_summary(const Scenario& scenario, const PreparedHoming& prepared, const HomingResult& result);
 
 }  // namespace dcoupling::io

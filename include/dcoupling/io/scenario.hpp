@@ -1,6 +1,7 @@
 #pragma once
 /// Scenario files (YAML): the documented contract is docs/scenarios.md.
 #include <cstdint>
+#include <optional>
 #include <string>
 
 #include "dcoupling/io/yaml_reader.hpp"
@@ -28,6 +29,10 @@ Scenario parse_scenario(const YamlValue& root);
 /// Pieces shared by the scenario readers of every task.
 SimulationOptions parse_simulation(const YamlValue& value);
 NoiseModel parse_noise(const YamlValue& value);
+/// `agent_model`: {dynamics, damping, offset, max_speed, max_turn_rate} (docs/scenarios.md).
+AgentModel parse_agent_model(const YamlValue& value, int dimension);
+/// An agent's `heading` (degrees) -> radians; a located error unless the model is a unicycle.
+std::optional<double> parse_heading(const std::optional<YamlValue>& value, const AgentModel& model);
 /// A scalar alpha (-> alpha I) or an n x n matrix.
 Eigen::MatrixXd parse_gain(const YamlValue& value, int dimension);
 /// 2-D: degrees; 3-D: {axis: [x, y, z], angle: degrees}.

@@ -20,6 +20,7 @@ struct FormationStart {
   double perturbation = 0.0;    ///< eps
   Eigen::MatrixXd rotation;     ///< R, n x n, about the origin (identity when empty)
   Eigen::VectorXd translation;  ///< r (zeros when empty)
+  Eigen::VectorXd headings;     ///< unicycle: θ_k(0), radians, m entries (empty: all 0)
 };
 
 struct FormationScenario {
@@ -31,6 +32,7 @@ struct FormationScenario {
   std::vector<std::pair<int, int>> edges;  ///< gradient: the graph E; empty = complete
   FormationStart start;
   NoiseModel noise;
+  AgentModel model;  ///< the agents' body (default: the paper's single integrator)
 
   int dimension() const { return static_cast<int>(formation.rows()); }
   int agent_count() const { return static_cast<int>(formation.cols()); }

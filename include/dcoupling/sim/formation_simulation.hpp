@@ -1,7 +1,8 @@
 #pragma once
-/// A group of m single integrators x_k' = u_k moving in lockstep under a formation law:
-/// the distance-coupled controller (eq:formation_control) or the gradient baseline.
-/// The state is X, n x m; the formation error W is eq:formation_error.
+/// A group of m agents moving in lockstep under a formation law: the distance-coupled
+/// controller (eq:formation_control) or the gradient baseline. The body is the problem's
+/// AgentModel (the paper's single integrator x_k' = u_k by default); the laws see the ranging
+/// points X, n x m; the formation error W is eq:formation_error on X.
 #include <Eigen/Core>
 #include <cstdint>
 #include <string_view>
@@ -11,6 +12,7 @@
 #include "dcoupling/control/gradient_formation.hpp"
 #include "dcoupling/core/random.hpp"
 #include "dcoupling/geometry/kabsch.hpp"
+#include "dcoupling/sim/agent_model.hpp"
 #include "dcoupling/sim/measurement.hpp"
 #include "dcoupling/sim/simulation_options.hpp"
 
@@ -31,6 +33,8 @@ struct FormationProblem {
   /// With exact distances the distance-coupled law takes the O(m n^2) affine path (c);
   /// false forces the per-agent measured path (b) (for tests and benchmarks).
   bool exact_fast_path = true;
+  AgentModel model{};              ///< the agents' body
+  Eigen::VectorXd start_headings{};  ///< unicycle: θ_k(0), radians, m entries (empty: all 0)
 
   FormationLaw law() const {
     return std::holds_alternative<DistanceCoupledFormation>(controller) ? FormationLaw::distance_coupled
@@ -59,6 +63,9 @@ class FormationObserver {
   /// positions: X(t), n x m. estimates: the X̃ the distance-coupled controller used at t
   /// (n x m), or nullptr under the gradient law (it estimates nothing). W: eq:formation_error at X(t).
   virtual void on_sample(double t, const Eigen::MatrixXd& positions, const Eigen::MatrixXd* estimates, double W) = 0;
+  /// Called just before on_sample for the same sample when the model has state columns
+  /// (AgentModel::state_column_names x m: velocities, headings); must not throw.
+  virtual void on_state_columns(double /*t*/, const Eigen::MatrixXd& /*columns*/) {}
 };
 
 /// (b) for the whole group: each agent measures its ranges to the others (noise from its own
@@ -67,7 +74,8 @@ void measured_formation_estimates(const DistanceCoupledFormation& formation, con
                                   const NoiseModel& noise, Rng* rngs, FormationWorkspace& workspace,
                                   Eigen::MatrixXd& estimates_out) noexcept;
 
-/// Runs from X(0) = start (n x m) until W < converged_below (converged), a coordinate leaves
+/// Runs from X(0) = start (n x m ranging points; at rest, facing problem.start_headings)
+/// until W < converged_below (plus sum_k |v_k| for a double integrator) (converged), a coordinate leaves
 /// [-diverged_above, diverged_above] or stops being finite (diverged), or the duration runs
 /// out (max_time).
 ///

@@ -21,6 +21,8 @@ struct HomingScenario {
   Eigen::MatrixXd starts;   ///< n x agents
   Eigen::MatrixXd targets;  ///< n x agents, x_eq in the anchor frame
   NoiseModel noise;
+  AgentModel model;                ///< the agents' body (default: the paper's single integrator)
+  Eigen::VectorXd headings;        ///< unicycle: θ(0) per agent, radians (empty: all 0)
 
   int dimension() const { return static_cast<int>(believed_anchors.rows()); }
 };

@@ -1,11 +1,13 @@
 #pragma once
-/// Single-integrator homing agents x' = u under the distance-coupled controller.
+/// Homing agents under the distance-coupled controller; the body (single integrator x' = u,
+/// double integrator, unicycle) is the problem's AgentModel.
 #include <Eigen/Core>
 #include <cstdint>
 #include <vector>
 
 #include "dcoupling/control/homing_controller.hpp"
 #include "dcoupling/estimation/distance_coupled_estimator.hpp"
+#include "dcoupling/sim/agent_model.hpp"
 #include "dcoupling/sim/measurement.hpp"
 #include "dcoupling/sim/simulation_options.hpp"
 
@@ -17,12 +19,14 @@ struct HomingProblem {
   Eigen::MatrixXd true_anchors;        ///< where the anchors are (a = T ã + r), n x p
   HomingController controller;
   NoiseModel noise;
+  AgentModel model;  ///< the agents' body; positions are its ranging point
 };
 
 struct HomingAgent {
   Eigen::VectorXd start;
   Eigen::VectorXd target;       ///< x_eq in the anchor frame
   Eigen::VectorXd equilibrium;  ///< predicted x*: V = |x - x*|^2
+  double heading = 0.0;         ///< unicycle: θ(0), radians
 };
 
 struct HomingAgentResult {
@@ -47,9 +51,14 @@ class HomingObserver {
   /// position and estimate are the state at t and the estimate the controller used there.
   virtual void on_sample(double t, int agent, const Eigen::VectorXd& position, const Eigen::VectorXd& estimate,
                          double V) = 0;
+  /// Called just before on_sample for the same sample when the model has state columns
+  /// (AgentModel::state_column_names: velocity, heading); must not throw.
+  virtual void on_state_columns(double /*t*/, int /*agent*/, const Eigen::VectorXd& /*columns*/) {}
 };
 
 /// Runs every agent in lockstep until each converged, diverged, or the duration ran out.
+/// An agent converges when V (plus |v|^2 for a double integrator: it must also stop) falls
+/// below converged_below; it diverges when its ranging point leaves the diverged_above ball.
 /// Agent k's noise comes from Rng(seed, {k}) alone. Throws std::invalid_argument on
 /// inconsistent sizes or invalid options.
 HomingResult simulate_homing(const HomingProblem& problem, const std::vector<HomingAgent>& agents,

@@ -1,0 +1,132 @@
+#pragma once
+/// What an agent's body does with the command u: the one home of each dynamics model
+/// (state size, ranging point, derivative, limits, extra output columns). The simulators
+/// call these functions and branch on nothing else.
+///
+///  single-integrator  state x (n):        x' = sat(u, max_speed)                (the paper's)
+///  double-integrator  state (x, v) (2n):  x' = v,  v' = u - D v;  |v| <= max_speed
+///                     (u is the commanded acceleration; the agent knows v by odometry)
+///  unicycle (2-D)     state (x, y, θ):    x' = s cos θ, y' = s sin θ, θ' = ω
+///                     The ranging point p = (x, y) + ℓ (cos θ, sin θ) is where the tag sits;
+///                     s = u·(cos θ, sin θ), ω = u·(-sin θ, cos θ) / ℓ invert ṗ = u exactly,
+///                     then |s| <= max_speed and |ω| <= max_turn_rate clip them.
+/// For every model, positions (start, target, equilibrium, final, trajectory x,y[,z]) are
+/// those of the ranging point: the estimator and the controller see only p.
+#include <Eigen/Core>
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "dcoupling/core/argument_checks.hpp"
+
+namespace dcoupling {
+
+enum class AgentDynamics { single_integrator, double_integrator, unicycle };
+/// "single-integrator", "double-integrator", "unicycle" (the scenario's and summary's words).
+std::string_view to_string(AgentDynamics dynamics);
+
+struct AgentModel {
+  AgentDynamics dynamics = AgentDynamics::single_integrator;
+  Eigen::MatrixXd damping;  ///< D, n x n (double integrator)
+  double offset = 0.0;      ///< ℓ > 0, metres ahead of the axle (unicycle)
+  double max_speed = std::numeric_limits<double>::infinity();      ///< |u|, |v| or |s|
+  double max_turn_rate = std::numeric_limits<double>::infinity();  ///< |ω|, rad/s (unicycle)
+
+  bool is_single_integrator() const { return dynamics == AgentDynamics::single_integrator; }
+  bool has_speed_limit() const { return std::isfinite(max_speed); }
+  bool saturates() const { return std::isfinite(max_speed) || std::isfinite(max_turn_rate); }
+
+  /// Rows of one agent's state: n, 2n or 3.
+  int state_size(int dimension) const;
+  /// Throws std::invalid_argument "agent_model.<key>: ..." when the model does not fit n.
+  void validate(int dimension) const;
+
+  /// trajectory.csv columns after the estimate: vx,vy[,vz] (double integrator), heading
+  /// (unicycle, degrees), none (single integrator).
+  std::vector<std::string> state_column_names(int dimension) const;
+  int state_column_count(int dimension) const;
+
+  /// The state whose ranging point is `point` (n), at rest, facing `heading` (radians).
+  Eigen::VectorXd initial_state(const Eigen::VectorXd& point, double heading) const;
+
+  /// p (n) from one agent's state. Never allocates.
+  template <class State, class Point>
+  void ranging_point(const Eigen::MatrixBase<State>& state, const Eigen::MatrixBase<Point>& point_out) const noexcept {
+    auto& p = const_cast<Eigen::MatrixBase<Point>&>(point_out);
+    if (dynamics == AgentDynamics::unicycle) {
+      const double theta = state[2];
+      p[0] = state[0] + offset * std::cos(theta);
+      p[1] = state[1] + offset * std::sin(theta);
+      return;
+    }
+    p = state.head(p.size());
+  }
+
+  /// state' from one agent's state and command u (n). Never allocates.
+  template <class State, class Command, class Derivative>
+  void derivative(const Eigen::MatrixBase<State>& state, const Eigen::MatrixBase<Command>& command,
+                  const Eigen::MatrixBase<Derivative>& derivative_out) const noexcept {
+    auto& dx = const_cast<Eigen::MatrixBase<Derivative>&>(derivative_out);
+    const Eigen::Index n = command.size();
+    switch (dynamics) {
+      case AgentDynamics::single_integrator: {
+        dx = command;
+        if (std::isfinite(max_speed)) {
+          const double speed = dx.norm();
+          if (speed > max_speed) dx *= max_speed / speed;
+        }
+        return;
+      }
+      case AgentDynamics::double_integrator: {
+        dx.head(n) = state.tail(n);
+        dx.tail(n) = command;
+        dx.tail(n).noalias() -= damping * state.tail(n);
+        return;
+      }
+      case AgentDynamics::unicycle: {
+        const double c = std::cos(state[2]), s = std::sin(state[2]);
+        double speed = c * command[0] + s * command[1];
+        double turn = (c * command[1] - s * command[0]) / offset;
+        speed = std::clamp(speed, -max_speed, max_speed);
+        turn = std::clamp(turn, -max_turn_rate, max_turn_rate);
+        dx[0] = speed * c;
+        dx[1] = speed * s;
+        dx[2] = turn;
+        return;
+      }
+    }
+  }
+
+  /// After every step: the double integrator's velocity clipped to max_speed (a velocity
+  /// limit acting between steps, as a motor controller's would). Never allocates.
+  template <class State>
+  void constrain(const Eigen::MatrixBase<State>& state_io) const noexcept {
+    if (dynamics != AgentDynamics::double_integrator || !std::isfinite(max_speed)) return;
+    auto& x = const_cast<Eigen::MatrixBase<State>&>(state_io);
+    const Eigen::Index n = x.size() / 2;
+    const double speed = x.tail(n).norm();
+    if (speed > max_speed) x.tail(n) *= max_speed / speed;
+  }
+
+  /// The values of state_column_names for one agent. Never allocates.
+  template <class State, class Columns>
+  void state_columns(const Eigen::MatrixBase<State>& state, const Eigen::MatrixBase<Columns>& columns_out) const noexcept {
+    auto& out = const_cast<Eigen::MatrixBase<Columns>&>(columns_out);
+    if (dynamics == AgentDynamics::double_integrator) out = state.tail(out.size());
+    // Heading wrapped to [-180, 180] degrees.
+    if (dynamics == AgentDynamics::unicycle)
+      out[0] = std::remainder(state[2], 2.0 * 3.14159265358979323846) * (180.0 / 3.14159265358979323846);
+  }
+
+  /// |v| of one agent (0 unless double integrator): convergence also asks the agent to stop.
+  template <class State>
+  double speed(const Eigen::MatrixBase<State>& state) const noexcept {
+    if (dynamics != AgentDynamics::double_integrator) return 0.0;
+    return state.tail(state.size() / 2).norm();
+  }
+};
+
+}  // namespace dcoupling

@@ -1,0 +1,74 @@
+#include "dcoupling/sim/agent_model.hpp"
+
+#include <stdexcept>
+
+namespace dcoupling {
+
+std::string_view to_string(AgentDynamics dynamics) {
+  switch (dynamics) {
+    case AgentDynamics::single_integrator: return "single-integrator";
+    case AgentDynamics::double_integrator: return "double-integrator";
+    case AgentDynamics::unicycle: return "unicycle";
+  }
+  return "single-integrator";
+}
+
+int AgentModel::state_size(int n) const {
+  switch (dynamics) {
+    case AgentDynamics::single_integrator: return n;
+    case AgentDynamics::double_integrator: return 2 * n;
+    case AgentDynamics::unicycle: return 3;
+  }
+  return n;
+}
+
+void AgentModel::validate(int n) const {
+  if (!(max_speed > 0.0))
+    throw std::invalid_argument("agent_model.max_speed: expected a speed > 0, got " + std::to_string(max_speed));
+  if (!(max_turn_rate > 0.0))
+    throw std::invalid_argument("agent_model.max_turn_rate: expected a rate > 0, got " + std::to_string(max_turn_rate));
+  if (dynamics != AgentDynamics::unicycle && std::isfinite(max_turn_rate))
+    throw std::invalid_argument("agent_model.max_turn_rate: expected only with dynamics: unicycle");
+  if (dynamics == AgentDynamics::double_integrator) {
+    if (damping.rows() != n || damping.cols() != n)
+      throw std::invalid_argument("agent_model.damping: expected a scalar or a " + std::to_string(n) + "x" +
+                                  std::to_string(n) + " matrix, got " + std::to_string(damping.rows()) + "x" +
+                                  std::to_string(damping.cols()));
+    if (!damping.allFinite()) throw std::invalid_argument("agent_model.damping: expected finite numbers");
+  }
+  if (dynamics == AgentDynamics::unicycle) {
+    if (n != 2)
+      throw std::invalid_argument("agent_model.dynamics: expected a 2-D scenario for unicycle, got " +
+                                  std::to_string(n) + "-D");
+    if (!(offset > 0.0) || !std::isfinite(offset))
+      throw std::invalid_argument("agent_model.offset: expected a finite offset > 0 (the ranging point ahead of "
+                                  "the axle; 0 makes the point uncontrollable sideways), got " +
+                                  std::to_string(offset));
+  }
+}
+
+std::vector<std::string> AgentModel::state_column_names(int n) const {
+  if (dynamics == AgentDynamics::unicycle) return {"heading"};
+  if (dynamics != AgentDynamics::double_integrator) return {};
+  static const char* names[] = {"vx", "vy", "vz"};
+  std::vector<std::string> out;
+  for (int i = 0; i < n; ++i) out.push_back(n <= 3 ? std::string(names[i]) : "vx" + std::to_string(i + 1));
+  return out;
+}
+
+int AgentModel::state_column_count(int n) const { return static_cast<int>(state_column_names(n).size()); }
+
+Eigen::VectorXd AgentModel::initial_state(const Eigen::VectorXd& point, double heading) const {
+  const Eigen::Index n = point.size();
+  Eigen::VectorXd x = Eigen::VectorXd::Zero(state_size(static_cast<int>(n)));
+  if (dynamics == AgentDynamics::unicycle) {
+    x[0] = point[0] - offset * std::cos(heading);
+    x[1] = point[1] - offset * std::sin(heading);
+    x[2] = heading;
+    return x;
+  }
+  x.head(n) = point;
+  return x;
+}
+
+}  // namespace dcoupling

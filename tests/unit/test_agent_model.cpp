@@ -1,0 +1,367 @@
+// Agent models (include/dcoupling/sim/agent_model.hpp): the simulators' trajectories for the
+// double integrator and the unicycle against literal implementations written here, the
+// unicycle's ranging point against the single integrator's closed form, and located errors
+// for the agent_model keys.
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <string>
+#include <vector>
+
+#include "dcoupling/control/formation_controller.hpp"
+#include "dcoupling/io/formation_output.hpp"
+#include "dcoupling/io/homing_output.hpp"
+#include "dcoupling/io/scenario.hpp"
+#include "dcoupling/sim/formation_scenario.hpp"
+#include "dcoupling/sim/homing_scenario.hpp"
+#include "eigen_testing.hpp"
+
+using namespace dcoupling;
+using ::testing::HasSubstr;
+
+namespace {
+
+constexpr double kPi = 3.14159265358979323846;
+
+// The paper's estimate x̃ = K (h - b) over all pairs, assembled literally (eq:policy_components).
+struct LiteralEstimator {
+  explicit LiteralEstimator(const Eigen::MatrixXd& anchors) : a(anchors) {
+    const int p = static_cast<int>(a.cols());
+    const int rows = p * (p - 1) / 2;
+    A.resize(rows, a.rows());
+    b.resize(rows);
+    int r = 0;
+    for (int i = 0; i < p; ++i)
+      for (int j = i + 1; j < p; ++j, ++r) {
+        A.row(r) = -2.0 * (a.col(i) - a.col(j)).transpose();
+        b[r] = a.col(i).squaredNorm() - a.col(j).squaredNorm();
+      }
+    K = (A.transpose() * A).inverse() * A.transpose();
+  }
+  Eigen::VectorXd operator()(const Eigen::VectorXd& x) const {
+    const int p = static_cast<int>(a.cols());
+    Eigen::VectorXd h(b.size());
+    int r = 0;
+    for (int i = 0; i < p; ++i)
+      for (int j = i + 1; j < p; ++j, ++r) h[r] = (x - a.col(i)).squaredNorm() - (x - a.col(j)).squaredNorm();
+    return K * (h - b);
+  }
+  Eigen::MatrixXd a, A, K;
+  Eigen::VectorXd b;
+};
+
+struct Sample {
+  double t;
+  Eigen::VectorXd position, columns;
+};
+
+class AgentRecorder : public HomingObserver {
+ public:
+  void on_sample(double t, int agent, const Eigen::VectorXd& position, const Eigen::VectorXd&, double) override {
+    if (agent == 0) samples.push_back({t, position, pending});
+  }
+  void on_state_columns(double, int agent, const Eigen::VectorXd& columns) override {
+    if (agent == 0) pending = columns;
+  }
+  std::vector<Sample> samples;
+  Eigen::VectorXd pending;
+};
+
+HomingScenario homing_base() {
+  HomingScenario s;
+  s.believed_anchors.resize(2, 4);
+  s.believed_anchors << -5, 5, 0, 1, -5, -5, 5, 2;
+  s.world_T_anchor = AffineTransform::identity(2);
+  s.gain = -2.0 * Eigen::MatrixXd::Identity(2, 2);
+  s.pairs = PairSet::all_pairs();
+  s.starts = Eigen::Vector2d(3, 4);
+  s.targets = Eigen::Vector2d(-1, 0.5);
+  return s;
+}
+
+SimulationOptions euler(double duration, double dt = 0.01) {
+  SimulationOptions o;
+  o.dt = dt;
+  o.duration = duration;
+  o.converged_below = 0.0;
+  return o;
+}
+
+double wrapped_degrees(double radians) { return std::remainder(radians, 2.0 * kPi) * 180.0 / kPi; }
+
+}  // namespace
+
+TEST(AgentModel, DoubleIntegratorHomingFollowsTheLiteralEulerRecursion) {
+  HomingScenario s = homing_base();
+  s.model.dynamics = AgentDynamics::double_integrator;
+  s.model.damping = (Eigen::MatrixXd(2, 2) << 3.0, 0.5, 0.0, 2.0).finished();
+  const PreparedHoming prepared = prepare_homing(s);
+  AgentRecorder recorder;
+  const SimulationOptions o = euler(2.0);
+  simulate_homing(prepared.problem, prepared.agents, o, 1, &recorder);
+
+  const LiteralEstimator estimate(s.believed_anchors);
+  Eigen::Vector2d x = s.starts.col(0), v = Eigen::Vector2d::Zero();
+  ASSERT_EQ(recorder.samples.size(), 201u);
+  for (std::size_t k = 0; k < recorder.samples.size(); ++k) {
+    const Sample& got = recorder.samples[k];
+    ASSERT_EIGEN_NEAR(got.position, Eigen::VectorXd(x), 1e-10) << "step " << k;
+    ASSERT_EIGEN_NEAR(got.columns, Eigen::VectorXd(v), 1e-10) << "step " << k;
+    const Eigen::Vector2d u = s.gain * (estimate(x) - s.targets.col(0));
+    const Eigen::Vector2d a = u - s.model.damping * v;
+    x += o.dt * v;
+    v += o.dt * a;
+  }
+}
+
+TEST(AgentModel, UnicycleHomingFollowsTheLiteralEulerRecursionWithBothLimits) {
+  HomingScenario s = homing_base();
+  s.model.dynamics = AgentDynamics::unicycle;
+  s.model.offset = 0.3;
+  s.model.max_speed = 0.8;
+  s.model.max_turn_rate = 1.0;
+  s.headings = Eigen::VectorXd::Constant(1, 120.0 * kPi / 180.0);
+  const PreparedHoming prepared = prepare_homing(s);
+  AgentRecorder recorder;
+  const SimulationOptions o = euler(6.0);
+  simulate_homing(prepared.problem, prepared.agents, o, 1, &recorder);
+
+  const LiteralEstimator estimate(s.believed_anchors);
+  const double l = 0.3;
+  double theta = 120.0 * kPi / 180.0;
+  double ax = 3 - l * std::cos(theta), ay = 4 - l * std::sin(theta);  // the axle behind p(0) = (3, 4)
+  bool speed_clipped = false, turn_clipped = false;
+  ASSERT_EQ(recorder.samples.size(), 601u);
+  for (std::size_t k = 0; k < recorder.samples.size(); ++k) {
+    const Eigen::Vector2d p(ax + l * std::cos(theta), ay + l * std::sin(theta));
+    const Sample& got = recorder.samples[k];
+    ASSERT_EIGEN_NEAR(got.position, Eigen::VectorXd(p), 1e-10) << "step " << k;
+    ASSERT_EQ(got.columns.size(), 1);
+    ASSERT_NEAR(got.columns[0], wrapped_degrees(theta), 1e-8) << "step " << k;
+    const Eigen::Vector2d u = s.gain * (estimate(p) - s.targets.col(0));
+    double speed = std::cos(theta) * u[0] + std::sin(theta) * u[1];
+    double turn = (-std::sin(theta) * u[0] + std::cos(theta) * u[1]) / l;
+    if (std::abs(speed) > 0.8) speed = std::copysign(0.8, speed), speed_clipped = true;
+    if (std::abs(turn) > 1.0) turn = std::copysign(1.0, turn), turn_clipped = true;
+    ax += o.dt * speed * std::cos(theta);
+    ay += o.dt * speed * std::sin(theta);
+    theta += o.dt * turn;
+  }
+  EXPECT_TRUE(speed_clipped);  // the limits were exercised, not only declared
+  EXPECT_TRUE(turn_clipped);
+}
+
+// Unsaturated, the inverse map makes p' = u exactly: p(t) = x* + e^{alpha t} (p(0) - x*)
+// (Proposition 1's solution), whatever the heading.
+TEST(AgentModel, UnsaturatedUnicycleRangingPointFollowsTheSingleIntegratorSolution) {
+  for (const double heading_deg : {0.0, 90.0, -150.0}) {
+    HomingScenario s = homing_base();
+    s.model.dynamics = AgentDynamics::unicycle;
+    s.model.offset = 0.5;
+    s.headings = Eigen::VectorXd::Constant(1, heading_deg * kPi / 180.0);
+    const PreparedHoming prepared = prepare_homing(s);
+    AgentRecorder recorder;
+    SimulationOptions o = euler(3.0, 0.001);  // |omega| reaches |u| / offset = 17 rad/s at the start
+    o.integrator = Integrator::rk4;
+    simulate_homing(prepared.problem, prepared.agents, o, 1, &recorder);
+    const Eigen::Vector2d start(3, 4), target = s.targets.col(0);
+    for (const Sample& got : recorder.samples) {
+      const Eigen::Vector2d expected = target + std::exp(-2.0 * got.t) * (start - target);
+      ASSERT_EIGEN_NEAR(got.position, Eigen::VectorXd(expected), 1e-8) << "t " << got.t << " heading " << heading_deg;
+    }
+  }
+}
+
+TEST(AgentModel, SingleIntegratorSpeedLimitClipsTheCommandNorm) {
+  HomingScenario s = homing_base();
+  s.model.max_speed = 1.5;
+  const PreparedHoming prepared = prepare_homing(s);
+  AgentRecorder recorder;
+  const SimulationOptions o = euler(4.0);
+  simulate_homing(prepared.problem, prepared.agents, o, 1, &recorder);
+  const LiteralEstimator estimate(s.believed_anchors);
+  Eigen::Vector2d x = s.starts.col(0);
+  for (std::size_t k = 0; k < recorder.samples.size(); ++k) {
+    ASSERT_EIGEN_NEAR(recorder.samples[k].position, Eigen::VectorXd(x), 1e-10) << "step " << k;
+    EXPECT_EQ(recorder.samples[k].columns.size(), 0);
+    Eigen::Vector2d u = s.gain * (estimate(x) - s.targets.col(0));
+    if (u.norm() > 1.5) u *= 1.5 / u.norm();
+    x += o.dt * u;
+  }
+  // The first step moves exactly max_speed dt (|u(0)| = 2 |p(0) - x_eq| = 8.5 > 1.5).
+  EXPECT_NEAR((recorder.samples[1].position - recorder.samples[0].position).norm(), 1.5 * o.dt, 1e-14);
+}
+
+namespace {
+
+class GroupRecorder : public FormationObserver {
+ public:
+  void on_sample(double, const Eigen::MatrixXd& positions, const Eigen::MatrixXd*, double) override {
+    positions_.push_back(positions);
+    columns_.push_back(pending);
+  }
+  void on_state_columns(double, const Eigen::MatrixXd& columns) override { pending = columns; }
+  std::vector<Eigen::MatrixXd> positions_, columns_;
+  Eigen::MatrixXd pending;
+};
+
+FormationScenario square(FormationLaw law) {
+  FormationScenario s;
+  s.formation.resize(2, 4);
+  s.formation << 0, 10, 10, 0, 0, 0, 10, 10;
+  s.law = law;
+  s.gain = -2.0 * Eigen::MatrixXd::Identity(2, 2);
+  s.gradient_gain = 0.01;
+  s.pairs = PairSet::all_pairs();
+  s.start.perturbation = 2.0;
+  return s;
+}
+
+}  // namespace
+
+TEST(AgentModel, DoubleIntegratorFormationFollowsTheLiteralRecursion) {
+  FormationScenario s = square(FormationLaw::distance_coupled);
+  s.model.dynamics = AgentDynamics::double_integrator;
+  s.model.damping = 2.5 * Eigen::MatrixXd::Identity(2, 2);
+  const FormationProblem problem = prepare_formation(s);
+  const Eigen::MatrixXd start = formation_start(s, 7);
+  GroupRecorder recorder;
+  const SimulationOptions o = euler(1.5);
+  const FormationResult result = simulate_formation(problem, start, o, 7, &recorder);
+
+  const LiteralFormationController literal(std::get<DistanceCoupledFormation>(problem.controller));
+  Eigen::MatrixXd X = start, V = Eigen::MatrixXd::Zero(2, 4);
+  ASSERT_EQ(recorder.positions_.size(), 151u);
+  for (std::size_t k = 0; k < recorder.positions_.size(); ++k) {
+    ASSERT_EIGEN_NEAR(recorder.positions_[k], X, 1e-9) << "step " << k;
+    ASSERT_EIGEN_NEAR(recorder.columns_[k], V, 1e-9) << "step " << k;
+    const Eigen::MatrixXd U = literal.command(LiteralFormationController::exact_distances(X));
+    const Eigen::MatrixXd A = U - s.model.damping * V;
+    X += o.dt * V;
+    V += o.dt * A;
+  }
+  EXPECT_EIGEN_NEAR(result.final_positions, recorder.positions_.back(), 0.0);
+}
+
+TEST(AgentModel, UnicycleGradientFormationFollowsTheLiteralRecursion) {
+  FormationScenario s = square(FormationLaw::gradient);
+  s.model.dynamics = AgentDynamics::unicycle;
+  s.model.offset = 0.25;
+  s.start.headings = (Eigen::VectorXd(4) << 0.0, 1.0, -2.0, 3.0).finished();
+  const FormationProblem problem = prepare_formation(s);
+  const Eigen::MatrixXd start = formation_start(s, 3);
+  GroupRecorder recorder;
+  const SimulationOptions o = euler(2.0);
+  simulate_formation(problem, start, o, 3, &recorder);
+
+  const double l = 0.25, k_gain = 0.01;
+  Eigen::MatrixXd axle(2, 4);
+  Eigen::VectorXd theta = s.start.headings;
+  for (int i = 0; i < 4; ++i) axle.col(i) = start.col(i) - l * Eigen::Vector2d(std::cos(theta[i]), std::sin(theta[i]));
+  for (std::size_t step = 0; step < recorder.positions_.size(); ++step) {
+    Eigen::MatrixXd P(2, 4);
+    for (int i = 0; i < 4; ++i) P.col(i) = axle.col(i) + l * Eigen::Vector2d(std::cos(theta[i]), std::sin(theta[i]));
+    ASSERT_EIGEN_NEAR(recorder.positions_[step], P, 1e-9) << "step " << step;
+    for (int i = 0; i < 4; ++i)
+      ASSERT_NEAR(recorder.columns_[step](0, i), wrapped_degrees(theta[i]), 1e-7) << "step " << step;
+    for (int i = 0; i < 4; ++i) {
+      Eigen::Vector2d u = Eigen::Vector2d::Zero();
+      for (int j = 0; j < 4; ++j) {
+        if (j == i) continue;
+        const double target = (s.formation.col(i) - s.formation.col(j)).squaredNorm();
+        u -= k_gain * ((P.col(i) - P.col(j)).squaredNorm() - target) * (P.col(i) - P.col(j));
+      }
+      const double c = std::cos(theta[i]), sn = std::sin(theta[i]);
+      const double speed = c * u[0] + sn * u[1], turn = (-sn * u[0] + c * u[1]) / l;
+      axle(0, i) += o.dt * speed * c;
+      axle(1, i) += o.dt * speed * sn;
+      theta[i] += o.dt * turn;
+    }
+  }
+  EXPECT_EQ(recorder.positions_.size(), 201u);
+}
+
+TEST(AgentModel, ModelColumnsAndTheirHeaders) {
+  AgentModel single;
+  EXPECT_EQ(single.state_size(3), 3);
+  EXPECT_TRUE(single.state_column_names(3).empty());
+  AgentModel twice{AgentDynamics::double_integrator, Eigen::MatrixXd::Identity(3, 3)};
+  EXPECT_EQ(twice.state_size(3), 6);
+  EXPECT_EQ(twice.state_column_names(3), (std::vector<std::string>{"vx", "vy", "vz"}));
+  AgentModel unicycle{AgentDynamics::unicycle, {}, 0.2};
+  EXPECT_EQ(unicycle.state_size(2), 3);
+  EXPECT_EQ(unicycle.state_column_names(2), std::vector<std::string>{"heading"});
+  EXPECT_EQ(io::trajectory_header(2, true, unicycle.state_column_names(2)), "t,agent,x,y,est_x,est_y,heading\n");
+  EXPECT_EQ(io::trajectory_header(3, false, twice.state_column_names(3)), "t,agent,x,y,z,vx,vy,vz\n");
+  EXPECT_EQ(io::trajectory_header(2, true, {}), "t,agent,x,y,est_x,est_y\n");
+}
+
+namespace {
+
+std::string error_of(const std::string& text) {
+  try {
+    io::parse_scenario(io::load_yaml_text(text, "test.yaml"));
+  } catch (const io::InputError& e) {
+    return e.what();
+  }
+  return "(accepted)";
+}
+
+const std::string kHoming =
+    "task: homing\nanchors: [[-5, -5], [5, -5], [0, 5]]\ncontroller: {gain: -5}\n"
+    "agents: [{start: [3, 4]}]\n";
+const std::string kFormation =
+    "task: formation\nformation: [[0, 0], [10, 0], [10, 10], [0, 10]]\ncontroller: {gain: -5}\n";
+
+}  // namespace
+
+TEST(AgentModelScenario, ReadsEveryKey) {
+  const io::Scenario h = io::parse_scenario(io::load_yaml_text(
+      kHoming + "agent_model: {dynamics: unicycle, offset: 0.2, max_speed: 1.5, max_turn_rate: 3}\n", "t.yaml"));
+  EXPECT_EQ(h.homing.model.dynamics, AgentDynamics::unicycle);
+  EXPECT_EQ(h.homing.model.offset, 0.2);
+  EXPECT_EQ(h.homing.model.max_speed, 1.5);
+  EXPECT_EQ(h.homing.model.max_turn_rate, 3.0);
+  const io::Scenario f = io::parse_scenario(io::load_yaml_text(
+      kFormation + "start: {perturbation: 1, heading: [0, 90, 180, -90]}\n"
+                   "agent_model: {dynamics: unicycle, offset: 0.5}\n",
+      "t.yaml"));
+  ASSERT_EQ(f.formation.start.headings.size(), 4);
+  EXPECT_DOUBLE_EQ(f.formation.start.headings[1], kPi / 2);
+  const io::Scenario d = io::parse_scenario(io::load_yaml_text(
+      kFormation + "start: {perturbation: 1}\nagent_model: {dynamics: double-integrator, damping: [[3, 0], [1, 2]]}\n",
+      "t.yaml"));
+  EXPECT_EQ(d.formation.model.damping, (Eigen::MatrixXd(2, 2) << 3, 0, 1, 2).finished());
+  const io::Scenario plain = io::parse_scenario(io::load_yaml_text(kHoming, "t.yaml"));
+  EXPECT_TRUE(plain.homing.model.is_single_integrator());
+  EXPECT_FALSE(plain.homing.model.saturates());
+}
+
+TEST(AgentModelScenario, LocatedErrors) {
+  EXPECT_THAT(error_of(kHoming + "agent_model: {dynamics: rocket}\n"), HasSubstr("test.yaml:5:"));
+  EXPECT_THAT(error_of(kHoming + "agent_model: {dynamics: rocket}\n"), HasSubstr("agent_model.dynamics"));
+  EXPECT_THAT(error_of(kHoming + "agent_model: {dynamics: double-integrator}\n"),
+              HasSubstr("agent_model.damping"));
+  EXPECT_THAT(error_of(kHoming + "agent_model: {dynamics: unicycle, offset: 0.2, damping: 3}\n"),
+              HasSubstr("'damping' belongs to dynamics: double-integrator"));
+  EXPECT_THAT(error_of(kHoming + "agent_model: {max_turn_rate: 3}\n"),
+              HasSubstr("'max_turn_rate' belongs to dynamics: unicycle, not dynamics: single-integrator (the default)"));
+  EXPECT_THAT(error_of(kHoming + "agent_model: {dynamics: unicycle, offset: 0}\n"), HasSubstr("agent_model.offset"));
+  EXPECT_THAT(error_of(kHoming + "agent_model: {dynamics: unicycle}\n"), HasSubstr("agent_model.offset"));
+  EXPECT_THAT(error_of(kHoming + "agent_model: {max_speed: -1}\n"), HasSubstr("agent_model.max_speed"));
+  EXPECT_THAT(error_of(kHoming + "agent_model: {dynamics: double-integrator, damping: [[1, 2]]}\n"),
+              HasSubstr("agent_model.damping"));
+  EXPECT_THAT(error_of(kHoming + "agent_model: {dynamicz: unicycle}\n"), HasSubstr("dynamics"));
+  EXPECT_THAT(error_of("task: homing\nanchors: [[-5, -5, 0], [5, -5, 0], [0, 5, 0], [0, 0, 5]]\n"
+                       "controller: {gain: -5}\nagents: [{start: [3, 4, 1]}]\n"
+                       "agent_model: {dynamics: unicycle, offset: 0.2}\n"),
+              HasSubstr("test.yaml:5:"));
+  EXPECT_THAT(error_of("task: homing\nanchors: [[-5, -5], [5, -5], [0, 5]]\ncontroller: {gain: -5}\n"
+                       "agents: [{start: [3, 4], heading: 30}]\n"),
+              HasSubstr("agents[0].heading"));
+  EXPECT_THAT(error_of(kFormation + "start: {perturbation: 1, heading: [0, 90]}\n"
+                                    "agent_model: {dynamics: unicycle, offset: 0.5}\n"),
+              HasSubstr("start.heading"));
+  EXPECT_THAT(error_of(kFormation + "start: {perturbation: 1, heading: 10}\n"), HasSubstr("start.heading"));
+}
