@@ -27,12 +27,17 @@ std::string default_out_dir(const std::string& scenario_path) {
   return (std::filesystem::path("out") / scenario_stem(scenario_path)).string();
 }
 
-void warn_unstable(const HomingPrediction& prediction) {
+// The homing loop matrix's name in messages.
+const char* homing_loop_name(const AgentModel& model) {
+  return model.dynamics == AgentDynamics::double_integrator ? "[[0, I], [C T^T, -D]]" : "C T^T";
+}
+
+void warn_unstable(const HomingPrediction& prediction, const AgentModel& model) {
   if (prediction.verdict == Verdict::unstable)
-    std::cerr << "warning: the closed loop C T^T is not Hurwitz (largest eigenvalue real part "
+    std::cerr << "warning: the closed loop " << homing_loop_name(model) << " is not Hurwitz (largest eigenvalue real part "
               << prediction.eigenvalues.front().real() << "); expect divergence\n";
   else if (prediction.verdict == Verdict::marginal)
-    std::cerr << "warning: the closed loop C T^T is " << prediction.stability.describe()
+    std::cerr << "warning: the closed loop " << homing_loop_name(model) << " is " << prediction.stability.describe()
               << " (an eigenvalue on the imaginary axis); expect no convergence\n";
 }
 
@@ -79,8 +84,7 @@ void print_agent_model(const AgentModel& model) {
   if (model.dynamics == AgentDynamics::unicycle) std::cout << ", offset " << model.offset;
   if (model.has_speed_limit()) std::cout << ", max_speed " << model.max_speed;
   if (std::isfinite(model.max_turn_rate)) std::cout << ", max_turn_rate " << model.max_turn_rate;
-  if (model.saturates()) std::cout << " (saturating: the prediction below is local)";
-  std::cout << "\n";
+  std::cout << "\n    prediction: " << model.prediction_note() << "\n";
 }
 
 void print_points(const char* label, const Eigen::MatrixXd& points, std::size_t limit = 8) {
@@ -301,7 +305,7 @@ int check_formation(const io::Scenario& scenario, const std::string& path) {
 
 int run_homing(const io::Scenario& scenario, const RunArgs& args) {
   const PreparedHoming prepared = prepare_homing(scenario.homing);
-  warn_unstable(prepared.prediction);
+  warn_unstable(prepared.prediction, prepared.problem.model);
   print_warnings(io::homing_warnings(prepared, scenario.simulation));
   const int n = scenario.homing.dimension();
   const int agents = static_cast<int>(prepared.agents.size());
@@ -364,11 +368,11 @@ int check_homing(const io::Scenario& scenario, const std::string& path) {
             << "  cond(A^T A) = " << std::setprecision(6) << est.gram_condition_number() << "\n";
   print_agent_model(prepared.problem.model);
   std::cout
-            << "  closed-loop eigenvalues of C T^T:";
+            << "  closed-loop eigenvalues of " << homing_loop_name(prepared.problem.model) << ":";
   for (const auto& z : prepared.prediction.eigenvalues) std::cout << " (" << z.real() << (z.imag() < 0 ? "" : "+") << z.imag() << "i)";
   std::cout << "\n  predicted " << (prepared.prediction.verdict == Verdict::unstable ? std::string("UNSTABLE")
                                                                                     : prepared.prediction.stability.describe())
-            << "\n    " << verdict_words(prepared.prediction.stability, "C T^T") << "\n";
+            << "\n    " << verdict_words(prepared.prediction.stability, homing_loop_name(prepared.problem.model)) << "\n";
   print_integrator(check_integrator(prepared.prediction.stability, scenario.simulation.integrator, scenario.simulation.dt),
                    scenario.simulation, prepared.prediction.verdict);
   for (std::size_t k = 0; k < prepared.agents.size(); ++k) {
@@ -377,7 +381,7 @@ int check_homing(const io::Scenario& scenario, const std::string& path) {
     for (Eigen::Index i = 0; i < e.size(); ++i) std::cout << (i ? ", " : "") << e[i];
     std::cout << "]\n";
   }
-  warn_unstable(prepared.prediction);
+  warn_unstable(prepared.prediction, prepared.problem.model);
   print_warnings(io::homing_warnings(prepared, scenario.simulation));
   return kOk;
 }
@@ -408,6 +412,7 @@ nlohmann::json check_json(const io::Scenario& scenario) {
     if (const auto prediction = predict_formation(problem, scenario.formation, scenario.simulation)) {
       out["linearization"] = io::linearization_json(prediction->at_target);
       out["prediction"] = io::formation_prediction_json(*prediction, scenario.simulation);
+      if (const std::string note = problem.model.prediction_note(); !note.empty()) out["prediction"]["note"] = note;
       out["warnings"] = io::formation_warnings(problem, prediction, scenario.simulation);
     } else {
       out["warnings"] = io::formation_warnings(problem, std::nullopt, scenario.simulation);

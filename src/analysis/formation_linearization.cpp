@@ -74,7 +74,9 @@ FormationLinearization linearize_formation(const FormationProblem& problem, cons
       problem.controller);
   const int n = problem.dimension();
   out.rigid_modes = n * (n + 1) / 2;
-  out.stability = classify_stability(out.jacobian, out.rigid_modes);
+  // Double integrator: each rigid motion stays one zero eigenvalue (velocity 0) when D is invertible.
+  out.closed_loop_matrix = problem.model.closed_loop_matrix(out.jacobian, n);
+  out.stability = classify_stability(out.closed_loop_matrix, out.rigid_modes);
   out.eigenvalues = out.stability.eigenvalues;
   out.verdict = out.stability.verdict;
   out.largest_transverse_real_part = out.stability.largest_real_part;

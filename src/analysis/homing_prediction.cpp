@@ -14,9 +14,11 @@ Eigen::VectorXd placement_estimate_offset(const DistanceCoupledEstimator& believ
 }
 
 HomingPrediction predict_homing(const DistanceCoupledEstimator& believed, const AffineTransform& world_T_anchor,
-                                const HomingController& controller) {
+                                const HomingController& controller, const AgentModel& model) {
   HomingPrediction out;
-  out.closed_loop_matrix = controller.gain * world_T_anchor.linear.transpose();
+  const Eigen::MatrixXd position_loop = controller.gain * world_T_anchor.linear.transpose();
+  out.closed_loop_matrix = model.closed_loop_matrix(position_loop, static_cast<int>(position_loop.rows()));
+  out.note = model.prediction_note();
   out.stability = classify_stability(out.closed_loop_matrix);
   out.eigenvalues = out.stability.eigenvalues;
   out.verdict = out.stability.verdict;

@@ -147,7 +147,8 @@ nlohmann::json linearization_json(const FormationLinearization& lin) {
 
 nlohmann::json formation_prediction_json(const FormationPrediction& prediction, const SimulationOptions& options) {
   const FormationLinearization& deciding = prediction.deciding();
-  nlohmann::json out{{"verdict", std::string(to_string(deciding.verdict))},
+  nlohmann::json out{{"kind", "continuous"},
+                     {"verdict", std::string(to_string(deciding.verdict))},
                      {"stable", deciding.verdict == Verdict::stable},
                      {"polynomial_growth", deciding.stability.polynomial_growth},
                      {"at", prediction.at_start ? "start_equilibrium" : "target"},
@@ -212,6 +213,7 @@ nlohmann::json formation_summary(const Scenario& scenario, const FormationProble
   if (prediction) {
     out["linearization"] = linearization_json(prediction->at_target);
     out["prediction"] = formation_prediction_json(*prediction, scenario.simulation);
+    if (const std::string note = problem.model.prediction_note(); !note.empty()) out["prediction"]["note"] = note;
   }
   out["warnings"] = formation_warnings(problem, prediction, scenario.simulation);
   return out;

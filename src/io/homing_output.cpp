@@ -179,7 +179,8 @@ nlohmann::json prediction_json(const HomingPrediction& prediction, const std::ve
   for (const auto& z : prediction.eigenvalues) eig.push_back({z.real(), z.imag()});
   nlohmann::json equilibria = nlohmann::json::array();
   for (const auto& a : agents) equilibria.push_back(to_json(a.equilibrium));
-  nlohmann::json out{{"verdict", std::string(to_string(prediction.verdict))},
+  nlohmann::json out{{"kind", "continuous"},
+                     {"verdict", std::string(to_string(prediction.verdict))},
                      {"polynomial_growth", prediction.stability.polynomial_growth},
                      {"stable", prediction.stable},
                      {"eigenvalues", eig},
@@ -189,6 +190,7 @@ nlohmann::json prediction_json(const HomingPrediction& prediction, const std::ve
   for (Eigen::Index r = 0; r < prediction.closed_loop_matrix.rows(); ++r)
     out["closed_loop_matrix"].push_back(to_json(prediction.closed_loop_matrix.row(r).transpose()));
   add_integrator_json(out, check_integrator(prediction.stability, options.integrator, options.dt), options);
+  if (!prediction.note.empty()) out["note"] = prediction.note;
   return out;
 }
 

@@ -58,6 +58,29 @@ std::vector<std::string> AgentModel::state_column_names(int n) const {
 
 int AgentModel::state_column_count(int n) const { return static_cast<int>(state_column_names(n).size()); }
 
+Eigen::MatrixXd AgentModel::closed_loop_matrix(const Eigen::MatrixXd& J, int n) const {
+  if (dynamics != AgentDynamics::double_integrator) return J;
+  const Eigen::Index size = J.rows();
+  Eigen::MatrixXd out = Eigen::MatrixXd::Zero(2 * size, 2 * size);
+  out.topRightCorner(size, size).setIdentity();
+  out.bottomLeftCorner(size, size) = J;
+  for (Eigen::Index k = 0; k < size / n; ++k) out.block(size + k * n, size + k * n, n, n) = -damping;
+  return out;
+}
+
+std::string AgentModel::prediction_note() const {
+  std::string note;
+  if (dynamics == AgentDynamics::double_integrator)
+    note = "double integrator: eigenvalues of [[0, I], [J, -D]], J the single-integrator loop";
+  if (dynamics == AgentDynamics::unicycle)
+    note = "unicycle: the prediction of its ranging point, which follows the single-integrator loop p' = u exactly "
+           "while unsaturated";
+  if (saturates())
+    note += std::string(note.empty() ? "" : "; ") +
+            "saturation (max_speed/max_turn_rate): the prediction is local, for commands within the limits";
+  return note;
+}
+
 Eigen::VectorXd AgentModel::initial_state(const Eigen::VectorXd& point, double heading) const {
   const Eigen::Index n = point.size();
   Eigen::VectorXd x = Eigen::VectorXd::Zero(state_size(static_cast<int>(n)));

@@ -19,7 +19,7 @@ PreparedHoming prepare_homing(const HomingScenario& scenario) {
                                 std::to_string(scenario.headings.size()) + " for " +
                                 std::to_string(scenario.starts.cols()) + " agents");
   Eigen::MatrixXd true_anchors = scenario.world_T_anchor.apply(scenario.believed_anchors);
-  HomingPrediction prediction = predict_homing(estimator, scenario.world_T_anchor, controller);
+  HomingPrediction prediction = predict_homing(estimator, scenario.world_T_anchor, controller, scenario.model);
   std::vector<HomingAgent> agents;
   for (Eigen::Index k = 0; k < scenario.starts.cols(); ++k) {
     const Eigen::VectorXd target = scenario.targets.col(k);

@@ -5,10 +5,13 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
+#include <complex>
 #include <string>
 #include <vector>
 
+#include "dcoupling/analysis/formation_linearization.hpp"
 #include "dcoupling/control/formation_controller.hpp"
 #include "dcoupling/io/formation_output.hpp"
 #include "dcoupling/io/homing_output.hpp"
@@ -364,4 +367,74 @@ TEST(AgentModelScenario, LocatedErrors) {
                                     "agent_model: {dynamics: unicycle, offset: 0.5}\n"),
               HasSubstr("start.heading"));
   EXPECT_THAT(error_of(kFormation + "start: {perturbation: 1, heading: 10}\n"), HasSubstr("start.heading"));
+}
+
+// The double integrator's prediction: [[0, I], [C T^T, -D]]. With C = alpha I, D = d I and
+// T a rotation by theta its eigenvalues solve lambda^2 + d lambda - alpha e^{-+i theta} = 0
+// (closed form, independent of the library's matrix), and the simulation agrees with the
+// verdict on both sides: theta = 60 degrees is stable for the single integrator (cos > 0)
+// but unstable with d = 0.5, stable with d = 3.
+TEST(AgentModel, DoubleIntegratorHomingPredictionMatchesTheClosedFormAndTheSimulation) {
+  const double alpha = -2.0, theta = 60.0 * kPi / 180.0;
+  for (const double d : {0.5, 3.0}) {
+    HomingScenario s = homing_base();
+    s.world_T_anchor = {rotation_2d(60.0), Eigen::Vector2d(0.5, -0.5)};
+    s.model.dynamics = AgentDynamics::double_integrator;
+    s.model.damping = d * Eigen::MatrixXd::Identity(2, 2);
+    const PreparedHoming prepared = prepare_homing(s);
+    std::vector<std::complex<double>> expected;
+    for (const double sign : {1.0, -1.0}) {
+      const std::complex<double> mu = alpha * std::polar(1.0, -sign * theta);
+      const std::complex<double> root = std::sqrt(d * d + 4.0 * mu);
+      expected.push_back((-d + root) / 2.0);
+      expected.push_back((-d - root) / 2.0);
+    }
+    ASSERT_EQ(prepared.prediction.eigenvalues.size(), 4u);
+    for (const auto& z : expected) {
+      double nearest = 1e9;
+      for (const auto& got : prepared.prediction.eigenvalues) nearest = std::min(nearest, std::abs(got - z));
+      EXPECT_LT(nearest, 1e-12) << "d " << d << " missing " << z;
+    }
+    const bool stable = std::all_of(expected.begin(), expected.end(), [](auto z) { return z.real() < 0; });
+    EXPECT_EQ(prepared.prediction.verdict, stable ? Verdict::stable : Verdict::unstable) << "d " << d;
+    EXPECT_EQ(stable, d == 3.0);
+    SimulationOptions o = euler(150.0);  // the slowest mode decays like e^{-0.22 t} at d = 3
+    o.converged_below = 1e-9;
+    const HomingResult r = simulate_homing(prepared.problem, prepared.agents, o, 1);
+    EXPECT_EQ(r.status, stable ? RunStatus::converged : RunStatus::diverged) << "d " << d;
+    if (stable) {
+      EXPECT_LT((r.agents[0].final_position - prepared.agents[0].equilibrium).norm(), 1e-4);
+    }
+  }
+  // The single integrator on the same anchors is stable (the paper's cos theta > 0).
+  HomingScenario s = homing_base();
+  s.world_T_anchor = {rotation_2d(60.0), Eigen::Vector2d(0.5, -0.5)};
+  EXPECT_EQ(prepare_homing(s).prediction.verdict, Verdict::stable);
+}
+
+// Formation, distance-coupled, C = alpha I: the single-integrator loop has eigenvalues
+// 2 alpha (n(n+1)/2), alpha (n(m - n - 1)) and 0 (rigid motions); the double integrator's
+// are the roots of lambda^2 + d lambda - mu for each, with the rigid zeros kept (set aside).
+TEST(AgentModel, DoubleIntegratorFormationPredictionLiftsEveryMode) {
+  FormationScenario s = square(FormationLaw::distance_coupled);
+  s.model.dynamics = AgentDynamics::double_integrator;
+  const double alpha = -2.0, d = 1.5;
+  s.model.damping = d * Eigen::MatrixXd::Identity(2, 2);
+  const FormationProblem problem = prepare_formation(s);
+  const auto prediction = predict_formation(problem, s, euler(1.0));
+  ASSERT_TRUE(prediction);
+  const auto& eig = prediction->at_target.eigenvalues;
+  ASSERT_EQ(eig.size(), 16u);
+  auto count_near = [&](std::complex<double> z) {
+    return std::count_if(eig.begin(), eig.end(), [&](auto e) { return std::abs(e - z) < 1e-6; });
+  };
+  for (const double mu : {2.0 * alpha, alpha}) {
+    const std::complex<double> root = std::sqrt(std::complex<double>(d * d + 4.0 * mu));
+    const long multiplicity = mu == 2.0 * alpha ? 3 : 2;  // n(n+1)/2 = 3, n(m - n - 1) = 2
+    EXPECT_EQ(count_near((-d + root) / 2.0), multiplicity) << "mu " << mu;
+    EXPECT_EQ(count_near((-d - root) / 2.0), multiplicity) << "mu " << mu;
+  }
+  EXPECT_EQ(count_near(0.0), 3);   // the rigid motions at rest
+  EXPECT_EQ(count_near(-d), 3);    // ... and their velocities, damped
+  EXPECT_EQ(prediction->at_target.verdict, Verdict::stable);
 }

@@ -23,7 +23,10 @@ namespace dcoupling {
 struct FormationLinearization {
   /// dvec(U)/dvec(X) at X_eq, n m x n m; vec stacks agents: agent k at rows n k .. n k + n - 1.
   Eigen::MatrixXd jacobian;
-  std::vector<std::complex<double>> eigenvalues;  ///< all n m, sorted by real part, descending
+  /// The matrix classified: the jacobian lifted to the problem's agent model
+  /// (AgentModel::closed_loop_matrix; the jacobian itself unless double integrator).
+  Eigen::MatrixXd closed_loop_matrix;
+  std::vector<std::complex<double>> eigenvalues;  ///< of closed_loop_matrix, sorted by real part, descending
   int rigid_modes = 0;                            ///< n(n+1)/2 eigenvalues that are 0 by invariance
   /// Largest real part once the rigid_modes eigenvalues nearest 0 are set aside.
   double largest_transverse_real_part = 0.0;

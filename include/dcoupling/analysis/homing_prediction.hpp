@@ -5,27 +5,32 @@
 /// x' = C T^T (x - x*) with x* = r + T^{-T} (x_eq - c_T).
 #include <Eigen/Core>
 #include <complex>
+#include <string>
 #include <vector>
 
 #include "dcoupling/analysis/stability.hpp"
 #include "dcoupling/control/homing_controller.hpp"
 #include "dcoupling/estimation/distance_coupled_estimator.hpp"
 #include "dcoupling/geometry/transform.hpp"
+#include "dcoupling/sim/agent_model.hpp"
 
 namespace dcoupling {
 
 struct HomingPrediction {
-  Eigen::MatrixXd closed_loop_matrix;             ///< C T^T
+  /// C T^T for the single integrator (and a unicycle's ranging point); the double
+  /// integrator's [[0, I], [C T^T, -D]] (AgentModel::closed_loop_matrix).
+  Eigen::MatrixXd closed_loop_matrix;
   std::vector<std::complex<double>> eigenvalues;  ///< of C T^T, sorted by real part, descending
   StabilityClassification stability;              ///< the shared classifier on C T^T
   Verdict verdict = Verdict::unstable;            ///< stability.verdict
   bool stable = false;                            ///< verdict == stable (Hurwitz beyond rounding)
   Eigen::VectorXd estimate_offset;                ///< c_T (zero for orthogonal T)
+  std::string note;                               ///< AgentModel::prediction_note()
 };
 
 /// believed: estimator on ã; world_T_anchor: the true placement error.
 HomingPrediction predict_homing(const DistanceCoupledEstimator& believed, const AffineTransform& world_T_anchor,
-                                const HomingController& controller);
+                                const HomingController& controller, const AgentModel& model = {});
 
 /// Equilibrium x* = r + T^{-T} (x_eq - c_T) for one target x_eq.
 Eigen::VectorXd predicted_equilibrium(const HomingPrediction& prediction, const AffineTransform& world_T_anchor,

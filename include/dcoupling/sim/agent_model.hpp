@@ -44,6 +44,15 @@ struct AgentModel {
   /// Throws std::invalid_argument "agent_model.<key>: ..." when the model does not fit n.
   void validate(int dimension) const;
 
+  /// The linearised closed loop of this body from the single-integrator loop matrix J
+  /// (dvec U / dvec X, n rows per agent, agents stacked): J itself for the single integrator
+  /// and the unicycle (its ranging point obeys p' = u exactly while unsaturated), and
+  /// [[0, I], [J, -(I_m ⊗ D)]] over (positions, velocities) for the double integrator.
+  Eigen::MatrixXd closed_loop_matrix(const Eigen::MatrixXd& position_loop, int dimension) const;
+  /// What the prediction of this body means, for summary.json and `check`; empty for the
+  /// paper's unsaturated single integrator.
+  std::string prediction_note() const;
+
   /// trajectory.csv columns after the estimate: vx,vy[,vz] (double integrator), heading
   /// (unicycle, degrees), none (single integrator).
   std::vector<std::string> state_column_names(int dimension) const;
