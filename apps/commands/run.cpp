@@ -27,12 +27,17 @@ std::string default_out_dir(const std::string& scenario_path) {
   return (std::filesystem::path("out") / scenario_stem(scenario_path)).string();
 }
 
-void warn_unstable(const HomingPrediction& prediction) {
+// The homing loop matrix's name in messages.
+const char* homing_loop_name(const AgentModel& model) {
+  return model.dynamics == AgentDynamics::double_integrator ? "[[0, I], [C T^T, -D]]" : "C T^T";
+}
+
+void warn_unstable(const HomingPrediction& prediction, const AgentModel& model) {
   if (prediction.verdict == Verdict::unstable)
-    std::cerr << "warning: the closed loop C T^T is not Hurwitz (largest eigenvalue real part "
+    std::cerr << "warning: the closed loop " << homing_loop_name(model) << " is not Hurwitz (largest eigenvalue real part "
               << prediction.eigenvalues.front().real() << "); expect divergence\n";
   else if (prediction.verdict == Verdict::marginal)
-    std::cerr << "warning: the closed loop C T^T is " << prediction.stability.describe()
+    std::cerr << "warning: the closed loop " << homing_loop_name(model) << " is " << prediction.stability.describe()
               << " (an eigenvalue on the imaginary axis); expect no convergence\n";
 }
 
@@ -70,6 +75,16 @@ void print_integrator(const IntegratorCheck& check, const SimulationOptions& opt
     std::cout << check.largest_stable_dt << "\n";
   else
     std::cout << "unbounded\n";
+}
+
+// The agents' body, for `check` (nothing for the paper's unsaturated single integrator).
+void print_agent_model(const AgentModel& model) {
+  if (!io::writes_agent_model(model)) return;
+  std::cout << "  agent model " << to_string(model.dynamics);
+  if (model.dynamics == AgentDynamics::unicycle) std::cout << ", offset " << model.offset;
+  if (model.has_speed_limit()) std::cout << ", max_speed " << model.max_speed;
+  if (std::isfinite(model.max_turn_rate)) std::cout << ", max_turn_rate " << model.max_turn_rate;
+  std::cout << "\n    prediction: " << model.prediction_note() << "\n";
 }
 
 void print_points(const char* label, const Eigen::MatrixXd& points, std::size_t limit = 8) {
@@ -121,6 +136,9 @@ class HomingRunObserver : public HomingObserver {
     const double tv[2] = {io::rounded_time(t), V};
     values_.add(agent, tv);
   }
+  void on_state_columns(double t, int agent, const Eigen::VectorXd& columns) override {
+    csv_.on_state_columns(t, agent, columns);
+  }
   const plot::DecimatedBlocks& paths() const { return paths_; }
   const plot::DecimatedBlocks& values() const { return values_; }
 
@@ -151,6 +169,7 @@ class FormationRunObserver : public FormationObserver {
     const double tw[2] = {io::rounded_time(t), W};
     values_.add(0, tw);
   }
+  void on_state_columns(double t, const Eigen::MatrixXd& columns) override { csv_.on_state_columns(t, columns); }
   const plot::DecimatedBlocks& paths() const { return paths_; }
   const plot::DecimatedBlocks& values() const { return values_; }
 
@@ -178,12 +197,14 @@ int run_formation(const io::Scenario& scenario, const RunArgs& args) {
   print_warnings(io::formation_warnings(problem, prediction, scenario.simulation));
   const bool with_estimates = problem.law() == FormationLaw::distance_coupled;
   const int n = problem.dimension(), m = problem.agent_count();
-  warn_large_output(scenario.simulation, m, 2 + (with_estimates ? 2 : 1) * n, 2, 1);
+  const auto state_columns = problem.model.state_column_names(n);
+  warn_large_output(scenario.simulation, m, 2 + (with_estimates ? 2 : 1) * n + static_cast<int>(state_columns.size()),
+                    2, 1);
   io::StagedOutput out(args.out_dir);
   out.replaces(run_output_names());
   std::ofstream& trajectory = out.open("trajectory.csv");
   std::ofstream& metrics = out.open("metrics.csv");
-  io::FormationCsvStream csv(trajectory, metrics, n, with_estimates);
+  io::FormationCsvStream csv(trajectory, metrics, n, with_estimates, state_columns);
   FormationRunObserver observer(csv, m, n, with_estimates);
   FormationResult result;
   {
@@ -256,6 +277,7 @@ int check_formation(const io::Scenario& scenario, const std::string& path) {
     }
     std::cout << "\n";
   }
+  print_agent_model(problem.model);
   print_points("start", start);
   std::cout << "  W(start) = " << formation_error(start, problem.target()) << ", simulation " << to_string(scenario.simulation.integrator)
             << " dt " << scenario.simulation.dt << " for " << scenario.simulation.duration << " ("
@@ -282,16 +304,17 @@ int check_formation(const io::Scenario& scenario, const std::string& path) {
 
 int run_homing(const io::Scenario& scenario, const RunArgs& args) {
   const PreparedHoming prepared = prepare_homing(scenario.homing);
-  warn_unstable(prepared.prediction);
+  warn_unstable(prepared.prediction, prepared.problem.model);
   print_warnings(io::homing_warnings(prepared, scenario.simulation));
   const int n = scenario.homing.dimension();
   const int agents = static_cast<int>(prepared.agents.size());
-  warn_large_output(scenario.simulation, agents, 2 + 2 * n, 3, agents);
+  const auto state_columns = prepared.problem.model.state_column_names(n);
+  warn_large_output(scenario.simulation, agents, 2 + 2 * n + static_cast<int>(state_columns.size()), 3, agents);
   io::StagedOutput out(args.out_dir);
   out.replaces(run_output_names());
   std::ofstream& trajectory = out.open("trajectory.csv");
   std::ofstream& metrics = out.open("metrics.csv");
-  io::HomingCsvStream csv(trajectory, metrics, n);
+  io::HomingCsvStream csv(trajectory, metrics, n, state_columns);
   HomingRunObserver observer(csv, agents, n);
   HomingResult result;
   {
@@ -341,12 +364,14 @@ int check_homing(const io::Scenario& scenario, const std::string& path) {
   std::cout << path << ": valid homing scenario\n"
             << "  dimension " << est.dimension() << ", " << est.anchor_count() << " anchors, pairs "
             << est.pair_set().describe() << " (" << est.pair_count() << ")\n"
-            << "  cond(A^T A) = " << std::setprecision(6) << est.gram_condition_number() << "\n"
-            << "  closed-loop eigenvalues of C T^T:";
+            << "  cond(A^T A) = " << std::setprecision(6) << est.gram_condition_number() << "\n";
+  print_agent_model(prepared.problem.model);
+  std::cout
+            << "  closed-loop eigenvalues of " << homing_loop_name(prepared.problem.model) << ":";
   for (const auto& z : prepared.prediction.eigenvalues) std::cout << " (" << z.real() << (z.imag() < 0 ? "" : "+") << z.imag() << "i)";
   std::cout << "\n  predicted " << (prepared.prediction.verdict == Verdict::unstable ? std::string("UNSTABLE")
                                                                                     : prepared.prediction.stability.describe())
-            << "\n    " << verdict_words(prepared.prediction.stability, "C T^T") << "\n";
+            << "\n    " << verdict_words(prepared.prediction.stability, homing_loop_name(prepared.problem.model)) << "\n";
   print_integrator(check_integrator(prepared.prediction.stability, scenario.simulation.integrator, scenario.simulation.dt),
                    scenario.simulation, prepared.prediction.verdict);
   for (std::size_t k = 0; k < prepared.agents.size(); ++k) {
@@ -355,7 +380,7 @@ int check_homing(const io::Scenario& scenario, const std::string& path) {
     for (Eigen::Index i = 0; i < e.size(); ++i) std::cout << (i ? ", " : "") << e[i];
     std::cout << "]\n";
   }
-  warn_unstable(prepared.prediction);
+  warn_unstable(prepared.prediction, prepared.problem.model);
   print_warnings(io::homing_warnings(prepared, scenario.simulation));
   return kOk;
 }
@@ -382,9 +407,11 @@ nlohmann::json check_json(const io::Scenario& scenario) {
     const Eigen::MatrixXd start = formation_start(scenario.formation, scenario.seed);
     out["start"] = io::to_json_points(start);
     out["initial_W"] = formation_error(start, problem.target());
+    if (io::writes_agent_model(problem.model)) out["agent_model"] = io::agent_model_json(problem.model);
     if (const auto prediction = predict_formation(problem, scenario.formation, scenario.simulation)) {
       out["linearization"] = io::linearization_json(prediction->at_target);
       out["prediction"] = io::formation_prediction_json(*prediction, scenario.simulation);
+      if (const std::string note = problem.model.prediction_note(); !note.empty()) out["prediction"]["note"] = note;
       out["warnings"] = io::formation_warnings(problem, prediction, scenario.simulation);
     } else {
       out["warnings"] = io::formation_warnings(problem, std::nullopt, scenario.simulation);
@@ -396,6 +423,8 @@ nlohmann::json check_json(const io::Scenario& scenario) {
     out["conditioning"] = {{"condition_number", prepared.problem.estimator.gram_condition_number()}};
     out["anchor_condition_number"] = prepared.problem.estimator.gram_condition_number();
     out["prediction"] = io::prediction_json(prepared.prediction, prepared.agents, scenario.simulation);
+    if (io::writes_agent_model(prepared.problem.model))
+      out["agent_model"] = io::agent_model_json(prepared.problem.model);
     out["warnings"] = io::homing_warnings(prepared, scenario.simulation);
   }
   out["simulation"] = {{"integrator", std::string(to_string(scenario.simulation.integrator))},

@@ -16,13 +16,22 @@ std::string coordinate_header(int dimension, const std::string& prefix) {
   return out;
 }
 
-HomingCsvRecorder::HomingCsvRecorder(int dimension)
-    : trajectory_header_("t,agent," + coordinate_header(dimension) + "," + coordinate_header(dimension, "est_") + "\n") {}
+std::string trajectory_header(int dimension, bool with_estimates, const std::vector<std::string>& state_columns) {
+  std::string out = "t,agent," + coordinate_header(dimension);
+  if (with_estimates) out += "," + coordinate_header(dimension, "est_");
+  for (const auto& name : state_columns) out += "," + name;
+  return out + "\n";
+}
+
+HomingCsvRecorder::HomingCsvRecorder(int dimension, const std::vector<std::string>& state_columns)
+    : trajectory_header_(trajectory_header(dimension, true, state_columns)) {}
+
+void HomingCsvRecorder::on_state_columns(double, int, const Eigen::VectorXd& columns) { state_columns_ = columns; }
 
 void HomingCsvRecorder::on_sample(double t, int agent, const Eigen::VectorXd& position,
                                   const Eigen::VectorXd& estimate, double V) {
   if (agent >= static_cast<int>(agents_.size())) agents_.resize(static_cast<std::size_t>(agent) + 1);
-  agents_[static_cast<std::size_t>(agent)].push_back({t, position, estimate, V});
+  agents_[static_cast<std::size_t>(agent)].push_back({t, position, estimate, V, state_columns_});
 }
 
 std::string HomingCsvRecorder::trajectory_rows(std::optional<int> agent_label) const {
@@ -34,6 +43,8 @@ std::string HomingCsvRecorder::trajectory_rows(std::optional<int> agent_label) c
       out += std::to_string(agent_label ? *agent_label : static_cast<int>(k));
       for (Eigen::Index i = 0; i < sample.position.size(); ++i) out += ',', append_number(out, sample.position[i]);
       for (Eigen::Index i = 0; i < sample.estimate.size(); ++i) out += ',', append_number(out, sample.estimate[i]);
+      for (Eigen::Index i = 0; i < sample.state_columns.size(); ++i)
+        out += ',', append_number(out, sample.state_columns[i]);
       out += '\n';
     }
   return out;
@@ -59,9 +70,10 @@ namespace {
 constexpr std::size_t kFlushBytes = 1 << 20;
 }
 
-HomingCsvStream::HomingCsvStream(std::ostream& trajectory, std::ostream& metrics, int dimension)
+HomingCsvStream::HomingCsvStream(std::ostream& trajectory, std::ostream& metrics, int dimension,
+                                 const std::vector<std::string>& state_columns)
     : trajectory_out_(trajectory), metrics_out_(metrics) {
-  trajectory_ = "t,agent," + coordinate_header(dimension) + "," + coordinate_header(dimension, "est_") + "\n";
+  trajectory_ = trajectory_header(dimension, true, state_columns);
   metrics_ = "t,agent,V\n";
 }
 
@@ -81,6 +93,10 @@ void HomingCsvStream::on_sample(double t, int agent, const Eigen::VectorXd& posi
     finite = finite && std::isfinite(estimate[i]);
     trajectory_ += ',', append_number(trajectory_, estimate[i]);
   }
+  for (Eigen::Index i = 0; i < state_columns_.size(); ++i) {
+    finite = finite && std::isfinite(state_columns_[i]);
+    trajectory_ += ',', append_number(trajectory_, state_columns_[i]);
+  }
   if (!finite) {  // never written (the simulator ends such a run as diverged)
     trajectory_.resize(row_start);
     metrics_.resize(metrics_start);
@@ -92,6 +108,8 @@ void HomingCsvStream::on_sample(double t, int agent, const Eigen::VectorXd& posi
   metrics_ += '\n';
   if (trajectory_.size() > kFlushBytes || metrics_.size() > kFlushBytes) flush();
 }
+
+void HomingCsvStream::on_state_columns(double, int, const Eigen::VectorXd& columns) { state_columns_ = columns; }
 
 void HomingCsvStream::flush() {
   trajectory_out_.write(trajectory_.data(), static_cast<std::streamsize>(trajectory_.size()));
@@ -169,7 +187,8 @@ nlohmann::json prediction_json(const HomingPrediction& prediction, const std::ve
   for (const auto& z : prediction.eigenvalues) eig.push_back({z.real(), z.imag()});
   nlohmann::json equilibria = nlohmann::json::array();
   for (const auto& a : agents) equilibria.push_back(to_json(a.equilibrium));
-  nlohmann::json out{{"verdict", std::string(to_string(prediction.verdict))},
+  nlohmann::json out{{"kind", "continuous"},
+                     {"verdict", std::string(to_string(prediction.verdict))},
                      {"polynomial_growth", prediction.stability.polynomial_growth},
                      {"stable", prediction.stable},
                      {"eigenvalues", eig},
@@ -179,6 +198,20 @@ nlohmann::json prediction_json(const HomingPrediction& prediction, const std::ve
   for (Eigen::Index r = 0; r < prediction.closed_loop_matrix.rows(); ++r)
     out["closed_loop_matrix"].push_back(to_json(prediction.closed_loop_matrix.row(r).transpose()));
   add_integrator_json(out, check_integrator(prediction.stability, options.integrator, options.dt), options);
+  if (!prediction.note.empty()) out["note"] = prediction.note;
+  return out;
+}
+
+bool writes_agent_model(const AgentModel& model) { return !model.is_single_integrator() || model.saturates(); }
+
+nlohmann::json agent_model_json(const AgentModel& model) {
+  const auto limit = [](double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(nullptr); };
+  nlohmann::json out{{"dynamics", std::string(to_string(model.dynamics))}, {"max_speed", limit(model.max_speed)}};
+  if (model.dynamics == AgentDynamics::double_integrator) out["damping"] = homing_gain_rows(model.damping);
+  if (model.dynamics == AgentDynamics::unicycle) {
+    out["offset"] = model.offset;
+    out["max_turn_rate"] = limit(model.max_turn_rate);
+  }
   return out;
 }
 
@@ -194,8 +227,10 @@ nlohmann::json homing_summary(const Scenario& scenario, const PreparedHoming& pr
                       {"final_V", r.final_V},
                       {"status", std::string(to_string(r.status))},
                       {"steps", r.steps}});
+    if (prepared.problem.model.dynamics == AgentDynamics::unicycle)
+      agents.back()["heading"] = a.heading * (180.0 / 3.14159265358979323846);
   }
-  return {{"task", "homing"},
+  nlohmann::json out = {{"task", "homing"},
           {"scenario", scenario.source},
           {"status", std::string(to_string(result.status))},
           {"steps", result.steps},
@@ -211,6 +246,8 @@ nlohmann::json homing_summary(const Scenario& scenario, const PreparedHoming& pr
           {"prediction", prediction_json(prepared.prediction, prepared.agents, scenario.simulation)},
           {"warnings", homing_warnings(prepared, scenario.simulation)},
           {"agents", agents}};
+  if (writes_agent_model(prepared.problem.model)) out["agent_model"] = agent_model_json(prepared.problem.model);
+  return out;
 }
 
 }  // namespace dcoupling::io
