@@ -107,8 +107,9 @@ TEST(Verdict, MatchesAKnownSpectrumAtEveryScale) {
     const Eigen::MatrixXd J = scale * with_spectrum(rng, spectrum);
     const StabilityClassification c = classify_stability(J);
     const Verdict expected = largest > 1e-3 ? Verdict::unstable : largest < -1e-3 ? Verdict::stable : Verdict::marginal;
-    if (std::abs(largest) > 1e-3 || largest == 0.0)
+    if (std::abs(largest) > 1e-3 || largest == 0.0) {
       EXPECT_EQ(c.verdict, expected) << "trial " << trial << " scale " << scale << " largest " << largest;
+    }
   }
 }
 
