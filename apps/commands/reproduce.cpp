@@ -2,6 +2,7 @@
 // one process or with its region-of-attraction sweeps spread over the ranks of an MPI job.
 #include <charconv>
 #include <chrono>
+#include <exception>
 #include <iostream>
 #include <optional>
 
@@ -80,8 +81,20 @@ int reproduce_on_cluster(const ReproduceArgs& args) {
   std::vector<std::vector<SweepCell>> cells(sweeps.size());
   for (std::size_t i = 0; i < sweeps.size(); ++i) {
     const SweepLayout layout(sweeps[i].grid, sweeps[i].spec.trials, {});
-    auto result = run_sweep_on_ranks(*cluster, layout, sweeps[i].spec.seed, sweeps[i].trial, threads, {}, {});
-    if (result) cells[i] = std::move(*result);
+    std::exception_ptr error;
+    try {
+      auto result = run_sweep_on_ranks(*cluster, layout, sweeps[i].spec.seed, sweeps[i].trial, threads, {}, {});
+      if (result) cells[i] = std::move(*result);
+    } catch (...) {
+      error = std::current_exception();  // rank 0: a rank failed; it reports once
+    }
+    // Collective after every sweep: no message of sweep i is still in flight when a rank
+    // starts sweep i + 1 (messages carry no sweep number), and every rank learns whether
+    // rank 0 goes on, so a failure ends the job instead of leaving workers waiting.
+    if (cluster->broadcast(cluster->rank() == 0 ? std::string(error ? "0" : "1") : std::string()) != "1") {
+      if (error) std::rethrow_exception(error);
+      return kOk;  // rank 0 reports the failure and its exit code is the job's
+    }
   }
   if (cluster->rank() != 0) return kOk;
   options->sweep_runner = [&cells](std::size_t index, const experiments::ReproduceSweep&) { return cells[index]; };

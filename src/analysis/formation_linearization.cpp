@@ -71,11 +71,12 @@ std::optional<FrameworkRigidity> framework_rigidity(const GradientFormation& law
   return FrameworkRigidity{law.rigidity_rank(), law.rigid_rank()};
 }
 
-FormationLinearization linearize_formation(const FormationLawVariant& law) {
-  return linearize_formation(law, law_target(law));
+FormationLinearization linearize_formation(const FormationLawVariant& law, const AgentModel& model) {
+  return linearize_formation(law, law_target(law), model);
 }
 
-FormationLinearization linearize_formation(const FormationLawVariant& law, const Eigen::MatrixXd& at) {
+FormationLinearization linearize_formation(const FormationLawVariant& law, const Eigen::MatrixXd& at,
+                                           const AgentModel& model) {
   const Eigen::MatrixXd& target = law_target(law);
   if (at.rows() != target.rows() || at.cols() != target.cols())
     throw std::invalid_argument("linearisation point: expected " + std::to_string(target.cols()) +
@@ -93,7 +94,7 @@ FormationLinearization linearize_formation(const FormationLawVariant& law, const
   const int n = static_cast<int>(target.rows());
   out.rigid_modes = n * (n + 1) / 2;
   // Double integrator: each rigid motion stays one zero eigenvalue (velocity 0) when D is invertible.
-  out.closed_loop_matrix = problem.model.closed_loop_matrix(out.jacobian, n);
+  out.closed_loop_matrix = model.closed_loop_matrix(out.jacobian, n);
   out.stability = classify_stability(out.closed_loop_matrix, out.rigid_modes);
   out.eigenvalues = out.stability.eigenvalues;
   out.verdict = out.stability.verdict;
@@ -105,15 +106,15 @@ FormationLinearization linearize_formation(const FormationLawVariant& law, const
 
 std::optional<FormationPrediction> predict_formation(const FormationLawVariant& law,
                                                      const std::optional<Eigen::MatrixXd>& start_equilibrium,
-                                                     Integrator integrator, double dt) {
+                                                     Integrator integrator, double dt, const AgentModel& model) {
   if (!linearization_affordable(law)) return std::nullopt;
   const Eigen::MatrixXd& target = law_target(law);
   FormationPrediction out;
-  out.at_target = linearize_formation(law, target);
+  out.at_target = linearize_formation(law, target, model);
   out.start_equilibrium = target;
   if (start_equilibrium) {
     out.start_equilibrium = *start_equilibrium;
-    out.at_start = linearize_formation(law, out.start_equilibrium);
+    out.at_start = linearize_formation(law, out.start_equilibrium, model);
   }
   out.integrator = check_integrator(out.deciding().stability, integrator, dt);
   return out;

@@ -105,7 +105,9 @@ RunStatus homing_trial(const HomingScenario& scenario, const SimulationOptions& 
 
 Verdict homing_sweep_prediction(const HomingScenario& scenario, const SweepPoint& point, bool keep_rotation) {
   const HomingScenario s = rotated(scenario, point, keep_rotation);
-  return classify_homing_loop(s.gain, s.world_T_anchor.linear).verdict;
+  // The agent's body decides (a double integrator lifts C T^T), as in predict_homing.
+  const Eigen::MatrixXd position_loop = s.gain * s.world_T_anchor.linear.transpose();
+  return classify_stability(s.model.closed_loop_matrix(position_loop, static_cast<int>(position_loop.rows()))).verdict;
 }
 
 Eigen::MatrixXd formation_trial_rotation(const FormationScenario& scenario, const SweepPoint& point,
@@ -135,7 +137,7 @@ Verdict formation_sweep_prediction(const FormationProblem& problem, const Format
                                        ? Eigen::MatrixXd::Identity(n, n)
                                        : formation_trial_rotation(scenario, point, sweep_rotation);
   if (linearization_affordable(problem.dimension(), problem.agent_count()))
-    return linearize_formation(problem.controller, rotation * problem.target()).verdict;
+    return linearize_formation(problem.controller, rotation * problem.target(), problem.model).verdict;
   if (const auto* dc = std::get_if<DistanceCoupledFormation>(&problem.controller))
     return classify_homing_loop(dc->gain(), rotation).verdict;
   return Verdict::stable;

@@ -167,6 +167,12 @@ TEST(MpiReproduce, RanksGiveTheBytesOfOneProcessAndRankZeroAloneReports) {
   EXPECT_EQ(bad.exit_code, 2) << bad.err;
   EXPECT_EQ(count(bad.err, "--seed: expected an integer"), 1) << bad.err;
   EXPECT_FALSE(fs::exists(dir / "bad"));
+  // A rank failing in the first sweep ends the whole job (no rank left waiting for the second).
+  const auto failed = run_mpi(3, args(dir / "failed", 1), "DCOUPLING_TEST_FAULT=throw@2");
+  EXPECT_EQ(failed.exit_code, 1) << failed.err;
+  EXPECT_EQ(count(failed.err, "error: "), 1) << failed.err;
+  EXPECT_NE(failed.err.find("error: rank 2 failed: injected fault"), std::string::npos) << failed.err;
+  EXPECT_FALSE(fs::exists(dir / "failed" / "report.md"));
 }
 
 TEST(MpiOtherVerbs, RankZeroRunsThemAloneOnce) {

@@ -15,6 +15,7 @@
 #include <vector>
 
 #include "dcoupling/analysis/stability.hpp"
+#include "dcoupling/control/agent_model.hpp"
 #include "dcoupling/control/formation_controller.hpp"
 #include "dcoupling/control/gradient_formation.hpp"
 #include "dcoupling/core/integration_scheme.hpp"
@@ -63,14 +64,16 @@ struct FrameworkRigidity {
 /// groups whose linearisation is computed too (`check`, `run`, summary.json).
 std::optional<FrameworkRigidity> framework_rigidity(const GradientFormation& law);
 
-/// Cost O((n m)^3): meant for groups with n m in the hundreds at most.
-FormationLinearization linearize_formation(const FormationLawVariant& law);
+/// Cost O((n m)^3): meant for groups with n m in the hundreds at most. `model`: the agents'
+/// body; a double integrator decides on the lifted matrix (AgentModel::closed_loop_matrix).
+FormationLinearization linearize_formation(const FormationLawVariant& law, const AgentModel& model = {});
 
 /// The same at another equilibrium `at` (n x m) congruent to X_eq, e.g. R X_eq + r, the
 /// one a start rotated by R meets. Distance-coupled: U(R X) = C (X̃(X) - X_eq), so the
 /// Jacobian there is J (I ⊗ Rᵀ) and its spectrum that of a loop like C Rᵀ. Gradient:
 /// U(R X) = R U(X), the same spectrum as at X_eq.
-FormationLinearization linearize_formation(const FormationLawVariant& law, const Eigen::MatrixXd& at);
+FormationLinearization linearize_formation(const FormationLawVariant& law, const Eigen::MatrixXd& at,
+                                           const AgentModel& model = {});
 
 /// What `check`, `run` and summary.json predict for a formation scenario
 /// (studies/formation_prediction.hpp reads the start from the scenario).
@@ -88,6 +91,7 @@ struct FormationPrediction {
 /// (n m > kMaxLinearizedCoordinates).
 std::optional<FormationPrediction> predict_formation(const FormationLawVariant& law,
                                                      const std::optional<Eigen::MatrixXd>& start_equilibrium,
-                                                     Integrator integrator, double dt);
+                                                     Integrator integrator, double dt,
+                                                     const AgentModel& model = {});
 
 }  // namespace dcoupling
