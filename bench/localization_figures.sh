@@ -31,7 +31,7 @@ errors "$work/track_nlos.dat" --track --inject-nlos 0.05
 
 gnuplot <<GP
 set terminal svg size 900,620 dynamic font 'sans,11' background '#ffffff'
-set output '$root/docs/localization_error.svg'
+set output '$work/localization_error.svg'
 set multiplot layout 2,1
 set grid
 set ylabel 'error (m)'
@@ -75,7 +75,7 @@ print(f"surveyed vs hand-surveyed after one rigid alignment: RMS {np.sqrt((d**2)
 PY
 gnuplot <<GP
 set terminal svg size 640,560 dynamic font 'sans,11' background '#ffffff'
-set output '$root/docs/survey_anchors.svg'
+set output '$work/survey_anchors.svg'
 set title 'Anchors: surveyed from the ranges alone (no prior, aligned once) and hand-surveyed'
 set size ratio -1
 set grid
@@ -86,4 +86,6 @@ plot '$work/anchors.dat' u 1:2 w p pt 6 ps 2 lw 2 lc rgb '#1f77b4' t 'hand-surve
      '' u 3:4 w p pt 2 ps 1.5 lw 2 lc rgb '#d62728' t 'surveyed (dcoupling survey)', \
      '' u 1:2:5 w labels offset 1.2,1.2 notitle
 GP
+# Both figures or neither: a failure above leaves docs/ as it was.
+mv "$work/localization_error.svg" "$work/survey_anchors.svg" "$root/docs/"
 echo "wrote docs/localization_error.svg docs/survey_anchors.svg"
