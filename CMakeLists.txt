@@ -11,6 +11,7 @@ option(DCOUPLING_BUILD_APPS "Build the dcoupling command-line program" ON)
 option(DCOUPLING_BUILD_BENCHMARKS "Build the Google Benchmark suite" OFF)
 option(DCOUPLING_BUILD_FUZZERS "Build the libFuzzer targets (clang only)" OFF)
 option(DCOUPLING_BUILD_IO "Build io, plot and experiments (yaml-cpp, nlohmann-json); OFF: the core alone" ON)
+option(DCOUPLING_UNITY_BUILD "Compile the libraries and the program as unity batches (faster cold builds)" OFF)
 option(BUILD_SHARED_LIBS "Build the libraries as shared objects (soname lib*.so.MAJOR.MINOR)" OFF)
 if(NOT DCOUPLING_BUILD_IO AND (DCOUPLING_BUILD_APPS OR DCOUPLING_BUILD_TESTS OR DCOUPLING_BUILD_FUZZERS
                                 OR DCOUPLING_BUILD_BENCHMARKS))
@@ -45,10 +46,14 @@ target_compile_options(dcoupling_warnings INTERFACE
   # GCC 12 reports std::string concatenations as overlapping memcpy (GCC PR 105329).
   $<$<CXX_COMPILER_ID:GNU>:-Wno-restrict>)
 
+# Unity batches for the libraries and the program only: tests, benchmarks and fuzzers keep
+# one translation unit per file (their helpers repeat names across files on purpose).
+set(CMAKE_UNITY_BUILD ${DCOUPLING_UNITY_BUILD})
 add_subdirectory(src)
 if(DCOUPLING_BUILD_APPS)
   add_subdirectory(apps)
 endif()
+set(CMAKE_UNITY_BUILD OFF)
 # Python package (python/): AUTO builds it when pybind11 and the interpreter's numpy are found.
 set(DCOUPLING_PYTHON AUTO CACHE STRING "Build the Python package: AUTO, ON or OFF")
 set_property(CACHE DCOUPLING_PYTHON PROPERTY STRINGS AUTO ON OFF)

@@ -3,7 +3,7 @@
 # Usage: bash scripts/install-deps.sh   (as root, or with sudo available)
 set -euo pipefail
 packages=(
-  build-essential cmake git pkg-config
+  build-essential cmake ninja-build git pkg-config
   libeigen3-dev libyaml-cpp-dev libcli11-dev nlohmann-json3-dev
   libgtest-dev libgmock-dev libbenchmark-dev
   gnuplot-nox python3 python3-numpy time

@@ -10,6 +10,9 @@
 
 namespace dcoupling::experiments {
 
+/// The paper's gain C = alpha I of every experiment.
+inline constexpr double kAlpha = -5.0;
+
 /// The renderer reproduce_all uses (its formats and its record of what was not drawn);
 /// experiments reach it through render_or_warn. nullptr restores the default.
 void use_renderer(plot::Renderer* renderer);

@@ -22,8 +22,6 @@
 namespace dcoupling::experiments {
 namespace {
 
-constexpr double kAlpha = -5.0;
-
 // Chosen here: an irregular pentagon about 40 units across (the paper's shape is not given).
 Eigen::MatrixXd pentagon() {
   Eigen::MatrixXd x(2, 5);

@@ -15,7 +15,6 @@
 namespace dcoupling::experiments {
 namespace {
 
-constexpr double kAlpha = -5.0;  // the paper's C = alpha I
 constexpr double kDt = 0.01;     // chosen here
 
 // Chosen here: three anchors around the origin, agents started on a ring of radius ~10.

@@ -12,11 +12,6 @@ constexpr double kInf = std::numeric_limits<double>::infinity();
 constexpr int kShapeAgents = 30;  // polygons through more agents are unreadable
 
 std::string num(double v) { return io::format_number(v); }
-std::string quoted(const std::string& s) {
-  std::string out = "'";
-  for (char c : s) out += c == '\'' ? std::string("''") : std::string(1, c);
-  return out + "'";
-}
 
 // Rows "coords... agent" (agent = column index), optionally closed into a polygon.
 std::string point_rows(const Eigen::MatrixXd& points, bool with_index, bool closed) {

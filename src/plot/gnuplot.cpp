@@ -14,12 +14,13 @@
 namespace dcoupling::plot {
 namespace fs = std::filesystem;
 
-namespace {
 std::string quoted(const std::string& s) {
   std::string out = "'";
   for (char c : s) out += c == '\'' ? std::string("''") : std::string(1, c);
   return out + "'";
 }
+
+namespace {
 
 std::string series_plot(const Figure& f) {
   std::ostringstream plot;

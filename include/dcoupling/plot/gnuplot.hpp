@@ -47,6 +47,9 @@ struct FigureFormats {
   static FigureFormats parse(const std::string& text);
 };
 
+/// `s` as a gnuplot single-quoted string ('' stands for one quote inside).
+std::string quoted(const std::string& s);
+
 /// The script text; it writes NAME.svg and NAME.png unless `svg_out`/`png_out` are defined
 /// (an empty name skips that format).
 std::string script(const Figure& figure);
