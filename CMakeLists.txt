@@ -46,14 +46,13 @@ target_compile_options(dcoupling_warnings INTERFACE
   # GCC 12 reports std::string concatenations as overlapping memcpy (GCC PR 105329).
   $<$<CXX_COMPILER_ID:GNU>:-Wno-restrict>)
 
-# Unity batches for the libraries and the program only: tests, benchmarks and fuzzers keep
-# one translation unit per file (their helpers repeat names across files on purpose).
-set(CMAKE_UNITY_BUILD ${DCOUPLING_UNITY_BUILD})
+# Unity batches (DCOUPLING_UNITY_BUILD) for the libraries and the program only: tests,
+# benchmarks and fuzzers keep one translation unit per file.
+include(cmake/UnityBatches.cmake)
 add_subdirectory(src)
 if(DCOUPLING_BUILD_APPS)
   add_subdirectory(apps)
 endif()
-set(CMAKE_UNITY_BUILD OFF)
 # Python package (python/): AUTO builds it when pybind11 and the interpreter's numpy are found.
 set(DCOUPLING_PYTHON AUTO CACHE STRING "Build the Python package: AUTO, ON or OFF")
 set_property(CACHE DCOUPLING_PYTHON PROPERTY STRINGS AUTO ON OFF)

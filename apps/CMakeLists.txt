@@ -49,3 +49,5 @@ if(DCOUPLING_HELP2MAN)
 else()
   message(STATUS "help2man not found: the dcoupling.1 man page is skipped (apt-get install help2man)")
 endif()
+
+dcoupling_unity_batches(dcoupling_cli dcoupling_mpi_cluster)

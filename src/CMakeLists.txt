@@ -106,3 +106,5 @@ add_library(dcoupling_experiments
 add_library(dcoupling::experiments ALIAS dcoupling_experiments)
 target_link_libraries(dcoupling_experiments PUBLIC dcoupling_plot PRIVATE $<BUILD_INTERFACE:dcoupling_warnings>)
 dcoupling_package_library(dcoupling_experiments COMPONENT experiments EXPORT_NAME experiments)
+
+dcoupling_unity_batches(dcoupling dcoupling_io dcoupling_survey dcoupling_plot dcoupling_experiments)
