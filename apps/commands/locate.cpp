@@ -23,6 +23,7 @@ struct LocateArgs {
   bool refine = false, skip_bad = false;
   double min_flatness = LocalizerOptions{}.min_flatness;
   bool track = false, smooth = false;
+  std::string smooth_covariance = "filtered";
   std::string robust = "on";
   double robust_threshold = LocalizerOptions{}.robust_threshold;
   std::optional<double> range_sigma;
@@ -97,6 +98,8 @@ int run_locate(const LocateArgs& args) {
   settings.localizer.robust_threshold = args.robust_threshold;
   settings.track = args.track || args.smooth;
   settings.smooth = args.smooth;
+  settings.smoothed_covariance =
+      args.smooth_covariance == "rts" ? io::SmoothedCovariance::rts : io::SmoothedCovariance::filtered;
   settings.tracker.process_noise = args.process_noise;
   settings.tracker.gate = args.gate;
   settings.tracker.robust_threshold = args.robust_threshold;
@@ -222,6 +225,11 @@ void register_locate(CLI::App& app, Action& action) {
                               "Track each tag with an EKF on the ranges (constant velocity, NLOS gate); adds vx,vy");
   auto* smooth = cmd->add_flag("--smooth", args->smooth,
                                "Track, then RTS-smooth each tag offline (rows written at the end of input)");
+  cmd->add_option("--smooth-covariance", args->smooth_covariance,
+                  "Covariance of smoothed fixes: filtered (the forward filter's, default: honest on real ranges, "
+                  "whose errors are correlated over seconds) or rts (the smoother's own, for white errors)")
+      ->check(CLI::IsMember({"filtered", "rts"}))
+      ->needs(smooth);
   track->excludes(refine);
   smooth->excludes(refine);
   cmd->add_option("--process-noise", args->process_noise,

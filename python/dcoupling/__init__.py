@@ -280,7 +280,7 @@ def _extra_range(extra):
 def locate(anchors, ranges, height=None, bias=None, dimension=None, refine=False, weights=None,
            epochs=None, times=None, min_flatness=0.05, skip_bad=False, robust=True, robust_threshold=0.5,
            range_sigma=None, track=False, smooth=False, process_noise=0.5, gate=3.0, inject_nlos=None,
-           nlos_seed=1, nlos_extra=(0.5, 3.0)):
+           nlos_seed=1, nlos_extra=(0.5, 3.0), smooth_covariance="filtered"):
     """Locate tags from ranges to known anchors, as ``dcoupling locate`` (same rows, same numbers).
 
     Single-epoch (default): one position per (epoch, tag) from the anchors that reported in
@@ -324,6 +324,9 @@ def locate(anchors, ranges, height=None, bias=None, dimension=None, refine=False
         (``--range-sigma``; default 0.09 single-epoch, 0.12 tracking).
     track, smooth : bool
         ``--track`` / ``--smooth`` (smooth implies track).
+    smooth_covariance : {"filtered", "rts"}
+        Covariance of smoothed fixes (``--smooth-covariance``): the forward filter's (default,
+        honest on real ranges) or the smoother's own (right for white range errors).
     process_noise : float
         Tracking: white-acceleration spectral density q, m^2/s^3 (``--process-noise``).
     gate : float
@@ -359,6 +362,9 @@ def locate(anchors, ranges, height=None, bias=None, dimension=None, refine=False
     args.robust, args.robust_threshold = bool(robust), float(robust_threshold)
     args.range_sigma = None if range_sigma is None else float(range_sigma)
     args.track, args.smooth = bool(track), bool(smooth)
+    if smooth_covariance not in ("filtered", "rts"):
+        raise ValueError(f"smooth_covariance: expected 'filtered' or 'rts', got {smooth_covariance!r}")
+    args.smooth_covariance = smooth_covariance
     args.process_noise, args.gate = float(process_noise), float(gate)
     if inject_nlos is not None:
         args.inject_nlos, args.nlos_seed = float(inject_nlos), int(nlos_seed)

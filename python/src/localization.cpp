@@ -44,6 +44,7 @@ struct LocateArgs {
   double robust_threshold = LocalizerOptions{}.robust_threshold;
   std::optional<double> range_sigma;
   bool track = false, smooth = false;
+  std::string smooth_covariance = "filtered";
   double process_noise = TrackerOptions{}.process_noise;
   double gate = TrackerOptions{}.gate;
   std::optional<double> inject_nlos;
@@ -69,6 +70,8 @@ py::tuple locate_csv(const std::string& anchors_csv, const std::string& ranges_c
     settings.localizer.robust_threshold = args.robust_threshold;
     settings.track = args.track || args.smooth;
     settings.smooth = args.smooth;
+    settings.smoothed_covariance =
+        args.smooth_covariance == "rts" ? io::SmoothedCovariance::rts : io::SmoothedCovariance::filtered;
     settings.tracker.process_noise = args.process_noise;
     settings.tracker.gate = args.gate;
     settings.tracker.robust_threshold = args.robust_threshold;
@@ -184,6 +187,7 @@ void init_localization(py::module_& m) {
       .def_readwrite("range_sigma", &LocateArgs::range_sigma)
       .def_readwrite("track", &LocateArgs::track)
       .def_readwrite("smooth", &LocateArgs::smooth)
+      .def_readwrite("smooth_covariance", &LocateArgs::smooth_covariance)
       .def_readwrite("process_noise", &LocateArgs::process_noise)
       .def_readwrite("gate", &LocateArgs::gate)
       .def_readwrite("inject_nlos", &LocateArgs::inject_nlos)

@@ -9,6 +9,9 @@
 #include "dcoupling/io/number_format.hpp"
 
 namespace dcoupling::io {
+
+const char* to_string(SmoothedCovariance c) { return c == SmoothedCovariance::rts ? "rts" : "filtered"; }
+
 namespace {
 
 void append_integer(std::string& out, std::int64_t value) {
@@ -95,6 +98,7 @@ LocateSummary locate_stream(const AnchorTable& anchors, IdIndex& tags, const Loc
   summary.has_error = columns.truth && (n == 2 || columns.truth_z);
   if (columns.truth && !summary.has_error) summary.error_note = "the ground truth has no gt_z: no error for a 3-D solve";
   summary.mode = settings.smooth ? "smooth" : track ? "track" : "single";
+  summary.smoothed_covariance = settings.smoothed_covariance;
   summary.robust = settings.localizer.robust;
   summary.nlos = settings.nlos;
   if (track) summary.tracker = tracker->options();
@@ -284,7 +288,7 @@ LocateSummary locate_stream(const AnchorTable& anchors, IdIndex& tags, const Loc
       rts_smooth(steps, smoothed, smoothed_cov);
       for (std::size_t j = 0; j < indices.size(); ++j) {
         kept[indices[j]].step.filtered = smoothed[j];
-        kept[indices[j]].step.filtered_cov = smoothed_cov[j];
+        if (settings.smoothed_covariance == SmoothedCovariance::rts) kept[indices[j]].step.filtered_cov = smoothed_cov[j];
       }
     }
     for (const Kept& k : kept) {
@@ -349,6 +353,7 @@ nlohmann::json to_json(const LocateSummary& s) {
                     {"range_sigma", s.tracker.range_sigma},
                     {"gate", s.tracker.gate},
                     {"restarts", s.track_restarts}};
+  if (s.mode == "smooth") j["smoothed_covariance"] = to_string(s.smoothed_covariance);
   if (s.nlos)
     j["nlos_injection"] = {{"fraction", s.nlos->fraction},
                            {"min_extra", s.nlos->min_extra},

@@ -60,9 +60,21 @@ TEST(TrackCli, TrackedFixesBeatSingleEpochWithAnHonestCovariance) {
   const double nees = track["nees"]["inside_95"];
   EXPECT_GT(nees, 0.80);
   EXPECT_LT(nees, 0.995);
-  const nlohmann::json smooth = locate_second_half(dir, bias, {"--smooth"});
+  std::string smoothed_rows, rts_rows;
+  const nlohmann::json smooth = locate_second_half(dir, bias, {"--smooth"}, &smoothed_rows);
   EXPECT_EQ(smooth["mode"], "smooth");
+  EXPECT_EQ(smooth["smoothed_covariance"], "filtered");
   EXPECT_LT(smooth["error"]["rmse"].get<double>(), rmse);
+  // The default keeps the filter's covariance: honest on these ranges (measured 0.977) ...
+  const double smoothed_nees = smooth["nees"]["inside_95"];
+  EXPECT_GT(smoothed_nees, 0.80);
+  EXPECT_LT(smoothed_nees, 0.995);
+  // ... where the smoother's own, right for white errors, is overconfident (measured 0.676).
+  const nlohmann::json rts = locate_second_half(dir, bias, {"--smooth", "--smooth-covariance", "rts"}, &rts_rows);
+  EXPECT_EQ(rts["smoothed_covariance"], "rts");
+  EXPECT_LT(rts["nees"]["inside_95"].get<double>(), 0.80);
+  EXPECT_EQ(rts["error"]["rmse"], smooth["error"]["rmse"]) << "the covariance choice moves no position";
+  EXPECT_NE(smoothed_rows, rts_rows);
 }
 
 TEST(TrackCli, NlosInjectionIsSeededAndTheRobustFixAndGateSurviveIt) {

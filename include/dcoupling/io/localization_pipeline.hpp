@@ -18,6 +18,15 @@ namespace dcoupling::io {
 
 using Warn = std::function<void(const std::string&)>;
 
+/// The covariance a smoothed fix reports. `rts` is the smoother's own, exact for white range
+/// errors; `filtered` keeps the forward filter's: on real UWB ranges the error left after
+/// the bias table is correlated over seconds (autocorrelation about 0.5 at 5 s on the
+/// committed recording), so the backward pass removes little of it while the RTS
+/// covariance shrinks about 2.7-fold and would claim an accuracy the fixes do not have
+/// (docs/localization.md). The filtered covariance bounds the smoothed one in the model.
+enum class SmoothedCovariance { filtered, rts };
+const char* to_string(SmoothedCovariance c);
+
 struct LocateSettings {
   LocalizerOptions localizer;
   const RangeBias* bias = nullptr;  ///< subtracted per (anchor, tag) when set
@@ -29,6 +38,7 @@ struct LocateSettings {
   bool track = false;
   /// With track: RTS-smooth each tag's track; the rows are then written at the end of input.
   bool smooth = false;
+  SmoothedCovariance smoothed_covariance = SmoothedCovariance::filtered;
   TrackerOptions tracker;
   /// Seeded extra NLOS length added to ranges after bias subtraction (measurements, tests).
   std::optional<NlosInjection> nlos;
@@ -61,6 +71,7 @@ struct LocateSummary {
   ErrorStatistics error;             ///< of x (refined with --refine)
   ErrorStatistics error_linear;      ///< of x_linear (with --refine)
   std::string mode = "single";       ///< "single", "track" or "smooth"
+  SmoothedCovariance smoothed_covariance = SmoothedCovariance::filtered;  ///< with smooth
   bool robust = false;
   std::uint64_t rejected_ranges = 0; ///< ranges the fixes did not use (robust test or gate)
   std::uint64_t injected_nlos = 0;
