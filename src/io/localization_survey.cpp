@@ -126,6 +126,7 @@ nlohmann::json survey_summary(const SurveySettings& settings, const SurveyInput&
   j["iterations"] = result.iterations;
   j["starts"] = result.starts;
   j["chosen_start"] = result.chosen_start;
+  j["refixes"] = result.refixes;
   j["converged"] = result.converged;
   j["termination"] = result.termination;
   j["seconds"] = result.seconds;

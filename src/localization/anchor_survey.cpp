@@ -130,6 +130,7 @@ bool SurveyOptions::is_valid(std::string* why) const {
   if (!(loss_scale > 0 && std::isfinite(loss_scale))) m = "loss scale: expected a finite number > 0 (metres), got " + std::to_string(loss_scale);
   else if (max_iterations < 1) m = "max iterations: expected >= 1, got " + std::to_string(max_iterations);
   else if (start_iterations < 1) m = "start iterations: expected >= 1, got " + std::to_string(start_iterations);
+  else if (refix_rounds < 0) m = "refix rounds: expected >= 0, got " + std::to_string(refix_rounds);
   else if (!(reject_factor > 0)) m = "reject factor: expected > 0, got " + std::to_string(reject_factor);
   else if (!(min_path_flatness >= 0 && min_path_flatness < 1)) m = "min path flatness: expected [0, 1), got " + std::to_string(min_path_flatness);
   if (!m.empty() && why) *why = m;
@@ -264,17 +265,14 @@ SurveyResult survey_anchors(const SurveyProblem& problem, const SurveyOptions& o
   };
   std::vector<Start> solved;
   std::vector<RangeMeasurement> epoch;
-  for (const Eigen::MatrixXd& start_anchors : starts) {
-    Eigen::MatrixXd anchors = start_anchors;
-    Eigen::MatrixXd positions = Eigen::MatrixXd::Zero(d, m);
-    // Every tag position by the robust single-epoch fix from these anchors.
+  // Every tag position by the robust single-epoch fix from `anchors`; where there is none,
+  // `positions` keeps what it held.
+  const auto fix_positions = [&](const Eigen::MatrixXd& anchors, Eigen::MatrixXd& positions) {
     try {
       LocalizerOptions lo;
       lo.min_flatness = 0.0;
       RangeLocalizer localizer(anchors, lo);
-      const Eigen::VectorXd centroid = anchors.rowwise().mean();
       for (int k = 0; k < m; ++k) {
-        positions.col(k) = centroid;
         if (!layout.included[k]) continue;
         if (options.cancelled()) break;  // a robust fix from poor starts can take milliseconds
         epoch.clear();
@@ -295,6 +293,11 @@ SurveyResult survey_anchors(const SurveyProblem& problem, const SurveyOptions& o
     } catch (const std::invalid_argument&) {
       // A degenerate start (MDS collapsed): positions at the centroid; the solve may still recover.
     }
+  };
+  for (const Eigen::MatrixXd& start_anchors : starts) {
+    Eigen::MatrixXd anchors = start_anchors;
+    Eigen::MatrixXd positions = anchors.rowwise().mean().replicate(1, m);
+    fix_positions(anchors, positions);
     to_gauge(anchors, positions, !problem.prior.has_value());
     Start s;
     s.anchors.assign(anchors.data(), anchors.data() + anchors.size());
@@ -338,9 +341,12 @@ SurveyResult survey_anchors(const SurveyProblem& problem, const SurveyOptions& o
   };
   ceres::Problem::Options problem_options;
   problem_options.loss_function_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
-  const auto solve = [&](Start& s, int iterations, std::unique_ptr<ceres::Problem>& kept) {
+  // anchors_held: only the tag positions move (each on its own: a cheap solve).
+  const auto solve = [&](Start& s, int iterations, std::unique_ptr<ceres::Problem>& kept, bool anchors_held = false) {
     auto cp = std::make_unique<ceres::Problem>(problem_options);
     build(s, *cp);
+    if (anchors_held)
+      for (int j = 0; j < p; ++j) cp->SetParameterBlockConstant(s.anchors.data() + static_cast<std::size_t>(j) * d);
     if (options.cancelled()) return;
     ceres::Solver::Options so;
     so.linear_solver_type = ceres::DENSE_SCHUR;
@@ -379,6 +385,31 @@ SurveyResult survey_anchors(const SurveyProblem& problem, const SurveyOptions& o
   Start& chosen = solved[static_cast<std::size_t>(best)];
   solve(chosen, options.max_iterations, final_problem);
   if (options.cancelled()) return cancelled();
+  // Tag positions started from poor anchors can stay in a local minimum of their own
+  // ranges and hold the anchors there (the usual 3-D failure). Fix them again from the
+  // solved anchors; when the refixed positions alone (anchors held) reach a cost lower by
+  // more than 0.1 % (a position in another basin, not the solver tolerance),
+  // some were trapped: solve everything from there, and repeat while the cost falls.
+  // Planar surveys skip it: a tag position's horizontal ranges to anchors around the room
+  // leave it one basin, and the check costs a fix pass and a solve over every position.
+  for (int round = 0; d == 3 && round < options.refix_rounds; ++round) {
+    Start again;
+    again.anchors = chosen.anchors;
+    Eigen::MatrixXd positions = Eigen::Map<const Eigen::MatrixXd>(chosen.positions.data(), d, m);
+    fix_positions(Eigen::Map<const Eigen::MatrixXd>(chosen.anchors.data(), d, p), positions);
+    again.positions.assign(positions.data(), positions.data() + positions.size());
+    std::unique_ptr<ceres::Problem> cp;
+    solve(again, options.max_iterations, cp, /*anchors_held=*/true);
+    if (options.cancelled()) return cancelled();
+    if (!(again.cost < chosen.cost * (1 - 1e-3))) break;
+    solve(again, options.max_iterations, cp);
+    if (options.cancelled()) return cancelled();
+    if (!(again.cost < chosen.cost * (1 - 1e-3))) break;
+    chosen.anchors = again.anchors;
+    chosen.positions = again.positions;
+    solve(chosen, options.max_iterations, final_problem);  // converged already: the problem for the covariance
+    ++result.refixes;
+  }
   result.starts = static_cast<int>(solved.size());
   result.chosen_start = best;
   result.iterations = static_cast<int>(chosen.summary.iterations.size()) - 1;

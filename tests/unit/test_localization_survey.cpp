@@ -79,8 +79,34 @@ TEST(AnchorSurvey, ExactPlanarRangesRecoverAnchorsUpToARigidMotionInTheGauge) {
   }
 }
 
-// 3-D from the bound-MDS starts alone can end in a local minimum (docs/localization.md):
-// the gauge is checked without a prior, recovery with a rough one (0.3 m).
+/// Largest difference between the two anchor sets' pairwise distances: zero exactly when
+/// they agree up to a rotation, translation or reflection (ranges cannot tell handedness).
+double distance_mismatch(const Eigen::MatrixXd& a, const Eigen::MatrixXd& b) {
+  double worst = 0;
+  for (Eigen::Index i = 0; i < a.cols(); ++i)
+    for (Eigen::Index j = i + 1; j < a.cols(); ++j)
+      worst = std::max(worst, std::abs((a.col(i) - a.col(j)).norm() - (b.col(i) - b.col(j)).norm()));
+  return worst;
+}
+
+// 3-D without a prior: the bound-MDS starts alone leave tag positions trapped in local
+// minima of their own ranges on many scenes (seed 4 among them); refixing them from the
+// solved anchors recovers these scenes exactly (docs/localization.md).
+TEST(AnchorSurvey, Exact3DRangesRecoverAnchorsWithoutAPrior) {
+  for (std::uint64_t seed : {4u, 5u, 6u}) {
+    const Scene s = make_scene(seed, 3, 7, 300, 0.0);
+    const SurveyResult r = survey_anchors(s.problem);
+    EXPECT_LT(r.residual_rms, 1e-6) << "seed " << seed;
+    EXPECT_LT(distance_mismatch(r.anchors, s.anchors), 1e-6) << "seed " << seed;
+    if (seed != 4) continue;
+    EXPECT_GE(r.refixes, 1);
+    SurveyOptions without;
+    without.refix_rounds = 0;
+    EXPECT_GT(survey_anchors(s.problem, without).residual_rms, 1e-3) << "the local minimum refixing escapes";
+  }
+}
+
+// The gauge without a prior; recovery in the truth's frame with a rough prior (0.3 m).
 TEST(AnchorSurvey, Exact3DRangesRecoverAnchors) {
   Scene s = make_scene(4, 3, 7, 300, 0.0);
   const SurveyResult r = survey_anchors(s.problem);
