@@ -151,6 +151,9 @@ def simulate(scenario, seed=None, record=True):
         error W (eq:formation_error), (steps,). ``metric_name`` is "V" or "W".
         ``recorded`` : homing only, (steps, m) bool: agents run and stop independently;
         where an agent has no sample (it had stopped) its entries are NaN.
+        ``states`` : (steps, m, c) the agent model's extra state, named by ``state_names``
+        as trajectory.csv's columns: ``vx, vy[, vz]`` (double integrator) or ``heading``
+        (unicycle, degrees); None for a single integrator.
         ``status`` : "converged", "max_time" or "diverged"; ``steps``, ``time``.
         ``summary`` : dict with exactly the keys and values of summary.json (built on
         first access, from the same function that writes the file).

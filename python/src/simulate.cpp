@@ -35,6 +35,10 @@ class FormationArrays final : public FormationObserver {
       if (with_estimates) estimates.reserve(samples * block);
     }
   }
+  // The model's state columns (velocities, headings), c x m: the (m, c) block numpy wants.
+  void on_state_columns(double /*time*/, const Eigen::MatrixXd& columns) override {
+    states.insert(states.end(), columns.data(), columns.data() + columns.size());
+  }
   void on_sample(double time, const Eigen::MatrixXd& X, const Eigen::MatrixXd* estimate, double w) override {
     t.push_back(io::rounded_time(time));  // as trajectory.csv writes t (15 significant digits)
     W.push_back(w);
@@ -42,7 +46,7 @@ class FormationArrays final : public FormationObserver {
     if (with_estimates_ && estimate) estimates.insert(estimates.end(), estimate->data(), estimate->data() + estimate->size());
   }
   bool with_estimates_;
-  std::vector<double> t, W, positions, estimates;
+  std::vector<double> t, W, positions, estimates, states;
 };
 
 // Homing agents run (and stop) independently: samples per agent, merged on a common t later.
@@ -56,6 +60,10 @@ class HomingArrays final : public HomingObserver {
         a.estimates.reserve(samples * static_cast<std::size_t>(n));
       }
   }
+  void on_state_columns(double /*time*/, int agent, const Eigen::VectorXd& columns) override {
+    Agent& a = agents_[static_cast<std::size_t>(agent)];
+    a.states.insert(a.states.end(), columns.data(), columns.data() + columns.size());
+  }
   void on_sample(double time, int agent, const Eigen::VectorXd& x, const Eigen::VectorXd& estimate,
                  double V) override {
     Agent& a = agents_[static_cast<std::size_t>(agent)];
@@ -65,7 +73,7 @@ class HomingArrays final : public HomingObserver {
     a.estimates.insert(a.estimates.end(), estimate.data(), estimate.data() + estimate.size());
   }
   struct Agent {
-    std::vector<double> t, V, positions, estimates;
+    std::vector<double> t, V, positions, estimates, states;
   };
   std::vector<Agent> agents_;
   int n_;
@@ -90,7 +98,8 @@ py::object json_to_python(const nlohmann::json& j) {
 
 /// What simulate() returns: arrays filled during the run, the summary built on request.
 struct Result {
-  py::object t, positions, estimates, metric, recorded;
+  py::object t, positions, estimates, metric, recorded, states;
+  std::vector<std::string> state_names;  ///< AgentModel::state_column_names: vx, vy[, vz] or heading
   std::string status, metric_name;
   std::int64_t steps = 0;
   double time = 0.0;
@@ -173,6 +182,7 @@ Result simulate_formation_arrays(std::shared_ptr<const Scenario> scenario, bool 
   r.time = io::rounded_time(out.result.time);  // as summary.json writes it
   r.metric_name = "W";
   const py::ssize_t m = out.problem->agent_count(), n = out.problem->dimension();
+  r.state_names = out.problem->model.state_column_names(static_cast<int>(n));
   if (out.arrays) {
     FormationArrays& a = *out.arrays;
     const py::ssize_t samples = static_cast<py::ssize_t>(a.t.size());
@@ -180,8 +190,10 @@ Result simulate_formation_arrays(std::shared_ptr<const Scenario> scenario, bool 
     r.metric = adopt(std::move(a.W), {samples});
     r.positions = adopt(std::move(a.positions), {samples, m, n});
     r.estimates = a.with_estimates_ ? py::object(adopt(std::move(a.estimates), {samples, m, n})) : py::none();
+    const auto c = static_cast<py::ssize_t>(r.state_names.size());
+    r.states = c ? py::object(adopt(std::move(a.states), {samples, m, c})) : py::none();
   } else {
-    r.t = r.metric = r.positions = r.estimates = py::none();
+    r.t = r.metric = r.positions = r.estimates = r.states = py::none();
   }
   r.recorded = py::none();
   r.run = FormationRun{std::move(scenario), std::move(out.problem), std::move(out.start), std::move(out.result)};
@@ -210,6 +222,7 @@ Result simulate_homing_arrays(std::shared_ptr<const Scenario> scenario, bool rec
   r.steps = out.result.steps;
   r.time = io::rounded_time(out.result.time);  // as summary.json writes it
   r.metric_name = "V";
+  r.state_names = out.prepared->problem.model.state_column_names(scenario->homing.dimension());
   if (out.arrays) {
     // The common time axis: every sample time of any agent. Agents that have stopped (or,
     // with record_every > 1, one that stopped between two recorded steps) are NaN there.
@@ -221,7 +234,9 @@ Result simulate_homing_arrays(std::shared_ptr<const Scenario> scenario, bool rec
     t.erase(std::unique(t.begin(), t.end()), t.end());
     const std::size_t samples = t.size();
     const double nan = std::numeric_limits<double>::quiet_NaN();
+    const std::size_t c = r.state_names.size();
     std::vector<double> positions(samples * count * n, nan), estimates(samples * count * n, nan), V(samples * count, nan);
+    std::vector<double> states(samples * count * c, nan);
     std::vector<bool> mask(samples * count, false);
     for (std::size_t k = 0; k < count; ++k) {
       const auto& a = agents[k];
@@ -231,6 +246,7 @@ Result simulate_homing_arrays(std::shared_ptr<const Scenario> scenario, bool rec
         const std::size_t cell = row * count + k;
         std::copy_n(a.positions.begin() + static_cast<std::ptrdiff_t>(s * n), n, positions.begin() + static_cast<std::ptrdiff_t>(cell * n));
         std::copy_n(a.estimates.begin() + static_cast<std::ptrdiff_t>(s * n), n, estimates.begin() + static_cast<std::ptrdiff_t>(cell * n));
+        if (c) std::copy_n(a.states.begin() + static_cast<std::ptrdiff_t>(s * c), c, states.begin() + static_cast<std::ptrdiff_t>(cell * c));
         V[cell] = a.V[s];
         mask[cell] = true;
       }
@@ -239,13 +255,14 @@ Result simulate_homing_arrays(std::shared_ptr<const Scenario> scenario, bool rec
     r.t = adopt(std::move(t), {S});
     r.positions = adopt(std::move(positions), {S, A, N});
     r.estimates = adopt(std::move(estimates), {S, A, N});
+    r.states = c ? py::object(adopt(std::move(states), {S, A, static_cast<py::ssize_t>(c)})) : py::none();
     r.metric = adopt(std::move(V), {S, A});
     py::array_t<bool> recorded({S, A});
     bool* flags = recorded.mutable_data();
     for (std::size_t i = 0; i < mask.size(); ++i) flags[i] = mask[i];
     r.recorded = recorded;
   } else {
-    r.t = r.metric = r.positions = r.estimates = r.recorded = py::none();
+    r.t = r.metric = r.positions = r.estimates = r.recorded = r.states = py::none();
   }
   r.run = HomingRun{std::move(scenario), std::move(out.prepared), std::move(out.result)};
   return r;
@@ -271,9 +288,13 @@ void init_simulate(py::module_& m) {
   py::class_<Result>(m, "Result", R"(
 What dcoupling.simulate returns (see help(dcoupling.simulate)): t (steps,), positions and
 estimates (steps, m, n), metric (homing V (steps, m), formation W (steps,)), metric_name,
-recorded (homing, (steps, m) bool), status, steps, time, and summary (summary.json as a dict,
-built on first access).
+recorded (homing, (steps, m) bool), states (steps, m, c) with state_names (the agent model's
+trajectory.csv columns: vx, vy[, vz] for a double integrator, heading in degrees for a
+unicycle; None for a single integrator), status, steps, time, and summary (summary.json as a
+dict, built on first access).
 )")
+      .def_readonly("states", &Result::states)
+      .def_readonly("state_names", &Result::state_names)
       .def_readonly("t", &Result::t)
       .def_readonly("positions", &Result::positions)
       .def_readonly("estimates", &Result::estimates)

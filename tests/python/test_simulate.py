@@ -144,3 +144,29 @@ def test_arrays_are_owned_and_writable():
     for a in (r.t, r.positions, r.estimates, r.metric):
         assert a.flags.c_contiguous and a.flags.writeable and a.flags.owndata is False  # handed over, not copied
         assert a.dtype == np.float64
+
+
+def test_double_integrator_states_are_the_velocity_the_positions_follow():
+    # Euler: x_{i+1} = x_i + dt v_i exactly, v from the recorded states (an identity, not a fit).
+    s = dcoupling.scenario_from_dict(formation_dict(agent_model={"dynamics": "double-integrator", "damping": 3.0}))
+    r = dcoupling.simulate(s)
+    assert r.state_names == ["vx", "vy"] and r.states.shape == (51, 5, 2)
+    np.testing.assert_array_equal(r.states[0], np.zeros((5, 2)))  # starts at rest
+    np.testing.assert_allclose(r.positions[1:], r.positions[:-1] + 0.02 * r.states[:-1], rtol=0, atol=1e-12)
+    assert np.abs(r.states[-1]).max() > 0.1
+    h = dcoupling.simulate(dcoupling.scenario_from_dict(homing_dict(agent_model={"dynamics": "double-integrator",
+                                                                                 "damping": 2.0})))
+    assert h.state_names == ["vx", "vy"] and h.states.shape == h.positions.shape
+    np.testing.assert_allclose(h.positions[1:], h.positions[:-1] + 0.01 * h.states[:-1], rtol=0, atol=1e-12)
+
+
+def test_unicycle_heading_and_single_integrator_has_no_states():
+    d = homing_dict(agent_model={"dynamics": "unicycle", "offset": 0.2})
+    d["agents"][0]["heading"] = 90
+    r = dcoupling.simulate(dcoupling.scenario_from_dict(d))
+    assert r.state_names == ["heading"] and r.states.shape == r.metric.shape + (1,)
+    assert r.states[0, 0, 0] == pytest.approx(90) and r.states[0, 1, 0] == 0
+    # The heading turns toward the commanded motion: agent 0 leaves facing +y, its path bends.
+    assert abs(r.states[-1, 0, 0] - 90) > 1
+    plain = dcoupling.simulate(dcoupling.scenario_from_dict(homing_dict()))
+    assert plain.states is None and plain.state_names == []
