@@ -39,14 +39,16 @@ void run(std::uint8_t mode, std::string_view text) {
       settings.track = (mode & 64) != 0;
       settings.smooth = settings.track && (mode & 128) != 0;
       settings.localizer.refine = !settings.track && (mode & 8);
-      settings.localizer.robust = (mode & 128) == 0;
+      // Bit 4, independent of the others here (each value of bits 8-128 has modes with
+      // mode % 5 in {0, 1} with bit 4 set and clear): robust on and off with every mode.
+      settings.localizer.robust = (mode & 4) == 0;
       if (mode & 16) {  // planar with known height; else a free 3-D solve (anchor 5 is high)
         settings.localizer.dimension = 2;
         settings.localizer.tag_height = 0.96;
       }
       if (mode & 32) settings.window.first = 2;
       NullSink sink;
-      io::BadRowPolicy policy(mode % 5 == 1, [](const std::string&) {});
+      io::BadRowPolicy policy(mode % 5 == 1, [](const std::string&) {});  // case 1: --skip-bad
       io::locate_stream(anchors(), tags, settings, scanner, sink, policy, [](const std::string&) {});
       break;
     }
