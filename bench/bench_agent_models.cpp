@@ -1,0 +1,84 @@
+// The formation step for each agent model (issue: robots): simulate_formation over a fixed
+// number of Euler steps, m agents on a ring (n = 2), distance-coupled law, for the single
+// integrator (the paper's), the double integrator and the unicycle. Per step, so the three
+// are directly comparable; target: double integrator and unicycle within 1.3x of the
+// single integrator at m = 1024. Exact ranges use the affine fast path (c), O(m n^2): the
+// body's share is largest there; noisy ranges (b), O(m^2 n), are the realistic case.
+#include <benchmark/benchmark.h>
+
+#include <cmath>
+
+#include "dcoupling/sim/formation_scenario.hpp"
+#include "dcoupling/sim/formation_simulation.hpp"
+#include "statistics.hpp"
+
+using namespace dcoupling;
+
+namespace {
+
+constexpr int kSteps = 20;
+
+AgentModel model_of(int which) {
+  AgentModel model;
+  if (which == 1) {
+    model.dynamics = AgentDynamics::double_integrator;
+    model.damping = 3.0 * Eigen::MatrixXd::Identity(2, 2);
+  } else if (which == 2) {
+    model.dynamics = AgentDynamics::unicycle;
+    model.offset = 0.2;
+  }
+  return model;
+}
+
+FormationScenario ring(int m, int which, bool noisy) {
+  FormationScenario s;
+  s.formation.resize(2, m);
+  for (int k = 0; k < m; ++k) {
+    const double angle = 6.283185307179586 * k / m;
+    s.formation(0, k) = 10.0 * std::cos(angle);
+    s.formation(1, k) = 10.0 * std::sin(angle);
+  }
+  s.gain = -1.0 * Eigen::MatrixXd::Identity(2, 2);
+  s.pairs = PairSet::all_pairs();
+  s.start.perturbation = 1.0;
+  if (noisy) s.noise = NoiseModel::uniform(0.1);
+  s.model = model_of(which);
+  if (which == 2) s.start.headings = Eigen::VectorXd::LinSpaced(m, 0.0, 6.0);
+  return s;
+}
+
+// state.range(0) = m, range(1) = model (0 single, 1 double, 2 unicycle).
+void run(benchmark::State& state, bool noisy) {
+  const int m = static_cast<int>(state.range(0));
+  const FormationScenario scenario = ring(m, static_cast<int>(state.range(1)), noisy);
+  const FormationProblem problem = prepare_formation(scenario);
+  const Eigen::MatrixXd start = formation_start(scenario, 1);
+  SimulationOptions options;
+  options.dt = 0.01;
+  options.duration = kSteps * options.dt;
+  options.converged_below = 0.0;
+  for (auto _ : state) {
+    const FormationResult r = simulate_formation(problem, start, options, 1);
+    benchmark::DoNotOptimize(r.final_W);
+  }
+  state.counters["step_ns"] =
+      benchmark::Counter(static_cast<double>(kSteps) * 1e-9, benchmark::Counter::kIsIterationInvariantRate |
+                                                                 benchmark::Counter::kInvert);
+  state.SetLabel(scenario.model.is_single_integrator() ? "single-integrator"
+                                                       : std::string(to_string(scenario.model.dynamics)));
+}
+
+void BM_ModelStep_Exact(benchmark::State& state) { run(state, false); }
+void BM_ModelStep_Noisy(benchmark::State& state) { run(state, true); }
+
+void sizes(benchmark::internal::Benchmark* b) {
+  for (int m : {64, 256, 1024})
+    for (int model : {0, 1, 2}) b->Args({m, model});
+}
+
+BENCHMARK(BM_ModelStep_Exact)->Apply(sizes)->Unit(benchmark::kMicrosecond)->Apply(bench::add_min_max);
+BENCHMARK(BM_ModelStep_Noisy)->Apply(sizes)->Unit(benchmark::kMillisecond)->Apply(bench::add_min_max);
+
+}  // namespace
+
+BENCHMARK_MAIN();
