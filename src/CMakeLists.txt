@@ -61,7 +61,9 @@ add_library(dcoupling_io
   io/scenario.cpp
   io/homing_output.cpp
   io/csv_stream.cpp
-  io/localization_csv.cpp
+  io/anchor_tables.cpp
+  io/ranges_reader.cpp
+  io/epoch_assembler.cpp
   io/localization_pipeline.cpp
   io/localization_survey.cpp
   io/formation_scenario.cpp

@@ -1,0 +1,72 @@
+#pragma once
+/// The side tables of range-only localization: anchors `anchor_id,x,y[,z]`, per-pair bias
+/// `anchor_id,tag_id,bias[,n,mad]` (`dcoupling calibrate` writes all five, the reader needs
+/// the first three), per-anchor weights `anchor_id,sigma`, anchor-to-anchor ranges
+/// `anchor_a,anchor_b,range`; and the id tables they share with the ranges reader.
+/// Columns are looked up by header name (any order, extra columns ignored); bad input is an
+/// InputError "FILE:LINE:COL: column: expected ..., got ..." (docs/localization.md).
+#include <Eigen/Core>
+#include <functional>
+#include <span>
+#include <string>
+#include <string_view>
+#include <unordered_map>
+#include <vector>
+
+#include "dcoupling/io/csv_stream.hpp"
+#include "dcoupling/localization/anchor_survey.hpp"
+#include "dcoupling/localization/range_bias.hpp"
+
+namespace dcoupling::io {
+
+/// Exact-text id -> index lookup (ids are compared as written: "7" and "07" differ).
+class IdIndex {
+ public:
+  /// Index of `id`, or -1.
+  int find(std::string_view id) const;
+  /// Adds `id` if new; returns its index.
+  int intern(std::string_view id);
+  const std::string& id(int index) const { return ids_[static_cast<std::size_t>(index)]; }
+  int size() const { return static_cast<int>(ids_.size()); }
+
+ private:
+  struct Hash {
+    using is_transparent = void;
+    std::size_t operator()(std::string_view s) const noexcept { return std::hash<std::string_view>{}(s); }
+  };
+  std::vector<std::string> ids_;
+  std::unordered_map<std::string, int, Hash, std::equal_to<>> index_;
+};
+
+struct AnchorTable {
+  std::string file;
+  IdIndex ids;
+  Eigen::MatrixXd positions;  ///< 2 or 3 rows (3 when the file has a z column), one column per anchor
+  int dimension() const { return static_cast<int>(positions.rows()); }
+  int count() const { return static_cast<int>(positions.cols()); }
+  /// "0, 1, 2, ..., 7" for messages.
+  std::string describe_ids() const;
+};
+
+AnchorTable read_anchors_csv(const std::string& path);
+AnchorTable parse_anchors_csv(ByteSource& source, const std::string& name);
+
+/// Bias per (anchor, tag); tags are interned into `tags` (shared with the ranges reader).
+RangeBias read_bias_csv(const std::string& path, const AnchorTable& anchors, IdIndex& tags);
+RangeBias parse_bias_csv(ByteSource& source, const std::string& name, const AnchorTable& anchors, IdIndex& tags);
+
+/// One sigma per anchor, in anchor order; every anchor must have one.
+std::vector<double> read_weights_csv(const std::string& path, const AnchorTable& anchors);
+std::vector<double> parse_weights_csv(ByteSource& source, const std::string& name, const AnchorTable& anchors);
+
+/// Anchor-to-anchor ranges `anchor_a,anchor_b,range` (dcoupling survey --anchor-ranges);
+/// ids must be in `anchors`.
+std::vector<AnchorToAnchorRange> read_anchor_ranges_csv(const std::string& path, const IdIndex& anchors);
+std::vector<AnchorToAnchorRange> parse_anchor_ranges_csv(ByteSource& source, const std::string& name,
+                                                        const IdIndex& anchors);
+
+/// `anchor_id,tag_id,bias,n,mad` rows (bias and mad in metres, shortest round-trip text).
+std::string format_bias_csv(std::span<const BiasCalibrator::PairBias> pairs, const AnchorTable& anchors,
+                            const IdIndex& tags);
+
+}  // namespace dcoupling::io

@@ -1,0 +1,199 @@
+#include "dcoupling/io/anchor_tables.hpp"
+
+#include <cmath>
+#include <stdexcept>
+
+#include "csv_columns.hpp"
+#include "dcoupling/io/number_format.hpp"
+
+namespace dcoupling::io {
+
+using csv_detail::finite_number;
+using csv_detail::Header;
+using csv_detail::known_anchor;
+using csv_detail::wrong_field_count;
+
+int IdIndex::find(std::string_view id) const {
+  const auto it = index_.find(id);
+  return it == index_.end() ? -1 : it->second;
+}
+
+int IdIndex::intern(std::string_view id) {
+  const auto it = index_.find(id);
+  if (it != index_.end()) return it->second;
+  const int index = size();
+  ids_.emplace_back(id);
+  index_.emplace(ids_.back(), index);
+  return index;
+}
+
+std::string AnchorTable::describe_ids() const {
+  std::string s;
+  const int n = count();
+  for (int i = 0; i < n; ++i) {
+    if (n > 12 && i == 10) {
+      s += ", ..., " + ids.id(n - 1);
+      break;
+    }
+    s += (i ? ", " : "") + ids.id(i);
+  }
+  return s;
+}
+
+AnchorTable read_anchors_csv(const std::string& path) {
+  FileSource source(path);
+  return parse_anchors_csv(source, path);
+}
+
+AnchorTable parse_anchors_csv(ByteSource& source, const std::string& name) {
+  CsvScanner scanner(source, name);
+  const Header header(scanner, "anchor_id,x,y[,z]");
+  const int id_col = header.require("anchor_id");
+  const int coord[3] = {header.require("x"), header.require("y"), header.find("z")};
+  const int dimension = coord[2] >= 0 ? 3 : 2;
+  AnchorTable table;
+  table.file = name;
+  std::vector<Eigen::Vector3d> points;
+  std::vector<int> lines;
+  while (scanner.next()) {
+    if (scanner.field_count() != header.count()) throw wrong_field_count(scanner, header.count());
+    const std::string_view id = scanner.field(static_cast<std::size_t>(id_col));
+    if (id.empty()) throw InputError(scanner.where(static_cast<std::size_t>(id_col)), "anchor_id", "an id", "an empty field");
+    const int existing = table.ids.find(id);
+    if (existing >= 0)
+      throw InputError(scanner.where(static_cast<std::size_t>(id_col)), "anchor_id", "each anchor id once",
+                       quote_field(id) + " again (first on line " + std::to_string(lines[static_cast<std::size_t>(existing)]) + ")");
+    Eigen::Vector3d p = Eigen::Vector3d::Zero();
+    static const char* const names[3] = {"x", "y", "z"};
+    for (int k = 0; k < dimension; ++k) p[k] = finite_number(scanner, coord[k], names[k]);
+    table.ids.intern(id);
+    points.push_back(p);
+    lines.push_back(scanner.line());
+  }
+  if (points.empty()) throw InputError(SourceLocation{name, 0, 0}, "", "at least one anchor", "none");
+  table.positions.resize(dimension, static_cast<Eigen::Index>(points.size()));
+  for (std::size_t j = 0; j < points.size(); ++j)
+    table.positions.col(static_cast<Eigen::Index>(j)) = points[j].head(dimension);
+  return table;
+}
+
+RangeBias read_bias_csv(const std::string& path, const AnchorTable& anchors, IdIndex& tags) {
+  FileSource source(path);
+  return parse_bias_csv(source, path, anchors, tags);
+}
+
+RangeBias parse_bias_csv(ByteSource& source, const std::string& name, const AnchorTable& anchors, IdIndex& tags) {
+  CsvScanner scanner(source, name);
+  const Header header(scanner, "anchor_id,tag_id,bias");
+  const int anchor_col = header.require("anchor_id");
+  const int tag_col = header.require("tag_id");
+  const int bias_col = header.require("bias");
+  RangeBias bias(anchors.count());
+  std::map<std::pair<int, int>, int> first_line;
+  while (scanner.next()) {
+    if (scanner.field_count() != header.count()) throw wrong_field_count(scanner, header.count());
+    const int anchor = known_anchor(scanner, anchor_col, anchors);
+    const int tag = tags.intern(scanner.field(static_cast<std::size_t>(tag_col)));
+    const double value = finite_number(scanner, bias_col, "bias");
+    const auto [it, fresh] = first_line.emplace(std::make_pair(anchor, tag), scanner.line());
+    if (!fresh)
+      throw InputError(scanner.where(static_cast<std::size_t>(anchor_col)), "anchor_id",
+                       "each (anchor_id, tag_id) once",
+                       "anchor '" + anchors.ids.id(anchor) + "', tag '" + tags.id(tag) + "' again (first on line " +
+                           std::to_string(it->second) + ")");
+    bias.set(anchor, tag, value);
+  }
+  return bias;
+}
+
+std::vector<double> read_weights_csv(const std::string& path, const AnchorTable& anchors) {
+  FileSource source(path);
+  return parse_weights_csv(source, path, anchors);
+}
+
+std::vector<double> parse_weights_csv(ByteSource& source, const std::string& name, const AnchorTable& anchors) {
+  CsvScanner scanner(source, name);
+  const Header header(scanner, "anchor_id,sigma");
+  const int anchor_col = header.require("anchor_id");
+  const int sigma_col = header.require("sigma");
+  std::vector<double> sigma(static_cast<std::size_t>(anchors.count()), std::numeric_limits<double>::quiet_NaN());
+  std::vector<int> line_of(sigma.size(), 0);
+  while (scanner.next()) {
+    if (scanner.field_count() != header.count()) throw wrong_field_count(scanner, header.count());
+    const int anchor = known_anchor(scanner, anchor_col, anchors);
+    const double value = finite_number(scanner, sigma_col, "sigma");
+    if (!(value > 0))
+      throw InputError(scanner.where(static_cast<std::size_t>(sigma_col)), "sigma", "a standard deviation > 0",
+                       quote_field(scanner.field(static_cast<std::size_t>(sigma_col))));
+    auto& line = line_of[static_cast<std::size_t>(anchor)];
+    if (line)
+      throw InputError(scanner.where(static_cast<std::size_t>(anchor_col)), "anchor_id", "each anchor once",
+                       "anchor '" + anchors.ids.id(anchor) + "' again (first on line " + std::to_string(line) + ")");
+    line = scanner.line();
+    sigma[static_cast<std::size_t>(anchor)] = value;
+  }
+  std::string missing;
+  for (std::size_t a = 0; a < sigma.size(); ++a)
+    if (std::isnan(sigma[a])) missing += (missing.empty() ? "" : ", ") + anchors.ids.id(static_cast<int>(a));
+  if (!missing.empty())
+    throw InputError(SourceLocation{name, 0, 0}, "sigma", "a sigma for every anchor in " + anchors.file,
+                     "none for anchor(s) " + missing);
+  return sigma;
+}
+
+std::string format_bias_csv(std::span<const BiasCalibrator::PairBias> pairs, const AnchorTable& anchors,
+                            const IdIndex& tags) {
+  std::string out = "anchor_id,tag_id,bias,n,mad\n";
+  for (const auto& p : pairs) {
+    out += anchors.ids.id(p.anchor);
+    out += ',';
+    out += tags.id(p.tag);
+    out += ',';
+    append_number(out, p.bias);
+    out += ',';
+    out += std::to_string(p.samples);
+    out += ',';
+    append_number(out, p.spread);
+    out += '\n';
+  }
+  return out;
+}
+
+std::vector<AnchorToAnchorRange> read_anchor_ranges_csv(const std::string& path, const IdIndex& anchors) {
+  FileSource source(path);
+  return parse_anchor_ranges_csv(source, path, anchors);
+}
+
+std::vector<AnchorToAnchorRange> parse_anchor_ranges_csv(ByteSource& source, const std::string& name,
+                                                        const IdIndex& anchors) {
+  CsvScanner scanner(source, name);
+  const Header header(scanner, "anchor_a,anchor_b,range");
+  const int a = header.require("anchor_a"), b = header.require("anchor_b"), r = header.require("range");
+  std::vector<AnchorToAnchorRange> out;
+  std::string known;
+  for (int i = 0; i < anchors.size(); ++i) known += (i ? ", " : "") + anchors.id(i);
+  while (scanner.next()) {
+    if (scanner.field_count() != header.count()) throw wrong_field_count(scanner, header.count());
+    AnchorToAnchorRange row;
+    int* ends[2] = {&row.first, &row.second};
+    const int cols[2] = {a, b};
+    const char* names[2] = {"anchor_a", "anchor_b"};
+    for (int k = 0; k < 2; ++k) {
+      const auto i = static_cast<std::size_t>(cols[k]);
+      *ends[k] = anchors.find(scanner.field(i));
+      if (*ends[k] < 0)
+        throw InputError(scanner.where(i), names[k], "one of the anchors in the ranges (" + known + ")",
+                         quote_field(scanner.field(i)));
+    }
+    if (row.first == row.second)
+      throw InputError(scanner.where(static_cast<std::size_t>(b)), "anchor_b", "an anchor other than anchor_a",
+                       quote_field(scanner.field(static_cast<std::size_t>(b))));
+    const auto ri = static_cast<std::size_t>(r);
+    if (!parse_number(scanner.field(ri), row.range) || !std::isfinite(row.range) || row.range < 0)
+      throw InputError(scanner.where(ri), "range", "a finite number >= 0 (metres)", quote_field(scanner.field(ri)));
+    out.push_back(row);
+  }
+  return out;
+}
+
+}  // namespace dcoupling::io
