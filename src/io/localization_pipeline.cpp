@@ -71,6 +71,264 @@ std::uint64_t LocateSummary::skipped() const {
   return n;
 }
 
+namespace {
+
+/// The output rows and what they add up to: CSV text (flushed in 64 KiB pieces), the error
+/// and NEES statistics against the ground truth, the rejected-range count.
+class FixRows {
+ public:
+  FixRows(int dimension, const IdIndex& tags, LocateSummary& summary, ByteSink& out, std::string header)
+      : n_(dimension), tags_(tags), summary_(summary), out_(out), buffer_(std::move(header)),
+        nees_bound_(chi2_95(dimension)) {}
+
+  /// One row; velocity and linear may be null.
+  template <class Position, class Velocity, class Covariance>
+  void write(double t, std::int64_t epoch, int tag, const Position& x, const SolvedPosition* linear,
+             const Velocity* velocity, const Covariance& cov, int rejected, bool has_truth,
+             const Eigen::Vector3d& truth) {
+    append_number(buffer_, t);
+    buffer_ += ',';
+    append_integer(buffer_, epoch);
+    buffer_ += ',';
+    buffer_ += tags_.id(tag);
+    for (int k = 0; k < n_; ++k) {
+      buffer_ += ',';
+      append_number(buffer_, x[k]);
+    }
+    if (linear) append_coordinates(buffer_, *linear);
+    if (velocity)
+      for (int k = 0; k < n_; ++k) {
+        buffer_ += ',';
+        append_number(buffer_, (*velocity)[k]);
+      }
+    for (int i = 0; i < n_; ++i)
+      for (int j = i; j < n_; ++j) {
+        buffer_ += ',';
+        append_number(buffer_, cov(i, j));
+      }
+    buffer_ += ',';
+    append_integer(buffer_, rejected);
+    summary_.rejected_ranges += static_cast<std::uint64_t>(rejected);
+    if (summary_.has_error) {
+      buffer_ += ',';
+      if (has_truth) {
+        Eigen::Matrix<double, Eigen::Dynamic, 1, 0, 3, 1> e(n_);
+        for (int k = 0; k < n_; ++k) e[k] = x[k] - truth[k];
+        const double err = e.norm();
+        append_number(buffer_, err);
+        errors_.push_back(err);
+        add_nees(e, cov);
+        if (linear) {
+          const double err_linear = (*linear - truth.head(n_)).norm();
+          buffer_ += ',';
+          append_number(buffer_, err_linear);
+          errors_linear_.push_back(err_linear);
+        }
+      } else if (linear) {
+        buffer_ += ',';
+      }
+    }
+    buffer_ += '\n';
+  }
+
+  void flush_if_large() {
+    if (buffer_.size() >= (std::size_t{1} << 16)) flush();
+  }
+  void flush() {
+    if (!buffer_.empty()) out_.write(buffer_);
+    buffer_.clear();
+  }
+  /// Error and NEES statistics into the summary.
+  void summarize() {
+    if (summary_.nees_count) {
+      summary_.nees_inside_95 = static_cast<double>(nees_inside_) / static_cast<double>(summary_.nees_count);
+      summary_.nees_mean = nees_sum_ / static_cast<double>(summary_.nees_count);
+    }
+    summary_.error = summarize_errors(std::move(errors_));
+    summary_.error_linear = summarize_errors(std::move(errors_linear_));
+  }
+
+ private:
+  template <class Error, class Covariance>
+  void add_nees(const Error& e, const Covariance& cov) {
+    PositionCovariance c(n_, n_);
+    for (int i = 0; i < n_; ++i)
+      for (int j = 0; j < n_; ++j) c(i, j) = cov(i, j);
+    const Eigen::LDLT<PositionCovariance> ldlt(c);
+    if (ldlt.info() != Eigen::Success || !ldlt.isPositive()) return;
+    const double nees = e.dot(ldlt.solve(e));
+    if (!std::isfinite(nees)) return;
+    ++summary_.nees_count;
+    nees_sum_ += nees;
+    if (nees <= nees_bound_) ++nees_inside_;
+  }
+
+  int n_;
+  const IdIndex& tags_;
+  LocateSummary& summary_;
+  ByteSink& out_;
+  std::string buffer_;
+  double nees_bound_;
+  std::vector<double> errors_, errors_linear_;
+  double nees_sum_ = 0;
+  std::uint64_t nees_inside_ = 0;
+};
+
+/// One run of `locate` over a ranges stream: each (epoch, tag) gets its bias subtracted,
+/// optional NLOS injected, and a single-epoch fix or a tracker update; smoothing waits for
+/// the end of input.
+class LocateRun {
+ public:
+  LocateRun(const AnchorTable& anchors, IdIndex& tags, const LocateSettings& settings, const Warn& warn,
+            LocateSummary& summary, FixRows& rows, RangeLocalizer& localizer, RangeTracker* tracker)
+      : anchors_(anchors), tags_(tags), settings_(settings), warn_(warn), summary_(summary), rows_(rows),
+        localizer_(localizer), tracker_(tracker), n_(localizer.solve_dimension()),
+        refine_(settings.localizer.refine && tracker == nullptr) {
+    corrected_.reserve(static_cast<std::size_t>(anchors.count()));
+    if (settings.nlos) injector_.emplace(*settings.nlos);
+  }
+
+  void on_epoch(const CompletedEpoch& epoch) {
+    for (const TagFix* fix : epoch.fixes) {
+      ++summary_.fixes;
+      correct(*fix);
+      if (tracker_)
+        track(*fix, epoch.epoch);
+      else
+        locate(*fix, epoch.epoch);
+    }
+    rows_.flush_if_large();
+  }
+
+  /// With smoothing: the backward pass per tag, then the rows in input order.
+  void finish() {
+    summary_.injected_nlos = injector_ ? injector_->injected() : 0;
+    if (refine_)
+      for (std::size_t s = 1; s < refine_counts_.size(); ++s)
+        if (refine_counts_[s]) summary_.refine_status[to_string(static_cast<RefineStatus>(s))] = refine_counts_[s];
+    if (!settings_.smooth) return;
+    std::vector<std::vector<std::size_t>> by_tag(states_.size());
+    for (std::size_t i = 0; i < kept_.size(); ++i) by_tag[static_cast<std::size_t>(kept_[i].tag)].push_back(i);
+    std::vector<TrackStep> steps;
+    std::vector<TrackVector> smoothed;
+    std::vector<TrackMatrix> smoothed_cov;
+    for (const auto& indices : by_tag) {
+      steps.clear();
+      for (std::size_t i : indices) steps.push_back(kept_[i].step);
+      rts_smooth(steps, smoothed, smoothed_cov);
+      for (std::size_t j = 0; j < indices.size(); ++j) {
+        kept_[indices[j]].step.filtered = smoothed[j];
+        if (settings_.smoothed_covariance == SmoothedCovariance::rts) kept_[indices[j]].step.filtered_cov = smoothed_cov[j];
+      }
+    }
+    for (const Kept& k : kept_) {
+      const auto velocity = k.step.filtered.tail(n_);
+      rows_.write(k.t, k.epoch, k.tag, k.step.filtered.head(n_), nullptr, &velocity,
+                  k.step.filtered_cov.topLeftCorner(n_, n_), k.step.rejected, k.has_truth, k.truth);
+      rows_.flush_if_large();
+    }
+  }
+
+ private:
+  // The fix's ranges less the bias (pairs without one warned about once), plus injection.
+  void correct(const TagFix& fix) {
+    corrected_.assign(fix.ranges.begin(), fix.ranges.end());
+    if (settings_.bias) {
+      for (const RangeMeasurement& m : corrected_) {
+        if (settings_.bias->has(m.anchor, fix.tag)) continue;
+        const auto index = static_cast<std::size_t>(fix.tag) * static_cast<std::size_t>(anchors_.count()) +
+                           static_cast<std::size_t>(m.anchor);
+        if (index >= bias_reported_.size()) bias_reported_.resize(index + 1, 0);
+        if (bias_reported_[index]) continue;
+        bias_reported_[index] = 1;
+        const std::string pair = "anchor '" + anchors_.ids.id(m.anchor) + "', tag '" + tags_.id(fix.tag) + "'";
+        summary_.pairs_without_bias.push_back(pair);
+        if (warn_) warn_(settings_.bias_file + ": no bias for " + pair + "; its ranges are used uncorrected");
+      }
+      summary_.clamped_ranges += static_cast<std::uint64_t>(settings_.bias->subtract(fix.tag, corrected_));
+    }
+    if (injector_) injector_->apply(corrected_);
+  }
+
+  void track(const TagFix& fix, std::int64_t epoch) {
+    if (static_cast<std::size_t>(fix.tag) >= states_.size()) states_.resize(static_cast<std::size_t>(fix.tag) + 1);
+    TrackStep step = tracker_->update(states_[static_cast<std::size_t>(fix.tag)], fix.t, corrected_);
+    if (step.status == TrackStatus::waiting) {
+      const std::string why = step.locate_status == LocateStatus::too_few_anchors
+                                  ? too_few(static_cast<int>(corrected_.size())) + " to start a track"
+                                  : "degenerate anchors (see the anchors' geometry)";
+      skipped(step.locate_status, fix, epoch, why);
+      return;
+    }
+    ++summary_.located;
+    if (step.status == TrackStatus::restarted) ++summary_.track_restarts;
+    if (settings_.smooth) {
+      kept_.push_back({fix.t, epoch, fix.tag, fix.has_truth, fix.truth, std::move(step)});
+      return;
+    }
+    const auto velocity = step.filtered.tail(n_);
+    rows_.write(fix.t, epoch, fix.tag, step.filtered.head(n_), nullptr, &velocity, step.filtered_cov.topLeftCorner(n_, n_),
+                step.rejected, fix.has_truth, fix.truth);
+  }
+
+  void locate(const TagFix& fix, std::int64_t epoch) {
+    const LocateResult result = localizer_.locate(corrected_);
+    if (result.status != LocateStatus::located) {
+      const std::string why = result.status == LocateStatus::too_few_anchors ? too_few(result.anchors_used)
+                                                                             : std::string(result.reason);
+      skipped(result.status, fix, epoch, why);
+      return;
+    }
+    ++summary_.located;
+    summary_.short_ranges += static_cast<std::uint64_t>(result.short_ranges);
+    ++refine_counts_[static_cast<std::size_t>(result.refine_status)];
+    const SolvedPosition* no_velocity = nullptr;
+    rows_.write(fix.t, epoch, fix.tag, result.refined, refine_ ? &result.linear : nullptr, no_velocity,
+                result.refined_covariance, result.rejected, fix.has_truth, fix.truth);
+  }
+
+  std::string too_few(int used) const {
+    return std::to_string(used) + " anchor(s) reported, a " + std::to_string(n_) + "-D solve needs at least " +
+           std::to_string(n_ + 1);
+  }
+
+  void skipped(LocateStatus status, const TagFix& fix, std::int64_t epoch, const std::string& why) {
+    ++summary_.skipped_by_reason[to_string(status)];
+    if (warn_ && skip_warnings_++ < settings_.max_warnings)
+      warn_(summary_.ranges_file + ":" + std::to_string(fix.line) + ": epoch " + std::to_string(epoch) + ", tag '" +
+            tags_.id(fix.tag) + "' skipped: " + why);
+  }
+
+  const AnchorTable& anchors_;
+  IdIndex& tags_;
+  const LocateSettings& settings_;
+  const Warn& warn_;
+  LocateSummary& summary_;
+  FixRows& rows_;
+  RangeLocalizer& localizer_;
+  RangeTracker* tracker_;
+  int n_;
+  bool refine_;
+  std::optional<NlosInjector> injector_;
+  std::vector<RangeMeasurement> corrected_;
+  std::vector<char> bias_reported_;
+  std::array<std::uint64_t, 4> refine_counts_{};
+  std::size_t skip_warnings_ = 0;
+  // Tracking state per tag; with smoothing, every step is kept for the backward pass.
+  std::vector<TrackState> states_;
+  struct Kept {
+    double t;
+    std::int64_t epoch;
+    int tag;
+    bool has_truth;
+    Eigen::Vector3d truth;
+    TrackStep step;
+  };
+  std::vector<Kept> kept_;
+};
+
+}  // namespace
+
 LocateSummary locate_stream(const AnchorTable& anchors, IdIndex& tags, const LocateSettings& settings,
                             CsvScanner& ranges, ByteSink& out, BadRowPolicy& policy, const Warn& warn) {
   RangeLocalizer localizer(anchors.positions, settings.localizer);
@@ -102,221 +360,31 @@ LocateSummary locate_stream(const AnchorTable& anchors, IdIndex& tags, const Loc
   summary.robust = settings.localizer.robust;
   summary.nlos = settings.nlos;
   if (track) summary.tracker = tracker->options();
-  std::optional<NlosInjector> injector;
-  if (settings.nlos) injector.emplace(*settings.nlos);
 
-  std::string buffer = position_header(n, refine, track, summary.has_error);
-  const auto flush = [&] {
-    if (!buffer.empty()) out.write(buffer);
-    buffer.clear();
-  };
-  ranges.set_before_read(flush);
-
-  std::vector<RangeMeasurement> corrected;
-  corrected.reserve(static_cast<std::size_t>(anchors.count()));
-  std::vector<double> errors, errors_linear;
-  std::vector<char> bias_reported;
-  std::array<std::uint64_t, 4> refine_counts{};
-  std::size_t skip_warnings = 0;
-  double nees_sum = 0;
-  std::uint64_t nees_inside = 0;
-  const double nees_bound = chi2_95(n);
-
-  // One output row. velocity / linear may be null.
-  const auto write_row = [&](double t, std::int64_t epoch, int tag, const auto& x, const SolvedPosition* linear,
-                             const auto* velocity, const auto& cov, int rejected, bool has_truth,
-                             const Eigen::Vector3d& truth) {
-    append_number(buffer, t);
-    buffer += ',';
-    append_integer(buffer, epoch);
-    buffer += ',';
-    buffer += tags.id(tag);
-    for (int k = 0; k < n; ++k) {
-      buffer += ',';
-      append_number(buffer, x[k]);
-    }
-    if (linear) append_coordinates(buffer, *linear);
-    if (velocity)
-      for (int k = 0; k < n; ++k) {
-        buffer += ',';
-        append_number(buffer, (*velocity)[k]);
-      }
-    for (int i = 0; i < n; ++i)
-      for (int j = i; j < n; ++j) {
-        buffer += ',';
-        append_number(buffer, cov(i, j));
-      }
-    buffer += ',';
-    append_integer(buffer, rejected);
-    summary.rejected_ranges += static_cast<std::uint64_t>(rejected);
-    if (summary.has_error) {
-      buffer += ',';
-      if (has_truth) {
-        Eigen::Matrix<double, Eigen::Dynamic, 1, 0, 3, 1> e(n);
-        for (int k = 0; k < n; ++k) e[k] = x[k] - truth[k];
-        const double err = e.norm();
-        append_number(buffer, err);
-        errors.push_back(err);
-        PositionCovariance c(n, n);
-        for (int i = 0; i < n; ++i)
-          for (int j = 0; j < n; ++j) c(i, j) = cov(i, j);
-        const Eigen::LDLT<PositionCovariance> ldlt(c);
-        if (ldlt.info() == Eigen::Success && ldlt.isPositive()) {
-          const double nees = e.dot(ldlt.solve(e));
-          if (std::isfinite(nees)) {
-            ++summary.nees_count;
-            nees_sum += nees;
-            if (nees <= nees_bound) ++nees_inside;
-          }
-        }
-        if (linear) {
-          const double err_linear = (*linear - truth.head(n)).norm();
-          buffer += ',';
-          append_number(buffer, err_linear);
-          errors_linear.push_back(err_linear);
-        }
-      } else if (linear) {
-        buffer += ',';
-      }
-    }
-    buffer += '\n';
-  };
-
-  // Tracking state per tag; with smoothing, every step is kept for the backward pass.
-  std::vector<TrackState> states;
-  struct Kept {
-    double t;
-    std::int64_t epoch;
-    int tag;
-    bool has_truth;
-    Eigen::Vector3d truth;
-    TrackStep step;
-  };
-  std::vector<Kept> kept;
-
-  const auto skip = [&](LocateStatus status, int used, const TagFix* fix, std::int64_t epoch) {
-    ++summary.skipped_by_reason[to_string(status)];
-    if (warn && skip_warnings++ < settings.max_warnings) {
-      std::string why = status == LocateStatus::too_few_anchors
-                            ? std::to_string(used) + " anchor(s) reported, a " + std::to_string(n) +
-                                  "-D solve needs at least " + std::to_string(n + 1) + (track ? " to start a track" : "")
-                            : "degenerate anchors (see the anchors' geometry)";
-      warn(summary.ranges_file + ":" + std::to_string(fix->line) + ": epoch " + std::to_string(epoch) + ", tag '" +
-           tags.id(fix->tag) + "' skipped: " + why);
-    }
-  };
-
-  const auto on_epoch = [&](const CompletedEpoch& epoch) {
-    for (const TagFix* fix : epoch.fixes) {
-      ++summary.fixes;
-      corrected.assign(fix->ranges.begin(), fix->ranges.end());
-      if (settings.bias) {
-        for (const RangeMeasurement& m : corrected) {
-          if (settings.bias->has(m.anchor, fix->tag)) continue;
-          const auto index = static_cast<std::size_t>(fix->tag) * static_cast<std::size_t>(anchors.count()) +
-                             static_cast<std::size_t>(m.anchor);
-          if (index >= bias_reported.size()) bias_reported.resize(index + 1, 0);
-          if (bias_reported[index]) continue;
-          bias_reported[index] = 1;
-          const std::string pair = "anchor '" + anchors.ids.id(m.anchor) + "', tag '" + tags.id(fix->tag) + "'";
-          summary.pairs_without_bias.push_back(pair);
-          if (warn) warn(settings.bias_file + ": no bias for " + pair + "; its ranges are used uncorrected");
-        }
-        summary.clamped_ranges += static_cast<std::uint64_t>(settings.bias->subtract(fix->tag, corrected));
-      }
-      if (injector) injector->apply(corrected);
-      if (track) {
-        if (static_cast<std::size_t>(fix->tag) >= states.size()) states.resize(static_cast<std::size_t>(fix->tag) + 1);
-        TrackStep step = tracker->update(states[static_cast<std::size_t>(fix->tag)], fix->t, corrected);
-        if (step.status == TrackStatus::waiting) {
-          skip(step.locate_status, static_cast<int>(corrected.size()), fix, epoch.epoch);
-          continue;
-        }
-        ++summary.located;
-        if (step.status == TrackStatus::restarted) ++summary.track_restarts;
-        if (settings.smooth) {
-          kept.push_back({fix->t, epoch.epoch, fix->tag, fix->has_truth, fix->truth, std::move(step)});
-          continue;
-        }
-        const auto velocity = step.filtered.tail(n);
-        write_row(fix->t, epoch.epoch, fix->tag, step.filtered.head(n), nullptr, &velocity,
-                  step.filtered_cov.topLeftCorner(n, n), step.rejected, fix->has_truth, fix->truth);
-        continue;
-      }
-      const LocateResult result = localizer.locate(corrected);
-      if (result.status != LocateStatus::located) {
-        ++summary.skipped_by_reason[to_string(result.status)];
-        if (warn && skip_warnings++ < settings.max_warnings) {
-          std::string why = result.status == LocateStatus::too_few_anchors
-                                ? std::to_string(result.anchors_used) + " anchor(s) reported, a " + std::to_string(n) +
-                                      "-D solve needs at least " + std::to_string(n + 1)
-                                : std::string(result.reason);
-          warn(summary.ranges_file + ":" + std::to_string(fix->line) + ": epoch " + std::to_string(epoch.epoch) +
-               ", tag '" + tags.id(fix->tag) + "' skipped: " + why);
-        }
-        continue;
-      }
-      ++summary.located;
-      summary.short_ranges += static_cast<std::uint64_t>(result.short_ranges);
-      ++refine_counts[static_cast<std::size_t>(result.refine_status)];
-      const SolvedPosition* no_velocity = nullptr;
-      write_row(fix->t, epoch.epoch, fix->tag, result.refined, refine ? &result.linear : nullptr, no_velocity,
-                result.refined_covariance, result.rejected, fix->has_truth, fix->truth);
-    }
-    if (buffer.size() >= (std::size_t{1} << 16)) flush();
-  };
-
-  EpochAssembler assembler(anchors, tags, columns.epoch, ranges.file_name(), policy, settings.window, on_epoch);
+  FixRows rows(n, tags, summary, out, position_header(n, refine, track, summary.has_error));
+  ranges.set_before_read([&] { rows.flush(); });
+  LocateRun run(anchors, tags, settings, warn, summary, rows, localizer, tracker ? &*tracker : nullptr);
+  EpochAssembler assembler(anchors, tags, columns.epoch, ranges.file_name(), policy, settings.window,
+                           [&](const CompletedEpoch& epoch) { run.on_epoch(epoch); });
   try {
     RangeRow row;
     while (reader.next(row)) assembler.add(row);
     assembler.finish();
   } catch (...) {
-    flush();  // what was complete before the error, as a live pipe would have seen it
+    rows.flush();  // what was complete before the error, as a live pipe would have seen it
     throw;
   }
-  if (settings.smooth) {
-    // Backward pass per tag, then the rows in input order.
-    std::vector<std::vector<std::size_t>> by_tag(states.size());
-    for (std::size_t i = 0; i < kept.size(); ++i) by_tag[static_cast<std::size_t>(kept[i].tag)].push_back(i);
-    std::vector<TrackStep> steps;
-    std::vector<TrackVector> smoothed;
-    std::vector<TrackMatrix> smoothed_cov;
-    for (const auto& indices : by_tag) {
-      steps.clear();
-      for (std::size_t i : indices) steps.push_back(kept[i].step);
-      rts_smooth(steps, smoothed, smoothed_cov);
-      for (std::size_t j = 0; j < indices.size(); ++j) {
-        kept[indices[j]].step.filtered = smoothed[j];
-        if (settings.smoothed_covariance == SmoothedCovariance::rts) kept[indices[j]].step.filtered_cov = smoothed_cov[j];
-      }
-    }
-    for (const Kept& k : kept) {
-      const auto velocity = k.step.filtered.tail(n);
-      write_row(k.t, k.epoch, k.tag, k.step.filtered.head(n), nullptr, &velocity,
-                k.step.filtered_cov.topLeftCorner(n, n), k.step.rejected, k.has_truth, k.truth);
-      if (buffer.size() >= (std::size_t{1} << 16)) flush();
-    }
-  }
-  flush();
+  run.finish();
+  rows.flush();
+  rows.summarize();
 
   summary.bytes = ranges.bytes_read();
-  summary.injected_nlos = injector ? injector->injected() : 0;
-  if (summary.nees_count) {
-    summary.nees_inside_95 = static_cast<double>(nees_inside) / static_cast<double>(summary.nees_count);
-    summary.nees_mean = nees_sum / static_cast<double>(summary.nees_count);
-  }
   summary.rows_read = reader.rows_read();
   summary.bad_rows = policy.skipped();
   for (const auto& [reason, count] : policy.by_reason()) summary.bad_rows_by_reason[reason] = count;
   summary.rows_outside_window = assembler.rows_outside_window();
   summary.epochs = assembler.epochs_seen();
   summary.epochs_outside_window = assembler.epochs_outside_window();
-  if (refine)
-    for (std::size_t s = 1; s < refine_counts.size(); ++s)
-      if (refine_counts[s]) summary.refine_status[to_string(static_cast<RefineStatus>(s))] = refine_counts[s];
-  summary.error = summarize_errors(std::move(errors));
-  summary.error_linear = summarize_errors(std::move(errors_linear));
   return summary;
 }
 
