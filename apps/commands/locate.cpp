@@ -43,70 +43,22 @@ io::EpochWindow parse_window(const std::string& epochs, const std::string& times
   return window;
 }
 
-// The localizer refuses degenerate anchors; for a free 3-D solve on (nearly) coplanar
-// anchors the way out is a known height, so the message says how to give it.
-void check_anchor_geometry(const io::AnchorTable& anchors, const LocalizerOptions& options) {
-  const int solve_dimension = options.dimension == 0 ? anchors.dimension() : options.dimension;
-  // A 2-D solve on 3-D anchors drops z: anchors distinct in space may coincide in the plane.
-  // Named here by their ids and both coordinates, since the estimator sees only the projection.
-  if (anchors.dimension() == 3 && solve_dimension == 2) {
-    const Eigen::MatrixXd plane = anchors.positions.topRows(2);
-    const double extent = (plane.rowwise().maxCoeff() - plane.rowwise().minCoeff()).norm();
-    const double relative = EstimatorOptions{}.repeated_anchor_tolerance;
-    const double tolerance = relative * std::max(extent, 1e-300);
-    auto six_digits = [](double v) {
-      char text[32];
-      std::snprintf(text, sizeof text, "%.6g", v);
-      return std::string(text);
-    };
-    auto point = [](const Eigen::VectorXd& v) {
-      std::string s = "(";
-      for (Eigen::Index r = 0; r < v.size(); ++r) s += (r ? ", " : "") + io::format_number(v[r]);
-      return s + ")";
-    };
-    for (int i = 0; i < anchors.count(); ++i)
-      for (int j = i + 1; j < anchors.count(); ++j)
-        if ((plane.col(i) - plane.col(j)).norm() <= tolerance)
-          throw std::invalid_argument(
-              anchors.file + ": anchors '" + anchors.ids.id(i) + "' " + point(anchors.positions.col(i)) + " and '" +
-              anchors.ids.id(j) + "' " + point(anchors.positions.col(j)) + ": expected anchors distinct in the x-y plane " +
-              (options.tag_height ? "(--height solves x, y from horizontal ranges)" : "(--dimension 2 drops z)") +
-              ", got the same projection " + point(plane.col(i)) + ", closer than the tolerance " +
-              six_digits(tolerance) + " (" + io::format_number(relative) + " x the projected anchors' extent)");
-  }
-  try {
-    const RangeLocalizer probe(anchors.positions, options);
-  } catch (const std::invalid_argument& e) {
-    std::string message = anchors.file + ": " + e.what();
-    if (anchors.dimension() == 3 && solve_dimension == 3 &&
-        is_degenerate(analyze_anchor_geometry(anchors.positions), options.min_flatness))
-      message +=
-          ". A free 3-D solve is ill-posed here: give the tag height with --height Z to solve x, y in the plane "
-          "from horizontal ranges sqrt(r^2 - (z_a - Z)^2), or --dimension 2 to take the ranges as horizontal";
-    throw std::invalid_argument(message);
-  }
-}
-
 int run_locate(const LocateArgs& args) {
   const io::AnchorTable anchors = io::read_anchors_csv(args.anchors);
-  io::LocateSettings settings;
-  settings.localizer.dimension = args.height && args.dimension == 0 ? 2 : args.dimension;
-  settings.localizer.tag_height = args.height;
-  settings.localizer.refine = args.refine;
-  settings.localizer.min_flatness = args.min_flatness;
-  settings.localizer.robust = args.robust == "on";
-  settings.localizer.robust_threshold = args.robust_threshold;
-  settings.track = args.track || args.smooth;
-  settings.smooth = args.smooth;
-  settings.smoothed_covariance =
+  io::LocateRequest request;
+  request.height = args.height;
+  request.dimension = args.dimension;
+  request.refine = args.refine;
+  request.min_flatness = args.min_flatness;
+  request.robust = args.robust == "on";
+  request.robust_threshold = args.robust_threshold;
+  request.range_sigma = args.range_sigma;
+  request.track = args.track;
+  request.smooth = args.smooth;
+  request.smoothed_covariance =
       args.smooth_covariance == "rts" ? io::SmoothedCovariance::rts : io::SmoothedCovariance::filtered;
-  settings.tracker.process_noise = args.process_noise;
-  settings.tracker.gate = args.gate;
-  settings.tracker.robust_threshold = args.robust_threshold;
-  if (args.range_sigma) {
-    settings.localizer.default_range_sigma = *args.range_sigma;
-    settings.tracker.range_sigma = *args.range_sigma;
-  }
+  request.process_noise = args.process_noise;
+  request.gate = args.gate;
   if (args.inject_nlos) {
     NlosInjection nlos;
     nlos.fraction = *args.inject_nlos;
@@ -119,20 +71,11 @@ int run_locate(const LocateArgs& args) {
     } catch (const std::exception&) {
       throw std::invalid_argument("--nlos-extra: expected MIN:MAX in metres, got '" + args.nlos_extra + "'");
     }
-    std::string why;
-    if (!nlos.is_valid(&why)) throw std::invalid_argument("--inject-nlos: " + why);
-    settings.nlos = nlos;
+    request.nlos = nlos;
   }
-  if (settings.track) {
-    std::string why;
-    TrackerOptions probe = settings.tracker;
-    probe.dimension = settings.localizer.dimension;
-    probe.tag_height = settings.localizer.tag_height;
-    if (!probe.is_valid(anchors.count(), anchors.dimension(), &why)) throw std::invalid_argument(why);
-  }
+  io::LocateSettings settings = io::locate_settings(request, anchors, io::LocateOptionNames::cli());
   if (!args.weights.empty()) settings.localizer.range_sigma = io::read_weights_csv(args.weights, anchors);
   settings.window = parse_window(args.epochs, args.times);
-  check_anchor_geometry(anchors, settings.localizer);
 
   io::IdIndex tags;
   std::optional<RangeBias> bias;

@@ -61,41 +61,29 @@ py::tuple locate_csv(const std::string& anchors_csv, const std::string& ranges_c
     LocateOut o;
     io::MemorySource anchor_source(anchors_csv);
     const io::AnchorTable anchors = io::parse_anchors_csv(anchor_source, "anchors");
-    io::LocateSettings settings;
-    settings.localizer.dimension = args.height && args.dimension == 0 ? 2 : args.dimension;
-    settings.localizer.tag_height = args.height;
-    settings.localizer.refine = args.refine;
-    settings.localizer.min_flatness = args.min_flatness;
-    settings.localizer.robust = args.robust;
-    settings.localizer.robust_threshold = args.robust_threshold;
-    settings.track = args.track || args.smooth;
-    settings.smooth = args.smooth;
-    settings.smoothed_covariance =
+    io::LocateRequest request;
+    request.height = args.height;
+    request.dimension = args.dimension;
+    request.refine = args.refine;
+    request.min_flatness = args.min_flatness;
+    request.robust = args.robust;
+    request.robust_threshold = args.robust_threshold;
+    request.range_sigma = args.range_sigma;
+    request.track = args.track;
+    request.smooth = args.smooth;
+    request.smoothed_covariance =
         args.smooth_covariance == "rts" ? io::SmoothedCovariance::rts : io::SmoothedCovariance::filtered;
-    settings.tracker.process_noise = args.process_noise;
-    settings.tracker.gate = args.gate;
-    settings.tracker.robust_threshold = args.robust_threshold;
-    if (args.range_sigma) {
-      settings.localizer.default_range_sigma = *args.range_sigma;
-      settings.tracker.range_sigma = *args.range_sigma;
-    }
+    request.process_noise = args.process_noise;
+    request.gate = args.gate;
     if (args.inject_nlos) {
       NlosInjection nlos;
       nlos.fraction = *args.inject_nlos;
       nlos.seed = args.nlos_seed;
       nlos.min_extra = args.nlos_min_extra;
       nlos.max_extra = args.nlos_max_extra;
-      std::string why;
-      if (!nlos.is_valid(&why)) throw std::invalid_argument("inject_nlos: " + why);
-      settings.nlos = nlos;
+      request.nlos = nlos;
     }
-    if (settings.track) {
-      std::string why;
-      TrackerOptions probe = settings.tracker;
-      probe.dimension = settings.localizer.dimension;
-      probe.tag_height = settings.localizer.tag_height;
-      if (!probe.is_valid(anchors.count(), anchors.dimension(), &why)) throw std::invalid_argument(why);
-    }
+    io::LocateSettings settings = io::locate_settings(request, anchors, io::LocateOptionNames::python());
     if (weights_csv) {
       io::MemorySource source(*weights_csv);
       settings.localizer.range_sigma = io::parse_weights_csv(source, "weights", anchors);

@@ -3,10 +3,14 @@
 #include <Eigen/Cholesky>
 #include <array>
 #include <charconv>
+#include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <sstream>
 
+#include "dcoupling/estimation/distance_coupled_estimator.hpp"
 #include "dcoupling/io/number_format.hpp"
+#include "dcoupling/localization/anchor_geometry.hpp"
 
 namespace dcoupling::io {
 
@@ -328,6 +332,88 @@ class LocateRun {
 };
 
 }  // namespace
+
+namespace {
+
+void check_anchor_geometry(const AnchorTable& anchors, const LocalizerOptions& options, const LocateOptionNames& names) {
+  const int solve_dimension = options.dimension == 0 ? anchors.dimension() : options.dimension;
+  // A 2-D solve on 3-D anchors drops z: anchors distinct in space may coincide in the plane.
+  // Named here by their ids and both coordinates, since the estimator sees only the projection.
+  if (anchors.dimension() == 3 && solve_dimension == 2) {
+    const Eigen::MatrixXd plane = anchors.positions.topRows(2);
+    const double extent = (plane.rowwise().maxCoeff() - plane.rowwise().minCoeff()).norm();
+    const double relative = EstimatorOptions{}.repeated_anchor_tolerance;
+    const double tolerance = relative * std::max(extent, 1e-300);
+    auto six_digits = [](double v) {
+      char text[32];
+      std::snprintf(text, sizeof text, "%.6g", v);
+      return std::string(text);
+    };
+    auto point = [](const Eigen::VectorXd& v) {
+      std::string s = "(";
+      for (Eigen::Index r = 0; r < v.size(); ++r) s += (r ? ", " : "") + format_number(v[r]);
+      return s + ")";
+    };
+    const std::string height_flag(names.height), flag = height_flag.substr(0, height_flag.find_first_of(" ="));
+    const std::string dimension_flag(names.dimension);
+    for (int i = 0; i < anchors.count(); ++i)
+      for (int j = i + 1; j < anchors.count(); ++j)
+        if ((plane.col(i) - plane.col(j)).norm() <= tolerance)
+          throw std::invalid_argument(
+              anchors.file + ": anchors '" + anchors.ids.id(i) + "' " + point(anchors.positions.col(i)) + " and '" +
+              anchors.ids.id(j) + "' " + point(anchors.positions.col(j)) + ": expected anchors distinct in the x-y plane " +
+              (options.tag_height ? "(" + flag + " solves x, y from horizontal ranges)" : "(" + dimension_flag + " drops z)") +
+              ", got the same projection " + point(plane.col(i)) + ", closer than the tolerance " +
+              six_digits(tolerance) + " (" + format_number(relative) + " x the projected anchors' extent)");
+  }
+  try {
+    const RangeLocalizer probe(anchors.positions, options);
+  } catch (const std::invalid_argument& e) {
+    std::string message = anchors.file + ": " + e.what();
+    if (anchors.dimension() == 3 && solve_dimension == 3 &&
+        is_degenerate(analyze_anchor_geometry(anchors.positions), options.min_flatness))
+      message += std::string(". A free 3-D solve is ill-posed here: give the tag height with ") + names.height +
+                 " to solve x, y in the plane from horizontal ranges sqrt(r^2 - (z_a - Z)^2), or " + names.dimension +
+                 " to take the ranges as horizontal";
+    throw std::invalid_argument(message);
+  }
+}
+
+}  // namespace
+
+LocateSettings locate_settings(const LocateRequest& request, const AnchorTable& anchors, const LocateOptionNames& names) {
+  LocateSettings settings;
+  settings.localizer.dimension = request.height && request.dimension == 0 ? 2 : request.dimension;
+  settings.localizer.tag_height = request.height;
+  settings.localizer.refine = request.refine;
+  settings.localizer.min_flatness = request.min_flatness;
+  settings.localizer.robust = request.robust;
+  settings.localizer.robust_threshold = request.robust_threshold;
+  settings.track = request.track || request.smooth;
+  settings.smooth = request.smooth;
+  settings.smoothed_covariance = request.smoothed_covariance;
+  settings.tracker.process_noise = request.process_noise;
+  settings.tracker.gate = request.gate;
+  settings.tracker.robust_threshold = request.robust_threshold;
+  if (request.range_sigma) {
+    settings.localizer.default_range_sigma = *request.range_sigma;
+    settings.tracker.range_sigma = *request.range_sigma;
+  }
+  if (request.nlos) {
+    std::string why;
+    if (!request.nlos->is_valid(&why)) throw std::invalid_argument(std::string(names.inject_nlos) + ": " + why);
+    settings.nlos = request.nlos;
+  }
+  if (settings.track) {
+    std::string why;
+    TrackerOptions probe = settings.tracker;
+    probe.dimension = settings.localizer.dimension;
+    probe.tag_height = settings.localizer.tag_height;
+    if (!probe.is_valid(anchors.count(), anchors.dimension(), &why)) throw std::invalid_argument(why);
+  }
+  check_anchor_geometry(anchors, settings.localizer, names);
+  return settings;
+}
 
 LocateSummary locate_stream(const AnchorTable& anchors, IdIndex& tags, const LocateSettings& settings,
                             CsvScanner& ranges, ByteSink& out, BadRowPolicy& policy, const Warn& warn) {

@@ -148,3 +148,15 @@ def test_bad_range_is_an_input_error():
     with pytest.raises(dcoupling.InputError) as e:
         dcoupling.locate(anchors, {"t": [0, 0, 0], "anchor_id": [0, 1, 2], "range": [1.0, -2.0, 1.0]})
     assert e.value.key == "range" and e.value.line == 3
+
+
+def test_anchor_geometry_messages_name_the_python_keywords():
+    # The CLI's geometry checks, shared (io::locate_settings), with Python's spelling.
+    flat = np.array([[0.0, 0.0, 1.0], [5.0, 0.0, 1.0], [0.0, 5.0, 1.0], [5.0, 5.0, 1.0]])
+    ranges = {"t": [0, 0, 0, 0], "anchor_id": [0, 1, 2, 3], "range": [3.0, 4.0, 4.0, 5.0]}
+    with pytest.raises(ValueError, match=r"give the tag height with height=Z .* or dimension=2"):
+        dcoupling.locate(flat, ranges)
+    stacked = np.array([[0.0, 0.0, 0.0], [5.0, 0.0, 1.0], [0.0, 5.0, 2.0], [0.0, 0.0, 3.0]])
+    with pytest.raises(ValueError, match=r"anchors '0' \(0, 0, 0\) and '3' \(0, 0, 3\): expected anchors distinct "
+                                         r"in the x-y plane \(height solves"):
+        dcoupling.locate(stacked, ranges, height=0.5)

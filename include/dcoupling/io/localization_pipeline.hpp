@@ -44,6 +44,39 @@ struct LocateSettings {
   std::optional<NlosInjection> nlos;
 };
 
+/// What a user asks `locate` for, as `dcoupling locate`'s flags and the Python keywords
+/// give it; locate_settings turns it into LocateSettings once, for both.
+struct LocateRequest {
+  std::optional<double> height;  ///< known tag height: a planar solve
+  int dimension = 0;             ///< 0: the anchors' (2 with a height)
+  bool refine = false;
+  double min_flatness = LocalizerOptions{}.min_flatness;
+  bool robust = true;
+  double robust_threshold = LocalizerOptions{}.robust_threshold;
+  std::optional<double> range_sigma;
+  bool track = false, smooth = false;
+  SmoothedCovariance smoothed_covariance = SmoothedCovariance::filtered;
+  double process_noise = TrackerOptions{}.process_noise;
+  double gate = TrackerOptions{}.gate;
+  std::optional<NlosInjection> nlos;
+};
+
+/// How the caller spells the options in messages: the CLI's flags or Python's keywords.
+struct LocateOptionNames {
+  const char* height;       ///< "--height Z" or "height=Z"
+  const char* dimension;    ///< "--dimension 2" or "dimension=2"
+  const char* inject_nlos;  ///< "--inject-nlos" or "inject_nlos"
+  static LocateOptionNames cli() { return {"--height Z", "--dimension 2", "--inject-nlos"}; }
+  static LocateOptionNames python() { return {"height=Z", "dimension=2", "inject_nlos"}; }
+};
+
+/// The settings of `request` for `anchors` (window, bias and weights are the caller's).
+/// Throws std::invalid_argument naming the option: bad NLOS injection, tracker options that
+/// do not fit the anchors, or anchors that cannot be solved as asked (3-D anchors that
+/// coincide once z is dropped, with both ids and points; degenerate anchors, with the
+/// planar alternative when a free 3-D solve is ill-posed). Messages start with the file.
+LocateSettings locate_settings(const LocateRequest& request, const AnchorTable& anchors, const LocateOptionNames& names);
+
 struct LocateSummary {
   std::string ranges_file;
   int anchors = 0;
