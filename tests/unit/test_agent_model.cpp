@@ -438,3 +438,34 @@ TEST(AgentModel, DoubleIntegratorFormationPredictionLiftsEveryMode) {
   EXPECT_EQ(count_near(-d), 3);    // ... and their velocities, damped
   EXPECT_EQ(prediction->at_target.verdict, Verdict::stable);
 }
+
+// The group functions the formation step calls are the per-agent ones, column by column,
+// to the last bit, for every body (the double integrator's by blocks).
+TEST(AgentModel, GroupFunctionsEqualThePerAgentOnes) {
+  Rng rng(11);
+  for (int body = 0; body < 3; ++body) {
+    AgentModel model;
+    if (body == 1) {
+      model.dynamics = AgentDynamics::double_integrator;
+      model.damping = Eigen::Matrix2d{{3.0, 0.5}, {-0.25, 2.0}};
+    } else if (body == 2) {
+      model.dynamics = AgentDynamics::unicycle;
+      model.offset = 0.3;
+      model.max_speed = 0.8;
+      model.max_turn_rate = 2.0;
+    }
+    const int m = 7, rows = model.state_size(2);
+    Eigen::MatrixXd states(rows, m), commands(2, m);
+    for (Eigen::Index i = 0; i < states.size(); ++i) states.data()[i] = rng.uniform(-2, 2);
+    for (Eigen::Index i = 0; i < commands.size(); ++i) commands.data()[i] = rng.uniform(-2, 2);
+    Eigen::MatrixXd points(2, m), derivatives(rows, m), point(2, 1), derivative(rows, 1);
+    model.ranging_points(states, points);
+    model.derivatives(states, commands, derivatives);
+    for (int k = 0; k < m; ++k) {
+      model.ranging_point(states.col(k), point.col(0));
+      model.derivative(states.col(k), commands.col(k), derivative.col(0));
+      EXPECT_EQ(points.col(k), point.col(0)) << "body " << body << ", agent " << k;
+      EXPECT_EQ(derivatives.col(k), derivative.col(0)) << "body " << body << ", agent " << k;
+    }
+  }
+}

@@ -109,6 +109,34 @@ struct AgentModel {
     }
   }
 
+  /// ranging_point for every agent: states (state_size x m) -> points (n x m), by blocks where
+  /// the body allows (the group step's hot path). Never allocates.
+  template <class States, class Points>
+  void ranging_points(const Eigen::MatrixBase<States>& states, const Eigen::MatrixBase<Points>& points_out) const noexcept {
+    auto& p = const_cast<Eigen::MatrixBase<Points>&>(points_out);
+    if (dynamics == AgentDynamics::unicycle) {
+      for (Eigen::Index k = 0; k < states.cols(); ++k) ranging_point(states.col(k), p.col(k));
+      return;
+    }
+    p = states.topRows(p.rows());
+  }
+
+  /// derivative for every agent: states, commands (n x m) -> derivatives (state_size x m),
+  /// the double integrator as two block operations. Never allocates.
+  template <class States, class Commands, class Derivatives>
+  void derivatives(const Eigen::MatrixBase<States>& states, const Eigen::MatrixBase<Commands>& commands,
+                   const Eigen::MatrixBase<Derivatives>& derivatives_out) const noexcept {
+    auto& dx = const_cast<Eigen::MatrixBase<Derivatives>&>(derivatives_out);
+    if (dynamics == AgentDynamics::double_integrator) {
+      const Eigen::Index n = commands.rows();
+      dx.topRows(n) = states.bottomRows(n);
+      dx.bottomRows(n) = commands;
+      dx.bottomRows(n).noalias() -= damping * states.bottomRows(n);
+      return;
+    }
+    for (Eigen::Index k = 0; k < states.cols(); ++k) derivative(states.col(k), commands.col(k), dx.col(k));
+  }
+
   /// After every step: the double integrator's velocity clipped to max_speed (a velocity
   /// limit acting between steps, as a motor controller's would). Never allocates.
   template <class State>
