@@ -72,6 +72,7 @@ add_library(dcoupling_io
   io/sweep_checkpoint.cpp
   io/scenario_sweep.cpp
   io/roa_output.cpp
+  io/scenario_override.cpp
 )
 add_library(dcoupling::io ALIAS dcoupling_io)
 # GCC 12 -O2 reports Eigen's packet loads on vectors of at most 3 rows (Matrix<double, Dynamic,

@@ -1,5 +1,5 @@
-// `dcoupling sweep SCENARIO.yaml --rotations FROM:TO:STEP --trials N [--perturbations FROM:TO:STEP]
-//  [--threads T] [--out DIR] [--checkpoint FILE]`: region of attraction by seeded trials, on
+// `dcoupling sweep SCENARIO.yaml [--rotations FROM:TO:STEP] [--perturbations FROM:TO:STEP]
+//  [--vary KEY=FROM:TO:STEP]... --trials N [--threads T] [--out DIR] [--checkpoint FILE]`: region of attraction by seeded trials, on
 //  one process or on the ranks of an MPI job (mpirun/srun).
 #include <unistd.h>
 
@@ -19,6 +19,7 @@
 #include "dcoupling/io/output_files.hpp"
 #include "dcoupling/io/roa_output.hpp"
 #include "dcoupling/io/scenario.hpp"
+#include "dcoupling/io/scenario_override.hpp"
 #include "dcoupling/io/sweep_checkpoint.hpp"
 #include "dcoupling/io/yaml_reader.hpp"
 #include "dcoupling/plot/gnuplot.hpp"
@@ -51,14 +52,35 @@ std::vector<double> parse_range(const std::string& text, const std::string& opti
   }
 }
 
+SweepKeyAxis parse_vary(const std::string& text) {
+  const std::size_t eq = text.find('=');
+  if (eq == std::string::npos || eq == 0)
+    throw std::invalid_argument("--vary: expected KEY=FROM:TO:STEP (e.g. noise.magnitude=0:0.2:0.05), got '" + text + "'");
+  SweepKeyAxis axis{text.substr(0, eq), {}};
+  try {
+    (void)io::parse_key_path(axis.key);
+  } catch (const std::invalid_argument& e) {
+    throw std::invalid_argument(std::string("--vary: ") + e.what());
+  }
+  // Rounded to 15 significant digits: 3 x 0.05 is swept (and written) as 0.15, the number a
+  // user would write in the file, not 0.15000000000000002.
+  for (double v : parse_range(text.substr(eq + 1), "--vary " + axis.key)) axis.values.push_back(io::rounded_time(v));
+  return axis;
+}
+
 plot::Figure roa_figure(const std::string& name, const std::string& data_file, const std::string& title, bool rotations) {
+  return roa_figure(name, data_file, title, rotations ? "rotation theta (degrees)" : "start perturbation eps", rotations);
+}
+
+plot::Figure roa_figure(const std::string& name, const std::string& data_file, const std::string& title,
+                        const std::string& xlabel, bool degrees) {
   plot::Figure f;
   f.name = name;
   f.title = title;
-  f.xlabel = rotations ? "rotation theta (degrees)" : "start perturbation eps";
+  f.xlabel = xlabel;
   f.ylabel = "diverged fraction";
   f.preamble = {"set yrange [-0.02:1.05]"};
-  if (rotations) f.preamble.push_back("set xtics 90");
+  if (degrees) f.preamble.push_back("set xtics 90");
   // One box per grid point (adjacent boxes touch), shaded from the prediction column.
   f.series.push_back({data_file, "1:(strcol('prediction') eq 'unstable' ? 1.05 : 0)", "predicted unstable",
                       "boxes fs transparent solid 0.25 noborder lc rgb '#d62728'", ""});
@@ -73,6 +95,7 @@ namespace {
 
 struct SweepArgs {
   std::string scenario, rotations, perturbations, out, checkpoint, figures = "all";
+  std::vector<std::string> vary;  ///< KEY=FROM:TO:STEP, in order
   int trials = 100;
   int threads = 0;
 };
@@ -83,6 +106,7 @@ struct SweepSetup {
   ScenarioSweep sweep;
   std::vector<SweepCell> cells;  ///< the grid with its predictions, no outcomes yet
   bool rotations = false, perturbations = false;
+  std::vector<SweepAxis> axes;  ///< in roa.csv's order
 };
 
 std::string read_scenario_bytes(const std::string& path) {
@@ -99,7 +123,8 @@ std::string read_scenario_bytes(const std::string& path) {
 }
 
 SweepSetup setup_sweep(const SweepArgs& args, const std::string& scenario_text, int threads) {
-  const io::Scenario scenario = io::parse_scenario(io::load_yaml_text(scenario_text, args.scenario == "-" ? "<stdin>" : args.scenario));
+  const std::string name = args.scenario == "-" ? "<stdin>" : args.scenario;
+  const io::Scenario scenario = io::parse_scenario(io::load_yaml_text(scenario_text, name));
   SweepSetup setup;
   SweepSpec& spec = setup.spec;
   if (!args.rotations.empty()) spec.rotations_deg = parse_range(args.rotations, "--rotations");
@@ -108,12 +133,16 @@ SweepSetup setup_sweep(const SweepArgs& args, const std::string& scenario_text, 
     if (eps < 0)
       throw std::invalid_argument("--perturbations: expected sizes >= 0 (as start.perturbation), got '" +
                                   args.perturbations + "'");
-  if (spec.rotations_deg.empty() && spec.perturbations.empty())
-    throw std::invalid_argument("sweep: expected --rotations and/or --perturbations");
+  for (const std::string& v : args.vary) spec.keys.push_back(parse_vary(v));
+  if (spec.rotations_deg.empty() && spec.perturbations.empty() && spec.keys.empty())
+    throw std::invalid_argument("sweep: expected --rotations, --perturbations and/or --vary KEY=FROM:TO:STEP");
   spec.trials = args.trials;
   spec.threads = threads;
   spec.seed = scenario.seed;
-  setup.sweep = make_scenario_sweep(scenario, !spec.rotations_deg.empty(), !spec.perturbations.empty());
+  setup.axes = sweep_axes(spec);
+  setup.sweep = spec.keys.empty()
+                    ? make_scenario_sweep(scenario, !spec.rotations_deg.empty(), !spec.perturbations.empty())
+                    : make_scenario_sweep(scenario_text, name, spec);
   setup.rotations = !spec.rotations_deg.empty();
   setup.perturbations = !spec.perturbations.empty();
   setup.cells = sweep_grid(spec, setup.sweep.predicted);
@@ -124,8 +153,9 @@ std::unique_ptr<io::SweepCheckpoint> open_checkpoint(const SweepArgs& args, cons
                                                      const std::string& scenario_text) {
   if (args.checkpoint.empty()) return nullptr;
   const SweepSpec& spec = setup.spec;
-  const io::SweepIdentity identity{scenario_text,      spec.seed,         spec.trials, setup.rotations,
-                                   setup.perturbations, spec.rotations_deg, spec.perturbations, DCOUPLING_VERSION};
+  const io::SweepIdentity identity{scenario_text,      spec.seed,         spec.trials,       setup.rotations,
+                                   setup.perturbations, spec.rotations_deg, spec.perturbations, DCOUPLING_VERSION,
+                                   spec.keys};
   return std::make_unique<io::SweepCheckpoint>(args.checkpoint, io::sweep_fingerprint(identity), setup.cells.size(),
                                                spec.trials);
 }
@@ -143,13 +173,16 @@ int write_sweep_outputs(const SweepArgs& args, const SweepSetup& setup, const st
   {
     io::StagedOutput out(out_dir);
     out.replaces(plot::figure_files("roa", {"roa.csv"}));
-    out.write("roa.csv", io::roa_csv(cells, rotations, perturbations));
+    out.write("roa.csv", spec.keys.empty() ? io::roa_csv(cells, rotations, perturbations) : io::roa_csv(cells, spec));
     out.commit();
   }
   plot::Renderer renderer(plot::FigureFormats::parse(args.figures));
-  if (rotations != perturbations) {
-    const auto figure = roa_figure("roa", "roa.csv",
-                                   setup.sweep.label + ": " + std::to_string(spec.trials) + " trials per point", rotations);
+  if (setup.axes.size() == 1) {  // two axes: the table only
+    const SweepAxis& axis = setup.axes.front();
+    const std::string title = setup.sweep.label + ": " + std::to_string(spec.trials) + " trials per point";
+    const auto figure = axis.kind == SweepAxis::Kind::key
+                            ? roa_figure("roa", "roa.csv", title, spec.keys[axis.key].key, false)
+                            : roa_figure("roa", "roa.csv", title, rotations);
     renderer.render(figure, out_dir);
   }
   int diverged = 0, total = 0;
@@ -211,7 +244,8 @@ int run_sweep_command(const SweepArgs& args) {
 }  // namespace
 
 void register_sweep(CLI::App& app, Action& action) {
-  auto* cmd = app.add_subcommand("sweep", "Region of attraction: seeded trials over rotation angles and/or perturbations");
+  auto* cmd = app.add_subcommand(
+      "sweep", "Region of attraction: seeded trials over rotation angles, perturbations and/or any numeric scenario key");
   auto args = std::make_shared<SweepArgs>();
   cmd->add_option("scenario", args->scenario, "Scenario file (YAML; - reads standard input)")->required();
   cmd->add_option("--rotations", args->rotations,
@@ -219,6 +253,12 @@ void register_sweep(CLI::App& app, Action& action) {
                   "anchor_error map T becomes R T, translation kept; formation: start.rotation R0 becomes R R0)");
   cmd->add_option("--perturbations", args->perturbations,
                   "Start perturbation sizes FROM:TO:STEP (the scenario's rotation is kept and predicted with)");
+  cmd->add_option("--vary", args->vary,
+                  "KEY=FROM:TO:STEP: any numeric scenario key by its path (noise.magnitude, controller.gain, "
+                  "agents[0].start[1], ...), set in the file per value and the scenario read again; repeat for two "
+                  "axes (at most two axes with --rotations/--perturbations)")
+      ->expected(1)
+      ->multi_option_policy(CLI::MultiOptionPolicy::TakeAll);
   cmd->footer("roa.csv's last column `prediction` is the verdict (stable | marginal | unstable) of the law that is run,\n"
               "linearised at the trial's equilibrium; predicted_stable is 1 only for stable. The figure shades it.");
   cmd->add_option("--trials", args->trials, "Trials per grid point")->check(CLI::Range(1, 10'000'000))

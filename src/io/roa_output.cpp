@@ -36,6 +36,12 @@ std::string roa_csv(const std::vector<const std::vector<SweepCell>*>& series, co
         case Field::diverged_fraction: append_number(csv, cell.diverged_fraction()); break;
         case Field::predicted_stable: csv += cell.predicted_stable ? '1' : '0'; break;
         case Field::prediction: csv += to_string(cell.prediction); break;
+        case Field::key_value:
+          if (columns[c].key >= cell.point.key_value.size())
+            throw std::invalid_argument("roa.csv: column " + columns[c].name + ": expected a key below " +
+                                        std::to_string(cell.point.key_value.size()));
+          append_number(csv, cell.point.key_value[columns[c].key]);
+          break;
       }
     }
     csv += '\n';
@@ -43,16 +49,35 @@ std::string roa_csv(const std::vector<const std::vector<SweepCell>*>& series, co
   return csv;
 }
 
-std::string roa_csv(const std::vector<SweepCell>& cells, bool rotations, bool perturbations) {
+namespace {
+void append_count_columns(std::vector<RoaColumn>& columns) {
   using Field = RoaColumn::Field;
-  std::vector<RoaColumn> columns;
-  if (rotations) columns.push_back({"rotation_deg", Field::rotation_deg});
-  if (perturbations) columns.push_back({"perturbation", Field::perturbation});
   for (const auto& [name, field] : {std::pair{"trials", Field::trials}, {"converged", Field::converged},
                                     {"diverged", Field::diverged}, {"undecided", Field::undecided},
                                     {"diverged_fraction", Field::diverged_fraction},
                                     {"predicted_stable", Field::predicted_stable}, {"prediction", Field::prediction}})
     columns.push_back({name, field});
+}
+}  // namespace
+
+std::string roa_csv(const std::vector<SweepCell>& cells, bool rotations, bool perturbations) {
+  using Field = RoaColumn::Field;
+  std::vector<RoaColumn> columns;
+  if (rotations) columns.push_back({"rotation_deg", Field::rotation_deg});
+  if (perturbations) columns.push_back({"perturbation", Field::perturbation});
+  append_count_columns(columns);
+  return roa_csv({&cells}, columns);
+}
+
+std::string roa_csv(const std::vector<SweepCell>& cells, const SweepSpec& spec) {
+  using Field = RoaColumn::Field;
+  std::vector<RoaColumn> columns;
+  for (const SweepAxis& axis : sweep_axes(spec)) switch (axis.kind) {
+      case SweepAxis::Kind::rotation: columns.push_back({"rotation_deg", Field::rotation_deg}); break;
+      case SweepAxis::Kind::perturbation: columns.push_back({"perturbation", Field::perturbation}); break;
+      case SweepAxis::Kind::key: columns.push_back({spec.keys[axis.key].key, Field::key_value, 0, axis.key}); break;
+    }
+  append_count_columns(columns);
   return roa_csv({&cells}, columns);
 }
 

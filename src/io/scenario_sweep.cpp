@@ -1,6 +1,10 @@
 #include "dcoupling/io/scenario_sweep.hpp"
 
 #include <memory>
+#include <stdexcept>
+
+#include "dcoupling/io/number_format.hpp"
+#include "dcoupling/io/scenario_override.hpp"
 
 namespace dcoupling::io {
 
@@ -25,6 +29,71 @@ ScenarioSweep make_scenario_sweep(const Scenario& scenario, bool sweep_rotation,
             return homing_trial(homing, options, p, keep, seed);
           },
           [homing, keep](const SweepPoint& p) { return homing_sweep_prediction(homing, p, keep); }};
+}
+
+namespace {
+
+// Keys that name or seed the scenario: sweeping them changes nothing a trial does (every
+// trial draws its own seed), or makes it another task.
+void require_sweepable(const std::string& key) {
+  const std::string first = parse_key_path(key).front().key;
+  for (const char* fixed : {"seed", "task", "name", "description"})
+    if (first == fixed)
+      throw std::invalid_argument("--vary " + key + ": '" + first +
+                                  "' is not a sweep parameter (every trial draws its own seed from the scenario's "
+                                  "seed and the grid; name, description and task are not numbers of the problem)");
+}
+
+}  // namespace
+
+ScenarioSweep make_scenario_sweep(const std::string& scenario_text, const std::string& name, const SweepSpec& spec,
+                                  const std::atomic<bool>* cancel) {
+  const bool rotation = !spec.rotations_deg.empty(), perturbation = !spec.perturbations.empty();
+  (void)sweep_axes(spec);  // at most two axes
+  for (std::size_t k = 0; k < spec.keys.size(); ++k) {
+    require_sweepable(spec.keys[k].key);
+    for (std::size_t j = 0; j < k; ++j)
+      if (spec.keys[j].key == spec.keys[k].key)
+        throw std::invalid_argument("--vary " + spec.keys[k].key + ": expected each key once, got it twice");
+  }
+  auto read = [&](const std::vector<double>& values) {
+    const YamlValue root = load_yaml_text(scenario_text, name);
+    std::string swept;
+    for (std::size_t k = 0; k < values.size(); ++k) {
+      set_scenario_number(root, spec.keys[k].key, values[k]);
+      swept += (k ? ", " : "") + spec.keys[k].key + " = " + format_number(values[k]);
+    }
+    const std::string context = values.empty() ? "" : " (at --vary " + swept + ")";
+    try {
+      Scenario scenario = parse_scenario(root);
+      scenario.simulation.cancel = cancel;
+      return make_scenario_sweep(scenario, rotation, perturbation);
+    } catch (const InputError& e) {
+      throw InputError(e.where(), e.key(), e.message() + context);
+    } catch (const std::invalid_argument& e) {
+      throw InputError({name, 0, 0}, spec.keys.empty() ? "" : spec.keys.front().key, e.what() + context);
+    }
+  };
+  if (spec.keys.empty()) return read({});
+
+  // One scenario per combination of key values, key 0 slowest.
+  const std::size_t second = spec.keys.size() > 1 ? spec.keys[1].values.size() : 1;
+  auto cells = std::make_shared<std::vector<ScenarioSweep>>();
+  for (std::size_t i = 0; i < spec.keys[0].values.size(); ++i)
+    for (std::size_t j = 0; j < second; ++j) {
+      std::vector<double> values{spec.keys[0].values[i]};
+      if (spec.keys.size() > 1) values.push_back(spec.keys[1].values[j]);
+      cells->push_back(read(values));
+    }
+  auto cell_of = [cells, second](const SweepPoint& p) -> const ScenarioSweep& {
+    const std::size_t index = static_cast<std::size_t>(p.key_index[0]) * second + static_cast<std::size_t>(p.key_index[1]);
+    if (index >= cells->size()) throw std::out_of_range("sweep: a grid point beyond the swept key values");
+    return (*cells)[index];
+  };
+  ScenarioSweep sweep = (*cells)[0];
+  sweep.trial = [cell_of](const SweepPoint& p, std::uint64_t seed) { return cell_of(p).trial(p, seed); };
+  sweep.predicted = [cell_of](const SweepPoint& p) { return cell_of(p).predicted(p); };
+  return sweep;
 }
 
 }  // namespace dcoupling::io

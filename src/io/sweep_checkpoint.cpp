@@ -52,6 +52,13 @@ std::string sweep_fingerprint(const SweepIdentity& id) {
   put_u64(s, static_cast<std::uint64_t>(id.trials));
   put_values(s, "R", id.rotations, id.rotation_values);
   put_values(s, "P", id.perturbations, id.perturbation_values);
+  // Only when there are keys, so the fingerprints of rotation/perturbation sweeps stay as they were.
+  for (const SweepKeyAxis& key : id.keys) {
+    s += "K";
+    put_u64(s, key.key.size());
+    s += key.key;
+    put_values(s, "V", true, key.values);
+  }
   std::uint64_t h = 0xcbf29ce484222325ull;  // FNV-1a 64
   for (unsigned char c : s) h = (h ^ c) * 0x100000001b3ull;
   return hex64(h);
@@ -91,7 +98,7 @@ SweepCheckpoint::SweepCheckpoint(fs::path path, const std::string& fingerprint, 
           throw InputError({file, 1, 1}, "checkpoint", "a dcoupling sweep checkpoint", quoted(got));
         if (line_no == 3 && got.rfind("fingerprint ", 0) == 0)
           throw InputError({file, 3, 13}, "fingerprint",
-                           fingerprint + " (this scenario, seed, grid, trials and version)",
+                           fingerprint + " (this scenario, seed, grid and --vary keys, trials and version)",
                            got.substr(12) + ", a checkpoint of another sweep (use another file, or delete this one)");
         throw InputError({file, line_no, 1}, "checkpoint", "'" + want + "'", quoted(got));
       }

@@ -24,17 +24,51 @@ std::vector<double> inclusive_range(double from, double to, double step) {
   return values;
 }
 
+std::vector<SweepAxis> sweep_axes(const SweepSpec& spec) {
+  std::vector<SweepAxis> axes;
+  if (!spec.rotations_deg.empty()) axes.push_back({SweepAxis::Kind::rotation, 0});
+  for (std::size_t k = 0; k < spec.keys.size(); ++k) {
+    if (spec.keys[k].values.empty())
+      throw std::invalid_argument("sweep: expected values for key " + spec.keys[k].key + ", got none");
+    axes.push_back({SweepAxis::Kind::key, k});
+  }
+  if (!spec.perturbations.empty()) axes.push_back({SweepAxis::Kind::perturbation, 0});
+  if (axes.size() > 2)
+    throw std::invalid_argument("sweep: expected at most two axes (rotations, perturbations and keys together), got " +
+                                std::to_string(axes.size()));
+  return axes;
+}
+
 std::vector<SweepCell> sweep_grid(const SweepSpec& spec, const PredictionFunction& predicted) {
   if (spec.trials < 1) throw std::invalid_argument("trials: expected at least 1, got " + std::to_string(spec.trials));
-  const bool own_rotation = spec.rotations_deg.empty(), own_perturbation = spec.perturbations.empty();
-  const std::vector<double> rotations = own_rotation ? std::vector<double>{0.0} : spec.rotations_deg;
-  const std::vector<double> perturbations = own_perturbation ? std::vector<double>{0.0} : spec.perturbations;
+  const std::vector<SweepAxis> axes = sweep_axes(spec);
+  auto size_of = [&](const SweepAxis& a) {
+    switch (a.kind) {
+      case SweepAxis::Kind::rotation: return spec.rotations_deg.size();
+      case SweepAxis::Kind::perturbation: return spec.perturbations.size();
+      case SweepAxis::Kind::key: break;
+    }
+    return spec.keys[a.key].values.size();
+  };
+  // An axis not swept is one value: the scenario's own (index 0, value 0 as before).
+  auto place = [&](SweepPoint& p, const SweepAxis& a, std::size_t i) {
+    const int index = static_cast<int>(i);
+    switch (a.kind) {
+      case SweepAxis::Kind::rotation: p.rotation_index = index, p.rotation_deg = spec.rotations_deg[i]; break;
+      case SweepAxis::Kind::perturbation: p.perturbation_index = index, p.perturbation = spec.perturbations[i]; break;
+      case SweepAxis::Kind::key: p.key_index[a.key] = index, p.key_value[a.key] = spec.keys[a.key].values[i]; break;
+    }
+  };
+  const std::size_t rows = axes.empty() ? 1 : size_of(axes[0]);
+  const std::size_t cols = axes.size() < 2 ? 1 : size_of(axes[1]);
 
   std::vector<SweepCell> cells;
-  for (std::size_t i = 0; i < rotations.size(); ++i)
-    for (std::size_t j = 0; j < perturbations.size(); ++j) {
+  cells.reserve(rows * cols);
+  for (std::size_t i = 0; i < rows; ++i)
+    for (std::size_t j = 0; j < cols; ++j) {
       SweepCell cell;
-      cell.point = {static_cast<int>(i), static_cast<int>(j), rotations[i], perturbations[j]};
+      if (!axes.empty()) place(cell.point, axes[0], i);
+      if (axes.size() > 1) place(cell.point, axes[1], j);
       cell.trials = spec.trials;
       cell.prediction = predicted(cell.point);
       cell.predicted_stable = cell.prediction == Verdict::stable;

@@ -13,10 +13,11 @@ namespace dcoupling::io {
 /// one per law).
 struct RoaColumn {
   enum class Field { rotation_deg, perturbation, trials, converged, diverged, undecided, diverged_fraction,
-                     predicted_stable, prediction };
+                     predicted_stable, prediction, key_value };
   std::string name;
   Field field = Field::trials;
   std::size_t series = 0;
+  std::size_t key = 0;  ///< Field::key_value: which SweepSpec::keys entry
 };
 
 /// The header (the column names), then one row per grid point. Every series has the cells
@@ -27,5 +28,9 @@ std::string roa_csv(const std::vector<const std::vector<SweepCell>*>& series, co
 /// `dcoupling sweep`'s file: [rotation_deg,][perturbation,]trials,converged,diverged,
 /// undecided,diverged_fraction,predicted_stable,prediction.
 std::string roa_csv(const std::vector<SweepCell>& cells, bool rotations, bool perturbations);
+
+/// The same file for any grid: one column per axis of sweep_axes(spec), in that order
+/// (rotation_deg, each key by its path, perturbation), then the counts as above.
+std::string roa_csv(const std::vector<SweepCell>& cells, const SweepSpec& spec);
 
 }  // namespace dcoupling::io

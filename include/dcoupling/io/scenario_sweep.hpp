@@ -1,6 +1,7 @@
 #pragma once
 /// A scenario's region-of-attraction trial and prediction functions, shared by
 /// `dcoupling sweep`, `dcoupling reproduce` and the Python bindings.
+#include <atomic>
 #include <string>
 
 #include "dcoupling/studies/sweep.hpp"
@@ -21,5 +22,16 @@ struct ScenarioSweep {
 /// law that is run: C (R T)^T for homing, the formation law's own linearisation at R X_eq.
 /// The trials run with scenario.simulation (its `cancel` flag included).
 ScenarioSweep make_scenario_sweep(const Scenario& scenario, bool sweep_rotation, bool sweep_perturbation);
+
+/// The same over `spec`'s axes, scenario keys included (`sweep --vary`): for every
+/// combination of the keys' values, the scenario text is loaded again, the values written
+/// in (set_scenario_number) and the whole scenario read and validated again; that
+/// scenario's trial and prediction then serve the cells with those values. So a key added
+/// to the scenario format later is sweepable unchanged, with its own checks. Every
+/// combination is read here, before any trial: a value the scenario refuses is an
+/// InputError at the key's place in the file, naming the swept values. `name` is the
+/// file's name for messages; `cancel` (may be null) goes into every trial's options.
+ScenarioSweep make_scenario_sweep(const std::string& scenario_text, const std::string& name, const SweepSpec& spec,
+                                  const std::atomic<bool>* cancel = nullptr);
 
 }  // namespace dcoupling::io

@@ -1,8 +1,8 @@
 #pragma once
 /// `sweep --checkpoint FILE`: finished grid points, one line each, appended (and synced) as
 /// they complete, so a killed job loses only the points in flight. The header carries a
-/// fingerprint of everything that decides the counts (scenario bytes, seed, grid, trials,
-/// program version); a checkpoint of another sweep is refused, never mixed in.
+/// fingerprint of everything that decides the counts (scenario bytes, seed, grid with its
+/// --vary keys, trials, program version); a checkpoint of another sweep is refused, never mixed in.
 ///
 ///   # dcoupling sweep checkpoint: finished grid points (cell INDEX CONVERGED DIVERGED UNDECIDED)
 ///   version 1
@@ -25,6 +25,7 @@ struct SweepIdentity {
   bool rotations = false, perturbations = false;  ///< which axes are swept
   std::vector<double> rotation_values, perturbation_values;
   std::string version;  ///< program version: other code may count differently
+  std::vector<SweepKeyAxis> keys;  ///< `--vary` axes (paths and values), in their order
 };
 
 /// 16 hex digits (FNV-1a 64 of a canonical serialisation; exact bits of every grid value).

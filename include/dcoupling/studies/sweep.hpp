@@ -1,10 +1,15 @@
 #pragma once
-/// Region-of-attraction sweeps: many seeded trials per grid point (rotation angle and/or
-/// start perturbation size), run in parallel, counted by outcome. Trial t at grid point
-/// (i, j) draws its randomness from derive_seed(seed, {i, j, t}) alone, so the counts are
-/// identical for every thread count.
+/// Region-of-attraction sweeps: many seeded trials per grid point (rotation angle, start
+/// perturbation size and/or scenario keys; at most two axes), run in parallel, counted by
+/// outcome. Trial t at rotation i and perturbation j draws its randomness from
+/// derive_seed(seed, {i, j, t}) alone, so the counts are identical for every thread count.
+/// Scenario-key axes do not enter the seed: trial t sees the same draws at every key value
+/// (common random numbers), so a difference along a key axis is the key's doing, and a cell
+/// is the same as a sweep of the scenario with that value written in.
+#include <array>
 #include <cstdint>
 #include <functional>
+#include <string>
 #include <vector>
 
 #include "dcoupling/analysis/stability.hpp"
@@ -19,6 +24,8 @@ struct SweepPoint {
   int perturbation_index = 0;
   double rotation_deg = 0.0;
   double perturbation = 0.0;
+  std::array<int, 2> key_index{};     ///< per SweepSpec::keys entry: the index of its value
+  std::array<double, 2> key_value{};  ///< per SweepSpec::keys entry: its value here
 };
 
 struct SweepCell {
@@ -29,9 +36,17 @@ struct SweepCell {
   double diverged_fraction() const { return trials ? static_cast<double>(diverged) / trials : 0.0; }
 };
 
+/// A swept scenario key (`sweep --vary KEY=FROM:TO:STEP`). This layer knows only its name
+/// and values; the trial and prediction functions apply them (io/scenario_sweep.hpp).
+struct SweepKeyAxis {
+  std::string key;  ///< the key path, e.g. noise.magnitude (roa.csv's column name)
+  std::vector<double> values;
+};
+
 struct SweepSpec {
   std::vector<double> rotations_deg;  ///< empty: the scenario's own
   std::vector<double> perturbations;  ///< empty: the scenario's own
+  std::vector<SweepKeyAxis> keys;     ///< at most two axes in all, counting the two above
   int trials = 100;
   int threads = 1;
   std::uint64_t seed = 1;
@@ -41,7 +56,18 @@ struct SweepSpec {
 using TrialFunction = std::function<RunStatus(const SweepPoint&, std::uint64_t trial_seed)>;
 using PredictionFunction = std::function<Verdict(const SweepPoint&)>;
 
-/// The grid (rotations x perturbations, rotation-major) and its cells, in grid order.
+/// One axis of the grid: which kind, and for a key its index in SweepSpec::keys.
+struct SweepAxis {
+  enum class Kind { rotation, key, perturbation };
+  Kind kind = Kind::rotation;
+  std::size_t key = 0;
+};
+/// The grid's axes in order, the first varying slowest: rotations, the keys in their order,
+/// perturbations (so a rotation x perturbation grid is laid out as it always was). Throws
+/// std::invalid_argument for more than two axes or a key without values.
+std::vector<SweepAxis> sweep_axes(const SweepSpec& spec);
+
+/// The grid (the product of sweep_axes, first axis slowest) and its cells, in grid order.
 std::vector<SweepCell> run_sweep(const SweepSpec& spec, const TrialFunction& trial, const PredictionFunction& predicted,
                                  const std::function<void(std::size_t done, std::size_t total)>& progress = {});
 
