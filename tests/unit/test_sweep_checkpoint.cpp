@@ -77,6 +77,14 @@ TEST(SweepCheckpoint, FingerprintChangesWithEveryIngredient) {
   EXPECT_NE(base, changed([](auto& id) { id.rotation_values[1] = std::nextafter(90.0, 91.0); }));
   EXPECT_NE(base, changed([](auto& id) { id.perturbations = true; }));
   EXPECT_NE(base, changed([](auto& id) { id.version = "0.2.0"; }));
+  // --vary keys: their presence, path and values (and no keys leaves the fingerprint alone).
+  const std::string keyed = changed([](auto& id) { id.keys = {{"noise.magnitude", {0.0, 0.1}}}; });
+  EXPECT_NE(base, keyed);
+  EXPECT_NE(keyed, changed([](auto& id) { id.keys = {{"noise.magnitudf", {0.0, 0.1}}}; }));
+  EXPECT_NE(keyed, changed([](auto& id) { id.keys = {{"noise.magnitude", {0.0, std::nextafter(0.1, 1.0)}}}; }));
+  EXPECT_NE(changed([](auto& id) { id.keys = {{"a", {1.0}}, {"b", {2.0}}}; }),
+            changed([](auto& id) { id.keys = {{"b", {2.0}}, {"a", {1.0}}}; }));
+  EXPECT_EQ(base, changed([](auto& id) { id.keys.clear(); }));
   EXPECT_NE(base, changed([](auto& id) {  // values moved from one axis to the other
     id.perturbation_values = id.rotation_values;
     id.rotation_values.clear();
