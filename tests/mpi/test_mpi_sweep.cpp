@@ -107,8 +107,10 @@ TEST(MpiSweep, RanksAndThreadsGiveTheBytesOfOneProcess) {
   REQUIRE_MPI();
   TempDir dir("mpi");
   write_file(dir / "s.yaml", kScenario);
-  // Rotation sweep (CSV + figure) and a 2-D grid (CSV only), on 1 process and on ranks.
-  const std::vector<std::vector<std::string>> extras = {{}, {"--perturbations", "0:2:1"}};
+  // Rotation sweep (CSV + figure), a 2-D grid (CSV only) and a grid over a scenario key
+  // (sweep --vary: every rank reads the scenario again per value).
+  const std::vector<std::vector<std::string>> extras = {
+      {}, {"--perturbations", "0:2:1"}, {"--vary", "noise.magnitude=0:0.4:0.2"}};
   for (std::size_t e = 0; e < extras.size(); ++e) {
     auto args = [&](const fs::path& out, int threads) {
       auto a = sweep_args(dir / "s.yaml", out, "-360:360:30", 6, threads);
