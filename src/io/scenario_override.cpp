@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cctype>
+#include <cmath>
 #include <stdexcept>
 
 #include "dcoupling/io/number_format.hpp"
@@ -47,6 +48,14 @@ YAML::Node node_at(const YAML::Mark& mark, const std::string& text) {
                     text);
 }
 
+// Whole numbers as integers (the shortest form of 1e6 is "1e+06", which an integer key such
+// as simulation.max_steps would refuse); anything else as the shortest round trip.
+std::string number_text(double value) {
+  if (std::trunc(value) == value && std::abs(value) < 9007199254740992.0)  // 2^53: exact
+    return std::to_string(static_cast<long long>(value));
+  return format_number(value);
+}
+
 }  // namespace
 
 void set_scenario_number(const YamlValue& root, const std::string& path, double value) {
@@ -79,7 +88,7 @@ void set_scenario_number(const YamlValue& root, const std::string& path, double 
       }
     if (found) continue;
     // Missing: created at its mapping's place; the scenario reader decides whether it is a key.
-    const YAML::Node child = node_at(node.Mark(), last ? format_number(value) : "{}");
+    const YAML::Node child = node_at(node.Mark(), last ? number_text(value) : "{}");
     node.force_insert(node_at(node.Mark(), step.key), child);
     if (last) return;
     node.reset(child);
@@ -94,7 +103,7 @@ void set_scenario_number(const YamlValue& root, const std::string& path, double 
     }
     if (!number) target.fail("a number (only numeric keys can be swept)" + what);
   }
-  node = node_at(node.Mark(), format_number(value));  // replaces the value in the tree
+  node = node_at(node.Mark(), number_text(value));  // replaces the value in the tree
 }
 
 }  // namespace dcoupling::io

@@ -214,3 +214,41 @@ TEST(SweepVaryCli, ACheckpointKnowsItsKeysAndResumesOnlyTheSameSweep) {
     EXPECT_EQ(read_file(dir / "o/roa.csv"), csv);
   }
 }
+
+TEST(SweepVaryCli, FormationCellsAreTheSweepsOfTheEditedFiles) {
+  TempDir dir("vary");
+  const std::string formation =
+      "task: formation\n"
+      "formation: [[-5, -5], [5, -5], [5, 5], [-5, 5]]\n"
+      "start: {perturbation: 0.1}\n"
+      "controller: {law: distance-coupled, gain: GAIN}\n"
+      "noise: {model: uniform, magnitude: 0.05}\n"
+      "seed: 3\n"
+      "simulation: {dt: 0.01, duration: 4, converged_below: 1.0e-4, diverged_above: 1.0e6}\n";
+  auto with_gain = [&](const std::string& gain) {
+    std::string s = formation;
+    s.replace(s.find("GAIN"), 4, gain);
+    return s;
+  };
+  write_file(dir / "f.yaml", with_gain("-5"));
+  const auto vary = run_dcoupling({"sweep", (dir / "f.yaml").string(), "--vary", "controller.gain=-3:-1:2",
+                                   "--perturbations", "1:3:2", "--trials", "4", "--figures", "none", "--out",
+                                   (dir / "vary").string()});
+  ASSERT_EQ(vary.exit_code, 0) << vary.err;
+  const auto rows = lines_of(read_file(dir / "vary/roa.csv"));
+  ASSERT_EQ(rows.size(), 5u);
+  EXPECT_EQ(rows[0], "controller.gain,perturbation," + kCounts);
+  const std::vector<std::string> gains = {"-3", "-1"};
+  for (std::size_t i = 0; i < gains.size(); ++i) {
+    write_file(dir / "e.yaml", with_gain(gains[i]));
+    const auto one = run_dcoupling({"sweep", (dir / "e.yaml").string(), "--perturbations", "1:3:2", "--trials", "4",
+                                    "--figures", "none", "--out", (dir / "o").string()});
+    ASSERT_EQ(one.exit_code, 0) << one.err;
+    const auto expected = lines_of(read_file(dir / "o/roa.csv"));
+    ASSERT_EQ(expected.size(), 3u);
+    for (std::size_t j = 0; j < 2; ++j) {
+      EXPECT_EQ(split_first(rows[1 + 2 * i + j]).first, gains[i]);
+      EXPECT_EQ(split_first(rows[1 + 2 * i + j]).second, expected[1 + j]) << "gain " << gains[i] << ", row " << j;
+    }
+  }
+}

@@ -92,6 +92,10 @@ TEST(ScenarioOverride, MissingKeysAndEmptyMappingsAreCreatedForTheReaderToJudge)
   const io::YamlValue fresh = io::load_yaml_text(kText, "s.yaml");
   io::set_scenario_number(fresh, "simulation.dt", 0.02);
   EXPECT_EQ(io::parse_scenario(fresh).simulation.dt, 0.02);
+  // A whole number is written as an integer, for the integer keys (1e6 is not "1e+06").
+  io::set_scenario_number(fresh, "simulation.max_steps", 1e6);
+  EXPECT_EQ(fresh.at("simulation").at("max_steps").node().Scalar(), "1000000");
+  EXPECT_EQ(io::parse_scenario(fresh).simulation.max_steps, 1000000);
 }
 
 TEST(ScenarioOverride, OnlyNumbersAreReplacedAndIndicesMustExist) {

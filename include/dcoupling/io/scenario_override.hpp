@@ -20,7 +20,7 @@ struct KeyStep {
 /// std::invalid_argument naming the path.
 std::vector<KeyStep> parse_key_path(const std::string& path);
 
-/// Writes `value` (shortest round-trip decimal) at `path` under `root`, in place: the
+/// Writes `value` (a whole number as an integer, else the shortest round-trip decimal) at `path` under `root`, in place: the
 /// tree is changed, so pass a fresh load. A value already there must be a number (else an
 /// InputError at it: only numeric keys can be swept); a missing mapping key (and missing
 /// or empty mappings on the way) is created, and the scenario reader then accepts it or
