@@ -1,6 +1,7 @@
 // `dcoupling sweep SCENARIO.yaml [--rotations FROM:TO:STEP] [--perturbations FROM:TO:STEP]
-//  [--vary KEY=FROM:TO:STEP]... --trials N [--threads T] [--out DIR] [--checkpoint FILE]`: region of attraction by seeded trials, on
-//  one process or on the ranks of an MPI job (mpirun/srun).
+//  [--vary KEY=FROM:TO:STEP]... --trials N [--threads T] [--out DIR] [--checkpoint FILE]`:
+//  region of attraction by seeded trials, on one process or on the ranks of an MPI job
+//  (mpirun/srun).
 #include <unistd.h>
 
 #include <charconv>
