@@ -97,6 +97,28 @@ void BM_FormationStep_b_Measured(benchmark::State& state) {
 }
 BENCHMARK(BM_FormationStep_b_Measured)->Apply(all_sizes)->Complexity();
 
+// (b) with 10% range dropouts (and the same noise): each agent's estimate from the ranges that
+// arrived (RangeSubsetEstimator: tabulated subsets at m <= 8, downdated full-set sums beyond),
+// one extra draw per range. Compare with BM_FormationStep_b_Measured at the same m.
+void BM_FormationStep_b_Dropouts(benchmark::State& state) {
+  Group g(static_cast<int>(state.range(0)));
+  const DistanceCoupledFormation formation(g.target, -1.0);
+  const RangeSubsetEstimator subsets(formation.estimator());
+  RangeSubsetWorkspace subset_ws(2, g.m());
+  NoiseModel noise = kNoise;
+  noise.dropout = 0.1;
+  g.estimates = g.target;  // an agent with too few ranges holds: start from x̃ = x_eq
+  for (auto _ : state) {
+    measured_formation_estimates(formation, subsets, g.positions, noise, g.rngs.data(), g.ws, subset_ws, g.estimates);
+    formation.command(g.estimates, g.command);
+    g.integrate();
+    benchmark::DoNotOptimize(g.next.data());
+    benchmark::ClobberMemory();
+  }
+  finish(state, g);
+}
+BENCHMARK(BM_FormationStep_b_Dropouts)->Apply(all_sizes)->Complexity();
+
 void BM_FormationStep_b_Floor(benchmark::State& state) {
   Group g(static_cast<int>(state.range(0)));
   for (auto _ : state) {

@@ -2,6 +2,7 @@
 add_library(dcoupling
   estimation/pair_set.cpp
   estimation/distance_coupled_estimator.cpp
+  estimation/range_subset_estimator.cpp
   geometry/transform.cpp
   geometry/kabsch.cpp
   geometry/distance_error.cpp

@@ -87,6 +87,17 @@ void print_agent_model(const AgentModel& model) {
   std::cout << "\n    prediction: " << model.prediction_note() << "\n";
 }
 
+// Dropouts and NLOS outliers, for `check` (nothing without them).
+void print_range_faults(const NoiseModel& noise) {
+  if (!noise.has_range_faults()) return;
+  std::cout << "  range faults:";
+  if (noise.dropout > 0.0) std::cout << " dropout " << noise.dropout;
+  if (noise.outlier_probability > 0.0)
+    std::cout << " outliers " << noise.outlier_probability << " of +U[" << noise.outlier_low << ", "
+              << noise.outlier_high << "]";
+  std::cout << "\n    prediction: " << noise.prediction_scope() << "\n";
+}
+
 void print_points(const char* label, const Eigen::MatrixXd& points, std::size_t limit = 8) {
   std::cout << "  " << label;
   for (Eigen::Index k = 0; k < points.cols() && static_cast<std::size_t>(k) < limit; ++k) {
@@ -278,6 +289,7 @@ int check_formation(const io::Scenario& scenario, const std::string& path) {
     std::cout << "\n";
   }
   print_agent_model(problem.model);
+  print_range_faults(f.noise);
   print_points("start", start);
   std::cout << "  W(start) = " << formation_error(start, problem.target()) << ", simulation " << to_string(scenario.simulation.integrator)
             << " dt " << scenario.simulation.dt << " for " << scenario.simulation.duration << " ("
@@ -366,6 +378,7 @@ int check_homing(const io::Scenario& scenario, const std::string& path) {
             << est.pair_set().describe() << " (" << est.pair_count() << ")\n"
             << "  cond(A^T A) = " << std::setprecision(6) << est.gram_condition_number() << "\n";
   print_agent_model(prepared.problem.model);
+  print_range_faults(scenario.homing.noise);
   std::cout
             << "  closed-loop eigenvalues of " << homing_loop_name(prepared.problem.model) << ":";
   for (const auto& z : prepared.prediction.eigenvalues) std::cout << " (" << z.real() << (z.imag() < 0 ? "" : "+") << z.imag() << "i)";
@@ -413,6 +426,7 @@ nlohmann::json check_json(const io::Scenario& scenario) {
       out["prediction"] = io::formation_prediction_json(*prediction, scenario.simulation);
       if (const std::string note = problem.model.prediction_note(); !note.empty()) out["prediction"]["note"] = note;
       out["warnings"] = io::formation_warnings(problem, prediction, scenario.simulation);
+      io::add_range_faults_json(out, scenario.formation.noise);
     } else {
       out["warnings"] = io::formation_warnings(problem, std::nullopt, scenario.simulation);
     }
@@ -426,6 +440,7 @@ nlohmann::json check_json(const io::Scenario& scenario) {
     if (io::writes_agent_model(prepared.problem.model))
       out["agent_model"] = io::agent_model_json(prepared.problem.model);
     out["warnings"] = io::homing_warnings(prepared, scenario.simulation);
+    io::add_range_faults_json(out, scenario.homing.noise);
   }
   out["simulation"] = {{"integrator", std::string(to_string(scenario.simulation.integrator))},
                        {"dt", scenario.simulation.dt},

@@ -334,6 +334,11 @@ void check_exportable_keys(const YamlValue& root) {
               "sampled-data control, saturation and agent models are not exported yet");
   if (const auto controller = root.find("controller"))
     expect_only(*controller, {"law", "gain", "pairs", "edges"}, "the controller is u = C (x - x_eq)");
+  // Outliers are the world's (the header reads whatever ranges come); dropouts change the
+  // controller (the restricted estimate, the hold), which the header's fixed weights do not.
+  if (const auto noise = root.find("noise"))
+    expect_only(*noise, {"model", "magnitude", "outliers"},
+                "the header's estimate uses every range: no restricted estimate or command hold for dropouts");
   if (const auto agents = root.find("agents"); agents && agents->is_sequence())
     for (const auto& agent : agents->items())
       expect_only(agent, {"start", "target"}, "each agent is a target x_eq");

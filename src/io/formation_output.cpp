@@ -204,6 +204,7 @@ nlohmann::json formation_summary(const Scenario& scenario, const FormationProble
     if (const std::string note = problem.model.prediction_note(); !note.empty()) out["prediction"]["note"] = note;
   }
   out["warnings"] = formation_warnings(problem, prediction, scenario.simulation);
+  add_range_faults_json(out, f.noise);
   return out;
 }
 

@@ -215,6 +215,17 @@ nlohmann::json agent_model_json(const AgentModel& model) {
   return out;
 }
 
+void add_range_faults_json(nlohmann::json& summary, const NoiseModel& noise) {
+  if (!noise.has_range_faults()) return;
+  if (summary.contains("noise")) {
+    if (noise.dropout > 0.0) summary["noise"]["dropout"] = noise.dropout;
+    if (noise.outlier_probability > 0.0)
+      summary["noise"]["outliers"] = {{"probability", noise.outlier_probability},
+                                      {"magnitude", {noise.outlier_low, noise.outlier_high}}};
+  }
+  if (summary.contains("prediction")) summary["prediction"]["scope"] = noise.prediction_scope();
+}
+
 nlohmann::json homing_summary(const Scenario& scenario, const PreparedHoming& prepared, const HomingResult& result) {
   nlohmann::json agents = nlohmann::json::array();
   for (std::size_t k = 0; k < prepared.agents.size(); ++k) {
@@ -247,6 +258,7 @@ nlohmann::json homing_summary(const Scenario& scenario, const PreparedHoming& pr
           {"warnings", homing_warnings(prepared, scenario.simulation)},
           {"agents", agents}};
   if (writes_agent_model(prepared.problem.model)) out["agent_model"] = agent_model_json(prepared.problem.model);
+  add_range_faults_json(out, scenario.homing.noise);
   return out;
 }
 

@@ -201,20 +201,55 @@ std::optional<double> parse_heading(const std::optional<YamlValue>& value, const
   return value->as_number() * (3.14159265358979323846 / 180.0);
 }
 
+namespace {
+
+// A probability in [0, hi) (or [0, hi] when inclusive), with the value in the message.
+double parse_probability(const YamlValue& value, bool inclusive_one) {
+  const double v = value.as_number();
+  if (!(v >= 0.0 && (inclusive_one ? v <= 1.0 : v < 1.0)))
+    throw InputError(value.location(), value.key_path(),
+                     std::string("a probability in ") + (inclusive_one ? "[0, 1]" : "[0, 1)"), format_number(v));
+  return v;
+}
+
+// noise.dropout and noise.outliers: the range faults, added after the noise model.
+void parse_range_faults(const YamlValue& value, NoiseModel& noise) {
+  if (const auto v = value.find("dropout")) noise.dropout = parse_probability(*v, false);
+  const auto outliers = value.find("outliers");
+  if (!outliers) return;
+  if (!outliers->is_map()) outliers->fail("a mapping {probability: p, magnitude: [lo, hi]}");
+  outliers->expect_keys({"probability", "magnitude"});
+  noise.outlier_probability = parse_probability(outliers->at("probability"), true);
+  const YamlValue magnitude = outliers->at("magnitude");
+  if (!magnitude.is_sequence() || magnitude.node().size() != 2)
+    magnitude.fail("[lo, hi]: two numbers, the NLOS excess range U[lo, hi] in metres");
+  const auto bounds = magnitude.items();
+  noise.outlier_low = bounds[0].as_number_at_least(0.0);
+  noise.outlier_high = bounds[1].as_number();
+  if (noise.outlier_high < noise.outlier_low)
+    throw InputError(bounds[1].location(), bounds[1].key_path(),
+                     "hi >= lo = " + format_number(noise.outlier_low), format_number(noise.outlier_high));
+}
+
+}  // namespace
+
 NoiseModel parse_noise(const YamlValue& value) {
   if (value.is_null()) return NoiseModel::exact();  // `noise:` with nothing: the default, none
-  value.expect_keys({"model", "magnitude"});
+  value.expect_keys({"model", "magnitude", "dropout", "outliers"});
   const auto model_value = value.find("model");
   const std::string model = model_value ? model_value->as_choice({"none", "uniform", "gaussian"}) : "none";
+  NoiseModel noise = NoiseModel::exact();
   if (model == "none") {
     // A magnitude with no model would be silently ignored: say which model it needs.
     if (const auto m = value.find("magnitude"))
       m->fail_message(std::string("a magnitude needs noise.model uniform or gaussian") +
                       (model_value ? " (model is none)" : " (no model given, so none)"));
-    return NoiseModel::exact();
+  } else {
+    const double magnitude = value.at("magnitude").as_number_at_least(0.0);
+    noise = model == "uniform" ? NoiseModel::uniform(magnitude) : NoiseModel::gaussian(magnitude);
   }
-  const double magnitude = value.at("magnitude").as_number_at_least(0.0);
-  return model == "uniform" ? NoiseModel::uniform(magnitude) : NoiseModel::gaussian(magnitude);
+  parse_range_faults(value, noise);
+  return noise;
 }
 
 SimulationOptions parse_simulation(const YamlValue& value) {

@@ -1,6 +1,7 @@
 #include "dcoupling/sim/formation_simulation.hpp"
 
 #include <cmath>
+#include <optional>
 #include <stdexcept>
 #include <string>
 #include <vector>
@@ -43,12 +44,23 @@ struct GroupWorkspace {
 class DistanceCoupledDynamics {
  public:
   DistanceCoupledDynamics(const DistanceCoupledFormation& law, const FormationProblem& problem, GroupWorkspace& ws)
-      : law_(law), noise_(problem.noise), exact_(problem.exact_fast_path && problem.noise.is_exact()), ws_(ws) {}
+      : law_(law), noise_(problem.noise), exact_(problem.exact_fast_path && problem.noise.is_ideal()), ws_(ws) {
+    if (noise_.dropout > 0.0) {
+      // Dropouts: each agent estimates from the ranges that arrived, or holds (see
+      // measured_formation_estimates); before a first estimate it holds x̃_k = x_eq,k (u_k = 0).
+      subsets_.emplace(law.estimator());
+      subset_ws_.emplace(law.dimension(), law.agent_count());
+      ws_.estimates = law.target();
+    }
+  }
   static constexpr bool has_estimates = true;
 
   void estimate(const Eigen::MatrixXd& x) {
     if (exact_)
       law_.estimate_exact(x, ws_.formation, ws_.estimates);
+    else if (subsets_)
+      measured_formation_estimates(law_, *subsets_, x, noise_, ws_.rngs.data(), ws_.formation, *subset_ws_,
+                                   ws_.estimates);
     else
       measured_formation_estimates(law_, x, noise_, ws_.rngs.data(), ws_.formation, ws_.estimates);
   }
@@ -63,6 +75,8 @@ class DistanceCoupledDynamics {
   const NoiseModel& noise_;
   bool exact_;
   GroupWorkspace& ws_;
+  std::optional<RangeSubsetEstimator> subsets_;
+  std::optional<RangeSubsetWorkspace> subset_ws_;
 };
 
 class GradientDynamics {
@@ -73,10 +87,11 @@ class GradientDynamics {
 
   void estimate(const Eigen::MatrixXd&) {}
   void operator()(const Eigen::MatrixXd& x, Eigen::MatrixXd& dx, int /*stage*/) {
-    if (noise_.is_exact()) {
+    if (noise_.is_ideal()) {
       law_.command(x, dx);
       return;
     }
+    // A dropped range is NaN: agent_command leaves that edge's term out for this sample.
     for (Eigen::Index k = 0; k < x.cols(); ++k) {
       measure_agent_distances(x, k, noise_, ws_.rngs[static_cast<std::size_t>(k)], ws_.formation.distances);
       law_.agent_command(x, static_cast<int>(k), ws_.formation.distances, dx.col(k));
@@ -205,6 +220,20 @@ void measured_formation_estimates(const DistanceCoupledFormation& formation, con
   for (Eigen::Index k = 0; k < positions.cols(); ++k) {
     measure_agent_distances(positions, k, noise, rngs[k], ws.distances);
     formation.estimate_agent(ws.distances, estimates_out.col(k));
+  }
+}
+
+void measured_formation_estimates(const DistanceCoupledFormation& formation, const RangeSubsetEstimator& subsets,
+                                  const Eigen::MatrixXd& positions, const NoiseModel& noise, Rng* rngs,
+                                  FormationWorkspace& ws, RangeSubsetWorkspace& subset_ws,
+                                  Eigen::MatrixXd& estimates_out) noexcept {
+  DCOUPLING_CHECK_ARGUMENT_SHAPE(positions, formation.dimension(), formation.agent_count());
+  DCOUPLING_CHECK_ARGUMENT_SHAPE(estimates_out, formation.dimension(), formation.agent_count());
+  DCOUPLING_CHECK_ARGUMENT_SIZE(subsets.anchor_count(), formation.agent_count());
+  static_cast<void>(formation);  // read by the checks alone (compiled out with NDEBUG)
+  for (Eigen::Index k = 0; k < positions.cols(); ++k) {
+    measure_agent_distances(positions, k, noise, rngs[k], ws.distances);
+    subsets.estimate(ws.distances, subset_ws, estimates_out.col(k));  // false: column k held
   }
 }
 

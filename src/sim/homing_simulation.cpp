@@ -1,10 +1,12 @@
 #include "dcoupling/sim/homing_simulation.hpp"
 
 #include <cmath>
+#include <optional>
 #include <stdexcept>
 #include <string>
 
 #include "dcoupling/core/random.hpp"
+#include "dcoupling/estimation/range_subset_estimator.hpp"
 #include "dcoupling/sim/integrator.hpp"
 
 namespace dcoupling {
@@ -18,6 +20,7 @@ struct AgentWorkspace {
   IntegratorWorkspace<Eigen::VectorXd> integrator;
   Rng rng;
   bool active = true;
+  RangeSubsetWorkspace subset{1, 1};  ///< dropouts: sized for (n, p) before the loop
 };
 
 void check_sizes(const HomingProblem& problem, const std::vector<HomingAgent>& agents) {
@@ -66,6 +69,11 @@ HomingResult simulate_homing(const HomingProblem& problem, const std::vector<Hom
     ws.previous.resizeLike(ws.x);
     ws.final_state.resizeLike(ws.x);
     ws.integrator.resize_like(ws.x);
+    // Dropouts: until a first estimate, the held estimate is the target (command u = 0).
+    if (problem.noise.dropout > 0.0) {
+      ws.estimate = agents[k].target;
+      ws.subset = RangeSubsetWorkspace(n, p);
+    }
     work.push_back(std::move(ws));
   }
 
@@ -76,9 +84,16 @@ HomingResult simulate_homing(const HomingProblem& problem, const std::vector<Hom
     model.ranging_point(state, ws.point);
     return (ws.point - agents[k].equilibrium).squaredNorm();
   };
+  // Dropouts: the estimate from the ranges that arrived; with too few it is left as it
+  // was, so the command (C (x̃ - x_eq)) is the last one: the agent holds it.
+  std::optional<RangeSubsetEstimator> subsets;
+  if (problem.noise.dropout > 0.0) subsets.emplace(problem.estimator);
   auto sample_estimate = [&](AgentWorkspace& ws, const Eigen::VectorXd& point) {
     measure_distances(problem.true_anchors, point, problem.noise, ws.rng, ws.distances);
-    problem.estimator.estimate(ws.distances, ws.estimate);
+    if (subsets)
+      subsets->estimate(ws.distances, ws.subset, ws.estimate);
+    else
+      problem.estimator.estimate(ws.distances, ws.estimate);
   };
   auto emit_columns = [&](double t, std::size_t k, AgentWorkspace& ws, const Eigen::VectorXd& state) {
     if (columns == 0) return;

@@ -147,9 +147,9 @@ TEST(FormationNoAllocation, SimulatorStepLoop) {
 namespace {
 
 long formation_run_allocations(FormationLaw law, NoiseModel noise, bool fast_path, Integrator integrator,
-                               double duration) {
+                               double duration, int agents = 12) {
   FormationScenario s;
-  s.formation = ring(2, 12);
+  s.formation = ring(2, agents);
   s.law = law;
   s.gain = -2.0 * Eigen::MatrixXd::Identity(2, 2);
   s.gradient_gain = 0.001;
@@ -186,6 +186,26 @@ TEST(FormationNoAllocation, WholeRunsAllocateNothingPerStep) {
           << "gradient " << noise.name() << " " << to_string(integrator);
     }
   }
+}
+
+// Dropouts and outliers: the restricted estimates (downdated at m = 12, tabulated subsets at
+// m = 6) and the gradient's dropped edges allocate nothing per step either.
+TEST(FormationNoAllocation, RangeFaultsAllocateNothingPerStep) {
+  SKIP_WITHOUT_COUNTER();
+  NoiseModel noise = NoiseModel::uniform(0.05);
+  noise.dropout = 0.3;
+  noise.outlier_probability = 0.1;
+  noise.outlier_low = 0.5;
+  noise.outlier_high = 2.0;
+  for (Integrator integrator : {Integrator::euler, Integrator::rk4})
+    for (int agents : {12, 6}) {
+      EXPECT_EQ(formation_run_allocations(FormationLaw::distance_coupled, noise, true, integrator, 1.0, agents),
+                formation_run_allocations(FormationLaw::distance_coupled, noise, true, integrator, 0.5, agents))
+          << agents << " agents " << to_string(integrator);
+      EXPECT_EQ(formation_run_allocations(FormationLaw::gradient, noise, true, integrator, 1.0, agents),
+                formation_run_allocations(FormationLaw::gradient, noise, true, integrator, 0.5, agents))
+          << "gradient, " << agents << " agents " << to_string(integrator);
+    }
 }
 
 TEST(FormationNoAllocation, RunsDoAllocateAtSetUp) {

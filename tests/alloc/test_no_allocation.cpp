@@ -93,6 +93,19 @@ TEST(NoAllocation, HomingStepLoop) {
           << to_string(integrator) << " " << noise.name();
 }
 
+// Dropouts (the tabulated subset estimates, the hold) and outliers allocate nothing per step.
+TEST(NoAllocation, HomingStepLoopWithRangeFaults) {
+  if (!dcoupling::testing::allocation_counting()) GTEST_SKIP() << "malloc cannot be counted in this build";
+  NoiseModel noise = NoiseModel::gaussian(0.1);
+  noise.dropout = 0.4;
+  noise.outlier_probability = 0.1;
+  noise.outlier_low = 0.5;
+  noise.outlier_high = 3.0;
+  for (Integrator integrator : {Integrator::euler, Integrator::rk4})
+    EXPECT_EQ(homing_allocations(2.0, integrator, noise), homing_allocations(1.0, integrator, noise))
+        << to_string(integrator);
+}
+
 TEST(NoAllocation, HomingStepLoopEveryAgentModel) {
   if (!dcoupling::testing::allocation_counting()) GTEST_SKIP() << "malloc cannot be counted in this build";
   std::vector<AgentModel> models(3);

@@ -9,6 +9,7 @@
 /// own frame: the law commutes with rotations). Range noise enters as measured distances
 /// d̃_ij in place of |x_i - x_j| in the scalar factor; the direction x_i - x_j is exact.
 #include <Eigen/Core>
+#include <cmath>
 #include <utility>
 #include <vector>
 
@@ -39,7 +40,7 @@ class GradientFormation {
   int rigid_rank() const;
 
   /// Agent i's command from its measured distances (length m, entry j its range to agent j;
-  /// only neighbours are read) and the group positions X (n x m). Never allocates.
+  /// only neighbours are read; a NaN entry is a range that did not arrive: its term is left out) and the group positions X (n x m). Never allocates.
   template <class Positions, class Distances, class Command>
   void agent_command(const Eigen::MatrixBase<Positions>& positions, int agent,
                      const Eigen::MatrixBase<Distances>& distances,
@@ -52,6 +53,7 @@ class GradientFormation {
     for (int e = neighbour_begin_[agent]; e < neighbour_begin_[agent + 1]; ++e) {
       const int j = neighbours_[e];
       const double d = distances[j];
+      if (std::isnan(d)) continue;  // NaN: the range dropped out, the edge's term is left out this sample
       u.noalias() -= (gain_ * (d * d - target_squared_[e])) * (positions.col(agent) - positions.col(j));
     }
   }

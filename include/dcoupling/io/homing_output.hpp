@@ -94,6 +94,10 @@ std::string integrator_warning(const IntegratorCheck& check, const SimulationOpt
 /// model is not the default unsaturated single integrator, so default runs keep their bytes.
 bool writes_agent_model(const AgentModel& model);
 nlohmann::json agent_model_json(const AgentModel& model);
+/// Dropouts and outliers: adds noise.dropout / noise.outliers to summary["noise"] and the
+/// prediction's "scope" (the prediction is for the noise-free loop); nothing without them,
+/// so such summaries keep their bytes.
+void add_range_faults_json(nlohmann::json& summary, const NoiseModel& noise);
 nlohmann::json homing_summary(const Scenario& scenario, const PreparedHoming& prepared, const HomingResult& result);
 
 }  // namespace dcoupling::io

@@ -11,6 +11,7 @@
 #include "dcoupling/control/formation_controller.hpp"
 #include "dcoupling/control/gradient_formation.hpp"
 #include "dcoupling/core/random.hpp"
+#include "dcoupling/estimation/range_subset_estimator.hpp"
 #include "dcoupling/geometry/kabsch.hpp"
 #include "dcoupling/control/agent_model.hpp"
 #include "dcoupling/sim/measurement.hpp"
@@ -72,6 +73,15 @@ class FormationObserver {
 /// generator rngs[k]) and forms x̃_k = W d_k^2 + c. O(m^2 n); never allocates.
 void measured_formation_estimates(const DistanceCoupledFormation& formation, const Eigen::MatrixXd& positions,
                                   const NoiseModel& noise, Rng* rngs, FormationWorkspace& workspace,
+                                  Eigen::MatrixXd& estimates_out) noexcept;
+
+/// (b) with dropouts: agent k's estimate from the ranges that arrived (RangeSubsetEstimator
+/// built on formation.estimator()); with fewer than n + 1, or arrived agents that do not span
+/// n-D, column k of estimates_out is left as it was (the agent holds its last command).
+/// Never allocates.
+void measured_formation_estimates(const DistanceCoupledFormation& formation, const RangeSubsetEstimator& subsets,
+                                  const Eigen::MatrixXd& positions, const NoiseModel& noise, Rng* rngs,
+                                  FormationWorkspace& workspace, RangeSubsetWorkspace& subset_workspace,
                                   Eigen::MatrixXd& estimates_out) noexcept;
 
 /// Runs from X(0) = start (n x m ranging points; at rest, facing problem.start_headings)

@@ -1,6 +1,10 @@
 #pragma once
-/// Range measurement models: exact, d + U[-eps, eps] (the paper's omega_eps), d + N(0, sigma^2).
+/// Range measurement models: exact, d + U[-eps, eps] (the paper's omega_eps), d + N(0, sigma^2),
+/// and two faults of real radios on top: NLOS outliers (a range reads long by U[lo, hi]) and
+/// dropouts (a range does not arrive; it is NaN in the measured vector).
 #include <Eigen/Core>
+#include <cmath>
+#include <limits>
 #include <string>
 
 #include "dcoupling/core/argument_checks.hpp"
@@ -12,13 +16,23 @@ struct NoiseModel {
   enum class Kind { none, uniform, gaussian };
   Kind kind = Kind::none;
   double magnitude = 0.0;  ///< eps for uniform, sigma for gaussian
+  double dropout = 0.0;    ///< probability in [0, 1) that one range is missing at a sample
+  double outlier_probability = 0.0;  ///< probability in [0, 1] that one range is an NLOS outlier
+  double outlier_low = 0.0, outlier_high = 0.0;  ///< an outlier reads d + noise + U[lo, hi], 0 <= lo <= hi
 
   static NoiseModel exact() { return {}; }
   static NoiseModel uniform(double eps) { return {Kind::uniform, eps}; }
   static NoiseModel gaussian(double sigma) { return {Kind::gaussian, sigma}; }
 
   bool is_valid(std::string* why) const;
+  /// No additive error (says nothing of dropouts and outliers: see has_range_faults).
   bool is_exact() const { return kind == Kind::none || magnitude == 0.0; }
+  /// Dropouts or outliers enabled: each measured range then takes extra draws, after the noise.
+  bool has_range_faults() const { return dropout > 0.0 || outlier_probability > 0.0; }
+  /// Every range arrives exact: the simulators may take their noise-free fast paths.
+  bool is_ideal() const { return is_exact() && !has_range_faults(); }
+  /// Empty without faults; otherwise says what the linear prediction describes.
+  std::string prediction_scope() const;
   /// One additive error sample.
   double sample(Rng& rng) const noexcept {
     switch (kind) {
@@ -29,9 +43,19 @@ struct NoiseModel {
     return 0.0;
   }
   std::string name() const;
+
+  /// The faults of one measured range d (after the noise): with outliers enabled one draw
+  /// decides whether it is NLOS (and one more gives the excess U[lo, hi]); with dropouts
+  /// enabled one more draw decides whether it arrives (NaN if not). No draw for a fault that
+  /// is off, so a scenario without faults keeps its random stream.
+  double apply_range_faults(double d, Rng& rng) const noexcept {
+    if (outlier_probability > 0.0 && rng.uniform01() < outlier_probability) d += rng.uniform(outlier_low, outlier_high);
+    if (dropout > 0.0 && rng.uniform01() < dropout) d = std::numeric_limits<double>::quiet_NaN();
+    return d;
+  }
 };
 
-/// distances_out[i] = |x - a_i| + noise, a_i the columns of `anchors` (n x p). Never allocates.
+/// distances_out[i] = |x - a_i| + noise (+ an outlier's excess, or NaN for a dropout), a_i the columns of `anchors` (n x p). Never allocates.
 template <class Position, class Distances>
 void measure_distances(const Eigen::MatrixXd& anchors, const Eigen::MatrixBase<Position>& x, const NoiseModel& noise,
                        Rng& rng, const Eigen::MatrixBase<Distances>& distances_out) noexcept {
@@ -39,11 +63,15 @@ void measure_distances(const Eigen::MatrixXd& anchors, const Eigen::MatrixBase<P
   DCOUPLING_CHECK_ARGUMENT_SIZE(distances_out.size(), anchors.cols());
   auto& d = const_cast<Eigen::MatrixBase<Distances>&>(distances_out);
   for (Eigen::Index i = 0; i < anchors.cols(); ++i) d[i] = (x - anchors.col(i)).norm() + noise.sample(rng);
+  // Faults after every range's noise, so enabling them leaves the noise draws as they were.
+  if (noise.has_range_faults())
+    for (Eigen::Index i = 0; i < anchors.cols(); ++i) d[i] = noise.apply_range_faults(d[i], rng);
 }
 
 /// Agent k's ranges to every agent of the group X (n x m): distances_out[j] = |x_k - x_j| +
 /// noise for j != k, one draw each in order j = 0, 1, ...; distances_out[k] = 0 exactly (its
-/// distance to itself is not a measurement). Never allocates.
+/// distance to itself is not a measurement). Then, with faults enabled, apply_range_faults on
+/// each j != k in order. Never allocates.
 template <class Positions, class Distances>
 void measure_agent_distances(const Eigen::MatrixBase<Positions>& positions, Eigen::Index agent,
                              const NoiseModel& noise, Rng& rng,
@@ -71,17 +99,23 @@ void measure_agent_distances(const Eigen::MatrixBase<Positions>& positions, Eige
   }
   d.array() = d.array().sqrt();
   d[agent] = 0.0;
-  if (noise.is_exact()) return;
   // One draw per measured range, in order, none for the agent itself.
   auto add_noise = [&](auto draw) {
     for (Eigen::Index j = 0; j < agent; ++j) d[j] += draw();
     for (Eigen::Index j = agent + 1; j < m; ++j) d[j] += draw();
   };
   const double eps = noise.magnitude;
-  if (noise.kind == NoiseModel::Kind::uniform)
+  if (noise.is_exact()) {
+    // no additive error: no draw
+  } else if (noise.kind == NoiseModel::Kind::uniform) {
     add_noise([&] { return rng.uniform(-eps, eps); });
-  else
+  } else {
     add_noise([&] { return noise.sample(rng); });
+  }
+  // Faults after all the noise draws (the agent's own entry never drops out: it is no measurement).
+  if (!noise.has_range_faults()) return;
+  for (Eigen::Index j = 0; j < m; ++j)
+    if (j != agent) d[j] = noise.apply_range_faults(d[j], rng);
 }
 
 }  // namespace dcoupling
