@@ -64,15 +64,15 @@ bool cholesky_solve(Eigen::MatrixXd& G, const Eigen::VectorXd& rhs, Eigen::Vecto
 }  // namespace
 
 RangeSubsetWorkspace::RangeSubsetWorkspace(int dimension, int anchor_count)
-    : gram(dimension, dimension), sum(dimension), rhs(dimension), g(anchor_count) {
-  missing.reserve(static_cast<std::size_t>(anchor_count));
-}
+    : gram(dimension, dimension), sum(dimension), rhs(dimension), g(anchor_count),
+      missing(static_cast<std::size_t>(anchor_count)) {}
 
 RangeSubsetEstimator::RangeSubsetEstimator(const DistanceCoupledEstimator& full) : full_(full) {
   const int n = full_.dimension(), p = full_.anchor_count();
   const Eigen::MatrixXd& anchors = full_.anchors();
   centroid_ = anchors.rowwise().mean();
   centred_ = anchors.colwise() - centroid_;
+  centred_transposed_ = centred_.transpose();
   centred_squared_ = centred_.colwise().squaredNorm().transpose();
   scatter_ = centred_ * centred_.transpose();
   if (full_.pair_set().kind != PairSet::Kind::all) pairs_ = full_.pairs();
@@ -137,40 +137,47 @@ bool RangeSubsetEstimator::estimate_downdated(const Eigen::Ref<const Eigen::Vect
                                               Eigen::Ref<Eigen::VectorXd> position_out) const noexcept {
   const Eigen::Index p = anchor_count();
   const int n = dimension();
-  ws.missing.clear();
+  // One branch-free pass (dropouts are random, a branch would mispredict): g_i, 0 where
+  // missing, and the missing indices.
+  std::size_t missing = 0;
+  int* const missing_out = ws.missing.data();
   for (Eigen::Index i = 0; i < p; ++i) {
     const double d = distances[i];
-    if (std::isnan(d)) {
-      ws.missing.push_back(static_cast<int>(i));  // within the reserved capacity p: no allocation
-      ws.g[i] = 0.0;
-    } else {
-      ws.g[i] = d * d - centred_squared_[i];
-    }
+    const bool lost = std::isnan(d);
+    ws.g[i] = lost ? 0.0 : d * d - centred_squared_[i];
+    missing_out[missing] = static_cast<int>(i);
+    missing += lost;
   }
-  if (ws.missing.empty()) {
+  if (missing == 0) {
     full_.estimate(distances, position_out);
     return true;
   }
-  const double arrived = static_cast<double>(p - static_cast<Eigen::Index>(ws.missing.size()));
+  const double arrived = static_cast<double>(p - static_cast<Eigen::Index>(missing));
   if (arrived < n + 1) return false;
 
   if (pairs_.empty()) {
     // All pairs: S_S and sum_S (y_i - ȳ_S) g_i from the cached full sums minus the missing terms.
     ws.gram = scatter_;
     ws.sum.setZero();  // s = sum of the missing y_i, so sum_S y_i = -s and ȳ_S = -s / |S|
-    for (const int i : ws.missing) {
-      ws.gram.noalias() -= centred_.col(i) * centred_.col(i).transpose();
-      ws.sum += centred_.col(i);
+    for (std::size_t q = 0; q < missing; ++q) {
+      const int i = missing_out[q];
+      for (int a = 0; a < n; ++a) {
+        const double ya = centred_(a, i);
+        ws.sum[a] += ya;
+        for (int b = 0; b < n; ++b) ws.gram(a, b) -= ya * centred_(b, i);
+      }
     }
-    ws.gram.noalias() -= (1.0 / arrived) * (ws.sum * ws.sum.transpose());
-    ws.rhs.noalias() = centred_ * ws.g;
-    ws.rhs += (ws.g.sum() / arrived) * ws.sum;
+    for (int a = 0; a < n; ++a)
+      for (int b = 0; b < n; ++b) ws.gram(a, b) -= ws.sum[a] * ws.sum[b] / arrived;
+    // sum_S y_i g_i: one contiguous dot product per coordinate (Y^T stored column-major).
+    const double g_sum = ws.g.sum();
+    for (int a = 0; a < n; ++a) ws.rhs[a] = centred_transposed_.col(a).dot(ws.g) + (g_sum / arrived) * ws.sum[a];
   } else {
     // Any other pair set: the surviving pair rows b_r = y_i - y_j, G = sum b b^T, rhs = sum b (g_i - g_j).
     ws.gram.setZero();
     ws.rhs.setZero();
     for (const auto& [i, j] : pairs_) {
-      if (std::isnan(distances[i]) || std::isnan(distances[j])) continue;
+      if (std::isnan(distances[i]) || std::isnan(distances[j])) continue;  // the pair lost a range
       ws.sum = centred_.col(i) - centred_.col(j);
       ws.gram.noalias() += ws.sum * ws.sum.transpose();
       ws.rhs += (ws.g[i] - ws.g[j]) * ws.sum;

@@ -276,7 +276,7 @@ struct SampleRecorder : HomingObserver {
 }  // namespace
 
 // A homing agent under Euler with exact ranges and 50% dropouts, against the loop written
-// here: the documented draws (one per range, in anchor order), the estimate from the arrived
+// here: the documented draws (a 32-bit draw per range, two per generator step, low half first), the estimate from the arrived
 // anchors (the literal K (h - b) above), and, with fewer than n + 1, the last command held
 // (u = 0 before a first estimate).
 TEST(RangeFaults, HomingHoldsItsLastCommandWithTooFewRanges) {
@@ -306,9 +306,12 @@ TEST(RangeFaults, HomingHoldsItsLastCommandWithTooFewRanges) {
   for (std::size_t step = 0; step < 100; ++step) {
     Eigen::VectorXd d(4);
     int arrived = 0;
+    std::uint64_t bits = 0;
     for (int i = 0; i < 4; ++i) {
       d[i] = (x - a.col(i)).norm();
-      if (rng.uniform01() < 0.5)
+      if (i % 2 == 0) bits = rng.next();  // two 32-bit dropout draws per generator step
+      const std::uint64_t draw = i % 2 == 0 ? bits & 0xFFFFFFFFu : bits >> 32;
+      if (draw < (std::uint64_t{1} << 31))  // probability 0.5 = 2^31 / 2^32
         d[i] = kNaN;
       else
         ++arrived;

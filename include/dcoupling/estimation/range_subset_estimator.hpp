@@ -37,7 +37,7 @@ struct RangeSubsetWorkspace {
   Eigen::VectorXd sum;       ///< n
   Eigen::VectorXd rhs;       ///< n
   Eigen::VectorXd g;         ///< p: g_i (0 where missing)
-  std::vector<int> missing;  ///< capacity p
+  std::vector<int> missing;  ///< p entries: the missing indices come first
 };
 
 class RangeSubsetEstimator {
@@ -71,6 +71,7 @@ class RangeSubsetEstimator {
   // Downdated path.
   Eigen::VectorXd centroid_;         ///< ā, n
   Eigen::MatrixXd centred_;          ///< Y = A - ā 1^T, n x p
+  Eigen::MatrixXd centred_transposed_;  ///< Y^T, p x n
   Eigen::VectorXd centred_squared_;  ///< |y_i|^2, p
   Eigen::MatrixXd scatter_;          ///< Y Y^T, n x n
   std::vector<std::pair<int, int>> pairs_;  ///< empty for all pairs

@@ -4,6 +4,7 @@
 /// dropouts (a range does not arrive; it is NaN in the measured vector).
 #include <Eigen/Core>
 #include <cmath>
+#include <cstdint>
 #include <limits>
 #include <string>
 
@@ -44,16 +45,38 @@ struct NoiseModel {
   }
   std::string name() const;
 
-  /// The faults of one measured range d (after the noise): with outliers enabled one draw
-  /// decides whether it is NLOS (and one more gives the excess U[lo, hi]); with dropouts
-  /// enabled one more draw decides whether it arrives (NaN if not). No draw for a fault that
-  /// is off, so a scenario without faults keeps its random stream.
-  double apply_range_faults(double d, Rng& rng) const noexcept {
-    if (outlier_probability > 0.0 && rng.uniform01() < outlier_probability) d += rng.uniform(outlier_low, outlier_high);
-    if (dropout > 0.0 && rng.uniform01() < dropout) d = std::numeric_limits<double>::quiet_NaN();
-    return d;
+  /// lost iff a 32-bit draw < this: the dropout probability resolved to 2^-32.
+  std::uint64_t dropout_threshold() const noexcept {
+    return static_cast<std::uint64_t>(std::ldexp(dropout, 32));
   }
 };
+
+/// The faults of the measured ranges d (every entry but `skip`), after the noise. First the
+/// outliers, range by range in index order: one draw decides whether it is NLOS, one more
+/// gives its excess U[lo, hi]. Then the dropouts: one 32-bit draw per range, two per
+/// generator step (low half first, a step per two ranges of the call), a lost range
+/// becomes NaN. A fault that is off draws nothing, so scenarios without faults keep their
+/// random stream. Never allocates.
+template <class Distances>
+void apply_range_faults(const NoiseModel& noise, Rng& rng, Distances& d, Eigen::Index skip) noexcept {
+  const Eigen::Index count = d.size();
+  if (noise.outlier_probability > 0.0)
+    for (Eigen::Index i = 0; i < count; ++i)
+      if (i != skip && rng.uniform01() < noise.outlier_probability)
+        d[i] += rng.uniform(noise.outlier_low, noise.outlier_high);
+  if (!(noise.dropout > 0.0)) return;
+  const std::uint64_t threshold = noise.dropout_threshold();
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  std::uint64_t bits = 0;
+  bool half = false;  // the high half of `bits` is still unused
+  for (Eigen::Index i = 0; i < count; ++i) {
+    if (i == skip) continue;
+    if (!half) bits = rng.next();
+    const std::uint64_t draw = half ? bits >> 32 : bits & 0xFFFFFFFFu;
+    half = !half;
+    d[i] = draw < threshold ? nan : d[i];  // a select, not a branch: dropouts are random
+  }
+}
 
 /// distances_out[i] = |x - a_i| + noise (+ an outlier's excess, or NaN for a dropout), a_i the columns of `anchors` (n x p). Never allocates.
 template <class Position, class Distances>
@@ -64,14 +87,13 @@ void measure_distances(const Eigen::MatrixXd& anchors, const Eigen::MatrixBase<P
   auto& d = const_cast<Eigen::MatrixBase<Distances>&>(distances_out);
   for (Eigen::Index i = 0; i < anchors.cols(); ++i) d[i] = (x - anchors.col(i)).norm() + noise.sample(rng);
   // Faults after every range's noise, so enabling them leaves the noise draws as they were.
-  if (noise.has_range_faults())
-    for (Eigen::Index i = 0; i < anchors.cols(); ++i) d[i] = noise.apply_range_faults(d[i], rng);
+  if (noise.has_range_faults()) apply_range_faults(noise, rng, d.derived(), -1);
 }
 
 /// Agent k's ranges to every agent of the group X (n x m): distances_out[j] = |x_k - x_j| +
 /// noise for j != k, one draw each in order j = 0, 1, ...; distances_out[k] = 0 exactly (its
 /// distance to itself is not a measurement). Then, with faults enabled, apply_range_faults on
-/// each j != k in order. Never allocates.
+/// every j != k. Never allocates.
 template <class Positions, class Distances>
 void measure_agent_distances(const Eigen::MatrixBase<Positions>& positions, Eigen::Index agent,
                              const NoiseModel& noise, Rng& rng,
@@ -113,9 +135,7 @@ void measure_agent_distances(const Eigen::MatrixBase<Positions>& positions, Eige
     add_noise([&] { return noise.sample(rng); });
   }
   // Faults after all the noise draws (the agent's own entry never drops out: it is no measurement).
-  if (!noise.has_range_faults()) return;
-  for (Eigen::Index j = 0; j < m; ++j)
-    if (j != agent) d[j] = noise.apply_range_faults(d[j], rng);
+  if (noise.has_range_faults()) apply_range_faults(noise, rng, d, agent);
 }
 
 }  // namespace dcoupling
