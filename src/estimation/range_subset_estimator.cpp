@@ -137,17 +137,20 @@ bool RangeSubsetEstimator::estimate_downdated(const Eigen::Ref<const Eigen::Vect
                                               Eigen::Ref<Eigen::VectorXd> position_out) const noexcept {
   const Eigen::Index p = anchor_count();
   const int n = dimension();
-  // One branch-free pass (dropouts are random, a branch would mispredict): g_i, 0 where
-  // missing, and the missing indices.
+  // g_i = d_i^2 - |y_i|^2 in one vectorisable pass (NaN where missing), then the missing
+  // indices without a branch (dropouts are random: a branch would mispredict), then g_i = 0
+  // there. Raw pointers: the compiler cannot prove that the workspace does not alias the model.
+  const double* const d = distances.data();
+  const double* const squared = centred_squared_.data();
+  double* const g = ws.g.data();
+  for (Eigen::Index i = 0; i < p; ++i) g[i] = d[i] * d[i] - squared[i];
   std::size_t missing = 0;
   int* const missing_out = ws.missing.data();
   for (Eigen::Index i = 0; i < p; ++i) {
-    const double d = distances[i];
-    const bool lost = std::isnan(d);
-    ws.g[i] = lost ? 0.0 : d * d - centred_squared_[i];
     missing_out[missing] = static_cast<int>(i);
-    missing += lost;
+    missing += std::isnan(g[i]);
   }
+  for (std::size_t q = 0; q < missing; ++q) g[missing_out[q]] = 0.0;
   if (missing == 0) {
     full_.estimate(distances, position_out);
     return true;

@@ -67,15 +67,20 @@ void apply_range_faults(const NoiseModel& noise, Rng& rng, Distances& d, Eigen::
   if (!(noise.dropout > 0.0)) return;
   const std::uint64_t threshold = noise.dropout_threshold();
   const double nan = std::numeric_limits<double>::quiet_NaN();
+  // A local copy keeps the generator's state in registers (the stores into d would
+  // otherwise make the compiler reload it every range).
+  Rng local = rng;
+  double* const out = d.data();
   std::uint64_t bits = 0;
   bool half = false;  // the high half of `bits` is still unused
   for (Eigen::Index i = 0; i < count; ++i) {
     if (i == skip) continue;
-    if (!half) bits = rng.next();
+    if (!half) bits = local.next();
     const std::uint64_t draw = half ? bits >> 32 : bits & 0xFFFFFFFFu;
     half = !half;
-    d[i] = draw < threshold ? nan : d[i];  // a select, not a branch: dropouts are random
+    out[i] = draw < threshold ? nan : out[i];  // a select, not a branch: dropouts are random
   }
+  rng = local;
 }
 
 /// distances_out[i] = |x - a_i| + noise (+ an outlier's excess, or NaN for a dropout), a_i the columns of `anchors` (n x p). Never allocates.
