@@ -11,6 +11,7 @@ add_library(dcoupling
   analysis/stability.cpp
   analysis/homing_prediction.cpp
   analysis/formation_linearization.cpp
+  analysis/sampled_loop.cpp
   control/agent_model.cpp
   sim/measurement.cpp
   sim/simulation_options.cpp

@@ -70,6 +70,12 @@ const std::vector<KeyRow>& key_rows() {
           "limit: \\|u\\| (single), \\|v\\| after each step (double), \\|linear speed\\| (unicycle)", false, "1.5", ""),
       key(Section::common, {"agent_model.max_turn_rate"}, "number > 0 (rad/s)", "none", "unicycle only: \\|omega\\| limit",
           false, "3", ""),
+      key(Section::common, {"control.period"}, "number > 0, a whole multiple of `simulation.dt`", "every step",
+          "sampled-data control: the ranges are sampled and the command computed every `period` seconds, then held "
+          "(zero-order hold); `check` prints the largest stable period and delay", false, "0.05", ""),
+      key(Section::common, {"control.delay"}, "integer >= 0 (periods; needs `period`)", "0",
+          "whole periods between a measurement and the command it produces (0 is applied before the first)", false,
+          "1", ""),
 
       key(Section::homing, {"anchors"}, "list of p points, each n numbers", "required",
           "ã: where the controller believes the anchors are; p >= n+1, not affinely dependent", true,

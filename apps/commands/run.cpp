@@ -77,6 +77,32 @@ void print_integrator(const IntegratorCheck& check, const SimulationOptions& opt
     std::cout << "unbounded\n";
 }
 
+// Sampled data, for `check`: the lifted loop's verdict and its margins in period and delay.
+void print_sampled(const SampledLoopPrediction& s, const SimulationOptions& options) {
+  const auto steps = std::llround(s.period / options.dt);
+  std::cout << "  sampled data: period " << s.period << " s (" << steps << " step" << (steps == 1 ? "" : "s")
+            << " of dt), delay " << s.delay << ": spectral radius " << s.spectral_radius << " -> "
+            << (s.verdict == Verdict::unstable ? std::string("UNSTABLE") : std::string(to_string(s.verdict))) << "\n";
+  if (s.margins_computed) {
+    std::cout << "    largest stable period at delay " << s.delay << ": ";
+    if (!std::isfinite(s.largest_stable_period))
+      std::cout << "unbounded (stable at every period searched, up to " << s.period_search_limit << " s)\n";
+    else if (s.largest_stable_period > 0.0)
+      std::cout << s.largest_stable_period << " s\n";
+    else
+      std::cout << "none (not even a short period is stable)\n";
+    std::cout << "    largest stable delay at period " << s.period << ": ";
+    if (s.largest_stable_delay < 0)
+      std::cout << "none (unstable without delay)\n";
+    else
+      std::cout << s.largest_stable_delay << (s.delay_search_capped ? " or more (the search stops there)" : "")
+                << " periods (" << s.largest_stable_delay * s.period << " s)\n";
+  } else {
+    std::cout << "    margins not searched (the lifted loop is too large)\n";
+  }
+  std::cout << "    lifted loop: " << s.note << "\n";
+}
+
 // The agents' body, for `check` (nothing for the paper's unsaturated single integrator).
 void print_agent_model(const AgentModel& model) {
   if (!io::writes_agent_model(model)) return;
@@ -292,8 +318,13 @@ int check_formation(const io::Scenario& scenario, const std::string& path) {
     };
     describe(prediction->at_target, "at X_eq");
     if (prediction->at_start) describe(*prediction->at_start, "at R X_eq + r (the rotated start's equilibrium)");
-    std::cout << "  prediction for this run: " << prediction->deciding().stability.describe() << "\n";
+    if (!prediction->sampled)
+      std::cout << "  prediction for this run: " << prediction->deciding().stability.describe() << "\n";
     print_integrator(prediction->integrator, scenario.simulation, prediction->deciding().verdict);
+    if (prediction->sampled) {
+      print_sampled(*prediction->sampled, scenario.simulation);
+      std::cout << "  prediction for this run: " << to_string(prediction->sampled->verdict) << " (sampled data)\n";
+    }
   } else {
     std::cout << "  linearisation skipped (n m = " << problem.dimension() * problem.agent_count() << " is large)\n";
   }
@@ -374,6 +405,11 @@ int check_homing(const io::Scenario& scenario, const std::string& path) {
             << "\n    " << verdict_words(prepared.prediction.stability, homing_loop_name(prepared.problem.model)) << "\n";
   print_integrator(check_integrator(prepared.prediction.stability, scenario.simulation.integrator, scenario.simulation.dt),
                    scenario.simulation, prepared.prediction.verdict);
+  if (prepared.prediction.sampled) {
+    print_sampled(*prepared.prediction.sampled, scenario.simulation);
+    std::cout << "  prediction for this run: " << to_string(prepared.prediction.sampled->verdict)
+              << " (sampled data)\n";
+  }
   for (std::size_t k = 0; k < prepared.agents.size(); ++k) {
     std::cout << "  agent " << k << " equilibrium [";
     const auto& e = prepared.agents[k].equilibrium;
@@ -413,6 +449,7 @@ nlohmann::json check_json(const io::Scenario& scenario) {
       out["prediction"] = io::formation_prediction_json(*prediction, scenario.simulation);
       if (const std::string note = problem.model.prediction_note(); !note.empty()) out["prediction"]["note"] = note;
       out["warnings"] = io::formation_warnings(problem, prediction, scenario.simulation);
+      if (problem.control.sampled()) out["control"] = io::control_json(problem.control);
     } else {
       out["warnings"] = io::formation_warnings(problem, std::nullopt, scenario.simulation);
     }
@@ -426,6 +463,7 @@ nlohmann::json check_json(const io::Scenario& scenario) {
     if (io::writes_agent_model(prepared.problem.model))
       out["agent_model"] = io::agent_model_json(prepared.problem.model);
     out["warnings"] = io::homing_warnings(prepared, scenario.simulation);
+    if (prepared.problem.control.sampled()) out["control"] = io::control_json(prepared.problem.control);
   }
   out["simulation"] = {{"integrator", std::string(to_string(scenario.simulation.integrator))},
                        {"dt", scenario.simulation.dt},

@@ -106,7 +106,8 @@ FormationLinearization linearize_formation(const FormationLawVariant& law, const
 
 std::optional<FormationPrediction> predict_formation(const FormationLawVariant& law,
                                                      const std::optional<Eigen::MatrixXd>& start_equilibrium,
-                                                     Integrator integrator, double dt, const AgentModel& model) {
+                                                     Integrator integrator, double dt, const AgentModel& model,
+                                                     const SampledControl& control) {
   if (!linearization_affordable(law)) return std::nullopt;
   const Eigen::MatrixXd& target = law_target(law);
   FormationPrediction out;
@@ -117,6 +118,9 @@ std::optional<FormationPrediction> predict_formation(const FormationLawVariant& 
     out.at_start = linearize_formation(law, out.start_equilibrium, model);
   }
   out.integrator = check_integrator(out.deciding().stability, integrator, dt);
+  if (control.sampled())
+    out.sampled = SampledLoop(out.deciding().jacobian, model, static_cast<int>(target.rows()), out.deciding().rigid_modes)
+                      .predict(control);
   return out;
 }
 

@@ -18,7 +18,8 @@ StabilityClassification classify_homing_loop(const Eigen::MatrixXd& gain, const 
 }
 
 HomingPrediction predict_homing(const DistanceCoupledEstimator& believed, const AffineTransform& world_T_anchor,
-                                const HomingController& controller, const AgentModel& model) {
+                                const HomingController& controller, const AgentModel& model,
+                                const SampledControl& control) {
   HomingPrediction out;
   const Eigen::MatrixXd position_loop = controller.gain * world_T_anchor.linear.transpose();
   out.closed_loop_matrix = model.closed_loop_matrix(position_loop, static_cast<int>(position_loop.rows()));
@@ -28,6 +29,8 @@ HomingPrediction predict_homing(const DistanceCoupledEstimator& believed, const 
   out.verdict = out.stability.verdict;
   out.stable = out.verdict == Verdict::stable;
   out.estimate_offset = placement_estimate_offset(believed, world_T_anchor);
+  if (control.sampled())
+    out.sampled = SampledLoop(position_loop, model, static_cast<int>(position_loop.rows())).predict(control);
   return out;
 }
 

@@ -326,12 +326,14 @@ void expect_only(const YamlValue& map, std::initializer_list<std::string_view> k
 void check_exportable_keys(const YamlValue& root) {
   // Read by the export, or left to the simulated world (where the anchors really are, the
   // starts, the measurement noise, the integrator): neither changes the controller's code.
-  // Sampled-data control (control.period, control.delay) and saturation (agent_model.max_speed)
-  // go here, with their C text in c_header, when the scenario reader has them.
+  // Sampled-data control (control.period, control.delay) is exported (<prefix>_sampled_step);
+  // saturation and agent models (agent_model.*) go here, with their C text, when exported.
   expect_only(root,
               {"task", "name", "description", "seed", "anchors", "anchor_error", "formation", "start", "controller",
-               "agents", "noise", "simulation"},
-              "sampled-data control, saturation and agent models are not exported yet");
+               "agents", "noise", "simulation", "control"},
+              "saturation and agent models are not exported yet");
+  if (const auto control = root.find("control"))
+    expect_only(*control, {"period", "delay"}, "the sampled-data controller has a period and a delay");
   if (const auto controller = root.find("controller"))
     expect_only(*controller, {"law", "gain", "pairs", "edges"}, "the controller is u = C (x - x_eq)");
   if (const auto agents = root.find("agents"); agents && agents->is_sequence())
@@ -351,6 +353,8 @@ ControllerExport controller_export(const Scenario& scenario, const YamlValue* ro
     e.task = "homing";
     e.gain = scenario.homing.gain;
     e.targets = scenario.homing.targets;
+    e.control_period = scenario.homing.control.period;
+    e.control_delay = scenario.homing.control.delay;
   } else {
     const FormationScenario& f = scenario.formation;
     if (f.law != FormationLaw::distance_coupled) {
@@ -364,6 +368,8 @@ ControllerExport controller_export(const Scenario& scenario, const YamlValue* ro
     e.task = "formation";
     e.gain = law.gain();
     e.targets = law.target();
+    e.control_period = f.control.period;
+    e.control_delay = f.control.delay;
   }
   if (root) check_exportable_keys(*root);
   e.anchors = est->anchors();
@@ -643,8 +649,10 @@ std::string c_header(const ControllerExport& e, const std::string& prefix, Heade
     << "  return 0;\n"
     << "}\n\n"
     << "/* u = C (x - x_eq) for agent `agent` (0 <= agent < " << P << "_AGENTS) at estimate `position`.\n"
-    << "   The continuous-time law the simulation integrates; a sampled-data period, delay or\n"
-    << "   saturation would be exported here (none in this scenario). */\n"
+    << (e.control_period > 0.0
+            ? "   The law itself; this scenario runs it sampled: " + p + "_sampled_step below. */\n"
+            : std::string("   The continuous-time law the simulation integrates (no control.period in this\n"
+                          "   scenario: call it as often as ranges come). */\n"))
     << "static inline void " << p << "_command(const " << real << " position[" << D << "], int agent, " << real
     << " command[" << D << "]) {\n"
     << "  int r, c;\n"
@@ -654,8 +662,42 @@ std::string c_header(const ControllerExport& e, const std::string& prefix, Heade
     << "_targets[agent][c]);\n"
     << "    command[r] = u;\n"
     << "  }\n"
-    << "}\n\n"
-    << "#endif /* " << P << "_H */\n";
+    << "}\n\n";
+  if (e.control_period > 0.0) {
+    std::string period;
+    append_c_number(period, e.control_period);
+    const std::string R = P + "_CONTROL_DELAY + 1";
+    h << "/* Sampled-data control (control.period, control.delay), as `dcoupling run` simulates it:\n"
+      << "   call " << p << "_sampled_step once every " << P << "_CONTROL_PERIOD seconds with the ranges measured\n"
+      << "   then; hold the command it returns (zero-order hold) until the next call. The command returned\n"
+      << "   is the one computed " << P << "_CONTROL_DELAY calls earlier (0 for the first " << P
+      << "_CONTROL_DELAY calls): \n"
+      << "   the latency of a loop whose actuation lags its measurement by that many periods. `dcoupling check`\n"
+      << "   prints whether this period and delay keep the loop stable. One state per agent. */\n"
+      << "#define " << P << "_CONTROL_PERIOD " << period << " /* seconds */\n"
+      << "#define " << P << "_CONTROL_DELAY " << e.control_delay << " /* periods */\n"
+      << "typedef struct {\n"
+      << "  " << real << " issued[" << R << "][" << D << "]; /* the last " << P << "_CONTROL_DELAY + 1 commands */\n"
+      << "  int head;                         /* where the next command goes */\n"
+      << "} " << p << "_sampled_state;\n\n"
+      << "static inline void " << p << "_sampled_init(" << p << "_sampled_state* state) {\n"
+      << "  int k, r;\n"
+      << "  for (k = 0; k < " << R << "; ++k)\n"
+      << "    for (r = 0; r < " << D << "; ++r) state->issued[k][r] = " << zero << ";\n"
+      << "  state->head = 0;\n"
+      << "}\n\n"
+      << "static inline void " << p << "_sampled_step(" << p << "_sampled_state* state, const " << real
+      << " ranges[" << A << "], int agent,\n"
+      << std::string(p.size() + 33, ' ') << real << " command[" << D << "]) {\n"
+      << "  " << real << " position[" << D << "];\n"
+      << "  int r, oldest = (state->head + 1) % (" << R << ");\n"
+      << "  " << p << "_estimate(ranges, position);\n"
+      << "  " << p << "_command(position, agent, state->issued[state->head]);\n"
+      << "  for (r = 0; r < " << D << "; ++r) command[r] = state->issued[oldest][r];\n"
+      << "  state->head = oldest;\n"
+      << "}\n\n";
+  }
+  h << "#endif /* " << P << "_H */\n";
   return h.str();
 }
 

@@ -148,6 +148,7 @@ nlohmann::json formation_prediction_json(const FormationPrediction& prediction, 
     out["at_start"] = linearization_json(*prediction.at_start);
     out["at_start"]["equilibrium"] = to_json_points(prediction.start_equilibrium);
   }
+  if (prediction.sampled) apply_sampled_prediction(out, *prediction.sampled);
   return out;
 }
 
@@ -157,8 +158,11 @@ std::vector<std::string> formation_warnings(const FormationProblem& problem,
   std::vector<std::string> out;
   if (const auto* dc = std::get_if<DistanceCoupledFormation>(&problem.controller))
     if (dc->estimator().ill_conditioned()) out.push_back(conditioning_warning(dc->estimator().gram_condition_number()));
-  if (prediction && prediction->deciding().verdict == Verdict::stable && !prediction->integrator.stable)
+  if (prediction && prediction->deciding().verdict == Verdict::stable && !prediction->integrator.stable &&
+      !prediction->sampled)
     out.push_back(integrator_warning(prediction->integrator, options));
+  if (prediction && prediction->sampled)
+    for (auto& w : sampled_warnings(*prediction->sampled)) out.push_back(std::move(w));
   return out;
 }
 
@@ -204,6 +208,7 @@ nlohmann::json formation_summary(const Scenario& scenario, const FormationProble
     if (const std::string note = problem.model.prediction_note(); !note.empty()) out["prediction"]["note"] = note;
   }
   out["warnings"] = formation_warnings(problem, prediction, scenario.simulation);
+  if (problem.control.sampled()) out["control"] = control_json(problem.control);
   return out;
 }
 

@@ -172,12 +172,64 @@ std::string integrator_warning(const IntegratorCheck& check, const SimulationOpt
   return text;
 }
 
+void apply_sampled_prediction(nlohmann::json& out, const SampledLoopPrediction& s) {
+  nlohmann::json continuous{{"verdict", out.value("verdict", "")}};
+  if (out.contains("eigenvalues")) continuous["eigenvalues"] = out["eigenvalues"];
+  if (out.contains("polynomial_growth")) continuous["polynomial_growth"] = out["polynomial_growth"];
+  nlohmann::json eig = nlohmann::json::array();
+  for (const auto& z : s.eigenvalues) eig.push_back({z.real(), z.imag()});
+  out["kind"] = "sampled";
+  out["verdict"] = std::string(to_string(s.verdict));
+  out["stable"] = s.verdict == Verdict::stable;
+  out["polynomial_growth"] = false;  // the discrete test does not separate defective roots on |z| = 1
+  out["eigenvalues"] = eig;
+  out["continuous"] = continuous;
+  const auto finite_or_null = [](double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(nullptr); };
+  nlohmann::json sampled{{"period", s.period},
+                         {"delay", s.delay},
+                         {"spectral_radius", finite_or_null(s.spectral_radius)},
+                         {"tolerance", s.tolerance},
+                         {"lifted", s.note}};
+  if (s.margins_computed) {
+    sampled["largest_stable_period"] = finite_or_null(s.largest_stable_period);
+    if (!std::isfinite(s.largest_stable_period)) sampled["period_search_limit"] = s.period_search_limit;
+    sampled["largest_stable_delay"] =
+        s.largest_stable_delay < 0 ? nlohmann::json(nullptr) : nlohmann::json(s.largest_stable_delay);
+    sampled["delay_search_limit"] = s.delay_search_limit;
+    sampled["delay_search_capped"] = s.delay_search_capped;
+  }
+  out["sampled"] = sampled;
+}
+
+std::vector<std::string> sampled_warnings(const SampledLoopPrediction& s) {
+  if (s.verdict == Verdict::stable) return {};
+  std::string text = "control: the sampled-data loop (period " + format_number(s.period) + " s, delay " +
+                     std::to_string(s.delay) + ") is " + std::string(to_string(s.verdict)) + " (spectral radius " +
+                     format_number(s.spectral_radius) + ")";
+  if (s.margins_computed) {
+    if (s.largest_stable_period > 0.0 && std::isfinite(s.largest_stable_period))
+      text += "; the largest stable period at this delay is " + format_number(s.largest_stable_period) + " s";
+    if (s.largest_stable_delay >= 0)
+      text += "; the largest stable delay at this period is " + std::to_string(s.largest_stable_delay);
+    else
+      text += "; no delay is stable at this period";
+  }
+  return {text};
+}
+
+nlohmann::json control_json(const SampledControl& control) {
+  return {{"period", control.period}, {"delay", control.delay}};
+}
+
 std::vector<std::string> homing_warnings(const PreparedHoming& prepared, const SimulationOptions& options) {
   std::vector<std::string> out;
   const auto& estimator = prepared.problem.estimator;
   if (estimator.ill_conditioned()) out.push_back(conditioning_warning(estimator.gram_condition_number()));
   const IntegratorCheck check = check_integrator(prepared.prediction.stability, options.integrator, options.dt);
-  if (prepared.prediction.verdict == Verdict::stable && !check.stable) out.push_back(integrator_warning(check, options));
+  if (prepared.prediction.verdict == Verdict::stable && !check.stable && !prepared.prediction.sampled)
+    out.push_back(integrator_warning(check, options));
+  if (prepared.prediction.sampled)
+    for (auto& w : sampled_warnings(*prepared.prediction.sampled)) out.push_back(std::move(w));
   return out;
 }
 
@@ -199,6 +251,7 @@ nlohmann::json prediction_json(const HomingPrediction& prediction, const std::ve
     out["closed_loop_matrix"].push_back(to_json(prediction.closed_loop_matrix.row(r).transpose()));
   add_integrator_json(out, check_integrator(prediction.stability, options.integrator, options.dt), options);
   if (!prediction.note.empty()) out["note"] = prediction.note;
+  if (prediction.sampled) apply_sampled_prediction(out, *prediction.sampled);
   return out;
 }
 
@@ -247,6 +300,7 @@ nlohmann::json homing_summary(const Scenario& scenario, const PreparedHoming& pr
           {"warnings", homing_warnings(prepared, scenario.simulation)},
           {"agents", agents}};
   if (writes_agent_model(prepared.problem.model)) out["agent_model"] = agent_model_json(prepared.problem.model);
+  if (prepared.problem.control.sampled()) out["control"] = control_json(prepared.problem.control);
   return out;
 }
 

@@ -1,5 +1,6 @@
 #include "dcoupling/io/scenario.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <optional>
 #include <stdexcept>
@@ -240,11 +241,37 @@ SimulationOptions parse_simulation(const YamlValue& value) {
   return o;
 }
 
+SampledControl parse_control(const YamlValue& value, double dt) {
+  if (value.is_null()) return {};  // `control:` with nothing: continuous, as without it
+  if (!value.is_map()) value.fail("a mapping {period, delay}");
+  value.expect_keys({"period", "delay"});
+  SampledControl control;
+  const auto period = value.find("period");
+  if (period) {
+    control.period = period->as_number_at_least(0.0, false);
+    const double ratio = control.period / dt;
+    const double whole = std::round(ratio);
+    if (whole < 1.0 || std::abs(ratio - whole) > 1e-9 * std::max(1.0, ratio))
+      period->fail_message("expected a positive whole multiple of simulation.dt = " + format_number(dt) +
+                           " (to within 1e-9: the controller runs on simulation steps), got " +
+                           format_number(control.period) + " = " + format_number(ratio) + " dt");
+  }
+  if (const auto delay = value.find("delay")) {
+    const std::int64_t d = delay->as_integer();
+    if (d < 0 || d > 1'000'000) delay->fail("an integer in [0, 1e6] (whole periods)");
+    if (d > 0 && !period)
+      delay->fail_message("a delay counts whole control periods: give control.period too (the default is every "
+                          "simulation step, with no delay)");
+    control.delay = static_cast<int>(d);
+  }
+  return control;
+}
+
 Scenario parse_scenario(const YamlValue& root) {
   if (!root.is_map()) root.fail("a mapping of scenario keys (task, anchors, ...)");
   if (!root.find("task")) {  // a near miss of 'task' gets its "did you mean" first
     root.expect_keys({"task", "name", "description", "anchors", "anchor_error", "controller", "agents", "formation",
-                      "start", "noise", "seed", "simulation", "agent_model"});
+                      "start", "noise", "seed", "simulation", "agent_model", "control"});
     root.at("task");
   }
   Scenario s;
@@ -252,14 +279,17 @@ Scenario parse_scenario(const YamlValue& root) {
   s.task = root.at("task").as_choice({"homing", "formation"}) == "homing" ? Task::homing : Task::formation;
   if (s.task == Task::homing)
     root.expect_keys({"task", "name", "description", "anchors", "anchor_error", "controller", "agents", "noise", "seed",
-                      "simulation", "agent_model"});
+                      "simulation", "agent_model", "control"});
   else
     root.expect_keys({"task", "name", "description", "formation", "start", "controller", "noise", "seed", "simulation",
-                      "agent_model"});
+                      "agent_model", "control"});
   if (auto v = root.find("seed")) s.seed = v->as_unsigned();
   if (auto v = root.find("simulation")) s.simulation = parse_simulation(*v);
+  SampledControl control;
+  if (auto v = root.find("control")) control = parse_control(*v, s.simulation.dt);
   if (s.task == Task::homing) {
     s.homing = parse_homing(root);
+    s.homing.control = control;
     // A start beyond diverged_above would end the run at t = 0 with overflowing ranges.
     const auto agents = root.at("agents").items();
     for (Eigen::Index k = 0; k < s.homing.starts.cols(); ++k)
@@ -269,6 +299,7 @@ Scenario parse_scenario(const YamlValue& root) {
             " of the origin, got norm " + format_number(s.homing.starts.col(k).norm()));
   } else {
     s.formation = parse_formation(root);
+    s.formation.control = control;
     const Eigen::MatrixXd start = formation_start(s.formation, s.seed);
     const double largest = start.size() ? start.cwiseAbs().maxCoeff() : 0.0;
     if (!(largest <= s.simulation.diverged_above))

@@ -55,12 +55,16 @@ FormationProblem prepare_formation(const FormationScenario& s) {
                                 std::to_string(s.dimension()) + "-D (W needs them to fix a rotation), got " +
                                 std::to_string(s.agent_count()));
   s.model.validate(s.dimension());
+  if (s.control.delay < 0 || s.control.period < 0.0 || (s.control.delay > 0 && !s.control.sampled()))
+    throw std::invalid_argument("control: expected period >= 0 and delay >= 0 (a delay needs a period)");
   if (s.start.headings.size() != 0 && s.start.headings.size() != s.agent_count())
     throw std::invalid_argument("start.heading: expected " + std::to_string(s.agent_count()) + " headings, got " +
                                 std::to_string(s.start.headings.size()));
   if (s.law == FormationLaw::distance_coupled)
-    return {DistanceCoupledFormation(s.formation, s.gain, s.pairs), s.noise, true, s.model, s.start.headings};
-  return {GradientFormation(s.formation, s.gradient_gain, s.edges), s.noise, true, s.model, s.start.headings};
+    return {DistanceCoupledFormation(s.formation, s.gain, s.pairs), s.noise, true, s.model, s.start.headings,
+            s.control};
+  return {GradientFormation(s.formation, s.gradient_gain, s.edges), s.noise, true, s.model, s.start.headings,
+          s.control};
 }
 
 }  // namespace dcoupling

@@ -14,7 +14,7 @@ namespace {
 // Everything the loop touches, sized before it starts.
 // previous is the model's state (s x m); positions are ranging points (n x m).
 struct GroupWorkspace {
-  GroupWorkspace(int n, int m, int state_rows, int column_rows, std::uint64_t seed)
+  GroupWorkspace(int n, int m, int state_rows, int column_rows, std::uint64_t seed, int delay = 0)
       : previous(state_rows, m),
         positions(n, m),
         previous_positions(n, m),
@@ -24,7 +24,10 @@ struct GroupWorkspace {
         estimates(n, m),
         recorded_estimates(n, m),
         formation(n, m),
-        aligner(n, m) {
+        aligner(n, m),
+        issued(Eigen::MatrixXd::Zero(n, m * (delay + 1))),
+        sampled_command(n, m),
+        held(Eigen::MatrixXd::Zero(n, m)) {
     integrator.resize_like(previous);
     rngs.reserve(static_cast<std::size_t>(m));
     for (int k = 0; k < m; ++k) rngs.emplace_back(seed, std::initializer_list<std::uint64_t>{kFormationNoiseStream,
@@ -36,6 +39,9 @@ struct GroupWorkspace {
   FormationWorkspace formation;
   KabschAligner aligner;
   std::vector<Rng> rngs;
+  // Sampled data: the commands of the last d + 1 samples (a ring of n x m blocks), the one
+  // just computed, and the one held over the period.
+  Eigen::MatrixXd issued, sampled_command, held;
 };
 
 // The law-specific part: fills the command U from the ranging points X; `stage` 0 is the
@@ -105,7 +111,20 @@ FormationResult run(Law law, const FormationProblem& problem, const Eigen::Matri
     }
     for (Eigen::Index k = 0; k < m; ++k) model.ranging_point(state.col(k), out.col(k));
   };
+  // Sampled data (control.period): the law runs at t = k T only, its command is held
+  // (zero-order) until the next sample, and the one applied is that of (k - d) T (0 before).
+  const bool sampled = problem.control.sampled();
+  const std::int64_t per_period = sampled ? problem.control.steps_per_period(options.dt) : 1;
+  const std::int64_t ring = problem.control.delay + 1;
   auto dynamics = [&](const Eigen::MatrixXd& state, Eigen::MatrixXd& dstate, int stage) {
+    if (sampled) {
+      if (plain) {
+        dstate = ws.held;
+        return;
+      }
+      for (Eigen::Index k = 0; k < m; ++k) model.derivative(state.col(k), ws.held.col(k), dstate.col(k));
+      return;
+    }
     if (plain) {
       law(state, dstate, stage);
       return;
@@ -159,6 +178,12 @@ FormationResult run(Law law, const FormationProblem& problem, const Eigen::Matri
     }
     const double t = static_cast<double>(step) * options.dt;
     const bool record = observer && step % options.record_every == 0;
+    if (sampled && step % per_period == 0) {
+      const std::int64_t sample = step / per_period;
+      law(ws.positions, ws.sampled_command, 0);  // stage 0: records the estimates
+      ws.issued.middleCols((sample % ring) * m, m) = ws.sampled_command;
+      ws.held = ws.issued.middleCols(((sample + 1) % ring) * m, m);  // computed at (sample - d) T
+    }
     ws.previous = x;
     ws.previous_positions = ws.positions;
     integrate_step(options.integrator, dynamics, x, options.dt, ws.integrator);
@@ -213,6 +238,7 @@ FormationResult simulate_formation(const FormationProblem& problem, const Eigen:
   std::string why;
   if (!options.is_valid(&why)) throw std::invalid_argument("simulation: " + why);
   if (!problem.noise.is_valid(&why)) throw std::invalid_argument("noise: " + why);
+  if (!problem.control.is_valid_for(options.dt, &why)) throw std::invalid_argument("control." + why);
   const int n = problem.dimension(), m = problem.agent_count();
   if (start.rows() != n || start.cols() != m)
     throw std::invalid_argument("start: expected " + std::to_string(m) + " agents of " + std::to_string(n) +
@@ -230,7 +256,7 @@ FormationResult simulate_formation(const FormationProblem& problem, const Eigen:
   for (int k = 0; k < m; ++k)
     state.col(k) = model.initial_state(start.col(k), problem.start_headings.size() ? problem.start_headings[k] : 0.0);
 
-  GroupWorkspace ws(n, m, model.state_size(n), model.state_column_count(n), seed);
+  GroupWorkspace ws(n, m, model.state_size(n), model.state_column_count(n), seed, problem.control.delay);
   FormationResult result = std::visit(
       [&](const auto& law) {
         using Law = std::decay_t<decltype(law)>;

@@ -19,7 +19,11 @@ PreparedHoming prepare_homing(const HomingScenario& scenario) {
                                 std::to_string(scenario.headings.size()) + " for " +
                                 std::to_string(scenario.starts.cols()) + " agents");
   Eigen::MatrixXd true_anchors = scenario.world_T_anchor.apply(scenario.believed_anchors);
-  HomingPrediction prediction = predict_homing(estimator, scenario.world_T_anchor, controller, scenario.model);
+  if (scenario.control.delay < 0 || scenario.control.period < 0.0 ||
+      (scenario.control.delay > 0 && !scenario.control.sampled()))
+    throw std::invalid_argument("control: expected period >= 0 and delay >= 0 (a delay needs a period)");
+  HomingPrediction prediction =
+      predict_homing(estimator, scenario.world_T_anchor, controller, scenario.model, scenario.control);
   std::vector<HomingAgent> agents;
   for (Eigen::Index k = 0; k < scenario.starts.cols(); ++k) {
     const Eigen::VectorXd target = scenario.targets.col(k);
@@ -27,7 +31,7 @@ PreparedHoming prepare_homing(const HomingScenario& scenario) {
                       scenario.headings.size() > 0 ? scenario.headings[k] : 0.0});
   }
   return {HomingProblem{std::move(estimator), std::move(true_anchors), std::move(controller), scenario.noise,
-                        scenario.model},
+                        scenario.model, scenario.control},
           std::move(agents), std::move(prediction)};
 }
 

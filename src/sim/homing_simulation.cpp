@@ -18,6 +18,7 @@ struct AgentWorkspace {
   IntegratorWorkspace<Eigen::VectorXd> integrator;
   Rng rng;
   bool active = true;
+  Eigen::MatrixXd issued{};  // sampled data: the commands of the last d + 1 samples, a ring (n x (d + 1))
 };
 
 void check_sizes(const HomingProblem& problem, const std::vector<HomingAgent>& agents) {
@@ -49,6 +50,7 @@ HomingResult simulate_homing(const HomingProblem& problem, const std::vector<Hom
   std::string why;
   if (!options.is_valid(&why)) throw std::invalid_argument("simulation: " + why);
   check_sizes(problem, agents);
+  if (!problem.control.is_valid_for(options.dt, &why)) throw std::invalid_argument("control." + why);
   const int n = problem.estimator.dimension();
   const int p = problem.estimator.anchor_count();
   const std::int64_t total_steps = options.step_count();
@@ -66,6 +68,8 @@ HomingResult simulate_homing(const HomingProblem& problem, const std::vector<Hom
     ws.previous.resizeLike(ws.x);
     ws.final_state.resizeLike(ws.x);
     ws.integrator.resize_like(ws.x);
+    ws.issued = Eigen::MatrixXd::Zero(n, problem.control.delay + 1);
+    if (problem.control.sampled()) ws.command.setZero();
     work.push_back(std::move(ws));
   }
 
@@ -113,6 +117,12 @@ HomingResult simulate_homing(const HomingProblem& problem, const std::vector<Hom
     return speed == 0.0 ? V : V + speed * speed;
   };
 
+  // Sampled data (control.period): sample and compute at t = k T only, hold (zero-order)
+  // until the next sample; the command applied is the one of (k - d) T, 0 before it exists.
+  const bool sampled = problem.control.sampled();
+  const std::int64_t per_period = sampled ? problem.control.steps_per_period(options.dt) : 1;
+  const std::int64_t ring = problem.control.delay + 1;
+
   std::size_t active = agents.size();
   for (std::size_t k = 0; k < agents.size(); ++k) {
     if (settle_value(lyapunov(k, work[k], work[k].x), work[k].x) < options.converged_below) {
@@ -134,7 +144,19 @@ HomingResult simulate_homing(const HomingProblem& problem, const std::vector<Hom
       AgentWorkspace& ws = work[k];
       if (!ws.active) continue;
       const Eigen::VectorXd& target = agents[k].target;
+      if (sampled && step % per_period == 0) {
+        const std::int64_t sample = step / per_period;
+        model.ranging_point(ws.x, ws.point);
+        sample_estimate(ws, ws.point);
+        ws.recorded_estimate = ws.estimate;
+        problem.controller.command(ws.estimate, target, ws.issued.col(sample % ring));
+        ws.command = ws.issued.col((sample + 1) % ring);  // computed at (sample - d) T
+      }
       auto derivative = [&](const Eigen::VectorXd& x, Eigen::VectorXd& dx, int stage) {
+        if (sampled) {
+          model.derivative(x, ws.command, dx);
+          return;
+        }
         model.ranging_point(x, ws.point);
         sample_estimate(ws, ws.point);
         if (stage == 0) ws.recorded_estimate = ws.estimate;

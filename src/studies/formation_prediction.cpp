@@ -18,7 +18,7 @@ std::optional<FormationPrediction> predict_formation(const FormationProblem& pro
                                                      const SimulationOptions& options) {
   if (!linearization_affordable(problem.dimension(), problem.agent_count())) return std::nullopt;
   return predict_formation(problem.controller, formation_start_equilibrium(problem, scenario.start),
-                           options.integrator, options.dt, problem.model);
+                           options.integrator, options.dt, problem.model, problem.control);
 }
 
 }  // namespace dcoupling

@@ -236,3 +236,36 @@ TEST(FormationNoAllocation, SimulatorStepLoopEveryAgentModel) {
     }
   }
 }
+
+// Sampled-data control: the held commands and the delay ring are sized before the loop.
+TEST(FormationNoAllocation, SampledStepLoopEveryAgentModelBothLaws) {
+  SKIP_WITHOUT_COUNTER();
+  std::vector<AgentModel> models(3);
+  models[1].dynamics = AgentDynamics::double_integrator;
+  models[1].damping = 3.0 * Eigen::MatrixXd::Identity(2, 2);
+  models[2].dynamics = AgentDynamics::unicycle;
+  models[2].offset = 0.2;
+  for (const AgentModel& model : models)
+    for (FormationLaw law : {FormationLaw::distance_coupled, FormationLaw::gradient})
+      for (bool noisy : {false, true}) {
+        FormationScenario s;
+        s.formation = ring(2, 16);
+        s.law = law;
+        s.gain = -5.0 * Eigen::MatrixXd::Identity(2, 2);
+        s.gradient_gain = 0.001;
+        s.start.perturbation = 1.0;
+        s.model = model;
+        s.control = {0.03, 2};
+        if (noisy) s.noise = NoiseModel::uniform(0.1);
+        SimulationOptions o;
+        o.integrator = Integrator::rk4;
+        o.duration = 0.5;
+        o.converged_below = 0.0;
+        AllocationProbe probe(100);
+        simulate_formation(prepare_formation(s), formation_start(s, 1), o, 1, &probe);
+        ASSERT_EQ(probe.counts.size(), 51u);
+        for (std::size_t i = 1; i + 1 < probe.counts.size(); ++i)
+          ASSERT_EQ(probe.counts[i] - probe.counts[i - 1], 0)
+              << "step " << i << " " << to_string(model.dynamics) << " " << to_string(law) << (noisy ? " noisy" : "");
+      }
+}

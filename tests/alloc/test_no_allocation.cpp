@@ -110,3 +110,50 @@ TEST(NoAllocation, HomingStepLoopEveryAgentModel) {
         EXPECT_EQ(homing_allocations(2.0, integrator, noise, model), homing_allocations(1.0, integrator, noise, model))
             << to_string(model.dynamics) << " " << to_string(integrator) << " " << noise.name();
 }
+
+namespace {
+
+// The homing run above with sampled-data control (control.period, control.delay).
+std::size_t sampled_homing_allocations(double duration, Integrator integrator, const AgentModel& model,
+                                       SampledControl control) {
+  HomingScenario s;
+  s.believed_anchors.resize(2, 4);
+  s.believed_anchors << -5, 5, 0, 1, -5, -5, 5, 2;
+  s.world_T_anchor = {rotation_2d(30), Eigen::Vector2d(1, -1)};
+  s.gain = -Eigen::MatrixXd::Identity(2, 2);
+  s.starts.resize(2, 3);
+  s.starts << 3, -4, 8, 4, 1, -2;
+  s.targets = Eigen::MatrixXd::Zero(2, 3);
+  s.noise = NoiseModel::uniform(0.1);
+  s.model = model;
+  s.control = control;
+  const PreparedHoming prepared = prepare_homing(s);
+  SimulationOptions o;
+  o.integrator = integrator;
+  o.dt = 0.01;
+  o.duration = duration;
+  o.converged_below = 0.0;
+  const std::size_t before = allocation_count();
+  const auto result = simulate_homing(prepared.problem, prepared.agents, o, 3);
+  const std::size_t used = allocation_count() - before;
+  EXPECT_EQ(result.steps, static_cast<std::int64_t>(duration / 0.01 + 0.5));
+  return used;
+}
+
+}  // namespace
+
+// The sample-and-hold and the delay ring are sized before the loop: nothing per step.
+TEST(NoAllocation, SampledHomingStepLoopEveryAgentModel) {
+  if (!dcoupling::testing::allocation_counting()) GTEST_SKIP() << "malloc cannot be counted in this build";
+  std::vector<AgentModel> models(3);
+  models[1].dynamics = AgentDynamics::double_integrator;
+  models[1].damping = 3.0 * Eigen::MatrixXd::Identity(2, 2);
+  models[2].dynamics = AgentDynamics::unicycle;
+  models[2].offset = 0.2;
+  for (const AgentModel& model : models)
+    for (Integrator integrator : {Integrator::euler, Integrator::rk4})
+      for (const SampledControl control : {SampledControl{0.01, 0}, SampledControl{0.05, 3}})
+        EXPECT_EQ(sampled_homing_allocations(2.0, integrator, model, control),
+                  sampled_homing_allocations(1.0, integrator, model, control))
+            << to_string(model.dynamics) << " " << to_string(integrator) << " delay " << control.delay;
+}

@@ -454,7 +454,7 @@ TEST(ExportCli, RefusesWhatTheHeaderCannotExpressNamingTheKey) {
   // Keys another part of the tool may add (sampled-data control, saturation): the export
   // must refuse them, located, rather than write a controller that differs from the simulation.
   for (const auto& [text, key] : std::vector<std::pair<std::string, std::string>>{
-           {"control: {period: 0.05}\n", "control.period"},
+           {"control: {period: 0.05, jitter: 0.01}\n", "control.jitter"},
            {"agent_model: {max_speed: 1.5}\n", "agent_model.max_speed"},
            {"controller: {gain: -1, saturation: 2}\n", "controller.saturation"},
            {"agents:\n  - {target: [0, 0], heading: 90}\n", "agents[0].heading"}}) {
@@ -480,6 +480,69 @@ TEST(ExportCli, RefusesWhatTheHeaderCannotExpressNamingTheKey) {
   EXPECT_EQ(r.exit_code, 2);
   EXPECT_NE(r.err.find("--precision"), std::string::npos) << r.err;
   EXPECT_TRUE(list_files(dir.path()).empty());
+}
+
+// control.period / control.delay: the header's sampled-data step returns the command of the
+// ranges passed `delay` calls earlier (zeros before), the library's u = C (x - x_eq) of them.
+TEST(ExportCli, SampledHeaderDelaysTheCommandByWholeCalls) {
+  TempDir dir("export");
+  const fs::path scenario = dir / "sampled.yaml";
+  write_file(scenario,
+             "task: homing\nanchors: [[0, 0], [10, 0], [0, 10], [7, 8]]\ncontroller: {gain: -2}\n"
+             "agents: [{start: [1, 2], target: [3, -1]}]\nsimulation: {dt: 0.01}\ncontrol: {period: 0.05, delay: 2}\n");
+  const char* driver = R"(#include <stdio.h>
+#include "dc.h"
+int main(void) {
+  int i;
+  double ranges[DC_ANCHORS], u[DC_DIMENSION];
+  dc_sampled_state state;
+  dc_sampled_init(&state);
+  printf("%.17g %d\n", DC_CONTROL_PERIOD, DC_CONTROL_DELAY);
+  for (;;) {
+    for (i = 0; i < DC_ANCHORS; ++i)
+      if (scanf("%lf", &ranges[i]) != 1) return 0;
+    dc_sampled_step(&state, ranges, 0, u);
+    for (i = 0; i < DC_DIMENSION; ++i) printf("%.17g ", u[i]);
+    printf("\n");
+  }
+}
+)";
+  const auto r = run_dcoupling({"export", scenario.string(), "--out", (dir / "dc.h").string()});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  write_file(dir / "driver.c", driver);
+  const dcoupling::io::Scenario s = dcoupling::io::load_scenario(scenario.string());
+  const Eigen::MatrixXd& anchors = s.homing.believed_anchors;
+  std::vector<Eigen::Vector2d> positions;
+  std::ostringstream input;
+  input.precision(17);
+  for (int k = 0; k < 6; ++k) {
+    positions.emplace_back(1.0 + k, 2.0 - 0.5 * k);
+    for (Eigen::Index i = 0; i < anchors.cols(); ++i) input << (positions.back() - anchors.col(i)).norm() << " ";
+    input << "\n";
+  }
+  write_file(dir / "input.txt", input.str());
+  const std::string build = "cc -std=c99 -Wall -Wextra -pedantic -Werror -I" + dir.path().string() + " " +
+                            (dir / "driver.c").string() + " -o " + (dir / "driver").string() + " 2>" +
+                            (dir / "build.log").string();
+  ASSERT_EQ(shell(build), 0) << read_file(dir / "build.log");
+  ASSERT_EQ(shell((dir / "driver").string() + " < " + (dir / "input.txt").string() + " > " +
+                  (dir / "output.txt").string()),
+            0);
+  std::istringstream lines(read_file(dir / "output.txt"));
+  std::string line;
+  ASSERT_TRUE(std::getline(lines, line));
+  EXPECT_EQ(numbers(line), (std::vector<double>{0.05, 2.0}));
+  for (int k = 0; k < 6; ++k) {
+    ASSERT_TRUE(std::getline(lines, line)) << k;
+    const auto v = numbers(line);
+    ASSERT_EQ(v.size(), 2u);
+    const Eigen::Vector2d got(v[0], v[1]);
+    const Eigen::Vector2d expected =
+        k < 2 ? Eigen::Vector2d::Zero()
+              : Eigen::Vector2d(s.homing.gain * (positions[static_cast<std::size_t>(k - 2)] - s.homing.targets.col(0)));
+    EXPECT_LT((got - expected).norm(), 1e-9) << "call " << k;
+  }
+  EXPECT_NE(read_file(dir / "dc.h").find("zero-order hold"), std::string::npos);
 }
 
 TEST(ExportCli, DoubleIsTheDefaultAndStatesItsAccuracyOnStandardError) {

@@ -14,6 +14,7 @@
 #include <variant>
 #include <vector>
 
+#include "dcoupling/analysis/sampled_loop.hpp"
 #include "dcoupling/analysis/stability.hpp"
 #include "dcoupling/control/agent_model.hpp"
 #include "dcoupling/control/formation_controller.hpp"
@@ -83,7 +84,11 @@ struct FormationPrediction {
   std::optional<FormationLinearization> at_start;
   Eigen::MatrixXd start_equilibrium;  ///< R X_eq + r (X_eq when the start is not rotated)
   IntegratorCheck integrator;         ///< the scenario's integrator and dt on deciding()
+  /// control.period set: the sampled-data loop x_{k+1} = x_k + T J (x_{k-d} - x_eq) (lifted to
+  /// the model) on deciding()'s Jacobian, rigid motions set aside; it then decides.
+  std::optional<SampledLoopPrediction> sampled;
   const FormationLinearization& deciding() const { return at_start ? *at_start : at_target; }
+  Verdict deciding_verdict() const { return sampled ? sampled->verdict : deciding().verdict; }
 };
 
 /// At X_eq, and at `start_equilibrium` too when given (the rotated start's R X_eq + r);
@@ -92,6 +97,7 @@ struct FormationPrediction {
 std::optional<FormationPrediction> predict_formation(const FormationLawVariant& law,
                                                      const std::optional<Eigen::MatrixXd>& start_equilibrium,
                                                      Integrator integrator, double dt,
-                                                     const AgentModel& model = {});
+                                                     const AgentModel& model = {},
+                                                     const SampledControl& control = {});
 
 }  // namespace dcoupling

@@ -5,9 +5,11 @@
 /// x' = C T^T (x - x*) with x* = r + T^{-T} (x_eq - c_T).
 #include <Eigen/Core>
 #include <complex>
+#include <optional>
 #include <string>
 #include <vector>
 
+#include "dcoupling/analysis/sampled_loop.hpp"
 #include "dcoupling/analysis/stability.hpp"
 #include "dcoupling/control/homing_controller.hpp"
 #include "dcoupling/estimation/distance_coupled_estimator.hpp"
@@ -26,6 +28,9 @@ struct HomingPrediction {
   bool stable = false;                            ///< verdict == stable (Hurwitz beyond rounding)
   Eigen::VectorXd estimate_offset;                ///< c_T (zero for orthogonal T)
   std::string note;                               ///< AgentModel::prediction_note()
+  /// control.period set: the sampled-data loop with its delay, which then decides.
+  std::optional<SampledLoopPrediction> sampled;
+  Verdict deciding_verdict() const { return sampled ? sampled->verdict : verdict; }
 };
 
 /// The one Hurwitz test of the homing loop x' = C T^T (x - x*): the shared classifier on
@@ -33,9 +38,11 @@ struct HomingPrediction {
 /// sweeps' homing column and the formation's homing bound (T = R(theta)) all use it.
 StabilityClassification classify_homing_loop(const Eigen::MatrixXd& gain, const Eigen::MatrixXd& anchor_linear);
 
-/// believed: estimator on ã; world_T_anchor: the true placement error.
+/// believed: estimator on ã; world_T_anchor: the true placement error; control: sampled
+/// data (analysis/sampled_loop.hpp) when its period is set.
 HomingPrediction predict_homing(const DistanceCoupledEstimator& believed, const AffineTransform& world_T_anchor,
-                                const HomingController& controller, const AgentModel& model = {});
+                                const HomingController& controller, const AgentModel& model = {},
+                                const SampledControl& control = {});
 
 /// Equilibrium x* = r + T^{-T} (x_eq - c_T) for one target x_eq.
 Eigen::VectorXd predicted_equilibrium(const HomingPrediction& prediction, const AffineTransform& world_T_anchor,

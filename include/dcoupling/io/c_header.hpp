@@ -34,8 +34,12 @@ struct ControllerExport {
   bool all_pairs = true;     ///< every pair i < j; otherwise `pair_list` holds them
   std::vector<std::pair<int, int>> pair_list;
   double condition_number = 0.0;  ///< cond(A^T A) of the whole anchor set
-  // Sampled-data control (period, delay) and saturation (max speed) belong here once the
-  // scenario has them; until then `controller_export` refuses any key it does not know.
+  /// control.period / control.delay: the header gains <prefix>_sampled_step, the loop's
+  /// zero-order hold and delay ring (period 0: continuous, not emitted).
+  double control_period = 0.0;
+  int control_delay = 0;
+  // Saturation (max speed) and agent models belong here once exported; until then
+  // `controller_export` refuses any key it does not know.
 };
 
 /// The model of a scenario. Throws InputError (located at the key) for what the header

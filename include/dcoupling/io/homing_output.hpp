@@ -89,6 +89,15 @@ nlohmann::json prediction_json(const HomingPrediction& prediction, const std::ve
 std::vector<std::string> homing_warnings(const PreparedHoming& prepared, const SimulationOptions& options);
 /// The wording shared by both tasks.
 std::string conditioning_warning(double condition_number);
+/// Sampled data: `prediction` becomes kind "sampled": verdict, stable and eigenvalues are
+/// the lifted loop's; the continuous ones move to `continuous`; `sampled` holds period,
+/// delay, spectral radius and the largest stable period and delay (null: unbounded within
+/// the search; the limit searched is given).
+void apply_sampled_prediction(nlohmann::json& prediction, const SampledLoopPrediction& sampled);
+/// The sampled loop is unstable or marginal (nothing when stable).
+std::vector<std::string> sampled_warnings(const SampledLoopPrediction& sampled);
+/// summary.json's `control` ({period, delay}); written only when sampled.
+nlohmann::json control_json(const SampledControl& control);
 std::string integrator_warning(const IntegratorCheck& check, const SimulationOptions& options);
 /// summary.json's `agent_model` (dynamics and the keys it reads); written only when the
 /// model is not the default unsaturated single integrator, so default runs keep their bytes.

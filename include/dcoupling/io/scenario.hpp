@@ -33,6 +33,8 @@ NoiseModel parse_noise(const YamlValue& value);
 AgentModel parse_agent_model(const YamlValue& value, int dimension);
 /// An agent's `heading` (degrees) -> radians; a located error unless the model is a unicycle.
 std::optional<double> parse_heading(const std::optional<YamlValue>& value, const AgentModel& model);
+/// `control`: {period, delay} (docs/scenarios.md); period a whole multiple of dt.
+SampledControl parse_control(const YamlValue& value, double dt);
 /// A scalar alpha (-> alpha I) or an n x n matrix.
 Eigen::MatrixXd parse_gain(const YamlValue& value, int dimension);
 /// 2-D: degrees; 3-D: {axis: [x, y, z], angle: degrees}.

@@ -33,6 +33,7 @@ struct FormationScenario {
   FormationStart start;
   NoiseModel noise;
   AgentModel model;  ///< the agents' body (default: the paper's single integrator)
+  SampledControl control;  ///< control.period / control.delay (default: continuous)
 
   int dimension() const { return static_cast<int>(formation.rows()); }
   int agent_count() const { return static_cast<int>(formation.cols()); }

@@ -13,6 +13,7 @@
 #include "dcoupling/core/random.hpp"
 #include "dcoupling/geometry/kabsch.hpp"
 #include "dcoupling/control/agent_model.hpp"
+#include "dcoupling/control/sampled_control.hpp"
 #include "dcoupling/sim/measurement.hpp"
 #include "dcoupling/sim/simulation_options.hpp"
 
@@ -35,6 +36,7 @@ struct FormationProblem {
   bool exact_fast_path = true;
   AgentModel model{};              ///< the agents' body
   Eigen::VectorXd start_headings{};  ///< unicycle: θ_k(0), radians, m entries (empty: all 0)
+  SampledControl control{};          ///< sampled-data control with delay (default: continuous)
 
   FormationLaw law() const {
     return std::holds_alternative<DistanceCoupledFormation>(controller) ? FormationLaw::distance_coupled

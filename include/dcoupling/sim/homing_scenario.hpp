@@ -23,6 +23,7 @@ struct HomingScenario {
   NoiseModel noise;
   AgentModel model;                ///< the agents' body (default: the paper's single integrator)
   Eigen::VectorXd headings;        ///< unicycle: θ(0) per agent, radians (empty: all 0)
+  SampledControl control;          ///< control.period / control.delay (default: continuous)
 
   int dimension() const { return static_cast<int>(believed_anchors.rows()); }
 };

@@ -8,6 +8,7 @@
 #include "dcoupling/control/homing_controller.hpp"
 #include "dcoupling/estimation/distance_coupled_estimator.hpp"
 #include "dcoupling/control/agent_model.hpp"
+#include "dcoupling/control/sampled_control.hpp"
 #include "dcoupling/sim/measurement.hpp"
 #include "dcoupling/sim/simulation_options.hpp"
 
@@ -20,6 +21,7 @@ struct HomingProblem {
   HomingController controller;
   NoiseModel noise;
   AgentModel model;  ///< the agents' body; positions are its ranging point
+  SampledControl control{};  ///< sampled-data control with delay (default: continuous)
 };
 
 struct HomingAgent {

@@ -1,0 +1,54 @@
+#pragma once
+/// Sampled-data control with delay (scenario keys `control.period`, `control.delay`): the
+/// controller samples the ranges and computes its command at t = k T only, a zero-order hold
+/// keeps it over [k T, (k + 1) T), and with delay d the command applied over that interval
+/// is the one computed at (k - d) T; before the first d commands exist the applied command
+/// is 0. period 0 means the controller runs at every evaluation of the integrator, as in
+/// the paper's continuous loop.
+#include <cmath>
+#include <algorithm>
+#include <cstdint>
+#include <sstream>
+#include <string>
+
+namespace dcoupling {
+
+struct SampledControl {
+  double period = 0.0;  ///< T, seconds; 0: continuous (every integrator evaluation)
+  int delay = 0;        ///< d, whole periods between measurement and actuation
+
+  bool sampled() const { return period > 0.0; }
+
+  /// Simulation steps per period (T / dt rounded); call only when is_valid_for(dt).
+  std::int64_t steps_per_period(double dt) const {
+    return static_cast<std::int64_t>(std::llround(period / dt));
+  }
+  /// T must be 0 or a positive whole multiple of dt (within 1e-9 relative); d >= 0;
+  /// d > 0 needs a period.
+  bool is_valid_for(double dt, std::string* why) const {
+    auto show = [](double v) {
+      std::ostringstream os;
+      os << v;
+      return os.str();
+    };
+    auto fail = [&](std::string msg) {
+      if (why) *why = std::move(msg);
+      return false;
+    };
+    if (delay < 0) return fail("delay: expected an integer >= 0, got " + std::to_string(delay));
+    if (period == 0.0) {
+      if (delay > 0) return fail("delay: expected a control.period to count the delay in");
+      return true;
+    }
+    if (!std::isfinite(period) || period < 0.0)
+      return fail("period: expected a finite number > 0, got " + show(period));
+    const double ratio = period / dt;
+    const double whole = std::round(ratio);
+    if (whole < 1.0 || std::abs(ratio - whole) > 1e-9 * std::max(1.0, ratio))
+      return fail("period: expected a positive whole multiple of simulation.dt = " + show(dt) +
+                  " (the controller runs on simulation steps), got " + show(period) + " = " + show(ratio) + " dt");
+    return true;
+  }
+};
+
+}  // namespace dcoupling
