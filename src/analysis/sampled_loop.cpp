@@ -102,6 +102,7 @@ SampledLoop::SampledLoop(const Eigen::MatrixXd& J, const AgentModel& model, int 
     modes_.push_back(std::move(m));
   }
   reach_ = std::isfinite(reach) ? reach : 1.0;
+  loop_scale_ = c.scale;
   if (modal) {
     note_ = second ? "double integrator, D = delta I: exact zero-order hold of [[0, 1], [0, -delta]] per eigenvalue "
                      "lambda of J, lifted over the delay"
@@ -165,7 +166,9 @@ SampledLoopPrediction SampledLoop::evaluate(double period, int delay) const {
   std::stable_sort(roots.begin(), roots.end(), [](const Root& a, const Root& b) { return std::abs(a.z) > std::abs(b.z); });
   // As the continuous classifier: a simple root within 1e-9 scale of the circle is on it, and
   // so is a cluster within 10 sqrt(eps) scale (a defective root splits by about sqrt(eps)).
-  out.tolerance = 1e-9 * scale;
+  // |z| - 1 is about T Re(lambda) for a short period, so the simple tolerance shrinks with
+  // T max(1, |J|) below 1: the continuous convention |Re lambda| <= 1e-9 max(1, |J|) carried over.
+  out.tolerance = 1e-9 * scale * std::max(1e-6, std::min(1.0, period * loop_scale_));
   const double ctol = 10.0 * std::sqrt(std::numeric_limits<double>::epsilon()) * scale;
   bool any_unstable = false, any_marginal = false;
   for (std::size_t i = 0; i < roots.size(); ++i) {
@@ -204,8 +207,8 @@ SampledLoopPrediction SampledLoop::predict(const SampledControl& control) const 
   // bisect; R grows 4x (up to 6 times) while no period scanned is unstable.
   const int scan = 200;
   double inside = 0.0, reach = 2.5 * reach_, found = -1.0;
-  if (stable_at(1e-6 * reach / scan, d)) {
-    inside = 1e-6 * reach / scan;
+  if (stable_at(1e-3 * reach / scan, d)) {
+    inside = 1e-3 * reach / scan;
     for (int grow = 0; grow <= 6 && found < 0.0; ++grow, reach *= 4.0) {
       const double from = inside;
       for (int k = 1; k <= scan; ++k) {

@@ -303,3 +303,100 @@ ExperimentResult homing_steady_state_error(const ReproduceOptions& options) {
 }
 
 }  // namespace dcoupling::experiments
+
+namespace dcoupling::experiments {
+
+// Beyond the paper: sampled-data control with delay. Every grid point (period T, delay d)
+// is simulated noise-free from the ring starts with the command sampled every T and applied
+// d periods late; the run converges or diverges, and the lifted loop's Schur test
+// (analysis/sampled_loop.hpp) predicts which. With C T^T = alpha I the boundary is
+// T |alpha| = 2 sin(pi / (2 (2 d + 1))).
+ExperimentResult homing_sampled_region(const ReproduceOptions& options) {
+  const int periods = options.quick ? 16 : 40, delays = 5;
+  const double largest_period = 0.48;
+  ExperimentResult r = new_experiment(
+      "8-sampled-data-region",
+      "Beyond the paper: homing region of attraction in control period and delay, against the predicted boundary",
+      "Not in the paper (its controller is continuous). The sampled-data loop with zero-order hold converges "
+      "exactly where its lifted matrix is Schur stable: below the predicted largest stable period for each delay.",
+      common_parameters(),
+      {"control.period T = 0.01 .. 0.48 s on the dt grid, " + std::to_string(periods) +
+           " values; control.delay d = 0 .. 4 periods (chosen here)",
+       "noise-free, the 4 ring starts, duration 40 s; converging: every agent ends with V below its V(0) and "
+       "does not diverge (|x| > 1e6); points predicted marginal (|z| = 1 to rounding) are not counted (chosen here)"});
+  const std::filesystem::path dir = options.out_dir / r.id;
+  std::vector<double> period_values;
+  for (int i = 0; i < periods; ++i) {
+    const double steps = std::round(1.0 + (largest_period / kDt - 1.0) * i / (periods - 1));
+    period_values.push_back(steps * kDt);
+  }
+  const std::size_t tasks = period_values.size() * static_cast<std::size_t>(delays);
+  std::vector<int> converged(tasks, 0), predicted(tasks, 0);
+  parallel_for(tasks, options.threads, [&](std::size_t task, int) {
+    const std::size_t i = task / delays;
+    const int d = static_cast<int>(task % delays);
+    HomingScenario s = base_scenario(ring_starts());
+    s.control = {period_values[i], d};
+    const PreparedHoming prepared = prepare_homing(s);
+    SimulationOptions o = homing_options(40.0);
+    o.converged_below = 1e-12;
+    const HomingResult result = simulate_homing(prepared.problem, prepared.agents, o, options.seed);
+    bool all = true;
+    for (std::size_t k = 0; k < result.agents.size(); ++k)
+      all = all && result.agents[k].status != RunStatus::diverged &&
+            result.agents[k].final_V < s.starts.col(static_cast<Eigen::Index>(k)).squaredNorm();
+    converged[task] = all ? 1 : 0;
+    const Verdict v = prepared.prediction.sampled->verdict;
+    predicted[task] = v == Verdict::stable ? 1 : v == Verdict::marginal ? 2 : 0;
+  });
+  std::string grid = "period,delay,converged,predicted_stable\n", boundary = "delay,largest_stable_period\n";
+  int agree = 0, marginal = 0;
+  for (std::size_t task = 0; task < tasks; ++task) {
+    io::append_number(grid, period_values[task / delays]);
+    grid += "," + std::to_string(task % delays) + "," + std::to_string(converged[task]) + "," +
+            std::to_string(predicted[task]) + "\n";
+    if (predicted[task] == 2)
+      ++marginal;
+    else
+      agree += converged[task] == predicted[task];
+  }
+  nlohmann::json bounds = nlohmann::json::array();
+  for (int d = 0; d < delays; ++d) {
+    HomingScenario s = base_scenario(ring_starts());
+    s.control = {kDt, d};
+    const double T = prepare_homing(s).prediction.sampled->largest_stable_period;
+    boundary += std::to_string(d) + ",";
+    io::append_number(boundary, T);
+    boundary += "\n";
+    bounds.push_back({{"delay", d}, {"largest_stable_period", T}});
+  }
+  io::StagedOutput out(dir);
+  out.write("sampled_region.csv", grid);
+  out.write("predicted_boundary.csv", boundary);
+  out.commit();
+  plot::Figure f;
+  f.name = "sampled_region";
+  f.title = "Homing with sampled-data control: simulated outcome and predicted boundary";
+  f.xlabel = "control.delay d (periods)";
+  f.ylabel = "control.period T (s)";
+  f.preamble = {"set datafile separator ','", "set xrange [-0.5:" + std::to_string(delays) + "]"};
+  f.series = {{"sampled_region.csv", "2:1", "converging", "points pt 7 ps 0.8 lc rgb '" + plot::colour(0) + "'", "$3==1"},
+              {"sampled_region.csv", "2:1", "not converging", "points pt 6 ps 0.8 lc rgb '#d62728'", "$3==0"},
+              {"predicted_boundary.csv", "1:2", "predicted largest stable period", "linespoints pt 5 lw 2 lc rgb '#333333'",
+               ""}};
+  render_or_warn(f, dir);
+  r.figures = {{r.id + "/sampled_region.png",
+                "Each grid point (delay, period) simulated: filled when every agent's V fell, open when not; the line is the "
+                "lifted loop's largest stable period for that delay."}};
+  r.numbers = {{"grid_points", tasks}, {"marginal", marginal}, {"agreeing", agree}, {"boundary", bounds}};
+  r.agrees = agree == static_cast<int>(tasks) - marginal;
+  std::ostringstream text;
+  text << agree << " of " << tasks - static_cast<std::size_t>(marginal) << " (period, delay) points (" << marginal
+       << " on the predicted boundary itself set aside) agree with the Schur test of the lifted sampled loop; "
+       << "largest stable period " << bounds[0]["largest_stable_period"].get<double>() << " s without delay, "
+       << bounds[1]["largest_stable_period"].get<double>() << " s with one period of delay (|alpha| T < 2 and < 1).";
+  r.finding = text.str();
+  return r;
+}
+
+}  // namespace dcoupling::experiments

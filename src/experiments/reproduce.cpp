@@ -23,7 +23,8 @@ std::vector<ExperimentResult> reproduce_all(const ReproduceOptions& options, std
                                     formation_large_perturbation,
                                     formation_translated_groups,
                                     formation_region_of_attraction,
-                                    homing_steady_state_error};
+                                    homing_steady_state_error,
+                                    homing_sampled_region};
   constexpr std::size_t count = std::size(experiments);
   // Experiments are independent (own folder, own seeds), and most of their wall time is
   // gnuplot rendering in a child process, so they run side by side. Longest first, so the

@@ -99,6 +99,12 @@ TEST(ReproduceCli, HomingNumbersAgreeWithThePaper) {
   const auto steady = experiment("7-steady-state-error");
   EXPECT_TRUE(steady["agrees"]);
   EXPECT_NEAR(steady["numbers"]["gaussian_over_uniform_at_2.5"].get<double>(), std::sqrt(3.0), 0.35);
+  // Beyond the paper: sampled data; the boundary is T |alpha| = 2 sin(pi / (2 (2 d + 1))), alpha = -5.
+  const auto sampled = experiment("8-sampled-data-region");
+  EXPECT_TRUE(sampled["agrees"]) << sampled["finding"];
+  EXPECT_NEAR(sampled["numbers"]["boundary"][0]["largest_stable_period"].get<double>(), 0.4, 1e-6);
+  EXPECT_NEAR(sampled["numbers"]["boundary"][1]["largest_stable_period"].get<double>(), 0.2, 1e-6);
+  EXPECT_GT(read_file(reproduced() / "8-sampled-data-region" / "sampled_region.csv").size(), 100u);
 }
 
 TEST(ReproduceCli, SameSeedGivesTheSameBytesWhateverTheThreadCount) {
@@ -147,6 +153,6 @@ TEST(ReproduceCli, FormationNumbersAgreeWithThePaper) {
   EXPECT_EQ(csv.find("stable,unstable\n"), std::string::npos) << csv;  // gradient column never unstable
   EXPECT_NE(csv.find("\n180,"), std::string::npos);
   const auto report = nlohmann::json::parse(read_file(reproduced() / "report.json"));
-  EXPECT_EQ(report["experiments"].size(), 7u);
+  EXPECT_EQ(report["experiments"].size(), 8u);
   for (const auto& e : report["experiments"]) EXPECT_TRUE(e["agrees"]) << e["id"] << ": " << e["finding"];
 }

@@ -60,7 +60,9 @@ TEST(RunCli, EveryExampleWritesTheContractFiles) {
       EXPECT_EQ(header_of(read_file(dir / "metrics.csv")), (std::vector<std::string>{"t", "agent", "V"}));
       const auto& prediction = summary["prediction"];
       for (const char* key : {"stable", "eigenvalues", "equilibrium"}) EXPECT_TRUE(prediction.contains(key)) << key;
-      EXPECT_EQ(prediction["eigenvalues"].size(), static_cast<std::size_t>(n));
+      // Sampled data: the single integrator's loop lifted over the delay, n (d + 1) roots.
+      const int lifted = prediction["kind"] == "sampled" ? 1 + summary["control"]["delay"].get<int>() : 1;
+      EXPECT_EQ(prediction["eigenvalues"].size(), static_cast<std::size_t>(n * lifted));
       EXPECT_EQ(prediction["eigenvalues"][0].size(), 2u);  // [re, im]
       for (const auto& agent : summary["agents"])
         for (const char* key : {"start", "target", "equilibrium", "final", "final_V", "status"})

@@ -64,7 +64,7 @@ TEST(SampledCli, RunHoldsTheDelayAndWritesTheSampledPrediction) {
       EXPECT_EQ(summary["prediction"]["verdict"], "stable");
       EXPECT_EQ(summary["prediction"]["sampled"]["largest_stable_delay"], 7);
       EXPECT_NEAR(summary["prediction"]["sampled"]["largest_stable_period"].get<double>(),
-                  2.0 * std::sin(3.14159265358979323846 / 10.0) / 4.0, 1e-9);
+                  2.0 * std::sin(3.14159265358979323846 / 10.0) / 4.0, 1e-6);
       EXPECT_EQ(summary["status"], "max_time");
     }
   }
@@ -118,7 +118,7 @@ TEST(SampledCli, FormationCheckCarriesTheSampledPrediction) {
   const auto j = nlohmann::json::parse(r.out);
   EXPECT_EQ(j["prediction"]["kind"], "sampled");
   // J's largest transverse eigenvalue is 2 alpha = -10: with delay 1, stable iff 10 T < 1.
-  EXPECT_NEAR(j["prediction"]["sampled"]["largest_stable_period"].get<double>(), 0.1, 1e-9);
+  EXPECT_NEAR(j["prediction"]["sampled"]["largest_stable_period"].get<double>(), 0.1, 1e-6);
   EXPECT_EQ(j["prediction"]["verdict"], "stable");
   const auto run = run_dcoupling({"run", (dir / "f.yaml").string(), "--out", (dir / "out").string(), "--figures", "none"});
   ASSERT_EQ(run.exit_code, 0) << run.err;

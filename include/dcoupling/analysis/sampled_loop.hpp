@@ -41,7 +41,8 @@ struct SampledLoopPrediction {
   /// Per eigenvalue: one of a mode set aside by invariance (a formation's rigid motions).
   std::vector<bool> set_aside;
   double spectral_radius = 0.0;  ///< max |z| over the deciding eigenvalues
-  double tolerance = 0.0;        ///< | |z| - 1 | below: on the unit circle (1e-9 max(1, ‖lifted‖))
+  /// | |z| - 1 | below: on the unit circle; 1e-9 max(1, ‖lifted‖) min(1, T max(1, ‖J‖)).
+  double tolerance = 0.0;
   Verdict verdict = Verdict::unstable;
   /// sup of T' such that every period in (0, T'] is Schur stable at this delay; 0: none;
   /// +inf: stable over every period searched (up to period_search_limit).
@@ -84,7 +85,8 @@ class SampledLoop {
   bool stable_at(double period, int delay) const;
   std::vector<Mode> modes_;
   int roots_set_aside_near_one_ = 0;  ///< the whole-lifted case: rigid motions' z = 1
-  double reach_ = 1.0;  ///< the period scan's first reach (2.5 x this)
+  double reach_ = 1.0;       ///< the period scan's first reach (2.5 x this)
+  double loop_scale_ = 1.0;  ///< max(1, |J|_F): the tolerance's scale at short periods
   std::string note_;
 };
 

@@ -73,5 +73,6 @@ ExperimentResult formation_large_perturbation(const ReproduceOptions& options); 
 ExperimentResult formation_translated_groups(const ReproduceOptions& options);    // 5
 ExperimentResult formation_region_of_attraction(const ReproduceOptions& options); // 6 (+ gradient baseline)
 ExperimentResult homing_steady_state_error(const ReproduceOptions& options); // beyond: error vs eps
+ExperimentResult homing_sampled_region(const ReproduceOptions& options);     // beyond: sampled data, period x delay
 
 }  // namespace dcoupling::experiments
