@@ -53,7 +53,7 @@ TEST(SampledCli, RunHoldsTheDelayAndWritesTheSampledPrediction) {
       EXPECT_EQ(rows[k][2], rows[1][2]) << model << " row " << k;
       EXPECT_EQ(rows[k][3], rows[1][3]) << model << " row " << k;
     }
-    EXPECT_NE(rows[12][2], rows[1][2]) << model;  // it moves once the first command arrives
+    EXPECT_NE(rows[14][2], rows[1][2]) << model;  // it moves once the first command arrives (a double integrator a step later)
     const auto summary = nlohmann::json::parse(read_file(dir / "out" / "summary.json"));
     EXPECT_EQ(summary["control"]["period"], 0.05);
     EXPECT_EQ(summary["control"]["delay"], 2);
