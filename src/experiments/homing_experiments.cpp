@@ -322,7 +322,7 @@ ExperimentResult homing_sampled_region(const ReproduceOptions& options) {
       common_parameters(),
       {"control.period T = 0.01 .. 0.48 s on the dt grid, " + std::to_string(periods) +
            " values; control.delay d = 0 .. 4 periods (chosen here)",
-       "noise-free, the 4 ring starts, duration 40 s; converging: every agent ends with V below its V(0) and "
+       "noise-free, the 4 ring starts, duration 200 s; converging: every agent ends with V below its V(0) and "
        "does not diverge (|x| > 1e6); points predicted marginal (|z| = 1 to rounding) are not counted (chosen here)"});
   const std::filesystem::path dir = options.out_dir / r.id;
   std::vector<double> period_values;
@@ -338,8 +338,9 @@ ExperimentResult homing_sampled_region(const ReproduceOptions& options) {
     HomingScenario s = base_scenario(ring_starts());
     s.control = {period_values[i], d};
     const PreparedHoming prepared = prepare_homing(s);
-    SimulationOptions o = homing_options(40.0);
-    o.converged_below = 1e-12;
+    // The whole duration, judged at its end: mid-period, a held command can carry an agent
+    // through x* (V ~ 0 at one step) and on, which a converged_below stop would count.
+    const SimulationOptions o = homing_options(200.0);
     const HomingResult result = simulate_homing(prepared.problem, prepared.agents, o, options.seed);
     bool all = true;
     for (std::size_t k = 0; k < result.agents.size(); ++k)
