@@ -21,6 +21,7 @@ struct AgentWorkspace {
   Rng rng;
   bool active = true;
   RangeSubsetWorkspace subset{1, 1};  ///< dropouts: sized for (n, p) before the loop
+  Eigen::MatrixXd issued{};  // sampled data: the commands of the last d + 1 samples, a ring (n x (d + 1))
 };
 
 void check_sizes(const HomingProblem& problem, const std::vector<HomingAgent>& agents) {
@@ -52,6 +53,7 @@ HomingResult simulate_homing(const HomingProblem& problem, const std::vector<Hom
   std::string why;
   if (!options.is_valid(&why)) throw std::invalid_argument("simulation: " + why);
   check_sizes(problem, agents);
+  if (!problem.control.is_valid_for(options.dt, &why)) throw std::invalid_argument("control." + why);
   const int n = problem.estimator.dimension();
   const int p = problem.estimator.anchor_count();
   const std::int64_t total_steps = options.step_count();
@@ -74,6 +76,8 @@ HomingResult simulate_homing(const HomingProblem& problem, const std::vector<Hom
       ws.estimate = agents[k].target;
       ws.subset = RangeSubsetWorkspace(n, p);
     }
+    ws.issued = Eigen::MatrixXd::Zero(n, problem.control.delay + 1);
+    if (problem.control.sampled()) ws.command.setZero();
     work.push_back(std::move(ws));
   }
 
@@ -128,6 +132,12 @@ HomingResult simulate_homing(const HomingProblem& problem, const std::vector<Hom
     return speed == 0.0 ? V : V + speed * speed;
   };
 
+  // Sampled data (control.period): sample and compute at t = k T only, hold (zero-order)
+  // until the next sample; the command applied is the one of (k - d) T, 0 before it exists.
+  const bool sampled = problem.control.sampled();
+  const std::int64_t per_period = sampled ? problem.control.steps_per_period(options.dt) : 1;
+  const std::int64_t ring = problem.control.delay + 1;
+
   std::size_t active = agents.size();
   for (std::size_t k = 0; k < agents.size(); ++k) {
     if (settle_value(lyapunov(k, work[k], work[k].x), work[k].x) < options.converged_below) {
@@ -149,7 +159,19 @@ HomingResult simulate_homing(const HomingProblem& problem, const std::vector<Hom
       AgentWorkspace& ws = work[k];
       if (!ws.active) continue;
       const Eigen::VectorXd& target = agents[k].target;
+      if (sampled && step % per_period == 0) {
+        const std::int64_t sample = step / per_period;
+        model.ranging_point(ws.x, ws.point);
+        sample_estimate(ws, ws.point);
+        ws.recorded_estimate = ws.estimate;
+        problem.controller.command(ws.estimate, target, ws.issued.col(sample % ring));
+        ws.command = ws.issued.col((sample + 1) % ring);  // computed at (sample - d) T
+      }
       auto derivative = [&](const Eigen::VectorXd& x, Eigen::VectorXd& dx, int stage) {
+        if (sampled) {
+          model.derivative(x, ws.command, dx);
+          return;
+        }
         model.ranging_point(x, ws.point);
         sample_estimate(ws, ws.point);
         if (stage == 0) ws.recorded_estimate = ws.estimate;
