@@ -124,7 +124,7 @@ FormationResult run(Law law, const FormationProblem& problem, const Eigen::Matri
       out = state;
       return;
     }
-    for (Eigen::Index k = 0; k < m; ++k) model.ranging_point(state.col(k), out.col(k));
+    model.ranging_points(state, out);
   };
   // Sampled data (control.period): the law runs at t = k T only, its command is held
   // (zero-order) until the next sample, and the one applied is that of (k - d) T (0 before).
@@ -137,7 +137,7 @@ FormationResult run(Law law, const FormationProblem& problem, const Eigen::Matri
         dstate = ws.held;
         return;
       }
-      for (Eigen::Index k = 0; k < m; ++k) model.derivative(state.col(k), ws.held.col(k), dstate.col(k));
+      model.derivatives(state, ws.held, dstate);
       return;
     }
     if (plain) {
@@ -146,7 +146,7 @@ FormationResult run(Law law, const FormationProblem& problem, const Eigen::Matri
     }
     points(state, ws.stage_positions);
     law(ws.stage_positions, ws.command, stage);
-    for (Eigen::Index k = 0; k < m; ++k) model.derivative(state.col(k), ws.command.col(k), dstate.col(k));
+    model.derivatives(state, ws.command, dstate);
   };
   // W, plus sum_k |v_k| for a double integrator (converged also means stopped).
   auto settle_value = [&](double w, const Eigen::MatrixXd& state) {

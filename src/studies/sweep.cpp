@@ -7,6 +7,7 @@
 
 #include "dcoupling/analysis/formation_linearization.hpp"
 #include "dcoupling/analysis/homing_prediction.hpp"
+#include "dcoupling/analysis/sampled_loop.hpp"
 #include "dcoupling/studies/parallel.hpp"
 #include "dcoupling/core/random.hpp"
 
@@ -141,7 +142,10 @@ Verdict homing_sweep_prediction(const HomingScenario& scenario, const SweepPoint
   const HomingScenario s = rotated(scenario, point, keep_rotation);
   // The agent's body decides (a double integrator lifts C T^T), as in predict_homing.
   const Eigen::MatrixXd position_loop = s.gain * s.world_T_anchor.linear.transpose();
-  return classify_stability(s.model.closed_loop_matrix(position_loop, static_cast<int>(position_loop.rows()))).verdict;
+  const int n = static_cast<int>(position_loop.rows());
+  // Sampled-data control: the lifted loop at (T, d) decides, as in summary.json.
+  if (s.control.sampled()) return SampledLoop(position_loop, s.model, n).evaluate(s.control.period, s.control.delay).verdict;
+  return classify_stability(s.model.closed_loop_matrix(position_loop, n)).verdict;
 }
 
 Eigen::MatrixXd formation_trial_rotation(const FormationScenario& scenario, const SweepPoint& point,
@@ -170,8 +174,13 @@ Verdict formation_sweep_prediction(const FormationProblem& problem, const Format
   const Eigen::MatrixXd rotation = scenario.start.positions.size() > 0
                                        ? Eigen::MatrixXd::Identity(n, n)
                                        : formation_trial_rotation(scenario, point, sweep_rotation);
-  if (linearization_affordable(problem.dimension(), problem.agent_count()))
-    return linearize_formation(problem.controller, rotation * problem.target(), problem.model).verdict;
+  if (linearization_affordable(problem.dimension(), problem.agent_count())) {
+    const FormationLinearization l = linearize_formation(problem.controller, rotation * problem.target(), problem.model);
+    if (!problem.control.sampled()) return l.verdict;
+    return SampledLoop(l.jacobian, problem.model, n, l.rigid_modes)
+        .evaluate(problem.control.period, problem.control.delay)
+        .verdict;
+  }
   if (const auto* dc = std::get_if<DistanceCoupledFormation>(&problem.controller))
     return classify_homing_loop(dc->gain(), rotation).verdict;
   return Verdict::stable;

@@ -252,3 +252,22 @@ TEST(SweepVaryCli, FormationCellsAreTheSweepsOfTheEditedFiles) {
     }
   }
 }
+
+// The prediction column follows the sampled-data loop of each cell: with C = -5 I, exact
+// anchors and one period of delay, z^2 - z + 5 T = 0 has its roots inside the unit circle
+// iff 5 T < 1 (closed form, written here), so the verdict turns at T = 0.2 s.
+TEST(SweepVaryCli, PredictionFollowsTheSampledLoopOfEachPeriod) {
+  TempDir dir("vary_sampled");
+  const auto r = run_dcoupling({"sweep", (source_dir() / "examples/homing_sampled.yaml").string(), "--vary",
+                                "control.period=0.05:0.45:0.1", "--trials", "1", "--figures", "none", "--quiet",
+                                "--out", (dir / "out").string()});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const auto rows = lines_of(read_file(dir / "out/roa.csv"));
+  ASSERT_EQ(rows.size(), 6u);
+  EXPECT_EQ(rows[0].rfind("control.period,trials,", 0), 0u) << rows[0];
+  for (std::size_t i = 1; i < rows.size(); ++i) {
+    const double period = std::stod(rows[i].substr(0, rows[i].find(',')));
+    const bool stable = 5.0 * period < 1.0;
+    EXPECT_EQ(rows[i].substr(rows[i].rfind(',') + 1), stable ? "stable" : "unstable") << rows[i];
+  }
+}
