@@ -5,7 +5,7 @@ file(GLOB DCOUPLING_BENCHES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/bench_
 foreach(source ${DCOUPLING_BENCHES})
   get_filename_component(name ${source} NAME_WE)
   add_executable(dcoupling_${name} ${source})
-  target_link_libraries(dcoupling_${name} PRIVATE dcoupling::dcoupling benchmark::benchmark dcoupling_warnings)
+  target_link_libraries(dcoupling_${name} PRIVATE dcoupling::dcoupling dcoupling_oracles benchmark::benchmark dcoupling_warnings)
 endforeach()
 # bench_locate also streams CSV through the io layer.
 target_link_libraries(dcoupling_bench_locate PRIVATE dcoupling::io)

@@ -5,6 +5,7 @@
 #include "dcoupling/core/random.hpp"
 #include "statistics.hpp"
 #include "dcoupling/estimation/distance_coupled_estimator.hpp"
+#include "oracles/matrix_form_estimator.hpp"
 
 using namespace dcoupling;
 
@@ -36,7 +37,7 @@ void sizes(benchmark::internal::Benchmark* b) {
 void BM_EstimateMatrixForm(benchmark::State& state) {
   const Instance in = make_instance(static_cast<int>(state.range(0)), static_cast<int>(state.range(1)));
   const DistanceCoupledEstimator estimator(in.anchors);
-  const MatrixFormEstimator literal(estimator);
+  const oracles::MatrixFormEstimator literal(estimator);
   Eigen::VectorXd h(literal.pair_count()), x(in.anchors.rows());
   for (auto _ : state) {
     literal.estimate(in.distances, h, x);

@@ -18,6 +18,7 @@
 #include "dcoupling/sim/formation_scenario.hpp"
 #include "dcoupling/sim/formation_simulation.hpp"
 #include "statistics.hpp"
+#include "oracles/literal_formation_controller.hpp"
 
 using namespace dcoupling;
 
@@ -70,7 +71,7 @@ void measure_all(Group& g, Eigen::MatrixXd& distances) {
 void BM_FormationStep_a_Literal(benchmark::State& state) {
   Group g(static_cast<int>(state.range(0)));
   const DistanceCoupledFormation formation(g.target, -1.0);
-  const LiteralFormationController literal(formation);
+  const oracles::LiteralFormationController literal(formation);
   Eigen::MatrixXd distances(g.m(), g.m());
   for (auto _ : state) {
     measure_all(g, distances);

@@ -4,6 +4,7 @@
 
 #include "dcoupling/io/number_format.hpp"
 #include "dcoupling/io/scenario.hpp"
+#include "scenario_fields.hpp"
 
 namespace dcoupling::io {
 namespace {

@@ -7,6 +7,7 @@
 
 #include "dcoupling/geometry/transform.hpp"
 #include "dcoupling/io/number_format.hpp"
+#include "scenario_fields.hpp"
 
 namespace dcoupling::io {
 namespace {

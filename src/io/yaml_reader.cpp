@@ -10,6 +10,7 @@
 #include <sstream>
 
 #include "dcoupling/io/number_format.hpp"
+#include "scenario_fields.hpp"
 
 namespace dcoupling::io {
 

@@ -19,6 +19,7 @@
 #include "dcoupling/sim/formation_scenario.hpp"
 #include "dcoupling/sim/homing_scenario.hpp"
 #include "eigen_testing.hpp"
+#include "oracles/literal_formation_controller.hpp"
 
 using namespace dcoupling;
 using ::testing::HasSubstr;
@@ -233,13 +234,13 @@ TEST(AgentModel, DoubleIntegratorFormationFollowsTheLiteralRecursion) {
   const SimulationOptions o = euler(1.5);
   const FormationResult result = simulate_formation(problem, start, o, 7, &recorder);
 
-  const LiteralFormationController literal(std::get<DistanceCoupledFormation>(problem.controller));
+  const oracles::LiteralFormationController literal(std::get<DistanceCoupledFormation>(problem.controller));
   Eigen::MatrixXd X = start, V = Eigen::MatrixXd::Zero(2, 4);
   ASSERT_EQ(recorder.positions_.size(), 151u);
   for (std::size_t k = 0; k < recorder.positions_.size(); ++k) {
     ASSERT_EIGEN_NEAR(recorder.positions_[k], X, 1e-9) << "step " << k;
     ASSERT_EIGEN_NEAR(recorder.columns_[k], V, 1e-9) << "step " << k;
-    const Eigen::MatrixXd U = literal.command(LiteralFormationController::exact_distances(X));
+    const Eigen::MatrixXd U = literal.command(oracles::LiteralFormationController::exact_distances(X));
     const Eigen::MatrixXd A = U - s.model.damping * V;
     X += o.dt * V;
     V += o.dt * A;

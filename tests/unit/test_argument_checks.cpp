@@ -11,6 +11,7 @@
 #include "dcoupling/estimation/distance_coupled_estimator.hpp"
 #include "dcoupling/sim/formation_simulation.hpp"
 #include "dcoupling/sim/measurement.hpp"
+#include "oracles/matrix_form_estimator.hpp"
 
 using namespace dcoupling;
 
@@ -42,7 +43,7 @@ TEST(ArgumentChecksDeathTest, EstimatorOutputAndDistances) {
   estimator.estimate(d, x);  // the right sizes pass
   EXPECT_TRUE(x.allFinite());
 
-  const MatrixFormEstimator literal(estimator);
+  const oracles::MatrixFormEstimator literal(estimator);
   Eigen::VectorXd short_h(2);
   EXPECT_DEATH(literal.estimate(d, short_h, x), "workspace_h.size\\(\\) is 2, expected b_.size\\(\\) = 3");
 }

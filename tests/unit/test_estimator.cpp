@@ -8,6 +8,7 @@
 
 #include "dcoupling/estimation/distance_coupled_estimator.hpp"
 #include "eigen_testing.hpp"
+#include "oracles/matrix_form_estimator.hpp"
 
 using namespace dcoupling;
 using dcoupling::testing::exact_distances;
@@ -59,7 +60,7 @@ TEST(Estimator, ClosedFormEqualsLiteralMatrixFormToRounding) {
       const Eigen::MatrixXd anchors = random_matrix(rng, n, p, 5.0);
       for (const PairSet& pairs : pair_sets_for(p)) {
         const DistanceCoupledEstimator estimator(anchors, pairs);
-        const MatrixFormEstimator literal(estimator);
+        const oracles::MatrixFormEstimator literal(estimator);
         // Noisy distances: the two forms must agree off the exact manifold too.
         Eigen::VectorXd d = exact_distances(anchors, random_matrix(rng, n, 1, 8.0));
         for (Eigen::Index i = 0; i < d.size(); ++i) d[i] += rng.uniform(-1.0, 1.0);

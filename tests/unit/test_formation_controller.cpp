@@ -13,6 +13,7 @@
 #include "dcoupling/control/formation_controller.hpp"
 #include "dcoupling/sim/measurement.hpp"
 #include "eigen_testing.hpp"
+#include "oracles/literal_formation_controller.hpp"
 
 using namespace dcoupling;
 using dcoupling::testing::random_matrix;
@@ -72,9 +73,9 @@ TEST(FormationController, LiteralMeasuredAndExactFormsAgreeWithExactDistances) {
       const Eigen::MatrixXd Xeq = random_matrix(rng, n, m, 10.0);
       for (const PairSet& pairs : pair_sets_for(m)) {
         const DistanceCoupledFormation f(Xeq, random_gain(rng, n, trial), pairs);
-        const LiteralFormationController literal(f);
+        const oracles::LiteralFormationController literal(f);
         const Eigen::MatrixXd X = random_matrix(rng, n, m, 15.0);
-        const Eigen::MatrixXd D = LiteralFormationController::exact_distances(X);
+        const Eigen::MatrixXd D = oracles::LiteralFormationController::exact_distances(X);
         const Eigen::MatrixXd Ua = literal.command(D);
         const double tol = 1e-10 * command_scale(f) * std::max(1.0, X.norm());
         EXPECT_LT((measured_command(f, D) - Ua).norm(), tol) << "n=" << n << " m=" << m << " " << pairs.describe();
@@ -96,7 +97,7 @@ TEST(FormationController, LiteralAndMeasuredFormsAgreeOnTheSameNoisyDistances) {
       // Agent k's self-distance is exact; k's range to j and j's to k are separate draws.
       EXPECT_EQ(D.diagonal().cwiseAbs().maxCoeff(), 0.0);
       EXPECT_GT((D - D.transpose()).cwiseAbs().maxCoeff(), 1e-3);
-      const Eigen::MatrixXd Ua = LiteralFormationController(f).command(D);
+      const Eigen::MatrixXd Ua = oracles::LiteralFormationController(f).command(D);
       EXPECT_EIGEN_NEAR(measured_command(f, D), Ua, 1e-10 * command_scale(f)) << "n=" << n << " trial=" << trial;
       // Noise moved the command off the exact one.
       EXPECT_GT((Ua - exact_command(f, X)).norm(), 1e-3);
@@ -114,8 +115,8 @@ TEST(FormationController, CommandVanishesOnEveryFormationCongruentToTheTarget) {
                                 Eigen::VectorXd(random_matrix(rng, n, 1, 100.0));
       const double tol = 1e-10 * command_scale(f) * std::max(1.0, X.norm());
       const Eigen::MatrixXd zero = Eigen::MatrixXd::Zero(n, m);
-      const Eigen::MatrixXd D = LiteralFormationController::exact_distances(X);
-      EXPECT_LT(LiteralFormationController(f).command(D).norm(), tol) << "n=" << n << " trial=" << trial;
+      const Eigen::MatrixXd D = oracles::LiteralFormationController::exact_distances(X);
+      EXPECT_LT(oracles::LiteralFormationController(f).command(D).norm(), tol) << "n=" << n << " trial=" << trial;
       EXPECT_LT(measured_command(f, D).norm(), tol) << "n=" << n << " trial=" << trial;
       EXPECT_LT(exact_command(f, X).norm(), tol) << "n=" << n << " trial=" << trial;
       // eq:formation_position: every agent believes it is at its own target (Proposition 4).
@@ -138,9 +139,9 @@ TEST(FormationController, CommandIgnoresTranslationsOfTheGroup) {
       const Eigen::MatrixXd moved = X.colwise() + r;
       const double tol = 1e-10 * command_scale(f) * moved.norm();
       EXPECT_LT((exact_command(f, moved) - exact_command(f, X)).norm(), tol);
-      const LiteralFormationController literal(f);
-      EXPECT_LT((literal.command(LiteralFormationController::exact_distances(moved)) -
-                 literal.command(LiteralFormationController::exact_distances(X)))
+      const oracles::LiteralFormationController literal(f);
+      EXPECT_LT((literal.command(oracles::LiteralFormationController::exact_distances(moved)) -
+                 literal.command(oracles::LiteralFormationController::exact_distances(X)))
                     .norm(),
                 tol);
       // With noise too, as long as the draws are the same.
@@ -200,6 +201,6 @@ TEST(FormationController, RefusesBadTargetsGainsAndDistanceSizes) {
   const Eigen::MatrixXd square = (Eigen::MatrixXd(2, 4) << 0, 10, 10, 0, 0, 0, 10, 10).finished();
   EXPECT_EQ(message([&] { DistanceCoupledFormation(square, Eigen::MatrixXd::Identity(3, 3)); }).rfind("gain:", 0), 0u);
   const DistanceCoupledFormation f(square, -5.0);
-  EXPECT_NE(message([&] { LiteralFormationController(f).command(Eigen::MatrixXd::Zero(3, 4)); }).find("4x4"),
+  EXPECT_NE(message([&] { oracles::LiteralFormationController(f).command(Eigen::MatrixXd::Zero(3, 4)); }).find("4x4"),
             std::string::npos);
 }

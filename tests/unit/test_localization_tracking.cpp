@@ -183,9 +183,14 @@ TEST(RangeTracker, GateRejectsAnNlosRangeAndNothingElse) {
     const bool outlier = k > 20 && k % 10 == 0;
     if (outlier) m[static_cast<std::size_t>(k % 8)].range += 1.0;
     const TrackStep step = tracker.update(state, t, m);
-    if (outlier) EXPECT_GE(step.rejected, 1) << "step " << k;
-    else rejected_good += step.rejected;
-    if (k > 20) EXPECT_LT((step.filtered.head(2) - (x0 + t * v)).norm(), 0.1) << "step " << k;
+    if (outlier) {
+      EXPECT_GE(step.rejected, 1) << "step " << k;
+    } else {
+      rejected_good += step.rejected;
+    }
+    if (k > 20) {
+      EXPECT_LT((step.filtered.head(2) - (x0 + t * v)).norm(), 0.1) << "step " << k;
+    }
   }
   EXPECT_LE(rejected_good, 10) << "gate 3 sigma keeps about 99.7 % of good ranges";
 }

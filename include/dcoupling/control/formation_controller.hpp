@@ -6,7 +6,8 @@
 /// The target formation X_eq is also the anchor set, so A, b, K come from X_eq.
 ///
 /// Three ways to the same U, cheapest last:
-///  (a) LiteralFormationController: H is |I| x m, K (H - B) as written; O(|I| m n) per call.
+///  (a) The literal form (oracles::LiteralFormationController, a test oracle outside the library):
+///      H is |I| x m, K (H - B) as written; O(|I| m n) per call.
 ///  (b) estimate_agent(): agent k's own measured distances d_k (possibly noisy),
 ///      x̃_k = W d_k^2 + c (the estimator's closed form): O(m n) per agent, O(m^2 n) per group.
 ///  (c) estimate_exact(): with exact distances d_i^2 = |x_k - x_i|^2, and W 1 = 0 (each pair
@@ -71,31 +72,6 @@ class DistanceCoupledFormation {
   DistanceCoupledEstimator estimator_;
   Eigen::MatrixXd gain_;
   Eigen::MatrixXd gain_times_target_;  ///< C X_eq, so U = C X̃ - C X_eq needs no temporary
-};
-
-/// (a) The paper's literal group update, kept as the oracle and the benchmark baseline.
-/// Allocates; O(|I| m n) per call.
-class LiteralFormationController {
- public:
-  explicit LiteralFormationController(const DistanceCoupledFormation& formation);
-
-  /// H(X) of eq:formation_distance-coupling, |I| x m. Column k of `distances` (m x m) is
-  /// agent k's measurement vector D(x_k, X): entry i is its distance to agent i.
-  Eigen::MatrixXd measurement_matrix(const Eigen::MatrixXd& distances) const;
-  /// X̃ = K (H - B) (eq:formation_position), n x m.
-  Eigen::MatrixXd estimates(const Eigen::MatrixXd& distances) const;
-  /// U = C (K (H - B) - X_eq) (eq:formation_control), n x m.
-  Eigen::MatrixXd command(const Eigen::MatrixXd& distances) const;
-
-  /// Exact m x m distances D_ik = |x_k - x_i| for positions X (n x m).
-  static Eigen::MatrixXd exact_distances(const Eigen::MatrixXd& positions);
-
- private:
-  std::vector<std::pair<int, int>> pairs_;
-  Eigen::MatrixXd K_;       ///< n x |I|
-  Eigen::VectorXd b_;       ///< |I|
-  Eigen::MatrixXd gain_;    ///< C
-  Eigen::MatrixXd target_;  ///< X_eq
 };
 
 }  // namespace dcoupling

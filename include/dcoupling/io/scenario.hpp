@@ -26,23 +26,4 @@ struct Scenario {
 Scenario load_scenario(const std::string& path);
 Scenario parse_scenario(const YamlValue& root);
 
-/// Pieces shared by the scenario readers of every task.
-SimulationOptions parse_simulation(const YamlValue& value);
-NoiseModel parse_noise(const YamlValue& value);
-/// `agent_model`: {dynamics, damping, offset, max_speed, max_turn_rate} (docs/scenarios.md).
-AgentModel parse_agent_model(const YamlValue& value, int dimension);
-/// An agent's `heading` (degrees) -> radians; a located error unless the model is a unicycle.
-std::optional<double> parse_heading(const std::optional<YamlValue>& value, const AgentModel& model);
-/// `control`: {period, delay} (docs/scenarios.md); period a whole multiple of dt.
-SampledControl parse_control(const YamlValue& value, double dt);
-/// A scalar alpha (-> alpha I) or an n x n matrix.
-Eigen::MatrixXd parse_gain(const YamlValue& value, int dimension);
-/// 2-D: degrees; 3-D: {axis: [x, y, z], angle: degrees}.
-Eigen::MatrixXd parse_rotation(const YamlValue& value, int dimension);
-/// 'all', 'reference', {reference: k} or a list of pairs [i, j] over `anchor_count` anchors.
-/// `member` names what the indices count in messages: "anchor" (homing) or "agent" (formation).
-PairSet parse_pairs(const YamlValue& value, int anchor_count, const std::string& member = "anchor");
-/// The keys of task: formation (root is the whole scenario mapping).
-FormationScenario parse_formation(const YamlValue& root);
-
 }  // namespace dcoupling::io

@@ -69,7 +69,4 @@ YamlValue load_yaml_file(const std::string& path);
 /// Parses text (for tests and fuzzing); `name` is used in messages.
 YamlValue load_yaml_text(const std::string& text, const std::string& name = "<text>");
 
-/// Levenshtein distance, for "did you mean".
-std::size_t edit_distance(std::string_view a, std::string_view b);
-
 }  // namespace dcoupling::io

@@ -1,0 +1,34 @@
+#pragma once
+// The scenario readers' field parsers (every task's keys), shared by scenario.cpp and
+// formation_scenario.cpp. Private to src/io: not installed; the API is load_scenario /
+// parse_scenario (dcoupling/io/scenario.hpp).
+#include <optional>
+#include <string>
+
+#include "dcoupling/io/scenario.hpp"
+
+namespace dcoupling::io {
+
+/// Pieces shared by the scenario readers of every task.
+SimulationOptions parse_simulation(const YamlValue& value);
+NoiseModel parse_noise(const YamlValue& value);
+/// `agent_model`: {dynamics, damping, offset, max_speed, max_turn_rate} (docs/scenarios.md).
+AgentModel parse_agent_model(const YamlValue& value, int dimension);
+/// An agent's `heading` (degrees) -> radians; a located error unless the model is a unicycle.
+std::optional<double> parse_heading(const std::optional<YamlValue>& value, const AgentModel& model);
+/// `control`: {period, delay} (docs/scenarios.md); period a whole multiple of dt.
+SampledControl parse_control(const YamlValue& value, double dt);
+/// A scalar alpha (-> alpha I) or an n x n matrix.
+Eigen::MatrixXd parse_gain(const YamlValue& value, int dimension);
+/// 2-D: degrees; 3-D: {axis: [x, y, z], angle: degrees}.
+Eigen::MatrixXd parse_rotation(const YamlValue& value, int dimension);
+/// 'all', 'reference', {reference: k} or a list of pairs [i, j] over `anchor_count` anchors.
+/// `member` names what the indices count in messages: "anchor" (homing) or "agent" (formation).
+PairSet parse_pairs(const YamlValue& value, int anchor_count, const std::string& member = "anchor");
+/// The keys of task: formation (root is the whole scenario mapping).
+FormationScenario parse_formation(const YamlValue& root);
+
+/// Levenshtein distance, for "did you mean" (yaml_reader.cpp).
+std::size_t edit_distance(std::string_view a, std::string_view b);
+
+}  // namespace dcoupling::io
