@@ -2,6 +2,8 @@
 
 #include <stdexcept>
 
+#include "dcoupling/core/invalid_input.hpp"
+
 namespace dcoupling {
 
 std::string_view to_string(AgentDynamics dynamics) {
@@ -24,26 +26,25 @@ int AgentModel::state_size(int n) const {
 
 void AgentModel::validate(int n) const {
   if (!(max_speed > 0.0))
-    throw std::invalid_argument("agent_model.max_speed: expected a speed > 0, got " + std::to_string(max_speed));
+    throw InvalidInput("agent_model.max_speed", "a speed > 0", std::to_string(max_speed));
   if (!(max_turn_rate > 0.0))
-    throw std::invalid_argument("agent_model.max_turn_rate: expected a rate > 0, got " + std::to_string(max_turn_rate));
+    throw InvalidInput("agent_model.max_turn_rate", "a rate > 0", std::to_string(max_turn_rate));
   if (dynamics != AgentDynamics::unicycle && std::isfinite(max_turn_rate))
-    throw std::invalid_argument("agent_model.max_turn_rate: expected only with dynamics: unicycle");
+    throw InvalidInput("agent_model.max_turn_rate", "only with dynamics: unicycle");
   if (dynamics == AgentDynamics::double_integrator) {
     if (damping.rows() != n || damping.cols() != n)
-      throw std::invalid_argument("agent_model.damping: expected a scalar or a " + std::to_string(n) + "x" +
-                                  std::to_string(n) + " matrix, got " + std::to_string(damping.rows()) + "x" +
-                                  std::to_string(damping.cols()));
-    if (!damping.allFinite()) throw std::invalid_argument("agent_model.damping: expected finite numbers");
+      throw InvalidInput("agent_model.damping", "a scalar or a " + std::to_string(n) + "x" + std::to_string(n) + " matrix",
+                         std::to_string(damping.rows()) + "x" + std::to_string(damping.cols()));
+    if (!damping.allFinite()) throw InvalidInput("agent_model.damping", "finite numbers");
   }
   if (dynamics == AgentDynamics::unicycle) {
     if (n != 2)
-      throw std::invalid_argument("agent_model.dynamics: expected a 2-D scenario for unicycle, got " +
-                                  std::to_string(n) + "-D");
+      throw InvalidInput("agent_model.dynamics", "a 2-D scenario for unicycle", std::to_string(n) + "-D");
     if (!(offset > 0.0) || !std::isfinite(offset))
-      throw std::invalid_argument("agent_model.offset: expected a finite offset > 0 (the ranging point ahead of "
-                                  "the axle; 0 makes the point uncontrollable sideways), got " +
-                                  std::to_string(offset));
+      throw InvalidInput("agent_model.offset",
+                         "a finite offset > 0 (the ranging point ahead of the axle; 0 makes the point "
+                         "uncontrollable sideways)",
+                         std::to_string(offset));
   }
 }
 

@@ -9,16 +9,12 @@
 namespace dcoupling {
 namespace {
 
+// The estimator's anchors are the agents of the target formation; its errors say so.
 DistanceCoupledEstimator formation_estimator(Eigen::MatrixXd target, PairSet pairs) {
-  try {
-    return DistanceCoupledEstimator(std::move(target), std::move(pairs));
-  } catch (const std::invalid_argument& e) {
-    // The estimator speaks of anchors; here the anchors are the agents of the target formation.
-    std::string message = e.what();
-    for (std::size_t at = message.find("anchors"); at != std::string::npos; at = message.find("anchors", at))
-      message.replace(at, 7, at == 0 || message[at + 7] == '[' ? "formation" : "agents");
-    throw std::invalid_argument(message);
-  }
+  EstimatorOptions options;
+  options.field = "formation";
+  options.members = "agents";
+  return DistanceCoupledEstimator(std::move(target), std::move(pairs), options);
 }
 
 }  // namespace

@@ -7,6 +7,7 @@
 #include <string>
 
 #include "dcoupling/estimation/pair_set.hpp"
+#include "dcoupling/core/invalid_input.hpp"
 
 namespace dcoupling {
 namespace {
@@ -31,23 +32,22 @@ std::vector<std::pair<int, int>> GradientFormation::complete_graph(int agent_cou
 GradientFormation::GradientFormation(Eigen::MatrixXd target, double gain, std::vector<std::pair<int, int>> edges)
     : target_(std::move(target)), gain_(gain), edges_(std::move(edges)) {
   const int n = dimension(), m = agent_count();
-  if (n < 1) throw std::invalid_argument("formation: expected points with at least 1 coordinate, got 0");
-  if (m < 2) throw std::invalid_argument("formation: expected at least 2 agents, got " + std::to_string(m));
-  if (!target_.allFinite()) throw std::invalid_argument("formation: expected finite coordinates");
+  if (n < 1) throw InvalidInput("formation", "points with at least 1 coordinate", "0");
+  if (m < 2) throw InvalidInput("formation", "at least 2 agents", std::to_string(m));
+  if (!target_.allFinite()) throw InvalidInput("formation", "finite coordinates");
   if (!std::isfinite(gain_) || gain_ <= 0.0)
-    throw std::invalid_argument("gain: expected k > 0 for the gradient law u_i = -k sum (|x_i - x_j|^2 - d*^2)(x_i - x_j) "
-                                "(k < 0 climbs the potential away from the formation, k = 0 never moves), got " +
-                                number_text(gain_));
+    throw InvalidInput("gain",
+                       "k > 0 for the gradient law u_i = -k sum (|x_i - x_j|^2 - d*^2)(x_i - x_j) (k < 0 climbs the "
+                       "potential away from the formation, k = 0 never moves)",
+                       number_text(gain_));
   if (edges_.empty()) edges_ = complete_graph(m);
 
   check_index_pairs(edges_, m, "edges", "agent", "edge");
   std::vector<int> degree(m, 0);
   for (std::size_t r = 0; r < edges_.size(); ++r) {
     const auto [i, j] = edges_[r];
-    const std::string where = "edges[" + std::to_string(r) + "]";
     if ((target_.col(i) - target_.col(j)).norm() == 0.0)
-      throw std::invalid_argument(where + ": expected agents at distinct target positions, got " + pair_text(i, j) +
-                                  " both at the same point");
+      throw InvalidInput("edges", {r}, "agents at distinct target positions", pair_text(i, j) + " both at the same point");
     ++degree[i];
     ++degree[j];
   }

@@ -10,6 +10,8 @@
 #include <sstream>
 #include <stdexcept>
 
+#include "dcoupling/core/invalid_input.hpp"
+
 namespace dcoupling {
 namespace {
 
@@ -42,31 +44,32 @@ std::string affine_dependence_name(int n) {
 void check_anchor_values(const Eigen::MatrixXd& anchors, const EstimatorOptions& options) {
   const int n = static_cast<int>(anchors.rows());
   const int p = static_cast<int>(anchors.cols());
-  if (n < 1) throw std::invalid_argument("anchors: expected dimension n >= 1, got 0 coordinates");
+  const std::string& field = options.field;
+  if (n < 1) throw InvalidInput(field, "dimension n >= 1", "0 coordinates");
   if (p < n + 1)
-    throw std::invalid_argument("anchors: expected at least n + 1 = " + std::to_string(n + 1) + " anchors in " +
-                                std::to_string(n) + "-D, got " + std::to_string(p));
+    throw InvalidInput(field, "at least n + 1 = " + std::to_string(n + 1) + " " + options.members + " in " +
+                                  std::to_string(n) + "-D",
+                       std::to_string(p));
   if (!anchors.allFinite()) {
     for (int i = 0; i < p; ++i)
       if (!anchors.col(i).allFinite())
-        throw std::invalid_argument("anchors[" + std::to_string(i) + "]: expected finite coordinates, got " +
-                                    format_point(anchors.col(i)));
+        throw InvalidInput(field, {static_cast<std::size_t>(i)}, "finite coordinates", format_point(anchors.col(i)));
   }
   const double extent = (anchors.rowwise().maxCoeff() - anchors.rowwise().minCoeff()).norm();
   const double tolerance = options.repeated_anchor_tolerance * std::max(extent, 1e-300);
   for (int i = 0; i < p; ++i)
     for (int j = i + 1; j < p; ++j)
       if ((anchors.col(i) - anchors.col(j)).norm() <= tolerance)
-        throw std::invalid_argument("anchors[" + std::to_string(i) + "] and anchors[" + std::to_string(j) +
-                                    "]: expected distinct anchors, got " + format_point(anchors.col(i)) + " and " +
-                                    format_point(anchors.col(j)) + ", closer than the tolerance " + format_scalar(tolerance) + " (" +
-                                    format_scalar(options.repeated_anchor_tolerance) + " x the anchors' extent)");
+        throw InvalidInput(field, {static_cast<std::size_t>(i), static_cast<std::size_t>(j)}, "distinct " + options.members,
+                           format_point(anchors.col(i)) + " and " + format_point(anchors.col(j)) +
+                               ", closer than the tolerance " + format_scalar(tolerance) + " (" +
+                               format_scalar(options.repeated_anchor_tolerance) + " x the " + options.members + "' extent)");
 }
 
 std::vector<std::pair<int, int>> checked_pairs(const PairSet& set, int p) {
   if (set.kind == PairSet::Kind::reference && (set.reference_anchor < 0 || set.reference_anchor >= p))
-    throw std::invalid_argument("pairs: expected a reference anchor in [0, " + std::to_string(p - 1) + "], got " +
-                                std::to_string(set.reference_anchor));
+    throw InvalidInput("pairs", "a reference anchor in [0, " + std::to_string(p - 1) + "]",
+                       std::to_string(set.reference_anchor));
   auto pairs = set.expand(p);
   check_index_pairs(pairs, p, "pairs", "anchor", "pair");
   return pairs;
@@ -101,9 +104,9 @@ DistanceCoupledEstimator::DistanceCoupledEstimator(Eigen::MatrixXd anchors, Pair
   const Eigen::MatrixXd centred = anchors_.colwise() - centroid;
   const double scatter_condition = squared_condition_number(centred.transpose());  // cond(S)
   if (!(scatter_condition <= options.max_condition_number))
-    throw std::invalid_argument("anchors: expected anchors that span " + std::to_string(n) +
-                                "-D (not affinely dependent), got " + std::to_string(p) + " anchors " +
-                                affine_dependence_name(n) + " (cond(S) = " + std::to_string(scatter_condition) + ")");
+    throw InvalidInput(options.field, options.members + " that span " + std::to_string(n) + "-D (not affinely dependent)",
+                       std::to_string(p) + " " + options.members + " " + affine_dependence_name(n) +
+                           " (cond(S) = " + std::to_string(scatter_condition) + ")");
 
   // W = -1/2 (Ã L Ãᵀ)^{-1} Ã L with L = PᵀP. For all pairs L = p I - 1 1ᵀ, so W = -1/2 (Mᵀ)⁺;
   // otherwise with B = P Ãᵀ (row r: (a_i - a_j)ᵀ for pair r = (i, j)), W = -1/2 B⁺ P.
@@ -119,9 +122,9 @@ DistanceCoupledEstimator::DistanceCoupledEstimator(Eigen::MatrixXd anchors, Pair
       differences.row(static_cast<Eigen::Index>(r)) = (anchors_.col(pairs_[r].first) - anchors_.col(pairs_[r].second)).transpose();
     condition_number_ = squared_condition_number(differences);
     if (!(condition_number_ <= options.max_condition_number))
-      throw std::invalid_argument("pairs: expected a pair set that makes A full column rank " + std::to_string(n) +
-                                  ", got a rank-deficient A from " + pair_set_.describe() + " (cond(A^T A) = " +
-                                  std::to_string(condition_number_) + ")");
+      throw InvalidInput("pairs", "a pair set that makes A full column rank " + std::to_string(n),
+                         "a rank-deficient A from " + pair_set_.describe() + " (cond(A^T A) = " +
+                             std::to_string(condition_number_) + ")");
     const Eigen::MatrixXd pseudo_inverse =
         Eigen::CompleteOrthogonalDecomposition<Eigen::MatrixXd>(differences).pseudoInverse();  // n x |I|
     weights_ = Eigen::MatrixXd::Zero(n, p);
@@ -162,8 +165,7 @@ std::vector<std::pair<int, int>> DistanceCoupledEstimator::pairs() const {
 
 Eigen::VectorXd DistanceCoupledEstimator::estimate(const Eigen::VectorXd& distances) const {
   if (distances.size() != anchor_count())
-    throw std::invalid_argument("distances: expected " + std::to_string(anchor_count()) + " values, got " +
-                                std::to_string(distances.size()));
+    throw InvalidInput("distances", std::to_string(anchor_count()) + " values", std::to_string(distances.size()));
   Eigen::VectorXd x(dimension());
   estimate(distances, x);
   return x;

@@ -1,5 +1,7 @@
 #include "dcoupling/estimation/pair_set.hpp"
 
+#include "dcoupling/core/invalid_input.hpp"
+
 #include <algorithm>
 #include <set>
 #include <stdexcept>
@@ -40,15 +42,14 @@ void check_index_pairs(const std::vector<std::pair<int, int>>& pairs, int count,
   std::set<std::pair<int, int>> seen;
   for (std::size_t r = 0; r < pairs.size(); ++r) {
     const auto [i, j] = pairs[r];
-    const std::string where = std::string(list) + "[" + std::to_string(r) + "]";
+    const auto fail = [&](const std::string& expected, const std::string& got) {
+      throw InvalidInput(std::string(list), {r}, expected, got);
+    };
     if (i < 0 || i >= count || j < 0 || j >= count)
-      throw std::invalid_argument(where + ": expected " + std::string(item) + " indices in [0, " +
-                                  std::to_string(count - 1) + "], got " + text(i, j));
-    if (i == j)
-      throw std::invalid_argument(where + ": expected two different " + std::string(item) + "s, got " + text(i, j));
+      fail(std::string(item) + " indices in [0, " + std::to_string(count - 1) + "]", text(i, j));
+    if (i == j) fail("two different " + std::string(item) + "s", text(i, j));
     if (!seen.insert({std::min(i, j), std::max(i, j)}).second)
-      throw std::invalid_argument(where + ": expected each " + std::string(entry) + " once, got " + text(i, j) +
-                                  " again");
+      fail("each " + std::string(entry) + " once", text(i, j) + " again");
   }
 }
 

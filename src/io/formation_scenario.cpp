@@ -71,34 +71,18 @@ FormationStart parse_start(const YamlValue& value, int n, int m, const AgentMode
   return start;
 }
 
-// A core complaint ("key: ..." or "key[r]: ...") pinned to that key, or to item r of it.
-[[noreturn]] void fail_at(const YamlValue& value, const std::string& key, const std::string& msg) {
-  const std::string rest = msg.substr(key.size());
-  if (rest.rfind(": ", 0) == 0) value.fail_message(rest.substr(2));
-  const std::size_t digits = rest.find_first_not_of("0123456789", 1);
-  if (rest.size() > 1 && rest[0] == '[' && digits > 1 && digits != std::string::npos &&
-      rest.compare(digits, 3, "]: ") == 0 && value.is_sequence()) {
-    const auto items = value.items();
-    const std::size_t r = std::stoul(rest.substr(1, digits - 1));
-    if (r < items.size()) items[r].fail_message(rest.substr(digits + 3));
-  }
-  value.fail_message(msg);
-}
-
-[[noreturn]] void locate_formation_error(const std::invalid_argument& e, const YamlValue& root) {
-  const std::string msg = e.what();
-  auto starts_with = [&](const char* prefix) { return msg.rfind(prefix, 0) == 0; };
+// The scenario key of each field the formation's core types name in their errors.
+[[noreturn]] void locate_formation_error(const InvalidInput& e, const YamlValue& root) {
+  const std::string& field = e.field();
   const YamlValue controller = root.at("controller");
-  if (starts_with("gain")) fail_at(controller.at("gain"), "gain", msg);
-  if (starts_with("pairs"))
-    if (const auto v = controller.find("pairs")) fail_at(*v, "pairs", msg);
-  if (starts_with("edges"))
-    if (const auto v = controller.find("edges")) fail_at(*v, "edges", msg);
-  if (starts_with("start")) root.at("start").fail_message(msg);
-  if (starts_with("noise"))
-    if (const auto v = root.find("noise")) fail_at(*v, "noise", msg);
-  if (starts_with("formation")) fail_at(root.at("formation"), "formation", msg);
-  root.at("formation").fail_message(msg);
+  if (field == "gain") fail_at(controller.at("gain"), e);
+  if (field == "pairs" || field == "edges")
+    if (const auto v = controller.find(field)) fail_at(*v, e);
+  if (field.starts_with("start")) root.at("start").fail_message(e.what());
+  if (field == "noise")
+    if (const auto v = root.find("noise")) fail_at(*v, e);
+  if (field == "formation") fail_at(root.at("formation"), e);
+  root.at("formation").fail_message(e.what());
 }
 
 }  // namespace
@@ -145,8 +129,10 @@ FormationScenario parse_formation(const YamlValue& root) {
 
   try {
     (void)prepare_formation(s);
-  } catch (const std::invalid_argument& e) {
+  } catch (const InvalidInput& e) {
     locate_formation_error(e, root);
+  } catch (const std::invalid_argument& e) {  // not a field of the scenario: say it at the formation
+    root.at("formation").fail_message(e.what());
   }
   return s;
 }

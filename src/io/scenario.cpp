@@ -44,6 +44,14 @@ PairSet parse_pairs(const YamlValue& value, int anchor_count, const std::string&
   return PairSet::from_list(std::move(list));
 }
 
+[[noreturn]] void fail_at(const YamlValue& node, const InvalidInput& error) {
+  if (error.entries().size() == 1 && node.is_sequence()) {
+    const auto items = node.items();
+    if (error.entries()[0] < items.size()) items[error.entries()[0]].fail_message(error.detail());
+  }
+  node.fail_message(error.entries().empty() ? error.detail() : error.what());
+}
+
 namespace {
 
 AffineTransform parse_anchor_error(const YamlValue& value, int n) {
@@ -80,19 +88,17 @@ Eigen::MatrixXd parse_agent_field(const std::vector<YamlValue>& agents, const ch
   return out;
 }
 
-void locate_core_error(const std::invalid_argument& e, const YamlValue& root) {
-  const std::string full = e.what();
-  auto starts_with = [&](const char* prefix) { return full.rfind(prefix, 0) == 0; };
-  // The key is named by the location; drop the core's own "key: " prefix.
-  const std::size_t colon = full.find(": ");
-  const std::string msg = colon == std::string::npos || starts_with("anchors[") ? full : full.substr(colon + 2);
-  if (starts_with("pairs")) {
+// The scenario key of each field the homing problem's core types name in their errors.
+[[noreturn]] void locate_homing_error(const InvalidInput& e, const YamlValue& root) {
+  const std::string& field = e.field();
+  // An error about one or two anchors keeps their names in its text.
+  const std::string message = field == "anchors" && !e.entries().empty() ? e.what() : e.detail();
+  if (field == "pairs")
     if (auto controller = root.find("controller"))
-      if (auto pairs = controller->find("pairs")) pairs->fail_message(msg);
-  }
-  if (starts_with("gain")) root.at("controller").at("gain").fail_message(msg);
-  if (starts_with("anchor_error") || starts_with("transform")) root.at("anchor_error").fail_message(msg);
-  root.at("anchors").fail_message(msg);
+      if (auto pairs = controller->find("pairs")) pairs->fail_message(message);
+  if (field == "gain") root.at("controller").at("gain").fail_message(message);
+  if (field == "anchor_error" || field.starts_with("transform")) root.at("anchor_error").fail_message(message);
+  root.at("anchors").fail_message(message);
 }
 
 HomingScenario parse_homing(const YamlValue& root) {
@@ -130,8 +136,10 @@ HomingScenario parse_homing(const YamlValue& root) {
 
   try {
     (void)prepare_homing(s);
-  } catch (const std::invalid_argument& e) {
-    locate_core_error(e, root);
+  } catch (const InvalidInput& e) {
+    locate_homing_error(e, root);
+  } catch (const std::invalid_argument& e) {  // not a field of the scenario: say it at the anchors
+    root.at("anchors").fail_message(e.what());
   }
   return s;
 }
@@ -189,7 +197,7 @@ AgentModel parse_agent_model(const YamlValue& value, int n) {
     model.max_turn_rate = v->as_number_at_least(0.0, false);
   try {
     model.validate(n);
-  } catch (const std::invalid_argument& e) {
+  } catch (const InvalidInput& e) {
     value.fail_message(e.what());
   }
   return model;

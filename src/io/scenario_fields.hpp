@@ -5,6 +5,7 @@
 #include <optional>
 #include <string>
 
+#include "dcoupling/core/invalid_input.hpp"
 #include "dcoupling/io/scenario.hpp"
 
 namespace dcoupling::io {
@@ -27,6 +28,10 @@ Eigen::MatrixXd parse_rotation(const YamlValue& value, int dimension);
 PairSet parse_pairs(const YamlValue& value, int anchor_count, const std::string& member = "anchor");
 /// The keys of task: formation (root is the whole scenario mapping).
 FormationScenario parse_formation(const YamlValue& root);
+
+/// A core InvalidInput pinned to `node`, the scenario key its field names: with one entry
+/// and a list there, item r of the list; the message is the detail (the location names the key).
+[[noreturn]] void fail_at(const YamlValue& node, const InvalidInput& error);
 
 /// Levenshtein distance, for "did you mean" (yaml_reader.cpp).
 std::size_t edit_distance(std::string_view a, std::string_view b);

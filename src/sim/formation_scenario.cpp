@@ -5,6 +5,7 @@
 #include <string>
 
 #include "dcoupling/core/random.hpp"
+#include "dcoupling/core/invalid_input.hpp"
 #include "dcoupling/core/shape_text.hpp"
 
 namespace dcoupling {
@@ -15,20 +16,18 @@ void check_start(const FormationScenario& s) {
   const FormationStart& start = s.start;
   if (start.positions.size() > 0) {
     if (start.positions.rows() != n || start.positions.cols() != m)
-      throw std::invalid_argument("start.positions: expected " + std::to_string(m) + " agents of " +
-                                  std::to_string(n) + " coordinates, got " + shape_text(start.positions));
-    if (!start.positions.allFinite()) throw std::invalid_argument("start.positions: expected finite coordinates");
+      throw InvalidInput("start.positions", std::to_string(m) + " agents of " + std::to_string(n) + " coordinates",
+                         shape_text(start.positions));
+    if (!start.positions.allFinite()) throw InvalidInput("start.positions", "finite coordinates");
     return;
   }
   if (!std::isfinite(start.perturbation) || start.perturbation < 0.0)
-    throw std::invalid_argument("start.perturbation: expected a finite eps >= 0, got " +
-                                std::to_string(start.perturbation));
+    throw InvalidInput("start.perturbation", "a finite eps >= 0", std::to_string(start.perturbation));
   if (start.rotation.size() > 0 && (start.rotation.rows() != n || start.rotation.cols() != n))
-    throw std::invalid_argument("start.rotation: expected a " + std::to_string(n) + "x" + std::to_string(n) +
-                                " matrix, got " + shape_text(start.rotation));
+    throw InvalidInput("start.rotation", "a " + std::to_string(n) + "x" + std::to_string(n) + " matrix",
+                       shape_text(start.rotation));
   if (start.translation.size() > 0 && start.translation.size() != n)
-    throw std::invalid_argument("start.translation: expected " + std::to_string(n) + " coordinates, got " +
-                                std::to_string(start.translation.size()));
+    throw InvalidInput("start.translation", std::to_string(n) + " coordinates", std::to_string(start.translation.size()));
 }
 
 }  // namespace
@@ -48,18 +47,18 @@ Eigen::MatrixXd formation_start(const FormationScenario& s, std::uint64_t seed) 
 
 FormationProblem prepare_formation(const FormationScenario& s) {
   check_start(s);
-  std::string why;
-  if (!s.noise.is_valid(&why)) throw std::invalid_argument("noise: " + why);
+  s.noise.validate();
   if (s.agent_count() < s.dimension())
-    throw std::invalid_argument("formation: expected at least n = " + std::to_string(s.dimension()) + " agents in " +
-                                std::to_string(s.dimension()) + "-D (W needs them to fix a rotation), got " +
-                                std::to_string(s.agent_count()));
+    throw InvalidInput("formation",
+                       "at least n = " + std::to_string(s.dimension()) + " agents in " + std::to_string(s.dimension()) +
+                           "-D (W needs them to fix a rotation)",
+                       std::to_string(s.agent_count()));
   s.model.validate(s.dimension());
   if (s.control.delay < 0 || s.control.period < 0.0 || (s.control.delay > 0 && !s.control.sampled()))
-    throw std::invalid_argument("control: expected period >= 0 and delay >= 0 (a delay needs a period)");
+    throw InvalidInput("control", "period >= 0 and delay >= 0 (a delay needs a period)");
   if (s.start.headings.size() != 0 && s.start.headings.size() != s.agent_count())
-    throw std::invalid_argument("start.heading: expected " + std::to_string(s.agent_count()) + " headings, got " +
-                                std::to_string(s.start.headings.size()));
+    throw InvalidInput("start.heading", std::to_string(s.agent_count()) + " headings",
+                       std::to_string(s.start.headings.size()));
   if (s.law == FormationLaw::distance_coupled)
     return {DistanceCoupledFormation(s.formation, s.gain, s.pairs), s.noise, true, s.model, s.start.headings,
             s.control};

@@ -266,7 +266,7 @@ FormationResult simulate_formation(const FormationProblem& problem, const Eigen:
                                    const SimulationOptions& options, std::uint64_t seed, FormationObserver* observer) {
   std::string why;
   if (!options.is_valid(&why)) throw std::invalid_argument("simulation: " + why);
-  if (!problem.noise.is_valid(&why)) throw std::invalid_argument("noise: " + why);
+  problem.noise.validate();
   if (!problem.control.is_valid_for(options.dt, &why)) throw std::invalid_argument("control." + why);
   const int n = problem.dimension(), m = problem.agent_count();
   if (start.rows() != n || start.cols() != m)

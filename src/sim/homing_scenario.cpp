@@ -3,25 +3,27 @@
 #include <stdexcept>
 #include <string>
 
+#include "dcoupling/core/invalid_input.hpp"
+
 namespace dcoupling {
 
 PreparedHoming prepare_homing(const HomingScenario& scenario) {
   scenario.world_T_anchor.validate();
   if (scenario.world_T_anchor.dimension() != scenario.dimension())
-    throw std::invalid_argument("anchor_error: expected a " + std::to_string(scenario.dimension()) +
-                                "-D transform, got " + std::to_string(scenario.world_T_anchor.dimension()) + "-D");
+    throw InvalidInput("anchor_error", "a " + std::to_string(scenario.dimension()) + "-D transform",
+                       std::to_string(scenario.world_T_anchor.dimension()) + "-D");
   DistanceCoupledEstimator estimator(scenario.believed_anchors, scenario.pairs);
   HomingController controller{scenario.gain};
   controller.validate(scenario.dimension());
   scenario.model.validate(scenario.dimension());
   if (scenario.headings.size() > 0 && scenario.headings.size() != scenario.starts.cols())
-    throw std::invalid_argument("agents: expected one heading per agent, got " +
-                                std::to_string(scenario.headings.size()) + " for " +
-                                std::to_string(scenario.starts.cols()) + " agents");
+    throw InvalidInput("agents", "one heading per agent",
+                       std::to_string(scenario.headings.size()) + " for " + std::to_string(scenario.starts.cols()) +
+                           " agents");
   Eigen::MatrixXd true_anchors = scenario.world_T_anchor.apply(scenario.believed_anchors);
   if (scenario.control.delay < 0 || scenario.control.period < 0.0 ||
       (scenario.control.delay > 0 && !scenario.control.sampled()))
-    throw std::invalid_argument("control: expected period >= 0 and delay >= 0 (a delay needs a period)");
+    throw InvalidInput("control", "period >= 0 and delay >= 0 (a delay needs a period)");
   HomingPrediction prediction =
       predict_homing(estimator, scenario.world_T_anchor, controller, scenario.model, scenario.control);
   std::vector<HomingAgent> agents;

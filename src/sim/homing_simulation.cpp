@@ -34,7 +34,7 @@ void check_sizes(const HomingProblem& problem, const std::vector<HomingAgent>& a
   problem.controller.validate(n);
   problem.model.validate(n);
   std::string why;
-  if (!problem.noise.is_valid(&why)) throw std::invalid_argument("noise: " + why);
+  problem.noise.validate();
   if (agents.empty()) throw std::invalid_argument("agents: expected at least one agent, got none");
   for (std::size_t k = 0; k < agents.size(); ++k) {
     const auto& a = agents[k];

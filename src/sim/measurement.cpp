@@ -2,28 +2,20 @@
 
 #include <cmath>
 
+#include "dcoupling/core/invalid_input.hpp"
+
 namespace dcoupling {
 
-bool NoiseModel::is_valid(std::string* why) const {
-  if (!std::isfinite(magnitude) || magnitude < 0.0) {
-    if (why) *why = "expected a finite noise magnitude >= 0, got " + std::to_string(magnitude);
-    return false;
-  }
-  if (!(dropout >= 0.0 && dropout < 1.0)) {
-    if (why) *why = "expected a dropout probability in [0, 1), got " + std::to_string(dropout);
-    return false;
-  }
-  if (!(outlier_probability >= 0.0 && outlier_probability <= 1.0)) {
-    if (why) *why = "expected an outlier probability in [0, 1], got " + std::to_string(outlier_probability);
-    return false;
-  }
-  if (!(std::isfinite(outlier_low) && std::isfinite(outlier_high) && 0.0 <= outlier_low && outlier_low <= outlier_high)) {
-    if (why)
-      *why = "expected outlier magnitudes 0 <= lo <= hi, got [" + std::to_string(outlier_low) + ", " +
-             std::to_string(outlier_high) + "]";
-    return false;
-  }
-  return true;
+void NoiseModel::validate() const {
+  if (!std::isfinite(magnitude) || magnitude < 0.0)
+    throw InvalidInput("noise", "a finite noise magnitude >= 0", std::to_string(magnitude));
+  if (!(dropout >= 0.0 && dropout < 1.0))
+    throw InvalidInput("noise", "a dropout probability in [0, 1)", std::to_string(dropout));
+  if (!(outlier_probability >= 0.0 && outlier_probability <= 1.0))
+    throw InvalidInput("noise", "an outlier probability in [0, 1]", std::to_string(outlier_probability));
+  if (!(std::isfinite(outlier_low) && std::isfinite(outlier_high) && 0.0 <= outlier_low && outlier_low <= outlier_high))
+    throw InvalidInput("noise", "outlier magnitudes 0 <= lo <= hi",
+                       "[" + std::to_string(outlier_low) + ", " + std::to_string(outlier_high) + "]");
 }
 
 std::string NoiseModel::prediction_scope() const {

@@ -27,12 +27,16 @@ struct EstimatorOptions {
   double max_condition_number = 1e12;
   /// Two anchors closer than this, relative to the anchor set's extent, are "repeated".
   double repeated_anchor_tolerance = 1e-9;
+  /// How errors name the anchor set (InvalidInput::field) and its members in their text: the
+  /// formation law's anchors are the agents of its target formation ("formation", "agents").
+  std::string field = "anchors";
+  std::string members = "anchors";
 };
 
 class DistanceCoupledEstimator {
  public:
   /// anchors: n x p, one anchor per column (n >= 1, p >= n + 1).
-  /// Throws std::invalid_argument naming the problem for degenerate input.
+  /// Throws InvalidInput (field options.field or "pairs") for degenerate input.
   explicit DistanceCoupledEstimator(Eigen::MatrixXd anchors, PairSet pair_set = PairSet::all_pairs(),
                                     const EstimatorOptions& options = {});
 

@@ -25,7 +25,8 @@ struct NoiseModel {
   static NoiseModel uniform(double eps) { return {Kind::uniform, eps}; }
   static NoiseModel gaussian(double sigma) { return {Kind::gaussian, sigma}; }
 
-  bool is_valid(std::string* why) const;
+  /// Throws InvalidInput (field "noise") for a magnitude, probability or outlier range out of bounds.
+  void validate() const;
   /// No additive error (says nothing of dropouts and outliers: see has_range_faults).
   bool is_exact() const { return kind == Kind::none || magnitude == 0.0; }
   /// Dropouts or outliers enabled: each measured range then takes extra draws, after the noise.
