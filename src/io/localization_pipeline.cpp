@@ -8,6 +8,7 @@
 #include <cstdio>
 #include <sstream>
 
+#include "dcoupling/core/invalid_input.hpp"
 #include "dcoupling/estimation/distance_coupled_estimator.hpp"
 #include "dcoupling/io/number_format.hpp"
 #include "dcoupling/localization/anchor_geometry.hpp"
@@ -400,16 +401,18 @@ LocateSettings locate_settings(const LocateRequest& request, const AnchorTable& 
     settings.tracker.range_sigma = *request.range_sigma;
   }
   if (request.nlos) {
-    std::string why;
-    if (!request.nlos->is_valid(&why)) throw std::invalid_argument(std::string(names.inject_nlos) + ": " + why);
+    try {
+      request.nlos->validate();
+    } catch (const InvalidInput& e) {
+      throw std::invalid_argument(std::string(names.inject_nlos) + ": " + e.what());
+    }
     settings.nlos = request.nlos;
   }
   if (settings.track) {
-    std::string why;
     TrackerOptions probe = settings.tracker;
     probe.dimension = settings.localizer.dimension;
     probe.tag_height = settings.localizer.tag_height;
-    if (!probe.is_valid(anchors.count(), anchors.dimension(), &why)) throw std::invalid_argument(why);
+    probe.validate(anchors.count(), anchors.dimension());
   }
   check_anchor_geometry(anchors, settings.localizer, names);
   return settings;

@@ -280,8 +280,14 @@ SimulationOptions parse_simulation(const YamlValue& value) {
     if (k < 1) v->fail("an integer >= 1");
     o.max_steps = k;
   }
-  std::string why;
-  if (!o.is_valid(&why)) value.fail_message(why);
+  try {
+    o.validate();
+  } catch (const InvalidInput& e) {
+    // "simulation.dt": at the key when the file gives it, else at `simulation`.
+    const std::string key = e.field().substr(e.field().find('.') + 1);
+    if (const auto v = value.find(key)) fail_at(*v, e);
+    value.fail_message(key + ": " + e.detail());
+  }
   return o;
 }
 

@@ -1,5 +1,6 @@
 // Joint anchors + tag path by robust nonlinear least squares (Ceres). Only this file sees
 // Ceres: the public header is plain Eigen, so the core library stays Eigen-only.
+#include "dcoupling/core/invalid_input.hpp"
 #include "dcoupling/localization/anchor_survey.hpp"
 
 #include <ceres/ceres.h>
@@ -125,22 +126,20 @@ struct Layout {
 
 }  // namespace
 
-bool SurveyOptions::is_valid(std::string* why) const {
-  std::string m;
-  if (!(loss_scale > 0 && std::isfinite(loss_scale))) m = "loss scale: expected a finite number > 0 (metres), got " + std::to_string(loss_scale);
-  else if (max_iterations < 1) m = "max iterations: expected >= 1, got " + std::to_string(max_iterations);
-  else if (start_iterations < 1) m = "start iterations: expected >= 1, got " + std::to_string(start_iterations);
-  else if (refix_rounds < 0) m = "refix rounds: expected >= 0, got " + std::to_string(refix_rounds);
-  else if (!(reject_factor > 0)) m = "reject factor: expected > 0, got " + std::to_string(reject_factor);
-  else if (!(min_path_flatness >= 0 && min_path_flatness < 1)) m = "min path flatness: expected [0, 1), got " + std::to_string(min_path_flatness);
-  if (!m.empty() && why) *why = m;
-  return m.empty();
+void SurveyOptions::validate() const {
+  if (!(loss_scale > 0 && std::isfinite(loss_scale)))
+    throw InvalidInput("loss scale", "a finite number > 0 (metres)", std::to_string(loss_scale));
+  if (max_iterations < 1) throw InvalidInput("max iterations", ">= 1", std::to_string(max_iterations));
+  if (start_iterations < 1) throw InvalidInput("start iterations", ">= 1", std::to_string(start_iterations));
+  if (refix_rounds < 0) throw InvalidInput("refix rounds", ">= 0", std::to_string(refix_rounds));
+  if (!(reject_factor > 0)) throw InvalidInput("reject factor", "> 0", std::to_string(reject_factor));
+  if (!(min_path_flatness >= 0 && min_path_flatness < 1))
+    throw InvalidInput("min path flatness", "[0, 1)", std::to_string(min_path_flatness));
 }
 
 SurveyResult survey_anchors(const SurveyProblem& problem, const SurveyOptions& options) {
   const auto started = std::chrono::steady_clock::now();
-  std::string why;
-  if (!options.is_valid(&why)) throw std::invalid_argument(why);
+  options.validate();
   const int d = problem.dimension;
   const int p = problem.anchor_count;
   const int m = problem.position_count;

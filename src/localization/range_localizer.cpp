@@ -5,6 +5,7 @@
 #include <cmath>
 #include <limits>
 #include <stdexcept>
+#include "dcoupling/core/invalid_input.hpp"
 
 #include "dcoupling/estimation/distance_coupled_estimator.hpp"
 
@@ -41,54 +42,45 @@ const char* to_string(RefineStatus status) {
   return "unknown";
 }
 
-bool LocalizerOptions::is_valid(int anchor_count, int anchor_dimension, std::string* why) const {
-  auto fail = [why](std::string message) {
-    if (why) *why = std::move(message);
-    return false;
-  };
+void LocalizerOptions::validate(int anchor_count, int anchor_dimension) const {
   if (anchor_dimension != 2 && anchor_dimension != 3)
-    return fail("anchors: expected 2 or 3 coordinates per anchor, got " + std::to_string(anchor_dimension));
+    throw InvalidInput("anchors", "2 or 3 coordinates per anchor", std::to_string(anchor_dimension));
   if (anchor_count < 1 || anchor_count > kMaxLocalizerAnchors)
-    return fail("anchors: expected 1 to " + std::to_string(kMaxLocalizerAnchors) + " anchors, got " +
-                std::to_string(anchor_count));
+    throw InvalidInput("anchors", "1 to " + std::to_string(kMaxLocalizerAnchors) + " anchors", std::to_string(anchor_count));
   if (dimension != 0 && dimension != 2 && dimension != 3)
-    return fail("dimension: expected 2 or 3 (or 0 for the anchors' dimension), got " + std::to_string(dimension));
+    throw InvalidInput("dimension", "2 or 3 (or 0 for the anchors' dimension)", std::to_string(dimension));
   if (dimension > anchor_dimension)
-    return fail("dimension: expected at most the anchors' dimension " + std::to_string(anchor_dimension) + ", got " +
-                std::to_string(dimension));
+    throw InvalidInput("dimension", "at most the anchors' dimension " + std::to_string(anchor_dimension),
+                       std::to_string(dimension));
   if (tag_height) {
     if (anchor_dimension != 3)
-      return fail("tag height: expected 3-D anchors (a height needs anchor heights), got " +
-                  std::to_string(anchor_dimension) + "-D anchors");
+      throw InvalidInput("tag height", "3-D anchors (a height needs anchor heights)",
+                         std::to_string(anchor_dimension) + "-D anchors");
     if (dimension == 3)
-      return fail("tag height: a known height fixes z, so expected dimension 2, got dimension 3");
-    if (!std::isfinite(*tag_height)) return fail("tag height: expected a finite number, got " + std::to_string(*tag_height));
+      throw InvalidInput("tag height", "dimension 2 (a known height fixes z)", "dimension 3");
+    if (!std::isfinite(*tag_height)) throw InvalidInput("tag height", "a finite number", std::to_string(*tag_height));
   }
-  if (max_iterations < 1) return fail("max iterations: expected >= 1, got " + std::to_string(max_iterations));
-  if (!(step_tolerance > 0)) return fail("step tolerance: expected > 0, got " + std::to_string(step_tolerance));
+  if (max_iterations < 1) throw InvalidInput("max iterations", ">= 1", std::to_string(max_iterations));
+  if (!(step_tolerance > 0)) throw InvalidInput("step tolerance", "> 0", std::to_string(step_tolerance));
   if (!(min_flatness >= 0 && min_flatness < 1))
-    return fail("min flatness: expected a number in [0, 1), got " + std::to_string(min_flatness));
+    throw InvalidInput("min flatness", "a number in [0, 1)", std::to_string(min_flatness));
   if (!(default_range_sigma > 0 && std::isfinite(default_range_sigma)))
-    return fail("range sigma: expected a finite number > 0, got " + std::to_string(default_range_sigma));
+    throw InvalidInput("range sigma", "a finite number > 0", std::to_string(default_range_sigma));
   if (!(robust_threshold > 0 && std::isfinite(robust_threshold)))
-    return fail("robust threshold: expected a finite number > 0 (metres), got " + std::to_string(robust_threshold));
+    throw InvalidInput("robust threshold", "a finite number > 0 (metres)", std::to_string(robust_threshold));
   if (!range_sigma.empty()) {
     if (static_cast<int>(range_sigma.size()) != anchor_count)
-      return fail("range sigma: expected one per anchor (" + std::to_string(anchor_count) + "), got " +
-                  std::to_string(range_sigma.size()));
+      throw InvalidInput("range sigma", "one per anchor (" + std::to_string(anchor_count) + ")",
+                         std::to_string(range_sigma.size()));
     for (std::size_t i = 0; i < range_sigma.size(); ++i)
       if (!(range_sigma[i] > 0 && std::isfinite(range_sigma[i])))
-        return fail("range sigma[" + std::to_string(i) + "]: expected a finite number > 0, got " +
-                    std::to_string(range_sigma[i]));
+        throw InvalidInput("range sigma", {i}, "a finite number > 0", std::to_string(range_sigma[i]));
   }
-  return true;
 }
 
 RangeLocalizer::RangeLocalizer(Eigen::MatrixXd anchors, LocalizerOptions options)
     : anchors_(std::move(anchors)), options_(std::move(options)) {
-  std::string why;
-  if (!options_.is_valid(static_cast<int>(anchors_.cols()), static_cast<int>(anchors_.rows()), &why))
-    throw std::invalid_argument(why);
+  options_.validate(static_cast<int>(anchors_.cols()), static_cast<int>(anchors_.rows()));
   if (!anchors_.allFinite()) throw std::invalid_argument("anchors: expected finite coordinates, got a NaN or inf");
   solve_dimension_ = options_.dimension == 0 ? static_cast<int>(anchors_.rows()) : options_.dimension;
   solve_anchors_ = anchors_.topRows(solve_dimension_);

@@ -1,3 +1,4 @@
+#include "dcoupling/core/invalid_input.hpp"
 #include "dcoupling/localization/range_tracker.hpp"
 
 #include <Eigen/Cholesky>
@@ -21,11 +22,9 @@ LocalizerOptions starting_fix_options(const TrackerOptions& o) {
   return l;
 }
 
-void check_finite_positive(const char* name, double value, bool allow_zero, std::string& why) {
-  if (!why.empty()) return;
+void check_finite_positive(const char* name, double value, bool allow_zero) {
   if (!std::isfinite(value) || value < 0 || (!allow_zero && value == 0))
-    why = std::string(name) + ": expected a finite number " + (allow_zero ? ">= 0" : "> 0") + ", got " +
-          std::to_string(value);
+    throw InvalidInput(name, std::string("a finite number ") + (allow_zero ? ">= 0" : "> 0"), std::to_string(value));
 }
 
 }  // namespace
@@ -40,30 +39,18 @@ const char* to_string(TrackStatus status) {
   return "unknown";
 }
 
-bool TrackerOptions::is_valid(int anchor_count, int anchor_dimension, std::string* why) const {
-  std::string message;
-  check_finite_positive("process noise", process_noise, true, message);
-  check_finite_positive("range sigma", range_sigma, false, message);
-  check_finite_positive("gate", gate, true, message);
-  check_finite_positive("initial speed sigma", initial_speed_sigma, false, message);
-  if (message.empty() && restart_after < 1)
-    message = "restart after: expected >= 1 epochs, got " + std::to_string(restart_after);
-  if (message.empty()) {
-    const LocalizerOptions fix = starting_fix_options(*this);
-    if (!fix.is_valid(anchor_count, anchor_dimension, &message)) {
-      if (why) *why = message;
-      return false;
-    }
-  }
-  if (!message.empty() && why) *why = message;
-  return message.empty();
+void TrackerOptions::validate(int anchor_count, int anchor_dimension) const {
+  check_finite_positive("process noise", process_noise, true);
+  check_finite_positive("range sigma", range_sigma, false);
+  check_finite_positive("gate", gate, true);
+  check_finite_positive("initial speed sigma", initial_speed_sigma, false);
+  if (restart_after < 1) throw InvalidInput("restart after", ">= 1 epochs", std::to_string(restart_after));
+  starting_fix_options(*this).validate(anchor_count, anchor_dimension);
 }
 
 RangeTracker::RangeTracker(Eigen::MatrixXd anchors, TrackerOptions options)
     : options_(std::move(options)), localizer_(std::move(anchors), starting_fix_options(options_)) {
-  std::string why;
-  if (!options_.is_valid(localizer_.anchor_count(), static_cast<int>(localizer_.anchors().rows()), &why))
-    throw std::invalid_argument(why);
+  options_.validate(localizer_.anchor_count(), static_cast<int>(localizer_.anchors().rows()));
   const int n = localizer_.solve_dimension();
   solve_anchors_ = localizer_.anchors().topRows(n);
   height_offset_ = Eigen::VectorXd::Zero(localizer_.anchor_count());
@@ -214,19 +201,15 @@ void rts_smooth(std::span<const TrackStep> steps, std::vector<TrackVector>& smoo
   }
 }
 
-bool NlosInjection::is_valid(std::string* why) const {
-  std::string message;
-  if (!(fraction >= 0 && fraction <= 1)) message = "NLOS fraction: expected a number in [0, 1], got " + std::to_string(fraction);
-  else if (!(std::isfinite(min_extra) && std::isfinite(max_extra) && min_extra >= 0 && max_extra >= min_extra))
-    message = "NLOS extra range: expected 0 <= min <= max (metres), got " + std::to_string(min_extra) + ":" +
-              std::to_string(max_extra);
-  if (!message.empty() && why) *why = message;
-  return message.empty();
+void NlosInjection::validate() const {
+  if (!(fraction >= 0 && fraction <= 1)) throw InvalidInput("NLOS fraction", "a number in [0, 1]", std::to_string(fraction));
+  if (!(std::isfinite(min_extra) && std::isfinite(max_extra) && min_extra >= 0 && max_extra >= min_extra))
+    throw InvalidInput("NLOS extra range", "0 <= min <= max (metres)",
+                       std::to_string(min_extra) + ":" + std::to_string(max_extra));
 }
 
 NlosInjector::NlosInjector(const NlosInjection& injection) : injection_(injection), rng_(injection.seed, {0x4E4C4F53}) {
-  std::string why;
-  if (!injection_.is_valid(&why)) throw std::invalid_argument(why);
+  injection_.validate();
 }
 
 int NlosInjector::apply(std::span<RangeMeasurement> measurements) {

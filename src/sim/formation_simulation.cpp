@@ -264,10 +264,9 @@ void measured_formation_estimates(const DistanceCoupledFormation& formation, con
 
 FormationResult simulate_formation(const FormationProblem& problem, const Eigen::MatrixXd& start,
                                    const SimulationOptions& options, std::uint64_t seed, FormationObserver* observer) {
-  std::string why;
-  if (!options.is_valid(&why)) throw std::invalid_argument("simulation: " + why);
+  options.validate();
   problem.noise.validate();
-  if (!problem.control.is_valid_for(options.dt, &why)) throw std::invalid_argument("control." + why);
+  problem.control.validate_for(options.dt);
   const int n = problem.dimension(), m = problem.agent_count();
   if (start.rows() != n || start.cols() != m)
     throw std::invalid_argument("start: expected " + std::to_string(m) + " agents of " + std::to_string(n) +

@@ -33,7 +33,6 @@ void check_sizes(const HomingProblem& problem, const std::vector<HomingAgent>& a
                                 std::to_string(problem.true_anchors.cols()));
   problem.controller.validate(n);
   problem.model.validate(n);
-  std::string why;
   problem.noise.validate();
   if (agents.empty()) throw std::invalid_argument("agents: expected at least one agent, got none");
   for (std::size_t k = 0; k < agents.size(); ++k) {
@@ -50,10 +49,9 @@ void check_sizes(const HomingProblem& problem, const std::vector<HomingAgent>& a
 
 HomingResult simulate_homing(const HomingProblem& problem, const std::vector<HomingAgent>& agents,
                              const SimulationOptions& options, std::uint64_t seed, HomingObserver* observer) {
-  std::string why;
-  if (!options.is_valid(&why)) throw std::invalid_argument("simulation: " + why);
+  options.validate();
   check_sizes(problem, agents);
-  if (!problem.control.is_valid_for(options.dt, &why)) throw std::invalid_argument("control." + why);
+  problem.control.validate_for(options.dt);
   const int n = problem.estimator.dimension();
   const int p = problem.estimator.anchor_count();
   const std::int64_t total_steps = options.step_count();

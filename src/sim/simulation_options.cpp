@@ -3,6 +3,8 @@
 #include <cmath>
 #include <sstream>
 
+#include "dcoupling/core/invalid_input.hpp"
+
 namespace dcoupling {
 namespace {
 std::string show(double v) {
@@ -26,25 +28,19 @@ std::int64_t SimulationOptions::step_count() const {
   return static_cast<std::int64_t>(std::floor(duration / dt + 1e-9));
 }
 
-bool SimulationOptions::is_valid(std::string* why) const {
-  auto fail = [&](std::string msg) {
-    if (why) *why = std::move(msg);
-    return false;
-  };
-  if (!std::isfinite(dt) || dt <= 0.0) return fail("dt: expected a finite number > 0, got " + show(dt));
+void SimulationOptions::validate() const {
+  if (!std::isfinite(dt) || dt <= 0.0) throw InvalidInput("simulation.dt", "a finite number > 0", show(dt));
   if (!std::isfinite(duration) || duration <= 0.0)
-    return fail("duration: expected a finite number > 0, got " + show(duration));
+    throw InvalidInput("simulation.duration", "a finite number > 0", show(duration));
   if (duration / dt < 1.0 - 1e-9)
-    return fail("duration: expected at least one step (>= dt = " + show(dt) + "), got " + show(duration));
+    throw InvalidInput("simulation.duration", "at least one step (>= dt = " + show(dt) + ")", show(duration));
   if (!std::isfinite(converged_below) || converged_below < 0.0)
-    return fail("converged_below: expected a finite number >= 0, got " + show(converged_below));
-  if (!(diverged_above > 0.0))
-    return fail("diverged_above: expected a number > 0, got " + show(diverged_above));
-  if (record_every < 1) return fail("record_every: expected an integer >= 1, got " + std::to_string(record_every));
+    throw InvalidInput("simulation.converged_below", "a finite number >= 0", show(converged_below));
+  if (!(diverged_above > 0.0)) throw InvalidInput("simulation.diverged_above", "a number > 0", show(diverged_above));
+  if (record_every < 1) throw InvalidInput("simulation.record_every", "an integer >= 1", std::to_string(record_every));
   if (duration / dt > static_cast<double>(max_steps))
-    return fail("duration/dt: expected at most " + std::to_string(max_steps) + " steps, got " +
-                show(duration / dt));
-  return true;
+    throw InvalidInput("simulation.duration", "at most " + std::to_string(max_steps) + " steps of dt",
+                       show(duration / dt));
 }
 
 }  // namespace dcoupling

@@ -56,7 +56,7 @@ std::vector<BadCase> bad_cases() {
       {"duration_zero", kHead + kAnchors + kController + kAgents + "simulation: {duration: 0}\n", "simulation.duration",
        6, "expected a number > 0"},
       {"too_many_steps", kHead + kAnchors + kController + kAgents + "simulation: {dt: 1.0e-9, duration: 1.0e6}\n",
-       "simulation", 6, "steps"},
+       "simulation.duration", 6, "steps of dt"},
       {"gain_matrix_wrong_size", kHead + kAnchors + "controller: {gain: [[1, 0, 0], [0, 1, 0], [0, 0, 1]]}\n" + kAgents,
        "controller.gain", 3, "2x2 matrix"},
       {"gain_row_wrong_size", kHead + kAnchors + "controller:\n  gain: [[-1, 0], [0]]\n" + kAgents,

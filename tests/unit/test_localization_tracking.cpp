@@ -8,6 +8,7 @@
 #include <cmath>
 #include <stdexcept>
 
+#include "dcoupling/core/invalid_input.hpp"
 #include "dcoupling/core/random.hpp"
 #include "dcoupling/localization/range_localizer.hpp"
 #include "dcoupling/localization/range_tracker.hpp"
@@ -267,9 +268,13 @@ TEST(RangeTracker, GuardsItsContractAndOptions) {
   EXPECT_THROW(tracker.update(state, 0.1, bad), std::invalid_argument);
   TrackerOptions options;
   options.range_sigma = 0;
-  std::string why;
-  EXPECT_FALSE(options.is_valid(8, 2, &why));
-  EXPECT_EQ(why, "range sigma: expected a finite number > 0, got 0.000000");
+  try {
+    options.validate(8, 2);
+    ADD_FAILURE() << "range sigma 0 accepted";
+  } catch (const InvalidInput& e) {
+    EXPECT_EQ(e.field(), "range sigma");
+    EXPECT_STREQ(e.what(), "range sigma: expected a finite number > 0, got 0.000000");
+  }
   EXPECT_THROW(RangeTracker(anchors, options), std::invalid_argument);
 }
 

@@ -11,6 +11,8 @@
 #include <sstream>
 #include <string>
 
+#include "dcoupling/core/invalid_input.hpp"
+
 namespace dcoupling {
 
 struct SampledControl {
@@ -19,35 +21,31 @@ struct SampledControl {
 
   bool sampled() const { return period > 0.0; }
 
-  /// Simulation steps per period (T / dt rounded); call only when is_valid_for(dt).
+  /// Simulation steps per period (T / dt rounded); call only after validate_for(dt).
   std::int64_t steps_per_period(double dt) const {
     return static_cast<std::int64_t>(std::llround(period / dt));
   }
   /// T must be 0 or a positive whole multiple of dt (within 1e-9 relative); d >= 0;
-  /// d > 0 needs a period.
-  bool is_valid_for(double dt, std::string* why) const {
+  /// d > 0 needs a period. Throws InvalidInput (field "control.period" or "control.delay").
+  void validate_for(double dt) const {
     auto show = [](double v) {
       std::ostringstream os;
       os << v;
       return os.str();
     };
-    auto fail = [&](std::string msg) {
-      if (why) *why = std::move(msg);
-      return false;
-    };
-    if (delay < 0) return fail("delay: expected an integer >= 0, got " + std::to_string(delay));
+    if (delay < 0) throw InvalidInput("control.delay", "an integer >= 0", std::to_string(delay));
     if (period == 0.0) {
-      if (delay > 0) return fail("delay: expected a control.period to count the delay in");
-      return true;
+      if (delay > 0) throw InvalidInput("control.delay", "a control.period to count the delay in");
+      return;
     }
-    if (!std::isfinite(period) || period < 0.0)
-      return fail("period: expected a finite number > 0, got " + show(period));
+    if (!std::isfinite(period) || period < 0.0) throw InvalidInput("control.period", "a finite number > 0", show(period));
     const double ratio = period / dt;
     const double whole = std::round(ratio);
     if (whole < 1.0 || std::abs(ratio - whole) > 1e-9 * std::max(1.0, ratio))
-      return fail("period: expected a positive whole multiple of simulation.dt = " + show(dt) +
-                  " (the controller runs on simulation steps), got " + show(period) + " = " + show(ratio) + " dt");
-    return true;
+      throw InvalidInput("control.period",
+                         "a positive whole multiple of simulation.dt = " + show(dt) +
+                             " (the controller runs on simulation steps)",
+                         show(period) + " = " + show(ratio) + " dt");
   }
 };
 

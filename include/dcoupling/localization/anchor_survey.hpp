@@ -78,7 +78,8 @@ struct SurveyOptions {
   const std::atomic<bool>* cancel = nullptr;
 
   bool cancelled() const { return cancel && cancel->load(std::memory_order_relaxed); }
-  bool is_valid(std::string* why) const;
+  /// Throws InvalidInput naming the option when out of bounds.
+  void validate() const;
 };
 
 /// Bad or insufficient data, naming the anchor (-1 when it is about no one anchor).

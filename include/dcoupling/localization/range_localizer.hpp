@@ -78,8 +78,8 @@ struct LocalizerOptions {
   bool robust = true;
   double robust_threshold = 0.5;  ///< metres
 
-  /// False (and `why` set) for inconsistent options, given anchors of `anchor_dimension`.
-  bool is_valid(int anchor_count, int anchor_dimension, std::string* why) const;
+  /// Throws InvalidInput naming the option for inconsistent options, given anchors of `anchor_dimension`.
+  void validate(int anchor_count, int anchor_dimension) const;
 };
 
 enum class LocateStatus { located, too_few_anchors, degenerate_anchors };

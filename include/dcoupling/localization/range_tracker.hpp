@@ -52,7 +52,8 @@ struct TrackerOptions {
   double min_flatness = 0.05;
   double robust_threshold = 0.5;
 
-  bool is_valid(int anchor_count, int anchor_dimension, std::string* why) const;
+  /// Throws InvalidInput naming the option (and the starting fix's options) when inconsistent.
+  void validate(int anchor_count, int anchor_dimension) const;
 };
 
 /// What one tag's filter knows between epochs; default: not started.
@@ -129,7 +130,8 @@ struct NlosInjection {
   double fraction = 0.0;
   double min_extra = 0.5, max_extra = 3.0;
   std::uint64_t seed = 1;
-  bool is_valid(std::string* why) const;
+  /// Throws InvalidInput ("NLOS fraction", "NLOS extra range") out of bounds.
+  void validate() const;
 };
 
 class NlosInjector {

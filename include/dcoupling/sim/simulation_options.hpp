@@ -29,7 +29,8 @@ struct SimulationOptions {
   bool cancelled() const { return cancel && cancel->load(std::memory_order_relaxed); }
 
   std::int64_t step_count() const;
-  bool is_valid(std::string* why) const;
+  /// Throws InvalidInput (field "simulation.dt", "simulation.duration", ...) for inconsistent options.
+  void validate() const;
 };
 
 }  // namespace dcoupling
