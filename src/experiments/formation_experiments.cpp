@@ -153,6 +153,10 @@ ExperimentResult formation_translated_groups(const ReproduceOptions& options) {
       a->on_sample(t, x, e, W);
       b->on_sample(t, x, e, W);
     }
+    void on_state_columns(double t, const Eigen::MatrixXd& columns) override {
+      a->on_state_columns(t, columns);
+      b->on_state_columns(t, columns);
+    }
   };
   Both b1, b2;
   b1.a = &p1, b1.b = &rec1, b2.a = &p2, b2.b = &rec2;
