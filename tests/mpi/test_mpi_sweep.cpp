@@ -151,15 +151,15 @@ TEST(MpiReproduce, RanksGiveTheBytesOfOneProcessAndRankZeroAloneReports) {
     }
     return text;
   };
-  for (const auto& [ranks, threads] : {std::pair{2, 1}, std::pair{3, 1}}) {
-    const fs::path out = dir / ("np" + std::to_string(ranks));
+  for (const auto& [ranks, threads] : {std::pair{2, 1}, std::pair{3, 1}, std::pair{2, 2}}) {
+    const fs::path out = dir / ("np" + std::to_string(ranks) + "t" + std::to_string(threads));
     const auto r = run_mpi(ranks, args(out, threads));
     ASSERT_EQ(r.exit_code, 0) << r.err;
     EXPECT_EQ(count(r.out, "experiments agree with the paper"), 1) << "rank 0 alone reports:\n" << r.out;
     EXPECT_EQ(list_files(out), list_files(dir / "one"));
     for (const auto& name : list_files(dir / "one")) {
       if (fs::is_directory(dir / "one" / name)) {
-        EXPECT_TRUE(same_folder(out / name, dir / "one" / name)) << name << ", " << ranks << " ranks";
+        EXPECT_TRUE(same_folder(out / name, dir / "one" / name)) << name << ", " << ranks << " ranks, " << threads << " threads";
       } else {
         EXPECT_EQ(without_seconds(read_file(out / name)), without_seconds(read_file(dir / "one" / name))) << name;
       }
