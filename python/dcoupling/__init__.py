@@ -184,7 +184,7 @@ def predict(scenario):
     return _core._predict(scenario)
 
 
-def sweep(scenario, rotations=None, perturbations=None, trials=100, threads=None, seed=None):
+def sweep(scenario, rotations=None, perturbations=None, trials=100, threads=None, seed=None, vary=None):
     """Region of attraction by seeded trials, as ``dcoupling sweep`` (same counts as roa.csv).
 
     Trial t at grid point (i, j) is seeded by (seed, i, j, t) alone, so the counts are the
@@ -197,6 +197,11 @@ def sweep(scenario, rotations=None, perturbations=None, trials=100, threads=None
         ``to`` is included (to rounding), like ``--rotations FROM:TO:STEP``.
     perturbations : (from, to, step), optional
         Start perturbation sizes (length units).
+    vary : dict {key: (from, to, step)}, optional
+        Any numeric scenario key (``noise.magnitude``, ``control.period``,
+        ``agent_model.damping``, ``agents[0].start[1]``), as ``--vary KEY=FROM:TO:STEP``:
+        the scenario's YAML is read again with each value written in, so every value gets
+        the key's own checks. At most two axes in all, counting rotations and perturbations.
     trials : int
         Trials per grid point.
     threads : int, optional
@@ -206,14 +211,15 @@ def sweep(scenario, rotations=None, perturbations=None, trials=100, threads=None
 
     Returns
     -------
-    dict of numpy arrays, one entry per grid point (rotation-major), the columns of
-    roa.csv: ``rotation_deg`` (when swept), ``perturbation`` (when swept), ``trials``,
+    dict of numpy arrays, one entry per grid point (first axis slowest), the columns of
+    roa.csv: ``rotation_deg`` (when swept), one per ``vary`` key named by its path (float64),
+    ``perturbation`` (when swept), ``trials``,
     ``converged``, ``diverged``, ``undecided`` (int64), ``diverged_fraction`` (float64),
     ``predicted_stable`` (bool), ``prediction`` (the verdict: stable | marginal | unstable).
     """
     if not isinstance(scenario, Scenario):
         raise TypeError(f"scenario: expected a dcoupling.Scenario, got {type(scenario).__name__}")
-    return _core._sweep(scenario, rotations, perturbations, int(trials), threads, seed)
+    return _core._sweep(scenario, rotations, perturbations, vary, int(trials), threads, seed)
 
 
 # ---------------------------------------------------------------------------------------

@@ -106,6 +106,7 @@ def sweep(
     trials: int = 100,
     threads: int | None = None,
     seed: int | None = None,
+    vary: dict[str, Range] | None = None,
 ) -> dict[str, npt.NDArray[Any]]: ...
 Columns = dict[str, npt.NDArray[Any]]
 

@@ -138,7 +138,9 @@ start_positions (m, n) X(0). Attributes of the other task are None.
   m.def(
       "_scenario_from_text",
       [](const std::string& text, const std::string& name) {
-        return std::make_shared<Scenario>(io::parse_scenario(io::load_yaml_text(text, name)));
+        auto s = std::make_shared<Scenario>(io::parse_scenario(io::load_yaml_text(text, name)));
+        s->text = text;
+        return s;
       },
       py::arg("text"), py::arg("name"));
 }

@@ -26,13 +26,41 @@ std::vector<double> range_from(py::handle range, const char* name) {
   }
 }
 
-py::dict sweep(const io::Scenario& scenario, py::handle rotations, py::handle perturbations, int trials,
-               std::optional<int> threads, std::optional<std::uint64_t> seed) {
+// vary: {key: (from, to, step)} (or a sequence of (key, (from, to, step))), in axis order.
+std::vector<SweepKeyAxis> key_axes_from(py::handle vary) {
+  std::vector<SweepKeyAxis> axes;
+  if (vary.is_none()) return axes;
+  const py::object items = py::isinstance<py::dict>(vary) ? vary.attr("items")() : py::reinterpret_borrow<py::object>(vary);
+  for (py::handle item : items) {
+    std::pair<std::string, std::vector<double>> entry;
+    try {
+      entry = item.cast<std::pair<std::string, std::vector<double>>>();
+    } catch (const py::cast_error&) {
+      throw py::value_error("vary: expected {key: (from, to, step)}, got " + std::string(py::repr(item)));
+    }
+    const auto& [key, range] = entry;
+    if (range.size() != 3)
+      throw py::value_error("vary['" + key + "']: expected (from, to, step), got " + std::to_string(range.size()) +
+                            " numbers");
+    try {
+      axes.push_back(io::key_axis(key, range[0], range[1], range[2]));
+    } catch (const std::invalid_argument& e) {
+      throw py::value_error("vary['" + key + "']: " + e.what());
+    }
+  }
+  return axes;
+}
+
+py::dict sweep(const io::Scenario& scenario, py::handle rotations, py::handle perturbations, py::handle vary,
+               int trials, std::optional<int> threads, std::optional<std::uint64_t> seed) {
   SweepSpec spec;
   if (!rotations.is_none()) spec.rotations_deg = range_from(rotations, "rotations");
   if (!perturbations.is_none()) spec.perturbations = range_from(perturbations, "perturbations");
-  if (spec.rotations_deg.empty() && spec.perturbations.empty())
-    throw py::value_error("sweep: expected rotations and/or perturbations, got neither");
+  spec.keys = key_axes_from(vary);
+  if (spec.rotations_deg.empty() && spec.perturbations.empty() && spec.keys.empty())
+    throw py::value_error("sweep: expected rotations, perturbations and/or vary, got none");
+  if (!spec.keys.empty() && scenario.text.empty())
+    throw py::value_error("vary: expected a scenario read from a file or text (its YAML is read again per value)");
   if (trials < 1) throw py::value_error("trials: expected at least 1, got " + std::to_string(trials));
   if (threads && *threads < 1) throw py::value_error("threads: expected at least 1, got " + std::to_string(*threads));
   spec.trials = trials;
@@ -43,7 +71,8 @@ py::dict sweep(const io::Scenario& scenario, py::handle rotations, py::handle pe
   const std::vector<SweepCell> cells = run_interruptible([&](const std::atomic<bool>& cancel) {
     io::Scenario s = scenario;
     s.simulation.cancel = &cancel;  // a trial under way stops within one step
-    const io::ScenarioSweep sw = io::make_scenario_sweep(s, by_rotation, by_perturbation);
+    const io::ScenarioSweep sw = spec.keys.empty() ? io::make_scenario_sweep(s, by_rotation, by_perturbation)
+                                                   : io::make_scenario_sweep(s.text, s.source, spec, &cancel);
     const TrialFunction trial = [&](const SweepPoint& p, std::uint64_t trial_seed) {
       if (cancel.load(std::memory_order_relaxed)) throw Cancelled();
       const RunStatus status = sw.trial(p, trial_seed);
@@ -73,6 +102,11 @@ py::dict sweep(const io::Scenario& scenario, py::handle rotations, py::handle pe
   // The columns of roa.csv, in its order.
   py::dict out;
   if (by_rotation) out["rotation_deg"] = rotation;
+  for (std::size_t k = 0; k < spec.keys.size(); ++k) {  // roa.csv: the keys after rotations
+    py::array_t<double> values(count);
+    for (py::ssize_t i = 0; i < count; ++i) values.mutable_at(i) = cells[static_cast<std::size_t>(i)].point.key_value[k];
+    out[py::str(spec.keys[k].key)] = values;
+  }
   if (by_perturbation) out["perturbation"] = perturbation;
   out["trials"] = trial_count;
   out["converged"] = converged;
@@ -88,7 +122,7 @@ py::dict sweep(const io::Scenario& scenario, py::handle rotations, py::handle pe
 
 void init_sweep(py::module_& m) {
   m.def("_sweep", &sweep, py::arg("scenario"), py::arg("rotations") = py::none(),
-        py::arg("perturbations") = py::none(), py::arg("trials") = 100, py::arg("threads") = py::none(),
+        py::arg("perturbations") = py::none(), py::arg("vary") = py::none(), py::arg("trials") = 100, py::arg("threads") = py::none(),
         py::arg("seed") = py::none());
 }
 

@@ -360,6 +360,11 @@ Scenario parse_scenario(const YamlValue& root) {
   return s;
 }
 
-Scenario load_scenario(const std::string& path) { return parse_scenario(load_yaml_file(path)); }
+Scenario load_scenario(const std::string& path) {
+  std::string text = read_yaml_source(path);
+  Scenario s = parse_scenario(load_yaml_text(text, path == "-" ? "<stdin>" : path));
+  s.text = std::move(text);
+  return s;
+}
 
 }  // namespace dcoupling::io

@@ -96,4 +96,11 @@ ScenarioSweep make_scenario_sweep(const std::string& scenario_text, const std::s
   return sweep;
 }
 
+SweepKeyAxis key_axis(const std::string& key, double from, double to, double step) {
+  SweepKeyAxis axis{key, {}};
+  (void)parse_key_path(key);
+  for (double v : inclusive_range(from, to, step)) axis.values.push_back(rounded_time(v));
+  return axis;
+}
+
 }  // namespace dcoupling::io

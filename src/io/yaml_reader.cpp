@@ -292,19 +292,22 @@ YamlValue parse(const std::string& text, const std::string& name) {
 }
 }  // namespace
 
-YamlValue load_yaml_file(const std::string& path) {
-  if (path == "-") {  // standard input, named as such in messages
-    std::ostringstream buffer;
+std::string read_yaml_source(const std::string& path) {
+  std::ostringstream buffer;
+  if (path == "-") {  // standard input, named "<stdin>" in messages
     buffer << std::cin.rdbuf();
-    return parse(buffer.str(), "<stdin>");
+    return buffer.str();
   }
   std::error_code ec;
   if (std::filesystem::is_directory(path, ec)) throw InputError({path, 0, 0}, "", "expected a file, got a directory");
   std::ifstream in(path, std::ios::binary);
   if (!in) throw InputError({path, 0, 0}, "", "cannot open the file for reading");
-  std::ostringstream buffer;
   buffer << in.rdbuf();
-  return parse(buffer.str(), path);
+  return buffer.str();
+}
+
+YamlValue load_yaml_file(const std::string& path) {
+  return parse(read_yaml_source(path), path == "-" ? "<stdin>" : path);
 }
 
 YamlValue load_yaml_text(const std::string& text, const std::string& name) { return parse(text, name); }

@@ -68,23 +68,32 @@ def test_run_outputs_are_bit_identical(cli, source_dir, tmp_path, example):
     assert dcoupling.predict(dcoupling.load_scenario(path)) == summary.get("prediction")
 
 
-@pytest.mark.parametrize("example,rotations,perturbations", [
-    ("homing.yaml", (-180, 180, 60), None),
-    ("formation.yaml", (0, 180, 45), None),
-    ("formation.yaml", None, (0, 10, 5)),
-    ("homing.yaml", (0, 90, 90), (0, 2, 1)),
+@pytest.mark.parametrize("example,rotations,perturbations,vary", [
+    ("homing.yaml", (-180, 180, 60), None, None),
+    ("formation.yaml", (0, 180, 45), None, None),
+    ("formation.yaml", None, (0, 10, 5), None),
+    ("homing.yaml", (0, 90, 90), (0, 2, 1), None),
+    # Scenario keys (--vary): gain -5 is stable, positive gains diverge; the noise axis
+    # sweeps 0.15 as written (3 x 0.05 rounded) and the rotation axis comes first.
+    ("homing.yaml", (0, 180, 180), None, {"controller.gain": (-5, 5, 5)}),
+    ("homing.yaml", None, None, {"controller.gain": (-6, -2, 2), "noise.magnitude": (0, 0.15, 0.05)}),
+    ("formation.yaml", None, (0, 10, 10), {"controller.gain": (-6, -2, 2)}),
 ])
-def test_sweep_counts_match_roa_csv(cli, source_dir, tmp_path, example, rotations, perturbations):
+def test_sweep_counts_match_roa_csv(cli, source_dir, tmp_path, example, rotations, perturbations, vary):
     path = source_dir / "examples" / example
     args = ["sweep", path, "--trials", 6, "--threads", 2, "--out", tmp_path]
     if rotations:
         args += ["--rotations", ":".join(map(str, rotations))]
     if perturbations:
         args += ["--perturbations", ":".join(map(str, perturbations))]
+    for key, (lo, hi, step) in (vary or {}).items():
+        args += ["--vary", f"{key}={lo}:{hi}:{step}"]
     cli(*args)
     header, rows = read_csv(tmp_path / "roa.csv")
     columns = dcoupling.sweep(dcoupling.load_scenario(path), rotations=rotations, perturbations=perturbations,
-                              trials=6, threads=1)
+                              trials=6, threads=1, vary=vary)
+    if vary:
+        assert set(vary) <= set(columns)
     assert list(columns) == header
     for k, name in enumerate(header):
         got = [r[k] for r in rows]
@@ -96,3 +105,26 @@ def test_sweep_counts_match_roa_csv(cli, source_dir, tmp_path, example, rotation
             assert columns[name].tolist() == [int(v) for v in got]
         else:
             assert hexes(columns[name]) == hexes(got)
+
+
+def test_sweep_vary_on_a_dict_scenario():
+    """A scenario built from a dict keeps its text, so its keys can be swept too; the values
+    are the ones written (0.15, not 0.15000000000000002) and each value gets its own checks."""
+    s = dcoupling.scenario_from_dict({
+        "task": "homing", "anchors": [[-5, -5], [5, -5], [0, 5]],
+        "controller": {"gain": -1}, "agents": [{"start": [3, 4]}],
+        "simulation": {"dt": 0.01, "duration": 20, "converged_below": 1e-6, "diverged_above": 1e3},
+    })
+    columns = dcoupling.sweep(s, vary={"controller.gain": (-1, 1, 1), "agents[0].start[0]": (0, 0.15, 0.05)},
+                              trials=2, threads=2)
+    assert list(columns)[:2] == ["controller.gain", "agents[0].start[0]"]
+    assert columns["controller.gain"].tolist() == [-1.0] * 4 + [0.0] * 4 + [1.0] * 4
+    assert columns["agents[0].start[0]"].tolist() == [0.0, 0.05, 0.1, 0.15] * 3
+    # u = C (x - x_eq): C = -I converges, C = +I diverges, C = 0 never moves.
+    assert columns["converged"].tolist()[:4] == [2] * 4
+    assert columns["diverged"].tolist()[8:] == [2] * 4
+    assert columns["undecided"].tolist()[4:8] == [2] * 4
+    with pytest.raises(dcoupling.InputError, match="simulation.dt"):
+        dcoupling.sweep(s, vary={"simulation.dt": (0, 0.01, 0.01)}, trials=1)
+    with pytest.raises(ValueError, match="vary"):
+        dcoupling.sweep(s, vary={"controller..gain": (0, 1, 1)}, trials=1)

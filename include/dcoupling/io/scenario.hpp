@@ -20,6 +20,9 @@ struct Scenario {
   SimulationOptions simulation;
   HomingScenario homing;        ///< task: homing
   FormationScenario formation;  ///< task: formation
+  /// The YAML it was read from (load_scenario, the Python loaders; empty when parsed from a
+  /// tree): a sweep over scenario keys reads it again with the swept values written in.
+  std::string text;
 };
 
 /// Reads and validates a scenario; every problem is an InputError with file, line, key.

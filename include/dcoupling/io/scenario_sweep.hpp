@@ -34,4 +34,10 @@ ScenarioSweep make_scenario_sweep(const Scenario& scenario, bool sweep_rotation,
 ScenarioSweep make_scenario_sweep(const std::string& scenario_text, const std::string& name, const SweepSpec& spec,
                                   const std::atomic<bool>* cancel = nullptr);
 
+/// A swept key's axis: `key` checked as a key path, its values from..to by step (`to`
+/// included to rounding), each rounded to 15 significant digits (3 x 0.05 is swept and
+/// written as 0.15, the number a user would write). Throws std::invalid_argument naming
+/// the key. `sweep --vary KEY=FROM:TO:STEP` and Python's `sweep(vary=...)`.
+SweepKeyAxis key_axis(const std::string& key, double from, double to, double step);
+
 }  // namespace dcoupling::io

@@ -66,6 +66,8 @@ class YamlValue {
 /// Parses `path` ("-": standard input, named "<stdin>" in messages); throws InputError with
 /// the line and column on a syntax error.
 YamlValue load_yaml_file(const std::string& path);
+/// The text load_yaml_file parses (same "-" and error rules), for callers that keep it.
+std::string read_yaml_source(const std::string& path);
 /// Parses text (for tests and fuzzing); `name` is used in messages.
 YamlValue load_yaml_text(const std::string& text, const std::string& name = "<text>");
 
