@@ -63,7 +63,7 @@ def load_scenario(path):
     -------
     Scenario
         Read-only attributes: ``task``, ``seed``, ``dimension``, ``agent_count``,
-        ``simulation`` (dict), ``noise`` (dict), ``gain``, ``pairs``; homing: ``anchors``
+        ``simulation`` (dict), ``noise`` (dict; ``dropout``, ``outliers`` when set), ``gain``, ``pairs``; homing: ``anchors``
         (p, n), ``true_anchors`` (p, n), ``anchor_error``, ``starts`` / ``targets``
         (agents, n); formation: ``formation`` (m, n), ``law``, ``edges``, ``start``,
         ``start_positions`` (m, n).

@@ -34,6 +34,14 @@ py::dict noise_dict(const NoiseModel& noise) {
   py::dict d;
   d["model"] = noise.name();
   d["magnitude"] = noise.magnitude;
+  // The range faults as the scenario spells them, when it has them.
+  if (noise.dropout > 0.0) d["dropout"] = noise.dropout;
+  if (noise.outlier_probability > 0.0) {
+    py::dict outliers;
+    outliers["probability"] = noise.outlier_probability;
+    outliers["magnitude"] = py::make_tuple(noise.outlier_low, noise.outlier_high);
+    d["outliers"] = outliers;
+  }
   return d;
 }
 

@@ -82,3 +82,14 @@ def test_homing_attributes():
     assert s.true_anchors.tolist() == [[1, 2], [5, 2], [1, 6]]
     assert s.starts.tolist() == [[1, 1]] and s.targets.tolist() == [[0, 0]]
     assert s.pairs == {"reference": 1} and s.formation is None
+
+
+def test_noise_lists_the_range_faults():
+    s = dcoupling.scenario_from_dict({
+        "task": "homing", "anchors": [[-5, -5], [5, -5], [0, 5]], "controller": {"gain": -1},
+        "agents": [{"start": [3, 4]}],
+        "noise": {"model": "uniform", "magnitude": 0.05, "dropout": 0.1,
+                  "outliers": {"probability": 0.05, "magnitude": [0.5, 3.0]}},
+    })
+    assert s.noise == {"model": "uniform", "magnitude": 0.05, "dropout": 0.1,
+                       "outliers": {"probability": 0.05, "magnitude": (0.5, 3.0)}}
