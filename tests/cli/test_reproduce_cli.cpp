@@ -2,6 +2,8 @@
 // paper's claims.
 #include <gtest/gtest.h>
 
+#include <algorithm>
+
 #include <fcntl.h>
 #include <nlohmann/json.hpp>
 #include <sys/file.h>
@@ -107,6 +109,69 @@ TEST(ReproduceCli, HomingNumbersAgreeWithThePaper) {
   EXPECT_GT(read_file(reproduced() / "8-sampled-data-region" / "sampled_region.csv").size(), 100u);
 }
 
+namespace {
+// The header line of a CSV file of the reproduction, and its number of data rows.
+std::pair<std::string, int> csv_shape(const fs::path& file) {
+  const std::string text = read_file(file);
+  const std::size_t eol = text.find('\n');
+  return {text.substr(0, eol), static_cast<int>(std::count(text.begin(), text.end(), '\n')) - 1};
+}
+}  // namespace
+
+TEST(ReproduceCli, UnicycleFormationFormsFromRandomHeadings) {
+  // Beyond the paper: field experiment (2).
+  const auto e = experiment("9-unicycle-formation");
+  EXPECT_TRUE(e["agrees"]) << e["finding"];
+  const int seeds = e["numbers"]["seeds"].get<int>();
+  EXPECT_GE(seeds, 5);
+  const auto& near = e["numbers"]["starts"]["near"];
+  EXPECT_EQ(near["distance-coupled"]["converged"].get<int>(), seeds);
+  EXPECT_GT(near["distance-coupled"]["median_time_to_threshold"].get<double>(), 0.5);  // the robots had to turn and drive
+  EXPECT_LE(e["numbers"]["shown"]["distance-coupled"]["final_W"].get<double>(), 1e-6);
+  const fs::path dir = reproduced() / "9-unicycle-formation";
+  const auto [seeds_header, seed_rows] = csv_shape(dir / "seeds.csv");
+  EXPECT_EQ(seeds_header, "start,seed,dc_status,dc_time,dc_final_W,dc_mirror_W,gradient_status,gradient_time,"
+                          "gradient_final_W,gradient_mirror_W");
+  EXPECT_EQ(seed_rows, 2 * seeds);  // near and arena starts
+  for (const std::string law : {"distance_coupled", "gradient"}) {
+    EXPECT_EQ(csv_shape(dir / ("trajectory_" + law + ".csv")).first, "t,agent,x,y,heading");
+    EXPECT_EQ(csv_shape(dir / ("metrics_" + law + ".csv")).first, "t,W");
+    EXPECT_GT(csv_shape(dir / ("metrics_" + law + ".csv")).second, 10);
+    // Every robot's starting heading is drawn.
+    const std::string gp = read_file(dir / ("paths_" + law + ".gp"));
+    EXPECT_NE(gp.find("$headings using 1:2:3:4 with vectors"), std::string::npos);
+  }
+}
+
+TEST(ReproduceCli, RangeFaultsDegradeBothLawsAndTheReportSaysByHowMuch) {
+  // Beyond the paper: field experiment (3).
+  const auto e = experiment("10-formation-range-faults");
+  EXPECT_TRUE(e["agrees"]) << e["finding"];
+  const int seeds = e["numbers"]["seeds"].get<int>();
+  for (const std::string law : {"distance-coupled", "gradient"}) {
+    SCOPED_TRACE(law);
+    const auto& n = e["numbers"]["laws"][law];
+    // Exact ranges reach rounding; noise leaves a floor; outliers and dropouts raise it.
+    EXPECT_LT(n["noise-free"]["median_tail_mean_W"].get<double>(), 1e-9);
+    const double noise = n["noise"]["median_tail_mean_W"].get<double>(), faults = n["faults"]["median_tail_mean_W"].get<double>();
+    EXPECT_GT(noise, 1e-3);
+    EXPECT_GT(faults, 2 * noise);
+    EXPECT_DOUBLE_EQ(n["faults_over_noise"].get<double>(), faults / noise);
+    EXPECT_EQ(n["faults"]["diverged"].get<int>(), 0);
+  }
+  EXPECT_NE(e["finding"].get<std::string>().find("law degrades less"), std::string::npos);
+  const fs::path dir = reproduced() / "10-formation-range-faults";
+  const auto [header, rows] = csv_shape(dir / "seeds.csv");
+  EXPECT_EQ(header, "seed,law,ranges,status,initial_W,final_W,tail_mean_W");
+  EXPECT_EQ(rows, seeds * 2 * 3);  // two laws, three range conditions
+  for (const std::string law : {"distance_coupled", "gradient"})
+    for (const std::string ranges : {"noise-free", "noise", "faults"}) {
+      const auto [metrics_header, samples] = csv_shape(dir / ("metrics_" + law + "_" + ranges + ".csv"));
+      EXPECT_EQ(metrics_header, "t,W");
+      EXPECT_EQ(samples, 601);  // 30 s every 0.05 s, both ends
+    }
+}
+
 TEST(ReproduceCli, SameSeedGivesTheSameBytesWhateverTheThreadCount) {
   // The shared run used every core (experiments side by side); this one runs them one by one.
   TempDir other("reproduce");
@@ -153,6 +218,6 @@ TEST(ReproduceCli, FormationNumbersAgreeWithThePaper) {
   EXPECT_EQ(csv.find("stable,unstable\n"), std::string::npos) << csv;  // gradient column never unstable
   EXPECT_NE(csv.find("\n180,"), std::string::npos);
   const auto report = nlohmann::json::parse(read_file(reproduced() / "report.json"));
-  EXPECT_EQ(report["experiments"].size(), 8u);
+  EXPECT_EQ(report["experiments"].size(), 10u);
   for (const auto& e : report["experiments"]) EXPECT_TRUE(e["agrees"]) << e["id"] << ": " << e["finding"];
 }

@@ -74,5 +74,7 @@ ExperimentResult formation_translated_groups(const ReproduceOptions& options);  
 ExperimentResult formation_region_of_attraction(const ReproduceOptions& options); // 6 (+ gradient baseline)
 ExperimentResult homing_steady_state_error(const ReproduceOptions& options); // beyond: error vs eps
 ExperimentResult homing_sampled_region(const ReproduceOptions& options);     // beyond: sampled data, period x delay
+ExperimentResult unicycle_formation(const ReproduceOptions& options);        // beyond: unicycles from random headings
+ExperimentResult formation_range_faults(const ReproduceOptions& options);    // beyond: NLOS outliers and dropouts
 
 }  // namespace dcoupling::experiments
