@@ -107,6 +107,7 @@ add_library(dcoupling_experiments
   experiments/experiment_support.cpp
   experiments/homing_experiments.cpp
   experiments/formation_experiments.cpp
+  experiments/formation_change_experiment.cpp
 )
 add_library(dcoupling::experiments ALIAS dcoupling_experiments)
 target_link_libraries(dcoupling_experiments PUBLIC dcoupling_plot PRIVATE $<BUILD_INTERFACE:dcoupling_warnings>)

@@ -263,11 +263,16 @@ int run_formation(const io::Scenario& scenario, const RunArgs& args) {
     // X_eq moved onto the final positions: the inverse of the Kabsch fit aligned = R X + t.
     const auto& fit = result.alignment;
     if (fit.rotation.size())
-      spec.target_outline = fit.rotation.transpose() * (problem.target().colwise() - fit.translation);
+      spec.target_outline =
+          fit.rotation.transpose() * (problem.target_in_force(result.shape).colwise() - fit.translation);
     out.write("trajectory.dat", observer.paths().text());
     out.write("error.dat", observer.values().text());
     figures.push_back(plot::path_figure(spec, observer.paths()));
-    figures.push_back(plot::value_figure("error", "Formation error W(t) after the best rigid alignment", "W", "error.dat",
+    figures.push_back(plot::value_figure("error",
+                                         problem.schedule.empty()
+                                             ? "Formation error W(t) after the best rigid alignment"
+                                             : "Formation error W(t) to the shape in force, after the best rigid alignment",
+                                         "W", "error.dat",
                                          "W(t)", observer.values()));
   }
   out.commit();
@@ -317,7 +322,12 @@ int check_formation(const io::Scenario& scenario, const std::string& path) {
   print_agent_model(problem.model);
   print_range_faults(f.noise);
   print_points("start", start);
-  std::cout << "  W(start) = " << formation_error(start, problem.target()) << ", simulation " << to_string(scenario.simulation.integrator)
+  if (!problem.schedule.empty()) {
+    std::cout << "  formation_schedule: " << problem.schedule.size() << " shapes, switching at t =";
+    for (const auto& phase : problem.schedule) std::cout << " " << phase.t;
+    std::cout << "; the prediction below is for the last shape (t = " << problem.schedule.back().t << ")\n";
+  }
+  std::cout << "  W(start) = " << formation_error(start, problem.target_in_force(0)) << ", simulation " << to_string(scenario.simulation.integrator)
             << " dt " << scenario.simulation.dt << " for " << scenario.simulation.duration << " ("
             << scenario.simulation.step_count() << " steps)\n";
   const auto prediction = predict_formation(problem, f, scenario.simulation);
@@ -423,11 +433,24 @@ int check_homing(const io::Scenario& scenario, const std::string& path) {
     std::cout << "  prediction for this run: " << to_string(prepared.prediction.sampled->verdict)
               << " (sampled data)\n";
   }
-  for (std::size_t k = 0; k < prepared.agents.size(); ++k) {
-    std::cout << "  agent " << k << " equilibrium [";
-    const auto& e = prepared.agents[k].equilibrium;
+  const auto print_vector = [](const Eigen::VectorXd& e) {
+    std::cout << "[";
     for (Eigen::Index i = 0; i < e.size(); ++i) std::cout << (i ? ", " : "") << e[i];
-    std::cout << "]\n";
+    std::cout << "]";
+  };
+  if (io::has_waypoints(prepared.agents))
+    std::cout << "  waypoints: the equilibrium is that of " << io::waypoints_prediction_note() << "\n";
+  for (std::size_t k = 0; k < prepared.agents.size(); ++k) {
+    std::cout << "  agent " << k << " equilibrium ";
+    print_vector(prepared.agents[k].equilibrium);
+    std::cout << "\n";
+    for (const auto& wp : prepared.agents[k].waypoints) {
+      std::cout << "    from t = " << wp.t << ": target ";
+      print_vector(wp.target);
+      std::cout << ", equilibrium ";
+      print_vector(wp.equilibrium);
+      std::cout << "\n";
+    }
   }
   warn_unstable(prepared.prediction, prepared.problem.model);
   print_warnings(io::homing_warnings(prepared, scenario.simulation));
@@ -455,7 +478,7 @@ nlohmann::json check_json(const io::Scenario& scenario) {
     out["conditioning"] = conditioning;
     const Eigen::MatrixXd start = formation_start(scenario.formation, scenario.seed);
     out["start"] = io::to_json_points(start);
-    out["initial_W"] = formation_error(start, problem.target());
+    out["initial_W"] = formation_error(start, problem.target_in_force(0));
     if (io::writes_agent_model(problem.model)) out["agent_model"] = io::agent_model_json(problem.model);
     if (const auto prediction = predict_formation(problem, scenario.formation, scenario.simulation)) {
       out["linearization"] = io::linearization_json(prediction->at_target);
@@ -464,6 +487,9 @@ nlohmann::json check_json(const io::Scenario& scenario) {
       out["warnings"] = io::formation_warnings(problem, prediction, scenario.simulation);
       io::add_range_faults_json(out, scenario.formation.noise);
       if (problem.control.sampled()) out["control"] = io::control_json(problem.control);
+      if (!problem.schedule.empty())
+        out["prediction"]["target"] = "the last shape of formation_schedule (t = " +
+                                      io::format_number(problem.schedule.back().t) + ")";
     } else {
       out["warnings"] = io::formation_warnings(problem, std::nullopt, scenario.simulation);
     }
@@ -474,6 +500,7 @@ nlohmann::json check_json(const io::Scenario& scenario) {
     out["conditioning"] = {{"condition_number", prepared.problem.estimator.gram_condition_number()}};
     out["anchor_condition_number"] = prepared.problem.estimator.gram_condition_number();
     out["prediction"] = io::prediction_json(prepared.prediction, prepared.agents, scenario.simulation);
+    if (io::has_waypoints(prepared.agents)) out["prediction"]["target"] = io::waypoints_prediction_note();
     if (io::writes_agent_model(prepared.problem.model))
       out["agent_model"] = io::agent_model_json(prepared.problem.model);
     out["warnings"] = io::homing_warnings(prepared, scenario.simulation);

@@ -125,7 +125,9 @@ std::string read_scenario_bytes(const std::string& path) {
 
 SweepSetup setup_sweep(const SweepArgs& args, const std::string& scenario_text, int threads) {
   const std::string name = args.scenario == "-" ? "<stdin>" : args.scenario;
-  const io::Scenario scenario = io::parse_scenario(io::load_yaml_text(scenario_text, name));
+  const io::YamlValue root = io::load_yaml_text(scenario_text, name);
+  const io::Scenario scenario = io::parse_scenario(root);
+  io::refuse_time_varying_targets(root, io::kSweepRefusesSchedules);
   SweepSetup setup;
   SweepSpec& spec = setup.spec;
   if (!args.rotations.empty()) spec.rotations_deg = parse_range(args.rotations, "--rotations");

@@ -24,12 +24,13 @@ std::vector<ExperimentResult> reproduce_all(const ReproduceOptions& options, std
                                     formation_translated_groups,
                                     formation_region_of_attraction,
                                     homing_steady_state_error,
-                                    homing_sampled_region};
+                                    homing_sampled_region,
+                                    formation_change};
   constexpr std::size_t count = std::size(experiments);
   // Experiments are independent (own folder, own seeds), and most of their wall time is
   // gnuplot rendering in a child process, so they run side by side. Longest first, so the
   // last to start is a short one; the log still lists them in the paper's order.
-  constexpr std::size_t longest_first[] = {0, 4, 5, 7, 1, 3, 2, 6};
+  constexpr std::size_t longest_first[] = {0, 4, 5, 7, 1, 3, 2, 8, 6};
   static_assert(std::size(longest_first) == count, "every experiment once in longest_first");
   std::vector<ExperimentResult> results(count);
   std::vector<double> seconds(count, 0.0);

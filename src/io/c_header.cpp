@@ -324,6 +324,7 @@ void expect_only(const YamlValue& map, std::initializer_list<std::string_view> k
 }  // namespace
 
 void check_exportable_keys(const YamlValue& root) {
+  refuse_time_varying_targets(root, "the exported header's targets are constants (export refuses rather than drop it)");
   // Read by the export, or left to the simulated world (where the anchors really are, the
   // starts, the measurement noise, the integrator): neither changes the controller's code.
   // Sampled-data control (control.period, control.delay) is exported (<prefix>_sampled_step);

@@ -183,8 +183,9 @@ nlohmann::json formation_summary(const Scenario& scenario, const FormationProble
                      {"controller", formation_controller_json(problem)},
                      {"initial_W", result.initial_W},
                      {"final_W", result.final_W},
-                     {"max_distance_error", max_distance_error(result.final_positions, problem.target())},
-                     {"target", to_json_points(problem.target())},
+                     {"max_distance_error",
+                      max_distance_error(result.final_positions, problem.target_in_force(result.shape))},
+                     {"target", to_json_points(problem.target_in_force(result.shape))},
                      {"start", to_json_points(start)},
                      {"final", to_json_points(result.final_positions)},
                      {"aligned", to_json_points(result.aligned)},
@@ -206,6 +207,18 @@ nlohmann::json formation_summary(const Scenario& scenario, const FormationProble
     out["linearization"] = linearization_json(prediction->at_target);
     out["prediction"] = formation_prediction_json(*prediction, scenario.simulation);
     if (const std::string note = problem.model.prediction_note(); !note.empty()) out["prediction"]["note"] = note;
+  }
+  if (!problem.schedule.empty()) {
+    // W, final_W, target and alignment are to the shape in force at the end; the prediction is the last shape's.
+    nlohmann::json shapes = nlohmann::json::array();
+    for (std::size_t i = 0; i < problem.schedule.size(); ++i)
+      shapes.push_back({{"t", problem.schedule[i].t},
+                        {"formation", to_json_points(problem.target_in_force(static_cast<int>(i)))}});
+    out["formation_schedule"] = shapes;
+    out["shape_in_force"] = result.shape;
+    if (out.contains("prediction"))
+      out["prediction"]["target"] = "the last shape of formation_schedule (t = " +
+                                    format_number(problem.schedule.back().t) + ")";
   }
   out["warnings"] = formation_warnings(problem, prediction, scenario.simulation);
   add_range_faults_json(out, f.noise);

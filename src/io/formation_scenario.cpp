@@ -81,16 +81,51 @@ FormationStart parse_start(const YamlValue& value, int n, int m, const AgentMode
   if (field.starts_with("start")) root.at("start").fail_message(e.what());
   if (field == "noise")
     if (const auto v = root.find("noise")) fail_at(*v, e);
+  if (const auto schedule = root.find("formation_schedule")) {
+    if (field == "formation_schedule") fail_at(*schedule, e);
+    schedule->fail_message(e.what());
+  }
   if (field == "formation") fail_at(root.at("formation"), e);
   root.at("formation").fail_message(e.what());
+}
+
+// formation_schedule: [{t, formation}, ...] replacing `formation`; every shape m agents in n-D.
+std::vector<FormationShape> parse_schedule(const YamlValue& value) {
+  if (!value.is_sequence() || value.node().size() == 0)
+    value.fail("a non-empty list of shapes {t: seconds, formation: [[x, y], ...]}");
+  std::vector<FormationShape> out;
+  const auto items = value.items();
+  for (std::size_t i = 0; i < items.size(); ++i) {
+    const YamlValue& item = items[i];
+    if (!item.is_map()) item.fail("a shape {t: seconds, formation: [[x, y], ...]}");
+    item.expect_keys({"t", "formation"});
+    FormationShape shape;
+    shape.t = parse_schedule_time(item, i, i == 0 ? 0.0 : out.back().t);
+    const YamlValue points = item.at("formation");
+    shape.formation = points.as_points(i == 0 ? -1 : static_cast<int>(out.front().formation.rows()), 2);
+    if (i > 0 && shape.formation.cols() != out.front().formation.cols())
+      throw InputError(points.location(), points.key_path(),
+                       std::to_string(out.front().formation.cols()) + " agents, as in formation_schedule[0]",
+                       std::to_string(shape.formation.cols()) + " agents");
+    out.push_back(std::move(shape));
+  }
+  return out;
 }
 
 }  // namespace
 
 FormationScenario parse_formation(const YamlValue& root) {
   FormationScenario s;
-  const YamlValue formation = root.at("formation");
-  s.formation = formation.as_points(-1, 2);
+  const auto schedule = root.find("formation_schedule");
+  if (schedule && root.find("formation"))
+    root.at("formation").fail_message("give either 'formation' or 'formation_schedule' (shapes over time), not both");
+  const YamlValue formation = schedule ? *schedule : root.at("formation");
+  if (schedule) {
+    s.schedule = parse_schedule(*schedule);
+    s.formation = s.schedule.back().formation;  // the prediction's X_eq
+  } else {
+    s.formation = formation.as_points(-1, 2);
+  }
   const int n = s.dimension(), m = s.agent_count();
   if (m > kMaxDistanceCoupledAgents)
     formation.fail("at most " + std::to_string(kMaxDistanceCoupledAgents) + " agents");

@@ -279,6 +279,17 @@ void add_range_faults_json(nlohmann::json& summary, const NoiseModel& noise) {
   if (summary.contains("prediction")) summary["prediction"]["scope"] = noise.prediction_scope();
 }
 
+bool has_waypoints(const std::vector<HomingAgent>& agents) {
+  for (const auto& a : agents)
+    if (!a.waypoints.empty()) return true;
+  return false;
+}
+
+std::string waypoints_prediction_note() {
+  return "the last waypoint of each agent: the loop matrix (C T^T) does not depend on the target, the "
+         "equilibrium does";
+}
+
 nlohmann::json homing_summary(const Scenario& scenario, const PreparedHoming& prepared, const HomingResult& result) {
   nlohmann::json agents = nlohmann::json::array();
   for (std::size_t k = 0; k < prepared.agents.size(); ++k) {
@@ -293,6 +304,16 @@ nlohmann::json homing_summary(const Scenario& scenario, const PreparedHoming& pr
                       {"steps", r.steps}});
     if (prepared.problem.model.dynamics == AgentDynamics::unicycle)
       agents.back()["heading"] = a.heading * (180.0 / 3.14159265358979323846);
+    if (!a.waypoints.empty()) {
+      // target / equilibrium: the last waypoint's (the prediction's); final_V is to the one in force at the end.
+      nlohmann::json waypoints = nlohmann::json::array();
+      for (const auto& wp : a.waypoints)
+        waypoints.push_back({{"t", wp.t}, {"target", to_json(wp.target)}, {"equilibrium", to_json(wp.equilibrium)}});
+      agents.back()["waypoints"] = waypoints;
+      const auto& now = a.waypoints[static_cast<std::size_t>(r.waypoint)];
+      agents.back()["in_force"] = {
+          {"waypoint", r.waypoint}, {"target", to_json(now.target)}, {"equilibrium", to_json(now.equilibrium)}};
+    }
   }
   nlohmann::json out = {{"task", "homing"},
           {"scenario", scenario.source},
@@ -311,6 +332,7 @@ nlohmann::json homing_summary(const Scenario& scenario, const PreparedHoming& pr
           {"warnings", homing_warnings(prepared, scenario.simulation)},
           {"agents", agents}};
   if (writes_agent_model(prepared.problem.model)) out["agent_model"] = agent_model_json(prepared.problem.model);
+  if (has_waypoints(prepared.agents)) out["prediction"]["target"] = waypoints_prediction_note();
   add_range_faults_json(out, scenario.homing.noise);
   if (prepared.problem.control.sampled()) out["control"] = control_json(prepared.problem.control);
   return out;

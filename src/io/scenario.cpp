@@ -101,6 +101,24 @@ Eigen::MatrixXd parse_agent_field(const std::vector<YamlValue>& agents, const ch
   root.at("anchors").fail_message(message);
 }
 
+// agents[k].waypoints: [{t, target}, ...] replacing `target`.
+std::vector<HomingWaypoint> parse_waypoints(const YamlValue& value, int n) {
+  if (!value.is_sequence() || value.node().size() == 0)
+    value.fail("a non-empty list of waypoints {t: seconds, target: [" + std::to_string(n) + " coordinates]}");
+  std::vector<HomingWaypoint> out;
+  const auto items = value.items();
+  for (std::size_t w = 0; w < items.size(); ++w) {
+    const YamlValue& item = items[w];
+    if (!item.is_map()) item.fail("a waypoint {t: seconds, target: [" + std::to_string(n) + " coordinates]}");
+    item.expect_keys({"t", "target"});
+    HomingWaypoint wp;
+    wp.t = parse_schedule_time(item, w, w == 0 ? 0.0 : out.back().t);
+    wp.target = item.at("target").as_vector(n);
+    out.push_back(std::move(wp));
+  }
+  return out;
+}
+
 HomingScenario parse_homing(const YamlValue& root) {
   HomingScenario s;
   const YamlValue anchors = root.at("anchors");
@@ -121,10 +139,19 @@ HomingScenario parse_homing(const YamlValue& root) {
   if (agents.empty()) agents_value.fail("a list of at least 1 agent {start, target}");
   if (static_cast<std::int64_t>(agents.size()) > kMaxAgents)
     agents_value.fail("at most " + std::to_string(kMaxAgents) + " agents");
-  for (const auto& a : agents) a.expect_keys({"start", "target", "heading"});
+  for (const auto& a : agents) a.expect_keys({"start", "target", "waypoints", "heading"});
   s.starts = parse_agent_field(agents, "start", n, nullptr);
   const Eigen::VectorXd origin = Eigen::VectorXd::Zero(n);
   s.targets = parse_agent_field(agents, "target", n, &origin);
+  for (std::size_t k = 0; k < agents.size(); ++k) {
+    const auto waypoints = agents[k].find("waypoints");
+    if (!waypoints) continue;
+    if (const auto target = agents[k].find("target"))
+      target->fail_message("give either 'target' or 'waypoints' (a time-varying target), not both");
+    s.waypoints.resize(agents.size());
+    s.waypoints[k] = parse_waypoints(*waypoints, n);
+    s.targets.col(static_cast<Eigen::Index>(k)) = s.waypoints[k].back().target;
+  }
   if (const auto model = root.find("agent_model")) s.model = parse_agent_model(*model, n);
   for (std::size_t k = 0; k < agents.size(); ++k)
     if (const auto heading = parse_heading(agents[k].find("heading"), s.model)) {
@@ -291,6 +318,29 @@ SimulationOptions parse_simulation(const YamlValue& value) {
   return o;
 }
 
+double parse_schedule_time(const YamlValue& item, std::size_t index, double previous) {
+  const YamlValue t = item.at("t");
+  const double v = t.as_number();
+  if (index == 0 && v != 0.0)
+    throw InputError(t.location(), t.key_path(), "0 (the first entry is in force from the start)", format_number(v));
+  if (index > 0 && !(v > previous))
+    throw InputError(t.location(), t.key_path(),
+                     "a time after the previous entry's t = " + format_number(previous) + " (strictly increasing)",
+                     format_number(v));
+  return v;
+}
+
+void refuse_time_varying_targets(const YamlValue& root, const std::string& why) {
+  if (!root.is_map()) return;
+  if (const auto schedule = root.find("formation_schedule"))
+    schedule->fail_message("a time-varying target (formation_schedule) is not supported here: " + why);
+  if (const auto agents = root.find("agents"); agents && agents->is_sequence())
+    for (const auto& agent : agents->items())
+      if (agent.is_map())
+        if (const auto waypoints = agent.find("waypoints"))
+          waypoints->fail_message("a time-varying target (waypoints) is not supported here: " + why);
+}
+
 SampledControl parse_control(const YamlValue& value, double dt) {
   if (value.is_null()) return {};  // `control:` with nothing: continuous, as without it
   if (!value.is_map()) value.fail("a mapping {period, delay}");
@@ -321,7 +371,7 @@ Scenario parse_scenario(const YamlValue& root) {
   if (!root.is_map()) root.fail("a mapping of scenario keys (task, anchors, ...)");
   if (!root.find("task")) {  // a near miss of 'task' gets its "did you mean" first
     root.expect_keys({"task", "name", "description", "anchors", "anchor_error", "controller", "agents", "formation",
-                      "start", "noise", "seed", "simulation", "agent_model", "control"});
+                      "formation_schedule", "start", "noise", "seed", "simulation", "agent_model", "control"});
     root.at("task");
   }
   Scenario s;
@@ -331,8 +381,8 @@ Scenario parse_scenario(const YamlValue& root) {
     root.expect_keys({"task", "name", "description", "anchors", "anchor_error", "controller", "agents", "noise", "seed",
                       "simulation", "agent_model", "control"});
   else
-    root.expect_keys({"task", "name", "description", "formation", "start", "controller", "noise", "seed", "simulation",
-                      "agent_model", "control"});
+    root.expect_keys({"task", "name", "description", "formation", "formation_schedule", "start", "controller", "noise",
+                      "seed", "simulation", "agent_model", "control"});
   if (auto v = root.find("seed")) s.seed = v->as_unsigned();
   if (auto v = root.find("simulation")) s.simulation = parse_simulation(*v);
   SampledControl control;

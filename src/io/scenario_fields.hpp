@@ -26,6 +26,9 @@ Eigen::MatrixXd parse_rotation(const YamlValue& value, int dimension);
 /// 'all', 'reference', {reference: k} or a list of pairs [i, j] over `anchor_count` anchors.
 /// `member` names what the indices count in messages: "anchor" (homing) or "agent" (formation).
 PairSet parse_pairs(const YamlValue& value, int anchor_count, const std::string& member = "anchor");
+/// The `t` of item `index` of a schedule (agents[].waypoints, formation_schedule): a finite
+/// number, 0 for the first item, strictly after `previous` for the others (located errors).
+double parse_schedule_time(const YamlValue& item, std::size_t index, double previous);
 /// The keys of task: formation (root is the whole scenario mapping).
 FormationScenario parse_formation(const YamlValue& root);
 

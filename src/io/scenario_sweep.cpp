@@ -9,6 +9,11 @@
 namespace dcoupling::io {
 
 ScenarioSweep make_scenario_sweep(const Scenario& scenario, bool sweep_rotation, bool sweep_perturbation) {
+  bool varying = scenario.task == Task::formation && !scenario.formation.schedule.empty();
+  for (const auto& w : scenario.homing.waypoints) varying = varying || (scenario.task == Task::homing && !w.empty());
+  if (varying)
+    throw std::invalid_argument(scenario.source + ": a time-varying target (agents[].waypoints, formation_schedule): " +
+                                kSweepRefusesSchedules);
   if (scenario.task == Task::formation) {
     const auto problem = std::make_shared<const FormationProblem>(prepare_formation(scenario.formation));
     const FormationScenario formation = scenario.formation;

@@ -37,7 +37,7 @@ Eigen::MatrixXd formation_start(const FormationScenario& s, std::uint64_t seed) 
   if (s.start.positions.size() > 0) return s.start.positions;
   const int n = s.dimension(), m = s.agent_count();
   Rng rng(seed, {kFormationStartStream});
-  Eigen::MatrixXd x = s.formation;
+  Eigen::MatrixXd x = s.initial_formation();
   for (int k = 0; k < m; ++k)
     for (int i = 0; i < n; ++i) x(i, k) += rng.uniform(-s.start.perturbation, s.start.perturbation);
   if (s.start.rotation.size() > 0) x = s.start.rotation * x;
@@ -59,11 +59,27 @@ FormationProblem prepare_formation(const FormationScenario& s) {
   if (s.start.headings.size() != 0 && s.start.headings.size() != s.agent_count())
     throw InvalidInput("start.heading", std::to_string(s.agent_count()) + " headings",
                        std::to_string(s.start.headings.size()));
-  if (s.law == FormationLaw::distance_coupled)
-    return {DistanceCoupledFormation(s.formation, s.gain, s.pairs), s.noise, true, s.model, s.start.headings,
-            s.control};
-  return {GradientFormation(s.formation, s.gradient_gain, s.edges), s.noise, true, s.model, s.start.headings,
-          s.control};
+  using Law = std::variant<DistanceCoupledFormation, GradientFormation>;
+  auto law_for = [&](const Eigen::MatrixXd& shape) -> Law {
+    if (s.law == FormationLaw::distance_coupled) return DistanceCoupledFormation(shape, s.gain, s.pairs);
+    return GradientFormation(shape, s.gradient_gain, s.edges);
+  };
+  FormationProblem problem{law_for(s.formation), s.noise, true, s.model, s.start.headings, s.control, {}};
+  // formation_schedule: each shape's policy matrices built once, here.
+  for (std::size_t i = 0; i < s.schedule.size(); ++i) {
+    const FormationShape& shape = s.schedule[i];
+    if (shape.formation.rows() != s.dimension() || shape.formation.cols() != s.agent_count())
+      throw InvalidInput("formation_schedule", {i},
+                         std::to_string(s.agent_count()) + " agents of " + std::to_string(s.dimension()) +
+                             " coordinates",
+                         shape_text(shape.formation));
+    try {
+      problem.schedule.push_back({shape.t, law_for(shape.formation)});
+    } catch (const std::invalid_argument& e) {
+      throw InvalidInput("formation_schedule", {i}, std::string("a valid shape (") + e.what() + ")");
+    }
+  }
+  return problem;
 }
 
 }  // namespace dcoupling

@@ -8,6 +8,7 @@
 
 #include "dcoupling/core/shape_text.hpp"
 #include "dcoupling/sim/integrator.hpp"
+#include "dcoupling/sim/schedule.hpp"
 
 namespace dcoupling {
 namespace {
@@ -50,62 +51,78 @@ struct GroupWorkspace {
 class DistanceCoupledDynamics {
  public:
   DistanceCoupledDynamics(const DistanceCoupledFormation& law, const FormationProblem& problem, GroupWorkspace& ws)
-      : law_(law), noise_(problem.noise), exact_(problem.exact_fast_path && problem.noise.is_ideal()), ws_(ws) {
+      : law_(&law), noise_(problem.noise), exact_(problem.exact_fast_path && problem.noise.is_ideal()), ws_(ws) {
+    // formation_schedule: every shape's law, and with dropouts its subset estimator, ready
+    // before the loop; a switch only moves the pointers.
+    laws_.push_back(&law);
+    for (const auto& phase : problem.schedule) laws_.push_back(&std::get<DistanceCoupledFormation>(phase.controller));
     if (noise_.dropout > 0.0) {
       // Dropouts: each agent estimates from the ranges that arrived, or holds (see
       // measured_formation_estimates); before a first estimate it holds x̃_k = x_eq,k (u_k = 0).
-      subsets_.emplace(law.estimator());
+      subsets_.reserve(laws_.size());
+      for (const auto* l : laws_) subsets_.emplace_back(l->estimator());
       subset_ws_.emplace(law.dimension(), law.agent_count());
       ws_.estimates = law.target();
     }
   }
   static constexpr bool has_estimates = true;
 
+  /// Shape `shape` of problem.schedule is in force from now on.
+  void switch_to(std::size_t shape) {
+    law_ = laws_[shape + 1];
+    subset_index_ = subsets_.empty() ? 0 : shape + 1;
+  }
   void estimate(const Eigen::MatrixXd& x) {
     if (exact_)
-      law_.estimate_exact(x, ws_.formation, ws_.estimates);
-    else if (subsets_)
-      measured_formation_estimates(law_, *subsets_, x, noise_, ws_.rngs.data(), ws_.formation, *subset_ws_,
-                                   ws_.estimates);
+      law_->estimate_exact(x, ws_.formation, ws_.estimates);
+    else if (!subsets_.empty())
+      measured_formation_estimates(*law_, subsets_[subset_index_], x, noise_, ws_.rngs.data(), ws_.formation,
+                                   *subset_ws_, ws_.estimates);
     else
-      measured_formation_estimates(law_, x, noise_, ws_.rngs.data(), ws_.formation, ws_.estimates);
+      measured_formation_estimates(*law_, x, noise_, ws_.rngs.data(), ws_.formation, ws_.estimates);
   }
   void operator()(const Eigen::MatrixXd& x, Eigen::MatrixXd& dx, int stage) {
     estimate(x);
     if (stage == 0) ws_.recorded_estimates = ws_.estimates;
-    law_.command(ws_.estimates, dx);
+    law_->command(ws_.estimates, dx);
   }
 
  private:
-  const DistanceCoupledFormation& law_;
+  const DistanceCoupledFormation* law_;
   const NoiseModel& noise_;
   bool exact_;
   GroupWorkspace& ws_;
-  std::optional<RangeSubsetEstimator> subsets_;
+  std::vector<const DistanceCoupledFormation*> laws_;  ///< the law given, then each scheduled shape's
+  std::vector<RangeSubsetEstimator> subsets_;
+  std::size_t subset_index_ = 0;
   std::optional<RangeSubsetWorkspace> subset_ws_;
 };
 
 class GradientDynamics {
  public:
   GradientDynamics(const GradientFormation& law, const FormationProblem& problem, GroupWorkspace& ws)
-      : law_(law), noise_(problem.noise), ws_(ws) {}
+      : law_(&law), noise_(problem.noise), ws_(ws) {
+    for (const auto& phase : problem.schedule) laws_.push_back(&std::get<GradientFormation>(phase.controller));
+  }
   static constexpr bool has_estimates = false;
 
+  void switch_to(std::size_t shape) { law_ = laws_[shape]; }
   void estimate(const Eigen::MatrixXd&) {}
   void operator()(const Eigen::MatrixXd& x, Eigen::MatrixXd& dx, int /*stage*/) {
     if (noise_.is_ideal()) {
-      law_.command(x, dx);
+      law_->command(x, dx);
       return;
     }
     // A dropped range is NaN: agent_command leaves that edge's term out for this sample.
     for (Eigen::Index k = 0; k < x.cols(); ++k) {
       measure_agent_distances(x, k, noise_, ws_.rngs[static_cast<std::size_t>(k)], ws_.formation.distances);
-      law_.agent_command(x, static_cast<int>(k), ws_.formation.distances, dx.col(k));
+      law_->agent_command(x, static_cast<int>(k), ws_.formation.distances, dx.col(k));
     }
   }
 
  private:
-  const GradientFormation& law_;
+  const GradientFormation* law_;
+  std::vector<const GradientFormation*> laws_;  ///< each scheduled shape's
   const NoiseModel& noise_;
   GroupWorkspace& ws_;
 };
@@ -113,7 +130,6 @@ class GradientDynamics {
 template <class Law>
 FormationResult run(Law law, const FormationProblem& problem, const Eigen::MatrixXd& start_state,
                     const SimulationOptions& options, GroupWorkspace& ws, FormationObserver* observer) {
-  const Eigen::MatrixXd& target = problem.target();
   const AgentModel& model = problem.model;
   const std::int64_t total_steps = options.step_count();
   const Eigen::Index m = start_state.cols();
@@ -156,7 +172,19 @@ FormationResult run(Law law, const FormationProblem& problem, const Eigen::Matri
   };
   FormationResult result;
   Eigen::MatrixXd x = start_state;
-  ws.aligner.set_reference(target);
+  // formation_schedule: the shape in force and each shape's first step (switching is an index bump).
+  std::vector<std::int64_t> switch_steps;
+  for (const auto& phase : problem.schedule) switch_steps.push_back(switch_step(phase.t, options.dt));
+  std::size_t in_force = 0;
+  const std::size_t last_shape = problem.schedule.empty() ? 0 : problem.schedule.size() - 1;
+  ws.aligner.set_reference(problem.target_in_force(0));
+  auto advance = [&](std::int64_t step) {
+    const std::size_t before = in_force;
+    while (in_force < last_shape && step >= switch_steps[in_force + 1]) ++in_force;
+    if (in_force == before) return;
+    law.switch_to(in_force);
+    ws.aligner.set_reference(problem.target_in_force(static_cast<int>(in_force)));
+  };
   auto error = [&](const Eigen::MatrixXd& positions) { return ws.aligner.formation_error_to_reference(positions); };
   auto emit = [&](double t, const Eigen::MatrixXd& state, const Eigen::MatrixXd& positions,
                   const Eigen::MatrixXd& estimates, double w) {
@@ -170,6 +198,7 @@ FormationResult run(Law law, const FormationProblem& problem, const Eigen::Matri
   auto finish = [&](RunStatus status, std::int64_t steps, const Eigen::MatrixXd& final_state,
                     const Eigen::MatrixXd& final_positions, double w, bool record) {
     finished = true;
+    result.shape = static_cast<int>(in_force);
     result.status = status;
     result.steps = steps;
     result.time = static_cast<double>(steps) * options.dt;
@@ -184,7 +213,8 @@ FormationResult run(Law law, const FormationProblem& problem, const Eigen::Matri
   points(x, ws.positions);
   double w = error(ws.positions);
   result.initial_W = w;
-  if (settle_value(w, x) < options.converged_below) finish(RunStatus::converged, 0, x, ws.positions, w, true);
+  if (in_force == last_shape && settle_value(w, x) < options.converged_below)
+    finish(RunStatus::converged, 0, x, ws.positions, w, true);
 
   for (std::int64_t step = 0; step < total_steps && !finished; ++step) {
     if (options.cancelled()) {
@@ -211,12 +241,13 @@ FormationResult run(Law law, const FormationProblem& problem, const Eigen::Matri
       continue;
     }
     points(x, ws.positions);
+    advance(done);  // W from here on is to the shape in force at t + dt
     const double next_w = error(ws.positions);
     if (!std::isfinite(next_w)) {  // first, so no infinite W is reported
       finish(RunStatus::diverged, step, ws.previous, ws.previous_positions, w, !record);
     } else if (ws.positions.cwiseAbs().maxCoeff() > options.diverged_above) {
       finish(RunStatus::diverged, done, x, ws.positions, next_w, true);
-    } else if (settle_value(next_w, x) < options.converged_below) {
+    } else if (in_force == last_shape && settle_value(next_w, x) < options.converged_below) {
       finish(RunStatus::converged, done, x, ws.positions, next_w, true);
     } else if (done == total_steps) {
       finish(RunStatus::max_time, done, x, ws.positions, next_w, true);
@@ -235,6 +266,12 @@ std::string_view to_string(FormationLaw law) {
 
 const Eigen::MatrixXd& FormationProblem::target() const {
   return std::visit([](const auto& law) -> const Eigen::MatrixXd& { return law.target(); }, controller);
+}
+
+const Eigen::MatrixXd& FormationProblem::target_in_force(int shape) const {
+  if (schedule.empty()) return target();
+  return std::visit([](const auto& law) -> const Eigen::MatrixXd& { return law.target(); },
+                    schedule.at(static_cast<std::size_t>(shape)).controller);
 }
 
 void measured_formation_estimates(const DistanceCoupledFormation& formation, const Eigen::MatrixXd& positions,
@@ -273,6 +310,17 @@ FormationResult simulate_formation(const FormationProblem& problem, const Eigen:
                                 " coordinates (" + std::to_string(n) + "x" + std::to_string(m) + "), got " +
                                 shape_text(start));
   if (!start.allFinite()) throw std::invalid_argument("start: expected finite coordinates");
+  for (std::size_t i = 0; i < problem.schedule.size(); ++i) {
+    const FormationPhase& phase = problem.schedule[i];
+    const std::string key = "formation_schedule[" + std::to_string(i) + "]";
+    const auto& shape = problem.target_in_force(static_cast<int>(i));
+    if (phase.controller.index() != problem.controller.index() || shape.rows() != n || shape.cols() != m)
+      throw std::invalid_argument(key + ": expected the law of the scenario and " + std::to_string(m) +
+                                  " agents of " + std::to_string(n) + " coordinates, got " + shape_text(shape));
+    if (i == 0 ? phase.t != 0.0 : !(phase.t > problem.schedule[i - 1].t) || !std::isfinite(phase.t))
+      throw std::invalid_argument(key + ".t: expected " + (i == 0 ? std::string("0") : "a time after the previous") +
+                                  ", got " + std::to_string(phase.t));
+  }
 
   const AgentModel& model = problem.model;
   model.validate(n);
@@ -288,13 +336,15 @@ FormationResult simulate_formation(const FormationProblem& problem, const Eigen:
   FormationResult result = std::visit(
       [&](const auto& law) {
         using Law = std::decay_t<decltype(law)>;
+        // With a schedule the first shape's law starts.
+        const Law& first = problem.schedule.empty() ? law : std::get<Law>(problem.schedule.front().controller);
         if constexpr (std::is_same_v<Law, DistanceCoupledFormation>)
-          return run(DistanceCoupledDynamics(law, problem, ws), problem, state, options, ws, observer);
+          return run(DistanceCoupledDynamics(first, problem, ws), problem, state, options, ws, observer);
         else
-          return run(GradientDynamics(law, problem, ws), problem, state, options, ws, observer);
+          return run(GradientDynamics(first, problem, ws), problem, state, options, ws, observer);
       },
       problem.controller);
-  ws.aligner.align(result.final_positions, problem.target());
+  ws.aligner.align(result.final_positions, problem.target_in_force(result.shape));
   result.alignment = ws.aligner.alignment();
   result.aligned = result.alignment.apply(result.final_positions);
   return result;

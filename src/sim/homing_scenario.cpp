@@ -31,6 +31,19 @@ PreparedHoming prepare_homing(const HomingScenario& scenario) {
     const Eigen::VectorXd target = scenario.targets.col(k);
     agents.push_back({scenario.starts.col(k), target, predicted_equilibrium(prediction, scenario.world_T_anchor, target),
                       scenario.headings.size() > 0 ? scenario.headings[k] : 0.0});
+    if (static_cast<std::size_t>(k) < scenario.waypoints.size() && !scenario.waypoints[k].empty()) {
+      // The loop does not depend on the target (C T^T); each waypoint has its own equilibrium.
+      auto& agent = agents.back();
+      agent.waypoints = scenario.waypoints[k];
+      for (auto& wp : agent.waypoints) {
+        if (wp.target.size() != scenario.dimension())
+          throw InvalidInput("agents", {static_cast<std::size_t>(k)},
+                             "waypoint targets of " + std::to_string(scenario.dimension()) + " coordinates");
+        wp.equilibrium = predicted_equilibrium(prediction, scenario.world_T_anchor, wp.target);
+      }
+      agent.target = agent.waypoints.back().target;
+      agent.equilibrium = agent.waypoints.back().equilibrium;
+    }
   }
   return {HomingProblem{std::move(estimator), std::move(true_anchors), std::move(controller), scenario.noise,
                         scenario.model, scenario.control},

@@ -8,6 +8,7 @@
 #include "dcoupling/core/random.hpp"
 #include "dcoupling/estimation/range_subset_estimator.hpp"
 #include "dcoupling/sim/integrator.hpp"
+#include "dcoupling/sim/schedule.hpp"
 
 namespace dcoupling {
 namespace {
@@ -22,6 +23,11 @@ struct AgentWorkspace {
   bool active = true;
   RangeSubsetWorkspace subset{1, 1};  ///< dropouts: sized for (n, p) before the loop
   Eigen::MatrixXd issued{};  // sampled data: the commands of the last d + 1 samples, a ring (n x (d + 1))
+  // Waypoints: the one in force and the first step of each (precomputed: a switch is an index bump).
+  const Eigen::VectorXd* target = nullptr;
+  const Eigen::VectorXd* equilibrium = nullptr;
+  std::size_t in_force = 0;
+  std::vector<std::int64_t> switch_steps{};
 };
 
 void check_sizes(const HomingProblem& problem, const std::vector<HomingAgent>& agents) {
@@ -42,6 +48,16 @@ void check_sizes(const HomingProblem& problem, const std::vector<HomingAgent>& a
                                   std::to_string(n) + " coordinates");
     if (!std::isfinite(a.heading))
       throw std::invalid_argument("agents[" + std::to_string(k) + "]: expected a finite heading");
+    for (std::size_t w = 0; w < a.waypoints.size(); ++w) {
+      const auto& wp = a.waypoints[w];
+      const std::string key = "agents[" + std::to_string(k) + "].waypoints[" + std::to_string(w) + "]";
+      if (wp.target.size() != n || wp.equilibrium.size() != n)
+        throw std::invalid_argument(key + ": expected a target and equilibrium of " + std::to_string(n) +
+                                    " coordinates");
+      if (w == 0 ? wp.t != 0.0 : !(wp.t > a.waypoints[w - 1].t) || !std::isfinite(wp.t))
+        throw std::invalid_argument(key + ".t: expected " + (w == 0 ? std::string("0") : "a time after the previous") +
+                                    ", got " + std::to_string(wp.t));
+    }
   }
 }
 
@@ -66,12 +82,19 @@ HomingResult simulate_homing(const HomingProblem& problem, const std::vector<Hom
     AgentWorkspace ws{model.initial_state(agents[k].start, agents[k].heading), {}, Eigen::VectorXd(p),
                       Eigen::VectorXd(n), Eigen::VectorXd(n), Eigen::VectorXd(n), Eigen::VectorXd(n),
                       Eigen::VectorXd(columns), {}, {}, Rng(seed, {k}), true};
+    ws.target = &agents[k].target;
+    ws.equilibrium = &agents[k].equilibrium;
+    if (!agents[k].waypoints.empty()) {
+      ws.target = &agents[k].waypoints[0].target;
+      ws.equilibrium = &agents[k].waypoints[0].equilibrium;
+      for (const auto& wp : agents[k].waypoints) ws.switch_steps.push_back(switch_step(wp.t, options.dt));
+    }
     ws.previous.resizeLike(ws.x);
     ws.final_state.resizeLike(ws.x);
     ws.integrator.resize_like(ws.x);
     // Dropouts: until a first estimate, the held estimate is the target (command u = 0).
     if (problem.noise.dropout > 0.0) {
-      ws.estimate = agents[k].target;
+      ws.estimate = *ws.target;
       ws.subset = RangeSubsetWorkspace(n, p);
     }
     ws.issued = Eigen::MatrixXd::Zero(n, problem.control.delay + 1);
@@ -81,10 +104,23 @@ HomingResult simulate_homing(const HomingProblem& problem, const std::vector<Hom
 
   std::vector<std::size_t> pending_final;
   pending_final.reserve(agents.size());
-  // V = |p - x*|^2 at the ranging point of `state` (left in ws.point).
-  auto lyapunov = [&](std::size_t k, AgentWorkspace& ws, const Eigen::VectorXd& state) {
+  // V = |p - x*|^2 at the ranging point of `state` (left in ws.point), x* of the target in force.
+  auto lyapunov = [&](std::size_t, AgentWorkspace& ws, const Eigen::VectorXd& state) {
     model.ranging_point(state, ws.point);
-    return (ws.point - agents[k].equilibrium).squaredNorm();
+    return (ws.point - *ws.equilibrium).squaredNorm();
+  };
+  // Waypoints: bump to the last one whose first step is <= step (no allocation).
+  auto advance = [&](std::size_t k, AgentWorkspace& ws, std::int64_t step) {
+    const auto& waypoints = agents[k].waypoints;
+    while (ws.in_force + 1 < waypoints.size() && step >= ws.switch_steps[ws.in_force + 1]) ++ws.in_force;
+    if (!waypoints.empty()) {
+      ws.target = &waypoints[ws.in_force].target;
+      ws.equilibrium = &waypoints[ws.in_force].equilibrium;
+    }
+  };
+  // Convergence counts once the last waypoint is in force (an agent at rest on waypoint 0 still has to move).
+  auto last_in_force = [&](std::size_t k, const AgentWorkspace& ws) {
+    return ws.in_force + 1 >= agents[k].waypoints.size();
   };
   // Dropouts: the estimate from the ranges that arrived; with too few it is left as it
   // was, so the command (C (x̃ - x_eq)) is the last one: the agent holds it.
@@ -109,6 +145,8 @@ HomingResult simulate_homing(const HomingProblem& problem, const std::vector<Hom
     out.status = status;
     out.steps = steps;
     out.time = static_cast<double>(steps) * options.dt;
+    advance(k, ws, steps);
+    out.waypoint = static_cast<int>(ws.in_force);
     ws.final_state = final_state;
     out.final_V = lyapunov(k, ws, final_state);
     out.final_position = ws.point;
@@ -138,7 +176,8 @@ HomingResult simulate_homing(const HomingProblem& problem, const std::vector<Hom
 
   std::size_t active = agents.size();
   for (std::size_t k = 0; k < agents.size(); ++k) {
-    if (settle_value(lyapunov(k, work[k], work[k].x), work[k].x) < options.converged_below) {
+    if (last_in_force(k, work[k]) &&
+        settle_value(lyapunov(k, work[k], work[k].x), work[k].x) < options.converged_below) {
       finish(k, RunStatus::converged, 0, work[k].x);
       --active;
     }
@@ -156,7 +195,8 @@ HomingResult simulate_homing(const HomingProblem& problem, const std::vector<Hom
     for (std::size_t k = 0; k < agents.size(); ++k) {
       AgentWorkspace& ws = work[k];
       if (!ws.active) continue;
-      const Eigen::VectorXd& target = agents[k].target;
+      advance(k, ws, step);
+      const Eigen::VectorXd& target = *ws.target;
       if (sampled && step % per_period == 0) {
         const std::int64_t sample = step / per_period;
         model.ranging_point(ws.x, ws.point);
@@ -186,12 +226,13 @@ HomingResult simulate_homing(const HomingProblem& problem, const std::vector<Hom
       }
 
       const std::int64_t done = step + 1;
+      advance(k, ws, done);
       const double V = lyapunov(k, ws, ws.x);
       if (!ws.x.allFinite() || !std::isfinite(V)) {
         finish(k, RunStatus::diverged, step, ws.previous);
       } else if (ws.point.norm() > options.diverged_above) {
         finish(k, RunStatus::diverged, done, ws.x);
-      } else if (settle_value(V, ws.x) < options.converged_below) {
+      } else if (last_in_force(k, ws) && settle_value(V, ws.x) < options.converged_below) {
         finish(k, RunStatus::converged, done, ws.x);
       } else if (done == total_steps) {
         finish(k, RunStatus::max_time, done, ws.x);

@@ -289,3 +289,37 @@ TEST(FormationNoAllocation, SampledStepLoopEveryAgentModelBothLaws) {
               << "step " << i << " " << to_string(model.dynamics) << " " << to_string(law) << (noisy ? " noisy" : "");
       }
 }
+
+// formation_schedule: the switch (law pointers, Kabsch reference, per-shape subset
+// estimators built before the loop) allocates nothing; the switch is at step 20 of 50.
+TEST(FormationNoAllocation, ScheduleSwitchAllocatesNothing) {
+  SKIP_WITHOUT_COUNTER();
+  NoiseModel dropouts = NoiseModel::uniform(0.05);
+  dropouts.dropout = 0.2;
+  for (FormationLaw law : {FormationLaw::distance_coupled, FormationLaw::gradient})
+    for (const NoiseModel& noise : {NoiseModel::exact(), NoiseModel::uniform(0.1), dropouts})
+      for (Integrator integrator : {Integrator::euler, Integrator::rk4}) {
+        FormationScenario s;
+        Eigen::MatrixXd second = ring(2, 6);
+        second.row(0) *= 1.5;
+        s.schedule = {{0.0, ring(2, 6)}, {0.2, second}};
+        s.formation = second;
+        s.law = law;
+        s.gain = -5.0 * Eigen::MatrixXd::Identity(2, 2);
+        s.gradient_gain = 0.001;
+        s.start.perturbation = 1.0;
+        s.noise = noise;
+        SimulationOptions o;
+        o.integrator = integrator;
+        o.dt = 0.01;
+        o.duration = 0.5;
+        o.converged_below = 0.0;
+        AllocationProbe probe(100);
+        const FormationResult r = simulate_formation(prepare_formation(s), formation_start(s, 1), o, 1, &probe);
+        ASSERT_EQ(r.shape, 1);
+        ASSERT_EQ(probe.counts.size(), 51u);
+        for (std::size_t i = 1; i + 1 < probe.counts.size(); ++i)
+          ASSERT_EQ(probe.counts[i] - probe.counts[i - 1], 0)
+              << "step " << i << " " << to_string(law) << " " << noise.name() << " " << to_string(integrator);
+      }
+}

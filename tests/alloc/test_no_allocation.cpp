@@ -15,7 +15,7 @@ using dcoupling::testing::allocation_count;
 namespace {
 
 std::size_t homing_allocations(double duration, Integrator integrator, NoiseModel noise,
-                               const AgentModel& model = {}) {
+                               const AgentModel& model = {}, bool waypoints = false) {
   HomingScenario s;
   s.believed_anchors.resize(2, 4);
   s.believed_anchors << -5, 5, 0, 1, -5, -5, 5, 2;
@@ -26,6 +26,11 @@ std::size_t homing_allocations(double duration, Integrator integrator, NoiseMode
   s.targets = Eigen::MatrixXd::Zero(2, 3);
   s.noise = noise;
   s.model = model;
+  // Waypoints: every switch happens within the first second (so inside both runs compared).
+  if (waypoints)
+    s.waypoints = {{{0.0, Eigen::Vector2d(0, 0), {}}, {0.3, Eigen::Vector2d(1, 2), {}}},
+                   {},
+                   {{0.0, Eigen::Vector2d(1, 0), {}}, {0.25, Eigen::Vector2d(-1, 0), {}}, {0.6, Eigen::Vector2d(2, 2), {}}}};
   const PreparedHoming prepared = prepare_homing(s);
   SimulationOptions o;
   o.integrator = integrator;
@@ -169,4 +174,15 @@ TEST(NoAllocation, SampledHomingStepLoopEveryAgentModel) {
         EXPECT_EQ(sampled_homing_allocations(2.0, integrator, model, control),
                   sampled_homing_allocations(1.0, integrator, model, control))
             << to_string(model.dynamics) << " " << to_string(integrator) << " delay " << control.delay;
+}
+
+// agents[].waypoints: a switch is an index bump, no allocation (N steps vs 2N steps).
+TEST(NoAllocation, HomingWaypointSwitchesAllocateNothing) {
+  if (!dcoupling::testing::allocation_counting()) GTEST_SKIP() << "malloc cannot be counted in this build";
+  NoiseModel faults = NoiseModel::gaussian(0.1);
+  faults.dropout = 0.3;
+  for (Integrator integrator : {Integrator::euler, Integrator::rk4})
+    for (NoiseModel noise : {NoiseModel::exact(), faults})
+      EXPECT_EQ(homing_allocations(2.0, integrator, noise, {}, true), homing_allocations(1.0, integrator, noise, {}, true))
+          << to_string(integrator) << " " << noise.name();
 }

@@ -74,5 +74,6 @@ ExperimentResult formation_translated_groups(const ReproduceOptions& options);  
 ExperimentResult formation_region_of_attraction(const ReproduceOptions& options); // 6 (+ gradient baseline)
 ExperimentResult homing_steady_state_error(const ReproduceOptions& options); // beyond: error vs eps
 ExperimentResult homing_sampled_region(const ReproduceOptions& options);     // beyond: sampled data, period x delay
+ExperimentResult formation_change(const ReproduceOptions& options);          // beyond: formation_schedule, 2 shapes
 
 }  // namespace dcoupling::experiments

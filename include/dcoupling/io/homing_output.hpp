@@ -107,6 +107,9 @@ nlohmann::json agent_model_json(const AgentModel& model);
 /// prediction's "scope" (the prediction is for the noise-free loop); nothing without them,
 /// so such summaries keep their bytes.
 void add_range_faults_json(nlohmann::json& summary, const NoiseModel& noise);
+/// agents[].waypoints: any agent has a time-varying target; the prediction's wording for it.
+bool has_waypoints(const std::vector<HomingAgent>& agents);
+std::string waypoints_prediction_note();
 nlohmann::json homing_summary(const Scenario& scenario, const PreparedHoming& prepared, const HomingResult& result);
 
 }  // namespace dcoupling::io

@@ -29,4 +29,8 @@ struct Scenario {
 Scenario load_scenario(const std::string& path);
 Scenario parse_scenario(const YamlValue& root);
 
+/// A located InputError at the first time-varying target (formation_schedule, agents[k].waypoints),
+/// saying `why` that verb does not take one; nothing when the scenario has none.
+void refuse_time_varying_targets(const YamlValue& root, const std::string& why);
+
 }  // namespace dcoupling::io

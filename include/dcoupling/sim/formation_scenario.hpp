@@ -23,8 +23,14 @@ struct FormationStart {
   Eigen::VectorXd headings;     ///< unicycle: θ_k(0), radians, m entries (empty: all 0)
 };
 
+/// One entry of formation_schedule: X_eq in force from t.
+struct FormationShape {
+  double t = 0.0;
+  Eigen::MatrixXd formation;  ///< n x m
+};
+
 struct FormationScenario {
-  Eigen::MatrixXd formation;  ///< X_eq, n x m, one agent per column
+  Eigen::MatrixXd formation;  ///< X_eq, n x m, one agent per column (with a schedule: the last shape)
   FormationLaw law = FormationLaw::distance_coupled;
   Eigen::MatrixXd gain;       ///< distance-coupled: C, n x n (C = alpha I, alpha < 0)
   double gradient_gain = 0.0; ///< gradient: k > 0
@@ -34,7 +40,12 @@ struct FormationScenario {
   NoiseModel noise;
   AgentModel model;  ///< the agents' body (default: the paper's single integrator)
   SampledControl control;  ///< control.period / control.delay (default: continuous)
+  /// formation_schedule (empty: `formation` throughout); schedule[0].t = 0, the start is
+  /// generated around schedule[0].formation, the prediction is for the last shape.
+  std::vector<FormationShape> schedule;
 
+  /// The shape in force at t = 0 (what a generated start perturbs).
+  const Eigen::MatrixXd& initial_formation() const { return schedule.empty() ? formation : schedule.front().formation; }
   int dimension() const { return static_cast<int>(formation.rows()); }
   int agent_count() const { return static_cast<int>(formation.cols()); }
 };

@@ -7,6 +7,7 @@
 #include <cstdint>
 #include <string_view>
 #include <variant>
+#include <vector>
 
 #include "dcoupling/control/formation_controller.hpp"
 #include "dcoupling/control/gradient_formation.hpp"
@@ -28,6 +29,12 @@ std::string_view to_string(FormationLaw law);
 /// list, so both laws see the same measurement errors.
 inline constexpr std::uint64_t kFormationNoiseStream = 2;
 
+/// One shape of a formation_schedule: its law (policy matrices built once) in force from t.
+struct FormationPhase {
+  double t = 0.0;
+  std::variant<DistanceCoupledFormation, GradientFormation> controller;
+};
+
 /// The constant description of a formation run (the "model").
 struct FormationProblem {
   std::variant<DistanceCoupledFormation, GradientFormation> controller;
@@ -38,12 +45,19 @@ struct FormationProblem {
   AgentModel model{};              ///< the agents' body
   Eigen::VectorXd start_headings{};  ///< unicycle: θ_k(0), radians, m entries (empty: all 0)
   SampledControl control{};          ///< sampled-data control with delay (default: continuous)
+  /// formation_schedule: every shape's law (the same law, m and n), schedule[0].t = 0, times
+  /// strictly increasing; the shape in force at t is the last with t_k <= t (switch_step,
+  /// sim/schedule.hpp). `controller` is then the last shape's (predictions are for it).
+  /// Empty: `controller` throughout.
+  std::vector<FormationPhase> schedule{};
 
   FormationLaw law() const {
     return std::holds_alternative<DistanceCoupledFormation>(controller) ? FormationLaw::distance_coupled
                                                                         : FormationLaw::gradient;
   }
   const Eigen::MatrixXd& target() const;
+  /// X_eq of schedule[shape] (target() without a schedule).
+  const Eigen::MatrixXd& target_in_force(int shape) const;
   int dimension() const { return static_cast<int>(target().rows()); }
   int agent_count() const { return static_cast<int>(target().cols()); }
 };
@@ -54,6 +68,7 @@ struct FormationResult {
   double time = 0.0;
   double initial_W = 0.0;
   double final_W = 0.0;
+  int shape = 0;                    ///< formation_schedule: the shape in force at the end (W is to it)
   Eigen::MatrixXd final_positions;  ///< n x m, the last finite state
   RigidAlignment alignment;         ///< Kabsch of the final positions onto X_eq
   Eigen::MatrixXd aligned;          ///< Ψ X + ψ 1^T: the final formation in X_eq's frame

@@ -24,11 +24,21 @@ struct HomingProblem {
   SampledControl control{};  ///< sampled-data control with delay (default: continuous)
 };
 
+/// A target in force from time t (agents[].waypoints), with its predicted equilibrium.
+struct HomingWaypoint {
+  double t = 0.0;
+  Eigen::VectorXd target;       ///< x_eq in the anchor frame
+  Eigen::VectorXd equilibrium;  ///< predicted x* for this target
+};
+
 struct HomingAgent {
   Eigen::VectorXd start;
-  Eigen::VectorXd target;       ///< x_eq in the anchor frame
-  Eigen::VectorXd equilibrium;  ///< predicted x*: V = |x - x*|^2
+  Eigen::VectorXd target;       ///< x_eq in the anchor frame (with waypoints: the last one's)
+  Eigen::VectorXd equilibrium;  ///< predicted x*: V = |x - x*|^2 (with waypoints: the last one's)
   double heading = 0.0;         ///< unicycle: θ(0), radians
+  /// Time-varying target: waypoints[0].t = 0, times strictly increasing; the one in force at
+  /// t is the last with t_k <= t (switch_step, sim/schedule.hpp). Empty: `target` throughout.
+  std::vector<HomingWaypoint> waypoints{};
 };
 
 struct HomingAgentResult {
@@ -37,6 +47,7 @@ struct HomingAgentResult {
   RunStatus status = RunStatus::max_time;
   std::int64_t steps = 0;
   double time = 0.0;
+  int waypoint = 0;  ///< the waypoint in force at the end (final_V is measured to it); 0 without
 };
 
 struct HomingResult {
@@ -60,7 +71,8 @@ class HomingObserver {
 
 /// Runs every agent in lockstep until each converged, diverged, or the duration ran out.
 /// An agent converges when V (plus |v|^2 for a double integrator: it must also stop) falls
-/// below converged_below; it diverges when its ranging point leaves the diverged_above ball.
+/// below converged_below, V measured to the equilibrium of the waypoint in force (an agent
+/// converges only once its last waypoint is in force); it diverges when its ranging point leaves the diverged_above ball.
 /// Agent k's noise comes from Rng(seed, {k}) alone. Throws std::invalid_argument on
 /// inconsistent sizes or invalid options.
 HomingResult simulate_homing(const HomingProblem& problem, const std::vector<HomingAgent>& agents,
