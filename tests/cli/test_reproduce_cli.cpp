@@ -105,6 +105,18 @@ TEST(ReproduceCli, HomingNumbersAgreeWithThePaper) {
   EXPECT_NEAR(sampled["numbers"]["boundary"][0]["largest_stable_period"].get<double>(), 0.4, 1e-6);
   EXPECT_NEAR(sampled["numbers"]["boundary"][1]["largest_stable_period"].get<double>(), 0.2, 1e-6);
   EXPECT_GT(read_file(reproduced() / "8-sampled-data-region" / "sampled_region.csv").size(), 100u);
+  // Beyond the paper: a formation change; both laws reach the second shape, W jumps at the switch.
+  const auto change = experiment("11-formation-change");
+  EXPECT_TRUE(change["agrees"]) << change["finding"];
+  for (const char* law : {"distance_coupled", "gradient"}) {
+    EXPECT_EQ(change["numbers"][law]["shape_in_force"], 1) << law;
+    EXPECT_GT(change["numbers"][law]["W_after_switch"].get<double>(), 1.0) << law;
+    EXPECT_LT(change["numbers"][law]["W_before_switch"].get<double>(), 0.1) << law;
+    EXPECT_LT(change["numbers"][law]["final_W"].get<double>(), 1e-3) << law;
+  }
+  EXPECT_EQ(read_file(reproduced() / "11-formation-change" / "metrics_gradient.csv").rfind("t,W\n", 0), 0u);
+  EXPECT_EQ(read_file(reproduced() / "11-formation-change" / "trajectory_distance_coupled.csv").rfind("t,agent,x,y", 0),
+            0u);
 }
 
 TEST(ReproduceCli, SameSeedGivesTheSameBytesWhateverTheThreadCount) {
@@ -153,6 +165,6 @@ TEST(ReproduceCli, FormationNumbersAgreeWithThePaper) {
   EXPECT_EQ(csv.find("stable,unstable\n"), std::string::npos) << csv;  // gradient column never unstable
   EXPECT_NE(csv.find("\n180,"), std::string::npos);
   const auto report = nlohmann::json::parse(read_file(reproduced() / "report.json"));
-  EXPECT_EQ(report["experiments"].size(), 8u);
+  EXPECT_EQ(report["experiments"].size(), 9u);
   for (const auto& e : report["experiments"]) EXPECT_TRUE(e["agrees"]) << e["id"] << ": " << e["finding"];
 }

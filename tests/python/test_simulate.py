@@ -170,3 +170,26 @@ def test_unicycle_heading_and_single_integrator_has_no_states():
     assert abs(r.states[-1, 0, 0] - 90) > 1
     plain = dcoupling.simulate(dcoupling.scenario_from_dict(homing_dict()))
     assert plain.states is None and plain.state_names == []
+
+
+def test_homing_waypoints_switch_the_target_in_force():
+    """agents[].waypoints through scenario_from_dict: the numpy Euler oracle switches target at t = 0.5."""
+    d = homing_dict(agents=[{"start": [3, 4], "waypoints": [{"t": 0, "target": [0, 0]}, {"t": 0.5, "target": [2, 1]}]}])
+    s = dcoupling.scenario_from_dict(d)
+    r = dcoupling.simulate(s)
+    believed = np.array(d["anchors"], dtype=float)
+    true = believed @ rotation(30).T + np.array([1.0, -2.0])
+    C, dt = -2.0 * np.eye(2), 0.01
+    waypoints = r.summary["agents"][0]["waypoints"]
+    assert [w["t"] for w in waypoints] == [0.0, 0.5]
+    assert r.summary["agents"][0]["in_force"]["waypoint"] == 1
+    x = np.array([3.0, 4.0])
+    for i in range(r.steps + 1):
+        k = 1 if i >= 50 else 0
+        target = np.array(waypoints[k]["target"])
+        equilibrium = np.array(waypoints[k]["equilibrium"])
+        np.testing.assert_allclose(r.positions[i, 0], x, rtol=1e-10, atol=1e-10)
+        assert r.metric[i, 0] == pytest.approx(np.sum((x - equilibrium) ** 2), rel=1e-9, abs=1e-12)
+        x = x + dt * C @ (ls_estimate(believed, np.linalg.norm(true - x, axis=1)) - target)
+    # V jumps at the switch: the equilibrium moved, the agent did not.
+    assert r.metric[50, 0] > 10 * r.metric[49, 0]
