@@ -228,7 +228,7 @@ TEST(Schedule, FormationScheduleMatchesALiteralLoopAcrossTheSwitch) {
     for (int step = 0; step <= 600; ++step) {
       const Eigen::MatrixXd& shape = step >= 200 ? triangle_shape() : square_shape();
       const auto& row = rows.rows[static_cast<std::size_t>(step)];
-      ASSERT_EIGEN_NEAR(row.positions, X, 1e-11) << "step " << step;
+      ASSERT_EIGEN_NEAR(row.positions, X, 1e-12) << "step " << step;
       ASSERT_NEAR(row.W, formation_error(X, shape), 1e-9) << "step " << step;
       X += o.dt * (law == FormationLaw::distance_coupled ? literal_distance_coupled(X, shape, s.gain)
                                                          : literal_gradient(X, shape, s.gradient_gain));
