@@ -69,14 +69,14 @@ FormationProblem prepare_formation(const FormationScenario& s) {
   for (std::size_t i = 0; i < s.schedule.size(); ++i) {
     const FormationShape& shape = s.schedule[i];
     if (shape.formation.rows() != s.dimension() || shape.formation.cols() != s.agent_count())
-      throw InvalidInput("formation_schedule", {i},
+      throw InvalidInput("formation_schedule", std::vector<std::size_t>{i},
                          std::to_string(s.agent_count()) + " agents of " + std::to_string(s.dimension()) +
                              " coordinates",
                          shape_text(shape.formation));
     try {
       problem.schedule.push_back({shape.t, law_for(shape.formation)});
     } catch (const std::invalid_argument& e) {
-      throw InvalidInput("formation_schedule", {i}, std::string("a valid shape (") + e.what() + ")");
+      throw InvalidInput("formation_schedule", std::vector<std::size_t>{i}, std::string("a valid shape (") + e.what() + ")");
     }
   }
   return problem;

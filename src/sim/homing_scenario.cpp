@@ -37,7 +37,7 @@ PreparedHoming prepare_homing(const HomingScenario& scenario) {
       agent.waypoints = scenario.waypoints[k];
       for (auto& wp : agent.waypoints) {
         if (wp.target.size() != scenario.dimension())
-          throw InvalidInput("agents", {static_cast<std::size_t>(k)},
+          throw InvalidInput("agents", std::vector<std::size_t>{static_cast<std::size_t>(k)},
                              "waypoint targets of " + std::to_string(scenario.dimension()) + " coordinates");
         wp.equilibrium = predicted_equilibrium(prediction, scenario.world_T_anchor, wp.target);
       }
