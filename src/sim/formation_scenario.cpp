@@ -64,8 +64,8 @@ FormationProblem prepare_formation(const FormationScenario& s) {
     if (s.law == FormationLaw::distance_coupled) return DistanceCoupledFormation(shape, s.gain, s.pairs);
     return GradientFormation(shape, s.gradient_gain, s.edges);
   };
-  FormationProblem problem{law_for(s.formation), s.noise, true, s.model, s.start.headings, s.control, {}};
-  // formation_schedule: each shape's policy matrices built once, here.
+  // formation_schedule: each shape's policy matrices built once, here; the last is `controller`.
+  std::vector<FormationPhase> phases;
   for (std::size_t i = 0; i < s.schedule.size(); ++i) {
     const FormationShape& shape = s.schedule[i];
     if (shape.formation.rows() != s.dimension() || shape.formation.cols() != s.agent_count())
@@ -74,12 +74,13 @@ FormationProblem prepare_formation(const FormationScenario& s) {
                              " coordinates",
                          shape_text(shape.formation));
     try {
-      problem.schedule.push_back({shape.t, law_for(shape.formation)});
+      phases.push_back({shape.t, law_for(shape.formation)});
     } catch (const std::invalid_argument& e) {
       throw InvalidInput("formation_schedule", std::vector<std::size_t>{i}, std::string("a valid shape (") + e.what() + ")");
     }
   }
-  return problem;
+  Law controller = phases.empty() ? law_for(s.formation) : phases.back().controller;
+  return {std::move(controller), s.noise, true, s.model, s.start.headings, s.control, std::move(phases)};
 }
 
 }  // namespace dcoupling

@@ -113,8 +113,8 @@ TEST(ScheduleCli, BadSchedulesAreLocated) {
        "expected 0 (the first entry is in force from the start), got 1", 8},
       {wp + "      - {t: 0, target: [0, 0]}\n      - {t: 2, target: [1, 0]}\n      - {t: 2, target: [0, 1]}\n",
        "agents[0].waypoints[2].t", "expected a time after the previous entry's t = 2 (strictly increasing), got 2", 10},
-      {wp + "      - {t: 0, target: [0, 0, 1]}\n", "agents[0].waypoints[0].target", "expected 2", 8},
-      {wp + "      - {t: 0}\n", "agents[0].waypoints[0]", "target", 8},
+      {wp + "      - {t: 0, target: [0, 0, 1]}\n", "agents[0].waypoints[0].target", "expected a list of 2 numbers", 8},
+      {wp + "      - {t: 0}\n", "agents[0].waypoints[0].target", "the key is required", 8},
       {wp + "      - {t: 0, target: [0, 0], speed: 1}\n", "agents[0].waypoints[0].speed", "speed", 8},
       {kHomingHead + "  - {start: [1, 1], waypoints: []}\n", "agents[0].waypoints", "a non-empty list of waypoints",
        6},
@@ -123,7 +123,7 @@ TEST(ScheduleCli, BadSchedulesAreLocated) {
        "formation_schedule[1].formation", "expected 3 agents, as in formation_schedule[0], got 2 agents", 4},
       {fs_head + "  - {t: 0, formation: [[0, 0], [1, 0], [0, 1]]}\n  - {t: 3, formation: [[0, 0, 0], [2, 0, 0], [0, 2, 0]]}\n" +
            kFormationTail,
-       "formation_schedule[1].formation", "expected 2", 4},
+       "formation_schedule[1].formation[0]", "expected a point of 2 coordinates", 4},
       {fs_head + "  - {t: 0.5, formation: [[0, 0], [1, 0], [0, 1]]}\n" + kFormationTail, "formation_schedule[0].t",
        "expected 0", 3},
       {fs_head + "  - {t: 0, formation: [[0, 0], [1, 0], [0, 1]]}\n  - {t: -1, formation: [[0, 0], [2, 0], [0, 2]]}\n" +
@@ -131,7 +131,7 @@ TEST(ScheduleCli, BadSchedulesAreLocated) {
        "formation_schedule[1].t", "strictly increasing", 4},
       {fs_head + "  - {t: 0, formation: [[0, 0], [1, 0], [0, 1]]}\n  - {t: 1, formation: [[0, 0], [1, 0], [2, 0]]}\n" +
            kFormationTail,
-       "formation_schedule[1]", "", 4},
+       "formation_schedule[1]", "expected a valid shape (", 4},
       {"task: formation\nformation: [[0, 0], [1, 0], [0, 1]]\nformation_schedule:\n  - {t: 0, formation: [[0, 0], "
        "[1, 0], [0, 1]]}\n" + kFormationTail,
        "formation", "give either 'formation' or 'formation_schedule'", 2},
