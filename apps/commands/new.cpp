@@ -100,10 +100,6 @@ const std::vector<KeyRow>& key_rows() {
           "(degrees, default 0), the initial theta(0)", true,
           "[{start: [8, 6], target: [2, 3]}, {start: [-4, 5], target: [0, 0]}]",
           "[{start: [8, 6, 4], target: [2, 3, 1]}, {start: [-4, 5, 2], target: [0, 0, 0]}]"),
-      key(Section::homing, {"agents[].waypoints"}, "list of `{t: seconds, target: [..]}`", "none",
-          "a time-varying target instead of `target`: the first t is 0, times strictly increasing; the target in "
-          "force at t is the last with t_k <= t (see Time-varying targets)",
-          false, "", "", "", kBothLaws, true),
 
       key(Section::formation, {"formation"}, "list of m points, each n numbers", "required",
           "X_eq, one row per agent. Distance-coupled: m >= n+1, not affinely dependent (2-D: not collinear). "
@@ -131,10 +127,6 @@ const std::vector<KeyRow>& key_rows() {
           "gradient only: the undirected graph; d*_ij = \\|x_eq,i - x_eq,j\\|", false, "complete", "", "", kGradient),
       key(Section::formation, {"noise"}, "as above", "`none`", "range error, one draw per measurement", false, "", "", "",
           kBothLaws, true),
-      key(Section::formation, {"formation_schedule"}, "list of `{t: seconds, formation: [[..], ...]}`", "none",
-          "shapes over time instead of `formation`: the first t is 0, times strictly increasing, every shape m "
-          "agents in n-D; the shape in force at t is the last with t_k <= t (see Time-varying targets)",
-          false, "", "", "", kBothLaws, true),
   };
   return rows;
 }
