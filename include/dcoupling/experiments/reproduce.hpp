@@ -76,5 +76,6 @@ ExperimentResult homing_steady_state_error(const ReproduceOptions& options); // 
 ExperimentResult homing_sampled_region(const ReproduceOptions& options);     // beyond: sampled data, period x delay
 ExperimentResult unicycle_formation(const ReproduceOptions& options);        // beyond: unicycles from random headings
 ExperimentResult formation_range_faults(const ReproduceOptions& options);    // beyond: NLOS outliers and dropouts
+ExperimentResult formation_change(const ReproduceOptions& options);          // beyond: formation_schedule, 2 shapes
 
 }  // namespace dcoupling::experiments
