@@ -61,19 +61,48 @@ bool cholesky_solve(Eigen::MatrixXd& G, const Eigen::VectorXd& rhs, Eigen::Vecto
   return true;
 }
 
+// gram = Y Y^T minus y_i y_i^T and sum = sum of y_i over the missing i; fixed size for the
+// planar and spatial cases (the loop runs once per lost range, about p q times a step).
+template <int N>
+void downdate(const Eigen::MatrixXd& scatter, const Eigen::MatrixXd& centred, std::span<const int> missing,
+              Eigen::MatrixXd& gram, Eigen::VectorXd& sum) noexcept {
+  if constexpr (N == Eigen::Dynamic) {  // in the workspace's buffers: no temporary
+    gram = scatter;
+    sum.setZero();
+    for (const int i : missing) {
+      sum += centred.col(i);
+      gram.noalias() -= centred.col(i) * centred.col(i).transpose();
+    }
+  } else {
+    Eigen::Matrix<double, N, N> g = scatter;
+    Eigen::Matrix<double, N, 1> s = Eigen::Matrix<double, N, 1>::Zero();
+    for (const int i : missing) {
+      const Eigen::Matrix<double, N, 1> y = centred.col(i);
+      s += y;
+      g.noalias() -= y * y.transpose();
+    }
+    gram = g;
+    sum = s;
+  }
+}
+
 }  // namespace
 
 RangeSubsetWorkspace::RangeSubsetWorkspace(int dimension, int anchor_count)
-    : gram(dimension, dimension), sum(dimension), rhs(dimension), g(anchor_count),
-      missing(static_cast<std::size_t>(anchor_count)) {}
+    : gram(dimension, dimension), sum(dimension), rhs(dimension), g(anchor_count), sums(dimension + 1),
+      missing(static_cast<std::size_t>(anchor_count)), lost(static_cast<std::size_t>(anchor_count), 0) {}
 
 RangeSubsetEstimator::RangeSubsetEstimator(const DistanceCoupledEstimator& full) : full_(full) {
   const int n = full_.dimension(), p = full_.anchor_count();
   const Eigen::MatrixXd& anchors = full_.anchors();
   centroid_ = anchors.rowwise().mean();
   centred_ = anchors.colwise() - centroid_;
-  centred_transposed_ = centred_.transpose();
+  centred_and_ones_.resize(p, n + 1);
+  centred_and_ones_.leftCols(n) = centred_.transpose();
+  centred_and_ones_.col(n).setOnes();
   centred_squared_ = centred_.colwise().squaredNorm().transpose();
+  centred_weighted_norms_ = centred_ * centred_squared_;
+  centred_squared_sum_ = centred_squared_.sum();
   scatter_ = centred_ * centred_.transpose();
   if (full_.pair_set().kind != PairSet::Kind::all) pairs_ = full_.pairs();
   if (p > kMaxCachedAnchors) return;
@@ -111,16 +140,29 @@ RangeSubsetEstimator::RangeSubsetEstimator(const DistanceCoupledEstimator& full)
 bool RangeSubsetEstimator::estimate(const Eigen::Ref<const Eigen::VectorXd>& distances, RangeSubsetWorkspace& ws,
                                     Eigen::Ref<Eigen::VectorXd> position_out) const noexcept {
   DCOUPLING_CHECK_ARGUMENT_SIZE(distances.size(), anchor_count());
+  // The missing indices without a branch (dropouts are random: a branch would mispredict).
+  const Eigen::Index p = anchor_count();
+  std::size_t missing = 0;
+  int* const missing_out = ws.missing.data();
+  for (Eigen::Index i = 0; i < p; ++i) {
+    missing_out[missing] = static_cast<int>(i);
+    missing += std::isnan(distances[i]);
+  }
+  return estimate(distances, std::span<const int>(missing_out, missing), ws, position_out);
+}
+
+bool RangeSubsetEstimator::estimate(const Eigen::Ref<const Eigen::VectorXd>& distances, std::span<const int> missing,
+                                    RangeSubsetWorkspace& ws, Eigen::Ref<Eigen::VectorXd> position_out) const noexcept {
+  DCOUPLING_CHECK_ARGUMENT_SIZE(distances.size(), anchor_count());
   DCOUPLING_CHECK_ARGUMENT_SIZE(position_out.size(), dimension());
-  if (!cached()) return estimate_downdated(distances, ws, position_out);
-  const int p = anchor_count(), n = dimension();
-  unsigned mask = 0;
-  for (int i = 0; i < p; ++i)
-    if (!std::isnan(distances[i])) mask |= 1u << i;
-  if (mask == (1u << p) - 1u) {
+  if (missing.empty()) {
     full_.estimate(distances, position_out);
     return true;
   }
+  if (!cached()) return estimate_downdated(distances, missing, ws, position_out);
+  const int p = anchor_count(), n = dimension();
+  unsigned mask = (1u << p) - 1u;
+  for (const int i : missing) mask &= ~(1u << i);
   if (!table_valid_[mask]) return false;
   const auto weights = table_weights_.middleCols(static_cast<Eigen::Index>(n) * mask, n);
   for (int j = 0; j < n; ++j) {
@@ -133,58 +175,62 @@ bool RangeSubsetEstimator::estimate(const Eigen::Ref<const Eigen::VectorXd>& dis
 }
 
 bool RangeSubsetEstimator::estimate_downdated(const Eigen::Ref<const Eigen::VectorXd>& distances,
-                                              RangeSubsetWorkspace& ws,
+                                              std::span<const int> missing, RangeSubsetWorkspace& ws,
                                               Eigen::Ref<Eigen::VectorXd> position_out) const noexcept {
   const Eigen::Index p = anchor_count();
   const int n = dimension();
-  // g_i = d_i^2 - |y_i|^2 in one vectorisable pass (NaN where missing), then the missing
-  // indices without a branch (dropouts are random: a branch would mispredict), then g_i = 0
-  // there. Raw pointers: the compiler cannot prove that the workspace does not alias the model.
-  const double* const d = distances.data();
-  const double* const squared = centred_squared_.data();
-  double* const g = ws.g.data();
-  for (Eigen::Index i = 0; i < p; ++i) g[i] = d[i] * d[i] - squared[i];
-  std::size_t missing = 0;
-  int* const missing_out = ws.missing.data();
-  for (Eigen::Index i = 0; i < p; ++i) {
-    missing_out[missing] = static_cast<int>(i);
-    missing += std::isnan(g[i]);
-  }
-  for (std::size_t q = 0; q < missing; ++q) g[missing_out[q]] = 0.0;
-  if (missing == 0) {
-    full_.estimate(distances, position_out);
-    return true;
-  }
-  const double arrived = static_cast<double>(p - static_cast<Eigen::Index>(missing));
+  const double arrived = static_cast<double>(p - static_cast<Eigen::Index>(missing.size()));
   if (arrived < n + 1) return false;
+  const double* const d = distances.data();
+  const double* const squared = centred_squared_.data();  // raw pointers: the workspace may alias nothing
 
   if (pairs_.empty()) {
-    // All pairs: S_S and sum_S (y_i - ȳ_S) g_i from the cached full sums minus the missing terms.
-    ws.gram = scatter_;
-    ws.sum.setZero();  // s = sum of the missing y_i, so sum_S y_i = -s and ȳ_S = -s / |S|
-    for (std::size_t q = 0; q < missing; ++q) {
-      const int i = missing_out[q];
-      for (int a = 0; a < n; ++a) {
-        const double ya = centred_(a, i);
-        ws.sum[a] += ya;
-        for (int b = 0; b < n; ++b) ws.gram(a, b) -= ya * centred_(b, i);
-      }
-    }
+    // All pairs: S_S and sum_S (y_i - ȳ_S) g_i from the full sums minus the missing terms.
+    // s = sum of the missing y_i, so sum_S y_i = -s and ȳ_S = -s / |S|.
+    if (n == 2)
+      downdate<2>(scatter_, centred_, missing, ws.gram, ws.sum);
+    else if (n == 3)
+      downdate<3>(scatter_, centred_, missing, ws.gram, ws.sum);
+    else
+      downdate<Eigen::Dynamic>(scatter_, centred_, missing, ws.gram, ws.sum);
     for (int a = 0; a < n; ++a)
       for (int b = 0; b < n; ++b) ws.gram(a, b) -= ws.sum[a] * ws.sum[b] / arrived;
-    // sum_S y_i g_i: one contiguous dot product per coordinate (Y^T stored column-major).
-    const double g_sum = ws.g.sum();
-    for (int a = 0; a < n; ++a) ws.rhs[a] = centred_transposed_.col(a).dot(ws.g) + (g_sum / arrived) * ws.sum[a];
+    bool finite = true;
+    for (const int i : missing) finite = finite && std::isfinite(d[i]);
+    if (finite) {
+      // The lost entries hold numbers: sum over every range, like the full estimate (one
+      // contiguous dot product of d^2 per coordinate), then take the lost ranges' terms out.
+      // sum_i y_i g_i = Y d^2 - sum_i y_i |y_i|^2 and sum_i g_i = |d|^2 - sum_i |y_i|^2.
+      const auto d2 = distances.array().square().matrix();
+      for (int a = 0; a < n; ++a) ws.sums[a] = centred_and_ones_.col(a).dot(d2) - centred_weighted_norms_[a];
+      ws.sums[n] = distances.squaredNorm() - centred_squared_sum_;
+      for (const int i : missing) {
+        const double gi = d[i] * d[i] - squared[i];
+        for (int a = 0; a < n; ++a) ws.sums[a] -= centred_(a, i) * gi;
+        ws.sums[n] -= gi;
+      }
+    } else {
+      // NaN where lost: g_i = d_i^2 - |y_i|^2 in one vectorisable pass, 0 where lost, then
+      // sum_S y_i g_i and sum_S g_i together in one pass over g ([Y^T 1] column-major).
+      double* const g = ws.g.data();
+      for (Eigen::Index i = 0; i < p; ++i) g[i] = d[i] * d[i] - squared[i];
+      for (const int i : missing) g[i] = 0.0;
+      ws.sums.noalias() = centred_and_ones_.transpose() * ws.g;
+    }
+    const double g_mean = ws.sums[n] / arrived;
+    for (int a = 0; a < n; ++a) ws.rhs[a] = ws.sums[a] + g_mean * ws.sum[a];
   } else {
     // Any other pair set: the surviving pair rows b_r = y_i - y_j, G = sum b b^T, rhs = sum b (g_i - g_j).
+    for (const int i : missing) ws.lost[static_cast<std::size_t>(i)] = 1;
     ws.gram.setZero();
     ws.rhs.setZero();
     for (const auto& [i, j] : pairs_) {
-      if (std::isnan(distances[i]) || std::isnan(distances[j])) continue;  // the pair lost a range
+      if (ws.lost[static_cast<std::size_t>(i)] || ws.lost[static_cast<std::size_t>(j)]) continue;  // the pair lost a range
       ws.sum = centred_.col(i) - centred_.col(j);
       ws.gram.noalias() += ws.sum * ws.sum.transpose();
-      ws.rhs += (ws.g[i] - ws.g[j]) * ws.sum;
+      ws.rhs += ((d[i] * d[i] - squared[i]) - (d[j] * d[j] - squared[j])) * ws.sum;
     }
+    for (const int i : missing) ws.lost[static_cast<std::size_t>(i)] = 0;
   }
   // ws.sum is free again: it takes the solution z = S_S^{-1} rhs.
   if (!cholesky_solve(ws.gram, ws.rhs, ws.sum)) return false;

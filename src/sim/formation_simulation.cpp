@@ -2,6 +2,7 @@
 
 #include <cmath>
 #include <optional>
+#include <span>
 #include <stdexcept>
 #include <string>
 #include <vector>
@@ -28,7 +29,8 @@ struct GroupWorkspace {
         aligner(n, m),
         issued(Eigen::MatrixXd::Zero(n, m * (delay + 1))),
         sampled_command(n, m),
-        held(Eigen::MatrixXd::Zero(n, m)) {
+        held(Eigen::MatrixXd::Zero(n, m)),
+        headings(2, m) {
     integrator.resize_like(previous);
     rngs.reserve(static_cast<std::size_t>(m));
     for (int k = 0; k < m; ++k) rngs.emplace_back(seed, std::initializer_list<std::uint64_t>{kFormationNoiseStream,
@@ -43,6 +45,7 @@ struct GroupWorkspace {
   // Sampled data: the commands of the last d + 1 samples (a ring of n x m blocks), the one
   // just computed, and the one held over the period.
   Eigen::MatrixXd issued, sampled_command, held;
+  Eigen::MatrixXd headings;  // unicycle: (cos θ, sin θ) of the state whose ranging points `positions` holds
 };
 
 // The law-specific part: fills the command U from the ranging points X; `stage` 0 is the
@@ -144,18 +147,34 @@ FormationResult run(Law law, const FormationProblem& problem, const Eigen::Matri
       law(state, dstate, stage);
       return;
     }
+    // Stage 0 is evaluated at x itself, whose ranging points ws.positions already holds.
+    if (stage == 0) {
+      law(ws.positions, ws.command, stage);
+      model.derivatives(state, ws.command, dstate, ws.headings);
+      return;
+    }
     points(state, ws.stage_positions);
     law(ws.stage_positions, ws.command, stage);
     model.derivatives(state, ws.command, dstate);
   };
   // W, plus sum_k |v_k| for a double integrator (converged also means stopped).
   auto settle_value = [&](double w, const Eigen::MatrixXd& state) {
-    if (model.dynamics != AgentDynamics::double_integrator) return w;
+    // w >= converged_below already decides (the speeds only add): no square root per agent.
+    if (model.dynamics != AgentDynamics::double_integrator || !(w < options.converged_below)) return w;
     for (Eigen::Index k = 0; k < m; ++k) w += model.speed(state.col(k));
     return w;
   };
   FormationResult result;
   Eigen::MatrixXd x = start_state;
+  // The ranging points of x itself, into ws.positions (with the unicycle's headings, which
+  // the next step's first stage reuses).
+  auto points_of_x = [&] {
+    if (plain) {
+      ws.positions = x;
+      return;
+    }
+    model.ranging_points(x, ws.positions, ws.headings);
+  };
   ws.aligner.set_reference(target);
   auto error = [&](const Eigen::MatrixXd& positions) { return ws.aligner.formation_error_to_reference(positions); };
   auto emit = [&](double t, const Eigen::MatrixXd& state, const Eigen::MatrixXd& positions,
@@ -181,7 +200,7 @@ FormationResult run(Law law, const FormationProblem& problem, const Eigen::Matri
     }
   };
 
-  points(x, ws.positions);
+  points_of_x();
   double w = error(ws.positions);
   result.initial_W = w;
   if (settle_value(w, x) < options.converged_below) finish(RunStatus::converged, 0, x, ws.positions, w, true);
@@ -202,7 +221,8 @@ FormationResult run(Law law, const FormationProblem& problem, const Eigen::Matri
     ws.previous = x;
     ws.previous_positions = ws.positions;
     integrate_step(options.integrator, dynamics, x, options.dt, ws.integrator);
-    for (Eigen::Index k = 0; k < m; ++k) model.constrain(x.col(k));
+    if (model.constrains())
+      for (Eigen::Index k = 0; k < m; ++k) model.constrain(x.col(k));
     if (record) emit(t, ws.previous, ws.previous_positions, ws.recorded_estimates, w);
 
     const std::int64_t done = step + 1;
@@ -210,7 +230,7 @@ FormationResult run(Law law, const FormationProblem& problem, const Eigen::Matri
       finish(RunStatus::diverged, step, ws.previous, ws.previous_positions, w, !record);
       continue;
     }
-    points(x, ws.positions);
+    points_of_x();
     const double next_w = error(ws.positions);
     if (!std::isfinite(next_w)) {  // first, so no infinite W is reported
       finish(RunStatus::diverged, step, ws.previous, ws.previous_positions, w, !record);
@@ -256,9 +276,14 @@ void measured_formation_estimates(const DistanceCoupledFormation& formation, con
   DCOUPLING_CHECK_ARGUMENT_SHAPE(estimates_out, formation.dimension(), formation.agent_count());
   DCOUPLING_CHECK_ARGUMENT_SIZE(subsets.anchor_count(), formation.agent_count());
   static_cast<void>(formation);  // read by the checks alone (compiled out with NDEBUG)
+  // The measurement lists the lost ranges (in subset_ws.missing) and leaves their entries as
+  // measured, not NaN: the estimate sums over every entry and takes the listed ones out.
+  int* const lost = subset_ws.missing.data();
   for (Eigen::Index k = 0; k < positions.cols(); ++k) {
-    measure_agent_distances(positions, k, noise, rngs[k], ws.distances);
-    subsets.estimate(ws.distances, subset_ws, estimates_out.col(k));  // false: column k held
+    const Eigen::Index count =
+        measure_agent_distances(positions, k, noise, rngs[k], ws.distances, lost, /*mark_lost=*/false);
+    subsets.estimate(ws.distances, std::span<const int>(lost, static_cast<std::size_t>(count)), subset_ws,
+                     estimates_out.col(k));  // false: column k held
   }
 }
 

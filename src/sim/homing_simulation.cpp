@@ -2,6 +2,7 @@
 
 #include <cmath>
 #include <optional>
+#include <span>
 #include <stdexcept>
 #include <string>
 
@@ -91,11 +92,15 @@ HomingResult simulate_homing(const HomingProblem& problem, const std::vector<Hom
   std::optional<RangeSubsetEstimator> subsets;
   if (problem.noise.dropout > 0.0) subsets.emplace(problem.estimator);
   auto sample_estimate = [&](AgentWorkspace& ws, const Eigen::VectorXd& point) {
+    if (subsets) {
+      const Eigen::Index lost =
+          measure_distances(problem.true_anchors, point, problem.noise, ws.rng, ws.distances, ws.subset.missing.data());
+      subsets->estimate(ws.distances, std::span<const int>(ws.subset.missing.data(), static_cast<std::size_t>(lost)),
+                        ws.subset, ws.estimate);
+      return;
+    }
     measure_distances(problem.true_anchors, point, problem.noise, ws.rng, ws.distances);
-    if (subsets)
-      subsets->estimate(ws.distances, ws.subset, ws.estimate);
-    else
-      problem.estimator.estimate(ws.distances, ws.estimate);
+    problem.estimator.estimate(ws.distances, ws.estimate);
   };
   auto emit_columns = [&](double t, std::size_t k, AgentWorkspace& ws, const Eigen::VectorXd& state) {
     if (columns == 0) return;

@@ -444,29 +444,42 @@ TEST(AgentModel, DoubleIntegratorFormationPredictionLiftsEveryMode) {
 // to the last bit, for every body (the double integrator's by blocks).
 TEST(AgentModel, GroupFunctionsEqualThePerAgentOnes) {
   Rng rng(11);
-  for (int body = 0; body < 3; ++body) {
+  for (int body = 0; body < 5; ++body) {
     AgentModel model;
-    if (body == 1) {
+    const int n = body == 3 ? 3 : body == 4 ? 4 : 2;
+    if (body == 1 || body == 3 || body == 4) {
       model.dynamics = AgentDynamics::double_integrator;
-      model.damping = Eigen::Matrix2d{{3.0, 0.5}, {-0.25, 2.0}};
+      model.damping = Eigen::MatrixXd(n, n);
+      for (Eigen::Index i = 0; i < model.damping.size(); ++i) model.damping.data()[i] = rng.uniform(-1, 3);
     } else if (body == 2) {
       model.dynamics = AgentDynamics::unicycle;
       model.offset = 0.3;
       model.max_speed = 0.8;
       model.max_turn_rate = 2.0;
     }
-    const int m = 7, rows = model.state_size(2);
-    Eigen::MatrixXd states(rows, m), commands(2, m);
+    const int m = 7, rows = model.state_size(n);
+    Eigen::MatrixXd states(rows, m), commands(n, m);
     for (Eigen::Index i = 0; i < states.size(); ++i) states.data()[i] = rng.uniform(-2, 2);
     for (Eigen::Index i = 0; i < commands.size(); ++i) commands.data()[i] = rng.uniform(-2, 2);
-    Eigen::MatrixXd points(2, m), derivatives(rows, m), point(2, 1), derivative(rows, 1);
+    Eigen::MatrixXd points(n, m), derivatives(rows, m), point(n, 1), derivative(rows, 1);
     model.ranging_points(states, points);
     model.derivatives(states, commands, derivatives);
+    // The forms that keep the unicycle's (cos, sin) between the two calls.
+    Eigen::MatrixXd headings(2, m), points_kept(n, m), derivatives_kept(rows, m);
+    model.ranging_points(states, points_kept, headings);
+    model.derivatives(states, commands, derivatives_kept, headings);
     for (int k = 0; k < m; ++k) {
       model.ranging_point(states.col(k), point.col(0));
       model.derivative(states.col(k), commands.col(k), derivative.col(0));
       EXPECT_EQ(points.col(k), point.col(0)) << "body " << body << ", agent " << k;
       EXPECT_EQ(derivatives.col(k), derivative.col(0)) << "body " << body << ", agent " << k;
+      EXPECT_EQ(points_kept.col(k), point.col(0)) << "body " << body << ", agent " << k;
+      EXPECT_EQ(derivatives_kept.col(k), derivative.col(0)) << "body " << body << ", agent " << k;
+      if (model.dynamics == AgentDynamics::double_integrator) {  // x' = v, v' = u - D v, written here
+        const Eigen::VectorXd v = states.col(k).tail(n);
+        EXPECT_EIGEN_NEAR(derivative.col(0).head(n), v, 0.0) << "body " << body;
+        EXPECT_EIGEN_NEAR(derivative.col(0).tail(n), commands.col(k) - model.damping * v, 1e-14) << "body " << body;
+      }
     }
   }
 }

@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 
 #include <bit>
+#include <algorithm>
 #include <cmath>
 #include <limits>
 #include <vector>
@@ -93,6 +94,21 @@ TEST(RangeSubsetEstimator, MatchesALiteralEstimatorOnTheArrivedAnchors) {
           ASSERT_TRUE(subsets.estimate(d, ws, got)) << "n=" << n << " p=" << p << " " << set.describe();
           EXPECT_EIGEN_NEAR(got, expected, 1e-9) << "n=" << n << " p=" << p << " " << set.describe() << " trial "
                                                 << trial;
+          // The missing ranges as a list, their entries NaN or any number (a measurement told
+          // not to mark them): the same estimate.
+          std::vector<int> missing;
+          Eigen::VectorXd unmarked = d;
+          for (int i = 0; i < p; ++i)
+            if (std::isnan(d[i])) {
+              missing.push_back(i);
+              unmarked[i] = cases.uniform(0.0, 30.0);
+            }
+          for (const Eigen::VectorXd* input : {&d, &unmarked}) {
+            Eigen::VectorXd listed = Eigen::VectorXd::Constant(n, 123.0);
+            ASSERT_TRUE(subsets.estimate(*input, missing, ws, listed));
+            EXPECT_EIGEN_NEAR(listed, expected, 1e-9) << "n=" << n << " p=" << p << " " << set.describe()
+                                                      << (input == &d ? " NaN" : " unmarked") << " trial " << trial;
+          }
           ++compared;
         }
       }
@@ -222,6 +238,60 @@ TEST(RangeFaults, DropoutAndOutlierStatistics) {
   EXPECT_NEAR(static_cast<double>(below_one) / outliers, 0.2, 5 * std::sqrt(0.2 * 0.8 / outliers));
 }
 
+// The geometric draws over one agent's 40 ranges: every position (first and last included,
+// the agent's own skipped) is lost with probability p, adjacent positions independently
+// (both lost: p^2; a loss after a loss: p), the lost list is exactly the NaN entries in
+// ascending order, and an unmarked measurement draws the same losses, its entries finite.
+TEST(RangeFaults, DropoutsAreIndependentWithRateP) {
+  Rng cases(14, {8});
+  const int m = 41, agent = 17;
+  const Eigen::MatrixXd X = random_matrix(cases, 2, m, 5.0);
+  for (double p : {0.1, 0.6}) {
+    NoiseModel noise = NoiseModel::uniform(0.01);
+    noise.dropout = p;
+    Rng rng(7, {static_cast<std::uint64_t>(p * 10)}), twin = rng;
+    Eigen::VectorXd d(m), unmarked(m);
+    std::vector<int> lost(m), twin_lost(m);
+    std::vector<long> per_index(m, 0);
+    long both = 0, losses_before_last = 0;
+    const int samples = 20000;
+    for (int s = 0; s < samples; ++s) {
+      const Eigen::Index count = measure_agent_distances(X, agent, noise, rng, d, lost.data());
+      const Eigen::Index twin_count =
+          measure_agent_distances(X, agent, noise, twin, unmarked, twin_lost.data(), /*mark_lost=*/false);
+      ASSERT_EQ(count, twin_count);
+      ASSERT_TRUE(unmarked.allFinite());
+      std::vector<int> nan_at;
+      for (int j = 0; j < m; ++j)
+        if (std::isnan(d[j])) nan_at.push_back(j);
+      ASSERT_EQ(nan_at, std::vector<int>(lost.begin(), lost.begin() + count));
+      ASSERT_EQ(nan_at, std::vector<int>(twin_lost.begin(), twin_lost.begin() + count));
+      for (const int j : nan_at) ++per_index[static_cast<std::size_t>(j)];
+      // Consecutive measured ranges (the agent's own entry is not one): j, next(j).
+      for (int j = 0; j + 1 < m; ++j) {
+        if (j == agent) continue;
+        const int next = j + 1 == agent ? j + 2 : j + 1;
+        if (next >= m) continue;
+        const bool a = std::isnan(d[j]), b = std::isnan(d[next]);
+        both += a && b;
+        losses_before_last += a;
+      }
+    }
+    EXPECT_EQ(per_index[static_cast<std::size_t>(agent)], 0);
+    const double sd = std::sqrt(p * (1 - p) / samples);
+    for (int j = 0; j < m; ++j) {
+      if (j == agent) continue;
+      EXPECT_NEAR(static_cast<double>(per_index[static_cast<std::size_t>(j)]) / samples, p, 5 * sd)
+          << "p=" << p << " index " << j;
+    }
+    const double pairs = static_cast<double>(samples) * (m - 2);
+    EXPECT_NEAR(static_cast<double>(both) / pairs, p * p, 5 * std::sqrt(p * p * (1 - p * p) / pairs)) << p;
+    EXPECT_NEAR(static_cast<double>(both) / losses_before_last, p,
+                5 * std::sqrt(p * (1 - p) / losses_before_last))
+        << p;
+  }
+}
+
 // The agent's own entry is no measurement: it never drops out and is never an outlier.
 TEST(RangeFaults, AgentsOwnEntryStaysZero) {
   Rng cases(14, {5});
@@ -276,7 +346,7 @@ struct SampleRecorder : HomingObserver {
 }  // namespace
 
 // A homing agent under Euler with exact ranges and 50% dropouts, against the loop written
-// here: the documented draws (a 32-bit draw per range, two per generator step, low half first), the estimate from the arrived
+// here: the documented draws (geometric gaps between lost ranges), the estimate from the arrived
 // anchors (the literal K (h - b) above), and, with fewer than n + 1, the last command held
 // (u = 0 before a first estimate).
 TEST(RangeFaults, HomingHoldsItsLastCommandWithTooFewRanges) {
@@ -305,16 +375,18 @@ TEST(RangeFaults, HomingHoldsItsLastCommandWithTooFewRanges) {
   int holds = 0, restricted = 0;
   for (std::size_t step = 0; step < 100; ++step) {
     Eigen::VectorXd d(4);
-    int arrived = 0;
-    std::uint64_t bits = 0;
-    for (int i = 0; i < 4; ++i) {
-      d[i] = (x - a.col(i)).norm();
-      if (i % 2 == 0) bits = rng.next();  // two 32-bit dropout draws per generator step
-      const std::uint64_t draw = i % 2 == 0 ? bits & 0xFFFFFFFFu : bits >> 32;
-      if (draw < (std::uint64_t{1} << 31))  // probability 0.5 = 2^31 / 2^32
-        d[i] = kNaN;
-      else
-        ++arrived;
+    for (int i = 0; i < 4; ++i) d[i] = (x - a.col(i)).norm();
+    int arrived = 4;
+    // Geometric skipping: each draw is the number of ranges that arrive before the next lost
+    // one. For p = 1/2, P(gap >= g) = 2^-g: with U = (k + 1) 2^-53, gap = floor(-log2 U) =
+    // 52 - floor(log2(k + 1)) (k + 1 a power of two, probability 2^-47 here, aside).
+    for (int r = -1;;) {
+      const std::uint64_t k = rng.next() >> 11;
+      const int gap = std::countl_zero(k + 1) - 11;
+      if (gap >= 4 - 1 - r) break;
+      r += gap + 1;
+      d[r] = kNaN;
+      --arrived;
     }
     if (arrived >= 3) {
       held = literal_restricted(a, all_pairs(4), d);

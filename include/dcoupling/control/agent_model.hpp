@@ -90,23 +90,30 @@ struct AgentModel {
         return;
       }
       case AgentDynamics::double_integrator: {
+        if (n == 2) return double_integrator_derivative<2>(state, command, dx);
+        if (n == 3) return double_integrator_derivative<3>(state, command, dx);
         dx.head(n) = state.tail(n);
         dx.tail(n) = command;
         dx.tail(n).noalias() -= damping * state.tail(n);
         return;
       }
-      case AgentDynamics::unicycle: {
-        const double c = std::cos(state[2]), s = std::sin(state[2]);
-        double speed = c * command[0] + s * command[1];
-        double turn = (c * command[1] - s * command[0]) / offset;
-        speed = std::clamp(speed, -max_speed, max_speed);
-        turn = std::clamp(turn, -max_turn_rate, max_turn_rate);
-        dx[0] = speed * c;
-        dx[1] = speed * s;
-        dx[2] = turn;
-        return;
-      }
+      case AgentDynamics::unicycle: unicycle_derivative(std::cos(state[2]), std::sin(state[2]), command, dx); return;
     }
+  }
+
+  /// The unicycle's (x, y, θ)' from c = cos θ, s = sin θ and u: the inverse of the
+  /// offset-point map, then the limits. Never allocates.
+  template <class Command, class Derivative>
+  void unicycle_derivative(double c, double s, const Eigen::MatrixBase<Command>& command,
+                           const Eigen::MatrixBase<Derivative>& derivative_out) const noexcept {
+    auto& dx = const_cast<Eigen::MatrixBase<Derivative>&>(derivative_out);
+    double speed = c * command[0] + s * command[1];
+    double turn = (c * command[1] - s * command[0]) / offset;
+    speed = std::clamp(speed, -max_speed, max_speed);
+    turn = std::clamp(turn, -max_turn_rate, max_turn_rate);
+    dx[0] = speed * c;
+    dx[1] = speed * s;
+    dx[2] = turn;
   }
 
   /// ranging_point for every agent: states (state_size x m) -> points (n x m), by blocks where
@@ -121,6 +128,36 @@ struct AgentModel {
     p = states.topRows(p.rows());
   }
 
+  /// ranging_points, also keeping the unicycle's (cos θ_k, sin θ_k) in headings_out (2 x m;
+  /// untouched for the other bodies) for the derivatives of the same states: one cos/sin
+  /// per agent and state instead of two. Never allocates.
+  template <class States, class Points, class Headings>
+  void ranging_points(const Eigen::MatrixBase<States>& states, const Eigen::MatrixBase<Points>& points_out,
+                      const Eigen::MatrixBase<Headings>& headings_out) const noexcept {
+    if (dynamics != AgentDynamics::unicycle) return ranging_points(states, points_out);
+    auto& p = const_cast<Eigen::MatrixBase<Points>&>(points_out);
+    auto& h = const_cast<Eigen::MatrixBase<Headings>&>(headings_out);
+    for (Eigen::Index k = 0; k < states.cols(); ++k) {
+      const double c = std::cos(states(2, k)), s = std::sin(states(2, k));
+      h(0, k) = c;
+      h(1, k) = s;
+      p(0, k) = states(0, k) + offset * c;
+      p(1, k) = states(1, k) + offset * s;
+    }
+  }
+
+  /// derivatives with the unicycle's (cos θ, sin θ) as ranging_points left them for these
+  /// states (the other bodies ignore `headings`). Never allocates.
+  template <class States, class Commands, class Derivatives, class Headings>
+  void derivatives(const Eigen::MatrixBase<States>& states, const Eigen::MatrixBase<Commands>& commands,
+                   const Eigen::MatrixBase<Derivatives>& derivatives_out,
+                   const Eigen::MatrixBase<Headings>& headings) const noexcept {
+    if (dynamics != AgentDynamics::unicycle) return derivatives(states, commands, derivatives_out);
+    auto& dx = const_cast<Eigen::MatrixBase<Derivatives>&>(derivatives_out);
+    for (Eigen::Index k = 0; k < states.cols(); ++k)
+      unicycle_derivative(headings(0, k), headings(1, k), commands.col(k), dx.col(k));
+  }
+
   /// derivative for every agent: states, commands (n x m) -> derivatives (state_size x m),
   /// the double integrator as two block operations. Never allocates.
   template <class States, class Commands, class Derivatives>
@@ -129,6 +166,8 @@ struct AgentModel {
     auto& dx = const_cast<Eigen::MatrixBase<Derivatives>&>(derivatives_out);
     if (dynamics == AgentDynamics::double_integrator) {
       const Eigen::Index n = commands.rows();
+      if (n == 2) return double_integrator_derivatives<2>(states, commands, dx);
+      if (n == 3) return double_integrator_derivatives<3>(states, commands, dx);
       dx.topRows(n) = states.bottomRows(n);
       dx.bottomRows(n) = commands;
       dx.bottomRows(n).noalias() -= damping * states.bottomRows(n);
@@ -136,6 +175,34 @@ struct AgentModel {
     }
     for (Eigen::Index k = 0; k < states.cols(); ++k) derivative(states.col(k), commands.col(k), dx.col(k));
   }
+
+  /// The double integrator's group derivative in the planar and spatial cases: x' = v,
+  /// v' = u - D v agent by agent with a fixed-size D (the same products and sums as the
+  /// dynamic form, without a general matrix product's packing). Never allocates.
+  template <int N, class States, class Commands, class Derivatives>
+  void double_integrator_derivatives(const Eigen::MatrixBase<States>& states, const Eigen::MatrixBase<Commands>& commands,
+                                     Derivatives& dx) const noexcept {
+    const Eigen::Matrix<double, N, N> D = damping;
+    for (Eigen::Index k = 0; k < states.cols(); ++k) double_integrator_step<N>(D, states.col(k), commands.col(k), dx.col(k));
+  }
+  template <int N, class State, class Command, class Derivative>
+  void double_integrator_derivative(const Eigen::MatrixBase<State>& state, const Eigen::MatrixBase<Command>& command,
+                                    Derivative& dx) const noexcept {
+    const Eigen::Matrix<double, N, N> D = damping;
+    double_integrator_step<N>(D, state, command, dx);
+  }
+  // One agent: (x, v)' = (v, u - D v), the same arithmetic for the per-agent and group forms.
+  template <int N, class State, class Command, class Derivative>
+  static void double_integrator_step(const Eigen::Matrix<double, N, N>& D, const State& state, const Command& command,
+                                     Derivative&& dx) noexcept {
+    // Fixed-size copies: a dynamic-size operand would make Eigen evaluate D v into a heap temporary.
+    const Eigen::Matrix<double, N, 1> v = state.template tail<N>(), u = command;
+    dx.template head<N>() = v;
+    dx.template tail<N>() = u - D * v;
+  }
+
+  /// True when constrain() can change a state (a double integrator with a speed limit).
+  bool constrains() const { return dynamics == AgentDynamics::double_integrator && std::isfinite(max_speed); }
 
   /// After every step: the double integrator's velocity clipped to max_speed (a velocity
   /// limit acting between steps, as a motor controller's would). Never allocates.

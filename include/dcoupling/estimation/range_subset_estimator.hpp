@@ -17,11 +17,13 @@
 ///    anchors' terms. For all pairs, with y_i = a_i - ā (ā the full centroid, cached) and
 ///    g_i = d_i^2 - |y_i|^2: x = ā - 1/2 S_S^{-1} sum_{i in S} (y_i - ȳ_S) g_i, where
 ///    S_S = sum_{i in S} y_i y_i^T - |S| ȳ_S ȳ_S^T comes from the cached Y Y^T minus the
-///    missing y_i y_i^T: O(p n + q n^2 + n^3) for q missing ranges. Other pair sets sum
+///    missing y_i y_i^T: O(p n + q n^2 + n^3) for q missing ranges, the sums over S in one
+///    pass over g (zero where missing) against [Y^T 1]. Other pair sets sum
 ///    their surviving pair rows: O(|I| n^2). A Cholesky pivot below 1e-12 of the trace
 ///    counts as "does not span".
 #include <Eigen/Core>
 #include <cstdint>
+#include <span>
 #include <utility>
 #include <vector>
 
@@ -37,7 +39,9 @@ struct RangeSubsetWorkspace {
   Eigen::VectorXd sum;       ///< n
   Eigen::VectorXd rhs;       ///< n
   Eigen::VectorXd g;         ///< p: g_i (0 where missing)
-  std::vector<int> missing;  ///< p entries: the missing indices come first
+  Eigen::VectorXd sums;      ///< n + 1: sum_S y_i g_i, then sum_S g_i
+  std::vector<int> missing;  ///< p entries: the missing indices come first (a measurement may write them here)
+  std::vector<unsigned char> lost;  ///< p flags, all 0 between estimates (pair sets other than all pairs)
 };
 
 class RangeSubsetEstimator {
@@ -58,10 +62,18 @@ class RangeSubsetEstimator {
   /// fix a position. Never allocates.
   bool estimate(const Eigen::Ref<const Eigen::VectorXd>& distances, RangeSubsetWorkspace& workspace,
                 Eigen::Ref<Eigen::VectorXd> position_out) const noexcept;
+  /// The same estimate with the missing ranges as the measurement reported them (`missing`:
+  /// distinct indices; it may view workspace.missing), so the distances are not scanned for
+  /// NaN. The entries at `missing` are not used as ranges: NaN (as measure_* marks them) or
+  /// any number (a measurement told not to mark them); every other entry is a range. Finite
+  /// entries there let the downdated path sum over every range in contiguous passes and take
+  /// the lost terms out. Never allocates.
+  bool estimate(const Eigen::Ref<const Eigen::VectorXd>& distances, std::span<const int> missing,
+                RangeSubsetWorkspace& workspace, Eigen::Ref<Eigen::VectorXd> position_out) const noexcept;
 
  private:
-  bool estimate_downdated(const Eigen::Ref<const Eigen::VectorXd>& distances, RangeSubsetWorkspace& ws,
-                          Eigen::Ref<Eigen::VectorXd> position_out) const noexcept;
+  bool estimate_downdated(const Eigen::Ref<const Eigen::VectorXd>& distances, std::span<const int> missing,
+                          RangeSubsetWorkspace& ws, Eigen::Ref<Eigen::VectorXd> position_out) const noexcept;
 
   DistanceCoupledEstimator full_;
   // Cached path: per mask (bit i set = anchor i arrived), W_S^T (p x n) and c_S, stacked.
@@ -71,8 +83,10 @@ class RangeSubsetEstimator {
   // Downdated path.
   Eigen::VectorXd centroid_;         ///< ā, n
   Eigen::MatrixXd centred_;          ///< Y = A - ā 1^T, n x p
-  Eigen::MatrixXd centred_transposed_;  ///< Y^T, p x n
+  Eigen::MatrixXd centred_and_ones_;  ///< [Y^T 1], p x (n + 1): the sums over S in one pass
   Eigen::VectorXd centred_squared_;  ///< |y_i|^2, p
+  Eigen::VectorXd centred_weighted_norms_;  ///< sum_i y_i |y_i|^2, n
+  double centred_squared_sum_ = 0.0;        ///< sum_i |y_i|^2
   Eigen::MatrixXd scatter_;          ///< Y Y^T, n x n
   std::vector<std::pair<int, int>> pairs_;  ///< empty for all pairs
 };

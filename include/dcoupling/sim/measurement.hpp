@@ -45,65 +45,73 @@ struct NoiseModel {
     return 0.0;
   }
   std::string name() const;
-
-  /// lost iff a 32-bit draw < this: the dropout probability resolved to 2^-32.
-  std::uint64_t dropout_threshold() const noexcept {
-    return static_cast<std::uint64_t>(std::ldexp(dropout, 32));
-  }
 };
 
 /// The faults of the measured ranges d (every entry but `skip`), after the noise. First the
 /// outliers, range by range in index order: one draw decides whether it is NLOS, one more
-/// gives its excess U[lo, hi]. Then the dropouts: one 32-bit draw per range, two per
-/// generator step (low half first, a step per two ranges of the call), a lost range
-/// becomes NaN. A fault that is off draws nothing, so scenarios without faults keep their
-/// random stream. Never allocates.
+/// gives its excess U[lo, hi]. Then the dropouts, by geometric skipping: the number of ranges
+/// that arrive before the next lost one is Geometric(p), P(G >= k) = (1 - p)^k, drawn by
+/// inversion G = floor(log U / log(1 - p)) from U = ((next() >> 11) + 1) 2^-53 on (0, 1]; a
+/// lost range becomes NaN, and the draws stop at the first gap past the last range. So each
+/// range is lost with probability p, independently of the others, for one generator step
+/// per lost range plus one per call (not one per range). `lost_out` (room for d.size()
+/// entries, or nullptr) receives the lost indices, ascending; returns how many were lost.
+/// mark_lost = false (only with lost_out) leaves the lost entries as measured instead of NaN,
+/// for a caller that reads the list (RangeSubsetEstimator's sums then run over every entry).
+/// A fault that is off draws nothing, so scenarios without faults keep their random stream.
+/// Never allocates.
 template <class Distances>
-void apply_range_faults(const NoiseModel& noise, Rng& rng, Distances& d, Eigen::Index skip) noexcept {
+Eigen::Index apply_range_faults(const NoiseModel& noise, Rng& rng, Distances& d, Eigen::Index skip,
+                                int* lost_out = nullptr, bool mark_lost = true) noexcept {
   const Eigen::Index count = d.size();
   if (noise.outlier_probability > 0.0)
     for (Eigen::Index i = 0; i < count; ++i)
       if (i != skip && rng.uniform01() < noise.outlier_probability)
         d[i] += rng.uniform(noise.outlier_low, noise.outlier_high);
-  if (!(noise.dropout > 0.0)) return;
-  const std::uint64_t threshold = noise.dropout_threshold();
+  if (!(noise.dropout > 0.0)) return 0;
+  const bool skips = skip >= 0 && skip < count;
+  const Eigen::Index ranges = count - (skips ? 1 : 0);  // the measured ranges, numbered 0.. past `skip`
+  const double scale = 1.0 / std::log1p(-noise.dropout);  // < 0
   const double nan = std::numeric_limits<double>::quiet_NaN();
-  // A local copy keeps the generator's state in registers (the stores into d would
-  // otherwise make the compiler reload it every range).
-  Rng local = rng;
-  double* const out = d.data();
-  std::uint64_t bits = 0;
-  bool half = false;  // the high half of `bits` is still unused
-  for (Eigen::Index i = 0; i < count; ++i) {
-    if (i == skip) continue;
-    if (!half) bits = local.next();
-    const std::uint64_t draw = half ? bits >> 32 : bits & 0xFFFFFFFFu;
-    half = !half;
-    out[i] = draw < threshold ? nan : out[i];  // a select, not a branch: dropouts are random
+  Eigen::Index lost = 0;
+  for (Eigen::Index r = -1;;) {  // r: the last lost range
+    const double u = static_cast<double>((rng.next() >> 11) + 1) * 0x1.0p-53;
+    // >= 0; +inf or NaN only for p below ~1e-308 (`scale` overflows): then nothing is lost.
+    const double gap = std::log(u) * scale;
+    if (!(gap < static_cast<double>(ranges - 1 - r))) break;
+    r += static_cast<Eigen::Index>(gap) + 1;
+    const Eigen::Index i = skips && r >= skip ? r + 1 : r;
+    if (mark_lost || !lost_out) d[i] = nan;
+    if (lost_out) lost_out[lost] = static_cast<int>(i);
+    ++lost;
   }
-  rng = local;
+  return lost;
 }
 
-/// distances_out[i] = |x - a_i| + noise (+ an outlier's excess, or NaN for a dropout), a_i the columns of `anchors` (n x p). Never allocates.
+/// distances_out[i] = |x - a_i| + noise (+ an outlier's excess, or NaN for a dropout), a_i the columns of `anchors` (n x p).
+/// Returns the number of lost ranges, their indices in `lost_out` when given (see apply_range_faults). Never allocates.
 template <class Position, class Distances>
-void measure_distances(const Eigen::MatrixXd& anchors, const Eigen::MatrixBase<Position>& x, const NoiseModel& noise,
-                       Rng& rng, const Eigen::MatrixBase<Distances>& distances_out) noexcept {
+Eigen::Index measure_distances(const Eigen::MatrixXd& anchors, const Eigen::MatrixBase<Position>& x,
+                               const NoiseModel& noise, Rng& rng, const Eigen::MatrixBase<Distances>& distances_out,
+                               int* lost_out = nullptr) noexcept {
   DCOUPLING_CHECK_ARGUMENT_SIZE(x.size(), anchors.rows());
   DCOUPLING_CHECK_ARGUMENT_SIZE(distances_out.size(), anchors.cols());
   auto& d = const_cast<Eigen::MatrixBase<Distances>&>(distances_out);
   for (Eigen::Index i = 0; i < anchors.cols(); ++i) d[i] = (x - anchors.col(i)).norm() + noise.sample(rng);
   // Faults after every range's noise, so enabling them leaves the noise draws as they were.
-  if (noise.has_range_faults()) apply_range_faults(noise, rng, d.derived(), -1);
+  return noise.has_range_faults() ? apply_range_faults(noise, rng, d.derived(), -1, lost_out) : 0;
 }
 
 /// Agent k's ranges to every agent of the group X (n x m): distances_out[j] = |x_k - x_j| +
 /// noise for j != k, one draw each in order j = 0, 1, ...; distances_out[k] = 0 exactly (its
 /// distance to itself is not a measurement). Then, with faults enabled, apply_range_faults on
-/// every j != k. Never allocates.
+/// every j != k: returns the number of lost ranges, their indices in `lost_out` when given
+/// (mark_lost: see apply_range_faults). Never allocates.
 template <class Positions, class Distances>
-void measure_agent_distances(const Eigen::MatrixBase<Positions>& positions, Eigen::Index agent,
-                             const NoiseModel& noise, Rng& rng,
-                             const Eigen::MatrixBase<Distances>& distances_out) noexcept {
+Eigen::Index measure_agent_distances(const Eigen::MatrixBase<Positions>& positions, Eigen::Index agent,
+                                     const NoiseModel& noise, Rng& rng,
+                                     const Eigen::MatrixBase<Distances>& distances_out,
+                                     int* lost_out = nullptr, bool mark_lost = true) noexcept {
   DCOUPLING_CHECK_ARGUMENT_SIZE(distances_out.size(), positions.cols());
   auto& d = const_cast<Eigen::MatrixBase<Distances>&>(distances_out).derived();
   const auto& X = positions.derived();
@@ -141,7 +149,7 @@ void measure_agent_distances(const Eigen::MatrixBase<Positions>& positions, Eige
     add_noise([&] { return noise.sample(rng); });
   }
   // Faults after all the noise draws (the agent's own entry never drops out: it is no measurement).
-  if (noise.has_range_faults()) apply_range_faults(noise, rng, d, agent);
+  return noise.has_range_faults() ? apply_range_faults(noise, rng, d, agent, lost_out, mark_lost) : 0;
 }
 
 }  // namespace dcoupling
