@@ -328,11 +328,11 @@ void check_exportable_keys(const YamlValue& root) {
   // Read by the export, or left to the simulated world (where the anchors really are, the
   // starts, the measurement noise, the integrator): neither changes the controller's code.
   // Sampled-data control (control.period, control.delay) is exported (<prefix>_sampled_step);
-  // saturation and agent models (agent_model.*) go here, with their C text, when exported.
+  // the agent model as the body's step from u (<prefix>_velocity, _acceleration, _wheel_command).
   expect_only(root,
               {"task", "name", "description", "seed", "anchors", "anchor_error", "formation", "start", "controller",
-               "agents", "noise", "simulation", "control"},
-              "saturation and agent models are not exported yet");
+               "agents", "noise", "simulation", "control", "agent_model"},
+              "the header holds the estimate, the law, its sampling and the agent's body");
   if (const auto control = root.find("control"))
     expect_only(*control, {"period", "delay"}, "the sampled-data controller has a period and a delay");
   if (const auto controller = root.find("controller"))
@@ -344,7 +344,7 @@ void check_exportable_keys(const YamlValue& root) {
                 "the header's estimate uses every range: no restricted estimate or command hold for dropouts");
   if (const auto agents = root.find("agents"); agents && agents->is_sequence())
     for (const auto& agent : agents->items())
-      expect_only(agent, {"start", "target"}, "each agent is a target x_eq");
+      expect_only(agent, {"start", "target", "heading"}, "each agent is a target x_eq");
 }
 
 ControllerExport controller_export(const Scenario& scenario, const YamlValue* root) {
@@ -361,6 +361,7 @@ ControllerExport controller_export(const Scenario& scenario, const YamlValue* ro
     e.targets = scenario.homing.targets;
     e.control_period = scenario.homing.control.period;
     e.control_delay = scenario.homing.control.delay;
+    e.model = scenario.homing.model;
   } else {
     const FormationScenario& f = scenario.formation;
     if (f.law != FormationLaw::distance_coupled) {
@@ -376,6 +377,7 @@ ControllerExport controller_export(const Scenario& scenario, const YamlValue* ro
     e.targets = law.target();
     e.control_period = f.control.period;
     e.control_delay = f.control.delay;
+    e.model = f.model;
   }
   if (root) check_exportable_keys(*root);
   e.anchors = est->anchors();
@@ -485,6 +487,88 @@ int emulate_header_estimate_available(const ControllerExport& model, HeaderPreci
              : emulate_available_in<double>(model, ranges, available, position);
 }
 
+namespace {
+
+// The agent's body (agent_model) as the simulation applies it to u = C (x - x_eq).
+void append_body(std::ostringstream& h, const AgentModel& model, const Printer& pr, const std::string& p,
+                 const std::string& P, const std::string& real, const std::string& D) {
+  const std::string zero = pr.literal("0.0");
+  std::string max_speed, max_turn;
+  if (model.has_speed_limit()) pr.number(max_speed, model.max_speed);
+  if (std::isfinite(model.max_turn_rate)) pr.number(max_turn, model.max_turn_rate);
+  const auto clamp = [&](const std::string& v, const std::string& limit) {
+    return "  if (" + v + " > " + limit + ") " + v + " = " + limit + ";\n  if (" + v + " < -" + limit + ") " + v +
+           " = -" + limit + ";\n";
+  };
+  switch (model.dynamics) {
+    case AgentDynamics::single_integrator: {
+      if (!model.has_speed_limit()) return;  // the velocity is u itself
+      const std::string sqrt_name = pr.single() ? "sqrtf" : "sqrt";
+      h << "/* agent_model: single-integrator with max_speed. The velocity to command is u scaled down\n"
+        << "   to |u| <= " << P << "_MAX_SPEED, as the simulation applies it (x' = sat(u, max_speed)).\n"
+        << "   The one library call of this header: " << sqrt_name << " from <math.h>. */\n"
+        << "#include <math.h>\n"
+        << "#define " << P << "_MAX_SPEED " << max_speed << "\n"
+        << "static inline void " << p << "_velocity(const " << real << " command[" << D << "], " << real
+        << " velocity[" << D << "]) {\n"
+        << "  int r;\n"
+        << "  " << real << " norm2 = " << zero << ", scale = " << pr.literal("1.0") << ";\n"
+        << "  for (r = 0; r < " << D << "; ++r) norm2 += command[r] * command[r];\n"
+        << "  if (norm2 > " << P << "_MAX_SPEED * " << P << "_MAX_SPEED) scale = " << P << "_MAX_SPEED / "
+        << sqrt_name << "(norm2);\n"
+        << "  for (r = 0; r < " << D << "; ++r) velocity[r] = scale * command[r];\n"
+        << "}\n\n";
+      return;
+    }
+    case AgentDynamics::double_integrator:
+      h << "/* agent_model: double-integrator. u = C (x - x_eq) is the commanded acceleration; with the\n"
+        << "   agent's own velocity v (odometry) the acceleration applied is a = u - D v (D: " << p
+        << "_damping).\n";
+      if (model.has_speed_limit())
+        h << "   The simulation keeps |v| <= " << P << "_MAX_SPEED (a limit of the vehicle, not computed here). */\n"
+          << "#define " << P << "_MAX_SPEED " << max_speed << "\n";
+      else
+        h << "   */\n";
+      h << "static const " << real << " " << p << "_damping[" << D << "][" << D << "] = " << pr.array(model.damping, "    ")
+        << ";\n"
+        << "static inline void " << p << "_acceleration(const " << real << " command[" << D << "], const " << real
+        << " velocity[" << D << "],\n"
+        << std::string(p.size() + 33, ' ') << real << " acceleration[" << D << "]) {\n"
+        << "  int r, c;\n"
+        << "  for (r = 0; r < " << D << "; ++r) {\n"
+        << "    " << real << " a = command[r];\n"
+        << "    for (c = 0; c < " << D << "; ++c) a -= " << p << "_damping[r][c] * velocity[c];\n"
+        << "    acceleration[r] = a;\n"
+        << "  }\n"
+        << "}\n\n";
+      return;
+    case AgentDynamics::unicycle: {
+      std::string offset;
+      pr.number(offset, model.offset);
+      h << "/* agent_model: unicycle. The ranging point p = (x, y) + offset (cos t, sin t) follows p' = u\n"
+        << "   exactly while no limit binds: the wheel command is the inverse of that map, linear speed\n"
+        << "   s = cos t u_x + sin t u_y and turn rate w = (cos t u_y - sin t u_x) / offset, then clipped\n"
+        << "   as the simulation clips them. Pass cos and sin of the heading t (no library call here). */\n"
+        << "#define " << P << "_OFFSET " << offset << " /* metres ahead of the axle */\n";
+      if (model.has_speed_limit()) h << "#define " << P << "_MAX_SPEED " << max_speed << "\n";
+      if (!max_turn.empty()) h << "#define " << P << "_MAX_TURN_RATE " << max_turn << " /* rad/s */\n";
+      h << "static inline void " << p << "_wheel_command(const " << real << " command[2], " << real << " cos_heading, "
+        << real << " sin_heading,\n"
+        << std::string(p.size() + 34, ' ') << real << "* speed, " << real << "* turn_rate) {\n"
+        << "  " << real << " s = cos_heading * command[0] + sin_heading * command[1];\n"
+        << "  " << real << " w = (cos_heading * command[1] - sin_heading * command[0]) / " << P << "_OFFSET;\n";
+      if (model.has_speed_limit()) h << clamp("s", P + "_MAX_SPEED");
+      if (!max_turn.empty()) h << clamp("w", P + "_MAX_TURN_RATE");
+      h << "  *speed = s;\n"
+        << "  *turn_rate = w;\n"
+        << "}\n\n";
+      return;
+    }
+  }
+}
+
+}  // namespace
+
 std::string c_header(const ControllerExport& e, const std::string& prefix, HeaderPrecision precision,
                      HeaderAccuracy* accuracy_out) {
   if (!is_c_prefix(prefix))
@@ -519,7 +603,11 @@ std::string c_header(const ControllerExport& e, const std::string& prefix, Heade
     << ".\n"
     << "   Control (eq:" << (formation ? "formation_control" : "control") << "): u = C (x - x_eq), x_eq = " << p
     << "_targets[agent].\n"
-    << "   C99 or C++, no allocation, no library; every number and argument is " << real << " (" << type << ").\n\n"
+    << "   C99 or C++, no allocation, "
+    << (e.model.dynamics == AgentDynamics::single_integrator && e.model.has_speed_limit()
+            ? "no library but sqrt (max_speed)"
+            : "no library")
+    << "; every number and argument is " << real << " (" << type << ").\n\n"
     << "   Arithmetic chosen for accuracy in " << type << ": the rows of W sum to 0, so " << p
     << "_estimate forms\n"
     << "   x = c + sum_i W_i (d_i - d_0)(d_i + d_0), differences of squares that are never large squares\n"
@@ -703,6 +791,7 @@ std::string c_header(const ControllerExport& e, const std::string& prefix, Heade
       << "  state->head = oldest;\n"
       << "}\n\n";
   }
+  append_body(h, e.model, pr, p, P, real, D);
   h << "#endif /* " << P << "_H */\n";
   return h.str();
 }

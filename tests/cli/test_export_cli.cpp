@@ -10,6 +10,7 @@
 #include <sstream>
 
 #include "cli_harness.hpp"
+#include "dcoupling/control/agent_model.hpp"
 #include "dcoupling/core/random.hpp"
 #include "dcoupling/io/c_header.hpp"
 #include "dcoupling/io/input_error.hpp"
@@ -455,9 +456,9 @@ TEST(ExportCli, RefusesWhatTheHeaderCannotExpressNamingTheKey) {
   // must refuse them, located, rather than write a controller that differs from the simulation.
   for (const auto& [text, key] : std::vector<std::pair<std::string, std::string>>{
            {"control: {period: 0.05, jitter: 0.01}\n", "control.jitter"},
-           {"agent_model: {max_speed: 1.5}\n", "agent_model.max_speed"},
+           {"noise: {model: none, dropout: 0.1}\n", "noise.dropout"},
            {"controller: {gain: -1, saturation: 2}\n", "controller.saturation"},
-           {"agents:\n  - {target: [0, 0], heading: 90}\n", "agents[0].heading"}}) {
+           {"agents:\n  - {target: [0, 0], speed: 1}\n", "agents[0].speed"}}) {
     const auto root = dcoupling::io::load_yaml_text("task: homing\n" + text, "s.yaml");
     try {
       dcoupling::io::check_exportable_keys(root);
@@ -470,7 +471,8 @@ TEST(ExportCli, RefusesWhatTheHeaderCannotExpressNamingTheKey) {
   }
   const auto fine = dcoupling::io::load_yaml_text(
       "task: homing\nanchors: [[0, 0], [1, 0], [0, 1]]\nanchor_error: {rotation: 10}\ncontroller: {gain: -1, pairs: all}\n"
-      "agents:\n  - {start: [1, 1], target: [0, 0]}\nnoise: {model: none}\nseed: 3\nsimulation: {dt: 0.1}\n",
+      "agents:\n  - {start: [1, 1], target: [0, 0], heading: 90}\nnoise: {model: none}\nseed: 3\nsimulation: {dt: 0.1}\n"
+      "agent_model: {dynamics: unicycle, offset: 0.1}\n",
       "s.yaml");
   EXPECT_NO_THROW(dcoupling::io::check_exportable_keys(fine));
   // A precision the header does not have: a usage error, exit 2, nothing written.
@@ -559,4 +561,100 @@ TEST(ExportCli, DoubleIsTheDefaultAndStatesItsAccuracyOnStandardError) {
   ASSERT_EQ(single.exit_code, 0) << single.err;
   EXPECT_NE(single.out.find("typedef float dc_real;"), std::string::npos);
   EXPECT_EQ(single.err.find("warning"), std::string::npos) << single.err;
+}
+
+// agent_model: the header's body step (single integrator with max_speed: the saturated
+// velocity; double integrator: a = u - D v; unicycle: speed and turn rate from u and the
+// heading), compiled as C and run, against the library's AgentModel::derivative.
+TEST(ExportCli, AgentModelBodyStepMatchesTheSimulatedDerivative) {
+  const std::string head =
+      "task: homing\nanchors: [[-5, -5], [5, -5], [0, 5]]\ncontroller: {gain: -1}\nagents: [{start: [3, 4]}]\n"
+      "simulation: {dt: 0.01, duration: 1}\n";
+  const char* driver = R"(#include <math.h>
+#include <stdio.h>
+#include "dc.h"
+int main(void) {
+  double u[2], in[2], out[2];
+  while (scanf("%lf %lf %lf %lf", &u[0], &u[1], &in[0], &in[1]) == 4) {
+#if defined(BODY_SINGLE)
+    dc_velocity(u, out);
+#elif defined(BODY_DOUBLE)
+    dc_acceleration(u, in, out);
+#else
+    dc_wheel_command(u, cos(in[0]), sin(in[0]), &out[0], &out[1]);
+#endif
+    printf("%.17g %.17g\n", out[0], out[1]);
+  }
+  return 0;
+}
+)";
+  struct Body {
+    const char* name;
+    std::string model;
+    const char* define;
+  };
+  for (const Body& body : {Body{"single", "agent_model: {dynamics: single-integrator, max_speed: 1.5}\n", "BODY_SINGLE"},
+                           Body{"double", "agent_model: {dynamics: double-integrator, damping: [[3, 0.5], [-0.25, 2]]}\n",
+                                "BODY_DOUBLE"},
+                           Body{"unicycle", "agent_model: {dynamics: unicycle, offset: 0.2, max_speed: 1.5, "
+                                            "max_turn_rate: 3}\n",
+                                "BODY_UNICYCLE"}}) {
+    SCOPED_TRACE(body.name);
+    TempDir dir("export-body");
+    write_file(dir / "s.yaml", head + body.model);
+    const auto exported = run_dcoupling({"export", (dir / "s.yaml").string(), "--out", (dir / "dc.h").string()});
+    ASSERT_EQ(exported.exit_code, 0) << exported.err;
+    const dcoupling::AgentModel model = dcoupling::io::load_scenario((dir / "s.yaml").string()).homing.model;
+    // Commands from inside to well past the limits; velocities / headings all round.
+    Rng rng(43, {});
+    std::ostringstream input;
+    input.precision(17);
+    std::vector<std::array<double, 4>> cases;
+    for (int k = 0; k < 40; ++k) {
+      const double scale = k < 20 ? 1.0 : 10.0;
+      cases.push_back({rng.uniform(-scale, scale), rng.uniform(-scale, scale), rng.uniform(-3.2, 3.2), rng.uniform(-2, 2)});
+      input << cases.back()[0] << " " << cases.back()[1] << " " << cases.back()[2] << " " << cases.back()[3] << "\n";
+    }
+    write_file(dir / "driver.c", driver);
+    write_file(dir / "input.txt", input.str());
+    const std::string build = std::string("cc -std=c99 -Wall -Wextra -pedantic -Werror -D") + body.define + " -I" +
+                              dir.path().string() + " " + (dir / "driver.c").string() + " -o " +
+                              (dir / "driver").string() + " -lm 2>" + (dir / "build.log").string();
+    ASSERT_EQ(shell(build), 0) << build << "\n" << read_file(dir / "build.log");
+    ASSERT_EQ(shell((dir / "driver").string() + " < " + (dir / "input.txt").string() + " > " +
+                    (dir / "output.txt").string()),
+              0);
+    std::istringstream lines(read_file(dir / "output.txt"));
+    std::size_t checked = 0;
+    int limited = 0;
+    for (std::string line; std::getline(lines, line); ++checked) {
+      const auto v = numbers(line);
+      ASSERT_EQ(v.size(), 2u) << line;
+      const auto& c = cases.at(checked);
+      Eigen::VectorXd u(2);  // dynamic: the derivative is instantiated for n = 2 and 3
+      u << c[0], c[1];
+      Eigen::VectorXd state(model.state_size(2)), dx(model.state_size(2));
+      Eigen::Vector2d expected;
+      if (std::string(body.name) == "single") {
+        state << 0, 0;
+        model.derivative(state, u, dx);
+        expected = dx;
+        limited += u.norm() > model.max_speed;
+      } else if (std::string(body.name) == "double") {
+        state << 0, 0, c[2], c[3];
+        model.derivative(state, u, dx);
+        expected = dx.tail(2);
+      } else {
+        state << 0, 0, c[2];
+        model.derivative(state, u, dx);
+        // The derivative is (s cos t, s sin t, w): recover s from it.
+        expected << dx.head(2).dot(Eigen::Vector2d(std::cos(c[2]), std::sin(c[2]))), dx[2];
+        limited += std::abs(expected[0]) == model.max_speed || std::abs(expected[1]) == model.max_turn_rate;
+      }
+      EXPECT_LT((Eigen::Vector2d(v[0], v[1]) - expected).norm(), 1e-12 * std::max(1.0, expected.norm()))
+          << line << " vs " << expected.transpose();
+    }
+    EXPECT_EQ(checked, cases.size());
+    if (std::string(body.name) != "double") EXPECT_GT(limited, 5) << "the limits must bind in some cases";
+  }
 }

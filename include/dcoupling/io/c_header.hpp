@@ -38,8 +38,9 @@ struct ControllerExport {
   /// zero-order hold and delay ring (period 0: continuous, not emitted).
   double control_period = 0.0;
   int control_delay = 0;
-  // Saturation (max speed) and agent models belong here once exported; until then
-  // `controller_export` refuses any key it does not know.
+  /// agent_model: the header gains the body's step from u (single integrator with max_speed:
+  /// <prefix>_velocity; double integrator: <prefix>_acceleration; unicycle: <prefix>_wheel_command).
+  AgentModel model{};
 };
 
 /// The model of a scenario. Throws InputError (located at the key) for what the header
