@@ -59,14 +59,16 @@ int main(int argc, char** argv) {
     app.parse(argc, argv);
     apply_quiet(app);
   } catch (const CLI::ParseError& e) {
-    // Under mpirun/srun every rank parses the same line: rank 0 alone reports, and its exit code is the job's.
+    // Under mpirun/srun every rank parses the same line: rank 0 alone reports, and its exit code is the
+    // job's.
     if (launcher_rank() > 0) return kOk;
     const int code = app.exit(e);
     return finish_stdout(code == 0 ? kOk : kBadInput);
   }
   // Only sweep and reproduce share work among ranks; any other verb would run once per rank
   // into the same files, so rank 0 runs it alone.
-  if (const int rank = launcher_rank(); rank >= 0 && !app.got_subcommand("sweep") && !app.got_subcommand("reproduce")) {
+  if (const int rank = launcher_rank();
+      rank >= 0 && !app.got_subcommand("sweep") && !app.got_subcommand("reproduce")) {
     if (rank > 0) return kOk;
     const auto verbs = app.get_subcommands();
     std::cerr << "warning: only sweep and reproduce use MPI ranks; rank 0 runs "

@@ -62,8 +62,8 @@ void run(benchmark::State& state, bool noisy) {
     benchmark::DoNotOptimize(r.final_W);
   }
   state.counters["step_ns"] =
-      benchmark::Counter(static_cast<double>(kSteps) * 1e-9, benchmark::Counter::kIsIterationInvariantRate |
-                                                                 benchmark::Counter::kInvert);
+      benchmark::Counter(static_cast<double>(kSteps) * 1e-9,
+                         benchmark::Counter::kIsIterationInvariantRate | benchmark::Counter::kInvert);
   state.SetLabel(scenario.model.is_single_integrator() ? "single-integrator"
                                                        : std::string(to_string(scenario.model.dynamics)));
 }

@@ -3,9 +3,9 @@
 #include <benchmark/benchmark.h>
 
 #include "dcoupling/core/random.hpp"
-#include "statistics.hpp"
 #include "dcoupling/estimation/distance_coupled_estimator.hpp"
 #include "oracles/matrix_form_estimator.hpp"
+#include "statistics.hpp"
 
 using namespace dcoupling;
 

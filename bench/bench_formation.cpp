@@ -12,13 +12,13 @@
 #include <cmath>
 #include <vector>
 
-#include "dcoupling/studies/parallel.hpp"
 #include "dcoupling/control/formation_controller.hpp"
 #include "dcoupling/control/gradient_formation.hpp"
 #include "dcoupling/sim/formation_scenario.hpp"
 #include "dcoupling/sim/formation_simulation.hpp"
-#include "statistics.hpp"
+#include "dcoupling/studies/parallel.hpp"
 #include "oracles/literal_formation_controller.hpp"
+#include "statistics.hpp"
 
 using namespace dcoupling;
 
@@ -29,7 +29,8 @@ const NoiseModel kNoise = NoiseModel::uniform(0.1);
 
 // m agents on a ring of radius 10, and a state perturbed by U[-1, 1] per coordinate.
 struct Group {
-  explicit Group(int m) : target(2, m), positions(2, m), next(2, m), command(2, m), estimates(2, m), ws(2, m) {
+  explicit Group(int m)
+      : target(2, m), positions(2, m), next(2, m), command(2, m), estimates(2, m), ws(2, m) {
     Rng rng(7, {static_cast<std::uint64_t>(m)});
     for (int k = 0; k < m; ++k) {
       const double angle = 6.283185307179586 * k / m;
@@ -38,7 +39,8 @@ struct Group {
       for (int i = 0; i < 2; ++i) positions(i, k) = target(i, k) + rng.uniform(-1.0, 1.0);
     }
     rngs.reserve(static_cast<std::size_t>(m));
-    for (int k = 0; k < m; ++k) rngs.emplace_back(3, std::initializer_list<std::uint64_t>{static_cast<std::uint64_t>(k)});
+    for (int k = 0; k < m; ++k)
+      rngs.emplace_back(3, std::initializer_list<std::uint64_t>{static_cast<std::uint64_t>(k)});
   }
   int m() const { return static_cast<int>(target.cols()); }
   void integrate() { next = positions + kDt * command; }
@@ -110,7 +112,8 @@ void BM_FormationStep_b_Dropouts(benchmark::State& state) {
   noise.dropout = 0.1;
   g.estimates = g.target;  // an agent with too few ranges holds: start from x̃ = x_eq
   for (auto _ : state) {
-    measured_formation_estimates(formation, subsets, g.positions, noise, g.rngs.data(), g.ws, subset_ws, g.estimates);
+    measured_formation_estimates(formation, subsets, g.positions, noise, g.rngs.data(), g.ws, subset_ws,
+                                 g.estimates);
     formation.command(g.estimates, g.command);
     g.integrate();
     benchmark::DoNotOptimize(g.next.data());
@@ -177,8 +180,8 @@ void BM_GradientStep_Exact(benchmark::State& state) {
 BENCHMARK(BM_GradientStep_Exact)->Apply(all_sizes)->Complexity();
 
 // The paper's region-of-attraction sweep (§ formation results, fig:multi_rotation): p = 4,
-// the square (+-1, +-1) at the origin, C = -I, X(0) = R(theta) (X_eq + U[-0.1, 0.1]) with theta spread over [-2 pi, 2 pi],
-// Euler dt 0.01 for at most 30 s, converged when W < 1e-6, diverged past 1e6.
+// the square (+-1, +-1) at the origin, C = -I, X(0) = R(theta) (X_eq + U[-0.1, 0.1]) with theta spread over
+// [-2 pi, 2 pi], Euler dt 0.01 for at most 30 s, converged when W < 1e-6, diverged past 1e6.
 constexpr int kTrials = 128;
 
 class RegionOfAttractionSweep {
@@ -238,7 +241,8 @@ void BM_RegionOfAttractionSweep(benchmark::State& state) {
   for (auto _ : state) steps += sweep.run(threads);
   state.SetItemsProcessed(state.iterations() * kTrials);
   state.counters["diverged_fraction"] = sweep.diverged_fraction();
-  state.counters["steps_per_trial"] = static_cast<double>(steps) / (static_cast<double>(state.iterations()) * kTrials);
+  state.counters["steps_per_trial"] =
+      static_cast<double>(steps) / (static_cast<double>(state.iterations()) * kTrials);
 }
 // 1 thread, 2 (the speed-up target) and all of the machine's threads.
 void sweep_thread_counts(benchmark::internal::Benchmark* b) {
@@ -247,7 +251,11 @@ void sweep_thread_counts(benchmark::internal::Benchmark* b) {
     if (threads <= hardware_threads()) b->Arg(threads);
   if (hardware_threads() > 2) b->Arg(hardware_threads());
 }
-BENCHMARK(BM_RegionOfAttractionSweep)->Apply(sweep_thread_counts)->UseRealTime()->Unit(benchmark::kMillisecond)->Apply(bench::add_min_max);
+BENCHMARK(BM_RegionOfAttractionSweep)
+    ->Apply(sweep_thread_counts)
+    ->UseRealTime()
+    ->Unit(benchmark::kMillisecond)
+    ->Apply(bench::add_min_max);
 
 // The speed-up 1 -> 2 threads measured in pairs: each iteration times the sweep on one
 // thread and then on two, back to back, so both see the same machine (a shared machine's
@@ -263,12 +271,17 @@ void BM_RegionOfAttractionSpeedup(benchmark::State& state) {
     const auto t1 = Clock::now();
     sweep.run(2);
     const auto t2 = Clock::now();
-    ratios.push_back(std::chrono::duration<double>(t1 - t0).count() / std::chrono::duration<double>(t2 - t1).count());
+    ratios.push_back(std::chrono::duration<double>(t1 - t0).count() /
+                     std::chrono::duration<double>(t2 - t1).count());
   }
   std::sort(ratios.begin(), ratios.end());
   state.counters["speedup"] = ratios[ratios.size() / 2];
 }
-BENCHMARK(BM_RegionOfAttractionSpeedup)->Iterations(15)->UseRealTime()->Unit(benchmark::kMillisecond)->Apply(bench::add_min_max);
+BENCHMARK(BM_RegionOfAttractionSpeedup)
+    ->Iterations(15)
+    ->UseRealTime()
+    ->Unit(benchmark::kMillisecond)
+    ->Apply(bench::add_min_max);
 
 }  // namespace
 

@@ -94,8 +94,8 @@ std::string synthetic_recording(const Eigen::MatrixXd& anchors, int epochs) {
     for (int a = 0; a < 8; ++a)
       for (int tag = 0; tag < 3; ++tag) {
         const double r = std::round(((anchors.col(a) - x[tag]).norm() + 0.15) * 100) / 100;
-        std::snprintf(buffer, sizeof buffer, "%.3f,%d,%d,%d,%.2f,%.4f,%.4f,%.4f\n", 0.1 * e, e, a, tag, r, x[tag][0],
-                      x[tag][1], x[tag][2]);
+        std::snprintf(buffer, sizeof buffer, "%.3f,%d,%d,%d,%.2f,%.4f,%.4f,%.4f\n", 0.1 * e, e, a, tag, r,
+                      x[tag][0], x[tag][1], x[tag][2]);
         csv += buffer;
       }
   }

@@ -9,8 +9,10 @@
 namespace dcoupling::bench {
 
 inline void add_min_max(benchmark::internal::Benchmark* b) {
-  b->ComputeStatistics("min", [](const std::vector<double>& v) { return *std::min_element(v.begin(), v.end()); });
-  b->ComputeStatistics("max", [](const std::vector<double>& v) { return *std::max_element(v.begin(), v.end()); });
+  b->ComputeStatistics("min",
+                       [](const std::vector<double>& v) { return *std::min_element(v.begin(), v.end()); });
+  b->ComputeStatistics("max",
+                       [](const std::vector<double>& v) { return *std::max_element(v.begin(), v.end()); });
 }
 
 }  // namespace dcoupling::bench

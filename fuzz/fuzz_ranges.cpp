@@ -15,8 +15,9 @@ using namespace dcoupling;
 
 const io::AnchorTable& anchors() {
   static const io::AnchorTable table = [] {
-    io::MemorySource source("anchor_id,x,y,z\n0,-3.4,3.0,1.04\n1,0,3.0,1.05\n2,3.6,3.0,1.04\n3,3.6,0,1.05\n"
-                            "4,3.6,-3.0,1.04\n5,0,-3.0,2.0\n");
+    io::MemorySource source(
+        "anchor_id,x,y,z\n0,-3.4,3.0,1.04\n1,0,3.0,1.05\n2,3.6,3.0,1.04\n3,3.6,0,1.05\n"
+        "4,3.6,-3.0,1.04\n5,0,-3.0,2.0\n");
     return io::parse_anchors_csv(source, "anchors.csv");
   }();
   return table;
@@ -60,9 +61,7 @@ void run(std::uint8_t mode, std::string_view text) {
       io::calibrate_stream(anchors(), tags, settings, scanner, policy);
       break;
     }
-    case 3:
-      io::parse_anchors_csv(source, "anchors.csv");
-      break;
+    case 3: io::parse_anchors_csv(source, "anchors.csv"); break;
     case 4:
       if (mode & 8)
         io::parse_weights_csv(source, "weights.csv", anchors());

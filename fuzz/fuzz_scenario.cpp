@@ -2,8 +2,8 @@
 // throw InputError (located message); anything else (a crash, another exception, a hang)
 // is a bug.
 #include <cstdint>
-#include <cstdlib>
 #include <cstdio>
+#include <cstdlib>
 #include <string>
 
 #include "dcoupling/io/scenario.hpp"

@@ -16,8 +16,8 @@ Eigen::MatrixXd LiteralFormationController::measurement_matrix(const Eigen::Matr
   const Eigen::Index m = target_.cols();
   if (distances.rows() != m || distances.cols() != m)
     throw std::invalid_argument("distances: expected an " + std::to_string(m) + "x" + std::to_string(m) +
-                                " matrix (column k: agent k's distances), got " + std::to_string(distances.rows()) +
-                                "x" + std::to_string(distances.cols()));
+                                " matrix (column k: agent k's distances), got " +
+                                std::to_string(distances.rows()) + "x" + std::to_string(distances.cols()));
   Eigen::MatrixXd H(static_cast<Eigen::Index>(pairs_.size()), m);
   for (Eigen::Index k = 0; k < m; ++k)
     for (std::size_t r = 0; r < pairs_.size(); ++r) {

@@ -63,10 +63,13 @@ void ProgressLine::draw() {
   const double elapsed = std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count();
   const int width = 30;
   const int filled = static_cast<int>(width * done_ / total_);
-  std::string text = "\r\033[K" + label_ + " [" + std::string(filled, '#') + std::string(width - filled, '.') + "] " +
-                     std::to_string(done_) + "/" + std::to_string(total_);
+  std::string text = "\r\033[K" + label_ + " [" + std::string(filled, '#') +
+                     std::string(width - filled, '.') + "] " + std::to_string(done_) + "/" +
+                     std::to_string(total_);
   if (done_ > 0 && done_ < total_)
-    text += ", " + format_seconds(elapsed * static_cast<double>(total_ - done_) / static_cast<double>(done_)) + " left";
+    text += ", " +
+            format_seconds(elapsed * static_cast<double>(total_ - done_) / static_cast<double>(done_)) +
+            " left";
   std::cerr << text << std::flush;
   drawn_ = true;
 }

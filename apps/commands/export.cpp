@@ -16,12 +16,13 @@ struct ExportArgs {
 
 int run_export(const ExportArgs& args) {
   if (!io::is_c_prefix(args.prefix)) {
-    std::cerr << "error: --prefix: expected a C identifier ([A-Za-z_][A-Za-z0-9_]*, at most 32 characters), got '"
-              << args.prefix << "'\n";
+    std::cerr
+        << "error: --prefix: expected a C identifier ([A-Za-z_][A-Za-z0-9_]*, at most 32 characters), got '"
+        << args.prefix << "'\n";
     return kBadInput;
   }
-  const auto precision =
-      args.precision == "float" ? io::HeaderPrecision::single_precision : io::HeaderPrecision::double_precision;
+  const auto precision = args.precision == "float" ? io::HeaderPrecision::single_precision
+                                                   : io::HeaderPrecision::double_precision;
   const io::YamlValue root = io::load_yaml_file(args.scenario);
   const io::Scenario scenario = io::parse_scenario(root);
   const io::ControllerExport model = io::controller_export(scenario, &root);
@@ -38,21 +39,26 @@ int run_export(const ExportArgs& args) {
   std::cerr << "accuracy (" << args.precision << ", exact ranges, twice the anchors' box): estimate "
             << accuracy.estimate_bound << " m, estimate_available " << accuracy.available_bound << " m\n";
   if (precision == io::HeaderPrecision::single_precision && accuracy.available_bound > 1e-3)
-    std::cerr << "warning: float arithmetic loses more than 1 mm for these anchors; consider --precision double\n";
+    std::cerr
+        << "warning: float arithmetic loses more than 1 mm for these anchors; consider --precision double\n";
   return kOk;
 }
 
 }  // namespace
 
 void register_export(CLI::App& app, Action& action) {
-  auto* cmd = app.add_subcommand("export", "Write the scenario's estimator and controller as a C header for firmware");
+  auto* cmd = app.add_subcommand("export",
+                                 "Write the scenario's estimator and controller as a C header for firmware");
   auto args = std::make_shared<ExportArgs>();
-  cmd->add_option("scenario", args->scenario, "Scenario file (YAML; - reads standard input): homing, or formation with law: distance-coupled")
+  cmd->add_option(
+         "scenario", args->scenario,
+         "Scenario file (YAML; - reads standard input): homing, or formation with law: distance-coupled")
       ->required();
   cmd->add_option("--out", args->out, "Header file to write (default: standard output); replaced atomically");
   cmd->add_option("--prefix", args->prefix, "Prefix of every name in the header (default dc)");
-  cmd->add_option("--precision", args->precision,
-                  "float (single-precision FPU, e.g. Cortex-M4F) or double (default); the type of every number")
+  cmd->add_option(
+         "--precision", args->precision,
+         "float (single-precision FPU, e.g. Cortex-M4F) or double (default); the type of every number")
       ->check(CLI::IsMember({"float", "double"}));
   cmd->callback([&action, args] { action = [args] { return run_export(*args); }; });
 }

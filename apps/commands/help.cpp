@@ -18,7 +18,9 @@ const std::vector<VerbExample>& verb_examples() {
       {"locate", "dcoupling locate --anchors anchors.csv --ranges ranges.csv > positions.csv"},
       {"calibrate", "dcoupling calibrate --anchors anchors.csv --ranges survey.csv > bias.csv"},
       {"export", "dcoupling export examples/homing.yaml --out dc_controller.h"},
-      {"survey", "dcoupling survey --ranges ranges.csv --dimension 2 --anchor-height 1.2 --tag-height 0.9 --out anchors.csv"},
+      {"survey",
+       "dcoupling survey --ranges ranges.csv --dimension 2 --anchor-height 1.2 --tag-height 0.9 --out "
+       "anchors.csv"},
   };
   return examples;
 }
@@ -35,7 +37,9 @@ void describe_verbs(CLI::App& app) {
         text += verb + e.example + "\n";
       }
   text += "\ndcoupling VERB --help shows a verb's options; - as SCENARIO reads it from standard input.\n";
-  text += "Exit status: 0 the job ran, 2 bad input (FILE:LINE:COL: key: expected ..., got ...), 1 anything else.\n";
+  text +=
+      "Exit status: 0 the job ran, 2 bad input (FILE:LINE:COL: key: expected ..., got ...), 1 anything "
+      "else.\n";
   app.footer(text);
 }
 
@@ -57,7 +61,8 @@ class ErrorsOnly : public std::streambuf {
 
  private:
   void emit() {
-    if (line_.rfind("error", 0) == 0) target_->sputn(line_.data(), static_cast<std::streamsize>(line_.size()));
+    if (line_.rfind("error", 0) == 0)
+      target_->sputn(line_.data(), static_cast<std::streamsize>(line_.size()));
     line_.clear();
   }
   std::streambuf* target_;
@@ -93,8 +98,8 @@ void apply_quiet(const CLI::App& app) {
   };
   const CLI::App* check = chosen("check");
   const CLI::App* make = chosen("new");
-  const bool report = chosen("run") || chosen("sweep") || chosen("reproduce") || (check && check->count("--json") == 0) ||
-                      (make && make->count("--out") > 0);
+  const bool report = chosen("run") || chosen("sweep") || chosen("reproduce") ||
+                      (check && check->count("--json") == 0) || (make && make->count("--out") > 0);
   static Discard discard;
   if (report) std::cout.rdbuf(&discard);
 }

@@ -1,15 +1,15 @@
 // `dcoupling locate` and `dcoupling calibrate`: range-only localization of CSV recordings.
+#include <unistd.h>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
-#include <unistd.h>
 
 #include <iostream>
 #include <optional>
 
 #include "command.hpp"
-#include "dcoupling/io/localization_pipeline.hpp"
 #include "dcoupling/estimation/distance_coupled_estimator.hpp"
+#include "dcoupling/io/localization_pipeline.hpp"
 #include "dcoupling/io/number_format.hpp"
 #include "dcoupling/io/output_files.hpp"
 
@@ -89,7 +89,8 @@ int run_locate(const LocateArgs& args) {
   io::FdSink out(STDOUT_FILENO, "<stdout>");
   io::BadRowPolicy policy(args.skip_bad, warn);
   const io::LocateSummary summary = io::locate_stream(anchors, tags, settings, scanner, out, policy, warn);
-  if (policy.unreported()) warn(std::to_string(policy.unreported()) + " more bad rows skipped (see the counts)");
+  if (policy.unreported())
+    warn(std::to_string(policy.unreported()) + " more bad rows skipped (see the counts)");
   std::cerr << io::format_summary(summary);
   if (!args.summary.empty()) io::write_file_atomically(args.summary, io::to_json(summary).dump(2) + "\n");
   return kOk;
@@ -108,7 +109,8 @@ int run_calibrate(const LocateArgs& args) {
   const io::CalibrateResult result = io::calibrate_stream(anchors, tags, settings, scanner, policy);
   if (policy.unreported()) warn(std::to_string(policy.unreported()) + " more bad rows skipped");
   if (result.pairs.empty())
-    throw std::invalid_argument(source.name() + ": expected ranges with ground truth in the chosen epochs, got none (" +
+    throw std::invalid_argument(source.name() +
+                                ": expected ranges with ground truth in the chosen epochs, got none (" +
                                 std::to_string(result.epochs) + " epochs in the window, " +
                                 std::to_string(result.epochs_outside_window) + " outside)");
   io::FdSink out(STDOUT_FILENO, "<stdout>");
@@ -118,8 +120,10 @@ int run_calibrate(const LocateArgs& args) {
   std::cerr << "calibrate: " << result.pairs.size() << " (anchor, tag) biases from " << result.rows_used
             << " ranges in " << result.epochs << " epochs of " << source.name() << " (true distance "
             << result.truth_model << "); bias " << lo << " to " << hi << " m\n";
-  if (result.epochs_outside_window) std::cerr << "  outside the window: " << result.epochs_outside_window << " epochs\n";
-  if (result.rows_without_truth) std::cerr << "  ranges without ground truth: " << result.rows_without_truth << "\n";
+  if (result.epochs_outside_window)
+    std::cerr << "  outside the window: " << result.epochs_outside_window << " epochs\n";
+  if (result.rows_without_truth)
+    std::cerr << "  ranges without ground truth: " << result.rows_without_truth << "\n";
   if (result.bad_rows) std::cerr << "  bad rows skipped: " << result.bad_rows << "\n";
   return kOk;
 }
@@ -142,7 +146,8 @@ static CLI::Validator finite_height() {
         char* end = nullptr;
         const double z = std::strtod(text.c_str(), &end);
         if (end == text.c_str() || *end != '\0' || !(std::abs(z) <= 1e6))
-          return "expected a finite height within +-1e6 (a larger one overflows the squared ranges), got " + text;
+          return "expected a finite height within +-1e6 (a larger one overflows the squared ranges), got " +
+                 text;
         return {};
       },
       "HEIGHT");
@@ -156,21 +161,26 @@ void register_locate(CLI::App& app, Action& action) {
       ->check(finite_height());
   cmd->add_option("--dimension", args->dimension, "Coordinates to solve: 2 or 3 (default: the anchors')")
       ->check(CLI::IsMember({2, 3}));
-  auto* refine = cmd->add_flag("--refine", args->refine, "Gauss-Newton on the range residuals after the linear estimate");
-  cmd->add_option("--weights", args->weights, "Per-anchor range sigma CSV anchor_id,sigma (weights the refinement)")
+  auto* refine = cmd->add_flag("--refine", args->refine,
+                               "Gauss-Newton on the range residuals after the linear estimate");
+  cmd->add_option("--weights", args->weights,
+                  "Per-anchor range sigma CSV anchor_id,sigma (weights the refinement)")
       ->needs(refine);
-  cmd->add_option("--bias", args->bias, "Per-pair bias CSV anchor_id,tag_id,bias (from calibrate) to subtract");
+  cmd->add_option("--bias", args->bias,
+                  "Per-pair bias CSV anchor_id,tag_id,bias (from calibrate) to subtract");
   cmd->add_option("--summary", args->summary, "Write the summary as JSON to this file");
   cmd->add_option("--min-flatness", args->min_flatness,
                   "Anchor sets flatter than this (least / largest principal spread) are degenerate")
       ->check(CLI::Range(0.0, 0.999));
-  auto* track = cmd->add_flag("--track", args->track,
-                              "Track each tag with an EKF on the ranges (constant velocity, NLOS gate); adds vx,vy");
+  auto* track =
+      cmd->add_flag("--track", args->track,
+                    "Track each tag with an EKF on the ranges (constant velocity, NLOS gate); adds vx,vy");
   auto* smooth = cmd->add_flag("--smooth", args->smooth,
                                "Track, then RTS-smooth each tag offline (rows written at the end of input)");
-  cmd->add_option("--smooth-covariance", args->smooth_covariance,
-                  "Covariance of smoothed fixes: filtered (the forward filter's, default: honest on real ranges, "
-                  "whose errors are correlated over seconds) or rts (the smoother's own, for white errors)")
+  cmd->add_option(
+         "--smooth-covariance", args->smooth_covariance,
+         "Covariance of smoothed fixes: filtered (the forward filter's, default: honest on real ranges, "
+         "whose errors are correlated over seconds) or rts (the smoother's own, for white errors)")
       ->check(CLI::IsMember({"filtered", "rts"}))
       ->needs(smooth);
   track->excludes(refine);
@@ -180,12 +190,14 @@ void register_locate(CLI::App& app, Action& action) {
       ->capture_default_str()
       ->check(CLI::NonNegativeNumber);
   cmd->add_option("--range-sigma", args->range_sigma,
-                  "Range standard deviation (m): covariance columns and tracker (default 0.09 single-epoch, 0.12 tracking)")
+                  "Range standard deviation (m): covariance columns and tracker (default 0.09 single-epoch, "
+                  "0.12 tracking)")
       ->check(CLI::PositiveNumber);
   cmd->add_option("--gate", args->gate, "Tracking: innovation gate in standard deviations (0: no gating)")
       ->capture_default_str()
       ->check(CLI::NonNegativeNumber);
-  cmd->add_option("--robust", args->robust, "Robust single-epoch fixes with >= n+2 anchors: on (default) or off")
+  cmd->add_option("--robust", args->robust,
+                  "Robust single-epoch fixes with >= n+2 anchors: on (default) or off")
       ->check(CLI::IsMember({"on", "off"}));
   cmd->add_option("--robust-threshold", args->robust_threshold,
                   "Robust test: reject a range whose leave-one-out prediction error exceeds this (m)")
@@ -194,18 +206,24 @@ void register_locate(CLI::App& app, Action& action) {
   auto* inject = cmd->add_option("--inject-nlos", args->inject_nlos,
                                  "Add NLOS error to this fraction of the ranges (seeded; for measurements)")
                      ->check(CLI::Range(0.0, 1.0));
-  cmd->add_option("--nlos-seed", args->nlos_seed, "Seed of --inject-nlos")->capture_default_str()->needs(inject);
-  cmd->add_option("--nlos-extra", args->nlos_extra, "Extra NLOS length MIN:MAX, uniform (m)")->capture_default_str()->needs(inject);
+  cmd->add_option("--nlos-seed", args->nlos_seed, "Seed of --inject-nlos")
+      ->capture_default_str()
+      ->needs(inject);
+  cmd->add_option("--nlos-extra", args->nlos_extra, "Extra NLOS length MIN:MAX, uniform (m)")
+      ->capture_default_str()
+      ->needs(inject);
   cmd->callback([&action, args] { action = [args] { return run_locate(*args); }; });
 }
 
 void register_calibrate(CLI::App& app, Action& action) {
-  auto* cmd = app.add_subcommand("calibrate", "Per (anchor, tag) range bias: median of range - true distance");
+  auto* cmd =
+      app.add_subcommand("calibrate", "Per (anchor, tag) range bias: median of range - true distance");
   auto args = std::make_shared<LocateArgs>();
   add_common(cmd, *args);
   cmd->add_option("--height", args->height, "Tag height Z for the true distance when the ranges have no gt_z")
       ->check(finite_height());
-  cmd->add_option("--dimension", args->dimension, "2: true distances horizontal (anchors' z ignored) unless --height")
+  cmd->add_option("--dimension", args->dimension,
+                  "2: true distances horizontal (anchors' z ignored) unless --height")
       ->check(CLI::IsMember({2, 3}));
   cmd->callback([&action, args] { action = [args] { return run_calibrate(*args); }; });
 }

@@ -18,92 +18,116 @@ enum Laws : unsigned { kDistanceCoupled = 1, kGradient = 2, kBothLaws = 3 };
 
 struct KeyRow {
   Section section;
-  std::vector<std::string> paths;  ///< keys with dots for nesting; several share one row
+  std::vector<std::string> paths;            ///< keys with dots for nesting; several share one row
   std::string type, default_value, meaning;  ///< Markdown, as in docs/scenarios.md
-  bool set = false;                ///< in use in the templates (else commented out)
-  std::string value2, value3;      ///< the template's value in 2-D / 3-D (value3 empty: as 2-D)
-  std::string gradient_value;      ///< the value under the gradient law, when it differs
-  unsigned laws = kBothLaws;       ///< formation rows: the laws the key applies to
-  bool doc_only = false;           ///< a row of the document with no key of its own
+  bool set = false;                          ///< in use in the templates (else commented out)
+  std::string value2, value3;                ///< the template's value in 2-D / 3-D (value3 empty: as 2-D)
+  std::string gradient_value;                ///< the value under the gradient law, when it differs
+  unsigned laws = kBothLaws;                 ///< formation rows: the laws the key applies to
+  bool doc_only = false;                     ///< a row of the document with no key of its own
 };
 
 KeyRow key(Section section, std::vector<std::string> paths, std::string type, std::string default_value,
-           std::string meaning, bool set, std::string value2, std::string value3 = "", std::string gradient_value = "",
-           unsigned laws = kBothLaws, bool doc_only = false) {
-  return {section, std::move(paths), std::move(type), std::move(default_value), std::move(meaning), set,
-          std::move(value2), std::move(value3), std::move(gradient_value), laws, doc_only};
+           std::string meaning, bool set, std::string value2, std::string value3 = "",
+           std::string gradient_value = "", unsigned laws = kBothLaws, bool doc_only = false) {
+  return {section, std::move(paths),  std::move(type),   std::move(default_value),  std::move(meaning),
+          set,     std::move(value2), std::move(value3), std::move(gradient_value), laws,
+          doc_only};
 }
 
 const std::vector<KeyRow>& key_rows() {
   static const std::vector<KeyRow> rows = {
-      key(Section::common, {"task"}, "`homing` \\| `formation`", "required", "which experiment", true, "", ""),
-      key(Section::common, {"name", "description"}, "text", "none", "free text, ignored", false, "my scenario", ""),
-      key(Section::common, {"seed"}, "integer from 0 to 2^64 - 1", "1", "base seed; every random draw derives from it", true, "1", ""),
-      key(Section::common, {"simulation.integrator"}, "`euler` \\| `rk4`", "`euler`", "fixed-step integrator", true,
-          "euler", ""),
+      key(Section::common, {"task"}, "`homing` \\| `formation`", "required", "which experiment", true, "",
+          ""),
+      key(Section::common, {"name", "description"}, "text", "none", "free text, ignored", false,
+          "my scenario", ""),
+      key(Section::common, {"seed"}, "integer from 0 to 2^64 - 1", "1",
+          "base seed; every random draw derives from it", true, "1", ""),
+      key(Section::common, {"simulation.integrator"}, "`euler` \\| `rk4`", "`euler`", "fixed-step integrator",
+          true, "euler", ""),
       key(Section::common, {"simulation.dt"}, "number > 0", "0.01", "step", true, "0.01", ""),
       key(Section::common, {"simulation.duration"}, "number >= dt", "10",
-          "final time: the run takes floor(duration/dt) whole steps (to within 1e-9), so it never passes `duration` (dt 0.03, duration 1 ends at t = 0.99)", true, "10", ""),
+          "final time: the run takes floor(duration/dt) whole steps (to within 1e-9), so it never passes "
+          "`duration` (dt 0.03, duration 1 ends at t = 0.99)",
+          true, "10", ""),
       key(Section::common, {"simulation.converged_below"}, "number >= 0", "1e-9",
           "stop an agent when its error value (V or W) drops below", false, "1.0e-9", ""),
       key(Section::common, {"simulation.diverged_above"}, "number > 0", "1e6",
-          "stop when the state leaves it or is not finite (homing: an agent's norm; formation: any coordinate's "
+          "stop when the state leaves it or is not finite (homing: an agent's norm; formation: any "
+          "coordinate's "
           "magnitude)",
           false, "1.0e6", ""),
       key(Section::common, {"simulation.record_every"}, "integer >= 1", "1",
-          "write every k-th step to trajectory/metrics (the final state always); `run` prints an estimate first when the CSVs would pass 1 GB", false, "1", ""),
-      key(Section::common, {"simulation.max_steps"}, "integer >= 1", "1e8", "sanity limit on duration/dt", false,
-          "100000000", ""),
+          "write every k-th step to trajectory/metrics (the final state always); `run` prints an estimate "
+          "first when the CSVs would pass 1 GB",
+          false, "1", ""),
+      key(Section::common, {"simulation.max_steps"}, "integer >= 1", "1e8", "sanity limit on duration/dt",
+          false, "100000000", ""),
       key(Section::common, {"noise.model"}, "`none` \\| `uniform` \\| `gaussian`", "`none`",
-          "range error: d + U[-eps, eps] or d + N(0, sigma^2); `noise:` or `noise: {}` is `none`", true, "none", ""),
-      key(Section::common, {"noise.magnitude"}, "number >= 0", "required unless `none`; refused with `none` (or no model)", "eps or sigma", false, "0.1",
-          ""),
+          "range error: d + U[-eps, eps] or d + N(0, sigma^2); `noise:` or `noise: {}` is `none`", true,
+          "none", ""),
+      key(Section::common, {"noise.magnitude"}, "number >= 0",
+          "required unless `none`; refused with `none` (or no model)", "eps or sigma", false, "0.1", ""),
       key(Section::common, {"noise.dropout"}, "probability in [0, 1)", "0",
-          "each range is missing at a sample with this probability; the estimate uses the ranges that arrived, with fewer than n + 1 the agent holds its last command (gradient: the edge's term is left out)",
+          "each range is missing at a sample with this probability; the estimate uses the ranges that "
+          "arrived, with fewer than n + 1 the agent holds its last command (gradient: the edge's term is "
+          "left out)",
           false, "0.1", ""),
-      key(Section::common, {"noise.outliers"}, "`{probability: p, magnitude: [lo, hi]}`, p in [0, 1], 0 <= lo <= hi", "none",
-          "NLOS: a range reads d + noise + U[lo, hi] with probability p", false, "{probability: 0.05, magnitude: [0.5, 3.0]}",
-          ""),
-      key(Section::common, {"agent_model.dynamics"}, "`single-integrator` \\| `double-integrator` \\| `unicycle`",
-          "`single-integrator`",
+      key(Section::common, {"noise.outliers"},
+          "`{probability: p, magnitude: [lo, hi]}`, p in [0, 1], 0 <= lo <= hi", "none",
+          "NLOS: a range reads d + noise + U[lo, hi] with probability p", false,
+          "{probability: 0.05, magnitude: [0.5, 3.0]}", ""),
+      key(Section::common, {"agent_model.dynamics"},
+          "`single-integrator` \\| `double-integrator` \\| `unicycle`", "`single-integrator`",
           "the agents' body (see Agent models); positions are always the ranging point's", false,
           "single-integrator", ""),
       key(Section::common, {"agent_model.damping"}, "number d (D = d I) or n x n matrix",
-          "required for `double-integrator`", "D of v' = u - D v (u: the commanded acceleration)", false, "3", ""),
+          "required for `double-integrator`", "D of v' = u - D v (u: the commanded acceleration)", false, "3",
+          ""),
       key(Section::common, {"agent_model.offset"}, "number > 0", "required for `unicycle`",
-          "l: the ranging point p = (x, y) + l (cos theta, sin theta) ahead of the axle (2-D only)", false, "0.2", ""),
+          "l: the ranging point p = (x, y) + l (cos theta, sin theta) ahead of the axle (2-D only)", false,
+          "0.2", ""),
       key(Section::common, {"agent_model.max_speed"}, "number > 0", "none",
-          "limit: \\|u\\| (single), \\|v\\| after each step (double), \\|linear speed\\| (unicycle)", false, "1.5", ""),
-      key(Section::common, {"agent_model.max_turn_rate"}, "number > 0 (rad/s)", "none", "unicycle only: \\|omega\\| limit",
-          false, "3", ""),
-      key(Section::common, {"control.period"}, "number > 0, a whole multiple of `simulation.dt`", "every step",
-          "sampled-data control: the ranges are sampled and the command computed every `period` seconds, then held "
-          "(zero-order hold); `check` prints the largest stable period and delay", false, "0.05", ""),
+          "limit: \\|u\\| (single), \\|v\\| after each step (double), \\|linear speed\\| (unicycle)", false,
+          "1.5", ""),
+      key(Section::common, {"agent_model.max_turn_rate"}, "number > 0 (rad/s)", "none",
+          "unicycle only: \\|omega\\| limit", false, "3", ""),
+      key(Section::common, {"control.period"}, "number > 0, a whole multiple of `simulation.dt`",
+          "every step",
+          "sampled-data control: the ranges are sampled and the command computed every `period` seconds, "
+          "then held "
+          "(zero-order hold); `check` prints the largest stable period and delay",
+          false, "0.05", ""),
       key(Section::common, {"control.delay"}, "integer >= 0 (periods; needs `period`)", "0",
-          "whole periods between a measurement and the command it produces (0 is applied before the first)", false,
-          "1", ""),
+          "whole periods between a measurement and the command it produces (0 is applied before the first)",
+          false, "1", ""),
 
       key(Section::homing, {"anchors"}, "list of p points, each n numbers", "required",
           "ã: where the controller believes the anchors are; p >= n+1, not affinely dependent", true,
           "[[0, 0], [10, 0], [0, 10]]", "[[0, 0, 0], [10, 0, 0], [0, 10, 0], [0, 0, 10]]"),
-      key(Section::homing, {"anchor_error.rotation"}, "degrees (2-D) or `{axis: [x,y,z], angle: deg}` (3-D)", "none",
-          "T of a = T ã + r", true, "30", "{axis: [0, 0, 1], angle: 30}"),
-      key(Section::homing, {"anchor_error.matrix"}, "n x n list of rows", "none", "any invertible T instead of a rotation",
-          false, "[[1, 0], [0, 1]]", "[[1, 0, 0], [0, 1, 0], [0, 0, 1]]"),
-      key(Section::homing, {"anchor_error.translation"}, "n numbers", "zeros", "r", true, "[1, 2]", "[1, 2, 3]"),
-      key(Section::homing, {"controller.gain"}, "number alpha (C = alpha I) or n x n matrix", "required", "C", true, "-5",
-          ""),
-      key(Section::homing, {"controller.pairs"}, "`all` \\| `reference` \\| `{reference: k}` \\| `[[i, j], ...]`",
-          "`all`", "the pair set I", false, "all", ""),
+      key(Section::homing, {"anchor_error.rotation"}, "degrees (2-D) or `{axis: [x,y,z], angle: deg}` (3-D)",
+          "none", "T of a = T ã + r", true, "30", "{axis: [0, 0, 1], angle: 30}"),
+      key(Section::homing, {"anchor_error.matrix"}, "n x n list of rows", "none",
+          "any invertible T instead of a rotation", false, "[[1, 0], [0, 1]]",
+          "[[1, 0, 0], [0, 1, 0], [0, 0, 1]]"),
+      key(Section::homing, {"anchor_error.translation"}, "n numbers", "zeros", "r", true, "[1, 2]",
+          "[1, 2, 3]"),
+      key(Section::homing, {"controller.gain"}, "number alpha (C = alpha I) or n x n matrix", "required", "C",
+          true, "-5", ""),
+      key(Section::homing, {"controller.pairs"},
+          "`all` \\| `reference` \\| `{reference: k}` \\| `[[i, j], ...]`", "`all`", "the pair set I", false,
+          "all", ""),
       key(Section::homing, {"agents"}, "list of `{start: [..], target: [..]}`", "required",
-          "independent agents; `target` (x_eq, anchor frame) defaults to the origin; unicycles only: `heading` "
-          "(degrees, default 0), the initial theta(0)", true,
-          "[{start: [8, 6], target: [2, 3]}, {start: [-4, 5], target: [0, 0]}]",
+          "independent agents; `target` (x_eq, anchor frame) defaults to the origin; unicycles only: "
+          "`heading` "
+          "(degrees, default 0), the initial theta(0)",
+          true, "[{start: [8, 6], target: [2, 3]}, {start: [-4, 5], target: [0, 0]}]",
           "[{start: [8, 6, 4], target: [2, 3, 1]}, {start: [-4, 5, 2], target: [0, 0, 0]}]"),
 
       key(Section::formation, {"formation"}, "list of m points, each n numbers", "required",
           "X_eq, one row per agent. Distance-coupled: m >= n+1, not affinely dependent (2-D: not collinear). "
-          "Gradient: m >= max(2, n). At most 10000 agents (distance-coupled; its model is O(m n)), 2000 for the "
+          "Gradient: m >= max(2, n). At most 10000 agents (distance-coupled; its model is O(m n)), 2000 for "
+          "the "
           "gradient law (it stores its graph)",
           true, "[[0, 0], [10, 0], [10, 10], [0, 10]]", "[[0, 0, 0], [10, 0, 0], [0, 10, 0], [0, 0, 10]]"),
       key(Section::formation, {"start.positions"}, "list of m points", "none",
@@ -116,17 +140,19 @@ const std::vector<KeyRow>& key_rows() {
       key(Section::formation, {"start.translation"}, "n numbers", "zeros", "r", true, "[5, 5]", "[5, 5, 5]"),
       key(Section::formation, {"start.heading"}, "degrees, or a list of m", "0",
           "unicycle only: theta_k(0), one for all agents or one each (with `positions` too)", false, "0", ""),
-      key(Section::formation, {"controller.law"}, "`distance-coupled` \\| `gradient`", "`distance-coupled`", "which law",
-          true, "distance-coupled", "", "gradient"),
+      key(Section::formation, {"controller.law"}, "`distance-coupled` \\| `gradient`", "`distance-coupled`",
+          "which law", true, "distance-coupled", "", "gradient"),
       key(Section::formation, {"controller.gain"},
           "distance-coupled: number alpha (C = alpha I) or n x n matrix; gradient: number k", "required",
           "C (stable for alpha < 0, the paper uses -5) or k (must be > 0)", true, "-5", "", "0.01"),
-      key(Section::formation, {"controller.pairs"}, "`all` \\| `reference` \\| `{reference: k}` \\| `[[i, j], ...]`",
-          "`all`", "distance-coupled only: the pair set I over the agents", false, "all", "", "", kDistanceCoupled),
+      key(Section::formation, {"controller.pairs"},
+          "`all` \\| `reference` \\| `{reference: k}` \\| `[[i, j], ...]`", "`all`",
+          "distance-coupled only: the pair set I over the agents", false, "all", "", "", kDistanceCoupled),
       key(Section::formation, {"controller.edges"}, "`complete` \\| `[[i, j], ...]`", "`complete`",
-          "gradient only: the undirected graph; d*_ij = \\|x_eq,i - x_eq,j\\|", false, "complete", "", "", kGradient),
-      key(Section::formation, {"noise"}, "as above", "`none`", "range error, one draw per measurement", false, "", "", "",
-          kBothLaws, true),
+          "gradient only: the undirected graph; d*_ij = \\|x_eq,i - x_eq,j\\|", false, "complete", "", "",
+          kGradient),
+      key(Section::formation, {"noise"}, "as above", "`none`", "range error, one draw per measurement", false,
+          "", "", "", kBothLaws, true),
   };
   return rows;
 }
@@ -164,7 +190,8 @@ struct Entry {
   const KeyRow* row;
 };
 
-std::string entry_line(const std::string& indent, const std::string& key, const Entry& e, const TemplateSpec& spec) {
+std::string entry_line(const std::string& indent, const std::string& key, const Entry& e,
+                       const TemplateSpec& spec) {
   const KeyRow& row = *e.row;
   std::string value = spec.dimension == 3 && !row.value3.empty() ? row.value3 : row.value2;
   if (spec.law == "gradient" && !row.gradient_value.empty()) value = row.gradient_value;
@@ -173,8 +200,8 @@ std::string entry_line(const std::string& indent, const std::string& key, const 
   line.resize(std::max<std::size_t>(line.size() + 2, 44), ' ');
   const std::string default_text = plain(row.default_value);
   const bool required = default_text.rfind("required", 0) == 0;
-  return line + "# " + plain(row.type) + "; " + (required ? "" : "default ") + default_text + ". " + plain(row.meaning) +
-         "\n";
+  return line + "# " + plain(row.type) + "; " + (required ? "" : "default ") + default_text + ". " +
+         plain(row.meaning) + "\n";
 }
 
 std::string scenario_template(const TemplateSpec& spec) {
@@ -182,23 +209,27 @@ std::string scenario_template(const TemplateSpec& spec) {
   const unsigned law = spec.law == "gradient" ? kGradient : kDistanceCoupled;
   // Order: the common top-level keys, the task's keys, then simulation and noise.
   std::vector<Entry> entries;
-  const auto is_tail = [](const std::string& p) { return p.rfind("simulation.", 0) == 0 || p.rfind("noise.", 0) == 0; };
+  const auto is_tail = [](const std::string& p) {
+    return p.rfind("simulation.", 0) == 0 || p.rfind("noise.", 0) == 0;
+  };
   for (int pass = 0; pass < 3; ++pass)
     for (const KeyRow& row : key_rows()) {
       if (row.doc_only || (row.section == Section::formation && !(row.laws & law))) continue;
-      const bool wanted = pass == 1 ? row.section == task
-                                    : row.section == Section::common && is_tail(row.paths.front()) == (pass == 2);
+      const bool wanted = pass == 1
+                              ? row.section == task
+                              : row.section == Section::common && is_tail(row.paths.front()) == (pass == 2);
       if (!wanted) continue;
       for (const auto& p : row.paths) entries.push_back({p, &row});
     }
 
   std::string name = "dcoupling new " + spec.task + " --dimension " + std::to_string(spec.dimension);
   if (spec.task == "formation") name += " --law " + spec.law;
-  std::string out = "# A " + spec.task + " scenario in " + std::to_string(spec.dimension) + "-D, written by `" + name +
-                    "`.\n"
-                    "# It runs as it is: dcoupling check FILE; dcoupling run FILE.\n"
-                    "# Every key is listed: the ones set are in use, the commented ones show their default or an\n"
-                    "# example. Each comment says: type; default. meaning (the tables of docs/scenarios.md).\n";
+  std::string out =
+      "# A " + spec.task + " scenario in " + std::to_string(spec.dimension) + "-D, written by `" + name +
+      "`.\n"
+      "# It runs as it is: dcoupling check FILE; dcoupling run FILE.\n"
+      "# Every key is listed: the ones set are in use, the commented ones show their default or an\n"
+      "# example. Each comment says: type; default. meaning (the tables of docs/scenarios.md).\n";
   for (std::size_t i = 0; i < entries.size();) {
     const std::string& path = entries[i].path;
     const std::size_t dot = path.find('.');
@@ -210,7 +241,8 @@ std::string scenario_template(const TemplateSpec& spec) {
     const std::string parent = path.substr(0, dot);
     std::size_t end = i;
     bool any_set = false;
-    while (end < entries.size() && entries[end].path.rfind(parent + ".", 0) == 0) any_set |= entries[end++].row->set;
+    while (end < entries.size() && entries[end].path.rfind(parent + ".", 0) == 0)
+      any_set |= entries[end++].row->set;
     out += (any_set ? "" : "# ") + parent + ":\n";
     for (; i < end; ++i) out += entry_line("  ", entries[i].path.substr(dot + 1), entries[i], spec);
   }
@@ -225,7 +257,7 @@ struct NewArgs {
 
 int run_new(const NewArgs& args) {
   if (!args.keys.empty()) {
-    const Section section = args.keys == "common" ? Section::common
+    const Section section = args.keys == "common"   ? Section::common
                             : args.keys == "homing" ? Section::homing
                                                     : Section::formation;
     std::cout << markdown_table(section);
@@ -250,8 +282,8 @@ int run_new(const NewArgs& args) {
     return kBadInput;
   }
   io::write_file_atomically(args.out, text);
-  std::cout << "wrote " << args.out << "; next: dcoupling check " << args.out << " && dcoupling run " << args.out
-            << "\n";
+  std::cout << "wrote " << args.out << "; next: dcoupling check " << args.out << " && dcoupling run "
+            << args.out << "\n";
   return kOk;
 }
 

@@ -8,8 +8,8 @@
 
 #include "command.hpp"
 #include "console.hpp"
-#include "dcoupling/studies/parallel.hpp"
 #include "dcoupling/experiments/reproduce.hpp"
+#include "dcoupling/studies/parallel.hpp"
 #include "sweep_ranks.hpp"
 
 namespace dcoupling::cli {
@@ -27,8 +27,10 @@ struct ReproduceArgs {
 std::uint64_t parse_seed(const std::string& text) {
   std::uint64_t value = 0;
   const auto [ptr, ec] = std::from_chars(text.data(), text.data() + text.size(), value);
-  if (text.empty() || text[0] == '-' || text[0] == '+' || ec != std::errc() || ptr != text.data() + text.size())
-    throw std::invalid_argument("--seed: expected an integer from 0 to 18446744073709551615, got '" + text + "'");
+  if (text.empty() || text[0] == '-' || text[0] == '+' || ec != std::errc() ||
+      ptr != text.data() + text.size())
+    throw std::invalid_argument("--seed: expected an integer from 0 to 18446744073709551615, got '" + text +
+                                "'");
   return value;
 }
 
@@ -45,13 +47,15 @@ experiments::ReproduceOptions reproduce_options(const ReproduceArgs& args, int t
 // `start`: when the work began (under MPI, before the distributed sweeps).
 int reproduce_with(const ReproduceArgs& args, experiments::ReproduceOptions options,
                    std::chrono::steady_clock::time_point start = std::chrono::steady_clock::now()) {
-  std::cout << "reproducing the paper's experiments" << (args.quick ? " (quick)" : "") << " into " << args.out << "\n";
+  std::cout << "reproducing the paper's experiments" << (args.quick ? " (quick)" : "") << " into " << args.out
+            << "\n";
   std::vector<experiments::ExperimentResult> results;
   {
     // Always longer than a couple of seconds: the line shows from the start (on a terminal).
     ProgressLine line("reproduce");
     AboveProgress log(std::cout, line);
-    if (line.enabled()) options.progress = [&line](std::size_t done, std::size_t total) { line.update(done, total); };
+    if (line.enabled())
+      options.progress = [&line](std::size_t done, std::size_t total) { line.update(done, total); };
     results = experiments::reproduce_all(options, log.stream());
   }
   const double elapsed = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
@@ -83,7 +87,8 @@ int reproduce_on_cluster(const ReproduceArgs& args) {
     const SweepLayout layout(sweeps[i].grid, sweeps[i].spec.trials, {});
     std::exception_ptr error;
     try {
-      auto result = run_sweep_on_ranks(*cluster, layout, sweeps[i].spec.seed, sweeps[i].trial, threads, {}, {});
+      auto result =
+          run_sweep_on_ranks(*cluster, layout, sweeps[i].spec.seed, sweeps[i].trial, threads, {}, {});
       if (result) cells[i] = std::move(*result);
     } catch (...) {
       error = std::current_exception();  // rank 0: a rank failed; it reports once
@@ -97,7 +102,9 @@ int reproduce_on_cluster(const ReproduceArgs& args) {
     }
   }
   if (cluster->rank() != 0) return kOk;
-  options->sweep_runner = [&cells](std::size_t index, const experiments::ReproduceSweep&) { return cells[index]; };
+  options->sweep_runner = [&cells](std::size_t index, const experiments::ReproduceSweep&) {
+    return cells[index];
+  };
   return reproduce_with(args, std::move(*options), start);
 }
 
@@ -112,12 +119,15 @@ int run_reproduce(const ReproduceArgs& args) {
 }  // namespace
 
 void register_reproduce(CLI::App& app, Action& action) {
-  auto* cmd = app.add_subcommand("reproduce", "Rerun every experiment of the paper: figures, report.md, report.json");
+  auto* cmd =
+      app.add_subcommand("reproduce", "Rerun every experiment of the paper: figures, report.md, report.json");
   auto args = std::make_shared<ReproduceArgs>();
   cmd->add_option("--out", args->out, "Output folder (default out/reproduce); existing files are replaced");
   cmd->add_flag("--quick", args->quick, "Fewer trials in the statistical experiments (well under a minute)");
-  cmd->add_option("--threads", args->threads, "Worker threads (default: all cores)")->check(CLI::Range(0, 4096));
-  cmd->add_option("--seed", args->seed, "Base seed of every random draw (integer >= 0)")->capture_default_str();
+  cmd->add_option("--threads", args->threads, "Worker threads (default: all cores)")
+      ->check(CLI::Range(0, 4096));
+  cmd->add_option("--seed", args->seed, "Base seed of every random draw (integer >= 0)")
+      ->capture_default_str();
   add_figures_option(cmd, args->figures);
   cmd->callback([&action, args] { action = [args] { return run_reproduce(*args); }; });
 }

@@ -7,13 +7,13 @@
 #include <optional>
 
 #include "command.hpp"
-#include "run_progress.hpp"
 #include "dcoupling/io/formation_output.hpp"
 #include "dcoupling/io/homing_output.hpp"
 #include "dcoupling/io/number_format.hpp"
 #include "dcoupling/io/output_files.hpp"
 #include "dcoupling/io/scenario.hpp"
 #include "dcoupling/plot/figures.hpp"
+#include "run_progress.hpp"
 
 namespace dcoupling::cli {
 namespace {
@@ -34,10 +34,12 @@ const char* homing_loop_name(const AgentModel& model) {
 
 void warn_unstable(const HomingPrediction& prediction, const AgentModel& model) {
   if (prediction.verdict == Verdict::unstable)
-    std::cerr << "warning: the closed loop " << homing_loop_name(model) << " is not Hurwitz (largest eigenvalue real part "
-              << prediction.eigenvalues.front().real() << "); expect divergence\n";
+    std::cerr << "warning: the closed loop " << homing_loop_name(model)
+              << " is not Hurwitz (largest eigenvalue real part " << prediction.eigenvalues.front().real()
+              << "); expect divergence\n";
   else if (prediction.verdict == Verdict::marginal)
-    std::cerr << "warning: the closed loop " << homing_loop_name(model) << " is " << prediction.stability.describe()
+    std::cerr << "warning: the closed loop " << homing_loop_name(model) << " is "
+              << prediction.stability.describe()
               << " (an eigenvalue on the imaginary axis); expect no convergence\n";
 }
 
@@ -53,7 +55,8 @@ std::string verdict_words(const StabilityClassification& c, const char* what) {
     case Verdict::marginal:
       return c.polynomial_growth
                  ? std::string("marginal (polynomial growth): a defective eigenvalue of ") + what +
-                       " on the imaginary axis; the error grows like a power of t, neither converging nor diverging exponentially"
+                       " on the imaginary axis; the error grows like a power of t, neither converging nor "
+                       "diverging exponentially"
                  : std::string("marginal: eigenvalues of ") + what +
                        " on the imaginary axis (to rounding); expect an orbit or no motion, not convergence";
     case Verdict::unstable:
@@ -63,13 +66,14 @@ std::string verdict_words(const StabilityClassification& c, const char* what) {
 }
 
 void print_integrator(const IntegratorCheck& check, const SimulationOptions& options, Verdict verdict) {
-  std::cout << "  integrator " << to_string(options.integrator) << " at dt " << options.dt << ": max |R(dt lambda)| = "
-            << check.worst_amplification;
+  std::cout << "  integrator " << to_string(options.integrator) << " at dt " << options.dt
+            << ": max |R(dt lambda)| = " << check.worst_amplification;
   if (verdict != Verdict::stable) {
     std::cout << " (the loop itself is " << to_string(verdict) << ")\n";
     return;
   }
-  std::cout << (check.stable ? ", keeps the linearised loop stable" : ", does NOT keep the linearised loop stable")
+  std::cout << (check.stable ? ", keeps the linearised loop stable"
+                             : ", does NOT keep the linearised loop stable")
             << "; largest stable dt ";
   if (std::isfinite(check.largest_stable_dt))
     std::cout << check.largest_stable_dt << "\n";
@@ -82,7 +86,8 @@ void print_sampled(const SampledLoopPrediction& s, const SimulationOptions& opti
   const auto steps = std::llround(s.period / options.dt);
   std::cout << "  sampled data: period " << s.period << " s (" << steps << " step" << (steps == 1 ? "" : "s")
             << " of dt), delay " << s.delay << ": spectral radius " << s.spectral_radius << " -> "
-            << (s.verdict == Verdict::unstable ? std::string("UNSTABLE") : std::string(to_string(s.verdict))) << "\n";
+            << (s.verdict == Verdict::unstable ? std::string("UNSTABLE") : std::string(to_string(s.verdict)))
+            << "\n";
   if (s.margins_computed) {
     std::cout << "    largest stable period at delay " << s.delay << ": ";
     if (!std::isfinite(s.largest_stable_period))
@@ -95,8 +100,9 @@ void print_sampled(const SampledLoopPrediction& s, const SimulationOptions& opti
     if (s.largest_stable_delay < 0)
       std::cout << "none (unstable without delay)\n";
     else
-      std::cout << s.largest_stable_delay << (s.delay_search_capped ? " or more (the search stops there)" : "")
-                << " periods (" << s.largest_stable_delay * s.period << " s)\n";
+      std::cout << s.largest_stable_delay
+                << (s.delay_search_capped ? " or more (the search stops there)" : "") << " periods ("
+                << s.largest_stable_delay * s.period << " s)\n";
   } else {
     std::cout << "    margins not searched (the lifted loop is too large)\n";
   }
@@ -145,12 +151,14 @@ std::vector<std::string> run_output_names() {
 }
 
 // Before a run whose CSVs would pass 1 GB, say so (and how to thin them).
-void warn_large_output(const SimulationOptions& sim, std::int64_t agents, int trajectory_columns, int metrics_columns,
-                       std::int64_t metrics_rows) {
+void warn_large_output(const SimulationOptions& sim, std::int64_t agents, int trajectory_columns,
+                       int metrics_columns, std::int64_t metrics_rows) {
   const std::int64_t samples = sim.step_count() / sim.record_every + 2;
-  const double bytes = io::estimated_csv_bytes(samples, agents, trajectory_columns, metrics_columns, metrics_rows);
+  const double bytes =
+      io::estimated_csv_bytes(samples, agents, trajectory_columns, metrics_columns, metrics_rows);
   if (bytes < 1e9) return;
-  std::cerr << "note: this run writes about " << std::setprecision(3) << bytes / 1e9 << " GB of trajectory.csv and "
+  std::cerr << "note: this run writes about " << std::setprecision(3) << bytes / 1e9
+            << " GB of trajectory.csv and "
             << "metrics.csv (" << samples << " recorded steps x " << agents << " agents); "
             << "set simulation.record_every to record every k-th step\n";
 }
@@ -163,12 +171,16 @@ void draw(plot::Renderer& renderer, const std::string& out_dir, const plot::Figu
 class HomingRunObserver : public HomingObserver {
  public:
   HomingRunObserver(io::HomingCsvStream& csv, int agents, int dimension)
-      : csv_(csv), paths_(agents, 2 * dimension), values_(agents, 2), row_(static_cast<std::size_t>(2 * dimension)) {}
+      : csv_(csv),
+        paths_(agents, 2 * dimension),
+        values_(agents, 2),
+        row_(static_cast<std::size_t>(2 * dimension)) {}
   void on_sample(double t, int agent, const Eigen::VectorXd& position, const Eigen::VectorXd& estimate,
                  double V) override {
     csv_.on_sample(t, agent, position, estimate, V);
     const auto n = static_cast<std::size_t>(position.size());
-    for (std::size_t i = 0; i < n; ++i) row_[i] = position[static_cast<Eigen::Index>(i)], row_[n + i] = estimate[static_cast<Eigen::Index>(i)];
+    for (std::size_t i = 0; i < n; ++i)
+      row_[i] = position[static_cast<Eigen::Index>(i)], row_[n + i] = estimate[static_cast<Eigen::Index>(i)];
     paths_.add(agent, row_.data());
     const double tv[2] = {io::rounded_time(t), V};
     values_.add(agent, tv);
@@ -193,7 +205,8 @@ class FormationRunObserver : public FormationObserver {
         values_(1, 2),
         row_(static_cast<std::size_t>(2 * dimension)),
         with_estimates_(with_estimates) {}
-  void on_sample(double t, const Eigen::MatrixXd& positions, const Eigen::MatrixXd* estimates, double W) override {
+  void on_sample(double t, const Eigen::MatrixXd& positions, const Eigen::MatrixXd* estimates,
+                 double W) override {
     csv_.on_sample(t, positions, estimates, W);
     const auto n = static_cast<std::size_t>(positions.rows());
     for (Eigen::Index k = 0; k < positions.cols(); ++k) {
@@ -206,7 +219,9 @@ class FormationRunObserver : public FormationObserver {
     const double tw[2] = {io::rounded_time(t), W};
     values_.add(0, tw);
   }
-  void on_state_columns(double t, const Eigen::MatrixXd& columns) override { csv_.on_state_columns(t, columns); }
+  void on_state_columns(double t, const Eigen::MatrixXd& columns) override {
+    csv_.on_state_columns(t, columns);
+  }
   const plot::DecimatedBlocks& paths() const { return paths_; }
   const plot::DecimatedBlocks& values() const { return values_; }
 
@@ -235,8 +250,8 @@ int run_formation(const io::Scenario& scenario, const RunArgs& args) {
   const bool with_estimates = problem.law() == FormationLaw::distance_coupled;
   const int n = problem.dimension(), m = problem.agent_count();
   const auto state_columns = problem.model.state_column_names(n);
-  warn_large_output(scenario.simulation, m, 2 + (with_estimates ? 2 : 1) * n + static_cast<int>(state_columns.size()),
-                    2, 1);
+  warn_large_output(scenario.simulation, m,
+                    2 + (with_estimates ? 2 : 1) * n + static_cast<int>(state_columns.size()), 2, 1);
   io::StagedOutput out(args.out_dir);
   out.replaces(run_output_names());
   std::ofstream& trajectory = out.open("trajectory.csv");
@@ -250,7 +265,8 @@ int run_formation(const io::Scenario& scenario, const RunArgs& args) {
     result = simulate_formation(problem, start, scenario.simulation, scenario.seed, &progress);
   }
   csv.flush();
-  out.write("summary.json", io::formation_summary(scenario, problem, start, result, prediction).dump(2) + "\n");
+  out.write("summary.json",
+            io::formation_summary(scenario, problem, start, result, prediction).dump(2) + "\n");
   plot::Renderer renderer(args.formats);
   std::vector<plot::Figure> figures;
   if (args.formats.any()) {
@@ -268,12 +284,12 @@ int run_formation(const io::Scenario& scenario, const RunArgs& args) {
     out.write("trajectory.dat", observer.paths().text());
     out.write("error.dat", observer.values().text());
     figures.push_back(plot::path_figure(spec, observer.paths()));
-    figures.push_back(plot::value_figure("error",
-                                         problem.schedule.empty()
-                                             ? "Formation error W(t) after the best rigid alignment"
-                                             : "Formation error W(t) to the shape in force, after the best rigid alignment",
-                                         "W", "error.dat",
-                                         "W(t)", observer.values()));
+    figures.push_back(
+        plot::value_figure("error",
+                           problem.schedule.empty()
+                               ? "Formation error W(t) after the best rigid alignment"
+                               : "Formation error W(t) to the shape in force, after the best rigid alignment",
+                           "W", "error.dat", "W(t)", observer.values()));
   }
   out.commit();
   for (const auto& f : figures) draw(renderer, args.out_dir, f);
@@ -295,8 +311,8 @@ int check_formation(const io::Scenario& scenario, const std::string& path) {
   std::cout << "\n" << std::setprecision(6);
   if (const auto* dc = std::get_if<DistanceCoupledFormation>(&problem.controller)) {
     const auto& est = dc->estimator();
-    std::cout << "  pairs " << est.pair_set().describe() << " (" << est.pair_count() << "), cond(A^T A) = "
-              << est.gram_condition_number() << "\n  gain C =";
+    std::cout << "  pairs " << est.pair_set().describe() << " (" << est.pair_count()
+              << "), cond(A^T A) = " << est.gram_condition_number() << "\n  gain C =";
     const Eigen::MatrixXd& C = dc->gain();
     if (C.isApprox(C(0, 0) * Eigen::MatrixXd::Identity(C.rows(), C.cols()), 0.0)) {
       std::cout << " " << C(0, 0) << " I";
@@ -311,11 +327,12 @@ int check_formation(const io::Scenario& scenario, const std::string& path) {
   } else {
     const auto& g = std::get<GradientFormation>(problem.controller);
     std::cout << "  gain k = " << g.gain() << ", edges "
-              << (g.is_complete_graph() ? std::string("complete") : std::string("listed")) << " (" << g.edges().size()
-              << ")";
+              << (g.is_complete_graph() ? std::string("complete") : std::string("listed")) << " ("
+              << g.edges().size() << ")";
     if (const auto rigidity = framework_rigidity(g)) {
       std::cout << ", rigidity rank " << rigidity->rank << " of " << rigidity->rigid_rank << " needed: "
-                << (rigidity->rigid() ? "infinitesimally rigid" : "FLEXIBLE (the edges do not fix the shape)");
+                << (rigidity->rigid() ? "infinitesimally rigid"
+                                      : "FLEXIBLE (the edges do not fix the shape)");
     }
     std::cout << "\n";
   }
@@ -327,28 +344,32 @@ int check_formation(const io::Scenario& scenario, const std::string& path) {
     for (const auto& phase : problem.schedule) std::cout << " " << phase.t;
     std::cout << "; the prediction below is for the last shape (t = " << problem.schedule.back().t << ")\n";
   }
-  std::cout << "  W(start) = " << formation_error(start, problem.target_in_force(0)) << ", simulation " << to_string(scenario.simulation.integrator)
-            << " dt " << scenario.simulation.dt << " for " << scenario.simulation.duration << " ("
-            << scenario.simulation.step_count() << " steps)\n";
+  std::cout << "  W(start) = " << formation_error(start, problem.target_in_force(0)) << ", simulation "
+            << to_string(scenario.simulation.integrator) << " dt " << scenario.simulation.dt << " for "
+            << scenario.simulation.duration << " (" << scenario.simulation.step_count() << " steps)\n";
   const auto prediction = predict_formation(problem, f, scenario.simulation);
   if (prediction) {
     const auto describe = [](const FormationLinearization& lin, const char* where) {
       std::cout << "  linearised " << where << ": " << lin.rigid_modes
-                << " rigid-motion modes set aside, largest other real part " << lin.largest_transverse_real_part << ": "
+                << " rigid-motion modes set aside, largest other real part "
+                << lin.largest_transverse_real_part << ": "
                 << (lin.locally_stable ? "locally stable" : lin.stability.describe()) << "\n"
                 << "    " << verdict_words(lin.stability, "the linearised loop") << "\n";
     };
     describe(prediction->at_target, "at X_eq");
-    if (prediction->at_start) describe(*prediction->at_start, "at R X_eq + r (the rotated start's equilibrium)");
+    if (prediction->at_start)
+      describe(*prediction->at_start, "at R X_eq + r (the rotated start's equilibrium)");
     if (!prediction->sampled)
       std::cout << "  prediction for this run: " << prediction->deciding().stability.describe() << "\n";
     print_integrator(prediction->integrator, scenario.simulation, prediction->deciding().verdict);
     if (prediction->sampled) {
       print_sampled(*prediction->sampled, scenario.simulation);
-      std::cout << "  prediction for this run: " << to_string(prediction->sampled->verdict) << " (sampled data)\n";
+      std::cout << "  prediction for this run: " << to_string(prediction->sampled->verdict)
+                << " (sampled data)\n";
     }
   } else {
-    std::cout << "  linearisation skipped (n m = " << problem.dimension() * problem.agent_count() << " is large)\n";
+    std::cout << "  linearisation skipped (n m = " << problem.dimension() * problem.agent_count()
+              << " is large)\n";
   }
   warn_formation_unstable(prediction);
   print_warnings(io::formation_warnings(problem, prediction, scenario.simulation));
@@ -362,7 +383,8 @@ int run_homing(const io::Scenario& scenario, const RunArgs& args) {
   const int n = scenario.homing.dimension();
   const int agents = static_cast<int>(prepared.agents.size());
   const auto state_columns = prepared.problem.model.state_column_names(n);
-  warn_large_output(scenario.simulation, agents, 2 + 2 * n + static_cast<int>(state_columns.size()), 3, agents);
+  warn_large_output(scenario.simulation, agents, 2 + 2 * n + static_cast<int>(state_columns.size()), 3,
+                    agents);
   io::StagedOutput out(args.out_dir);
   out.replaces(run_output_names());
   std::ofstream& trajectory = out.open("trajectory.csv");
@@ -373,7 +395,8 @@ int run_homing(const io::Scenario& scenario, const RunArgs& args) {
   {
     ProgressLine line("run", kProgressAfterSeconds);
     HomingProgress progress(observer, line, scenario.simulation);
-    result = simulate_homing(prepared.problem, prepared.agents, scenario.simulation, scenario.seed, &progress);
+    result =
+        simulate_homing(prepared.problem, prepared.agents, scenario.simulation, scenario.seed, &progress);
   }
   csv.flush();
   out.write("summary.json", io::homing_summary(scenario, prepared, result).dump(2) + "\n");
@@ -395,14 +418,14 @@ int run_homing(const io::Scenario& scenario, const RunArgs& args) {
     out.write("trajectory.dat", observer.paths().text());
     out.write("error.dat", observer.values().text());
     figures.push_back(plot::path_figure(spec, observer.paths()));
-    figures.push_back(plot::value_figure("error", "V(t) = |x - x*|^2, x* the predicted equilibrium", "V", "error.dat",
-                                         "V(t)", observer.values()));
+    figures.push_back(plot::value_figure("error", "V(t) = |x - x*|^2, x* the predicted equilibrium", "V",
+                                         "error.dat", "V(t)", observer.values()));
   }
   out.commit();
   for (const auto& f : figures) draw(renderer, args.out_dir, f);
-  std::cout << "homing: " << to_string(result.status) << " after " << result.steps << " steps (t = "
-            << io::rounded_time(result.time) << "), " << prepared.agents.size() << " agent(s); wrote " << args.out_dir
-            << "/{trajectory.csv,metrics.csv,summary.json}\n";
+  std::cout << "homing: " << to_string(result.status) << " after " << result.steps
+            << " steps (t = " << io::rounded_time(result.time) << "), " << prepared.agents.size()
+            << " agent(s); wrote " << args.out_dir << "/{trajectory.csv,metrics.csv,summary.json}\n";
   return kOk;
 }
 
@@ -420,14 +443,17 @@ int check_homing(const io::Scenario& scenario, const std::string& path) {
             << "  cond(A^T A) = " << std::setprecision(6) << est.gram_condition_number() << "\n";
   print_agent_model(prepared.problem.model);
   print_range_faults(scenario.homing.noise);
-  std::cout
-            << "  closed-loop eigenvalues of " << homing_loop_name(prepared.problem.model) << ":";
-  for (const auto& z : prepared.prediction.eigenvalues) std::cout << " (" << z.real() << (z.imag() < 0 ? "" : "+") << z.imag() << "i)";
-  std::cout << "\n  predicted " << (prepared.prediction.verdict == Verdict::unstable ? std::string("UNSTABLE")
-                                                                                    : prepared.prediction.stability.describe())
-            << "\n    " << verdict_words(prepared.prediction.stability, homing_loop_name(prepared.problem.model)) << "\n";
-  print_integrator(check_integrator(prepared.prediction.stability, scenario.simulation.integrator, scenario.simulation.dt),
-                   scenario.simulation, prepared.prediction.verdict);
+  std::cout << "  closed-loop eigenvalues of " << homing_loop_name(prepared.problem.model) << ":";
+  for (const auto& z : prepared.prediction.eigenvalues)
+    std::cout << " (" << z.real() << (z.imag() < 0 ? "" : "+") << z.imag() << "i)";
+  std::cout << "\n  predicted "
+            << (prepared.prediction.verdict == Verdict::unstable ? std::string("UNSTABLE")
+                                                                 : prepared.prediction.stability.describe())
+            << "\n    "
+            << verdict_words(prepared.prediction.stability, homing_loop_name(prepared.problem.model)) << "\n";
+  print_integrator(
+      check_integrator(prepared.prediction.stability, scenario.simulation.integrator, scenario.simulation.dt),
+      scenario.simulation, prepared.prediction.verdict);
   if (prepared.prediction.sampled) {
     print_sampled(*prepared.prediction.sampled, scenario.simulation);
     std::cout << "  prediction for this run: " << to_string(prepared.prediction.sampled->verdict)
@@ -459,7 +485,8 @@ int check_homing(const io::Scenario& scenario, const std::string& path) {
 
 int check_scenario(const std::string& path) {
   const io::Scenario scenario = io::load_scenario(path);
-  return scenario.task == io::Task::formation ? check_formation(scenario, path) : check_homing(scenario, path);
+  return scenario.task == io::Task::formation ? check_formation(scenario, path)
+                                              : check_homing(scenario, path);
 }
 
 // `check --json`: the validation result, the conditioning and the prediction, with the
@@ -483,13 +510,14 @@ nlohmann::json check_json(const io::Scenario& scenario) {
     if (const auto prediction = predict_formation(problem, scenario.formation, scenario.simulation)) {
       out["linearization"] = io::linearization_json(prediction->at_target);
       out["prediction"] = io::formation_prediction_json(*prediction, scenario.simulation);
-      if (const std::string note = problem.model.prediction_note(); !note.empty()) out["prediction"]["note"] = note;
+      if (const std::string note = problem.model.prediction_note(); !note.empty())
+        out["prediction"]["note"] = note;
       out["warnings"] = io::formation_warnings(problem, prediction, scenario.simulation);
       io::add_range_faults_json(out, scenario.formation.noise);
       if (problem.control.sampled()) out["control"] = io::control_json(problem.control);
       if (!problem.schedule.empty())
-        out["prediction"]["target"] = "the last shape of formation_schedule (t = " +
-                                      io::format_number(problem.schedule.back().t) + ")";
+        out["prediction"]["target"] =
+            "the last shape of formation_schedule (t = " + io::format_number(problem.schedule.back().t) + ")";
     } else {
       out["warnings"] = io::formation_warnings(problem, std::nullopt, scenario.simulation);
     }
@@ -533,7 +561,8 @@ int check_scenario_json(const std::string& path) {
     std::cout << check_json(io::load_scenario(path)).dump(2) << "\n";
     return kOk;
   } catch (const io::InputError& e) {
-    std::cout << error_json(e.where().file, e.where().line, e.where().column, e.key(), e.message()).dump(2) << "\n";
+    std::cout << error_json(e.where().file, e.where().line, e.where().column, e.key(), e.message()).dump(2)
+              << "\n";
     std::cerr << "error: " << e.what() << "\n";
     return kBadInput;
   } catch (const std::invalid_argument& e) {
@@ -546,12 +575,14 @@ int check_scenario_json(const std::string& path) {
 }  // namespace
 
 void register_run(CLI::App& app, Action& action) {
-  auto* cmd = app.add_subcommand("run", "Simulate a scenario and write trajectory.csv, metrics.csv, summary.json");
+  auto* cmd =
+      app.add_subcommand("run", "Simulate a scenario and write trajectory.csv, metrics.csv, summary.json");
   auto scenario = std::make_shared<std::string>();
   auto out = std::make_shared<std::string>();
   auto figures = std::make_shared<std::string>("all");
   cmd->add_option("scenario", *scenario, "Scenario file (YAML; - reads standard input)")->required();
-  cmd->add_option("--out", *out, "Output folder (default out/<scenario name>); the previous run's files are replaced");
+  cmd->add_option("--out", *out,
+                  "Output folder (default out/<scenario name>); the previous run's files are replaced");
   add_figures_option(cmd, *figures);
   cmd->callback([&action, scenario, out, figures] {
     action = [scenario, out, figures] {

@@ -34,11 +34,14 @@ class FormationProgress : public FormationObserver {
  public:
   FormationProgress(FormationObserver& inner, ProgressLine& line, const SimulationOptions& options)
       : inner_(inner), line_(line), dt_(options.dt), total_(static_cast<std::size_t>(options.step_count())) {}
-  void on_sample(double t, const Eigen::MatrixXd& positions, const Eigen::MatrixXd* estimates, double W) override {
+  void on_sample(double t, const Eigen::MatrixXd& positions, const Eigen::MatrixXd* estimates,
+                 double W) override {
     inner_.on_sample(t, positions, estimates, W);
     if (line_.enabled()) line_.update(static_cast<std::size_t>(std::llround(t / dt_)), total_);
   }
-  void on_state_columns(double t, const Eigen::MatrixXd& columns) override { inner_.on_state_columns(t, columns); }
+  void on_state_columns(double t, const Eigen::MatrixXd& columns) override {
+    inner_.on_state_columns(t, columns);
+  }
 
  private:
   FormationObserver& inner_;

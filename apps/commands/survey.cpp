@@ -59,7 +59,8 @@ int run_survey(const SurveyArgs& args) {
     io::write_file_atomically(args.out, csv);
   }
   if (!args.summary.empty())
-    io::write_file_atomically(args.summary, io::survey_summary(settings, input, result, prior.has_value()).dump(2) + "\n");
+    io::write_file_atomically(args.summary,
+                              io::survey_summary(settings, input, result, prior.has_value()).dump(2) + "\n");
   std::cerr << io::format_survey_summary(settings, input, result, options, prior.has_value());
   return kOk;
 }
@@ -69,18 +70,25 @@ int run_survey(const SurveyArgs& args) {
 void register_survey(CLI::App& app, Action& action) {
   auto* cmd = app.add_subcommand("survey", "Estimate anchor positions (and the tag path) from ranges alone");
   auto args = std::make_shared<SurveyArgs>();
-  cmd->add_option("--ranges", args->ranges,
-                  "Ranges CSV: t,epoch,anchor_id,tag_id,range (ground truth ignored; default: standard input)");
-  cmd->add_option("--dimension", args->dimension, "2: anchors and tags in horizontal planes (default); 3: free")
+  cmd->add_option(
+      "--ranges", args->ranges,
+      "Ranges CSV: t,epoch,anchor_id,tag_id,range (ground truth ignored; default: standard input)");
+  cmd->add_option("--dimension", args->dimension,
+                  "2: anchors and tags in horizontal planes (default); 3: free")
       ->check(CLI::IsMember({2, 3}));
   auto* za = cmd->add_option("--anchor-height", args->anchor_height, "Planar: anchors' height ZA (output z)");
   cmd->add_option("--tag-height", args->tag_height, "Planar: tags' height ZT (default ZA)")->needs(za);
-  cmd->add_option("--prior", args->prior, "Approximate anchors CSV: seeds the solve; the output is in its frame");
-  cmd->add_option("--anchor-ranges", args->anchor_ranges, "Anchor-to-anchor ranges CSV anchor_a,anchor_b,range");
+  cmd->add_option("--prior", args->prior,
+                  "Approximate anchors CSV: seeds the solve; the output is in its frame");
+  cmd->add_option("--anchor-ranges", args->anchor_ranges,
+                  "Anchor-to-anchor ranges CSV anchor_a,anchor_b,range");
   cmd->add_option("--out", args->out, "Write the anchors CSV here (default: standard output)");
   cmd->add_option("--summary", args->summary, "Write the summary as JSON to this file");
-  cmd->add_option("--loss", args->loss, "Robust loss: huber (default) or cauchy")->check(CLI::IsMember({"huber", "cauchy"}));
-  cmd->add_option("--loss-scale", args->loss_scale, "Robust loss scale (m)")->capture_default_str()->check(CLI::PositiveNumber);
+  cmd->add_option("--loss", args->loss, "Robust loss: huber (default) or cauchy")
+      ->check(CLI::IsMember({"huber", "cauchy"}));
+  cmd->add_option("--loss-scale", args->loss_scale, "Robust loss scale (m)")
+      ->capture_default_str()
+      ->check(CLI::PositiveNumber);
   cmd->add_option("--epochs", args->epochs, "Only epochs FROM:TO (TO excluded)");
   cmd->add_option("--time", args->times, "Only epochs whose t is in FROM:TO");
   cmd->add_flag("--skip-bad", args->skip_bad, "Skip bad rows with a warning instead of stopping");

@@ -12,9 +12,6 @@
 #include <sstream>
 
 #include "command.hpp"
-#include "dcoupling/studies/parallel.hpp"
-#include "dcoupling/studies/sweep.hpp"
-#include "dcoupling/studies/sweep_schedule.hpp"
 #include "dcoupling/io/input_error.hpp"
 #include "dcoupling/io/number_format.hpp"
 #include "dcoupling/io/output_files.hpp"
@@ -24,6 +21,9 @@
 #include "dcoupling/io/sweep_checkpoint.hpp"
 #include "dcoupling/io/yaml_reader.hpp"
 #include "dcoupling/plot/gnuplot.hpp"
+#include "dcoupling/studies/parallel.hpp"
+#include "dcoupling/studies/sweep.hpp"
+#include "dcoupling/studies/sweep_schedule.hpp"
 #include "sweep_ranks.hpp"
 #include "sweep_support.hpp"
 
@@ -34,7 +34,8 @@ std::vector<double> parse_range(const std::string& text, const std::string& opti
   std::size_t begin = 0;
   for (;;) {
     const std::size_t colon = text.find(':', begin);
-    const std::string piece = text.substr(begin, colon == std::string::npos ? std::string::npos : colon - begin);
+    const std::string piece =
+        text.substr(begin, colon == std::string::npos ? std::string::npos : colon - begin);
     double v = 0;
     const auto [ptr, ec] = std::from_chars(piece.data(), piece.data() + piece.size(), v);
     if (piece.empty() || ec != std::errc() || ptr != piece.data() + piece.size())
@@ -48,15 +49,18 @@ std::vector<double> parse_range(const std::string& text, const std::string& opti
     return inclusive_range(parts[0], parts[1], parts[2]);
   } catch (const std::invalid_argument&) {
     // The numbers as the user wrote them, not as to_string prints them.
-    throw std::invalid_argument(option + ": expected finite FROM:TO:STEP with a nonzero STEP going from FROM towards "
-                                "TO, at most 1e6 values, got '" + text + "'");
+    throw std::invalid_argument(option +
+                                ": expected finite FROM:TO:STEP with a nonzero STEP going from FROM towards "
+                                "TO, at most 1e6 values, got '" +
+                                text + "'");
   }
 }
 
 SweepKeyAxis parse_vary(const std::string& text) {
   const std::size_t eq = text.find('=');
   if (eq == std::string::npos || eq == 0)
-    throw std::invalid_argument("--vary: expected KEY=FROM:TO:STEP (e.g. noise.magnitude=0:0.2:0.05), got '" + text + "'");
+    throw std::invalid_argument("--vary: expected KEY=FROM:TO:STEP (e.g. noise.magnitude=0:0.2:0.05), got '" +
+                                text + "'");
   SweepKeyAxis axis{text.substr(0, eq), {}};
   try {
     (void)io::parse_key_path(axis.key);
@@ -65,12 +69,15 @@ SweepKeyAxis parse_vary(const std::string& text) {
   }
   // Rounded to 15 significant digits: 3 x 0.05 is swept (and written) as 0.15, the number a
   // user would write in the file, not 0.15000000000000002.
-  for (double v : parse_range(text.substr(eq + 1), "--vary " + axis.key)) axis.values.push_back(io::rounded_time(v));
+  for (double v : parse_range(text.substr(eq + 1), "--vary " + axis.key))
+    axis.values.push_back(io::rounded_time(v));
   return axis;
 }
 
-plot::Figure roa_figure(const std::string& name, const std::string& data_file, const std::string& title, bool rotations) {
-  return roa_figure(name, data_file, title, rotations ? "rotation theta (degrees)" : "start perturbation eps", rotations);
+plot::Figure roa_figure(const std::string& name, const std::string& data_file, const std::string& title,
+                        bool rotations) {
+  return roa_figure(name, data_file, title, rotations ? "rotation theta (degrees)" : "start perturbation eps",
+                    rotations);
 }
 
 plot::Figure roa_figure(const std::string& name, const std::string& data_file, const std::string& title,
@@ -138,7 +145,8 @@ SweepSetup setup_sweep(const SweepArgs& args, const std::string& scenario_text, 
                                   args.perturbations + "'");
   for (const std::string& v : args.vary) spec.keys.push_back(parse_vary(v));
   if (spec.rotations_deg.empty() && spec.perturbations.empty() && spec.keys.empty())
-    throw std::invalid_argument("sweep: expected --rotations, --perturbations and/or --vary KEY=FROM:TO:STEP");
+    throw std::invalid_argument(
+        "sweep: expected --rotations, --perturbations and/or --vary KEY=FROM:TO:STEP");
   spec.trials = args.trials;
   spec.threads = threads;
   spec.seed = scenario.seed;
@@ -156,11 +164,11 @@ std::unique_ptr<io::SweepCheckpoint> open_checkpoint(const SweepArgs& args, cons
                                                      const std::string& scenario_text) {
   if (args.checkpoint.empty()) return nullptr;
   const SweepSpec& spec = setup.spec;
-  const io::SweepIdentity identity{scenario_text,      spec.seed,         spec.trials,       setup.rotations,
-                                   setup.perturbations, spec.rotations_deg, spec.perturbations, DCOUPLING_VERSION,
-                                   spec.keys};
-  return std::make_unique<io::SweepCheckpoint>(args.checkpoint, io::sweep_fingerprint(identity), setup.cells.size(),
-                                               spec.trials);
+  const io::SweepIdentity identity{scenario_text,      spec.seed,           spec.trials,
+                                   setup.rotations,    setup.perturbations, spec.rotations_deg,
+                                   spec.perturbations, DCOUPLING_VERSION,   spec.keys};
+  return std::make_unique<io::SweepCheckpoint>(args.checkpoint, io::sweep_fingerprint(identity),
+                                               setup.cells.size(), spec.trials);
 }
 
 std::function<void(std::size_t, const SweepCell&)> append_to(io::SweepCheckpoint* checkpoint) {
@@ -176,7 +184,8 @@ int write_sweep_outputs(const SweepArgs& args, const SweepSetup& setup, const st
   {
     io::StagedOutput out(out_dir);
     out.replaces(plot::figure_files("roa", {"roa.csv"}));
-    out.write("roa.csv", spec.keys.empty() ? io::roa_csv(cells, rotations, perturbations) : io::roa_csv(cells, spec));
+    out.write("roa.csv",
+              spec.keys.empty() ? io::roa_csv(cells, rotations, perturbations) : io::roa_csv(cells, spec));
     out.commit();
   }
   plot::Renderer renderer(plot::FigureFormats::parse(args.figures));
@@ -193,8 +202,8 @@ int write_sweep_outputs(const SweepArgs& args, const SweepSetup& setup, const st
   if (checkpoint)
     std::cout << "checkpoint: " << checkpoint->done_count() << " of " << cells.size()
               << " points were done before this run (" << checkpoint->path().string() << ")\n";
-  std::cout << "sweep: " << cells.size() << " points x " << spec.trials << " trials, " << diverged << "/" << total
-            << " diverged; wrote " << out_dir << "/roa.csv\n";
+  std::cout << "sweep: " << cells.size() << " points x " << spec.trials << " trials, " << diverged << "/"
+            << total << " diverged; wrote " << out_dir << "/roa.csv\n";
   return kOk;
 }
 
@@ -202,7 +211,8 @@ int write_sweep_outputs(const SweepArgs& args, const SweepSetup& setup, const st
 int run_sweep_on_cluster(const SweepArgs& args) {
   const auto cluster = join_cluster();
   if (const char* tasks = std::getenv("SLURM_NTASKS"); tasks && cluster->size() == 1 && std::atoi(tasks) > 1)
-    std::cerr << "warning: Slurm started " << tasks << " tasks but MPI sees one rank (srun needs --mpi=pmix): "
+    std::cerr << "warning: Slurm started " << tasks
+              << " tasks but MPI sees one rank (srun needs --mpi=pmix): "
               << "each task runs the whole sweep\n";
   const int threads = args.threads > 0 ? args.threads : default_rank_threads(*cluster);
   std::optional<SweepSetup> setup;
@@ -231,42 +241,53 @@ int run_sweep_command(const SweepArgs& args) {
   if (rank >= 0 && mpi_built()) return run_sweep_on_cluster(args);
   if (rank > 0) return kOk;  // built without MPI: rank 0 runs the whole sweep alone
   if (rank == 0) std::cerr << "warning: built without MPI; rank 0 runs the whole sweep\n";
-  if (const char* tasks = std::getenv("SLURM_NTASKS"); tasks && rank < 0 && std::getenv("SLURM_PROCID") && std::atoi(tasks) > 1)
-    std::cerr << "warning: Slurm started " << tasks << " tasks without an MPI environment (srun needs --mpi=pmix): "
+  if (const char* tasks = std::getenv("SLURM_NTASKS");
+      tasks && rank < 0 && std::getenv("SLURM_PROCID") && std::atoi(tasks) > 1)
+    std::cerr << "warning: Slurm started " << tasks
+              << " tasks without an MPI environment (srun needs --mpi=pmix): "
               << "each task runs the whole sweep\n";
   const std::string text = read_scenario_bytes(args.scenario);
   const SweepSetup setup = setup_sweep(args, text, args.threads > 0 ? args.threads : hardware_threads());
   const auto checkpoint = open_checkpoint(args, setup, text);
   std::vector<SweepCell> cells = setup.cells;
   if (checkpoint) checkpoint->fill(cells);
-  cells = run_scheduled_sweep(setup.spec, std::move(cells), checkpoint ? checkpoint->done() : std::vector<bool>{},
-                              setup.sweep.trial, append_to(checkpoint.get()), terminal_progress("sweep"));
+  cells =
+      run_scheduled_sweep(setup.spec, std::move(cells), checkpoint ? checkpoint->done() : std::vector<bool>{},
+                          setup.sweep.trial, append_to(checkpoint.get()), terminal_progress("sweep"));
   return write_sweep_outputs(args, setup, cells, checkpoint.get());
 }
 
 }  // namespace
 
 void register_sweep(CLI::App& app, Action& action) {
-  auto* cmd = app.add_subcommand(
-      "sweep", "Region of attraction: seeded trials over rotation angles, perturbations and/or any numeric scenario key");
+  auto* cmd = app.add_subcommand("sweep",
+                                 "Region of attraction: seeded trials over rotation angles, perturbations "
+                                 "and/or any numeric scenario key");
   auto args = std::make_shared<SweepArgs>();
   cmd->add_option("scenario", args->scenario, "Scenario file (YAML; - reads standard input)")->required();
-  cmd->add_option("--rotations", args->rotations,
-                  "Angles in degrees FROM:TO:STEP, applied on top of the scenario's own rotation (homing: the "
-                  "anchor_error map T becomes R T, translation kept; formation: start.rotation R0 becomes R R0)");
-  cmd->add_option("--perturbations", args->perturbations,
-                  "Start perturbation sizes FROM:TO:STEP (the scenario's rotation is kept and predicted with)");
-  cmd->add_option("--vary", args->vary,
-                  "KEY=FROM:TO:STEP: any numeric scenario key by its path (noise.magnitude, controller.gain, "
-                  "agents[0].start[1], ...), set in the file per value and the scenario read again; repeat for two "
-                  "axes (at most two axes with --rotations/--perturbations)")
+  cmd->add_option(
+      "--rotations", args->rotations,
+      "Angles in degrees FROM:TO:STEP, applied on top of the scenario's own rotation (homing: the "
+      "anchor_error map T becomes R T, translation kept; formation: start.rotation R0 becomes R R0)");
+  cmd->add_option(
+      "--perturbations", args->perturbations,
+      "Start perturbation sizes FROM:TO:STEP (the scenario's rotation is kept and predicted with)");
+  cmd->add_option(
+         "--vary", args->vary,
+         "KEY=FROM:TO:STEP: any numeric scenario key by its path (noise.magnitude, controller.gain, "
+         "agents[0].start[1], ...), set in the file per value and the scenario read again; repeat for two "
+         "axes (at most two axes with --rotations/--perturbations)")
       ->expected(1)
       ->multi_option_policy(CLI::MultiOptionPolicy::TakeAll);
-  cmd->footer("roa.csv's last column `prediction` is the verdict (stable | marginal | unstable) of the law that is run,\n"
-              "linearised at the trial's equilibrium; predicted_stable is 1 only for stable. The figure shades it.");
-  cmd->add_option("--trials", args->trials, "Trials per grid point")->check(CLI::Range(1, 10'000'000))
+  cmd->footer(
+      "roa.csv's last column `prediction` is the verdict (stable | marginal | unstable) of the law that is "
+      "run,\n"
+      "linearised at the trial's equilibrium; predicted_stable is 1 only for stable. The figure shades it.");
+  cmd->add_option("--trials", args->trials, "Trials per grid point")
+      ->check(CLI::Range(1, 10'000'000))
       ->capture_default_str();
-  cmd->add_option("--threads", args->threads, "Worker threads (default: all cores)")->check(CLI::Range(0, 4096));
+  cmd->add_option("--threads", args->threads, "Worker threads (default: all cores)")
+      ->check(CLI::Range(0, 4096));
   cmd->add_option("--out", args->out, "Output folder (default out/<scenario>-sweep)");
   cmd->add_option("--checkpoint", args->checkpoint,
                   "Append finished grid points to FILE; a rerun of the same sweep skips them");

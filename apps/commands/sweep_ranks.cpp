@@ -23,7 +23,8 @@ void put_u64(std::string& s, std::uint64_t v) {
 std::uint64_t get_u64(const std::string& s, std::size_t at) {
   if (at + 8 > s.size()) throw std::runtime_error("sweep: a truncated message between ranks");
   std::uint64_t v = 0;
-  for (int k = 0; k < 8; ++k) v |= static_cast<std::uint64_t>(static_cast<unsigned char>(s[at + k])) << (8 * k);
+  for (int k = 0; k < 8; ++k)
+    v |= static_cast<std::uint64_t>(static_cast<unsigned char>(s[at + k])) << (8 * k);
   return v;
 }
 
@@ -68,7 +69,9 @@ double cpu_seconds() { return static_cast<double>(std::clock()) / CLOCKS_PER_SEC
 
 }  // namespace
 
-int default_rank_threads(const Cluster& cluster) { return std::max(1, hardware_threads() / std::max(1, cluster.local_size())); }
+int default_rank_threads(const Cluster& cluster) {
+  return std::max(1, hardware_threads() / std::max(1, cluster.local_size()));
+}
 
 std::optional<SweepInput> share_sweep_input(Cluster& cluster, const std::function<SweepInput()>& validate) {
   cluster.set_orderly(false);
@@ -123,7 +126,8 @@ std::optional<std::vector<SweepCell>> run_sweep_on_ranks(
                           request.append(reinterpret_cast<const char*>(outcomes.data()), outcomes.size());
                           cluster.send(0, kRequest, request);
                           const ClusterMessage reply = cluster.receive(0);
-                          if (reply.tag != kReply) throw std::runtime_error("sweep: unexpected message from rank 0");
+                          if (reply.tag != kReply)
+                            throw std::runtime_error("sweep: unexpected message from rank 0");
                           return decode_range(reply.bytes);
                         });
     } catch (...) {
@@ -191,7 +195,8 @@ std::optional<std::vector<SweepCell>> run_sweep_on_ranks(
           break;
         case kFail:
           --remaining;
-          if (remote_error.empty()) remote_error = "rank " + std::to_string(message->source) + " failed: " + message->bytes;
+          if (remote_error.empty())
+            remote_error = "rank " + std::to_string(message->source) + " failed: " + message->bytes;
           scheduler.stop();
           break;
         default: throw std::runtime_error("sweep: unexpected message tag " + std::to_string(message->tag));
@@ -206,7 +211,8 @@ std::optional<std::vector<SweepCell>> run_sweep_on_ranks(
   cluster.set_orderly(true);
   stats[0] = std::to_string(local_trials) + " " + std::to_string(cpu_seconds());
   if (std::getenv("DCOUPLING_SWEEP_STATS"))  // bench/mpi_sweep.sh: the balance, free of the machine's load
-    for (std::size_t r = 0; r < stats.size(); ++r) std::cerr << "rank " << r << " trials,cpu_seconds: " << stats[r] << "\n";
+    for (std::size_t r = 0; r < stats.size(); ++r)
+      std::cerr << "rank " << r << " trials,cpu_seconds: " << stats[r] << "\n";
   if (local_error) throw std::runtime_error("rank 0 failed: " + describe(local_error));
   if (!remote_error.empty()) throw std::runtime_error(remote_error);
   if (!scheduler.complete()) throw std::runtime_error("sweep: some trials never came back");

@@ -2,11 +2,11 @@
 // Shared between `sweep` and `reproduce`: one scenario's trial and prediction functions.
 #include <string>
 
-#include "dcoupling/studies/sweep.hpp"
+#include "console.hpp"  // terminal_progress
 #include "dcoupling/io/scenario.hpp"
 #include "dcoupling/io/scenario_sweep.hpp"
 #include "dcoupling/plot/gnuplot.hpp"
-#include "console.hpp"  // terminal_progress
+#include "dcoupling/studies/sweep.hpp"
 
 namespace dcoupling::cli {
 
@@ -15,7 +15,8 @@ using io::make_scenario_sweep;
 using io::ScenarioSweep;
 
 std::vector<double> parse_range(const std::string& text, const std::string& option);
-plot::Figure roa_figure(const std::string& name, const std::string& data_file, const std::string& title, bool rotations);
+plot::Figure roa_figure(const std::string& name, const std::string& data_file, const std::string& title,
+                        bool rotations);
 /// The same with any x axis (a --vary key path); `degrees` puts ticks every 90.
 plot::Figure roa_figure(const std::string& name, const std::string& data_file, const std::string& title,
                         const std::string& xlabel, bool degrees);

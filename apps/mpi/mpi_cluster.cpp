@@ -17,7 +17,8 @@ void check(int code, const char* what) {
   char text[MPI_MAX_ERROR_STRING];
   int length = 0;
   MPI_Error_string(code, text, &length);
-  throw std::runtime_error(std::string("MPI: ") + what + ": " + std::string(text, static_cast<std::size_t>(length)));
+  throw std::runtime_error(std::string("MPI: ") + what + ": " +
+                           std::string(text, static_cast<std::size_t>(length)));
 }
 
 // Polling sleeps, doubling from the first to the longest while nothing comes: a reply a
@@ -35,7 +36,8 @@ class MpiCluster final : public Cluster {
     check(MPI_Comm_rank(MPI_COMM_WORLD, &rank_), "MPI_Comm_rank");
     check(MPI_Comm_size(MPI_COMM_WORLD, &size_), "MPI_Comm_size");
     MPI_Comm node;
-    check(MPI_Comm_split_type(MPI_COMM_WORLD, MPI_COMM_TYPE_SHARED, rank_, MPI_INFO_NULL, &node), "node communicator");
+    check(MPI_Comm_split_type(MPI_COMM_WORLD, MPI_COMM_TYPE_SHARED, rank_, MPI_INFO_NULL, &node),
+          "node communicator");
     check(MPI_Comm_size(node, &local_size_), "MPI_Comm_size");
     MPI_Comm_free(&node);
   }
@@ -55,12 +57,14 @@ class MpiCluster final : public Cluster {
     unsigned long long length = bytes.size();
     check(MPI_Bcast(&length, 1, MPI_UNSIGNED_LONG_LONG, 0, MPI_COMM_WORLD), "MPI_Bcast");
     std::string out = rank_ == 0 ? bytes : std::string(length, '\0');
-    if (length > 0) check(MPI_Bcast(out.data(), static_cast<int>(length), MPI_BYTE, 0, MPI_COMM_WORLD), "MPI_Bcast");
+    if (length > 0)
+      check(MPI_Bcast(out.data(), static_cast<int>(length), MPI_BYTE, 0, MPI_COMM_WORLD), "MPI_Bcast");
     return out;
   }
 
   void send(int to, int tag, const std::string& bytes) override {
-    check(MPI_Send(bytes.data(), static_cast<int>(bytes.size()), MPI_BYTE, to, tag, MPI_COMM_WORLD), "MPI_Send");
+    check(MPI_Send(bytes.data(), static_cast<int>(bytes.size()), MPI_BYTE, to, tag, MPI_COMM_WORLD),
+          "MPI_Send");
   }
 
   std::optional<ClusterMessage> try_receive() override { return probe(MPI_ANY_SOURCE); }

@@ -8,8 +8,9 @@ namespace dcoupling::cli {
 bool mpi_built() { return false; }
 
 std::unique_ptr<Cluster> join_cluster() {
-  throw std::runtime_error("this dcoupling was built without MPI (configure with -DDCOUPLING_MPI=ON and OpenMPI "
-                           "installed), so it cannot join an mpirun/srun job; run it without a launcher");
+  throw std::runtime_error(
+      "this dcoupling was built without MPI (configure with -DDCOUPLING_MPI=ON and OpenMPI "
+      "installed), so it cannot join an mpirun/srun job; run it without a launcher");
 }
 
 }  // namespace dcoupling::cli

@@ -9,11 +9,11 @@
 // (2n rows of m values) so the peer starts from the same bytes; --out writes the snapshots
 // X(0), X(K), X(2K), ..., X(N), 2 rows each, at full precision.
 #include <algorithm>
-#include <ctime>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
+#include <ctime>
 #include <fstream>
 #include <iomanip>
 #include <iostream>
@@ -51,14 +51,22 @@ int main(int argc, char** argv) {
   std::string path = "fast", start_file, out_file;
   for (int a = 1; a + 1 < argc; a += 2) {
     const std::string key = argv[a], value = argv[a + 1];
-    if (key == "--agents") agents = std::stoi(value);
-    else if (key == "--steps") steps = std::stol(value);
-    else if (key == "--path") path = value;
-    else if (key == "--noise") noise = std::stod(value);
-    else if (key == "--repeat") repeat = std::stoi(value);
-    else if (key == "--snapshot-every") snapshot_every = std::stol(value);
-    else if (key == "--start") start_file = value;
-    else if (key == "--out") out_file = value;
+    if (key == "--agents")
+      agents = std::stoi(value);
+    else if (key == "--steps")
+      steps = std::stol(value);
+    else if (key == "--path")
+      path = value;
+    else if (key == "--noise")
+      noise = std::stod(value);
+    else if (key == "--repeat")
+      repeat = std::stoi(value);
+    else if (key == "--snapshot-every")
+      snapshot_every = std::stol(value);
+    else if (key == "--start")
+      start_file = value;
+    else if (key == "--out")
+      out_file = value;
     else {
       std::cerr << "unknown option " << key << "\n";
       return 2;
@@ -102,8 +110,8 @@ int main(int argc, char** argv) {
     per_step.push_back(static_cast<double>(t1 - t0) / CLOCKS_PER_SEC / static_cast<double>(steps));
   }
   std::sort(per_step.begin(), per_step.end());
-  std::cout << std::setprecision(6) << "seconds_per_step " << per_step[per_step.size() / 2] << " " << per_step.front()
-            << " " << per_step.back() << "\n";
+  std::cout << std::setprecision(6) << "seconds_per_step " << per_step[per_step.size() / 2] << " "
+            << per_step.front() << " " << per_step.back() << "\n";
 
   std::cout << std::setprecision(17);
   if (!start_file.empty()) {

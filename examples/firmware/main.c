@@ -16,7 +16,7 @@ static void flush(void) {
   used = 0;
 }
 
-static void put(const char *s) {
+static void put(const char* s) {
   while (*s) {
     if (used == sizeof out) flush();
     out[used++] = *s++;
@@ -40,7 +40,7 @@ static void put_int(long value) {
 #ifdef TEST_VECTORS
 #include TEST_VECTORS
 
-static void put_hex(const dc_real *values, int count) {
+static void put_hex(const dc_real* values, int count) {
   static const char digits[] = "0123456789abcdef";
   unsigned char bytes[sizeof(dc_real)];
   char text[2 * sizeof(dc_real) + 2];
@@ -90,7 +90,7 @@ static dc_real root(dc_real s) {
   return r;
 }
 
-static void put_mm(const char *label, const dc_real *values) {
+static void put_mm(const char* label, const dc_real* values) {
   int r;
   put(label);
   for (r = 0; r < DC_DIMENSION; ++r) {

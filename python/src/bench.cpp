@@ -34,11 +34,13 @@ double formation_core_seconds(const io::Scenario& s, bool record, int repeats) {
     const FormationProblem problem = prepare_formation(s.formation);
     const Eigen::MatrixXd x0 = formation_start(s.formation, s.seed);
     Recorder recorder;
-    const std::size_t samples = static_cast<std::size_t>(s.simulation.step_count() / s.simulation.record_every) + 2;
+    const std::size_t samples =
+        static_cast<std::size_t>(s.simulation.step_count() / s.simulation.record_every) + 2;
     const std::size_t block = static_cast<std::size_t>(x0.size());
     recorder.t.reserve(samples), recorder.W.reserve(samples);
     recorder.positions.reserve(samples * block), recorder.estimates.reserve(samples * block);
-    const FormationResult r = simulate_formation(problem, x0, s.simulation, s.seed, record ? &recorder : nullptr);
+    const FormationResult r =
+        simulate_formation(problem, x0, s.simulation, s.seed, record ? &recorder : nullptr);
     if (r.steps < 0) throw std::logic_error("unreachable");
   }
   return seconds_since(start) / repeats;
@@ -62,12 +64,14 @@ double estimate_core_seconds_per_row(const DistanceCoupledEstimator& est, const 
 
 void init_bench(py::module_& m) {
   auto b = m.def_submodule("_bench", "C++ timings for bench/python (not part of the API)");
-  b.def("formation_core_seconds", &formation_core_seconds, py::arg("scenario"), py::arg("record"), py::arg("repeats"));
+  b.def("formation_core_seconds", &formation_core_seconds, py::arg("scenario"), py::arg("record"),
+        py::arg("repeats"));
   b.def(
       "estimate_core_seconds_per_row",
       [](const DistanceCoupledEstimator& est, py::handle distances, int repeats) {
         const DoubleArray d = as_array(distances, "distances", 2, "(k, p)");
-        if (d.shape(1) != est.anchor_count()) throw py::value_error("distances: expected (k, p) for the estimator's p");
+        if (d.shape(1) != est.anchor_count())
+          throw py::value_error("distances: expected (k, p) for the estimator's p");
         return estimate_core_seconds_per_row(est, d, repeats);
       },
       py::arg("estimator"), py::arg("distances"), py::arg("repeats"));

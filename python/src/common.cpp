@@ -13,7 +13,8 @@ std::string shape_text(const py::array& array) {
 }
 
 DoubleArray as_array(py::handle obj, const char* name, int ndim, const std::string& expected) {
-  if (obj.is_none()) throw py::value_error(std::string(name) + ": expected an array of shape " + expected + ", got None");
+  if (obj.is_none())
+    throw py::value_error(std::string(name) + ": expected an array of shape " + expected + ", got None");
   DoubleArray a;
   try {
     a = DoubleArray::ensure(obj);
@@ -21,8 +22,9 @@ DoubleArray as_array(py::handle obj, const char* name, int ndim, const std::stri
   }
   if (!a) {
     PyErr_Clear();
-    throw py::value_error(std::string(name) + ": expected numbers in an array of shape " + expected + ", got " +
-                          std::string(py::str(py::type::of(obj).attr("__name__"))) + " that is not numeric");
+    throw py::value_error(std::string(name) + ": expected numbers in an array of shape " + expected +
+                          ", got " + std::string(py::str(py::type::of(obj).attr("__name__"))) +
+                          " that is not numeric");
   }
   if (a.ndim() != ndim)
     throw py::value_error(std::string(name) + ": expected an array of shape " + expected + ", got shape " +
@@ -31,9 +33,9 @@ DoubleArray as_array(py::handle obj, const char* name, int ndim, const std::stri
 }
 
 Eigen::MatrixXd points_from(py::handle obj, const char* name, int dimension, int min_count) {
-  const std::string expected =
-      std::string("(") + (min_count > 1 ? "count >= " + std::to_string(min_count) : "count") + ", " +
-      (dimension < 0 ? "n" : std::to_string(dimension)) + ")";
+  const std::string expected = std::string("(") +
+                               (min_count > 1 ? "count >= " + std::to_string(min_count) : "count") + ", " +
+                               (dimension < 0 ? "n" : std::to_string(dimension)) + ")";
   const DoubleArray a = as_array(obj, name, 2, expected);
   if ((dimension >= 0 && a.shape(1) != dimension) || a.shape(0) < min_count || a.shape(1) < 1)
     throw py::value_error(std::string(name) + ": expected an array of shape " + expected + ", got shape " +
@@ -57,7 +59,8 @@ Eigen::MatrixXd matrix_from(py::handle obj, const char* name, int rows, int cols
   if (a.shape(0) != rows || a.shape(1) != cols)
     throw py::value_error(std::string(name) + ": expected an array of shape " + expected + ", got shape " +
                           shape_text(a));
-  return Eigen::Map<const Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>>(a.data(), rows, cols);
+  return Eigen::Map<const Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>>(a.data(),
+                                                                                                  rows, cols);
 }
 
 py::array_t<double> rows_of(const Eigen::MatrixXd& columns) {
@@ -74,8 +77,8 @@ py::array_t<double> vector_to(const Eigen::VectorXd& v) {
 
 py::array_t<double> matrix_to(const Eigen::MatrixXd& m) {
   py::array_t<double> out({m.rows(), m.cols()});
-  Eigen::Map<Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>>(out.mutable_data(), m.rows(),
-                                                                                      m.cols()) = m;
+  Eigen::Map<Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>>(out.mutable_data(),
+                                                                                     m.rows(), m.cols()) = m;
   return out;
 }
 
@@ -122,7 +125,8 @@ Worker* worker = nullptr;
 
 }  // namespace
 
-void run_on_worker(const std::function<void()>& job, std::mutex& mutex, std::condition_variable& finished, bool& done) {
+void run_on_worker(const std::function<void()>& job, std::mutex& mutex, std::condition_variable& finished,
+                   bool& done) {
   static std::mutex start_mutex;
   {
     std::lock_guard lock(start_mutex);

@@ -57,9 +57,10 @@ struct Cancelled : std::exception {
 };
 
 /// Runs `job` on a long-lived worker thread (started on first use, again after a fork) and
-/// sets `done` under `mutex` with `finished` notified when it returns. Used by run_interruptible: starting a thread per call would cost a few percent of a
-/// millisecond-long simulation.
-void run_on_worker(const std::function<void()>& job, std::mutex& mutex, std::condition_variable& finished, bool& done);
+/// sets `done` under `mutex` with `finished` notified when it returns. Used by run_interruptible: starting a
+/// thread per call would cost a few percent of a millisecond-long simulation.
+void run_on_worker(const std::function<void()>& job, std::mutex& mutex, std::condition_variable& finished,
+                   bool& done);
 
 /// Runs work(cancel) on the worker thread with the GIL released. The calling thread wakes
 /// every 50 ms, takes the GIL and runs Python's signal handlers: when one raises (Ctrl-C:

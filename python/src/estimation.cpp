@@ -15,10 +15,11 @@ PairSet pairs_from(py::handle pairs, int count, const char* member) {
     const std::string kind = pairs.cast<std::string>();
     if (kind == "all") return PairSet::all_pairs();
     if (kind == "reference") return PairSet::reference_to(0);
-    throw py::value_error("pairs: expected 'all', 'reference', {'reference': k} or a list of (i, j) pairs, got '" +
-                          kind + "'");
+    throw py::value_error(
+        "pairs: expected 'all', 'reference', {'reference': k} or a list of (i, j) pairs, got '" + kind + "'");
   }
-  const std::string in_range = "an " + std::string(member) + " index in [0, " + std::to_string(count - 1) + "]";
+  const std::string in_range =
+      "an " + std::string(member) + " index in [0, " + std::to_string(count - 1) + "]";
   auto index = [&](py::handle v, const std::string& where) {
     if (!py::isinstance<py::int_>(v) && !py::hasattr(v, "__index__"))
       throw py::value_error("pairs" + where + ": expected " + in_range + ", got " + std::string(py::repr(v)));
@@ -43,7 +44,8 @@ PairSet pairs_from(py::handle pairs, int count, const char* member) {
                             std::string(py::repr(item)));
     list.emplace_back(index(ij[0], where), index(ij[1], where));
   }
-  if (list.empty()) throw py::value_error("pairs: expected a non-empty list of (i, j) pairs, got an empty one");
+  if (list.empty())
+    throw py::value_error("pairs: expected a non-empty list of (i, j) pairs, got an empty one");
   return PairSet::from_list(std::move(list));
 }
 
@@ -67,7 +69,8 @@ void estimate_rows(const DistanceCoupledEstimator& est, const double* d, double*
                    py::ssize_t end) {
   const int p = est.anchor_count(), n = est.dimension();
   for (py::ssize_t k = begin; k < end; ++k)
-    est.estimate(Eigen::Map<const Eigen::VectorXd>(d + k * p, p), Eigen::Map<Eigen::VectorXd>(out + k * n, n));
+    est.estimate(Eigen::Map<const Eigen::VectorXd>(d + k * p, p),
+                 Eigen::Map<Eigen::VectorXd>(out + k * n, n));
 }
 
 py::array_t<double> estimate(const DistanceCoupledEstimator& est, py::handle distances) {
@@ -76,7 +79,8 @@ py::array_t<double> estimate(const DistanceCoupledEstimator& est, py::handle dis
   if (!d || (d.ndim() != 1 && d.ndim() != 2) || d.shape(d.ndim() - 1) != p) {
     if (!d) PyErr_Clear();
     throw py::value_error("distances: expected an array of shape (" + std::to_string(p) + ",) or (k, " +
-                          std::to_string(p) + "), got " + (d ? "shape " + shape_text(d) : std::string("no numbers")));
+                          std::to_string(p) + "), got " +
+                          (d ? "shape " + shape_text(d) : std::string("no numbers")));
   }
   if (d.ndim() == 1) {
     py::array_t<double> out(n);
@@ -127,7 +131,8 @@ anchors : (p, n), dimension, anchor_count, pairs, pair_list (the expanded (i, j)
              const int p = static_cast<int>(a.cols());
              EstimatorOptions options;
              options.max_condition_number = max_condition_number;
-             return std::make_shared<DistanceCoupledEstimator>(std::move(a), pairs_from(pairs, p, "anchor"), options);
+             return std::make_shared<DistanceCoupledEstimator>(std::move(a), pairs_from(pairs, p, "anchor"),
+                                                               options);
            }),
            py::arg("anchors"), py::arg("pairs") = "all", py::arg("max_condition_number") = 1e12)
       .def("estimate", &estimate, py::arg("distances"), R"(
@@ -137,22 +142,25 @@ distances are read in place when they are a C-contiguous float64 array (otherwis
 converted once); the result is a new array. Batches run without the GIL; beyond 65536
 rows they stop on Ctrl-C (KeyboardInterrupt).
 )")
-      .def_property_readonly("weights", [](const DistanceCoupledEstimator& e) {
-        return matrix_to(e.squared_distance_weights());
-      })
-      .def_property_readonly("offset", [](const DistanceCoupledEstimator& e) { return vector_to(e.offset()); })
+      .def_property_readonly(
+          "weights",
+          [](const DistanceCoupledEstimator& e) { return matrix_to(e.squared_distance_weights()); })
+      .def_property_readonly("offset",
+                             [](const DistanceCoupledEstimator& e) { return vector_to(e.offset()); })
       .def_property_readonly("condition_number", &DistanceCoupledEstimator::gram_condition_number)
-      .def_property_readonly("anchors", [](const DistanceCoupledEstimator& e) { return rows_of(e.anchors()); })
+      .def_property_readonly("anchors",
+                             [](const DistanceCoupledEstimator& e) { return rows_of(e.anchors()); })
       .def_property_readonly("dimension", &DistanceCoupledEstimator::dimension)
       .def_property_readonly("anchor_count", &DistanceCoupledEstimator::anchor_count)
-      .def_property_readonly("pairs", [](const DistanceCoupledEstimator& e) { return pairs_to(e.pair_set()); })
+      .def_property_readonly("pairs",
+                             [](const DistanceCoupledEstimator& e) { return pairs_to(e.pair_set()); })
       .def_property_readonly("pair_list", &DistanceCoupledEstimator::pairs)
       .def("matrix_A", [](const DistanceCoupledEstimator& e) { return matrix_to(e.matrix_A()); })
       .def("vector_b", [](const DistanceCoupledEstimator& e) { return vector_to(e.vector_b()); })
       .def("matrix_K", [](const DistanceCoupledEstimator& e) { return matrix_to(e.matrix_K()); })
       .def("__repr__", [](const DistanceCoupledEstimator& e) {
-        return "Estimator(" + std::to_string(e.anchor_count()) + " anchors in " + std::to_string(e.dimension()) +
-               "-D, pairs " + e.pair_set().describe() + ")";
+        return "Estimator(" + std::to_string(e.anchor_count()) + " anchors in " +
+               std::to_string(e.dimension()) + "-D, pairs " + e.pair_set().describe() + ")";
       });
 
   m.def(
@@ -166,7 +174,8 @@ rows they stop on Ctrl-C (KeyboardInterrupt).
                                 std::to_string(p.cols()) + ", " + std::to_string(p.rows()) + ")");
         if (q.cols() < q.rows())
           throw py::value_error("reference: expected at least n = " + std::to_string(q.rows()) +
-                                " points (fewer leave the rotation undetermined), got " + std::to_string(q.cols()));
+                                " points (fewer leave the rotation undetermined), got " +
+                                std::to_string(q.cols()));
         KabschAligner aligner(static_cast<int>(q.rows()), static_cast<int>(q.cols()));
         const double W = aligner.formation_error(p, q);
         return py::make_tuple(matrix_to(aligner.rotation()), vector_to(aligner.translation()), W);

@@ -18,7 +18,8 @@ namespace {
 // The ranges from memory in 64 KiB reads, each a look at the cancel flag (Ctrl-C).
 class CancellableSource final : public io::ByteSource {
  public:
-  CancellableSource(std::string_view data, const std::atomic<bool>& cancel) : source_(data, 1 << 16), cancel_(cancel) {}
+  CancellableSource(std::string_view data, const std::atomic<bool>& cancel)
+      : source_(data, 1 << 16), cancel_(cancel) {}
   std::size_t read(char* buffer, std::size_t capacity) override {
     if (cancel_.load(std::memory_order_relaxed)) throw Cancelled();
     return source_.read(buffer, capacity);
@@ -55,8 +56,8 @@ struct LocateArgs {
 };
 
 py::tuple locate_csv(const std::string& anchors_csv, const std::string& ranges_csv,
-                     const std::optional<std::string>& bias_csv, const std::optional<std::string>& weights_csv,
-                     const LocateArgs& args) {
+                     const std::optional<std::string>& bias_csv,
+                     const std::optional<std::string>& weights_csv, const LocateArgs& args) {
   LocateOut out = run_interruptible([&](const std::atomic<bool>& cancel) {
     LocateOut o;
     io::MemorySource anchor_source(anchors_csv);

@@ -73,75 +73,96 @@ start_positions (m, n) X(0). Attributes of the other task are None.
       .def_property_readonly("task", [](const Scenario& s) { return homing(s) ? "homing" : "formation"; })
       .def_property_readonly("source", [](const Scenario& s) { return s.source; })
       .def_property_readonly("seed", [](const Scenario& s) { return s.seed; })
-      .def_property_readonly("dimension",
-                             [](const Scenario& s) { return homing(s) ? s.homing.dimension() : s.formation.dimension(); })
+      .def_property_readonly(
+          "dimension",
+          [](const Scenario& s) { return homing(s) ? s.homing.dimension() : s.formation.dimension(); })
       .def_property_readonly("agent_count",
                              [](const Scenario& s) {
-                               return homing(s) ? static_cast<int>(s.homing.starts.cols()) : s.formation.agent_count();
+                               return homing(s) ? static_cast<int>(s.homing.starts.cols())
+                                                : s.formation.agent_count();
                              })
       .def_property_readonly("simulation", [](const Scenario& s) { return simulation_dict(s.simulation); })
-      .def_property_readonly("noise",
-                             [](const Scenario& s) { return noise_dict(homing(s) ? s.homing.noise : s.formation.noise); })
-      .def_property_readonly("pairs", [](const Scenario& s) -> py::object {
-        if (!homing(s) && s.formation.law != FormationLaw::distance_coupled) return py::none();
-        return pairs_to(homing(s) ? s.homing.pairs : s.formation.pairs);
-      })
-      .def_property_readonly("gain", [](const Scenario& s) -> py::object {
-        if (homing(s)) return matrix_to(s.homing.gain);
-        if (s.formation.law == FormationLaw::gradient) return py::float_(s.formation.gradient_gain);
-        return matrix_to(s.formation.gain);
-      })
+      .def_property_readonly(
+          "noise",
+          [](const Scenario& s) { return noise_dict(homing(s) ? s.homing.noise : s.formation.noise); })
+      .def_property_readonly("pairs",
+                             [](const Scenario& s) -> py::object {
+                               if (!homing(s) && s.formation.law != FormationLaw::distance_coupled)
+                                 return py::none();
+                               return pairs_to(homing(s) ? s.homing.pairs : s.formation.pairs);
+                             })
+      .def_property_readonly("gain",
+                             [](const Scenario& s) -> py::object {
+                               if (homing(s)) return matrix_to(s.homing.gain);
+                               if (s.formation.law == FormationLaw::gradient)
+                                 return py::float_(s.formation.gradient_gain);
+                               return matrix_to(s.formation.gain);
+                             })
       // task: homing
-      .def_property_readonly("anchors", for_task(io::Task::homing, [](const Scenario& s) {
-                               return rows_of(s.homing.believed_anchors);
-                             }))
-      .def_property_readonly("true_anchors", for_task(io::Task::homing, [](const Scenario& s) {
-                               return rows_of(s.homing.world_T_anchor.apply(s.homing.believed_anchors));
-                             }))
-      .def_property_readonly("anchor_error", for_task(io::Task::homing, [](const Scenario& s) {
-                               py::dict d;
-                               d["matrix"] = matrix_to(s.homing.world_T_anchor.linear);
-                               d["translation"] = vector_to(s.homing.world_T_anchor.translation);
-                               return d;
-                             }))
-      .def_property_readonly("starts",
-                             for_task(io::Task::homing, [](const Scenario& s) { return rows_of(s.homing.starts); }))
-      .def_property_readonly("targets",
-                             for_task(io::Task::homing, [](const Scenario& s) { return rows_of(s.homing.targets); }))
+      .def_property_readonly(
+          "anchors",
+          for_task(io::Task::homing, [](const Scenario& s) { return rows_of(s.homing.believed_anchors); }))
+      .def_property_readonly(
+          "true_anchors", for_task(io::Task::homing,
+                                   [](const Scenario& s) {
+                                     return rows_of(s.homing.world_T_anchor.apply(s.homing.believed_anchors));
+                                   }))
+      .def_property_readonly("anchor_error",
+                             for_task(io::Task::homing,
+                                      [](const Scenario& s) {
+                                        py::dict d;
+                                        d["matrix"] = matrix_to(s.homing.world_T_anchor.linear);
+                                        d["translation"] = vector_to(s.homing.world_T_anchor.translation);
+                                        return d;
+                                      }))
+      .def_property_readonly(
+          "starts", for_task(io::Task::homing, [](const Scenario& s) { return rows_of(s.homing.starts); }))
+      .def_property_readonly(
+          "targets", for_task(io::Task::homing, [](const Scenario& s) { return rows_of(s.homing.targets); }))
       // task: formation
-      .def_property_readonly("formation", for_task(io::Task::formation,
-                                                   [](const Scenario& s) { return rows_of(s.formation.formation); }))
-      .def_property_readonly("law", for_task(io::Task::formation,
-                                             [](const Scenario& s) { return std::string(to_string(s.formation.law)); }))
-      .def_property_readonly("edges", for_task(io::Task::formation, [](const Scenario& s) -> py::object {
-                               if (s.formation.law != FormationLaw::gradient) return py::none();
-                               if (s.formation.edges.empty()) return py::str("complete");
-                               return py::cast(s.formation.edges);
-                             }))
-      .def_property_readonly("start", for_task(io::Task::formation, [](const Scenario& s) {
-                               const FormationStart& st = s.formation.start;
-                               const int n = s.formation.dimension();
-                               py::dict d;
-                               d["positions"] = st.positions.size() ? py::object(rows_of(st.positions)) : py::none();
-                               d["perturbation"] = st.perturbation;
-                               d["rotation"] = matrix_to(st.rotation.size() ? st.rotation : Eigen::MatrixXd::Identity(n, n));
-                               d["translation"] = vector_to(st.translation.size() ? st.translation
-                                                                                  : Eigen::VectorXd::Zero(n));
-                               return d;
-                             }))
-      .def_property_readonly("start_positions", for_task(io::Task::formation, [](const Scenario& s) {
-                               return rows_of(formation_start(s.formation, s.seed));
-                             }))
+      .def_property_readonly(
+          "formation",
+          for_task(io::Task::formation, [](const Scenario& s) { return rows_of(s.formation.formation); }))
+      .def_property_readonly(
+          "law", for_task(io::Task::formation,
+                          [](const Scenario& s) { return std::string(to_string(s.formation.law)); }))
+      .def_property_readonly("edges", for_task(io::Task::formation,
+                                               [](const Scenario& s) -> py::object {
+                                                 if (s.formation.law != FormationLaw::gradient)
+                                                   return py::none();
+                                                 if (s.formation.edges.empty()) return py::str("complete");
+                                                 return py::cast(s.formation.edges);
+                                               }))
+      .def_property_readonly(
+          "start",
+          for_task(io::Task::formation,
+                   [](const Scenario& s) {
+                     const FormationStart& st = s.formation.start;
+                     const int n = s.formation.dimension();
+                     py::dict d;
+                     d["positions"] = st.positions.size() ? py::object(rows_of(st.positions)) : py::none();
+                     d["perturbation"] = st.perturbation;
+                     d["rotation"] =
+                         matrix_to(st.rotation.size() ? st.rotation : Eigen::MatrixXd::Identity(n, n));
+                     d["translation"] =
+                         vector_to(st.translation.size() ? st.translation : Eigen::VectorXd::Zero(n));
+                     return d;
+                   }))
+      .def_property_readonly(
+          "start_positions",
+          for_task(io::Task::formation,
+                   [](const Scenario& s) { return rows_of(formation_start(s.formation, s.seed)); }))
       .def("__repr__", [](const Scenario& s) {
         const int agents = homing(s) ? static_cast<int>(s.homing.starts.cols()) : s.formation.agent_count();
         const int n = homing(s) ? s.homing.dimension() : s.formation.dimension();
-        return "<dcoupling.Scenario " + std::string(homing(s) ? "homing" : "formation") + " from '" + s.source +
-               "': " + std::to_string(n) + "-D, " + std::to_string(agents) + " agent(s), seed " +
+        return "<dcoupling.Scenario " + std::string(homing(s) ? "homing" : "formation") + " from '" +
+               s.source + "': " + std::to_string(n) + "-D, " + std::to_string(agents) + " agent(s), seed " +
                std::to_string(s.seed) + ">";
       });
 
   m.def(
-      "load_scenario", [](const std::string& path) { return std::make_shared<Scenario>(io::load_scenario(path)); },
+      "load_scenario",
+      [](const std::string& path) { return std::make_shared<Scenario>(io::load_scenario(path)); },
       py::arg("path"));
   m.def(
       "_scenario_from_text",

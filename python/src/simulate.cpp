@@ -8,11 +8,11 @@
 #include <variant>
 
 #include "common.hpp"
-#include "dcoupling/studies/formation_prediction.hpp"
 #include "dcoupling/io/formation_output.hpp"
 #include "dcoupling/io/homing_output.hpp"
 #include "dcoupling/io/number_format.hpp"
 #include "dcoupling/io/scenario.hpp"
+#include "dcoupling/studies/formation_prediction.hpp"
 
 namespace dcoupling::python {
 namespace {
@@ -29,7 +29,8 @@ constexpr std::size_t kMaxReservedDoubles = std::size_t{1} << 27;  // 1 GiB: bey
 // (m, n) C-order block numpy wants, so each sample is one contiguous copy.
 class FormationArrays final : public FormationObserver {
  public:
-  FormationArrays(std::size_t block, bool with_estimates, std::size_t samples) : with_estimates_(with_estimates) {
+  FormationArrays(std::size_t block, bool with_estimates, std::size_t samples)
+      : with_estimates_(with_estimates) {
     if (samples * block * 2 < kMaxReservedDoubles) {
       t.reserve(samples), W.reserve(samples), positions.reserve(samples * block);
       if (with_estimates) estimates.reserve(samples * block);
@@ -43,7 +44,8 @@ class FormationArrays final : public FormationObserver {
     t.push_back(io::rounded_time(time));  // as trajectory.csv writes t (15 significant digits)
     W.push_back(w);
     positions.insert(positions.end(), X.data(), X.data() + X.size());
-    if (with_estimates_ && estimate) estimates.insert(estimates.end(), estimate->data(), estimate->data() + estimate->size());
+    if (with_estimates_ && estimate)
+      estimates.insert(estimates.end(), estimate->data(), estimate->data() + estimate->size());
   }
   bool with_estimates_;
   std::vector<double> t, W, positions, estimates, states;
@@ -110,7 +112,8 @@ struct Result {
     if (summary_cache) return summary_cache;
     if (const auto* f = std::get_if<FormationRun>(&run)) {
       const auto prediction = predict_formation(*f->problem, f->scenario->formation, f->scenario->simulation);
-      summary_cache = json_to_python(io::formation_summary(*f->scenario, *f->problem, f->start, f->result, prediction));
+      summary_cache =
+          json_to_python(io::formation_summary(*f->scenario, *f->problem, f->start, f->result, prediction));
     } else {
       const auto& h = std::get<HomingRun>(run);
       summary_cache = json_to_python(io::homing_summary(*h.scenario, *h.prepared, h.result));
@@ -147,7 +150,8 @@ auto run_short_or_interruptible(const Scenario& s, Work&& work) {
   return run_interruptible(std::forward<Work>(work));
 }
 
-std::shared_ptr<Scenario> with_seed(const std::shared_ptr<Scenario>& scenario, std::optional<std::uint64_t> seed) {
+std::shared_ptr<Scenario> with_seed(const std::shared_ptr<Scenario>& scenario,
+                                    std::optional<std::uint64_t> seed) {
   if (!seed || *seed == scenario->seed) return scenario;
   auto copy = std::make_shared<Scenario>(*scenario);
   copy->seed = *seed;
@@ -196,7 +200,8 @@ Result simulate_formation_arrays(std::shared_ptr<const Scenario> scenario, bool 
     r.t = r.metric = r.positions = r.estimates = r.states = py::none();
   }
   r.recorded = py::none();
-  r.run = FormationRun{std::move(scenario), std::move(out.problem), std::move(out.start), std::move(out.result)};
+  r.run =
+      FormationRun{std::move(scenario), std::move(out.problem), std::move(out.start), std::move(out.result)};
   return r;
 }
 
@@ -212,8 +217,11 @@ Result simulate_homing_arrays(std::shared_ptr<const Scenario> scenario, bool rec
     SimulationOptions options = scenario->simulation;
     options.cancel = &cancel;
     const int agents = static_cast<int>(o.prepared->agents.size());
-    if (record) o.arrays = std::make_unique<HomingArrays>(agents, scenario->homing.dimension(), expected_samples(options));
-    o.result = simulate_homing(o.prepared->problem, o.prepared->agents, options, scenario->seed, o.arrays.get());
+    if (record)
+      o.arrays =
+          std::make_unique<HomingArrays>(agents, scenario->homing.dimension(), expected_samples(options));
+    o.result =
+        simulate_homing(o.prepared->problem, o.prepared->agents, options, scenario->seed, o.arrays.get());
     if (cancel.load()) throw Cancelled();
     return o;
   });
@@ -235,7 +243,8 @@ Result simulate_homing_arrays(std::shared_ptr<const Scenario> scenario, bool rec
     const std::size_t samples = t.size();
     const double nan = std::numeric_limits<double>::quiet_NaN();
     const std::size_t c = r.state_names.size();
-    std::vector<double> positions(samples * count * n, nan), estimates(samples * count * n, nan), V(samples * count, nan);
+    std::vector<double> positions(samples * count * n, nan), estimates(samples * count * n, nan),
+        V(samples * count, nan);
     std::vector<double> states(samples * count * c, nan);
     std::vector<bool> mask(samples * count, false);
     for (std::size_t k = 0; k < count; ++k) {
@@ -244,14 +253,19 @@ Result simulate_homing_arrays(std::shared_ptr<const Scenario> scenario, bool rec
       for (std::size_t s = 0; s < a.t.size(); ++s) {
         while (t[row] != a.t[s]) ++row;
         const std::size_t cell = row * count + k;
-        std::copy_n(a.positions.begin() + static_cast<std::ptrdiff_t>(s * n), n, positions.begin() + static_cast<std::ptrdiff_t>(cell * n));
-        std::copy_n(a.estimates.begin() + static_cast<std::ptrdiff_t>(s * n), n, estimates.begin() + static_cast<std::ptrdiff_t>(cell * n));
-        if (c) std::copy_n(a.states.begin() + static_cast<std::ptrdiff_t>(s * c), c, states.begin() + static_cast<std::ptrdiff_t>(cell * c));
+        std::copy_n(a.positions.begin() + static_cast<std::ptrdiff_t>(s * n), n,
+                    positions.begin() + static_cast<std::ptrdiff_t>(cell * n));
+        std::copy_n(a.estimates.begin() + static_cast<std::ptrdiff_t>(s * n), n,
+                    estimates.begin() + static_cast<std::ptrdiff_t>(cell * n));
+        if (c)
+          std::copy_n(a.states.begin() + static_cast<std::ptrdiff_t>(s * c), c,
+                      states.begin() + static_cast<std::ptrdiff_t>(cell * c));
         V[cell] = a.V[s];
         mask[cell] = true;
       }
     }
-    const auto S = static_cast<py::ssize_t>(samples), A = static_cast<py::ssize_t>(count), N = static_cast<py::ssize_t>(n);
+    const auto S = static_cast<py::ssize_t>(samples), A = static_cast<py::ssize_t>(count),
+               N = static_cast<py::ssize_t>(n);
     r.t = adopt(std::move(t), {S});
     r.positions = adopt(std::move(positions), {S, A, N});
     r.estimates = adopt(std::move(estimates), {S, A, N});
@@ -306,16 +320,18 @@ dict, built on first access).
       .def_readonly("time", &Result::time)
       .def_property_readonly("summary", &Result::summary)
       .def("__repr__", [](const Result& r) {
-        const std::string samples = r.t.is_none() ? "not recorded" : std::to_string(py::len(r.t)) + " samples";
-        return "<dcoupling.Result " + r.status + " after " + std::to_string(r.steps) + " steps (t = " +
-               std::string(py::str(py::float_(r.time))) + "), " + samples + ">";
+        const std::string samples =
+            r.t.is_none() ? "not recorded" : std::to_string(py::len(r.t)) + " samples";
+        return "<dcoupling.Result " + r.status + " after " + std::to_string(r.steps) +
+               " steps (t = " + std::string(py::str(py::float_(r.time))) + "), " + samples + ">";
       });
 
   m.def(
       "_simulate",
       [](const std::shared_ptr<Scenario>& scenario, std::optional<std::uint64_t> seed, bool record) {
         auto s = with_seed(scenario, seed);
-        return s->task == io::Task::formation ? simulate_formation_arrays(s, record) : simulate_homing_arrays(s, record);
+        return s->task == io::Task::formation ? simulate_formation_arrays(s, record)
+                                              : simulate_homing_arrays(s, record);
       },
       py::arg("scenario"), py::arg("seed") = py::none(), py::arg("record") = true);
   m.def("_predict", &predict, py::arg("scenario"));

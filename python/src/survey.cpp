@@ -22,8 +22,9 @@ struct SurveyOut {
 
 py::dict survey_csv(const std::string& ranges_csv, const std::optional<std::string>& prior_csv,
                     const std::optional<std::string>& anchor_ranges_csv, int dimension,
-                    std::optional<double> anchor_height, std::optional<double> tag_height, const std::string& loss,
-                    double loss_scale, const std::string& epochs, const std::string& times, bool skip_bad) {
+                    std::optional<double> anchor_height, std::optional<double> tag_height,
+                    const std::string& loss, double loss_scale, const std::string& epochs,
+                    const std::string& times, bool skip_bad) {
   SurveyOut out = run_interruptible([&](const std::atomic<bool>& cancel) {
     SurveyOut o;
     io::SurveySettings settings;
@@ -47,8 +48,8 @@ py::dict survey_csv(const std::string& ranges_csv, const std::optional<std::stri
     if (anchor_ranges_csv) anchor_ranges.emplace(*anchor_ranges_csv);
     io::BadRowPolicy policy(skip_bad, [&](const std::string& message) { o.warnings.push_back(message); });
     io::SurveyInput input;
-    io::prepare_survey(settings, scanner, prior ? &*prior : nullptr, anchor_ranges ? &*anchor_ranges : nullptr,
-                       "anchor_ranges", policy, input);
+    io::prepare_survey(settings, scanner, prior ? &*prior : nullptr,
+                       anchor_ranges ? &*anchor_ranges : nullptr, "anchor_ranges", policy, input);
     SurveyOptions options = io::survey_options(settings);
     options.cancel = &cancel;
     SurveyResult result;
@@ -77,7 +78,8 @@ py::dict survey_csv(const std::string& ranges_csv, const std::optional<std::stri
   py::list tags;
   for (int tag : out.position_tag) tags.append(out.tag_ids[static_cast<std::size_t>(tag)]);
   d["position_tag"] = tags;
-  d["position_epoch"] = adopt(std::move(out.position_epoch), {static_cast<py::ssize_t>(out.positions.cols())});
+  d["position_epoch"] =
+      adopt(std::move(out.position_epoch), {static_cast<py::ssize_t>(out.positions.cols())});
   d["position_t"] = adopt(std::move(out.position_t), {static_cast<py::ssize_t>(out.positions.cols())});
   d["summary"] = out.summary;
   d["warnings"] = out.warnings;
@@ -88,8 +90,8 @@ py::dict survey_csv(const std::string& ranges_csv, const std::optional<std::stri
 
 void init_survey(py::module_& m) {
   m.def("_survey_csv", &survey_csv, py::arg("ranges_csv"), py::arg("prior_csv"), py::arg("anchor_ranges_csv"),
-        py::arg("dimension"), py::arg("anchor_height"), py::arg("tag_height"), py::arg("loss"), py::arg("loss_scale"),
-        py::arg("epochs"), py::arg("times"), py::arg("skip_bad"));
+        py::arg("dimension"), py::arg("anchor_height"), py::arg("tag_height"), py::arg("loss"),
+        py::arg("loss_scale"), py::arg("epochs"), py::arg("times"), py::arg("skip_bad"));
 }
 
 }  // namespace dcoupling::python

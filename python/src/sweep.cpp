@@ -2,9 +2,9 @@
 #include <pybind11/stl.h>
 
 #include "common.hpp"
+#include "dcoupling/io/scenario_sweep.hpp"
 #include "dcoupling/studies/parallel.hpp"
 #include "dcoupling/studies/sweep.hpp"
-#include "dcoupling/io/scenario_sweep.hpp"
 
 namespace dcoupling::python {
 namespace {
@@ -14,11 +14,12 @@ std::vector<double> range_from(py::handle range, const char* name) {
   try {
     parts = range.cast<std::vector<double>>();
   } catch (const py::cast_error&) {
-    throw py::value_error(std::string(name) + ": expected (from, to, step) numbers, got " + std::string(py::repr(range)));
+    throw py::value_error(std::string(name) + ": expected (from, to, step) numbers, got " +
+                          std::string(py::repr(range)));
   }
   if (parts.size() != 3)
-    throw py::value_error(std::string(name) + ": expected (from, to, step), got " + std::to_string(parts.size()) +
-                          " numbers");
+    throw py::value_error(std::string(name) + ": expected (from, to, step), got " +
+                          std::to_string(parts.size()) + " numbers");
   try {
     return inclusive_range(parts[0], parts[1], parts[2]);
   } catch (const std::invalid_argument& e) {
@@ -30,7 +31,8 @@ std::vector<double> range_from(py::handle range, const char* name) {
 std::vector<SweepKeyAxis> key_axes_from(py::handle vary) {
   std::vector<SweepKeyAxis> axes;
   if (vary.is_none()) return axes;
-  const py::object items = py::isinstance<py::dict>(vary) ? vary.attr("items")() : py::reinterpret_borrow<py::object>(vary);
+  const py::object items =
+      py::isinstance<py::dict>(vary) ? vary.attr("items")() : py::reinterpret_borrow<py::object>(vary);
   for (py::handle item : items) {
     std::pair<std::string, std::vector<double>> entry;
     try {
@@ -40,8 +42,8 @@ std::vector<SweepKeyAxis> key_axes_from(py::handle vary) {
     }
     const auto& [key, range] = entry;
     if (range.size() != 3)
-      throw py::value_error("vary['" + key + "']: expected (from, to, step), got " + std::to_string(range.size()) +
-                            " numbers");
+      throw py::value_error("vary['" + key + "']: expected (from, to, step), got " +
+                            std::to_string(range.size()) + " numbers");
     try {
       axes.push_back(io::key_axis(key, range[0], range[1], range[2]));
     } catch (const std::invalid_argument& e) {
@@ -60,9 +62,11 @@ py::dict sweep(const io::Scenario& scenario, py::handle rotations, py::handle pe
   if (spec.rotations_deg.empty() && spec.perturbations.empty() && spec.keys.empty())
     throw py::value_error("sweep: expected rotations, perturbations and/or vary, got none");
   if (!spec.keys.empty() && scenario.text.empty())
-    throw py::value_error("vary: expected a scenario read from a file or text (its YAML is read again per value)");
+    throw py::value_error(
+        "vary: expected a scenario read from a file or text (its YAML is read again per value)");
   if (trials < 1) throw py::value_error("trials: expected at least 1, got " + std::to_string(trials));
-  if (threads && *threads < 1) throw py::value_error("threads: expected at least 1, got " + std::to_string(*threads));
+  if (threads && *threads < 1)
+    throw py::value_error("threads: expected at least 1, got " + std::to_string(*threads));
   spec.trials = trials;
   spec.threads = threads ? *threads : hardware_threads();
   spec.seed = seed ? *seed : scenario.seed;
@@ -104,7 +108,8 @@ py::dict sweep(const io::Scenario& scenario, py::handle rotations, py::handle pe
   if (by_rotation) out["rotation_deg"] = rotation;
   for (std::size_t k = 0; k < spec.keys.size(); ++k) {  // roa.csv: the keys after rotations
     py::array_t<double> values(count);
-    for (py::ssize_t i = 0; i < count; ++i) values.mutable_at(i) = cells[static_cast<std::size_t>(i)].point.key_value[k];
+    for (py::ssize_t i = 0; i < count; ++i)
+      values.mutable_at(i) = cells[static_cast<std::size_t>(i)].point.key_value[k];
     out[py::str(spec.keys[k].key)] = values;
   }
   if (by_perturbation) out["perturbation"] = perturbation;
@@ -122,8 +127,8 @@ py::dict sweep(const io::Scenario& scenario, py::handle rotations, py::handle pe
 
 void init_sweep(py::module_& m) {
   m.def("_sweep", &sweep, py::arg("scenario"), py::arg("rotations") = py::none(),
-        py::arg("perturbations") = py::none(), py::arg("vary") = py::none(), py::arg("trials") = 100, py::arg("threads") = py::none(),
-        py::arg("seed") = py::none());
+        py::arg("perturbations") = py::none(), py::arg("vary") = py::none(), py::arg("trials") = 100,
+        py::arg("threads") = py::none(), py::arg("seed") = py::none());
 }
 
 }  // namespace dcoupling::python

@@ -106,8 +106,8 @@ FormationLinearization linearize_formation(const FormationLawVariant& law, const
 
 std::optional<FormationPrediction> predict_formation(const FormationLawVariant& law,
                                                      const std::optional<Eigen::MatrixXd>& start_equilibrium,
-                                                     Integrator integrator, double dt, const AgentModel& model,
-                                                     const SampledControl& control) {
+                                                     Integrator integrator, double dt,
+                                                     const AgentModel& model, const SampledControl& control) {
   if (!linearization_affordable(law)) return std::nullopt;
   const Eigen::MatrixXd& target = law_target(law);
   FormationPrediction out;
@@ -119,7 +119,8 @@ std::optional<FormationPrediction> predict_formation(const FormationLawVariant& 
   }
   out.integrator = check_integrator(out.deciding().stability, integrator, dt);
   if (control.sampled())
-    out.sampled = SampledLoop(out.deciding().jacobian, model, static_cast<int>(target.rows()), out.deciding().rigid_modes)
+    out.sampled = SampledLoop(out.deciding().jacobian, model, static_cast<int>(target.rows()),
+                              out.deciding().rigid_modes)
                       .predict(control);
   return out;
 }

@@ -8,18 +8,19 @@ namespace dcoupling {
 Eigen::VectorXd placement_estimate_offset(const DistanceCoupledEstimator& believed,
                                           const AffineTransform& world_T_anchor) {
   const Eigen::MatrixXd& believed_anchors = believed.anchors();
-  const Eigen::RowVectorXd norm_change =
-      (world_T_anchor.linear * believed_anchors).colwise().squaredNorm() - believed_anchors.colwise().squaredNorm();
+  const Eigen::RowVectorXd norm_change = (world_T_anchor.linear * believed_anchors).colwise().squaredNorm() -
+                                         believed_anchors.colwise().squaredNorm();
   return believed.squared_distance_weights() * norm_change.transpose();
 }
 
-StabilityClassification classify_homing_loop(const Eigen::MatrixXd& gain, const Eigen::MatrixXd& anchor_linear) {
+StabilityClassification classify_homing_loop(const Eigen::MatrixXd& gain,
+                                             const Eigen::MatrixXd& anchor_linear) {
   return classify_stability(gain * anchor_linear.transpose());
 }
 
-HomingPrediction predict_homing(const DistanceCoupledEstimator& believed, const AffineTransform& world_T_anchor,
-                                const HomingController& controller, const AgentModel& model,
-                                const SampledControl& control) {
+HomingPrediction predict_homing(const DistanceCoupledEstimator& believed,
+                                const AffineTransform& world_T_anchor, const HomingController& controller,
+                                const AgentModel& model, const SampledControl& control) {
   HomingPrediction out;
   const Eigen::MatrixXd position_loop = controller.gain * world_T_anchor.linear.transpose();
   out.closed_loop_matrix = model.closed_loop_matrix(position_loop, static_cast<int>(position_loop.rows()));
@@ -34,8 +35,8 @@ HomingPrediction predict_homing(const DistanceCoupledEstimator& believed, const 
   return out;
 }
 
-Eigen::VectorXd predicted_equilibrium(const HomingPrediction& prediction, const AffineTransform& world_T_anchor,
-                                      const Eigen::VectorXd& target) {
+Eigen::VectorXd predicted_equilibrium(const HomingPrediction& prediction,
+                                      const AffineTransform& world_T_anchor, const Eigen::VectorXd& target) {
   return world_T_anchor.translation +
          world_T_anchor.linear.transpose().partialPivLu().solve(target - prediction.estimate_offset);
 }

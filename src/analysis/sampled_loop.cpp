@@ -71,7 +71,8 @@ SampledLoop::SampledLoop(const Eigen::MatrixXd& J, const AgentModel& model, int 
   bool modal = true;
   if (second) {
     delta = model.damping(0, 0);
-    modal = (model.damping - delta * Eigen::MatrixXd::Identity(n, n)).norm() <= 1e-14 * std::max(1.0, std::abs(delta));
+    modal = (model.damping - delta * Eigen::MatrixXd::Identity(n, n)).norm() <=
+            1e-14 * std::max(1.0, std::abs(delta));
   }
   double reach = std::numeric_limits<double>::infinity();
   const double same = 1e-12 * c.scale;
@@ -82,7 +83,9 @@ SampledLoop::SampledLoop(const Eigen::MatrixXd& J, const AgentModel& model, int 
     if (!modal) continue;
     const std::complex<double> lambda = c.eigenvalues[i];
     // Repeated eigenvalues (C = alpha I gives few distinct ones): one mode, its multiplicity.
-    auto same_mode = [&](const Mode& m) { return m.set_aside == aside && std::abs(m.K(0, 0) - lambda) <= same; };
+    auto same_mode = [&](const Mode& m) {
+      return m.set_aside == aside && std::abs(m.K(0, 0) - lambda) <= same;
+    };
     if (auto it = std::find_if(modes_.begin(), modes_.end(), same_mode); it != modes_.end()) {
       ++it->multiplicity;
       continue;
@@ -104,10 +107,12 @@ SampledLoop::SampledLoop(const Eigen::MatrixXd& J, const AgentModel& model, int 
   reach_ = std::isfinite(reach) ? reach : 1.0;
   loop_scale_ = c.scale;
   if (modal) {
-    note_ = second ? "double integrator, D = delta I: exact zero-order hold of [[0, 1], [0, -delta]] per eigenvalue "
-                     "lambda of J, lifted over the delay"
-                   : "single integrator (a unicycle: its ranging point): the companion form of "
-                     "x_{k+1} = x_k + T J (x_{k-d} - x_eq) per eigenvalue lambda of J, z^d (z - 1) = T lambda";
+    note_ =
+        second
+            ? "double integrator, D = delta I: exact zero-order hold of [[0, 1], [0, -delta]] per eigenvalue "
+              "lambda of J, lifted over the delay"
+            : "single integrator (a unicycle: its ranging point): the companion form of "
+              "x_{k+1} = x_k + T J (x_{k-d} - x_eq) per eigenvalue lambda of J, z^d (z - 1) = T lambda";
     return;
   }
   // A general D: the whole loop [[0, I], [0, -I (x) D]], G = [[0], [I]], K = [J, 0].
@@ -115,15 +120,18 @@ SampledLoop::SampledLoop(const Eigen::MatrixXd& J, const AgentModel& model, int 
   Mode whole;
   whole.F = Eigen::MatrixXd::Zero(2 * size, 2 * size);
   whole.F.topRightCorner(size, size).setIdentity();
-  for (Eigen::Index k = 0; k < size / n; ++k) whole.F.block(size + k * n, size + k * n, n, n) = -model.damping;
+  for (Eigen::Index k = 0; k < size / n; ++k)
+    whole.F.block(size + k * n, size + k * n, n, n) = -model.damping;
   whole.G = Eigen::MatrixXd::Zero(2 * size, size);
   whole.G.bottomRows(size).setIdentity();
   whole.K = Eigen::MatrixXcd::Zero(size, 2 * size);
   whole.K.leftCols(size) = J.cast<std::complex<double>>();
   modes_.push_back(std::move(whole));
   roots_set_aside_near_one_ = invariant_zero_modes;
-  note_ = "double integrator, general D: exact zero-order hold of [[0, I], [0, -D]] for the whole loop, lifted over "
-          "the delay";
+  note_ =
+      "double integrator, general D: exact zero-order hold of [[0, I], [0, -D]] for the whole loop, lifted "
+      "over "
+      "the delay";
 }
 
 SampledLoopPrediction SampledLoop::evaluate(double period, int delay) const {
@@ -143,7 +151,8 @@ SampledLoopPrediction SampledLoop::evaluate(double period, int delay) const {
     const Eigen::Index size = m.F.rows() + m.G.cols() * delay;
     if (size > kMaxWholeLiftedSize) {
       out.verdict = Verdict::unstable;
-      out.note += "; not computed: the lifted loop would be " + std::to_string(size) + " x " + std::to_string(size);
+      out.note +=
+          "; not computed: the lifted loop would be " + std::to_string(size) + " x " + std::to_string(size);
       out.spectral_radius = std::numeric_limits<double>::quiet_NaN();
       return out;
     }
@@ -151,7 +160,8 @@ SampledLoopPrediction SampledLoop::evaluate(double period, int delay) const {
     scale = std::max(scale, L.norm());
     const Eigen::ComplexEigenSolver<Eigen::MatrixXcd> solver(L, false);
     for (int r = 0; r < m.multiplicity; ++r)
-      for (Eigen::Index i = 0; i < solver.eigenvalues().size(); ++i) roots.push_back({solver.eigenvalues()[i], m.set_aside});
+      for (Eigen::Index i = 0; i < solver.eigenvalues().size(); ++i)
+        roots.push_back({solver.eigenvalues()[i], m.set_aside});
   }
   // The whole-lifted case: the rigid motions' roots are the ones nearest z = 1.
   if (roots_set_aside_near_one_ > 0) {
@@ -163,7 +173,8 @@ SampledLoopPrediction SampledLoop::evaluate(double period, int delay) const {
     for (std::size_t i = 0; i < order.size() && i < static_cast<std::size_t>(roots_set_aside_near_one_); ++i)
       roots[order[i]].aside = true;
   }
-  std::stable_sort(roots.begin(), roots.end(), [](const Root& a, const Root& b) { return std::abs(a.z) > std::abs(b.z); });
+  std::stable_sort(roots.begin(), roots.end(),
+                   [](const Root& a, const Root& b) { return std::abs(a.z) > std::abs(b.z); });
   // As the continuous classifier: a simple root within 1e-9 scale of the circle is on it, and
   // so is a cluster within 10 sqrt(eps) scale (a defective root splits by about sqrt(eps)).
   // |z| - 1 is about T Re(lambda) for a short period, so the simple tolerance shrinks with
@@ -199,7 +210,8 @@ SampledLoopPrediction SampledLoop::predict(const SampledControl& control) const 
   const double T = control.period;
   const int d = control.delay;
   Eigen::Index largest_mode = 0;
-  for (const Mode& m : modes_) largest_mode = std::max(largest_mode, m.F.rows() + m.G.cols() * std::max(d, 1));
+  for (const Mode& m : modes_)
+    largest_mode = std::max(largest_mode, m.F.rows() + m.G.cols() * std::max(d, 1));
   if (largest_mode > kMaxSearchedLiftedSize || !std::isfinite(out.spectral_radius)) return out;
   out.margins_computed = true;
 

@@ -104,8 +104,7 @@ StabilityClassification classify_stability(const Eigen::MatrixXd& J, int invaria
       if (cluster[i] == c) ++members, decides = decides || deciding[i], imag += lambda[i].imag();
     if (members < 2 || !decides) continue;
     const std::complex<double> mu(0.0, imag / members);
-    const Eigen::MatrixXcd shifted =
-        J.cast<std::complex<double>>() - mu * Eigen::MatrixXcd::Identity(n, n);
+    const Eigen::MatrixXcd shifted = J.cast<std::complex<double>>() - mu * Eigen::MatrixXcd::Identity(n, n);
     const Eigen::JacobiSVD<Eigen::MatrixXcd> svd(shifted);
     const auto nullity = (svd.singularValues().array() <= ctol).count();
     if (nullity < members) out.polynomial_growth = true;
@@ -153,8 +152,9 @@ IntegratorCheck check_integrator(const StabilityClassification& c, Integrator in
   for (std::size_t i = 0; i < c.eigenvalues.size(); ++i) {
     if (std::binary_search(c.set_aside.begin(), c.set_aside.end(), i)) continue;
     // On the axis to rounding: the loop's own verdict is marginal there; judge the exact axis.
-    const std::complex<double> lambda =
-        i < c.on_axis.size() && c.on_axis[i] ? std::complex<double>(0.0, c.eigenvalues[i].imag()) : c.eigenvalues[i];
+    const std::complex<double> lambda = i < c.on_axis.size() && c.on_axis[i]
+                                            ? std::complex<double>(0.0, c.eigenvalues[i].imag())
+                                            : c.eigenvalues[i];
     const double a = amplification(integrator, dt * lambda);
     out.worst_amplification = std::max(out.worst_amplification, a);
     if (!(a < 1.0)) out.stable = false;

@@ -33,7 +33,8 @@ void AgentModel::validate(int n) const {
     throw InvalidInput("agent_model.max_turn_rate", "only with dynamics: unicycle");
   if (dynamics == AgentDynamics::double_integrator) {
     if (damping.rows() != n || damping.cols() != n)
-      throw InvalidInput("agent_model.damping", "a scalar or a " + std::to_string(n) + "x" + std::to_string(n) + " matrix",
+      throw InvalidInput("agent_model.damping",
+                         "a scalar or a " + std::to_string(n) + "x" + std::to_string(n) + " matrix",
                          std::to_string(damping.rows()) + "x" + std::to_string(damping.cols()));
     if (!damping.allFinite()) throw InvalidInput("agent_model.damping", "finite numbers");
   }
@@ -74,8 +75,10 @@ std::string AgentModel::prediction_note() const {
   if (dynamics == AgentDynamics::double_integrator)
     note = "double integrator: eigenvalues of [[0, I], [J, -D]], J the single-integrator loop";
   if (dynamics == AgentDynamics::unicycle)
-    note = "unicycle: the prediction of its ranging point, which follows the single-integrator loop p' = u exactly "
-           "while unsaturated";
+    note =
+        "unicycle: the prediction of its ranging point, which follows the single-integrator loop p' = u "
+        "exactly "
+        "while unsaturated";
   if (saturates())
     note += std::string(note.empty() ? "" : "; ") +
             "saturation (max_speed/max_turn_rate): the prediction is local, for commands within the limits";

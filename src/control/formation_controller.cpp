@@ -27,7 +27,8 @@ FormationWorkspace::FormationWorkspace(int dimension, int agent_count)
       estimate_linear(dimension, dimension),
       estimate_offset(dimension) {}
 
-DistanceCoupledFormation::DistanceCoupledFormation(Eigen::MatrixXd target, Eigen::MatrixXd gain, PairSet pairs)
+DistanceCoupledFormation::DistanceCoupledFormation(Eigen::MatrixXd target, Eigen::MatrixXd gain,
+                                                   PairSet pairs)
     : estimator_(formation_estimator(std::move(target), std::move(pairs))), gain_(std::move(gain)) {
   HomingController{gain_}.validate(dimension());
   gain_times_target_ = gain_ * estimator_.anchors();
@@ -60,7 +61,8 @@ void estimate_exact_fixed(const Eigen::MatrixXd& weights, const Eigen::VectorXd&
     affine_offset += W.col(k) * y.squaredNorm();
   }
   linear *= -2.0;
-  for (Eigen::Index k = 0; k < m; ++k) estimates.col(k).noalias() = linear * (X.col(k) - centroid) + affine_offset;
+  for (Eigen::Index k = 0; k < m; ++k)
+    estimates.col(k).noalias() = linear * (X.col(k) - centroid) + affine_offset;
   ws.estimate_linear = linear;  // kept for inspection, like the general path
   ws.estimate_offset = affine_offset;
 }
@@ -90,7 +92,8 @@ void DistanceCoupledFormation::estimate_exact(const Eigen::MatrixXd& positions, 
   estimates_out.colwise() += ws.estimate_offset;
 }
 
-void DistanceCoupledFormation::command(const Eigen::MatrixXd& estimates, Eigen::MatrixXd& command_out) const noexcept {
+void DistanceCoupledFormation::command(const Eigen::MatrixXd& estimates,
+                                       Eigen::MatrixXd& command_out) const noexcept {
   DCOUPLING_CHECK_ARGUMENT_SHAPE(estimates, dimension(), agent_count());
   DCOUPLING_CHECK_ARGUMENT_SHAPE(command_out, dimension(), agent_count());
   command_out.noalias() = gain_.lazyProduct(estimates);

@@ -6,8 +6,8 @@
 #include <stdexcept>
 #include <string>
 
-#include "dcoupling/estimation/pair_set.hpp"
 #include "dcoupling/core/invalid_input.hpp"
+#include "dcoupling/estimation/pair_set.hpp"
 
 namespace dcoupling {
 namespace {
@@ -29,17 +29,19 @@ std::vector<std::pair<int, int>> GradientFormation::complete_graph(int agent_cou
   return edges;
 }
 
-GradientFormation::GradientFormation(Eigen::MatrixXd target, double gain, std::vector<std::pair<int, int>> edges)
+GradientFormation::GradientFormation(Eigen::MatrixXd target, double gain,
+                                     std::vector<std::pair<int, int>> edges)
     : target_(std::move(target)), gain_(gain), edges_(std::move(edges)) {
   const int n = dimension(), m = agent_count();
   if (n < 1) throw InvalidInput("formation", "points with at least 1 coordinate", "0");
   if (m < 2) throw InvalidInput("formation", "at least 2 agents", std::to_string(m));
   if (!target_.allFinite()) throw InvalidInput("formation", "finite coordinates");
   if (!std::isfinite(gain_) || gain_ <= 0.0)
-    throw InvalidInput("gain",
-                       "k > 0 for the gradient law u_i = -k sum (|x_i - x_j|^2 - d*^2)(x_i - x_j) (k < 0 climbs the "
-                       "potential away from the formation, k = 0 never moves)",
-                       number_text(gain_));
+    throw InvalidInput(
+        "gain",
+        "k > 0 for the gradient law u_i = -k sum (|x_i - x_j|^2 - d*^2)(x_i - x_j) (k < 0 climbs the "
+        "potential away from the formation, k = 0 never moves)",
+        number_text(gain_));
   if (edges_.empty()) edges_ = complete_graph(m);
 
   check_index_pairs(edges_, m, "edges", "agent", "edge");
@@ -47,7 +49,8 @@ GradientFormation::GradientFormation(Eigen::MatrixXd target, double gain, std::v
   for (std::size_t r = 0; r < edges_.size(); ++r) {
     const auto [i, j] = edges_[r];
     if ((target_.col(i) - target_.col(j)).norm() == 0.0)
-      throw InvalidInput("edges", {r}, "agents at distinct target positions", pair_text(i, j) + " both at the same point");
+      throw InvalidInput("edges", {r}, "agents at distinct target positions",
+                         pair_text(i, j) + " both at the same point");
     ++degree[i];
     ++degree[j];
   }
@@ -87,7 +90,8 @@ int GradientFormation::rigid_rank() const {
   return m >= n + 1 ? n * m - n * (n + 1) / 2 : m * (m - 1) / 2;
 }
 
-void GradientFormation::command(const Eigen::MatrixXd& positions, Eigen::MatrixXd& command_out) const noexcept {
+void GradientFormation::command(const Eigen::MatrixXd& positions,
+                                Eigen::MatrixXd& command_out) const noexcept {
   DCOUPLING_CHECK_ARGUMENT_SHAPE(positions, dimension(), agent_count());
   DCOUPLING_CHECK_ARGUMENT_SHAPE(command_out, dimension(), agent_count());
   command_out.setZero();

@@ -1,14 +1,14 @@
 #include "dcoupling/estimation/distance_coupled_estimator.hpp"
 
-#include <charconv>
-#include <string_view>
 #include <Eigen/Cholesky>
 #include <Eigen/QR>
 #include <Eigen/SVD>
-#include <limits>
+#include <charconv>
 #include <cmath>
+#include <limits>
 #include <sstream>
 #include <stdexcept>
+#include <string_view>
 
 #include "dcoupling/core/invalid_input.hpp"
 
@@ -47,23 +47,26 @@ void check_anchor_values(const Eigen::MatrixXd& anchors, const EstimatorOptions&
   const std::string& field = options.field;
   if (n < 1) throw InvalidInput(field, "dimension n >= 1", "0 coordinates");
   if (p < n + 1)
-    throw InvalidInput(field, "at least n + 1 = " + std::to_string(n + 1) + " " + options.members + " in " +
-                                  std::to_string(n) + "-D",
+    throw InvalidInput(field,
+                       "at least n + 1 = " + std::to_string(n + 1) + " " + options.members + " in " +
+                           std::to_string(n) + "-D",
                        std::to_string(p));
   if (!anchors.allFinite()) {
     for (int i = 0; i < p; ++i)
       if (!anchors.col(i).allFinite())
-        throw InvalidInput(field, {static_cast<std::size_t>(i)}, "finite coordinates", format_point(anchors.col(i)));
+        throw InvalidInput(field, {static_cast<std::size_t>(i)}, "finite coordinates",
+                           format_point(anchors.col(i)));
   }
   const double extent = (anchors.rowwise().maxCoeff() - anchors.rowwise().minCoeff()).norm();
   const double tolerance = options.repeated_anchor_tolerance * std::max(extent, 1e-300);
   for (int i = 0; i < p; ++i)
     for (int j = i + 1; j < p; ++j)
       if ((anchors.col(i) - anchors.col(j)).norm() <= tolerance)
-        throw InvalidInput(field, {static_cast<std::size_t>(i), static_cast<std::size_t>(j)}, "distinct " + options.members,
-                           format_point(anchors.col(i)) + " and " + format_point(anchors.col(j)) +
-                               ", closer than the tolerance " + format_scalar(tolerance) + " (" +
-                               format_scalar(options.repeated_anchor_tolerance) + " x the " + options.members + "' extent)");
+        throw InvalidInput(
+            field, {static_cast<std::size_t>(i), static_cast<std::size_t>(j)}, "distinct " + options.members,
+            format_point(anchors.col(i)) + " and " + format_point(anchors.col(j)) +
+                ", closer than the tolerance " + format_scalar(tolerance) + " (" +
+                format_scalar(options.repeated_anchor_tolerance) + " x the " + options.members + "' extent)");
 }
 
 std::vector<std::pair<int, int>> checked_pairs(const PairSet& set, int p) {
@@ -104,7 +107,8 @@ DistanceCoupledEstimator::DistanceCoupledEstimator(Eigen::MatrixXd anchors, Pair
   const Eigen::MatrixXd centred = anchors_.colwise() - centroid;
   const double scatter_condition = squared_condition_number(centred.transpose());  // cond(S)
   if (!(scatter_condition <= options.max_condition_number))
-    throw InvalidInput(options.field, options.members + " that span " + std::to_string(n) + "-D (not affinely dependent)",
+    throw InvalidInput(options.field,
+                       options.members + " that span " + std::to_string(n) + "-D (not affinely dependent)",
                        std::to_string(p) + " " + options.members + " " + affine_dependence_name(n) +
                            " (cond(S) = " + std::to_string(scatter_condition) + ")");
 
@@ -112,19 +116,21 @@ DistanceCoupledEstimator::DistanceCoupledEstimator(Eigen::MatrixXd anchors, Pair
   // otherwise with B = P Ãᵀ (row r: (a_i - a_j)ᵀ for pair r = (i, j)), W = -1/2 B⁺ P.
   if (pair_set_.kind == PairSet::Kind::all) {
     condition_number_ = scatter_condition;  // AᵀA = 4 p S
-    weights_ = -0.5 * Eigen::CompleteOrthogonalDecomposition<Eigen::MatrixXd>(centred.transpose()).pseudoInverse();
+    weights_ =
+        -0.5 * Eigen::CompleteOrthogonalDecomposition<Eigen::MatrixXd>(centred.transpose()).pseudoInverse();
     // W 1 = 0 holds exactly in exact arithmetic (M 1 = 0); rounded, the |x|^2 part of the
     // squared distances would leak through the smallest singular direction at eps cond(AᵀA).
     weights_.colwise() -= weights_.rowwise().mean();
   } else {
     Eigen::MatrixXd differences(static_cast<Eigen::Index>(pairs_.size()), n);
     for (std::size_t r = 0; r < pairs_.size(); ++r)
-      differences.row(static_cast<Eigen::Index>(r)) = (anchors_.col(pairs_[r].first) - anchors_.col(pairs_[r].second)).transpose();
+      differences.row(static_cast<Eigen::Index>(r)) =
+          (anchors_.col(pairs_[r].first) - anchors_.col(pairs_[r].second)).transpose();
     condition_number_ = squared_condition_number(differences);
     if (!(condition_number_ <= options.max_condition_number))
       throw InvalidInput("pairs", "a pair set that makes A full column rank " + std::to_string(n),
-                         "a rank-deficient A from " + pair_set_.describe() + " (cond(A^T A) = " +
-                             std::to_string(condition_number_) + ")");
+                         "a rank-deficient A from " + pair_set_.describe() +
+                             " (cond(A^T A) = " + std::to_string(condition_number_) + ")");
     const Eigen::MatrixXd pseudo_inverse =
         Eigen::CompleteOrthogonalDecomposition<Eigen::MatrixXd>(differences).pseudoInverse();  // n x |I|
     weights_ = Eigen::MatrixXd::Zero(n, p);
@@ -146,7 +152,8 @@ void DistanceCoupledEstimator::for_each_pair(F&& f) const {
       for (int j = i + 1; j < p; ++j) f(r++, i, j);
     return;
   }
-  for (std::size_t r = 0; r < pairs_.size(); ++r) f(static_cast<Eigen::Index>(r), pairs_[r].first, pairs_[r].second);
+  for (std::size_t r = 0; r < pairs_.size(); ++r)
+    f(static_cast<Eigen::Index>(r), pairs_[r].first, pairs_[r].second);
 }
 
 std::size_t DistanceCoupledEstimator::pair_count() const {
@@ -165,7 +172,8 @@ std::vector<std::pair<int, int>> DistanceCoupledEstimator::pairs() const {
 
 Eigen::VectorXd DistanceCoupledEstimator::estimate(const Eigen::VectorXd& distances) const {
   if (distances.size() != anchor_count())
-    throw InvalidInput("distances", std::to_string(anchor_count()) + " values", std::to_string(distances.size()));
+    throw InvalidInput("distances", std::to_string(anchor_count()) + " values",
+                       std::to_string(distances.size()));
   Eigen::VectorXd x(dimension());
   estimate(distances, x);
   return x;
@@ -173,13 +181,17 @@ Eigen::VectorXd DistanceCoupledEstimator::estimate(const Eigen::VectorXd& distan
 
 Eigen::MatrixXd DistanceCoupledEstimator::matrix_A() const {
   Eigen::MatrixXd A(static_cast<Eigen::Index>(pair_count()), dimension());
-  for_each_pair([&](Eigen::Index r, int i, int j) { A.row(r) = -2.0 * (anchors_.col(i) - anchors_.col(j)).transpose(); });
+  for_each_pair([&](Eigen::Index r, int i, int j) {
+    A.row(r) = -2.0 * (anchors_.col(i) - anchors_.col(j)).transpose();
+  });
   return A;
 }
 
 Eigen::VectorXd DistanceCoupledEstimator::vector_b() const {
   Eigen::VectorXd b(static_cast<Eigen::Index>(pair_count()));
-  for_each_pair([&](Eigen::Index r, int i, int j) { b[r] = anchors_.col(i).squaredNorm() - anchors_.col(j).squaredNorm(); });
+  for_each_pair([&](Eigen::Index r, int i, int j) {
+    b[r] = anchors_.col(i).squaredNorm() - anchors_.col(j).squaredNorm();
+  });
   return b;
 }
 

@@ -20,9 +20,7 @@ std::vector<std::pair<int, int>> PairSet::expand(int anchor_count) const {
       for (int j = 0; j < anchor_count; ++j)
         if (j != reference_anchor) out.emplace_back(reference_anchor, j);
       break;
-    case Kind::explicit_list:
-      out = pairs;
-      break;
+    case Kind::explicit_list: out = pairs; break;
   }
   return out;
 }

@@ -9,8 +9,8 @@ namespace dcoupling {
 namespace {
 
 // The pair set over the anchors of `mask`, renumbered 0.. in order; false when no pair survives.
-bool restricted_pairs(const DistanceCoupledEstimator& full, unsigned mask, const std::vector<int>& index_in_subset,
-                      PairSet& out) {
+bool restricted_pairs(const DistanceCoupledEstimator& full, unsigned mask,
+                      const std::vector<int>& index_in_subset, PairSet& out) {
   const PairSet& set = full.pair_set();
   switch (set.kind) {
     case PairSet::Kind::all: out = PairSet::all_pairs(); return true;
@@ -22,7 +22,8 @@ bool restricted_pairs(const DistanceCoupledEstimator& full, unsigned mask, const
       std::vector<std::pair<int, int>> kept;
       for (const auto& [i, j] : full.pairs())
         if ((mask >> i & 1u) && (mask >> j & 1u))
-          kept.emplace_back(index_in_subset[static_cast<std::size_t>(i)], index_in_subset[static_cast<std::size_t>(j)]);
+          kept.emplace_back(index_in_subset[static_cast<std::size_t>(i)],
+                            index_in_subset[static_cast<std::size_t>(j)]);
       if (kept.empty()) return false;
       out = PairSet::from_list(std::move(kept));
       return true;
@@ -89,8 +90,13 @@ void downdate(const Eigen::MatrixXd& scatter, const Eigen::MatrixXd& centred, st
 }  // namespace
 
 RangeSubsetWorkspace::RangeSubsetWorkspace(int dimension, int anchor_count)
-    : gram(dimension, dimension), sum(dimension), rhs(dimension), g(anchor_count), sums(dimension + 1),
-      missing(static_cast<std::size_t>(anchor_count)), lost(static_cast<std::size_t>(anchor_count), 0) {}
+    : gram(dimension, dimension),
+      sum(dimension),
+      rhs(dimension),
+      g(anchor_count),
+      sums(dimension + 1),
+      missing(static_cast<std::size_t>(anchor_count)),
+      lost(static_cast<std::size_t>(anchor_count), 0) {}
 
 RangeSubsetEstimator::RangeSubsetEstimator(const DistanceCoupledEstimator& full) : full_(full) {
   const int n = full_.dimension(), p = full_.anchor_count();
@@ -123,12 +129,14 @@ RangeSubsetEstimator::RangeSubsetEstimator(const DistanceCoupledEstimator& full)
     PairSet pairs;
     if (!restricted_pairs(full_, mask, index_in_subset, pairs)) continue;
     Eigen::MatrixXd subset(n, static_cast<Eigen::Index>(members.size()));
-    for (std::size_t s = 0; s < members.size(); ++s) subset.col(static_cast<Eigen::Index>(s)) = anchors.col(members[s]);
+    for (std::size_t s = 0; s < members.size(); ++s)
+      subset.col(static_cast<Eigen::Index>(s)) = anchors.col(members[s]);
     try {
       const DistanceCoupledEstimator estimator(std::move(subset), std::move(pairs));
       auto block = table_weights_.middleCols(static_cast<Eigen::Index>(n) * mask, n);
       for (std::size_t s = 0; s < members.size(); ++s)
-        block.row(members[s]) = estimator.squared_distance_weights().col(static_cast<Eigen::Index>(s)).transpose();
+        block.row(members[s]) =
+            estimator.squared_distance_weights().col(static_cast<Eigen::Index>(s)).transpose();
       table_offsets_.col(mask) = estimator.offset();
       table_valid_[mask] = 1;
     } catch (const std::invalid_argument&) {
@@ -137,7 +145,8 @@ RangeSubsetEstimator::RangeSubsetEstimator(const DistanceCoupledEstimator& full)
   }
 }
 
-bool RangeSubsetEstimator::estimate(const Eigen::Ref<const Eigen::VectorXd>& distances, RangeSubsetWorkspace& ws,
+bool RangeSubsetEstimator::estimate(const Eigen::Ref<const Eigen::VectorXd>& distances,
+                                    RangeSubsetWorkspace& ws,
                                     Eigen::Ref<Eigen::VectorXd> position_out) const noexcept {
   DCOUPLING_CHECK_ARGUMENT_SIZE(distances.size(), anchor_count());
   // The missing indices without a branch (dropouts are random: a branch would mispredict).
@@ -151,8 +160,9 @@ bool RangeSubsetEstimator::estimate(const Eigen::Ref<const Eigen::VectorXd>& dis
   return estimate(distances, std::span<const int>(missing_out, missing), ws, position_out);
 }
 
-bool RangeSubsetEstimator::estimate(const Eigen::Ref<const Eigen::VectorXd>& distances, std::span<const int> missing,
-                                    RangeSubsetWorkspace& ws, Eigen::Ref<Eigen::VectorXd> position_out) const noexcept {
+bool RangeSubsetEstimator::estimate(const Eigen::Ref<const Eigen::VectorXd>& distances,
+                                    std::span<const int> missing, RangeSubsetWorkspace& ws,
+                                    Eigen::Ref<Eigen::VectorXd> position_out) const noexcept {
   DCOUPLING_CHECK_ARGUMENT_SIZE(distances.size(), anchor_count());
   DCOUPLING_CHECK_ARGUMENT_SIZE(position_out.size(), dimension());
   if (missing.empty()) {
@@ -225,7 +235,8 @@ bool RangeSubsetEstimator::estimate_downdated(const Eigen::Ref<const Eigen::Vect
     ws.gram.setZero();
     ws.rhs.setZero();
     for (const auto& [i, j] : pairs_) {
-      if (ws.lost[static_cast<std::size_t>(i)] || ws.lost[static_cast<std::size_t>(j)]) continue;  // the pair lost a range
+      if (ws.lost[static_cast<std::size_t>(i)] || ws.lost[static_cast<std::size_t>(j)])
+        continue;  // the pair lost a range
       ws.sum = centred_.col(i) - centred_.col(j);
       ws.gram.noalias() += ws.sum * ws.sum.transpose();
       ws.rhs += ((d[i] * d[i] - squared[i]) - (d[j] * d[j] - squared[j])) * ws.sum;

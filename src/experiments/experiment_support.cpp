@@ -23,7 +23,8 @@ bool render_or_warn(const plot::Figure& figure, const std::filesystem::path& fol
 }
 
 ExperimentResult new_experiment(std::string id, std::string title, std::string claim,
-                                std::vector<std::string> parameters, std::initializer_list<std::string> more) {
+                                std::vector<std::string> parameters,
+                                std::initializer_list<std::string> more) {
   ExperimentResult r;
   r.id = std::move(id);
   r.title = std::move(title);

@@ -32,7 +32,8 @@ const char* const kLawFiles[2] = {"distance_coupled", "gradient"};
 // the distance-coupled law's agent modes), so both laws are equally fast near the target.
 // The gradient Jacobian -2k R^T R is linear in k.
 double matched_gradient_gain(const Eigen::MatrixXd& target) {
-  const FormationLinearization unit = linearize_formation(FormationLawVariant{GradientFormation(target, 1.0)});
+  const FormationLinearization unit =
+      linearize_formation(FormationLawVariant{GradientFormation(target, 1.0)});
   return kAlpha / unit.largest_transverse_real_part;
 }
 
@@ -60,7 +61,9 @@ std::string number(double v) { return io::format_number(v); }
 struct ShownRun : FormationObserver {
   ShownRun(int agents, const std::vector<std::string>& state_columns)
       : csv(2, false, state_columns), paths(agents, 2) {}
-  void on_state_columns(double t, const Eigen::MatrixXd& columns) override { csv.on_state_columns(t, columns); }
+  void on_state_columns(double t, const Eigen::MatrixXd& columns) override {
+    csv.on_state_columns(t, columns);
+  }
   void on_sample(double t, const Eigen::MatrixXd& x, const Eigen::MatrixXd* e, double W) override {
     csv.on_sample(t, x, e, W);
     for (Eigen::Index k = 0; k < x.cols(); ++k) {
@@ -83,17 +86,19 @@ plot::Figure paths_figure(const std::string& name, const std::string& title, con
   spec.data_file = data_file;
   spec.final_positions = result.final_positions;
   const auto& fit = result.alignment;
-  if (fit.rotation.size()) spec.target_outline = fit.rotation.transpose() * (problem.target().colwise() - fit.translation);
+  if (fit.rotation.size())
+    spec.target_outline = fit.rotation.transpose() * (problem.target().colwise() - fit.translation);
   plot::Figure f = plot::path_figure(spec, run.paths);
   if (headings.size() == 0) return f;
   std::string rows;
   for (Eigen::Index k = 0; k < start.cols(); ++k)
-    rows += number(start(0, k)) + " " + number(start(1, k)) + " " + number(arrow * std::cos(headings[k])) + " " +
-            number(arrow * std::sin(headings[k])) + "\n";
+    rows += number(start(0, k)) + " " + number(start(1, k)) + " " + number(arrow * std::cos(headings[k])) +
+            " " + number(arrow * std::sin(headings[k])) + "\n";
   f.data_blocks.push_back({"headings", rows});
   // 2-D: the last command is the plot itself.
-  f.commands.back() += ", \\\n       $headings using 1:2:3:4 with vectors head filled size screen 0.012,25 lw 2 "
-                       "lc rgb '#333333' title 'heading at t = 0'";
+  f.commands.back() +=
+      ", \\\n       $headings using 1:2:3:4 with vectors head filled size screen 0.012,25 lw 2 "
+      "lc rgb '#333333' title 'heading at t = 0'";
   return f;
 }
 
@@ -157,29 +162,41 @@ ExperimentResult unicycle_formation(const ReproduceOptions& options) {
   robot.max_turn_rate = 3.6;
   ExperimentResult r = new_experiment(
       "9-unicycle-formation",
-      "Beyond the paper: a formation of differential-drive robots (unicycles) from random positions and headings",
-      "Not in the paper (its agents are single integrators). Driving each robot's ranging point by offset-point "
-      "control under Robotarium-like speed and turn-rate limits, the distance-coupled law forms the shape from "
-      "every start near the shape whatever the headings; the gradient law is run from the same starts for comparison.",
+      "Beyond the paper: a formation of differential-drive robots (unicycles) from random positions and "
+      "headings",
+      "Not in the paper (its agents are single integrators). Driving each robot's ranging point by "
+      "offset-point "
+      "control under Robotarium-like speed and turn-rate limits, the distance-coupled law forms the shape "
+      "from "
+      "every start near the shape whatever the headings; the gradient law is run from the same starts for "
+      "comparison.",
       {"C = alpha I with alpha = -5 (paper); pairs: all (paper); exact distances",
-       "integrator: explicit Euler, dt = 0.01 s; control.period 0.03 s (about the Robotarium's 33 Hz loop), no "
+       "integrator: explicit Euler, dt = 0.01 s; control.period 0.03 s (about the Robotarium's 33 Hz loop), "
+       "no "
        "delay (chosen here)"},
-      {"X_eq: 8 robots (-0.6,-0.3), (0,-0.45), (0.6,-0.3), (0.75,0.15), (0.3,0.45), (-0.15,0.5), (-0.55,0.2), "
+      {"X_eq: 8 robots (-0.6,-0.3), (0,-0.45), (0.6,-0.3), (0.75,0.15), (0.3,0.45), (-0.15,0.5), "
+       "(-0.55,0.2), "
        "(0.1,0.05) m, not mirror-symmetric (chosen here)",
-       "agent_model: unicycle, offset 0.08 m (tag ahead of the axle), max_speed 0.2 m/s, max_turn_rate 3.6 rad/s "
+       "agent_model: unicycle, offset 0.08 m (tag ahead of the axle), max_speed 0.2 m/s, max_turn_rate 3.6 "
+       "rad/s "
        "(GRITS-bot-like limits, chosen here)",
        "starts: headings uniform in [-180, 180) degrees; ranging points at least 0.2 m apart, either X_eq + "
-       "U[-0.5, 0.5] m (near, what the claim is about) or uniform in the arena [-1.5, 1.5] x [-0.9, 0.9] m (arena, "
-       "reported beside it); " + std::to_string(seeds) + " seeds of each (chosen here)",
-       "gradient law: k = " + number(k_gradient) + " (its slowest linearised rate at X_eq equals |alpha|), complete "
-       "graph (chosen here)",
-       "converged: W < 0.01 m within " + number(duration) + " s; the shown runs (the first near start) go on to W < 1e-6 (chosen "
-       "here)"});
+       "U[-0.5, 0.5] m (near, what the claim is about) or uniform in the arena [-1.5, 1.5] x [-0.9, 0.9] m "
+       "(arena, "
+       "reported beside it); " +
+           std::to_string(seeds) + " seeds of each (chosen here)",
+       "gradient law: k = " + number(k_gradient) +
+           " (its slowest linearised rate at X_eq equals |alpha|), complete "
+           "graph (chosen here)",
+       "converged: W < 0.01 m within " + number(duration) +
+           " s; the shown runs (the first near start) go on to W < 1e-6 (chosen "
+           "here)"});
   const std::filesystem::path dir = options.out_dir / r.id;
 
   std::vector<FormationProblem> problems;
   for (int law = 0; law < 2; ++law) {
-    FormationScenario s = law_scenario(target, law ? FormationLaw::gradient : FormationLaw::distance_coupled, k_gradient);
+    FormationScenario s =
+        law_scenario(target, law ? FormationLaw::gradient : FormationLaw::distance_coupled, k_gradient);
     s.model = robot;
     s.control.period = 0.03;
     problems.push_back(prepare_formation(s));
@@ -198,7 +215,8 @@ ExperimentResult unicycle_formation(const ReproduceOptions& options) {
   const StartFamily families[2] = {StartFamily::near, StartFamily::arena};
   std::vector<Trial> trials(2 * static_cast<std::size_t>(seeds));
   parallel_for(trials.size(), options.threads, [&](std::size_t task, int) {
-    const std::size_t family = task / static_cast<std::size_t>(seeds), t = task % static_cast<std::size_t>(seeds);
+    const std::size_t family = task / static_cast<std::size_t>(seeds),
+                      t = task % static_cast<std::size_t>(seeds);
     Eigen::MatrixXd start;
     Eigen::VectorXd headings;
     robot_start(families[family], options.seed, t, target, start, headings);
@@ -233,20 +251,22 @@ ExperimentResult unicycle_formation(const ReproduceOptions& options) {
     out.write("trajectory_" + file + ".csv", run.csv.trajectory_csv());
     out.write("metrics_" + file + ".csv", run.csv.metrics_csv());
     out.write("paths_" + file + ".dat", run.paths.text());
-    figures.push_back(paths_figure("paths_" + file,
-                                   std::string("Unicycles under the ") + kLawNames[law] +
-                                       " law from random headings (first seed)",
-                                   "paths_" + file + ".dat", p, shown_result[law], run, start, headings, 0.15));
+    figures.push_back(paths_figure(
+        "paths_" + file,
+        std::string("Unicycles under the ") + kLawNames[law] + " law from random headings (first seed)",
+        "paths_" + file + ".dat", p, shown_result[law], run, start, headings, 0.15));
   }
-  std::string table = "start,seed,dc_status,dc_time,dc_final_W,dc_mirror_W,gradient_status,gradient_time,"
-                      "gradient_final_W,gradient_mirror_W\n";
+  std::string table =
+      "start,seed,dc_status,dc_time,dc_final_W,dc_mirror_W,gradient_status,gradient_time,"
+      "gradient_final_W,gradient_mirror_W\n";
   // [family][law]
   int converged[2][2] = {}, mirror[2][2] = {}, diverged[2][2] = {};
   std::vector<double> times[2][2];
   for (std::size_t task = 0; task < trials.size(); ++task) {
     const std::size_t family = task / static_cast<std::size_t>(seeds);
     const Trial& tr = trials[task];
-    table += std::string(family ? "arena" : "near") + "," + std::to_string(task % static_cast<std::size_t>(seeds));
+    table +=
+        std::string(family ? "arena" : "near") + "," + std::to_string(task % static_cast<std::size_t>(seeds));
     for (int law = 0; law < 2; ++law) {
       table += "," + std::string(to_string(tr.status[law])) + "," + number(tr.time[law]) + "," +
                number(tr.final_W[law]) + "," + number(tr.mirror_W[law]);
@@ -261,22 +281,25 @@ ExperimentResult unicycle_formation(const ReproduceOptions& options) {
   out.write("seeds.csv", table);
   out.commit();
   for (const auto& f : figures) render_or_warn(f, dir);
-  plot::Figure w = plot::error_figure("formation_error", "W(t) of both laws from the same start and headings (first seed)",
-                                      "metrics_distance_coupled.csv", "W", 0, true);
+  plot::Figure w =
+      plot::error_figure("formation_error", "W(t) of both laws from the same start and headings (first seed)",
+                         "metrics_distance_coupled.csv", "W", 0, true);
   w.series[0].title = "distance-coupled";
   plot::add_error_series(w, "metrics_gradient.csv", "W", 0, "gradient", plot::colour(2));
   w.ylabel = "W (m)";
   w.xlabel = "t (s)";
-  w.preamble.push_back("set arrow from graph 0, first " + number(threshold) + " to graph 1, first " + number(threshold) +
-                       " nohead dt 2 lc rgb '#555555'");
-  w.preamble.push_back("set label 'W = " + number(threshold) + " m' at graph 0.02, first " + number(threshold * 1.6) +
-                       " textcolor rgb '#555555'");
+  w.preamble.push_back("set arrow from graph 0, first " + number(threshold) + " to graph 1, first " +
+                       number(threshold) + " nohead dt 2 lc rgb '#555555'");
+  w.preamble.push_back("set label 'W = " + number(threshold) + " m' at graph 0.02, first " +
+                       number(threshold * 1.6) + " textcolor rgb '#555555'");
   render_or_warn(w, dir);
-  r.figures = {{r.id + "/paths_distance_coupled.png",
-                "Ranging-point paths of the eight robots under the distance-coupled law, headings at t = 0 as arrows, "
-                "the target shape fitted onto the end (dashed)."},
-               {r.id + "/paths_gradient.png", "The same start and headings under the gradient law."},
-               {r.id + "/formation_error.png", "W(t) (eq:formation_error) of both runs on a log scale; dashed: W = 0.01 m."}};
+  r.figures = {
+      {r.id + "/paths_distance_coupled.png",
+       "Ranging-point paths of the eight robots under the distance-coupled law, headings at t = 0 as arrows, "
+       "the target shape fitted onto the end (dashed)."},
+      {r.id + "/paths_gradient.png", "The same start and headings under the gradient law."},
+      {r.id + "/formation_error.png",
+       "W(t) (eq:formation_error) of both runs on a log scale; dashed: W = 0.01 m."}};
   nlohmann::json starts = nlohmann::json::object();
   double median_time[2][2];
   for (int family = 0; family < 2; ++family) {
@@ -298,18 +321,21 @@ ExperimentResult unicycle_formation(const ReproduceOptions& options) {
     shown_numbers[kLawNames[law]] = {{"status", std::string(to_string(shown_result[law].status))},
                                      {"time", shown_result[law].time},
                                      {"final_W", shown_result[law].final_W}};
-  r.numbers = {{"seeds", seeds}, {"threshold_W", threshold}, {"gradient_gain", k_gradient},
-               {"starts", starts}, {"shown", shown_numbers}};
+  r.numbers = {{"seeds", seeds},
+               {"threshold_W", threshold},
+               {"gradient_gain", k_gradient},
+               {"starts", starts},
+               {"shown", shown_numbers}};
   r.agrees = converged[0][0] == seeds && shown_result[0].status == RunStatus::converged;
   std::ostringstream f;
   f << "from " << seeds << " starts near the shape with random headings the distance-coupled law reaches W < "
-    << threshold << " m in " << converged[0][0] << " (median " << median_time[0][0] << " s), the gradient law in "
-    << converged[0][1];
+    << threshold << " m in " << converged[0][0] << " (median " << median_time[0][0]
+    << " s), the gradient law in " << converged[0][1];
   if (!times[0][1].empty()) f << " (median " << median_time[0][1] << " s)";
   f << ", " << mirror[0][1] << " of its runs ending in the mirror image; from " << seeds
-    << " starts anywhere in the arena the distance-coupled law converges in " << converged[1][0] << " (" << diverged[1][0]
-    << " diverge), the gradient law in "
-    << converged[1][1] << " (" << mirror[1][1] << " mirror images).";
+    << " starts anywhere in the arena the distance-coupled law converges in " << converged[1][0] << " ("
+    << diverged[1][0] << " diverge), the gradient law in " << converged[1][1] << " (" << mirror[1][1]
+    << " mirror images).";
   r.finding = f.str();
   return r;
 }
@@ -369,29 +395,37 @@ ExperimentResult formation_range_faults(const ReproduceOptions& options) {
   const char* const condition_names[3] = {"noise-free", "noise", "faults"};
   ExperimentResult r = new_experiment(
       "10-formation-range-faults",
-      "Beyond the paper: a formation whose ranges have 5% NLOS outliers and 10% dropouts, distance-coupled against "
+      "Beyond the paper: a formation whose ranges have 5% NLOS outliers and 10% dropouts, distance-coupled "
+      "against "
       "gradient",
-      "Not in the paper (its noise is bounded and every range arrives). With 5% NLOS outliers and 10% dropouts on "
-      "top of the range noise, the distance-coupled formation still settles in a neighbourhood of X_eq: no run "
-      "diverges and, in every seed, W averaged over the last 10 s is below 0.5 m per agent, the smallest NLOS "
+      "Not in the paper (its noise is bounded and every range arrives). With 5% NLOS outliers and 10% "
+      "dropouts on "
+      "top of the range noise, the distance-coupled formation still settles in a neighbourhood of X_eq: no "
+      "run "
+      "diverges and, in every seed, W averaged over the last 10 s is below 0.5 m per agent, the smallest "
+      "NLOS "
       "excess (the faults cost less than one outlier on every agent).",
       {"C = alpha I with alpha = -5 (paper); pairs: all (paper)",
        "integrator: explicit Euler, dt = 0.01 s: ranges measured at every step, 100 Hz (chosen here)"},
-      {"X_eq: 6 agents (0,0), (4,-0.5), (6,3), (3,5.5), (-1,4), (2.2,2.4) m, single integrators (chosen here)",
+      {"X_eq: 6 agents (0,0), (4,-0.5), (6,3), (3,5.5), (-1,4), (2.2,2.4) m, single integrators (chosen "
+       "here)",
        "X(0) = X_eq + U[-1, 1] m, the same for both laws and all three range conditions; duration 30 s; " +
            std::to_string(seeds) + " seeds (chosen here)",
-       "ranges: noise-free; noise = d + U[-0.05, 0.05] m; faults = that noise, then outliers d + U[0.5, 3.0] m "
+       "ranges: noise-free; noise = d + U[-0.05, 0.05] m; faults = that noise, then outliers d + U[0.5, 3.0] "
+       "m "
        "with probability 0.05 and dropouts with probability 0.1 (issue's values); a dropped range: the "
        "distance-coupled agent estimates from the rest (holding its command without n + 1), the gradient law "
        "leaves that edge out (chosen here / docs/scenarios.md)",
-       "gradient law: k = " + number(k_gradient) + " (its slowest linearised rate at X_eq equals |alpha|), complete "
-       "graph; both laws draw the same range errors (chosen here)",
+       "gradient law: k = " + number(k_gradient) +
+           " (its slowest linearised rate at X_eq equals |alpha|), complete "
+           "graph; both laws draw the same range errors (chosen here)",
        "figure of merit: W averaged over t in [20, 30] s, per seed; medians over the seeds (chosen here)"});
   const std::filesystem::path dir = options.out_dir / r.id;
   std::vector<FormationProblem> problems;  // [law * 3 + condition]
   for (int law = 0; law < 2; ++law)
     for (const NoiseModel& noise : conditions) {
-      FormationScenario s = law_scenario(target, law ? FormationLaw::gradient : FormationLaw::distance_coupled, k_gradient);
+      FormationScenario s =
+          law_scenario(target, law ? FormationLaw::gradient : FormationLaw::distance_coupled, k_gradient);
       s.start.perturbation = perturbation;
       s.noise = noise;
       problems.push_back(prepare_formation(s));
@@ -415,7 +449,8 @@ ExperimentResult formation_range_faults(const ReproduceOptions& options) {
     const std::size_t t = task / per_seed, which = task % per_seed;
     const Eigen::MatrixXd start = formation_start(start_scenario, derive_seed(options.seed, {10, t}));
     TailAverage tail(tail_from, t == 0 ? 5 : 0);
-    const FormationResult res = simulate_formation(problems[which], start, o, derive_seed(options.seed, {10, t, 1}), &tail);
+    const FormationResult res =
+        simulate_formation(problems[which], start, o, derive_seed(options.seed, {10, t, 1}), &tail);
     runs[task] = {res.status, res.initial_W, res.final_W, tail.mean()};
     if (t == 0) shown_csv[which] = tail.csv;
   });
@@ -428,17 +463,19 @@ ExperimentResult formation_range_faults(const ReproduceOptions& options) {
     const int law = static_cast<int>(which / 3), c = static_cast<int>(which % 3);
     const Run& run = runs[task];
     table += std::to_string(t) + "," + kLawNames[law] + "," + condition_names[c] + "," +
-             std::string(to_string(run.status)) + "," + number(run.initial_W) + "," + number(run.final_W) + "," +
-             number(run.tail_W) + "\n";
+             std::string(to_string(run.status)) + "," + number(run.initial_W) + "," + number(run.final_W) +
+             "," + number(run.tail_W) + "\n";
     diverged[law][c] += run.status == RunStatus::diverged;
     // A diverged run counts as not settled (its tail is not a number).
     within[law][c] += run.status != RunStatus::diverged && run.tail_W < settled_per_agent * agents;
-    tails[law][c].push_back(run.status == RunStatus::diverged ? std::numeric_limits<double>::infinity() : run.tail_W);
+    tails[law][c].push_back(run.status == RunStatus::diverged ? std::numeric_limits<double>::infinity()
+                                                              : run.tail_W);
   }
   io::StagedOutput out(dir);
   out.write("seeds.csv", table);
   for (std::size_t which = 0; which < per_seed; ++which)
-    out.write(std::string("metrics_") + kLawFiles[which / 3] + "_" + condition_names[which % 3] + ".csv", shown_csv[which]);
+    out.write(std::string("metrics_") + kLawFiles[which / 3] + "_" + condition_names[which % 3] + ".csv",
+              shown_csv[which]);
   out.commit();
 
   plot::Figure w;
@@ -450,18 +487,21 @@ ExperimentResult formation_range_faults(const ReproduceOptions& options) {
   const std::string dash[3] = {" dt 2 lw 1.5", " lw 1", " lw 2"};
   for (int law = 0; law < 2; ++law)
     for (int c = 2; c >= 0; --c)
-      w.series.push_back({std::string("metrics_") + kLawFiles[law] + "_" + condition_names[c] + ".csv", "1:2",
-                          std::string(kLawNames[law]) + ", " + condition_names[c],
-                          "lines" + dash[c] + " lc rgb '" + plot::colour(law ? (c == 1 ? 3 : 2) : (c == 1 ? 1 : 0)) + "'",
-                          ""});
+      w.series.push_back(
+          {std::string("metrics_") + kLawFiles[law] + "_" + condition_names[c] + ".csv", "1:2",
+           std::string(kLawNames[law]) + ", " + condition_names[c],
+           "lines" + dash[c] + " lc rgb '" + plot::colour(law ? (c == 1 ? 3 : 2) : (c == 1 ? 1 : 0)) + "'",
+           ""});
   // The noise-free runs reach rounding (1e-14): cut there so the noisy levels stay readable.
   w.preamble.push_back("set yrange [1e-4:*]");
-  w.preamble.push_back("set arrow from first " + number(tail_from) + ", graph 0 to first " + number(tail_from) +
-                       ", graph 1 nohead dt 3 lc rgb '#888888'");
+  w.preamble.push_back("set arrow from first " + number(tail_from) + ", graph 0 to first " +
+                       number(tail_from) + ", graph 1 nohead dt 3 lc rgb '#888888'");
   render_or_warn(w, dir);
-  r.figures = {{r.id + "/formation_error.png",
-                "W(t) (eq:formation_error) of both laws from the same start: with outliers and dropouts (thick), with "
-                "range noise only (thin), noise-free (dashed, cut at 1e-4); the tail average is taken right of the dotted line."}};
+  r.figures = {
+      {r.id + "/formation_error.png",
+       "W(t) (eq:formation_error) of both laws from the same start: with outliers and dropouts (thick), with "
+       "range noise only (thin), noise-free (dashed, cut at 1e-4); the tail average is taken right of the "
+       "dotted line."}};
 
   double med[2][3];
   nlohmann::json laws = nlohmann::json::object();
@@ -469,9 +509,10 @@ ExperimentResult formation_range_faults(const ReproduceOptions& options) {
     nlohmann::json by = nlohmann::json::object();
     for (int c = 0; c < 3; ++c) {
       med[law][c] = median(tails[law][c]);
-      by[condition_names[c]] = {{"median_tail_mean_W", std::isfinite(med[law][c]) ? nlohmann::json(med[law][c]) : nlohmann::json()},
-                                {"diverged", diverged[law][c]},
-                                {"settled", within[law][c]}};
+      by[condition_names[c]] = {
+          {"median_tail_mean_W", std::isfinite(med[law][c]) ? nlohmann::json(med[law][c]) : nlohmann::json()},
+          {"diverged", diverged[law][c]},
+          {"settled", within[law][c]}};
     }
     by["faults_over_noise"] = med[law][2] / med[law][1];
     by["faults_minus_noise"] = med[law][2] - med[law][1];
@@ -490,8 +531,8 @@ ExperimentResult formation_range_faults(const ReproduceOptions& options) {
     << med[1][1] << " -> " << med[1][2] << " m (x" << ratio[1] << "); the " << kLawNames[better]
     << " law degrades less: the faults add " << added[better] << " m to its W against " << added[1 - better]
     << " m (" << 100.0 * (1.0 - added[better] / added[1 - better]) << "% less); diverged: " << diverged[0][2]
-    << " distance-coupled, " << diverged[1][2] << " gradient; below 0.5 m per agent: " << within[0][2] << " and "
-    << within[1][2] << " of " << seeds << ".";
+    << " distance-coupled, " << diverged[1][2] << " gradient; below 0.5 m per agent: " << within[0][2]
+    << " and " << within[1][2] << " of " << seeds << ".";
   r.finding = f.str();
   return r;
 }

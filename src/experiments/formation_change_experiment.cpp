@@ -32,7 +32,7 @@ constexpr double kChangeWithinW = 1e-3;  // both laws must end below this W to t
 
 struct ChangeRun {
   FormationResult result;
-  double W_after_switch = 0.0;  ///< W to the second shape at the switch (what the laws must remove)
+  double W_after_switch = 0.0;   ///< W to the second shape at the switch (what the laws must remove)
   double W_before_switch = 0.0;  ///< W to the first shape just before it
   std::string trajectory, metrics;
 };
@@ -41,7 +41,8 @@ struct ChangeRun {
 class ChangeObserver : public FormationObserver {
  public:
   ChangeObserver(ChangeRun& run, io::FormationCsvRecorder& csv, double dt) : run_(run), csv_(csv), dt_(dt) {}
-  void on_sample(double t, const Eigen::MatrixXd& positions, const Eigen::MatrixXd* estimates, double W) override {
+  void on_sample(double t, const Eigen::MatrixXd& positions, const Eigen::MatrixXd* estimates,
+                 double W) override {
     if (std::abs(t - (kChangeSwitchTime - dt_)) < 0.5 * dt_) run_.W_before_switch = W;
     if (std::abs(t - kChangeSwitchTime) < 0.5 * dt_) run_.W_after_switch = W;
     csv_.on_sample(t, positions, estimates, W);
@@ -80,14 +81,17 @@ ExperimentResult formation_change(const ReproduceOptions& options) {
   ExperimentResult r = new_experiment(
       "11-formation-change",
       "Beyond the paper: a formation change (formation_schedule: pentagon, then a triangle at t = 10)",
-      "Beyond the paper (no claim there): after the switch, both laws take the group to the second shape; W is "
+      "Beyond the paper (no claim there): after the switch, both laws take the group to the second shape; W "
+      "is "
       "measured to the shape in force.",
-      {"C = alpha I with alpha = -5 (paper); pairs: all (paper); gradient law k = 0.05, complete graph (chosen here)",
+      {"C = alpha I with alpha = -5 (paper); pairs: all (paper); gradient law k = 0.05, complete graph "
+       "(chosen here)",
        "integrator: explicit Euler, dt = 0.01 (chosen here)"},
       {"shapes: pentagon (0,0), (7.5,0), (10,6.25), (3.75,10), (-2.5,6.25) until t = 10, then the triangle "
        "(0,0), (10,0), (5,8.75) with agents at (5,2.9) and (7.5,4.375) (chosen here)",
        "X(0) = first shape + U[-3, 3], the same for both laws (chosen here); exact distances; duration 30",
-       "agrees when both laws end converged (W < 1e-6, counted only once the last shape is in force) with W < " +
+       "agrees when both laws end converged (W < 1e-6, counted only once the last shape is in force) with W "
+       "< " +
            std::to_string(kChangeWithinW) + " to the second shape"});
   const std::filesystem::path dir = options.out_dir / r.id;
   SimulationOptions o;
@@ -109,24 +113,26 @@ ExperimentResult formation_change(const ReproduceOptions& options) {
   for (int i = 0; i < 2; ++i) {
     const Eigen::MatrixXd x = i == 0 ? change_first_shape() : change_second_shape();
     for (Eigen::Index k = 0; k < x.cols(); ++k)
-      shapes << i << "," << (i == 0 ? 0.0 : kChangeSwitchTime) << "," << k << "," << x(0, k) << "," << x(1, k) << "\n";
+      shapes << i << "," << (i == 0 ? 0.0 : kChangeSwitchTime) << "," << k << "," << x(0, k) << "," << x(1, k)
+             << "\n";
   }
   out.write("schedule.csv", shapes.str());
   out.commit();
 
-  const std::string switch_line =
-      "set arrow from " + std::to_string(kChangeSwitchTime) + ", graph 0 to " + std::to_string(kChangeSwitchTime) +
-      ", graph 1 nohead dt 2 lc rgb 'gray40'";
-  plot::Figure w = plot::error_figure("formation_error", "W(t) to the shape in force (switch at t = 10, dashed)",
-                                      "metrics_distance_coupled.csv", "W", 0, true);
+  const std::string switch_line = "set arrow from " + std::to_string(kChangeSwitchTime) + ", graph 0 to " +
+                                  std::to_string(kChangeSwitchTime) + ", graph 1 nohead dt 2 lc rgb 'gray40'";
+  plot::Figure w =
+      plot::error_figure("formation_error", "W(t) to the shape in force (switch at t = 10, dashed)",
+                         "metrics_distance_coupled.csv", "W", 0, true);
   w.series.clear();
   plot::add_error_series(w, "metrics_distance_coupled.csv", "W", 0, "distance-coupled", "#1f77b4");
   plot::add_error_series(w, "metrics_gradient.csv", "W", 0, "gradient", "#d62728");
   w.preamble.push_back(switch_line);
   render_or_warn(w, dir);
-  render_or_warn(plot::trajectory_figure("paths_distance_coupled", "Distance-coupled: paths through the change",
-                                         "trajectory_distance_coupled.csv", 5, false),
-                 dir);
+  render_or_warn(
+      plot::trajectory_figure("paths_distance_coupled", "Distance-coupled: paths through the change",
+                              "trajectory_distance_coupled.csv", 5, false),
+      dir);
   render_or_warn(plot::trajectory_figure("paths_gradient", "Gradient law: paths through the change",
                                          "trajectory_gradient.csv", 5, false),
                  dir);
@@ -148,8 +154,8 @@ ExperimentResult formation_change(const ReproduceOptions& options) {
                {"distance_coupled", law_numbers(dc)},
                {"gradient", law_numbers(gradient)}};
   auto ok = [](const ChangeRun& run) {
-    return run.result.status == RunStatus::converged && run.result.shape == 1 && run.result.final_W < kChangeWithinW &&
-           run.W_after_switch > 1.0;
+    return run.result.status == RunStatus::converged && run.result.shape == 1 &&
+           run.result.final_W < kChangeWithinW && run.W_after_switch > 1.0;
   };
   r.agrees = ok(dc) && ok(gradient);
   std::ostringstream f;

@@ -5,9 +5,6 @@
 #include <numbers>
 #include <sstream>
 
-#include "dcoupling/studies/parallel.hpp"
-#include "dcoupling/studies/sweep.hpp"
-#include "dcoupling/studies/sweep_schedule.hpp"
 #include "dcoupling/experiments/reproduce.hpp"
 #include "dcoupling/geometry/transform.hpp"
 #include "dcoupling/io/formation_output.hpp"
@@ -17,6 +14,9 @@
 #include "dcoupling/io/roa_output.hpp"
 #include "dcoupling/plot/figures.hpp"
 #include "dcoupling/sim/formation_scenario.hpp"
+#include "dcoupling/studies/parallel.hpp"
+#include "dcoupling/studies/sweep.hpp"
+#include "dcoupling/studies/sweep_schedule.hpp"
 #include "experiment_support.hpp"
 
 namespace dcoupling::experiments {
@@ -59,7 +59,8 @@ SimulationOptions formation_options(double duration) {
 }
 
 std::vector<std::string> formation_parameters() {
-  return {"C = alpha I with alpha = -5 (paper); pairs: all (paper)", "integrator: explicit Euler, dt = 0.01 (chosen here)",
+  return {"C = alpha I with alpha = -5 (paper); pairs: all (paper)",
+          "integrator: explicit Euler, dt = 0.01 (chosen here)",
           "converged when W < 1e-6, diverged when a coordinate leaves [-1e6, 1e6] (chosen here)"};
 }
 
@@ -82,7 +83,8 @@ ExperimentResult formation_large_perturbation(const ReproduceOptions& options) {
   std::vector<RunStatus> outcomes(static_cast<std::size_t>(trials));
   parallel_for(outcomes.size(), options.threads, [&](std::size_t t, int) {
     outcomes[t] = simulate_formation(problem, formation_start(s, derive_seed(options.seed, {4, t})), o,
-                                     derive_seed(options.seed, {4, t, 1})).status;
+                                     derive_seed(options.seed, {4, t, 1}))
+                      .status;
   });
   int converged = 0, diverged = 0;
   std::size_t shown = 0;
@@ -94,7 +96,8 @@ ExperimentResult formation_large_perturbation(const ReproduceOptions& options) {
   }
   const Eigen::MatrixXd start = formation_start(s, derive_seed(options.seed, {4, shown}));
   io::FormationCsvRecorder recorder(2, true);
-  const FormationResult run = simulate_formation(problem, start, o, derive_seed(options.seed, {4, shown, 1}), &recorder);
+  const FormationResult run =
+      simulate_formation(problem, start, o, derive_seed(options.seed, {4, shown, 1}), &recorder);
   io::StagedOutput out(dir);
   out.write("trajectory.csv", recorder.trajectory_csv());
   out.write("metrics.csv", recorder.metrics_csv());
@@ -106,8 +109,11 @@ ExperimentResult formation_large_perturbation(const ReproduceOptions& options) {
   render_or_warn(plot::trajectory_figure("trajectory", "Formation from X_eq + U[-25, 25]: agent paths",
                                          "trajectory.csv", 5, false),
                  dir);
-  render_or_warn(plot::error_figure("formation_error", "Formation error W(X) over time", "metrics.csv", "W", 0, true), dir);
-  r.figures = {{r.id + "/trajectory.png", "Paths of the five agents from a start perturbed by up to 25 per coordinate."},
+  render_or_warn(
+      plot::error_figure("formation_error", "Formation error W(X) over time", "metrics.csv", "W", 0, true),
+      dir);
+  r.figures = {{r.id + "/trajectory.png",
+                "Paths of the five agents from a start perturbed by up to 25 per coordinate."},
                {r.id + "/formation_error.png", "W(X) (eq:formation_error) on a log scale for the same run."}};
   const double fraction = static_cast<double>(converged) / trials;
   r.numbers = {{"shown_seed_index", shown},
@@ -120,9 +126,9 @@ ExperimentResult formation_large_perturbation(const ReproduceOptions& options) {
                {"converged_fraction", fraction}};
   r.agrees = found && run.status == RunStatus::converged;
   std::ostringstream f;
-  f << "the shown run (seed index " << shown << ") goes from W = " << run.initial_W << " to " << run.final_W << " ("
-    << to_string(run.status) << "); of " << trials << " seeded starts of this size " << converged << " converge ("
-    << fraction * 100 << "%), " << diverged << " diverge.";
+  f << "the shown run (seed index " << shown << ") goes from W = " << run.initial_W << " to " << run.final_W
+    << " (" << to_string(run.status) << "); of " << trials << " seeded starts of this size " << converged
+    << " converge (" << fraction * 100 << "%), " << diverged << " diverge.";
   r.finding = f.str();
   return r;
 }
@@ -143,7 +149,9 @@ ExperimentResult formation_translated_groups(const ReproduceOptions& options) {
   const Eigen::MatrixXd x2 = x1.colwise() + Eigen::VectorXd(r_offset);
   struct Positions : FormationObserver {
     std::vector<Eigen::MatrixXd> samples;
-    void on_sample(double, const Eigen::MatrixXd& x, const Eigen::MatrixXd*, double) override { samples.push_back(x); }
+    void on_sample(double, const Eigen::MatrixXd& x, const Eigen::MatrixXd*, double) override {
+      samples.push_back(x);
+    }
   };
   Positions p1, p2;
   io::FormationCsvRecorder rec1(2, false), rec2(2, false);
@@ -164,7 +172,8 @@ ExperimentResult formation_translated_groups(const ReproduceOptions& options) {
   const FormationResult r2 = simulate_formation(problem, x2, o, options.seed, &b2);
   double worst = 0;
   for (std::size_t i = 0; i < std::min(p1.samples.size(), p2.samples.size()); ++i)
-    worst = std::max(worst, ((p2.samples[i] - p1.samples[i]).colwise() - Eigen::VectorXd(r_offset)).cwiseAbs().maxCoeff());
+    worst = std::max(
+        worst, ((p2.samples[i] - p1.samples[i]).colwise() - Eigen::VectorXd(r_offset)).cwiseAbs().maxCoeff());
   const double final_offset_error =
       ((r2.final_positions - r1.final_positions).colwise() - Eigen::VectorXd(r_offset)).cwiseAbs().maxCoeff();
   io::StagedOutput out(dir);
@@ -173,13 +182,13 @@ ExperimentResult formation_translated_groups(const ReproduceOptions& options) {
   out.write("metrics_group1.csv", rec1.metrics_csv());
   out.write("metrics_group2.csv", rec2.metrics_csv());
   out.commit();
-  plot::Figure paths = plot::trajectory_figure("trajectories", "Group 1 and its copy translated by r = (60, -45)",
-                                               "trajectory_group1.csv", 5, false);
+  plot::Figure paths = plot::trajectory_figure(
+      "trajectories", "Group 1 and its copy translated by r = (60, -45)", "trajectory_group1.csv", 5, false);
   plot::Figure copy = plot::trajectory_figure("", "", "trajectory_group2.csv", 5, false);
   for (auto& series : copy.series) series.title = "", paths.series.push_back(series);
   render_or_warn(paths, dir);
-  plot::Figure w = plot::error_figure("formation_error", "W(X) of both groups (identical curves)", "metrics_group1.csv",
-                                      "W", 0, true);
+  plot::Figure w = plot::error_figure("formation_error", "W(X) of both groups (identical curves)",
+                                      "metrics_group1.csv", "W", 0, true);
   plot::add_error_series(w, "metrics_group2.csv", "W", 0, "group 2 (translated)", plot::colour(3));
   w.series[0].title = "group 1";
   w.series[1].style = "points pt 6 ps 0.6 lc rgb '" + plot::colour(3) + "'";
@@ -212,9 +221,11 @@ std::vector<ReproduceSweep> reproduce_sweeps(const ReproduceOptions& options) {
     const auto s = std::make_shared<const FormationScenario>(formation_scenario(square(), law, 0.1));
     const auto problem = std::make_shared<const FormationProblem>(prepare_formation(*s));
     ReproduceSweep sweep;
-    sweep.name = std::string("6-region-of-attraction/") + (law == FormationLaw::gradient ? "gradient" : "distance-coupled");
+    sweep.name = std::string("6-region-of-attraction/") +
+                 (law == FormationLaw::gradient ? "gradient" : "distance-coupled");
     sweep.spec = spec;
-    sweep.grid = sweep_grid(spec, [&](const SweepPoint& p) { return formation_sweep_prediction(*problem, *s, p, true); });
+    sweep.grid = sweep_grid(
+        spec, [&](const SweepPoint& p) { return formation_sweep_prediction(*problem, *s, p, true); });
     sweep.trial = [problem, s, o](const SweepPoint& p, std::uint64_t seed) {
       return formation_trial(*problem, *s, o, p, true, false, seed);
     };
@@ -251,19 +262,25 @@ ExperimentResult formation_region_of_attraction(const ReproduceOptions& options)
   // predictions on the same grid); then each law's own verdict.
   std::vector<SweepCell> bound = laws[0];
   for (SweepCell& cell : bound) {
-    cell.prediction = homing_bound_prediction(kAlpha * Eigen::MatrixXd::Identity(2, 2), cell.point.rotation_deg);
+    cell.prediction =
+        homing_bound_prediction(kAlpha * Eigen::MatrixXd::Identity(2, 2), cell.point.rotation_deg);
     cell.predicted_stable = cell.prediction == Verdict::stable;
   }
   using Field = io::RoaColumn::Field;
-  const std::string csv = io::roa_csv(
-      {&laws[0], &laws[1], &bound},
-      {{"rotation_deg", Field::rotation_deg, 0}, {"trials", Field::trials, 0},
-       {"dc_diverged_fraction", Field::diverged_fraction, 0}, {"dc_converged", Field::converged, 0},
-       {"dc_diverged", Field::diverged, 0}, {"dc_undecided", Field::undecided, 0},
-       {"gradient_diverged_fraction", Field::diverged_fraction, 1}, {"gradient_converged", Field::converged, 1},
-       {"gradient_diverged", Field::diverged, 1}, {"gradient_undecided", Field::undecided, 1},
-       {"predicted_stable", Field::predicted_stable, 2}, {"dc_prediction", Field::prediction, 0},
-       {"gradient_prediction", Field::prediction, 1}});
+  const std::string csv =
+      io::roa_csv({&laws[0], &laws[1], &bound}, {{"rotation_deg", Field::rotation_deg, 0},
+                                                 {"trials", Field::trials, 0},
+                                                 {"dc_diverged_fraction", Field::diverged_fraction, 0},
+                                                 {"dc_converged", Field::converged, 0},
+                                                 {"dc_diverged", Field::diverged, 0},
+                                                 {"dc_undecided", Field::undecided, 0},
+                                                 {"gradient_diverged_fraction", Field::diverged_fraction, 1},
+                                                 {"gradient_converged", Field::converged, 1},
+                                                 {"gradient_diverged", Field::diverged, 1},
+                                                 {"gradient_undecided", Field::undecided, 1},
+                                                 {"predicted_stable", Field::predicted_stable, 2},
+                                                 {"dc_prediction", Field::prediction, 0},
+                                                 {"gradient_prediction", Field::prediction, 1}});
   for (std::size_t i = 0; i < laws[0].size(); ++i) {
     const SweepCell &dc = laws[0][i], &gr = laws[1][i];
     const double c = std::cos(dc.point.rotation_deg * std::numbers::pi / 180);
@@ -283,18 +300,23 @@ ExperimentResult formation_region_of_attraction(const ReproduceOptions& options)
   // The exact band where C R^T = alpha R(theta)^T is not Hurwitz: alpha cos(theta) >= 0, i.e.
   // cos(theta) <= 0 for alpha < 0, edges at 90 + 180 k degrees (not interpolated between grid points).
   for (double lo = -270; lo < 360; lo += 360)
-    f.preamble.push_back("set object rectangle from " + io::format_number(std::max(-360.0, lo)) + ", graph 0 to " +
-                         io::format_number(std::min(360.0, lo + 180)) +
-                         ", graph 1 behind fillcolor rgb '#d62728' fillstyle transparent solid 0.25 noborder");
+    f.preamble.push_back(
+        "set object rectangle from " + io::format_number(std::max(-360.0, lo)) + ", graph 0 to " +
+        io::format_number(std::min(360.0, lo + 180)) +
+        ", graph 1 behind fillcolor rgb '#d62728' fillstyle transparent solid 0.25 noborder");
   // Zero-height boxes: only the key entry of the band drawn by the rectangles above.
   f.series = {{"roa.csv", "1:(0)", "homing bound: cos(theta) <= 0 (C R^T not Hurwitz)",
                "boxes fs transparent solid 0.25 noborder lc rgb '#d62728'", ""},
-              {"roa.csv", "1:(column('dc_diverged_fraction'))", "distance-coupled", "linespoints pt 7 ps 0.5 lw 2 lc rgb '" + plot::colour(0) + "'", ""},
-              {"roa.csv", "1:(column('gradient_diverged_fraction'))", "gradient baseline", "linespoints pt 5 ps 0.5 lw 2 lc rgb '" + plot::colour(2) + "'", ""}};
+              {"roa.csv", "1:(column('dc_diverged_fraction'))", "distance-coupled",
+               "linespoints pt 7 ps 0.5 lw 2 lc rgb '" + plot::colour(0) + "'", ""},
+              {"roa.csv", "1:(column('gradient_diverged_fraction'))", "gradient baseline",
+               "linespoints pt 5 ps 0.5 lw 2 lc rgb '" + plot::colour(2) + "'", ""}};
   render_or_warn(f, dir);
-  r.figures = {{r.id + "/roa.png",
-                "Fraction of runs that diverge at each rotation, with the homing bound's unstable band shaded."}};
-  const double mean_high = high_cos ? high_cos_diverged / high_cos : 0, mean_low = low_cos ? low_cos_diverged / low_cos : 0;
+  r.figures = {
+      {r.id + "/roa.png",
+       "Fraction of runs that diverge at each rotation, with the homing bound's unstable band shaded."}};
+  const double mean_high = high_cos ? high_cos_diverged / high_cos : 0,
+               mean_low = low_cos ? low_cos_diverged / low_cos : 0;
   r.numbers = {{"trials_per_angle", trials},
                {"angles", laws[0].size()},
                {"mean_diverged_fraction_cos_above_0.3", mean_high},
@@ -303,9 +325,9 @@ ExperimentResult formation_region_of_attraction(const ReproduceOptions& options)
   // "High" read as a clear majority: about a fifth of the starts still converge where cos(theta) < 0.
   r.agrees = mean_high < 0.05 && mean_low > 0.5;
   std::ostringstream text;
-  text << "distance-coupled: mean diverged fraction " << mean_high << " where cos(theta) > 0.3 and " << mean_low
-       << " where cos(theta) < -0.3; the gradient law, blind to rotation, diverges at most " << gradient_diverged
-       << " of the time at any angle.";
+  text << "distance-coupled: mean diverged fraction " << mean_high << " where cos(theta) > 0.3 and "
+       << mean_low << " where cos(theta) < -0.3; the gradient law, blind to rotation, diverges at most "
+       << gradient_diverged << " of the time at any angle.";
   r.finding = text.str();
   return r;
 }

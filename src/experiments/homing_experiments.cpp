@@ -3,19 +3,19 @@
 #include <numbers>
 #include <sstream>
 
-#include "dcoupling/studies/parallel.hpp"
 #include "dcoupling/experiments/reproduce.hpp"
 #include "dcoupling/io/homing_output.hpp"
 #include "dcoupling/io/number_format.hpp"
 #include "dcoupling/io/output_files.hpp"
 #include "dcoupling/plot/figures.hpp"
 #include "dcoupling/sim/homing_scenario.hpp"
+#include "dcoupling/studies/parallel.hpp"
 #include "experiment_support.hpp"
 
 namespace dcoupling::experiments {
 namespace {
 
-constexpr double kDt = 0.01;     // chosen here
+constexpr double kDt = 0.01;  // chosen here
 
 // Chosen here: three anchors around the origin, agents started on a ring of radius ~10.
 Eigen::MatrixXd paper_anchors() {
@@ -55,7 +55,8 @@ struct HomingRun {
   io::HomingCsvRecorder recorder{2};
 };
 
-std::unique_ptr<HomingRun> run_homing(const HomingScenario& s, const SimulationOptions& o, std::uint64_t seed) {
+std::unique_ptr<HomingRun> run_homing(const HomingScenario& s, const SimulationOptions& o,
+                                      std::uint64_t seed) {
   auto run = std::unique_ptr<HomingRun>(new HomingRun{prepare_homing(s), {}, io::HomingCsvRecorder(2)});
   run->result = simulate_homing(run->prepared.problem, run->prepared.agents, o, seed, &run->recorder);
   return run;
@@ -78,7 +79,8 @@ ExperimentResult homing_with_noise(const ReproduceOptions& options) {
        "noise d_i + U[-eps, eps], eps in {0, 1, 2.5} (paper); duration 4 (chosen here)"});
   const std::filesystem::path dir = options.out_dir / r.id;
   io::StagedOutput out(dir);
-  plot::Figure v_figure = plot::error_figure("lyapunov", "V(t) = |x - x_eq|^2 for eps = 0, 1, 2.5", "", "V", 0, true);
+  plot::Figure v_figure =
+      plot::error_figure("lyapunov", "V(t) = |x - x_eq|^2 for eps = 0, 1, 2.5", "", "V", 0, true);
   v_figure.series.clear();
   std::vector<std::string> trajectory_names;
   bool eps0_exact = true, eps0_converged = true, noisy_bounded = true;
@@ -88,12 +90,14 @@ ExperimentResult homing_with_noise(const ReproduceOptions& options) {
     const double eps = eps_values[e];
     HomingScenario s = base_scenario(ring_starts());
     s.noise = NoiseModel::uniform(eps);
-    const auto run = run_homing(s, homing_options(4.0), derive_seed(options.seed, {1, static_cast<std::uint64_t>(e)}));
+    const auto run =
+        run_homing(s, homing_options(4.0), derive_seed(options.seed, {1, static_cast<std::uint64_t>(e)}));
     const std::string tag = eps == 0 ? "0" : eps == 1 ? "1" : "2.5";
     out.write("trajectory_eps" + tag + ".csv", run->recorder.trajectory_csv());
     out.write("metrics_eps" + tag + ".csv", run->recorder.metrics_csv());
     double worst_final_distance = 0, max_estimate_error = 0;
-    for (const auto& a : run->result.agents) worst_final_distance = std::max(worst_final_distance, std::sqrt(a.final_V));
+    for (const auto& a : run->result.agents)
+      worst_final_distance = std::max(worst_final_distance, std::sqrt(a.final_V));
     for (const auto& samples : run->recorder.samples())
       for (const io::HomingSample& sample : samples) {
         double sq = 0;
@@ -118,20 +122,22 @@ ExperimentResult homing_with_noise(const ReproduceOptions& options) {
   render_or_warn(v_figure, dir);
   for (int e = 0; e < 3; ++e) {
     const std::string tag = e == 0 ? "0" : e == 1 ? "1" : "2.5";
-    render_or_warn(plot::trajectory_figure(trajectory_names[e], "Homing, eps = " + tag + ": true paths and estimates",
-                                           "trajectory_eps" + tag + ".csv", 4, true),
-                   dir);
-    r.figures.push_back({r.id + "/" + trajectory_names[e] + ".png",
-                         "True paths (lines) and the distance-coupled estimates (dots) with eps = " + tag + "."});
+    render_or_warn(
+        plot::trajectory_figure(trajectory_names[e], "Homing, eps = " + tag + ": true paths and estimates",
+                                "trajectory_eps" + tag + ".csv", 4, true),
+        dir);
+    r.figures.push_back(
+        {r.id + "/" + trajectory_names[e] + ".png",
+         "True paths (lines) and the distance-coupled estimates (dots) with eps = " + tag + "."});
   }
   r.figures.push_back({r.id + "/lyapunov.png", "V(t) on a log scale for every agent and noise level."});
   r.numbers = numbers;
   r.agrees = eps0_exact && eps0_converged && noisy_bounded;
   std::ostringstream f;
-  f << "eps = 0: estimate error " << numbers["eps_0"]["max_estimate_error"].get<double>() << ", final |x - x_eq| "
-    << numbers["eps_0"]["worst_final_distance"].get<double>() << "; eps = 1: final |x - x_eq| <= "
-    << numbers["eps_1"]["worst_final_distance"].get<double>() << "; eps = 2.5: <= "
-    << numbers["eps_2.5"]["worst_final_distance"].get<double>() << ".";
+  f << "eps = 0: estimate error " << numbers["eps_0"]["max_estimate_error"].get<double>()
+    << ", final |x - x_eq| " << numbers["eps_0"]["worst_final_distance"].get<double>()
+    << "; eps = 1: final |x - x_eq| <= " << numbers["eps_1"]["worst_final_distance"].get<double>()
+    << "; eps = 2.5: <= " << numbers["eps_2.5"]["worst_final_distance"].get<double>() << ".";
   r.finding = f.str();
   return r;
 }
@@ -176,23 +182,26 @@ ExperimentResult homing_rotated_translated(const ReproduceOptions& options) {
   render_or_warn(plot::trajectory_figure("rotation", "Anchors rotated by pi/4: paths and estimates",
                                          "trajectory_rotation.csv", 4, true),
                  dir);
-  render_or_warn(plot::error_figure("rotation_lyapunov", "V(t) with anchors rotated by pi/4", "metrics_rotation.csv",
-                                    "V", 4, true),
+  render_or_warn(plot::error_figure("rotation_lyapunov", "V(t) with anchors rotated by pi/4",
+                                    "metrics_rotation.csv", "V", 4, true),
                  dir);
-  render_or_warn(plot::trajectory_figure("translations", "Anchors translated by r, x(0) = x_eq: x -> x_eq + r",
-                                         "trajectory_translations.csv", 3, false),
-                 dir);
-  r.figures = {{r.id + "/rotation.png", "Paths and estimates with the anchors rotated by pi/4; every agent converges."},
-               {r.id + "/rotation_lyapunov.png", "V(t) = |x - x*|^2 for the rotated case, x* = R x_eq + r."},
-               {r.id + "/translations.png", "From x(0) = x_eq the agent moves to x_eq + r for each translation r."}};
+  render_or_warn(
+      plot::trajectory_figure("translations", "Anchors translated by r, x(0) = x_eq: x -> x_eq + r",
+                              "trajectory_translations.csv", 3, false),
+      dir);
+  r.figures = {
+      {r.id + "/rotation.png",
+       "Paths and estimates with the anchors rotated by pi/4; every agent converges."},
+      {r.id + "/rotation_lyapunov.png", "V(t) = |x - x*|^2 for the rotated case, x* = R x_eq + r."},
+      {r.id + "/translations.png", "From x(0) = x_eq the agent moves to x_eq + r for each translation r."}};
   r.numbers = {{"rotation_worst_final_distance", spin_worst},
                {"rotation_status", std::string(to_string(spin->result.status))},
                {"translations", moved},
                {"translation_worst_error", translation_worst}};
   r.agrees = spin_worst < 1e-6 && translation_worst < 1e-6;
   std::ostringstream f;
-  f << "theta = pi/4: all 4 agents within " << spin_worst << " of R x_eq + r at t = 8; translations: final x - (x_eq + r) <= "
-    << translation_worst << ".";
+  f << "theta = pi/4: all 4 agents within " << spin_worst
+    << " of R x_eq + r at t = 8; translations: final x - (x_eq + r) <= " << translation_worst << ".";
   r.finding = f.str();
   return r;
 }
@@ -214,7 +223,9 @@ ExperimentResult homing_instability(const ReproduceOptions& options) {
   render_or_warn(plot::trajectory_figure("trajectory", "Anchors rotated by 3 pi/4: the agent spirals out",
                                          "trajectory.csv", 1, false),
                  dir);
-  render_or_warn(plot::error_figure("lyapunov", "V(t) with anchors rotated by 3 pi/4", "metrics.csv", "V", 1, true), dir);
+  render_or_warn(
+      plot::error_figure("lyapunov", "V(t) with anchors rotated by 3 pi/4", "metrics.csv", "V", 1, true),
+      dir);
   r.figures = {{r.id + "/trajectory.png", "The agent's path spirals away from x_eq."},
                {r.id + "/lyapunov.png", "V(t) grows exponentially until the divergence threshold."}};
   const double growth = kAlpha * std::cos(3 * std::numbers::pi / 4);  // real part of the eigenvalues
@@ -276,7 +287,9 @@ ExperimentResult homing_steady_state_error(const ReproduceOptions& options) {
     csv += ',';
     io::append_number(csv, gaussian_mean.back());
     csv += '\n';
-    table.push_back({{"eps", eps_values[e]}, {"uniform_rms", uniform_mean.back()}, {"gaussian_rms", gaussian_mean.back()}});
+    table.push_back({{"eps", eps_values[e]},
+                     {"uniform_rms", uniform_mean.back()},
+                     {"gaussian_rms", gaussian_mean.back()}});
   }
   io::StagedOutput out(dir);
   out.write("steady_state_error.csv", csv);
@@ -286,18 +299,23 @@ ExperimentResult homing_steady_state_error(const ReproduceOptions& options) {
   f.title = "Homing steady-state RMS error against noise magnitude";
   f.xlabel = "eps (uniform half-width; Gaussian sigma)";
   f.ylabel = "RMS |x - x_eq| over t in [1, 4]";
-  f.series = {{"steady_state_error.csv", "1:2", "uniform U[-eps, eps]", "linespoints pt 7 lw 2 lc rgb '" + plot::colour(0) + "'", ""},
-              {"steady_state_error.csv", "1:3", "Gaussian N(0, eps^2)", "linespoints pt 5 lw 2 lc rgb '" + plot::colour(1) + "'", ""}};
+  f.series = {{"steady_state_error.csv", "1:2", "uniform U[-eps, eps]",
+               "linespoints pt 7 lw 2 lc rgb '" + plot::colour(0) + "'", ""},
+              {"steady_state_error.csv", "1:3", "Gaussian N(0, eps^2)",
+               "linespoints pt 5 lw 2 lc rgb '" + plot::colour(1) + "'", ""}};
   render_or_warn(f, dir);
-  r.figures = {{r.id + "/steady_state_error.png", "RMS steady-state error against eps for both noise models."}};
+  r.figures = {
+      {r.id + "/steady_state_error.png", "RMS steady-state error against eps for both noise models."}};
   // Gaussian with sigma = eps has sqrt(3) times the uniform's standard deviation.
   const double ratio = gaussian_mean.back() / uniform_mean.back();
   r.numbers = {{"table", table}, {"gaussian_over_uniform_at_2.5", ratio}, {"trials", trials}};
-  const bool monotone = uniform_mean[10] > uniform_mean[5] && uniform_mean[5] > uniform_mean[1] && uniform_mean[0] < 1e-9;
+  const bool monotone =
+      uniform_mean[10] > uniform_mean[5] && uniform_mean[5] > uniform_mean[1] && uniform_mean[0] < 1e-9;
   r.agrees = monotone;
   std::ostringstream text;
   text << "RMS error at eps = 2.5: uniform " << uniform_mean.back() << ", Gaussian " << gaussian_mean.back()
-       << " (ratio " << ratio << "; sqrt(3) = 1.73 is the ratio of their standard deviations); zero at eps = 0.";
+       << " (ratio " << ratio
+       << "; sqrt(3) = 1.73 is the ratio of their standard deviations); zero at eps = 0.";
   r.finding = text.str();
   return r;
 }
@@ -316,14 +334,18 @@ ExperimentResult homing_sampled_region(const ReproduceOptions& options) {
   const double largest_period = 0.48;
   ExperimentResult r = new_experiment(
       "8-sampled-data-region",
-      "Beyond the paper: homing region of attraction in control period and delay, against the predicted boundary",
+      "Beyond the paper: homing region of attraction in control period and delay, against the predicted "
+      "boundary",
       "Not in the paper (its controller is continuous). The sampled-data loop with zero-order hold converges "
-      "exactly where its lifted matrix is Schur stable: below the predicted largest stable period for each delay.",
+      "exactly where its lifted matrix is Schur stable: below the predicted largest stable period for each "
+      "delay.",
       common_parameters(),
       {"control.period T = 0.01 .. 0.48 s on the dt grid, " + std::to_string(periods) +
            " values; control.delay d = 0 .. 4 periods (chosen here)",
-       "noise-free, the 4 ring starts, duration 200 s; converging: every agent ends with V below its V(0) and "
-       "does not diverge (|x| > 1e6); points predicted marginal (|z| = 1 to rounding) are not counted (chosen here)"});
+       "noise-free, the 4 ring starts, duration 200 s; converging: every agent ends with V below its V(0) "
+       "and "
+       "does not diverge (|x| > 1e6); points predicted marginal (|z| = 1 to rounding) are not counted "
+       "(chosen here)"});
   const std::filesystem::path dir = options.out_dir / r.id;
   std::vector<double> period_values;
   for (int i = 0; i < periods; ++i) {
@@ -381,21 +403,26 @@ ExperimentResult homing_sampled_region(const ReproduceOptions& options) {
   f.xlabel = "control.delay d (periods)";
   f.ylabel = "control.period T (s)";
   f.preamble = {"set datafile separator ','", "set xrange [-0.5:" + std::to_string(delays) + "]"};
-  f.series = {{"sampled_region.csv", "2:1", "converging", "points pt 7 ps 0.8 lc rgb '" + plot::colour(0) + "'", "$3==1"},
+  f.series = {{"sampled_region.csv", "2:1", "converging",
+               "points pt 7 ps 0.8 lc rgb '" + plot::colour(0) + "'", "$3==1"},
               {"sampled_region.csv", "2:1", "not converging", "points pt 6 ps 0.8 lc rgb '#d62728'", "$3==0"},
-              {"predicted_boundary.csv", "1:2", "predicted largest stable period", "linespoints pt 5 lw 2 lc rgb '#333333'",
-               ""}};
+              {"predicted_boundary.csv", "1:2", "predicted largest stable period",
+               "linespoints pt 5 lw 2 lc rgb '#333333'", ""}};
   render_or_warn(f, dir);
   r.figures = {{r.id + "/sampled_region.png",
-                "Each grid point (delay, period) simulated: filled when every agent's V fell, open when not; the line is the "
+                "Each grid point (delay, period) simulated: filled when every agent's V fell, open when not; "
+                "the line is the "
                 "lifted loop's largest stable period for that delay."}};
   r.numbers = {{"grid_points", tasks}, {"marginal", marginal}, {"agreeing", agree}, {"boundary", bounds}};
   r.agrees = agree == static_cast<int>(tasks) - marginal;
   std::ostringstream text;
-  text << agree << " of " << tasks - static_cast<std::size_t>(marginal) << " (period, delay) points (" << marginal
-       << " on the predicted boundary itself set aside) agree with the Schur test of the lifted sampled loop; "
-       << "largest stable period " << bounds[0]["largest_stable_period"].get<double>() << " s without delay, "
-       << bounds[1]["largest_stable_period"].get<double>() << " s with one period of delay (|alpha| T < 2 and < 1).";
+  text
+      << agree << " of " << tasks - static_cast<std::size_t>(marginal) << " (period, delay) points ("
+      << marginal
+      << " on the predicted boundary itself set aside) agree with the Schur test of the lifted sampled loop; "
+      << "largest stable period " << bounds[0]["largest_stable_period"].get<double>() << " s without delay, "
+      << bounds[1]["largest_stable_period"].get<double>()
+      << " s with one period of delay (|alpha| T < 2 and < 1).";
   r.finding = text.str();
   return r;
 }

@@ -8,9 +8,9 @@
 #include <mutex>
 #include <sstream>
 
-#include "dcoupling/studies/parallel.hpp"
 #include "dcoupling/io/output_files.hpp"
 #include "dcoupling/plot/gnuplot.hpp"
+#include "dcoupling/studies/parallel.hpp"
 #include "experiment_support.hpp"
 
 namespace dcoupling::experiments {
@@ -53,10 +53,12 @@ std::vector<ExperimentResult> reproduce_all(const ReproduceOptions& options, std
     finished[e] = true;
     for (; next_to_log < count && finished[next_to_log]; ++next_to_log) {
       const auto& r = results[next_to_log];
-      log << (r.agrees ? "  agrees   " : "  DIFFERS  ") << r.id << " (" << seconds[next_to_log] << " s): " << r.finding
-          << "\n" << std::flush;
+      log << (r.agrees ? "  agrees   " : "  DIFFERS  ") << r.id << " (" << seconds[next_to_log]
+          << " s): " << r.finding << "\n"
+          << std::flush;
     }
-    if (options.progress) options.progress(static_cast<std::size_t>(std::count(finished.begin(), finished.end(), true)), count);
+    if (options.progress)
+      options.progress(static_cast<std::size_t>(std::count(finished.begin(), finished.end(), true)), count);
   });
   use_renderer(nullptr);
   // The report links only figures that exist.
@@ -71,12 +73,14 @@ std::vector<ExperimentResult> reproduce_all(const ReproduceOptions& options, std
   return results;
 }
 
-void write_report(const std::vector<ExperimentResult>& results, const ReproduceOptions& options, double elapsed) {
-  nlohmann::json report{{"paper", "Napoli and Tron, Distance-coupling as an Approach to Position and Formation Control"},
-                        {"quick", options.quick},
-                        {"seed", options.seed},
-                        {"elapsed_seconds", elapsed},
-                        {"experiments", nlohmann::json::array()}};
+void write_report(const std::vector<ExperimentResult>& results, const ReproduceOptions& options,
+                  double elapsed) {
+  nlohmann::json report{
+      {"paper", "Napoli and Tron, Distance-coupling as an Approach to Position and Formation Control"},
+      {"quick", options.quick},
+      {"seed", options.seed},
+      {"elapsed_seconds", elapsed},
+      {"experiments", nlohmann::json::array()}};
   std::ostringstream md;
   int agreeing = 0;
   for (const auto& r : results) agreeing += r.agrees;
@@ -90,7 +94,8 @@ void write_report(const std::vector<ExperimentResult>& results, const ReproduceO
      << "paper does not give.\n\n";
   for (const auto& r : results) {
     nlohmann::json figures = nlohmann::json::array();
-    for (const auto& f : r.figures) figures.push_back({{"file", f.file}, {"caption", f.caption}, {"drawn", f.drawn}});
+    for (const auto& f : r.figures)
+      figures.push_back({{"file", f.file}, {"caption", f.caption}, {"drawn", f.drawn}});
     report["experiments"].push_back({{"id", r.id},
                                      {"title", r.title},
                                      {"claim", r.claim},
@@ -107,10 +112,12 @@ void write_report(const std::vector<ExperimentResult>& results, const ReproduceO
         md << "![" << f.caption << "](" << f.file << ")\n\n" << f.caption << "\n\n";
       } else {
         const std::string script = (std::filesystem::path(f.file).parent_path() /
-                                    (std::filesystem::path(f.file).stem().string() + ".gp")).string();
-        md << "*Figure not drawn (" << (options.figures.any() ? "gnuplot missing or failed" : "--figures none")
-           << "): " << f.caption << " Its data is in the folder" << (options.figures.any() ? "; draw it with `gnuplot " + script + "`" : "")
-           << ".*\n\n";
+                                    (std::filesystem::path(f.file).stem().string() + ".gp"))
+                                       .string();
+        md << "*Figure not drawn ("
+           << (options.figures.any() ? "gnuplot missing or failed" : "--figures none") << "): " << f.caption
+           << " Its data is in the folder"
+           << (options.figures.any() ? "; draw it with `gnuplot " + script + "`" : "") << ".*\n\n";
       }
     }
     md << "Parameters:\n";

@@ -11,8 +11,9 @@ namespace {
 
 void check_pair(const Eigen::MatrixXd& points, const Eigen::MatrixXd& reference) {
   if (points.rows() != reference.rows() || points.cols() != reference.cols())
-    throw std::invalid_argument("kabsch: expected points and reference of the same size (n x m, one point per column), got " +
-                                shape_text(points) + " and " + shape_text(reference));
+    throw std::invalid_argument(
+        "kabsch: expected points and reference of the same size (n x m, one point per column), got " +
+        shape_text(points) + " and " + shape_text(reference));
   const auto n = points.rows(), m = points.cols();
   if (n < 1) throw std::invalid_argument("kabsch: expected points of dimension n >= 1, got 0 rows");
   if (m < n)
@@ -25,9 +26,10 @@ void check_pair(const Eigen::MatrixXd& points, const Eigen::MatrixXd& reference)
 // A point set this aligner can take: its n x m, finite. `what` names it in the message.
 void check_sized(const Eigen::MatrixXd& points, Eigen::Index n, Eigen::Index m, const std::string& what) {
   if (points.rows() != n || points.cols() != m)
-    throw std::invalid_argument("kabsch: this aligner was sized for " + std::to_string(n) + "x" + std::to_string(m) +
-                                " point sets, got " + what + shape_text(points));
-  if (!points.allFinite()) throw std::invalid_argument("kabsch: expected finite coordinates, got a NaN or infinity");
+    throw std::invalid_argument("kabsch: this aligner was sized for " + std::to_string(n) + "x" +
+                                std::to_string(m) + " point sets, got " + what + shape_text(points));
+  if (!points.allFinite())
+    throw std::invalid_argument("kabsch: expected finite coordinates, got a NaN or infinity");
 }
 
 }  // namespace
@@ -51,7 +53,8 @@ KabschAligner::KabschAligner(int dimension, int point_count)
       translation_(Eigen::VectorXd::Zero(dimension)),
       svd_(dimension, dimension, Eigen::ComputeFullU | Eigen::ComputeFullV),
       lu_(dimension) {
-  if (dimension < 1) throw std::invalid_argument("kabsch: expected dimension n >= 1, got " + std::to_string(dimension));
+  if (dimension < 1)
+    throw std::invalid_argument("kabsch: expected dimension n >= 1, got " + std::to_string(dimension));
   if (point_count < dimension)
     throw std::invalid_argument("kabsch: expected at least n = " + std::to_string(dimension) + " points in " +
                                 std::to_string(dimension) + "-D to determine a rotation, got " +
@@ -175,8 +178,8 @@ RigidAlignment kabsch(const Eigen::MatrixXd& points, const Eigen::MatrixXd& refe
 
 double rmsd(const Eigen::MatrixXd& points, const Eigen::MatrixXd& reference) {
   if (points.rows() != reference.rows() || points.cols() != reference.cols())
-    throw std::invalid_argument("rmsd: expected point sets of the same size, got " + shape_text(points) + " and " +
-                                shape_text(reference));
+    throw std::invalid_argument("rmsd: expected point sets of the same size, got " + shape_text(points) +
+                                " and " + shape_text(reference));
   if (points.cols() == 0) throw std::invalid_argument("rmsd: expected at least one point, got none");
   return std::sqrt((points - reference).colwise().squaredNorm().mean());
 }

@@ -28,7 +28,8 @@ Eigen::Matrix3d rotation_3d(const Eigen::Vector3d& axis, double degrees) {
 void AffineTransform::validate() const {
   const auto n = linear.rows();
   if (linear.cols() != n)
-    throw InvalidInput("transform matrix", "a square matrix", std::to_string(n) + "x" + std::to_string(linear.cols()));
+    throw InvalidInput("transform matrix", "a square matrix",
+                       std::to_string(n) + "x" + std::to_string(linear.cols()));
   if (translation.size() != n)
     throw InvalidInput("translation", std::to_string(n) + " coordinates", std::to_string(translation.size()));
   if (!linear.allFinite() || !translation.allFinite()) throw InvalidInput("transform", "finite numbers");

@@ -58,11 +58,14 @@ AnchorTable parse_anchors_csv(ByteSource& source, const std::string& name) {
   while (scanner.next()) {
     if (scanner.field_count() != header.count()) throw wrong_field_count(scanner, header.count());
     const std::string_view id = scanner.field(static_cast<std::size_t>(id_col));
-    if (id.empty()) throw InputError(scanner.where(static_cast<std::size_t>(id_col)), "anchor_id", "an id", "an empty field");
+    if (id.empty())
+      throw InputError(scanner.where(static_cast<std::size_t>(id_col)), "anchor_id", "an id",
+                       "an empty field");
     const int existing = table.ids.find(id);
     if (existing >= 0)
       throw InputError(scanner.where(static_cast<std::size_t>(id_col)), "anchor_id", "each anchor id once",
-                       quote_field(id) + " again (first on line " + std::to_string(lines[static_cast<std::size_t>(existing)]) + ")");
+                       quote_field(id) + " again (first on line " +
+                           std::to_string(lines[static_cast<std::size_t>(existing)]) + ")");
     Eigen::Vector3d p = Eigen::Vector3d::Zero();
     static const char* const names[3] = {"x", "y", "z"};
     for (int k = 0; k < dimension; ++k) p[k] = finite_number(scanner, coord[k], names[k]);
@@ -82,7 +85,8 @@ RangeBias read_bias_csv(const std::string& path, const AnchorTable& anchors, IdI
   return parse_bias_csv(source, path, anchors, tags);
 }
 
-RangeBias parse_bias_csv(ByteSource& source, const std::string& name, const AnchorTable& anchors, IdIndex& tags) {
+RangeBias parse_bias_csv(ByteSource& source, const std::string& name, const AnchorTable& anchors,
+                         IdIndex& tags) {
   CsvScanner scanner(source, name);
   const Header header(scanner, "anchor_id,tag_id,bias");
   const int anchor_col = header.require("anchor_id");
@@ -99,8 +103,8 @@ RangeBias parse_bias_csv(ByteSource& source, const std::string& name, const Anch
     if (!fresh)
       throw InputError(scanner.where(static_cast<std::size_t>(anchor_col)), "anchor_id",
                        "each (anchor_id, tag_id) once",
-                       "anchor '" + anchors.ids.id(anchor) + "', tag '" + tags.id(tag) + "' again (first on line " +
-                           std::to_string(it->second) + ")");
+                       "anchor '" + anchors.ids.id(anchor) + "', tag '" + tags.id(tag) +
+                           "' again (first on line " + std::to_string(it->second) + ")");
     bias.set(anchor, tag, value);
   }
   return bias;
@@ -111,24 +115,28 @@ std::vector<double> read_weights_csv(const std::string& path, const AnchorTable&
   return parse_weights_csv(source, path, anchors);
 }
 
-std::vector<double> parse_weights_csv(ByteSource& source, const std::string& name, const AnchorTable& anchors) {
+std::vector<double> parse_weights_csv(ByteSource& source, const std::string& name,
+                                      const AnchorTable& anchors) {
   CsvScanner scanner(source, name);
   const Header header(scanner, "anchor_id,sigma");
   const int anchor_col = header.require("anchor_id");
   const int sigma_col = header.require("sigma");
-  std::vector<double> sigma(static_cast<std::size_t>(anchors.count()), std::numeric_limits<double>::quiet_NaN());
+  std::vector<double> sigma(static_cast<std::size_t>(anchors.count()),
+                            std::numeric_limits<double>::quiet_NaN());
   std::vector<int> line_of(sigma.size(), 0);
   while (scanner.next()) {
     if (scanner.field_count() != header.count()) throw wrong_field_count(scanner, header.count());
     const int anchor = known_anchor(scanner, anchor_col, anchors);
     const double value = finite_number(scanner, sigma_col, "sigma");
     if (!(value > 0))
-      throw InputError(scanner.where(static_cast<std::size_t>(sigma_col)), "sigma", "a standard deviation > 0",
+      throw InputError(scanner.where(static_cast<std::size_t>(sigma_col)), "sigma",
+                       "a standard deviation > 0",
                        quote_field(scanner.field(static_cast<std::size_t>(sigma_col))));
     auto& line = line_of[static_cast<std::size_t>(anchor)];
     if (line)
-      throw InputError(scanner.where(static_cast<std::size_t>(anchor_col)), "anchor_id", "each anchor once",
-                       "anchor '" + anchors.ids.id(anchor) + "' again (first on line " + std::to_string(line) + ")");
+      throw InputError(
+          scanner.where(static_cast<std::size_t>(anchor_col)), "anchor_id", "each anchor once",
+          "anchor '" + anchors.ids.id(anchor) + "' again (first on line " + std::to_string(line) + ")");
     line = scanner.line();
     sigma[static_cast<std::size_t>(anchor)] = value;
   }
@@ -165,7 +173,7 @@ std::vector<AnchorToAnchorRange> read_anchor_ranges_csv(const std::string& path,
 }
 
 std::vector<AnchorToAnchorRange> parse_anchor_ranges_csv(ByteSource& source, const std::string& name,
-                                                        const IdIndex& anchors) {
+                                                         const IdIndex& anchors) {
   CsvScanner scanner(source, name);
   const Header header(scanner, "anchor_a,anchor_b,range");
   const int a = header.require("anchor_a"), b = header.require("anchor_b"), r = header.require("range");
@@ -186,11 +194,13 @@ std::vector<AnchorToAnchorRange> parse_anchor_ranges_csv(ByteSource& source, con
                          quote_field(scanner.field(i)));
     }
     if (row.first == row.second)
-      throw InputError(scanner.where(static_cast<std::size_t>(b)), "anchor_b", "an anchor other than anchor_a",
+      throw InputError(scanner.where(static_cast<std::size_t>(b)), "anchor_b",
+                       "an anchor other than anchor_a",
                        quote_field(scanner.field(static_cast<std::size_t>(b))));
     const auto ri = static_cast<std::size_t>(r);
     if (!parse_number(scanner.field(ri), row.range) || !std::isfinite(row.range) || row.range < 0)
-      throw InputError(scanner.where(ri), "range", "a finite number >= 0 (metres)", quote_field(scanner.field(ri)));
+      throw InputError(scanner.where(ri), "range", "a finite number >= 0 (metres)",
+                       quote_field(scanner.field(ri)));
     out.push_back(row);
   }
   return out;

@@ -47,7 +47,9 @@ void append_c_float(std::string& out, double value) {
 struct Printer {
   HeaderPrecision precision;
   bool single() const { return precision == HeaderPrecision::single_precision; }
-  void number(std::string& out, double v) const { single() ? append_c_float(out, v) : append_c_number(out, v); }
+  void number(std::string& out, double v) const {
+    single() ? append_c_float(out, v) : append_c_number(out, v);
+  }
   // A literal of the header's type: "0.5" -> "0.5f" in float.
   std::string literal(const std::string& text) const { return single() ? text + "f" : text; }
 
@@ -126,7 +128,8 @@ void run_estimate(const Tables<Real>& t, const Real* ranges, Real* position) {
   for (int r = 0; r < t.n; ++r) {
     Real x = t.offset[static_cast<std::size_t>(r)];
     for (int i = 1; i < t.p; ++i)
-      x += t.weights[static_cast<std::size_t>(r * t.p + i)] * ((ranges[i] - ranges[0]) * (ranges[i] + ranges[0]));
+      x += t.weights[static_cast<std::size_t>(r * t.p + i)] *
+           ((ranges[i] - ranges[0]) * (ranges[i] + ranges[0]));
     position[r] = x;
   }
 }
@@ -209,8 +212,8 @@ double stated_bound(double largest) {
     ++exponent;
   }
   char text[32];
-  std::snprintf(text, sizeof text, "%d.%de%d", static_cast<int>(mantissa) / 10, static_cast<int>(mantissa) % 10,
-                exponent);
+  std::snprintf(text, sizeof text, "%d.%de%d", static_cast<int>(mantissa) / 10,
+                static_cast<int>(mantissa) % 10, exponent);
   double value = std::strtod(text, nullptr);
   if (value < twice) value = std::nextafter(value, 1e300);  // never below 2 x largest
   return value;
@@ -265,13 +268,15 @@ HeaderAccuracy accuracy_in(const ControllerExport& m) {
     for (int r = 0; r < n; ++r) {
       const long j = rest % a.grid_per_axis;
       rest /= a.grid_per_axis;
-      x[r] = a.grid_low[r] + (a.grid_high[r] - a.grid_low[r]) * static_cast<double>(j) / (a.grid_per_axis - 1);
+      x[r] =
+          a.grid_low[r] + (a.grid_high[r] - a.grid_low[r]) * static_cast<double>(j) / (a.grid_per_axis - 1);
     }
     grid.push_back(std::move(x));
   }
   std::vector<Real> ranges(static_cast<std::size_t>(p)), estimate(static_cast<std::size_t>(n));
   auto set_ranges = [&](const Eigen::VectorXd& x) {
-    for (int i = 0; i < p; ++i) ranges[static_cast<std::size_t>(i)] = static_cast<Real>((x - m.anchors.col(i)).norm());
+    for (int i = 0; i < p; ++i)
+      ranges[static_cast<std::size_t>(i)] = static_cast<Real>((x - m.anchors.col(i)).norm());
   };
   auto error = [&](const Eigen::VectorXd& x) {
     double s = 0.0;
@@ -314,9 +319,10 @@ void expect_only(const YamlValue& map, std::initializer_list<std::string_view> k
     if (std::find(keys.begin(), keys.end(), key) == keys.end()) {
       YamlValue value = map.at(key);
       // Name the setting itself (control.period), not only its section.
-      if (value.is_map() && value.node().size() > 0) value = value.at(value.node().begin()->first.as<std::string>());
+      if (value.is_map() && value.node().size() > 0)
+        value = value.at(value.node().begin()->first.as<std::string>());
       value.fail_message("the exported header does not express this key (" + why +
-                               "); export refuses rather than drop it");
+                         "); export refuses rather than drop it");
     }
   }
 }
@@ -324,14 +330,15 @@ void expect_only(const YamlValue& map, std::initializer_list<std::string_view> k
 }  // namespace
 
 void check_exportable_keys(const YamlValue& root) {
-  refuse_time_varying_targets(root, "the exported header's targets are constants (export refuses rather than drop it)");
+  refuse_time_varying_targets(
+      root, "the exported header's targets are constants (export refuses rather than drop it)");
   // Read by the export, or left to the simulated world (where the anchors really are, the
   // starts, the measurement noise, the integrator): neither changes the controller's code.
   // Sampled-data control (control.period, control.delay) is exported (<prefix>_sampled_step);
   // the agent model as the body's step from u (<prefix>_velocity, _acceleration, _wheel_command).
   expect_only(root,
-              {"task", "name", "description", "seed", "anchors", "anchor_error", "formation", "start", "controller",
-               "agents", "noise", "simulation", "control", "agent_model"},
+              {"task", "name", "description", "seed", "anchors", "anchor_error", "formation", "start",
+               "controller", "agents", "noise", "simulation", "control", "agent_model"},
               "the header holds the estimate, the law, its sampling and the agent's body");
   if (const auto control = root.find("control"))
     expect_only(*control, {"period", "delay"}, "the sampled-data controller has a period and a delay");
@@ -340,8 +347,9 @@ void check_exportable_keys(const YamlValue& root) {
   // Outliers are the world's (the header reads whatever ranges come); dropouts change the
   // controller (the restricted estimate, the hold), which the header's fixed weights do not.
   if (const auto noise = root.find("noise"))
-    expect_only(*noise, {"model", "magnitude", "outliers"},
-                "the header's estimate uses every range: no restricted estimate or command hold for dropouts");
+    expect_only(
+        *noise, {"model", "magnitude", "outliers"},
+        "the header's estimate uses every range: no restricted estimate or command hold for dropouts");
   if (const auto agents = root.find("agents"); agents && agents->is_sequence())
     for (const auto& agent : agents->items())
       expect_only(agent, {"start", "target", "heading"}, "each agent is a target x_eq");
@@ -365,7 +373,8 @@ ControllerExport controller_export(const Scenario& scenario, const YamlValue* ro
   } else {
     const FormationScenario& f = scenario.formation;
     if (f.law != FormationLaw::distance_coupled) {
-      const std::string expected = "law: distance-coupled (the gradient law has no position estimate to export)";
+      const std::string expected =
+          "law: distance-coupled (the gradient law has no position estimate to export)";
       if (root) root->at("controller").at("law").fail(expected);
       throw std::invalid_argument("controller.law: expected " + expected + ", got gradient");
     }
@@ -413,11 +422,12 @@ void check_representable(const ControllerExport& e, HeaderPrecision precision, c
     for (Eigen::Index i = 0; i < t.values.size(); ++i) {
       const double v = std::abs(t.values.data()[i]);
       if (v <= kMax && (v == 0.0 || v >= kMin)) continue;
-      std::string message = std::string(t.what) + " holds " + format_number(t.values.data()[i]) + ", which " +
-                            (v > kMax ? "is beyond float's largest magnitude 3.40282e+38 (the header would say inf)"
-                                      : "is below float's smallest normal 1.17549e-38 (the header would flush it to 0)") +
-                            "; expected every number of a --precision float header within float's range "
-                            "(use --precision double, or rescale the scenario)";
+      std::string message =
+          std::string(t.what) + " holds " + format_number(t.values.data()[i]) + ", which " +
+          (v > kMax ? "is beyond float's largest magnitude 3.40282e+38 (the header would say inf)"
+                    : "is below float's smallest normal 1.17549e-38 (the header would flush it to 0)") +
+          "; expected every number of a --precision float header within float's range "
+          "(use --precision double, or rescale the scenario)";
       if (root) {
         const YamlValue node = root->at(t.key);
         if (t.key == "controller") node.at("gain").fail_message(message);
@@ -440,7 +450,8 @@ double degenerate_pivot(HeaderPrecision precision) {
 }
 
 HeaderAccuracy header_accuracy(const ControllerExport& model, HeaderPrecision precision) {
-  return precision == HeaderPrecision::single_precision ? accuracy_in<float>(model) : accuracy_in<double>(model);
+  return precision == HeaderPrecision::single_precision ? accuracy_in<float>(model)
+                                                        : accuracy_in<double>(model);
 }
 
 namespace {
@@ -480,7 +491,8 @@ Eigen::VectorXd emulate_header_estimate(const ControllerExport& model, HeaderPre
 }
 
 int emulate_header_estimate_available(const ControllerExport& model, HeaderPrecision precision,
-                                      const Eigen::VectorXd& ranges, const std::vector<unsigned char>& available,
+                                      const Eigen::VectorXd& ranges,
+                                      const std::vector<unsigned char>& available,
                                       Eigen::VectorXd& position) {
   return precision == HeaderPrecision::single_precision
              ? emulate_available_in<float>(model, ranges, available, position)
@@ -497,8 +509,8 @@ void append_body(std::ostringstream& h, const AgentModel& model, const Printer& 
   if (model.has_speed_limit()) pr.number(max_speed, model.max_speed);
   if (std::isfinite(model.max_turn_rate)) pr.number(max_turn, model.max_turn_rate);
   const auto clamp = [&](const std::string& v, const std::string& limit) {
-    return "  if (" + v + " > " + limit + ") " + v + " = " + limit + ";\n  if (" + v + " < -" + limit + ") " + v +
-           " = -" + limit + ";\n";
+    return "  if (" + v + " > " + limit + ") " + v + " = " + limit + ";\n  if (" + v + " < -" + limit + ") " +
+           v + " = -" + limit + ";\n";
   };
   switch (model.dynamics) {
     case AgentDynamics::single_integrator: {
@@ -525,14 +537,15 @@ void append_body(std::ostringstream& h, const AgentModel& model, const Printer& 
         << "   agent's own velocity v (odometry) the acceleration applied is a = u - D v (D: " << p
         << "_damping).\n";
       if (model.has_speed_limit())
-        h << "   The simulation keeps |v| <= " << P << "_MAX_SPEED (a limit of the vehicle, not computed here). */\n"
+        h << "   The simulation keeps |v| <= " << P
+          << "_MAX_SPEED (a limit of the vehicle, not computed here). */\n"
           << "#define " << P << "_MAX_SPEED " << max_speed << "\n";
       else
         h << "   */\n";
-      h << "static const " << real << " " << p << "_damping[" << D << "][" << D << "] = " << pr.array(model.damping, "    ")
-        << ";\n"
-        << "static inline void " << p << "_acceleration(const " << real << " command[" << D << "], const " << real
-        << " velocity[" << D << "],\n"
+      h << "static const " << real << " " << p << "_damping[" << D << "][" << D
+        << "] = " << pr.array(model.damping, "    ") << ";\n"
+        << "static inline void " << p << "_acceleration(const " << real << " command[" << D << "], const "
+        << real << " velocity[" << D << "],\n"
         << std::string(p.size() + 33, ' ') << real << " acceleration[" << D << "]) {\n"
         << "  int r, c;\n"
         << "  for (r = 0; r < " << D << "; ++r) {\n"
@@ -552,11 +565,12 @@ void append_body(std::ostringstream& h, const AgentModel& model, const Printer& 
         << "#define " << P << "_OFFSET " << offset << " /* metres ahead of the axle */\n";
       if (model.has_speed_limit()) h << "#define " << P << "_MAX_SPEED " << max_speed << "\n";
       if (!max_turn.empty()) h << "#define " << P << "_MAX_TURN_RATE " << max_turn << " /* rad/s */\n";
-      h << "static inline void " << p << "_wheel_command(const " << real << " command[2], " << real << " cos_heading, "
-        << real << " sin_heading,\n"
+      h << "static inline void " << p << "_wheel_command(const " << real << " command[2], " << real
+        << " cos_heading, " << real << " sin_heading,\n"
         << std::string(p.size() + 34, ' ') << real << "* speed, " << real << "* turn_rate) {\n"
         << "  " << real << " s = cos_heading * command[0] + sin_heading * command[1];\n"
-        << "  " << real << " w = (cos_heading * command[1] - sin_heading * command[0]) / " << P << "_OFFSET;\n";
+        << "  " << real << " w = (cos_heading * command[1] - sin_heading * command[0]) / " << P
+        << "_OFFSET;\n";
       if (model.has_speed_limit()) h << clamp("s", P + "_MAX_SPEED");
       if (!max_turn.empty()) h << clamp("w", P + "_MAX_TURN_RATE");
       h << "  *speed = s;\n"
@@ -572,8 +586,9 @@ void append_body(std::ostringstream& h, const AgentModel& model, const Printer& 
 std::string c_header(const ControllerExport& e, const std::string& prefix, HeaderPrecision precision,
                      HeaderAccuracy* accuracy_out) {
   if (!is_c_prefix(prefix))
-    throw std::invalid_argument("prefix: expected a C identifier ([A-Za-z_][A-Za-z0-9_]*, at most 32 characters), got '" +
-                                prefix + "'");
+    throw std::invalid_argument(
+        "prefix: expected a C identifier ([A-Za-z_][A-Za-z0-9_]*, at most 32 characters), got '" + prefix +
+        "'");
   const Printer pr{precision};
   const bool single = pr.single();
   const std::string p = prefix, P = upper(prefix), real = p + "_real", type = single ? "float" : "double";
@@ -585,24 +600,28 @@ std::string c_header(const ControllerExport& e, const std::string& prefix, Heade
 
   std::string box;
   for (Eigen::Index r = 0; r < n; ++r)
-    box += (r ? " x [" : "[") + short_number(acc.grid_low[r], 4) + ", " + short_number(acc.grid_high[r], 4) + "]";
+    box += (r ? " x [" : "[") + short_number(acc.grid_low[r], 4) + ", " + short_number(acc.grid_high[r], 4) +
+           "]";
   std::string grid = std::to_string(acc.grid_per_axis);
   for (Eigen::Index r = 1; r < n; ++r) grid += " x " + std::to_string(acc.grid_per_axis);
   std::string pivot;
-  single ? append_c_float(pivot, degenerate_pivot(precision)) : append_c_number(pivot, degenerate_pivot(precision));
+  single ? append_c_float(pivot, degenerate_pivot(precision))
+         : append_c_number(pivot, degenerate_pivot(precision));
   std::string bound_text, available_bound_text;
   pr.number(bound_text, acc.estimate_bound);
   pr.number(available_bound_text, acc.available_bound);
 
   std::ostringstream h;
-  h << "/* " << p << ".h: distance-coupled " << e.task << " controller, generated by `dcoupling export` from\n"
+  h << "/* " << p << ".h: distance-coupled " << e.task
+    << " controller, generated by `dcoupling export` from\n"
     << "   " << e.source << ". Regenerate instead of editing.\n\n"
     << "   Position estimate, closed form of eq:distance-coupled_position (pairs: " << e.pairs << "):\n"
-    << "     x = W d^2 + c,  d_i the measured range to " << (formation ? "agent" : "anchor") << " i, in the order of\n"
-    << "     " << p << "_anchors" << (formation ? " (agent k passes its own range to itself as 0, available)" : "")
-    << ".\n"
-    << "   Control (eq:" << (formation ? "formation_control" : "control") << "): u = C (x - x_eq), x_eq = " << p
-    << "_targets[agent].\n"
+    << "     x = W d^2 + c,  d_i the measured range to " << (formation ? "agent" : "anchor")
+    << " i, in the order of\n"
+    << "     " << p << "_anchors"
+    << (formation ? " (agent k passes its own range to itself as 0, available)" : "") << ".\n"
+    << "   Control (eq:" << (formation ? "formation_control" : "control")
+    << "): u = C (x - x_eq), x_eq = " << p << "_targets[agent].\n"
     << "   C99 or C++, no allocation, "
     << (e.model.dynamics == AgentDynamics::single_integrator && e.model.has_speed_limit()
             ? "no library but sqrt (max_speed)"
@@ -617,9 +636,9 @@ std::string c_header(const ControllerExport& e, const std::string& prefix, Heade
     << "   exact ranges on a " << grid << " grid over twice the anchors' bounding box " << box << ":\n"
     << "     " << p << "_estimate: largest error " << short_number(acc.estimate_error) << " m; stated bound "
     << P << "_ACCURACY = " << short_number(acc.estimate_bound) << " m.\n"
-    << "     " << p << "_estimate_available: largest error " << short_number(acc.available_error) << " m over "
-    << (acc.every_subset ? "every subset" : "all and every one-missing subset") << " of >= "
-    << n + 1 << " anchors (" << acc.subsets_checked << " checked, " << acc.subsets_refused
+    << "     " << p << "_estimate_available: largest error " << short_number(acc.available_error)
+    << " m over " << (acc.every_subset ? "every subset" : "all and every one-missing subset")
+    << " of >= " << n + 1 << " anchors (" << acc.subsets_checked << " checked, " << acc.subsets_refused
     << " refused as degenerate);\n"
     << "       stated bound " << P << "_ACCURACY_AVAILABLE = " << short_number(acc.available_bound) << " m.\n"
     << "     cond(A^T A) = " << short_number(e.condition_number, 6) << ".\n"
@@ -632,42 +651,45 @@ std::string c_header(const ControllerExport& e, const std::string& prefix, Heade
     << "#define " << P << "_ACCURACY " << bound_text << " /* metres, " << p << "_estimate, see above */\n"
     << "#define " << P << "_ACCURACY_AVAILABLE " << available_bound_text << " /* metres, " << p
     << "_estimate_available */\n"
-    << "/* " << p << "_estimate_available refuses a subset whose L D L^T pivot is <= this x the trace of its\n"
-    << "   Gram matrix (cond >~ 1 / (" << D << " x this)); changing it voids " << P << "_ACCURACY_AVAILABLE. */\n"
+    << "/* " << p
+    << "_estimate_available refuses a subset whose L D L^T pivot is <= this x the trace of its\n"
+    << "   Gram matrix (cond >~ 1 / (" << D << " x this)); changing it voids " << P
+    << "_ACCURACY_AVAILABLE. */\n"
     << "#ifndef " << P << "_DEGENERATE_PIVOT\n#define " << P << "_DEGENERATE_PIVOT " << pivot << "\n#endif\n";
   if (!e.all_pairs) h << "#define " << P << "_PAIRS " << e.pair_list.size() << "\n";
-  h << "\n/* " << (formation ? "X_eq, the target formation (also the anchors of every agent's estimate)"
-                             : "The anchors where the controller believes they are")
+  h << "\n/* "
+    << (formation ? "X_eq, the target formation (also the anchors of every agent's estimate)"
+                  : "The anchors where the controller believes they are")
     << ", one per row. */\n"
-    << "static const " << real << " " << p << "_anchors[" << A << "][" << D << "] = "
-    << pr.array(e.anchors.transpose(), "    ") << ";\n\n"
+    << "static const " << real << " " << p << "_anchors[" << A << "][" << D
+    << "] = " << pr.array(e.anchors.transpose(), "    ") << ";\n\n"
     << "/* W: row r weighs the squared ranges for coordinate r. */\n"
-    << "static const " << real << " " << p << "_weights[" << D << "][" << A << "] = " << pr.array(e.weights, "    ")
-    << ";\n"
+    << "static const " << real << " " << p << "_weights[" << D << "][" << A
+    << "] = " << pr.array(e.weights, "    ") << ";\n"
     << "static const " << real << " " << p << "_offset[" << D << "] = " << pr.vector(e.offset) << ";\n\n"
     << "/* The anchors' centroid, each anchor relative to it, and its squared norm. */\n"
     << "static const " << real << " " << p << "_centroid[" << D << "] = " << pr.vector(e.centroid) << ";\n"
-    << "static const " << real << " " << p << "_centred[" << A << "][" << D << "] = "
-    << pr.array(e.centred.transpose(), "    ") << ";\n"
-    << "static const " << real << " " << p << "_centred_norms[" << A << "] = " << pr.vector(e.centred_squared_norms)
-    << ";\n";
+    << "static const " << real << " " << p << "_centred[" << A << "][" << D
+    << "] = " << pr.array(e.centred.transpose(), "    ") << ";\n"
+    << "static const " << real << " " << p << "_centred_norms[" << A
+    << "] = " << pr.vector(e.centred_squared_norms) << ";\n";
   if (!e.all_pairs) {
     h << "/* The pairs (i, j) of the estimate. */\nstatic const unsigned short " << p << "_pairs[" << P
       << "_PAIRS][2] = {";
     for (std::size_t r = 0; r < e.pair_list.size(); ++r)
-      h << (r ? (r % 8 ? ", " : ",\n    ") : "") << "{" << e.pair_list[r].first << ", " << e.pair_list[r].second
-        << "}";
+      h << (r ? (r % 8 ? ", " : ",\n    ") : "") << "{" << e.pair_list[r].first << ", "
+        << e.pair_list[r].second << "}";
     h << "};\n";
   }
   h << "\n/* C, the gain (the loop is stable when C T^T is Hurwitz: `dcoupling check`). */\n"
     << "static const " << real << " " << p << "_gain[" << D << "][" << D << "] = " << pr.array(e.gain, "    ")
     << ";\n"
     << "/* x_eq of each agent, one per row. */\n"
-    << "static const " << real << " " << p << "_targets[" << P << "_AGENTS][" << D << "] = "
-    << pr.array(e.targets.transpose(), "    ") << ";\n\n"
+    << "static const " << real << " " << p << "_targets[" << P << "_AGENTS][" << D
+    << "] = " << pr.array(e.targets.transpose(), "    ") << ";\n\n"
     << "/* x = W d^2 + c from all " << A << " measured ranges. */\n"
-    << "static inline void " << p << "_estimate(const " << real << " ranges[" << A << "], " << real << " position["
-    << D << "]) {\n"
+    << "static inline void " << p << "_estimate(const " << real << " ranges[" << A << "], " << real
+    << " position[" << D << "]) {\n"
     << "  int r, i;\n"
     << "  for (r = 0; r < " << D << "; ++r) {\n"
     << "    " << real << " x = " << p << "_offset[r];\n"
@@ -677,17 +699,18 @@ std::string c_header(const ControllerExport& e, const std::string& prefix, Heade
     << "  }\n"
     << "}\n\n"
     << "/* The estimate from the anchors heard (available[i] != 0), the same estimator on that subset:\n"
-    << "   x = centroid - 1/2 G^-1 y with G the Gram matrix of the heard " << (e.all_pairs ? "anchors" : "pairs")
-    << " and y their weighted range\n"
+    << "   x = centroid - 1/2 G^-1 y with G the Gram matrix of the heard "
+    << (e.all_pairs ? "anchors" : "pairs") << " and y their weighted range\n"
     << "   differences (A^T A = 4 G, eq:distance-coupled_position), solved by L D L^T on the stack.\n"
     << "   Returns 0; 1 when fewer than " << D << " + 1 anchors are heard; 2 when they are degenerate\n"
     << "   (collinear in 2-D, coplanar in 3-D, or close to it). On nonzero, position is unchanged. */\n"
     << "static inline int " << p << "_estimate_available(const " << real << " ranges[" << A
     << "], const unsigned char available[" << A << "],\n"
     << std::string(p.size() + 38, ' ') << real << " position[" << D << "]) {\n"
-    << "  " << real << (e.all_pairs ? " mean[" + D + "], " : " ") << "gram[" << D << "][" << D << "], rhs[" << D
-    << "], e[" << D << "];\n"
-    << "  " << real << " trace = " << zero << (e.all_pairs ? ", reference = " + zero : std::string()) << ", h;\n"
+    << "  " << real << (e.all_pairs ? " mean[" + D + "], " : " ") << "gram[" << D << "][" << D << "], rhs["
+    << D << "], e[" << D << "];\n"
+    << "  " << real << " trace = " << zero << (e.all_pairs ? ", reference = " + zero : std::string())
+    << ", h;\n"
     << "  int heard = 0, i, " << (e.all_pairs ? "" : "j, ") << "r, c, k;\n"
     << "  for (i = 0; i < " << A << "; ++i) heard += available[i] != 0;\n"
     << "  if (heard < " << D << " + 1) return 1;\n"
@@ -696,7 +719,8 @@ std::string c_header(const ControllerExport& e, const std::string& prefix, Heade
     << "    for (c = 0; c < " << D << "; ++c) gram[r][c] = " << zero << ";\n"
     << "  }\n";
   if (e.all_pairs) {
-    h << "  /* All pairs: G = q S about the heard anchors' mean, so one pass per anchor (Laplacian q I - 1 1^T). */\n"
+    h << "  /* All pairs: G = q S about the heard anchors' mean, so one pass per anchor (Laplacian q I - 1 "
+         "1^T). */\n"
       << "  heard = 0;\n"
       << "  for (i = 0; i < " << A << "; ++i)\n"
       << "    if (available[i]) {\n"
@@ -715,7 +739,8 @@ std::string c_header(const ControllerExport& e, const std::string& prefix, Heade
       << "    if (available[i] && available[j]) {\n"
       << "      h = (ranges[i] - ranges[j]) * (ranges[i] + ranges[j]) - (" << p << "_centred_norms[i] - " << p
       << "_centred_norms[j]);\n"
-      << "      for (r = 0; r < " << D << "; ++r) e[r] = " << p << "_centred[i][r] - " << p << "_centred[j][r];\n";
+      << "      for (r = 0; r < " << D << "; ++r) e[r] = " << p << "_centred[i][r] - " << p
+      << "_centred[j][r];\n";
   }
   h << "      for (r = 0; r < " << D << "; ++r) {\n"
     << "        rhs[r] += e[r] * h;\n"
@@ -747,8 +772,8 @@ std::string c_header(const ControllerExport& e, const std::string& prefix, Heade
             ? "   The law itself; this scenario runs it sampled: " + p + "_sampled_step below. */\n"
             : std::string("   The continuous-time law the simulation integrates (no control.period in this\n"
                           "   scenario: call it as often as ranges come). */\n"))
-    << "static inline void " << p << "_command(const " << real << " position[" << D << "], int agent, " << real
-    << " command[" << D << "]) {\n"
+    << "static inline void " << p << "_command(const " << real << " position[" << D << "], int agent, "
+    << real << " command[" << D << "]) {\n"
     << "  int r, c;\n"
     << "  for (r = 0; r < " << D << "; ++r) {\n"
     << "    " << real << " u = " << zero << ";\n"
@@ -762,16 +787,19 @@ std::string c_header(const ControllerExport& e, const std::string& prefix, Heade
     append_c_number(period, e.control_period);
     const std::string R = P + "_CONTROL_DELAY + 1";
     h << "/* Sampled-data control (control.period, control.delay), as `dcoupling run` simulates it:\n"
-      << "   call " << p << "_sampled_step once every " << P << "_CONTROL_PERIOD seconds with the ranges measured\n"
+      << "   call " << p << "_sampled_step once every " << P
+      << "_CONTROL_PERIOD seconds with the ranges measured\n"
       << "   then; hold the command it returns (zero-order hold) until the next call. The command returned\n"
       << "   is the one computed " << P << "_CONTROL_DELAY calls earlier (0 for the first " << P
       << "_CONTROL_DELAY calls): \n"
-      << "   the latency of a loop whose actuation lags its measurement by that many periods. `dcoupling check`\n"
+      << "   the latency of a loop whose actuation lags its measurement by that many periods. `dcoupling "
+         "check`\n"
       << "   prints whether this period and delay keep the loop stable. One state per agent. */\n"
       << "#define " << P << "_CONTROL_PERIOD " << period << " /* seconds */\n"
       << "#define " << P << "_CONTROL_DELAY " << e.control_delay << " /* periods */\n"
       << "typedef struct {\n"
-      << "  " << real << " issued[" << R << "][" << D << "]; /* the last " << P << "_CONTROL_DELAY + 1 commands */\n"
+      << "  " << real << " issued[" << R << "][" << D << "]; /* the last " << P
+      << "_CONTROL_DELAY + 1 commands */\n"
       << "  int head;                         /* where the next command goes */\n"
       << "} " << p << "_sampled_state;\n\n"
       << "static inline void " << p << "_sampled_init(" << p << "_sampled_state* state) {\n"

@@ -52,11 +52,10 @@ class Header {
 };
 
 inline InputError wrong_field_count(const CsvScanner& scanner, std::size_t expected) {
-  return InputError(scanner.where_line(), "",
-                    std::to_string(expected) + " comma-separated fields (as in the header)",
-                    std::to_string(scanner.field_count()) + " in '" +
-                        std::string(scanner.line_text().substr(0, 60)) +
-                        (scanner.line_text().size() > 60 ? "...'" : "'"));
+  return InputError(
+      scanner.where_line(), "", std::to_string(expected) + " comma-separated fields (as in the header)",
+      std::to_string(scanner.field_count()) + " in '" + std::string(scanner.line_text().substr(0, 60)) +
+          (scanner.line_text().size() > 60 ? "...'" : "'"));
 }
 
 /// A finite number from field i, or an InputError naming the column.
@@ -64,8 +63,10 @@ inline double finite_number(const CsvScanner& scanner, int i, const std::string&
   double value = 0.0;
   const auto field = static_cast<std::size_t>(i);
   const std::string_view text = scanner.field(field);
-  if (!parse_number(text, value)) throw InputError(scanner.where(field), column, "a number (metres)", quote_field(text));
-  if (!std::isfinite(value)) throw InputError(scanner.where(field), column, "a finite number", quote_field(text));
+  if (!parse_number(text, value))
+    throw InputError(scanner.where(field), column, "a number (metres)", quote_field(text));
+  if (!std::isfinite(value))
+    throw InputError(scanner.where(field), column, "a finite number", quote_field(text));
   return value;
 }
 
@@ -74,7 +75,8 @@ inline int known_anchor(const CsvScanner& scanner, int i, const AnchorTable& anc
   const int index = anchors.ids.find(id);
   if (index < 0)
     throw InputError(scanner.where(static_cast<std::size_t>(i)), "anchor_id",
-                     "one of the anchors in " + anchors.file + " (" + anchors.describe_ids() + ")", quote_field(id));
+                     "one of the anchors in " + anchors.file + " (" + anchors.describe_ids() + ")",
+                     quote_field(id));
   return index;
 }
 

@@ -20,7 +20,8 @@ FileSource::FileSource(const std::string& path) : name_(path == "-" ? "<stdin>" 
   do {
     fd_ = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
   } while (fd_ < 0 && errno == EINTR);
-  if (fd_ < 0) throw InputError(SourceLocation{path, 0, 0}, "", std::string("cannot open: ") + std::strerror(errno));
+  if (fd_ < 0)
+    throw InputError(SourceLocation{path, 0, 0}, "", std::string("cannot open: ") + std::strerror(errno));
   owned_ = true;
   struct stat info {};
   if (::fstat(fd_, &info) == 0 && S_ISDIR(info.st_mode)) {
@@ -74,8 +75,9 @@ bool CsvScanner::fill() {
     begin_ = 0;
   }
   if (end_ == buffer_.size())
-    throw InputError(SourceLocation{file_name_, line_ + 1, 0}, "",
-                     "expected lines of at most " + std::to_string(buffer_.size()) + " bytes, got a longer one");
+    throw InputError(
+        SourceLocation{file_name_, line_ + 1, 0}, "",
+        "expected lines of at most " + std::to_string(buffer_.size()) + " bytes, got a longer one");
   if (before_read_) before_read_();
   const std::size_t n = source_.read(buffer_.data() + end_, buffer_.size() - end_);
   bytes_read_ += n;
@@ -105,7 +107,8 @@ bool CsvScanner::next() {
     if (line_end > line_begin && base[line_end - 1] == '\r') --line_end;
     if (first_line_) {
       first_line_ = false;
-      if (line_end - line_begin >= 3 && std::memcmp(base + line_begin, "\xEF\xBB\xBF", 3) == 0) line_begin += 3;
+      if (line_end - line_begin >= 3 && std::memcmp(base + line_begin, "\xEF\xBB\xBF", 3) == 0)
+        line_begin += 3;
     }
     line_text_ = std::string_view(base + line_begin, line_end - line_begin);
     if (line_text_.find_first_not_of(" \t") == std::string_view::npos) continue;

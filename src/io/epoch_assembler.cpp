@@ -12,7 +12,8 @@ namespace {
 void parse_window(std::string_view text, const char* what, auto parse_one, auto& from, auto& to) {
   const std::size_t colon = text.find(':');
   const auto fail = [&] {
-    throw std::invalid_argument(std::string(what) + ": expected FROM:TO (either side may be empty, TO excluded), got '" +
+    throw std::invalid_argument(std::string(what) +
+                                ": expected FROM:TO (either side may be empty, TO excluded), got '" +
                                 std::string(text) + "'");
   };
   if (colon == std::string_view::npos || text.find(':', colon + 1) != std::string_view::npos) fail();
@@ -29,29 +30,31 @@ void parse_window(std::string_view text, const char* what, auto parse_one, auto&
 }  // namespace
 
 void EpochWindow::parse_epochs(std::string_view text, EpochWindow& window) {
-  parse_window(text, "epochs",
-               [](std::string_view s, std::optional<std::int64_t>& out) {
-                 std::int64_t v = 0;
-                 if (!parse_integer(s, v)) return false;
-                 out = v;
-                 return true;
-               },
-               window.first, window.end);
+  parse_window(
+      text, "epochs",
+      [](std::string_view s, std::optional<std::int64_t>& out) {
+        std::int64_t v = 0;
+        if (!parse_integer(s, v)) return false;
+        out = v;
+        return true;
+      },
+      window.first, window.end);
 }
 
 void EpochWindow::parse_times(std::string_view text, EpochWindow& window) {
-  parse_window(text, "time",
-               [](std::string_view s, std::optional<double>& out) {
-                 double v = 0;
-                 if (!parse_number(s, v) || !std::isfinite(v)) return false;
-                 out = v;
-                 return true;
-               },
-               window.t_from, window.t_to);
+  parse_window(
+      text, "time",
+      [](std::string_view s, std::optional<double>& out) {
+        double v = 0;
+        if (!parse_number(s, v) || !std::isfinite(v)) return false;
+        out = v;
+        return true;
+      },
+      window.t_from, window.t_to);
 }
 
-EpochAssembler::EpochAssembler(const AnchorTable& anchors, const IdIndex& tags, bool epoch_column, std::string file,
-                               BadRowPolicy& policy, EpochWindow window, OnEpoch on_epoch)
+EpochAssembler::EpochAssembler(const AnchorTable& anchors, const IdIndex& tags, bool epoch_column,
+                               std::string file, BadRowPolicy& policy, EpochWindow window, OnEpoch on_epoch)
     : anchors_(anchors),
       tags_(tags),
       epoch_column_(epoch_column),
@@ -60,8 +63,8 @@ EpochAssembler::EpochAssembler(const AnchorTable& anchors, const IdIndex& tags, 
       window_(window),
       on_epoch_(std::move(on_epoch)) {
   if (anchors_.count() > kMaxLocalizerAnchors)
-    throw std::invalid_argument("anchors: expected at most " + std::to_string(kMaxLocalizerAnchors) + ", got " +
-                                std::to_string(anchors_.count()));
+    throw std::invalid_argument("anchors: expected at most " + std::to_string(kMaxLocalizerAnchors) +
+                                ", got " + std::to_string(anchors_.count()));
 }
 
 void EpochAssembler::add(const RangeRow& row) {
@@ -69,10 +72,11 @@ void EpochAssembler::add(const RangeRow& row) {
   if (epoch_column_) {
     later = !started_ || row.epoch > epoch_key_;
     if (!later && row.epoch < epoch_key_) {
-      policy_.reject(InputError(SourceLocation{file_, row.line, row.key_column}, "epoch",
-                                "epochs in increasing order, the rows of each epoch together",
-                                "epoch " + std::to_string(row.epoch) + " after epoch " + std::to_string(epoch_key_)),
-                     "out_of_order");
+      policy_.reject(
+          InputError(SourceLocation{file_, row.line, row.key_column}, "epoch",
+                     "epochs in increasing order, the rows of each epoch together",
+                     "epoch " + std::to_string(row.epoch) + " after epoch " + std::to_string(epoch_key_)),
+          "out_of_order");
       return;
     }
   } else {
@@ -106,9 +110,10 @@ void EpochAssembler::add(const RangeRow& row) {
   const std::uint64_t bit = std::uint64_t{1} << row.anchor;
   if (slot.mask & bit) {
     policy_.reject(
-        InputError(SourceLocation{file_, row.line, row.anchor_column}, "anchor_id", "each anchor once per epoch and tag",
-                   "anchor '" + anchors_.ids.id(row.anchor) + "' again for tag '" + tags_.id(row.tag) + "' in epoch " +
-                       std::to_string(epoch_number_) + " (first on line " +
+        InputError(SourceLocation{file_, row.line, row.anchor_column}, "anchor_id",
+                   "each anchor once per epoch and tag",
+                   "anchor '" + anchors_.ids.id(row.anchor) + "' again for tag '" + tags_.id(row.tag) +
+                       "' in epoch " + std::to_string(epoch_number_) + " (first on line " +
                        std::to_string(slot.line_of_anchor[static_cast<std::size_t>(row.anchor)]) + ")"),
         "duplicate_anchor");
     return;
@@ -120,7 +125,8 @@ void EpochAssembler::add(const RangeRow& row) {
     slot.fix.line = row.line;
     slot.fix.ranges.clear();
     slot.fix.has_truth = false;
-    if (slot.line_of_anchor.empty()) slot.line_of_anchor.assign(static_cast<std::size_t>(anchors_.count()), 0);
+    if (slot.line_of_anchor.empty())
+      slot.line_of_anchor.assign(static_cast<std::size_t>(anchors_.count()), 0);
   }
   slot.mask |= bit;
   slot.line_of_anchor[static_cast<std::size_t>(row.anchor)] = row.line;

@@ -12,7 +12,8 @@ namespace {
 // Adding +0.0 writes the -0 entries of alpha I as 0.
 nlohmann::json matrix_rows(const Eigen::MatrixXd& m) {
   nlohmann::json rows = nlohmann::json::array();
-  for (Eigen::Index r = 0; r < m.rows(); ++r) rows.push_back(to_json((m.row(r).array() + 0.0).matrix().transpose()));
+  for (Eigen::Index r = 0; r < m.rows(); ++r)
+    rows.push_back(to_json((m.row(r).array() + 0.0).matrix().transpose()));
   return rows;
 }
 
@@ -20,12 +21,13 @@ nlohmann::json matrix_rows(const Eigen::MatrixXd& m) {
 
 FormationCsvRecorder::FormationCsvRecorder(int dimension, bool with_estimates,
                                            const std::vector<std::string>& state_columns)
-    : with_estimates_(with_estimates), trajectory_header_(trajectory_header(dimension, with_estimates, state_columns)) {
+    : with_estimates_(with_estimates),
+      trajectory_header_(trajectory_header(dimension, with_estimates, state_columns)) {
   metrics_ = "t,W\n";
 }
 
-void FormationCsvRecorder::on_sample(double t, const Eigen::MatrixXd& positions, const Eigen::MatrixXd* estimates,
-                                     double W) {
+void FormationCsvRecorder::on_sample(double t, const Eigen::MatrixXd& positions,
+                                     const Eigen::MatrixXd* estimates, double W) {
   if (agent_rows_.size() < static_cast<std::size_t>(positions.cols()))
     agent_rows_.resize(static_cast<std::size_t>(positions.cols()));
   std::string time;
@@ -37,9 +39,11 @@ void FormationCsvRecorder::on_sample(double t, const Eigen::MatrixXd& positions,
     rows += std::to_string(k);
     for (Eigen::Index i = 0; i < positions.rows(); ++i) rows += ',', append_number(rows, positions(i, k));
     if (with_estimates_ && estimates)
-      for (Eigen::Index i = 0; i < estimates->rows(); ++i) rows += ',', append_number(rows, (*estimates)(i, k));
+      for (Eigen::Index i = 0; i < estimates->rows(); ++i)
+        rows += ',', append_number(rows, (*estimates)(i, k));
     if (state_columns_.cols() == positions.cols())
-      for (Eigen::Index i = 0; i < state_columns_.rows(); ++i) rows += ',', append_number(rows, state_columns_(i, k));
+      for (Eigen::Index i = 0; i < state_columns_.rows(); ++i)
+        rows += ',', append_number(rows, state_columns_(i, k));
     rows += '\n';
   }
   metrics_ += time;
@@ -65,11 +69,11 @@ FormationCsvStream::FormationCsvStream(std::ostream& trajectory, std::ostream& m
   metrics_ = "t,W\n";
 }
 
-void FormationCsvStream::on_sample(double t, const Eigen::MatrixXd& positions, const Eigen::MatrixXd* estimates,
-                                   double W) {
+void FormationCsvStream::on_sample(double t, const Eigen::MatrixXd& positions,
+                                   const Eigen::MatrixXd* estimates, double W) {
   // Non-finite samples are never written (the simulator ends such a run as diverged).
-  if (!std::isfinite(W) || !positions.allFinite() || (with_estimates_ && estimates && !estimates->allFinite()) ||
-      !state_columns_.allFinite())
+  if (!std::isfinite(W) || !positions.allFinite() ||
+      (with_estimates_ && estimates && !estimates->allFinite()) || !state_columns_.allFinite())
     return;
   std::string time;
   append_time(time, t);
@@ -77,9 +81,11 @@ void FormationCsvStream::on_sample(double t, const Eigen::MatrixXd& positions, c
     trajectory_ += time;
     trajectory_ += ',';
     trajectory_ += std::to_string(k);
-    for (Eigen::Index i = 0; i < positions.rows(); ++i) trajectory_ += ',', append_number(trajectory_, positions(i, k));
+    for (Eigen::Index i = 0; i < positions.rows(); ++i)
+      trajectory_ += ',', append_number(trajectory_, positions(i, k));
     if (with_estimates_ && estimates)
-      for (Eigen::Index i = 0; i < estimates->rows(); ++i) trajectory_ += ',', append_number(trajectory_, (*estimates)(i, k));
+      for (Eigen::Index i = 0; i < estimates->rows(); ++i)
+        trajectory_ += ',', append_number(trajectory_, (*estimates)(i, k));
     if (state_columns_.cols() == positions.cols())
       for (Eigen::Index i = 0; i < state_columns_.rows(); ++i)
         trajectory_ += ',', append_number(trajectory_, state_columns_(i, k));
@@ -133,7 +139,8 @@ nlohmann::json linearization_json(const FormationLinearization& lin) {
           {"eigenvalues", eig}};
 }
 
-nlohmann::json formation_prediction_json(const FormationPrediction& prediction, const SimulationOptions& options) {
+nlohmann::json formation_prediction_json(const FormationPrediction& prediction,
+                                         const SimulationOptions& options) {
   const FormationLinearization& deciding = prediction.deciding();
   nlohmann::json out{{"kind", "continuous"},
                      {"verdict", std::string(to_string(deciding.verdict))},
@@ -157,7 +164,8 @@ std::vector<std::string> formation_warnings(const FormationProblem& problem,
                                             const SimulationOptions& options) {
   std::vector<std::string> out;
   if (const auto* dc = std::get_if<DistanceCoupledFormation>(&problem.controller))
-    if (dc->estimator().ill_conditioned()) out.push_back(conditioning_warning(dc->estimator().gram_condition_number()));
+    if (dc->estimator().ill_conditioned())
+      out.push_back(conditioning_warning(dc->estimator().gram_condition_number()));
   if (prediction && prediction->deciding().verdict == Verdict::stable && !prediction->integrator.stable &&
       !prediction->sampled)
     out.push_back(integrator_warning(prediction->integrator, options));
@@ -198,18 +206,21 @@ nlohmann::json formation_summary(const Scenario& scenario, const FormationProble
     if (problem.model.dynamics == AgentDynamics::unicycle) {
       nlohmann::json headings = nlohmann::json::array();
       for (Eigen::Index k = 0; k < problem.agent_count(); ++k)
-        headings.push_back(problem.start_headings.size() ? problem.start_headings[k] * (180.0 / 3.14159265358979323846)
-                                                         : 0.0);
+        headings.push_back(problem.start_headings.size()
+                               ? problem.start_headings[k] * (180.0 / 3.14159265358979323846)
+                               : 0.0);
       out["start_heading"] = headings;
     }
   }
   if (prediction) {
     out["linearization"] = linearization_json(prediction->at_target);
     out["prediction"] = formation_prediction_json(*prediction, scenario.simulation);
-    if (const std::string note = problem.model.prediction_note(); !note.empty()) out["prediction"]["note"] = note;
+    if (const std::string note = problem.model.prediction_note(); !note.empty())
+      out["prediction"]["note"] = note;
   }
   if (!problem.schedule.empty()) {
-    // W, final_W, target and alignment are to the shape in force at the end; the prediction is the last shape's.
+    // W, final_W, target and alignment are to the shape in force at the end; the prediction is the last
+    // shape's.
     nlohmann::json shapes = nlohmann::json::array();
     for (std::size_t i = 0; i < problem.schedule.size(); ++i)
       shapes.push_back({{"t", problem.schedule[i].t},
@@ -217,8 +228,8 @@ nlohmann::json formation_summary(const Scenario& scenario, const FormationProble
     out["formation_schedule"] = shapes;
     out["shape_in_force"] = result.shape;
     if (out.contains("prediction"))
-      out["prediction"]["target"] = "the last shape of formation_schedule (t = " +
-                                    format_number(problem.schedule.back().t) + ")";
+      out["prediction"]["target"] =
+          "the last shape of formation_schedule (t = " + format_number(problem.schedule.back().t) + ")";
   }
   out["warnings"] = formation_warnings(problem, prediction, scenario.simulation);
   add_range_faults_json(out, f.noise);

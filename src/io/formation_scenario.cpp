@@ -27,8 +27,8 @@ std::vector<std::pair<int, int>> parse_edges(const YamlValue& value, int m) {
     for (const auto& end : ij) {
       const std::int64_t k = end.as_integer();
       if (k < 0 || k >= m)
-        throw InputError(end.location(), end.key_path(), "an agent index in [0, " + std::to_string(m - 1) + "]",
-                         std::to_string(k));
+        throw InputError(end.location(), end.key_path(),
+                         "an agent index in [0, " + std::to_string(m - 1) + "]", std::to_string(k));
     }
     edges.emplace_back(static_cast<int>(ij[0].as_integer()), static_cast<int>(ij[1].as_integer()));
   }
@@ -52,7 +52,8 @@ Eigen::VectorXd parse_start_headings(const YamlValue& start, int m, const AgentM
 }
 
 FormationStart parse_start(const YamlValue& value, int n, int m, const AgentModel& model) {
-  if (!value.is_map()) value.fail("a mapping with 'positions', or 'perturbation' / 'rotation' / 'translation'");
+  if (!value.is_map())
+    value.fail("a mapping with 'positions', or 'perturbation' / 'rotation' / 'translation'");
   value.expect_keys({"positions", "perturbation", "rotation", "translation", "heading"});
   FormationStart start;
   start.headings = parse_start_headings(value, m, model);
@@ -118,7 +119,8 @@ FormationScenario parse_formation(const YamlValue& root) {
   FormationScenario s;
   const auto schedule = root.find("formation_schedule");
   if (schedule && root.find("formation"))
-    root.at("formation").fail_message("give either 'formation' or 'formation_schedule' (shapes over time), not both");
+    root.at("formation")
+        .fail_message("give either 'formation' or 'formation_schedule' (shapes over time), not both");
   const YamlValue formation = schedule ? *schedule : root.at("formation");
   if (schedule) {
     s.schedule = parse_schedule(*schedule);
@@ -134,7 +136,7 @@ FormationScenario parse_formation(const YamlValue& root) {
   controller.expect_keys({"law", "gain", "pairs", "edges"});
   if (const auto law = controller.find("law"))
     s.law = law->as_choice({"distance-coupled", "gradient"}) == "gradient" ? FormationLaw::gradient
-                                                                            : FormationLaw::distance_coupled;
+                                                                           : FormationLaw::distance_coupled;
   if (s.law == FormationLaw::gradient && m > kMaxGradientAgents)
     formation.fail("at most " + std::to_string(kMaxGradientAgents) + " agents for law: gradient");
   const YamlValue gain = controller.at("gain");
@@ -150,10 +152,11 @@ FormationScenario parse_formation(const YamlValue& root) {
     if (!gain.is_scalar()) gain.fail("a number k > 0 (the gradient law takes a scalar gain)");
     s.gradient_gain = gain.as_number();
     if (!(s.gradient_gain > 0.0))
-      throw InputError(gain.location(), gain.key_path(),
-                       "k > 0 for law: gradient (u_i = -k sum (|x_i - x_j|^2 - d*_ij^2)(x_i - x_j); unlike the "
-                       "distance-coupled alpha, a negative k climbs away from the formation)",
-                       format_number(s.gradient_gain));
+      throw InputError(
+          gain.location(), gain.key_path(),
+          "k > 0 for law: gradient (u_i = -k sum (|x_i - x_j|^2 - d*_ij^2)(x_i - x_j); unlike the "
+          "distance-coupled alpha, a negative k climbs away from the formation)",
+          format_number(s.gradient_gain));
     if (const auto edges = controller.find("edges")) s.edges = parse_edges(*edges, m);
   }
 

@@ -16,7 +16,8 @@ std::string coordinate_header(int dimension, const std::string& prefix) {
   return out;
 }
 
-std::string trajectory_header(int dimension, bool with_estimates, const std::vector<std::string>& state_columns) {
+std::string trajectory_header(int dimension, bool with_estimates,
+                              const std::vector<std::string>& state_columns) {
   std::string out = "t,agent," + coordinate_header(dimension);
   if (with_estimates) out += "," + coordinate_header(dimension, "est_");
   for (const auto& name : state_columns) out += "," + name;
@@ -26,7 +27,9 @@ std::string trajectory_header(int dimension, bool with_estimates, const std::vec
 HomingCsvRecorder::HomingCsvRecorder(int dimension, const std::vector<std::string>& state_columns)
     : trajectory_header_(trajectory_header(dimension, true, state_columns)) {}
 
-void HomingCsvRecorder::on_state_columns(double, int, const Eigen::VectorXd& columns) { state_columns_ = columns; }
+void HomingCsvRecorder::on_state_columns(double, int, const Eigen::VectorXd& columns) {
+  state_columns_ = columns;
+}
 
 void HomingCsvRecorder::on_sample(double t, int agent, const Eigen::VectorXd& position,
                                   const Eigen::VectorXd& estimate, double V) {
@@ -41,8 +44,10 @@ std::string HomingCsvRecorder::trajectory_rows(std::optional<int> agent_label) c
       append_time(out, sample.t);
       out += ',';
       out += std::to_string(agent_label ? *agent_label : static_cast<int>(k));
-      for (Eigen::Index i = 0; i < sample.position.size(); ++i) out += ',', append_number(out, sample.position[i]);
-      for (Eigen::Index i = 0; i < sample.estimate.size(); ++i) out += ',', append_number(out, sample.estimate[i]);
+      for (Eigen::Index i = 0; i < sample.position.size(); ++i)
+        out += ',', append_number(out, sample.position[i]);
+      for (Eigen::Index i = 0; i < sample.estimate.size(); ++i)
+        out += ',', append_number(out, sample.estimate[i]);
       for (Eigen::Index i = 0; i < sample.state_columns.size(); ++i)
         out += ',', append_number(out, sample.state_columns[i]);
       out += '\n';
@@ -77,8 +82,8 @@ HomingCsvStream::HomingCsvStream(std::ostream& trajectory, std::ostream& metrics
   metrics_ = "t,agent,V\n";
 }
 
-void HomingCsvStream::on_sample(double t, int agent, const Eigen::VectorXd& position, const Eigen::VectorXd& estimate,
-                                double V) {
+void HomingCsvStream::on_sample(double t, int agent, const Eigen::VectorXd& position,
+                                const Eigen::VectorXd& estimate, double V) {
   const std::size_t row_start = trajectory_.size(), metrics_start = metrics_.size();
   append_time(trajectory_, t);
   trajectory_ += ',';
@@ -109,7 +114,9 @@ void HomingCsvStream::on_sample(double t, int agent, const Eigen::VectorXd& posi
   if (trajectory_.size() > kFlushBytes || metrics_.size() > kFlushBytes) flush();
 }
 
-void HomingCsvStream::on_state_columns(double, int, const Eigen::VectorXd& columns) { state_columns_ = columns; }
+void HomingCsvStream::on_state_columns(double, int, const Eigen::VectorXd& columns) {
+  state_columns_ = columns;
+}
 
 void HomingCsvStream::flush() {
   trajectory_out_.write(trajectory_.data(), static_cast<std::streamsize>(trajectory_.size()));
@@ -141,29 +148,32 @@ nlohmann::json to_json_points(const Eigen::MatrixXd& columns) {
 namespace {
 nlohmann::json homing_gain_rows(const Eigen::MatrixXd& gain) {
   nlohmann::json rows = nlohmann::json::array();
-  for (Eigen::Index r = 0; r < gain.rows(); ++r) rows.push_back(to_json((gain.row(r).array() + 0.0).matrix().transpose()));
+  for (Eigen::Index r = 0; r < gain.rows(); ++r)
+    rows.push_back(to_json((gain.row(r).array() + 0.0).matrix().transpose()));
   return rows;
 }
 }  // namespace
 
-
-void add_integrator_json(nlohmann::json& out, const IntegratorCheck& check, const SimulationOptions& options) {
+void add_integrator_json(nlohmann::json& out, const IntegratorCheck& check,
+                         const SimulationOptions& options) {
   out["integrator"] = std::string(to_string(options.integrator));
   out["dt"] = options.dt;
   out["integrator_stable"] = check.stable;
-  out["largest_stable_dt"] =
-      std::isfinite(check.largest_stable_dt) ? nlohmann::json(check.largest_stable_dt) : nlohmann::json(nullptr);
+  out["largest_stable_dt"] = std::isfinite(check.largest_stable_dt) ? nlohmann::json(check.largest_stable_dt)
+                                                                    : nlohmann::json(nullptr);
 }
 
 std::string conditioning_warning(double condition_number) {
-  return "anchors: cond(A^T A) = " + format_number(condition_number) + " > " + format_number(kIllConditionedAnchors) +
+  return "anchors: cond(A^T A) = " + format_number(condition_number) + " > " +
+         format_number(kIllConditionedAnchors) +
          ": nearly affinely dependent anchors; range errors are amplified by about sqrt(cond) = " +
          format_number(std::sqrt(condition_number));
 }
 
 std::string integrator_warning(const IntegratorCheck& check, const SimulationOptions& options) {
-  std::string text = "simulation: " + std::string(to_string(options.integrator)) + " at dt = " +
-                     format_number(options.dt) + " makes the stable linearised loop unstable (|R(dt lambda)| = " +
+  std::string text = "simulation: " + std::string(to_string(options.integrator)) +
+                     " at dt = " + format_number(options.dt) +
+                     " makes the stable linearised loop unstable (|R(dt lambda)| = " +
                      format_number(check.worst_amplification) + " >= 1); ";
   if (check.largest_stable_dt > 0.0 && std::isfinite(check.largest_stable_dt))
     text += "the largest stable dt is " + format_number(check.largest_stable_dt) + " (use a smaller dt)";
@@ -184,7 +194,9 @@ void apply_sampled_prediction(nlohmann::json& out, const SampledLoopPrediction& 
   out["polynomial_growth"] = false;  // the discrete test does not separate defective roots on |z| = 1
   out["eigenvalues"] = eig;
   out["continuous"] = continuous;
-  const auto finite_or_null = [](double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(nullptr); };
+  const auto finite_or_null = [](double v) {
+    return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(nullptr);
+  };
   nlohmann::json sampled{{"period", s.period},
                          {"delay", s.delay},
                          {"spectral_radius", finite_or_null(s.spectral_radius)},
@@ -204,8 +216,8 @@ void apply_sampled_prediction(nlohmann::json& out, const SampledLoopPrediction& 
 std::vector<std::string> sampled_warnings(const SampledLoopPrediction& s) {
   if (s.verdict == Verdict::stable) return {};
   std::string text = "control: the sampled-data loop (period " + format_number(s.period) + " s, delay " +
-                     std::to_string(s.delay) + ") is " + std::string(to_string(s.verdict)) + " (spectral radius " +
-                     format_number(s.spectral_radius) + ")";
+                     std::to_string(s.delay) + ") is " + std::string(to_string(s.verdict)) +
+                     " (spectral radius " + format_number(s.spectral_radius) + ")";
   if (s.margins_computed) {
     if (s.largest_stable_period > 0.0 && std::isfinite(s.largest_stable_period))
       text += "; the largest stable period at this delay is " + format_number(s.largest_stable_period) + " s";
@@ -225,7 +237,8 @@ std::vector<std::string> homing_warnings(const PreparedHoming& prepared, const S
   std::vector<std::string> out;
   const auto& estimator = prepared.problem.estimator;
   if (estimator.ill_conditioned()) out.push_back(conditioning_warning(estimator.gram_condition_number()));
-  const IntegratorCheck check = check_integrator(prepared.prediction.stability, options.integrator, options.dt);
+  const IntegratorCheck check =
+      check_integrator(prepared.prediction.stability, options.integrator, options.dt);
   if (prepared.prediction.verdict == Verdict::stable && !check.stable && !prepared.prediction.sampled)
     out.push_back(integrator_warning(check, options));
   if (prepared.prediction.sampled)
@@ -255,11 +268,14 @@ nlohmann::json prediction_json(const HomingPrediction& prediction, const std::ve
   return out;
 }
 
-bool writes_agent_model(const AgentModel& model) { return !model.is_single_integrator() || model.saturates(); }
+bool writes_agent_model(const AgentModel& model) {
+  return !model.is_single_integrator() || model.saturates();
+}
 
 nlohmann::json agent_model_json(const AgentModel& model) {
   const auto limit = [](double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(nullptr); };
-  nlohmann::json out{{"dynamics", std::string(to_string(model.dynamics))}, {"max_speed", limit(model.max_speed)}};
+  nlohmann::json out{{"dynamics", std::string(to_string(model.dynamics))},
+                     {"max_speed", limit(model.max_speed)}};
   if (model.dynamics == AgentDynamics::double_integrator) out["damping"] = homing_gain_rows(model.damping);
   if (model.dynamics == AgentDynamics::unicycle) {
     out["offset"] = model.offset;
@@ -290,7 +306,8 @@ std::string waypoints_prediction_note() {
          "equilibrium does";
 }
 
-nlohmann::json homing_summary(const Scenario& scenario, const PreparedHoming& prepared, const HomingResult& result) {
+nlohmann::json homing_summary(const Scenario& scenario, const PreparedHoming& prepared,
+                              const HomingResult& result) {
   nlohmann::json agents = nlohmann::json::array();
   for (std::size_t k = 0; k < prepared.agents.size(); ++k) {
     const auto& a = prepared.agents[k];
@@ -305,33 +322,38 @@ nlohmann::json homing_summary(const Scenario& scenario, const PreparedHoming& pr
     if (prepared.problem.model.dynamics == AgentDynamics::unicycle)
       agents.back()["heading"] = a.heading * (180.0 / 3.14159265358979323846);
     if (!a.waypoints.empty()) {
-      // target / equilibrium: the last waypoint's (the prediction's); final_V is to the one in force at the end.
+      // target / equilibrium: the last waypoint's (the prediction's); final_V is to the one in force at the
+      // end.
       nlohmann::json waypoints = nlohmann::json::array();
       for (const auto& wp : a.waypoints)
-        waypoints.push_back({{"t", wp.t}, {"target", to_json(wp.target)}, {"equilibrium", to_json(wp.equilibrium)}});
+        waypoints.push_back(
+            {{"t", wp.t}, {"target", to_json(wp.target)}, {"equilibrium", to_json(wp.equilibrium)}});
       agents.back()["waypoints"] = waypoints;
       const auto& now = a.waypoints[static_cast<std::size_t>(r.waypoint)];
-      agents.back()["in_force"] = {
-          {"waypoint", r.waypoint}, {"target", to_json(now.target)}, {"equilibrium", to_json(now.equilibrium)}};
+      agents.back()["in_force"] = {{"waypoint", r.waypoint},
+                                   {"target", to_json(now.target)},
+                                   {"equilibrium", to_json(now.equilibrium)}};
     }
   }
-  nlohmann::json out = {{"task", "homing"},
-          {"scenario", scenario.source},
-          {"status", std::string(to_string(result.status))},
-          {"steps", result.steps},
-          {"time", rounded_time(result.time)},
-          {"seed", scenario.seed},
-          {"dimension", scenario.homing.dimension()},
-          {"noise", {{"model", scenario.homing.noise.name()}, {"magnitude", scenario.homing.noise.magnitude}}},
-          {"controller",
-           {{"gain", homing_gain_rows(scenario.homing.gain)},
-            {"pairs", prepared.problem.estimator.pair_set().describe()},
-            {"pair_count", prepared.problem.estimator.pair_count()}}},
-          {"anchor_condition_number", prepared.problem.estimator.gram_condition_number()},
-          {"prediction", prediction_json(prepared.prediction, prepared.agents, scenario.simulation)},
-          {"warnings", homing_warnings(prepared, scenario.simulation)},
-          {"agents", agents}};
-  if (writes_agent_model(prepared.problem.model)) out["agent_model"] = agent_model_json(prepared.problem.model);
+  nlohmann::json out = {
+      {"task", "homing"},
+      {"scenario", scenario.source},
+      {"status", std::string(to_string(result.status))},
+      {"steps", result.steps},
+      {"time", rounded_time(result.time)},
+      {"seed", scenario.seed},
+      {"dimension", scenario.homing.dimension()},
+      {"noise", {{"model", scenario.homing.noise.name()}, {"magnitude", scenario.homing.noise.magnitude}}},
+      {"controller",
+       {{"gain", homing_gain_rows(scenario.homing.gain)},
+        {"pairs", prepared.problem.estimator.pair_set().describe()},
+        {"pair_count", prepared.problem.estimator.pair_count()}}},
+      {"anchor_condition_number", prepared.problem.estimator.gram_condition_number()},
+      {"prediction", prediction_json(prepared.prediction, prepared.agents, scenario.simulation)},
+      {"warnings", homing_warnings(prepared, scenario.simulation)},
+      {"agents", agents}};
+  if (writes_agent_model(prepared.problem.model))
+    out["agent_model"] = agent_model_json(prepared.problem.model);
   if (has_waypoints(prepared.agents)) out["prediction"]["target"] = waypoints_prediction_note();
   add_range_faults_json(out, scenario.homing.noise);
   if (prepared.problem.control.sampled()) out["control"] = control_json(prepared.problem.control);

@@ -1,9 +1,9 @@
 #include "dcoupling/io/localization_pipeline.hpp"
 
 #include <Eigen/Cholesky>
+#include <algorithm>
 #include <array>
 #include <charconv>
-#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <sstream>
@@ -51,7 +51,8 @@ std::string position_header(int n, bool refine, bool velocity, bool error) {
 double chi2_95(int n) { return n == 2 ? 5.991464547107979 : 7.814727903251178; }
 
 nlohmann::json statistics_json(const ErrorStatistics& s) {
-  return {{"count", s.count}, {"mean", s.mean}, {"median", s.median}, {"rmse", s.rmse}, {"p95", s.p95}, {"max", s.max}};
+  return {{"count", s.count}, {"mean", s.mean}, {"median", s.median},
+          {"rmse", s.rmse},   {"p95", s.p95},   {"max", s.max}};
 }
 
 std::string counts_text(const std::map<std::string, std::uint64_t>& counts) {
@@ -63,8 +64,8 @@ std::string counts_text(const std::map<std::string, std::uint64_t>& counts) {
 std::string statistics_text(const ErrorStatistics& s) {
   std::ostringstream os;
   os.precision(4);
-  os << "n " << s.count << ", mean " << s.mean << ", median " << s.median << ", rmse " << s.rmse << ", p95 " << s.p95
-     << ", max " << s.max;
+  os << "n " << s.count << ", mean " << s.mean << ", median " << s.median << ", rmse " << s.rmse << ", p95 "
+     << s.p95 << ", max " << s.max;
   return os.str();
 }
 
@@ -83,7 +84,11 @@ namespace {
 class FixRows {
  public:
   FixRows(int dimension, const IdIndex& tags, LocateSummary& summary, ByteSink& out, std::string header)
-      : n_(dimension), tags_(tags), summary_(summary), out_(out), buffer_(std::move(header)),
+      : n_(dimension),
+        tags_(tags),
+        summary_(summary),
+        out_(out),
+        buffer_(std::move(header)),
         nees_bound_(chi2_95(dimension)) {}
 
   /// One row; velocity and linear may be null.
@@ -186,8 +191,15 @@ class LocateRun {
  public:
   LocateRun(const AnchorTable& anchors, IdIndex& tags, const LocateSettings& settings, const Warn& warn,
             LocateSummary& summary, FixRows& rows, RangeLocalizer& localizer, RangeTracker* tracker)
-      : anchors_(anchors), tags_(tags), settings_(settings), warn_(warn), summary_(summary), rows_(rows),
-        localizer_(localizer), tracker_(tracker), n_(localizer.solve_dimension()),
+      : anchors_(anchors),
+        tags_(tags),
+        settings_(settings),
+        warn_(warn),
+        summary_(summary),
+        rows_(rows),
+        localizer_(localizer),
+        tracker_(tracker),
+        n_(localizer.solve_dimension()),
         refine_(settings.localizer.refine && tracker == nullptr) {
     corrected_.reserve(static_cast<std::size_t>(anchors.count()));
     if (settings.nlos) injector_.emplace(*settings.nlos);
@@ -210,10 +222,12 @@ class LocateRun {
     summary_.injected_nlos = injector_ ? injector_->injected() : 0;
     if (refine_)
       for (std::size_t s = 1; s < refine_counts_.size(); ++s)
-        if (refine_counts_[s]) summary_.refine_status[to_string(static_cast<RefineStatus>(s))] = refine_counts_[s];
+        if (refine_counts_[s])
+          summary_.refine_status[to_string(static_cast<RefineStatus>(s))] = refine_counts_[s];
     if (!settings_.smooth) return;
     std::vector<std::vector<std::size_t>> by_tag(states_.size());
-    for (std::size_t i = 0; i < kept_.size(); ++i) by_tag[static_cast<std::size_t>(kept_[i].tag)].push_back(i);
+    for (std::size_t i = 0; i < kept_.size(); ++i)
+      by_tag[static_cast<std::size_t>(kept_[i].tag)].push_back(i);
     std::vector<TrackStep> steps;
     std::vector<TrackVector> smoothed;
     std::vector<TrackMatrix> smoothed_cov;
@@ -223,7 +237,8 @@ class LocateRun {
       rts_smooth(steps, smoothed, smoothed_cov);
       for (std::size_t j = 0; j < indices.size(); ++j) {
         kept_[indices[j]].step.filtered = smoothed[j];
-        if (settings_.smoothed_covariance == SmoothedCovariance::rts) kept_[indices[j]].step.filtered_cov = smoothed_cov[j];
+        if (settings_.smoothed_covariance == SmoothedCovariance::rts)
+          kept_[indices[j]].step.filtered_cov = smoothed_cov[j];
       }
     }
     for (const Kept& k : kept_) {
@@ -246,7 +261,8 @@ class LocateRun {
         if (index >= bias_reported_.size()) bias_reported_.resize(index + 1, 0);
         if (bias_reported_[index]) continue;
         bias_reported_[index] = 1;
-        const std::string pair = "anchor '" + anchors_.ids.id(m.anchor) + "', tag '" + tags_.id(fix.tag) + "'";
+        const std::string pair =
+            "anchor '" + anchors_.ids.id(m.anchor) + "', tag '" + tags_.id(fix.tag) + "'";
         summary_.pairs_without_bias.push_back(pair);
         if (warn_) warn_(settings_.bias_file + ": no bias for " + pair + "; its ranges are used uncorrected");
       }
@@ -256,7 +272,8 @@ class LocateRun {
   }
 
   void track(const TagFix& fix, std::int64_t epoch) {
-    if (static_cast<std::size_t>(fix.tag) >= states_.size()) states_.resize(static_cast<std::size_t>(fix.tag) + 1);
+    if (static_cast<std::size_t>(fix.tag) >= states_.size())
+      states_.resize(static_cast<std::size_t>(fix.tag) + 1);
     TrackStep step = tracker_->update(states_[static_cast<std::size_t>(fix.tag)], fix.t, corrected_);
     if (step.status == TrackStatus::waiting) {
       const std::string why = step.locate_status == LocateStatus::too_few_anchors
@@ -272,8 +289,8 @@ class LocateRun {
       return;
     }
     const auto velocity = step.filtered.tail(n_);
-    rows_.write(fix.t, epoch, fix.tag, step.filtered.head(n_), nullptr, &velocity, step.filtered_cov.topLeftCorner(n_, n_),
-                step.rejected, fix.has_truth, fix.truth);
+    rows_.write(fix.t, epoch, fix.tag, step.filtered.head(n_), nullptr, &velocity,
+                step.filtered_cov.topLeftCorner(n_, n_), step.rejected, fix.has_truth, fix.truth);
   }
 
   void locate(const TagFix& fix, std::int64_t epoch) {
@@ -293,15 +310,15 @@ class LocateRun {
   }
 
   std::string too_few(int used) const {
-    return std::to_string(used) + " anchor(s) reported, a " + std::to_string(n_) + "-D solve needs at least " +
-           std::to_string(n_ + 1);
+    return std::to_string(used) + " anchor(s) reported, a " + std::to_string(n_) +
+           "-D solve needs at least " + std::to_string(n_ + 1);
   }
 
   void skipped(LocateStatus status, const TagFix& fix, std::int64_t epoch, const std::string& why) {
     ++summary_.skipped_by_reason[to_string(status)];
     if (warn_ && skip_warnings_++ < settings_.max_warnings)
-      warn_(summary_.ranges_file + ":" + std::to_string(fix.line) + ": epoch " + std::to_string(epoch) + ", tag '" +
-            tags_.id(fix.tag) + "' skipped: " + why);
+      warn_(summary_.ranges_file + ":" + std::to_string(fix.line) + ": epoch " + std::to_string(epoch) +
+            ", tag '" + tags_.id(fix.tag) + "' skipped: " + why);
   }
 
   const AnchorTable& anchors_;
@@ -336,7 +353,8 @@ class LocateRun {
 
 namespace {
 
-void check_anchor_geometry(const AnchorTable& anchors, const LocalizerOptions& options, const LocateOptionNames& names) {
+void check_anchor_geometry(const AnchorTable& anchors, const LocalizerOptions& options,
+                           const LocateOptionNames& names) {
   const int solve_dimension = options.dimension == 0 ? anchors.dimension() : options.dimension;
   // A 2-D solve on 3-D anchors drops z: anchors distinct in space may coincide in the plane.
   // Named here by their ids and both coordinates, since the estimator sees only the projection.
@@ -355,15 +373,18 @@ void check_anchor_geometry(const AnchorTable& anchors, const LocalizerOptions& o
       for (Eigen::Index r = 0; r < v.size(); ++r) s += (r ? ", " : "") + format_number(v[r]);
       return s + ")";
     };
-    const std::string height_flag(names.height), flag = height_flag.substr(0, height_flag.find_first_of(" ="));
+    const std::string height_flag(names.height),
+        flag = height_flag.substr(0, height_flag.find_first_of(" ="));
     const std::string dimension_flag(names.dimension);
     for (int i = 0; i < anchors.count(); ++i)
       for (int j = i + 1; j < anchors.count(); ++j)
         if ((plane.col(i) - plane.col(j)).norm() <= tolerance)
           throw std::invalid_argument(
-              anchors.file + ": anchors '" + anchors.ids.id(i) + "' " + point(anchors.positions.col(i)) + " and '" +
-              anchors.ids.id(j) + "' " + point(anchors.positions.col(j)) + ": expected anchors distinct in the x-y plane " +
-              (options.tag_height ? "(" + flag + " solves x, y from horizontal ranges)" : "(" + dimension_flag + " drops z)") +
+              anchors.file + ": anchors '" + anchors.ids.id(i) + "' " + point(anchors.positions.col(i)) +
+              " and '" + anchors.ids.id(j) + "' " + point(anchors.positions.col(j)) +
+              ": expected anchors distinct in the x-y plane " +
+              (options.tag_height ? "(" + flag + " solves x, y from horizontal ranges)"
+                                  : "(" + dimension_flag + " drops z)") +
               ", got the same projection " + point(plane.col(i)) + ", closer than the tolerance " +
               six_digits(tolerance) + " (" + format_number(relative) + " x the projected anchors' extent)");
   }
@@ -373,16 +394,18 @@ void check_anchor_geometry(const AnchorTable& anchors, const LocalizerOptions& o
     std::string message = anchors.file + ": " + e.what();
     if (anchors.dimension() == 3 && solve_dimension == 3 &&
         is_degenerate(analyze_anchor_geometry(anchors.positions), options.min_flatness))
-      message += std::string(". A free 3-D solve is ill-posed here: give the tag height with ") + names.height +
-                 " to solve x, y in the plane from horizontal ranges sqrt(r^2 - (z_a - Z)^2), or " + names.dimension +
-                 " to take the ranges as horizontal";
+      message += std::string(". A free 3-D solve is ill-posed here: give the tag height with ") +
+                 names.height +
+                 " to solve x, y in the plane from horizontal ranges sqrt(r^2 - (z_a - Z)^2), or " +
+                 names.dimension + " to take the ranges as horizontal";
     throw std::invalid_argument(message);
   }
 }
 
 }  // namespace
 
-LocateSettings locate_settings(const LocateRequest& request, const AnchorTable& anchors, const LocateOptionNames& names) {
+LocateSettings locate_settings(const LocateRequest& request, const AnchorTable& anchors,
+                               const LocateOptionNames& names) {
   LocateSettings settings;
   settings.localizer.dimension = request.height && request.dimension == 0 ? 2 : request.dimension;
   settings.localizer.tag_height = request.height;
@@ -443,7 +466,8 @@ LocateSummary locate_stream(const AnchorTable& anchors, IdIndex& tags, const Loc
   summary.refine = refine;
   summary.bias = settings.bias != nullptr;
   summary.has_error = columns.truth && (n == 2 || columns.truth_z);
-  if (columns.truth && !summary.has_error) summary.error_note = "the ground truth has no gt_z: no error for a 3-D solve";
+  if (columns.truth && !summary.has_error)
+    summary.error_note = "the ground truth has no gt_z: no error for a 3-D solve";
   summary.mode = settings.smooth ? "smooth" : track ? "track" : "single";
   summary.smoothed_covariance = settings.smoothed_covariance;
   summary.robust = settings.localizer.robust;
@@ -517,10 +541,10 @@ nlohmann::json to_json(const LocateSummary& s) {
                            {"max_extra", s.nlos->max_extra},
                            {"seed", s.nlos->seed},
                            {"injected", s.injected_nlos}};
-  j["nees"] = s.nees_count ? nlohmann::json{{"count", s.nees_count},
-                                            {"mean", s.nees_mean},
-                                            {"inside_95", s.nees_inside_95}}
-                           : nlohmann::json(nullptr);
+  j["nees"] =
+      s.nees_count
+          ? nlohmann::json{{"count", s.nees_count}, {"mean", s.nees_mean}, {"inside_95", s.nees_inside_95}}
+          : nlohmann::json(nullptr);
   return j;
 }
 
@@ -530,24 +554,33 @@ std::string format_summary(const LocateSummary& s) {
      << " epochs, " << s.rows_read << " rows of " << s.ranges_file << " (" << s.dimension << "-D";
   if (s.tag_height) os << ", tag height " << *s.tag_height;
   os << (s.refine ? ", refined" : "") << (s.bias ? ", bias subtracted" : "")
-     << (s.mode == "track" ? ", tracked" : s.mode == "smooth" ? ", tracked and smoothed" : "")
+     << (s.mode == "track"    ? ", tracked"
+         : s.mode == "smooth" ? ", tracked and smoothed"
+                              : "")
      << (s.mode == "single" && s.robust ? ", robust" : "") << ")\n";
   if (s.rejected_ranges) os << "  ranges rejected: " << s.rejected_ranges << "\n";
-  if (s.nlos) os << "  NLOS injected: " << s.injected_nlos << " ranges (fraction " << s.nlos->fraction << ", seed "
-                 << s.nlos->seed << ")\n";
+  if (s.nlos)
+    os << "  NLOS injected: " << s.injected_nlos << " ranges (fraction " << s.nlos->fraction << ", seed "
+       << s.nlos->seed << ")\n";
   if (s.track_restarts) os << "  track restarts: " << s.track_restarts << "\n";
-  if (s.skipped()) os << "  skipped fixes: " << s.skipped() << " (" << counts_text(s.skipped_by_reason) << ")\n";
-  if (s.bad_rows) os << "  bad rows skipped: " << s.bad_rows << " (" << counts_text(s.bad_rows_by_reason) << ")\n";
+  if (s.skipped())
+    os << "  skipped fixes: " << s.skipped() << " (" << counts_text(s.skipped_by_reason) << ")\n";
+  if (s.bad_rows)
+    os << "  bad rows skipped: " << s.bad_rows << " (" << counts_text(s.bad_rows_by_reason) << ")\n";
   if (s.epochs_outside_window)
-    os << "  outside the window: " << s.epochs_outside_window << " epochs, " << s.rows_outside_window << " rows\n";
-  if (s.short_ranges) os << "  ranges shorter than the anchor-tag height difference: " << s.short_ranges << "\n";
+    os << "  outside the window: " << s.epochs_outside_window << " epochs, " << s.rows_outside_window
+       << " rows\n";
+  if (s.short_ranges)
+    os << "  ranges shorter than the anchor-tag height difference: " << s.short_ranges << "\n";
   if (s.clamped_ranges) os << "  ranges below their bias (set to 0): " << s.clamped_ranges << "\n";
   if (!s.refine_status.empty()) os << "  refinement: " << counts_text(s.refine_status) << "\n";
   if (s.has_error) {
     os << "  error (" << s.dimension << "-D, m): " << statistics_text(s.error) << "\n";
-    if (s.refine) os << "  error linear (" << s.dimension << "-D, m): " << statistics_text(s.error_linear) << "\n";
+    if (s.refine)
+      os << "  error linear (" << s.dimension << "-D, m): " << statistics_text(s.error_linear) << "\n";
     if (s.nees_count)
-      os << "  NEES: mean " << s.nees_mean << ", inside the 95% chi-square bound " << s.nees_inside_95 << "\n";
+      os << "  NEES: mean " << s.nees_mean << ", inside the 95% chi-square bound " << s.nees_inside_95
+         << "\n";
   } else if (!s.error_note.empty()) {
     os << "  " << s.error_note << "\n";
   }
@@ -560,7 +593,8 @@ CalibrateResult calibrate_stream(const AnchorTable& anchors, IdIndex& tags, cons
   const RangeColumns columns = reader.columns();
   const SourceLocation header{ranges.file_name(), ranges.line(), 0};
   if (!columns.truth)
-    throw InputError(header, "header", "ground-truth columns gt_x,gt_y[,gt_z] (calibrate compares ranges with true distances)",
+    throw InputError(header, "header",
+                     "ground-truth columns gt_x,gt_y[,gt_z] (calibrate compares ranges with true distances)",
                      "none");
   if (settings.tag_height && anchors.dimension() != 3)
     throw std::invalid_argument("--height: expected anchors with a z column (" + anchors.file + " has none)");
@@ -598,7 +632,8 @@ CalibrateResult calibrate_stream(const AnchorTable& anchors, IdIndex& tags, cons
       }
     }
   };
-  EpochAssembler assembler(anchors, tags, columns.epoch, ranges.file_name(), policy, settings.window, on_epoch);
+  EpochAssembler assembler(anchors, tags, columns.epoch, ranges.file_name(), policy, settings.window,
+                           on_epoch);
   RangeRow row;
   while (reader.next(row)) assembler.add(row);
   assembler.finish();

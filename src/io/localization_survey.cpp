@@ -9,8 +9,8 @@
 
 namespace dcoupling::io {
 
-void read_survey_ranges(CsvScanner& ranges, const AnchorTable* prior, BadRowPolicy& policy, const EpochWindow& window,
-                        SurveyInput& input) {
+void read_survey_ranges(CsvScanner& ranges, const AnchorTable* prior, BadRowPolicy& policy,
+                        const EpochWindow& window, SurveyInput& input) {
   if (prior) input.anchors = prior->ids;
   std::optional<RangesReader> reader;
   if (prior)
@@ -23,9 +23,9 @@ void read_survey_ranges(CsvScanner& ranges, const AnchorTable* prior, BadRowPoli
   std::map<double, std::int64_t> epoch_of_t;
   RangeRow row;
   while (reader->next(row)) {
-    const std::int64_t epoch = epoch_column ? row.epoch
-                                            : epoch_of_t.emplace(row.t, static_cast<std::int64_t>(epoch_of_t.size()))
-                                                  .first->second;
+    const std::int64_t epoch =
+        epoch_column ? row.epoch
+                     : epoch_of_t.emplace(row.t, static_cast<std::int64_t>(epoch_of_t.size())).first->second;
     if (!window.contains(epoch, row.t)) {
       ++input.rows_outside_window;
       continue;
@@ -45,7 +45,8 @@ void read_survey_ranges(CsvScanner& ranges, const AnchorTable* prior, BadRowPoli
   input.bad_rows = policy.skipped();
 }
 
-std::string format_anchors_csv(const IdIndex& ids, const Eigen::MatrixXd& anchors, std::optional<double> height) {
+std::string format_anchors_csv(const IdIndex& ids, const Eigen::MatrixXd& anchors,
+                               std::optional<double> height) {
   const bool z = anchors.rows() == 3 || height;
   std::string out = z ? "anchor_id,x,y,z\n" : "anchor_id,x,y\n";
   for (int j = 0; j < ids.size(); ++j) {
@@ -69,7 +70,8 @@ void prepare_survey(const SurveySettings& settings, CsvScanner& ranges, const An
   if (settings.dimension != 2 && settings.dimension != 3)
     throw std::invalid_argument("--dimension: expected 2 or 3, got " + std::to_string(settings.dimension));
   if (settings.dimension == 3 && (settings.anchor_height || settings.tag_height))
-    throw std::invalid_argument("--anchor-height/--tag-height: expected only with --dimension 2 (planar), got --dimension 3");
+    throw std::invalid_argument(
+        "--anchor-height/--tag-height: expected only with --dimension 2 (planar), got --dimension 3");
   if (settings.tag_height && !settings.anchor_height)
     throw std::invalid_argument("--tag-height: expected together with --anchor-height, got it alone");
   if (!(settings.loss == "huber" || settings.loss == "cauchy"))
@@ -78,8 +80,9 @@ void prepare_survey(const SurveySettings& settings, CsvScanner& ranges, const An
     throw std::invalid_argument("--loss-scale: expected a positive number of metres, got " +
                                 std::to_string(settings.loss_scale));
   if (prior && prior->dimension() < settings.dimension)
-    throw std::invalid_argument(settings.prior_name + ": expected anchors with " + std::to_string(settings.dimension) +
-                                " coordinates for a " + std::to_string(settings.dimension) + "-D survey, got " +
+    throw std::invalid_argument(settings.prior_name + ": expected anchors with " +
+                                std::to_string(settings.dimension) + " coordinates for a " +
+                                std::to_string(settings.dimension) + "-D survey, got " +
                                 std::to_string(prior->dimension()));
   read_survey_ranges(ranges, prior, policy, settings.window, input);
   SurveyProblem& problem = input.problem;
@@ -87,7 +90,8 @@ void prepare_survey(const SurveySettings& settings, CsvScanner& ranges, const An
   problem.anchor_height = settings.anchor_height.value_or(0.0);
   problem.tag_height = settings.tag_height.value_or(settings.anchor_height.value_or(0.0));
   if (prior) problem.prior = Eigen::MatrixXd(prior->positions.topRows(settings.dimension));
-  if (anchor_ranges) problem.anchor_ranges = parse_anchor_ranges_csv(*anchor_ranges, anchor_ranges_name, input.anchors);
+  if (anchor_ranges)
+    problem.anchor_ranges = parse_anchor_ranges_csv(*anchor_ranges, anchor_ranges_name, input.anchors);
 }
 
 SurveyOptions survey_options(const SurveySettings& settings) {
@@ -97,7 +101,8 @@ SurveyOptions survey_options(const SurveySettings& settings) {
   return options;
 }
 
-std::string survey_error_message(const SurveyDataError& error, const SurveyInput& input, const std::string& ranges_name) {
+std::string survey_error_message(const SurveyDataError& error, const SurveyInput& input,
+                                 const std::string& ranges_name) {
   // The core names anchors by index; say the id from the file.
   std::string message = error.what();
   if (error.anchor() >= 0 && error.anchor() < input.anchors.size()) {
@@ -108,15 +113,17 @@ std::string survey_error_message(const SurveyDataError& error, const SurveyInput
   return ranges_name + ": " + message;
 }
 
-nlohmann::json survey_summary(const SurveySettings& settings, const SurveyInput& input, const SurveyResult& result,
-                              bool has_prior) {
+nlohmann::json survey_summary(const SurveySettings& settings, const SurveyInput& input,
+                              const SurveyResult& result, bool has_prior) {
   const SurveyProblem& problem = input.problem;
   nlohmann::json j;
   j["ranges"] = settings.ranges_name;
   j["dimension"] = settings.dimension;
   j["anchors"] = input.anchors.size();
   j["positions"] = problem.position_count;
-  j["rows"] = {{"read", input.rows_read}, {"bad_skipped", input.bad_rows}, {"outside_window", input.rows_outside_window}};
+  j["rows"] = {{"read", input.rows_read},
+               {"bad_skipped", input.bad_rows},
+               {"outside_window", input.rows_outside_window}};
   j["ranges_used"] = result.ranges_used;
   j["ranges_rejected"] = result.ranges_rejected;
   j["ranges_left_out"] = result.ranges_left_out;
@@ -131,8 +138,9 @@ nlohmann::json survey_summary(const SurveySettings& settings, const SurveyInput&
   j["termination"] = result.termination;
   j["seconds"] = result.seconds;
   j["loss"] = {{"type", settings.loss}, {"scale", settings.loss_scale}};
-  j["frame"] = has_prior ? "prior " + settings.prior_name
-                         : std::string("gauge: first anchor at the origin, second on +x, third on the +y side");
+  j["frame"] = has_prior
+                   ? "prior " + settings.prior_name
+                   : std::string("gauge: first anchor at the origin, second on +x, third on the +y side");
   if (has_prior) j["prior_rmsd"] = result.prior_rmsd;
   nlohmann::json per_anchor = nlohmann::json::array();
   static const char* const names[3] = {"x", "y", "z"};
@@ -154,18 +162,21 @@ std::string format_survey_summary(const SurveySettings& settings, const SurveyIn
   const SurveyProblem& problem = input.problem;
   std::ostringstream os;
   os.precision(4);
-  os << "survey: " << input.anchors.size() << " anchors and " << problem.position_count - result.positions_left_out
-     << " tag positions from " << result.ranges_used << " ranges of " << settings.ranges_name << " ("
-     << settings.dimension << "-D, " << settings.loss << " loss " << settings.loss_scale << " m) in " << result.seconds
-     << " s, " << result.iterations << " iterations, start " << result.chosen_start + 1 << " of " << result.starts
-     << ": " << result.termination << "\n";
-  os << "  residual RMS " << result.residual_rms << " m (inliers " << result.residual_rms_inliers << " m); rejected "
-     << result.ranges_rejected << " ranges (|residual| > " << options.reject_factor * options.loss_scale << " m)";
+  os << "survey: " << input.anchors.size() << " anchors and "
+     << problem.position_count - result.positions_left_out << " tag positions from " << result.ranges_used
+     << " ranges of " << settings.ranges_name << " (" << settings.dimension << "-D, " << settings.loss
+     << " loss " << settings.loss_scale << " m) in " << result.seconds << " s, " << result.iterations
+     << " iterations, start " << result.chosen_start + 1 << " of " << result.starts << ": "
+     << result.termination << "\n";
+  os << "  residual RMS " << result.residual_rms << " m (inliers " << result.residual_rms_inliers
+     << " m); rejected " << result.ranges_rejected << " ranges (|residual| > "
+     << options.reject_factor * options.loss_scale << " m)";
   if (result.positions_left_out)
-    os << "; left out " << result.positions_left_out << " positions with too few anchors (" << result.ranges_left_out
-       << " ranges)";
+    os << "; left out " << result.positions_left_out << " positions with too few anchors ("
+       << result.ranges_left_out << " ranges)";
   os << "\n";
-  if (has_prior) os << "  aligned to " << settings.prior_name << ": RMS anchor distance " << result.prior_rmsd << " m\n";
+  if (has_prior)
+    os << "  aligned to " << settings.prior_name << ": RMS anchor distance " << result.prior_rmsd << " m\n";
   os << "  anchor std (m, " << (has_prior ? "prior frame" : "gauge frame") << "):";
   for (int a = 0; a < input.anchors.size(); ++a) {
     os << " " << input.anchors.id(a) << " (";

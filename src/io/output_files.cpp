@@ -106,7 +106,9 @@ StagedOutput::~StagedOutput() {
   }
 }
 
-fs::path StagedOutput::temporary_path(const std::string& name) const { return temporary_name(directory_, name); }
+fs::path StagedOutput::temporary_path(const std::string& name) const {
+  return temporary_name(directory_, name);
+}
 
 bool StagedOutput::staged(const std::string& name) const {
   return std::any_of(entries_.begin(), entries_.end(), [&](const Entry& e) { return e.name == name; });
@@ -147,7 +149,9 @@ void StagedOutput::commit() {
   for (auto& e : entries_) {
     std::error_code ec;
     fs::rename(e.temporary, directory_ / e.name, ec);
-    if (ec) throw std::runtime_error((directory_ / e.name).string() + ": cannot rename into place (" + ec.message() + ")");
+    if (ec)
+      throw std::runtime_error((directory_ / e.name).string() + ": cannot rename into place (" +
+                               ec.message() + ")");
     unregister_temporary(e.slot);
   }
   committed_ = true;

@@ -32,7 +32,8 @@ const AnchorTable& no_anchors() {
 }
 }  // namespace
 
-RangesReader::RangesReader(CsvScanner& scanner, const AnchorTable& anchors, IdIndex& tags, BadRowPolicy& policy)
+RangesReader::RangesReader(CsvScanner& scanner, const AnchorTable& anchors, IdIndex& tags,
+                           BadRowPolicy& policy)
     : scanner_(scanner), anchors_(anchors), tags_(tags), policy_(policy) {
   read_header();
 }
@@ -85,7 +86,8 @@ bool RangesReader::parse(RangeRow& row) {
   row.key_column = where(epoch_ >= 0 ? epoch_ : t_).column;
 
   if (!parse_number(field(t_), row.t) || !std::isfinite(row.t)) {
-    policy_.reject(InputError(where(t_), "t", "a finite number (seconds)", quote_field(field(t_))), "bad_time");
+    policy_.reject(InputError(where(t_), "t", "a finite number (seconds)", quote_field(field(t_))),
+                   "bad_time");
     return false;
   }
   if (epoch_ >= 0 && !parse_integer(field(epoch_), row.epoch)) {
@@ -102,11 +104,13 @@ bool RangesReader::parse(RangeRow& row) {
   }
   const std::string_view range_text = field(range_);
   if (!parse_number(range_text, row.range)) {
-    policy_.reject(InputError(where(range_), "range", "a number (metres)", quote_field(range_text)), "bad_range");
+    policy_.reject(InputError(where(range_), "range", "a number (metres)", quote_field(range_text)),
+                   "bad_range");
     return false;
   }
   if (!std::isfinite(row.range)) {
-    policy_.reject(InputError(where(range_), "range", "a finite number", quote_field(range_text)), "bad_range");
+    policy_.reject(InputError(where(range_), "range", "a finite number", quote_field(range_text)),
+                   "bad_range");
     return false;
   }
   if (row.range < 0) {
@@ -121,10 +125,11 @@ bool RangesReader::parse(RangeRow& row) {
     for (int k = 0; k < given; ++k) empty += field(cols[k]).empty() ? 1 : 0;
     if (empty != 0 && empty != given) {
       const int first_empty = field(cols[0]).empty() ? cols[0] : field(cols[1]).empty() ? cols[1] : cols[2];
-      policy_.reject(InputError(where(first_empty), "ground truth",
-                                "gt_x,gt_y" + std::string(given == 3 ? ",gt_z" : "") + " all given or all empty",
-                                std::to_string(given - empty) + " of " + std::to_string(given) + " given"),
-                     "bad_truth");
+      policy_.reject(
+          InputError(where(first_empty), "ground truth",
+                     "gt_x,gt_y" + std::string(given == 3 ? ",gt_z" : "") + " all given or all empty",
+                     std::to_string(given - empty) + " of " + std::to_string(given) + " given"),
+          "bad_truth");
       return false;
     }
     if (empty == 0) {

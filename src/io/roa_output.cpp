@@ -6,7 +6,8 @@
 
 namespace dcoupling::io {
 
-std::string roa_csv(const std::vector<const std::vector<SweepCell>*>& series, const std::vector<RoaColumn>& columns) {
+std::string roa_csv(const std::vector<const std::vector<SweepCell>*>& series,
+                    const std::vector<RoaColumn>& columns) {
   const std::size_t rows = series.empty() ? 0 : series.front()->size();
   for (const auto* cells : series)
     if (cells->size() != rows)
@@ -16,7 +17,8 @@ std::string roa_csv(const std::vector<const std::vector<SweepCell>*>& series, co
   for (std::size_t c = 0; c < columns.size(); ++c) {
     if (columns[c].series >= series.size())
       throw std::invalid_argument("roa.csv: column " + columns[c].name + ": expected a series below " +
-                                  std::to_string(series.size()) + ", got " + std::to_string(columns[c].series));
+                                  std::to_string(series.size()) + ", got " +
+                                  std::to_string(columns[c].series));
     csv += c ? "," : "";
     csv += columns[c].name;
   }
@@ -52,10 +54,13 @@ std::string roa_csv(const std::vector<const std::vector<SweepCell>*>& series, co
 namespace {
 void append_count_columns(std::vector<RoaColumn>& columns) {
   using Field = RoaColumn::Field;
-  for (const auto& [name, field] : {std::pair{"trials", Field::trials}, {"converged", Field::converged},
-                                    {"diverged", Field::diverged}, {"undecided", Field::undecided},
+  for (const auto& [name, field] : {std::pair{"trials", Field::trials},
+                                    {"converged", Field::converged},
+                                    {"diverged", Field::diverged},
+                                    {"undecided", Field::undecided},
                                     {"diverged_fraction", Field::diverged_fraction},
-                                    {"predicted_stable", Field::predicted_stable}, {"prediction", Field::prediction}})
+                                    {"predicted_stable", Field::predicted_stable},
+                                    {"prediction", Field::prediction}})
     columns.push_back({name, field});
 }
 }  // namespace
@@ -75,7 +80,9 @@ std::string roa_csv(const std::vector<SweepCell>& cells, const SweepSpec& spec) 
   for (const SweepAxis& axis : sweep_axes(spec)) switch (axis.kind) {
       case SweepAxis::Kind::rotation: columns.push_back({"rotation_deg", Field::rotation_deg}); break;
       case SweepAxis::Kind::perturbation: columns.push_back({"perturbation", Field::perturbation}); break;
-      case SweepAxis::Kind::key: columns.push_back({spec.keys[axis.key].key, Field::key_value, 0, axis.key}); break;
+      case SweepAxis::Kind::key:
+        columns.push_back({spec.keys[axis.key].key, Field::key_value, 0, axis.key});
+        break;
     }
   append_count_columns(columns);
   return roa_csv({&cells}, columns);

@@ -17,7 +17,8 @@ constexpr std::int64_t kMaxAgents = 1'000'000;
 }  // namespace
 
 PairSet parse_pairs(const YamlValue& value, int anchor_count, const std::string& member) {
-  const std::string index_in_range = "an " + member + " index in [0, " + std::to_string(anchor_count - 1) + "]";
+  const std::string index_in_range =
+      "an " + member + " index in [0, " + std::to_string(anchor_count - 1) + "]";
   if (value.is_scalar()) {
     const std::string kind = value.as_choice({"all", "reference"});
     return kind == "all" ? PairSet::all_pairs() : PairSet::reference_to(0);
@@ -97,7 +98,8 @@ Eigen::MatrixXd parse_agent_field(const std::vector<YamlValue>& agents, const ch
     if (auto controller = root.find("controller"))
       if (auto pairs = controller->find("pairs")) pairs->fail_message(message);
   if (field == "gain") root.at("controller").at("gain").fail_message(message);
-  if (field == "anchor_error" || field.starts_with("transform")) root.at("anchor_error").fail_message(message);
+  if (field == "anchor_error" || field.starts_with("transform"))
+    root.at("anchor_error").fail_message(message);
   root.at("anchors").fail_message(message);
 }
 
@@ -155,7 +157,8 @@ HomingScenario parse_homing(const YamlValue& root) {
   if (const auto model = root.find("agent_model")) s.model = parse_agent_model(*model, n);
   for (std::size_t k = 0; k < agents.size(); ++k)
     if (const auto heading = parse_heading(agents[k].find("heading"), s.model)) {
-      if (s.headings.size() == 0) s.headings = Eigen::VectorXd::Zero(static_cast<Eigen::Index>(agents.size()));
+      if (s.headings.size() == 0)
+        s.headings = Eigen::VectorXd::Zero(static_cast<Eigen::Index>(agents.size()));
       s.headings[static_cast<Eigen::Index>(k)] = *heading;
     }
   s.noise = NoiseModel::exact();
@@ -183,12 +186,14 @@ Eigen::MatrixXd parse_rotation(const YamlValue& value, int n) {
     if (axis.norm() == 0.0) axis_value.fail("a non-zero axis");
     return rotation_3d(axis, value.at("angle").as_number());
   }
-  value.fail_message("a rotation is defined here for 2-D and 3-D only; give 'matrix' in " + std::to_string(n) + "-D");
+  value.fail_message("a rotation is defined here for 2-D and 3-D only; give 'matrix' in " +
+                     std::to_string(n) + "-D");
 }
 
 Eigen::MatrixXd parse_gain(const YamlValue& value, int n) {
   if (value.is_scalar()) return value.as_number() * Eigen::MatrixXd::Identity(n, n);
-  if (!value.is_sequence()) value.fail("a number or a " + std::to_string(n) + "x" + std::to_string(n) + " matrix");
+  if (!value.is_sequence())
+    value.fail("a number or a " + std::to_string(n) + "x" + std::to_string(n) + " matrix");
   return value.as_matrix(n, n);
 }
 
@@ -203,21 +208,24 @@ AgentModel parse_agent_model(const YamlValue& value, int n) {
                      : name == "double-integrator" ? AgentDynamics::double_integrator
                                                    : AgentDynamics::single_integrator;
   }
-  const std::string named = "dynamics: " + std::string(to_string(model.dynamics)) + (dynamics ? "" : " (the default)");
+  const std::string named =
+      "dynamics: " + std::string(to_string(model.dynamics)) + (dynamics ? "" : " (the default)");
   // A key another model reads would be silently ignored: say which model it belongs to.
   auto only_for = [&](const char* key, AgentDynamics owner) {
     const auto v = value.find(key);
     if (v && model.dynamics != owner)
-      v->fail_message(std::string("'") + key + "' belongs to dynamics: " + std::string(to_string(owner)) + ", not " +
-                      named);
+      v->fail_message(std::string("'") + key + "' belongs to dynamics: " + std::string(to_string(owner)) +
+                      ", not " + named);
     return v;
   };
   if (model.dynamics == AgentDynamics::unicycle && n != 2)
-    dynamics->fail_message("the unicycle moves in the plane: expected a 2-D scenario, got " + std::to_string(n) + "-D");
+    dynamics->fail_message("the unicycle moves in the plane: expected a 2-D scenario, got " +
+                           std::to_string(n) + "-D");
   if (const auto v = only_for("damping", AgentDynamics::double_integrator)) model.damping = parse_gain(*v, n);
   if (model.dynamics == AgentDynamics::double_integrator && !value.find("damping"))
     value.at("damping");  // required: the loop's behaviour hangs on it (0 is allowed, written out)
-  if (const auto v = only_for("offset", AgentDynamics::unicycle)) model.offset = v->as_number_at_least(0.0, false);
+  if (const auto v = only_for("offset", AgentDynamics::unicycle))
+    model.offset = v->as_number_at_least(0.0, false);
   if (model.dynamics == AgentDynamics::unicycle && !value.find("offset")) value.at("offset");
   if (const auto v = value.find("max_speed")) model.max_speed = v->as_number_at_least(0.0, false);
   if (const auto v = only_for("max_turn_rate", AgentDynamics::unicycle))
@@ -245,7 +253,8 @@ double parse_probability(const YamlValue& value, bool inclusive_one) {
   const double v = value.as_number();
   if (!(v >= 0.0 && (inclusive_one ? v <= 1.0 : v < 1.0)))
     throw InputError(value.location(), value.key_path(),
-                     std::string("a probability in ") + (inclusive_one ? "[0, 1]" : "[0, 1)"), format_number(v));
+                     std::string("a probability in ") + (inclusive_one ? "[0, 1]" : "[0, 1)"),
+                     format_number(v));
   return v;
 }
 
@@ -290,9 +299,11 @@ NoiseModel parse_noise(const YamlValue& value) {
 }
 
 SimulationOptions parse_simulation(const YamlValue& value) {
-  value.expect_keys({"integrator", "dt", "duration", "converged_below", "diverged_above", "record_every", "max_steps"});
+  value.expect_keys(
+      {"integrator", "dt", "duration", "converged_below", "diverged_above", "record_every", "max_steps"});
   SimulationOptions o;
-  if (auto v = value.find("integrator")) o.integrator = v->as_choice({"euler", "rk4"}) == "euler" ? Integrator::euler : Integrator::rk4;
+  if (auto v = value.find("integrator"))
+    o.integrator = v->as_choice({"euler", "rk4"}) == "euler" ? Integrator::euler : Integrator::rk4;
   if (auto v = value.find("dt")) o.dt = v->as_number_at_least(0.0, false);
   if (auto v = value.find("duration")) o.duration = v->as_number_at_least(0.0, false);
   if (auto v = value.find("converged_below")) o.converged_below = v->as_number_at_least(0.0);
@@ -322,11 +333,13 @@ double parse_schedule_time(const YamlValue& item, std::size_t index, double prev
   const YamlValue t = item.at("t");
   const double v = t.as_number();
   if (index == 0 && v != 0.0)
-    throw InputError(t.location(), t.key_path(), "0 (the first entry is in force from the start)", format_number(v));
-  if (index > 0 && !(v > previous))
-    throw InputError(t.location(), t.key_path(),
-                     "a time after the previous entry's t = " + format_number(previous) + " (strictly increasing)",
+    throw InputError(t.location(), t.key_path(), "0 (the first entry is in force from the start)",
                      format_number(v));
+  if (index > 0 && !(v > previous))
+    throw InputError(
+        t.location(), t.key_path(),
+        "a time after the previous entry's t = " + format_number(previous) + " (strictly increasing)",
+        format_number(v));
   return v;
 }
 
@@ -360,8 +373,9 @@ SampledControl parse_control(const YamlValue& value, double dt) {
     const std::int64_t d = delay->as_integer();
     if (d < 0 || d > 1'000'000) delay->fail("an integer in [0, 1e6] (whole periods)");
     if (d > 0 && !period)
-      delay->fail_message("a delay counts whole control periods: give control.period too (the default is every "
-                          "simulation step, with no delay)");
+      delay->fail_message(
+          "a delay counts whole control periods: give control.period too (the default is every "
+          "simulation step, with no delay)");
     control.delay = static_cast<int>(d);
   }
   return control;
@@ -370,19 +384,20 @@ SampledControl parse_control(const YamlValue& value, double dt) {
 Scenario parse_scenario(const YamlValue& root) {
   if (!root.is_map()) root.fail("a mapping of scenario keys (task, anchors, ...)");
   if (!root.find("task")) {  // a near miss of 'task' gets its "did you mean" first
-    root.expect_keys({"task", "name", "description", "anchors", "anchor_error", "controller", "agents", "formation",
-                      "formation_schedule", "start", "noise", "seed", "simulation", "agent_model", "control"});
+    root.expect_keys({"task", "name", "description", "anchors", "anchor_error", "controller", "agents",
+                      "formation", "formation_schedule", "start", "noise", "seed", "simulation",
+                      "agent_model", "control"});
     root.at("task");
   }
   Scenario s;
   s.source = root.location().file;
   s.task = root.at("task").as_choice({"homing", "formation"}) == "homing" ? Task::homing : Task::formation;
   if (s.task == Task::homing)
-    root.expect_keys({"task", "name", "description", "anchors", "anchor_error", "controller", "agents", "noise", "seed",
-                      "simulation", "agent_model", "control"});
+    root.expect_keys({"task", "name", "description", "anchors", "anchor_error", "controller", "agents",
+                      "noise", "seed", "simulation", "agent_model", "control"});
   else
-    root.expect_keys({"task", "name", "description", "formation", "formation_schedule", "start", "controller", "noise",
-                      "seed", "simulation", "agent_model", "control"});
+    root.expect_keys({"task", "name", "description", "formation", "formation_schedule", "start", "controller",
+                      "noise", "seed", "simulation", "agent_model", "control"});
   if (auto v = root.find("seed")) s.seed = v->as_unsigned();
   if (auto v = root.find("simulation")) s.simulation = parse_simulation(*v);
   SampledControl control;
@@ -395,17 +410,18 @@ Scenario parse_scenario(const YamlValue& root) {
     for (Eigen::Index k = 0; k < s.homing.starts.cols(); ++k)
       if (!(s.homing.starts.col(k).norm() <= s.simulation.diverged_above))
         agents[static_cast<std::size_t>(k)].at("start").fail_message(
-            "expected a start within simulation.diverged_above = " + format_number(s.simulation.diverged_above) +
-            " of the origin, got norm " + format_number(s.homing.starts.col(k).norm()));
+            "expected a start within simulation.diverged_above = " +
+            format_number(s.simulation.diverged_above) + " of the origin, got norm " +
+            format_number(s.homing.starts.col(k).norm()));
   } else {
     s.formation = parse_formation(root);
     s.formation.control = control;
     const Eigen::MatrixXd start = formation_start(s.formation, s.seed);
     const double largest = start.size() ? start.cwiseAbs().maxCoeff() : 0.0;
     if (!(largest <= s.simulation.diverged_above))
-      root.at("start").fail_message("expected X(0) within simulation.diverged_above = " +
-                                    format_number(s.simulation.diverged_above) + " in every coordinate, got " +
-                                    format_number(largest));
+      root.at("start").fail_message(
+          "expected X(0) within simulation.diverged_above = " + format_number(s.simulation.diverged_above) +
+          " in every coordinate, got " + format_number(largest));
   }
   return s;
 }

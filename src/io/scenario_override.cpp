@@ -21,7 +21,8 @@ std::vector<KeyStep> parse_key_path(const std::string& path) {
   for (;;) {
     const std::size_t begin = i;
     while (i < path.size() && name_char(path[i])) ++i;
-    if (i == begin) throw bad(i < path.size() ? std::string("unexpected '") + path[i] + "'" : "a name is missing");
+    if (i == begin)
+      throw bad(i < path.size() ? std::string("unexpected '") + path[i] + "'" : "a name is missing");
     steps.push_back({path.substr(begin, i - begin), -1});
     while (i < path.size() && path[i] == '[') {
       const std::size_t digits = ++i;
@@ -44,8 +45,8 @@ namespace {
 // and column instead (messages use only those two).
 YAML::Node node_at(const YAML::Mark& mark, const std::string& text) {
   const int line = std::max(mark.line, 0), column = std::max(mark.column, 0);
-  return YAML::Load(std::string(static_cast<std::size_t>(line), '\n') + std::string(static_cast<std::size_t>(column), ' ') +
-                    text);
+  return YAML::Load(std::string(static_cast<std::size_t>(line), '\n') +
+                    std::string(static_cast<std::size_t>(column), ' ') + text);
 }
 
 // Whole numbers as integers (the shortest form of 1e6 is "1e+06", which an integer key such
@@ -69,7 +70,8 @@ void set_scenario_number(const YamlValue& root, const std::string& path, double 
     const bool last = s + 1 == steps.size();
     const YamlValue here(node, at, file);
     if (step.index >= 0) {
-      if (!node.IsSequence()) here.fail("a list, to take item [" + std::to_string(step.index) + "] of it" + what);
+      if (!node.IsSequence())
+        here.fail("a list, to take item [" + std::to_string(step.index) + "] of it" + what);
       if (static_cast<std::size_t>(step.index) >= node.size())
         here.fail("a list with an item [" + std::to_string(step.index) + "]" + what);
       at += "[" + std::to_string(step.index) + "]";

@@ -10,17 +10,21 @@ namespace dcoupling::io {
 
 ScenarioSweep make_scenario_sweep(const Scenario& scenario, bool sweep_rotation, bool sweep_perturbation) {
   bool varying = scenario.task == Task::formation && !scenario.formation.schedule.empty();
-  for (const auto& w : scenario.homing.waypoints) varying = varying || (scenario.task == Task::homing && !w.empty());
+  for (const auto& w : scenario.homing.waypoints)
+    varying = varying || (scenario.task == Task::homing && !w.empty());
   if (varying)
-    throw std::invalid_argument(scenario.source + ": a time-varying target (agents[].waypoints, formation_schedule): " +
-                                kSweepRefusesSchedules);
+    throw std::invalid_argument(
+        scenario.source +
+        ": a time-varying target (agents[].waypoints, formation_schedule): " + kSweepRefusesSchedules);
   if (scenario.task == Task::formation) {
     const auto problem = std::make_shared<const FormationProblem>(prepare_formation(scenario.formation));
     const FormationScenario formation = scenario.formation;
     const SimulationOptions options = scenario.simulation;
     return {std::string("formation (") + std::string(to_string(formation.law)) + ") " + scenario.source,
-            [problem, formation, options, sweep_rotation, sweep_perturbation](const SweepPoint& p, std::uint64_t seed) {
-              return formation_trial(*problem, formation, options, p, sweep_rotation, sweep_perturbation, seed);
+            [problem, formation, options, sweep_rotation, sweep_perturbation](const SweepPoint& p,
+                                                                              std::uint64_t seed) {
+              return formation_trial(*problem, formation, options, p, sweep_rotation, sweep_perturbation,
+                                     seed);
             },
             [problem, formation, sweep_rotation](const SweepPoint& p) {
               return formation_sweep_prediction(*problem, formation, p, sweep_rotation);
@@ -44,15 +48,16 @@ void require_sweepable(const std::string& key) {
   const std::string first = parse_key_path(key).front().key;
   for (const char* fixed : {"seed", "task", "name", "description"})
     if (first == fixed)
-      throw std::invalid_argument("--vary " + key + ": '" + first +
-                                  "' is not a sweep parameter (every trial draws its own seed from the scenario's "
-                                  "seed and the grid; name, description and task are not numbers of the problem)");
+      throw std::invalid_argument(
+          "--vary " + key + ": '" + first +
+          "' is not a sweep parameter (every trial draws its own seed from the scenario's "
+          "seed and the grid; name, description and task are not numbers of the problem)");
 }
 
 }  // namespace
 
-ScenarioSweep make_scenario_sweep(const std::string& scenario_text, const std::string& name, const SweepSpec& spec,
-                                  const std::atomic<bool>* cancel) {
+ScenarioSweep make_scenario_sweep(const std::string& scenario_text, const std::string& name,
+                                  const SweepSpec& spec, const std::atomic<bool>* cancel) {
   const bool rotation = !spec.rotations_deg.empty(), perturbation = !spec.perturbations.empty();
   (void)sweep_axes(spec);  // at most two axes
   for (std::size_t k = 0; k < spec.keys.size(); ++k) {
@@ -91,7 +96,8 @@ ScenarioSweep make_scenario_sweep(const std::string& scenario_text, const std::s
       cells->push_back(read(values));
     }
   auto cell_of = [cells, second](const SweepPoint& p) -> const ScenarioSweep& {
-    const std::size_t index = static_cast<std::size_t>(p.key_index[0]) * second + static_cast<std::size_t>(p.key_index[1]);
+    const std::size_t index =
+        static_cast<std::size_t>(p.key_index[0]) * second + static_cast<std::size_t>(p.key_index[1]);
     if (index >= cells->size()) throw std::out_of_range("sweep: a grid point beyond the swept key values");
     return (*cells)[index];
   };

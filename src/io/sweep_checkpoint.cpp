@@ -40,7 +40,9 @@ std::string hex64(std::uint64_t v) {
   return out;
 }
 
-std::string quoted(const std::string& line) { return "'" + (line.size() > 60 ? line.substr(0, 60) + "..." : line) + "'"; }
+std::string quoted(const std::string& line) {
+  return "'" + (line.size() > 60 ? line.substr(0, 60) + "..." : line) + "'";
+}
 
 }  // namespace
 
@@ -77,8 +79,8 @@ SweepCheckpoint::SweepCheckpoint(fs::path path, const std::string& fingerprint, 
     buffer << in.rdbuf();
     text = buffer.str();
   }
-  const std::string header = std::string(kTitle) + "\nversion " + std::to_string(kFormatVersion) + "\nfingerprint " +
-                             fingerprint + "\ncells " + std::to_string(cells) + "\n";
+  const std::string header = std::string(kTitle) + "\nversion " + std::to_string(kFormatVersion) +
+                             "\nfingerprint " + fingerprint + "\ncells " + std::to_string(cells) + "\n";
   std::size_t keep = 0;  // bytes of whole lines to keep
   if (text.empty()) {
     write_file_atomically(path_, header);  // never a torn header
@@ -97,9 +99,10 @@ SweepCheckpoint::SweepCheckpoint(fs::path path, const std::string& fingerprint, 
         if (line_no == 1)
           throw InputError({file, 1, 1}, "checkpoint", "a dcoupling sweep checkpoint", quoted(got));
         if (line_no == 3 && got.rfind("fingerprint ", 0) == 0)
-          throw InputError({file, 3, 13}, "fingerprint",
-                           fingerprint + " (this scenario, seed, grid and --vary keys, trials and version)",
-                           got.substr(12) + ", a checkpoint of another sweep (use another file, or delete this one)");
+          throw InputError(
+              {file, 3, 13}, "fingerprint",
+              fingerprint + " (this scenario, seed, grid and --vary keys, trials and version)",
+              got.substr(12) + ", a checkpoint of another sweep (use another file, or delete this one)");
         throw InputError({file, line_no, 1}, "checkpoint", "'" + want + "'", quoted(got));
       }
       pos = eol + 1;
@@ -130,7 +133,8 @@ SweepCheckpoint::SweepCheckpoint(fs::path path, const std::string& fingerprint, 
       if (p != end) throw bad("four whole numbers after 'cell'");
       if (static_cast<unsigned long long>(v[0]) >= cells)
         throw bad("a grid point index below " + std::to_string(cells));
-      if (v[1] + v[2] + v[3] != trials) throw bad("counts that add up to " + std::to_string(trials) + " trials");
+      if (v[1] + v[2] + v[3] != trials)
+        throw bad("counts that add up to " + std::to_string(trials) + " trials");
       const auto c = static_cast<std::size_t>(v[0]);
       if (done_[c]) throw bad("each grid point once (point " + std::to_string(c) + " is listed twice)");
       done_[c] = true;
@@ -140,7 +144,9 @@ SweepCheckpoint::SweepCheckpoint(fs::path path, const std::string& fingerprint, 
     }
   }
   fd_ = ::open(path_.c_str(), O_WRONLY | O_APPEND | O_CLOEXEC);
-  if (fd_ < 0) throw std::runtime_error(file + ": cannot open the checkpoint for appending (" + std::strerror(errno) + ")");
+  if (fd_ < 0)
+    throw std::runtime_error(file + ": cannot open the checkpoint for appending (" + std::strerror(errno) +
+                             ")");
   if (!text.empty() && keep < text.size() && ::ftruncate(fd_, static_cast<off_t>(keep)) != 0)
     throw std::runtime_error(file + ": cannot drop the torn last line (" + std::strerror(errno) + ")");
 }
@@ -157,8 +163,8 @@ std::size_t SweepCheckpoint::done_count() const {
 
 void SweepCheckpoint::fill(std::vector<SweepCell>& cells) const {
   if (cells.size() != done_.size())
-    throw std::invalid_argument("checkpoint: expected " + std::to_string(done_.size()) + " grid points, got " +
-                                std::to_string(cells.size()));
+    throw std::invalid_argument("checkpoint: expected " + std::to_string(done_.size()) +
+                                " grid points, got " + std::to_string(cells.size()));
   for (std::size_t c = 0; c < cells.size(); ++c) {
     if (!done_[c]) continue;
     cells[c].trials = trials_;
@@ -174,7 +180,8 @@ void SweepCheckpoint::append(std::size_t index, const SweepCell& cell) {
   // One write(2) per line: with O_APPEND a kill leaves at most this line torn.
   const ssize_t n = ::write(fd_, line.data(), line.size());
   if (n != static_cast<ssize_t>(line.size()) || ::fdatasync(fd_) != 0)
-    throw std::runtime_error(path_.string() + ": cannot append to the checkpoint (" + std::strerror(errno) + ")");
+    throw std::runtime_error(path_.string() + ": cannot append to the checkpoint (" + std::strerror(errno) +
+                             ")");
 }
 
 }  // namespace dcoupling::io

@@ -34,13 +34,18 @@ std::string YamlValue::describe() const {
     if (s.size() > 40) s = s.substr(0, 37) + "...";
     return "'" + s + "'";
   }
-  if (node_.IsSequence()) return "a list of " + std::to_string(node_.size()) + " item" + (node_.size() == 1 ? "" : "s");
+  if (node_.IsSequence())
+    return "a list of " + std::to_string(node_.size()) + " item" + (node_.size() == 1 ? "" : "s");
   if (node_.IsMap()) return "a mapping";
   return "an unknown node";
 }
 
-void YamlValue::fail(const std::string& expected) const { throw InputError(location(), key_path_, expected, describe()); }
-void YamlValue::fail_message(const std::string& message) const { throw InputError(location(), key_path_, message); }
+void YamlValue::fail(const std::string& expected) const {
+  throw InputError(location(), key_path_, expected, describe());
+}
+void YamlValue::fail_message(const std::string& message) const {
+  throw InputError(location(), key_path_, message);
+}
 
 namespace {
 // yaml-cpp tags quoted scalars "!": '5' is text, not the number 5.
@@ -52,7 +57,7 @@ double YamlValue::as_number() const {
   if (quoted_scalar(node_)) fail("a number (without quotes)");
   const std::string& s = node_.Scalar();
   static const std::vector<std::string> non_finite{".inf", "+.inf", "-.inf", ".Inf", "-.Inf", ".INF", "-.INF",
-                                                   ".nan", ".NaN", ".NAN", "inf", "-inf", "nan", "NaN"};
+                                                   ".nan", ".NaN",  ".NAN",  "inf",  "-inf",  "nan",  "NaN"};
   if (std::find(non_finite.begin(), non_finite.end(), s) != non_finite.end()) fail("a finite number");
   double value = 0.0;
   const char* begin = s.data();
@@ -68,7 +73,8 @@ double YamlValue::as_number() const {
 double YamlValue::as_number_at_least(double lower, bool inclusive) const {
   const double v = as_number();
   if (inclusive ? v < lower : v <= lower)
-    throw InputError(location(), key_path_, std::string("a number ") + (inclusive ? ">= " : "> ") + format_number(lower),
+    throw InputError(location(), key_path_,
+                     std::string("a number ") + (inclusive ? ">= " : "> ") + format_number(lower),
                      format_number(v));
   return v;
 }
@@ -218,7 +224,8 @@ Eigen::MatrixXd YamlValue::as_matrix(int rows, int cols) const {
   if (static_cast<int>(list.size()) != rows) fail("a " + shape);
   Eigen::MatrixXd m(rows, cols);
   for (int r = 0; r < rows; ++r) {
-    if (!list[r].is_sequence() || static_cast<int>(list[r].node().size()) != cols) list[r].fail("a row of " + std::to_string(cols) + " numbers");
+    if (!list[r].is_sequence() || static_cast<int>(list[r].node().size()) != cols)
+      list[r].fail("a row of " + std::to_string(cols) + " numbers");
     m.row(r) = list[r].as_vector(cols).transpose();
   }
   return m;
@@ -238,12 +245,15 @@ void require_text(const std::string& text, const std::string& name) {
       ++line, column = 1, ++i;
       continue;
     }
-    if (c < 0x20) ok = c == '\t' || c == '\r';
-    else if (c == 0x7f) ok = false;
+    if (c < 0x20)
+      ok = c == '\t' || c == '\r';
+    else if (c == 0x7f)
+      ok = false;
     else if (c >= 0x80) {
       length = c >= 0xf0 && c <= 0xf4 ? 4 : c >= 0xe0 ? 3 : c >= 0xc2 && c < 0xe0 ? 2 : 0;
       ok = length > 0 && c < 0xf5 && i + length <= text.size();
-      for (std::size_t k = 1; ok && k < length; ++k) ok = (static_cast<unsigned char>(text[i + k]) & 0xc0) == 0x80;
+      for (std::size_t k = 1; ok && k < length; ++k)
+        ok = (static_cast<unsigned char>(text[i + k]) & 0xc0) == 0x80;
     }
     if (!ok) {
       char code[8];
@@ -286,7 +296,8 @@ YamlValue parse(const std::string& text, const std::string& name) {
     reject_duplicate_keys(root, name);
     return YamlValue(root, "", file);
   } catch (const YAML::Exception& e) {
-    SourceLocation where{name, e.mark.line >= 0 ? e.mark.line + 1 : 0, e.mark.column >= 0 ? e.mark.column + 1 : 0};
+    SourceLocation where{name, e.mark.line >= 0 ? e.mark.line + 1 : 0,
+                         e.mark.column >= 0 ? e.mark.column + 1 : 0};
     throw InputError(where, "", "YAML syntax error: " + e.msg);
   }
 }
@@ -299,7 +310,8 @@ std::string read_yaml_source(const std::string& path) {
     return buffer.str();
   }
   std::error_code ec;
-  if (std::filesystem::is_directory(path, ec)) throw InputError({path, 0, 0}, "", "expected a file, got a directory");
+  if (std::filesystem::is_directory(path, ec))
+    throw InputError({path, 0, 0}, "", "expected a file, got a directory");
   std::ifstream in(path, std::ios::binary);
   if (!in) throw InputError({path, 0, 0}, "", "cannot open the file for reading");
   buffer << in.rdbuf();

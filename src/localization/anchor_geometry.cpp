@@ -50,7 +50,8 @@ std::string explain_degeneracy(const AnchorGeometry& g, double min_flatness) {
      << g.principal_spread[n - 1] << " out of their " << plane << " vs " << g.principal_spread[0]
      << " in it, flatness " << g.flatness << " < " << min_flatness << "): the coordinate along the " << axis
      << " [";
-  for (int i = 0; i < n; ++i) os << (i ? ", " : "") << (std::round(g.thinnest_direction[i] * 1000) / 1000 + 0.0);  // + 0.0: no "-0"
+  for (int i = 0; i < n; ++i)
+    os << (i ? ", " : "") << (std::round(g.thinnest_direction[i] * 1000) / 1000 + 0.0);  // + 0.0: no "-0"
   os << "] is not observable from ranges to them (a point and its mirror image in the " << plane
      << " have the same ranges)";
   return os.str();

@@ -1,7 +1,7 @@
 // Joint anchors + tag path by robust nonlinear least squares (Ceres). Only this file sees
 // Ceres: the public header is plain Eigen, so the core library stays Eigen-only.
-#include "dcoupling/core/invalid_input.hpp"
 #include "dcoupling/localization/anchor_survey.hpp"
+#include "dcoupling/core/invalid_input.hpp"
 
 #include <ceres/ceres.h>
 
@@ -53,7 +53,8 @@ std::string anchor_name(int j) { return "anchor " + std::to_string(j); }
 /// Classical MDS: d coordinates whose distances best match `distance` (p x p).
 Eigen::MatrixXd classical_mds(const Eigen::MatrixXd& distance, int d) {
   const auto p = distance.rows();
-  const Eigen::MatrixXd centering = Eigen::MatrixXd::Identity(p, p) - Eigen::MatrixXd::Constant(p, p, 1.0 / p);
+  const Eigen::MatrixXd centering =
+      Eigen::MatrixXd::Identity(p, p) - Eigen::MatrixXd::Constant(p, p, 1.0 / p);
   const Eigen::MatrixXd gram = -0.5 * centering * distance.array().square().matrix() * centering;
   const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eig(gram);
   Eigen::MatrixXd x(d, p);
@@ -77,11 +78,15 @@ void to_gauge(Eigen::MatrixXd& anchors, Eigen::MatrixXd& positions, bool reflect
   Eigen::MatrixXd frame(d, d);  // rows: the new axes
   const Eigen::VectorXd e1 = anchors.col(1);
   if (e1.norm() < 1e-6 * scale)
-    throw SurveyDataError(1, "anchor", "anchor 1: expected apart from anchor 0 to fix the frame, got the same place");
+    throw SurveyDataError(1, "anchor",
+                          "anchor 1: expected apart from anchor 0 to fix the frame, got the same place");
   frame.row(0) = e1.normalized().transpose();
-  Eigen::VectorXd e2 = anchors.col(2) - anchors.col(2).dot(frame.row(0).transpose()) * frame.row(0).transpose();
+  Eigen::VectorXd e2 =
+      anchors.col(2) - anchors.col(2).dot(frame.row(0).transpose()) * frame.row(0).transpose();
   if (e2.norm() < 1e-6 * scale)
-    throw SurveyDataError(2, "anchor", "anchor 2: expected off the line through anchors 0 and 1 to fix the frame, got it on the line");
+    throw SurveyDataError(
+        2, "anchor",
+        "anchor 2: expected off the line through anchors 0 and 1 to fix the frame, got it on the line");
   if (d == 2) {
     frame.row(1) << -frame(0, 1), frame(0, 0);  // +90 degrees: a proper rotation
   } else {
@@ -143,45 +148,56 @@ SurveyResult survey_anchors(const SurveyProblem& problem, const SurveyOptions& o
   const int d = problem.dimension;
   const int p = problem.anchor_count;
   const int m = problem.position_count;
-  if (d != 2 && d != 3) throw SurveyDataError(-1, "dimension", "dimension: expected 2 or 3, got " + std::to_string(d));
+  if (d != 2 && d != 3)
+    throw SurveyDataError(-1, "dimension", "dimension: expected 2 or 3, got " + std::to_string(d));
   if (p < d + 1)
-    throw SurveyDataError(-1, "anchors", "anchors: expected at least " + std::to_string(d + 1) + " for a " +
-                                             std::to_string(d) + "-D survey, got " + std::to_string(p));
+    throw SurveyDataError(-1, "anchors",
+                          "anchors: expected at least " + std::to_string(d + 1) + " for a " +
+                              std::to_string(d) + "-D survey, got " + std::to_string(p));
   if (p > kMaxLocalizerAnchors)
-    throw SurveyDataError(-1, "anchors", "anchors: expected at most " + std::to_string(kMaxLocalizerAnchors) + ", got " +
-                                             std::to_string(p));
-  if (m < 0) throw SurveyDataError(-1, "positions", "positions: expected a count >= 0, got " + std::to_string(m));
-  if (problem.prior && (problem.prior->rows() != d || problem.prior->cols() != p || !problem.prior->allFinite()))
-    throw SurveyDataError(-1, "prior", "prior: expected " + std::to_string(d) + " x " + std::to_string(p) +
-                                           " finite coordinates, got " + std::to_string(problem.prior->rows()) + " x " +
-                                           std::to_string(problem.prior->cols()));
+    throw SurveyDataError(
+        -1, "anchors",
+        "anchors: expected at most " + std::to_string(kMaxLocalizerAnchors) + ", got " + std::to_string(p));
+  if (m < 0)
+    throw SurveyDataError(-1, "positions", "positions: expected a count >= 0, got " + std::to_string(m));
+  if (problem.prior &&
+      (problem.prior->rows() != d || problem.prior->cols() != p || !problem.prior->allFinite()))
+    throw SurveyDataError(-1, "prior",
+                          "prior: expected " + std::to_string(d) + " x " + std::to_string(p) +
+                              " finite coordinates, got " + std::to_string(problem.prior->rows()) + " x " +
+                              std::to_string(problem.prior->cols()));
   const double dz = d == 2 ? problem.anchor_height - problem.tag_height : 0.0;
   if (!std::isfinite(dz)) throw SurveyDataError(-1, "height", "heights: expected finite numbers");
   for (std::size_t i = 0; i < problem.ranges.size(); ++i) {
     const SurveyRange& r = problem.ranges[i];
     if (r.anchor < 0 || r.anchor >= p || r.position < 0 || r.position >= m)
-      throw SurveyDataError(r.anchor, "ranges", "ranges[" + std::to_string(i) + "]: expected anchor in [0, " +
-                                                    std::to_string(p) + ") and position in [0, " + std::to_string(m) +
-                                                    "), got " + std::to_string(r.anchor) + ", " + std::to_string(r.position));
+      throw SurveyDataError(r.anchor, "ranges",
+                            "ranges[" + std::to_string(i) + "]: expected anchor in [0, " + std::to_string(p) +
+                                ") and position in [0, " + std::to_string(m) + "), got " +
+                                std::to_string(r.anchor) + ", " + std::to_string(r.position));
     if (!(r.range >= 0) || !std::isfinite(r.range))
-      throw SurveyDataError(r.anchor, "ranges", "ranges[" + std::to_string(i) + "]: expected a finite range >= 0, got " +
-                                                    std::to_string(r.range));
+      throw SurveyDataError(
+          r.anchor, "ranges",
+          "ranges[" + std::to_string(i) + "]: expected a finite range >= 0, got " + std::to_string(r.range));
   }
   for (std::size_t i = 0; i < problem.anchor_ranges.size(); ++i) {
     const AnchorToAnchorRange& r = problem.anchor_ranges[i];
     if (r.first < 0 || r.first >= p || r.second < 0 || r.second >= p || r.first == r.second)
-      throw SurveyDataError(r.first, "anchor_ranges", "anchor_ranges[" + std::to_string(i) +
-                                                          "]: expected two different anchors in [0, " + std::to_string(p) + ")");
+      throw SurveyDataError(r.first, "anchor_ranges",
+                            "anchor_ranges[" + std::to_string(i) +
+                                "]: expected two different anchors in [0, " + std::to_string(p) + ")");
     if (!(r.range >= 0) || !std::isfinite(r.range))
       throw SurveyDataError(r.first, "anchor_ranges",
-                            "anchor_ranges[" + std::to_string(i) + "]: expected a finite range >= 0, got " + std::to_string(r.range));
+                            "anchor_ranges[" + std::to_string(i) + "]: expected a finite range >= 0, got " +
+                                std::to_string(r.range));
   }
 
   // Ranges grouped by position; positions with too few ranges float and are left out.
   Layout layout;
   layout.d = d;
   layout.position_begin.assign(static_cast<std::size_t>(m) + 1, 0);
-  for (const SurveyRange& r : problem.ranges) ++layout.position_begin[static_cast<std::size_t>(r.position) + 1];
+  for (const SurveyRange& r : problem.ranges)
+    ++layout.position_begin[static_cast<std::size_t>(r.position) + 1];
   for (int k = 0; k < m; ++k) layout.position_begin[k + 1] += layout.position_begin[k];
   layout.by_position.resize(problem.ranges.size());
   {
@@ -205,9 +221,10 @@ SurveyResult survey_anchors(const SurveyProblem& problem, const SurveyOptions& o
   }
   for (int j = 0; j < p; ++j)
     if (seen_from[j] < d + 1)
-      throw SurveyDataError(j, "anchor", anchor_name(j) + ": expected ranges from at least " + std::to_string(d + 1) +
-                                             " tag positions (each with " + std::to_string(d + 1) +
-                                             " or more anchors), got " + std::to_string(seen_from[j]));
+      throw SurveyDataError(j, "anchor",
+                            anchor_name(j) + ": expected ranges from at least " + std::to_string(d + 1) +
+                                " tag positions (each with " + std::to_string(d + 1) +
+                                " or more anchors), got " + std::to_string(seen_from[j]));
 
   // Horizontal ranges for the linear starts.
   const auto horizontal = [&](double r) { return std::sqrt(std::max(r * r - dz * dz, 0.0)); };
@@ -249,7 +266,8 @@ SurveyResult survey_anchors(const SurveyProblem& problem, const SurveyOptions& o
       for (int a = 0; a < p; ++a)
         for (int b = a + 1; b < p; ++b) {
           double value = measured(a, b);
-          if (value < 0) value = std::isfinite(upper(a, b)) ? mix * upper(a, b) + (1 - mix) * lower(a, b) : largest;
+          if (value < 0)
+            value = std::isfinite(upper(a, b)) ? mix * upper(a, b) + (1 - mix) * lower(a, b) : largest;
           distance(a, b) = distance(b, a) = value;
         }
       starts.push_back(classical_mds(distance, d));
@@ -306,8 +324,9 @@ SurveyResult survey_anchors(const SurveyProblem& problem, const SurveyOptions& o
 
   // One loss shared by every residual of every problem; the problems do not own it.
   const std::unique_ptr<ceres::LossFunction> shared_loss(
-      options.loss == SurveyLoss::huber ? static_cast<ceres::LossFunction*>(new ceres::HuberLoss(options.loss_scale))
-                                        : static_cast<ceres::LossFunction*>(new ceres::CauchyLoss(options.loss_scale)));
+      options.loss == SurveyLoss::huber
+          ? static_cast<ceres::LossFunction*>(new ceres::HuberLoss(options.loss_scale))
+          : static_cast<ceres::LossFunction*>(new ceres::CauchyLoss(options.loss_scale)));
   const auto build = [&](Start& s, ceres::Problem& cp) {
     ceres::LossFunction* loss = shared_loss.get();
     for (int k = 0; k < m; ++k) {
@@ -317,42 +336,51 @@ SurveyResult survey_anchors(const SurveyProblem& problem, const SurveyOptions& o
       for (int i = layout.position_begin[k]; i < layout.position_begin[k + 1]; ++i) {
         const SurveyRange& r = problem.ranges[layout.by_position[i]];
         double* anchor = s.anchors.data() + static_cast<std::size_t>(r.anchor) * d;
-        ceres::CostFunction* cost =
-            d == 2 ? static_cast<ceres::CostFunction*>(new ceres::AutoDiffCostFunction<TagRangeResidual<2>, 1, 2, 2>(
-                         new TagRangeResidual<2>{r.range, dz * dz}))
-                   : new ceres::AutoDiffCostFunction<TagRangeResidual<3>, 1, 3, 3>(new TagRangeResidual<3>{r.range, 0.0});
+        ceres::CostFunction* cost = d == 2
+                                        ? static_cast<ceres::CostFunction*>(
+                                              new ceres::AutoDiffCostFunction<TagRangeResidual<2>, 1, 2, 2>(
+                                                  new TagRangeResidual<2>{r.range, dz * dz}))
+                                        : new ceres::AutoDiffCostFunction<TagRangeResidual<3>, 1, 3, 3>(
+                                              new TagRangeResidual<3>{r.range, 0.0});
         cp.AddResidualBlock(cost, loss, anchor, position);
       }
     }
     for (const AnchorToAnchorRange& r : problem.anchor_ranges) {
       double* a = s.anchors.data() + static_cast<std::size_t>(r.first) * d;
       double* b = s.anchors.data() + static_cast<std::size_t>(r.second) * d;
-      ceres::CostFunction* cost =
-          d == 2 ? static_cast<ceres::CostFunction*>(
-                       new ceres::AutoDiffCostFunction<AnchorRangeResidual<2>, 1, 2, 2>(new AnchorRangeResidual<2>{r.range}))
-                 : new ceres::AutoDiffCostFunction<AnchorRangeResidual<3>, 1, 3, 3>(new AnchorRangeResidual<3>{r.range});
+      ceres::CostFunction* cost = d == 2
+                                      ? static_cast<ceres::CostFunction*>(
+                                            new ceres::AutoDiffCostFunction<AnchorRangeResidual<2>, 1, 2, 2>(
+                                                new AnchorRangeResidual<2>{r.range}))
+                                      : new ceres::AutoDiffCostFunction<AnchorRangeResidual<3>, 1, 3, 3>(
+                                            new AnchorRangeResidual<3>{r.range});
       cp.AddResidualBlock(cost, loss, a, b);
     }
     // Gauge: anchor 0 fixed, anchor 1 only along x, (3-D) anchor 2 only in z = 0.
     cp.SetParameterBlockConstant(s.anchors.data());
-    cp.SetManifold(s.anchors.data() + d, d == 2 ? new ceres::SubsetManifold(2, {1}) : new ceres::SubsetManifold(3, {1, 2}));
+    cp.SetManifold(s.anchors.data() + d,
+                   d == 2 ? new ceres::SubsetManifold(2, {1}) : new ceres::SubsetManifold(3, {1, 2}));
     if (d == 3) cp.SetManifold(s.anchors.data() + 2 * d, new ceres::SubsetManifold(3, {2}));
   };
   ceres::Problem::Options problem_options;
   problem_options.loss_function_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
   // anchors_held: only the tag positions move (each on its own: a cheap solve).
-  const auto solve = [&](Start& s, int iterations, std::unique_ptr<ceres::Problem>& kept, bool anchors_held = false) {
+  const auto solve = [&](Start& s, int iterations, std::unique_ptr<ceres::Problem>& kept,
+                         bool anchors_held = false) {
     auto cp = std::make_unique<ceres::Problem>(problem_options);
     build(s, *cp);
     if (anchors_held)
-      for (int j = 0; j < p; ++j) cp->SetParameterBlockConstant(s.anchors.data() + static_cast<std::size_t>(j) * d);
+      for (int j = 0; j < p; ++j)
+        cp->SetParameterBlockConstant(s.anchors.data() + static_cast<std::size_t>(j) * d);
     if (options.cancelled()) return;
     ceres::Solver::Options so;
     so.linear_solver_type = ceres::DENSE_SCHUR;
     auto* ordering = new ceres::ParameterBlockOrdering;
     for (int k = 0; k < m; ++k)
-      if (layout.included[k]) ordering->AddElementToGroup(s.positions.data() + static_cast<std::size_t>(k) * d, 0);
-    for (int j = 0; j < p; ++j) ordering->AddElementToGroup(s.anchors.data() + static_cast<std::size_t>(j) * d, 1);
+      if (layout.included[k])
+        ordering->AddElementToGroup(s.positions.data() + static_cast<std::size_t>(k) * d, 0);
+    for (int j = 0; j < p; ++j)
+      ordering->AddElementToGroup(s.anchors.data() + static_cast<std::size_t>(j) * d, 1);
     so.linear_solver_ordering.reset(ordering);
     so.max_num_iterations = iterations;
     so.num_threads = 1;  // same bytes whatever the machine
@@ -406,7 +434,8 @@ SurveyResult survey_anchors(const SurveyProblem& problem, const SurveyOptions& o
     if (!(again.cost < chosen.cost * (1 - 1e-3))) break;
     chosen.anchors = again.anchors;
     chosen.positions = again.positions;
-    solve(chosen, options.max_iterations, final_problem);  // converged already: the problem for the covariance
+    solve(chosen, options.max_iterations,
+          final_problem);  // converged already: the problem for the covariance
     ++result.refixes;
   }
   result.starts = static_cast<int>(solved.size());
@@ -446,7 +475,8 @@ SurveyResult survey_anchors(const SurveyProblem& problem, const SurveyOptions& o
       account(r.range - std::sqrt((positions.col(k) - anchors.col(r.anchor)).squaredNorm() + dz * dz));
     }
   }
-  for (const AnchorToAnchorRange& r : problem.anchor_ranges) account(r.range - (anchors.col(r.first) - anchors.col(r.second)).norm());
+  for (const AnchorToAnchorRange& r : problem.anchor_ranges)
+    account(r.range - (anchors.col(r.first) - anchors.col(r.second)).norm());
   result.residual_rms = result.ranges_used ? std::sqrt(sum2 / result.ranges_used) : 0.0;
   result.residual_rms_inliers = in ? std::sqrt(sum2_in / in) : 0.0;
 
@@ -458,12 +488,12 @@ SurveyResult survey_anchors(const SurveyProblem& problem, const SurveyOptions& o
       if (r.anchor == j && layout.included[r.position]) seen.col(c++) = positions.col(r.position);
     const AnchorGeometry g = analyze_anchor_geometry(seen);
     if (g.flatness < options.min_path_flatness)
-      throw SurveyDataError(j, "anchor", anchor_name(j) + ": expected ranges from tag positions that span " +
-                                             std::to_string(d) + "-D, got a (nearly) " +
-                                             (d == 2 ? "collinear" : "coplanar") + " path (flatness " +
-                                             std::to_string(g.flatness) + " < " +
-                                             std::to_string(options.min_path_flatness) +
-                                             "): the anchor's mirror image across it fits the ranges as well");
+      throw SurveyDataError(
+          j, "anchor",
+          anchor_name(j) + ": expected ranges from tag positions that span " + std::to_string(d) +
+              "-D, got a (nearly) " + (d == 2 ? "collinear" : "coplanar") + " path (flatness " +
+              std::to_string(g.flatness) + " < " + std::to_string(options.min_path_flatness) +
+              "): the anchor's mirror image across it fits the ranges as well");
   }
 
   // Per-anchor covariance in the gauge frame, scaled by the residual variance.
@@ -480,7 +510,8 @@ SurveyResult survey_anchors(const SurveyProblem& problem, const SurveyOptions& o
       blocks.emplace_back(block, block);
     }
     const int free_parameters = d * (p - 1) - (d == 2 ? 1 : 3) + d * (m - result.positions_left_out);
-    const double variance = result.ranges_used > free_parameters ? sum2 / (result.ranges_used - free_parameters) : sum2;
+    const double variance =
+        result.ranges_used > free_parameters ? sum2 / (result.ranges_used - free_parameters) : sum2;
     if (covariance.Compute(blocks, final_problem.get())) {
       for (int j = 1; j < p; ++j) {
         const double* block = chosen.anchors.data() + static_cast<std::size_t>(j) * d;
@@ -488,7 +519,8 @@ SurveyResult survey_anchors(const SurveyProblem& problem, const SurveyOptions& o
         covariance.GetCovarianceBlock(block, block, c.data());
         cov[static_cast<std::size_t>(j)] = variance * reflect * c * reflect;
       }
-      for (int j = 0; j < p; ++j) result.anchor_std.col(j) = cov[static_cast<std::size_t>(j)].diagonal().cwiseMax(0).cwiseSqrt();
+      for (int j = 0; j < p; ++j)
+        result.anchor_std.col(j) = cov[static_cast<std::size_t>(j)].diagonal().cwiseMax(0).cwiseSqrt();
     }
   }
 
@@ -502,7 +534,8 @@ SurveyResult survey_anchors(const SurveyProblem& problem, const SurveyOptions& o
     result.prior_rmsd = std::sqrt((anchors - *problem.prior).colwise().squaredNorm().mean());
     if (options.covariance && result.anchor_std.allFinite())
       for (int j = 0; j < p; ++j)
-        result.anchor_std.col(j) = (R * cov[static_cast<std::size_t>(j)] * R.transpose()).diagonal().cwiseMax(0).cwiseSqrt();
+        result.anchor_std.col(j) =
+            (R * cov[static_cast<std::size_t>(j)] * R.transpose()).diagonal().cwiseMax(0).cwiseSqrt();
   }
   for (int k = 0; k < m; ++k)
     if (!layout.included[k]) positions.col(k).setConstant(std::numeric_limits<double>::quiet_NaN());

@@ -22,7 +22,8 @@ void check_pair(int anchor, int tag, int anchor_count) {
 
 void RangeBias::set(int anchor, int tag, double bias) {
   check_pair(anchor, tag, anchor_count_);
-  if (!std::isfinite(bias)) throw std::invalid_argument("bias: expected a finite value, got " + std::to_string(bias));
+  if (!std::isfinite(bias))
+    throw std::invalid_argument("bias: expected a finite value, got " + std::to_string(bias));
   const std::size_t index = static_cast<std::size_t>(tag) * static_cast<std::size_t>(anchor_count_) +
                             static_cast<std::size_t>(anchor);
   if (index >= bias_.size()) bias_.resize(index + 1, std::numeric_limits<double>::quiet_NaN());

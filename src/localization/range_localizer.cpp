@@ -46,7 +46,8 @@ void LocalizerOptions::validate(int anchor_count, int anchor_dimension) const {
   if (anchor_dimension != 2 && anchor_dimension != 3)
     throw InvalidInput("anchors", "2 or 3 coordinates per anchor", std::to_string(anchor_dimension));
   if (anchor_count < 1 || anchor_count > kMaxLocalizerAnchors)
-    throw InvalidInput("anchors", "1 to " + std::to_string(kMaxLocalizerAnchors) + " anchors", std::to_string(anchor_count));
+    throw InvalidInput("anchors", "1 to " + std::to_string(kMaxLocalizerAnchors) + " anchors",
+                       std::to_string(anchor_count));
   if (dimension != 0 && dimension != 2 && dimension != 3)
     throw InvalidInput("dimension", "2 or 3 (or 0 for the anchors' dimension)", std::to_string(dimension));
   if (dimension > anchor_dimension)
@@ -58,7 +59,8 @@ void LocalizerOptions::validate(int anchor_count, int anchor_dimension) const {
                          std::to_string(anchor_dimension) + "-D anchors");
     if (dimension == 3)
       throw InvalidInput("tag height", "dimension 2 (a known height fixes z)", "dimension 3");
-    if (!std::isfinite(*tag_height)) throw InvalidInput("tag height", "a finite number", std::to_string(*tag_height));
+    if (!std::isfinite(*tag_height))
+      throw InvalidInput("tag height", "a finite number", std::to_string(*tag_height));
   }
   if (max_iterations < 1) throw InvalidInput("max iterations", ">= 1", std::to_string(max_iterations));
   if (!(step_tolerance > 0)) throw InvalidInput("step tolerance", "> 0", std::to_string(step_tolerance));
@@ -81,13 +83,15 @@ void LocalizerOptions::validate(int anchor_count, int anchor_dimension) const {
 RangeLocalizer::RangeLocalizer(Eigen::MatrixXd anchors, LocalizerOptions options)
     : anchors_(std::move(anchors)), options_(std::move(options)) {
   options_.validate(static_cast<int>(anchors_.cols()), static_cast<int>(anchors_.rows()));
-  if (!anchors_.allFinite()) throw std::invalid_argument("anchors: expected finite coordinates, got a NaN or inf");
+  if (!anchors_.allFinite())
+    throw std::invalid_argument("anchors: expected finite coordinates, got a NaN or inf");
   solve_dimension_ = options_.dimension == 0 ? static_cast<int>(anchors_.rows()) : options_.dimension;
   solve_anchors_ = anchors_.topRows(solve_dimension_);
   height_offset_ = Eigen::VectorXd::Zero(anchors_.cols());
   if (options_.tag_height) height_offset_ = anchors_.row(2).transpose().array() - *options_.tag_height;
   weight_ = Eigen::VectorXd::Ones(anchors_.cols());
-  variance_ = Eigen::VectorXd::Constant(anchors_.cols(), options_.default_range_sigma * options_.default_range_sigma);
+  variance_ =
+      Eigen::VectorXd::Constant(anchors_.cols(), options_.default_range_sigma * options_.default_range_sigma);
   for (std::size_t i = 0; i < options_.range_sigma.size(); ++i) {
     const auto k = static_cast<Eigen::Index>(i);
     variance_[k] = options_.range_sigma[i] * options_.range_sigma[i];
@@ -101,7 +105,8 @@ RangeLocalizer::RangeLocalizer(Eigen::MatrixXd anchors, LocalizerOptions options
                                 "-D for a " + std::to_string(solve_dimension_) + "-D solve, got " +
                                 explain_degeneracy(geometry_, options_.min_flatness));
   // Builds (and so checks: repeated anchors...) the full set's estimator up front.
-  const std::uint64_t all = anchors_.cols() == 64 ? ~std::uint64_t{0} : (std::uint64_t{1} << anchors_.cols()) - 1;
+  const std::uint64_t all =
+      anchors_.cols() == 64 ? ~std::uint64_t{0} : (std::uint64_t{1} << anchors_.cols()) - 1;
   const Subset& full = subset_for(all);
   if (!full.degenerate_reason.empty()) throw std::invalid_argument("anchors: " + full.degenerate_reason);
 }
@@ -117,7 +122,8 @@ const RangeLocalizer::Subset& RangeLocalizer::subset_for(std::uint64_t mask) {
     chosen.col(static_cast<Eigen::Index>(j)) = solve_anchors_.col(subset.anchors[j]);
   const AnchorGeometry g = analyze_anchor_geometry(chosen);
   if (is_degenerate(g, options_.min_flatness)) {
-    subset.degenerate_reason = "anchors " + mask_to_list(mask) + ": " + explain_degeneracy(g, options_.min_flatness);
+    subset.degenerate_reason =
+        "anchors " + mask_to_list(mask) + ": " + explain_degeneracy(g, options_.min_flatness);
   } else {
     try {
       const DistanceCoupledEstimator estimator(chosen);
@@ -134,15 +140,15 @@ std::uint64_t measured_anchor_mask(std::span<const RangeMeasurement> measurement
   std::uint64_t mask = 0;
   for (const RangeMeasurement& m : measurements) {
     if (m.anchor < 0 || m.anchor >= anchor_count)
-      throw std::invalid_argument("measurements: expected anchor indices in [0, " + std::to_string(anchor_count - 1) +
-                                  "], got " + std::to_string(m.anchor));
+      throw std::invalid_argument("measurements: expected anchor indices in [0, " +
+                                  std::to_string(anchor_count - 1) + "], got " + std::to_string(m.anchor));
     if (!(m.range >= 0) || !std::isfinite(m.range))
-      throw std::invalid_argument("measurements: expected a finite range >= 0 for anchor " + std::to_string(m.anchor) +
-                                  ", got " + std::to_string(m.range));
+      throw std::invalid_argument("measurements: expected a finite range >= 0 for anchor " +
+                                  std::to_string(m.anchor) + ", got " + std::to_string(m.range));
     const std::uint64_t bit = std::uint64_t{1} << m.anchor;
     if (mask & bit)
-      throw std::invalid_argument("measurements: expected each anchor once, got anchor " + std::to_string(m.anchor) +
-                                  " twice");
+      throw std::invalid_argument("measurements: expected each anchor once, got anchor " +
+                                  std::to_string(m.anchor) + " twice");
     mask |= bit;
   }
   return mask;
@@ -227,7 +233,8 @@ bool RangeLocalizer::gauss_newton_covariance(const Subset& subset, const SolvedP
     information.noalias() += (1.0 / (variance_[a] * rho * rho)) * diff * diff.transpose();
   }
   const Eigen::LDLT<PositionCovariance> ldlt(information);
-  if (ldlt.info() != Eigen::Success || !(ldlt.vectorD().minCoeff() > 1e-12 * std::max(1.0, ldlt.vectorD().maxCoeff())))
+  if (ldlt.info() != Eigen::Success ||
+      !(ldlt.vectorD().minCoeff() > 1e-12 * std::max(1.0, ldlt.vectorD().maxCoeff())))
     return false;
   cov = ldlt.solve(PositionCovariance::Identity(solve_dimension_, solve_dimension_));
   return cov.allFinite();
@@ -238,7 +245,8 @@ std::uint64_t RangeLocalizer::reject_outliers(std::uint64_t mask, int& rejected)
   SolvedPosition x(solve_dimension_), x_without(solve_dimension_);
   const auto residual = [&](int a, const SolvedPosition& at) {
     const double dz = height_offset_[a];
-    return range_[static_cast<std::size_t>(a)] - std::sqrt((at - solve_anchors_.col(a)).squaredNorm() + dz * dz);
+    return range_[static_cast<std::size_t>(a)] -
+           std::sqrt((at - solve_anchors_.col(a)).squaredNorm() + dz * dz);
   };
   while (std::popcount(mask) >= solve_dimension_ + 2) {
     const Subset& all = subset_for(mask);
@@ -309,7 +317,8 @@ double RangeLocalizer::refine(const Subset& subset, double linear_cost, LocateRe
       gradient += weight_[a] * (range_[static_cast<std::size_t>(a)] - rho) * jac;
     }
     const Eigen::LDLT<SmallMatrix> ldlt(normal);
-    if (ldlt.info() != Eigen::Success || !(ldlt.vectorD().minCoeff() > 1e-14 * std::max(1.0, ldlt.vectorD().maxCoeff()))) {
+    if (ldlt.info() != Eigen::Success ||
+        !(ldlt.vectorD().minCoeff() > 1e-14 * std::max(1.0, ldlt.vectorD().maxCoeff()))) {
       result.refine_status = RefineStatus::failed;
       break;
     }

@@ -1,5 +1,5 @@
-#include "dcoupling/core/invalid_input.hpp"
 #include "dcoupling/localization/range_tracker.hpp"
+#include "dcoupling/core/invalid_input.hpp"
 
 #include <Eigen/Cholesky>
 #include <algorithm>
@@ -24,7 +24,8 @@ LocalizerOptions starting_fix_options(const TrackerOptions& o) {
 
 void check_finite_positive(const char* name, double value, bool allow_zero) {
   if (!std::isfinite(value) || value < 0 || (!allow_zero && value == 0))
-    throw InvalidInput(name, std::string("a finite number ") + (allow_zero ? ">= 0" : "> 0"), std::to_string(value));
+    throw InvalidInput(name, std::string("a finite number ") + (allow_zero ? ">= 0" : "> 0"),
+                       std::to_string(value));
 }
 
 }  // namespace
@@ -54,7 +55,8 @@ RangeTracker::RangeTracker(Eigen::MatrixXd anchors, TrackerOptions options)
   const int n = localizer_.solve_dimension();
   solve_anchors_ = localizer_.anchors().topRows(n);
   height_offset_ = Eigen::VectorXd::Zero(localizer_.anchor_count());
-  if (options_.tag_height) height_offset_ = localizer_.anchors().row(2).transpose().array() - *options_.tag_height;
+  if (options_.tag_height)
+    height_offset_ = localizer_.anchors().row(2).transpose().array() - *options_.tag_height;
   order_.reserve(static_cast<std::size_t>(localizer_.anchor_count()));
 }
 
@@ -67,7 +69,8 @@ void RangeTracker::start(TrackState& state, double t, const LocateResult& fix, T
   state.x.head(n) = fix.refined;
   state.P = TrackMatrix::Zero(2 * n, 2 * n);
   state.P.topLeftCorner(n, n) = fix.refined_covariance;
-  state.P.bottomRightCorner(n, n).diagonal().setConstant(options_.initial_speed_sigma * options_.initial_speed_sigma);
+  state.P.bottomRightCorner(n, n).diagonal().setConstant(options_.initial_speed_sigma *
+                                                         options_.initial_speed_sigma);
   step.dt = 0;
   step.predicted = step.filtered = state.x;
   step.predicted_cov = step.filtered_cov = state.P;
@@ -99,7 +102,8 @@ TrackStep RangeTracker::update(TrackState& state, double t, std::span<const Rang
   TrackMatrix& P = state.P;
   x.head(n) += dt * x.tail(n);
   // F P F^T with F = [I, dt I; 0, I], by blocks.
-  P.topLeftCorner(n, n) += dt * (P.topRightCorner(n, n) + P.bottomLeftCorner(n, n)) + dt * dt * P.bottomRightCorner(n, n);
+  P.topLeftCorner(n, n) +=
+      dt * (P.topRightCorner(n, n) + P.bottomLeftCorner(n, n)) + dt * dt * P.bottomRightCorner(n, n);
   P.topRightCorner(n, n) += dt * P.bottomRightCorner(n, n);
   P.bottomLeftCorner(n, n) = P.topRightCorner(n, n).transpose();
   P.topLeftCorner(n, n).diagonal().array() += q * dt * dt * dt / 3.0;
@@ -196,19 +200,22 @@ void rts_smooth(std::span<const TrackStep> steps, std::vector<TrackVector>& smoo
     if (ldlt.info() != Eigen::Success) continue;
     const TrackMatrix gain = ldlt.solve(F * here.filtered_cov).transpose();
     smoothed[k - 1] = here.filtered + gain * (smoothed[k] - next.predicted);
-    smoothed_cov[k - 1] = here.filtered_cov + gain * (smoothed_cov[k] - next.predicted_cov) * gain.transpose();
+    smoothed_cov[k - 1] =
+        here.filtered_cov + gain * (smoothed_cov[k] - next.predicted_cov) * gain.transpose();
     smoothed_cov[k - 1] = 0.5 * (smoothed_cov[k - 1] + smoothed_cov[k - 1].transpose()).eval();
   }
 }
 
 void NlosInjection::validate() const {
-  if (!(fraction >= 0 && fraction <= 1)) throw InvalidInput("NLOS fraction", "a number in [0, 1]", std::to_string(fraction));
+  if (!(fraction >= 0 && fraction <= 1))
+    throw InvalidInput("NLOS fraction", "a number in [0, 1]", std::to_string(fraction));
   if (!(std::isfinite(min_extra) && std::isfinite(max_extra) && min_extra >= 0 && max_extra >= min_extra))
     throw InvalidInput("NLOS extra range", "0 <= min <= max (metres)",
                        std::to_string(min_extra) + ":" + std::to_string(max_extra));
 }
 
-NlosInjector::NlosInjector(const NlosInjection& injection) : injection_(injection), rng_(injection.seed, {0x4E4C4F53}) {
+NlosInjector::NlosInjector(const NlosInjection& injection)
+    : injection_(injection), rng_(injection.seed, {0x4E4C4F53}) {
   injection_.validate();
 }
 

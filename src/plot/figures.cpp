@@ -118,7 +118,8 @@ std::string DecimatedBlocks::text() const {
   for (std::size_t k = 0; k < blocks_.size(); ++k) {
     const Block& b = blocks_[k];
     if (b.offered == 0) continue;
-    for (std::size_t r = 0; r < b.rows.size(); r += static_cast<std::size_t>(width_)) row(b.rows.data() + r, k);
+    for (std::size_t r = 0; r < b.rows.size(); r += static_cast<std::size_t>(width_))
+      row(b.rows.data() + r, k);
     if (!b.last_kept) row(b.last.data(), k);
     out += "\n\n";
   }
@@ -138,7 +139,8 @@ Figure path_figure(const PathFigureSpec& spec, const DecimatedBlocks& paths) {
   const std::string colour_spec = per_agent ? "lc variable" : "lc palette";
   const bool closed_shapes = m <= kShapeAgents;
 
-  for (int k = 0; k < 8; ++k) f.preamble.push_back("set linetype " + std::to_string(k + 1) + " lc rgb '" + colour(k) + "' lw 2");
+  for (int k = 0; k < 8; ++k)
+    f.preamble.push_back("set linetype " + std::to_string(k + 1) + " lc rgb '" + colour(k) + "' lw 2");
   f.preamble.push_back("set linetype cycle 8");
   f.preamble.push_back("set size ratio -1");
   if (!per_agent) {
@@ -148,15 +150,16 @@ Figure path_figure(const PathFigureSpec& spec, const DecimatedBlocks& paths) {
   }
   if (spec.anchors.size()) f.data_blocks.push_back({"anchors", point_rows(spec.anchors, false, false)});
   if (spec.targets.size()) f.data_blocks.push_back({"targets", point_rows(spec.targets, true, false)});
-  const bool show_equilibria = spec.equilibria.size() && spec.targets.size() &&
-                               !spec.equilibria.isApprox(spec.targets, 1e-9);
+  const bool show_equilibria =
+      spec.equilibria.size() && spec.targets.size() && !spec.equilibria.isApprox(spec.targets, 1e-9);
   if (show_equilibria) f.data_blocks.push_back({"equilibria", point_rows(spec.equilibria, true, false)});
   if (spec.final_positions.size()) {
     f.data_blocks.push_back({"final", point_rows(spec.final_positions, true, false)});
     if (spec.target_outline.size() && closed_shapes)
       f.data_blocks.push_back({"final_shape", point_rows(spec.final_positions, false, true)});
   }
-  if (spec.target_outline.size()) f.data_blocks.push_back({"outline", point_rows(spec.target_outline, false, closed_shapes)});
+  if (spec.target_outline.size())
+    f.data_blocks.push_back({"outline", point_rows(spec.target_outline, false, closed_shapes)});
 
   const std::string file = quoted(spec.data_file);
   auto projection = [&](int a, int b) {
@@ -165,35 +168,42 @@ Figure path_figure(const PathFigureSpec& spec, const DecimatedBlocks& paths) {
     if (paths.empty()) {
       parts.push_back("NaN notitle");  // nothing recorded: empty axes, not an error
     } else if (per_agent) {
-      parts.push_back("for [k=0:" + std::to_string(m - 1) + "] " + file + " using " + A + ":(" + ag + "==k ? $" + B +
-                      " : NaN) with lines lw 2 lt (k+1) title sprintf('agent %d', k)");
+      parts.push_back("for [k=0:" + std::to_string(m - 1) + "] " + file + " using " + A + ":(" + ag +
+                      "==k ? $" + B + " : NaN) with lines lw 2 lt (k+1) title sprintf('agent %d', k)");
     } else {
-      parts.push_back(file + " using " + A + ":" + B + ":" + colour_using + " with lines lw 1 " + colour_spec +
-                      " title 'paths (" + std::to_string(m) + " agents)'");
+      parts.push_back(file + " using " + A + ":" + B + ":" + colour_using + " with lines lw 1 " +
+                      colour_spec + " title 'paths (" + std::to_string(m) + " agents)'");
     }
     if (!paths.empty() && spec.with_estimates)
       parts.push_back(file + " using " + std::to_string(n + a + 1) + ":" + std::to_string(n + b + 1) + ":" +
-                      colour_using + " with points pt 7 ps 0.3 " + colour_spec + " title 'estimates (anchor frame)'");
+                      colour_using + " with points pt 7 ps 0.3 " + colour_spec +
+                      " title 'estimates (anchor frame)'");
     if (!paths.empty())
-      parts.push_back(file + " every ::0::0 using " + A + ":" + B + ":" + colour_using + " with points pt 4 ps " +
-                      (per_agent ? "1.6" : "0.7") + " lw 2 " + colour_spec + " title 'start'");
+      parts.push_back(file + " every ::0::0 using " + A + ":" + B + ":" + colour_using +
+                      " with points pt 4 ps " + (per_agent ? "1.6" : "0.7") + " lw 2 " + colour_spec +
+                      " title 'start'");
     if (spec.target_outline.size())
       parts.push_back(std::string("$outline using ") + A + ":" + B + " with " +
                       (closed_shapes ? "linespoints dt 2 lw 1.5" : "points") +
                       " pt 6 ps 1.4 lc rgb '#555555' title 'target formation (fitted to the end)'");
     if (spec.final_positions.size() && spec.target_outline.size() && closed_shapes)
-      parts.push_back("$final_shape using " + A + ":" + B + " with lines lw 1.5 lc rgb 'black' title 'final shape'");
+      parts.push_back("$final_shape using " + A + ":" + B +
+                      " with lines lw 1.5 lc rgb 'black' title 'final shape'");
     if (spec.final_positions.size())
-      parts.push_back("$final using " + A + ":" + B + ":(" + "$" + std::to_string(n + 1) + (per_agent ? "+1" : "") +
-                      ") with points pt 7 ps " + (per_agent ? "1.2" : "0.5") + " " + colour_spec + " title 'end'");
+      parts.push_back("$final using " + A + ":" + B + ":(" + "$" + std::to_string(n + 1) +
+                      (per_agent ? "+1" : "") + ") with points pt 7 ps " + (per_agent ? "1.2" : "0.5") + " " +
+                      colour_spec + " title 'end'");
     if (spec.anchors.size())
-      parts.push_back("$anchors using " + A + ":" + B + " with points pt 9 ps 2 lc rgb 'black' title 'anchors'");
+      parts.push_back("$anchors using " + A + ":" + B +
+                      " with points pt 9 ps 2 lc rgb 'black' title 'anchors'");
     if (spec.targets.size())
-      parts.push_back("$targets using " + A + ":" + B + ":(" + "$" + std::to_string(n + 1) + (per_agent ? "+1" : "") +
-                      ") with points pt 2 ps 2 lw 2 " + colour_spec + " title 'targets x_eq'");
+      parts.push_back("$targets using " + A + ":" + B + ":(" + "$" + std::to_string(n + 1) +
+                      (per_agent ? "+1" : "") + ") with points pt 2 ps 2 lw 2 " + colour_spec +
+                      " title 'targets x_eq'");
     if (show_equilibria)
-      parts.push_back("$equilibria using " + A + ":" + B + ":(" + "$" + std::to_string(n + 1) + (per_agent ? "+1" : "") +
-                      ") with points pt 6 ps 2 lw 2 " + colour_spec + " title 'predicted equilibria x*'");
+      parts.push_back("$equilibria using " + A + ":" + B + ":(" + "$" + std::to_string(n + 1) +
+                      (per_agent ? "+1" : "") + ") with points pt 6 ps 2 lw 2 " + colour_spec +
+                      " title 'predicted equilibria x*'");
     std::string plot = "plot ";
     for (std::size_t i = 0; i < parts.size(); ++i) plot += (i ? ", \\\n       " : "") + parts[i];
 
@@ -217,8 +227,8 @@ Figure path_figure(const PathFigureSpec& spec, const DecimatedBlocks& paths) {
     const std::string xl = n <= 3 ? names[a] : "x" + std::to_string(a + 1);
     const std::string yl = n <= 3 ? names[b] : "x" + std::to_string(b + 1);
     std::vector<std::string> lines{"set xlabel '" + xl + "' noenhanced", "set ylabel '" + yl + "' noenhanced",
-                                   "set format x " + format(bx), "set format y " + format(by),
-                                   "set xrange " + bx.range(), "set yrange " + by.range()};
+                                   "set format x " + format(bx),         "set format y " + format(by),
+                                   "set xrange " + bx.range(),           "set yrange " + by.range()};
     // Wide labels on a narrow equal-scale axis: at most four ticks, slanted.
     if (format(bx) != "'%.3g'" && bx.lo < bx.hi)
       lines.push_back("set xtics " + num(nice_step((bx.hi - bx.lo) / 3)) + " rotate by -30");
@@ -251,7 +261,8 @@ Figure path_figure(const PathFigureSpec& spec, const DecimatedBlocks& paths) {
 }
 
 Figure value_figure(const std::string& name, const std::string& title, const std::string& ylabel,
-                    const std::string& data_file, const std::string& series_title, const DecimatedBlocks& values) {
+                    const std::string& data_file, const std::string& series_title,
+                    const DecimatedBlocks& values) {
   Figure f;
   f.name = name;
   f.title = title;
@@ -260,13 +271,16 @@ Figure value_figure(const std::string& name, const std::string& title, const std
   f.csv_data = false;
   const int m = values.blocks();
   const std::string file = quoted(data_file);
-  for (int k = 0; k < 8; ++k) f.preamble.push_back("set linetype " + std::to_string(k + 1) + " lc rgb '" + colour(k) + "' lw 2");
+  for (int k = 0; k < 8; ++k)
+    f.preamble.push_back("set linetype " + std::to_string(k + 1) + " lc rgb '" + colour(k) + "' lw 2");
   f.preamble.push_back("set linetype cycle 8");
   f.preamble.push_back("set format x '%g'");
   Bounds bt;
   bt.add(values.min(0)), bt.add(values.max(0));
-  if (bt.lo < bt.hi) f.preamble.push_back("set xrange [" + num(bt.lo) + ":" + num(bt.hi) + "]");
-  else f.preamble.push_back("set xrange " + bt.range());
+  if (bt.lo < bt.hi)
+    f.preamble.push_back("set xrange [" + num(bt.lo) + ":" + num(bt.hi) + "]");
+  else
+    f.preamble.push_back("set xrange " + bt.range());
   const double lo_pos = values.min_positive(1), hi = values.max(1);
   if (std::isfinite(lo_pos)) {
     // Log scale over the positive values (zeros, e.g. an exact start, are left out).
@@ -297,8 +311,8 @@ Figure value_figure(const std::string& name, const std::string& title, const std
   f.commands.push_back(plot);
   return f;
 }
-Figure trajectory_figure(const std::string& name, const std::string& title, const std::string& csv, int agents,
-                         bool with_estimates) {
+Figure trajectory_figure(const std::string& name, const std::string& title, const std::string& csv,
+                         int agents, bool with_estimates) {
   Figure f;
   f.name = name;
   f.title = title;
@@ -308,10 +322,11 @@ Figure trajectory_figure(const std::string& name, const std::string& title, cons
   for (int k = 0; k < agents; ++k) {
     const std::string lc = " lc rgb '" + colour(k) + "'";
     const std::string filter = "column('agent')==" + std::to_string(k);
-    f.series.push_back({csv, "(column('x')):(column('y'))", "agent " + std::to_string(k), "lines lw 2" + lc, filter});
+    f.series.push_back(
+        {csv, "(column('x')):(column('y'))", "agent " + std::to_string(k), "lines lw 2" + lc, filter});
     if (with_estimates)
-      f.series.push_back({csv, "(column('est_x')):(column('est_y'))", k == 0 ? "estimates (anchor frame)" : "",
-                          "points pt 7 ps 0.25" + lc, filter});
+      f.series.push_back({csv, "(column('est_x')):(column('est_y'))",
+                          k == 0 ? "estimates (anchor frame)" : "", "points pt 7 ps 0.25" + lc, filter});
     f.series.push_back({csv, "(column('x')):(column('y'))", k == 0 ? "start" : "", "points pt 4 ps 1.5" + lc,
                         filter + " && column('t')==0"});
   }
@@ -327,7 +342,8 @@ void add_error_series(Figure& f, const std::string& csv, const std::string& valu
     return;
   }
   for (int k = 0; k < agents; ++k)
-    f.series.push_back({csv, using_columns, k == 0 ? label : "", style, "column('agent')==" + std::to_string(k)});
+    f.series.push_back(
+        {csv, using_columns, k == 0 ? label : "", style, "column('agent')==" + std::to_string(k)});
 }
 
 Figure error_figure(const std::string& name, const std::string& title, const std::string& csv,

@@ -59,7 +59,8 @@ int run_gnuplot(const std::string& gnuplot, const fs::path& folder, const std::s
     if (out >= 0) ::dup2(out, 1);
     if (err >= 0) ::dup2(err, 2);
     if (::chdir(folder_path) != 0) ::_exit(127);
-    ::execl(gnuplot.c_str(), gnuplot.c_str(), "-e", variables.c_str(), script_name.c_str(), static_cast<char*>(nullptr));
+    ::execl(gnuplot.c_str(), gnuplot.c_str(), "-e", variables.c_str(), script_name.c_str(),
+            static_cast<char*>(nullptr));
     ::_exit(127);
   }
   const int child_slot = io::register_child(pid);
@@ -96,10 +97,11 @@ std::string first_error_line(const std::string& log) {
 }
 
 // Renders in `folder`; on failure sets `error` (one line).
-bool render_images(const Figure& f, const fs::path& folder, const std::string& gnuplot, const FigureFormats& formats,
-                   std::string* error) {
+bool render_images(const Figure& f, const fs::path& folder, const std::string& gnuplot,
+                   const FigureFormats& formats, std::string* error) {
   io::StagedOutput images(folder);
-  const fs::path svg_tmp = images.temporary_path(f.name + ".svg"), png_tmp = images.temporary_path(f.name + ".png");
+  const fs::path svg_tmp = images.temporary_path(f.name + ".svg"),
+                 png_tmp = images.temporary_path(f.name + ".png");
   const fs::path log = images.temporary_path(f.name + ".log");
   const int log_slot = io::register_temporary(log);
   if (formats.svg) images.adopt(f.name + ".svg", svg_tmp);
@@ -112,7 +114,9 @@ bool render_images(const Figure& f, const fs::path& folder, const std::string& g
   fs::remove(log, ec);
   io::unregister_temporary(log_slot);
   if (status != 0 || (formats.svg && !fs::exists(svg_tmp)) || (formats.png && !fs::exists(png_tmp))) {
-    if (error) *error = "gnuplot failed on " + (folder / (f.name + ".gp")).string() + ": " + first_error_line(log_text);
+    if (error)
+      *error =
+          "gnuplot failed on " + (folder / (f.name + ".gp")).string() + ": " + first_error_line(log_text);
     return false;
   }
   try {
@@ -183,7 +187,8 @@ std::vector<std::string> figure_files(const std::string& name, const std::vector
   return files;
 }
 
-Renderer::Renderer(FigureFormats formats) : formats_(formats), gnuplot_(formats.any() ? find_gnuplot() : std::nullopt) {}
+Renderer::Renderer(FigureFormats formats)
+    : formats_(formats), gnuplot_(formats.any() ? find_gnuplot() : std::nullopt) {}
 
 bool Renderer::render(const Figure& f, const fs::path& folder) {
   // Images this call will not (re)draw must not survive from an earlier run.
@@ -205,8 +210,9 @@ bool Renderer::render(const Figure& f, const fs::path& folder) {
     std::lock_guard lock(mutex_);
     not_drawn_.push_back((folder / f.name).string());
     if (!warned_missing_)
-      std::cerr << "warning: gnuplot not found on PATH (install gnuplot-nox): figures not drawn; their data and "
-                   ".gp scripts are written\n";
+      std::cerr
+          << "warning: gnuplot not found on PATH (install gnuplot-nox): figures not drawn; their data and "
+             ".gp scripts are written\n";
     warned_missing_ = true;
     return false;
   }

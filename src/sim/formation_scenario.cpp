@@ -4,8 +4,8 @@
 #include <stdexcept>
 #include <string>
 
-#include "dcoupling/core/random.hpp"
 #include "dcoupling/core/invalid_input.hpp"
+#include "dcoupling/core/random.hpp"
 #include "dcoupling/core/shape_text.hpp"
 
 namespace dcoupling {
@@ -16,7 +16,8 @@ void check_start(const FormationScenario& s) {
   const FormationStart& start = s.start;
   if (start.positions.size() > 0) {
     if (start.positions.rows() != n || start.positions.cols() != m)
-      throw InvalidInput("start.positions", std::to_string(m) + " agents of " + std::to_string(n) + " coordinates",
+      throw InvalidInput("start.positions",
+                         std::to_string(m) + " agents of " + std::to_string(n) + " coordinates",
                          shape_text(start.positions));
     if (!start.positions.allFinite()) throw InvalidInput("start.positions", "finite coordinates");
     return;
@@ -27,7 +28,8 @@ void check_start(const FormationScenario& s) {
     throw InvalidInput("start.rotation", "a " + std::to_string(n) + "x" + std::to_string(n) + " matrix",
                        shape_text(start.rotation));
   if (start.translation.size() > 0 && start.translation.size() != n)
-    throw InvalidInput("start.translation", std::to_string(n) + " coordinates", std::to_string(start.translation.size()));
+    throw InvalidInput("start.translation", std::to_string(n) + " coordinates",
+                       std::to_string(start.translation.size()));
 }
 
 }  // namespace
@@ -50,8 +52,8 @@ FormationProblem prepare_formation(const FormationScenario& s) {
   s.noise.validate();
   if (s.agent_count() < s.dimension())
     throw InvalidInput("formation",
-                       "at least n = " + std::to_string(s.dimension()) + " agents in " + std::to_string(s.dimension()) +
-                           "-D (W needs them to fix a rotation)",
+                       "at least n = " + std::to_string(s.dimension()) + " agents in " +
+                           std::to_string(s.dimension()) + "-D (W needs them to fix a rotation)",
                        std::to_string(s.agent_count()));
   s.model.validate(s.dimension());
   if (s.control.delay < 0 || s.control.period < 0.0 || (s.control.delay > 0 && !s.control.sampled()))
@@ -69,14 +71,15 @@ FormationProblem prepare_formation(const FormationScenario& s) {
   for (std::size_t i = 0; i < s.schedule.size(); ++i) {
     const FormationShape& shape = s.schedule[i];
     if (shape.formation.rows() != s.dimension() || shape.formation.cols() != s.agent_count())
-      throw InvalidInput("formation_schedule", std::vector<std::size_t>{i},
-                         std::to_string(s.agent_count()) + " agents of " + std::to_string(s.dimension()) +
-                             " coordinates",
-                         shape_text(shape.formation));
+      throw InvalidInput(
+          "formation_schedule", std::vector<std::size_t>{i},
+          std::to_string(s.agent_count()) + " agents of " + std::to_string(s.dimension()) + " coordinates",
+          shape_text(shape.formation));
     try {
       phases.push_back({shape.t, law_for(shape.formation)});
     } catch (const std::invalid_argument& e) {
-      throw InvalidInput("formation_schedule", std::vector<std::size_t>{i}, std::string("a valid shape (") + e.what() + ")");
+      throw InvalidInput("formation_schedule", std::vector<std::size_t>{i},
+                         std::string("a valid shape (") + e.what() + ")");
     }
   }
   Law controller = phases.empty() ? law_for(s.formation) : phases.back().controller;

@@ -34,8 +34,9 @@ struct GroupWorkspace {
         headings(2, m) {
     integrator.resize_like(previous);
     rngs.reserve(static_cast<std::size_t>(m));
-    for (int k = 0; k < m; ++k) rngs.emplace_back(seed, std::initializer_list<std::uint64_t>{kFormationNoiseStream,
-                                                                                            static_cast<std::uint64_t>(k)});
+    for (int k = 0; k < m; ++k)
+      rngs.emplace_back(
+          seed, std::initializer_list<std::uint64_t>{kFormationNoiseStream, static_cast<std::uint64_t>(k)});
   }
   Eigen::MatrixXd previous, positions, previous_positions, stage_positions, command, columns;
   Eigen::MatrixXd estimates, recorded_estimates;
@@ -53,12 +54,17 @@ struct GroupWorkspace {
 // evaluation at t.
 class DistanceCoupledDynamics {
  public:
-  DistanceCoupledDynamics(const DistanceCoupledFormation& law, const FormationProblem& problem, GroupWorkspace& ws)
-      : law_(&law), noise_(problem.noise), exact_(problem.exact_fast_path && problem.noise.is_ideal()), ws_(ws) {
+  DistanceCoupledDynamics(const DistanceCoupledFormation& law, const FormationProblem& problem,
+                          GroupWorkspace& ws)
+      : law_(&law),
+        noise_(problem.noise),
+        exact_(problem.exact_fast_path && problem.noise.is_ideal()),
+        ws_(ws) {
     // formation_schedule: every shape's law, and with dropouts its subset estimator, ready
     // before the loop; a switch only moves the pointers.
     laws_.push_back(&law);
-    for (const auto& phase : problem.schedule) laws_.push_back(&std::get<DistanceCoupledFormation>(phase.controller));
+    for (const auto& phase : problem.schedule)
+      laws_.push_back(&std::get<DistanceCoupledFormation>(phase.controller));
     if (noise_.dropout > 0.0) {
       // Dropouts: each agent estimates from the ranges that arrived, or holds (see
       // measured_formation_estimates); before a first estimate it holds x̃_k = x_eq,k (u_k = 0).
@@ -105,7 +111,8 @@ class GradientDynamics {
  public:
   GradientDynamics(const GradientFormation& law, const FormationProblem& problem, GroupWorkspace& ws)
       : law_(&law), noise_(problem.noise), ws_(ws) {
-    for (const auto& phase : problem.schedule) laws_.push_back(&std::get<GradientFormation>(phase.controller));
+    for (const auto& phase : problem.schedule)
+      laws_.push_back(&std::get<GradientFormation>(phase.controller));
   }
   static constexpr bool has_estimates = false;
 
@@ -204,7 +211,9 @@ FormationResult run(Law law, const FormationProblem& problem, const Eigen::Matri
     }
     model.ranging_points(x, ws.positions, ws.headings);
   };
-  auto error = [&](const Eigen::MatrixXd& positions) { return ws.aligner.formation_error_to_reference(positions); };
+  auto error = [&](const Eigen::MatrixXd& positions) {
+    return ws.aligner.formation_error_to_reference(positions);
+  };
   auto emit = [&](double t, const Eigen::MatrixXd& state, const Eigen::MatrixXd& positions,
                   const Eigen::MatrixXd& estimates, double w) {
     if (ws.columns.rows() > 0) {
@@ -305,10 +314,10 @@ void measured_formation_estimates(const DistanceCoupledFormation& formation, con
   }
 }
 
-void measured_formation_estimates(const DistanceCoupledFormation& formation, const RangeSubsetEstimator& subsets,
-                                  const Eigen::MatrixXd& positions, const NoiseModel& noise, Rng* rngs,
-                                  FormationWorkspace& ws, RangeSubsetWorkspace& subset_ws,
-                                  Eigen::MatrixXd& estimates_out) noexcept {
+void measured_formation_estimates(const DistanceCoupledFormation& formation,
+                                  const RangeSubsetEstimator& subsets, const Eigen::MatrixXd& positions,
+                                  const NoiseModel& noise, Rng* rngs, FormationWorkspace& ws,
+                                  RangeSubsetWorkspace& subset_ws, Eigen::MatrixXd& estimates_out) noexcept {
   DCOUPLING_CHECK_ARGUMENT_SHAPE(positions, formation.dimension(), formation.agent_count());
   DCOUPLING_CHECK_ARGUMENT_SHAPE(estimates_out, formation.dimension(), formation.agent_count());
   DCOUPLING_CHECK_ARGUMENT_SIZE(subsets.anchor_count(), formation.agent_count());
@@ -325,7 +334,8 @@ void measured_formation_estimates(const DistanceCoupledFormation& formation, con
 }
 
 FormationResult simulate_formation(const FormationProblem& problem, const Eigen::MatrixXd& start,
-                                   const SimulationOptions& options, std::uint64_t seed, FormationObserver* observer) {
+                                   const SimulationOptions& options, std::uint64_t seed,
+                                   FormationObserver* observer) {
   options.validate();
   problem.noise.validate();
   problem.control.validate_for(options.dt);
@@ -341,10 +351,12 @@ FormationResult simulate_formation(const FormationProblem& problem, const Eigen:
     const auto& shape = problem.target_in_force(static_cast<int>(i));
     if (phase.controller.index() != problem.controller.index() || shape.rows() != n || shape.cols() != m)
       throw std::invalid_argument(key + ": expected the law of the scenario and " + std::to_string(m) +
-                                  " agents of " + std::to_string(n) + " coordinates, got " + shape_text(shape));
+                                  " agents of " + std::to_string(n) + " coordinates, got " +
+                                  shape_text(shape));
     if (i == 0 ? phase.t != 0.0 : !(phase.t > problem.schedule[i - 1].t) || !std::isfinite(phase.t))
-      throw std::invalid_argument(key + ".t: expected " + (i == 0 ? std::string("0") : "a time after the previous") +
-                                  ", got " + std::to_string(phase.t));
+      throw std::invalid_argument(key + ".t: expected " +
+                                  (i == 0 ? std::string("0") : "a time after the previous") + ", got " +
+                                  std::to_string(phase.t));
   }
 
   const AgentModel& model = problem.model;
@@ -352,17 +364,20 @@ FormationResult simulate_formation(const FormationProblem& problem, const Eigen:
   if (problem.start_headings.size() != 0 && problem.start_headings.size() != m)
     throw std::invalid_argument("start.heading: expected " + std::to_string(m) + " headings, got " +
                                 std::to_string(problem.start_headings.size()));
-  if (!problem.start_headings.allFinite()) throw std::invalid_argument("start.heading: expected finite headings");
+  if (!problem.start_headings.allFinite())
+    throw std::invalid_argument("start.heading: expected finite headings");
   Eigen::MatrixXd state(model.state_size(n), m);
   for (int k = 0; k < m; ++k)
-    state.col(k) = model.initial_state(start.col(k), problem.start_headings.size() ? problem.start_headings[k] : 0.0);
+    state.col(k) =
+        model.initial_state(start.col(k), problem.start_headings.size() ? problem.start_headings[k] : 0.0);
 
   GroupWorkspace ws(n, m, model.state_size(n), model.state_column_count(n), seed, problem.control.delay);
   FormationResult result = std::visit(
       [&](const auto& law) {
         using Law = std::decay_t<decltype(law)>;
         // With a schedule the first shape's law starts.
-        const Law& first = problem.schedule.empty() ? law : std::get<Law>(problem.schedule.front().controller);
+        const Law& first =
+            problem.schedule.empty() ? law : std::get<Law>(problem.schedule.front().controller);
         if constexpr (std::is_same_v<Law, DistanceCoupledFormation>)
           return run(DistanceCoupledDynamics(first, problem, ws), problem, state, options, ws, observer);
         else

@@ -18,8 +18,8 @@ PreparedHoming prepare_homing(const HomingScenario& scenario) {
   scenario.model.validate(scenario.dimension());
   if (scenario.headings.size() > 0 && scenario.headings.size() != scenario.starts.cols())
     throw InvalidInput("agents", "one heading per agent",
-                       std::to_string(scenario.headings.size()) + " for " + std::to_string(scenario.starts.cols()) +
-                           " agents");
+                       std::to_string(scenario.headings.size()) + " for " +
+                           std::to_string(scenario.starts.cols()) + " agents");
   Eigen::MatrixXd true_anchors = scenario.world_T_anchor.apply(scenario.believed_anchors);
   if (scenario.control.delay < 0 || scenario.control.period < 0.0 ||
       (scenario.control.delay > 0 && !scenario.control.sampled()))
@@ -29,7 +29,8 @@ PreparedHoming prepare_homing(const HomingScenario& scenario) {
   std::vector<HomingAgent> agents;
   for (Eigen::Index k = 0; k < scenario.starts.cols(); ++k) {
     const Eigen::VectorXd target = scenario.targets.col(k);
-    agents.push_back({scenario.starts.col(k), target, predicted_equilibrium(prediction, scenario.world_T_anchor, target),
+    agents.push_back({scenario.starts.col(k), target,
+                      predicted_equilibrium(prediction, scenario.world_T_anchor, target),
                       scenario.headings.size() > 0 ? scenario.headings[k] : 0.0});
     if (static_cast<std::size_t>(k) < scenario.waypoints.size() && !scenario.waypoints[k].empty()) {
       // The loop does not depend on the target (C T^T); each waypoint has its own equilibrium.

@@ -45,8 +45,9 @@ void check_sizes(const HomingProblem& problem, const std::vector<HomingAgent>& a
   for (std::size_t k = 0; k < agents.size(); ++k) {
     const auto& a = agents[k];
     if (a.start.size() != n || a.target.size() != n || a.equilibrium.size() != n)
-      throw std::invalid_argument("agents[" + std::to_string(k) + "]: expected start, target and equilibrium of " +
-                                  std::to_string(n) + " coordinates");
+      throw std::invalid_argument("agents[" + std::to_string(k) +
+                                  "]: expected start, target and equilibrium of " + std::to_string(n) +
+                                  " coordinates");
     if (!std::isfinite(a.heading))
       throw std::invalid_argument("agents[" + std::to_string(k) + "]: expected a finite heading");
     for (std::size_t w = 0; w < a.waypoints.size(); ++w) {
@@ -56,8 +57,9 @@ void check_sizes(const HomingProblem& problem, const std::vector<HomingAgent>& a
         throw std::invalid_argument(key + ": expected a target and equilibrium of " + std::to_string(n) +
                                     " coordinates");
       if (w == 0 ? wp.t != 0.0 : !(wp.t > a.waypoints[w - 1].t) || !std::isfinite(wp.t))
-        throw std::invalid_argument(key + ".t: expected " + (w == 0 ? std::string("0") : "a time after the previous") +
-                                    ", got " + std::to_string(wp.t));
+        throw std::invalid_argument(key + ".t: expected " +
+                                    (w == 0 ? std::string("0") : "a time after the previous") + ", got " +
+                                    std::to_string(wp.t));
     }
   }
 }
@@ -80,9 +82,18 @@ HomingResult simulate_homing(const HomingProblem& problem, const std::vector<Hom
   HomingResult result;
   result.agents.resize(agents.size());
   for (std::size_t k = 0; k < agents.size(); ++k) {
-    AgentWorkspace ws{model.initial_state(agents[k].start, agents[k].heading), {}, Eigen::VectorXd(p),
-                      Eigen::VectorXd(n), Eigen::VectorXd(n), Eigen::VectorXd(n), Eigen::VectorXd(n),
-                      Eigen::VectorXd(columns), {}, {}, Rng(seed, {k}), true};
+    AgentWorkspace ws{model.initial_state(agents[k].start, agents[k].heading),
+                      {},
+                      Eigen::VectorXd(p),
+                      Eigen::VectorXd(n),
+                      Eigen::VectorXd(n),
+                      Eigen::VectorXd(n),
+                      Eigen::VectorXd(n),
+                      Eigen::VectorXd(columns),
+                      {},
+                      {},
+                      Rng(seed, {k}),
+                      true};
     ws.target = &agents[k].target;
     ws.equilibrium = &agents[k].equilibrium;
     if (!agents[k].waypoints.empty()) {
@@ -129,9 +140,10 @@ HomingResult simulate_homing(const HomingProblem& problem, const std::vector<Hom
   if (problem.noise.dropout > 0.0) subsets.emplace(problem.estimator);
   auto sample_estimate = [&](AgentWorkspace& ws, const Eigen::VectorXd& point) {
     if (subsets) {
-      const Eigen::Index lost =
-          measure_distances(problem.true_anchors, point, problem.noise, ws.rng, ws.distances, ws.subset.missing.data());
-      subsets->estimate(ws.distances, std::span<const int>(ws.subset.missing.data(), static_cast<std::size_t>(lost)),
+      const Eigen::Index lost = measure_distances(problem.true_anchors, point, problem.noise, ws.rng,
+                                                  ws.distances, ws.subset.missing.data());
+      subsets->estimate(ws.distances,
+                        std::span<const int>(ws.subset.missing.data(), static_cast<std::size_t>(lost)),
                         ws.subset, ws.estimate);
       return;
     }

@@ -13,7 +13,8 @@ void NoiseModel::validate() const {
     throw InvalidInput("noise", "a dropout probability in [0, 1)", std::to_string(dropout));
   if (!(outlier_probability >= 0.0 && outlier_probability <= 1.0))
     throw InvalidInput("noise", "an outlier probability in [0, 1]", std::to_string(outlier_probability));
-  if (!(std::isfinite(outlier_low) && std::isfinite(outlier_high) && 0.0 <= outlier_low && outlier_low <= outlier_high))
+  if (!(std::isfinite(outlier_low) && std::isfinite(outlier_high) && 0.0 <= outlier_low &&
+        outlier_low <= outlier_high))
     throw InvalidInput("noise", "outlier magnitudes 0 <= lo <= hi",
                        "[" + std::to_string(outlier_low) + ", " + std::to_string(outlier_high) + "]");
 }

@@ -36,8 +36,10 @@ void SimulationOptions::validate() const {
     throw InvalidInput("simulation.duration", "at least one step (>= dt = " + show(dt) + ")", show(duration));
   if (!std::isfinite(converged_below) || converged_below < 0.0)
     throw InvalidInput("simulation.converged_below", "a finite number >= 0", show(converged_below));
-  if (!(diverged_above > 0.0)) throw InvalidInput("simulation.diverged_above", "a number > 0", show(diverged_above));
-  if (record_every < 1) throw InvalidInput("simulation.record_every", "an integer >= 1", std::to_string(record_every));
+  if (!(diverged_above > 0.0))
+    throw InvalidInput("simulation.diverged_above", "a number > 0", show(diverged_above));
+  if (record_every < 1)
+    throw InvalidInput("simulation.record_every", "an integer >= 1", std::to_string(record_every));
   if (duration / dt > static_cast<double>(max_steps))
     throw InvalidInput("simulation.duration", "at most " + std::to_string(max_steps) + " steps of dt",
                        show(duration / dt));

@@ -8,8 +8,8 @@
 #include "dcoupling/analysis/formation_linearization.hpp"
 #include "dcoupling/analysis/homing_prediction.hpp"
 #include "dcoupling/analysis/sampled_loop.hpp"
-#include "dcoupling/studies/parallel.hpp"
 #include "dcoupling/core/random.hpp"
+#include "dcoupling/studies/parallel.hpp"
 
 namespace dcoupling {
 
@@ -17,9 +17,11 @@ std::vector<double> inclusive_range(double from, double to, double step) {
   if (!std::isfinite(from) || !std::isfinite(to) || !std::isfinite(step))
     throw std::invalid_argument("range: expected finite FROM:TO:STEP");
   if (step == 0.0 || (to - from) / step < -1e-9)
-    throw std::invalid_argument("range: expected a STEP that goes from FROM towards TO, got step " + std::to_string(step));
+    throw std::invalid_argument("range: expected a STEP that goes from FROM towards TO, got step " +
+                                std::to_string(step));
   const double count = std::floor((to - from) / step + 1e-9) + 1;
-  if (count > 1e6) throw std::invalid_argument("range: expected at most 1e6 values, got " + std::to_string(count));
+  if (count > 1e6)
+    throw std::invalid_argument("range: expected at most 1e6 values, got " + std::to_string(count));
   std::vector<double> values;
   for (long i = 0; i < static_cast<long>(count); ++i) values.push_back(from + static_cast<double>(i) * step);
   return values;
@@ -35,13 +37,15 @@ std::vector<SweepAxis> sweep_axes(const SweepSpec& spec) {
   }
   if (!spec.perturbations.empty()) axes.push_back({SweepAxis::Kind::perturbation, 0});
   if (axes.size() > 2)
-    throw std::invalid_argument("sweep: expected at most two axes (rotations, perturbations and keys together), got " +
-                                std::to_string(axes.size()));
+    throw std::invalid_argument(
+        "sweep: expected at most two axes (rotations, perturbations and keys together), got " +
+        std::to_string(axes.size()));
   return axes;
 }
 
 std::vector<SweepCell> sweep_grid(const SweepSpec& spec, const PredictionFunction& predicted) {
-  if (spec.trials < 1) throw std::invalid_argument("trials: expected at least 1, got " + std::to_string(spec.trials));
+  if (spec.trials < 1)
+    throw std::invalid_argument("trials: expected at least 1, got " + std::to_string(spec.trials));
   const std::vector<SweepAxis> axes = sweep_axes(spec);
   auto size_of = [&](const SweepAxis& a) {
     switch (a.kind) {
@@ -56,8 +60,12 @@ std::vector<SweepCell> sweep_grid(const SweepSpec& spec, const PredictionFunctio
     const int index = static_cast<int>(i);
     switch (a.kind) {
       case SweepAxis::Kind::rotation: p.rotation_index = index, p.rotation_deg = spec.rotations_deg[i]; break;
-      case SweepAxis::Kind::perturbation: p.perturbation_index = index, p.perturbation = spec.perturbations[i]; break;
-      case SweepAxis::Kind::key: p.key_index[a.key] = index, p.key_value[a.key] = spec.keys[a.key].values[i]; break;
+      case SweepAxis::Kind::perturbation:
+        p.perturbation_index = index, p.perturbation = spec.perturbations[i];
+        break;
+      case SweepAxis::Kind::key:
+        p.key_index[a.key] = index, p.key_value[a.key] = spec.keys[a.key].values[i];
+        break;
     }
   };
   const std::size_t rows = axes.empty() ? 1 : size_of(axes[0]);
@@ -79,10 +87,12 @@ std::vector<SweepCell> sweep_grid(const SweepSpec& spec, const PredictionFunctio
 }
 
 std::uint64_t sweep_trial_seed(std::uint64_t seed, const SweepPoint& p, std::uint64_t trial) {
-  return derive_seed(seed, {static_cast<std::uint64_t>(p.rotation_index), static_cast<std::uint64_t>(p.perturbation_index), trial});
+  return derive_seed(seed, {static_cast<std::uint64_t>(p.rotation_index),
+                            static_cast<std::uint64_t>(p.perturbation_index), trial});
 }
 
-std::vector<SweepCell> run_sweep(const SweepSpec& spec, const TrialFunction& trial, const PredictionFunction& predicted,
+std::vector<SweepCell> run_sweep(const SweepSpec& spec, const TrialFunction& trial,
+                                 const PredictionFunction& predicted,
                                  const std::function<void(std::size_t, std::size_t)>& progress) {
   std::vector<SweepCell> cells = sweep_grid(spec, predicted);
   const std::size_t total = cells.size() * static_cast<std::size_t>(spec.trials);
@@ -112,7 +122,8 @@ std::vector<SweepCell> run_sweep(const SweepSpec& spec, const TrialFunction& tri
 Eigen::MatrixXd sweep_rotation_matrix(int n, double degrees) {
   if (n == 2) return rotation_2d(degrees);
   if (n == 3) return rotation_3d(Eigen::Vector3d::UnitZ(), degrees);
-  throw std::invalid_argument("rotation sweep: defined for 2-D and 3-D scenarios, got " + std::to_string(n) + "-D");
+  throw std::invalid_argument("rotation sweep: defined for 2-D and 3-D scenarios, got " + std::to_string(n) +
+                              "-D");
 }
 
 AffineTransform with_rotation(const AffineTransform& transform, double degrees) {
@@ -129,11 +140,12 @@ HomingScenario rotated(const HomingScenario& scenario, const SweepPoint& point, 
 }
 }  // namespace
 
-RunStatus homing_trial(const HomingScenario& scenario, const SimulationOptions& options, const SweepPoint& point,
-                       bool keep_rotation, std::uint64_t trial_seed) {
+RunStatus homing_trial(const HomingScenario& scenario, const SimulationOptions& options,
+                       const SweepPoint& point, bool keep_rotation, std::uint64_t trial_seed) {
   HomingScenario s = rotated(scenario, point, keep_rotation);
   Rng rng(trial_seed, {0});
-  for (Eigen::Index k = 0; k < s.starts.size(); ++k) s.starts(k) += rng.uniform(-point.perturbation, point.perturbation);
+  for (Eigen::Index k = 0; k < s.starts.size(); ++k)
+    s.starts(k) += rng.uniform(-point.perturbation, point.perturbation);
   const PreparedHoming prepared = prepare_homing(s);
   return simulate_homing(prepared.problem, prepared.agents, options, derive_seed(trial_seed, {1})).status;
 }
@@ -144,7 +156,8 @@ Verdict homing_sweep_prediction(const HomingScenario& scenario, const SweepPoint
   const Eigen::MatrixXd position_loop = s.gain * s.world_T_anchor.linear.transpose();
   const int n = static_cast<int>(position_loop.rows());
   // Sampled-data control: the lifted loop at (T, d) decides, as in summary.json.
-  if (s.control.sampled()) return SampledLoop(position_loop, s.model, n).evaluate(s.control.period, s.control.delay).verdict;
+  if (s.control.sampled())
+    return SampledLoop(position_loop, s.model, n).evaluate(s.control.period, s.control.delay).verdict;
   return classify_stability(s.model.closed_loop_matrix(position_loop, n)).verdict;
 }
 
@@ -175,7 +188,8 @@ Verdict formation_sweep_prediction(const FormationProblem& problem, const Format
                                        ? Eigen::MatrixXd::Identity(n, n)
                                        : formation_trial_rotation(scenario, point, sweep_rotation);
   if (linearization_affordable(problem.dimension(), problem.agent_count())) {
-    const FormationLinearization l = linearize_formation(problem.controller, rotation * problem.target(), problem.model);
+    const FormationLinearization l =
+        linearize_formation(problem.controller, rotation * problem.target(), problem.model);
     if (!problem.control.sampled()) return l.verdict;
     return SampledLoop(l.jacobian, problem.model, n, l.rigid_modes)
         .evaluate(problem.control.period, problem.control.delay)

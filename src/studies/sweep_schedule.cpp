@@ -13,21 +13,22 @@ SweepLayout::SweepLayout(std::vector<SweepCell> cells, int trials, const std::ve
     : cells_(std::move(cells)), trials_(trials) {
   if (trials_ < 1) throw std::invalid_argument("trials: expected at least 1, got " + std::to_string(trials_));
   if (!done.empty() && done.size() != cells_.size())
-    throw std::invalid_argument("sweep layout: expected " + std::to_string(cells_.size()) + " done flags, got " +
-                                std::to_string(done.size()));
+    throw std::invalid_argument("sweep layout: expected " + std::to_string(cells_.size()) +
+                                " done flags, got " + std::to_string(done.size()));
   for (std::size_t c = 0; c < cells_.size(); ++c)
     if (done.empty() || !done[c]) pending_.push_back(c);
 }
 
-void run_trial_range(const SweepLayout& layout, std::uint64_t seed, const TrialFunction& trial, TrialRange range,
-                     std::span<TrialOutcome> outcomes) {
+void run_trial_range(const SweepLayout& layout, std::uint64_t seed, const TrialFunction& trial,
+                     TrialRange range, std::span<TrialOutcome> outcomes) {
   if (range.end > layout.tasks() || range.begin > range.end || outcomes.size() != range.size())
     throw std::invalid_argument("trial range: expected a range within the " + std::to_string(layout.tasks()) +
                                 " pending trials, got [" + std::to_string(range.begin) + ", " +
                                 std::to_string(range.end) + ")");
   for (std::size_t task = range.begin; task < range.end; ++task) {
     const SweepPoint& p = layout.cells()[layout.cell_of(task)].point;
-    outcomes[task - range.begin] = static_cast<TrialOutcome>(trial(p, sweep_trial_seed(seed, p, layout.trial_of(task))));
+    outcomes[task - range.begin] =
+        static_cast<TrialOutcome>(trial(p, sweep_trial_seed(seed, p, layout.trial_of(task))));
   }
 }
 
@@ -55,8 +56,8 @@ std::optional<TrialRange> SweepScheduler::next() {
   // Guided self-scheduling: an eighth of each worker's share of what is left, at most one
   // grid point's trials (one slow point then never holds a worker for long), at least one.
   const std::size_t left = total - next_;
-  const std::size_t size =
-      std::clamp<std::size_t>((left + 8 * workers_ - 1) / (8 * workers_), 1, static_cast<std::size_t>(layout_.trials()));
+  const std::size_t size = std::clamp<std::size_t>((left + 8 * workers_ - 1) / (8 * workers_), 1,
+                                                   static_cast<std::size_t>(layout_.trials()));
   const TrialRange range{next_, next_ + std::min(size, left)};
   next_ = range.end;
   return range;
@@ -73,7 +74,9 @@ void SweepScheduler::record(TrialRange range, std::span<const TrialOutcome> outc
       case RunStatus::converged: ++cell.converged; break;
       case RunStatus::diverged: ++cell.diverged; break;
       case RunStatus::max_time: ++cell.undecided; break;
-      default: throw std::invalid_argument("sweep scheduler: unknown trial outcome " + std::to_string(outcomes[task - range.begin]));
+      default:
+        throw std::invalid_argument("sweep scheduler: unknown trial outcome " +
+                                    std::to_string(outcomes[task - range.begin]));
     }
     if (--missing_[c] == 0 && on_cell_done_) on_cell_done_(c, cell);
   }
@@ -138,10 +141,10 @@ void run_range_workers(const SweepLayout& layout, std::uint64_t seed, const Tria
   if (error) std::rethrow_exception(error);
 }
 
-std::vector<SweepCell> run_scheduled_sweep(const SweepSpec& spec, std::vector<SweepCell> cells,
-                                           const std::vector<bool>& done, const TrialFunction& trial,
-                                           const std::function<void(std::size_t, const SweepCell&)>& on_cell_done,
-                                           const std::function<void(std::size_t, std::size_t)>& progress) {
+std::vector<SweepCell> run_scheduled_sweep(
+    const SweepSpec& spec, std::vector<SweepCell> cells, const std::vector<bool>& done,
+    const TrialFunction& trial, const std::function<void(std::size_t, const SweepCell&)>& on_cell_done,
+    const std::function<void(std::size_t, std::size_t)>& progress) {
   const SweepLayout layout(std::move(cells), spec.trials, done);
   SweepScheduler scheduler(layout, spec.threads, on_cell_done, progress);
   run_range_workers(layout, spec.seed, trial, spec.threads,

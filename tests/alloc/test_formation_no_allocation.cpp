@@ -36,7 +36,8 @@ Eigen::MatrixXd random_matrix(Rng& rng, int rows, int cols, double scale = 1.0) 
 }
 
 #define SKIP_WITHOUT_COUNTER() \
-  if (!DCOUPLING_COUNT_MALLOC) GTEST_SKIP() << "malloc cannot be counted in this build (sanitizer or not glibc)"
+  if (!DCOUPLING_COUNT_MALLOC) \
+  GTEST_SKIP() << "malloc cannot be counted in this build (sanitizer or not glibc)"
 
 // Records the allocation count at every sample, into storage reserved up front.
 class AllocationProbe : public FormationObserver {
@@ -199,8 +200,9 @@ TEST(FormationNoAllocation, RangeFaultsAllocateNothingPerStep) {
   noise.outlier_high = 2.0;
   for (Integrator integrator : {Integrator::euler, Integrator::rk4})
     for (int agents : {12, 6}) {
-      EXPECT_EQ(formation_run_allocations(FormationLaw::distance_coupled, noise, true, integrator, 1.0, agents),
-                formation_run_allocations(FormationLaw::distance_coupled, noise, true, integrator, 0.5, agents))
+      EXPECT_EQ(
+          formation_run_allocations(FormationLaw::distance_coupled, noise, true, integrator, 1.0, agents),
+          formation_run_allocations(FormationLaw::distance_coupled, noise, true, integrator, 0.5, agents))
           << agents << " agents " << to_string(integrator);
       EXPECT_EQ(formation_run_allocations(FormationLaw::gradient, noise, true, integrator, 1.0, agents),
                 formation_run_allocations(FormationLaw::gradient, noise, true, integrator, 0.5, agents))
@@ -211,7 +213,8 @@ TEST(FormationNoAllocation, RangeFaultsAllocateNothingPerStep) {
 TEST(FormationNoAllocation, RunsDoAllocateAtSetUp) {
   SKIP_WITHOUT_COUNTER();  // the N-vs-2N comparisons above are not vacuous
   EXPECT_GT(formation_run_allocations(FormationLaw::distance_coupled, NoiseModel::uniform(0.1), false,
-                                      Integrator::euler, 0.1), 0);
+                                      Integrator::euler, 0.1),
+            0);
 }
 
 // Every agent model's step loop (ranging points, model derivative, limits, state columns)
@@ -286,7 +289,8 @@ TEST(FormationNoAllocation, SampledStepLoopEveryAgentModelBothLaws) {
         ASSERT_EQ(probe.counts.size(), 51u);
         for (std::size_t i = 1; i + 1 < probe.counts.size(); ++i)
           ASSERT_EQ(probe.counts[i] - probe.counts[i - 1], 0)
-              << "step " << i << " " << to_string(model.dynamics) << " " << to_string(law) << (noisy ? " noisy" : "");
+              << "step " << i << " " << to_string(model.dynamics) << " " << to_string(law)
+              << (noisy ? " noisy" : "");
       }
 }
 
@@ -315,7 +319,8 @@ TEST(FormationNoAllocation, ScheduleSwitchAllocatesNothing) {
         o.duration = 0.5;
         o.converged_below = 0.0;
         AllocationProbe probe(100);
-        const FormationResult r = simulate_formation(prepare_formation(s), formation_start(s, 1), o, 1, &probe);
+        const FormationResult r =
+            simulate_formation(prepare_formation(s), formation_start(s, 1), o, 1, &probe);
         ASSERT_EQ(r.shape, 1);
         ASSERT_EQ(probe.counts.size(), 51u);
         for (std::size_t i = 1; i + 1 < probe.counts.size(); ++i)

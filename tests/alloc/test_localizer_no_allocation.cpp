@@ -61,7 +61,8 @@ TEST(NoAllocation, LocalizerEpochsAfterTheSubsetIsCached) {
   LocalizerOptions free3d;  // the eighth anchor is high, so 3-D is observable
   free3d.refine = true;
   for (const LocalizerOptions& options : {planar, refined, free3d})
-    EXPECT_EQ(allocations_for(options, 1000), 0u) << "refine " << options.refine << " dimension " << options.dimension;
+    EXPECT_EQ(allocations_for(options, 1000), 0u)
+        << "refine " << options.refine << " dimension " << options.dimension;
 }
 
 TEST(NoAllocation, LocalizerCacheMissAllocatesSoTheCounterIsLive) {

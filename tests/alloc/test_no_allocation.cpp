@@ -30,7 +30,9 @@ std::size_t homing_allocations(double duration, Integrator integrator, NoiseMode
   if (waypoints)
     s.waypoints = {{{0.0, Eigen::Vector2d(0, 0), {}}, {0.3, Eigen::Vector2d(1, 2), {}}},
                    {},
-                   {{0.0, Eigen::Vector2d(1, 0), {}}, {0.25, Eigen::Vector2d(-1, 0), {}}, {0.6, Eigen::Vector2d(2, 2), {}}}};
+                   {{0.0, Eigen::Vector2d(1, 0), {}},
+                    {0.25, Eigen::Vector2d(-1, 0), {}},
+                    {0.6, Eigen::Vector2d(2, 2), {}}}};
   const PreparedHoming prepared = prepare_homing(s);
   SimulationOptions o;
   o.integrator = integrator;
@@ -125,7 +127,8 @@ TEST(NoAllocation, HomingStepLoopEveryAgentModel) {
   for (const AgentModel& model : models)
     for (Integrator integrator : {Integrator::euler, Integrator::rk4})
       for (NoiseModel noise : {NoiseModel::exact(), NoiseModel::uniform(0.1)})
-        EXPECT_EQ(homing_allocations(2.0, integrator, noise, model), homing_allocations(1.0, integrator, noise, model))
+        EXPECT_EQ(homing_allocations(2.0, integrator, noise, model),
+                  homing_allocations(1.0, integrator, noise, model))
             << to_string(model.dynamics) << " " << to_string(integrator) << " " << noise.name();
 }
 
@@ -183,6 +186,7 @@ TEST(NoAllocation, HomingWaypointSwitchesAllocateNothing) {
   faults.dropout = 0.3;
   for (Integrator integrator : {Integrator::euler, Integrator::rk4})
     for (NoiseModel noise : {NoiseModel::exact(), faults})
-      EXPECT_EQ(homing_allocations(2.0, integrator, noise, {}, true), homing_allocations(1.0, integrator, noise, {}, true))
+      EXPECT_EQ(homing_allocations(2.0, integrator, noise, {}, true),
+                homing_allocations(1.0, integrator, noise, {}, true))
           << to_string(integrator) << " " << noise.name();
 }

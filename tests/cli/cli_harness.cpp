@@ -45,7 +45,8 @@ fs::path source_dir() { return DCOUPLING_SOURCE_DIR; }
 
 TempDir::TempDir(const std::string& tag) {
   static std::atomic<int> counter{0};
-  path_ = fs::path(DCOUPLING_TEST_TMP) / (tag + "-" + std::to_string(::getpid()) + "-" + std::to_string(counter++));
+  path_ = fs::path(DCOUPLING_TEST_TMP) /
+          (tag + "-" + std::to_string(::getpid()) + "-" + std::to_string(counter++));
   fs::remove_all(path_);
   fs::create_directories(path_);
 }
@@ -63,7 +64,8 @@ CommandResult run_dcoupling_with(const std::vector<std::string>& args, const std
   for (const auto& e : env) command += " " + quote(e);
   command += " " + quote(DCOUPLING_BINARY);
   for (const auto& a : args) command += " " + quote(a);
-  command += " </dev/null >" + quote(stdout_path.empty() ? out.string() : stdout_path) + " 2>" + quote(err.string());
+  command +=
+      " </dev/null >" + quote(stdout_path.empty() ? out.string() : stdout_path) + " 2>" + quote(err.string());
   const int status = std::system(command.c_str());
   CommandResult r;
   r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);

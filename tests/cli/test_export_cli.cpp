@@ -142,10 +142,12 @@ TEST(ExportCli, FormationHeaderMatchesTheLibrarysPerAgentEstimate) {
       Eigen::VectorXd expected(n);
       law.estimate_agent(ranges.at(static_cast<std::size_t>(k)), expected);
       const Eigen::VectorXd estimate = Eigen::Map<const Eigen::VectorXd>(v.data(), n);
-      EXPECT_LT((estimate - expected).norm(), 1e-12 * std::max(1.0, expected.norm())) << compiler << " agent " << k;
+      EXPECT_LT((estimate - expected).norm(), 1e-12 * std::max(1.0, expected.norm()))
+          << compiler << " agent " << k;
       const Eigen::VectorXd command = Eigen::Map<const Eigen::VectorXd>(v.data() + n, n);
       const Eigen::VectorXd expected_command = law.gain() * (estimate - law.target().col(k));
-      EXPECT_LT((command - expected_command).norm(), 1e-12 * std::max(1.0, expected_command.norm())) << compiler;
+      EXPECT_LT((command - expected_command).norm(), 1e-12 * std::max(1.0, expected_command.norm()))
+          << compiler;
     }
     EXPECT_EQ(k, m) << compiler;
   }
@@ -154,7 +156,8 @@ TEST(ExportCli, FormationHeaderMatchesTheLibrarysPerAgentEstimate) {
 TEST(ExportCli, StandardOutputCarriesTheSameHeader) {
   TempDir dir("export");
   const std::string scenario = (source_dir() / "examples" / "homing.yaml").string();
-  const auto to_file = run_dcoupling({"export", scenario, "--out", (dir / "dc.h").string(), "--prefix", "uwb_tag"});
+  const auto to_file =
+      run_dcoupling({"export", scenario, "--out", (dir / "dc.h").string(), "--prefix", "uwb_tag"});
   ASSERT_EQ(to_file.exit_code, 0) << to_file.err;
   const auto to_stdout = run_dcoupling({"export", scenario, "--prefix", "uwb_tag"});
   ASSERT_EQ(to_stdout.exit_code, 0) << to_stdout.err;
@@ -170,7 +173,8 @@ TEST(ExportCli, RefusesTheGradientLawAndBadPrefixesWritingNothing) {
                      (dir / "dc.h").string()});
   EXPECT_EQ(gradient.exit_code, 2);
   EXPECT_NE(gradient.err.find("formation_gradient.yaml:"), std::string::npos) << gradient.err;
-  EXPECT_NE(gradient.err.find(": controller.law: expected law: distance-coupled"), std::string::npos) << gradient.err;
+  EXPECT_NE(gradient.err.find(": controller.law: expected law: distance-coupled"), std::string::npos)
+      << gradient.err;
   EXPECT_NE(gradient.err.find("got 'gradient'"), std::string::npos) << gradient.err;
   const auto prefix = run_dcoupling({"export", (source_dir() / "examples" / "homing.yaml").string(), "--out",
                                      (dir / "dc.h").string(), "--prefix", "9lives"});
@@ -191,8 +195,8 @@ TEST(ExportCli, FloatRefusesNumbersFloatCannotHoldAndDoubleKeepsThem) {
     write_file(dir / "f.yaml", text);
     return (dir / "f.yaml").string();
   };
-  const auto huge = run_dcoupling({"export", scenario("-1e300"), "--precision", "float", "--out",
-                                   (dir / "dc.h").string()});
+  const auto huge =
+      run_dcoupling({"export", scenario("-1e300"), "--precision", "float", "--out", (dir / "dc.h").string()});
   EXPECT_EQ(huge.exit_code, 2) << huge.err;
   EXPECT_NE(huge.err.find("f.yaml:5:"), std::string::npos) << huge.err;
   EXPECT_NE(huge.err.find("controller.gain: the gain C holds -1e+300, which is beyond float's largest"),
@@ -273,8 +277,10 @@ std::uint64_t bits_of(double v, bool single) {
 // A homing scenario written for the test (5 anchors, 2-D) with the given pair set.
 fs::path write_scenario(const TempDir& dir, const std::string& pairs) {
   const fs::path path = dir / "pairs.yaml";
-  write_file(path, "task: homing\nanchors: [[0, 0], [8, 1], [9, 7], [1, 6], [4, 3.5]]\ncontroller: {gain: -2, pairs: " +
-                       pairs + "}\nagents:\n  - {start: [1, 1], target: [4, 4]}\n");
+  write_file(
+      path,
+      "task: homing\nanchors: [[0, 0], [8, 1], [9, 7], [1, 6], [4, 3.5]]\ncontroller: {gain: -2, pairs: " +
+          pairs + "}\nagents:\n  - {start: [1, 1], target: [4, 4]}\n");
   return path;
 }
 
@@ -283,20 +289,22 @@ fs::path write_scenario(const TempDir& dir, const std::string& pairs) {
 TEST(ExportCli, FloatHeaderCompilesWithoutOneDoubleOperation) {
   TempDir dir("export");
   for (const char* name : {"homing.yaml", "formation.yaml", "firmware/room_8_anchors.yaml"}) {
-    const auto r = run_dcoupling({"export", (source_dir() / "examples" / name).string(), "--precision", "float",
-                                  "--out", (dir / "dc.h").string()});
+    const auto r = run_dcoupling({"export", (source_dir() / "examples" / name).string(), "--precision",
+                                  "float", "--out", (dir / "dc.h").string()});
     ASSERT_EQ(r.exit_code, 0) << r.err;
     const std::string header = read_file(dir / "dc.h");
     EXPECT_NE(header.find("typedef float dc_real;"), std::string::npos);
     EXPECT_EQ(header.find("double"), std::string::npos) << name;  // not even in a comment's code
-    write_file(dir / "use.c", "#include \"dc.h\"\nfloat use(const float* d, const unsigned char* a, float* x) {\n"
-                              "  float u[DC_DIMENSION];\n  dc_estimate(d, x);\n  dc_command(x, 0, u);\n"
-                              "  return (float)dc_estimate_available(d, a, x) + u[0];\n}\n");
+    write_file(dir / "use.c",
+               "#include \"dc.h\"\nfloat use(const float* d, const unsigned char* a, float* x) {\n"
+               "  float u[DC_DIMENSION];\n  dc_estimate(d, x);\n  dc_command(x, 0, u);\n"
+               "  return (float)dc_estimate_available(d, a, x) + u[0];\n}\n");
     // -Wdouble-promotion and -Wfloat-conversion catch any double constant or operation.
     for (const std::string compiler : {"cc -std=c99 -x c", "c++ -std=c++17 -x c++"}) {
-      const std::string build = compiler + " -c -Wall -Wextra -pedantic -Wdouble-promotion -Wfloat-conversion -Werror -I" +
-                                dir.path().string() + " " + (dir / "use.c").string() + " -o " +
-                                (dir / "use.o").string() + " 2>" + (dir / "build.log").string();
+      const std::string build =
+          compiler + " -c -Wall -Wextra -pedantic -Wdouble-promotion -Wfloat-conversion -Werror -I" +
+          dir.path().string() + " " + (dir / "use.c").string() + " -o " + (dir / "use.o").string() + " 2>" +
+          (dir / "build.log").string();
       EXPECT_EQ(shell(build), 0) << name << "\n" << read_file(dir / "build.log");
     }
   }
@@ -316,14 +324,14 @@ TEST(ExportCli, HeaderArithmeticIsWhatTheToolEmulatesBitForBit) {
   for (const auto& scenario : scenarios) {
     const dcoupling::io::Scenario s = dcoupling::io::load_scenario(scenario.string());
     const auto model = dcoupling::io::controller_export(s);
-    for (const auto precision :
-         {dcoupling::io::HeaderPrecision::single_precision, dcoupling::io::HeaderPrecision::double_precision}) {
+    for (const auto precision : {dcoupling::io::HeaderPrecision::single_precision,
+                                 dcoupling::io::HeaderPrecision::double_precision}) {
       const bool single = precision == dcoupling::io::HeaderPrecision::single_precision;
       write_file(dir / "dc.h", dcoupling::io::c_header(model, "dc", precision));
       write_file(dir / "driver.c", kBitsDriver);
-      const std::string build = "cc -std=c99 -O2 -ffp-contract=off -Wall -Wextra -Werror -I" + dir.path().string() +
-                                " " + (dir / "driver.c").string() + " -o " + (dir / "driver").string() + " 2>" +
-                                (dir / "build.log").string();
+      const std::string build = "cc -std=c99 -O2 -ffp-contract=off -Wall -Wextra -Werror -I" +
+                                dir.path().string() + " " + (dir / "driver.c").string() + " -o " +
+                                (dir / "driver").string() + " 2>" + (dir / "build.log").string();
       ASSERT_EQ(shell(build), 0) << read_file(dir / "build.log");
       const auto n = model.anchors.rows(), p = model.anchors.cols();
       Rng rng(43, {static_cast<std::uint64_t>(p)});
@@ -338,7 +346,8 @@ TEST(ExportCli, HeaderArithmeticIsWhatTheToolEmulatesBitForBit) {
           d[i] = (x - model.anchors.col(i)).norm() + (trial % 2 ? rng.uniform(-0.1, 0.1) : 0.0);
           h.push_back(rng.uniform01() < 0.75 ? 1 : 0);
           char text[40];
-          std::snprintf(text, sizeof text, "%llx %d ", static_cast<unsigned long long>(bits_of(d[i], single)), h.back());
+          std::snprintf(text, sizeof text, "%llx %d ", static_cast<unsigned long long>(bits_of(d[i], single)),
+                        h.back());
           input << text;
         }
         input << "\n";
@@ -363,7 +372,8 @@ TEST(ExportCli, HeaderArithmeticIsWhatTheToolEmulatesBitForBit) {
           expected += text;
         }
         Eigen::VectorXd y = Eigen::VectorXd::Constant(n, -7.0);
-        const int code = dcoupling::io::emulate_header_estimate_available(model, precision, ranges[trial], heard[trial], y);
+        const int code = dcoupling::io::emulate_header_estimate_available(model, precision, ranges[trial],
+                                                                          heard[trial], y);
         accepted += code == 0;
         expected += std::to_string(code) + " ";
         for (Eigen::Index r = 0; r < n; ++r) {
@@ -371,7 +381,8 @@ TEST(ExportCli, HeaderArithmeticIsWhatTheToolEmulatesBitForBit) {
                         static_cast<unsigned long long>(bits_of(y[r], single)));
           expected += text;
         }
-        EXPECT_EQ(line, expected) << scenario.filename() << (single ? " float" : " double") << " trial " << trial;
+        EXPECT_EQ(line, expected) << scenario.filename() << (single ? " float" : " double") << " trial "
+                                  << trial;
       }
       EXPECT_EQ(trial, ranges.size());
       EXPECT_GT(accepted, 30) << scenario.filename();
@@ -388,7 +399,8 @@ TEST(ExportCli, FloatHeaderStatesItsAccuracyAndKeepsIt) {
   const std::string header = dcoupling::io::c_header(model, "dc", single, &accuracy);
   // Stated in the comment and as macros; under a millimetre for this room (float).
   EXPECT_NE(header.find("cond(A^T A) = "), std::string::npos);
-  EXPECT_NE(header.find("101 x 101 grid over twice the anchors' bounding box [-5, 15] x [-3, 9]"), std::string::npos)
+  EXPECT_NE(header.find("101 x 101 grid over twice the anchors' bounding box [-5, 15] x [-3, 9]"),
+            std::string::npos)
       << header.substr(0, 2500);
   EXPECT_GT(accuracy.estimate_error, 0.0);
   EXPECT_LT(accuracy.estimate_bound, 1e-3);
@@ -421,8 +433,9 @@ TEST(ExportCli, CentredFormKeepsFloatAccurateFarFromTheOrigin) {
   // with a_i - centroid instead, and stays under a millimetre.
   TempDir dir("export");
   const fs::path scenario = dir / "far.yaml";
-  write_file(scenario, "task: homing\nanchors: [[1000, 1000], [1010, 1000], [1010, 1006], [1000, 1006]]\n"
-                       "controller: {gain: -1}\nagents:\n  - {start: [1001, 1001], target: [1005, 1003]}\n");
+  write_file(scenario,
+             "task: homing\nanchors: [[1000, 1000], [1010, 1000], [1010, 1006], [1000, 1006]]\n"
+             "controller: {gain: -1}\nagents:\n  - {start: [1001, 1001], target: [1005, 1003]}\n");
   const auto model = dcoupling::io::controller_export(dcoupling::io::load_scenario(scenario.string()));
   const auto acc = dcoupling::io::header_accuracy(model, dcoupling::io::HeaderPrecision::single_precision);
   EXPECT_LT(acc.estimate_bound, 1e-3);
@@ -448,7 +461,8 @@ TEST(ExportCli, CentredFormKeepsFloatAccurateFarFromTheOrigin) {
     const float x1 = -0.5f * (S[0][0] * y[1] - S[1][0] * y[0]) / det;
     naive_worst = std::max(naive_worst, std::hypot(x0 - x[0], x1 - x[1]));
   }
-  EXPECT_GT(naive_worst, 10 * acc.available_bound) << "naive " << naive_worst << ", header " << acc.available_error;
+  EXPECT_GT(naive_worst, 10 * acc.available_bound)
+      << "naive " << naive_worst << ", header " << acc.available_error;
 }
 
 TEST(ExportCli, RefusesWhatTheHeaderCannotExpressNamingTheKey) {
@@ -466,19 +480,22 @@ TEST(ExportCli, RefusesWhatTheHeaderCannotExpressNamingTheKey) {
     } catch (const dcoupling::io::InputError& e) {
       const std::string what = e.what();
       EXPECT_NE(what.find("s.yaml:"), std::string::npos) << what;
-      EXPECT_NE(what.find(key + ": the exported header does not express this key"), std::string::npos) << what;
+      EXPECT_NE(what.find(key + ": the exported header does not express this key"), std::string::npos)
+          << what;
     }
   }
   const auto fine = dcoupling::io::load_yaml_text(
-      "task: homing\nanchors: [[0, 0], [1, 0], [0, 1]]\nanchor_error: {rotation: 10}\ncontroller: {gain: -1, pairs: all}\n"
-      "agents:\n  - {start: [1, 1], target: [0, 0], heading: 90}\nnoise: {model: none}\nseed: 3\nsimulation: {dt: 0.1}\n"
+      "task: homing\nanchors: [[0, 0], [1, 0], [0, 1]]\nanchor_error: {rotation: 10}\ncontroller: {gain: -1, "
+      "pairs: all}\n"
+      "agents:\n  - {start: [1, 1], target: [0, 0], heading: 90}\nnoise: {model: none}\nseed: 3\nsimulation: "
+      "{dt: 0.1}\n"
       "agent_model: {dynamics: unicycle, offset: 0.1}\n",
       "s.yaml");
   EXPECT_NO_THROW(dcoupling::io::check_exportable_keys(fine));
   // A precision the header does not have: a usage error, exit 2, nothing written.
   TempDir dir("export");
-  const auto r = run_dcoupling({"export", (source_dir() / "examples" / "homing.yaml").string(), "--precision", "half",
-                                "--out", (dir / "dc.h").string()});
+  const auto r = run_dcoupling({"export", (source_dir() / "examples" / "homing.yaml").string(), "--precision",
+                                "half", "--out", (dir / "dc.h").string()});
   EXPECT_EQ(r.exit_code, 2);
   EXPECT_NE(r.err.find("--precision"), std::string::npos) << r.err;
   EXPECT_TRUE(list_files(dir.path()).empty());
@@ -491,7 +508,8 @@ TEST(ExportCli, SampledHeaderDelaysTheCommandByWholeCalls) {
   const fs::path scenario = dir / "sampled.yaml";
   write_file(scenario,
              "task: homing\nanchors: [[0, 0], [10, 0], [0, 10], [7, 8]]\ncontroller: {gain: -2}\n"
-             "agents: [{start: [1, 2], target: [3, -1]}]\nsimulation: {dt: 0.01}\ncontrol: {period: 0.05, delay: 2}\n");
+             "agents: [{start: [1, 2], target: [3, -1]}]\nsimulation: {dt: 0.01}\ncontrol: {period: 0.05, "
+             "delay: 2}\n");
   const char* driver = R"(#include <stdio.h>
 #include "dc.h"
 int main(void) {
@@ -519,7 +537,8 @@ int main(void) {
   input.precision(17);
   for (int k = 0; k < 6; ++k) {
     positions.emplace_back(1.0 + k, 2.0 - 0.5 * k);
-    for (Eigen::Index i = 0; i < anchors.cols(); ++i) input << (positions.back() - anchors.col(i)).norm() << " ";
+    for (Eigen::Index i = 0; i < anchors.cols(); ++i)
+      input << (positions.back() - anchors.col(i)).norm() << " ";
     input << "\n";
   }
   write_file(dir / "input.txt", input.str());
@@ -541,7 +560,8 @@ int main(void) {
     const Eigen::Vector2d got(v[0], v[1]);
     const Eigen::Vector2d expected =
         k < 2 ? Eigen::Vector2d::Zero()
-              : Eigen::Vector2d(s.homing.gain * (positions[static_cast<std::size_t>(k - 2)] - s.homing.targets.col(0)));
+              : Eigen::Vector2d(s.homing.gain *
+                                (positions[static_cast<std::size_t>(k - 2)] - s.homing.targets.col(0)));
     EXPECT_LT((got - expected).norm(), 1e-9) << "call " << k;
   }
   EXPECT_NE(read_file(dir / "dc.h").find("zero-order hold"), std::string::npos);
@@ -568,7 +588,8 @@ TEST(ExportCli, DoubleIsTheDefaultAndStatesItsAccuracyOnStandardError) {
 // heading), compiled as C and run, against the library's AgentModel::derivative.
 TEST(ExportCli, AgentModelBodyStepMatchesTheSimulatedDerivative) {
   const std::string head =
-      "task: homing\nanchors: [[-5, -5], [5, -5], [0, 5]]\ncontroller: {gain: -1}\nagents: [{start: [3, 4]}]\n"
+      "task: homing\nanchors: [[-5, -5], [5, -5], [0, 5]]\ncontroller: {gain: -1}\nagents: [{start: [3, "
+      "4]}]\n"
       "simulation: {dt: 0.01, duration: 1}\n";
   const char* driver = R"(#include <math.h>
 #include <stdio.h>
@@ -593,16 +614,19 @@ int main(void) {
     std::string model;
     const char* define;
   };
-  for (const Body& body : {Body{"single", "agent_model: {dynamics: single-integrator, max_speed: 1.5}\n", "BODY_SINGLE"},
-                           Body{"double", "agent_model: {dynamics: double-integrator, damping: [[3, 0.5], [-0.25, 2]]}\n",
-                                "BODY_DOUBLE"},
-                           Body{"unicycle", "agent_model: {dynamics: unicycle, offset: 0.2, max_speed: 1.5, "
-                                            "max_turn_rate: 3}\n",
-                                "BODY_UNICYCLE"}}) {
+  for (const Body& body :
+       {Body{"single", "agent_model: {dynamics: single-integrator, max_speed: 1.5}\n", "BODY_SINGLE"},
+        Body{"double", "agent_model: {dynamics: double-integrator, damping: [[3, 0.5], [-0.25, 2]]}\n",
+             "BODY_DOUBLE"},
+        Body{"unicycle",
+             "agent_model: {dynamics: unicycle, offset: 0.2, max_speed: 1.5, "
+             "max_turn_rate: 3}\n",
+             "BODY_UNICYCLE"}}) {
     SCOPED_TRACE(body.name);
     TempDir dir("export-body");
     write_file(dir / "s.yaml", head + body.model);
-    const auto exported = run_dcoupling({"export", (dir / "s.yaml").string(), "--out", (dir / "dc.h").string()});
+    const auto exported =
+        run_dcoupling({"export", (dir / "s.yaml").string(), "--out", (dir / "dc.h").string()});
     ASSERT_EQ(exported.exit_code, 0) << exported.err;
     const dcoupling::AgentModel model = dcoupling::io::load_scenario((dir / "s.yaml").string()).homing.model;
     // Commands from inside to well past the limits; velocities / headings all round.
@@ -612,13 +636,15 @@ int main(void) {
     std::vector<std::array<double, 4>> cases;
     for (int k = 0; k < 40; ++k) {
       const double scale = k < 20 ? 1.0 : 10.0;
-      cases.push_back({rng.uniform(-scale, scale), rng.uniform(-scale, scale), rng.uniform(-3.2, 3.2), rng.uniform(-2, 2)});
-      input << cases.back()[0] << " " << cases.back()[1] << " " << cases.back()[2] << " " << cases.back()[3] << "\n";
+      cases.push_back({rng.uniform(-scale, scale), rng.uniform(-scale, scale), rng.uniform(-3.2, 3.2),
+                       rng.uniform(-2, 2)});
+      input << cases.back()[0] << " " << cases.back()[1] << " " << cases.back()[2] << " " << cases.back()[3]
+            << "\n";
     }
     write_file(dir / "driver.c", driver);
     write_file(dir / "input.txt", input.str());
-    const std::string build = std::string("cc -std=c99 -Wall -Wextra -pedantic -Werror -D") + body.define + " -I" +
-                              dir.path().string() + " " + (dir / "driver.c").string() + " -o " +
+    const std::string build = std::string("cc -std=c99 -Wall -Wextra -pedantic -Werror -D") + body.define +
+                              " -I" + dir.path().string() + " " + (dir / "driver.c").string() + " -o " +
                               (dir / "driver").string() + " -lm 2>" + (dir / "build.log").string();
     ASSERT_EQ(shell(build), 0) << build << "\n" << read_file(dir / "build.log");
     ASSERT_EQ(shell((dir / "driver").string() + " < " + (dir / "input.txt").string() + " > " +

@@ -26,8 +26,8 @@ std::string example(const std::string& name) { return (source_dir() / "examples"
 
 void expect_formation_outputs(const fs::path& out, bool with_estimates, const nlohmann::json& s) {
   // summary.json: the contract's keys.
-  for (const char* key : {"task", "status", "steps", "time", "final_W", "final", "aligned", "alignment", "law",
-                          "initial_W", "start", "target", "seed", "max_distance_error"})
+  for (const char* key : {"task", "status", "steps", "time", "final_W", "final", "aligned", "alignment",
+                          "law", "initial_W", "start", "target", "seed", "max_distance_error"})
     EXPECT_TRUE(s.contains(key)) << "summary.json lacks '" << key << "'";
   EXPECT_EQ(s["task"], "formation");
   EXPECT_EQ(s["status"], "converged");
@@ -38,8 +38,8 @@ void expect_formation_outputs(const fs::path& out, bool with_estimates, const nl
     for (std::size_t i = 0; i < 2; ++i)
       EXPECT_NEAR(s["aligned"][k][i].get<double>(), s["target"][k][i].get<double>(), 1e-5);
   const auto& R = s["alignment"]["rotation"];
-  EXPECT_NEAR(R[0][0].get<double>() * R[1][1].get<double>() - R[0][1].get<double>() * R[1][0].get<double>(), 1.0,
-              1e-12);
+  EXPECT_NEAR(R[0][0].get<double>() * R[1][1].get<double>() - R[0][1].get<double>() * R[1][0].get<double>(),
+              1.0, 1e-12);
 
   // trajectory.csv: one row per agent per sample; metrics.csv: t,W per sample.
   const auto trajectory = lines(read_file(out / "trajectory.csv"));
@@ -49,7 +49,8 @@ void expect_formation_outputs(const fs::path& out, bool with_estimates, const nl
   EXPECT_EQ(trajectory[0], with_estimates ? "t,agent,x,y,est_x,est_y" : "t,agent,x,y");
   EXPECT_EQ(metrics[0], "t,W");
   const std::size_t samples = metrics.size() - 1;
-  EXPECT_EQ(samples, static_cast<std::size_t>(s["steps"].get<int>()) + 1);  // record_every 1, plus the final state
+  EXPECT_EQ(samples,
+            static_cast<std::size_t>(s["steps"].get<int>()) + 1);  // record_every 1, plus the final state
   EXPECT_EQ(trajectory.size() - 1, 4 * samples);
   EXPECT_EQ(trajectory[1].rfind("0,0,", 0), 0u);
   // Streamed in time order: row i is agent i mod 4 at sample i / 4, times increasing.
@@ -60,8 +61,10 @@ void expect_formation_outputs(const fs::path& out, bool with_estimates, const nl
     const double t = std::stod(row.substr(0, c1));
     const int agent = std::stoi(row.substr(c1 + 1, c2 - c1 - 1));
     ASSERT_EQ(agent, static_cast<int>((i - 1) % 4)) << "row " << i;
-    if (agent == 0) ASSERT_GT(t, previous_t) << "row " << i;
-    else ASSERT_EQ(t, previous_t) << "row " << i;
+    if (agent == 0)
+      ASSERT_GT(t, previous_t) << "row " << i;
+    else
+      ASSERT_EQ(t, previous_t) << "row " << i;
     previous_t = t;
   }
   const std::string last = metrics.back();

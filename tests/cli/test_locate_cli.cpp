@@ -1,8 +1,8 @@
 // `dcoupling locate` / `dcoupling calibrate` through the real binary: exact recovery on
 // synthetic ranges, the accuracy targets on the committed UWB data, the coplanar refusal,
 // every malformed-input case (message and exit code 2), --skip-bad, and streaming in a pipe.
-#include <gtest/gtest.h>
 #include <fcntl.h>
+#include <gtest/gtest.h>
 #include <poll.h>
 #include <sys/wait.h>
 #include <unistd.h>
@@ -33,8 +33,8 @@ CommandResult run_cli(const std::vector<std::string>& args, const fs::path& stdi
 /// `bash SCRIPT ARG` with its output captured (for the data conversion script).
 CommandResult run_bash_script(const fs::path& script, const std::string& arg) {
   const TempDir io("script");
-  const std::string command = "bash '" + script.string() + "' '" + arg + "' >'" + (io / "out").string() + "' 2>'" +
-                              (io / "err").string() + "'";
+  const std::string command = "bash '" + script.string() + "' '" + arg + "' >'" + (io / "out").string() +
+                              "' 2>'" + (io / "err").string() + "'";
   const int status = std::system(command.c_str());
   return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, read_file(io / "out"), read_file(io / "err")};
 }
@@ -89,14 +89,15 @@ Synthetic make_synthetic(std::uint64_t seed, bool planar_height, double height =
   for (int epoch = 0; epoch < 40; ++epoch) {
     const double t = 0.1 * epoch;
     for (const char* tag : {"left", "right", "9"}) {
-      const Eigen::Vector3d x(rng.uniform(-4, 4), rng.uniform(-4, 4), planar_height ? height : rng.uniform(-2, 2));
+      const Eigen::Vector3d x(rng.uniform(-4, 4), rng.uniform(-4, 4),
+                              planar_height ? height : rng.uniform(-2, 2));
       s.truth.push_back(x);
       const int missing = static_cast<int>(rng.uniform(0, p + 3));  // >= p: none missing
       for (int a = 0; a < p; ++a) {
         if (a == missing) continue;
-        s.ranges_csv += format_number(t) + "," + std::to_string(epoch) + ",anc" + std::to_string(a) + "," + tag + "," +
-                        format_number((s.anchors.col(a) - x).norm()) + "," + format_number(x[0]) + "," +
-                        format_number(x[1]) + "," + format_number(x[2]) + "\n";
+        s.ranges_csv += format_number(t) + "," + std::to_string(epoch) + ",anc" + std::to_string(a) + "," +
+                        tag + "," + format_number((s.anchors.col(a) - x).norm()) + "," + format_number(x[0]) +
+                        "," + format_number(x[1]) + "," + format_number(x[2]) + "\n";
       }
     }
   }
@@ -112,7 +113,8 @@ double max_position_error(const std::string& out, const std::vector<Eigen::Vecto
   for (std::size_t k = 1; k < rows.size() && k - 1 < truth.size(); ++k) {
     double squared = 0;
     for (int c = 0; c < dimension; ++c)
-      squared += std::pow(std::stod(rows[k][static_cast<std::size_t>(first_coordinate_column + c)]) - truth[k - 1][c], 2);
+      squared += std::pow(
+          std::stod(rows[k][static_cast<std::size_t>(first_coordinate_column + c)]) - truth[k - 1][c], 2);
     worst = std::max(worst, std::sqrt(squared));
   }
   return worst;
@@ -126,10 +128,12 @@ TEST(LocateCli, SyntheticExactRanges3DRecoverPositionsTo1e9) {
   const Synthetic s = make_synthetic(41, false);
   write_file(dir / "anchors.csv", s.anchors_csv);
   write_file(dir / "ranges.csv", s.ranges_csv);
-  const CommandResult r = run_cli({"locate", "--anchors", (dir / "anchors.csv").string(), "--ranges",
-                               (dir / "ranges.csv").string(), "--summary", (dir / "summary.json").string()});
+  const CommandResult r =
+      run_cli({"locate", "--anchors", (dir / "anchors.csv").string(), "--ranges",
+               (dir / "ranges.csv").string(), "--summary", (dir / "summary.json").string()});
   ASSERT_EQ(r.exit_code, 0) << r.err;
-  EXPECT_EQ(r.out.substr(0, r.out.find('\n')), "t,epoch,tag_id,x,y,z,cov_xx,cov_xy,cov_xz,cov_yy,cov_yz,cov_zz,rejected,err");
+  EXPECT_EQ(r.out.substr(0, r.out.find('\n')),
+            "t,epoch,tag_id,x,y,z,cov_xx,cov_xy,cov_xz,cov_yy,cov_yz,cov_zz,rejected,err");
   EXPECT_LT(max_position_error(r.out, s.truth, 3), 1e-9);
   const nlohmann::json summary = read_json(dir / "summary.json");
   EXPECT_EQ(summary["fixes"]["located"], 120);
@@ -150,14 +154,15 @@ TEST(LocateCli, SyntheticExactRangesPlanarWithHeightRecoverTo1e9BothLinearAndRef
   write_file(dir / "anchors.csv", s.anchors_csv);
   write_file(dir / "ranges.csv", s.ranges_csv);
   const CommandResult r = run_cli({"locate", "--anchors", (dir / "anchors.csv").string(), "--ranges",
-                               (dir / "ranges.csv").string(), "--height", "0.8", "--refine"});
+                                   (dir / "ranges.csv").string(), "--height", "0.8", "--refine"});
   ASSERT_EQ(r.exit_code, 0) << r.err;
-  EXPECT_EQ(r.out.substr(0, r.out.find('\n')), "t,epoch,tag_id,x,y,x_linear,y_linear,cov_xx,cov_xy,cov_yy,rejected,err,err_linear");
+  EXPECT_EQ(r.out.substr(0, r.out.find('\n')),
+            "t,epoch,tag_id,x,y,x_linear,y_linear,cov_xx,cov_xy,cov_yy,rejected,err,err_linear");
   EXPECT_LT(max_position_error(r.out, s.truth, 2, 3), 1e-9);
   EXPECT_LT(max_position_error(r.out, s.truth, 2, 5), 1e-9);
   // The same anchors without --height are (nearly) coplanar: a free solve is refused.
-  const CommandResult refused =
-      run_cli({"locate", "--anchors", (dir / "anchors.csv").string(), "--ranges", (dir / "ranges.csv").string()});
+  const CommandResult refused = run_cli(
+      {"locate", "--anchors", (dir / "anchors.csv").string(), "--ranges", (dir / "ranges.csv").string()});
   EXPECT_EQ(refused.exit_code, 2);
 }
 
@@ -167,10 +172,12 @@ TEST(LocateCli, StandardInputGivesTheSameOutputAsAFile) {
   const Synthetic s = make_synthetic(47, false);
   write_file(dir / "anchors.csv", s.anchors_csv);
   write_file(dir / "ranges.csv", s.ranges_csv);
-  const CommandResult from_file =
-      run_cli({"locate", "--anchors", (dir / "anchors.csv").string(), "--ranges", (dir / "ranges.csv").string()});
-  const CommandResult from_stdin = run_cli({"locate", "--anchors", (dir / "anchors.csv").string()}, dir / "ranges.csv");
-  const CommandResult dash = run_cli({"locate", "--anchors", (dir / "anchors.csv").string(), "--ranges", "-"}, dir / "ranges.csv");
+  const CommandResult from_file = run_cli(
+      {"locate", "--anchors", (dir / "anchors.csv").string(), "--ranges", (dir / "ranges.csv").string()});
+  const CommandResult from_stdin =
+      run_cli({"locate", "--anchors", (dir / "anchors.csv").string()}, dir / "ranges.csv");
+  const CommandResult dash =
+      run_cli({"locate", "--anchors", (dir / "anchors.csv").string(), "--ranges", "-"}, dir / "ranges.csv");
   ASSERT_EQ(from_file.exit_code, 0) << from_file.err;
   ASSERT_EQ(from_stdin.exit_code, 0) << from_stdin.err;
   EXPECT_EQ(from_stdin.out, from_file.out);
@@ -198,7 +205,8 @@ TEST(LocateCli, StreamsEachEpochAsSoonAsItIsCompleteInAPipe) {
     const int devnull = open("/dev/null", O_WRONLY);
     dup2(devnull, 2);
     const std::string anchors = (dir / "anchors.csv").string();
-    execl(DCOUPLING_BINARY, DCOUPLING_BINARY, "locate", "--anchors", anchors.c_str(), static_cast<char*>(nullptr));
+    execl(DCOUPLING_BINARY, DCOUPLING_BINARY, "locate", "--anchors", anchors.c_str(),
+          static_cast<char*>(nullptr));
     _exit(127);
   }
   close(to_child[0]);
@@ -207,7 +215,8 @@ TEST(LocateCli, StreamsEachEpochAsSoonAsItIsCompleteInAPipe) {
   // With the input still open, epoch 0 (three tags) must arrive: header + 3 rows.
   std::string received;
   const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(20);
-  while (std::count(received.begin(), received.end(), '\n') < 4 && std::chrono::steady_clock::now() < deadline) {
+  while (std::count(received.begin(), received.end(), '\n') < 4 &&
+         std::chrono::steady_clock::now() < deadline) {
     pollfd p{from_child[0], POLLIN, 0};
     if (poll(&p, 1, 100) > 0) {
       char buffer[4096];
@@ -217,7 +226,8 @@ TEST(LocateCli, StreamsEachEpochAsSoonAsItIsCompleteInAPipe) {
     }
   }
   EXPECT_EQ(std::count(received.begin(), received.end(), '\n'), 4) << received;
-  EXPECT_EQ(received.find(",1,"), std::string::npos) << "epoch 1 was written before it was complete:\n" << received;
+  EXPECT_EQ(received.find(",1,"), std::string::npos) << "epoch 1 was written before it was complete:\n"
+                                                     << received;
   // The rest, then end of input: every epoch arrives.
   const std::string rest = s.ranges_csv.substr(split);
   ASSERT_EQ(write(to_child[1], rest.data(), rest.size()), static_cast<ssize_t>(rest.size()));
@@ -238,8 +248,9 @@ TEST(LocateCli, StreamsEachEpochAsSoonAsItIsCompleteInAPipe) {
 TEST(LocateCli, MidRecordingRawRangesPlanarRmseAbout15cm) {
   const TempDir temp("locate");
   const fs::path& dir = temp.path();
-  const CommandResult r = run_cli({"locate", "--anchors", data("anchors.csv"), "--ranges", data("dynamic_mid_ranges.csv"),
-                               "--height", "0.964", "--summary", (dir / "s.json").string()});
+  const CommandResult r =
+      run_cli({"locate", "--anchors", data("anchors.csv"), "--ranges", data("dynamic_mid_ranges.csv"),
+               "--height", "0.964", "--summary", (dir / "s.json").string()});
   ASSERT_EQ(r.exit_code, 0) << r.err;
   const nlohmann::json s = read_json(dir / "s.json");
   EXPECT_EQ(s["fixes"]["total"], 3873);  // 1291 epochs x 3 tags
@@ -257,7 +268,7 @@ TEST(LocateCli, BiasFromFirstHalfBringsSecondHalfAndStaticRunsBelow10cm) {
   const fs::path& dir = temp.path();
   const fs::path bias = dir / "bias.csv";
   const CommandResult cal = run_cli({"calibrate", "--anchors", data("anchors.csv"), "--ranges",
-                                 data("dynamic_mid_ranges.csv"), "--epochs", "0:645"});
+                                     data("dynamic_mid_ranges.csv"), "--epochs", "0:645"});
   ASSERT_EQ(cal.exit_code, 0) << cal.err;
   write_file(bias, cal.out);
   const auto rows = parse_csv(cal.out);
@@ -270,8 +281,8 @@ TEST(LocateCli, BiasFromFirstHalfBringsSecondHalfAndStaticRunsBelow10cm) {
     EXPECT_LT(b, 0.35);
   }
   const auto rmse_of = [&](const std::vector<std::string>& extra, const std::string& name) {
-    std::vector<std::string> args{"locate", "--anchors", data("anchors.csv"), "--height", "0.964", "--summary",
-                                  (dir / name).string()};
+    std::vector<std::string> args{"locate", "--anchors", data("anchors.csv"),  "--height",
+                                  "0.964",  "--summary", (dir / name).string()};
     args.insert(args.end(), extra.begin(), extra.end());
     const CommandResult r = run_cli(args);
     EXPECT_EQ(r.exit_code, 0) << r.err;
@@ -279,20 +290,24 @@ TEST(LocateCli, BiasFromFirstHalfBringsSecondHalfAndStaticRunsBelow10cm) {
     EXPECT_EQ(s["fixes"]["skipped"], 0) << name;
     return std::make_pair(s["error"]["rmse"].get<double>(), s["error"]["count"].get<int>());
   };
-  const auto second_half = rmse_of({"--ranges", data("dynamic_mid_ranges.csv"), "--epochs", "645:", "--bias", bias.string()}, "second.json");
+  const auto second_half =
+      rmse_of({"--ranges", data("dynamic_mid_ranges.csv"), "--epochs", "645:", "--bias", bias.string()},
+              "second.json");
   EXPECT_EQ(second_half.second, 646 * 3);
   EXPECT_LT(second_half.first, 0.10);
-  const auto statics = rmse_of({"--ranges", data("static_0814_ranges.csv"), "--bias", bias.string()}, "static.json");
+  const auto statics =
+      rmse_of({"--ranges", data("static_0814_ranges.csv"), "--bias", bias.string()}, "static.json");
   EXPECT_EQ(statics.second, 90);  // 30 runs x 3 tags
   EXPECT_LT(statics.first, 0.10);
   const auto statics_raw = rmse_of({"--ranges", data("static_0814_ranges.csv")}, "static_raw.json");
   EXPECT_GT(statics_raw.first, 0.13);  // the calibration is what gets below 10 cm
   // Refinement with equal weights on the calibrated half: reported next to the linear one, not worse.
-  write_file(dir / "w.csv", "anchor_id,sigma\n0,0.05\n1,0.05\n2,0.05\n3,0.05\n4,0.05\n5,0.05\n6,0.05\n7,0.05\n");
-  const CommandResult refined = run_cli({"locate", "--anchors", data("anchors.csv"), "--height", "0.964", "--ranges",
-                                     data("dynamic_mid_ranges.csv"), "--epochs", "645:", "--bias", bias.string(),
-                                     "--refine", "--weights", (dir / "w.csv").string(), "--summary",
-                                     (dir / "refined.json").string()});
+  write_file(dir / "w.csv",
+             "anchor_id,sigma\n0,0.05\n1,0.05\n2,0.05\n3,0.05\n4,0.05\n5,0.05\n6,0.05\n7,0.05\n");
+  const CommandResult refined =
+      run_cli({"locate", "--anchors", data("anchors.csv"), "--height", "0.964", "--ranges",
+               data("dynamic_mid_ranges.csv"), "--epochs", "645:", "--bias", bias.string(), "--refine",
+               "--weights", (dir / "w.csv").string(), "--summary", (dir / "refined.json").string()});
   ASSERT_EQ(refined.exit_code, 0) << refined.err;
   const nlohmann::json rs = read_json(dir / "refined.json");
   EXPECT_NEAR(rs["error_linear"]["rmse"].get<double>(), second_half.first, 1e-12);
@@ -300,17 +315,21 @@ TEST(LocateCli, BiasFromFirstHalfBringsSecondHalfAndStaticRunsBelow10cm) {
 }
 
 TEST(LocateCli, FreeThreeDSolveOnCoplanarAnchorsIsRefusedWithTheExplanation) {
-  const CommandResult r = run_cli({"locate", "--anchors", data("anchors.csv"), "--ranges", data("dynamic_mid_ranges.csv")});
+  const CommandResult r =
+      run_cli({"locate", "--anchors", data("anchors.csv"), "--ranges", data("dynamic_mid_ranges.csv")});
   EXPECT_EQ(r.exit_code, 2);
   EXPECT_TRUE(r.out.empty()) << r.out.substr(0, 200);
-  EXPECT_NE(r.err.find("error: " + data("anchors.csv") + ": anchors: expected anchors that span 3-D"), std::string::npos)
+  EXPECT_NE(r.err.find("error: " + data("anchors.csv") + ": anchors: expected anchors that span 3-D"),
+            std::string::npos)
       << r.err;
   EXPECT_NE(r.err.find("8 anchors nearly coplanar"), std::string::npos) << r.err;
   EXPECT_NE(r.err.find("plane normal [0, 0, 1] is not observable"), std::string::npos) << r.err;
   EXPECT_NE(r.err.find("--height Z"), std::string::npos) << r.err;
   // --dimension 3 is the same request.
   EXPECT_EQ(run_cli({"locate", "--anchors", data("anchors.csv"), "--dimension", "3", "--ranges",
-                     data("dynamic_mid_ranges.csv")}).exit_code, 2);
+                     data("dynamic_mid_ranges.csv")})
+                .exit_code,
+            2);
 }
 
 TEST(LocateCli, StaticRangesFileIsWhatTheConversionScriptMakes) {
@@ -324,9 +343,9 @@ namespace {
 
 struct BadInputCase {
   const char* name;
-  std::string ranges;       // written as ranges.csv (header included)
-  std::string message;      // after "error: DIR/ranges.csv"
-  const char* reason;       // --skip-bad count key; nullptr: not skippable
+  std::string ranges;   // written as ranges.csv (header included)
+  std::string message;  // after "error: DIR/ranges.csv"
+  const char* reason;   // --skip-bad count key; nullptr: not skippable
 };
 
 const std::string kHeader = "t,epoch,anchor_id,tag_id,range\n";
@@ -334,19 +353,24 @@ const std::string kGood = "0,0,0,0,1.0\n0,0,1,0,2.0\n0,0,2,0,2.0\n";
 
 std::vector<BadInputCase> bad_input_cases() {
   return {
-      {"non_numeric_range", kHeader + kGood + "0,0,3,0,far\n", ":5:9: range: expected a number (metres), got 'far'", "bad_range"},
-      {"negative_range", kHeader + kGood + "0,0,3,0,-1.5\n", ":5:9: range: expected a range >= 0, got '-1.5'", "bad_range"},
-      {"non_finite_range", kHeader + kGood + "0,0,3,0,nan\n", ":5:9: range: expected a finite number, got 'nan'", "bad_range"},
+      {"non_numeric_range", kHeader + kGood + "0,0,3,0,far\n",
+       ":5:9: range: expected a number (metres), got 'far'", "bad_range"},
+      {"negative_range", kHeader + kGood + "0,0,3,0,-1.5\n", ":5:9: range: expected a range >= 0, got '-1.5'",
+       "bad_range"},
+      {"non_finite_range", kHeader + kGood + "0,0,3,0,nan\n",
+       ":5:9: range: expected a finite number, got 'nan'", "bad_range"},
       {"unknown_anchor", kHeader + kGood + "0,0,12,0,2.5\n",
        ":5:5: anchor_id: expected one of the anchors in ANCHORS (0, 1, 2, 3), got '12'", "unknown_anchor"},
       {"malformed_line", kHeader + kGood + "0,0;3;0;2.5\n",
        ":5: expected 5 comma-separated fields (as in the header), got 2 in '0,0;3;0;2.5'", "malformed_line"},
       {"duplicate_anchor", kHeader + kGood + "0,0,1,0,2.2\n",
-       ":5:5: anchor_id: expected each anchor once per epoch and tag, got anchor '1' again for tag '0' in epoch 0 "
+       ":5:5: anchor_id: expected each anchor once per epoch and tag, got anchor '1' again for tag '0' in "
+       "epoch 0 "
        "(first on line 3)",
        "duplicate_anchor"},
       {"epoch_out_of_order", kHeader + "1,1,0,0,1.0\n1,1,1,0,2.0\n1,1,2,0,2.0\n0,0,3,0,1\n",
-       ":5:3: epoch: expected epochs in increasing order, the rows of each epoch together, got epoch 0 after epoch 1",
+       ":5:3: epoch: expected epochs in increasing order, the rows of each epoch together, got epoch 0 after "
+       "epoch 1",
        "out_of_order"},
       {"missing_column", "t,epoch,anchor_id,tag_id,distance\n" + kGood,
        ":1: header: expected a column 'range', got columns t,epoch,anchor_id,tag_id,distance", nullptr},
@@ -368,19 +392,22 @@ TEST(LocateCli, EachMalformedInputGivesItsLocatedMessageAndExitCode2) {
     if (const auto at = expected.find("ANCHORS"); at != std::string::npos) expected.replace(at, 7, anchors);
     const CommandResult r = run_cli({"locate", "--anchors", anchors, "--ranges", ranges});
     EXPECT_EQ(r.exit_code, 2) << c.name << "\n" << r.err;
-    EXPECT_NE(r.err.find(expected), std::string::npos) << c.name << "\nexpected: " << expected << "\ngot: " << r.err;
+    EXPECT_NE(r.err.find(expected), std::string::npos)
+        << c.name << "\nexpected: " << expected << "\ngot: " << r.err;
     // calibrate reads the same format and says the same.
     const CommandResult cal = run_cli({"calibrate", "--anchors", anchors, "--ranges", ranges});
     EXPECT_EQ(cal.exit_code, 2) << c.name << "\n" << cal.err;
     const std::string json = (dir / (std::string(c.name) + ".json")).string();
-    const CommandResult skipped = run_cli({"locate", "--anchors", anchors, "--ranges", ranges, "--skip-bad", "--summary", json});
+    const CommandResult skipped =
+        run_cli({"locate", "--anchors", anchors, "--ranges", ranges, "--skip-bad", "--summary", json});
     if (!c.reason) {
       EXPECT_EQ(skipped.exit_code, 2) << c.name << ": header problems are never skipped";
       continue;
     }
     EXPECT_EQ(skipped.exit_code, 0) << c.name << "\n" << skipped.err;
     EXPECT_NE(skipped.err.find("warning: " + expected.substr(7) + " (row skipped)"), std::string::npos)
-        << c.name << "\n" << skipped.err;
+        << c.name << "\n"
+        << skipped.err;
     const nlohmann::json s = read_json(json);
     EXPECT_EQ(s["rows"]["bad_skipped"], 1) << c.name;
     EXPECT_EQ(s["rows"]["bad_by_reason"][c.reason], 1) << c.name;
@@ -411,8 +438,9 @@ TEST(LocateCli, BadSideFilesAndOptionsAreExitCode2WithTheirMessage) {
   expect_error({"locate", "--anchors", anchors, "--ranges", ranges, "--bias", (dir / "bias.csv").string()},
                (dir / "bias.csv").string() + ":3:1: anchor_id: expected one of the anchors");
   write_file(dir / "w.csv", "anchor_id,sigma\n0,0.1\n1,-2\n2,0.1\n");
-  expect_error({"locate", "--anchors", anchors, "--ranges", ranges, "--refine", "--weights", (dir / "w.csv").string()},
-               (dir / "w.csv").string() + ":3:3: sigma: expected a standard deviation > 0, got '-2'");
+  expect_error(
+      {"locate", "--anchors", anchors, "--ranges", ranges, "--refine", "--weights", (dir / "w.csv").string()},
+      (dir / "w.csv").string() + ":3:3: sigma: expected a standard deviation > 0, got '-2'");
   expect_error({"locate", "--anchors", anchors, "--ranges", ranges, "--weights", (dir / "w.csv").string()},
                "--weights requires --refine");
   expect_error({"locate", "--anchors", anchors, "--ranges", ranges, "--epochs", "10"},
@@ -424,10 +452,12 @@ TEST(LocateCli, BadSideFilesAndOptionsAreExitCode2WithTheirMessage) {
   // Distinct in space, the same point once z is dropped: named by id, with both coordinates.
   const std::string stacked = (dir / "stacked.csv").string();
   write_file(stacked, "anchor_id,x,y,z\nA,0,0,0\nB,5,0,0\nC,0,5,0\nD,0,0,3\n");
-  expect_error({"locate", "--anchors", stacked, "--ranges", ranges, "--height", "1"},
-               stacked + ": anchors 'A' (0, 0, 0) and 'D' (0, 0, 3): expected anchors distinct in the x-y plane "
-                         "(--height solves x, y from horizontal ranges), got the same projection (0, 0), closer than "
-                         "the tolerance 7.07107e-09 (1e-09 x the projected anchors' extent)");
+  expect_error(
+      {"locate", "--anchors", stacked, "--ranges", ranges, "--height", "1"},
+      stacked +
+          ": anchors 'A' (0, 0, 0) and 'D' (0, 0, 3): expected anchors distinct in the x-y plane "
+          "(--height solves x, y from horizontal ranges), got the same projection (0, 0), closer than "
+          "the tolerance 7.07107e-09 (1e-09 x the projected anchors' extent)");
   expect_error({"locate", "--anchors", stacked, "--ranges", ranges, "--dimension", "2"},
                "(--dimension 2 drops z), got the same projection (0, 0)");
 }
@@ -438,13 +468,18 @@ TEST(LocateCli, EpochsThatCannotBeSolvedAreWarnedAndCounted) {
   const std::string anchors = (dir / "anchors.csv").string(), ranges = (dir / "ranges.csv").string();
   write_file(anchors, "anchor_id,x,y\n0,0,0\n1,4,0\n2,8,0\n3,0,3\n");
   // Epoch 0: two anchors. Epoch 1: three collinear anchors. Epoch 2: fine.
-  write_file(ranges, kHeader + "0,0,0,0,1\n0,0,1,0,3\n1,1,0,0,1\n1,1,1,0,3\n1,1,2,0,7\n2,2,0,0,1\n2,2,1,0,3\n2,2,3,0,2\n");
-  const CommandResult r = run_cli({"locate", "--anchors", anchors, "--ranges", ranges, "--summary", (dir / "s.json").string()});
+  write_file(
+      ranges,
+      kHeader + "0,0,0,0,1\n0,0,1,0,3\n1,1,0,0,1\n1,1,1,0,3\n1,1,2,0,7\n2,2,0,0,1\n2,2,1,0,3\n2,2,3,0,2\n");
+  const CommandResult r =
+      run_cli({"locate", "--anchors", anchors, "--ranges", ranges, "--summary", (dir / "s.json").string()});
   ASSERT_EQ(r.exit_code, 0) << r.err;
-  EXPECT_NE(r.err.find(ranges + ":2: epoch 0, tag '0' skipped: 2 anchor(s) reported, a 2-D solve needs at least 3"),
-            std::string::npos)
+  EXPECT_NE(
+      r.err.find(ranges + ":2: epoch 0, tag '0' skipped: 2 anchor(s) reported, a 2-D solve needs at least 3"),
+      std::string::npos)
       << r.err;
-  EXPECT_NE(r.err.find(ranges + ":4: epoch 1, tag '0' skipped: anchors [0, 1, 2]: 3 anchors collinear"), std::string::npos)
+  EXPECT_NE(r.err.find(ranges + ":4: epoch 1, tag '0' skipped: anchors [0, 1, 2]: 3 anchors collinear"),
+            std::string::npos)
       << r.err;
   const nlohmann::json s = read_json(dir / "s.json");
   EXPECT_EQ(s["fixes"]["total"], 3);

@@ -52,7 +52,8 @@ std::vector<std::string> doc_keys(const std::string& block) {
     if (line.rfind("| `", 0) != 0) continue;
     const std::string cell = line.substr(2, line.find(" |", 2) - 2);
     static const std::regex quoted("`([^`]+)`");
-    for (std::sregex_iterator it(cell.begin(), cell.end(), quoted), end; it != end; ++it) keys.push_back((*it)[1]);
+    for (std::sregex_iterator it(cell.begin(), cell.end(), quoted), end; it != end; ++it)
+      keys.push_back((*it)[1]);
   }
   return keys;
 }
@@ -188,8 +189,9 @@ TEST(CheckJson, FormationObjectsAreSummaryJsons) {
 TEST(CheckJson, ErrorsAreJsonWithTheLocation) {
   TempDir dir("check-json-err");
   // Line 4, column 19: the gain is text.
-  write_file(dir / "bad.yaml", "task: homing\nanchors: [[-5, -5], [5, -5], [0, 5]]\nagents: [{start: [1, 2]}]\n"
-                               "controller: {gain: fast}\n");
+  write_file(dir / "bad.yaml",
+             "task: homing\nanchors: [[-5, -5], [5, -5], [0, 5]]\nagents: [{start: [1, 2]}]\n"
+             "controller: {gain: fast}\n");
   const auto r = run_dcoupling({"check", "--json", (dir / "bad.yaml").string()});
   EXPECT_EQ(r.exit_code, 2);
   const json j = json::parse(r.out);
@@ -256,7 +258,8 @@ TEST(QuietCli, OnlyErrorsAreLeft) {
   write_file(dir / "h.yaml", kHoming);
   const auto loud = run_dcoupling({"run", (dir / "h.yaml").string(), "--out", (dir / "a").string()});
   EXPECT_NE(loud.out, "");
-  const auto quiet = run_dcoupling({"run", (dir / "h.yaml").string(), "--out", (dir / "b").string(), "--quiet"});
+  const auto quiet =
+      run_dcoupling({"run", (dir / "h.yaml").string(), "--out", (dir / "b").string(), "--quiet"});
   EXPECT_EQ(quiet.exit_code, 0);
   EXPECT_EQ(quiet.out, "");
   EXPECT_EQ(quiet.err, "");
@@ -273,7 +276,8 @@ TEST(QuietCli, OnlyErrorsAreLeft) {
   EXPECT_NE(failed.err.find("error: "), std::string::npos);
   // Data on standard output stays: check --json, export, new.
   json quiet_json;
-  EXPECT_NO_THROW(quiet_json = json::parse(run_dcoupling({"check", "--json", "--quiet", (dir / "h.yaml").string()}).out));
+  EXPECT_NO_THROW(
+      quiet_json = json::parse(run_dcoupling({"check", "--json", "--quiet", (dir / "h.yaml").string()}).out));
   EXPECT_EQ(quiet_json["valid"], true);
   EXPECT_NE(run_dcoupling({"export", "--quiet", (dir / "h.yaml").string()}).out.find("#"), std::string::npos);
   EXPECT_EQ(run_dcoupling({"new", "homing", "--quiet"}).out, run_dcoupling({"new", "homing"}).out);
@@ -297,7 +301,8 @@ TEST(ProgressCli, ALongRunShowsProgressOnATerminalOnly) {
                               log.string() + "' >/dev/null 2>&1";
   ASSERT_EQ(std::system(command.c_str()), 0);
   const std::string screen = read_file(log);
-  EXPECT_TRUE(std::regex_search(screen, std::regex("run \\[#*\\.*\\] [0-9]+/60000000, [0-9]+ s left"))) << screen;
+  EXPECT_TRUE(std::regex_search(screen, std::regex("run \\[#*\\.*\\] [0-9]+/60000000, [0-9]+ s left")))
+      << screen;
 }
 
 TEST(HelpCli, EveryVerbHasOneLineAndAnExample) {
@@ -314,7 +319,8 @@ TEST(HelpCli, EveryVerbHasOneLineAndAnExample) {
     // One line under "Subcommands:", one example under "Examples".
     EXPECT_TRUE(std::regex_search(help.out, std::regex("\n  " + verb + " +[A-Z][^\n]+\n"))) << help.out;
     const std::string examples = help.out.substr(help.out.find("\nExamples"));
-    EXPECT_TRUE(std::regex_search(examples, std::regex("\n  " + verb + " +dcoupling " + verb + " [^\n]+\n"))) << help.out;
+    EXPECT_TRUE(std::regex_search(examples, std::regex("\n  " + verb + " +dcoupling " + verb + " [^\n]+\n")))
+        << help.out;
   }
 }
 

@@ -42,7 +42,8 @@ std::size_t count(const std::string& text, const std::string& what) {
   return n;
 }
 
-std::string homing_yaml(const std::string& simulation, const std::string& agents = "[{start: [3, 4]}, {start: [-6, 2]}]") {
+std::string homing_yaml(const std::string& simulation,
+                        const std::string& agents = "[{start: [3, 4]}, {start: [-6, 2]}]") {
   return "task: homing\nanchors: [[-5, -5], [5, -5], [0, 5]]\ncontroller: {gain: -5}\nagents: " + agents +
          "\nsimulation: " + simulation + "\n";
 }
@@ -51,7 +52,8 @@ std::string formation_yaml(int agents, const std::string& extra = "") {
   std::string points;
   for (int k = 0; k < agents; ++k) {
     const double a = 2 * M_PI * k / agents;
-    points += (k ? ", [" : "[") + std::to_string(10 * std::cos(a)) + ", " + std::to_string(10 * std::sin(a)) + "]";
+    points +=
+        (k ? ", [" : "[") + std::to_string(10 * std::cos(a)) + ", " + std::to_string(10 * std::sin(a)) + "]";
   }
   return "task: formation\nformation: [" + points + "]\nstart: {perturbation: 2}\ncontroller: {gain: -5}\n" +
          "simulation: {dt: 0.01, duration: 1}\n" + extra;
@@ -66,15 +68,18 @@ const std::vector<std::string> kImages{"error.png", "error.svg", "trajectory.png
 TEST(OutputsCli, FiguresNoneWritesDataOnly) {
   TempDir dir("fig-none");
   write_file(dir / "s.yaml", homing_yaml("{dt: 0.01, duration: 1}"));
-  const auto r = run_dcoupling({"run", (dir / "s.yaml").string(), "--out", (dir / "o").string(), "--figures", "none"});
+  const auto r =
+      run_dcoupling({"run", (dir / "s.yaml").string(), "--out", (dir / "o").string(), "--figures", "none"});
   ASSERT_EQ(r.exit_code, 0) << r.err;
-  EXPECT_EQ(list_files(dir / "o"), (std::vector<std::string>{"metrics.csv", "summary.json", "trajectory.csv"}));
+  EXPECT_EQ(list_files(dir / "o"),
+            (std::vector<std::string>{"metrics.csv", "summary.json", "trajectory.csv"}));
 }
 
 TEST(OutputsCli, FiguresPngOrSvgOnly) {
   TempDir dir("fig-png");
   write_file(dir / "s.yaml", homing_yaml("{dt: 0.01, duration: 1}"));
-  auto r = run_dcoupling({"run", (dir / "s.yaml").string(), "--out", (dir / "o").string(), "--figures", "png"});
+  auto r =
+      run_dcoupling({"run", (dir / "s.yaml").string(), "--out", (dir / "o").string(), "--figures", "png"});
   ASSERT_EQ(r.exit_code, 0) << r.err;
   auto files = list_files(dir / "o");
   EXPECT_TRUE(has(files, "trajectory.png") && has(files, "error.png"));
@@ -107,7 +112,8 @@ TEST(OutputsCli, WithoutGnuplotOneWarningAndEveryDataFile) {
 TEST(OutputsCli, EveryAgentDrawnInOnePassWithAColourScaleWhenMany) {
   TempDir dir("many");
   write_file(dir / "s.yaml", formation_yaml(20));
-  const auto r = run_dcoupling({"run", (dir / "s.yaml").string(), "--out", (dir / "o").string(), "--figures", "png"});
+  const auto r =
+      run_dcoupling({"run", (dir / "s.yaml").string(), "--out", (dir / "o").string(), "--figures", "png"});
   ASSERT_EQ(r.exit_code, 0) << r.err;
   const std::string data = read_file(dir / "o" / "trajectory.dat");
   // One block per agent, blocks separated by two blank lines; the last column is the agent.
@@ -127,11 +133,12 @@ TEST(OutputsCli, EveryAgentDrawnInOnePassWithAColourScaleWhenMany) {
 TEST(OutputsCli, FewAgentsGetALegendEntryEachAndAnchorsTargetsEnds) {
   TempDir dir("few");
   write_file(dir / "s.yaml", homing_yaml("{dt: 0.01, duration: 1}"));
-  const auto r = run_dcoupling({"run", (dir / "s.yaml").string(), "--out", (dir / "o").string(), "--figures", "svg"});
+  const auto r =
+      run_dcoupling({"run", (dir / "s.yaml").string(), "--out", (dir / "o").string(), "--figures", "svg"});
   ASSERT_EQ(r.exit_code, 0) << r.err;
   const std::string gp = read_file(dir / "o" / "trajectory.gp");
-  for (const char* piece : {"sprintf('agent %d', k)", "title 'anchors'", "title 'targets x_eq'", "title 'end'",
-                            "title 'start'", "estimates (anchor frame)", "noenhanced"})
+  for (const char* piece : {"sprintf('agent %d', k)", "title 'anchors'", "title 'targets x_eq'",
+                            "title 'end'", "title 'start'", "estimates (anchor frame)", "noenhanced"})
     EXPECT_NE(gp.find(piece), std::string::npos) << piece;
   const std::string svg = read_file(dir / "o" / "trajectory.svg");
   EXPECT_NE(svg.find("agent 1"), std::string::npos);
@@ -140,11 +147,12 @@ TEST(OutputsCli, FewAgentsGetALegendEntryEachAndAnchorsTargetsEnds) {
 
 TEST(OutputsCli, GradientFigureDoesNotMentionEstimates) {
   TempDir dir("gradient");
-  write_file(dir / "s.yaml", formation_yaml(4, "") );
+  write_file(dir / "s.yaml", formation_yaml(4, ""));
   std::string yaml = read_file(dir / "s.yaml");
   yaml.replace(yaml.find("{gain: -5}"), 10, "{law: gradient, gain: 0.01}");
   write_file(dir / "s.yaml", yaml);
-  const auto r = run_dcoupling({"run", (dir / "s.yaml").string(), "--out", (dir / "o").string(), "--figures", "svg"});
+  const auto r =
+      run_dcoupling({"run", (dir / "s.yaml").string(), "--out", (dir / "o").string(), "--figures", "svg"});
   ASSERT_EQ(r.exit_code, 0) << r.err;
   EXPECT_EQ(read_file(dir / "o" / "trajectory.gp").find("estimate"), std::string::npos);
 }
@@ -162,8 +170,8 @@ TEST(OutputsCli, RunStoppingAtStepZeroDrawsAValidFigure) {
 
 TEST(OutputsCli, ThreeDimensionalRunsGetProjections) {
   TempDir dir("3d");
-  const auto r = run_dcoupling(
-      {"run", (source_dir() / "examples" / "homing_3d.yaml").string(), "--out", (dir / "o").string(), "--figures", "png"});
+  const auto r = run_dcoupling({"run", (source_dir() / "examples" / "homing_3d.yaml").string(), "--out",
+                                (dir / "o").string(), "--figures", "png"});
   ASSERT_EQ(r.exit_code, 0) << r.err;
   EXPECT_GT(read_file(dir / "o" / "trajectory.png").size(), 1000u);
   const std::string gp = read_file(dir / "o" / "trajectory.gp");
@@ -189,7 +197,8 @@ TEST(OutputsCli, RerunRemovesThePreviousRunsFiles) {
 TEST(OutputsCli, RowsInTimeOrderWithExactTimesAndNoStepPastDuration) {
   TempDir dir("times");
   write_file(dir / "s.yaml", homing_yaml("{dt: 0.03, duration: 1, converged_below: 0}"));
-  const auto r = run_dcoupling({"run", (dir / "s.yaml").string(), "--out", (dir / "o").string(), "--figures", "none"});
+  const auto r =
+      run_dcoupling({"run", (dir / "s.yaml").string(), "--out", (dir / "o").string(), "--figures", "none"});
   ASSERT_EQ(r.exit_code, 0) << r.err;
   const auto rows = csv_rows(read_file(dir / "o" / "trajectory.csv"));
   ASSERT_EQ(rows.size(), 2u * 34) << "t = 0, 0.03, ..., 0.99 for two agents";
@@ -210,7 +219,10 @@ TEST(OutputsCli, RowsInTimeOrderWithExactTimesAndNoStepPastDuration) {
 TEST(OutputsCli, SevenTimesFiveHundredthsIsWrittenAsTyped) {
   TempDir dir("t035");
   write_file(dir / "s.yaml", homing_yaml("{dt: 0.05, duration: 1, converged_below: 0}", "[{start: [3, 4]}]"));
-  ASSERT_EQ(run_dcoupling({"run", (dir / "s.yaml").string(), "--out", (dir / "o").string(), "--figures", "none"}).exit_code, 0);
+  ASSERT_EQ(
+      run_dcoupling({"run", (dir / "s.yaml").string(), "--out", (dir / "o").string(), "--figures", "none"})
+          .exit_code,
+      0);
   const std::string csv = read_file(dir / "o" / "trajectory.csv");
   EXPECT_NE(csv.find("\n0.35,0,"), std::string::npos);
   EXPECT_EQ(csv.find("0.35000000000000003"), std::string::npos);
@@ -219,8 +231,12 @@ TEST(OutputsCli, SevenTimesFiveHundredthsIsWrittenAsTyped) {
 
 TEST(OutputsCli, RecordEveryThinsTheRowsAndKeepsTheFinalState) {
   TempDir dir("every");
-  write_file(dir / "s.yaml", homing_yaml("{dt: 0.01, duration: 1, converged_below: 0, record_every: 10}", "[{start: [3, 4]}]"));
-  ASSERT_EQ(run_dcoupling({"run", (dir / "s.yaml").string(), "--out", (dir / "o").string(), "--figures", "none"}).exit_code, 0);
+  write_file(dir / "s.yaml", homing_yaml("{dt: 0.01, duration: 1, converged_below: 0, record_every: 10}",
+                                         "[{start: [3, 4]}]"));
+  ASSERT_EQ(
+      run_dcoupling({"run", (dir / "s.yaml").string(), "--out", (dir / "o").string(), "--figures", "none"})
+          .exit_code,
+      0);
   const auto rows = csv_rows(read_file(dir / "o" / "trajectory.csv"));
   ASSERT_EQ(rows.size(), 11u);  // steps 0, 10, ..., 90, then the final state at 100
   EXPECT_EQ(rows[1][0], "0.1");
@@ -230,8 +246,10 @@ TEST(OutputsCli, RecordEveryThinsTheRowsAndKeepsTheFinalState) {
 TEST(OutputsCli, LargeOutputIsAnnouncedBeforeTheRun) {
   TempDir dir("large");
   // 5e7 steps would write many GB; the agent starts converged, so the run itself is instant.
-  write_file(dir / "s.yaml", homing_yaml("{dt: 1.0e-7, duration: 5, converged_below: 1.0e9}", "[{start: [3, 4]}]"));
-  const auto r = run_dcoupling({"run", (dir / "s.yaml").string(), "--out", (dir / "o").string(), "--figures", "none"});
+  write_file(dir / "s.yaml",
+             homing_yaml("{dt: 1.0e-7, duration: 5, converged_below: 1.0e9}", "[{start: [3, 4]}]"));
+  const auto r =
+      run_dcoupling({"run", (dir / "s.yaml").string(), "--out", (dir / "o").string(), "--figures", "none"});
   ASSERT_EQ(r.exit_code, 0) << r.err;
   EXPECT_NE(r.err.find("GB"), std::string::npos) << r.err;
   EXPECT_NE(r.err.find("record_every"), std::string::npos) << r.err;
@@ -249,11 +267,13 @@ TEST(OutputsCli, NonFiniteValuesAreRefusedOrNeverWritten) {
   std::string yaml = formation_yaml(4);
   yaml.replace(yaml.find("{gain: -5}"), 10, "{gain: -1.0e300}");
   write_file(dir / "gain.yaml", yaml);
-  r = run_dcoupling({"run", (dir / "gain.yaml").string(), "--out", (dir / "o2").string(), "--figures", "none"});
+  r = run_dcoupling(
+      {"run", (dir / "gain.yaml").string(), "--out", (dir / "o2").string(), "--figures", "none"});
   ASSERT_EQ(r.exit_code, 0) << r.err;
   for (const char* name : {"trajectory.csv", "metrics.csv", "summary.json"}) {
     const std::string text = read_file(dir / "o2" / name);
-    for (const char* bad : {"inf", "nan", "null"}) EXPECT_EQ(text.find(bad), std::string::npos) << name << ": " << bad;
+    for (const char* bad : {"inf", "nan", "null"})
+      EXPECT_EQ(text.find(bad), std::string::npos) << name << ": " << bad;
   }
   EXPECT_EQ(nlohmann::json::parse(read_file(dir / "o2" / "summary.json"))["status"], "diverged");
 }
@@ -264,7 +284,9 @@ TEST(OutputsCli, AFailedWriteToStandardOutputExitsOne) {
   const std::string scenario = (source_dir() / "examples" / "homing.yaml").string();
   TempDir dir("full");
   for (const auto& args : std::vector<std::vector<std::string>>{
-           {"export", scenario}, {"check", scenario}, {"run", scenario, "--out", (dir / "o").string(), "--figures", "none"}}) {
+           {"export", scenario},
+           {"check", scenario},
+           {"run", scenario, "--out", (dir / "o").string(), "--figures", "none"}}) {
     const auto r = run_dcoupling_with(args, {}, "/dev/full");
     EXPECT_EQ(r.exit_code, 1) << args[0] << ": " << r.err;
     EXPECT_EQ(count(r.err, "error:"), 1u) << r.err;  // one message (export also notes its accuracy)
@@ -275,13 +297,16 @@ TEST(OutputsCli, AFailedWriteToStandardOutputExitsOne) {
 TEST(OutputsCli, SigtermAndSigintLeaveNoPartialFiles) {
   for (const int signal_number : {SIGTERM, SIGINT}) {
     TempDir dir("signal");
-    write_file(dir / "s.yaml", homing_yaml("{dt: 1.0e-5, duration: 100, converged_below: 0}", "[{start: [3, 4]}]"));
-    const int pid = spawn_dcoupling({"run", (dir / "s.yaml").string(), "--out", (dir / "o").string()}, dir.path());
+    write_file(dir / "s.yaml",
+               homing_yaml("{dt: 1.0e-5, duration: 100, converged_below: 0}", "[{start: [3, 4]}]"));
+    const int pid =
+        spawn_dcoupling({"run", (dir / "s.yaml").string(), "--out", (dir / "o").string()}, dir.path());
     // Wait until the staged trajectory exists, then interrupt.
     bool staged = false;
     for (int i = 0; i < 600 && !staged; ++i) {
       std::this_thread::sleep_for(std::chrono::milliseconds(50));
-      for (const auto& name : list_files(dir / "o")) staged = staged || name.find(".partial-") != std::string::npos;
+      for (const auto& name : list_files(dir / "o"))
+        staged = staged || name.find(".partial-") != std::string::npos;
     }
     ASSERT_TRUE(staged);
     ::kill(pid, signal_number);
@@ -297,7 +322,8 @@ TEST(OutputsCli, DuplicateKeysAreRefusedAtTheDuplicate) {
   write_file(dir / "s.yaml", homing_yaml("{dt: 0.01, duration: 1}") + "seed: 3\nseed: 4\n");
   const auto r = run_dcoupling({"check", (dir / "s.yaml").string()});
   EXPECT_EQ(r.exit_code, 2);
-  EXPECT_NE(r.err.find("s.yaml:7:1: seed: duplicate key (first given at line 6)"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("s.yaml:7:1: seed: duplicate key (first given at line 6)"), std::string::npos)
+      << r.err;
 }
 
 TEST(OutputsCli, SeedMustBeANonNegativeInteger) {
@@ -305,7 +331,8 @@ TEST(OutputsCli, SeedMustBeANonNegativeInteger) {
   write_file(dir / "s.yaml", homing_yaml("{dt: 0.01, duration: 1}") + "seed: '5'\n");
   auto r = run_dcoupling({"check", (dir / "s.yaml").string()});
   EXPECT_EQ(r.exit_code, 2);
-  EXPECT_NE(r.err.find("s.yaml:6:7: seed: expected an integer >= 0 (without quotes)"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("s.yaml:6:7: seed: expected an integer >= 0 (without quotes)"), std::string::npos)
+      << r.err;
   for (const char* seed : {"-1", "18446744073709551616", "5x"}) {
     r = run_dcoupling({"reproduce", "--quick", "--out", (dir / "r").string(), "--seed", seed});
     EXPECT_EQ(r.exit_code, 2) << seed;
@@ -413,7 +440,8 @@ TEST(OutputsCli, ReproduceRerunHoldsOnlyTheNewRunsFiles) {
     return names;
   };
   auto reproduce = [&](const std::string& figures, const std::string& out) {
-    const auto r = run_dcoupling({"reproduce", "--quick", "--figures", figures, "--out", (dir / out).string(), "-q"});
+    const auto r =
+        run_dcoupling({"reproduce", "--quick", "--figures", figures, "--out", (dir / out).string(), "-q"});
     EXPECT_EQ(r.exit_code, 0) << r.err;
   };
   reproduce("svg", "r");
@@ -421,13 +449,16 @@ TEST(OutputsCli, ReproduceRerunHoldsOnlyTheNewRunsFiles) {
   reproduce("none", "r");
   reproduce("none", "fresh");
   EXPECT_EQ(tree(dir / "r"), tree(dir / "fresh")) << "the svg run's files must not survive the rerun";
-  EXPECT_GT(with_images.size(), tree(dir / "fresh").size()) << "the svg run drew no figure: nothing was checked";
+  EXPECT_GT(with_images.size(), tree(dir / "fresh").size())
+      << "the svg run drew no figure: nothing was checked";
 }
 
 TEST(OutputsCli, FigureDataIsThinnedToABoundKeepingTheFirstAndLastSample) {
   TempDir dir("thin");
-  write_file(dir / "s.yaml", homing_yaml("{dt: 1.0e-4, duration: 5, converged_below: 0}", "[{start: [3, 4]}]"));
-  const auto r = run_dcoupling({"run", (dir / "s.yaml").string(), "--out", (dir / "o").string(), "--figures", "png"});
+  write_file(dir / "s.yaml",
+             homing_yaml("{dt: 1.0e-4, duration: 5, converged_below: 0}", "[{start: [3, 4]}]"));
+  const auto r =
+      run_dcoupling({"run", (dir / "s.yaml").string(), "--out", (dir / "o").string(), "--figures", "png"});
   ASSERT_EQ(r.exit_code, 0) << r.err;
   EXPECT_EQ(csv_rows(read_file(dir / "o" / "trajectory.csv")).size(), 50001u) << "the CSV keeps every step";
   std::stringstream lines(read_file(dir / "o" / "error.dat"));
@@ -445,8 +476,9 @@ TEST(OutputsCli, FigureDataIsThinnedToABoundKeepingTheFirstAndLastSample) {
 
 TEST(OutputsCli, NearDuplicateAnchorsArePrintedAsGiven) {
   TempDir dir("near");
-  write_file(dir / "s.yaml", "task: homing\nanchors: [[0, 0], [1.0e-12, 0], [5, 0], [0, 5]]\ncontroller: {gain: -5}\n"
-                             "agents: [{start: [1, 1]}]\n");
+  write_file(dir / "s.yaml",
+             "task: homing\nanchors: [[0, 0], [1.0e-12, 0], [5, 0], [0, 5]]\ncontroller: {gain: -5}\n"
+             "agents: [{start: [1, 1]}]\n");
   const auto r = run_dcoupling({"check", (dir / "s.yaml").string()});
   EXPECT_EQ(r.exit_code, 2);
   EXPECT_NE(r.err.find("[0, 0] and [1e-12, 0], closer than the tolerance"), std::string::npos) << r.err;

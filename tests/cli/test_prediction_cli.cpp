@@ -27,7 +27,8 @@ const char* kHomingHead =
     "anchors: [[-5, -5], [5, -5], [0, 5]]\n"
     "agents:\n  - {start: [1, 1], target: [0, 0]}\n";
 
-std::string homing_yaml(const std::string& gain, const std::string& rotation, const std::string& simulation = "") {
+std::string homing_yaml(const std::string& gain, const std::string& rotation,
+                        const std::string& simulation = "") {
   std::string y = kHomingHead;
   y += "controller: {gain: " + gain + "}\n";
   if (!rotation.empty()) y += "anchor_error: {rotation: " + rotation + "}\n";
@@ -35,7 +36,8 @@ std::string homing_yaml(const std::string& gain, const std::string& rotation, co
   return y;
 }
 
-std::string formation_yaml(const std::string& gain, const std::string& start, const std::string& law = "distance-coupled",
+std::string formation_yaml(const std::string& gain, const std::string& start,
+                           const std::string& law = "distance-coupled",
                            const std::string& simulation = "dt: 0.01, duration: 2") {
   return "task: formation\nformation: [[-5, -5], [5, -5], [5, 5], [-5, 5]]\nstart: " + start +
          "\ncontroller: {law: " + law + ", gain: " + gain + "}\nsimulation: {" + simulation + "}\n";
@@ -114,7 +116,8 @@ TEST(PredictionCli, SkewFormationGainIsMarginalWithPolynomialGrowth) {
 
 TEST(PredictionCli, EulerAtHalfAStepWarnsWithTheLargestStableDt) {
   TempDir dir("pred");
-  const auto scenario = write_scenario(dir, homing_yaml("-5", "", "integrator: euler, dt: 0.5, duration: 20"));
+  const auto scenario =
+      write_scenario(dir, homing_yaml("-5", "", "integrator: euler, dt: 0.5, duration: 20"));
   const auto check = run_dcoupling({"check", scenario.string()});
   ASSERT_EQ(check.exit_code, 0) << check.err;
   EXPECT_NE(check.err.find("largest stable dt is 0.4"), std::string::npos) << check.err;
@@ -128,7 +131,8 @@ TEST(PredictionCli, EulerAtHalfAStepWarnsWithTheLargestStableDt) {
   EXPECT_NE(summary["warnings"][0].get<std::string>().find("0.4"), std::string::npos);
   EXPECT_EQ(summary["status"], "diverged");  // what the warning predicted
   // RK4 at the same dt keeps it stable; a formation gets the same check (-5 and -10 modes: 0.2).
-  const auto rk4 = run_summary(dir, write_scenario(dir, homing_yaml("-5", "", "integrator: rk4, dt: 0.5, duration: 20")));
+  const auto rk4 =
+      run_summary(dir, write_scenario(dir, homing_yaml("-5", "", "integrator: rk4, dt: 0.5, duration: 20")));
   EXPECT_EQ(rk4["prediction"]["integrator_stable"], true);
   EXPECT_EQ(rk4["status"], "converged");
   const auto formation =
@@ -150,7 +154,8 @@ TEST(PredictionCli, CheckOnARotatedFormationReportsBothEquilibria) {
   const auto at_start = check.out.find("linearised at R X_eq + r");
   ASSERT_NE(at_target, std::string::npos) << check.out;
   ASSERT_NE(at_start, std::string::npos) << check.out;
-  EXPECT_NE(check.out.substr(at_target, at_start - at_target).find("locally stable"), std::string::npos) << check.out;
+  EXPECT_NE(check.out.substr(at_target, at_start - at_target).find("locally stable"), std::string::npos)
+      << check.out;
   EXPECT_NE(check.out.substr(at_start).find("UNSTABLE"), std::string::npos) << check.out;
   EXPECT_NE(check.err.find("expect divergence"), std::string::npos) << check.err;
   const auto summary = run_summary(dir, scenario);
@@ -163,7 +168,8 @@ TEST(PredictionCli, CheckOnARotatedFormationReportsBothEquilibria) {
 TEST(PredictionCli, SweepPredictionColumnFollowsTheLawThatIsRun) {
   TempDir dir("pred");
   // The gradient law is rotation-equivariant: predicted stable at every angle.
-  const auto gradient = write_scenario(dir, formation_yaml("0.05", "{perturbation: 0.1}", "gradient"), "g.yaml");
+  const auto gradient =
+      write_scenario(dir, formation_yaml("0.05", "{perturbation: 0.1}", "gradient"), "g.yaml");
   auto r = run_dcoupling({"sweep", gradient.string(), "--rotations", "0:180:90", "--trials", "2", "--out",
                           (dir / "g").string()});
   ASSERT_EQ(r.exit_code, 0) << r.err;
@@ -180,7 +186,8 @@ TEST(PredictionCli, SweepPredictionColumnFollowsTheLawThatIsRun) {
 
   // The distance-coupled law at 0, 90, 180: stable, marginal, unstable.
   const auto dc = write_scenario(dir, formation_yaml("-5", "{perturbation: 0.1}"), "d.yaml");
-  r = run_dcoupling({"sweep", dc.string(), "--rotations", "0:180:90", "--trials", "2", "--out", (dir / "d").string()});
+  r = run_dcoupling(
+      {"sweep", dc.string(), "--rotations", "0:180:90", "--trials", "2", "--out", (dir / "d").string()});
   ASSERT_EQ(r.exit_code, 0) << r.err;
   rows = csv_rows(read_file(dir / "d" / "roa.csv"));
   ASSERT_EQ(rows.size(), 4u);
@@ -190,7 +197,8 @@ TEST(PredictionCli, SweepPredictionColumnFollowsTheLawThatIsRun) {
   EXPECT_EQ(rows[3].back(), "unstable");
 
   // Perturbation only: the scenario's start.rotation (120) is predicted with.
-  const auto rotated = write_scenario(dir, formation_yaml("-5", "{perturbation: 0.1, rotation: 120}"), "r.yaml");
+  const auto rotated =
+      write_scenario(dir, formation_yaml("-5", "{perturbation: 0.1, rotation: 120}"), "r.yaml");
   r = run_dcoupling({"sweep", rotated.string(), "--perturbations", "0.1:0.2:0.1", "--trials", "2", "--out",
                      (dir / "r").string()});
   ASSERT_EQ(r.exit_code, 0) << r.err;
@@ -203,8 +211,8 @@ TEST(PredictionCli, SweptRotationComposesWithTheAnchorError) {
   TempDir dir("pred");
   // anchor_error rotation 60 plus swept 0, 30, 60: 60 (stable), 90 (marginal), 120 (unstable).
   const auto scenario = write_scenario(dir, homing_yaml("-5", "60"));
-  const auto r = run_dcoupling({"sweep", scenario.string(), "--rotations", "0:60:30", "--trials", "2", "--out",
-                                (dir / "s").string()});
+  const auto r = run_dcoupling(
+      {"sweep", scenario.string(), "--rotations", "0:60:30", "--trials", "2", "--out", (dir / "s").string()});
   ASSERT_EQ(r.exit_code, 0) << r.err;
   const auto rows = csv_rows(read_file(dir / "s" / "roa.csv"));
   ASSERT_EQ(rows.size(), 4u);
@@ -235,7 +243,8 @@ TEST(PredictionCli, IllConditionedAnchorsWarnAndStillEstimateAtRoundingLevel) {
   ASSERT_GT(rows.size(), 10u);
   double worst = 0;
   for (std::size_t i = 1; i < rows.size(); ++i)
-    for (int c = 0; c < 2; ++c) worst = std::max(worst, std::abs(std::stod(rows[i][2 + c]) - std::stod(rows[i][4 + c])));
+    for (int c = 0; c < 2; ++c)
+      worst = std::max(worst, std::abs(std::stod(rows[i][2 + c]) - std::stod(rows[i][4 + c])));
   EXPECT_LT(worst, 1e-8);
   // Well-conditioned anchors: no warning.
   const auto plain = run_dcoupling({"check", write_scenario(dir, homing_yaml("-5", "")).string()});
@@ -245,15 +254,17 @@ TEST(PredictionCli, IllConditionedAnchorsWarnAndStillEstimateAtRoundingLevel) {
 TEST(ContractCli, RecordedEstimateUnderRk4IsTheFirstStageHomingAndFormation) {
   TempDir dir("pred");
   auto summary = run_summary(
-      dir, write_scenario(dir, homing_yaml("-5", "", "integrator: rk4, dt: 0.05, duration: 1, converged_below: 0")));
+      dir, write_scenario(
+               dir, homing_yaml("-5", "", "integrator: rk4, dt: 0.05, duration: 1, converged_below: 0")));
   auto rows = csv_rows(read_file(dir / "out" / "trajectory.csv"));
   ASSERT_GT(rows.size(), 10u);
   for (std::size_t i = 1; i < rows.size(); ++i)
     for (int c = 0; c < 2; ++c)
       EXPECT_NEAR(std::stod(rows[i][4 + c]), std::stod(rows[i][2 + c]), 1e-12) << "row " << i;
 
-  summary = run_summary(dir, write_scenario(dir, formation_yaml("-5", "{perturbation: 3}", "distance-coupled",
-                                                                "integrator: rk4, dt: 0.05, duration: 1, converged_below: 0")));
+  summary = run_summary(
+      dir, write_scenario(dir, formation_yaml("-5", "{perturbation: 3}", "distance-coupled",
+                                              "integrator: rk4, dt: 0.05, duration: 1, converged_below: 0")));
   rows = csv_rows(read_file(dir / "out" / "trajectory.csv"));
   // Rows grouped by agent: gather X(t) and the recorded X̃(t), then the library's exact estimate.
   std::map<std::string, Eigen::MatrixXd> positions, estimates;
@@ -308,7 +319,8 @@ TEST(ContractCli, LocateRefineWeightsReachesTheInverseVarianceOptimum) {
   Eigen::MatrixXd anchors(2, 5);
   anchors << 0, 10, 10, 0, 5, 0, 0, 10, 10, -3;
   const double sigma[5] = {0.05, 0.5, 0.1, 2.0, 0.3};
-  std::string anchors_csv = "anchor_id,x,y\n", weights_csv = "anchor_id,sigma\n", ranges_csv = "t,anchor_id,range\n";
+  std::string anchors_csv = "anchor_id,x,y\n", weights_csv = "anchor_id,sigma\n",
+              ranges_csv = "t,anchor_id,range\n";
   dcoupling::Rng rng(2024);
   const Eigen::Vector2d truth(3.3, 6.1);
   Eigen::VectorXd range(5);
@@ -322,8 +334,9 @@ TEST(ContractCli, LocateRefineWeightsReachesTheInverseVarianceOptimum) {
   write_file(dir / "a.csv", anchors_csv);
   write_file(dir / "w.csv", weights_csv);
   write_file(dir / "r.csv", ranges_csv);
-  const auto r = run_dcoupling({"locate", "--anchors", (dir / "a.csv").string(), "--ranges", (dir / "r.csv").string(),
-                                "--refine", "--robust", "off", "--weights", (dir / "w.csv").string()});
+  const auto r =
+      run_dcoupling({"locate", "--anchors", (dir / "a.csv").string(), "--ranges", (dir / "r.csv").string(),
+                     "--refine", "--robust", "off", "--weights", (dir / "w.csv").string()});
   ASSERT_EQ(r.exit_code, 0) << r.err;
   const auto rows = csv_rows(r.out);
   ASSERT_EQ(rows.size(), 2u) << r.out;

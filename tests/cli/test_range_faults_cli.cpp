@@ -24,13 +24,16 @@ std::string formation(const std::string& law) {
   return "task: formation\n"
          "formation: [[-5, -5], [5, -5], [5, 5], [-5, 5], [0, 7]]\n"
          "start: {perturbation: 0.5}\n"
-         "controller: {law: " + law + ", gain: " + (law == "gradient" ? "0.02" : "-2") + "}\n"
+         "controller: {law: " +
+         law + ", gain: " + (law == "gradient" ? "0.02" : "-2") +
+         "}\n"
          "seed: 3\n"
          "simulation: {dt: 0.01, duration: 3}\n";
 }
 
 const std::string kFaults =
-    "noise: {model: uniform, magnitude: 0.05, dropout: 0.1, outliers: {probability: 0.05, magnitude: [0.5, 3.0]}}\n";
+    "noise: {model: uniform, magnitude: 0.05, dropout: 0.1, outliers: {probability: 0.05, magnitude: [0.5, "
+    "3.0]}}\n";
 
 }  // namespace
 
@@ -51,7 +54,8 @@ TEST(RangeFaultsCli, RunWritesTheFaultsAndThePredictionsScope) {
     }
     const auto check = run_dcoupling({"check", (dir / "s.yaml").string()});
     ASSERT_EQ(check.exit_code, 0) << check.err;
-    EXPECT_NE(check.out.find("range faults: dropout 0.1 outliers 0.05 of +U[0.5, 3]"), std::string::npos) << check.out;
+    EXPECT_NE(check.out.find("range faults: dropout 0.1 outliers 0.05 of +U[0.5, 3]"), std::string::npos)
+        << check.out;
     const auto json = run_dcoupling({"check", (dir / "s.yaml").string(), "--json"});
     ASSERT_EQ(json.exit_code, 0) << json.err;
     const auto parsed = nlohmann::json::parse(json.out);
@@ -102,7 +106,8 @@ TEST(RangeFaultsCli, BadKeysAreLocated) {
       {"noise: {dropout: 1}\n", "noise.dropout", "expected a probability in [0, 1), got 1"},
       {"noise: {dropout: -0.1}\n", "noise.dropout", "expected a probability in [0, 1), got -0.1"},
       {"noise: {dropout: often}\n", "noise.dropout", "expected a number, got 'often'"},
-      {"noise: {outliers: 0.1}\n", "noise.outliers", "expected a mapping {probability: p, magnitude: [lo, hi]}"},
+      {"noise: {outliers: 0.1}\n", "noise.outliers",
+       "expected a mapping {probability: p, magnitude: [lo, hi]}"},
       {"noise: {outliers: {probability: 1.5, magnitude: [0, 1]}}\n", "noise.outliers.probability",
        "expected a probability in [0, 1], got 1.5"},
       {"noise: {outliers: {probability: 0.1}}\n", "noise.outliers.magnitude", "magnitude"},
@@ -111,7 +116,8 @@ TEST(RangeFaultsCli, BadKeysAreLocated) {
       {"noise: {outliers: {probability: 0.1, magnitude: [-1, 1]}}\n", "noise.outliers.magnitude[0]",
        "expected a number >= 0, got -1"},
       {"noise: {outliers: {probability: 0.1, magnitude: [1]}}\n", "noise.outliers.magnitude", "[lo, hi]"},
-      {"noise: {outliers: {probability: 0.1, magnitude: [0, 1], shape: nlos}}\n", "noise.outliers.shape", "shape"},
+      {"noise: {outliers: {probability: 0.1, magnitude: [0, 1], shape: nlos}}\n", "noise.outliers.shape",
+       "shape"},
   };
   for (const std::string& base : {kHoming, formation("distance-coupled")}) {
     const int line = static_cast<int>(std::count(base.begin(), base.end(), '\n')) + 1;
@@ -125,7 +131,8 @@ TEST(RangeFaultsCli, BadKeysAreLocated) {
         if (std::string(verb) == "run") args.insert(args.end(), {"--out", (dir / "out").string()});
         const auto r = run_dcoupling(args);
         EXPECT_EQ(r.exit_code, 2) << r.err;
-        EXPECT_NE(r.err.find(scenario.string() + ":" + std::to_string(line) + ":"), std::string::npos) << r.err;
+        EXPECT_NE(r.err.find(scenario.string() + ":" + std::to_string(line) + ":"), std::string::npos)
+            << r.err;
         EXPECT_NE(r.err.find(": " + c.key + ": "), std::string::npos) << r.err;
         EXPECT_NE(r.err.find(c.fragment), std::string::npos) << r.err;
         EXPECT_FALSE(fs::exists(dir / "out"));
@@ -143,7 +150,8 @@ TEST(RangeFaultsCli, ExportRefusesDropoutsAndKeepsOutliers) {
   const auto refused = run_dcoupling({"export", (dir / "d.yaml").string(), "--out", (dir / "d.h").string()});
   EXPECT_EQ(refused.exit_code, 2) << refused.err;
   EXPECT_NE(refused.err.find("noise.dropout: "), std::string::npos) << refused.err;
-  EXPECT_NE(refused.err.find("no restricted estimate or command hold for dropouts"), std::string::npos) << refused.err;
+  EXPECT_NE(refused.err.find("no restricted estimate or command hold for dropouts"), std::string::npos)
+      << refused.err;
   EXPECT_FALSE(fs::exists(dir / "d.h"));
   const auto kept = run_dcoupling({"export", (dir / "o.yaml").string(), "--out", (dir / "o.h").string()});
   EXPECT_EQ(kept.exit_code, 0) << kept.err;

@@ -5,9 +5,9 @@
 #include <algorithm>
 
 #include <fcntl.h>
-#include <nlohmann/json.hpp>
 #include <sys/file.h>
 #include <unistd.h>
+#include <nlohmann/json.hpp>
 
 #include "cli_harness.hpp"
 
@@ -51,7 +51,9 @@ nlohmann::json experiment(const std::string& id) {
   return {};
 }
 
-bool is_png(const std::string& bytes) { return bytes.size() > 1000 && bytes.substr(0, 8) == std::string("\x89PNG\r\n\x1a\n", 8); }
+bool is_png(const std::string& bytes) {
+  return bytes.size() > 1000 && bytes.substr(0, 8) == std::string("\x89PNG\r\n\x1a\n", 8);
+}
 
 }  // namespace
 
@@ -73,15 +75,18 @@ TEST(ReproduceCli, EveryFigureIsARealImageWithItsDataAndScript) {
       EXPECT_NE(svg_text.find("<svg"), std::string::npos) << svg;
       EXPECT_NE(svg_text.find("<path"), std::string::npos) << "no plotted series in " << svg;
       // Every data file the script plots exists beside it.
-      for (std::size_t at = script.find(".csv'"); at != std::string::npos; at = script.find(".csv'", at + 1)) {
+      for (std::size_t at = script.find(".csv'"); at != std::string::npos;
+           at = script.find(".csv'", at + 1)) {
         const std::size_t open = script.rfind('\'', at);
         const std::string data = script.substr(open + 1, at + 4 - open - 1);
         EXPECT_TRUE(fs::exists(png.parent_path() / data)) << data;
       }
-      EXPECT_NE(md.find("](" + f["file"].get<std::string>() + ")"), std::string::npos) << "report.md lacks " << f["file"];
+      EXPECT_NE(md.find("](" + f["file"].get<std::string>() + ")"), std::string::npos)
+          << "report.md lacks " << f["file"];
     }
   }
-  for (const auto& name : list_files(reproduced())) EXPECT_EQ(name.find(".partial"), std::string::npos) << name;
+  for (const auto& name : list_files(reproduced()))
+    EXPECT_EQ(name.find(".partial"), std::string::npos) << name;
 }
 
 TEST(ReproduceCli, HomingNumbersAgreeWithThePaper) {
@@ -89,7 +94,8 @@ TEST(ReproduceCli, HomingNumbersAgreeWithThePaper) {
   EXPECT_TRUE(noise["agrees"]);
   EXPECT_LT(noise["numbers"]["eps_0"]["worst_final_distance"].get<double>(), 1e-6);
   EXPECT_LT(noise["numbers"]["eps_0"]["max_estimate_error"].get<double>(), 1e-9);
-  EXPECT_GT(noise["numbers"]["eps_1"]["max_estimate_error"].get<double>(), 0.1);  // noise visibly moves the estimate
+  EXPECT_GT(noise["numbers"]["eps_1"]["max_estimate_error"].get<double>(),
+            0.1);  // noise visibly moves the estimate
   const auto spin = experiment("2-rotated-translated");
   EXPECT_TRUE(spin["agrees"]);
   EXPECT_EQ(spin["numbers"]["rotation_status"], "max_time");  // converged_below = 0: ran the whole time
@@ -117,7 +123,8 @@ TEST(ReproduceCli, HomingNumbersAgreeWithThePaper) {
     EXPECT_LT(change["numbers"][law]["final_W"].get<double>(), 1e-3) << law;
   }
   EXPECT_EQ(read_file(reproduced() / "11-formation-change" / "metrics_gradient.csv").rfind("t,W\n", 0), 0u);
-  EXPECT_EQ(read_file(reproduced() / "11-formation-change" / "trajectory_distance_coupled.csv").rfind("t,agent,x,y", 0),
+  EXPECT_EQ(read_file(reproduced() / "11-formation-change" / "trajectory_distance_coupled.csv")
+                .rfind("t,agent,x,y", 0),
             0u);
 }
 
@@ -138,12 +145,14 @@ TEST(ReproduceCli, UnicycleFormationFormsFromRandomHeadings) {
   EXPECT_GE(seeds, 5);
   const auto& near = e["numbers"]["starts"]["near"];
   EXPECT_EQ(near["distance-coupled"]["converged"].get<int>(), seeds);
-  EXPECT_GT(near["distance-coupled"]["median_time_to_threshold"].get<double>(), 0.5);  // the robots had to turn and drive
+  EXPECT_GT(near["distance-coupled"]["median_time_to_threshold"].get<double>(),
+            0.5);  // the robots had to turn and drive
   EXPECT_LE(e["numbers"]["shown"]["distance-coupled"]["final_W"].get<double>(), 1e-6);
   const fs::path dir = reproduced() / "9-unicycle-formation";
   const auto [seeds_header, seed_rows] = csv_shape(dir / "seeds.csv");
-  EXPECT_EQ(seeds_header, "start,seed,dc_status,dc_time,dc_final_W,dc_mirror_W,gradient_status,gradient_time,"
-                          "gradient_final_W,gradient_mirror_W");
+  EXPECT_EQ(seeds_header,
+            "start,seed,dc_status,dc_time,dc_final_W,dc_mirror_W,gradient_status,gradient_time,"
+            "gradient_final_W,gradient_mirror_W");
   EXPECT_EQ(seed_rows, 2 * seeds);  // near and arena starts
   for (const std::string law : {"distance_coupled", "gradient"}) {
     EXPECT_EQ(csv_shape(dir / ("trajectory_" + law + ".csv")).first, "t,agent,x,y,heading");
@@ -165,7 +174,8 @@ TEST(ReproduceCli, RangeFaultsDegradeBothLawsAndTheReportSaysByHowMuch) {
     const auto& n = e["numbers"]["laws"][law];
     // Exact ranges reach rounding; noise leaves a floor; outliers and dropouts raise it.
     EXPECT_LT(n["noise-free"]["median_tail_mean_W"].get<double>(), 1e-9);
-    const double noise = n["noise"]["median_tail_mean_W"].get<double>(), faults = n["faults"]["median_tail_mean_W"].get<double>();
+    const double noise = n["noise"]["median_tail_mean_W"].get<double>(),
+                 faults = n["faults"]["median_tail_mean_W"].get<double>();
     EXPECT_GT(noise, 1e-3);
     EXPECT_GT(faults, 2 * noise);
     EXPECT_DOUBLE_EQ(n["faults_over_noise"].get<double>(), faults / noise);
@@ -187,14 +197,16 @@ TEST(ReproduceCli, RangeFaultsDegradeBothLawsAndTheReportSaysByHowMuch) {
 TEST(ReproduceCli, SameSeedGivesTheSameBytesWhateverTheThreadCount) {
   // The shared run used every core (experiments side by side); this one runs them one by one.
   TempDir other("reproduce");
-  ASSERT_EQ(run_dcoupling({"reproduce", "--quick", "--threads", "1", "--out", other.path().string()}).exit_code, 0);
+  ASSERT_EQ(
+      run_dcoupling({"reproduce", "--quick", "--threads", "1", "--out", other.path().string()}).exit_code, 0);
   int compared = 0;
   for (const auto& folder : list_files(reproduced())) {
     if (!fs::is_directory(reproduced() / folder)) continue;
     for (const auto& name : list_files(reproduced() / folder)) {
       const std::string ext = fs::path(name).extension().string();
       if (ext != ".csv" && ext != ".gp" && ext != ".svg") continue;
-      EXPECT_EQ(read_file(other / folder / name), read_file(reproduced() / folder / name)) << folder << "/" << name;
+      EXPECT_EQ(read_file(other / folder / name), read_file(reproduced() / folder / name))
+          << folder << "/" << name;
       ++compared;
     }
   }

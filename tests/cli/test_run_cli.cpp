@@ -36,7 +36,8 @@ TEST(RunCli, EveryExampleWritesTheContractFiles) {
     TempDir dir("run");
     const auto r = run_dcoupling({"run", example.string(), "--out", dir.path().string()});
     ASSERT_EQ(r.exit_code, 0) << r.err;
-    for (const auto& name : list_files(dir.path())) EXPECT_EQ(name.find(".partial"), std::string::npos) << name;
+    for (const auto& name : list_files(dir.path()))
+      EXPECT_EQ(name.find(".partial"), std::string::npos) << name;
     // The error-over-time figure always; the trajectory figure for planar scenarios.
     const std::string png = read_file(dir / "error.png");
     EXPECT_GT(png.size(), 1000u);
@@ -59,7 +60,8 @@ TEST(RunCli, EveryExampleWritesTheContractFiles) {
       EXPECT_EQ(trajectory, expected);
       EXPECT_EQ(header_of(read_file(dir / "metrics.csv")), (std::vector<std::string>{"t", "agent", "V"}));
       const auto& prediction = summary["prediction"];
-      for (const char* key : {"stable", "eigenvalues", "equilibrium"}) EXPECT_TRUE(prediction.contains(key)) << key;
+      for (const char* key : {"stable", "eigenvalues", "equilibrium"})
+        EXPECT_TRUE(prediction.contains(key)) << key;
       // Sampled data: the single integrator's loop lifted over the delay, n (d + 1) roots.
       const int lifted = prediction["kind"] == "sampled" ? 1 + summary["control"]["delay"].get<int>() : 1;
       EXPECT_EQ(prediction["eigenvalues"].size(), static_cast<std::size_t>(n * lifted));
@@ -73,7 +75,8 @@ TEST(RunCli, EveryExampleWritesTheContractFiles) {
 
 TEST(RunCli, UnstableHomingDivergesAtTheThresholdWithFiniteOutput) {
   TempDir dir("run");
-  ASSERT_EQ(run_dcoupling({"run", (source_dir() / "examples/homing_unstable.yaml").string(), "--out", dir.path().string()})
+  ASSERT_EQ(run_dcoupling({"run", (source_dir() / "examples/homing_unstable.yaml").string(), "--out",
+                           dir.path().string()})
                 .exit_code,
             0);
   const auto summary = nlohmann::json::parse(read_file(dir / "summary.json"));
@@ -83,7 +86,8 @@ TEST(RunCli, UnstableHomingDivergesAtTheThresholdWithFiniteOutput) {
   const std::string csv = read_file(dir / "trajectory.csv");
   EXPECT_EQ(csv.find("nan"), std::string::npos);
   EXPECT_EQ(csv.find("inf"), std::string::npos);
-  const double final_norm = std::hypot(double(summary["agents"][0]["final"][0]), double(summary["agents"][0]["final"][1]));
+  const double final_norm =
+      std::hypot(double(summary["agents"][0]["final"][0]), double(summary["agents"][0]["final"][1]));
   EXPECT_GT(final_norm, 1e6);
   EXPECT_LT(final_norm, 1e7);
 }

@@ -21,7 +21,8 @@ namespace {
 // 2 sin(pi / 30) = 0.209 > 0.2 > 2 sin(pi / 34) = 0.185).
 std::string homing_yaml(const std::string& control, const std::string& model = "") {
   return "task: homing\nanchors: [[-5, -5], [5, -5], [0, 5]]\ncontroller: {gain: -4}\n"
-         "agents:\n  - {start: [1, 1], target: [0, 0]}\nsimulation: {dt: 0.01, duration: 2, converged_below: 0}\n" +
+         "agents:\n  - {start: [1, 1], target: [0, 0]}\nsimulation: {dt: 0.01, duration: 2, converged_below: "
+         "0}\n" +
          model + control;
 }
 
@@ -44,7 +45,8 @@ TEST(SampledCli, RunHoldsTheDelayAndWritesTheSampledPrediction) {
                                   "agent_model: {dynamics: unicycle, offset: 0.2}\n"}) {
     TempDir dir("sampled");
     write_file(dir / "s.yaml", homing_yaml("control: {period: 0.05, delay: 2}\n", model));
-    const auto r = run_dcoupling({"run", (dir / "s.yaml").string(), "--out", (dir / "out").string(), "--figures", "none"});
+    const auto r = run_dcoupling(
+        {"run", (dir / "s.yaml").string(), "--out", (dir / "out").string(), "--figures", "none"});
     ASSERT_EQ(r.exit_code, 0) << r.err;
     const auto rows = csv_rows(read_file(dir / "out" / "trajectory.csv"));
     ASSERT_GT(rows.size(), 20u);
@@ -53,7 +55,8 @@ TEST(SampledCli, RunHoldsTheDelayAndWritesTheSampledPrediction) {
       EXPECT_EQ(rows[k][2], rows[1][2]) << model << " row " << k;
       EXPECT_EQ(rows[k][3], rows[1][3]) << model << " row " << k;
     }
-    EXPECT_NE(rows[14][2], rows[1][2]) << model;  // it moves once the first command arrives (a double integrator a step later)
+    EXPECT_NE(rows[14][2], rows[1][2])
+        << model;  // it moves once the first command arrives (a double integrator a step later)
     const auto summary = nlohmann::json::parse(read_file(dir / "out" / "summary.json"));
     EXPECT_EQ(summary["control"]["period"], 0.05);
     EXPECT_EQ(summary["control"]["delay"], 2);
@@ -120,14 +123,16 @@ TEST(SampledCli, FormationCheckCarriesTheSampledPrediction) {
   // J's largest transverse eigenvalue is 2 alpha = -10: with delay 1, stable iff 10 T < 1.
   EXPECT_NEAR(j["prediction"]["sampled"]["largest_stable_period"].get<double>(), 0.1, 1e-6);
   EXPECT_EQ(j["prediction"]["verdict"], "stable");
-  const auto run = run_dcoupling({"run", (dir / "f.yaml").string(), "--out", (dir / "out").string(), "--figures", "none"});
+  const auto run =
+      run_dcoupling({"run", (dir / "f.yaml").string(), "--out", (dir / "out").string(), "--figures", "none"});
   ASSERT_EQ(run.exit_code, 0) << run.err;
   EXPECT_EQ(nlohmann::json::parse(read_file(dir / "out" / "summary.json"))["prediction"]["kind"], "sampled");
 }
 
 TEST(SampledCli, BadControlKeysAreLocatedAndWriteNothing) {
   for (const auto& [control, expected] : std::vector<std::pair<std::string, std::string>>{
-           {"control: {period: 0.025}\n", "s.yaml:7:19: control.period: expected a positive whole multiple of simulation.dt = 0.01"},
+           {"control: {period: 0.025}\n",
+            "s.yaml:7:19: control.period: expected a positive whole multiple of simulation.dt = 0.01"},
            {"control: {period: 0.05, delay: -1}\n", "s.yaml:7:32: control.delay"},
            {"control: {delay: 1}\n", "s.yaml:7:18: control.delay"},
            {"control: {period: 0.05, latency: 1}\n", "latency"}}) {

@@ -47,8 +47,8 @@ double value_at(const std::string& csv, double t, int value_column) {
 
 TEST(ScheduleCli, ExamplesRunAndReportTheTargetInForce) {
   TempDir dir("schedule");
-  const auto homing = run_dcoupling({"run", (source_dir() / "examples/homing_waypoints.yaml").string(), "--out",
-                                     (dir / "h").string(), "--figures", "none"});
+  const auto homing = run_dcoupling({"run", (source_dir() / "examples/homing_waypoints.yaml").string(),
+                                     "--out", (dir / "h").string(), "--figures", "none"});
   ASSERT_EQ(homing.exit_code, 0) << homing.err;
   const auto h = nlohmann::json::parse(read_file(dir / "h/summary.json"));
   const auto& a0 = h["agents"][0];
@@ -66,8 +66,8 @@ TEST(ScheduleCli, ExamplesRunAndReportTheTargetInForce) {
   EXPECT_LT(value_at(metrics, 1.99, 2), 1e-6) << metrics.substr(0, 200);
   EXPECT_NEAR(value_at(metrics, 2.0, 2), 5.0, 1e-3);
 
-  const auto formation = run_dcoupling({"run", (source_dir() / "examples/formation_schedule.yaml").string(), "--out",
-                                        (dir / "f").string(), "--figures", "none"});
+  const auto formation = run_dcoupling({"run", (source_dir() / "examples/formation_schedule.yaml").string(),
+                                        "--out", (dir / "f").string(), "--figures", "none"});
   ASSERT_EQ(formation.exit_code, 0) << formation.err;
   const auto f = nlohmann::json::parse(read_file(dir / "f/summary.json"));
   EXPECT_EQ(f["status"], "converged");
@@ -89,11 +89,13 @@ TEST(ScheduleCli, CheckPrintsTheScheduleAndThePredictionForTheLastTarget) {
   EXPECT_NE(h.out.find("agent 0 equilibrium [-1, 2]"), std::string::npos) << h.out;
   const auto f = run_dcoupling({"check", (source_dir() / "examples/formation_schedule.yaml").string()});
   ASSERT_EQ(f.exit_code, 0) << f.err;
-  EXPECT_NE(f.out.find("formation_schedule: 2 shapes, switching at t = 0 5; the prediction below is for the last "
-                       "shape (t = 5)"),
-            std::string::npos)
+  EXPECT_NE(
+      f.out.find("formation_schedule: 2 shapes, switching at t = 0 5; the prediction below is for the last "
+                 "shape (t = 5)"),
+      std::string::npos)
       << f.out;
-  const auto json = run_dcoupling({"check", (source_dir() / "examples/formation_schedule.yaml").string(), "--json"});
+  const auto json =
+      run_dcoupling({"check", (source_dir() / "examples/formation_schedule.yaml").string(), "--json"});
   ASSERT_EQ(json.exit_code, 0) << json.err;
   EXPECT_NE(nlohmann::json::parse(json.out)["prediction"]["target"].get<std::string>().find("last shape"),
             std::string::npos);
@@ -107,33 +109,45 @@ TEST(ScheduleCli, BadSchedulesAreLocated) {
   const std::string wp = kHomingHead + "  - start: [1, 1]\n    waypoints:\n";
   const std::string fs_head = "task: formation\nformation_schedule:\n";
   const std::vector<Case> cases = {
-      {kHomingHead + "  - {start: [1, 1], target: [0, 0], waypoints: [{t: 0, target: [1, 1]}]}\n", "agents[0].target",
-       "give either 'target' or 'waypoints'", 6},
+      {kHomingHead + "  - {start: [1, 1], target: [0, 0], waypoints: [{t: 0, target: [1, 1]}]}\n",
+       "agents[0].target", "give either 'target' or 'waypoints'", 6},
       {wp + "      - {t: 1, target: [0, 0]}\n", "agents[0].waypoints[0].t",
        "expected 0 (the first entry is in force from the start), got 1", 8},
-      {wp + "      - {t: 0, target: [0, 0]}\n      - {t: 2, target: [1, 0]}\n      - {t: 2, target: [0, 1]}\n",
-       "agents[0].waypoints[2].t", "expected a time after the previous entry's t = 2 (strictly increasing), got 2", 10},
-      {wp + "      - {t: 0, target: [0, 0, 1]}\n", "agents[0].waypoints[0].target", "expected a list of 2 numbers", 8},
+      {wp +
+           "      - {t: 0, target: [0, 0]}\n      - {t: 2, target: [1, 0]}\n      - {t: 2, target: [0, 1]}\n",
+       "agents[0].waypoints[2].t",
+       "expected a time after the previous entry's t = 2 (strictly increasing), got 2", 10},
+      {wp + "      - {t: 0, target: [0, 0, 1]}\n", "agents[0].waypoints[0].target",
+       "expected a list of 2 numbers", 8},
       {wp + "      - {t: 0}\n", "agents[0].waypoints[0].target", "the key is required", 8},
       {wp + "      - {t: 0, target: [0, 0], speed: 1}\n", "agents[0].waypoints[0].speed", "speed", 8},
-      {kHomingHead + "  - {start: [1, 1], waypoints: []}\n", "agents[0].waypoints", "a non-empty list of waypoints",
-       6},
-      {fs_head + "  - {t: 0, formation: [[0, 0], [1, 0], [0, 1]]}\n  - {t: 3, formation: [[0, 0], [2, 0]]}\n" +
+      {kHomingHead + "  - {start: [1, 1], waypoints: []}\n", "agents[0].waypoints",
+       "a non-empty list of waypoints", 6},
+      {fs_head +
+           "  - {t: 0, formation: [[0, 0], [1, 0], [0, 1]]}\n  - {t: 3, formation: [[0, 0], [2, 0]]}\n" +
            kFormationTail,
        "formation_schedule[1].formation", "expected 3 agents, as in formation_schedule[0], got 2 agents", 4},
-      {fs_head + "  - {t: 0, formation: [[0, 0], [1, 0], [0, 1]]}\n  - {t: 3, formation: [[0, 0, 0], [2, 0, 0], [0, 2, 0]]}\n" +
+      {fs_head +
+           "  - {t: 0, formation: [[0, 0], [1, 0], [0, 1]]}\n  - {t: 3, formation: [[0, 0, 0], [2, 0, 0], "
+           "[0, 2, 0]]}\n" +
            kFormationTail,
        "formation_schedule[1].formation[0]", "expected a point of 2 coordinates", 4},
-      {fs_head + "  - {t: 0.5, formation: [[0, 0], [1, 0], [0, 1]]}\n" + kFormationTail, "formation_schedule[0].t",
-       "expected 0", 3},
-      {fs_head + "  - {t: 0, formation: [[0, 0], [1, 0], [0, 1]]}\n  - {t: -1, formation: [[0, 0], [2, 0], [0, 2]]}\n" +
+      {fs_head + "  - {t: 0.5, formation: [[0, 0], [1, 0], [0, 1]]}\n" + kFormationTail,
+       "formation_schedule[0].t", "expected 0", 3},
+      {fs_head +
+           "  - {t: 0, formation: [[0, 0], [1, 0], [0, 1]]}\n  - {t: -1, formation: [[0, 0], [2, 0], [0, "
+           "2]]}\n" +
            kFormationTail,
        "formation_schedule[1].t", "strictly increasing", 4},
-      {fs_head + "  - {t: 0, formation: [[0, 0], [1, 0], [0, 1]]}\n  - {t: 1, formation: [[0, 0], [1, 0], [2, 0]]}\n" +
+      {fs_head +
+           "  - {t: 0, formation: [[0, 0], [1, 0], [0, 1]]}\n  - {t: 1, formation: [[0, 0], [1, 0], [2, "
+           "0]]}\n" +
            kFormationTail,
        "formation_schedule[1]", "expected a valid shape (", 4},
-      {"task: formation\nformation: [[0, 0], [1, 0], [0, 1]]\nformation_schedule:\n  - {t: 0, formation: [[0, 0], "
-       "[1, 0], [0, 1]]}\n" + kFormationTail,
+      {"task: formation\nformation: [[0, 0], [1, 0], [0, 1]]\nformation_schedule:\n  - {t: 0, formation: "
+       "[[0, 0], "
+       "[1, 0], [0, 1]]}\n" +
+           kFormationTail,
        "formation", "give either 'formation' or 'formation_schedule'", 2},
   };
   for (const auto& c : cases) {
@@ -146,7 +160,8 @@ TEST(ScheduleCli, BadSchedulesAreLocated) {
       if (std::string(verb) == "run") args.insert(args.end(), {"--out", (dir / "out").string()});
       const auto r = run_dcoupling(args);
       EXPECT_EQ(r.exit_code, 2) << r.err;
-      EXPECT_NE(r.err.find(scenario.string() + ":" + std::to_string(c.line) + ":"), std::string::npos) << r.err;
+      EXPECT_NE(r.err.find(scenario.string() + ":" + std::to_string(c.line) + ":"), std::string::npos)
+          << r.err;
       EXPECT_NE(r.err.find(": " + c.key + ": "), std::string::npos) << r.err;
       EXPECT_NE(r.err.find(c.fragment), std::string::npos) << r.err;
       EXPECT_FALSE(fs::exists(dir / "out"));
@@ -159,17 +174,18 @@ TEST(ScheduleCli, SweepAndExportRefuseATimeVaryingTargetWithALocatedMessage) {
     SCOPED_TRACE(example);
     TempDir dir("schedule");
     const std::string path = (source_dir() / "examples" / example).string();
-    const auto sweep = run_dcoupling({"sweep", path, "--rotations", "0:90:90", "--trials", "1", "--out",
-                                      (dir / "sweep").string()});
+    const auto sweep = run_dcoupling(
+        {"sweep", path, "--rotations", "0:90:90", "--trials", "1", "--out", (dir / "sweep").string()});
     EXPECT_EQ(sweep.exit_code, 2) << sweep.err;
     EXPECT_NE(sweep.err.find(path + ":"), std::string::npos) << sweep.err;
-    EXPECT_NE(sweep.err.find("a sweep's region of attraction is about one fixed equilibrium"), std::string::npos)
+    EXPECT_NE(sweep.err.find("a sweep's region of attraction is about one fixed equilibrium"),
+              std::string::npos)
         << sweep.err;
     EXPECT_FALSE(fs::exists(dir / "sweep"));
     const auto exported = run_dcoupling({"export", path, "--out", (dir / "c.h").string()});
     EXPECT_EQ(exported.exit_code, 2) << exported.err;
     EXPECT_NE(exported.err.find(std::string(example) == "homing_waypoints.yaml" ? ": agents[0].waypoints: "
-                                                                                 : ": formation_schedule: "),
+                                                                                : ": formation_schedule: "),
               std::string::npos)
         << exported.err;
     EXPECT_NE(exported.err.find("targets are constants"), std::string::npos) << exported.err;

@@ -47,7 +47,8 @@ std::pair<std::string, std::string> split_first(const std::string& row) {
   return {row.substr(0, comma), row.substr(comma + 1)};
 }
 
-const std::string kCounts = "trials,converged,diverged,undecided,diverged_fraction,predicted_stable,prediction";
+const std::string kCounts =
+    "trials,converged,diverged,undecided,diverged_fraction,predicted_stable,prediction";
 
 }  // namespace
 
@@ -68,8 +69,9 @@ TEST(SweepVaryCli, EveryCellIsTheSweepOfTheScenarioWithTheValueWrittenIn) {
   for (std::size_t i = 0; i < values.size(); ++i) {
     const std::string file = "e" + std::to_string(i) + ".yaml";
     write_file(dir / file, edited("magnitude: 0.3", "magnitude: " + values[i]));
-    const auto one = run_dcoupling({"sweep", (dir / file).string(), "--perturbations", "0:4:2", "--trials", "8",
-                                    "--figures", "none", "--out", (dir / ("o" + std::to_string(i))).string()});
+    const auto one =
+        run_dcoupling({"sweep", (dir / file).string(), "--perturbations", "0:4:2", "--trials", "8",
+                       "--figures", "none", "--out", (dir / ("o" + std::to_string(i))).string()});
     ASSERT_EQ(one.exit_code, 0) << one.err;
     const auto expected = lines_of(read_file(dir / ("o" + std::to_string(i)) / "roa.csv"));
     ASSERT_EQ(expected.size(), 4u);
@@ -84,8 +86,9 @@ TEST(SweepVaryCli, EveryCellIsTheSweepOfTheScenarioWithTheValueWrittenIn) {
   EXPECT_EQ(rows[10].find("0.6,0,8,8,"), std::string::npos) << rows[10];
 
   // One axis alone: the cells are those of a one-point sweep of each edited file.
-  const auto alone = run_dcoupling({"sweep", (dir / "s.yaml").string(), "--vary", "noise.magnitude=0.2:0.6:0.4",
-                                    "--trials", "8", "--out", (dir / "alone").string(), "--figures", "none"});
+  const auto alone =
+      run_dcoupling({"sweep", (dir / "s.yaml").string(), "--vary", "noise.magnitude=0.2:0.6:0.4", "--trials",
+                     "8", "--out", (dir / "alone").string(), "--figures", "none"});
   ASSERT_EQ(alone.exit_code, 0) << alone.err;
   const auto alone_rows = lines_of(read_file(dir / "alone/roa.csv"));
   ASSERT_EQ(alone_rows.size(), 3u);
@@ -110,9 +113,12 @@ TEST(SweepVaryCli, TwoKeysMakeAGridPredictedCellByCellAndThreadsDoNotChangeTheBy
   TempDir dir("vary");
   write_file(dir / "s.yaml", kScenario);
   auto args = [&](const std::string& threads) {
-    return std::vector<std::string>{"sweep",     (dir / "s.yaml").string(), "--vary", "controller.gain=-2:2:1",
-                                    "--vary",    "noise.magnitude=0:0.2:0.1", "--trials", "5",
-                                    "--threads", threads,                     "--out",  (dir / ("t" + threads)).string()};
+    return std::vector<std::string>{"sweep",     (dir / "s.yaml").string(),
+                                    "--vary",    "controller.gain=-2:2:1",
+                                    "--vary",    "noise.magnitude=0:0.2:0.1",
+                                    "--trials",  "5",
+                                    "--threads", threads,
+                                    "--out",     (dir / ("t" + threads)).string()};
   };
   const auto one = run_dcoupling(args("1"));
   const auto two = run_dcoupling(args("2"));
@@ -132,7 +138,8 @@ TEST(SweepVaryCli, TwoKeysMakeAGridPredictedCellByCellAndThreadsDoNotChangeTheBy
     const std::string verdict = gain < 0 ? "stable" : gain == 0 ? "marginal" : "unstable";
     EXPECT_EQ(row.rfind(gains[k / 3] + "," + magnitudes[k % 3] + ",5,", 0), 0u) << row;
     EXPECT_EQ(row.substr(row.rfind(',') + 1), verdict) << row;
-    if (gain > 0) EXPECT_EQ(row.rfind(gains[k / 3] + "," + magnitudes[k % 3] + ",5,0,", 0), 0u) << row;  // none converges
+    if (gain > 0)
+      EXPECT_EQ(row.rfind(gains[k / 3] + "," + magnitudes[k % 3] + ",5,0,", 0), 0u) << row;  // none converges
   }
 }
 
@@ -140,8 +147,9 @@ TEST(SweepVaryCli, AKeyTheFileDoesNotHaveIsCreatedAndReadByItsOwnReader) {
   TempDir dir("vary");
   write_file(dir / "s.yaml", kScenario);
   // anchor_error is absent: --vary writes anchor_error: {rotation: theta}; the verdict on C R^T.
-  const auto r = run_dcoupling({"sweep", (dir / "s.yaml").string(), "--vary", "anchor_error.rotation=0:180:90",
-                                "--trials", "2", "--figures", "none", "--out", (dir / "o").string()});
+  const auto r =
+      run_dcoupling({"sweep", (dir / "s.yaml").string(), "--vary", "anchor_error.rotation=0:180:90",
+                     "--trials", "2", "--figures", "none", "--out", (dir / "o").string()});
   ASSERT_EQ(r.exit_code, 0) << r.err;
   const auto rows = lines_of(read_file(dir / "o/roa.csv"));
   ASSERT_EQ(rows.size(), 4u);
@@ -176,8 +184,8 @@ TEST(SweepVaryCli, BadKeysAndValuesAreLocatedAndExitTwoBeforeAnyTrial) {
   // A known key the scenario refuses for its agent model.
   bad({"--vary", "agent_model.damping=0:1:1"}, "'damping' belongs to dynamics: double-integrator");
   // Not numbers.
-  bad({"--vary", "noise.model=0:1:1"},
-      s + ":6:16: noise.model: expected a number (only numeric keys can be swept) (for --vary noise.model), got 'uniform'");
+  bad({"--vary", "noise.model=0:1:1"}, s + ":6:16: noise.model: expected a number (only numeric keys can be "
+                                           "swept) (for --vary noise.model), got 'uniform'");
   bad({"--vary", "anchors=0:1:1"}, "anchors: expected a number (only numeric keys can be swept)");
   bad({"--vary", "agents[3].start[0]=0:1:1"}, "agents: expected a list with an item [3]");
   bad({"--vary", "noise.magnitude[0]=0:1:1"}, "noise.magnitude: expected a list, to take item [0]");
@@ -195,8 +203,12 @@ TEST(SweepVaryCli, ACheckpointKnowsItsKeysAndResumesOnlyTheSameSweep) {
   TempDir dir("vary");
   write_file(dir / "s.yaml", kScenario);
   auto args = [&](const std::string& vary) {
-    return std::vector<std::string>{"sweep", (dir / "s.yaml").string(), "--vary", vary, "--trials", "3", "--figures",
-                                    "none", "--checkpoint", (dir / "c.ckpt").string(), "--out", (dir / "o").string()};
+    return std::vector<std::string>{"sweep",        (dir / "s.yaml").string(),
+                                    "--vary",       vary,
+                                    "--trials",     "3",
+                                    "--figures",    "none",
+                                    "--checkpoint", (dir / "c.ckpt").string(),
+                                    "--out",        (dir / "o").string()};
   };
   const auto first = run_dcoupling(args("noise.magnitude=0:0.2:0.1"));
   ASSERT_EQ(first.exit_code, 0) << first.err;
@@ -241,14 +253,15 @@ TEST(SweepVaryCli, FormationCellsAreTheSweepsOfTheEditedFiles) {
   const std::vector<std::string> gains = {"-3", "-1"};
   for (std::size_t i = 0; i < gains.size(); ++i) {
     write_file(dir / "e.yaml", with_gain(gains[i]));
-    const auto one = run_dcoupling({"sweep", (dir / "e.yaml").string(), "--perturbations", "1:3:2", "--trials", "4",
-                                    "--figures", "none", "--out", (dir / "o").string()});
+    const auto one = run_dcoupling({"sweep", (dir / "e.yaml").string(), "--perturbations", "1:3:2",
+                                    "--trials", "4", "--figures", "none", "--out", (dir / "o").string()});
     ASSERT_EQ(one.exit_code, 0) << one.err;
     const auto expected = lines_of(read_file(dir / "o/roa.csv"));
     ASSERT_EQ(expected.size(), 3u);
     for (std::size_t j = 0; j < 2; ++j) {
       EXPECT_EQ(split_first(rows[1 + 2 * i + j]).first, gains[i]);
-      EXPECT_EQ(split_first(rows[1 + 2 * i + j]).second, expected[1 + j]) << "gain " << gains[i] << ", row " << j;
+      EXPECT_EQ(split_first(rows[1 + 2 * i + j]).second, expected[1 + j])
+          << "gain " << gains[i] << ", row " << j;
     }
   }
 }
@@ -259,8 +272,8 @@ TEST(SweepVaryCli, FormationCellsAreTheSweepsOfTheEditedFiles) {
 TEST(SweepVaryCli, PredictionFollowsTheSampledLoopOfEachPeriod) {
   TempDir dir("vary_sampled");
   const auto r = run_dcoupling({"sweep", (source_dir() / "examples/homing_sampled.yaml").string(), "--vary",
-                                "control.period=0.05:0.45:0.1", "--trials", "1", "--figures", "none", "--quiet",
-                                "--out", (dir / "out").string()});
+                                "control.period=0.05:0.45:0.1", "--trials", "1", "--figures", "none",
+                                "--quiet", "--out", (dir / "out").string()});
   ASSERT_EQ(r.exit_code, 0) << r.err;
   const auto rows = lines_of(read_file(dir / "out/roa.csv"));
   ASSERT_EQ(rows.size(), 6u);

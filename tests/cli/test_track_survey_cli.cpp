@@ -23,8 +23,9 @@ std::string header_of(const std::string& csv) { return csv.substr(0, csv.find('\
 
 /// Bias from the first half of the mid recording (the documented protocol).
 fs::path first_half_bias(const TempDir& dir) {
-  const CommandResult c = run_dcoupling({"calibrate", "--anchors", data("anchors.csv"), "--ranges",
-                                         data("dynamic_mid_ranges.csv"), "--height", "0.964", "--epochs", "0:645"});
+  const CommandResult c =
+      run_dcoupling({"calibrate", "--anchors", data("anchors.csv"), "--ranges",
+                     data("dynamic_mid_ranges.csv"), "--height", "0.964", "--epochs", "0:645"});
   EXPECT_EQ(c.exit_code, 0) << c.err;
   write_file(dir / "bias.csv", c.out);
   return dir / "bias.csv";
@@ -32,8 +33,18 @@ fs::path first_half_bias(const TempDir& dir) {
 
 nlohmann::json locate_second_half(const TempDir& dir, const fs::path& bias, std::vector<std::string> extra,
                                   std::string* out = nullptr) {
-  std::vector<std::string> args = {"locate", "--anchors", data("anchors.csv"), "--ranges", data("dynamic_mid_ranges.csv"),
-                                   "--height", "0.964", "--epochs", "645:", "--bias", bias.string(), "--summary",
+  std::vector<std::string> args = {"locate",
+                                   "--anchors",
+                                   data("anchors.csv"),
+                                   "--ranges",
+                                   data("dynamic_mid_ranges.csv"),
+                                   "--height",
+                                   "0.964",
+                                   "--epochs",
+                                   "645:",
+                                   "--bias",
+                                   bias.string(),
+                                   "--summary",
                                    (dir / "s.json").string()};
   args.insert(args.end(), extra.begin(), extra.end());
   const CommandResult r = run_dcoupling(args);
@@ -70,7 +81,8 @@ TEST(TrackCli, TrackedFixesBeatSingleEpochWithAnHonestCovariance) {
   EXPECT_GT(smoothed_nees, 0.80);
   EXPECT_LT(smoothed_nees, 0.995);
   // ... where the smoother's own, right for white errors, is overconfident (measured 0.676).
-  const nlohmann::json rts = locate_second_half(dir, bias, {"--smooth", "--smooth-covariance", "rts"}, &rts_rows);
+  const nlohmann::json rts =
+      locate_second_half(dir, bias, {"--smooth", "--smooth-covariance", "rts"}, &rts_rows);
   EXPECT_EQ(rts["smoothed_covariance"], "rts");
   EXPECT_LT(rts["nees"]["inside_95"].get<double>(), 0.80);
   EXPECT_EQ(rts["error"]["rmse"], smooth["error"]["rmse"]) << "the covariance choice moves no position";
@@ -81,46 +93,53 @@ TEST(TrackCli, NlosInjectionIsSeededAndTheRobustFixAndGateSurviveIt) {
   const TempDir dir("nlos");
   const fs::path bias = first_half_bias(dir);
   std::string a, b;
-  const nlohmann::json robust = locate_second_half(dir, bias, {"--inject-nlos", "0.05", "--nlos-seed", "3"}, &a);
+  const nlohmann::json robust =
+      locate_second_half(dir, bias, {"--inject-nlos", "0.05", "--nlos-seed", "3"}, &a);
   locate_second_half(dir, bias, {"--inject-nlos", "0.05", "--nlos-seed", "3"}, &b);
   EXPECT_EQ(a, b) << "same seed, same bytes";
   const std::uint64_t injected = robust["nlos_injection"]["injected"];
   EXPECT_NEAR(static_cast<double>(injected), 0.05 * 15504, 4 * std::sqrt(0.05 * 15504));
   EXPECT_LT(robust["error"]["p95"].get<double>(), 0.15);
   EXPECT_GT(robust["rejected_ranges"].get<std::uint64_t>(), injected * 8 / 10);
-  const nlohmann::json plain = locate_second_half(dir, bias, {"--inject-nlos", "0.05", "--nlos-seed", "3", "--robust", "off"});
+  const nlohmann::json plain =
+      locate_second_half(dir, bias, {"--inject-nlos", "0.05", "--nlos-seed", "3", "--robust", "off"});
   EXPECT_GT(plain["error"]["p95"].get<double>(), 0.5) << "without the test the outliers stay";
   EXPECT_EQ(plain["rejected_ranges"], 0);
-  const nlohmann::json track = locate_second_half(dir, bias, {"--track", "--inject-nlos", "0.05", "--nlos-seed", "3"});
+  const nlohmann::json track =
+      locate_second_half(dir, bias, {"--track", "--inject-nlos", "0.05", "--nlos-seed", "3"});
   EXPECT_LT(track["error"]["rmse"].get<double>(), 0.075);
 }
 
 TEST(TrackCli, RobustOffRestoresTheOldPositions) {
-  const CommandResult r = run_dcoupling({"locate", "--anchors", data("anchors.csv"), "--ranges",
-                                         data("static_0814_ranges.csv"), "--height", "0.964", "--robust", "off"});
+  const CommandResult r =
+      run_dcoupling({"locate", "--anchors", data("anchors.csv"), "--ranges", data("static_0814_ranges.csv"),
+                     "--height", "0.964", "--robust", "off"});
   ASSERT_EQ(r.exit_code, 0) << r.err;
   EXPECT_NE(r.err.find("rmse 0.155"), std::string::npos) << r.err;  // the documented linear RMSE
   EXPECT_EQ(header_of(r.out), "t,epoch,tag_id,x,y,cov_xx,cov_xy,cov_yy,rejected,err");
 }
 
 TEST(TrackCli, BadTrackingOptionsExit2) {
-  const CommandResult both = run_dcoupling({"locate", "--anchors", data("anchors.csv"), "--ranges",
-                                            data("static_0814_ranges.csv"), "--height", "0.964", "--track", "--refine"});
+  const CommandResult both =
+      run_dcoupling({"locate", "--anchors", data("anchors.csv"), "--ranges", data("static_0814_ranges.csv"),
+                     "--height", "0.964", "--track", "--refine"});
   EXPECT_EQ(both.exit_code, 2);
   EXPECT_NE(both.err.find("excludes"), std::string::npos) << both.err;
-  const CommandResult extra = run_dcoupling({"locate", "--anchors", data("anchors.csv"), "--ranges",
-                                             data("static_0814_ranges.csv"), "--height", "0.964", "--inject-nlos", "0.1",
-                                             "--nlos-extra", "3:1"});
+  const CommandResult extra =
+      run_dcoupling({"locate", "--anchors", data("anchors.csv"), "--ranges", data("static_0814_ranges.csv"),
+                     "--height", "0.964", "--inject-nlos", "0.1", "--nlos-extra", "3:1"});
   EXPECT_EQ(extra.exit_code, 2);
-  EXPECT_NE(extra.err.find("error: --inject-nlos: NLOS extra range: expected 0 <= min <= max"), std::string::npos)
+  EXPECT_NE(extra.err.find("error: --inject-nlos: NLOS extra range: expected 0 <= min <= max"),
+            std::string::npos)
       << extra.err;
 }
 
 TEST(SurveyCli, SurveyedAnchorsLocateTheStaticRunsBetterThanHandSurveyed) {
   const TempDir dir("survey");
-  const CommandResult s = run_dcoupling({"survey", "--ranges", data("dynamic_mid_ranges.csv"), "--anchor-height", "1.044",
-                                         "--tag-height", "0.964", "--prior", data("anchors.csv"), "--out",
-                                         (dir / "a.csv").string(), "--summary", (dir / "s.json").string()});
+  const CommandResult s =
+      run_dcoupling({"survey", "--ranges", data("dynamic_mid_ranges.csv"), "--anchor-height", "1.044",
+                     "--tag-height", "0.964", "--prior", data("anchors.csv"), "--out",
+                     (dir / "a.csv").string(), "--summary", (dir / "s.json").string()});
   ASSERT_EQ(s.exit_code, 0) << s.err;
   const nlohmann::json summary = read_json(dir / "s.json");
   EXPECT_EQ(summary["ranges_used"], 30984);
@@ -128,8 +147,9 @@ TEST(SurveyCli, SurveyedAnchorsLocateTheStaticRunsBetterThanHandSurveyed) {
   EXPECT_LT(summary["prior_rmsd"].get<double>(), 0.25);  // 0.19: the survey absorbs the range bias
   EXPECT_EQ(header_of(read_file(dir / "a.csv")), "anchor_id,x,y,z");
   const auto locate = [&](const std::string& anchors) {
-    const CommandResult r = run_dcoupling({"locate", "--anchors", anchors, "--ranges", data("static_0814_ranges.csv"),
-                                           "--height", "0.964", "--summary", (dir / "l.json").string()});
+    const CommandResult r =
+        run_dcoupling({"locate", "--anchors", anchors, "--ranges", data("static_0814_ranges.csv"), "--height",
+                       "0.964", "--summary", (dir / "l.json").string()});
     EXPECT_EQ(r.exit_code, 0) << r.err;
     return read_json(dir / "l.json")["error"]["rmse"].get<double>();
   };
@@ -137,8 +157,8 @@ TEST(SurveyCli, SurveyedAnchorsLocateTheStaticRunsBetterThanHandSurveyed) {
   EXPECT_LT(surveyed, 0.11);
   EXPECT_GT(hand, 0.15);
   // Without a prior: the gauge frame, the same shape.
-  const CommandResult free = run_dcoupling({"survey", "--ranges", data("dynamic_mid_ranges.csv"), "--anchor-height",
-                                            "1.044", "--tag-height", "0.964"});
+  const CommandResult free = run_dcoupling({"survey", "--ranges", data("dynamic_mid_ranges.csv"),
+                                            "--anchor-height", "1.044", "--tag-height", "0.964"});
   ASSERT_EQ(free.exit_code, 0) << free.err;
   EXPECT_EQ(free.out.substr(0, free.out.find('\n', 16) + 1), "anchor_id,x,y,z\n0,0,0,1.044\n");
 }
@@ -152,26 +172,29 @@ TEST(SurveyCli, BadDataNamesTheAnchorAndExits2) {
     for (int a = 0; a < 4; ++a) {
       if (a == 3 && k >= 2) continue;  // anchor "d" heard twice only
       const double r = std::hypot(xs[k][0] - anchors[a][0], xs[k][1] - anchors[a][1]);
-      ranges += std::to_string(k) + "," + std::to_string(k) + "," + std::string(1, static_cast<char>('a' + a)) + ",t," +
-                std::to_string(r) + "\n";
+      ranges += std::to_string(k) + "," + std::to_string(k) + "," +
+                std::string(1, static_cast<char>('a' + a)) + ",t," + std::to_string(r) + "\n";
     }
   write_file(dir / "r.csv", ranges);
   const CommandResult r = run_dcoupling({"survey", "--ranges", (dir / "r.csv").string()});
   EXPECT_EQ(r.exit_code, 2);
-  EXPECT_NE(r.err.find("r.csv: anchor 'd': expected ranges from at least 3 tag positions"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("r.csv: anchor 'd': expected ranges from at least 3 tag positions"), std::string::npos)
+      << r.err;
   write_file(dir / "bad.csv", "t,epoch,anchor_id,tag_id,range\n0,0,a,t,far\n");
   const CommandResult bad = run_dcoupling({"survey", "--ranges", (dir / "bad.csv").string()});
   EXPECT_EQ(bad.exit_code, 2);
-  EXPECT_NE(bad.err.find("bad.csv:2:9: range: expected a number (metres), got 'far'"), std::string::npos) << bad.err;
+  EXPECT_NE(bad.err.find("bad.csv:2:9: range: expected a number (metres), got 'far'"), std::string::npos)
+      << bad.err;
   write_file(dir / "aa.csv", "anchor_a,anchor_b,range\na,zz,3\n");
-  const CommandResult aa = run_dcoupling({"survey", "--ranges", (dir / "r.csv").string(), "--anchor-ranges",
-                                          (dir / "aa.csv").string()});
+  const CommandResult aa = run_dcoupling(
+      {"survey", "--ranges", (dir / "r.csv").string(), "--anchor-ranges", (dir / "aa.csv").string()});
   EXPECT_EQ(aa.exit_code, 2);
-  EXPECT_NE(aa.err.find("aa.csv:2:3: anchor_b: expected one of the anchors in the ranges (a, b, c, d), got 'zz'"),
-            std::string::npos)
+  EXPECT_NE(
+      aa.err.find("aa.csv:2:3: anchor_b: expected one of the anchors in the ranges (a, b, c, d), got 'zz'"),
+      std::string::npos)
       << aa.err;
-  const CommandResult prior = run_dcoupling({"survey", "--ranges", data("dynamic_mid_ranges.csv"), "--prior",
-                                             (dir / "aa.csv").string()});
+  const CommandResult prior = run_dcoupling(
+      {"survey", "--ranges", data("dynamic_mid_ranges.csv"), "--prior", (dir / "aa.csv").string()});
   EXPECT_EQ(prior.exit_code, 2);
   EXPECT_FALSE(fs::exists(dir / "never.csv"));
 }

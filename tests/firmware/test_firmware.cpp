@@ -27,13 +27,16 @@ namespace {
 const std::string kGcc = DCOUPLING_ARM_GCC, kQemu = DCOUPLING_QEMU, kNm = DCOUPLING_ARM_NM,
                   kSize = DCOUPLING_ARM_SIZE, kMake = DCOUPLING_MAKE;
 
-bool cross_tools_present() { return !kGcc.empty() && !kQemu.empty() && !kNm.empty() && !kSize.empty() && !kMake.empty(); }
+bool cross_tools_present() {
+  return !kGcc.empty() && !kQemu.empty() && !kNm.empty() && !kSize.empty() && !kMake.empty();
+}
 
-#define SKIP_WITHOUT_CROSS_TOOLS()                                                                             \
-  if (!cross_tools_present())                                                                                  \
-  GTEST_SKIP() << "firmware tests need arm-none-eabi-gcc with newlib (rdimon.specs), arm-none-eabi-nm/size, " \
-                  "qemu-system-arm and make; not found at configure time (apt-get install gcc-arm-none-eabi "  \
-                  "libnewlib-arm-none-eabi qemu-system-arm)"
+#define SKIP_WITHOUT_CROSS_TOOLS()                                                                   \
+  if (!cross_tools_present())                                                                        \
+  GTEST_SKIP()                                                                                       \
+      << "firmware tests need arm-none-eabi-gcc with newlib (rdimon.specs), arm-none-eabi-nm/size, " \
+         "qemu-system-arm and make; not found at configure time (apt-get install gcc-arm-none-eabi " \
+         "libnewlib-arm-none-eabi qemu-system-arm)"
 
 int shell(const std::string& command) {
   const int status = std::system(command.c_str());
@@ -59,8 +62,8 @@ Controller controller_of(const fs::path& scenario) {
 
 // The same estimator on the heard anchors only (pairs with both ends heard); nullopt when the
 // library refuses that subset.
-std::optional<dcoupling::DistanceCoupledEstimator> subset_estimator(const dcoupling::DistanceCoupledEstimator& full,
-                                                                    const std::vector<unsigned char>& heard) {
+std::optional<dcoupling::DistanceCoupledEstimator> subset_estimator(
+    const dcoupling::DistanceCoupledEstimator& full, const std::vector<unsigned char>& heard) {
   std::vector<int> index(heard.size(), -1);
   int q = 0;
   for (std::size_t i = 0; i < heard.size(); ++i)
@@ -124,7 +127,8 @@ std::vector<Vector> make_vectors(const Controller& c, int count, std::uint64_t s
 
 std::string vectors_header(const std::vector<Vector>& vectors, bool single) {
   std::ostringstream h;
-  h << "/* Range vectors from the dcoupling library (tests/firmware). */\n#define TV_COUNT " << vectors.size() << "\n";
+  h << "/* Range vectors from the dcoupling library (tests/firmware). */\n#define TV_COUNT " << vectors.size()
+    << "\n";
   char text[40];
   h << "static const dc_real tv_ranges[TV_COUNT][DC_ANCHORS] = {\n";
   for (const auto& v : vectors) {
@@ -145,7 +149,8 @@ std::string vectors_header(const std::vector<Vector>& vectors, bool single) {
     h << "},\n";
   }
   h << "};\nstatic const int tv_agent[TV_COUNT] = {";
-  for (std::size_t k = 0; k < vectors.size(); ++k) h << (k == 0 ? "\n" : k % 40 ? "," : ",\n") << vectors[k].agent;
+  for (std::size_t k = 0; k < vectors.size(); ++k)
+    h << (k == 0 ? "\n" : k % 40 ? "," : ",\n") << vectors[k].agent;
   h << "};\n";
   return h.str();
 }
@@ -174,11 +179,13 @@ Build build_firmware(const TempDir& dir, const fs::path& scenario, const std::st
   const std::string make = kMake + " -s -C " + (source_dir() / "examples" / "firmware").string() +
                            " BUILD=" + dir.path().string() + " DCOUPLING=" + DCOUPLING_BINARY +
                            " SCENARIO=" + scenario.string() + " PRECISION=" + precision;
-  EXPECT_EQ(shell(make + " header > " + (dir / "export.log").string() + " 2>&1"), 0) << read_file(dir / "export.log");
+  EXPECT_EQ(shell(make + " header > " + (dir / "export.log").string() + " 2>&1"), 0)
+      << read_file(dir / "export.log");
   if (!vectors_text.empty()) {
     write_file(dir / "vectors.h", vectors_text);
     const std::string log = (dir / "build.log").string();
-    EXPECT_EQ(shell(make + " TEST_VECTORS=" + (dir / "vectors.h").string() + " firmware > " + log + " 2>&1"), 0)
+    EXPECT_EQ(shell(make + " TEST_VECTORS=" + (dir / "vectors.h").string() + " firmware > " + log + " 2>&1"),
+              0)
         << read_file(log);
   }
   return b;
@@ -187,9 +194,10 @@ Build build_firmware(const TempDir& dir, const fs::path& scenario, const std::st
 std::string run_qemu(const Build& b) {
   const fs::path out = b.dir / "qemu.out";
   // The documented command (README "On the robot"); timeout only guards a hung emulator.
-  const std::string command = "timeout 120 " + kQemu +
-                              " -M netduinoplus2 -nographic -semihosting-config enable=on,target=native -kernel " +
-                              b.elf.string() + " > " + out.string() + " 2>&1 < /dev/null";
+  const std::string command =
+      "timeout 120 " + kQemu +
+      " -M netduinoplus2 -nographic -semihosting-config enable=on,target=native -kernel " + b.elf.string() +
+      " > " + out.string() + " 2>&1 < /dev/null";
   EXPECT_EQ(shell(command), 0) << read_file(out);
   return read_file(out);
 }
@@ -237,8 +245,8 @@ void check_against_library(const fs::path& scenario, const std::string& precisio
 
     const Eigen::VectorXd expected = c.estimator.estimate(t.ranges);
     worst = std::max(worst, (x - expected).norm());
-    EXPECT_LE((x - expected).norm(), bound) << where << ": firmware " << x.transpose() << ", library "
-                                            << expected.transpose();
+    EXPECT_LE((x - expected).norm(), bound)
+        << where << ": firmware " << x.transpose() << ", library " << expected.transpose();
 
     int heard_count = 0;
     for (unsigned char h : t.heard) heard_count += h;
@@ -268,7 +276,8 @@ void check_against_library(const fs::path& scenario, const std::string& precisio
       const Eigen::VectorXd sub_expected = it->second->estimate(sub_ranges);
       worst_available = std::max(worst_available, (heard_x - sub_expected).norm());
       EXPECT_LE((heard_x - sub_expected).norm(), available_bound)
-          << where << ": firmware " << heard_x.transpose() << ", library on the subset " << sub_expected.transpose();
+          << where << ": firmware " << heard_x.transpose() << ", library on the subset "
+          << sub_expected.transpose();
     }
 
     const Eigen::VectorXd expected_u = c.gain * (x - c.targets.col(t.agent));
@@ -278,9 +287,10 @@ void check_against_library(const fs::path& scenario, const std::string& precisio
   }
   EXPECT_EQ(v, count) << scenario;
   EXPECT_GT(accepted, count / 10) << scenario;  // 3-D, 4 anchors: all heard 24% of the time
-  std::cout << scenario.filename().string() << " " << precision << ": " << v << " vectors, largest |firmware - library| "
-            << worst << " m (bound " << bound << "); heard subsets: " << accepted << " estimated (largest difference "
-            << worst_available << " m, bound " << available_bound << "), " << refused_few << " with < n + 1 anchors, "
+  std::cout << scenario.filename().string() << " " << precision << ": " << v
+            << " vectors, largest |firmware - library| " << worst << " m (bound " << bound
+            << "); heard subsets: " << accepted << " estimated (largest difference " << worst_available
+            << " m, bound " << available_bound << "), " << refused_few << " with < n + 1 anchors, "
             << refused_degenerate << " degenerate\n";
 }
 
@@ -314,7 +324,8 @@ TEST(Firmware, FloatBuildHasNoDoubleArithmeticAndTheEstimatorNeedsNoLibrary) {
   const std::string symbols = (dir / "symbols.txt").string();
   ASSERT_EQ(shell(kNm + " " + b.elf.string() + " > " + symbols), 0);
   const std::string table = read_file(symbols);
-  EXPECT_EQ(table.find("__aeabi_d"), std::string::npos) << "double-precision soft-float calls in a float build";
+  EXPECT_EQ(table.find("__aeabi_d"), std::string::npos)
+      << "double-precision soft-float calls in a float build";
   EXPECT_EQ(table.find("__aeabi_f2d"), std::string::npos);
   // The estimator and controller alone (the header's three functions, out of line): no
   // undefined symbol at all, so no malloc, no soft-float, no libm. (The firmware image links
@@ -322,7 +333,8 @@ TEST(Firmware, FloatBuildHasNoDoubleArithmeticAndTheEstimatorNeedsNoLibrary) {
   const std::string make = kMake + " -s -C " + (source_dir() / "examples" / "firmware").string() +
                            " BUILD=" + dir.path().string() + " DCOUPLING=" + DCOUPLING_BINARY +
                            " SCENARIO=" + scenario.string() + " PRECISION=float";
-  ASSERT_EQ(shell(make + " " + (dir / "estimator.o").string() + " > " + (dir / "size.log").string() + " 2>&1"), 0)
+  ASSERT_EQ(
+      shell(make + " " + (dir / "estimator.o").string() + " > " + (dir / "size.log").string() + " 2>&1"), 0)
       << read_file(dir / "size.log");
   ASSERT_EQ(shell(kNm + " -u " + (dir / "estimator.o").string() + " > " + symbols), 0);
   EXPECT_EQ(read_file(symbols), "");
@@ -338,7 +350,8 @@ TEST(Firmware, EstimatorAndControllerFitInTwoKilobytesForEightAnchors) {
       const std::string make = kMake + " -s -C " + (source_dir() / "examples" / "firmware").string() +
                                " BUILD=" + dir.path().string() + " DCOUPLING=" + DCOUPLING_BINARY +
                                " SCENARIO=" + example(name).string() + " PRECISION=" + precision;
-      ASSERT_EQ(shell(make + " size > " + (dir / "size.txt").string() + " 2>&1"), 0) << read_file(dir / "size.txt");
+      ASSERT_EQ(shell(make + " size > " + (dir / "size.txt").string() + " 2>&1"), 0)
+          << read_file(dir / "size.txt");
       // arm-none-eabi-size: a "text data bss dec hex filename" line, then the figures.
       const std::string report = read_file(dir / "size.txt");
       const auto columns = report.find("filename\n");
@@ -359,8 +372,10 @@ TEST(Firmware, DemoPrintsTheEstimateOfAKnownPoint) {
   const Build b = build_firmware(dir, example("firmware/room_8_anchors.yaml"), "float");
   const std::string make = kMake + " -s -C " + (source_dir() / "examples" / "firmware").string() +
                            " BUILD=" + dir.path().string() + " DCOUPLING=" + DCOUPLING_BINARY +
-                           " SCENARIO=" + example("firmware/room_8_anchors.yaml").string() + " PRECISION=float";
-  ASSERT_EQ(shell(make + " firmware > " + (dir / "build.log").string() + " 2>&1"), 0) << read_file(dir / "build.log");
+                           " SCENARIO=" + example("firmware/room_8_anchors.yaml").string() +
+                           " PRECISION=float";
+  ASSERT_EQ(shell(make + " firmware > " + (dir / "build.log").string() + " 2>&1"), 0)
+      << read_file(dir / "build.log");
   const std::string out = run_qemu(b);
   // Centroid (5, 3) + (0.25, 0.5): every line in millimetres.
   EXPECT_NE(out.find("truth             5250 3500 mm"), std::string::npos) << out;

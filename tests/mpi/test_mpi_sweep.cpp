@@ -48,7 +48,8 @@ std::string quote(const std::string& s) {
 // `mpirun -np N [-x VAR] dcoupling ARGS...` with stdout/stderr captured.
 CommandResult run_mpi(int ranks, const std::vector<std::string>& args, const std::string& env = "") {
   const TempDir io("mpicmd");
-  std::string command = quote(DCOUPLING_MPIEXEC) + " --allow-run-as-root --oversubscribe -np " + std::to_string(ranks);
+  std::string command =
+      quote(DCOUPLING_MPIEXEC) + " --allow-run-as-root --oversubscribe -np " + std::to_string(ranks);
   if (!env.empty()) command = env + " " + command + " -x " + env.substr(0, env.find('='));
   command += " " + quote(DCOUPLING_BINARY);
   for (const auto& a : args) command += " " + quote(a);
@@ -61,10 +62,11 @@ CommandResult run_mpi(int ranks, const std::vector<std::string>& args, const std
   return r;
 }
 
-std::vector<std::string> sweep_args(const fs::path& scenario, const fs::path& out, const std::string& rotations,
-                                    int trials, int threads) {
-  return {"sweep", scenario.string(), "--rotations", rotations, "--trials", std::to_string(trials),
-          "--threads", std::to_string(threads), "--out", out.string()};
+std::vector<std::string> sweep_args(const fs::path& scenario, const fs::path& out,
+                                    const std::string& rotations, int trials, int threads) {
+  return {
+      "sweep",     scenario.string(),       "--rotations", rotations,   "--trials", std::to_string(trials),
+      "--threads", std::to_string(threads), "--out",       out.string()};
 }
 
 // Every file of a folder by name -> bytes.
@@ -80,8 +82,8 @@ std::vector<std::pair<std::string, std::string>> folder(const fs::path& dir) {
   if (x.empty()) return ::testing::AssertionFailure() << a << " is empty";
   for (std::size_t i = 0; i < std::max(x.size(), y.size()); ++i) {
     if (i >= x.size() || i >= y.size() || x[i].first != y[i].first)
-      return ::testing::AssertionFailure() << "file lists differ: " << ::testing::PrintToString(list_files(a)) << " vs "
-                                           << ::testing::PrintToString(list_files(b));
+      return ::testing::AssertionFailure() << "file lists differ: " << ::testing::PrintToString(list_files(a))
+                                           << " vs " << ::testing::PrintToString(list_files(b));
     if (x[i].second != y[i].second) return ::testing::AssertionFailure() << x[i].first << " differs";
   }
   return ::testing::AssertionSuccess();
@@ -98,7 +100,7 @@ int lines(const fs::path& file) {
   return static_cast<int>(std::count(t.begin(), t.end(), '\n'));
 }
 
-#define REQUIRE_MPI()                                                                     \
+#define REQUIRE_MPI() \
   if (!DCOUPLING_TEST_MPI) GTEST_SKIP() << "MPI not built (DCOUPLING_MPI=OFF or OpenMPI not found)"
 
 }  // namespace
@@ -122,7 +124,8 @@ TEST(MpiSweep, RanksAndThreadsGiveTheBytesOfOneProcess) {
     ASSERT_EQ(one.exit_code, 0) << one.err;
     ASSERT_EQ(list_files(reference).size(), e == 0 ? 4u : 1u);  // roa.csv (+ roa.gp, roa.svg, roa.png)
     for (const auto& [ranks, threads] : {std::pair{2, 1}, std::pair{3, 1}, std::pair{2, 2}}) {
-      const fs::path out = dir / ("np" + std::to_string(ranks) + "t" + std::to_string(threads) + "-" + std::to_string(e));
+      const fs::path out =
+          dir / ("np" + std::to_string(ranks) + "t" + std::to_string(threads) + "-" + std::to_string(e));
       const auto r = run_mpi(ranks, args(out, threads));
       ASSERT_EQ(r.exit_code, 0) << r.err;
       const auto summary = [](const std::string& text) { return text.substr(0, text.find("; wrote ")); };
@@ -139,15 +142,17 @@ TEST(MpiReproduce, RanksGiveTheBytesOfOneProcessAndRankZeroAloneReports) {
   REQUIRE_MPI();
   TempDir dir("mpi-reproduce");
   auto args = [&](const fs::path& out, int threads) {
-    return std::vector<std::string>{"reproduce", "--quick", "--figures", "none", "--threads", std::to_string(threads),
-                                    "--out", out.string()};
+    return std::vector<std::string>{"reproduce", "--quick",   "--figures",
+                                    "none",      "--threads", std::to_string(threads),
+                                    "--out",     out.string()};
   };
   const auto one = run_dcoupling(args(dir / "one", 1));
   ASSERT_EQ(one.exit_code, 0) << one.err;
   const auto without_seconds = [](std::string text) {
     for (const std::string key : {"\"elapsed_seconds\": ", "(seed 1, "}) {
       const auto at = text.find(key);
-      if (at != std::string::npos) text.erase(at + key.size(), text.find_first_of(",\n s", at + key.size()) - at - key.size());
+      if (at != std::string::npos)
+        text.erase(at + key.size(), text.find_first_of(",\n s", at + key.size()) - at - key.size());
     }
     return text;
   };
@@ -159,9 +164,11 @@ TEST(MpiReproduce, RanksGiveTheBytesOfOneProcessAndRankZeroAloneReports) {
     EXPECT_EQ(list_files(out), list_files(dir / "one"));
     for (const auto& name : list_files(dir / "one")) {
       if (fs::is_directory(dir / "one" / name)) {
-        EXPECT_TRUE(same_folder(out / name, dir / "one" / name)) << name << ", " << ranks << " ranks, " << threads << " threads";
+        EXPECT_TRUE(same_folder(out / name, dir / "one" / name))
+            << name << ", " << ranks << " ranks, " << threads << " threads";
       } else {
-        EXPECT_EQ(without_seconds(read_file(out / name)), without_seconds(read_file(dir / "one" / name))) << name;
+        EXPECT_EQ(without_seconds(read_file(out / name)), without_seconds(read_file(dir / "one" / name)))
+            << name;
       }
     }
   }
@@ -181,11 +188,14 @@ TEST(MpiOtherVerbs, RankZeroRunsThemAloneOnce) {
   REQUIRE_MPI();
   TempDir dir("mpi-run");
   write_file(dir / "s.yaml", kScenario);
-  const auto one = run_dcoupling({"run", (dir / "s.yaml").string(), "--figures", "none", "--out", (dir / "one").string()});
+  const auto one =
+      run_dcoupling({"run", (dir / "s.yaml").string(), "--figures", "none", "--out", (dir / "one").string()});
   ASSERT_EQ(one.exit_code, 0) << one.err;
-  const auto r = run_mpi(2, {"run", (dir / "s.yaml").string(), "--figures", "none", "--out", (dir / "np2").string()});
+  const auto r =
+      run_mpi(2, {"run", (dir / "s.yaml").string(), "--figures", "none", "--out", (dir / "np2").string()});
   ASSERT_EQ(r.exit_code, 0) << r.err;
-  EXPECT_EQ(count(r.err, "warning: only sweep and reproduce use MPI ranks; rank 0 runs run alone"), 1) << r.err;
+  EXPECT_EQ(count(r.err, "warning: only sweep and reproduce use MPI ranks; rank 0 runs run alone"), 1)
+      << r.err;
   EXPECT_EQ(count(r.out, "\n"), count(one.out, "\n")) << "one report, from rank 0:\n" << r.out;
   EXPECT_TRUE(same_folder(dir / "np2", dir / "one"));
 }
@@ -290,8 +300,9 @@ TEST(SweepCheckpointCli, ARunKilledWithASignalResumesToTheBytesOfAnUninterrupted
 
   const auto resumed = run_dcoupling(args);
   ASSERT_EQ(resumed.exit_code, 0) << resumed.err;
-  EXPECT_NE(resumed.out.find("checkpoint: " + std::to_string(done) + " of 73 points were done before this run"),
-            std::string::npos)
+  EXPECT_NE(
+      resumed.out.find("checkpoint: " + std::to_string(done) + " of 73 points were done before this run"),
+      std::string::npos)
       << resumed.out;
   EXPECT_TRUE(same_folder(dir / "out", dir / "one"));
   EXPECT_EQ(lines(dir / "c.ckpt"), 4 + 73);
@@ -306,7 +317,8 @@ TEST(SweepCheckpointCli, ARunKilledWithASignalResumesToTheBytesOfAnUninterrupted
   const auto edited = run_dcoupling(args);
   ASSERT_EQ(edited.exit_code, 0) << edited.err;
   EXPECT_NE(edited.out.find("checkpoint: 73 of 73"), std::string::npos) << edited.out;
-  EXPECT_NE(read_file(dir / "out/roa.csv").find("," + std::to_string(trials) + ",0,0," + std::to_string(trials) + ",0,"),
+  EXPECT_NE(read_file(dir / "out/roa.csv")
+                .find("," + std::to_string(trials) + ",0,0," + std::to_string(trials) + ",0,"),
             std::string::npos)
       << read_file(dir / "out/roa.csv");
 }

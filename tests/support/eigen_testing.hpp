@@ -13,17 +13,21 @@ namespace dcoupling::testing {
 /// |a - b| <= tol * max(1, |b|) elementwise-norm (absolute near zero, relative beyond).
 template <class A, class B>
 ::testing::AssertionResult eigen_near(const char* a_expr, const char* b_expr, const char* /*tol_expr*/,
-                                      const Eigen::MatrixBase<A>& a, const Eigen::MatrixBase<B>& b, double tol) {
+                                      const Eigen::MatrixBase<A>& a, const Eigen::MatrixBase<B>& b,
+                                      double tol) {
   if (a.rows() != b.rows() || a.cols() != b.cols())
-    return ::testing::AssertionFailure() << a_expr << " is " << a.rows() << "x" << a.cols() << " but " << b_expr
-                                         << " is " << b.rows() << "x" << b.cols();
+    return ::testing::AssertionFailure() << a_expr << " is " << a.rows() << "x" << a.cols() << " but "
+                                         << b_expr << " is " << b.rows() << "x" << b.cols();
   const double error = (a - b).norm();
   const double scale = std::max(1.0, b.norm());
   if (error <= tol * scale && a.allFinite()) return ::testing::AssertionSuccess();
   Eigen::IOFormat fmt(Eigen::FullPrecision, 0, ", ", "\n", "[", "]");
-  return ::testing::AssertionFailure() << "|" << a_expr << " - " << b_expr << "| = " << error << " > " << tol
-                                       << " * " << scale << "\n" << a_expr << " =\n" << a.format(fmt) << "\n"
-                                       << b_expr << " =\n" << b.format(fmt);
+  return ::testing::AssertionFailure()
+         << "|" << a_expr << " - " << b_expr << "| = " << error << " > " << tol << " * " << scale << "\n"
+         << a_expr << " =\n"
+         << a.format(fmt) << "\n"
+         << b_expr << " =\n"
+         << b.format(fmt);
 }
 
 #define EXPECT_EIGEN_NEAR(a, b, tol) EXPECT_PRED_FORMAT3(::dcoupling::testing::eigen_near, a, b, tol)

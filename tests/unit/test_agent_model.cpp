@@ -62,7 +62,8 @@ struct Sample {
 
 class AgentRecorder : public HomingObserver {
  public:
-  void on_sample(double t, int agent, const Eigen::VectorXd& position, const Eigen::VectorXd&, double) override {
+  void on_sample(double t, int agent, const Eigen::VectorXd& position, const Eigen::VectorXd&,
+                 double) override {
     if (agent == 0) samples.push_back({t, position, pending});
   }
   void on_state_columns(double, int agent, const Eigen::VectorXd& columns) override {
@@ -172,7 +173,8 @@ TEST(AgentModel, UnsaturatedUnicycleRangingPointFollowsTheSingleIntegratorSoluti
     const Eigen::Vector2d start(3, 4), target = s.targets.col(0);
     for (const Sample& got : recorder.samples) {
       const Eigen::Vector2d expected = target + std::exp(-2.0 * got.t) * (start - target);
-      ASSERT_EIGEN_NEAR(got.position, Eigen::VectorXd(expected), 1e-8) << "t " << got.t << " heading " << heading_deg;
+      ASSERT_EIGEN_NEAR(got.position, Eigen::VectorXd(expected), 1e-8)
+          << "t " << got.t << " heading " << heading_deg;
     }
   }
 }
@@ -262,10 +264,12 @@ TEST(AgentModel, UnicycleGradientFormationFollowsTheLiteralRecursion) {
   const double l = 0.25, k_gain = 0.01;
   Eigen::MatrixXd axle(2, 4);
   Eigen::VectorXd theta = s.start.headings;
-  for (int i = 0; i < 4; ++i) axle.col(i) = start.col(i) - l * Eigen::Vector2d(std::cos(theta[i]), std::sin(theta[i]));
+  for (int i = 0; i < 4; ++i)
+    axle.col(i) = start.col(i) - l * Eigen::Vector2d(std::cos(theta[i]), std::sin(theta[i]));
   for (std::size_t step = 0; step < recorder.positions_.size(); ++step) {
     Eigen::MatrixXd P(2, 4);
-    for (int i = 0; i < 4; ++i) P.col(i) = axle.col(i) + l * Eigen::Vector2d(std::cos(theta[i]), std::sin(theta[i]));
+    for (int i = 0; i < 4; ++i)
+      P.col(i) = axle.col(i) + l * Eigen::Vector2d(std::cos(theta[i]), std::sin(theta[i]));
     ASSERT_EIGEN_NEAR(recorder.positions_[step], P, 1e-9) << "step " << step;
     for (int i = 0; i < 4; ++i)
       ASSERT_NEAR(recorder.columns_[step](0, i), wrapped_degrees(theta[i]), 1e-7) << "step " << step;
@@ -296,7 +300,8 @@ TEST(AgentModel, ModelColumnsAndTheirHeaders) {
   AgentModel unicycle{AgentDynamics::unicycle, {}, 0.2};
   EXPECT_EQ(unicycle.state_size(2), 3);
   EXPECT_EQ(unicycle.state_column_names(2), std::vector<std::string>{"heading"});
-  EXPECT_EQ(io::trajectory_header(2, true, unicycle.state_column_names(2)), "t,agent,x,y,est_x,est_y,heading\n");
+  EXPECT_EQ(io::trajectory_header(2, true, unicycle.state_column_names(2)),
+            "t,agent,x,y,est_x,est_y,heading\n");
   EXPECT_EQ(io::trajectory_header(3, false, twice.state_column_names(3)), "t,agent,x,y,z,vx,vy,vz\n");
   EXPECT_EQ(io::trajectory_header(2, true, {}), "t,agent,x,y,est_x,est_y\n");
 }
@@ -322,19 +327,21 @@ const std::string kFormation =
 
 TEST(AgentModelScenario, ReadsEveryKey) {
   const io::Scenario h = io::parse_scenario(io::load_yaml_text(
-      kHoming + "agent_model: {dynamics: unicycle, offset: 0.2, max_speed: 1.5, max_turn_rate: 3}\n", "t.yaml"));
+      kHoming + "agent_model: {dynamics: unicycle, offset: 0.2, max_speed: 1.5, max_turn_rate: 3}\n",
+      "t.yaml"));
   EXPECT_EQ(h.homing.model.dynamics, AgentDynamics::unicycle);
   EXPECT_EQ(h.homing.model.offset, 0.2);
   EXPECT_EQ(h.homing.model.max_speed, 1.5);
   EXPECT_EQ(h.homing.model.max_turn_rate, 3.0);
-  const io::Scenario f = io::parse_scenario(io::load_yaml_text(
-      kFormation + "start: {perturbation: 1, heading: [0, 90, 180, -90]}\n"
-                   "agent_model: {dynamics: unicycle, offset: 0.5}\n",
-      "t.yaml"));
+  const io::Scenario f = io::parse_scenario(
+      io::load_yaml_text(kFormation + "start: {perturbation: 1, heading: [0, 90, 180, -90]}\n"
+                                      "agent_model: {dynamics: unicycle, offset: 0.5}\n",
+                         "t.yaml"));
   ASSERT_EQ(f.formation.start.headings.size(), 4);
   EXPECT_DOUBLE_EQ(f.formation.start.headings[1], kPi / 2);
   const io::Scenario d = io::parse_scenario(io::load_yaml_text(
-      kFormation + "start: {perturbation: 1}\nagent_model: {dynamics: double-integrator, damping: [[3, 0], [1, 2]]}\n",
+      kFormation +
+          "start: {perturbation: 1}\nagent_model: {dynamics: double-integrator, damping: [[3, 0], [1, 2]]}\n",
       "t.yaml"));
   EXPECT_EQ(d.formation.model.damping, (Eigen::MatrixXd(2, 2) << 3, 0, 1, 2).finished());
   const io::Scenario plain = io::parse_scenario(io::load_yaml_text(kHoming, "t.yaml"));
@@ -349,9 +356,12 @@ TEST(AgentModelScenario, LocatedErrors) {
               HasSubstr("agent_model.damping"));
   EXPECT_THAT(error_of(kHoming + "agent_model: {dynamics: unicycle, offset: 0.2, damping: 3}\n"),
               HasSubstr("'damping' belongs to dynamics: double-integrator"));
-  EXPECT_THAT(error_of(kHoming + "agent_model: {max_turn_rate: 3}\n"),
-              HasSubstr("'max_turn_rate' belongs to dynamics: unicycle, not dynamics: single-integrator (the default)"));
-  EXPECT_THAT(error_of(kHoming + "agent_model: {dynamics: unicycle, offset: 0}\n"), HasSubstr("agent_model.offset"));
+  EXPECT_THAT(
+      error_of(kHoming + "agent_model: {max_turn_rate: 3}\n"),
+      HasSubstr(
+          "'max_turn_rate' belongs to dynamics: unicycle, not dynamics: single-integrator (the default)"));
+  EXPECT_THAT(error_of(kHoming + "agent_model: {dynamics: unicycle, offset: 0}\n"),
+              HasSubstr("agent_model.offset"));
   EXPECT_THAT(error_of(kHoming + "agent_model: {dynamics: unicycle}\n"), HasSubstr("agent_model.offset"));
   EXPECT_THAT(error_of(kHoming + "agent_model: {max_speed: -1}\n"), HasSubstr("agent_model.max_speed"));
   EXPECT_THAT(error_of(kHoming + "agent_model: {dynamics: double-integrator, damping: [[1, 2]]}\n"),
@@ -435,8 +445,8 @@ TEST(AgentModel, DoubleIntegratorFormationPredictionLiftsEveryMode) {
     EXPECT_EQ(count_near((-d + root) / 2.0), multiplicity) << "mu " << mu;
     EXPECT_EQ(count_near((-d - root) / 2.0), multiplicity) << "mu " << mu;
   }
-  EXPECT_EQ(count_near(0.0), 3);   // the rigid motions at rest
-  EXPECT_EQ(count_near(-d), 3);    // ... and their velocities, damped
+  EXPECT_EQ(count_near(0.0), 3);  // the rigid motions at rest
+  EXPECT_EQ(count_near(-d), 3);   // ... and their velocities, damped
   EXPECT_EQ(prediction->at_target.verdict, Verdict::stable);
 }
 
@@ -478,7 +488,8 @@ TEST(AgentModel, GroupFunctionsEqualThePerAgentOnes) {
       if (model.dynamics == AgentDynamics::double_integrator) {  // x' = v, v' = u - D v, written here
         const Eigen::VectorXd v = states.col(k).tail(n);
         EXPECT_EIGEN_NEAR(derivative.col(0).head(n), v, 0.0) << "body " << body;
-        EXPECT_EIGEN_NEAR(derivative.col(0).tail(n), commands.col(k) - model.damping * v, 1e-14) << "body " << body;
+        EXPECT_EIGEN_NEAR(derivative.col(0).tail(n), commands.col(k) - model.damping * v, 1e-14)
+            << "body " << body;
       }
     }
   }

@@ -18,10 +18,10 @@ using namespace dcoupling;
 namespace {
 
 #define SKIP_UNLESS_ARGUMENT_CHECKS()                                                 \
-  do {                                                                              \
-    if (!::dcoupling::detail::argument_checks_enabled)                              \
+  do {                                                                                \
+    if (!::dcoupling::detail::argument_checks_enabled)                                \
       GTEST_SKIP() << "argument size checks are compiled out in this build (NDEBUG)"; \
-    GTEST_FLAG_SET(death_test_style, "threadsafe");                                 \
+    GTEST_FLAG_SET(death_test_style, "threadsafe");                                   \
   } while (false)
 
 Eigen::MatrixXd triangle() {

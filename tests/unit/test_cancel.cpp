@@ -63,7 +63,8 @@ TEST(Cancel, FormationStopsOnTheStepAfterTheFlag) {
 TEST(Cancel, FlagSetBeforeTheRunStopsAtStepZero) {
   const FormationScenario s = square_formation();
   std::atomic<bool> flag{true};
-  const FormationResult r = simulate_formation(prepare_formation(s), formation_start(s, 1), long_run(&flag), 1);
+  const FormationResult r =
+      simulate_formation(prepare_formation(s), formation_start(s, 1), long_run(&flag), 1);
   EXPECT_EQ(r.steps, 0);
   EXPECT_EQ(r.final_positions, formation_start(s, 1));
 }

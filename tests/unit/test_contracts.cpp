@@ -69,7 +69,8 @@ TEST(RandomKnownAnswers, SplitMix64MatchesTheReferenceAndItsPublishedFirstOutput
   for (std::uint64_t seed : {0ULL, 1ULL, 42ULL, 0xdeadbeefULL, ~0ULL}) {
     ReferenceSplitMix64 reference{seed};
     std::uint64_t s = seed;
-    for (int i = 0; i < 1000; ++i) ASSERT_EQ(splitmix64(s), reference.next()) << "seed " << seed << " output " << i;
+    for (int i = 0; i < 1000; ++i)
+      ASSERT_EQ(splitmix64(s), reference.next()) << "seed " << seed << " output " << i;
   }
 }
 
@@ -79,7 +80,8 @@ TEST(RandomKnownAnswers, Xoshiro256StarStarMatchesTheReferenceStep) {
     ReferenceSplitMix64 sm{seed};
     ReferenceXoshiro256StarStar reference{{sm.next(), sm.next(), sm.next(), sm.next()}};
     Rng rng(seed);
-    for (int i = 0; i < 10000; ++i) ASSERT_EQ(rng.next(), reference.next()) << "seed " << seed << " output " << i;
+    for (int i = 0; i < 10000; ++i)
+      ASSERT_EQ(rng.next(), reference.next()) << "seed " << seed << " output " << i;
   }
   // Derived here from the reference definitions above (seed 0): a changed generator fails
   // even if the transcription above were changed with it.
@@ -230,7 +232,7 @@ TEST(LocalizerContract, WeightedRefinementReachesTheInverseVarianceOptimum) {
     const Eigen::Vector2d truth(rng.uniform(-3, 3), rng.uniform(-3, 3));
     LocalizerOptions options;
     options.refine = true;
-    options.robust = false;  // every range takes part: the optimum over all of them
+    options.robust = false;        // every range takes part: the optimum over all of them
     options.max_iterations = 500;  // Gauss-Newton converges linearly when the residuals are not small
     std::vector<RangeMeasurement> m;
     for (int i = 0; i < 6; ++i) {

@@ -26,15 +26,18 @@ TEST(Determinism, AnchorOrderDoesNotChangeTheEstimateOrTheTrajectory) {
     std::reverse(order.begin(), order.end());
     std::rotate(order.begin(), order.begin() + 1, order.end());
     HomingScenario permuted = s;
-    for (int i = 0; i < p; ++i) permuted.believed_anchors.col(i) = s.believed_anchors.col(order[static_cast<std::size_t>(i)]);
+    for (int i = 0; i < p; ++i)
+      permuted.believed_anchors.col(i) = s.believed_anchors.col(order[static_cast<std::size_t>(i)]);
     const auto a = prepare_homing(s), b = prepare_homing(permuted);
     const Eigen::VectorXd x = random_matrix(rng, n, 1, 4.0);
-    EXPECT_EIGEN_NEAR(a.problem.estimator.estimate(dcoupling::testing::exact_distances(a.problem.true_anchors, x)),
-                      b.problem.estimator.estimate(dcoupling::testing::exact_distances(b.problem.true_anchors, x)), 1e-10);
+    EXPECT_EIGEN_NEAR(
+        a.problem.estimator.estimate(dcoupling::testing::exact_distances(a.problem.true_anchors, x)),
+        b.problem.estimator.estimate(dcoupling::testing::exact_distances(b.problem.true_anchors, x)), 1e-10);
     SimulationOptions o;
     o.duration = 2;
     o.converged_below = 0;
-    const auto ra = simulate_homing(a.problem, a.agents, o, 1), rb = simulate_homing(b.problem, b.agents, o, 1);
+    const auto ra = simulate_homing(a.problem, a.agents, o, 1),
+               rb = simulate_homing(b.problem, b.agents, o, 1);
     for (std::size_t k = 0; k < ra.agents.size(); ++k)
       EXPECT_EIGEN_NEAR(ra.agents[k].final_position, rb.agents[k].final_position, 1e-9) << "trial " << trial;
   }

@@ -21,7 +21,8 @@ std::vector<PairSet> pair_sets_for(int p) {
   std::vector<std::pair<int, int>> path;
   for (int i = 0; i + 1 < p; ++i) path.emplace_back(i, i + 1);
   if (p > 2) path.emplace_back(0, p - 1);
-  return {PairSet::all_pairs(), PairSet::reference_to(0), PairSet::reference_to(p - 1), PairSet::from_list(path)};
+  return {PairSet::all_pairs(), PairSet::reference_to(0), PairSet::reference_to(p - 1),
+          PairSet::from_list(path)};
 }
 
 std::string expect_refused(const Eigen::MatrixXd& anchors, PairSet pairs = PairSet::all_pairs()) {
@@ -151,9 +152,11 @@ TEST(Estimator, RefusesPairListsThatLeaveARankDeficient) {
   // (0,1) and (3,2) are parallel edges: A has rank 1.
   const std::string msg = expect_refused(square, PairSet::from_list({{0, 1}, {3, 2}}));
   EXPECT_NE(msg.find("rank-deficient"), std::string::npos) << msg;
-  EXPECT_NE(expect_refused(square, PairSet::from_list({{0, 1}, {1, 1}})).find("two different"), std::string::npos);
+  EXPECT_NE(expect_refused(square, PairSet::from_list({{0, 1}, {1, 1}})).find("two different"),
+            std::string::npos);
   EXPECT_NE(expect_refused(square, PairSet::from_list({{0, 1}, {0, 9}})).find("[0, 3]"), std::string::npos);
-  EXPECT_NE(expect_refused(square, PairSet::from_list({{0, 1}, {1, 2}, {1, 0}})).find("once"), std::string::npos);
+  EXPECT_NE(expect_refused(square, PairSet::from_list({{0, 1}, {1, 2}, {1, 0}})).find("once"),
+            std::string::npos);
   EXPECT_NE(expect_refused(square, PairSet::reference_to(4)).find("reference anchor"), std::string::npos);
   // A list that spans the plane is accepted.
   EXPECT_NO_THROW(DistanceCoupledEstimator(square, PairSet::from_list({{0, 1}, {1, 2}})));

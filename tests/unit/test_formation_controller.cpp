@@ -78,8 +78,10 @@ TEST(FormationController, LiteralMeasuredAndExactFormsAgreeWithExactDistances) {
         const Eigen::MatrixXd D = oracles::LiteralFormationController::exact_distances(X);
         const Eigen::MatrixXd Ua = literal.command(D);
         const double tol = 1e-10 * command_scale(f) * std::max(1.0, X.norm());
-        EXPECT_LT((measured_command(f, D) - Ua).norm(), tol) << "n=" << n << " m=" << m << " " << pairs.describe();
-        EXPECT_LT((exact_command(f, X) - Ua).norm(), tol) << "n=" << n << " m=" << m << " " << pairs.describe();
+        EXPECT_LT((measured_command(f, D) - Ua).norm(), tol)
+            << "n=" << n << " m=" << m << " " << pairs.describe();
+        EXPECT_LT((exact_command(f, X) - Ua).norm(), tol)
+            << "n=" << n << " m=" << m << " " << pairs.describe();
       }
     }
   }
@@ -98,7 +100,8 @@ TEST(FormationController, LiteralAndMeasuredFormsAgreeOnTheSameNoisyDistances) {
       EXPECT_EQ(D.diagonal().cwiseAbs().maxCoeff(), 0.0);
       EXPECT_GT((D - D.transpose()).cwiseAbs().maxCoeff(), 1e-3);
       const Eigen::MatrixXd Ua = oracles::LiteralFormationController(f).command(D);
-      EXPECT_EIGEN_NEAR(measured_command(f, D), Ua, 1e-10 * command_scale(f)) << "n=" << n << " trial=" << trial;
+      EXPECT_EIGEN_NEAR(measured_command(f, D), Ua, 1e-10 * command_scale(f))
+          << "n=" << n << " trial=" << trial;
       // Noise moved the command off the exact one.
       EXPECT_GT((Ua - exact_command(f, X)).norm(), 1e-3);
     }
@@ -111,12 +114,13 @@ TEST(FormationController, CommandVanishesOnEveryFormationCongruentToTheTarget) {
       Rng rng(33, {static_cast<std::uint64_t>(n), static_cast<std::uint64_t>(trial)});
       const int m = n + 1 + trial % 5;
       const DistanceCoupledFormation f(random_matrix(rng, n, m, 10.0), random_gain(rng, n, trial));
-      const Eigen::MatrixXd X = (random_rotation(rng, n) * f.target()).colwise() +
-                                Eigen::VectorXd(random_matrix(rng, n, 1, 100.0));
+      const Eigen::MatrixXd X =
+          (random_rotation(rng, n) * f.target()).colwise() + Eigen::VectorXd(random_matrix(rng, n, 1, 100.0));
       const double tol = 1e-10 * command_scale(f) * std::max(1.0, X.norm());
       const Eigen::MatrixXd zero = Eigen::MatrixXd::Zero(n, m);
       const Eigen::MatrixXd D = oracles::LiteralFormationController::exact_distances(X);
-      EXPECT_LT(oracles::LiteralFormationController(f).command(D).norm(), tol) << "n=" << n << " trial=" << trial;
+      EXPECT_LT(oracles::LiteralFormationController(f).command(D).norm(), tol)
+          << "n=" << n << " trial=" << trial;
       EXPECT_LT(measured_command(f, D).norm(), tol) << "n=" << n << " trial=" << trial;
       EXPECT_LT(exact_command(f, X).norm(), tol) << "n=" << n << " trial=" << trial;
       // eq:formation_position: every agent believes it is at its own target (Proposition 4).
@@ -146,7 +150,8 @@ TEST(FormationController, CommandIgnoresTranslationsOfTheGroup) {
                 tol);
       // With noise too, as long as the draws are the same.
       const NoiseModel noise = NoiseModel::uniform(1.0);
-      EXPECT_LT((measured_command(f, noisy_distances(moved, noise, 9)) - measured_command(f, noisy_distances(X, noise, 9)))
+      EXPECT_LT((measured_command(f, noisy_distances(moved, noise, 9)) -
+                 measured_command(f, noisy_distances(X, noise, 9)))
                     .norm(),
                 tol);
       // A translation is not a free direction of the command in general: U(X) itself is not 0.
@@ -199,8 +204,12 @@ TEST(FormationController, RefusesBadTargetsGainsAndDistanceSizes) {
       << message([&] { DistanceCoupledFormation(collinear, -5.0); });
   EXPECT_NE(message([&] { DistanceCoupledFormation(collinear, -5.0); }).find("collinear"), std::string::npos);
   const Eigen::MatrixXd square = (Eigen::MatrixXd(2, 4) << 0, 10, 10, 0, 0, 0, 10, 10).finished();
-  EXPECT_EQ(message([&] { DistanceCoupledFormation(square, Eigen::MatrixXd::Identity(3, 3)); }).rfind("gain:", 0), 0u);
+  EXPECT_EQ(
+      message([&] { DistanceCoupledFormation(square, Eigen::MatrixXd::Identity(3, 3)); }).rfind("gain:", 0),
+      0u);
   const DistanceCoupledFormation f(square, -5.0);
-  EXPECT_NE(message([&] { oracles::LiteralFormationController(f).command(Eigen::MatrixXd::Zero(3, 4)); }).find("4x4"),
+  EXPECT_NE(message([&] {
+              oracles::LiteralFormationController(f).command(Eigen::MatrixXd::Zero(3, 4));
+            }).find("4x4"),
             std::string::npos);
 }

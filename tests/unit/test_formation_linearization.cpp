@@ -35,7 +35,8 @@ TEST(FormationLinearization, DistanceCoupledScalarGainHasAlphaAndTwoAlphaModes) 
       EXPECT_EQ(count_near(lin.eigenvalues, 2 * alpha, 1e-7), rigid) << "n=" << n << " m=" << m;
       EXPECT_EQ(count_near(lin.eigenvalues, alpha, 1e-7), n * (m - n - 1)) << "n=" << n << " m=" << m;
       EXPECT_TRUE(lin.locally_stable);
-      EXPECT_NEAR(lin.largest_transverse_real_part, m > n + 1 ? alpha : 2 * alpha, 1e-7);  // a simplex has no alpha modes
+      EXPECT_NEAR(lin.largest_transverse_real_part, m > n + 1 ? alpha : 2 * alpha,
+                  1e-7);  // a simplex has no alpha modes
       // Rigid motions are in the kernel: a translation and (2-D) a rotation generator.
       const Eigen::VectorXd translation = Eigen::VectorXd::Ones(n).replicate(m, 1);
       EXPECT_LT((lin.jacobian * translation).norm(), 1e-8);

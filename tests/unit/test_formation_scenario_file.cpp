@@ -77,44 +77,58 @@ TEST(FormationScenarioFile, BothLawsGetTheSameStartFromTheSameFile) {
 }
 
 TEST(FormationScenarioFile, ExplicitPositions) {
-  const Scenario s = parse(kHead + "start: {positions: [[1, 2], [9, 1], [11, 9], [0, 12]]}\ncontroller: {gain: -5}\n");
+  const Scenario s =
+      parse(kHead + "start: {positions: [[1, 2], [9, 1], [11, 9], [0, 12]]}\ncontroller: {gain: -5}\n");
   EXPECT_EQ(formation_start(s.formation, s.seed).col(3), Eigen::Vector2d(0, 12));
 }
 
 TEST(FormationScenarioFile, LocatedErrors) {
   EXPECT_EQ(error_of(kHead + "start: {positions: [[1, 2], [9, 1]]}\ncontroller: {gain: -5}\n"),
-            "test.yaml:3:20: start.positions: expected a list of 4 points, one per agent of 'formation', got a list of 2 items");
-  EXPECT_NE(error_of(kHead + "start: {positions: [[1, 2], [9, 1], [0, 0], [1, 1]], perturbation: 1}\ncontroller: {gain: -5}\n")
-                .find("start.perturbation: give either 'positions' or"),
-            std::string::npos);
+            "test.yaml:3:20: start.positions: expected a list of 4 points, one per agent of 'formation', got "
+            "a list of 2 items");
+  EXPECT_NE(
+      error_of(
+          kHead +
+          "start: {positions: [[1, 2], [9, 1], [0, 0], [1, 1]], perturbation: 1}\ncontroller: {gain: -5}\n")
+          .find("start.perturbation: give either 'positions' or"),
+      std::string::npos);
   EXPECT_NE(error_of(kHead + "start: {perturbation: 1}\ncontroller: {law: gradient, gain: 0.1, pairs: all}\n")
                 .find("controller.pairs: 'pairs' belongs to law: distance-coupled"),
             std::string::npos);
-  EXPECT_NE(error_of(kHead + "start: {perturbation: 1}\ncontroller: {law: gradient, gain: [[1, 0], [0, 1]]}\n")
-                .find("controller.gain: expected a number k > 0"),
-            std::string::npos);
+  EXPECT_NE(
+      error_of(kHead + "start: {perturbation: 1}\ncontroller: {law: gradient, gain: [[1, 0], [0, 1]]}\n")
+          .find("controller.gain: expected a number k > 0"),
+      std::string::npos);
   // The estimator's pairs are over agents here: the message says so (not "anchor").
   EXPECT_EQ(error_of(kHead + "start: {perturbation: 1}\ncontroller: {gain: -5, pairs: [[0, 1], [2, 7]]}\n"),
             "test.yaml:4:44: controller.pairs[1][1]: expected an agent index in [0, 3], got 7");
   EXPECT_EQ(error_of(kHead + "start: {perturbation: 1}\ncontroller: {gain: -5, pairs: {reference: 4}}\n"),
             "test.yaml:4:43: controller.pairs.reference: expected an agent index in [0, 3], got 4");
-  EXPECT_NE(error_of(kHead + "start: {perturbation: 1}\ncontroller: {law: gradient, gain: 0.1, edges: [[0, 9]]}\n")
-                .find("controller.edges[0][1]: expected an agent index in [0, 3], got 9"),
+  EXPECT_NE(
+      error_of(kHead + "start: {perturbation: 1}\ncontroller: {law: gradient, gain: 0.1, edges: [[0, 9]]}\n")
+          .find("controller.edges[0][1]: expected an agent index in [0, 3], got 9"),
+      std::string::npos);
+  EXPECT_NE(
+      error_of(kHead +
+               "start: {perturbation: 1}\ncontroller: {law: gradient, gain: 0.1, edges: [[0, 1], [1, 0]]}\n")
+          .find("test.yaml:4:56: controller.edges[1]: expected each edge once"),
+      std::string::npos)
+      << error_of(
+             kHead +
+             "start: {perturbation: 1}\ncontroller: {law: gradient, gain: 0.1, edges: [[0, 1], [1, 0]]}\n");
+  EXPECT_NE(error_of(kHead + "start: {perturbation: 1}\ncontroller: {law: swarm, gain: 1}\n")
+                .find("controller.law"),
             std::string::npos);
-  EXPECT_NE(error_of(kHead + "start: {perturbation: 1}\ncontroller: {law: gradient, gain: 0.1, edges: [[0, 1], [1, 0]]}\n")
-                .find("test.yaml:4:56: controller.edges[1]: expected each edge once"),
-            std::string::npos)
-      << error_of(kHead + "start: {perturbation: 1}\ncontroller: {law: gradient, gain: 0.1, edges: [[0, 1], [1, 0]]}\n");
-  EXPECT_NE(error_of(kHead + "start: {perturbation: 1}\ncontroller: {law: swarm, gain: 1}\n").find("controller.law"),
-            std::string::npos);
-  EXPECT_NE(error_of(kHead + "start: {perturbation: -1}\ncontroller: {gain: -5}\n").find("start.perturbation"),
-            std::string::npos);
+  EXPECT_NE(
+      error_of(kHead + "start: {perturbation: -1}\ncontroller: {gain: -5}\n").find("start.perturbation"),
+      std::string::npos);
   EXPECT_NE(error_of(kHead + "controller: {gain: -5}\n").find("start"), std::string::npos);
   EXPECT_NE(error_of(kHead + "start: {}\ncontroller: {gain: -5}\nagents: []\n").find("agents: unknown key"),
             std::string::npos);
-  EXPECT_NE(error_of("task: formation\nformation: [[0, 0], [1, 1], [2, 2]]\nstart: {}\ncontroller: {gain: -5}\n")
-                .find("test.yaml:2:12: formation: expected agents that span 2-D"),
-            std::string::npos);
+  EXPECT_NE(
+      error_of("task: formation\nformation: [[0, 0], [1, 1], [2, 2]]\nstart: {}\ncontroller: {gain: -5}\n")
+          .find("test.yaml:2:12: formation: expected agents that span 2-D"),
+      std::string::npos);
 }
 
 TEST(FormationScenarioFile, ExamplesParseAndPrepare) {
@@ -128,15 +142,17 @@ TEST(FormationScenarioFile, ExamplesParseAndPrepare) {
 namespace {
 std::string agent_list(int m) {
   std::string points = "[";
-  for (int k = 0; k < m; ++k) points += (k ? ", [" : "[") + std::to_string(k) + ", " + std::to_string(k * k % 7) + "]";
+  for (int k = 0; k < m; ++k)
+    points += (k ? ", [" : "[") + std::to_string(k) + ", " + std::to_string(k * k % 7) + "]";
   return points + "]";
 }
 }  // namespace
 
 TEST(FormationScenarioFile, RefusesMoreAgentsThanTheDocumentedLimit) {
-  EXPECT_NE(error_of("task: formation\nformation: " + agent_list(10001) + "\nstart: {}\ncontroller: {gain: -5}\n")
-                .find("formation: expected at most 10000 agents"),
-            std::string::npos);
+  EXPECT_NE(
+      error_of("task: formation\nformation: " + agent_list(10001) + "\nstart: {}\ncontroller: {gain: -5}\n")
+          .find("formation: expected at most 10000 agents"),
+      std::string::npos);
   EXPECT_NE(error_of("task: formation\nformation: " + agent_list(2001) +
                      "\nstart: {}\ncontroller: {law: gradient, gain: 0.1}\n")
                 .find("formation: expected at most 2000 agents for law: gradient"),
@@ -145,6 +161,7 @@ TEST(FormationScenarioFile, RefusesMoreAgentsThanTheDocumentedLimit) {
 
 TEST(FormationScenarioFile, AcceptsLargeDistanceCoupledGroups) {
   // 4096 agents parse and prepare: the all-pairs model is no longer stored pair by pair.
-  const std::string text = "task: formation\nformation: " + agent_list(4096) + "\nstart: {}\ncontroller: {gain: -5}\n";
+  const std::string text =
+      "task: formation\nformation: " + agent_list(4096) + "\nstart: {}\ncontroller: {gain: -5}\n";
   EXPECT_EQ(error_of(text), "(accepted)");
 }

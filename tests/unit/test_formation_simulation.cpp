@@ -26,7 +26,8 @@ struct Sample {
 
 class Recorder : public FormationObserver {
  public:
-  void on_sample(double t, const Eigen::MatrixXd& positions, const Eigen::MatrixXd* estimates, double W) override {
+  void on_sample(double t, const Eigen::MatrixXd& positions, const Eigen::MatrixXd* estimates,
+                 double W) override {
     samples.push_back({t, positions, estimates ? *estimates : Eigen::MatrixXd(), W});
   }
   std::vector<Sample> samples;
@@ -82,9 +83,11 @@ TEST(FormationSimulation, TranslatedCopiesFollowTrajectoriesOffsetByExactlyR) {
         const FormationResult ra = simulate_formation(problem, X1, o, 1, &a);
         const FormationResult rb = simulate_formation(problem, X2, o, 1, &b);
         ASSERT_EQ(a.samples.size(), b.samples.size());
-        ASSERT_GT(a.samples.size(), 400u) << to_string(ra.status) << " W=" << ra.final_W << "\n" << ra.final_positions;
+        ASSERT_GT(a.samples.size(), 400u) << to_string(ra.status) << " W=" << ra.final_W << "\n"
+                                          << ra.final_positions;
         for (std::size_t i = 0; i < a.samples.size(); ++i) {
-          ASSERT_EIGEN_NEAR(Eigen::MatrixXd(b.samples[i].positions.colwise() - r), a.samples[i].positions, 1e-9)
+          ASSERT_EIGEN_NEAR(Eigen::MatrixXd(b.samples[i].positions.colwise() - r), a.samples[i].positions,
+                            1e-9)
               << to_string(law) << " " << to_string(integrator) << " sample " << i;
           // The anchor-frame estimates are the same for both groups (Proposition 4).
           ASSERT_EIGEN_NEAR(b.samples[i].estimates, a.samples[i].estimates, 1e-9);
@@ -123,8 +126,8 @@ TEST(FormationSimulation, GradientLawConvergesToTheTargetDistances) {
       EXPECT_EQ(r.status, RunStatus::converged) << "seed " << seed << " W = " << r.final_W;
       EXPECT_LT(max_pair_distance_error(r.final_positions, Xeq), 1e-8);
       // Internal forces only: the centroid stays where it started.
-      EXPECT_EIGEN_NEAR(Eigen::VectorXd(r.final_positions.rowwise().mean()), Eigen::VectorXd(X0.rowwise().mean()),
-                        1e-9);
+      EXPECT_EIGEN_NEAR(Eigen::VectorXd(r.final_positions.rowwise().mean()),
+                        Eigen::VectorXd(X0.rowwise().mean()), 1e-9);
     }
   }
 }
@@ -202,7 +205,8 @@ TEST(FormationSimulation, RecordsEveryKthStepAndTheFinalStateWithTheirW) {
   ASSERT_EQ(rec.samples.size(), 5u);  // t = 0, 0.3, 0.6, 0.9 and the final 1.0
   EXPECT_NEAR(rec.samples.back().t, 1.0, 1e-12);
   EXPECT_EQ(rec.samples.back().positions, r.final_positions);
-  for (const Sample& sample : rec.samples) EXPECT_NEAR(sample.W, formation_error(sample.positions, s.formation), 1e-12);
+  for (const Sample& sample : rec.samples)
+    EXPECT_NEAR(sample.W, formation_error(sample.positions, s.formation), 1e-12);
   EXPECT_NEAR(r.final_W, rec.samples.back().W, 0.0);
   EXPECT_NEAR(r.initial_W, rec.samples.front().W, 0.0);
 }
@@ -221,12 +225,14 @@ TEST(FormationSimulation, UnstableGainDivergesAndStopsAtTheThreshold) {
   FormationScenario s = scenario(square(), FormationLaw::distance_coupled, 1.0);
   s.gain = 5.0 * Eigen::MatrixXd::Identity(2, 2);  // the wrong sign
   Recorder rec;
-  const FormationResult r = simulate_formation(prepare_formation(s), formation_start(s, 1), options(100.0), 1, &rec);
+  const FormationResult r =
+      simulate_formation(prepare_formation(s), formation_start(s, 1), options(100.0), 1, &rec);
   EXPECT_EQ(r.status, RunStatus::diverged);
   EXPECT_GT(r.final_positions.cwiseAbs().maxCoeff(), 1e6);
   EXPECT_TRUE(r.final_positions.allFinite());
   EXPECT_LT(r.time, 100.0);
-  for (const Sample& sample : rec.samples) EXPECT_TRUE(sample.positions.allFinite() && std::isfinite(sample.W));
+  for (const Sample& sample : rec.samples)
+    EXPECT_TRUE(sample.positions.allFinite() && std::isfinite(sample.W));
 }
 
 TEST(FormationSimulation, NonFiniteStateStopsAtTheLastFiniteOne) {
@@ -238,7 +244,8 @@ TEST(FormationSimulation, NonFiniteStateStopsAtTheLastFiniteOne) {
   const FormationResult r = simulate_formation(prepare_formation(s), formation_start(s, 1), o, 1, &rec);
   EXPECT_EQ(r.status, RunStatus::diverged);
   EXPECT_TRUE(r.final_positions.allFinite());
-  for (const Sample& sample : rec.samples) EXPECT_TRUE(sample.positions.allFinite() && std::isfinite(sample.W));
+  for (const Sample& sample : rec.samples)
+    EXPECT_TRUE(sample.positions.allFinite() && std::isfinite(sample.W));
   for (std::size_t i = 1; i < rec.samples.size(); ++i) EXPECT_GT(rec.samples[i].t, rec.samples[i - 1].t);
 }
 
@@ -247,7 +254,8 @@ TEST(FormationSimulation, StartIsThePerturbedRotatedTranslatedTarget) {
   s.start.rotation = rotation_2d(30);
   s.start.translation = Eigen::Vector2d(100, -50);
   const Eigen::MatrixXd X0 = formation_start(s, 9);
-  const Eigen::MatrixXd omega = s.start.rotation.transpose() * (X0.colwise() - s.start.translation) - s.formation;
+  const Eigen::MatrixXd omega =
+      s.start.rotation.transpose() * (X0.colwise() - s.start.translation) - s.formation;
   EXPECT_LE(omega.cwiseAbs().maxCoeff(), 0.5);
   EXPECT_GT(omega.cwiseAbs().maxCoeff(), 0.1);
   EXPECT_EQ(formation_start(s, 9), X0);
@@ -269,7 +277,8 @@ TEST(FormationSimulation, StartIsThePerturbedRotatedTranslatedTarget) {
 TEST(FormationSimulation, RefusesInconsistentInput) {
   const FormationScenario s = scenario(square(), FormationLaw::distance_coupled, 0.5);
   const FormationProblem problem = prepare_formation(s);
-  EXPECT_THROW(simulate_formation(problem, Eigen::MatrixXd::Zero(2, 3), options(1.0), 1), std::invalid_argument);
+  EXPECT_THROW(simulate_formation(problem, Eigen::MatrixXd::Zero(2, 3), options(1.0), 1),
+               std::invalid_argument);
   Eigen::MatrixXd nan = square();
   nan(0, 0) = std::nan("");
   EXPECT_THROW(simulate_formation(problem, nan, options(1.0), 1), std::invalid_argument);

@@ -19,7 +19,8 @@ namespace {
 double potential(const GradientFormation& g, const Eigen::MatrixXd& X) {
   double v = 0.0;
   for (const auto& [i, j] : g.edges()) {
-    const double e = (X.col(i) - X.col(j)).squaredNorm() - (g.target().col(i) - g.target().col(j)).squaredNorm();
+    const double e =
+        (X.col(i) - X.col(j)).squaredNorm() - (g.target().col(i) - g.target().col(j)).squaredNorm();
     v += e * e;
   }
   return g.gain() / 4.0 * v;
@@ -53,7 +54,8 @@ TEST(GradientFormation, CommandIsMinusTheGradientOfThePotential) {
     for (int trial = 0; trial < 6; ++trial) {
       Rng rng(41, {static_cast<std::uint64_t>(n), static_cast<std::uint64_t>(trial)});
       const int m = 4 + trial;
-      const GradientFormation g(random_matrix(rng, n, m, 3.0), 0.7, trial % 2 ? cycle(m) : std::vector<std::pair<int, int>>{});
+      const GradientFormation g(random_matrix(rng, n, m, 3.0), 0.7,
+                                trial % 2 ? cycle(m) : std::vector<std::pair<int, int>>{});
       const Eigen::MatrixXd X = random_matrix(rng, n, m, 3.0);
       const Eigen::MatrixXd U = command(g, X);
       // V is a quartic: central differences are exact up to h^2 V'''/6 and rounding.
@@ -64,7 +66,8 @@ TEST(GradientFormation, CommandIsMinusTheGradientOfThePotential) {
           plus(i, k) += h;
           minus(i, k) -= h;
           const double gradient = (potential(g, plus) - potential(g, minus)) / (2 * h);
-          EXPECT_NEAR(U(i, k), -gradient, 1e-5 * std::max(1.0, std::abs(gradient))) << "n=" << n << " k=" << k;
+          EXPECT_NEAR(U(i, k), -gradient, 1e-5 * std::max(1.0, std::abs(gradient)))
+              << "n=" << n << " k=" << k;
         }
     }
   }
@@ -117,8 +120,17 @@ TEST(GradientFormation, RefusesNonPositiveGainsAndBadEdges) {
   EXPECT_EQ(negative.rfind("gain: expected k > 0", 0), 0u) << negative;
   EXPECT_NE(negative.find("got -5"), std::string::npos) << negative;
   EXPECT_EQ(message([&] { GradientFormation(square, 0.0); }).rfind("gain:", 0), 0u);
-  EXPECT_EQ(message([&] { GradientFormation(square, 1.0, {{0, 4}}); }), "edges[0]: expected agent indices in [0, 3], got [0, 4]");
-  EXPECT_EQ(message([&] { GradientFormation(square, 1.0, {{0, 1}, {2, 2}}); }), "edges[1]: expected two different agents, got [2, 2]");
-  EXPECT_EQ(message([&] { GradientFormation(square, 1.0, {{0, 1}, {1, 0}}); }), "edges[1]: expected each edge once, got [1, 0] again");
+  EXPECT_EQ(message([&] {
+              GradientFormation(square, 1.0, {{0, 4}});
+            }),
+            "edges[0]: expected agent indices in [0, 3], got [0, 4]");
+  EXPECT_EQ(message([&] {
+              GradientFormation(square, 1.0, {{0, 1}, {2, 2}});
+            }),
+            "edges[1]: expected two different agents, got [2, 2]");
+  EXPECT_EQ(message([&] {
+              GradientFormation(square, 1.0, {{0, 1}, {1, 0}});
+            }),
+            "edges[1]: expected each edge once, got [1, 0] again");
   EXPECT_EQ(message([&] { GradientFormation(Eigen::MatrixXd::Zero(2, 1), 1.0); }).rfind("formation:", 0), 0u);
 }

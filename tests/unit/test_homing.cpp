@@ -22,8 +22,8 @@ Eigen::MatrixXd paper_anchors() {
   return a;
 }
 
-HomingScenario scenario_2d(double rotation_deg, Eigen::Vector2d r, Eigen::Vector2d start, Eigen::Vector2d target,
-                           double alpha = -5.0) {
+HomingScenario scenario_2d(double rotation_deg, Eigen::Vector2d r, Eigen::Vector2d start,
+                           Eigen::Vector2d target, double alpha = -5.0) {
   HomingScenario s;
   s.believed_anchors = paper_anchors();
   s.world_T_anchor = {rotation_2d(rotation_deg), r};
@@ -37,7 +37,8 @@ HomingScenario scenario_2d(double rotation_deg, Eigen::Vector2d r, Eigen::Vector
 struct VRecorder : HomingObserver {
   std::vector<double> t, V;
   std::vector<Eigen::VectorXd> x, estimate;
-  void on_sample(double time, int, const Eigen::VectorXd& position, const Eigen::VectorXd& est, double v) override {
+  void on_sample(double time, int, const Eigen::VectorXd& position, const Eigen::VectorXd& est,
+                 double v) override {
     t.push_back(time);
     V.push_back(v);
     x.push_back(position);
@@ -111,11 +112,13 @@ TEST(Homing, Rotation135Diverges) {
   EXPECT_TRUE(result.agents[0].final_position.allFinite());
   EXPECT_GT(result.agents[0].final_position.norm(), 1e6);
   // cos(135°) < 0: eigenvalues alpha e^{±i theta} have real part -5 cos(135°) > 0.
-  EXPECT_NEAR(prepared.prediction.eigenvalues.front().real(), -5 * std::cos(135 * std::numbers::pi / 180), 1e-12);
+  EXPECT_NEAR(prepared.prediction.eigenvalues.front().real(), -5 * std::cos(135 * std::numbers::pi / 180),
+              1e-12);
 }
 
 TEST(Homing, TranslationMovesEquilibriumByExactlyR) {
-  for (const Eigen::Vector2d& r : {Eigen::Vector2d(1, 0), Eigen::Vector2d(-3, 2.5), Eigen::Vector2d(10, -10)}) {
+  for (const Eigen::Vector2d& r :
+       {Eigen::Vector2d(1, 0), Eigen::Vector2d(-3, 2.5), Eigen::Vector2d(10, -10)}) {
     const Eigen::Vector2d target(0, 0);
     const auto prepared = prepare_homing(scenario_2d(0, r, target, target));
     SimulationOptions o = options(Integrator::euler, 0.01, 20.0);
@@ -146,8 +149,9 @@ TEST(Homing, PredictionAgreesWithSimulationOnRandomTransformsAndGains) {
     const int n = 2 + trial % 2;
     HomingScenario s;
     s.believed_anchors = random_matrix(rng, n, n + 2, 5.0);
-    Eigen::MatrixXd T = trial % 3 == 0 ? dcoupling::testing::random_rotation(rng, n)
-                                       : Eigen::MatrixXd(Eigen::MatrixXd::Identity(n, n) + random_matrix(rng, n, n, 0.8));
+    Eigen::MatrixXd T =
+        trial % 3 == 0 ? dcoupling::testing::random_rotation(rng, n)
+                       : Eigen::MatrixXd(Eigen::MatrixXd::Identity(n, n) + random_matrix(rng, n, n, 0.8));
     if (std::abs(T.determinant()) < 0.1) continue;
     s.world_T_anchor = {T, random_matrix(rng, n, 1, 3.0)};
     s.gain = -(Eigen::MatrixXd::Identity(n, n) + random_matrix(rng, n, n, 0.7));
@@ -172,7 +176,8 @@ TEST(Homing, PredictionAgreesWithSimulationOnRandomTransformsAndGains) {
     if (prepared.prediction.stable) {
       ++stable_cases;
       EXPECT_EQ(result.status, RunStatus::converged) << "trial " << trial << " margin " << margin;
-      EXPECT_EIGEN_NEAR(result.agents[0].final_position, prepared.agents[0].equilibrium, 1e-6) << "trial " << trial;
+      EXPECT_EIGEN_NEAR(result.agents[0].final_position, prepared.agents[0].equilibrium, 1e-6)
+          << "trial " << trial;
     } else {
       ++unstable_cases;
       EXPECT_EQ(result.status, RunStatus::diverged) << "trial " << trial << " margin " << margin;
@@ -253,8 +258,9 @@ TEST(Homing, ThreeDimensionalRotationAboutAnAxis) {
   s.targets = Eigen::Vector3d(1, 0, 0);
   const auto prepared = prepare_homing(s);
   EXPECT_TRUE(prepared.prediction.stable);
-  EXPECT_EIGEN_NEAR(prepared.agents[0].equilibrium,
-                    Eigen::VectorXd(rotation_3d(axis, 60) * Eigen::Vector3d(1, 0, 0) + Eigen::Vector3d(1, 0, -1)), 1e-12);
+  EXPECT_EIGEN_NEAR(
+      prepared.agents[0].equilibrium,
+      Eigen::VectorXd(rotation_3d(axis, 60) * Eigen::Vector3d(1, 0, 0) + Eigen::Vector3d(1, 0, -1)), 1e-12);
   // 120° about z: the in-plane pair has real part -2 cos(120°) > 0.
   s.world_T_anchor.linear = rotation_3d(axis, 120);
   EXPECT_FALSE(prepare_homing(s).prediction.stable);

@@ -95,8 +95,7 @@ TEST(Kabsch, RecoversHandPickedRotations2DAnd3D) {
     const RigidAlignment a = kabsch(square, R * square);
     EXPECT_EIGEN_NEAR(a.rotation, R, 1e-12) << degrees << " degrees";
   }
-  const Eigen::MatrixXd tetra =
-      (Eigen::MatrixXd(3, 4) << 0, 1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1).finished();
+  const Eigen::MatrixXd tetra = (Eigen::MatrixXd(3, 4) << 0, 1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1).finished();
   const Eigen::MatrixXd R = rotation_3d(Eigen::Vector3d(1, 2, 3), 120.0);
   EXPECT_EIGEN_NEAR(kabsch(tetra, R * tetra).rotation, R, 1e-12);
 }
@@ -110,7 +109,8 @@ TEST(Kabsch, NeverReturnsAReflection) {
       // The mirror image: the unconstrained orthogonal optimum is the reflection itself.
       Eigen::MatrixXd F = Eigen::MatrixXd::Identity(n, n);
       F(0, 0) = -1.0;
-      const Eigen::MatrixXd Q = random_rotation(rng, n) * F * P + random_matrix(rng, n, 1, 3.0).replicate(1, m);
+      const Eigen::MatrixXd Q =
+          random_rotation(rng, n) * F * P + random_matrix(rng, n, 1, 3.0).replicate(1, m);
       const RigidAlignment a = kabsch(P, Q);
       EXPECT_NEAR(a.rotation.determinant(), 1.0, 1e-12) << "n=" << n << " trial=" << trial;
       EXPECT_EIGEN_NEAR(a.rotation.transpose() * a.rotation, Eigen::MatrixXd::Identity(n, n), 1e-12);
@@ -122,9 +122,11 @@ TEST(Kabsch, NeverReturnsAReflection) {
       for (int probe = 0; probe < 20; ++probe) {
         Eigen::MatrixXd skew = random_matrix(rng, n, n, 1e-3);
         skew = skew - skew.transpose().eval();
-        const Eigen::MatrixXd nudge = (Eigen::MatrixXd::Identity(n, n) + 0.5 * skew) *
-                                      (Eigen::MatrixXd::Identity(n, n) - 0.5 * skew).inverse();  // Cayley: a rotation
-        EXPECT_GE(cost_for_rotation(nudge * a.rotation, P, Q), best - 1e-9) << "n=" << n << " trial=" << trial;
+        const Eigen::MatrixXd nudge =
+            (Eigen::MatrixXd::Identity(n, n) + 0.5 * skew) *
+            (Eigen::MatrixXd::Identity(n, n) - 0.5 * skew).inverse();  // Cayley: a rotation
+        EXPECT_GE(cost_for_rotation(nudge * a.rotation, P, Q), best - 1e-9)
+            << "n=" << n << " trial=" << trial;
       }
     }
   }
@@ -211,8 +213,9 @@ TEST(Kabsch, RefusesMismatchedSizesAndTooFewPoints) {
   EXPECT_NE(expect_invalid([&] { kabsch(a, b); }).find("same size"), std::string::npos);
   EXPECT_NE(expect_invalid([&] { kabsch(a, Eigen::MatrixXd::Random(3, 4)); }).find("2x4 and 3x4"),
             std::string::npos);
-  EXPECT_NE(expect_invalid([&] { kabsch(Eigen::MatrixXd::Random(3, 2), Eigen::MatrixXd::Random(3, 2)); })
-                .find("at least n = 3 points in 3-D"),
+  EXPECT_NE(expect_invalid([&] {
+              kabsch(Eigen::MatrixXd::Random(3, 2), Eigen::MatrixXd::Random(3, 2));
+            }).find("at least n = 3 points in 3-D"),
             std::string::npos);
   EXPECT_NE(expect_invalid([&] { formation_error(a, b); }).find("same size"), std::string::npos);
   EXPECT_NE(expect_invalid([&] { rmsd(a, b); }).find("same size"), std::string::npos);
@@ -220,8 +223,9 @@ TEST(Kabsch, RefusesMismatchedSizesAndTooFewPoints) {
   nan(1, 2) = std::numeric_limits<double>::quiet_NaN();
   EXPECT_NE(expect_invalid([&] { kabsch(nan, a); }).find("finite"), std::string::npos);
   KabschAligner aligner(2, 4);
-  EXPECT_NE(expect_invalid([&] { aligner.align(Eigen::MatrixXd::Random(2, 6), Eigen::MatrixXd::Random(2, 6)); })
-                .find("sized for 2x4"),
+  EXPECT_NE(expect_invalid([&] {
+              aligner.align(Eigen::MatrixXd::Random(2, 6), Eigen::MatrixXd::Random(2, 6));
+            }).find("sized for 2x4"),
             std::string::npos);
   EXPECT_THROW(KabschAligner(3, 2), std::invalid_argument);
 }

@@ -69,8 +69,10 @@ TEST(RoaCsv, ColumnsFromSeveralSeriesAndRefusesMismatchedGrids) {
   std::vector<SweepCell> a = two_cells(), b = two_cells();
   b[0].diverged = 4;
   using Field = io::RoaColumn::Field;
-  EXPECT_EQ(io::roa_csv({&a, &b}, {{"deg", Field::rotation_deg, 0}, {"a_div", Field::diverged, 0},
-                                   {"b_div", Field::diverged, 1}, {"b_fraction", Field::diverged_fraction, 1}}),
+  EXPECT_EQ(io::roa_csv({&a, &b}, {{"deg", Field::rotation_deg, 0},
+                                   {"a_div", Field::diverged, 0},
+                                   {"b_div", Field::diverged, 1},
+                                   {"b_fraction", Field::diverged_fraction, 1}}),
             "deg,a_div,b_div,b_fraction\n-45,1,4,1\n90,3,3,0.75\n");
   b.pop_back();
   EXPECT_THROW(io::roa_csv({&a, &b}, {{"deg", Field::rotation_deg, 0}}), std::invalid_argument);
@@ -94,8 +96,9 @@ TEST(CheckIndexPairs, OutOfRangeSameAndRepeatedPairs) {
   EXPECT_EQ(refusal({{-1, 1}}, 3), "pairs[0]: expected anchor indices in [0, 2], got [-1, 1]");
   EXPECT_EQ(refusal({{1, 1}}, 3), "pairs[0]: expected two different anchors, got [1, 1]");
   EXPECT_EQ(refusal({{0, 2}, {1, 2}, {2, 0}}, 3), "pairs[2]: expected each pair once, got [2, 0] again");
-  EXPECT_THROW(DistanceCoupledEstimator(Eigen::MatrixXd::Identity(2, 3), PairSet::from_list({{0, 1}, {1, 0}})),
-               std::invalid_argument);
+  EXPECT_THROW(
+      DistanceCoupledEstimator(Eigen::MatrixXd::Identity(2, 3), PairSet::from_list({{0, 1}, {1, 0}})),
+      std::invalid_argument);
 }
 
 // The homing loop's one Hurwitz test: C R(theta)^T with C = -5 I is stable iff cos(theta) > 0.

@@ -125,7 +125,8 @@ TEST(Localizer, EverySubsetRecoversExactlyAndIsBuiltOnce) {
     const Eigen::VectorXd x = random_matrix(rng, 2, 1, 5.0);
     const LocateResult r = localizer.locate(ranges_to(anchors, x, chosen));
     Eigen::MatrixXd subset(2, static_cast<Eigen::Index>(chosen.size()));
-    for (std::size_t j = 0; j < chosen.size(); ++j) subset.col(static_cast<Eigen::Index>(j)) = anchors.col(chosen[j]);
+    for (std::size_t j = 0; j < chosen.size(); ++j)
+      subset.col(static_cast<Eigen::Index>(j)) = anchors.col(chosen[j]);
     if (analyze_anchor_geometry(subset).flatness < 0.05) {  // a thin subset must be skipped, not solved
       EXPECT_EQ(r.status, LocateStatus::degenerate_anchors) << "mask " << mask;
       continue;
@@ -171,7 +172,8 @@ TEST(Localizer, CollinearSubsetIsSkippedWithTheReason) {
   EXPECT_NE(r.reason.find("collinear"), std::string_view::npos) << r.reason;
   EXPECT_NE(r.reason.find("[0, 1, 2]"), std::string_view::npos) << r.reason;
   // The same subset plus a fourth anchor off the line is fine.
-  EXPECT_EQ(localizer.locate(ranges_to(anchors, Eigen::Vector2d(1, 2), {0, 1, 2, 3})).status, LocateStatus::located);
+  EXPECT_EQ(localizer.locate(ranges_to(anchors, Eigen::Vector2d(1, 2), {0, 1, 2, 3})).status,
+            LocateStatus::located);
 }
 
 TEST(Localizer, CoplanarAnchorsRefuseAFree3DSolveWithTheExplanation) {
@@ -194,7 +196,8 @@ TEST(Localizer, RefusesInconsistentOptions) {
   LocalizerOptions height3;
   height3.tag_height = 1.0;
   height3.dimension = 3;
-  EXPECT_NE(construction_error(spread_anchors(rng, 3, 5, 3.0), height3).find("expected dimension 2"), std::string::npos);
+  EXPECT_NE(construction_error(spread_anchors(rng, 3, 5, 3.0), height3).find("expected dimension 2"),
+            std::string::npos);
   LocalizerOptions sigma;
   sigma.range_sigma = {0.1, 0.1};
   EXPECT_NE(construction_error(flat, sigma).find("expected one per anchor (4), got 2"), std::string::npos);
@@ -257,8 +260,8 @@ TEST(Localizer, RefinementReachesALocalMinimumOfTheRangeResiduals) {
       return c;
     };
     const Eigen::Vector2d best = r.refined;
-    for (const Eigen::Vector2d& d : {Eigen::Vector2d(1e-4, 0), Eigen::Vector2d(0, 1e-4), Eigen::Vector2d(-1e-4, 0),
-                                    Eigen::Vector2d(0, -1e-4)})
+    for (const Eigen::Vector2d& d : {Eigen::Vector2d(1e-4, 0), Eigen::Vector2d(0, 1e-4),
+                                     Eigen::Vector2d(-1e-4, 0), Eigen::Vector2d(0, -1e-4)})
       EXPECT_GE(cost(best + d), cost(best)) << "trial " << trial;
   }
 }

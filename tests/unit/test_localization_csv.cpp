@@ -72,7 +72,9 @@ std::string exact_rows(double t, int epoch, const std::string& tag, double x, do
 }  // namespace
 
 TEST(CsvScanner, SplitsLinesAcrossReadsAndBufferRefills) {
-  const std::string text = "\xEF\xBB\xBF" "a, b ,c\r\n\n  \n1,,3\nlast,line,here";
+  const std::string text =
+      "\xEF\xBB\xBF"
+      "a, b ,c\r\n\n  \n1,,3\nlast,line,here";
   for (std::size_t chunk : {1u, 2u, 3u, 7u, 100u}) {
     MemorySource source(text, chunk);
     CsvScanner scanner(source, "f.csv", 16);
@@ -104,7 +106,8 @@ TEST(CsvScanner, RefusesALineLongerThanItsBuffer) {
     scanner.next();
     FAIL() << "no error";
   } catch (const InputError& e) {
-    EXPECT_NE(std::string(e.what()).find("f.csv:2: expected lines of at most 16 bytes"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("f.csv:2: expected lines of at most 16 bytes"), std::string::npos)
+        << e.what();
   }
 }
 
@@ -158,8 +161,10 @@ TEST(AnchorsCsv, BadFilesNameLineAndColumn) {
   EXPECT_EQ(error("anchor_id,x,y\n1,0,0\n1,1,1\n"),
             "anchors.csv:3:1: anchor_id: expected each anchor id once, got '1' again (first on line 2)");
   EXPECT_EQ(error("anchor_id,x,y\n"), "anchors.csv: expected at least one anchor, got none");
-  EXPECT_EQ(error(""), "anchors.csv: header: expected a header line with columns anchor_id,x,y[,z], got an empty file");
-  EXPECT_EQ(error("anchor_id,x,x\n"), "anchors.csv:1:13: header: expected each column name once, got 'x' twice");
+  EXPECT_EQ(error(""),
+            "anchors.csv: header: expected a header line with columns anchor_id,x,y[,z], got an empty file");
+  EXPECT_EQ(error("anchor_id,x,x\n"),
+            "anchors.csv:1:13: header: expected each column name once, got 'x' twice");
 }
 
 TEST(BiasCsv, RoundTripsWhatCalibrateWrites) {
@@ -188,7 +193,9 @@ TEST(WeightsCsv, NeedsASigmaForEveryAnchor) {
         try {
           parse_weights_csv(missing, "w.csv", anchors);
         } catch (const InputError& e) {
-          EXPECT_STREQ(e.what(), "w.csv: sigma: expected a sigma for every anchor in anchors.csv, got none for anchor(s) B, D");
+          EXPECT_STREQ(
+              e.what(),
+              "w.csv: sigma: expected a sigma for every anchor in anchors.csv, got none for anchor(s) B, D");
           throw;
         }
       },
@@ -275,7 +282,8 @@ TEST(LocateStream, GroundTruthGivesErrorAndRefineAddsLinearColumns) {
   LocateSettings settings;
   settings.localizer.refine = true;
   const StreamRun run = locate_text(ranges, settings);
-  EXPECT_EQ(run.out.substr(0, run.out.find('\n')), "t,epoch,tag_id,x,y,x_linear,y_linear,cov_xx,cov_xy,cov_yy,rejected,err,err_linear");
+  EXPECT_EQ(run.out.substr(0, run.out.find('\n')),
+            "t,epoch,tag_id,x,y,x_linear,y_linear,cov_xx,cov_xy,cov_yy,rejected,err,err_linear");
   ASSERT_TRUE(run.summary.has_error);
   EXPECT_EQ(run.summary.error.count, 1u);
   EXPECT_EQ(run.summary.refine_status.at("converged"), 1u);
@@ -299,7 +307,9 @@ TEST(LocateStream, EpochsAreEmittedOnlyOnceComplete) {
   struct Recorder : ByteSink {
     const CsvScanner* scanner = nullptr;
     std::vector<std::pair<std::uint64_t, std::string>> chunks;
-    void write(std::string_view bytes) override { chunks.emplace_back(scanner->bytes_read(), std::string(bytes)); }
+    void write(std::string_view bytes) override {
+      chunks.emplace_back(scanner->bytes_read(), std::string(bytes));
+    }
   } sink;
   sink.scanner = &scanner;
   BadRowPolicy policy(false, nullptr);
@@ -307,7 +317,8 @@ TEST(LocateStream, EpochsAreEmittedOnlyOnceComplete) {
   // Epoch 0 went out after the first row of epoch 1 was read, before the rest of epoch 1.
   std::size_t epoch0_chunk = sink.chunks.size();
   for (std::size_t k = 0; k < sink.chunks.size(); ++k)
-    if (sink.chunks[k].second.find("\n0,0,t,") != std::string::npos || sink.chunks[k].second.rfind("0,0,t,", 0) == 0)
+    if (sink.chunks[k].second.find("\n0,0,t,") != std::string::npos ||
+        sink.chunks[k].second.rfind("0,0,t,", 0) == 0)
       epoch0_chunk = k;
   ASSERT_LT(epoch0_chunk, sink.chunks.size());
   EXPECT_GT(sink.chunks[epoch0_chunk].first, first_epoch_end);
@@ -324,15 +335,18 @@ TEST(LocateStream, EveryBadRowNamesFileLineAndColumn) {
       {"0,0,B,1,-0.5\n", "ranges.csv:3:9: range: expected a range >= 0, got '-0.5'"},
       {"0,0,B,1,inf\n", "ranges.csv:3:9: range: expected a finite number, got 'inf'"},
       {"0,0,B,1,\n", "ranges.csv:3:9: range: expected a number (metres), got an empty field"},
-      {"0,0,Q,1,2\n", "ranges.csv:3:5: anchor_id: expected one of the anchors in anchors.csv (A, B, C, D), got 'Q'"},
+      {"0,0,Q,1,2\n",
+       "ranges.csv:3:5: anchor_id: expected one of the anchors in anchors.csv (A, B, C, D), got 'Q'"},
       {"0,0,B,1\n", "ranges.csv:3: expected 5 comma-separated fields (as in the header), got 4 in '0,0,B,1'"},
       {"x,0,B,1,2\n", "ranges.csv:3:1: t: expected a finite number (seconds), got 'x'"},
       {"0,0.5,B,1,2\n", "ranges.csv:3:3: epoch: expected an integer, got '0.5'"},
       {"0,0,A,1,2\n",
-       "ranges.csv:3:5: anchor_id: expected each anchor once per epoch and tag, got anchor 'A' again for tag '1' in "
+       "ranges.csv:3:5: anchor_id: expected each anchor once per epoch and tag, got anchor 'A' again for tag "
+       "'1' in "
        "epoch 0 (first on line 2)"},
       {"1,1,A,1,2\n0,0,B,1,2\n",
-       "ranges.csv:4:3: epoch: expected epochs in increasing order, the rows of each epoch together, got epoch 0 after "
+       "ranges.csv:4:3: epoch: expected epochs in increasing order, the rows of each epoch together, got "
+       "epoch 0 after "
        "epoch 1"},
   };
   for (const auto& c : cases) {
@@ -340,13 +354,15 @@ TEST(LocateStream, EveryBadRowNamesFileLineAndColumn) {
     // With skip_bad the row becomes one counted warning and the rest goes on.
     const StreamRun run = locate_text(head + c.row, {}, true);
     EXPECT_EQ(run.summary.bad_rows, 1u) << c.row;
-    EXPECT_NE(std::find(run.warnings.begin(), run.warnings.end(), c.message + " (row skipped)"), run.warnings.end())
+    EXPECT_NE(std::find(run.warnings.begin(), run.warnings.end(), c.message + " (row skipped)"),
+              run.warnings.end())
         << c.row;
   }
   EXPECT_EQ(error_of("t,epoch,tag_id,range\n"),
             "ranges.csv:1: header: expected a column 'anchor_id', got columns t,epoch,tag_id,range");
   EXPECT_EQ(error_of("t,anchor_id,range,gt_x\n"),
-            "ranges.csv:1: header: expected ground truth as gt_x,gt_y or gt_x,gt_y,gt_z, got columns t,anchor_id,range,gt_x");
+            "ranges.csv:1: header: expected ground truth as gt_x,gt_y or gt_x,gt_y,gt_z, got columns "
+            "t,anchor_id,range,gt_x");
   EXPECT_EQ(error_of("t,anchor_id,range,gt_x,gt_y\n0,A,1,2,\n"),
             "ranges.csv:2:9: ground truth: expected gt_x,gt_y all given or all empty, got 1 of 2 given");
 }
@@ -359,7 +375,8 @@ TEST(LocateStream, SkippedEpochsAreCountedByReasonAndWarned) {
   EXPECT_EQ(run.summary.located, 1u);
   EXPECT_EQ(run.summary.skipped_by_reason.at("too_few_anchors"), 1u);
   ASSERT_EQ(run.warnings.size(), 1u);
-  EXPECT_EQ(run.warnings[0], "ranges.csv:2: epoch 0, tag '1' skipped: 2 anchor(s) reported, a 2-D solve needs at least 3");
+  EXPECT_EQ(run.warnings[0],
+            "ranges.csv:2: epoch 0, tag '1' skipped: 2 anchor(s) reported, a 2-D solve needs at least 3");
 }
 
 TEST(LocateStream, BiasIsSubtractedPerPairAndMissingPairsAreReported) {

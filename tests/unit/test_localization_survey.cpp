@@ -35,7 +35,8 @@ Scene make_scene(std::uint64_t seed, int d, int p, int m, double noise, double z
   s.path.resize(d, m);
   Eigen::VectorXd x = Eigen::VectorXd::Zero(d);
   for (int k = 0; k < m; ++k) {
-    for (int c = 0; c < d; ++c) x[c] = std::clamp(x[c] + rng.uniform(-0.3, 0.3), c == 2 ? 0.2 : -2.5, c == 2 ? 2.8 : 2.5);
+    for (int c = 0; c < d; ++c)
+      x[c] = std::clamp(x[c] + rng.uniform(-0.3, 0.3), c == 2 ? 0.2 : -2.5, c == 2 ? 2.8 : 2.5);
     s.path.col(k) = x;
   }
   s.problem.anchor_count = p;
@@ -127,23 +128,23 @@ TEST(AnchorSurvey, Exact3DRangesRecoverAnchors) {
 
 TEST(AnchorSurvey, PriorGivesItsFrameWhicheverItsHandedness) {
   for (const bool mirrored : {false, true}) {
-  Scene s = make_scene(5, 2, 6, 300, 0.0);
-  if (mirrored) s.anchors.row(1) *= -1.0;  // clockwise anchors: the ranges are the mirrored scene's
-  if (mirrored) s.path.row(1) *= -1.0;
-  Rng rng(5, {1});
-  Eigen::MatrixXd prior = s.anchors;
-  for (Eigen::Index i = 0; i < prior.size(); ++i) prior.data()[i] += rng.uniform(-0.1, 0.1);
-  s.problem.prior = prior;
-  const SurveyResult r = survey_anchors(s.problem);
-  EXPECT_EQ(r.starts, 1);
-  // The exact anchors, moved by the best superposition onto the noisy prior: within the
-  // prior's noise of the truth, and exactly congruent to it.
-  EXPECT_LT(aligned_rmsd(r.anchors, s.anchors), 1e-6);
-  EXPECT_LT((r.anchors - s.anchors).colwise().norm().maxCoeff(), 0.15);
-  KabschAligner aligner(2, 6);
-  aligner.align(r.anchors, prior);
-  EXPECT_LT((aligner.rotation() - Eigen::MatrixXd::Identity(2, 2)).norm(), 1e-9) << "already aligned";
-  EXPECT_NEAR(r.prior_rmsd, aligner.rmsd(), 1e-9);
+    Scene s = make_scene(5, 2, 6, 300, 0.0);
+    if (mirrored) s.anchors.row(1) *= -1.0;  // clockwise anchors: the ranges are the mirrored scene's
+    if (mirrored) s.path.row(1) *= -1.0;
+    Rng rng(5, {1});
+    Eigen::MatrixXd prior = s.anchors;
+    for (Eigen::Index i = 0; i < prior.size(); ++i) prior.data()[i] += rng.uniform(-0.1, 0.1);
+    s.problem.prior = prior;
+    const SurveyResult r = survey_anchors(s.problem);
+    EXPECT_EQ(r.starts, 1);
+    // The exact anchors, moved by the best superposition onto the noisy prior: within the
+    // prior's noise of the truth, and exactly congruent to it.
+    EXPECT_LT(aligned_rmsd(r.anchors, s.anchors), 1e-6);
+    EXPECT_LT((r.anchors - s.anchors).colwise().norm().maxCoeff(), 0.15);
+    KabschAligner aligner(2, 6);
+    aligner.align(r.anchors, prior);
+    EXPECT_LT((aligner.rotation() - Eigen::MatrixXd::Identity(2, 2)).norm(), 1e-9) << "already aligned";
+    EXPECT_NEAR(r.prior_rmsd, aligner.rmsd(), 1e-9);
   }
 }
 
@@ -168,7 +169,8 @@ TEST(AnchorSurvey, HuberLossSurvivesNlosRanges) {
 TEST(AnchorSurvey, AnchorRangesJoinTheProblem) {
   Scene s = make_scene(7, 2, 5, 200, 0.0);
   for (int a = 0; a < 5; ++a)
-    for (int b = a + 1; b < 5; ++b) s.problem.anchor_ranges.push_back({a, b, (s.anchors.col(a) - s.anchors.col(b)).norm()});
+    for (int b = a + 1; b < 5; ++b)
+      s.problem.anchor_ranges.push_back({a, b, (s.anchors.col(a) - s.anchors.col(b)).norm()});
   const SurveyResult r = survey_anchors(s.problem);
   EXPECT_EQ(r.ranges_used, 5 * 200 + 10);
   EXPECT_LT(aligned_rmsd(r.anchors, s.anchors), 1e-6);
@@ -194,8 +196,9 @@ TEST(AnchorSurvey, BadDataNamesTheAnchor) {
     FAIL() << "expected a SurveyDataError";
   } catch (const SurveyDataError& e) {
     EXPECT_EQ(e.anchor(), 4);
-    EXPECT_STREQ(e.what(),
-                 "anchor 4: expected ranges from at least 3 tag positions (each with 3 or more anchors), got 2");
+    EXPECT_STREQ(
+        e.what(),
+        "anchor 4: expected ranges from at least 3 tag positions (each with 3 or more anchors), got 2");
   }
   // A straight path: every anchor's mirror image fits too.
   Scene line = make_scene(10, 2, 5, 100, 0.0);
@@ -203,7 +206,8 @@ TEST(AnchorSurvey, BadDataNamesTheAnchor) {
   line.problem.ranges.clear();
   for (int k = 0; k < 100; ++k)
     for (int j = 0; j < 5; ++j)
-      line.problem.ranges.push_back({j, k, std::sqrt((line.path.col(k) - line.anchors.col(j)).squaredNorm() + 0.01)});
+      line.problem.ranges.push_back(
+          {j, k, std::sqrt((line.path.col(k) - line.anchors.col(j)).squaredNorm() + 0.01)});
   try {
     survey_anchors(line.problem);
     FAIL() << "expected a SurveyDataError";

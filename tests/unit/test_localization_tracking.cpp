@@ -42,7 +42,9 @@ Eigen::MatrixXd sample_covariance(const Eigen::MatrixXd& samples) {
 ::testing::AssertionResult relatively_near(const Eigen::MatrixXd& a, const Eigen::MatrixXd& b, double tol) {
   const double gap = (a - b).norm() / b.norm();
   if (gap <= tol) return ::testing::AssertionSuccess();
-  return ::testing::AssertionFailure() << "relative gap " << gap << " > " << tol << "\nA =\n" << a << "\nB =\n" << b;
+  return ::testing::AssertionFailure() << "relative gap " << gap << " > " << tol << "\nA =\n"
+                                       << a << "\nB =\n"
+                                       << b;
 }
 
 }  // namespace
@@ -108,12 +110,14 @@ TEST(RobustFix, RejectsTheOneOutlierAndRecoversExactly) {
     const LocateResult r = robust.locate(m);
     ASSERT_EQ(r.status, LocateStatus::located);
     EXPECT_EQ(r.rejected, 1) << "trial " << trial;
-    EXPECT_EQ(r.used_mask, 0xFFu & ~(1u << bad)) << "trial " << trial << ": anchor " << bad << " is the outlier";
+    EXPECT_EQ(r.used_mask, 0xFFu & ~(1u << bad))
+        << "trial " << trial << ": anchor " << bad << " is the outlier";
     EXPECT_EQ(r.anchors_used, 7);
     EXPECT_EIGEN_NEAR(Eigen::VectorXd(r.linear), Eigen::VectorXd(truth), 1e-9) << "trial " << trial;
     const LocateResult p = plain.locate(m);
     EXPECT_EQ(p.rejected, 0);
-    EXPECT_GT((p.linear - truth).norm(), 0.01) << "trial " << trial << ": without the test the outlier moves the fix";
+    EXPECT_GT((p.linear - truth).norm(), 0.01)
+        << "trial " << trial << ": without the test the outlier moves the fix";
   }
 }
 

@@ -12,9 +12,11 @@ using dcoupling::testing::random_matrix;
 
 namespace {
 
-Eigen::VectorXd oracle_distances(const Eigen::MatrixXd& X, Eigen::Index k, const NoiseModel& noise, Rng& rng) {
+Eigen::VectorXd oracle_distances(const Eigen::MatrixXd& X, Eigen::Index k, const NoiseModel& noise,
+                                 Rng& rng) {
   Eigen::VectorXd d(X.cols());
-  for (Eigen::Index j = 0; j < X.cols(); ++j) d[j] = j == k ? 0.0 : (X.col(k) - X.col(j)).norm() + noise.sample(rng);
+  for (Eigen::Index j = 0; j < X.cols(); ++j)
+    d[j] = j == k ? 0.0 : (X.col(k) - X.col(j)).norm() + noise.sample(rng);
   return d;
 }
 
@@ -26,9 +28,11 @@ TEST(Measurement, AgentDistancesMatchTheOracleBitForBit) {
   for (int n : {1, 2, 3, 4}) {
     for (int m : {1, 2, 5, 17}) {
       const Eigen::MatrixXd X = random_matrix(cases, n, m, 50.0);
-      for (const NoiseModel& noise : {NoiseModel::exact(), NoiseModel::uniform(0.7), NoiseModel::gaussian(0.3)}) {
+      for (const NoiseModel& noise :
+           {NoiseModel::exact(), NoiseModel::uniform(0.7), NoiseModel::gaussian(0.3)}) {
         for (Eigen::Index k : {Eigen::Index{0}, Eigen::Index{m / 2}, Eigen::Index{m - 1}}) {
-          Rng rng(9, {static_cast<std::uint64_t>(n), static_cast<std::uint64_t>(m), static_cast<std::uint64_t>(k)});
+          Rng rng(9, {static_cast<std::uint64_t>(n), static_cast<std::uint64_t>(m),
+                      static_cast<std::uint64_t>(k)});
           Rng oracle_rng = rng;
           Eigen::VectorXd d(m);
           measure_agent_distances(X, k, noise, rng, d);
@@ -40,7 +44,8 @@ TEST(Measurement, AgentDistancesMatchTheOracleBitForBit) {
             ++compared;
           }
           // Same number of draws: both generators are in the same state afterwards.
-          EXPECT_EQ(rng.next(), oracle_rng.next()) << "n=" << n << " m=" << m << " k=" << k << " " << noise.name();
+          EXPECT_EQ(rng.next(), oracle_rng.next())
+              << "n=" << n << " m=" << m << " k=" << k << " " << noise.name();
         }
       }
     }

@@ -10,10 +10,10 @@
 
 #include "dcoupling/analysis/formation_linearization.hpp"
 #include "dcoupling/analysis/stability.hpp"
-#include "dcoupling/studies/formation_prediction.hpp"
-#include "dcoupling/studies/sweep.hpp"
 #include "dcoupling/sim/homing_scenario.hpp"
 #include "dcoupling/sim/integrator.hpp"
+#include "dcoupling/studies/formation_prediction.hpp"
+#include "dcoupling/studies/sweep.hpp"
 #include "eigen_testing.hpp"
 
 using namespace dcoupling;
@@ -106,7 +106,9 @@ TEST(Verdict, MatchesAKnownSpectrumAtEveryScale) {
     }
     const Eigen::MatrixXd J = scale * with_spectrum(rng, spectrum);
     const StabilityClassification c = classify_stability(J);
-    const Verdict expected = largest > 1e-3 ? Verdict::unstable : largest < -1e-3 ? Verdict::stable : Verdict::marginal;
+    const Verdict expected = largest > 1e-3    ? Verdict::unstable
+                             : largest < -1e-3 ? Verdict::stable
+                                               : Verdict::marginal;
     if (std::abs(largest) > 1e-3 || largest == 0.0) {
       EXPECT_EQ(c.verdict, expected) << "trial " << trial << " scale " << scale << " largest " << largest;
     }
@@ -120,7 +122,7 @@ TEST(Verdict, DefectiveEigenvaluesOnTheAxisAreMarginalWithPolynomialGrowth) {
     Rng rng(802);
     const Eigen::MatrixXd V = Eigen::MatrixXd::Identity(4, 4) + 0.3 * random_matrix(rng, 4, 4);
     Eigen::MatrixXd jordan = Eigen::MatrixXd::Zero(4, 4);
-    jordan(0, 1) = 1.0;          // 0 twice, one eigenvector
+    jordan(0, 1) = 1.0;  // 0 twice, one eigenvector
     jordan(2, 2) = -1.0;
     jordan(3, 3) = -2.0;
     const StabilityClassification c = classify_stability(scale * V * jordan * V.inverse());
@@ -178,8 +180,8 @@ TEST(Integrator, LargestStableDtSeparatesDecayFromGrowthOfTheRealIntegrator) {
     Rng rng(804, {static_cast<std::uint64_t>(trial)});
     const double angle = rng.uniform(0, 80) * std::numbers::pi / 180;
     const double radius = rng.uniform(0.5, 10);
-    const Eigen::MatrixXd J =
-        with_spectrum(rng, {{-radius * std::cos(angle), radius * std::sin(angle)}, {-rng.uniform(0.1, 0.4) * radius, 0}});
+    const Eigen::MatrixXd J = with_spectrum(
+        rng, {{-radius * std::cos(angle), radius * std::sin(angle)}, {-rng.uniform(0.1, 0.4) * radius, 0}});
     const StabilityClassification c = classify_stability(J);
     ASSERT_EQ(c.verdict, Verdict::stable);
     for (Integrator integrator : {Integrator::euler, Integrator::rk4}) {
@@ -190,8 +192,9 @@ TEST(Integrator, LargestStableDtSeparatesDecayFromGrowthOfTheRealIntegrator) {
         IntegratorWorkspace<Eigen::VectorXd> ws;
         ws.resize_like(x);
         for (int step = 0; step < 20000 && x.norm() < 1e6; ++step)
-          integrate_step(integrator, [&](const Eigen::VectorXd& y, Eigen::VectorXd& dy, int) { dy.noalias() = J * y; }, x,
-                         dt, ws);
+          integrate_step(
+              integrator, [&](const Eigen::VectorXd& y, Eigen::VectorXd& dy, int) { dy.noalias() = J * y; },
+              x, dt, ws);
         return x.norm();
       };
       EXPECT_LT(run(0.97 * dt_max), 1e-3) << "trial " << trial << " " << to_string(integrator);
@@ -203,8 +206,8 @@ TEST(Integrator, LargestStableDtSeparatesDecayFromGrowthOfTheRealIntegrator) {
 }
 
 TEST(Integrator, RigidModesOfAFormationAreNotCounted) {
-  const FormationProblem problem =
-      prepare_formation(square_formation(FormationLaw::distance_coupled, -5 * Eigen::MatrixXd::Identity(2, 2)));
+  const FormationProblem problem = prepare_formation(
+      square_formation(FormationLaw::distance_coupled, -5 * Eigen::MatrixXd::Identity(2, 2)));
   const FormationLinearization lin = linearize_formation(problem.controller);
   // Eigenvalues -5 and -10 besides the zeros: Euler is stable for dt < 2/10.
   EXPECT_NEAR(check_integrator(lin.stability, Integrator::euler, 0.01).largest_stable_dt, 0.2, 1e-9);
@@ -220,7 +223,8 @@ TEST(SweepPrediction, GradientLawIsPredictedFromItsOwnLinearisationAtEveryAngle)
   for (double deg = -360; deg <= 360; deg += 15) {
     const SweepPoint point{0, 0, deg, 0.1};
     EXPECT_EQ(formation_sweep_prediction(problem, s, point, true), Verdict::stable) << deg;
-    const FormationLinearization rotated = linearize_formation(problem.controller, sweep_rotation_matrix(2, deg) * square());
+    const FormationLinearization rotated =
+        linearize_formation(problem.controller, sweep_rotation_matrix(2, deg) * square());
     const FormationLinearization at_target = linearize_formation(problem.controller);
     for (std::size_t i = 0; i < rotated.eigenvalues.size(); ++i)
       EXPECT_NEAR(std::abs(rotated.eigenvalues[i] - at_target.eigenvalues[i]), 0.0, 1e-12) << deg;
@@ -230,7 +234,8 @@ TEST(SweepPrediction, GradientLawIsPredictedFromItsOwnLinearisationAtEveryAngle)
 // Distance-coupled: U(R X) = C (X̃(X) - X_eq), so the loop at R X_eq is J (I ⊗ Rᵀ); its
 // verdict is computed from that Jacobian, and with C = alpha I it is the band cos(theta) > 0.
 TEST(SweepPrediction, DistanceCoupledFormationUsesTheRotatedEquilibrium) {
-  const FormationScenario s = square_formation(FormationLaw::distance_coupled, -5 * Eigen::MatrixXd::Identity(2, 2));
+  const FormationScenario s =
+      square_formation(FormationLaw::distance_coupled, -5 * Eigen::MatrixXd::Identity(2, 2));
   const FormationProblem problem = prepare_formation(s);
   const FormationLinearization at_target = linearize_formation(problem.controller);
   for (double deg = -355; deg <= 360; deg += 10) {
@@ -247,13 +252,15 @@ TEST(SweepPrediction, DistanceCoupledFormationUsesTheRotatedEquilibrium) {
 }
 
 TEST(SweepPrediction, PerturbationOnlyFormationSweepUsesTheScenarioStartRotation) {
-  FormationScenario s = square_formation(FormationLaw::distance_coupled, -5 * Eigen::MatrixXd::Identity(2, 2));
+  FormationScenario s =
+      square_formation(FormationLaw::distance_coupled, -5 * Eigen::MatrixXd::Identity(2, 2));
   s.start.rotation = rotation_2d(120);
   const FormationProblem problem = prepare_formation(s);
   EXPECT_EQ(formation_sweep_prediction(problem, s, {0, 0, 0.0, 0.1}, false), Verdict::unstable);
   // A swept rotation composes with it: 120 + (-90) = 30 degrees.
   EXPECT_EQ(formation_sweep_prediction(problem, s, {0, 0, -90.0, 0.1}, true), Verdict::stable);
-  EXPECT_EIGEN_NEAR(formation_trial_rotation(s, {0, 0, -90.0, 0.1}, true), Eigen::MatrixXd(rotation_2d(30)), 1e-15);
+  EXPECT_EIGEN_NEAR(formation_trial_rotation(s, {0, 0, -90.0, 0.1}, true), Eigen::MatrixXd(rotation_2d(30)),
+                    1e-15);
 }
 
 TEST(SweepPrediction, SweptRotationComposesWithTheScenarioAnchorError) {
@@ -262,14 +269,15 @@ TEST(SweepPrediction, SweptRotationComposesWithTheScenarioAnchorError) {
   const AffineTransform composed = with_rotation(s.world_T_anchor, 60);
   EXPECT_EIGEN_NEAR(composed.linear, Eigen::MatrixXd(rotation_2d(120)), 1e-15);
   EXPECT_EIGEN_NEAR(composed.translation, Eigen::VectorXd(Eigen::Vector2d(1, 2)), 0.0);
-  EXPECT_EQ(homing_sweep_prediction(s, {0, 0, 60, 0}, false), Verdict::unstable);   // 120 in total
-  EXPECT_EQ(homing_sweep_prediction(s, {0, 0, -30, 0}, false), Verdict::stable);    // 30
-  EXPECT_EQ(homing_sweep_prediction(s, {0, 0, 30, 0}, false), Verdict::marginal);   // 90
-  EXPECT_EQ(homing_sweep_prediction(s, {0, 0, 30, 0}, true), Verdict::stable);      // the scenario's own 60
+  EXPECT_EQ(homing_sweep_prediction(s, {0, 0, 60, 0}, false), Verdict::unstable);  // 120 in total
+  EXPECT_EQ(homing_sweep_prediction(s, {0, 0, -30, 0}, false), Verdict::stable);   // 30
+  EXPECT_EQ(homing_sweep_prediction(s, {0, 0, 30, 0}, false), Verdict::marginal);  // 90
+  EXPECT_EQ(homing_sweep_prediction(s, {0, 0, 30, 0}, true), Verdict::stable);     // the scenario's own 60
 }
 
 TEST(FormationPrediction, RotatedStartIsLinearisedAtBothEquilibria) {
-  FormationScenario s = square_formation(FormationLaw::distance_coupled, -5 * Eigen::MatrixXd::Identity(2, 2));
+  FormationScenario s =
+      square_formation(FormationLaw::distance_coupled, -5 * Eigen::MatrixXd::Identity(2, 2));
   s.start.rotation = rotation_2d(120);
   s.start.translation = Eigen::Vector2d(3, -4);
   const FormationProblem problem = prepare_formation(s);

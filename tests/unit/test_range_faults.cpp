@@ -4,8 +4,8 @@
 // loop written here.
 #include <gtest/gtest.h>
 
-#include <bit>
 #include <algorithm>
+#include <bit>
 #include <cmath>
 #include <limits>
 #include <vector>
@@ -28,8 +28,8 @@ constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 // eq:policy_components and eq:distance-coupled_position as written, over the pairs of
 // `pairs` whose two anchors both arrived: A rows -2 (a_i - a_j)^T, b = |a_i|^2 - |a_j|^2,
 // h = d_i^2 - d_j^2, x = (A^T A)^{-1} A^T (h - b).
-Eigen::VectorXd literal_restricted(const Eigen::MatrixXd& anchors, const std::vector<std::pair<int, int>>& pairs,
-                                   const Eigen::VectorXd& d) {
+Eigen::VectorXd literal_restricted(const Eigen::MatrixXd& anchors,
+                                   const std::vector<std::pair<int, int>>& pairs, const Eigen::VectorXd& d) {
   std::vector<std::pair<int, int>> kept;
   for (const auto& [i, j] : pairs)
     if (!std::isnan(d[i]) && !std::isnan(d[j])) kept.emplace_back(i, j);
@@ -86,14 +86,15 @@ TEST(RangeSubsetEstimator, MatchesALiteralEstimatorOnTheArrivedAnchors) {
             if (!std::isnan(d[i]) && !std::isnan(d[j])) kept.emplace_back(i, j);
           Eigen::MatrixXd B(static_cast<Eigen::Index>(kept.size()), n);
           for (std::size_t r = 0; r < kept.size(); ++r)
-            B.row(static_cast<Eigen::Index>(r)) = (anchors.col(kept[r].first) - anchors.col(kept[r].second)).transpose();
+            B.row(static_cast<Eigen::Index>(r)) =
+                (anchors.col(kept[r].first) - anchors.col(kept[r].second)).transpose();
           if (kept.size() < static_cast<std::size_t>(n) ||
               Eigen::JacobiSVD<Eigen::MatrixXd>(B).singularValues().minCoeff() < 1e-3)
             continue;
           Eigen::VectorXd got = Eigen::VectorXd::Constant(n, 123.0);
           ASSERT_TRUE(subsets.estimate(d, ws, got)) << "n=" << n << " p=" << p << " " << set.describe();
-          EXPECT_EIGEN_NEAR(got, expected, 1e-9) << "n=" << n << " p=" << p << " " << set.describe() << " trial "
-                                                << trial;
+          EXPECT_EIGEN_NEAR(got, expected, 1e-9)
+              << "n=" << n << " p=" << p << " " << set.describe() << " trial " << trial;
           // The missing ranges as a list, their entries NaN or any number (a measurement told
           // not to mark them): the same estimate.
           std::vector<int> missing;
@@ -106,8 +107,9 @@ TEST(RangeSubsetEstimator, MatchesALiteralEstimatorOnTheArrivedAnchors) {
           for (const Eigen::VectorXd* input : {&d, &unmarked}) {
             Eigen::VectorXd listed = Eigen::VectorXd::Constant(n, 123.0);
             ASSERT_TRUE(subsets.estimate(*input, missing, ws, listed));
-            EXPECT_EIGEN_NEAR(listed, expected, 1e-9) << "n=" << n << " p=" << p << " " << set.describe()
-                                                      << (input == &d ? " NaN" : " unmarked") << " trial " << trial;
+            EXPECT_EIGEN_NEAR(listed, expected, 1e-9)
+                << "n=" << n << " p=" << p << " " << set.describe() << (input == &d ? " NaN" : " unmarked")
+                << " trial " << trial;
           }
           ++compared;
         }
@@ -128,7 +130,8 @@ TEST(RangeSubsetEstimator, EveryRangePresentIsTheFullEstimateBitForBit) {
     Eigen::VectorXd got(2), expected(2);
     ASSERT_TRUE(subsets.estimate(d, ws, got));
     full.estimate(d, expected);
-    for (int j = 0; j < 2; ++j) EXPECT_EQ(std::bit_cast<std::uint64_t>(got[j]), std::bit_cast<std::uint64_t>(expected[j]));
+    for (int j = 0; j < 2; ++j)
+      EXPECT_EQ(std::bit_cast<std::uint64_t>(got[j]), std::bit_cast<std::uint64_t>(expected[j]));
   }
 }
 
@@ -414,7 +417,8 @@ TEST(RangeFaults, FormationEstimatesUseEachAgentsArrivedRanges) {
     noise.dropout = 0.6;
     const Eigen::MatrixXd X = target + random_matrix(cases, 2, m, 0.5);
     std::vector<Rng> rngs, oracle_rngs;
-    for (int k = 0; k < m; ++k) rngs.emplace_back(3, std::initializer_list<std::uint64_t>{static_cast<std::uint64_t>(k)});
+    for (int k = 0; k < m; ++k)
+      rngs.emplace_back(3, std::initializer_list<std::uint64_t>{static_cast<std::uint64_t>(k)});
     oracle_rngs = rngs;
     FormationWorkspace fws(2, m);
     RangeSubsetWorkspace sws(2, m);

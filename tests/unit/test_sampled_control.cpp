@@ -66,7 +66,8 @@ struct Sample {
 
 class AgentRecorder : public HomingObserver {
  public:
-  void on_sample(double t, int agent, const Eigen::VectorXd& position, const Eigen::VectorXd&, double) override {
+  void on_sample(double t, int agent, const Eigen::VectorXd& position, const Eigen::VectorXd&,
+                 double) override {
     if (agent == 0) samples.push_back({t, position, pending});
   }
   void on_state_columns(double, int agent, const Eigen::VectorXd& columns) override {
@@ -117,7 +118,8 @@ SampledLoopPrediction homing_sampled(double c, double period, int delay, const A
 }
 
 // The largest distance from an expected root to its nearest unused computed one (multisets).
-double root_mismatch(const std::vector<std::complex<double>>& got, const std::vector<std::complex<double>>& expected) {
+double root_mismatch(const std::vector<std::complex<double>>& got,
+                     const std::vector<std::complex<double>>& expected) {
   if (got.size() != expected.size()) return 1e300;
   std::vector<bool> used(got.size(), false);
   double worst = 0.0;
@@ -141,7 +143,8 @@ TEST(SampledLoop, HomingWithoutDelayIsStableIffTheEulerFactorIsInsideTheCircle) 
     const bool expected = std::abs(1.0 - T * c) < 1.0;
     EXPECT_EQ(p.verdict == Verdict::stable, expected) << "T " << T;
     ASSERT_EQ(p.eigenvalues.size(), 2u);
-    for (const auto& z : p.eigenvalues) EXPECT_NEAR(std::abs(z - std::complex<double>(1.0 - T * c, 0.0)), 0.0, 1e-12);
+    for (const auto& z : p.eigenvalues)
+      EXPECT_NEAR(std::abs(z - std::complex<double>(1.0 - T * c, 0.0)), 0.0, 1e-12);
     EXPECT_NEAR(p.spectral_radius, std::abs(1.0 - T * c), 1e-12);
     EXPECT_NEAR(p.largest_stable_period, 2.0 / c, 1e-6) << "T " << T;
   }
@@ -186,8 +189,8 @@ TEST(SampledLoop, RotatedFrameWithoutDelayMatchesTheComplexEulerFactor) {
   const double c = 2.0, theta = 50.0 * kPi / 180.0;
   HomingScenario s = homing_base();
   s.gain = -c * Eigen::MatrixXd::Identity(2, 2);
-  s.world_T_anchor.linear = (Eigen::Matrix2d() << std::cos(theta), -std::sin(theta), std::sin(theta), std::cos(theta))
-                                .finished();
+  s.world_T_anchor.linear =
+      (Eigen::Matrix2d() << std::cos(theta), -std::sin(theta), std::sin(theta), std::cos(theta)).finished();
   s.control = {0.3, 0};
   const PreparedHoming prepared = prepare_homing(s);
   const auto& p = *prepared.prediction.sampled;
@@ -211,7 +214,8 @@ TEST(SampledLoop, DoubleIntegratorUsesTheExactZeroOrderHold) {
   const Eigen::Matrix2d loop = Phi + Gamma * Eigen::RowVector2d(-c, 0.0);
   const double tr = loop.trace(), det = loop.determinant();
   const std::complex<double> disc = std::sqrt(std::complex<double>(tr * tr - 4.0 * det, 0.0));
-  EXPECT_LT(root_mismatch(p.eigenvalues, {0.5 * (tr + disc), 0.5 * (tr + disc), 0.5 * (tr - disc), 0.5 * (tr - disc)}),
+  EXPECT_LT(root_mismatch(p.eigenvalues,
+                          {0.5 * (tr + disc), 0.5 * (tr + disc), 0.5 * (tr - disc), 0.5 * (tr - disc)}),
             1e-7);
   EXPECT_EQ(p.verdict, Verdict::stable);
 
@@ -244,10 +248,12 @@ TEST(SampledLoop, FormationMarginsFollowTheLargestTransverseEigenvalue) {
   const double alpha = -5.0;
   const DistanceCoupledFormation law(X, alpha * Eigen::MatrixXd::Identity(2, 2), PairSet::all_pairs());
   for (const int d : {0, 1, 2}) {
-    const auto stable = predict_formation(law, std::nullopt, Integrator::euler, 0.01, {}, SampledControl{0.05, d});
+    const auto stable =
+        predict_formation(law, std::nullopt, Integrator::euler, 0.01, {}, SampledControl{0.05, d});
     ASSERT_TRUE(stable && stable->sampled);
     EXPECT_NEAR(stable->sampled->largest_stable_period, delayed_bound(d) / (2.0 * -alpha), 1e-6) << "d " << d;
-    EXPECT_EQ(stable->sampled->verdict, 0.05 * 2.0 * -alpha < delayed_bound(d) ? Verdict::stable : Verdict::unstable)
+    EXPECT_EQ(stable->sampled->verdict,
+              0.05 * 2.0 * -alpha < delayed_bound(d) ? Verdict::stable : Verdict::unstable)
         << "d " << d;
     int aside = 0;
     for (std::size_t i = 0; i < stable->sampled->eigenvalues.size(); ++i)
@@ -259,7 +265,8 @@ TEST(SampledLoop, FormationMarginsFollowTheLargestTransverseEigenvalue) {
 
 // period = dt, delay 0, Euler: the sampled loop is the continuous Euler loop, bit for bit.
 TEST(SampledSimulation, OnePeriodPerStepWithoutDelayIsTheContinuousEulerLoop) {
-  for (const auto dynamics : {AgentDynamics::single_integrator, AgentDynamics::double_integrator, AgentDynamics::unicycle}) {
+  for (const auto dynamics :
+       {AgentDynamics::single_integrator, AgentDynamics::double_integrator, AgentDynamics::unicycle}) {
     HomingScenario s = homing_base();
     s.model.dynamics = dynamics;
     s.model.damping = 2.0 * Eigen::MatrixXd::Identity(2, 2);
@@ -282,7 +289,8 @@ TEST(SampledSimulation, OnePeriodPerStepWithoutDelayIsTheContinuousEulerLoop) {
 TEST(SampledSimulation, HomingFollowsTheLiteralSampledLoopForEveryModel) {
   const int per = 5, delay = 2;
   const double dt = 0.01;
-  for (const auto dynamics : {AgentDynamics::single_integrator, AgentDynamics::double_integrator, AgentDynamics::unicycle}) {
+  for (const auto dynamics :
+       {AgentDynamics::single_integrator, AgentDynamics::double_integrator, AgentDynamics::unicycle}) {
     HomingScenario s = homing_base();
     s.model.dynamics = dynamics;
     s.model.damping = 2.0 * Eigen::MatrixXd::Identity(2, 2);
@@ -302,8 +310,11 @@ TEST(SampledSimulation, HomingFollowsTheLiteralSampledLoopForEveryModel) {
     ASSERT_EQ(recorder.samples.size(), 301u);
     for (std::size_t k = 0; k < recorder.samples.size(); ++k) {
       const Eigen::Vector2d p =
-          dynamics == AgentDynamics::unicycle ? Eigen::Vector2d(x + l * Eigen::Vector2d(std::cos(theta), std::sin(theta))) : x;
-      ASSERT_EIGEN_NEAR(recorder.samples[k].position, Eigen::VectorXd(p), 1e-10) << to_string(dynamics) << " step " << k;
+          dynamics == AgentDynamics::unicycle
+              ? Eigen::Vector2d(x + l * Eigen::Vector2d(std::cos(theta), std::sin(theta)))
+              : x;
+      ASSERT_EIGEN_NEAR(recorder.samples[k].position, Eigen::VectorXd(p), 1e-10)
+          << to_string(dynamics) << " step " << k;
       if (k % per == 0) {
         computed.push_back(s.gain * (estimate(p) - s.targets.col(0)));
         const std::size_t sample = k / per;
@@ -323,7 +334,8 @@ TEST(SampledSimulation, HomingFollowsTheLiteralSampledLoopForEveryModel) {
       }
     }
     // The first `delay` periods apply no command: the agent has not moved at t = 2 T - dt.
-    EXPECT_EQ(recorder.samples[per * delay - 1].position, recorder.samples[0].position) << to_string(dynamics);
+    EXPECT_EQ(recorder.samples[per * delay - 1].position, recorder.samples[0].position)
+        << to_string(dynamics);
   }
 }
 
@@ -338,8 +350,8 @@ TEST(SampledSimulation, SampleTimesFollowThePredictedLiftedMatrix) {
   o.integrator = Integrator::rk4;
   simulate_homing(prepared.problem, prepared.agents, o, 1, &recorder);
   const Eigen::MatrixXd J = s.gain;  // T = I
-  const Eigen::MatrixXcd L = SampledLoop::lifted_matrix(Eigen::MatrixXd::Zero(2, 2), Eigen::MatrixXd::Identity(2, 2),
-                                                        J.cast<std::complex<double>>(), 0.1, 1);
+  const Eigen::MatrixXcd L = SampledLoop::lifted_matrix(
+      Eigen::MatrixXd::Zero(2, 2), Eigen::MatrixXd::Identity(2, 2), J.cast<std::complex<double>>(), 0.1, 1);
   const Eigen::VectorXd xstar = prepared.agents[0].equilibrium;
   Eigen::VectorXcd w = Eigen::VectorXcd::Zero(4);
   w.head(2) = (s.starts.col(0) - xstar).cast<std::complex<double>>();
@@ -400,9 +412,10 @@ TEST(SampledSimulation, AnUnevenPeriodIsRefusedByTheSimulator) {
 namespace {
 
 std::string scenario_error(const std::string& control, const std::string& dt = "0.01") {
-  const std::string text = "task: homing\nanchors: [[0, 0], [10, 0], [0, 10]]\ncontroller: {gain: -5}\n"
-                           "agents: [{start: [1, 2]}]\nsimulation: {dt: " +
-                           dt + "}\ncontrol:\n" + control;
+  const std::string text =
+      "task: homing\nanchors: [[0, 0], [10, 0], [0, 10]]\ncontroller: {gain: -5}\n"
+      "agents: [{start: [1, 2]}]\nsimulation: {dt: " +
+      dt + "}\ncontrol:\n" + control;
   try {
     io::parse_scenario(io::load_yaml_text(text, "bad.yaml"));
   } catch (const io::InputError& e) {

@@ -44,8 +44,8 @@ TEST(ScenarioOverride, KeyPathsParseIntoNamesAndIndices) {
   EXPECT_EQ(steps[3].index, 0);
   EXPECT_EQ(io::parse_key_path("controller.gain[1][0]").size(), 4u);
   EXPECT_EQ(io::parse_key_path("max_turn_rate").size(), 1u);
-  for (const char* bad : {"", ".a", "a.", "a..b", "a[", "a[]", "a[-1]", "a[x]", "a]", "[0]", "a b", "a,b", "a=1",
-                          "a[1234567890]"})
+  for (const char* bad : {"", ".a", "a.", "a..b", "a[", "a[]", "a[-1]", "a[x]", "a]", "[0]", "a b", "a,b",
+                          "a=1", "a[1234567890]"})
     EXPECT_THROW(io::parse_key_path(bad), std::invalid_argument) << bad;
 }
 
@@ -75,7 +75,7 @@ TEST(ScenarioOverride, ANumberReplacesTheOldOneAtItsLineAndColumn) {
 
 TEST(ScenarioOverride, MissingKeysAndEmptyMappingsAreCreatedForTheReaderToJudge) {
   const io::YamlValue root = io::load_yaml_text(kText, "s.yaml");
-  io::set_scenario_number(root, "simulation.dt", 0.02);  // no simulation mapping at all
+  io::set_scenario_number(root, "simulation.dt", 0.02);   // no simulation mapping at all
   io::set_scenario_number(root, "noise.magnitude", 0.5);  // `noise:` left empty
   const auto dt = root.at("simulation").at("dt");
   EXPECT_EQ(dt.as_number(), 0.02);
@@ -100,17 +100,21 @@ TEST(ScenarioOverride, MissingKeysAndEmptyMappingsAreCreatedForTheReaderToJudge)
 
 TEST(ScenarioOverride, OnlyNumbersAreReplacedAndIndicesMustExist) {
   const io::YamlValue root = io::load_yaml_text(kText, "s.yaml");
-  EXPECT_EQ(error_of(root, "task", 1),
-            "s.yaml:1:7: task: expected a number (only numeric keys can be swept) (for --vary task), got 'homing'");
+  EXPECT_EQ(
+      error_of(root, "task", 1),
+      "s.yaml:1:7: task: expected a number (only numeric keys can be swept) (for --vary task), got 'homing'");
   EXPECT_EQ(error_of(root, "anchors[0]", 1).rfind("s.yaml:2:11: anchors[0]: expected a number", 0), 0u)
       << error_of(root, "anchors[0]", 1);
-  EXPECT_EQ(error_of(root, "agents[2].start[0]", 1).rfind("s.yaml:5:3: agents: expected a list with an item [2]", 0),
+  EXPECT_EQ(error_of(root, "agents[2].start[0]", 1)
+                .rfind("s.yaml:5:3: agents: expected a list with an item [2]", 0),
             0u)
       << error_of(root, "agents[2].start[0]", 1);
-  EXPECT_EQ(error_of(root, "controller[0]", 1).rfind("s.yaml:3:13: controller: expected a list, to take item [0]", 0),
+  EXPECT_EQ(error_of(root, "controller[0]", 1)
+                .rfind("s.yaml:3:13: controller: expected a list, to take item [0]", 0),
             0u)
       << error_of(root, "controller[0]", 1);
-  EXPECT_EQ(error_of(root, "seed.x", 1).rfind("s.yaml:8:7: seed: expected a mapping, to hold the key 'x'", 0), 0u)
+  EXPECT_EQ(error_of(root, "seed.x", 1).rfind("s.yaml:8:7: seed: expected a mapping, to hold the key 'x'", 0),
+            0u)
       << error_of(root, "seed.x", 1);
   EXPECT_EQ(error_of(root, "a..b", 1).rfind("invalid_argument: key path 'a..b'", 0), 0u);
   // Nothing was changed by the refusals.
@@ -127,7 +131,8 @@ TEST(ScenarioOverride, KeyAxesGoBetweenRotationsAndPerturbationsInTheGridAndTheT
   ASSERT_EQ(axes.size(), 2u);
   EXPECT_EQ(axes[0].kind, SweepAxis::Kind::key);
   EXPECT_EQ(axes[1].kind, SweepAxis::Kind::perturbation);
-  const auto cells = sweep_grid(spec, [](const SweepPoint& p) { return p.key_value[0] > 0 ? Verdict::stable : Verdict::unstable; });
+  const auto cells = sweep_grid(
+      spec, [](const SweepPoint& p) { return p.key_value[0] > 0 ? Verdict::stable : Verdict::unstable; });
   ASSERT_EQ(cells.size(), 6u);
   EXPECT_EQ(cells[4].point.key_index[0], 1);
   EXPECT_EQ(cells[4].point.key_value[0], 0.5);
@@ -138,9 +143,10 @@ TEST(ScenarioOverride, KeyAxesGoBetweenRotationsAndPerturbationsInTheGridAndTheT
   EXPECT_EQ(sweep_trial_seed(7, cells[1].point, 3), sweep_trial_seed(7, cells[4].point, 3));
   EXPECT_NE(sweep_trial_seed(7, cells[0].point, 3), sweep_trial_seed(7, cells[1].point, 3));
   const std::string csv = io::roa_csv(cells, spec);
-  EXPECT_EQ(csv.substr(0, csv.find('\n')),
-            "noise.magnitude,perturbation,trials,converged,diverged,undecided,diverged_fraction,predicted_stable,"
-            "prediction");
+  EXPECT_EQ(
+      csv.substr(0, csv.find('\n')),
+      "noise.magnitude,perturbation,trials,converged,diverged,undecided,diverged_fraction,predicted_stable,"
+      "prediction");
   EXPECT_NE(csv.find("\n0.5,2,2,0,0,0,0,1,stable\n"), std::string::npos) << csv;
   EXPECT_NE(csv.find("\n0,3,2,0,0,0,0,0,unstable\n"), std::string::npos) << csv;
 

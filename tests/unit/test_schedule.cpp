@@ -45,7 +45,8 @@ struct HomingSampleRow {
 
 class HomingRows : public HomingObserver {
  public:
-  void on_sample(double t, int agent, const Eigen::VectorXd& position, const Eigen::VectorXd&, double V) override {
+  void on_sample(double t, int agent, const Eigen::VectorXd& position, const Eigen::VectorXd&,
+                 double V) override {
     if (agent == 0) rows.push_back({t, position, V});
   }
   std::vector<HomingSampleRow> rows;
@@ -61,7 +62,9 @@ HomingScenario waypoint_scenario() {
   s.pairs = PairSet::all_pairs();
   s.starts = Eigen::Vector2d(3, 4);
   s.noise = NoiseModel::exact();
-  s.waypoints = {{{0.0, Eigen::Vector2d(0, 0), {}}, {0.5, Eigen::Vector2d(2, 1), {}}, {1.0, Eigen::Vector2d(-1, 2), {}}}};
+  s.waypoints = {{{0.0, Eigen::Vector2d(0, 0), {}},
+                  {0.5, Eigen::Vector2d(2, 1), {}},
+                  {1.0, Eigen::Vector2d(-1, 2), {}}}};
   s.targets = Eigen::Vector2d(-1, 2);
   return s;
 }
@@ -94,7 +97,7 @@ TEST(Schedule, HomingWaypointsMatchALiteralLoopAcrossTheSwitches) {
   const Eigen::MatrixXd true_anchors = (R * s.believed_anchors).colwise() + r;
   Eigen::VectorXd x = s.starts.col(0);
   for (int step = 0; step <= 150; ++step) {
-    const Eigen::VectorXd target = step >= 100 ? s.waypoints[0][2].target
+    const Eigen::VectorXd target = step >= 100  ? s.waypoints[0][2].target
                                    : step >= 50 ? s.waypoints[0][1].target
                                                 : s.waypoints[0][0].target;
     const Eigen::VectorXd equilibrium = R * target + r;  // orthogonal T: R x_eq + r
@@ -106,8 +109,8 @@ TEST(Schedule, HomingWaypointsMatchALiteralLoopAcrossTheSwitches) {
     for (int i = 0; i < 3; ++i) ranges[i] = (x - true_anchors.col(i)).norm();
     x += o.dt * (s.gain * (literal_estimate(s.believed_anchors, ranges) - target));
   }
-  EXPECT_NEAR(result.agents[0].final_V, (result.agents[0].final_position - (R * s.targets.col(0) + r)).squaredNorm(),
-              1e-15);
+  EXPECT_NEAR(result.agents[0].final_V,
+              (result.agents[0].final_position - (R * s.targets.col(0) + r)).squaredNorm(), 1e-15);
   EXPECT_EIGEN_NEAR(prepared.agents[0].equilibrium, R * s.targets.col(0) + r, 1e-12);
   EXPECT_EIGEN_NEAR(prepared.agents[0].waypoints[1].equilibrium, R * s.waypoints[0][1].target + r, 1e-12);
 }
@@ -175,7 +178,8 @@ FormationScenario schedule_scenario(FormationLaw law) {
   s.gain = -5.0 * Eigen::MatrixXd::Identity(2, 2);
   s.gradient_gain = 0.02;
   s.pairs = PairSet::all_pairs();
-  s.start.positions = square_shape() + (Eigen::MatrixXd(2, 4) << 1, -0.5, 0.3, 0.8, -0.7, 0.2, 1.1, -0.4).finished();
+  s.start.positions =
+      square_shape() + (Eigen::MatrixXd(2, 4) << 1, -0.5, 0.3, 0.8, -0.7, 0.2, 1.1, -0.4).finished();
   s.start.positions.colwise() += Eigen::Vector2d(3, -2);
   s.noise = NoiseModel::exact();
   return s;
@@ -264,5 +268,6 @@ TEST(Schedule, FormationScheduleRejectsMismatchedShapes) {
   FormationScenario late = schedule_scenario(FormationLaw::gradient);
   late.schedule[1].t = 0.0;
   const FormationProblem problem = prepare_formation(late);
-  EXPECT_THROW(simulate_formation(problem, late.start.positions, SimulationOptions{}, 1), std::invalid_argument);
+  EXPECT_THROW(simulate_formation(problem, late.start.positions, SimulationOptions{}, 1),
+               std::invalid_argument);
 }

@@ -49,7 +49,8 @@ std::vector<SweepCell> homing_sweep(int threads, const std::vector<double>& pert
 bool same_counts(const std::vector<SweepCell>& a, const std::vector<SweepCell>& b) {
   if (a.size() != b.size()) return false;
   for (std::size_t i = 0; i < a.size(); ++i)
-    if (a[i].converged != b[i].converged || a[i].diverged != b[i].diverged || a[i].undecided != b[i].undecided)
+    if (a[i].converged != b[i].converged || a[i].diverged != b[i].diverged ||
+        a[i].undecided != b[i].undecided)
       return false;
   return true;
 }

@@ -16,8 +16,9 @@ namespace fs = std::filesystem;
 namespace {
 
 struct Scratch {
-  fs::path dir = fs::temp_directory_path() / ("dcoupling-ckpt-" + std::to_string(::getpid()) + "-" +
-                                              ::testing::UnitTest::GetInstance()->current_test_info()->name());
+  fs::path dir =
+      fs::temp_directory_path() / ("dcoupling-ckpt-" + std::to_string(::getpid()) + "-" +
+                                   ::testing::UnitTest::GetInstance()->current_test_info()->name());
   Scratch() {
     fs::remove_all(dir);
     fs::create_directories(dir);
@@ -81,14 +82,20 @@ TEST(SweepCheckpoint, FingerprintChangesWithEveryIngredient) {
   const std::string keyed = changed([](auto& id) { id.keys = {{"noise.magnitude", {0.0, 0.1}}}; });
   EXPECT_NE(base, keyed);
   EXPECT_NE(keyed, changed([](auto& id) { id.keys = {{"noise.magnitudf", {0.0, 0.1}}}; }));
-  EXPECT_NE(keyed, changed([](auto& id) { id.keys = {{"noise.magnitude", {0.0, std::nextafter(0.1, 1.0)}}}; }));
-  EXPECT_NE(changed([](auto& id) { id.keys = {{"a", {1.0}}, {"b", {2.0}}}; }),
-            changed([](auto& id) { id.keys = {{"b", {2.0}}, {"a", {1.0}}}; }));
+  EXPECT_NE(keyed, changed([](auto& id) {
+              id.keys = {{"noise.magnitude", {0.0, std::nextafter(0.1, 1.0)}}};
+            }));
+  EXPECT_NE(changed([](auto& id) {
+              id.keys = {{"a", {1.0}}, {"b", {2.0}}};
+            }),
+            changed([](auto& id) {
+              id.keys = {{"b", {2.0}}, {"a", {1.0}}};
+            }));
   EXPECT_EQ(base, changed([](auto& id) { id.keys.clear(); }));
   EXPECT_NE(base, changed([](auto& id) {  // values moved from one axis to the other
-    id.perturbation_values = id.rotation_values;
-    id.rotation_values.clear();
-  }));
+              id.perturbation_values = id.rotation_values;
+              id.rotation_values.clear();
+            }));
 }
 
 TEST(SweepCheckpoint, AppendedPointsAreReadBackAndATornLastLineIsDropped) {
@@ -128,7 +135,8 @@ TEST(SweepCheckpoint, AnotherSweepsCheckpointIsRefusedWithTheLocation) {
   io::SweepIdentity other = identity();
   other.seed = 6;
   const std::string e = error_of(file, io::sweep_fingerprint(other));
-  EXPECT_EQ(e.rfind(file.string() + ":3:13: fingerprint: expected " + io::sweep_fingerprint(other), 0), 0u) << e;
+  EXPECT_EQ(e.rfind(file.string() + ":3:13: fingerprint: expected " + io::sweep_fingerprint(other), 0), 0u)
+      << e;
   EXPECT_NE(e.find("got " + io::sweep_fingerprint(identity())), std::string::npos) << e;
   // Same fingerprint but another grid size: refused on the cells line.
   EXPECT_NE(error_of(file, io::sweep_fingerprint(identity()), 4).find(":4:1: checkpoint: expected 'cells 4'"),
@@ -140,7 +148,8 @@ TEST(SweepCheckpoint, MalformedFilesAreRefusedAndLeftAlone) {
   const std::string fp = io::sweep_fingerprint(identity());
   const fs::path csv = s.dir / "roa.csv";
   spit(csv, "rotation_deg,trials\n0,4\n");
-  EXPECT_NE(error_of(csv, fp).find("roa.csv:1:1: checkpoint: expected a dcoupling sweep checkpoint, got 'rotation_deg"),
+  EXPECT_NE(error_of(csv, fp).find(
+                "roa.csv:1:1: checkpoint: expected a dcoupling sweep checkpoint, got 'rotation_deg"),
             std::string::npos);
   EXPECT_EQ(slurp(csv), "rotation_deg,trials\n0,4\n");
 
@@ -148,7 +157,8 @@ TEST(SweepCheckpoint, MalformedFilesAreRefusedAndLeftAlone) {
   { io::SweepCheckpoint c(file, fp, 3, 4); }
   const std::string header = slurp(file);
   spit(file, header + "cell 0 1 1 1\n");
-  EXPECT_NE(error_of(file, fp).find(":5:1: cell: expected counts that add up to 4 trials"), std::string::npos);
+  EXPECT_NE(error_of(file, fp).find(":5:1: cell: expected counts that add up to 4 trials"),
+            std::string::npos);
   spit(file, header + "cell 3 4 0 0\n");
   EXPECT_NE(error_of(file, fp).find("a grid point index below 3"), std::string::npos);
   spit(file, header + "cell 1 4 0 0\ncell 1 4 0 0\n");

@@ -13,9 +13,9 @@
 #include <numbers>
 
 #include "dcoupling/analysis/formation_linearization.hpp"
-#include "dcoupling/sim/formation_simulation.hpp"
 #include "dcoupling/analysis/homing_prediction.hpp"
 #include "dcoupling/estimation/distance_coupled_estimator.hpp"
+#include "dcoupling/sim/formation_simulation.hpp"
 #include "eigen_testing.hpp"
 
 using namespace dcoupling;
@@ -69,12 +69,15 @@ TEST(Theory, AllPairsSumsCollapseToTheCentredForm) {
       Eigen::VectorXd h(b.size());
       const auto pairs = estimator.pairs();
       for (std::size_t r = 0; r < pairs.size(); ++r)
-        h[static_cast<Eigen::Index>(r)] = d[pairs[r].first] * d[pairs[r].first] - d[pairs[r].second] * d[pairs[r].second];
+        h[static_cast<Eigen::Index>(r)] =
+            d[pairs[r].first] * d[pairs[r].first] - d[pairs[r].second] * d[pairs[r].second];
       const Eigen::VectorXd g = shifted_squares(anchors, d);
-      EXPECT_EIGEN_NEAR(Eigen::VectorXd(A.transpose() * (h - b)), Eigen::VectorXd(-2.0 * p * centred * g), 1e-12);
+      EXPECT_EIGEN_NEAR(Eigen::VectorXd(A.transpose() * (h - b)), Eigen::VectorXd(-2.0 * p * centred * g),
+                        1e-12);
       const Eigen::VectorXd centred_form = -0.5 * S.ldlt().solve(centred * g);
       EXPECT_EIGEN_NEAR(estimator.estimate(d), centred_form, 1e-10) << "n=" << n << " p=" << p;
-      EXPECT_EIGEN_NEAR(estimator.squared_distance_weights(), Eigen::MatrixXd(-0.5 * S.ldlt().solve(centred)), 1e-10);
+      EXPECT_EIGEN_NEAR(estimator.squared_distance_weights(), Eigen::MatrixXd(-0.5 * S.ldlt().solve(centred)),
+                        1e-10);
     }
   }
 }
@@ -126,8 +129,10 @@ TEST(Theory, AnyPairSetIsTheLaplacianForm) {
       EXPECT_EIGEN_NEAR(W, Eigen::MatrixXd(-0.5 * gram.ldlt().solve(anchors * L)), 1e-10);
       EXPECT_EIGEN_NEAR(W, Eigen::MatrixXd(estimator.matrix_K() * P), 1e-10);
       EXPECT_LT((W * Eigen::VectorXd::Ones(p)).norm(), 1e-12);
-      EXPECT_EIGEN_NEAR(Eigen::MatrixXd(-2.0 * W * anchors.transpose()), Eigen::MatrixXd::Identity(n, n), 1e-10);
-      EXPECT_EIGEN_NEAR(estimator.offset(), Eigen::VectorXd(-W * anchors.colwise().squaredNorm().transpose()), 1e-12);
+      EXPECT_EIGEN_NEAR(Eigen::MatrixXd(-2.0 * W * anchors.transpose()), Eigen::MatrixXd::Identity(n, n),
+                        1e-10);
+      EXPECT_EIGEN_NEAR(estimator.offset(), Eigen::VectorXd(-W * anchors.colwise().squaredNorm().transpose()),
+                        1e-12);
     }
   }
 }
@@ -142,8 +147,9 @@ TEST(Theory, AnchorErrorMakesTheEstimateAffine) {
     const PairSet pairs = trial % 3 == 0 ? PairSet::reference_to(1) : PairSet::all_pairs();
     const DistanceCoupledEstimator estimator(believed, pairs);
     const bool orthogonal = trial % 4 == 0;
-    const Eigen::MatrixXd T = orthogonal ? dcoupling::testing::random_rotation(rng, n)
-                                         : Eigen::MatrixXd(Eigen::MatrixXd::Identity(n, n) + random_matrix(rng, n, n, 0.6));
+    const Eigen::MatrixXd T =
+        orthogonal ? dcoupling::testing::random_rotation(rng, n)
+                   : Eigen::MatrixXd(Eigen::MatrixXd::Identity(n, n) + random_matrix(rng, n, n, 0.6));
     const AffineTransform world_T_anchor{T, random_matrix(rng, n, 1, 4.0)};
     const Eigen::MatrixXd world = world_T_anchor.apply(believed);
 
@@ -151,8 +157,9 @@ TEST(Theory, AnchorErrorMakesTheEstimateAffine) {
     Eigen::VectorXd stacked(static_cast<Eigen::Index>(list.size()));
     for (std::size_t r = 0; r < list.size(); ++r) {
       const auto [i, j] = list[r];
-      stacked[static_cast<Eigen::Index>(r)] = (T * believed.col(i)).squaredNorm() - believed.col(i).squaredNorm() -
-                                              (T * believed.col(j)).squaredNorm() + believed.col(j).squaredNorm();
+      stacked[static_cast<Eigen::Index>(r)] =
+          (T * believed.col(i)).squaredNorm() - believed.col(i).squaredNorm() -
+          (T * believed.col(j)).squaredNorm() + believed.col(j).squaredNorm();
     }
     const Eigen::VectorXd c_T = estimator.matrix_K() * stacked;
     EXPECT_EIGEN_NEAR(placement_estimate_offset(estimator, world_T_anchor), c_T, 1e-10) << "trial " << trial;
@@ -202,7 +209,8 @@ TEST(Theory, ClosedLoopIsCTransposeTAndVanishesAtThePredictedEquilibrium) {
     Eigen::MatrixXd anchors(2, 3);
     anchors << -5, 5, 0, -5, -5, 5;
     const HomingPrediction prediction =
-        predict_homing(DistanceCoupledEstimator(anchors), {rotation_2d(theta * 180.0 / std::numbers::pi), Eigen::Vector2d(1, 2)},
+        predict_homing(DistanceCoupledEstimator(anchors),
+                       {rotation_2d(theta * 180.0 / std::numbers::pi), Eigen::Vector2d(1, 2)},
                        HomingController::scalar(-5.0, 2));
     EXPECT_EQ(prediction.stable, std::cos(theta) > 0.0) << "theta " << theta;
     EXPECT_NEAR(prediction.eigenvalues.front().real(), -5.0 * std::cos(theta), 1e-12);
@@ -237,10 +245,11 @@ TEST(Theory, FormationLinearizationSpectrumComesFromTheGainAlone) {
       std::size_t best = 0;
       double best_distance = std::numeric_limits<double>::infinity();
       for (std::size_t e = 0; e < lin.eigenvalues.size(); ++e)
-        if (!used[e] && std::abs(lin.eigenvalues[e] - z) < best_distance) best = e, best_distance = std::abs(lin.eigenvalues[e] - z);
+        if (!used[e] && std::abs(lin.eigenvalues[e] - z) < best_distance)
+          best = e, best_distance = std::abs(lin.eigenvalues[e] - z);
       used[best] = true;
-      EXPECT_LT(best_distance, 1e-6) << "trial " << trial << " n=" << n << " m=" << m << " pairs=" << pairs.describe()
-                                     << ": no eigenvalue near " << z;
+      EXPECT_LT(best_distance, 1e-6) << "trial " << trial << " n=" << n << " m=" << m
+                                     << " pairs=" << pairs.describe() << ": no eigenvalue near " << z;
     }
   }
 }

@@ -11,10 +11,10 @@
 
 #include "dcoupling/analysis/sampled_loop.hpp"
 #include "dcoupling/analysis/stability.hpp"
+#include "dcoupling/control/agent_model.hpp"
 #include "dcoupling/control/homing_controller.hpp"
 #include "dcoupling/estimation/distance_coupled_estimator.hpp"
 #include "dcoupling/geometry/transform.hpp"
-#include "dcoupling/control/agent_model.hpp"
 
 namespace dcoupling {
 
@@ -36,17 +36,18 @@ struct HomingPrediction {
 /// The one Hurwitz test of the homing loop x' = C T^T (x - x*): the shared classifier on
 /// C T^T (gain C, the placement error's linear part T, both n x n). predict_homing, the
 /// sweeps' homing column and the formation's homing bound (T = R(theta)) all use it.
-StabilityClassification classify_homing_loop(const Eigen::MatrixXd& gain, const Eigen::MatrixXd& anchor_linear);
+StabilityClassification classify_homing_loop(const Eigen::MatrixXd& gain,
+                                             const Eigen::MatrixXd& anchor_linear);
 
 /// believed: estimator on ã; world_T_anchor: the true placement error; control: sampled
 /// data (analysis/sampled_loop.hpp) when its period is set.
-HomingPrediction predict_homing(const DistanceCoupledEstimator& believed, const AffineTransform& world_T_anchor,
-                                const HomingController& controller, const AgentModel& model = {},
-                                const SampledControl& control = {});
+HomingPrediction predict_homing(const DistanceCoupledEstimator& believed,
+                                const AffineTransform& world_T_anchor, const HomingController& controller,
+                                const AgentModel& model = {}, const SampledControl& control = {});
 
 /// Equilibrium x* = r + T^{-T} (x_eq - c_T) for one target x_eq.
-Eigen::VectorXd predicted_equilibrium(const HomingPrediction& prediction, const AffineTransform& world_T_anchor,
-                                      const Eigen::VectorXd& target);
+Eigen::VectorXd predicted_equilibrium(const HomingPrediction& prediction,
+                                      const AffineTransform& world_T_anchor, const Eigen::VectorXd& target);
 
 /// The estimate's affine map under placement error: c_T = W (|T ã_i|^2 - |ã_i|^2)_i.
 Eigen::VectorXd placement_estimate_offset(const DistanceCoupledEstimator& believed,

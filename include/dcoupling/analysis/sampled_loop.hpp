@@ -85,8 +85,8 @@ class SampledLoop {
   bool stable_at(double period, int delay) const;
   std::vector<Mode> modes_;
   int roots_set_aside_near_one_ = 0;  ///< the whole-lifted case: rigid motions' z = 1
-  double reach_ = 1.0;       ///< the period scan's first reach (2.5 x this)
-  double loop_scale_ = 1.0;  ///< max(1, |J|_F): the tolerance's scale at short periods
+  double reach_ = 1.0;                ///< the period scan's first reach (2.5 x this)
+  double loop_scale_ = 1.0;           ///< max(1, |J|_F): the tolerance's scale at short periods
   std::string note_;
 };
 

@@ -29,9 +29,9 @@ struct StabilityClassification {
   bool polynomial_growth = false;
   /// Largest real part among the eigenvalues that decide (0 when within the tolerance).
   double largest_real_part = 0.0;
-  double scale = 1.0;              ///< max(1, ‖J‖_F)
-  double tolerance = 0.0;          ///< 1e-9 scale: |Re λ| below is "on the axis"
-  double cluster_tolerance = 0.0;  ///< 10 sqrt(eps) scale: the Jordan-block splitting allowed
+  double scale = 1.0;                             ///< max(1, ‖J‖_F)
+  double tolerance = 0.0;                         ///< 1e-9 scale: |Re λ| below is "on the axis"
+  double cluster_tolerance = 0.0;                 ///< 10 sqrt(eps) scale: the Jordan-block splitting allowed
   std::vector<std::complex<double>> eigenvalues;  ///< all of J's, sorted by real part, descending
   /// Indices into `eigenvalues` set aside (invariance zeros, e.g. rigid motions).
   std::vector<std::size_t> set_aside;
@@ -48,8 +48,8 @@ StabilityClassification classify_stability(const Eigen::MatrixXd& J, int invaria
 /// The chosen integrator at step dt on x' = J x, per eigenvalue z = dt λ: the amplification
 /// R(z) = 1 + z (Euler) or 1 + z + z²/2 + z³/6 + z⁴/24 (RK4) must have |R(z)| < 1.
 struct IntegratorCheck {
-  bool stable = false;            ///< |R(dt λ)| < 1 for every deciding eigenvalue
-  double largest_stable_dt = 0.0; ///< sup of dt' with |R(s λ)| < 1 for all s in (0, dt'] (0: none)
+  bool stable = false;               ///< |R(dt λ)| < 1 for every deciding eigenvalue
+  double largest_stable_dt = 0.0;    ///< sup of dt' with |R(s λ)| < 1 for all s in (0, dt'] (0: none)
   double worst_amplification = 0.0;  ///< max |R(dt λ)|
 };
 
@@ -57,6 +57,7 @@ struct IntegratorCheck {
 double amplification(Integrator integrator, std::complex<double> z);
 
 /// Over the eigenvalues of `classification` that decide (the set-aside ones excluded).
-IntegratorCheck check_integrator(const StabilityClassification& classification, Integrator integrator, double dt);
+IntegratorCheck check_integrator(const StabilityClassification& classification, Integrator integrator,
+                                 double dt);
 
 }  // namespace dcoupling

@@ -63,7 +63,8 @@ struct AgentModel {
 
   /// p (n) from one agent's state. Never allocates.
   template <class State, class Point>
-  void ranging_point(const Eigen::MatrixBase<State>& state, const Eigen::MatrixBase<Point>& point_out) const noexcept {
+  void ranging_point(const Eigen::MatrixBase<State>& state,
+                     const Eigen::MatrixBase<Point>& point_out) const noexcept {
     auto& p = const_cast<Eigen::MatrixBase<Point>&>(point_out);
     if (dynamics == AgentDynamics::unicycle) {
       const double theta = state[2];
@@ -97,7 +98,9 @@ struct AgentModel {
         dx.tail(n).noalias() -= damping * state.tail(n);
         return;
       }
-      case AgentDynamics::unicycle: unicycle_derivative(std::cos(state[2]), std::sin(state[2]), command, dx); return;
+      case AgentDynamics::unicycle:
+        unicycle_derivative(std::cos(state[2]), std::sin(state[2]), command, dx);
+        return;
     }
   }
 
@@ -119,7 +122,8 @@ struct AgentModel {
   /// ranging_point for every agent: states (state_size x m) -> points (n x m), by blocks where
   /// the body allows (the group step's hot path). Never allocates.
   template <class States, class Points>
-  void ranging_points(const Eigen::MatrixBase<States>& states, const Eigen::MatrixBase<Points>& points_out) const noexcept {
+  void ranging_points(const Eigen::MatrixBase<States>& states,
+                      const Eigen::MatrixBase<Points>& points_out) const noexcept {
     auto& p = const_cast<Eigen::MatrixBase<Points>&>(points_out);
     if (dynamics == AgentDynamics::unicycle) {
       for (Eigen::Index k = 0; k < states.cols(); ++k) ranging_point(states.col(k), p.col(k));
@@ -180,21 +184,24 @@ struct AgentModel {
   /// v' = u - D v agent by agent with a fixed-size D (the same products and sums as the
   /// dynamic form, without a general matrix product's packing). Never allocates.
   template <int N, class States, class Commands, class Derivatives>
-  void double_integrator_derivatives(const Eigen::MatrixBase<States>& states, const Eigen::MatrixBase<Commands>& commands,
+  void double_integrator_derivatives(const Eigen::MatrixBase<States>& states,
+                                     const Eigen::MatrixBase<Commands>& commands,
                                      Derivatives& dx) const noexcept {
     const Eigen::Matrix<double, N, N> D = damping;
-    for (Eigen::Index k = 0; k < states.cols(); ++k) double_integrator_step<N>(D, states.col(k), commands.col(k), dx.col(k));
+    for (Eigen::Index k = 0; k < states.cols(); ++k)
+      double_integrator_step<N>(D, states.col(k), commands.col(k), dx.col(k));
   }
   template <int N, class State, class Command, class Derivative>
-  void double_integrator_derivative(const Eigen::MatrixBase<State>& state, const Eigen::MatrixBase<Command>& command,
+  void double_integrator_derivative(const Eigen::MatrixBase<State>& state,
+                                    const Eigen::MatrixBase<Command>& command,
                                     Derivative& dx) const noexcept {
     const Eigen::Matrix<double, N, N> D = damping;
     double_integrator_step<N>(D, state, command, dx);
   }
   // One agent: (x, v)' = (v, u - D v), the same arithmetic for the per-agent and group forms.
   template <int N, class State, class Command, class Derivative>
-  static void double_integrator_step(const Eigen::Matrix<double, N, N>& D, const State& state, const Command& command,
-                                     Derivative&& dx) noexcept {
+  static void double_integrator_step(const Eigen::Matrix<double, N, N>& D, const State& state,
+                                     const Command& command, Derivative&& dx) noexcept {
     // Fixed-size copies: a dynamic-size operand would make Eigen evaluate D v into a heap temporary.
     const Eigen::Matrix<double, N, 1> v = state.template tail<N>(), u = command;
     dx.template head<N>() = v;
@@ -217,7 +224,8 @@ struct AgentModel {
 
   /// The values of state_column_names for one agent. Never allocates.
   template <class State, class Columns>
-  void state_columns(const Eigen::MatrixBase<State>& state, const Eigen::MatrixBase<Columns>& columns_out) const noexcept {
+  void state_columns(const Eigen::MatrixBase<State>& state,
+                     const Eigen::MatrixBase<Columns>& columns_out) const noexcept {
     auto& out = const_cast<Eigen::MatrixBase<Columns>&>(columns_out);
     if (dynamics == AgentDynamics::double_integrator) out = state.tail(out.size());
     // Heading wrapped to [-180, 180] degrees.

@@ -43,7 +43,8 @@ class DistanceCoupledFormation {
  public:
   /// target: X_eq, n x m, one agent per column (m >= n + 1, not affinely dependent);
   /// gain: C, n x n (the paper: C = alpha I, alpha < 0). Throws std::invalid_argument.
-  DistanceCoupledFormation(Eigen::MatrixXd target, Eigen::MatrixXd gain, PairSet pairs = PairSet::all_pairs());
+  DistanceCoupledFormation(Eigen::MatrixXd target, Eigen::MatrixXd gain,
+                           PairSet pairs = PairSet::all_pairs());
   DistanceCoupledFormation(Eigen::MatrixXd target, double alpha, PairSet pairs = PairSet::all_pairs());
 
   int dimension() const { return estimator_.dimension(); }

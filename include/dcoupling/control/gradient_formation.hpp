@@ -40,7 +40,8 @@ class GradientFormation {
   int rigid_rank() const;
 
   /// Agent i's command from its measured distances (length m, entry j its range to agent j;
-  /// only neighbours are read; a NaN entry is a range that did not arrive: its term is left out) and the group positions X (n x m). Never allocates.
+  /// only neighbours are read; a NaN entry is a range that did not arrive: its term is left out) and the
+  /// group positions X (n x m). Never allocates.
   template <class Positions, class Distances, class Command>
   void agent_command(const Eigen::MatrixBase<Positions>& positions, int agent,
                      const Eigen::MatrixBase<Distances>& distances,

@@ -10,9 +10,7 @@ namespace dcoupling {
 struct HomingController {
   Eigen::MatrixXd gain;  ///< C, n x n (the paper: C = alpha I, alpha = -5)
 
-  static HomingController scalar(double alpha, int n) {
-    return {alpha * Eigen::MatrixXd::Identity(n, n)};
-  }
+  static HomingController scalar(double alpha, int n) { return {alpha * Eigen::MatrixXd::Identity(n, n)}; }
   /// Throws std::invalid_argument unless C is n x n and finite.
   void validate(int n) const;
 

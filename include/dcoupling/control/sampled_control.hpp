@@ -5,8 +5,8 @@
 /// is the one computed at (k - d) T; before the first d commands exist the applied command
 /// is 0. period 0 means the controller runs at every evaluation of the integrator, as in
 /// the paper's continuous loop.
-#include <cmath>
 #include <algorithm>
+#include <cmath>
 #include <cstdint>
 #include <sstream>
 #include <string>
@@ -38,7 +38,8 @@ struct SampledControl {
       if (delay > 0) throw InvalidInput("control.delay", "a control.period to count the delay in");
       return;
     }
-    if (!std::isfinite(period) || period < 0.0) throw InvalidInput("control.period", "a finite number > 0", show(period));
+    if (!std::isfinite(period) || period < 0.0)
+      throw InvalidInput("control.period", "a finite number > 0", show(period));
     const double ratio = period / dt;
     const double whole = std::round(ratio);
     if (whole < 1.0 || std::abs(ratio - whole) > 1e-9 * std::max(1.0, ratio))

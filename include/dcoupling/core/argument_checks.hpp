@@ -37,13 +37,13 @@ inline constexpr bool argument_checks_enabled = DCOUPLING_ARGUMENT_CHECKS != 0;
 }  // namespace dcoupling::detail
 
 #if DCOUPLING_ARGUMENT_CHECKS
-#define DCOUPLING_CHECK_ARGUMENT_SIZE(actual, expected)                                                     \
-  do {                                                                                                      \
-    const long long dcoupling_actual_ = static_cast<long long>(actual);                                     \
-    const long long dcoupling_expected_ = static_cast<long long>(expected);                                 \
-    if (dcoupling_actual_ != dcoupling_expected_)                                                           \
+#define DCOUPLING_CHECK_ARGUMENT_SIZE(actual, expected)                                                      \
+  do {                                                                                                       \
+    const long long dcoupling_actual_ = static_cast<long long>(actual);                                      \
+    const long long dcoupling_expected_ = static_cast<long long>(expected);                                  \
+    if (dcoupling_actual_ != dcoupling_expected_)                                                            \
       ::dcoupling::detail::argument_size_failure(#actual, dcoupling_actual_, #expected, dcoupling_expected_, \
-                                                 __func__, __FILE__, __LINE__);                             \
+                                                 __func__, __FILE__, __LINE__);                              \
   } while (false)
 #else
 #define DCOUPLING_CHECK_ARGUMENT_SIZE(actual, expected) \
@@ -52,7 +52,7 @@ inline constexpr bool argument_checks_enabled = DCOUPLING_ARGUMENT_CHECKS != 0;
 #endif
 
 #define DCOUPLING_CHECK_ARGUMENT_SHAPE(matrix, expected_rows, expected_cols) \
-  do {                                                                     \
-    DCOUPLING_CHECK_ARGUMENT_SIZE((matrix).rows(), expected_rows);         \
-    DCOUPLING_CHECK_ARGUMENT_SIZE((matrix).cols(), expected_cols);         \
+  do {                                                                       \
+    DCOUPLING_CHECK_ARGUMENT_SIZE((matrix).rows(), expected_rows);           \
+    DCOUPLING_CHECK_ARGUMENT_SIZE((matrix).cols(), expected_cols);           \
   } while (false)

@@ -16,7 +16,8 @@ class InvalidInput : public std::invalid_argument {
   /// "agent_model.damping", "start.positions"); entries: indices of the entries at fault
   /// (none, one, or two that clash); got may be empty when there is nothing to show.
   /// what(): "field[i] and field[j]: expected E, got G".
-  InvalidInput(std::string field, std::vector<std::size_t> entries, std::string expected, std::string got = {})
+  InvalidInput(std::string field, std::vector<std::size_t> entries, std::string expected,
+               std::string got = {})
       : std::invalid_argument(compose(field, entries, expected, got)),
         field_(std::move(field)),
         entries_(std::move(entries)),

@@ -14,8 +14,8 @@ struct PairSet {
     explicit_list
   };
   Kind kind = Kind::all;
-  int reference_anchor = 0;                 ///< used by Kind::reference
-  std::vector<std::pair<int, int>> pairs;   ///< used by Kind::explicit_list
+  int reference_anchor = 0;                ///< used by Kind::reference
+  std::vector<std::pair<int, int>> pairs;  ///< used by Kind::explicit_list
 
   static PairSet all_pairs() { return {}; }
   static PairSet reference_to(int anchor) { return {Kind::reference, anchor, {}}; }

@@ -35,12 +35,13 @@ namespace dcoupling {
 struct RangeSubsetWorkspace {
   RangeSubsetWorkspace(int dimension, int anchor_count);
 
-  Eigen::MatrixXd gram;      ///< n x n: S_S, then its Cholesky factor
-  Eigen::VectorXd sum;       ///< n
-  Eigen::VectorXd rhs;       ///< n
-  Eigen::VectorXd g;         ///< p: g_i (0 where missing)
-  Eigen::VectorXd sums;      ///< n + 1: sum_S y_i g_i, then sum_S g_i
-  std::vector<int> missing;  ///< p entries: the missing indices come first (a measurement may write them here)
+  Eigen::MatrixXd gram;  ///< n x n: S_S, then its Cholesky factor
+  Eigen::VectorXd sum;   ///< n
+  Eigen::VectorXd rhs;   ///< n
+  Eigen::VectorXd g;     ///< p: g_i (0 where missing)
+  Eigen::VectorXd sums;  ///< n + 1: sum_S y_i g_i, then sum_S g_i
+  std::vector<int>
+      missing;  ///< p entries: the missing indices come first (a measurement may write them here)
   std::vector<unsigned char> lost;  ///< p flags, all 0 between estimates (pair sets other than all pairs)
 };
 
@@ -81,13 +82,13 @@ class RangeSubsetEstimator {
   Eigen::MatrixXd table_weights_;  ///< p x (n 2^p): block mask is W_S^T
   Eigen::MatrixXd table_offsets_;  ///< n x 2^p
   // Downdated path.
-  Eigen::VectorXd centroid_;         ///< ā, n
-  Eigen::MatrixXd centred_;          ///< Y = A - ā 1^T, n x p
-  Eigen::MatrixXd centred_and_ones_;  ///< [Y^T 1], p x (n + 1): the sums over S in one pass
-  Eigen::VectorXd centred_squared_;  ///< |y_i|^2, p
+  Eigen::VectorXd centroid_;                ///< ā, n
+  Eigen::MatrixXd centred_;                 ///< Y = A - ā 1^T, n x p
+  Eigen::MatrixXd centred_and_ones_;        ///< [Y^T 1], p x (n + 1): the sums over S in one pass
+  Eigen::VectorXd centred_squared_;         ///< |y_i|^2, p
   Eigen::VectorXd centred_weighted_norms_;  ///< sum_i y_i |y_i|^2, n
   double centred_squared_sum_ = 0.0;        ///< sum_i |y_i|^2
-  Eigen::MatrixXd scatter_;          ///< Y Y^T, n x n
+  Eigen::MatrixXd scatter_;                 ///< Y Y^T, n x n
   std::vector<std::pair<int, int>> pairs_;  ///< empty for all pairs
 };
 

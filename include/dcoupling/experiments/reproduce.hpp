@@ -9,8 +9,8 @@
 #include <string>
 #include <vector>
 
-#include "dcoupling/studies/sweep.hpp"
 #include "dcoupling/plot/gnuplot.hpp"
+#include "dcoupling/studies/sweep.hpp"
 
 namespace dcoupling::experiments {
 
@@ -27,7 +27,7 @@ struct ReproduceSweep {
 struct ReproduceOptions {
   std::filesystem::path out_dir = "out/reproduce";
   bool quick = false;  ///< fewer trials (the region-of-attraction study), same experiments
-  int threads = 1;  ///< experiments run side by side on these, and so do the trials inside them
+  int threads = 1;     ///< experiments run side by side on these, and so do the trials inside them
   std::uint64_t seed = 1;
   /// Called (serialised) as experiments finish: (finished, total); may be empty.
   std::function<void(std::size_t, std::size_t)> progress;
@@ -48,7 +48,7 @@ struct FigureRef {
 };
 
 struct ExperimentResult {
-  std::string id;     ///< folder name, e.g. "1-homing-noise"
+  std::string id;  ///< folder name, e.g. "1-homing-noise"
   std::string title;
   std::string claim;  ///< what the paper says
   bool agrees = false;
@@ -66,16 +66,19 @@ void write_report(const std::vector<ExperimentResult>& results, const ReproduceO
                   double elapsed_seconds);
 
 // The experiments, each writing its folder under options.out_dir.
-ExperimentResult homing_with_noise(const ReproduceOptions& options);         // 1
-ExperimentResult homing_rotated_translated(const ReproduceOptions& options); // 2
-ExperimentResult homing_instability(const ReproduceOptions& options);        // 3
-ExperimentResult formation_large_perturbation(const ReproduceOptions& options);   // 4
-ExperimentResult formation_translated_groups(const ReproduceOptions& options);    // 5
-ExperimentResult formation_region_of_attraction(const ReproduceOptions& options); // 6 (+ gradient baseline)
-ExperimentResult homing_steady_state_error(const ReproduceOptions& options); // beyond: error vs eps
-ExperimentResult homing_sampled_region(const ReproduceOptions& options);     // beyond: sampled data, period x delay
-ExperimentResult unicycle_formation(const ReproduceOptions& options);        // beyond: unicycles from random headings
-ExperimentResult formation_range_faults(const ReproduceOptions& options);    // beyond: NLOS outliers and dropouts
-ExperimentResult formation_change(const ReproduceOptions& options);          // beyond: formation_schedule, 2 shapes
+ExperimentResult homing_with_noise(const ReproduceOptions& options);               // 1
+ExperimentResult homing_rotated_translated(const ReproduceOptions& options);       // 2
+ExperimentResult homing_instability(const ReproduceOptions& options);              // 3
+ExperimentResult formation_large_perturbation(const ReproduceOptions& options);    // 4
+ExperimentResult formation_translated_groups(const ReproduceOptions& options);     // 5
+ExperimentResult formation_region_of_attraction(const ReproduceOptions& options);  // 6 (+ gradient baseline)
+ExperimentResult homing_steady_state_error(const ReproduceOptions& options);       // beyond: error vs eps
+ExperimentResult homing_sampled_region(
+    const ReproduceOptions& options);  // beyond: sampled data, period x delay
+ExperimentResult unicycle_formation(
+    const ReproduceOptions& options);  // beyond: unicycles from random headings
+ExperimentResult formation_range_faults(
+    const ReproduceOptions& options);                                // beyond: NLOS outliers and dropouts
+ExperimentResult formation_change(const ReproduceOptions& options);  // beyond: formation_schedule, 2 shapes
 
 }  // namespace dcoupling::experiments

@@ -53,17 +53,19 @@ AnchorTable parse_anchors_csv(ByteSource& source, const std::string& name);
 
 /// Bias per (anchor, tag); tags are interned into `tags` (shared with the ranges reader).
 RangeBias read_bias_csv(const std::string& path, const AnchorTable& anchors, IdIndex& tags);
-RangeBias parse_bias_csv(ByteSource& source, const std::string& name, const AnchorTable& anchors, IdIndex& tags);
+RangeBias parse_bias_csv(ByteSource& source, const std::string& name, const AnchorTable& anchors,
+                         IdIndex& tags);
 
 /// One sigma per anchor, in anchor order; every anchor must have one.
 std::vector<double> read_weights_csv(const std::string& path, const AnchorTable& anchors);
-std::vector<double> parse_weights_csv(ByteSource& source, const std::string& name, const AnchorTable& anchors);
+std::vector<double> parse_weights_csv(ByteSource& source, const std::string& name,
+                                      const AnchorTable& anchors);
 
 /// Anchor-to-anchor ranges `anchor_a,anchor_b,range` (dcoupling survey --anchor-ranges);
 /// ids must be in `anchors`.
 std::vector<AnchorToAnchorRange> read_anchor_ranges_csv(const std::string& path, const IdIndex& anchors);
 std::vector<AnchorToAnchorRange> parse_anchor_ranges_csv(ByteSource& source, const std::string& name,
-                                                        const IdIndex& anchors);
+                                                         const IdIndex& anchors);
 
 /// `anchor_id,tag_id,bias,n,mad` rows (bias and mad in metres, shortest round-trip text).
 std::string format_bias_csv(std::span<const BiasCalibrator::PairBias> pairs, const AnchorTable& anchors,

@@ -20,18 +20,18 @@ enum class HeaderPrecision { single_precision, double_precision };
 
 /// What goes into the header, in the library's conventions (points are columns).
 struct ControllerExport {
-  std::string source;        ///< scenario file, named in the header's comment
-  std::string task;          ///< "homing" or "formation"
-  Eigen::MatrixXd anchors;   ///< n x p: the believed anchors (homing) or X_eq (formation)
-  Eigen::MatrixXd weights;   ///< W, n x p (its rows sum to 0: W 1 = 0 for every pair set)
-  Eigen::VectorXd offset;    ///< c, n
-  Eigen::VectorXd centroid;  ///< ā, the anchors' centroid, n
-  Eigen::MatrixXd centred;   ///< a_i - ā, n x p
+  std::string source;                     ///< scenario file, named in the header's comment
+  std::string task;                       ///< "homing" or "formation"
+  Eigen::MatrixXd anchors;                ///< n x p: the believed anchors (homing) or X_eq (formation)
+  Eigen::MatrixXd weights;                ///< W, n x p (its rows sum to 0: W 1 = 0 for every pair set)
+  Eigen::VectorXd offset;                 ///< c, n
+  Eigen::VectorXd centroid;               ///< ā, the anchors' centroid, n
+  Eigen::MatrixXd centred;                ///< a_i - ā, n x p
   Eigen::VectorXd centred_squared_norms;  ///< |a_i - ā|^2, p
-  Eigen::MatrixXd gain;      ///< C, n x n
-  Eigen::MatrixXd targets;   ///< n x K: agent k's x_eq
-  std::string pairs;         ///< the pair set, described
-  bool all_pairs = true;     ///< every pair i < j; otherwise `pair_list` holds them
+  Eigen::MatrixXd gain;                   ///< C, n x n
+  Eigen::MatrixXd targets;                ///< n x K: agent k's x_eq
+  std::string pairs;                      ///< the pair set, described
+  bool all_pairs = true;                  ///< every pair i < j; otherwise `pair_list` holds them
   std::vector<std::pair<int, int>> pair_list;
   double condition_number = 0.0;  ///< cond(A^T A) of the whole anchor set
   /// control.period / control.delay: the header gains <prefix>_sampled_step, the loop's
@@ -57,7 +57,8 @@ void check_exportable_keys(const YamlValue& root);
 /// Throws InputError (located at the key that causes it when `root` is given) when a number of
 /// the header does not fit `precision`: in float, a magnitude above FLT_MAX would print as inf
 /// and a nonzero one below FLT_MIN would flush to zero (gain -1e300, anchors 1e-40 apart).
-void check_representable(const ControllerExport& model, HeaderPrecision precision, const YamlValue* root = nullptr);
+void check_representable(const ControllerExport& model, HeaderPrecision precision,
+                         const YamlValue* root = nullptr);
 
 /// True when `prefix` is a C identifier prefix: [A-Za-z_][A-Za-z0-9_]*, at most 32 characters.
 bool is_c_prefix(const std::string& prefix);
@@ -66,15 +67,15 @@ bool is_c_prefix(const std::string& prefix);
 /// with exact ranges (rounded to that precision) on a grid over twice the anchors' bounding
 /// box (centred on the box, twice its width on every axis).
 struct HeaderAccuracy {
-  int grid_per_axis = 0;          ///< grid points per axis (grid_per_axis^n points)
+  int grid_per_axis = 0;  ///< grid points per axis (grid_per_axis^n points)
   Eigen::VectorXd grid_low, grid_high;
-  double estimate_error = 0.0;    ///< largest |x_hat - x| of PREFIX_estimate
-  double estimate_bound = 0.0;    ///< stated: 2 x estimate_error, rounded up to 2 digits
-  int subsets_checked = 0;        ///< anchor subsets PREFIX_estimate_available accepted and was checked on
-  int subsets_refused = 0;        ///< subsets of >= n + 1 anchors it refused as degenerate
-  bool every_subset = true;       ///< every subset of >= n + 1 anchors; else those missing one anchor
-  double available_error = 0.0;   ///< largest |x_hat - x| of PREFIX_estimate_available over them
-  double available_bound = 0.0;   ///< stated: 2 x available_error, rounded up to 2 digits
+  double estimate_error = 0.0;   ///< largest |x_hat - x| of PREFIX_estimate
+  double estimate_bound = 0.0;   ///< stated: 2 x estimate_error, rounded up to 2 digits
+  int subsets_checked = 0;       ///< anchor subsets PREFIX_estimate_available accepted and was checked on
+  int subsets_refused = 0;       ///< subsets of >= n + 1 anchors it refused as degenerate
+  bool every_subset = true;      ///< every subset of >= n + 1 anchors; else those missing one anchor
+  double available_error = 0.0;  ///< largest |x_hat - x| of PREFIX_estimate_available over them
+  double available_bound = 0.0;  ///< stated: 2 x available_error, rounded up to 2 digits
 };
 
 /// Runs the header's arithmetic; `c_header` prints the result in its comment and macros.
@@ -87,8 +88,8 @@ Eigen::VectorXd emulate_header_estimate(const ControllerExport& model, HeaderPre
 /// The header's PREFIX_estimate_available: returns its code (0, 1 fewer than n + 1 anchors
 /// heard, 2 degenerate subset) and sets `position` only on 0.
 int emulate_header_estimate_available(const ControllerExport& model, HeaderPrecision precision,
-                                      const Eigen::VectorXd& ranges, const std::vector<unsigned char>& available,
-                                      Eigen::VectorXd& position);
+                                      const Eigen::VectorXd& ranges,
+                                      const std::vector<unsigned char>& available, Eigen::VectorXd& position);
 /// Relative pivot below which PREFIX_estimate_available calls a subset degenerate
 /// (PREFIX_DEGENERATE_PIVOT: pivot of the L D L^T factor <= this x trace of the Gram matrix).
 double degenerate_pivot(HeaderPrecision precision);

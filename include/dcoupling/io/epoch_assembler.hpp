@@ -20,7 +20,8 @@ struct EpochWindow {
   std::optional<std::int64_t> first, end;
   std::optional<double> t_from, t_to;
   bool contains(std::int64_t epoch, double t) const {
-    return (!first || epoch >= *first) && (!end || epoch < *end) && (!t_from || t >= *t_from) && (!t_to || t < *t_to);
+    return (!first || epoch >= *first) && (!end || epoch < *end) && (!t_from || t >= *t_from) &&
+           (!t_to || t < *t_to);
   }
   /// "FROM:TO" with either side optional ("645:", ":645"). Throws std::invalid_argument.
   static void parse_epochs(std::string_view text, EpochWindow& window);
@@ -30,15 +31,15 @@ struct EpochWindow {
 /// The rows of one (epoch, tag).
 struct TagFix {
   int tag = 0;
-  double t = 0.0;     ///< t of its first row
-  int line = 0;       ///< line of its first row
+  double t = 0.0;  ///< t of its first row
+  int line = 0;    ///< line of its first row
   std::vector<RangeMeasurement> ranges;
   bool has_truth = false;
   Eigen::Vector3d truth = Eigen::Vector3d::Zero();
 };
 
 struct CompletedEpoch {
-  std::int64_t epoch = 0;  ///< the epoch column, or the 0-based count of distinct t
+  std::int64_t epoch = 0;            ///< the epoch column, or the 0-based count of distinct t
   std::vector<const TagFix*> fixes;  ///< tags in order of first appearance
 };
 

@@ -7,9 +7,9 @@
 #include <string>
 #include <vector>
 
-#include "dcoupling/studies/formation_prediction.hpp"
 #include "dcoupling/io/scenario.hpp"
 #include "dcoupling/sim/formation_simulation.hpp"
+#include "dcoupling/studies/formation_prediction.hpp"
 
 namespace dcoupling::io {
 
@@ -19,8 +19,10 @@ namespace dcoupling::io {
 /// metrics: t,W, one row per sample.
 class FormationCsvRecorder : public FormationObserver {
  public:
-  FormationCsvRecorder(int dimension, bool with_estimates, const std::vector<std::string>& state_columns = {});
-  void on_sample(double t, const Eigen::MatrixXd& positions, const Eigen::MatrixXd* estimates, double W) override;
+  FormationCsvRecorder(int dimension, bool with_estimates,
+                       const std::vector<std::string>& state_columns = {});
+  void on_sample(double t, const Eigen::MatrixXd& positions, const Eigen::MatrixXd* estimates,
+                 double W) override;
   void on_state_columns(double, const Eigen::MatrixXd& columns) override { state_columns_ = columns; }
   std::string trajectory_csv() const;
   const std::string& metrics_csv() const { return metrics_; }
@@ -39,7 +41,8 @@ class FormationCsvStream : public FormationObserver {
   FormationCsvStream(std::ostream& trajectory, std::ostream& metrics, int dimension, bool with_estimates,
                      const std::vector<std::string>& state_columns = {});
   ~FormationCsvStream() override { flush(); }
-  void on_sample(double t, const Eigen::MatrixXd& positions, const Eigen::MatrixXd* estimates, double W) override;
+  void on_sample(double t, const Eigen::MatrixXd& positions, const Eigen::MatrixXd* estimates,
+                 double W) override;
   void on_state_columns(double, const Eigen::MatrixXd& columns) override { state_columns_ = columns; }
   void flush();
 
@@ -57,7 +60,8 @@ nlohmann::json linearization_json(const FormationLinearization& linearization);
 /// the deciding verdict (at the rotated start's equilibrium R X_eq + r when the start is
 /// rotated, else at X_eq), `stable`, `polynomial_growth`, `at`, the integrator check, and
 /// `at_start` (that linearisation and its `equilibrium`) when the start is rotated.
-nlohmann::json formation_prediction_json(const FormationPrediction& prediction, const SimulationOptions& options);
+nlohmann::json formation_prediction_json(const FormationPrediction& prediction,
+                                         const SimulationOptions& options);
 /// Ill-conditioned X_eq (distance-coupled) and a stable loop the integrator destabilises.
 std::vector<std::string> formation_warnings(const FormationProblem& problem,
                                             const std::optional<FormationPrediction>& prediction,

@@ -69,7 +69,8 @@ class HomingCsvStream : public HomingObserver {
 };
 
 /// trajectory.csv's header: t,agent,<coords>[,est_<coords>][,<state columns>].
-std::string trajectory_header(int dimension, bool with_estimates, const std::vector<std::string>& state_columns);
+std::string trajectory_header(int dimension, bool with_estimates,
+                              const std::vector<std::string>& state_columns);
 
 /// Bytes of trajectory.csv + metrics.csv a run would write (about 24 per number).
 double estimated_csv_bytes(std::int64_t samples, std::int64_t rows_per_sample, int trajectory_columns,
@@ -110,6 +111,7 @@ void add_range_faults_json(nlohmann::json& summary, const NoiseModel& noise);
 /// agents[].waypoints: any agent has a time-varying target; the prediction's wording for it.
 bool has_waypoints(const std::vector<HomingAgent>& agents);
 std::string waypoints_prediction_note();
-nlohmann::json homing_summary(const Scenario& scenario, const PreparedHoming& prepared, const HomingResult& result);
+nlohmann::json homing_summary(const Scenario& scenario, const PreparedHoming& prepared,
+                              const HomingResult& result);
 
 }  // namespace dcoupling::io

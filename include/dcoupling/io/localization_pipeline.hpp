@@ -2,10 +2,10 @@
 /// The streams behind `dcoupling locate` and `dcoupling calibrate`: ranges CSV in,
 /// positions CSV (or per-pair biases) out, and a summary of what happened to every row
 /// and epoch.
-#include <nlohmann/json.hpp>
 #include <cstdint>
 #include <functional>
 #include <map>
+#include <nlohmann/json.hpp>
 #include <optional>
 #include <string>
 #include <vector>
@@ -32,7 +32,7 @@ struct LocateSettings {
   const RangeBias* bias = nullptr;  ///< subtracted per (anchor, tag) when set
   std::string bias_file;            ///< for messages
   EpochWindow window;
-  std::size_t max_warnings = 10;    ///< skipped-epoch and missing-bias warnings shown
+  std::size_t max_warnings = 10;  ///< skipped-epoch and missing-bias warnings shown
   /// Track each tag with the EKF (RangeTracker) instead of single-epoch fixes; its
   /// dimension, height and flatness come from `localizer`.
   bool track = false;
@@ -75,7 +75,8 @@ struct LocateOptionNames {
 /// do not fit the anchors, or anchors that cannot be solved as asked (3-D anchors that
 /// coincide once z is dropped, with both ids and points; degenerate anchors, with the
 /// planar alternative when a free 3-D solve is ill-posed). Messages start with the file.
-LocateSettings locate_settings(const LocateRequest& request, const AnchorTable& anchors, const LocateOptionNames& names);
+LocateSettings locate_settings(const LocateRequest& request, const AnchorTable& anchors,
+                               const LocateOptionNames& names);
 
 struct LocateSummary {
   std::string ranges_file;
@@ -85,28 +86,28 @@ struct LocateSummary {
   bool refine = false;
   bool bias = false;
   std::uint64_t bytes = 0;
-  std::uint64_t rows_read = 0;       ///< data lines
-  std::uint64_t bad_rows = 0;        ///< skipped with --skip-bad
+  std::uint64_t rows_read = 0;  ///< data lines
+  std::uint64_t bad_rows = 0;   ///< skipped with --skip-bad
   std::map<std::string, std::uint64_t> bad_rows_by_reason;
   std::uint64_t rows_outside_window = 0;
-  std::uint64_t epochs = 0;          ///< distinct epochs inside the window
+  std::uint64_t epochs = 0;  ///< distinct epochs inside the window
   std::uint64_t epochs_outside_window = 0;
-  std::uint64_t fixes = 0;           ///< (epoch, tag) groups
+  std::uint64_t fixes = 0;  ///< (epoch, tag) groups
   std::uint64_t located = 0;
   std::map<std::string, std::uint64_t> skipped_by_reason;
-  std::uint64_t short_ranges = 0;    ///< r < |z_a - Z| (planar solve with known height)
-  std::uint64_t clamped_ranges = 0;  ///< range - bias < 0, set to 0
+  std::uint64_t short_ranges = 0;               ///< r < |z_a - Z| (planar solve with known height)
+  std::uint64_t clamped_ranges = 0;             ///< range - bias < 0, set to 0
   std::vector<std::string> pairs_without_bias;  ///< "anchor A, tag T"
   std::map<std::string, std::uint64_t> refine_status;
   /// Position error: present when the file has ground truth for the solved coordinates.
   bool has_error = false;
-  std::string error_note;            ///< why there is no error when truth came in
-  ErrorStatistics error;             ///< of x (refined with --refine)
-  ErrorStatistics error_linear;      ///< of x_linear (with --refine)
-  std::string mode = "single";       ///< "single", "track" or "smooth"
+  std::string error_note;        ///< why there is no error when truth came in
+  ErrorStatistics error;         ///< of x (refined with --refine)
+  ErrorStatistics error_linear;  ///< of x_linear (with --refine)
+  std::string mode = "single";   ///< "single", "track" or "smooth"
   SmoothedCovariance smoothed_covariance = SmoothedCovariance::filtered;  ///< with smooth
   bool robust = false;
-  std::uint64_t rejected_ranges = 0; ///< ranges the fixes did not use (robust test or gate)
+  std::uint64_t rejected_ranges = 0;  ///< ranges the fixes did not use (robust test or gate)
   std::uint64_t injected_nlos = 0;
   std::optional<NlosInjection> nlos;
   std::uint64_t track_restarts = 0;
@@ -122,8 +123,8 @@ struct LocateSummary {
 
 /// Reads `ranges`, writes `t,epoch,tag_id,x,y[,z]` (with --refine `x_linear,...`; tracking
 /// `vx,vy[,vz]`; always the covariance `cov_xx,cov_xy,cov_yy` (3-D: xx,xy,xz,yy,yz,zz) and
-/// `rejected`; with truth `err` and `err_linear`) to `out`: each epoch's rows as soon as the epoch is complete,
-/// flushed before every read of the input that may block. Throws what the readers throw
+/// `rejected`; with truth `err` and `err_linear`) to `out`: each epoch's rows as soon as the epoch is
+/// complete, flushed before every read of the input that may block. Throws what the readers throw
 /// (InputError) and std::invalid_argument from the localizer set-up.
 LocateSummary locate_stream(const AnchorTable& anchors, IdIndex& tags, const LocateSettings& settings,
                             CsvScanner& ranges, ByteSink& out, BadRowPolicy& policy, const Warn& warn);

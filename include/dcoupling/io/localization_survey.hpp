@@ -3,8 +3,8 @@
 /// truth ignored) turned into a SurveyProblem, one tag position per (epoch, tag), and the
 /// anchors CSV written from the result. The solve itself is dcoupling::survey.
 #include <Eigen/Core>
-#include <nlohmann/json.hpp>
 #include <cstdint>
+#include <nlohmann/json.hpp>
 #include <optional>
 #include <string>
 #include <vector>
@@ -47,21 +47,23 @@ void prepare_survey(const SurveySettings& settings, CsvScanner& ranges, const An
 SurveyOptions survey_options(const SurveySettings& settings);
 
 /// A SurveyDataError as the command line reports it: "RANGES: anchor 'ID': ...".
-std::string survey_error_message(const SurveyDataError& error, const SurveyInput& input, const std::string& ranges_name);
+std::string survey_error_message(const SurveyDataError& error, const SurveyInput& input,
+                                 const std::string& ranges_name);
 
 /// The `--summary` JSON of `dcoupling survey`.
-nlohmann::json survey_summary(const SurveySettings& settings, const SurveyInput& input, const SurveyResult& result,
-                              bool has_prior);
+nlohmann::json survey_summary(const SurveySettings& settings, const SurveyInput& input,
+                              const SurveyResult& result, bool has_prior);
 /// The lines `dcoupling survey` prints on stderr.
 std::string format_survey_summary(const SurveySettings& settings, const SurveyInput& input,
                                   const SurveyResult& result, const SurveyOptions& options, bool has_prior);
 
 /// Reads every row into `input.problem.ranges`. With `prior`, an anchor id not in it is bad
 /// input (as for locate); without, ids are collected. Throws InputError.
-void read_survey_ranges(CsvScanner& ranges, const AnchorTable* prior, BadRowPolicy& policy, const EpochWindow& window,
-                        SurveyInput& input);
+void read_survey_ranges(CsvScanner& ranges, const AnchorTable* prior, BadRowPolicy& policy,
+                        const EpochWindow& window, SurveyInput& input);
 
 /// `anchor_id,x,y[,z]`: z = `height` for 2-D coordinates when given.
-std::string format_anchors_csv(const IdIndex& ids, const Eigen::MatrixXd& anchors, std::optional<double> height);
+std::string format_anchors_csv(const IdIndex& ids, const Eigen::MatrixXd& anchors,
+                               std::optional<double> height);
 
 }  // namespace dcoupling::io

@@ -3,10 +3,10 @@
 /// name in their final folder and renamed into place only by commit(). Temporary names
 /// are also registered with a SIGINT/SIGTERM handler (install_interrupt_cleanup) that
 /// removes them before the process exits 130/143.
+#include <deque>
 #include <filesystem>
 #include <fstream>
 #include <string>
-#include <deque>
 #include <vector>
 
 namespace dcoupling::io {

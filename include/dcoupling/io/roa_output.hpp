@@ -12,8 +12,18 @@ namespace dcoupling::io {
 /// One column: a field of the cells of one series (series: sweeps over the same grid, e.g.
 /// one per law).
 struct RoaColumn {
-  enum class Field { rotation_deg, perturbation, trials, converged, diverged, undecided, diverged_fraction,
-                     predicted_stable, prediction, key_value };
+  enum class Field {
+    rotation_deg,
+    perturbation,
+    trials,
+    converged,
+    diverged,
+    undecided,
+    diverged_fraction,
+    predicted_stable,
+    prediction,
+    key_value
+  };
   std::string name;
   Field field = Field::trials;
   std::size_t series = 0;
@@ -23,7 +33,8 @@ struct RoaColumn {
 /// The header (the column names), then one row per grid point. Every series has the cells
 /// of the same grid in grid order; throws std::invalid_argument when the sizes differ or a
 /// column names a series that is not there.
-std::string roa_csv(const std::vector<const std::vector<SweepCell>*>& series, const std::vector<RoaColumn>& columns);
+std::string roa_csv(const std::vector<const std::vector<SweepCell>*>& series,
+                    const std::vector<RoaColumn>& columns);
 
 /// `dcoupling sweep`'s file: [rotation_deg,][perturbation,]trials,converged,diverged,
 /// undecided,diverged_fraction,predicted_stable,prediction.

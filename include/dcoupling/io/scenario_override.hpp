@@ -20,14 +20,13 @@ struct KeyStep {
 /// std::invalid_argument naming the path.
 std::vector<KeyStep> parse_key_path(const std::string& path);
 
-/// Writes `value` (a whole number as an integer, else the shortest round-trip decimal) at `path` under `root`, in place: the
-/// tree is changed, so pass a fresh load. A value already there must be a number (else an
-/// InputError at it: only numeric keys can be swept); a missing mapping key (and missing
-/// or empty mappings on the way) is created, and the scenario reader then accepts it or
-/// names the nearest known key; a list index must exist. The new number keeps the line and
-/// column of the one it replaces (a created key those of its mapping), so a complaint
-/// about it points into the file. Throws InputError (located) or std::invalid_argument
-/// (a malformed path).
+/// Writes `value` (a whole number as an integer, else the shortest round-trip decimal) at `path` under
+/// `root`, in place: the tree is changed, so pass a fresh load. A value already there must be a number (else
+/// an InputError at it: only numeric keys can be swept); a missing mapping key (and missing or empty mappings
+/// on the way) is created, and the scenario reader then accepts it or names the nearest known key; a list
+/// index must exist. The new number keeps the line and column of the one it replaces (a created key those of
+/// its mapping), so a complaint about it points into the file. Throws InputError (located) or
+/// std::invalid_argument (a malformed path).
 void set_scenario_number(const YamlValue& root, const std::string& path, double value);
 
 }  // namespace dcoupling::io

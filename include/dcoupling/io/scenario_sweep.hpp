@@ -4,14 +4,15 @@
 #include <atomic>
 #include <string>
 
-#include "dcoupling/studies/sweep.hpp"
 #include "dcoupling/io/scenario.hpp"
+#include "dcoupling/studies/sweep.hpp"
 
 namespace dcoupling::io {
 
 /// Why sweeps refuse agents[].waypoints and formation_schedule.
 inline constexpr const char* kSweepRefusesSchedules =
-    "a sweep's region of attraction is about one fixed equilibrium (run the schedule with `dcoupling run`, or "
+    "a sweep's region of attraction is about one fixed equilibrium (run the schedule with `dcoupling run`, "
+    "or "
     "sweep each target as its own scenario)";
 
 struct ScenarioSweep {
@@ -36,8 +37,8 @@ ScenarioSweep make_scenario_sweep(const Scenario& scenario, bool sweep_rotation,
 /// combination is read here, before any trial: a value the scenario refuses is an
 /// InputError at the key's place in the file, naming the swept values. `name` is the
 /// file's name for messages; `cancel` (may be null) goes into every trial's options.
-ScenarioSweep make_scenario_sweep(const std::string& scenario_text, const std::string& name, const SweepSpec& spec,
-                                  const std::atomic<bool>* cancel = nullptr);
+ScenarioSweep make_scenario_sweep(const std::string& scenario_text, const std::string& name,
+                                  const SweepSpec& spec, const std::atomic<bool>* cancel = nullptr);
 
 /// A swept key's axis: `key` checked as a key path, its values from..to by step (`to`
 /// included to rounding), each rounded to 15 significant digits (3 x 0.05 is swept and

@@ -24,7 +24,7 @@ struct SweepIdentity {
   int trials = 0;
   bool rotations = false, perturbations = false;  ///< which axes are swept
   std::vector<double> rotation_values, perturbation_values;
-  std::string version;  ///< program version: other code may count differently
+  std::string version;             ///< program version: other code may count differently
   std::vector<SweepKeyAxis> keys;  ///< `--vary` axes (paths and values), in their order
 };
 

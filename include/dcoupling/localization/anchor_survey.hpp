@@ -58,7 +58,7 @@ enum class SurveyLoss { huber, cauchy };
 
 struct SurveyOptions {
   SurveyLoss loss = SurveyLoss::huber;
-  double loss_scale = 0.1;    ///< metres: residuals beyond it are down-weighted
+  double loss_scale = 0.1;  ///< metres: residuals beyond it are down-weighted
   int max_iterations = 200;
   int start_iterations = 15;  ///< per start before the best one is run to convergence
   /// 3-D: after convergence, tag positions fixed again from the solved anchors and the
@@ -67,7 +67,7 @@ struct SurveyOptions {
   /// exact synthetic scenes it took the bound-MDS starts from 9 to 1 failure in 30).
   int refix_rounds = 10;
   /// A tag position with fewer ranges than dimension + 1 is left out (it would float).
-  bool covariance = true;     ///< per-anchor standard deviations (ceres::Covariance)
+  bool covariance = true;  ///< per-anchor standard deviations (ceres::Covariance)
   /// Ranges whose final |residual| exceeds this times loss_scale count as rejected.
   double reject_factor = 3.0;
   /// An anchor's tag positions flatter than this (AnchorGeometry flatness) are a
@@ -102,19 +102,19 @@ struct SurveyResult {
   /// from the solver's covariance in the gauge frame scaled by the residual variance; the
   /// gauge anchors' fixed coordinates have 0. NaN when not computed.
   Eigen::MatrixXd anchor_std;
-  int ranges_used = 0;        ///< in the problem (tag and anchor-to-anchor)
-  int ranges_rejected = 0;    ///< |residual| > reject_factor * loss_scale at the solution
-  int ranges_left_out = 0;    ///< at positions with too few ranges
+  int ranges_used = 0;      ///< in the problem (tag and anchor-to-anchor)
+  int ranges_rejected = 0;  ///< |residual| > reject_factor * loss_scale at the solution
+  int ranges_left_out = 0;  ///< at positions with too few ranges
   int positions_left_out = 0;
-  double residual_rms = 0;    ///< of all ranges used, metres
+  double residual_rms = 0;  ///< of all ranges used, metres
   double residual_rms_inliers = 0;
-  int iterations = 0;         ///< of the final solve
+  int iterations = 0;  ///< of the final solve
   int starts = 0;
   int chosen_start = 0;
   int refixes = 0;  ///< refix rounds that lowered the cost
   double seconds = 0;
   bool converged = false;
-  std::string termination;    ///< Ceres' message
+  std::string termination;                                       ///< Ceres' message
   double prior_rmsd = std::numeric_limits<double>::quiet_NaN();  ///< of the alignment to the prior
 };
 

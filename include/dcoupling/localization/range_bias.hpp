@@ -48,8 +48,8 @@ class BiasCalibrator {
   struct PairBias {
     int anchor = 0;
     int tag = 0;
-    double bias = 0.0;        ///< median residual
-    double spread = 0.0;      ///< median absolute deviation of the residuals about `bias`
+    double bias = 0.0;    ///< median residual
+    double spread = 0.0;  ///< median absolute deviation of the residuals about `bias`
     std::size_t samples = 0;
   };
   /// One entry per pair with samples, ordered by (tag, anchor).

@@ -89,16 +89,16 @@ const char* to_string(RefineStatus status);
 
 struct LocateResult {
   LocateStatus status = LocateStatus::too_few_anchors;
-  int anchors_used = 0;      ///< ranges used by the estimate (after any rejection)
-  int rejected = 0;          ///< ranges the robust test rejected
+  int anchors_used = 0;         ///< ranges used by the estimate (after any rejection)
+  int rejected = 0;             ///< ranges the robust test rejected
   std::uint64_t used_mask = 0;  ///< bit a set: anchor a's range was used
-  int short_ranges = 0;     ///< ranges with r < |z_a - Z| (see the file comment)
-  SolvedPosition linear;    ///< distance-coupled position
-  SolvedPosition refined;   ///< after Gauss-Newton; equals `linear` when not run or failed
+  int short_ranges = 0;         ///< ranges with r < |z_a - Z| (see the file comment)
+  SolvedPosition linear;        ///< distance-coupled position
+  SolvedPosition refined;       ///< after Gauss-Newton; equals `linear` when not run or failed
   RefineStatus refine_status = RefineStatus::not_run;
   int iterations = 0;
-  double linear_rms_residual = 0.0;   ///< weighted RMS of r - |x - a| at `linear`
-  double refined_rms_residual = 0.0;  ///< same at `refined`
+  double linear_rms_residual = 0.0;       ///< weighted RMS of r - |x - a| at `linear`
+  double refined_rms_residual = 0.0;      ///< same at `refined`
   PositionCovariance linear_covariance;   ///< of `linear` (see the file comment)
   PositionCovariance refined_covariance;  ///< of `refined`; equals linear_covariance when not run
   /// For degenerate_anchors: why; points into the localizer's cache (lives as long as it).
@@ -132,9 +132,9 @@ class RangeLocalizer {
 
  private:
   struct Subset {
-    std::vector<int> anchors;  // increasing indices
-    Eigen::MatrixXd weights;   // W, solve_dimension x k
-    Eigen::VectorXd offset;    // c
+    std::vector<int> anchors;       // increasing indices
+    Eigen::MatrixXd weights;        // W, solve_dimension x k
+    Eigen::VectorXd offset;         // c
     std::string degenerate_reason;  // non-empty: cannot locate from this subset
   };
   const Subset& subset_for(std::uint64_t mask);

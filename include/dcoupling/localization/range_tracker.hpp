@@ -59,17 +59,17 @@ struct TrackerOptions {
 /// What one tag's filter knows between epochs; default: not started.
 struct TrackState {
   bool started = false;
-  double t = 0.0;     ///< time of the last update (seconds)
-  TrackVector x;      ///< [p; v]
+  double t = 0.0;  ///< time of the last update (seconds)
+  TrackVector x;   ///< [p; v]
   TrackMatrix P;
   int lost_epochs = 0;  ///< consecutive epochs with more ranges rejected than kept
 };
 
 enum class TrackStatus {
-  waiting,   ///< not started: no single-epoch fix yet (nothing to report)
-  started,   ///< initialised from this epoch's fix
-  restarted, ///< the track was lost and restarted from this epoch's fix
-  updated,   ///< predicted and updated with this epoch's ranges (maybe all rejected)
+  waiting,    ///< not started: no single-epoch fix yet (nothing to report)
+  started,    ///< initialised from this epoch's fix
+  restarted,  ///< the track was lost and restarted from this epoch's fix
+  updated,    ///< predicted and updated with this epoch's ranges (maybe all rejected)
 };
 const char* to_string(TrackStatus status);
 

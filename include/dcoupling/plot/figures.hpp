@@ -71,12 +71,13 @@ Figure path_figure(const PathFigureSpec& spec, const DecimatedBlocks& paths);
 /// An error value over time from `values` (rows t, value; one block per agent or one
 /// block), log scale when every value is positive, linear otherwise.
 Figure value_figure(const std::string& name, const std::string& title, const std::string& ylabel,
-                    const std::string& data_file, const std::string& series_title, const DecimatedBlocks& values);
+                    const std::string& data_file, const std::string& series_title,
+                    const DecimatedBlocks& values);
 
 /// x-y paths from a `t,agent,x,y[,est_x,est_y]` CSV: solid true path per agent, its
 /// estimate as dots when `with_estimates`, start marked.
-Figure trajectory_figure(const std::string& name, const std::string& title, const std::string& csv, int agents,
-                         bool with_estimates);
+Figure trajectory_figure(const std::string& name, const std::string& title, const std::string& csv,
+                         int agents, bool with_estimates);
 
 /// An error value over time from a CSV with columns `t[,agent],<value>`; one line per agent
 /// when `agents` > 0 (an `agent` column), else a single line. Log scale on y when `log_y`.

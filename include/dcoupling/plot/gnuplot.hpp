@@ -29,9 +29,9 @@ struct Figure {
   std::string name;  ///< files NAME.gp, NAME.svg, NAME.png
   std::string title, xlabel, ylabel;
   bool log_y = false;
-  bool equal_axes = false;              ///< same scale on x and y (trajectories)
-  bool csv_data = true;                 ///< series read CSV with a header; false: whitespace .dat files
-  std::vector<std::string> preamble;   ///< extra gnuplot commands (ranges, shaded bands)
+  bool equal_axes = false;            ///< same scale on x and y (trajectories)
+  bool csv_data = true;               ///< series read CSV with a header; false: whitespace .dat files
+  std::vector<std::string> preamble;  ///< extra gnuplot commands (ranges, shaded bands)
   std::vector<DataBlock> data_blocks;
   std::vector<Series> series;
   /// When set, replaces the `plot` built from `series`: complete drawing commands (for

@@ -32,20 +32,22 @@ struct FormationShape {
 struct FormationScenario {
   Eigen::MatrixXd formation;  ///< X_eq, n x m, one agent per column (with a schedule: the last shape)
   FormationLaw law = FormationLaw::distance_coupled;
-  Eigen::MatrixXd gain;       ///< distance-coupled: C, n x n (C = alpha I, alpha < 0)
-  double gradient_gain = 0.0; ///< gradient: k > 0
-  PairSet pairs;              ///< distance-coupled: the pair set I over the m agents
+  Eigen::MatrixXd gain;                    ///< distance-coupled: C, n x n (C = alpha I, alpha < 0)
+  double gradient_gain = 0.0;              ///< gradient: k > 0
+  PairSet pairs;                           ///< distance-coupled: the pair set I over the m agents
   std::vector<std::pair<int, int>> edges;  ///< gradient: the graph E; empty = complete
   FormationStart start;
   NoiseModel noise;
-  AgentModel model;  ///< the agents' body (default: the paper's single integrator)
+  AgentModel model;        ///< the agents' body (default: the paper's single integrator)
   SampledControl control;  ///< control.period / control.delay (default: continuous)
   /// formation_schedule (empty: `formation` throughout); schedule[0].t = 0, the start is
   /// generated around schedule[0].formation, the prediction is for the last shape.
   std::vector<FormationShape> schedule;
 
   /// The shape in force at t = 0 (what a generated start perturbs).
-  const Eigen::MatrixXd& initial_formation() const { return schedule.empty() ? formation : schedule.front().formation; }
+  const Eigen::MatrixXd& initial_formation() const {
+    return schedule.empty() ? formation : schedule.front().formation;
+  }
   int dimension() const { return static_cast<int>(formation.rows()); }
   int agent_count() const { return static_cast<int>(formation.cols()); }
 };

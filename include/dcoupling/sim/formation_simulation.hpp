@@ -9,13 +9,13 @@
 #include <variant>
 #include <vector>
 
+#include "dcoupling/control/agent_model.hpp"
 #include "dcoupling/control/formation_controller.hpp"
 #include "dcoupling/control/gradient_formation.hpp"
+#include "dcoupling/control/sampled_control.hpp"
 #include "dcoupling/core/random.hpp"
 #include "dcoupling/estimation/range_subset_estimator.hpp"
 #include "dcoupling/geometry/kabsch.hpp"
-#include "dcoupling/control/agent_model.hpp"
-#include "dcoupling/control/sampled_control.hpp"
 #include "dcoupling/sim/measurement.hpp"
 #include "dcoupling/sim/simulation_options.hpp"
 
@@ -42,7 +42,7 @@ struct FormationProblem {
   /// With exact distances the distance-coupled law takes the O(m n^2) affine path (c);
   /// false forces the per-agent measured path (b) (for tests and benchmarks).
   bool exact_fast_path = true;
-  AgentModel model{};              ///< the agents' body
+  AgentModel model{};                ///< the agents' body
   Eigen::VectorXd start_headings{};  ///< unicycle: θ_k(0), radians, m entries (empty: all 0)
   SampledControl control{};          ///< sampled-data control with delay (default: continuous)
   /// formation_schedule: every shape's law (the same law, m and n), schedule[0].t = 0, times
@@ -80,7 +80,8 @@ class FormationObserver {
   virtual ~FormationObserver() = default;
   /// positions: X(t), n x m. estimates: the X̃ the distance-coupled controller used at t
   /// (n x m), or nullptr under the gradient law (it estimates nothing). W: eq:formation_error at X(t).
-  virtual void on_sample(double t, const Eigen::MatrixXd& positions, const Eigen::MatrixXd* estimates, double W) = 0;
+  virtual void on_sample(double t, const Eigen::MatrixXd& positions, const Eigen::MatrixXd* estimates,
+                         double W) = 0;
   /// Called just before on_sample for the same sample when the model has state columns
   /// (AgentModel::state_column_names x m: velocities, headings); must not throw.
   virtual void on_state_columns(double /*t*/, const Eigen::MatrixXd& /*columns*/) {}
@@ -96,9 +97,10 @@ void measured_formation_estimates(const DistanceCoupledFormation& formation, con
 /// built on formation.estimator()); with fewer than n + 1, or arrived agents that do not span
 /// n-D, column k of estimates_out is left as it was (the agent holds its last command).
 /// Never allocates.
-void measured_formation_estimates(const DistanceCoupledFormation& formation, const RangeSubsetEstimator& subsets,
-                                  const Eigen::MatrixXd& positions, const NoiseModel& noise, Rng* rngs,
-                                  FormationWorkspace& workspace, RangeSubsetWorkspace& subset_workspace,
+void measured_formation_estimates(const DistanceCoupledFormation& formation,
+                                  const RangeSubsetEstimator& subsets, const Eigen::MatrixXd& positions,
+                                  const NoiseModel& noise, Rng* rngs, FormationWorkspace& workspace,
+                                  RangeSubsetWorkspace& subset_workspace,
                                   Eigen::MatrixXd& estimates_out) noexcept;
 
 /// Runs from X(0) = start (n x m ranging points; at rest, facing problem.start_headings)

@@ -21,9 +21,9 @@ struct HomingScenario {
   Eigen::MatrixXd starts;   ///< n x agents
   Eigen::MatrixXd targets;  ///< n x agents, x_eq in the anchor frame
   NoiseModel noise;
-  AgentModel model;                ///< the agents' body (default: the paper's single integrator)
-  Eigen::VectorXd headings;        ///< unicycle: θ(0) per agent, radians (empty: all 0)
-  SampledControl control;          ///< control.period / control.delay (default: continuous)
+  AgentModel model;          ///< the agents' body (default: the paper's single integrator)
+  Eigen::VectorXd headings;  ///< unicycle: θ(0) per agent, radians (empty: all 0)
+  SampledControl control;    ///< control.period / control.delay (default: continuous)
   /// agents[].waypoints: per agent (empty for a fixed target), t and target read, the
   /// equilibria filled by prepare_homing; targets.col(k) is then the last waypoint's target.
   std::vector<std::vector<HomingWaypoint>> waypoints;

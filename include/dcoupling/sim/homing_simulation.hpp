@@ -5,10 +5,10 @@
 #include <cstdint>
 #include <vector>
 
-#include "dcoupling/control/homing_controller.hpp"
-#include "dcoupling/estimation/distance_coupled_estimator.hpp"
 #include "dcoupling/control/agent_model.hpp"
+#include "dcoupling/control/homing_controller.hpp"
 #include "dcoupling/control/sampled_control.hpp"
+#include "dcoupling/estimation/distance_coupled_estimator.hpp"
 #include "dcoupling/sim/measurement.hpp"
 #include "dcoupling/sim/simulation_options.hpp"
 
@@ -20,7 +20,7 @@ struct HomingProblem {
   Eigen::MatrixXd true_anchors;        ///< where the anchors are (a = T ã + r), n x p
   HomingController controller;
   NoiseModel noise;
-  AgentModel model;  ///< the agents' body; positions are its ranging point
+  AgentModel model;          ///< the agents' body; positions are its ranging point
   SampledControl control{};  ///< sampled-data control with delay (default: continuous)
 };
 
@@ -62,8 +62,8 @@ class HomingObserver {
  public:
   virtual ~HomingObserver() = default;
   /// position and estimate are the state at t and the estimate the controller used there.
-  virtual void on_sample(double t, int agent, const Eigen::VectorXd& position, const Eigen::VectorXd& estimate,
-                         double V) = 0;
+  virtual void on_sample(double t, int agent, const Eigen::VectorXd& position,
+                         const Eigen::VectorXd& estimate, double V) = 0;
   /// Called just before on_sample for the same sample when the model has state columns
   /// (AgentModel::state_column_names: velocity, heading); must not throw.
   virtual void on_state_columns(double /*t*/, int /*agent*/, const Eigen::VectorXd& /*columns*/) {}
@@ -72,10 +72,11 @@ class HomingObserver {
 /// Runs every agent in lockstep until each converged, diverged, or the duration ran out.
 /// An agent converges when V (plus |v|^2 for a double integrator: it must also stop) falls
 /// below converged_below, V measured to the equilibrium of the waypoint in force (an agent
-/// converges only once its last waypoint is in force); it diverges when its ranging point leaves the diverged_above ball.
-/// Agent k's noise comes from Rng(seed, {k}) alone. Throws std::invalid_argument on
+/// converges only once its last waypoint is in force); it diverges when its ranging point leaves the
+/// diverged_above ball. Agent k's noise comes from Rng(seed, {k}) alone. Throws std::invalid_argument on
 /// inconsistent sizes or invalid options.
 HomingResult simulate_homing(const HomingProblem& problem, const std::vector<HomingAgent>& agents,
-                             const SimulationOptions& options, std::uint64_t seed, HomingObserver* observer = nullptr);
+                             const SimulationOptions& options, std::uint64_t seed,
+                             HomingObserver* observer = nullptr);
 
 }  // namespace dcoupling

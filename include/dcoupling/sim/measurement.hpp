@@ -16,8 +16,8 @@ namespace dcoupling {
 struct NoiseModel {
   enum class Kind { none, uniform, gaussian };
   Kind kind = Kind::none;
-  double magnitude = 0.0;  ///< eps for uniform, sigma for gaussian
-  double dropout = 0.0;    ///< probability in [0, 1) that one range is missing at a sample
+  double magnitude = 0.0;            ///< eps for uniform, sigma for gaussian
+  double dropout = 0.0;              ///< probability in [0, 1) that one range is missing at a sample
   double outlier_probability = 0.0;  ///< probability in [0, 1] that one range is an NLOS outlier
   double outlier_low = 0.0, outlier_high = 0.0;  ///< an outlier reads d + noise + U[lo, hi], 0 <= lo <= hi
 
@@ -70,7 +70,7 @@ Eigen::Index apply_range_faults(const NoiseModel& noise, Rng& rng, Distances& d,
         d[i] += rng.uniform(noise.outlier_low, noise.outlier_high);
   if (!(noise.dropout > 0.0)) return 0;
   const bool skips = skip >= 0 && skip < count;
-  const Eigen::Index ranges = count - (skips ? 1 : 0);  // the measured ranges, numbered 0.. past `skip`
+  const Eigen::Index ranges = count - (skips ? 1 : 0);    // the measured ranges, numbered 0.. past `skip`
   const double scale = 1.0 / std::log1p(-noise.dropout);  // < 0
   const double nan = std::numeric_limits<double>::quiet_NaN();
   Eigen::Index lost = 0;
@@ -88,11 +88,13 @@ Eigen::Index apply_range_faults(const NoiseModel& noise, Rng& rng, Distances& d,
   return lost;
 }
 
-/// distances_out[i] = |x - a_i| + noise (+ an outlier's excess, or NaN for a dropout), a_i the columns of `anchors` (n x p).
-/// Returns the number of lost ranges, their indices in `lost_out` when given (see apply_range_faults). Never allocates.
+/// distances_out[i] = |x - a_i| + noise (+ an outlier's excess, or NaN for a dropout), a_i the columns of
+/// `anchors` (n x p). Returns the number of lost ranges, their indices in `lost_out` when given (see
+/// apply_range_faults). Never allocates.
 template <class Position, class Distances>
 Eigen::Index measure_distances(const Eigen::MatrixXd& anchors, const Eigen::MatrixBase<Position>& x,
-                               const NoiseModel& noise, Rng& rng, const Eigen::MatrixBase<Distances>& distances_out,
+                               const NoiseModel& noise, Rng& rng,
+                               const Eigen::MatrixBase<Distances>& distances_out,
                                int* lost_out = nullptr) noexcept {
   DCOUPLING_CHECK_ARGUMENT_SIZE(x.size(), anchors.rows());
   DCOUPLING_CHECK_ARGUMENT_SIZE(distances_out.size(), anchors.cols());

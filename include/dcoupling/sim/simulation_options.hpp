@@ -18,9 +18,9 @@ struct SimulationOptions {
   Integrator integrator = Integrator::euler;
   double dt = 0.01;
   double duration = 10.0;
-  double converged_below = 1e-9;  ///< stop an agent when its error value falls below
-  double diverged_above = 1e6;    ///< stop when a state norm exceeds (or is not finite)
-  int record_every = 1;           ///< record every k-th step (the final state always)
+  double converged_below = 1e-9;         ///< stop an agent when its error value falls below
+  double diverged_above = 1e6;           ///< stop when a state norm exceeds (or is not finite)
+  int record_every = 1;                  ///< record every k-th step (the final state always)
   std::int64_t max_steps = 100'000'000;  ///< sanity limit on duration / dt
   /// Polled once per step when set (the Python bindings' Ctrl-C): once true, the run ends
   /// where it is, as if the duration had run out (status max_time).

@@ -68,8 +68,9 @@ struct SweepAxis {
 std::vector<SweepAxis> sweep_axes(const SweepSpec& spec);
 
 /// The grid (the product of sweep_axes, first axis slowest) and its cells, in grid order.
-std::vector<SweepCell> run_sweep(const SweepSpec& spec, const TrialFunction& trial, const PredictionFunction& predicted,
-                                 const std::function<void(std::size_t done, std::size_t total)>& progress = {});
+std::vector<SweepCell> run_sweep(
+    const SweepSpec& spec, const TrialFunction& trial, const PredictionFunction& predicted,
+    const std::function<void(std::size_t done, std::size_t total)>& progress = {});
 
 /// The cells of that grid with their predictions and no outcomes yet (what run_sweep fills).
 std::vector<SweepCell> sweep_grid(const SweepSpec& spec, const PredictionFunction& predicted);
@@ -89,8 +90,8 @@ AffineTransform with_rotation(const AffineTransform& transform, double degrees);
 /// Homing trial: the swept rotation composed with the scenario's anchor_error (unless
 /// `keep_rotation`), every agent's start moved by U[-perturbation, perturbation] per
 /// coordinate, fresh noise.
-RunStatus homing_trial(const HomingScenario& scenario, const SimulationOptions& options, const SweepPoint& point,
-                       bool keep_rotation, std::uint64_t trial_seed);
+RunStatus homing_trial(const HomingScenario& scenario, const SimulationOptions& options,
+                       const SweepPoint& point, bool keep_rotation, std::uint64_t trial_seed);
 /// The verdict on C (R(theta) T)^T (the composed map).
 Verdict homing_sweep_prediction(const HomingScenario& scenario, const SweepPoint& point, bool keep_rotation);
 

@@ -49,15 +49,16 @@ class SweepLayout {
 };
 
 /// Runs the trials of `range` on the calling thread; outcomes[k] is trial range.begin + k.
-void run_trial_range(const SweepLayout& layout, std::uint64_t seed, const TrialFunction& trial, TrialRange range,
-                     std::span<TrialOutcome> outcomes);
+void run_trial_range(const SweepLayout& layout, std::uint64_t seed, const TrialFunction& trial,
+                     TrialRange range, std::span<TrialOutcome> outcomes);
 
 /// Hands out ranges and sums their outcomes into the cells. Thread-safe.
 class SweepScheduler {
  public:
   /// `workers`: how many ask at once (all ranks' threads); sizes the ranges.
   /// `on_cell_done(index, cell)` runs (under the scheduler's lock) when a pending cell has all its trials.
-  SweepScheduler(const SweepLayout& layout, int workers, std::function<void(std::size_t cell, const SweepCell&)> on_cell_done = {},
+  SweepScheduler(const SweepLayout& layout, int workers,
+                 std::function<void(std::size_t cell, const SweepCell&)> on_cell_done = {},
                  std::function<void(std::size_t done, std::size_t total)> progress = {});
 
   /// The next range (nullopt: everything handed out, or stopped).
@@ -96,9 +97,10 @@ void run_range_workers(const SweepLayout& layout, std::uint64_t seed, const Tria
 
 /// Single process: the whole sweep through a scheduler on `spec.threads` threads (same
 /// counts as run_sweep). `done_cells` (by grid index) are taken as they are.
-std::vector<SweepCell> run_scheduled_sweep(const SweepSpec& spec, std::vector<SweepCell> cells,
-                                           const std::vector<bool>& done, const TrialFunction& trial,
-                                           const std::function<void(std::size_t cell, const SweepCell&)>& on_cell_done = {},
-                                           const std::function<void(std::size_t, std::size_t)>& progress = {});
+std::vector<SweepCell> run_scheduled_sweep(
+    const SweepSpec& spec, std::vector<SweepCell> cells, const std::vector<bool>& done,
+    const TrialFunction& trial,
+    const std::function<void(std::size_t cell, const SweepCell&)>& on_cell_done = {},
+    const std::function<void(std::size_t, std::size_t)>& progress = {});
 
 }  // namespace dcoupling
