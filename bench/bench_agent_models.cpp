@@ -38,8 +38,7 @@ FormationScenario ring(int m, int which, bool noisy) {
     s.formation(0, k) = 10.0 * std::cos(angle);
     s.formation(1, k) = 10.0 * std::sin(angle);
   }
-  s.gain = -1.0 * Eigen::MatrixXd::Identity(2, 2);
-  s.pairs = PairSet::all_pairs();
+  s.law = DistanceCoupledParameters{-1.0 * Eigen::MatrixXd::Identity(2, 2), PairSet::all_pairs()};
   s.start.perturbation = 1.0;
   if (noisy) s.noise = NoiseModel::uniform(0.1);
   s.model = model_of(which);

@@ -223,7 +223,7 @@ class RegionOfAttractionSweep {
     FormationScenario s;
     s.formation.resize(2, 4);
     s.formation << 1, -1, -1, 1, 1, 1, -1, -1;
-    s.gain = -Eigen::MatrixXd::Identity(2, 2);
+    s.law = DistanceCoupledParameters{-Eigen::MatrixXd::Identity(2, 2)};
     s.start.perturbation = 0.1;
     return s;
   }

@@ -9,6 +9,7 @@ add_library(dcoupling
   control/homing_controller.cpp
   control/formation_controller.cpp
   control/gradient_formation.cpp
+  control/formation_laws.cpp
   analysis/stability.cpp
   analysis/homing_prediction.cpp
   analysis/formation_linearization.cpp
@@ -69,6 +70,7 @@ add_library(dcoupling_io
   io/localization_pipeline.cpp
   io/localization_survey.cpp
   io/formation_scenario.cpp
+  io/formation_law_keys.cpp
   io/formation_output.cpp
   io/c_header.cpp
   io/sweep_checkpoint.cpp

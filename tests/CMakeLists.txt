@@ -59,6 +59,7 @@ endforeach()
 file(GLOB DCOUPLING_ALLOC_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/alloc/*.cpp)
 add_executable(dcoupling_alloc_tests ${DCOUPLING_ALLOC_TESTS})
 target_link_libraries(dcoupling_alloc_tests PRIVATE dcoupling::dcoupling GTest::gtest_main)
+target_include_directories(dcoupling_alloc_tests PRIVATE support)
 gtest_discover_tests(dcoupling_alloc_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS alloc)
 
 # Distributed and checkpointed sweeps (tests/mpi, label mpi): mpirun -np 2 and 3 when the

@@ -247,7 +247,7 @@ int run_formation(const io::Scenario& scenario, const RunArgs& args) {
   const auto prediction = predict_formation(problem, scenario.formation, scenario.simulation);
   warn_formation_unstable(prediction);
   print_warnings(io::formation_warnings(problem, prediction, scenario.simulation));
-  const bool with_estimates = problem.law() == FormationLaw::distance_coupled;
+  const bool with_estimates = problem.has_estimates();
   const int n = problem.dimension(), m = problem.agent_count();
   const auto state_columns = problem.model.state_column_names(n);
   warn_large_output(scenario.simulation, m,
@@ -293,7 +293,7 @@ int run_formation(const io::Scenario& scenario, const RunArgs& args) {
   }
   out.commit();
   for (const auto& f : figures) draw(renderer, args.out_dir, f);
-  std::cout << "formation (" << to_string(problem.law()) << "): " << to_string(result.status) << " after "
+  std::cout << "formation (" << problem.law_name() << "): " << to_string(result.status) << " after "
             << result.steps << " steps (t = " << io::rounded_time(result.time) << "), " << m << " agents, W "
             << result.initial_W << " -> " << result.final_W << "; wrote " << args.out_dir
             << "/{trajectory.csv,metrics.csv,summary.json}\n";
@@ -306,36 +306,10 @@ int check_formation(const io::Scenario& scenario, const std::string& path) {
   const Eigen::MatrixXd start = formation_start(f, scenario.seed);
   std::cout << path << ": valid formation scenario\n"
             << "  dimension " << problem.dimension() << ", " << problem.agent_count() << " agents, law "
-            << to_string(problem.law()) << ", noise " << f.noise.name();
+            << problem.law_name() << ", noise " << f.noise.name();
   if (!f.noise.is_exact()) std::cout << " (" << f.noise.magnitude << ")";
   std::cout << "\n" << std::setprecision(6);
-  if (const auto* dc = std::get_if<DistanceCoupledFormation>(&problem.controller)) {
-    const auto& est = dc->estimator();
-    std::cout << "  pairs " << est.pair_set().describe() << " (" << est.pair_count()
-              << "), cond(A^T A) = " << est.gram_condition_number() << "\n  gain C =";
-    const Eigen::MatrixXd& C = dc->gain();
-    if (C.isApprox(C(0, 0) * Eigen::MatrixXd::Identity(C.rows(), C.cols()), 0.0)) {
-      std::cout << " " << C(0, 0) << " I";
-    } else {
-      for (Eigen::Index r = 0; r < C.rows(); ++r) {
-        std::cout << " [";
-        for (Eigen::Index c = 0; c < C.cols(); ++c) std::cout << (c ? ", " : "") << C(r, c) + 0.0;
-        std::cout << "]";
-      }
-    }
-    std::cout << "\n";
-  } else {
-    const auto& g = std::get<GradientFormation>(problem.controller);
-    std::cout << "  gain k = " << g.gain() << ", edges "
-              << (g.is_complete_graph() ? std::string("complete") : std::string("listed")) << " ("
-              << g.edges().size() << ")";
-    if (const auto rigidity = framework_rigidity(g)) {
-      std::cout << ", rigidity rank " << rigidity->rank << " of " << rigidity->rigid_rank << " needed: "
-                << (rigidity->rigid() ? "infinitesimally rigid"
-                                      : "FLEXIBLE (the edges do not fix the shape)");
-    }
-    std::cout << "\n";
-  }
+  std::cout << io::law_check_text(problem.controller);
   print_agent_model(problem.model);
   print_range_faults(f.noise);
   print_points("start", start);

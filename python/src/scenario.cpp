@@ -87,17 +87,19 @@ start_positions (m, n) X(0). Attributes of the other task are None.
           [](const Scenario& s) { return noise_dict(homing(s) ? s.homing.noise : s.formation.noise); })
       .def_property_readonly("pairs",
                              [](const Scenario& s) -> py::object {
-                               if (!homing(s) && s.formation.law != FormationLaw::distance_coupled)
-                                 return py::none();
-                               return pairs_to(homing(s) ? s.homing.pairs : s.formation.pairs);
+                               if (homing(s)) return pairs_to(s.homing.pairs);
+                               const auto* dc = std::get_if<DistanceCoupledParameters>(&s.formation.law);
+                               return dc ? pairs_to(dc->pairs) : py::none();
                              })
-      .def_property_readonly("gain",
-                             [](const Scenario& s) -> py::object {
-                               if (homing(s)) return matrix_to(s.homing.gain);
-                               if (s.formation.law == FormationLaw::gradient)
-                                 return py::float_(s.formation.gradient_gain);
-                               return matrix_to(s.formation.gain);
-                             })
+      .def_property_readonly(
+          "gain",
+          [](const Scenario& s) -> py::object {
+            if (homing(s)) return matrix_to(s.homing.gain);
+            return std::visit(
+                Overloaded{[](const DistanceCoupledParameters& p) -> py::object { return matrix_to(p.gain); },
+                           [](const GradientParameters& p) -> py::object { return py::float_(p.gain); }},
+                s.formation.law);
+          })
       // task: homing
       .def_property_readonly(
           "anchors",
@@ -125,13 +127,14 @@ start_positions (m, n) X(0). Attributes of the other task are None.
           for_task(io::Task::formation, [](const Scenario& s) { return rows_of(s.formation.formation); }))
       .def_property_readonly(
           "law", for_task(io::Task::formation,
-                          [](const Scenario& s) { return std::string(to_string(s.formation.law)); }))
+                          [](const Scenario& s) { return std::string(law_name(s.formation.law)); }))
       .def_property_readonly("edges", for_task(io::Task::formation,
                                                [](const Scenario& s) -> py::object {
-                                                 if (s.formation.law != FormationLaw::gradient)
-                                                   return py::none();
-                                                 if (s.formation.edges.empty()) return py::str("complete");
-                                                 return py::cast(s.formation.edges);
+                                                 const auto* g =
+                                                     std::get_if<GradientParameters>(&s.formation.law);
+                                                 if (!g) return py::none();
+                                                 if (g->edges.empty()) return py::str("complete");
+                                                 return py::cast(g->edges);
                                                }))
       .def_property_readonly(
           "start",

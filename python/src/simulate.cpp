@@ -131,7 +131,8 @@ double work_estimate(const Scenario& s) {
     return steps * agents * static_cast<double>(s.homing.believed_anchors.size());
   }
   const double m = s.formation.agent_count(), n = s.formation.dimension();
-  const bool quadratic = s.formation.law == FormationLaw::gradient || !s.formation.noise.is_exact();
+  const bool quadratic =
+      std::holds_alternative<GradientParameters>(s.formation.law) || !s.formation.noise.is_exact();
   return steps * m * ((quadratic ? m : n * n) + n * n);
 }
 
@@ -171,7 +172,7 @@ Result simulate_formation_arrays(std::shared_ptr<const Scenario> scenario, bool 
     o.start = formation_start(scenario->formation, scenario->seed);
     SimulationOptions options = scenario->simulation;
     options.cancel = &cancel;
-    const bool with_estimates = o.problem->law() == FormationLaw::distance_coupled;
+    const bool with_estimates = o.problem->has_estimates();
     if (record)
       o.arrays = std::make_unique<FormationArrays>(static_cast<std::size_t>(o.problem->dimension()) *
                                                        static_cast<std::size_t>(o.problem->agent_count()),

@@ -4,56 +4,9 @@
 #include <cmath>
 #include <stdexcept>
 #include <string>
-#include <type_traits>
 #include <variant>
 
 namespace dcoupling {
-namespace {
-
-// With exact distances the distance-coupled X̃(X) is quadratic in X (L(Y) Y + W q(Y) + c),
-// so U is too and a central difference is its exact derivative for any step: a step of the
-// formation's own size keeps the rounding error near eps ‖J‖ (a small step would amplify it
-// by 1/h, and split a defective eigenvalue far beyond the classifier's tolerance).
-Eigen::MatrixXd distance_coupled_jacobian(const DistanceCoupledFormation& law, const Eigen::MatrixXd& at) {
-  const Eigen::Index n = at.rows(), m = at.cols(), size = n * m;
-  const Eigen::VectorXd centroid = at.rowwise().mean();
-  const double h = std::max(1.0, (at.colwise() - centroid).cwiseAbs().maxCoeff());
-  FormationWorkspace ws(static_cast<int>(n), static_cast<int>(m));
-  Eigen::MatrixXd estimates(n, m), plus(n, m), minus(n, m), X(n, m);
-  Eigen::MatrixXd jacobian(size, size);
-  for (Eigen::Index c = 0; c < size; ++c) {
-    X = at;
-    X(c % n, c / n) += h;
-    law.estimate_exact(X, ws, estimates);
-    law.command(estimates, plus);
-    X(c % n, c / n) -= 2.0 * h;
-    law.estimate_exact(X, ws, estimates);
-    law.command(estimates, minus);
-    jacobian.col(c) = (Eigen::Map<const Eigen::VectorXd>(plus.data(), size) -
-                       Eigen::Map<const Eigen::VectorXd>(minus.data(), size)) /
-                      (2.0 * h);
-  }
-  return jacobian;
-}
-
-// u = -grad V with V = k/4 sum_E (|e|^2 - d*^2)^2; at an equilibrium (|e| = d*) the
-// Hessian is 2k R^T R, R the rigidity matrix there.
-Eigen::MatrixXd gradient_jacobian(const GradientFormation& law, const Eigen::MatrixXd& at) {
-  const Eigen::Index n = at.rows(), m = at.cols();
-  Eigen::MatrixXd jacobian = Eigen::MatrixXd::Zero(n * m, n * m);
-  for (const auto& [i, j] : law.edges()) {
-    const Eigen::VectorXd e = at.col(i) - at.col(j);
-    const Eigen::MatrixXd block = -2.0 * law.gain() * e * e.transpose();
-    jacobian.block(n * i, n * i, n, n) += block;
-    jacobian.block(n * j, n * j, n, n) += block;
-    jacobian.block(n * i, n * j, n, n) -= block;
-    jacobian.block(n * j, n * i, n, n) -= block;
-  }
-  return jacobian;
-}
-
-}  // namespace
-
 namespace {
 const Eigen::MatrixXd& law_target(const FormationLawVariant& law) {
   return std::visit([](const auto& l) -> const Eigen::MatrixXd& { return l.target(); }, law);
@@ -83,14 +36,7 @@ FormationLinearization linearize_formation(const FormationLawVariant& law, const
                                 " agents of " + std::to_string(target.rows()) + " coordinates, got " +
                                 std::to_string(at.cols()) + "x" + std::to_string(at.rows()));
   FormationLinearization out;
-  out.jacobian = std::visit(
-      [&at](const auto& l) {
-        if constexpr (std::is_same_v<std::decay_t<decltype(l)>, DistanceCoupledFormation>)
-          return distance_coupled_jacobian(l, at);
-        else
-          return gradient_jacobian(l, at);
-      },
-      law);
+  out.jacobian = std::visit([&at](const auto& l) { return l.jacobian(at); }, law);
   const int n = static_cast<int>(target.rows());
   out.rigid_modes = n * (n + 1) / 2;
   // Double integrator: each rigid motion stays one zero eigenvalue (velocity 0) when D is invertible.

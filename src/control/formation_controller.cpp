@@ -1,5 +1,6 @@
 #include "dcoupling/control/formation_controller.hpp"
 
+#include <algorithm>
 #include <stdexcept>
 #include <string>
 
@@ -98,6 +99,32 @@ void DistanceCoupledFormation::command(const Eigen::MatrixXd& estimates,
   DCOUPLING_CHECK_ARGUMENT_SHAPE(command_out, dimension(), agent_count());
   command_out.noalias() = gain_.lazyProduct(estimates);
   command_out -= gain_times_target_;
+}
+
+// With exact distances X̃(X) is quadratic in X (L(Y) Y + W q(Y) + c), so U is too and a central
+// difference is its exact derivative for any step: a step of the formation's own size keeps the
+// rounding error near eps ‖J‖ (a small step would amplify it by 1/h, and split a defective
+// eigenvalue far beyond the stability classifier's tolerance).
+Eigen::MatrixXd DistanceCoupledFormation::jacobian(const Eigen::MatrixXd& at) const {
+  const Eigen::Index n = at.rows(), m = at.cols(), size = n * m;
+  const Eigen::VectorXd centroid = at.rowwise().mean();
+  const double h = std::max(1.0, (at.colwise() - centroid).cwiseAbs().maxCoeff());
+  FormationWorkspace ws(static_cast<int>(n), static_cast<int>(m));
+  Eigen::MatrixXd estimates(n, m), plus(n, m), minus(n, m), X(n, m);
+  Eigen::MatrixXd jacobian(size, size);
+  for (Eigen::Index c = 0; c < size; ++c) {
+    X = at;
+    X(c % n, c / n) += h;
+    estimate_exact(X, ws, estimates);
+    command(estimates, plus);
+    X(c % n, c / n) -= 2.0 * h;
+    estimate_exact(X, ws, estimates);
+    command(estimates, minus);
+    jacobian.col(c) = (Eigen::Map<const Eigen::VectorXd>(plus.data(), size) -
+                       Eigen::Map<const Eigen::VectorXd>(minus.data(), size)) /
+                      (2.0 * h);
+  }
+  return jacobian;
 }
 
 }  // namespace dcoupling

@@ -104,4 +104,20 @@ void GradientFormation::command(const Eigen::MatrixXd& positions,
   }
 }
 
+// u = -grad V with V = k/4 sum_E (|e|^2 - d*^2)^2; at an equilibrium (|e| = d*) the Hessian is
+// 2k R^T R.
+Eigen::MatrixXd GradientFormation::jacobian(const Eigen::MatrixXd& at) const {
+  const Eigen::Index n = at.rows(), m = at.cols();
+  Eigen::MatrixXd jacobian = Eigen::MatrixXd::Zero(n * m, n * m);
+  for (const auto& [i, j] : edges_) {
+    const Eigen::VectorXd e = at.col(i) - at.col(j);
+    const Eigen::MatrixXd block = -2.0 * gain_ * e * e.transpose();
+    jacobian.block(n * i, n * i, n, n) += block;
+    jacobian.block(n * j, n * j, n, n) += block;
+    jacobian.block(n * i, n * j, n, n) -= block;
+    jacobian.block(n * j, n * i, n, n) -= block;
+  }
+  return jacobian;
+}
+
 }  // namespace dcoupling

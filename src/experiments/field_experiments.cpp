@@ -37,13 +37,10 @@ double matched_gradient_gain(const Eigen::MatrixXd& target) {
   return kAlpha / unit.largest_transverse_real_part;
 }
 
-FormationScenario law_scenario(const Eigen::MatrixXd& target, FormationLaw law, double gradient_gain) {
+FormationScenario law_scenario(const Eigen::MatrixXd& target, std::size_t law, double gradient_gain) {
   FormationScenario s;
   s.formation = target;
-  s.law = law;
-  s.gain = kAlpha * Eigen::MatrixXd::Identity(2, 2);
-  s.gradient_gain = gradient_gain;
-  s.pairs = PairSet::all_pairs();
+  s.law = compared_laws(gradient_gain)[law];
   s.noise = NoiseModel::exact();
   return s;
 }
@@ -195,8 +192,7 @@ ExperimentResult unicycle_formation(const ReproduceOptions& options) {
 
   std::vector<FormationProblem> problems;
   for (int law = 0; law < 2; ++law) {
-    FormationScenario s =
-        law_scenario(target, law ? FormationLaw::gradient : FormationLaw::distance_coupled, k_gradient);
+    FormationScenario s = law_scenario(target, law, k_gradient);
     s.model = robot;
     s.control.period = 0.03;
     problems.push_back(prepare_formation(s));
@@ -424,8 +420,7 @@ ExperimentResult formation_range_faults(const ReproduceOptions& options) {
   std::vector<FormationProblem> problems;  // [law * 3 + condition]
   for (int law = 0; law < 2; ++law)
     for (const NoiseModel& noise : conditions) {
-      FormationScenario s =
-          law_scenario(target, law ? FormationLaw::gradient : FormationLaw::distance_coupled, k_gradient);
+      FormationScenario s = law_scenario(target, law, k_gradient);
       s.start.perturbation = perturbation;
       s.noise = noise;
       problems.push_back(prepare_formation(s));
@@ -435,7 +430,7 @@ ExperimentResult formation_range_faults(const ReproduceOptions& options) {
   o.duration = duration;
   o.converged_below = 0.0;  // the whole duration: the tail is the measure
   o.diverged_above = 1e4;
-  FormationScenario start_scenario = law_scenario(target, FormationLaw::distance_coupled, k_gradient);
+  FormationScenario start_scenario = law_scenario(target, 0, k_gradient);
   start_scenario.start.perturbation = perturbation;
 
   struct Run {

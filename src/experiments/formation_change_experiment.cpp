@@ -54,19 +54,17 @@ class ChangeObserver : public FormationObserver {
   double dt_;
 };
 
-ChangeRun run_change(FormationLaw law, const SimulationOptions& options, std::uint64_t seed) {
+ChangeRun run_change(const FormationLawParameters& law, const SimulationOptions& options,
+                     std::uint64_t seed) {
   FormationScenario s;
   s.schedule = {{0.0, change_first_shape()}, {kChangeSwitchTime, change_second_shape()}};
   s.formation = change_second_shape();
   s.law = law;
-  s.gain = kAlpha * Eigen::MatrixXd::Identity(2, 2);
-  s.gradient_gain = 0.05;
-  s.pairs = PairSet::all_pairs();
   s.start.perturbation = 3.0;
   s.noise = NoiseModel::exact();
   const FormationProblem problem = prepare_formation(s);
   ChangeRun run;
-  io::FormationCsvRecorder csv(2, law == FormationLaw::distance_coupled);
+  io::FormationCsvRecorder csv(2, problem.has_estimates());
   ChangeObserver observer(run, csv, options.dt);
   // The same X(0) for both laws: formation_start depends on the seed alone.
   run.result = simulate_formation(problem, formation_start(s, seed), options, seed, &observer);
@@ -100,8 +98,9 @@ ExperimentResult formation_change(const ReproduceOptions& options) {
   o.converged_below = 1e-6;
   o.diverged_above = 1e6;
   const std::uint64_t seed = derive_seed(options.seed, {9});
-  const ChangeRun dc = run_change(FormationLaw::distance_coupled, o, seed);
-  const ChangeRun gradient = run_change(FormationLaw::gradient, o, seed);
+  const auto laws = compared_laws(0.05);
+  const ChangeRun dc = run_change(laws[0], o, seed);
+  const ChangeRun gradient = run_change(laws[1], o, seed);
 
   io::StagedOutput out(dir);
   out.write("trajectory_distance_coupled.csv", dc.trajectory);

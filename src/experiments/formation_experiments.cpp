@@ -37,13 +37,11 @@ Eigen::MatrixXd square() {
   return x;
 }
 
-FormationScenario formation_scenario(const Eigen::MatrixXd& target, FormationLaw law, double perturbation) {
+// law: 0 distance-coupled, 1 gradient (compared_laws, k = 0.05).
+FormationScenario formation_scenario(const Eigen::MatrixXd& target, std::size_t law, double perturbation) {
   FormationScenario s;
   s.formation = target;
-  s.law = law;
-  s.gain = kAlpha * Eigen::MatrixXd::Identity(2, 2);
-  s.gradient_gain = 0.05;
-  s.pairs = PairSet::all_pairs();
+  s.law = compared_laws(0.05)[law];
   s.start.perturbation = perturbation;
   s.noise = NoiseModel::exact();
   return s;
@@ -76,7 +74,7 @@ ExperimentResult formation_large_perturbation(const ReproduceOptions& options) {
        "fraction that converge: " + std::to_string(trials) +
            " seeded starts of the same size (beyond the paper)"});
   const std::filesystem::path dir = options.out_dir / r.id;
-  const FormationScenario s = formation_scenario(pentagon(), FormationLaw::distance_coupled, 25.0);
+  const FormationScenario s = formation_scenario(pentagon(), 0, 25.0);
   const FormationProblem problem = prepare_formation(s);
   const SimulationOptions o = formation_options(20.0);
   // The shown run: the first seed whose start converges (the paper shows one such run).
@@ -140,7 +138,7 @@ ExperimentResult formation_translated_groups(const ReproduceOptions& options) {
       {"X_eq: the pentagon of experiment 4 (chosen here); X1(0) = X_eq + U[-10, 10] (paper)",
        "r = (60, -45) (chosen here); exact distances; duration 10 (chosen here)"});
   const std::filesystem::path dir = options.out_dir / r.id;
-  const FormationScenario s = formation_scenario(pentagon(), FormationLaw::distance_coupled, 10.0);
+  const FormationScenario s = formation_scenario(pentagon(), 0, 10.0);
   const FormationProblem problem = prepare_formation(s);
   SimulationOptions o = formation_options(10.0);
   o.converged_below = 0.0;  // the same number of steps for both groups
@@ -217,12 +215,11 @@ std::vector<ReproduceSweep> reproduce_sweeps(const ReproduceOptions& options) {
   spec.seed = derive_seed(options.seed, {6});
   const SimulationOptions o = formation_options(30.0);
   std::vector<ReproduceSweep> sweeps;
-  for (const FormationLaw law : {FormationLaw::distance_coupled, FormationLaw::gradient}) {
+  for (std::size_t law = 0; law < 2; ++law) {
     const auto s = std::make_shared<const FormationScenario>(formation_scenario(square(), law, 0.1));
     const auto problem = std::make_shared<const FormationProblem>(prepare_formation(*s));
     ReproduceSweep sweep;
-    sweep.name = std::string("6-region-of-attraction/") +
-                 (law == FormationLaw::gradient ? "gradient" : "distance-coupled");
+    sweep.name = "6-region-of-attraction/" + std::string(law_name(s->law));
     sweep.spec = spec;
     sweep.grid = sweep_grid(
         spec, [&](const SweepPoint& p) { return formation_sweep_prediction(*problem, *s, p, true); });

@@ -372,11 +372,12 @@ ControllerExport controller_export(const Scenario& scenario, const YamlValue* ro
     e.model = scenario.homing.model;
   } else {
     const FormationScenario& f = scenario.formation;
-    if (f.law != FormationLaw::distance_coupled) {
+    if (!std::holds_alternative<DistanceCoupledParameters>(f.law)) {
       const std::string expected =
           "law: distance-coupled (the gradient law has no position estimate to export)";
       if (root) root->at("controller").at("law").fail(expected);
-      throw std::invalid_argument("controller.law: expected " + expected + ", got gradient");
+      throw std::invalid_argument("controller.law: expected " + expected + ", got " +
+                                  std::string(law_name(f.law)));
     }
     problem = prepare_formation(f);
     const auto& law = std::get<DistanceCoupledFormation>(problem->controller);

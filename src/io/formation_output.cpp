@@ -5,19 +5,9 @@
 #include "dcoupling/geometry/distance_error.hpp"
 #include "dcoupling/io/homing_output.hpp"
 #include "dcoupling/io/number_format.hpp"
+#include "formation_law_keys.hpp"
 
 namespace dcoupling::io {
-namespace {
-
-// Adding +0.0 writes the -0 entries of alpha I as 0.
-nlohmann::json matrix_rows(const Eigen::MatrixXd& m) {
-  nlohmann::json rows = nlohmann::json::array();
-  for (Eigen::Index r = 0; r < m.rows(); ++r)
-    rows.push_back(to_json((m.row(r).array() + 0.0).matrix().transpose()));
-  return rows;
-}
-
-}  // namespace
 
 FormationCsvRecorder::FormationCsvRecorder(int dimension, bool with_estimates,
                                            const std::vector<std::string>& state_columns)
@@ -106,24 +96,8 @@ void FormationCsvStream::flush() {
 }
 
 nlohmann::json formation_controller_json(const FormationProblem& problem) {
-  nlohmann::json out{{"law", std::string(to_string(problem.law()))}};
-  if (const auto* dc = std::get_if<DistanceCoupledFormation>(&problem.controller)) {
-    out["gain"] = matrix_rows(dc->gain());
-    out["pairs"] = dc->estimator().pair_set().describe();
-    out["pair_count"] = dc->estimator().pair_count();
-    out["condition_number"] = dc->estimator().gram_condition_number();
-  } else {
-    const auto& gradient = std::get<GradientFormation>(problem.controller);
-    out["gain"] = gradient.gain();
-    out["edges"] = gradient.is_complete_graph() ? nlohmann::json("complete") : nlohmann::json::array();
-    if (!gradient.is_complete_graph())
-      for (const auto& [i, j] : gradient.edges()) out["edges"].push_back({i, j});
-    out["edge_count"] = gradient.edges().size();
-    if (const auto rigidity = framework_rigidity(gradient)) {
-      out["rigidity_rank"] = rigidity->rank;
-      out["rigid_rank"] = rigidity->rigid_rank;
-    }
-  }
+  nlohmann::json out{{"law", std::string(problem.law_name())}};
+  write_law_summary(problem.controller, out);
   return out;
 }
 
@@ -180,7 +154,7 @@ nlohmann::json formation_summary(const Scenario& scenario, const FormationProble
   const FormationScenario& f = scenario.formation;
   nlohmann::json out{{"task", "formation"},
                      {"scenario", scenario.source},
-                     {"law", std::string(to_string(problem.law()))},
+                     {"law", std::string(problem.law_name())},
                      {"status", std::string(to_string(result.status))},
                      {"steps", result.steps},
                      {"time", rounded_time(result.time)},

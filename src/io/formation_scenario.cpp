@@ -4,37 +4,15 @@
 
 #include "dcoupling/io/number_format.hpp"
 #include "dcoupling/io/scenario.hpp"
+#include "formation_law_keys.hpp"
 #include "scenario_fields.hpp"
 
 namespace dcoupling::io {
 namespace {
 
-// The gradient law stores its graph (the complete graph has m(m-1)/2 edges): beyond this its
-// set-up alone is slow. The distance-coupled model is O(m n) (its all-pairs set is generated on
-// demand), but its set-up checks every pair of agents for repeats once: O(m^2) time.
-constexpr std::int64_t kMaxGradientAgents = 2'000;
+// The distance-coupled model is O(m n) (its all-pairs set is generated on demand), but its set-up
+// checks every pair of agents for repeats once: O(m^2) time. (Each law's own limits: formation_law_keys.cpp.)
 constexpr std::int64_t kMaxDistanceCoupledAgents = 10'000;
-
-std::vector<std::pair<int, int>> parse_edges(const YamlValue& value, int m) {
-  if (value.is_scalar()) {
-    value.as_choice({"complete"});
-    return {};
-  }
-  std::vector<std::pair<int, int>> edges;
-  for (const auto& item : value.items()) {
-    if (!item.is_sequence() || item.node().size() != 2) item.fail("an edge [i, j] of agent indices");
-    const auto ij = item.items();
-    for (const auto& end : ij) {
-      const std::int64_t k = end.as_integer();
-      if (k < 0 || k >= m)
-        throw InputError(end.location(), end.key_path(),
-                         "an agent index in [0, " + std::to_string(m - 1) + "]", std::to_string(k));
-    }
-    edges.emplace_back(static_cast<int>(ij[0].as_integer()), static_cast<int>(ij[1].as_integer()));
-  }
-  if (edges.empty()) value.fail("'complete' or a non-empty list of edges [i, j]");
-  return edges;
-}
 
 // start.heading: one number for every agent or a list of m (degrees).
 Eigen::VectorXd parse_start_headings(const YamlValue& start, int m, const AgentModel& model) {
@@ -134,31 +112,7 @@ FormationScenario parse_formation(const YamlValue& root) {
 
   const YamlValue controller = root.at("controller");
   controller.expect_keys({"law", "gain", "pairs", "edges"});
-  if (const auto law = controller.find("law"))
-    s.law = law->as_choice({"distance-coupled", "gradient"}) == "gradient" ? FormationLaw::gradient
-                                                                           : FormationLaw::distance_coupled;
-  if (s.law == FormationLaw::gradient && m > kMaxGradientAgents)
-    formation.fail("at most " + std::to_string(kMaxGradientAgents) + " agents for law: gradient");
-  const YamlValue gain = controller.at("gain");
-  if (s.law == FormationLaw::distance_coupled) {
-    if (const auto edges = controller.find("edges"))
-      edges->fail_message("'edges' belongs to law: gradient; the distance-coupled law takes 'pairs'");
-    s.gain = parse_gain(gain, n);
-    s.pairs = PairSet::all_pairs();
-    if (const auto pairs = controller.find("pairs")) s.pairs = parse_pairs(*pairs, m, "agent");
-  } else {
-    if (const auto pairs = controller.find("pairs"))
-      pairs->fail_message("'pairs' belongs to law: distance-coupled; the gradient law takes 'edges'");
-    if (!gain.is_scalar()) gain.fail("a number k > 0 (the gradient law takes a scalar gain)");
-    s.gradient_gain = gain.as_number();
-    if (!(s.gradient_gain > 0.0))
-      throw InputError(
-          gain.location(), gain.key_path(),
-          "k > 0 for law: gradient (u_i = -k sum (|x_i - x_j|^2 - d*_ij^2)(x_i - x_j); unlike the "
-          "distance-coupled alpha, a negative k climbs away from the formation)",
-          format_number(s.gradient_gain));
-    if (const auto edges = controller.find("edges")) s.edges = parse_edges(*edges, m);
-  }
+  s.law = parse_law_keys(controller, formation, n, m);
 
   if (const auto model = root.find("agent_model")) s.model = parse_agent_model(*model, n);
   s.start = parse_start(root.at("start"), n, m, s.model);

@@ -20,7 +20,7 @@ ScenarioSweep make_scenario_sweep(const Scenario& scenario, bool sweep_rotation,
     const auto problem = std::make_shared<const FormationProblem>(prepare_formation(scenario.formation));
     const FormationScenario formation = scenario.formation;
     const SimulationOptions options = scenario.simulation;
-    return {std::string("formation (") + std::string(to_string(formation.law)) + ") " + scenario.source,
+    return {std::string("formation (") + std::string(law_name(formation.law)) + ") " + scenario.source,
             [problem, formation, options, sweep_rotation, sweep_perturbation](const SweepPoint& p,
                                                                               std::uint64_t seed) {
               return formation_trial(*problem, formation, options, p, sweep_rotation, sweep_perturbation,

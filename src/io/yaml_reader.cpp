@@ -117,6 +117,10 @@ std::string YamlValue::as_string() const {
 }
 
 std::string YamlValue::as_choice(std::initializer_list<std::string_view> choices) const {
+  return as_choice(std::vector<std::string_view>(choices));
+}
+
+std::string YamlValue::as_choice(const std::vector<std::string_view>& choices) const {
   std::string expected = "one of";
   for (auto c : choices) expected += std::string(expected.size() > 6 ? ", " : " ") + std::string(c);
   if (!node_.IsScalar()) fail(expected);

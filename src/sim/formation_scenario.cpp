@@ -61,11 +61,7 @@ FormationProblem prepare_formation(const FormationScenario& s) {
   if (s.start.headings.size() != 0 && s.start.headings.size() != s.agent_count())
     throw InvalidInput("start.heading", std::to_string(s.agent_count()) + " headings",
                        std::to_string(s.start.headings.size()));
-  using Law = std::variant<DistanceCoupledFormation, GradientFormation>;
-  auto law_for = [&](const Eigen::MatrixXd& shape) -> Law {
-    if (s.law == FormationLaw::distance_coupled) return DistanceCoupledFormation(shape, s.gain, s.pairs);
-    return GradientFormation(shape, s.gradient_gain, s.edges);
-  };
+  auto law_for = [&](const Eigen::MatrixXd& shape) { return build_law(s.law, shape); };
   // formation_schedule: each shape's policy matrices built once, here; the last is `controller`.
   std::vector<FormationPhase> phases;
   for (std::size_t i = 0; i < s.schedule.size(); ++i) {
@@ -82,7 +78,7 @@ FormationProblem prepare_formation(const FormationScenario& s) {
                          std::string("a valid shape (") + e.what() + ")");
     }
   }
-  Law controller = phases.empty() ? law_for(s.formation) : phases.back().controller;
+  FormationLawVariant controller = phases.empty() ? law_for(s.formation) : phases.back().controller;
   return {std::move(controller), s.noise, true, s.model, s.start.headings, s.control, std::move(phases)};
 }
 

@@ -289,10 +289,6 @@ FormationResult run(Law law, const FormationProblem& problem, const Eigen::Matri
 
 }  // namespace
 
-std::string_view to_string(FormationLaw law) {
-  return law == FormationLaw::distance_coupled ? "distance-coupled" : "gradient";
-}
-
 const Eigen::MatrixXd& FormationProblem::target() const {
   return std::visit([](const auto& law) -> const Eigen::MatrixXd& { return law.target(); }, controller);
 }

@@ -14,6 +14,7 @@
 #include "dcoupling/geometry/kabsch.hpp"
 #include "dcoupling/sim/formation_scenario.hpp"
 #include "dcoupling/sim/formation_simulation.hpp"
+#include "formation_law_fixtures.hpp"
 
 #include "allocation_counter.hpp"
 
@@ -112,14 +113,12 @@ TEST(FormationNoAllocation, CommandsAndKabschOnPreallocatedBuffers) {
 TEST(FormationNoAllocation, SimulatorStepLoop) {
   SKIP_WITHOUT_COUNTER();
   for (int n : {2, 3}) {
-    for (FormationLaw law : {FormationLaw::distance_coupled, FormationLaw::gradient}) {
+    for (const std::string_view law : dcoupling::testing::kBothLaws) {
       for (bool noisy : {false, true}) {
         for (Integrator integrator : {Integrator::euler, Integrator::rk4}) {
           FormationScenario s;
           s.formation = ring(n, 16);
-          s.law = law;
-          s.gain = -5.0 * Eigen::MatrixXd::Identity(n, n);
-          s.gradient_gain = 0.001;
+          s.law = dcoupling::testing::law_named(law, -5.0 * Eigen::MatrixXd::Identity(n, n), 0.001);
           s.start.perturbation = 1.0;
           if (noisy) s.noise = NoiseModel::uniform(0.1);
           SimulationOptions o;
@@ -134,7 +133,7 @@ TEST(FormationNoAllocation, SimulatorStepLoop) {
           // the final state, recorded after the loop.
           for (std::size_t i = 1; i + 1 < probe.counts.size(); ++i)
             ASSERT_EQ(probe.counts[i] - probe.counts[i - 1], 0)
-                << "step " << i << " n=" << n << " " << to_string(law) << (noisy ? " noisy " : " exact ")
+                << "step " << i << " n=" << n << " " << law << (noisy ? " noisy " : " exact ")
                 << to_string(integrator);
         }
       }
@@ -147,13 +146,11 @@ TEST(FormationNoAllocation, SimulatorStepLoop) {
 // (Homing runs: tests/alloc/test_no_allocation.cpp.)
 namespace {
 
-long formation_run_allocations(FormationLaw law, NoiseModel noise, bool fast_path, Integrator integrator,
+long formation_run_allocations(std::string_view law, NoiseModel noise, bool fast_path, Integrator integrator,
                                double duration, int agents = 12) {
   FormationScenario s;
   s.formation = ring(2, agents);
-  s.law = law;
-  s.gain = -2.0 * Eigen::MatrixXd::Identity(2, 2);
-  s.gradient_gain = 0.001;
+  s.law = dcoupling::testing::law_named(law, -2.0 * Eigen::MatrixXd::Identity(2, 2), 0.001);
   s.start.perturbation = 0.5;
   s.noise = noise;
   FormationProblem problem = prepare_formation(s);
@@ -179,11 +176,11 @@ TEST(FormationNoAllocation, WholeRunsAllocateNothingPerStep) {
     for (NoiseModel noise : {NoiseModel::exact(), NoiseModel::uniform(0.1), NoiseModel::gaussian(0.05)}) {
       // (c) fast path, (b) measured path (forced even with exact distances), gradient.
       for (bool fast : {true, false})
-        EXPECT_EQ(formation_run_allocations(FormationLaw::distance_coupled, noise, fast, integrator, 1.0),
-                  formation_run_allocations(FormationLaw::distance_coupled, noise, fast, integrator, 0.5))
+        EXPECT_EQ(formation_run_allocations(DistanceCoupledFormation::name, noise, fast, integrator, 1.0),
+                  formation_run_allocations(DistanceCoupledFormation::name, noise, fast, integrator, 0.5))
             << noise.name() << (fast ? " fast" : " measured") << " " << to_string(integrator);
-      EXPECT_EQ(formation_run_allocations(FormationLaw::gradient, noise, true, integrator, 1.0),
-                formation_run_allocations(FormationLaw::gradient, noise, true, integrator, 0.5))
+      EXPECT_EQ(formation_run_allocations(GradientFormation::name, noise, true, integrator, 1.0),
+                formation_run_allocations(GradientFormation::name, noise, true, integrator, 0.5))
           << "gradient " << noise.name() << " " << to_string(integrator);
     }
   }
@@ -201,18 +198,18 @@ TEST(FormationNoAllocation, RangeFaultsAllocateNothingPerStep) {
   for (Integrator integrator : {Integrator::euler, Integrator::rk4})
     for (int agents : {12, 6}) {
       EXPECT_EQ(
-          formation_run_allocations(FormationLaw::distance_coupled, noise, true, integrator, 1.0, agents),
-          formation_run_allocations(FormationLaw::distance_coupled, noise, true, integrator, 0.5, agents))
+          formation_run_allocations(DistanceCoupledFormation::name, noise, true, integrator, 1.0, agents),
+          formation_run_allocations(DistanceCoupledFormation::name, noise, true, integrator, 0.5, agents))
           << agents << " agents " << to_string(integrator);
-      EXPECT_EQ(formation_run_allocations(FormationLaw::gradient, noise, true, integrator, 1.0, agents),
-                formation_run_allocations(FormationLaw::gradient, noise, true, integrator, 0.5, agents))
+      EXPECT_EQ(formation_run_allocations(GradientFormation::name, noise, true, integrator, 1.0, agents),
+                formation_run_allocations(GradientFormation::name, noise, true, integrator, 0.5, agents))
           << "gradient, " << agents << " agents " << to_string(integrator);
     }
 }
 
 TEST(FormationNoAllocation, RunsDoAllocateAtSetUp) {
   SKIP_WITHOUT_COUNTER();  // the N-vs-2N comparisons above are not vacuous
-  EXPECT_GT(formation_run_allocations(FormationLaw::distance_coupled, NoiseModel::uniform(0.1), false,
+  EXPECT_GT(formation_run_allocations(DistanceCoupledFormation::name, NoiseModel::uniform(0.1), false,
                                       Integrator::euler, 0.1),
             0);
 }
@@ -231,14 +228,12 @@ TEST(FormationNoAllocation, SimulatorStepLoopEveryAgentModel) {
   models[2].max_speed = 1.0;
   models[2].max_turn_rate = 2.0;
   for (const AgentModel& model : models) {
-    for (FormationLaw law : {FormationLaw::distance_coupled, FormationLaw::gradient}) {
+    for (const std::string_view law : dcoupling::testing::kBothLaws) {
       for (bool noisy : {false, true}) {
         for (Integrator integrator : {Integrator::euler, Integrator::rk4}) {
           FormationScenario s;
           s.formation = ring(2, 16);
-          s.law = law;
-          s.gain = -5.0 * Eigen::MatrixXd::Identity(2, 2);
-          s.gradient_gain = 0.001;
+          s.law = dcoupling::testing::law_named(law, -5.0 * Eigen::MatrixXd::Identity(2, 2), 0.001);
           s.start.perturbation = 1.0;
           s.model = model;
           s.start.headings = Eigen::VectorXd::LinSpaced(16, -3.0, 3.0);
@@ -252,7 +247,7 @@ TEST(FormationNoAllocation, SimulatorStepLoopEveryAgentModel) {
           ASSERT_EQ(probe.counts.size(), 51u);
           for (std::size_t i = 1; i + 1 < probe.counts.size(); ++i)
             ASSERT_EQ(probe.counts[i] - probe.counts[i - 1], 0)
-                << "step " << i << " " << to_string(model.dynamics) << " " << to_string(law)
+                << "step " << i << " " << to_string(model.dynamics) << " " << law
                 << (noisy ? " noisy " : " exact ") << to_string(integrator);
         }
       }
@@ -269,13 +264,11 @@ TEST(FormationNoAllocation, SampledStepLoopEveryAgentModelBothLaws) {
   models[2].dynamics = AgentDynamics::unicycle;
   models[2].offset = 0.2;
   for (const AgentModel& model : models)
-    for (FormationLaw law : {FormationLaw::distance_coupled, FormationLaw::gradient})
+    for (const std::string_view law : dcoupling::testing::kBothLaws)
       for (bool noisy : {false, true}) {
         FormationScenario s;
         s.formation = ring(2, 16);
-        s.law = law;
-        s.gain = -5.0 * Eigen::MatrixXd::Identity(2, 2);
-        s.gradient_gain = 0.001;
+        s.law = dcoupling::testing::law_named(law, -5.0 * Eigen::MatrixXd::Identity(2, 2), 0.001);
         s.start.perturbation = 1.0;
         s.model = model;
         s.control = {0.03, 2};
@@ -289,8 +282,7 @@ TEST(FormationNoAllocation, SampledStepLoopEveryAgentModelBothLaws) {
         ASSERT_EQ(probe.counts.size(), 51u);
         for (std::size_t i = 1; i + 1 < probe.counts.size(); ++i)
           ASSERT_EQ(probe.counts[i] - probe.counts[i - 1], 0)
-              << "step " << i << " " << to_string(model.dynamics) << " " << to_string(law)
-              << (noisy ? " noisy" : "");
+              << "step " << i << " " << to_string(model.dynamics) << " " << law << (noisy ? " noisy" : "");
       }
 }
 
@@ -300,7 +292,7 @@ TEST(FormationNoAllocation, ScheduleSwitchAllocatesNothing) {
   SKIP_WITHOUT_COUNTER();
   NoiseModel dropouts = NoiseModel::uniform(0.05);
   dropouts.dropout = 0.2;
-  for (FormationLaw law : {FormationLaw::distance_coupled, FormationLaw::gradient})
+  for (const std::string_view law : dcoupling::testing::kBothLaws)
     for (const NoiseModel& noise : {NoiseModel::exact(), NoiseModel::uniform(0.1), dropouts})
       for (Integrator integrator : {Integrator::euler, Integrator::rk4}) {
         FormationScenario s;
@@ -308,9 +300,7 @@ TEST(FormationNoAllocation, ScheduleSwitchAllocatesNothing) {
         second.row(0) *= 1.5;
         s.schedule = {{0.0, ring(2, 6)}, {0.2, second}};
         s.formation = second;
-        s.law = law;
-        s.gain = -5.0 * Eigen::MatrixXd::Identity(2, 2);
-        s.gradient_gain = 0.001;
+        s.law = dcoupling::testing::law_named(law, -5.0 * Eigen::MatrixXd::Identity(2, 2), 0.001);
         s.start.perturbation = 1.0;
         s.noise = noise;
         SimulationOptions o;
@@ -325,6 +315,6 @@ TEST(FormationNoAllocation, ScheduleSwitchAllocatesNothing) {
         ASSERT_EQ(probe.counts.size(), 51u);
         for (std::size_t i = 1; i + 1 < probe.counts.size(); ++i)
           ASSERT_EQ(probe.counts[i] - probe.counts[i - 1], 0)
-              << "step " << i << " " << to_string(law) << " " << noise.name() << " " << to_string(integrator);
+              << "step " << i << " " << law << " " << noise.name() << " " << to_string(integrator);
       }
 }

@@ -19,6 +19,7 @@
 #include "dcoupling/sim/formation_scenario.hpp"
 #include "dcoupling/sim/homing_scenario.hpp"
 #include "eigen_testing.hpp"
+#include "formation_law_fixtures.hpp"
 #include "oracles/literal_formation_controller.hpp"
 
 using namespace dcoupling;
@@ -212,14 +213,11 @@ class GroupRecorder : public FormationObserver {
   Eigen::MatrixXd pending;
 };
 
-FormationScenario square(FormationLaw law) {
+FormationScenario square(std::string_view law) {
   FormationScenario s;
   s.formation.resize(2, 4);
   s.formation << 0, 10, 10, 0, 0, 0, 10, 10;
-  s.law = law;
-  s.gain = -2.0 * Eigen::MatrixXd::Identity(2, 2);
-  s.gradient_gain = 0.01;
-  s.pairs = PairSet::all_pairs();
+  s.law = dcoupling::testing::law_named(law, -2.0 * Eigen::MatrixXd::Identity(2, 2), 0.01);
   s.start.perturbation = 2.0;
   return s;
 }
@@ -227,7 +225,7 @@ FormationScenario square(FormationLaw law) {
 }  // namespace
 
 TEST(AgentModel, DoubleIntegratorFormationFollowsTheLiteralRecursion) {
-  FormationScenario s = square(FormationLaw::distance_coupled);
+  FormationScenario s = square(DistanceCoupledFormation::name);
   s.model.dynamics = AgentDynamics::double_integrator;
   s.model.damping = 2.5 * Eigen::MatrixXd::Identity(2, 2);
   const FormationProblem problem = prepare_formation(s);
@@ -251,7 +249,7 @@ TEST(AgentModel, DoubleIntegratorFormationFollowsTheLiteralRecursion) {
 }
 
 TEST(AgentModel, UnicycleGradientFormationFollowsTheLiteralRecursion) {
-  FormationScenario s = square(FormationLaw::gradient);
+  FormationScenario s = square(GradientFormation::name);
   s.model.dynamics = AgentDynamics::unicycle;
   s.model.offset = 0.25;
   s.start.headings = (Eigen::VectorXd(4) << 0.0, 1.0, -2.0, 3.0).finished();
@@ -427,7 +425,7 @@ TEST(AgentModel, DoubleIntegratorHomingPredictionMatchesTheClosedFormAndTheSimul
 // 2 alpha (n(n+1)/2), alpha (n(m - n - 1)) and 0 (rigid motions); the double integrator's
 // are the roots of lambda^2 + d lambda - mu for each, with the rigid zeros kept (set aside).
 TEST(AgentModel, DoubleIntegratorFormationPredictionLiftsEveryMode) {
-  FormationScenario s = square(FormationLaw::distance_coupled);
+  FormationScenario s = square(DistanceCoupledFormation::name);
   s.model.dynamics = AgentDynamics::double_integrator;
   const double alpha = -2.0, d = 1.5;
   s.model.damping = d * Eigen::MatrixXd::Identity(2, 2);

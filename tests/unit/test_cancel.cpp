@@ -15,7 +15,7 @@ namespace {
 FormationScenario square_formation() {
   FormationScenario s;
   s.formation = (Eigen::MatrixXd(2, 4) << 0, 10, 10, 0, 0, 0, 10, 10).finished();
-  s.gain = -Eigen::MatrixXd::Identity(2, 2);
+  s.law = DistanceCoupledParameters{-Eigen::MatrixXd::Identity(2, 2)};
   s.start.perturbation = 2.0;
   return s;
 }

@@ -117,7 +117,7 @@ TEST(HomingContract, RecordedEstimateUnderRk4IsTheFirstStage) {
 TEST(FormationContract, RecordedEstimateUnderRk4IsTheFirstStage) {
   FormationScenario s;
   s.formation = (Eigen::MatrixXd(2, 5) << 0, 30, 40, 15, -10, 0, 0, 25, 40, 25).finished();
-  s.gain = -5 * Eigen::MatrixXd::Identity(2, 2);
+  s.law = DistanceCoupledParameters{-5 * Eigen::MatrixXd::Identity(2, 2)};
   s.start.perturbation = 5.0;
   const FormationProblem problem = prepare_formation(s);
   const auto& law = std::get<DistanceCoupledFormation>(problem.controller);

@@ -41,9 +41,11 @@ TEST(FormationScenarioFile, ReadsEveryKey) {
   EXPECT_EQ(f.agent_count(), 4);
   EXPECT_EQ(f.dimension(), 2);
   EXPECT_EQ(f.formation.col(2), Eigen::Vector2d(10, 10));
-  EXPECT_EQ(f.law, FormationLaw::distance_coupled);
-  EXPECT_EQ(f.gain, (Eigen::MatrixXd(2, 2) << -5, 1, 0, -4).finished());
-  EXPECT_EQ(f.pairs.kind, PairSet::Kind::reference);
+  ASSERT_TRUE(std::holds_alternative<DistanceCoupledParameters>(f.law));
+  EXPECT_EQ(law_name(f.law), "distance-coupled");
+  EXPECT_EQ(std::get<DistanceCoupledParameters>(f.law).gain,
+            (Eigen::MatrixXd(2, 2) << -5, 1, 0, -4).finished());
+  EXPECT_EQ(std::get<DistanceCoupledParameters>(f.law).pairs.kind, PairSet::Kind::reference);
   EXPECT_DOUBLE_EQ(f.start.perturbation, 2.5);
   EXPECT_EIGEN_NEAR(f.start.rotation, Eigen::MatrixXd(rotation_2d(30)), 1e-15);
   EXPECT_EQ(f.start.translation, Eigen::Vector2d(1, 2));
@@ -60,9 +62,10 @@ TEST(FormationScenarioFile, GradientLawWithEdgesAnd3DRotation) {
       "start: {perturbation: 1, rotation: {axis: [0, 0, 1], angle: 90}}\n"
       "controller: {law: gradient, gain: 0.02, edges: [[0, 1], [0, 2], [0, 3], [1, 2], [1, 3], [2, 3]]}\n");
   const FormationScenario& f = s.formation;
-  EXPECT_EQ(f.law, FormationLaw::gradient);
-  EXPECT_DOUBLE_EQ(f.gradient_gain, 0.02);
-  EXPECT_EQ(f.edges.size(), 6u);
+  ASSERT_TRUE(std::holds_alternative<GradientParameters>(f.law));
+  EXPECT_EQ(law_name(f.law), "gradient");
+  EXPECT_DOUBLE_EQ(std::get<GradientParameters>(f.law).gain, 0.02);
+  EXPECT_EQ(std::get<GradientParameters>(f.law).edges.size(), 6u);
   EXPECT_EIGEN_NEAR(f.start.rotation, Eigen::MatrixXd(rotation_3d(Eigen::Vector3d(0, 0, 1), 90)), 1e-15);
   const FormationProblem problem = prepare_formation(f);
   EXPECT_TRUE(std::get<GradientFormation>(problem.controller).is_complete_graph());
@@ -72,7 +75,7 @@ TEST(FormationScenarioFile, BothLawsGetTheSameStartFromTheSameFile) {
   const std::string rest = "start: {perturbation: 3}\nseed: 4\n";
   const Scenario dc = parse(kHead + rest + "controller: {gain: -5}\n");
   const Scenario gr = parse(kHead + rest + "controller: {law: gradient, gain: 0.01}\n");
-  EXPECT_EQ(dc.formation.law, FormationLaw::distance_coupled);  // the default law
+  EXPECT_TRUE(std::holds_alternative<DistanceCoupledParameters>(dc.formation.law));  // the default law
   EXPECT_EQ(formation_start(dc.formation, dc.seed), formation_start(gr.formation, gr.seed));
 }
 

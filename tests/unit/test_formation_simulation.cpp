@@ -11,6 +11,7 @@
 #include "dcoupling/sim/formation_scenario.hpp"
 #include "dcoupling/sim/formation_simulation.hpp"
 #include "eigen_testing.hpp"
+#include "formation_law_fixtures.hpp"
 
 using namespace dcoupling;
 using dcoupling::testing::random_matrix;
@@ -39,12 +40,10 @@ Eigen::MatrixXd tetrahedron_plus() {
   return (Eigen::MatrixXd(3, 5) << 0, 10, 0, 0, 5, 0, 0, 10, 0, 5, 0, 0, 0, 10, 5).finished();
 }
 
-FormationScenario scenario(const Eigen::MatrixXd& Xeq, FormationLaw law, double eps) {
+FormationScenario scenario(const Eigen::MatrixXd& Xeq, std::string_view law, double eps) {
   FormationScenario s;
   s.formation = Xeq;
-  s.law = law;
-  s.gain = -5.0 * Eigen::MatrixXd::Identity(Xeq.rows(), Xeq.rows());
-  s.gradient_gain = 0.01;
+  s.law = dcoupling::testing::law_named(law, -5.0 * Eigen::MatrixXd::Identity(Xeq.rows(), Xeq.rows()), 0.01);
   s.start.perturbation = eps;
   return s;
 }
@@ -70,7 +69,7 @@ double max_pair_distance_error(const Eigen::MatrixXd& X, const Eigen::MatrixXd& 
 
 TEST(FormationSimulation, TranslatedCopiesFollowTrajectoriesOffsetByExactlyR) {
   for (const Eigen::MatrixXd& Xeq : {square(), tetrahedron_plus()}) {
-    for (FormationLaw law : {FormationLaw::distance_coupled, FormationLaw::gradient}) {
+    for (const std::string_view law : dcoupling::testing::kBothLaws) {
       for (Integrator integrator : {Integrator::euler, Integrator::rk4}) {
         const FormationScenario s = scenario(Xeq, law, 5.0);
         const FormationProblem problem = prepare_formation(s);
@@ -88,7 +87,7 @@ TEST(FormationSimulation, TranslatedCopiesFollowTrajectoriesOffsetByExactlyR) {
         for (std::size_t i = 0; i < a.samples.size(); ++i) {
           ASSERT_EIGEN_NEAR(Eigen::MatrixXd(b.samples[i].positions.colwise() - r), a.samples[i].positions,
                             1e-9)
-              << to_string(law) << " " << to_string(integrator) << " sample " << i;
+              << law << " " << to_string(integrator) << " sample " << i;
           // The anchor-frame estimates are the same for both groups (Proposition 4).
           ASSERT_EIGEN_NEAR(b.samples[i].estimates, a.samples[i].estimates, 1e-9);
           ASSERT_NEAR(b.samples[i].W, a.samples[i].W, 1e-9);
@@ -104,7 +103,7 @@ TEST(FormationSimulation, TranslatedCopiesFollowTrajectoriesOffsetByExactlyR) {
 TEST(FormationSimulation, DistanceCoupledConvergesFromSmallPerturbations) {
   for (const Eigen::MatrixXd& Xeq : {square(), tetrahedron_plus()}) {
     for (std::uint64_t seed = 1; seed <= 10; ++seed) {
-      const FormationScenario s = scenario(Xeq, FormationLaw::distance_coupled, 0.1);
+      const FormationScenario s = scenario(Xeq, DistanceCoupledFormation::name, 0.1);
       const Eigen::MatrixXd X0 = formation_start(s, seed);
       const FormationResult r = simulate_formation(prepare_formation(s), X0, options(20.0), seed);
       EXPECT_EQ(r.status, RunStatus::converged) << "seed " << seed << " W = " << r.final_W;
@@ -120,7 +119,7 @@ TEST(FormationSimulation, DistanceCoupledConvergesFromSmallPerturbations) {
 TEST(FormationSimulation, GradientLawConvergesToTheTargetDistances) {
   for (const Eigen::MatrixXd& Xeq : {square(), tetrahedron_plus()}) {
     for (std::uint64_t seed = 1; seed <= 10; ++seed) {
-      const FormationScenario s = scenario(Xeq, FormationLaw::gradient, 0.5);
+      const FormationScenario s = scenario(Xeq, GradientFormation::name, 0.5);
       const Eigen::MatrixXd X0 = formation_start(s, seed);
       const FormationResult r = simulate_formation(prepare_formation(s), X0, options(60.0, 1e-8), seed);
       EXPECT_EQ(r.status, RunStatus::converged) << "seed " << seed << " W = " << r.final_W;
@@ -133,7 +132,7 @@ TEST(FormationSimulation, GradientLawConvergesToTheTargetDistances) {
 }
 
 TEST(FormationSimulation, ExactFastPathAndMeasuredPathGiveTheSameRun) {
-  const FormationScenario s = scenario(tetrahedron_plus(), FormationLaw::distance_coupled, 3.0);
+  const FormationScenario s = scenario(tetrahedron_plus(), DistanceCoupledFormation::name, 3.0);
   FormationProblem fast = prepare_formation(s), measured = prepare_formation(s);
   measured.exact_fast_path = false;
   const Eigen::MatrixXd X0 = formation_start(s, 3);
@@ -154,7 +153,7 @@ TEST(FormationSimulation, BothLawsDrawTheDocumentedNoiseStreams) {
   // error per other agent, in index order, whatever the law.
   const std::uint64_t seed = 77;
   const NoiseModel noise = NoiseModel::uniform(0.5);
-  for (FormationLaw law : {FormationLaw::distance_coupled, FormationLaw::gradient}) {
+  for (const std::string_view law : dcoupling::testing::kBothLaws) {
     FormationScenario s = scenario(square(), law, 2.0);
     s.noise = noise;
     const FormationProblem problem = prepare_formation(s);
@@ -169,22 +168,22 @@ TEST(FormationSimulation, BothLawsDrawTheDocumentedNoiseStreams) {
     for (int k = 0; k < 4; ++k) {
       Rng rng(seed, {kFormationNoiseStream, static_cast<std::uint64_t>(k)});
       measure_agent_distances(X0, k, noise, rng, d);
-      if (law == FormationLaw::distance_coupled) {
+      if (law == DistanceCoupledFormation::name) {
         std::get<DistanceCoupledFormation>(problem.controller).estimate_agent(d, estimates.col(k));
       } else {
         std::get<GradientFormation>(problem.controller).agent_command(X0, k, d, U.col(k));
       }
     }
-    if (law == FormationLaw::distance_coupled) {
+    if (law == DistanceCoupledFormation::name) {
       std::get<DistanceCoupledFormation>(problem.controller).command(estimates, U);
       EXPECT_EIGEN_NEAR(rec.samples[0].estimates, estimates, 1e-14);
     }
-    EXPECT_EIGEN_NEAR(rec.samples[1].positions, Eigen::MatrixXd(X0 + 0.01 * U), 1e-13) << to_string(law);
+    EXPECT_EIGEN_NEAR(rec.samples[1].positions, Eigen::MatrixXd(X0 + 0.01 * U), 1e-13) << law;
   }
 }
 
 TEST(FormationSimulation, RunsAreDeterministicForASeed) {
-  FormationScenario s = scenario(square(), FormationLaw::distance_coupled, 5.0);
+  FormationScenario s = scenario(square(), DistanceCoupledFormation::name, 5.0);
   s.noise = NoiseModel::gaussian(0.3);
   const FormationProblem problem = prepare_formation(s);
   const FormationResult a = simulate_formation(problem, formation_start(s, 4), options(2.0), 4);
@@ -195,7 +194,7 @@ TEST(FormationSimulation, RunsAreDeterministicForASeed) {
 }
 
 TEST(FormationSimulation, RecordsEveryKthStepAndTheFinalStateWithTheirW) {
-  const FormationScenario s = scenario(square(), FormationLaw::distance_coupled, 5.0);
+  const FormationScenario s = scenario(square(), DistanceCoupledFormation::name, 5.0);
   SimulationOptions o = options(1.0, 0.0);
   o.record_every = 30;
   Recorder rec;
@@ -212,7 +211,7 @@ TEST(FormationSimulation, RecordsEveryKthStepAndTheFinalStateWithTheirW) {
 }
 
 TEST(FormationSimulation, StartingInFormationConvergesAtStepZero) {
-  const FormationScenario s = scenario(square(), FormationLaw::distance_coupled, 0.0);
+  const FormationScenario s = scenario(square(), DistanceCoupledFormation::name, 0.0);
   Recorder rec;
   const Eigen::MatrixXd X0 = (rotation_2d(40) * square()).colwise() + Eigen::Vector2d(3, 4);
   const FormationResult r = simulate_formation(prepare_formation(s), X0, options(1.0), 1, &rec);
@@ -222,8 +221,8 @@ TEST(FormationSimulation, StartingInFormationConvergesAtStepZero) {
 }
 
 TEST(FormationSimulation, UnstableGainDivergesAndStopsAtTheThreshold) {
-  FormationScenario s = scenario(square(), FormationLaw::distance_coupled, 1.0);
-  s.gain = 5.0 * Eigen::MatrixXd::Identity(2, 2);  // the wrong sign
+  FormationScenario s = scenario(square(), DistanceCoupledFormation::name, 1.0);
+  dcoupling::testing::distance_coupled(s.law).gain = 5.0 * Eigen::MatrixXd::Identity(2, 2);  // the wrong sign
   Recorder rec;
   const FormationResult r =
       simulate_formation(prepare_formation(s), formation_start(s, 1), options(100.0), 1, &rec);
@@ -236,8 +235,8 @@ TEST(FormationSimulation, UnstableGainDivergesAndStopsAtTheThreshold) {
 }
 
 TEST(FormationSimulation, NonFiniteStateStopsAtTheLastFiniteOne) {
-  FormationScenario s = scenario(square(), FormationLaw::distance_coupled, 1.0);
-  s.gain = 1e300 * Eigen::MatrixXd::Identity(2, 2);
+  FormationScenario s = scenario(square(), DistanceCoupledFormation::name, 1.0);
+  dcoupling::testing::distance_coupled(s.law).gain = 1e300 * Eigen::MatrixXd::Identity(2, 2);
   SimulationOptions o = options(1.0);
   o.diverged_above = 1e308;
   Recorder rec;
@@ -250,7 +249,7 @@ TEST(FormationSimulation, NonFiniteStateStopsAtTheLastFiniteOne) {
 }
 
 TEST(FormationSimulation, StartIsThePerturbedRotatedTranslatedTarget) {
-  FormationScenario s = scenario(square(), FormationLaw::distance_coupled, 0.5);
+  FormationScenario s = scenario(square(), DistanceCoupledFormation::name, 0.5);
   s.start.rotation = rotation_2d(30);
   s.start.translation = Eigen::Vector2d(100, -50);
   const Eigen::MatrixXd X0 = formation_start(s, 9);
@@ -265,7 +264,7 @@ TEST(FormationSimulation, StartIsThePerturbedRotatedTranslatedTarget) {
   EXPECT_NEAR(omega(0, 0), rng.uniform(-0.5, 0.5), 1e-12);
   EXPECT_NEAR(omega(1, 0), rng.uniform(-0.5, 0.5), 1e-12);
   // Both laws start from the same X(0).
-  s.law = FormationLaw::gradient;
+  s.law = GradientParameters{0.01, {}};
   EXPECT_EQ(formation_start(s, 9), X0);
 
   s.start.positions = square();
@@ -275,7 +274,7 @@ TEST(FormationSimulation, StartIsThePerturbedRotatedTranslatedTarget) {
 }
 
 TEST(FormationSimulation, RefusesInconsistentInput) {
-  const FormationScenario s = scenario(square(), FormationLaw::distance_coupled, 0.5);
+  const FormationScenario s = scenario(square(), DistanceCoupledFormation::name, 0.5);
   const FormationProblem problem = prepare_formation(s);
   EXPECT_THROW(simulate_formation(problem, Eigen::MatrixXd::Zero(2, 3), options(1.0), 1),
                std::invalid_argument);
@@ -285,12 +284,12 @@ TEST(FormationSimulation, RefusesInconsistentInput) {
   SimulationOptions bad = options(1.0);
   bad.dt = 0.0;
   EXPECT_THROW(simulate_formation(problem, square(), bad, 1), std::invalid_argument);
-  FormationScenario thin = scenario(Eigen::MatrixXd::Random(3, 2), FormationLaw::gradient, 0.5);
+  FormationScenario thin = scenario(Eigen::MatrixXd::Random(3, 2), GradientFormation::name, 0.5);
   EXPECT_THROW(prepare_formation(thin), std::invalid_argument);
 }
 
 TEST(FormationSimulation, WithRangeNoiseBothLawsSettleInANeighbourhoodThatScalesWithTheNoise) {
-  for (FormationLaw law : {FormationLaw::distance_coupled, FormationLaw::gradient}) {
+  for (const std::string_view law : dcoupling::testing::kBothLaws) {
     for (double eps : {0.1, 1.0}) {
       for (std::uint64_t seed = 1; seed <= 5; ++seed) {
         FormationScenario s = scenario(square(), law, 1.0);
@@ -298,8 +297,8 @@ TEST(FormationSimulation, WithRangeNoiseBothLawsSettleInANeighbourhoodThatScales
         const FormationResult r =
             simulate_formation(prepare_formation(s), formation_start(s, seed), options(20.0, 1e-9), seed);
         EXPECT_EQ(r.status, RunStatus::max_time);
-        EXPECT_LT(r.final_W, 0.6 * eps) << to_string(law) << " eps=" << eps << " seed=" << seed;
-        EXPECT_GT(r.final_W, 1e-3 * eps) << to_string(law) << " eps=" << eps << " seed=" << seed;
+        EXPECT_LT(r.final_W, 0.6 * eps) << law << " eps=" << eps << " seed=" << seed;
+        EXPECT_GT(r.final_W, 1e-3 * eps) << law << " eps=" << eps << " seed=" << seed;
       }
     }
   }

@@ -15,6 +15,7 @@
 #include "dcoupling/studies/formation_prediction.hpp"
 #include "dcoupling/studies/sweep.hpp"
 #include "eigen_testing.hpp"
+#include "formation_law_fixtures.hpp"
 
 using namespace dcoupling;
 using dcoupling::testing::random_matrix;
@@ -34,12 +35,10 @@ HomingScenario homing(const Eigen::MatrixXd& gain, double rotation_deg) {
 
 Eigen::MatrixXd square() { return (Eigen::MatrixXd(2, 4) << -5, 5, 5, -5, -5, -5, 5, 5).finished(); }
 
-FormationScenario square_formation(FormationLaw law, const Eigen::MatrixXd& gain) {
+FormationScenario square_formation(std::string_view law, const Eigen::MatrixXd& gain) {
   FormationScenario s;
   s.formation = square();
-  s.law = law;
-  s.gain = gain;
-  s.gradient_gain = 0.05;
+  s.law = dcoupling::testing::law_named(law, gain, 0.05);
   s.start.perturbation = 0.1;
   return s;
 }
@@ -153,7 +152,7 @@ TEST(Verdict, DefectiveEigenvaluesOnTheAxisAreMarginalWithPolynomialGrowth) {
 // Jordan block besides the rigid motions; the simulation's error grows (not exponentially).
 TEST(Verdict, SkewFormationGainIsMarginalWithPolynomialGrowth) {
   const Eigen::MatrixXd C = (Eigen::MatrixXd(2, 2) << 0, 5, -5, 0).finished();
-  const FormationProblem problem = prepare_formation(square_formation(FormationLaw::distance_coupled, C));
+  const FormationProblem problem = prepare_formation(square_formation(DistanceCoupledFormation::name, C));
   const FormationLinearization lin = linearize_formation(problem.controller);
   EXPECT_EQ(lin.verdict, Verdict::marginal);
   EXPECT_TRUE(lin.stability.polynomial_growth);
@@ -207,7 +206,7 @@ TEST(Integrator, LargestStableDtSeparatesDecayFromGrowthOfTheRealIntegrator) {
 
 TEST(Integrator, RigidModesOfAFormationAreNotCounted) {
   const FormationProblem problem = prepare_formation(
-      square_formation(FormationLaw::distance_coupled, -5 * Eigen::MatrixXd::Identity(2, 2)));
+      square_formation(DistanceCoupledFormation::name, -5 * Eigen::MatrixXd::Identity(2, 2)));
   const FormationLinearization lin = linearize_formation(problem.controller);
   // Eigenvalues -5 and -10 besides the zeros: Euler is stable for dt < 2/10.
   EXPECT_NEAR(check_integrator(lin.stability, Integrator::euler, 0.01).largest_stable_dt, 0.2, 1e-9);
@@ -218,7 +217,7 @@ TEST(Integrator, RigidModesOfAFormationAreNotCounted) {
 // The gradient law is rotation-equivariant: its linearisation at R X_eq has X_eq's spectrum,
 // so its sweep prediction is the same at every angle (stable: the complete graph is rigid).
 TEST(SweepPrediction, GradientLawIsPredictedFromItsOwnLinearisationAtEveryAngle) {
-  const FormationScenario s = square_formation(FormationLaw::gradient, {});
+  const FormationScenario s = square_formation(GradientFormation::name, {});
   const FormationProblem problem = prepare_formation(s);
   for (double deg = -360; deg <= 360; deg += 15) {
     const SweepPoint point{0, 0, deg, 0.1};
@@ -235,7 +234,7 @@ TEST(SweepPrediction, GradientLawIsPredictedFromItsOwnLinearisationAtEveryAngle)
 // verdict is computed from that Jacobian, and with C = alpha I it is the band cos(theta) > 0.
 TEST(SweepPrediction, DistanceCoupledFormationUsesTheRotatedEquilibrium) {
   const FormationScenario s =
-      square_formation(FormationLaw::distance_coupled, -5 * Eigen::MatrixXd::Identity(2, 2));
+      square_formation(DistanceCoupledFormation::name, -5 * Eigen::MatrixXd::Identity(2, 2));
   const FormationProblem problem = prepare_formation(s);
   const FormationLinearization at_target = linearize_formation(problem.controller);
   for (double deg = -355; deg <= 360; deg += 10) {
@@ -253,7 +252,7 @@ TEST(SweepPrediction, DistanceCoupledFormationUsesTheRotatedEquilibrium) {
 
 TEST(SweepPrediction, PerturbationOnlyFormationSweepUsesTheScenarioStartRotation) {
   FormationScenario s =
-      square_formation(FormationLaw::distance_coupled, -5 * Eigen::MatrixXd::Identity(2, 2));
+      square_formation(DistanceCoupledFormation::name, -5 * Eigen::MatrixXd::Identity(2, 2));
   s.start.rotation = rotation_2d(120);
   const FormationProblem problem = prepare_formation(s);
   EXPECT_EQ(formation_sweep_prediction(problem, s, {0, 0, 0.0, 0.1}, false), Verdict::unstable);
@@ -277,7 +276,7 @@ TEST(SweepPrediction, SweptRotationComposesWithTheScenarioAnchorError) {
 
 TEST(FormationPrediction, RotatedStartIsLinearisedAtBothEquilibria) {
   FormationScenario s =
-      square_formation(FormationLaw::distance_coupled, -5 * Eigen::MatrixXd::Identity(2, 2));
+      square_formation(DistanceCoupledFormation::name, -5 * Eigen::MatrixXd::Identity(2, 2));
   s.start.rotation = rotation_2d(120);
   s.start.translation = Eigen::Vector2d(3, -4);
   const FormationProblem problem = prepare_formation(s);

@@ -17,6 +17,7 @@
 #include "dcoupling/sim/homing_scenario.hpp"
 #include "dcoupling/sim/measurement.hpp"
 #include "eigen_testing.hpp"
+#include "formation_law_fixtures.hpp"
 
 using namespace dcoupling;
 using dcoupling::testing::random_matrix;
@@ -450,15 +451,13 @@ TEST(RangeFaults, FormationRunsAreReproducibleAndZeroFaultsChangeNothing) {
   FormationScenario s;
   s.formation = Eigen::MatrixXd(2, 5);
   s.formation << 0, 4, 4, 0, 2, 0, 0, 4, 4, 6;
-  s.gain = -2.0 * Eigen::MatrixXd::Identity(2, 2);
   s.start.perturbation = 0.5;
   s.noise = NoiseModel::uniform(0.05);
   SimulationOptions o;
   o.dt = 0.01;
   o.duration = 2.0;
-  for (FormationLaw law : {FormationLaw::distance_coupled, FormationLaw::gradient}) {
-    s.law = law;
-    s.gradient_gain = 0.05;
+  for (const std::string_view law : dcoupling::testing::kBothLaws) {
+    s.law = dcoupling::testing::law_named(law, -2.0 * Eigen::MatrixXd::Identity(2, 2), 0.05);
     s.noise.dropout = 0.0;
     const FormationProblem clean = prepare_formation(s);
     const Eigen::MatrixXd start = formation_start(s, 3);
@@ -470,9 +469,9 @@ TEST(RangeFaults, FormationRunsAreReproducibleAndZeroFaultsChangeNothing) {
     const FormationProblem faulty = prepare_formation(s);
     const FormationResult b = simulate_formation(faulty, start, o, 3);
     const FormationResult c = simulate_formation(faulty, start, o, 3);
-    EXPECT_EQ(b.final_positions, c.final_positions) << to_string(law);
-    EXPECT_NE(a.final_positions, b.final_positions) << to_string(law);
-    EXPECT_TRUE(b.final_positions.allFinite()) << to_string(law);
+    EXPECT_EQ(b.final_positions, c.final_positions) << law;
+    EXPECT_NE(a.final_positions, b.final_positions) << law;
+    EXPECT_TRUE(b.final_positions.allFinite()) << law;
     s.noise.outlier_probability = 0.0;
   }
 }

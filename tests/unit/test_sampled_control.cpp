@@ -19,6 +19,7 @@
 #include "dcoupling/sim/formation_scenario.hpp"
 #include "dcoupling/sim/homing_scenario.hpp"
 #include "eigen_testing.hpp"
+#include "formation_law_fixtures.hpp"
 
 using namespace dcoupling;
 using ::testing::HasSubstr;
@@ -366,13 +367,10 @@ TEST(SampledSimulation, SampleTimesFollowThePredictedLiftedMatrix) {
 TEST(SampledSimulation, FormationFollowsTheLiteralSampledLoopForBothLaws) {
   Eigen::MatrixXd X(2, 4);
   X << 0, 10, 10, 0, 0, 0, 10, 10;
-  for (const auto law : {FormationLaw::distance_coupled, FormationLaw::gradient}) {
+  for (const std::string_view law : dcoupling::testing::kBothLaws) {
     FormationScenario f;
     f.formation = X;
-    f.law = law;
-    f.gain = -2.0 * Eigen::MatrixXd::Identity(2, 2);
-    f.gradient_gain = 0.01;
-    f.pairs = PairSet::all_pairs();
+    f.law = dcoupling::testing::law_named(law, -2.0 * Eigen::MatrixXd::Identity(2, 2), 0.01);
     f.start.perturbation = 2.0;
     f.control = {0.04, 1};
     const FormationProblem problem = prepare_formation(f);
@@ -385,9 +383,9 @@ TEST(SampledSimulation, FormationFollowsTheLiteralSampledLoopForBothLaws) {
     FormationWorkspace ws(2, 4);
     ASSERT_EQ(recorder.positions_.size(), 201u);
     for (std::size_t k = 0; k < recorder.positions_.size(); ++k) {
-      ASSERT_EIGEN_NEAR(recorder.positions_[k], x, 1e-10) << to_string(law) << " step " << k;
+      ASSERT_EIGEN_NEAR(recorder.positions_[k], x, 1e-10) << law << " step " << k;
       if (k % 4 == 0) {
-        if (law == FormationLaw::distance_coupled) {
+        if (law == DistanceCoupledFormation::name) {
           const auto& dc = std::get<DistanceCoupledFormation>(problem.controller);
           dc.estimate_exact(x, ws, estimates);
           dc.command(estimates, now);

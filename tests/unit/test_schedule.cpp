@@ -15,6 +15,7 @@
 #include "dcoupling/sim/homing_scenario.hpp"
 #include "dcoupling/sim/schedule.hpp"
 #include "eigen_testing.hpp"
+#include "formation_law_fixtures.hpp"
 
 using namespace dcoupling;
 
@@ -170,14 +171,11 @@ class FormationRows : public FormationObserver {
 Eigen::MatrixXd square_shape() { return (Eigen::MatrixXd(2, 4) << 0, 10, 10, 0, 0, 0, 10, 10).finished(); }
 Eigen::MatrixXd triangle_shape() { return (Eigen::MatrixXd(2, 4) << 0, 12, 6, 6, 0, 0, 10, 3.5).finished(); }
 
-FormationScenario schedule_scenario(FormationLaw law) {
+FormationScenario schedule_scenario(std::string_view law) {
   FormationScenario s;
   s.schedule = {{0.0, square_shape()}, {2.0, triangle_shape()}};
   s.formation = triangle_shape();
-  s.law = law;
-  s.gain = -5.0 * Eigen::MatrixXd::Identity(2, 2);
-  s.gradient_gain = 0.02;
-  s.pairs = PairSet::all_pairs();
+  s.law = dcoupling::testing::law_named(law, -5.0 * Eigen::MatrixXd::Identity(2, 2), 0.02);
   s.start.positions =
       square_shape() + (Eigen::MatrixXd(2, 4) << 1, -0.5, 0.3, 0.8, -0.7, 0.2, 1.1, -0.4).finished();
   s.start.positions.colwise() += Eigen::Vector2d(3, -2);
@@ -215,8 +213,8 @@ Eigen::MatrixXd literal_gradient(const Eigen::MatrixXd& X, const Eigen::MatrixXd
 // Both laws: the trajectory equals the literal loop across the switch (at t = 2), W is to the
 // shape in force (it jumps there) and ends near 0 on the second shape.
 TEST(Schedule, FormationScheduleMatchesALiteralLoopAcrossTheSwitch) {
-  for (const FormationLaw law : {FormationLaw::distance_coupled, FormationLaw::gradient}) {
-    SCOPED_TRACE(std::string(to_string(law)));
+  for (const std::string_view law : dcoupling::testing::kBothLaws) {
+    SCOPED_TRACE(std::string(law));
     const FormationScenario s = schedule_scenario(law);
     const FormationProblem problem = prepare_formation(s);
     ASSERT_EQ(problem.schedule.size(), 2u);
@@ -234,8 +232,9 @@ TEST(Schedule, FormationScheduleMatchesALiteralLoopAcrossTheSwitch) {
       const auto& row = rows.rows[static_cast<std::size_t>(step)];
       ASSERT_EIGEN_NEAR(row.positions, X, 1e-12) << "step " << step;
       ASSERT_NEAR(row.W, formation_error(X, shape), 1e-9) << "step " << step;
-      X += o.dt * (law == FormationLaw::distance_coupled ? literal_distance_coupled(X, shape, s.gain)
-                                                         : literal_gradient(X, shape, s.gradient_gain));
+      X += o.dt * (law == DistanceCoupledFormation::name
+                       ? literal_distance_coupled(X, shape, -5.0 * Eigen::MatrixXd::Identity(2, 2))
+                       : literal_gradient(X, shape, 0.02));
     }
     const double before = rows.rows[199].W, at = rows.rows[200].W;
     EXPECT_LT(before, 0.1);
@@ -246,7 +245,7 @@ TEST(Schedule, FormationScheduleMatchesALiteralLoopAcrossTheSwitch) {
 }
 
 TEST(Schedule, FormationConvergesOnlyOnceTheLastShapeIsInForce) {
-  FormationScenario s = schedule_scenario(FormationLaw::distance_coupled);
+  FormationScenario s = schedule_scenario(DistanceCoupledFormation::name);
   s.start.positions = square_shape();  // W = 0 at t = 0 to the first shape
   const FormationProblem problem = prepare_formation(s);
   SimulationOptions o;
@@ -261,11 +260,11 @@ TEST(Schedule, FormationConvergesOnlyOnceTheLastShapeIsInForce) {
 }
 
 TEST(Schedule, FormationScheduleRejectsMismatchedShapes) {
-  FormationScenario s = schedule_scenario(FormationLaw::distance_coupled);
+  FormationScenario s = schedule_scenario(DistanceCoupledFormation::name);
   s.schedule[1].formation = Eigen::MatrixXd(2, 3);
   s.schedule[1].formation << 0, 1, 0, 0, 0, 1;
   EXPECT_THROW(prepare_formation(s), std::invalid_argument);
-  FormationScenario late = schedule_scenario(FormationLaw::gradient);
+  FormationScenario late = schedule_scenario(GradientFormation::name);
   late.schedule[1].t = 0.0;
   const FormationProblem problem = prepare_formation(late);
   EXPECT_THROW(simulate_formation(problem, late.start.positions, SimulationOptions{}, 1),

@@ -17,14 +17,10 @@
 #include "dcoupling/analysis/sampled_loop.hpp"
 #include "dcoupling/analysis/stability.hpp"
 #include "dcoupling/control/agent_model.hpp"
-#include "dcoupling/control/formation_controller.hpp"
-#include "dcoupling/control/gradient_formation.hpp"
+#include "dcoupling/control/formation_laws.hpp"
 #include "dcoupling/core/integration_scheme.hpp"
 
 namespace dcoupling {
-
-/// The formation laws this linearises (what FormationProblem::controller holds).
-using FormationLawVariant = std::variant<DistanceCoupledFormation, GradientFormation>;
 
 struct FormationLinearization {
   /// dvec(U)/dvec(X) at X_eq, n m x n m; vec stacks agents: agent k at rows n k .. n k + n - 1.

@@ -18,6 +18,7 @@
 ///      It is evaluated on the centred positions Y = X - x̄ 1^T (the estimate is translation
 ///      invariant), so rounding scales with the formation's size, not its distance from 0.
 #include <Eigen/Core>
+#include <string_view>
 #include <utility>
 #include <vector>
 
@@ -41,6 +42,8 @@ struct FormationWorkspace {
 /// The constant description of the distance-coupled formation controller.
 class DistanceCoupledFormation {
  public:
+  static constexpr std::string_view name = "distance-coupled";  ///< controller.law
+  static constexpr bool has_estimates = true;                   ///< it forms X̃
   /// target: X_eq, n x m, one agent per column (m >= n + 1, not affinely dependent);
   /// gain: C, n x n (the paper: C = alpha I, alpha < 0). Throws std::invalid_argument.
   DistanceCoupledFormation(Eigen::MatrixXd target, Eigen::MatrixXd gain,
@@ -68,6 +71,10 @@ class DistanceCoupledFormation {
 
   /// U = C (X̃ - X_eq) (eq:formation_control); estimates and command_out n x m. Never allocates.
   void command(const Eigen::MatrixXd& estimates, Eigen::MatrixXd& command_out) const noexcept;
+
+  /// dvec(U)/dvec(X) at `at` (n x m) with exact distances, n m x n m (agent k at rows n k ..
+  /// n k + n - 1). U is quadratic in X there, so a central difference is exact. O((n m)^2 m n).
+  Eigen::MatrixXd jacobian(const Eigen::MatrixXd& at) const;
 
  private:
   DistanceCoupledEstimator estimator_;

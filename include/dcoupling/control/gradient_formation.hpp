@@ -10,6 +10,7 @@
 /// d̃_ij in place of |x_i - x_j| in the scalar factor; the direction x_i - x_j is exact.
 #include <Eigen/Core>
 #include <cmath>
+#include <string_view>
 #include <utility>
 #include <vector>
 
@@ -19,6 +20,8 @@ namespace dcoupling {
 
 class GradientFormation {
  public:
+  static constexpr std::string_view name = "gradient";  ///< controller.law
+  static constexpr bool has_estimates = false;          ///< it uses ranges and relative positions directly
   /// target: X_eq, n x m (m >= 2, finite); gain: k > 0 (k <= 0 ascends V or stands still);
   /// edges: undirected pairs (i, j) of agent indices, each once; empty means the complete
   /// graph. Throws std::invalid_argument naming the problem.
@@ -61,6 +64,10 @@ class GradientFormation {
 
   /// The group command with exact distances, U n x m (not aliasing positions). O(|E| n).
   void command(const Eigen::MatrixXd& positions, Eigen::MatrixXd& command_out) const noexcept;
+
+  /// dvec(U)/dvec(X) at an equilibrium `at` (|x_i - x_j| = d*_ij on E): -2k R^T R, R the rigidity
+  /// matrix there, n m x n m.
+  Eigen::MatrixXd jacobian(const Eigen::MatrixXd& at) const;
 
  private:
   std::size_t complete_edge_count() const {

@@ -55,6 +55,8 @@ class FormationCsvStream : public FormationObserver {
 };
 
 nlohmann::json formation_controller_json(const FormationProblem& problem);
+/// The law's lines of `dcoupling check` (gain, pairs or edges, conditioning or rigidity).
+std::string law_check_text(const FormationLawVariant& law);
 nlohmann::json linearization_json(const FormationLinearization& linearization);
 /// summary.json's `prediction` for a formation (the one conversion; `check` uses it too):
 /// the deciding verdict (at the rotated start's equilibrium R X_eq + r when the start is

@@ -42,6 +42,7 @@ class YamlValue {
   std::string as_string() const;
   /// One of `choices`.
   std::string as_choice(std::initializer_list<std::string_view> choices) const;
+  std::string as_choice(const std::vector<std::string_view>& choices) const;
 
   std::vector<YamlValue> items() const;  ///< a sequence's items (fails otherwise)
   std::optional<YamlValue> find(std::string_view key) const;

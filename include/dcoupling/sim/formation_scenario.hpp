@@ -6,7 +6,7 @@
 #include <utility>
 #include <vector>
 
-#include "dcoupling/estimation/pair_set.hpp"
+#include "dcoupling/control/formation_laws.hpp"
 #include "dcoupling/sim/formation_simulation.hpp"
 #include "dcoupling/sim/measurement.hpp"
 
@@ -31,11 +31,8 @@ struct FormationShape {
 
 struct FormationScenario {
   Eigen::MatrixXd formation;  ///< X_eq, n x m, one agent per column (with a schedule: the last shape)
-  FormationLaw law = FormationLaw::distance_coupled;
-  Eigen::MatrixXd gain;                    ///< distance-coupled: C, n x n (C = alpha I, alpha < 0)
-  double gradient_gain = 0.0;              ///< gradient: k > 0
-  PairSet pairs;                           ///< distance-coupled: the pair set I over the m agents
-  std::vector<std::pair<int, int>> edges;  ///< gradient: the graph E; empty = complete
+  /// The law and its parameters (control/formation_laws.hpp), built on each shape by prepare_formation.
+  FormationLawParameters law = DistanceCoupledParameters{};
   FormationStart start;
   NoiseModel noise;
   AgentModel model;        ///< the agents' body (default: the paper's single integrator)

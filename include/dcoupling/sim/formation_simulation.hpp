@@ -10,8 +10,7 @@
 #include <vector>
 
 #include "dcoupling/control/agent_model.hpp"
-#include "dcoupling/control/formation_controller.hpp"
-#include "dcoupling/control/gradient_formation.hpp"
+#include "dcoupling/control/formation_laws.hpp"
 #include "dcoupling/control/sampled_control.hpp"
 #include "dcoupling/core/random.hpp"
 #include "dcoupling/estimation/range_subset_estimator.hpp"
@@ -21,9 +20,6 @@
 
 namespace dcoupling {
 
-enum class FormationLaw { distance_coupled, gradient };
-std::string_view to_string(FormationLaw law);
-
 /// Agent k's range noise is drawn from Rng(seed, {kFormationNoiseStream, k}), m - 1 draws per
 /// controller evaluation (one per other agent, in index order) whatever the law or the edge
 /// list, so both laws see the same measurement errors.
@@ -32,12 +28,12 @@ inline constexpr std::uint64_t kFormationNoiseStream = 2;
 /// One shape of a formation_schedule: its law (policy matrices built once) in force from t.
 struct FormationPhase {
   double t = 0.0;
-  std::variant<DistanceCoupledFormation, GradientFormation> controller;
+  FormationLawVariant controller;
 };
 
 /// The constant description of a formation run (the "model").
 struct FormationProblem {
-  std::variant<DistanceCoupledFormation, GradientFormation> controller;
+  FormationLawVariant controller;
   NoiseModel noise;
   /// With exact distances the distance-coupled law takes the O(m n^2) affine path (c);
   /// false forces the per-agent measured path (b) (for tests and benchmarks).
@@ -51,10 +47,9 @@ struct FormationProblem {
   /// Empty: `controller` throughout.
   std::vector<FormationPhase> schedule{};
 
-  FormationLaw law() const {
-    return std::holds_alternative<DistanceCoupledFormation>(controller) ? FormationLaw::distance_coupled
-                                                                        : FormationLaw::gradient;
-  }
+  std::string_view law_name() const { return dcoupling::law_name(controller); }
+  /// The law forms position estimates (FormationObserver::on_sample gets them).
+  bool has_estimates() const { return law_has_estimates(controller); }
   const Eigen::MatrixXd& target() const;
   /// X_eq of schedule[shape] (target() without a schedule).
   const Eigen::MatrixXd& target_in_force(int shape) const;
