@@ -242,9 +242,9 @@ void warn_formation_unstable(const std::optional<FormationPrediction>& predictio
 }
 
 int run_formation(const io::Scenario& scenario, const RunArgs& args) {
-  const FormationProblem problem = prepare_formation(scenario.formation);
-  const Eigen::MatrixXd start = formation_start(scenario.formation, scenario.seed);
-  const auto prediction = predict_formation(problem, scenario.formation, scenario.simulation);
+  const FormationProblem problem = prepare_formation(scenario.formation());
+  const Eigen::MatrixXd start = formation_start(scenario.formation(), scenario.seed);
+  const auto prediction = predict_formation(problem, scenario.formation(), scenario.simulation);
   warn_formation_unstable(prediction);
   print_warnings(io::formation_warnings(problem, prediction, scenario.simulation));
   const bool with_estimates = problem.has_estimates();
@@ -301,7 +301,7 @@ int run_formation(const io::Scenario& scenario, const RunArgs& args) {
 }
 
 int check_formation(const io::Scenario& scenario, const std::string& path) {
-  const FormationScenario& f = scenario.formation;
+  const FormationScenario& f = scenario.formation();
   const FormationProblem problem = prepare_formation(f);
   const Eigen::MatrixXd start = formation_start(f, scenario.seed);
   std::cout << path << ": valid formation scenario\n"
@@ -351,10 +351,10 @@ int check_formation(const io::Scenario& scenario, const std::string& path) {
 }
 
 int run_homing(const io::Scenario& scenario, const RunArgs& args) {
-  const PreparedHoming prepared = prepare_homing(scenario.homing);
+  const PreparedHoming prepared = prepare_homing(scenario.homing());
   warn_unstable(prepared.prediction, prepared.problem.model);
   print_warnings(io::homing_warnings(prepared, scenario.simulation));
-  const int n = scenario.homing.dimension();
+  const int n = scenario.homing().dimension();
   const int agents = static_cast<int>(prepared.agents.size());
   const auto state_columns = prepared.problem.model.state_column_names(n);
   warn_large_output(scenario.simulation, agents, 2 + 2 * n + static_cast<int>(state_columns.size()), 3,
@@ -382,7 +382,7 @@ int run_homing(const io::Scenario& scenario, const RunArgs& args) {
     spec.dimension = n;
     spec.with_estimates = true;
     spec.anchors = prepared.problem.true_anchors;
-    spec.targets = scenario.homing.targets;
+    spec.targets = scenario.homing().targets;
     spec.equilibria.resize(n, agents);
     spec.final_positions.resize(n, agents);
     for (int k = 0; k < agents; ++k) {
@@ -405,18 +405,18 @@ int run_homing(const io::Scenario& scenario, const RunArgs& args) {
 
 int run_scenario(const std::string& path, const RunArgs& args) {
   const io::Scenario scenario = io::load_scenario(path);
-  return scenario.task == io::Task::formation ? run_formation(scenario, args) : run_homing(scenario, args);
+  return scenario.is_formation() ? run_formation(scenario, args) : run_homing(scenario, args);
 }
 
 int check_homing(const io::Scenario& scenario, const std::string& path) {
-  const PreparedHoming prepared = prepare_homing(scenario.homing);
+  const PreparedHoming prepared = prepare_homing(scenario.homing());
   const auto& est = prepared.problem.estimator;
   std::cout << path << ": valid homing scenario\n"
             << "  dimension " << est.dimension() << ", " << est.anchor_count() << " anchors, pairs "
             << est.pair_set().describe() << " (" << est.pair_count() << ")\n"
             << "  cond(A^T A) = " << std::setprecision(6) << est.gram_condition_number() << "\n";
   print_agent_model(prepared.problem.model);
-  print_range_faults(scenario.homing.noise);
+  print_range_faults(scenario.homing().noise);
   std::cout << "  closed-loop eigenvalues of " << homing_loop_name(prepared.problem.model) << ":";
   for (const auto& z : prepared.prediction.eigenvalues)
     std::cout << " (" << z.real() << (z.imag() < 0 ? "" : "+") << z.imag() << "i)";
@@ -459,16 +459,15 @@ int check_homing(const io::Scenario& scenario, const std::string& path) {
 
 int check_scenario(const std::string& path) {
   const io::Scenario scenario = io::load_scenario(path);
-  return scenario.task == io::Task::formation ? check_formation(scenario, path)
-                                              : check_homing(scenario, path);
+  return scenario.is_formation() ? check_formation(scenario, path) : check_homing(scenario, path);
 }
 
 // `check --json`: the validation result, the conditioning and the prediction, with the
 // prediction objects built by the same functions that write summary.json.
 nlohmann::json check_json(const io::Scenario& scenario) {
   nlohmann::json out{{"scenario", scenario.source}, {"valid", true}};
-  if (scenario.task == io::Task::formation) {
-    const FormationProblem problem = prepare_formation(scenario.formation);
+  if (scenario.is_formation()) {
+    const FormationProblem problem = prepare_formation(scenario.formation());
     out["task"] = "formation";
     out["dimension"] = problem.dimension();
     out["agents"] = problem.agent_count();
@@ -477,17 +476,17 @@ nlohmann::json check_json(const io::Scenario& scenario) {
     for (const char* key : {"condition_number", "rigidity_rank", "rigid_rank"})
       if (out["controller"].contains(key)) conditioning[key] = out["controller"][key];
     out["conditioning"] = conditioning;
-    const Eigen::MatrixXd start = formation_start(scenario.formation, scenario.seed);
+    const Eigen::MatrixXd start = formation_start(scenario.formation(), scenario.seed);
     out["start"] = io::to_json_points(start);
     out["initial_W"] = formation_error(start, problem.target_in_force(0));
     if (io::writes_agent_model(problem.model)) out["agent_model"] = io::agent_model_json(problem.model);
-    if (const auto prediction = predict_formation(problem, scenario.formation, scenario.simulation)) {
+    if (const auto prediction = predict_formation(problem, scenario.formation(), scenario.simulation)) {
       out["linearization"] = io::linearization_json(prediction->at_target);
       out["prediction"] = io::formation_prediction_json(*prediction, scenario.simulation);
       if (const std::string note = problem.model.prediction_note(); !note.empty())
         out["prediction"]["note"] = note;
       out["warnings"] = io::formation_warnings(problem, prediction, scenario.simulation);
-      io::add_range_faults_json(out, scenario.formation.noise);
+      io::add_range_faults_json(out, scenario.formation().noise);
       if (problem.control.sampled()) out["control"] = io::control_json(problem.control);
       if (!problem.schedule.empty())
         out["prediction"]["target"] =
@@ -496,9 +495,9 @@ nlohmann::json check_json(const io::Scenario& scenario) {
       out["warnings"] = io::formation_warnings(problem, std::nullopt, scenario.simulation);
     }
   } else {
-    const PreparedHoming prepared = prepare_homing(scenario.homing);
+    const PreparedHoming prepared = prepare_homing(scenario.homing());
     out["task"] = "homing";
-    out["dimension"] = scenario.homing.dimension();
+    out["dimension"] = scenario.homing().dimension();
     out["conditioning"] = {{"condition_number", prepared.problem.estimator.gram_condition_number()}};
     out["anchor_condition_number"] = prepared.problem.estimator.gram_condition_number();
     out["prediction"] = io::prediction_json(prepared.prediction, prepared.agents, scenario.simulation);
@@ -506,7 +505,7 @@ nlohmann::json check_json(const io::Scenario& scenario) {
     if (io::writes_agent_model(prepared.problem.model))
       out["agent_model"] = io::agent_model_json(prepared.problem.model);
     out["warnings"] = io::homing_warnings(prepared, scenario.simulation);
-    io::add_range_faults_json(out, scenario.homing.noise);
+    io::add_range_faults_json(out, scenario.homing().noise);
     if (prepared.problem.control.sampled()) out["control"] = io::control_json(prepared.problem.control);
   }
   out["simulation"] = {{"integrator", std::string(to_string(scenario.simulation.integrator))},

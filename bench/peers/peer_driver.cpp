@@ -83,7 +83,7 @@ int main(int argc, char** argv) {
     s.formation(0, k) = 10.0 * std::cos(angle);
     s.formation(1, k) = 10.0 * std::sin(angle);
   }
-  s.gain = -Eigen::MatrixXd::Identity(2, 2);
+  s.law = DistanceCoupledParameters{-Eigen::MatrixXd::Identity(2, 2)};
   s.start.perturbation = 1.0;
   if (noise > 0.0) s.noise = NoiseModel::uniform(noise);
   FormationProblem problem = prepare_formation(s);

@@ -31,8 +31,8 @@ double formation_core_seconds(const io::Scenario& s, bool record, int repeats) {
   py::gil_scoped_release release;
   const auto start = std::chrono::steady_clock::now();
   for (int i = 0; i < repeats; ++i) {
-    const FormationProblem problem = prepare_formation(s.formation);
-    const Eigen::MatrixXd x0 = formation_start(s.formation, s.seed);
+    const FormationProblem problem = prepare_formation(s.formation());
+    const Eigen::MatrixXd x0 = formation_start(s.formation(), s.seed);
     Recorder recorder;
     const std::size_t samples =
         static_cast<std::size_t>(s.simulation.step_count() / s.simulation.record_every) + 2;

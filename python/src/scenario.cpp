@@ -45,13 +45,13 @@ py::dict noise_dict(const NoiseModel& noise) {
   return d;
 }
 
-bool homing(const Scenario& s) { return s.task == io::Task::homing; }
+bool homing(const Scenario& s) { return s.is_homing(); }
 
-// A task-specific attribute: None for the other task.
-template <class F>
-auto for_task(io::Task task, F f) {
-  return [task, f](const Scenario& s) -> py::object {
-    if (s.task != task) return py::none();
+// A task-specific attribute: None for the other task (Task: HomingScenario or FormationScenario).
+template <class Task, class F>
+auto for_task(F f) {
+  return [f](const Scenario& s) -> py::object {
+    if (!std::holds_alternative<Task>(s.task)) return py::none();
     auto value = f(s);
     if constexpr (std::is_base_of_v<py::handle, decltype(value)>)
       return py::reinterpret_borrow<py::object>(value);
@@ -75,89 +75,79 @@ start_positions (m, n) X(0). Attributes of the other task are None.
       .def_property_readonly("seed", [](const Scenario& s) { return s.seed; })
       .def_property_readonly(
           "dimension",
-          [](const Scenario& s) { return homing(s) ? s.homing.dimension() : s.formation.dimension(); })
+          [](const Scenario& s) { return homing(s) ? s.homing().dimension() : s.formation().dimension(); })
       .def_property_readonly("agent_count",
                              [](const Scenario& s) {
-                               return homing(s) ? static_cast<int>(s.homing.starts.cols())
-                                                : s.formation.agent_count();
+                               return homing(s) ? static_cast<int>(s.homing().starts.cols())
+                                                : s.formation().agent_count();
                              })
       .def_property_readonly("simulation", [](const Scenario& s) { return simulation_dict(s.simulation); })
       .def_property_readonly(
           "noise",
-          [](const Scenario& s) { return noise_dict(homing(s) ? s.homing.noise : s.formation.noise); })
+          [](const Scenario& s) { return noise_dict(homing(s) ? s.homing().noise : s.formation().noise); })
       .def_property_readonly("pairs",
                              [](const Scenario& s) -> py::object {
-                               if (homing(s)) return pairs_to(s.homing.pairs);
-                               const auto* dc = std::get_if<DistanceCoupledParameters>(&s.formation.law);
+                               if (homing(s)) return pairs_to(s.homing().pairs);
+                               const auto* dc = std::get_if<DistanceCoupledParameters>(&s.formation().law);
                                return dc ? pairs_to(dc->pairs) : py::none();
                              })
       .def_property_readonly(
           "gain",
           [](const Scenario& s) -> py::object {
-            if (homing(s)) return matrix_to(s.homing.gain);
+            if (homing(s)) return matrix_to(s.homing().gain);
             return std::visit(
                 Overloaded{[](const DistanceCoupledParameters& p) -> py::object { return matrix_to(p.gain); },
                            [](const GradientParameters& p) -> py::object { return py::float_(p.gain); }},
-                s.formation.law);
+                s.formation().law);
           })
       // task: homing
+      .def_property_readonly("anchors", for_task<HomingScenario>([](const Scenario& s) {
+                               return rows_of(s.homing().believed_anchors);
+                             }))
+      .def_property_readonly("true_anchors", for_task<HomingScenario>([](const Scenario& s) {
+                               return rows_of(s.homing().world_T_anchor.apply(s.homing().believed_anchors));
+                             }))
+      .def_property_readonly("anchor_error", for_task<HomingScenario>([](const Scenario& s) {
+                               py::dict d;
+                               d["matrix"] = matrix_to(s.homing().world_T_anchor.linear);
+                               d["translation"] = vector_to(s.homing().world_T_anchor.translation);
+                               return d;
+                             }))
       .def_property_readonly(
-          "anchors",
-          for_task(io::Task::homing, [](const Scenario& s) { return rows_of(s.homing.believed_anchors); }))
+          "starts", for_task<HomingScenario>([](const Scenario& s) { return rows_of(s.homing().starts); }))
       .def_property_readonly(
-          "true_anchors", for_task(io::Task::homing,
-                                   [](const Scenario& s) {
-                                     return rows_of(s.homing.world_T_anchor.apply(s.homing.believed_anchors));
-                                   }))
-      .def_property_readonly("anchor_error",
-                             for_task(io::Task::homing,
-                                      [](const Scenario& s) {
-                                        py::dict d;
-                                        d["matrix"] = matrix_to(s.homing.world_T_anchor.linear);
-                                        d["translation"] = vector_to(s.homing.world_T_anchor.translation);
-                                        return d;
-                                      }))
-      .def_property_readonly(
-          "starts", for_task(io::Task::homing, [](const Scenario& s) { return rows_of(s.homing.starts); }))
-      .def_property_readonly(
-          "targets", for_task(io::Task::homing, [](const Scenario& s) { return rows_of(s.homing.targets); }))
+          "targets", for_task<HomingScenario>([](const Scenario& s) { return rows_of(s.homing().targets); }))
       // task: formation
+      .def_property_readonly("formation", for_task<FormationScenario>([](const Scenario& s) {
+                               return rows_of(s.formation().formation);
+                             }))
+      .def_property_readonly("law", for_task<FormationScenario>([](const Scenario& s) {
+                               return std::string(law_name(s.formation().law));
+                             }))
+      .def_property_readonly("edges", for_task<FormationScenario>([](const Scenario& s) -> py::object {
+                               const auto* g = std::get_if<GradientParameters>(&s.formation().law);
+                               if (!g) return py::none();
+                               if (g->edges.empty()) return py::str("complete");
+                               return py::cast(g->edges);
+                             }))
       .def_property_readonly(
-          "formation",
-          for_task(io::Task::formation, [](const Scenario& s) { return rows_of(s.formation.formation); }))
-      .def_property_readonly(
-          "law", for_task(io::Task::formation,
-                          [](const Scenario& s) { return std::string(law_name(s.formation.law)); }))
-      .def_property_readonly("edges", for_task(io::Task::formation,
-                                               [](const Scenario& s) -> py::object {
-                                                 const auto* g =
-                                                     std::get_if<GradientParameters>(&s.formation.law);
-                                                 if (!g) return py::none();
-                                                 if (g->edges.empty()) return py::str("complete");
-                                                 return py::cast(g->edges);
-                                               }))
-      .def_property_readonly(
-          "start",
-          for_task(io::Task::formation,
-                   [](const Scenario& s) {
-                     const FormationStart& st = s.formation.start;
-                     const int n = s.formation.dimension();
-                     py::dict d;
-                     d["positions"] = st.positions.size() ? py::object(rows_of(st.positions)) : py::none();
-                     d["perturbation"] = st.perturbation;
-                     d["rotation"] =
-                         matrix_to(st.rotation.size() ? st.rotation : Eigen::MatrixXd::Identity(n, n));
-                     d["translation"] =
-                         vector_to(st.translation.size() ? st.translation : Eigen::VectorXd::Zero(n));
-                     return d;
-                   }))
-      .def_property_readonly(
-          "start_positions",
-          for_task(io::Task::formation,
-                   [](const Scenario& s) { return rows_of(formation_start(s.formation, s.seed)); }))
+          "start", for_task<FormationScenario>([](const Scenario& s) {
+            const FormationStart& st = s.formation().start;
+            const int n = s.formation().dimension();
+            py::dict d;
+            d["positions"] = st.positions.size() ? py::object(rows_of(st.positions)) : py::none();
+            d["perturbation"] = st.perturbation;
+            d["rotation"] = matrix_to(st.rotation.size() ? st.rotation : Eigen::MatrixXd::Identity(n, n));
+            d["translation"] = vector_to(st.translation.size() ? st.translation : Eigen::VectorXd::Zero(n));
+            return d;
+          }))
+      .def_property_readonly("start_positions", for_task<FormationScenario>([](const Scenario& s) {
+                               return rows_of(formation_start(s.formation(), s.seed));
+                             }))
       .def("__repr__", [](const Scenario& s) {
-        const int agents = homing(s) ? static_cast<int>(s.homing.starts.cols()) : s.formation.agent_count();
-        const int n = homing(s) ? s.homing.dimension() : s.formation.dimension();
+        const int agents =
+            homing(s) ? static_cast<int>(s.homing().starts.cols()) : s.formation().agent_count();
+        const int n = homing(s) ? s.homing().dimension() : s.formation().dimension();
         return "<dcoupling.Scenario " + std::string(homing(s) ? "homing" : "formation") + " from '" +
                s.source + "': " + std::to_string(n) + "-D, " + std::to_string(agents) + " agent(s), seed " +
                std::to_string(s.seed) + ">";

@@ -111,7 +111,8 @@ struct Result {
   py::object summary() {
     if (summary_cache) return summary_cache;
     if (const auto* f = std::get_if<FormationRun>(&run)) {
-      const auto prediction = predict_formation(*f->problem, f->scenario->formation, f->scenario->simulation);
+      const auto prediction =
+          predict_formation(*f->problem, f->scenario->formation(), f->scenario->simulation);
       summary_cache =
           json_to_python(io::formation_summary(*f->scenario, *f->problem, f->start, f->result, prediction));
     } else {
@@ -126,13 +127,13 @@ struct Result {
 double work_estimate(const Scenario& s) {
   const SimulationOptions& o = s.simulation;
   const double steps = static_cast<double>(o.step_count()) * (o.integrator == Integrator::rk4 ? 4.0 : 1.0);
-  if (s.task == io::Task::homing) {
-    const double agents = static_cast<double>(s.homing.starts.cols());
-    return steps * agents * static_cast<double>(s.homing.believed_anchors.size());
+  if (s.is_homing()) {
+    const double agents = static_cast<double>(s.homing().starts.cols());
+    return steps * agents * static_cast<double>(s.homing().believed_anchors.size());
   }
-  const double m = s.formation.agent_count(), n = s.formation.dimension();
+  const double m = s.formation().agent_count(), n = s.formation().dimension();
   const bool quadratic =
-      std::holds_alternative<GradientParameters>(s.formation.law) || !s.formation.noise.is_exact();
+      std::holds_alternative<GradientParameters>(s.formation().law) || !s.formation().noise.is_exact();
   return steps * m * ((quadratic ? m : n * n) + n * n);
 }
 
@@ -168,8 +169,8 @@ Result simulate_formation_arrays(std::shared_ptr<const Scenario> scenario, bool 
   };
   Out out = run_short_or_interruptible(*scenario, [&](const std::atomic<bool>& cancel) {
     Out o;
-    o.problem = std::make_shared<FormationProblem>(prepare_formation(scenario->formation));
-    o.start = formation_start(scenario->formation, scenario->seed);
+    o.problem = std::make_shared<FormationProblem>(prepare_formation(scenario->formation()));
+    o.start = formation_start(scenario->formation(), scenario->seed);
     SimulationOptions options = scenario->simulation;
     options.cancel = &cancel;
     const bool with_estimates = o.problem->has_estimates();
@@ -214,13 +215,13 @@ Result simulate_homing_arrays(std::shared_ptr<const Scenario> scenario, bool rec
   };
   Out out = run_short_or_interruptible(*scenario, [&](const std::atomic<bool>& cancel) {
     Out o;
-    o.prepared = std::make_shared<PreparedHoming>(prepare_homing(scenario->homing));
+    o.prepared = std::make_shared<PreparedHoming>(prepare_homing(scenario->homing()));
     SimulationOptions options = scenario->simulation;
     options.cancel = &cancel;
     const int agents = static_cast<int>(o.prepared->agents.size());
     if (record)
       o.arrays =
-          std::make_unique<HomingArrays>(agents, scenario->homing.dimension(), expected_samples(options));
+          std::make_unique<HomingArrays>(agents, scenario->homing().dimension(), expected_samples(options));
     o.result =
         simulate_homing(o.prepared->problem, o.prepared->agents, options, scenario->seed, o.arrays.get());
     if (cancel.load()) throw Cancelled();
@@ -231,7 +232,7 @@ Result simulate_homing_arrays(std::shared_ptr<const Scenario> scenario, bool rec
   r.steps = out.result.steps;
   r.time = io::rounded_time(out.result.time);  // as summary.json writes it
   r.metric_name = "V";
-  r.state_names = out.prepared->problem.model.state_column_names(scenario->homing.dimension());
+  r.state_names = out.prepared->problem.model.state_column_names(scenario->homing().dimension());
   if (out.arrays) {
     // The common time axis: every sample time of any agent. Agents that have stopped (or,
     // with record_every > 1, one that stopped between two recorded steps) are NaN there.
@@ -284,14 +285,14 @@ Result simulate_homing_arrays(std::shared_ptr<const Scenario> scenario, bool rec
 }
 
 py::object predict(const Scenario& s) {
-  if (s.task == io::Task::homing) {
-    const PreparedHoming prepared = prepare_homing(s.homing);
+  if (s.is_homing()) {
+    const PreparedHoming prepared = prepare_homing(s.homing());
     return json_to_python(io::prediction_json(prepared.prediction, prepared.agents, s.simulation));
   }
-  const FormationProblem problem = prepare_formation(s.formation);
+  const FormationProblem problem = prepare_formation(s.formation());
   const auto prediction = [&] {
     py::gil_scoped_release release;
-    return predict_formation(problem, s.formation, s.simulation);
+    return predict_formation(problem, s.formation(), s.simulation);
   }();
   if (!prediction) return py::none();
   return json_to_python(io::formation_prediction_json(*prediction, s.simulation));
@@ -331,8 +332,7 @@ dict, built on first access).
       "_simulate",
       [](const std::shared_ptr<Scenario>& scenario, std::optional<std::uint64_t> seed, bool record) {
         auto s = with_seed(scenario, seed);
-        return s->task == io::Task::formation ? simulate_formation_arrays(s, record)
-                                              : simulate_homing_arrays(s, record);
+        return s->is_formation() ? simulate_formation_arrays(s, record) : simulate_homing_arrays(s, record);
       },
       py::arg("scenario"), py::arg("seed") = py::none(), py::arg("record") = true);
   m.def("_predict", &predict, py::arg("scenario"));

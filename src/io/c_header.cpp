@@ -361,17 +361,17 @@ ControllerExport controller_export(const Scenario& scenario, const YamlValue* ro
   const DistanceCoupledEstimator* est = nullptr;
   std::optional<PreparedHoming> homing;
   std::optional<FormationProblem> problem;
-  if (scenario.task == Task::homing) {
-    homing = prepare_homing(scenario.homing);
+  if (scenario.is_homing()) {
+    homing = prepare_homing(scenario.homing());
     est = &homing->problem.estimator;
     e.task = "homing";
-    e.gain = scenario.homing.gain;
-    e.targets = scenario.homing.targets;
-    e.control_period = scenario.homing.control.period;
-    e.control_delay = scenario.homing.control.delay;
-    e.model = scenario.homing.model;
+    e.gain = scenario.homing().gain;
+    e.targets = scenario.homing().targets;
+    e.control_period = scenario.homing().control.period;
+    e.control_delay = scenario.homing().control.delay;
+    e.model = scenario.homing().model;
   } else {
-    const FormationScenario& f = scenario.formation;
+    const FormationScenario& f = scenario.formation();
     if (!std::holds_alternative<DistanceCoupledParameters>(f.law)) {
       const std::string expected =
           "law: distance-coupled (the gradient law has no position estimate to export)";

@@ -151,7 +151,7 @@ std::vector<std::string> formation_warnings(const FormationProblem& problem,
 nlohmann::json formation_summary(const Scenario& scenario, const FormationProblem& problem,
                                  const Eigen::MatrixXd& start, const FormationResult& result,
                                  const std::optional<FormationPrediction>& prediction) {
-  const FormationScenario& f = scenario.formation;
+  const FormationScenario& f = scenario.formation();
   nlohmann::json out{{"task", "formation"},
                      {"scenario", scenario.source},
                      {"law", std::string(problem.law_name())},

@@ -342,10 +342,11 @@ nlohmann::json homing_summary(const Scenario& scenario, const PreparedHoming& pr
       {"steps", result.steps},
       {"time", rounded_time(result.time)},
       {"seed", scenario.seed},
-      {"dimension", scenario.homing.dimension()},
-      {"noise", {{"model", scenario.homing.noise.name()}, {"magnitude", scenario.homing.noise.magnitude}}},
+      {"dimension", scenario.homing().dimension()},
+      {"noise",
+       {{"model", scenario.homing().noise.name()}, {"magnitude", scenario.homing().noise.magnitude}}},
       {"controller",
-       {{"gain", homing_gain_rows(scenario.homing.gain)},
+       {{"gain", homing_gain_rows(scenario.homing().gain)},
         {"pairs", prepared.problem.estimator.pair_set().describe()},
         {"pair_count", prepared.problem.estimator.pair_count()}}},
       {"anchor_condition_number", prepared.problem.estimator.gram_condition_number()},
@@ -355,7 +356,7 @@ nlohmann::json homing_summary(const Scenario& scenario, const PreparedHoming& pr
   if (writes_agent_model(prepared.problem.model))
     out["agent_model"] = agent_model_json(prepared.problem.model);
   if (has_waypoints(prepared.agents)) out["prediction"]["target"] = waypoints_prediction_note();
-  add_range_faults_json(out, scenario.homing.noise);
+  add_range_faults_json(out, scenario.homing().noise);
   if (prepared.problem.control.sampled()) out["control"] = control_json(prepared.problem.control);
   return out;
 }

@@ -391,8 +391,8 @@ Scenario parse_scenario(const YamlValue& root) {
   }
   Scenario s;
   s.source = root.location().file;
-  s.task = root.at("task").as_choice({"homing", "formation"}) == "homing" ? Task::homing : Task::formation;
-  if (s.task == Task::homing)
+  const bool homing = root.at("task").as_choice({"homing", "formation"}) == "homing";
+  if (homing)
     root.expect_keys({"task", "name", "description", "anchors", "anchor_error", "controller", "agents",
                       "noise", "seed", "simulation", "agent_model", "control"});
   else
@@ -402,21 +402,21 @@ Scenario parse_scenario(const YamlValue& root) {
   if (auto v = root.find("simulation")) s.simulation = parse_simulation(*v);
   SampledControl control;
   if (auto v = root.find("control")) control = parse_control(*v, s.simulation.dt);
-  if (s.task == Task::homing) {
-    s.homing = parse_homing(root);
-    s.homing.control = control;
+  if (homing) {
+    HomingScenario& h = s.task.emplace<HomingScenario>(parse_homing(root));
+    h.control = control;
     // A start beyond diverged_above would end the run at t = 0 with overflowing ranges.
     const auto agents = root.at("agents").items();
-    for (Eigen::Index k = 0; k < s.homing.starts.cols(); ++k)
-      if (!(s.homing.starts.col(k).norm() <= s.simulation.diverged_above))
+    for (Eigen::Index k = 0; k < h.starts.cols(); ++k)
+      if (!(h.starts.col(k).norm() <= s.simulation.diverged_above))
         agents[static_cast<std::size_t>(k)].at("start").fail_message(
             "expected a start within simulation.diverged_above = " +
             format_number(s.simulation.diverged_above) + " of the origin, got norm " +
-            format_number(s.homing.starts.col(k).norm()));
+            format_number(h.starts.col(k).norm()));
   } else {
-    s.formation = parse_formation(root);
-    s.formation.control = control;
-    const Eigen::MatrixXd start = formation_start(s.formation, s.seed);
+    FormationScenario& f = s.task.emplace<FormationScenario>(parse_formation(root));
+    f.control = control;
+    const Eigen::MatrixXd start = formation_start(f, s.seed);
     const double largest = start.size() ? start.cwiseAbs().maxCoeff() : 0.0;
     if (!(largest <= s.simulation.diverged_above))
       root.at("start").fail_message(

@@ -1,5 +1,6 @@
 #include "dcoupling/io/scenario_sweep.hpp"
 
+#include <algorithm>
 #include <memory>
 #include <stdexcept>
 
@@ -9,16 +10,19 @@
 namespace dcoupling::io {
 
 ScenarioSweep make_scenario_sweep(const Scenario& scenario, bool sweep_rotation, bool sweep_perturbation) {
-  bool varying = scenario.task == Task::formation && !scenario.formation.schedule.empty();
-  for (const auto& w : scenario.homing.waypoints)
-    varying = varying || (scenario.task == Task::homing && !w.empty());
+  const bool varying = std::visit(Overloaded{[](const HomingScenario& h) {
+                                               return std::any_of(h.waypoints.begin(), h.waypoints.end(),
+                                                                  [](const auto& w) { return !w.empty(); });
+                                             },
+                                             [](const FormationScenario& f) { return !f.schedule.empty(); }},
+                                  scenario.task);
   if (varying)
     throw std::invalid_argument(
         scenario.source +
         ": a time-varying target (agents[].waypoints, formation_schedule): " + kSweepRefusesSchedules);
-  if (scenario.task == Task::formation) {
-    const auto problem = std::make_shared<const FormationProblem>(prepare_formation(scenario.formation));
-    const FormationScenario formation = scenario.formation;
+  if (scenario.is_formation()) {
+    const auto problem = std::make_shared<const FormationProblem>(prepare_formation(scenario.formation()));
+    const FormationScenario formation = scenario.formation();
     const SimulationOptions options = scenario.simulation;
     return {std::string("formation (") + std::string(law_name(formation.law)) + ") " + scenario.source,
             [problem, formation, options, sweep_rotation, sweep_perturbation](const SweepPoint& p,
@@ -31,7 +35,7 @@ ScenarioSweep make_scenario_sweep(const Scenario& scenario, bool sweep_rotation,
             }};
   }
   const bool keep = !sweep_rotation;
-  const HomingScenario homing = scenario.homing;
+  const HomingScenario homing = scenario.homing();
   const SimulationOptions options = scenario.simulation;
   return {"homing " + scenario.source,
           [homing, options, keep](const SweepPoint& p, std::uint64_t seed) {

@@ -77,7 +77,7 @@ TEST(ExportCli, HomingHeaderRecoversExactPositionsAndTheLibrarysCommand) {
   for (const char* name : {"homing.yaml", "homing_3d.yaml"}) {
     const fs::path scenario = source_dir() / "examples" / name;
     const dcoupling::io::Scenario s = dcoupling::io::load_scenario(scenario.string());
-    const auto& h = s.homing;
+    const auto& h = s.homing();
     const Eigen::MatrixXd& anchors = h.believed_anchors;
     const int n = h.dimension(), agents = static_cast<int>(h.targets.cols());
     Rng rng(41, {static_cast<std::uint64_t>(n)});
@@ -113,7 +113,7 @@ TEST(ExportCli, HomingHeaderRecoversExactPositionsAndTheLibrarysCommand) {
 TEST(ExportCli, FormationHeaderMatchesTheLibrarysPerAgentEstimate) {
   const fs::path scenario = source_dir() / "examples" / "formation.yaml";
   const dcoupling::io::Scenario s = dcoupling::io::load_scenario(scenario.string());
-  const dcoupling::FormationProblem problem = dcoupling::prepare_formation(s.formation);
+  const dcoupling::FormationProblem problem = dcoupling::prepare_formation(s.formation());
   const auto& law = std::get<dcoupling::DistanceCoupledFormation>(problem.controller);
   const int n = law.dimension(), m = law.agent_count();
   Rng rng(42);
@@ -531,7 +531,7 @@ int main(void) {
   ASSERT_EQ(r.exit_code, 0) << r.err;
   write_file(dir / "driver.c", driver);
   const dcoupling::io::Scenario s = dcoupling::io::load_scenario(scenario.string());
-  const Eigen::MatrixXd& anchors = s.homing.believed_anchors;
+  const Eigen::MatrixXd& anchors = s.homing().believed_anchors;
   std::vector<Eigen::Vector2d> positions;
   std::ostringstream input;
   input.precision(17);
@@ -560,8 +560,8 @@ int main(void) {
     const Eigen::Vector2d got(v[0], v[1]);
     const Eigen::Vector2d expected =
         k < 2 ? Eigen::Vector2d::Zero()
-              : Eigen::Vector2d(s.homing.gain *
-                                (positions[static_cast<std::size_t>(k - 2)] - s.homing.targets.col(0)));
+              : Eigen::Vector2d(s.homing().gain *
+                                (positions[static_cast<std::size_t>(k - 2)] - s.homing().targets.col(0)));
     EXPECT_LT((got - expected).norm(), 1e-9) << "call " << k;
   }
   EXPECT_NE(read_file(dir / "dc.h").find("zero-order hold"), std::string::npos);
@@ -628,7 +628,8 @@ int main(void) {
     const auto exported =
         run_dcoupling({"export", (dir / "s.yaml").string(), "--out", (dir / "dc.h").string()});
     ASSERT_EQ(exported.exit_code, 0) << exported.err;
-    const dcoupling::AgentModel model = dcoupling::io::load_scenario((dir / "s.yaml").string()).homing.model;
+    const dcoupling::AgentModel model =
+        dcoupling::io::load_scenario((dir / "s.yaml").string()).homing().model;
     // Commands from inside to well past the limits; velocities / headings all round.
     Rng rng(43, {});
     std::ostringstream input;

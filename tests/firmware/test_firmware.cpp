@@ -51,11 +51,11 @@ struct Controller {
 
 Controller controller_of(const fs::path& scenario) {
   const dcoupling::io::Scenario s = dcoupling::io::load_scenario(scenario.string());
-  if (s.task == dcoupling::io::Task::homing) {
-    const auto prepared = dcoupling::prepare_homing(s.homing);
-    return {prepared.problem.estimator, s.homing.gain, s.homing.targets};
+  if (s.is_homing()) {
+    const auto prepared = dcoupling::prepare_homing(s.homing());
+    return {prepared.problem.estimator, s.homing().gain, s.homing().targets};
   }
-  const auto problem = dcoupling::prepare_formation(s.formation);
+  const auto problem = dcoupling::prepare_formation(s.formation());
   const auto& law = std::get<dcoupling::DistanceCoupledFormation>(problem.controller);
   return {law.estimator(), law.gain(), law.target()};
 }

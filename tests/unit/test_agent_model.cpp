@@ -327,24 +327,24 @@ TEST(AgentModelScenario, ReadsEveryKey) {
   const io::Scenario h = io::parse_scenario(io::load_yaml_text(
       kHoming + "agent_model: {dynamics: unicycle, offset: 0.2, max_speed: 1.5, max_turn_rate: 3}\n",
       "t.yaml"));
-  EXPECT_EQ(h.homing.model.dynamics, AgentDynamics::unicycle);
-  EXPECT_EQ(h.homing.model.offset, 0.2);
-  EXPECT_EQ(h.homing.model.max_speed, 1.5);
-  EXPECT_EQ(h.homing.model.max_turn_rate, 3.0);
+  EXPECT_EQ(h.homing().model.dynamics, AgentDynamics::unicycle);
+  EXPECT_EQ(h.homing().model.offset, 0.2);
+  EXPECT_EQ(h.homing().model.max_speed, 1.5);
+  EXPECT_EQ(h.homing().model.max_turn_rate, 3.0);
   const io::Scenario f = io::parse_scenario(
       io::load_yaml_text(kFormation + "start: {perturbation: 1, heading: [0, 90, 180, -90]}\n"
                                       "agent_model: {dynamics: unicycle, offset: 0.5}\n",
                          "t.yaml"));
-  ASSERT_EQ(f.formation.start.headings.size(), 4);
-  EXPECT_DOUBLE_EQ(f.formation.start.headings[1], kPi / 2);
+  ASSERT_EQ(f.formation().start.headings.size(), 4);
+  EXPECT_DOUBLE_EQ(f.formation().start.headings[1], kPi / 2);
   const io::Scenario d = io::parse_scenario(io::load_yaml_text(
       kFormation +
           "start: {perturbation: 1}\nagent_model: {dynamics: double-integrator, damping: [[3, 0], [1, 2]]}\n",
       "t.yaml"));
-  EXPECT_EQ(d.formation.model.damping, (Eigen::MatrixXd(2, 2) << 3, 0, 1, 2).finished());
+  EXPECT_EQ(d.formation().model.damping, (Eigen::MatrixXd(2, 2) << 3, 0, 1, 2).finished());
   const io::Scenario plain = io::parse_scenario(io::load_yaml_text(kHoming, "t.yaml"));
-  EXPECT_TRUE(plain.homing.model.is_single_integrator());
-  EXPECT_FALSE(plain.homing.model.saturates());
+  EXPECT_TRUE(plain.homing().model.is_single_integrator());
+  EXPECT_FALSE(plain.homing().model.saturates());
 }
 
 TEST(AgentModelScenario, LocatedErrors) {

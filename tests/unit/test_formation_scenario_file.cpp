@@ -36,8 +36,8 @@ TEST(FormationScenarioFile, ReadsEveryKey) {
                            "noise: {model: gaussian, magnitude: 0.2}\n"
                            "seed: 12\n"
                            "simulation: {integrator: rk4, dt: 0.005, duration: 3, record_every: 4}\n");
-  ASSERT_EQ(s.task, Task::formation);
-  const FormationScenario& f = s.formation;
+  ASSERT_TRUE(s.is_formation());
+  const FormationScenario& f = s.formation();
   EXPECT_EQ(f.agent_count(), 4);
   EXPECT_EQ(f.dimension(), 2);
   EXPECT_EQ(f.formation.col(2), Eigen::Vector2d(10, 10));
@@ -61,7 +61,7 @@ TEST(FormationScenarioFile, GradientLawWithEdgesAnd3DRotation) {
       "formation: [[0, 0, 0], [10, 0, 0], [0, 10, 0], [0, 0, 10]]\n"
       "start: {perturbation: 1, rotation: {axis: [0, 0, 1], angle: 90}}\n"
       "controller: {law: gradient, gain: 0.02, edges: [[0, 1], [0, 2], [0, 3], [1, 2], [1, 3], [2, 3]]}\n");
-  const FormationScenario& f = s.formation;
+  const FormationScenario& f = s.formation();
   ASSERT_TRUE(std::holds_alternative<GradientParameters>(f.law));
   EXPECT_EQ(law_name(f.law), "gradient");
   EXPECT_DOUBLE_EQ(std::get<GradientParameters>(f.law).gain, 0.02);
@@ -75,14 +75,14 @@ TEST(FormationScenarioFile, BothLawsGetTheSameStartFromTheSameFile) {
   const std::string rest = "start: {perturbation: 3}\nseed: 4\n";
   const Scenario dc = parse(kHead + rest + "controller: {gain: -5}\n");
   const Scenario gr = parse(kHead + rest + "controller: {law: gradient, gain: 0.01}\n");
-  EXPECT_TRUE(std::holds_alternative<DistanceCoupledParameters>(dc.formation.law));  // the default law
-  EXPECT_EQ(formation_start(dc.formation, dc.seed), formation_start(gr.formation, gr.seed));
+  EXPECT_TRUE(std::holds_alternative<DistanceCoupledParameters>(dc.formation().law));  // the default law
+  EXPECT_EQ(formation_start(dc.formation(), dc.seed), formation_start(gr.formation(), gr.seed));
 }
 
 TEST(FormationScenarioFile, ExplicitPositions) {
   const Scenario s =
       parse(kHead + "start: {positions: [[1, 2], [9, 1], [11, 9], [0, 12]]}\ncontroller: {gain: -5}\n");
-  EXPECT_EQ(formation_start(s.formation, s.seed).col(3), Eigen::Vector2d(0, 12));
+  EXPECT_EQ(formation_start(s.formation(), s.seed).col(3), Eigen::Vector2d(0, 12));
 }
 
 TEST(FormationScenarioFile, LocatedErrors) {
@@ -137,8 +137,8 @@ TEST(FormationScenarioFile, LocatedErrors) {
 TEST(FormationScenarioFile, ExamplesParseAndPrepare) {
   for (const char* name : {"formation.yaml", "formation_gradient.yaml"}) {
     const Scenario s = load_scenario(std::string(DCOUPLING_SOURCE_DIR) + "/examples/" + name);
-    EXPECT_EQ(s.task, Task::formation) << name;
-    EXPECT_NO_THROW(prepare_formation(s.formation)) << name;
+    EXPECT_TRUE(s.is_formation()) << name;
+    EXPECT_NO_THROW(prepare_formation(s.formation())) << name;
   }
 }
 

@@ -443,7 +443,7 @@ TEST(SampledScenario, SummaryPredictionIsKindSampledWithMargins) {
       "task: homing\nanchors: [[0, 0], [10, 0], [0, 10]]\ncontroller: {gain: -5}\n"
       "agents: [{start: [1, 2]}]\ncontrol: {period: 0.05, delay: 1}\n";
   const io::Scenario scenario = io::parse_scenario(io::load_yaml_text(text, "ok.yaml"));
-  const PreparedHoming prepared = prepare_homing(scenario.homing);
+  const PreparedHoming prepared = prepare_homing(scenario.homing());
   const auto json = io::prediction_json(prepared.prediction, prepared.agents, scenario.simulation);
   EXPECT_EQ(json["kind"], "sampled");
   EXPECT_EQ(json["verdict"], "stable");  // T c = 0.25 < 1

@@ -63,14 +63,14 @@ TEST(ScenarioOverride, ANumberReplacesTheOldOneAtItsLineAndColumn) {
   EXPECT_EQ(x.location().column, 13);
   // The rest of the tree is untouched, and the scenario reads the new values.
   const io::Scenario s = io::parse_scenario(root);
-  EXPECT_EQ(s.homing.gain(0, 0), -2.5);
-  EXPECT_EQ(s.homing.gain(1, 1), -2.5);
-  EXPECT_EQ(s.homing.starts(0, 1), 0.15);
-  EXPECT_EQ(s.homing.starts(1, 1), 4.0);
-  EXPECT_EQ(s.homing.starts(0, 0), 1.0);
+  EXPECT_EQ(s.homing().gain(0, 0), -2.5);
+  EXPECT_EQ(s.homing().gain(1, 1), -2.5);
+  EXPECT_EQ(s.homing().starts(0, 1), 0.15);
+  EXPECT_EQ(s.homing().starts(1, 1), 4.0);
+  EXPECT_EQ(s.homing().starts(0, 0), 1.0);
   // Shortest round trip: the double written is the double read.
   io::set_scenario_number(root, "controller.gain", 0.1 + 0.2);
-  EXPECT_EQ(io::parse_scenario(root).homing.gain(0, 0), 0.1 + 0.2);
+  EXPECT_EQ(io::parse_scenario(root).homing().gain(0, 0), 0.1 + 0.2);
 }
 
 TEST(ScenarioOverride, MissingKeysAndEmptyMappingsAreCreatedForTheReaderToJudge) {

@@ -81,6 +81,8 @@ template <class... Visitors>
 struct Overloaded : Visitors... {
   using Visitors::operator()...;
 };
+template <class... Visitors>
+Overloaded(Visitors...) -> Overloaded<Visitors...>;  // clang 14 deduces no aggregate templates
 
 /// The law's name in scenario files and summaries ("distance-coupled", "gradient").
 std::string_view law_name(const FormationLawParameters& law);

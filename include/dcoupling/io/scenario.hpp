@@ -3,6 +3,7 @@
 #include <cstdint>
 #include <optional>
 #include <string>
+#include <variant>
 
 #include "dcoupling/io/yaml_reader.hpp"
 #include "dcoupling/sim/formation_scenario.hpp"
@@ -11,15 +12,22 @@
 
 namespace dcoupling::io {
 
-enum class Task { homing, formation };
+/// What a scenario file describes (its `task:`).
+using ScenarioTask = std::variant<HomingScenario, FormationScenario>;
 
 struct Scenario {
   std::string source;  ///< file name, for messages
-  Task task = Task::homing;
   std::uint64_t seed = 1;
   SimulationOptions simulation;
-  HomingScenario homing;        ///< task: homing
-  FormationScenario formation;  ///< task: formation
+  ScenarioTask task;  ///< task: homing or task: formation
+
+  bool is_homing() const { return std::holds_alternative<HomingScenario>(task); }
+  bool is_formation() const { return std::holds_alternative<FormationScenario>(task); }
+  /// The task's data; std::bad_variant_access when the scenario is of the other task.
+  const HomingScenario& homing() const { return std::get<HomingScenario>(task); }
+  HomingScenario& homing() { return std::get<HomingScenario>(task); }
+  const FormationScenario& formation() const { return std::get<FormationScenario>(task); }
+  FormationScenario& formation() { return std::get<FormationScenario>(task); }
   /// The YAML it was read from (load_scenario, the Python loaders; empty when parsed from a
   /// tree): a sweep over scenario keys reads it again with the swept values written in.
   std::string text;
