@@ -242,7 +242,8 @@ void warn_formation_unstable(const std::optional<FormationPrediction>& predictio
 }
 
 int run_formation(const io::Scenario& scenario, const RunArgs& args) {
-  const FormationProblem problem = prepare_formation(scenario.formation());
+  const auto problem_owner = scenario.formation_problem();
+  const FormationProblem& problem = *problem_owner;
   const Eigen::MatrixXd start = formation_start(scenario.formation(), scenario.seed);
   const auto prediction = predict_formation(problem, scenario.formation(), scenario.simulation);
   warn_formation_unstable(prediction);
@@ -302,7 +303,8 @@ int run_formation(const io::Scenario& scenario, const RunArgs& args) {
 
 int check_formation(const io::Scenario& scenario, const std::string& path) {
   const FormationScenario& f = scenario.formation();
-  const FormationProblem problem = prepare_formation(f);
+  const auto problem_owner = scenario.formation_problem();
+  const FormationProblem& problem = *problem_owner;
   const Eigen::MatrixXd start = formation_start(f, scenario.seed);
   std::cout << path << ": valid formation scenario\n"
             << "  dimension " << problem.dimension() << ", " << problem.agent_count() << " agents, law "
@@ -351,7 +353,8 @@ int check_formation(const io::Scenario& scenario, const std::string& path) {
 }
 
 int run_homing(const io::Scenario& scenario, const RunArgs& args) {
-  const PreparedHoming prepared = prepare_homing(scenario.homing());
+  const auto prepared_owner = scenario.prepared_homing();
+  const PreparedHoming& prepared = *prepared_owner;
   warn_unstable(prepared.prediction, prepared.problem.model);
   print_warnings(io::homing_warnings(prepared, scenario.simulation));
   const int n = scenario.homing().dimension();
@@ -409,7 +412,8 @@ int run_scenario(const std::string& path, const RunArgs& args) {
 }
 
 int check_homing(const io::Scenario& scenario, const std::string& path) {
-  const PreparedHoming prepared = prepare_homing(scenario.homing());
+  const auto prepared_owner = scenario.prepared_homing();
+  const PreparedHoming& prepared = *prepared_owner;
   const auto& est = prepared.problem.estimator;
   std::cout << path << ": valid homing scenario\n"
             << "  dimension " << est.dimension() << ", " << est.anchor_count() << " anchors, pairs "
@@ -467,7 +471,8 @@ int check_scenario(const std::string& path) {
 nlohmann::json check_json(const io::Scenario& scenario) {
   nlohmann::json out{{"scenario", scenario.source}, {"valid", true}};
   if (scenario.is_formation()) {
-    const FormationProblem problem = prepare_formation(scenario.formation());
+    const auto problem_owner = scenario.formation_problem();
+    const FormationProblem& problem = *problem_owner;
     out["task"] = "formation";
     out["dimension"] = problem.dimension();
     out["agents"] = problem.agent_count();
@@ -495,7 +500,8 @@ nlohmann::json check_json(const io::Scenario& scenario) {
       out["warnings"] = io::formation_warnings(problem, std::nullopt, scenario.simulation);
     }
   } else {
-    const PreparedHoming prepared = prepare_homing(scenario.homing());
+    const auto prepared_owner = scenario.prepared_homing();
+    const PreparedHoming& prepared = *prepared_owner;
     out["task"] = "homing";
     out["dimension"] = scenario.homing().dimension();
     out["conditioning"] = {{"condition_number", prepared.problem.estimator.gram_condition_number()}};

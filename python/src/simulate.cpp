@@ -162,14 +162,14 @@ std::shared_ptr<Scenario> with_seed(const std::shared_ptr<Scenario>& scenario,
 
 Result simulate_formation_arrays(std::shared_ptr<const Scenario> scenario, bool record) {
   struct Out {
-    std::shared_ptr<FormationProblem> problem;
+    std::shared_ptr<const FormationProblem> problem;
     Eigen::MatrixXd start;
     FormationResult result;
     std::unique_ptr<FormationArrays> arrays;
   };
   Out out = run_short_or_interruptible(*scenario, [&](const std::atomic<bool>& cancel) {
     Out o;
-    o.problem = std::make_shared<FormationProblem>(prepare_formation(scenario->formation()));
+    o.problem = scenario->formation_problem();
     o.start = formation_start(scenario->formation(), scenario->seed);
     SimulationOptions options = scenario->simulation;
     options.cancel = &cancel;
@@ -209,13 +209,13 @@ Result simulate_formation_arrays(std::shared_ptr<const Scenario> scenario, bool 
 
 Result simulate_homing_arrays(std::shared_ptr<const Scenario> scenario, bool record) {
   struct Out {
-    std::shared_ptr<PreparedHoming> prepared;
+    std::shared_ptr<const PreparedHoming> prepared;
     HomingResult result;
     std::unique_ptr<HomingArrays> arrays;
   };
   Out out = run_short_or_interruptible(*scenario, [&](const std::atomic<bool>& cancel) {
     Out o;
-    o.prepared = std::make_shared<PreparedHoming>(prepare_homing(scenario->homing()));
+    o.prepared = scenario->prepared_homing();
     SimulationOptions options = scenario->simulation;
     options.cancel = &cancel;
     const int agents = static_cast<int>(o.prepared->agents.size());
@@ -286,10 +286,12 @@ Result simulate_homing_arrays(std::shared_ptr<const Scenario> scenario, bool rec
 
 py::object predict(const Scenario& s) {
   if (s.is_homing()) {
-    const PreparedHoming prepared = prepare_homing(s.homing());
+    const auto prepared_owner = s.prepared_homing();
+    const PreparedHoming& prepared = *prepared_owner;
     return json_to_python(io::prediction_json(prepared.prediction, prepared.agents, s.simulation));
   }
-  const FormationProblem problem = prepare_formation(s.formation());
+  const auto problem_owner = s.formation_problem();
+  const FormationProblem& problem = *problem_owner;
   const auto prediction = [&] {
     py::gil_scoped_release release;
     return predict_formation(problem, s.formation(), s.simulation);

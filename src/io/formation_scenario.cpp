@@ -93,7 +93,8 @@ std::vector<FormationShape> parse_schedule(const YamlValue& value) {
 
 }  // namespace
 
-FormationScenario parse_formation(const YamlValue& root) {
+FormationScenario parse_formation(const YamlValue& root, const SampledControl& control,
+                                  std::shared_ptr<const FormationProblem>& prepared) {
   FormationScenario s;
   const auto schedule = root.find("formation_schedule");
   if (schedule && root.find("formation"))
@@ -118,9 +119,10 @@ FormationScenario parse_formation(const YamlValue& root) {
   s.start = parse_start(root.at("start"), n, m, s.model);
   s.noise = NoiseModel::exact();
   if (const auto noise = root.find("noise")) s.noise = parse_noise(*noise);
+  s.control = control;
 
   try {
-    (void)prepare_formation(s);
+    prepared = std::make_shared<const FormationProblem>(prepare_formation(s));
   } catch (const InvalidInput& e) {
     locate_formation_error(e, root);
   } catch (const std::invalid_argument& e) {  // not a field of the scenario: say it at the formation

@@ -121,7 +121,8 @@ std::vector<HomingWaypoint> parse_waypoints(const YamlValue& value, int n) {
   return out;
 }
 
-HomingScenario parse_homing(const YamlValue& root) {
+HomingScenario parse_homing(const YamlValue& root, const SampledControl& control,
+                            std::shared_ptr<const PreparedHoming>& prepared) {
   HomingScenario s;
   const YamlValue anchors = root.at("anchors");
   s.believed_anchors = anchors.as_points(-1, 2);
@@ -163,9 +164,10 @@ HomingScenario parse_homing(const YamlValue& root) {
     }
   s.noise = NoiseModel::exact();
   if (const auto noise = root.find("noise")) s.noise = parse_noise(*noise);
+  s.control = control;
 
   try {
-    (void)prepare_homing(s);
+    prepared = std::make_shared<const PreparedHoming>(prepare_homing(s));
   } catch (const InvalidInput& e) {
     locate_homing_error(e, root);
   } catch (const std::invalid_argument& e) {  // not a field of the scenario: say it at the anchors
@@ -403,8 +405,9 @@ Scenario parse_scenario(const YamlValue& root) {
   SampledControl control;
   if (auto v = root.find("control")) control = parse_control(*v, s.simulation.dt);
   if (homing) {
-    HomingScenario& h = s.task.emplace<HomingScenario>(parse_homing(root));
-    h.control = control;
+    std::shared_ptr<const PreparedHoming> prepared;
+    const HomingScenario& h = s.task.emplace<HomingScenario>(parse_homing(root, control, prepared));
+    s.prepared = std::move(prepared);
     // A start beyond diverged_above would end the run at t = 0 with overflowing ranges.
     const auto agents = root.at("agents").items();
     for (Eigen::Index k = 0; k < h.starts.cols(); ++k)
@@ -414,8 +417,9 @@ Scenario parse_scenario(const YamlValue& root) {
             format_number(s.simulation.diverged_above) + " of the origin, got norm " +
             format_number(h.starts.col(k).norm()));
   } else {
-    FormationScenario& f = s.task.emplace<FormationScenario>(parse_formation(root));
-    f.control = control;
+    std::shared_ptr<const FormationProblem> prepared;
+    const FormationScenario& f = s.task.emplace<FormationScenario>(parse_formation(root, control, prepared));
+    s.prepared = std::move(prepared);
     const Eigen::MatrixXd start = formation_start(f, s.seed);
     const double largest = start.size() ? start.cwiseAbs().maxCoeff() : 0.0;
     if (!(largest <= s.simulation.diverged_above))
@@ -424,6 +428,17 @@ Scenario parse_scenario(const YamlValue& root) {
           " in every coordinate, got " + format_number(largest));
   }
   return s;
+}
+
+std::shared_ptr<const PreparedHoming> Scenario::prepared_homing() const {
+  const auto* cached = std::get_if<std::shared_ptr<const PreparedHoming>>(&prepared);
+  return cached && *cached ? *cached : std::make_shared<const PreparedHoming>(prepare_homing(homing()));
+}
+
+std::shared_ptr<const FormationProblem> Scenario::formation_problem() const {
+  const auto* cached = std::get_if<std::shared_ptr<const FormationProblem>>(&prepared);
+  return cached && *cached ? *cached
+                           : std::make_shared<const FormationProblem>(prepare_formation(formation()));
 }
 
 Scenario load_scenario(const std::string& path) {

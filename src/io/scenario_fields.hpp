@@ -2,6 +2,7 @@
 // The scenario readers' field parsers (every task's keys), shared by scenario.cpp and
 // formation_scenario.cpp. Private to src/io: not installed; the API is load_scenario /
 // parse_scenario (dcoupling/io/scenario.hpp).
+#include <memory>
 #include <optional>
 #include <string>
 
@@ -29,8 +30,10 @@ PairSet parse_pairs(const YamlValue& value, int anchor_count, const std::string&
 /// The `t` of item `index` of a schedule (agents[].waypoints, formation_schedule): a finite
 /// number, 0 for the first item, strictly after `previous` for the others (located errors).
 double parse_schedule_time(const YamlValue& item, std::size_t index, double previous);
-/// The keys of task: formation (root is the whole scenario mapping).
-FormationScenario parse_formation(const YamlValue& root);
+/// The keys of task: formation (root is the whole scenario mapping), with the scenario's
+/// control; validated by preparing it once, into `prepared`.
+FormationScenario parse_formation(const YamlValue& root, const SampledControl& control,
+                                  std::shared_ptr<const FormationProblem>& prepared);
 
 /// A core InvalidInput pinned to `node`, the scenario key its field names: with one entry
 /// and a list there, item r of the list; the message is the detail (the location names the key).

@@ -21,7 +21,7 @@ ScenarioSweep make_scenario_sweep(const Scenario& scenario, bool sweep_rotation,
         scenario.source +
         ": a time-varying target (agents[].waypoints, formation_schedule): " + kSweepRefusesSchedules);
   if (scenario.is_formation()) {
-    const auto problem = std::make_shared<const FormationProblem>(prepare_formation(scenario.formation()));
+    const std::shared_ptr<const FormationProblem> problem = scenario.formation_problem();
     const FormationScenario formation = scenario.formation();
     const SimulationOptions options = scenario.simulation;
     return {std::string("formation (") + std::string(law_name(formation.law)) + ") " + scenario.source,

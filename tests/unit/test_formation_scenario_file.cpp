@@ -71,6 +71,31 @@ TEST(FormationScenarioFile, GradientLawWithEdgesAnd3DRotation) {
   EXPECT_TRUE(std::get<GradientFormation>(problem.controller).is_complete_graph());
 }
 
+// Validated once: the parse prepares the problem (that is its validation) and keeps it, with
+// the file's control; a scenario assembled in code is prepared on demand.
+TEST(FormationScenarioFile, TheParseKeepsThePreparedProblem) {
+  const Scenario s =
+      parse(kHead + "start: {perturbation: 3}\ncontroller: {gain: -5}\ncontrol: {period: 0.05}\n");
+  const auto problem = s.formation_problem();
+  ASSERT_NE(problem, nullptr);
+  EXPECT_EQ(problem.get(), s.formation_problem().get());  // the kept one, not a new preparation
+  EXPECT_EQ(problem->control.period, 0.05);
+  EXPECT_EQ(problem->target(), s.formation().formation);
+  Scenario built;
+  built.task = s.formation();
+  const auto fresh = built.formation_problem();
+  EXPECT_NE(fresh.get(), built.formation_problem().get());
+  EXPECT_EQ(fresh->target(), problem->target());
+
+  const Scenario h = parse(
+      "task: homing\nanchors: [[0, 0], [10, 0], [0, 10]]\ncontroller: {gain: -5}\nagents: [{start: [1, 2]}]\n"
+      "control: {period: 0.05, delay: 1}\n");
+  const auto prepared = h.prepared_homing();
+  EXPECT_EQ(prepared.get(), h.prepared_homing().get());
+  EXPECT_EQ(prepared->problem.control.delay, 1);
+  EXPECT_TRUE(prepared->prediction.sampled.has_value());
+}
+
 TEST(FormationScenarioFile, BothLawsGetTheSameStartFromTheSameFile) {
   const std::string rest = "start: {perturbation: 3}\nseed: 4\n";
   const Scenario dc = parse(kHead + rest + "controller: {gain: -5}\n");

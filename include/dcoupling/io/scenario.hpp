@@ -1,6 +1,7 @@
 #pragma once
 /// Scenario files (YAML): the documented contract is docs/scenarios.md.
 #include <cstdint>
+#include <memory>
 #include <optional>
 #include <string>
 #include <variant>
@@ -28,6 +29,14 @@ struct Scenario {
   HomingScenario& homing() { return std::get<HomingScenario>(task); }
   const FormationScenario& formation() const { return std::get<FormationScenario>(task); }
   FormationScenario& formation() { return std::get<FormationScenario>(task); }
+
+  /// The task as parse_scenario prepared it, once (that is its validation): what `run`,
+  /// `check`, `sweep` and the Python `simulate` use. A caller that edits `task` afterwards
+  /// resets it (or prepares its edited copy itself: prepare_homing / prepare_formation).
+  std::variant<std::shared_ptr<const PreparedHoming>, std::shared_ptr<const FormationProblem>> prepared;
+  /// `prepared`, or (a scenario assembled in code, never parsed) the task prepared now.
+  std::shared_ptr<const PreparedHoming> prepared_homing() const;
+  std::shared_ptr<const FormationProblem> formation_problem() const;
   /// The YAML it was read from (load_scenario, the Python loaders; empty when parsed from a
   /// tree): a sweep over scenario keys reads it again with the swept values written in.
   std::string text;
