@@ -4,6 +4,7 @@
 #include <chrono>
 #include <exception>
 #include <iostream>
+#include <memory>
 #include <optional>
 
 #include "command.hpp"
@@ -81,7 +82,9 @@ int reproduce_on_cluster(const ReproduceArgs& args) {
   });
   if (!input) return kOk;  // rank 0 reported the bad input and exits 2 for the job
   if (!options) options.emplace(reproduce_options(args, threads));
-  const std::vector<experiments::ReproduceSweep> sweeps = experiments::reproduce_sweeps(*options);
+  const auto sweeps_owner = std::make_shared<const std::vector<experiments::ReproduceSweep>>(
+      experiments::reproduce_sweeps(*options));
+  const std::vector<experiments::ReproduceSweep>& sweeps = *sweeps_owner;
   std::vector<std::vector<SweepCell>> cells(sweeps.size());
   for (std::size_t i = 0; i < sweeps.size(); ++i) {
     const SweepLayout layout(sweeps[i].grid, sweeps[i].spec.trials, {});
@@ -105,6 +108,7 @@ int reproduce_on_cluster(const ReproduceArgs& args) {
   options->sweep_runner = [&cells](std::size_t index, const experiments::ReproduceSweep&) {
     return cells[index];
   };
+  options->sweeps = sweeps_owner;  // built once on this rank, for its trials and the experiment
   return reproduce_with(args, std::move(*options), start);
 }
 

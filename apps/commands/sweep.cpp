@@ -4,6 +4,7 @@
 //  (mpirun/srun).
 #include <unistd.h>
 
+#include <array>
 #include <charconv>
 #include <cstdlib>
 #include <fstream>
@@ -29,7 +30,10 @@
 
 namespace dcoupling::cli {
 
-std::vector<double> parse_range(const std::string& text, const std::string& option) {
+namespace {
+
+// FROM:TO:STEP as three numbers.
+std::array<double, 3> parse_range_numbers(const std::string& text, const std::string& option) {
   std::vector<double> parts;
   std::size_t begin = 0;
   for (;;) {
@@ -45,14 +49,25 @@ std::vector<double> parse_range(const std::string& text, const std::string& opti
     begin = colon + 1;
   }
   if (parts.size() != 3) throw std::invalid_argument(option + ": expected FROM:TO:STEP, got '" + text + "'");
+  return {parts[0], parts[1], parts[2]};
+}
+
+// The numbers as the user wrote them, not as to_string prints them.
+std::invalid_argument range_error(const std::string& text, const std::string& option) {
+  return std::invalid_argument(option +
+                               ": expected finite FROM:TO:STEP with a nonzero STEP going from FROM towards "
+                               "TO, at most 1e6 values, got '" +
+                               text + "'");
+}
+
+}  // namespace
+
+std::vector<double> parse_range(const std::string& text, const std::string& option) {
+  const auto [from, to, step] = parse_range_numbers(text, option);
   try {
-    return inclusive_range(parts[0], parts[1], parts[2]);
+    return inclusive_range(from, to, step);
   } catch (const std::invalid_argument&) {
-    // The numbers as the user wrote them, not as to_string prints them.
-    throw std::invalid_argument(option +
-                                ": expected finite FROM:TO:STEP with a nonzero STEP going from FROM towards "
-                                "TO, at most 1e6 values, got '" +
-                                text + "'");
+    throw range_error(text, option);
   }
 }
 
@@ -61,17 +76,18 @@ SweepKeyAxis parse_vary(const std::string& text) {
   if (eq == std::string::npos || eq == 0)
     throw std::invalid_argument("--vary: expected KEY=FROM:TO:STEP (e.g. noise.magnitude=0:0.2:0.05), got '" +
                                 text + "'");
-  SweepKeyAxis axis{text.substr(0, eq), {}};
+  const std::string key = text.substr(0, eq), range = text.substr(eq + 1);
   try {
-    (void)io::parse_key_path(axis.key);
+    (void)io::parse_key_path(key);
   } catch (const std::invalid_argument& e) {
     throw std::invalid_argument(std::string("--vary: ") + e.what());
   }
-  // Rounded to 15 significant digits: 3 x 0.05 is swept (and written) as 0.15, the number a
-  // user would write in the file, not 0.15000000000000002.
-  for (double v : parse_range(text.substr(eq + 1), "--vary " + axis.key))
-    axis.values.push_back(io::rounded_time(v));
-  return axis;
+  const auto [from, to, step] = parse_range_numbers(range, "--vary " + key);
+  try {
+    return io::key_axis(key, from, to, step);  // the one rounding of swept values (io/scenario_sweep.hpp)
+  } catch (const std::invalid_argument&) {
+    throw range_error(range, "--vary " + key);
+  }
 }
 
 plot::Figure roa_figure(const std::string& name, const std::string& data_file, const std::string& title,

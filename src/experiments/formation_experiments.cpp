@@ -232,7 +232,9 @@ std::vector<ReproduceSweep> reproduce_sweeps(const ReproduceOptions& options) {
 }
 
 ExperimentResult formation_region_of_attraction(const ReproduceOptions& options) {
-  const std::vector<ReproduceSweep> sweeps = reproduce_sweeps(options);
+  const std::vector<ReproduceSweep> built =
+      options.sweeps ? std::vector<ReproduceSweep>{} : reproduce_sweeps(options);
+  const std::vector<ReproduceSweep>& sweeps = options.sweeps ? *options.sweeps : built;
   const int trials = sweeps[0].spec.trials;
   const double step = sweeps[0].spec.rotations_deg[1] - sweeps[0].spec.rotations_deg[0];
   ExperimentResult r = new_experiment(

@@ -5,6 +5,7 @@
 #include <filesystem>
 #include <functional>
 #include <iosfwd>
+#include <memory>
 #include <nlohmann/json.hpp>
 #include <string>
 #include <vector>
@@ -35,6 +36,9 @@ struct ReproduceOptions {
   /// Runs reproduce_sweeps(*this)[index] and returns its counted cells, as run_sweep would;
   /// empty: run_sweep on `threads` here. `dcoupling reproduce` under mpirun sets it.
   std::function<std::vector<SweepCell>(std::size_t index, const ReproduceSweep&)> sweep_runner;
+  /// reproduce_sweeps(*this), when the caller built them already (rank 0 of an MPI job, which
+  /// ran their trials); empty: built where they are needed.
+  std::shared_ptr<const std::vector<ReproduceSweep>> sweeps;
 };
 
 /// The sweeps reproduce_all runs, in that order (the same for the same options, whichever
