@@ -78,7 +78,8 @@ endif()
 # components and their dependencies: cmake/dcouplingConfig.cmake.in. Each library's export
 # set is installed by dcoupling_package_library() (cmake/dcouplingPackage.cmake).
 include(CMakePackageConfigHelpers)
-install(DIRECTORY include/dcoupling DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+# detail/ folders hold internals of the programs and bindings (not API): not installed.
+install(DIRECTORY include/dcoupling DESTINATION ${CMAKE_INSTALL_INCLUDEDIR} PATTERN detail EXCLUDE)
 install(FILES ${PROJECT_BINARY_DIR}/include/dcoupling/version.hpp ${PROJECT_BINARY_DIR}/include/dcoupling/export.hpp
         DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/dcoupling)
 configure_package_config_file(cmake/dcouplingConfig.cmake.in

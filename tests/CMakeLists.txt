@@ -97,4 +97,10 @@ add_test(NAME layers.rejects_upward_include
          COMMAND ${CMAKE_COMMAND} -D ROOT=${CMAKE_CURRENT_SOURCE_DIR}/layers/bad_tree -P ${CMAKE_CURRENT_SOURCE_DIR}/layers/check_layers.cmake)
 set_tests_properties(layers.rejects_upward_include PROPERTIES
   PASS_REGULAR_EXPRESSION "analysis/ may not include sim/")
-set_tests_properties(layers.include_direction layers.rejects_upward_include PROPERTIES LABELS unit)
+# ... and a tree whose installed header includes a detail/ header (not installed) must fail.
+add_test(NAME layers.rejects_installed_detail_include
+         COMMAND ${CMAKE_COMMAND} -D ROOT=${CMAKE_CURRENT_SOURCE_DIR}/layers/bad_detail_tree -P ${CMAKE_CURRENT_SOURCE_DIR}/layers/check_layers.cmake)
+set_tests_properties(layers.rejects_installed_detail_include PROPERTIES
+  PASS_REGULAR_EXPRESSION "an installed header includes a detail/ header")
+set_tests_properties(layers.include_direction layers.rejects_upward_include layers.rejects_installed_detail_include
+  PROPERTIES LABELS unit)

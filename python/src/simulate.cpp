@@ -8,6 +8,7 @@
 #include <variant>
 
 #include "common.hpp"
+#include "dcoupling/io/detail/summary_json.hpp"
 #include "dcoupling/io/formation_output.hpp"
 #include "dcoupling/io/homing_output.hpp"
 #include "dcoupling/io/number_format.hpp"

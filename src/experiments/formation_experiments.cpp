@@ -7,6 +7,7 @@
 
 #include "dcoupling/experiments/reproduce.hpp"
 #include "dcoupling/geometry/transform.hpp"
+#include "dcoupling/io/detail/summary_json.hpp"
 #include "dcoupling/io/formation_output.hpp"
 #include "dcoupling/io/homing_output.hpp"
 #include "dcoupling/io/number_format.hpp"

@@ -4,6 +4,7 @@
 #include <sstream>
 
 #include "dcoupling/experiments/reproduce.hpp"
+#include "dcoupling/io/detail/summary_json.hpp"
 #include "dcoupling/io/homing_output.hpp"
 #include "dcoupling/io/number_format.hpp"
 #include "dcoupling/io/output_files.hpp"

@@ -4,6 +4,7 @@
 #include <string>
 
 #include "dcoupling/analysis/formation_linearization.hpp"
+#include "dcoupling/io/detail/summary_json.hpp"
 #include "dcoupling/io/homing_output.hpp"
 #include "dcoupling/io/number_format.hpp"
 #include "scenario_fields.hpp"

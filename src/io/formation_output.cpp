@@ -3,6 +3,7 @@
 #include <cmath>
 
 #include "dcoupling/geometry/distance_error.hpp"
+#include "dcoupling/io/detail/summary_json.hpp"
 #include "dcoupling/io/homing_output.hpp"
 #include "dcoupling/io/number_format.hpp"
 #include "formation_law_keys.hpp"

@@ -1,4 +1,5 @@
 #include "dcoupling/io/homing_output.hpp"
+#include "dcoupling/io/detail/summary_json.hpp"
 
 #include <cmath>
 

@@ -13,6 +13,7 @@
 
 #include "dcoupling/analysis/formation_linearization.hpp"
 #include "dcoupling/analysis/sampled_loop.hpp"
+#include "dcoupling/io/detail/summary_json.hpp"
 #include "dcoupling/io/homing_output.hpp"
 #include "dcoupling/io/input_error.hpp"
 #include "dcoupling/io/scenario.hpp"

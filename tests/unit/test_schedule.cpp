@@ -10,6 +10,7 @@
 
 #include "dcoupling/geometry/kabsch.hpp"
 #include "dcoupling/geometry/transform.hpp"
+#include "dcoupling/io/detail/summary_json.hpp"
 #include "dcoupling/io/homing_output.hpp"
 #include "dcoupling/sim/formation_scenario.hpp"
 #include "dcoupling/sim/homing_scenario.hpp"

@@ -1,7 +1,6 @@
 #pragma once
-/// Writers for `dcoupling run` on a formation scenario: trajectory.csv, metrics.csv, summary.json
-/// (the contract is docs/scenarios.md).
-#include <nlohmann/json.hpp>
+/// Writers for `dcoupling run` on a formation scenario: trajectory.csv, metrics.csv (summary.json:
+/// detail/summary_json.hpp) (the contract is docs/scenarios.md).
 #include <optional>
 #include <ostream>
 #include <string>
@@ -53,23 +52,5 @@ class FormationCsvStream : public FormationObserver {
   std::string trajectory_, metrics_;
   Eigen::MatrixXd state_columns_;
 };
-
-nlohmann::json formation_controller_json(const FormationProblem& problem);
-/// The law's lines of `dcoupling check` (gain, pairs or edges, conditioning or rigidity).
-std::string law_check_text(const FormationLawVariant& law);
-nlohmann::json linearization_json(const FormationLinearization& linearization);
-/// summary.json's `prediction` for a formation (the one conversion; `check` uses it too):
-/// the deciding verdict (at the rotated start's equilibrium R X_eq + r when the start is
-/// rotated, else at X_eq), `stable`, `polynomial_growth`, `at`, the integrator check, and
-/// `at_start` (that linearisation and its `equilibrium`) when the start is rotated.
-nlohmann::json formation_prediction_json(const FormationPrediction& prediction,
-                                         const SimulationOptions& options);
-/// Ill-conditioned X_eq (distance-coupled) and a stable loop the integrator destabilises.
-std::vector<std::string> formation_warnings(const FormationProblem& problem,
-                                            const std::optional<FormationPrediction>& prediction,
-                                            const SimulationOptions& options);
-nlohmann::json formation_summary(const Scenario& scenario, const FormationProblem& problem,
-                                 const Eigen::MatrixXd& start, const FormationResult& result,
-                                 const std::optional<FormationPrediction>& prediction);
 
 }  // namespace dcoupling::io

@@ -1,6 +1,6 @@
 #pragma once
-/// Writers for `dcoupling run` on a homing scenario: trajectory.csv, metrics.csv, summary.json.
-#include <nlohmann/json.hpp>
+/// Writers for `dcoupling run` on a homing scenario: trajectory.csv, metrics.csv (summary.json:
+/// detail/summary_json.hpp).
 #include <optional>
 #include <ostream>
 #include <string>
@@ -75,43 +75,5 @@ std::string trajectory_header(int dimension, bool with_estimates,
 /// Bytes of trajectory.csv + metrics.csv a run would write (about 24 per number).
 double estimated_csv_bytes(std::int64_t samples, std::int64_t rows_per_sample, int trajectory_columns,
                            int metrics_columns, std::int64_t metrics_rows_per_sample);
-
-nlohmann::json to_json(const Eigen::VectorXd& v);
-nlohmann::json to_json_points(const Eigen::MatrixXd& columns);
-/// The integrator check's fields (`integrator`, `dt`, `integrator_stable`, `largest_stable_dt`,
-/// null when every dt is stable) merged into `out`.
-void add_integrator_json(nlohmann::json& out, const IntegratorCheck& check, const SimulationOptions& options);
-/// summary.json's `prediction` (the one conversion; `check` uses it too): verdict, stable,
-/// polynomial_growth, eigenvalues, closed_loop_matrix, estimate_offset, equilibrium, integrator.
-nlohmann::json prediction_json(const HomingPrediction& prediction, const std::vector<HomingAgent>& agents,
-                               const SimulationOptions& options);
-/// What `run` and `check` warn about (stderr, and summary.json `warnings`): ill-conditioned
-/// anchors (cond(A^T A) > kIllConditionedAnchors), a stable loop the integrator destabilises at dt.
-std::vector<std::string> homing_warnings(const PreparedHoming& prepared, const SimulationOptions& options);
-/// The wording shared by both tasks.
-std::string conditioning_warning(double condition_number);
-/// Sampled data: `prediction` becomes kind "sampled": verdict, stable and eigenvalues are
-/// the lifted loop's; the continuous ones move to `continuous`; `sampled` holds period,
-/// delay, spectral radius and the largest stable period and delay (null: unbounded within
-/// the search; the limit searched is given).
-void apply_sampled_prediction(nlohmann::json& prediction, const SampledLoopPrediction& sampled);
-/// The sampled loop is unstable or marginal (nothing when stable).
-std::vector<std::string> sampled_warnings(const SampledLoopPrediction& sampled);
-/// summary.json's `control` ({period, delay}); written only when sampled.
-nlohmann::json control_json(const SampledControl& control);
-std::string integrator_warning(const IntegratorCheck& check, const SimulationOptions& options);
-/// summary.json's `agent_model` (dynamics and the keys it reads); written only when the
-/// model is not the default unsaturated single integrator, so default runs keep their bytes.
-bool writes_agent_model(const AgentModel& model);
-nlohmann::json agent_model_json(const AgentModel& model);
-/// Dropouts and outliers: adds noise.dropout / noise.outliers to summary["noise"] and the
-/// prediction's "scope" (the prediction is for the noise-free loop); nothing without them,
-/// so such summaries keep their bytes.
-void add_range_faults_json(nlohmann::json& summary, const NoiseModel& noise);
-/// agents[].waypoints: any agent has a time-varying target; the prediction's wording for it.
-bool has_waypoints(const std::vector<HomingAgent>& agents);
-std::string waypoints_prediction_note();
-nlohmann::json homing_summary(const Scenario& scenario, const PreparedHoming& prepared,
-                              const HomingResult& result);
 
 }  // namespace dcoupling::io

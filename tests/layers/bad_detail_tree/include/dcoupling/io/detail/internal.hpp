@@ -1,0 +1,2 @@
+#pragma once
+// Not installed (a detail/ folder): only the leaky header above includes it.
