@@ -32,6 +32,10 @@ struct LocateArgs {
   std::optional<double> inject_nlos;
   std::uint64_t nlos_seed = 1;
   std::string nlos_extra = "0.5:3";
+  std::string pattern = "off";  // calibrate: off or heading
+  double pattern_min_speed = TrackerOptions{}.pattern_min_speed;
+  std::string pattern_below = "hold";  // locate: hold or off
+  std::string pattern_jacobian = "on";
 };
 
 void warn(const std::string& message) { std::cerr << "warning: " << message << "\n"; }
@@ -59,6 +63,9 @@ int run_locate(const LocateArgs& args) {
       args.smooth_covariance == "rts" ? io::SmoothedCovariance::rts : io::SmoothedCovariance::filtered;
   request.process_noise = args.process_noise;
   request.gate = args.gate;
+  request.pattern_min_speed = args.pattern_min_speed;
+  request.pattern_hold_heading = args.pattern_below == "hold";
+  request.pattern_jacobian = args.pattern_jacobian == "on";
   if (args.inject_nlos) {
     NlosInjection nlos;
     nlos.fraction = *args.inject_nlos;
@@ -102,6 +109,8 @@ int run_calibrate(const LocateArgs& args) {
   settings.dimension = args.dimension;
   settings.tag_height = args.height;
   settings.window = parse_window(args.epochs, args.times);
+  settings.pattern = args.pattern == "heading";
+  settings.pattern_min_speed = args.pattern_min_speed;
   io::IdIndex tags;
   io::FileSource source(args.ranges);
   io::CsvScanner scanner(source, source.name());
@@ -113,8 +122,15 @@ int run_calibrate(const LocateArgs& args) {
                                 ": expected ranges with ground truth in the chosen epochs, got none (" +
                                 std::to_string(result.epochs) + " epochs in the window, " +
                                 std::to_string(result.epochs_outside_window) + " outside)");
+  if (settings.pattern && result.patterns.empty())
+    throw std::invalid_argument(
+        source.name() + ": --pattern heading: expected fixes moving faster than " +
+        io::format_number(settings.pattern_min_speed) +
+        " m/s with anchors spread in bearing, got too few to fit a pattern for any tag");
+  std::string text = io::format_bias_csv(result.pairs, anchors, tags);
+  if (settings.pattern) text += io::format_bias_pattern_csv(result.patterns, anchors, tags);
   io::FdSink out(STDOUT_FILENO, "<stdout>");
-  out.write(io::format_bias_csv(result.pairs, anchors, tags));
+  out.write(text);
   double lo = result.pairs.front().bias, hi = lo;
   for (const auto& p : result.pairs) lo = std::min(lo, p.bias), hi = std::max(hi, p.bias);
   std::cerr << "calibrate: " << result.pairs.size() << " (anchor, tag) biases from " << result.rows_used
@@ -125,6 +141,12 @@ int run_calibrate(const LocateArgs& args) {
   if (result.rows_without_truth)
     std::cerr << "  ranges without ground truth: " << result.rows_without_truth << "\n";
   if (result.bad_rows) std::cerr << "  bad rows skipped: " << result.bad_rows << "\n";
+  for (const auto& p : result.patterns)
+    std::cerr << "  bearing pattern of tag '" << tags.id(p.tag) << "': " << p.samples
+              << " moving ranges, residual RMS " << p.rms_before << " -> " << p.rms_after << " m\n";
+  for (int tag : result.pattern_skipped)
+    std::cerr << "  warning: no bearing pattern for tag '" << tags.id(tag)
+              << "' (too few moving ranges spread in bearing)\n";
   return kOk;
 }
 
@@ -212,6 +234,21 @@ void register_locate(CLI::App& app, Action& action) {
   cmd->add_option("--nlos-extra", args->nlos_extra, "Extra NLOS length MIN:MAX, uniform (m)")
       ->capture_default_str()
       ->needs(inject);
+  cmd->add_option("--pattern-min-speed", args->pattern_min_speed,
+                  "Tracking with a bearing pattern in --bias: speed (m/s) above which the track's velocity "
+                  "gives the heading")
+      ->capture_default_str()
+      ->check(CLI::NonNegativeNumber);
+  cmd->add_option("--pattern-below", args->pattern_below,
+                  "Tracking with a bearing pattern, below --pattern-min-speed: hold the last heading or off "
+                  "(constants only)")
+      ->capture_default_str()
+      ->check(CLI::IsMember({"hold", "off"}));
+  cmd->add_option("--pattern-jacobian", args->pattern_jacobian,
+                  "Tracking with a bearing pattern: include its dependence on position (through the "
+                  "bearing) in the measurement Jacobian: on or off")
+      ->capture_default_str()
+      ->check(CLI::IsMember({"on", "off"}));
   cmd->callback([&action, args] { action = [args] { return run_locate(*args); }; });
 }
 
@@ -225,6 +262,15 @@ void register_calibrate(CLI::App& app, Action& action) {
   cmd->add_option("--dimension", args->dimension,
                   "2: true distances horizontal (anchors' z ignored) unless --height")
       ->check(CLI::IsMember({2, 3}));
+  cmd->add_option("--pattern", args->pattern,
+                  "heading: also fit a per-tag bearing pattern (heading from the ground-truth path), "
+                  "written as @cos1,@sin1,@cos2,@sin2 rows")
+      ->capture_default_str()
+      ->check(CLI::IsMember({"off", "heading"}));
+  cmd->add_option("--pattern-min-speed", args->pattern_min_speed,
+                  "With --pattern: fit only fixes moving faster than this (m/s)")
+      ->capture_default_str()
+      ->check(CLI::NonNegativeNumber);
   cmd->callback([&action, args] { action = [args] { return run_calibrate(*args); }; });
 }
 

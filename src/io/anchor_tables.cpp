@@ -1,5 +1,7 @@
 #include "dcoupling/io/anchor_tables.hpp"
 
+#include <algorithm>
+#include <array>
 #include <cmath>
 #include <stdexcept>
 
@@ -94,8 +96,37 @@ RangeBias parse_bias_csv(ByteSource& source, const std::string& name, const Anch
   const int bias_col = header.require("bias");
   RangeBias bias(anchors.count());
   std::map<std::pair<int, int>, int> first_line;
+  // Pattern rows per tag: the coefficients, the line of each term (0 = not yet), where the first was.
+  struct PatternRows {
+    BearingPattern pattern;
+    std::array<int, 4> line{};
+    SourceLocation first;
+  };
+  std::map<int, PatternRows> patterns;
   while (scanner.next()) {
     if (scanner.field_count() != header.count()) throw wrong_field_count(scanner, header.count());
+    const auto anchor_field = static_cast<std::size_t>(anchor_col);
+    const std::string_view anchor_id = scanner.field(anchor_field);
+    const auto term = std::find(std::begin(kBiasPatternTerms), std::end(kBiasPatternTerms), anchor_id);
+    if (term != std::end(kBiasPatternTerms) && anchors.ids.find(anchor_id) < 0) {
+      const int tag = tags.intern(scanner.field(static_cast<std::size_t>(tag_col)));
+      const double value = finite_number(scanner, bias_col, "bias");
+      PatternRows& rows = patterns[tag];
+      const auto k = static_cast<std::size_t>(term - std::begin(kBiasPatternTerms));
+      if (rows.line[k])
+        throw InputError(scanner.where(anchor_field), "anchor_id", "each pattern term once per tag",
+                         "'" + std::string(anchor_id) + "' for tag '" + tags.id(tag) +
+                             "' again (first on line " + std::to_string(rows.line[k]) + ")");
+      if (rows.first.line == 0) rows.first = scanner.where(anchor_field);
+      rows.line[k] = scanner.line();
+      rows.pattern.coefficients[k] = value;
+      continue;
+    }
+    if (!anchor_id.empty() && anchor_id.front() == '@' && anchors.ids.find(anchor_id) < 0)
+      throw InputError(scanner.where(anchor_field), "anchor_id",
+                       "one of the anchors in " + anchors.file + " (" + anchors.describe_ids() +
+                           ") or a pattern term (@cos1, @sin1, @cos2, @sin2)",
+                       quote_field(anchor_id));
     const int anchor = known_anchor(scanner, anchor_col, anchors);
     const int tag = tags.intern(scanner.field(static_cast<std::size_t>(tag_col)));
     const double value = finite_number(scanner, bias_col, "bias");
@@ -106,6 +137,18 @@ RangeBias parse_bias_csv(ByteSource& source, const std::string& name, const Anch
                        "anchor '" + anchors.ids.id(anchor) + "', tag '" + tags.id(tag) +
                            "' again (first on line " + std::to_string(it->second) + ")");
     bias.set(anchor, tag, value);
+  }
+  for (const auto& [tag, rows] : patterns) {
+    std::string have, missing;
+    for (std::size_t k = 0; k < 4; ++k) {
+      std::string& list = rows.line[k] ? have : missing;
+      list += (list.empty() ? "" : ", ") + std::string(kBiasPatternTerms[k]);
+    }
+    if (!missing.empty())
+      throw InputError(rows.first, "anchor_id",
+                       "all four pattern terms @cos1, @sin1, @cos2, @sin2 for tag '" + tags.id(tag) + "'",
+                       "only " + have + " (missing " + missing + ")");
+    bias.set_pattern(tag, rows.pattern);
   }
   return bias;
 }
@@ -164,6 +207,28 @@ std::string format_bias_csv(std::span<const BiasCalibrator::PairBias> pairs, con
     append_number(out, p.spread);
     out += '\n';
   }
+  return out;
+}
+
+std::string format_bias_pattern_csv(std::span<const BearingPatternFitter::TagPattern> patterns,
+                                    const AnchorTable& anchors, const IdIndex& tags) {
+  std::string out;
+  for (const char* term : kBiasPatternTerms)
+    if (anchors.ids.find(term) >= 0)
+      throw std::invalid_argument(anchors.file + ": anchor_id: expected ids other than the pattern terms " +
+                                  "(@cos1, @sin1, @cos2, @sin2) to write a bearing pattern, got '" + term +
+                                  "'");
+  for (const auto& p : patterns)
+    for (std::size_t k = 0; k < 4; ++k) {
+      out += kBiasPatternTerms[k];
+      out += ',';
+      out += tags.id(p.tag);
+      out += ',';
+      append_number(out, p.pattern.coefficients[k]);
+      out += ',';
+      out += std::to_string(p.samples);
+      out += ",\n";
+    }
   return out;
 }
 

@@ -274,7 +274,8 @@ class LocateRun {
   void track(const TagFix& fix, std::int64_t epoch) {
     if (static_cast<std::size_t>(fix.tag) >= states_.size())
       states_.resize(static_cast<std::size_t>(fix.tag) + 1);
-    TrackStep step = tracker_->update(states_[static_cast<std::size_t>(fix.tag)], fix.t, corrected_);
+    const BearingPattern* pattern = settings_.bias ? settings_.bias->pattern(fix.tag) : nullptr;
+    TrackStep step = tracker_->update(states_[static_cast<std::size_t>(fix.tag)], fix.t, corrected_, pattern);
     if (step.status == TrackStatus::waiting) {
       const std::string why = step.locate_status == LocateStatus::too_few_anchors
                                   ? too_few(static_cast<int>(corrected_.size())) + " to start a track"
@@ -419,6 +420,9 @@ LocateSettings locate_settings(const LocateRequest& request, const AnchorTable& 
   settings.tracker.process_noise = request.process_noise;
   settings.tracker.gate = request.gate;
   settings.tracker.robust_threshold = request.robust_threshold;
+  settings.tracker.pattern_min_speed = request.pattern_min_speed;
+  settings.tracker.pattern_hold_heading = request.pattern_hold_heading;
+  settings.tracker.pattern_jacobian = request.pattern_jacobian;
   if (request.range_sigma) {
     settings.localizer.default_range_sigma = *request.range_sigma;
     settings.tracker.range_sigma = *request.range_sigma;
@@ -465,6 +469,8 @@ LocateSummary locate_stream(const AnchorTable& anchors, IdIndex& tags, const Loc
   summary.tag_height = settings.localizer.tag_height;
   summary.refine = refine;
   summary.bias = settings.bias != nullptr;
+  summary.pattern_tags = settings.bias ? settings.bias->pattern_count() : 0;
+  summary.pattern_applied = summary.pattern_tags > 0 && track;
   summary.has_error = columns.truth && (n == 2 || columns.truth_z);
   if (columns.truth && !summary.has_error)
     summary.error_note = "the ground truth has no gt_z: no error for a 3-D solve";
@@ -522,6 +528,11 @@ nlohmann::json to_json(const LocateSummary& s) {
   j["short_ranges"] = s.short_ranges;
   j["clamped_ranges"] = s.clamped_ranges;
   j["pairs_without_bias"] = s.pairs_without_bias;
+  if (s.pattern_tags)
+    j["bearing_pattern"] = {{"tags", s.pattern_tags},
+                            {"applied", s.pattern_applied},
+                            {"min_speed", s.tracker.pattern_min_speed},
+                            {"below_min_speed", s.tracker.pattern_hold_heading ? "hold" : "off"}};
   if (s.refine) j["refine_status"] = s.refine_status;
   j["error"] = s.has_error ? statistics_json(s.error) : nlohmann::json(nullptr);
   if (s.refine) j["error_linear"] = s.has_error ? statistics_json(s.error_linear) : nlohmann::json(nullptr);
@@ -558,6 +569,11 @@ std::string format_summary(const LocateSummary& s) {
          : s.mode == "smooth" ? ", tracked and smoothed"
                               : "")
      << (s.mode == "single" && s.robust ? ", robust" : "") << ")\n";
+  if (s.pattern_tags)
+    os << "  bearing pattern of " << s.pattern_tags << " tag(s): "
+       << (s.pattern_applied ? "applied with the track's heading"
+                             : "not applied (single-epoch fixes have no heading; use --track)")
+       << "\n";
   if (s.rejected_ranges) os << "  ranges rejected: " << s.rejected_ranges << "\n";
   if (s.nlos)
     os << "  NLOS injected: " << s.injected_nlos << " ranges (fraction " << s.nlos->fraction << ", seed "
@@ -616,11 +632,25 @@ CalibrateResult calibrate_stream(const AnchorTable& anchors, IdIndex& tags, cons
                      "gt_x,gt_y only");
   }
   BiasCalibrator calibrator(anchors.count());
+  // With the pattern: every fix with truth kept per tag for the heading (central differences).
+  struct Kept {
+    double t;
+    Eigen::Vector2d truth;
+    std::size_t first, count;  // into residuals
+  };
+  std::vector<std::vector<Kept>> kept;
+  std::vector<std::pair<int, double>> residuals;  // (anchor, range - true distance)
   const auto on_epoch = [&](const CompletedEpoch& epoch) {
     for (const TagFix* fix : epoch.fixes) {
       if (!fix->has_truth) {
         result.rows_without_truth += fix->ranges.size();
         continue;
+      }
+      if (settings.pattern) {
+        if (static_cast<std::size_t>(fix->tag) >= kept.size())
+          kept.resize(static_cast<std::size_t>(fix->tag) + 1);
+        kept[static_cast<std::size_t>(fix->tag)].push_back(
+            {fix->t, fix->truth.head<2>(), residuals.size(), fix->ranges.size()});
       }
       for (const RangeMeasurement& m : fix->ranges) {
         const auto a = anchors.positions.col(m.anchor);
@@ -628,6 +658,7 @@ CalibrateResult calibrate_stream(const AnchorTable& anchors, IdIndex& tags, cons
         if (model == Truth::with_gt_z) squared += std::pow(fix->truth.z() - a[2], 2);
         if (model == Truth::with_height) squared += std::pow(*settings.tag_height - a[2], 2);
         calibrator.add(m.anchor, fix->tag, m.range - std::sqrt(squared));
+        if (settings.pattern) residuals.emplace_back(m.anchor, m.range - std::sqrt(squared));
         ++result.rows_used;
       }
     }
@@ -638,6 +669,43 @@ CalibrateResult calibrate_stream(const AnchorTable& anchors, IdIndex& tags, cons
   while (reader.next(row)) assembler.add(row);
   assembler.finish();
   result.pairs = calibrator.estimate();
+  if (settings.pattern) {
+    // Fitted after the constants (the medians stay what they are without the pattern), on
+    // the residuals they leave: linear least squares in the four terms per tag.
+    const RangeBias constants = calibrator.table();
+    BearingPatternFitter fitter;
+    for (std::size_t tag = 0; tag < kept.size(); ++tag) {
+      const std::vector<Kept>& path = kept[tag];
+      for (std::size_t k = 1; k + 1 < path.size(); ++k) {
+        const double dt = path[k + 1].t - path[k - 1].t;
+        if (!(dt > 0) || dt > settings.pattern_max_gap) continue;
+        const Eigen::Vector2d velocity = (path[k + 1].truth - path[k - 1].truth) / dt;
+        const double speed = velocity.norm();
+        if (!(speed > settings.pattern_min_speed)) continue;
+        const Eigen::Vector2d heading = velocity / speed;
+        for (std::size_t r = path[k].first; r < path[k].first + path[k].count; ++r) {
+          const auto [anchor, residual] = residuals[r];
+          const Eigen::Vector2d to_anchor = anchors.positions.col(anchor).head<2>() - path[k].truth;
+          const double horizontal = to_anchor.norm();
+          if (!(horizontal > 1e-9)) continue;
+          double cos_b = 0, sin_b = 0;
+          BearingPattern::bearing(to_anchor.x() / horizontal, to_anchor.y() / horizontal, heading.x(),
+                                  heading.y(), cos_b, sin_b);
+          fitter.add(static_cast<int>(tag), residual - constants.get(anchor, static_cast<int>(tag)), cos_b,
+                     sin_b);
+        }
+      }
+    }
+    result.patterns = fitter.estimate(&result.pattern_skipped);
+    for (std::size_t tag = 0; tag < kept.size(); ++tag) {
+      const bool fitted = std::any_of(result.patterns.begin(), result.patterns.end(),
+                                      [&](const auto& p) { return p.tag == static_cast<int>(tag); });
+      const bool listed = std::find(result.pattern_skipped.begin(), result.pattern_skipped.end(),
+                                    static_cast<int>(tag)) != result.pattern_skipped.end();
+      if (!fitted && !listed && !kept[tag].empty()) result.pattern_skipped.push_back(static_cast<int>(tag));
+    }
+    std::sort(result.pattern_skipped.begin(), result.pattern_skipped.end());
+  }
   result.rows_read = reader.rows_read();
   result.bad_rows = policy.skipped();
   result.epochs = assembler.epochs_seen();

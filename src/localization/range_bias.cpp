@@ -1,5 +1,8 @@
 #include "dcoupling/localization/range_bias.hpp"
 
+#include <Eigen/Cholesky>
+#include <Eigen/Core>
+#include <Eigen/Eigenvalues>
 #include <algorithm>
 #include <cmath>
 #include <limits>
@@ -84,6 +87,76 @@ std::vector<BiasCalibrator::PairBias> BiasCalibrator::estimate() const {
     std::sort(sorted.begin(), sorted.end());
     pair.spread = quantile_of_sorted(sorted, 0.5);
     out.push_back(pair);
+  }
+  return out;
+}
+
+void RangeBias::set_pattern(int tag, const BearingPattern& pattern) {
+  if (tag < 0) throw std::invalid_argument("bias: expected a tag index >= 0, got " + std::to_string(tag));
+  for (double c : pattern.coefficients)
+    if (!std::isfinite(c))
+      throw std::invalid_argument("bias pattern: expected finite coefficients, got " + std::to_string(c));
+  const auto index = static_cast<std::size_t>(tag);
+  if (index >= patterns_.size()) {
+    patterns_.resize(index + 1);
+    has_pattern_.resize(index + 1, 0);
+  }
+  if (!has_pattern_[index]) ++pattern_count_;
+  has_pattern_[index] = 1;
+  patterns_[index] = pattern;
+}
+
+const BearingPattern* RangeBias::pattern(int tag) const {
+  if (tag < 0 || static_cast<std::size_t>(tag) >= patterns_.size() ||
+      !has_pattern_[static_cast<std::size_t>(tag)])
+    return nullptr;
+  return &patterns_[static_cast<std::size_t>(tag)];
+}
+
+void BearingPatternFitter::add(int tag, double residual, double cos_b, double sin_b) {
+  if (tag < 0) throw std::invalid_argument("pattern: expected a tag index >= 0, got " + std::to_string(tag));
+  if (!std::isfinite(residual) || !std::isfinite(cos_b) || !std::isfinite(sin_b))
+    throw std::invalid_argument("pattern sample: expected finite values, got residual " +
+                                std::to_string(residual) + ", cos " + std::to_string(cos_b) + ", sin " +
+                                std::to_string(sin_b));
+  const auto index = static_cast<std::size_t>(tag);
+  if (index >= sums_.size()) sums_.resize(index + 1);
+  Sums& s = sums_[index];
+  const auto t = BearingPattern::terms(cos_b, sin_b);
+  for (int i = 0; i < 4; ++i) {
+    for (int j = 0; j < 4; ++j) s.normal[static_cast<std::size_t>(4 * i + j)] += t[i] * t[j];
+    s.rhs[static_cast<std::size_t>(i)] += t[i] * residual;
+  }
+  s.squares += residual * residual;
+  ++s.samples;
+}
+
+std::vector<BearingPatternFitter::TagPattern> BearingPatternFitter::estimate(
+    std::vector<int>* skipped) const {
+  std::vector<TagPattern> out;
+  for (std::size_t tag = 0; tag < sums_.size(); ++tag) {
+    const Sums& s = sums_[tag];
+    if (s.samples == 0) continue;
+    const Eigen::Matrix4d normal =
+        Eigen::Map<const Eigen::Matrix<double, 4, 4, Eigen::RowMajor>>(s.normal.data());
+    const Eigen::Vector4d rhs = Eigen::Map<const Eigen::Vector4d>(s.rhs.data());
+    // Each term has mean square about 1/2 over spread bearings; a normal matrix whose
+    // smallest eigenvalue is below 1e-6 of the samples cannot separate the four terms.
+    const Eigen::SelfAdjointEigenSolver<Eigen::Matrix4d> eigen(normal, Eigen::EigenvaluesOnly);
+    if (s.samples < 4 || !(eigen.eigenvalues()[0] > 1e-6 * static_cast<double>(s.samples))) {
+      if (skipped) skipped->push_back(static_cast<int>(tag));
+      continue;
+    }
+    const Eigen::Vector4d c = normal.ldlt().solve(rhs);
+    TagPattern p;
+    p.tag = static_cast<int>(tag);
+    for (int i = 0; i < 4; ++i) p.pattern.coefficients[static_cast<std::size_t>(i)] = c[i];
+    p.samples = s.samples;
+    const double count = static_cast<double>(s.samples);
+    p.rms_before = std::sqrt(s.squares / count);
+    // sum (r - t^T c)^2 = sum r^2 - 2 c^T sum t r + c^T N c
+    p.rms_after = std::sqrt(std::max(0.0, s.squares - 2 * c.dot(rhs) + c.dot(normal * c)) / count);
+    out.push_back(p);
   }
   return out;
 }

@@ -45,6 +45,7 @@ void TrackerOptions::validate(int anchor_count, int anchor_dimension) const {
   check_finite_positive("range sigma", range_sigma, false);
   check_finite_positive("gate", gate, true);
   check_finite_positive("initial speed sigma", initial_speed_sigma, false);
+  check_finite_positive("pattern min speed", pattern_min_speed, true);
   if (restart_after < 1) throw InvalidInput("restart after", ">= 1 epochs", std::to_string(restart_after));
   starting_fix_options(*this).validate(anchor_count, anchor_dimension);
 }
@@ -65,6 +66,7 @@ void RangeTracker::start(TrackState& state, double t, const LocateResult& fix, T
   state.started = true;
   state.t = t;
   state.lost_epochs = 0;
+  state.has_heading = false;
   state.x = TrackVector::Zero(2 * n);
   state.x.head(n) = fix.refined;
   state.P = TrackMatrix::Zero(2 * n, 2 * n);
@@ -78,7 +80,8 @@ void RangeTracker::start(TrackState& state, double t, const LocateResult& fix, T
   step.rejected = fix.rejected;
 }
 
-TrackStep RangeTracker::update(TrackState& state, double t, std::span<const RangeMeasurement> measurements) {
+TrackStep RangeTracker::update(TrackState& state, double t, std::span<const RangeMeasurement> measurements,
+                               const BearingPattern* pattern) {
   TrackStep step;
   step.t = t;
   const int n = solve_dimension();
@@ -116,15 +119,48 @@ TrackStep RangeTracker::update(TrackState& state, double t, std::span<const Rang
 
   const double variance = options_.range_sigma * options_.range_sigma;
   const double gate2 = options_.gate * options_.gate;
+  // The heading for the bearing pattern: the predicted velocity's, else the held one.
+  bool use_pattern = false;
+  if (pattern) {
+    const double vx = x[n], vy = x[n + 1], speed = std::hypot(vx, vy);
+    if (speed > options_.pattern_min_speed && speed > 0) {
+      state.has_heading = true;
+      state.heading_x = vx / speed;
+      state.heading_y = vy / speed;
+    } else if (!options_.pattern_hold_heading) {
+      state.has_heading = false;
+    }
+    use_pattern = state.has_heading;
+  }
   Eigen::Matrix<double, Eigen::Dynamic, 1, 0, 3, 1> u(n);
   TrackVector ph(2 * n);
-  // h(p) = sqrt(|p - a|^2 + dz^2), H = [u^T, 0], u = (p - a) / h. Returns false at the anchor.
+  // h(p) = sqrt(|p - a|^2 + dz^2) (+ e(b) with the pattern), H = [u^T, 0], u = dh/dp =
+  // (p - a) / rho (+ de/db db/dp). Returns false at the anchor.
   const auto linearize = [&](int a, double& h) {
     const double dz = height_offset_[a];
     u = x.head(n) - solve_anchors_.col(a);
     h = std::sqrt(u.squaredNorm() + dz * dz);
     if (!(h > 1e-9)) return false;
     u /= h;
+    if (use_pattern) {
+      // w = a - p horizontally; b = angle(w) - heading, db/dp = (w_y, -w_x) / |w|^2.
+      const double wx = solve_anchors_(0, a) - x[0], wy = solve_anchors_(1, a) - x[1];
+      const double horizontal = std::hypot(wx, wy);
+      if (horizontal > 1e-9) {
+        double cos_b = 0, sin_b = 0;
+        BearingPattern::bearing(wx / horizontal, wy / horizontal, state.heading_x, state.heading_y, cos_b,
+                                sin_b);
+        h += pattern->at(cos_b, sin_b);
+        if (options_.pattern_jacobian) {
+          const auto& c = pattern->coefficients;
+          const double de_db = -c[0] * sin_b + c[1] * cos_b - 2 * c[2] * (2 * sin_b * cos_b) +
+                               2 * c[3] * (cos_b * cos_b - sin_b * sin_b);
+          const double scale = de_db / (horizontal * horizontal);
+          u[0] += scale * wy;
+          u[1] -= scale * wx;
+        }
+      }
+    }
     return true;
   };
   order_.clear();

@@ -52,6 +52,9 @@ AnchorTable read_anchors_csv(const std::string& path);
 AnchorTable parse_anchors_csv(ByteSource& source, const std::string& name);
 
 /// Bias per (anchor, tag); tags are interned into `tags` (shared with the ranges reader).
+/// A tag's bearing pattern (BearingPattern) is four extra rows whose anchor_id is a term
+/// name, @cos1, @sin1, @cos2, @sin2 (a1, b1, a2, b2), and whose bias is the coefficient; a
+/// tag has all four or none. An anchor whose id is a term name is read as that anchor.
 RangeBias read_bias_csv(const std::string& path, const AnchorTable& anchors, IdIndex& tags);
 RangeBias parse_bias_csv(ByteSource& source, const std::string& name, const AnchorTable& anchors,
                          IdIndex& tags);
@@ -70,5 +73,12 @@ std::vector<AnchorToAnchorRange> parse_anchor_ranges_csv(ByteSource& source, con
 /// `anchor_id,tag_id,bias,n,mad` rows (bias and mad in metres, shortest round-trip text).
 std::string format_bias_csv(std::span<const BiasCalibrator::PairBias> pairs, const AnchorTable& anchors,
                             const IdIndex& tags);
+/// The anchor_id of the pattern rows, in the order of BearingPattern::coefficients.
+inline constexpr const char* kBiasPatternTerms[4] = {"@cos1", "@sin1", "@cos2", "@sin2"};
+/// The pattern rows to append to format_bias_csv's: per tag @cos1,@sin1,@cos2,@sin2 with the
+/// coefficient as bias, the samples of the fit as n and mad empty. Throws
+/// std::invalid_argument when an anchor id is a term name (the rows would read as ranges to it).
+std::string format_bias_pattern_csv(std::span<const BearingPatternFitter::TagPattern> patterns,
+                                    const AnchorTable& anchors, const IdIndex& tags);
 
 }  // namespace dcoupling::io

@@ -58,6 +58,9 @@ struct LocateRequest {
   SmoothedCovariance smoothed_covariance = SmoothedCovariance::filtered;
   double process_noise = TrackerOptions{}.process_noise;
   double gate = TrackerOptions{}.gate;
+  double pattern_min_speed = TrackerOptions{}.pattern_min_speed;
+  bool pattern_hold_heading = TrackerOptions{}.pattern_hold_heading;
+  bool pattern_jacobian = TrackerOptions{}.pattern_jacobian;
   std::optional<NlosInjection> nlos;
 };
 
@@ -85,6 +88,8 @@ struct LocateSummary {
   std::optional<double> tag_height;
   bool refine = false;
   bool bias = false;
+  std::size_t pattern_tags = 0;  ///< tags with a bearing pattern in the bias table
+  bool pattern_applied = false;  ///< only tracking has the heading the pattern needs
   std::uint64_t bytes = 0;
   std::uint64_t rows_read = 0;  ///< data lines
   std::uint64_t bad_rows = 0;   ///< skipped with --skip-bad
@@ -139,10 +144,19 @@ struct CalibrateSettings {
   int dimension = 0;
   std::optional<double> tag_height;
   EpochWindow window;
+  /// Also fit a BearingPattern per tag to the residuals after the per-pair medians, with the
+  /// heading from the ground-truth path (central difference of the tag's neighbouring fixes
+  /// with truth, at most pattern_max_gap seconds apart), from the fixes moving faster than
+  /// pattern_min_speed (m/s).
+  bool pattern = false;
+  double pattern_min_speed = TrackerOptions{}.pattern_min_speed;
+  double pattern_max_gap = 2.0;
 };
 
 struct CalibrateResult {
   std::vector<BiasCalibrator::PairBias> pairs;
+  std::vector<BearingPatternFitter::TagPattern> patterns;  ///< with settings.pattern
+  std::vector<int> pattern_skipped;  ///< tags without enough moving samples spread in bearing
   std::uint64_t rows_read = 0, rows_used = 0, rows_without_truth = 0, bad_rows = 0;
   std::uint64_t epochs = 0, epochs_outside_window = 0;
   std::string truth_model;  ///< "3-D with gt_z", "3-D with tag height Z", "horizontal"

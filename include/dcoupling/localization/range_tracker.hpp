@@ -27,6 +27,7 @@
 #include <vector>
 
 #include "dcoupling/core/random.hpp"
+#include "dcoupling/localization/range_bias.hpp"
 #include "dcoupling/localization/range_localizer.hpp"
 
 namespace dcoupling {
@@ -51,6 +52,13 @@ struct TrackerOptions {
   /// taken from above; robust and refined by default).
   double min_flatness = 0.05;
   double robust_threshold = 0.5;
+  /// Bearing pattern: horizontal speed (m/s) above which the velocity gives the heading.
+  double pattern_min_speed = 0.1;
+  /// Below pattern_min_speed: hold the last heading (true) or use the constants only.
+  bool pattern_hold_heading = true;
+  /// Include de/dp (through the bearing) in the measurement Jacobian (on data/uwb-planar it
+  /// changes the RMSE by under 1 %: de/dp is about |e| / distance).
+  bool pattern_jacobian = true;
 
   /// Throws InvalidInput naming the option (and the starting fix's options) when inconsistent.
   void validate(int anchor_count, int anchor_dimension) const;
@@ -63,6 +71,9 @@ struct TrackState {
   TrackVector x;   ///< [p; v]
   TrackMatrix P;
   int lost_epochs = 0;  ///< consecutive epochs with more ranges rejected than kept
+  /// Last heading from the velocity (unit, horizontal), for the bearing pattern.
+  bool has_heading = false;
+  double heading_x = 1.0, heading_y = 0.0;
 };
 
 enum class TrackStatus {
@@ -103,8 +114,10 @@ class RangeTracker {
 
   /// One epoch of one tag at time t (not before state.t once started; an earlier t is
   /// taken as dt = 0). Measurements as for RangeLocalizer::locate (any number, each
-  /// anchor at most once; the same contract checks).
-  TrackStep update(TrackState& state, double t, std::span<const RangeMeasurement> measurements);
+  /// anchor at most once; the same contract checks). `pattern`: the tag's bearing pattern
+  /// (ranges already have the constant bias removed), or null.
+  TrackStep update(TrackState& state, double t, std::span<const RangeMeasurement> measurements,
+                   const BearingPattern* pattern = nullptr);
 
  private:
   void start(TrackState& state, double t, const LocateResult& fix, TrackStep& step) const;
