@@ -4,6 +4,7 @@
 // and bad input (exit 2, the anchor named).
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <nlohmann/json.hpp>
 #include <sstream>
@@ -108,6 +109,86 @@ TEST(TrackCli, NlosInjectionIsSeededAndTheRobustFixAndGateSurviveIt) {
   const nlohmann::json track =
       locate_second_half(dir, bias, {"--track", "--inject-nlos", "0.05", "--nlos-seed", "3"});
   EXPECT_LT(track["error"]["rmse"].get<double>(), 0.075);
+}
+
+// calibrate --pattern heading, then --track: the numbers docs/localization.md reports for the
+// bearing pattern (measured 0.0555 m on the second half, 0.0603 m on the held-out third).
+TEST(TrackCli, BearingPatternFromCalibrateMeetsTheTrackingTarget) {
+  const TempDir dir("pattern");
+  const auto calibrate = [&](const std::string& epochs, bool pattern) {
+    std::vector<std::string> args = {
+        "calibrate", "--anchors", data("anchors.csv"), "--ranges", data("dynamic_mid_ranges.csv"),
+        "--height",  "0.964",     "--epochs",          epochs};
+    if (pattern) args.insert(args.end(), {"--pattern", "heading"});
+    const CommandResult c = run_dcoupling(args);
+    EXPECT_EQ(c.exit_code, 0) << c.err;
+    return c;
+  };
+  const CommandResult plain = calibrate("0:645", false), patterned = calibrate("0:645", true);
+  // The constant rows are those without the pattern; 4 rows per tag follow.
+  ASSERT_EQ(patterned.out.substr(0, plain.out.size()), plain.out);
+  const std::string extra = patterned.out.substr(plain.out.size());
+  EXPECT_EQ(std::count(extra.begin(), extra.end(), '\n'), 12);
+  EXPECT_EQ(extra.substr(0, 8), "@cos1,0,");
+  EXPECT_NE(patterned.err.find("bearing pattern of tag '0'"), std::string::npos) << patterned.err;
+  write_file(dir / "plain.csv", plain.out);
+  write_file(dir / "pattern.csv", patterned.out);
+
+  std::string tracked_plain, tracked;
+  const nlohmann::json before = locate_second_half(dir, dir / "plain.csv", {"--track"}, &tracked_plain);
+  const nlohmann::json after = locate_second_half(dir, dir / "pattern.csv", {"--track"}, &tracked);
+  EXPECT_NEAR(after["error"]["rmse"].get<double>(), 0.0555, 0.003);
+  EXPECT_LT(after["error"]["rmse"].get<double>(), 0.065);  // the target
+  EXPECT_LT(after["error"]["rmse"].get<double>(), before["error"]["rmse"].get<double>() - 0.005);
+  EXPECT_LT(after["error"]["max"].get<double>(), 0.30);
+  const double nees = after["nees"]["inside_95"];
+  EXPECT_GT(nees, 0.80);
+  EXPECT_LT(nees, 0.995);
+  EXPECT_EQ(after["bearing_pattern"]["tags"], 3);
+  EXPECT_EQ(after["bearing_pattern"]["applied"], true);
+  EXPECT_FALSE(before.contains("bearing_pattern"));
+  const nlohmann::json nlos =
+      locate_second_half(dir, dir / "pattern.csv", {"--track", "--inject-nlos", "0.05", "--nlos-seed", "1"});
+  EXPECT_LT(nlos["error"]["rmse"].get<double>(), 0.065);  // measured 0.0580
+
+  // Held-out third: bias and pattern from epochs 0:430, fixes from 860:.
+  write_file(dir / "third.csv", calibrate("0:430", true).out);
+  const CommandResult third =
+      run_dcoupling({"locate", "--anchors", data("anchors.csv"), "--ranges", data("dynamic_mid_ranges.csv"),
+                     "--height", "0.964", "--epochs", "860:", "--bias", (dir / "third.csv").string(),
+                     "--track", "--summary", (dir / "third.json").string()});
+  ASSERT_EQ(third.exit_code, 0) << third.err;
+  const nlohmann::json held_out = read_json(dir / "third.json");
+  EXPECT_NEAR(held_out["error"]["rmse"].get<double>(), 0.0603, 0.003);
+  EXPECT_LT(held_out["error"]["rmse"].get<double>(), 0.065);
+
+  // Single-epoch fixes have no heading: the pattern rows change nothing and say so.
+  std::string single_plain, single;
+  locate_second_half(dir, dir / "plain.csv", {}, &single_plain);
+  const nlohmann::json single_summary = locate_second_half(dir, dir / "pattern.csv", {}, &single);
+  EXPECT_EQ(single, single_plain);
+  EXPECT_EQ(single_summary["bearing_pattern"]["applied"], false);
+
+  // A zero pattern is no pattern, byte for byte.
+  std::string zero = plain.out;
+  for (const char* term : {"@cos1", "@sin1", "@cos2", "@sin2"})
+    for (const char* tag : {"0", "1", "2"}) zero += std::string(term) + "," + tag + ",0,1,\n";
+  write_file(dir / "zero.csv", zero);
+  std::string tracked_zero;
+  locate_second_half(dir, dir / "zero.csv", {"--track"}, &tracked_zero);
+  EXPECT_EQ(tracked_zero, tracked_plain);
+
+  // A malformed pattern row: exit 2, located.
+  write_file(dir / "bad.csv", plain.out + "@cos1,0,0.01,1,\n");
+  const CommandResult bad =
+      run_dcoupling({"locate", "--anchors", data("anchors.csv"), "--ranges", data("dynamic_mid_ranges.csv"),
+                     "--height", "0.964", "--bias", (dir / "bad.csv").string(), "--track"});
+  EXPECT_EQ(bad.exit_code, 2);
+  EXPECT_NE(
+      bad.err.find("bad.csv:26:1: anchor_id: expected all four pattern terms @cos1, @sin1, @cos2, @sin2 "
+                   "for tag '0', got only @cos1 (missing @sin1, @cos2, @sin2)"),
+      std::string::npos)
+      << bad.err;
 }
 
 TEST(TrackCli, RobustOffRestoresTheOldPositions) {
