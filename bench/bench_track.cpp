@@ -1,6 +1,6 @@
 // Range EKF throughput (issue target: >= 1 million ranges per second): one tag on a
 // constant-velocity path among 8 planar anchors, 8 noisy ranges per epoch, 10 Hz; items are
-// ranges. Also the robust single-epoch fix with one NLOS range per epoch.
+// ranges. Also with a bearing pattern, and the robust single-epoch fix with one NLOS range per epoch.
 #include <benchmark/benchmark.h>
 
 #include <Eigen/Core>
@@ -55,6 +55,29 @@ void BM_Track(benchmark::State& state) {
   state.SetItemsProcessed(state.iterations() * 8);  // ranges
 }
 BENCHMARK(BM_Track);
+
+// The same with a bearing pattern (heading from the track's velocity, Jacobian through the
+// bearing): the per-range extra cost of the pattern.
+void BM_TrackWithPattern(benchmark::State& state) {
+  TrackerOptions options;
+  options.dimension = 2;
+  options.tag_height = 0.964;
+  RangeTracker tracker(room(), options);
+  BearingPattern pattern;
+  pattern.coefficients = {-0.013, 0.029, 0.022, -0.029};
+  const auto epochs = recording(4096, false);
+  TrackState track;
+  std::size_t k = 0;
+  double t = 0;
+  for (auto _ : state) {
+    const TrackStep step = tracker.update(track, t, epochs[k], &pattern);
+    benchmark::DoNotOptimize(step.filtered.data());
+    t += 0.1;
+    k = (k + 1) & 4095;
+  }
+  state.SetItemsProcessed(state.iterations() * 8);  // ranges
+}
+BENCHMARK(BM_TrackWithPattern);
 
 void BM_RobustFixWithAnOutlier(benchmark::State& state) {
   LocalizerOptions options;

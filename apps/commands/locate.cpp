@@ -32,7 +32,8 @@ struct LocateArgs {
   std::optional<double> inject_nlos;
   std::uint64_t nlos_seed = 1;
   std::string nlos_extra = "0.5:3";
-  std::string pattern = "off";  // calibrate: off or heading
+  std::string pattern = "off";          // calibrate: off or heading
+  std::string pattern_harmonics = "2";  // calibrate: 2 or 1,2
   double pattern_min_speed = TrackerOptions{}.pattern_min_speed;
   std::string pattern_below = "hold";  // locate: hold or off
   std::string pattern_jacobian = "on";
@@ -111,6 +112,7 @@ int run_calibrate(const LocateArgs& args) {
   settings.window = parse_window(args.epochs, args.times);
   settings.pattern = args.pattern == "heading";
   settings.pattern_min_speed = args.pattern_min_speed;
+  settings.pattern_first_harmonic = args.pattern_harmonics == "1,2";
   io::IdIndex tags;
   io::FileSource source(args.ranges);
   io::CsvScanner scanner(source, source.name());
@@ -267,6 +269,12 @@ void register_calibrate(CLI::App& app, Action& action) {
                   "written as @cos1,@sin1,@cos2,@sin2 rows")
       ->capture_default_str()
       ->check(CLI::IsMember({"off", "heading"}));
+  cmd->add_option("--pattern-harmonics", args->pattern_harmonics,
+                  "With --pattern: the harmonics of the bearing fitted, 2 (cos 2b, sin 2b) or 1,2 (also "
+                  "cos b, sin b, which trade with a tag offset and did not hold from one recording window to "
+                  "the next)")
+      ->capture_default_str()
+      ->check(CLI::IsMember({"2", "1,2"}));
   cmd->add_option("--pattern-min-speed", args->pattern_min_speed,
                   "With --pattern: fit only fixes moving faster than this (m/s)")
       ->capture_default_str()

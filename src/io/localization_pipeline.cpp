@@ -671,9 +671,9 @@ CalibrateResult calibrate_stream(const AnchorTable& anchors, IdIndex& tags, cons
   result.pairs = calibrator.estimate();
   if (settings.pattern) {
     // Fitted after the constants (the medians stay what they are without the pattern), on
-    // the residuals they leave: linear least squares in the four terms per tag.
+    // the residuals they leave: linear least squares in the pattern's terms per tag.
     const RangeBias constants = calibrator.table();
-    BearingPatternFitter fitter;
+    BearingPatternFitter fitter(settings.pattern_first_harmonic);
     for (std::size_t tag = 0; tag < kept.size(); ++tag) {
       const std::vector<Kept>& path = kept[tag];
       for (std::size_t k = 1; k + 1 < path.size(); ++k) {

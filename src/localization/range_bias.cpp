@@ -140,14 +140,19 @@ std::vector<BearingPatternFitter::TagPattern> BearingPatternFitter::estimate(
     const Eigen::Matrix4d normal =
         Eigen::Map<const Eigen::Matrix<double, 4, 4, Eigen::RowMajor>>(s.normal.data());
     const Eigen::Vector4d rhs = Eigen::Map<const Eigen::Vector4d>(s.rhs.data());
+    // The terms fitted: all four, or the second harmonic alone (a1 = b1 = 0).
+    const int first = first_harmonic_ ? 0 : 2, terms = 4 - first;
+    const Eigen::MatrixXd block = normal.bottomRightCorner(terms, terms);
     // Each term has mean square about 1/2 over spread bearings; a normal matrix whose
-    // smallest eigenvalue is below 1e-6 of the samples cannot separate the four terms.
-    const Eigen::SelfAdjointEigenSolver<Eigen::Matrix4d> eigen(normal, Eigen::EigenvaluesOnly);
-    if (s.samples < 4 || !(eigen.eigenvalues()[0] > 1e-6 * static_cast<double>(s.samples))) {
+    // smallest eigenvalue is below 1e-6 of the samples cannot separate the terms.
+    const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eigen(block, Eigen::EigenvaluesOnly);
+    if (s.samples < static_cast<std::size_t>(terms) ||
+        !(eigen.eigenvalues()[0] > 1e-6 * static_cast<double>(s.samples))) {
       if (skipped) skipped->push_back(static_cast<int>(tag));
       continue;
     }
-    const Eigen::Vector4d c = normal.ldlt().solve(rhs);
+    Eigen::Vector4d c = Eigen::Vector4d::Zero();
+    c.tail(terms) = block.ldlt().solve(rhs.tail(terms));
     TagPattern p;
     p.tag = static_cast<int>(tag);
     for (int i = 0; i < 4; ++i) p.pattern.coefficients[static_cast<std::size_t>(i)] = c[i];

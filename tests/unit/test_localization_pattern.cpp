@@ -78,7 +78,9 @@ TEST(BearingPatternFitter, RecoversAKnownPatternExactly) {
   BearingPattern truth[2];
   truth[0].coefficients = {-0.013, 0.029, 0.022, -0.029};
   truth[1].coefficients = {0.028, -0.007, -0.032, 0.034};
-  BearingPatternFitter fitter;
+  BearingPatternFitter fitter(true), second_only;
+  BearingPattern even;  // the second harmonic of truth[0], which the default fit recovers
+  even.coefficients = {0, 0, truth[0].coefficients[2], truth[0].coefficients[3]};
   for (int tag = 0; tag < 2; ++tag)
     for (int k = 0; k < 500; ++k) {
       const double t = 0.1 * k;
@@ -88,6 +90,8 @@ TEST(BearingPatternFitter, RecoversAKnownPatternExactly) {
         double cos_b = 0, sin_b = 0;
         BearingPattern::bearing(d.x(), d.y(), h.x(), h.y(), cos_b, sin_b);
         fitter.add(tag, pattern_by_trig(truth[tag], bearing_by_trig(anchors.col(a), p, h)), cos_b, sin_b);
+        if (tag == 0)
+          second_only.add(0, pattern_by_trig(even, bearing_by_trig(anchors.col(a), p, h)), cos_b, sin_b);
       }
     }
   fitter.add(5, 0.1, 1.0, 0.0);  // one sample cannot separate four terms
@@ -105,6 +109,11 @@ TEST(BearingPatternFitter, RecoversAKnownPatternExactly) {
     EXPECT_GT(fitted[static_cast<std::size_t>(tag)].rms_before, 0.01);
     EXPECT_NEAR(fitted[static_cast<std::size_t>(tag)].rms_after, 0.0, 1e-8);
   }
+  const auto even_fit = second_only.estimate();
+  ASSERT_EQ(even_fit.size(), 1u);
+  for (std::size_t k = 0; k < 4; ++k)
+    EXPECT_NEAR(even_fit[0].pattern.coefficients[k], even.coefficients[k], 1e-9) << "term " << k;
+  EXPECT_EQ(even_fit[0].pattern.coefficients[0], 0.0) << "the first harmonic is not fitted";
 }
 
 // Ranges = distance + e(b) (+ noise): the tracker with the pattern has a smaller error than
@@ -302,6 +311,7 @@ TEST(CalibratePattern, FitsThePatternAfterTheMediansAsTheOracleDoes) {
   }
   CalibrateSettings settings;
   settings.pattern = true;
+  settings.pattern_first_harmonic = true;
   IdIndex tags;
   MemorySource source(ranges);
   CsvScanner scanner(source, "ranges.csv");

@@ -149,6 +149,7 @@ struct CalibrateSettings {
   /// with truth, at most pattern_max_gap seconds apart), from the fixes moving faster than
   /// pattern_min_speed (m/s).
   bool pattern = false;
+  bool pattern_first_harmonic = false;  ///< also a1, b1 (BearingPatternFitter)
   double pattern_min_speed = TrackerOptions{}.pattern_min_speed;
   double pattern_max_gap = 2.0;
 };

@@ -77,8 +77,15 @@ class RangeBias {
 
 /// Least-squares fit of one BearingPattern per tag to the residuals left after the
 /// per-pair constants: minimises sum (residual - e(b))^2 over the samples added.
+/// By default only the second harmonic (a2, b2; a1 = b1 = 0): to first order a tag displaced
+/// by delta in the body frame reads every range short by delta . (unit vector to the anchor),
+/// a first harmonic in b, so a1, b1 also absorb errors of the ground truth's lever arm and of
+/// the heading-yaw offset, and on data/uwb-planar they change sign from one window of the
+/// recording to the next while a2, b2 stay put (docs/localization.md).
 class BearingPatternFitter {
  public:
+  explicit BearingPatternFitter(bool first_harmonic = false) : first_harmonic_(first_harmonic) {}
+
   /// residual = measured range - true distance - constant bias (metres); cos_b, sin_b of the
   /// sample's bearing (BearingPattern::bearing).
   void add(int tag, double residual, double cos_b, double sin_b);
@@ -90,8 +97,8 @@ class BearingPatternFitter {
     double rms_before = 0.0;  ///< RMS of the residuals
     double rms_after = 0.0;   ///< RMS of residual - e(b)
   };
-  /// One entry per tag with samples whose normal matrix is well conditioned (at least 4
-  /// samples spread in bearing), ordered by tag; `skipped` gets the other tags.
+  /// One entry per tag with samples whose normal matrix is well conditioned (at least as
+  /// many samples as terms, spread in bearing), ordered by tag; `skipped` gets the other tags.
   std::vector<TagPattern> estimate(std::vector<int>* skipped = nullptr) const;
 
  private:
@@ -101,6 +108,7 @@ class BearingPatternFitter {
     double squares = 0.0;             // sum residual^2
     std::size_t samples = 0;
   };
+  bool first_harmonic_ = false;
   std::vector<Sums> sums_;  // [tag]
 };
 
