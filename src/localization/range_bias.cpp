@@ -123,9 +123,9 @@ void BearingPatternFitter::add(int tag, double residual, double cos_b, double si
   if (index >= sums_.size()) sums_.resize(index + 1);
   Sums& s = sums_[index];
   const auto t = BearingPattern::terms(cos_b, sin_b);
-  for (int i = 0; i < 4; ++i) {
-    for (int j = 0; j < 4; ++j) s.normal[static_cast<std::size_t>(4 * i + j)] += t[i] * t[j];
-    s.rhs[static_cast<std::size_t>(i)] += t[i] * residual;
+  for (std::size_t i = 0; i < 4; ++i) {
+    for (std::size_t j = 0; j < 4; ++j) s.normal[4 * i + j] += t[i] * t[j];
+    s.rhs[i] += t[i] * residual;
   }
   s.squares += residual * residual;
   ++s.samples;
