@@ -9,6 +9,7 @@
 
 #include "command.hpp"
 #include "dcoupling/estimation/distance_coupled_estimator.hpp"
+#include "dcoupling/io/detail/localization_json.hpp"
 #include "dcoupling/io/localization_pipeline.hpp"
 #include "dcoupling/io/number_format.hpp"
 #include "dcoupling/io/output_files.hpp"

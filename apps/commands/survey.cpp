@@ -5,6 +5,7 @@
 #include <optional>
 
 #include "command.hpp"
+#include "dcoupling/io/detail/localization_json.hpp"
 #include "dcoupling/io/localization_survey.hpp"
 #include "dcoupling/io/output_files.hpp"
 

@@ -9,6 +9,7 @@
 #include <cmath>
 
 #include "common.hpp"
+#include "dcoupling/io/detail/localization_json.hpp"
 #include "dcoupling/io/localization_pipeline.hpp"
 #include "dcoupling/io/number_format.hpp"
 

@@ -5,6 +5,7 @@
 #include <pybind11/stl.h>
 
 #include "common.hpp"
+#include "dcoupling/io/detail/localization_json.hpp"
 #include "dcoupling/io/localization_survey.hpp"
 
 namespace dcoupling::python {

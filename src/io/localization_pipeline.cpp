@@ -1,4 +1,5 @@
 #include "dcoupling/io/localization_pipeline.hpp"
+#include "dcoupling/io/detail/localization_json.hpp"
 
 #include <Eigen/Cholesky>
 #include <algorithm>

@@ -1,4 +1,5 @@
 #include "dcoupling/io/localization_survey.hpp"
+#include "dcoupling/io/detail/localization_json.hpp"
 
 #include <cmath>
 #include <map>

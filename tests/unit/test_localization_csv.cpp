@@ -6,6 +6,7 @@
 #include <cstdio>
 #include <sstream>
 
+#include "dcoupling/io/detail/localization_json.hpp"
 #include "dcoupling/io/localization_pipeline.hpp"
 #include "dcoupling/io/number_format.hpp"
 #include "eigen_testing.hpp"

@@ -5,7 +5,6 @@
 #include <cstdint>
 #include <functional>
 #include <map>
-#include <nlohmann/json.hpp>
 #include <optional>
 #include <string>
 #include <vector>
@@ -134,7 +133,6 @@ struct LocateSummary {
 LocateSummary locate_stream(const AnchorTable& anchors, IdIndex& tags, const LocateSettings& settings,
                             CsvScanner& ranges, ByteSink& out, BadRowPolicy& policy, const Warn& warn);
 
-nlohmann::json to_json(const LocateSummary& summary);
 /// A few lines for stderr.
 std::string format_summary(const LocateSummary& summary);
 

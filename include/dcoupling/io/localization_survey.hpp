@@ -4,7 +4,6 @@
 /// anchors CSV written from the result. The solve itself is dcoupling::survey.
 #include <Eigen/Core>
 #include <cstdint>
-#include <nlohmann/json.hpp>
 #include <optional>
 #include <string>
 #include <vector>
@@ -50,9 +49,6 @@ SurveyOptions survey_options(const SurveySettings& settings);
 std::string survey_error_message(const SurveyDataError& error, const SurveyInput& input,
                                  const std::string& ranges_name);
 
-/// The `--summary` JSON of `dcoupling survey`.
-nlohmann::json survey_summary(const SurveySettings& settings, const SurveyInput& input,
-                              const SurveyResult& result, bool has_prior);
 /// The lines `dcoupling survey` prints on stderr.
 std::string format_survey_summary(const SurveySettings& settings, const SurveyInput& input,
                                   const SurveyResult& result, const SurveyOptions& options, bool has_prior);
