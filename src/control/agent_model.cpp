@@ -6,6 +6,46 @@
 
 namespace dcoupling {
 
+namespace agent_model_detail {
+
+// GCC and clang emit both versions and an ifunc resolver (x86-64 only; elsewhere one version).
+#if defined(__x86_64__) && !defined(__APPLE__)
+#define DCOUPLING_AVX2_CLONES __attribute__((target_clones("avx2", "default")))
+#else
+#define DCOUPLING_AVX2_CLONES
+#endif
+
+DCOUPLING_AVX2_CLONES
+bool unicycle_points_kernel(double offset, const double* states, double* points, double* headings,
+                            Eigen::Index m) noexcept {
+  std::uint64_t range_flags = 0;
+  for (Eigen::Index k = 0; k < m; ++k) {
+    const double theta = states[3 * k + 2];
+    range_flags |= sin_cos_range_flag(theta);
+    double s, c;
+    sin_cos_reduced(theta, s, c);
+    headings[2 * k] = c;
+    headings[2 * k + 1] = s;
+    points[2 * k] = states[3 * k] + offset * c;
+    points[2 * k + 1] = states[3 * k + 1] + offset * s;
+  }
+  return sin_cos_in_range(range_flags);
+}
+
+DCOUPLING_AVX2_CLONES
+void unicycle_derivatives_kernel(const AgentModel& model, const double* headings, const double* commands,
+                                 double* derivatives, Eigen::Index m) noexcept {
+  const double offset = model.offset, max_speed = model.max_speed, max_turn_rate = model.max_turn_rate;
+  for (Eigen::Index k = 0; k < m; ++k)
+    AgentModel::unicycle_rates(headings[2 * k], headings[2 * k + 1], commands[2 * k], commands[2 * k + 1],
+                               offset, max_speed, max_turn_rate, derivatives[3 * k], derivatives[3 * k + 1],
+                               derivatives[3 * k + 2]);
+}
+
+#undef DCOUPLING_AVX2_CLONES
+
+}  // namespace agent_model_detail
+
 std::string_view to_string(AgentDynamics dynamics) {
   switch (dynamics) {
     case AgentDynamics::single_integrator: return "single-integrator";
@@ -89,8 +129,10 @@ Eigen::VectorXd AgentModel::initial_state(const Eigen::VectorXd& point, double h
   const Eigen::Index n = point.size();
   Eigen::VectorXd x = Eigen::VectorXd::Zero(state_size(static_cast<int>(n)));
   if (dynamics == AgentDynamics::unicycle) {
-    x[0] = point[0] - offset * std::cos(heading);
-    x[1] = point[1] - offset * std::sin(heading);
+    double s, c;
+    sin_cos(heading, s, c);  // the cos/sin ranging_point uses
+    x[0] = point[0] - offset * c;
+    x[1] = point[1] - offset * s;
     x[2] = heading;
     return x;
   }

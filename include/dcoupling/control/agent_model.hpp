@@ -15,16 +15,33 @@
 #include <Eigen/Core>
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <limits>
 #include <string>
 #include <string_view>
 #include <vector>
 
 #include "dcoupling/core/argument_checks.hpp"
+#include "dcoupling/core/sin_cos.hpp"
 
 namespace dcoupling {
 
 enum class AgentDynamics { single_integrator, double_integrator, unicycle };
+struct AgentModel;
+
+/// The unicycle group's hot loops over contiguous columns (AgentModel::ranging_points and
+/// derivatives call them), out of line so that they are compiled twice, for the baseline
+/// instruction set and AVX2 (chosen when the program starts; no FMA, so both give the same
+/// bits), and vectorised: sin_cos_reduced has no branch and no call.
+namespace agent_model_detail {
+/// states (3 x m) -> points (2 x m), (cos θ_k, sin θ_k) (2 x m). False when some θ_k is
+/// beyond sin_cos_reduced's range (or not finite): the caller then redoes the group with sin_cos.
+bool unicycle_points_kernel(double offset, const double* states, double* points, double* headings,
+                            Eigen::Index m) noexcept;
+/// (cos θ_k, sin θ_k) (2 x m), commands (2 x m) -> derivatives (3 x m), by unicycle_rates.
+void unicycle_derivatives_kernel(const AgentModel& model, const double* headings, const double* commands,
+                                 double* derivatives, Eigen::Index m) noexcept;
+}  // namespace agent_model_detail
 /// "single-integrator", "double-integrator", "unicycle" (the scenario's and summary's words).
 std::string_view to_string(AgentDynamics dynamics);
 
@@ -67,9 +84,10 @@ struct AgentModel {
                      const Eigen::MatrixBase<Point>& point_out) const noexcept {
     auto& p = const_cast<Eigen::MatrixBase<Point>&>(point_out);
     if (dynamics == AgentDynamics::unicycle) {
-      const double theta = state[2];
-      p[0] = state[0] + offset * std::cos(theta);
-      p[1] = state[1] + offset * std::sin(theta);
+      double s, c;
+      sin_cos(state[2], s, c);
+      p[0] = state[0] + offset * c;
+      p[1] = state[1] + offset * s;
       return;
     }
     p = state.head(p.size());
@@ -98,9 +116,12 @@ struct AgentModel {
         dx.tail(n).noalias() -= damping * state.tail(n);
         return;
       }
-      case AgentDynamics::unicycle:
-        unicycle_derivative(std::cos(state[2]), std::sin(state[2]), command, dx);
+      case AgentDynamics::unicycle: {
+        double s, c;
+        sin_cos(state[2], s, c);
+        unicycle_derivative(c, s, command, dx);
         return;
+      }
     }
   }
 
@@ -110,13 +131,18 @@ struct AgentModel {
   void unicycle_derivative(double c, double s, const Eigen::MatrixBase<Command>& command,
                            const Eigen::MatrixBase<Derivative>& derivative_out) const noexcept {
     auto& dx = const_cast<Eigen::MatrixBase<Derivative>&>(derivative_out);
-    double speed = c * command[0] + s * command[1];
-    double turn = (c * command[1] - s * command[0]) / offset;
+    unicycle_rates(c, s, command[0], command[1], offset, max_speed, max_turn_rate, dx[0], dx[1], dx[2]);
+  }
+  // The one formula of the per-agent and group forms (plain doubles, so a loop of it vectorises).
+  static void unicycle_rates(double c, double s, double u0, double u1, double offset, double max_speed,
+                             double max_turn_rate, double& dx0, double& dx1, double& dx2) noexcept {
+    double speed = c * u0 + s * u1;
+    double turn = (c * u1 - s * u0) / offset;
     speed = std::clamp(speed, -max_speed, max_speed);
     turn = std::clamp(turn, -max_turn_rate, max_turn_rate);
-    dx[0] = speed * c;
-    dx[1] = speed * s;
-    dx[2] = turn;
+    dx0 = speed * c;
+    dx1 = speed * s;
+    dx2 = turn;
   }
 
   /// ranging_point for every agent: states (state_size x m) -> points (n x m), by blocks where
@@ -141,12 +167,20 @@ struct AgentModel {
     if (dynamics != AgentDynamics::unicycle) return ranging_points(states, points_out);
     auto& p = const_cast<Eigen::MatrixBase<Points>&>(points_out);
     auto& h = const_cast<Eigen::MatrixBase<Headings>&>(headings_out);
+    if constexpr (bool(States::Flags & Points::Flags & Headings::Flags & Eigen::DirectAccessBit)) {
+      const auto& x = states.derived();
+      auto &points = p.derived(), &c_s = h.derived();
+      if (x.outerStride() == 3 && points.outerStride() == 2 && c_s.outerStride() == 2 &&
+          x.innerStride() == 1 && points.innerStride() == 1 && c_s.innerStride() == 1 &&
+          agent_model_detail::unicycle_points_kernel(offset, x.data(), points.data(), c_s.data(),
+                                                     states.cols()))
+        return;
+    }
+    // Strided blocks, or a heading beyond sin_cos_reduced's range: agent by agent, the same numbers.
     for (Eigen::Index k = 0; k < states.cols(); ++k) {
-      const double c = std::cos(states(2, k)), s = std::sin(states(2, k));
-      h(0, k) = c;
-      h(1, k) = s;
-      p(0, k) = states(0, k) + offset * c;
-      p(1, k) = states(1, k) + offset * s;
+      sin_cos(states(2, k), h(1, k), h(0, k));
+      p(0, k) = states(0, k) + offset * h(0, k);
+      p(1, k) = states(1, k) + offset * h(1, k);
     }
   }
 
@@ -158,6 +192,15 @@ struct AgentModel {
                    const Eigen::MatrixBase<Headings>& headings) const noexcept {
     if (dynamics != AgentDynamics::unicycle) return derivatives(states, commands, derivatives_out);
     auto& dx = const_cast<Eigen::MatrixBase<Derivatives>&>(derivatives_out);
+    if constexpr (bool(Commands::Flags & Derivatives::Flags & Headings::Flags & Eigen::DirectAccessBit)) {
+      const auto &u = commands.derived(), &h = headings.derived();
+      auto& d = dx.derived();
+      if (u.outerStride() == 2 && d.outerStride() == 3 && h.outerStride() == 2 && u.innerStride() == 1 &&
+          d.innerStride() == 1 && h.innerStride() == 1) {
+        agent_model_detail::unicycle_derivatives_kernel(*this, h.data(), u.data(), d.data(), states.cols());
+        return;
+      }
+    }
     for (Eigen::Index k = 0; k < states.cols(); ++k)
       unicycle_derivative(headings(0, k), headings(1, k), commands.col(k), dx.col(k));
   }
