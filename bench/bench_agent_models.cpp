@@ -10,6 +10,7 @@
 
 #include "dcoupling/sim/formation_scenario.hpp"
 #include "dcoupling/sim/formation_simulation.hpp"
+#include "dcoupling/sim/homing_scenario.hpp"
 #include "statistics.hpp"
 
 using namespace dcoupling;
@@ -74,6 +75,64 @@ void sizes(benchmark::internal::Benchmark* b) {
   for (int m : {64, 256, 1024})
     for (int model : {0, 1, 2}) b->Args({m, model});
 }
+
+// The homing Euler step of one agent (the paper's single integrator, 3 anchors displaced by a
+// rotation of 45 degrees and a translation, as the CLI's long progress test runs it): time per
+// step over 10^5 steps; range(0) = 0 exact ranges, 1 uniform noise.
+void BM_HomingStep(benchmark::State& state) {
+  constexpr int kHomingSteps = 100000;
+  HomingScenario s;
+  s.believed_anchors = (Eigen::MatrixXd(2, 3) << -5, 5, 0, -5, -5, 5).finished();
+  s.world_T_anchor = AffineTransform{rotation_2d(45.0), Eigen::Vector2d(1, 2)};
+  s.gain = -5.0 * Eigen::MatrixXd::Identity(2, 2);
+  s.pairs = PairSet::all_pairs();
+  s.starts = Eigen::Vector2d(3, 4);
+  s.targets = Eigen::Vector2d(0, 0);
+  if (state.range(0) == 1) s.noise = NoiseModel::uniform(0.05);
+  const PreparedHoming prepared = prepare_homing(s);
+  SimulationOptions options;
+  options.dt = 1e-6;
+  options.duration = kHomingSteps * options.dt;
+  options.converged_below = 0.0;
+  for (auto _ : state) {
+    const HomingResult r = simulate_homing(prepared.problem, prepared.agents, options, 1);
+    benchmark::DoNotOptimize(r.agents[0].final_V);
+  }
+  state.counters["step_ns"] =
+      benchmark::Counter(static_cast<double>(kHomingSteps) * 1e-9,
+                         benchmark::Counter::kIsIterationInvariantRate | benchmark::Counter::kInvert);
+}
+
+// One short homing trial with dropouts and p = 8 anchors (the subset estimator tabulates 2^8
+// masks): range(0) = 1 with the estimator prepared once (prepare_homing), 0 built in the call,
+// as every trial of a sweep paid it before.
+void BM_DropoutTrial(benchmark::State& state) {
+  HomingScenario s;
+  s.believed_anchors.resize(2, 8);
+  for (int i = 0; i < 8; ++i)
+    s.believed_anchors.col(i) << 10.0 * std::cos(0.785398 * i), 10.0 * std::sin(0.785398 * i);
+  s.world_T_anchor = AffineTransform::identity(2);
+  s.gain = -2.0 * Eigen::MatrixXd::Identity(2, 2);
+  s.pairs = PairSet::all_pairs();
+  s.starts = Eigen::Vector2d(3, 4);
+  s.targets = Eigen::Vector2d(0, 0);
+  s.noise = NoiseModel::uniform(0.05);
+  s.noise.dropout = 0.1;
+  PreparedHoming prepared = prepare_homing(s);
+  if (state.range(0) == 0) prepared.problem.subsets.reset();
+  SimulationOptions options;
+  options.dt = 0.01;
+  options.duration = 1.0;  // 100 steps
+  options.converged_below = 0.0;
+  for (auto _ : state) {
+    const HomingResult r = simulate_homing(prepared.problem, prepared.agents, options, 1);
+    benchmark::DoNotOptimize(r.agents[0].final_V);
+  }
+  state.SetLabel(state.range(0) ? "prepared once" : "built per call");
+}
+
+BENCHMARK(BM_HomingStep)->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond)->Apply(bench::add_min_max);
+BENCHMARK(BM_DropoutTrial)->Arg(0)->Arg(1)->Unit(benchmark::kMicrosecond)->Apply(bench::add_min_max);
 
 BENCHMARK(BM_ModelStep_Exact)->Apply(sizes)->Unit(benchmark::kMicrosecond)->Apply(bench::add_min_max);
 BENCHMARK(BM_ModelStep_Noisy)->Apply(sizes)->Unit(benchmark::kMillisecond)->Apply(bench::add_min_max);

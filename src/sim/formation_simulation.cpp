@@ -1,5 +1,6 @@
 #include "dcoupling/sim/formation_simulation.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <optional>
 #include <span>
@@ -31,7 +32,8 @@ struct GroupWorkspace {
         issued(Eigen::MatrixXd::Zero(n, m * (delay + 1))),
         sampled_command(n, m),
         held(Eigen::MatrixXd::Zero(n, m)),
-        headings(2, m) {
+        headings(2, m),
+        stage_headings(2, m) {
     integrator.resize_like(previous);
     rngs.reserve(static_cast<std::size_t>(m));
     for (int k = 0; k < m; ++k)
@@ -48,6 +50,7 @@ struct GroupWorkspace {
   // just computed, and the one held over the period.
   Eigen::MatrixXd issued, sampled_command, held;
   Eigen::MatrixXd headings;  // unicycle: (cos θ, sin θ) of the state whose ranging points `positions` holds
+  Eigen::MatrixXd stage_headings;  // the same for stage_positions (Runge-Kutta stages)
 };
 
 // The law-specific part: fills the command U from the ranging points X; `stage` 0 is the
@@ -68,8 +71,15 @@ class DistanceCoupledDynamics {
     if (noise_.dropout > 0.0) {
       // Dropouts: each agent estimates from the ranges that arrived, or holds (see
       // measured_formation_estimates); before a first estimate it holds x̃_k = x_eq,k (u_k = 0).
-      subsets_.reserve(laws_.size());
-      for (const auto* l : laws_) subsets_.emplace_back(l->estimator());
+      const auto& prepared = problem.subset_estimators;
+      if (prepared.size() == std::max<std::size_t>(problem.schedule.size(), 1)) {
+        // Built once by prepare_subset_estimators: laws_[0] is the first shape's, laws_[i + 1] shape i's.
+        subsets_.push_back(&prepared.front());
+        for (std::size_t i = 0; i < problem.schedule.size(); ++i) subsets_.push_back(&prepared[i]);
+      } else {
+        built_here_.reserve(laws_.size());  // no reallocation: subsets_ points into it
+        for (const auto* l : laws_) subsets_.push_back(&built_here_.emplace_back(l->estimator()));
+      }
       subset_ws_.emplace(law.dimension(), law.agent_count());
       ws_.estimates = law.target();
     }
@@ -85,7 +95,7 @@ class DistanceCoupledDynamics {
     if (exact_)
       law_->estimate_exact(x, ws_.formation, ws_.estimates);
     else if (!subsets_.empty())
-      measured_formation_estimates(*law_, subsets_[subset_index_], x, noise_, ws_.rngs.data(), ws_.formation,
+      measured_formation_estimates(*law_, *subsets_[subset_index_], x, noise_, ws_.rngs.data(), ws_.formation,
                                    *subset_ws_, ws_.estimates);
     else
       measured_formation_estimates(*law_, x, noise_, ws_.rngs.data(), ws_.formation, ws_.estimates);
@@ -102,7 +112,8 @@ class DistanceCoupledDynamics {
   bool exact_;
   GroupWorkspace& ws_;
   std::vector<const DistanceCoupledFormation*> laws_;  ///< the law given, then each scheduled shape's
-  std::vector<RangeSubsetEstimator> subsets_;
+  std::vector<RangeSubsetEstimator> built_here_;       ///< when the problem has none prepared
+  std::vector<const RangeSubsetEstimator*> subsets_;   ///< laws_[i]'s
   std::size_t subset_index_ = 0;
   std::optional<RangeSubsetWorkspace> subset_ws_;
 };
@@ -145,13 +156,6 @@ FormationResult run(Law law, const FormationProblem& problem, const Eigen::Matri
   const Eigen::Index m = start_state.cols();
   // The paper's unsaturated single integrator: state = ranging points, x' = U.
   const bool plain = model.is_single_integrator() && !model.saturates();
-  auto points = [&](const Eigen::MatrixXd& state, Eigen::MatrixXd& out) {
-    if (plain) {
-      out = state;
-      return;
-    }
-    model.ranging_points(state, out);
-  };
   // Sampled data (control.period): the law runs at t = k T only, its command is held
   // (zero-order) until the next sample, and the one applied is that of (k - d) T (0 before).
   const bool sampled = problem.control.sampled();
@@ -176,9 +180,9 @@ FormationResult run(Law law, const FormationProblem& problem, const Eigen::Matri
       model.derivatives(state, ws.command, dstate, ws.headings);
       return;
     }
-    points(state, ws.stage_positions);
+    model.ranging_points(state, ws.stage_positions, ws.stage_headings);
     law(ws.stage_positions, ws.command, stage);
-    model.derivatives(state, ws.command, dstate);
+    model.derivatives(state, ws.command, dstate, ws.stage_headings);
   };
   // W, plus sum_k |v_k| for a double integrator (converged also means stopped).
   auto settle_value = [&](double w, const Eigen::MatrixXd& state) {
@@ -288,6 +292,19 @@ FormationResult run(Law law, const FormationProblem& problem, const Eigen::Matri
 }
 
 }  // namespace
+
+void FormationProblem::prepare_subset_estimators() {
+  subset_estimators.clear();
+  if (!(noise.dropout > 0.0) || !std::holds_alternative<DistanceCoupledFormation>(controller)) return;
+  if (schedule.empty()) {
+    subset_estimators.emplace_back(std::get<DistanceCoupledFormation>(controller).estimator());
+    return;
+  }
+  subset_estimators.reserve(schedule.size());
+  for (const auto& phase : schedule)
+    if (const auto* law = std::get_if<DistanceCoupledFormation>(&phase.controller))
+      subset_estimators.emplace_back(law->estimator());
+}
 
 const Eigen::MatrixXd& FormationProblem::target() const {
   return std::visit([](const auto& law) -> const Eigen::MatrixXd& { return law.target(); }, controller);

@@ -46,9 +46,10 @@ PreparedHoming prepare_homing(const HomingScenario& scenario) {
       agent.equilibrium = agent.waypoints.back().equilibrium;
     }
   }
-  return {HomingProblem{std::move(estimator), std::move(true_anchors), std::move(controller), scenario.noise,
-                        scenario.model, scenario.control},
-          std::move(agents), std::move(prediction)};
+  HomingProblem problem{std::move(estimator), std::move(true_anchors), std::move(controller),
+                        scenario.noise,       scenario.model,          scenario.control};
+  problem.prepare_subset_estimator();  // dropouts: built once, not per simulate call
+  return {std::move(problem), std::move(agents), std::move(prediction)};
 }
 
 }  // namespace dcoupling

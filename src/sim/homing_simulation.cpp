@@ -66,6 +66,11 @@ void check_sizes(const HomingProblem& problem, const std::vector<HomingAgent>& a
 
 }  // namespace
 
+void HomingProblem::prepare_subset_estimator() {
+  subsets.reset();
+  if (noise.dropout > 0.0) subsets.emplace(estimator);
+}
+
 HomingResult simulate_homing(const HomingProblem& problem, const std::vector<HomingAgent>& agents,
                              const SimulationOptions& options, std::uint64_t seed, HomingObserver* observer) {
   options.validate();
@@ -136,8 +141,14 @@ HomingResult simulate_homing(const HomingProblem& problem, const std::vector<Hom
   };
   // Dropouts: the estimate from the ranges that arrived; with too few it is left as it
   // was, so the command (C (x̃ - x_eq)) is the last one: the agent holds it.
-  std::optional<RangeSubsetEstimator> subsets;
-  if (problem.noise.dropout > 0.0) subsets.emplace(problem.estimator);
+  std::optional<RangeSubsetEstimator> built_here;
+  const RangeSubsetEstimator* subsets = nullptr;
+  if (problem.noise.dropout > 0.0) {
+    if (problem.subsets && problem.subsets->anchor_count() == p && problem.subsets->dimension() == n)
+      subsets = &*problem.subsets;  // prepared once (prepare_homing)
+    else
+      subsets = &built_here.emplace(problem.estimator);
+  }
   auto sample_estimate = [&](AgentWorkspace& ws, const Eigen::VectorXd& point) {
     if (subsets) {
       const Eigen::Index lost = measure_distances(problem.true_anchors, point, problem.noise, ws.rng,

@@ -46,6 +46,12 @@ struct FormationProblem {
   /// sim/schedule.hpp). `controller` is then the last shape's (predictions are for it).
   /// Empty: `controller` throughout.
   std::vector<FormationPhase> schedule{};
+  /// Dropouts under the distance-coupled law: each shape's RangeSubsetEstimator (schedule order;
+  /// without a schedule, controller's alone), built once by prepare_subset_estimators (which
+  /// prepare_formation calls) so that the trials of a sweep share them. Empty: simulate_formation
+  /// builds them per call. Call it again after changing controller, schedule or noise.
+  std::vector<RangeSubsetEstimator> subset_estimators{};
+  void prepare_subset_estimators();
 
   std::string_view law_name() const { return dcoupling::law_name(controller); }
   /// The law forms position estimates (FormationObserver::on_sample gets them).

@@ -3,12 +3,14 @@
 /// double integrator, unicycle) is the problem's AgentModel.
 #include <Eigen/Core>
 #include <cstdint>
+#include <optional>
 #include <vector>
 
 #include "dcoupling/control/agent_model.hpp"
 #include "dcoupling/control/homing_controller.hpp"
 #include "dcoupling/control/sampled_control.hpp"
 #include "dcoupling/estimation/distance_coupled_estimator.hpp"
+#include "dcoupling/estimation/range_subset_estimator.hpp"
 #include "dcoupling/sim/measurement.hpp"
 #include "dcoupling/sim/simulation_options.hpp"
 
@@ -22,6 +24,11 @@ struct HomingProblem {
   NoiseModel noise;
   AgentModel model;          ///< the agents' body; positions are its ranging point
   SampledControl control{};  ///< sampled-data control with delay (default: continuous)
+  /// Dropouts: the RangeSubsetEstimator of `estimator`, built once by prepare_subset_estimator
+  /// (which prepare_homing calls). Empty: simulate_homing builds it per call. Call it again
+  /// after changing estimator or noise.
+  std::optional<RangeSubsetEstimator> subsets{};
+  void prepare_subset_estimator();
 };
 
 /// A target in force from time t (agents[].waypoints), with its predicted equilibrium.
