@@ -492,3 +492,39 @@ TEST(AgentModel, GroupFunctionsEqualThePerAgentOnes) {
     }
   }
 }
+
+// Dropouts: the subset estimators prepared once (prepare_formation / prepare_homing) give the
+// runs built per call gave, bit for bit, for a formation_schedule of two shapes and for homing.
+TEST(AgentModel, SubsetEstimatorsPreparedOnceGiveTheBytesOfThoseBuiltPerCall) {
+  FormationScenario f;
+  f.formation = (Eigen::MatrixXd(2, 5) << 0, 4, 4, 0, 2, 0, 0, 4, 4, 6).finished();
+  f.schedule = {{0.0, (Eigen::MatrixXd(2, 5) << 0, 3, 6, 3, 0, 0, 0, 0, 3, 3).finished()},
+                {0.5, f.formation}};
+  f.law = DistanceCoupledParameters{-1.0 * Eigen::MatrixXd::Identity(2, 2), PairSet::all_pairs()};
+  f.start.perturbation = 0.5;
+  f.noise = NoiseModel::uniform(0.02);
+  f.noise.dropout = 0.3;
+  FormationProblem prepared = prepare_formation(f);
+  ASSERT_EQ(prepared.subset_estimators.size(), 2u);
+  FormationProblem per_call = prepared;
+  per_call.subset_estimators.clear();
+  const Eigen::MatrixXd start = formation_start(f, 3);
+  const SimulationOptions o = euler(1.0);
+  const FormationResult a = simulate_formation(prepared, start, o, 5),
+                        b = simulate_formation(per_call, start, o, 5);
+  EXPECT_EQ(a.shape, 1);
+  EXPECT_EQ(a.final_positions, b.final_positions);
+  EXPECT_EQ(a.final_W, b.final_W);
+  EXPECT_NE(a.final_positions, start);
+
+  HomingScenario h = homing_base();
+  h.noise = NoiseModel::uniform(0.02);
+  h.noise.dropout = 0.3;
+  PreparedHoming homing = prepare_homing(h);
+  ASSERT_TRUE(homing.problem.subsets.has_value());
+  const HomingResult c = simulate_homing(homing.problem, homing.agents, o, 9);
+  homing.problem.subsets.reset();
+  const HomingResult d = simulate_homing(homing.problem, homing.agents, o, 9);
+  EXPECT_EQ(c.agents[0].final_position, d.agents[0].final_position);
+  EXPECT_EQ(c.agents[0].final_V, d.agents[0].final_V);
+}
