@@ -126,17 +126,8 @@ std::string AgentModel::prediction_note() const {
 }
 
 Eigen::VectorXd AgentModel::initial_state(const Eigen::VectorXd& point, double heading) const {
-  const Eigen::Index n = point.size();
-  Eigen::VectorXd x = Eigen::VectorXd::Zero(state_size(static_cast<int>(n)));
-  if (dynamics == AgentDynamics::unicycle) {
-    double s, c;
-    sin_cos(heading, s, c);  // the cos/sin ranging_point uses
-    x[0] = point[0] - offset * c;
-    x[1] = point[1] - offset * s;
-    x[2] = heading;
-    return x;
-  }
-  x.head(n) = point;
+  Eigen::VectorXd x(state_size(static_cast<int>(point.size())));
+  initial_state(point, heading, x);
   return x;
 }
 

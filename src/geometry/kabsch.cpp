@@ -23,13 +23,20 @@ void check_pair(const Eigen::MatrixXd& points, const Eigen::MatrixXd& reference)
     throw std::invalid_argument("kabsch: expected finite coordinates, got a NaN or infinity");
 }
 
-// A point set this aligner can take: its n x m, finite. `what` names it in the message.
-void check_sized(const Eigen::MatrixXd& points, Eigen::Index n, Eigen::Index m, const std::string& what) {
+// A point set this aligner can take: its n x m. `what` names it in the message.
+void check_sized(const Eigen::MatrixXd& points, Eigen::Index n, Eigen::Index m, const char* what) {
   if (points.rows() != n || points.cols() != m)
     throw std::invalid_argument("kabsch: this aligner was sized for " + std::to_string(n) + "x" +
                                 std::to_string(m) + " point sets, got " + what + shape_text(points));
-  if (!points.allFinite())
-    throw std::invalid_argument("kabsch: expected finite coordinates, got a NaN or infinity");
+}
+
+// Finite coordinates, checked on their centroid: a NaN or an infinity among the points makes
+// the sum NaN or infinite, so this costs no pass of its own over the points (the formation
+// step aligns every step). A sum beyond the double range is refused too: centring would give NaN.
+void check_finite_centroid(const Eigen::VectorXd& centroid) {
+  if (!centroid.allFinite())
+    throw std::invalid_argument(
+        "kabsch: expected finite coordinates, got a NaN or infinity (or coordinates whose sum overflows)");
 }
 
 }  // namespace
@@ -63,6 +70,8 @@ KabschAligner::KabschAligner(int dimension, int point_count)
 
 void KabschAligner::set_reference(const Eigen::MatrixXd& reference) {
   check_sized(reference, dimension(), point_count(), "a reference of ");
+  if (!reference.allFinite())  // before any member changes: a refused reference leaves the last one
+    throw std::invalid_argument("kabsch: expected finite coordinates, got a NaN or infinity");
   reference_centroid_ = reference.rowwise().mean();
   centred_reference_ = reference.colwise() - reference_centroid_;
   has_reference_ = true;
@@ -88,6 +97,7 @@ void KabschAligner::align_to_reference(const Eigen::MatrixXd& points) {
   if (!has_reference_) throw std::logic_error("kabsch: align_to_reference() before set_reference()");
   check_sized(points, dimension(), point_count(), "");
   points_centroid_ = points.rowwise().mean();
+  check_finite_centroid(points_centroid_);
   centred_points_ = points.colwise() - points_centroid_;
   switch (dimension()) {
     case 2: align_fixed<2>(); break;

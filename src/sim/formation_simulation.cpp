@@ -261,9 +261,10 @@ FormationResult run(Law law, const FormationProblem& problem, const Eigen::Matri
       ws.issued.middleCols((sample % ring) * m, m) = ws.sampled_command;
       ws.held = ws.issued.middleCols(((sample + 1) % ring) * m, m);  // computed at (sample - d) T
     }
-    ws.previous = x;
-    ws.previous_positions = ws.positions;
-    integrate_step(options.integrator, dynamics, x, options.dt, ws.integrator);
+    // x_k moves to ws.previous and p_k to ws.previous_positions by swapping buffers, not copying.
+    ws.previous.swap(x);
+    integrate_step(options.integrator, dynamics, ws.previous, x, options.dt, ws.integrator);
+    ws.previous_positions.swap(ws.positions);  // after the step: its first stage reads p_k there
     if (model.constrains())
       for (Eigen::Index k = 0; k < m; ++k) model.constrain(x.col(k));
     if (record) emit(t, ws.previous, ws.previous_positions, ws.recorded_estimates, w);
@@ -381,8 +382,8 @@ FormationResult simulate_formation(const FormationProblem& problem, const Eigen:
     throw std::invalid_argument("start.heading: expected finite headings");
   Eigen::MatrixXd state(model.state_size(n), m);
   for (int k = 0; k < m; ++k)
-    state.col(k) =
-        model.initial_state(start.col(k), problem.start_headings.size() ? problem.start_headings[k] : 0.0);
+    model.initial_state(start.col(k), problem.start_headings.size() ? problem.start_headings[k] : 0.0,
+                        state.col(k));
 
   GroupWorkspace ws(n, m, model.state_size(n), model.state_column_count(n), seed, problem.control.delay);
   FormationResult result = std::visit(

@@ -12,6 +12,7 @@
 #include <sstream>
 #include <stdexcept>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "dcoupling/geometry/kabsch.hpp"
@@ -205,6 +206,19 @@ TEST(Kabsch, KeptReferenceGivesTheSameAnswerAsPassingItEachTime) {
     EXPECT_THROW(kept.align_to_reference(bad), std::invalid_argument);
     EXPECT_THROW(kept.set_reference(bad), std::invalid_argument);
     EXPECT_THROW(kept.set_reference(Eigen::MatrixXd::Zero(n, 8)), std::invalid_argument);
+    // The points are checked through their centroid: every kind of non-finite entry still shows.
+    const double inf = std::numeric_limits<double>::infinity();
+    const std::pair<double, double> non_finite[] = {{inf, 0.0}, {-inf, 0.0}, {inf, -inf}, {1e308, 1e308}};
+    for (const auto& [plus, minus] : non_finite) {
+      Eigen::MatrixXd odd = Q;
+      odd(n - 1, 0) = plus;
+      odd(n - 1, 5) = minus;
+      EXPECT_NE(expect_invalid([&] { kept.align_to_reference(odd); }).find("finite"), std::string::npos)
+          << "n=" << n << " entries " << plus << ", " << minus;
+    }
+    // A refused reference leaves the one before in force.
+    const Eigen::MatrixXd P = random_matrix(rng, n, 9, 3.0);
+    EXPECT_EQ(kept.formation_error_to_reference(P), passed.formation_error(P, Q)) << "n=" << n;
   }
 }
 

@@ -77,6 +77,22 @@ struct AgentModel {
 
   /// The state whose ranging point is `point` (n), at rest, facing `heading` (radians).
   Eigen::VectorXd initial_state(const Eigen::VectorXd& point, double heading) const;
+  /// The same into state_out (state_size(n)), e.g. a column of the group's state. Never allocates.
+  template <class Point, class State>
+  void initial_state(const Eigen::MatrixBase<Point>& point, double heading,
+                     const Eigen::MatrixBase<State>& state_out) const noexcept {
+    auto& x = const_cast<Eigen::MatrixBase<State>&>(state_out);
+    if (dynamics == AgentDynamics::unicycle) {
+      double s, c;
+      sin_cos(heading, s, c);  // the cos/sin ranging_point uses
+      x[0] = point[0] - offset * c;
+      x[1] = point[1] - offset * s;
+      x[2] = heading;
+      return;
+    }
+    x.setZero();
+    x.head(point.size()) = point;
+  }
 
   /// p (n) from one agent's state. Never allocates.
   template <class State, class Point>
@@ -155,7 +171,16 @@ struct AgentModel {
       for (Eigen::Index k = 0; k < states.cols(); ++k) ranging_point(states.col(k), p.col(k));
       return;
     }
+    // Double integrator: the top half of each column, copied with fixed sizes in 2-D and 3-D
+    // (a dynamic-size strided block copy was a seventh of its formation step).
+    if (dynamics == AgentDynamics::double_integrator && p.rows() == 2) return copy_top_rows<2>(states, p);
+    if (dynamics == AgentDynamics::double_integrator && p.rows() == 3) return copy_top_rows<3>(states, p);
     p = states.topRows(p.rows());
+  }
+  template <int N, class States, class Points>
+  static void copy_top_rows(const Eigen::MatrixBase<States>& states, Points& p) noexcept {
+    for (Eigen::Index k = 0; k < states.cols(); ++k)
+      p.col(k).template head<N>() = states.col(k).template head<N>();
   }
 
   /// ranging_points, also keeping the unicycle's (cos θ_k, sin θ_k) in headings_out (2 x m;

@@ -1,6 +1,7 @@
 #pragma once
 /// Fixed-step explicit integrators for x' = f(x) over any Eigen state (vector or n x m matrix).
 #include <Eigen/Core>
+#include <utility>
 
 #include "dcoupling/sim/simulation_options.hpp"
 
@@ -19,14 +20,16 @@ struct IntegratorWorkspace {
   }
 };
 
-/// One step of size dt. `derivative(x, dx_out, stage_index)` is called with stage_index 0
-/// first at the current state (so a caller can record what the controller saw at t).
+/// One step of size dt from x into x_next (which may be x itself: every update is
+/// element-wise, so the bits are those of the in-place step). `derivative(x, dx_out,
+/// stage_index)` is called with stage_index 0 first at x (so a caller can record what the
+/// controller saw at t). Out of place, a caller keeps x_k by swapping buffers, not copying.
 template <class State, class Derivative>
-void integrate_step(Integrator integrator, Derivative&& derivative, State& x, double dt,
+void integrate_step(Integrator integrator, Derivative&& derivative, const State& x, State& x_next, double dt,
                     IntegratorWorkspace<State>& ws) {
   if (integrator == Integrator::euler) {
     derivative(x, ws.k1, 0);
-    x += dt * ws.k1;
+    x_next = x + dt * ws.k1;
     return;
   }
   derivative(x, ws.k1, 0);
@@ -36,7 +39,14 @@ void integrate_step(Integrator integrator, Derivative&& derivative, State& x, do
   derivative(ws.stage, ws.k3, 2);
   ws.stage = x + dt * ws.k3;
   derivative(ws.stage, ws.k4, 3);
-  x += (dt / 6.0) * (ws.k1 + 2.0 * ws.k2 + 2.0 * ws.k3 + ws.k4);
+  x_next = x + (dt / 6.0) * (ws.k1 + 2.0 * ws.k2 + 2.0 * ws.k3 + ws.k4);
+}
+
+/// One step of size dt in place.
+template <class State, class Derivative>
+void integrate_step(Integrator integrator, Derivative&& derivative, State& x, double dt,
+                    IntegratorWorkspace<State>& ws) {
+  integrate_step(integrator, std::forward<Derivative>(derivative), x, x, dt, ws);
 }
 
 }  // namespace dcoupling
