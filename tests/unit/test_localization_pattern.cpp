@@ -13,18 +13,13 @@
 #include "dcoupling/io/number_format.hpp"
 #include "dcoupling/localization/range_bias.hpp"
 #include "dcoupling/localization/range_tracker.hpp"
+#include "localization_fixtures.hpp"
 
 using namespace dcoupling;
+using dcoupling::testing::square_room;
 using namespace dcoupling::io;
 
 namespace {
-
-Eigen::MatrixXd square_room() {  // 8 anchors around a 7 x 6 m room, 2-D
-  Eigen::MatrixXd a(2, 8);
-  a << -3.5, 0.0, 3.5, 3.5, 3.5, 0.0, -3.5, -3.5,  //
-      3.0, 3.0, 3.0, 0.0, -3.0, -3.0, -3.0, 0.0;
-  return a;
-}
 
 // e(b) with the trigonometric functions themselves.
 double pattern_by_trig(const BearingPattern& p, double b) {

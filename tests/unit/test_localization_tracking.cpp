@@ -13,17 +13,12 @@
 #include "dcoupling/localization/range_localizer.hpp"
 #include "dcoupling/localization/range_tracker.hpp"
 #include "eigen_testing.hpp"
+#include "localization_fixtures.hpp"
 
 using namespace dcoupling;
+using dcoupling::testing::square_room;
 
 namespace {
-
-Eigen::MatrixXd square_room() {  // 8 anchors around a 7 x 6 m room, 2-D
-  Eigen::MatrixXd a(2, 8);
-  a << -3.5, 0.0, 3.5, 3.5, 3.5, 0.0, -3.5, -3.5,  //
-      3.0, 3.0, 3.0, 0.0, -3.0, -3.0, -3.0, 0.0;
-  return a;
-}
 
 std::vector<RangeMeasurement> exact_ranges(const Eigen::MatrixXd& anchors, const Eigen::VectorXd& x) {
   std::vector<RangeMeasurement> m;
