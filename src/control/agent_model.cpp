@@ -35,11 +35,12 @@ bool unicycle_points_kernel(double offset, const double* states, double* points,
 DCOUPLING_AVX2_CLONES
 void unicycle_derivatives_kernel(const AgentModel& model, const double* headings, const double* commands,
                                  double* derivatives, Eigen::Index m) noexcept {
-  const double offset = model.offset, max_speed = model.max_speed, max_turn_rate = model.max_turn_rate;
+  const double inverse_offset = 1.0 / model.offset, max_speed = model.max_speed,
+               max_turn_rate = model.max_turn_rate;
   for (Eigen::Index k = 0; k < m; ++k)
     AgentModel::unicycle_rates(headings[2 * k], headings[2 * k + 1], commands[2 * k], commands[2 * k + 1],
-                               offset, max_speed, max_turn_rate, derivatives[3 * k], derivatives[3 * k + 1],
-                               derivatives[3 * k + 2]);
+                               inverse_offset, max_speed, max_turn_rate, derivatives[3 * k],
+                               derivatives[3 * k + 1], derivatives[3 * k + 2]);
 }
 
 #undef DCOUPLING_AVX2_CLONES

@@ -147,13 +147,15 @@ struct AgentModel {
   void unicycle_derivative(double c, double s, const Eigen::MatrixBase<Command>& command,
                            const Eigen::MatrixBase<Derivative>& derivative_out) const noexcept {
     auto& dx = const_cast<Eigen::MatrixBase<Derivative>&>(derivative_out);
-    unicycle_rates(c, s, command[0], command[1], offset, max_speed, max_turn_rate, dx[0], dx[1], dx[2]);
+    unicycle_rates(c, s, command[0], command[1], 1.0 / offset, max_speed, max_turn_rate, dx[0], dx[1], dx[2]);
   }
   // The one formula of the per-agent and group forms (plain doubles, so a loop of it vectorises).
-  static void unicycle_rates(double c, double s, double u0, double u1, double offset, double max_speed,
-                             double max_turn_rate, double& dx0, double& dx1, double& dx2) noexcept {
+  // 1 / offset is passed (a group hoists it: a vector division per agent was a fifth of the kernel).
+  static void unicycle_rates(double c, double s, double u0, double u1, double inverse_offset,
+                             double max_speed, double max_turn_rate, double& dx0, double& dx1,
+                             double& dx2) noexcept {
     double speed = c * u0 + s * u1;
-    double turn = (c * u1 - s * u0) / offset;
+    double turn = (c * u1 - s * u0) * inverse_offset;
     speed = std::clamp(speed, -max_speed, max_speed);
     turn = std::clamp(turn, -max_turn_rate, max_turn_rate);
     dx0 = speed * c;
