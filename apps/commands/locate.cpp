@@ -120,18 +120,7 @@ int run_calibrate(const LocateArgs& args) {
   io::BadRowPolicy policy(args.skip_bad, warn);
   const io::CalibrateResult result = io::calibrate_stream(anchors, tags, settings, scanner, policy);
   if (policy.unreported()) warn(std::to_string(policy.unreported()) + " more bad rows skipped");
-  if (result.pairs.empty())
-    throw std::invalid_argument(source.name() +
-                                ": expected ranges with ground truth in the chosen epochs, got none (" +
-                                std::to_string(result.epochs) + " epochs in the window, " +
-                                std::to_string(result.epochs_outside_window) + " outside)");
-  if (settings.pattern && result.patterns.empty())
-    throw std::invalid_argument(
-        source.name() + ": --pattern heading: expected fixes moving faster than " +
-        io::format_number(settings.pattern_min_speed) +
-        " m/s with anchors spread in bearing, got too few to fit a pattern for any tag");
-  std::string text = io::format_bias_csv(result.pairs, anchors, tags);
-  if (settings.pattern) text += io::format_bias_pattern_csv(result.patterns, anchors, tags);
+  const std::string text = io::calibration_table(result, settings, anchors, tags, source.name());
   io::FdSink out(STDOUT_FILENO, "<stdout>");
   out.write(text);
   double lo = result.pairs.front().bias, hi = lo;

@@ -45,6 +45,7 @@ __all__ = [
     "predict",
     "sweep",
     "locate",
+    "calibrate",
     "survey",
 ]
 
@@ -289,7 +290,8 @@ def _extra_range(extra):
 def locate(anchors, ranges, height=None, bias=None, dimension=None, refine=False, weights=None,
            epochs=None, times=None, min_flatness=0.05, skip_bad=False, robust=True, robust_threshold=0.5,
            range_sigma=None, track=False, smooth=False, process_noise=0.5, gate=3.0, inject_nlos=None,
-           nlos_seed=1, nlos_extra=(0.5, 3.0), smooth_covariance="filtered"):
+           nlos_seed=1, nlos_extra=(0.5, 3.0), smooth_covariance="filtered", pattern_min_speed=0.1,
+           pattern_below="hold", pattern_jacobian=True):
     """Locate tags from ranges to known anchors, as ``dcoupling locate`` (same rows, same numbers).
 
     Single-epoch (default): one position per (epoch, tag) from the anchors that reported in
@@ -311,7 +313,9 @@ def locate(anchors, ranges, height=None, bias=None, dimension=None, refine=False
     height : float, optional
         Known tag height Z: solve x, y in the plane (``--height``).
     bias : columns ``anchor_id, tag_id, bias``, optional
-        Per-pair range bias (metres) subtracted first (``--bias``).
+        Per-pair range bias (metres) subtracted first (``--bias``), e.g. what
+        :func:`calibrate` returns; its bearing-pattern rows (anchor ids ``@cos1`` ...) are applied
+        by the tracker, with the heading from the track's velocity.
     dimension : 2 or 3, optional
         Coordinates to solve (default: the anchors'; 2 with ``height``).
     refine : bool
@@ -343,6 +347,15 @@ def locate(anchors, ranges, height=None, bias=None, dimension=None, refine=False
     inject_nlos : float, optional
         Add seeded NLOS error to this fraction of the ranges (``--inject-nlos``), with
         ``nlos_seed`` (``--nlos-seed``) and ``nlos_extra = (min, max)`` metres (``--nlos-extra``).
+    pattern_min_speed : float
+        Tracking with a bearing pattern in ``bias``: the speed (m/s) above which the heading is
+        taken from the track's velocity (``--pattern-min-speed``).
+    pattern_below : {"hold", "off"}
+        Below that speed: keep the last heading, or apply the per-pair constants only
+        (``--pattern-below``).
+    pattern_jacobian : bool
+        Include the pattern's derivative in the tracker's measurement Jacobian
+        (``--pattern-jacobian on|off``).
 
     Returns
     -------
@@ -378,11 +391,86 @@ def locate(anchors, ranges, height=None, bias=None, dimension=None, refine=False
     if inject_nlos is not None:
         args.inject_nlos, args.nlos_seed = float(inject_nlos), int(nlos_seed)
         args.nlos_min_extra, args.nlos_max_extra = _extra_range(nlos_extra)
+    if pattern_below not in ("hold", "off"):
+        raise ValueError(f"pattern_below: expected 'hold' or 'off', got {pattern_below!r}")
+    args.pattern_min_speed, args.pattern_below = float(pattern_min_speed), pattern_below
+    args.pattern_jacobian = bool(pattern_jacobian)
     args.epochs, args.times, args.skip_bad = epochs or "", times or "", bool(skip_bad)
     text, summary, messages = _core._locate_csv(anchor_csv, range_csv, bias_csv, weights_csv, args)
     for message in messages:
         _warnings.warn(message, stacklevel=2)
     return _parse_positions(text), _json.loads(summary)
+
+
+def calibrate(anchors, ranges, height=None, dimension=None, epochs=None, times=None, skip_bad=False,
+              pattern=None, pattern_harmonics=2, pattern_min_speed=0.1):
+    """Per-pair range biases from ranges with ground truth, as ``dcoupling calibrate`` (same table).
+
+    The bias of each (anchor, tag) is the median of range - true distance over the epochs in
+    the window (robust to NLOS ranges); with ``pattern="heading"`` each tag also gets a
+    bearing (antenna) pattern fitted to the residuals left by the medians, with the heading
+    from the ground-truth path. See docs/localization.md. Runs without the GIL.
+
+    Parameters
+    ----------
+    anchors : (p, 2) or (p, 3) array (ids 0 .. p-1), or columns ``anchor_id, x, y[, z]``
+    ranges : structured array or dict of columns
+        As for :func:`locate`, with ground truth ``gt_x, gt_y[, gt_z]``.
+    height : float, optional
+        Tag height Z when the truth has no ``gt_z`` (``--height``).
+    dimension : 2 or 3, optional
+        2 without a height: horizontal distances (``--dimension``).
+    epochs, times : "FROM:TO" text, optional
+        Calibrate on these epochs / first-row times only (``--epochs``, ``--time``); keep
+        others for testing.
+    skip_bad : bool
+        Skip bad rows (counted, warned) instead of raising InputError.
+    pattern : None or "heading"
+        Also fit each tag's bearing pattern (``--pattern heading``).
+    pattern_harmonics : 2 or (1, 2)
+        The second harmonic only (default), or both (``--pattern-harmonics 1,2``).
+    pattern_min_speed : float
+        Only fixes moving faster than this (m/s) give the pattern samples.
+
+    Returns
+    -------
+    (bias, summary)
+        bias: dict of numpy columns ``anchor_id`` (str), ``tag_id`` (str), ``bias`` (m),
+        ``n`` (int64 samples), ``mad`` (m; NaN on pattern rows), the rows the command writes,
+        ready for ``locate(bias=...)``. summary: dict with ``pairs``, ``rows_read``,
+        ``rows_used``, ``rows_without_truth``, ``bad_rows``, ``epochs``,
+        ``epochs_outside_window``, ``truth_model``, ``patterns`` (per tag: ``tag_id``,
+        ``samples``, ``rms_before``, ``rms_after``) and ``pattern_skipped`` (tag ids).
+    """
+    if dimension not in (None, 2, 3):
+        raise ValueError(f"dimension: expected 2 or 3, got {dimension!r}")
+    if pattern not in (None, "heading"):
+        raise ValueError(f"pattern: expected None or 'heading', got {pattern!r}")
+    harmonics = tuple(pattern_harmonics) if isinstance(pattern_harmonics, (tuple, list)) else (pattern_harmonics,)
+    if harmonics not in ((2,), (1, 2)):
+        raise ValueError(f"pattern_harmonics: expected 2 or (1, 2), got {pattern_harmonics!r}")
+    args = _core._CalibrateArgs()
+    args.height = None if height is None else float(height)
+    args.dimension = 0 if dimension is None else int(dimension)
+    args.epochs, args.times, args.skip_bad = epochs or "", times or "", bool(skip_bad)
+    args.pattern, args.pattern_first_harmonic = pattern == "heading", harmonics == (1, 2)
+    args.pattern_min_speed = float(pattern_min_speed)
+    text, summary, messages = _core._calibrate_csv(_anchor_text(anchors),
+                                                   _csv_text(_columns(ranges, "ranges", _RANGE_COLUMNS)), args)
+    for message in messages:
+        _warnings.warn(message, stacklevel=2)
+    rows = list(_csv.reader(_io.StringIO(text)))
+    header, body = rows[0], rows[1:]
+    bias = {}
+    for k, key in enumerate(header):
+        values = [row[k] for row in body]
+        if key in ("anchor_id", "tag_id"):
+            bias[key] = _np.array(values, dtype=str)
+        elif key == "n":
+            bias[key] = _np.array([int(v) for v in values], dtype=_np.int64)
+        else:
+            bias[key] = _np.array([float(v) if v else _math.nan for v in values], dtype=_np.float64)
+    return bias, _json.loads(summary)
 
 
 def survey(ranges, dimension=2, anchor_height=None, tag_height=None, prior=None, anchor_ranges=None,

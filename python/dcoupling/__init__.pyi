@@ -132,6 +132,22 @@ def locate(
     inject_nlos: float | None = None,
     nlos_seed: int = 1,
     nlos_extra: Tuple[float, float] = (0.5, 3.0),
+    smooth_covariance: Literal["filtered", "rts"] = "filtered",
+    pattern_min_speed: float = 0.1,
+    pattern_below: Literal["hold", "off"] = "hold",
+    pattern_jacobian: bool = True,
+) -> Tuple[Columns, dict[str, Any]]: ...
+def calibrate(
+    anchors: Any,
+    ranges: Any,
+    height: float | None = None,
+    dimension: Literal[2, 3] | None = None,
+    epochs: str | None = None,
+    times: str | None = None,
+    skip_bad: bool = False,
+    pattern: Literal["heading"] | None = None,
+    pattern_harmonics: int | Tuple[int, int] = 2,
+    pattern_min_speed: float = 0.1,
 ) -> Tuple[Columns, dict[str, Any]]: ...
 def survey(
     ranges: Any,

@@ -1,12 +1,14 @@
-// locate(): the stream behind `dcoupling locate`, fed from memory. The package turns numpy
-// columns into the CSV text the command reads (shortest round-trip numbers, so no value
-// changes) and parses the positions it writes back into columns: same rows, same numbers,
-// same validation and messages as the command line. Runs without the GIL; Ctrl-C stops the
-// read of the ranges (tracking and smoothing included).
+// locate() and calibrate(): the streams behind `dcoupling locate` / `calibrate`, fed from memory. The package
+// turns numpy columns into the CSV text the command reads (shortest round-trip numbers, so no value changes)
+// and parses the positions it writes back into columns: same rows, same numbers, same validation and messages
+// as the command line. Runs without the GIL; Ctrl-C stops the read of the ranges (tracking and smoothing
+// included).
 #include <pybind11/stl.h>
 
 #include <algorithm>
 #include <cmath>
+
+#include <nlohmann/json.hpp>
 
 #include "common.hpp"
 #include "dcoupling/io/detail/localization_json.hpp"
@@ -52,6 +54,9 @@ struct LocateArgs {
   std::optional<double> inject_nlos;
   std::uint64_t nlos_seed = 1;
   double nlos_min_extra = NlosInjection{}.min_extra, nlos_max_extra = NlosInjection{}.max_extra;
+  double pattern_min_speed = TrackerOptions{}.pattern_min_speed;
+  std::string pattern_below = "hold";  // hold or off, as --pattern-below
+  bool pattern_jacobian = TrackerOptions{}.pattern_jacobian;
   std::string epochs, times;
   bool skip_bad = false;
 };
@@ -77,6 +82,9 @@ py::tuple locate_csv(const std::string& anchors_csv, const std::string& ranges_c
         args.smooth_covariance == "rts" ? io::SmoothedCovariance::rts : io::SmoothedCovariance::filtered;
     request.process_noise = args.process_noise;
     request.gate = args.gate;
+    request.pattern_min_speed = args.pattern_min_speed;
+    request.pattern_hold_heading = args.pattern_below == "hold";
+    request.pattern_jacobian = args.pattern_jacobian;
     if (args.inject_nlos) {
       NlosInjection nlos;
       nlos.fraction = *args.inject_nlos;
@@ -108,6 +116,62 @@ py::tuple locate_csv(const std::string& anchors_csv, const std::string& ranges_c
     const io::LocateSummary summary = io::locate_stream(anchors, tags, settings, scanner, sink, policy, warn);
     o.text = std::move(sink.text);
     o.summary = io::to_json(summary).dump();
+    return o;
+  });
+  return py::make_tuple(out.text, out.summary, out.warnings);
+}
+
+// The options of `dcoupling calibrate`, set as apps/commands/locate.cpp sets them.
+struct CalibrateArgs {
+  std::optional<double> height;
+  int dimension = 0;
+  std::string epochs, times;
+  bool skip_bad = false;
+  bool pattern = false, pattern_first_harmonic = false;
+  double pattern_min_speed = TrackerOptions{}.pattern_min_speed;
+};
+
+// calibrate(): the bias file `dcoupling calibrate` writes (the same text) and its summary as
+// JSON; the pandas-free columns are parsed back in the package.
+py::tuple calibrate_csv(const std::string& anchors_csv, const std::string& ranges_csv,
+                        const CalibrateArgs& args) {
+  LocateOut out = run_interruptible([&](const std::atomic<bool>& cancel) {
+    LocateOut o;
+    io::MemorySource anchor_source(anchors_csv);
+    const io::AnchorTable anchors = io::parse_anchors_csv(anchor_source, "anchors");
+    io::CalibrateSettings settings;
+    settings.dimension = args.dimension;
+    settings.tag_height = args.height;
+    if (!args.epochs.empty()) io::EpochWindow::parse_epochs(args.epochs, settings.window);
+    if (!args.times.empty()) io::EpochWindow::parse_times(args.times, settings.window);
+    settings.pattern = args.pattern;
+    settings.pattern_first_harmonic = args.pattern_first_harmonic;
+    settings.pattern_min_speed = args.pattern_min_speed;
+    io::IdIndex tags;
+    CancellableSource range_source(ranges_csv, cancel);
+    io::CsvScanner scanner(range_source, "ranges");
+    const io::Warn warn = [&](const std::string& message) { o.warnings.push_back(message); };
+    io::BadRowPolicy policy(args.skip_bad, warn);
+    const io::CalibrateResult result = io::calibrate_stream(anchors, tags, settings, scanner, policy);
+    o.text = io::calibration_table(result, settings, anchors, tags, "ranges");
+    nlohmann::json summary = {{"pairs", result.pairs.size()},
+                              {"rows_read", result.rows_read},
+                              {"rows_used", result.rows_used},
+                              {"rows_without_truth", result.rows_without_truth},
+                              {"bad_rows", result.bad_rows},
+                              {"epochs", result.epochs},
+                              {"epochs_outside_window", result.epochs_outside_window},
+                              {"truth_model", result.truth_model}};
+    nlohmann::json patterns = nlohmann::json::array(), skipped = nlohmann::json::array();
+    for (const auto& p : result.patterns)
+      patterns.push_back({{"tag_id", tags.id(p.tag)},
+                          {"samples", p.samples},
+                          {"rms_before", p.rms_before},
+                          {"rms_after", p.rms_after}});
+    for (int tag : result.pattern_skipped) skipped.push_back(tags.id(tag));
+    summary["patterns"] = patterns;
+    summary["pattern_skipped"] = skipped;
+    o.summary = summary.dump();
     return o;
   });
   return py::make_tuple(out.text, out.summary, out.warnings);
@@ -184,11 +248,25 @@ void init_localization(py::module_& m) {
       .def_readwrite("nlos_seed", &LocateArgs::nlos_seed)
       .def_readwrite("nlos_min_extra", &LocateArgs::nlos_min_extra)
       .def_readwrite("nlos_max_extra", &LocateArgs::nlos_max_extra)
+      .def_readwrite("pattern_min_speed", &LocateArgs::pattern_min_speed)
+      .def_readwrite("pattern_below", &LocateArgs::pattern_below)
+      .def_readwrite("pattern_jacobian", &LocateArgs::pattern_jacobian)
       .def_readwrite("epochs", &LocateArgs::epochs)
       .def_readwrite("times", &LocateArgs::times)
       .def_readwrite("skip_bad", &LocateArgs::skip_bad);
   m.def("_locate_csv", &locate_csv, py::arg("anchors_csv"), py::arg("ranges_csv"), py::arg("bias_csv"),
         py::arg("weights_csv"), py::arg("args"));
+  py::class_<CalibrateArgs>(m, "_CalibrateArgs")
+      .def(py::init<>())
+      .def_readwrite("height", &CalibrateArgs::height)
+      .def_readwrite("dimension", &CalibrateArgs::dimension)
+      .def_readwrite("epochs", &CalibrateArgs::epochs)
+      .def_readwrite("times", &CalibrateArgs::times)
+      .def_readwrite("skip_bad", &CalibrateArgs::skip_bad)
+      .def_readwrite("pattern", &CalibrateArgs::pattern)
+      .def_readwrite("pattern_first_harmonic", &CalibrateArgs::pattern_first_harmonic)
+      .def_readwrite("pattern_min_speed", &CalibrateArgs::pattern_min_speed);
+  m.def("_calibrate_csv", &calibrate_csv, py::arg("anchors_csv"), py::arg("ranges_csv"), py::arg("args"));
 }
 
 }  // namespace dcoupling::python

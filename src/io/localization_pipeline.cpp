@@ -11,6 +11,7 @@
 
 #include "dcoupling/core/invalid_input.hpp"
 #include "dcoupling/estimation/distance_coupled_estimator.hpp"
+#include "dcoupling/io/anchor_tables.hpp"
 #include "dcoupling/io/number_format.hpp"
 #include "dcoupling/localization/anchor_geometry.hpp"
 
@@ -712,6 +713,23 @@ CalibrateResult calibrate_stream(const AnchorTable& anchors, IdIndex& tags, cons
   result.epochs = assembler.epochs_seen();
   result.epochs_outside_window = assembler.epochs_outside_window();
   return result;
+}
+
+std::string calibration_table(const CalibrateResult& result, const CalibrateSettings& settings,
+                              const AnchorTable& anchors, const IdIndex& tags, const std::string& source) {
+  if (result.pairs.empty())
+    throw std::invalid_argument(source +
+                                ": expected ranges with ground truth in the chosen epochs, got none (" +
+                                std::to_string(result.epochs) + " epochs in the window, " +
+                                std::to_string(result.epochs_outside_window) + " outside)");
+  if (settings.pattern && result.patterns.empty())
+    throw std::invalid_argument(
+        source + ": bearing pattern: expected fixes moving faster than " +
+        format_number(settings.pattern_min_speed) +
+        " m/s with anchors spread in bearing, got too few to fit a pattern for any tag");
+  std::string text = format_bias_csv(result.pairs, anchors, tags);
+  if (settings.pattern) text += format_bias_pattern_csv(result.patterns, anchors, tags);
+  return text;
 }
 
 }  // namespace dcoupling::io

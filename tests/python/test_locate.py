@@ -160,3 +160,62 @@ def test_anchor_geometry_messages_name_the_python_keywords():
     with pytest.raises(ValueError, match=r"anchors '0' \(0, 0, 0\) and '3' \(0, 0, 3\): expected anchors distinct "
                                          r"in the x-y plane \(height solves"):
         dcoupling.locate(stacked, ranges, height=0.5)
+
+
+def test_calibrate_gives_the_cli_table_and_its_pattern_the_cli_track(cli, source_dir, tmp_path):
+    # calibrate() writes what `dcoupling calibrate --pattern heading` writes, to the last bit,
+    # and locate(bias=that, track=True) with the pattern options gives the rows of the command
+    # with the file; on the held-out half the pattern lowers the error (the CLI test pins the
+    # figure: 0.0634 m).
+    anchors, ranges = load(source_dir)
+    data = source_dir / "data/uwb-planar"
+    done = cli("calibrate", "--anchors", data / "anchors.csv", "--ranges", data / "dynamic_mid_ranges.csv",
+               "--height", 0.964, "--epochs", "0:645", "--pattern", "heading")
+    table = tmp_path / "bias.csv"
+    table.write_text(done.stdout)
+    want = read_columns(table)
+    bias, summary = dcoupling.calibrate(anchors, ranges, height=0.964, epochs="0:645", pattern="heading")
+    assert list(bias) == ["anchor_id", "tag_id", "bias", "n", "mad"]
+    assert bias["anchor_id"].tolist() == want["anchor_id"] and bias["tag_id"].tolist() == want["tag_id"]
+    assert [float(v).hex() for v in want["bias"]] == [v.hex() for v in bias["bias"].tolist()]
+    assert bias["n"].tolist() == [int(v) for v in want["n"]]
+    assert sum(a.startswith("@") for a in bias["anchor_id"]) == 4 * len(summary["patterns"]) == 12
+    assert np.isnan(bias["mad"][-1]) and summary["pairs"] == len(bias["bias"]) - 12
+    assert summary["truth_model"] and summary["pattern_skipped"] == []
+    assert all(p["rms_after"] < p["rms_before"] for p in summary["patterns"])
+
+    for options, keywords in [((), {}),
+                              (("--pattern-below", "off", "--pattern-min-speed", 0.2, "--pattern-jacobian", "off"),
+                               {"pattern_below": "off", "pattern_min_speed": 0.2, "pattern_jacobian": False})]:
+        out = tmp_path / "positions.csv"
+        out.write_text(cli("locate", "--anchors", data / "anchors.csv", "--ranges", data / "dynamic_mid_ranges.csv",
+                           "--height", 0.964, "--epochs", "645:", "--bias", table, "--track", *options).stdout)
+        positions, located = dcoupling.locate(anchors, ranges, height=0.964, epochs="645:", bias=bias, track=True,
+                                              **keywords)
+        assert_same_columns(positions, read_columns(out))
+        assert located["bearing_pattern"]["tags"] == 3
+    constants = {key: column[:-12] for key, column in bias.items()}
+    plain, _ = dcoupling.locate(anchors, ranges, height=0.964, epochs="645:", bias=constants, track=True)
+    patterned, _ = dcoupling.locate(anchors, ranges, height=0.964, epochs="645:", bias=bias, track=True)
+    rmse = lambda p: float(np.sqrt(np.nanmean(p["err"] ** 2)))  # noqa: E731
+    assert rmse(patterned) < rmse(plain) - 0.002 and rmse(patterned) < 0.065
+
+
+def test_calibrate_options_and_errors_are_checked(source_dir):
+    anchors, ranges = load(source_dir)
+    with pytest.raises(ValueError, match="pattern: expected None or 'heading'"):
+        dcoupling.calibrate(anchors, ranges, height=0.964, pattern="yaw")
+    with pytest.raises(ValueError, match="pattern_harmonics"):
+        dcoupling.calibrate(anchors, ranges, height=0.964, pattern="heading", pattern_harmonics=3)
+    with pytest.raises(ValueError, match="pattern_below"):
+        dcoupling.locate(anchors, ranges, height=0.964, track=True, pattern_below="keep")
+    # No truth in the window: the command's message, naming the input.
+    no_truth = {key: column for key, column in ranges.items() if not key.startswith("gt_")}
+    with pytest.raises(ValueError, match="ranges"):
+        dcoupling.calibrate(anchors, no_truth, height=0.964)
+    # Nothing moving fast enough to fit a pattern.
+    with pytest.raises(ValueError, match="bearing pattern: expected fixes moving faster than 100"):
+        dcoupling.calibrate(anchors, ranges, height=0.964, epochs="0:200", pattern="heading", pattern_min_speed=100)
+    both, summary = dcoupling.calibrate(anchors, ranges, height=0.964, epochs="0:430", pattern="heading",
+                                        pattern_harmonics=(1, 2))
+    assert len(summary["patterns"]) == 3 and summary["epochs"] > 0

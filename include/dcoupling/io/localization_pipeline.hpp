@@ -166,4 +166,11 @@ struct CalibrateResult {
 CalibrateResult calibrate_stream(const AnchorTable& anchors, IdIndex& tags, const CalibrateSettings& settings,
                                  CsvScanner& ranges, BadRowPolicy& policy);
 
+/// The bias file of a calibration (`dcoupling calibrate`'s standard output, what --bias and
+/// locate(bias=...) read): the per-pair rows, then with settings.pattern each tag's pattern rows.
+/// Throws std::invalid_argument naming `source` when there were no ranges with ground truth in
+/// the window, or a pattern was asked for and none could be fitted.
+std::string calibration_table(const CalibrateResult& result, const CalibrateSettings& settings,
+                              const AnchorTable& anchors, const IdIndex& tags, const std::string& source);
+
 }  // namespace dcoupling::io
