@@ -16,8 +16,12 @@ using namespace dcoupling;
 
 namespace {
 
-// The bound the header states: within 2 ulp of std:: for |x| <= kSinCosLimit (measured: 1).
-constexpr double kMaxUlp = 2.0;
+// The bound the header states: within 1 ulp of std:: for |x| <= kSinCosLimit (measured: 1;
+// the bound was 2 with the Taylor polynomials, which measured 1 too).
+constexpr double kMaxUlp = 1.0;
+// And most results are glibc's to the bit (measured: 96.6% over the random angles below);
+// a polynomial or a reduction that loses a few bits still passes kMaxUlp but not this.
+constexpr double kMinExactShare = 0.95;
 
 // |got - want| in units of the last place of want (0 when equal, including signed zeros).
 double ulp_error(double got, double want) {
@@ -29,31 +33,36 @@ double ulp_error(double got, double want) {
 
 struct Worst {
   double sin_ulp = 0.0, cos_ulp = 0.0, sin_at = 0.0, cos_at = 0.0;
+  long count = 0, exact = 0;  // results (sin and cos each), and those with std::'s bits
   void add(double x) {
     double s, c;
     sin_cos_reduced(x, s, c);
     const double es = ulp_error(s, std::sin(x)), ec = ulp_error(c, std::cos(x));
     if (es > sin_ulp) sin_ulp = es, sin_at = x;
     if (ec > cos_ulp) cos_ulp = ec, cos_at = x;
+    count += 2;
+    exact += (es == 0.0) + (ec == 0.0);
   }
+  double exact_share() const { return static_cast<double>(exact) / static_cast<double>(count); }
 };
 
 }  // namespace
 
-TEST(SinCos, WithinTwoUlpOfStdOverSeededRandomAnglesUpToTheLimit) {
+TEST(SinCos, WithinOneUlpOfStdOverSeededRandomAnglesUpToTheLimit) {
   for (const double range : {0.7853981633974483, 4.0, 100.0, 1e4, kSinCosLimit}) {
     std::mt19937_64 rng(20261215);
     std::uniform_real_distribution<double> angle(-range, range);
     Worst worst;
     for (int i = 0; i < 200000; ++i) worst.add(angle(rng));
-    std::printf("|x| <= %g: max error sin %.2f ulp (x = %.17g), cos %.2f ulp (x = %.17g)\n", range,
-                worst.sin_ulp, worst.sin_at, worst.cos_ulp, worst.cos_at);
+    std::printf("|x| <= %g: max error sin %.2f ulp (x = %.17g), cos %.2f ulp (x = %.17g), %.2f%% exact\n",
+                range, worst.sin_ulp, worst.sin_at, worst.cos_ulp, worst.cos_at, 100.0 * worst.exact_share());
     EXPECT_LE(worst.sin_ulp, kMaxUlp) << "range " << range << ", x = " << worst.sin_at;
     EXPECT_LE(worst.cos_ulp, kMaxUlp) << "range " << range << ", x = " << worst.cos_at;
+    EXPECT_GE(worst.exact_share(), kMinExactShare) << "range " << range;
   }
 }
 
-TEST(SinCos, WithinTwoUlpNextToMultiplesOfHalfPiWhereTheReductionCancels) {
+TEST(SinCos, WithinOneUlpNextToMultiplesOfHalfPiWhereTheReductionCancels) {
   // The doubles nearest k pi/2 and their neighbours: sin or cos is tiny there, so every bit of
   // pi/2 the reduction lacks would show as a large relative error.
   const long double half_pi = 1.570796326794896619231321691639751442L;
@@ -173,5 +182,33 @@ TEST(SinCos, TheUnicycleGroupKernelGivesTheNumbersOfTheAgentByAgentForm) {
       ASSERT_EQ(group(2, k), one[2]) << "agent " << k;
     }
     model.max_speed = model.max_turn_rate = std::numeric_limits<double>::infinity();
+  }
+}
+
+TEST(SinCos, TheUnicycleKernelGivesTheBitsOfTheScalarFormOverTheWholeRangeAndAnyGroupSize) {
+  // The kernel runs the clone the processor selects (AVX-512, AVX2 or baseline vectors, and
+  // their scalar remainders); sin_cos here is this file's baseline code. Group sizes around
+  // the vector widths, headings up to the limit: every clone must give the baseline's bits
+  // (no contraction into FMA, no reassociation).
+  AgentModel model;
+  model.dynamics = AgentDynamics::unicycle;
+  model.offset = 0.3;
+  std::mt19937_64 rng(20261216);
+  std::uniform_real_distribution<double> position(-50.0, 50.0), heading(-kSinCosLimit, kSinCosLimit);
+  for (const int m : {1, 3, 4, 7, 8, 9, 15, 16, 17, 1003}) {
+    Eigen::MatrixXd states(3, m), points(2, m), headings(2, m);
+    for (int k = 0; k < m; ++k) {
+      const double theta = k % 3 == 0 ? heading(rng) : (k % 3 == 1 ? position(rng) / 10.0 : position(rng));
+      states.col(k) << position(rng), position(rng), theta;
+    }
+    model.ranging_points(states, points, headings);
+    for (int k = 0; k < m; ++k) {
+      double s, c;
+      sin_cos(states(2, k), s, c);
+      ASSERT_EQ(headings(0, k), c) << "m " << m << ", agent " << k << ", theta " << states(2, k);
+      ASSERT_EQ(headings(1, k), s) << "m " << m << ", agent " << k << ", theta " << states(2, k);
+      ASSERT_EQ(points(0, k), states(0, k) + model.offset * c) << "m " << m << ", agent " << k;
+      ASSERT_EQ(points(1, k), states(1, k) + model.offset * s) << "m " << m << ", agent " << k;
+    }
   }
 }

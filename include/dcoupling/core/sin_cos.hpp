@@ -6,11 +6,12 @@
 ///
 /// Method: |x| = k pi/2 + r with |r| <= pi/4 (k by rounding, pi/2 split in three parts whose
 /// first two have 36 significant bits, so k P1 and k P2 are exact for k < 2^17, with the
-/// rounding error of r carried as a tail), then the Taylor polynomials of sin r (to r^17) and
-/// cos r (to r^16), whose truncation errors on [-pi/4, pi/4] are below 1e-18, and the
-/// quadrant k mod 4 by bit operations. sin is odd and cos even exactly, as for std::.
-/// Within 2 ulp of std::sin/std::cos (correctly rounded in glibc) for |x| <= kSinCosLimit
-/// (tests/unit/test_sin_cos.cpp measures the error); beyond it, and for inf and NaN, the
+/// rounding error of r carried as a tail), then minimax polynomials of sin r (to r^13) and
+/// cos r (to r^14), fitted by scripts/fit_sin_cos_polynomials.py (relative errors below
+/// 1.1e-17 on [-pi/4, pi/4]), and the quadrant k mod 4 by bit operations. sin is odd and
+/// cos even exactly, as for std::. Within 1 ulp of glibc's std::sin/std::cos, and equal to
+/// them in about 96% of cases, for |x| <= kSinCosLimit (tests/unit/test_sin_cos.cpp
+/// measures both); beyond it, and for inf and NaN, the
 /// std:: functions are used (sin_cos), so the result is never wrong, only slower.
 #include <bit>
 #include <cmath>
@@ -48,30 +49,28 @@ inline void sin_cos_reduced(double x, double& sin_out, double& cos_out) noexcept
   const double r = t - w;
   const double tail = ((t - r) - w) - k * kPio2Lo;
   const double z = r * r;
-  // sin r = r - r^3/3! + ... + r^17/17!, cos r = 1 - r^2/2! + ... + r^16/16! (reciprocal factorials).
-  const double sin_poly =
-      0x1.1111111111111p-7 +
-      z * (-0x1.a01a01a01a01ap-13 +
-           z * (0x1.71de3a556c734p-19 + z * (-0x1.ae64567f544e4p-26 +
-                                             z * (0x1.6124613a86d09p-33 + z * (-0x1.ae7f3e733b81fp-41 +
-                                                                               z * 0x1.952c77030ad4ap-49)))));
-  const double cos_poly =
-      0x1.5555555555555p-5 +
-      z * (-0x1.6c16c16c16c17p-10 +
-           z * (0x1.a01a01a01a01ap-16 + z * (-0x1.27e4fb7789f5cp-22 +
-                                             z * (0x1.1eed8eff8d898p-29 + z * (-0x1.93974a8c07c9dp-37 +
-                                                                               z * 0x1.ae7f3e733b81fp-45)))));
-  // sin(r + tail) = sin r + tail cos r, cos(r + tail) = cos r - tail sin r, to first order.
-  const double s = r + ((r * z) * (-0x1.5555555555555p-3 + z * sin_poly) + tail * (1.0 - 0.5 * z));
+  // Minimax polynomials on |r| <= pi/4 (scripts/fit_sin_cos_polynomials.py; relative errors
+  // 1.1e-17 and 1.1e-18 with these doubles): sin r = r + r^3 P(z), cos r = 1 - z/2 + z^2 Q(z),
+  // P and Q of degree 5, each evaluated as (c0 + c1 z) + z^2 (c2 + c3 z) + z^4 (c4 + c5 z)
+  // (Estrin): three short chains in parallel instead of one of five multiply-adds.
+  const double z2 = z * z;
+  const double z4 = z2 * z2;
+  const double sin_poly = ((-0x1.5555555555548p-3 + z * 0x1.111111110f7d0p-7) +
+                           z2 * (-0x1.a01a019bfdf03p-13 + z * 0x1.71de3567d4854p-19)) +
+                          z4 * (-0x1.ae5e5a928e0bbp-26 + z * 0x1.5d8fd1fbef897p-33);
+  const double cos_poly = ((0x1.555555555554bp-5 + z * -0x1.6c16c16c14f91p-10) +
+                           z2 * (0x1.a01a019c844f5p-16 + z * -0x1.27e4f7eac4b95p-22)) +
+                          z4 * (0x1.1ee9d7b4e1d2ep-29 + z * -0x1.8fa49a0742aa4p-37);
   // 1 - z/2 with its rounding error kept (the error term is exact: |z/2| < 1).
   const double half_z = 0.5 * z;
   const double one_minus = 1.0 - half_z;
-  const double c = one_minus + (((1.0 - one_minus) - half_z) + ((z * z) * cos_poly - r * tail));
+  // sin(r + tail) = sin r + tail cos r, cos(r + tail) = cos r - tail sin r, to first order.
+  const double s = r + ((r * z) * sin_poly + tail * one_minus);
+  const double c = one_minus + (((1.0 - one_minus) - half_z) + (z2 * cos_poly - r * tail));
   // Quadrant: odd k swaps sin and cos; sin is negative for k mod 4 in {2, 3}, cos for {1, 2}.
   const std::uint64_t s_bits = std::bit_cast<std::uint64_t>(s), c_bits = std::bit_cast<std::uint64_t>(c);
-  const std::uint64_t swap = std::uint64_t{0} - (quadrant & 1);
-  const std::uint64_t sin_bits = (c_bits & swap) | (s_bits & ~swap);
-  const std::uint64_t cos_bits = (s_bits & swap) | (c_bits & ~swap);
+  const std::uint64_t swapped = (s_bits ^ c_bits) & (std::uint64_t{0} - (quadrant & 1));
+  const std::uint64_t sin_bits = s_bits ^ swapped, cos_bits = c_bits ^ swapped;
   sin_out = std::bit_cast<double>(sin_bits ^ ((quadrant & 2) << 62) ^ sign);
   cos_out = std::bit_cast<double>(cos_bits ^ (((quadrant + 1) & 2) << 62));
 }
