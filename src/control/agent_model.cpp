@@ -8,8 +8,13 @@ namespace dcoupling {
 
 namespace agent_model_detail {
 
-// GCC and clang emit both versions and an ifunc resolver (x86-64 only; elsewhere one version).
-#if defined(__x86_64__) && !defined(__APPLE__)
+// GCC and clang emit each version and an ifunc resolver (x86-64 only; elsewhere one version).
+// avx512f brings FMA: GCC compiles these without contraction so every clone gives the same
+// bits; clang (whose inline headers already contract a * b + c) gets avx2 and the baseline.
+#if defined(__x86_64__) && !defined(__APPLE__) && !defined(__clang__)
+#define DCOUPLING_AVX2_CLONES \
+  __attribute__((target_clones("avx512f", "avx2", "default"), optimize("fp-contract=off")))
+#elif defined(__x86_64__) && !defined(__APPLE__)
 #define DCOUPLING_AVX2_CLONES __attribute__((target_clones("avx2", "default")))
 #else
 #define DCOUPLING_AVX2_CLONES
