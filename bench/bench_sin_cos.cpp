@@ -1,6 +1,7 @@
 // The branch-free sin/cos of the unicycle group step (core/sin_cos.hpp, issue 14): ns per angle
 // over m angles in a raw array loop, as agent_model_detail::unicycle_points_kernel runs it
-// (compiled for AVX2 and the baseline, the processor's chosen at start), against a
+// (compiled for AVX-512, AVX2 and the baseline, the processor's chosen at start; and for
+// AVX2 and the baseline only, _AVX2), against a
 // std::sin + std::cos pair per angle, and the library kernel itself (ranging_points of m
 // unicycles). Headings spread over [-6, 6] rad, the range a formation run turns through.
 #include <benchmark/benchmark.h>
@@ -16,14 +17,26 @@ using namespace dcoupling;
 
 namespace {
 
-#if defined(__x86_64__) && !defined(__APPLE__)
+// The kernel's clones (src/control/agent_model.cpp), and AVX2 at most for comparison.
+#if defined(__x86_64__) && !defined(__APPLE__) && !defined(__clang__)
+#define BENCH_KERNEL_CLONES \
+  __attribute__((target_clones("avx512f", "avx2", "default"), optimize("fp-contract=off")))
 #define BENCH_AVX2_CLONES __attribute__((target_clones("avx2", "default")))
+#elif defined(__x86_64__) && !defined(__APPLE__)
+#define BENCH_KERNEL_CLONES __attribute__((target_clones("avx2", "default")))
+#define BENCH_AVX2_CLONES BENCH_KERNEL_CLONES
 #else
+#define BENCH_KERNEL_CLONES
 #define BENCH_AVX2_CLONES
 #endif
 
-BENCH_AVX2_CLONES
+BENCH_KERNEL_CLONES
 void polynomial_loop(const double* angles, double* sines, double* cosines, int m) noexcept {
+  for (int k = 0; k < m; ++k) sin_cos_reduced(angles[k], sines[k], cosines[k]);
+}
+
+BENCH_AVX2_CLONES
+void polynomial_loop_avx2(const double* angles, double* sines, double* cosines, int m) noexcept {
   for (int k = 0; k < m; ++k) sin_cos_reduced(angles[k], sines[k], cosines[k]);
 }
 
@@ -46,19 +59,23 @@ void per_angle(benchmark::State& state, int m) {
                          benchmark::Counter::kIsIterationInvariantRate | benchmark::Counter::kInvert);
 }
 
-// range(0) = m.
-void BM_SinCosReduced(benchmark::State& state) {
+// range(0) = m; loop: polynomial_loop or polynomial_loop_avx2.
+template <void (*loop)(const double*, double*, double*, int) noexcept>
+void sin_cos_reduced_loop(benchmark::State& state) {
   const int m = static_cast<int>(state.range(0));
   const std::vector<double> angles = headings(m);
   std::vector<double> sines(angles.size()), cosines(angles.size());
   for (auto _ : state) {
-    polynomial_loop(angles.data(), sines.data(), cosines.data(), m);
+    loop(angles.data(), sines.data(), cosines.data(), m);
     benchmark::DoNotOptimize(sines.data());
     benchmark::DoNotOptimize(cosines.data());
     benchmark::ClobberMemory();
   }
   per_angle(state, m);
 }
+
+void BM_SinCosReduced(benchmark::State& state) { sin_cos_reduced_loop<polynomial_loop>(state); }
+void BM_SinCosReduced_AVX2(benchmark::State& state) { sin_cos_reduced_loop<polynomial_loop_avx2>(state); }
 
 void BM_StdSinCos(benchmark::State& state) {
   const int m = static_cast<int>(state.range(0));
@@ -96,6 +113,7 @@ void sizes(benchmark::internal::Benchmark* b) {
 }
 
 BENCHMARK(BM_SinCosReduced)->Apply(sizes)->Unit(benchmark::kMicrosecond)->Apply(bench::add_min_max);
+BENCHMARK(BM_SinCosReduced_AVX2)->Apply(sizes)->Unit(benchmark::kMicrosecond)->Apply(bench::add_min_max);
 BENCHMARK(BM_StdSinCos)->Apply(sizes)->Unit(benchmark::kMicrosecond)->Apply(bench::add_min_max);
 BENCHMARK(BM_UnicyclePoints)->Apply(sizes)->Unit(benchmark::kMicrosecond)->Apply(bench::add_min_max);
 
