@@ -38,6 +38,11 @@ for b in estimator formation locate; do
   echo "== bench_$b"
   "$bin/dcoupling_bench_$b" "${flags[@]}" --benchmark_out="$results/$b.json"
 done
+# The agent models' step against the single integrator's, as ratios (issue 14's 1.3x target).
+if [ -x "$bin/dcoupling_bench_agent_models" ]; then
+  echo "== agent model ratios"
+  bash "$root/bench/agent_model_ratios.sh" "$bin/dcoupling_bench_agent_models" 10 | tee "$results/agent_model_ratios.txt"
+fi
 
 echo "== numpy peer"
 "$py" bench/peers/compare.py --driver "$bin/dcoupling_bench_peer_driver" --json "$results/peer.json"
