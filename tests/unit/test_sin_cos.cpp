@@ -1,5 +1,5 @@
 // core/sin_cos.hpp: the branch-free sin/cos the unicycle group step vectorises, against
-// std::sin/std::cos (glibc's are correctly rounded) in units in the last place, over seeded
+// std::sin/std::cos (glibc's, within 1 ulp of the exact values) in units in the last place, over seeded
 // random angles and the edge cases of the range reduction.
 #include <gtest/gtest.h>
 
