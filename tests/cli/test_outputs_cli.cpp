@@ -12,6 +12,7 @@
 #include <thread>
 
 #include "cli_harness.hpp"
+#include "dcoupling/plot/figures.hpp"
 
 using namespace dcoupling::testing;
 namespace fs = std::filesystem;
@@ -472,6 +473,45 @@ TEST(OutputsCli, FigureDataIsThinnedToABoundKeepingTheFirstAndLastSample) {
   // Evenly thinned: every kept sample is the same number of steps after the previous one.
   const double stride = t[1] - t[0];
   for (std::size_t i = 1; i + 1 < t.size(); ++i) EXPECT_NEAR(t[i] - t[i - 1], stride, 1e-9) << i;
+}
+
+// Many agents: the figure's data stays within its total budget (every block thinned alike,
+// first and last sample kept), while trajectory.csv keeps every step of every agent.
+TEST(OutputsCli, ManyAgentsShareTheFigureBudget) {
+  TempDir dir("many");
+  constexpr int kAgents = 40, kSteps = 4000;
+  std::string formation = "[";
+  for (int k = 0; k < kAgents; ++k)
+    formation += (k ? ", [" : "[") + std::to_string(10.0 * std::cos(6.283185307179586 * k / kAgents)) + ", " +
+                 std::to_string(10.0 * std::sin(6.283185307179586 * k / kAgents)) + "]";
+  formation += "]";
+  write_file(dir / "s.yaml", "task: formation\nformation: " + formation +
+                                 "\nstart: {perturbation: 1}\ncontroller: {gain: -1}\nnoise: {model: none}\n"
+                                 "simulation: {dt: 0.001, duration: 4, converged_below: 0}\n");
+  const auto r =
+      run_dcoupling({"run", (dir / "s.yaml").string(), "--out", (dir / "o").string(), "--figures", "png"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_EQ(csv_rows(read_file(dir / "o" / "trajectory.csv")).size(), (kSteps + 1u) * kAgents);
+  // trajectory.dat: x y x~ y~ agent per row (4 values), blocks separated by two blank lines.
+  std::stringstream lines(read_file(dir / "o" / "trajectory.dat"));
+  std::vector<std::vector<double>> per_agent(kAgents);
+  std::size_t rows = 0;
+  int block = -1;
+  for (std::string line; std::getline(lines, line);) {
+    if (line.empty()) continue;
+    std::stringstream fields(line);
+    std::vector<double> v;
+    for (double x; fields >> x;) v.push_back(x);
+    ASSERT_EQ(v.size(), 5u) << line;
+    block = static_cast<int>(v[4]);
+    ASSERT_GE(block, 0);
+    ASSERT_LT(block, kAgents);
+    per_agent[static_cast<std::size_t>(block)].push_back(v[0]);
+    ++rows;
+  }
+  EXPECT_LE(rows * 4, dcoupling::plot::kFigureValueBudget + 4u * kAgents) << rows << " rows";
+  EXPECT_GE(rows * 4, dcoupling::plot::kFigureValueBudget / 4) << "thinned far below the budget";
+  for (const auto& agent : per_agent) EXPECT_GE(agent.size(), 1000u);
 }
 
 TEST(OutputsCli, NearDuplicateAnchorsArePrintedAsGiven) {

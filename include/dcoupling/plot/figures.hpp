@@ -17,13 +17,19 @@ std::string colour(int index);
 /// one entry and a colour scale over the agent index.
 inline constexpr int kLegendAgents = 8;
 
+/// The numbers a figure's data keeps by default, over all its blocks: 125 000 points of a
+/// 2-D path with estimates. More cannot be told apart in a figure and cost gnuplot seconds
+/// and the SVG megabytes per 100 000 points (256 unicycles over 1900 steps: 12.5 s and a
+/// 51 MB SVG with 2 000 000; 3.5 s and 13 MB with this).
+inline constexpr std::size_t kFigureValueBudget = 500'000;
+
 /// A figure's data held in bounded memory: rows of `width` numbers in `blocks` blocks
 /// (one per agent). Each block keeps every row until its share of `value_budget` is full,
 /// then every second kept row and every second new one (its stride doubles), and always
 /// its last row. Memory is O(blocks) whatever the number of rows offered.
 class DecimatedBlocks {
  public:
-  DecimatedBlocks(int blocks, int width, std::size_t value_budget = 2'000'000);
+  DecimatedBlocks(int blocks, int width, std::size_t value_budget = kFigureValueBudget);
   /// Rows with a non-finite value are dropped (never written).
   void add(int block, const double* row);
   /// Whitespace-separated rows, each followed by its block index; blocks separated by two
