@@ -52,6 +52,7 @@ int main(int argc, char** argv) {
   register_calibrate(app, action);
   register_export(app, action);
   register_survey(app, action);
+  register_view(app, action);
   if (unknown_verb(app, argc, argv)) return kBadInput;
   add_quiet_flags(app);
   describe_verbs(app);

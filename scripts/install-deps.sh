@@ -13,6 +13,7 @@ packages=(
   libopenmpi-dev openmpi-bin
   gcc-arm-none-eabi libnewlib-arm-none-eabi qemu-system-arm
   help2man bash-completion zsh
+  chromium chromium-driver python3-selenium python3-pil
 )
 missing=()
 for p in "${packages[@]}"; do

@@ -98,8 +98,26 @@ target_link_libraries(dcoupling_survey PUBLIC dcoupling PRIVATE Ceres::ceres $<B
 dcoupling_package_library(dcoupling_survey COMPONENT survey EXPORT_NAME survey)
 
 # Figures: data + gnuplot script + rendered SVG/PNG.
-add_library(dcoupling_plot plot/gnuplot.cpp plot/figures.cpp)
+# And the interactive viewer: viewer/'s page sources embedded as a generated header.
+set(DCOUPLING_VIEWER_FILES html=viewer.html css=viewer.css js=viewer.js report_html=report.html report_css=report.css)
+set(DCOUPLING_VIEWER_INPUTS "")
+set(DCOUPLING_VIEWER_DEPENDS "")
+foreach(entry IN LISTS DCOUPLING_VIEWER_FILES)
+  string(REGEX REPLACE "=.*" "" name "${entry}")
+  string(REGEX REPLACE "^[^=]*=" "" file "${entry}")
+  list(APPEND DCOUPLING_VIEWER_INPUTS "viewer_${name}=${PROJECT_SOURCE_DIR}/viewer/${file}")
+  list(APPEND DCOUPLING_VIEWER_DEPENDS ${PROJECT_SOURCE_DIR}/viewer/${file})
+endforeach()
+string(REPLACE "viewer_report_" "report_" DCOUPLING_VIEWER_INPUTS "${DCOUPLING_VIEWER_INPUTS}")
+set(DCOUPLING_VIEWER_HEADER ${CMAKE_CURRENT_BINARY_DIR}/generated/view_assets.hpp)
+add_custom_command(OUTPUT ${DCOUPLING_VIEWER_HEADER}
+  COMMAND ${CMAKE_COMMAND} -D OUTPUT=${DCOUPLING_VIEWER_HEADER} -D NAMESPACE=dcoupling::plot::view_assets
+          "-D INPUTS=${DCOUPLING_VIEWER_INPUTS}" -P ${PROJECT_SOURCE_DIR}/cmake/EmbedFiles.cmake
+  DEPENDS ${DCOUPLING_VIEWER_DEPENDS} ${PROJECT_SOURCE_DIR}/cmake/EmbedFiles.cmake
+  COMMENT "Embedding the viewer's page (viewer/)" VERBATIM)
+add_library(dcoupling_plot plot/gnuplot.cpp plot/figures.cpp plot/html_view.cpp ${DCOUPLING_VIEWER_HEADER})
 add_library(dcoupling::plot ALIAS dcoupling_plot)
+target_include_directories(dcoupling_plot PRIVATE $<BUILD_INTERFACE:${CMAKE_CURRENT_BINARY_DIR}/generated>)
 target_link_libraries(dcoupling_plot PUBLIC dcoupling_io PRIVATE $<BUILD_INTERFACE:dcoupling_warnings>)
 dcoupling_package_library(dcoupling_plot COMPONENT plot EXPORT_NAME plot)
 

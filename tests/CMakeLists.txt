@@ -42,6 +42,16 @@ if(TARGET dcoupling_cli)
   set_tests_properties(completion.zsh PROPERTIES LABELS cli SKIP_RETURN_CODE 77)
 endif()
 
+# The interactive viewer in headless Chromium (tests/viewer, label viewer): pages of real run
+# and sweep folders load offline, draw the agents where they are and follow the slider.
+# Skipped (77) without chromium, chromium-driver or python3-selenium.
+if(TARGET dcoupling_cli)
+  add_test(NAME viewer.browser
+           COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/viewer/test_viewer.py
+                   $<TARGET_FILE:dcoupling_cli> ${PROJECT_SOURCE_DIR} ${CMAKE_CURRENT_BINARY_DIR}/viewer)
+  set_tests_properties(viewer.browser PROPERTIES LABELS viewer SKIP_RETURN_CODE 77 TIMEOUT 180)
+endif()
+
 # find_package(dcoupling) against an installed tree: this build (core + io, then core alone
 # with yaml-cpp and nlohmann_json unavailable), and the core alone built as a shared library.
 foreach(mode static shared)

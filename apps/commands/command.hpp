@@ -38,5 +38,6 @@ void describe_verbs(CLI::App& app);
 void add_quiet_flags(CLI::App& app);
 void apply_quiet(const CLI::App& app);
 void register_survey(CLI::App& app, Action& action);
+void register_view(CLI::App& app, Action& action);
 
 }  // namespace dcoupling::cli

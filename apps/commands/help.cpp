@@ -21,6 +21,7 @@ const std::vector<VerbExample>& verb_examples() {
       {"survey",
        "dcoupling survey --ranges ranges.csv --dimension 2 --anchor-height 1.2 --tag-height 0.9 --out "
        "anchors.csv"},
+      {"view", "dcoupling view out/homing --out homing.html"},
   };
   return examples;
 }

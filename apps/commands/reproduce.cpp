@@ -10,6 +10,7 @@
 #include "command.hpp"
 #include "console.hpp"
 #include "dcoupling/experiments/reproduce.hpp"
+#include "dcoupling/plot/html_view.hpp"
 #include "dcoupling/studies/parallel.hpp"
 #include "sweep_ranks.hpp"
 
@@ -61,10 +62,12 @@ int reproduce_with(const ReproduceArgs& args, experiments::ReproduceOptions opti
   }
   const double elapsed = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   experiments::write_report(results, options, elapsed);
+  // report.html: the same report with every experiment's interactive page linked (plot/html_view).
+  plot::write_report_html(options.out_dir);
   int agreeing = 0;
   for (const auto& r : results) agreeing += r.agrees;
   std::cout << agreeing << "/" << results.size() << " experiments agree with the paper; " << elapsed
-            << " s; report: " << args.out << "/report.md\n";
+            << " s; report: " << args.out << "/report.md, " << args.out << "/report.html\n";
   return kOk;
 }
 
@@ -123,8 +126,8 @@ int run_reproduce(const ReproduceArgs& args) {
 }  // namespace
 
 void register_reproduce(CLI::App& app, Action& action) {
-  auto* cmd =
-      app.add_subcommand("reproduce", "Rerun every experiment of the paper: figures, report.md, report.json");
+  auto* cmd = app.add_subcommand(
+      "reproduce", "Rerun every experiment of the paper: figures, report.md, report.json, report.html");
   auto args = std::make_shared<ReproduceArgs>();
   cmd->add_option("--out", args->out, "Output folder (default out/reproduce); existing files are replaced");
   cmd->add_flag("--quick", args->quick, "Fewer trials in the statistical experiments (well under a minute)");

@@ -128,13 +128,19 @@ ExperimentResult formation_change(const ReproduceOptions& options) {
   plot::add_error_series(w, "metrics_gradient.csv", "W", 0, "gradient", "#d62728");
   w.preamble.push_back(switch_line);
   render_or_warn(w, dir);
-  render_or_warn(
-      plot::trajectory_figure("paths_distance_coupled", "Distance-coupled: paths through the change",
-                              "trajectory_distance_coupled.csv", 5, false),
-      dir);
-  render_or_warn(plot::trajectory_figure("paths_gradient", "Gradient law: paths through the change",
-                                         "trajectory_gradient.csv", 5, false),
-                 dir);
+  // Each law's paths with the shape in force at the end fitted onto where the agents stopped.
+  const auto paths = [&](const std::string& name, const std::string& title, const std::string& csv,
+                         const FormationResult& result) {
+    plot::Figure f = plot::trajectory_figure(name, title, csv, 5, false);
+    plot::add_formation_outline(
+        f, result.final_positions,
+        plot::fitted_target(change_second_shape(), result.alignment.rotation, result.alignment.translation));
+    render_or_warn(f, dir);
+  };
+  paths("paths_distance_coupled", "Distance-coupled: paths through the change",
+        "trajectory_distance_coupled.csv", dc.result);
+  paths("paths_gradient", "Gradient law: paths through the change", "trajectory_gradient.csv",
+        gradient.result);
   r.figures = {{r.id + "/paths_distance_coupled.png",
                 "Paths of the five agents under the distance-coupled law: the pentagon, then the triangle."},
                {r.id + "/paths_gradient.png", "The same start under the gradient law."},

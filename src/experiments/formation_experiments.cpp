@@ -105,9 +105,12 @@ ExperimentResult formation_large_perturbation(const ReproduceOptions& options) {
                           std::to_string(trials - converged - diverged) + "\n";
   out.write("convergence_fraction.csv", fractions);
   out.commit();
-  render_or_warn(plot::trajectory_figure("trajectory", "Formation from X_eq + U[-25, 25]: agent paths",
-                                         "trajectory.csv", 5, false),
-                 dir);
+  plot::Figure paths = plot::trajectory_figure("trajectory", "Formation from X_eq + U[-25, 25]: agent paths",
+                                               "trajectory.csv", 5, false);
+  plot::add_formation_outline(paths, run.final_positions,
+                              plot::fitted_target(problem.target_in_force(run.shape), run.alignment.rotation,
+                                                  run.alignment.translation));
+  render_or_warn(paths, dir);
   render_or_warn(
       plot::error_figure("formation_error", "Formation error W(X) over time", "metrics.csv", "W", 0, true),
       dir);
@@ -185,6 +188,11 @@ ExperimentResult formation_translated_groups(const ReproduceOptions& options) {
       "trajectories", "Group 1 and its copy translated by r = (60, -45)", "trajectory_group1.csv", 5, false);
   plot::Figure copy = plot::trajectory_figure("", "", "trajectory_group2.csv", 5, false);
   for (auto& series : copy.series) series.title = "", paths.series.push_back(series);
+  for (const FormationResult* g : {&r1, &r2})
+    plot::add_formation_outline(paths, g->final_positions,
+                                plot::fitted_target(problem.target_in_force(g->shape), g->alignment.rotation,
+                                                    g->alignment.translation),
+                                g == &r1);
   render_or_warn(paths, dir);
   plot::Figure w = plot::error_figure("formation_error", "W(X) of both groups (identical curves)",
                                       "metrics_group1.csv", "W", 0, true);

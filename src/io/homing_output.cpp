@@ -351,6 +351,8 @@ nlohmann::json homing_summary(const Scenario& scenario, const PreparedHoming& pr
         {"pairs", prepared.problem.estimator.pair_set().describe()},
         {"pair_count", prepared.problem.estimator.pair_count()}}},
       {"anchor_condition_number", prepared.problem.estimator.gram_condition_number()},
+      // Where the anchors really are (a = T ã + r): what `dcoupling view` draws.
+      {"anchors", to_json_points(prepared.problem.true_anchors)},
       {"prediction", prediction_json(prepared.prediction, prepared.agents, scenario.simulation)},
       {"warnings", homing_warnings(prepared, scenario.simulation)},
       {"agents", agents}};

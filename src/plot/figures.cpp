@@ -138,6 +138,8 @@ Figure path_figure(const PathFigureSpec& spec, const DecimatedBlocks& paths) {
   const std::string colour_using = per_agent ? "(" + ag + "+1)" : "(" + ag + ")";
   const std::string colour_spec = per_agent ? "lc variable" : "lc palette";
   const bool closed_shapes = m <= kShapeAgents;
+  // Homing estimates are in the anchor frame the controller believes in (not the world's).
+  const std::string estimates_title = spec.anchors.size() ? "estimates (anchor frame)" : "estimates";
 
   for (int k = 0; k < 8; ++k)
     f.preamble.push_back("set linetype " + std::to_string(k + 1) + " lc rgb '" + colour(k) + "' lw 2");
@@ -176,8 +178,8 @@ Figure path_figure(const PathFigureSpec& spec, const DecimatedBlocks& paths) {
     }
     if (!paths.empty() && spec.with_estimates)
       parts.push_back(file + " using " + std::to_string(n + a + 1) + ":" + std::to_string(n + b + 1) + ":" +
-                      colour_using + " with points pt 7 ps 0.3 " + colour_spec +
-                      " title 'estimates (anchor frame)'");
+                      colour_using + " with points pt 7 ps 0.3 " + colour_spec + " title '" +
+                      estimates_title + "'");
     if (!paths.empty())
       parts.push_back(file + " every ::0::0 using " + A + ":" + B + ":" + colour_using +
                       " with points pt 4 ps " + (per_agent ? "1.6" : "0.7") + " lw 2 " + colour_spec +
@@ -185,7 +187,7 @@ Figure path_figure(const PathFigureSpec& spec, const DecimatedBlocks& paths) {
     if (spec.target_outline.size())
       parts.push_back(std::string("$outline using ") + A + ":" + B + " with " +
                       (closed_shapes ? "linespoints dt 2 lw 1.5" : "points") +
-                      " pt 6 ps 1.4 lc rgb '#555555' title 'target formation (fitted to the end)'");
+                      " pt 6 ps 1.4 lc rgb '#555555' title 'target formation'");
     if (spec.final_positions.size() && spec.target_outline.size() && closed_shapes)
       parts.push_back("$final_shape using " + A + ":" + B +
                       " with lines lw 1.5 lc rgb 'black' title 'final shape'");
@@ -203,7 +205,7 @@ Figure path_figure(const PathFigureSpec& spec, const DecimatedBlocks& paths) {
     if (show_equilibria)
       parts.push_back("$equilibria using " + A + ":" + B + ":(" + "$" + std::to_string(n + 1) +
                       (per_agent ? "+1" : "") + ") with points pt 6 ps 2 lw 2 " + colour_spec +
-                      " title 'predicted equilibria x*'");
+                      " title 'predicted x*'");
     std::string plot = "plot ";
     for (std::size_t i = 0; i < parts.size(); ++i) plot += (i ? ", \\\n       " : "") + parts[i];
 
@@ -237,6 +239,21 @@ Figure path_figure(const PathFigureSpec& spec, const DecimatedBlocks& paths) {
     lines.push_back(plot);
     return lines;
   };
+  // The key's entries, for its placement (key_command): a colour box takes 80 pixels too.
+  if (paths.empty()) {
+  } else if (per_agent) {
+    for (int k = 0; k < m; ++k) f.key_titles.push_back("agent " + std::to_string(k));
+  } else {
+    f.key_titles.push_back("paths (" + std::to_string(m) + " agents)");
+    f.right_reserved = 80;
+  }
+  if (!paths.empty() && spec.with_estimates) f.key_titles.push_back(estimates_title);
+  if (spec.target_outline.size()) f.key_titles.push_back("target formation");
+  if (spec.final_positions.size() && spec.target_outline.size() && closed_shapes)
+    f.key_titles.push_back("final shape");
+  if (spec.anchors.size()) f.key_titles.push_back("anchors");
+  if (spec.targets.size()) f.key_titles.push_back("targets x_eq");
+  if (show_equilibria) f.key_titles.push_back("predicted x*");
   if (n == 2 || n < 2) {
     f.xlabel = "x";
     f.ylabel = "y";
@@ -297,6 +314,15 @@ Figure value_figure(const std::string& name, const std::string& title, const std
     f.preamble.push_back("set cbrange [0:" + std::to_string(m - 1) + "]");
     f.preamble.push_back("set cblabel 'agent index' noenhanced");
   }
+  if (values.empty()) {
+  } else if (m == 1) {
+    f.key_titles = {series_title};
+  } else if (m <= kLegendAgents) {
+    for (int k = 0; k < m; ++k) f.key_titles.push_back("agent " + std::to_string(k));
+  } else {
+    f.key_titles = {series_title + " (" + std::to_string(m) + " agents)"};
+    f.right_reserved = 80;
+  }
   std::string plot;
   if (values.empty())
     plot = "plot NaN notitle";
@@ -331,6 +357,40 @@ Figure trajectory_figure(const std::string& name, const std::string& title, cons
                         filter + " && column('t')==0"});
   }
   return f;
+}
+
+Eigen::MatrixXd fitted_target(const Eigen::MatrixXd& target, const Eigen::MatrixXd& rotation,
+                              const Eigen::VectorXd& translation) {
+  if (rotation.size() == 0) return {};
+  return rotation.transpose() * (target.colwise() - translation);
+}
+
+void add_formation_outline(Figure& f, const Eigen::MatrixXd& final_positions,
+                           const Eigen::MatrixXd& target_outline, bool in_key) {
+  if (final_positions.rows() < 2 || final_positions.cols() < 2) return;
+  const bool closed = final_positions.cols() <= kShapeAgents;
+  // A CSV figure reads its inline blocks as CSV too (separator ',', a header line).
+  auto block = [&](const std::string& name, const Eigen::MatrixXd& points) {
+    std::string rows = f.csv_data ? "x,y\n" : "";
+    auto row = [&](Eigen::Index k) {
+      io::append_number(rows, points(0, k));
+      rows += f.csv_data ? ',' : ' ';
+      io::append_number(rows, points(1, k));
+      rows += '\n';
+    };
+    for (Eigen::Index k = 0; k < points.cols(); ++k) row(k);
+    if (closed && points.cols() > 2) row(0);
+    f.data_blocks.push_back({name, rows});
+    return "$" + name;
+  };
+  const std::string suffix = std::to_string(f.data_blocks.size());
+  if (target_outline.cols() == final_positions.cols())
+    f.series.push_back(
+        {block("outline" + suffix, target_outline), "1:2", in_key ? "target formation" : "",
+         std::string(closed ? "linespoints dt 2 lw 1.5" : "points") + " pt 6 ps 1.4 lc rgb '#555555'", ""});
+  if (closed)
+    f.series.push_back({block("final_shape" + suffix, final_positions), "1:2", in_key ? "final shape" : "",
+                        "lines lw 1.5 lc rgb 'black'", ""});
 }
 
 void add_error_series(Figure& f, const std::string& csv, const std::string& value_column, int agents,

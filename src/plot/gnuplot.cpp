@@ -4,6 +4,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cerrno>
 #include <cstdlib>
 #include <fstream>
@@ -38,8 +39,11 @@ std::string series_plot(const Figure& f) {
       };
       columns = wrap(x) + ":" + wrap(y);
     }
-    plot << (i ? ", \\\n     " : "") << quoted(s.data_file) << " using " << columns << " with " << s.style
-         << " title " << quoted(s.title) << " noenhanced";
+    // `$name` is an inline data block (DataBlock), not a file.
+    const std::string source =
+        !s.data_file.empty() && s.data_file[0] == '$' ? s.data_file : quoted(s.data_file);
+    plot << (i ? ", \\\n     " : "") << source << " using " << columns << " with " << s.style << " title "
+         << quoted(s.title) << " noenhanced";
   }
   return plot.str();
 }
@@ -145,7 +149,11 @@ std::string script(const Figure& f) {
      << "if (!exists('png_out')) png_out = " << quoted(f.name + ".png") << "\n";
   if (f.csv_data) gp << "set datafile separator ','\nset datafile columnheaders\n";
   for (const auto& block : f.data_blocks) gp << "$" << block.name << " << EOD\n" << block.rows << "EOD\n";
-  gp << "set key outside right top vertical box noenhanced\n"
+  std::vector<std::string> titles = f.key_titles;
+  if (f.commands.empty())
+    for (const auto& series : f.series)
+      if (!series.title.empty()) titles.push_back(series.title);
+  gp << key_command(titles, f.right_reserved) << "\n"
      << "set grid lc rgb '#dddddd'\n"
      << "set title " << quoted(f.title) << " noenhanced\n"
      << "set xlabel " << quoted(f.xlabel) << " noenhanced\n"
@@ -168,6 +176,22 @@ std::string script(const Figure& f) {
      << "  set output png_out\n"
      << body << "  unset output\n}\n";
   return gp.str();
+}
+
+std::string key_command(const std::vector<std::string>& titles, int right_reserved) {
+  // About 7 pixels a character at the figures' fonts, 50 for the sample line and the box.
+  std::size_t widest = 0;
+  for (const auto& t : titles) widest = std::max(widest, t.size());
+  const double width = 50.0 + 7.0 * static_cast<double>(widest) + right_reserved;
+  if (width <= kKeyShare * 900.0) return "set key outside right top vertical box noenhanced";
+  // gnuplot's automatic bottom margin does not count a key below: give it its rows (entries per
+  // row as its widest fits in the image) beside the tic labels and the x label.
+  const std::size_t per_row =
+      std::max<std::size_t>(1, static_cast<std::size_t>(860.0 / (width - right_reserved + 10.0)));
+  const std::size_t rows = (std::max<std::size_t>(1, titles.size()) + per_row - 1) / per_row;
+  return "set key outside bottom center horizontal box noenhanced samplen 2 spacing 1.1 width 1\nset "
+         "bmargin " +
+         std::to_string(4 + (13 * rows + 9) / 10);
 }
 
 std::optional<std::string> find_gnuplot() {

@@ -90,6 +90,17 @@ Figure trajectory_figure(const std::string& name, const std::string& title, cons
 Figure error_figure(const std::string& name, const std::string& title, const std::string& csv,
                     const std::string& value_column, int agents, bool log_y);
 
+/// The target formation moved onto the positions it was fitted to, by the inverse of the
+/// Kabsch fit aligned = R X + t (geometry/kabsch.hpp): R^T (X_eq - t), one column per agent.
+Eigen::MatrixXd fitted_target(const Eigen::MatrixXd& target, const Eigen::MatrixXd& rotation,
+                              const Eigen::VectorXd& translation);
+
+/// Adds to a 2-D path figure (trajectory_figure) the final shape (the end positions joined in
+/// agent order) and the target formation fitted onto it, as path_figure draws them; with
+/// `in_key` false (a second group) without key entries of their own.
+void add_formation_outline(Figure& figure, const Eigen::MatrixXd& final_positions,
+                           const Eigen::MatrixXd& target_outline, bool in_key = true);
+
 /// Adds `csv`'s series to `figure` with a given label and colour (one series per agent).
 void add_error_series(Figure& figure, const std::string& csv, const std::string& value_column, int agents,
                       const std::string& label, const std::string& line_colour);

@@ -37,7 +37,20 @@ struct Figure {
   /// When set, replaces the `plot` built from `series`: complete drawing commands (for
   /// multiplot figures or `for [...]` loops); `series` is then ignored.
   std::vector<std::string> commands;
+  /// The key's entries when `commands` draw the figure (with `series`, their titles): they
+  /// decide where the key goes (key_command).
+  std::vector<std::string> key_titles;
+  /// Width (pixels of the 900-wide image) already taken on the right, e.g. by a colour box.
+  int right_reserved = 0;
 };
+
+/// The key may take at most this share of the image's width beside the plot.
+inline constexpr double kKeyShare = 0.2;
+
+/// Where the key goes: outside on the right when its widest entry (estimated from the title
+/// lengths, plus `right_reserved`) fits in kKeyShare of the width; otherwise a compact key in
+/// rows below the plot, which costs a line or two of height instead of a column of width.
+std::string key_command(const std::vector<std::string>& titles, int right_reserved = 0);
 
 /// Which images `render` draws (`--figures all|png|svg|none`).
 struct FigureFormats {

@@ -1,0 +1,581 @@
+#include "dcoupling/plot/html_view.hpp"
+
+#include <algorithm>
+#include <bit>
+#include <charconv>
+#include <cmath>
+#include <cstring>
+#include <fstream>
+#include <limits>
+#include <map>
+#include <nlohmann/json.hpp>
+#include <optional>
+#include <sstream>
+#include <vector>
+
+#include "dcoupling/io/input_error.hpp"
+#include "dcoupling/io/output_files.hpp"
+#include "view_assets.hpp"  // generated from viewer/ (cmake/EmbedFiles.cmake)
+
+namespace dcoupling::plot {
+namespace fs = std::filesystem;
+using nlohmann::json;
+
+namespace {
+
+constexpr float kMissing = std::numeric_limits<float>::quiet_NaN();
+
+// ---- CSV reading, with located errors -------------------------------------------------
+
+/// One CSV file read line by line: the header's column names, then rows split on commas.
+class CsvReader {
+ public:
+  explicit CsvReader(const fs::path& path) : path_(path), in_(path, std::ios::binary) {
+    if (!in_) throw io::InputError({path_.string(), 0, 0}, "", "cannot open the file for reading");
+    in_.rdbuf()->pubsetbuf(buffer_.data(), static_cast<std::streamsize>(buffer_.size()));
+    std::string header;
+    if (!std::getline(in_, header))
+      throw io::InputError({path_.string(), 1, 1}, "header", "a header line", "an empty file");
+    line_ = 1;
+    strip(header);
+    std::size_t begin = 0;
+    for (;;) {
+      const std::size_t comma = header.find(',', begin);
+      names_.push_back(header.substr(begin, comma == std::string::npos ? std::string::npos : comma - begin));
+      if (comma == std::string::npos) break;
+      begin = comma + 1;
+    }
+  }
+  const std::vector<std::string>& names() const { return names_; }
+  std::optional<std::size_t> column(const std::string& name) const {
+    const auto it = std::find(names_.begin(), names_.end(), name);
+    if (it == names_.end()) return std::nullopt;
+    return static_cast<std::size_t>(it - names_.begin());
+  }
+  std::size_t require(const std::string& name) const {
+    if (const auto c = column(name)) return *c;
+    std::string got;
+    for (const auto& n : names_) got += (got.empty() ? "" : ",") + n;
+    throw io::InputError({path_.string(), 1, 1}, "header", "a column '" + name + "'", "'" + got + "'");
+  }
+  /// The next non-empty row's fields (views into an internal buffer); false at the end.
+  bool next() {
+    for (;;) {
+      if (!std::getline(in_, text_)) return false;
+      ++line_;
+      strip(text_);
+      if (text_.empty()) continue;
+      fields_.clear();
+      std::size_t begin = 0;
+      for (;;) {
+        const std::size_t comma = text_.find(',', begin);
+        const std::size_t end = comma == std::string::npos ? text_.size() : comma;
+        fields_.emplace_back(text_.data() + begin, end - begin);
+        if (comma == std::string::npos) break;
+        begin = comma + 1;
+      }
+      if (fields_.size() != names_.size())
+        throw io::InputError({path_.string(), line_, 1}, "row",
+                             std::to_string(names_.size()) + " fields (as the header)",
+                             std::to_string(fields_.size()));
+      return true;
+    }
+  }
+  std::string_view field(std::size_t c) const { return fields_[c]; }
+  /// Field `c` as a number; nan/inf as written by a diverged run are accepted.
+  double number(std::size_t c) const {
+    const std::string_view s = fields_[c];
+    double v = 0;
+    const auto [ptr, ec] = std::from_chars(s.data(), s.data() + s.size(), v);
+    if (s.empty() || ec != std::errc() || ptr != s.data() + s.size())
+      throw io::InputError({path_.string(), line_, column_of(c)}, names_[c], "a number",
+                           "'" + std::string(s) + "'");
+    return v;
+  }
+  int line() const { return line_; }
+  const fs::path& path() const { return path_; }
+  int column_of(std::size_t c) const { return static_cast<int>(fields_[c].data() - text_.data()) + 1; }
+
+ private:
+  static void strip(std::string& s) {
+    while (!s.empty() && (s.back() == '\r' || s.back() == '\n')) s.pop_back();
+  }
+  fs::path path_;
+  std::vector<char> buffer_ = std::vector<char>(1 << 20);
+  std::ifstream in_;
+  std::vector<std::string> names_;
+  std::string text_;
+  std::vector<std::string_view> fields_;
+  int line_ = 0;
+};
+
+json read_json_file(const fs::path& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw io::InputError({path.string(), 0, 0}, "", "cannot open the file for reading");
+  std::ostringstream text;
+  text << in.rdbuf();
+  try {
+    return json::parse(text.str());
+  } catch (const json::parse_error& e) {
+    // nlohmann counts bytes; the line is what a reader looks for.
+    const std::string s = text.str();
+    const std::size_t at = std::min<std::size_t>(e.byte == 0 ? 0 : e.byte - 1, s.size());
+    const int line =
+        1 + static_cast<int>(std::count(s.begin(), s.begin() + static_cast<std::ptrdiff_t>(at), '\n'));
+    const std::size_t line_start = s.rfind('\n', at == 0 ? 0 : at - 1);
+    const int column = static_cast<int>(at - (line_start == std::string::npos ? 0 : line_start + 1)) + 1;
+    throw io::InputError({path.string(), line, column}, "", "valid JSON (" + std::string(e.what()) + ")");
+  }
+}
+
+// ---- encoding -------------------------------------------------------------------------
+
+std::string base64(const void* data, std::size_t size) {
+  static const char table[] = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
+  const auto* bytes = static_cast<const unsigned char*>(data);
+  std::string out;
+  out.reserve((size + 2) / 3 * 4);
+  std::size_t i = 0;
+  for (; i + 2 < size; i += 3) {
+    const unsigned v = (bytes[i] << 16) | (bytes[i + 1] << 8) | bytes[i + 2];
+    out += table[v >> 18], out += table[(v >> 12) & 63], out += table[(v >> 6) & 63], out += table[v & 63];
+  }
+  if (i < size) {
+    const unsigned v = (bytes[i] << 16) | (i + 1 < size ? bytes[i + 1] << 8 : 0);
+    out += table[v >> 18], out += table[(v >> 12) & 63];
+    out += i + 1 < size ? table[(v >> 6) & 63] : '=';
+    out += '=';
+  }
+  return out;
+}
+
+static_assert(std::endian::native == std::endian::little, "the page reads little-endian float32");
+
+std::string base64_floats(const std::vector<float>& values) {
+  return base64(values.data(), values.size() * sizeof(float));
+}
+std::string base64_doubles(const std::vector<double>& values) {
+  return base64(values.data(), values.size() * sizeof(double));
+}
+
+// JSON inside <script type="application/json">: no '<' may start a closing tag.
+std::string script_json(const json& value) {
+  const std::string text = value.dump(-1, ' ', false, json::error_handler_t::replace);
+  std::string out;
+  out.reserve(text.size());
+  for (char c : text) {
+    if (c == '<')
+      out += "\\u003c";
+    else
+      out += c;
+  }
+  return out;
+}
+
+std::string html_escape(const std::string& s) {
+  std::string out;
+  for (char c : s) {
+    switch (c) {
+      case '&': out += "&amp;"; break;
+      case '<': out += "&lt;"; break;
+      case '>': out += "&gt;"; break;
+      case '"': out += "&quot;"; break;
+      default: out += c;
+    }
+  }
+  return out;
+}
+
+// ---- runs -----------------------------------------------------------------------------
+
+/// Index of `t` among the sorted distinct times (nullopt when absent): times are written
+/// with the same formatting in every file of a run, so they parse to the same doubles.
+std::optional<std::size_t> time_index(const std::vector<double>& times, double t) {
+  const auto it = std::lower_bound(times.begin(), times.end(), t);
+  const double tolerance = 1e-9 * std::max(1.0, std::abs(t));
+  if (it != times.end() && std::abs(*it - t) <= tolerance)
+    return static_cast<std::size_t>(it - times.begin());
+  if (it != times.begin() && std::abs(*(it - 1) - t) <= tolerance)
+    return static_cast<std::size_t>(it - times.begin() - 1);
+  return std::nullopt;
+}
+
+/// The frames kept: at most `limit` of the `count` recorded times, evenly spaced in index,
+/// first and last included. frame_of[i] is the frame of recorded time i, or -1.
+std::vector<long> choose_frames(std::size_t count, std::size_t limit) {
+  std::vector<long> frame_of(count, -1);
+  if (count == 0) return frame_of;
+  limit = std::max<std::size_t>(2, limit);
+  if (count <= limit) {
+    for (std::size_t i = 0; i < count; ++i) frame_of[i] = static_cast<long>(i);
+    return frame_of;
+  }
+  long frame = 0;
+  for (std::size_t f = 0; f < limit; ++f) {
+    const auto i = static_cast<std::size_t>(std::llround(
+        static_cast<double>(f) * static_cast<double>(count - 1) / static_cast<double>(limit - 1)));
+    if (frame_of[i] < 0) frame_of[i] = frame++;
+  }
+  return frame_of;
+}
+
+// Fills each agent's missing frames (an agent that stopped early has no later rows) with its
+// last recorded values; frames before its first row stay missing.
+void hold_last(std::vector<float>& data, std::size_t frames, std::size_t agents, std::size_t width) {
+  for (std::size_t k = 0; k < agents; ++k)
+    for (std::size_t f = 1; f < frames; ++f) {
+      float* now = &data[(f * agents + k) * width];
+      const float* before = &data[((f - 1) * agents + k) * width];
+      if (std::isnan(now[0]) && !std::isnan(before[0])) std::copy_n(before, width, now);
+    }
+}
+
+json points_or_null(const json& summary, const char* key) {
+  return summary.contains(key) ? summary[key] : json(nullptr);
+}
+
+struct Blob {
+  std::string id, base64;
+};
+
+struct Page {
+  json meta;
+  std::vector<Blob> blobs;
+};
+
+/// A run's files: `run` writes trajectory.csv and metrics.csv; reproduce's experiments write
+/// trajectory_<name>.csv beside metrics_<name>.csv.
+struct RunFiles {
+  std::string trajectory = "trajectory.csv", metrics = "metrics.csv";
+};
+
+Page run_page(const fs::path& folder, const ViewOptions& options, const RunFiles& files = {}) {
+  // summary.json (run) says the task and holds the scene; a reproduce experiment's folder has
+  // the CSVs only: the task is then read off metrics.csv (W: formation) and the dimension off
+  // the coordinate columns.
+  const fs::path summary_path = folder / "summary.json";
+  const json summary = fs::is_regular_file(summary_path) ? read_json_file(summary_path) : json::object();
+  std::string task = summary.value("task", "");
+  int n = summary.value("dimension", 0);
+  if (!summary.contains("task")) {
+    task = "homing";
+    if (fs::is_regular_file(folder / files.metrics) && CsvReader(folder / files.metrics).column("W"))
+      task = "formation";
+    const CsvReader header(folder / files.trajectory);
+    for (const char* axis : {"x", "y", "z"}) n += header.column(axis).has_value();
+    if (n == 0)
+      while (header.column("x" + std::to_string(n + 1))) ++n;
+  }
+  if (task != "homing" && task != "formation")
+    throw io::InputError({summary_path.string(), 0, 0}, "task", "homing or formation", "'" + task + "'");
+  if (n < 1)
+    throw io::InputError({summary_path.string(), 0, 0}, "dimension", "a positive integer",
+                         summary.contains("dimension") ? summary["dimension"].dump() : "(missing)");
+
+  // Pass 1: the recorded times and the number of agents.
+  const fs::path trajectory_path = folder / files.trajectory;
+  std::vector<double> times;
+  int agents = 0;
+  std::vector<std::string> channels;
+  {
+    CsvReader csv(trajectory_path);
+    const std::size_t tc = csv.require("t"), ac = csv.require("agent");
+    static const char* axis[] = {"x", "y", "z"};
+    for (int i = 0; i < n; ++i) {
+      const std::string name = n <= 3 ? axis[i] : "x" + std::to_string(i + 1);
+      csv.require(name);
+      channels.push_back(name);
+    }
+    const bool estimates = csv.column("est_" + channels[0]).has_value();
+    if (estimates)
+      for (int i = 0; i < n; ++i)
+        channels.push_back("est_" + channels[static_cast<std::size_t>(i)]), csv.require(channels.back());
+    if (csv.column("heading")) channels.push_back("heading");
+    while (csv.next()) {
+      const double t = csv.number(tc);
+      const double a = csv.number(ac);
+      if (!(a >= 0 && a < 1e7 && a == std::floor(a)))
+        throw io::InputError({csv.path().string(), csv.line(), csv.column_of(ac)}, "agent",
+                             "an agent index >= 0", "'" + std::string(csv.field(ac)) + "'");
+      agents = std::max(agents, static_cast<int>(a) + 1);
+      if (times.empty() || t > times.back())
+        times.push_back(t);
+      else if (!time_index(times, t))
+        times.insert(std::lower_bound(times.begin(), times.end(), t), t);
+    }
+  }
+  const std::size_t width = channels.size();
+  const std::size_t m = static_cast<std::size_t>(agents);
+  const bool per_agent_metric = task == "homing";
+  const std::size_t metric_width = per_agent_metric ? m : 1;
+  const std::size_t per_frame = std::max<std::size_t>(1, m * width + metric_width);
+  const std::vector<long> frame_of = choose_frames(times.size(), options.value_budget / per_frame);
+  std::size_t frames = 0;
+  for (long f : frame_of) frames += f >= 0;
+  std::vector<double> frame_times(frames);
+  for (std::size_t i = 0; i < times.size(); ++i)
+    if (frame_of[i] >= 0) frame_times[static_cast<std::size_t>(frame_of[i])] = times[i];
+
+  // Pass 2: the kept frames' values.
+  std::vector<float> data(frames * m * width, kMissing);
+  {
+    CsvReader csv(trajectory_path);
+    const std::size_t tc = csv.require("t"), ac = csv.require("agent");
+    std::vector<std::size_t> cols;
+    for (const auto& c : channels) cols.push_back(csv.require(c));
+    while (csv.next()) {
+      const auto i = time_index(times, csv.number(tc));
+      if (!i || frame_of[*i] < 0) continue;
+      const auto k = static_cast<std::size_t>(csv.number(ac));
+      float* row = &data[(static_cast<std::size_t>(frame_of[*i]) * m + k) * width];
+      for (std::size_t c = 0; c < width; ++c) row[c] = static_cast<float>(csv.number(cols[c]));
+    }
+  }
+  hold_last(data, frames, m, width);
+
+  // V (homing, per agent) or W (formation) at the kept frames, from metrics.csv.
+  std::vector<float> metric(frames * metric_width, kMissing);
+  const fs::path metrics_path = folder / files.metrics;
+  const std::string metric_name = per_agent_metric ? "V" : "W";
+  bool have_metric = false;
+  if (fs::exists(metrics_path)) {
+    CsvReader csv(metrics_path);
+    const std::size_t tc = csv.require("t"), vc = csv.require(metric_name);
+    const auto ac = per_agent_metric ? std::optional<std::size_t>(csv.require("agent")) : std::nullopt;
+    while (csv.next()) {
+      const auto i = time_index(times, csv.number(tc));
+      if (!i || frame_of[*i] < 0) continue;
+      std::size_t k = 0;
+      if (ac) {
+        const double a = csv.number(*ac);
+        if (!(a >= 0 && a < static_cast<double>(m))) continue;
+        k = static_cast<std::size_t>(a);
+      }
+      metric[static_cast<std::size_t>(frame_of[*i]) * metric_width + k] = static_cast<float>(csv.number(vc));
+      have_metric = true;
+    }
+    hold_last(metric, frames, metric_width, 1);
+  }
+
+  std::string title =
+      folder.filename().empty() ? folder.parent_path().filename().string() : folder.filename().string();
+  if (files.trajectory != "trajectory.csv") title += " / " + fs::path(files.trajectory).stem().string();
+  json meta{{"kind", "run"},
+            {"task", task},
+            {"title", title},
+            {"dimension", n},
+            {"agents", agents},
+            {"frames", frames},
+            {"recorded_steps", times.size()},
+            {"channels", channels},
+            {"status", summary.value("status", "")},
+            {"scenario", summary.value("scenario", "")},
+            {"metric", have_metric ? json(metric_name) : json(nullptr)},
+            {"metric_per_agent", per_agent_metric}};
+  if (summary.contains("law")) meta["law"] = summary["law"];
+  if (summary.contains("agent_model")) meta["agent_model"] = summary["agent_model"];
+  // A `safety:` block (radius between agents) is drawn when the run has one.
+  if (summary.contains("safety") && summary["safety"].is_object() && summary["safety"].contains("radius"))
+    meta["safety_radius"] = summary["safety"]["radius"];
+  if (task == "homing") {
+    meta["anchors"] = points_or_null(summary, "anchors");
+    json targets = json::array(), equilibria = json::array(), waypoints = json::array();
+    if (summary.contains("agents"))
+      for (const auto& a : summary["agents"]) {
+        targets.push_back(a.contains("target") ? a["target"] : json(nullptr));
+        equilibria.push_back(a.contains("equilibrium") ? a["equilibrium"] : json(nullptr));
+        waypoints.push_back(a.contains("waypoints") ? a["waypoints"] : json(nullptr));
+      }
+    meta["targets"] = targets;
+    meta["equilibria"] = equilibria;
+    meta["waypoints"] = waypoints;
+  } else {
+    json shapes = json::array();
+    if (summary.contains("formation_schedule"))
+      for (const auto& s : summary["formation_schedule"])
+        shapes.push_back({{"t", s["t"]}, {"points", s["formation"]}});
+    else if (summary.contains("target"))
+      shapes.push_back({{"t", 0.0}, {"points", summary["target"]}});
+    meta["shapes"] = shapes;
+  }
+  Page page;
+  page.meta = std::move(meta);
+  page.blobs.push_back({"times", base64_doubles(frame_times)});
+  page.blobs.push_back({"states", base64_floats(data)});
+  if (have_metric) page.blobs.push_back({"metric", base64_floats(metric)});
+  return page;
+}
+
+// ---- sweeps ---------------------------------------------------------------------------
+
+Page sweep_page(const fs::path& folder) {
+  const fs::path path = folder / "roa.csv";
+  CsvReader csv(path);
+  const auto& names = csv.names();
+  json columns = json::array();
+  std::vector<json> values(names.size(), json::array());
+  while (csv.next())
+    for (std::size_t c = 0; c < names.size(); ++c) {
+      const std::string_view s = csv.field(c);
+      double v = 0;
+      const auto [ptr, ec] = std::from_chars(s.data(), s.data() + s.size(), v);
+      if (!s.empty() && ec == std::errc() && ptr == s.data() + s.size())
+        values[c].push_back(std::isfinite(v) ? json(v) : json(nullptr));
+      else
+        values[c].push_back(std::string(s));
+    }
+  for (std::size_t c = 0; c < names.size(); ++c)
+    columns.push_back({{"name", names[c]}, {"values", values[c]}});
+  Page page;
+  page.meta = {{"kind", "sweep"},
+               {"title", folder.filename().empty() ? folder.parent_path().filename().string()
+                                                   : folder.filename().string()},
+               {"columns", columns}};
+  return page;
+}
+
+std::string assemble(const Page& page) {
+  std::string html(view_assets::viewer_html);
+  auto replace = [&html](std::string_view marker, const std::string& with) {
+    const std::size_t at = html.find(marker);
+    if (at == std::string::npos) throw std::logic_error("viewer template without " + std::string(marker));
+    html.replace(at, marker.size(), with);
+  };
+  std::string data =
+      "<script type=\"application/json\" id=\"dcv-meta\">" + script_json(page.meta) + "</script>\n";
+  for (const auto& b : page.blobs)
+    data += "<script type=\"text/plain\" id=\"dcv-" + b.id + "\">" + b.base64 + "</script>\n";
+  const std::string title = page.meta.value("title", std::string("dcoupling"));
+  // Order: the data first, then the code (the template's markers are each used once).
+  replace("<!--DCV_TITLE-->", html_escape(title));
+  replace("/*DCV_CSS*/", std::string(view_assets::viewer_css));
+  replace("<!--DCV_DATA-->", data);
+  replace("/*DCV_JS*/", std::string(view_assets::viewer_js));
+  return html;
+}
+
+bool is_run_folder(const fs::path& folder) { return fs::is_regular_file(folder / "trajectory.csv"); }
+bool is_sweep_folder(const fs::path& folder) { return fs::is_regular_file(folder / "roa.csv"); }
+
+}  // namespace
+
+ViewKind view_kind(const fs::path& folder) {
+  if (!fs::is_directory(folder))
+    throw io::InputError({folder.string(), 0, 0}, "", "an output folder of run, sweep or reproduce",
+                         "no such folder");
+  if (fs::is_regular_file(folder / "report.json")) return ViewKind::reproduce;
+  if (is_run_folder(folder)) return ViewKind::run;  // summary.json too, unless a reproduce experiment
+  if (is_sweep_folder(folder)) return ViewKind::sweep;
+  throw io::InputError({folder.string(), 0, 0}, "",
+                       "trajectory.csv (run), roa.csv (sweep) or report.json (reproduce)", "none of them");
+}
+
+std::string view_html(const fs::path& folder, const ViewOptions& options) {
+  const ViewKind kind = view_kind(folder);
+  if (kind == ViewKind::reproduce)
+    throw io::InputError({folder.string(), 0, 0}, "", "a run or sweep folder (reproduce: write_report_html)",
+                         "report.json");
+  return assemble(kind == ViewKind::run ? run_page(folder, options) : sweep_page(folder));
+}
+
+fs::path write_report_html(const fs::path& folder, const fs::path& report_path, const ViewOptions& options) {
+  const fs::path report_json = folder / "report.json";
+  const json report = read_json_file(report_json);
+  const fs::path out = report_path.empty() ? folder / "report.html" : report_path;
+  // Links are relative to the report, so the folder can be moved or served as it is.
+  const fs::path base = out.parent_path().empty() ? fs::path(".") : out.parent_path();
+  const auto link = [&](const fs::path& target) {
+    return html_escape(fs::proximate(target, base).generic_string());
+  };
+  std::ostringstream body;
+  const auto& experiments = report.contains("experiments") ? report["experiments"] : json::array();
+  int agreeing = 0;
+  for (const auto& e : experiments) agreeing += e.value("agrees", false);
+  body << "<h1>Reproduction of the paper's experiments</h1>\n<p>" << html_escape(report.value("paper", ""))
+       << ". Seed " << report.value("seed", 0) << (report.value("quick", false) ? ", quick run" : "") << ": "
+       << agreeing << " of " << experiments.size()
+       << " experiments agree with the paper's claims.</p>\n<ul class=\"toc\">\n";
+  for (const auto& e : experiments) {
+    const std::string id = e.value("id", "");
+    body << "<li><a href=\"#" << html_escape(id) << "\">" << html_escape(id)
+         << "</a>: " << html_escape(e.value("title", "")) << " <span class=\""
+         << (e.value("agrees", false) ? "ok" : "bad") << "\">"
+         << (e.value("agrees", false) ? "agrees" : "does not agree") << "</span></li>\n";
+  }
+  body << "</ul>\n";
+  for (const auto& e : experiments) {
+    const std::string id = e.value("id", "");
+    body << "<section id=\"" << html_escape(id) << "\"><h2>" << html_escape(id) << ": "
+         << html_escape(e.value("title", "")) << "</h2>\n<p><b>Paper's claim.</b> "
+         << html_escape(e.value("claim", "")) << "</p>\n<p><b>This run "
+         << (e.value("agrees", false) ? "agrees" : "does not agree") << ".</b> "
+         << html_escape(e.value("finding", "")) << "</p>\n";
+    // Interactive pages: the folder's roa.csv, trajectory.csv, and each trajectory_<name>.csv
+    // (with metrics_<name>.csv), each as view.html or view-<name>.html beside them.
+    const fs::path dir = folder / id;
+    std::vector<std::pair<std::string, fs::path>> views;  // link text, page written
+    if (!id.empty() && fs::is_directory(dir)) {
+      if (is_sweep_folder(dir)) {
+        io::write_file_atomically(dir / "view.html", assemble(sweep_page(dir)));
+        views.emplace_back("region of attraction", dir / "view.html");
+      }
+      std::vector<std::string> trajectories;
+      for (const auto& entry : fs::directory_iterator(dir)) {
+        const std::string file = entry.path().filename().string();
+        if (entry.is_regular_file() && file.rfind("trajectory", 0) == 0 && entry.path().extension() == ".csv")
+          trajectories.push_back(file);
+      }
+      std::sort(trajectories.begin(), trajectories.end());
+      for (const auto& file : trajectories) {
+        const std::string name = fs::path(file).stem().string().substr(10);  // "", "_eps0", ...
+        const RunFiles files{file, "metrics" + name + ".csv"};
+        const fs::path page = dir / (name.empty() ? "view.html" : "view-" + name.substr(1) + ".html");
+        if (name.empty() && is_sweep_folder(dir)) continue;  // view.html is the sweep's
+        io::write_file_atomically(page, assemble(run_page(dir, options, files)));
+        views.emplace_back(name.empty() ? "run" : name.substr(1), page);
+      }
+    }
+    if (!views.empty()) {
+      body << "<p class=\"views\">Interactive: ";
+      for (const auto& [label, page] : views)
+        body << "<a href=\"" << link(page) << "\">" << html_escape(label) << "</a> ";
+      body << "</p>\n";
+    }
+    if (e.contains("figures"))
+      for (const auto& f : e["figures"]) {
+        const std::string file = f.value("file", ""), caption = f.value("caption", "");
+        if (f.value("drawn", true) && !file.empty())
+          body << "<figure><a href=\"" << link(folder / file) << "\"><img loading=\"lazy\" src=\""
+               << link(folder / file) << "\" alt=\"" << html_escape(caption) << "\"></a><figcaption>"
+               << html_escape(caption) << "</figcaption></figure>\n";
+        else
+          body << "<p class=\"missing\">Figure not drawn: " << html_escape(caption) << "</p>\n";
+      }
+    if (e.contains("parameters") && !e["parameters"].empty()) {
+      body << "<details><summary>Parameters</summary><ul>\n";
+      for (const auto& p : e["parameters"]) body << "<li>" << html_escape(p.get<std::string>()) << "</li>\n";
+      body << "</ul></details>\n";
+    }
+    body << "</section>\n";
+  }
+  std::string html(view_assets::report_html);
+  const auto put = [&html](std::string_view marker, const std::string& with) {
+    const std::size_t at = html.find(marker);
+    if (at == std::string::npos) throw std::logic_error("report template without " + std::string(marker));
+    html.replace(at, marker.size(), with);
+  };
+  put("/*DCV_CSS*/", std::string(view_assets::report_css));
+  put("<!--DCV_BODY-->", body.str());
+  io::write_file_atomically(out, html);
+  return out;
+}
+
+fs::path write_view(const fs::path& folder, const fs::path& out, const ViewOptions& options) {
+  if (view_kind(folder) == ViewKind::reproduce) return write_report_html(folder, out, options);
+  const std::string html = view_html(folder, options);
+  const fs::path path = out.empty() ? folder / "view.html" : out;
+  io::write_file_atomically(path, html);
+  return path;
+}
+
+}  // namespace dcoupling::plot
