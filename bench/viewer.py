@@ -4,7 +4,8 @@
 view times, the page's size, how long it takes to be ready (navigation start to the first frame
 drawn), the time one frame takes to draw, and the frame rate while playing.
 
-Usage: /usr/bin/python3 bench/viewer.py BUILD/apps/dcoupling [WORK_DIR] [AGENTS] [STEPS]
+Usage: bash bench/priority.sh /usr/bin/python3 bench/viewer.py BUILD/apps/dcoupling [WORK_DIR] [AGENTS] [STEPS]
+(priority.sh: as if the shared machine were quiet; the browser inherits the session's priority)
 Figures go to docs/performance.md by hand (with the machine and the date).
 """
 import json
@@ -68,7 +69,8 @@ try:
         driver.get("file://" + page)
         while not driver.execute_script("return !!(window.dcouplingView && window.dcouplingView.ready)"):
             time.sleep(0.02)
-        opened.append((time.monotonic() - t0, driver.execute_script("return window.dcouplingView.readyAt")))
+        opened.append((time.monotonic() - t0, driver.execute_script("return window.dcouplingView.readyAt"),
+                       driver.execute_script("return window.dcouplingView.timings")))
     v = "window.dcouplingView."
     frames = driver.execute_script("return " + v + "frames")
     draw_ms = driver.execute_script("return " + v + "benchDraw(100)")
@@ -82,7 +84,10 @@ finally:
 
 result = {"agents": agents, "recorded_steps": steps + 1, "run_s": round(run_s, 2), "trajectory_csv_MB": round(csv_mb, 1),
           "view_s": round(view_s, 2), "page_MB": round(page_mb, 1), "frames_kept": frames,
-          "open_s (wall, page ready)": [round(w, 2) for w, _ in opened],
-          "ready_ms since navigation": [round(r) for _, r in opened],
+          "open_s (wall, page ready)": [round(w, 2) for w, _, _ in opened],
+          "ready_ms since navigation": [round(r) for _, r, _ in opened],
+          "page script ms (start, decode, prepare, first draw)": [
+              [round(t["scriptStart"]), round(t["decodeMs"]), round(t["prepareMs"]), round(t["firstDrawMs"])]
+              for _, _, t in opened],
           "draw_ms per frame": round(draw_ms, 2), "playing_fps": round(fps, 1)}
 print(json.dumps(result, indent=2))

@@ -1,9 +1,11 @@
 // dcoupling view: the page's code (written for this project; no library, nothing fetched).
 // The data comes inline: #dcv-meta (JSON) and base64 little-endian arrays (#dcv-times: float64
-// frame times; #dcv-states: float32 [frame][agent][channel]; #dcv-metric: float32 V or W).
+// frame times; #dcv-states: uint16 codes [frame][agent][channel], value = lo + code * step with
+// #dcv-scales: float64 [agent][channel][lo, step], 65535 missing; #dcv-metric: float32 V or W).
 // window.dcouplingView exposes the state the browser tests read (tests/viewer).
 (function () {
   'use strict';
+  const started = performance.now();
   const meta = JSON.parse(document.getElementById('dcv-meta').textContent);
   const $ = (id) => document.getElementById(id);
 
@@ -63,8 +65,10 @@
     const n = meta.dimension, m = meta.agents, F = meta.frames;
     const channels = meta.channels, C = channels.length;
     const times = blob('times', Float64Array) || new Float64Array(0);
-    const states = blob('states', Float32Array) || new Float32Array(0);
+    const codes = blob('states', Uint16Array) || new Uint16Array(0);
+    const scales = blob('scales', Float64Array) || new Float64Array(0);
     const metric = blob('metric', Float32Array);
+    const decoded = performance.now();
     const estOffset = channels.indexOf('est_' + channels[0]);
     const headingChannel = channels.indexOf('heading');
     const metricWidth = meta.metric_per_agent ? m : 1;
@@ -81,8 +85,21 @@
     const panes = n >= 3 ? [[0, 1], [0, 2]] : [[0, Math.min(1, n - 1)]];
     const duration = F > 1 ? times[F - 1] - times[0] : 1;
 
-    const at = (f, k, c) => states[(f * m + k) * C + c];
-    const state = { frame: 0, t: F ? times[0] : 0, playing: false, speed: 1, scale: 1, centre: new Array(n).fill(0),
+    const at = (f, k, c) => {
+      const q = codes[(f * m + k) * C + c];
+      if (q === 65535) return NaN;
+      const s = 2 * (k * C + c);
+      return scales[s] + q * scales[s + 1];
+    };
+    // While playing, the markers move between kept frames (state.alpha of the way to the next).
+    const cur = (k, c) => {
+      const f = state.frame, v = at(f, k, c);
+      if (!(state.alpha > 0) || f + 1 >= F) return v;
+      let d = at(f + 1, k, c) - v;
+      if (c === headingChannel) d = ((d + 540) % 360) - 180;  // degrees: the short way round
+      return v + state.alpha * d;
+    };
+    const state = { frame: 0, alpha: 0, t: F ? times[0] : 0, playing: false, speed: 1, scale: 1, centre: new Array(n).fill(0),
                     hover: -1, showEst: estOffset >= 0, showTrail: true, showShape: true };
     if (estOffset < 0) $('dcv-show-est').parentElement.classList.add('hidden');
     if (meta.task !== 'formation') $('dcv-show-shape').parentElement.classList.add('hidden');
@@ -122,8 +139,10 @@
     // Bounds over every frame, the scene points and the estimates (when shown).
     const lo = new Array(n).fill(Infinity), hi = new Array(n).fill(-Infinity);
     function grow(point) { if (!point) return; for (let i = 0; i < n; ++i) if (Number.isFinite(point[i])) { lo[i] = Math.min(lo[i], point[i]); hi[i] = Math.max(hi[i], point[i]); } }
-    for (let f = 0; f < F; ++f) for (let k = 0; k < m; ++k) for (let i = 0; i < n; ++i) {
-      const v = at(f, k, i); if (Number.isFinite(v)) { if (v < lo[i]) lo[i] = v; if (v > hi[i]) hi[i] = v; }
+    for (let k = 0; k < m; ++k) for (let i = 0; i < n; ++i) {  // each agent's own range, from its scale
+      const s = 2 * (k * C + i);
+      if (scales[s + 1] === 0 && at(0, k, i) !== scales[s]) continue;  // no value at all
+      lo[i] = Math.min(lo[i], scales[s]); hi[i] = Math.max(hi[i], scales[s] + 65534 * scales[s + 1]);
     }
     anchors.forEach(grow); targets.forEach(grow); equilibria.forEach(grow);
     waypoints.forEach((w) => { if (Array.isArray(w)) w.forEach((p) => grow(p.target)); });
@@ -233,7 +252,7 @@
       // safety radius around each agent
       if (safety) {
         ctx.strokeStyle = 'rgba(200,0,0,0.35)'; ctx.setLineDash([4, 3]); ctx.lineWidth = 1; ctx.beginPath();
-        for (let k = 0; k < m; ++k) { const [x, y] = toPixel(p, at(f, k, a), at(f, k, b)); if (Number.isFinite(x + y)) { ctx.moveTo(x + safety * state.scale, y); ctx.arc(x, y, safety * state.scale, 0, 2 * Math.PI); } }
+        for (let k = 0; k < m; ++k) { const [x, y] = toPixel(p, cur(k, a), cur(k, b)); if (Number.isFinite(x + y)) { ctx.moveTo(x + safety * state.scale, y); ctx.arc(x, y, safety * state.scale, 0, 2 * Math.PI); } }
         ctx.stroke(); ctx.setLineDash([]);
       }
       // homing: waypoints, targets in force, predicted equilibria; anchors
@@ -244,16 +263,24 @@
         for (const wp of w) { const [x, y] = toPixel(p, wp.target[a], wp.target[b]); ctx.rect(x - 4, y - 4, 8, 8); }
         ctx.stroke();
       }
+      // targets (crosses) and predicted equilibria x* where they differ (dashed rings): one
+      // path per agent for a few agents (their colours), one path for all otherwise
+      const ringR = fewAgents ? 8 : 4;
+      if (!fewAgents) { ctx.strokeStyle = 'rgba(60,60,60,0.7)'; ctx.lineWidth = 1.5; ctx.beginPath(); }
       for (let k = 0; k < m; ++k) {
         const target = targetInForce(k, t); if (!target) continue;
         const [x, y] = toPixel(p, target[a], target[b]);
-        ctx.strokeStyle = fewAgents ? css(agentRgb[k]) : 'rgba(60,60,60,0.7)'; ctx.lineWidth = 2; ctx.beginPath(); cross(x, y, fewAgents ? 6 : 3); ctx.stroke();
+        if (fewAgents) { ctx.strokeStyle = css(agentRgb[k]); ctx.lineWidth = 2; ctx.beginPath(); }
+        cross(x, y, fewAgents ? 6 : 3);
         const eq = equilibria[k];
         if (eq && !(Array.isArray(waypoints[k]) && waypoints[k].length) && Math.hypot(eq[a] - target[a], eq[b] - target[b]) * state.scale > 2) {
           const [ex, ey] = toPixel(p, eq[a], eq[b]);
-          ctx.lineWidth = 1.5; ctx.setLineDash([3, 2]); ctx.beginPath(); ctx.arc(ex, ey, fewAgents ? 8 : 4, 0, 2 * Math.PI); ctx.stroke(); ctx.setLineDash([]);
+          if (fewAgents) { ctx.stroke(); ctx.setLineDash([3, 2]); ctx.lineWidth = 1.5; ctx.beginPath(); }
+          ctx.moveTo(ex + ringR, ey); ctx.arc(ex, ey, ringR, 0, 2 * Math.PI);
         }
+        if (fewAgents) { ctx.stroke(); ctx.setLineDash([]); }
       }
+      if (!fewAgents) ctx.stroke();
       ctx.fillStyle = '#111';
       for (const an of anchors) {
         const [x, y] = toPixel(p, an[a], an[b]);
@@ -286,8 +313,9 @@
             ctx.stroke();
           }
         }
-        const span = Math.max(1, Math.round(F * 0.08)), segments = Math.min(span, 24), stride = Math.max(1, Math.floor(span / segments));
-        const buckets = 6;
+        // Many agents: fewer, longer segments (the trail's raster cost grows with its segments).
+        const span = Math.max(1, Math.round(F * 0.08)), segments = Math.min(span, m > 200 ? 8 : 24), stride = Math.max(1, Math.floor(span / segments));
+        const buckets = m > 200 ? 4 : 6;
         ctx.lineWidth = fewAgents ? 2.5 : 1.2;
         for (let bucket = 0; bucket < buckets; ++bucket) {
           const alpha = 0.75 * (1 - bucket / buckets);
@@ -312,14 +340,16 @@
         }
         ctx.globalAlpha = 1;
       }
-      // estimates: hollow circles in the agent's colour
+      // estimates: hollow circles in the agent's colour (many agents: small hollow squares, cheaper to draw)
       if (state.showEst && estOffset >= 0) {
-        ctx.lineWidth = 1.5;
+        ctx.lineWidth = m <= 200 ? 1.5 : 1;
+        const e = radius - 1;
         for (const g of colourKeys) {
           ctx.strokeStyle = g.colour; ctx.beginPath();
           for (const k of g.agents) {
-            const x = at(f, k, estOffset + a), y = at(f, k, estOffset + b); if (!Number.isFinite(x + y)) continue;
-            const [px, py] = toPixel(p, x, y); ctx.moveTo(px + radius - 1, py); ctx.arc(px, py, radius - 1, 0, 2 * Math.PI);
+            const x = cur(k, estOffset + a), y = cur(k, estOffset + b); if (!Number.isFinite(x + y)) continue;
+            const [px, py] = toPixel(p, x, y);
+            if (m <= 200) { ctx.moveTo(px + e, py); ctx.arc(px, py, e, 0, 2 * Math.PI); } else ctx.rect(px - e, py - e, 2 * e, 2 * e);
           }
           ctx.stroke();
         }
@@ -328,7 +358,7 @@
       for (const g of colourKeys) {
         ctx.fillStyle = g.colour; ctx.beginPath();
         for (const k of g.agents) {
-          const x = at(f, k, a), y = at(f, k, b); if (!Number.isFinite(x + y)) continue;
+          const x = cur(k, a), y = cur(k, b); if (!Number.isFinite(x + y)) continue;
           const [px, py] = toPixel(p, x, y); ctx.moveTo(px + radius, py); ctx.arc(px, py, radius, 0, 2 * Math.PI);
         }
         ctx.fill();
@@ -336,14 +366,14 @@
       if (headingChannel >= 0 && a === 0 && b === 1) {
         ctx.strokeStyle = '#111'; ctx.lineWidth = 1.5; ctx.beginPath();
         for (let k = 0; k < m; ++k) {
-          const x = at(f, k, 0), y = at(f, k, 1), h = at(f, k, headingChannel) * Math.PI / 180; if (!Number.isFinite(x + y + h)) continue;
+          const x = cur(k, 0), y = cur(k, 1), h = cur(k, headingChannel) * Math.PI / 180; if (!Number.isFinite(x + y + h)) continue;
           const [px, py] = toPixel(p, x, y), L = radius + 7;
           ctx.moveTo(px + Math.cos(h) * radius, py - Math.sin(h) * radius); ctx.lineTo(px + Math.cos(h) * L, py - Math.sin(h) * L);
         }
         ctx.stroke();
       }
       if (state.hover >= 0) {
-        const x = at(f, state.hover, a), y = at(f, state.hover, b);
+        const x = cur(state.hover, a), y = cur(state.hover, b);
         if (Number.isFinite(x + y)) { const [px, py] = toPixel(p, x, y); ctx.strokeStyle = '#000'; ctx.lineWidth = 2; ctx.beginPath(); ctx.arc(px, py, radius + 4, 0, 2 * Math.PI); ctx.stroke(); }
       }
       ctx.restore();
@@ -444,6 +474,8 @@
     function setFrame(f, fromTime) {
       state.frame = Math.max(0, Math.min(F - 1, Math.round(f)));
       if (!fromTime) state.t = F ? times[state.frame] : 0;
+      const next = state.frame + 1 < F ? times[state.frame + 1] : NaN;
+      state.alpha = fromTime && next > times[state.frame] ? Math.min(1, Math.max(0, (state.t - times[state.frame]) / (next - times[state.frame]))) : 0;
       slider.value = String(state.frame);
       label.textContent = 't = ' + fmt(F ? times[state.frame] : 0) + ' / ' + fmt(F ? times[F - 1] : 0) + '  (frame ' + (state.frame + 1) + ' of ' + F + ')';
       draw();
@@ -575,8 +607,11 @@
       play: () => { if (!state.playing) toggle(); }, pause: () => { if (state.playing) toggle(); },
       benchDraw: (count) => { const t0 = performance.now(); for (let i = 0; i < count; ++i) { state.frame = (state.frame + 1) % Math.max(1, F); draw(); } return (performance.now() - t0) / count; },
     });
-    fit(); renderChart(); setFrame(0);
+    fit(); renderChart();
+    const prepared = performance.now();
+    setFrame(0);
     api.readyAt = performance.now();  // since navigation start: what bench/viewer.py reports
+    api.timings = { scriptStart: started, decodeMs: decoded - started, prepareMs: prepared - decoded, firstDrawMs: api.readyAt - prepared };
     api.ready = true;
   }
 

@@ -10,7 +10,7 @@ namespace {
 
 struct ViewArgs {
   std::string folder, out;
-  double max_values = 6e6;
+  double max_values = 4e6;
 };
 
 int run_view(const ViewArgs& args) {
@@ -34,7 +34,7 @@ void register_view(CLI::App& app, Action& action) {
   cmd->add_option(
          "--max-values", args->max_values,
          "Recorded numbers the page keeps at most (positions, estimates, headings, V or W); frames are "
-         "thinned evenly to fit, first and last kept (6e6: about 32 MB)")
+         "thinned evenly to fit, first and last kept (4e6: about 11 MB)")
       ->check(CLI::Range(1e3, 1e9))
       ->capture_default_str();
   cmd->callback([&action, args] { action = [args] { return run_view(*args); }; });

@@ -4,6 +4,7 @@
 #include <bit>
 #include <charconv>
 #include <cmath>
+#include <cstdint>
 #include <cstring>
 #include <fstream>
 #include <limits>
@@ -230,6 +231,45 @@ void hold_last(std::vector<float>& data, std::size_t frames, std::size_t agents,
     }
 }
 
+/// States as 16-bit codes, each (agent, channel) on its own range: value = lo + code * step,
+/// step = (hi - lo) / 65534, code 65535 for a missing value. The error is at most half a step,
+/// 1/131068 of the agent's own travel, however far another agent goes (a diverging one does not
+/// blur the others); half the bytes of float32, so the page opens twice as fast.
+struct Quantized {
+  std::vector<std::uint16_t> codes;  ///< [frame][agent][channel]
+  std::vector<double> scales;        ///< [agent][channel][lo, step]
+};
+
+Quantized quantize(const std::vector<float>& data, std::size_t agents, std::size_t width) {
+  constexpr std::uint16_t kMissingCode = 65535;
+  const std::size_t cells = agents * width;
+  std::vector<double> lo(cells, std::numeric_limits<double>::infinity()),
+      hi(cells, -std::numeric_limits<double>::infinity());
+  for (std::size_t i = 0; i < data.size(); ++i)
+    if (std::isfinite(data[i])) {
+      lo[i % cells] = std::min(lo[i % cells], static_cast<double>(data[i]));
+      hi[i % cells] = std::max(hi[i % cells], static_cast<double>(data[i]));
+    }
+  Quantized q;
+  q.scales.resize(2 * cells);
+  for (std::size_t c = 0; c < cells; ++c) {
+    const bool any = lo[c] <= hi[c];
+    q.scales[2 * c] = any ? lo[c] : 0.0;
+    q.scales[2 * c + 1] = any && hi[c] > lo[c] ? (hi[c] - lo[c]) / 65534.0 : 0.0;
+  }
+  q.codes.resize(data.size());
+  for (std::size_t i = 0; i < data.size(); ++i) {
+    const std::size_t c = i % cells;
+    const double step = q.scales[2 * c + 1];
+    q.codes[i] =
+        !std::isfinite(data[i])
+            ? kMissingCode
+            : static_cast<std::uint16_t>(
+                  step > 0 ? std::lround((static_cast<double>(data[i]) - q.scales[2 * c]) / step) : 0);
+  }
+  return q;
+}
+
 json points_or_null(const json& summary, const char* key) {
   return summary.contains(key) ? summary[key] : json(nullptr);
 }
@@ -401,7 +441,9 @@ Page run_page(const fs::path& folder, const ViewOptions& options, const RunFiles
   Page page;
   page.meta = std::move(meta);
   page.blobs.push_back({"times", base64_doubles(frame_times)});
-  page.blobs.push_back({"states", base64_floats(data)});
+  const Quantized states = quantize(data, m, width);
+  page.blobs.push_back({"states", base64(states.codes.data(), states.codes.size() * sizeof(std::uint16_t))});
+  page.blobs.push_back({"scales", base64_doubles(states.scales)});
   if (have_metric) page.blobs.push_back({"metric", base64_floats(metric)});
   return page;
 }

@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdint>
 #include <cstring>
 #include <nlohmann/json.hpp>
 
@@ -71,6 +72,26 @@ void write_homing_folder(const fs::path& dir) {
                  "agents": [{"target": [0, 0], "equilibrium": [0, 0]}, {"target": [1, -1], "equilibrium": [1, -1]}]})");
 }
 
+// The page's states: value = lo + code * step per (agent, channel), code 65535 missing.
+struct States {
+  std::vector<std::uint16_t> codes;
+  std::vector<double> scales;
+  std::size_t agents = 0, width = 0;
+  double operator()(std::size_t f, std::size_t k, std::size_t c) const {
+    const std::uint16_t q = codes[(f * agents + k) * width + c];
+    if (q == 65535) return std::nan("");
+    return scales[2 * (k * width + c)] + q * scales[2 * (k * width + c) + 1];
+  }
+  /// Half a code step: the most a value may be off.
+  double tolerance(std::size_t k, std::size_t c) const {
+    return 0.5 * scales[2 * (k * width + c) + 1] + 1e-12;
+  }
+};
+
+States states_of(const std::string& html, std::size_t agents, std::size_t width) {
+  return {decode<std::uint16_t>(html, "dcv-states"), decode<double>(html, "dcv-scales"), agents, width};
+}
+
 }  // namespace
 
 TEST(ViewCli, RunPageHoldsEveryRecordedValueAndHoldsAStoppedAgent) {
@@ -86,16 +107,21 @@ TEST(ViewCli, RunPageHoldsEveryRecordedValueAndHoldsAStoppedAgent) {
   EXPECT_EQ(meta["channels"], nlohmann::json({"x", "y", "est_x", "est_y"}));
   EXPECT_EQ(meta["anchors"], nlohmann::json::parse("[[-5, -5], [5, -5], [0, 5]]"));
   EXPECT_EQ(decode<double>(html, "dcv-times"), (std::vector<double>{0, 0.1, 0.2, 0.3}));
-  const auto states = decode<float>(html, "dcv-states");  // [frame][agent][channel]
-  ASSERT_EQ(states.size(), 4u * 2 * 4);
-  const auto at = [&](int f, int k, int c) { return states[static_cast<std::size_t>((f * 2 + k) * 4 + c)]; };
-  EXPECT_EQ(at(1, 0, 0), 2.5f);
-  EXPECT_EQ(at(1, 0, 3), 3.75f);
-  EXPECT_EQ(at(3, 0, 1), 1.75f);
+  const States at = states_of(html, 2, 4);  // [frame][agent][channel]
+  ASSERT_EQ(at.codes.size(), 4u * 2 * 4);
+  ASSERT_EQ(at.scales.size(), 2u * 4 * 2);
+  // Each (agent, channel) on its own range: agent 0's x runs over [1.5, 3] in 65534 steps.
+  EXPECT_EQ(at.scales[0], 1.5);
+  EXPECT_DOUBLE_EQ(at.scales[1], 1.5 / 65534);
+  EXPECT_EQ(at(0, 0, 0), 3.0) << "the ends of a range are exact";
+  EXPECT_NEAR(at(1, 0, 0), 2.5, at.tolerance(0, 0));
+  EXPECT_NEAR(at(1, 0, 3), 3.75, at.tolerance(0, 3));
+  EXPECT_NEAR(at(3, 0, 1), 1.75, at.tolerance(0, 1));
+  EXPECT_NEAR(at.tolerance(0, 1), 2.25 / 131068, 1e-11) << "y over [1.75, 4]: within 1/131068 of it";
   // Agent 1 has no rows after t = 0.1: the page holds its last position there.
-  EXPECT_EQ(at(2, 1, 0), -5.0f);
-  EXPECT_EQ(at(3, 1, 1), 1.5f);
-  EXPECT_EQ(at(3, 1, 2), -5.5f);
+  EXPECT_EQ(at(2, 1, 0), -5.0);
+  EXPECT_EQ(at(3, 1, 1), 1.5);
+  EXPECT_EQ(at(3, 1, 2), -5.5);
   const auto metric = decode<float>(html, "dcv-metric");  // [frame][agent]
   EXPECT_EQ(metric, (std::vector<float>{25, 40, 16, 29, 9, 29, 4, 29}));
   // Self-contained: nothing the browser would fetch.
@@ -124,7 +150,7 @@ TEST(ViewCli, FramesAreThinnedEvenlyToTheBudgetKeepingTheFirstAndLast) {
   EXPECT_EQ(meta["recorded_steps"], 1001);
   ASSERT_EQ(meta["frames"], 200);
   const auto times = decode<double>(html, "dcv-times");
-  const auto states = decode<float>(html, "dcv-states");
+  const States states = states_of(html, 2, 2);
   const auto metric = decode<float>(html, "dcv-metric");
   ASSERT_EQ(times.size(), 200u);
   EXPECT_EQ(times.front(), 0.5);
@@ -132,8 +158,8 @@ TEST(ViewCli, FramesAreThinnedEvenlyToTheBudgetKeepingTheFirstAndLast) {
   for (std::size_t f = 0; f < times.size(); ++f) {
     const double index = std::round(static_cast<double>(f) * 1000.0 / 199.0);
     ASSERT_EQ(times[f], index + 0.5) << f;
-    EXPECT_EQ(states[f * 4 + 0], static_cast<float>(index)) << "agent 0's x at frame " << f;
-    EXPECT_EQ(states[f * 4 + 3], static_cast<float>(-index)) << "agent 1's y at frame " << f;
+    EXPECT_NEAR(states(f, 0, 0), index, states.tolerance(0, 0)) << "agent 0's x at frame " << f;
+    EXPECT_NEAR(states(f, 1, 1), -index, states.tolerance(1, 1)) << "agent 1's y at frame " << f;
     EXPECT_EQ(metric[f], static_cast<float>(index));
   }
 }

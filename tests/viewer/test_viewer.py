@@ -57,6 +57,7 @@ def close(a, b, tol):
 
 class ViewerInBrowser(unittest.TestCase):
     driver = None
+    extent = {}  # the largest |coordinate| of each folder's trajectory.csv
 
     @classmethod
     def setUpClass(cls):
@@ -146,6 +147,7 @@ class ViewerInBrowser(unittest.TestCase):
         """Each agent's position at time t, from trajectory.csv (the oracle): its last row at or
         before t (a homing agent that stopped early has no later rows and stays where it stopped)."""
         rows = read_csv(os.path.join(self.folders[name], "trajectory.csv"))
+        self.extent[name] = max(abs(float(r[c])) for r in rows for c in ("x", "y", "z") if c in r)
         out, when = {}, {}
         for r in rows:
             k, tr = int(r["agent"]), float(r["t"])
@@ -173,7 +175,8 @@ class ViewerInBrowser(unittest.TestCase):
         radius = page["radius"]
         for k in range(agents):
             for i, (got, want) in enumerate(zip(page["positions"][k], truth[k])):
-                self.assertTrue(close(got, want, 1e-5 * max(1.0, abs(want))),
+                # 16-bit codes on the agent's own range: within 1/131068 of its travel.
+                self.assertTrue(close(got, want, 2e-5 * max(1.0, self.extent[name])),
                                 f"{name}: agent {k} coordinate {i} at t = {t}: page {got}, CSV {want}")
         checked = 0
         for pane, pixels in enumerate(page["panes"]):

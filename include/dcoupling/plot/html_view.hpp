@@ -21,9 +21,10 @@ ViewKind view_kind(const std::filesystem::path& folder);
 
 struct ViewOptions {
   /// Numbers of recorded data the page keeps (positions, estimates, headings and V or W over
-  /// all agents and kept frames): 6e6 float32 are 32 MB of base64. Frames are thinned evenly
-  /// in recorded-step index to fit (the first and last always kept).
-  std::size_t value_budget = 6'000'000;
+  /// all agents and kept frames): 4e6 are about 11 MB of base64 (states as 16-bit codes on each
+  /// agent's own range, V or W as float32). Frames are thinned evenly in recorded-step index to
+  /// fit (the first and last always kept); the page interpolates between them while playing.
+  std::size_t value_budget = 4'000'000;
 };
 
 /// The page for a run or sweep folder. Throws io::InputError (file, line, column) on a CSV or
