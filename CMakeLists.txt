@@ -13,6 +13,7 @@ option(DCOUPLING_BUILD_FUZZERS "Build the libFuzzer targets (clang only)" OFF)
 option(DCOUPLING_BUILD_IO "Build io, plot and experiments (yaml-cpp, nlohmann-json); OFF: the core alone" ON)
 option(DCOUPLING_UNITY_BUILD "Compile the libraries and the program as unity batches (faster cold builds)" OFF)
 option(BUILD_SHARED_LIBS "Build the libraries as shared objects (soname lib*.so.MAJOR.MINOR)" OFF)
+option(DCOUPLING_WERROR "Treat the project's own compiler warnings as errors (CI)" OFF)
 if(NOT DCOUPLING_BUILD_IO AND (DCOUPLING_BUILD_APPS OR DCOUPLING_BUILD_TESTS OR DCOUPLING_BUILD_FUZZERS
                                 OR DCOUPLING_BUILD_BENCHMARKS))
   message(FATAL_ERROR "DCOUPLING_BUILD_IO=OFF builds the core alone: also set DCOUPLING_BUILD_APPS, "
@@ -45,6 +46,9 @@ target_compile_options(dcoupling_warnings INTERFACE
   $<$<CXX_COMPILER_ID:GNU,Clang>:-Wall -Wextra -Wpedantic -Wshadow -Wnon-virtual-dtor>
   # GCC 12 reports std::string concatenations as overlapping memcpy (GCC PR 105329).
   $<$<CXX_COMPILER_ID:GNU>:-Wno-restrict>)
+if(DCOUPLING_WERROR)
+  target_compile_options(dcoupling_warnings INTERFACE $<$<CXX_COMPILER_ID:GNU,Clang>:-Werror>)
+endif()
 
 # Unity batches (DCOUPLING_UNITY_BUILD) for the libraries and the program only: tests,
 # benchmarks and fuzzers keep one translation unit per file.

@@ -4,8 +4,6 @@ add_executable(dcoupling_cli main.cpp ${DCOUPLING_COMMANDS})
 set_target_properties(dcoupling_cli PROPERTIES OUTPUT_NAME dcoupling)
 target_link_libraries(dcoupling_cli PRIVATE dcoupling::experiments dcoupling::survey CLI11::CLI11 dcoupling_warnings)
 install(TARGETS dcoupling_cli RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
-# The version enters sweep checkpoints' fingerprints.
-set_source_files_properties(commands/sweep.cpp PROPERTIES COMPILE_DEFINITIONS DCOUPLING_VERSION="${PROJECT_VERSION}")
 
 # MPI transport for distributed sweeps (apps/mpi): OpenMPI when found (AUTO), required (ON)
 # or left out (OFF). MPI is initialised only under a launcher (mpirun, srun), never otherwise.

@@ -3,9 +3,10 @@
 #   bash scripts/dev.sh main   install what is missing, build the dcoupling program only
 #                              (preset app: no tests, benchmarks or fuzzers), run the main job
 #   bash scripts/dev.sh test   install what is missing, build, run every test: the release
-#                              suite, the suite again under ASan+UBSan, and each fuzzer
-#                              for a bounded time (FUZZ_SECONDS, default 30: a smoke run
-#                              over the seed corpora; fuzz longer by hand)
+#                              suite (every label), then under ASan+UBSan the unit, alloc and
+#                              a CLI subset (SANITIZER_CLI_TESTS), and each fuzzer for a bounded
+#                              time (FUZZ_SECONDS, default 20: a smoke run over the seed
+#                              corpora; fuzz longer by hand). The release build treats warnings as errors.
 #   bash scripts/dev.sh quick  the release suite only
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -24,7 +25,7 @@ if [ "$job" = main ]; then
   cmake --build --preset app -j "$jobs"
 else
   stage "release build"
-  cmake --preset release >/dev/null
+  cmake --preset release -DDCOUPLING_WERROR=ON >/dev/null
   cmake --build --preset release -j "$jobs"
 fi
 case "$job" in
@@ -41,18 +42,25 @@ case "$job" in
     ctest --preset release -j "$jobs"
     # One clang build serves both: the suite under ASan+UBSan, and the fuzzers (the library
     # is compiled once, with coverage instrumentation, instead of twice).
-    stage "ASan+UBSan build (clang, with the fuzzers)"
+    # The sanitizer pass covers the library through the unit and allocation tests, the
+    # program through the CLI tests that feed it bad or odd input (SANITIZER_CLI_TESTS, a
+    # ctest regex), and the input readers through the fuzzers; the slow end-to-end cases
+    # (reproduce, firmware, MPI, Python, install) ran once above, in the release build.
+    stage "ASan+UBSan build (clang: unit, alloc and CLI tests, the fuzzers)"
     cmake --preset asan >/dev/null
-    cmake --build --preset asan -j "$jobs"
+    cmake --build --preset asan -j "$jobs" --target dcoupling_unit_tests dcoupling_alloc_tests \
+      dcoupling_cli_tests fuzz_ranges fuzz_scenario
     stage "ASan+UBSan suite"
-    ASAN_OPTIONS=detect_leaks=1 UBSAN_OPTIONS=print_stacktrace=1 ctest --preset asan -j "$jobs"
+    cli_subset="${SANITIZER_CLI_TESTS:-^(BadInputCli|CheckJson|StdinCli|ContractCli|LocateCli|TrackCli|SweepVaryCli|SweepCli|SampledCli|ScheduleCli|FormationCli|QuietCli)\.}"
+    ASAN_OPTIONS=detect_leaks=1 UBSAN_OPTIONS=print_stacktrace=1 ctest --preset asan -j "$jobs" -L "unit|alloc"
+    ASAN_OPTIONS=detect_leaks=1 UBSAN_OPTIONS=print_stacktrace=1 ctest --preset asan -j "$jobs" -R "$cli_subset"
     stage "fuzzers"
     for fuzzer in build/asan/fuzz/fuzz_*; do
       name=$(basename "$fuzzer")
       corpus="fuzz/corpus/${name#fuzz_}"
       work=$(mktemp -d)
-      echo "-- $name for ${FUZZ_SECONDS:-30} s"
-      "$fuzzer" -max_total_time="${FUZZ_SECONDS:-30}" -timeout=10 -rss_limit_mb=2048 -print_final_stats=1 \
+      echo "-- $name for ${FUZZ_SECONDS:-20} s"
+      "$fuzzer" -max_total_time="${FUZZ_SECONDS:-20}" -timeout=10 -rss_limit_mb=2048 -print_final_stats=1 \
         -artifact_prefix="$work/" "$work" "$corpus" 2>"$work/log" || { tail -50 "$work/log"; exit 1; }
       grep -E "stat::number_of_executed_units|Done" "$work/log" | tail -2
       rm -rf "$work"

@@ -9,7 +9,7 @@ packages=(
   gnuplot-nox python3 python3-numpy time
   clang libclang-rt-14-dev ccache
   libceres-dev
-  pybind11-dev python3-dev python3-pytest python3-matplotlib python3-scipy
+  pybind11-dev python3-dev python3-pytest python3-matplotlib python3-scipy python3-venv python3-setuptools python3-wheel python3-pip
   libopenmpi-dev openmpi-bin
   gcc-arm-none-eabi libnewlib-arm-none-eabi qemu-system-arm
   help2man bash-completion zsh

@@ -25,6 +25,7 @@
 #include "dcoupling/studies/parallel.hpp"
 #include "dcoupling/studies/sweep.hpp"
 #include "dcoupling/studies/sweep_schedule.hpp"
+#include "dcoupling/version.hpp"  // the version enters sweep checkpoints' fingerprints
 #include "sweep_ranks.hpp"
 #include "sweep_support.hpp"
 
@@ -182,7 +183,7 @@ std::unique_ptr<io::SweepCheckpoint> open_checkpoint(const SweepArgs& args, cons
   const SweepSpec& spec = setup.spec;
   const io::SweepIdentity identity{scenario_text,      spec.seed,           spec.trials,
                                    setup.rotations,    setup.perturbations, spec.rotations_deg,
-                                   spec.perturbations, DCOUPLING_VERSION,   spec.keys};
+                                   spec.perturbations, dcoupling::version_string,   spec.keys};
   return std::make_unique<io::SweepCheckpoint>(args.checkpoint, io::sweep_fingerprint(identity),
                                                setup.cells.size(), spec.trials);
 }

@@ -49,7 +49,7 @@ __all__ = [
     "survey",
 ]
 
-__version__ = "0.1.0"
+__version__ = _core.__version__  # CMakeLists.txt project(VERSION)
 
 
 def load_scenario(path):

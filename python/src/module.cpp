@@ -2,6 +2,7 @@
 // for numpy users. The package's __init__.py re-exports it and documents the conventions.
 #include "common.hpp"
 #include "dcoupling/io/input_error.hpp"
+#include "dcoupling/version.hpp"
 
 namespace dcoupling::python {
 namespace {
@@ -15,6 +16,7 @@ PyObject* input_error_type = nullptr;
 PYBIND11_MODULE(_core, m) {
   using namespace dcoupling::python;
   m.doc() = "Compiled core of the dcoupling package (use `import dcoupling`).";
+  m.attr("__version__") = dcoupling::version_string;  // project(VERSION), the one source
 
   // A ValueError that says where in the scenario the problem is (the CLI's message).
   input_error_type = PyErr_NewExceptionWithDoc(

@@ -57,7 +57,8 @@ if(MODE STREQUAL "static")
 elseif(MODE STREQUAL "shared")
   run("shared core configure" ${CMAKE_COMMAND} -S ${SOURCE_DIR} -B ${WORK_DIR}/library ${flags}
       -DBUILD_SHARED_LIBS=ON -DDCOUPLING_BUILD_IO=OFF -DDCOUPLING_BUILD_APPS=OFF -DDCOUPLING_BUILD_TESTS=OFF
-      -DDCOUPLING_BUILD_FUZZERS=OFF -DDCOUPLING_BUILD_BENCHMARKS=OFF)
+      -DDCOUPLING_BUILD_FUZZERS=OFF -DDCOUPLING_BUILD_BENCHMARKS=OFF
+      -DDCOUPLING_UNITY_BUILD=ON)  # unity batches: the core in a few translation units, not one per file
   run("shared core build" ${CMAKE_COMMAND} --build ${WORK_DIR}/library --parallel 2)
   run("shared core install" ${CMAKE_COMMAND} --install ${WORK_DIR}/library --prefix ${prefix})
   file(GLOB_RECURSE library ${prefix}/lib*/libdcoupling.so.${VERSION})

@@ -24,3 +24,15 @@ add_test(NAME python.install
                  -D PYTHON=${DCOUPLING_PYTHON_EXECUTABLE} -D SITE_DIR=${DCOUPLING_PYTHON_INSTALL_DIR}
                  -P ${CMAKE_CURRENT_SOURCE_DIR}/install_check.cmake)
 set_tests_properties(python.install PROPERTIES LABELS python)
+# pip install . (pyproject.toml) into a venv; skipped when the interpreter has no venv module.
+execute_process(COMMAND ${DCOUPLING_PYTHON_EXECUTABLE} -c "import venv, ensurepip" RESULT_VARIABLE no_venv
+                OUTPUT_QUIET ERROR_QUIET)
+if(no_venv)
+  message(STATUS "dcoupling pip install test: skipped (${DCOUPLING_PYTHON_EXECUTABLE} has no venv/ensurepip; Debian: python3-venv)")
+else()
+  add_test(NAME python.pip_install
+           COMMAND ${CMAKE_COMMAND} -D BUILD_DIR=${PROJECT_BINARY_DIR} -D SOURCE_DIR=${PROJECT_SOURCE_DIR}
+                   -D WORK_DIR=${CMAKE_CURRENT_BINARY_DIR}/pip_work -D PYTHON=${DCOUPLING_PYTHON_EXECUTABLE}
+                   -D VERSION=${PROJECT_VERSION} -P ${CMAKE_CURRENT_SOURCE_DIR}/pip_install_check.cmake)
+  set_tests_properties(python.pip_install PROPERTIES LABELS python)
+endif()
