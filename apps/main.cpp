@@ -62,6 +62,10 @@ int main(int argc, char** argv) {
     // Under mpirun/srun every rank parses the same line: rank 0 alone reports, and its exit code is the
     // job's.
     if (launcher_rank() > 0) return kOk;
+    if (e.get_exit_code() != 0 && wants_check_json(argc, argv)) {
+      print_check_json_option_error(argc, argv, e.what());
+      return finish_stdout(kBadInput);
+    }
     const int code = app.exit(e);
     return finish_stdout(code == 0 ? kOk : kBadInput);
   }

@@ -76,4 +76,7 @@ _dcoupling() {
   return 0
 }
 
-complete -F _dcoupling dcoupling
+# The installed name, and the program in a build tree as typed from the source folder (the
+# two presets' paths, with and without ./). Another path: complete -F _dcoupling PATH.
+complete -F _dcoupling dcoupling ./build/app/apps/dcoupling build/app/apps/dcoupling \
+  ./build/release/apps/dcoupling build/release/apps/dcoupling

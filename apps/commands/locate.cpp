@@ -13,6 +13,7 @@
 #include "dcoupling/io/localization_pipeline.hpp"
 #include "dcoupling/io/number_format.hpp"
 #include "dcoupling/io/output_files.hpp"
+#include "number_checks.hpp"
 
 namespace dcoupling::cli {
 namespace {
@@ -185,7 +186,7 @@ void register_locate(CLI::App& app, Action& action) {
   cmd->add_option("--summary", args->summary, "Write the summary as JSON to this file");
   cmd->add_option("--min-flatness", args->min_flatness,
                   "Anchor sets flatter than this (least / largest principal spread) are degenerate")
-      ->check(CLI::Range(0.0, 0.999));
+      ->check(number_in(0.0, 0.999));
   auto* track =
       cmd->add_flag("--track", args->track,
                     "Track each tag with an EKF on the ranges (constant velocity, NLOS gate); adds vx,vy");
@@ -202,24 +203,24 @@ void register_locate(CLI::App& app, Action& action) {
   cmd->add_option("--process-noise", args->process_noise,
                   "Tracking: white-acceleration spectral density q (m^2/s^3)")
       ->capture_default_str()
-      ->check(CLI::NonNegativeNumber);
+      ->check(nonnegative_number());
   cmd->add_option("--range-sigma", args->range_sigma,
                   "Range standard deviation (m): covariance columns and tracker (default 0.09 single-epoch, "
                   "0.12 tracking)")
-      ->check(CLI::PositiveNumber);
+      ->check(positive_number());
   cmd->add_option("--gate", args->gate, "Tracking: innovation gate in standard deviations (0: no gating)")
       ->capture_default_str()
-      ->check(CLI::NonNegativeNumber);
+      ->check(nonnegative_number());
   cmd->add_option("--robust", args->robust,
                   "Robust single-epoch fixes with >= n+2 anchors: on (default) or off")
       ->check(CLI::IsMember({"on", "off"}));
   cmd->add_option("--robust-threshold", args->robust_threshold,
                   "Robust test: reject a range whose leave-one-out prediction error exceeds this (m)")
       ->capture_default_str()
-      ->check(CLI::PositiveNumber);
+      ->check(positive_number());
   auto* inject = cmd->add_option("--inject-nlos", args->inject_nlos,
                                  "Add NLOS error to this fraction of the ranges (seeded; for measurements)")
-                     ->check(CLI::Range(0.0, 1.0));
+                     ->check(number_in(0.0, 1.0));
   cmd->add_option("--nlos-seed", args->nlos_seed, "Seed of --inject-nlos")
       ->capture_default_str()
       ->needs(inject);
@@ -230,7 +231,7 @@ void register_locate(CLI::App& app, Action& action) {
                   "Tracking with a bearing pattern in --bias: speed (m/s) above which the track's velocity "
                   "gives the heading")
       ->capture_default_str()
-      ->check(CLI::NonNegativeNumber);
+      ->check(nonnegative_number());
   cmd->add_option("--pattern-below", args->pattern_below,
                   "Tracking with a bearing pattern, below --pattern-min-speed: hold the last heading or off "
                   "(constants only)")
@@ -268,7 +269,7 @@ void register_calibrate(CLI::App& app, Action& action) {
   cmd->add_option("--pattern-min-speed", args->pattern_min_speed,
                   "With --pattern: fit only fixes moving faster than this (m/s)")
       ->capture_default_str()
-      ->check(CLI::NonNegativeNumber);
+      ->check(nonnegative_number());
   cmd->callback([&action, args] { action = [args] { return run_calibrate(*args); }; });
 }
 

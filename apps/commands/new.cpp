@@ -123,6 +123,16 @@ const std::vector<KeyRow>& key_rows() {
           "(degrees, default 0), the initial theta(0)",
           true, "[{start: [8, 6], target: [2, 3]}, {start: [-4, 5], target: [0, 0]}]",
           "[{start: [8, 6, 4], target: [2, 3, 1]}, {start: [-4, 5, 2], target: [0, 0, 0]}]"),
+      // A key inside each agent: the template shows a whole `agents:` line that uses it.
+      key(Section::homing, {"agents[].waypoints"}, "list of `{t: time, target: [..]}`, t from 0, increasing",
+          "none",
+          "an agent's time-varying target instead of `target`: the last entry with t_k <= t is in force (see "
+          "Time-varying targets)",
+          false,
+          "[{start: [8, 6], waypoints: [{t: 0, target: [2, 3]}, {t: 5, target: [0, 0]}]}, {start: [-4, 5]}]",
+          "[{start: [8, 6, 4], waypoints: [{t: 0, target: [2, 3, 1]}, {t: 5, target: [0, 0, 0]}]}, {start: "
+          "[-4, 5, "
+          "2]}]"),
 
       key(Section::formation, {"formation"}, "list of m points, each n numbers", "required",
           "X_eq, one row per agent. Distance-coupled: m >= n+1, not affinely dependent (2-D: not collinear). "
@@ -130,6 +140,17 @@ const std::vector<KeyRow>& key_rows() {
           "the "
           "gradient law (it stores its graph)",
           true, "[[0, 0], [10, 0], [10, 10], [0, 10]]", "[[0, 0, 0], [10, 0, 0], [0, 10, 0], [0, 0, 10]]"),
+      key(Section::formation, {"formation_schedule"},
+          "list of `{t: time, formation: [m points]}`, t from 0, increasing", "none",
+          "time-varying target shapes instead of `formation` (not both): the last entry with t_k <= t is in "
+          "force; "
+          "every shape has the same m agents in n-D (see Time-varying targets)",
+          false,
+          "[{t: 0, formation: [[0, 0], [10, 0], [10, 10], [0, 10]]}, {t: 5, formation: [[0, 0], [12, 0], "
+          "[12, 8], [0, 8]]}]",
+          "[{t: 0, formation: [[0, 0, 0], [10, 0, 0], [0, 10, 0], [0, 0, 10]]}, {t: 5, formation: [[0, 0, "
+          "0], [12, 0, 0], "
+          "[0, 8, 0], [0, 0, 8]]}]"),
       key(Section::formation, {"start.positions"}, "list of m points", "none",
           "explicit X(0); excludes the three keys below", false, "[[1, 2], [9, 1], [11, 9], [0, 12]]",
           "[[1, 0, 0], [9, 1, 0], [0, 11, 1], [1, 0, 9]]"),
@@ -200,7 +221,9 @@ std::string entry_line(const std::string& indent, const std::string& key, const 
   line.resize(std::max<std::size_t>(line.size() + 2, 44), ' ');
   const std::string default_text = plain(row.default_value);
   const bool required = default_text.rfind("required", 0) == 0;
-  return line + "# " + plain(row.type) + "; " + (required ? "" : "default ") + default_text + ". " +
+  // A key inside list items (agents[].waypoints) is shown on its list's line: name it.
+  const std::string named = e.path.find("[].") != std::string::npos ? e.path + ": " : "";
+  return line + "# " + plain(row.type) + "; " + (required ? "" : "default ") + default_text + ". " + named +
          plain(row.meaning) + "\n";
 }
 
@@ -233,6 +256,11 @@ std::string scenario_template(const TemplateSpec& spec) {
   for (std::size_t i = 0; i < entries.size();) {
     const std::string& path = entries[i].path;
     const std::size_t dot = path.find('.');
+    if (const std::size_t items = path.find("[]."); items != std::string::npos) {
+      out += entry_line("", path.substr(0, items), entries[i], spec);  // `# agents: [{..., waypoints: ...}]`
+      ++i;
+      continue;
+    }
     if (dot == std::string::npos) {
       out += entry_line("", path, entries[i], spec);
       ++i;

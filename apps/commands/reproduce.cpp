@@ -11,6 +11,7 @@
 #include "console.hpp"
 #include "dcoupling/experiments/reproduce.hpp"
 #include "dcoupling/studies/parallel.hpp"
+#include "number_checks.hpp"
 #include "sweep_ranks.hpp"
 
 namespace dcoupling::cli {
@@ -129,7 +130,7 @@ void register_reproduce(CLI::App& app, Action& action) {
   cmd->add_option("--out", args->out, "Output folder (default out/reproduce); existing files are replaced");
   cmd->add_flag("--quick", args->quick, "Fewer trials in the statistical experiments (well under a minute)");
   cmd->add_option("--threads", args->threads, "Worker threads (default: all cores)")
-      ->check(CLI::Range(0, 4096));
+      ->check(whole_number_in(0, 4096));
   cmd->add_option("--seed", args->seed, "Base seed of every random draw (integer >= 0)")
       ->capture_default_str();
   add_figures_option(cmd, args->figures);

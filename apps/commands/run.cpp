@@ -464,7 +464,8 @@ int check_homing(const io::Scenario& scenario, const std::string& path) {
 
 int check_scenario(const std::string& path) {
   const io::Scenario scenario = io::load_scenario(path);
-  return scenario.is_formation() ? check_formation(scenario, path) : check_homing(scenario, path);
+  const std::string name = path == "-" ? "<stdin>" : path;  // as the messages name it
+  return scenario.is_formation() ? check_formation(scenario, name) : check_homing(scenario, name);
 }
 
 // `check --json`: the validation result, the conditioning and the prediction, with the
@@ -533,8 +534,8 @@ nlohmann::json error_json(const std::string& file, int line, int column, const s
             {"message", message}}}};
 }
 
-// Every failure is a JSON document too (on stdout, with the usual exit code), so a script
-// reads one stream; the text message still goes to stderr.
+// Every failure is a JSON document too (on stdout, with the usual exit code), and nothing
+// goes to stderr, so `check --json FILE 2>&1` is still one JSON document.
 int check_scenario_json(const std::string& path) {
   const std::string file = path == "-" ? "<stdin>" : path;
   try {
@@ -543,16 +544,35 @@ int check_scenario_json(const std::string& path) {
   } catch (const io::InputError& e) {
     std::cout << error_json(e.where().file, e.where().line, e.where().column, e.key(), e.message()).dump(2)
               << "\n";
-    std::cerr << "error: " << e.what() << "\n";
     return kBadInput;
   } catch (const std::invalid_argument& e) {
     std::cout << error_json(file, 0, 0, "", e.what()).dump(2) << "\n";
-    std::cerr << "error: " << file << ": " << e.what() << "\n";
     return kBadInput;
+  } catch (const std::exception& e) {
+    std::cout << error_json(file, 0, 0, "", e.what()).dump(2) << "\n";
+    return kFailure;
   }
 }
 
 }  // namespace
+
+bool wants_check_json(int argc, const char* const* argv) {
+  if (argc < 2 || std::string(argv[1]) != "check") return false;
+  for (int i = 2; i < argc; ++i)
+    if (std::string(argv[i]) == "--json") return true;
+  return false;
+}
+
+void print_check_json_option_error(int argc, const char* const* argv, const std::string& message) {
+  // The scenario, if one was given: the first word that is not an option.
+  std::string file;
+  for (int i = 2; i < argc && file.empty(); ++i)
+    if (argv[i][0] != '-' || std::string(argv[i]) == "-")
+      file = std::string(argv[i]) == "-" ? "<stdin>" : argv[i];
+  nlohmann::json j = error_json(file, 0, 0, "", message);
+  if (file.empty()) j["error"]["file"] = nullptr;
+  std::cout << j.dump(2) << "\n";
+}
 
 void register_run(CLI::App& app, Action& action) {
   auto* cmd =

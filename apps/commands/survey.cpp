@@ -8,6 +8,7 @@
 #include "dcoupling/io/detail/localization_json.hpp"
 #include "dcoupling/io/localization_survey.hpp"
 #include "dcoupling/io/output_files.hpp"
+#include "number_checks.hpp"
 
 namespace dcoupling::cli {
 namespace {
@@ -89,7 +90,7 @@ void register_survey(CLI::App& app, Action& action) {
       ->check(CLI::IsMember({"huber", "cauchy"}));
   cmd->add_option("--loss-scale", args->loss_scale, "Robust loss scale (m)")
       ->capture_default_str()
-      ->check(CLI::PositiveNumber);
+      ->check(positive_number());
   cmd->add_option("--epochs", args->epochs, "Only epochs FROM:TO (TO excluded)");
   cmd->add_option("--time", args->times, "Only epochs whose t is in FROM:TO");
   cmd->add_flag("--skip-bad", args->skip_bad, "Skip bad rows with a warning instead of stopping");

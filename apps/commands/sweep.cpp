@@ -25,6 +25,7 @@
 #include "dcoupling/studies/parallel.hpp"
 #include "dcoupling/studies/sweep.hpp"
 #include "dcoupling/studies/sweep_schedule.hpp"
+#include "number_checks.hpp"
 #include "sweep_ranks.hpp"
 #include "sweep_support.hpp"
 
@@ -300,10 +301,10 @@ void register_sweep(CLI::App& app, Action& action) {
       "run,\n"
       "linearised at the trial's equilibrium; predicted_stable is 1 only for stable. The figure shades it.");
   cmd->add_option("--trials", args->trials, "Trials per grid point")
-      ->check(CLI::Range(1, 10'000'000))
+      ->check(whole_number_in(1, 10'000'000))
       ->capture_default_str();
   cmd->add_option("--threads", args->threads, "Worker threads (default: all cores)")
-      ->check(CLI::Range(0, 4096));
+      ->check(whole_number_in(0, 4096));
   cmd->add_option("--out", args->out, "Output folder (default out/<scenario>-sweep)");
   cmd->add_option("--checkpoint", args->checkpoint,
                   "Append finished grid points to FILE; a rerun of the same sweep skips them");

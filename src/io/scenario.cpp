@@ -311,12 +311,12 @@ SimulationOptions parse_simulation(const YamlValue& value) {
   if (auto v = value.find("converged_below")) o.converged_below = v->as_number_at_least(0.0);
   if (auto v = value.find("diverged_above")) o.diverged_above = v->as_number_at_least(0.0, false);
   if (auto v = value.find("record_every")) {
-    const std::int64_t k = v->as_integer();
+    const std::int64_t k = v->as_whole_number();
     if (k < 1 || k > 1'000'000'000) v->fail("an integer in [1, 1e9]");
     o.record_every = static_cast<int>(k);
   }
   if (auto v = value.find("max_steps")) {
-    const std::int64_t k = v->as_integer();
+    const std::int64_t k = v->as_whole_number();  // the documented default is written 1e8
     if (k < 1) v->fail("an integer >= 1");
     o.max_steps = k;
   }

@@ -40,8 +40,26 @@ std::string hex64(std::uint64_t v) {
   return out;
 }
 
+// A line of the file for messages: a short prefix with anything but printable ASCII escaped
+// (\xNN), so a file of random bytes is named, not echoed to the terminal.
 std::string quoted(const std::string& line) {
-  return "'" + (line.size() > 60 ? line.substr(0, 60) + "..." : line) + "'";
+  static const char* digits = "0123456789abcdef";
+  std::string shown;
+  bool binary = false;
+  std::size_t i = 0;
+  for (; i < line.size() && shown.size() < 40; ++i) {
+    const auto c = static_cast<unsigned char>(line[i]);
+    if (c >= 0x20 && c < 0x7f) {
+      shown.push_back(static_cast<char>(c));
+      continue;
+    }
+    binary = true;
+    shown += "\\x";
+    shown.push_back(digits[c >> 4]);
+    shown.push_back(digits[c & 0xf]);
+  }
+  const std::string out = "'" + shown + (i < line.size() ? "...'" : "'");
+  return binary ? "bytes that are not text, starting " + out : out;
 }
 
 }  // namespace
@@ -97,7 +115,10 @@ SweepCheckpoint::SweepCheckpoint(fs::path path, const std::string& fingerprint, 
       const std::string got = text.substr(pos, eol == std::string::npos ? std::string::npos : eol - pos);
       if (got != want || eol == std::string::npos) {
         if (line_no == 1)
-          throw InputError({file, 1, 1}, "checkpoint", "a dcoupling sweep checkpoint", quoted(got));
+          throw InputError(
+              {file, 1, 1}, "checkpoint",
+              "a dcoupling sweep checkpoint (a text file starting '# dcoupling sweep checkpoint')",
+              quoted(got));
         if (line_no == 3 && got.rfind("fingerprint ", 0) == 0)
           throw InputError(
               {file, 3, 13}, "fingerprint",

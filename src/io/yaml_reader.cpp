@@ -90,6 +90,25 @@ std::int64_t YamlValue::as_integer() const {
   return value;
 }
 
+std::int64_t YamlValue::as_whole_number() const {
+  if (!node_.IsScalar()) fail("a whole number");
+  if (quoted_scalar(node_)) fail("a whole number (without quotes)");
+  const std::string& s = node_.Scalar();
+  std::int64_t value = 0;
+  const auto [ptr, ec] = std::from_chars(s.data(), s.data() + s.size(), value);
+  if (ec == std::errc() && ptr == s.data() + s.size() && !s.empty()) return value;
+  // 1e8, 1.5e3: a whole number written as a float, exact below 2^53.
+  double number = 0.0;
+  try {
+    number = as_number();
+  } catch (const InputError&) {
+    fail("a whole number");
+  }
+  if (std::trunc(number) != number || !(std::abs(number) <= 9007199254740992.0))
+    fail("a whole number (at most 2^53 when written with a fraction or an exponent)");
+  return static_cast<std::int64_t>(number);
+}
+
 std::uint64_t YamlValue::as_unsigned() const {
   if (!node_.IsScalar()) fail("an integer >= 0");
   if (quoted_scalar(node_)) fail("an integer >= 0 (without quotes)");
@@ -292,11 +311,40 @@ void reject_duplicate_keys(const YAML::Node& node, const std::string& name) {
   }
 }
 
+// The line of the `---` that starts the second document (0 if not found): the first `---`
+// line after some content, or the second `---` line if the text begins with one.
+int second_document_line(const std::string& text) {
+  int line = 0;
+  bool content = false;
+  std::size_t pos = 0;
+  while (pos < text.size()) {
+    const std::size_t eol = std::min(text.find('\n', pos), text.size());
+    const std::string_view l(text.data() + pos, eol - pos);
+    ++line;
+    const bool marker =
+        l.substr(0, 3) == "---" && (l.size() == 3 || l[3] == ' ' || l[3] == '\t' || l[3] == '\r');
+    if (marker && content) return line;
+    const std::size_t first = l.find_first_not_of(" \t\r");
+    if (marker || (first != std::string_view::npos && l[first] != '#' && l.substr(0, 1) != "%"))
+      content = true;
+    pos = eol + 1;
+  }
+  return 0;
+}
+
 YamlValue parse(const std::string& text, const std::string& name) {
   auto file = std::make_shared<const std::string>(name);
   require_text(text, name);
   try {
-    YAML::Node root = YAML::Load(text);
+    // A scenario is one document: a second one after `---` would be ignored by YAML::Load.
+    const std::vector<YAML::Node> documents = YAML::LoadAll(text);
+    if (documents.size() > 1) {
+      const int line = second_document_line(text);
+      throw InputError({name, line, line > 0 ? 1 : 0}, "",
+                       "expected one YAML document, got a second one (after '---'); a scenario is one "
+                       "document: put each scenario in its own file");
+    }
+    YAML::Node root = documents.empty() ? YAML::Node() : documents.front();
     reject_duplicate_keys(root, name);
     return YamlValue(root, "", file);
   } catch (const YAML::Exception& e) {

@@ -39,8 +39,9 @@ std::string explain_degeneracy(const AnchorGeometry& g, double min_flatness) {
   os.precision(3);
   const int n = g.dimension;
   if (g.anchor_count < n + 1) {
-    os << g.anchor_count << " anchor" << (g.anchor_count == 1 ? "" : "s") << " cannot locate in " << n
-       << "-D: at least n + 1 = " << n + 1 << " not affinely dependent anchors are needed";
+    // Read after "got" or after "anchors [..]:" in the callers' messages.
+    os << "only " << g.anchor_count << " anchor" << (g.anchor_count == 1 ? "" : "s") << " (locating in " << n
+       << "-D needs at least n + 1 = " << n + 1 << " anchors that are not affinely dependent)";
     return os.str();
   }
   const char* shape = n == 3 ? "coplanar" : n == 2 ? "collinear" : "affinely dependent";

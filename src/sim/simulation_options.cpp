@@ -41,8 +41,10 @@ void SimulationOptions::validate() const {
   if (record_every < 1)
     throw InvalidInput("simulation.record_every", "an integer >= 1", std::to_string(record_every));
   if (duration / dt > static_cast<double>(max_steps))
-    throw InvalidInput("simulation.duration", "at most " + std::to_string(max_steps) + " steps of dt",
-                       show(duration / dt));
+    throw InvalidInput("simulation.duration",
+                       "at most simulation.max_steps = " + std::to_string(max_steps) +
+                           " steps of dt (raise max_steps to allow more)",
+                       show(duration / dt) + " steps");
 }
 
 }  // namespace dcoupling

@@ -42,6 +42,16 @@ expect_has() {  # expect_has WORD CANDIDATES...: each WORD in the candidates
 }
 
 complete -p dcoupling | grep -q _dcoupling || { echo "FAIL: no complete -F _dcoupling"; exit 1; }
+# The program in a build tree, as typed from the source folder (README: "from the build tree").
+for p in ./build/app/apps/dcoupling build/release/apps/dcoupling; do
+  if complete -p "$p" 2>/dev/null | grep -q _dcoupling; then passed=$((passed + 1)); else
+    failed=$((failed + 1)); echo "FAIL: no completion registered for $p"; fi
+done
+mkdir -p build/app/apps
+ln -s "$binary" build/app/apps/dcoupling
+expect "reproduce" ./build/app/apps/dcoupling rep
+expect "gradient" ./build/app/apps/dcoupling new formation --law g
+rm -r build
 # Verbs, from --help: every verb there, and a prefix narrows them.
 verbs=$(dcoupling --help | sed -n '/^Subcommands:/,/^$/s/^  \([a-z][a-z0-9-]*\) .*/\1/p')
 [ "$(echo "$verbs" | wc -l)" -ge 8 ] || { echo "FAIL: few verbs in --help: $verbs"; exit 1; }

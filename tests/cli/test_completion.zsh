@@ -25,6 +25,8 @@ fpath=($source_dir/completion $fpath)
 autoload -Uz compinit
 compinit -u -d $work/zcompdump
 [[ ${_comps[dcoupling]-} == _dcoupling ]] || { print "FAIL: compinit did not bind _dcoupling to dcoupling"; exit 1; }
+# ... and to the program by a path (./build/app/apps/dcoupling).
+[[ ${_patcomps[*/dcoupling]-} == _dcoupling ]] || { print "FAIL: compinit did not bind _dcoupling to */dcoupling"; exit 1; }
 
 # Recording stand-ins for the completion builtins (functions win over builtins).
 typeset -ga offered

@@ -60,6 +60,10 @@ std::vector<std::string> doc_keys(const std::string& block) {
 
 // Whether `yaml` has `leaf:` (set or commented out) under `parent:` (or at the top).
 bool mentions_key(const std::string& yaml, const std::string& path) {
+  // A key of list items (agents[].waypoints): on its list's line, `# agents: [{... waypoints: ...}]`.
+  if (const std::size_t items = path.find("[]."); items != std::string::npos)
+    return std::regex_search(yaml, std::regex("(^|\n)(# )?" + path.substr(0, items) + ": [^\n]*[{ ]" +
+                                              path.substr(items + 3) + ":"));
   const std::size_t dot = path.find('.');
   if (dot == std::string::npos) return std::regex_search(yaml, std::regex("(^|\n)(# )?" + path + ":"));
   const std::string parent = path.substr(0, dot), leaf = path.substr(dot + 1);
@@ -118,6 +122,43 @@ TEST(NewCli, EveryKeyOfTheDocumentIsInTheTemplate) {
     }
     // Each line with a key explains it: type; default. meaning.
     EXPECT_NE(yaml.find("# integer >= 1; default 1. write every k-th step"), std::string::npos) << yaml;
+  }
+}
+
+// The commented time-varying targets are whole lines that run: uncommented in place of the
+// line they replace (agents, formation), the scenario checks and runs with them.
+TEST(NewCli, TheTimeVaryingTargetLinesRunWhenUncommented) {
+  for (const auto& c : every_template()) {
+    SCOPED_TRACE(c.task + " " + c.dimension + " " + c.law);
+    std::string yaml = run_dcoupling(new_args(c)).out;
+    const std::string replaced = c.task == "homing" ? "agents: " : "formation: ";
+    const std::string line_start = c.task == "homing" ? "# agents: [{start" : "# formation_schedule: ";
+    const std::size_t commented = yaml.find("\n" + line_start);
+    ASSERT_NE(commented, std::string::npos) << yaml;
+    EXPECT_NE(
+        yaml.find(c.task == "homing" ? "agents[].waypoints: " : "time-varying target shapes", commented),
+        std::string::npos);
+    yaml.erase(commented + 1, 2);  // uncomment it
+    const std::size_t old = yaml.find("\n" + replaced);
+    ASSERT_NE(old, std::string::npos) << yaml;
+    yaml.insert(old + 1, "# ");  // and comment out what it replaces
+    TempDir dir("new-varying");
+    write_file(dir / "s.yaml", yaml);
+    const auto checked = run_dcoupling({"check", "--json", (dir / "s.yaml").string()});
+    ASSERT_EQ(checked.exit_code, 0) << checked.out << "\n" << yaml;
+    const json j = json::parse(checked.out);
+    EXPECT_NE(j["prediction"]["target"].get<std::string>().find(c.task == "homing" ? "waypoint"
+                                                                                   : "formation_schedule"),
+              std::string::npos)
+        << checked.out;
+    const auto ran = run_dcoupling(
+        {"run", (dir / "s.yaml").string(), "--out", (dir / "out").string(), "--figures", "none"});
+    ASSERT_EQ(ran.exit_code, 0) << ran.err;
+    const json summary = json::parse(read_file(dir / "out" / "summary.json"));
+    if (c.task == "homing")
+      EXPECT_EQ(summary["agents"][0]["waypoints"].size(), 2u) << summary.dump();
+    else
+      EXPECT_EQ(summary["formation_schedule"].size(), 2u) << summary.dump();
   }
 }
 

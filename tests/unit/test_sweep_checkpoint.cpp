@@ -5,6 +5,7 @@
 
 #include <filesystem>
 #include <fstream>
+#include <random>
 #include <sstream>
 
 #include "dcoupling/io/input_error.hpp"
@@ -148,9 +149,11 @@ TEST(SweepCheckpoint, MalformedFilesAreRefusedAndLeftAlone) {
   const std::string fp = io::sweep_fingerprint(identity());
   const fs::path csv = s.dir / "roa.csv";
   spit(csv, "rotation_deg,trials\n0,4\n");
-  EXPECT_NE(error_of(csv, fp).find(
-                "roa.csv:1:1: checkpoint: expected a dcoupling sweep checkpoint, got 'rotation_deg"),
-            std::string::npos);
+  EXPECT_NE(
+      error_of(csv, fp).find(
+          "roa.csv:1:1: checkpoint: expected a dcoupling sweep checkpoint (a text file starting '# dcoupling "
+          "sweep checkpoint'), got 'rotation_deg,trials'"),
+      std::string::npos);
   EXPECT_EQ(slurp(csv), "rotation_deg,trials\n0,4\n");
 
   const fs::path file = s.dir / "c.ckpt";
@@ -167,4 +170,22 @@ TEST(SweepCheckpoint, MalformedFilesAreRefusedAndLeftAlone) {
   EXPECT_NE(error_of(file, fp).find("four whole numbers"), std::string::npos);
   spit(file, header + "cell 1 -4 8 0\n");
   EXPECT_NE(error_of(file, fp).find("four whole numbers"), std::string::npos);
+}
+
+// A file of random bytes: the message says what was expected and shows a short, escaped
+// prefix (printable ASCII only), not the bytes themselves.
+TEST(SweepCheckpoint, RandomBytesAreNamedNotEchoed) {
+  Scratch s;
+  const fs::path file = s.dir / "noise.bin";
+  std::mt19937 rng(27);
+  std::string bytes(4096, '\0');
+  for (char& c : bytes) c = static_cast<char>(rng() & 0xff);
+  bytes[0] = '\x8f';  // not text at once, whatever the seed gives
+  spit(file, bytes);
+  const std::string e = error_of(file, io::sweep_fingerprint(identity()));
+  EXPECT_EQ(e.rfind(file.string() + ":1:1: checkpoint: expected a dcoupling sweep checkpoint", 0), 0u) << e;
+  EXPECT_NE(e.find("got bytes that are not text, starting '\\x8f"), std::string::npos) << e;
+  EXPECT_LT(e.size(), file.string().size() + 220) << e;
+  for (const char c : e) EXPECT_TRUE(c >= 0x20 && c < 0x7f) << "byte " << int(static_cast<unsigned char>(c));
+  EXPECT_EQ(slurp(file), bytes);  // left alone
 }

@@ -37,6 +37,8 @@ class YamlValue {
   double as_number() const;  ///< finite number
   double as_number_at_least(double lower, bool inclusive = true) const;
   std::int64_t as_integer() const;
+  /// An integer, or a whole number written as a float (1e8, 2.5e3) up to 2^53.
+  std::int64_t as_whole_number() const;
   std::uint64_t as_unsigned() const;
   bool as_bool() const;
   std::string as_string() const;
