@@ -25,6 +25,7 @@ import csv as _csv
 import io as _io
 import json as _json
 import math as _math
+import operator as _operator
 import os as _os
 import warnings as _warnings
 
@@ -77,25 +78,30 @@ def load_scenario(path):
     return _core.load_scenario(_os.fspath(path))
 
 
-def _plain(value, where):
+def _input_error(file, key, message):
+    """An InputError named by the key path alone (no line or column: there is no file)."""
+    error = InputError(f"{file}: {key + ': ' if key else ''}{message}")
+    error.file, error.line, error.column, error.key, error.message = file, 0, 0, key, message
+    return error
+
+
+def _plain(value, where, name):
     """Mapping values -> JSON-ready Python values (numpy arrays and scalars included)."""
     if isinstance(value, _np.ndarray):
-        return _plain(value.tolist(), where)
+        return _plain(value.tolist(), where, name)
     if isinstance(value, _np.generic):
-        return _plain(value.item(), where)
+        return _plain(value.item(), where, name)
     if isinstance(value, dict):
         out = {}
         for key, item in value.items():
             if not isinstance(key, str):
-                error = InputError(f"<dict>: {where or '(top level)'}: expected text keys, got {key!r}")
-                error.file, error.line, error.column, error.key = "<dict>", 0, 0, where
-                raise error
-            out[key] = _plain(item, f"{where}.{key}" if where else key)
+                raise _input_error(name, where or "(top level)", f"expected text keys, got {key!r}")
+            out[key] = _plain(item, f"{where}.{key}" if where else key, name)
         return out
     if isinstance(value, (list, tuple)):
-        return [_plain(item, f"{where}[{i}]") for i, item in enumerate(value)]
+        return [_plain(item, f"{where}[{i}]", name) for i, item in enumerate(value)]
     if isinstance(value, float) and not _math.isfinite(value):
-        return str(value)  # the loader reports it as "expected a finite number, got the text 'nan'"
+        raise _input_error(name, where, f"expected a finite number, got {value!r}")
     return value
 
 
@@ -118,13 +124,40 @@ def scenario_from_dict(mapping, name="<dict>"):
     Raises
     ------
     InputError
-        ``.key`` names the offending key path (``.line``/``.column`` point into the
-        generated text: one key per line, in the mapping's order).
+        ``.key`` names the offending key path (``controller.gain``, ``agents[0].start[1]``);
+        ``.line`` and ``.column`` are 0 (the mapping has no lines).
     """
     if not isinstance(mapping, dict):
         raise TypeError(f"mapping: expected a dict of scenario keys, got {type(mapping).__name__}")
-    text = _json.dumps(_plain(mapping, ""), indent=1, allow_nan=False)
-    return _core._scenario_from_text(text, str(name))
+    name = str(name)
+    text = _json.dumps(_plain(mapping, "", name), indent=1, allow_nan=False)
+    try:
+        return _core._scenario_from_text(text, name)
+    except InputError as e:
+        # The loader's message, without the line and column of a JSON text the caller never saw;
+        # a str value is a str, not YAML text "with quotes".
+        message = e.message.replace(" (without quotes)", " (a number, not a str)")
+        raise _input_error(name, e.key, message) from None
+
+
+def _whole(value, name, minimum, maximum=None):
+    """An int (a numpy integer, or a float that is whole): 1.5 is refused, never truncated."""
+    whole = None
+    if not isinstance(value, bool):
+        try:
+            whole = _operator.index(value)
+        except TypeError:
+            if isinstance(value, (float, _np.floating)) and _math.isfinite(value) and float(value).is_integer():
+                whole = int(value)
+    if whole is None:
+        raise ValueError(f"{name}: expected a whole number, got {value!r}")
+    if whole < minimum or (maximum is not None and whole > maximum):
+        bound = f"from {minimum} to {maximum}" if maximum is not None else f">= {minimum}"
+        raise ValueError(f"{name}: expected a whole number {bound}, got {whole}")
+    return whole
+
+
+_SEED_MAX = 2**64 - 1
 
 
 def simulate(scenario, seed=None, record=True):
@@ -164,6 +197,7 @@ def simulate(scenario, seed=None, record=True):
     """
     if not isinstance(scenario, Scenario):
         raise TypeError(f"scenario: expected a dcoupling.Scenario, got {type(scenario).__name__}")
+    seed = None if seed is None else _whole(seed, "seed", 0, _SEED_MAX)
     return _core._simulate(scenario, seed, bool(record))
 
 
@@ -220,7 +254,10 @@ def sweep(scenario, rotations=None, perturbations=None, trials=100, threads=None
     """
     if not isinstance(scenario, Scenario):
         raise TypeError(f"scenario: expected a dcoupling.Scenario, got {type(scenario).__name__}")
-    return _core._sweep(scenario, rotations, perturbations, vary, int(trials), threads, seed)
+    trials = _whole(trials, "trials", 1, 2**31 - 1)
+    threads = None if threads is None else _whole(threads, "threads", 1, 4096)
+    seed = None if seed is None else _whole(seed, "seed", 0, _SEED_MAX)
+    return _core._sweep(scenario, rotations, perturbations, vary, trials, threads, seed)
 
 
 # ---------------------------------------------------------------------------------------
@@ -245,6 +282,22 @@ def _columns(table, name, allowed):
     return {key: _np.atleast_1d(_np.asarray(col)) for key, col in columns.items() if key in allowed}
 
 
+def _require_finite(columns, name, keys):
+    """NaN is written as an empty cell (no truth on a row); where a value is required, say so here."""
+    for key in keys:
+        if key not in columns or columns[key].dtype.kind not in "fc":
+            continue
+        bad = _np.flatnonzero(~_np.isfinite(columns[key]))
+        if bad.size:
+            raise ValueError(f"{name}['{key}'][{bad[0]}]: expected a finite number, got {columns[key][bad[0]]!r}"
+                             f" ({bad.size} non-finite value{'s' if bad.size > 1 else ''} in the column)")
+    return columns
+
+
+def _range_text(ranges, allowed=_RANGE_COLUMNS):
+    return _csv_text(_require_finite(_columns(ranges, "ranges", allowed), "ranges", ("t", "range")))
+
+
 def _csv_text(columns):
     """Columns -> CSV text; floats in shortest round-trip form, so no value changes (NaN: empty)."""
     names = list(columns)
@@ -253,14 +306,15 @@ def _csv_text(columns):
 
 def _anchor_text(anchors):
     if isinstance(anchors, _np.ndarray) and anchors.dtype.names or isinstance(anchors, dict):
-        return _csv_text(_columns(anchors, "anchors", ("anchor_id", "x", "y", "z")))
-    points = _np.asarray(anchors, dtype=_np.float64)
-    if points.ndim != 2 or points.shape[1] not in (2, 3):
-        raise ValueError(f"anchors: expected an array of shape (p, 2) or (p, 3), got shape {points.shape}")
-    columns = {"anchor_id": _np.arange(len(points))}
-    for k, axis in enumerate("xyz"[: points.shape[1]]):
-        columns[axis] = points[:, k]
-    return _csv_text(columns)
+        columns = _columns(anchors, "anchors", ("anchor_id", "x", "y", "z"))
+    else:
+        points = _np.asarray(anchors, dtype=_np.float64)
+        if points.ndim != 2 or points.shape[1] not in (2, 3):
+            raise ValueError(f"anchors: expected an array of shape (p, 2) or (p, 3), got shape {points.shape}")
+        columns = {"anchor_id": _np.arange(len(points))}
+        for k, axis in enumerate("xyz"[: points.shape[1]]):
+            columns[axis] = points[:, k]
+    return _csv_text(_require_finite(columns, "anchors", ("x", "y", "z")))
 
 
 def _parse_positions(text):
@@ -374,7 +428,7 @@ def locate(anchors, ranges, height=None, bias=None, dimension=None, refine=False
     if dimension not in (None, 2, 3):
         raise ValueError(f"dimension: expected 2 or 3, got {dimension!r}")
     anchor_csv = _anchor_text(anchors)
-    range_csv = _csv_text(_columns(ranges, "ranges", _RANGE_COLUMNS))
+    range_csv = _range_text(ranges)
     bias_csv = None if bias is None else _csv_text(_columns(bias, "bias", ("anchor_id", "tag_id", "bias")))
     weights_csv = None if weights is None else _csv_text(_columns(weights, "weights", ("anchor_id", "sigma")))
     args = _core._LocateArgs()
@@ -389,7 +443,7 @@ def locate(anchors, ranges, height=None, bias=None, dimension=None, refine=False
     args.smooth_covariance = smooth_covariance
     args.process_noise, args.gate = float(process_noise), float(gate)
     if inject_nlos is not None:
-        args.inject_nlos, args.nlos_seed = float(inject_nlos), int(nlos_seed)
+        args.inject_nlos, args.nlos_seed = float(inject_nlos), _whole(nlos_seed, "nlos_seed", 0, _SEED_MAX)
         args.nlos_min_extra, args.nlos_max_extra = _extra_range(nlos_extra)
     if pattern_below not in ("hold", "off"):
         raise ValueError(f"pattern_below: expected 'hold' or 'off', got {pattern_below!r}")
@@ -456,7 +510,7 @@ def calibrate(anchors, ranges, height=None, dimension=None, epochs=None, times=N
     args.pattern, args.pattern_first_harmonic = pattern == "heading", harmonics == (1, 2)
     args.pattern_min_speed = float(pattern_min_speed)
     text, summary, messages = _core._calibrate_csv(_anchor_text(anchors),
-                                                   _csv_text(_columns(ranges, "ranges", _RANGE_COLUMNS)), args)
+                                                   _range_text(ranges), args)
     for message in messages:
         _warnings.warn(message, stacklevel=2)
     rows = list(_csv.reader(_io.StringIO(text)))
@@ -526,7 +580,7 @@ def survey(ranges, dimension=2, anchor_height=None, tag_height=None, prior=None,
     """
     if dimension not in (2, 3):
         raise ValueError(f"dimension: expected 2 or 3, got {dimension!r}")
-    range_csv = _csv_text(_columns(ranges, "ranges", _RANGE_COLUMNS[:5]))
+    range_csv = _range_text(ranges, _RANGE_COLUMNS[:5])
     prior_csv = None if prior is None else _anchor_text(prior)
     pair_csv = None if anchor_ranges is None else _csv_text(
         _columns(anchor_ranges, "anchor_ranges", ("anchor_a", "anchor_b", "range")))

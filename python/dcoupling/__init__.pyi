@@ -17,6 +17,7 @@ class InputError(ValueError):
     line: int
     column: int
     key: str
+    message: str
 
 class Estimator:
     def __init__(self, anchors: ArrayLike, pairs: Pairs = "all", max_condition_number: float = 1e12) -> None: ...

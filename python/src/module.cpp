@@ -33,6 +33,7 @@ PYBIND11_MODULE(_core, m) {
       value.attr("line") = e.where().line;
       value.attr("column") = e.where().column;
       value.attr("key") = e.key();
+      value.attr("message") = e.message();  // without the location and key
       PyErr_SetObject(input_error_type, value.ptr());
     } catch (const Cancelled&) {
       PyErr_SetString(PyExc_KeyboardInterrupt, "cancelled");

@@ -75,8 +75,9 @@ py::dict sweep(const io::Scenario& scenario, py::handle rotations, py::handle pe
   const std::vector<SweepCell> cells = run_interruptible([&](const std::atomic<bool>& cancel) {
     io::Scenario s = scenario;
     s.simulation.cancel = &cancel;  // a trial under way stops within one step
-    const io::ScenarioSweep sw = spec.keys.empty() ? io::make_scenario_sweep(s, by_rotation, by_perturbation)
-                                                   : io::make_scenario_sweep(s.text, s.source, spec, &cancel);
+    const io::ScenarioSweep sw =
+        spec.keys.empty() ? io::make_scenario_sweep(s, by_rotation, by_perturbation)
+                          : io::make_scenario_sweep(s.text, s.source, spec, &cancel, io::KeySpelling::python);
     const TrialFunction trial = [&](const SweepPoint& p, std::uint64_t trial_seed) {
       if (cancel.load(std::memory_order_relaxed)) throw Cancelled();
       const RunStatus status = sw.trial(p, trial_seed);

@@ -59,10 +59,14 @@ std::string number_text(double value) {
 
 }  // namespace
 
-void set_scenario_number(const YamlValue& root, const std::string& path, double value) {
+std::string spell_swept_key(const std::string& key, KeySpelling spelling) {
+  return spelling == KeySpelling::python ? "vary['" + key + "']" : "--vary " + key;
+}
+
+void set_scenario_number(const YamlValue& root, const std::string& path, double value, KeySpelling spelling) {
   const std::vector<KeyStep> steps = parse_key_path(path);
   const auto file = std::make_shared<const std::string>(root.location().file);
-  const std::string what = " (for --vary " + path + ")";
+  const std::string what = " (for " + spell_swept_key(path, spelling) + ")";
   YAML::Node node = root.node();  // a handle into root's tree: writes change it
   std::string at;                 // the path walked so far
   for (std::size_t s = 0; s < steps.size(); ++s) {

@@ -6,6 +6,7 @@
 
 #include "dcoupling/io/number_format.hpp"
 #include "dcoupling/io/scenario_override.hpp"
+#include "dcoupling/io/yaml_reader.hpp"
 
 namespace dcoupling::io {
 
@@ -16,10 +17,19 @@ ScenarioSweep make_scenario_sweep(const Scenario& scenario, bool sweep_rotation,
                                              },
                                              [](const FormationScenario& f) { return !f.schedule.empty(); }},
                                   scenario.task);
-  if (varying)
-    throw std::invalid_argument(
-        scenario.source +
-        ": a time-varying target (agents[].waypoints, formation_schedule): " + kSweepRefusesSchedules);
+  if (varying) {
+    // Located at the key when the text is at hand; else named by the key alone.
+    if (!scenario.text.empty())
+      refuse_time_varying_targets(load_yaml_text(scenario.text, scenario.source), kSweepRefusesSchedules);
+    std::string key = "formation_schedule", what = "formation_schedule";
+    if (const auto* h = std::get_if<HomingScenario>(&scenario.task)) {
+      const auto k =
+          std::find_if(h->waypoints.begin(), h->waypoints.end(), [](const auto& w) { return !w.empty(); });
+      key = "agents[" + std::to_string(k - h->waypoints.begin()) + "].waypoints", what = "waypoints";
+    }
+    throw InputError({scenario.source, 0, 0}, key,
+                     "a time-varying target (" + what + ") is not supported here: " + kSweepRefusesSchedules);
+  }
   if (scenario.is_formation()) {
     const std::shared_ptr<const FormationProblem> problem = scenario.formation_problem();
     const FormationScenario formation = scenario.formation();
@@ -48,12 +58,12 @@ namespace {
 
 // Keys that name or seed the scenario: sweeping them changes nothing a trial does (every
 // trial draws its own seed), or makes it another task.
-void require_sweepable(const std::string& key) {
+void require_sweepable(const std::string& key, KeySpelling spelling) {
   const std::string first = parse_key_path(key).front().key;
   for (const char* fixed : {"seed", "task", "name", "description"})
     if (first == fixed)
       throw std::invalid_argument(
-          "--vary " + key + ": '" + first +
+          spell_swept_key(key, spelling) + ": '" + first +
           "' is not a sweep parameter (every trial draws its own seed from the scenario's "
           "seed and the grid; name, description and task are not numbers of the problem)");
 }
@@ -61,23 +71,32 @@ void require_sweepable(const std::string& key) {
 }  // namespace
 
 ScenarioSweep make_scenario_sweep(const std::string& scenario_text, const std::string& name,
-                                  const SweepSpec& spec, const std::atomic<bool>* cancel) {
+                                  const SweepSpec& spec, const std::atomic<bool>* cancel,
+                                  KeySpelling spelling) {
   const bool rotation = !spec.rotations_deg.empty(), perturbation = !spec.perturbations.empty();
   (void)sweep_axes(spec);  // at most two axes
   for (std::size_t k = 0; k < spec.keys.size(); ++k) {
-    require_sweepable(spec.keys[k].key);
+    require_sweepable(spec.keys[k].key, spelling);
     for (std::size_t j = 0; j < k; ++j)
       if (spec.keys[j].key == spec.keys[k].key)
-        throw std::invalid_argument("--vary " + spec.keys[k].key + ": expected each key once, got it twice");
+        throw std::invalid_argument(spell_swept_key(spec.keys[k].key, spelling) +
+                                    ": expected each key once, got it twice");
   }
   auto read = [&](const std::vector<double>& values) {
     const YamlValue root = load_yaml_text(scenario_text, name);
+    refuse_time_varying_targets(root, kSweepRefusesSchedules);
     std::string swept;
     for (std::size_t k = 0; k < values.size(); ++k) {
-      set_scenario_number(root, spec.keys[k].key, values[k]);
-      swept += (k ? ", " : "") + spec.keys[k].key + " = " + format_number(values[k]);
+      set_scenario_number(root, spec.keys[k].key, values[k], spelling);
+      // Command line: "--vary a = 1, b = 2" (as before); Python: "vary['a'] = 1, vary['b'] = 2".
+      const std::string key =
+          spelling == KeySpelling::python ? spell_swept_key(spec.keys[k].key, spelling) : spec.keys[k].key;
+      swept += (k ? ", " : "") + key + " = " + format_number(values[k]);
     }
-    const std::string context = values.empty() ? "" : " (at --vary " + swept + ")";
+    const std::string context =
+        values.empty()
+            ? ""
+            : std::string(" (at ") + (spelling == KeySpelling::python ? "" : "--vary ") + swept + ")";
     try {
       Scenario scenario = parse_scenario(root);
       scenario.simulation.cancel = cancel;

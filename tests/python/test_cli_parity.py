@@ -128,3 +128,45 @@ def test_sweep_vary_on_a_dict_scenario():
         dcoupling.sweep(s, vary={"simulation.dt": (0, 0.01, 0.01)}, trials=1)
     with pytest.raises(ValueError, match="vary"):
         dcoupling.sweep(s, vary={"controller..gain": (0, 1, 1)}, trials=1)
+
+
+
+def test_sweep_refuses_fractional_trials_and_threads(source_dir):
+    s = dcoupling.load_scenario(source_dir / "examples" / "homing.yaml")
+    for keyword, value, message in [("trials", 1.5, "trials: expected a whole number, got 1.5"),
+                                    ("trials", 0, "trials: expected a whole number from 1 to 2147483647, got 0"),
+                                    ("threads", 2.5, "threads: expected a whole number, got 2.5"),
+                                    ("seed", -3, "seed: expected a whole number from 0 to 18446744073709551615, got -3")]:
+        with pytest.raises(ValueError) as e:
+            dcoupling.sweep(s, rotations=(0, 90, 90), **{keyword: value})
+        assert str(e.value) == message
+    # A whole float is the int: the same counts as trials=2.
+    a = dcoupling.sweep(s, rotations=(0, 90, 90), trials=2, threads=1)
+    b = dcoupling.sweep(s, rotations=(0, 90, 90), trials=2.0, threads=1)
+    assert a["trials"].tolist() == [2, 2] and b["converged"].tolist() == a["converged"].tolist()
+
+
+def test_sweep_messages_speak_python(source_dir):
+    """A Python caller is told about vary['KEY'], never the command line's --vary."""
+    s = dcoupling.load_scenario(source_dir / "examples" / "homing.yaml")
+    for vary, fragment in [({"seed": (1, 2, 1)}, "vary['seed']: 'seed' is not a sweep parameter"),
+                           ({"simulation.dt": (0, 0.01, 0.01)}, "(at vary['simulation.dt'] = 0)"),
+                           ({"anchors": (0, 1, 1)}, "(for vary['anchors'])")]:
+        with pytest.raises(ValueError) as e:
+            dcoupling.sweep(s, vary=vary, trials=1)
+        assert fragment in str(e.value) and "--vary" not in str(e.value), str(e.value)
+
+
+@pytest.mark.parametrize("example,key", [("homing_waypoints.yaml", "agents[0].waypoints"),
+                                         ("formation_schedule.yaml", "formation_schedule")])
+def test_sweep_over_a_time_varying_target_names_the_key(cli, source_dir, tmp_path, example, key):
+    """The same located refusal as `dcoupling sweep`, for rotations and for vary."""
+    s = dcoupling.load_scenario(source_dir / "examples" / example)
+    for axes in ({"rotations": (0, 90, 90)}, {"vary": {"simulation.dt": (0.01, 0.02, 0.01)}}):
+        with pytest.raises(dcoupling.InputError) as e:
+            dcoupling.sweep(s, trials=1, **axes)
+        assert e.value.key == key and e.value.line > 0, str(e.value)
+        assert "one fixed equilibrium" in str(e.value)
+    done = cli("sweep", source_dir / "examples" / example, "--rotations", "0:90:90", "--trials", "1",
+               "--out", tmp_path / "out", check=False)
+    assert done.returncode == 2 and f": {key}: " in done.stderr

@@ -219,3 +219,18 @@ def test_calibrate_options_and_errors_are_checked(source_dir):
     both, summary = dcoupling.calibrate(anchors, ranges, height=0.964, epochs="0:430", pattern="heading",
                                         pattern_harmonics=(1, 2))
     assert len(summary["patterns"]) == 3 and summary["epochs"] > 0
+
+
+def test_a_nan_range_is_named_not_an_empty_field():
+    anchors = np.array([[0.0, 0.0], [5.0, 0.0], [0.0, 5.0]])
+    with pytest.raises(ValueError) as e:
+        dcoupling.locate(anchors, {"t": [0, 0, 0], "anchor_id": [0, 1, 2], "range": [1.0, np.nan, 1.0]})
+    assert str(e.value) == "ranges['range'][1]: expected a finite number, got nan (1 non-finite value in the column)"
+    with pytest.raises(ValueError, match=r"anchors\['y'\]\[2\]: expected a finite number, got inf"):
+        dcoupling.locate(np.array([[0.0, 0.0], [5.0, 0.0], [0.0, np.inf]]),
+                         {"t": [0, 0, 0], "anchor_id": [0, 1, 2], "range": [1.0, 2.0, 1.0]})
+    # NaN truth stays what it was: no truth on that row.
+    positions, _ = dcoupling.locate(anchors, {"t": [0, 0, 0], "anchor_id": [0, 1, 2], "range": [5.0, 5.0, 5.0],
+                                              "gt_x": [np.nan] * 3, "gt_y": [np.nan] * 3})
+    assert len(positions["x"]) == 1
+    assert "err" not in positions or np.isnan(positions["err"]).all()

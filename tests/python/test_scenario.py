@@ -93,3 +93,36 @@ def test_noise_lists_the_range_faults():
     })
     assert s.noise == {"model": "uniform", "magnitude": 0.05, "dropout": 0.1,
                        "outliers": {"probability": 0.05, "magnitude": (0.5, 3.0)}}
+
+
+def test_dict_errors_have_no_line_of_a_text_never_seen():
+    """The dict goes through JSON text, but a message names the key path, not a line and
+    column of that text, and a str value is called a str, not text "with quotes"."""
+    d = {"task": "formation", "formation": [[0, 0], [10, 0], [10, 10], [0, 10]], "controller": {"gain": float("nan")}}
+    with pytest.raises(dcoupling.InputError) as e:
+        dcoupling.scenario_from_dict(d)
+    err = e.value
+    assert (err.file, err.line, err.column, err.key) == ("<dict>", 0, 0, "controller.gain")
+    assert str(err) == "<dict>: controller.gain: expected a finite number, got nan"
+    d["controller"]["gain"] = "fast"
+    with pytest.raises(dcoupling.InputError) as e:
+        dcoupling.scenario_from_dict(d, name="mine")
+    err = e.value
+    assert (err.file, err.line, err.column, err.key) == ("mine", 0, 0, "controller.gain")
+    assert str(err).startswith("mine: controller.gain: expected ") and "quotes" not in str(err), str(err)
+    assert ":1" not in str(err) and ":2" not in str(err), str(err)
+    # Errors found by the loader (not by the dict walk) lose their line too.
+    d["controller"]["gain"] = -5
+    d["simulation"] = {"dt": 0}
+    with pytest.raises(dcoupling.InputError) as e:
+        dcoupling.scenario_from_dict(d)
+    assert (e.value.line, e.value.column, e.value.key) == (0, 0, "simulation.dt")
+    assert str(e.value) == "<dict>: simulation.dt: " + e.value.message
+
+
+def test_a_second_yaml_document_is_refused(tmp_path):
+    path = tmp_path / "two.yaml"
+    path.write_text(FORMATION + "---\n" + FORMATION)
+    with pytest.raises(dcoupling.InputError) as e:
+        dcoupling.load_scenario(path)
+    assert e.value.line == FORMATION.count("\n") + 1 and "second" in str(e.value)

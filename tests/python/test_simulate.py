@@ -193,3 +193,24 @@ def test_homing_waypoints_switch_the_target_in_force():
         x = x + dt * C @ (ls_estimate(believed, np.linalg.norm(true - x, axis=1)) - target)
     # The switch moved the equilibrium (so the V comparison above covers both targets).
     assert not np.allclose(waypoints[0]["equilibrium"], waypoints[1]["equilibrium"])
+
+
+@pytest.mark.parametrize("seed,message", [
+    (-1, "seed: expected a whole number from 0 to 18446744073709551615, got -1"),
+    (2**64, "seed: expected a whole number from 0 to 18446744073709551615, got 18446744073709551616"),
+    (1.5, "seed: expected a whole number, got 1.5"),
+    ("7", "seed: expected a whole number, got '7'"),
+])
+def test_a_bad_seed_is_named(seed, message):
+    s = dcoupling.scenario_from_dict(homing_dict())
+    with pytest.raises(ValueError) as e:
+        dcoupling.simulate(s, seed=seed)
+    assert str(e.value) == message
+
+
+def test_a_whole_seed_of_another_type_is_the_int():
+    s = dcoupling.scenario_from_dict(formation_dict())  # a seeded start: the seed matters
+    a = dcoupling.simulate(s, seed=7)
+    assert dcoupling.simulate(s, seed=8).positions.tolist() != a.positions.tolist()
+    for same in (np.uint64(7), np.int32(7), 7.0):
+        np.testing.assert_array_equal(dcoupling.simulate(s, seed=same).positions, a.positions)

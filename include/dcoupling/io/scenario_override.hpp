@@ -20,6 +20,10 @@ struct KeyStep {
 /// std::invalid_argument naming the path.
 std::vector<KeyStep> parse_key_path(const std::string& path);
 
+/// How messages name a swept key: the command line's `--vary KEY`, Python's `vary['KEY']`.
+enum class KeySpelling { command_line, python };
+std::string spell_swept_key(const std::string& key, KeySpelling spelling);
+
 /// Writes `value` (a whole number as an integer, else the shortest round-trip decimal) at `path` under
 /// `root`, in place: the tree is changed, so pass a fresh load. A value already there must be a number (else
 /// an InputError at it: only numeric keys can be swept); a missing mapping key (and missing or empty mappings
@@ -27,6 +31,7 @@ std::vector<KeyStep> parse_key_path(const std::string& path);
 /// index must exist. The new number keeps the line and column of the one it replaces (a created key those of
 /// its mapping), so a complaint about it points into the file. Throws InputError (located) or
 /// std::invalid_argument (a malformed path).
-void set_scenario_number(const YamlValue& root, const std::string& path, double value);
+void set_scenario_number(const YamlValue& root, const std::string& path, double value,
+                         KeySpelling spelling = KeySpelling::command_line);
 
 }  // namespace dcoupling::io

@@ -5,6 +5,7 @@
 #include <string>
 
 #include "dcoupling/io/scenario.hpp"
+#include "dcoupling/io/scenario_override.hpp"
 #include "dcoupling/studies/sweep.hpp"
 
 namespace dcoupling::io {
@@ -21,7 +22,9 @@ struct ScenarioSweep {
   PredictionFunction predicted;
 };
 
-/// Trial and prediction for the scenario's task. Homing: the swept rotation is applied on
+/// Trial and prediction for the scenario's task. A time-varying target (agents[].waypoints,
+/// formation_schedule) is refused with an InputError at its key (located when the scenario
+/// has its text). Homing: the swept rotation is applied on
 /// top of the scenario's anchor_error (T becomes R T) and the perturbation axis jitters the
 /// starts. Formation: the swept rotation is applied on top of start.rotation and the
 /// perturbation replaces start.perturbation. The prediction is the shared verdict on the
@@ -36,9 +39,11 @@ ScenarioSweep make_scenario_sweep(const Scenario& scenario, bool sweep_rotation,
 /// to the scenario format later is sweepable unchanged, with its own checks. Every
 /// combination is read here, before any trial: a value the scenario refuses is an
 /// InputError at the key's place in the file, naming the swept values. `name` is the
-/// file's name for messages; `cancel` (may be null) goes into every trial's options.
+/// file's name for messages; `cancel` (may be null) goes into every trial's options;
+/// `spelling` how the messages name a swept key (`--vary KEY` or Python's `vary['KEY']`).
 ScenarioSweep make_scenario_sweep(const std::string& scenario_text, const std::string& name,
-                                  const SweepSpec& spec, const std::atomic<bool>* cancel = nullptr);
+                                  const SweepSpec& spec, const std::atomic<bool>* cancel = nullptr,
+                                  KeySpelling spelling = KeySpelling::command_line);
 
 /// A swept key's axis: `key` checked as a key path, its values from..to by step (`to`
 /// included to rounding), each rounded to 15 significant digits (3 x 0.05 is swept and
