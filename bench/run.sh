@@ -47,6 +47,11 @@ fi
 echo "== numpy peer"
 "$py" bench/peers/compare.py --driver "$bin/dcoupling_bench_peer_driver" --json "$results/peer.json"
 
+echo "== a whole dcoupling run against the numpy peer (256 agents, 200 noisy steps, --figures none)"
+if [ -x "$cli" ]; then
+  "$py" bench/peers/run_vs_numpy.py --binary "$cli" --json "$results/run_vs_numpy.json"
+fi
+
 echo "== peak RSS (noisy distance-coupled run, path (b), 20 steps)"
 : > "$results/rss.txt"
 for m in 256 1024 4096; do

@@ -171,14 +171,17 @@ void draw(plot::Renderer& renderer, const std::string& out_dir, const plot::Figu
 // Tees the simulator's samples into the streamed CSVs and the figures' bounded data.
 class HomingRunObserver : public HomingObserver {
  public:
-  HomingRunObserver(io::HomingCsvStream& csv, int agents, int dimension)
+  // figures false (--figures none): no figure data is kept.
+  HomingRunObserver(io::HomingCsvStream& csv, int agents, int dimension, bool figures)
       : csv_(csv),
+        figures_(figures),
         paths_(agents, 2 * dimension),
         values_(agents, 2),
         row_(static_cast<std::size_t>(2 * dimension)) {}
   void on_sample(double t, int agent, const Eigen::VectorXd& position, const Eigen::VectorXd& estimate,
                  double V) override {
     csv_.on_sample(t, agent, position, estimate, V);
+    if (!figures_) return;
     const auto n = static_cast<std::size_t>(position.size());
     for (std::size_t i = 0; i < n; ++i)
       row_[i] = position[static_cast<Eigen::Index>(i)], row_[n + i] = estimate[static_cast<Eigen::Index>(i)];
@@ -194,14 +197,17 @@ class HomingRunObserver : public HomingObserver {
 
  private:
   io::HomingCsvStream& csv_;
+  bool figures_;
   plot::DecimatedBlocks paths_, values_;
   std::vector<double> row_;
 };
 
 class FormationRunObserver : public FormationObserver {
  public:
-  FormationRunObserver(io::FormationCsvStream& csv, int agents, int dimension, bool with_estimates)
+  FormationRunObserver(io::FormationCsvStream& csv, int agents, int dimension, bool with_estimates,
+                       bool figures)
       : csv_(csv),
+        figures_(figures),
         paths_(agents, with_estimates ? 2 * dimension : dimension),
         values_(1, 2),
         row_(static_cast<std::size_t>(2 * dimension)),
@@ -209,6 +215,7 @@ class FormationRunObserver : public FormationObserver {
   void on_sample(double t, const Eigen::MatrixXd& positions, const Eigen::MatrixXd* estimates,
                  double W) override {
     csv_.on_sample(t, positions, estimates, W);
+    if (!figures_) return;
     const auto n = static_cast<std::size_t>(positions.rows());
     for (Eigen::Index k = 0; k < positions.cols(); ++k) {
       for (std::size_t i = 0; i < n; ++i) {
@@ -228,6 +235,7 @@ class FormationRunObserver : public FormationObserver {
 
  private:
   io::FormationCsvStream& csv_;
+  bool figures_;
   plot::DecimatedBlocks paths_, values_;
   std::vector<double> row_;
   bool with_estimates_;
@@ -259,7 +267,7 @@ int run_formation(const io::Scenario& scenario, const RunArgs& args) {
   std::ofstream& trajectory = out.open("trajectory.csv");
   std::ofstream& metrics = out.open("metrics.csv");
   io::FormationCsvStream csv(trajectory, metrics, n, with_estimates, state_columns);
-  FormationRunObserver observer(csv, m, n, with_estimates);
+  FormationRunObserver observer(csv, m, n, with_estimates, args.formats.any());
   FormationResult result;
   {
     ProgressLine line("run", kProgressAfterSeconds);
@@ -368,7 +376,7 @@ int run_homing(const io::Scenario& scenario, const RunArgs& args) {
   std::ofstream& trajectory = out.open("trajectory.csv");
   std::ofstream& metrics = out.open("metrics.csv");
   io::HomingCsvStream csv(trajectory, metrics, n, state_columns);
-  HomingRunObserver observer(csv, agents, n);
+  HomingRunObserver observer(csv, agents, n, args.formats.any());
   HomingResult result;
   {
     ProgressLine line("run", kProgressAfterSeconds);

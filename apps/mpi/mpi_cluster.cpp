@@ -1,4 +1,5 @@
-// Cluster over MPI (OpenMPI from Debian). Only the C API: the C++ bindings are gone.
+// Cluster over MPI (OpenMPI from Debian), built as a module the program loads when it joins a
+// job. Only the C API: the C++ bindings are gone.
 #define OMPI_SKIP_MPICXX 1  // no C++ bindings
 #include <mpi.h>
 
@@ -98,9 +99,17 @@ class MpiCluster final : public Cluster {
 };
 
 }  // namespace
-
-bool mpi_built() { return true; }
-
-std::unique_ptr<Cluster> join_cluster() { return std::make_unique<MpiCluster>(); }
-
 }  // namespace dcoupling::cli
+
+// The module's one entry (libdcoupling_mpi.so, loaded by mpi_module_loader.cpp only under a
+// launcher, so that the program does not load OpenMPI's libraries on every start): a joined
+// cluster, or null with the reason in `error`.
+extern "C" __attribute__((visibility("default"))) dcoupling::cli::Cluster* dcoupling_join_mpi_cluster(
+    std::string* error) {
+  try {
+    return new dcoupling::cli::MpiCluster();
+  } catch (const std::exception& e) {
+    *error = e.what();
+  }
+  return nullptr;
+}

@@ -1,6 +1,9 @@
 #include "dcoupling/io/formation_output.hpp"
 
+#include <algorithm>
+#include <charconv>
 #include <cmath>
+#include <cstring>
 
 #include "dcoupling/geometry/distance_error.hpp"
 #include "dcoupling/io/detail/summary_json.hpp"
@@ -56,8 +59,21 @@ std::string FormationCsvRecorder::trajectory_csv() const {
 FormationCsvStream::FormationCsvStream(std::ostream& trajectory, std::ostream& metrics, int dimension,
                                        bool with_estimates, const std::vector<std::string>& state_columns)
     : trajectory_out_(trajectory), metrics_out_(metrics), with_estimates_(with_estimates) {
-  trajectory_ = trajectory_header(dimension, with_estimates, state_columns);
+  const std::string header = trajectory_header(dimension, with_estimates, state_columns);
+  std::memcpy(reserve_trajectory(header.size()), header.data(), header.size());
+  used_ += header.size();
   metrics_ = "t,W\n";
+}
+
+char* FormationCsvStream::reserve_trajectory(std::size_t bytes) {
+  constexpr std::size_t kBlock = std::size_t{1} << 20;  // what one write hands to the stream
+  if (used_ + bytes <= capacity_) return trajectory_.get() + used_;
+  flush();
+  if (bytes > capacity_) {  // a sample larger than the block: a buffer that holds it
+    capacity_ = std::max(bytes, kBlock + kBlock / 4);
+    trajectory_.reset(new char[capacity_]);
+  }
+  return trajectory_.get();
 }
 
 void FormationCsvStream::on_sample(double t, const Eigen::MatrixXd& positions,
@@ -66,33 +82,41 @@ void FormationCsvStream::on_sample(double t, const Eigen::MatrixXd& positions,
   if (!std::isfinite(W) || !positions.allFinite() ||
       (with_estimates_ && estimates && !estimates->allFinite()) || !state_columns_.allFinite())
     return;
-  std::string time;
-  append_time(time, t);
+  char time[kMaxNumberChars];
+  const auto time_length = static_cast<std::size_t>(write_number(time, rounded_time(t)) - time);
+  const bool with_state = state_columns_.cols() == positions.cols();
+  const Eigen::Index numbers = positions.rows() + (with_estimates_ && estimates ? estimates->rows() : 0) +
+                               (with_state ? state_columns_.rows() : 0);
+  // Each row at most: time, the agent index (20 digits), each number with its comma, the newline.
+  const std::size_t row_bytes =
+      time_length + 1 + 20 + static_cast<std::size_t>(numbers) * (1 + kMaxNumberChars) + 1;
+  char* p = reserve_trajectory(row_bytes * static_cast<std::size_t>(positions.cols()));
+  char* const begin = p;
   for (Eigen::Index k = 0; k < positions.cols(); ++k) {
-    trajectory_ += time;
-    trajectory_ += ',';
-    trajectory_ += std::to_string(k);
-    for (Eigen::Index i = 0; i < positions.rows(); ++i)
-      trajectory_ += ',', append_number(trajectory_, positions(i, k));
+    std::memcpy(p, time, time_length);
+    p += time_length;
+    *p++ = ',';
+    p = std::to_chars(p, p + 20, k).ptr;
+    for (Eigen::Index i = 0; i < positions.rows(); ++i) *p++ = ',', p = write_number(p, positions(i, k));
     if (with_estimates_ && estimates)
       for (Eigen::Index i = 0; i < estimates->rows(); ++i)
-        trajectory_ += ',', append_number(trajectory_, (*estimates)(i, k));
-    if (state_columns_.cols() == positions.cols())
+        *p++ = ',', p = write_number(p, (*estimates)(i, k));
+    if (with_state)
       for (Eigen::Index i = 0; i < state_columns_.rows(); ++i)
-        trajectory_ += ',', append_number(trajectory_, state_columns_(i, k));
-    trajectory_ += '\n';
+        *p++ = ',', p = write_number(p, state_columns_(i, k));
+    *p++ = '\n';
   }
-  metrics_ += time;
+  used_ += static_cast<std::size_t>(p - begin);
+  metrics_.append(time, time_length);
   metrics_ += ',';
   append_number(metrics_, W);
   metrics_ += '\n';
-  if (trajectory_.size() > (1u << 20)) flush();
 }
 
 void FormationCsvStream::flush() {
-  trajectory_out_.write(trajectory_.data(), static_cast<std::streamsize>(trajectory_.size()));
+  trajectory_out_.write(trajectory_.get(), static_cast<std::streamsize>(used_));
   metrics_out_.write(metrics_.data(), static_cast<std::streamsize>(metrics_.size()));
-  trajectory_.clear();
+  used_ = 0;
   metrics_.clear();
 }
 

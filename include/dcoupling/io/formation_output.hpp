@@ -1,6 +1,7 @@
 #pragma once
 /// Writers for `dcoupling run` on a formation scenario: trajectory.csv, metrics.csv (summary.json:
 /// detail/summary_json.hpp) (the contract is docs/scenarios.md).
+#include <memory>
 #include <optional>
 #include <ostream>
 #include <string>
@@ -35,6 +36,8 @@ class FormationCsvRecorder : public FormationObserver {
 
 /// Streams the same rows as FormationCsvRecorder as they are produced, in time order
 /// (at each time the agents in index order); memory O(agents) whatever the number of steps.
+/// The rows are formatted straight into one buffer (std::to_chars, no string per number)
+/// and handed to the stream in blocks of about 1 MiB.
 class FormationCsvStream : public FormationObserver {
  public:
   FormationCsvStream(std::ostream& trajectory, std::ostream& metrics, int dimension, bool with_estimates,
@@ -46,10 +49,15 @@ class FormationCsvStream : public FormationObserver {
   void flush();
 
  private:
+  /// Room for `bytes` more at the end of the trajectory buffer (flushing or growing it).
+  char* reserve_trajectory(std::size_t bytes);
+
   std::ostream& trajectory_out_;
   std::ostream& metrics_out_;
   bool with_estimates_;
-  std::string trajectory_, metrics_;
+  std::unique_ptr<char[]> trajectory_;  ///< not zero-filled: only [0, used_) is ever read
+  std::size_t capacity_ = 0, used_ = 0;
+  std::string metrics_;
   Eigen::MatrixXd state_columns_;
 };
 

@@ -1,10 +1,20 @@
 #pragma once
 /// Shortest round-trip decimal text for doubles: the same value always gives the same bytes.
 #include <charconv>
+#include <cstddef>
 #include <cstdlib>
 #include <string>
 
 namespace dcoupling::io {
+
+/// The longest shortest-round-trip text of a double: "-2.2250738585072014e-308".
+inline constexpr std::size_t kMaxNumberChars = 24;
+
+/// The shortest round-trip text of `value` at `out`, which has room for kMaxNumberChars;
+/// returns the end. The same bytes as append_number, without a std::string per number.
+inline char* write_number(char* out, double value) {
+  return std::to_chars(out, out + kMaxNumberChars, value).ptr;
+}
 
 inline void append_number(std::string& out, double value) {
   char buffer[32];
