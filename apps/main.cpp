@@ -1,5 +1,7 @@
 // dcoupling: command-line front end. Exit codes: 0 ran, 2 bad input, 1 anything else
-// (including a failed write, to a file or to standard output), 130/143 on SIGINT/SIGTERM.
+// (including a failed write, to a file or to standard output, and a folder another dcoupling is
+// writing), 128 + signal on SIGINT (130), SIGTERM (143), SIGHUP (129) and SIGPIPE (141, also a
+// standard output closed by its reader): the output folder then holds its previous files.
 #include <cstdio>
 #include <cstring>
 #include <iostream>
@@ -17,6 +19,8 @@ int finish_stdout(int code) {
   std::cout.flush();
   const bool failed = !std::cout || std::fflush(stdout) != 0 || std::ferror(stdout);
   if (!failed) return code;
+  // Standard output closed by its reader (`| head -1`): exit 141 as SIGPIPE would, no message.
+  dcoupling::io::finish_process(code);
   std::cerr << "error: cannot write to standard output (" << std::strerror(errno ? errno : EIO) << ")\n";
   return dcoupling::cli::kFailure;
 }
@@ -87,5 +91,6 @@ int main(int argc, char** argv) {
     std::cerr << "error: " << e.what() << "\n";
     code = kFailure;
   }
-  return finish_stdout(code);
+  // After SIGINT/SIGTERM/SIGHUP/SIGPIPE, 128 + signal whichever thread ends the process.
+  return dcoupling::io::finish_process(finish_stdout(code));
 }

@@ -18,6 +18,13 @@ inline CLI::Option* add_figures_option(CLI::App* cmd, std::string& value) {
       ->capture_default_str();
 }
 
+/// `--wait` on the verbs that write an output folder: wait for another dcoupling writing the
+/// same folder instead of failing at once (exit 1).
+inline CLI::Option* add_wait_flag(CLI::App* cmd, bool& value) {
+  return cmd->add_flag("--wait", value,
+                       "When another dcoupling is writing the output folder, wait for it instead of failing");
+}
+
 void register_run(CLI::App& app, Action& action);
 void register_check(CLI::App& app, Action& action);
 void register_sweep(CLI::App& app, Action& action);

@@ -277,7 +277,8 @@ int run_new(const NewArgs& args) {
     std::cout << text;
     return kOk;
   }
-  if (std::filesystem::exists(args.out) && !args.force) {
+  // Only a regular file is the user's to lose (a device or FIFO is written through; a folder refused).
+  if (std::filesystem::is_regular_file(args.out) && !args.force) {
     std::cerr << "error: " << args.out << ": the file exists; --force replaces it\n";
     return kBadInput;
   }

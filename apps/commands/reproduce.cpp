@@ -10,6 +10,7 @@
 #include "command.hpp"
 #include "console.hpp"
 #include "dcoupling/experiments/reproduce.hpp"
+#include "dcoupling/io/output_files.hpp"
 #include "dcoupling/studies/parallel.hpp"
 #include "sweep_ranks.hpp"
 
@@ -22,6 +23,7 @@ struct ReproduceArgs {
   int threads = 0;
   std::string seed = "1";
   std::string figures = "all";
+  bool wait = false;
 };
 
 // A seed is a non-negative integer that fits 64 bits: "-1" or 2^64 are refused, not wrapped.
@@ -48,6 +50,7 @@ experiments::ReproduceOptions reproduce_options(const ReproduceArgs& args, int t
 // `start`: when the work began (under MPI, before the distributed sweeps).
 int reproduce_with(const ReproduceArgs& args, experiments::ReproduceOptions options,
                    std::chrono::steady_clock::time_point start = std::chrono::steady_clock::now()) {
+  io::OutputFolder folder(args.out, args.wait);  // every experiment's files and the report: one transaction
   std::cout << "reproducing the paper's experiments" << (args.quick ? " (quick)" : "") << " into " << args.out
             << "\n";
   std::vector<experiments::ExperimentResult> results;
@@ -61,6 +64,7 @@ int reproduce_with(const ReproduceArgs& args, experiments::ReproduceOptions opti
   }
   const double elapsed = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   experiments::write_report(results, options, elapsed);
+  folder.commit();
   int agreeing = 0;
   for (const auto& r : results) agreeing += r.agrees;
   std::cout << agreeing << "/" << results.size() << " experiments agree with the paper; " << elapsed
@@ -133,6 +137,7 @@ void register_reproduce(CLI::App& app, Action& action) {
   cmd->add_option("--seed", args->seed, "Base seed of every random draw (integer >= 0)")
       ->capture_default_str();
   add_figures_option(cmd, args->figures);
+  add_wait_flag(cmd, args->wait);
   cmd->callback([&action, args] { action = [args] { return run_reproduce(*args); }; });
 }
 

@@ -22,6 +22,7 @@ namespace {
 struct RunArgs {
   std::string out_dir;
   plot::FigureFormats formats;
+  bool wait = false;
 };
 
 std::string default_out_dir(const std::string& scenario_path) {
@@ -142,21 +143,14 @@ void print_points(const char* label, const Eigen::MatrixXd& points, std::size_t 
   std::cout << "\n";
 }
 
-// Everything `run` may leave in its folder: a rerun removes the previous run's files that
-// this one does not write (a 2-D run after a 3-D one, a run with --figures none).
-std::vector<std::string> run_output_names() {
-  std::vector<std::string> names{"trajectory.csv", "metrics.csv", "summary.json"};
-  for (const auto& f : plot::figure_files("trajectory", {"trajectory.dat"})) names.push_back(f);
-  for (const auto& f : plot::figure_files("error", {"error.dat"})) names.push_back(f);
-  return names;
-}
-
 // Before a run whose CSVs would pass 1 GB, say so (and how to thin them).
-void warn_large_output(const SimulationOptions& sim, std::int64_t agents, int trajectory_columns,
-                       int metrics_columns, std::int64_t metrics_rows) {
+// Also refuses a run whose CSVs would not fit in the folder's free space, before the first step.
+void warn_large_output(const io::OutputFolder& folder, const SimulationOptions& sim, std::int64_t agents,
+                       int trajectory_columns, int metrics_columns, std::int64_t metrics_rows) {
   const std::int64_t samples = sim.step_count() / sim.record_every + 2;
   const double bytes =
       io::estimated_csv_bytes(samples, agents, trajectory_columns, metrics_columns, metrics_rows);
+  folder.require_space(bytes, "this run's trajectory.csv and metrics.csv");
   if (bytes < 1e9) return;
   std::cerr << "note: this run writes about " << std::setprecision(3) << bytes / 1e9
             << " GB of trajectory.csv and "
@@ -168,17 +162,29 @@ void draw(plot::Renderer& renderer, const std::string& out_dir, const plot::Figu
   renderer.render(figure, out_dir);
 }
 
+// A full disk stops the run at the first failed write, saying when.
+void check_writes(const io::StagedOutput& out, double t) {
+  try {
+    out.check_writes();
+  } catch (const std::runtime_error& e) {
+    throw std::runtime_error(std::string(e.what()) + " at t = " + io::format_number(io::rounded_time(t)) +
+                             "; the run stopped there and the folder is unchanged");
+  }
+}
+
 // Tees the simulator's samples into the streamed CSVs and the figures' bounded data.
 class HomingRunObserver : public HomingObserver {
  public:
-  HomingRunObserver(io::HomingCsvStream& csv, int agents, int dimension)
+  HomingRunObserver(io::HomingCsvStream& csv, const io::StagedOutput& out, int agents, int dimension)
       : csv_(csv),
+        out_(out),
         paths_(agents, 2 * dimension),
         values_(agents, 2),
         row_(static_cast<std::size_t>(2 * dimension)) {}
   void on_sample(double t, int agent, const Eigen::VectorXd& position, const Eigen::VectorXd& estimate,
                  double V) override {
     csv_.on_sample(t, agent, position, estimate, V);
+    check_writes(out_, t);
     const auto n = static_cast<std::size_t>(position.size());
     for (std::size_t i = 0; i < n; ++i)
       row_[i] = position[static_cast<Eigen::Index>(i)], row_[n + i] = estimate[static_cast<Eigen::Index>(i)];
@@ -194,14 +200,17 @@ class HomingRunObserver : public HomingObserver {
 
  private:
   io::HomingCsvStream& csv_;
+  const io::StagedOutput& out_;
   plot::DecimatedBlocks paths_, values_;
   std::vector<double> row_;
 };
 
 class FormationRunObserver : public FormationObserver {
  public:
-  FormationRunObserver(io::FormationCsvStream& csv, int agents, int dimension, bool with_estimates)
+  FormationRunObserver(io::FormationCsvStream& csv, const io::StagedOutput& out, int agents, int dimension,
+                       bool with_estimates)
       : csv_(csv),
+        out_(out),
         paths_(agents, with_estimates ? 2 * dimension : dimension),
         values_(1, 2),
         row_(static_cast<std::size_t>(2 * dimension)),
@@ -209,6 +218,7 @@ class FormationRunObserver : public FormationObserver {
   void on_sample(double t, const Eigen::MatrixXd& positions, const Eigen::MatrixXd* estimates,
                  double W) override {
     csv_.on_sample(t, positions, estimates, W);
+    check_writes(out_, t);
     const auto n = static_cast<std::size_t>(positions.rows());
     for (Eigen::Index k = 0; k < positions.cols(); ++k) {
       for (std::size_t i = 0; i < n; ++i) {
@@ -228,6 +238,7 @@ class FormationRunObserver : public FormationObserver {
 
  private:
   io::FormationCsvStream& csv_;
+  const io::StagedOutput& out_;
   plot::DecimatedBlocks paths_, values_;
   std::vector<double> row_;
   bool with_estimates_;
@@ -252,14 +263,14 @@ int run_formation(const io::Scenario& scenario, const RunArgs& args) {
   const bool with_estimates = problem.has_estimates();
   const int n = problem.dimension(), m = problem.agent_count();
   const auto state_columns = problem.model.state_column_names(n);
-  warn_large_output(scenario.simulation, m,
+  io::OutputFolder folder(args.out_dir, args.wait);  // every file below is one transaction
+  warn_large_output(folder, scenario.simulation, m,
                     2 + (with_estimates ? 2 : 1) * n + static_cast<int>(state_columns.size()), 2, 1);
   io::StagedOutput out(args.out_dir);
-  out.replaces(run_output_names());
   std::ofstream& trajectory = out.open("trajectory.csv");
   std::ofstream& metrics = out.open("metrics.csv");
   io::FormationCsvStream csv(trajectory, metrics, n, with_estimates, state_columns);
-  FormationRunObserver observer(csv, m, n, with_estimates);
+  FormationRunObserver observer(csv, out, m, n, with_estimates);
   FormationResult result;
   {
     ProgressLine line("run", kProgressAfterSeconds);
@@ -295,6 +306,7 @@ int run_formation(const io::Scenario& scenario, const RunArgs& args) {
   }
   out.commit();
   for (const auto& f : figures) draw(renderer, args.out_dir, f);
+  folder.commit();
   std::cout << "formation (" << problem.law_name() << "): " << to_string(result.status) << " after "
             << result.steps << " steps (t = " << io::rounded_time(result.time) << "), " << m << " agents, W "
             << result.initial_W << " -> " << result.final_W << "; wrote " << args.out_dir
@@ -361,14 +373,14 @@ int run_homing(const io::Scenario& scenario, const RunArgs& args) {
   const int n = scenario.homing().dimension();
   const int agents = static_cast<int>(prepared.agents.size());
   const auto state_columns = prepared.problem.model.state_column_names(n);
-  warn_large_output(scenario.simulation, agents, 2 + 2 * n + static_cast<int>(state_columns.size()), 3,
-                    agents);
+  io::OutputFolder folder(args.out_dir, args.wait);  // every file below is one transaction
+  warn_large_output(folder, scenario.simulation, agents, 2 + 2 * n + static_cast<int>(state_columns.size()),
+                    3, agents);
   io::StagedOutput out(args.out_dir);
-  out.replaces(run_output_names());
   std::ofstream& trajectory = out.open("trajectory.csv");
   std::ofstream& metrics = out.open("metrics.csv");
   io::HomingCsvStream csv(trajectory, metrics, n, state_columns);
-  HomingRunObserver observer(csv, agents, n);
+  HomingRunObserver observer(csv, out, agents, n);
   HomingResult result;
   {
     ProgressLine line("run", kProgressAfterSeconds);
@@ -401,6 +413,7 @@ int run_homing(const io::Scenario& scenario, const RunArgs& args) {
   }
   out.commit();
   for (const auto& f : figures) draw(renderer, args.out_dir, f);
+  folder.commit();
   std::cout << "homing: " << to_string(result.status) << " after " << result.steps
             << " steps (t = " << io::rounded_time(result.time) << "), " << prepared.agents.size()
             << " agent(s); wrote " << args.out_dir << "/{trajectory.csv,metrics.csv,summary.json}\n";
@@ -564,9 +577,12 @@ void register_run(CLI::App& app, Action& action) {
   cmd->add_option("--out", *out,
                   "Output folder (default out/<scenario name>); the previous run's files are replaced");
   add_figures_option(cmd, *figures);
-  cmd->callback([&action, scenario, out, figures] {
-    action = [scenario, out, figures] {
-      RunArgs args{out->empty() ? default_out_dir(*scenario) : *out, plot::FigureFormats::parse(*figures)};
+  auto wait = std::make_shared<bool>(false);
+  add_wait_flag(cmd, *wait);
+  cmd->callback([&action, scenario, out, figures, wait] {
+    action = [scenario, out, figures, wait] {
+      RunArgs args{out->empty() ? default_out_dir(*scenario) : *out, plot::FigureFormats::parse(*figures),
+                   *wait};
       return run_scenario(*scenario, args);
     };
   });

@@ -122,7 +122,12 @@ struct SweepArgs {
   std::vector<std::string> vary;  ///< KEY=FROM:TO:STEP, in order
   int trials = 100;
   int threads = 0;
+  bool wait = false;
 };
+
+std::string sweep_out_dir(const SweepArgs& args) {
+  return args.out.empty() ? "out/" + scenario_stem(args.scenario) + "-sweep" : args.out;
+}
 
 // Everything that decides the counts: the command line and the scenario file's bytes.
 struct SweepSetup {
@@ -192,14 +197,16 @@ std::function<void(std::size_t, const SweepCell&)> append_to(io::SweepCheckpoint
   return [checkpoint](std::size_t index, const SweepCell& cell) { checkpoint->append(index, cell); };
 }
 
+// `folder`: the output folder locked before the trials ran (nullptr: lock it now).
 int write_sweep_outputs(const SweepArgs& args, const SweepSetup& setup, const std::vector<SweepCell>& cells,
-                        const io::SweepCheckpoint* checkpoint) {
+                        const io::SweepCheckpoint* checkpoint, io::OutputFolder* folder = nullptr) {
   const SweepSpec& spec = setup.spec;
   const bool rotations = setup.rotations, perturbations = setup.perturbations;
-  const std::string out_dir = args.out.empty() ? "out/" + scenario_stem(args.scenario) + "-sweep" : args.out;
+  const std::string out_dir = sweep_out_dir(args);
+  std::optional<io::OutputFolder> own;
+  if (!folder) folder = &own.emplace(out_dir, args.wait);
   {
     io::StagedOutput out(out_dir);
-    out.replaces(plot::figure_files("roa", {"roa.csv"}));
     out.write("roa.csv",
               spec.keys.empty() ? io::roa_csv(cells, rotations, perturbations) : io::roa_csv(cells, spec));
     out.commit();
@@ -213,6 +220,7 @@ int write_sweep_outputs(const SweepArgs& args, const SweepSetup& setup, const st
                             : roa_figure("roa", "roa.csv", title, rotations);
     renderer.render(figure, out_dir);
   }
+  folder->commit();
   int diverged = 0, total = 0;
   for (const auto& c : cells) diverged += c.diverged, total += c.trials;
   if (checkpoint)
@@ -264,13 +272,14 @@ int run_sweep_command(const SweepArgs& args) {
               << "each task runs the whole sweep\n";
   const std::string text = read_scenario_bytes(args.scenario);
   const SweepSetup setup = setup_sweep(args, text, args.threads > 0 ? args.threads : hardware_threads());
+  io::OutputFolder folder(sweep_out_dir(args), args.wait);  // locked before the trials run
   const auto checkpoint = open_checkpoint(args, setup, text);
   std::vector<SweepCell> cells = setup.cells;
   if (checkpoint) checkpoint->fill(cells);
   cells =
       run_scheduled_sweep(setup.spec, std::move(cells), checkpoint ? checkpoint->done() : std::vector<bool>{},
                           setup.sweep.trial, append_to(checkpoint.get()), terminal_progress("sweep"));
-  return write_sweep_outputs(args, setup, cells, checkpoint.get());
+  return write_sweep_outputs(args, setup, cells, checkpoint.get(), &folder);
 }
 
 }  // namespace
@@ -308,6 +317,7 @@ void register_sweep(CLI::App& app, Action& action) {
   cmd->add_option("--checkpoint", args->checkpoint,
                   "Append finished grid points to FILE; a rerun of the same sweep skips them");
   add_figures_option(cmd, args->figures);
+  add_wait_flag(cmd, args->wait);
   cmd->callback([&action, args] { action = [args] { return run_sweep_command(*args); }; });
 }
 

@@ -1,22 +1,36 @@
 #include "dcoupling/io/output_files.hpp"
 
+#include <fcntl.h>
 #include <signal.h>
+#include <sys/file.h>
+#include <sys/socket.h>
+#include <sys/stat.h>
+#include <sys/statvfs.h>
+#include <sys/un.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
 #include <algorithm>
 #include <array>
 #include <atomic>
+#include <cerrno>
+#include <chrono>
+#include <cstdio>
 #include <cstring>
-#include <stdexcept>
+#include <iostream>
+#include <shared_mutex>
+#include <sstream>
 #include <system_error>
+#include <thread>
 
 namespace dcoupling::io {
 namespace fs = std::filesystem;
 
 namespace {
 
-// The handler may only read plain memory: fixed slots of C strings, claimed with an atomic flag.
+// ---------- what the interrupt cleanup reaches ----------
+
+// Fixed slots of C strings, claimed with an atomic flag (also read by the cleanup thread).
 constexpr std::size_t kSlots = 256, kPathBytes = 4096;
 struct Slot {
   std::atomic<bool> used{false};
@@ -29,7 +43,32 @@ std::array<Slot, kSlots> slots;
 constexpr std::size_t kChildren = 64;
 std::array<std::atomic<pid_t>, kChildren> children{};
 
-extern "C" void remove_temporaries_and_exit(int signal_number) {
+// Never destroyed: the cleanup thread may use them while static objects are torn down.
+std::shared_mutex& registry_mutex() {
+  static auto* m = new std::shared_mutex;
+  return *m;
+}
+std::vector<OutputFolder*>& open_folders() {
+  static auto* folders = new std::vector<OutputFolder*>;
+  return *folders;
+}
+
+int signal_pipe[2] = {-1, -1};
+std::atomic<int> caught{0};
+
+extern "C" void on_signal(int signal_number) {
+  const int saved = errno;  // a SIGPIPE interrupts a write whose EPIPE the writer still reads
+  int expected = 0;
+  caught.compare_exchange_strong(expected, signal_number);
+  const unsigned char byte = static_cast<unsigned char>(signal_number);
+  if (signal_pipe[1] >= 0) (void)!::write(signal_pipe[1], &byte, 1);
+  errno = saved;
+}
+
+// Runs outside the signal handler (on the cleanup thread or at the end of main), so it may
+// take locks and use std::filesystem. Never returns.
+[[noreturn]] void clean_up_and_exit(int signal_number) {
+  registry_mutex().lock();  // waits for a commit in progress to end; never released
   for (auto& c : children) {
     const pid_t pid = c.load();
     if (pid > 0) {
@@ -37,23 +76,290 @@ extern "C" void remove_temporaries_and_exit(int signal_number) {
       ::waitpid(pid, nullptr, 0);
     }
   }
+  for (OutputFolder* folder : open_folders()) folder->rollback_locked();
   for (auto& s : slots)
     if (s.ready.load()) ::unlink(s.path);
   ::_exit(128 + signal_number);
+}
+
+void cleanup_thread() {
+  unsigned char byte = 0;
+  while (::read(signal_pipe[0], &byte, 1) < 0 && errno == EINTR) {
+  }
+  clean_up_and_exit(caught.load() ? caught.load() : byte);
 }
 
 fs::path temporary_name(const fs::path& directory, const std::string& name) {
   return directory / ("." + name + ".partial-" + std::to_string(::getpid()));
 }
 
+std::string reason(int error) { return std::strerror(error); }
+
+std::runtime_error cannot_write_in(const fs::path& folder, int error) {
+  return std::runtime_error(folder.string() + ": cannot write in this folder (" + reason(error) + ")");
+}
+
+// Why a stream failed, when errno says so (a full disk is the case worth naming).
+std::string stream_failure() {
+  return errno == ENOSPC || errno == EDQUOT ? " (" + reason(errno) + ")" : std::string();
+}
+
+fs::path normal_absolute(const fs::path& p) {
+  fs::path a = fs::absolute(p).lexically_normal();
+  if (!a.has_filename() && a.has_parent_path() && a != a.root_path()) a = a.parent_path();
+  return a;
+}
+
+// ---------- manifest and journal ----------
+//
+// FOLDER/.dcoupling/ holds `lock`, `manifest` (the files of the last commit, one relative
+// path a line), during a run `staging/` (the new set, mirroring the folder), and during a
+// commit `manifest.new`: its rename into place is the commit point; roll_forward then moves
+// the set, removes the old manifest's files the new one does not hold, and renames it to
+// `manifest`. Every step can be repeated, so a next run finishes a killed commit.
+
+const char* const kMeta = ".dcoupling";
+
+bool safe_relative(const std::string& name) {
+  const fs::path p(name);
+  if (name.empty() || p.is_absolute()) return false;
+  for (const auto& part : p)
+    if (part == ".." || part == "." || part == kMeta || part.empty()) return false;
+  return true;
+}
+
+std::vector<std::string> read_manifest(const fs::path& file) {
+  std::vector<std::string> names;
+  std::ifstream in(file);
+  for (std::string line; std::getline(in, line);)
+    if (!line.empty() && line[0] != '#' && safe_relative(line)) names.push_back(line);
+  return names;
+}
+
+bool present(const fs::path& p) {
+  std::error_code ec;
+  return fs::exists(fs::symlink_status(p, ec));
+}
+
+// remove_all gives up when an entry vanishes under it (a render that failed as its gnuplot was
+// killed removes its own files meanwhile): try again until the tree is gone.
+void remove_tree(const fs::path& p) {
+  std::error_code ec;
+  for (int attempt = 0; attempt < 20 && present(p); ++attempt) fs::remove_all(p, ec);
+}
+
+void roll_forward(const fs::path& folder, const fs::path& meta, const fs::path& staging) {
+  const auto fresh = read_manifest(meta / "manifest.new");
+  const auto previous = read_manifest(meta / "manifest");
+  std::error_code ec;
+  for (const auto& name : fresh) {
+    const fs::path from = staging / name, to = folder / name;
+    if (!present(from)) continue;  // moved before a kill
+    fs::create_directories(to.parent_path(), ec);
+    if (::rename(from.c_str(), to.c_str()) != 0)
+      throw std::runtime_error(to.string() + ": cannot move into place (" + reason(errno) +
+                               "); the next run into " + folder.string() + " finishes this commit");
+  }
+  const std::set<std::string> kept(fresh.begin(), fresh.end());
+  for (const auto& name : previous) {
+    if (kept.count(name)) continue;
+    const fs::path old = folder / name;
+    const auto status = fs::symlink_status(old, ec);
+    if (fs::exists(status) && !fs::is_directory(status)) fs::remove(old, ec);
+    // Folders emptied by the removal (reproduce's experiment folders); rmdir keeps any other.
+    for (fs::path sub = fs::path(name).parent_path(); !sub.empty(); sub = sub.parent_path())
+      if (::rmdir((folder / sub).c_str()) != 0) break;
+  }
+  if (::rename((meta / "manifest.new").c_str(), (meta / "manifest").c_str()) != 0)
+    throw std::runtime_error((meta / "manifest").string() + ": cannot write (" + reason(errno) + ")");
+  remove_tree(staging);
+}
+
+// "pid N" from the lock file (written by its holder just after it locked).
+std::string lock_holder(int fd) {
+  for (int attempt = 0; attempt < 20; ++attempt) {
+    char text[32] = {};
+    const ssize_t n = ::pread(fd, text, sizeof text - 1, 0);
+    if (n > 0) {
+      std::string pid(text, static_cast<std::size_t>(n));
+      while (!pid.empty() && (pid.back() == '\n' || pid.back() == ' ')) pid.pop_back();
+      if (!pid.empty()) return "pid " + pid;
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+  return "a process that did not record its pid";
+}
+
+// ---------- single files ----------
+
+void write_all(int fd, const std::string& content) {
+  const char* p = content.data();
+  std::size_t left = content.size();
+  while (left > 0) {
+    const ssize_t n = ::write(fd, p, left);
+    if (n < 0) {
+      if (errno == EINTR) continue;
+      throw std::system_error(errno, std::generic_category());
+    }
+    p += n;
+    left -= static_cast<std::size_t>(n);
+  }
+}
+
+int connect_socket(const fs::path& path) {
+  sockaddr_un address{};
+  address.sun_family = AF_UNIX;
+  const std::string text = path.string();
+  if (text.size() >= sizeof address.sun_path) {
+    errno = ENAMETOOLONG;
+    return -1;
+  }
+  std::memcpy(address.sun_path, text.c_str(), text.size() + 1);
+  for (const int type : {SOCK_STREAM, SOCK_SEQPACKET, SOCK_DGRAM}) {
+    const int fd = ::socket(AF_UNIX, type | SOCK_CLOEXEC, 0);
+    if (fd < 0) return -1;
+    if (::connect(fd, reinterpret_cast<const sockaddr*>(&address), sizeof address) == 0) return fd;
+    const int error = errno;
+    ::close(fd);
+    if (error != EPROTOTYPE) {
+      errno = error;
+      return -1;
+    }
+  }
+  return -1;
+}
+
+// A device, FIFO or socket is written as it is, never replaced by a regular file.
+void write_through(const fs::path& path, const struct stat& st, const std::string& content) {
+  std::cout.flush();  // /dev/stdout after what the verb already printed
+  int fd = -1;
+  bool own = true;
+  if (S_ISSOCK(st.st_mode)) {
+    // /dev/stdout when standard output is a socket cannot be opened: write to the descriptor.
+    for (const int candidate : {STDOUT_FILENO, STDERR_FILENO}) {
+      struct stat s {};
+      if (::fstat(candidate, &s) == 0 && s.st_dev == st.st_dev && s.st_ino == st.st_ino) {
+        fd = candidate, own = false;
+        break;
+      }
+    }
+    if (fd < 0) fd = connect_socket(path);
+  } else {
+    fd = ::open(path.c_str(), O_WRONLY | O_NOCTTY | O_CLOEXEC);
+  }
+  if (fd < 0) throw std::runtime_error(path.string() + ": cannot open for writing (" + reason(errno) + ")");
+  try {
+    write_all(fd, content);
+  } catch (const std::system_error& e) {
+    if (own) ::close(fd);
+    throw std::runtime_error(path.string() + ": write failed (" + reason(e.code().value()) + ")");
+  }
+  if (own && ::close(fd) != 0)
+    throw std::runtime_error(path.string() + ": write failed (" + reason(errno) + ")");
+}
+
+// The file a chain of symlinks leads to (it may not exist yet).
+fs::path resolve_links(const fs::path& path) {
+  fs::path p = path;
+  for (int hop = 0; hop < 40; ++hop) {
+    std::error_code ec;
+    if (!fs::is_symlink(fs::symlink_status(p, ec))) return p;
+    const fs::path link = fs::read_symlink(p, ec);
+    if (ec) return p;
+    p = link.is_absolute() ? link : p.parent_path() / link;
+  }
+  throw std::runtime_error(path.string() + ": too many levels of symbolic links");
+}
+
+// `file` replaced at once: written unnamed (O_TMPFILE) or under a registered temporary name,
+// then linked and renamed over it. `shown` is the path the user gave.
+void replace_regular(const fs::path& file, const std::string& content, const fs::path& shown) {
+  const fs::path dir = file.has_parent_path() ? file.parent_path() : fs::path(".");
+  const fs::path temp = temporary_name(dir, file.filename().string());
+  auto fail_in_dir = [&](int error) {
+    if (error == ENOENT)
+      return std::runtime_error(shown.string() + ": cannot write: the folder " + dir.string() +
+                                " does not exist");
+    return std::runtime_error(shown.string() + ": cannot write in " + dir.string() + " (" + reason(error) +
+                              ")");
+  };
+  int slot = -1;
+  int fd = ::open(dir.c_str(), O_TMPFILE | O_WRONLY | O_CLOEXEC, 0666);
+  bool named = fd < 0;
+  if (fd < 0 && errno != EISDIR && errno != EOPNOTSUPP && errno != EINVAL) throw fail_in_dir(errno);
+  auto open_named = [&] {
+    slot = register_temporary(temp);
+    fd = ::open(temp.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0666);
+    if (fd < 0) {
+      const int error = errno;
+      unregister_temporary(slot);
+      throw fail_in_dir(error);
+    }
+  };
+  if (named) open_named();
+  auto abandon = [&](const std::string& what, int error) {
+    ::close(fd);
+    if (named) ::unlink(temp.c_str());
+    unregister_temporary(slot);
+    return std::runtime_error(shown.string() + ": " + what + " (" + reason(error) + ")");
+  };
+  try {
+    write_all(fd, content);
+  } catch (const std::system_error& e) {
+    throw abandon("write failed", e.code().value());
+  }
+  if (!named) {
+    // The unnamed file gets its temporary name only now, complete.
+    slot = register_temporary(temp);
+    const std::string self = "/proc/self/fd/" + std::to_string(fd);
+    ::unlink(temp.c_str());  // one left by a killed process with our pid
+    if (::linkat(AT_FDCWD, self.c_str(), AT_FDCWD, temp.c_str(), AT_SYMLINK_FOLLOW) != 0) {
+      unregister_temporary(slot);
+      ::close(fd);
+      named = true;  // no /proc: write it again under a name
+      open_named();
+      try {
+        write_all(fd, content);
+      } catch (const std::system_error& e) {
+        throw abandon("write failed", e.code().value());
+      }
+    }
+    named = true;
+  }
+  if (::close(fd) != 0) {
+    const int error = errno;
+    ::unlink(temp.c_str());
+    unregister_temporary(slot);
+    throw std::runtime_error(shown.string() + ": write failed (" + reason(error) + ")");
+  }
+  if (::rename(temp.c_str(), file.c_str()) != 0) {
+    const int error = errno;
+    ::unlink(temp.c_str());
+    unregister_temporary(slot);
+    throw std::runtime_error(shown.string() + ": cannot replace (" + reason(error) + ")");
+  }
+  unregister_temporary(slot);
+}
+
 }  // namespace
 
+// ---------- signals ----------
+
 void install_interrupt_cleanup() {
+  if (::pipe2(signal_pipe, O_CLOEXEC) != 0) return;
+  std::thread(cleanup_thread).detach();
   struct sigaction action {};
-  action.sa_handler = remove_temporaries_and_exit;
+  action.sa_handler = on_signal;
+  action.sa_flags = SA_RESTART;  // the interrupted thread goes on until the cleanup exits
   sigemptyset(&action.sa_mask);
-  ::sigaction(SIGINT, &action, nullptr);
-  ::sigaction(SIGTERM, &action, nullptr);
+  for (const int s : {SIGINT, SIGTERM, SIGHUP, SIGPIPE}) ::sigaction(s, &action, nullptr);
+}
+
+int caught_signal() { return caught.load(); }
+
+int finish_process(int code) {
+  if (const int s = caught.load()) clean_up_and_exit(s);
+  return code;
 }
 
 int register_temporary(const fs::path& path) {
@@ -69,6 +375,12 @@ int register_temporary(const fs::path& path) {
   return -1;
 }
 
+void unregister_temporary(int slot) {
+  if (slot < 0 || slot >= static_cast<int>(kSlots)) return;
+  slots[static_cast<std::size_t>(slot)].ready.store(false);
+  slots[static_cast<std::size_t>(slot)].used.store(false);
+}
+
 int register_child(pid_t pid) {
   for (std::size_t i = 0; i < kChildren; ++i) {
     pid_t expected = 0;
@@ -81,18 +393,200 @@ void unregister_child(int slot) {
   if (slot >= 0 && slot < static_cast<int>(kChildren)) children[static_cast<std::size_t>(slot)].store(0);
 }
 
-void unregister_temporary(int slot) {
-  if (slot < 0 || slot >= static_cast<int>(kSlots)) return;
-  slots[static_cast<std::size_t>(slot)].ready.store(false);
-  slots[static_cast<std::size_t>(slot)].used.store(false);
+StagingGuard::StagingGuard() { registry_mutex().lock_shared(); }
+StagingGuard::~StagingGuard() { registry_mutex().unlock_shared(); }
+
+// ---------- output folders ----------
+
+OutputFolder::OutputFolder(fs::path folder, bool wait) : folder_(folder.empty() ? fs::path(".") : folder) {
+  absolute_ = normal_absolute(folder_);
+  meta_ = folder_ / kMeta;
+  staging_ = meta_ / "staging";
+  std::error_code ec;
+  const auto status = fs::status(folder_, ec);
+  if (fs::exists(status) && !fs::is_directory(status))
+    throw std::invalid_argument(folder_.string() + ": is not a folder (expected an output folder)");
+  {
+    std::unique_lock registry(registry_mutex());
+    open_folders().push_back(this);
+  }
+  try {
+    if (!fs::exists(status)) {
+      fs::create_directories(folder_, ec);
+      if (ec)
+        throw std::runtime_error(folder_.string() + ": cannot create the output folder (" + ec.message() +
+                                 ")");
+      created_folder_ = true;
+    }
+    if (::mkdir(meta_.c_str(), 0755) != 0 && errno != EEXIST) throw cannot_write_in(folder_, errno);
+    if (!fs::is_directory(fs::symlink_status(meta_, ec)))
+      throw std::runtime_error(meta_.string() +
+                               ": is not a folder (dcoupling keeps its lock and manifest there)");
+    lock(wait);
+    if (present(meta_ / "manifest.new")) roll_forward(folder_, meta_, staging_);  // a killed commit
+    remove_tree(staging_);                                                        // a killed run
+    fs::remove(meta_ / "manifest.tmp", ec);
+    if (::mkdir(staging_.c_str(), 0755) != 0) throw cannot_write_in(folder_, errno);
+  } catch (...) {
+    std::unique_lock registry(registry_mutex());
+    auto& open = open_folders();
+    open.erase(std::remove(open.begin(), open.end(), this), open.end());
+    rollback_locked();
+    throw;
+  }
 }
 
-StagedOutput::StagedOutput(fs::path directory) : directory_(std::move(directory)) {
+void OutputFolder::lock(bool wait) {
+  const fs::path path = meta_ / "lock";
+  for (int attempt = 0; attempt < 100; ++attempt) {
+    const int fd = ::open(path.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644);
+    if (fd < 0) throw cannot_write_in(folder_, errno);
+    lock_fd_ = fd;
+    if (::flock(fd, LOCK_EX | LOCK_NB) != 0) {
+      if (errno != EWOULDBLOCK)
+        throw std::runtime_error(folder_.string() + ": cannot lock this folder (" + reason(errno) + ")");
+      const std::string holder = lock_holder(fd);
+      if (!wait)
+        throw FolderBusy(folder_.string() + ": another dcoupling (" + holder +
+                         ") is writing this folder; run again when it ends, or pass --wait");
+      std::cerr << "waiting for " << holder << " to finish writing " << folder_.string() << "\n";
+      while (::flock(fd, LOCK_EX) != 0)
+        if (errno != EINTR)
+          throw std::runtime_error(folder_.string() + ": cannot lock this folder (" + reason(errno) + ")");
+    }
+    // The previous holder may have removed the file (a first run rolled back): lock the new one.
+    struct stat held {
+    }, named{};
+    if (::fstat(fd, &held) == 0 && ::stat(path.c_str(), &named) == 0 && held.st_dev == named.st_dev &&
+        held.st_ino == named.st_ino) {
+      locked_ = true;
+      const std::string pid = std::to_string(::getpid()) + "\n";
+      if (::ftruncate(fd, 0) != 0 || ::pwrite(fd, pid.data(), pid.size(), 0) < 0) {
+        // the lock holds without the pid; a second writer then names no pid
+      }
+      return;
+    }
+    ::close(fd);
+    lock_fd_ = -1;
+  }
+  throw std::runtime_error(folder_.string() + ": cannot lock this folder (its lock file keeps changing)");
+}
+
+OutputFolder::~OutputFolder() {
+  std::unique_lock registry(registry_mutex());
+  auto& open = open_folders();
+  open.erase(std::remove(open.begin(), open.end(), this), open.end());
+  rollback_locked();
+}
+
+void OutputFolder::rollback_locked() {
+  if (committed_) return;
+  committed_ = true;  // once
   std::error_code ec;
-  if (directory_.empty()) directory_ = ".";
+  if (locked_) {
+    if (!present(meta_ / "manifest.new")) {  // past the commit point the next run rolls forward
+      remove_tree(staging_);
+      fs::remove(meta_ / "manifest.tmp", ec);
+      if (!present(meta_ / "manifest")) {  // nothing was ever committed here: leave no trace
+        fs::remove(meta_ / "lock", ec);
+        ::rmdir(meta_.c_str());
+      }
+    }
+    locked_ = false;
+  }
+  if (lock_fd_ >= 0) ::close(lock_fd_);
+  lock_fd_ = -1;
+  if (created_folder_) ::rmdir(folder_.c_str());  // only when empty
+}
+
+void OutputFolder::require_space(double bytes, const std::string& what) const {
+  struct statvfs fs_info {};
+  if (::statvfs(staging_.c_str(), &fs_info) != 0) return;
+  const double free_bytes = static_cast<double>(fs_info.f_bavail) * static_cast<double>(fs_info.f_frsize);
+  if (bytes <= free_bytes) return;
+  auto megabytes = [](double b) {
+    const char* unit = b >= 1e12 ? "TB" : b >= 1e9 ? "GB" : b >= 1e6 ? "MB" : "kB";
+    const double scale = b >= 1e12 ? 1e12 : b >= 1e9 ? 1e9 : b >= 1e6 ? 1e6 : 1e3;
+    std::ostringstream s;
+    s.precision(b / scale >= 100 ? 0 : 1);
+    s << std::fixed << b / scale << " " << unit;
+    return s.str();
+  };
+  throw std::runtime_error(folder_.string() + ": " + what + " needs about " + megabytes(bytes) +
+                           " but its file system has " + megabytes(free_bytes) +
+                           " free (nothing was written; the folder is unchanged)");
+}
+
+void OutputFolder::add(const fs::path& relative) {
+  std::lock_guard guard(files_mutex_);  // experiments stage files from several threads
+  files_.insert(relative.lexically_normal().generic_string());
+}
+
+bool OutputFolder::stage(const fs::path& directory, OutputFolder** owner, fs::path* staged_directory,
+                         fs::path* relative) {
+  const fs::path absolute = normal_absolute(directory);
+  for (OutputFolder* f : open_folders()) {
+    if (!f->locked_ || f->committed_) continue;
+    const fs::path rel = absolute.lexically_relative(f->absolute_);
+    if (rel.empty() || *rel.begin() == "..") continue;
+    *owner = f;
+    *relative = rel == "." ? fs::path() : rel;
+    *staged_directory = relative->empty() ? f->staging_ : f->staging_ / *relative;
+    return true;
+  }
+  return false;
+}
+
+void OutputFolder::commit() {
+  std::unique_lock registry(registry_mutex());  // the interrupt cleanup waits until the end
+  std::error_code ec;
+  // Before the commit point nothing in the folder has changed: a refusal leaves it as it was.
+  for (const auto& name : files_) {
+    if (!fs::is_regular_file(fs::symlink_status(staging_ / name, ec)))
+      throw std::runtime_error((folder_ / name).string() + ": was not written (internal error)");
+    if (fs::is_directory(fs::symlink_status(folder_ / name, ec)))
+      throw std::runtime_error(
+          (folder_ / name).string() +
+          ": is a folder, where dcoupling writes a file; the output folder is unchanged");
+    for (fs::path sub = fs::path(name).parent_path(); !sub.empty(); sub = sub.parent_path()) {
+      const auto status = fs::status(folder_ / sub, ec);
+      if (fs::exists(status) && !fs::is_directory(status))
+        throw std::runtime_error(
+            (folder_ / sub).string() +
+            ": is a file, where dcoupling writes a folder; the output folder is unchanged");
+    }
+  }
+  {
+    std::ofstream manifest(meta_ / "manifest.tmp", std::ios::binary | std::ios::trunc);
+    manifest << "# dcoupling: the files the last run wrote in this folder; the next run removes those it "
+                "does not write again\n";
+    for (const auto& name : files_) manifest << name << "\n";
+    manifest.close();
+    if (!manifest) throw std::runtime_error(folder_.string() + ": write failed" + stream_failure());
+  }
+  if (::rename((meta_ / "manifest.tmp").c_str(), (meta_ / "manifest.new").c_str()) != 0)
+    throw cannot_write_in(meta_, errno);
+  roll_forward(folder_, meta_, staging_);  // the commit point is passed
+  committed_ = true;
+  auto& open = open_folders();
+  open.erase(std::remove(open.begin(), open.end(), this), open.end());
+  if (::ftruncate(lock_fd_, 0) != 0) {
+    // a stale pid in an unlocked file misleads no one: a writer names the pid only when locked
+  }
+  ::close(lock_fd_);
+  lock_fd_ = -1;
+  locked_ = false;
+}
+
+// ---------- staged groups ----------
+
+StagedOutput::StagedOutput(fs::path directory) : target_(directory.empty() ? fs::path(".") : directory) {
+  StagingGuard guard;
+  if (!OutputFolder::stage(target_, &owner_, &directory_, &relative_)) directory_ = target_;
+  std::error_code ec;
   fs::create_directories(directory_, ec);
   if (ec || !fs::is_directory(directory_))
-    throw std::runtime_error(directory_.string() + ": cannot create the output folder" +
+    throw std::runtime_error(target_.string() + ": cannot create the output folder" +
                              (ec ? " (" + ec.message() + ")" : std::string()));
 }
 
@@ -107,7 +601,8 @@ StagedOutput::~StagedOutput() {
 }
 
 fs::path StagedOutput::temporary_path(const std::string& name) const {
-  return temporary_name(directory_, name);
+  // In a staging folder the file is written under its own name: the folder is the temporary.
+  return owner_ ? directory_ / name : temporary_name(directory_, name);
 }
 
 bool StagedOutput::staged(const std::string& name) const {
@@ -115,52 +610,69 @@ bool StagedOutput::staged(const std::string& name) const {
 }
 
 std::ofstream& StagedOutput::open(const std::string& name) {
-  Entry entry{name, temporary_name(directory_, name), {}, -1};
-  entry.slot = register_temporary(entry.temporary);
+  StagingGuard guard;
+  Entry entry{name, temporary_path(name), {}, -1};
+  if (!owner_) entry.slot = register_temporary(entry.temporary);
+  errno = 0;
   entry.stream.open(entry.temporary, std::ios::binary | std::ios::trunc);
   if (!entry.stream) {
+    const int error = errno;
     unregister_temporary(entry.slot);
-    throw std::runtime_error(entry.temporary.string() + ": cannot open for writing");
+    throw std::runtime_error((target_ / name).string() + ": cannot write" +
+                             (error ? " (" + reason(error) + ")" : std::string()));
   }
   entries_.push_back(std::move(entry));
   return entries_.back().stream;
 }
 
 void StagedOutput::adopt(const std::string& name, const fs::path& temporary) {
-  Entry entry{name, temporary, {}, register_temporary(temporary)};
+  Entry entry{name, temporary, {}, owner_ ? -1 : register_temporary(temporary)};
   entries_.push_back(std::move(entry));
 }
 
-void StagedOutput::write(const std::string& name, const std::string& content) { open(name) << content; }
+void StagedOutput::write(const std::string& name, const std::string& content) {
+  std::ofstream& out = open(name);
+  out << content;
+  if (!out) throw std::runtime_error((target_ / name).string() + ": write failed" + stream_failure());
+}
+
+void StagedOutput::check_writes() const {
+  for (const auto& e : entries_)
+    if (e.stream.is_open() && !e.stream)
+      throw std::runtime_error((target_ / e.name).string() + ": write failed" + stream_failure());
+}
 
 void StagedOutput::commit() {
   for (auto& e : entries_) {
     if (!e.stream.is_open()) continue;  // adopted
     e.stream.flush();
-    if (!e.stream) throw std::runtime_error((directory_ / e.name).string() + ": write failed");
+    if (!e.stream)
+      throw std::runtime_error((target_ / e.name).string() + ": write failed" + stream_failure());
     e.stream.close();
-    if (!e.stream) throw std::runtime_error((directory_ / e.name).string() + ": write failed");
+    if (!e.stream)
+      throw std::runtime_error((target_ / e.name).string() + ": write failed" + stream_failure());
   }
-  for (const auto& stale : stale_candidates_) {
-    if (staged(stale)) continue;
-    std::error_code ec;
-    fs::remove(directory_ / stale, ec);
-  }
-  for (auto& e : entries_) {
-    std::error_code ec;
-    fs::rename(e.temporary, directory_ / e.name, ec);
-    if (ec)
-      throw std::runtime_error((directory_ / e.name).string() + ": cannot rename into place (" +
-                               ec.message() + ")");
-    unregister_temporary(e.slot);
+  if (owner_) {
+    for (auto& e : entries_) owner_->add(relative_ / e.name);
+  } else {
+    for (auto& e : entries_) {
+      if (::rename(e.temporary.c_str(), (directory_ / e.name).c_str()) != 0)
+        throw std::runtime_error((directory_ / e.name).string() + ": cannot rename into place (" +
+                                 reason(errno) + ")");
+      unregister_temporary(e.slot);
+    }
   }
   committed_ = true;
 }
 
 void write_file_atomically(const fs::path& path, const std::string& content) {
-  StagedOutput out(path.has_parent_path() ? path.parent_path() : fs::path("."));
-  out.write(path.filename().string(), content);
-  out.commit();
+  struct stat st {};
+  if (::stat(path.c_str(), &st) == 0) {
+    if (S_ISDIR(st.st_mode))
+      throw std::invalid_argument(path.string() + ": is a directory (expected a file)");
+    if (!S_ISREG(st.st_mode)) return write_through(path, st, content);
+  }
+  replace_regular(resolve_links(path), content, path);
 }
 
 }  // namespace dcoupling::io

@@ -1,6 +1,10 @@
 #include "dcoupling/plot/gnuplot.hpp"
 
 #include <fcntl.h>
+#include <signal.h>
+#ifdef __linux__
+#include <sys/prctl.h>
+#endif
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -49,21 +53,31 @@ int run_gnuplot(const std::string& gnuplot, const fs::path& folder, const std::s
                 const std::string& script_name, const fs::path& log) {
   const char* log_path = log.c_str();
   const char* folder_path = folder.c_str();
-  const pid_t pid = ::fork();
-  if (pid < 0) return -1;
-  if (pid == 0) {
-    const int in = ::open("/dev/null", O_RDONLY);
-    const int out = ::open("/dev/null", O_WRONLY);
-    const int err = ::open(log_path, O_WRONLY | O_CREAT | O_TRUNC, 0644);
-    if (in >= 0) ::dup2(in, 0);
-    if (out >= 0) ::dup2(out, 1);
-    if (err >= 0) ::dup2(err, 2);
-    if (::chdir(folder_path) != 0) ::_exit(127);
-    ::execl(gnuplot.c_str(), gnuplot.c_str(), "-e", variables.c_str(), script_name.c_str(),
-            static_cast<char*>(nullptr));
-    ::_exit(127);
+  pid_t pid = -1;
+  int child_slot = -1;
+  {
+    // The child is registered before an interrupt cleanup can run, so it is killed first.
+    io::StagingGuard guard;
+    pid = ::fork();
+    if (pid == 0) {
+      for (const int s : {SIGINT, SIGTERM, SIGHUP, SIGPIPE}) ::signal(s, SIG_DFL);
+#ifdef __linux__
+      ::prctl(PR_SET_PDEATHSIG, SIGKILL);  // never outlives a killed dcoupling
+#endif
+      const int in = ::open("/dev/null", O_RDONLY);
+      const int out = ::open("/dev/null", O_WRONLY);
+      const int err = ::open(log_path, O_WRONLY | O_CREAT | O_TRUNC, 0644);
+      if (in >= 0) ::dup2(in, 0);
+      if (out >= 0) ::dup2(out, 1);
+      if (err >= 0) ::dup2(err, 2);
+      if (::chdir(folder_path) != 0) ::_exit(127);
+      ::execl(gnuplot.c_str(), gnuplot.c_str(), "-e", variables.c_str(), script_name.c_str(),
+              static_cast<char*>(nullptr));
+      ::_exit(127);
+    }
+    if (pid < 0) return -1;
+    child_slot = io::register_child(pid);
   }
-  const int child_slot = io::register_child(pid);
   int status = 0;
   while (::waitpid(pid, &status, 0) < 0) {
     if (errno != EINTR) {
@@ -96,7 +110,14 @@ std::string first_error_line(const std::string& log) {
   return clean.substr(0, 300);
 }
 
-// Renders in `folder`; on failure sets `error` (one line).
+// NAME.gp with the figure's data files (staged with them in an output folder transaction).
+void write_script(const Figure& f, const fs::path& folder) {
+  io::StagedOutput out(folder);
+  out.write(f.name + ".gp", script(f));
+  out.commit();
+}
+
+// Renders in `folder` (its staging folder in a transaction); on failure sets `error` (one line).
 bool render_images(const Figure& f, const fs::path& folder, const std::string& gnuplot,
                    const FigureFormats& formats, std::string* error) {
   io::StagedOutput images(folder);
@@ -108,7 +129,7 @@ bool render_images(const Figure& f, const fs::path& folder, const std::string& g
   if (formats.png) images.adopt(f.name + ".png", png_tmp);
   const std::string variables = "svg_out=" + quoted(formats.svg ? svg_tmp.filename().string() : "") +
                                 "; png_out=" + quoted(formats.png ? png_tmp.filename().string() : "");
-  const int status = run_gnuplot(gnuplot, folder, variables, f.name + ".gp", log);
+  const int status = run_gnuplot(gnuplot, images.directory(), variables, f.name + ".gp", log);
   const std::string log_text = read_text(log);
   std::error_code ec;
   fs::remove(log, ec);
@@ -191,22 +212,10 @@ Renderer::Renderer(FigureFormats formats)
     : formats_(formats), gnuplot_(formats.any() ? find_gnuplot() : std::nullopt) {}
 
 bool Renderer::render(const Figure& f, const fs::path& folder) {
-  // Images this call will not (re)draw must not survive from an earlier run.
-  auto remove_stale = [&](bool svg, bool png) {
-    std::error_code ec;
-    if (svg) fs::remove(folder / (f.name + ".svg"), ec);
-    if (png) fs::remove(folder / (f.name + ".png"), ec);
-  };
-  if (!formats_.any()) {
-    std::error_code ec;
-    fs::remove(folder / (f.name + ".gp"), ec);
-    remove_stale(true, true);
-    return true;
-  }
-  io::write_file_atomically(folder / (f.name + ".gp"), script(f));
-  remove_stale(!formats_.svg, !formats_.png);
+  // Images not drawn now are not removed by name: the output folder's manifest does that.
+  if (!formats_.any()) return true;
+  write_script(f, folder);
   if (!gnuplot_) {
-    remove_stale(true, true);
     std::lock_guard lock(mutex_);
     not_drawn_.push_back((folder / f.name).string());
     if (!warned_missing_)
@@ -218,7 +227,7 @@ bool Renderer::render(const Figure& f, const fs::path& folder) {
   }
   std::string error;
   if (render_images(f, folder, *gnuplot_, formats_, &error)) return true;
-  remove_stale(true, true);
+  if (io::caught_signal()) return false;  // gnuplot was killed by the interrupt cleanup: no warning
   std::lock_guard lock(mutex_);
   not_drawn_.push_back((folder / f.name).string());
   std::cerr << "warning: " << error << "\n";
@@ -239,7 +248,7 @@ bool Renderer::drawn(const fs::path& folder, const std::string& name) const {
 }
 
 bool render(const Figure& f, const fs::path& folder, std::string* error) {
-  io::write_file_atomically(folder / (f.name + ".gp"), script(f));
+  write_script(f, folder);
   const auto gnuplot = find_gnuplot();
   if (!gnuplot) {
     if (error) *error = "gnuplot not found (install gnuplot-nox); wrote " + f.name + ".gp only";

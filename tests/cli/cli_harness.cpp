@@ -36,7 +36,8 @@ void write_file(const fs::path& path, const std::string& content) {
 std::vector<std::string> list_files(const fs::path& dir) {
   std::vector<std::string> names;
   if (!fs::exists(dir)) return names;
-  for (const auto& e : fs::directory_iterator(dir)) names.push_back(e.path().filename().string());
+  for (const auto& e : fs::directory_iterator(dir))
+    if (e.path().filename() != ".dcoupling") names.push_back(e.path().filename().string());
   std::sort(names.begin(), names.end());
   return names;
 }

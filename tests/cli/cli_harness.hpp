@@ -38,7 +38,8 @@ class TempDir {
 
 std::string read_file(const std::filesystem::path& path);
 void write_file(const std::filesystem::path& path, const std::string& content);
-/// Files in a folder (names only, sorted), hidden ones included.
+/// Files in a folder (names only, sorted), hidden ones included but for the output folder's
+/// own `.dcoupling` (its lock and manifest; test_interrupts_cli.cpp checks what it holds).
 std::vector<std::string> list_files(const std::filesystem::path& dir);
 std::filesystem::path source_dir();
 

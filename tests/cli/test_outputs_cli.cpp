@@ -306,13 +306,13 @@ TEST(OutputsCli, SigtermAndSigintLeaveNoPartialFiles) {
     bool staged = false;
     for (int i = 0; i < 600 && !staged; ++i) {
       std::this_thread::sleep_for(std::chrono::milliseconds(50));
-      for (const auto& name : list_files(dir / "o"))
-        staged = staged || name.find(".partial-") != std::string::npos;
+      staged = fs::exists(dir / "o" / ".dcoupling" / "staging" / "trajectory.csv");
     }
     ASSERT_TRUE(staged);
     ::kill(pid, signal_number);
     EXPECT_EQ(wait_dcoupling(pid), 128 + signal_number);
-    EXPECT_EQ(list_files(dir / "o"), std::vector<std::string>{}) << "signal " << signal_number;
+    // The folder did not exist before: it does not after (no lock, no staging, nothing).
+    EXPECT_FALSE(fs::exists(dir / "o")) << "signal " << signal_number;
   }
 }
 

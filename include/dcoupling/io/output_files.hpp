@@ -1,33 +1,115 @@
 #pragma once
-/// Output that never looks finished unless it is: files are written under a temporary
-/// name in their final folder and renamed into place only by commit(). Temporary names
-/// are also registered with a SIGINT/SIGTERM handler (install_interrupt_cleanup) that
-/// removes them before the process exits 130/143.
+/// Outputs that never lose a user's data (issue 27; README "What a folder holds after an
+/// interrupt").
+///
+/// A verb's output folder is one transaction, an OutputFolder: it locks the folder, the
+/// verb writes the whole set (CSVs, JSON, figure data, scripts, images, report) into
+/// FOLDER/.dcoupling/staging, and commit() moves the set into place under a journal. At
+/// every instant a signal is handled the folder holds the complete previous set or the
+/// complete new set; a SIGKILL or crash inside the few-millisecond commit leaves the journal,
+/// and the next OutputFolder on that folder finishes the commit before it starts.
+/// FOLDER/.dcoupling/manifest lists what the last commit wrote: the next commit removes
+/// exactly those of its files it does not write again, and never touches any other file.
+///
+/// StagedOutput writes a group of files: into the staging folder of the open OutputFolder
+/// whose folder holds its directory, else under temporary names renamed into place by
+/// commit(). write_file_atomically is the single-file output (`--out FILE`, `--summary`).
 #include <deque>
 #include <filesystem>
 #include <fstream>
+#include <mutex>
+#include <set>
+#include <stdexcept>
 #include <string>
 #include <vector>
 
 namespace dcoupling::io {
 
-/// Installs the SIGINT/SIGTERM handler: it unlinks every registered temporary file and
-/// exits 128 + signal. Call once at program start.
+/// Catches SIGINT, SIGTERM, SIGHUP and SIGPIPE: a cleanup thread then waits for a commit in
+/// progress, kills registered children, rolls back every open OutputFolder, removes
+/// registered temporary files and exits 128 + signal (130, 143, 129, 141). Call once at
+/// program start, before any other thread.
 void install_interrupt_cleanup();
+/// At the end of main: when one of those signals came, cleans up as the thread does and exits
+/// 128 + signal (so the exit code does not depend on which thread got there first); else
+/// returns `code`.
+int finish_process(int code);
+/// The signal caught so far (0 when none).
+int caught_signal();
 
-/// Registers `path` for removal on SIGINT/SIGTERM; returns a slot for unregister_temporary
+/// Registers `path` for removal on those signals; returns a slot for unregister_temporary
 /// (-1 when the table is full: the file is then only removed by its owner).
 int register_temporary(const std::filesystem::path& path);
 void unregister_temporary(int slot);
 
-/// Registers a child process that writes staged files: the handler kills it before
-/// removing them. Returns a slot for unregister_child (-1 when the table is full).
+/// Registers a child process that writes staged files: cleanup kills it before removing
+/// them. Returns a slot for unregister_child (-1 when the table is full).
 int register_child(int pid);
 void unregister_child(int slot);
 
+/// Another process holds the folder's lock (exit 1).
+class FolderBusy : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
+/// One verb's output folder as a transaction (see the file comment).
+class OutputFolder {
+ public:
+  /// Creates `folder` if needed and locks it (flock on FOLDER/.dcoupling/lock, released by the
+  /// kernel when the holder dies). A held lock throws FolderBusy naming the holder's pid, or
+  /// with `wait` blocks until it is free. Then finishes a commit a killed process left, removes
+  /// its staging folder and opens a fresh one. Throws std::invalid_argument when `folder` is
+  /// not a folder and std::runtime_error when it cannot be written.
+  explicit OutputFolder(std::filesystem::path folder, bool wait = false);
+  ~OutputFolder();  ///< rolls back unless committed: the folder is as it was
+  OutputFolder(const OutputFolder&) = delete;
+  OutputFolder& operator=(const OutputFolder&) = delete;
+
+  /// Throws std::runtime_error when the file system holding the folder has fewer than `bytes`
+  /// free (the new set is written beside the old one until commit).
+  void require_space(double bytes, const std::string& what) const;
+  /// Moves the staged set into place, removes the previous manifest's files this set does not
+  /// hold, writes the new manifest and releases the lock.
+  void commit();
+  const std::filesystem::path& folder() const { return folder_; }
+  const std::filesystem::path& staging() const { return staging_; }
+
+  /// For StagedOutput and the figure renderer: the staging folder standing for `directory` and
+  /// the directory's path relative to the folder, when `directory` is an open OutputFolder's
+  /// folder or under it (`*owner` is then that folder); else false.
+  static bool stage(const std::filesystem::path& directory, OutputFolder** owner,
+                    std::filesystem::path* staged_directory, std::filesystem::path* relative);
+  /// Adds a staged file (a path relative to folder()) to the set commit() moves.
+  void add(const std::filesystem::path& relative);
+
+  /// Internal: removes the staging folder (and what a first run created). Caller holds the
+  /// registry lock.
+  void rollback_locked();
+
+ private:
+  void lock(bool wait);
+  std::filesystem::path folder_, absolute_, meta_, staging_;
+  std::set<std::string> files_;
+  std::mutex files_mutex_;
+  int lock_fd_ = -1;
+  bool locked_ = false, committed_ = false, created_folder_ = false;
+};
+
+/// Holds off the interrupt cleanup while a staged file or child process is created (so none
+/// appears in a staging folder after cleanup removed it). Held briefly; never across a wait.
+class StagingGuard {
+ public:
+  StagingGuard();
+  ~StagingGuard();
+  StagingGuard(const StagingGuard&) = delete;
+  StagingGuard& operator=(const StagingGuard&) = delete;
+};
+
 class StagedOutput {
  public:
-  /// Creates `directory` (and parents) if needed. Throws std::runtime_error when it cannot.
+  /// Creates `directory` (and parents) if needed: in the staging folder when an open
+  /// OutputFolder holds it. Throws std::runtime_error when it cannot.
   explicit StagedOutput(std::filesystem::path directory);
   ~StagedOutput();  ///< removes staged files that were never committed
   StagedOutput(const StagedOutput&) = delete;
@@ -38,16 +120,18 @@ class StagedOutput {
   std::ofstream& open(const std::string& name);
   /// Writes `content` as `name`.
   void write(const std::string& name, const std::string& content);
-  /// Takes over `temporary` (an already written file in directory(), e.g. a rendered
-  /// image): commit() renames it to `name`, the destructor removes it.
+  /// Takes over `temporary` (an already written file, e.g. a rendered image, at
+  /// temporary_path(name)): commit() keeps it as `name`, the destructor removes it.
   void adopt(const std::string& name, const std::filesystem::path& temporary);
   /// The temporary path the next staged file named `name` would get (for child processes).
   std::filesystem::path temporary_path(const std::string& name) const;
-  /// Files a previous run of the same verb may have left: commit() removes those of them
-  /// that this output does not replace, so the folder holds one run's outputs only.
-  void replaces(std::vector<std::string> names) { stale_candidates_ = std::move(names); }
-  /// Flushes, checks and renames every staged file into place (replacing older ones).
+  /// Throws std::runtime_error when a write to an open stream has failed (a full disk is
+  /// then noticed at the first failed write, not at the end of the run).
+  void check_writes() const;
+  /// Flushes and checks every staged file; adds it to the open OutputFolder's set, or
+  /// renames it into place (replacing an older one) when there is none.
   void commit();
+  /// Where the files are written: the staging folder's directory when staged.
   const std::filesystem::path& directory() const { return directory_; }
   bool staged(const std::string& name) const;
 
@@ -58,13 +142,20 @@ class StagedOutput {
     std::ofstream stream;
     int slot = -1;
   };
-  std::filesystem::path directory_;
+  std::filesystem::path target_;     ///< the directory as named by the caller
+  std::filesystem::path directory_;  ///< where the files are written
+  std::filesystem::path relative_;   ///< directory relative to the owning folder
+  OutputFolder* owner_ = nullptr;
   std::deque<Entry> entries_;  ///< a deque: open() hands out references that must stay valid
-  std::vector<std::string> stale_candidates_;
   bool committed_ = false;
 };
 
-/// Writes one file atomically (temporary name in the same folder, then rename).
+/// Writes one file (`--out FILE`, `--summary FILE`, a figure's script): a regular file (or a
+/// new one) is replaced atomically (an unnamed temporary in its folder, then a rename); a
+/// symlink leading to a regular file replaces that file and keeps the link; a character or
+/// block device, a FIFO or a socket (or a symlink leading to one, such as /dev/stdout) is
+/// written straight through, never replaced. A directory throws std::invalid_argument ("is a
+/// directory", exit 2); a failed write throws std::runtime_error naming the file and the reason.
 void write_file_atomically(const std::filesystem::path& path, const std::string& content);
 
 }  // namespace dcoupling::io
