@@ -88,6 +88,7 @@ int main(int argc, char** argv) {
     std::cerr << "error: " << e.what() << "\n";
     code = kBadInput;
   } catch (const std::exception& e) {
+    dcoupling::io::finish_process(kFailure);  // a write to a closed pipe: exit 141, no message
     std::cerr << "error: " << e.what() << "\n";
     code = kFailure;
   }
