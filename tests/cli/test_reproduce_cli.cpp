@@ -245,3 +245,29 @@ TEST(ReproduceCli, FormationNumbersAgreeWithThePaper) {
   EXPECT_EQ(report["experiments"].size(), 11u);
   for (const auto& e : report["experiments"]) EXPECT_TRUE(e["agrees"]) << e["id"] << ": " << e["finding"];
 }
+
+TEST(ReproduceCli, ReportHtmlLinksEveryExperimentAndTheInteractivePagesItWrote) {
+  const std::string html = read_file(reproduced() / "report.html");
+  const auto report = nlohmann::json::parse(read_file(reproduced() / "report.json"));
+  for (const auto& e : report["experiments"]) {
+    const std::string id = e["id"];
+    EXPECT_NE(html.find("<section id=\"" + id + "\">"), std::string::npos) << id;
+    EXPECT_NE(html.find("href=\"#" + id + "\""), std::string::npos) << id;
+  }
+  // Every relative link points at a file that is there; the pages are the viewer's.
+  std::size_t pages = 0, links = 0;
+  for (std::size_t at = html.find("href=\""); at != std::string::npos; at = html.find("href=\"", at + 1)) {
+    const std::string target = html.substr(at + 6, html.find('"', at + 6) - at - 6);
+    if (target.empty() || target[0] == '#') continue;
+    ++links;
+    EXPECT_TRUE(fs::is_regular_file(reproduced() / target)) << target;
+    if (target.size() > 5 && target.substr(target.size() - 5) == ".html") {
+      ++pages;
+      EXPECT_NE(read_file(reproduced() / target).find("id=\"dcv-meta\""), std::string::npos) << target;
+    }
+  }
+  EXPECT_GT(links, pages);
+  EXPECT_GE(pages, 6u) << "the sweep of 6, the runs of 3 and 4, the trajectory_<name>.csv of 1, 5, 9, 11";
+  EXPECT_TRUE(fs::is_regular_file(reproduced() / "6-region-of-attraction" / "view.html"));
+  EXPECT_TRUE(fs::is_regular_file(reproduced() / "1-homing-noise" / "view-eps0.html"));
+}
