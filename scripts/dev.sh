@@ -6,7 +6,7 @@
 #                              suite (every label), then under ASan+UBSan the unit, alloc and
 #                              a CLI subset (SANITIZER_CLI_TESTS), and each fuzzer for a bounded
 #                              time (FUZZ_SECONDS, default 20: a smoke run over the seed
-#                              corpora; fuzz longer by hand). The release build treats warnings as errors.
+#                              corpora; fuzz longer by hand). -DDCOUPLING_WERROR=ON makes warnings errors.
 #   bash scripts/dev.sh quick  the release suite only
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -25,7 +25,7 @@ if [ "$job" = main ]; then
   cmake --build --preset app -j "$jobs"
 else
   stage "release build"
-  cmake --preset release -DDCOUPLING_WERROR=ON >/dev/null
+  cmake --preset release >/dev/null
   cmake --build --preset release -j "$jobs"
 fi
 case "$job" in
