@@ -246,7 +246,7 @@ int run_formation(const io::Scenario& scenario, const RunArgs& args) {
   const auto problem_owner = scenario.formation_problem();
   const FormationProblem& problem = *problem_owner;
   const Eigen::MatrixXd start = formation_start(scenario.formation(), scenario.seed);
-  const auto prediction = predict_formation(problem, scenario.formation(), scenario.simulation);
+  const auto prediction = predict_formation(problem, scenario.formation(), scenario.simulation, start);
   warn_formation_unstable(prediction);
   print_warnings(io::formation_warnings(problem, prediction, scenario.simulation));
   const bool with_estimates = problem.has_estimates();
@@ -324,7 +324,7 @@ int check_formation(const io::Scenario& scenario, const std::string& path) {
   std::cout << "  W(start) = " << formation_error(start, problem.target_in_force(0)) << ", simulation "
             << to_string(scenario.simulation.integrator) << " dt " << scenario.simulation.dt << " for "
             << scenario.simulation.duration << " (" << scenario.simulation.step_count() << " steps)\n";
-  const auto prediction = predict_formation(problem, f, scenario.simulation);
+  const auto prediction = predict_formation(problem, f, scenario.simulation, start);
   if (prediction) {
     const auto describe = [](const FormationLinearization& lin, const char* where) {
       std::cout << "  linearised " << where << ": " << lin.rigid_modes
@@ -336,6 +336,18 @@ int check_formation(const io::Scenario& scenario, const std::string& path) {
     describe(prediction->at_target, "at X_eq");
     if (prediction->at_start)
       describe(*prediction->at_start, "at R X_eq + r (the rotated start's equilibrium)");
+    if (prediction->start_rotation_deg)
+      std::cout << "  start rotation (Kabsch, X_eq onto the start): " << *prediction->start_rotation_deg
+                << " deg\n";
+    const StableRotationBand& band = prediction->rotation_band;
+    if (band.full_circle)
+      std::cout << "  stable rotation band: every rotation R(theta) X_eq\n";
+    else if (band.computed)
+      std::cout << "  stable rotation band: " << io::rotation_band_text(band)
+                << " (the rotations theta of R(theta) "
+                << "X_eq where the loop is stable, around " << band.grown_from_deg << " deg)\n";
+    else
+      std::cout << "  stable rotation band: none (" << band.note << ")\n";
     if (!prediction->sampled)
       std::cout << "  prediction for this run: " << prediction->deciding().stability.describe() << "\n";
     print_integrator(prediction->integrator, scenario.simulation, prediction->deciding().verdict);
@@ -486,7 +498,8 @@ nlohmann::json check_json(const io::Scenario& scenario) {
     out["start"] = io::to_json_points(start);
     out["initial_W"] = formation_error(start, problem.target_in_force(0));
     if (io::writes_agent_model(problem.model)) out["agent_model"] = io::agent_model_json(problem.model);
-    if (const auto prediction = predict_formation(problem, scenario.formation(), scenario.simulation)) {
+    if (const auto prediction =
+            predict_formation(problem, scenario.formation(), scenario.simulation, start)) {
       out["linearization"] = io::linearization_json(prediction->at_target);
       out["prediction"] = io::formation_prediction_json(*prediction, scenario.simulation);
       if (const std::string note = problem.model.prediction_note(); !note.empty())

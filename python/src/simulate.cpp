@@ -113,7 +113,7 @@ struct Result {
     if (summary_cache) return summary_cache;
     if (const auto* f = std::get_if<FormationRun>(&run)) {
       const auto prediction =
-          predict_formation(*f->problem, f->scenario->formation(), f->scenario->simulation);
+          predict_formation(*f->problem, f->scenario->formation(), f->scenario->simulation, f->start);
       summary_cache =
           json_to_python(io::formation_summary(*f->scenario, *f->problem, f->start, f->result, prediction));
     } else {
@@ -295,7 +295,7 @@ py::object predict(const Scenario& s) {
   const FormationProblem& problem = *problem_owner;
   const auto prediction = [&] {
     py::gil_scoped_release release;
-    return predict_formation(problem, s.formation(), s.simulation);
+    return predict_formation(problem, s.formation(), s.simulation, formation_start(s.formation(), s.seed));
   }();
   if (!prediction) return py::none();
   return json_to_python(io::formation_prediction_json(*prediction, s.simulation));

@@ -2,9 +2,15 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <stdexcept>
 #include <string>
 #include <variant>
+
+#include <Eigen/Eigenvalues>
+
+#include "dcoupling/geometry/kabsch.hpp"
+#include "dcoupling/geometry/transform.hpp"
 
 namespace dcoupling {
 namespace {
@@ -50,6 +56,132 @@ FormationLinearization linearize_formation(const FormationLawVariant& law, const
   return out;
 }
 
+double StableRotationBand::margin_deg(double theta_deg) const {
+  if (full_circle) return std::numeric_limits<double>::infinity();
+  // θ taken to the turn nearest the band's middle, so a band across 180° compares alike.
+  const double middle = 0.5 * (lower_deg + upper_deg);
+  const double theta = middle + std::remainder(theta_deg - middle, 360.0);
+  return std::min(theta - lower_deg, upper_deg - theta);
+}
+
+namespace {
+// The loop at R(θ) X_eq as the prediction judges it (sampled when control is): stable or not,
+// and a margin that is < 0 inside and crosses 0 at an end (largest transverse real part; the
+// sampled loop's spectral radius - 1), for the step and the refinement.
+struct RotatedLoop {
+  bool stable = false;
+  double margin = 0.0;
+};
+RotatedLoop loop_at_rotation(const FormationLawVariant& law, const AgentModel& model,
+                             const SampledControl& control, double theta_deg) {
+  const FormationLinearization l = linearize_formation(law, rotation_2d(theta_deg) * law_target(law), model);
+  if (!control.sampled()) return {l.verdict == Verdict::stable, l.largest_transverse_real_part};
+  const SampledLoopPrediction p =
+      SampledLoop(l.jacobian, model, 2, l.rigid_modes).evaluate(control.period, control.delay);
+  return {p.verdict == Verdict::stable, p.spectral_radius - 1.0};
+}
+}  // namespace
+
+StableRotationBand stable_rotation_band(const FormationLawVariant& law, const AgentModel& model,
+                                        const SampledControl& control, double seed_deg) {
+  StableRotationBand band;
+  band.grown_from_deg = seed_deg;
+  const Eigen::MatrixXd& target = law_target(law);
+  const int n = static_cast<int>(target.rows()), m = static_cast<int>(target.cols());
+  if (n != 2) {
+    band.note = "a rotation in " + std::to_string(n) + "-D is not one angle (2-D only)";
+    return band;
+  }
+  const int loop_size = model.state_size(n) * m;
+  if (!linearization_affordable(law) || loop_size > kMaxRotationBandLoopSize) {
+    band.note = "the loop has " + std::to_string(loop_size) + " coordinates (> " +
+                std::to_string(kMaxRotationBandLoopSize) +
+                "): each rotation is one O((n m)^3) linearisation, about 60 of them; not computed";
+    return band;
+  }
+  // The gradient law: U(R X) = R U(X), so J at R X_eq is (I ⊗ R) J (I ⊗ Rᵀ), the same spectrum.
+  const bool equivariant = std::holds_alternative<GradientFormation>(law);
+  auto at = [&](double theta) { return loop_at_rotation(law, model, control, equivariant ? 0.0 : theta); };
+  RotatedLoop from = at(seed_deg);
+  if (!from.stable) {
+    band.grown_from_deg = 0.0;
+    if (seed_deg == 0.0 || !(from = at(0.0)).stable) {
+      band.note = "the loop is not stable at the start's rotation nor at X_eq itself";
+      return band;
+    }
+  }
+  band.computed = true;
+  if (equivariant) {
+    band.full_circle = true;
+    band.lower_deg = -180.0;
+    band.upper_deg = 180.0;
+    return band;
+  }
+  // Steps of |margin| / speed: an eigenvalue of J (I ⊗ R(θ)ᵀ) moves about ρ(J) per radian
+  // (exactly, with C = α I: μ e^{iθ}; the sampled loop's by about T ρ(J) (d + 1)); bounded to
+  // [0.05°, 10°].
+  const Eigen::MatrixXd J = std::visit([&target](const auto& l) { return l.jacobian(target); }, law);
+  double speed =
+      std::max(1e-300, Eigen::EigenSolver<Eigen::MatrixXd>(J, false).eigenvalues().cwiseAbs().maxCoeff());
+  if (control.sampled()) speed *= control.period * (control.delay + 1);
+  constexpr double kDegree = 3.14159265358979323846 / 180.0;
+  constexpr double kSmallestStep = 0.05, kLargestStep = 10.0, kResolution = 1e-9;  // degrees
+  const double origin = band.grown_from_deg;
+  // The end in direction `sign`, or none within a turn of the origin (limit).
+  auto end_towards = [&](double sign, double limit) -> std::optional<double> {
+    double inside = origin, outside = origin;
+    RotatedLoop in = from, out;
+    for (;;) {
+      const double step = std::clamp(std::abs(in.margin) / speed / kDegree, kSmallestStep, kLargestStep);
+      const double theta = inside + sign * step;
+      if (sign * (theta - limit) >= 0.0) return std::nullopt;
+      out = at(theta);
+      if (!out.stable) {
+        outside = theta;
+        break;
+      }
+      inside = theta;
+      in = out;
+    }
+    // Regula falsi on the margin (Illinois: the side kept twice running has its margin halved;
+    // every 8th point a bisection), each point sorted by its verdict, to kResolution.
+    double f_in = in.margin, f_out = out.margin;
+    int last_side = 0;  // +1: the last point was stable, -1: not
+    for (int iteration = 0; iteration < 200 && std::abs(outside - inside) > kResolution; ++iteration) {
+      double theta = 0.5 * (inside + outside);
+      if (f_in < 0.0 && f_out > 0.0 && iteration % 8 != 7) {
+        const double falsi = inside + (outside - inside) * (f_in / (f_in - f_out));
+        const double guard = 0.01 * kResolution;
+        if (std::abs(falsi - inside) > guard && std::abs(falsi - outside) > guard) theta = falsi;
+      }
+      const RotatedLoop probe = at(theta);
+      if (probe.stable) {
+        inside = theta;
+        f_in = probe.margin;
+        if (last_side == 1) f_out *= 0.5;
+        last_side = 1;
+      } else {
+        outside = theta;
+        f_out = probe.margin;
+        if (last_side == -1) f_in *= 0.5;
+        last_side = -1;
+      }
+    }
+    return inside;
+  };
+  const auto upper = end_towards(+1.0, origin + 360.0);
+  if (!upper) {
+    band.full_circle = true;
+    band.lower_deg = -180.0;
+    band.upper_deg = 180.0;
+    return band;
+  }
+  band.upper_deg = *upper;
+  // θ just above upper is unstable, so is the same θ a turn lower: the band ends there at the latest.
+  band.lower_deg = end_towards(-1.0, *upper - 360.0).value_or(*upper - 360.0);
+  return band;
+}
+
 std::optional<FormationPrediction> predict_formation(const FormationLawVariant& law,
                                                      const std::optional<Eigen::MatrixXd>& start_equilibrium,
                                                      Integrator integrator, double dt,
@@ -63,6 +195,12 @@ std::optional<FormationPrediction> predict_formation(const FormationLawVariant& 
     out.start_equilibrium = *start_equilibrium;
     out.at_start = linearize_formation(law, out.start_equilibrium, model);
   }
+  if (target.rows() == 2) {
+    // The start's rotation: R of R X_eq + r (the Kabsch fit of X_eq onto it is Rᵀ).
+    const Eigen::MatrixXd R = kabsch(out.start_equilibrium, target).rotation.transpose();
+    out.start_rotation_deg = std::atan2(R(1, 0), R(0, 0)) * (180.0 / 3.14159265358979323846) + 0.0;  // no -0
+  }
+  out.rotation_band = stable_rotation_band(law, model, control, out.start_rotation_deg.value_or(0.0));
   out.integrator = check_integrator(out.deciding().stability, integrator, dt);
   if (control.sampled())
     out.sampled = SampledLoop(out.deciding().jacobian, model, static_cast<int>(target.rows()),

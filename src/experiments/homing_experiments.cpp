@@ -343,10 +343,9 @@ ExperimentResult homing_sampled_region(const ReproduceOptions& options) {
       common_parameters(),
       {"control.period T = 0.01 .. 0.48 s on the dt grid, " + std::to_string(periods) +
            " values; control.delay d = 0 .. 4 periods (chosen here)",
-       "noise-free, the 4 ring starts, duration 200 s; converging: every agent ends with V below its V(0) "
-       "and "
-       "does not diverge (|x| > 1e6); points predicted marginal (|z| = 1 to rounding) are not counted "
-       "(chosen here)"});
+       "noise-free, the 4 ring starts, duration 200 s; converging: every agent converged (V plus the held "
+       "and queued commands below 1e-9 at a sample instant) within it; points predicted marginal (|z| = 1 "
+       "to rounding) are not counted (chosen here)"});
   const std::filesystem::path dir = options.out_dir / r.id;
   std::vector<double> period_values;
   for (int i = 0; i < periods; ++i) {
@@ -361,15 +360,12 @@ ExperimentResult homing_sampled_region(const ReproduceOptions& options) {
     HomingScenario s = base_scenario(ring_starts());
     s.control = {period_values[i], d};
     const PreparedHoming prepared = prepare_homing(s);
-    // The whole duration, judged at its end: mid-period, a held command can carry an agent
-    // through x* (V ~ 0 at one step) and on, which a converged_below stop would count.
-    const SimulationOptions o = homing_options(200.0);
+    // The simulator's own verdict: converged when V and the held and queued commands are
+    // below converged_below at a sample instant (simulate_homing).
+    SimulationOptions o = homing_options(200.0);
+    o.converged_below = SimulationOptions{}.converged_below;
     const HomingResult result = simulate_homing(prepared.problem, prepared.agents, o, options.seed);
-    bool all = true;
-    for (std::size_t k = 0; k < result.agents.size(); ++k)
-      all = all && result.agents[k].status != RunStatus::diverged &&
-            result.agents[k].final_V < s.starts.col(static_cast<Eigen::Index>(k)).squaredNorm();
-    converged[task] = all ? 1 : 0;
+    converged[task] = result.status == RunStatus::converged ? 1 : 0;
     const Verdict v = prepared.prediction.sampled->verdict;
     predicted[task] = v == Verdict::stable ? 1 : v == Verdict::marginal ? 2 : 0;
   });
@@ -410,10 +406,11 @@ ExperimentResult homing_sampled_region(const ReproduceOptions& options) {
               {"predicted_boundary.csv", "1:2", "predicted largest stable period",
                "linespoints pt 5 lw 2 lc rgb '#333333'", ""}};
   render_or_warn(f, dir);
-  r.figures = {{r.id + "/sampled_region.png",
-                "Each grid point (delay, period) simulated: filled when every agent's V fell, open when not; "
-                "the line is the "
-                "lifted loop's largest stable period for that delay."}};
+  r.figures = {
+      {r.id + "/sampled_region.png",
+       "Each grid point (delay, period) simulated: filled when every agent converged, open when not; "
+       "the line is the "
+       "lifted loop's largest stable period for that delay."}};
   r.numbers = {{"grid_points", tasks}, {"marginal", marginal}, {"agreeing", agree}, {"boundary", bounds}};
   r.agrees = agree == static_cast<int>(tasks) - marginal;
   std::ostringstream text;

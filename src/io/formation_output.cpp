@@ -1,6 +1,7 @@
 #include "dcoupling/io/formation_output.hpp"
 
 #include <cmath>
+#include <cstdio>
 
 #include "dcoupling/geometry/distance_error.hpp"
 #include "dcoupling/io/detail/summary_json.hpp"
@@ -131,7 +132,41 @@ nlohmann::json formation_prediction_json(const FormationPrediction& prediction,
     out["at_start"]["equilibrium"] = to_json_points(prediction.start_equilibrium);
   }
   if (prediction.sampled) apply_sampled_prediction(out, *prediction.sampled);
+  if (prediction.start_rotation_deg) out["start_rotation"] = *prediction.start_rotation_deg;
+  const StableRotationBand& band = prediction.rotation_band;
+  if (band.computed) {
+    out["stable_rotation_band"] = {band.lower_deg, band.upper_deg};
+  } else {
+    out["stable_rotation_band"] = nullptr;
+    out["stable_rotation_band_note"] = band.note;
+  }
   return out;
+}
+
+std::string rotation_band_text(const StableRotationBand& band) {
+  char text[96];
+  std::snprintf(text, sizeof text, "[%.3f, %.3f] deg", band.lower_deg, band.upper_deg);
+  return text;
+}
+
+std::vector<std::string> rotation_band_warnings(const FormationPrediction& prediction) {
+  const StableRotationBand& band = prediction.rotation_band;
+  if (!band.computed || band.full_circle || !prediction.start_rotation_deg) return {};
+  const double theta = *prediction.start_rotation_deg, margin = band.margin_deg(theta);
+  if (margin >= kRotationBandWarningDegrees) return {};
+  char at[64];
+  std::snprintf(at, sizeof at, "%.3f deg", theta);
+  char by[64];
+  std::snprintf(by, sizeof by, "%.3f deg", std::abs(margin));
+  const std::string where =
+      "the start's rotation " + std::string(at) + " (X(0) ~ R(theta) X_eq + r, Kabsch) ";
+  if (margin <= 0.0)
+    return {where + "lies " + by + " outside the band of stable rotations " + rotation_band_text(band) +
+            " of the equilibrium R(theta) X_eq: the loop at the equilibrium the start meets is not stable"};
+  return {where + "is within " + by + " of an end of the band of stable rotations " +
+          rotation_band_text(band) +
+          ": the group's rotation is neutral, so a disturbance that turns it by that much makes the loop "
+          "unstable"};
 }
 
 std::vector<std::string> formation_warnings(const FormationProblem& problem,
@@ -146,6 +181,8 @@ std::vector<std::string> formation_warnings(const FormationProblem& problem,
     out.push_back(integrator_warning(prediction->integrator, options));
   if (prediction && prediction->sampled)
     for (auto& w : sampled_warnings(*prediction->sampled)) out.push_back(std::move(w));
+  if (prediction)
+    for (auto& w : rotation_band_warnings(*prediction)) out.push_back(std::move(w));
   return out;
 }
 

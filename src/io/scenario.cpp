@@ -383,6 +383,22 @@ SampledControl parse_control(const YamlValue& value, double dt) {
   return control;
 }
 
+namespace {
+// `key` of `item` (an agent or a waypoint; the origin when absent) against diverged_above.
+void refuse_far_target(const YamlValue& item, const char* key, const Eigen::VectorXd& target,
+                       const Eigen::VectorXd& equilibrium, double diverged_above) {
+  // An x* that is not finite (C T^T singular: no unique equilibrium) is the prediction's to say.
+  const double far = equilibrium.allFinite() ? equilibrium.norm() : 0.0;
+  if (!(std::max(target.norm(), far) > diverged_above)) return;
+  const auto value = item.find(key);
+  const YamlValue& at = value ? *value : item;
+  at.fail_message(
+      "expected a target whose equilibrium x* lies within simulation.diverged_above = " +
+      format_number(diverged_above) + " of the origin (the run would end diverged on its way), got " +
+      (far >= target.norm() ? "|x*| = " + format_number(far) : "|target| = " + format_number(target.norm())));
+}
+}  // namespace
+
 Scenario parse_scenario(const YamlValue& root) {
   if (!root.is_map()) root.fail("a mapping of scenario keys (task, anchors, ...)");
   if (!root.find("task")) {  // a near miss of 'task' gets its "did you mean" first
@@ -407,7 +423,6 @@ Scenario parse_scenario(const YamlValue& root) {
   if (homing) {
     std::shared_ptr<const PreparedHoming> prepared;
     const HomingScenario& h = s.task.emplace<HomingScenario>(parse_homing(root, control, prepared));
-    s.prepared = std::move(prepared);
     // A start beyond diverged_above would end the run at t = 0 with overflowing ranges.
     const auto agents = root.at("agents").items();
     for (Eigen::Index k = 0; k < h.starts.cols(); ++k)
@@ -416,6 +431,22 @@ Scenario parse_scenario(const YamlValue& root) {
             "expected a start within simulation.diverged_above = " +
             format_number(s.simulation.diverged_above) + " of the origin, got norm " +
             format_number(h.starts.col(k).norm()));
+    // A target (or waypoint) whose equilibrium x* is beyond diverged_above: the run would end
+    // `diverged` while heading correctly for it.
+    if (prepared)
+      for (std::size_t k = 0; k < prepared->agents.size(); ++k) {
+        const HomingAgent& agent = prepared->agents[k];
+        if (agent.waypoints.empty()) {
+          refuse_far_target(agents[k], "target", agent.target, agent.equilibrium,
+                            s.simulation.diverged_above);
+          continue;
+        }
+        const auto items = agents[k].at("waypoints").items();
+        for (std::size_t w = 0; w < agent.waypoints.size(); ++w)
+          refuse_far_target(items[w], "target", agent.waypoints[w].target, agent.waypoints[w].equilibrium,
+                            s.simulation.diverged_above);
+      }
+    s.prepared = std::move(prepared);
   } else {
     std::shared_ptr<const FormationProblem> prepared;
     const FormationScenario& f = s.task.emplace<FormationScenario>(parse_formation(root, control, prepared));

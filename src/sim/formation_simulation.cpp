@@ -184,13 +184,20 @@ FormationResult run(Law law, const FormationProblem& problem, const Eigen::Matri
     law(ws.stage_positions, ws.command, stage);
     model.derivatives(state, ws.command, dstate, ws.stage_headings);
   };
-  // W, plus sum_k |v_k| for a double integrator (converged also means stopped).
+  // W, plus sum_k |v_k| for a double integrator (converged also means stopped), plus, when
+  // sampled, sum |u_k| over every command in the ring (the held one and the d queued ones:
+  // the rest of the loop's state, analysis/sampled_loop.hpp); sampled, judged at sample
+  // instants only (see at_sample_instant).
   auto settle_value = [&](double w, const Eigen::MatrixXd& state) {
-    // w >= converged_below already decides (the speeds only add): no square root per agent.
-    if (model.dynamics != AgentDynamics::double_integrator || !(w < options.converged_below)) return w;
-    for (Eigen::Index k = 0; k < m; ++k) w += model.speed(state.col(k));
+    // w >= converged_below already decides (the rest only adds): no square root per agent.
+    if (!(w < options.converged_below)) return w;
+    if (model.dynamics == AgentDynamics::double_integrator)
+      for (Eigen::Index k = 0; k < m; ++k) w += model.speed(state.col(k));
+    if (sampled)
+      for (Eigen::Index c = 0; c < ws.issued.cols(); ++c) w += ws.issued.col(c).norm();
     return w;
   };
+  auto at_sample_instant = [&](std::int64_t done) { return done % per_period == 0; };
   FormationResult result;
   Eigen::MatrixXd x = start_state;
   // formation_schedule: the shape in force and each shape's first step (switching is an index bump).
@@ -281,7 +288,8 @@ FormationResult run(Law law, const FormationProblem& problem, const Eigen::Matri
       finish(RunStatus::diverged, step, ws.previous, ws.previous_positions, w, !record);
     } else if (ws.positions.cwiseAbs().maxCoeff() > options.diverged_above) {
       finish(RunStatus::diverged, done, x, ws.positions, next_w, true);
-    } else if (in_force == last_shape && settle_value(next_w, x) < options.converged_below) {
+    } else if (in_force == last_shape && at_sample_instant(done) &&
+               settle_value(next_w, x) < options.converged_below) {
       finish(RunStatus::converged, done, x, ws.positions, next_w, true);
     } else if (done == total_steps) {
       finish(RunStatus::max_time, done, x, ws.positions, next_w, true);

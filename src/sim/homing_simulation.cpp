@@ -190,22 +190,29 @@ HomingResult simulate_homing(const HomingProblem& problem, const std::vector<Hom
     }
     pending_final.clear();
   };
-  // The convergence value: V, plus |v|^2 for a double integrator (it must also stop).
-  auto settle_value = [&](double V, const Eigen::VectorXd& state) {
-    const double speed = model.speed(state);
-    return speed == 0.0 ? V : V + speed * speed;
-  };
-
   // Sampled data (control.period): sample and compute at t = k T only, hold (zero-order)
   // until the next sample; the command applied is the one of (k - d) T, 0 before it exists.
   const bool sampled = problem.control.sampled();
   const std::int64_t per_period = sampled ? problem.control.steps_per_period(options.dt) : 1;
   const std::int64_t ring = problem.control.delay + 1;
+  // The convergence value on the whole state the loop carries: V, plus |v|^2 for a double
+  // integrator (it must also stop), plus |u|^2 of every command in the ring when sampled (the
+  // held one and the d queued ones: an agent at x* mid-period still moves on). Sampled, it is
+  // judged at sample instants only (`done` steps a whole number of periods), where
+  // (x, v, queue) is the lifted loop's state (analysis/sampled_loop.hpp).
+  auto settle_value = [&](double V, const AgentWorkspace& ws, const Eigen::VectorXd& state) {
+    const double speed = model.speed(state);
+    double value = speed == 0.0 ? V : V + speed * speed;
+    if (sampled)
+      for (Eigen::Index c = 0; c < ws.issued.cols(); ++c) value += ws.issued.col(c).squaredNorm();
+    return value;
+  };
+  auto at_sample_instant = [&](std::int64_t done) { return done % per_period == 0; };
 
   std::size_t active = agents.size();
   for (std::size_t k = 0; k < agents.size(); ++k) {
     if (last_in_force(k, work[k]) &&
-        settle_value(lyapunov(k, work[k], work[k].x), work[k].x) < options.converged_below) {
+        settle_value(lyapunov(k, work[k], work[k].x), work[k], work[k].x) < options.converged_below) {
       finish(k, RunStatus::converged, 0, work[k].x);
       --active;
     }
@@ -260,7 +267,8 @@ HomingResult simulate_homing(const HomingProblem& problem, const std::vector<Hom
         finish(k, RunStatus::diverged, step, ws.previous);
       } else if (ws.point.norm() > options.diverged_above) {
         finish(k, RunStatus::diverged, done, ws.x);
-      } else if (last_in_force(k, ws) && settle_value(V, ws.x) < options.converged_below) {
+      } else if (last_in_force(k, ws) && at_sample_instant(done) &&
+                 settle_value(V, ws, ws.x) < options.converged_below) {
         finish(k, RunStatus::converged, done, ws.x);
       } else if (done == total_steps) {
         finish(k, RunStatus::max_time, done, ws.x);

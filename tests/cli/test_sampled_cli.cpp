@@ -113,7 +113,9 @@ TEST(SampledCli, CheckPrintsTheVerdictAndBothMargins) {
 TEST(SampledCli, FormationCheckCarriesTheSampledPrediction) {
   TempDir dir("sampled");
   write_file(dir / "f.yaml",
-             "task: formation\nformation: [[-5, -5], [5, -5], [5, 5], [-5, 5]]\nstart: {perturbation: 1}\n"
+             // An unperturbed start: the prediction is at X_eq itself (a perturbed one meets X_eq
+             // rotated by its Kabsch angle, where the margins differ: test_rotation_band.py).
+             "task: formation\nformation: [[-5, -5], [5, -5], [5, 5], [-5, 5]]\nstart: {perturbation: 0}\n"
              "controller: {law: distance-coupled, gain: -5}\nsimulation: {dt: 0.01, duration: 1}\n"
              "control: {period: 0.02, delay: 1}\n");
   const auto r = run_dcoupling({"check", "--json", (dir / "f.yaml").string()});

@@ -430,7 +430,7 @@ TEST(AgentModel, DoubleIntegratorFormationPredictionLiftsEveryMode) {
   const double alpha = -2.0, d = 1.5;
   s.model.damping = d * Eigen::MatrixXd::Identity(2, 2);
   const FormationProblem problem = prepare_formation(s);
-  const auto prediction = predict_formation(problem, s, euler(1.0));
+  const auto prediction = predict_formation(problem, s, euler(1.0), formation_start(s, 1));
   ASSERT_TRUE(prediction);
   const auto& eig = prediction->at_target.eigenvalues;
   ASSERT_EQ(eig.size(), 16u);

@@ -281,7 +281,8 @@ TEST(FormationPrediction, RotatedStartIsLinearisedAtBothEquilibria) {
   s.start.translation = Eigen::Vector2d(3, -4);
   const FormationProblem problem = prepare_formation(s);
   SimulationOptions options;
-  const auto prediction = predict_formation(problem, s, options);
+  s.start.perturbation = 0.0;  // X(0) = R X_eq + r exactly: its Kabsch rotation is R
+  const auto prediction = predict_formation(problem, s, options, formation_start(s, 1));
   ASSERT_TRUE(prediction);
   EXPECT_EQ(prediction->at_target.verdict, Verdict::stable);
   ASSERT_TRUE(prediction->at_start);
@@ -292,5 +293,6 @@ TEST(FormationPrediction, RotatedStartIsLinearisedAtBothEquilibria) {
   EXPECT_EIGEN_NEAR(prediction->start_equilibrium, expected, 1e-14);
   // Unrotated start: only X_eq.
   s.start.rotation.resize(0, 0);
-  EXPECT_FALSE(predict_formation(problem, s, options)->at_start);
+  s.start.translation.resize(0);
+  EXPECT_FALSE(predict_formation(problem, s, options, formation_start(s, 1))->at_start);
 }

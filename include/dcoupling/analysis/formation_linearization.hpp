@@ -11,6 +11,7 @@
 #include <Eigen/Core>
 #include <complex>
 #include <optional>
+#include <string>
 #include <variant>
 #include <vector>
 
@@ -72,6 +73,43 @@ FormationLinearization linearize_formation(const FormationLawVariant& law, const
 FormationLinearization linearize_formation(const FormationLawVariant& law, const Eigen::MatrixXd& at,
                                            const AgentModel& model = {});
 
+/// The band of rotations θ of the equilibrium R(θ) X_eq (2-D) for which the loop (continuous,
+/// or sampled at control's period and delay; the agents' body) is stable: the group's rotation
+/// is neutral, so a perturbed start meets X_eq rotated by some θ, and the loop there is
+/// J (I ⊗ R(θ)ᵀ) (distance-coupled; docs/theory.md, "Rotated equilibria"). The band is the
+/// connected set of stable θ around `seed_deg` (the start's Kabsch rotation), or around 0 when the
+/// loop is not stable at seed_deg.
+struct StableRotationBand {
+  bool computed = false;   ///< false: no band (`note` says why)
+  double lower_deg = 0.0;  ///< lower <= upper; the ends may pass ±180 (a band across 180°)
+  double upper_deg = 0.0;
+  bool full_circle = false;     ///< stable at every θ (the gradient law; then [-180, 180])
+  double grown_from_deg = 0.0;  ///< seed_deg, or 0 when the loop is not stable there
+  std::string note;             ///< why no band, when !computed
+  /// Degrees from θ to the nearer end: > 0 inside the band, < 0 outside (+inf on a full circle).
+  double margin_deg(double theta_deg) const;
+};
+
+/// A start closer than this (degrees) to an end of the band, or outside it, is warned about
+/// (`check`, `run`, summary.json `warnings`): the rotation is neutral, so noise or a transient
+/// can turn the group by a few degrees.
+inline constexpr double kRotationBandWarningDegrees = 3.0;
+
+/// The band is computed when the loop (state_size(n) m rows: n m, 2 n m for a double
+/// integrator) has at most this many coordinates: some 20 to 60 linearisations, and the
+/// m - 3-fold eigenvalues α e^{±iθ} of larger groups come out of the dense eigensolver with
+/// spurious verdicts at isolated θ (seen at m = 100), which the march would take for an end.
+inline constexpr int kMaxRotationBandLoopSize = 100;
+
+/// Marching from the seed in steps of |margin| / ρ(J) (at least 0.05°, at most 10°: an unstable
+/// gap narrower than the step can be missed) to the first θ that is not stable, then regula
+/// falsi on the margin to 1e-9° at each end: some 20 to 60 evaluations, each one linearisation
+/// O((n m)^3) (the gradient law: one, U(R X) = R U(X) makes every θ alike). Absent (`note`
+/// says why) for n != 2 (a rotation is not one angle), when !linearization_affordable or
+/// the loop exceeds kMaxRotationBandLoopSize, and when stable neither at seed_deg nor at 0.
+StableRotationBand stable_rotation_band(const FormationLawVariant& law, const AgentModel& model,
+                                        const SampledControl& control, double seed_deg);
+
 /// What `check`, `run` and summary.json predict for a formation scenario
 /// (studies/formation_prediction.hpp reads the start from the scenario).
 struct FormationPrediction {
@@ -83,6 +121,9 @@ struct FormationPrediction {
   /// control.period set: the sampled-data loop x_{k+1} = x_k + T J (x_{k-d} - x_eq) (lifted to
   /// the model) on deciding()'s Jacobian, rigid motions set aside; it then decides.
   std::optional<SampledLoopPrediction> sampled;
+  /// 2-D: the start's rotation θ (degrees, of R in R X_eq + r) and the stable band around it.
+  std::optional<double> start_rotation_deg;
+  StableRotationBand rotation_band;
   const FormationLinearization& deciding() const { return at_start ? *at_start : at_target; }
   Verdict deciding_verdict() const { return sampled ? sampled->verdict : deciding().verdict; }
 };

@@ -105,7 +105,9 @@ void measured_formation_estimates(const DistanceCoupledFormation& formation,
                                   Eigen::MatrixXd& estimates_out) noexcept;
 
 /// Runs from X(0) = start (n x m ranging points; at rest, facing problem.start_headings)
-/// until W < converged_below (plus sum_k |v_k| for a double integrator) (converged), a coordinate leaves
+/// until W < converged_below (plus sum_k |v_k| for a double integrator; plus sum |u_k| over
+/// the held and queued commands with control.period, judged at sample instants only, so a
+/// group passing through its shape mid-period is not stopped) (converged), a coordinate leaves
 /// [-diverged_above, diverged_above] or stops being finite (diverged), or the duration runs
 /// out (max_time).
 ///

@@ -77,7 +77,9 @@ class HomingObserver {
 };
 
 /// Runs every agent in lockstep until each converged, diverged, or the duration ran out.
-/// An agent converges when V (plus |v|^2 for a double integrator: it must also stop) falls
+/// An agent converges when V (plus |v|^2 for a double integrator: it must also stop; plus
+/// |u|^2 of the held and queued commands with control.period, judged at sample instants only,
+/// so an agent passing through x* mid-period is not stopped) falls
 /// below converged_below, V measured to the equilibrium of the waypoint in force (an agent
 /// converges only once its last waypoint is in force); it diverges when its ranging point leaves the
 /// diverged_above ball. Agent k's noise comes from Rng(seed, {k}) alone. Throws std::invalid_argument on

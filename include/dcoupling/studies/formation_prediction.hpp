@@ -12,14 +12,19 @@
 
 namespace dcoupling {
 
-/// R X_eq + r when the start is given by a rotation R that is not the identity (no explicit
-/// positions): the equilibrium that start meets. nullopt: it meets X_eq's own neighbourhood.
+/// R X_eq + r, the equilibrium the start X(0) (n x m) meets: R and r from its Kabsch fit to
+/// the shape in force at t = 0 (the group's rotation is neutral, so a perturbed start keeps
+/// the rotation it has), applied to the predicted (last) shape. nullopt when R is the
+/// identity (to 1e-12): X_eq's own neighbourhood.
 std::optional<Eigen::MatrixXd> formation_start_equilibrium(const FormationProblem& problem,
-                                                           const FormationStart& start);
+                                                           const FormationScenario& scenario,
+                                                           const Eigen::MatrixXd& start);
 
-/// What `check`, `run` and summary.json predict; nullopt when !linearization_affordable.
+/// What `check`, `run` and summary.json predict for the run from `start` (formation_start of
+/// the scenario and its seed); nullopt when !linearization_affordable.
 std::optional<FormationPrediction> predict_formation(const FormationProblem& problem,
                                                      const FormationScenario& scenario,
-                                                     const SimulationOptions& options);
+                                                     const SimulationOptions& options,
+                                                     const Eigen::MatrixXd& start);
 
 }  // namespace dcoupling

@@ -61,10 +61,17 @@ nlohmann::json linearization_json(const FormationLinearization& linearization);
 /// summary.json's `prediction` for a formation (the one conversion; `check` uses it too):
 /// the deciding verdict (at the rotated start's equilibrium R X_eq + r when the start is
 /// rotated, else at X_eq), `stable`, `polynomial_growth`, `at`, the integrator check, and
-/// `at_start` (that linearisation and its `equilibrium`) when the start is rotated.
+/// `at_start` (that linearisation and its `equilibrium`) when the start is rotated;
+/// 2-D: `start_rotation` (degrees) and `stable_rotation_band` ([lower, upper] degrees, or null
+/// with `stable_rotation_band_note` saying why).
 nlohmann::json formation_prediction_json(const FormationPrediction& prediction,
                                          const SimulationOptions& options);
-/// Ill-conditioned X_eq (distance-coupled) and a stable loop the integrator destabilises.
+/// "[lower, upper] deg" of a computed band (3 decimals).
+std::string rotation_band_text(const StableRotationBand& band);
+/// The start within kRotationBandWarningDegrees of an end of the stable rotation band, or outside it.
+std::vector<std::string> rotation_band_warnings(const FormationPrediction& prediction);
+/// Ill-conditioned X_eq (distance-coupled), a stable loop the integrator destabilises, the
+/// start near an end of (or outside) the stable rotation band.
 std::vector<std::string> formation_warnings(const FormationProblem& problem,
                                             const std::optional<FormationPrediction>& prediction,
                                             const SimulationOptions& options);
