@@ -134,12 +134,10 @@ nlohmann::json formation_prediction_json(const FormationPrediction& prediction,
   if (prediction.sampled) apply_sampled_prediction(out, *prediction.sampled);
   if (prediction.start_rotation_deg) out["start_rotation"] = *prediction.start_rotation_deg;
   const StableRotationBand& band = prediction.rotation_band;
-  if (band.computed) {
+  if (band.computed)
     out["stable_rotation_band"] = {band.lower_deg, band.upper_deg};
-  } else {
-    out["stable_rotation_band"] = nullptr;
+  else  // absent, and why (summary.json holds no null)
     out["stable_rotation_band_note"] = band.note;
-  }
   return out;
 }
 

@@ -103,7 +103,9 @@ TEST(PredictionCli, ZeroGainIsMarginalNotExpectDivergence) {
 
 TEST(PredictionCli, SkewFormationGainIsMarginalWithPolynomialGrowth) {
   TempDir dir("pred");
-  const auto scenario = write_scenario(dir, formation_yaml("[[0, 5], [-5, 0]]", "{perturbation: 0.1}"));
+  // An unperturbed start, so the prediction is at X_eq itself (at a rotated equilibrium the
+  // skew gain's C R(θ)ᵀ leaves the axis).
+  const auto scenario = write_scenario(dir, formation_yaml("[[0, 5], [-5, 0]]", "{perturbation: 0}"));
   const auto check = run_dcoupling({"check", scenario.string()});
   ASSERT_EQ(check.exit_code, 0) << check.err;
   EXPECT_NE(check.out.find("marginal (polynomial growth)"), std::string::npos) << check.out;
@@ -139,7 +141,9 @@ TEST(PredictionCli, EulerAtHalfAStepWarnsWithTheLargestStableDt) {
       run_summary(dir, write_scenario(dir, formation_yaml("-5", "{perturbation: 0.1}", "distance-coupled",
                                                           "integrator: euler, dt: 0.25, duration: 30")));
   EXPECT_EQ(formation["prediction"]["integrator_stable"], false);
-  EXPECT_NEAR(formation["prediction"]["largest_stable_dt"].get<double>(), 0.2, 1e-9);
+  // At the start's rotation θ the shears 2 α e^{±iθ} decide: |1 + dt 2 α e^{iθ}| < 1 iff dt < 0.2 cos θ.
+  const double theta = formation["prediction"]["start_rotation"].get<double>() * M_PI / 180.0;
+  EXPECT_NEAR(formation["prediction"]["largest_stable_dt"].get<double>(), 0.2 * std::cos(theta), 1e-9);
   // The discrete loop leaves X_eq (it settles on a large orbit here instead of converging).
   EXPECT_NE(formation["status"], "converged");
   EXPECT_GT(formation["final_W"].get<double>(), 10 * formation["initial_W"].get<double>());

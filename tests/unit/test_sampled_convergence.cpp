@@ -5,6 +5,7 @@
 // Hurwitz (docs/theory.md §4.4).
 #include <gtest/gtest.h>
 
+#include <Eigen/Eigenvalues>
 #include <cmath>
 #include <complex>
 
@@ -81,7 +82,8 @@ TEST(SampledConvergence, HomingOutcomeFollowsTheSampledVerdictForEveryBody) {
 
 // Formation, single integrator: with C = alpha I the sampled loop without delay is stable iff
 // T |2 alpha| < 2 (the affine modes, 2 alpha, decide); at T = 0.25 and alpha = -5 they grow by
-// 1.5 per period, and the run must not be `converged`; at T = 0.1 it converges at a sample instant.
+// 1.5 per period, and the run must not be `converged`; at T = 0.1 it converges at a sample
+// instant (the whole-state test: W alone fell below 1e-9 at step 298, mid-period).
 TEST(SampledConvergence, FormationOutcomeFollowsTheSampledVerdict) {
   for (const double period : {0.1, 0.25}) {
     const FormationScenario f = square(-5.0, {period, 0});
@@ -90,8 +92,9 @@ TEST(SampledConvergence, FormationOutcomeFollowsTheSampledVerdict) {
     if (period < 0.2) {
       EXPECT_EQ(r.status, RunStatus::converged);
       EXPECT_EQ(r.steps % f.control.steps_per_period(0.01), 0) << r.steps;
-    } else {
-      EXPECT_EQ(r.status, RunStatus::diverged);
+    } else {  // the quadratic law bounds the growth here: W rises to ~18, no divergence
+      EXPECT_NE(r.status, RunStatus::converged);
+      EXPECT_GT(r.final_W, 10.0 * r.initial_W);
     }
   }
 }

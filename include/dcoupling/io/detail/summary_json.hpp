@@ -62,8 +62,8 @@ nlohmann::json linearization_json(const FormationLinearization& linearization);
 /// the deciding verdict (at the rotated start's equilibrium R X_eq + r when the start is
 /// rotated, else at X_eq), `stable`, `polynomial_growth`, `at`, the integrator check, and
 /// `at_start` (that linearisation and its `equilibrium`) when the start is rotated;
-/// 2-D: `start_rotation` (degrees) and `stable_rotation_band` ([lower, upper] degrees, or null
-/// with `stable_rotation_band_note` saying why).
+/// 2-D: `start_rotation` (degrees) and `stable_rotation_band` ([lower, upper] degrees; when
+/// absent, `stable_rotation_band_note` says why).
 nlohmann::json formation_prediction_json(const FormationPrediction& prediction,
                                          const SimulationOptions& options);
 /// "[lower, upper] deg" of a computed band (3 decimals).
