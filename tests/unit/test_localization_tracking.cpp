@@ -171,7 +171,11 @@ TEST(RangeTracker, OneAnchorPerEpochStillUpdatesAndWaitingIsReported) {
 
 TEST(RangeTracker, GateRejectsAnNlosRangeAndNothingElse) {
   const Eigen::MatrixXd anchors = square_room();
-  RangeTracker tracker(anchors);
+  // The tracker's sigma is the noise's own: at the default 0.12 m any gate keeps every good
+  // range, and a sqrt(3) sigma gate (gate^2 -> gate) would pass this test.
+  TrackerOptions options;
+  options.range_sigma = 0.03;
+  RangeTracker tracker(anchors, options);
   TrackState state;
   Rng rng(15, {3});
   const Eigen::Vector2d x0(0.2, -0.3), v(0.2, 0.1);
