@@ -150,6 +150,37 @@ TEST(RangeTracker, ExactRangesConvergeToPositionAndVelocity) {
   EXPECT_EIGEN_NEAR(Eigen::VectorXd(step.filtered.tail(2)), Eigen::VectorXd(velocity), 1e-3);
 }
 
+// The predict step, written out from the model (constant velocity, white acceleration of
+// density q): x- = F x, P- = F P F^T + Q, F = [I, dt I; 0, I],
+// Q = q [dt^3/3 I, dt^2/2 I; dt^2/2 I, dt I] (the exact discretisation the NEES test simulates).
+TEST(RangeTracker, PredictIsConstantVelocityWithWhiteAccelerationNoise) {
+  const Eigen::MatrixXd anchors = square_room();
+  TrackerOptions options;
+  options.process_noise = 0.7;
+  RangeTracker tracker(anchors, options);
+  TrackState state;
+  ASSERT_EQ(tracker.update(state, 1.0, exact_ranges(anchors, Eigen::Vector2d(0.4, -0.2))).status,
+            TrackStatus::started);
+  // A moving state with every block of P correlated, so each term of F P F^T counts.
+  Eigen::Matrix4d M;
+  M << 0.3, 0.1, -0.2, 0.05, 0.0, 0.25, 0.1, -0.1, 0.0, 0.0, 0.4, 0.2, 0.0, 0.0, 0.0, 0.35;
+  const Eigen::Matrix4d P = M * M.transpose();
+  const Eigen::Vector4d x(0.4, -0.2, 0.3, -0.5);
+  state.x = x;
+  state.P = P;
+  const double dt = 0.25, q = options.process_noise;
+  const TrackStep step = tracker.update(state, 1.0 + dt, exact_ranges(anchors, Eigen::Vector2d(0.5, -0.3)));
+  ASSERT_EQ(step.status, TrackStatus::updated);
+  Eigen::Matrix4d F = Eigen::Matrix4d::Identity(), Q = Eigen::Matrix4d::Zero();
+  F.topRightCorner<2, 2>() = dt * Eigen::Matrix2d::Identity();
+  Q.topLeftCorner<2, 2>() = q * dt * dt * dt / 3 * Eigen::Matrix2d::Identity();
+  Q.topRightCorner<2, 2>() = Q.bottomLeftCorner<2, 2>() = q * dt * dt / 2 * Eigen::Matrix2d::Identity();
+  Q.bottomRightCorner<2, 2>() = q * dt * Eigen::Matrix2d::Identity();
+  EXPECT_EQ(step.dt, dt);
+  EXPECT_EIGEN_NEAR(Eigen::VectorXd(step.predicted), Eigen::VectorXd(F * x), 1e-15);
+  EXPECT_EIGEN_NEAR(Eigen::MatrixXd(step.predicted_cov), Eigen::MatrixXd(F * P * F.transpose() + Q), 1e-14);
+}
+
 TEST(RangeTracker, OneAnchorPerEpochStillUpdatesAndWaitingIsReported) {
   const Eigen::MatrixXd anchors = square_room();
   RangeTracker tracker(anchors);
