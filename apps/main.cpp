@@ -1,5 +1,7 @@
 // dcoupling: command-line front end. Exit codes: 0 ran, 2 bad input, 1 anything else
-// (including a failed write, to a file or to standard output), 130/143 on SIGINT/SIGTERM.
+// (including a failed write, to a file or to standard output, and a folder another dcoupling is
+// writing), 128 + signal on SIGINT (130), SIGTERM (143), SIGHUP (129) and SIGPIPE (141, also a
+// standard output closed by its reader): the output folder then holds its previous files.
 #include <cstdio>
 #include <cstring>
 #include <iostream>
@@ -17,6 +19,8 @@ int finish_stdout(int code) {
   std::cout.flush();
   const bool failed = !std::cout || std::fflush(stdout) != 0 || std::ferror(stdout);
   if (!failed) return code;
+  // Standard output closed by its reader (`| head -1`): exit 141 as SIGPIPE would, no message.
+  dcoupling::io::finish_process(code);
   std::cerr << "error: cannot write to standard output (" << std::strerror(errno ? errno : EIO) << ")\n";
   return dcoupling::cli::kFailure;
 }
@@ -62,6 +66,10 @@ int main(int argc, char** argv) {
     // Under mpirun/srun every rank parses the same line: rank 0 alone reports, and its exit code is the
     // job's.
     if (launcher_rank() > 0) return kOk;
+    if (e.get_exit_code() != 0 && wants_check_json(argc, argv)) {
+      print_check_json_option_error(argc, argv, e.what());
+      return finish_stdout(kBadInput);
+    }
     const int code = app.exit(e);
     return finish_stdout(code == 0 ? kOk : kBadInput);
   }
@@ -84,8 +92,10 @@ int main(int argc, char** argv) {
     std::cerr << "error: " << e.what() << "\n";
     code = kBadInput;
   } catch (const std::exception& e) {
+    dcoupling::io::finish_process(kFailure);  // a write to a closed pipe: exit 141, no message
     std::cerr << "error: " << e.what() << "\n";
     code = kFailure;
   }
-  return finish_stdout(code);
+  // After SIGINT/SIGTERM/SIGHUP/SIGPIPE, 128 + signal whichever thread ends the process.
+  return dcoupling::io::finish_process(finish_stdout(code));
 }

@@ -18,6 +18,13 @@ inline CLI::Option* add_figures_option(CLI::App* cmd, std::string& value) {
       ->capture_default_str();
 }
 
+/// `--wait` on the verbs that write an output folder: wait for another dcoupling writing the
+/// same folder instead of failing at once (exit 1).
+inline CLI::Option* add_wait_flag(CLI::App* cmd, bool& value) {
+  return cmd->add_flag("--wait", value,
+                       "When another dcoupling is writing the output folder, wait for it instead of failing");
+}
+
 void register_run(CLI::App& app, Action& action);
 void register_check(CLI::App& app, Action& action);
 void register_sweep(CLI::App& app, Action& action);
@@ -38,5 +45,8 @@ void describe_verbs(CLI::App& app);
 void add_quiet_flags(CLI::App& app);
 void apply_quiet(const CLI::App& app);
 void register_survey(CLI::App& app, Action& action);
+/// `check ... --json`: an option error is a JSON document on stdout too (run.cpp).
+bool wants_check_json(int argc, const char* const* argv);
+void print_check_json_option_error(int argc, const char* const* argv, const std::string& message);
 
 }  // namespace dcoupling::cli

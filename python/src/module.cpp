@@ -2,6 +2,7 @@
 // for numpy users. The package's __init__.py re-exports it and documents the conventions.
 #include "common.hpp"
 #include "dcoupling/io/input_error.hpp"
+#include "dcoupling/version.hpp"
 
 namespace dcoupling::python {
 namespace {
@@ -15,6 +16,7 @@ PyObject* input_error_type = nullptr;
 PYBIND11_MODULE(_core, m) {
   using namespace dcoupling::python;
   m.doc() = "Compiled core of the dcoupling package (use `import dcoupling`).";
+  m.attr("__version__") = dcoupling::version_string;  // project(VERSION), the one source
 
   // A ValueError that says where in the scenario the problem is (the CLI's message).
   input_error_type = PyErr_NewExceptionWithDoc(
@@ -33,6 +35,7 @@ PYBIND11_MODULE(_core, m) {
       value.attr("line") = e.where().line;
       value.attr("column") = e.where().column;
       value.attr("key") = e.key();
+      value.attr("message") = e.message();  // without the location and key
       PyErr_SetObject(input_error_type, value.ptr());
     } catch (const Cancelled&) {
       PyErr_SetString(PyExc_KeyboardInterrupt, "cancelled");
