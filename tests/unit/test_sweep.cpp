@@ -177,7 +177,9 @@ TEST(Sweep, TrialSeedDoesNotDependOnVaryAxes) {
   ASSERT_EQ(with.size(), 9u);
   for (int j = 0; j < 3; ++j) {
     const auto& own = without.at({0, j, 0, 0});
-    if (j > 0) EXPECT_NE(own, without.at({0, j - 1, 0, 0})) << "perturbation " << j;
+    if (j > 0) {
+      EXPECT_NE(own, without.at({0, j - 1, 0, 0})) << "perturbation " << j;
+    }
     for (int k = 0; k < 3; ++k)
       EXPECT_EQ(with.at({0, j, k, 0}), own) << "perturbation " << j << ", key " << k;
   }
