@@ -62,6 +62,7 @@ std::string verdict_words(const StabilityClassification& c, const char* what) {
                        " on the imaginary axis (to rounding); expect an orbit or no motion, not convergence";
     case Verdict::unstable:
       return std::string("UNSTABLE: an eigenvalue of ") + what + " has real part > 0; expect divergence";
+    case Verdict::unknown: return std::string("unknown: the eigenvalues of ") + what + " were not computed";
   }
   return "";
 }
@@ -69,6 +70,18 @@ std::string verdict_words(const StabilityClassification& c, const char* what) {
 void print_integrator(const IntegratorCheck& check, const SimulationOptions& options, Verdict verdict) {
   std::cout << "  integrator " << to_string(options.integrator) << " at dt " << options.dt
             << ": max |R(dt lambda)| = " << check.worst_amplification;
+  if (verdict == Verdict::marginal) {
+    // The continuous loop neither converges nor diverges: the integrator decides which it does.
+    std::cout << " (the loop itself is marginal); the discretised loop is " << to_string(check.verdict)
+              << "; largest stable dt ";
+    if (!(check.largest_stable_dt > 0.0))
+      std::cout << "none\n";
+    else if (std::isfinite(check.largest_stable_dt))
+      std::cout << check.largest_stable_dt << "\n";
+    else
+      std::cout << "unbounded\n";
+    return;
+  }
   if (verdict != Verdict::stable) {
     std::cout << " (the loop itself is " << to_string(verdict) << ")\n";
     return;
@@ -86,9 +99,14 @@ void print_integrator(const IntegratorCheck& check, const SimulationOptions& opt
 void print_sampled(const SampledLoopPrediction& s, const SimulationOptions& options) {
   const auto steps = std::llround(s.period / options.dt);
   std::cout << "  sampled data: period " << s.period << " s (" << steps << " step" << (steps == 1 ? "" : "s")
-            << " of dt), delay " << s.delay << ": spectral radius " << s.spectral_radius << " -> "
-            << (s.verdict == Verdict::unstable ? std::string("UNSTABLE") : std::string(to_string(s.verdict)))
-            << "\n";
+            << " of dt), delay " << s.delay << ": ";
+  if (s.verdict == Verdict::unknown)
+    std::cout << "not analysed -> unknown (" << s.note.substr(s.note.find("not computed")) << ")\n";
+  else
+    std::cout << "spectral radius " << s.spectral_radius << " -> "
+              << (s.verdict == Verdict::unstable ? std::string("UNSTABLE")
+                                                 : std::string(to_string(s.verdict)))
+              << "\n";
   if (s.margins_computed) {
     std::cout << "    largest stable period at delay " << s.delay << ": ";
     if (!std::isfinite(s.largest_stable_period))
@@ -345,8 +363,8 @@ int check_formation(const io::Scenario& scenario, const std::string& path) {
                 << " (sampled data)\n";
     }
   } else {
-    std::cout << "  linearisation skipped (n m = " << problem.dimension() * problem.agent_count()
-              << " is large)\n";
+    std::cout << "  prediction for this run: unknown (" << linearization_skipped_reason(problem.controller)
+              << ")\n";
   }
   warn_formation_unstable(prediction);
   print_warnings(io::formation_warnings(problem, prediction, scenario.simulation));
@@ -498,6 +516,7 @@ nlohmann::json check_json(const io::Scenario& scenario) {
         out["prediction"]["target"] =
             "the last shape of formation_schedule (t = " + io::format_number(problem.schedule.back().t) + ")";
     } else {
+      out["prediction"] = io::unknown_formation_prediction_json(problem);
       out["warnings"] = io::formation_warnings(problem, std::nullopt, scenario.simulation);
     }
   } else {

@@ -172,13 +172,14 @@ def predict(scenario):
 
     Returns
     -------
-    dict or None
+    dict
         summary.json's ``prediction``: ``verdict`` (``stable`` | ``marginal`` |
-        ``unstable``), ``stable``, ``integrator_stable``, ``largest_stable_dt``.
+        ``unstable`` | ``unknown``), ``stable``, ``integrator_stable``,
+        ``integrator_verdict``, ``largest_stable_dt``.
         Homing also has ``eigenvalues`` of C T^T as [re, im] pairs, ``closed_loop_matrix``,
         ``estimate_offset``, ``equilibrium``; formation the linearisation that decides
-        (at X_eq, or at R X_eq + r for a rotated start). None for a formation with
-        n m > 400 (the command line leaves it out then too).
+        (at X_eq, or at R X_eq + r for a rotated start). ``unknown`` only where nothing
+        was computed (a gradient group with n m > 400), with the ``reason``.
     """
     if not isinstance(scenario, Scenario):
         raise TypeError(f"scenario: expected a dcoupling.Scenario, got {type(scenario).__name__}")
@@ -216,7 +217,8 @@ def sweep(scenario, rotations=None, perturbations=None, trials=100, threads=None
     roa.csv: ``rotation_deg`` (when swept), one per ``vary`` key named by its path (float64),
     ``perturbation`` (when swept), ``trials``,
     ``converged``, ``diverged``, ``undecided`` (int64), ``diverged_fraction`` (float64),
-    ``predicted_stable`` (bool), ``prediction`` (the verdict: stable | marginal | unstable).
+    ``predicted_stable`` (bool), ``prediction`` (the verdict: stable | marginal | unstable |
+    unknown, the last only where nothing was computed).
     """
     if not isinstance(scenario, Scenario):
         raise TypeError(f"scenario: expected a dcoupling.Scenario, got {type(scenario).__name__}")

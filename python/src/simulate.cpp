@@ -297,7 +297,7 @@ py::object predict(const Scenario& s) {
     py::gil_scoped_release release;
     return predict_formation(problem, s.formation(), s.simulation);
   }();
-  if (!prediction) return py::none();
+  if (!prediction) return json_to_python(io::unknown_formation_prediction_json(problem));
   return json_to_python(io::formation_prediction_json(*prediction, s.simulation));
 }
 

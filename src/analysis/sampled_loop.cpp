@@ -1,6 +1,7 @@
 #include "dcoupling/analysis/sampled_loop.hpp"
 
 #include <Eigen/Eigenvalues>
+#include <Eigen/SVD>
 #include <algorithm>
 #include <cmath>
 #include <limits>
@@ -9,9 +10,6 @@
 
 namespace dcoupling {
 namespace {
-
-// The whole-lifted case (a general D) is built only up to this size.
-constexpr Eigen::Index kMaxWholeLiftedSize = 300;
 
 // A first guess of the largest stable period of one mode, for the scan's reach: the single
 // integrator's |1 + T λ| < 1 needs T < 2 / |λ|; a damped double integrator behaves like a
@@ -61,11 +59,23 @@ Eigen::MatrixXcd SampledLoop::lifted_matrix(const Eigen::MatrixXd& F, const Eige
   return L;
 }
 
-SampledLoop::SampledLoop(const Eigen::MatrixXd& J, const AgentModel& model, int n, int invariant_zero_modes) {
-  if (J.rows() != J.cols() || n <= 0 || J.rows() % n != 0)
-    throw std::invalid_argument("position loop: expected a square matrix of n m rows, got " +
-                                std::to_string(J.rows()) + "x" + std::to_string(J.cols()));
-  const StabilityClassification c = classify_stability(J, invariant_zero_modes);
+SampledLoop::SampledLoop(const Eigen::MatrixXd& J, const AgentModel& model, int n, int invariant_zero_modes)
+    : SampledLoop(
+          [&] {
+            if (J.rows() != J.cols() || n <= 0 || J.rows() % n != 0)
+              throw std::invalid_argument("position loop: expected a square matrix of n m rows, got " +
+                                          std::to_string(J.rows()) + "x" + std::to_string(J.cols()));
+            return std::vector<SpectralBlock>{SpectralBlock{J, 1, invariant_zero_modes}};
+          }(),
+          J.norm(), model, n) {}
+
+SampledLoop::SampledLoop(const std::vector<SpectralBlock>& blocks, double scale, const AgentModel& model,
+                         int n) {
+  for (const SpectralBlock& b : blocks)
+    if (b.matrix.rows() != b.matrix.cols() || n <= 0 || b.matrix.rows() % n != 0)
+      throw std::invalid_argument("position loop: expected square blocks of k n rows, got " +
+                                  std::to_string(b.matrix.rows()) + "x" + std::to_string(b.matrix.cols()));
+  const StabilityClassification c = classify_blocks(blocks, scale);
   const bool second = model.dynamics == AgentDynamics::double_integrator;
   double delta = 0.0;
   bool modal = true;
@@ -115,19 +125,22 @@ SampledLoop::SampledLoop(const Eigen::MatrixXd& J, const AgentModel& model, int 
               "x_{k+1} = x_k + T J (x_{k-d} - x_eq) per eigenvalue lambda of J, z^d (z - 1) = T lambda";
     return;
   }
-  // A general D: the whole loop [[0, I], [0, -I (x) D]], G = [[0], [I]], K = [J, 0].
-  const Eigen::Index size = J.rows();
-  Mode whole;
-  whole.F = Eigen::MatrixXd::Zero(2 * size, 2 * size);
-  whole.F.topRightCorner(size, size).setIdentity();
-  for (Eigen::Index k = 0; k < size / n; ++k)
-    whole.F.block(size + k * n, size + k * n, n, n) = -model.damping;
-  whole.G = Eigen::MatrixXd::Zero(2 * size, size);
-  whole.G.bottomRows(size).setIdentity();
-  whole.K = Eigen::MatrixXcd::Zero(size, 2 * size);
-  whole.K.leftCols(size) = J.cast<std::complex<double>>();
-  modes_.push_back(std::move(whole));
-  roots_set_aside_near_one_ = invariant_zero_modes;
+  // A general D: each block's whole loop [[0, I], [0, -I (x) D]], G = [[0], [I]], K = [J_b, 0].
+  for (const SpectralBlock& b : blocks) {
+    const Eigen::Index size = b.matrix.rows();
+    Mode whole;
+    whole.F = Eigen::MatrixXd::Zero(2 * size, 2 * size);
+    whole.F.topRightCorner(size, size).setIdentity();
+    for (Eigen::Index k = 0; k < size / n; ++k)
+      whole.F.block(size + k * n, size + k * n, n, n) = -model.damping;
+    whole.G = Eigen::MatrixXd::Zero(2 * size, size);
+    whole.G.bottomRows(size).setIdentity();
+    whole.K = Eigen::MatrixXcd::Zero(size, 2 * size);
+    whole.K.leftCols(size) = b.matrix.cast<std::complex<double>>();
+    whole.multiplicity = b.multiplicity;
+    whole.roots_set_aside_near_one = b.invariant_zero_modes;
+    modes_.push_back(std::move(whole));
+  }
   note_ =
       "double integrator, general D: exact zero-order hold of [[0, I], [0, -D]] for the whole loop, lifted "
       "over "
@@ -141,58 +154,100 @@ SampledLoopPrediction SampledLoop::evaluate(double period, int delay) const {
   out.period = period;
   out.delay = delay;
   out.note = note_;
-  double scale = 1.0;
-  struct Root {
-    std::complex<double> z;
-    bool aside;
-  };
-  std::vector<Root> roots;
   for (const Mode& m : modes_) {
     const Eigen::Index size = m.F.rows() + m.G.cols() * delay;
-    if (size > kMaxWholeLiftedSize) {
-      out.verdict = Verdict::unstable;
-      out.note +=
-          "; not computed: the lifted loop would be " + std::to_string(size) + " x " + std::to_string(size);
+    if (size > kMaxLiftedSize) {
+      out.verdict = Verdict::unknown;
+      out.note += "; not computed: the lifted loop would be " + std::to_string(size) + " x " +
+                  std::to_string(size) + ", above the limit of " + std::to_string(kMaxLiftedSize) +
+                  " (delay " + std::to_string(delay) + " periods)";
       out.spectral_radius = std::numeric_limits<double>::quiet_NaN();
       return out;
     }
-    const Eigen::MatrixXcd L = lifted_matrix(m.F, m.G, m.K, period, delay);
-    scale = std::max(scale, L.norm());
-    const Eigen::ComplexEigenSolver<Eigen::MatrixXcd> solver(L, false);
-    for (int r = 0; r < m.multiplicity; ++r)
-      for (Eigen::Index i = 0; i < solver.eigenvalues().size(); ++i)
-        roots.push_back({solver.eigenvalues()[i], m.set_aside});
   }
-  // The whole-lifted case: the rigid motions' roots are the ones nearest z = 1.
-  if (roots_set_aside_near_one_ > 0) {
-    std::vector<std::size_t> order(roots.size());
-    std::iota(order.begin(), order.end(), std::size_t{0});
-    std::stable_sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) {
-      return std::abs(roots[a].z - 1.0) < std::abs(roots[b].z - 1.0);
-    });
-    for (std::size_t i = 0; i < order.size() && i < static_cast<std::size_t>(roots_set_aside_near_one_); ++i)
-      roots[order[i]].aside = true;
+  struct Root {
+    std::complex<double> z;
+    bool aside = false, on_circle = false;
+  };
+  struct ModeRoots {
+    Eigen::MatrixXcd L;
+    std::vector<Root> roots;
+  };
+  std::vector<ModeRoots> per_mode;
+  double scale = 1.0;
+  for (const Mode& m : modes_) {
+    ModeRoots r;
+    r.L = lifted_matrix(m.F, m.G, m.K, period, delay);
+    scale = std::max(scale, r.L.norm());
+    const Eigen::ComplexEigenSolver<Eigen::MatrixXcd> solver(r.L, false);
+    for (Eigen::Index i = 0; i < solver.eigenvalues().size(); ++i)
+      r.roots.push_back({solver.eigenvalues()[i], m.set_aside, false});
+    // The whole-lifted case: the rigid motions' roots are the ones nearest z = 1.
+    if (m.roots_set_aside_near_one > 0) {
+      std::vector<std::size_t> order(r.roots.size());
+      std::iota(order.begin(), order.end(), std::size_t{0});
+      std::stable_sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) {
+        return std::abs(r.roots[a].z - 1.0) < std::abs(r.roots[b].z - 1.0);
+      });
+      for (std::size_t i = 0; i < order.size() && i < static_cast<std::size_t>(m.roots_set_aside_near_one);
+           ++i)
+        r.roots[order[i]].aside = true;
+    }
+    per_mode.push_back(std::move(r));
   }
-  std::stable_sort(roots.begin(), roots.end(),
-                   [](const Root& a, const Root& b) { return std::abs(a.z) > std::abs(b.z); });
-  // As the continuous classifier: a simple root within 1e-9 scale of the circle is on it, and
-  // so is a cluster within 10 sqrt(eps) scale (a defective root splits by about sqrt(eps)).
-  // |z| - 1 is about T Re(lambda) for a short period, so the simple tolerance shrinks with
-  // T max(1, |J|) below 1: the continuous convention |Re lambda| <= 1e-9 max(1, |J|) carried over.
+  // As the continuous classifier: a root within 1e-9 scale of the circle is on it; a cluster of
+  // one mode's roots within 10 sqrt(eps) scale of it and of each other is, when that mode's
+  // lifted matrix is defective there (a defective root splits by about sqrt(eps)). Copies of a
+  // mode are decoupled, so equal roots of two copies are not a cluster. |z| - 1 is about
+  // T Re(lambda) for a short period, so the simple tolerance shrinks with T max(1, |J|) below 1:
+  // the continuous convention |Re lambda| <= 1e-9 max(1, |J|) carried over.
   out.tolerance = 1e-9 * scale * std::max(1e-6, std::min(1.0, period * loop_scale_));
   const double ctol = 10.0 * std::sqrt(std::numeric_limits<double>::epsilon()) * scale;
+  for (ModeRoots& r : per_mode) {
+    const std::size_t size = r.roots.size();
+    const auto off = [&](std::size_t i) { return std::abs(std::abs(r.roots[i].z) - 1.0); };
+    for (auto& root : r.roots) root.on_circle = std::abs(std::abs(root.z) - 1.0) <= out.tolerance;
+    std::vector<int> cluster(size, -1);
+    for (std::size_t i = 0, clusters = 0; i < size; ++i) {
+      if (off(i) > ctol || cluster[i] >= 0) continue;
+      std::vector<std::size_t> members{i}, stack{i};
+      cluster[i] = static_cast<int>(clusters);
+      while (!stack.empty()) {
+        const std::size_t a = stack.back();
+        stack.pop_back();
+        for (std::size_t b = 0; b < size; ++b)
+          if (cluster[b] < 0 && off(b) <= ctol && std::abs(r.roots[a].z - r.roots[b].z) <= 2.0 * ctol)
+            cluster[b] = static_cast<int>(clusters), stack.push_back(b), members.push_back(b);
+      }
+      ++clusters;
+      bool decides = false;
+      std::complex<double> mean = 0.0;
+      for (std::size_t k : members) decides = decides || !r.roots[k].aside, mean += r.roots[k].z;
+      if (members.size() < 2 || !decides) continue;
+      mean /= static_cast<double>(members.size());
+      double spread = 0.0;
+      for (std::size_t k : members) spread = std::max(spread, std::abs(r.roots[k].z - mean));
+      const Eigen::Index s = r.L.rows();
+      const Eigen::BDCSVD<Eigen::MatrixXcd> svd(r.L - mean * Eigen::MatrixXcd::Identity(s, s));
+      const auto nullity = (svd.singularValues().array() <= ctol + spread).count();
+      if (nullity < static_cast<Eigen::Index>(members.size()))
+        for (std::size_t k : members) r.roots[k].on_circle = true;
+    }
+  }
+  std::vector<Root> roots;
+  for (std::size_t k = 0; k < per_mode.size(); ++k)
+    for (int copy = 0; copy < modes_[k].multiplicity; ++copy)
+      for (const Root& root : per_mode[k].roots) roots.push_back(root);
+  std::stable_sort(roots.begin(), roots.end(),
+                   [](const Root& a, const Root& b) { return std::abs(a.z) > std::abs(b.z); });
   bool any_unstable = false, any_marginal = false;
-  for (std::size_t i = 0; i < roots.size(); ++i) {
-    out.eigenvalues.push_back(roots[i].z);
-    out.set_aside.push_back(roots[i].aside);
-    if (roots[i].aside) continue;
-    const double modulus = std::abs(roots[i].z);
+  for (const Root& root : roots) {
+    out.eigenvalues.push_back(root.z);
+    out.set_aside.push_back(root.aside);
+    if (root.aside) continue;
+    const double modulus = std::abs(root.z);
     out.spectral_radius = std::max(out.spectral_radius, modulus);
-    bool on_circle = std::abs(modulus - 1.0) <= out.tolerance;
-    if (!on_circle && std::abs(modulus - 1.0) <= ctol)
-      for (std::size_t j = 0; j < roots.size() && !on_circle; ++j)
-        on_circle = j != i && std::abs(roots[i].z - roots[j].z) <= 2.0 * ctol;
-    if (on_circle)
+    if (root.on_circle)
       any_marginal = true;
     else if (modulus > 1.0)
       any_unstable = true;
@@ -240,6 +295,14 @@ SampledLoopPrediction SampledLoop::predict(const SampledControl& control) const 
       for (int it = 0; it < 60 && hi - lo > 1e-14 * hi; ++it) {
         const double mid = 0.5 * (lo + hi);
         (stable_at(mid, d) ? lo : hi) = mid;
+      }
+      // `stable` ends where the deciding root enters the tolerance band below |z| = 1; the
+      // boundary itself is where the spectral radius crosses 1: one Newton step from there.
+      const double rho = evaluate(lo, d).spectral_radius, h = 1e-7 * lo;
+      const double slope = (rho - evaluate(lo - h, d).spectral_radius) / h;
+      if (slope > 0.0 && rho < 1.0) {
+        const double boundary = lo + (1.0 - rho) / slope;
+        if (boundary - lo <= 1e-6 * lo) lo = boundary;
       }
       out.largest_stable_period = lo;
       out.period_search_limit = found;

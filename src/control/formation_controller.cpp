@@ -1,6 +1,7 @@
 #include "dcoupling/control/formation_controller.hpp"
 
 #include <algorithm>
+#include <cmath>
 #include <stdexcept>
 #include <string>
 
@@ -125,6 +126,34 @@ Eigen::MatrixXd DistanceCoupledFormation::jacobian(const Eigen::MatrixXd& at) co
                       (2.0 * h);
   }
   return jacobian;
+}
+
+DistanceCoupledFormation::JacobianFactors DistanceCoupledFormation::jacobian_factors(
+    const Eigen::MatrixXd& at) const {
+  DCOUPLING_CHECK_ARGUMENT_SHAPE(at, dimension(), agent_count());
+  JacobianFactors f;
+  f.centred = at.colwise() - at.rowwise().mean();
+  const Eigen::MatrixXd& W = estimator_.squared_distance_weights();
+  f.loop = gain_ * (-2.0 * W * f.centred.transpose());
+  f.coupling = -2.0 * gain_ * W;
+  return f;
+}
+
+Eigen::MatrixXd DistanceCoupledFormation::JacobianFactors::apply(const Eigen::MatrixXd& v) const {
+  // Σ_j u_j (y_k - y_j)ᵀ v_j = G y_k + g with G = Σ_j u_j v_jᵀ, g = -Σ_j u_j (y_j · v_j).
+  const Eigen::MatrixXd G = coupling * v.transpose();
+  const Eigen::VectorXd g = -(coupling * (centred.cwiseProduct(v)).colwise().sum().transpose());
+  Eigen::MatrixXd out = loop * v + G * centred;
+  out.colwise() += g;
+  return out;
+}
+
+double DistanceCoupledFormation::JacobianFactors::frobenius_norm() const {
+  const double m = static_cast<double>(centred.cols());
+  const Eigen::RowVectorXd spread = centred.colwise().squaredNorm();
+  const double trace = spread.sum();
+  const double coupled = (coupling.colwise().squaredNorm().array() * (trace + m * spread.array())).sum();
+  return std::sqrt(m * loop.squaredNorm() + coupled);
 }
 
 }  // namespace dcoupling

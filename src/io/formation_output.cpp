@@ -105,13 +105,27 @@ nlohmann::json formation_controller_json(const FormationProblem& problem) {
 nlohmann::json linearization_json(const FormationLinearization& lin) {
   nlohmann::json eig = nlohmann::json::array();
   for (const auto& z : lin.eigenvalues) eig.push_back({z.real(), z.imag()});
-  return {{"rigid_modes", lin.rigid_modes},
-          {"largest_transverse_real_part", lin.largest_transverse_real_part},
-          {"locally_stable", lin.locally_stable},
-          {"marginal", lin.marginal},
-          {"verdict", std::string(to_string(lin.verdict))},
-          {"polynomial_growth", lin.stability.polynomial_growth},
-          {"eigenvalues", eig}};
+  nlohmann::json out{{"rigid_modes", lin.rigid_modes},
+                     {"largest_transverse_real_part", lin.largest_transverse_real_part},
+                     {"locally_stable", lin.locally_stable},
+                     {"marginal", lin.marginal},
+                     {"verdict", std::string(to_string(lin.verdict))},
+                     {"polynomial_growth", lin.stability.polynomial_growth},
+                     {"eigenvalues", eig}};
+  if (lin.reduced) {
+    out["eigenvalue_count"] = lin.eigenvalue_count;
+    out["eigenvalues_listed"] = "the " + std::to_string(lin.eigenvalues.size()) + " rightmost of " +
+                                std::to_string(lin.eigenvalue_count) +
+                                ", rigid motions set aside (reduced: affine fields and I (x) C L(Y))";
+  }
+  return out;
+}
+
+nlohmann::json unknown_formation_prediction_json(const FormationProblem& problem) {
+  return {{"kind", "continuous"},
+          {"verdict", std::string(to_string(Verdict::unknown))},
+          {"stable", false},
+          {"reason", linearization_skipped_reason(problem.controller)}};
 }
 
 nlohmann::json formation_prediction_json(const FormationPrediction& prediction,
@@ -141,9 +155,10 @@ std::vector<std::string> formation_warnings(const FormationProblem& problem,
   if (const auto* dc = std::get_if<DistanceCoupledFormation>(&problem.controller))
     if (dc->estimator().ill_conditioned())
       out.push_back(conditioning_warning(dc->estimator().gram_condition_number()));
-  if (prediction && prediction->deciding().verdict == Verdict::stable && !prediction->integrator.stable &&
-      !prediction->sampled)
-    out.push_back(integrator_warning(prediction->integrator, options));
+  if (!prediction) out.push_back("prediction: unknown, " + linearization_skipped_reason(problem.controller));
+  if (prediction && !prediction->sampled)
+    if (auto w = integrator_warning(prediction->deciding().stability, prediction->integrator, options))
+      out.push_back(std::move(*w));
   if (prediction && prediction->sampled)
     for (auto& w : sampled_warnings(*prediction->sampled)) out.push_back(std::move(w));
   return out;
@@ -192,6 +207,8 @@ nlohmann::json formation_summary(const Scenario& scenario, const FormationProble
     out["prediction"] = formation_prediction_json(*prediction, scenario.simulation);
     if (const std::string note = problem.model.prediction_note(); !note.empty())
       out["prediction"]["note"] = note;
+  } else {
+    out["prediction"] = unknown_formation_prediction_json(problem);
   }
   if (!problem.schedule.empty()) {
     // W, final_W, target and alignment are to the shape in force at the end; the prediction is the last

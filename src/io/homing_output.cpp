@@ -160,6 +160,7 @@ void add_integrator_json(nlohmann::json& out, const IntegratorCheck& check,
   out["integrator"] = std::string(to_string(options.integrator));
   out["dt"] = options.dt;
   out["integrator_stable"] = check.stable;
+  out["integrator_verdict"] = std::string(to_string(check.verdict));
   out["largest_stable_dt"] = std::isfinite(check.largest_stable_dt) ? nlohmann::json(check.largest_stable_dt)
                                                                     : nlohmann::json(nullptr);
 }
@@ -171,15 +172,34 @@ std::string conditioning_warning(double condition_number) {
          format_number(std::sqrt(condition_number));
 }
 
-std::string integrator_warning(const IntegratorCheck& check, const SimulationOptions& options) {
+namespace {
+int severity(Verdict v) { return v == Verdict::stable ? 0 : v == Verdict::marginal ? 1 : 2; }
+}  // namespace
+
+std::optional<std::string> integrator_warning(const StabilityClassification& loop,
+                                              const IntegratorCheck& check,
+                                              const SimulationOptions& options) {
+  // Only when the discretised loop the simulator runs is worse than the continuous one.
+  if (loop.verdict == Verdict::unstable || loop.verdict == Verdict::unknown ||
+      check.verdict == Verdict::unknown || severity(check.verdict) <= severity(loop.verdict))
+    return std::nullopt;
   std::string text = "simulation: " + std::string(to_string(options.integrator)) +
-                     " at dt = " + format_number(options.dt) +
-                     " makes the stable linearised loop unstable (|R(dt lambda)| = " +
-                     format_number(check.worst_amplification) + " >= 1); ";
-  if (check.largest_stable_dt > 0.0 && std::isfinite(check.largest_stable_dt))
+                     " at dt = " + format_number(options.dt) + " makes the " +
+                     std::string(to_string(loop.verdict)) + " linearised loop " +
+                     std::string(to_string(check.verdict)) +
+                     " (|R(dt lambda)| = " + format_number(check.worst_amplification) +
+                     (check.verdict == Verdict::unstable ? " > 1" : " = 1") + "); ";
+  if (check.largest_stable_dt > 0.0 && std::isfinite(check.largest_stable_dt)) {
     text += "the largest stable dt is " + format_number(check.largest_stable_dt) + " (use a smaller dt)";
-  else
-    text += "no dt is stable";
+  } else {
+    text += "no dt is stable with " + std::string(to_string(options.integrator));
+    if (options.integrator == Integrator::euler) {
+      const IntegratorCheck rk4 = check_integrator(loop, Integrator::rk4, options.dt);
+      if (rk4.largest_stable_dt > 0.0 && std::isfinite(rk4.largest_stable_dt))
+        text += " (an eigenvalue on the imaginary axis); rk4 is stable for dt below " +
+                format_number(rk4.largest_stable_dt);
+    }
+  }
   return text;
 }
 
@@ -216,6 +236,10 @@ void apply_sampled_prediction(nlohmann::json& out, const SampledLoopPrediction& 
 
 std::vector<std::string> sampled_warnings(const SampledLoopPrediction& s) {
   if (s.verdict == Verdict::stable) return {};
+  if (s.verdict == Verdict::unknown)
+    return {"control: the sampled-data loop (period " + format_number(s.period) + " s, delay " +
+            std::to_string(s.delay) +
+            ") is not analysed, its verdict is unknown: " + s.note.substr(s.note.find("not computed"))};
   std::string text = "control: the sampled-data loop (period " + format_number(s.period) + " s, delay " +
                      std::to_string(s.delay) + ") is " + std::string(to_string(s.verdict)) +
                      " (spectral radius " + format_number(s.spectral_radius) + ")";
@@ -240,8 +264,9 @@ std::vector<std::string> homing_warnings(const PreparedHoming& prepared, const S
   if (estimator.ill_conditioned()) out.push_back(conditioning_warning(estimator.gram_condition_number()));
   const IntegratorCheck check =
       check_integrator(prepared.prediction.stability, options.integrator, options.dt);
-  if (prepared.prediction.verdict == Verdict::stable && !check.stable && !prepared.prediction.sampled)
-    out.push_back(integrator_warning(check, options));
+  if (!prepared.prediction.sampled)
+    if (auto w = integrator_warning(prepared.prediction.stability, check, options))
+      out.push_back(std::move(*w));
   if (prepared.prediction.sampled)
     for (auto& w : sampled_warnings(*prepared.prediction.sampled)) out.push_back(std::move(w));
   return out;

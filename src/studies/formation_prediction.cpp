@@ -16,7 +16,7 @@ std::optional<Eigen::MatrixXd> formation_start_equilibrium(const FormationProble
 std::optional<FormationPrediction> predict_formation(const FormationProblem& problem,
                                                      const FormationScenario& scenario,
                                                      const SimulationOptions& options) {
-  if (!linearization_affordable(problem.dimension(), problem.agent_count())) return std::nullopt;
+  if (!linearization_affordable(problem.controller)) return std::nullopt;
   return predict_formation(problem.controller, formation_start_equilibrium(problem, scenario.start),
                            options.integrator, options.dt, problem.model, problem.control);
 }

@@ -187,17 +187,12 @@ Verdict formation_sweep_prediction(const FormationProblem& problem, const Format
   const Eigen::MatrixXd rotation = scenario.start.positions.size() > 0
                                        ? Eigen::MatrixXd::Identity(n, n)
                                        : formation_trial_rotation(scenario, point, sweep_rotation);
-  if (linearization_affordable(problem.dimension(), problem.agent_count())) {
-    const FormationLinearization l =
-        linearize_formation(problem.controller, rotation * problem.target(), problem.model);
-    if (!problem.control.sampled()) return l.verdict;
-    return SampledLoop(l.jacobian, problem.model, n, l.rigid_modes)
-        .evaluate(problem.control.period, problem.control.delay)
-        .verdict;
-  }
-  if (const auto* dc = std::get_if<DistanceCoupledFormation>(&problem.controller))
-    return classify_homing_loop(dc->gain(), rotation).verdict;
-  return Verdict::stable;
+  // Nothing computed (a gradient group beyond the dense limit): unknown, never a guess.
+  if (!linearization_affordable(problem.controller)) return Verdict::unknown;
+  const FormationLinearization l =
+      linearize_formation(problem.controller, rotation * problem.target(), problem.model);
+  if (!problem.control.sampled()) return l.verdict;
+  return sampled_loop(l, problem.model).evaluate(problem.control.period, problem.control.delay).verdict;
 }
 
 Verdict homing_bound_prediction(const Eigen::MatrixXd& gain, double rotation_deg) {

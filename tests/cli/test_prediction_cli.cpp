@@ -355,3 +355,71 @@ TEST(ContractCli, LocateRefineWeightsReachesTheInverseVarianceOptimum) {
   EXPECT_LT(gradient(2).norm(), 1e-7 * (1.0 / (0.05 * 0.05))) << gradient(2).transpose();
   EXPECT_GT(gradient(1).norm(), 1e-2) << "the 1/sigma optimum would be a different point";
 }
+
+// Issue 26 item 6: Euler on a marginal loop (90° rotation, gain -5) diverges; check, run and
+// summary.json say so (|1 + 0.05 i| = 1.00125 > 1, no Euler dt is stable, RK4's 2 sqrt(2) / 5).
+TEST(PredictionCli, EulerOnAMarginalLoopWarnsInCheckRunAndSummary) {
+  TempDir dir("pred");
+  const auto scenario =
+      write_scenario(dir, homing_yaml("-5", "90", "integrator: euler, dt: 0.01, duration: 5"));
+  const auto check = run_dcoupling({"check", scenario.string()});
+  ASSERT_EQ(check.exit_code, 0) << check.err;
+  EXPECT_NE(check.out.find("the discretised loop is unstable"), std::string::npos) << check.out;
+  EXPECT_NE(
+      check.err.find("warning: simulation: euler at dt = 0.01 makes the marginal linearised loop unstable"),
+      std::string::npos)
+      << check.err;
+  EXPECT_NE(check.err.find("rk4 is stable for dt below 0.565685"), std::string::npos) << check.err;
+  CommandResult r;
+  const auto summary = run_summary(dir, scenario, &r);
+  EXPECT_NE(r.err.find("makes the marginal linearised loop unstable"), std::string::npos) << r.err;
+  EXPECT_EQ(summary["prediction"]["verdict"], "marginal");
+  EXPECT_EQ(summary["prediction"]["integrator_verdict"], "unstable");
+  ASSERT_EQ(summary["warnings"].size(), 1u);
+  EXPECT_NE(summary["warnings"][0].get<std::string>().find("no dt is stable with euler"), std::string::npos);
+  // What the warning says: V = |x - x*|² grows from 2 by 1.00125² a step, 1.00125^1000 = 3.5 in 500 steps.
+  EXPECT_NEAR(summary["agents"][0]["final_V"].get<double>(), 2.0 * std::pow(1.0025, 500), 0.01);
+}
+
+// dt 1e-17 keeps the stable loop stable (1 + dt λ rounds to 1; |R|² - 1 < 0 exactly): no warning.
+TEST(PredictionCli, ATinyDtIsNotReportedUnstable) {
+  TempDir dir("pred");
+  const auto scenario =
+      write_scenario(dir, homing_yaml("-5", "", "integrator: euler, dt: 1e-17, duration: 1e-15"));
+  const auto check = run_dcoupling({"check", "--json", scenario.string()});
+  ASSERT_EQ(check.exit_code, 0) << check.err;
+  const auto j = nlohmann::json::parse(check.out);
+  EXPECT_EQ(j["prediction"]["integrator_stable"], true);
+  EXPECT_EQ(j["prediction"]["integrator_verdict"], "stable");
+  EXPECT_TRUE(j["warnings"].empty()) << j["warnings"];
+  EXPECT_EQ(check.err.find("makes the stable"), std::string::npos) << check.err;
+}
+
+// Issue 26 item 4: a gradient group beyond the dense limit is `unknown`, with the reason, in
+// check, check --json and summary.json; never `stable` without analysis.
+TEST(PredictionCli, LargeGradientGroupIsUnknownWithTheReason) {
+  TempDir dir("pred");
+  std::string y = "task: formation\nformation: [";
+  for (int k = 0; k < 201; ++k)
+    y += (k ? ", [" : "[") + std::to_string(k % 20) + ", " + std::to_string(k / 20 + (k % 7) * 0.1) + "]";
+  y += "]\nstart: {perturbation: 0.01}\ncontroller: {law: gradient, gain: 0.001}\nsimulation: {dt: 0.01, "
+       "duration: 0.02}\n";
+  const auto scenario = write_scenario(dir, y);
+  const auto check = run_dcoupling({"check", scenario.string()});
+  ASSERT_EQ(check.exit_code, 0) << check.err;
+  EXPECT_NE(
+      check.out.find(
+          "prediction for this run: unknown (not computed: the gradient law is linearised for n m <= 400"),
+      std::string::npos)
+      << check.out;
+  const auto json = run_dcoupling({"check", "--json", scenario.string()});
+  ASSERT_EQ(json.exit_code, 0) << json.err;
+  const auto j = nlohmann::json::parse(json.out);
+  EXPECT_EQ(j["prediction"]["verdict"], "unknown");
+  EXPECT_NE(j["prediction"]["reason"].get<std::string>().find("this group has 402"), std::string::npos);
+  const auto summary = run_summary(dir, scenario);
+  EXPECT_EQ(summary["prediction"]["verdict"], "unknown");
+  EXPECT_EQ(summary["prediction"]["stable"], false);
+  ASSERT_FALSE(summary["warnings"].empty());
+  EXPECT_NE(summary["warnings"][0].get<std::string>().find("prediction: unknown"), std::string::npos);
+}

@@ -11,6 +11,7 @@
 #include <Eigen/Core>
 #include <complex>
 #include <optional>
+#include <string>
 #include <variant>
 #include <vector>
 
@@ -24,11 +25,23 @@ namespace dcoupling {
 
 struct FormationLinearization {
   /// dvec(U)/dvec(X) at X_eq, n m x n m; vec stacks agents: agent k at rows n k .. n k + n - 1.
+  /// Empty when `reduced`.
   Eigen::MatrixXd jacobian;
+  /// Beyond kMaxLinearizedCoordinates (distance-coupled law): J is block triangular on the
+  /// affine fields (v_k = P y_k + p, n(n+1) of them, J-invariant) and the quotient, where it
+  /// acts as I ⊗ M (M = C L(Y)); `blocks` holds J's diagonal blocks, {J_affine, 1, rigid
+  /// modes} and {M, m - n - 1, 0}, and every eigenvalue comes from them in O(m n² + n⁶).
+  bool reduced = false;
+  std::vector<SpectralBlock> blocks;
+  double jacobian_norm = 0.0;  ///< ‖J‖_F
   /// The matrix classified: the jacobian lifted to the problem's agent model
   /// (AgentModel::closed_loop_matrix; the jacobian itself unless double integrator).
   Eigen::MatrixXd closed_loop_matrix;
-  std::vector<std::complex<double>> eigenvalues;  ///< of closed_loop_matrix, sorted by real part, descending
+  /// Of closed_loop_matrix, sorted by real part, descending; when `reduced`, only the
+  /// kListedEigenvalues rightmost with the rigid modes set aside (stability holds all of them).
+  std::vector<std::complex<double>> eigenvalues;
+  std::size_t eigenvalue_count = 0;  ///< how many closed_loop_matrix has (n m, 2 n m for a double integrator)
+  int dimension = 0;                 ///< n
   int rigid_modes = 0;                            ///< n(n+1)/2 eigenvalues that are 0 by invariance
   /// Largest real part once the rigid_modes eigenvalues nearest 0 are set aside.
   double largest_transverse_real_part = 0.0;
@@ -42,13 +55,19 @@ struct FormationLinearization {
   bool marginal = false;
 };
 
-/// n m at most this: the O((n m)^3) linearisation is computed by `check`, `run` and sweeps.
+/// n m at most this: the dense O((n m)^3) linearisation; beyond it the distance-coupled law's
+/// is reduced (FormationLinearization::reduced) and the gradient law's is not computed.
 inline constexpr int kMaxLinearizedCoordinates = 400;
+/// How many eigenvalues a reduced linearisation lists (the rightmost).
+inline constexpr std::size_t kListedEigenvalues = 10;
 inline bool linearization_affordable(int dimension, int agents) {
   return dimension * agents <= kMaxLinearizedCoordinates;
 }
-/// The same for a law's group (its X_eq's n and m).
+/// Whether linearize_formation computes this law's group (dense or reduced): every
+/// distance-coupled group, a gradient group up to kMaxLinearizedCoordinates.
 bool linearization_affordable(const FormationLawVariant& law);
+/// Why not, in words, when !linearization_affordable(law) (the `unknown` verdict's reason).
+std::string linearization_skipped_reason(const FormationLawVariant& law);
 
 /// The gradient law's framework at X_eq: the rank of its rigidity matrix and the rank that
 /// makes it infinitesimally rigid (GradientFormation::rigidity_rank, one SVD).
@@ -71,6 +90,14 @@ FormationLinearization linearize_formation(const FormationLawVariant& law, const
 /// U(R X) = R U(X), the same spectrum as at X_eq.
 FormationLinearization linearize_formation(const FormationLawVariant& law, const Eigen::MatrixXd& at,
                                            const AgentModel& model = {});
+
+/// The sampled-data loop on a linearisation's Jacobian (dense or reduced), rigid motions set aside.
+SampledLoop sampled_loop(const FormationLinearization& linearization, const AgentModel& model);
+
+/// The reduced form (FormationLinearization::reduced) at any size, O(m n² + n⁶): what
+/// linearize_formation uses for the distance-coupled law beyond kMaxLinearizedCoordinates.
+FormationLinearization linearize_reduced(const DistanceCoupledFormation& law, const Eigen::MatrixXd& at,
+                                         const AgentModel& model = {});
 
 /// What `check`, `run` and summary.json predict for a formation scenario
 /// (studies/formation_prediction.hpp reads the start from the scenario).

@@ -32,6 +32,9 @@ namespace dcoupling {
 /// (per mode) it builds for it.
 inline constexpr int kMaxSearchedDelay = 128;
 inline constexpr int kMaxSearchedLiftedSize = 200;
+/// The largest lifted matrix evaluate() builds: one mode's (s + q d square); beyond it the
+/// verdict is `unknown` and the note says the size and this limit.
+inline constexpr int kMaxLiftedSize = 1000;
 
 struct SampledLoopPrediction {
   double period = 0.0;
@@ -41,10 +44,13 @@ struct SampledLoopPrediction {
   /// Per eigenvalue: one of a mode set aside by invariance (a formation's rigid motions).
   std::vector<bool> set_aside;
   double spectral_radius = 0.0;  ///< max |z| over the deciding eigenvalues
-  /// | |z| - 1 | below: on the unit circle; 1e-9 max(1, ‖lifted‖) min(1, T max(1, ‖J‖)).
+  /// | |z| - 1 | below: on the unit circle; 1e-9 max(1, ‖lifted‖) min(1, T max(1, ‖J‖)). The
+  /// wider 10 sqrt(eps) max(1, ‖lifted‖) only for a defective cluster of one mode's roots.
   double tolerance = 0.0;
+  /// unknown (spectral_radius NaN) only when a lifted matrix would pass kMaxLiftedSize.
   Verdict verdict = Verdict::unstable;
-  /// sup of T' such that every period in (0, T'] is Schur stable at this delay; 0: none;
+  /// sup of T' such that every period in (0, T'] is Schur stable at this delay (where the
+  /// spectral radius crosses 1, refined past the tolerance band); 0: none;
   /// +inf: stable over every period searched (up to period_search_limit).
   double largest_stable_period = 0.0;
   double period_search_limit = 0.0;
@@ -63,6 +69,10 @@ class SampledLoop {
   /// nearest 0, invariant_zero_modes of them (rigid motions), are set aside.
   SampledLoop(const Eigen::MatrixXd& position_loop, const AgentModel& model, int dimension,
               int invariant_zero_modes = 0);
+  /// The same from the diagonal blocks of a block-triangular position loop (classify_blocks);
+  /// a block of k n rows is k (virtual) agents, so D acts on it as I_k ⊗ D. `scale`: max(1, ‖J‖_F).
+  SampledLoop(const std::vector<SpectralBlock>& position_blocks, double scale, const AgentModel& model,
+              int dimension);
 
   /// The lifted loop's eigenvalues and verdict at period T > 0, delay d >= 0.
   SampledLoopPrediction evaluate(double period, int delay) const;
@@ -81,10 +91,10 @@ class SampledLoop {
     Eigen::MatrixXcd K;    ///< q x s
     int multiplicity = 1;
     bool set_aside = false;
+    int roots_set_aside_near_one = 0;  ///< the whole-lifted case: rigid motions' z = 1
   };
   bool stable_at(double period, int delay) const;
   std::vector<Mode> modes_;
-  int roots_set_aside_near_one_ = 0;  ///< the whole-lifted case: rigid motions' z = 1
   double reach_ = 1.0;                ///< the period scan's first reach (2.5 x this)
   double loop_scale_ = 1.0;           ///< max(1, |J|_F): the tolerance's scale at short periods
   std::string note_;

@@ -76,6 +76,20 @@ class DistanceCoupledFormation {
   /// n k + n - 1). U is quadratic in X there, so a central difference is exact. O((n m)^2 m n).
   Eigen::MatrixXd jacobian(const Eigen::MatrixXd& at) const;
 
+  /// The same Jacobian in factored form, O(m n²) (docs/theory.md §7): with Y = at - ȳ 1ᵀ,
+  /// x̃_k = L(Y) y_k + W q(Y) + c and W 1 = 0, moving agent j by v_j moves every estimate by
+  /// an affine field, so  (J v)_k = M v_k + Σ_j u_j (y_k - y_j)ᵀ v_j,  M = C L(Y), u_j = -2 C w_j.
+  struct JacobianFactors {
+    Eigen::MatrixXd loop;      ///< M = C L(Y), n x n: what every agent's own coordinates see
+    Eigen::MatrixXd coupling;  ///< u_j = -2 C w_j as columns, n x m
+    Eigen::MatrixXd centred;   ///< Y, n x m
+    /// J v with v as n x m (agent k's column); O(m n²).
+    Eigen::MatrixXd apply(const Eigen::MatrixXd& v) const;
+    /// ‖J‖_F² = m ‖M‖_F² + Σ_j ‖u_j‖² (tr YYᵀ + m |y_j|²).
+    double frobenius_norm() const;
+  };
+  JacobianFactors jacobian_factors(const Eigen::MatrixXd& at) const;
+
  private:
   DistanceCoupledEstimator estimator_;
   Eigen::MatrixXd gain_;

@@ -106,9 +106,8 @@ RunStatus formation_trial(const FormationProblem& problem, const FormationScenar
                           const SimulationOptions& options, const SweepPoint& point, bool sweep_rotation,
                           bool sweep_perturbation, std::uint64_t trial_seed);
 /// The law's own linearisation (formation_linearization.hpp) at R X_eq, R the trial's start
-/// rotation. Beyond kMaxLinearizedCoordinates: the homing bound C Rᵀ for the
-/// distance-coupled law, and `stable` for the gradient law (its Jacobian -2k RᵀR is
-/// symmetric negative semi-definite, so never unstable, marginal only for a flexible graph).
+/// rotation, with the body and the sampled loop; reduced for a large distance-coupled group,
+/// `unknown` where it is not computed (a gradient group beyond kMaxLinearizedCoordinates).
 Verdict formation_sweep_prediction(const FormationProblem& problem, const FormationScenario& scenario,
                                    const SweepPoint& point, bool sweep_rotation);
 /// The homing bound the paper compares formations with: the verdict on C R(theta)^T.

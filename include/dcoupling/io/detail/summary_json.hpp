@@ -16,8 +16,8 @@ namespace dcoupling::io {
 
 nlohmann::json to_json(const Eigen::VectorXd& v);
 nlohmann::json to_json_points(const Eigen::MatrixXd& columns);
-/// The integrator check's fields (`integrator`, `dt`, `integrator_stable`, `largest_stable_dt`,
-/// null when every dt is stable) merged into `out`.
+/// The integrator check's fields (`integrator`, `dt`, `integrator_stable`, `integrator_verdict`
+/// (the discretised loop's), `largest_stable_dt`, null when every dt is stable) merged into `out`.
 void add_integrator_json(nlohmann::json& out, const IntegratorCheck& check, const SimulationOptions& options);
 /// summary.json's `prediction` (the one conversion; `check` uses it too): verdict, stable,
 /// polynomial_growth, eigenvalues, closed_loop_matrix, estimate_offset, equilibrium, integrator.
@@ -37,7 +37,11 @@ void apply_sampled_prediction(nlohmann::json& prediction, const SampledLoopPredi
 std::vector<std::string> sampled_warnings(const SampledLoopPrediction& sampled);
 /// summary.json's `control` ({period, delay}); written only when sampled.
 nlohmann::json control_json(const SampledControl& control);
-std::string integrator_warning(const IntegratorCheck& check, const SimulationOptions& options);
+/// When the discretised loop (`check`, the simulator's integrator at dt) is worse than the
+/// continuous `loop` (stable -> marginal or unstable, marginal -> unstable): what happens and
+/// the largest stable dt (for Euler on the imaginary axis: none, and RK4's).
+std::optional<std::string> integrator_warning(const StabilityClassification& loop,
+                                              const IntegratorCheck& check, const SimulationOptions& options);
 /// summary.json's `agent_model` (dynamics and the keys it reads); written only when the
 /// model is not the default unsaturated single integrator, so default runs keep their bytes.
 bool writes_agent_model(const AgentModel& model);
@@ -58,6 +62,8 @@ nlohmann::json formation_controller_json(const FormationProblem& problem);
 /// The law's lines of `dcoupling check` (gain, pairs or edges, conditioning or rigidity).
 std::string law_check_text(const FormationLawVariant& law);
 nlohmann::json linearization_json(const FormationLinearization& linearization);
+/// `prediction` when nothing was computed: verdict `unknown`, stable false, and the reason.
+nlohmann::json unknown_formation_prediction_json(const FormationProblem& problem);
 /// summary.json's `prediction` for a formation (the one conversion; `check` uses it too):
 /// the deciding verdict (at the rotated start's equilibrium R X_eq + r when the start is
 /// rotated, else at X_eq), `stable`, `polynomial_growth`, `at`, the integrator check, and
