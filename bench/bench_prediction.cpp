@@ -58,6 +58,26 @@ BENCHMARK(BM_FormationPrediction)
     ->Args({10000, 1})
     ->Unit(benchmark::kMillisecond);
 
+// The same with the law built once, outside the timing: the prediction alone.
+void BM_PredictionOnly(benchmark::State& state) {
+  const int m = static_cast<int>(state.range(0));
+  const AgentModel model = body(state.range(1) != 0);
+  const Eigen::MatrixXd X = random_shape(m);
+  const Eigen::MatrixXd start = rotation_2d(2.0) * X;
+  const FormationLawVariant law = DistanceCoupledFormation(X, -5.0);
+  for (auto _ : state) {
+    const auto prediction =
+        predict_formation(law, start, Integrator::rk4, 0.01, model, SampledControl{0.01, 1});
+    benchmark::DoNotOptimize(prediction->sampled->spectral_radius);
+  }
+}
+BENCHMARK(BM_PredictionOnly)
+    ->Args({200, 0})
+    ->Args({1000, 1})
+    ->Args({10000, 0})
+    ->Args({10000, 1})
+    ->Unit(benchmark::kMillisecond);
+
 // The two linearisations side by side at a size both reach (the dense one is O((n m)³)).
 void BM_LinearizationDenseVsReduced(benchmark::State& state) {
   const int m = static_cast<int>(state.range(0));

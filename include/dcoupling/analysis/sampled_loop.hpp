@@ -34,7 +34,7 @@ inline constexpr int kMaxSearchedDelay = 128;
 inline constexpr int kMaxSearchedLiftedSize = 200;
 /// The largest lifted matrix evaluate() builds: one mode's (s + q d square); beyond it the
 /// verdict is `unknown` and the note says the size and this limit.
-inline constexpr int kMaxLiftedSize = 1000;
+inline constexpr int kMaxLiftedSize = 400;
 
 struct SampledLoopPrediction {
   double period = 0.0;
