@@ -24,7 +24,7 @@ std::optional<FormationPrediction> predict_formation(const FormationProblem& pro
                                                      const FormationScenario& scenario,
                                                      const SimulationOptions& options,
                                                      const Eigen::MatrixXd& start) {
-  if (!linearization_affordable(problem.dimension(), problem.agent_count())) return std::nullopt;
+  if (!linearization_affordable(problem.controller)) return std::nullopt;
   return predict_formation(problem.controller, formation_start_equilibrium(problem, scenario, start),
                            options.integrator, options.dt, problem.model, problem.control);
 }
