@@ -111,7 +111,7 @@ void BM_LocateStream(benchmark::State& state) {
   anchors.positions.row(2).setConstant(1.04);
   for (int a = 0; a < 8; ++a) anchors.ids.intern(std::to_string(a));
   const std::string csv = synthetic_recording(anchors.positions, 20000);  // about 21.5 MB
-  io::LocateSettings settings;
+  io::LocateStreamSettings settings;
   settings.localizer.dimension = 2;
   settings.localizer.tag_height = 0.96;
   for (auto _ : state) {

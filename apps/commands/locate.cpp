@@ -8,6 +8,7 @@
 #include <optional>
 
 #include "command.hpp"
+#include "dcoupling/core/invalid_input.hpp"
 #include "dcoupling/estimation/distance_coupled_estimator.hpp"
 #include "dcoupling/io/detail/localization_json.hpp"
 #include "dcoupling/io/localization_pipeline.hpp"
@@ -24,15 +25,15 @@ struct LocateArgs {
   bool refine = false, skip_bad = false;
   double min_flatness = LocalizerOptions{}.min_flatness;
   bool track = false, smooth = false;
-  std::string smooth_covariance = "filtered";
+  std::optional<std::string> smooth_covariance;
   std::string robust = "on";
   double robust_threshold = LocalizerOptions{}.robust_threshold;
   std::optional<double> range_sigma;
   double process_noise = TrackerOptions{}.process_noise;
   double gate = TrackerOptions{}.gate;
   std::optional<double> inject_nlos;
-  std::uint64_t nlos_seed = 1;
-  std::string nlos_extra = "0.5:3";
+  std::optional<std::uint64_t> nlos_seed;
+  std::optional<std::string> nlos_extra;
   std::string pattern = "off";          // calibrate: off or heading
   std::string pattern_harmonics = "2";  // calibrate: 2 or 1,2
   double pattern_min_speed = TrackerOptions{}.pattern_min_speed;
@@ -51,39 +52,38 @@ io::EpochWindow parse_window(const std::string& epochs, const std::string& times
 
 int run_locate(const LocateArgs& args) {
   const io::AnchorTable anchors = io::read_anchors_csv(args.anchors);
-  io::LocateRequest request;
+  LocateRequest request;
   request.height = args.height;
   request.dimension = args.dimension;
   request.refine = args.refine;
+  if (!args.weights.empty()) request.weights = io::read_weights_csv(args.weights, anchors);
   request.min_flatness = args.min_flatness;
   request.robust = args.robust == "on";
   request.robust_threshold = args.robust_threshold;
   request.range_sigma = args.range_sigma;
   request.track = args.track;
   request.smooth = args.smooth;
-  request.smoothed_covariance =
-      args.smooth_covariance == "rts" ? io::SmoothedCovariance::rts : io::SmoothedCovariance::filtered;
+  if (args.smooth_covariance)
+    request.smooth_covariance =
+        *args.smooth_covariance == "rts" ? SmoothCovariance::rts : SmoothCovariance::filtered;
   request.process_noise = args.process_noise;
   request.gate = args.gate;
   request.pattern_min_speed = args.pattern_min_speed;
-  request.pattern_hold_heading = args.pattern_below == "hold";
+  request.pattern_below = args.pattern_below == "hold" ? PatternBelow::hold : PatternBelow::off;
   request.pattern_jacobian = args.pattern_jacobian == "on";
-  if (args.inject_nlos) {
-    NlosInjection nlos;
-    nlos.fraction = *args.inject_nlos;
-    nlos.seed = args.nlos_seed;
-    const auto colon = args.nlos_extra.find(':');
+  request.inject_nlos = args.inject_nlos;
+  request.nlos_seed = args.nlos_seed;
+  if (args.nlos_extra) {
+    const std::string& text = *args.nlos_extra;
+    const auto colon = text.find(':');
     try {
       if (colon == std::string::npos) throw std::invalid_argument("no colon");
-      nlos.min_extra = std::stod(args.nlos_extra.substr(0, colon));
-      nlos.max_extra = std::stod(args.nlos_extra.substr(colon + 1));
+      request.nlos_extra = std::pair{std::stod(text.substr(0, colon)), std::stod(text.substr(colon + 1))};
     } catch (const std::exception&) {
-      throw std::invalid_argument("--nlos-extra: expected MIN:MAX in metres, got '" + args.nlos_extra + "'");
+      throw InvalidInput("--nlos-extra", "MIN:MAX in metres", "'" + text + "'");
     }
-    request.nlos = nlos;
   }
-  io::LocateSettings settings = io::locate_settings(request, anchors, io::LocateOptionNames::cli());
-  if (!args.weights.empty()) settings.localizer.range_sigma = io::read_weights_csv(args.weights, anchors);
+  io::LocateStreamSettings settings = io::locate_settings(request, anchors, io::cli_spelling);
   settings.window = parse_window(args.epochs, args.times);
 
   io::IdIndex tags;
@@ -171,66 +171,50 @@ void register_locate(CLI::App& app, Action& action) {
   auto* cmd = app.add_subcommand("locate", "Locate tags from range CSV (streams: one row per epoch and tag)");
   auto args = std::make_shared<LocateArgs>();
   add_common(cmd, *args);
-  cmd->add_option("--height", args->height, "Known tag height Z: solve x, y in the plane (horizontal ranges)")
-      ->check(finite_height());
-  cmd->add_option("--dimension", args->dimension, "Coordinates to solve: 2 or 3 (default: the anchors')")
-      ->check(CLI::IsMember({2, 3}));
-  auto* refine = cmd->add_flag("--refine", args->refine,
-                               "Gauss-Newton on the range residuals after the linear estimate");
+  // The rules between options and their ranges are LocateRequest::validate()'s: here only
+  // what parses text (numbers, the words of an enumeration).
+  cmd->add_option("--height", args->height,
+                  "Known tag height Z: solve x, y in the plane (horizontal ranges)");
+  cmd->add_option("--dimension", args->dimension, "Coordinates to solve: 2 or 3 (default: the anchors')");
+  cmd->add_flag("--refine", args->refine, "Gauss-Newton on the range residuals after the linear estimate");
   cmd->add_option("--weights", args->weights,
-                  "Per-anchor range sigma CSV anchor_id,sigma (weights the refinement)")
-      ->needs(refine);
+                  "Per-anchor range sigma CSV anchor_id,sigma (weights the refinement; needs --refine)");
   cmd->add_option("--bias", args->bias,
                   "Per-pair bias CSV anchor_id,tag_id,bias (from calibrate) to subtract");
   cmd->add_option("--summary", args->summary, "Write the summary as JSON to this file");
   cmd->add_option("--min-flatness", args->min_flatness,
-                  "Anchor sets flatter than this (least / largest principal spread) are degenerate")
-      ->check(CLI::Range(0.0, 0.999));
-  auto* track =
-      cmd->add_flag("--track", args->track,
-                    "Track each tag with an EKF on the ranges (constant velocity, NLOS gate); adds vx,vy");
-  auto* smooth = cmd->add_flag("--smooth", args->smooth,
-                               "Track, then RTS-smooth each tag offline (rows written at the end of input)");
+                  "Anchor sets flatter than this (least / largest principal spread) are degenerate");
+  cmd->add_flag("--track", args->track,
+                "Track each tag with an EKF on the ranges (constant velocity, NLOS gate); adds vx,vy");
+  cmd->add_flag("--smooth", args->smooth,
+                "Track, then RTS-smooth each tag offline (rows written at the end of input)");
   cmd->add_option(
          "--smooth-covariance", args->smooth_covariance,
          "Covariance of smoothed fixes: filtered (the forward filter's, default: honest on real ranges, "
          "whose errors are correlated over seconds) or rts (the smoother's own, for white errors)")
-      ->check(CLI::IsMember({"filtered", "rts"}))
-      ->needs(smooth);
-  track->excludes(refine);
-  smooth->excludes(refine);
+      ->check(CLI::IsMember({"filtered", "rts"}));
   cmd->add_option("--process-noise", args->process_noise,
                   "Tracking: white-acceleration spectral density q (m^2/s^3)")
-      ->capture_default_str()
-      ->check(CLI::NonNegativeNumber);
+      ->capture_default_str();
   cmd->add_option("--range-sigma", args->range_sigma,
                   "Range standard deviation (m): covariance columns and tracker (default 0.09 single-epoch, "
-                  "0.12 tracking)")
-      ->check(CLI::PositiveNumber);
+                  "0.12 tracking)");
   cmd->add_option("--gate", args->gate, "Tracking: innovation gate in standard deviations (0: no gating)")
-      ->capture_default_str()
-      ->check(CLI::NonNegativeNumber);
+      ->capture_default_str();
   cmd->add_option("--robust", args->robust,
                   "Robust single-epoch fixes with >= n+2 anchors: on (default) or off")
       ->check(CLI::IsMember({"on", "off"}));
   cmd->add_option("--robust-threshold", args->robust_threshold,
                   "Robust test: reject a range whose leave-one-out prediction error exceeds this (m)")
-      ->capture_default_str()
-      ->check(CLI::PositiveNumber);
-  auto* inject = cmd->add_option("--inject-nlos", args->inject_nlos,
-                                 "Add NLOS error to this fraction of the ranges (seeded; for measurements)")
-                     ->check(CLI::Range(0.0, 1.0));
-  cmd->add_option("--nlos-seed", args->nlos_seed, "Seed of --inject-nlos")
-      ->capture_default_str()
-      ->needs(inject);
-  cmd->add_option("--nlos-extra", args->nlos_extra, "Extra NLOS length MIN:MAX, uniform (m)")
-      ->capture_default_str()
-      ->needs(inject);
+      ->capture_default_str();
+  cmd->add_option("--inject-nlos", args->inject_nlos,
+                  "Add NLOS error to this fraction of the ranges (seeded; for measurements)");
+  cmd->add_option("--nlos-seed", args->nlos_seed, "Seed of --inject-nlos (default 1)");
+  cmd->add_option("--nlos-extra", args->nlos_extra, "Extra NLOS length MIN:MAX, uniform (m; default 0.5:3)");
   cmd->add_option("--pattern-min-speed", args->pattern_min_speed,
                   "Tracking with a bearing pattern in --bias: speed (m/s) above which the track's velocity "
                   "gives the heading")
-      ->capture_default_str()
-      ->check(CLI::NonNegativeNumber);
+      ->capture_default_str();
   cmd->add_option("--pattern-below", args->pattern_below,
                   "Tracking with a bearing pattern, below --pattern-min-speed: hold the last heading or off "
                   "(constants only)")

@@ -48,7 +48,7 @@ int run_survey(const SurveyArgs& args) {
   SurveyResult result;
   try {
     result = survey_anchors(input.problem, options);
-  } catch (const SurveyDataError& e) {
+  } catch (const InvalidInput& e) {
     throw std::invalid_argument(io::survey_error_message(e, input, source.name()));
   }
   const std::optional<double> z = args.dimension == 2 ? args.anchor_height : std::nullopt;

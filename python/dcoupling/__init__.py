@@ -263,22 +263,6 @@ def _anchor_text(anchors):
     return _csv_text(columns)
 
 
-def _parse_positions(text):
-    """The positions CSV `dcoupling locate` writes -> dict of numpy columns."""
-    rows = list(_csv.reader(_io.StringIO(text)))
-    header, body = rows[0], rows[1:]
-    positions = {}
-    for k, key in enumerate(header):
-        values = [row[k] for row in body]
-        if key == "tag_id":
-            positions[key] = _np.array(values, dtype=str)
-        elif key in ("epoch", "rejected"):
-            positions[key] = _np.array([int(v) for v in values], dtype=_np.int64)
-        else:
-            positions[key] = _np.array([float(v) if v else _math.nan for v in values], dtype=_np.float64)
-    return positions
-
-
 def _extra_range(extra):
     try:
         lo, hi = (float(v) for v in extra)
@@ -288,10 +272,10 @@ def _extra_range(extra):
 
 
 def locate(anchors, ranges, height=None, bias=None, dimension=None, refine=False, weights=None,
-           epochs=None, times=None, min_flatness=0.05, skip_bad=False, robust=True, robust_threshold=0.5,
+           epochs=None, time=None, min_flatness=0.05, skip_bad=False, robust=True, robust_threshold=0.5,
            range_sigma=None, track=False, smooth=False, process_noise=0.5, gate=3.0, inject_nlos=None,
-           nlos_seed=1, nlos_extra=(0.5, 3.0), smooth_covariance="filtered", pattern_min_speed=0.1,
-           pattern_below="hold", pattern_jacobian=True):
+           nlos_seed=None, nlos_extra=None, smooth_covariance=None, pattern_min_speed=0.1,
+           pattern_below="hold", pattern_jacobian=True, times=None):
     """Locate tags from ranges to known anchors, as ``dcoupling locate`` (same rows, same numbers).
 
     Single-epoch (default): one position per (epoch, tag) from the anchors that reported in
@@ -322,8 +306,9 @@ def locate(anchors, ranges, height=None, bias=None, dimension=None, refine=False
         Gauss-Newton on the range residuals (``--refine``; not with ``track``/``smooth``).
     weights : columns ``anchor_id, sigma``, optional
         Range standard deviation per anchor for the refinement (``--weights``).
-    epochs, times : "FROM:TO" text, optional
-        Keep these epochs / first-row times (``--epochs``, ``--time``).
+    epochs, time : "FROM:TO" text, optional
+        Keep these epochs / first-row times (``--epochs``, ``--time``; ``times=`` is the
+        deprecated old spelling of ``time=``).
     min_flatness : float
         Anchor sets flatter than this are degenerate (``--min-flatness``).
     skip_bad : bool
@@ -337,16 +322,17 @@ def locate(anchors, ranges, height=None, bias=None, dimension=None, refine=False
         (``--range-sigma``; default 0.09 single-epoch, 0.12 tracking).
     track, smooth : bool
         ``--track`` / ``--smooth`` (smooth implies track).
-    smooth_covariance : {"filtered", "rts"}
-        Covariance of smoothed fixes (``--smooth-covariance``): the forward filter's (default,
-        honest on real ranges) or the smoother's own (right for white range errors).
+    smooth_covariance : {"filtered", "rts"}, optional
+        Covariance of smoothed fixes (``--smooth-covariance``, only with ``smooth``): the forward
+        filter's (default, honest on real ranges) or the smoother's own (right for white range errors).
     process_noise : float
         Tracking: white-acceleration spectral density q, m^2/s^3 (``--process-noise``).
     gate : float
         Tracking: innovation gate in standard deviations, 0 = none (``--gate``).
     inject_nlos : float, optional
         Add seeded NLOS error to this fraction of the ranges (``--inject-nlos``), with
-        ``nlos_seed`` (``--nlos-seed``) and ``nlos_extra = (min, max)`` metres (``--nlos-extra``).
+        ``nlos_seed`` (``--nlos-seed``, default 1) and ``nlos_extra = (min, max)`` metres
+        (``--nlos-extra``, default (0.5, 3)); both only with ``inject_nlos``.
     pattern_min_speed : float
         Tracking with a bearing pattern in ``bias``: the speed (m/s) above which the heading is
         taken from the track's velocity (``--pattern-min-speed``).
@@ -367,43 +353,53 @@ def locate(anchors, ranges, height=None, bias=None, dimension=None, refine=False
         truth ``err`` (and ``err_linear``), NaN where a row has no truth. summary: dict (the
         ``--summary`` JSON). Warnings (skipped epochs, missing biases) go to ``warnings.warn``.
     """
-    if refine and (track or smooth):
-        raise ValueError("refine: expected without track/smooth (the command's --refine excludes --track), got both")
-    if weights is not None and not refine:
-        raise ValueError("weights: expected only with refine=True (--weights needs --refine)")
-    if dimension not in (None, 2, 3):
-        raise ValueError(f"dimension: expected 2 or 3, got {dimension!r}")
+    time = _renamed_window(time, times)
     anchor_csv = _anchor_text(anchors)
     range_csv = _csv_text(_columns(ranges, "ranges", _RANGE_COLUMNS))
     bias_csv = None if bias is None else _csv_text(_columns(bias, "bias", ("anchor_id", "tag_id", "bias")))
     weights_csv = None if weights is None else _csv_text(_columns(weights, "weights", ("anchor_id", "sigma")))
-    args = _core._LocateArgs()
-    args.height = None if height is None else float(height)
-    args.dimension = 0 if dimension is None else int(dimension)
-    args.refine, args.min_flatness = bool(refine), float(min_flatness)
-    args.robust, args.robust_threshold = bool(robust), float(robust_threshold)
-    args.range_sigma = None if range_sigma is None else float(range_sigma)
-    args.track, args.smooth = bool(track), bool(smooth)
-    if smooth_covariance not in ("filtered", "rts"):
-        raise ValueError(f"smooth_covariance: expected 'filtered' or 'rts', got {smooth_covariance!r}")
-    args.smooth_covariance = smooth_covariance
-    args.process_noise, args.gate = float(process_noise), float(gate)
-    if inject_nlos is not None:
-        args.inject_nlos, args.nlos_seed = float(inject_nlos), int(nlos_seed)
-        args.nlos_min_extra, args.nlos_max_extra = _extra_range(nlos_extra)
-    if pattern_below not in ("hold", "off"):
-        raise ValueError(f"pattern_below: expected 'hold' or 'off', got {pattern_below!r}")
-    args.pattern_min_speed, args.pattern_below = float(pattern_min_speed), pattern_below
-    args.pattern_jacobian = bool(pattern_jacobian)
-    args.epochs, args.times, args.skip_bad = epochs or "", times or "", bool(skip_bad)
-    text, summary, messages = _core._locate_csv(anchor_csv, range_csv, bias_csv, weights_csv, args)
+    # The option rules are LocateRequest::validate()'s (the command line's too).
+    request = _core._LocateRequest()
+    request.height = None if height is None else float(height)
+    request.dimension = 0 if dimension is None else _integer(dimension, "dimension")
+    request.refine, request.min_flatness = bool(refine), float(min_flatness)
+    request.robust, request.robust_threshold = bool(robust), float(robust_threshold)
+    request.range_sigma = None if range_sigma is None else float(range_sigma)
+    request.track, request.smooth = bool(track), bool(smooth)
+    request.smooth_covariance = None if smooth_covariance is None else str(smooth_covariance)
+    request.process_noise, request.gate = float(process_noise), float(gate)
+    request.inject_nlos = None if inject_nlos is None else float(inject_nlos)
+    request.nlos_seed = None if nlos_seed is None else int(nlos_seed)
+    request.nlos_extra = None if nlos_extra is None else _extra_range(nlos_extra)
+    request.pattern_min_speed, request.pattern_below = float(pattern_min_speed), str(pattern_below)
+    request.pattern_jacobian = bool(pattern_jacobian)
+    positions, summary, messages = _core._locate(anchor_csv, range_csv, bias_csv, weights_csv, request,
+                                                 epochs or "", time or "", bool(skip_bad))
+    ids, index = positions["tag_id"]
+    positions["tag_id"] = _np.array(ids, dtype=object)[index].astype(str) if len(index) else _np.array([], dtype=str)
     for message in messages:
         _warnings.warn(message, stacklevel=2)
-    return _parse_positions(text), _json.loads(summary)
+    return positions, _json.loads(summary)
 
 
-def calibrate(anchors, ranges, height=None, dimension=None, epochs=None, times=None, skip_bad=False,
-              pattern=None, pattern_harmonics=2, pattern_min_speed=0.1):
+def _integer(value, name):
+    if isinstance(value, bool) or int(value) != value:
+        raise ValueError(f"{name}: expected 2 or 3, got {value!r}")
+    return int(value)
+
+
+def _renamed_window(time, times):
+    """``times=`` is the old spelling of ``time=`` (``--time``): still taken, with a warning."""
+    if times is None:
+        return time
+    _warnings.warn("times= is deprecated: use time= (as --time)", DeprecationWarning, stacklevel=3)
+    if time is not None:
+        raise ValueError("time: expected time= or its old spelling times=, got both")
+    return times
+
+
+def calibrate(anchors, ranges, height=None, dimension=None, epochs=None, time=None, skip_bad=False,
+              pattern=None, pattern_harmonics=2, pattern_min_speed=0.1, times=None):
     """Per-pair range biases from ranges with ground truth, as ``dcoupling calibrate`` (same table).
 
     The bias of each (anchor, tag) is the median of range - true distance over the epochs in
@@ -420,9 +416,9 @@ def calibrate(anchors, ranges, height=None, dimension=None, epochs=None, times=N
         Tag height Z when the truth has no ``gt_z`` (``--height``).
     dimension : 2 or 3, optional
         2 without a height: horizontal distances (``--dimension``).
-    epochs, times : "FROM:TO" text, optional
+    epochs, time : "FROM:TO" text, optional
         Calibrate on these epochs / first-row times only (``--epochs``, ``--time``); keep
-        others for testing.
+        others for testing (``times=``: the deprecated old spelling of ``time=``).
     skip_bad : bool
         Skip bad rows (counted, warned) instead of raising InputError.
     pattern : None or "heading"
@@ -449,10 +445,11 @@ def calibrate(anchors, ranges, height=None, dimension=None, epochs=None, times=N
     harmonics = tuple(pattern_harmonics) if isinstance(pattern_harmonics, (tuple, list)) else (pattern_harmonics,)
     if harmonics not in ((2,), (1, 2)):
         raise ValueError(f"pattern_harmonics: expected 2 or (1, 2), got {pattern_harmonics!r}")
+    time = _renamed_window(time, times)
     args = _core._CalibrateArgs()
     args.height = None if height is None else float(height)
     args.dimension = 0 if dimension is None else int(dimension)
-    args.epochs, args.times, args.skip_bad = epochs or "", times or "", bool(skip_bad)
+    args.epochs, args.times, args.skip_bad = epochs or "", time or "", bool(skip_bad)
     args.pattern, args.pattern_first_harmonic = pattern == "heading", harmonics == (1, 2)
     args.pattern_min_speed = float(pattern_min_speed)
     text, summary, messages = _core._calibrate_csv(_anchor_text(anchors),
@@ -474,7 +471,7 @@ def calibrate(anchors, ranges, height=None, dimension=None, epochs=None, times=N
 
 
 def survey(ranges, dimension=2, anchor_height=None, tag_height=None, prior=None, anchor_ranges=None,
-           loss="huber", loss_scale=0.1, epochs=None, times=None, skip_bad=False):
+           loss="huber", loss_scale=0.1, epochs=None, time=None, skip_bad=False, times=None):
     """Anchor positions (and the tag path) from ranges alone, as ``dcoupling survey``.
 
     Robust nonlinear least squares (Ceres) over every anchor and every tag position (one
@@ -499,8 +496,8 @@ def survey(ranges, dimension=2, anchor_height=None, tag_height=None, prior=None,
         Measured anchor-to-anchor ranges (``--anchor-ranges``).
     loss : "huber" or "cauchy"; loss_scale : float, metres
         The robust loss (``--loss``, ``--loss-scale``).
-    epochs, times : "FROM:TO" text, optional
-        Only these epochs / times (``--epochs``, ``--time``).
+    epochs, time : "FROM:TO" text, optional
+        Only these epochs / times (``--epochs``, ``--time``; ``times=`` is deprecated).
     skip_bad : bool
         Skip bad rows (warned, counted) instead of raising InputError.
 
@@ -526,13 +523,14 @@ def survey(ranges, dimension=2, anchor_height=None, tag_height=None, prior=None,
     """
     if dimension not in (2, 3):
         raise ValueError(f"dimension: expected 2 or 3, got {dimension!r}")
+    time = _renamed_window(time, times)
     range_csv = _csv_text(_columns(ranges, "ranges", _RANGE_COLUMNS[:5]))
     prior_csv = None if prior is None else _anchor_text(prior)
     pair_csv = None if anchor_ranges is None else _csv_text(
         _columns(anchor_ranges, "anchor_ranges", ("anchor_a", "anchor_b", "range")))
     out = _core._survey_csv(
         range_csv, prior_csv, pair_csv, int(dimension), None if anchor_height is None else float(anchor_height),
-        None if tag_height is None else float(tag_height), str(loss), float(loss_scale), epochs or "", times or "",
+        None if tag_height is None else float(tag_height), str(loss), float(loss_scale), epochs or "", time or "",
         bool(skip_bad))
     for message in out["warnings"]:
         _warnings.warn(message, stacklevel=2)

@@ -119,7 +119,7 @@ def locate(
     refine: bool = False,
     weights: Any = None,
     epochs: str | None = None,
-    times: str | None = None,
+    time: str | None = None,
     min_flatness: float = 0.05,
     skip_bad: bool = False,
     robust: bool = True,
@@ -130,12 +130,13 @@ def locate(
     process_noise: float = 0.5,
     gate: float = 3.0,
     inject_nlos: float | None = None,
-    nlos_seed: int = 1,
-    nlos_extra: Tuple[float, float] = (0.5, 3.0),
-    smooth_covariance: Literal["filtered", "rts"] = "filtered",
+    nlos_seed: int | None = None,
+    nlos_extra: Tuple[float, float] | None = None,
+    smooth_covariance: Literal["filtered", "rts"] | None = None,
     pattern_min_speed: float = 0.1,
     pattern_below: Literal["hold", "off"] = "hold",
     pattern_jacobian: bool = True,
+    times: str | None = None,  # deprecated spelling of time
 ) -> Tuple[Columns, dict[str, Any]]: ...
 def calibrate(
     anchors: Any,
@@ -143,11 +144,12 @@ def calibrate(
     height: float | None = None,
     dimension: Literal[2, 3] | None = None,
     epochs: str | None = None,
-    times: str | None = None,
+    time: str | None = None,
     skip_bad: bool = False,
     pattern: Literal["heading"] | None = None,
     pattern_harmonics: int | Tuple[int, int] = 2,
     pattern_min_speed: float = 0.1,
+    times: str | None = None,  # deprecated spelling of time
 ) -> Tuple[Columns, dict[str, Any]]: ...
 def survey(
     ranges: Any,
@@ -159,6 +161,7 @@ def survey(
     loss: Literal["huber", "cauchy"] = "huber",
     loss_scale: float = 0.1,
     epochs: str | None = None,
-    times: str | None = None,
+    time: str | None = None,
     skip_bad: bool = False,
+    times: str | None = None,  # deprecated spelling of time
 ) -> Tuple[Columns, Columns, dict[str, Any]]: ...

@@ -7,10 +7,12 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 
 #include <nlohmann/json.hpp>
 
 #include "common.hpp"
+#include "dcoupling/core/invalid_input.hpp"
 #include "dcoupling/io/detail/localization_json.hpp"
 #include "dcoupling/io/localization_pipeline.hpp"
 #include "dcoupling/io/number_format.hpp"
@@ -38,68 +40,73 @@ struct LocateOut {
   std::vector<std::string> warnings;
 };
 
-// The options of `dcoupling locate`, set exactly as apps/commands/locate.cpp sets them.
-struct LocateArgs {
-  std::optional<double> height;
-  int dimension = 0;
-  bool refine = false;
-  double min_flatness = LocalizerOptions{}.min_flatness;
-  bool robust = true;
-  double robust_threshold = LocalizerOptions{}.robust_threshold;
-  std::optional<double> range_sigma;
-  bool track = false, smooth = false;
-  std::string smooth_covariance = "filtered";
-  double process_noise = TrackerOptions{}.process_noise;
-  double gate = TrackerOptions{}.gate;
-  std::optional<double> inject_nlos;
-  std::uint64_t nlos_seed = 1;
-  double nlos_min_extra = NlosInjection{}.min_extra, nlos_max_extra = NlosInjection{}.max_extra;
-  double pattern_min_speed = TrackerOptions{}.pattern_min_speed;
-  std::string pattern_below = "hold";  // hold or off, as --pattern-below
-  bool pattern_jacobian = TrackerOptions{}.pattern_jacobian;
-  std::string epochs, times;
-  bool skip_bad = false;
+// The pipeline's records as columns, in the order of the positions CSV's header.
+struct FixColumns {
+  std::vector<double> t;
+  std::vector<std::int64_t> epoch, rejected;
+  std::vector<int> tag;
+  std::vector<std::vector<double>> x, x_linear, velocity, cov;
+  std::vector<double> err, err_linear;
+
+  void add(const FixRecord& r, const LocateStatistics& s) {
+    const int n = s.dimension;
+    if (x.empty()) {
+      x.resize(static_cast<std::size_t>(n));
+      if (s.refine) x_linear.resize(static_cast<std::size_t>(n));
+      if (s.mode != "single") velocity.resize(static_cast<std::size_t>(n));
+      cov.resize(static_cast<std::size_t>(n * (n + 1) / 2));
+    }
+    t.push_back(r.t);
+    epoch.push_back(r.epoch);
+    tag.push_back(r.tag);
+    for (int k = 0; k < n; ++k) {
+      x[static_cast<std::size_t>(k)].push_back(r.x[k]);
+      if (!x_linear.empty()) x_linear[static_cast<std::size_t>(k)].push_back(r.x_linear[k]);
+      if (!velocity.empty()) velocity[static_cast<std::size_t>(k)].push_back(r.velocity[k]);
+    }
+    std::size_t c = 0;
+    for (int i = 0; i < n; ++i)
+      for (int j = i; j < n; ++j) cov[c++].push_back(r.cov(i, j));
+    rejected.push_back(r.rejected);
+    if (s.has_error) {
+      const double nan = std::numeric_limits<double>::quiet_NaN();
+      err.push_back(r.has_truth ? r.err : nan);
+      if (s.refine) err_linear.push_back(r.has_truth ? r.err_linear : nan);
+    }
+  }
 };
 
-py::tuple locate_csv(const std::string& anchors_csv, const std::string& ranges_csv,
-                     const std::optional<std::string>& bias_csv,
-                     const std::optional<std::string>& weights_csv, const LocateArgs& args) {
-  LocateOut out = run_interruptible([&](const std::atomic<bool>& cancel) {
-    LocateOut o;
+template <class T>
+py::array_t<T> column(std::vector<T>&& v) {
+  const auto n = static_cast<py::ssize_t>(v.size());
+  return adopt(std::move(v), {n});
+}
+
+// locate(): numpy columns of ranges in (through the ranges reader, so the same rows are
+// refused with the same messages), the pipeline's records out as numpy columns.
+py::tuple locate(const std::string& anchors_csv, const std::string& ranges_csv,
+                 const std::optional<std::string>& bias_csv, const std::optional<std::string>& weights_csv,
+                 const LocateRequest& request, const std::string& epochs, const std::string& time,
+                 bool skip_bad) {
+  struct Out {
+    FixColumns columns;
+    LocateStatistics statistics;
+    std::vector<std::string> tag_ids;
+    std::string summary;
+    std::vector<std::string> warnings;
+  };
+  Out out = run_interruptible([&](const std::atomic<bool>& cancel) {
+    Out o;
     io::MemorySource anchor_source(anchors_csv);
     const io::AnchorTable anchors = io::parse_anchors_csv(anchor_source, "anchors");
-    io::LocateRequest request;
-    request.height = args.height;
-    request.dimension = args.dimension;
-    request.refine = args.refine;
-    request.min_flatness = args.min_flatness;
-    request.robust = args.robust;
-    request.robust_threshold = args.robust_threshold;
-    request.range_sigma = args.range_sigma;
-    request.track = args.track;
-    request.smooth = args.smooth;
-    request.smoothed_covariance =
-        args.smooth_covariance == "rts" ? io::SmoothedCovariance::rts : io::SmoothedCovariance::filtered;
-    request.process_noise = args.process_noise;
-    request.gate = args.gate;
-    request.pattern_min_speed = args.pattern_min_speed;
-    request.pattern_hold_heading = args.pattern_below == "hold";
-    request.pattern_jacobian = args.pattern_jacobian;
-    if (args.inject_nlos) {
-      NlosInjection nlos;
-      nlos.fraction = *args.inject_nlos;
-      nlos.seed = args.nlos_seed;
-      nlos.min_extra = args.nlos_min_extra;
-      nlos.max_extra = args.nlos_max_extra;
-      request.nlos = nlos;
-    }
-    io::LocateSettings settings = io::locate_settings(request, anchors, io::LocateOptionNames::python());
+    LocateRequest asked = request;
     if (weights_csv) {
       io::MemorySource source(*weights_csv);
-      settings.localizer.range_sigma = io::parse_weights_csv(source, "weights", anchors);
+      asked.weights = io::parse_weights_csv(source, "weights", anchors);
     }
-    if (!args.epochs.empty()) io::EpochWindow::parse_epochs(args.epochs, settings.window);
-    if (!args.times.empty()) io::EpochWindow::parse_times(args.times, settings.window);
+    io::LocateStreamSettings settings = io::locate_settings(asked, anchors, {});
+    if (!epochs.empty()) io::EpochWindow::parse_epochs(epochs, settings.window);
+    if (!time.empty()) io::EpochWindow::parse_times(time, settings.window);
     io::IdIndex tags;
     std::optional<RangeBias> bias;
     if (bias_csv) {
@@ -110,15 +117,46 @@ py::tuple locate_csv(const std::string& anchors_csv, const std::string& ranges_c
     }
     CancellableSource range_source(ranges_csv, cancel);
     io::CsvScanner scanner(range_source, "ranges");
-    io::StringSink sink;
     const io::Warn warn = [&](const std::string& message) { o.warnings.push_back(message); };
-    io::BadRowPolicy policy(args.skip_bad, warn);
-    const io::LocateSummary summary = io::locate_stream(anchors, tags, settings, scanner, sink, policy, warn);
-    o.text = std::move(sink.text);
+    io::BadRowPolicy policy(skip_bad, warn);
+    const io::LocateSummary summary = io::locate_records(
+        anchors, tags, settings, scanner, policy, warn,
+        [&](const FixRecord& record, const LocateStatistics& s) { o.columns.add(record, s); });
+    o.statistics = summary;
+    for (int k = 0; k < tags.size(); ++k) o.tag_ids.push_back(tags.id(k));
     o.summary = io::to_json(summary).dump();
     return o;
   });
-  return py::make_tuple(out.text, out.summary, out.warnings);
+  static const char* const axes[3] = {"x", "y", "z"};
+  const int n = out.statistics.dimension;
+  FixColumns& c = out.columns;
+  if (c.x.empty()) {  // no fix: the columns still come, empty
+    c.x.resize(static_cast<std::size_t>(n));
+    if (out.statistics.refine) c.x_linear.resize(static_cast<std::size_t>(n));
+    if (out.statistics.mode != "single") c.velocity.resize(static_cast<std::size_t>(n));
+    c.cov.resize(static_cast<std::size_t>(n * (n + 1) / 2));
+  }
+  py::dict positions;
+  positions["t"] = column(std::move(c.t));
+  positions["epoch"] = column(std::move(c.epoch));
+  py::list ids;
+  for (const auto& id : out.tag_ids) ids.append(py::str(id));
+  positions["tag_id"] = py::make_tuple(ids, column(std::vector<std::int64_t>(c.tag.begin(), c.tag.end())));
+  for (int k = 0; k < n; ++k) positions[axes[k]] = column(std::move(c.x[static_cast<std::size_t>(k)]));
+  for (std::size_t k = 0; k < c.x_linear.size(); ++k)
+    positions[py::str(std::string(axes[k]) + "_linear")] = column(std::move(c.x_linear[k]));
+  for (std::size_t k = 0; k < c.velocity.size(); ++k)
+    positions[py::str(std::string("v") + axes[k])] = column(std::move(c.velocity[k]));
+  std::size_t index = 0;
+  for (int i = 0; i < n; ++i)
+    for (int j = i; j < n; ++j)
+      positions[py::str(std::string("cov_") + axes[i] + axes[j])] = column(std::move(c.cov[index++]));
+  positions["rejected"] = column(std::move(c.rejected));
+  if (out.statistics.has_error) {
+    positions["err"] = column(std::move(c.err));
+    if (out.statistics.refine) positions["err_linear"] = column(std::move(c.err_linear));
+  }
+  return py::make_tuple(positions, out.summary, out.warnings);
 }
 
 // The options of `dcoupling calibrate`, set as apps/commands/locate.cpp sets them.
@@ -230,32 +268,48 @@ std::string csv_text(const std::vector<std::string>& names, const py::list& colu
 
 void init_localization(py::module_& m) {
   m.def("_csv_text", &csv_text, py::arg("names"), py::arg("columns"));
-  py::class_<LocateArgs>(m, "_LocateArgs")
+  // The request as the pipeline takes it: one attribute per option, named as the keyword.
+  py::class_<LocateRequest>(m, "_LocateRequest")
       .def(py::init<>())
-      .def_readwrite("height", &LocateArgs::height)
-      .def_readwrite("dimension", &LocateArgs::dimension)
-      .def_readwrite("refine", &LocateArgs::refine)
-      .def_readwrite("min_flatness", &LocateArgs::min_flatness)
-      .def_readwrite("robust", &LocateArgs::robust)
-      .def_readwrite("robust_threshold", &LocateArgs::robust_threshold)
-      .def_readwrite("range_sigma", &LocateArgs::range_sigma)
-      .def_readwrite("track", &LocateArgs::track)
-      .def_readwrite("smooth", &LocateArgs::smooth)
-      .def_readwrite("smooth_covariance", &LocateArgs::smooth_covariance)
-      .def_readwrite("process_noise", &LocateArgs::process_noise)
-      .def_readwrite("gate", &LocateArgs::gate)
-      .def_readwrite("inject_nlos", &LocateArgs::inject_nlos)
-      .def_readwrite("nlos_seed", &LocateArgs::nlos_seed)
-      .def_readwrite("nlos_min_extra", &LocateArgs::nlos_min_extra)
-      .def_readwrite("nlos_max_extra", &LocateArgs::nlos_max_extra)
-      .def_readwrite("pattern_min_speed", &LocateArgs::pattern_min_speed)
-      .def_readwrite("pattern_below", &LocateArgs::pattern_below)
-      .def_readwrite("pattern_jacobian", &LocateArgs::pattern_jacobian)
-      .def_readwrite("epochs", &LocateArgs::epochs)
-      .def_readwrite("times", &LocateArgs::times)
-      .def_readwrite("skip_bad", &LocateArgs::skip_bad);
-  m.def("_locate_csv", &locate_csv, py::arg("anchors_csv"), py::arg("ranges_csv"), py::arg("bias_csv"),
-        py::arg("weights_csv"), py::arg("args"));
+      .def_readwrite("height", &LocateRequest::height)
+      .def_readwrite("dimension", &LocateRequest::dimension)
+      .def_readwrite("refine", &LocateRequest::refine)
+      .def_readwrite("min_flatness", &LocateRequest::min_flatness)
+      .def_readwrite("robust", &LocateRequest::robust)
+      .def_readwrite("robust_threshold", &LocateRequest::robust_threshold)
+      .def_readwrite("range_sigma", &LocateRequest::range_sigma)
+      .def_readwrite("track", &LocateRequest::track)
+      .def_readwrite("smooth", &LocateRequest::smooth)
+      .def_property(
+          "smooth_covariance",
+          [](const LocateRequest& r) -> py::object {
+            return r.smooth_covariance ? py::object(py::str(to_string(*r.smooth_covariance)))
+                                       : py::object(py::none());
+          },
+          [](LocateRequest& r, const std::optional<std::string>& v) {
+            if (!v)
+              r.smooth_covariance.reset();
+            else if (*v == "filtered" || *v == "rts")
+              r.smooth_covariance = *v == "rts" ? SmoothCovariance::rts : SmoothCovariance::filtered;
+            else
+              throw InvalidInput("smooth_covariance", "'filtered' or 'rts'", "'" + *v + "'");
+          })
+      .def_readwrite("process_noise", &LocateRequest::process_noise)
+      .def_readwrite("gate", &LocateRequest::gate)
+      .def_readwrite("inject_nlos", &LocateRequest::inject_nlos)
+      .def_readwrite("nlos_seed", &LocateRequest::nlos_seed)
+      .def_readwrite("nlos_extra", &LocateRequest::nlos_extra)
+      .def_readwrite("pattern_min_speed", &LocateRequest::pattern_min_speed)
+      .def_property(
+          "pattern_below", [](const LocateRequest& r) { return std::string(to_string(r.pattern_below)); },
+          [](LocateRequest& r, const std::string& v) {
+            if (v != "hold" && v != "off")
+              throw InvalidInput("pattern_below", "'hold' or 'off'", "'" + v + "'");
+            r.pattern_below = v == "hold" ? PatternBelow::hold : PatternBelow::off;
+          })
+      .def_readwrite("pattern_jacobian", &LocateRequest::pattern_jacobian);
+  m.def("_locate", &locate, py::arg("anchors_csv"), py::arg("ranges_csv"), py::arg("bias_csv"),
+        py::arg("weights_csv"), py::arg("request"), py::arg("epochs"), py::arg("time"), py::arg("skip_bad"));
   py::class_<CalibrateArgs>(m, "_CalibrateArgs")
       .def(py::init<>())
       .def_readwrite("height", &CalibrateArgs::height)

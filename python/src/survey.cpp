@@ -56,7 +56,7 @@ py::dict survey_csv(const std::string& ranges_csv, const std::optional<std::stri
     SurveyResult result;
     try {
       result = survey_anchors(input.problem, options);
-    } catch (const SurveyDataError& e) {
+    } catch (const InvalidInput& e) {
       throw std::invalid_argument(io::survey_error_message(e, input, settings.ranges_name));
     }
     if (cancel.load()) throw Cancelled();

@@ -17,8 +17,6 @@
 
 namespace dcoupling::io {
 
-const char* to_string(SmoothedCovariance c) { return c == SmoothedCovariance::rts ? "rts" : "filtered"; }
-
 namespace {
 
 void append_integer(std::string& out, std::int64_t value) {
@@ -33,24 +31,6 @@ void append_coordinates(std::string& out, const SolvedPosition& x) {
     append_number(out, x[k]);
   }
 }
-
-std::string position_header(int n, bool refine, bool velocity, bool error) {
-  static const char* const names[3] = {"x", "y", "z"};
-  std::string h = "t,epoch,tag_id";
-  for (int k = 0; k < n; ++k) h += std::string(",") + names[k];
-  if (refine)
-    for (int k = 0; k < n; ++k) h += std::string(",") + names[k] + "_linear";
-  if (velocity)
-    for (int k = 0; k < n; ++k) h += std::string(",v") + names[k];
-  for (int i = 0; i < n; ++i)
-    for (int j = i; j < n; ++j) h += std::string(",cov_") + names[i] + names[j];
-  h += ",rejected";
-  if (error) h += refine ? ",err,err_linear" : ",err";
-  return h + "\n";
-}
-
-// 95 % quantile of chi-square with n degrees of freedom.
-double chi2_95(int n) { return n == 2 ? 5.991464547107979 : 7.814727903251178; }
 
 nlohmann::json statistics_json(const ErrorStatistics& s) {
   return {{"count", s.count}, {"mean", s.mean}, {"median", s.median},
@@ -73,292 +53,79 @@ std::string statistics_text(const ErrorStatistics& s) {
 
 }  // namespace
 
-std::uint64_t LocateSummary::skipped() const {
-  std::uint64_t n = 0;
-  for (const auto& [reason, count] : skipped_by_reason) n += count;
-  return n;
+std::string positions_header(const LocateStatistics& statistics) {
+  static const char* const names[3] = {"x", "y", "z"};
+  const int n = statistics.dimension;
+  const bool velocity = statistics.mode != "single";
+  std::string h = "t,epoch,tag_id";
+  for (int k = 0; k < n; ++k) h += std::string(",") + names[k];
+  if (statistics.refine)
+    for (int k = 0; k < n; ++k) h += std::string(",") + names[k] + "_linear";
+  if (velocity)
+    for (int k = 0; k < n; ++k) h += std::string(",v") + names[k];
+  for (int i = 0; i < n; ++i)
+    for (int j = i; j < n; ++j) h += std::string(",cov_") + names[i] + names[j];
+  h += ",rejected";
+  if (statistics.has_error) h += statistics.refine ? ",err,err_linear" : ",err";
+  return h + "\n";
+}
+
+void append_positions_row(std::string& out, const FixRecord& r, const IdIndex& tags,
+                          const LocateStatistics& statistics) {
+  const int n = statistics.dimension;
+  append_number(out, r.t);
+  out += ',';
+  append_integer(out, r.epoch);
+  out += ',';
+  out += tags.id(r.tag);
+  append_coordinates(out, r.x);
+  append_coordinates(out, r.x_linear);
+  append_coordinates(out, r.velocity);
+  for (int i = 0; i < n; ++i)
+    for (int j = i; j < n; ++j) {
+      out += ',';
+      append_number(out, r.cov(i, j));
+    }
+  out += ',';
+  append_integer(out, r.rejected);
+  if (statistics.has_error) {
+    out += ',';
+    if (r.has_truth) {
+      append_number(out, r.err);
+      if (statistics.refine) {
+        out += ',';
+        append_number(out, r.err_linear);
+      }
+    } else if (statistics.refine) {
+      out += ',';
+    }
+  }
+  out += '\n';
+}
+
+std::string skipped_message(const std::string& ranges_file, const TagFix& fix, std::int64_t epoch,
+                            const IdIndex& tags, const std::string& why) {
+  return ranges_file + ":" + std::to_string(fix.line) + ": epoch " + std::to_string(epoch) + ", tag '" +
+         tags.id(fix.tag) + "' skipped: " + why;
+}
+
+std::string missing_bias_pair(const AnchorTable& anchors, const IdIndex& tags, int anchor, int tag) {
+  return "anchor '" + anchors.ids.id(anchor) + "', tag '" + tags.id(tag) + "'";
+}
+
+std::string cli_spelling(std::string_view option) {
+  std::string flag = "--";
+  for (char c : option) flag += c == '_' ? '-' : c;
+  return flag;
 }
 
 namespace {
 
-/// The output rows and what they add up to: CSV text (flushed in 64 KiB pieces), the error
-/// and NEES statistics against the ground truth, the rejected-range count.
-class FixRows {
- public:
-  FixRows(int dimension, const IdIndex& tags, LocateSummary& summary, ByteSink& out, std::string header)
-      : n_(dimension),
-        tags_(tags),
-        summary_(summary),
-        out_(out),
-        buffer_(std::move(header)),
-        nees_bound_(chi2_95(dimension)) {}
-
-  /// One row; velocity and linear may be null.
-  template <class Position, class Velocity, class Covariance>
-  void write(double t, std::int64_t epoch, int tag, const Position& x, const SolvedPosition* linear,
-             const Velocity* velocity, const Covariance& cov, int rejected, bool has_truth,
-             const Eigen::Vector3d& truth) {
-    append_number(buffer_, t);
-    buffer_ += ',';
-    append_integer(buffer_, epoch);
-    buffer_ += ',';
-    buffer_ += tags_.id(tag);
-    for (int k = 0; k < n_; ++k) {
-      buffer_ += ',';
-      append_number(buffer_, x[k]);
-    }
-    if (linear) append_coordinates(buffer_, *linear);
-    if (velocity)
-      for (int k = 0; k < n_; ++k) {
-        buffer_ += ',';
-        append_number(buffer_, (*velocity)[k]);
-      }
-    for (int i = 0; i < n_; ++i)
-      for (int j = i; j < n_; ++j) {
-        buffer_ += ',';
-        append_number(buffer_, cov(i, j));
-      }
-    buffer_ += ',';
-    append_integer(buffer_, rejected);
-    summary_.rejected_ranges += static_cast<std::uint64_t>(rejected);
-    if (summary_.has_error) {
-      buffer_ += ',';
-      if (has_truth) {
-        Eigen::Matrix<double, Eigen::Dynamic, 1, 0, 3, 1> e(n_);
-        for (int k = 0; k < n_; ++k) e[k] = x[k] - truth[k];
-        const double err = e.norm();
-        append_number(buffer_, err);
-        errors_.push_back(err);
-        add_nees(e, cov);
-        if (linear) {
-          const double err_linear = (*linear - truth.head(n_)).norm();
-          buffer_ += ',';
-          append_number(buffer_, err_linear);
-          errors_linear_.push_back(err_linear);
-        }
-      } else if (linear) {
-        buffer_ += ',';
-      }
-    }
-    buffer_ += '\n';
-  }
-
-  void flush_if_large() {
-    if (buffer_.size() >= (std::size_t{1} << 16)) flush();
-  }
-  void flush() {
-    if (!buffer_.empty()) out_.write(buffer_);
-    buffer_.clear();
-  }
-  /// Error and NEES statistics into the summary.
-  void summarize() {
-    if (summary_.nees_count) {
-      summary_.nees_inside_95 = static_cast<double>(nees_inside_) / static_cast<double>(summary_.nees_count);
-      summary_.nees_mean = nees_sum_ / static_cast<double>(summary_.nees_count);
-    }
-    summary_.error = summarize_errors(std::move(errors_));
-    summary_.error_linear = summarize_errors(std::move(errors_linear_));
-  }
-
- private:
-  template <class Error, class Covariance>
-  void add_nees(const Error& e, const Covariance& cov) {
-    PositionCovariance c(n_, n_);
-    for (int i = 0; i < n_; ++i)
-      for (int j = 0; j < n_; ++j) c(i, j) = cov(i, j);
-    const Eigen::LDLT<PositionCovariance> ldlt(c);
-    if (ldlt.info() != Eigen::Success || !ldlt.isPositive()) return;
-    const double nees = e.dot(ldlt.solve(e));
-    if (!std::isfinite(nees)) return;
-    ++summary_.nees_count;
-    nees_sum_ += nees;
-    if (nees <= nees_bound_) ++nees_inside_;
-  }
-
-  int n_;
-  const IdIndex& tags_;
-  LocateSummary& summary_;
-  ByteSink& out_;
-  std::string buffer_;
-  double nees_bound_;
-  std::vector<double> errors_, errors_linear_;
-  double nees_sum_ = 0;
-  std::uint64_t nees_inside_ = 0;
-};
-
-/// One run of `locate` over a ranges stream: each (epoch, tag) gets its bias subtracted,
-/// optional NLOS injected, and a single-epoch fix or a tracker update; smoothing waits for
-/// the end of input.
-class LocateRun {
- public:
-  LocateRun(const AnchorTable& anchors, IdIndex& tags, const LocateSettings& settings, const Warn& warn,
-            LocateSummary& summary, FixRows& rows, RangeLocalizer& localizer, RangeTracker* tracker)
-      : anchors_(anchors),
-        tags_(tags),
-        settings_(settings),
-        warn_(warn),
-        summary_(summary),
-        rows_(rows),
-        localizer_(localizer),
-        tracker_(tracker),
-        n_(localizer.solve_dimension()),
-        refine_(settings.localizer.refine && tracker == nullptr) {
-    corrected_.reserve(static_cast<std::size_t>(anchors.count()));
-    if (settings.nlos) injector_.emplace(*settings.nlos);
-  }
-
-  void on_epoch(const CompletedEpoch& epoch) {
-    for (const TagFix* fix : epoch.fixes) {
-      ++summary_.fixes;
-      correct(*fix);
-      if (tracker_)
-        track(*fix, epoch.epoch);
-      else
-        locate(*fix, epoch.epoch);
-    }
-    rows_.flush_if_large();
-  }
-
-  /// With smoothing: the backward pass per tag, then the rows in input order.
-  void finish() {
-    summary_.injected_nlos = injector_ ? injector_->injected() : 0;
-    if (refine_)
-      for (std::size_t s = 1; s < refine_counts_.size(); ++s)
-        if (refine_counts_[s])
-          summary_.refine_status[to_string(static_cast<RefineStatus>(s))] = refine_counts_[s];
-    if (!settings_.smooth) return;
-    std::vector<std::vector<std::size_t>> by_tag(states_.size());
-    for (std::size_t i = 0; i < kept_.size(); ++i)
-      by_tag[static_cast<std::size_t>(kept_[i].tag)].push_back(i);
-    std::vector<TrackStep> steps;
-    std::vector<TrackVector> smoothed;
-    std::vector<TrackMatrix> smoothed_cov;
-    for (const auto& indices : by_tag) {
-      steps.clear();
-      for (std::size_t i : indices) steps.push_back(kept_[i].step);
-      rts_smooth(steps, smoothed, smoothed_cov);
-      for (std::size_t j = 0; j < indices.size(); ++j) {
-        kept_[indices[j]].step.filtered = smoothed[j];
-        if (settings_.smoothed_covariance == SmoothedCovariance::rts)
-          kept_[indices[j]].step.filtered_cov = smoothed_cov[j];
-      }
-    }
-    for (const Kept& k : kept_) {
-      const auto velocity = k.step.filtered.tail(n_);
-      rows_.write(k.t, k.epoch, k.tag, k.step.filtered.head(n_), nullptr, &velocity,
-                  k.step.filtered_cov.topLeftCorner(n_, n_), k.step.rejected, k.has_truth, k.truth);
-      rows_.flush_if_large();
-    }
-  }
-
- private:
-  // The fix's ranges less the bias (pairs without one warned about once), plus injection.
-  void correct(const TagFix& fix) {
-    corrected_.assign(fix.ranges.begin(), fix.ranges.end());
-    if (settings_.bias) {
-      for (const RangeMeasurement& m : corrected_) {
-        if (settings_.bias->has(m.anchor, fix.tag)) continue;
-        const auto index = static_cast<std::size_t>(fix.tag) * static_cast<std::size_t>(anchors_.count()) +
-                           static_cast<std::size_t>(m.anchor);
-        if (index >= bias_reported_.size()) bias_reported_.resize(index + 1, 0);
-        if (bias_reported_[index]) continue;
-        bias_reported_[index] = 1;
-        const std::string pair =
-            "anchor '" + anchors_.ids.id(m.anchor) + "', tag '" + tags_.id(fix.tag) + "'";
-        summary_.pairs_without_bias.push_back(pair);
-        if (warn_) warn_(settings_.bias_file + ": no bias for " + pair + "; its ranges are used uncorrected");
-      }
-      summary_.clamped_ranges += static_cast<std::uint64_t>(settings_.bias->subtract(fix.tag, corrected_));
-    }
-    if (injector_) injector_->apply(corrected_);
-  }
-
-  void track(const TagFix& fix, std::int64_t epoch) {
-    if (static_cast<std::size_t>(fix.tag) >= states_.size())
-      states_.resize(static_cast<std::size_t>(fix.tag) + 1);
-    const BearingPattern* pattern = settings_.bias ? settings_.bias->pattern(fix.tag) : nullptr;
-    TrackStep step = tracker_->update(states_[static_cast<std::size_t>(fix.tag)], fix.t, corrected_, pattern);
-    if (step.status == TrackStatus::waiting) {
-      const std::string why = step.locate_status == LocateStatus::too_few_anchors
-                                  ? too_few(static_cast<int>(corrected_.size())) + " to start a track"
-                                  : "degenerate anchors (see the anchors' geometry)";
-      skipped(step.locate_status, fix, epoch, why);
-      return;
-    }
-    ++summary_.located;
-    if (step.status == TrackStatus::restarted) ++summary_.track_restarts;
-    if (settings_.smooth) {
-      kept_.push_back({fix.t, epoch, fix.tag, fix.has_truth, fix.truth, std::move(step)});
-      return;
-    }
-    const auto velocity = step.filtered.tail(n_);
-    rows_.write(fix.t, epoch, fix.tag, step.filtered.head(n_), nullptr, &velocity,
-                step.filtered_cov.topLeftCorner(n_, n_), step.rejected, fix.has_truth, fix.truth);
-  }
-
-  void locate(const TagFix& fix, std::int64_t epoch) {
-    const LocateResult result = localizer_.locate(corrected_);
-    if (result.status != LocateStatus::located) {
-      const std::string why = result.status == LocateStatus::too_few_anchors ? too_few(result.anchors_used)
-                                                                             : std::string(result.reason);
-      skipped(result.status, fix, epoch, why);
-      return;
-    }
-    ++summary_.located;
-    summary_.short_ranges += static_cast<std::uint64_t>(result.short_ranges);
-    ++refine_counts_[static_cast<std::size_t>(result.refine_status)];
-    const SolvedPosition* no_velocity = nullptr;
-    rows_.write(fix.t, epoch, fix.tag, result.refined, refine_ ? &result.linear : nullptr, no_velocity,
-                result.refined_covariance, result.rejected, fix.has_truth, fix.truth);
-  }
-
-  std::string too_few(int used) const {
-    return std::to_string(used) + " anchor(s) reported, a " + std::to_string(n_) +
-           "-D solve needs at least " + std::to_string(n_ + 1);
-  }
-
-  void skipped(LocateStatus status, const TagFix& fix, std::int64_t epoch, const std::string& why) {
-    ++summary_.skipped_by_reason[to_string(status)];
-    if (warn_ && skip_warnings_++ < settings_.max_warnings)
-      warn_(summary_.ranges_file + ":" + std::to_string(fix.line) + ": epoch " + std::to_string(epoch) +
-            ", tag '" + tags_.id(fix.tag) + "' skipped: " + why);
-  }
-
-  const AnchorTable& anchors_;
-  IdIndex& tags_;
-  const LocateSettings& settings_;
-  const Warn& warn_;
-  LocateSummary& summary_;
-  FixRows& rows_;
-  RangeLocalizer& localizer_;
-  RangeTracker* tracker_;
-  int n_;
-  bool refine_;
-  std::optional<NlosInjector> injector_;
-  std::vector<RangeMeasurement> corrected_;
-  std::vector<char> bias_reported_;
-  std::array<std::uint64_t, 4> refine_counts_{};
-  std::size_t skip_warnings_ = 0;
-  // Tracking state per tag; with smoothing, every step is kept for the backward pass.
-  std::vector<TrackState> states_;
-  struct Kept {
-    double t;
-    std::int64_t epoch;
-    int tag;
-    bool has_truth;
-    Eigen::Vector3d truth;
-    TrackStep step;
-  };
-  std::vector<Kept> kept_;
-};
-
-}  // namespace
-
-namespace {
-
 void check_anchor_geometry(const AnchorTable& anchors, const LocalizerOptions& options,
-                           const LocateOptionNames& names) {
+                           const OptionSpelling& spell) {
   const int solve_dimension = options.dimension == 0 ? anchors.dimension() : options.dimension;
+  const auto name = [&](std::string_view option) { return spell ? spell(option) : std::string(option); };
+  const std::string height_flag = name("height"), dimension_flag = name("dimension");
   // A 2-D solve on 3-D anchors drops z: anchors distinct in space may coincide in the plane.
   // Named here by their ids and both coordinates, since the estimator sees only the projection.
   if (anchors.dimension() == 3 && solve_dimension == 2) {
@@ -376,9 +143,6 @@ void check_anchor_geometry(const AnchorTable& anchors, const LocalizerOptions& o
       for (Eigen::Index r = 0; r < v.size(); ++r) s += (r ? ", " : "") + format_number(v[r]);
       return s + ")";
     };
-    const std::string height_flag(names.height),
-        flag = height_flag.substr(0, height_flag.find_first_of(" ="));
-    const std::string dimension_flag(names.dimension);
     for (int i = 0; i < anchors.count(); ++i)
       for (int j = i + 1; j < anchors.count(); ++j)
         if ((plane.col(i) - plane.col(j)).norm() <= tolerance)
@@ -386,8 +150,8 @@ void check_anchor_geometry(const AnchorTable& anchors, const LocalizerOptions& o
               anchors.file + ": anchors '" + anchors.ids.id(i) + "' " + point(anchors.positions.col(i)) +
               " and '" + anchors.ids.id(j) + "' " + point(anchors.positions.col(j)) +
               ": expected anchors distinct in the x-y plane " +
-              (options.tag_height ? "(" + flag + " solves x, y from horizontal ranges)"
-                                  : "(" + dimension_flag + " drops z)") +
+              (options.tag_height ? "(" + height_flag + " solves x, y from horizontal ranges)"
+                                  : "(" + dimension_flag + " 2 drops z)") +
               ", got the same projection " + point(plane.col(i)) + ", closer than the tolerance " +
               six_digits(tolerance) + " (" + format_number(relative) + " x the projected anchors' extent)");
   }
@@ -397,108 +161,57 @@ void check_anchor_geometry(const AnchorTable& anchors, const LocalizerOptions& o
     std::string message = anchors.file + ": " + e.what();
     if (anchors.dimension() == 3 && solve_dimension == 3 &&
         is_degenerate(analyze_anchor_geometry(anchors.positions), options.min_flatness))
-      message += std::string(". A free 3-D solve is ill-posed here: give the tag height with ") +
-                 names.height +
-                 " to solve x, y in the plane from horizontal ranges sqrt(r^2 - (z_a - Z)^2), or " +
-                 names.dimension + " to take the ranges as horizontal";
+      message += ". A free 3-D solve is ill-posed here: give the tag height with " + height_flag +
+                 " Z to solve x, y in the plane from horizontal ranges sqrt(r^2 - (z_a - Z)^2), or " +
+                 dimension_flag + " 2 to take the ranges as horizontal";
     throw std::invalid_argument(message);
   }
 }
 
 }  // namespace
 
-LocateSettings locate_settings(const LocateRequest& request, const AnchorTable& anchors,
-                               const LocateOptionNames& names) {
-  LocateSettings settings;
-  settings.localizer.dimension = request.height && request.dimension == 0 ? 2 : request.dimension;
-  settings.localizer.tag_height = request.height;
-  settings.localizer.refine = request.refine;
-  settings.localizer.min_flatness = request.min_flatness;
-  settings.localizer.robust = request.robust;
-  settings.localizer.robust_threshold = request.robust_threshold;
-  settings.track = request.track || request.smooth;
-  settings.smooth = request.smooth;
-  settings.smoothed_covariance = request.smoothed_covariance;
-  settings.tracker.process_noise = request.process_noise;
-  settings.tracker.gate = request.gate;
-  settings.tracker.robust_threshold = request.robust_threshold;
-  settings.tracker.pattern_min_speed = request.pattern_min_speed;
-  settings.tracker.pattern_hold_heading = request.pattern_hold_heading;
-  settings.tracker.pattern_jacobian = request.pattern_jacobian;
-  if (request.range_sigma) {
-    settings.localizer.default_range_sigma = *request.range_sigma;
-    settings.tracker.range_sigma = *request.range_sigma;
-  }
-  if (request.nlos) {
-    try {
-      request.nlos->validate();
-    } catch (const InvalidInput& e) {
-      throw std::invalid_argument(std::string(names.inject_nlos) + ": " + e.what());
-    }
-    settings.nlos = request.nlos;
-  }
-  if (settings.track) {
-    TrackerOptions probe = settings.tracker;
-    probe.dimension = settings.localizer.dimension;
-    probe.tag_height = settings.localizer.tag_height;
-    probe.validate(anchors.count(), anchors.dimension());
-  }
-  check_anchor_geometry(anchors, settings.localizer, names);
+LocateStreamSettings locate_settings(const LocateRequest& request, const AnchorTable& anchors,
+                                     const OptionSpelling& spell) {
+  LocateStreamSettings settings;
+  static_cast<dcoupling::LocateSettings&>(settings) =
+      resolve(request, anchors.count(), anchors.dimension(), spell);
+  check_anchor_geometry(anchors, settings.localizer, spell);
   return settings;
 }
 
-LocateSummary locate_stream(const AnchorTable& anchors, IdIndex& tags, const LocateSettings& settings,
-                            CsvScanner& ranges, ByteSink& out, BadRowPolicy& policy, const Warn& warn) {
-  RangeLocalizer localizer(anchors.positions, settings.localizer);
-  const bool track = settings.track || settings.smooth;
-  std::optional<RangeTracker> tracker;
-  if (track) {
-    TrackerOptions options = settings.tracker;
-    options.dimension = settings.localizer.dimension;
-    options.tag_height = settings.localizer.tag_height;
-    options.min_flatness = settings.localizer.min_flatness;
-    tracker.emplace(anchors.positions, options);
-  }
+LocateSummary locate_records(const AnchorTable& anchors, IdIndex& tags, const LocateStreamSettings& settings,
+                             CsvScanner& ranges, BadRowPolicy& policy, const Warn& warn,
+                             const OnRecord& on_record,
+                             const std::function<void(const LocateStatistics&)>& on_start) {
   RangesReader reader(ranges, anchors, tags, policy);
   const RangeColumns columns = reader.columns();
-  const int n = localizer.solve_dimension();
-  const bool refine = settings.localizer.refine && !track;
-
+  const int truth_dimension = columns.truth_z ? 3 : columns.truth ? 2 : 0;
   LocateSummary summary;
   summary.ranges_file = ranges.file_name();
-  summary.anchors = anchors.count();
-  summary.dimension = n;
-  summary.tag_height = settings.localizer.tag_height;
-  summary.refine = refine;
-  summary.bias = settings.bias != nullptr;
-  summary.pattern_tags = settings.bias ? settings.bias->pattern_count() : 0;
-  summary.pattern_applied = summary.pattern_tags > 0 && track;
-  summary.has_error = columns.truth && (n == 2 || columns.truth_z);
-  if (columns.truth && !summary.has_error)
+  std::size_t skip_warnings = 0;
+  LocateEvents events;
+  const LocateStatistics* statistics = nullptr;
+  events.record = [&](const FixRecord& record) { on_record(record, *statistics); };
+  events.skipped = [&](const TagFix& fix, std::int64_t epoch, LocateStatus, const std::string& why) {
+    if (warn && skip_warnings++ < settings.max_warnings)
+      warn(skipped_message(summary.ranges_file, fix, epoch, tags, why));
+  };
+  events.missing_bias = [&](int anchor, int tag) {
+    const std::string pair = missing_bias_pair(anchors, tags, anchor, tag);
+    summary.pairs_without_bias.push_back(pair);
+    if (warn) warn(settings.bias_file + ": no bias for " + pair + "; its ranges are used uncorrected");
+  };
+  Locator locator(anchors.positions, settings, truth_dimension, std::move(events));
+  statistics = &locator.statistics();
+  if (columns.truth && !statistics->has_error)
     summary.error_note = "the ground truth has no gt_z: no error for a 3-D solve";
-  summary.mode = settings.smooth ? "smooth" : track ? "track" : "single";
-  summary.smoothed_covariance = settings.smoothed_covariance;
-  summary.robust = settings.localizer.robust;
-  summary.nlos = settings.nlos;
-  if (track) summary.tracker = tracker->options();
-
-  FixRows rows(n, tags, summary, out, position_header(n, refine, track, summary.has_error));
-  ranges.set_before_read([&] { rows.flush(); });
-  LocateRun run(anchors, tags, settings, warn, summary, rows, localizer, tracker ? &*tracker : nullptr);
+  if (on_start) on_start(*statistics);
   EpochAssembler assembler(anchors, tags, columns.epoch, ranges.file_name(), policy, settings.window,
-                           [&](const CompletedEpoch& epoch) { run.on_epoch(epoch); });
-  try {
-    RangeRow row;
-    while (reader.next(row)) assembler.add(row);
-    assembler.finish();
-  } catch (...) {
-    rows.flush();  // what was complete before the error, as a live pipe would have seen it
-    throw;
-  }
-  run.finish();
-  rows.flush();
-  rows.summarize();
-
+                           [&](const CompletedEpoch& epoch) { locator.add(epoch); });
+  RangeRow row;
+  while (reader.next(row)) assembler.add(row);
+  assembler.finish();
+  static_cast<LocateStatistics&>(summary) = locator.finish();
   summary.bytes = ranges.bytes_read();
   summary.rows_read = reader.rows_read();
   summary.bad_rows = policy.skipped();
@@ -506,6 +219,31 @@ LocateSummary locate_stream(const AnchorTable& anchors, IdIndex& tags, const Loc
   summary.rows_outside_window = assembler.rows_outside_window();
   summary.epochs = assembler.epochs_seen();
   summary.epochs_outside_window = assembler.epochs_outside_window();
+  return summary;
+}
+
+LocateSummary locate_stream(const AnchorTable& anchors, IdIndex& tags, const LocateStreamSettings& settings,
+                            CsvScanner& ranges, ByteSink& out, BadRowPolicy& policy, const Warn& warn) {
+  std::string buffer;
+  const auto flush = [&] {
+    if (!buffer.empty()) out.write(buffer);
+    buffer.clear();
+  };
+  ranges.set_before_read(flush);  // a live pipe sees each epoch before the next read can block
+  const auto on_record = [&](const FixRecord& record, const LocateStatistics& statistics) {
+    append_positions_row(buffer, record, tags, statistics);
+    if (buffer.size() >= (std::size_t{1} << 16)) flush();
+  };
+  LocateSummary summary;
+  try {
+    summary =
+        locate_records(anchors, tags, settings, ranges, policy, warn, on_record,
+                       [&](const LocateStatistics& statistics) { buffer = positions_header(statistics); });
+  } catch (...) {
+    flush();  // what was complete before the error, as a live pipe would have seen it
+    throw;
+  }
+  flush();
   return summary;
 }
 
@@ -547,7 +285,7 @@ nlohmann::json to_json(const LocateSummary& s) {
                     {"range_sigma", s.tracker.range_sigma},
                     {"gate", s.tracker.gate},
                     {"restarts", s.track_restarts}};
-  if (s.mode == "smooth") j["smoothed_covariance"] = to_string(s.smoothed_covariance);
+  if (s.mode == "smooth") j["smoothed_covariance"] = to_string(s.smooth_covariance);
   if (s.nlos)
     j["nlos_injection"] = {{"fraction", s.nlos->fraction},
                            {"min_extra", s.nlos->min_extra},

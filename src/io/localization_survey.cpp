@@ -1,4 +1,6 @@
 #include "dcoupling/io/localization_survey.hpp"
+
+#include "dcoupling/core/invalid_input.hpp"
 #include "dcoupling/io/detail/localization_json.hpp"
 
 #include <cmath>
@@ -102,16 +104,15 @@ SurveyOptions survey_options(const SurveySettings& settings) {
   return options;
 }
 
-std::string survey_error_message(const SurveyDataError& error, const SurveyInput& input,
+std::string survey_error_message(const InvalidInput& error, const SurveyInput& input,
                                  const std::string& ranges_name) {
-  // The core names anchors by index; say the id from the file.
-  std::string message = error.what();
-  if (error.anchor() >= 0 && error.anchor() < input.anchors.size()) {
-    const std::string prefix = "anchor " + std::to_string(error.anchor()) + ": ";
-    if (message.rfind(prefix, 0) == 0) message = message.substr(prefix.size());
-    message = "anchor '" + input.anchors.id(error.anchor()) + "': " + message;
-  }
-  return ranges_name + ": " + message;
+  // The core names an anchor by its index (the error's entry); say the id from the file.
+  const auto& entries = error.entries();
+  if (error.field() == "anchor" && entries.size() == 1 &&
+      entries[0] < static_cast<std::size_t>(input.anchors.size()))
+    return ranges_name + ": anchor '" + input.anchors.id(static_cast<int>(entries[0])) +
+           "': " + error.detail();
+  return ranges_name + ": " + error.what();
 }
 
 nlohmann::json survey_summary(const SurveySettings& settings, const SurveyInput& input,

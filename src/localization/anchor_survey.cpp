@@ -48,8 +48,6 @@ struct AnchorRangeResidual {
   }
 };
 
-std::string anchor_name(int j) { return "anchor " + std::to_string(j); }
-
 /// Classical MDS: d coordinates whose distances best match `distance` (p x p).
 Eigen::MatrixXd classical_mds(const Eigen::MatrixXd& distance, int d) {
   const auto p = distance.rows();
@@ -78,15 +76,13 @@ void to_gauge(Eigen::MatrixXd& anchors, Eigen::MatrixXd& positions, bool reflect
   Eigen::MatrixXd frame(d, d);  // rows: the new axes
   const Eigen::VectorXd e1 = anchors.col(1);
   if (e1.norm() < 1e-6 * scale)
-    throw SurveyDataError(1, "anchor",
-                          "anchor 1: expected apart from anchor 0 to fix the frame, got the same place");
+    throw InvalidInput("anchor", {1}, "apart from anchor 0 to fix the frame", "the same place");
   frame.row(0) = e1.normalized().transpose();
   Eigen::VectorXd e2 =
       anchors.col(2) - anchors.col(2).dot(frame.row(0).transpose()) * frame.row(0).transpose();
   if (e2.norm() < 1e-6 * scale)
-    throw SurveyDataError(
-        2, "anchor",
-        "anchor 2: expected off the line through anchors 0 and 1 to fix the frame, got it on the line");
+    throw InvalidInput("anchor", {2}, "off the line through anchors 0 and 1 to fix the frame",
+                       "it on the line");
   if (d == 2) {
     frame.row(1) << -frame(0, 1), frame(0, 0);  // +90 degrees: a proper rotation
   } else {
@@ -148,48 +144,37 @@ SurveyResult survey_anchors(const SurveyProblem& problem, const SurveyOptions& o
   const int d = problem.dimension;
   const int p = problem.anchor_count;
   const int m = problem.position_count;
-  if (d != 2 && d != 3)
-    throw SurveyDataError(-1, "dimension", "dimension: expected 2 or 3, got " + std::to_string(d));
+  if (d != 2 && d != 3) throw InvalidInput("dimension", "2 or 3", std::to_string(d));
   if (p < d + 1)
-    throw SurveyDataError(-1, "anchors",
-                          "anchors: expected at least " + std::to_string(d + 1) + " for a " +
-                              std::to_string(d) + "-D survey, got " + std::to_string(p));
+    throw InvalidInput("anchors",
+                       "at least " + std::to_string(d + 1) + " for a " + std::to_string(d) + "-D survey",
+                       std::to_string(p));
   if (p > kMaxLocalizerAnchors)
-    throw SurveyDataError(
-        -1, "anchors",
-        "anchors: expected at most " + std::to_string(kMaxLocalizerAnchors) + ", got " + std::to_string(p));
-  if (m < 0)
-    throw SurveyDataError(-1, "positions", "positions: expected a count >= 0, got " + std::to_string(m));
+    throw InvalidInput("anchors", "at most " + std::to_string(kMaxLocalizerAnchors), std::to_string(p));
+  if (m < 0) throw InvalidInput("positions", "a count >= 0", std::to_string(m));
   if (problem.prior &&
       (problem.prior->rows() != d || problem.prior->cols() != p || !problem.prior->allFinite()))
-    throw SurveyDataError(-1, "prior",
-                          "prior: expected " + std::to_string(d) + " x " + std::to_string(p) +
-                              " finite coordinates, got " + std::to_string(problem.prior->rows()) + " x " +
-                              std::to_string(problem.prior->cols()));
+    throw InvalidInput("prior", std::to_string(d) + " x " + std::to_string(p) + " finite coordinates",
+                       std::to_string(problem.prior->rows()) + " x " + std::to_string(problem.prior->cols()));
   const double dz = d == 2 ? problem.anchor_height - problem.tag_height : 0.0;
-  if (!std::isfinite(dz)) throw SurveyDataError(-1, "height", "heights: expected finite numbers");
+  if (!std::isfinite(dz)) throw InvalidInput("heights", "finite numbers");
   for (std::size_t i = 0; i < problem.ranges.size(); ++i) {
     const SurveyRange& r = problem.ranges[i];
     if (r.anchor < 0 || r.anchor >= p || r.position < 0 || r.position >= m)
-      throw SurveyDataError(r.anchor, "ranges",
-                            "ranges[" + std::to_string(i) + "]: expected anchor in [0, " + std::to_string(p) +
-                                ") and position in [0, " + std::to_string(m) + "), got " +
-                                std::to_string(r.anchor) + ", " + std::to_string(r.position));
+      throw InvalidInput(
+          "ranges", {i},
+          "anchor in [0, " + std::to_string(p) + ") and position in [0, " + std::to_string(m) + ")",
+          std::to_string(r.anchor) + ", " + std::to_string(r.position));
     if (!(r.range >= 0) || !std::isfinite(r.range))
-      throw SurveyDataError(
-          r.anchor, "ranges",
-          "ranges[" + std::to_string(i) + "]: expected a finite range >= 0, got " + std::to_string(r.range));
+      throw InvalidInput("ranges", {i}, "a finite range >= 0", std::to_string(r.range));
   }
   for (std::size_t i = 0; i < problem.anchor_ranges.size(); ++i) {
     const AnchorToAnchorRange& r = problem.anchor_ranges[i];
     if (r.first < 0 || r.first >= p || r.second < 0 || r.second >= p || r.first == r.second)
-      throw SurveyDataError(r.first, "anchor_ranges",
-                            "anchor_ranges[" + std::to_string(i) +
-                                "]: expected two different anchors in [0, " + std::to_string(p) + ")");
+      throw InvalidInput("anchor_ranges", std::vector<std::size_t>{i},
+                         "two different anchors in [0, " + std::to_string(p) + ")");
     if (!(r.range >= 0) || !std::isfinite(r.range))
-      throw SurveyDataError(r.first, "anchor_ranges",
-                            "anchor_ranges[" + std::to_string(i) + "]: expected a finite range >= 0, got " +
-                                std::to_string(r.range));
+      throw InvalidInput("anchor_ranges", {i}, "a finite range >= 0", std::to_string(r.range));
   }
 
   // Ranges grouped by position; positions with too few ranges float and are left out.
@@ -221,10 +206,10 @@ SurveyResult survey_anchors(const SurveyProblem& problem, const SurveyOptions& o
   }
   for (int j = 0; j < p; ++j)
     if (seen_from[j] < d + 1)
-      throw SurveyDataError(j, "anchor",
-                            anchor_name(j) + ": expected ranges from at least " + std::to_string(d + 1) +
-                                " tag positions (each with " + std::to_string(d + 1) +
-                                " or more anchors), got " + std::to_string(seen_from[j]));
+      throw InvalidInput("anchor", {static_cast<std::size_t>(j)},
+                         "ranges from at least " + std::to_string(d + 1) + " tag positions (each with " +
+                             std::to_string(d + 1) + " or more anchors)",
+                         std::to_string(seen_from[j]));
 
   // Horizontal ranges for the linear starts.
   const auto horizontal = [&](double r) { return std::sqrt(std::max(r * r - dz * dz, 0.0)); };
@@ -488,12 +473,12 @@ SurveyResult survey_anchors(const SurveyProblem& problem, const SurveyOptions& o
       if (r.anchor == j && layout.included[r.position]) seen.col(c++) = positions.col(r.position);
     const AnchorGeometry g = analyze_anchor_geometry(seen);
     if (g.flatness < options.min_path_flatness)
-      throw SurveyDataError(
-          j, "anchor",
-          anchor_name(j) + ": expected ranges from tag positions that span " + std::to_string(d) +
-              "-D, got a (nearly) " + (d == 2 ? "collinear" : "coplanar") + " path (flatness " +
-              std::to_string(g.flatness) + " < " + std::to_string(options.min_path_flatness) +
-              "): the anchor's mirror image across it fits the ranges as well");
+      throw InvalidInput("anchor", {static_cast<std::size_t>(j)},
+                         "ranges from tag positions that span " + std::to_string(d) + "-D",
+                         std::string("a (nearly) ") + (d == 2 ? "collinear" : "coplanar") +
+                             " path (flatness " + std::to_string(g.flatness) + " < " +
+                             std::to_string(options.min_path_flatness) +
+                             "): the anchor's mirror image across it fits the ranges as well");
   }
 
   // Per-anchor covariance in the gauge frame, scaled by the residual variance.

@@ -441,8 +441,9 @@ TEST(LocateCli, BadSideFilesAndOptionsAreExitCode2WithTheirMessage) {
   expect_error(
       {"locate", "--anchors", anchors, "--ranges", ranges, "--refine", "--weights", (dir / "w.csv").string()},
       (dir / "w.csv").string() + ":3:3: sigma: expected a standard deviation > 0, got '-2'");
+  write_file(dir / "w.csv", "anchor_id,sigma\n0,0.1\n1,0.2\n2,0.1\n");
   expect_error({"locate", "--anchors", anchors, "--ranges", ranges, "--weights", (dir / "w.csv").string()},
-               "--weights requires --refine");
+               "error: --weights: expected only with --refine");
   expect_error({"locate", "--anchors", anchors, "--ranges", ranges, "--epochs", "10"},
                "epochs: expected FROM:TO (either side may be empty, TO excluded), got '10'");
   expect_error({"locate", "--anchors", anchors, "--ranges", ranges, "--height", "1"},

@@ -206,12 +206,14 @@ TEST(TrackCli, BadTrackingOptionsExit2) {
       run_dcoupling({"locate", "--anchors", data("anchors.csv"), "--ranges", data("static_0814_ranges.csv"),
                      "--height", "0.964", "--track", "--refine"});
   EXPECT_EQ(both.exit_code, 2);
-  EXPECT_NE(both.err.find("excludes"), std::string::npos) << both.err;
+  EXPECT_NE(both.err.find("error: --refine: expected single-epoch fixes (--track fits the ranges itself)"),
+            std::string::npos)
+      << both.err;
   const CommandResult extra =
       run_dcoupling({"locate", "--anchors", data("anchors.csv"), "--ranges", data("static_0814_ranges.csv"),
                      "--height", "0.964", "--inject-nlos", "0.1", "--nlos-extra", "3:1"});
   EXPECT_EQ(extra.exit_code, 2);
-  EXPECT_NE(extra.err.find("error: --inject-nlos: NLOS extra range: expected 0 <= min <= max"),
+  EXPECT_NE(extra.err.find("error: --nlos-extra: expected MIN:MAX with 0 <= MIN <= MAX (metres), got 3:1"),
             std::string::npos)
       << extra.err;
 }

@@ -126,8 +126,15 @@ def test_tracking_options_are_checked():
     ranges = {"t": [0, 0, 0], "anchor_id": [0, 1, 2], "range": [1.0, 4.5, 4.5]}
     with pytest.raises(ValueError, match="refine"):
         dcoupling.locate(anchors, ranges, refine=True, track=True)
-    with pytest.raises(ValueError, match="inject_nlos"):
+    with pytest.raises(ValueError, match=r"^nlos_extra: expected MIN:MAX with 0 <= MIN <= MAX \(metres\), got 3:1$"):
         dcoupling.locate(anchors, ranges, inject_nlos=0.1, nlos_extra=(3.0, 1.0))
+    # The command line's rules, from the same place (LocateRequest::validate), in Python's spelling.
+    with pytest.raises(ValueError, match="^nlos_seed: expected only with inject_nlos"):
+        dcoupling.locate(anchors, ranges, nlos_seed=3)
+    with pytest.raises(ValueError, match="^smooth_covariance: expected only with smooth"):
+        dcoupling.locate(anchors, ranges, track=True, smooth_covariance="rts")
+    with pytest.raises(ValueError, match="^gate: expected a finite number >= 0"):
+        dcoupling.locate(anchors, ranges, track=True, gate=-1)
 
 
 def test_structured_array_and_plain_anchor_array():
@@ -154,7 +161,7 @@ def test_anchor_geometry_messages_name_the_python_keywords():
     # The CLI's geometry checks, shared (io::locate_settings), with Python's spelling.
     flat = np.array([[0.0, 0.0, 1.0], [5.0, 0.0, 1.0], [0.0, 5.0, 1.0], [5.0, 5.0, 1.0]])
     ranges = {"t": [0, 0, 0, 0], "anchor_id": [0, 1, 2, 3], "range": [3.0, 4.0, 4.0, 5.0]}
-    with pytest.raises(ValueError, match=r"give the tag height with height=Z .* or dimension=2"):
+    with pytest.raises(ValueError, match=r"give the tag height with height Z .* or dimension 2"):
         dcoupling.locate(flat, ranges)
     stacked = np.array([[0.0, 0.0, 0.0], [5.0, 0.0, 1.0], [0.0, 5.0, 2.0], [0.0, 0.0, 3.0]])
     with pytest.raises(ValueError, match=r"anchors '0' \(0, 0, 0\) and '3' \(0, 0, 3\): expected anchors distinct "

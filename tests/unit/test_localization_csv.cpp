@@ -34,7 +34,7 @@ struct StreamRun {
   std::vector<std::string> warnings;
 };
 
-StreamRun locate_text(std::string_view ranges, LocateSettings settings = {}, bool skip_bad = false,
+StreamRun locate_text(std::string_view ranges, LocateStreamSettings settings = {}, bool skip_bad = false,
                       std::size_t chunk = static_cast<std::size_t>(-1)) {
   const AnchorTable anchors = anchors_from(kAnchors);
   IdIndex tags;
@@ -280,7 +280,7 @@ TEST(LocateStream, WithoutEpochColumnRowsWithEqualTGroup) {
 TEST(LocateStream, GroundTruthGivesErrorAndRefineAddsLinearColumns) {
   std::string ranges = "t,epoch,anchor_id,tag_id,range,gt_x,gt_y\n";
   ranges += "0,0,A,1,1.5,1,1\n0,0,B,1,3.2,1,1\n0,0,C,1,2.2,1,1\n0,0,D,1,3.6,1,1\n";
-  LocateSettings settings;
+  LocateStreamSettings settings;
   settings.localizer.refine = true;
   const StreamRun run = locate_text(ranges, settings);
   EXPECT_EQ(run.out.substr(0, run.out.find('\n')),
@@ -391,7 +391,7 @@ TEST(LocateStream, BiasIsSubtractedPerPairAndMissingPairsAreReported) {
   }
   const AnchorTable anchors = anchors_from(kAnchors);
   RangeBias bias(4);
-  LocateSettings settings;
+  LocateStreamSettings settings;
   settings.bias = &bias;
   settings.bias_file = "bias.csv";
   // Tag "1" is interned as index 0 by the reader; an empty table leaves all 4 pairs uncorrected.

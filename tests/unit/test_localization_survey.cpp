@@ -5,6 +5,7 @@
 
 #include <cmath>
 
+#include "dcoupling/core/invalid_input.hpp"
 #include "dcoupling/core/random.hpp"
 #include "dcoupling/geometry/kabsch.hpp"
 #include "dcoupling/localization/anchor_survey.hpp"
@@ -193,12 +194,13 @@ TEST(AnchorSurvey, BadDataNamesTheAnchor) {
   std::erase_if(s.problem.ranges, [](const SurveyRange& r) { return r.anchor == 4 && r.position >= 2; });
   try {
     survey_anchors(s.problem);
-    FAIL() << "expected a SurveyDataError";
-  } catch (const SurveyDataError& e) {
-    EXPECT_EQ(e.anchor(), 4);
+    FAIL() << "expected an InvalidInput";
+  } catch (const InvalidInput& e) {
+    EXPECT_EQ(e.field(), "anchor");
+    EXPECT_EQ(e.entries(), std::vector<std::size_t>{4});
     EXPECT_STREQ(
         e.what(),
-        "anchor 4: expected ranges from at least 3 tag positions (each with 3 or more anchors), got 2");
+        "anchor[4]: expected ranges from at least 3 tag positions (each with 3 or more anchors), got 2");
   }
   // A straight path: every anchor's mirror image fits too.
   Scene line = make_scene(10, 2, 5, 100, 0.0);
@@ -210,14 +212,14 @@ TEST(AnchorSurvey, BadDataNamesTheAnchor) {
           {j, k, std::sqrt((line.path.col(k) - line.anchors.col(j)).squaredNorm() + 0.01)});
   try {
     survey_anchors(line.problem);
-    FAIL() << "expected a SurveyDataError";
-  } catch (const SurveyDataError& e) {
-    EXPECT_EQ(e.anchor(), 0);
+    FAIL() << "expected an InvalidInput";
+  } catch (const InvalidInput& e) {
+    EXPECT_EQ(e.entries(), std::vector<std::size_t>{0});
     EXPECT_NE(std::string(e.what()).find("collinear path"), std::string::npos) << e.what();
   }
   SurveyProblem bad = s.problem;
   bad.ranges[3].range = -1;
-  EXPECT_THROW(survey_anchors(bad), SurveyDataError);
+  EXPECT_THROW(survey_anchors(bad), InvalidInput);
   SurveyOptions options;
   options.loss_scale = 0;
   EXPECT_THROW(survey_anchors(s.problem, options), std::invalid_argument);

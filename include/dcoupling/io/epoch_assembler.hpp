@@ -11,7 +11,7 @@
 
 #include "dcoupling/io/anchor_tables.hpp"
 #include "dcoupling/io/ranges_reader.hpp"
-#include "dcoupling/localization/range_localizer.hpp"
+#include "dcoupling/localization/locate_pipeline.hpp"
 
 namespace dcoupling::io {
 
@@ -28,20 +28,9 @@ struct EpochWindow {
   static void parse_times(std::string_view text, EpochWindow& window);
 };
 
-/// The rows of one (epoch, tag).
-struct TagFix {
-  int tag = 0;
-  double t = 0.0;  ///< t of its first row
-  int line = 0;    ///< line of its first row
-  std::vector<RangeMeasurement> ranges;
-  bool has_truth = false;
-  Eigen::Vector3d truth = Eigen::Vector3d::Zero();
-};
-
-struct CompletedEpoch {
-  std::int64_t epoch = 0;            ///< the epoch column, or the 0-based count of distinct t
-  std::vector<const TagFix*> fixes;  ///< tags in order of first appearance
-};
+/// The rows of one (epoch, tag) and one epoch's fixes: the pipeline's input types.
+using dcoupling::CompletedEpoch;
+using dcoupling::TagFix;
 
 /// Groups rows into epochs. An epoch is complete when a row of a later epoch arrives (or at
 /// finish()): rows of one epoch must be contiguous and epochs increasing. A row that breaks

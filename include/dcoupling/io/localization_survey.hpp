@@ -8,6 +8,7 @@
 #include <string>
 #include <vector>
 
+#include "dcoupling/core/invalid_input.hpp"
 #include "dcoupling/io/localization_csv.hpp"
 #include "dcoupling/localization/anchor_survey.hpp"
 
@@ -45,8 +46,9 @@ void prepare_survey(const SurveySettings& settings, CsvScanner& ranges, const An
 
 SurveyOptions survey_options(const SurveySettings& settings);
 
-/// A SurveyDataError as the command line reports it: "RANGES: anchor 'ID': ...".
-std::string survey_error_message(const SurveyDataError& error, const SurveyInput& input,
+/// A survey's InvalidInput as the command line reports it: "RANGES: anchor 'ID': ..." when it
+/// is about one anchor (field "anchor", its index the entry), else "RANGES: field: ...".
+std::string survey_error_message(const InvalidInput& error, const SurveyInput& input,
                                  const std::string& ranges_name);
 
 /// The lines `dcoupling survey` prints on stderr.

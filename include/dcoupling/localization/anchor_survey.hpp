@@ -82,19 +82,6 @@ struct SurveyOptions {
   void validate() const;
 };
 
-/// Bad or insufficient data, naming the anchor (-1 when it is about no one anchor).
-class SurveyDataError : public std::invalid_argument {
- public:
-  SurveyDataError(int anchor, std::string field, const std::string& message)
-      : std::invalid_argument(message), anchor_(anchor), field_(std::move(field)) {}
-  int anchor() const { return anchor_; }
-  const std::string& field() const { return field_; }
-
- private:
-  int anchor_;
-  std::string field_;
-};
-
 struct SurveyResult {
   Eigen::MatrixXd anchors;    ///< dimension x anchor_count (prior frame with a prior, else the gauge frame)
   Eigen::MatrixXd positions;  ///< dimension x position_count (NaN for positions left out)
@@ -118,7 +105,8 @@ struct SurveyResult {
   double prior_rmsd = std::numeric_limits<double>::quiet_NaN();  ///< of the alignment to the prior
 };
 
-/// Throws SurveyDataError for bad or insufficient data (an index out of range, a range
+/// Throws InvalidInput for bad or insufficient data (field "anchor" with the anchor's index as
+/// its entry when it is about one anchor) (an index out of range, a range
 /// that is negative or not finite, an anchor seen from too few tag positions or from a
 /// collinear path), std::invalid_argument for bad options.
 SurveyResult survey_anchors(const SurveyProblem& problem, const SurveyOptions& options = {});

@@ -1,0 +1,371 @@
+#include "dcoupling/localization/locate_pipeline.hpp"
+
+#include <Eigen/Cholesky>
+#include <cmath>
+#include <cstdio>
+#include <string>
+#include <tuple>
+
+#include "dcoupling/core/invalid_input.hpp"
+
+namespace dcoupling {
+
+const char* to_string(SmoothCovariance c) { return c == SmoothCovariance::rts ? "rts" : "filtered"; }
+const char* to_string(PatternBelow p) { return p == PatternBelow::off ? "off" : "hold"; }
+
+namespace {
+
+std::string request_number(double v) {
+  char text[32];
+  std::snprintf(text, sizeof text, "%.17g", v);
+  return text;
+}
+
+// 95 % quantile of chi-square with n degrees of freedom.
+double nees_bound_95(int n) { return n == 2 ? 5.991464547107979 : 7.814727903251178; }
+
+}  // namespace
+
+void LocateRequest::validate(int anchor_count, int anchor_dimension, const OptionSpelling& spell) const {
+  const auto name = [&](std::string_view option) { return spell ? spell(option) : std::string(option); };
+  const auto at_least = [&](std::string_view option, double value, double low, bool strict,
+                            const char* unit) {
+    if (std::isfinite(value) && (strict ? value > low : value >= low)) return;
+    throw InvalidInput(name(option),
+                       std::string("a finite number ") + (strict ? "> " : ">= ") + request_number(low) + unit,
+                       request_number(value));
+  };
+  if (dimension != 0 && dimension != 2 && dimension != 3)
+    throw InvalidInput(name("dimension"), "2 or 3", std::to_string(dimension));
+  if (height && !(std::abs(*height) <= 1e6))
+    throw InvalidInput(name("height"),
+                       "a finite height within +-1e6 (a larger one overflows the squared ranges)",
+                       request_number(*height));
+  if (refine && (track || smooth))
+    throw InvalidInput(name("refine"),
+                       "single-epoch fixes (" + name(track ? "track" : "smooth") + " fits the ranges itself)",
+                       "both");
+  if (!weights.empty() && !refine)
+    throw InvalidInput(name("weights"), "only with " + name("refine") + " (they weight the refinement)",
+                       "no " + name("refine"));
+  if (smooth_covariance && !smooth)
+    throw InvalidInput(name("smooth_covariance"), "only with " + name("smooth"), "no " + name("smooth"));
+  if ((nlos_seed || nlos_extra) && !inject_nlos)
+    throw InvalidInput(name(nlos_seed ? "nlos_seed" : "nlos_extra"), "only with " + name("inject_nlos"),
+                       "no " + name("inject_nlos"));
+  if (!(min_flatness >= 0 && min_flatness <= 0.999))
+    throw InvalidInput(name("min_flatness"), "a number in [0, 0.999]", request_number(min_flatness));
+  at_least("robust_threshold", robust_threshold, 0, true, " (metres)");
+  if (range_sigma) at_least("range_sigma", *range_sigma, 0, true, " (metres)");
+  at_least("process_noise", process_noise, 0, false, " (m^2/s^3)");
+  at_least("gate", gate, 0, false, " (standard deviations)");
+  at_least("pattern_min_speed", pattern_min_speed, 0, false, " (m/s)");
+  if (inject_nlos && !(*inject_nlos >= 0 && *inject_nlos <= 1))
+    throw InvalidInput(name("inject_nlos"), "a fraction in [0, 1]", request_number(*inject_nlos));
+  if (nlos_extra) {
+    const auto [lo, hi] = *nlos_extra;
+    if (!(std::isfinite(lo) && std::isfinite(hi) && lo >= 0 && hi >= lo))
+      throw InvalidInput(name("nlos_extra"), "MIN:MAX with 0 <= MIN <= MAX (metres)",
+                         request_number(lo) + ":" + request_number(hi));
+  }
+  if (!weights.empty()) {
+    if (static_cast<int>(weights.size()) != anchor_count)
+      throw InvalidInput(name("weights"), "one sigma per anchor (" + std::to_string(anchor_count) + ")",
+                         std::to_string(weights.size()));
+    for (std::size_t i = 0; i < weights.size(); ++i)
+      if (!(weights[i] > 0 && std::isfinite(weights[i])))
+        throw InvalidInput(name("weights"), {i}, "a finite sigma > 0 (metres)", request_number(weights[i]));
+  }
+  (void)anchor_dimension;  // the anchors' own rules are the localizer's (resolve)
+}
+
+std::optional<NlosInjection> LocateRequest::nlos() const {
+  if (!inject_nlos) return std::nullopt;
+  NlosInjection n;
+  n.fraction = *inject_nlos;
+  if (nlos_seed) n.seed = *nlos_seed;
+  if (nlos_extra) std::tie(n.min_extra, n.max_extra) = *nlos_extra;
+  return n;
+}
+
+LocateSettings resolve(const LocateRequest& request, int anchor_count, int anchor_dimension,
+                       const OptionSpelling& spell) {
+  request.validate(anchor_count, anchor_dimension, spell);
+  LocateSettings settings;
+  settings.localizer.dimension = request.height && request.dimension == 0 ? 2 : request.dimension;
+  settings.localizer.tag_height = request.height;
+  settings.localizer.refine = request.refine;
+  settings.localizer.range_sigma = request.weights;
+  settings.localizer.min_flatness = request.min_flatness;
+  settings.localizer.robust = request.robust;
+  settings.localizer.robust_threshold = request.robust_threshold;
+  settings.track = request.track || request.smooth;
+  settings.smooth = request.smooth;
+  settings.smooth_covariance = request.smooth_covariance.value_or(SmoothCovariance::filtered);
+  settings.tracker.process_noise = request.process_noise;
+  settings.tracker.gate = request.gate;
+  settings.tracker.robust_threshold = request.robust_threshold;
+  settings.tracker.pattern_min_speed = request.pattern_min_speed;
+  settings.tracker.pattern_hold_heading = request.pattern_below == PatternBelow::hold;
+  settings.tracker.pattern_jacobian = request.pattern_jacobian;
+  if (request.range_sigma) {
+    settings.localizer.default_range_sigma = *request.range_sigma;
+    settings.tracker.range_sigma = *request.range_sigma;
+  }
+  settings.nlos = request.nlos();
+  settings.tracker.dimension = settings.localizer.dimension;
+  settings.tracker.tag_height = settings.localizer.tag_height;
+  settings.tracker.min_flatness = settings.localizer.min_flatness;
+  if (settings.track) settings.tracker.validate(anchor_count, anchor_dimension);
+  return settings;
+}
+
+std::uint64_t LocateStatistics::skipped() const {
+  std::uint64_t n = 0;
+  for (const auto& [reason, count] : skipped_by_reason) n += count;
+  return n;
+}
+
+/// Each (epoch, tag) gets its bias subtracted, optional NLOS injected, and a single-epoch
+/// fix or a tracker update; smoothing waits for finish().
+class Locator::Impl {
+ public:
+  Impl(const Eigen::MatrixXd& anchors, const LocateSettings& settings, int truth_dimension,
+       LocateEvents events)
+      : settings_(settings), events_(std::move(events)), localizer_(anchors, settings.localizer) {
+    const bool track = settings.track || settings.smooth;
+    if (track) {
+      TrackerOptions options = settings.tracker;  // the solve's geometry is the localizer's
+      options.dimension = settings.localizer.dimension;
+      options.tag_height = settings.localizer.tag_height;
+      options.min_flatness = settings.localizer.min_flatness;
+      tracker_.emplace(anchors, options);
+    }
+    n_ = localizer_.solve_dimension();
+    refine_ = settings.localizer.refine && !track;
+    anchor_count_ = static_cast<int>(anchors.cols());
+    nees_bound_ = nees_bound_95(n_);
+    corrected_.reserve(static_cast<std::size_t>(anchor_count_));
+    if (settings.nlos) injector_.emplace(*settings.nlos);
+    LocateStatistics& s = stats_;
+    s.anchors = anchor_count_;
+    s.dimension = n_;
+    s.tag_height = settings.localizer.tag_height;
+    s.refine = refine_;
+    s.bias = settings.bias != nullptr;
+    s.pattern_tags = settings.bias ? settings.bias->pattern_count() : 0;
+    s.pattern_applied = s.pattern_tags > 0 && track;
+    s.has_error = truth_dimension >= n_;
+    s.mode = settings.smooth ? "smooth" : track ? "track" : "single";
+    s.smooth_covariance = settings.smooth_covariance;
+    s.robust = settings.localizer.robust;
+    s.nlos = settings.nlos;
+    if (tracker_) s.tracker = tracker_->options();
+  }
+
+  int dimension() const { return n_; }
+  const LocateStatistics& statistics() const { return stats_; }
+
+  void add(const CompletedEpoch& epoch) {
+    for (const TagFix* fix : epoch.fixes) {
+      ++stats_.fixes;
+      correct(*fix);
+      if (tracker_)
+        track(*fix, epoch.epoch);
+      else
+        locate(*fix, epoch.epoch);
+    }
+  }
+
+  const LocateStatistics& finish() {
+    stats_.injected_nlos = injector_ ? injector_->injected() : 0;
+    if (refine_)
+      for (std::size_t s = 1; s < refine_counts_.size(); ++s)
+        if (refine_counts_[s])
+          stats_.refine_status[to_string(static_cast<RefineStatus>(s))] = refine_counts_[s];
+    if (settings_.smooth) smooth_and_emit();
+    if (stats_.nees_count) {
+      stats_.nees_inside_95 = static_cast<double>(nees_inside_) / static_cast<double>(stats_.nees_count);
+      stats_.nees_mean = nees_sum_ / static_cast<double>(stats_.nees_count);
+    }
+    stats_.error = summarize_errors(std::move(errors_));
+    stats_.error_linear = summarize_errors(std::move(errors_linear_));
+    return stats_;
+  }
+
+ private:
+  // The fix's ranges less the bias (a pair without one reported once), plus injection.
+  void correct(const TagFix& fix) {
+    corrected_.assign(fix.ranges.begin(), fix.ranges.end());
+    if (settings_.bias) {
+      for (const RangeMeasurement& m : corrected_) {
+        if (settings_.bias->has(m.anchor, fix.tag)) continue;
+        const auto index = static_cast<std::size_t>(fix.tag) * static_cast<std::size_t>(anchor_count_) +
+                           static_cast<std::size_t>(m.anchor);
+        if (index >= bias_reported_.size()) bias_reported_.resize(index + 1, 0);
+        if (bias_reported_[index]) continue;
+        bias_reported_[index] = 1;
+        if (events_.missing_bias) events_.missing_bias(m.anchor, fix.tag);
+      }
+      stats_.clamped_ranges += static_cast<std::uint64_t>(settings_.bias->subtract(fix.tag, corrected_));
+    }
+    if (injector_) injector_->apply(corrected_);
+  }
+
+  void track(const TagFix& fix, std::int64_t epoch) {
+    if (static_cast<std::size_t>(fix.tag) >= states_.size())
+      states_.resize(static_cast<std::size_t>(fix.tag) + 1);
+    const BearingPattern* pattern = settings_.bias ? settings_.bias->pattern(fix.tag) : nullptr;
+    TrackStep step = tracker_->update(states_[static_cast<std::size_t>(fix.tag)], fix.t, corrected_, pattern);
+    if (step.status == TrackStatus::waiting) {
+      const std::string why = step.locate_status == LocateStatus::too_few_anchors
+                                  ? too_few(static_cast<int>(corrected_.size())) + " to start a track"
+                                  : "degenerate anchors (see the anchors' geometry)";
+      skipped(step.locate_status, fix, epoch, why);
+      return;
+    }
+    ++stats_.located;
+    if (step.status == TrackStatus::restarted) ++stats_.track_restarts;
+    if (settings_.smooth) {
+      kept_.push_back({fix.t, epoch, fix.tag, fix.has_truth, fix.truth, std::move(step)});
+      return;
+    }
+    emit_track(fix.t, epoch, fix.tag, step, fix.has_truth, fix.truth);
+  }
+
+  void locate(const TagFix& fix, std::int64_t epoch) {
+    const LocateResult result = localizer_.locate(corrected_);
+    if (result.status != LocateStatus::located) {
+      const std::string why = result.status == LocateStatus::too_few_anchors ? too_few(result.anchors_used)
+                                                                             : std::string(result.reason);
+      skipped(result.status, fix, epoch, why);
+      return;
+    }
+    ++stats_.located;
+    stats_.short_ranges += static_cast<std::uint64_t>(result.short_ranges);
+    ++refine_counts_[static_cast<std::size_t>(result.refine_status)];
+    record_.t = fix.t;
+    record_.epoch = epoch;
+    record_.tag = fix.tag;
+    record_.x = result.refined;
+    if (refine_)
+      record_.x_linear = result.linear;
+    else
+      record_.x_linear.resize(0);
+    record_.velocity.resize(0);
+    record_.cov = result.refined_covariance;
+    record_.rejected = result.rejected;
+    emit(fix.has_truth, fix.truth);
+  }
+
+  void emit_track(double t, std::int64_t epoch, int tag, const TrackStep& step, bool has_truth,
+                  const Eigen::Vector3d& truth) {
+    record_.t = t;
+    record_.epoch = epoch;
+    record_.tag = tag;
+    record_.x = step.filtered.head(n_);
+    record_.x_linear.resize(0);
+    record_.velocity = step.filtered.tail(n_);
+    record_.cov = step.filtered_cov.topLeftCorner(n_, n_);
+    record_.rejected = step.rejected;
+    emit(has_truth, truth);
+  }
+
+  // Scores record_ against the truth (error, NEES) and hands it on.
+  void emit(bool has_truth, const Eigen::Vector3d& truth) {
+    stats_.rejected_ranges += static_cast<std::uint64_t>(record_.rejected);
+    record_.has_truth = stats_.has_error && has_truth;
+    if (record_.has_truth) {
+      const SolvedPosition e = record_.x - truth.head(n_);
+      record_.err = e.norm();
+      errors_.push_back(record_.err);
+      add_nees(e, record_.cov);
+      if (refine_) {
+        record_.err_linear = (record_.x_linear - truth.head(n_)).norm();
+        errors_linear_.push_back(record_.err_linear);
+      }
+    }
+    if (events_.record) events_.record(record_);
+  }
+
+  void add_nees(const SolvedPosition& e, const PositionCovariance& cov) {
+    const Eigen::LDLT<PositionCovariance> ldlt(cov);
+    if (ldlt.info() != Eigen::Success || !ldlt.isPositive()) return;
+    const double nees = e.dot(ldlt.solve(e));
+    if (!std::isfinite(nees)) return;
+    ++stats_.nees_count;
+    nees_sum_ += nees;
+    if (nees <= nees_bound_) ++nees_inside_;
+  }
+
+  // The backward pass per tag, then the records in input order.
+  void smooth_and_emit() {
+    std::vector<std::vector<std::size_t>> by_tag(states_.size());
+    for (std::size_t i = 0; i < kept_.size(); ++i)
+      by_tag[static_cast<std::size_t>(kept_[i].tag)].push_back(i);
+    std::vector<TrackStep> steps;
+    std::vector<TrackVector> smoothed;
+    std::vector<TrackMatrix> smoothed_cov;
+    for (const auto& indices : by_tag) {
+      steps.clear();
+      for (std::size_t i : indices) steps.push_back(kept_[i].step);
+      rts_smooth(steps, smoothed, smoothed_cov);
+      for (std::size_t j = 0; j < indices.size(); ++j) {
+        kept_[indices[j]].step.filtered = smoothed[j];
+        if (settings_.smooth_covariance == SmoothCovariance::rts)
+          kept_[indices[j]].step.filtered_cov = smoothed_cov[j];
+      }
+    }
+    for (const Kept& k : kept_) emit_track(k.t, k.epoch, k.tag, k.step, k.has_truth, k.truth);
+  }
+
+  std::string too_few(int used) const {
+    return std::to_string(used) + " anchor(s) reported, a " + std::to_string(n_) +
+           "-D solve needs at least " + std::to_string(n_ + 1);
+  }
+
+  void skipped(LocateStatus status, const TagFix& fix, std::int64_t epoch, const std::string& why) {
+    ++stats_.skipped_by_reason[to_string(status)];
+    if (events_.skipped) events_.skipped(fix, epoch, status, why);
+  }
+
+  const LocateSettings& settings_;
+  LocateEvents events_;
+  RangeLocalizer localizer_;
+  std::optional<RangeTracker> tracker_;
+  int n_ = 0;
+  bool refine_ = false;
+  int anchor_count_ = 0;
+  double nees_bound_ = 0;
+  LocateStatistics stats_;
+  std::optional<NlosInjector> injector_;
+  std::vector<RangeMeasurement> corrected_;
+  std::vector<char> bias_reported_;
+  std::array<std::uint64_t, 4> refine_counts_{};
+  FixRecord record_;
+  std::vector<double> errors_, errors_linear_;
+  double nees_sum_ = 0;
+  std::uint64_t nees_inside_ = 0;
+  // Tracking state per tag; with smoothing, every step is kept for the backward pass.
+  std::vector<TrackState> states_;
+  struct Kept {
+    double t;
+    std::int64_t epoch;
+    int tag;
+    bool has_truth;
+    Eigen::Vector3d truth;
+    TrackStep step;
+  };
+  std::vector<Kept> kept_;
+};
+
+Locator::Locator(const Eigen::MatrixXd& anchors, const LocateSettings& settings, int truth_dimension,
+                 LocateEvents events)
+    : impl_(std::make_unique<Impl>(anchors, settings, truth_dimension, std::move(events))) {}
+Locator::~Locator() = default;
+int Locator::dimension() const { return impl_->dimension(); }
+void Locator::add(const CompletedEpoch& epoch) { impl_->add(epoch); }
+const LocateStatistics& Locator::finish() { return impl_->finish(); }
+const LocateStatistics& Locator::statistics() const { return impl_->statistics(); }
+
+}  // namespace dcoupling
