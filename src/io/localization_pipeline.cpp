@@ -201,6 +201,13 @@ LocateSummary locate_records(const AnchorTable& anchors, IdIndex& tags, const Lo
     summary.pairs_without_bias.push_back(pair);
     if (warn) warn(settings.bias_file + ": no bias for " + pair + "; its ranges are used uncorrected");
   };
+  events.time_backwards = [&](const TagFix& fix, std::int64_t epoch, double previous_t) {
+    throw InputError(SourceLocation{summary.ranges_file, fix.line, 0}, "t",
+                     "times that do not go backwards for a tracked tag (tag '" + tags.id(fix.tag) +
+                         "' was at t = " + format_number(previous_t) + "; epoch " + std::to_string(epoch) +
+                         ")",
+                     format_number(fix.t));
+  };
   Locator locator(anchors.positions, settings, truth_dimension, std::move(events));
   statistics = &locator.statistics();
   if (columns.truth && !statistics->has_error)
@@ -280,11 +287,13 @@ nlohmann::json to_json(const LocateSummary& s) {
   j["mode"] = s.mode;
   j["robust"] = s.robust;
   j["rejected_ranges"] = s.rejected_ranges;
+  if (!s.robust_verdicts.empty()) j["robust_test"] = s.robust_verdicts;
   if (s.mode != "single")
     j["tracker"] = {{"process_noise", s.tracker.process_noise},
                     {"range_sigma", s.tracker.range_sigma},
                     {"gate", s.tracker.gate},
-                    {"restarts", s.track_restarts}};
+                    {"restarts", s.track_restarts},
+                    {"innovation_mean", s.innovation_mean}};
   if (s.mode == "smooth") j["smoothed_covariance"] = to_string(s.smooth_covariance);
   if (s.nlos)
     j["nlos_injection"] = {{"fraction", s.nlos->fraction},
@@ -315,10 +324,20 @@ std::string format_summary(const LocateSummary& s) {
                              : "not applied (single-epoch fixes have no heading; use --track)")
        << "\n";
   if (s.rejected_ranges) os << "  ranges rejected: " << s.rejected_ranges << "\n";
+  if (s.robust_verdicts.count("unexplained"))
+    os << "  robust test: " << counts_text(s.robust_verdicts)
+       << " (unexplained: inconsistent, but no one or two ranges explain it; all kept)\n";
   if (s.nlos)
     os << "  NLOS injected: " << s.injected_nlos << " ranges (fraction " << s.nlos->fraction << ", seed "
        << s.nlos->seed << ")\n";
   if (s.track_restarts) os << "  track restarts: " << s.track_restarts << "\n";
+  if (s.track_resets) os << "  track restarts after time went backwards: " << s.track_resets << "\n";
+  if (s.looks_uncalibrated())
+    os << "  warning: the tracker's mean normalised innovation is " << s.innovation_mean
+       << " (calibrated ranges give "
+       << "about 0.2): the ranges look biased, and a track on them can be worse than single-epoch fixes; fit "
+          "a bias "
+          "table with `dcoupling calibrate` on a recording with ground truth and pass it with --bias\n";
   if (s.skipped())
     os << "  skipped fixes: " << s.skipped() << " (" << counts_text(s.skipped_by_reason) << ")\n";
   if (s.bad_rows)

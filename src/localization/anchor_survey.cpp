@@ -481,7 +481,7 @@ SurveyResult survey_anchors(const SurveyProblem& problem, const SurveyOptions& o
                              "): the anchor's mirror image across it fits the ranges as well");
   }
 
-  // Per-anchor covariance in the gauge frame, scaled by the residual variance.
+  // Per-anchor covariance in the gauge frame, scaled by the inliers' residual variance.
   std::vector<Eigen::MatrixXd> cov(static_cast<std::size_t>(p), Eigen::MatrixXd::Zero(d, d));
   result.anchor_std = Eigen::MatrixXd::Constant(d, p, std::numeric_limits<double>::quiet_NaN());
   if (options.covariance) {
@@ -494,9 +494,11 @@ SurveyResult survey_anchors(const SurveyProblem& problem, const SurveyOptions& o
       const double* block = chosen.anchors.data() + static_cast<std::size_t>(j) * d;
       blocks.emplace_back(block, block);
     }
+    // The scale is the inliers' residual variance: the robust loss already keeps the outliers
+    // out of the fit, and their squares in the scale made the deviations several times the
+    // actual errors (about 4x with 5 % NLOS ranges).
     const int free_parameters = d * (p - 1) - (d == 2 ? 1 : 3) + d * (m - result.positions_left_out);
-    const double variance =
-        result.ranges_used > free_parameters ? sum2 / (result.ranges_used - free_parameters) : sum2;
+    const double variance = in > free_parameters ? sum2_in / (in - free_parameters) : sum2_in;
     if (covariance.Compute(blocks, final_problem.get())) {
       for (int j = 1; j < p; ++j) {
         const double* block = chosen.anchors.data() + static_cast<std::size_t>(j) * d;

@@ -1,6 +1,7 @@
 #include "dcoupling/localization/locate_pipeline.hpp"
 
 #include <Eigen/Cholesky>
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <string>
@@ -120,6 +121,10 @@ LocateSettings resolve(const LocateRequest& request, int anchor_count, int ancho
   return settings;
 }
 
+bool LocateStatistics::looks_uncalibrated() const {
+  return mode != "single" && !bias && innovation_count > 0 && innovation_mean > kUncalibratedInnovation;
+}
+
 std::uint64_t LocateStatistics::skipped() const {
   std::uint64_t n = 0;
   for (const auto& [reason, count] : skipped_by_reason) n += count;
@@ -144,6 +149,10 @@ class Locator::Impl {
     n_ = localizer_.solve_dimension();
     refine_ = settings.localizer.refine && !track;
     anchor_count_ = static_cast<int>(anchors.cols());
+    solve_anchors_ = anchors.topRows(n_);
+    height_offset_ = Eigen::VectorXd::Zero(anchors.cols());
+    if (settings.localizer.tag_height)
+      height_offset_ = anchors.row(2).transpose().array() - *settings.localizer.tag_height;
     nees_bound_ = nees_bound_95(n_);
     corrected_.reserve(static_cast<std::size_t>(anchor_count_));
     if (settings.nlos) injector_.emplace(*settings.nlos);
@@ -215,8 +224,16 @@ class Locator::Impl {
   void track(const TagFix& fix, std::int64_t epoch) {
     if (static_cast<std::size_t>(fix.tag) >= states_.size())
       states_.resize(static_cast<std::size_t>(fix.tag) + 1);
+    TrackState& state = states_[static_cast<std::size_t>(fix.tag)];
+    if (state.started && fix.t < state.t) {
+      // The filter would take it as dt = 0 and shrink its covariance at the jump: a track
+      // cannot run backwards, so the input is refused (the caller's event) or the track restarts.
+      if (events_.time_backwards) events_.time_backwards(fix, epoch, state.t);
+      state = TrackState{};
+      ++stats_.track_resets;
+    }
     const BearingPattern* pattern = settings_.bias ? settings_.bias->pattern(fix.tag) : nullptr;
-    TrackStep step = tracker_->update(states_[static_cast<std::size_t>(fix.tag)], fix.t, corrected_, pattern);
+    TrackStep step = tracker_->update(state, fix.t, corrected_, pattern);
     if (step.status == TrackStatus::waiting) {
       const std::string why = step.locate_status == LocateStatus::too_few_anchors
                                   ? too_few(static_cast<int>(corrected_.size())) + " to start a track"
@@ -226,6 +243,7 @@ class Locator::Impl {
     }
     ++stats_.located;
     if (step.status == TrackStatus::restarted) ++stats_.track_restarts;
+    if (step.status == TrackStatus::updated) add_innovations(step);
     if (settings_.smooth) {
       kept_.push_back({fix.t, epoch, fix.tag, fix.has_truth, fix.truth, std::move(step)});
       return;
@@ -255,6 +273,9 @@ class Locator::Impl {
     record_.velocity.resize(0);
     record_.cov = result.refined_covariance;
     record_.rejected = result.rejected;
+    record_.robust = result.robust;
+    record_.used_mask = result.used_mask;
+    if (result.robust != RobustVerdict::not_tested) ++stats_.robust_verdicts[to_string(result.robust)];
     emit(fix.has_truth, fix.truth);
   }
 
@@ -268,6 +289,8 @@ class Locator::Impl {
     record_.velocity = step.filtered.tail(n_);
     record_.cov = step.filtered_cov.topLeftCorner(n_, n_);
     record_.rejected = step.rejected;
+    record_.robust = RobustVerdict::not_tested;
+    record_.used_mask = 0;
     emit(has_truth, truth);
   }
 
@@ -286,6 +309,30 @@ class Locator::Impl {
       }
     }
     if (events_.record) events_.record(record_);
+  }
+
+  // The normalised innovations nu^2 / S of this update's ranges at the prediction (the
+  // constant-bias model; the gate's statistic), averaged over those inside the gate: about 1
+  // when the range model holds, several times that when the ranges carry biases the bias
+  // table did not remove (the summary's hint to calibrate).
+  void add_innovations(const TrackStep& step) {
+    const double variance = settings_.tracker.range_sigma * settings_.tracker.range_sigma;
+    const double gate2 = settings_.tracker.gate * settings_.tracker.gate;
+    const SolvedPosition p = step.predicted.head(n_);
+    const PositionCovariance P = step.predicted_cov.topLeftCorner(n_, n_);
+    for (const RangeMeasurement& m : corrected_) {
+      const SolvedPosition d = p - solve_anchors_.col(m.anchor);
+      const double dz = height_offset_[m.anchor];
+      const double rho = std::sqrt(d.squaredNorm() + dz * dz);
+      if (!(rho > 1e-9)) continue;
+      const SolvedPosition h = d / rho;
+      const double nis = (m.range - rho) * (m.range - rho) / (h.dot(P * h) + variance);
+      if (!std::isfinite(nis) || (gate2 > 0 && nis > gate2)) continue;
+      ++stats_.innovation_count;
+      innovation_sum_ += nis;
+    }
+    stats_.innovation_mean =
+        innovation_sum_ / static_cast<double>(std::max<std::uint64_t>(1, stats_.innovation_count));
   }
 
   void add_nees(const SolvedPosition& e, const PositionCovariance& cov) {
@@ -346,6 +393,9 @@ class Locator::Impl {
   std::vector<double> errors_, errors_linear_;
   double nees_sum_ = 0;
   std::uint64_t nees_inside_ = 0;
+  double innovation_sum_ = 0;
+  Eigen::MatrixXd solve_anchors_;
+  Eigen::VectorXd height_offset_;
   // Tracking state per tag; with smoothing, every step is kept for the backward pass.
   std::vector<TrackState> states_;
   struct Kept {

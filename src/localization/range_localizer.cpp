@@ -32,6 +32,16 @@ const char* to_string(LocateStatus status) {
   return "unknown";
 }
 
+const char* to_string(RobustVerdict verdict) {
+  switch (verdict) {
+    case RobustVerdict::not_tested: return "not_tested";
+    case RobustVerdict::consistent: return "consistent";
+    case RobustVerdict::rejected: return "rejected";
+    case RobustVerdict::unexplained: return "unexplained";
+  }
+  return "unknown";
+}
+
 const char* to_string(RefineStatus status) {
   switch (status) {
     case RefineStatus::not_run: return "not_run";
@@ -68,6 +78,9 @@ void LocalizerOptions::validate(int anchor_count, int anchor_dimension) const {
     throw InvalidInput("min flatness", "a number in [0, 1)", std::to_string(min_flatness));
   if (!(default_range_sigma > 0 && std::isfinite(default_range_sigma)))
     throw InvalidInput("range sigma", "a finite number > 0", std::to_string(default_range_sigma));
+  if (!(robust_fit > 0 && robust_fit <= 1))
+    throw InvalidInput("robust fit", "a fraction in (0, 1] of the robust threshold",
+                       std::to_string(robust_fit));
   if (!(robust_threshold > 0 && std::isfinite(robust_threshold)))
     throw InvalidInput("robust threshold", "a finite number > 0 (metres)", std::to_string(robust_threshold));
   if (!range_sigma.empty()) {
@@ -98,6 +111,7 @@ RangeLocalizer::RangeLocalizer(Eigen::MatrixXd anchors, LocalizerOptions options
     weight_[k] = 1.0 / variance_[k];
   }
   range_.assign(static_cast<std::size_t>(anchors_.cols()), 0.0);
+  robust_anchors_.reserve(static_cast<std::size_t>(anchors_.cols()));
 
   geometry_ = analyze_anchor_geometry(solve_anchors_);
   if (is_degenerate(geometry_, options_.min_flatness))
@@ -172,7 +186,7 @@ LocateResult RangeLocalizer::locate(std::span<const RangeMeasurement> measuremen
     return result;
   }
   if (options_.robust && result.anchors_used >= solve_dimension_ + 2) {
-    mask = reject_outliers(mask, result.rejected);
+    mask = reject_outliers(mask, result.rejected, result.robust);
     result.used_mask = mask;
     result.anchors_used = std::popcount(mask);
   }
@@ -240,40 +254,65 @@ bool RangeLocalizer::gauss_newton_covariance(const Subset& subset, const SolvedP
   return cov.allFinite();
 }
 
-std::uint64_t RangeLocalizer::reject_outliers(std::uint64_t mask, int& rejected) {
+// The robust test (LocalizerOptions::robust): a fit is consistent when every residual at its
+// estimate is within robust_fit x robust_threshold. Nothing is rejected when the full fit is consistent;
+// otherwise the smallest set of ranges (one, then two) whose removal leaves the lowest-cost
+// consistent fit is rejected, when each of them misses that fit by more than robust_threshold.
+// When no such set exists the ranges disagree in a way no small rejection explains, and all
+// are kept: a rejection that cannot be justified is the one that hurts on clean data.
+std::uint64_t RangeLocalizer::reject_outliers(std::uint64_t mask, int& rejected, RobustVerdict& verdict) {
   const double threshold = options_.robust_threshold;
-  SolvedPosition x(solve_dimension_), x_without(solve_dimension_);
+  const double fit_bound = options_.robust_fit * threshold;
+  SolvedPosition x(solve_dimension_);
   const auto residual = [&](int a, const SolvedPosition& at) {
     const double dz = height_offset_[a];
     return range_[static_cast<std::size_t>(a)] -
            std::sqrt((at - solve_anchors_.col(a)).squaredNorm() + dz * dz);
   };
-  while (std::popcount(mask) >= solve_dimension_ + 2) {
-    const Subset& all = subset_for(mask);
-    if (!all.degenerate_reason.empty()) break;
-    linear_estimate(all, x);
-    double worst = 0;
-    for (int a : all.anchors) worst = std::max(worst, std::abs(residual(a, x)));
-    if (worst <= 0.5 * threshold) break;  // every range fits: nothing to test
-    // The outlier is the range whose removal leaves the others most consistent.
-    std::uint64_t best_mask = 0;
-    double best_cost = std::numeric_limits<double>::infinity(), best_prediction = 0;
-    for (int left_out : all.anchors) {
-      const std::uint64_t candidate = mask & ~(std::uint64_t{1} << left_out);
-      const Subset& without = subset_for(candidate);
-      if (!without.degenerate_reason.empty()) continue;
-      linear_estimate(without, x_without);
-      const double cost = weighted_cost(without, x_without);
-      if (cost < best_cost) {
-        best_cost = cost;
-        best_mask = candidate;
-        best_prediction = residual(left_out, x_without);
-      }
-    }
-    if (best_mask == 0 || !(std::abs(best_prediction) > threshold)) break;
-    mask = best_mask;
-    ++rejected;
+  // The estimate of `subset` and whether every one of its ranges fits it.
+  const auto consistent = [&](const Subset& subset, SolvedPosition& at) {
+    linear_estimate(subset, at);
+    for (int a : subset.anchors)
+      if (!(std::abs(residual(a, at)) <= fit_bound)) return false;
+    return true;
+  };
+  const Subset& all = subset_for(mask);
+  if (!all.degenerate_reason.empty() || consistent(all, x)) {
+    verdict = RobustVerdict::consistent;
+    return mask;
   }
+  const int k = std::popcount(mask);
+  const int max_drop = std::min(2, k - solve_dimension_ - 1);
+  std::vector<int>& present = robust_anchors_;
+  present.assign(all.anchors.begin(), all.anchors.end());
+  for (int drop = 1; drop <= max_drop; ++drop) {
+    std::uint64_t best_mask = 0;
+    double best_cost = std::numeric_limits<double>::infinity();
+    SolvedPosition best_x(solve_dimension_);
+    const auto consider = [&](std::uint64_t dropped) {
+      const std::uint64_t candidate = mask & ~dropped;
+      const Subset& without = subset_for(candidate);
+      if (!without.degenerate_reason.empty() || !consistent(without, x)) return;
+      for (int a : present)  // each dropped range must miss the consistent fit clearly
+        if ((dropped >> a & 1U) && !(std::abs(residual(a, x)) > threshold)) return;
+      const double cost = weighted_cost(without, x);
+      if (cost < best_cost) best_cost = cost, best_mask = candidate, best_x = x;
+    };
+    for (std::size_t i = 0; i < present.size(); ++i) {
+      const std::uint64_t first = std::uint64_t{1} << present[i];
+      if (drop == 1) {
+        consider(first);
+        continue;
+      }
+      for (std::size_t j = i + 1; j < present.size(); ++j) consider(first | std::uint64_t{1} << present[j]);
+    }
+    if (best_mask != 0) {
+      rejected = drop;
+      verdict = RobustVerdict::rejected;
+      return best_mask;
+    }
+  }
+  verdict = RobustVerdict::unexplained;
   return mask;
 }
 

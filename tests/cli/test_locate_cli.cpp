@@ -258,8 +258,8 @@ TEST(LocateCli, MidRecordingRawRangesPlanarRmseAbout15cm) {
   const double rmse = s["error"]["rmse"];
   EXPECT_GT(rmse, 0.13);  // raw ranges read long: not suspiciously good either
   EXPECT_LT(rmse, 0.16);
-  // 0.1505 with the robust test (default), 0.1485 without it (docs/localization.md).
-  EXPECT_NE(r.err.find("rmse 0.15"), std::string::npos) << r.err;  // the summary is on stderr too
+  // 0.1499 with the robust test (default), 0.1485 without it (docs/localization.md).
+  EXPECT_NE(r.err.find("rmse 0.1499"), std::string::npos) << r.err;  // the summary is on stderr too
   EXPECT_EQ(parse_csv(r.out).size(), 3874u);
 }
 

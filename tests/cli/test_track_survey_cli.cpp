@@ -218,6 +218,49 @@ TEST(TrackCli, BadTrackingOptionsExit2) {
       << extra.err;
 }
 
+TEST(TrackCli, TimeGoingBackwardsIsRefusedWithItsLine) {
+  // Ten epochs 0.1 s apart, then one 5 s earlier: the filter would take dt = 0 and shrink its
+  // covariance at the jump, so tracking refuses the row; single-epoch fixes do not care.
+  const TempDir dir("backwards");
+  write_file(dir / "a.csv", "anchor_id,x,y\na,0,0\nb,4,0\nc,4,4\nd,0,4\n");
+  std::string ranges = "t,epoch,anchor_id,tag_id,range\n";
+  const double corners[4][2] = {{0, 0}, {4, 0}, {4, 4}, {0, 4}};
+  for (int k = 0; k < 11; ++k)
+    for (int a = 0; a < 4; ++a)
+      ranges += std::to_string(k < 10 ? 0.1 * k : -4.0) + "," + std::to_string(k) + "," +
+                std::string(1, static_cast<char>('a' + a)) + ",t," +
+                std::to_string(std::hypot(1.0 - corners[a][0], 2.0 - corners[a][1])) + "\n";
+  write_file(dir / "r.csv", ranges);
+  const std::string a = (dir / "a.csv").string(), r = (dir / "r.csv").string();
+  const CommandResult tracked = run_dcoupling({"locate", "--anchors", a, "--ranges", r, "--track"});
+  EXPECT_EQ(tracked.exit_code, 2);
+  EXPECT_NE(
+      tracked.err.find(r + ":42: t: expected times that do not go backwards for a tracked tag (tag 't' was "
+                           "at t = 0.9; epoch 10), got -4"),
+      std::string::npos)
+      << tracked.err;
+  EXPECT_EQ(run_dcoupling({"locate", "--anchors", a, "--ranges", r}).exit_code, 0);
+}
+
+TEST(TrackCli, TrackingUncalibratedRangesSuggestsCalibrate) {
+  // Raw ranges carry per-pair biases of 0.1-0.3 m: the tracker's innovations show it (mean
+  // nu^2 / S about 1.2 against about 0.2 with the bias table), and the summary says so.
+  const TempDir dir("uncalibrated");
+  const std::vector<std::string> raw = {
+      "locate",   "--anchors", data("anchors.csv"), "--ranges", data("dynamic_mid_ranges.csv"),
+      "--height", "0.964",     "--epochs",          "645:",     "--track"};
+  const CommandResult r = run_dcoupling(raw);
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_NE(r.err.find("the ranges look biased"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("dcoupling calibrate"), std::string::npos) << r.err;
+  std::vector<std::string> calibrated = raw;
+  calibrated.push_back("--bias");
+  calibrated.push_back(first_half_bias(dir).string());
+  const CommandResult c = run_dcoupling(calibrated);
+  ASSERT_EQ(c.exit_code, 0) << c.err;
+  EXPECT_EQ(c.err.find("look biased"), std::string::npos) << c.err;
+}
+
 TEST(SurveyCli, SurveyedAnchorsLocateTheStaticRunsBetterThanHandSurveyed) {
   const TempDir dir("survey");
   const CommandResult s =

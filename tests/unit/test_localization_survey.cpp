@@ -151,6 +151,7 @@ TEST(AnchorSurvey, PriorGivesItsFrameWhicheverItsHandedness) {
 
 TEST(AnchorSurvey, HuberLossSurvivesNlosRanges) {
   Scene s = make_scene(6, 2, 8, 400, 0.02);
+  const SurveyResult clean = survey_anchors(s.problem);
   Rng rng(6, {2});
   int injected = 0;
   for (SurveyRange& r : s.problem.ranges)
@@ -161,6 +162,11 @@ TEST(AnchorSurvey, HuberLossSurvivesNlosRanges) {
   const SurveyResult robust = survey_anchors(s.problem);
   EXPECT_LT(aligned_rmsd(robust.anchors, s.anchors), 0.02);
   EXPECT_NEAR(robust.ranges_rejected, injected, 0.1 * injected);
+  // The deviations come from the inliers: about what the clean ranges give (the outliers'
+  // squares in the scale made them several times larger), and about the actual errors.
+  const double ratio = robust.anchor_std.norm() / clean.anchor_std.norm();
+  EXPECT_GT(ratio, 0.8);
+  EXPECT_LT(ratio, 1.5);
   SurveyOptions plain;
   plain.loss_scale = 100;  // Huber with a huge scale: plain least squares
   const SurveyResult squared = survey_anchors(s.problem, plain);

@@ -101,7 +101,9 @@ TEST(RobustFix, RejectsTheOneOutlierAndRecoversExactly) {
     std::vector<RangeMeasurement> m = exact_ranges(anchors, truth);
     EXPECT_EQ(robust.locate(m).rejected, 0) << "trial " << trial << ": exact ranges all fit";
     const int bad = static_cast<int>(rng.uniform(0, 8));
-    m[static_cast<std::size_t>(bad)].range += rng.uniform(0.5, 3.0);
+    // From 1 m: a smaller error can leave every residual of the full fit within 0.45 m, a fit
+    // the test calls consistent and leaves alone (the next test checks that rule).
+    m[static_cast<std::size_t>(bad)].range += rng.uniform(1.0, 3.0);
     const LocateResult r = robust.locate(m);
     ASSERT_EQ(r.status, LocateStatus::located);
     EXPECT_EQ(r.rejected, 1) << "trial " << trial;
@@ -114,6 +116,69 @@ TEST(RobustFix, RejectsTheOneOutlierAndRecoversExactly) {
     EXPECT_GT((p.linear - truth).norm(), 0.01)
         << "trial " << trial << ": without the test the outlier moves the fix";
   }
+}
+
+TEST(RobustFix, TwoOutliersInOneFixAreRejectedTogether) {
+  // One left-out range cannot explain two outliers (the rest stays inconsistent); the pair can.
+  const Eigen::MatrixXd anchors = square_room();
+  RangeLocalizer robust(anchors);
+  Rng rng(16, {2});
+  for (int trial = 0; trial < 50; ++trial) {
+    const Eigen::Vector2d truth(rng.uniform(-3, 3), rng.uniform(-2.5, 2.5));
+    std::vector<RangeMeasurement> m = exact_ranges(anchors, truth);
+    const int first = static_cast<int>(rng.uniform(0, 8)),
+              second = (first + 1 + static_cast<int>(rng.uniform(0, 7))) % 8;
+    m[static_cast<std::size_t>(first)].range += rng.uniform(1.0, 3.0);
+    m[static_cast<std::size_t>(second)].range += rng.uniform(1.0, 3.0);
+    const LocateResult r = robust.locate(m);
+    EXPECT_EQ(r.robust, RobustVerdict::rejected) << "trial " << trial;
+    EXPECT_EQ(r.rejected, 2) << "trial " << trial;
+    EXPECT_EQ(r.used_mask, 0xFFu & ~(1u << first) & ~(1u << second)) << "trial " << trial;
+    EXPECT_EIGEN_NEAR(Eigen::VectorXd(r.linear), Eigen::VectorXd(truth), 1e-9) << "trial " << trial;
+  }
+}
+
+TEST(RobustFix, RejectsOnlyWhenTheRestIsConsistentAndNeverFromAConsistentFit) {
+  // Noisy ranges (up to +-0.6 m, some fits inconsistent, some not) with or without one
+  // outlier: whatever the test does, a rejection leaves ranges that all fit within
+  // robust_fit x threshold (0.45 m) and drops ranges that miss that fit by more than the
+  // threshold; a fit called consistent has every residual within 0.45 m and rejects nothing.
+  const Eigen::MatrixXd anchors = square_room();
+  RangeLocalizer robust(anchors);
+  LocalizerOptions all;
+  all.robust = false;
+  RangeLocalizer plain(anchors, all);
+  Rng rng(17, {2});
+  int verdicts[4] = {};
+  for (int trial = 0; trial < 400; ++trial) {
+    const Eigen::Vector2d truth(rng.uniform(-3, 3), rng.uniform(-2.5, 2.5));
+    std::vector<RangeMeasurement> m = exact_ranges(anchors, truth);
+    const double spread = rng.uniform(0.0, 0.6);
+    for (auto& r : m) r.range += rng.uniform(-spread, spread);
+    if (trial % 2) m[static_cast<std::size_t>(rng.uniform(0, 8))].range += rng.uniform(0.5, 3.0);
+    const LocateResult r = robust.locate(m);
+    ++verdicts[static_cast<int>(r.robust)];
+    const auto residual = [&](int a) {
+      return m[static_cast<std::size_t>(a)].range - (r.linear - anchors.col(a)).norm();
+    };
+    if (r.robust == RobustVerdict::rejected) {
+      for (int a = 0; a < 8; ++a)
+        if (r.used_mask >> a & 1U)
+          EXPECT_LE(std::abs(residual(a)), 0.45 + 1e-12) << "trial " << trial << ": kept anchor " << a;
+        else
+          EXPECT_GT(std::abs(residual(a)), 0.5) << "trial " << trial << ": rejected anchor " << a;
+    } else {
+      EXPECT_EQ(r.rejected, 0) << "trial " << trial;
+      EXPECT_EQ(r.used_mask, 0xFFu);
+      EXPECT_EIGEN_NEAR(Eigen::VectorXd(r.linear), Eigen::VectorXd(plain.locate(m).linear), 0.0);
+      if (r.robust == RobustVerdict::consistent)
+        for (int a = 0; a < 8; ++a) EXPECT_LE(std::abs(residual(a)), 0.45) << "trial " << trial;
+    }
+  }
+  // Every case happens in the sample, so none of the checks above is vacuous.
+  EXPECT_GT(verdicts[static_cast<int>(RobustVerdict::consistent)], 20);
+  EXPECT_GT(verdicts[static_cast<int>(RobustVerdict::rejected)], 20);
+  EXPECT_GT(verdicts[static_cast<int>(RobustVerdict::unexplained)], 5);
 }
 
 TEST(RobustFix, NeedsTwoSpareAnchorsAndKeepsNPlusOne) {

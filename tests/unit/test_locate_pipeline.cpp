@@ -156,5 +156,33 @@ TEST(Locator, RefineScoresBothTheRefinedAndTheLinearPosition) {
   EXPECT_EQ(s.error_linear.max, r.err_linear);
 }
 
+TEST(Locator, ATrackRestartsWhenTimeGoesBackwardsUnlessTheCallerRefuses) {
+  Eigen::MatrixXd anchors(2, 4);
+  anchors << 0, 5, 5, 0, 0, 0, 5, 5;
+  LocateRequest request;
+  request.track = true;
+  const LocateSettings settings = resolve(request, 4, 2);
+  const Eigen::Vector2d truth(1, 2);
+  std::vector<TagFix> fixes(4);
+  const double times[4] = {1, 2, 3, 0.5};
+  for (int e = 0; e < 4; ++e) {
+    fixes[e].t = times[e];
+    for (int a = 0; a < 4; ++a) fixes[e].ranges.push_back({a, (anchors.col(a) - truth).norm()});
+  }
+  std::vector<FixRecord> records;
+  LocateEvents events;
+  events.record = [&](const FixRecord& r) { records.push_back(r); };
+  Locator resetting(anchors, settings, 0, events);
+  for (int e = 0; e < 4; ++e) resetting.add(CompletedEpoch{e, {&fixes[e]}});
+  EXPECT_EQ(resetting.finish().track_resets, 1u);
+  ASSERT_EQ(records.size(), 4u);
+  EXPECT_EQ(records[3].cov(0, 0), records[0].cov(0, 0));  // started afresh, as the first fix
+  double seen = 0;
+  events.time_backwards = [&](const TagFix&, std::int64_t, double previous_t) { seen = previous_t; };
+  Locator told(anchors, settings, 0, events);
+  for (int e = 0; e < 4; ++e) told.add(CompletedEpoch{e, {&fixes[e]}});
+  EXPECT_EQ(seen, 3.0);
+}
+
 }  // namespace
 }  // namespace dcoupling

@@ -86,7 +86,7 @@ struct SurveyResult {
   Eigen::MatrixXd anchors;    ///< dimension x anchor_count (prior frame with a prior, else the gauge frame)
   Eigen::MatrixXd positions;  ///< dimension x position_count (NaN for positions left out)
   /// Per-anchor standard deviation of each coordinate (dimension x anchor_count, metres),
-  /// from the solver's covariance in the gauge frame scaled by the residual variance; the
+  /// from the solver's covariance in the gauge frame scaled by the inliers' residual variance; the
   /// gauge anchors' fixed coordinates have 0. NaN when not computed.
   Eigen::MatrixXd anchor_std;
   int ranges_used = 0;      ///< in the problem (tag and anchor-to-anchor)

@@ -120,6 +120,9 @@ struct FixRecord {
   SolvedPosition velocity;  ///< tracking (else empty)
   PositionCovariance cov;   ///< of x
   int rejected = 0;         ///< ranges not used (robust test or gate)
+  /// Single-epoch: what the robust test found; which ranges it rejected are used_mask's clear bits.
+  RobustVerdict robust = RobustVerdict::not_tested;
+  std::uint64_t used_mask = 0;  ///< single-epoch: bit a set when anchor a's range was used
   bool has_truth = false;   ///< err / err_linear valid (truth for the solved coordinates)
   double err = 0.0, err_linear = 0.0;
 };
@@ -146,9 +149,19 @@ struct LocateStatistics {
   SmoothCovariance smooth_covariance = SmoothCovariance::filtered;  ///< with smooth
   bool robust = false;
   std::uint64_t rejected_ranges = 0;  ///< ranges the fixes did not use (robust test or gate)
+  /// Single-epoch robust fixes by RobustVerdict (consistent, rejected, unexplained).
+  std::map<std::string, std::uint64_t> robust_verdicts;
   std::uint64_t injected_nlos = 0;
   std::optional<NlosInjection> nlos;
   std::uint64_t track_restarts = 0;
+  std::uint64_t track_resets = 0;  ///< tracks restarted because time went backwards
+  /// Tracking: the mean normalised innovation nu^2 / S of the ranges inside the gate, and how
+  /// many (on data/uwb-planar 0.21-0.24 with a bias table, 1.0-1.2 without).
+  double innovation_mean = 0.0;
+  std::uint64_t innovation_count = 0;
+  /// Tracking without a bias table, with innovation_mean above kUncalibratedInnovation: the
+  /// ranges look biased, and a track on them does worse than single-epoch fixes.
+  bool looks_uncalibrated() const;
   TrackerOptions tracker;
   /// NEES e^T P^-1 e of the fixes with truth, and the fraction inside the 95 % chi-square
   /// bound for n degrees of freedom (5.991 in 2-D, 7.815 in 3-D).
@@ -159,6 +172,11 @@ struct LocateStatistics {
   std::uint64_t skipped() const;
 };
 
+/// The innovation_mean above which tracked ranges without a bias table look uncalibrated:
+/// on data/uwb-planar calibrated ranges give 0.21-0.24 (the default range sigma 0.12 m is
+/// generous), raw ranges 1.0-1.2 (their per-pair biases of 0.1-0.3 m).
+inline constexpr double kUncalibratedInnovation = 0.5;
+
 /// What the pipeline tells its caller besides records; any may be empty.
 struct LocateEvents {
   std::function<void(const FixRecord&)> record;
@@ -166,6 +184,9 @@ struct LocateEvents {
   std::function<void(const TagFix&, std::int64_t epoch, LocateStatus, const std::string& why)> skipped;
   /// The first range of a pair the bias table has no entry for (used uncorrected).
   std::function<void(int anchor, int tag)> missing_bias;
+  /// Tracking: a tag's fix earlier than its previous one (`previous_t`). May throw to refuse
+  /// the input; when it returns (or is empty) the tag's track restarts from this fix.
+  std::function<void(const TagFix&, std::int64_t epoch, double previous_t)> time_backwards;
 };
 
 /// One run over a stream of epochs. anchors: d x p (metres); `truth_dimension` is how many

@@ -70,13 +70,16 @@ struct LocalizerOptions {
   /// Range standard deviation (metres) for the reported covariance when `range_sigma` is
   /// empty. Default tuned on data/uwb-planar (docs/localization.md).
   double default_range_sigma = 0.09;
-  /// Robust fix: with >= n + 2 anchors, while a range's residual at the current estimate
-  /// exceeds robust_threshold / 2, the leave-one-out subset with the smallest residual sum
-  /// of squares is found; its left-out range is rejected when its prediction error (range
-  /// minus the distance from the subset's estimate) exceeds robust_threshold. At most
-  /// k - n - 1 ranges are rejected (n + 1 remain).
+  /// Robust fix: with >= n + 2 anchors. A fit is consistent when every residual at its
+  /// estimate is within robust_fit x robust_threshold. A consistent full fit rejects nothing;
+  /// else the one range (then the two) whose removal leaves the lowest-cost consistent fit is
+  /// rejected, when each misses that fit by more than robust_threshold; when no such range
+  /// or pair exists, nothing is rejected (RobustVerdict says which case a fix was).
   bool robust = true;
   double robust_threshold = 0.5;  ///< metres
+  /// Chosen on a tuning window of data/uwb-planar (raw epochs 0:645, calibrated 430:645): the
+  /// largest NLOS gain whose clean fixes stay within 2 mm of --robust off (docs/localization.md).
+  double robust_fit = 0.9;
 
   /// Throws InvalidInput naming the option for inconsistent options, given anchors of `anchor_dimension`.
   void validate(int anchor_count, int anchor_dimension) const;
@@ -84,6 +87,11 @@ struct LocalizerOptions {
 
 enum class LocateStatus { located, too_few_anchors, degenerate_anchors };
 enum class RefineStatus { not_run, converged, max_iterations, failed };
+/// What the robust test found: not run (off, or fewer than n + 2 ranges), the full fit
+/// consistent, ranges rejected (the rest consistent, each of them not), or an inconsistent
+/// fit that no rejection of one or two ranges explains (all kept).
+enum class RobustVerdict { not_tested, consistent, rejected, unexplained };
+const char* to_string(RobustVerdict verdict);
 const char* to_string(LocateStatus status);
 const char* to_string(RefineStatus status);
 
@@ -91,6 +99,7 @@ struct LocateResult {
   LocateStatus status = LocateStatus::too_few_anchors;
   int anchors_used = 0;         ///< ranges used by the estimate (after any rejection)
   int rejected = 0;             ///< ranges the robust test rejected
+  RobustVerdict robust = RobustVerdict::not_tested;
   std::uint64_t used_mask = 0;  ///< bit a set: anchor a's range was used
   int short_ranges = 0;         ///< ranges with r < |z_a - Z| (see the file comment)
   SolvedPosition linear;        ///< distance-coupled position
@@ -141,7 +150,7 @@ class RangeLocalizer {
   double weighted_cost(const Subset& subset, const SolvedPosition& x) const;
   void linear_estimate(const Subset& subset, SolvedPosition& x) const;
   /// The robust test (LocalizerOptions::robust) from `mask`; returns the kept mask.
-  std::uint64_t reject_outliers(std::uint64_t mask, int& rejected);
+  std::uint64_t reject_outliers(std::uint64_t mask, int& rejected, RobustVerdict& verdict);
   void linear_covariance(const Subset& subset, PositionCovariance& cov) const;
   /// (J^T Sigma^-1 J)^-1 at x; false when singular.
   bool gauss_newton_covariance(const Subset& subset, const SolvedPosition& x, PositionCovariance& cov) const;
@@ -159,6 +168,7 @@ class RangeLocalizer {
   std::unordered_map<std::uint64_t, Subset> cache_;
   // Workspace, indexed by anchor: this epoch's ranges.
   std::vector<double> range_;
+  std::vector<int> robust_anchors_;
 };
 
 }  // namespace dcoupling
