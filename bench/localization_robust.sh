@@ -1,8 +1,8 @@
 #!/bin/bash
 # The robust single-epoch default against --robust off on held-out protocols (docs/localization.md,
 # "Robust single-epoch fixes"): clean RMSE of both, and the default's p95 with 5 % injected NLOS.
-# Nothing here is tuned (the test's only constant is the documented --robust-threshold), so every
-# protocol is held out: bias tables from one window or recording, fixes on another.
+# The one tuned constant, robust_fit, was chosen on a tuning window (raw epochs 0:645, calibrated
+# 430:645) that no row below reports on: bias tables from one window or recording, fixes on another.
 # usage: bash bench/localization_robust.sh build/release/apps/dcoupling
 B=$1; D=data/uwb-planar; T=${TMPDIR:-/tmp}/dcoupling_robust; mkdir -p $T
 $B calibrate --anchors $D/anchors.csv --ranges $D/dynamic_mid_ranges.csv --height 0.964 --epochs 0:430 >$T/b430.csv 2>/dev/null
@@ -26,5 +26,5 @@ row() { # label ranges epochs bias
 row "bias from epochs 0:430, fixes on 860: (held-out third)" $D/dynamic_mid_ranges.csv 860: $T/b430.csv
 row "bias from epochs 0:645, fixes on 645: (second half)" $D/dynamic_mid_ranges.csv 645: $T/b645.csv
 row "bias from all of dynamic_mid, fixes on static_0814 (another recording)" $D/static_0814_ranges.csv "" $T/ball.csv
-row "raw ranges, dynamic_mid" $D/dynamic_mid_ranges.csv "" ""
+row "raw ranges, dynamic_mid epochs 645:" $D/dynamic_mid_ranges.csv 645: ""
 row "raw ranges, static_0814" $D/static_0814_ranges.csv "" ""
