@@ -51,12 +51,10 @@ io::EpochWindow parse_window(const std::string& epochs, const std::string& times
 }
 
 int run_locate(const LocateArgs& args) {
-  const io::AnchorTable anchors = io::read_anchors_csv(args.anchors);
   LocateRequest request;
   request.height = args.height;
   request.dimension = args.dimension;
   request.refine = args.refine;
-  if (!args.weights.empty()) request.weights = io::read_weights_csv(args.weights, anchors);
   request.min_flatness = args.min_flatness;
   request.robust = args.robust == "on";
   request.robust_threshold = args.robust_threshold;
@@ -83,6 +81,11 @@ int run_locate(const LocateArgs& args) {
       throw InvalidInput("--nlos-extra", "MIN:MAX in metres", "'" + text + "'");
     }
   }
+  // The options first (as a parser would), then the files; the weights' count is checked
+  // again with the anchors.
+  request.validate(0, 0, io::cli_spelling);
+  const io::AnchorTable anchors = io::read_anchors_csv(args.anchors);
+  if (!args.weights.empty()) request.weights = io::read_weights_csv(args.weights, anchors);
   io::LocateStreamSettings settings = io::locate_settings(request, anchors, io::cli_spelling);
   settings.window = parse_window(args.epochs, args.times);
 
