@@ -258,8 +258,8 @@ TEST(LocateCli, MidRecordingRawRangesPlanarRmseAbout15cm) {
   const double rmse = s["error"]["rmse"];
   EXPECT_GT(rmse, 0.13);  // raw ranges read long: not suspiciously good either
   EXPECT_LT(rmse, 0.16);
-  // 0.1505 with the robust test (default), 0.1485 without it (docs/localization.md).
-  EXPECT_NE(r.err.find("rmse 0.15"), std::string::npos) << r.err;  // the summary is on stderr too
+  // 0.1499 with the robust test (default), 0.1485 without it (docs/localization.md).
+  EXPECT_NE(r.err.find("rmse 0.1499"), std::string::npos) << r.err;  // the summary is on stderr too
   EXPECT_EQ(parse_csv(r.out).size(), 3874u);
 }
 
@@ -441,8 +441,9 @@ TEST(LocateCli, BadSideFilesAndOptionsAreExitCode2WithTheirMessage) {
   expect_error(
       {"locate", "--anchors", anchors, "--ranges", ranges, "--refine", "--weights", (dir / "w.csv").string()},
       (dir / "w.csv").string() + ":3:3: sigma: expected a standard deviation > 0, got '-2'");
+  write_file(dir / "w.csv", "anchor_id,sigma\n0,0.1\n1,0.2\n2,0.1\n");
   expect_error({"locate", "--anchors", anchors, "--ranges", ranges, "--weights", (dir / "w.csv").string()},
-               "--weights requires --refine");
+               "error: --weights: expected only with --refine");
   expect_error({"locate", "--anchors", anchors, "--ranges", ranges, "--epochs", "10"},
                "epochs: expected FROM:TO (either side may be empty, TO excluded), got '10'");
   expect_error({"locate", "--anchors", anchors, "--ranges", ranges, "--height", "1"},
