@@ -19,7 +19,7 @@ set(ENV{PIP_NO_INDEX} 1)
 unset(ENV{PYTHONPATH})
 run("pip install" ${WORK_DIR}/venv/bin/python -m pip install --no-build-isolation --no-deps -q ${WORK_DIR}/source)
 run("import" ${WORK_DIR}/venv/bin/python -c
-    "import dcoupling, sys; assert dcoupling.__file__.startswith(sys.argv[1]), dcoupling.__file__; print(dcoupling.__version__)"
+    "import dcoupling, sys\nassert dcoupling.__file__.startswith(sys.argv[1]), dcoupling.__file__\nprint(dcoupling.__version__)"
     ${WORK_DIR}/venv)
 string(STRIP "${run_output}" installed_version)
 if(NOT installed_version STREQUAL VERSION)
