@@ -34,7 +34,7 @@ void run(std::uint8_t mode, std::string_view text) {
     case 0:
     case 1: {
       io::CsvScanner scanner(source, "ranges.csv", 4096);
-      io::LocateSettings settings;
+      io::LocateStreamSettings settings;
       // Bits 64 and 128: the tracker, and the smoother on top (both exclude --refine), so
       // the cov_* / vx,vy / rejected columns and the gate are reached too.
       settings.track = (mode & 64) != 0;
