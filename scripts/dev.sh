@@ -51,7 +51,7 @@ case "$job" in
     cmake --build --preset asan -j "$jobs" --target dcoupling_unit_tests dcoupling_alloc_tests \
       dcoupling_cli_tests fuzz_ranges fuzz_scenario
     stage "ASan+UBSan suite"
-    cli_subset="${SANITIZER_CLI_TESTS:-^(BadInputCli|CheckJson|StdinCli|ContractCli|LocateCli|TrackCli|SweepVaryCli|SweepCli|SampledCli|ScheduleCli|FormationCli|QuietCli)\.}"
+    cli_subset="${SANITIZER_CLI_TESTS:-^(BadInputCli|CheckJson|StdinCli|ContractCli|LocateCli|TrackCli|SweepVaryCli|SweepCli|SampledCli|ScheduleCli|FormationCli|QuietCli|MessagesCli|NewCli|PredictionCli|SampledConvergenceCli|FarTargetCli|ViewCli|RangeFaultsCli)\.}"
     ASAN_OPTIONS=detect_leaks=1 UBSAN_OPTIONS=print_stacktrace=1 ctest --preset asan -j "$jobs" -L "unit|alloc"
     ASAN_OPTIONS=detect_leaks=1 UBSAN_OPTIONS=print_stacktrace=1 ctest --preset asan -j "$jobs" -R "$cli_subset"
     stage "fuzzers"
