@@ -337,14 +337,13 @@ YamlValue parse(const std::string& text, const std::string& name) {
   require_text(text, name);
   try {
     // A scenario is one document: a second one after `---` would be ignored by YAML::Load.
-    const std::vector<YAML::Node> documents = YAML::LoadAll(text);
-    if (documents.size() > 1) {
-      const int line = second_document_line(text);
-      throw InputError({name, line, line > 0 ? 1 : 0}, "",
+    // Found by scanning the text, not by YAML::LoadAll: yaml-cpp 0.7's LoadAll never returns
+    // on some malformed input (found by fuzz_scenario).
+    YAML::Node root = YAML::Load(text);
+    if (const int line = second_document_line(text); line > 0)
+      throw InputError({name, line, 1}, "",
                        "expected one YAML document, got a second one (after '---'); a scenario is one "
                        "document: put each scenario in its own file");
-    }
-    YAML::Node root = documents.empty() ? YAML::Node() : documents.front();
     reject_duplicate_keys(root, name);
     return YamlValue(root, "", file);
   } catch (const YAML::Exception& e) {
