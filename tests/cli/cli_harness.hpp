@@ -37,6 +37,8 @@ class TempDir {
 };
 
 std::string read_file(const std::filesystem::path& path);
+/// A CSV text split into rows of cells at commas (no quoting: what dcoupling writes).
+std::vector<std::vector<std::string>> csv_rows(const std::string& csv);
 void write_file(const std::filesystem::path& path, const std::string& content);
 /// Files in a folder (names only, sorted), hidden ones included but for the output folder's
 /// own `.dcoupling` (its lock and manifest; test_interrupts_cli.cpp checks what it holds).

@@ -23,7 +23,8 @@ bool has(const std::vector<std::string>& names, const std::string& name) {
   return std::find(names.begin(), names.end(), name) != names.end();
 }
 
-std::vector<std::vector<std::string>> csv_rows(const std::string& csv) {
+// The rows after the header.
+std::vector<std::vector<std::string>> csv_body_rows(const std::string& csv) {
   std::vector<std::vector<std::string>> rows;
   std::stringstream lines(csv);
   std::string line;
@@ -201,7 +202,7 @@ TEST(OutputsCli, RowsInTimeOrderWithExactTimesAndNoStepPastDuration) {
   const auto r =
       run_dcoupling({"run", (dir / "s.yaml").string(), "--out", (dir / "o").string(), "--figures", "none"});
   ASSERT_EQ(r.exit_code, 0) << r.err;
-  const auto rows = csv_rows(read_file(dir / "o" / "trajectory.csv"));
+  const auto rows = csv_body_rows(read_file(dir / "o" / "trajectory.csv"));
   ASSERT_EQ(rows.size(), 2u * 34) << "t = 0, 0.03, ..., 0.99 for two agents";
   for (std::size_t i = 0; i < rows.size(); ++i) {
     const int k = static_cast<int>(i / 2);
@@ -238,7 +239,7 @@ TEST(OutputsCli, RecordEveryThinsTheRowsAndKeepsTheFinalState) {
       run_dcoupling({"run", (dir / "s.yaml").string(), "--out", (dir / "o").string(), "--figures", "none"})
           .exit_code,
       0);
-  const auto rows = csv_rows(read_file(dir / "o" / "trajectory.csv"));
+  const auto rows = csv_body_rows(read_file(dir / "o" / "trajectory.csv"));
   ASSERT_EQ(rows.size(), 11u);  // steps 0, 10, ..., 90, then the final state at 100
   EXPECT_EQ(rows[1][0], "0.1");
   EXPECT_EQ(rows.back()[0], "1");
@@ -461,7 +462,7 @@ TEST(OutputsCli, FigureDataIsThinnedToABoundKeepingTheFirstAndLastSample) {
   const auto r =
       run_dcoupling({"run", (dir / "s.yaml").string(), "--out", (dir / "o").string(), "--figures", "png"});
   ASSERT_EQ(r.exit_code, 0) << r.err;
-  EXPECT_EQ(csv_rows(read_file(dir / "o" / "trajectory.csv")).size(), 50001u) << "the CSV keeps every step";
+  EXPECT_EQ(csv_body_rows(read_file(dir / "o" / "trajectory.csv")).size(), 50001u) << "the CSV keeps every step";
   std::stringstream lines(read_file(dir / "o" / "error.dat"));
   std::vector<double> t;
   for (std::string line; std::getline(lines, line);)
@@ -491,7 +492,7 @@ TEST(OutputsCli, ManyAgentsShareTheFigureBudget) {
   const auto r =
       run_dcoupling({"run", (dir / "s.yaml").string(), "--out", (dir / "o").string(), "--figures", "png"});
   ASSERT_EQ(r.exit_code, 0) << r.err;
-  EXPECT_EQ(csv_rows(read_file(dir / "o" / "trajectory.csv")).size(), (kSteps + 1u) * kAgents);
+  EXPECT_EQ(csv_body_rows(read_file(dir / "o" / "trajectory.csv")).size(), (kSteps + 1u) * kAgents);
   // trajectory.dat: x y x~ y~ agent per row (4 values), blocks separated by two blank lines.
   std::stringstream lines(read_file(dir / "o" / "trajectory.dat"));
   std::vector<std::vector<double>> per_agent(kAgents);

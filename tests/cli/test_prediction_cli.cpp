@@ -48,18 +48,6 @@ fs::path write_scenario(const TempDir& dir, const std::string& yaml, const std::
   return dir / name;
 }
 
-std::vector<std::vector<std::string>> csv_rows(const std::string& csv) {
-  std::vector<std::vector<std::string>> rows;
-  std::stringstream in(csv);
-  for (std::string line; std::getline(in, line);) {
-    std::vector<std::string> cells;
-    std::stringstream l(line);
-    for (std::string c; std::getline(l, c, ',');) cells.push_back(c);
-    rows.push_back(cells);
-  }
-  return rows;
-}
-
 nlohmann::json run_summary(const TempDir& dir, const fs::path& scenario, CommandResult* out = nullptr) {
   const auto r = run_dcoupling({"run", scenario.string(), "--out", (dir / "out").string()});
   EXPECT_EQ(r.exit_code, 0) << r.err;

@@ -26,18 +26,6 @@ std::string homing_yaml(const std::string& control, const std::string& model = "
          model + control;
 }
 
-std::vector<std::vector<std::string>> csv_rows(const std::string& csv) {
-  std::vector<std::vector<std::string>> rows;
-  std::stringstream in(csv);
-  for (std::string line; std::getline(in, line);) {
-    std::vector<std::string> cells;
-    std::stringstream l(line);
-    for (std::string c; std::getline(l, c, ',');) cells.push_back(c);
-    rows.push_back(cells);
-  }
-  return rows;
-}
-
 }  // namespace
 
 TEST(SampledCli, RunHoldsTheDelayAndWritesTheSampledPrediction) {

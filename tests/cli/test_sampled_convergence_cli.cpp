@@ -34,18 +34,6 @@ nlohmann::json run_summary(const TempDir& dir, const std::string& yaml) {
   return nlohmann::json::parse(read_file(dir / "out" / "summary.json"));
 }
 
-std::vector<std::vector<std::string>> csv_rows(const std::string& csv) {
-  std::vector<std::vector<std::string>> rows;
-  std::stringstream in(csv);
-  for (std::string line; std::getline(in, line);) {
-    std::vector<std::string> cells;
-    std::stringstream l(line);
-    for (std::string c; std::getline(l, c, ',');) cells.push_back(c);
-    rows.push_back(cells);
-  }
-  return rows;
-}
-
 }  // namespace
 
 // The first case: T alpha = -2.5, so x_k - x* = (-1.5)^k (x_0 - x*) at the samples;
