@@ -2,8 +2,23 @@ find_package(CLI11 REQUIRED)
 file(GLOB DCOUPLING_COMMANDS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/commands/*.cpp)
 add_executable(dcoupling_cli main.cpp ${DCOUPLING_COMMANDS})
 set_target_properties(dcoupling_cli PROPERTIES OUTPUT_NAME dcoupling)
-target_link_libraries(dcoupling_cli PRIVATE dcoupling::experiments dcoupling::survey CLI11::CLI11 dcoupling_warnings)
+target_link_libraries(dcoupling_cli PRIVATE dcoupling::experiments CLI11::CLI11 dcoupling_warnings)
 install(TARGETS dcoupling_cli RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+
+# The survey's solver (Ceres) is a module that only `dcoupling survey` loads (apps/survey):
+# linked into the program, Ceres' libraries were loaded on every start of every verb.
+add_library(dcoupling_survey_solver MODULE survey/survey_module.cpp)
+target_link_libraries(dcoupling_survey_solver PRIVATE dcoupling::survey dcoupling_warnings)
+target_compile_features(dcoupling_survey_solver PRIVATE cxx_std_20)
+set_target_properties(dcoupling_survey_solver PROPERTIES PREFIX "lib" CXX_VISIBILITY_PRESET hidden
+                      VISIBILITY_INLINES_HIDDEN ON LIBRARY_OUTPUT_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR})
+install(TARGETS dcoupling_survey_solver LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}/dcoupling)
+file(RELATIVE_PATH survey_module_dir ${CMAKE_INSTALL_FULL_BINDIR} ${CMAKE_INSTALL_FULL_LIBDIR}/dcoupling)
+target_sources(dcoupling_cli PRIVATE survey/survey_module_loader.cpp)
+set_source_files_properties(survey/survey_module_loader.cpp PROPERTIES
+                            COMPILE_DEFINITIONS DCOUPLING_SURVEY_MODULE_DIR="${survey_module_dir}")
+target_link_libraries(dcoupling_cli PRIVATE ${CMAKE_DL_LIBS})
+add_dependencies(dcoupling_cli dcoupling_survey_solver)
 
 # MPI transport for distributed sweeps (apps/mpi): OpenMPI when found (AUTO), required (ON)
 # or left out (OFF). MPI is initialised only under a launcher (mpirun, srun), never otherwise.

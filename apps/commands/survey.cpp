@@ -9,6 +9,7 @@
 #include "dcoupling/io/localization_survey.hpp"
 #include "dcoupling/io/output_files.hpp"
 #include "number_checks.hpp"
+#include "../survey/survey_solver.hpp"
 
 namespace dcoupling::cli {
 namespace {
@@ -48,7 +49,7 @@ int run_survey(const SurveyArgs& args) {
   const SurveyOptions options = io::survey_options(settings);
   SurveyResult result;
   try {
-    result = survey_anchors(input.problem, options);
+    result = solve_survey(input.problem, options);
   } catch (const InvalidInput& e) {
     throw std::invalid_argument(io::survey_error_message(e, input, source.name()));
   }

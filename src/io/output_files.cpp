@@ -35,9 +35,11 @@ constexpr std::size_t kSlots = 256, kPathBytes = 4096;
 struct Slot {
   std::atomic<bool> used{false};
   std::atomic<bool> ready{false};
-  char path[kPathBytes];
+  char path[kPathBytes]{};
 };
-std::array<Slot, kSlots> slots;
+// constinit: all zero in .bss, so the 1 MiB table costs no start-up time (a dynamic
+// initialiser would touch its 256 pages on every start of every verb).
+constinit std::array<Slot, kSlots> slots{};
 
 // Children writing into staged files (gnuplot) are stopped first, so none recreates one.
 constexpr std::size_t kChildren = 64;

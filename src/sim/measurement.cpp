@@ -1,10 +1,55 @@
 #include "dcoupling/sim/measurement.hpp"
 
 #include <cmath>
+#if defined(__x86_64__)
+#include <immintrin.h>
+#endif
 
 #include "dcoupling/core/invalid_input.hpp"
 
 namespace dcoupling {
+
+// The widest square root the CPU has, chosen once at run time (x86-64; elsewhere Eigen's).
+// sqrt is correctly rounded in every instruction set, so every width gives the same bits.
+#if defined(__x86_64__) && (defined(__GNUC__) || defined(__clang__))
+namespace {
+__attribute__((target("avx512f"))) void sqrt_avx512(double* values, Eigen::Index count) noexcept {
+  Eigen::Index i = 0;
+  for (; i + 8 <= count; i += 8) {
+    const __m512d x = _mm512_loadu_pd(values + i);
+    // The masked form with every lane set: GCC 12's _mm512_sqrt_pd warns of its undefined source.
+    _mm512_storeu_pd(values + i, _mm512_mask_sqrt_pd(x, 0xFF, x));
+  }
+  for (; i < count; ++i) values[i] = _mm_cvtsd_f64(_mm_sqrt_pd(_mm_set_sd(values[i])));
+}
+__attribute__((target("avx"))) void sqrt_avx(double* values, Eigen::Index count) noexcept {
+  Eigen::Index i = 0;
+  for (; i + 4 <= count; i += 4) _mm256_storeu_pd(values + i, _mm256_sqrt_pd(_mm256_loadu_pd(values + i)));
+  for (; i < count; ++i) values[i] = _mm_cvtsd_f64(_mm_sqrt_pd(_mm_set_sd(values[i])));
+}
+void sqrt_sse2(double* values, Eigen::Index count) noexcept {
+  Eigen::Map<Eigen::ArrayXd> v(values, count);
+  v = v.sqrt();
+}
+using SqrtKernel = void (*)(double*, Eigen::Index) noexcept;
+SqrtKernel pick_sqrt_kernel() noexcept {
+  __builtin_cpu_init();
+  if (__builtin_cpu_supports("avx512f")) return sqrt_avx512;
+  if (__builtin_cpu_supports("avx")) return sqrt_avx;
+  return sqrt_sse2;
+}
+}  // namespace
+
+void sqrt_in_place(double* values, Eigen::Index count) noexcept {
+  static const SqrtKernel kernel = pick_sqrt_kernel();  // a function's static: set before any use
+  kernel(values, count);
+}
+#else
+void sqrt_in_place(double* values, Eigen::Index count) noexcept {
+  Eigen::Map<Eigen::ArrayXd> v(values, count);
+  v = v.sqrt();
+}
+#endif
 
 void NoiseModel::validate() const {
   if (!std::isfinite(magnitude) || magnitude < 0.0)

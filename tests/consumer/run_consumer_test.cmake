@@ -40,6 +40,11 @@ if(MODE STREQUAL "static")
       message(FATAL_ERROR "not installed: ${f}")
     endif()
   endforeach()
+  # The survey's solver is a module beside the libraries, where the installed program looks.
+  file(GLOB solver ${prefix}/lib*/dcoupling/libdcoupling_survey_solver.so)
+  if(NOT solver)
+    message(FATAL_ERROR "not installed: <libdir>/dcoupling/libdcoupling_survey_solver.so")
+  endif()
   # The warnings target is build-only: nothing installed may name it.
   file(GLOB exports ${prefix}/lib*/cmake/dcoupling/*.cmake)
   foreach(f IN LISTS exports)

@@ -3,6 +3,9 @@
 #include <gtest/gtest.h>
 
 #include <bit>
+#include <cmath>
+#include <cstdint>
+#include <limits>
 
 #include "dcoupling/sim/measurement.hpp"
 #include "eigen_testing.hpp"
@@ -62,5 +65,27 @@ TEST(Measurement, OwnDistanceIsExactlyZeroOthersAreEuclidean) {
   for (int j = 0; j < 9; ++j) {
     if (j == 4) continue;
     EXPECT_NEAR(d[j], (X.col(4) - X.col(j)).norm(), 1e-12 * d[j]);
+  }
+}
+
+// The run-time chosen square root (AVX-512, AVX or SSE2 here) against std::sqrt, bit for bit,
+// for every length up to three vectors of 8 plus a tail, over values that reach each lane:
+// zero, subnormals, huge, infinity, NaN and seeded random squared distances.
+TEST(SqrtInPlace, EveryLengthAndLaneIsStdSqrtBitForBit) {
+  Rng rng(7, {0});
+  const double specials[] = {0.0, 4.9e-324, 2.2e-308, 1.0, 2.0, 1e308, std::numeric_limits<double>::infinity(),
+                             std::numeric_limits<double>::quiet_NaN()};
+  for (Eigen::Index count = 0; count <= 27; ++count) {
+    Eigen::VectorXd values(count), expected(count);
+    for (Eigen::Index i = 0; i < count; ++i) {
+      const double u = rng.uniform(0.0, 1e4);
+      values[i] = (i % 5 == 3) ? specials[static_cast<std::size_t>(i / 5) % 8] : u * u;
+      expected[i] = std::sqrt(values[i]);
+    }
+    sqrt_in_place(values.data(), count);
+    for (Eigen::Index i = 0; i < count; ++i) {
+      EXPECT_EQ(std::bit_cast<std::uint64_t>(values[i]), std::bit_cast<std::uint64_t>(expected[i])) << "count " << count << ", entry " << i << ": " << values[i] << " vs "
+                                     << expected[i];
+    }
   }
 }

@@ -7,6 +7,7 @@
 #include <cstdint>
 #include <limits>
 #include <string>
+#include <type_traits>
 
 #include "dcoupling/core/argument_checks.hpp"
 #include "dcoupling/core/random.hpp"
@@ -46,6 +47,10 @@ struct NoiseModel {
   }
   std::string name() const;
 };
+
+/// values[i] = sqrt(values[i]) for i < count, with the widest vectors the CPU has (bit for bit
+/// the same as std::sqrt in every case: the square root is correctly rounded). Never allocates.
+void sqrt_in_place(double* values, Eigen::Index count) noexcept;
 
 /// The faults of the measured ranges d (every entry but `skip`), after the noise. First the
 /// outliers, range by range in index order: one draw decides whether it is NLOS, one more
@@ -135,7 +140,11 @@ Eigen::Index measure_agent_distances(const Eigen::MatrixBase<Positions>& positio
   } else {
     for (Eigen::Index j = 0; j < m; ++j) d[j] = (X.col(agent) - X.col(j)).squaredNorm();
   }
-  d.array() = d.array().sqrt();
+  if constexpr (static_cast<bool>(Eigen::internal::traits<std::decay_t<decltype(d)>>::Flags & Eigen::DirectAccessBit) &&
+                std::decay_t<decltype(d)>::InnerStrideAtCompileTime == 1)
+    sqrt_in_place(d.data(), m);  // the floor of path (b): m square roots, 4-8 at a time where the CPU can
+  else
+    d.array() = d.array().sqrt();
   d[agent] = 0.0;
   // One draw per measured range, in order, none for the agent itself.
   auto add_noise = [&](auto draw) {
