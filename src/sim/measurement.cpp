@@ -1,6 +1,8 @@
 #include "dcoupling/sim/measurement.hpp"
 
+#include <algorithm>
 #include <cmath>
+#include <cstdint>
 #if defined(__x86_64__)
 #include <immintrin.h>
 #endif
@@ -31,6 +33,32 @@ void sqrt_sse2(double* values, Eigen::Index count) noexcept {
   Eigen::Map<Eigen::ArrayXd> v(values, count);
   v = v.sqrt();
 }
+// The uniform noise of one block of ranges: the generator's outputs first (the loop then
+// holds nothing but xoshiro's own dependency chain), then the conversions and additions 8
+// at a time. Each lane computes what Rng::uniform does, in the same order and roundings
+// (this file is compiled with -ffp-contract=off: no fused multiply-add), so the bits are the
+// scalar loop's.
+__attribute__((target("avx512f,avx512dq"))) void add_uniform_noise_avx512(Rng& rng, double lo, double hi,
+                                                                          double* d, Eigen::Index count) noexcept {
+  constexpr Eigen::Index kBlock = 64;
+  alignas(64) std::uint64_t raw[kBlock];
+  const __m512d low = _mm512_set1_pd(lo), width = _mm512_set1_pd(hi - lo), scale = _mm512_set1_pd(0x1.0p-53);
+  for (Eigen::Index start = 0; start < count; start += kBlock) {
+    const Eigen::Index n = std::min(kBlock, count - start);
+    for (Eigen::Index k = 0; k < n; ++k) raw[k] = rng.next();
+    double* block = d + start;
+    Eigen::Index k = 0;
+    for (; k + 8 <= n; k += 8) {
+      const __m512i x = _mm512_load_si512(raw + k);
+      const __m512i bits = _mm512_mask_srli_epi64(x, 0xFF, x, 11);  // masked: see sqrt_avx512
+      const __m512d u = _mm512_mul_pd(_mm512_cvtepu64_pd(bits), scale);  // exact: 53 bits times 2^-53
+      const __m512d noise = _mm512_add_pd(low, _mm512_mul_pd(width, u));
+      _mm512_storeu_pd(block + k, _mm512_add_pd(_mm512_loadu_pd(block + k), noise));
+    }
+    for (; k < n; ++k) block[k] += lo + (hi - lo) * (static_cast<double>(raw[k] >> 11) * 0x1.0p-53);
+  }
+}
+
 using SqrtKernel = void (*)(double*, Eigen::Index) noexcept;
 SqrtKernel pick_sqrt_kernel() noexcept {
   __builtin_cpu_init();
@@ -44,10 +72,23 @@ void sqrt_in_place(double* values, Eigen::Index count) noexcept {
   static const SqrtKernel kernel = pick_sqrt_kernel();  // a function's static: set before any use
   kernel(values, count);
 }
+
+void add_uniform_noise(Rng& rng, double lo, double hi, double* d, Eigen::Index count) noexcept {
+  static const bool wide = (__builtin_cpu_init(), __builtin_cpu_supports("avx512f") &&
+                                                      __builtin_cpu_supports("avx512dq"));
+  if (wide) {
+    add_uniform_noise_avx512(rng, lo, hi, d, count);
+    return;
+  }
+  for (Eigen::Index j = 0; j < count; ++j) d[j] += rng.uniform(lo, hi);
+}
 #else
 void sqrt_in_place(double* values, Eigen::Index count) noexcept {
   Eigen::Map<Eigen::ArrayXd> v(values, count);
   v = v.sqrt();
+}
+void add_uniform_noise(Rng& rng, double lo, double hi, double* d, Eigen::Index count) noexcept {
+  for (Eigen::Index j = 0; j < count; ++j) d[j] += rng.uniform(lo, hi);
 }
 #endif
 

@@ -89,3 +89,22 @@ TEST(SqrtInPlace, EveryLengthAndLaneIsStdSqrtBitForBit) {
     }
   }
 }
+
+// The blocked uniform noise (AVX-512 here) against the one-draw-per-range loop it replaces:
+// the same bits in every entry and the generator left in the same state, for every length
+// across the 8-lane vectors and the 64-draw blocks.
+TEST(UniformNoise, EveryLengthIsTheScalarLoopBitForBitAndLeavesTheSameState) {
+  for (Eigen::Index count = 0; count <= 140; ++count) {
+    Rng blocked(11, {static_cast<std::uint64_t>(count)}), scalar = blocked;
+    Rng values(3, {static_cast<std::uint64_t>(count)});
+    Eigen::VectorXd d(count), expected(count);
+    for (Eigen::Index j = 0; j < count; ++j) d[j] = expected[j] = values.uniform(0.0, 30.0);
+    const double lo = -0.1 * (1 + count % 3), hi = 0.3;
+    add_uniform_noise(blocked, lo, hi, d.data(), count);
+    for (Eigen::Index j = 0; j < count; ++j) expected[j] += scalar.uniform(lo, hi);
+    for (Eigen::Index j = 0; j < count; ++j)
+      ASSERT_EQ(std::bit_cast<std::uint64_t>(d[j]), std::bit_cast<std::uint64_t>(expected[j]))
+          << "count " << count << ", entry " << j << ": " << d[j] << " vs " << expected[j];
+    EXPECT_EQ(blocked.next(), scalar.next()) << "count " << count;
+  }
+}

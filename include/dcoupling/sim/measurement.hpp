@@ -52,6 +52,11 @@ struct NoiseModel {
 /// the same as std::sqrt in every case: the square root is correctly rounded). Never allocates.
 void sqrt_in_place(double* values, Eigen::Index count) noexcept;
 
+/// d[j] += rng.uniform(lo, hi) for j = 0 .. count-1, one draw each in order: the same bits and
+/// the same generator state after as that loop, 8 ranges at a time where the CPU has AVX-512.
+/// Never allocates.
+void add_uniform_noise(Rng& rng, double lo, double hi, double* d, Eigen::Index count) noexcept;
+
 /// The faults of the measured ranges d (every entry but `skip`), after the noise. First the
 /// outliers, range by range in index order: one draw decides whether it is NLOS, one more
 /// gives its excess U[lo, hi]. Then the dropouts, by geometric skipping: the number of ranges
@@ -140,8 +145,10 @@ Eigen::Index measure_agent_distances(const Eigen::MatrixBase<Positions>& positio
   } else {
     for (Eigen::Index j = 0; j < m; ++j) d[j] = (X.col(agent) - X.col(j)).squaredNorm();
   }
-  if constexpr (static_cast<bool>(Eigen::internal::traits<std::decay_t<decltype(d)>>::Flags & Eigen::DirectAccessBit) &&
-                std::decay_t<decltype(d)>::InnerStrideAtCompileTime == 1)
+  using Vector = std::decay_t<decltype(d)>;
+  constexpr bool contiguous = static_cast<bool>(Eigen::internal::traits<Vector>::Flags & Eigen::DirectAccessBit) &&
+                              Vector::InnerStrideAtCompileTime == 1;
+  if constexpr (contiguous)
     sqrt_in_place(d.data(), m);  // the floor of path (b): m square roots, 4-8 at a time where the CPU can
   else
     d.array() = d.array().sqrt();
@@ -154,6 +161,13 @@ Eigen::Index measure_agent_distances(const Eigen::MatrixBase<Positions>& positio
   const double eps = noise.magnitude;
   if (noise.is_exact()) {
     // no additive error: no draw
+  } else if constexpr (contiguous) {
+    if (noise.kind == NoiseModel::Kind::uniform) {
+      add_uniform_noise(rng, -eps, eps, d.data(), agent);
+      add_uniform_noise(rng, -eps, eps, d.data() + agent + 1, m - agent - 1);
+    } else {
+      add_noise([&] { return noise.sample(rng); });
+    }
   } else if (noise.kind == NoiseModel::Kind::uniform) {
     add_noise([&] { return rng.uniform(-eps, eps); });
   } else {
