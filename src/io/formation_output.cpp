@@ -67,7 +67,9 @@ FormationCsvStream::FormationCsvStream(std::ostream& trajectory, std::ostream& m
 }
 
 char* FormationCsvStream::reserve_trajectory(std::size_t bytes) {
-  constexpr std::size_t kBlock = std::size_t{1} << 20;  // what one write hands to the stream
+  // What one write hands to the stream: small enough to stay in the L2 cache between the
+  // formatting and the kernel's copy, and few pages to fault in (1 MiB cost ~300 page faults).
+  constexpr std::size_t kBlock = std::size_t{1} << 16;
   if (used_ + bytes <= capacity_) return trajectory_.get() + used_;
   flush();
   if (bytes > capacity_) {  // a sample larger than the block: a buffer that holds it
