@@ -27,7 +27,8 @@ FormationWorkspace::FormationWorkspace(int dimension, int agent_count)
       centred(dimension, agent_count),
       squared_norms(agent_count),
       estimate_linear(dimension, dimension),
-      estimate_offset(dimension) {}
+      estimate_offset(dimension),
+      noise_lanes(8 * std::max(agent_count - 1, 0)) {}
 
 DistanceCoupledFormation::DistanceCoupledFormation(Eigen::MatrixXd target, Eigen::MatrixXd gain,
                                                    PairSet pairs)

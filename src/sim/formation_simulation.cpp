@@ -330,7 +330,22 @@ void measured_formation_estimates(const DistanceCoupledFormation& formation, con
                                   Eigen::MatrixXd& estimates_out) noexcept {
   DCOUPLING_CHECK_ARGUMENT_SHAPE(positions, formation.dimension(), formation.agent_count());
   DCOUPLING_CHECK_ARGUMENT_SHAPE(estimates_out, formation.dimension(), formation.agent_count());
-  for (Eigen::Index k = 0; k < positions.cols(); ++k) {
+  const Eigen::Index m = positions.cols();
+  Eigen::Index k = 0;
+  // Uniform noise for 8 agents at a time, their generators side by side in SIMD lanes (the
+  // draws of one generator are a chain; 8 chains run in the time of one): the same bits.
+  if (noise.kind == NoiseModel::Kind::uniform && !noise.is_exact() && uniform_noise_lanes_available() &&
+      ws.noise_lanes.size() >= 8 * (m - 1)) {
+    for (; k + 8 <= m; k += 8) {
+      draw_uniform_noise_lanes(rngs + k, -noise.magnitude, noise.magnitude, ws.noise_lanes.data(), m - 1);
+      for (Eigen::Index r = 0; r < 8; ++r) {
+        measure_agent_distances_drawn(positions, k + r, noise, rngs[k + r], ws.noise_lanes.data() + r, 8,
+                                      ws.distances);
+        formation.estimate_agent(ws.distances, estimates_out.col(k + r));
+      }
+    }
+  }
+  for (; k < m; ++k) {
     measure_agent_distances(positions, k, noise, rngs[k], ws.distances);
     formation.estimate_agent(ws.distances, estimates_out.col(k));
   }

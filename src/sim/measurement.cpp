@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
+#include <cstring>
 #if defined(__x86_64__)
 #include <immintrin.h>
 #endif
@@ -59,6 +60,47 @@ __attribute__((target("avx512f,avx512dq"))) void add_uniform_noise_avx512(Rng& r
   }
 }
 
+// xoshiro256** (core/random.hpp) in 8 lanes, each lane one generator: the same operations
+// on 64-bit integers (x * 5 as x + 4x, x * 9 as x + 8x: equal mod 2^64), then Rng::uniform's
+// conversion and roundings. GCC's and clang's vector types keep this to plain operators.
+__attribute__((target("avx512f,avx512dq"))) void draw_uniform_lanes_avx512(Rng* rngs, double lo, double hi,
+                                                                           double* draws,
+                                                                           Eigen::Index count) noexcept {
+  using Words = std::uint64_t __attribute__((vector_size(64)));
+  using Doubles = double __attribute__((vector_size(64)));
+  Words s0, s1, s2, s3;
+  Doubles low, width, scale;
+  for (int r = 0; r < 8; ++r) {
+    const std::uint64_t(&w)[4] = rngs[r].words();
+    s0[r] = w[0], s1[r] = w[1], s2[r] = w[2], s3[r] = w[3];
+    low[r] = lo, width[r] = hi - lo, scale[r] = 0x1.0p-53;
+  }
+  for (Eigen::Index i = 0; i < count; ++i) {
+    const Words five = s1 + (s1 << 2);
+    const Words turned = (five << 7) | (five >> 57);
+    const Words result = turned + (turned << 3);
+    const Words t = s1 << 17;
+    s2 ^= s0;
+    s3 ^= s1;
+    s1 ^= s2;
+    s0 ^= s3;
+    s2 ^= t;
+    s3 = (s3 << 45) | (s3 >> 19);
+    const Doubles u = __builtin_convertvector(result >> 11, Doubles) * scale;  // exact: 53 bits times 2^-53
+    const Doubles value = low + width * u;
+    std::memcpy(draws + 8 * i, &value, sizeof value);
+  }
+  for (int r = 0; r < 8; ++r) {
+    std::uint64_t(&w)[4] = rngs[r].words();
+    w[0] = s0[r], w[1] = s1[r], w[2] = s2[r], w[3] = s3[r];
+  }
+}
+
+bool cpu_has_avx512_dq() noexcept {
+  __builtin_cpu_init();
+  return __builtin_cpu_supports("avx512f") && __builtin_cpu_supports("avx512dq");
+}
+
 using SqrtKernel = void (*)(double*, Eigen::Index) noexcept;
 SqrtKernel pick_sqrt_kernel() noexcept {
   __builtin_cpu_init();
@@ -73,10 +115,17 @@ void sqrt_in_place(double* values, Eigen::Index count) noexcept {
   kernel(values, count);
 }
 
+bool uniform_noise_lanes_available() noexcept {
+  static const bool wide = cpu_has_avx512_dq();
+  return wide;
+}
+
+void draw_uniform_noise_lanes(Rng* rngs, double lo, double hi, double* draws, Eigen::Index count) noexcept {
+  draw_uniform_lanes_avx512(rngs, lo, hi, draws, count);
+}
+
 void add_uniform_noise(Rng& rng, double lo, double hi, double* d, Eigen::Index count) noexcept {
-  static const bool wide = (__builtin_cpu_init(), __builtin_cpu_supports("avx512f") &&
-                                                      __builtin_cpu_supports("avx512dq"));
-  if (wide) {
+  if (uniform_noise_lanes_available()) {
     add_uniform_noise_avx512(rng, lo, hi, d, count);
     return;
   }
@@ -89,6 +138,11 @@ void sqrt_in_place(double* values, Eigen::Index count) noexcept {
 }
 void add_uniform_noise(Rng& rng, double lo, double hi, double* d, Eigen::Index count) noexcept {
   for (Eigen::Index j = 0; j < count; ++j) d[j] += rng.uniform(lo, hi);
+}
+bool uniform_noise_lanes_available() noexcept { return false; }
+void draw_uniform_noise_lanes(Rng* rngs, double lo, double hi, double* draws, Eigen::Index count) noexcept {
+  for (Eigen::Index i = 0; i < count; ++i)
+    for (int r = 0; r < 8; ++r) draws[8 * i + r] = rngs[r].uniform(lo, hi);
 }
 #endif
 

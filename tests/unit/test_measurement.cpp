@@ -6,6 +6,7 @@
 #include <cmath>
 #include <cstdint>
 #include <limits>
+#include <vector>
 
 #include "dcoupling/sim/measurement.hpp"
 #include "eigen_testing.hpp"
@@ -106,5 +107,27 @@ TEST(UniformNoise, EveryLengthIsTheScalarLoopBitForBitAndLeavesTheSameState) {
       ASSERT_EQ(std::bit_cast<std::uint64_t>(d[j]), std::bit_cast<std::uint64_t>(expected[j]))
           << "count " << count << ", entry " << j << ": " << d[j] << " vs " << expected[j];
     EXPECT_EQ(blocked.next(), scalar.next()) << "count " << count;
+  }
+}
+
+// 8 generators side by side (SIMD lanes where the CPU has AVX-512, else the plain loop): each
+// lane's draws are what that generator's own loop gives, bit for bit, and each generator ends
+// in the state the loop leaves.
+TEST(UniformNoise, EightGeneratorsSideBySideAreEachGeneratorsOwnDraws) {
+  for (Eigen::Index count : {0, 1, 7, 8, 9, 63, 64, 65, 255}) {
+    std::vector<Rng> lanes, scalar;
+    for (std::uint64_t r = 0; r < 8; ++r) lanes.emplace_back(2026, std::initializer_list<std::uint64_t>{r, 5});
+    scalar = lanes;
+    std::vector<double> draws(static_cast<std::size_t>(8 * count));
+    draw_uniform_noise_lanes(lanes.data(), -0.25, 0.25, draws.data(), count);
+    for (std::size_t r = 0; r < 8; ++r) {
+      for (Eigen::Index i = 0; i < count; ++i) {
+        const double expected = scalar[r].uniform(-0.25, 0.25);
+        ASSERT_EQ(std::bit_cast<std::uint64_t>(draws[static_cast<std::size_t>(8 * i) + r]),
+                  std::bit_cast<std::uint64_t>(expected))
+            << "count " << count << ", lane " << r << ", draw " << i;
+      }
+      EXPECT_EQ(lanes[r].next(), scalar[r].next()) << "count " << count << ", lane " << r;
+    }
   }
 }

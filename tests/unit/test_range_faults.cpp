@@ -475,3 +475,37 @@ TEST(RangeFaults, FormationRunsAreReproducibleAndZeroFaultsChangeNothing) {
     s.noise.outlier_probability = 0.0;
   }
 }
+
+// The group's noisy estimates (8 agents' noise drawn side by side where the CPU can) against
+// each agent measured alone and estimated, bit for bit, with and without NLOS outliers (drawn
+// after the noise from the same generator), for groups with and without a remainder of 8.
+TEST(RangeFaults, GroupEstimatesWithUniformNoiseAreEachAgentsOwnBitForBit) {
+  Rng cases(77, {1});
+  for (int m : {3, 8, 9, 17, 24}) {
+    for (bool outliers : {false, true}) {
+      const Eigen::MatrixXd target = random_matrix(cases, 2, m, 5.0);
+      const DistanceCoupledFormation law(target, -1.0);
+      NoiseModel noise = NoiseModel::uniform(0.05);
+      if (outliers) noise.outlier_probability = 0.2, noise.outlier_high = 1.0;
+      const Eigen::MatrixXd X = target + random_matrix(cases, 2, m, 0.5);
+      std::vector<Rng> rngs;
+      for (int k = 0; k < m; ++k)
+        rngs.emplace_back(9, std::initializer_list<std::uint64_t>{static_cast<std::uint64_t>(k)});
+      std::vector<Rng> alone = rngs;
+      FormationWorkspace fws(2, m);
+      Eigen::MatrixXd estimates(2, m);
+      measured_formation_estimates(law, X, noise, rngs.data(), fws, estimates);
+      for (int k = 0; k < m; ++k) {
+        Eigen::VectorXd d(m);
+        Eigen::VectorXd expected(2);
+        measure_agent_distances(X, k, noise, alone[static_cast<std::size_t>(k)], d);
+        law.estimate_agent(d, expected);
+        for (int i = 0; i < 2; ++i)
+          EXPECT_EQ(std::bit_cast<std::uint64_t>(estimates(i, k)), std::bit_cast<std::uint64_t>(expected[i]))
+              << "m=" << m << " outliers " << outliers << " agent " << k;
+        EXPECT_EQ(rngs[static_cast<std::size_t>(k)].next(), alone[static_cast<std::size_t>(k)].next())
+            << "m=" << m << " agent " << k;
+      }
+    }
+  }
+}

@@ -37,6 +37,9 @@ struct FormationWorkspace {
   Eigen::VectorXd squared_norms;    ///< q_i = |y_i|^2, m
   Eigen::MatrixXd estimate_linear;  ///< L(X), n x n
   Eigen::VectorXd estimate_offset;  ///< W q(Y) + c, n
+  /// 8 (m - 1): the range noise of 8 agents drawn side by side, draw i of agent k0 + r at
+  /// (i, r) row-major (measured_formation_estimates with uniform noise)
+  Eigen::VectorXd noise_lanes;
 };
 
 /// The constant description of the distance-coupled formation controller.

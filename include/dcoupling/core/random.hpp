@@ -55,6 +55,10 @@ class Rng {
     return result;
   }
 
+  /// The generator's four state words: for code that runs several generators side by side (one
+  /// per SIMD lane, sim/measurement.cpp) and writes each one's state back after.
+  std::uint64_t (&words() noexcept)[4] { return state_; }
+
   /// Uniform on [0, 1) with 53 random bits.
   double uniform01() noexcept { return static_cast<double>(next() >> 11) * 0x1.0p-53; }
   /// Uniform on [lo, hi).

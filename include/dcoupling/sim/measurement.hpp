@@ -114,18 +114,10 @@ Eigen::Index measure_distances(const Eigen::MatrixXd& anchors, const Eigen::Matr
   return noise.has_range_faults() ? apply_range_faults(noise, rng, d.derived(), -1, lost_out) : 0;
 }
 
-/// Agent k's ranges to every agent of the group X (n x m): distances_out[j] = |x_k - x_j| +
-/// noise for j != k, one draw each in order j = 0, 1, ...; distances_out[k] = 0 exactly (its
-/// distance to itself is not a measurement). Then, with faults enabled, apply_range_faults on
-/// every j != k: returns the number of lost ranges, their indices in `lost_out` when given
-/// (mark_lost: see apply_range_faults). Never allocates.
+/// |x_k - x_j| for every agent j of the group X (n x m), 0 exactly at j = k. Never allocates.
 template <class Positions, class Distances>
-Eigen::Index measure_agent_distances(const Eigen::MatrixBase<Positions>& positions, Eigen::Index agent,
-                                     const NoiseModel& noise, Rng& rng,
-                                     const Eigen::MatrixBase<Distances>& distances_out,
-                                     int* lost_out = nullptr, bool mark_lost = true) noexcept {
-  DCOUPLING_CHECK_ARGUMENT_SIZE(distances_out.size(), positions.cols());
-  auto& d = const_cast<Eigen::MatrixBase<Distances>&>(distances_out).derived();
+void exact_agent_distances(const Eigen::MatrixBase<Positions>& positions, Eigen::Index agent,
+                           Distances& d) noexcept {
   const auto& X = positions.derived();
   const Eigen::Index m = X.cols();
   // Squared distances first (plain loops for the planar and spatial cases), then one
@@ -145,14 +137,32 @@ Eigen::Index measure_agent_distances(const Eigen::MatrixBase<Positions>& positio
   } else {
     for (Eigen::Index j = 0; j < m; ++j) d[j] = (X.col(agent) - X.col(j)).squaredNorm();
   }
-  using Vector = std::decay_t<decltype(d)>;
-  constexpr bool contiguous = static_cast<bool>(Eigen::internal::traits<Vector>::Flags & Eigen::DirectAccessBit) &&
-                              Vector::InnerStrideAtCompileTime == 1;
-  if constexpr (contiguous)
-    sqrt_in_place(d.data(), m);  // the floor of path (b): m square roots, 4-8 at a time where the CPU can
+  using Vector = std::decay_t<Distances>;
+  if constexpr (static_cast<bool>(Eigen::internal::traits<Vector>::Flags & Eigen::DirectAccessBit) &&
+                Vector::InnerStrideAtCompileTime == 1)
+    sqrt_in_place(d.data(), m);  // m square roots, 4-8 at a time where the CPU can
   else
     d.array() = d.array().sqrt();
   d[agent] = 0.0;
+}
+
+/// Agent k's ranges to every agent of the group X (n x m): distances_out[j] = |x_k - x_j| +
+/// noise for j != k, one draw each in order j = 0, 1, ...; distances_out[k] = 0 exactly (its
+/// distance to itself is not a measurement). Then, with faults enabled, apply_range_faults on
+/// every j != k: returns the number of lost ranges, their indices in `lost_out` when given
+/// (mark_lost: see apply_range_faults). Never allocates.
+template <class Positions, class Distances>
+Eigen::Index measure_agent_distances(const Eigen::MatrixBase<Positions>& positions, Eigen::Index agent,
+                                     const NoiseModel& noise, Rng& rng,
+                                     const Eigen::MatrixBase<Distances>& distances_out,
+                                     int* lost_out = nullptr, bool mark_lost = true) noexcept {
+  DCOUPLING_CHECK_ARGUMENT_SIZE(distances_out.size(), positions.cols());
+  auto& d = const_cast<Eigen::MatrixBase<Distances>&>(distances_out).derived();
+  const Eigen::Index m = positions.cols();
+  exact_agent_distances(positions, agent, d);
+  using Vector = std::decay_t<decltype(d)>;
+  constexpr bool contiguous = static_cast<bool>(Eigen::internal::traits<Vector>::Flags & Eigen::DirectAccessBit) &&
+                              Vector::InnerStrideAtCompileTime == 1;
   // One draw per measured range, in order, none for the agent itself.
   auto add_noise = [&](auto draw) {
     for (Eigen::Index j = 0; j < agent; ++j) d[j] += draw();
@@ -161,19 +171,43 @@ Eigen::Index measure_agent_distances(const Eigen::MatrixBase<Positions>& positio
   const double eps = noise.magnitude;
   if (noise.is_exact()) {
     // no additive error: no draw
-  } else if constexpr (contiguous) {
-    if (noise.kind == NoiseModel::Kind::uniform) {
+  } else if (noise.kind == NoiseModel::Kind::uniform) {
+    if constexpr (contiguous) {
       add_uniform_noise(rng, -eps, eps, d.data(), agent);
       add_uniform_noise(rng, -eps, eps, d.data() + agent + 1, m - agent - 1);
     } else {
-      add_noise([&] { return noise.sample(rng); });
+      add_noise([&] { return rng.uniform(-eps, eps); });
     }
-  } else if (noise.kind == NoiseModel::Kind::uniform) {
-    add_noise([&] { return rng.uniform(-eps, eps); });
   } else {
     add_noise([&] { return noise.sample(rng); });
   }
   // Faults after all the noise draws (the agent's own entry never drops out: it is no measurement).
+  return noise.has_range_faults() ? apply_range_faults(noise, rng, d, agent, lost_out, mark_lost) : 0;
+}
+
+/// Whether draw_uniform_noise_lanes runs here (x86-64 with AVX-512F and DQ).
+bool uniform_noise_lanes_available() noexcept;
+
+/// The uniform noise of 8 agents at once, generator r in SIMD lane r: draws[8 i + r] =
+/// rngs[r].uniform(lo, hi) for i < count, the same bits and the same generator states after
+/// as 8 scalar loops. Only where uniform_noise_lanes_available(). Never allocates.
+void draw_uniform_noise_lanes(Rng* rngs, double lo, double hi, double* draws, Eigen::Index count) noexcept;
+
+/// measure_agent_distances with uniform noise drawn beforehand: range j of agent k gets
+/// draws[stride i] with i = j (j < k) or j - 1 (j > k), that agent's draws in order (from
+/// draw_uniform_noise_lanes: stride 8); then the faults from rng as there. The same bits as
+/// measure_agent_distances with those draws taken from rng. Never allocates.
+template <class Positions, class Distances>
+Eigen::Index measure_agent_distances_drawn(const Eigen::MatrixBase<Positions>& positions, Eigen::Index agent,
+                                           const NoiseModel& noise, Rng& rng, const double* draws,
+                                           Eigen::Index stride, const Eigen::MatrixBase<Distances>& distances_out,
+                                           int* lost_out = nullptr, bool mark_lost = true) noexcept {
+  DCOUPLING_CHECK_ARGUMENT_SIZE(distances_out.size(), positions.cols());
+  auto& d = const_cast<Eigen::MatrixBase<Distances>&>(distances_out).derived();
+  const Eigen::Index m = positions.cols();
+  exact_agent_distances(positions, agent, d);
+  for (Eigen::Index j = 0; j < agent; ++j) d[j] += draws[stride * j];
+  for (Eigen::Index j = agent + 1; j < m; ++j) d[j] += draws[stride * (j - 1)];
   return noise.has_range_faults() ? apply_range_faults(noise, rng, d, agent, lost_out, mark_lost) : 0;
 }
 
