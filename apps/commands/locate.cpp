@@ -40,6 +40,11 @@ struct LocateArgs {
   double pattern_min_speed = TrackerOptions{}.pattern_min_speed;
   std::string pattern_below = "hold";  // locate: hold or off
   std::string pattern_jacobian = "on";
+  bool tdoa = false;
+  std::optional<std::string> simulate;  // locate: twr or tdoa
+  double simulate_sigma = MeasurementSimulation{}.sigma;
+  std::uint64_t simulate_seed = MeasurementSimulation{}.seed;
+  std::string simulate_pairs = "chain";
 };
 
 void warn(const std::string& message) { std::cerr << "warning: " << message << "\n"; }
@@ -51,8 +56,58 @@ io::EpochWindow parse_window(const std::string& epochs, const std::string& times
   return window;
 }
 
+std::optional<std::pair<double, double>> parse_nlos_extra(const std::optional<std::string>& extra) {
+  if (!extra) return std::nullopt;
+  const std::string& text = *extra;
+  const auto colon = text.find(':');
+  try {
+    if (colon == std::string::npos) throw std::invalid_argument("no colon");
+    return std::pair{std::stod(text.substr(0, colon)), std::stod(text.substr(colon + 1))};
+  } catch (const std::exception&) {
+    throw InvalidInput("--nlos-extra", "MIN:MAX in metres", "'" + text + "'");
+  }
+}
+
+// `locate --simulate twr|tdoa`: measurements from the truth of --ranges instead of positions.
+int run_simulate(const LocateArgs& args) {
+  io::SimulateSettings settings;
+  settings.tdoa = *args.simulate == "tdoa";
+  settings.simulation.sigma = args.simulate_sigma;
+  settings.simulation.seed = args.simulate_seed;
+  settings.simulation.pairs = args.simulate_pairs == "star" ? TdoaPairs::star : TdoaPairs::chain;
+  LocateRequest outliers;  // the NLOS options' rules are the request's
+  outliers.inject_nlos = args.inject_nlos;
+  outliers.nlos_seed = args.nlos_seed;
+  outliers.nlos_extra = parse_nlos_extra(args.nlos_extra);
+  outliers.validate(0, 0, io::cli_spelling);
+  settings.simulation.nlos = outliers.nlos();
+  settings.tag_height = args.height;
+  settings.window = parse_window(args.epochs, args.times);
+  const io::AnchorTable anchors = io::read_anchors_csv(args.anchors);
+  io::IdIndex tags;
+  io::FileSource source(args.ranges);
+  io::CsvScanner scanner(source, source.name());
+  io::FdSink out(STDOUT_FILENO, "<stdout>");
+  io::BadRowPolicy policy(args.skip_bad, warn);
+  const io::SimulateSummary summary = io::simulate_stream(anchors, tags, settings, scanner, out, policy);
+  std::cerr << "simulate: " << summary.measurements << (settings.tdoa ? " differences (" : " ranges (")
+            << (settings.tdoa ? std::string(to_string(settings.simulation.pairs)) + " pairs, "
+                              : std::string())
+            << "sigma " << settings.simulation.sigma << " m per arrival, seed " << settings.simulation.seed
+            << ") from " << summary.fixes - summary.fixes_without_truth << " fixes with truth in "
+            << source.name();
+  if (settings.simulation.nlos) std::cerr << "; NLOS outliers: " << summary.outliers;
+  std::cerr << "\n";
+  if (summary.fixes_without_truth)
+    std::cerr << "  fixes without truth (left out): " << summary.fixes_without_truth << "\n";
+  return kOk;
+}
+
 int run_locate(const LocateArgs& args) {
+  if (args.simulate) return run_simulate(args);
   LocateRequest request;
+  request.tdoa = args.tdoa;
+  request.bias = !args.bias.empty();
   request.height = args.height;
   request.dimension = args.dimension;
   request.refine = args.refine;
@@ -72,16 +127,7 @@ int run_locate(const LocateArgs& args) {
   request.pattern_jacobian = args.pattern_jacobian == "on";
   request.inject_nlos = args.inject_nlos;
   request.nlos_seed = args.nlos_seed;
-  if (args.nlos_extra) {
-    const std::string& text = *args.nlos_extra;
-    const auto colon = text.find(':');
-    try {
-      if (colon == std::string::npos) throw std::invalid_argument("no colon");
-      request.nlos_extra = std::pair{std::stod(text.substr(0, colon)), std::stod(text.substr(colon + 1))};
-    } catch (const std::exception&) {
-      throw InvalidInput("--nlos-extra", "MIN:MAX in metres", "'" + text + "'");
-    }
-  }
+  request.nlos_extra = parse_nlos_extra(args.nlos_extra);
   // The options first (as a parser would), then the files; the weights' count is checked
   // again with the anchors.
   request.validate(0, 0, io::cli_spelling);
@@ -236,6 +282,30 @@ void register_locate(CLI::App& app, Action& action) {
                   "bearing) in the measurement Jacobian: on or off")
       ->capture_default_str()
       ->check(CLI::IsMember({"on", "off"}));
+  auto* tdoa =
+      cmd->add_flag("--tdoa", args->tdoa,
+                    "Range differences instead of ranges: --ranges is t,epoch,anchor_a,anchor_b,tag_id,tdoa "
+                    "(tdoa = d_b - d_a, metres, as Bitcraze LPS TDoA2/3)");
+  auto* simulate =
+      cmd->add_option(
+             "--simulate", args->simulate,
+             "Write simulated measurements instead of positions: twr (ranges) or tdoa (differences) "
+             "from the ground truth of --ranges, with its epochs and anchors; outliers with --inject-nlos")
+          ->check(CLI::IsMember({"twr", "tdoa"}));
+  cmd->add_option("--simulate-sigma", args->simulate_sigma,
+                  "--simulate: Gaussian error per arrival (m; a difference has sqrt(2) times it)")
+      ->capture_default_str()
+      ->check(nonnegative_number());
+  cmd->add_option("--simulate-seed", args->simulate_seed, "--simulate: seed of the errors")
+      ->capture_default_str();
+  cmd->add_option(
+         "--simulate-pairs", args->simulate_pairs,
+         "--simulate tdoa: chain (consecutive anchors, as TDoA2 slots) or star (each against the first)")
+      ->capture_default_str()
+      ->check(CLI::IsMember({"chain", "star"}));
+  simulate->excludes(tdoa);
+  for (const char* name : {"--track", "--smooth", "--refine", "--bias", "--weights", "--summary"})
+    simulate->excludes(cmd->get_option(name));
   cmd->callback([&action, args] { action = [args] { return run_locate(*args); }; });
 }
 

@@ -107,6 +107,10 @@ void EpochAssembler::add(const RangeRow& row) {
   }
   if (row.tag >= static_cast<int>(slots_.size())) slots_.resize(static_cast<std::size_t>(row.tag) + 1);
   Slot& slot = slots_[static_cast<std::size_t>(row.tag)];
+  if (row.anchor_b >= 0) {
+    add_difference(row, slot);
+    return;
+  }
   const std::uint64_t bit = std::uint64_t{1} << row.anchor;
   if (slot.mask & bit) {
     policy_.reject(
@@ -119,18 +123,50 @@ void EpochAssembler::add(const RangeRow& row) {
     return;
   }
   if (slot.mask == 0) {
-    active_.push_back(row.tag);
-    slot.fix.tag = row.tag;
-    slot.fix.t = row.t;
-    slot.fix.line = row.line;
-    slot.fix.ranges.clear();
-    slot.fix.has_truth = false;
+    start_slot(row, slot);
     if (slot.line_of_anchor.empty())
       slot.line_of_anchor.assign(static_cast<std::size_t>(anchors_.count()), 0);
   }
   slot.mask |= bit;
   slot.line_of_anchor[static_cast<std::size_t>(row.anchor)] = row.line;
   slot.fix.ranges.push_back({row.anchor, row.range});
+  if (row.has_truth && !slot.fix.has_truth) {
+    slot.fix.has_truth = true;
+    slot.fix.truth = row.truth;
+  }
+}
+
+void EpochAssembler::start_slot(const RangeRow& row, Slot& slot) {
+  active_.push_back(row.tag);
+  slot.fix.tag = row.tag;
+  slot.fix.t = row.t;
+  slot.fix.line = row.line;
+  slot.fix.ranges.clear();
+  slot.fix.tdoas.clear();
+  slot.tdoa_lines.clear();
+  slot.fix.has_truth = false;
+}
+
+void EpochAssembler::add_difference(const RangeRow& row, Slot& slot) {
+  // A pair once per (epoch, tag), in either order: (b, a) is the same difference negated.
+  for (std::size_t i = 0; slot.mask != 0 && i < slot.fix.tdoas.size(); ++i) {
+    const TdoaMeasurement& m = slot.fix.tdoas[i];
+    if ((m.anchor_a == row.anchor && m.anchor_b == row.anchor_b) ||
+        (m.anchor_a == row.anchor_b && m.anchor_b == row.anchor)) {
+      policy_.reject(InputError(SourceLocation{file_, row.line, row.anchor_b_column}, "anchor_b",
+                                "each anchor pair once per epoch and tag",
+                                "anchors '" + anchors_.ids.id(row.anchor) + "', '" +
+                                    anchors_.ids.id(row.anchor_b) + "' again for tag '" + tags_.id(row.tag) +
+                                    "' in epoch " + std::to_string(epoch_number_) + " (first on line " +
+                                    std::to_string(slot.tdoa_lines[i]) + ")"),
+                     "duplicate_pair");
+      return;
+    }
+  }
+  if (slot.mask == 0) start_slot(row, slot);
+  slot.mask |= std::uint64_t{1} << row.anchor | std::uint64_t{1} << row.anchor_b;
+  slot.fix.tdoas.push_back({row.anchor, row.anchor_b, row.range});
+  slot.tdoa_lines.push_back(row.line);
   if (row.has_truth && !slot.fix.has_truth) {
     slot.fix.has_truth = true;
     slot.fix.truth = row.truth;

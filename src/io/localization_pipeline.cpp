@@ -183,7 +183,7 @@ LocateSummary locate_records(const AnchorTable& anchors, IdIndex& tags, const Lo
                              CsvScanner& ranges, BadRowPolicy& policy, const Warn& warn,
                              const OnRecord& on_record,
                              const std::function<void(const LocateStatistics&)>& on_start) {
-  RangesReader reader(ranges, anchors, tags, policy);
+  RangesReader reader(ranges, anchors, tags, policy, settings.tdoa);
   const RangeColumns columns = reader.columns();
   const int truth_dimension = columns.truth_z ? 3 : columns.truth ? 2 : 0;
   LocateSummary summary;
@@ -285,6 +285,7 @@ nlohmann::json to_json(const LocateSummary& s) {
   if (s.refine) j["error_linear"] = s.has_error ? statistics_json(s.error_linear) : nlohmann::json(nullptr);
   if (!s.error_note.empty()) j["error_note"] = s.error_note;
   j["mode"] = s.mode;
+  if (s.tdoa) j["measurements"] = "tdoa";
   j["robust"] = s.robust;
   j["rejected_ranges"] = s.rejected_ranges;
   if (!s.robust_verdicts.empty()) j["robust_test"] = s.robust_verdicts;
@@ -317,7 +318,7 @@ std::string format_summary(const LocateSummary& s) {
      << (s.mode == "track"    ? ", tracked"
          : s.mode == "smooth" ? ", tracked and smoothed"
                               : "")
-     << (s.mode == "single" && s.robust ? ", robust" : "") << ")\n";
+     << (s.mode == "single" && s.robust ? ", robust" : "") << (s.tdoa ? ", TDoA" : "") << ")\n";
   if (s.pattern_tags)
     os << "  bearing pattern of " << s.pattern_tags << " tag(s): "
        << (s.pattern_applied ? "applied with the track's heading"
@@ -360,6 +361,85 @@ std::string format_summary(const LocateSummary& s) {
     os << "  " << s.error_note << "\n";
   }
   return os.str();
+}
+
+SimulateSummary simulate_stream(const AnchorTable& anchors, IdIndex& tags, const SimulateSettings& settings,
+                                CsvScanner& ranges, ByteSink& out, BadRowPolicy& policy) {
+  RangesReader reader(ranges, anchors, tags, policy);
+  const RangeColumns columns = reader.columns();
+  const SourceLocation header{ranges.file_name(), ranges.line(), 0};
+  if (!columns.truth)
+    throw InputError(header, "header",
+                     "ground-truth columns gt_x,gt_y[,gt_z] (the simulation measures from them)", "none");
+  if (anchors.dimension() == 3 && !columns.truth_z && !settings.tag_height)
+    throw InputError(header, "header",
+                     "a gt_z column or --height Z (true distances to 3-D anchors need the tag height)",
+                     "gt_x,gt_y only");
+  MeasurementSimulator simulator(anchors.positions, settings.simulation);
+  SimulateSummary summary;
+  std::string buffer = settings.tdoa ? "t,epoch,anchor_a,anchor_b,tag_id,tdoa,gt_x,gt_y"
+                                     : "t,epoch,anchor_id,tag_id,range,gt_x,gt_y";
+  buffer += columns.truth_z ? ",gt_z\n" : "\n";
+  std::vector<int> present;
+  std::vector<RangeMeasurement> simulated_ranges;
+  std::vector<TdoaMeasurement> simulated_tdoas;
+  const auto on_epoch = [&](const CompletedEpoch& epoch) {
+    for (const TagFix* fix : epoch.fixes) {
+      ++summary.fixes;
+      if (!fix->has_truth) {
+        ++summary.fixes_without_truth;
+        continue;
+      }
+      Eigen::Vector3d truth = fix->truth;
+      if (!columns.truth_z) truth.z() = settings.tag_height.value_or(0.0);
+      present.clear();
+      for (const RangeMeasurement& m : fix->ranges) present.push_back(m.anchor);
+      std::sort(present.begin(), present.end());
+      const auto prefix = [&] {
+        append_number(buffer, fix->t);
+        buffer += ',';
+        append_integer(buffer, epoch.epoch);
+        buffer += ',';
+      };
+      const auto suffix = [&] {
+        for (int k = 0; k < (columns.truth_z ? 3 : 2); ++k) {
+          buffer += ',';
+          append_number(buffer, fix->truth[k]);
+        }
+        buffer += '\n';
+      };
+      if (settings.tdoa) {
+        simulator.tdoas(truth, present, simulated_tdoas);
+        for (const TdoaMeasurement& m : simulated_tdoas) {
+          prefix();
+          buffer +=
+              anchors.ids.id(m.anchor_a) + ',' + anchors.ids.id(m.anchor_b) + ',' + tags.id(fix->tag) + ',';
+          append_number(buffer, m.tdoa);
+          suffix();
+        }
+        summary.measurements += simulated_tdoas.size();
+      } else {
+        simulator.ranges(truth, present, simulated_ranges);
+        for (const RangeMeasurement& m : simulated_ranges) {
+          prefix();
+          buffer += anchors.ids.id(m.anchor) + ',' + tags.id(fix->tag) + ',';
+          append_number(buffer, m.range);
+          suffix();
+        }
+        summary.measurements += simulated_ranges.size();
+      }
+    }
+  };
+  EpochAssembler assembler(anchors, tags, columns.epoch, ranges.file_name(), policy, settings.window,
+                           on_epoch);
+  RangeRow row;
+  while (reader.next(row)) assembler.add(row);
+  assembler.finish();
+  // Written once the whole input has been read: bad input leaves no half-written output.
+  out.write(buffer);
+  summary.rows_read = reader.rows_read();
+  summary.outliers = simulator.outliers();
+  return summary;
 }
 
 CalibrateResult calibrate_stream(const AnchorTable& anchors, IdIndex& tags, const CalibrateSettings& settings,

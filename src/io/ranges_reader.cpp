@@ -38,6 +38,12 @@ RangesReader::RangesReader(CsvScanner& scanner, const AnchorTable& anchors, IdIn
   read_header();
 }
 
+RangesReader::RangesReader(CsvScanner& scanner, const AnchorTable& anchors, IdIndex& tags,
+                           BadRowPolicy& policy, bool tdoa)
+    : scanner_(scanner), anchors_(anchors), tags_(tags), policy_(policy), tdoa_(tdoa) {
+  read_header();
+}
+
 RangesReader::RangesReader(CsvScanner& scanner, IdIndex& anchor_ids, IdIndex& tags, BadRowPolicy& policy)
     : scanner_(scanner), anchors_(no_anchors()), open_anchors_(&anchor_ids), tags_(tags), policy_(policy) {
   read_header();
@@ -45,11 +51,18 @@ RangesReader::RangesReader(CsvScanner& scanner, IdIndex& anchor_ids, IdIndex& ta
 
 void RangesReader::read_header() {
   CsvScanner& scanner = scanner_;
-  const Header header(scanner, "t,anchor_id,range (and optional epoch,tag_id,gt_x,gt_y,gt_z)");
+  const Header header(scanner, tdoa_ ? "t,anchor_a,anchor_b,tdoa (and optional epoch,tag_id,gt_x,gt_y,gt_z)"
+                                     : "t,anchor_id,range (and optional epoch,tag_id,gt_x,gt_y,gt_z)");
   field_count_ = header.count();
   t_ = header.require("t");
-  anchor_ = header.require("anchor_id");
-  range_ = header.require("range");
+  if (tdoa_) {
+    anchor_ = header.require("anchor_a");
+    anchor_b_ = header.require("anchor_b");
+    range_ = header.require("tdoa");
+  } else {
+    anchor_ = header.require("anchor_id");
+    range_ = header.require("range");
+  }
   epoch_ = header.find("epoch");
   tag_ = header.find("tag_id");
   gt_x_ = header.find("gt_x");
@@ -62,6 +75,7 @@ void RangesReader::read_header() {
   columns_.tag = tag_ >= 0;
   columns_.truth = gt_x_ >= 0;
   columns_.truth_z = gt_z_ >= 0;
+  columns_.tdoa = tdoa_;
   if (!columns_.tag) tags_.intern("");
 }
 
@@ -94,28 +108,60 @@ bool RangesReader::parse(RangeRow& row) {
     policy_.reject(InputError(where(epoch_), "epoch", "an integer", quote_field(field(epoch_))), "bad_epoch");
     return false;
   }
+  const char* const anchor_name = tdoa_ ? "anchor_a" : "anchor_id";
   row.anchor = open_anchors_ ? 0 : anchors_.ids.find(field(anchor_));
   if (row.anchor < 0) {
-    policy_.reject(InputError(where(anchor_), "anchor_id",
+    policy_.reject(InputError(where(anchor_), anchor_name,
                               "one of the anchors in " + anchors_.file + " (" + anchors_.describe_ids() + ")",
                               quote_field(field(anchor_))),
                    "unknown_anchor");
     return false;
   }
-  const std::string_view range_text = field(range_);
-  if (!parse_number(range_text, row.range)) {
-    policy_.reject(InputError(where(range_), "range", "a number (metres)", quote_field(range_text)),
-                   "bad_range");
-    return false;
+  row.anchor_b = -1;
+  if (tdoa_) {
+    row.anchor_b_column = where(anchor_b_).column;
+    row.anchor_b = anchors_.ids.find(field(anchor_b_));
+    if (row.anchor_b < 0) {
+      policy_.reject(
+          InputError(where(anchor_b_), "anchor_b",
+                     "one of the anchors in " + anchors_.file + " (" + anchors_.describe_ids() + ")",
+                     quote_field(field(anchor_b_))),
+          "unknown_anchor");
+      return false;
+    }
+    if (row.anchor_b == row.anchor) {
+      policy_.reject(InputError(where(anchor_b_), "anchor_b", "an anchor other than anchor_a",
+                                quote_field(field(anchor_b_)) + " (anchor_a too)"),
+                     "same_anchor");
+      return false;
+    }
+    double tdoa = 0;
+    const std::string_view text = field(range_);
+    if (!parse_number(text, tdoa) || !std::isfinite(tdoa)) {
+      policy_.reject(
+          InputError(where(range_), "tdoa", "a finite number (metres, d_b - d_a)", quote_field(text)),
+          "bad_tdoa");
+      return false;
+    }
+    row.range = tdoa;
   }
-  if (!std::isfinite(row.range)) {
-    policy_.reject(InputError(where(range_), "range", "a finite number", quote_field(range_text)),
-                   "bad_range");
-    return false;
-  }
-  if (row.range < 0) {
-    policy_.reject(InputError(where(range_), "range", "a range >= 0", quote_field(range_text)), "bad_range");
-    return false;
+  if (!tdoa_) {
+    const std::string_view range_text = field(range_);
+    if (!parse_number(range_text, row.range)) {
+      policy_.reject(InputError(where(range_), "range", "a number (metres)", quote_field(range_text)),
+                     "bad_range");
+      return false;
+    }
+    if (!std::isfinite(row.range)) {
+      policy_.reject(InputError(where(range_), "range", "a finite number", quote_field(range_text)),
+                     "bad_range");
+      return false;
+    }
+    if (row.range < 0) {
+      policy_.reject(InputError(where(range_), "range", "a range >= 0", quote_field(range_text)),
+                     "bad_range");
+      return false;
+    }
   }
   row.has_truth = false;
   if (gt_x_ >= 0) {

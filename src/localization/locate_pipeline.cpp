@@ -2,6 +2,7 @@
 
 #include <Eigen/Cholesky>
 #include <algorithm>
+#include <bit>
 #include <cmath>
 #include <cstdio>
 #include <string>
@@ -42,6 +43,16 @@ void LocateRequest::validate(int anchor_count, int anchor_dimension, const Optio
     throw InvalidInput(name("height"),
                        "a finite height within +-1e6 (a larger one overflows the squared ranges)",
                        request_number(*height));
+  if (tdoa && bias)
+    throw InvalidInput(
+        name("bias"),
+        "ranges (a bias table is per anchor and tag; " + name("tdoa") + " differences have none)",
+        name("tdoa"));
+  if (tdoa && !weights.empty())
+    throw InvalidInput(name("weights"),
+                       "ranges (per-anchor range sigmas; for " + name("tdoa") + " give " +
+                           name("range_sigma") + ", the sigma of one difference)",
+                       name("tdoa"));
   if (refine && (track || smooth))
     throw InvalidInput(name("refine"),
                        "single-epoch fixes (" + name(track ? "track" : "smooth") + " fits the ranges itself)",
@@ -101,6 +112,7 @@ LocateSettings resolve(const LocateRequest& request, int anchor_count, int ancho
   settings.localizer.robust = request.robust;
   settings.localizer.robust_threshold = request.robust_threshold;
   settings.track = request.track || request.smooth;
+  settings.tdoa = request.tdoa;
   settings.smooth = request.smooth;
   settings.smooth_covariance = request.smooth_covariance.value_or(SmoothCovariance::filtered);
   settings.tracker.process_noise = request.process_noise;
@@ -144,8 +156,23 @@ class Locator::Impl {
       options.dimension = settings.localizer.dimension;
       options.tag_height = settings.localizer.tag_height;
       options.min_flatness = settings.localizer.min_flatness;
-      tracker_.emplace(anchors, options);
+      if (settings.tdoa)
+        tdoa_tracker_.emplace(anchors, options);
+      else
+        tracker_.emplace(anchors, options);
+    } else if (settings.tdoa) {
+      TdoaOptions options;
+      options.dimension = settings.localizer.dimension;
+      options.tag_height = settings.localizer.tag_height;
+      options.min_flatness = settings.localizer.min_flatness;
+      options.sigma = settings.localizer.default_range_sigma;
+      options.robust = settings.localizer.robust;
+      options.robust_threshold = settings.localizer.robust_threshold;
+      options.robust_fit = settings.localizer.robust_fit;
+      tdoa_localizer_.emplace(anchors, options);
     }
+    if (settings.tdoa && settings.bias)
+      throw std::invalid_argument("bias: expected ranges (a bias table is per anchor and tag), got TDoA");
     n_ = localizer_.solve_dimension();
     refine_ = settings.localizer.refine && !track;
     anchor_count_ = static_cast<int>(anchors.cols());
@@ -155,7 +182,12 @@ class Locator::Impl {
       height_offset_ = anchors.row(2).transpose().array() - *settings.localizer.tag_height;
     nees_bound_ = nees_bound_95(n_);
     corrected_.reserve(static_cast<std::size_t>(anchor_count_));
-    if (settings.nlos) injector_.emplace(*settings.nlos);
+    if (settings.nlos) {
+      if (settings.tdoa)
+        tdoa_injector_.emplace(*settings.nlos);
+      else
+        injector_.emplace(*settings.nlos);
+    }
     LocateStatistics& s = stats_;
     s.anchors = anchor_count_;
     s.dimension = n_;
@@ -166,10 +198,12 @@ class Locator::Impl {
     s.pattern_applied = s.pattern_tags > 0 && track;
     s.has_error = truth_dimension >= n_;
     s.mode = settings.smooth ? "smooth" : track ? "track" : "single";
+    s.tdoa = settings.tdoa;
     s.smooth_covariance = settings.smooth_covariance;
     s.robust = settings.localizer.robust;
     s.nlos = settings.nlos;
     if (tracker_) s.tracker = tracker_->options();
+    if (tdoa_tracker_) s.tracker = tdoa_tracker_->options();
   }
 
   int dimension() const { return n_; }
@@ -178,16 +212,25 @@ class Locator::Impl {
   void add(const CompletedEpoch& epoch) {
     for (const TagFix* fix : epoch.fixes) {
       ++stats_.fixes;
-      correct(*fix);
-      if (tracker_)
+      if (settings_.tdoa) {
+        tdoa_corrected_.assign(fix->tdoas.begin(), fix->tdoas.end());
+        if (tdoa_injector_) tdoa_injector_->apply(tdoa_corrected_);
+      } else {
+        correct(*fix);
+      }
+      if (tracker_ || tdoa_tracker_)
         track(*fix, epoch.epoch);
+      else if (tdoa_localizer_)
+        locate_tdoa(*fix, epoch.epoch);
       else
         locate(*fix, epoch.epoch);
     }
   }
 
   const LocateStatistics& finish() {
-    stats_.injected_nlos = injector_ ? injector_->injected() : 0;
+    stats_.injected_nlos = injector_        ? injector_->injected()
+                           : tdoa_injector_ ? tdoa_injector_->injected()
+                                            : 0;
     if (refine_)
       for (std::size_t s = 1; s < refine_counts_.size(); ++s)
         if (refine_counts_[s])
@@ -233,17 +276,22 @@ class Locator::Impl {
       ++stats_.track_resets;
     }
     const BearingPattern* pattern = settings_.bias ? settings_.bias->pattern(fix.tag) : nullptr;
-    TrackStep step = tracker_->update(state, fix.t, corrected_, pattern);
+    TrackStep step = tdoa_tracker_ ? tdoa_tracker_->update(state, fix.t, tdoa_corrected_)
+                                   : tracker_->update(state, fix.t, corrected_, pattern);
     if (step.status == TrackStatus::waiting) {
-      const std::string why = step.locate_status == LocateStatus::too_few_anchors
-                                  ? too_few(static_cast<int>(corrected_.size())) + " to start a track"
-                                  : "degenerate anchors (see the anchors' geometry)";
+      std::string why;
+      if (tdoa_tracker_)
+        why = std::string(tdoa_tracker_->last_fix().reason) + " to start a track";
+      else
+        why = step.locate_status == LocateStatus::too_few_anchors
+                  ? too_few(static_cast<int>(corrected_.size())) + " to start a track"
+                  : "degenerate anchors (see the anchors' geometry)";
       skipped(step.locate_status, fix, epoch, why);
       return;
     }
     ++stats_.located;
     if (step.status == TrackStatus::restarted) ++stats_.track_restarts;
-    if (step.status == TrackStatus::updated) add_innovations(step);
+    if (step.status == TrackStatus::updated && !tdoa_tracker_) add_innovations(step);
     if (settings_.smooth) {
       kept_.push_back({fix.t, epoch, fix.tag, fix.has_truth, fix.truth, std::move(step)});
       return;
@@ -272,6 +320,34 @@ class Locator::Impl {
       record_.x_linear.resize(0);
     record_.velocity.resize(0);
     record_.cov = result.refined_covariance;
+    record_.rejected = result.rejected;
+    record_.robust = result.robust;
+    record_.used_mask = result.used_mask;
+    if (result.robust != RobustVerdict::not_tested) ++stats_.robust_verdicts[to_string(result.robust)];
+    emit(fix.has_truth, fix.truth);
+  }
+
+  void locate_tdoa(const TagFix& fix, std::int64_t epoch) {
+    const TdoaFix result = tdoa_localizer_->locate(tdoa_corrected_);
+    if (result.status != LocateStatus::located) {
+      skipped(result.status, fix, epoch,
+              std::string(result.reason) + " (" +
+                  std::to_string(std::popcount(tdoa_anchor_mask(tdoa_corrected_, anchor_count_))) +
+                  " anchors in " + std::to_string(tdoa_corrected_.size()) + " differences)");
+      return;
+    }
+    ++stats_.located;
+    ++refine_counts_[static_cast<std::size_t>(result.refine_status)];
+    record_.t = fix.t;
+    record_.epoch = epoch;
+    record_.tag = fix.tag;
+    record_.x = result.refined;
+    if (refine_)
+      record_.x_linear = result.linear;
+    else
+      record_.x_linear.resize(0);
+    record_.velocity.resize(0);
+    record_.cov = result.covariance;
     record_.rejected = result.rejected;
     record_.robust = result.robust;
     record_.used_mask = result.used_mask;
@@ -380,6 +456,10 @@ class Locator::Impl {
   LocateEvents events_;
   RangeLocalizer localizer_;
   std::optional<RangeTracker> tracker_;
+  std::optional<TdoaLocalizer> tdoa_localizer_;
+  std::optional<TdoaTracker> tdoa_tracker_;
+  std::optional<TdoaNlosInjector> tdoa_injector_;
+  std::vector<TdoaMeasurement> tdoa_corrected_;
   int n_ = 0;
   bool refine_ = false;
   int anchor_count_ = 0;

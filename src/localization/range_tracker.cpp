@@ -98,21 +98,10 @@ TrackStep RangeTracker::update(TrackState& state, double t, std::span<const Rang
   }
   measured_anchor_mask(measurements, anchor_count());  // validates the ranges: throws on a bad index or range
 
-  // Predict: constant velocity, white acceleration of density q.
   const double dt = std::max(0.0, t - state.t);
-  const double q = options_.process_noise;
+  predict_constant_velocity(state, dt, options_.process_noise);
   TrackVector& x = state.x;
   TrackMatrix& P = state.P;
-  x.head(n) += dt * x.tail(n);
-  // F P F^T with F = [I, dt I; 0, I], by blocks.
-  P.topLeftCorner(n, n) +=
-      dt * (P.topRightCorner(n, n) + P.bottomLeftCorner(n, n)) + dt * dt * P.bottomRightCorner(n, n);
-  P.topRightCorner(n, n) += dt * P.bottomRightCorner(n, n);
-  P.bottomLeftCorner(n, n) = P.topRightCorner(n, n).transpose();
-  P.topLeftCorner(n, n).diagonal().array() += q * dt * dt * dt / 3.0;
-  P.topRightCorner(n, n).diagonal().array() += q * dt * dt / 2.0;
-  P.bottomLeftCorner(n, n).diagonal().array() += q * dt * dt / 2.0;
-  P.bottomRightCorner(n, n).diagonal().array() += q * dt;
   step.dt = dt;
   step.predicted = x;
   step.predicted_cov = P;
@@ -213,6 +202,22 @@ TrackStep RangeTracker::update(TrackState& state, double t, std::span<const Rang
   step.filtered = x;
   step.filtered_cov = P;
   return step;
+}
+
+void predict_constant_velocity(TrackState& state, double dt, double q) {
+  const auto n = state.x.size() / 2;
+  TrackVector& x = state.x;
+  TrackMatrix& P = state.P;
+  x.head(n) += dt * x.tail(n);
+  // F P F^T with F = [I, dt I; 0, I], by blocks.
+  P.topLeftCorner(n, n) +=
+      dt * (P.topRightCorner(n, n) + P.bottomLeftCorner(n, n)) + dt * dt * P.bottomRightCorner(n, n);
+  P.topRightCorner(n, n) += dt * P.bottomRightCorner(n, n);
+  P.bottomLeftCorner(n, n) = P.topRightCorner(n, n).transpose();
+  P.topLeftCorner(n, n).diagonal().array() += q * dt * dt * dt / 3.0;
+  P.topRightCorner(n, n).diagonal().array() += q * dt * dt / 2.0;
+  P.bottomLeftCorner(n, n).diagonal().array() += q * dt * dt / 2.0;
+  P.bottomRightCorner(n, n).diagonal().array() += q * dt;
 }
 
 void rts_smooth(std::span<const TrackStep> steps, std::vector<TrackVector>& smoothed,

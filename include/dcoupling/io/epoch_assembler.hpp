@@ -34,7 +34,8 @@ using dcoupling::TagFix;
 
 /// Groups rows into epochs. An epoch is complete when a row of a later epoch arrives (or at
 /// finish()): rows of one epoch must be contiguous and epochs increasing. A row that breaks
-/// that order, or repeats an (anchor, tag) within its epoch, goes to the policy.
+/// that order, or repeats an (anchor, tag) within its epoch (a TDoA row: an (anchor pair,
+/// tag)), goes to the policy.
 class EpochAssembler {
  public:
   using OnEpoch = std::function<void(const CompletedEpoch&)>;
@@ -67,9 +68,12 @@ class EpochAssembler {
   std::int64_t epoch_number_ = -1;
   struct Slot {
     TagFix fix;
-    std::uint64_t mask = 0;
+    std::uint64_t mask = 0;  ///< anchors seen (non-zero: the tag is in this epoch)
     std::vector<int> line_of_anchor;
+    std::vector<int> tdoa_lines;  ///< line of each of fix.tdoas
   };
+  void start_slot(const RangeRow& row, Slot& slot);
+  void add_difference(const RangeRow& row, Slot& slot);
   std::vector<Slot> slots_;  // by tag index
   CompletedEpoch current_;
   std::vector<int> active_;  // tags in this epoch

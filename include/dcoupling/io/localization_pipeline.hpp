@@ -83,6 +83,27 @@ LocateSummary locate_records(const AnchorTable& anchors, IdIndex& tags, const Lo
 /// A few lines for stderr.
 std::string format_summary(const LocateSummary& summary);
 
+/// `locate --simulate`: measurements simulated from the ground truth of a ranges file (its
+/// epochs, tags, times and which anchors reported in each), written as a ranges CSV
+/// `t,epoch,anchor_id,tag_id,range,gt_x,gt_y[,gt_z]` or a TDoA CSV
+/// `t,epoch,anchor_a,anchor_b,tag_id,tdoa,gt_x,gt_y[,gt_z]` (dcoupling::MeasurementSimulator).
+struct SimulateSettings {
+  bool tdoa = false;
+  MeasurementSimulation simulation;
+  /// The tag's z for the true distance to 3-D anchors when the file has no gt_z.
+  std::optional<double> tag_height;
+  EpochWindow window;
+};
+
+struct SimulateSummary {
+  std::uint64_t rows_read = 0, fixes = 0, fixes_without_truth = 0, measurements = 0, outliers = 0;
+};
+
+/// Throws InputError when the file has no ground truth, or 3-D anchors meet truth without
+/// gt_z and no tag height.
+SimulateSummary simulate_stream(const AnchorTable& anchors, IdIndex& tags, const SimulateSettings& settings,
+                                CsvScanner& ranges, ByteSink& out, BadRowPolicy& policy);
+
 struct CalibrateSettings {
   /// How the true distance is formed: 3-D |gt - a| with gt_z; else with the tag at
   /// `tag_height`; dimension 2 without a height: horizontal (anchors' z ignored).

@@ -1,7 +1,8 @@
 #pragma once
 /// The ranges file `t,epoch,anchor_id,tag_id,range[,gt_x,gt_y[,gt_z]]`, one range per row
-/// (epoch and tag_id optional: without epoch, rows with equal t form an epoch), streamed row
-/// by row, and what happens to a bad row (docs/localization.md).
+/// (epoch and tag_id optional: without epoch, rows with equal t form an epoch), or the TDoA
+/// file `t,epoch,anchor_a,anchor_b,tag_id,tdoa[,gt_...]` (tdoa = d_b - d_a, metres), streamed
+/// row by row, and what happens to a bad row (docs/localization.md).
 #include <Eigen/Core>
 #include <cstdint>
 #include <functional>
@@ -44,6 +45,7 @@ struct RangeColumns {
   bool tag = false;      ///< a `tag_id` column (else one tag with the empty id)
   bool truth = false;    ///< gt_x and gt_y
   bool truth_z = false;  ///< and gt_z
+  bool tdoa = false;     ///< anchor_a,anchor_b,tdoa instead of anchor_id,range
 };
 
 /// One valid ranges row. Text is not kept: ids are resolved to indices.
@@ -53,9 +55,11 @@ struct RangeRow {
   int key_column = 0;     ///< 1-based column of epoch (or t without epoch)
   double t = 0.0;
   std::int64_t epoch = 0;  ///< valid when the file has an epoch column
-  int anchor = 0;
+  int anchor = 0;          ///< TDoA: anchor_a
+  int anchor_b = -1;       ///< TDoA: anchor_b (else -1)
+  int anchor_b_column = 0;  ///< 1-based
   int tag = 0;
-  double range = 0.0;
+  double range = 0.0;      ///< TDoA: the difference d_b - d_a
   bool has_truth = false;  ///< gt fields given (empty gt fields: no truth for this row)
   Eigen::Vector3d truth = Eigen::Vector3d::Zero();  ///< z is NaN without gt_z
 };
@@ -66,6 +70,9 @@ class RangesReader {
   /// Reads the header. Throws InputError for an empty input, a missing required column
   /// (t, anchor_id, range) or half of the truth columns (gt_x without gt_y).
   RangesReader(CsvScanner& scanner, const AnchorTable& anchors, IdIndex& tags, BadRowPolicy& policy);
+  /// The TDoA file (tdoa true): required columns t, anchor_a, anchor_b, tdoa.
+  RangesReader(CsvScanner& scanner, const AnchorTable& anchors, IdIndex& tags, BadRowPolicy& policy,
+               bool tdoa);
   /// Without an anchors file (dcoupling survey): anchor ids are interned into `anchor_ids`
   /// in order of first appearance instead of looked up.
   RangesReader(CsvScanner& scanner, IdIndex& anchor_ids, IdIndex& tags, BadRowPolicy& policy);
@@ -88,6 +95,8 @@ class RangesReader {
   BadRowPolicy& policy_;
   RangeColumns columns_;
   std::size_t field_count_ = 0;
+  bool tdoa_ = false;
+  int anchor_b_ = -1;
   int t_ = -1, epoch_ = -1, anchor_ = -1, tag_ = -1, range_ = -1, gt_x_ = -1, gt_y_ = -1, gt_z_ = -1;
   std::uint64_t rows_read_ = 0;
 };

@@ -24,15 +24,17 @@
 #include "dcoupling/localization/range_bias.hpp"
 #include "dcoupling/localization/range_localizer.hpp"
 #include "dcoupling/localization/range_tracker.hpp"
+#include "dcoupling/localization/tdoa_localizer.hpp"
 
 namespace dcoupling {
 
-/// The ranges of one (epoch, tag).
+/// The ranges (or, for TDoA, the range differences) of one (epoch, tag).
 struct TagFix {
   int tag = 0;
   double t = 0.0;  ///< t of its first row
   int line = 0;    ///< where its first row came from (a file line), for messages
   std::vector<RangeMeasurement> ranges;
+  std::vector<TdoaMeasurement> tdoas;  ///< TDoA input (LocateSettings::tdoa)
   bool has_truth = false;
   Eigen::Vector3d truth = Eigen::Vector3d::Zero();
 };
@@ -63,6 +65,10 @@ using OptionSpelling = std::function<std::string(std::string_view option)>;
 /// (`smooth_covariance` is `--smooth-covariance` and `smooth_covariance=`). Unset optionals
 /// are options not given.
 struct LocateRequest {
+  /// The input is range differences (TdoaMeasurement) instead of ranges.
+  bool tdoa = false;
+  /// A bias table is given (its rows are the caller's; TDoA has none).
+  bool bias = false;
   std::optional<double> height;  ///< known tag height: a planar solve
   int dimension = 0;             ///< 0: the anchors' (2 with a height)
   bool refine = false;
@@ -94,6 +100,9 @@ struct LocateRequest {
 /// A request resolved into the components' options (what the pipeline runs with).
 struct LocateSettings {
   LocalizerOptions localizer;
+  /// Range differences (TagFix::tdoas): TdoaLocalizer fixes (always Gauss-Newton; with
+  /// localizer.refine the linear estimate is reported too) or TdoaTracker updates.
+  bool tdoa = false;
   const RangeBias* bias = nullptr;  ///< subtracted per (anchor, tag) when set
   /// Track each tag with the EKF (RangeTracker) instead of single-epoch fixes; its
   /// dimension, height and flatness come from `localizer`.
@@ -146,6 +155,7 @@ struct LocateStatistics {
   ErrorStatistics error;                                            ///< of x (refined with refine)
   ErrorStatistics error_linear;                                     ///< of x_linear (with refine)
   std::string mode = "single";                                      ///< "single", "track" or "smooth"
+  bool tdoa = false;                                                ///< range differences in
   SmoothCovariance smooth_covariance = SmoothCovariance::filtered;  ///< with smooth
   bool robust = false;
   std::uint64_t rejected_ranges = 0;  ///< ranges the fixes did not use (robust test or gate)

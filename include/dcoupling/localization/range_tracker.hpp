@@ -130,6 +130,11 @@ class RangeTracker {
   std::vector<std::pair<double, int>> order_;
 };
 
+/// The prediction of the constant-velocity model over dt >= 0 in place: x <- F x,
+/// P <- F P F^T + Q (the file comment's F and Q, q = process noise). Shared by RangeTracker and
+/// TdoaTracker.
+void predict_constant_velocity(TrackState& state, double dt, double process_noise);
+
 /// Rauch-Tung-Striebel fixed-interval smoothing of one tag's steps in time order. A started
 /// or restarted step begins a new segment (nothing flows across it); waiting steps are
 /// skipped. smoothed[k] / smoothed_cov[k] for each step (waiting ones left as filtered).

@@ -1,0 +1,576 @@
+#include "dcoupling/localization/tdoa_localizer.hpp"
+
+#include <Eigen/Cholesky>
+#include <algorithm>
+#include <bit>
+#include <cmath>
+#include <limits>
+#include <stdexcept>
+
+#include "dcoupling/core/invalid_input.hpp"
+#include "dcoupling/estimation/distance_coupled_estimator.hpp"
+
+namespace dcoupling {
+namespace {
+
+using SmallMatrix = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, 3, 3>;
+
+LocalizerOptions geometry_options(const TdoaOptions& o) {
+  LocalizerOptions l;
+  l.dimension = o.dimension;
+  l.tag_height = o.tag_height;
+  l.min_flatness = o.min_flatness;
+  l.max_iterations = o.max_iterations;
+  l.step_tolerance = o.step_tolerance;
+  l.default_range_sigma = o.sigma;
+  l.robust_threshold = o.robust_threshold;
+  l.robust_fit = o.robust_fit;
+  return l;
+}
+
+std::string mask_to_list(std::uint64_t mask) {
+  std::string s;
+  for (int i = 0; i < 64; ++i)
+    if (mask >> i & 1U) s += (s.empty() ? "" : ", ") + std::to_string(i);
+  return "[" + s + "]";
+}
+
+TdoaOptions starting_fix_options(const TrackerOptions& o) {
+  TdoaOptions t;
+  t.dimension = o.dimension;
+  t.tag_height = o.tag_height;
+  t.min_flatness = o.min_flatness;
+  t.sigma = o.range_sigma;
+  t.robust = true;
+  t.robust_threshold = o.robust_threshold;
+  return t;
+}
+
+}  // namespace
+
+const char* to_string(TdoaPairs pairs) { return pairs == TdoaPairs::star ? "star" : "chain"; }
+
+std::uint64_t tdoa_anchor_mask(std::span<const TdoaMeasurement> measurements, int anchor_count) {
+  std::uint64_t mask = 0;
+  for (std::size_t j = 0; j < measurements.size(); ++j) {
+    const TdoaMeasurement& m = measurements[j];
+    for (int a : {m.anchor_a, m.anchor_b})
+      if (a < 0 || a >= anchor_count)
+        throw std::invalid_argument("measurements: expected anchor indices in [0, " +
+                                    std::to_string(anchor_count - 1) + "], got " + std::to_string(a));
+    if (m.anchor_a == m.anchor_b)
+      throw std::invalid_argument(
+          "measurements: expected two different anchors in a difference, got anchor " +
+          std::to_string(m.anchor_a) + " twice");
+    if (!std::isfinite(m.tdoa))
+      throw std::invalid_argument("measurements: expected a finite difference for anchors " +
+                                  std::to_string(m.anchor_a) + ", " + std::to_string(m.anchor_b));
+    for (std::size_t i = 0; i < j; ++i) {
+      const TdoaMeasurement& o = measurements[i];
+      if ((o.anchor_a == m.anchor_a && o.anchor_b == m.anchor_b) ||
+          (o.anchor_a == m.anchor_b && o.anchor_b == m.anchor_a))
+        throw std::invalid_argument("measurements: expected each anchor pair once, got anchors " +
+                                    std::to_string(m.anchor_a) + ", " + std::to_string(m.anchor_b) +
+                                    " twice");
+    }
+    mask |= std::uint64_t{1} << m.anchor_a | std::uint64_t{1} << m.anchor_b;
+  }
+  return mask;
+}
+
+void TdoaOptions::validate(int anchor_count, int anchor_dimension) const {
+  geometry_options(*this).validate(anchor_count, anchor_dimension);
+}
+
+TdoaLocalizer::TdoaLocalizer(Eigen::MatrixXd anchors, TdoaOptions options)
+    : anchors_(std::move(anchors)), options_(std::move(options)) {
+  options_.validate(static_cast<int>(anchors_.cols()), static_cast<int>(anchors_.rows()));
+  // The anchors' own checks (finite, not degenerate in the solved coordinates) are the range
+  // localizer's; the probe is dropped.
+  const RangeLocalizer probe(anchors_, geometry_options(options_));
+  solve_dimension_ = probe.solve_dimension();
+  solve_anchors_ = anchors_.topRows(solve_dimension_);
+  height_offset_ = Eigen::VectorXd::Zero(anchors_.cols());
+  if (options_.tag_height) height_offset_ = anchors_.row(2).transpose().array() - *options_.tag_height;
+  too_few_reason_ = "a " + std::to_string(solve_dimension_) + "-D TDoA fix needs at least " +
+                    std::to_string(solve_dimension_ + 2) + " anchors connected by differences";
+  const auto p = static_cast<std::size_t>(anchors_.cols());
+  component_.reserve(p);
+  order_.reserve(p);
+  potential_.assign(p, 0.0);
+}
+
+const TdoaLocalizer::Subset& TdoaLocalizer::subset_for(std::uint64_t mask) {
+  const auto found = cache_.find(mask);
+  if (found != cache_.end()) return found->second;
+  Subset subset;
+  std::vector<int> members;
+  for (int i = 0; i < anchor_count(); ++i)
+    if (mask >> i & 1U) members.push_back(i);
+  Eigen::MatrixXd chosen(solve_dimension_, static_cast<Eigen::Index>(members.size()));
+  for (std::size_t j = 0; j < members.size(); ++j)
+    chosen.col(static_cast<Eigen::Index>(j)) = solve_anchors_.col(members[j]);
+  const AnchorGeometry g = analyze_anchor_geometry(chosen);
+  if (is_degenerate(g, options_.min_flatness)) {
+    subset.degenerate_reason =
+        "anchors " + mask_to_list(mask) + ": " + explain_degeneracy(g, options_.min_flatness);
+  } else {
+    try {
+      const DistanceCoupledEstimator estimator(chosen);
+      subset.weights = estimator.squared_distance_weights();
+      subset.offset = estimator.offset();
+    } catch (const std::invalid_argument& e) {
+      subset.degenerate_reason = "anchors " + mask_to_list(mask) + ": " + e.what();
+    }
+  }
+  return cache_.emplace(mask, std::move(subset)).first->second;
+}
+
+double TdoaLocalizer::predicted(const TdoaMeasurement& m, const SolvedPosition& p) const {
+  const double za = height_offset_[m.anchor_a], zb = height_offset_[m.anchor_b];
+  return std::sqrt((p - solve_anchors_.col(m.anchor_b)).squaredNorm() + zb * zb) -
+         std::sqrt((p - solve_anchors_.col(m.anchor_a)).squaredNorm() + za * za);
+}
+
+bool TdoaLocalizer::gradient(const TdoaMeasurement& m, const SolvedPosition& p, SolvedPosition& u,
+                             double& h) const {
+  const double za = height_offset_[m.anchor_a], zb = height_offset_[m.anchor_b];
+  const auto a = solve_anchors_.col(m.anchor_a), b = solve_anchors_.col(m.anchor_b);
+  const double ra = std::sqrt((p - a).squaredNorm() + za * za),
+               rb = std::sqrt((p - b).squaredNorm() + zb * zb);
+  h = rb - ra;
+  if (!(ra > 1e-9) || !(rb > 1e-9)) return false;
+  u = (p - b) / rb - (p - a) / ra;
+  return true;
+}
+
+double TdoaLocalizer::cost(std::span<const TdoaMeasurement> measurements, const SolvedPosition& x) const {
+  double c = 0;
+  for (std::size_t j = 0; j < measurements.size(); ++j) {
+    if (!active_[j]) continue;
+    const double e = measurements[j].tdoa - predicted(measurements[j], x);
+    c += e * e;
+  }
+  return c;
+}
+
+bool TdoaLocalizer::fit(std::span<const TdoaMeasurement> measurements, TdoaFix& fix) {
+  const int n = solve_dimension_;
+  const int p = anchor_count();
+  // 1. The largest connected set of anchors in the pair graph (union-find over <= 64 anchors).
+  component_.assign(static_cast<std::size_t>(p), -1);
+  for (int a = 0; a < p; ++a) component_[static_cast<std::size_t>(a)] = a;
+  const auto root = [&](int a) {
+    while (component_[static_cast<std::size_t>(a)] != a) a = component_[static_cast<std::size_t>(a)];
+    return a;
+  };
+  std::uint64_t present = 0;
+  for (std::size_t j = 0; j < measurements.size(); ++j) {
+    if (!active_[j]) continue;
+    const int ra = root(measurements[j].anchor_a), rb = root(measurements[j].anchor_b);
+    component_[static_cast<std::size_t>(std::max(ra, rb))] = std::min(ra, rb);
+    present |= std::uint64_t{1} << measurements[j].anchor_a | std::uint64_t{1} << measurements[j].anchor_b;
+  }
+  fix.used_mask = present;
+  fix.anchors = std::popcount(present);
+  std::uint64_t best = 0;
+  for (int a = 0; a < p; ++a) {
+    if (!(present >> a & 1U) || root(a) != a) continue;
+    std::uint64_t members = 0;
+    for (int b = 0; b < p; ++b)
+      if ((present >> b & 1U) && root(b) == a) members |= std::uint64_t{1} << b;
+    if (std::popcount(members) > std::popcount(best)) best = members;
+  }
+  if (std::popcount(best) < n + 2) {
+    fix.status = LocateStatus::too_few_anchors;
+    fix.reason = too_few_reason_;
+    return false;
+  }
+  const Subset& subset = subset_for(best);
+  if (!subset.degenerate_reason.empty()) {
+    fix.status = LocateStatus::degenerate_anchors;
+    fix.reason = subset.degenerate_reason;
+    return false;
+  }
+  // 2. Potentials phi_i = d_i - d_r: least squares over the pairs inside the set, phi_r = 0,
+  // r the anchor with most pairs (the graph Laplacian with r's row and column removed).
+  order_.clear();
+  for (int a = 0; a < p; ++a)
+    if (best >> a & 1U) order_.push_back(a);
+  const auto k = static_cast<Eigen::Index>(order_.size());
+  std::vector<int>& local = component_;  // anchor -> index in order_ (the roots are no longer needed)
+  for (Eigen::Index i = 0; i < k; ++i)
+    local[static_cast<std::size_t>(order_[static_cast<std::size_t>(i)])] = static_cast<int>(i);
+  Eigen::MatrixXd laplacian = Eigen::MatrixXd::Zero(k, k);
+  Eigen::VectorXd rhs = Eigen::VectorXd::Zero(k);
+  for (std::size_t j = 0; j < measurements.size(); ++j) {
+    const TdoaMeasurement& m = measurements[j];
+    if (!active_[j] || !(best >> m.anchor_a & 1U)) continue;
+    const int ia = local[static_cast<std::size_t>(m.anchor_a)],
+              ib = local[static_cast<std::size_t>(m.anchor_b)];
+    laplacian(ia, ia) += 1;
+    laplacian(ib, ib) += 1;
+    laplacian(ia, ib) -= 1;
+    laplacian(ib, ia) -= 1;
+    rhs[ib] += m.tdoa;  // phi_b - phi_a = m
+    rhs[ia] -= m.tdoa;
+  }
+  Eigen::Index r = 0;
+  for (Eigen::Index i = 1; i < k; ++i)
+    if (laplacian(i, i) > laplacian(r, r)) r = i;
+  // Reduced system without r (phi_r = 0): swap r to the end and solve the leading block.
+  Eigen::VectorXd phi = Eigen::VectorXd::Zero(k);
+  {
+    Eigen::PermutationMatrix<Eigen::Dynamic> perm(k);
+    perm.setIdentity();
+    perm.indices()[r] = static_cast<int>(k - 1);
+    perm.indices()[k - 1] = static_cast<int>(r);
+    const Eigen::MatrixXd permuted = perm * laplacian * perm.transpose();
+    const Eigen::VectorXd prhs = perm * rhs;
+    const Eigen::LDLT<Eigen::MatrixXd> ldlt(permuted.topLeftCorner(k - 1, k - 1));
+    Eigen::VectorXd reduced = Eigen::VectorXd::Zero(k);
+    reduced.head(k - 1) = ldlt.solve(prhs.head(k - 1));
+    phi = perm.transpose() * reduced;
+  }
+  const int ref = order_[static_cast<std::size_t>(r)];
+  // 3. x(d_r) = x0 + d_r g (W 1 = 0 removes d_r^2), then |x(d_r) - a_r|^2 + dz_r^2 = d_r^2.
+  SolvedPosition x0 = subset.offset, g = SolvedPosition::Zero(n);
+  for (Eigen::Index i = 0; i < k; ++i) {
+    const double dz = height_offset_[order_[static_cast<std::size_t>(i)]];
+    x0 += (phi[i] * phi[i] - dz * dz) * subset.weights.col(i);
+    g += 2.0 * phi[i] * subset.weights.col(i);
+  }
+  const SolvedPosition offset = x0 - solve_anchors_.col(ref);
+  const double dz_r = height_offset_[ref];
+  const double qa = g.squaredNorm() - 1.0, qb = 2.0 * offset.dot(g), qc = offset.squaredNorm() + dz_r * dz_r;
+  double roots[2] = {-1.0, -1.0};
+  if (std::abs(qa) < 1e-12) {
+    if (qb != 0) roots[0] = -qc / qb;
+  } else {
+    const double disc = qb * qb - 4 * qa * qc;
+    if (disc >= 0) {
+      // The numerically stable pair of roots.
+      const double s = -0.5 * (qb + std::copysign(std::sqrt(disc), qb));
+      roots[0] = s / qa;
+      roots[1] = s != 0 ? qc / s : -1.0;
+    } else {
+      roots[0] = std::max(0.0, -qb / (2 * qa));  // the closest approach under noise
+    }
+  }
+  double best_cost = std::numeric_limits<double>::infinity();
+  SolvedPosition candidate(n);
+  for (double dr : roots) {
+    if (!(dr >= 0) || !std::isfinite(dr)) continue;
+    candidate = x0 + dr * g;
+    const double c = cost(measurements, candidate);
+    if (c < best_cost) best_cost = c, fix.linear = candidate, fix.reference_range = dr;
+  }
+  if (!std::isfinite(best_cost)) {  // no non-negative root: start from d_r = 0
+    fix.linear = x0;
+    fix.reference_range = 0;
+    best_cost = cost(measurements, fix.linear);
+  }
+  fix.reference_anchor = ref;
+  // 4. Gauss-Newton on m - (d_b - d_a), step halving.
+  SolvedPosition x = fix.linear;
+  double c = best_cost;
+  SmallMatrix normal(n, n);
+  SolvedPosition gradient(n), step(n), trial(n), u(n);
+  fix.refine_status = RefineStatus::max_iterations;
+  fix.iterations = 0;
+  const auto accumulate = [&](const SolvedPosition& at) {
+    normal.setZero();
+    gradient.setZero();
+    for (std::size_t j = 0; j < measurements.size(); ++j) {
+      if (!active_[j]) continue;
+      const TdoaMeasurement& m = measurements[j];
+      const double za = height_offset_[m.anchor_a], zb = height_offset_[m.anchor_b];
+      const SolvedPosition db = at - solve_anchors_.col(m.anchor_b), da = at - solve_anchors_.col(m.anchor_a);
+      const double rb = std::sqrt(db.squaredNorm() + zb * zb), ra = std::sqrt(da.squaredNorm() + za * za);
+      if (!(rb > 1e-12) || !(ra > 1e-12)) continue;  // at an anchor: no direction
+      u = db / rb - da / ra;
+      normal.noalias() += u * u.transpose();
+      gradient += (m.tdoa - (rb - ra)) * u;
+    }
+  };
+  const auto singular = [&](const Eigen::LDLT<SmallMatrix>& ldlt) {
+    return ldlt.info() != Eigen::Success ||
+           !(ldlt.vectorD().minCoeff() > 1e-14 * std::max(1.0, ldlt.vectorD().maxCoeff()));
+  };
+  for (int it = 0; it < options_.max_iterations && std::isfinite(c); ++it) {
+    if (c == 0.0) {
+      fix.refine_status = RefineStatus::converged;
+      break;
+    }
+    accumulate(x);
+    const Eigen::LDLT<SmallMatrix> ldlt(normal);
+    if (singular(ldlt)) {
+      fix.refine_status = RefineStatus::failed;
+      break;
+    }
+    step = ldlt.solve(gradient);
+    if (!step.allFinite()) {
+      fix.refine_status = RefineStatus::failed;
+      break;
+    }
+    ++fix.iterations;
+    double scale = 1.0, trial_cost = 0.0;
+    bool accepted = false;
+    for (int halving = 0; halving < 30; ++halving, scale *= 0.5) {
+      trial = x + scale * step;
+      trial_cost = cost(measurements, trial);
+      if (trial_cost <= c) {
+        accepted = true;
+        break;
+      }
+    }
+    if (!accepted) {
+      fix.refine_status = RefineStatus::converged;
+      break;
+    }
+    const bool small = scale * step.norm() <= options_.step_tolerance * (1.0 + x.norm());
+    x = trial;
+    c = trial_cost;
+    if (small) {
+      fix.refine_status = RefineStatus::converged;
+      break;
+    }
+  }
+  fix.refined = x;
+  // The covariance at the fix; a singular information matrix means the differences do not
+  // determine the position (e.g. every anchor on one hyperbola's axis).
+  accumulate(x);
+  const Eigen::LDLT<SmallMatrix> information(normal);
+  if (!x.allFinite() || singular(information)) {
+    fix.status = LocateStatus::degenerate_anchors;
+    fix.reason = "the differences do not determine the position (singular Gauss-Newton normal matrix)";
+    return false;
+  }
+  fix.covariance = (options_.sigma * options_.sigma) * information.solve(SmallMatrix::Identity(n, n));
+  int used = 0;
+  for (std::size_t j = 0; j < measurements.size(); ++j) used += active_[j] ? 1 : 0;
+  fix.used = used;
+  fix.rms_residual = std::sqrt(c / std::max(1, used));
+  fix.status = LocateStatus::located;
+  return true;
+}
+
+TdoaFix TdoaLocalizer::locate(std::span<const TdoaMeasurement> measurements) {
+  tdoa_anchor_mask(measurements, anchor_count());  // the contract
+  TdoaFix fix;
+  const int n = solve_dimension_;
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  fix.linear = fix.refined = SolvedPosition::Constant(n, nan);
+  fix.covariance = PositionCovariance::Constant(n, n, nan);
+  active_.assign(measurements.size(), 1);
+  if (!fit(measurements, fix)) return fix;
+  const int m = static_cast<int>(measurements.size());
+  if (!options_.robust || m < n + 2) return fix;
+  // The robust test (the file comment): at the fix, then leaving each difference out.
+  const double threshold = options_.robust_threshold, fit_bound = options_.robust_fit * threshold;
+  const auto consistent = [&](const TdoaFix& f) {
+    for (std::size_t j = 0; j < measurements.size(); ++j)
+      if (active_[j] &&
+          !(std::abs(measurements[j].tdoa - predicted(measurements[j], f.refined)) <= fit_bound))
+        return false;
+    return true;
+  };
+  if (consistent(fix)) {
+    fix.robust = RobustVerdict::consistent;
+    return fix;
+  }
+  TdoaFix best;
+  double best_cost = std::numeric_limits<double>::infinity();
+  int best_index = -1;
+  for (std::size_t j = 0; j < measurements.size(); ++j) {
+    active_.assign(measurements.size(), 1);
+    active_[j] = 0;
+    TdoaFix without;
+    if (!fit(measurements, without) || !consistent(without)) continue;
+    if (!(std::abs(measurements[j].tdoa - predicted(measurements[j], without.refined)) > threshold)) continue;
+    const double c = cost(measurements, without.refined);
+    if (c < best_cost) best_cost = c, best = without, best_index = static_cast<int>(j);
+  }
+  if (best_index < 0) {
+    fix.robust = RobustVerdict::unexplained;
+    return fix;
+  }
+  best.robust = RobustVerdict::rejected;
+  best.rejected = 1;
+  best.rejected_index = best_index;
+  return best;
+}
+
+TdoaTracker::TdoaTracker(Eigen::MatrixXd anchors, TrackerOptions options)
+    : options_(std::move(options)), localizer_(anchors, starting_fix_options(options_)) {
+  options_.validate(static_cast<int>(anchors.cols()), static_cast<int>(anchors.rows()));
+  order_.reserve(16);
+}
+
+void TdoaTracker::start(TrackState& state, double t, TrackStep& step) const {
+  const int n = solve_dimension();
+  state.started = true;
+  state.t = t;
+  state.lost_epochs = 0;
+  state.has_heading = false;
+  state.x = TrackVector::Zero(2 * n);
+  state.x.head(n) = fix_.refined;
+  state.P = TrackMatrix::Zero(2 * n, 2 * n);
+  state.P.topLeftCorner(n, n) = fix_.covariance;
+  state.P.bottomRightCorner(n, n).diagonal().setConstant(options_.initial_speed_sigma *
+                                                         options_.initial_speed_sigma);
+  step.dt = 0;
+  step.predicted = step.filtered = state.x;
+  step.predicted_cov = step.filtered_cov = state.P;
+  step.used = fix_.used;
+  step.rejected = fix_.rejected;
+}
+
+TrackStep TdoaTracker::update(TrackState& state, double t, std::span<const TdoaMeasurement> measurements) {
+  TrackStep step;
+  step.t = t;
+  const int n = solve_dimension();
+  if (!state.started) {
+    fix_ = localizer_.locate(measurements);  // also checks the contract
+    if (fix_.status != LocateStatus::located) {
+      step.status = TrackStatus::waiting;
+      step.locate_status = fix_.status;
+      return step;
+    }
+    start(state, t, step);
+    step.status = TrackStatus::started;
+    return step;
+  }
+  tdoa_anchor_mask(measurements, localizer_.anchor_count());
+  const double dt = std::max(0.0, t - state.t);
+  predict_constant_velocity(state, dt, options_.process_noise);
+  step.dt = dt;
+  step.predicted = state.x;
+  step.predicted_cov = state.P;
+  TrackVector& x = state.x;
+  TrackMatrix& P = state.P;
+  const double variance = options_.range_sigma * options_.range_sigma;
+  const double gate2 = options_.gate * options_.gate;
+  SolvedPosition u(n), p(n);
+  TrackVector ph(2 * n);
+  order_.clear();
+  for (std::size_t i = 0; i < measurements.size(); ++i) {
+    double h = 0;
+    p = x.head(n);
+    if (!localizer_.gradient(measurements[i], p, u, h)) {
+      order_.emplace_back(0.0, static_cast<int>(i));
+      continue;
+    }
+    const double s = u.dot(P.topLeftCorner(n, n) * u) + variance;
+    const double nu = measurements[i].tdoa - h;
+    order_.emplace_back(nu * nu / s, static_cast<int>(i));
+  }
+  std::sort(order_.begin(), order_.end());
+  for (const auto& [score, i] : order_) {
+    const TdoaMeasurement& m = measurements[static_cast<std::size_t>(i)];
+    double h = 0;
+    p = x.head(n);
+    if (!localizer_.gradient(m, p, u, h)) {
+      ++step.rejected;
+      continue;
+    }
+    ph.noalias() = P.leftCols(n) * u;
+    const double s = u.dot(ph.head(n)) + variance;
+    const double nu = m.tdoa - h;
+    if (gate2 > 0 && nu * nu > gate2 * s) {
+      ++step.rejected;
+      continue;
+    }
+    x.noalias() += (nu / s) * ph;
+    P.noalias() -= (1.0 / s) * ph * ph.transpose();
+    ++step.used;
+  }
+  P = 0.5 * (P + P.transpose()).eval();
+  state.t = std::max(state.t, t);
+  const int count = step.used + step.rejected;
+  if (count >= n + 1 && step.rejected > step.used)
+    ++state.lost_epochs;
+  else if (step.used > 0)
+    state.lost_epochs = 0;
+  step.status = TrackStatus::updated;
+  if (state.lost_epochs >= options_.restart_after) {
+    fix_ = localizer_.locate(measurements);
+    if (fix_.status == LocateStatus::located) {
+      start(state, t, step);
+      step.status = TrackStatus::restarted;
+      return step;
+    }
+  }
+  step.filtered = x;
+  step.filtered_cov = P;
+  return step;
+}
+
+TdoaNlosInjector::TdoaNlosInjector(const NlosInjection& injection)
+    : injection_(injection), rng_(injection.seed, {0x54444F41}) {
+  injection_.validate();
+}
+
+int TdoaNlosInjector::apply(std::span<TdoaMeasurement> measurements) {
+  int changed = 0;
+  for (TdoaMeasurement& m : measurements) {
+    const double pick = rng_.uniform01();
+    const double extra = rng_.uniform(injection_.min_extra, injection_.max_extra);
+    const double side = rng_.uniform01();
+    if (pick < injection_.fraction) {
+      m.tdoa += side < 0.5 ? extra : -extra;
+      ++changed;
+    }
+  }
+  injected_ += static_cast<std::uint64_t>(changed);
+  return changed;
+}
+
+void MeasurementSimulation::validate() const {
+  if (!(sigma >= 0 && std::isfinite(sigma)))
+    throw InvalidInput("sigma", "a finite number >= 0 (metres)", std::to_string(sigma));
+  if (nlos) nlos->validate();
+}
+
+MeasurementSimulator::MeasurementSimulator(Eigen::MatrixXd anchors, MeasurementSimulation simulation)
+    : anchors_(std::move(anchors)), simulation_(std::move(simulation)), rng_(simulation_.seed, {0x53494D55}) {
+  simulation_.validate();
+  if (simulation_.nlos) {
+    range_nlos_.emplace(*simulation_.nlos);
+    tdoa_nlos_.emplace(*simulation_.nlos);
+  }
+}
+
+double MeasurementSimulator::distance(const Eigen::Vector3d& truth, int anchor) const {
+  const auto d = anchors_.rows();
+  return (truth.head(d) - anchors_.col(anchor)).norm();
+}
+
+void MeasurementSimulator::ranges(const Eigen::Vector3d& truth, std::span<const int> anchors,
+                                  std::vector<RangeMeasurement>& out) {
+  out.clear();
+  for (int a : anchors)
+    out.push_back({a, std::max(0.0, distance(truth, a) + simulation_.sigma * rng_.normal())});
+  if (range_nlos_) {
+    range_nlos_->apply(out);
+    for (RangeMeasurement& m : out) m.range = std::max(0.0, m.range);
+  }
+}
+
+void MeasurementSimulator::tdoas(const Eigen::Vector3d& truth, std::span<const int> anchors,
+                                 std::vector<TdoaMeasurement>& out) {
+  out.clear();
+  for (std::size_t j = 1; j < anchors.size(); ++j) {
+    const int a = simulation_.pairs == TdoaPairs::star ? anchors[0] : anchors[j - 1], b = anchors[j];
+    const double arrival_a = distance(truth, a) + simulation_.sigma * rng_.normal();
+    const double arrival_b = distance(truth, b) + simulation_.sigma * rng_.normal();
+    out.push_back({a, b, arrival_b - arrival_a});
+  }
+  if (tdoa_nlos_) tdoa_nlos_->apply(out);
+}
+
+std::uint64_t MeasurementSimulator::outliers() const {
+  return (range_nlos_ ? range_nlos_->injected() : 0) + (tdoa_nlos_ ? tdoa_nlos_->injected() : 0);
+}
+
+}  // namespace dcoupling
