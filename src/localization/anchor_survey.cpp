@@ -125,6 +125,96 @@ struct Layout {
   std::vector<char> included;       // position has >= d + 1 ranges
 };
 
+/// The robust loss's weight rho'(s) at s = r^2: what Ceres' corrector scales a residual's
+/// Jacobian by (sqrt of it) when rho'' <= 0, as for Huber beyond its scale and Cauchy everywhere.
+double loss_weight(const SurveyOptions& options, double r) {
+  const double s = r * r, a2 = options.loss_scale * options.loss_scale;
+  if (options.loss == SurveyLoss::cauchy) return 1.0 / (1.0 + s / a2);
+  return s <= a2 ? 1.0 : options.loss_scale / std::sqrt(s);
+}
+
+/// Per-anchor covariance blocks (gauge frame, unscaled) of the robustified Gauss-Newton
+/// information J^T W J at the solution, the tag positions eliminated by their Schur complement
+/// one at a time: O(ranges) time and O((d p)^2) memory, where ceres::Covariance factorised the
+/// whole Jacobian (SPARSE_QR over every position: most of the survey's memory at 10^6 ranges).
+/// The gauge's fixed coordinates (anchor 0; anchor 1 off x; 3-D anchor 2's z) are left out of
+/// the inverse and get 0. False when the information is singular (as Covariance::Compute).
+bool schur_anchor_covariance(const SurveyProblem& problem, const Layout& layout, const double* anchor_data,
+                             const double* position_data, double dz, const SurveyOptions& options,
+                             std::vector<Eigen::MatrixXd>& cov) {
+  const int d = layout.d, p = problem.anchor_count;
+  const auto dp = static_cast<Eigen::Index>(d) * p;
+  const Eigen::Map<const Eigen::MatrixXd> anchors(anchor_data, d, p);
+  Eigen::MatrixXd information = Eigen::MatrixXd::Zero(dp, dp);
+  const double dz2 = d == 2 ? dz * dz : 0.0;
+  std::vector<int> anchor_of;
+  std::vector<double> weight;
+  Eigen::MatrixXd u(d, kMaxLocalizerAnchors), v(d, kMaxLocalizerAnchors);
+  Eigen::MatrixXd position_information(d, d);
+  for (std::size_t k = 0; k < layout.included.size(); ++k) {
+    if (!layout.included[k]) continue;
+    const Eigen::Map<const Eigen::VectorXd> position(position_data + k * static_cast<std::size_t>(d), d);
+    const int begin = layout.position_begin[k], count = layout.position_begin[k + 1] - begin;
+    if (count > u.cols()) u.resize(d, count), v.resize(d, count);
+    position_information.setZero();
+    anchor_of.clear();
+    weight.clear();
+    for (int i = 0; i < count; ++i) {
+      const SurveyRange& r = problem.ranges[static_cast<std::size_t>(layout.by_position[static_cast<std::size_t>(begin + i)])];
+      const Eigen::VectorXd diff = position - anchors.col(r.anchor);
+      const double rho = std::sqrt(diff.squaredNorm() + dz2 + 1e-12);  // as TagRangeResidual
+      u.col(i) = diff / rho;  // dr/da = u, dr/dp = -u
+      const double w = loss_weight(options, r.range - rho);
+      position_information.noalias() += w * u.col(i) * u.col(i).transpose();
+      information.block(d * r.anchor, d * r.anchor, d, d).noalias() += w * u.col(i) * u.col(i).transpose();
+      anchor_of.push_back(r.anchor);
+      weight.push_back(w);
+    }
+    // The Schur complement: S -= H_ap H_pp^-1 H_pa, H_pa for anchor a = -w_a u_a u_a^T, so the
+    // (a, b) block loses w_a w_b (u_a^T H_pp^-1 u_b) u_a u_b^T.
+    const Eigen::LDLT<Eigen::MatrixXd> ldlt(position_information);
+    if (ldlt.info() != Eigen::Success || !(ldlt.vectorD().minCoeff() > 0)) return false;
+    v.leftCols(count) = ldlt.solve(u.leftCols(count));
+    for (int i = 0; i < count; ++i)
+      for (int j = 0; j < count; ++j) {
+        const double c = weight[static_cast<std::size_t>(i)] * weight[static_cast<std::size_t>(j)] *
+                         u.col(i).dot(v.col(j));
+        information.block(d * anchor_of[static_cast<std::size_t>(i)], d * anchor_of[static_cast<std::size_t>(j)], d, d)
+            .noalias() -= c * u.col(i) * u.col(j).transpose();
+      }
+  }
+  for (const AnchorToAnchorRange& r : problem.anchor_ranges) {
+    const Eigen::VectorXd diff = anchors.col(r.first) - anchors.col(r.second);
+    const double rho = std::sqrt(diff.squaredNorm() + 1e-12);  // as AnchorRangeResidual
+    const Eigen::VectorXd g = diff / rho;  // dr/d(second) = g, dr/d(first) = -g
+    const Eigen::MatrixXd block = loss_weight(options, r.range - rho) * g * g.transpose();
+    information.block(d * r.first, d * r.first, d, d) += block;
+    information.block(d * r.second, d * r.second, d, d) += block;
+    information.block(d * r.first, d * r.second, d, d) -= block;
+    information.block(d * r.second, d * r.first, d, d) -= block;
+  }
+  // The free coordinates (the gauge holds the others).
+  std::vector<Eigen::Index> free;
+  for (int j = 0; j < p; ++j)
+    for (int c = 0; c < d; ++c)
+      if (!(j == 0 || (j == 1 && c > 0) || (d == 3 && j == 2 && c == 2))) free.push_back(d * j + c);
+  const auto f = static_cast<Eigen::Index>(free.size());
+  Eigen::MatrixXd reduced(f, f);
+  for (Eigen::Index i = 0; i < f; ++i)
+    for (Eigen::Index j = 0; j < f; ++j) reduced(i, j) = information(free[static_cast<std::size_t>(i)], free[static_cast<std::size_t>(j)]);
+  const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eig(reduced);
+  if (eig.info() != Eigen::Success) return false;
+  const Eigen::VectorXd lambda = eig.eigenvalues();
+  if (!(lambda.minCoeff() > 1e-14 * std::max(1e-300, lambda.maxCoeff()))) return false;  // rank deficient
+  const Eigen::MatrixXd inverse = eig.eigenvectors() * lambda.cwiseInverse().asDiagonal() * eig.eigenvectors().transpose();
+  Eigen::MatrixXd full = Eigen::MatrixXd::Zero(dp, dp);
+  for (Eigen::Index i = 0; i < f; ++i)
+    for (Eigen::Index j = 0; j < f; ++j) full(free[static_cast<std::size_t>(i)], free[static_cast<std::size_t>(j)]) = inverse(i, j);
+  cov.assign(static_cast<std::size_t>(p), Eigen::MatrixXd::Zero(d, d));
+  for (int j = 0; j < p; ++j) cov[static_cast<std::size_t>(j)] = full.block(d * j, d * j, d, d);
+  return true;
+}
+
 }  // namespace
 
 void SurveyOptions::validate() const {
@@ -420,9 +510,10 @@ SurveyResult survey_anchors(const SurveyProblem& problem, const SurveyOptions& o
     chosen.anchors = again.anchors;
     chosen.positions = again.positions;
     solve(chosen, options.max_iterations,
-          final_problem);  // converged already: the problem for the covariance
+          final_problem);  // converged already (kept: the anchors are what this solve returns)
     ++result.refixes;
   }
+  final_problem.reset();  // the covariance works from the solution alone
   result.starts = static_cast<int>(solved.size());
   result.chosen_start = best;
   result.iterations = static_cast<int>(chosen.summary.iterations.size()) - 1;
@@ -485,27 +576,16 @@ SurveyResult survey_anchors(const SurveyProblem& problem, const SurveyOptions& o
   std::vector<Eigen::MatrixXd> cov(static_cast<std::size_t>(p), Eigen::MatrixXd::Zero(d, d));
   result.anchor_std = Eigen::MatrixXd::Constant(d, p, std::numeric_limits<double>::quiet_NaN());
   if (options.covariance) {
-    ceres::Covariance::Options co;
-    co.num_threads = 1;
-    co.algorithm_type = ceres::SPARSE_QR;
-    ceres::Covariance covariance(co);
-    std::vector<std::pair<const double*, const double*>> blocks;
-    for (int j = 1; j < p; ++j) {
-      const double* block = chosen.anchors.data() + static_cast<std::size_t>(j) * d;
-      blocks.emplace_back(block, block);
-    }
     // The scale is the inliers' residual variance: the robust loss already keeps the outliers
     // out of the fit, and their squares in the scale made the deviations several times the
     // actual errors (about 4x with 5 % NLOS ranges).
     const int free_parameters = d * (p - 1) - (d == 2 ? 1 : 3) + d * (m - result.positions_left_out);
     const double variance = in > free_parameters ? sum2_in / (in - free_parameters) : sum2_in;
-    if (covariance.Compute(blocks, final_problem.get())) {
-      for (int j = 1; j < p; ++j) {
-        const double* block = chosen.anchors.data() + static_cast<std::size_t>(j) * d;
-        Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> c(d, d);
-        covariance.GetCovarianceBlock(block, block, c.data());
-        cov[static_cast<std::size_t>(j)] = variance * reflect * c * reflect;
-      }
+    std::vector<Eigen::MatrixXd> unscaled;
+    if (schur_anchor_covariance(problem, layout, chosen.anchors.data(), chosen.positions.data(), dz, options,
+                                unscaled)) {
+      for (int j = 1; j < p; ++j)
+        cov[static_cast<std::size_t>(j)] = variance * reflect * unscaled[static_cast<std::size_t>(j)] * reflect;
       for (int j = 0; j < p; ++j)
         result.anchor_std.col(j) = cov[static_cast<std::size_t>(j)].diagonal().cwiseMax(0).cwiseSqrt();
     }

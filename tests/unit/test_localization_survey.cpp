@@ -248,3 +248,49 @@ TEST(AnchorSurvey, CancelFlagStopsTheSolve) {
   EXPECT_FALSE(stopped.converged);
   EXPECT_NE(plain.termination, "cancelled");
 }
+
+// The reported deviations against Monte Carlo: the same anchors and path, fresh range noise per
+// trial; each estimate moved into the gauge frame (anchor 0 at the origin, anchor 1 on +x) where
+// the deviations are stated. The deviations come from the information matrix with the positions
+// eliminated (a Schur complement per position), so this checks that elimination too.
+TEST(AnchorSurvey, StandardDeviationsMatchTheSpreadOverNoiseDraws) {
+  const double noise = 0.02;
+  Scene scene = make_scene(21, 2, 6, 150, 0.0);
+  // The truth in its own gauge frame, as the prior (so the prior frame is the gauge frame).
+  Eigen::MatrixXd truth = scene.anchors.colwise() - scene.anchors.col(0);
+  const double angle = std::atan2(truth(1, 1), truth(0, 1));
+  Eigen::Matrix2d to_x;
+  to_x << std::cos(angle), std::sin(angle), -std::sin(angle), std::cos(angle);
+  truth = to_x * truth;
+  scene.problem.prior = truth;
+  const std::vector<SurveyRange> exact = scene.problem.ranges;
+  Rng rng(21, {1});
+  const int trials = 60;
+  Eigen::MatrixXd sum = Eigen::MatrixXd::Zero(2, 6), sum2 = sum, reported = sum;
+  for (int t = 0; t < trials; ++t) {
+    for (std::size_t i = 0; i < exact.size(); ++i)
+      scene.problem.ranges[i].range = exact[i].range + noise * rng.normal();
+    const SurveyResult r = survey_anchors(scene.problem);
+    Eigen::MatrixXd a = r.anchors.colwise() - r.anchors.col(0);
+    const double theta = std::atan2(a(1, 1), a(0, 1));
+    Eigen::Matrix2d rot;
+    rot << std::cos(theta), std::sin(theta), -std::sin(theta), std::cos(theta);
+    a = rot * a;
+    sum += a;
+    sum2 += a.cwiseProduct(a);
+    reported += r.anchor_std;
+  }
+  const Eigen::MatrixXd mean = sum / trials;
+  const Eigen::MatrixXd spread = ((sum2 / trials - mean.cwiseProduct(mean)) * trials / (trials - 1.0)).cwiseSqrt();
+  reported /= trials;
+  double spread_total = 0, reported_total = 0;
+  for (int j = 1; j < 6; ++j)
+    for (int c = 0; c < 2; ++c) {
+      if (j == 1 && c == 1) continue;  // held by the gauge
+      SCOPED_TRACE("anchor " + std::to_string(j) + " coordinate " + std::to_string(c));
+      EXPECT_GT(reported(c, j) / spread(c, j), 0.7);
+      EXPECT_LT(reported(c, j) / spread(c, j), 1.4);
+      spread_total += spread(c, j), reported_total += reported(c, j);
+    }
+  EXPECT_NEAR(reported_total / spread_total, 1.0, 0.15) << reported << "\nvs\n" << spread;
+}
