@@ -9,6 +9,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <deque>
 #include <memory>
 
 #include "dcoupling/geometry/kabsch.hpp"
@@ -18,34 +19,61 @@
 namespace dcoupling {
 namespace {
 
+// Analytic residuals (autodiff's jets and functor objects cost time and, at 10^6 ranges, about
+// 100 bytes a range), held by the survey in one array and lent to each ceres::Problem.
 template <int D>
-struct TagRangeResidual {
-  double range, dz2;
-  template <typename T>
-  bool operator()(const T* anchor, const T* position, T* residual) const {
-    T s = T(dz2 + 1e-12);  // 1e-12: a finite derivative even at the anchor
+class TagRangeResidual final : public ceres::SizedCostFunction<1, D, D> {
+ public:
+  TagRangeResidual(double range, double dz2) : range_(range), dz2_(dz2) {}
+  // r = range - sqrt(|p - a|^2 + dz^2); dr/da = (p - a) / rho, dr/dp = -(p - a) / rho.
+  bool Evaluate(double const* const* parameters, double* residual, double** jacobians) const override {
+    const double* anchor = parameters[0];
+    const double* position = parameters[1];
+    double diff[D];
+    double s = dz2_ + 1e-12;  // 1e-12: a finite derivative even at the anchor
     for (int k = 0; k < D; ++k) {
-      const T d = position[k] - anchor[k];
-      s += d * d;
+      diff[k] = position[k] - anchor[k];
+      s += diff[k] * diff[k];
     }
-    residual[0] = T(range) - sqrt(s);
+    const double rho = std::sqrt(s);
+    residual[0] = range_ - rho;
+    if (jacobians) {
+      for (int k = 0; k < D; ++k) {
+        if (jacobians[0]) jacobians[0][k] = diff[k] / rho;
+        if (jacobians[1]) jacobians[1][k] = -diff[k] / rho;
+      }
+    }
     return true;
   }
+
+ private:
+  double range_, dz2_;
 };
 
 template <int D>
-struct AnchorRangeResidual {
-  double range;
-  template <typename T>
-  bool operator()(const T* first, const T* second, T* residual) const {
-    T s = T(1e-12);
+class AnchorRangeResidual final : public ceres::SizedCostFunction<1, D, D> {
+ public:
+  explicit AnchorRangeResidual(double range) : range_(range) {}
+  bool Evaluate(double const* const* parameters, double* residual, double** jacobians) const override {
+    double diff[D];
+    double s = 1e-12;
     for (int k = 0; k < D; ++k) {
-      const T d = first[k] - second[k];
-      s += d * d;
+      diff[k] = parameters[0][k] - parameters[1][k];
+      s += diff[k] * diff[k];
     }
-    residual[0] = T(range) - sqrt(s);
+    const double rho = std::sqrt(s);
+    residual[0] = range_ - rho;
+    if (jacobians) {
+      for (int k = 0; k < D; ++k) {
+        if (jacobians[0]) jacobians[0][k] = -diff[k] / rho;
+        if (jacobians[1]) jacobians[1][k] = diff[k] / rho;
+      }
+    }
     return true;
   }
+
+ private:
+  double range_;
 };
 
 /// Classical MDS: d coordinates whose distances best match `distance` (p x p).
@@ -402,33 +430,49 @@ SurveyResult survey_anchors(const SurveyProblem& problem, const SurveyOptions& o
       options.loss == SurveyLoss::huber
           ? static_cast<ceres::LossFunction*>(new ceres::HuberLoss(options.loss_scale))
           : static_cast<ceres::LossFunction*>(new ceres::CauchyLoss(options.loss_scale)));
+  // One residual object per range, in the order build() adds them, lent to every problem.
+  // (A deque: cost functions neither copy nor move, and a deque never moves its elements.)
+  std::deque<TagRangeResidual<2>> tag_costs2;
+  std::deque<TagRangeResidual<3>> tag_costs3;
+  std::deque<AnchorRangeResidual<2>> anchor_costs2;
+  std::deque<AnchorRangeResidual<3>> anchor_costs3;
+  for (int k = 0; k < m; ++k) {
+    if (!layout.included[k]) continue;
+    for (int i = layout.position_begin[k]; i < layout.position_begin[k + 1]; ++i) {
+      const SurveyRange& r = problem.ranges[layout.by_position[i]];
+      if (d == 2)
+        tag_costs2.emplace_back(r.range, dz * dz);
+      else
+        tag_costs3.emplace_back(r.range, 0.0);
+    }
+  }
+  for (const AnchorToAnchorRange& r : problem.anchor_ranges) {
+    if (d == 2)
+      anchor_costs2.emplace_back(r.range);
+    else
+      anchor_costs3.emplace_back(r.range);
+  }
   const auto build = [&](Start& s, ceres::Problem& cp) {
     ceres::LossFunction* loss = shared_loss.get();
+    std::size_t next = 0;
     for (int k = 0; k < m; ++k) {
       if (!layout.included[k]) continue;
       if (options.cancelled()) return;  // building 10^5 residual blocks takes a while
       double* position = s.positions.data() + static_cast<std::size_t>(k) * d;
-      for (int i = layout.position_begin[k]; i < layout.position_begin[k + 1]; ++i) {
+      for (int i = layout.position_begin[k]; i < layout.position_begin[k + 1]; ++i, ++next) {
         const SurveyRange& r = problem.ranges[layout.by_position[i]];
         double* anchor = s.anchors.data() + static_cast<std::size_t>(r.anchor) * d;
-        ceres::CostFunction* cost = d == 2
-                                        ? static_cast<ceres::CostFunction*>(
-                                              new ceres::AutoDiffCostFunction<TagRangeResidual<2>, 1, 2, 2>(
-                                                  new TagRangeResidual<2>{r.range, dz * dz}))
-                                        : new ceres::AutoDiffCostFunction<TagRangeResidual<3>, 1, 3, 3>(
-                                              new TagRangeResidual<3>{r.range, 0.0});
+        ceres::CostFunction* cost =
+            d == 2 ? static_cast<ceres::CostFunction*>(&tag_costs2[next]) : &tag_costs3[next];
         cp.AddResidualBlock(cost, loss, anchor, position);
       }
     }
-    for (const AnchorToAnchorRange& r : problem.anchor_ranges) {
+    for (std::size_t i = 0; i < problem.anchor_ranges.size(); ++i) {
+      const AnchorToAnchorRange& r = problem.anchor_ranges[i];
       double* a = s.anchors.data() + static_cast<std::size_t>(r.first) * d;
       double* b = s.anchors.data() + static_cast<std::size_t>(r.second) * d;
-      ceres::CostFunction* cost = d == 2
-                                      ? static_cast<ceres::CostFunction*>(
-                                            new ceres::AutoDiffCostFunction<AnchorRangeResidual<2>, 1, 2, 2>(
-                                                new AnchorRangeResidual<2>{r.range}))
-                                      : new ceres::AutoDiffCostFunction<AnchorRangeResidual<3>, 1, 3, 3>(
-                                            new AnchorRangeResidual<3>{r.range});
+      ceres::CostFunction* cost =
+          d == 2 ? static_cast<ceres::CostFunction*>(&anchor_costs2[i]) : &anchor_costs3[i];
       cp.AddResidualBlock(cost, loss, a, b);
     }
     // Gauge: anchor 0 fixed, anchor 1 only along x, (3-D) anchor 2 only in z = 0.
@@ -439,6 +483,7 @@ SurveyResult survey_anchors(const SurveyProblem& problem, const SurveyOptions& o
   };
   ceres::Problem::Options problem_options;
   problem_options.loss_function_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
+  problem_options.cost_function_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
   // anchors_held: only the tag positions move (each on its own: a cheap solve).
   const auto solve = [&](Start& s, int iterations, std::unique_ptr<ceres::Problem>& kept,
                          bool anchors_held = false) {
