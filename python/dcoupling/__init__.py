@@ -405,7 +405,9 @@ def locate(anchors, ranges, height=None, bias=None, dimension=None, refine=False
         positions: dict of numpy columns as the command writes them: ``t``, ``epoch``
         (int64), ``tag_id`` (str), ``x``, ``y`` [, ``z``]; with refine ``x_linear`` ...;
         tracking ``vx``, ``vy`` [, ``vz``]; the covariance ``cov_xx, cov_xy, cov_yy``
-        (3-D: ``xx, xy, xz, yy, yz, zz``, m^2); ``rejected`` (int64: ranges not used); with
+        (3-D: ``xx, xy, xz, yy, yz, zz``, m^2); ``rejected`` (int64: ranges not used);
+        single-epoch robust fixes ``robust`` (str: consistent, rejected, unexplained or
+        not_tested) and ``rejected_anchors`` (str: the rejected anchors' ids, ';'-separated); with
         truth ``err`` (and ``err_linear``), NaN where a row has no truth. summary: dict (the
         ``--summary`` JSON). Warnings (skipped epochs, missing biases) go to ``warnings.warn``.
     """
@@ -431,6 +433,9 @@ def locate(anchors, ranges, height=None, bias=None, dimension=None, refine=False
     request.pattern_jacobian = bool(pattern_jacobian)
     positions, summary, messages = _core._locate(anchor_csv, range_csv, bias_csv, weights_csv, request,
                                                  epochs or "", time or "", bool(skip_bad))
+    for name in ("robust", "rejected_anchors"):  # single-epoch robust fixes: what was rejected and why
+        if name in positions:
+            positions[name] = _np.array(positions[name], dtype=str)
     ids, index = positions["tag_id"]
     positions["tag_id"] = _np.array(ids, dtype=object)[index].astype(str) if len(index) else _np.array([], dtype=str)
     for message in messages:

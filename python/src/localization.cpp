@@ -47,6 +47,8 @@ struct FixColumns {
   std::vector<int> tag;
   std::vector<std::vector<double>> x, x_linear, velocity, cov;
   std::vector<double> err, err_linear;
+  std::vector<std::string> robust, rejected_anchors;  // single-epoch robust fixes
+  const io::IdIndex* anchor_ids = nullptr;
 
   void add(const FixRecord& r, const LocateStatistics& s) {
     const int n = s.dimension;
@@ -68,6 +70,10 @@ struct FixColumns {
     for (int i = 0; i < n; ++i)
       for (int j = i; j < n; ++j) cov[c++].push_back(r.cov(i, j));
     rejected.push_back(r.rejected);
+    if (io::has_verdict_columns(s)) {
+      robust.emplace_back(to_string(r.robust));
+      rejected_anchors.push_back(io::rejected_anchors_field(r, *anchor_ids));
+    }
     if (s.has_error) {
       const double nan = std::numeric_limits<double>::quiet_NaN();
       err.push_back(r.has_truth ? r.err : nan);
@@ -119,6 +125,7 @@ py::tuple locate(const std::string& anchors_csv, const std::string& ranges_csv,
     io::CsvScanner scanner(range_source, "ranges");
     const io::Warn warn = [&](const std::string& message) { o.warnings.push_back(message); };
     io::BadRowPolicy policy(skip_bad, warn);
+    o.columns.anchor_ids = &anchors.ids;
     const io::LocateSummary summary = io::locate_records(
         anchors, tags, settings, scanner, policy, warn,
         [&](const FixRecord& record, const LocateStatistics& s) { o.columns.add(record, s); });
@@ -152,6 +159,10 @@ py::tuple locate(const std::string& anchors_csv, const std::string& ranges_csv,
     for (int j = i; j < n; ++j)
       positions[py::str(std::string("cov_") + axes[i] + axes[j])] = column(std::move(c.cov[index++]));
   positions["rejected"] = column(std::move(c.rejected));
+  if (io::has_verdict_columns(out.statistics)) {
+    positions["robust"] = py::cast(c.robust);
+    positions["rejected_anchors"] = py::cast(c.rejected_anchors);
+  }
   if (out.statistics.has_error) {
     positions["err"] = column(std::move(c.err));
     if (out.statistics.refine) positions["err_linear"] = column(std::move(c.err_linear));

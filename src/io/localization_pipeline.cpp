@@ -66,12 +66,26 @@ std::string positions_header(const LocateStatistics& statistics) {
   for (int i = 0; i < n; ++i)
     for (int j = i; j < n; ++j) h += std::string(",cov_") + names[i] + names[j];
   h += ",rejected";
+  if (has_verdict_columns(statistics)) h += ",robust,rejected_anchors";
   if (statistics.has_error) h += statistics.refine ? ",err,err_linear" : ",err";
   return h + "\n";
 }
 
+bool has_verdict_columns(const LocateStatistics& statistics) {
+  return statistics.mode == "single" && statistics.robust;
+}
+
+std::string rejected_anchors_field(const FixRecord& r, const IdIndex& anchors) {
+  if (r.rejected_tdoa_a >= 0) return anchors.id(r.rejected_tdoa_a) + "/" + anchors.id(r.rejected_tdoa_b);
+  std::string field;
+  const std::uint64_t rejected = r.measured_mask & ~r.used_mask;
+  for (int a = 0; a < 64; ++a)
+    if (rejected >> a & 1U) field += (field.empty() ? "" : ";") + anchors.id(a);
+  return field;
+}
+
 void append_positions_row(std::string& out, const FixRecord& r, const IdIndex& tags,
-                          const LocateStatistics& statistics) {
+                          const LocateStatistics& statistics, const IdIndex* anchors) {
   const int n = statistics.dimension;
   append_number(out, r.t);
   out += ',';
@@ -88,6 +102,12 @@ void append_positions_row(std::string& out, const FixRecord& r, const IdIndex& t
     }
   out += ',';
   append_integer(out, r.rejected);
+  if (has_verdict_columns(statistics)) {
+    out += ',';
+    out += to_string(r.robust);
+    out += ',';
+    if (anchors) out += rejected_anchors_field(r, *anchors);
+  }
   if (statistics.has_error) {
     out += ',';
     if (r.has_truth) {
@@ -238,7 +258,7 @@ LocateSummary locate_stream(const AnchorTable& anchors, IdIndex& tags, const Loc
   };
   ranges.set_before_read(flush);  // a live pipe sees each epoch before the next read can block
   const auto on_record = [&](const FixRecord& record, const LocateStatistics& statistics) {
-    append_positions_row(buffer, record, tags, statistics);
+    append_positions_row(buffer, record, tags, statistics, &anchors.ids);
     if (buffer.size() >= (std::size_t{1} << 16)) flush();
   };
   LocateSummary summary;

@@ -323,6 +323,8 @@ class Locator::Impl {
     record_.rejected = result.rejected;
     record_.robust = result.robust;
     record_.used_mask = result.used_mask;
+    record_.measured_mask = measured_anchor_mask(corrected_, anchor_count_);
+    record_.rejected_tdoa_a = record_.rejected_tdoa_b = -1;
     if (result.robust != RobustVerdict::not_tested) ++stats_.robust_verdicts[to_string(result.robust)];
     emit(fix.has_truth, fix.truth);
   }
@@ -351,6 +353,12 @@ class Locator::Impl {
     record_.rejected = result.rejected;
     record_.robust = result.robust;
     record_.used_mask = result.used_mask;
+    record_.measured_mask = 0;
+    record_.rejected_tdoa_a = record_.rejected_tdoa_b = -1;
+    if (result.rejected_index >= 0) {
+      record_.rejected_tdoa_a = tdoa_corrected_[static_cast<std::size_t>(result.rejected_index)].anchor_a;
+      record_.rejected_tdoa_b = tdoa_corrected_[static_cast<std::size_t>(result.rejected_index)].anchor_b;
+    }
     if (result.robust != RobustVerdict::not_tested) ++stats_.robust_verdicts[to_string(result.robust)];
     emit(fix.has_truth, fix.truth);
   }
@@ -366,7 +374,8 @@ class Locator::Impl {
     record_.cov = step.filtered_cov.topLeftCorner(n_, n_);
     record_.rejected = step.rejected;
     record_.robust = RobustVerdict::not_tested;
-    record_.used_mask = 0;
+    record_.used_mask = record_.measured_mask = 0;
+    record_.rejected_tdoa_a = record_.rejected_tdoa_b = -1;
     emit(has_truth, truth);
   }
 

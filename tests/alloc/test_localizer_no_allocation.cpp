@@ -78,3 +78,37 @@ TEST(NoAllocation, LocalizerCacheMissAllocatesSoTheCounterIsLive) {
   EXPECT_GT(allocation_count() - before, 0u);
   EXPECT_EQ(localizer.cached_subsets(), 2u);
 }
+
+// The robust path: an outlier rejected (the leave-one-out subsets), and three outliers that no
+// one or two rejections explain (every single and pair subset tried); once each epoch's subsets
+// are cached, nothing allocates.
+TEST(NoAllocation, RobustFixWithOutliersAfterTheLeaveOneOutSubsetsAreCached) {
+  if (!dcoupling::testing::allocation_counting()) GTEST_SKIP() << "malloc cannot be counted in this build";
+  LocalizerOptions planar;
+  planar.dimension = 2;
+  planar.tag_height = 0.96;
+  for (const bool refine : {false, true}) {
+    planar.refine = refine;
+    const Eigen::MatrixXd anchors = room();
+    RangeLocalizer localizer(anchors, planar);
+    const Eigen::Vector3d x(0.4, -0.7, 0.96);
+    std::vector<RangeMeasurement> one_outlier, three_outliers;
+    for (int a = 0; a < 8; ++a) {
+      const double r = (anchors.col(a) - x).norm();
+      one_outlier.push_back({a, r + (a == 5 ? 2.0 : 0.0)});
+      three_outliers.push_back({a, r + (a == 1 ? 1.5 : a == 4 ? 2.5 : a == 6 ? 1.0 : 0.0)});
+    }
+    const auto epoch = [&](int k) {
+      const LocateResult r = localizer.locate(k % 2 ? three_outliers : one_outlier);
+      EXPECT_EQ(r.status, LocateStatus::located);
+      return r.robust;
+    };
+    EXPECT_EQ(epoch(0), RobustVerdict::rejected);
+    const RobustVerdict many = epoch(1);
+    EXPECT_NE(many, RobustVerdict::consistent);
+    const std::size_t before = allocation_count();
+    for (int k = 0; k < 1000; ++k) epoch(k);
+    EXPECT_EQ(allocation_count() - before, 0u)
+        << "refine " << refine << ", three outliers: " << to_string(many);
+  }
+}

@@ -132,8 +132,9 @@ TEST(LocateCli, SyntheticExactRanges3DRecoverPositionsTo1e9) {
       run_cli({"locate", "--anchors", (dir / "anchors.csv").string(), "--ranges",
                (dir / "ranges.csv").string(), "--summary", (dir / "summary.json").string()});
   ASSERT_EQ(r.exit_code, 0) << r.err;
-  EXPECT_EQ(r.out.substr(0, r.out.find('\n')),
-            "t,epoch,tag_id,x,y,z,cov_xx,cov_xy,cov_xz,cov_yy,cov_yz,cov_zz,rejected,err");
+  EXPECT_EQ(
+      r.out.substr(0, r.out.find('\n')),
+      "t,epoch,tag_id,x,y,z,cov_xx,cov_xy,cov_xz,cov_yy,cov_yz,cov_zz,rejected,robust,rejected_anchors,err");
   EXPECT_LT(max_position_error(r.out, s.truth, 3), 1e-9);
   const nlohmann::json summary = read_json(dir / "summary.json");
   EXPECT_EQ(summary["fixes"]["located"], 120);
@@ -157,7 +158,8 @@ TEST(LocateCli, SyntheticExactRangesPlanarWithHeightRecoverTo1e9BothLinearAndRef
                                    (dir / "ranges.csv").string(), "--height", "0.8", "--refine"});
   ASSERT_EQ(r.exit_code, 0) << r.err;
   EXPECT_EQ(r.out.substr(0, r.out.find('\n')),
-            "t,epoch,tag_id,x,y,x_linear,y_linear,cov_xx,cov_xy,cov_yy,rejected,err,err_linear");
+            "t,epoch,tag_id,x,y,x_linear,y_linear,cov_xx,cov_xy,cov_yy,rejected,robust,rejected_anchors,err,"
+            "err_linear");
   EXPECT_LT(max_position_error(r.out, s.truth, 2, 3), 1e-9);
   EXPECT_LT(max_position_error(r.out, s.truth, 2, 5), 1e-9);
   // The same anchors without --height are (nearly) coplanar: a free solve is refused.

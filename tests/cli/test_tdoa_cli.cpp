@@ -56,10 +56,12 @@ TEST(TdoaCli, ExactDifferencesRecoverEveryPositionTo1e9) {
   const auto rows = csv_rows(r.out);
   ASSERT_EQ(rows.size(), 11u);
   EXPECT_EQ(r.out.substr(0, r.out.find('\n')),
-            "t,epoch,tag_id,x,y,x_linear,y_linear,cov_xx,cov_xy,cov_yy,rejected,err,err_linear");
+            "t,epoch,tag_id,x,y,x_linear,y_linear,cov_xx,cov_xy,cov_yy,rejected,robust,rejected_anchors,err,"
+            "err_linear");
   for (std::size_t i = 1; i < rows.size(); ++i) {
-    EXPECT_LT(std::stod(rows[i][11]), 1e-9) << r.out;
-    EXPECT_LT(std::stod(rows[i][12]), 1e-8) << r.out;  // the linear estimate alone is exact too
+    EXPECT_EQ(rows[i][11], "consistent") << r.out;
+    EXPECT_LT(std::stod(rows[i][13]), 1e-9) << r.out;
+    EXPECT_LT(std::stod(rows[i][14]), 1e-8) << r.out;  // the linear estimate alone is exact too
   }
   const auto summary = nlohmann::json::parse(read_file(dir / "s.json"));
   EXPECT_EQ(summary["measurements"], "tdoa");

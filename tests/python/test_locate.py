@@ -49,7 +49,7 @@ def test_same_rows_as_the_cli(cli, source_dir, tmp_path):
 def assert_same_columns(positions, want):
     assert list(positions) == list(want)
     for name, values in want.items():
-        if name == "tag_id":
+        if name in ("tag_id", "robust", "rejected_anchors"):
             assert positions[name].tolist() == values
         elif name in ("epoch", "rejected"):
             assert positions[name].dtype == np.int64 and positions[name].tolist() == [int(v) for v in values]

@@ -236,7 +236,7 @@ TEST(LocateStream, ExactRangesGiveExactPositionsAcrossBufferBoundaries) {
     std::istringstream lines(run.out);
     std::string header, row;
     std::getline(lines, header);
-    EXPECT_EQ(header, "t,epoch,tag_id,x,y,cov_xx,cov_xy,cov_yy,rejected");
+    EXPECT_EQ(header, "t,epoch,tag_id,x,y,cov_xx,cov_xy,cov_yy,rejected,robust,rejected_anchors");
     const double expected[3][2] = {{1.0, 1.0}, {3.0, 2.5}, {1.5, 1.25}};
     const char* tags[3] = {"t1", "t2", "t1"};
     for (int k = 0; k < 3; ++k) {
@@ -244,8 +244,9 @@ TEST(LocateStream, ExactRangesGiveExactPositionsAcrossBufferBoundaries) {
       std::vector<std::string> f;
       std::stringstream ss(row);
       for (std::string part; std::getline(ss, part, ',');) f.push_back(part);
-      ASSERT_EQ(f.size(), 9u) << row;
+      ASSERT_EQ(f.size(), 10u) << row;  // the empty rejected_anchors field ends the row
       EXPECT_EQ(f[8], "0") << "exact ranges: nothing rejected";
+      EXPECT_EQ(f[9], "consistent") << "4 anchors: the robust test runs, and the fit is consistent";
       EXPECT_EQ(f[2], tags[k]);
       EXPECT_NEAR(std::stod(f[3]), expected[k][0], 1e-9) << row;
       EXPECT_NEAR(std::stod(f[4]), expected[k][1], 1e-9) << row;
@@ -284,7 +285,8 @@ TEST(LocateStream, GroundTruthGivesErrorAndRefineAddsLinearColumns) {
   settings.localizer.refine = true;
   const StreamRun run = locate_text(ranges, settings);
   EXPECT_EQ(run.out.substr(0, run.out.find('\n')),
-            "t,epoch,tag_id,x,y,x_linear,y_linear,cov_xx,cov_xy,cov_yy,rejected,err,err_linear");
+            "t,epoch,tag_id,x,y,x_linear,y_linear,cov_xx,cov_xy,cov_yy,rejected,robust,rejected_anchors,err,"
+            "err_linear");
   ASSERT_TRUE(run.summary.has_error);
   EXPECT_EQ(run.summary.error.count, 1u);
   EXPECT_EQ(run.summary.refine_status.at("converged"), 1u);
@@ -292,6 +294,42 @@ TEST(LocateStream, GroundTruthGivesErrorAndRefineAddsLinearColumns) {
   const nlohmann::json j = to_json(run.summary);
   EXPECT_EQ(j["fixes"]["located"], 1);
   EXPECT_TRUE(j.contains("error_linear"));
+}
+
+TEST(LocateStream, VerdictColumnsSayWhatWasRejectedAndWhy) {
+  // 5 anchors (A-D and E at the centre); in epoch 1 anchor C's range is 2 m long.
+  const char* const anchors = "anchor_id,x,y\nA,0,0\nB,4,0\nC,0,3\nD,4,3\nE,2,1.5\n";
+  std::string ranges = "t,epoch,anchor_id,tag_id,range\n";
+  const double ax[5] = {0, 4, 0, 4, 2}, ay[5] = {0, 0, 3, 3, 1.5};
+  const char* ids[5] = {"A", "B", "C", "D", "E"};
+  for (int epoch = 0; epoch < 2; ++epoch)
+    for (int a = 0; a < 5; ++a)
+      ranges += std::to_string(epoch) + "," + std::to_string(epoch) + "," + ids[a] + ",t," +
+                format_number(std::hypot(1.0 - ax[a], 0.8 - ay[a]) + (epoch == 1 && a == 2 ? 2.0 : 0.0)) +
+                "\n";
+  const AnchorTable table = anchors_from(anchors);
+  IdIndex tags;
+  MemorySource source(ranges);
+  CsvScanner scanner(source, "ranges.csv");
+  StringSink sink;
+  BadRowPolicy policy(false, {});
+  LocateStreamSettings settings;
+  locate_stream(table, tags, settings, scanner, sink, policy, {});
+  std::istringstream lines(sink.text);
+  std::string header, first, second;
+  std::getline(lines, header);
+  std::getline(lines, first);
+  std::getline(lines, second);
+  EXPECT_EQ(header, "t,epoch,tag_id,x,y,cov_xx,cov_xy,cov_yy,rejected,robust,rejected_anchors");
+  EXPECT_EQ(first.substr(first.rfind(",0,")), ",0,consistent,") << first;
+  EXPECT_EQ(second.substr(second.rfind(",1,")), ",1,rejected,C") << second;
+  // --robust off: no verdict columns.
+  settings.localizer.robust = false;
+  MemorySource again(ranges);
+  CsvScanner scanner_again(again, "ranges.csv");
+  StringSink plain;
+  locate_stream(table, tags, settings, scanner_again, plain, policy, {});
+  EXPECT_EQ(plain.text.substr(0, plain.text.find('\n')), "t,epoch,tag_id,x,y,cov_xx,cov_xy,cov_yy,rejected");
 }
 
 TEST(LocateStream, EpochsAreEmittedOnlyOnceComplete) {

@@ -53,9 +53,16 @@ struct LocateSummary : LocateStatistics {
 
 /// The header of the positions CSV for a run of `statistics`' mode and dimension.
 std::string positions_header(const LocateStatistics& statistics);
+/// Single-epoch robust fixes add `robust,rejected_anchors` after `rejected`: the verdict
+/// (RobustVerdict: consistent, rejected, unexplained, not_tested) and the ids of the anchors
+/// whose ranges were rejected, ';'-separated (TDoA: the rejected difference's pair as `A/B`).
+bool has_verdict_columns(const LocateStatistics& statistics);
+/// The rejected_anchors field of `record` (ids from `anchors`).
+std::string rejected_anchors_field(const FixRecord& record, const IdIndex& anchors);
 /// One record as a positions CSV row (appended to `out`), the columns of positions_header.
+/// `anchors` names the rejected anchors (has_verdict_columns).
 void append_positions_row(std::string& out, const FixRecord& record, const IdIndex& tags,
-                          const LocateStatistics& statistics);
+                          const LocateStatistics& statistics, const IdIndex* anchors = nullptr);
 
 /// The messages locate warns with: a skipped fix, a pair without a bias.
 std::string skipped_message(const std::string& ranges_file, const TagFix& fix, std::int64_t epoch,

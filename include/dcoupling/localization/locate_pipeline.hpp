@@ -132,6 +132,10 @@ struct FixRecord {
   /// Single-epoch: what the robust test found; which ranges it rejected are used_mask's clear bits.
   RobustVerdict robust = RobustVerdict::not_tested;
   std::uint64_t used_mask = 0;  ///< single-epoch: bit a set when anchor a's range was used
+  /// Single-epoch ranges: bit a set when anchor a reported (measured_mask & ~used_mask: rejected).
+  std::uint64_t measured_mask = 0;
+  /// Single-epoch TDoA: the anchors of the difference the robust test rejected (else -1).
+  int rejected_tdoa_a = -1, rejected_tdoa_b = -1;
   bool has_truth = false;   ///< err / err_linear valid (truth for the solved coordinates)
   double err = 0.0, err_linear = 0.0;
 };
