@@ -221,8 +221,10 @@ void register_locate(CLI::App& app, Action& action) {
   auto* cmd = app.add_subcommand("locate", "Locate tags from range CSV (streams: one row per epoch and tag)");
   auto args = std::make_shared<LocateArgs>();
   add_common(cmd, *args);
-  // The rules between options and their ranges are LocateRequest::validate()'s: here only
-  // what parses text (numbers, the words of an enumeration).
+  // The rules between options and their ranges are LocateRequest::validate()'s, numbers'
+  // ranges included (one home for the command line and Python, the same messages): here only
+  // what parses text (numbers, the words of an enumeration). --simulate-sigma is the
+  // simulation's, checked here.
   cmd->add_option("--height", args->height,
                   "Known tag height Z: solve x, y in the plane (horizontal ranges)");
   cmd->add_option("--dimension", args->dimension, "Coordinates to solve: 2 or 3 (default: the anchors')");
@@ -233,8 +235,7 @@ void register_locate(CLI::App& app, Action& action) {
                   "Per-pair bias CSV anchor_id,tag_id,bias (from calibrate) to subtract");
   cmd->add_option("--summary", args->summary, "Write the summary as JSON to this file");
   cmd->add_option("--min-flatness", args->min_flatness,
-                  "Anchor sets flatter than this (least / largest principal spread) are degenerate")
-      ->check(number_in(0.0, 0.999));
+                  "Anchor sets flatter than this (least / largest principal spread) are degenerate");
   cmd->add_flag("--track", args->track,
                 "Track each tag with an EKF on the ranges (constant velocity, NLOS gate); adds vx,vy");
   cmd->add_flag("--smooth", args->smooth,
@@ -246,32 +247,26 @@ void register_locate(CLI::App& app, Action& action) {
       ->check(CLI::IsMember({"filtered", "rts"}));
   cmd->add_option("--process-noise", args->process_noise,
                   "Tracking: white-acceleration spectral density q (m^2/s^3)")
-      ->capture_default_str()
-      ->check(nonnegative_number());
+      ->capture_default_str();
   cmd->add_option("--range-sigma", args->range_sigma,
                   "Range standard deviation (m): covariance columns and tracker (default 0.09 single-epoch, "
-                  "0.12 tracking)")
-      ->check(positive_number());
+                  "0.12 tracking)");
   cmd->add_option("--gate", args->gate, "Tracking: innovation gate in standard deviations (0: no gating)")
-      ->capture_default_str()
-      ->check(nonnegative_number());
+      ->capture_default_str();
   cmd->add_option("--robust", args->robust,
                   "Robust single-epoch fixes with >= n+2 anchors: on (default) or off")
       ->check(CLI::IsMember({"on", "off"}));
   cmd->add_option("--robust-threshold", args->robust_threshold,
                   "Robust test: reject a range whose leave-one-out prediction error exceeds this (m)")
-      ->capture_default_str()
-      ->check(positive_number());
+      ->capture_default_str();
   cmd->add_option("--inject-nlos", args->inject_nlos,
-                  "Add NLOS error to this fraction of the ranges (seeded; for measurements)")
-      ->check(number_in(0.0, 1.0));
+                  "Add NLOS error to this fraction of the ranges (seeded; for measurements)");
   cmd->add_option("--nlos-seed", args->nlos_seed, "Seed of --inject-nlos (default 1)");
   cmd->add_option("--nlos-extra", args->nlos_extra, "Extra NLOS length MIN:MAX, uniform (m; default 0.5:3)");
   cmd->add_option("--pattern-min-speed", args->pattern_min_speed,
                   "Tracking with a bearing pattern in --bias: speed (m/s) above which the track's velocity "
                   "gives the heading")
-      ->capture_default_str()
-      ->check(nonnegative_number());
+      ->capture_default_str();
   cmd->add_option("--pattern-below", args->pattern_below,
                   "Tracking with a bearing pattern, below --pattern-min-speed: hold the last heading or off "
                   "(constants only)")

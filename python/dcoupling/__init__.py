@@ -267,6 +267,7 @@ def sweep(scenario, rotations=None, perturbations=None, trials=100, threads=None
 # Survey and tracking go the same way: columns -> CSV text -> the command's io functions.
 
 _RANGE_COLUMNS = ("t", "epoch", "anchor_id", "tag_id", "range", "gt_x", "gt_y", "gt_z")
+_TDOA_COLUMNS = ("t", "epoch", "anchor_a", "anchor_b", "tag_id", "tdoa", "gt_x", "gt_y", "gt_z")
 
 
 def _columns(table, name, allowed):
@@ -331,7 +332,7 @@ def locate(anchors, ranges, height=None, bias=None, dimension=None, refine=False
            epochs=None, time=None, min_flatness=0.05, skip_bad=False, robust=True, robust_threshold=0.5,
            range_sigma=None, track=False, smooth=False, process_noise=0.5, gate=3.0, inject_nlos=None,
            nlos_seed=None, nlos_extra=None, smooth_covariance=None, pattern_min_speed=0.1,
-           pattern_below="hold", pattern_jacobian=True, times=None):
+           pattern_below="hold", pattern_jacobian=True, times=None, tdoa=False):
     """Locate tags from ranges to known anchors, as ``dcoupling locate`` (same rows, same numbers).
 
     Single-epoch (default): one position per (epoch, tag) from the anchors that reported in
@@ -350,6 +351,8 @@ def locate(anchors, ranges, height=None, bias=None, dimension=None, refine=False
     ranges : structured array or dict of columns
         The ranges CSV's columns: ``t, anchor_id, range`` and optionally ``epoch``,
         ``tag_id``, ``gt_x, gt_y[, gt_z]`` (metres, seconds; NaN truth = no truth on that row).
+        With ``tdoa``: ``t, anchor_a, anchor_b, tdoa`` (tdoa = d_b - d_a, metres) instead of
+        ``anchor_id, range`` (``--tdoa``, docs/localization.md "TDoA").
     height : float, optional
         Known tag height Z: solve x, y in the plane (``--height``).
     bias : columns ``anchor_id, tag_id, bias``, optional
@@ -413,11 +416,15 @@ def locate(anchors, ranges, height=None, bias=None, dimension=None, refine=False
     """
     time = _renamed_window(time, times)
     anchor_csv = _anchor_text(anchors)
-    range_csv = _range_text(ranges)
+    if tdoa:  # range differences tdoa = d_b - d_a (``--tdoa``)
+        range_csv = _csv_text(_require_finite(_columns(ranges, "ranges", _TDOA_COLUMNS), "ranges", ("t", "tdoa")))
+    else:
+        range_csv = _range_text(ranges)
     bias_csv = None if bias is None else _csv_text(_columns(bias, "bias", ("anchor_id", "tag_id", "bias")))
     weights_csv = None if weights is None else _csv_text(_columns(weights, "weights", ("anchor_id", "sigma")))
     # The option rules are LocateRequest::validate()'s (the command line's too).
     request = _core._LocateRequest()
+    request.tdoa, request.bias = bool(tdoa), bias is not None
     request.height = None if height is None else float(height)
     request.dimension = 0 if dimension is None else _integer(dimension, "dimension")
     request.refine, request.min_flatness = bool(refine), float(min_flatness)

@@ -138,6 +138,7 @@ def locate(
     pattern_below: Literal["hold", "off"] = "hold",
     pattern_jacobian: bool = True,
     times: str | None = None,  # deprecated spelling of time
+    tdoa: bool = False,
 ) -> Tuple[Columns, dict[str, Any]]: ...
 def calibrate(
     anchors: Any,

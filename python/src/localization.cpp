@@ -282,6 +282,8 @@ void init_localization(py::module_& m) {
   // The request as the pipeline takes it: one attribute per option, named as the keyword.
   py::class_<LocateRequest>(m, "_LocateRequest")
       .def(py::init<>())
+      .def_readwrite("tdoa", &LocateRequest::tdoa)
+      .def_readwrite("bias", &LocateRequest::bias)
       .def_readwrite("height", &LocateRequest::height)
       .def_readwrite("dimension", &LocateRequest::dimension)
       .def_readwrite("refine", &LocateRequest::refine)

@@ -252,6 +252,10 @@ void SurveyOptions::validate() const {
   if (start_iterations < 1) throw InvalidInput("start iterations", ">= 1", std::to_string(start_iterations));
   if (refix_rounds < 0) throw InvalidInput("refix rounds", ">= 0", std::to_string(refix_rounds));
   if (!(reject_factor > 0)) throw InvalidInput("reject factor", "> 0", std::to_string(reject_factor));
+  for (const auto& [name, value] : {std::pair{"function tolerance", function_tolerance},
+                                    std::pair{"gradient tolerance", gradient_tolerance},
+                                    std::pair{"parameter tolerance", parameter_tolerance}})
+    if (!(value > 0 && value < 1)) throw InvalidInput(name, "a number in (0, 1)", std::to_string(value));
   if (!(min_path_flatness >= 0 && min_path_flatness < 1))
     throw InvalidInput("min path flatness", "[0, 1)", std::to_string(min_path_flatness));
 }
@@ -504,9 +508,9 @@ SurveyResult survey_anchors(const SurveyProblem& problem, const SurveyOptions& o
     so.linear_solver_ordering.reset(ordering);
     so.max_num_iterations = iterations;
     so.num_threads = 1;  // same bytes whatever the machine
-    so.function_tolerance = 1e-10;
-    so.gradient_tolerance = 1e-12;
-    so.parameter_tolerance = 1e-10;
+    so.function_tolerance = options.function_tolerance;
+    so.gradient_tolerance = options.gradient_tolerance;
+    so.parameter_tolerance = options.parameter_tolerance;
     so.logging_type = ceres::SILENT;
     CancelCallback cancel_callback(options);
     if (options.cancel) so.callbacks.push_back(&cancel_callback);

@@ -72,13 +72,17 @@ TEST(MessagesCli, NumberOptionsSayTheRangeInWords) {
     std::string expected;
   };
   const std::vector<Case> cases = {
-      {{"locate", "--anchors", anchors, "--range-sigma", "0"}, "--range-sigma: expected a number > 0, got 0"},
+      // locate's numbers: LocateRequest::validate()'s messages (Python's too).
+      {{"locate", "--anchors", anchors, "--range-sigma", "0"},
+       "--range-sigma: expected a finite number > 0 (metres), got 0"},
       {{"locate", "--anchors", anchors, "--range-sigma", "nan"},
-       "--range-sigma: expected a number > 0, got nan"},
-      {{"locate", "--anchors", anchors, "--gate", "-1"}, "--gate: expected a number >= 0, got -1"},
-      {{"locate", "--anchors", anchors, "--process-noise", "inf"}, "expected a number >= 0, got inf"},
+       "--range-sigma: expected a finite number > 0 (metres), got nan"},
+      {{"locate", "--anchors", anchors, "--gate", "-1"},
+       "--gate: expected a finite number >= 0 (standard deviations), got -1"},
+      {{"locate", "--anchors", anchors, "--process-noise", "inf"},
+       "expected a finite number >= 0 (m^2/s^3), got inf"},
       {{"locate", "--anchors", anchors, "--min-flatness", "1"}, "expected a number in [0, 0.999], got 1"},
-      {{"locate", "--anchors", anchors, "--inject-nlos", "1.5"}, "expected a number in [0, 1], got 1.5"},
+      {{"locate", "--anchors", anchors, "--inject-nlos", "1.5"}, "expected a fraction in [0, 1], got 1.5"},
       {{"survey", "--loss-scale", "0"}, "--loss-scale: expected a number > 0, got 0"},
       {{"sweep", (dir / "h.yaml").string(), "--trials", "0"},
        "expected a whole number from 1 to 10000000, got 0"},

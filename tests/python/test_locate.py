@@ -241,3 +241,29 @@ def test_a_nan_range_is_named_not_an_empty_field():
                                               "gt_x": [np.nan] * 3, "gt_y": [np.nan] * 3})
     assert len(positions["x"]) == 1
     assert "err" not in positions or np.isnan(positions["err"]).all()
+
+
+def test_tdoa_same_rows_as_the_cli(cli, source_dir, tmp_path):
+    anchors, _ = load(source_dir)
+    simulated = tmp_path / "tdoa.csv"
+    done = cli("locate", "--anchors", source_dir / "data/uwb-planar/anchors.csv",
+               "--ranges", source_dir / "data/uwb-planar/dynamic_mid_ranges.csv", "--simulate", "tdoa",
+               "--epochs", "0:100", "--inject-nlos", 0.05)
+    simulated.write_text(done.stdout)
+    text = read_columns(simulated)
+    ranges = {name: np.array(values) if name in ("anchor_a", "anchor_b", "tag_id")
+              else np.array([int(v) for v in values]) if name == "epoch"
+              else np.array([float(v) for v in values]) for name, values in text.items()}
+    for track in (False, True):
+        args = ["--track"] if track else []
+        done = cli("locate", "--anchors", source_dir / "data/uwb-planar/anchors.csv", "--ranges", simulated,
+                   "--tdoa", "--height", 0.964, *args)
+        out = tmp_path / "positions.csv"
+        out.write_text(done.stdout)
+        want = read_columns(out)
+        positions, summary = dcoupling.locate(anchors, ranges, height=0.964, tdoa=True, track=track)
+        assert_same_columns(positions, want)
+        assert summary["measurements"] == "tdoa" and summary["fixes"]["located"] == len(want["x"]) > 0
+    with pytest.raises(ValueError, match="bias"):
+        dcoupling.locate(anchors, ranges, height=0.964, tdoa=True,
+                         bias={"anchor_id": ["0"], "tag_id": ["0"], "bias": [0.1]})

@@ -294,3 +294,26 @@ TEST(AnchorSurvey, StandardDeviationsMatchTheSpreadOverNoiseDraws) {
     }
   EXPECT_NEAR(reported_total / spread_total, 1.0, 0.15) << reported << "\nvs\n" << spread;
 }
+
+TEST(AnchorSurvey, ToleranceOptionsReachTheSolver) {
+  Scene scene = make_scene(9, 2, 6, 200, 0.02);
+  // A rough prior: one start, so the final solve does all the iterations.
+  Eigen::MatrixXd prior = scene.anchors;
+  prior.row(0).array() += 0.3;
+  prior(1, 2) -= 0.4;
+  scene.problem.prior = prior;
+  SurveyOptions tight, loose;
+  loose.function_tolerance = 1e-3;
+  loose.parameter_tolerance = 1e-3;
+  const SurveyResult t = survey_anchors(scene.problem, tight), l = survey_anchors(scene.problem, loose);
+  EXPECT_LT(l.iterations, t.iterations) << l.termination << " / " << t.termination;
+  EXPECT_LT(aligned_rmsd(l.anchors, scene.anchors), 0.05);
+  SurveyOptions bad;
+  bad.gradient_tolerance = 0;
+  try {
+    survey_anchors(scene.problem, bad);
+    ADD_FAILURE() << "a zero tolerance was accepted";
+  } catch (const InvalidInput& e) {
+    EXPECT_EQ(e.field(), "gradient tolerance");
+  }
+}

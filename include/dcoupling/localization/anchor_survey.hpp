@@ -73,6 +73,11 @@ struct SurveyOptions {
   /// An anchor's tag positions flatter than this (AnchorGeometry flatness) are a
   /// collinear (3-D: coplanar) path: its position is ambiguous, the survey refuses.
   double min_path_flatness = 0.02;
+  /// The solver's convergence tests (Ceres' function, gradient and parameter tolerances): a
+  /// relative cost change, a gradient max-norm and a relative step below these stop a solve.
+  double function_tolerance = 1e-10;
+  double gradient_tolerance = 1e-12;
+  double parameter_tolerance = 1e-10;
   /// Polled during the starts and every solver iteration: when set, survey_anchors returns
   /// soon with termination "cancelled" (the anchors are then not a solution).
   const std::atomic<bool>* cancel = nullptr;
