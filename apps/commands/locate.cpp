@@ -70,6 +70,14 @@ std::optional<std::pair<double, double>> parse_nlos_extra(const std::optional<st
 
 // `locate --simulate twr|tdoa`: measurements from the truth of --ranges instead of positions.
 int run_simulate(const LocateArgs& args) {
+  for (const auto& [given, flag] :
+       {std::pair{args.track, "--track"}, std::pair{args.smooth, "--smooth"},
+        std::pair{args.refine, "--refine"}, std::pair{args.tdoa, "--tdoa"},
+        std::pair{!args.bias.empty(), "--bias"}, std::pair{!args.weights.empty(), "--weights"},
+        std::pair{!args.summary.empty(), "--summary"}})
+    if (given)
+      throw InvalidInput("--simulate", "no localization option (it writes measurements, not positions)",
+                         flag);
   io::SimulateSettings settings;
   settings.tdoa = *args.simulate == "tdoa";
   settings.simulation.sigma = args.simulate_sigma;
@@ -277,16 +285,14 @@ void register_locate(CLI::App& app, Action& action) {
                   "bearing) in the measurement Jacobian: on or off")
       ->capture_default_str()
       ->check(CLI::IsMember({"on", "off"}));
-  auto* tdoa =
-      cmd->add_flag("--tdoa", args->tdoa,
-                    "Range differences instead of ranges: --ranges is t,epoch,anchor_a,anchor_b,tag_id,tdoa "
-                    "(tdoa = d_b - d_a, metres, as Bitcraze LPS TDoA2/3)");
-  auto* simulate =
-      cmd->add_option(
-             "--simulate", args->simulate,
-             "Write simulated measurements instead of positions: twr (ranges) or tdoa (differences) "
-             "from the ground truth of --ranges, with its epochs and anchors; outliers with --inject-nlos")
-          ->check(CLI::IsMember({"twr", "tdoa"}));
+  cmd->add_flag("--tdoa", args->tdoa,
+                "Range differences instead of ranges: --ranges is t,epoch,anchor_a,anchor_b,tag_id,tdoa "
+                "(tdoa = d_b - d_a, metres, as Bitcraze LPS TDoA2/3)");
+  cmd->add_option(
+         "--simulate", args->simulate,
+         "Write simulated measurements instead of positions: twr (ranges) or tdoa (differences) "
+         "from the ground truth of --ranges, with its epochs and anchors; outliers with --inject-nlos")
+      ->check(CLI::IsMember({"twr", "tdoa"}));
   cmd->add_option("--simulate-sigma", args->simulate_sigma,
                   "--simulate: Gaussian error per arrival (m; a difference has sqrt(2) times it)")
       ->capture_default_str()
@@ -298,9 +304,6 @@ void register_locate(CLI::App& app, Action& action) {
          "--simulate tdoa: chain (consecutive anchors, as TDoA2 slots) or star (each against the first)")
       ->capture_default_str()
       ->check(CLI::IsMember({"chain", "star"}));
-  simulate->excludes(tdoa);
-  for (const char* name : {"--track", "--smooth", "--refine", "--bias", "--weights", "--summary"})
-    simulate->excludes(cmd->get_option(name));
   cmd->callback([&action, args] { action = [args] { return run_locate(*args); }; });
 }
 

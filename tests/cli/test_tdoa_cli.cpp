@@ -155,6 +155,11 @@ TEST(TdoaCli, BadTdoaInputIsLocatedAndLeavesNoOutput) {
   EXPECT_TRUE(sim.out.empty());
   const CommandResult both = run_dcoupling({"locate", "--anchors", (dir / "anchors.csv").string(), "--ranges",
                                             (dir / "ranges.csv").string(), "--simulate", "tdoa", "--track"});
-  EXPECT_NE(both.exit_code, 0);
-  EXPECT_NE(both.err.find("excludes"), std::string::npos) << both.err;
+  EXPECT_EQ(both.exit_code, 2);
+  EXPECT_NE(
+      both.err.find("--simulate: expected no localization option (it writes measurements, not positions), "
+                    "got --track"),
+      std::string::npos)
+      << both.err;
+  EXPECT_TRUE(both.out.empty());
 }
