@@ -40,6 +40,11 @@ struct LocateArgs {
   double pattern_min_speed = TrackerOptions{}.pattern_min_speed;
   std::string pattern_below = "hold";  // locate: hold or off
   std::string pattern_jacobian = "on";
+  bool tdoa = false;
+  std::optional<std::string> simulate;  // locate: twr or tdoa
+  double simulate_sigma = MeasurementSimulation{}.sigma;
+  std::uint64_t simulate_seed = MeasurementSimulation{}.seed;
+  std::string simulate_pairs = "chain";
 };
 
 void warn(const std::string& message) { std::cerr << "warning: " << message << "\n"; }
@@ -51,8 +56,66 @@ io::EpochWindow parse_window(const std::string& epochs, const std::string& times
   return window;
 }
 
+std::optional<std::pair<double, double>> parse_nlos_extra(const std::optional<std::string>& extra) {
+  if (!extra) return std::nullopt;
+  const std::string& text = *extra;
+  const auto colon = text.find(':');
+  try {
+    if (colon == std::string::npos) throw std::invalid_argument("no colon");
+    return std::pair{std::stod(text.substr(0, colon)), std::stod(text.substr(colon + 1))};
+  } catch (const std::exception&) {
+    throw InvalidInput("--nlos-extra", "MIN:MAX in metres", "'" + text + "'");
+  }
+}
+
+// `locate --simulate twr|tdoa`: measurements from the truth of --ranges instead of positions.
+int run_simulate(const LocateArgs& args) {
+  for (const auto& [given, flag] :
+       {std::pair{args.track, "--track"}, std::pair{args.smooth, "--smooth"},
+        std::pair{args.refine, "--refine"}, std::pair{args.tdoa, "--tdoa"},
+        std::pair{!args.bias.empty(), "--bias"}, std::pair{!args.weights.empty(), "--weights"},
+        std::pair{!args.summary.empty(), "--summary"}})
+    if (given)
+      throw InvalidInput("--simulate", "no localization option (it writes measurements, not positions)",
+                         flag);
+  io::SimulateSettings settings;
+  settings.tdoa = *args.simulate == "tdoa";
+  settings.simulation.sigma = args.simulate_sigma;
+  settings.simulation.seed = args.simulate_seed;
+  settings.simulation.pairs = args.simulate_pairs == "star" ? TdoaPairs::star : TdoaPairs::chain;
+  LocateRequest outliers;  // the NLOS options' rules are the request's
+  outliers.inject_nlos = args.inject_nlos;
+  outliers.nlos_seed = args.nlos_seed;
+  outliers.nlos_extra = parse_nlos_extra(args.nlos_extra);
+  outliers.validate(0, 0, io::cli_spelling);
+  settings.simulation.nlos = outliers.nlos();
+  settings.tag_height = args.height;
+  settings.window = parse_window(args.epochs, args.times);
+  const io::AnchorTable anchors = io::read_anchors_csv(args.anchors);
+  io::IdIndex tags;
+  io::FileSource source(args.ranges);
+  io::CsvScanner scanner(source, source.name());
+  io::FdSink out(STDOUT_FILENO, "<stdout>");
+  io::BadRowPolicy policy(args.skip_bad, warn);
+  const io::SimulateSummary summary = io::simulate_stream(anchors, tags, settings, scanner, out, policy);
+  std::cerr << "simulate: " << summary.measurements << (settings.tdoa ? " differences (" : " ranges (")
+            << (settings.tdoa ? std::string(to_string(settings.simulation.pairs)) + " pairs, "
+                              : std::string())
+            << "sigma " << settings.simulation.sigma << " m per arrival, seed " << settings.simulation.seed
+            << ") from " << summary.fixes - summary.fixes_without_truth << " fixes with truth in "
+            << source.name();
+  if (settings.simulation.nlos) std::cerr << "; NLOS outliers: " << summary.outliers;
+  std::cerr << "\n";
+  if (summary.fixes_without_truth)
+    std::cerr << "  fixes without truth (left out): " << summary.fixes_without_truth << "\n";
+  return kOk;
+}
+
 int run_locate(const LocateArgs& args) {
+  if (args.simulate) return run_simulate(args);
   LocateRequest request;
+  request.tdoa = args.tdoa;
+  request.bias = !args.bias.empty();
   request.height = args.height;
   request.dimension = args.dimension;
   request.refine = args.refine;
@@ -72,16 +135,7 @@ int run_locate(const LocateArgs& args) {
   request.pattern_jacobian = args.pattern_jacobian == "on";
   request.inject_nlos = args.inject_nlos;
   request.nlos_seed = args.nlos_seed;
-  if (args.nlos_extra) {
-    const std::string& text = *args.nlos_extra;
-    const auto colon = text.find(':');
-    try {
-      if (colon == std::string::npos) throw std::invalid_argument("no colon");
-      request.nlos_extra = std::pair{std::stod(text.substr(0, colon)), std::stod(text.substr(colon + 1))};
-    } catch (const std::exception&) {
-      throw InvalidInput("--nlos-extra", "MIN:MAX in metres", "'" + text + "'");
-    }
-  }
+  request.nlos_extra = parse_nlos_extra(args.nlos_extra);
   // The options first (as a parser would), then the files; the weights' count is checked
   // again with the anchors.
   request.validate(0, 0, io::cli_spelling);
@@ -175,8 +229,10 @@ void register_locate(CLI::App& app, Action& action) {
   auto* cmd = app.add_subcommand("locate", "Locate tags from range CSV (streams: one row per epoch and tag)");
   auto args = std::make_shared<LocateArgs>();
   add_common(cmd, *args);
-  // The rules between options and their ranges are LocateRequest::validate()'s: here only
-  // what parses text (numbers, the words of an enumeration).
+  // The rules between options and their ranges are LocateRequest::validate()'s, numbers'
+  // ranges included (one home for the command line and Python, the same messages): here only
+  // what parses text (numbers, the words of an enumeration). --simulate-sigma is the
+  // simulation's, checked here.
   cmd->add_option("--height", args->height,
                   "Known tag height Z: solve x, y in the plane (horizontal ranges)");
   cmd->add_option("--dimension", args->dimension, "Coordinates to solve: 2 or 3 (default: the anchors')");
@@ -187,8 +243,7 @@ void register_locate(CLI::App& app, Action& action) {
                   "Per-pair bias CSV anchor_id,tag_id,bias (from calibrate) to subtract");
   cmd->add_option("--summary", args->summary, "Write the summary as JSON to this file");
   cmd->add_option("--min-flatness", args->min_flatness,
-                  "Anchor sets flatter than this (least / largest principal spread) are degenerate")
-      ->check(number_in(0.0, 0.999));
+                  "Anchor sets flatter than this (least / largest principal spread) are degenerate");
   cmd->add_flag("--track", args->track,
                 "Track each tag with an EKF on the ranges (constant velocity, NLOS gate); adds vx,vy");
   cmd->add_flag("--smooth", args->smooth,
@@ -200,32 +255,26 @@ void register_locate(CLI::App& app, Action& action) {
       ->check(CLI::IsMember({"filtered", "rts"}));
   cmd->add_option("--process-noise", args->process_noise,
                   "Tracking: white-acceleration spectral density q (m^2/s^3)")
-      ->capture_default_str()
-      ->check(nonnegative_number());
+      ->capture_default_str();
   cmd->add_option("--range-sigma", args->range_sigma,
                   "Range standard deviation (m): covariance columns and tracker (default 0.09 single-epoch, "
-                  "0.12 tracking)")
-      ->check(positive_number());
+                  "0.12 tracking)");
   cmd->add_option("--gate", args->gate, "Tracking: innovation gate in standard deviations (0: no gating)")
-      ->capture_default_str()
-      ->check(nonnegative_number());
+      ->capture_default_str();
   cmd->add_option("--robust", args->robust,
                   "Robust single-epoch fixes with >= n+2 anchors: on (default) or off")
       ->check(CLI::IsMember({"on", "off"}));
   cmd->add_option("--robust-threshold", args->robust_threshold,
                   "Robust test: reject a range whose leave-one-out prediction error exceeds this (m)")
-      ->capture_default_str()
-      ->check(positive_number());
+      ->capture_default_str();
   cmd->add_option("--inject-nlos", args->inject_nlos,
-                  "Add NLOS error to this fraction of the ranges (seeded; for measurements)")
-      ->check(number_in(0.0, 1.0));
+                  "Add NLOS error to this fraction of the ranges (seeded; for measurements)");
   cmd->add_option("--nlos-seed", args->nlos_seed, "Seed of --inject-nlos (default 1)");
   cmd->add_option("--nlos-extra", args->nlos_extra, "Extra NLOS length MIN:MAX, uniform (m; default 0.5:3)");
   cmd->add_option("--pattern-min-speed", args->pattern_min_speed,
                   "Tracking with a bearing pattern in --bias: speed (m/s) above which the track's velocity "
                   "gives the heading")
-      ->capture_default_str()
-      ->check(nonnegative_number());
+      ->capture_default_str();
   cmd->add_option("--pattern-below", args->pattern_below,
                   "Tracking with a bearing pattern, below --pattern-min-speed: hold the last heading or off "
                   "(constants only)")
@@ -236,6 +285,25 @@ void register_locate(CLI::App& app, Action& action) {
                   "bearing) in the measurement Jacobian: on or off")
       ->capture_default_str()
       ->check(CLI::IsMember({"on", "off"}));
+  cmd->add_flag("--tdoa", args->tdoa,
+                "Range differences instead of ranges: --ranges is t,epoch,anchor_a,anchor_b,tag_id,tdoa "
+                "(tdoa = d_b - d_a, metres, as Bitcraze LPS TDoA2/3)");
+  cmd->add_option(
+         "--simulate", args->simulate,
+         "Write simulated measurements instead of positions: twr (ranges) or tdoa (differences) "
+         "from the ground truth of --ranges, with its epochs and anchors; outliers with --inject-nlos")
+      ->check(CLI::IsMember({"twr", "tdoa"}));
+  cmd->add_option("--simulate-sigma", args->simulate_sigma,
+                  "--simulate: Gaussian error per arrival (m; a difference has sqrt(2) times it)")
+      ->capture_default_str()
+      ->check(nonnegative_number());
+  cmd->add_option("--simulate-seed", args->simulate_seed, "--simulate: seed of the errors")
+      ->capture_default_str();
+  cmd->add_option(
+         "--simulate-pairs", args->simulate_pairs,
+         "--simulate tdoa: chain (consecutive anchors, as TDoA2 slots) or star (each against the first)")
+      ->capture_default_str()
+      ->check(CLI::IsMember({"chain", "star"}));
   cmd->callback([&action, args] { action = [args] { return run_locate(*args); }; });
 }
 

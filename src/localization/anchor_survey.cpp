@@ -9,6 +9,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <deque>
 #include <memory>
 
 #include "dcoupling/geometry/kabsch.hpp"
@@ -18,34 +19,61 @@
 namespace dcoupling {
 namespace {
 
+// Analytic residuals (autodiff's jets and functor objects cost time and, at 10^6 ranges, about
+// 100 bytes a range), held by the survey in one array and lent to each ceres::Problem.
 template <int D>
-struct TagRangeResidual {
-  double range, dz2;
-  template <typename T>
-  bool operator()(const T* anchor, const T* position, T* residual) const {
-    T s = T(dz2 + 1e-12);  // 1e-12: a finite derivative even at the anchor
+class TagRangeResidual final : public ceres::SizedCostFunction<1, D, D> {
+ public:
+  TagRangeResidual(double range, double dz2) : range_(range), dz2_(dz2) {}
+  // r = range - sqrt(|p - a|^2 + dz^2); dr/da = (p - a) / rho, dr/dp = -(p - a) / rho.
+  bool Evaluate(double const* const* parameters, double* residual, double** jacobians) const override {
+    const double* anchor = parameters[0];
+    const double* position = parameters[1];
+    double diff[D];
+    double s = dz2_ + 1e-12;  // 1e-12: a finite derivative even at the anchor
     for (int k = 0; k < D; ++k) {
-      const T d = position[k] - anchor[k];
-      s += d * d;
+      diff[k] = position[k] - anchor[k];
+      s += diff[k] * diff[k];
     }
-    residual[0] = T(range) - sqrt(s);
+    const double rho = std::sqrt(s);
+    residual[0] = range_ - rho;
+    if (jacobians) {
+      for (int k = 0; k < D; ++k) {
+        if (jacobians[0]) jacobians[0][k] = diff[k] / rho;
+        if (jacobians[1]) jacobians[1][k] = -diff[k] / rho;
+      }
+    }
     return true;
   }
+
+ private:
+  double range_, dz2_;
 };
 
 template <int D>
-struct AnchorRangeResidual {
-  double range;
-  template <typename T>
-  bool operator()(const T* first, const T* second, T* residual) const {
-    T s = T(1e-12);
+class AnchorRangeResidual final : public ceres::SizedCostFunction<1, D, D> {
+ public:
+  explicit AnchorRangeResidual(double range) : range_(range) {}
+  bool Evaluate(double const* const* parameters, double* residual, double** jacobians) const override {
+    double diff[D];
+    double s = 1e-12;
     for (int k = 0; k < D; ++k) {
-      const T d = first[k] - second[k];
-      s += d * d;
+      diff[k] = parameters[0][k] - parameters[1][k];
+      s += diff[k] * diff[k];
     }
-    residual[0] = T(range) - sqrt(s);
+    const double rho = std::sqrt(s);
+    residual[0] = range_ - rho;
+    if (jacobians) {
+      for (int k = 0; k < D; ++k) {
+        if (jacobians[0]) jacobians[0][k] = -diff[k] / rho;
+        if (jacobians[1]) jacobians[1][k] = diff[k] / rho;
+      }
+    }
     return true;
   }
+
+ private:
+  double range_;
 };
 
 /// Classical MDS: d coordinates whose distances best match `distance` (p x p).
@@ -125,6 +153,96 @@ struct Layout {
   std::vector<char> included;       // position has >= d + 1 ranges
 };
 
+/// The robust loss's weight rho'(s) at s = r^2: what Ceres' corrector scales a residual's
+/// Jacobian by (sqrt of it) when rho'' <= 0, as for Huber beyond its scale and Cauchy everywhere.
+double loss_weight(const SurveyOptions& options, double r) {
+  const double s = r * r, a2 = options.loss_scale * options.loss_scale;
+  if (options.loss == SurveyLoss::cauchy) return 1.0 / (1.0 + s / a2);
+  return s <= a2 ? 1.0 : options.loss_scale / std::sqrt(s);
+}
+
+/// Per-anchor covariance blocks (gauge frame, unscaled) of the robustified Gauss-Newton
+/// information J^T W J at the solution, the tag positions eliminated by their Schur complement
+/// one at a time: O(ranges) time and O((d p)^2) memory, where ceres::Covariance factorised the
+/// whole Jacobian (SPARSE_QR over every position: most of the survey's memory at 10^6 ranges).
+/// The gauge's fixed coordinates (anchor 0; anchor 1 off x; 3-D anchor 2's z) are left out of
+/// the inverse and get 0. False when the information is singular (as Covariance::Compute).
+bool schur_anchor_covariance(const SurveyProblem& problem, const Layout& layout, const double* anchor_data,
+                             const double* position_data, double dz, const SurveyOptions& options,
+                             std::vector<Eigen::MatrixXd>& cov) {
+  const int d = layout.d, p = problem.anchor_count;
+  const auto dp = static_cast<Eigen::Index>(d) * p;
+  const Eigen::Map<const Eigen::MatrixXd> anchors(anchor_data, d, p);
+  Eigen::MatrixXd information = Eigen::MatrixXd::Zero(dp, dp);
+  const double dz2 = d == 2 ? dz * dz : 0.0;
+  std::vector<int> anchor_of;
+  std::vector<double> weight;
+  Eigen::MatrixXd u(d, kMaxLocalizerAnchors), v(d, kMaxLocalizerAnchors);
+  Eigen::MatrixXd position_information(d, d);
+  for (std::size_t k = 0; k < layout.included.size(); ++k) {
+    if (!layout.included[k]) continue;
+    const Eigen::Map<const Eigen::VectorXd> position(position_data + k * static_cast<std::size_t>(d), d);
+    const int begin = layout.position_begin[k], count = layout.position_begin[k + 1] - begin;
+    if (count > u.cols()) u.resize(d, count), v.resize(d, count);
+    position_information.setZero();
+    anchor_of.clear();
+    weight.clear();
+    for (int i = 0; i < count; ++i) {
+      const SurveyRange& r = problem.ranges[static_cast<std::size_t>(layout.by_position[static_cast<std::size_t>(begin + i)])];
+      const Eigen::VectorXd diff = position - anchors.col(r.anchor);
+      const double rho = std::sqrt(diff.squaredNorm() + dz2 + 1e-12);  // as TagRangeResidual
+      u.col(i) = diff / rho;  // dr/da = u, dr/dp = -u
+      const double w = loss_weight(options, r.range - rho);
+      position_information.noalias() += w * u.col(i) * u.col(i).transpose();
+      information.block(d * r.anchor, d * r.anchor, d, d).noalias() += w * u.col(i) * u.col(i).transpose();
+      anchor_of.push_back(r.anchor);
+      weight.push_back(w);
+    }
+    // The Schur complement: S -= H_ap H_pp^-1 H_pa, H_pa for anchor a = -w_a u_a u_a^T, so the
+    // (a, b) block loses w_a w_b (u_a^T H_pp^-1 u_b) u_a u_b^T.
+    const Eigen::LDLT<Eigen::MatrixXd> ldlt(position_information);
+    if (ldlt.info() != Eigen::Success || !(ldlt.vectorD().minCoeff() > 0)) return false;
+    v.leftCols(count) = ldlt.solve(u.leftCols(count));
+    for (int i = 0; i < count; ++i)
+      for (int j = 0; j < count; ++j) {
+        const double c = weight[static_cast<std::size_t>(i)] * weight[static_cast<std::size_t>(j)] *
+                         u.col(i).dot(v.col(j));
+        information.block(d * anchor_of[static_cast<std::size_t>(i)], d * anchor_of[static_cast<std::size_t>(j)], d, d)
+            .noalias() -= c * u.col(i) * u.col(j).transpose();
+      }
+  }
+  for (const AnchorToAnchorRange& r : problem.anchor_ranges) {
+    const Eigen::VectorXd diff = anchors.col(r.first) - anchors.col(r.second);
+    const double rho = std::sqrt(diff.squaredNorm() + 1e-12);  // as AnchorRangeResidual
+    const Eigen::VectorXd g = diff / rho;  // dr/d(second) = g, dr/d(first) = -g
+    const Eigen::MatrixXd block = loss_weight(options, r.range - rho) * g * g.transpose();
+    information.block(d * r.first, d * r.first, d, d) += block;
+    information.block(d * r.second, d * r.second, d, d) += block;
+    information.block(d * r.first, d * r.second, d, d) -= block;
+    information.block(d * r.second, d * r.first, d, d) -= block;
+  }
+  // The free coordinates (the gauge holds the others).
+  std::vector<Eigen::Index> free;
+  for (int j = 0; j < p; ++j)
+    for (int c = 0; c < d; ++c)
+      if (!(j == 0 || (j == 1 && c > 0) || (d == 3 && j == 2 && c == 2))) free.push_back(d * j + c);
+  const auto f = static_cast<Eigen::Index>(free.size());
+  Eigen::MatrixXd reduced(f, f);
+  for (Eigen::Index i = 0; i < f; ++i)
+    for (Eigen::Index j = 0; j < f; ++j) reduced(i, j) = information(free[static_cast<std::size_t>(i)], free[static_cast<std::size_t>(j)]);
+  const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eig(reduced);
+  if (eig.info() != Eigen::Success) return false;
+  const Eigen::VectorXd lambda = eig.eigenvalues();
+  if (!(lambda.minCoeff() > 1e-14 * std::max(1e-300, lambda.maxCoeff()))) return false;  // rank deficient
+  const Eigen::MatrixXd inverse = eig.eigenvectors() * lambda.cwiseInverse().asDiagonal() * eig.eigenvectors().transpose();
+  Eigen::MatrixXd full = Eigen::MatrixXd::Zero(dp, dp);
+  for (Eigen::Index i = 0; i < f; ++i)
+    for (Eigen::Index j = 0; j < f; ++j) full(free[static_cast<std::size_t>(i)], free[static_cast<std::size_t>(j)]) = inverse(i, j);
+  cov.assign(static_cast<std::size_t>(p), Eigen::MatrixXd::Zero(d, d));
+  for (int j = 0; j < p; ++j) cov[static_cast<std::size_t>(j)] = full.block(d * j, d * j, d, d);
+  return true;
+}
+
 }  // namespace
 
 void SurveyOptions::validate() const {
@@ -134,6 +252,10 @@ void SurveyOptions::validate() const {
   if (start_iterations < 1) throw InvalidInput("start iterations", ">= 1", std::to_string(start_iterations));
   if (refix_rounds < 0) throw InvalidInput("refix rounds", ">= 0", std::to_string(refix_rounds));
   if (!(reject_factor > 0)) throw InvalidInput("reject factor", "> 0", std::to_string(reject_factor));
+  for (const auto& [name, value] : {std::pair{"function tolerance", function_tolerance},
+                                    std::pair{"gradient tolerance", gradient_tolerance},
+                                    std::pair{"parameter tolerance", parameter_tolerance}})
+    if (!(value > 0 && value < 1)) throw InvalidInput(name, "a number in (0, 1)", std::to_string(value));
   if (!(min_path_flatness >= 0 && min_path_flatness < 1))
     throw InvalidInput("min path flatness", "[0, 1)", std::to_string(min_path_flatness));
 }
@@ -312,33 +434,49 @@ SurveyResult survey_anchors(const SurveyProblem& problem, const SurveyOptions& o
       options.loss == SurveyLoss::huber
           ? static_cast<ceres::LossFunction*>(new ceres::HuberLoss(options.loss_scale))
           : static_cast<ceres::LossFunction*>(new ceres::CauchyLoss(options.loss_scale)));
+  // One residual object per range, in the order build() adds them, lent to every problem.
+  // (A deque: cost functions neither copy nor move, and a deque never moves its elements.)
+  std::deque<TagRangeResidual<2>> tag_costs2;
+  std::deque<TagRangeResidual<3>> tag_costs3;
+  std::deque<AnchorRangeResidual<2>> anchor_costs2;
+  std::deque<AnchorRangeResidual<3>> anchor_costs3;
+  for (int k = 0; k < m; ++k) {
+    if (!layout.included[k]) continue;
+    for (int i = layout.position_begin[k]; i < layout.position_begin[k + 1]; ++i) {
+      const SurveyRange& r = problem.ranges[layout.by_position[i]];
+      if (d == 2)
+        tag_costs2.emplace_back(r.range, dz * dz);
+      else
+        tag_costs3.emplace_back(r.range, 0.0);
+    }
+  }
+  for (const AnchorToAnchorRange& r : problem.anchor_ranges) {
+    if (d == 2)
+      anchor_costs2.emplace_back(r.range);
+    else
+      anchor_costs3.emplace_back(r.range);
+  }
   const auto build = [&](Start& s, ceres::Problem& cp) {
     ceres::LossFunction* loss = shared_loss.get();
+    std::size_t next = 0;
     for (int k = 0; k < m; ++k) {
       if (!layout.included[k]) continue;
       if (options.cancelled()) return;  // building 10^5 residual blocks takes a while
       double* position = s.positions.data() + static_cast<std::size_t>(k) * d;
-      for (int i = layout.position_begin[k]; i < layout.position_begin[k + 1]; ++i) {
+      for (int i = layout.position_begin[k]; i < layout.position_begin[k + 1]; ++i, ++next) {
         const SurveyRange& r = problem.ranges[layout.by_position[i]];
         double* anchor = s.anchors.data() + static_cast<std::size_t>(r.anchor) * d;
-        ceres::CostFunction* cost = d == 2
-                                        ? static_cast<ceres::CostFunction*>(
-                                              new ceres::AutoDiffCostFunction<TagRangeResidual<2>, 1, 2, 2>(
-                                                  new TagRangeResidual<2>{r.range, dz * dz}))
-                                        : new ceres::AutoDiffCostFunction<TagRangeResidual<3>, 1, 3, 3>(
-                                              new TagRangeResidual<3>{r.range, 0.0});
+        ceres::CostFunction* cost =
+            d == 2 ? static_cast<ceres::CostFunction*>(&tag_costs2[next]) : &tag_costs3[next];
         cp.AddResidualBlock(cost, loss, anchor, position);
       }
     }
-    for (const AnchorToAnchorRange& r : problem.anchor_ranges) {
+    for (std::size_t i = 0; i < problem.anchor_ranges.size(); ++i) {
+      const AnchorToAnchorRange& r = problem.anchor_ranges[i];
       double* a = s.anchors.data() + static_cast<std::size_t>(r.first) * d;
       double* b = s.anchors.data() + static_cast<std::size_t>(r.second) * d;
-      ceres::CostFunction* cost = d == 2
-                                      ? static_cast<ceres::CostFunction*>(
-                                            new ceres::AutoDiffCostFunction<AnchorRangeResidual<2>, 1, 2, 2>(
-                                                new AnchorRangeResidual<2>{r.range}))
-                                      : new ceres::AutoDiffCostFunction<AnchorRangeResidual<3>, 1, 3, 3>(
-                                            new AnchorRangeResidual<3>{r.range});
+      ceres::CostFunction* cost =
+          d == 2 ? static_cast<ceres::CostFunction*>(&anchor_costs2[i]) : &anchor_costs3[i];
       cp.AddResidualBlock(cost, loss, a, b);
     }
     // Gauge: anchor 0 fixed, anchor 1 only along x, (3-D) anchor 2 only in z = 0.
@@ -349,6 +487,7 @@ SurveyResult survey_anchors(const SurveyProblem& problem, const SurveyOptions& o
   };
   ceres::Problem::Options problem_options;
   problem_options.loss_function_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
+  problem_options.cost_function_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
   // anchors_held: only the tag positions move (each on its own: a cheap solve).
   const auto solve = [&](Start& s, int iterations, std::unique_ptr<ceres::Problem>& kept,
                          bool anchors_held = false) {
@@ -369,9 +508,9 @@ SurveyResult survey_anchors(const SurveyProblem& problem, const SurveyOptions& o
     so.linear_solver_ordering.reset(ordering);
     so.max_num_iterations = iterations;
     so.num_threads = 1;  // same bytes whatever the machine
-    so.function_tolerance = 1e-10;
-    so.gradient_tolerance = 1e-12;
-    so.parameter_tolerance = 1e-10;
+    so.function_tolerance = options.function_tolerance;
+    so.gradient_tolerance = options.gradient_tolerance;
+    so.parameter_tolerance = options.parameter_tolerance;
     so.logging_type = ceres::SILENT;
     CancelCallback cancel_callback(options);
     if (options.cancel) so.callbacks.push_back(&cancel_callback);
@@ -420,9 +559,10 @@ SurveyResult survey_anchors(const SurveyProblem& problem, const SurveyOptions& o
     chosen.anchors = again.anchors;
     chosen.positions = again.positions;
     solve(chosen, options.max_iterations,
-          final_problem);  // converged already: the problem for the covariance
+          final_problem);  // converged already (kept: the anchors are what this solve returns)
     ++result.refixes;
   }
+  final_problem.reset();  // the covariance works from the solution alone
   result.starts = static_cast<int>(solved.size());
   result.chosen_start = best;
   result.iterations = static_cast<int>(chosen.summary.iterations.size()) - 1;
@@ -485,27 +625,16 @@ SurveyResult survey_anchors(const SurveyProblem& problem, const SurveyOptions& o
   std::vector<Eigen::MatrixXd> cov(static_cast<std::size_t>(p), Eigen::MatrixXd::Zero(d, d));
   result.anchor_std = Eigen::MatrixXd::Constant(d, p, std::numeric_limits<double>::quiet_NaN());
   if (options.covariance) {
-    ceres::Covariance::Options co;
-    co.num_threads = 1;
-    co.algorithm_type = ceres::SPARSE_QR;
-    ceres::Covariance covariance(co);
-    std::vector<std::pair<const double*, const double*>> blocks;
-    for (int j = 1; j < p; ++j) {
-      const double* block = chosen.anchors.data() + static_cast<std::size_t>(j) * d;
-      blocks.emplace_back(block, block);
-    }
     // The scale is the inliers' residual variance: the robust loss already keeps the outliers
     // out of the fit, and their squares in the scale made the deviations several times the
     // actual errors (about 4x with 5 % NLOS ranges).
     const int free_parameters = d * (p - 1) - (d == 2 ? 1 : 3) + d * (m - result.positions_left_out);
     const double variance = in > free_parameters ? sum2_in / (in - free_parameters) : sum2_in;
-    if (covariance.Compute(blocks, final_problem.get())) {
-      for (int j = 1; j < p; ++j) {
-        const double* block = chosen.anchors.data() + static_cast<std::size_t>(j) * d;
-        Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> c(d, d);
-        covariance.GetCovarianceBlock(block, block, c.data());
-        cov[static_cast<std::size_t>(j)] = variance * reflect * c * reflect;
-      }
+    std::vector<Eigen::MatrixXd> unscaled;
+    if (schur_anchor_covariance(problem, layout, chosen.anchors.data(), chosen.positions.data(), dz, options,
+                                unscaled)) {
+      for (int j = 1; j < p; ++j)
+        cov[static_cast<std::size_t>(j)] = variance * reflect * unscaled[static_cast<std::size_t>(j)] * reflect;
       for (int j = 0; j < p; ++j)
         result.anchor_std.col(j) = cov[static_cast<std::size_t>(j)].diagonal().cwiseMax(0).cwiseSqrt();
     }

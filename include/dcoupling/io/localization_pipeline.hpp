@@ -53,9 +53,16 @@ struct LocateSummary : LocateStatistics {
 
 /// The header of the positions CSV for a run of `statistics`' mode and dimension.
 std::string positions_header(const LocateStatistics& statistics);
+/// Single-epoch robust fixes add `robust,rejected_anchors` after `rejected`: the verdict
+/// (RobustVerdict: consistent, rejected, unexplained, not_tested) and the ids of the anchors
+/// whose ranges were rejected, ';'-separated (TDoA: the rejected difference's pair as `A/B`).
+bool has_verdict_columns(const LocateStatistics& statistics);
+/// The rejected_anchors field of `record` (ids from `anchors`).
+std::string rejected_anchors_field(const FixRecord& record, const IdIndex& anchors);
 /// One record as a positions CSV row (appended to `out`), the columns of positions_header.
+/// `anchors` names the rejected anchors (has_verdict_columns).
 void append_positions_row(std::string& out, const FixRecord& record, const IdIndex& tags,
-                          const LocateStatistics& statistics);
+                          const LocateStatistics& statistics, const IdIndex* anchors = nullptr);
 
 /// The messages locate warns with: a skipped fix, a pair without a bias.
 std::string skipped_message(const std::string& ranges_file, const TagFix& fix, std::int64_t epoch,
@@ -82,6 +89,27 @@ LocateSummary locate_records(const AnchorTable& anchors, IdIndex& tags, const Lo
 
 /// A few lines for stderr.
 std::string format_summary(const LocateSummary& summary);
+
+/// `locate --simulate`: measurements simulated from the ground truth of a ranges file (its
+/// epochs, tags, times and which anchors reported in each), written as a ranges CSV
+/// `t,epoch,anchor_id,tag_id,range,gt_x,gt_y[,gt_z]` or a TDoA CSV
+/// `t,epoch,anchor_a,anchor_b,tag_id,tdoa,gt_x,gt_y[,gt_z]` (dcoupling::MeasurementSimulator).
+struct SimulateSettings {
+  bool tdoa = false;
+  MeasurementSimulation simulation;
+  /// The tag's z for the true distance to 3-D anchors when the file has no gt_z.
+  std::optional<double> tag_height;
+  EpochWindow window;
+};
+
+struct SimulateSummary {
+  std::uint64_t rows_read = 0, fixes = 0, fixes_without_truth = 0, measurements = 0, outliers = 0;
+};
+
+/// Throws InputError when the file has no ground truth, or 3-D anchors meet truth without
+/// gt_z and no tag height.
+SimulateSummary simulate_stream(const AnchorTable& anchors, IdIndex& tags, const SimulateSettings& settings,
+                                CsvScanner& ranges, ByteSink& out, BadRowPolicy& policy);
 
 struct CalibrateSettings {
   /// How the true distance is formed: 3-D |gt - a| with gt_z; else with the tag at
