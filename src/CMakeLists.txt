@@ -15,6 +15,7 @@ add_library(dcoupling
   analysis/formation_linearization.cpp
   analysis/sampled_loop.cpp
   control/agent_model.cpp
+  control/barrier_filter.cpp
   sim/measurement.cpp
   sim/simulation_options.cpp
   sim/homing_simulation.cpp
