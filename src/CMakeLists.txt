@@ -20,6 +20,7 @@ add_library(dcoupling
   sim/simulation_options.cpp
   sim/homing_simulation.cpp
   sim/homing_scenario.cpp
+  sim/safety.cpp
   studies/sweep.cpp
   studies/sweep_schedule.cpp
   studies/formation_prediction.cpp

@@ -150,7 +150,8 @@ class GradientDynamics {
 
 template <class Law>
 FormationResult run(Law law, const FormationProblem& problem, const Eigen::MatrixXd& start_state,
-                    const SimulationOptions& options, GroupWorkspace& ws, FormationObserver* observer) {
+                    const SimulationOptions& options, std::uint64_t seed, GroupWorkspace& ws,
+                    FormationObserver* observer) {
   const AgentModel& model = problem.model;
   const std::int64_t total_steps = options.step_count();
   const Eigen::Index m = start_state.cols();
@@ -161,8 +162,21 @@ FormationResult run(Law law, const FormationProblem& problem, const Eigen::Matri
   const bool sampled = problem.control.sampled();
   const std::int64_t per_period = sampled ? problem.control.steps_per_period(options.dt) : 1;
   const std::int64_t ring = problem.control.delay + 1;
+  // Safety: the law's command at t (sampled: the held one) filtered, then held over the step.
+  const bool safe = problem.safety.has_value();
+  std::optional<SafetyLayer> safety;
+  Eigen::MatrixXd safe_nominal, safe_motion;
+  std::vector<unsigned char> away;
+  if (safe) {
+    const int n = static_cast<int>(ws.positions.rows());
+    problem.safety->validate(model, n, options.dt);
+    safety.emplace(*problem.safety, model, problem.noise, n, static_cast<int>(m), seed);
+    safe_nominal = Eigen::MatrixXd::Zero(n, m);
+    safe_motion = Eigen::MatrixXd::Zero(n, m);
+    away.assign(static_cast<std::size_t>(m), 0);
+  }
   auto dynamics = [&](const Eigen::MatrixXd& state, Eigen::MatrixXd& dstate, int stage) {
-    if (sampled) {
+    if (sampled || safe) {
       if (plain) {
         dstate = ws.held;
         return;
@@ -266,7 +280,18 @@ FormationResult run(Law law, const FormationProblem& problem, const Eigen::Matri
       const std::int64_t sample = step / per_period;
       law(ws.positions, ws.sampled_command, 0);  // stage 0: records the estimates
       ws.issued.middleCols((sample % ring) * m, m) = ws.sampled_command;
-      ws.held = ws.issued.middleCols(((sample + 1) % ring) * m, m);  // computed at (sample - d) T
+      // computed at (sample - d) T
+      (safe ? safe_nominal : ws.held) = ws.issued.middleCols(((sample + 1) % ring) * m, m);
+    }
+    if (safe) {
+      if (!sampled) law(ws.positions, safe_nominal, 0);
+      ws.held = safe_nominal;
+      if (step == 0) safety->record_start(ws.positions);
+      if (record) observer->on_min_distance(t, safety->last_min_distance());
+      // What the agents know of each other: the estimates (distance-coupled), or the relative
+      // positions the gradient law senses.
+      const Eigen::MatrixXd& known = Law::has_estimates ? ws.recorded_estimates : ws.positions;
+      safety->filter(x, ws.positions, known, known, nullptr, ws.held);
     }
     // x_k moves to ws.previous and p_k to ws.previous_positions by swapping buffers, not copying.
     ws.previous.swap(x);
@@ -284,6 +309,14 @@ FormationResult run(Law law, const FormationProblem& problem, const Eigen::Matri
     points_of_x();
     advance(done);  // W from here on is to the shape in force at t + dt
     const double next_w = error(ws.positions);
+    if (safe) {
+      std::fill(away.begin(), away.end(), static_cast<unsigned char>(!(next_w < options.converged_below)));
+      if (model.dynamics == AgentDynamics::double_integrator)
+        safe_motion = x.bottomRows(safe_motion.rows());
+      else
+        safe_motion = ws.held;
+      safety->observe(ws.positions, away.data(), safe_motion, options.dt);
+    }
     if (!std::isfinite(next_w)) {  // first, so no infinite W is reported
       finish(RunStatus::diverged, step, ws.previous, ws.previous_positions, w, !record);
     } else if (ws.positions.cwiseAbs().maxCoeff() > options.diverged_above) {
@@ -297,6 +330,7 @@ FormationResult run(Law law, const FormationProblem& problem, const Eigen::Matri
     w = next_w;
   }
   if (!finished) finish(RunStatus::max_time, 0, x, ws.positions, w, true);  // duration shorter than one step
+  if (safe) result.safety = safety->result();
   return result;
 }
 
@@ -401,9 +435,10 @@ FormationResult simulate_formation(const FormationProblem& problem, const Eigen:
         const Law& first =
             problem.schedule.empty() ? law : std::get<Law>(problem.schedule.front().controller);
         if constexpr (std::is_same_v<Law, DistanceCoupledFormation>)
-          return run(DistanceCoupledDynamics(first, problem, ws), problem, state, options, ws, observer);
+          return run(DistanceCoupledDynamics(first, problem, ws), problem, state, options, seed, ws,
+                     observer);
         else
-          return run(GradientDynamics(first, problem, ws), problem, state, options, ws, observer);
+          return run(GradientDynamics(first, problem, ws), problem, state, options, seed, ws, observer);
       },
       problem.controller);
   ws.aligner.align(result.final_positions, problem.target_in_force(result.shape));

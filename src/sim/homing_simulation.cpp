@@ -29,6 +29,7 @@ struct AgentWorkspace {
   const Eigen::VectorXd* equilibrium = nullptr;
   std::size_t in_force = 0;
   std::vector<std::int64_t> switch_steps{};
+  Eigen::VectorXd nominal{};  // safety: the law's command before the filter (held when sampled)
 };
 
 void check_sizes(const HomingProblem& problem, const std::vector<HomingAgent>& agents) {
@@ -117,6 +118,33 @@ HomingResult simulate_homing(const HomingProblem& problem, const std::vector<Hom
     ws.issued = Eigen::MatrixXd::Zero(n, problem.control.delay + 1);
     if (problem.control.sampled()) ws.command.setZero();
     work.push_back(std::move(ws));
+  }
+
+  // Safety: the group's view for the filter, sized once (see HomingProblem::safety).
+  const bool safe = problem.safety.has_value();
+  const int m = static_cast<int>(agents.size());
+  std::optional<SafetyLayer> safety;
+  Eigen::MatrixXd safe_states, safe_points, safe_own, safe_known, safe_commands, safe_motion, broadcast;
+  std::vector<unsigned char> moving, away;
+  std::vector<Rng> broadcast_rngs;
+  if (safe) {
+    problem.safety->validate(model, n, options.dt);
+    safety.emplace(*problem.safety, model, problem.noise, n, m, seed);
+    safe_states.resize(model.state_size(n), m);
+    safe_points.resize(n, m);
+    safe_own.resize(n, m);
+    safe_known.resize(n, m);
+    safe_commands = Eigen::MatrixXd::Zero(n, m);
+    safe_motion = Eigen::MatrixXd::Zero(n, m);
+    broadcast.resize(n, m * (problem.control.delay + 1));
+    moving.assign(agents.size(), 0);
+    away.assign(agents.size(), 0);
+    for (int k = 0; k < m; ++k) {
+      broadcast_rngs.emplace_back(
+          seed, std::initializer_list<std::uint64_t>{kSafetyStream, 1, static_cast<std::uint64_t>(k)});
+      work[static_cast<std::size_t>(k)].nominal = Eigen::VectorXd::Zero(n);
+      work[static_cast<std::size_t>(k)].command = Eigen::VectorXd::Zero(n);
+    }
   }
 
   std::vector<std::size_t> pending_final;
@@ -227,12 +255,61 @@ HomingResult simulate_homing(const HomingProblem& problem, const std::vector<Hom
     }
     const double t = static_cast<double>(step) * options.dt;
     const bool record = observer && step % options.record_every == 0;
+    if (safe) {
+      // Every agent's nominal command at t (sampled: the held one), then the group's filter.
+      const bool instant = step % per_period == 0;
+      const std::int64_t sample = step / per_period;
+      for (std::size_t k = 0; k < agents.size(); ++k) {
+        AgentWorkspace& ws = work[k];
+        const Eigen::Index c = static_cast<Eigen::Index>(k);
+        moving[k] = ws.active ? 1 : 0;
+        if (!ws.active) {
+          safe_points.col(c) = result.agents[k].final_position;
+          safe_commands.col(c).setZero();
+          continue;
+        }
+        advance(k, ws, step);
+        model.ranging_point(ws.x, ws.point);
+        if (!sampled) {
+          sample_estimate(ws, ws.point);
+          ws.recorded_estimate = ws.estimate;
+          problem.controller.command(ws.estimate, *ws.target, ws.nominal);
+        } else if (instant) {
+          sample_estimate(ws, ws.point);
+          ws.recorded_estimate = ws.estimate;
+          problem.controller.command(ws.estimate, *ws.target, ws.issued.col(sample % ring));
+          ws.nominal = ws.issued.col((sample + 1) % ring);
+        }
+        safe_states.col(c) = ws.x;
+        safe_points.col(c) = ws.point;
+        safe_own.col(c) = ws.estimate;
+        safe_commands.col(c) = ws.nominal;
+      }
+      // Broadcasts at sample instants; received control.delay samples late, or lost (the
+      // receivers keep the last one that arrived).
+      if (instant) {
+        const Eigen::Index slots = problem.control.delay + 1;
+        broadcast.middleCols((sample % slots) * m, m) = safe_own;
+        if (step == 0)
+          for (Eigen::Index slot = 0; slot < slots; ++slot) broadcast.middleCols(slot * m, m) = safe_own;
+        const auto arrived = broadcast.middleCols(((sample + 1) % slots) * m, m);
+        for (int k = 0; k < m; ++k)
+          if (step == 0 || !(problem.noise.dropout > 0.0) ||
+              !(broadcast_rngs[static_cast<std::size_t>(k)].uniform01() < problem.noise.dropout))
+            safe_known.col(k) = arrived.col(k);
+      }
+      if (step == 0) safety->record_start(safe_points);
+      if (record) observer->on_min_distance(t, safety->last_min_distance());
+      safety->filter(safe_states, safe_points, safe_own, safe_known, moving.data(), safe_commands);
+      for (std::size_t k = 0; k < agents.size(); ++k)
+        if (work[k].active) work[k].command = safe_commands.col(static_cast<Eigen::Index>(k));
+    }
     for (std::size_t k = 0; k < agents.size(); ++k) {
       AgentWorkspace& ws = work[k];
       if (!ws.active) continue;
       advance(k, ws, step);
       const Eigen::VectorXd& target = *ws.target;
-      if (sampled && step % per_period == 0) {
+      if (!safe && sampled && step % per_period == 0) {
         const std::int64_t sample = step / per_period;
         model.ranging_point(ws.x, ws.point);
         sample_estimate(ws, ws.point);
@@ -241,7 +318,7 @@ HomingResult simulate_homing(const HomingProblem& problem, const std::vector<Hom
         ws.command = ws.issued.col((sample + 1) % ring);  // computed at (sample - d) T
       }
       auto derivative = [&](const Eigen::VectorXd& x, Eigen::VectorXd& dx, int stage) {
-        if (sampled) {
+        if (sampled || safe) {
           model.derivative(x, ws.command, dx);
           return;
         }
@@ -275,9 +352,28 @@ HomingResult simulate_homing(const HomingProblem& problem, const std::vector<Hom
       }
       if (!ws.active) --active;
     }
+    if (safe) {
+      // The true positions after the step (a finished agent stays where it ended).
+      for (std::size_t k = 0; k < agents.size(); ++k) {
+        AgentWorkspace& ws = work[k];
+        const Eigen::Index c = static_cast<Eigen::Index>(k);
+        const Eigen::VectorXd& state = ws.active ? ws.x : ws.final_state;
+        model.ranging_point(state, ws.point);
+        safe_points.col(c) = ws.point;
+        away[k] = (ws.point - *ws.equilibrium).norm() > problem.safety->filter.radius ? 1 : 0;
+        if (model.dynamics == AgentDynamics::double_integrator)
+          safe_motion.col(c) = state.tail(n);
+        else if (ws.active)
+          safe_motion.col(c) = ws.command;
+        else
+          safe_motion.col(c).setZero();
+      }
+      safety->observe(safe_points, away.data(), safe_motion, options.dt);
+    }
     if (observer) emit_finals();
   }
 
+  if (safe) result.safety = safety->result();
   result.status = RunStatus::converged;
   for (const auto& a : result.agents) {
     result.status = worst(result.status, a.status);

@@ -5,6 +5,7 @@
 /// points X, n x m; the formation error W is eq:formation_error on X.
 #include <Eigen/Core>
 #include <cstdint>
+#include <optional>
 #include <string_view>
 #include <variant>
 #include <vector>
@@ -16,6 +17,7 @@
 #include "dcoupling/estimation/range_subset_estimator.hpp"
 #include "dcoupling/geometry/kabsch.hpp"
 #include "dcoupling/sim/measurement.hpp"
+#include "dcoupling/sim/safety.hpp"
 #include "dcoupling/sim/simulation_options.hpp"
 
 namespace dcoupling {
@@ -52,6 +54,10 @@ struct FormationProblem {
   /// builds them per call. Call it again after changing controller, schedule or noise.
   std::vector<RangeSubsetEstimator> subset_estimators{};
   void prepare_subset_estimators();
+  /// `safety:` (sim/safety.hpp): each agent's command filtered against the others' positions as
+  /// the law knows them (distance-coupled: the estimates X̃; gradient: the relative positions
+  /// it senses) and its measured ranges; the command is then held over each step.
+  std::optional<SafetySettings> safety{};
 
   std::string_view law_name() const { return dcoupling::law_name(controller); }
   /// The law forms position estimates (FormationObserver::on_sample gets them).
@@ -73,6 +79,7 @@ struct FormationResult {
   Eigen::MatrixXd final_positions;  ///< n x m, the last finite state
   RigidAlignment alignment;         ///< Kabsch of the final positions onto X_eq
   Eigen::MatrixXd aligned;          ///< Ψ X + ψ 1^T: the final formation in X_eq's frame
+  std::optional<SafetyResult> safety{};  ///< with problem.safety
 };
 
 /// Receives recorded samples; on_sample must not throw.
@@ -86,6 +93,9 @@ class FormationObserver {
   /// Called just before on_sample for the same sample when the model has state columns
   /// (AgentModel::state_column_names x m: velocities, headings); must not throw.
   virtual void on_state_columns(double /*t*/, const Eigen::MatrixXd& /*columns*/) {}
+  /// With safety: the minimum pairwise distance at t, once per recorded step before its
+  /// on_sample; must not throw.
+  virtual void on_min_distance(double /*t*/, double /*distance*/) {}
 };
 
 /// (b) for the whole group: each agent measures its ranges to the others (noise from its own

@@ -12,6 +12,7 @@
 #include "dcoupling/estimation/distance_coupled_estimator.hpp"
 #include "dcoupling/estimation/range_subset_estimator.hpp"
 #include "dcoupling/sim/measurement.hpp"
+#include "dcoupling/sim/safety.hpp"
 #include "dcoupling/sim/simulation_options.hpp"
 
 namespace dcoupling {
@@ -29,6 +30,10 @@ struct HomingProblem {
   /// after changing estimator or noise.
   std::optional<RangeSubsetEstimator> subsets{};
   void prepare_subset_estimator();
+  /// `safety:` (sim/safety.hpp): each agent's command filtered against the others' broadcast
+  /// estimates (late by control.delay samples, a broadcast lost with the noise's dropout
+  /// probability) and its measured ranges to them; the command is then held over each step.
+  std::optional<SafetySettings> safety{};
 };
 
 /// A target in force from time t (agents[].waypoints), with its predicted equilibrium.
@@ -62,6 +67,7 @@ struct HomingResult {
   std::int64_t steps = 0;                   ///< steps of the longest-running agent
   double time = 0.0;
   std::vector<HomingAgentResult> agents;
+  std::optional<SafetyResult> safety{};  ///< with problem.safety
 };
 
 /// Receives recorded samples; on_sample must not throw.
@@ -74,6 +80,9 @@ class HomingObserver {
   /// Called just before on_sample for the same sample when the model has state columns
   /// (AgentModel::state_column_names: velocity, heading); must not throw.
   virtual void on_state_columns(double /*t*/, int /*agent*/, const Eigen::VectorXd& /*columns*/) {}
+  /// With safety: the minimum pairwise distance of the true positions at t, once per recorded
+  /// step, before that step's samples; must not throw.
+  virtual void on_min_distance(double /*t*/, double /*distance*/) {}
 };
 
 /// Runs every agent in lockstep until each converged, diverged, or the duration ran out.

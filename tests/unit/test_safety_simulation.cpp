@@ -1,0 +1,178 @@
+// The safety filter inside the homing and formation simulators: antipodal swaps that collide
+// without it keep every pair apart with it, for each body, with exact and noisy ranges.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <limits>
+#include <map>
+#include <numbers>
+
+#include "dcoupling/sim/formation_scenario.hpp"
+#include "dcoupling/sim/homing_scenario.hpp"
+
+using namespace dcoupling;
+
+namespace {
+
+// The true minimum pairwise distance over the recorded samples (every step), independently
+// of the SafetyLayer's own record.
+struct MinDistance : HomingObserver {
+  std::map<double, std::vector<Eigen::VectorXd>> at;
+  std::vector<double> reported;
+  void on_sample(double t, int, const Eigen::VectorXd& p, const Eigen::VectorXd&, double) override {
+    at[t].push_back(p);
+  }
+  void on_min_distance(double, double d) override { reported.push_back(d); }
+  double closest() const {
+    double best = std::numeric_limits<double>::infinity();
+    for (const auto& [t, ps] : at)
+      for (std::size_t i = 0; i < ps.size(); ++i)
+        for (std::size_t j = i + 1; j < ps.size(); ++j) best = std::min(best, (ps[i] - ps[j]).norm());
+    return best;
+  }
+};
+
+HomingScenario swap_scenario(int m, AgentDynamics body, NoiseModel noise) {
+  HomingScenario s;
+  s.believed_anchors.resize(2, 4);
+  s.believed_anchors << -6, 6, 6, -6, -6, -6, 6, 6;
+  s.world_T_anchor = {Eigen::Matrix2d::Identity(), Eigen::Vector2d::Zero()};
+  s.gain = -Eigen::MatrixXd::Identity(2, 2);
+  s.starts.resize(2, m);
+  s.targets.resize(2, m);
+  for (int k = 0; k < m; ++k) {
+    const double a = 2 * std::numbers::pi * k / m;
+    s.starts.col(k) << 2.5 * std::cos(a), 2.5 * std::sin(a);
+    s.targets.col(k) = -s.starts.col(k);
+  }
+  s.noise = noise;
+  s.model.dynamics = body;
+  s.model.max_speed = 1.0;
+  if (body == AgentDynamics::double_integrator) s.model.damping = 2.0 * Eigen::MatrixXd::Identity(2, 2);
+  if (body == AgentDynamics::unicycle) {
+    s.model.offset = 0.1;
+    s.model.max_turn_rate = 6.0;
+    s.headings.resize(m);
+    for (int k = 0; k < m; ++k) s.headings[k] = 2 * std::numbers::pi * k / m + std::numbers::pi;
+  }
+  return s;
+}
+
+SafetySettings settings(double radius, double margin) {
+  SafetySettings safety;
+  safety.filter.radius = radius;
+  safety.filter.gamma = 5.0;
+  safety.filter.margin = margin;
+  safety.filter.neighbours = 7;
+  safety.filter.lower = Eigen::Vector2d(-4, -4);
+  safety.filter.upper = Eigen::Vector2d(4, 4);
+  return safety;
+}
+
+SimulationOptions swap_options() {
+  SimulationOptions o;
+  o.dt = 0.02;
+  o.duration = 12.0;
+  o.converged_below = 1e-2;
+  return o;
+}
+
+}  // namespace
+
+TEST(SafetySimulation, HomingSwapsCollideWithoutTheFilter) {
+  const PreparedHoming prepared = prepare_homing(swap_scenario(8, AgentDynamics::single_integrator, {}));
+  MinDistance probe;
+  simulate_homing(prepared.problem, prepared.agents, swap_options(), 1, &probe);
+  EXPECT_LT(probe.closest(), 0.1);  // every path crosses the centre
+}
+
+TEST(SafetySimulation, HomingSwapsKeepEveryPairApartForEachBody) {
+  const double radius = 0.25;
+  for (const AgentDynamics body :
+       {AgentDynamics::single_integrator, AgentDynamics::unicycle, AgentDynamics::double_integrator}) {
+    for (const bool noisy : {false, true}) {
+      const NoiseModel noise = noisy ? NoiseModel::uniform(0.02) : NoiseModel::exact();
+      PreparedHoming prepared = prepare_homing(swap_scenario(8, body, noise));
+      // Noisy: the range bound halved plus the estimate's (a few centimetres here).
+      prepared.problem.safety = settings(radius, noisy ? 0.06 : 0.0);
+      // The exact swap is symmetric: it deadlocks at the centre unless the sidestep breaks the tie.
+      prepared.problem.safety->sidestep = true;
+      prepared.problem.safety->deadlock_time = 1.0;
+      MinDistance probe;
+      SimulationOptions o = swap_options();
+      o.duration = 30.0;
+      const HomingResult result = simulate_homing(prepared.problem, prepared.agents, o, 3, &probe);
+      SCOPED_TRACE(std::string(to_string(body)) + (noisy ? " noisy" : " exact"));
+      ASSERT_TRUE(result.safety.has_value());
+      const SafetyResult& safety = *result.safety;
+      EXPECT_EQ(safety.collisions, 0);
+      EXPECT_EQ(safety.boundary_exits, 0);
+      EXPECT_GE(probe.closest(), 2 * radius);
+      EXPECT_NEAR(safety.min_distance, probe.closest(), 1e-12);
+      EXPECT_GT(safety.active_fraction, 0.0);
+      EXPECT_EQ(probe.reported.size(), static_cast<std::size_t>(result.steps));
+      // They still get somewhere: at least half reach their targets.
+      int arrived = 0;
+      for (const auto& a : result.agents) arrived += a.status == RunStatus::converged;
+      EXPECT_GE(arrived, 4) << "deadlocked " << safety.deadlocked;
+    }
+  }
+}
+
+TEST(SafetySimulation, TheSymmetricSwapDeadlocksWithoutTheSidestepAndIsReported) {
+  PreparedHoming prepared = prepare_homing(swap_scenario(8, AgentDynamics::single_integrator, {}));
+  prepared.problem.safety = settings(0.25, 0.0);
+  prepared.problem.safety->deadlock_time = 1.0;
+  const HomingResult result = simulate_homing(prepared.problem, prepared.agents, swap_options(), 3);
+  EXPECT_EQ(result.safety->collisions, 0);
+  EXPECT_EQ(result.safety->deadlocked, 8);
+  for (const auto& a : result.agents) EXPECT_EQ(a.status, RunStatus::max_time);
+}
+
+TEST(SafetySimulation, DoubleIntegratorWithoutASpeedLimitIsRefused) {
+  PreparedHoming prepared = prepare_homing(swap_scenario(4, AgentDynamics::double_integrator, {}));
+  prepared.problem.model.max_speed = std::numeric_limits<double>::infinity();
+  prepared.problem.safety = settings(0.2, 0.0);
+  try {
+    simulate_homing(prepared.problem, prepared.agents, swap_options(), 1);
+    FAIL() << "expected InvalidInput";
+  } catch (const InvalidInput& e) {
+    EXPECT_EQ(e.field(), "safety");
+  }
+}
+
+TEST(SafetySimulation, FormationMirrorSwapKeepsAgentsApartUnderBothLaws) {
+  // X(0) is the target mirrored (not a rotation of it), so the agents must cross over.
+  const int m = 6;
+  FormationScenario s;
+  s.formation.resize(2, m);
+  for (int k = 0; k < m; ++k) {
+    const double a = 2 * std::numbers::pi * (k + 0.3) / m;
+    s.formation.col(k) << 2 * std::cos(a), 2 * std::sin(a);
+  }
+  s.start.positions = s.formation;
+  s.start.positions.row(1) *= -1.0;
+  for (int law = 0; law < 2; ++law) {
+    if (law == 0) {
+      DistanceCoupledParameters p;
+      p.gain = -Eigen::MatrixXd::Identity(2, 2);
+      s.law = p;
+    } else {
+      GradientParameters p;
+      p.gain = 0.2;
+      s.law = p;
+    }
+    FormationProblem problem = prepare_formation(s);
+    SimulationOptions o = swap_options();
+    o.duration = 8.0;
+    const FormationResult plain = simulate_formation(problem, formation_start(s, 1), o, 1);
+    EXPECT_FALSE(plain.safety.has_value());
+    problem.safety = settings(0.2, 0.0);
+    problem.safety->filter.lower.resize(0);
+    problem.safety->filter.upper.resize(0);
+    const FormationResult filtered = simulate_formation(problem, formation_start(s, 1), o, 1);
+    ASSERT_TRUE(filtered.safety.has_value()) << law;
+    EXPECT_EQ(filtered.safety->collisions, 0) << law;
+    EXPECT_GE(filtered.safety->min_distance, 0.4) << law;
+  }
+}
