@@ -140,6 +140,17 @@ void print_agent_model(const AgentModel& model) {
 }
 
 // Dropouts and NLOS outliers, for `check` (nothing without them).
+// `safety:`: the filter's settings, and that the prediction is local with it.
+void print_safety(const std::optional<SafetySettings>& safety) {
+  if (!safety) return;
+  const auto& f = safety->filter;
+  std::cout << "  safety: barrier filter, radius " << io::format_number(f.radius) << ", margin "
+            << io::format_number(f.margin)
+            << (safety->margin_auto ? " (auto: the range and estimate error bound)" : "") << ", gamma "
+            << io::format_number(f.gamma) << ", " << f.neighbours << " neighbours"
+            << (f.has_boundary() ? ", arena walls" : "") << "\n    " << io::safety_prediction_note() << "\n";
+}
+
 void print_range_faults(const NoiseModel& noise) {
   if (!noise.has_range_faults()) return;
   std::cout << "  range faults:";
@@ -190,6 +201,49 @@ void check_writes(const io::StagedOutput& out, double t) {
   }
 }
 
+// safety: the minimum pairwise distance over time, streamed to safety.csv (t,min_distance)
+// and kept for the figure with the contact distance 2 radius drawn.
+class MinDistanceRecord {
+ public:
+  MinDistanceRecord(io::StagedOutput& out, const std::optional<SafetySettings>& safety) : values_(1, 2) {
+    if (!safety) return;
+    radius_ = safety->filter.radius;
+    csv_ = &out.open("safety.csv");
+    *csv_ << "t,min_distance\n";
+  }
+  void add(double t, double d) {
+    if (!csv_) return;
+    std::string row;
+    io::append_time(row, t);
+    row += ',';
+    io::append_number(row, d);
+    row += '\n';
+    *csv_ << row;
+    const double td[2] = {io::rounded_time(t), d};
+    values_.add(0, td);
+  }
+  // Written before out.commit(); nothing without safety.
+  void figure(io::StagedOutput& out, bool figures, std::vector<plot::Figure>& list) const {
+    if (!csv_) return;
+    csv_->flush();
+    if (!figures) return;
+    out.write("min_distance.dat", values_.text());
+    plot::Figure f = plot::value_figure(
+        "min_distance",
+        "Minimum pairwise distance; dashed: contact at 2 radius = " + io::format_number(2 * radius_),
+        "min |p_i - p_j|", "min_distance.dat", "min distance", values_);
+    f.preamble.push_back("set arrow from graph 0, first " + io::format_number(2 * radius_) +
+                         " to graph 1, first " + io::format_number(2 * radius_) +
+                         " nohead dt 2 lw 2 lc rgb '#cc0000'");
+    list.push_back(f);
+  }
+
+ private:
+  std::ofstream* csv_ = nullptr;
+  double radius_ = 0.0;
+  plot::DecimatedBlocks values_;
+};
+
 // Tees the simulator's samples into the streamed CSVs and the figures' bounded data.
 class HomingRunObserver : public HomingObserver {
  public:
@@ -217,6 +271,10 @@ class HomingRunObserver : public HomingObserver {
   void on_state_columns(double t, int agent, const Eigen::VectorXd& columns) override {
     csv_.on_state_columns(t, agent, columns);
   }
+  void on_min_distance(double t, double d) override {
+    if (distances) distances->add(t, d);
+  }
+  MinDistanceRecord* distances = nullptr;
   const plot::DecimatedBlocks& paths() const { return paths_; }
   const plot::DecimatedBlocks& values() const { return values_; }
 
@@ -258,6 +316,10 @@ class FormationRunObserver : public FormationObserver {
   void on_state_columns(double t, const Eigen::MatrixXd& columns) override {
     csv_.on_state_columns(t, columns);
   }
+  void on_min_distance(double t, double d) override {
+    if (distances) distances->add(t, d);
+  }
+  MinDistanceRecord* distances = nullptr;
   const plot::DecimatedBlocks& paths() const { return paths_; }
   const plot::DecimatedBlocks& values() const { return values_; }
 
@@ -297,6 +359,8 @@ int run_formation(const io::Scenario& scenario, const RunArgs& args) {
   std::ofstream& metrics = out.open("metrics.csv");
   io::FormationCsvStream csv(trajectory, metrics, n, with_estimates, state_columns);
   FormationRunObserver observer(csv, out, m, n, with_estimates, args.formats.any());
+  MinDistanceRecord distances(out, problem.safety);
+  observer.distances = &distances;
   FormationResult result;
   {
     ProgressLine line("run", kProgressAfterSeconds);
@@ -330,6 +394,7 @@ int run_formation(const io::Scenario& scenario, const RunArgs& args) {
                                : "Formation error W(t) to the shape in force, after the best rigid alignment",
                            "W", "error.dat", "W(t)", observer.values()));
   }
+  distances.figure(out, args.formats.any(), figures);
   out.commit();
   for (const auto& f : figures) draw(renderer, args.out_dir, f);
   folder.commit();
@@ -353,6 +418,7 @@ int check_formation(const io::Scenario& scenario, const std::string& path) {
   std::cout << io::law_check_text(problem.controller);
   print_agent_model(problem.model);
   print_range_faults(f.noise);
+  print_safety(problem.safety);
   print_points("start", start);
   if (!problem.schedule.empty()) {
     std::cout << "  formation_schedule: " << problem.schedule.size() << " shapes, switching at t =";
@@ -419,6 +485,8 @@ int run_homing(const io::Scenario& scenario, const RunArgs& args) {
   std::ofstream& metrics = out.open("metrics.csv");
   io::HomingCsvStream csv(trajectory, metrics, n, state_columns);
   HomingRunObserver observer(csv, out, agents, n, args.formats.any());
+  MinDistanceRecord distances(out, prepared.problem.safety);
+  observer.distances = &distances;
   HomingResult result;
   {
     ProgressLine line("run", kProgressAfterSeconds);
@@ -449,6 +517,7 @@ int run_homing(const io::Scenario& scenario, const RunArgs& args) {
     figures.push_back(plot::value_figure("error", "V(t) = |x - x*|^2, x* the predicted equilibrium", "V",
                                          "error.dat", "V(t)", observer.values()));
   }
+  distances.figure(out, args.formats.any(), figures);
   out.commit();
   for (const auto& f : figures) draw(renderer, args.out_dir, f);
   folder.commit();
@@ -473,6 +542,7 @@ int check_homing(const io::Scenario& scenario, const std::string& path) {
             << "  cond(A^T A) = " << std::setprecision(6) << est.gram_condition_number() << "\n";
   print_agent_model(prepared.problem.model);
   print_range_faults(scenario.homing().noise);
+  print_safety(prepared.problem.safety);
   std::cout << "  closed-loop eigenvalues of " << homing_loop_name(prepared.problem.model) << ":";
   for (const auto& z : prepared.prediction.eigenvalues)
     std::cout << " (" << z.real() << (z.imag() < 0 ? "" : "+") << z.imag() << "i)";
@@ -568,6 +638,17 @@ nlohmann::json check_json(const io::Scenario& scenario) {
     out["warnings"] = io::homing_warnings(prepared, scenario.simulation);
     io::add_range_faults_json(out, scenario.homing().noise);
     if (prepared.problem.control.sampled()) out["control"] = io::control_json(prepared.problem.control);
+  }
+  const std::optional<SafetySettings> safety = scenario.is_formation()
+                                                   ? scenario.formation_problem()->safety
+                                                   : scenario.prepared_homing()->problem.safety;
+  if (safety) {
+    out["safety"] = {{"radius", safety->filter.radius},
+                     {"margin", safety->filter.margin},
+                     {"margin_auto", safety->margin_auto},
+                     {"gamma", safety->filter.gamma},
+                     {"neighbours", safety->filter.neighbours}};
+    out["prediction"]["safety"] = io::safety_prediction_note();
   }
   out["simulation"] = {{"integrator", std::string(to_string(scenario.simulation.integrator))},
                        {"dt", scenario.simulation.dt},

@@ -22,6 +22,7 @@ class HomingProgress : public HomingObserver {
   void on_state_columns(double t, int agent, const Eigen::VectorXd& columns) override {
     inner_.on_state_columns(t, agent, columns);
   }
+  void on_min_distance(double t, double d) override { inner_.on_min_distance(t, d); }
 
  private:
   HomingObserver& inner_;
@@ -42,6 +43,7 @@ class FormationProgress : public FormationObserver {
   void on_state_columns(double t, const Eigen::MatrixXd& columns) override {
     inner_.on_state_columns(t, columns);
   }
+  void on_min_distance(double t, double d) override { inner_.on_min_distance(t, d); }
 
  private:
   FormationObserver& inner_;

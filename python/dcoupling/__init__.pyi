@@ -92,6 +92,9 @@ class Result:
     status: Literal["converged", "max_time", "diverged"]
     steps: int
     time: float
+    # With a `safety:` block: min_distance, collisions, boundary_exits, infeasible_steps,
+    # active_fraction, deadlocked, radius, margin (summary.json's safety record); else None.
+    safety: dict[str, Any] | None
     @property
     def summary(self) -> dict[str, Any]: ...
 

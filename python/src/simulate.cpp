@@ -108,6 +108,7 @@ struct Result {
   double time = 0.0;
   std::variant<FormationRun, HomingRun> run;
   py::object summary_cache;
+  py::object safety = py::none();  ///< with a `safety:` block: the episode's record, as summary.json's
 
   py::object summary() {
     if (summary_cache) return summary_cache;
@@ -123,6 +124,20 @@ struct Result {
     return summary_cache;
   }
 };
+
+py::object safety_record(const std::optional<SafetyResult>& safety) {
+  if (!safety) return py::none();
+  py::dict d;
+  d["min_distance"] = safety->min_distance;
+  d["collisions"] = safety->collisions;
+  d["boundary_exits"] = safety->boundary_exits;
+  d["infeasible_steps"] = safety->infeasible_steps;
+  d["active_fraction"] = safety->active_fraction;
+  d["deadlocked"] = safety->deadlocked;
+  d["radius"] = safety->radius;
+  d["margin"] = safety->margin;
+  return d;
+}
 
 // Rough operation count of a run, to decide whether it needs the interruptible worker.
 double work_estimate(const Scenario& s) {
@@ -188,6 +203,7 @@ Result simulate_formation_arrays(std::shared_ptr<const Scenario> scenario, bool 
   r.steps = out.result.steps;
   r.time = io::rounded_time(out.result.time);  // as summary.json writes it
   r.metric_name = "W";
+  r.safety = safety_record(out.result.safety);
   const py::ssize_t m = out.problem->agent_count(), n = out.problem->dimension();
   r.state_names = out.problem->model.state_column_names(static_cast<int>(n));
   if (out.arrays) {
@@ -233,6 +249,7 @@ Result simulate_homing_arrays(std::shared_ptr<const Scenario> scenario, bool rec
   r.steps = out.result.steps;
   r.time = io::rounded_time(out.result.time);  // as summary.json writes it
   r.metric_name = "V";
+  r.safety = safety_record(out.result.safety);
   r.state_names = out.prepared->problem.model.state_column_names(scenario->homing().dimension());
   if (out.arrays) {
     // The common time axis: every sample time of any agent. Agents that have stopped (or,
@@ -323,6 +340,7 @@ dict, built on first access).
       .def_readonly("status", &Result::status)
       .def_readonly("steps", &Result::steps)
       .def_readonly("time", &Result::time)
+      .def_readonly("safety", &Result::safety)
       .def_property_readonly("summary", &Result::summary)
       .def("__repr__", [](const Result& r) {
         const std::string samples =

@@ -285,6 +285,10 @@ nlohmann::json formation_summary(const Scenario& scenario, const FormationProble
   out["warnings"] = formation_warnings(problem, prediction, scenario.simulation);
   add_range_faults_json(out, f.noise);
   if (problem.control.sampled()) out["control"] = control_json(problem.control);
+  if (problem.safety && result.safety) {
+    out["safety"] = safety_json(*problem.safety, *result.safety);
+    out["prediction"]["safety"] = safety_prediction_note();
+  }
   return out;
 }
 

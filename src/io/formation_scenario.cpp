@@ -93,7 +93,7 @@ std::vector<FormationShape> parse_schedule(const YamlValue& value) {
 
 }  // namespace
 
-FormationScenario parse_formation(const YamlValue& root, const SampledControl& control,
+FormationScenario parse_formation(const YamlValue& root, const SampledControl& control, double dt,
                                   std::shared_ptr<const FormationProblem>& prepared) {
   FormationScenario s;
   const auto schedule = root.find("formation_schedule");
@@ -120,6 +120,7 @@ FormationScenario parse_formation(const YamlValue& root, const SampledControl& c
   s.noise = NoiseModel::exact();
   if (const auto noise = root.find("noise")) s.noise = parse_noise(*noise);
   s.control = control;
+  if (const auto safety = root.find("safety")) s.safety = parse_safety(*safety, n, s.model, dt);
 
   try {
     prepared = std::make_shared<const FormationProblem>(prepare_formation(s));

@@ -332,6 +332,35 @@ std::string waypoints_prediction_note() {
          "equilibrium does";
 }
 
+nlohmann::json safety_json(const SafetySettings& settings, const SafetyResult& result) {
+  const auto& f = settings.filter;
+  nlohmann::json out = {
+      {"radius", f.radius},
+      {"gamma", f.gamma},
+      {"margin", f.margin},
+      {"margin_auto", settings.margin_auto},
+      {"neighbours", f.neighbours},
+      {"min_distance",
+       std::isfinite(result.min_distance) ? nlohmann::json(result.min_distance) : nlohmann::json(nullptr)},
+      {"collisions", result.collisions},
+      {"boundary_exits", result.boundary_exits},
+      {"infeasible_steps", result.infeasible_steps},
+      {"active_fraction", result.active_fraction},
+      {"deadlocked", result.deadlocked},
+      {"deadlock",
+       {{"time", settings.deadlock_time},
+        {"speed", settings.deadlock_speed},
+        {"sidestep", settings.sidestep}}}};
+  if (f.has_boundary()) out["boundary"] = {to_json(f.lower), to_json(f.upper)};
+  return out;
+}
+
+std::string safety_prediction_note() {
+  return "safety: the barrier filter changes the command only where a row is active (a pair within reach "
+         "of 2 (radius + margin), or a wall); the prediction is local: it describes the loop while no row is "
+         "active, and says nothing of the detours, stops and deadlocks the filter causes";
+}
+
 nlohmann::json homing_summary(const Scenario& scenario, const PreparedHoming& prepared,
                               const HomingResult& result) {
   nlohmann::json agents = nlohmann::json::array();
@@ -386,6 +415,10 @@ nlohmann::json homing_summary(const Scenario& scenario, const PreparedHoming& pr
   if (has_waypoints(prepared.agents)) out["prediction"]["target"] = waypoints_prediction_note();
   add_range_faults_json(out, scenario.homing().noise);
   if (prepared.problem.control.sampled()) out["control"] = control_json(prepared.problem.control);
+  if (prepared.problem.safety && result.safety) {
+    out["safety"] = safety_json(*prepared.problem.safety, *result.safety);
+    out["prediction"]["safety"] = safety_prediction_note();
+  }
   return out;
 }
 

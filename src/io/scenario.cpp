@@ -121,7 +121,7 @@ std::vector<HomingWaypoint> parse_waypoints(const YamlValue& value, int n) {
   return out;
 }
 
-HomingScenario parse_homing(const YamlValue& root, const SampledControl& control,
+HomingScenario parse_homing(const YamlValue& root, const SampledControl& control, double dt,
                             std::shared_ptr<const PreparedHoming>& prepared) {
   HomingScenario s;
   const YamlValue anchors = root.at("anchors");
@@ -165,6 +165,7 @@ HomingScenario parse_homing(const YamlValue& root, const SampledControl& control
   s.noise = NoiseModel::exact();
   if (const auto noise = root.find("noise")) s.noise = parse_noise(*noise);
   s.control = control;
+  if (const auto safety = root.find("safety")) s.safety = parse_safety(*safety, n, s.model, dt);
 
   try {
     prepared = std::make_shared<const PreparedHoming>(prepare_homing(s));
@@ -356,6 +357,57 @@ void refuse_time_varying_targets(const YamlValue& root, const std::string& why) 
           waypoints->fail_message("a time-varying target (waypoints) is not supported here: " + why);
 }
 
+SafetySettings parse_safety(const YamlValue& value, int n, const AgentModel& model, double dt) {
+  if (!value.is_map()) value.fail("a mapping {radius, gamma, boundary, margin, neighbours, deadlock}");
+  value.expect_keys({"radius", "gamma", "boundary", "margin", "neighbours", "deadlock"});
+  SafetySettings s;
+  s.filter.radius = value.at("radius").as_number_at_least(0.0, false);
+  if (const auto v = value.find("gamma")) s.filter.gamma = v->as_number_at_least(0.0, false);
+  if (const auto v = value.find("neighbours")) {
+    const std::int64_t k = v->as_integer();
+    if (k < 1 || k > 64) v->fail("an integer in [1, 64] (the nearest others each agent constrains)");
+    s.filter.neighbours = static_cast<int>(k);
+  }
+  if (const auto v = value.find("margin")) {
+    if (v->is_scalar() && v->as_string() == "auto")
+      s.margin_auto = true;  // the bound of docs/theory.md §8.3, filled in by the preparation
+    else if (v->is_scalar())
+      s.filter.margin = v->as_number_at_least(0.0);
+    else
+      v->fail("'auto' or a number of metres >= 0");
+  }
+  if (const auto v = value.find("boundary")) {
+    if (!v->is_sequence() || v->node().size() != 2)
+      v->fail("two corners [[" + std::string(n == 3 ? "x, y, z" : "x, y") + "], [...]] (lower, upper)");
+    const auto corners = v->items();
+    s.filter.lower = corners[0].as_vector(n);
+    s.filter.upper = corners[1].as_vector(n);
+  }
+  if (const auto v = value.find("deadlock")) {
+    if (!v->is_map()) v->fail("a mapping {time, speed, sidestep}");
+    v->expect_keys({"time", "speed", "sidestep"});
+    if (const auto t = v->find("time")) s.deadlock_time = t->as_number_at_least(0.0, false);
+    if (const auto t = v->find("speed")) s.deadlock_speed = t->as_number_at_least(0.0);
+    if (const auto t = v->find("sidestep")) s.sidestep = t->as_bool();
+  }
+  try {
+    s.validate(model, n, dt);
+  } catch (const InvalidInput& e) {
+    // safety.<key>[.<key>] -> that node, else the block itself.
+    std::optional<YamlValue> at = value;
+    std::string rest = e.field().size() > 7 ? e.field().substr(7) : std::string();
+    while (!rest.empty() && at) {
+      const auto dot = rest.find('.');
+      const auto next = at->find(rest.substr(0, dot));
+      if (!next) break;
+      at = next;
+      rest = dot == std::string::npos ? std::string() : rest.substr(dot + 1);
+    }
+    at->fail_message(e.detail());
+  }
+  return s;
+}
+
 SampledControl parse_control(const YamlValue& value, double dt) {
   if (value.is_null()) return {};  // `control:` with nothing: continuous, as without it
   if (!value.is_map()) value.fail("a mapping {period, delay}");
@@ -404,7 +456,7 @@ Scenario parse_scenario(const YamlValue& root) {
   if (!root.find("task")) {  // a near miss of 'task' gets its "did you mean" first
     root.expect_keys({"task", "name", "description", "anchors", "anchor_error", "controller", "agents",
                       "formation", "formation_schedule", "start", "noise", "seed", "simulation",
-                      "agent_model", "control"});
+                      "agent_model", "control", "safety"});
     root.at("task");
   }
   Scenario s;
@@ -412,17 +464,18 @@ Scenario parse_scenario(const YamlValue& root) {
   const bool homing = root.at("task").as_choice({"homing", "formation"}) == "homing";
   if (homing)
     root.expect_keys({"task", "name", "description", "anchors", "anchor_error", "controller", "agents",
-                      "noise", "seed", "simulation", "agent_model", "control"});
+                      "noise", "seed", "simulation", "agent_model", "control", "safety"});
   else
     root.expect_keys({"task", "name", "description", "formation", "formation_schedule", "start", "controller",
-                      "noise", "seed", "simulation", "agent_model", "control"});
+                      "noise", "seed", "simulation", "agent_model", "control", "safety"});
   if (auto v = root.find("seed")) s.seed = v->as_unsigned();
   if (auto v = root.find("simulation")) s.simulation = parse_simulation(*v);
   SampledControl control;
   if (auto v = root.find("control")) control = parse_control(*v, s.simulation.dt);
   if (homing) {
     std::shared_ptr<const PreparedHoming> prepared;
-    const HomingScenario& h = s.task.emplace<HomingScenario>(parse_homing(root, control, prepared));
+    const HomingScenario& h =
+        s.task.emplace<HomingScenario>(parse_homing(root, control, s.simulation.dt, prepared));
     // A start beyond diverged_above would end the run at t = 0 with overflowing ranges.
     const auto agents = root.at("agents").items();
     for (Eigen::Index k = 0; k < h.starts.cols(); ++k)
@@ -449,7 +502,8 @@ Scenario parse_scenario(const YamlValue& root) {
     s.prepared = std::move(prepared);
   } else {
     std::shared_ptr<const FormationProblem> prepared;
-    const FormationScenario& f = s.task.emplace<FormationScenario>(parse_formation(root, control, prepared));
+    const FormationScenario& f =
+        s.task.emplace<FormationScenario>(parse_formation(root, control, s.simulation.dt, prepared));
     s.prepared = std::move(prepared);
     const Eigen::MatrixXd start = formation_start(f, s.seed);
     const double largest = start.size() ? start.cwiseAbs().maxCoeff() : 0.0;

@@ -20,6 +20,9 @@ AgentModel parse_agent_model(const YamlValue& value, int dimension);
 std::optional<double> parse_heading(const std::optional<YamlValue>& value, const AgentModel& model);
 /// `control`: {period, delay} (docs/scenarios.md); period a whole multiple of dt.
 SampledControl parse_control(const YamlValue& value, double dt);
+/// `safety`: {radius, gamma, boundary, margin, neighbours, deadlock: {time, speed, sidestep}}
+/// (docs/scenarios.md), validated against the body and dt with located errors.
+SafetySettings parse_safety(const YamlValue& value, int dimension, const AgentModel& model, double dt);
 /// A scalar alpha (-> alpha I) or an n x n matrix.
 Eigen::MatrixXd parse_gain(const YamlValue& value, int dimension);
 /// 2-D: degrees; 3-D: {axis: [x, y, z], angle: degrees}.
@@ -32,7 +35,7 @@ PairSet parse_pairs(const YamlValue& value, int anchor_count, const std::string&
 double parse_schedule_time(const YamlValue& item, std::size_t index, double previous);
 /// The keys of task: formation (root is the whole scenario mapping), with the scenario's
 /// control; validated by preparing it once, into `prepared`.
-FormationScenario parse_formation(const YamlValue& root, const SampledControl& control,
+FormationScenario parse_formation(const YamlValue& root, const SampledControl& control, double dt,
                                   std::shared_ptr<const FormationProblem>& prepared);
 
 /// A core InvalidInput pinned to `node`, the scenario key its field names: with one entry

@@ -1,5 +1,7 @@
 #include "dcoupling/sim/formation_scenario.hpp"
 
+#include <algorithm>
+
 #include <cmath>
 #include <stdexcept>
 #include <string>
@@ -82,6 +84,23 @@ FormationProblem prepare_formation(const FormationScenario& s) {
   FormationProblem problem{std::move(controller), s.noise, true, s.model, s.start.headings, s.control,
                            std::move(phases)};
   problem.prepare_subset_estimators();  // dropouts: built once, not per simulate call
+  if (s.safety) {
+    problem.safety = s.safety;
+    if (problem.safety->margin_auto) {
+      // d_max: the walls' diagonal, or twice the target's diameter without walls (a bound at
+      // the scenario's scale, §8.3); the gradient law senses relative positions (W empty).
+      double largest = 0.0;
+      const Eigen::MatrixXd& shape = s.formation;
+      for (Eigen::Index i = 0; i < shape.cols(); ++i)
+        for (Eigen::Index j = i + 1; j < shape.cols(); ++j)
+          largest = std::max(largest, 2.0 * (shape.col(i) - shape.col(j)).norm());
+      if (problem.safety->filter.has_boundary())
+        largest = (problem.safety->filter.upper - problem.safety->filter.lower).norm();
+      const auto* law = std::get_if<DistanceCoupledFormation>(&problem.controller);
+      problem.safety->filter.margin = auto_margin(
+          problem.noise, law ? law->estimator().squared_distance_weights() : Eigen::MatrixXd(), largest);
+    }
+  }
   return problem;
 }
 

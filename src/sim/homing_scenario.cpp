@@ -1,5 +1,6 @@
 #include "dcoupling/sim/homing_scenario.hpp"
 
+#include <algorithm>
 #include <stdexcept>
 #include <string>
 
@@ -49,6 +50,34 @@ PreparedHoming prepare_homing(const HomingScenario& scenario) {
   HomingProblem problem{std::move(estimator), std::move(true_anchors), std::move(controller),
                         scenario.noise,       scenario.model,          scenario.control};
   problem.prepare_subset_estimator();  // dropouts: built once, not per simulate call
+  if (scenario.safety) {
+    problem.safety = scenario.safety;
+    if (problem.safety->margin_auto) {
+      // d_max: the farthest corner of the box around anchors, starts, targets (and the walls) from an anchor.
+      const int n = scenario.dimension();
+      Eigen::VectorXd lo = problem.true_anchors.rowwise().minCoeff(),
+                      hi = problem.true_anchors.rowwise().maxCoeff();
+      auto cover = [&](const Eigen::MatrixXd& P) {
+        if (P.cols() == 0) return;
+        lo = lo.cwiseMin(P.rowwise().minCoeff());
+        hi = hi.cwiseMax(P.rowwise().maxCoeff());
+      };
+      cover(scenario.starts);
+      cover(scenario.targets);
+      if (problem.safety->filter.has_boundary()) {
+        cover(problem.safety->filter.lower);
+        cover(problem.safety->filter.upper);
+      }
+      double largest = 0.0;
+      for (int corner = 0; corner < (1 << n); ++corner) {
+        Eigen::VectorXd c(n);
+        for (int a = 0; a < n; ++a) c[a] = corner & (1 << a) ? hi[a] : lo[a];
+        largest = std::max(largest, (problem.true_anchors.colwise() - c).colwise().norm().maxCoeff());
+      }
+      problem.safety->filter.margin =
+          auto_margin(problem.noise, problem.estimator.squared_distance_weights(), largest);
+    }
+  }
   return {std::move(problem), std::move(agents), std::move(prediction)};
 }
 

@@ -1,5 +1,6 @@
 #include "dcoupling/sim/safety.hpp"
 
+#include <Eigen/SVD>
 #include <algorithm>
 #include <cmath>
 #include <limits>
@@ -19,6 +20,22 @@ void SafetySettings::validate(const AgentModel& model, int dimension, double dt)
     throw InvalidInput(
         "safety", "agent_model.max_speed with a double-integrator (the braking margin max_speed / gamma)",
         "no max_speed");
+}
+
+double range_error_bound(const NoiseModel& noise) {
+  double bound = 0.0;
+  if (noise.kind == NoiseModel::Kind::uniform) bound = noise.magnitude;
+  if (noise.kind == NoiseModel::Kind::gaussian) bound = 4.0 * noise.magnitude;
+  if (noise.outlier_probability > 0.0) bound += noise.outlier_high;
+  return bound;
+}
+
+double auto_margin(const NoiseModel& noise, const Eigen::MatrixXd& weights, double largest_range) {
+  const double delta = range_error_bound(noise);
+  if (weights.size() == 0 || delta == 0.0) return 0.5 * delta;
+  const double norm = Eigen::JacobiSVD<Eigen::MatrixXd>(weights).singularValues()[0];
+  const double p = static_cast<double>(weights.cols());
+  return 0.5 * delta + norm * std::sqrt(p) * (2.0 * largest_range * delta + delta * delta);
 }
 
 SafetyLayer::SafetyLayer(const SafetySettings& settings, const AgentModel& model, const NoiseModel& noise,

@@ -6,6 +6,7 @@
 
 #include "allocation_counter.hpp"
 #include "dcoupling/control/barrier_filter.hpp"
+#include "dcoupling/sim/homing_scenario.hpp"
 
 using namespace dcoupling;
 
@@ -40,4 +41,47 @@ TEST(BarrierNoAllocation, FilterStepAllocatesNothing) {
     EXPECT_EQ(dcoupling::testing::allocation_count() - before, 0u) << "n = " << n;
     EXPECT_GT(constrained, 0);
   }
+}
+
+namespace {
+// A homing swap with `safety:` (every body), run for `duration`: what it allocates in total.
+std::size_t safe_homing_allocations(double duration, dcoupling::AgentDynamics body) {
+  using namespace dcoupling;
+  HomingScenario s;
+  s.believed_anchors.resize(2, 4);
+  s.believed_anchors << -6, 6, 6, -6, -6, -6, 6, 6;
+  s.world_T_anchor = {Eigen::Matrix2d::Identity(), Eigen::Vector2d::Zero()};
+  s.gain = -Eigen::MatrixXd::Identity(2, 2);
+  s.starts.resize(2, 6);
+  for (int k = 0; k < 6; ++k) s.starts.col(k) << 2.5 * std::cos(k * 1.047), 2.5 * std::sin(k * 1.047);
+  s.targets = -s.starts;
+  s.noise = NoiseModel::uniform(0.01);
+  s.noise.dropout = 0.1;
+  s.model.dynamics = body;
+  s.model.max_speed = 1.0;
+  if (body == AgentDynamics::double_integrator) s.model.damping = Eigen::MatrixXd::Identity(2, 2);
+  if (body == AgentDynamics::unicycle) s.model.offset = 0.1;
+  SafetySettings safety;
+  safety.filter.radius = 0.2;
+  safety.filter.lower = Eigen::Vector2d(-4, -4);
+  safety.filter.upper = Eigen::Vector2d(4, 4);
+  safety.sidestep = true;
+  s.safety = safety;
+  const PreparedHoming prepared = prepare_homing(s);
+  SimulationOptions o;
+  o.dt = 0.02;
+  o.duration = duration;
+  o.converged_below = 0.0;
+  const std::size_t before = dcoupling::testing::allocation_count();
+  simulate_homing(prepared.problem, prepared.agents, o, 3);
+  return dcoupling::testing::allocation_count() - before;
+}
+}  // namespace
+
+TEST(BarrierNoAllocation, HomingStepWithSafetyAllocatesNothing) {
+  if (!dcoupling::testing::allocation_counting())
+    GTEST_SKIP() << "malloc cannot be counted in this build (sanitizer or not glibc)";
+  for (const auto body : {dcoupling::AgentDynamics::single_integrator, dcoupling::AgentDynamics::unicycle,
+                          dcoupling::AgentDynamics::double_integrator})
+    EXPECT_EQ(safe_homing_allocations(2.0, body), safe_homing_allocations(4.0, body));
 }

@@ -214,3 +214,35 @@ def test_a_whole_seed_of_another_type_is_the_int():
     assert dcoupling.simulate(s, seed=8).positions.tolist() != a.positions.tolist()
     for same in (np.uint64(7), np.int32(7), 7.0):
         np.testing.assert_array_equal(dcoupling.simulate(s, seed=same).positions, a.positions)
+
+
+def test_safety_block_through_a_dict_and_its_record():
+    # Four robots swapping across the centre: the record says none came within 2 radius.
+    base = {
+        "task": "homing",
+        "anchors": [[-6, -6], [6, -6], [6, 6], [-6, 6]],
+        "controller": {"gain": -1},
+        "agents": [
+            {"start": [2, 0], "target": [-2, 0.05]},
+            {"start": [-2, 0], "target": [2, -0.05]},
+            {"start": [0, 2], "target": [0.05, -2]},
+            {"start": [0, -2], "target": [-0.05, 2]},
+        ],
+        "agent_model": {"max_speed": 1},
+        "simulation": {"dt": 0.02, "duration": 8, "converged_below": 0.01},
+    }
+    plain = dcoupling.simulate(dcoupling.scenario_from_dict(base))
+    assert plain.safety is None
+    d = np.linalg.norm(plain.positions[:, :, None, :] - plain.positions[:, None, :, :], axis=-1)
+    d[:, np.arange(4), np.arange(4)] = np.inf
+    assert np.nanmin(d) < 0.4  # without the filter they pass closer than 2 radius
+    safe = dcoupling.simulate(dcoupling.scenario_from_dict(dict(base, safety={"radius": 0.2, "margin": "auto"})))
+    assert safe.safety["collisions"] == 0
+    assert safe.safety["min_distance"] >= 0.4
+    d = np.linalg.norm(safe.positions[:, :, None, :] - safe.positions[:, None, :, :], axis=-1)
+    d[:, np.arange(4), np.arange(4)] = np.inf
+    # The record also counts stopped agents where they stopped (NaN in positions): its minimum is at most this.
+    assert np.nanmin(d) >= safe.safety["min_distance"] - 1e-9
+    assert safe.summary["safety"]["collisions"] == 0
+    with pytest.raises(Exception, match="safety.gamma"):
+        dcoupling.scenario_from_dict(dict(base, safety={"radius": 0.2, "gamma": 500}))

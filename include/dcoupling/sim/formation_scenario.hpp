@@ -3,6 +3,7 @@
 /// and its preparation into the simulator's model.
 #include <Eigen/Core>
 #include <cstdint>
+#include <optional>
 #include <utility>
 #include <vector>
 
@@ -40,6 +41,8 @@ struct FormationScenario {
   /// formation_schedule (empty: `formation` throughout); schedule[0].t = 0, the start is
   /// generated around schedule[0].formation, the prediction is for the last shape.
   std::vector<FormationShape> schedule;
+  /// `safety:` (sim/safety.hpp); with margin_auto, prepare_formation fills filter.margin (§8.3).
+  std::optional<SafetySettings> safety;
 
   /// The shape in force at t = 0 (what a generated start perturbs).
   const Eigen::MatrixXd& initial_formation() const {

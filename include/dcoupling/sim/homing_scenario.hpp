@@ -3,6 +3,7 @@
 /// the simulator's model plus the linear prediction.
 #include <Eigen/Core>
 #include <cstdint>
+#include <optional>
 #include <vector>
 
 #include "dcoupling/analysis/homing_prediction.hpp"
@@ -27,6 +28,8 @@ struct HomingScenario {
   /// agents[].waypoints: per agent (empty for a fixed target), t and target read, the
   /// equilibria filled by prepare_homing; targets.col(k) is then the last waypoint's target.
   std::vector<std::vector<HomingWaypoint>> waypoints;
+  /// `safety:` (sim/safety.hpp); with margin_auto, prepare_homing fills filter.margin (§8.3).
+  std::optional<SafetySettings> safety;
 
   int dimension() const { return static_cast<int>(believed_anchors.rows()); }
 };

@@ -35,6 +35,14 @@ struct SafetySettings {
   void validate(const AgentModel& model, int dimension, double dt) const;
 };
 
+/// §8.3: the bound δ on one measured range's error the noise model allows: ε (uniform), 4σ
+/// (gaussian; exceeded with probability 6e-5), plus the NLOS excess's upper end when outliers are on.
+double range_error_bound(const NoiseModel& noise);
+/// §8.3: `margin: auto` = δ / 2 + e, e = ‖W‖₂ √p (2 d_max δ + δ²) the estimate's error bound
+/// (§3.5) for weights W (n x p) and ranges up to d_max; W empty (the agent senses relative
+/// positions): δ / 2 alone.
+double auto_margin(const NoiseModel& noise, const Eigen::MatrixXd& weights, double largest_range);
+
 /// summary.json's `safety` record for one episode (true positions, ranging points).
 struct SafetyResult {
   double radius = 0.0, margin = 0.0;

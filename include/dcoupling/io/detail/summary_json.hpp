@@ -53,6 +53,12 @@ void add_range_faults_json(nlohmann::json& summary, const NoiseModel& noise);
 /// agents[].waypoints: any agent has a time-varying target; the prediction's wording for it.
 bool has_waypoints(const std::vector<HomingAgent>& agents);
 std::string waypoints_prediction_note();
+/// summary.json's `safety` (docs/scenarios.md): the settings (radius, gamma, margin and
+/// whether it was auto, neighbours, boundary) and the episode's record; nothing without one.
+nlohmann::json safety_json(const SafetySettings& settings, const SafetyResult& result);
+/// `check`'s words on the filter: it makes the prediction local (the linear loop holds while
+/// no barrier row is active).
+std::string safety_prediction_note();
 nlohmann::json homing_summary(const Scenario& scenario, const PreparedHoming& prepared,
                               const HomingResult& result);
 
