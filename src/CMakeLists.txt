@@ -15,10 +15,12 @@ add_library(dcoupling
   analysis/formation_linearization.cpp
   analysis/sampled_loop.cpp
   control/agent_model.cpp
+  control/barrier_filter.cpp
   sim/measurement.cpp
   sim/simulation_options.cpp
   sim/homing_simulation.cpp
   sim/homing_scenario.cpp
+  sim/safety.cpp
   studies/sweep.cpp
   studies/sweep_schedule.cpp
   studies/formation_prediction.cpp
