@@ -2,7 +2,7 @@ find_package(CLI11 REQUIRED)
 file(GLOB DCOUPLING_COMMANDS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/commands/*.cpp)
 add_executable(dcoupling_cli main.cpp ${DCOUPLING_COMMANDS})
 set_target_properties(dcoupling_cli PROPERTIES OUTPUT_NAME dcoupling)
-target_link_libraries(dcoupling_cli PRIVATE dcoupling::experiments dcoupling::survey CLI11::CLI11 dcoupling_warnings)
+target_link_libraries(dcoupling_cli PRIVATE dcoupling::experiments dcoupling::survey dcoupling::runtime CLI11::CLI11 dcoupling_warnings)
 install(TARGETS dcoupling_cli RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 
 # MPI transport for distributed sweeps (apps/mpi): OpenMPI when found (AUTO), required (ON)

@@ -57,6 +57,8 @@ int main(int argc, char** argv) {
   register_export(app, action);
   register_survey(app, action);
   register_view(app, action);
+  register_live(app, action);
+  register_plant(app, action);
   if (unknown_verb(app, argc, argv)) return kBadInput;
   add_quiet_flags(app);
   describe_verbs(app);

@@ -17,7 +17,7 @@ _dcoupling_flag_values() {
 }
 
 # The verbs, when the program cannot be run to list them.
-_dcoupling_fallback_verbs="new run check sweep reproduce locate calibrate export survey view"
+_dcoupling_fallback_verbs="new run check sweep reproduce locate calibrate export survey view live plant"
 
 # "--help" lines of one verb -> "FLAG VALUE?" per flag name ("1": the flag takes a value).
 # CLI11 prints "  -q,--quiet   text" for a switch and "  --out TEXT   text" for an option.

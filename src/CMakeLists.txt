@@ -136,4 +136,17 @@ add_library(dcoupling::experiments ALIAS dcoupling_experiments)
 target_link_libraries(dcoupling_experiments PUBLIC dcoupling_plot PRIVATE $<BUILD_INTERFACE:dcoupling_warnings>)
 dcoupling_package_library(dcoupling_experiments COMPONENT experiments EXPORT_NAME experiments)
 
-dcoupling_unity_batches(dcoupling dcoupling_io dcoupling_survey dcoupling_plot dcoupling_experiments)
+# The live runtime (dcoupling live / plant, the Python Live): the controller in a robot's
+# loop, streamed ranges in and commands out, over io's scenarios; POSIX sockets and termios.
+add_library(dcoupling_runtime
+  runtime/live_controller.cpp
+  runtime/range_lines.cpp
+  runtime/live_session.cpp
+  runtime/transport.cpp
+  runtime/plant.cpp
+)
+add_library(dcoupling::runtime ALIAS dcoupling_runtime)
+target_link_libraries(dcoupling_runtime PUBLIC dcoupling_io PRIVATE $<BUILD_INTERFACE:dcoupling_warnings>)
+dcoupling_package_library(dcoupling_runtime COMPONENT runtime EXPORT_NAME runtime)
+
+dcoupling_unity_batches(dcoupling dcoupling_io dcoupling_survey dcoupling_plot dcoupling_experiments dcoupling_runtime)

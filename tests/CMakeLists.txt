@@ -8,7 +8,7 @@ target_link_libraries(dcoupling_test_support PUBLIC dcoupling::dcoupling GTest::
 # Every tests/unit/*.cpp joins one binary; each TEST is its own ctest entry.
 file(GLOB DCOUPLING_UNIT_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/unit/*.cpp)
 add_executable(dcoupling_unit_tests ${DCOUPLING_UNIT_TESTS})
-target_link_libraries(dcoupling_unit_tests PRIVATE dcoupling_test_support dcoupling_oracles dcoupling::io dcoupling::survey GTest::gtest_main dcoupling_warnings)
+target_link_libraries(dcoupling_unit_tests PRIVATE dcoupling_test_support dcoupling_oracles dcoupling::io dcoupling::survey dcoupling::runtime GTest::gtest_main dcoupling_warnings)
 target_compile_definitions(dcoupling_unit_tests PRIVATE
   DCOUPLING_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 gtest_discover_tests(dcoupling_unit_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS unit)

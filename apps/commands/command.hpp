@@ -46,6 +46,8 @@ void add_quiet_flags(CLI::App& app);
 void apply_quiet(const CLI::App& app);
 void register_survey(CLI::App& app, Action& action);
 void register_view(CLI::App& app, Action& action);
+void register_live(CLI::App& app, Action& action);
+void register_plant(CLI::App& app, Action& action);
 /// `check ... --json`: an option error is a JSON document on stdout too (run.cpp).
 bool wants_check_json(int argc, const char* const* argv);
 void print_check_json_option_error(int argc, const char* const* argv, const std::string& message);

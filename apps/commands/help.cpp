@@ -22,6 +22,9 @@ const std::vector<VerbExample>& verb_examples() {
        "dcoupling survey --ranges ranges.csv --dimension 2 --anchor-height 1.2 --tag-height 0.9 --out "
        "anchors.csv"},
       {"view", "dcoupling view out/homing --out homing.html"},
+      {"live", "dcoupling live examples/homing.yaml --input udp://127.0.0.1:9000 > commands.jsonl"},
+      {"plant",
+       "dcoupling plant examples/homing.yaml --lockstep --spawn 'dcoupling live examples/homing.yaml'"},
   };
   return examples;
 }

@@ -72,7 +72,8 @@ void HomingProblem::prepare_subset_estimator() {
 }
 
 HomingResult simulate_homing(const HomingProblem& problem, const std::vector<HomingAgent>& agents,
-                             const SimulationOptions& options, std::uint64_t seed, HomingObserver* observer) {
+                             const SimulationOptions& options, std::uint64_t seed, HomingObserver* observer,
+                             HomingControlLink* link) {
   options.validate();
   check_sizes(problem, agents);
   problem.control.validate_for(options.dt);
@@ -161,6 +162,12 @@ HomingResult simulate_homing(const HomingProblem& problem, const std::vector<Hom
     measure_distances(problem.true_anchors, point, problem.noise, ws.rng, ws.distances);
     problem.estimator.estimate(ws.distances, ws.estimate);
   };
+  // With a link: the same ranges (the same draws), the estimate and command from the link.
+  auto link_exchange = [&](std::size_t k, AgentWorkspace& ws, const Eigen::VectorXd& point, double t,
+                           Eigen::VectorXd* command) {
+    measure_distances(problem.true_anchors, point, problem.noise, ws.rng, ws.distances);
+    link->exchange(t, static_cast<int>(k), ws.distances, ws.estimate, command);
+  };
   auto emit_columns = [&](double t, std::size_t k, AgentWorkspace& ws, const Eigen::VectorXd& state) {
     if (columns == 0) return;
     model.state_columns(state, ws.columns);
@@ -184,7 +191,10 @@ HomingResult simulate_homing(const HomingProblem& problem, const std::vector<Hom
     for (const std::size_t k : pending_final) {
       auto& ws = work[k];
       const auto& out = result.agents[k];
-      sample_estimate(ws, out.final_position);
+      if (link)
+        link_exchange(k, ws, out.final_position, out.time, nullptr);
+      else
+        sample_estimate(ws, out.final_position);
       emit_columns(out.time, k, ws, ws.final_state);
       observer->on_sample(out.time, static_cast<int>(k), out.final_position, ws.estimate, out.final_V);
     }
@@ -235,9 +245,14 @@ HomingResult simulate_homing(const HomingProblem& problem, const std::vector<Hom
       if (sampled && step % per_period == 0) {
         const std::int64_t sample = step / per_period;
         model.ranging_point(ws.x, ws.point);
-        sample_estimate(ws, ws.point);
+        if (link) {
+          link_exchange(k, ws, ws.point, t, &ws.command);
+          ws.issued.col(sample % ring) = ws.command;
+        } else {
+          sample_estimate(ws, ws.point);
+          problem.controller.command(ws.estimate, target, ws.issued.col(sample % ring));
+        }
         ws.recorded_estimate = ws.estimate;
-        problem.controller.command(ws.estimate, target, ws.issued.col(sample % ring));
         ws.command = ws.issued.col((sample + 1) % ring);  // computed at (sample - d) T
       }
       auto derivative = [&](const Eigen::VectorXd& x, Eigen::VectorXd& dx, int stage) {
@@ -246,9 +261,14 @@ HomingResult simulate_homing(const HomingProblem& problem, const std::vector<Hom
           return;
         }
         model.ranging_point(x, ws.point);
-        sample_estimate(ws, ws.point);
-        if (stage == 0) ws.recorded_estimate = ws.estimate;
-        problem.controller.command(ws.estimate, target, ws.command);
+        if (link) {
+          link_exchange(k, ws, ws.point, t, &ws.command);
+          if (stage == 0) ws.recorded_estimate = ws.estimate;
+        } else {
+          sample_estimate(ws, ws.point);
+          if (stage == 0) ws.recorded_estimate = ws.estimate;
+          problem.controller.command(ws.estimate, target, ws.command);
+        }
         model.derivative(x, ws.command, dx);
       };
       ws.previous = ws.x;

@@ -20,7 +20,8 @@ set(core_folders core geometry estimation control analysis sim studies localizat
 set(allowed_io ${core_folders} io)
 set(allowed_plot ${core_folders} io plot)
 set(allowed_experiments ${core_folders} io plot experiments)
-set(layers core geometry estimation control analysis sim studies localization io plot experiments)
+set(allowed_runtime ${core_folders} io runtime)  # beside plot and experiments: the live loop
+set(layers core geometry estimation control analysis sim studies localization io plot experiments runtime)
 
 set(violations "")
 # A new folder must take its place in the order above before anything checks it.

@@ -76,6 +76,19 @@ class HomingObserver {
   virtual void on_state_columns(double /*t*/, int /*agent*/, const Eigen::VectorXd& /*columns*/) {}
 };
 
+/// Stands in for the estimator and the controller inside simulate_homing's loop: the
+/// simulator measures the ranges (noise, outliers, dropouts as NaN) and hands them over, the
+/// link returns the estimate and the command (`dcoupling plant`: the controller is another
+/// process, runtime/plant.hpp). Called wherever the simulator would estimate: at every
+/// integrator evaluation (continuous) or at each sample (control.period), `t` the step's
+/// start time; and once per finished agent for its final row (`command` null).
+class HomingControlLink {
+ public:
+  virtual ~HomingControlLink() = default;
+  virtual void exchange(double t, int agent, const Eigen::VectorXd& ranges, Eigen::VectorXd& estimate,
+                        Eigen::VectorXd* command) = 0;
+};
+
 /// Runs every agent in lockstep until each converged, diverged, or the duration ran out.
 /// An agent converges when V (plus |v|^2 for a double integrator: it must also stop; plus
 /// |u|^2 of the held and queued commands with control.period, judged at sample instants only,
@@ -86,6 +99,6 @@ class HomingObserver {
 /// inconsistent sizes or invalid options.
 HomingResult simulate_homing(const HomingProblem& problem, const std::vector<HomingAgent>& agents,
                              const SimulationOptions& options, std::uint64_t seed,
-                             HomingObserver* observer = nullptr);
+                             HomingObserver* observer = nullptr, HomingControlLink* link = nullptr);
 
 }  // namespace dcoupling

@@ -1,0 +1,117 @@
+// `dcoupling live SCENARIO.yaml`: the controller in a robot's loop (runtime/live_session.hpp):
+// range lines in (standard input, a file or FIFO, udp://, a serial device), one JSON command
+// line per completed epoch out, flushed at once. Exit: 0 at the end of the input, 2 for bad
+// options or (--strict) a malformed line, 130/143 after SIGINT/SIGTERM (zero commands first).
+#include <iostream>
+#include <memory>
+#include <sstream>
+
+#include "command.hpp"
+#include "dcoupling/io/scenario.hpp"
+#include "dcoupling/runtime/transport.hpp"
+#include "number_checks.hpp"
+
+namespace dcoupling::cli {
+namespace {
+
+struct LiveArgs {
+  std::string scenario, input = "-", output = "-";
+  int baud = 115200;
+  bool track = false, strict = false, per_epoch = false;
+  double watchdog_ms = 0.0;
+  std::string tags, anchor_ids;
+  std::optional<double> range_sigma;
+};
+
+std::vector<std::string> split_ids(const std::string& text) {
+  std::vector<std::string> ids;
+  std::stringstream in(text);
+  for (std::string id; std::getline(in, id, ',');) ids.push_back(id);
+  return ids;
+}
+
+runtime::IdList id_list(const std::string& text, int count, const char* option, const char* what) {
+  if (text.empty()) return runtime::IdList::numbered(count);
+  auto ids = split_ids(text);
+  if (static_cast<int>(ids.size()) != count)
+    throw io::InputError({}, option, std::to_string(count) + " comma-separated ids, one per " + what,
+                         std::to_string(ids.size()) + " ('" + text + "')");
+  return runtime::IdList(std::move(ids));
+}
+
+int run_live(const LiveArgs& args) {
+  const io::Scenario scenario = io::load_scenario(args.scenario);
+  if (scenario.is_formation())
+    throw io::InputError({scenario.source, 0, 0}, "task",
+                         "task: homing (live runs homing scenarios; formation scenarios are not live yet)",
+                         "formation");
+  const auto prepared = scenario.prepared_homing();
+  runtime::LiveOptions options;
+  options.track = args.track;
+  options.range_sigma = args.range_sigma;
+  options.dt = scenario.simulation.dt;
+  runtime::LiveController controller(*prepared, options);
+  runtime::RangeLineParser parser(
+      id_list(args.anchor_ids, controller.anchor_count(), "--anchor-ids", "anchor of the scenario"),
+      id_list(args.tags, controller.agent_count(), "--tags", "agent of the scenario"));
+  const runtime::Channel input = runtime::open_input(args.input, args.baud);
+  const runtime::Channel output = runtime::open_output(args.output, args.baud, "--output");
+  runtime::ChannelSink sink(output);
+  runtime::LiveSessionOptions session_options;
+  session_options.source = input.name();
+  session_options.strict = args.strict;
+  session_options.watchdog = args.watchdog_ms / 1e3;
+  session_options.period = prepared->problem.control.sampled() && !args.per_epoch;
+  runtime::LiveSession session(controller, std::move(parser), sink, session_options,
+                               [](const std::string& message) { std::cerr << message << "\n"; });
+  const runtime::StopSignals stop;
+  if (input.datagram()) std::cerr << "live: listening on " << input.name() << "\n";
+  int code = kOk;
+  try {
+    code = runtime::run_live(session, input, stop);
+  } catch (const io::InputError&) {
+    session.stop(runtime::monotonic_seconds());  // --strict: the robot stops before the error
+    std::cerr << "live: " << session.counters().describe() << "\n";
+    throw;
+  }
+  std::cerr << "live: " << session.counters().describe() << "\n";
+  return code;
+}
+
+}  // namespace
+
+void register_live(CLI::App& app, Action& action) {
+  auto* cmd = app.add_subcommand(
+      "live",
+      "Run the controller on streamed ranges: CSV range lines in, one JSON command line per epoch out");
+  auto args = std::make_shared<LiveArgs>();
+  cmd->add_option("scenario", args->scenario, "Scenario file (YAML): anchors, gain, agents and their targets")
+      ->required();
+  cmd->add_option("--input", args->input,
+                  "Range lines t,epoch,anchor_id,tag_id,range: - (standard input), a file or FIFO, "
+                  "udp://127.0.0.1:PORT, or a serial device /dev/tty*")
+      ->capture_default_str();
+  cmd->add_option("--output", args->output,
+                  "Command lines: - (standard output), a file, or udp://127.0.0.1:PORT")
+      ->capture_default_str();
+  cmd->add_option("--baud", args->baud, "Serial devices: the baud rate")->capture_default_str();
+  cmd->add_flag("--track", args->track,
+                "Estimate with the tracking filter (EKF on the ranges) instead of single-epoch fixes");
+  cmd->add_option("--range-sigma", args->range_sigma,
+                  "With --track: the range standard deviation (m; default from the scenario's noise)")
+      ->check(positive_number());
+  cmd->add_flag("--strict", args->strict, "Stop at the first malformed line (exit 2) instead of skipping it");
+  cmd->add_option(
+         "--watchdog", args->watchdog_ms,
+         "Milliseconds without ranges after which an agent gets a zero command (status stale); 0: off")
+      ->check(nonnegative_number());
+  cmd->add_option("--tags", args->tags,
+                  "The agents' tag ids in the tag_id column, comma-separated (default 0,1,...)");
+  cmd->add_option("--anchor-ids", args->anchor_ids,
+                  "The anchors' ids in the anchor_id column, comma-separated (default 0,1,...)");
+  cmd->add_flag("--per-epoch", args->per_epoch,
+                "With control.period: still one command per epoch (the plant holds and delays, as in run)");
+  cmd->callback([&action, args] { action = [args] { return run_live(*args); }; });
+}
+
+}  // namespace dcoupling::cli

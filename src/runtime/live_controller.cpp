@@ -1,0 +1,115 @@
+#include "dcoupling/runtime/live_controller.hpp"
+
+#include <cmath>
+#include <limits>
+
+#include "dcoupling/core/invalid_input.hpp"
+#include "dcoupling/sim/schedule.hpp"
+
+namespace dcoupling::runtime {
+
+const char* to_string(CommandStatus status) {
+  switch (status) {
+    case CommandStatus::ok: return "ok";
+    case CommandStatus::held: return "held";
+    case CommandStatus::stale: return "stale";
+    case CommandStatus::stopped: return "stopped";
+  }
+  return "?";
+}
+
+namespace {
+
+// The tracker's range deviation from the scenario's noise: sigma, or eps / sqrt(3) for U[-eps, eps].
+double noise_sigma(const NoiseModel& noise, double fallback) {
+  if (noise.is_exact()) return fallback;
+  return noise.kind == NoiseModel::Kind::uniform ? noise.magnitude / std::sqrt(3.0) : noise.magnitude;
+}
+
+}  // namespace
+
+LiveController::LiveController(const PreparedHoming& prepared, LiveOptions options)
+    : prepared_(prepared),
+      options_(std::move(options)),
+      n_(prepared.problem.estimator.dimension()),
+      p_(prepared.problem.estimator.anchor_count()),
+      subsets_(prepared.problem.estimator) {
+  if (!(options_.dt > 0.0) || !std::isfinite(options_.dt))
+    throw InvalidInput("simulation.dt", "a finite number > 0", std::to_string(options_.dt));
+  if (options_.track) {
+    TrackerOptions tracker = options_.tracker;
+    tracker.range_sigma =
+        options_.range_sigma.value_or(noise_sigma(prepared.problem.noise, tracker.range_sigma));
+    // The tracker's anchors are the believed ones, as the estimator's: estimates in the anchor frame.
+    tracker_.emplace(prepared.problem.estimator.anchors(), tracker);
+  }
+  agents_.resize(prepared.agents.size());
+  for (std::size_t k = 0; k < agents_.size(); ++k) {
+    Agent& a = agents_[k];
+    a.spec = &prepared.agents[k];
+    for (const auto& wp : a.spec->waypoints) a.switch_steps.push_back(switch_step(wp.t, options_.dt));
+    a.out.agent = static_cast<int>(k);
+    a.out.estimate = target_at(static_cast<int>(k), 0.0);  // held until a first fix: command 0
+    a.out.command = Eigen::VectorXd::Zero(n_);
+    a.out.covariance = Eigen::MatrixXd::Zero(n_, n_);
+    a.subset = RangeSubsetWorkspace(n_, p_);
+    a.measurements.reserve(static_cast<std::size_t>(p_));
+  }
+}
+
+const Eigen::VectorXd& LiveController::target_at(int agent, double t) const {
+  const Agent& a = agents_[static_cast<std::size_t>(agent)];
+  const auto& waypoints = a.spec->waypoints;
+  if (waypoints.empty()) return a.spec->target;
+  const auto step = static_cast<std::int64_t>(std::floor(t / options_.dt + 1e-9));
+  std::size_t w = 0;
+  while (w + 1 < waypoints.size() && step >= a.switch_steps[w + 1]) ++w;
+  return waypoints[w].target;
+}
+
+const LiveCommand& LiveController::step(int agent, double t, std::span<const double> ranges) {
+  Agent& a = agents_[static_cast<std::size_t>(agent)];
+  LiveCommand& out = a.out;
+  out.t = t;
+  out.ranges = 0;
+  for (const double r : ranges) out.ranges += !std::isnan(r);
+  bool fixed = false;
+  if (tracker_) {
+    a.measurements.clear();
+    for (int i = 0; i < p_; ++i) {
+      const double r = ranges[static_cast<std::size_t>(i)];
+      // The tracker takes ranges >= 0 only (a noisy range next to an anchor can read below 0).
+      if (std::isfinite(r) && r >= 0.0) a.measurements.push_back({i, r});
+    }
+    const TrackStep s = tracker_->update(a.track, t, a.measurements);
+    if (s.status != TrackStatus::waiting) {
+      out.estimate = s.filtered.head(n_);
+      out.covariance = s.filtered_cov.topLeftCorner(n_, n_);
+      out.has_covariance = true;
+      fixed = true;
+    }
+  } else {
+    const Eigen::Map<const Eigen::VectorXd> d(ranges.data(), p_);
+    fixed = subsets_.estimate(d, a.subset, out.estimate);
+  }
+  a.has_estimate = a.has_estimate || fixed;
+  out.status = fixed ? CommandStatus::ok : CommandStatus::held;
+  prepared_.problem.controller.command(out.estimate, target_at(agent, t), out.command);
+  return out;
+}
+
+void LiveController::command_at(int agent, double t, Eigen::Ref<Eigen::VectorXd> command_out) const {
+  prepared_.problem.controller.command(agents_[static_cast<std::size_t>(agent)].out.estimate,
+                                       target_at(agent, t), command_out);
+}
+
+const LiveCommand& LiveController::zero(int agent, double t, CommandStatus status) {
+  LiveCommand& out = agents_[static_cast<std::size_t>(agent)].out;
+  out.t = t;
+  out.ranges = 0;
+  out.status = status;
+  out.command.setZero();
+  return out;
+}
+
+}  // namespace dcoupling::runtime
