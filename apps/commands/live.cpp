@@ -41,19 +41,30 @@ runtime::IdList id_list(const std::string& text, int count, const char* option, 
 
 int run_live(const LiveArgs& args) {
   const io::Scenario scenario = io::load_scenario(args.scenario);
-  if (scenario.is_formation())
-    throw io::InputError({scenario.source, 0, 0}, "task",
-                         "task: homing (live runs homing scenarios; formation scenarios are not live yet)",
-                         "formation");
-  const auto prepared = scenario.prepared_homing();
   runtime::LiveOptions options;
   options.track = args.track;
   options.range_sigma = args.range_sigma;
   options.dt = scenario.simulation.dt;
-  runtime::LiveController controller(*prepared, options);
-  runtime::RangeLineParser parser(
-      id_list(args.anchor_ids, controller.anchor_count(), "--anchor-ids", "anchor of the scenario"),
-      id_list(args.tags, controller.agent_count(), "--tags", "agent of the scenario"));
+  std::shared_ptr<const PreparedHoming> prepared;
+  std::shared_ptr<const FormationProblem> formation;
+  std::optional<runtime::LiveController> built;
+  if (scenario.is_formation()) {
+    formation = scenario.formation_problem();
+    if (!args.anchor_ids.empty())
+      throw io::InputError({}, "--anchor-ids",
+                           "a homing scenario (a formation's anchors are its agents: --tags)",
+                           args.anchor_ids);
+    built.emplace(*formation, options);
+  } else {
+    prepared = scenario.prepared_homing();
+    built.emplace(*prepared, options);
+  }
+  runtime::LiveController& controller = *built;
+  runtime::IdList tags = id_list(args.tags, controller.agent_count(), "--tags", "agent of the scenario");
+  runtime::RangeLineParser parser(controller.formation() ? tags
+                                                         : id_list(args.anchor_ids, controller.anchor_count(),
+                                                                   "--anchor-ids", "anchor of the scenario"),
+                                  tags);
   const runtime::Channel input = runtime::open_input(args.input, args.baud);
   const runtime::Channel output = runtime::open_output(args.output, args.baud, "--output");
   runtime::ChannelSink sink(output);
@@ -61,7 +72,7 @@ int run_live(const LiveArgs& args) {
   session_options.source = input.name();
   session_options.strict = args.strict;
   session_options.watchdog = args.watchdog_ms / 1e3;
-  session_options.period = prepared->problem.control.sampled() && !args.per_epoch;
+  session_options.period = controller.control().sampled() && !args.per_epoch;
   runtime::LiveSession session(controller, std::move(parser), sink, session_options,
                                [](const std::string& message) { std::cerr << message << "\n"; });
   const runtime::StopSignals stop;

@@ -2,6 +2,7 @@
 
 #include <cmath>
 #include <limits>
+#include <variant>
 
 #include "dcoupling/core/invalid_input.hpp"
 #include "dcoupling/sim/schedule.hpp"
@@ -26,16 +27,27 @@ double noise_sigma(const NoiseModel& noise, double fallback) {
   return noise.kind == NoiseModel::Kind::uniform ? noise.magnitude / std::sqrt(3.0) : noise.magnitude;
 }
 
+void check_dt(double dt) {
+  if (!(dt > 0.0) || !std::isfinite(dt))
+    throw InvalidInput("simulation.dt", "a finite number > 0", std::to_string(dt));
+}
+
+const DistanceCoupledFormation& distance_coupled(const FormationLawVariant& law) {
+  if (const auto* dc = std::get_if<DistanceCoupledFormation>(&law)) return *dc;
+  throw InvalidInput("controller.law", "distance-coupled (live needs the law's position estimates)",
+                     std::string(law_name(law)));
+}
+
 }  // namespace
 
 LiveController::LiveController(const PreparedHoming& prepared, LiveOptions options)
-    : prepared_(prepared),
+    : homing_(&prepared),
+      control_(&prepared.problem.control),
       options_(std::move(options)),
       n_(prepared.problem.estimator.dimension()),
-      p_(prepared.problem.estimator.anchor_count()),
-      subsets_(prepared.problem.estimator) {
-  if (!(options_.dt > 0.0) || !std::isfinite(options_.dt))
-    throw InvalidInput("simulation.dt", "a finite number > 0", std::to_string(options_.dt));
+      p_(prepared.problem.estimator.anchor_count()) {
+  check_dt(options_.dt);
+  shapes_.push_back({0, RangeSubsetEstimator(prepared.problem.estimator), prepared.problem.controller, {}});
   if (options_.track) {
     TrackerOptions tracker = options_.tracker;
     tracker.range_sigma =
@@ -43,13 +55,39 @@ LiveController::LiveController(const PreparedHoming& prepared, LiveOptions optio
     // The tracker's anchors are the believed ones, as the estimator's: estimates in the anchor frame.
     tracker_.emplace(prepared.problem.estimator.anchors(), tracker);
   }
-  agents_.resize(prepared.agents.size());
-  for (std::size_t k = 0; k < agents_.size(); ++k) {
-    Agent& a = agents_[k];
-    a.spec = &prepared.agents[k];
-    for (const auto& wp : a.spec->waypoints) a.switch_steps.push_back(switch_step(wp.t, options_.dt));
-    a.out.agent = static_cast<int>(k);
-    a.out.estimate = target_at(static_cast<int>(k), 0.0);  // held until a first fix: command 0
+  init_agents(static_cast<int>(prepared.agents.size()));
+}
+
+LiveController::LiveController(const FormationProblem& formation, LiveOptions options)
+    : formation_(&formation), control_(&formation.control), options_(std::move(options)) {
+  check_dt(options_.dt);
+  if (options_.track) throw InvalidInput("--track", "a homing scenario (formations are estimated per epoch)");
+  auto add_shape = [&](std::int64_t from, const FormationLawVariant& law) {
+    const DistanceCoupledFormation& dc = distance_coupled(law);
+    Shape shape{from, RangeSubsetEstimator(dc.estimator()), HomingController{dc.gain()}, {}};
+    for (Eigen::Index k = 0; k < dc.target().cols(); ++k) shape.targets.push_back(dc.target().col(k));
+    shapes_.push_back(std::move(shape));
+  };
+  if (formation.schedule.empty())
+    add_shape(0, formation.controller);
+  else
+    for (const auto& phase : formation.schedule)
+      add_shape(switch_step(phase.t, options_.dt), phase.controller);
+  n_ = formation.dimension();
+  p_ = formation.agent_count();
+  init_agents(p_);
+}
+
+void LiveController::init_agents(int count) {
+  agents_.resize(static_cast<std::size_t>(count));
+  for (int k = 0; k < count; ++k) {
+    Agent& a = agents_[static_cast<std::size_t>(k)];
+    if (homing_) {
+      a.spec = &homing_->agents[static_cast<std::size_t>(k)];
+      for (const auto& wp : a.spec->waypoints) a.switch_steps.push_back(switch_step(wp.t, options_.dt));
+    }
+    a.out.agent = k;
+    a.out.estimate = target_at(k, 0.0);  // held until a first fix: command 0
     a.out.command = Eigen::VectorXd::Zero(n_);
     a.out.covariance = Eigen::MatrixXd::Zero(n_, n_);
     a.subset = RangeSubsetWorkspace(n_, p_);
@@ -57,11 +95,25 @@ LiveController::LiveController(const PreparedHoming& prepared, LiveOptions optio
   }
 }
 
+std::int64_t LiveController::step_of(double t) const {
+  return static_cast<std::int64_t>(std::floor(t / options_.dt + 1e-9));
+}
+
+int LiveController::shape_at(double t) const {
+  if (shapes_.size() == 1) return 0;
+  const std::int64_t step = step_of(t);
+  std::size_t s = 0;
+  while (s + 1 < shapes_.size() && step >= shapes_[s + 1].from_step) ++s;
+  return static_cast<int>(s);
+}
+
 const Eigen::VectorXd& LiveController::target_at(int agent, double t) const {
+  if (formation_)
+    return shapes_[static_cast<std::size_t>(shape_at(t))].targets[static_cast<std::size_t>(agent)];
   const Agent& a = agents_[static_cast<std::size_t>(agent)];
   const auto& waypoints = a.spec->waypoints;
   if (waypoints.empty()) return a.spec->target;
-  const auto step = static_cast<std::int64_t>(std::floor(t / options_.dt + 1e-9));
+  const std::int64_t step = step_of(t);
   std::size_t w = 0;
   while (w + 1 < waypoints.size() && step >= a.switch_steps[w + 1]) ++w;
   return waypoints[w].target;
@@ -70,6 +122,7 @@ const Eigen::VectorXd& LiveController::target_at(int agent, double t) const {
 const LiveCommand& LiveController::step(int agent, double t, std::span<const double> ranges) {
   Agent& a = agents_[static_cast<std::size_t>(agent)];
   LiveCommand& out = a.out;
+  const Shape& shape = shapes_[static_cast<std::size_t>(shape_at(t))];
   out.t = t;
   out.ranges = 0;
   for (const double r : ranges) out.ranges += !std::isnan(r);
@@ -90,17 +143,17 @@ const LiveCommand& LiveController::step(int agent, double t, std::span<const dou
     }
   } else {
     const Eigen::Map<const Eigen::VectorXd> d(ranges.data(), p_);
-    fixed = subsets_.estimate(d, a.subset, out.estimate);
+    fixed = shape.estimator.estimate(d, a.subset, out.estimate);
   }
   a.has_estimate = a.has_estimate || fixed;
   out.status = fixed ? CommandStatus::ok : CommandStatus::held;
-  prepared_.problem.controller.command(out.estimate, target_at(agent, t), out.command);
+  shape.controller.command(out.estimate, target_at(agent, t), out.command);
   return out;
 }
 
 void LiveController::command_at(int agent, double t, Eigen::Ref<Eigen::VectorXd> command_out) const {
-  prepared_.problem.controller.command(agents_[static_cast<std::size_t>(agent)].out.estimate,
-                                       target_at(agent, t), command_out);
+  shapes_[static_cast<std::size_t>(shape_at(t))].controller.command(
+      agents_[static_cast<std::size_t>(agent)].out.estimate, target_at(agent, t), command_out);
 }
 
 const LiveCommand& LiveController::zero(int agent, double t, CommandStatus status) {

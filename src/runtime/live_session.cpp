@@ -25,16 +25,19 @@ LiveSession::LiveSession(LiveController& controller, RangeLineParser parser, Com
       report_(std::move(report)) {
   const int n = controller_.dimension(), p = controller_.anchor_count();
   agents_.resize(static_cast<std::size_t>(controller_.agent_count()));
-  const SampledControl& control = controller_.prepared().problem.control;
+  const SampledControl& control = controller_.control();
   if (options_.period) {
     if (!control.sampled())
       throw InvalidInput("control.period", "a control.period in the scenario for commands at the period");
     period_ = control.period;
     delay_ = control.delay;
   }
-  for (auto& a : agents_) {
-    a.ranges.assign(static_cast<std::size_t>(p), std::numeric_limits<double>::quiet_NaN());
-    a.issued = Eigen::MatrixXd::Zero(n, delay_ + 1);
+  for (std::size_t k = 0; k < agents_.size(); ++k) {
+    agents_[k].ranges.assign(static_cast<std::size_t>(p), std::numeric_limits<double>::quiet_NaN());
+    // A formation agent's own entry is its distance to itself: 0, never missing (as measured in the
+    // simulator).
+    if (controller_.formation()) agents_[k].ranges[k] = 0.0;
+    agents_[k].issued = Eigen::MatrixXd::Zero(n, delay_ + 1);
   }
   period_command_.estimate.resize(n);
   period_command_.command.resize(n);
@@ -92,6 +95,16 @@ void LiveSession::line(std::string_view text, double now) {
     return;
   }
   Agent& a = agents_[static_cast<std::size_t>(r.agent)];
+  if (controller_.formation() && r.anchor == r.agent) {
+    ++counters_.malformed;
+    const io::InputError error({options_.source, static_cast<int>(line_number_), 0}, "anchor_id",
+                               "another agent's tag (a range to itself is no measurement)",
+                               "'" + parser_.tags()[r.agent] + "'");
+    if (options_.strict) throw error;
+    if (counters_.malformed <= options_.max_reports)
+      report_(std::string("warning: ") + error.what() + "; line skipped");
+    return;
+  }
   if (a.completed_any && r.epoch <= a.completed) {
     ++counters_.late_lines;
     if (!a.late_any || a.late_epoch != r.epoch) ++counters_.late_epochs;
@@ -127,7 +140,7 @@ void LiveSession::line(std::string_view text, double now) {
     return;
   }
   slot = r.range;
-  if (++a.arrived == controller_.anchor_count()) complete(r.agent, now);
+  if (++a.arrived == controller_.ranges_per_epoch()) complete(r.agent, now);
 }
 
 void LiveSession::complete(int agent, double now) {
@@ -139,6 +152,7 @@ void LiveSession::complete(int agent, double now) {
   ++counters_.epochs;
   const LiveCommand& command = controller_.step(agent, a.t, a.ranges);
   for (double& r : a.ranges) r = std::numeric_limits<double>::quiet_NaN();
+  if (controller_.formation()) a.ranges[static_cast<std::size_t>(agent)] = 0.0;
   a.arrived = 0;
   if (period_ > 0.0) {
     if (!clock_started_) {

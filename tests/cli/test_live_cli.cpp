@@ -239,3 +239,27 @@ simulation: {integrator: euler, dt: 0.01, duration: 0.8}
   const auto& final = summary["agents"][0]["final"];
   EXPECT_LT(std::hypot(final[0].get<double>(), final[1].get<double>()), 0.05) << summary.dump();
 }
+
+TEST(LiveCli, AFormationReadsInterAgentRangesWithTheOtherAgentsTagAsAnchor) {
+  const TempDir dir("live_formation");
+  write_file(dir / "f.yaml", R"(task: formation
+formation: [[0, 0], [4, 0], [0, 3]]
+start: {positions: [[0, 0], [4, 0], [0, 3]]}
+controller: {law: distance-coupled, gain: -5, pairs: all}
+simulation: {integrator: euler, dt: 0.01, duration: 1}
+)");
+  // Tags a, b, c; each agent's epoch has its ranges to the two others (here at X_eq: commands 0).
+  const std::string in =
+      "t,epoch,anchor_id,tag_id,range\n0,0,b,a,4\n0,0,c,a,3\n0,0,a,b,4\n0,0,c,b,5\n0,0,a,c,3\n0,0,b,c,5\n";
+  const auto result = run_dcoupling({"live", (dir / "f.yaml").string(), "--tags", "a,b,c"}, in);
+  ASSERT_EQ(result.exit_code, 0) << result.err;
+  const auto lines = json_lines(result.out);
+  ASSERT_EQ(lines.size(), 3u) << result.out;
+  for (int k = 0; k < 3; ++k) {
+    EXPECT_EQ(lines[static_cast<std::size_t>(k)]["agent"], k);
+    EXPECT_EQ(lines[static_cast<std::size_t>(k)]["status"], "ok");
+    const auto& u = lines[static_cast<std::size_t>(k)]["command"];
+    EXPECT_NEAR(std::hypot(u[0].get<double>(), u[1].get<double>()), 0.0, 1e-9);
+  }
+  EXPECT_NEAR(lines[1]["estimate"][0].get<double>(), 4.0, 1e-12);
+}

@@ -9,6 +9,7 @@
 #include <string>
 #include <vector>
 
+#include "dcoupling/core/invalid_input.hpp"
 #include "dcoupling/io/scenario.hpp"
 #include "dcoupling/runtime/live_session.hpp"
 #include "dcoupling/runtime/range_lines.hpp"
@@ -59,8 +60,10 @@ class Lines : public CommandSink {
 struct Fixture {
   explicit Fixture(const std::string& yaml, LiveSessionOptions options = {}, LiveOptions live = {})
       : scenario(scenario_from(yaml)),
-        prepared(scenario.prepared_homing()),
-        controller(*prepared, with_dt(live, scenario.simulation.dt)),
+        prepared(scenario.is_homing() ? scenario.prepared_homing() : nullptr),
+        formation(scenario.is_formation() ? scenario.formation_problem() : nullptr),
+        controller(prepared ? LiveController(*prepared, with_dt(live, scenario.simulation.dt))
+                            : LiveController(*formation, with_dt(live, scenario.simulation.dt))),
         session(controller,
                 RangeLineParser(IdList::numbered(controller.anchor_count()),
                                 IdList::numbered(controller.agent_count())),
@@ -71,6 +74,7 @@ struct Fixture {
   }
   io::Scenario scenario;
   std::shared_ptr<const PreparedHoming> prepared;
+  std::shared_ptr<const FormationProblem> formation;
   LiveController controller;
   Lines sink;
   std::vector<std::string> reports;
@@ -364,4 +368,68 @@ TEST(LiveSession, WithAPeriodCommandsComeAtTheSamplesDelayedByTheScenariosDelay)
   EXPECT_NEAR(commands[1].command[0], -5.0, 1e-11);
   EXPECT_NEAR(commands[1].command[1], 0.0, 1e-11);
   EXPECT_NEAR(commands[1].estimate[1], 1.0, 1e-12);  // the latest estimate is reported with it
+}
+
+TEST(LiveController, AFormationAgentIsTheLawsEstimateAndCommandOfItsOwnRanges) {
+  const auto s = scenario_from(R"(task: formation
+formation: [[0, 0], [10, 0], [10, 10], [0, 10]]
+start: {positions: [[1, 2], [9, 1], [11, 9], [0, 12]]}
+controller: {law: distance-coupled, gain: -5, pairs: all}
+simulation: {integrator: euler, dt: 0.01, duration: 1}
+)");
+  const auto problem = s.formation_problem();
+  const auto& law = std::get<DistanceCoupledFormation>(problem->controller);
+  LiveController c(*problem, {});
+  ASSERT_TRUE(c.formation());
+  EXPECT_EQ(c.ranges_per_epoch(), 3);
+  std::mt19937_64 rng(5);
+  std::uniform_real_distribution<double> u(-3.0, 13.0);
+  for (int trial = 0; trial < 10; ++trial) {
+    Eigen::MatrixXd X(2, 4);
+    for (int k = 0; k < 4; ++k) X.col(k) = Eigen::Vector2d(u(rng), u(rng));
+    Eigen::MatrixXd estimates(2, 4), commands(2, 4);
+    for (int k = 0; k < 4; ++k) {
+      Eigen::VectorXd d(4), e(2);
+      for (int j = 0; j < 4; ++j) d[j] = (X.col(k) - X.col(j)).norm();
+      law.estimate_agent(d, e);
+      estimates.col(k) = e;
+    }
+    law.command(estimates, commands);  // U = C (X̃ - X_eq), the simulator's group form
+    for (int k = 0; k < 4; ++k) {
+      std::vector<double> d(4);
+      for (int j = 0; j < 4; ++j)
+        d[static_cast<std::size_t>(j)] = j == k ? 0.0 : (X.col(k) - X.col(j)).norm();
+      const LiveCommand& out = c.step(k, 0.0, d);
+      SCOPED_TRACE("trial " + std::to_string(trial) + " agent " + std::to_string(k));
+      EXPECT_EQ(out.status, CommandStatus::ok);
+      EXPECT_NEAR((out.estimate - estimates.col(k)).norm(), 0.0, 1e-10);
+      EXPECT_NEAR((out.command - commands.col(k)).norm(), 0.0, 1e-9);
+    }
+  }
+  const auto gradient = scenario_from(R"(task: formation
+formation: [[0, 0], [10, 0], [10, 10], [0, 10]]
+start: {positions: [[1, 2], [9, 1], [11, 9], [0, 12]]}
+controller: {law: gradient, gain: 1, edges: complete}
+simulation: {integrator: euler, dt: 0.01, duration: 1}
+)");
+  EXPECT_THROW(LiveController(*gradient.formation_problem(), {}), InvalidInput);
+}
+
+TEST(LiveSession, FormationEpochsCompleteWithEveryOtherAgentsRange) {
+  Fixture fx(R"(task: formation
+formation: [[0, 0], [4, 0], [0, 3]]
+start: {positions: [[0, 0], [4, 0], [0, 3]]}
+controller: {law: distance-coupled, gain: -5, pairs: all}
+simulation: {integrator: euler, dt: 0.01, duration: 1}
+)");
+  // At X_eq every agent's estimate is its own x_eq,k and its command zero.
+  fx.session.feed("0,0,1,0,4\n0,0,2,0,3\n0,0,0,1,4\n0,0,2,1,5\n0,0,1,2,5\n0,0,0,2,3\n0,1,2,2,3\n", 0.0);
+  const auto commands = fx.sink.parsed();
+  ASSERT_EQ(commands.size(), 3u);
+  for (const auto& cmd : commands) {
+    EXPECT_EQ(cmd.status, CommandStatus::ok);
+    EXPECT_NEAR(std::hypot(cmd.command[0], cmd.command[1]), 0.0, 1e-9);
+  }
+  EXPECT_NEAR(commands[2].estimate[1], 3.0, 1e-12);
+  EXPECT_EQ(fx.session.counters().malformed, 1u);  // agent 2's range to itself
 }

@@ -13,6 +13,12 @@
 /// Too few ranges for a fix (or a track not yet started): status held, the last estimate is
 /// kept (the target until a first fix), so the command is the last one unless a waypoint
 /// switched, as the simulator holds it under dropouts. step() never allocates.
+///
+/// Formation scenarios (the distance-coupled law, eq:formation_control): agent k's "anchors"
+/// are the other agents, its ranges the inter-agent ones (entry k, its own, is not a range),
+/// its estimate x̃_k the law's estimator on them (the subset one under dropouts) and its
+/// command u_k = C (x̃_k - x_eq,k); a formation_schedule switches shapes on the step grid as
+/// waypoints do. The gradient law forms no estimate and is refused, as is --track.
 #include <Eigen/Core>
 #include <cstdint>
 #include <optional>
@@ -21,6 +27,7 @@
 
 #include "dcoupling/estimation/range_subset_estimator.hpp"
 #include "dcoupling/localization/range_tracker.hpp"
+#include "dcoupling/sim/formation_simulation.hpp"
 #include "dcoupling/sim/homing_scenario.hpp"
 
 namespace dcoupling::runtime {
@@ -55,12 +62,19 @@ class LiveController {
  public:
   /// Throws InvalidInput for options the tracker refuses (or a dt <= 0).
   LiveController(const PreparedHoming& prepared, LiveOptions options = {});
+  /// A formation under the distance-coupled law. Throws InvalidInput (field controller.law)
+  /// for the gradient law, (field --track) with track.
+  LiveController(const FormationProblem& formation, LiveOptions options = {});
 
   int dimension() const { return n_; }
   int anchor_count() const { return p_; }
   int agent_count() const { return static_cast<int>(agents_.size()); }
   const LiveOptions& options() const { return options_; }
-  const PreparedHoming& prepared() const { return prepared_; }
+  /// The scenario's sampled-data settings (control.period, control.delay).
+  const SampledControl& control() const { return *control_; }
+  bool formation() const { return formation_ != nullptr; }
+  /// Ranges that complete an epoch: every anchor's (homing), every other agent's (formation).
+  int ranges_per_epoch() const { return formation_ ? p_ - 1 : p_; }
 
   /// Agent `agent`'s completed epoch at time t: ranges[i] to anchor i (anchor_count entries),
   /// NaN where none arrived. Returns its command (valid until the next call for this agent).
@@ -87,10 +101,23 @@ class LiveController {
     bool has_estimate = false;
   };
 
-  const PreparedHoming& prepared_;
+  // One estimator and controller per shape in force (homing: one).
+  struct Shape {
+    std::int64_t from_step = 0;
+    RangeSubsetEstimator estimator;
+    HomingController controller;
+    std::vector<Eigen::VectorXd> targets;  ///< formation: x_eq,k per agent
+  };
+  int shape_at(double t) const;
+  std::int64_t step_of(double t) const;
+  void init_agents(int count);
+
+  const PreparedHoming* homing_ = nullptr;
+  const FormationProblem* formation_ = nullptr;
+  const SampledControl* control_ = nullptr;
   LiveOptions options_;
   int n_ = 0, p_ = 0;
-  RangeSubsetEstimator subsets_;
+  std::vector<Shape> shapes_;
   std::optional<RangeTracker> tracker_;
   std::vector<Agent> agents_;
 };
