@@ -46,7 +46,7 @@ message(STATUS "dcoupling Python package: for ${Python3_EXECUTABLE} (Python ${Py
 set(DCOUPLING_PYTHON_PACKAGE_DIR ${PROJECT_BINARY_DIR}/python/dcoupling)
 file(GLOB DCOUPLING_PYTHON_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp)
 pybind11_add_module(dcoupling_python MODULE ${DCOUPLING_PYTHON_SOURCES})
-target_link_libraries(dcoupling_python PRIVATE dcoupling::io dcoupling::survey dcoupling_warnings)
+target_link_libraries(dcoupling_python PRIVATE dcoupling::io dcoupling::survey dcoupling::runtime dcoupling_warnings)
 set_target_properties(dcoupling_python PROPERTIES OUTPUT_NAME _core
                       LIBRARY_OUTPUT_DIRECTORY ${DCOUPLING_PYTHON_PACKAGE_DIR})
 

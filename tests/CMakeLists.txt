@@ -68,7 +68,7 @@ endforeach()
 # Allocation counting: a binary with a replaced global operator new (tests/alloc/*.cpp).
 file(GLOB DCOUPLING_ALLOC_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/alloc/*.cpp)
 add_executable(dcoupling_alloc_tests ${DCOUPLING_ALLOC_TESTS})
-target_link_libraries(dcoupling_alloc_tests PRIVATE dcoupling::dcoupling GTest::gtest_main)
+target_link_libraries(dcoupling_alloc_tests PRIVATE dcoupling::dcoupling dcoupling::runtime GTest::gtest_main)
 target_include_directories(dcoupling_alloc_tests PRIVATE support)
 gtest_discover_tests(dcoupling_alloc_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS alloc)
 

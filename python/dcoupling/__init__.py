@@ -31,12 +31,13 @@ import warnings as _warnings
 
 import numpy as _np
 
-from ._core import Estimator, InputError, Result, Scenario, kabsch
+from ._core import Estimator, InputError, Live, Result, Scenario, kabsch
 from . import _core
 
 __all__ = [
     "Estimator",
     "InputError",
+    "Live",
     "Result",
     "Scenario",
     "kabsch",

@@ -116,5 +116,6 @@ void init_sweep(py::module_& m);
 void init_localization(py::module_& m);
 void init_survey(py::module_& m);
 void init_bench(py::module_& m);
+void init_live(py::module_& m);
 
 }  // namespace dcoupling::python

@@ -49,4 +49,5 @@ PYBIND11_MODULE(_core, m) {
   init_localization(m);
   init_survey(m);
   init_bench(m);
+  init_live(m);
 }

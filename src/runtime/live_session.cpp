@@ -105,6 +105,8 @@ void LiveSession::line(std::string_view text, double now) {
       report_(std::string("warning: ") + error.what() + "; line skipped");
     return;
   }
+  // An end line for the epoch that just completed with every range: nothing left to do.
+  if (r.anchor < 0 && a.completed_any && r.epoch == a.completed && !a.open) return;
   if (a.completed_any && r.epoch <= a.completed) {
     ++counters_.late_lines;
     if (!a.late_any || a.late_epoch != r.epoch) ++counters_.late_epochs;

@@ -296,6 +296,7 @@ TEST(LiveSession, LateAndOutOfOrderEpochsAreDroppedAndCountedOnce) {
       append_range_line(text, 0.01 * e, e, std::to_string(i), "0", d[static_cast<std::size_t>(i)]);
   }
   append_range_line(text, 0.01, 6, "0", "0", d[0]);  // epoch 6 again after it completed: late
+  append_end_line(text, 0.06, 6, "0");  // an end line after the epoch completed: not late, nothing sent
   fx.session.feed(text, 0.0);
   EXPECT_EQ(fx.sink.parsed().size(), 2u);  // 5 and 6
   EXPECT_EQ(fx.session.counters().late_epochs, 2u);
