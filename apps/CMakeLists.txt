@@ -4,6 +4,9 @@ add_executable(dcoupling_cli main.cpp ${DCOUPLING_COMMANDS})
 set_target_properties(dcoupling_cli PROPERTIES OUTPUT_NAME dcoupling)
 target_link_libraries(dcoupling_cli PRIVATE dcoupling::experiments dcoupling::survey dcoupling::runtime CLI11::CLI11 dcoupling_warnings)
 install(TARGETS dcoupling_cli RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+if(TARGET dcoupling_dds)  # dcoupling live --dds
+  target_link_libraries(dcoupling_cli PRIVATE dcoupling_dds)
+endif()
 
 # MPI transport for distributed sweeps (apps/mpi): OpenMPI when found (AUTO), required (ON)
 # or left out (OFF). MPI is initialised only under a launcher (mpirun, srun), never otherwise.

@@ -14,6 +14,7 @@ packages=(
   gcc-arm-none-eabi libnewlib-arm-none-eabi qemu-system-arm
   help2man bash-completion zsh
   chromium chromium-driver python3-selenium python3-pil
+  cyclonedds-dev cyclonedds-tools
 )
 missing=()
 for p in "${packages[@]}"; do

@@ -149,4 +149,30 @@ add_library(dcoupling::runtime ALIAS dcoupling_runtime)
 target_link_libraries(dcoupling_runtime PUBLIC dcoupling_io PRIVATE $<BUILD_INTERFACE:dcoupling_warnings>)
 dcoupling_package_library(dcoupling_runtime COMPONENT runtime EXPORT_NAME runtime)
 
+# ROS 2 topics through Cyclone DDS (`dcoupling live --dds`, runtime/dds_publisher.hpp): built
+# when Cyclone DDS is found (AUTO), required (ON) or left out (OFF). The messages' IDL is
+# compiled by idlc at build time. A static library for the program and the tests, not installed.
+set(DCOUPLING_DDS AUTO CACHE STRING "Build the DDS publisher of dcoupling live: AUTO, ON or OFF")
+set_property(CACHE DCOUPLING_DDS PROPERTY STRINGS AUTO ON OFF)
+if(DCOUPLING_DDS STREQUAL "ON")
+  find_package(CycloneDDS REQUIRED)
+elseif(DCOUPLING_DDS STREQUAL "AUTO")
+  find_package(CycloneDDS QUIET)
+endif()
+if(CycloneDDS_FOUND)
+  enable_language(C)
+  idlc_generate(TARGET dcoupling_ros2_messages FILES ${CMAKE_CURRENT_SOURCE_DIR}/runtime/idl/ros2_messages.idl)
+  # idlc's C sources compiled on their own (the project's warning flags are C++'s).
+  add_library(dcoupling_ros2_types STATIC)
+  target_link_libraries(dcoupling_ros2_types PUBLIC CycloneDDS::ddsc PRIVATE dcoupling_ros2_messages)
+  target_include_directories(dcoupling_ros2_types PUBLIC ${CMAKE_CURRENT_BINARY_DIR})
+  add_library(dcoupling_dds STATIC runtime/dds_publisher.cpp)
+  target_link_libraries(dcoupling_dds PUBLIC dcoupling_runtime PRIVATE dcoupling_ros2_types
+                        $<BUILD_INTERFACE:dcoupling_warnings>)
+  target_compile_definitions(dcoupling_dds PUBLIC DCOUPLING_HAVE_DDS)
+  message(STATUS "dcoupling: DDS publisher on (Cyclone DDS ${CycloneDDS_VERSION})")
+else()
+  message(STATUS "dcoupling: DDS publisher off (DCOUPLING_DDS=${DCOUPLING_DDS}; Debian: cyclonedds-dev cyclonedds-tools)")
+endif()
+
 dcoupling_unity_batches(dcoupling dcoupling_io dcoupling_survey dcoupling_plot dcoupling_experiments dcoupling_runtime)

@@ -114,3 +114,14 @@ set_tests_properties(layers.rejects_installed_detail_include PROPERTIES
   PASS_REGULAR_EXPRESSION "an installed header includes a detail/ header")
 set_tests_properties(layers.include_direction layers.rejects_upward_include layers.rejects_installed_detail_include
   PROPERTIES LABELS unit)
+
+# DDS (dcoupling live --dds): a Cyclone DDS subscriber in the test; every test pinned to
+# loopback through CYCLONEDDS_URI (tests/dds/cyclonedds-loopback.xml). Label dds.
+if(TARGET dcoupling_dds)
+  add_executable(dcoupling_dds_tests dds/test_dds.cpp)
+  target_link_libraries(dcoupling_dds_tests PRIVATE dcoupling_dds dcoupling_ros2_types GTest::gtest_main)
+  target_compile_definitions(dcoupling_dds_tests PRIVATE DCOUPLING_BINARY="$<TARGET_FILE:dcoupling_cli>")
+  add_dependencies(dcoupling_dds_tests dcoupling_cli)
+  gtest_discover_tests(dcoupling_dds_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS dds
+                       ENVIRONMENT "CYCLONEDDS_URI=file://${CMAKE_CURRENT_SOURCE_DIR}/dds/cyclonedds-loopback.xml")
+endif()

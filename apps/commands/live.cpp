@@ -10,6 +10,9 @@
 #include "dcoupling/io/scenario.hpp"
 #include "dcoupling/runtime/transport.hpp"
 #include "number_checks.hpp"
+#ifdef DCOUPLING_HAVE_DDS
+#include "dcoupling/runtime/dds_publisher.hpp"
+#endif
 
 namespace dcoupling::cli {
 namespace {
@@ -19,7 +22,7 @@ struct LiveArgs {
   int baud = 115200;
   bool track = false, strict = false, per_epoch = false;
   double watchdog_ms = 0.0;
-  std::string tags, anchor_ids;
+  std::string tags, anchor_ids, dds, dds_frame = "anchors";
   std::optional<double> range_sigma;
 };
 
@@ -75,6 +78,20 @@ int run_live(const LiveArgs& args) {
   session_options.period = controller.control().sampled() && !args.per_epoch;
   runtime::LiveSession session(controller, std::move(parser), sink, session_options,
                                [](const std::string& message) { std::cerr << message << "\n"; });
+#ifdef DCOUPLING_HAVE_DDS
+  std::optional<runtime::DdsPublisher> dds;
+  if (!args.dds.empty()) {
+    dds.emplace(controller.agent_count(), runtime::DdsOptions{args.dds, args.dds_frame, -1});
+    session.add_observer(*dds);
+    std::cerr << "live: publishing " << runtime::DdsPublisher::pose_topic(args.dds, 0) << ", "
+              << runtime::DdsPublisher::twist_topic(args.dds, 0) << ", ... (DDS)\n";
+  }
+#else
+  if (!args.dds.empty())
+    throw io::InputError({}, "--dds",
+                         "a dcoupling built with Cyclone DDS (Debian: cyclonedds-dev cyclonedds-tools)",
+                         args.dds);
+#endif
   const runtime::StopSignals stop;
   if (input.datagram()) std::cerr << "live: listening on " << input.name() << "\n";
   int code = kOk;
@@ -122,6 +139,12 @@ void register_live(CLI::App& app, Action& action) {
                   "The anchors' ids in the anchor_id column, comma-separated (default 0,1,...)");
   cmd->add_flag("--per-epoch", args->per_epoch,
                 "With control.period: still one command per epoch (the plant holds and delays, as in run)");
+  cmd->add_option(
+      "--dds", args->dds,
+      "Also publish ROS 2 topics through DDS: rt/NAME/agent<k>/pose (PoseWithCovarianceStamped) and "
+      "rt/NAME/agent<k>/cmd_vel (Twist)");
+  cmd->add_option("--dds-frame", args->dds_frame, "With --dds: the poses' header.frame_id")
+      ->capture_default_str();
   cmd->callback([&action, args] { action = [args] { return run_live(*args); }; });
 }
 

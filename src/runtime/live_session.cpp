@@ -174,6 +174,7 @@ void LiveSession::emit(const LiveCommand& command) {
   out_.clear();
   append_command_json(out_, command);
   sink_.write(out_);
+  for (CommandObserver* o : observers_) o->on_command(command);
 }
 
 double LiveSession::next_deadline() const {

@@ -33,6 +33,13 @@ class CommandSink {
   virtual void write(std::string_view lines) = 0;
 };
 
+/// Receives every command as the record it is (DDS topics, a log), beside the text line.
+class CommandObserver {
+ public:
+  virtual ~CommandObserver() = default;
+  virtual void on_command(const LiveCommand& command) = 0;
+};
+
 struct LiveCounters {
   std::uint64_t lines = 0, ranges = 0, epochs = 0, commands = 0;
   std::uint64_t malformed = 0;
@@ -71,6 +78,8 @@ class LiveSession {
   double next_deadline() const;
   /// Zero commands, status stopped, for every agent.
   void stop(double now);
+  /// `observer` (outliving the session) gets each command after its line is written.
+  void add_observer(CommandObserver& observer) { observers_.push_back(&observer); }
 
   const LiveCounters& counters() const { return counters_; }
   const LiveController& controller() const { return controller_; }
@@ -104,6 +113,7 @@ class LiveSession {
   LiveSessionOptions options_;
   Report report_;
   std::vector<Agent> agents_;
+  std::vector<CommandObserver*> observers_;
   std::string partial_, out_;
   std::uint64_t line_number_ = 0;
   LiveCounters counters_;
