@@ -51,6 +51,19 @@ seed: 5
 simulation: {integrator: euler, dt: 0.01, duration: 1}
 )";
 
+// Sampled data with a delay: the plant holds and delays (as run's loop), live answers each sample.
+const char* kSampled = R"(task: homing
+anchors: [[-5, -5], [5, -5], [0, 5]]
+controller: {gain: -5, pairs: all}
+agents:
+  - {start: [3, 4], target: [0, 0]}
+  - {start: [-6, 2], target: [1, -1]}
+noise: {model: uniform, magnitude: 0.05, dropout: 0.1}
+seed: 4
+simulation: {integrator: euler, dt: 0.01, duration: 1}
+control: {period: 0.05, delay: 1}
+)";
+
 const char* kPlain = R"(task: homing
 anchors: [[-5, -5], [5, -5], [0, 5]]
 controller: {gain: -5, pairs: all}
@@ -95,7 +108,8 @@ std::string wait_for_lines(const fs::path& path, std::size_t lines) {
 }  // namespace
 
 TEST(LiveCli, LockstepPlantAndLiveReproduceRunByteForByte) {
-  for (const char* yaml : {kFaulty, kWaypoints}) {
+  for (const auto& [yaml, live_flags] :
+       {std::pair<const char*, const char*>{kFaulty, ""}, {kWaypoints, ""}, {kSampled, " --per-epoch"}}) {
     const TempDir dir("live_lockstep");
     write_file(dir / "s.yaml", yaml);
     const auto run = run_dcoupling(
@@ -103,7 +117,7 @@ TEST(LiveCli, LockstepPlantAndLiveReproduceRunByteForByte) {
     ASSERT_EQ(run.exit_code, 0) << run.err;
     const auto plant =
         run_dcoupling({"plant", (dir / "s.yaml").string(), "--lockstep", "--out", (dir / "plant").string(),
-                       "--spawn", binary() + " live " + sq((dir / "s.yaml").string())});
+                       "--spawn", binary() + " live " + sq((dir / "s.yaml").string()) + live_flags});
     ASSERT_EQ(plant.exit_code, 0) << plant.err;
     EXPECT_NE(plant.err.find("live: lines"), std::string::npos) << plant.err;  // live's counters
     EXPECT_NE(plant.err.find("plant (lockstep)"), std::string::npos) << plant.err;
