@@ -2,8 +2,11 @@ find_package(CLI11 REQUIRED)
 file(GLOB DCOUPLING_COMMANDS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/commands/*.cpp)
 add_executable(dcoupling_cli main.cpp ${DCOUPLING_COMMANDS})
 set_target_properties(dcoupling_cli PROPERTIES OUTPUT_NAME dcoupling)
-target_link_libraries(dcoupling_cli PRIVATE dcoupling::experiments CLI11::CLI11 dcoupling_warnings)
+target_link_libraries(dcoupling_cli PRIVATE dcoupling::experiments dcoupling::runtime CLI11::CLI11 dcoupling_warnings)
 install(TARGETS dcoupling_cli RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+if(TARGET dcoupling_dds)  # dcoupling live --dds
+  target_link_libraries(dcoupling_cli PRIVATE dcoupling_dds)
+endif()
 
 # The survey's solver (Ceres) is a module that only `dcoupling survey` loads (apps/survey):
 # linked into the program, Ceres' libraries were loaded on every start of every verb.

@@ -8,7 +8,7 @@ target_link_libraries(dcoupling_test_support PUBLIC dcoupling::dcoupling GTest::
 # Every tests/unit/*.cpp joins one binary; each TEST is its own ctest entry.
 file(GLOB DCOUPLING_UNIT_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/unit/*.cpp)
 add_executable(dcoupling_unit_tests ${DCOUPLING_UNIT_TESTS})
-target_link_libraries(dcoupling_unit_tests PRIVATE dcoupling_test_support dcoupling_oracles dcoupling::io dcoupling::survey GTest::gtest_main dcoupling_warnings)
+target_link_libraries(dcoupling_unit_tests PRIVATE dcoupling_test_support dcoupling_oracles dcoupling::io dcoupling::survey dcoupling::runtime GTest::gtest_main dcoupling_warnings)
 target_compile_definitions(dcoupling_unit_tests PRIVATE
   DCOUPLING_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 gtest_discover_tests(dcoupling_unit_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS unit)
@@ -77,7 +77,7 @@ endforeach()
 # Allocation counting: a binary with a replaced global operator new (tests/alloc/*.cpp).
 file(GLOB DCOUPLING_ALLOC_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/alloc/*.cpp)
 add_executable(dcoupling_alloc_tests ${DCOUPLING_ALLOC_TESTS})
-target_link_libraries(dcoupling_alloc_tests PRIVATE dcoupling::dcoupling GTest::gtest_main)
+target_link_libraries(dcoupling_alloc_tests PRIVATE dcoupling::dcoupling dcoupling::runtime GTest::gtest_main)
 target_include_directories(dcoupling_alloc_tests PRIVATE support)
 gtest_discover_tests(dcoupling_alloc_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS alloc)
 
@@ -123,3 +123,14 @@ set_tests_properties(layers.rejects_installed_detail_include PROPERTIES
   PASS_REGULAR_EXPRESSION "an installed header includes a detail/ header")
 set_tests_properties(layers.include_direction layers.rejects_upward_include layers.rejects_installed_detail_include
   PROPERTIES LABELS unit)
+
+# DDS (dcoupling live --dds): a Cyclone DDS subscriber in the test; every test pinned to
+# loopback through CYCLONEDDS_URI (tests/dds/cyclonedds-loopback.xml). Label dds.
+if(TARGET dcoupling_dds)
+  add_executable(dcoupling_dds_tests dds/test_dds.cpp)
+  target_link_libraries(dcoupling_dds_tests PRIVATE dcoupling_dds dcoupling_ros2_types GTest::gtest_main)
+  target_compile_definitions(dcoupling_dds_tests PRIVATE DCOUPLING_BINARY="$<TARGET_FILE:dcoupling_cli>")
+  add_dependencies(dcoupling_dds_tests dcoupling_cli)
+  gtest_discover_tests(dcoupling_dds_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS dds
+                       ENVIRONMENT "CYCLONEDDS_URI=file://${CMAKE_CURRENT_SOURCE_DIR}/dds/cyclonedds-loopback.xml")
+endif()
