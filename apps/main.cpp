@@ -7,6 +7,7 @@
 #include <iostream>
 
 #include "commands/command.hpp"
+#include "commands/verbs.hpp"
 #include "dcoupling/io/input_error.hpp"
 #include "dcoupling/io/output_files.hpp"
 #include "dcoupling/version.hpp"
@@ -47,19 +48,8 @@ int main(int argc, char** argv) {
   app.require_subcommand(1);
   app.set_version_flag("--version", std::string("dcoupling ") + dcoupling::version_string);
   Action action;
-  register_new(app, action);
-  register_run(app, action);
-  register_check(app, action);
-  register_sweep(app, action);
-  register_reproduce(app, action);
-  register_locate(app, action);
-  register_calibrate(app, action);
-  register_export(app, action);
-  register_survey(app, action);
-  register_view(app, action);
+  add_verbs(app, action);
   if (unknown_verb(app, argc, argv)) return kBadInput;
-  add_quiet_flags(app);
-  describe_verbs(app);
   try {
     app.parse(argc, argv);
     apply_quiet(app);
@@ -74,14 +64,13 @@ int main(int argc, char** argv) {
     const int code = app.exit(e);
     return finish_stdout(code == 0 ? kOk : kBadInput);
   }
-  // Only sweep and reproduce share work among ranks; any other verb would run once per rank
-  // into the same files, so rank 0 runs it alone.
-  if (const int rank = launcher_rank();
-      rank >= 0 && !app.got_subcommand("sweep") && !app.got_subcommand("reproduce")) {
+  // Only the verbs the table marks share work among ranks (sweep, reproduce); any other would run
+  // once per rank into the same files, so rank 0 runs it alone.
+  const Verb* verb = chosen_verb(app);
+  if (const int rank = launcher_rank(); rank >= 0 && !(verb && verb->shares_mpi_ranks)) {
     if (rank > 0) return kOk;
-    const auto verbs = app.get_subcommands();
-    std::cerr << "warning: only sweep and reproduce use MPI ranks; rank 0 runs "
-              << (verbs.empty() ? std::string("dcoupling") : verbs.front()->get_name()) << " alone\n";
+    std::cerr << "warning: only " << mpi_verb_names() << " use MPI ranks; rank 0 runs "
+              << (verb ? std::string(verb->name) : std::string("dcoupling")) << " alone\n";
   }
   int code = kFailure;
   try {

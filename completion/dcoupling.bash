@@ -1,7 +1,8 @@
 # bash completion for dcoupling.
 #   source completion/dcoupling.bash     (cmake --install puts it where bash-completion finds it)
-# Verbs and flags come from the program's own --help, so a new verb or flag completes without
-# editing this file; the values of the flags below are listed here (and CLI11's {a,b} sets
+# Verbs and flags come from the program's own --help (its verbs: apps/commands/verbs.cpp), so a
+# new verb or flag completes without editing this file (and a program that cannot run completes
+# no verb); the values of the flags below are listed here (and CLI11's {a,b} sets
 # in --help are read as well). Everything else completes as a file name.
 
 # Values of flags that take one of a few words.
@@ -15,9 +16,6 @@ _dcoupling_flag_values() {
     --keys) echo "common homing formation" ;;
   esac
 }
-
-# The verbs, when the program cannot be run to list them.
-_dcoupling_fallback_verbs="new run check sweep reproduce locate calibrate export survey view"
 
 # "--help" lines of one verb -> "FLAG VALUE?" per flag name ("1": the flag takes a value).
 # CLI11 prints "  -q,--quiet   text" for a switch and "  --out TEXT   text" for an option.
@@ -37,7 +35,6 @@ _dcoupling() {
   if [ "$COMP_CWORD" -eq 1 ]; then
     local verbs
     verbs=$("$cmd" --help 2>/dev/null | sed -n '/^Subcommands:/,/^$/s/^  \([a-z][a-z0-9-]*\) .*/\1/p')
-    [ -n "$verbs" ] || verbs="$_dcoupling_fallback_verbs"
     mapfile -t COMPREPLY < <(compgen -W "$verbs --help --version" -- "$cur")
     return 0
   fi

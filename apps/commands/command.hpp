@@ -1,5 +1,6 @@
 #pragma once
-// Each verb registers a CLI11 subcommand and, when chosen, sets `action`.
+// What the verbs share: exit codes, the action a chosen verb sets, common options. The verbs
+// themselves are listed in verbs.hpp.
 #include <CLI/CLI.hpp>
 #include <functional>
 #include <string>
@@ -25,27 +26,10 @@ inline CLI::Option* add_wait_flag(CLI::App* cmd, bool& value) {
                        "When another dcoupling is writing the output folder, wait for it instead of failing");
 }
 
-void register_run(CLI::App& app, Action& action);
-void register_check(CLI::App& app, Action& action);
-void register_sweep(CLI::App& app, Action& action);
-void register_reproduce(CLI::App& app, Action& action);
-void register_locate(CLI::App& app, Action& action);
-void register_calibrate(CLI::App& app, Action& action);
-void register_export(CLI::App& app, Action& action);
-void register_new(CLI::App& app, Action& action);
-
-/// One example command per verb, shown by `dcoupling --help` (and so in the man page).
-struct VerbExample {
-  std::string verb, example;
-};
-const std::vector<VerbExample>& verb_examples();
-/// After every verb is registered: the help footer listing each verb with its example.
-void describe_verbs(CLI::App& app);
-/// -q/--quiet on every verb; apply_quiet after parsing silences all but errors.
-void add_quiet_flags(CLI::App& app);
+/// -q/--quiet on a verb; apply_quiet after parsing silences all but errors, and drops standard
+/// output when the chosen verb prints a report there (verbs.hpp).
+void add_quiet_flag(CLI::App* verb);
 void apply_quiet(const CLI::App& app);
-void register_survey(CLI::App& app, Action& action);
-void register_view(CLI::App& app, Action& action);
 /// `check ... --json`: an option error is a JSON document on stdout too (run.cpp).
 bool wants_check_json(int argc, const char* const* argv);
 void print_check_json_option_error(int argc, const char* const* argv, const std::string& message);

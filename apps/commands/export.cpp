@@ -46,9 +46,7 @@ int run_export(const ExportArgs& args) {
 
 }  // namespace
 
-void register_export(CLI::App& app, Action& action) {
-  auto* cmd = app.add_subcommand("export",
-                                 "Write the scenario's estimator and controller as a C header for firmware");
+void register_export(CLI::App* cmd, Action& action) {
   auto args = std::make_shared<ExportArgs>();
   cmd->add_option(
          "scenario", args->scenario,

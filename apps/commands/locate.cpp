@@ -171,8 +171,7 @@ static CLI::Validator finite_height() {
       "HEIGHT");
 }
 
-void register_locate(CLI::App& app, Action& action) {
-  auto* cmd = app.add_subcommand("locate", "Locate tags from range CSV (streams: one row per epoch and tag)");
+void register_locate(CLI::App* cmd, Action& action) {
   auto args = std::make_shared<LocateArgs>();
   add_common(cmd, *args);
   // The rules between options and their ranges are LocateRequest::validate()'s: here only
@@ -239,9 +238,7 @@ void register_locate(CLI::App& app, Action& action) {
   cmd->callback([&action, args] { action = [args] { return run_locate(*args); }; });
 }
 
-void register_calibrate(CLI::App& app, Action& action) {
-  auto* cmd =
-      app.add_subcommand("calibrate", "Per (anchor, tag) range bias: median of range - true distance");
+void register_calibrate(CLI::App* cmd, Action& action) {
   auto args = std::make_shared<LocateArgs>();
   add_common(cmd, *args);
   cmd->add_option("--height", args->height, "Tag height Z for the true distance when the ranges have no gt_z")

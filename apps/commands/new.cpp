@@ -318,8 +318,7 @@ int run_new(const NewArgs& args) {
 
 }  // namespace
 
-void register_new(CLI::App& app, Action& action) {
-  auto* cmd = app.add_subcommand("new", "Write a scenario template that runs as it is, every key explained");
+void register_new(CLI::App* cmd, Action& action) {
   auto args = std::make_shared<NewArgs>();
   cmd->add_option("task", args->task, "homing or formation")->check(CLI::IsMember({"homing", "formation"}));
   cmd->add_option("--dimension", args->dimension, "2 or 3 (default 2)")->check(CLI::IsMember({2, 3}));

@@ -131,9 +131,7 @@ int run_reproduce(const ReproduceArgs& args) {
 
 }  // namespace
 
-void register_reproduce(CLI::App& app, Action& action) {
-  auto* cmd = app.add_subcommand(
-      "reproduce", "Rerun every experiment of the paper: figures, report.md, report.json, report.html");
+void register_reproduce(CLI::App* cmd, Action& action) {
   auto args = std::make_shared<ReproduceArgs>();
   cmd->add_option("--out", args->out, "Output folder (default out/reproduce); existing files are replaced");
   cmd->add_flag("--quick", args->quick, "Fewer trials in the statistical experiments (well under a minute)");

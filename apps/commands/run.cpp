@@ -627,9 +627,7 @@ void print_check_json_option_error(int argc, const char* const* argv, const std:
   std::cout << j.dump(2) << "\n";
 }
 
-void register_run(CLI::App& app, Action& action) {
-  auto* cmd =
-      app.add_subcommand("run", "Simulate a scenario and write trajectory.csv, metrics.csv, summary.json");
+void register_run(CLI::App* cmd, Action& action) {
   auto scenario = std::make_shared<std::string>();
   auto out = std::make_shared<std::string>();
   auto figures = std::make_shared<std::string>("all");
@@ -648,8 +646,7 @@ void register_run(CLI::App& app, Action& action) {
   });
 }
 
-void register_check(CLI::App& app, Action& action) {
-  auto* cmd = app.add_subcommand("check", "Validate a scenario and print the prediction without simulating");
+void register_check(CLI::App* cmd, Action& action) {
   auto scenario = std::make_shared<std::string>();
   auto json = std::make_shared<bool>(false);
   cmd->add_option("scenario", *scenario, "Scenario file (YAML; - reads standard input)")->required();

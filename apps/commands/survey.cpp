@@ -69,8 +69,7 @@ int run_survey(const SurveyArgs& args) {
 
 }  // namespace
 
-void register_survey(CLI::App& app, Action& action) {
-  auto* cmd = app.add_subcommand("survey", "Estimate anchor positions (and the tag path) from ranges alone");
+void register_survey(CLI::App* cmd, Action& action) {
   auto args = std::make_shared<SurveyArgs>();
   cmd->add_option(
       "--ranges", args->ranges,

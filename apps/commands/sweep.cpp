@@ -286,10 +286,7 @@ int run_sweep_command(const SweepArgs& args) {
 
 }  // namespace
 
-void register_sweep(CLI::App& app, Action& action) {
-  auto* cmd = app.add_subcommand("sweep",
-                                 "Region of attraction: seeded trials over rotation angles, perturbations "
-                                 "and/or any numeric scenario key");
+void register_sweep(CLI::App* cmd, Action& action) {
   auto args = std::make_shared<SweepArgs>();
   cmd->add_option("scenario", args->scenario, "Scenario file (YAML; - reads standard input)")->required();
   cmd->add_option(

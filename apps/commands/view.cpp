@@ -23,9 +23,7 @@ int run_view(const ViewArgs& args) {
 
 }  // namespace
 
-void register_view(CLI::App& app, Action& action) {
-  auto* cmd = app.add_subcommand(
-      "view", "Write an interactive HTML page (offline, one file) of a run, sweep or reproduce folder");
+void register_view(CLI::App* cmd, Action& action) {
   auto args = std::make_shared<ViewArgs>();
   cmd->add_option("folder", args->folder, "Output folder of dcoupling run, sweep or reproduce")->required();
   cmd->add_option(

@@ -58,11 +58,6 @@ verbs=$(dcoupling --help | sed -n '/^Subcommands:/,/^$/s/^  \([a-z][a-z0-9-]*\) 
 for v in $verbs; do expect_has "$v" dcoupling ""; done
 expect "reproduce" dcoupling rep
 expect "calibrate check" dcoupling c
-# The fallback list (when the program cannot run) names every verb of --help.
-for v in $verbs; do
-  if [[ " $_dcoupling_fallback_verbs " == *" $v "* ]]; then passed=$((passed + 1)); else
-    failed=$((failed + 1)); echo "FAIL: verb $v missing from _dcoupling_fallback_verbs"; fi
-done
 # Flags of each verb: every flag --help prints completes after "--".
 for v in $verbs; do
   for flag in $(dcoupling "$v" --help | sed -n 's/^  \(-[^ ]*\).*/\1/p' | tr ',' ' '); do

@@ -365,13 +365,58 @@ TEST(HelpCli, EveryVerbHasOneLineAndAnExample) {
   }
 }
 
+namespace {
+
+// The verbs under "Subcommands:" in `dcoupling --help`, in order.
+std::vector<std::string> help_verbs() {
+  const auto help = run_dcoupling({"--help"});
+  std::istringstream lines(help.out.substr(help.out.find("Subcommands:")));
+  std::string line;
+  std::getline(lines, line);
+  std::vector<std::string> verbs;
+  while (std::getline(lines, line) && !line.empty()) verbs.push_back(line.substr(2, line.find(' ', 2) - 2));
+  return verbs;
+}
+
+// The names in the verb table (apps/commands/verbs.cpp, kVerbs), read from its source: each
+// line of the table opens with {"name", "summary".
+std::vector<std::string> table_verbs() {
+  const std::string text = read_file(source_dir() / "apps" / "commands" / "verbs.cpp");
+  const std::string table = text.substr(text.find("kVerbs[] = {"));
+  std::vector<std::string> verbs;
+  const std::regex entry(R"re(\n    \{"([a-z][a-z0-9-]*)",)re");
+      for (auto it = std::sregex_iterator(table.begin(), table.begin() + table.find("\n};"), entry);
+           it != std::sregex_iterator(); ++it) verbs.push_back((*it)[1]);
+  return verbs;
+}
+
+}  // namespace
+
+TEST(HelpCli, TheVerbsAreTheTablesInItsOrder) {
+  const auto table = table_verbs();
+  ASSERT_GE(table.size(), 10u);
+  EXPECT_EQ(help_verbs(), table);
+  // Each verb's own --help is its table summary's verb: it runs and names itself.
+  for (const auto& verb : table) {
+    SCOPED_TRACE(verb);
+    const auto own = run_dcoupling({verb, "--help"});
+    EXPECT_EQ(own.exit_code, 0);
+    EXPECT_NE(own.out.find(" " + verb + " [OPTIONS]"), std::string::npos) << own.out.substr(0, 200);
+  }
+}
+
 TEST(HelpCli, ManPageIsMadeFromTheHelp) {
 #ifdef DCOUPLING_MAN_PAGE
   const std::string page = read_file(DCOUPLING_MAN_PAGE);
   ASSERT_FALSE(page.empty());
   EXPECT_NE(page.find(".TH DCOUPLING \"1\""), std::string::npos) << page.substr(0, 300);
-  for (const std::string verb : {"new", "run", "check", "sweep", "reproduce", "export"})
-    EXPECT_NE(page.find("dcoupling " + verb), std::string::npos) << verb;
+  // Every verb of the table: its section of options, and its example.
+  const std::string examples = page.substr(page.find(".SH EXAMPLES"));
+  for (const std::string& verb : table_verbs()) {
+    SCOPED_TRACE(verb);
+    EXPECT_NE(page.find(".SS \"dcoupling " + verb + "\"\n"), std::string::npos);
+    EXPECT_NE(examples.find("dcoupling " + verb + " "), std::string::npos);
+  }
   EXPECT_NE(page.find("\\-\\-json"), std::string::npos);
 #else
   GTEST_SKIP() << "help2man is not installed: no man page";
