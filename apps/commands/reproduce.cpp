@@ -9,6 +9,7 @@
 
 #include "command.hpp"
 #include "console.hpp"
+#include "dcoupling/core/invalid_input.hpp"
 #include "dcoupling/experiments/reproduce.hpp"
 #include "dcoupling/io/output_files.hpp"
 #include "dcoupling/plot/html_view.hpp"
@@ -34,8 +35,7 @@ std::uint64_t parse_seed(const std::string& text) {
   const auto [ptr, ec] = std::from_chars(text.data(), text.data() + text.size(), value);
   if (text.empty() || text[0] == '-' || text[0] == '+' || ec != std::errc() ||
       ptr != text.data() + text.size())
-    throw std::invalid_argument("--seed: expected an integer from 0 to 18446744073709551615, got '" + text +
-                                "'");
+    throw InvalidInput("--seed", "an integer from 0 to 18446744073709551615", "'" + text + "'");
   return value;
 }
 

@@ -13,6 +13,7 @@
 #include <sstream>
 
 #include "command.hpp"
+#include "dcoupling/core/invalid_input.hpp"
 #include "dcoupling/io/input_error.hpp"
 #include "dcoupling/io/number_format.hpp"
 #include "dcoupling/io/output_files.hpp"
@@ -45,21 +46,20 @@ std::array<double, 3> parse_range_numbers(const std::string& text, const std::st
     double v = 0;
     const auto [ptr, ec] = std::from_chars(piece.data(), piece.data() + piece.size(), v);
     if (piece.empty() || ec != std::errc() || ptr != piece.data() + piece.size())
-      throw std::invalid_argument(option + ": expected FROM:TO:STEP numbers, got '" + text + "'");
+      throw InvalidInput(option, "FROM:TO:STEP numbers", "'" + text + "'");
     parts.push_back(v);
     if (colon == std::string::npos) break;
     begin = colon + 1;
   }
-  if (parts.size() != 3) throw std::invalid_argument(option + ": expected FROM:TO:STEP, got '" + text + "'");
+  if (parts.size() != 3) throw InvalidInput(option, "FROM:TO:STEP", "'" + text + "'");
   return {parts[0], parts[1], parts[2]};
 }
 
 // The numbers as the user wrote them, not as to_string prints them.
-std::invalid_argument range_error(const std::string& text, const std::string& option) {
-  return std::invalid_argument(option +
-                               ": expected finite FROM:TO:STEP with a nonzero STEP going from FROM towards "
-                               "TO, at most 1e6 values, got '" +
-                               text + "'");
+InvalidInput range_error(const std::string& text, const std::string& option) {
+  return InvalidInput(
+      option, "finite FROM:TO:STEP with a nonzero STEP going from FROM towards TO, at most 1e6 values",
+      "'" + text + "'");
 }
 
 }  // namespace
@@ -76,13 +76,12 @@ std::vector<double> parse_range(const std::string& text, const std::string& opti
 SweepKeyAxis parse_vary(const std::string& text) {
   const std::size_t eq = text.find('=');
   if (eq == std::string::npos || eq == 0)
-    throw std::invalid_argument("--vary: expected KEY=FROM:TO:STEP (e.g. noise.magnitude=0:0.2:0.05), got '" +
-                                text + "'");
+    throw InvalidInput("--vary", "KEY=FROM:TO:STEP (e.g. noise.magnitude=0:0.2:0.05)", "'" + text + "'");
   const std::string key = text.substr(0, eq), range = text.substr(eq + 1);
   try {
     (void)io::parse_key_path(key);
-  } catch (const std::invalid_argument& e) {
-    throw std::invalid_argument(std::string("--vary: ") + e.what());
+  } catch (const InvalidInput& e) {
+    throw e.renamed("--vary");
   }
   const auto [from, to, step] = parse_range_numbers(range, "--vary " + key);
   try {
@@ -164,12 +163,11 @@ SweepSetup setup_sweep(const SweepArgs& args, const std::string& scenario_text, 
   if (!args.perturbations.empty()) spec.perturbations = parse_range(args.perturbations, "--perturbations");
   for (double eps : spec.perturbations)
     if (eps < 0)
-      throw std::invalid_argument("--perturbations: expected sizes >= 0 (as start.perturbation), got '" +
-                                  args.perturbations + "'");
+      throw InvalidInput("--perturbations", "sizes >= 0 (as start.perturbation)",
+                         "'" + args.perturbations + "'");
   for (const std::string& v : args.vary) spec.keys.push_back(parse_vary(v));
   if (spec.rotations_deg.empty() && spec.perturbations.empty() && spec.keys.empty())
-    throw std::invalid_argument(
-        "sweep: expected --rotations, --perturbations and/or --vary KEY=FROM:TO:STEP");
+    throw InvalidInput("sweep", "--rotations, --perturbations and/or --vary KEY=FROM:TO:STEP");
   spec.trials = args.trials;
   spec.threads = threads;
   spec.seed = scenario.seed;

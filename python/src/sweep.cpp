@@ -2,6 +2,7 @@
 #include <pybind11/stl.h>
 
 #include "common.hpp"
+#include "dcoupling/core/invalid_input.hpp"
 #include "dcoupling/io/scenario_sweep.hpp"
 #include "dcoupling/studies/parallel.hpp"
 #include "dcoupling/studies/sweep.hpp"
@@ -22,8 +23,8 @@ std::vector<double> range_from(py::handle range, const char* name) {
                           std::to_string(parts.size()) + " numbers");
   try {
     return inclusive_range(parts[0], parts[1], parts[2]);
-  } catch (const std::invalid_argument& e) {
-    throw py::value_error(std::string(name) + ": " + e.what());
+  } catch (const InvalidInput& e) {
+    throw py::value_error(e.renamed(name).what());
   }
 }
 
@@ -46,8 +47,8 @@ std::vector<SweepKeyAxis> key_axes_from(py::handle vary) {
                             std::to_string(range.size()) + " numbers");
     try {
       axes.push_back(io::key_axis(key, range[0], range[1], range[2]));
-    } catch (const std::invalid_argument& e) {
-      throw py::value_error("vary['" + key + "']: " + e.what());
+    } catch (const InvalidInput& e) {
+      throw py::value_error(e.renamed("vary['" + key + "']").what());
     }
   }
   return axes;

@@ -11,6 +11,7 @@
 #include <Eigen/Eigenvalues>
 
 #include "dcoupling/geometry/kabsch.hpp"
+#include "dcoupling/core/invalid_input.hpp"
 #include "dcoupling/geometry/transform.hpp"
 
 namespace dcoupling {
@@ -84,10 +85,10 @@ FormationLinearization linearize_reduced(const DistanceCoupledFormation& law, co
                                          const AgentModel& model) {
   const Eigen::Index n = at.rows();
   if (at.rows() != law.dimension() || at.cols() != law.agent_count() || at.cols() <= n + 1)
-    throw std::invalid_argument("reduced linearisation: expected " + std::to_string(law.agent_count()) +
-                                " agents of " + std::to_string(law.dimension()) +
-                                " coordinates (more than n + 1), got " + std::to_string(at.cols()) + "x" +
-                                std::to_string(at.rows()));
+    throw InvalidInput("reduced linearisation",
+                       std::to_string(law.agent_count()) + " agents of " + std::to_string(law.dimension()) +
+                           " coordinates (more than n + 1)",
+                       std::to_string(at.cols()) + "x" + std::to_string(at.rows()));
   FormationLinearization out;
   out.dimension = static_cast<int>(n);
   out.rigid_modes = static_cast<int>(n * (n + 1) / 2);
@@ -122,9 +123,10 @@ FormationLinearization linearize_formation(const FormationLawVariant& law, const
                                            const AgentModel& model) {
   const Eigen::MatrixXd& target = law_target(law);
   if (at.rows() != target.rows() || at.cols() != target.cols())
-    throw std::invalid_argument("linearisation point: expected " + std::to_string(target.cols()) +
-                                " agents of " + std::to_string(target.rows()) + " coordinates, got " +
-                                std::to_string(at.cols()) + "x" + std::to_string(at.rows()));
+    throw InvalidInput(
+        "linearisation point",
+        std::to_string(target.cols()) + " agents of " + std::to_string(target.rows()) + " coordinates",
+        std::to_string(at.cols()) + "x" + std::to_string(at.rows()));
   FormationLinearization out;
   const int n = static_cast<int>(target.rows());
   out.dimension = n;

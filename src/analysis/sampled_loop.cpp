@@ -7,6 +7,9 @@
 #include <limits>
 #include <numeric>
 #include <stdexcept>
+#include <string>
+
+#include "dcoupling/core/invalid_input.hpp"
 
 namespace dcoupling {
 namespace {
@@ -63,8 +66,8 @@ SampledLoop::SampledLoop(const Eigen::MatrixXd& J, const AgentModel& model, int 
     : SampledLoop(
           [&] {
             if (J.rows() != J.cols() || n <= 0 || J.rows() % n != 0)
-              throw std::invalid_argument("position loop: expected a square matrix of n m rows, got " +
-                                          std::to_string(J.rows()) + "x" + std::to_string(J.cols()));
+              throw InvalidInput("position loop", "a square matrix of n m rows",
+                                 std::to_string(J.rows()) + "x" + std::to_string(J.cols()));
             return std::vector<SpectralBlock>{SpectralBlock{J, 1, invariant_zero_modes}};
           }(),
           J.norm(), model, n) {}
@@ -73,8 +76,8 @@ SampledLoop::SampledLoop(const std::vector<SpectralBlock>& blocks, double scale,
                          int n) {
   for (const SpectralBlock& b : blocks)
     if (b.matrix.rows() != b.matrix.cols() || n <= 0 || b.matrix.rows() % n != 0)
-      throw std::invalid_argument("position loop: expected square blocks of k n rows, got " +
-                                  std::to_string(b.matrix.rows()) + "x" + std::to_string(b.matrix.cols()));
+      throw InvalidInput("position loop", "square blocks of k n rows",
+                         std::to_string(b.matrix.rows()) + "x" + std::to_string(b.matrix.cols()));
   const StabilityClassification c = classify_blocks(blocks, scale);
   const bool second = model.dynamics == AgentDynamics::double_integrator;
   double delta = 0.0;
@@ -148,8 +151,7 @@ SampledLoop::SampledLoop(const std::vector<SpectralBlock>& blocks, double scale,
 }
 
 SampledLoopPrediction SampledLoop::evaluate(double period, int delay) const {
-  if (!(period > 0.0) || delay < 0)
-    throw std::invalid_argument("sampled loop: expected a period > 0 and a delay >= 0");
+  if (!(period > 0.0) || delay < 0) throw InvalidInput("sampled loop", "a period > 0 and a delay >= 0");
   SampledLoopPrediction out;
   out.period = period;
   out.delay = delay;

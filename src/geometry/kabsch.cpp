@@ -4,6 +4,7 @@
 #include <stdexcept>
 #include <string>
 
+#include "dcoupling/core/invalid_input.hpp"
 #include "dcoupling/core/shape_text.hpp"
 
 namespace dcoupling {
@@ -11,23 +12,26 @@ namespace {
 
 void check_pair(const Eigen::MatrixXd& points, const Eigen::MatrixXd& reference) {
   if (points.rows() != reference.rows() || points.cols() != reference.cols())
-    throw std::invalid_argument(
-        "kabsch: expected points and reference of the same size (n x m, one point per column), got " +
-        shape_text(points) + " and " + shape_text(reference));
+    throw InvalidInput("kabsch", "points and reference of the same size (n x m, one point per column)",
+                       shape_text(points) + " and " + shape_text(reference));
   const auto n = points.rows(), m = points.cols();
-  if (n < 1) throw std::invalid_argument("kabsch: expected points of dimension n >= 1, got 0 rows");
+  if (n < 1) throw InvalidInput("kabsch", "points of dimension n >= 1", "0 rows");
   if (m < n)
-    throw std::invalid_argument("kabsch: expected at least n = " + std::to_string(n) + " points in " +
-                                std::to_string(n) + "-D to determine a rotation, got " + std::to_string(m));
+    throw InvalidInput("kabsch",
+                       "at least n = " + std::to_string(n) + " points in " + std::to_string(n) +
+                           "-D to determine a rotation",
+                       std::to_string(m));
   if (!points.allFinite() || !reference.allFinite())
-    throw std::invalid_argument("kabsch: expected finite coordinates, got a NaN or infinity");
+    throw InvalidInput("kabsch", "finite coordinates", "a NaN or infinity");
 }
 
 // A point set this aligner can take: its n x m. `what` names it in the message.
 void check_sized(const Eigen::MatrixXd& points, Eigen::Index n, Eigen::Index m, const char* what) {
   if (points.rows() != n || points.cols() != m)
-    throw std::invalid_argument("kabsch: this aligner was sized for " + std::to_string(n) + "x" +
-                                std::to_string(m) + " point sets, got " + what + shape_text(points));
+    throw InvalidInput(
+        "kabsch",
+        std::to_string(n) + "x" + std::to_string(m) + " point sets (this aligner was sized for them)",
+        what + shape_text(points));
 }
 
 // Finite coordinates, checked on their centroid: a NaN or an infinity among the points makes
@@ -35,16 +39,16 @@ void check_sized(const Eigen::MatrixXd& points, Eigen::Index n, Eigen::Index m, 
 // step aligns every step). A sum beyond the double range is refused too: centring would give NaN.
 void check_finite_centroid(const Eigen::VectorXd& centroid) {
   if (!centroid.allFinite())
-    throw std::invalid_argument(
-        "kabsch: expected finite coordinates, got a NaN or infinity (or coordinates whose sum overflows)");
+    throw InvalidInput("kabsch", "finite coordinates",
+                       "a NaN or infinity (or coordinates whose sum overflows)");
 }
 
 }  // namespace
 
 Eigen::MatrixXd RigidAlignment::apply(const Eigen::MatrixXd& points) const {
   if (points.rows() != rotation.rows())
-    throw std::invalid_argument("alignment: expected points with " + std::to_string(rotation.rows()) +
-                                " coordinates, got " + std::to_string(points.rows()));
+    throw InvalidInput("alignment", "points with " + std::to_string(rotation.rows()) + " coordinates",
+                       std::to_string(points.rows()));
   return (rotation * points).colwise() + translation;
 }
 
@@ -60,18 +64,18 @@ KabschAligner::KabschAligner(int dimension, int point_count)
       translation_(Eigen::VectorXd::Zero(dimension)),
       svd_(dimension, dimension, Eigen::ComputeFullU | Eigen::ComputeFullV),
       lu_(dimension) {
-  if (dimension < 1)
-    throw std::invalid_argument("kabsch: expected dimension n >= 1, got " + std::to_string(dimension));
+  if (dimension < 1) throw InvalidInput("kabsch", "dimension n >= 1", std::to_string(dimension));
   if (point_count < dimension)
-    throw std::invalid_argument("kabsch: expected at least n = " + std::to_string(dimension) + " points in " +
-                                std::to_string(dimension) + "-D to determine a rotation, got " +
-                                std::to_string(point_count));
+    throw InvalidInput("kabsch",
+                       "at least n = " + std::to_string(dimension) + " points in " +
+                           std::to_string(dimension) + "-D to determine a rotation",
+                       std::to_string(point_count));
 }
 
 void KabschAligner::set_reference(const Eigen::MatrixXd& reference) {
   check_sized(reference, dimension(), point_count(), "a reference of ");
   if (!reference.allFinite())  // before any member changes: a refused reference leaves the last one
-    throw std::invalid_argument("kabsch: expected finite coordinates, got a NaN or infinity");
+    throw InvalidInput("kabsch", "finite coordinates", "a NaN or infinity");
   reference_centroid_ = reference.rowwise().mean();
   centred_reference_ = reference.colwise() - reference_centroid_;
   has_reference_ = true;
@@ -188,9 +192,9 @@ RigidAlignment kabsch(const Eigen::MatrixXd& points, const Eigen::MatrixXd& refe
 
 double rmsd(const Eigen::MatrixXd& points, const Eigen::MatrixXd& reference) {
   if (points.rows() != reference.rows() || points.cols() != reference.cols())
-    throw std::invalid_argument("rmsd: expected point sets of the same size, got " + shape_text(points) +
-                                " and " + shape_text(reference));
-  if (points.cols() == 0) throw std::invalid_argument("rmsd: expected at least one point, got none");
+    throw InvalidInput("rmsd", "point sets of the same size",
+                       shape_text(points) + " and " + shape_text(reference));
+  if (points.cols() == 0) throw InvalidInput("rmsd", "at least one point", "none");
   return std::sqrt((points - reference).colwise().squaredNorm().mean());
 }
 

@@ -23,6 +23,8 @@
 #include <system_error>
 #include <thread>
 
+#include "dcoupling/core/invalid_input.hpp"
+
 namespace dcoupling::io {
 namespace fs = std::filesystem;
 
@@ -405,7 +407,7 @@ OutputFolder::OutputFolder(fs::path folder, bool wait) : folder_(folder.empty() 
   std::error_code ec;
   const auto status = fs::status(folder_, ec);
   if (fs::exists(status) && !fs::is_directory(status))
-    throw std::invalid_argument(folder_.string() + ": is not a folder (expected an output folder)");
+    throw InvalidInput(folder_.string(), "an output folder", "a file that is not a folder");
   {
     std::unique_lock registry(registry_mutex());
     open_folders().push_back(this);
@@ -668,8 +670,7 @@ void StagedOutput::commit() {
 void write_file_atomically(const fs::path& path, const std::string& content) {
   struct stat st {};
   if (::stat(path.c_str(), &st) == 0) {
-    if (S_ISDIR(st.st_mode))
-      throw std::invalid_argument(path.string() + ": is a directory (expected a file)");
+    if (S_ISDIR(st.st_mode)) throw InvalidInput(path.string(), "a file", "a directory");
     if (!S_ISREG(st.st_mode)) return write_through(path, st, content);
   }
   replace_regular(resolve_links(path), content, path);

@@ -2,6 +2,7 @@
 
 #include <stdexcept>
 
+#include "dcoupling/core/invalid_input.hpp"
 #include "dcoupling/io/number_format.hpp"
 
 namespace dcoupling::io {
@@ -11,14 +12,13 @@ std::string roa_csv(const std::vector<const std::vector<SweepCell>*>& series,
   const std::size_t rows = series.empty() ? 0 : series.front()->size();
   for (const auto* cells : series)
     if (cells->size() != rows)
-      throw std::invalid_argument("roa.csv: expected series of " + std::to_string(rows) + " cells, got " +
-                                  std::to_string(cells->size()));
+      throw InvalidInput("roa.csv", "series of " + std::to_string(rows) + " cells",
+                         std::to_string(cells->size()));
   std::string csv;
   for (std::size_t c = 0; c < columns.size(); ++c) {
     if (columns[c].series >= series.size())
-      throw std::invalid_argument("roa.csv: column " + columns[c].name + ": expected a series below " +
-                                  std::to_string(series.size()) + ", got " +
-                                  std::to_string(columns[c].series));
+      throw InvalidInput("roa.csv columns", {c}, "a series below " + std::to_string(series.size()),
+                         std::to_string(columns[c].series) + " (column " + columns[c].name + ")");
     csv += c ? "," : "";
     csv += columns[c].name;
   }
@@ -40,8 +40,9 @@ std::string roa_csv(const std::vector<const std::vector<SweepCell>*>& series,
         case Field::prediction: csv += to_string(cell.prediction); break;
         case Field::key_value:
           if (columns[c].key >= cell.point.key_value.size())
-            throw std::invalid_argument("roa.csv: column " + columns[c].name + ": expected a key below " +
-                                        std::to_string(cell.point.key_value.size()));
+            throw InvalidInput("roa.csv columns", {c},
+                               "a key below " + std::to_string(cell.point.key_value.size()),
+                               std::to_string(columns[c].key) + " (column " + columns[c].name + ")");
           append_number(csv, cell.point.key_value[columns[c].key]);
           break;
       }

@@ -5,15 +5,17 @@
 #include <cmath>
 #include <stdexcept>
 
+#include "dcoupling/core/invalid_input.hpp"
 #include "dcoupling/io/number_format.hpp"
 
 namespace dcoupling::io {
 
 std::vector<KeyStep> parse_key_path(const std::string& path) {
   auto bad = [&](const std::string& why) {
-    return std::invalid_argument("key path '" + path + "': " + why +
-                                 " (expected names joined by '.', each with optional [INDEX], e.g. "
-                                 "noise.magnitude or agents[0].start[1])");
+    return InvalidInput("key path",
+                        "names joined by '.', each with optional [INDEX], e.g. noise.magnitude or "
+                        "agents[0].start[1]",
+                        "'" + path + "' (" + why + ")");
   };
   auto name_char = [](char c) { return std::isalnum(static_cast<unsigned char>(c)) || c == '_' || c == '-'; };
   std::vector<KeyStep> steps;
@@ -28,7 +30,7 @@ std::vector<KeyStep> parse_key_path(const std::string& path) {
       const std::size_t digits = ++i;
       while (i < path.size() && std::isdigit(static_cast<unsigned char>(path[i]))) ++i;
       if (i == digits || i >= path.size() || path[i] != ']' || i - digits > 9)
-        throw bad("expected [INDEX] with a whole number below 1e9");
+        throw bad("an [INDEX] that is not a whole number below 1e9");
       steps.push_back({"", std::stoi(path.substr(digits, i - digits))});
       ++i;
     }

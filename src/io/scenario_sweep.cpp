@@ -4,6 +4,7 @@
 #include <memory>
 #include <stdexcept>
 
+#include "dcoupling/core/invalid_input.hpp"
 #include "dcoupling/io/number_format.hpp"
 #include "dcoupling/io/scenario_override.hpp"
 #include "dcoupling/io/yaml_reader.hpp"
@@ -62,10 +63,10 @@ void require_sweepable(const std::string& key, KeySpelling spelling) {
   const std::string first = parse_key_path(key).front().key;
   for (const char* fixed : {"seed", "task", "name", "description"})
     if (first == fixed)
-      throw std::invalid_argument(
-          spell_swept_key(key, spelling) + ": '" + first +
-          "' is not a sweep parameter (every trial draws its own seed from the scenario's "
-          "seed and the grid; name, description and task are not numbers of the problem)");
+      throw InvalidInput(spell_swept_key(key, spelling),
+                         "a sweep parameter (every trial draws its own seed from the scenario's seed and the "
+                         "grid; name, description and task are not numbers of the problem)",
+                         "'" + first + "'");
 }
 
 }  // namespace
@@ -79,8 +80,7 @@ ScenarioSweep make_scenario_sweep(const std::string& scenario_text, const std::s
     require_sweepable(spec.keys[k].key, spelling);
     for (std::size_t j = 0; j < k; ++j)
       if (spec.keys[j].key == spec.keys[k].key)
-        throw std::invalid_argument(spell_swept_key(spec.keys[k].key, spelling) +
-                                    ": expected each key once, got it twice");
+        throw InvalidInput(spell_swept_key(spec.keys[k].key, spelling), "each key once", "it twice");
   }
   auto read = [&](const std::vector<double>& values) {
     const YamlValue root = load_yaml_text(scenario_text, name);

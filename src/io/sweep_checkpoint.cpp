@@ -11,6 +11,7 @@
 #include <sstream>
 #include <stdexcept>
 
+#include "dcoupling/core/invalid_input.hpp"
 #include "dcoupling/io/input_error.hpp"
 #include "dcoupling/io/output_files.hpp"
 
@@ -184,8 +185,8 @@ std::size_t SweepCheckpoint::done_count() const {
 
 void SweepCheckpoint::fill(std::vector<SweepCell>& cells) const {
   if (cells.size() != done_.size())
-    throw std::invalid_argument("checkpoint: expected " + std::to_string(done_.size()) +
-                                " grid points, got " + std::to_string(cells.size()));
+    throw InvalidInput("checkpoint", std::to_string(done_.size()) + " grid points",
+                       std::to_string(cells.size()));
   for (std::size_t c = 0; c < cells.size(); ++c) {
     if (!done_[c]) continue;
     cells[c].trials = trials_;

@@ -16,6 +16,8 @@
 #include <sstream>
 #include <stdexcept>
 
+#include "dcoupling/core/invalid_input.hpp"
+
 namespace dcoupling::plot {
 namespace fs = std::filesystem;
 
@@ -160,7 +162,7 @@ FigureFormats FigureFormats::parse(const std::string& text) {
   if (text == "png") return {false, true};
   if (text == "svg") return {true, false};
   if (text == "none") return {false, false};
-  throw std::invalid_argument("--figures: expected all, png, svg or none, got '" + text + "'");
+  throw InvalidInput("figures", "all, png, svg or none", "'" + text + "'");
 }
 
 std::string script(const Figure& f) {

@@ -8,6 +8,7 @@
 #include "dcoupling/analysis/formation_linearization.hpp"
 #include "dcoupling/analysis/homing_prediction.hpp"
 #include "dcoupling/analysis/sampled_loop.hpp"
+#include "dcoupling/core/invalid_input.hpp"
 #include "dcoupling/core/random.hpp"
 #include "dcoupling/studies/parallel.hpp"
 
@@ -15,13 +16,11 @@ namespace dcoupling {
 
 std::vector<double> inclusive_range(double from, double to, double step) {
   if (!std::isfinite(from) || !std::isfinite(to) || !std::isfinite(step))
-    throw std::invalid_argument("range: expected finite FROM:TO:STEP");
+    throw InvalidInput("range", "finite FROM:TO:STEP");
   if (step == 0.0 || (to - from) / step < -1e-9)
-    throw std::invalid_argument("range: expected a STEP that goes from FROM towards TO, got step " +
-                                std::to_string(step));
+    throw InvalidInput("range", "a STEP that goes from FROM towards TO", "step " + std::to_string(step));
   const double count = std::floor((to - from) / step + 1e-9) + 1;
-  if (count > 1e6)
-    throw std::invalid_argument("range: expected at most 1e6 values, got " + std::to_string(count));
+  if (count > 1e6) throw InvalidInput("range", "at most 1e6 values", std::to_string(count));
   std::vector<double> values;
   for (long i = 0; i < static_cast<long>(count); ++i) values.push_back(from + static_cast<double>(i) * step);
   return values;
@@ -32,20 +31,18 @@ std::vector<SweepAxis> sweep_axes(const SweepSpec& spec) {
   if (!spec.rotations_deg.empty()) axes.push_back({SweepAxis::Kind::rotation, 0});
   for (std::size_t k = 0; k < spec.keys.size(); ++k) {
     if (spec.keys[k].values.empty())
-      throw std::invalid_argument("sweep: expected values for key " + spec.keys[k].key + ", got none");
+      throw InvalidInput("sweep", "values for key " + spec.keys[k].key, "none");
     axes.push_back({SweepAxis::Kind::key, k});
   }
   if (!spec.perturbations.empty()) axes.push_back({SweepAxis::Kind::perturbation, 0});
   if (axes.size() > 2)
-    throw std::invalid_argument(
-        "sweep: expected at most two axes (rotations, perturbations and keys together), got " +
-        std::to_string(axes.size()));
+    throw InvalidInput("sweep", "at most two axes (rotations, perturbations and keys together)",
+                       std::to_string(axes.size()));
   return axes;
 }
 
 std::vector<SweepCell> sweep_grid(const SweepSpec& spec, const PredictionFunction& predicted) {
-  if (spec.trials < 1)
-    throw std::invalid_argument("trials: expected at least 1, got " + std::to_string(spec.trials));
+  if (spec.trials < 1) throw InvalidInput("trials", "at least 1", std::to_string(spec.trials));
   const std::vector<SweepAxis> axes = sweep_axes(spec);
   auto size_of = [&](const SweepAxis& a) {
     switch (a.kind) {
@@ -122,8 +119,7 @@ std::vector<SweepCell> run_sweep(const SweepSpec& spec, const TrialFunction& tri
 Eigen::MatrixXd sweep_rotation_matrix(int n, double degrees) {
   if (n == 2) return rotation_2d(degrees);
   if (n == 3) return rotation_3d(Eigen::Vector3d::UnitZ(), degrees);
-  throw std::invalid_argument("rotation sweep: defined for 2-D and 3-D scenarios, got " + std::to_string(n) +
-                              "-D");
+  throw InvalidInput("rotation sweep", "a 2-D or 3-D scenario", std::to_string(n) + "-D");
 }
 
 AffineTransform with_rotation(const AffineTransform& transform, double degrees) {

@@ -7,14 +7,16 @@
 #include <string>
 #include <thread>
 
+#include "dcoupling/core/invalid_input.hpp"
+
 namespace dcoupling {
 
 SweepLayout::SweepLayout(std::vector<SweepCell> cells, int trials, const std::vector<bool>& done)
     : cells_(std::move(cells)), trials_(trials) {
-  if (trials_ < 1) throw std::invalid_argument("trials: expected at least 1, got " + std::to_string(trials_));
+  if (trials_ < 1) throw InvalidInput("trials", "at least 1", std::to_string(trials_));
   if (!done.empty() && done.size() != cells_.size())
-    throw std::invalid_argument("sweep layout: expected " + std::to_string(cells_.size()) +
-                                " done flags, got " + std::to_string(done.size()));
+    throw InvalidInput("sweep layout", std::to_string(cells_.size()) + " done flags",
+                       std::to_string(done.size()));
   for (std::size_t c = 0; c < cells_.size(); ++c)
     if (done.empty() || !done[c]) pending_.push_back(c);
 }
@@ -22,9 +24,9 @@ SweepLayout::SweepLayout(std::vector<SweepCell> cells, int trials, const std::ve
 void run_trial_range(const SweepLayout& layout, std::uint64_t seed, const TrialFunction& trial,
                      TrialRange range, std::span<TrialOutcome> outcomes) {
   if (range.end > layout.tasks() || range.begin > range.end || outcomes.size() != range.size())
-    throw std::invalid_argument("trial range: expected a range within the " + std::to_string(layout.tasks()) +
-                                " pending trials, got [" + std::to_string(range.begin) + ", " +
-                                std::to_string(range.end) + ")");
+    throw InvalidInput("trial range",
+                       "a range within the " + std::to_string(layout.tasks()) + " pending trials",
+                       "[" + std::to_string(range.begin) + ", " + std::to_string(range.end) + ")");
   for (std::size_t task = range.begin; task < range.end; ++task) {
     const SweepPoint& p = layout.cells()[layout.cell_of(task)].point;
     outcomes[task - range.begin] =
@@ -66,7 +68,10 @@ std::optional<TrialRange> SweepScheduler::next() {
 void SweepScheduler::record(TrialRange range, std::span<const TrialOutcome> outcomes) {
   std::lock_guard lock(mutex_);
   if (range.end > layout_.tasks() || range.begin > range.end || outcomes.size() != range.size())
-    throw std::invalid_argument("sweep scheduler: a range outside the pending trials came back");
+    throw InvalidInput("trial range",
+                       "a range within the " + std::to_string(layout_.tasks()) + " pending trials",
+                       "[" + std::to_string(range.begin) + ", " + std::to_string(range.end) + ") with " +
+                           std::to_string(outcomes.size()) + " outcomes");
   for (std::size_t task = range.begin; task < range.end; ++task) {
     const std::size_t c = layout_.cell_of(task);
     SweepCell& cell = cells_[c];
@@ -75,8 +80,8 @@ void SweepScheduler::record(TrialRange range, std::span<const TrialOutcome> outc
       case RunStatus::diverged: ++cell.diverged; break;
       case RunStatus::max_time: ++cell.undecided; break;
       default:
-        throw std::invalid_argument("sweep scheduler: unknown trial outcome " +
-                                    std::to_string(outcomes[task - range.begin]));
+        throw InvalidInput("trial outcome", {task}, "converged, diverged or max_time",
+                           std::to_string(outcomes[task - range.begin]));
     }
     if (--missing_[c] == 0 && on_cell_done_) on_cell_done_(c, cell);
   }

@@ -238,7 +238,7 @@ TEST(InterruptsCli, FifosSocketsAndSymlinksAreWrittenThroughNotReplaced) {
                                              {"export", scenario, "--out", (dir / "folder").string()}}) {
     const auto r = run_dcoupling(args);
     EXPECT_EQ(r.exit_code, 2) << args[0] << ": " << r.err;
-    EXPECT_NE(r.err.find("folder: is a directory"), std::string::npos) << r.err;
+    EXPECT_NE(r.err.find("folder: expected a file, got a directory"), std::string::npos) << r.err;
     EXPECT_TRUE(fs::is_directory(dir / "folder"));
   }
   // Nothing else appeared (no temporary file).

@@ -189,9 +189,10 @@ TEST(SweepVaryCli, BadKeysAndValuesAreLocatedAndExitTwoBeforeAnyTrial) {
   bad({"--vary", "anchors=0:1:1"}, "anchors: expected a number (only numeric keys can be swept)");
   bad({"--vary", "agents[3].start[0]=0:1:1"}, "agents: expected a list with an item [3]");
   bad({"--vary", "noise.magnitude[0]=0:1:1"}, "noise.magnitude: expected a list, to take item [0]");
-  bad({"--vary", "seed=1:3:1"}, "'seed' is not a sweep parameter");
+  bad({"--vary", "seed=1:3:1"}, "seed: expected a sweep parameter");
   // Malformed options.
-  bad({"--vary", "noise..magnitude=0:1:1"}, "--vary: key path 'noise..magnitude'");
+  bad({"--vary", "noise..magnitude=0:1:1"}, "--vary: expected names joined by '.'");
+  bad({"--vary", "noise..magnitude=0:1:1"}, "got 'noise..magnitude' (unexpected '.')");
   bad({"--vary", "noise.magnitude"}, "--vary: expected KEY=FROM:TO:STEP");
   bad({"--vary", "noise.magnitude=0:1"}, "--vary noise.magnitude: expected FROM:TO:STEP");
   bad({"--vary", "noise.magnitude=0:1:0.5", "--vary", "noise.magnitude=0:1:0.5"}, "expected each key once");

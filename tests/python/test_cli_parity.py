@@ -149,7 +149,7 @@ def test_sweep_refuses_fractional_trials_and_threads(source_dir):
 def test_sweep_messages_speak_python(source_dir):
     """A Python caller is told about vary['KEY'], never the command line's --vary."""
     s = dcoupling.load_scenario(source_dir / "examples" / "homing.yaml")
-    for vary, fragment in [({"seed": (1, 2, 1)}, "vary['seed']: 'seed' is not a sweep parameter"),
+    for vary, fragment in [({"seed": (1, 2, 1)}, "vary['seed']: expected a sweep parameter"),
                            ({"simulation.dt": (0, 0.01, 0.01)}, "(at vary['simulation.dt'] = 0)"),
                            ({"anchors": (0, 1, 1)}, "(for vary['anchors'])")]:
         with pytest.raises(ValueError) as e:

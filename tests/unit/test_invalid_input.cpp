@@ -11,7 +11,10 @@
 #include "dcoupling/control/homing_controller.hpp"
 #include "dcoupling/core/invalid_input.hpp"
 #include "dcoupling/estimation/distance_coupled_estimator.hpp"
+#include "dcoupling/geometry/kabsch.hpp"
+#include "dcoupling/io/scenario_override.hpp"
 #include "dcoupling/sim/measurement.hpp"
+#include "dcoupling/studies/sweep.hpp"
 
 using namespace dcoupling;
 
@@ -47,6 +50,39 @@ TEST(InvalidInput, MessageIsComposedFromItsParts) {
   EXPECT_STREQ(two.what(), "anchors[0] and anchors[2]: expected distinct anchors, got p and q");
   // Still a std::invalid_argument for callers that do not care which field.
   EXPECT_THROW(throw two, std::invalid_argument);
+}
+
+TEST(InvalidInput, RenamedIsTheSameFaultUnderAnotherName) {
+  const InvalidInput e("key path", {2}, "names joined by '.'", "'a..b'");
+  const InvalidInput r = e.renamed("--vary");
+  EXPECT_EQ(r.field(), "--vary");
+  EXPECT_EQ(r.entries(), e.entries());
+  EXPECT_EQ(r.expected(), e.expected());
+  EXPECT_EQ(r.got(), e.got());
+  EXPECT_STREQ(r.what(), "--vary[2]: expected names joined by '.', got 'a..b'");
+  EXPECT_EQ(e.field(), "key path");
+}
+
+// The library's argument checks are InvalidInputs whose parts a caller reads, not messages.
+TEST(InvalidInput, LibraryArgumentChecksCarryTheirParts) {
+  const InvalidInput step = caught([] { (void)inclusive_range(0.0, 1.0, -0.5); });
+  EXPECT_EQ(step.field(), "range");
+  EXPECT_EQ(step.expected(), "a STEP that goes from FROM towards TO");
+  EXPECT_EQ(step.got(), "step -0.500000");
+  const InvalidInput few = caught([] { (void)kabsch(Eigen::MatrixXd::Zero(3, 2), Eigen::MatrixXd::Zero(3, 2)); });
+  EXPECT_EQ(few.field(), "kabsch");
+  EXPECT_EQ(few.got(), "2");
+  const InvalidInput path = caught([] { (void)io::parse_key_path("noise..magnitude"); });
+  EXPECT_EQ(path.field(), "key path");
+  EXPECT_EQ(path.got(), "'noise..magnitude' (unexpected '.')");
+  const InvalidInput trials = caught([] {
+    SweepSpec spec;
+    spec.rotations_deg = {0.0};
+    spec.trials = 0;
+    (void)sweep_grid(spec, nullptr);
+  });
+  EXPECT_EQ(trials.field(), "trials");
+  EXPECT_EQ(trials.got(), "0");
 }
 
 TEST(InvalidInput, EstimatorNamesTheRepeatedAnchors) {

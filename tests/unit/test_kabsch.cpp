@@ -239,7 +239,7 @@ TEST(Kabsch, RefusesMismatchedSizesAndTooFewPoints) {
   KabschAligner aligner(2, 4);
   EXPECT_NE(expect_invalid([&] {
               aligner.align(Eigen::MatrixXd::Random(2, 6), Eigen::MatrixXd::Random(2, 6));
-            }).find("sized for 2x4"),
+            }).find("2x4 point sets (this aligner was sized for them)"),
             std::string::npos);
   EXPECT_THROW(KabschAligner(3, 2), std::invalid_argument);
 }

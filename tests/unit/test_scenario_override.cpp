@@ -116,7 +116,10 @@ TEST(ScenarioOverride, OnlyNumbersAreReplacedAndIndicesMustExist) {
   EXPECT_EQ(error_of(root, "seed.x", 1).rfind("s.yaml:8:7: seed: expected a mapping, to hold the key 'x'", 0),
             0u)
       << error_of(root, "seed.x", 1);
-  EXPECT_EQ(error_of(root, "a..b", 1).rfind("invalid_argument: key path 'a..b'", 0), 0u);
+  EXPECT_EQ(error_of(root, "a..b", 1).rfind("invalid_argument: key path: expected names joined by '.'", 0),
+            0u)
+      << error_of(root, "a..b", 1);
+  EXPECT_NE(error_of(root, "a..b", 1).find("got 'a..b' (unexpected '.')"), std::string::npos);
   // Nothing was changed by the refusals.
   EXPECT_EQ(root.at("task").as_string(), "homing");
   EXPECT_EQ(root.at("seed").as_unsigned(), 5u);

@@ -31,6 +31,12 @@ class InvalidInput : public std::invalid_argument {
   const std::string& expected() const noexcept { return expected_; }
   const std::string& got() const noexcept { return got_; }
 
+  /// The same fault told about the value under another name: a caller that knows it as
+  /// `--vary` or `vary['k']` renames it instead of prefixing the message.
+  InvalidInput renamed(std::string field) const {
+    return InvalidInput(std::move(field), entries_, expected_, got_);
+  }
+
   /// "expected E, got G": the message without its subject, for a caller that names the
   /// field itself (a FILE:LINE:COL location).
   std::string detail() const { return compose_detail(expected_, got_); }
