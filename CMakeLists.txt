@@ -11,6 +11,7 @@ option(DCOUPLING_BUILD_APPS "Build the dcoupling command-line program" ON)
 option(DCOUPLING_BUILD_BENCHMARKS "Build the Google Benchmark suite" OFF)
 option(DCOUPLING_BUILD_FUZZERS "Build the libFuzzer targets (clang only)" OFF)
 option(DCOUPLING_BUILD_IO "Build io, plot and experiments (yaml-cpp, nlohmann-json); OFF: the core alone" ON)
+option(DCOUPLING_BUILD_SURVEY "Build the anchor survey library dcoupling::survey (Ceres); the program and the Python package need it" ON)
 option(DCOUPLING_UNITY_BUILD "Compile the libraries and the program as unity batches (faster cold builds)" OFF)
 option(BUILD_SHARED_LIBS "Build the libraries as shared objects (soname lib*.so.MAJOR.MINOR)" OFF)
 option(DCOUPLING_WERROR "Treat the project's own compiler warnings as errors (CI)" OFF)
@@ -18,6 +19,10 @@ if(NOT DCOUPLING_BUILD_IO AND (DCOUPLING_BUILD_APPS OR DCOUPLING_BUILD_TESTS OR 
                                 OR DCOUPLING_BUILD_BENCHMARKS))
   message(FATAL_ERROR "DCOUPLING_BUILD_IO=OFF builds the core alone: also set DCOUPLING_BUILD_APPS, "
                       "DCOUPLING_BUILD_TESTS, DCOUPLING_BUILD_FUZZERS and DCOUPLING_BUILD_BENCHMARKS to OFF")
+endif()
+if(NOT DCOUPLING_BUILD_SURVEY AND (DCOUPLING_BUILD_APPS OR DCOUPLING_BUILD_TESTS))
+  message(FATAL_ERROR "DCOUPLING_BUILD_SURVEY=OFF builds the libraries without Ceres: also set DCOUPLING_BUILD_APPS "
+                      "and DCOUPLING_BUILD_TESTS to OFF")
 endif()
 set(CMAKE_CXX_EXTENSIONS OFF)
 
@@ -60,7 +65,7 @@ endif()
 # Python package (python/): AUTO builds it when pybind11 and the interpreter's numpy are found.
 set(DCOUPLING_PYTHON AUTO CACHE STRING "Build the Python package: AUTO, ON or OFF")
 set_property(CACHE DCOUPLING_PYTHON PROPERTY STRINGS AUTO ON OFF)
-if(NOT DCOUPLING_PYTHON STREQUAL "OFF")
+if(NOT DCOUPLING_PYTHON STREQUAL "OFF" AND DCOUPLING_BUILD_SURVEY)  # the package binds the survey
   add_subdirectory(python)
 endif()
 # Literal implementations that tests check the library against and benchmarks time it against.
@@ -78,14 +83,15 @@ if(DCOUPLING_BUILD_FUZZERS)
   add_subdirectory(fuzz)
 endif()
 
-# Installed, exported package: find_package(dcoupling COMPONENTS core io plot experiments);
+# Installed, exported package: find_package(dcoupling COMPONENTS core io plot survey);
 # components and their dependencies: cmake/dcouplingConfig.cmake.in. Each library's export
 # set is installed by dcoupling_package_library() (cmake/dcouplingPackage.cmake).
 include(CMakePackageConfigHelpers)
-# detail/ folders hold internals of the programs and bindings (not API): not installed.
-install(DIRECTORY include/dcoupling DESTINATION ${CMAKE_INSTALL_INCLUDEDIR} PATTERN detail EXCLUDE)
-install(FILES ${PROJECT_BINARY_DIR}/include/dcoupling/version.hpp ${PROJECT_BINARY_DIR}/include/dcoupling/export.hpp
-        DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/dcoupling)
+# detail/ folders hold internals of the programs and bindings (not API), experiments/ the
+# program's reproduce (an internal library): neither is installed.
+install(DIRECTORY include/dcoupling DESTINATION ${CMAKE_INSTALL_INCLUDEDIR} PATTERN detail EXCLUDE
+        PATTERN experiments EXCLUDE)
+install(FILES ${PROJECT_BINARY_DIR}/include/dcoupling/version.hpp DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/dcoupling)
 configure_package_config_file(cmake/dcouplingConfig.cmake.in
   ${CMAKE_CURRENT_BINARY_DIR}/dcouplingConfig.cmake
   INSTALL_DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/dcoupling)

@@ -1,8 +1,15 @@
 find_package(CLI11 REQUIRED)
 file(GLOB DCOUPLING_COMMANDS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/commands/*.cpp)
-add_executable(dcoupling_cli main.cpp ${DCOUPLING_COMMANDS})
+# The program is its verbs (an object library) and the seam of the MPI tests (commands/
+# rank_faults.hpp): the shipped program links the empty one, tests/mpi a build that fails ranks.
+list(REMOVE_ITEM DCOUPLING_COMMANDS ${CMAKE_CURRENT_SOURCE_DIR}/commands/rank_faults_none.cpp)
+add_library(dcoupling_cli_verbs OBJECT main.cpp ${DCOUPLING_COMMANDS})
+target_link_libraries(dcoupling_cli_verbs PUBLIC dcoupling::experiments dcoupling::survey CLI11::CLI11
+                                          PRIVATE dcoupling_warnings)
+target_include_directories(dcoupling_cli_verbs PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/commands)
+add_executable(dcoupling_cli commands/rank_faults_none.cpp)
 set_target_properties(dcoupling_cli PROPERTIES OUTPUT_NAME dcoupling)
-target_link_libraries(dcoupling_cli PRIVATE dcoupling::experiments dcoupling::survey CLI11::CLI11 dcoupling_warnings)
+target_link_libraries(dcoupling_cli PRIVATE dcoupling_cli_verbs dcoupling_warnings)
 install(TARGETS dcoupling_cli RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 
 # MPI transport for distributed sweeps (apps/mpi): OpenMPI when found (AUTO), required (ON)
@@ -38,7 +45,7 @@ else()
   message(STATUS "dcoupling: MPI transport off (DCOUPLING_MPI=${DCOUPLING_MPI})")
 endif()
 set(DCOUPLING_HAVE_MPI ${MPI_CXX_FOUND} PARENT_SCOPE)
-target_link_libraries(dcoupling_cli PRIVATE dcoupling_mpi_cluster)
+target_link_libraries(dcoupling_cli_verbs PUBLIC dcoupling_mpi_cluster)
 
 # Shell completion, into the folders bash-completion and zsh look in.
 install(FILES ${PROJECT_SOURCE_DIR}/completion/dcoupling.bash
@@ -58,4 +65,4 @@ else()
   message(STATUS "help2man not found: the dcoupling.1 man page is skipped (apt-get install help2man)")
 endif()
 
-dcoupling_unity_batches(dcoupling_cli dcoupling_mpi_cluster)
+dcoupling_unity_batches(dcoupling_cli_verbs dcoupling_mpi_cluster)

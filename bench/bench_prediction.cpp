@@ -1,9 +1,9 @@
-// The prediction of a large formation (issue 26, item 5): what `dcoupling check` computes
-// after loading, for 2-D distance-coupled groups, C = -5 I, at a rotated start equilibrium:
-// the linearisation (reduced beyond n m = 400: affine fields and I ⊗ C L(Y)), the integrator
-// check at RK4 dt 0.01 and the sampled-data verdict with its margins (period 0.01, delay 1).
-// Targets: 1000 double integrators under 2 s, 10 000 single integrators under 10 s
-// (docs/performance.md). The dense solve is timed beside it where it fits (200 agents).
+// The prediction of a large formation (it must stay affordable as groups grow): what `dcoupling check`
+// computes after loading, for 2-D distance-coupled groups, C = -5 I, at a rotated start equilibrium: the
+// linearisation (reduced beyond n m = 400: affine fields and I ⊗ C L(Y)), the integrator check at RK4 dt 0.01
+// and the sampled-data verdict with its margins (period 0.01, delay 1). Targets: 1000 double integrators
+// under 2 s, 10 000 single integrators under 10 s (docs/performance.md). The dense solve is timed beside it
+// where it fits (200 agents).
 #include <benchmark/benchmark.h>
 
 #include <Eigen/Core>

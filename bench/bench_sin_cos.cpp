@@ -1,8 +1,7 @@
-// The branch-free sin/cos of the unicycle group step (core/sin_cos.hpp, issue 14): ns per angle
-// over m angles in a raw array loop, as agent_model_detail::unicycle_points_kernel runs it
-// (compiled for AVX-512, AVX2 and the baseline, the processor's chosen at start; and for
-// AVX2 and the baseline only, _AVX2), against a
-// std::sin + std::cos pair per angle, and the library kernel itself (ranging_points of m
+// The branch-free sin/cos of the unicycle group step (core/sin_cos.hpp; it lets the step vectorise): ns per
+// angle over m angles in a raw array loop, as agent_model_detail::unicycle_points_kernel runs it (compiled
+// for AVX-512, AVX2 and the baseline, the processor's chosen at start; and for AVX2 and the baseline only,
+// _AVX2), against a std::sin + std::cos pair per angle, and the library kernel itself (ranging_points of m
 // unicycles). Headings spread over [-6, 6] rad, the range a formation run turns through.
 #include <benchmark/benchmark.h>
 

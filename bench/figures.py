@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Figure time of `dcoupling run` against agents and steps (issue 12: figures in O(rows)).
+"""Figure time of `dcoupling run` against agents and steps (figures must cost O(rows), not more).
 
 For each (agents, steps) a circle formation is run twice through the real binary, with
 `--figures none` and `--figures all`; the figure time is the difference of the wall times

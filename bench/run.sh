@@ -38,7 +38,7 @@ for b in estimator formation locate; do
   echo "== bench_$b"
   "$bin/dcoupling_bench_$b" "${flags[@]}" --benchmark_out="$results/$b.json"
 done
-# The agent models' step against the single integrator's, as ratios (issue 14's 1.3x target).
+# The agent models' step against the single integrator's, as ratios (a body should cost at most 1.3x).
 if [ -x "$bin/dcoupling_bench_agent_models" ]; then
   echo "== agent model ratios"
   bash "$root/bench/agent_model_ratios.sh" "$bin/dcoupling_bench_agent_models" 10 | tee "$results/agent_model_ratios.txt"

@@ -39,15 +39,9 @@ target_include_directories(dcoupling PUBLIC
   $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
 find_package(Threads REQUIRED)
 target_link_libraries(dcoupling PUBLIC Eigen3::Eigen Threads::Threads PRIVATE $<BUILD_INTERFACE:dcoupling_warnings>)
-# Generated headers: dcoupling/version.hpp (from project(VERSION)) and dcoupling/export.hpp
-# (DCOUPLING_EXPORT, for annotating the API once the library hides symbols by default).
+# Generated header: dcoupling/version.hpp (from project(VERSION)). What a shared library
+# exports is cmake/dcoupling.map's (the dcoupling:: namespaces), so no export macros.
 configure_file(${PROJECT_SOURCE_DIR}/cmake/version.hpp.in ${PROJECT_BINARY_DIR}/include/dcoupling/version.hpp @ONLY)
-include(GenerateExportHeader)
-generate_export_header(dcoupling BASE_NAME dcoupling
-                       EXPORT_FILE_NAME ${PROJECT_BINARY_DIR}/include/dcoupling/export.hpp)
-if(NOT BUILD_SHARED_LIBS)
-  target_compile_definitions(dcoupling PUBLIC DCOUPLING_STATIC_DEFINE)
-endif()
 dcoupling_package_library(dcoupling COMPONENT core)
 
 # The rest needs yaml-cpp and nlohmann-json; -DDCOUPLING_BUILD_IO=OFF stops at the core.
@@ -91,13 +85,16 @@ target_link_libraries(dcoupling_io PUBLIC dcoupling yaml-cpp nlohmann_json::nloh
 dcoupling_package_library(dcoupling_io COMPONENT io EXPORT_NAME io)
 
 # Anchor survey (joint anchors + tag path, robust NLS): the only target that needs Ceres,
-# so the core stays Eigen-only. Its own component: find_package(dcoupling COMPONENTS survey)
+# so the core stays Eigen-only, and Ceres is looked for only when it is built
+# (DCOUPLING_BUILD_SURVEY). Its own component: find_package(dcoupling COMPONENTS survey)
 # finds Ceres for it (cmake/dcouplingConfig.cmake.in).
-find_package(Ceres REQUIRED)
-add_library(dcoupling_survey localization/anchor_survey.cpp)
-add_library(dcoupling::survey ALIAS dcoupling_survey)
-target_link_libraries(dcoupling_survey PUBLIC dcoupling PRIVATE Ceres::ceres $<BUILD_INTERFACE:dcoupling_warnings>)
-dcoupling_package_library(dcoupling_survey COMPONENT survey EXPORT_NAME survey)
+if(DCOUPLING_BUILD_SURVEY)
+  find_package(Ceres REQUIRED)
+  add_library(dcoupling_survey localization/anchor_survey.cpp)
+  add_library(dcoupling::survey ALIAS dcoupling_survey)
+  target_link_libraries(dcoupling_survey PUBLIC dcoupling PRIVATE Ceres::ceres $<BUILD_INTERFACE:dcoupling_warnings>)
+  dcoupling_package_library(dcoupling_survey COMPONENT survey EXPORT_NAME survey)
+endif()
 
 # Figures: data + gnuplot script + rendered SVG/PNG.
 # And the interactive viewer: viewer/'s page sources embedded as a generated header.
@@ -124,7 +121,9 @@ target_link_libraries(dcoupling_plot PUBLIC dcoupling_io PRIVATE $<BUILD_INTERFA
 dcoupling_package_library(dcoupling_plot COMPONENT plot EXPORT_NAME plot)
 
 # The paper's experiments and the reproduction report (core + io + plot).
-add_library(dcoupling_experiments
+# Internal: what `dcoupling reproduce` runs, linked into the program and never installed
+# (static whatever BUILD_SHARED_LIBS, so the installed program needs no library of it).
+add_library(dcoupling_experiments STATIC
   experiments/reproduce.cpp
   experiments/experiment_support.cpp
   experiments/homing_experiments.cpp
@@ -134,6 +133,5 @@ add_library(dcoupling_experiments
 )
 add_library(dcoupling::experiments ALIAS dcoupling_experiments)
 target_link_libraries(dcoupling_experiments PUBLIC dcoupling_plot PRIVATE $<BUILD_INTERFACE:dcoupling_warnings>)
-dcoupling_package_library(dcoupling_experiments COMPONENT experiments EXPORT_NAME experiments)
 
 dcoupling_unity_batches(dcoupling dcoupling_io dcoupling_survey dcoupling_plot dcoupling_experiments)

@@ -91,6 +91,14 @@ if(TARGET dcoupling_cli)
     DCOUPLING_TEST_MPI=${DCOUPLING_TEST_MPI}
     DCOUPLING_MPIEXEC="${MPIEXEC_EXECUTABLE}")
   add_dependencies(dcoupling_mpi_tests dcoupling_cli)
+  # The program again with a rank that fails on request (tests/mpi/fault_injection), beside
+  # the real one so it loads the same MPI module; never installed.
+  add_executable(dcoupling_fault_injection mpi/fault_injection/rank_faults.cpp)
+  target_link_libraries(dcoupling_fault_injection PRIVATE dcoupling_cli_verbs dcoupling_warnings)
+  set_target_properties(dcoupling_fault_injection PROPERTIES RUNTIME_OUTPUT_DIRECTORY $<TARGET_FILE_DIR:dcoupling_cli>)
+  target_compile_definitions(dcoupling_mpi_tests PRIVATE
+    DCOUPLING_FAULT_BINARY="$<TARGET_FILE:dcoupling_fault_injection>")
+  add_dependencies(dcoupling_mpi_tests dcoupling_fault_injection)
   gtest_discover_tests(dcoupling_mpi_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS mpi TIMEOUT 600)
 endif()
 

@@ -35,6 +35,11 @@ namespace dcoupling::cli {
 
 namespace {
 
+// Why sweep refuses agents[].waypoints and formation_schedule.
+constexpr const char* kSweepRefusesSchedules =
+    "a sweep's region of attraction is about one fixed equilibrium (run the schedule with `dcoupling run`, "
+    "or sweep each target as its own scenario)";
+
 // FROM:TO:STEP as three numbers.
 std::array<double, 3> parse_range_numbers(const std::string& text, const std::string& option) {
   std::vector<double> parts;
@@ -156,7 +161,7 @@ SweepSetup setup_sweep(const SweepArgs& args, const std::string& scenario_text, 
   const std::string name = args.scenario == "-" ? "<stdin>" : args.scenario;
   const io::YamlValue root = io::load_yaml_text(scenario_text, name);
   const io::Scenario scenario = io::parse_scenario(root);
-  io::refuse_time_varying_targets(root, io::kSweepRefusesSchedules);
+  io::refuse_time_varying_targets(root, kSweepRefusesSchedules);
   SweepSetup setup;
   SweepSpec& spec = setup.spec;
   if (!args.rotations.empty()) spec.rotations_deg = parse_range(args.rotations, "--rotations");

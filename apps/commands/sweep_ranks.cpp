@@ -1,7 +1,6 @@
 #include "sweep_ranks.hpp"
 
 #include <chrono>
-#include <csignal>
 #include <cstdlib>
 #include <cstring>
 #include <ctime>
@@ -11,6 +10,7 @@
 #include <thread>
 
 #include "dcoupling/studies/parallel.hpp"
+#include "rank_faults.hpp"
 
 namespace dcoupling::cli {
 namespace {
@@ -40,18 +40,6 @@ std::optional<TrialRange> decode_range(const std::string& s) {
   const TrialRange r{get_u64(s, 8), get_u64(s, 16)};
   if (r.end < r.begin) throw std::runtime_error("sweep: a malformed range between ranks");
   return r;
-}
-
-// Test hook (tests/mpi): DCOUPLING_TEST_FAULT=throw@R or kill@R makes rank R fail after its
-// first finished range, with an exception or SIGKILL.
-void maybe_inject_fault(int rank) {
-  static const char* spec = std::getenv("DCOUPLING_TEST_FAULT");
-  if (!spec) return;
-  const std::string s = spec;
-  const std::size_t at = s.find('@');
-  if (at == std::string::npos || std::atoi(s.c_str() + at + 1) != rank) return;
-  if (s.compare(0, at, "kill") == 0) std::raise(SIGKILL);
-  if (s.compare(0, at, "throw") == 0) throw std::runtime_error("injected fault (DCOUPLING_TEST_FAULT)");
 }
 
 std::string describe(const std::exception_ptr& error) {
@@ -101,44 +89,99 @@ std::optional<SweepInput> share_sweep_input(Cluster& cluster, const std::functio
   return input;
 }
 
+namespace {
+
+// A worker rank: every range comes from rank 0, and goes back with its outcomes. A failure
+// is sent to rank 0, which reports it (and exits non-zero) for the whole job.
+void run_worker_rank(Cluster& cluster, const SweepLayout& layout, std::uint64_t seed,
+                     const TrialFunction& trial, int threads) {
+  const int rank = cluster.rank();
+  std::exception_ptr error;
+  std::size_t ran = 0;
+  try {
+    run_range_workers(layout, seed, trial, threads,
+                      [&](std::optional<TrialRange> finished, std::span<const TrialOutcome> outcomes) {
+                        if (finished) {
+                          after_worker_range(rank);
+                          ran += finished->size();
+                        }
+                        std::string request = encode_range(finished);
+                        request.append(reinterpret_cast<const char*>(outcomes.data()), outcomes.size());
+                        cluster.send(0, kRequest, request);
+                        const ClusterMessage reply = cluster.receive(0);
+                        if (reply.tag != kReply)
+                          throw std::runtime_error("sweep: unexpected message from rank 0");
+                        return decode_range(reply.bytes);
+                      });
+  } catch (...) {
+    error = std::current_exception();
+  }
+  if (error)
+    cluster.send(0, kFail, describe(error));
+  else
+    cluster.send(0, kDone, std::to_string(ran) + " " + std::to_string(cpu_seconds()));
+}
+
+// Rank 0's serving thread: answers the other ranks' requests from the scheduler until each
+// has said it is done or failed. Returns the first failure ("rank R failed: ..."), or empty;
+// each rank's "trials cpu_seconds" goes into stats.
+std::string serve_worker_ranks(Cluster& cluster, SweepScheduler& scheduler, std::vector<std::string>& stats) {
+  std::string remote_error;
+  int remaining = cluster.size() - 1;
+  // Polling backs off from 50 us to 1 ms while no message comes: a worker asks again only
+  // when it has run a whole range, and a tight poll would take a share of the cores the
+  // trials need (at 1 rank it made the sweep 1.6x slower than without mpirun).
+  constexpr std::chrono::microseconds kFirstPoll{50}, kLongestPoll{1000};
+  std::chrono::microseconds poll = kFirstPoll;
+  while (remaining > 0) {
+    auto message = cluster.try_receive();
+    if (!message) {
+      std::this_thread::sleep_for(poll);
+      poll = std::min(poll * 2, kLongestPoll);
+      continue;
+    }
+    poll = kFirstPoll;
+    switch (message->tag) {
+      case kRequest: {
+        if (const auto finished = decode_range(message->bytes)) {
+          const std::string& b = message->bytes;
+          const auto* data = reinterpret_cast<const TrialOutcome*>(b.data() + 24);
+          scheduler.record(*finished, std::span<const TrialOutcome>(data, b.size() - 24));
+        }
+        cluster.send(message->source, kReply, encode_range(scheduler.next()));
+        break;
+      }
+      case kDone:
+        --remaining;
+        stats[static_cast<std::size_t>(message->source)] = message->bytes;
+        break;
+      case kFail:
+        --remaining;
+        if (remote_error.empty())
+          remote_error = "rank " + std::to_string(message->source) + " failed: " + message->bytes;
+        scheduler.stop();
+        break;
+      default: throw std::runtime_error("sweep: unexpected message tag " + std::to_string(message->tag));
+    }
+  }
+  return remote_error;
+}
+
+}  // namespace
+
 std::optional<std::vector<SweepCell>> run_sweep_on_ranks(
     Cluster& cluster, const SweepLayout& layout, std::uint64_t seed, const TrialFunction& trial, int threads,
     const std::function<void(std::size_t, const SweepCell&)>& on_cell_done,
     const std::function<void(std::size_t, std::size_t)>& progress) {
-  const int rank = cluster.rank();
   threads = std::max(1, threads);
   if (threads > 1 && !cluster.serialized_threads())
     throw std::runtime_error("sweep: this MPI library allows calls from one thread only; use --threads 1");
   cluster.set_orderly(false);
 
-  if (rank != 0) {
-    // Worker: every range comes from rank 0, and goes back with its outcomes.
-    std::exception_ptr error;
-    std::size_t ran = 0;
-    try {
-      run_range_workers(layout, seed, trial, threads,
-                        [&](std::optional<TrialRange> finished, std::span<const TrialOutcome> outcomes) {
-                          if (finished) {
-                            maybe_inject_fault(rank);
-                            ran += finished->size();
-                          }
-                          std::string request = encode_range(finished);
-                          request.append(reinterpret_cast<const char*>(outcomes.data()), outcomes.size());
-                          cluster.send(0, kRequest, request);
-                          const ClusterMessage reply = cluster.receive(0);
-                          if (reply.tag != kReply)
-                            throw std::runtime_error("sweep: unexpected message from rank 0");
-                          return decode_range(reply.bytes);
-                        });
-    } catch (...) {
-      error = std::current_exception();
-    }
-    if (error)
-      cluster.send(0, kFail, describe(error));
-    else
-      cluster.send(0, kDone, std::to_string(ran) + " " + std::to_string(cpu_seconds()));
+  if (cluster.rank() != 0) {
+    run_worker_rank(cluster, layout, seed, trial, threads);
     cluster.set_orderly(true);
-    return std::nullopt;  // rank 0 reports a failure (and exits non-zero) for the whole job
+    return std::nullopt;
   }
 
   // Rank 0: its own threads take ranges straight from the scheduler; this thread serves the
@@ -152,7 +195,7 @@ std::optional<std::vector<SweepCell>> run_sweep_on_ranks(
       run_range_workers(layout, seed, trial, threads,
                         [&](std::optional<TrialRange> finished, std::span<const TrialOutcome> outcomes) {
                           if (finished) {
-                            maybe_inject_fault(0);
+                            after_worker_range(0);
                             local_trials += finished->size();
                             scheduler.record(*finished, outcomes);
                           }
@@ -164,44 +207,8 @@ std::optional<std::vector<SweepCell>> run_sweep_on_ranks(
     }
   });
   std::string remote_error;
-  int remaining = cluster.size() - 1;
-  // Polling backs off from 50 us to 1 ms while no message comes: a worker asks again only
-  // when it has run a whole range, and a tight poll would take a share of the cores the
-  // trials need (at 1 rank it made the sweep 1.6x slower than without mpirun).
-  constexpr std::chrono::microseconds kFirstPoll{50}, kLongestPoll{1000};
-  std::chrono::microseconds poll = kFirstPoll;
   try {
-    while (remaining > 0) {
-      auto message = cluster.try_receive();
-      if (!message) {
-        std::this_thread::sleep_for(poll);
-        poll = std::min(poll * 2, kLongestPoll);
-        continue;
-      }
-      poll = kFirstPoll;
-      switch (message->tag) {
-        case kRequest: {
-          if (const auto finished = decode_range(message->bytes)) {
-            const std::string& b = message->bytes;
-            const auto* data = reinterpret_cast<const TrialOutcome*>(b.data() + 24);
-            scheduler.record(*finished, std::span<const TrialOutcome>(data, b.size() - 24));
-          }
-          cluster.send(message->source, kReply, encode_range(scheduler.next()));
-          break;
-        }
-        case kDone:
-          --remaining;
-          stats[static_cast<std::size_t>(message->source)] = message->bytes;
-          break;
-        case kFail:
-          --remaining;
-          if (remote_error.empty())
-            remote_error = "rank " + std::to_string(message->source) + " failed: " + message->bytes;
-          scheduler.stop();
-          break;
-        default: throw std::runtime_error("sweep: unexpected message tag " + std::to_string(message->tag));
-      }
-    }
+    remote_error = serve_worker_ranks(cluster, scheduler, stats);
   } catch (...) {
     scheduler.stop();
     local.join();

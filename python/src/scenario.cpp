@@ -51,7 +51,7 @@ bool homing(const Scenario& s) { return s.is_homing(); }
 template <class Task, class F>
 auto for_task(F f) {
   return [f](const Scenario& s) -> py::object {
-    if (!std::holds_alternative<Task>(s.task)) return py::none();
+    if (!std::holds_alternative<Task>(s.task())) return py::none();
     auto value = f(s);
     if constexpr (std::is_base_of_v<py::handle, decltype(value)>)
       return py::reinterpret_borrow<py::object>(value);

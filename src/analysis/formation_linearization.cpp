@@ -4,14 +4,15 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <numbers>
 #include <stdexcept>
 #include <string>
 #include <variant>
 
 #include <Eigen/Eigenvalues>
 
-#include "dcoupling/geometry/kabsch.hpp"
 #include "dcoupling/core/invalid_input.hpp"
+#include "dcoupling/geometry/kabsch.hpp"
 #include "dcoupling/geometry/transform.hpp"
 
 namespace dcoupling {
@@ -218,7 +219,7 @@ StableRotationBand stable_rotation_band(const FormationLawVariant& law, const Ag
   double speed =
       std::max(1e-300, Eigen::EigenSolver<Eigen::MatrixXd>(J, false).eigenvalues().cwiseAbs().maxCoeff());
   if (control.sampled()) speed *= control.period * (control.delay + 1);
-  constexpr double kDegree = 3.14159265358979323846 / 180.0;
+  constexpr double kDegree = std::numbers::pi / 180.0;
   constexpr double kSmallestStep = 0.05, kLargestStep = 10.0, kResolution = 1e-9;  // degrees
   const double origin = band.grown_from_deg;
   // The end in direction `sign`, or none within a turn of the origin (limit).
@@ -292,7 +293,7 @@ std::optional<FormationPrediction> predict_formation(const FormationLawVariant& 
   if (target.rows() == 2) {
     // The start's rotation: R of R X_eq + r (the Kabsch fit of X_eq onto it is Rᵀ).
     const Eigen::MatrixXd R = kabsch(out.start_equilibrium, target).rotation.transpose();
-    out.start_rotation_deg = std::atan2(R(1, 0), R(0, 0)) * (180.0 / 3.14159265358979323846) + 0.0;  // no -0
+    out.start_rotation_deg = std::atan2(R(1, 0), R(0, 0)) * (180.0 / std::numbers::pi) + 0.0;  // no -0
   }
   out.rotation_band = stable_rotation_band(law, model, control, out.start_rotation_deg.value_or(0.0));
   out.integrator = check_integrator(out.deciding().stability, integrator, dt);

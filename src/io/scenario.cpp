@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <numbers>
 #include <optional>
 #include <stdexcept>
 
@@ -245,7 +246,7 @@ std::optional<double> parse_heading(const std::optional<YamlValue>& value, const
   if (model.dynamics != AgentDynamics::unicycle)
     value->fail_message("a heading belongs to agent_model.dynamics: unicycle, not " +
                         std::string(to_string(model.dynamics)));
-  return value->as_number() * (3.14159265358979323846 / 180.0);
+  return value->as_number() * (std::numbers::pi / 180.0);
 }
 
 namespace {
@@ -422,7 +423,7 @@ Scenario parse_scenario(const YamlValue& root) {
   if (auto v = root.find("control")) control = parse_control(*v, s.simulation.dt);
   if (homing) {
     std::shared_ptr<const PreparedHoming> prepared;
-    const HomingScenario& h = s.task.emplace<HomingScenario>(parse_homing(root, control, prepared));
+    const HomingScenario& h = s.task_.emplace<HomingScenario>(parse_homing(root, control, prepared));
     // A start beyond diverged_above would end the run at t = 0 with overflowing ranges.
     const auto agents = root.at("agents").items();
     for (Eigen::Index k = 0; k < h.starts.cols(); ++k)
@@ -446,11 +447,11 @@ Scenario parse_scenario(const YamlValue& root) {
           refuse_far_target(items[w], "target", agent.waypoints[w].target, agent.waypoints[w].equilibrium,
                             s.simulation.diverged_above);
       }
-    s.prepared = std::move(prepared);
+    s.prepared_ = std::move(prepared);
   } else {
     std::shared_ptr<const FormationProblem> prepared;
-    const FormationScenario& f = s.task.emplace<FormationScenario>(parse_formation(root, control, prepared));
-    s.prepared = std::move(prepared);
+    const FormationScenario& f = s.task_.emplace<FormationScenario>(parse_formation(root, control, prepared));
+    s.prepared_ = std::move(prepared);
     const Eigen::MatrixXd start = formation_start(f, s.seed);
     const double largest = start.size() ? start.cwiseAbs().maxCoeff() : 0.0;
     if (!(largest <= s.simulation.diverged_above))
@@ -462,12 +463,12 @@ Scenario parse_scenario(const YamlValue& root) {
 }
 
 std::shared_ptr<const PreparedHoming> Scenario::prepared_homing() const {
-  const auto* cached = std::get_if<std::shared_ptr<const PreparedHoming>>(&prepared);
+  const auto* cached = std::get_if<std::shared_ptr<const PreparedHoming>>(&prepared_);
   return cached && *cached ? *cached : std::make_shared<const PreparedHoming>(prepare_homing(homing()));
 }
 
 std::shared_ptr<const FormationProblem> Scenario::formation_problem() const {
-  const auto* cached = std::get_if<std::shared_ptr<const FormationProblem>>(&prepared);
+  const auto* cached = std::get_if<std::shared_ptr<const FormationProblem>>(&prepared_);
   return cached && *cached ? *cached
                            : std::make_shared<const FormationProblem>(prepare_formation(formation()));
 }

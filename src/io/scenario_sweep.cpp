@@ -11,19 +11,27 @@
 
 namespace dcoupling::io {
 
+namespace {
+// Why a sweep refuses agents[].waypoints and formation_schedule (the program says it in its
+// own words first, naming its verbs).
+constexpr const char* kSweepRefusesSchedules =
+    "a sweep's region of attraction is about one fixed equilibrium (run the schedule as one "
+    "simulation, or sweep each target as its own scenario)";
+}  // namespace
+
 ScenarioSweep make_scenario_sweep(const Scenario& scenario, bool sweep_rotation, bool sweep_perturbation) {
   const bool varying = std::visit(Overloaded{[](const HomingScenario& h) {
                                                return std::any_of(h.waypoints.begin(), h.waypoints.end(),
                                                                   [](const auto& w) { return !w.empty(); });
                                              },
                                              [](const FormationScenario& f) { return !f.schedule.empty(); }},
-                                  scenario.task);
+                                  scenario.task());
   if (varying) {
     // Located at the key when the text is at hand; else named by the key alone.
     if (!scenario.text.empty())
       refuse_time_varying_targets(load_yaml_text(scenario.text, scenario.source), kSweepRefusesSchedules);
     std::string key = "formation_schedule", what = "formation_schedule";
-    if (const auto* h = std::get_if<HomingScenario>(&scenario.task)) {
+    if (const auto* h = std::get_if<HomingScenario>(&scenario.task())) {
       const auto k =
           std::find_if(h->waypoints.begin(), h->waypoints.end(), [](const auto& w) { return !w.empty(); });
       key = "agents[" + std::to_string(k - h->waypoints.begin()) + "].waypoints", what = "waypoints";

@@ -1,6 +1,6 @@
 // A homing target or waypoint whose equilibrium lies beyond simulation.diverged_above is
-// refused like a start there (issue 26, item 6): exit 2, file:line:column of the target, and
-// nothing written; one just inside the ball is accepted.
+// refused like a start there (it would be called diverged at once): exit 2, file:line:column of the target,
+// and nothing written; one just inside the ball is accepted.
 #include <gtest/gtest.h>
 
 #include <filesystem>

@@ -1,4 +1,4 @@
-// Outputs that never lose a user's data (issue 27), through the real binary: special files
+// Outputs that never lose a user's data, through the real binary: special files
 // written through, a folder of the user's own files, interrupts at many points of a run with
 // figures and of `reproduce`, a killed commit, two writers, `| head -1`, a full disk.
 #include <fcntl.h>

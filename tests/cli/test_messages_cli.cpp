@@ -1,4 +1,4 @@
-// Messages a new user meets, through the real binary (issue 27): each says what was expected
+// Messages a new user meets, through the real binary: each says what was expected
 // and what came, in words, without echoing binary bytes, 309-digit numbers or garbled text.
 #include <gtest/gtest.h>
 

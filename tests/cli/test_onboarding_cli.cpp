@@ -422,3 +422,12 @@ TEST(HelpCli, ManPageIsMadeFromTheHelp) {
   GTEST_SKIP() << "help2man is not installed: no man page";
 #endif
 }
+
+// The MPI tests fail ranks through their own build of the program (tests/mpi/fault_injection);
+// the program that is shipped reads no test variable.
+TEST(ShippedProgramCli, HoldsNoTestHook) {
+  const std::string program = read_file(DCOUPLING_BINARY);
+  ASSERT_GT(program.size(), 100000u);
+  EXPECT_EQ(program.find("DCOUPLING_TEST_FAULT"), std::string::npos);
+  EXPECT_EQ(program.find("injected fault"), std::string::npos);
+}

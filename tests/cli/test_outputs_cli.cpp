@@ -1,4 +1,4 @@
-// Outputs that scale and never mislead (issue 12), through the real binary: figures in
+// Outputs that scale and never mislead, through the real binary: figures in
 // every format or none, streamed trajectories, exact times, honest exits, strict input.
 #include <gtest/gtest.h>
 #include <signal.h>

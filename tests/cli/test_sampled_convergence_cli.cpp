@@ -1,7 +1,7 @@
 // Sampled-data runs are judged on the whole state the loop carries, at sample instants
-// (issue 26, item 1): a loop whose held command carries the agent through x* mid-period is
-// not `converged`, and over a `--vary control.period` sweep the measured outcome agrees with
-// the verdict in every cell away from the boundary. The oracles are the exact sampled loop
+// (the positions alone can pass through x* between samples): a loop whose held command carries the agent
+// through x* mid-period is not `converged`, and over a `--vary control.period` sweep the measured outcome
+// agrees with the verdict in every cell away from the boundary. The oracles are the exact sampled loop
 // written here from the maths: with C = alpha I and no anchor error, x_{k+1} - x* =
 // (x_k - x*) + T alpha (x_{k-d} - x*), stable iff T |alpha| < 2 sin(pi / (2 (2 d + 1))).
 #include <gtest/gtest.h>

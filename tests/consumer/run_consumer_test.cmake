@@ -35,11 +35,21 @@ set(core_only -DCMAKE_DISABLE_FIND_PACKAGE_yaml-cpp=ON -DCMAKE_DISABLE_FIND_PACK
 if(MODE STREQUAL "static")
   run("install" ${CMAKE_COMMAND} --install ${BUILD_DIR} --prefix ${prefix})
   foreach(f include/dcoupling/estimation/distance_coupled_estimator.hpp include/dcoupling/version.hpp
-            include/dcoupling/export.hpp bin/dcoupling)
+            bin/dcoupling)
     if(NOT EXISTS ${prefix}/${f})
       message(FATAL_ERROR "not installed: ${f}")
     endif()
   endforeach()
+  # Internals are not installed: the experiments (the program's reproduce) and detail/ headers.
+  foreach(f include/dcoupling/experiments include/dcoupling/io/detail include/dcoupling/export.hpp)
+    if(EXISTS ${prefix}/${f})
+      message(FATAL_ERROR "installed, but internal: ${f}")
+    endif()
+  endforeach()
+  file(GLOB experiment_libraries ${prefix}/lib*/libdcoupling_experiments*)
+  if(experiment_libraries)
+    message(FATAL_ERROR "installed, but internal: ${experiment_libraries}")
+  endif()
   # The warnings target is build-only: nothing installed may name it.
   file(GLOB exports ${prefix}/lib*/cmake/dcoupling/*.cmake)
   foreach(f IN LISTS exports)

@@ -45,13 +45,15 @@ std::string quote(const std::string& s) {
   return out + "'";
 }
 
-// `mpirun -np N [-x VAR] dcoupling ARGS...` with stdout/stderr captured.
-CommandResult run_mpi(int ranks, const std::vector<std::string>& args, const std::string& env = "") {
+// `mpirun -np N dcoupling ARGS...` with stdout/stderr captured. With a fault ("throw@R" or
+// "kill@R"), the program's fault-injection build (tests/mpi/fault_injection) runs instead,
+// and rank R fails after its first finished range.
+CommandResult run_mpi(int ranks, const std::vector<std::string>& args, const std::string& fault = "") {
   const TempDir io("mpicmd");
   std::string command =
       quote(DCOUPLING_MPIEXEC) + " --allow-run-as-root --oversubscribe -np " + std::to_string(ranks);
-  if (!env.empty()) command = env + " " + command + " -x " + env.substr(0, env.find('='));
-  command += " " + quote(DCOUPLING_BINARY);
+  if (!fault.empty()) command = "DCOUPLING_TEST_FAULT=" + fault + " " + command + " -x DCOUPLING_TEST_FAULT";
+  command += " " + quote(fault.empty() ? DCOUPLING_BINARY : DCOUPLING_FAULT_BINARY);
   for (const auto& a : args) command += " " + quote(a);
   command += " </dev/null >" + quote((io / "out").string()) + " 2>" + quote((io / "err").string());
   const int status = std::system(command.c_str());
@@ -177,7 +179,7 @@ TEST(MpiReproduce, RanksGiveTheBytesOfOneProcessAndRankZeroAloneReports) {
   EXPECT_EQ(count(bad.err, "--seed: expected an integer"), 1) << bad.err;
   EXPECT_FALSE(fs::exists(dir / "bad"));
   // A rank failing in the first sweep ends the whole job (no rank left waiting for the second).
-  const auto failed = run_mpi(3, args(dir / "failed", 1), "DCOUPLING_TEST_FAULT=throw@2");
+  const auto failed = run_mpi(3, args(dir / "failed", 1), "throw@2");
   EXPECT_EQ(failed.exit_code, 1) << failed.err;
   EXPECT_EQ(count(failed.err, "error: "), 1) << failed.err;
   EXPECT_NE(failed.err.find("error: rank 2 failed: injected fault"), std::string::npos) << failed.err;
@@ -232,7 +234,7 @@ TEST(MpiSweep, AFailingRankEndsTheJobWithOneMessageAndItsCheckpointResumes) {
   auto args = sweep_args(dir / "s.yaml", dir / "out", "-180:180:20", 8, 1);
   args.insert(args.end(), {"--checkpoint", (dir / "c.ckpt").string()});
 
-  const auto failed = run_mpi(3, args, "DCOUPLING_TEST_FAULT=throw@1");
+  const auto failed = run_mpi(3, args, "throw@1");
   EXPECT_EQ(failed.exit_code, 1) << failed.err;
   EXPECT_EQ(count(failed.err, "error: "), 1) << failed.err;
   EXPECT_NE(failed.err.find("error: rank 1 failed: injected fault"), std::string::npos) << failed.err;
@@ -252,7 +254,7 @@ TEST(MpiSweep, AKilledRankEndsTheJobWithoutOutputAndTheCheckpointResumesToTheSam
   auto args = sweep_args(dir / "s.yaml", dir / "out", "-180:180:20", 8, 1);
   args.insert(args.end(), {"--checkpoint", (dir / "c.ckpt").string()});
 
-  const auto killed = run_mpi(2, args, "DCOUPLING_TEST_FAULT=kill@1");
+  const auto killed = run_mpi(2, args, "kill@1");
   EXPECT_NE(killed.exit_code, 0);
   EXPECT_NE(killed.err.find("signal 9"), std::string::npos) << killed.err;
   EXPECT_TRUE(list_files(dir / "out").empty());

@@ -1,4 +1,4 @@
-"""The stable rotation band of a formation (issue 26, item 2) against roots computed here.
+"""The stable rotation band of a formation against roots computed here.
 
 The distance-coupled law with C = alpha I in 2-D, linearised at R(theta) X_eq, has the
 eigenvalues 0 (rigid motions), 2 alpha e^{+-i theta} (shears), 2 alpha cos(theta) (the

@@ -82,10 +82,17 @@ TEST(FormationScenarioFile, TheParseKeepsThePreparedProblem) {
   EXPECT_EQ(problem->control.period, 0.05);
   EXPECT_EQ(problem->target(), s.formation().formation);
   Scenario built;
-  built.task = s.formation();
+  built.set_task(s.formation());
   const auto fresh = built.formation_problem();
   EXPECT_NE(fresh.get(), built.formation_problem().get());
   EXPECT_EQ(fresh->target(), problem->target());
+  // A task replaced after parsing is prepared anew: the kept problem never outlives its task.
+  Scenario edited = s;
+  FormationScenario moved = s.formation();
+  moved.formation.array() += 1.0;
+  edited.set_task(moved);
+  EXPECT_EQ(edited.formation_problem()->target(), moved.formation);
+  EXPECT_EQ(s.formation_problem().get(), problem.get());
 
   const Scenario h = parse(
       "task: homing\nanchors: [[0, 0], [10, 0], [0, 10]]\ncontroller: {gain: -5}\nagents: [{start: [1, 2]}]\n"

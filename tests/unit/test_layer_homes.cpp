@@ -1,4 +1,4 @@
-// The pieces issue 13 moved out of the io writers into their layers: the frame-free
+// What the io writers only write, each computed in its own layer (so other callers get it): the frame-free
 // distance error (geometry), the rigidity policy (predictions) and the one roa.csv writer.
 #include <gtest/gtest.h>
 

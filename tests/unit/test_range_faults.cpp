@@ -1,7 +1,6 @@
-// Range dropouts and NLOS outliers (issue 14): the restricted-subset estimate against a
-// literal K (h - b) built from the arrived anchors alone, the hold on too few ranges, the
-// draws' statistics, the gradient law's dropped edges, and a homing loop against a literal
-// loop written here.
+// Range dropouts and NLOS outliers (what real ranging does to the estimate): the restricted-subset estimate
+// against a literal K (h - b) built from the arrived anchors alone, the hold on too few ranges, the draws'
+// statistics, the gradient law's dropped edges, and a homing loop against a literal loop written here.
 #include <gtest/gtest.h>
 
 #include <algorithm>

@@ -1,7 +1,7 @@
 // Sampled-data convergence is judged on the whole state the loop carries, at sample instants,
-// for every body and both tasks (issue 26, item 1), and the stable rotation band of a
-// formation (item 2) in the cases with a closed form: the gradient law's full circle and a
-// general gain, whose band is where C R(θ)ᵀ and the affine block B -> C (RᵀB + BᵀR) are
+// for every body and both tasks (a held command can carry an agent through x* between
+// samples), and the stable rotation band of a formation in the cases with a closed form: the gradient law's
+// full circle and a general gain, whose band is where C R(θ)ᵀ and the affine block B -> C (RᵀB + BᵀR) are
 // Hurwitz (docs/theory.md §4.4).
 #include <gtest/gtest.h>
 

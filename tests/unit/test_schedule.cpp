@@ -136,7 +136,7 @@ TEST(Schedule, HomingConvergesOnlyOnceTheLastWaypointIsInForce) {
   EXPECT_NEAR(rows.rows[50].V, 5.0, 1e-9);  // at the switch to [2, 1], from rest on [0, 0]
   // The summary lists the waypoints and the one in force at the end.
   io::Scenario scenario;
-  scenario.task = s;
+  scenario.set_task(s);
   const auto summary = io::homing_summary(scenario, prepared, result);
   EXPECT_EQ(summary["agents"][0]["in_force"]["waypoint"], 2);
   EXPECT_EQ(summary["agents"][0]["waypoints"].size(), 3u);

@@ -1,4 +1,4 @@
-// Verdicts that hold at the boundary and are never invented (issue 26, items 3-6): the
+// Verdicts that hold at the boundary and are never invented: the
 // classifier's tolerances pinned on both sides, repeated non-defective eigenvalues judged like
 // simple ones, margins against their closed forms, the discretised loop's own verdict,
 // `unknown` where nothing is computed, and the reduced linearisation of large groups against

@@ -1,6 +1,6 @@
 #pragma once
-/// Outputs that never lose a user's data (issue 27; README "What a folder holds after an
-/// interrupt").
+/// Outputs that never lose a user's data, whatever stops the program (README "What a folder
+/// holds after an interrupt").
 ///
 /// A verb's output folder is one transaction, an OutputFolder: it locks the folder, the
 /// verb writes the whole set (CSVs, JSON, figure data, scripts, images, report) into

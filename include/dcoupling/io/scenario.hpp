@@ -16,30 +16,38 @@ namespace dcoupling::io {
 /// What a scenario file describes (its `task:`).
 using ScenarioTask = std::variant<HomingScenario, FormationScenario>;
 
-struct Scenario {
+class Scenario {
+ public:
   std::string source;  ///< file name, for messages
   std::uint64_t seed = 1;
   SimulationOptions simulation;
-  ScenarioTask task;  ///< task: homing or task: formation
-
-  bool is_homing() const { return std::holds_alternative<HomingScenario>(task); }
-  bool is_formation() const { return std::holds_alternative<FormationScenario>(task); }
-  /// The task's data; std::bad_variant_access when the scenario is of the other task.
-  const HomingScenario& homing() const { return std::get<HomingScenario>(task); }
-  HomingScenario& homing() { return std::get<HomingScenario>(task); }
-  const FormationScenario& formation() const { return std::get<FormationScenario>(task); }
-  FormationScenario& formation() { return std::get<FormationScenario>(task); }
-
-  /// The task as parse_scenario prepared it, once (that is its validation): what `run`,
-  /// `check`, `sweep` and the Python `simulate` use. A caller that edits `task` afterwards
-  /// resets it (or prepares its edited copy itself: prepare_homing / prepare_formation).
-  std::variant<std::shared_ptr<const PreparedHoming>, std::shared_ptr<const FormationProblem>> prepared;
-  /// `prepared`, or (a scenario assembled in code, never parsed) the task prepared now.
-  std::shared_ptr<const PreparedHoming> prepared_homing() const;
-  std::shared_ptr<const FormationProblem> formation_problem() const;
   /// The YAML it was read from (load_scenario, the Python loaders; empty when parsed from a
   /// tree): a sweep over scenario keys reads it again with the swept values written in.
   std::string text;
+
+  /// task: homing or task: formation.
+  const ScenarioTask& task() const { return task_; }
+  /// Replaces the task (a scenario assembled in code); the prepared task goes with the old one.
+  void set_task(ScenarioTask task) {
+    task_ = std::move(task);
+    prepared_ = {};
+  }
+  bool is_homing() const { return std::holds_alternative<HomingScenario>(task_); }
+  bool is_formation() const { return std::holds_alternative<FormationScenario>(task_); }
+  /// The task's data; std::bad_variant_access when the scenario is of the other task.
+  const HomingScenario& homing() const { return std::get<HomingScenario>(task_); }
+  const FormationScenario& formation() const { return std::get<FormationScenario>(task_); }
+
+  /// The task as parse_scenario prepared it, once (that is its validation): what `run`,
+  /// `check`, `sweep` and the Python `simulate` use; for a task set in code, prepared now.
+  /// The task changes only through set_task, which drops it, so it never describes another task.
+  std::shared_ptr<const PreparedHoming> prepared_homing() const;
+  std::shared_ptr<const FormationProblem> formation_problem() const;
+
+ private:
+  friend Scenario parse_scenario(const YamlValue& root);
+  ScenarioTask task_;
+  std::variant<std::shared_ptr<const PreparedHoming>, std::shared_ptr<const FormationProblem>> prepared_;
 };
 
 /// Reads and validates a scenario; every problem is an InputError with file, line, key.

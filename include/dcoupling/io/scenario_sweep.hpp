@@ -10,12 +10,6 @@
 
 namespace dcoupling::io {
 
-/// Why sweeps refuse agents[].waypoints and formation_schedule.
-inline constexpr const char* kSweepRefusesSchedules =
-    "a sweep's region of attraction is about one fixed equilibrium (run the schedule with `dcoupling run`, "
-    "or "
-    "sweep each target as its own scenario)";
-
 struct ScenarioSweep {
   std::string label;
   TrialFunction trial;
