@@ -128,7 +128,9 @@ add_library(dcoupling_experiments STATIC
   experiments/experiment_support.cpp
   experiments/homing_experiments.cpp
   experiments/formation_experiments.cpp
-  experiments/field_experiments.cpp
+  experiments/field_support.cpp
+  experiments/unicycle_formation_experiment.cpp
+  experiments/range_faults_experiment.cpp
   experiments/formation_change_experiment.cpp
 )
 add_library(dcoupling::experiments ALIAS dcoupling_experiments)

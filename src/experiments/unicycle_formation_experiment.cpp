@@ -1,8 +1,6 @@
-// Beyond the paper: formation control on robot-like agents and radios. Experiment 9 drives
-// differential-drive robots (unicycles, Robotarium-like limits) from random positions and
-// headings; experiment 10 runs a formation whose ranges have NLOS outliers and dropouts.
-// Both compare the distance-coupled law (eq:formation_control) with the gradient baseline
-// from the same starts and the same measurement draws.
+// Beyond the paper, experiment 9: differential-drive robots (unicycles, Robotarium-like
+// limits) from random positions and headings, the distance-coupled law (eq:formation_control)
+// against the gradient baseline from the same starts.
 #include <algorithm>
 #include <cmath>
 #include <limits>
@@ -18,41 +16,12 @@
 #include "dcoupling/sim/formation_scenario.hpp"
 #include "dcoupling/studies/parallel.hpp"
 #include "experiment_support.hpp"
+#include "field_support.hpp"
 
 namespace dcoupling::experiments {
 // Named, so that a unity batch with the other experiment files sees no clashes.
 namespace field {
 namespace {
-
-constexpr double kFieldDt = 0.01;  // chosen here
-const char* const kLawNames[2] = {"distance-coupled", "gradient"};
-const char* const kLawFiles[2] = {"distance_coupled", "gradient"};
-
-// The gradient gain k whose slowest linearised rate at X_eq equals |alpha| (the rate of
-// the distance-coupled law's agent modes), so both laws are equally fast near the target.
-// The gradient Jacobian -2k R^T R is linear in k.
-double matched_gradient_gain(const Eigen::MatrixXd& target) {
-  const FormationLinearization unit =
-      linearize_formation(FormationLawVariant{GradientFormation(target, 1.0)});
-  return kAlpha / unit.largest_transverse_real_part;
-}
-
-FormationScenario law_scenario(const Eigen::MatrixXd& target, std::size_t law, double gradient_gain) {
-  FormationScenario s;
-  s.formation = target;
-  s.law = compared_laws(gradient_gain)[law];
-  s.noise = NoiseModel::exact();
-  return s;
-}
-
-double median(std::vector<double> v) {
-  if (v.empty()) return std::nan("");
-  std::sort(v.begin(), v.end());
-  const std::size_t h = v.size() / 2;
-  return v.size() % 2 ? v[h] : 0.5 * (v[h - 1] + v[h]);
-}
-
-std::string number(double v) { return io::format_number(v); }
 
 // Records one shown run: trajectory.csv / metrics.csv rows and the path figure's data.
 struct ShownRun : FormationObserver {
@@ -332,202 +301,6 @@ ExperimentResult unicycle_formation(const ReproduceOptions& options) {
     << " starts anywhere in the arena the distance-coupled law converges in " << converged[1][0] << " ("
     << diverged[1][0] << " diverge), the gradient law in " << converged[1][1] << " (" << mirror[1][1]
     << " mirror images).";
-  r.finding = f.str();
-  return r;
-}
-
-}  // namespace dcoupling::experiments
-
-namespace dcoupling::experiments {
-namespace field {
-namespace {
-
-// ---- 10: range faults -------------------------------------------------------------------
-
-// Chosen here: six agents about 7 m across (a room with UWB radios), one inside the hull.
-Eigen::MatrixXd room_formation() {
-  Eigen::MatrixXd x(2, 6);
-  x << 0.0, 4.0, 6.0, 3.0, -1.0, 2.2,  //
-      0.0, -0.5, 3.0, 5.5, 4.0, 2.4;
-  return x;
-}
-
-// W(t) averaged over t >= from, and the metrics rows of a shown run.
-struct TailAverage : FormationObserver {
-  explicit TailAverage(double from_time, int csv_every = 0) : from(from_time), every(csv_every) {
-    if (every) csv = "t,W\n";
-  }
-  void on_sample(double t, const Eigen::MatrixXd&, const Eigen::MatrixXd*, double W) override {
-    if (t >= from - 1e-9) sum += W, ++count;
-    if (every && samples++ % every == 0) {
-      io::append_number(csv, io::rounded_time(t));
-      csv += ",";
-      io::append_number(csv, W);
-      csv += "\n";
-    }
-  }
-  double mean() const { return count ? sum / static_cast<double>(count) : std::nan(""); }
-  double from, sum = 0.0;
-  std::int64_t count = 0, samples = 0;
-  int every;
-  std::string csv;
-};
-
-}  // namespace
-}  // namespace field
-
-ExperimentResult formation_range_faults(const ReproduceOptions& options) {
-  using namespace field;
-  const int seeds = options.quick ? 5 : 20;
-  constexpr double duration = 30.0, tail_from = 20.0, perturbation = 1.0, settled_per_agent = 0.5;
-  const Eigen::MatrixXd target = room_formation();
-  const double agents = static_cast<double>(target.cols());
-  const double k_gradient = matched_gradient_gain(target);
-  NoiseModel conditions[3] = {NoiseModel::exact(), NoiseModel::uniform(0.05), NoiseModel::uniform(0.05)};
-  conditions[2].dropout = 0.1;
-  conditions[2].outlier_probability = 0.05;
-  conditions[2].outlier_low = 0.5;
-  conditions[2].outlier_high = 3.0;
-  const char* const condition_names[3] = {"noise-free", "noise", "faults"};
-  ExperimentResult r = new_experiment(
-      "10-formation-range-faults",
-      "Beyond the paper: a formation whose ranges have 5% NLOS outliers and 10% dropouts, distance-coupled "
-      "against "
-      "gradient",
-      "Not in the paper (its noise is bounded and every range arrives). With 5% NLOS outliers and 10% "
-      "dropouts on "
-      "top of the range noise, the distance-coupled formation still settles in a neighbourhood of X_eq: no "
-      "run "
-      "diverges and, in every seed, W averaged over the last 10 s is below 0.5 m per agent, the smallest "
-      "NLOS "
-      "excess (the faults cost less than one outlier on every agent).",
-      {"C = alpha I with alpha = -5 (paper); pairs: all (paper)",
-       "integrator: explicit Euler, dt = 0.01 s: ranges measured at every step, 100 Hz (chosen here)"},
-      {"X_eq: 6 agents (0,0), (4,-0.5), (6,3), (3,5.5), (-1,4), (2.2,2.4) m, single integrators (chosen "
-       "here)",
-       "X(0) = X_eq + U[-1, 1] m, the same for both laws and all three range conditions; duration 30 s; " +
-           std::to_string(seeds) + " seeds (chosen here)",
-       "ranges: noise-free; noise = d + U[-0.05, 0.05] m; faults = that noise, then outliers d + U[0.5, 3.0] "
-       "m "
-       "with probability 0.05 and dropouts with probability 0.1 (issue's values); a dropped range: the "
-       "distance-coupled agent estimates from the rest (holding its command without n + 1), the gradient law "
-       "leaves that edge out (chosen here / docs/scenarios.md)",
-       "gradient law: k = " + number(k_gradient) +
-           " (its slowest linearised rate at X_eq equals |alpha|), complete "
-           "graph; both laws draw the same range errors (chosen here)",
-       "figure of merit: W averaged over t in [20, 30] s, per seed; medians over the seeds (chosen here)"});
-  const std::filesystem::path dir = options.out_dir / r.id;
-  std::vector<FormationProblem> problems;  // [law * 3 + condition]
-  for (int law = 0; law < 2; ++law)
-    for (const NoiseModel& noise : conditions) {
-      FormationScenario s = law_scenario(target, law, k_gradient);
-      s.start.perturbation = perturbation;
-      s.noise = noise;
-      problems.push_back(prepare_formation(s));
-    }
-  SimulationOptions o;
-  o.dt = kFieldDt;
-  o.duration = duration;
-  o.converged_below = 0.0;  // the whole duration: the tail is the measure
-  o.diverged_above = 1e4;
-  FormationScenario start_scenario = law_scenario(target, 0, k_gradient);
-  start_scenario.start.perturbation = perturbation;
-
-  struct Run {
-    RunStatus status = RunStatus::max_time;
-    double initial_W = 0, final_W = 0, tail_W = 0;
-  };
-  const std::size_t per_seed = problems.size();
-  std::vector<Run> runs(static_cast<std::size_t>(seeds) * per_seed);
-  std::vector<std::string> shown_csv(per_seed);
-  parallel_for(runs.size(), options.threads, [&](std::size_t task, int) {
-    const std::size_t t = task / per_seed, which = task % per_seed;
-    const Eigen::MatrixXd start = formation_start(start_scenario, derive_seed(options.seed, {10, t}));
-    TailAverage tail(tail_from, t == 0 ? 5 : 0);
-    const FormationResult res =
-        simulate_formation(problems[which], start, o, derive_seed(options.seed, {10, t, 1}), &tail);
-    runs[task] = {res.status, res.initial_W, res.final_W, tail.mean()};
-    if (t == 0) shown_csv[which] = tail.csv;
-  });
-
-  std::string table = "seed,law,ranges,status,initial_W,final_W,tail_mean_W\n";
-  std::vector<double> tails[2][3];
-  int diverged[2][3] = {}, within[2][3] = {};
-  for (std::size_t task = 0; task < runs.size(); ++task) {
-    const std::size_t t = task / per_seed, which = task % per_seed;
-    const int law = static_cast<int>(which / 3), c = static_cast<int>(which % 3);
-    const Run& run = runs[task];
-    table += std::to_string(t) + "," + kLawNames[law] + "," + condition_names[c] + "," +
-             std::string(to_string(run.status)) + "," + number(run.initial_W) + "," + number(run.final_W) +
-             "," + number(run.tail_W) + "\n";
-    diverged[law][c] += run.status == RunStatus::diverged;
-    // A diverged run counts as not settled (its tail is not a number).
-    within[law][c] += run.status != RunStatus::diverged && run.tail_W < settled_per_agent * agents;
-    tails[law][c].push_back(run.status == RunStatus::diverged ? std::numeric_limits<double>::infinity()
-                                                              : run.tail_W);
-  }
-  io::StagedOutput out(dir);
-  out.write("seeds.csv", table);
-  for (std::size_t which = 0; which < per_seed; ++which)
-    out.write(std::string("metrics_") + kLawFiles[which / 3] + "_" + condition_names[which % 3] + ".csv",
-              shown_csv[which]);
-  out.commit();
-
-  plot::Figure w;
-  w.name = "formation_error";
-  w.title = "W(t), first seed: faults (5% NLOS, 10% dropouts), noise only, noise-free";
-  w.xlabel = "t (s)";
-  w.ylabel = "W (m)";
-  w.log_y = true;
-  const std::string dash[3] = {" dt 2 lw 1.5", " lw 1", " lw 2"};
-  for (int law = 0; law < 2; ++law)
-    for (int c = 2; c >= 0; --c)
-      w.series.push_back(
-          {std::string("metrics_") + kLawFiles[law] + "_" + condition_names[c] + ".csv", "1:2",
-           std::string(kLawNames[law]) + ", " + condition_names[c],
-           "lines" + dash[c] + " lc rgb '" + plot::colour(law ? (c == 1 ? 3 : 2) : (c == 1 ? 1 : 0)) + "'",
-           ""});
-  // The noise-free runs reach rounding (1e-14): cut there so the noisy levels stay readable.
-  w.preamble.push_back("set yrange [1e-4:*]");
-  w.preamble.push_back("set arrow from first " + number(tail_from) + ", graph 0 to first " +
-                       number(tail_from) + ", graph 1 nohead dt 3 lc rgb '#888888'");
-  render_or_warn(w, dir);
-  r.figures = {
-      {r.id + "/formation_error.png",
-       "W(t) (eq:formation_error) of both laws from the same start: with outliers and dropouts (thick), with "
-       "range noise only (thin), noise-free (dashed, cut at 1e-4); the tail average is taken right of the "
-       "dotted line."}};
-
-  double med[2][3];
-  nlohmann::json laws = nlohmann::json::object();
-  for (int law = 0; law < 2; ++law) {
-    nlohmann::json by = nlohmann::json::object();
-    for (int c = 0; c < 3; ++c) {
-      med[law][c] = median(tails[law][c]);
-      by[condition_names[c]] = {
-          {"median_tail_mean_W", std::isfinite(med[law][c]) ? nlohmann::json(med[law][c]) : nlohmann::json()},
-          {"diverged", diverged[law][c]},
-          {"settled", within[law][c]}};
-    }
-    by["faults_over_noise"] = med[law][2] / med[law][1];
-    by["faults_minus_noise"] = med[law][2] - med[law][1];
-    laws[kLawNames[law]] = by;
-  }
-  r.numbers = {{"seeds", seeds}, {"gradient_gain", k_gradient}, {"tail_from", tail_from}, {"laws", laws}};
-  r.agrees = diverged[0][2] == 0 && within[0][2] == seeds;
-  // Degradation: the W the faults add to the noise-only level (the two laws' noise-only
-  // levels differ, so a ratio would reward the noisier one); the ratio is reported too.
-  const double added[2] = {med[0][2] - med[0][1], med[1][2] - med[1][1]};
-  const double ratio[2] = {med[0][2] / med[0][1], med[1][2] / med[1][1]};
-  const int better = added[0] <= added[1] ? 0 : 1;
-  std::ostringstream f;
-  f << "median over " << seeds << " seeds of W averaged over the last 10 s: distance-coupled " << med[0][1]
-    << " m with noise only, " << med[0][2] << " m with outliers and dropouts (x" << ratio[0] << "), gradient "
-    << med[1][1] << " -> " << med[1][2] << " m (x" << ratio[1] << "); the " << kLawNames[better]
-    << " law degrades less: the faults add " << added[better] << " m to its W against " << added[1 - better]
-    << " m (" << 100.0 * (1.0 - added[better] / added[1 - better]) << "% less); diverged: " << diverged[0][2]
-    << " distance-coupled, " << diverged[1][2] << " gradient; below 0.5 m per agent: " << within[0][2]
-    << " and " << within[1][2] << " of " << seeds << ".";
   r.finding = f.str();
   return r;
 }
