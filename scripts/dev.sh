@@ -6,7 +6,8 @@
 #                              suite (every label), then under ASan+UBSan the unit, alloc and
 #                              a CLI subset (SANITIZER_CLI_TESTS), and each fuzzer for a bounded
 #                              time (FUZZ_SECONDS, default 20: a smoke run over the seed
-#                              corpora; fuzz longer by hand). -DDCOUPLING_WERROR=ON makes warnings errors.
+#                              corpora; fuzz longer by hand). Both builds with -DDCOUPLING_WERROR=ON:
+#                              a warning of gcc (release) or clang (asan) fails the job.
 #   bash scripts/dev.sh quick  the release suite only
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -25,7 +26,10 @@ if [ "$job" = main ]; then
   cmake --build --preset app -j "$jobs"
 else
   stage "release build"
-  cmake --preset release >/dev/null
+  # CI (test) treats the project's warnings as errors; quick keeps what the build folder has.
+  werror=()
+  [ "$job" = test ] && werror=(-DDCOUPLING_WERROR=ON)
+  cmake --preset release "${werror[@]}" >/dev/null
   cmake --build --preset release -j "$jobs"
 fi
 case "$job" in
@@ -47,7 +51,7 @@ case "$job" in
     # ctest regex), and the input readers through the fuzzers; the slow end-to-end cases
     # (reproduce, firmware, MPI, Python, install) ran once above, in the release build.
     stage "ASan+UBSan build (clang: unit, alloc and CLI tests, the fuzzers)"
-    cmake --preset asan >/dev/null
+    cmake --preset asan -DDCOUPLING_WERROR=ON >/dev/null
     cmake --build --preset asan -j "$jobs" --target dcoupling_unit_tests dcoupling_alloc_tests \
       dcoupling_cli_tests fuzz_ranges fuzz_scenario
     stage "ASan+UBSan suite"

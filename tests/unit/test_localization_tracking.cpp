@@ -171,8 +171,9 @@ TEST(RobustFix, RejectsOnlyWhenTheRestIsConsistentAndNeverFromAConsistentFit) {
       EXPECT_EQ(r.rejected, 0) << "trial " << trial;
       EXPECT_EQ(r.used_mask, 0xFFu);
       EXPECT_EIGEN_NEAR(Eigen::VectorXd(r.linear), Eigen::VectorXd(plain.locate(m).linear), 0.0);
-      if (r.robust == RobustVerdict::consistent)
+      if (r.robust == RobustVerdict::consistent) {
         for (int a = 0; a < 8; ++a) EXPECT_LE(std::abs(residual(a)), 0.45) << "trial " << trial;
+      }
     }
   }
   // Every case happens in the sample, so none of the checks above is vacuous.
