@@ -3,6 +3,9 @@
 #include <gtest/gtest.h>
 
 #include <bit>
+#include <cmath>
+#include <cstdint>
+#include <limits>
 
 #include "dcoupling/sim/measurement.hpp"
 #include "eigen_testing.hpp"
@@ -62,5 +65,46 @@ TEST(Measurement, OwnDistanceIsExactlyZeroOthersAreEuclidean) {
   for (int j = 0; j < 9; ++j) {
     if (j == 4) continue;
     EXPECT_NEAR(d[j], (X.col(4) - X.col(j)).norm(), 1e-12 * d[j]);
+  }
+}
+
+// The run-time chosen square root (AVX-512, AVX or SSE2 here) against std::sqrt, bit for bit,
+// for every length up to three vectors of 8 plus a tail, over values that reach each lane:
+// zero, subnormals, huge, infinity, NaN and seeded random squared distances.
+TEST(SqrtInPlace, EveryLengthAndLaneIsStdSqrtBitForBit) {
+  Rng rng(7, {0});
+  const double specials[] = {0.0, 4.9e-324, 2.2e-308, 1.0, 2.0, 1e308, std::numeric_limits<double>::infinity(),
+                             std::numeric_limits<double>::quiet_NaN()};
+  for (Eigen::Index count = 0; count <= 27; ++count) {
+    Eigen::VectorXd values(count), expected(count);
+    for (Eigen::Index i = 0; i < count; ++i) {
+      const double u = rng.uniform(0.0, 1e4);
+      values[i] = (i % 5 == 3) ? specials[static_cast<std::size_t>(i / 5) % 8] : u * u;
+      expected[i] = std::sqrt(values[i]);
+    }
+    sqrt_in_place(values.data(), count);
+    for (Eigen::Index i = 0; i < count; ++i) {
+      EXPECT_EQ(std::bit_cast<std::uint64_t>(values[i]), std::bit_cast<std::uint64_t>(expected[i])) << "count " << count << ", entry " << i << ": " << values[i] << " vs "
+                                     << expected[i];
+    }
+  }
+}
+
+// The blocked uniform noise (AVX-512 here) against the one-draw-per-range loop it replaces:
+// the same bits in every entry and the generator left in the same state, for every length
+// across the 8-lane vectors and the 64-draw blocks.
+TEST(UniformNoise, EveryLengthIsTheScalarLoopBitForBitAndLeavesTheSameState) {
+  for (Eigen::Index count = 0; count <= 140; ++count) {
+    Rng blocked(11, {static_cast<std::uint64_t>(count)}), scalar = blocked;
+    Rng values(3, {static_cast<std::uint64_t>(count)});
+    Eigen::VectorXd d(count), expected(count);
+    for (Eigen::Index j = 0; j < count; ++j) d[j] = expected[j] = values.uniform(0.0, 30.0);
+    const double lo = -0.1 * (1 + count % 3), hi = 0.3;
+    add_uniform_noise(blocked, lo, hi, d.data(), count);
+    for (Eigen::Index j = 0; j < count; ++j) expected[j] += scalar.uniform(lo, hi);
+    for (Eigen::Index j = 0; j < count; ++j)
+      ASSERT_EQ(std::bit_cast<std::uint64_t>(d[j]), std::bit_cast<std::uint64_t>(expected[j]))
+          << "count " << count << ", entry " << j << ": " << d[j] << " vs " << expected[j];
+    EXPECT_EQ(blocked.next(), scalar.next()) << "count " << count;
   }
 }
