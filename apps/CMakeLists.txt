@@ -1,11 +1,17 @@
 find_package(CLI11 REQUIRED)
 file(GLOB DCOUPLING_COMMANDS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/commands/*.cpp)
-add_executable(dcoupling_cli main.cpp ${DCOUPLING_COMMANDS})
+# The program is its verbs (an object library) and the seam of the MPI tests (commands/
+# rank_faults.hpp): the shipped program links the empty one, tests/mpi a build that fails ranks.
+list(REMOVE_ITEM DCOUPLING_COMMANDS ${CMAKE_CURRENT_SOURCE_DIR}/commands/rank_faults_none.cpp)
+add_library(dcoupling_cli_verbs OBJECT main.cpp ${DCOUPLING_COMMANDS})
+target_link_libraries(dcoupling_cli_verbs PUBLIC dcoupling::experiments dcoupling::runtime CLI11::CLI11 PRIVATE dcoupling_warnings)
+target_include_directories(dcoupling_cli_verbs PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/commands)
+add_executable(dcoupling_cli commands/rank_faults_none.cpp)
 set_target_properties(dcoupling_cli PROPERTIES OUTPUT_NAME dcoupling)
-target_link_libraries(dcoupling_cli PRIVATE dcoupling::experiments dcoupling::runtime CLI11::CLI11 dcoupling_warnings)
+target_link_libraries(dcoupling_cli PRIVATE dcoupling_cli_verbs dcoupling_warnings)
 install(TARGETS dcoupling_cli RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 if(TARGET dcoupling_dds)  # dcoupling live --dds
-  target_link_libraries(dcoupling_cli PRIVATE dcoupling_dds)
+  target_link_libraries(dcoupling_cli_verbs PUBLIC dcoupling_dds)
 endif()
 
 # The survey's solver (Ceres) is a module that only `dcoupling survey` loads (apps/survey):
@@ -17,11 +23,11 @@ set_target_properties(dcoupling_survey_solver PROPERTIES PREFIX "lib" CXX_VISIBI
                       VISIBILITY_INLINES_HIDDEN ON LIBRARY_OUTPUT_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR})
 install(TARGETS dcoupling_survey_solver LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}/dcoupling)
 file(RELATIVE_PATH survey_module_dir ${CMAKE_INSTALL_FULL_BINDIR} ${CMAKE_INSTALL_FULL_LIBDIR}/dcoupling)
-target_sources(dcoupling_cli PRIVATE survey/survey_module_loader.cpp)
+target_sources(dcoupling_cli_verbs PRIVATE survey/survey_module_loader.cpp)
 set_source_files_properties(survey/survey_module_loader.cpp PROPERTIES
                             COMPILE_DEFINITIONS DCOUPLING_SURVEY_MODULE_DIR="${survey_module_dir}")
-target_link_libraries(dcoupling_cli PRIVATE ${CMAKE_DL_LIBS})
-add_dependencies(dcoupling_cli dcoupling_survey_solver)
+target_link_libraries(dcoupling_cli_verbs PUBLIC ${CMAKE_DL_LIBS})
+add_dependencies(dcoupling_cli_verbs dcoupling_survey_solver)
 
 # MPI transport for distributed sweeps (apps/mpi): OpenMPI when found (AUTO), required (ON)
 # or left out (OFF). MPI is initialised only under a launcher (mpirun, srun), never otherwise.
@@ -56,7 +62,7 @@ else()
   message(STATUS "dcoupling: MPI transport off (DCOUPLING_MPI=${DCOUPLING_MPI})")
 endif()
 set(DCOUPLING_HAVE_MPI ${MPI_CXX_FOUND} PARENT_SCOPE)
-target_link_libraries(dcoupling_cli PRIVATE dcoupling_mpi_cluster)
+target_link_libraries(dcoupling_cli_verbs PUBLIC dcoupling_mpi_cluster)
 
 # Shell completion, into the folders bash-completion and zsh look in.
 install(FILES ${PROJECT_SOURCE_DIR}/completion/dcoupling.bash
@@ -76,4 +82,4 @@ else()
   message(STATUS "help2man not found: the dcoupling.1 man page is skipped (apt-get install help2man)")
 endif()
 
-dcoupling_unity_batches(dcoupling_cli dcoupling_mpi_cluster)
+dcoupling_unity_batches(dcoupling_cli_verbs dcoupling_mpi_cluster)

@@ -46,6 +46,11 @@ message(STATUS "dcoupling Python package: for ${Python3_EXECUTABLE} (Python ${Py
 set(DCOUPLING_PYTHON_PACKAGE_DIR ${PROJECT_BINARY_DIR}/python/dcoupling)
 file(GLOB DCOUPLING_PYTHON_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp)
 pybind11_add_module(dcoupling_python MODULE ${DCOUPLING_PYTHON_SOURCES})
+# pybind11 links with -flto, which makes GCC's lto-wrapper warn that it runs the LTRANS jobs one
+# by one; -flto=auto lets it use the make jobserver or the cores, and says nothing.
+if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
+  target_link_options(dcoupling_python PRIVATE -flto=auto)
+endif()
 target_link_libraries(dcoupling_python PRIVATE dcoupling::io dcoupling::survey dcoupling::runtime dcoupling_warnings)
 set_target_properties(dcoupling_python PROPERTIES OUTPUT_NAME _core
                       LIBRARY_OUTPUT_DIRECTORY ${DCOUPLING_PYTHON_PACKAGE_DIR})

@@ -108,10 +108,7 @@ int run_live(const LiveArgs& args) {
 
 }  // namespace
 
-void register_live(CLI::App& app, Action& action) {
-  auto* cmd = app.add_subcommand(
-      "live",
-      "Run the controller on streamed ranges: CSV range lines in, one JSON command line per epoch out");
+void register_live(CLI::App* cmd, Action& action) {
   auto args = std::make_shared<LiveArgs>();
   cmd->add_option("scenario", args->scenario, "Scenario file (YAML): anchors, gain, agents and their targets")
       ->required();

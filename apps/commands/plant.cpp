@@ -104,9 +104,7 @@ int run_plant(const PlantArgs& args) {
 
 }  // namespace
 
-void register_plant(CLI::App& app, Action& action) {
-  auto* cmd = app.add_subcommand(
-      "plant", "Simulate the bodies and the radio for a live controller: range lines out, commands in");
+void register_plant(CLI::App* cmd, Action& action) {
   auto args = std::make_shared<PlantArgs>();
   cmd->add_option("scenario", args->scenario, "Scenario file (YAML)")->required();
   cmd->add_option(

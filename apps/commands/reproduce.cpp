@@ -9,6 +9,7 @@
 
 #include "command.hpp"
 #include "console.hpp"
+#include "dcoupling/core/invalid_input.hpp"
 #include "dcoupling/experiments/reproduce.hpp"
 #include "dcoupling/io/output_files.hpp"
 #include "dcoupling/plot/html_view.hpp"
@@ -34,8 +35,7 @@ std::uint64_t parse_seed(const std::string& text) {
   const auto [ptr, ec] = std::from_chars(text.data(), text.data() + text.size(), value);
   if (text.empty() || text[0] == '-' || text[0] == '+' || ec != std::errc() ||
       ptr != text.data() + text.size())
-    throw std::invalid_argument("--seed: expected an integer from 0 to 18446744073709551615, got '" + text +
-                                "'");
+    throw InvalidInput("--seed", "an integer from 0 to 18446744073709551615", "'" + text + "'");
   return value;
 }
 
@@ -131,9 +131,7 @@ int run_reproduce(const ReproduceArgs& args) {
 
 }  // namespace
 
-void register_reproduce(CLI::App& app, Action& action) {
-  auto* cmd = app.add_subcommand(
-      "reproduce", "Rerun every experiment of the paper: figures, report.md, report.json, report.html");
+void register_reproduce(CLI::App* cmd, Action& action) {
   auto args = std::make_shared<ReproduceArgs>();
   cmd->add_option("--out", args->out, "Output folder (default out/reproduce); existing files are replaced");
   cmd->add_flag("--quick", args->quick, "Fewer trials in the statistical experiments (well under a minute)");

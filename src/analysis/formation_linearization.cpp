@@ -4,12 +4,14 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <numbers>
 #include <stdexcept>
 #include <string>
 #include <variant>
 
 #include <Eigen/Eigenvalues>
 
+#include "dcoupling/core/invalid_input.hpp"
 #include "dcoupling/geometry/kabsch.hpp"
 #include "dcoupling/geometry/transform.hpp"
 
@@ -84,10 +86,10 @@ FormationLinearization linearize_reduced(const DistanceCoupledFormation& law, co
                                          const AgentModel& model) {
   const Eigen::Index n = at.rows();
   if (at.rows() != law.dimension() || at.cols() != law.agent_count() || at.cols() <= n + 1)
-    throw std::invalid_argument("reduced linearisation: expected " + std::to_string(law.agent_count()) +
-                                " agents of " + std::to_string(law.dimension()) +
-                                " coordinates (more than n + 1), got " + std::to_string(at.cols()) + "x" +
-                                std::to_string(at.rows()));
+    throw InvalidInput("reduced linearisation",
+                       std::to_string(law.agent_count()) + " agents of " + std::to_string(law.dimension()) +
+                           " coordinates (more than n + 1)",
+                       std::to_string(at.cols()) + "x" + std::to_string(at.rows()));
   FormationLinearization out;
   out.dimension = static_cast<int>(n);
   out.rigid_modes = static_cast<int>(n * (n + 1) / 2);
@@ -122,9 +124,10 @@ FormationLinearization linearize_formation(const FormationLawVariant& law, const
                                            const AgentModel& model) {
   const Eigen::MatrixXd& target = law_target(law);
   if (at.rows() != target.rows() || at.cols() != target.cols())
-    throw std::invalid_argument("linearisation point: expected " + std::to_string(target.cols()) +
-                                " agents of " + std::to_string(target.rows()) + " coordinates, got " +
-                                std::to_string(at.cols()) + "x" + std::to_string(at.rows()));
+    throw InvalidInput(
+        "linearisation point",
+        std::to_string(target.cols()) + " agents of " + std::to_string(target.rows()) + " coordinates",
+        std::to_string(at.cols()) + "x" + std::to_string(at.rows()));
   FormationLinearization out;
   const int n = static_cast<int>(target.rows());
   out.dimension = n;
@@ -216,7 +219,7 @@ StableRotationBand stable_rotation_band(const FormationLawVariant& law, const Ag
   double speed =
       std::max(1e-300, Eigen::EigenSolver<Eigen::MatrixXd>(J, false).eigenvalues().cwiseAbs().maxCoeff());
   if (control.sampled()) speed *= control.period * (control.delay + 1);
-  constexpr double kDegree = 3.14159265358979323846 / 180.0;
+  constexpr double kDegree = std::numbers::pi / 180.0;
   constexpr double kSmallestStep = 0.05, kLargestStep = 10.0, kResolution = 1e-9;  // degrees
   const double origin = band.grown_from_deg;
   // The end in direction `sign`, or none within a turn of the origin (limit).
@@ -290,7 +293,7 @@ std::optional<FormationPrediction> predict_formation(const FormationLawVariant& 
   if (target.rows() == 2) {
     // The start's rotation: R of R X_eq + r (the Kabsch fit of X_eq onto it is Rᵀ).
     const Eigen::MatrixXd R = kabsch(out.start_equilibrium, target).rotation.transpose();
-    out.start_rotation_deg = std::atan2(R(1, 0), R(0, 0)) * (180.0 / 3.14159265358979323846) + 0.0;  // no -0
+    out.start_rotation_deg = std::atan2(R(1, 0), R(0, 0)) * (180.0 / std::numbers::pi) + 0.0;  // no -0
   }
   out.rotation_band = stable_rotation_band(law, model, control, out.start_rotation_deg.value_or(0.0));
   out.integrator = check_integrator(out.deciding().stability, integrator, dt);

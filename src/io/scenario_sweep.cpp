@@ -4,11 +4,20 @@
 #include <memory>
 #include <stdexcept>
 
+#include "dcoupling/core/invalid_input.hpp"
 #include "dcoupling/io/number_format.hpp"
 #include "dcoupling/io/scenario_override.hpp"
 #include "dcoupling/io/yaml_reader.hpp"
 
 namespace dcoupling::io {
+
+namespace {
+// Why a sweep refuses agents[].waypoints and formation_schedule (the program says it in its
+// own words first, naming its verbs).
+constexpr const char* kSweepRefusesSchedules =
+    "a sweep's region of attraction is about one fixed equilibrium (run the schedule as one "
+    "simulation, or sweep each target as its own scenario)";
+}  // namespace
 
 ScenarioSweep make_scenario_sweep(const Scenario& scenario, bool sweep_rotation, bool sweep_perturbation) {
   const bool varying = std::visit(Overloaded{[](const HomingScenario& h) {
@@ -16,13 +25,13 @@ ScenarioSweep make_scenario_sweep(const Scenario& scenario, bool sweep_rotation,
                                                                   [](const auto& w) { return !w.empty(); });
                                              },
                                              [](const FormationScenario& f) { return !f.schedule.empty(); }},
-                                  scenario.task);
+                                  scenario.task());
   if (varying) {
     // Located at the key when the text is at hand; else named by the key alone.
     if (!scenario.text.empty())
       refuse_time_varying_targets(load_yaml_text(scenario.text, scenario.source), kSweepRefusesSchedules);
     std::string key = "formation_schedule", what = "formation_schedule";
-    if (const auto* h = std::get_if<HomingScenario>(&scenario.task)) {
+    if (const auto* h = std::get_if<HomingScenario>(&scenario.task())) {
       const auto k =
           std::find_if(h->waypoints.begin(), h->waypoints.end(), [](const auto& w) { return !w.empty(); });
       key = "agents[" + std::to_string(k - h->waypoints.begin()) + "].waypoints", what = "waypoints";
@@ -62,10 +71,10 @@ void require_sweepable(const std::string& key, KeySpelling spelling) {
   const std::string first = parse_key_path(key).front().key;
   for (const char* fixed : {"seed", "task", "name", "description"})
     if (first == fixed)
-      throw std::invalid_argument(
-          spell_swept_key(key, spelling) + ": '" + first +
-          "' is not a sweep parameter (every trial draws its own seed from the scenario's "
-          "seed and the grid; name, description and task are not numbers of the problem)");
+      throw InvalidInput(spell_swept_key(key, spelling),
+                         "a sweep parameter (every trial draws its own seed from the scenario's seed and the "
+                         "grid; name, description and task are not numbers of the problem)",
+                         "'" + first + "'");
 }
 
 }  // namespace
@@ -79,8 +88,7 @@ ScenarioSweep make_scenario_sweep(const std::string& scenario_text, const std::s
     require_sweepable(spec.keys[k].key, spelling);
     for (std::size_t j = 0; j < k; ++j)
       if (spec.keys[j].key == spec.keys[k].key)
-        throw std::invalid_argument(spell_swept_key(spec.keys[k].key, spelling) +
-                                    ": expected each key once, got it twice");
+        throw InvalidInput(spell_swept_key(spec.keys[k].key, spelling), "each key once", "it twice");
   }
   auto read = [&](const std::vector<double>& values) {
     const YamlValue root = load_yaml_text(scenario_text, name);

@@ -242,7 +242,9 @@ TEST(BarrierFilter, SingleIntegratorKeepsEveryPairApartAtEveryStep) {
     }
     // Exact: h >= 0 throughout, so u = 0 always meets the rows and nothing is infeasible. Noisy
     // ranges can read h < 0 in a jam, whose separating rows may clash: held, and still apart.
-    if (c.eps == 0.0) EXPECT_EQ(infeasible, 0) << "trial " << trial;
+    if (c.eps == 0.0) {
+      EXPECT_EQ(infeasible, 0) << "trial " << trial;
+    }
   }
   EXPECT_GE(ran, 20);
   EXPECT_GT(active, 1000);  // the filter did work (WithoutTheFilterTheSwapsCollide: it had to)
