@@ -10,9 +10,6 @@ add_executable(dcoupling_cli commands/rank_faults_none.cpp)
 set_target_properties(dcoupling_cli PROPERTIES OUTPUT_NAME dcoupling)
 target_link_libraries(dcoupling_cli PRIVATE dcoupling_cli_verbs dcoupling_warnings)
 install(TARGETS dcoupling_cli RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
-if(TARGET dcoupling_dds)  # dcoupling live --dds
-  target_link_libraries(dcoupling_cli_verbs PUBLIC dcoupling_dds)
-endif()
 
 # The survey's solver (Ceres) is a module that only `dcoupling survey` loads (apps/survey):
 # linked into the program, Ceres' libraries were loaded on every start of every verb.
@@ -23,11 +20,24 @@ set_target_properties(dcoupling_survey_solver PROPERTIES PREFIX "lib" CXX_VISIBI
                       VISIBILITY_INLINES_HIDDEN ON LIBRARY_OUTPUT_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR})
 install(TARGETS dcoupling_survey_solver LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}/dcoupling)
 file(RELATIVE_PATH survey_module_dir ${CMAKE_INSTALL_FULL_BINDIR} ${CMAKE_INSTALL_FULL_LIBDIR}/dcoupling)
-target_sources(dcoupling_cli_verbs PRIVATE survey/survey_module_loader.cpp)
-set_source_files_properties(survey/survey_module_loader.cpp PROPERTIES
-                            COMPILE_DEFINITIONS DCOUPLING_SURVEY_MODULE_DIR="${survey_module_dir}")
+target_sources(dcoupling_cli_verbs PRIVATE survey/survey_module_loader.cpp modules/program_module.cpp)
+set_source_files_properties(modules/program_module.cpp PROPERTIES
+                            COMPILE_DEFINITIONS DCOUPLING_MODULE_DIR="${survey_module_dir}")
 target_link_libraries(dcoupling_cli_verbs PUBLIC ${CMAKE_DL_LIBS})
 add_dependencies(dcoupling_cli_verbs dcoupling_survey_solver)
+
+# `live --dds`: the DDS publisher (Cyclone DDS) is a module too, loaded only with --dds.
+if(TARGET dcoupling_dds)
+  add_library(dcoupling_dds_publisher MODULE dds/dds_module.cpp)
+  target_link_libraries(dcoupling_dds_publisher PRIVATE dcoupling_dds dcoupling_warnings)
+  target_compile_features(dcoupling_dds_publisher PRIVATE cxx_std_20)
+  set_target_properties(dcoupling_dds_publisher PROPERTIES PREFIX "lib" CXX_VISIBILITY_PRESET hidden
+                        VISIBILITY_INLINES_HIDDEN ON LIBRARY_OUTPUT_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR})
+  install(TARGETS dcoupling_dds_publisher LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}/dcoupling)
+  target_sources(dcoupling_cli_verbs PRIVATE dds/dds_module_loader.cpp)
+  target_compile_definitions(dcoupling_cli_verbs PRIVATE DCOUPLING_HAVE_DDS)
+  add_dependencies(dcoupling_cli_verbs dcoupling_dds_publisher)
+endif()
 
 # MPI transport for distributed sweeps (apps/mpi): OpenMPI when found (AUTO), required (ON)
 # or left out (OFF). MPI is initialised only under a launcher (mpirun, srun), never otherwise.

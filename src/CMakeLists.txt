@@ -175,6 +175,8 @@ if(CycloneDDS_FOUND)
   target_link_libraries(dcoupling_dds PUBLIC dcoupling_runtime PRIVATE dcoupling_ros2_types
                         $<BUILD_INTERFACE:dcoupling_warnings>)
   target_compile_definitions(dcoupling_dds PUBLIC DCOUPLING_HAVE_DDS)
+  # Linked into the program's DDS module (apps/dds) as well as the tests.
+  set_target_properties(dcoupling_dds dcoupling_ros2_types PROPERTIES POSITION_INDEPENDENT_CODE ON)
   message(STATUS "dcoupling: DDS publisher on (Cyclone DDS ${CycloneDDS_VERSION})")
 else()
   message(STATUS "dcoupling: DDS publisher off (DCOUPLING_DDS=${DCOUPLING_DDS}; Debian: cyclonedds-dev cyclonedds-tools)")

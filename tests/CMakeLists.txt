@@ -52,11 +52,11 @@ if(TARGET dcoupling_cli)
   set_tests_properties(viewer.browser PROPERTIES LABELS viewer SKIP_RETURN_CODE 77 TIMEOUT 180)
 endif()
 
-# The program's start loads no optional library: Ceres (the survey's solver module) and
-# OpenMPI (the transport module) are loaded by the verbs that use them, never at start-up.
+# The program's start loads no optional library: Ceres (the survey's solver module), Cyclone
+# DDS (live --dds) and OpenMPI (the transport module) are loaded by the verbs that use them.
 if(TARGET dcoupling_cli)
   add_test(NAME program.start_loads_no_solver_or_mpi_library
-           COMMAND sh -c "needed=$(readelf -d \"$0\" | grep NEEDED) || exit 1; echo \"$needed\"; ! echo \"$needed\" | grep -E 'ceres|glog|cholmod|spqr|lapack|blas|gfortran|mpi'"
+           COMMAND sh -c "needed=$(readelf -d \"$0\" | grep NEEDED) || exit 1; echo \"$needed\"; ! echo \"$needed\" | grep -E 'ceres|glog|cholmod|spqr|lapack|blas|gfortran|mpi|ddsc'"
                    $<TARGET_FILE:dcoupling_cli>)
   set_tests_properties(program.start_loads_no_solver_or_mpi_library PROPERTIES LABELS cli)
 endif()

@@ -11,7 +11,7 @@
 #include "dcoupling/runtime/transport.hpp"
 #include "number_checks.hpp"
 #ifdef DCOUPLING_HAVE_DDS
-#include "dcoupling/runtime/dds_publisher.hpp"
+#include "../dds/dds_module.hpp"
 #endif
 
 namespace dcoupling::cli {
@@ -79,12 +79,12 @@ int run_live(const LiveArgs& args) {
   runtime::LiveSession session(controller, std::move(parser), sink, session_options,
                                [](const std::string& message) { std::cerr << message << "\n"; });
 #ifdef DCOUPLING_HAVE_DDS
-  std::optional<runtime::DdsPublisher> dds;
+  std::unique_ptr<runtime::CommandObserver> dds;
   if (!args.dds.empty()) {
-    dds.emplace(controller.agent_count(), runtime::DdsOptions{args.dds, args.dds_frame, -1});
+    std::string topics;
+    dds = make_dds_publisher(controller.agent_count(), runtime::DdsOptions{args.dds, args.dds_frame, -1}, topics);
     session.add_observer(*dds);
-    std::cerr << "live: publishing " << runtime::DdsPublisher::pose_topic(args.dds, 0) << ", "
-              << runtime::DdsPublisher::twist_topic(args.dds, 0) << ", ... (DDS)\n";
+    std::cerr << "live: publishing " << topics << ", ... (DDS)\n";
   }
 #else
   if (!args.dds.empty())

@@ -197,6 +197,9 @@ simulation: {integrator: euler, dt: 0.01, duration: 1}
   const int in = ::open(fifo.c_str(), O_WRONLY);
   ASSERT_GE(in, 0);
   ASSERT_TRUE(matched(reader)) << "dcoupling live's writer not matched over loopback";
+  // The reader has matched the writer; the writer's side of the discovery (it sends only to
+  // readers it has matched: volatile, reliable) may still be on its way, more so under load.
+  std::this_thread::sleep_for(std::chrono::milliseconds(500));
   const std::string epoch = "0.5,0,0,0,5\n0.5,0,1,0,7\n0.5,0,2,0,6\n";
   ASSERT_EQ(::write(in, epoch.data(), epoch.size()), static_cast<ssize_t>(epoch.size()));
   geometry_msgs_msg_dds__Twist_ twist{};

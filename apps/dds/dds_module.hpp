@@ -1,0 +1,20 @@
+#pragma once
+/// `live --dds`: the DDS publisher (Cyclone DDS) is the module libdcoupling_dds_publisher.so,
+/// loaded only when --dds is given: linked into the program, libddsc was loaded at every start
+/// of every verb (about 4.5 ms; docs/performance.md).
+#include <memory>
+#include <string>
+
+#include "dcoupling/runtime/dds_publisher.hpp"
+
+namespace dcoupling::cli {
+
+/// A runtime::DdsPublisher made by the module; `topics` receives agent 0's two topic names.
+std::unique_ptr<runtime::CommandObserver> make_dds_publisher(int agent_count, const runtime::DdsOptions& options,
+                                                             std::string& topics);
+
+}  // namespace dcoupling::cli
+
+/// The module's entry point (C linkage: found by dlsym by this name).
+extern "C" dcoupling::runtime::CommandObserver* dcoupling_dds_publisher_make(
+    int agent_count, const dcoupling::runtime::DdsOptions& options, std::string& topics);
