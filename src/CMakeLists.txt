@@ -79,6 +79,17 @@ add_library(dcoupling_io
   io/scenario_override.cpp
 )
 add_library(dcoupling::io ALIAS dcoupling_io)
+# The header's C kernels (codegen/*.h), written once: embedded here for `dcoupling export`,
+# compiled as they are by the tests (tests/unit/test_barrier_kernel.cpp) and the firmware.
+set(DCOUPLING_KERNELS_HEADER ${CMAKE_CURRENT_BINARY_DIR}/generated/codegen_kernels.hpp)
+add_custom_command(OUTPUT ${DCOUPLING_KERNELS_HEADER}
+  COMMAND ${CMAKE_COMMAND} -D OUTPUT=${DCOUPLING_KERNELS_HEADER} -D NAMESPACE=dcoupling::codegen
+          "-D INPUTS=barrier_filter_kernel=${CMAKE_CURRENT_SOURCE_DIR}/codegen/barrier_filter.h"
+          -P ${PROJECT_SOURCE_DIR}/cmake/EmbedFiles.cmake
+  DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/codegen/barrier_filter.h ${PROJECT_SOURCE_DIR}/cmake/EmbedFiles.cmake
+  COMMENT "Embedding the header's C kernels (src/codegen/)" VERBATIM)
+target_sources(dcoupling_io PRIVATE ${DCOUPLING_KERNELS_HEADER})
+target_include_directories(dcoupling_io PRIVATE $<BUILD_INTERFACE:${CMAKE_CURRENT_BINARY_DIR}/generated>)
 # GCC 12 -O2 reports Eigen's packet loads on vectors of at most 3 rows (Matrix<double, Dynamic,
 # 1, 0, 3, 1>) as out of bounds: a known false positive (the loads are guarded by the size);
 # the sanitizer build checks these files for real out-of-bounds reads.

@@ -28,7 +28,7 @@ $(BUILD)/%.o: %.c $(BUILD)/dc.h $(TEST_VECTORS)
 	$(CC) $(CFLAGS) -c $< -o $@
 
 $(BUILD)/fw.elf: $(BUILD)/startup.o $(BUILD)/main.o firmware.ld
-	$(CC) $(LDFLAGS) $(BUILD)/startup.o $(BUILD)/main.o -o $@
+	$(CC) $(LDFLAGS) $(BUILD)/startup.o $(BUILD)/main.o -lm -o $@
 
 run: $(BUILD)/fw.elf
 	$(QEMU) -M netduinoplus2 -nographic -semihosting-config enable=on,target=native -kernel $<

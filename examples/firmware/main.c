@@ -2,7 +2,8 @@
    prints through semihosting. With -DTEST_VECTORS="file.h" (tests/firmware writes one: the
    library's range vectors) it prints, per vector, the bits of dc_estimate, the code and bits
    of dc_estimate_available and the bits of dc_command, in hex: exact, and no floating-point
-   formatting (which would pull double arithmetic into a float build). Without it, a demo. */
+   formatting (which would pull double arithmetic into a float build); with TV_SAFETY_COUNT too,
+   per safety vector "s", the code and the bits of dc_safety_filter's command. Without it, a demo. */
 #include <string.h>
 #include <unistd.h>
 
@@ -73,6 +74,18 @@ int main(void) {
     put_hex(u, DC_DIMENSION);
     put("\n");
   }
+#ifdef TV_SAFETY_COUNT
+  /* The barrier filter (a scenario with safety:): per vector the code and the safe command. */
+  for (v = 0; v < TV_SAFETY_COUNT; ++v) {
+    for (r = 0; r < DC_DIMENSION; ++r) u[r] = tv_safety_nominal[v][r];
+    code = TV_SAFETY_FILTER(v, u);
+    put("s ");
+    put_int(code);
+    put(" ");
+    put_hex(u, DC_DIMENSION);
+    put("\n");
+  }
+#endif
   put("done ");
   put_int(v);
   put("\n");

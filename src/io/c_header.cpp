@@ -13,6 +13,7 @@
 #include <stdexcept>
 #include <variant>
 
+#include "codegen_kernels.hpp"
 #include "dcoupling/io/input_error.hpp"
 #include "dcoupling/io/number_format.hpp"
 #include "dcoupling/sim/formation_scenario.hpp"
@@ -338,8 +339,14 @@ void check_exportable_keys(const YamlValue& root) {
   // the agent model as the body's step from u (<prefix>_velocity, _acceleration, _wheel_command).
   expect_only(root,
               {"task", "name", "description", "seed", "anchors", "anchor_error", "formation", "start",
-               "controller", "agents", "noise", "simulation", "control", "agent_model"},
-              "the header holds the estimate, the law, its sampling and the agent's body");
+               "controller", "agents", "noise", "simulation", "control", "agent_model", "safety"},
+              "the header holds the estimate, the law, its sampling, the safety filter and the agent's body");
+  if (const auto safety = root.find("safety"))
+    if (const auto deadlock = safety->find("deadlock"))
+      if (const auto sidestep = deadlock->find("sidestep"); sidestep && sidestep->as_bool())
+        sidestep->fail_message(
+            "the exported header does not express this key (the header's filter keeps no deadlock "
+            "timers: the sidestep is the simulation's); export refuses rather than drop it");
   if (const auto control = root.find("control"))
     expect_only(*control, {"period", "delay"}, "the sampled-data controller has a period and a delay");
   if (const auto controller = root.find("controller"))
@@ -370,6 +377,7 @@ ControllerExport controller_export(const Scenario& scenario, const YamlValue* ro
     e.control_period = scenario.homing().control.period;
     e.control_delay = scenario.homing().control.delay;
     e.model = scenario.homing().model;
+    e.safety = homing->problem.safety;
   } else {
     const FormationScenario& f = scenario.formation();
     if (!std::holds_alternative<DistanceCoupledParameters>(f.law)) {
@@ -388,6 +396,7 @@ ControllerExport controller_export(const Scenario& scenario, const YamlValue* ro
     e.control_period = f.control.period;
     e.control_delay = f.control.delay;
     e.model = f.model;
+    e.safety = problem->safety;
   }
   if (root) check_exportable_keys(*root);
   e.anchors = est->anchors();
@@ -580,6 +589,87 @@ void append_body(std::ostringstream& h, const AgentModel& model, const Printer& 
       return;
     }
   }
+}
+
+// The kernel's text as the header carries it: its opening comment (about this file) dropped,
+// dck_ / DCK_ renamed to the prefix, DCK_SQRT to the precision's square root.
+std::string barrier_kernel_text(const std::string& p, const std::string& P, bool single) {
+  std::string text(codegen::barrier_filter_kernel);
+  text.erase(0, text.find("*/\n\n") + 4);
+  const auto replace_all = [&](const std::string& from, const std::string& to) {
+    for (std::size_t at = text.find(from); at != std::string::npos; at = text.find(from, at + to.size()))
+      text.replace(at, from.size(), to);
+  };
+  replace_all("DCK_SQRT", single ? "sqrtf" : "sqrt");
+  replace_all("DCK_", P + "_");
+  replace_all("dck_", p + "_");
+  return text;
+}
+
+// safety: the barrier filter (docs/theory.md §8) between u and the body.
+void append_safety(std::ostringstream& h, const ControllerExport& e, const Printer& pr, const std::string& p,
+                   const std::string& P, const std::string& real, const std::string& D) {
+  BarrierFilterOptions f = e.safety->filter;
+  if (e.model.dynamics == AgentDynamics::double_integrator) f.body_margin = e.model.max_speed / f.gamma;
+  const bool single = pr.single();
+  const auto number = [&](double v) {
+    std::string out;
+    pr.number(out, v);
+    return out;
+  };
+  const auto vector = [&](const Eigen::VectorXd& v) {
+    return v.size() ? pr.vector(v) : pr.vector(Eigen::VectorXd::Zero(e.weights.rows()));
+  };
+  const int kind = e.model.dynamics == AgentDynamics::unicycle ? 1
+                   : e.model.dynamics == AgentDynamics::double_integrator ? 2
+                                                                          : 0;
+  const bool speed = kind != 2 && e.model.has_speed_limit();
+  const bool turn = kind == 1 && std::isfinite(e.model.max_turn_rate);
+  const Eigen::MatrixXd damping =
+      kind == 2 ? e.model.damping : Eigen::MatrixXd::Zero(e.weights.rows(), e.weights.rows());
+  h << "/* ---- Collision avoidance: the scenario's safety block, the decentralised barrier filter of\n"
+    << "   docs/theory.md section 8 between u = " << p << "_command and the body. Each agent keeps a disc of\n"
+    << "   radius " << P << "_SAFETY_RADIUS + " << P << "_SAFETY_MARGIN"
+    << (kind == 2 ? " + max_speed / gamma (braking)" : "") << " away from its " << P
+    << "_SAFETY_NEIGHBOURS nearest\n"
+    << "   others" << (f.has_boundary() ? " and inside the arena" : "")
+    << ", solving its own small QP exactly (no allocation, no iteration). ---- */\n"
+    << "#include <math.h>\n"
+    << "#define " << P << "_SAFETY_RADIUS " << number(f.radius) << " /* metres */\n"
+    << "#define " << P << "_SAFETY_MARGIN " << number(f.margin) << " /* metres"
+    << (e.safety->margin_auto ? ": margin: auto, the estimate's error bound (section 8.3)" : "") << " */\n"
+    << "#define " << P << "_SAFETY_GAMMA " << number(f.gamma) << " /* 1/s; call the filter at least every 1 / "
+    << P << "_SAFETY_GAMMA s */\n"
+    << "#define " << P << "_SAFETY_NEIGHBOURS " << f.neighbours << "\n\n"
+    << barrier_kernel_text(p, P, single) << "\n"
+    << "static const " << p << "_barrier_config " << p << "_safety = {" << number(f.barrier_distance()) << ", "
+    << P << "_SAFETY_GAMMA, " << number(single ? 1e-5 : 1e-12) << ", " << number(single ? 1e-5 : 1e-12) << ", "
+    << P << "_SAFETY_NEIGHBOURS, " << (f.has_boundary() ? 1 : 0) << ",\n    " << vector(f.lower) << ", "
+    << vector(f.upper) << "};\n"
+    << "static const " << p << "_barrier_body " << p << "_safety_body = {" << kind << ", "
+    << (speed ? number(e.model.max_speed) : pr.literal("0.0")) << ", "
+    << (turn ? number(e.model.max_turn_rate) : pr.literal("0.0")) << ", "
+    << (kind == 1 ? number(e.model.offset) : pr.literal("0.0")) << ",\n    " << pr.array(damping, "     ")
+    << "};\n\n"
+    << "/* The safe command of agent `agent` (0 <= agent < " << P << "_AGENTS): command in: the law's u,\n"
+    << "   out: the nearest u the barrier allows. own: its position estimate; known[" << D
+    << " * j + r]: agent j's\n"
+    << "   position as it knows it (broadcast; non-finite: unknown); ranges[j]: its measured range to j,\n"
+    << "   used where heard[j] != 0 (the direction from own - known_j, the length measured)."
+    << (kind == 1 ? "\n   cos and sin of the heading: the limits bind on the wheels." : "")
+    << (kind == 2 ? "\n   velocities[" + D + " * j + r]: every agent's velocity (own odometry, the others' broadcast)." : "")
+    << "\n   Returns 0 (no row active), 1 (filtered), 2 (infeasible: the safest command, "
+    << (kind == 2 ? "braking" : "zero") << "). */\n"
+    << "static inline int " << p << "_safety_filter(const " << real << " own[" << D << "], const " << real
+    << " known[], " << (kind == 2 ? "const " + real + " velocities[], " : "")
+    << "const unsigned char heard[],\n"
+    << std::string(p.size() + 33, ' ') << "const " << real << " ranges[], int agent, "
+    << (kind == 1 ? real + " cos_heading, " + real + " sin_heading, " : "") << real << " command[" << D
+    << "]) {\n"
+    << "  return " << p << "_barrier_safe_command(&" << p << "_safety, &" << p << "_safety_body, " << P
+    << "_AGENTS, agent, own, known, " << (kind == 2 ? "velocities" : "0") << ", heard, ranges,\n"
+    << std::string(p.size() + 30, ' ') << (kind == 1 ? "cos_heading, sin_heading" : "0, 0") << ", command);\n"
+    << "}\n\n";
 }
 
 }  // namespace
@@ -821,6 +911,7 @@ std::string c_header(const ControllerExport& e, const std::string& prefix, Heade
       << "}\n\n";
   }
   append_body(h, e.model, pr, p, P, real, D);
+  if (e.safety) append_safety(h, e, pr, p, P, real, D);
   h << "#endif /* " << P << "_H */\n";
   return h.str();
 }

@@ -685,3 +685,60 @@ int main(void) {
     if (std::string(body.name) != "double") EXPECT_GT(limited, 5) << "the limits must bind in some cases";
   }
 }
+
+// safety: the header gains <prefix>_safety_filter (src/codegen/barrier_filter.h, the same text the
+// unit tests compile against the simulator); it compiles as strict C99 and C++ in both
+// precisions, filters a head-on pair as the barrier says, and sidestep (timers the header does
+// not keep) is refused, located.
+TEST(ExportCli, SafetyBlockExportsTheBarrierFilterAndRefusesTheSidestep) {
+  TempDir dir("export_safety");
+  const std::string scenario =
+      "task: homing\nanchors: [[-6, -6], [6, -6], [6, 6], [-6, 6]]\ncontroller: {gain: -1}\n"
+      "agents:\n  - {start: [1, 0], target: [-1, 0]}\n  - {start: [-1, 0], target: [1, 0]}\n"
+      "simulation: {dt: 0.02, duration: 1}\n"
+      "safety: {radius: 0.2, gamma: 5, margin: 0.05, neighbours: 1}\n";
+  write_file(dir / "s.yaml", scenario);
+  for (const std::string precision : {"double", "float"}) {
+    const auto r = run_dcoupling(
+        {"export", (dir / "s.yaml").string(), "--precision", precision, "--out", (dir / "dc.h").string()});
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+    const std::string header = read_file(dir / "dc.h");
+    EXPECT_NE(header.find("#define DC_SAFETY_RADIUS 0.2"), std::string::npos);
+    EXPECT_NE(header.find("static inline int dc_safety_filter("), std::string::npos);
+    EXPECT_EQ(header.find("dck_"), std::string::npos) << "kernel tokens left unrenamed";
+    // Agent 0 at (0.5, 0) heading left at 1 m/s into agent 1 at (-0.5, 0): D = 2 (0.2 + 0.05) = 0.5,
+    // h = 1 - 0.25 = 0.75, row 2 u_x... -2 e^T u = -2 u_x <= 2.5 h: u_x >= -0.9375.
+    write_file(
+        dir / "driver.c",
+        "#include <stdio.h>\n#include \"dc.h\"\nint main(void) {\n"
+        "  dc_real own[2] = {0.5, 0}, known[4] = {0.5, 0, -0.5, 0}, ranges[2] = {0, 1}, u[2] = {-1, 0.25};\n"
+        "  const unsigned char heard[2] = {0, 1};\n"
+        "  int code = dc_safety_filter(own, known, heard, ranges, 0, u);\n"
+        "  printf(\"%d %.9g %.9g\\n\", code, (double)u[0], (double)u[1]);\n  return 0;\n}\n");
+    for (const std::string compiler : {"cc -std=c99 -x c", "c++ -std=c++17 -x c++"}) {
+      const std::string build = compiler + " -Wall -Wextra -pedantic -Werror -I" + dir.path().string() + " " +
+                                (dir / "driver.c").string() + " -lm -o " + (dir / "driver").string() + " 2>" +
+                                (dir / "build.log").string();
+      ASSERT_EQ(shell(build), 0) << build << "\n" << read_file(dir / "build.log");
+      ASSERT_EQ(shell((dir / "driver").string() + " > " + (dir / "out.txt").string()), 0);
+      const auto v = numbers(read_file(dir / "out.txt"));
+      ASSERT_EQ(v.size(), 3u);
+      EXPECT_EQ(v[0], 1);
+      EXPECT_NEAR(v[1], -0.9375, precision == "float" ? 1e-6 : 1e-12) << compiler << " " << precision;
+      EXPECT_NEAR(v[2], 0.25, precision == "float" ? 1e-6 : 1e-12);
+    }
+  }
+  // Without safety: no filter in the header.
+  const auto plain = run_dcoupling({"export", (source_dir() / "examples" / "homing.yaml").string()});
+  ASSERT_EQ(plain.exit_code, 0);
+  EXPECT_EQ(plain.out.find("safety_filter"), std::string::npos);
+  // sidestep: true is refused at its key, nothing written.
+  write_file(dir / "side.yaml", scenario.substr(0, scenario.size() - 2) + ", deadlock: {sidestep: true}}\n");
+  const auto r = run_dcoupling({"export", (dir / "side.yaml").string(), "--out", (dir / "side.h").string()});
+  EXPECT_EQ(r.exit_code, 2) << r.err;
+  EXPECT_NE(r.err.find("side.yaml:"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("safety.deadlock.sidestep: the exported header does not express this key"),
+            std::string::npos)
+      << r.err;
+  EXPECT_FALSE(fs::exists(dir / "side.h"));
+}

@@ -30,7 +30,7 @@ else()
 endif()
 
 add_executable(dcoupling_firmware_tests test_firmware.cpp ../cli/cli_harness.cpp)
-target_include_directories(dcoupling_firmware_tests PRIVATE ../cli)
+target_include_directories(dcoupling_firmware_tests PRIVATE ../cli ../support)
 target_link_libraries(dcoupling_firmware_tests PRIVATE dcoupling::io GTest::gtest_main dcoupling_warnings)
 target_compile_definitions(dcoupling_firmware_tests PRIVATE ${firmware_defs}
   DCOUPLING_SOURCE_DIR="${PROJECT_SOURCE_DIR}"

@@ -12,6 +12,7 @@
 #include <map>
 #include <sstream>
 
+#include "barrier_cases.hpp"
 #include "cli_harness.hpp"
 #include "dcoupling/core/random.hpp"
 #include "dcoupling/estimation/distance_coupled_estimator.hpp"
@@ -296,7 +297,134 @@ void check_against_library(const fs::path& scenario, const std::string& precisio
 
 fs::path example(const std::string& name) { return source_dir() / "examples" / name; }
 
+// ---- The barrier filter (safety:) on the target. ----
+
+// Nine agents in a 12 m room of four anchors, the filter's block and a body.
+std::string safety_scenario(const std::string& body) {
+  std::string agents;
+  for (int k = 0; k < 9; ++k)
+    agents += "  - {start: [" + std::to_string(k % 3 - 1) + ", " + std::to_string(k / 3 - 1) +
+              "], target: [" + std::to_string(1 - k % 3) + ", " + std::to_string(1 - k / 3) + "]}\n";
+  return "task: homing\nanchors: [[-6, -6], [6, -6], [6, 6], [-6, 6]]\ncontroller: {gain: -1}\nagents:\n" +
+         agents +
+         "simulation: {dt: 0.02, duration: 1}\n"
+         "safety: {radius: 0.2, gamma: 5, boundary: [[-1.7, -1.7], [1.7, 1.7]], margin: 0.03, neighbours: "
+         "4}\n"
+         "agent_model: " +
+         body + "\n";
+}
+
+std::string c_number(double v, bool single) {
+  char text[40];
+  if (std::isnan(v)) return "NAN";
+  std::snprintf(text, sizeof text, single ? "%.9g" : "%.17g",
+                single ? static_cast<double>(static_cast<float>(v)) : v);
+  std::string out = text;
+  if (out.find_first_of(".e") == std::string::npos) out += ".0";  // 0f is not a C constant
+  return single ? out + "f" : out;
+}
+
+std::string safety_vectors_header(const dcoupling::testing::BarrierCaseSet& set, bool single) {
+  const int n = set.dimension, m = set.agents;
+  const bool unicycle = set.model.dynamics == dcoupling::AgentDynamics::unicycle;
+  const bool di = set.model.dynamics == dcoupling::AgentDynamics::double_integrator;
+  std::ostringstream h;
+  h << "#define TV_SAFETY_COUNT " << set.cases.size() << "\n";
+  const auto table = [&](const std::string& name, const std::string& size, auto&& row) {
+    h << "static const dc_real " << name << "[TV_SAFETY_COUNT]" << size << " = {\n";
+    for (const auto& c : set.cases) h << "{" << row(c) << "},\n";
+    h << "};\n";
+  };
+  const auto list = [&](const Eigen::MatrixXd& values) {
+    std::string out;
+    for (Eigen::Index i = 0; i < values.size(); ++i)
+      out += (i ? ", " : "") + c_number(values.data()[i], single);
+    return out;
+  };
+  using Case = dcoupling::testing::BarrierCase;
+  table("tv_safety_own", "[DC_DIMENSION]", [&](const Case& c) { return list(c.own); });
+  table("tv_safety_known", "[DC_AGENTS * DC_DIMENSION]", [&](const Case& c) { return list(c.known); });
+  table("tv_safety_ranges", "[DC_AGENTS]", [&](const Case& c) { return list(c.ranges); });
+  table("tv_safety_nominal", "[DC_DIMENSION]", [&](const Case& c) { return list(c.nominal); });
+  if (di)
+    table("tv_safety_velocities", "[DC_AGENTS * DC_DIMENSION]",
+          [&](const Case& c) { return list(c.velocities); });
+  if (unicycle) {
+    table("tv_safety_cos", "[1]", [&](const Case& c) { return c_number(std::cos(c.heading), single); });
+    table("tv_safety_sin", "[1]", [&](const Case& c) { return c_number(std::sin(c.heading), single); });
+  }
+  h << "static const unsigned char tv_safety_heard[DC_AGENTS] = {";
+  for (int j = 0; j < m; ++j) h << (j ? ", " : "") << 1;
+  h << "};\nstatic const int tv_safety_agent[TV_SAFETY_COUNT] = {";
+  for (std::size_t k = 0; k < set.cases.size(); ++k) h << (k ? ", " : "") << set.cases[k].agent;
+  h << "};\n#define TV_SAFETY_FILTER(v, command) dc_safety_filter(tv_safety_own[v], tv_safety_known[v], "
+    << (di ? "tv_safety_velocities[v], " : "") << "tv_safety_heard, tv_safety_ranges[v], tv_safety_agent[v], "
+    << (unicycle ? "tv_safety_cos[v][0], tv_safety_sin[v][0], " : "") << "command)\n";
+  (void)n;
+  return h.str();
+}
+
+// The firmware's safe commands against the simulator's SafetyLayer: within 1e-9 (double) or
+// 1e-4 (float) of 1 + |u_nom| on every vector; float may decide a sliver-feasible QP the other
+// way (at most 1 in 100 vectors).
+void check_safety_against_library(const std::string& body, const std::string& precision) {
+  const bool single = precision == "float";
+  TempDir dir("firmware_safety");
+  const fs::path scenario = dir / "safety.yaml";
+  write_file(scenario, safety_scenario(body));
+  const dcoupling::io::Scenario s = dcoupling::io::load_scenario(scenario.string());
+  const auto set =
+      dcoupling::testing::make_barrier_cases(*s.homing().safety, s.homing().model, 2, 9, 30, 2031);
+  const Controller c = controller_of(scenario);
+  const Build b =
+      build_firmware(dir, scenario, precision,
+                     vectors_header(make_vectors(c, 2, 1), single) + safety_vectors_header(set, single));
+  ASSERT_TRUE(fs::exists(b.elf)) << body;
+  std::istringstream lines(run_qemu(b));
+  std::size_t v = 0;
+  int differing = 0, codes[3] = {0, 0, 0};
+  double worst = 0;
+  for (std::string line; std::getline(lines, line);) {
+    if (line.rfind("s ", 0) != 0) continue;
+    ASSERT_LT(v, set.cases.size()) << line;
+    std::istringstream tokens(line.substr(2));
+    int code = -1;
+    tokens >> code;
+    ASSERT_TRUE(code >= 0 && code <= 2) << line;
+    ++codes[code];
+    Eigen::Vector2d u;
+    for (int r = 0; r < 2; ++r) {
+      std::string hex;
+      tokens >> hex;
+      u[r] = from_hex(hex, single);
+    }
+    const auto& expected = set.cases[v];
+    const double difference = (u - expected.expected).norm() / (1.0 + expected.nominal.norm());
+    if (difference > (single ? 1e-4 : 1e-9))
+      ++differing;
+    else
+      worst = std::max(worst, difference);
+    ++v;
+  }
+  EXPECT_EQ(v, set.cases.size()) << body << " " << precision;
+  EXPECT_LE(differing, single ? static_cast<int>(set.cases.size()) / 100 : 0) << body << " " << precision;
+  EXPECT_GT(codes[1], static_cast<int>(set.cases.size()) / 4) << body;  // the filter was active
+  std::cout << body << " " << precision << ": " << v << " safety vectors (unconstrained " << codes[0]
+            << ", filtered " << codes[1] << ", infeasible " << codes[2]
+            << "), largest |firmware - simulator| / (1 + "
+            << "|u_nom|) " << worst << ", beyond tolerance " << differing << "\n";
+}
+
 }  // namespace
+
+TEST(Firmware, SafetyFilterOnTheCortexM4IsTheSimulatorsForEveryBody) {
+  SKIP_WITHOUT_CROSS_TOOLS();
+  check_safety_against_library("{dynamics: single-integrator, max_speed: 1.2}", "double");
+  check_safety_against_library("{dynamics: single-integrator, max_speed: 1.2}", "float");
+  check_safety_against_library("{dynamics: unicycle, offset: 0.1, max_speed: 0.8, max_turn_rate: 2.5}",
+                               "float");
+  check_safety_against_library("{dynamics: double-integrator, damping: 0.5, max_speed: 0.5}", "double");
+}
 
 TEST(Firmware, EightAnchorRoomOnTheCortexM4InFloat) {
   SKIP_WITHOUT_CROSS_TOOLS();

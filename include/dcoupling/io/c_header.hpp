@@ -7,11 +7,13 @@
 /// float or double. The tool states the accuracy it checked, by running the header's own
 /// arithmetic here in the chosen precision (`header_accuracy`).
 #include <Eigen/Core>
+#include <optional>
 #include <string>
 #include <utility>
 #include <vector>
 
 #include "dcoupling/io/scenario.hpp"
+#include "dcoupling/sim/safety.hpp"
 
 namespace dcoupling::io {
 
@@ -41,6 +43,9 @@ struct ControllerExport {
   /// agent_model: the header gains the body's step from u (single integrator with max_speed:
   /// <prefix>_velocity; double integrator: <prefix>_acceleration; unicycle: <prefix>_wheel_command).
   AgentModel model{};
+  /// safety: (margin resolved): the header gains <prefix>_safety_filter, the barrier filter of
+  /// docs/theory.md §8 between u and the body, from src/codegen/barrier_filter.h.
+  std::optional<SafetySettings> safety{};
 };
 
 /// The model of a scenario. Throws InputError (located at the key) for what the header
@@ -49,7 +54,8 @@ struct ControllerExport {
 ControllerExport controller_export(const Scenario& scenario, const YamlValue* root = nullptr);
 
 /// Throws InputError at the first key of `root` the exported header does not express.
-/// Keys read: anchors, formation, controller.{law, gain, pairs}, agents[].target. Keys of
+/// Keys read: anchors, formation, controller.{law, gain, pairs}, agents[].target, safety (but
+/// deadlock.sidestep). Keys of
 /// the simulated world, not of the controller: anchor_error, agents[].start, start, noise,
 /// seed, simulation, task, name, description.
 void check_exportable_keys(const YamlValue& root);
