@@ -14,6 +14,7 @@
 #include <variant>
 
 #include "codegen_kernels.hpp"
+#include "dcoupling/core/invalid_input.hpp"
 #include "dcoupling/io/input_error.hpp"
 #include "dcoupling/io/number_format.hpp"
 #include "dcoupling/sim/formation_scenario.hpp"
@@ -384,8 +385,7 @@ ControllerExport controller_export(const Scenario& scenario, const YamlValue* ro
       const std::string expected =
           "law: distance-coupled (the gradient law has no position estimate to export)";
       if (root) root->at("controller").at("law").fail(expected);
-      throw std::invalid_argument("controller.law: expected " + expected + ", got " +
-                                  std::string(law_name(f.law)));
+      throw InvalidInput("controller.law", expected, std::string(law_name(f.law)));
     }
     problem = prepare_formation(f);
     const auto& law = std::get<DistanceCoupledFormation>(problem->controller);
@@ -443,7 +443,10 @@ void check_representable(const ControllerExport& e, HeaderPrecision precision, c
         if (t.key == "controller") node.at("gain").fail_message(message);
         node.fail_message(message);
       }
-      throw std::invalid_argument(t.key + ": " + message);
+      throw InvalidInput(t.key,
+                         "every number of a --precision float header within float's range (use --precision "
+                         "double, or rescale the scenario)",
+                         std::string(t.what) + " holds " + format_number(t.values.data()[i]));
     }
 }
 
@@ -468,7 +471,8 @@ namespace {
 template <class Real>
 Eigen::VectorXd emulate_estimate_in(const ControllerExport& model, const Eigen::VectorXd& ranges) {
   const Tables<Real> t = make_tables<Real>(model);
-  if (ranges.size() != t.p) throw std::invalid_argument("ranges: expected one per anchor");
+  if (ranges.size() != t.p)
+    throw InvalidInput("ranges", "one per anchor (" + std::to_string(t.p) + ")", std::to_string(ranges.size()));
   std::vector<Real> d(static_cast<std::size_t>(t.p)), x(static_cast<std::size_t>(t.n));
   for (int i = 0; i < t.p; ++i) d[static_cast<std::size_t>(i)] = static_cast<Real>(ranges[i]);
   run_estimate(t, d.data(), x.data());
@@ -482,7 +486,8 @@ int emulate_available_in(const ControllerExport& model, const Eigen::VectorXd& r
                          const std::vector<unsigned char>& available, Eigen::VectorXd& position) {
   const Tables<Real> t = make_tables<Real>(model);
   if (ranges.size() != t.p || available.size() != static_cast<std::size_t>(t.p))
-    throw std::invalid_argument("ranges, available: expected one per anchor");
+    throw InvalidInput("ranges, available", "one per anchor (" + std::to_string(t.p) + ") each",
+                       std::to_string(ranges.size()) + " and " + std::to_string(available.size()));
   std::vector<Real> d(static_cast<std::size_t>(t.p)), x(static_cast<std::size_t>(t.n));
   for (int i = 0; i < t.p; ++i) d[static_cast<std::size_t>(i)] = static_cast<Real>(ranges[i]);
   const int code = run_estimate_available(t, d.data(), available.data(), x.data());
@@ -677,9 +682,8 @@ void append_safety(std::ostringstream& h, const ControllerExport& e, const Print
 std::string c_header(const ControllerExport& e, const std::string& prefix, HeaderPrecision precision,
                      HeaderAccuracy* accuracy_out) {
   if (!is_c_prefix(prefix))
-    throw std::invalid_argument(
-        "prefix: expected a C identifier ([A-Za-z_][A-Za-z0-9_]*, at most 32 characters), got '" + prefix +
-        "'");
+    throw InvalidInput("prefix", "a C identifier ([A-Za-z_][A-Za-z0-9_]*, at most 32 characters)",
+                       "'" + prefix + "'");
   const Printer pr{precision};
   const bool single = pr.single();
   const std::string p = prefix, P = upper(prefix), real = p + "_real", type = single ? "float" : "double";
