@@ -35,8 +35,9 @@ add_library(dcoupling
   sim/formation_scenario.cpp
 )
 add_library(dcoupling::dcoupling ALIAS dcoupling)
-# The range noise's AVX-512 lanes must round as the scalar loop does: no fused multiply-add.
-set_source_files_properties(sim/measurement.cpp PROPERTIES COMPILE_OPTIONS -ffp-contract=off)
+# The range noise's AVX-512 lanes and the bodies' avx512f clones must round as the scalar
+# loops do: no fused multiply-add.
+set_source_files_properties(sim/measurement.cpp control/agent_model.cpp PROPERTIES COMPILE_OPTIONS -ffp-contract=off)
 target_compile_features(dcoupling PUBLIC cxx_std_20)
 target_include_directories(dcoupling PUBLIC
   $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/include>

@@ -9,11 +9,11 @@ namespace dcoupling {
 namespace agent_model_detail {
 
 // GCC and clang emit each version and an ifunc resolver (x86-64 only; elsewhere one version).
-// avx512f brings FMA: GCC compiles these without contraction so every clone gives the same
-// bits; clang (whose inline headers already contract a * b + c) gets avx2 and the baseline.
+// avx512f brings FMA: this file is compiled with -ffp-contract=off (src/CMakeLists.txt) so every
+// clone gives the same bits; clang (whose inline headers already contract a * b + c) gets avx2
+// and the baseline.
 #if defined(__x86_64__) && !defined(__APPLE__) && !defined(__clang__)
-#define DCOUPLING_AVX2_CLONES \
-  __attribute__((target_clones("avx512f", "avx2", "default"), optimize("fp-contract=off")))
+#define DCOUPLING_AVX2_CLONES __attribute__((target_clones("avx512f", "avx2", "default")))
 #elif defined(__x86_64__) && !defined(__APPLE__)
 #define DCOUPLING_AVX2_CLONES __attribute__((target_clones("avx2", "default")))
 #else
