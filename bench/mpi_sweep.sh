@@ -7,7 +7,7 @@
 #               cheaper) last, so fixed slices would leave one rank with nearly all the work.
 # Also one run without mpirun (MPI never initialised) as the reference. Ranks are not bound to
 # cores (--bind-to none): on a shared machine a bound rank is stuck on whichever core the other
-# jobs crowd (the scheduler then rightly hands it little work). DCOUPLING_SWEEP_STATS makes rank 0
+# jobs crowd (the scheduler then rightly hands it little work). `sweep --rank-stats` makes rank 0
 # print each rank's trials and CPU seconds: the split of the work, whatever the load. Writes
 # bench/results/mpi_sweep.md (bench/report.py copies it into docs/performance.md).
 #   bash bench/mpi_sweep.sh [PAIRS]     (default 3 pairs per grid)
@@ -40,8 +40,8 @@ run() {  # run RANKS ROTATIONS TRIALS
   if [ "$1" = 0 ]; then
     "$cli" sweep "$work/s.yaml" --rotations "$2" --perturbations 0:0:1 --trials "$3" --threads 1 --out "$work/out0" >/dev/null
   else
-    DCOUPLING_SWEEP_STATS=1 "$mpiexec" --bind-to none --allow-run-as-root --oversubscribe -np "$1" "$cli" sweep \
-      "$work/s.yaml" --rotations "$2" --perturbations 0:0:1 --trials "$3" --threads 1 --out "$work/out$1" \
+    "$mpiexec" --bind-to none --allow-run-as-root --oversubscribe -np "$1" "$cli" sweep \
+      "$work/s.yaml" --rotations "$2" --perturbations 0:0:1 --trials "$3" --threads 1 --rank-stats --out "$work/out$1" \
       >/dev/null 2>"$work/stats$1"
   fi
   end=$(date +%s.%N)

@@ -129,6 +129,7 @@ struct SweepArgs {
   int trials = 100;
   int threads = 0;
   bool wait = false;
+  bool rank_stats = false;
 };
 
 std::string sweep_out_dir(const SweepArgs& args) {
@@ -260,7 +261,7 @@ int run_sweep_on_cluster(const SweepArgs& args) {
   if (checkpoint) checkpoint->fill(cells);
   const SweepLayout layout(std::move(cells), setup->spec.trials, input->done);
   const auto result = run_sweep_on_ranks(*cluster, layout, setup->spec.seed, setup->sweep.trial, threads,
-                                         append_to(checkpoint.get()), terminal_progress("sweep"));
+                                         append_to(checkpoint.get()), terminal_progress("sweep"), args.rank_stats);
   if (!result) return kOk;
   return write_sweep_outputs(args, *setup, *result, checkpoint.get());
 }
@@ -318,6 +319,8 @@ void register_sweep(CLI::App* cmd, Action& action) {
   cmd->add_option("--out", args->out, "Output folder (default out/<scenario>-sweep)");
   cmd->add_option("--checkpoint", args->checkpoint,
                   "Append finished grid points to FILE; a rerun of the same sweep skips them");
+  cmd->add_flag("--rank-stats", args->rank_stats,
+               "At the end, each rank's trials and CPU seconds on standard error (the split of the work)");
   add_figures_option(cmd, args->figures);
   add_wait_flag(cmd, args->wait);
   cmd->callback([&action, args] { action = [args] { return run_sweep_command(*args); }; });

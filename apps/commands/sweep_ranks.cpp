@@ -52,7 +52,7 @@ std::string describe(const std::exception_ptr& error) {
   }
 }
 
-// CPU time of this process (all its threads), for DCOUPLING_SWEEP_STATS.
+// CPU time of this process (all its threads), for --rank-stats.
 double cpu_seconds() { return static_cast<double>(std::clock()) / CLOCKS_PER_SEC; }
 
 }  // namespace
@@ -172,7 +172,7 @@ std::string serve_worker_ranks(Cluster& cluster, SweepScheduler& scheduler, std:
 std::optional<std::vector<SweepCell>> run_sweep_on_ranks(
     Cluster& cluster, const SweepLayout& layout, std::uint64_t seed, const TrialFunction& trial, int threads,
     const std::function<void(std::size_t, const SweepCell&)>& on_cell_done,
-    const std::function<void(std::size_t, std::size_t)>& progress) {
+    const std::function<void(std::size_t, std::size_t)>& progress, bool rank_stats) {
   threads = std::max(1, threads);
   if (threads > 1 && !cluster.serialized_threads())
     throw std::runtime_error("sweep: this MPI library allows calls from one thread only; use --threads 1");
@@ -217,7 +217,7 @@ std::optional<std::vector<SweepCell>> run_sweep_on_ranks(
   local.join();
   cluster.set_orderly(true);
   stats[0] = std::to_string(local_trials) + " " + std::to_string(cpu_seconds());
-  if (std::getenv("DCOUPLING_SWEEP_STATS"))  // bench/mpi_sweep.sh: the balance, free of the machine's load
+  if (rank_stats)
     for (std::size_t r = 0; r < stats.size(); ++r)
       std::cerr << "rank " << r << " trials,cpu_seconds: " << stats[r] << "\n";
   if (local_error) throw std::runtime_error("rank 0 failed: " + describe(local_error));

@@ -28,10 +28,12 @@ std::optional<SweepInput> share_sweep_input(Cluster& cluster, const std::functio
 /// the cells (calling on_cell_done / progress as points finish); the others return nullopt.
 /// A rank's failure (exception) ends the run on every rank; rank 0 then throws one error
 /// naming the rank. A rank killed by a signal is the launcher's to report (it ends the job).
+/// rank_stats (`sweep --rank-stats`): rank 0 prints each rank's trials and CPU seconds to
+/// standard error at the end (the split of the work, whatever the machine's load).
 std::optional<std::vector<SweepCell>> run_sweep_on_ranks(
     Cluster& cluster, const SweepLayout& layout, std::uint64_t seed, const TrialFunction& trial, int threads,
     const std::function<void(std::size_t, const SweepCell&)>& on_cell_done,
-    const std::function<void(std::size_t, std::size_t)>& progress);
+    const std::function<void(std::size_t, std::size_t)>& progress, bool rank_stats = false);
 
 /// Threads per rank when --threads is not given: the node's cores shared among its ranks.
 int default_rank_threads(const Cluster& cluster);

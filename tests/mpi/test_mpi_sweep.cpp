@@ -4,6 +4,8 @@
 // signal resuming from its checkpoint to the bytes of an uninterrupted run.
 #include <fcntl.h>
 #include <gtest/gtest.h>
+
+#include <cstdio>
 #include <signal.h>
 #include <spawn.h>
 #include <sys/wait.h>
@@ -106,6 +108,36 @@ int lines(const fs::path& file) {
   if (!DCOUPLING_TEST_MPI) GTEST_SKIP() << "MPI not built (DCOUPLING_MPI=OFF or OpenMPI not found)"
 
 }  // namespace
+
+TEST(MpiSweep, RankStatsTellEachRanksShareOfTheTrials) {
+  REQUIRE_MPI();
+  TempDir dir("mpi");
+  write_file(dir / "s.yaml", kScenario);
+  auto args = sweep_args(dir / "s.yaml", dir / "out", "-360:360:30", 6, 1);
+  args.push_back("--rank-stats");
+  const auto r = run_mpi(2, args);
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  // One line per rank, from rank 0: "rank R trials,cpu_seconds: T C"; the trials add up to the
+  // grid's 25 points x 6 trials.
+  int total = 0, ranks_seen = 0;
+  std::istringstream lines(r.err);
+  for (std::string line; std::getline(lines, line);) {
+    if (line.rfind("rank ", 0) != 0) continue;
+    int rank = -1, trials = -1;
+    double cpu = -1;
+    ASSERT_EQ(std::sscanf(line.c_str(), "rank %d trials,cpu_seconds: %d %lf", &rank, &trials, &cpu), 3) << line;
+    EXPECT_EQ(rank, ranks_seen++);
+    EXPECT_GE(trials, 0);
+    EXPECT_GE(cpu, 0.0);
+    total += trials;
+  }
+  EXPECT_EQ(ranks_seen, 2) << r.err;
+  EXPECT_EQ(total, 25 * 6) << r.err;
+  // Without the flag: no such lines.
+  const auto quiet = run_mpi(2, sweep_args(dir / "s.yaml", dir / "out2", "-360:360:30", 6, 1));
+  ASSERT_EQ(quiet.exit_code, 0) << quiet.err;
+  EXPECT_EQ(quiet.err.find("trials,cpu_seconds"), std::string::npos) << quiet.err;
+}
 
 TEST(MpiSweep, RanksAndThreadsGiveTheBytesOfOneProcess) {
   REQUIRE_MPI();
