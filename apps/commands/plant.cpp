@@ -1,21 +1,26 @@
 // `dcoupling plant SCENARIO.yaml`: the other end of `live`, for software-in-the-loop tests
 // (runtime/plant.hpp): simulates the bodies and the radio, sends range lines, applies the
 // commands that come back, and writes trajectory.csv, metrics.csv and summary.json as `run`
-// does (without figures). In lockstep the folder is `run`'s, byte for byte.
+// does (without figures). Homing and formation (the distance-coupled law) scenarios. In
+// lockstep the folder is `run`'s, byte for byte.
 #include <filesystem>
 #include <fstream>
 #include <iostream>
 #include <memory>
 #include <sstream>
+#include <variant>
 
 #include "command.hpp"
 #include "console.hpp"
 #include "dcoupling/io/detail/summary_json.hpp"
+#include "dcoupling/io/formation_output.hpp"
 #include "dcoupling/io/homing_output.hpp"
 #include "dcoupling/io/number_format.hpp"
 #include "dcoupling/io/output_files.hpp"
 #include "dcoupling/io/scenario.hpp"
 #include "dcoupling/runtime/plant.hpp"
+#include "dcoupling/sim/formation_scenario.hpp"
+#include "dcoupling/studies/formation_prediction.hpp"
 #include "number_checks.hpp"
 
 namespace dcoupling::cli {
@@ -28,22 +33,49 @@ struct PlantArgs {
   int baud = 115200;
 };
 
-int run_plant(const PlantArgs& args) {
-  const io::Scenario scenario = io::load_scenario(args.scenario);
-  if (scenario.is_formation())
-    throw io::InputError(
-        {scenario.source, 0, 0}, "task",
-        "task: homing (plant simulates homing scenarios; formation scenarios are not live yet)", "formation");
-  if (args.spawn.empty() == args.commands.empty())
-    throw io::InputError({}, "--commands",
-                         "either --commands (where the controller's command lines come from) or --spawn",
-                         args.spawn.empty() ? "neither" : "both");
-  const auto prepared_owner = scenario.prepared_homing();
-  const PreparedHoming& prepared = *prepared_owner;
-  const int n = scenario.homing().dimension();
-  const std::string out_dir =
-      args.out.empty() ? (std::filesystem::path("out") / (scenario_stem(args.scenario) + "_plant")).string()
-                       : args.out;
+// The two channels to the controller: a spawned one's pipes, or --output and --commands.
+struct ControllerEnds {
+  runtime::SpawnedController child;
+  runtime::Channel ranges_out, commands_in;
+  const runtime::Channel& to() const { return child.pid > 0 ? child.to_child : ranges_out; }
+  const runtime::Channel& from() const { return child.pid > 0 ? child.from_child : commands_in; }
+};
+
+void open_ends(const PlantArgs& args, ControllerEnds& ends) {
+  if (!args.spawn.empty()) {
+    ends.child = runtime::spawn_controller(args.spawn);
+  } else {
+    ends.commands_in = runtime::open_input(args.commands, args.baud, "--commands");
+    ends.ranges_out = runtime::open_output(args.output, args.baud, "--output");
+  }
+}
+
+// Runs the simulation; on an error the spawned controller is waited for (and said) first.
+// Returns the controller's exit code (0 without one); the range lines are closed after.
+template <class Simulate>
+int simulate_with(ControllerEnds& ends, Simulate&& simulate) {
+  try {
+    simulate();
+  } catch (...) {
+    if (ends.child.pid > 0) {
+      const int code = runtime::wait_controller(ends.child);
+      std::cerr << "plant: the controller exited with " << code << "\n";
+    }
+    throw;
+  }
+  int code = 0;
+  if (ends.child.pid > 0) code = runtime::wait_controller(ends.child);
+  ends.ranges_out = runtime::Channel();  // the end of the range lines: a live on the other end finishes
+  return code;
+}
+
+int controller_exit(int code) {
+  if (code == 0) return kOk;
+  std::cerr << "plant: the controller exited with " << code << "\n";
+  return kFailure;
+}
+
+runtime::PlantOptions plant_options(const PlantArgs& args, std::size_t agents) {
   runtime::PlantOptions options;
   options.lockstep = args.lockstep;
   options.timeout = args.timeout;
@@ -51,42 +83,92 @@ int run_plant(const PlantArgs& args) {
     std::vector<std::string> ids;
     std::stringstream in(args.tags);
     for (std::string id; std::getline(in, id, ',');) ids.push_back(id);
-    if (ids.size() != prepared.agents.size())
-      throw io::InputError({}, "--tags", std::to_string(prepared.agents.size()) + " comma-separated ids",
+    if (ids.size() != agents)
+      throw io::InputError({}, "--tags", std::to_string(agents) + " comma-separated ids",
                            std::to_string(ids.size()));
     options.tags = runtime::IdList(std::move(ids));
   }
+  return options;
+}
+
+std::string plant_folder(const PlantArgs& args) {
+  return args.out.empty()
+             ? (std::filesystem::path("out") / (scenario_stem(args.scenario) + "_plant")).string()
+             : args.out;
+}
+
+// A formation: the bodies and the inter-agent ranging here, the distance-coupled law's
+// estimates and commands from the controller (FormationControlLink); the folder is run's.
+int run_formation_plant(const PlantArgs& args, const io::Scenario& scenario) {
+  const auto problem_owner = scenario.formation_problem();
+  const FormationProblem& problem = *problem_owner;
+  if (!std::holds_alternative<DistanceCoupledFormation>(problem.controller))
+    throw io::InputError({scenario.source, 0, 0}, "controller.law",
+                         "distance-coupled (the controller on the other end answers each agent's ranges with "
+                         "its estimate and command; the gradient law needs relative positions, not ranges)",
+                         std::string(problem.law_name()));
+  if (problem.safety)
+    throw io::InputError(
+        {scenario.source, 0, 0}, "safety",
+        "no safety: block (the safety filter belongs to the controller, which plant does not run)",
+        "a safety: block");
+  const Eigen::MatrixXd start = formation_start(scenario.formation(), scenario.seed);
+  const auto prediction = predict_formation(problem, scenario.formation(), scenario.simulation, start);
+  const int n = problem.dimension(), m = problem.agent_count();
+  runtime::PlantOptions options = plant_options(args, static_cast<std::size_t>(m));
+  options.formation = true;
+  const std::string out_dir = plant_folder(args);
+  io::OutputFolder folder(out_dir, args.wait);
+  io::StagedOutput out(out_dir);
+  std::ofstream& trajectory = out.open("trajectory.csv");
+  std::ofstream& metrics = out.open("metrics.csv");
+  io::FormationCsvStream csv(trajectory, metrics, n, true, problem.model.state_column_names(n));
+  ControllerEnds ends;
+  open_ends(args, ends);
+  runtime::PlantLink link(ends.to(), ends.from(), problem.target_in_force(0), options);
+  FormationResult result;
+  const int code = simulate_with(ends, [&] {
+    result = simulate_formation(problem, start, scenario.simulation, scenario.seed, &csv, &link);
+  });
+  csv.flush();
+  out.write("summary.json",
+            io::formation_summary(scenario, problem, start, result, prediction).dump(2) + "\n");
+  out.commit();
+  folder.commit();
+  std::cerr << "plant (" << (args.lockstep ? "lockstep" : "real time") << "): formation "
+            << to_string(result.status) << " after " << result.steps
+            << " steps (t = " << io::rounded_time(result.time) << "), " << m << " agents, W "
+            << io::format_number(result.initial_W) << " -> " << io::format_number(result.final_W) << "; "
+            << link.counters().describe() << "; wrote " << out_dir
+            << "/{trajectory.csv,metrics.csv,summary.json}\n";
+  return controller_exit(code);
+}
+
+int run_plant(const PlantArgs& args) {
+  const io::Scenario scenario = io::load_scenario(args.scenario);
+  if (args.spawn.empty() == args.commands.empty())
+    throw io::InputError({}, "--commands",
+                         "either --commands (where the controller's command lines come from) or --spawn",
+                         args.spawn.empty() ? "neither" : "both");
+  if (scenario.is_formation()) return run_formation_plant(args, scenario);
+  const auto prepared_owner = scenario.prepared_homing();
+  const PreparedHoming& prepared = *prepared_owner;
+  const int n = scenario.homing().dimension();
+  const runtime::PlantOptions options = plant_options(args, prepared.agents.size());
+  const std::string out_dir = plant_folder(args);
   io::OutputFolder folder(out_dir, args.wait);
   io::StagedOutput out(out_dir);
   std::ofstream& trajectory = out.open("trajectory.csv");
   std::ofstream& metrics = out.open("metrics.csv");
   io::HomingCsvStream csv(trajectory, metrics, n, prepared.problem.model.state_column_names(n));
-
-  runtime::SpawnedController child;
-  runtime::Channel ranges_out, commands_in;
-  if (!args.spawn.empty()) {
-    child = runtime::spawn_controller(args.spawn);
-  } else {
-    commands_in = runtime::open_input(args.commands, args.baud, "--commands");
-    ranges_out = runtime::open_output(args.output, args.baud, "--output");
-  }
-  const runtime::Channel& to = args.spawn.empty() ? ranges_out : child.to_child;
-  const runtime::Channel& from = args.spawn.empty() ? commands_in : child.from_child;
-  runtime::PlantLink link(to, from, n, prepared.agents, options);
+  ControllerEnds ends;
+  open_ends(args, ends);
+  runtime::PlantLink link(ends.to(), ends.from(), n, prepared.agents, options);
   HomingResult result;
-  try {
+  const int code = simulate_with(ends, [&] {
     result =
         simulate_homing(prepared.problem, prepared.agents, scenario.simulation, scenario.seed, &csv, &link);
-  } catch (...) {
-    if (child.pid > 0) {
-      const int code = runtime::wait_controller(child);
-      std::cerr << "plant: the controller exited with " << code << "\n";
-    }
-    throw;
-  }
-  int controller_code = 0;
-  if (child.pid > 0) controller_code = runtime::wait_controller(child);
-  ranges_out = runtime::Channel();  // the end of the range lines: a live on the other end finishes
+  });
   csv.flush();
   out.write("summary.json", io::homing_summary(scenario, prepared, result).dump(2) + "\n");
   out.commit();
@@ -95,11 +177,7 @@ int run_plant(const PlantArgs& args) {
             << " after " << result.steps << " steps (t = " << io::rounded_time(result.time) << "), "
             << prepared.agents.size() << " agent(s); " << link.counters().describe() << "; wrote " << out_dir
             << "/{trajectory.csv,metrics.csv,summary.json}\n";
-  if (controller_code != 0) {
-    std::cerr << "plant: the controller exited with " << controller_code << "\n";
-    return kFailure;
-  }
-  return kOk;
+  return controller_exit(code);
 }
 
 }  // namespace

@@ -64,7 +64,7 @@ LiveController::LiveController(const FormationProblem& formation, LiveOptions op
   if (options_.track) throw InvalidInput("--track", "a homing scenario (formations are estimated per epoch)");
   auto add_shape = [&](std::int64_t from, const FormationLawVariant& law) {
     const DistanceCoupledFormation& dc = distance_coupled(law);
-    Shape shape{from, RangeSubsetEstimator(dc.estimator()), HomingController{dc.gain()}, {}};
+    Shape shape{from, RangeSubsetEstimator(dc.estimator()), HomingController{dc.gain()}, {}, &dc};
     for (Eigen::Index k = 0; k < dc.target().cols(); ++k) shape.targets.push_back(dc.target().col(k));
     shapes_.push_back(std::move(shape));
   };
@@ -76,6 +76,9 @@ LiveController::LiveController(const FormationProblem& formation, LiveOptions op
   n_ = formation.dimension();
   p_ = formation.agent_count();
   init_agents(p_);
+  estimates_.resize(n_, p_);
+  for (int k = 0; k < p_; ++k) estimates_.col(k) = agents_[static_cast<std::size_t>(k)].out.estimate;
+  commands_.resize(n_, p_);
 }
 
 void LiveController::init_agents(int count) {
@@ -147,13 +150,25 @@ const LiveCommand& LiveController::step(int agent, double t, std::span<const dou
   }
   a.has_estimate = a.has_estimate || fixed;
   out.status = fixed ? CommandStatus::ok : CommandStatus::held;
-  shape.controller.command(out.estimate, target_at(agent, t), out.command);
+  command_of(shape, agent, t, out.estimate, out.command);
   return out;
 }
 
+void LiveController::command_of(const Shape& shape, int agent, double t, const Eigen::VectorXd& estimate,
+                                Eigen::Ref<Eigen::VectorXd> command_out) const {
+  if (shape.law) {
+    // The law's own product over the group (O(m n^2)): u_k depends on column k alone.
+    estimates_.col(agent) = estimate;
+    shape.law->command(estimates_, commands_);
+    command_out = commands_.col(agent);
+    return;
+  }
+  shape.controller.command(estimate, target_at(agent, t), command_out);
+}
+
 void LiveController::command_at(int agent, double t, Eigen::Ref<Eigen::VectorXd> command_out) const {
-  shapes_[static_cast<std::size_t>(shape_at(t))].controller.command(
-      agents_[static_cast<std::size_t>(agent)].out.estimate, target_at(agent, t), command_out);
+  command_of(shapes_[static_cast<std::size_t>(shape_at(t))], agent, t,
+             agents_[static_cast<std::size_t>(agent)].out.estimate, command_out);
 }
 
 const LiveCommand& LiveController::zero(int agent, double t, CommandStatus status) {

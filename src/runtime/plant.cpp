@@ -25,15 +25,35 @@ std::string PlantCounters::describe() const {
          std::to_string(without_fresh) + ", stale/stopped commands " + std::to_string(stale_commands);
 }
 
+namespace {
+
+Eigen::MatrixXd first_targets(int dimension, const std::vector<HomingAgent>& agents) {
+  Eigen::MatrixXd targets(dimension, static_cast<Eigen::Index>(agents.size()));
+  for (std::size_t k = 0; k < agents.size(); ++k)
+    targets.col(static_cast<Eigen::Index>(k)) =
+        agents[k].waypoints.empty() ? agents[k].target : agents[k].waypoints.front().target;
+  return targets;
+}
+
+}  // namespace
+
 PlantLink::PlantLink(const Channel& ranges_out, const Channel& commands_in, int dimension,
                      const std::vector<HomingAgent>& agents, PlantOptions options)
-    : out_(ranges_out), in_(commands_in), n_(dimension), options_(std::move(options)) {
-  const int count = static_cast<int>(agents.size());
-  if (options_.tags.size() == 0) options_.tags = IdList::numbered(count);
-  latest_.resize(agents.size());
-  for (std::size_t k = 0; k < agents.size(); ++k) {
-    latest_[k].estimate = agents[k].waypoints.empty() ? agents[k].target : agents[k].waypoints.front().target;
-    latest_[k].command = Eigen::VectorXd::Zero(dimension);
+    : PlantLink(ranges_out, commands_in, first_targets(dimension, agents), std::move(options)) {}
+
+PlantLink::PlantLink(const Channel& ranges_out, const Channel& commands_in,
+                     const Eigen::MatrixXd& first_estimates, PlantOptions options)
+    : out_(ranges_out),
+      in_(commands_in),
+      n_(static_cast<int>(first_estimates.rows())),
+      options_(std::move(options)) {
+  const auto count = first_estimates.cols();
+  if (options_.tags.size() == 0) options_.tags = IdList::numbered(static_cast<int>(count));
+  if (options_.formation) options_.anchors = options_.tags;  // the others' tags
+  latest_.resize(static_cast<std::size_t>(count));
+  for (Eigen::Index k = 0; k < count; ++k) {
+    latest_[static_cast<std::size_t>(k)].estimate = first_estimates.col(k);
+    latest_[static_cast<std::size_t>(k)].command = Eigen::VectorXd::Zero(n_);
   }
 }
 
@@ -121,7 +141,9 @@ void PlantLink::exchange(double t, int agent, const Eigen::VectorXd& ranges, Eig
   const std::string& tag = options_.tags[agent];
   lines_.clear();
   int lost = 0;
+  const Eigen::Index own = options_.formation ? agent : -1;  // its distance to itself: no range
   for (Eigen::Index i = 0; i < ranges.size(); ++i) {
+    if (i == own) continue;
     if (std::isnan(ranges[i])) {
       ++lost;
       continue;
@@ -135,7 +157,7 @@ void PlantLink::exchange(double t, int agent, const Eigen::VectorXd& ranges, Eig
   if (lost > 0) append_end_line(lines_, t, epoch_, tag);
   ++epoch_;
   ++counters_.epochs;
-  counters_.ranges += static_cast<std::uint64_t>(ranges.size() - lost);
+  counters_.ranges += static_cast<std::uint64_t>(ranges.size() - lost - (own >= 0 ? 1 : 0));
   counters_.lost_ranges += static_cast<std::uint64_t>(lost);
   out_.write_all(lines_);
   Latest& l = latest_[static_cast<std::size_t>(agent)];

@@ -51,6 +51,7 @@ struct GroupWorkspace {
   Eigen::MatrixXd issued, sampled_command, held;
   Eigen::MatrixXd headings;  // unicycle: (cos θ, sin θ) of the state whose ranging points `positions` holds
   Eigen::MatrixXd stage_headings;  // the same for stage_positions (Runge-Kutta stages)
+  double t = 0.0;                  // the step's start time (what a FormationControlLink is told)
 };
 
 // The law-specific part: fills the command U from the ranging points X; `stage` 0 is the
@@ -146,6 +147,45 @@ class GradientDynamics {
   std::vector<const GradientFormation*> laws_;  ///< each scheduled shape's
   const NoiseModel& noise_;
   GroupWorkspace& ws_;
+};
+
+// `dcoupling plant`: the law's estimator and controller on the other end of a link. The ranges
+// come from the draws of DistanceCoupledDynamics' measured path (measure_agent_distances, lost
+// ones NaN), so a controller that answers as the law does gives the same trajectory.
+class LinkedDynamics {
+ public:
+  LinkedDynamics(FormationControlLink& link, const FormationProblem& problem, GroupWorkspace& ws)
+      : link_(link),
+        noise_(problem.noise),
+        ws_(ws),
+        ranges_(problem.agent_count()),
+        estimate_(problem.dimension()),
+        command_(problem.dimension()) {
+    ws_.estimates = problem.target_in_force(0);
+  }
+  static constexpr bool has_estimates = true;
+
+  void switch_to(std::size_t) {}  // the shapes are the controller's business
+  void estimate(const Eigen::MatrixXd& x) { exchange(x, nullptr); }
+  void operator()(const Eigen::MatrixXd& x, Eigen::MatrixXd& dx, int stage) {
+    exchange(x, &dx);
+    if (stage == 0) ws_.recorded_estimates = ws_.estimates;
+  }
+
+ private:
+  void exchange(const Eigen::MatrixXd& x, Eigen::MatrixXd* dx) {
+    for (Eigen::Index k = 0; k < x.cols(); ++k) {
+      measure_agent_distances(x, k, noise_, ws_.rngs[static_cast<std::size_t>(k)], ranges_);
+      link_.exchange(ws_.t, static_cast<int>(k), ranges_, estimate_, dx ? &command_ : nullptr);
+      ws_.estimates.col(k) = estimate_;
+      if (dx) dx->col(k) = command_;
+    }
+  }
+
+  FormationControlLink& link_;
+  const NoiseModel& noise_;
+  GroupWorkspace& ws_;
+  Eigen::VectorXd ranges_, estimate_, command_;
 };
 
 template <class Law>
@@ -258,6 +298,7 @@ FormationResult run(Law law, const FormationProblem& problem, const Eigen::Matri
     result.final_positions = final_positions;
     result.final_W = w;
     if (observer && record) {
+      ws.t = result.time;
       law.estimate(final_positions);
       emit(result.time, final_state, final_positions, ws.estimates, w);
     }
@@ -275,6 +316,7 @@ FormationResult run(Law law, const FormationProblem& problem, const Eigen::Matri
       break;
     }
     const double t = static_cast<double>(step) * options.dt;
+    ws.t = t;
     const bool record = observer && step % options.record_every == 0;
     if (sampled && step % per_period == 0) {
       const std::int64_t sample = step / per_period;
@@ -406,7 +448,7 @@ void measured_formation_estimates(const DistanceCoupledFormation& formation,
 
 FormationResult simulate_formation(const FormationProblem& problem, const Eigen::MatrixXd& start,
                                    const SimulationOptions& options, std::uint64_t seed,
-                                   FormationObserver* observer) {
+                                   FormationObserver* observer, FormationControlLink* link) {
   options.validate();
   problem.noise.validate();
   problem.control.validate_for(options.dt);
@@ -443,19 +485,25 @@ FormationResult simulate_formation(const FormationProblem& problem, const Eigen:
                         state.col(k));
 
   GroupWorkspace ws(n, m, model.state_size(n), model.state_column_count(n), seed, problem.control.delay);
-  FormationResult result = std::visit(
-      [&](const auto& law) {
-        using Law = std::decay_t<decltype(law)>;
-        // With a schedule the first shape's law starts.
-        const Law& first =
-            problem.schedule.empty() ? law : std::get<Law>(problem.schedule.front().controller);
-        if constexpr (std::is_same_v<Law, DistanceCoupledFormation>)
-          return run(DistanceCoupledDynamics(first, problem, ws), problem, state, options, seed, ws,
-                     observer);
-        else
-          return run(GradientDynamics(first, problem, ws), problem, state, options, seed, ws, observer);
-      },
-      problem.controller);
+  if (link && !std::holds_alternative<DistanceCoupledFormation>(problem.controller))
+    throw std::invalid_argument("controller.law: expected distance-coupled with a control link, got " +
+                                std::string(problem.law_name()));
+  FormationResult result =
+      link ? run(LinkedDynamics(*link, problem, ws), problem, state, options, seed, ws, observer)
+           : std::visit(
+                 [&](const auto& law) {
+                   using Law = std::decay_t<decltype(law)>;
+                   // With a schedule the first shape's law starts.
+                   const Law& first =
+                       problem.schedule.empty() ? law : std::get<Law>(problem.schedule.front().controller);
+                   if constexpr (std::is_same_v<Law, DistanceCoupledFormation>)
+                     return run(DistanceCoupledDynamics(first, problem, ws), problem, state, options, seed,
+                                ws, observer);
+                   else
+                     return run(GradientDynamics(first, problem, ws), problem, state, options, seed, ws,
+                                observer);
+                 },
+                 problem.controller);
   ws.aligner.align(result.final_positions, problem.target_in_force(result.shape));
   result.alignment = ws.aligner.alignment();
   result.aligned = result.alignment.apply(result.final_positions);

@@ -7,10 +7,12 @@
 #include <sys/stat.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdlib>
 #include <nlohmann/json.hpp>
+#include <sstream>
 #include <string>
 #include <thread>
 #include <vector>
@@ -74,6 +76,52 @@ seed: 1
 simulation: {integrator: euler, dt: 0.01, duration: 1}
 )";
 
+// Formations: a single integrator with uniform noise (RK4: four exchanges per step); a unicycle
+// body with Gaussian noise, dropouts and outliers switching shapes mid-run; sampled data with a
+// delay and dropouts; the same with 9 agents (more than RangeSubsetEstimator::kMaxCachedAnchors:
+// the downdated path, which in run sums the lost ranges' measured values and takes them out
+// again, while live never saw them: equal to rounding, not bit for bit).
+const char* kFormationNoisy = R"(task: formation
+formation: [[0, 0], [4, 0], [4, 3], [0, 3]]
+start: {perturbation: 1}
+controller: {law: distance-coupled, gain: -3, pairs: all}
+noise: {model: uniform, magnitude: 0.02}
+seed: 2
+simulation: {integrator: rk4, dt: 0.01, duration: 0.6}
+)";
+
+const char* kFormationFaulty = R"(task: formation
+formation_schedule:
+  - {t: 0, formation: [[0, 0], [4, 0], [4, 3], [0, 3]]}
+  - {t: 0.3, formation: [[0, 0], [5, 0], [2, 3], [1, 1]]}
+start: {perturbation: 1, heading: [0, 90, 180, -90]}
+controller: {law: distance-coupled, gain: -2, pairs: all}
+agent_model: {dynamics: unicycle, offset: 0.2, max_speed: 2.0, max_turn_rate: 4.0}
+noise: {model: gaussian, magnitude: 0.03, dropout: 0.15, outliers: {probability: 0.05, magnitude: [0.2, 1]}}
+seed: 7
+simulation: {integrator: euler, dt: 0.01, duration: 0.6}
+)";
+
+const char* kFormationSampled = R"(task: formation
+formation: [[0, 0], [3, 0], [6, 1], [0, 3]]
+start: {perturbation: 0.5}
+controller: {law: distance-coupled, gain: -2, pairs: all}
+noise: {model: uniform, magnitude: 0.02, dropout: 0.2}
+seed: 3
+simulation: {integrator: euler, dt: 0.01, duration: 0.4}
+control: {period: 0.05, delay: 1}
+)";
+
+const char* kFormationNine = R"(task: formation
+formation: [[0, 0], [3, 0], [6, 0], [0, 3], [3, 3], [6, 4], [0, 6], [3, 6], [6, 6]]
+start: {perturbation: 0.5}
+controller: {law: distance-coupled, gain: -2, pairs: all}
+noise: {model: uniform, magnitude: 0.02, dropout: 0.1}
+seed: 3
+simulation: {integrator: euler, dt: 0.01, duration: 0.4}
+control: {period: 0.05, delay: 1}
+)";
+
 std::string sq(const std::string& s) { return "'" + s + "'"; }
 std::string binary() { return sq(DCOUPLING_BINARY); }
 
@@ -84,6 +132,56 @@ void expect_same_folder(const fs::path& a, const fs::path& b) {
     EXPECT_FALSE(x.empty());
     EXPECT_TRUE(x == y) << "run and plant differ in " << f;
   }
+}
+
+// Every number within 1e-12 (relative above 1), everything else equal: csv cell by cell, JSON
+// value by value.
+void expect_near_json(const nlohmann::json& a, const nlohmann::json& b, const std::string& where) {
+  if (a.is_number() && b.is_number()) {
+    const double x = a.get<double>(), y = b.get<double>();
+    EXPECT_LE(std::abs(x - y), 1e-12 * std::max(1.0, std::abs(x))) << where << ": " << x << " vs " << y;
+    return;
+  }
+  ASSERT_EQ(a.type(), b.type()) << where;
+  if (a.is_object() || a.is_array()) {
+    ASSERT_EQ(a.size(), b.size()) << where;
+    for (auto it = a.begin(); it != a.end(); ++it) {
+      const std::string key = a.is_object() ? it.key() : std::to_string(std::distance(a.begin(), it));
+      const auto& other =
+          a.is_object() ? b.at(it.key()) : b.at(static_cast<std::size_t>(std::distance(a.begin(), it)));
+      expect_near_json(*it, other, where + "." + key);
+    }
+    return;
+  }
+  EXPECT_EQ(a, b) << where;
+}
+
+void expect_near_folder(const fs::path& a, const fs::path& b) {
+  for (const char* f : {"trajectory.csv", "metrics.csv"}) {
+    SCOPED_TRACE(f);
+    const std::string x = read_file(a / f), y = read_file(b / f);
+    std::stringstream xs(x), ys(y);
+    std::string xl, yl;
+    int line = 0, differing = 0;
+    while (std::getline(xs, xl)) {
+      ++line;
+      ASSERT_TRUE(std::getline(ys, yl)) << "line " << line;
+      std::stringstream xc(xl), yc(yl);
+      for (std::string u, v; std::getline(xc, u, ',');) {
+        ASSERT_TRUE(std::getline(yc, v, ',')) << "line " << line;
+        if (u == v) continue;
+        ++differing;
+        const double p = std::stod(u), q = std::stod(v);
+        EXPECT_LE(std::abs(p - q), 1e-12 * std::max(1.0, std::abs(p)))
+            << "line " << line << ": " << u << " vs " << v;
+      }
+    }
+    EXPECT_FALSE(std::getline(ys, yl)) << "more lines in " << b / f;
+    EXPECT_GT(line, 10);
+    ::testing::Test::RecordProperty(std::string("differing_cells_") + f, differing);
+  }
+  expect_near_json(nlohmann::json::parse(read_file(a / "summary.json")),
+                   nlohmann::json::parse(read_file(b / "summary.json")), "summary");
 }
 
 std::vector<nlohmann::json> json_lines(const std::string& text) {
@@ -276,4 +374,91 @@ simulation: {integrator: euler, dt: 0.01, duration: 1}
     EXPECT_NEAR(std::hypot(u[0].get<double>(), u[1].get<double>()), 0.0, 1e-9);
   }
   EXPECT_NEAR(lines[1]["estimate"][0].get<double>(), 4.0, 1e-12);
+}
+
+TEST(LiveCli, LockstepFormationPlantAndLiveReproduceRun) {
+  struct Case {
+    const char* yaml;
+    const char* live_flags;
+    bool bit_for_bit;
+  };
+  for (const auto& [yaml, live_flags, bit_for_bit] :
+       {Case{kFormationNoisy, "", true}, Case{kFormationFaulty, " --tags a,b,c,d", true},
+        Case{kFormationSampled, " --per-epoch", true}, Case{kFormationNine, " --per-epoch", false}}) {
+    SCOPED_TRACE(live_flags);
+    const TempDir dir("live_formation_lockstep");
+    write_file(dir / "s.yaml", yaml);
+    const auto run = run_dcoupling(
+        {"run", (dir / "s.yaml").string(), "--out", (dir / "run").string(), "--figures", "none"});
+    ASSERT_EQ(run.exit_code, 0) << run.err;
+    std::vector<std::string> plant_args{"plant",
+                                        (dir / "s.yaml").string(),
+                                        "--lockstep",
+                                        "--out",
+                                        (dir / "plant").string(),
+                                        "--spawn",
+                                        binary() + " live " + sq((dir / "s.yaml").string()) + live_flags};
+    if (std::string(live_flags).find("--tags") != std::string::npos) {
+      plant_args.push_back("--tags");
+      plant_args.push_back("a,b,c,d");
+    }
+    const auto plant = run_dcoupling(plant_args);
+    ASSERT_EQ(plant.exit_code, 0) << plant.err;
+    EXPECT_NE(plant.err.find("plant (lockstep): formation"), std::string::npos) << plant.err;
+    EXPECT_NE(plant.err.find("live: lines"), std::string::npos) << plant.err;
+    if (bit_for_bit)
+      expect_same_folder(dir / "run", dir / "plant");
+    else
+      expect_near_folder(dir / "run", dir / "plant");
+  }
+}
+
+TEST(LiveCli, RealTimeFormationPlantConvergesAndCountsWhatWasLost) {
+  const TempDir dir("live_formation_realtime");
+  write_file(dir / "s.yaml", R"(task: formation
+formation: [[0, 0], [4, 0], [0, 3]]
+start: {positions: [[0.3, -0.2], [4.2, 0.3], [-0.2, 3.3]]}
+controller: {law: distance-coupled, gain: -8, pairs: all}
+noise: {model: uniform, magnitude: 0.01, dropout: 0.1}
+seed: 2
+simulation: {integrator: euler, dt: 0.01, duration: 0.8}
+)");
+  const auto plant = run_dcoupling({"plant", (dir / "s.yaml").string(), "--out", (dir / "rt").string(),
+                                    "--spawn", binary() + " live " + sq((dir / "s.yaml").string())});
+  ASSERT_EQ(plant.exit_code, 0) << plant.err;
+  EXPECT_NE(plant.err.find("plant (real time): formation"), std::string::npos) << plant.err;
+  EXPECT_NE(plant.err.find("evaluations without a fresh command"), std::string::npos) << plant.err;
+  // 3 agents x 2 ranges x 80 steps (+ the final row) sent or lost, 10 % of them lost.
+  const auto at = plant.err.find("ranges sent ");
+  ASSERT_NE(at, std::string::npos) << plant.err;
+  const long sent = std::stol(plant.err.substr(at + 12));
+  const long lost = std::stol(plant.err.substr(plant.err.find("ranges lost ") + 12));
+  EXPECT_EQ(sent + lost, 3 * 2 * 81) << plant.err;
+  EXPECT_GT(lost, 10) << plant.err;
+  EXPECT_LT(lost, 100) << plant.err;
+  const auto summary = nlohmann::json::parse(read_file(dir / "rt" / "summary.json"));
+  // W starts near 0.3 (the perturbation); gain 8 for 0.8 s leaves it at the noise's level.
+  const double initial = summary["initial_W"].get<double>(), final = summary["final_W"].get<double>();
+  EXPECT_GT(initial, 0.05) << summary.dump();
+  EXPECT_LT(final, 0.05 * initial) << summary.dump();
+}
+
+TEST(LiveCli, FormationPlantRefusesTheGradientLawAndASafetyBlock) {
+  const TempDir dir("live_formation_refused");
+  write_file(dir / "g.yaml", R"(task: formation
+formation: [[0, 0], [4, 0], [0, 3]]
+start: {perturbation: 0.5}
+controller: {law: gradient, gain: 1}
+simulation: {dt: 0.01, duration: 0.1}
+)");
+  const auto plant = run_dcoupling({"plant", (dir / "g.yaml").string(), "--lockstep", "--spawn", "cat"});
+  EXPECT_EQ(plant.exit_code, 2);
+  EXPECT_NE(plant.err.find("controller.law: expected distance-coupled"), std::string::npos) << plant.err;
+  EXPECT_NE(plant.err.find("got gradient"), std::string::npos) << plant.err;
+  write_file(dir / "s.yaml", std::string(kFormationNoisy) + "safety: {radius: 0.2, gamma: 5}\n");
+  const auto safe = run_dcoupling(
+      {"plant", (dir / "s.yaml").string(), "--lockstep", "--spawn", "cat", "--out", (dir / "out").string()});
+  EXPECT_EQ(safe.exit_code, 2);
+  EXPECT_NE(safe.err.find("safety: expected no safety: block"), std::string::npos) << safe.err;
+  EXPECT_FALSE(fs::exists(dir / "out")) << "no half-written output";
 }

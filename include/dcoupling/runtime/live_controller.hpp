@@ -107,10 +107,13 @@ class LiveController {
     RangeSubsetEstimator estimator;
     HomingController controller;
     std::vector<Eigen::VectorXd> targets;  ///< formation: x_eq,k per agent
+    const DistanceCoupledFormation* law = nullptr;  ///< formation: its command, the simulator's bits
   };
   int shape_at(double t) const;
   std::int64_t step_of(double t) const;
   void init_agents(int count);
+  void command_of(const Shape& shape, int agent, double t, const Eigen::VectorXd& estimate,
+                  Eigen::Ref<Eigen::VectorXd> command_out) const;
 
   const PreparedHoming* homing_ = nullptr;
   const FormationProblem* formation_ = nullptr;
@@ -120,6 +123,9 @@ class LiveController {
   std::vector<Shape> shapes_;
   std::optional<RangeTracker> tracker_;
   std::vector<Agent> agents_;
+  // Formation: every agent's last estimate and the law's U = C (X̃ - X_eq) of them (n x m),
+  // so that u_k is the column the simulator computes, bit for bit.
+  mutable Eigen::MatrixXd estimates_, commands_;
 };
 
 }  // namespace dcoupling::runtime

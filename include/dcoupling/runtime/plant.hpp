@@ -1,6 +1,8 @@
 #pragma once
-/// `dcoupling plant`: the homing simulator with its estimator and controller replaced by a
-/// controller on the other end of two byte channels (HomingControlLink). The simulator keeps
+/// `dcoupling plant`: the homing or formation simulator with its estimator and controller
+/// replaced by a controller on the other end of two byte channels (HomingControlLink,
+/// FormationControlLink; a formation agent's ranges are to the other agents, anchor_id their
+/// tags, its own entry not sent). The simulator keeps
 /// the bodies, the integrator and the ranging radio (the scenario's noise, outliers and
 /// dropouts, from the same seeded draws as `dcoupling run`); the link sends each evaluation's
 /// ranges as range lines (one epoch, `t` the step's start time k dt; lost ranges are not sent,
@@ -17,6 +19,7 @@
 
 #include "dcoupling/runtime/range_lines.hpp"
 #include "dcoupling/runtime/transport.hpp"
+#include "dcoupling/sim/formation_simulation.hpp"
 #include "dcoupling/sim/homing_simulation.hpp"
 
 namespace dcoupling::runtime {
@@ -25,6 +28,7 @@ struct PlantOptions {
   bool lockstep = true;
   double timeout = 10.0;  ///< lockstep: seconds to wait for a command before giving up
   IdList anchors, tags;   ///< the ids written in the lines (default: indices)
+  bool formation = false;  ///< inter-agent ranges: anchor_id is the other agent's tag, no own entry
 };
 
 struct PlantCounters {
@@ -36,11 +40,15 @@ struct PlantCounters {
   std::string describe() const;
 };
 
-class PlantLink : public HomingControlLink {
+class PlantLink : public HomingControlLink, public FormationControlLink {
  public:
   /// `agents`: for the estimate shown before a first command (each agent's first target).
   PlantLink(const Channel& ranges_out, const Channel& commands_in, int dimension,
             const std::vector<HomingAgent>& agents, PlantOptions options);
+  /// `first_estimates`: n x agents, the estimate shown before a first command (a formation's
+  /// first shape).
+  PlantLink(const Channel& ranges_out, const Channel& commands_in, const Eigen::MatrixXd& first_estimates,
+            PlantOptions options);
   /// Throws std::runtime_error when the controller closes its output, sends a command of the
   /// wrong size or (lockstep) does not answer within the timeout.
   void exchange(double t, int agent, const Eigen::VectorXd& ranges, Eigen::VectorXd& estimate,

@@ -98,6 +98,20 @@ class FormationObserver {
   virtual void on_min_distance(double /*t*/, double /*distance*/) {}
 };
 
+/// Stands in for the distance-coupled law's estimator and controller inside
+/// simulate_formation's loop (`dcoupling plant`: the controller is another process,
+/// runtime/plant.hpp): the simulator measures agent k's ranges to the others with the draws
+/// the law's measured path takes (noise, outliers; a lost range NaN; entry k, its own, 0) and
+/// hands them over; the link returns x̃_k and u_k. Called wherever the law evaluates (every
+/// integrator stage; each sample with control.period), agents in index order, `t` the step's
+/// start time; and for the final row with `command` null.
+class FormationControlLink {
+ public:
+  virtual ~FormationControlLink() = default;
+  virtual void exchange(double t, int agent, const Eigen::VectorXd& ranges, Eigen::VectorXd& estimate,
+                        Eigen::VectorXd* command) = 0;
+};
+
 /// (b) for the whole group: each agent measures its ranges to the others (noise from its own
 /// generator rngs[k]) and forms x̃_k = W d_k^2 + c. O(m^2 n); never allocates.
 void measured_formation_estimates(const DistanceCoupledFormation& formation, const Eigen::MatrixXd& positions,
@@ -126,8 +140,10 @@ void measured_formation_estimates(const DistanceCoupledFormation& formation,
 /// loop; O(m n^2 + n^3) per step. Nothing in the step loop (commands, integration, W,
 /// status checks) allocates; only the observer may (tests/alloc/test_formation_no_allocation.cpp).
 /// Throws std::invalid_argument on inconsistent sizes, a non-finite start or invalid options.
+/// With a link (distance-coupled law only) the estimates and commands come from it.
 FormationResult simulate_formation(const FormationProblem& problem, const Eigen::MatrixXd& start,
                                    const SimulationOptions& options, std::uint64_t seed,
-                                   FormationObserver* observer = nullptr);
+                                   FormationObserver* observer = nullptr,
+                                   FormationControlLink* link = nullptr);
 
 }  // namespace dcoupling
