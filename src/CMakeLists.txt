@@ -28,6 +28,7 @@ add_library(dcoupling
   localization/range_localizer.cpp
   localization/range_bias.cpp
   localization/range_tracker.cpp
+  localization/rigid_body_tracker.cpp
   localization/tdoa_localizer.cpp
   localization/error_statistics.cpp
   localization/locate_pipeline.cpp
@@ -82,7 +83,7 @@ add_library(dcoupling::io ALIAS dcoupling_io)
 # GCC 12 -O2 reports Eigen's packet loads on vectors of at most 3 rows (Matrix<double, Dynamic,
 # 1, 0, 3, 1>) as out of bounds: a known false positive (the loads are guarded by the size);
 # the sanitizer build checks these files for real out-of-bounds reads.
-set_source_files_properties(localization/range_tracker.cpp localization/tdoa_localizer.cpp localization/locate_pipeline.cpp
+set_source_files_properties(localization/range_tracker.cpp localization/rigid_body_tracker.cpp localization/tdoa_localizer.cpp localization/locate_pipeline.cpp
                             io/localization_pipeline.cpp
                             PROPERTIES COMPILE_OPTIONS "$<$<CXX_COMPILER_ID:GNU>:-Wno-array-bounds>")
 target_link_libraries(dcoupling_io PUBLIC dcoupling yaml-cpp nlohmann_json::nlohmann_json

@@ -20,7 +20,7 @@ namespace dcoupling::cli {
 namespace {
 
 struct LocateArgs {
-  std::string anchors, ranges = "-", weights, bias, summary, epochs, times;
+  std::string anchors, ranges = "-", weights, bias, rigid_body, summary, epochs, times;
   std::optional<double> height;
   int dimension = 0;
   bool refine = false, skip_bad = false;
@@ -74,7 +74,7 @@ int run_simulate(const LocateArgs& args) {
        {std::pair{args.track, "--track"}, std::pair{args.smooth, "--smooth"},
         std::pair{args.refine, "--refine"}, std::pair{args.tdoa, "--tdoa"},
         std::pair{!args.bias.empty(), "--bias"}, std::pair{!args.weights.empty(), "--weights"},
-        std::pair{!args.summary.empty(), "--summary"}})
+        std::pair{!args.rigid_body.empty(), "--rigid-body"}, std::pair{!args.summary.empty(), "--summary"}})
     if (given)
       throw InvalidInput("--simulate", "no localization option (it writes measurements, not positions)",
                          flag);
@@ -116,6 +116,7 @@ int run_locate(const LocateArgs& args) {
   LocateRequest request;
   request.tdoa = args.tdoa;
   request.bias = !args.bias.empty();
+  request.rigid_body = !args.rigid_body.empty();
   request.height = args.height;
   request.dimension = args.dimension;
   request.refine = args.refine;
@@ -150,6 +151,12 @@ int run_locate(const LocateArgs& args) {
     bias = io::read_bias_csv(args.bias, anchors, tags);
     settings.bias = &*bias;
     settings.bias_file = args.bias;
+  }
+  std::optional<RigidBody> body;
+  if (!args.rigid_body.empty()) {
+    body = io::read_rigid_body_csv(args.rigid_body, tags);
+    settings.rigid_body = &*body;
+    settings.rigid_body_file = args.rigid_body;
   }
   io::FileSource source(args.ranges);
   io::CsvScanner scanner(source, source.name());
@@ -252,6 +259,9 @@ void register_locate(CLI::App* cmd, Action& action) {
          "Covariance of smoothed fixes: filtered (the forward filter's, default: honest on real ranges, "
          "whose errors are correlated over seconds) or rts (the smoother's own, for white errors)")
       ->check(CLI::IsMember({"filtered", "rts"}));
+  cmd->add_option("--rigid-body", args->rigid_body,
+                  "Tracking: tag offsets on one platform, CSV tag_id,x_body,y_body (metres, body frame): "
+                  "track the platform's planar pose from all its tags' ranges (needs --track or --smooth)");
   cmd->add_option("--process-noise", args->process_noise,
                   "Tracking: white-acceleration spectral density q (m^2/s^3)")
       ->capture_default_str();

@@ -333,7 +333,7 @@ def locate(anchors, ranges, height=None, bias=None, dimension=None, refine=False
            epochs=None, time=None, min_flatness=0.05, skip_bad=False, robust=True, robust_threshold=0.5,
            range_sigma=None, track=False, smooth=False, process_noise=0.5, gate=3.0, inject_nlos=None,
            nlos_seed=None, nlos_extra=None, smooth_covariance=None, pattern_min_speed=0.1,
-           pattern_below="hold", pattern_jacobian=True, times=None, tdoa=False):
+           pattern_below="hold", pattern_jacobian=True, times=None, tdoa=False, rigid_body=None):
     """Locate tags from ranges to known anchors, as ``dcoupling locate`` (same rows, same numbers).
 
     Single-epoch (default): one position per (epoch, tag) from the anchors that reported in
@@ -402,6 +402,9 @@ def locate(anchors, ranges, height=None, bias=None, dimension=None, refine=False
     pattern_jacobian : bool
         Include the pattern's derivative in the tracker's measurement Jacobian
         (``--pattern-jacobian on|off``).
+    rigid_body : columns ``tag_id, x_body, y_body``, optional
+        Tracking: the tags' offsets on one platform (metres, body frame): all its tags are
+        tracked as one planar pose (``--rigid-body``; needs ``track`` or ``smooth``).
 
     Returns
     -------
@@ -423,9 +426,12 @@ def locate(anchors, ranges, height=None, bias=None, dimension=None, refine=False
         range_csv = _range_text(ranges)
     bias_csv = None if bias is None else _csv_text(_columns(bias, "bias", ("anchor_id", "tag_id", "bias")))
     weights_csv = None if weights is None else _csv_text(_columns(weights, "weights", ("anchor_id", "sigma")))
+    body_csv = None if rigid_body is None else _csv_text(
+        _columns(rigid_body, "rigid_body", ("tag_id", "x_body", "y_body")))
     # The option rules are LocateRequest::validate()'s (the command line's too).
     request = _core._LocateRequest()
     request.tdoa, request.bias = bool(tdoa), bias is not None
+    request.rigid_body = rigid_body is not None
     request.height = None if height is None else float(height)
     request.dimension = 0 if dimension is None else _integer(dimension, "dimension")
     request.refine, request.min_flatness = bool(refine), float(min_flatness)
@@ -439,7 +445,7 @@ def locate(anchors, ranges, height=None, bias=None, dimension=None, refine=False
     request.nlos_extra = None if nlos_extra is None else _extra_range(nlos_extra)
     request.pattern_min_speed, request.pattern_below = float(pattern_min_speed), str(pattern_below)
     request.pattern_jacobian = bool(pattern_jacobian)
-    positions, summary, messages = _core._locate(anchor_csv, range_csv, bias_csv, weights_csv, request,
+    positions, summary, messages = _core._locate(anchor_csv, range_csv, bias_csv, weights_csv, body_csv, request,
                                                  epochs or "", time or "", bool(skip_bad))
     for name in ("robust", "rejected_anchors"):  # single-epoch robust fixes: what was rejected and why
         if name in positions:

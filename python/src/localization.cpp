@@ -92,7 +92,7 @@ py::array_t<T> column(std::vector<T>&& v) {
 // refused with the same messages), the pipeline's records out as numpy columns.
 py::tuple locate(const std::string& anchors_csv, const std::string& ranges_csv,
                  const std::optional<std::string>& bias_csv, const std::optional<std::string>& weights_csv,
-                 const LocateRequest& request, const std::string& epochs, const std::string& time,
+                 const std::optional<std::string>& rigid_body_csv, const LocateRequest& request, const std::string& epochs, const std::string& time,
                  bool skip_bad) {
   struct Out {
     FixColumns columns;
@@ -120,6 +120,13 @@ py::tuple locate(const std::string& anchors_csv, const std::string& ranges_csv,
       bias = io::parse_bias_csv(source, "bias", anchors, tags);
       settings.bias = &*bias;
       settings.bias_file = "bias";
+    }
+    std::optional<RigidBody> body;
+    if (rigid_body_csv) {
+      io::MemorySource source(*rigid_body_csv);
+      body = io::parse_rigid_body_csv(source, "rigid_body", tags);
+      settings.rigid_body = &*body;
+      settings.rigid_body_file = "rigid_body";
     }
     CancellableSource range_source(ranges_csv, cancel);
     io::CsvScanner scanner(range_source, "ranges");
@@ -284,6 +291,7 @@ void init_localization(py::module_& m) {
       .def(py::init<>())
       .def_readwrite("tdoa", &LocateRequest::tdoa)
       .def_readwrite("bias", &LocateRequest::bias)
+      .def_readwrite("rigid_body", &LocateRequest::rigid_body)
       .def_readwrite("height", &LocateRequest::height)
       .def_readwrite("dimension", &LocateRequest::dimension)
       .def_readwrite("refine", &LocateRequest::refine)
@@ -322,7 +330,7 @@ void init_localization(py::module_& m) {
           })
       .def_readwrite("pattern_jacobian", &LocateRequest::pattern_jacobian);
   m.def("_locate", &locate, py::arg("anchors_csv"), py::arg("ranges_csv"), py::arg("bias_csv"),
-        py::arg("weights_csv"), py::arg("request"), py::arg("epochs"), py::arg("time"), py::arg("skip_bad"));
+        py::arg("weights_csv"), py::arg("rigid_body_csv"), py::arg("request"), py::arg("epochs"), py::arg("time"), py::arg("skip_bad"));
   py::class_<CalibrateArgs>(m, "_CalibrateArgs")
       .def(py::init<>())
       .def_readwrite("height", &CalibrateArgs::height)

@@ -153,6 +153,39 @@ RangeBias parse_bias_csv(ByteSource& source, const std::string& name, const Anch
   return bias;
 }
 
+RigidBody read_rigid_body_csv(const std::string& path, IdIndex& tags) {
+  FileSource source(path);
+  return parse_rigid_body_csv(source, path, tags);
+}
+
+RigidBody parse_rigid_body_csv(ByteSource& source, const std::string& name, IdIndex& tags) {
+  CsvScanner scanner(source, name);
+  const Header header(scanner, "tag_id,x_body,y_body[,z_body]");
+  const int tag_col = header.require("tag_id");
+  const int x_col = header.require("x_body"), y_col = header.require("y_body");
+  RigidBody body;
+  std::vector<int> line_of;
+  while (scanner.next()) {
+    if (scanner.field_count() != header.count()) throw wrong_field_count(scanner, header.count());
+    const auto tag_field = static_cast<std::size_t>(tag_col);
+    const std::string_view id = scanner.field(tag_field);
+    if (id.empty()) throw InputError(scanner.where(tag_field), "tag_id", "an id", "an empty field");
+    const int tag = tags.intern(id);
+    if (static_cast<std::size_t>(tag) >= line_of.size()) line_of.resize(static_cast<std::size_t>(tag) + 1, 0);
+    int& line = line_of[static_cast<std::size_t>(tag)];
+    if (line)
+      throw InputError(scanner.where(tag_field), "tag_id", "each tag once",
+                       quote_field(id) + " again (first on line " + std::to_string(line) + ")");
+    line = scanner.line();
+    body.set(tag, {finite_number(scanner, x_col, "x_body"), finite_number(scanner, y_col, "y_body")});
+  }
+  if (body.count() < 2)
+    throw InputError(SourceLocation{name, 0, 0}, "tag_id",
+                     "at least two tags (the platform's heading comes from their offsets)",
+                     std::to_string(body.count()));
+  return body;
+}
+
 std::vector<double> read_weights_csv(const std::string& path, const AnchorTable& anchors) {
   FileSource source(path);
   return parse_weights_csv(source, path, anchors);

@@ -234,7 +234,16 @@ LocateSummary locate_records(const AnchorTable& anchors, IdIndex& tags, const Lo
     summary.error_note = "the ground truth has no gt_z: no error for a 3-D solve";
   if (on_start) on_start(*statistics);
   EpochAssembler assembler(anchors, tags, columns.epoch, ranges.file_name(), policy, settings.window,
-                           [&](const CompletedEpoch& epoch) { locator.add(epoch); });
+                           [&](const CompletedEpoch& epoch) {
+                             if (settings.rigid_body)
+                               for (const TagFix* fix : epoch.fixes)
+                                 if (!settings.rigid_body->offset(fix->tag))
+                                   throw InputError(SourceLocation{summary.ranges_file, fix->line, 0},
+                                                    "tag_id",
+                                                    "a tag of the rigid body in " + settings.rigid_body_file,
+                                                    "'" + tags.id(fix->tag) + "'");
+                             locator.add(epoch);
+                           });
   RangeRow row;
   while (reader.next(row)) assembler.add(row);
   assembler.finish();
@@ -315,6 +324,9 @@ nlohmann::json to_json(const LocateSummary& s) {
                     {"gate", s.tracker.gate},
                     {"restarts", s.track_restarts},
                     {"innovation_mean", s.innovation_mean}};
+  if (s.rigid_body_tags)
+    j["rigid_body"] = {{"tags", s.rigid_body_tags},
+                       {"angular_process_noise", s.tracker.angular_process_noise}};
   if (s.mode == "smooth") j["smoothed_covariance"] = to_string(s.smooth_covariance);
   if (s.nlos)
     j["nlos_injection"] = {{"fraction", s.nlos->fraction},
@@ -338,7 +350,9 @@ std::string format_summary(const LocateSummary& s) {
      << (s.mode == "track"    ? ", tracked"
          : s.mode == "smooth" ? ", tracked and smoothed"
                               : "")
-     << (s.mode == "single" && s.robust ? ", robust" : "") << (s.tdoa ? ", TDoA" : "") << ")\n";
+     << (s.mode == "single" && s.robust ? ", robust" : "") << (s.tdoa ? ", TDoA" : "")
+     << (s.rigid_body_tags ? ", " + std::to_string(s.rigid_body_tags) + " tags as one rigid body" : "")
+     << ")\n";
   if (s.pattern_tags)
     os << "  bearing pattern of " << s.pattern_tags << " tag(s): "
        << (s.pattern_applied ? "applied with the track's heading"

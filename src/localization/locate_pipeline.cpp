@@ -53,6 +53,15 @@ void LocateRequest::validate(int anchor_count, int anchor_dimension, const Optio
                        "ranges (per-anchor range sigmas; for " + name("tdoa") + " give " +
                            name("range_sigma") + ", the sigma of one difference)",
                        name("tdoa"));
+  if (rigid_body && !(track || smooth))
+    throw InvalidInput(name("rigid_body"), "only with " + name("track") + " or " + name("smooth"),
+                       "single-epoch fixes");
+  if (rigid_body && tdoa)
+    throw InvalidInput(name("rigid_body"), "ranges (the rigid-body tracker takes ranges)", name("tdoa"));
+  if (rigid_body && anchor_dimension == 3 && !height && dimension != 2)
+    throw InvalidInput(name("rigid_body"),
+                       "a planar solve (" + name("height") + " Z or " + name("dimension") + " 2)",
+                       "a 3-D solve");
   if (refine && (track || smooth))
     throw InvalidInput(name("refine"),
                        "single-epoch fixes (" + name(track ? "track" : "smooth") + " fits the ranges itself)",
@@ -156,8 +165,12 @@ class Locator::Impl {
       options.dimension = settings.localizer.dimension;
       options.tag_height = settings.localizer.tag_height;
       options.min_flatness = settings.localizer.min_flatness;
+      if (settings.tdoa && settings.rigid_body)
+        throw std::invalid_argument("rigid body: expected ranges, got TDoA");
       if (settings.tdoa)
         tdoa_tracker_.emplace(anchors, options);
+      else if (settings.rigid_body)
+        body_tracker_.emplace(anchors, *settings.rigid_body, options);
       else
         tracker_.emplace(anchors, options);
     } else if (settings.tdoa) {
@@ -203,6 +216,10 @@ class Locator::Impl {
     s.robust = settings.localizer.robust;
     s.nlos = settings.nlos;
     if (tracker_) s.tracker = tracker_->options();
+    if (body_tracker_) {
+      s.tracker = body_tracker_->options();
+      s.rigid_body_tags = body_tracker_->body().count();
+    }
     if (tdoa_tracker_) s.tracker = tdoa_tracker_->options();
   }
 
@@ -210,6 +227,10 @@ class Locator::Impl {
   const LocateStatistics& statistics() const { return stats_; }
 
   void add(const CompletedEpoch& epoch) {
+    if (body_tracker_) {
+      track_body(epoch);
+      return;
+    }
     for (const TagFix* fix : epoch.fixes) {
       ++stats_.fixes;
       if (settings_.tdoa) {
@@ -293,10 +314,89 @@ class Locator::Impl {
     if (step.status == TrackStatus::restarted) ++stats_.track_restarts;
     if (step.status == TrackStatus::updated && !tdoa_tracker_) add_innovations(step);
     if (settings_.smooth) {
-      kept_.push_back({fix.t, epoch, fix.tag, fix.has_truth, fix.truth, std::move(step)});
+      kept_.push_back({fix.t, epoch, fix.tag, fix.has_truth, fix.truth, std::move(step), -1});
       return;
     }
     emit_track(fix.t, epoch, fix.tag, step, fix.has_truth, fix.truth);
+  }
+
+  // All tags of the epoch into the platform's filter, then one record per tag.
+  void track_body(const CompletedEpoch& epoch) {
+    body_ranges_.clear();
+    body_bounds_.clear();
+    double t = 0;
+    for (std::size_t i = 0; i < epoch.fixes.size(); ++i) {
+      const TagFix& fix = *epoch.fixes[i];
+      ++stats_.fixes;
+      if (!settings_.rigid_body->offset(fix.tag))
+        throw std::invalid_argument("rigid body: tag " + std::to_string(fix.tag) + " of epoch " +
+                                    std::to_string(epoch.epoch) + " is not on the body");
+      correct(fix);
+      body_bounds_.push_back(body_ranges_.size());
+      body_ranges_.insert(body_ranges_.end(), corrected_.begin(), corrected_.end());
+      t = i == 0 ? fix.t : std::min(t, fix.t);
+    }
+    body_bounds_.push_back(body_ranges_.size());
+    if (epoch.fixes.empty()) return;
+    body_tags_.clear();
+    for (std::size_t i = 0; i < epoch.fixes.size(); ++i) {
+      const int tag = epoch.fixes[i]->tag;
+      body_tags_.push_back({tag,
+                            std::span<const RangeMeasurement>(body_ranges_.data() + body_bounds_[i],
+                                                              body_bounds_[i + 1] - body_bounds_[i]),
+                            settings_.bias ? settings_.bias->pattern(tag) : nullptr});
+    }
+    if (body_state_.track.started && t < body_state_.track.t) {
+      if (events_.time_backwards)
+        events_.time_backwards(*epoch.fixes.front(), epoch.epoch, body_state_.track.t);
+      body_state_ = RigidBodyState{};
+      ++stats_.track_resets;
+    }
+    TrackStep step = body_tracker_->update(body_state_, t, body_tags_);
+    if (step.status == TrackStatus::waiting) {
+      for (const TagFix* fix : epoch.fixes)
+        skipped(step.locate_status, *fix, epoch.epoch,
+                "fewer than two tags of the rigid body located to start its track");
+      return;
+    }
+    if (step.status == TrackStatus::restarted) ++stats_.track_restarts;
+    const auto rejected = body_tracker_->rejected_by_tag();
+    const auto rejected_of = [&](int tag) {
+      return static_cast<std::size_t>(tag) < rejected.size() ? rejected[static_cast<std::size_t>(tag)] : 0;
+    };
+    if (settings_.smooth) {
+      body_steps_.push_back(step);
+      for (const TagFix* fix : epoch.fixes) {
+        ++stats_.located;
+        TrackStep tag_step;
+        tag_step.rejected = rejected_of(fix->tag);
+        kept_.push_back({fix->t, epoch.epoch, fix->tag, fix->has_truth, fix->truth, std::move(tag_step),
+                         static_cast<int>(body_steps_.size() - 1)});
+      }
+      return;
+    }
+    for (const TagFix* fix : epoch.fixes) {
+      ++stats_.located;
+      emit_body(fix->t, epoch.epoch, fix->tag, step.filtered, step.filtered_cov, rejected_of(fix->tag),
+                fix->has_truth, fix->truth);
+    }
+  }
+
+  void emit_body(double t, std::int64_t epoch, int tag, const TrackVector& x, const TrackMatrix& P,
+                 int rejected, bool has_truth, const Eigen::Vector3d& truth) {
+    const BodyTagEstimate e = body_tracker_->tag_estimate(x, P, tag);
+    record_.t = t;
+    record_.epoch = epoch;
+    record_.tag = tag;
+    record_.x = e.position;
+    record_.x_linear.resize(0);
+    record_.velocity = e.velocity;
+    record_.cov = e.covariance;
+    record_.rejected = rejected;
+    record_.robust = RobustVerdict::not_tested;
+    record_.used_mask = record_.measured_mask = 0;
+    record_.rejected_tdoa_a = record_.rejected_tdoa_b = -1;
+    emit(has_truth, truth);
   }
 
   void locate(const TagFix& fix, std::int64_t epoch) {
@@ -430,8 +530,21 @@ class Locator::Impl {
     if (nees <= nees_bound_) ++nees_inside_;
   }
 
-  // The backward pass per tag, then the records in input order.
+  // The backward pass per tag (or over the rigid body's steps), then the records in input order.
   void smooth_and_emit() {
+    if (body_tracker_) {
+      std::vector<TrackVector> smoothed;
+      std::vector<TrackMatrix> smoothed_cov;
+      rts_smooth(body_steps_, smoothed, smoothed_cov);
+      for (const Kept& k : kept_) {
+        const auto i = static_cast<std::size_t>(k.body_step);
+        emit_body(k.t, k.epoch, k.tag, smoothed[i],
+                  settings_.smooth_covariance == SmoothCovariance::rts ? smoothed_cov[i]
+                                                                       : body_steps_[i].filtered_cov,
+                  k.step.rejected, k.has_truth, k.truth);
+      }
+      return;
+    }
     std::vector<std::vector<std::size_t>> by_tag(states_.size());
     for (std::size_t i = 0; i < kept_.size(); ++i)
       by_tag[static_cast<std::size_t>(kept_[i].tag)].push_back(i);
@@ -465,6 +578,12 @@ class Locator::Impl {
   LocateEvents events_;
   RangeLocalizer localizer_;
   std::optional<RangeTracker> tracker_;
+  std::optional<RigidBodyTracker> body_tracker_;
+  RigidBodyState body_state_;
+  std::vector<RangeMeasurement> body_ranges_;
+  std::vector<std::size_t> body_bounds_;
+  std::vector<BodyTagRanges> body_tags_;
+  std::vector<TrackStep> body_steps_;  // with smoothing
   std::optional<TdoaLocalizer> tdoa_localizer_;
   std::optional<TdoaTracker> tdoa_tracker_;
   std::optional<TdoaNlosInjector> tdoa_injector_;
@@ -494,6 +613,7 @@ class Locator::Impl {
     bool has_truth;
     Eigen::Vector3d truth;
     TrackStep step;
+    int body_step = -1;  ///< rigid body: its step in body_steps_
   };
   std::vector<Kept> kept_;
 };

@@ -125,73 +125,28 @@ TrackStep RangeTracker::update(TrackState& state, double t, std::span<const Rang
   TrackVector ph(2 * n);
   // h(p) = sqrt(|p - a|^2 + dz^2) (+ e(b) with the pattern), H = [u^T, 0], u = dh/dp =
   // (p - a) / rho (+ de/db db/dp). Returns false at the anchor.
-  const auto linearize = [&](int a, double& h) {
+  const auto linearize = [&](std::size_t i, double& h) {
+    const int a = measurements[i].anchor;
     const double dz = height_offset_[a];
     u = x.head(n) - solve_anchors_.col(a);
     h = std::sqrt(u.squaredNorm() + dz * dz);
     if (!(h > 1e-9)) return false;
     u /= h;
     if (use_pattern) {
-      // w = a - p horizontally; b = angle(w) - heading, db/dp = (w_y, -w_x) / |w|^2.
       const double wx = solve_anchors_(0, a) - x[0], wy = solve_anchors_(1, a) - x[1];
-      const double horizontal = std::hypot(wx, wy);
-      if (horizontal > 1e-9) {
-        double cos_b = 0, sin_b = 0;
-        BearingPattern::bearing(wx / horizontal, wy / horizontal, state.heading_x, state.heading_y, cos_b,
-                                sin_b);
-        h += pattern->at(cos_b, sin_b);
-        if (options_.pattern_jacobian) {
-          const auto& c = pattern->coefficients;
-          const double de_db = -c[0] * sin_b + c[1] * cos_b - 2 * c[2] * (2 * sin_b * cos_b) +
-                               2 * c[3] * (cos_b * cos_b - sin_b * sin_b);
-          const double scale = de_db / (horizontal * horizontal);
-          u[0] += scale * wy;
-          u[1] -= scale * wx;
-        }
-      }
+      if (std::hypot(wx, wy) > 1e-9)
+        add_bearing_pattern(*pattern, wx, wy, state.heading_x, state.heading_y, options_.pattern_jacobian, h,
+                            u[0], u[1]);
     }
     return true;
   };
-  order_.clear();
-  for (std::size_t i = 0; i < measurements.size(); ++i) {
-    double h = 0;
-    if (!linearize(measurements[i].anchor, h)) {
-      order_.emplace_back(0.0, static_cast<int>(i));
-      continue;
-    }
-    const double s = u.dot(P.topLeftCorner(n, n) * u) + variance;
-    const double nu = measurements[i].range - h;
-    order_.emplace_back(nu * nu / s, static_cast<int>(i));
-  }
-  std::sort(order_.begin(), order_.end());
-  for (const auto& [score, i] : order_) {
-    const RangeMeasurement& m = measurements[static_cast<std::size_t>(i)];
-    double h = 0;
-    if (!linearize(m.anchor, h)) {  // on top of the anchor: the range has no direction
-      ++step.rejected;
-      continue;
-    }
-    ph.noalias() = P.leftCols(n) * u;
-    const double s = u.dot(ph.head(n)) + variance;
-    const double nu = m.range - h;
-    if (gate2 > 0 && nu * nu > gate2 * s) {
-      ++step.rejected;
-      continue;
-    }
-    x.noalias() += (nu / s) * ph;
-    P.noalias() -= (1.0 / s) * ph * ph.transpose();
-    ++step.used;
-  }
-  P = 0.5 * (P + P.transpose()).eval();
+  sequential_gated_updates(
+      state, measurements.size(), linearize, [&](std::size_t i) { return measurements[i].range; }, u,
+      variance, gate2, ph, order_, step);
   state.t = std::max(state.t, t);
 
-  const int ranges = step.used + step.rejected;
-  if (ranges >= n + 1 && step.rejected > step.used)
-    ++state.lost_epochs;
-  else if (step.used > 0)
-    state.lost_epochs = 0;
   step.status = TrackStatus::updated;
-  if (state.lost_epochs >= options_.restart_after) {
+  if (lost_track(state, step, n + 1, options_.restart_after)) {
     const LocateResult fix = localizer_.locate(measurements);
     if (fix.status == LocateStatus::located) {
       start(state, t, fix, step);
@@ -205,6 +160,12 @@ TrackStep RangeTracker::update(TrackState& state, double t, std::span<const Rang
 }
 
 void predict_constant_velocity(TrackState& state, double dt, double q) {
+  const double densities[3] = {q, q, q};
+  predict_constant_velocity(state, dt,
+                            std::span<const double>(densities, static_cast<std::size_t>(state.x.size() / 2)));
+}
+
+void predict_constant_velocity(TrackState& state, double dt, std::span<const double> q) {
   const auto n = state.x.size() / 2;
   TrackVector& x = state.x;
   TrackMatrix& P = state.P;
@@ -214,10 +175,37 @@ void predict_constant_velocity(TrackState& state, double dt, double q) {
       dt * (P.topRightCorner(n, n) + P.bottomLeftCorner(n, n)) + dt * dt * P.bottomRightCorner(n, n);
   P.topRightCorner(n, n) += dt * P.bottomRightCorner(n, n);
   P.bottomLeftCorner(n, n) = P.topRightCorner(n, n).transpose();
-  P.topLeftCorner(n, n).diagonal().array() += q * dt * dt * dt / 3.0;
-  P.topRightCorner(n, n).diagonal().array() += q * dt * dt / 2.0;
-  P.bottomLeftCorner(n, n).diagonal().array() += q * dt * dt / 2.0;
-  P.bottomRightCorner(n, n).diagonal().array() += q * dt;
+  for (Eigen::Index i = 0; i < n; ++i) {
+    const double qi = q[static_cast<std::size_t>(i)];
+    P(i, i) += qi * dt * dt * dt / 3.0;
+    P(i, n + i) += qi * dt * dt / 2.0;
+    P(n + i, i) += qi * dt * dt / 2.0;
+    P(n + i, n + i) += qi * dt;
+  }
+}
+
+void add_bearing_pattern(const BearingPattern& pattern, double wx, double wy, double heading_x,
+                         double heading_y, bool jacobian, double& h, double& gx, double& gy) {
+  // b = angle(w) - heading.
+  const double horizontal = std::hypot(wx, wy);
+  double cos_b = 0, sin_b = 0;
+  BearingPattern::bearing(wx / horizontal, wy / horizontal, heading_x, heading_y, cos_b, sin_b);
+  h += pattern.at(cos_b, sin_b);
+  if (!jacobian) return;
+  const auto& c = pattern.coefficients;
+  const double de_db = -c[0] * sin_b + c[1] * cos_b - 2 * c[2] * (2 * sin_b * cos_b) +
+                       2 * c[3] * (cos_b * cos_b - sin_b * sin_b);
+  const double scale = de_db / (horizontal * horizontal);
+  gx += scale * wy;
+  gy -= scale * wx;
+}
+
+bool lost_track(TrackState& state, const TrackStep& step, int enough, int restart_after) {
+  if (step.used + step.rejected >= enough && step.rejected > step.used)
+    ++state.lost_epochs;
+  else if (step.used > 0)
+    state.lost_epochs = 0;
+  return state.lost_epochs >= restart_after;
 }
 
 void rts_smooth(std::span<const TrackStep> steps, std::vector<TrackVector>& smoothed,

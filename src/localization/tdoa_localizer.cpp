@@ -453,47 +453,16 @@ TrackStep TdoaTracker::update(TrackState& state, double t, std::span<const TdoaM
   const double gate2 = options_.gate * options_.gate;
   SolvedPosition u(n), p(n);
   TrackVector ph(2 * n);
-  order_.clear();
-  for (std::size_t i = 0; i < measurements.size(); ++i) {
-    double h = 0;
+  const auto linearize = [&](std::size_t i, double& h) {
     p = x.head(n);
-    if (!localizer_.gradient(measurements[i], p, u, h)) {
-      order_.emplace_back(0.0, static_cast<int>(i));
-      continue;
-    }
-    const double s = u.dot(P.topLeftCorner(n, n) * u) + variance;
-    const double nu = measurements[i].tdoa - h;
-    order_.emplace_back(nu * nu / s, static_cast<int>(i));
-  }
-  std::sort(order_.begin(), order_.end());
-  for (const auto& [score, i] : order_) {
-    const TdoaMeasurement& m = measurements[static_cast<std::size_t>(i)];
-    double h = 0;
-    p = x.head(n);
-    if (!localizer_.gradient(m, p, u, h)) {
-      ++step.rejected;
-      continue;
-    }
-    ph.noalias() = P.leftCols(n) * u;
-    const double s = u.dot(ph.head(n)) + variance;
-    const double nu = m.tdoa - h;
-    if (gate2 > 0 && nu * nu > gate2 * s) {
-      ++step.rejected;
-      continue;
-    }
-    x.noalias() += (nu / s) * ph;
-    P.noalias() -= (1.0 / s) * ph * ph.transpose();
-    ++step.used;
-  }
-  P = 0.5 * (P + P.transpose()).eval();
+    return localizer_.gradient(measurements[i], p, u, h);
+  };
+  sequential_gated_updates(
+      state, measurements.size(), linearize, [&](std::size_t i) { return measurements[i].tdoa; }, u, variance,
+      gate2, ph, order_, step);
   state.t = std::max(state.t, t);
-  const int count = step.used + step.rejected;
-  if (count >= n + 1 && step.rejected > step.used)
-    ++state.lost_epochs;
-  else if (step.used > 0)
-    state.lost_epochs = 0;
   step.status = TrackStatus::updated;
-  if (state.lost_epochs >= options_.restart_after) {
+  if (lost_track(state, step, n + 1, options_.restart_after)) {
     fix_ = localizer_.locate(measurements);
     if (fix_.status == LocateStatus::located) {
       start(state, t, step);

@@ -325,3 +325,69 @@ TEST(SurveyCli, BadDataNamesTheAnchorAndExits2) {
   EXPECT_EQ(prior.exit_code, 2);
   EXPECT_FALSE(fs::exists(dir / "never.csv"));
 }
+
+// --rigid-body: the three tags of the trolley (data/uwb-planar/tag_offsets_body.csv) tracked as
+// one planar pose. The tighter tracker's target (issue 30): <= 0.055 m with NEES 0.90-0.98 on
+// both held-out protocols; measured --track 0.0515 / 0.0550 m (NEES 0.957 / 0.899), --smooth
+// 0.0498 / 0.0534 m (NEES 0.974 / 0.923), against 0.0604 / 0.0634 m per tag.
+TEST(TrackCli, RigidBodyTracksTheTrolleyWithinTheTighterTarget) {
+  const TempDir dir("rigid");
+  const auto calibrate = [&](const std::string& epochs) {
+    const CommandResult c = run_dcoupling({"calibrate", "--anchors", data("anchors.csv"), "--ranges",
+                                           data("dynamic_mid_ranges.csv"), "--height", "0.964", "--epochs",
+                                           epochs, "--pattern", "heading"});
+    EXPECT_EQ(c.exit_code, 0) << c.err;
+    write_file(dir / ("bias" + epochs.substr(2) + ".csv"), c.out);
+    return (dir / ("bias" + epochs.substr(2) + ".csv")).string();
+  };
+  const std::string third = calibrate("0:430"), half = calibrate("0:645");
+  const auto locate = [&](const std::string& epochs, const std::string& bias, const std::string& mode,
+                          std::string* out = nullptr) {
+    const CommandResult r =
+        run_dcoupling({"locate", "--anchors", data("anchors.csv"), "--ranges", data("dynamic_mid_ranges.csv"),
+                       "--height", "0.964", "--epochs", epochs, "--bias", bias, "--rigid-body",
+                       data("tag_offsets_body.csv"), mode, "--summary", (dir / "s.json").string()});
+    EXPECT_EQ(r.exit_code, 0) << r.err;
+    if (out) *out = r.out;
+    return read_json(dir / "s.json");
+  };
+  std::string rows;
+  const nlohmann::json held_out = locate("860:", third, "--track", &rows);
+  EXPECT_NEAR(held_out["error"]["rmse"].get<double>(), 0.0515, 0.001);
+  EXPECT_EQ(held_out["fixes"]["located"], 1293);
+  EXPECT_EQ(held_out["rigid_body"]["tags"], 3);
+  EXPECT_EQ(header_of(rows), "t,epoch,tag_id,x,y,vx,vy,cov_xx,cov_xy,cov_yy,rejected,err");
+  const nlohmann::json second = locate("645:", half, "--track");
+  EXPECT_NEAR(second["error"]["rmse"].get<double>(), 0.0550, 0.001);
+  for (const auto& [epochs, bias] : {std::pair{"860:", third}, std::pair{"645:", half}}) {
+    const nlohmann::json smoothed = locate(epochs, bias, "--smooth");
+    EXPECT_LE(smoothed["error"]["rmse"].get<double>(), 0.055) << epochs;
+    EXPECT_GE(smoothed["nees"]["inside_95"].get<double>(), 0.90) << epochs;
+    EXPECT_LE(smoothed["nees"]["inside_95"].get<double>(), 0.98) << epochs;
+  }
+
+  // A tag the body file does not list, and the options it needs: exit 2, located.
+  write_file(dir / "two.csv", "tag_id,x_body,y_body\n0,-0.0689,-0.1423\n1,-0.0750,0.1402\n");
+  const CommandResult stranger =
+      run_dcoupling({"locate", "--anchors", data("anchors.csv"), "--ranges", data("dynamic_mid_ranges.csv"),
+                     "--height", "0.964", "--track", "--rigid-body", (dir / "two.csv").string()});
+  EXPECT_EQ(stranger.exit_code, 2);
+  EXPECT_NE(stranger.err.find("dynamic_mid_ranges.csv:4: tag_id: expected a tag of the rigid body in " +
+                              (dir / "two.csv").string() + ", got '2'"),
+            std::string::npos)
+      << stranger.err;
+  const CommandResult single =
+      run_dcoupling({"locate", "--anchors", data("anchors.csv"), "--ranges", data("dynamic_mid_ranges.csv"),
+                     "--height", "0.964", "--rigid-body", data("tag_offsets_body.csv")});
+  EXPECT_EQ(single.exit_code, 2);
+  EXPECT_NE(
+      single.err.find("error: --rigid-body: expected only with --track or --smooth, got single-epoch fixes"),
+      std::string::npos)
+      << single.err;
+  write_file(dir / "one.csv", "tag_id,x_body,y_body\n0,0,0\n");
+  const CommandResult one =
+      run_dcoupling({"locate", "--anchors", data("anchors.csv"), "--ranges", data("dynamic_mid_ranges.csv"),
+                     "--height", "0.964", "--track", "--rigid-body", (dir / "one.csv").string()});
+  EXPECT_EQ(one.exit_code, 2);
+  EXPECT_NE(one.err.find("one.csv: tag_id: expected at least two tags"), std::string::npos) << one.err;
+}

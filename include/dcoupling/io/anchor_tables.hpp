@@ -16,6 +16,7 @@
 #include "dcoupling/io/csv_stream.hpp"
 #include "dcoupling/localization/anchor_survey.hpp"
 #include "dcoupling/localization/range_bias.hpp"
+#include "dcoupling/localization/rigid_body_tracker.hpp"
 
 namespace dcoupling::io {
 
@@ -58,6 +59,11 @@ AnchorTable parse_anchors_csv(ByteSource& source, const std::string& name);
 RangeBias read_bias_csv(const std::string& path, const AnchorTable& anchors, IdIndex& tags);
 RangeBias parse_bias_csv(ByteSource& source, const std::string& name, const AnchorTable& anchors,
                          IdIndex& tags);
+
+/// A rigid platform's tag offsets `tag_id,x_body,y_body[,z_body]` (metres, body frame; z is
+/// not used by the planar tracker): each tag once, at least two. Tags are interned into `tags`.
+RigidBody read_rigid_body_csv(const std::string& path, IdIndex& tags);
+RigidBody parse_rigid_body_csv(ByteSource& source, const std::string& name, IdIndex& tags);
 
 /// One sigma per anchor, in anchor order; every anchor must have one.
 std::vector<double> read_weights_csv(const std::string& path, const AnchorTable& anchors);

@@ -22,6 +22,7 @@ using Warn = std::function<void(const std::string&)>;
 /// of epochs, the bias file's name for messages, how many warnings are shown.
 struct LocateStreamSettings : dcoupling::LocateSettings {
   std::string bias_file;  ///< for messages
+  std::string rigid_body_file;  ///< for messages
   EpochWindow window;
   std::size_t max_warnings = 10;  ///< skipped-epoch and missing-bias warnings shown
 };

@@ -24,6 +24,7 @@
 #include "dcoupling/localization/range_bias.hpp"
 #include "dcoupling/localization/range_localizer.hpp"
 #include "dcoupling/localization/range_tracker.hpp"
+#include "dcoupling/localization/rigid_body_tracker.hpp"
 #include "dcoupling/localization/tdoa_localizer.hpp"
 
 namespace dcoupling {
@@ -69,6 +70,9 @@ struct LocateRequest {
   bool tdoa = false;
   /// A bias table is given (its rows are the caller's; TDoA has none).
   bool bias = false;
+  /// A rigid-body table is given (tag offsets on one platform, the caller's): the tags are
+  /// tracked together (RigidBodyTracker); needs track or smooth and a planar solve.
+  bool rigid_body = false;
   std::optional<double> height;  ///< known tag height: a planar solve
   int dimension = 0;             ///< 0: the anchors' (2 with a height)
   bool refine = false;
@@ -104,6 +108,9 @@ struct LocateSettings {
   /// localizer.refine the linear estimate is reported too) or TdoaTracker updates.
   bool tdoa = false;
   const RangeBias* bias = nullptr;  ///< subtracted per (anchor, tag) when set
+  /// With track: the tags of this platform tracked as one rigid body (every tag of the input
+  /// must be on it: Locator throws std::invalid_argument otherwise).
+  const RigidBody* rigid_body = nullptr;
   /// Track each tag with the EKF (RangeTracker) instead of single-epoch fixes; its
   /// dimension, height and flatness come from `localizer`.
   bool track = false;
@@ -167,6 +174,7 @@ struct LocateStatistics {
   std::map<std::string, std::uint64_t> robust_verdicts;
   std::uint64_t injected_nlos = 0;
   std::optional<NlosInjection> nlos;
+  int rigid_body_tags = 0;  ///< tags on the rigid body (0: tags tracked one by one)
   std::uint64_t track_restarts = 0;
   std::uint64_t track_resets = 0;  ///< tracks restarted because time went backwards
   /// Tracking: the mean normalised innovation nu^2 / S of the ranges inside the gate, and how

@@ -20,6 +20,7 @@
 /// initial_speed_sigma. After restart_after consecutive epochs in which the gate rejected
 /// more ranges than it kept (the track has lost the tag), the filter restarts the same way.
 #include <Eigen/Core>
+#include <algorithm>
 #include <cstdint>
 #include <optional>
 #include <span>
@@ -44,6 +45,9 @@ struct TrackerOptions {
   double process_noise = 0.5;
   /// Range standard deviation (metres). Default tuned on data/uwb-planar.
   double range_sigma = 0.12;
+  /// RigidBodyTracker: white angular-acceleration density of the heading (rad^2/s^3); on
+  /// data/uwb-planar 0.1-2 give the same RMSE on the tuning windows (docs/localization.md).
+  double angular_process_noise = 0.5;
   /// Innovation gate in standard deviations (nu^2 / S <= gate^2); 0 disables gating.
   double gate = 3.0;
   double initial_speed_sigma = 1.0;  ///< m/s
@@ -134,6 +138,79 @@ class RangeTracker {
 /// P <- F P F^T + Q (the file comment's F and Q, q = process noise). Shared by RangeTracker and
 /// TdoaTracker.
 void predict_constant_velocity(TrackState& state, double dt, double process_noise);
+/// The same with one density per coordinate (densities.size() = state.x.size() / 2).
+void predict_constant_velocity(TrackState& state, double dt, std::span<const double> densities);
+
+/// The bearing pattern's share of a range from a tag to an anchor w = a - p away
+/// (horizontally; |w| > 0), the tag heading (heading_x, heading_y): adds e(b) to h and, with
+/// `jacobian`, de/dp = de/db db/dp (db/dp = (w_y, -w_x) / |w|^2) to (gx, gy). Shared by the
+/// per-tag and the rigid-body trackers.
+void add_bearing_pattern(const BearingPattern& pattern, double wx, double wy, double heading_x,
+                         double heading_y, bool jacobian, double& h, double& gx, double& gy);
+
+/// One scalar measurement update of a Kalman filter whose measurement row is `g` on the first
+/// g.size() state entries and 0 after: ph = P H^T, S = H ph + variance; with gate2 > 0 and
+/// nu^2 > gate2 S nothing changes and false is returned, else x += ph nu / S and
+/// P -= ph ph^T / S. `ph` is the caller's workspace. Shared by the range, TDoA and rigid-body
+/// filters.
+template <class Row>
+bool gated_scalar_update(TrackVector& x, TrackMatrix& P, const Row& g, double nu, double variance,
+                         double gate2, TrackVector& ph) {
+  const auto k = g.size();
+  ph.noalias() = P.leftCols(k) * g;
+  const double s = g.dot(ph.head(k)) + variance;
+  if (gate2 > 0 && nu * nu > gate2 * s) return false;
+  x.noalias() += (nu / s) * ph;
+  P.noalias() -= (1.0 / s) * ph * ph.transpose();
+  return true;
+}
+
+/// The sequential update of one epoch, shared by the trackers: each of `count` measurements
+/// scored by its normalised innovation nu^2 / S at the prediction, then applied most
+/// consistent first through gated_scalar_update (step.used / step.rejected count them), P
+/// symmetrised at the end. linearize(i, h) sets h and the row `g` at the current state
+/// (false: the measurement has no direction, rejected); value(i) is the measurement;
+/// outcome(i, used) hears each one's fate.
+template <class Linearize, class Value, class Row, class Outcome>
+void sequential_gated_updates(TrackState& state, std::size_t count, Linearize&& linearize, Value&& value,
+                              Row& g, double variance, double gate2, TrackVector& ph,
+                              std::vector<std::pair<double, int>>& order, TrackStep& step,
+                              Outcome&& outcome) {
+  order.clear();
+  for (std::size_t i = 0; i < count; ++i) {
+    double h = 0;
+    if (!linearize(i, h)) {
+      order.emplace_back(0.0, static_cast<int>(i));
+      continue;
+    }
+    const auto k = g.size();
+    const double s = g.dot(state.P.topLeftCorner(k, k) * g) + variance;
+    const double nu = value(i) - h;
+    order.emplace_back(nu * nu / s, static_cast<int>(i));
+  }
+  std::sort(order.begin(), order.end());
+  for (const auto& [score, i] : order) {
+    const auto index = static_cast<std::size_t>(i);
+    double h = 0;
+    const bool used = linearize(index, h) &&
+                      gated_scalar_update(state.x, state.P, g, value(index) - h, variance, gate2, ph);
+    ++(used ? step.used : step.rejected);
+    outcome(index, used);
+  }
+  state.P = 0.5 * (state.P + state.P.transpose()).eval();
+}
+template <class Linearize, class Value, class Row>
+void sequential_gated_updates(TrackState& state, std::size_t count, Linearize&& linearize, Value&& value,
+                              Row& g, double variance, double gate2, TrackVector& ph,
+                              std::vector<std::pair<double, int>>& order, TrackStep& step) {
+  sequential_gated_updates(state, count, linearize, value, g, variance, gate2, ph, order, step,
+                           [](std::size_t, bool) {});
+}
+
+/// After an epoch's update: counts it as lost (at least `enough` measurements, more of them
+/// rejected than used) or found (one used); true when restart_after lost epochs in a row say
+/// the track should restart from a fix.
+bool lost_track(TrackState& state, const TrackStep& step, int enough, int restart_after);
 
 /// Rauch-Tung-Striebel fixed-interval smoothing of one tag's steps in time order. A started
 /// or restarted step begins a new segment (nothing flows across it); waiting steps are

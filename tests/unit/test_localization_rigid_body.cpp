@@ -1,0 +1,217 @@
+// The rigid-body tracker (several tags on one platform, one planar pose filter): exact start
+// and convergence on exact ranges, NEES on its own model with known noise, the gain over
+// per-tag filters on the same ranges, the pipeline's records and the option rules.
+#include <gtest/gtest.h>
+
+#include <Eigen/Cholesky>
+#include <cmath>
+#include <stdexcept>
+
+#include "dcoupling/core/invalid_input.hpp"
+#include "dcoupling/core/random.hpp"
+#include "dcoupling/localization/locate_pipeline.hpp"
+#include "dcoupling/localization/rigid_body_tracker.hpp"
+#include "localization_fixtures.hpp"
+
+using namespace dcoupling;
+using dcoupling::testing::square_room;
+
+namespace {
+
+// Three tags on a 0.4 m platform (as the trolley of data/uwb-planar).
+RigidBody three_tags() {
+  RigidBody body;
+  body.set(0, {-0.07, -0.14});
+  body.set(1, {-0.075, 0.14});
+  body.set(2, {0.20, 0.145});
+  return body;
+}
+
+Eigen::Vector2d tag_at(const Eigen::Vector3d& pose, const Eigen::Vector2d& o) {
+  const double c = std::cos(pose[2]), s = std::sin(pose[2]);
+  return pose.head(2) + Eigen::Vector2d(c * o.x() - s * o.y(), s * o.x() + c * o.y());
+}
+
+std::vector<RangeMeasurement> ranges_from(const Eigen::MatrixXd& anchors, const Eigen::Vector2d& p, Rng* rng,
+                                          double sigma) {
+  std::vector<RangeMeasurement> m;
+  for (int a = 0; a < anchors.cols(); ++a)
+    m.push_back({a, (anchors.col(a) - p).norm() + (rng ? sigma * rng->normal() : 0.0)});
+  return m;
+}
+
+struct Epoch {
+  std::vector<std::vector<RangeMeasurement>> ranges;  // per tag 0..2
+  std::vector<BodyTagRanges> tags;
+  void bind() {
+    tags.clear();
+    for (std::size_t k = 0; k < ranges.size(); ++k) tags.push_back({static_cast<int>(k), ranges[k], nullptr});
+  }
+};
+
+Epoch epoch_at(const Eigen::MatrixXd& anchors, const RigidBody& body, const Eigen::Vector3d& pose, Rng* rng,
+               double sigma) {
+  Epoch e;
+  for (int k = 0; k < 3; ++k)
+    e.ranges.push_back(ranges_from(anchors, tag_at(pose, *body.offset(k)), rng, sigma));
+  e.bind();
+  return e;
+}
+
+}  // namespace
+
+TEST(RigidBodyTracker, StartsExactlyAndConvergesOnExactRanges) {
+  // Translating at constant velocity while turning at a constant rate: inside the model, so
+  // exact ranges leave no error once the rates are learnt.
+  const Eigen::MatrixXd anchors = square_room();
+  const RigidBody body = three_tags();
+  RigidBodyTracker tracker(anchors, body);
+  RigidBodyState state;
+  const Eigen::Vector3d pose0(-1.0, 0.5, 0.7), rate(0.2, -0.1, 0.3);
+  const double dt = 0.1;
+  TrackStep step;
+  for (int k = 0; k < 400; ++k) {
+    const Eigen::Vector3d pose = pose0 + rate * (dt * k);
+    Epoch e = epoch_at(anchors, body, pose, nullptr, 0);
+    step = tracker.update(state, dt * k, e.tags);
+    if (k == 0) {
+      ASSERT_EQ(step.status, TrackStatus::started);
+      EXPECT_NEAR((step.filtered.head(3) - pose).norm(), 0.0, 1e-9);  // Procrustes on exact fixes
+      EXPECT_EQ(step.used, 24);
+    } else {
+      ASSERT_EQ(step.status, TrackStatus::updated);
+    }
+  }
+  const Eigen::Vector3d pose = pose0 + rate * (dt * 399);
+  EXPECT_LT((step.filtered.head(3) - pose).norm(), 1e-4);
+  EXPECT_LT((step.filtered.tail(3) - rate).norm(), 1e-3);
+  for (int k = 0; k < 3; ++k) {
+    const BodyTagEstimate t = tracker.tag_estimate(step.filtered, step.filtered_cov, k);
+    EXPECT_LT((t.position - tag_at(pose, *body.offset(k))).norm(), 1e-4);
+    // v + omega J R o: the tag's velocity differs from the origin's when turning.
+    const Eigen::Vector2d r = tag_at(pose, *body.offset(k)) - pose.head(2);
+    EXPECT_LT((t.velocity - (rate.head(2) + rate[2] * Eigen::Vector2d(-r.y(), r.x()))).norm(), 1e-3);
+  }
+}
+
+TEST(RigidBodyTracker, NeesIsConsistentOnItsOwnModelAndBeatsPerTagFilters) {
+  const Eigen::MatrixXd anchors = square_room();
+  const RigidBody body = three_tags();
+  TrackerOptions options;
+  options.process_noise = 0.2;
+  options.angular_process_noise = 0.5;
+  options.range_sigma = 0.05;
+  options.gate = 0;
+  RigidBodyTracker tracker(anchors, body, options);
+  RangeTracker single(anchors, options);
+  Rng rng(21, {7});
+  RigidBodyState state;
+  std::vector<TrackState> singles(3);
+  Eigen::Vector3d pose(0, 0, 0.3), rate(0.1, 0, 0);
+  const double dt = 0.1;
+  const double q[3] = {options.process_noise, options.process_noise, options.angular_process_noise};
+  int inside = 0, count = 0;
+  double body2 = 0, single2 = 0, nees_sum = 0;
+  for (int k = 0; k < 3000; ++k) {
+    for (int i = 0; i < 3; ++i) {  // exact discretisation of white acceleration
+      const double dv = std::sqrt(q[i] * dt) * rng.normal();
+      pose[i] += rate[i] * dt + std::sqrt(q[i] * dt * dt * dt / 12.0) * rng.normal() + 0.5 * dt * dv;
+      rate[i] += dv;
+    }
+    pose.head(2) = pose.head(2).cwiseMax(-2.5).cwiseMin(2.5);  // stay in the room (rarely active)
+    Epoch e = epoch_at(anchors, body, pose, &rng, options.range_sigma);
+    const TrackStep step = tracker.update(state, dt * k, e.tags);
+    ASSERT_NE(step.status, TrackStatus::waiting);
+    for (int tag = 0; tag < 3; ++tag) {
+      const TrackStep s = single.update(singles[static_cast<std::size_t>(tag)], dt * k,
+                                        e.ranges[static_cast<std::size_t>(tag)]);
+      if (k < 50) continue;  // after the start transient
+      const Eigen::Vector2d truth = tag_at(pose, *body.offset(tag));
+      const BodyTagEstimate t = tracker.tag_estimate(step.filtered, step.filtered_cov, tag);
+      const Eigen::Vector2d err = t.position - truth;
+      const double nees = err.dot(Eigen::Matrix2d(t.covariance).ldlt().solve(err));
+      nees_sum += nees;
+      ++count;
+      if (nees <= 5.991464547107979) ++inside;
+      body2 += err.squaredNorm();
+      single2 += (s.filtered.head(2) - truth).squaredNorm();
+    }
+  }
+  // Tags' NEES are correlated within an epoch (one pose), so the band is that of ~2950 epochs.
+  const double fraction = static_cast<double>(inside) / count;
+  EXPECT_GT(fraction, 0.93);
+  EXPECT_LT(fraction, 0.97);
+  EXPECT_NEAR(nees_sum / count, 2.0, 0.25);  // chi-square with 2 degrees of freedom
+  // 24 ranges for 3 pose coordinates against 8 for 2 per tag.
+  EXPECT_LT(body2, 0.7 * single2);
+}
+
+TEST(RigidBodyTracker, WaitsForTwoTagsAndGuardsItsOptions) {
+  const Eigen::MatrixXd anchors = square_room();
+  const RigidBody body = three_tags();
+  RigidBodyTracker tracker(anchors, body);
+  RigidBodyState state;
+  Epoch e = epoch_at(anchors, body, Eigen::Vector3d(0, 0, 0), nullptr, 0);
+  e.tags.resize(1);  // one tag: no heading yet
+  EXPECT_EQ(tracker.update(state, 0, e.tags).status, TrackStatus::waiting);
+  e.bind();
+  e.tags[2].tag = 7;  // not on the body: ignored
+  const TrackStep started = tracker.update(state, 0, e.tags);
+  EXPECT_EQ(started.status, TrackStatus::started);
+  EXPECT_EQ(started.used, 16);
+
+  RigidBody lonely;
+  lonely.set(0, {0, 0});
+  EXPECT_THROW(RigidBodyTracker(anchors, lonely), InvalidInput);
+  Eigen::MatrixXd cube(3, 4);
+  cube << 0, 1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1;
+  EXPECT_THROW(RigidBodyTracker(cube, body), std::invalid_argument);  // a 3-D solve
+  TrackerOptions bad;
+  bad.angular_process_noise = -1;
+  EXPECT_THROW(RigidBodyTracker(anchors, body, bad), InvalidInput);
+}
+
+TEST(RigidBodyTracker, ThePipelineWritesOneRecordPerTagAndRefusesTagsOffTheBody) {
+  const Eigen::MatrixXd anchors = square_room();
+  const RigidBody body = three_tags();
+  LocateRequest request;
+  request.track = true;
+  request.rigid_body = true;
+  LocateSettings settings = resolve(request, 8, 2);
+  settings.rigid_body = &body;
+  std::vector<FixRecord> records;
+  LocateEvents events;
+  events.record = [&](const FixRecord& r) { records.push_back(r); };
+  Locator locator(anchors, settings, 2, events);
+  std::vector<TagFix> fixes(3);
+  const Eigen::Vector3d pose(0.5, -0.5, 1.0);
+  for (int k = 0; k < 3; ++k) {
+    fixes[static_cast<std::size_t>(k)].tag = k;
+    fixes[static_cast<std::size_t>(k)].ranges =
+        ranges_from(anchors, tag_at(pose, *body.offset(k)), nullptr, 0);
+    fixes[static_cast<std::size_t>(k)].has_truth = true;
+    fixes[static_cast<std::size_t>(k)].truth.head(2) = tag_at(pose, *body.offset(k));
+  }
+  CompletedEpoch epoch;
+  for (const TagFix& f : fixes) epoch.fixes.push_back(&f);
+  locator.add(epoch);
+  ASSERT_EQ(records.size(), 3u);
+  for (const FixRecord& r : records) EXPECT_LT(r.err, 1e-9) << "tag " << r.tag;
+  EXPECT_EQ(locator.finish().rigid_body_tags, 3);
+
+  TagFix stranger = fixes[0];
+  stranger.tag = 5;
+  epoch.fixes = {&stranger};
+  EXPECT_THROW(locator.add(epoch), std::invalid_argument);
+
+  LocateRequest single = request;
+  single.track = false;
+  EXPECT_THROW(single.validate(8, 2), InvalidInput);
+  LocateRequest free3d = request;
+  EXPECT_THROW(free3d.validate(8, 3), InvalidInput);  // 3-D anchors, no height
+  free3d.height = 1.0;
+  EXPECT_NO_THROW(free3d.validate(8, 3));
+  LocateRequest tdoa = request;
+  tdoa.tdoa = true;
+  EXPECT_THROW(tdoa.validate(8, 2), InvalidInput);
+}
