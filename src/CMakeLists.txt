@@ -86,9 +86,10 @@ add_library(dcoupling::io ALIAS dcoupling_io)
 set(DCOUPLING_KERNELS_HEADER ${CMAKE_CURRENT_BINARY_DIR}/generated/codegen_kernels.hpp)
 add_custom_command(OUTPUT ${DCOUPLING_KERNELS_HEADER}
   COMMAND ${CMAKE_COMMAND} -D OUTPUT=${DCOUPLING_KERNELS_HEADER} -D NAMESPACE=dcoupling::codegen
-          "-D INPUTS=barrier_filter_kernel=${CMAKE_CURRENT_SOURCE_DIR}/codegen/barrier_filter.h"
+          "-D INPUTS=estimator_kernel=${CMAKE_CURRENT_SOURCE_DIR}/codegen/estimator.h;barrier_filter_kernel=${CMAKE_CURRENT_SOURCE_DIR}/codegen/barrier_filter.h"
           -P ${PROJECT_SOURCE_DIR}/cmake/EmbedFiles.cmake
-  DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/codegen/barrier_filter.h ${PROJECT_SOURCE_DIR}/cmake/EmbedFiles.cmake
+  DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/codegen/estimator.h ${CMAKE_CURRENT_SOURCE_DIR}/codegen/barrier_filter.h
+          ${PROJECT_SOURCE_DIR}/cmake/EmbedFiles.cmake
   COMMENT "Embedding the header's C kernels (src/codegen/)" VERBATIM)
 target_sources(dcoupling_io PRIVATE ${DCOUPLING_KERNELS_HEADER})
 target_include_directories(dcoupling_io PRIVATE $<BUILD_INTERFACE:${CMAKE_CURRENT_BINARY_DIR}/generated>)

@@ -13,6 +13,7 @@
 #include <stdexcept>
 #include <variant>
 
+#include "c_header_emulation.hpp"
 #include "codegen_kernels.hpp"
 #include "dcoupling/core/invalid_input.hpp"
 #include "dcoupling/io/input_error.hpp"
@@ -79,8 +80,51 @@ struct Printer {
   }
 };
 
-// ---- The header's arithmetic, statement for statement (see the C text in c_header). ----
+// ---- The header's arithmetic: src/codegen/estimator.h itself, compiled here per precision and
+// dimension (the header carries the same text). ----
 
+}  // namespace
+namespace estimator_kernel {
+namespace float1 {
+using dck_real = float;
+#define DCK_DIMENSION 1
+#include "../codegen/estimator.h"
+#undef DCK_DIMENSION
+}  // namespace float1
+namespace float2 {
+using dck_real = float;
+#define DCK_DIMENSION 2
+#include "../codegen/estimator.h"
+#undef DCK_DIMENSION
+}  // namespace float2
+namespace float3 {
+using dck_real = float;
+#define DCK_DIMENSION 3
+#include "../codegen/estimator.h"
+#undef DCK_DIMENSION
+}  // namespace float3
+namespace double1 {
+using dck_real = double;
+#define DCK_DIMENSION 1
+#include "../codegen/estimator.h"
+#undef DCK_DIMENSION
+}  // namespace double1
+namespace double2 {
+using dck_real = double;
+#define DCK_DIMENSION 2
+#include "../codegen/estimator.h"
+#undef DCK_DIMENSION
+}  // namespace double2
+namespace double3 {
+using dck_real = double;
+#define DCK_DIMENSION 3
+#include "../codegen/estimator.h"
+#undef DCK_DIMENSION
+}  // namespace double3
+}  // namespace estimator_kernel
+namespace {
+
+// The header's tables in `Real`, as the kernel reads them.
 template <class Real>
 struct Tables {
   int n = 0, p = 0;
@@ -90,10 +134,24 @@ struct Tables {
   std::vector<Real> centred;   // p x n, row-major like PREFIX_centred
   std::vector<Real> norms;     // p
   bool all_pairs = true;
-  std::vector<std::pair<int, int>> pairs;
+  std::vector<unsigned short> pairs;  // like PREFIX_pairs
   Real pivot = 0;
-  // Workspace of PREFIX_estimate_available (its locals).
-  mutable std::vector<Real> mean, gram, rhs, e;
+
+  template <class KernelTables>
+  KernelTables view() const {
+    KernelTables k{};
+    k.anchors = p;
+    k.weights = weights.data();
+    k.offset = offset.data();
+    k.centroid = centroid.data();
+    k.centred = centred.data();
+    k.centred_norms = norms.data();
+    k.all_pairs = all_pairs ? 1 : 0;
+    k.pairs = static_cast<int>(pairs.size() / 2);
+    k.pair_list = pairs.data();
+    k.pivot = pivot;
+    return k;
+  }
 };
 
 template <class Real>
@@ -101,6 +159,7 @@ Tables<Real> make_tables(const ControllerExport& m) {
   Tables<Real> t;
   t.n = static_cast<int>(m.weights.rows());
   t.p = static_cast<int>(m.weights.cols());
+  if (t.n < 1 || t.n > 3) throw InvalidInput("anchors", "1, 2 or 3 coordinates", std::to_string(t.n));
   for (int r = 0; r < t.n; ++r)
     for (int i = 0; i < t.p; ++i) t.weights.push_back(static_cast<Real>(m.weights(r, i)));
   for (int r = 0; r < t.n; ++r) {
@@ -112,96 +171,46 @@ Tables<Real> make_tables(const ControllerExport& m) {
     t.norms.push_back(static_cast<Real>(m.centred_squared_norms[i]));
   }
   t.all_pairs = m.all_pairs;
-  t.pairs = m.pair_list;
+  for (const auto& [i, j] : m.pair_list) {
+    t.pairs.push_back(static_cast<unsigned short>(i));
+    t.pairs.push_back(static_cast<unsigned short>(j));
+  }
   if constexpr (sizeof(Real) == sizeof(float))
     t.pivot = kFloatPivot;
   else
     t.pivot = kDoublePivot;
-  t.mean.resize(static_cast<std::size_t>(t.n));
-  t.gram.resize(static_cast<std::size_t>(t.n * t.n));
-  t.rhs.resize(static_cast<std::size_t>(t.n));
-  t.e.resize(static_cast<std::size_t>(t.n));
   return t;
 }
 
-// PREFIX_estimate: x = c + sum_{i >= 1} W_ri (d_i - d_0)(d_i + d_0).
+// PREFIX_estimate and PREFIX_estimate_available: the kernel of the tables' precision and dimension.
+#define DCOUPLING_ESTIMATOR_CALL(space, function, ...)                                    \
+  do {                                                                                    \
+    const auto tables = t.template view<estimator_kernel::space::dck_estimator_tables>(); \
+    return estimator_kernel::space::function(&tables, __VA_ARGS__);                       \
+  } while (false)
+#define DCOUPLING_ESTIMATOR_DISPATCH(function, ...)                         \
+  if constexpr (sizeof(Real) == sizeof(float)) {                            \
+    if (t.n == 1) DCOUPLING_ESTIMATOR_CALL(float1, function, __VA_ARGS__);  \
+    if (t.n == 2) DCOUPLING_ESTIMATOR_CALL(float2, function, __VA_ARGS__);  \
+    DCOUPLING_ESTIMATOR_CALL(float3, function, __VA_ARGS__);                \
+  } else {                                                                  \
+    if (t.n == 1) DCOUPLING_ESTIMATOR_CALL(double1, function, __VA_ARGS__); \
+    if (t.n == 2) DCOUPLING_ESTIMATOR_CALL(double2, function, __VA_ARGS__); \
+    DCOUPLING_ESTIMATOR_CALL(double3, function, __VA_ARGS__);               \
+  }
+
 template <class Real>
 void run_estimate(const Tables<Real>& t, const Real* ranges, Real* position) {
-  for (int r = 0; r < t.n; ++r) {
-    Real x = t.offset[static_cast<std::size_t>(r)];
-    for (int i = 1; i < t.p; ++i)
-      x += t.weights[static_cast<std::size_t>(r * t.p + i)] *
-           ((ranges[i] - ranges[0]) * (ranges[i] + ranges[0]));
-    position[r] = x;
-  }
+  DCOUPLING_ESTIMATOR_DISPATCH(dck_estimate_with, ranges, position)
 }
 
-// PREFIX_estimate_available.
 template <class Real>
 int run_estimate_available(const Tables<Real>& t, const Real* ranges, const unsigned char* available,
                            Real* position) {
-  const int n = t.n;
-  Real* mean = t.mean.data();
-  Real* rhs = t.rhs.data();
-  Real* e = t.e.data();
-  auto g = [&](int r, int c) -> Real& { return t.gram[static_cast<std::size_t>(r * n + c)]; };
-  auto b = [&](int i, int r) { return t.centred[static_cast<std::size_t>(i * n + r)]; };
-  Real trace = 0, reference = 0, h;
-  int heard = 0;
-  for (int i = 0; i < t.p; ++i) heard += available[i] != 0;
-  if (heard < n + 1) return 1;
-  for (int r = 0; r < n; ++r) {
-    mean[r] = 0;
-    rhs[r] = 0;
-    for (int c = 0; c < n; ++c) g(r, c) = 0;
-  }
-  auto accumulate = [&](Real hh) {
-    for (int r = 0; r < n; ++r) {
-      rhs[r] += e[r] * hh;
-      for (int c = 0; c <= r; ++c) g(r, c) += e[r] * e[c];
-    }
-  };
-  if (t.all_pairs) {
-    heard = 0;
-    for (int i = 0; i < t.p; ++i)
-      if (available[i]) {
-        if (heard++ == 0) reference = ranges[i];
-        for (int r = 0; r < n; ++r) mean[r] += b(i, r);
-      }
-    for (int r = 0; r < n; ++r) mean[r] /= static_cast<Real>(heard);
-    for (int i = 0; i < t.p; ++i)
-      if (available[i]) {
-        h = (ranges[i] - reference) * (ranges[i] + reference) - t.norms[static_cast<std::size_t>(i)];
-        for (int r = 0; r < n; ++r) e[r] = b(i, r) - mean[r];
-        accumulate(h);
-      }
-  } else {
-    for (const auto& [i, j] : t.pairs) {
-      if (!available[i] || !available[j]) continue;
-      h = (ranges[i] - ranges[j]) * (ranges[i] + ranges[j]) -
-          (t.norms[static_cast<std::size_t>(i)] - t.norms[static_cast<std::size_t>(j)]);
-      for (int r = 0; r < n; ++r) e[r] = b(i, r) - b(j, r);
-      accumulate(h);
-    }
-  }
-  for (int r = 0; r < n; ++r) trace += g(r, r);
-  for (int k = 0; k < n; ++k) {
-    for (int c = 0; c < k; ++c) g(k, k) -= g(k, c) * g(k, c) * g(c, c);
-    if (!(g(k, k) > t.pivot * trace)) return 2;
-    for (int r = k + 1; r < n; ++r) {
-      for (int c = 0; c < k; ++c) g(r, k) -= g(r, c) * g(k, c) * g(c, c);
-      g(r, k) /= g(k, k);
-    }
-  }
-  for (int r = 0; r < n; ++r)
-    for (int c = 0; c < r; ++c) rhs[r] -= g(r, c) * rhs[c];
-  for (int r = 0; r < n; ++r) rhs[r] /= g(r, r);
-  for (int r = n - 1; r >= 0; --r)
-    for (int c = r + 1; c < n; ++c) rhs[r] -= g(c, r) * rhs[c];
-  for (int r = 0; r < n; ++r)
-    position[r] = t.centroid[static_cast<std::size_t>(r)] - static_cast<Real>(0.5) * rhs[r];
-  return 0;
+  DCOUPLING_ESTIMATOR_DISPATCH(dck_estimate_available_with, ranges, available, position)
 }
+#undef DCOUPLING_ESTIMATOR_DISPATCH
+#undef DCOUPLING_ESTIMATOR_CALL
 
 // 2 x the largest error, rounded up to two significant digits (shown as printed).
 double stated_bound(double largest) {
@@ -472,7 +481,8 @@ template <class Real>
 Eigen::VectorXd emulate_estimate_in(const ControllerExport& model, const Eigen::VectorXd& ranges) {
   const Tables<Real> t = make_tables<Real>(model);
   if (ranges.size() != t.p)
-    throw InvalidInput("ranges", "one per anchor (" + std::to_string(t.p) + ")", std::to_string(ranges.size()));
+    throw InvalidInput("ranges", "one per anchor (" + std::to_string(t.p) + ")",
+                       std::to_string(ranges.size()));
   std::vector<Real> d(static_cast<std::size_t>(t.p)), x(static_cast<std::size_t>(t.n));
   for (int i = 0; i < t.p; ++i) d[static_cast<std::size_t>(i)] = static_cast<Real>(ranges[i]);
   run_estimate(t, d.data(), x.data());
@@ -596,10 +606,10 @@ void append_body(std::ostringstream& h, const AgentModel& model, const Printer& 
   }
 }
 
-// The kernel's text as the header carries it: its opening comment (about this file) dropped,
+// A kernel's text as the header carries it: its opening comment (about the file) dropped,
 // dck_ / DCK_ renamed to the prefix, DCK_SQRT to the precision's square root.
-std::string barrier_kernel_text(const std::string& p, const std::string& P, bool single) {
-  std::string text(codegen::barrier_filter_kernel);
+std::string kernel_text(std::string_view source, const std::string& p, const std::string& P, bool single) {
+  std::string text(source);
   text.erase(0, text.find("*/\n\n") + 4);
   const auto replace_all = [&](const std::string& from, const std::string& to) {
     for (std::size_t at = text.find(from); at != std::string::npos; at = text.find(from, at + to.size()))
@@ -625,7 +635,7 @@ void append_safety(std::ostringstream& h, const ControllerExport& e, const Print
   const auto vector = [&](const Eigen::VectorXd& v) {
     return v.size() ? pr.vector(v) : pr.vector(Eigen::VectorXd::Zero(e.weights.rows()));
   };
-  const int kind = e.model.dynamics == AgentDynamics::unicycle ? 1
+  const int kind = e.model.dynamics == AgentDynamics::unicycle            ? 1
                    : e.model.dynamics == AgentDynamics::double_integrator ? 2
                                                                           : 0;
   const bool speed = kind != 2 && e.model.has_speed_limit();
@@ -633,7 +643,8 @@ void append_safety(std::ostringstream& h, const ControllerExport& e, const Print
   const Eigen::MatrixXd damping =
       kind == 2 ? e.model.damping : Eigen::MatrixXd::Zero(e.weights.rows(), e.weights.rows());
   h << "/* ---- Collision avoidance: the scenario's safety block, the decentralised barrier filter of\n"
-    << "   docs/theory.md section 8 between u = " << p << "_command and the body. Each agent keeps a disc of\n"
+    << "   docs/theory.md section 8 between u = " << p
+    << "_command and the body. Each agent keeps a disc of\n"
     << "   radius " << P << "_SAFETY_RADIUS + " << P << "_SAFETY_MARGIN"
     << (kind == 2 ? " + max_speed / gamma (braking)" : "") << " away from its " << P
     << "_SAFETY_NEIGHBOURS nearest\n"
@@ -643,14 +654,14 @@ void append_safety(std::ostringstream& h, const ControllerExport& e, const Print
     << "#define " << P << "_SAFETY_RADIUS " << number(f.radius) << " /* metres */\n"
     << "#define " << P << "_SAFETY_MARGIN " << number(f.margin) << " /* metres"
     << (e.safety->margin_auto ? ": margin: auto, the estimate's error bound (section 8.3)" : "") << " */\n"
-    << "#define " << P << "_SAFETY_GAMMA " << number(f.gamma) << " /* 1/s; call the filter at least every 1 / "
-    << P << "_SAFETY_GAMMA s */\n"
+    << "#define " << P << "_SAFETY_GAMMA " << number(f.gamma)
+    << " /* 1/s; call the filter at least every 1 / " << P << "_SAFETY_GAMMA s */\n"
     << "#define " << P << "_SAFETY_NEIGHBOURS " << f.neighbours << "\n\n"
-    << barrier_kernel_text(p, P, single) << "\n"
-    << "static const " << p << "_barrier_config " << p << "_safety = {" << number(f.barrier_distance()) << ", "
-    << P << "_SAFETY_GAMMA, " << number(single ? 1e-5 : 1e-12) << ", " << number(single ? 1e-5 : 1e-12) << ", "
-    << P << "_SAFETY_NEIGHBOURS, " << (f.has_boundary() ? 1 : 0) << ",\n    " << vector(f.lower) << ", "
-    << vector(f.upper) << "};\n"
+    << kernel_text(codegen::barrier_filter_kernel, p, P, single) << "\n"
+    << "static const " << p << "_barrier_config " << p << "_safety = {" << number(f.barrier_distance())
+    << ", " << P << "_SAFETY_GAMMA, " << number(single ? 1e-5 : 1e-12) << ", "
+    << number(single ? 1e-5 : 1e-12) << ", " << P << "_SAFETY_NEIGHBOURS, " << (f.has_boundary() ? 1 : 0)
+    << ",\n    " << vector(f.lower) << ", " << vector(f.upper) << "};\n"
     << "static const " << p << "_barrier_body " << p << "_safety_body = {" << kind << ", "
     << (speed ? number(e.model.max_speed) : pr.literal("0.0")) << ", "
     << (turn ? number(e.model.max_turn_rate) : pr.literal("0.0")) << ", "
@@ -662,7 +673,9 @@ void append_safety(std::ostringstream& h, const ControllerExport& e, const Print
     << "   position as it knows it (broadcast; non-finite: unknown); ranges[j]: its measured range to j,\n"
     << "   used where heard[j] != 0 (the direction from own - known_j, the length measured)."
     << (kind == 1 ? "\n   cos and sin of the heading: the limits bind on the wheels." : "")
-    << (kind == 2 ? "\n   velocities[" + D + " * j + r]: every agent's velocity (own odometry, the others' broadcast)." : "")
+    << (kind == 2 ? "\n   velocities[" + D +
+                        " * j + r]: every agent's velocity (own odometry, the others' broadcast)."
+                  : "")
     << "\n   Returns 0 (no row active), 1 (filtered), 2 (infeasible: the safest command, "
     << (kind == 2 ? "braking" : "zero") << "). */\n"
     << "static inline int " << p << "_safety_filter(const " << real << " own[" << D << "], const " << real
@@ -782,16 +795,17 @@ std::string c_header(const ControllerExport& e, const std::string& prefix, Heade
     << "/* x_eq of each agent, one per row. */\n"
     << "static const " << real << " " << p << "_targets[" << P << "_AGENTS][" << D
     << "] = " << pr.array(e.targets.transpose(), "    ") << ";\n\n"
+    << kernel_text(codegen::estimator_kernel, p, P, single) << "\n"
+    << "/* The tables the estimates read. */\n"
+    << "static const " << p << "_estimator_tables " << p << "_tables = {" << A << ", &" << p
+    << "_weights[0][0], " << p << "_offset, " << p << "_centroid, &" << p << "_centred[0][0],\n    " << p
+    << "_centred_norms, "
+    << (e.all_pairs ? std::string("1, 0, 0") : "0, " + P + "_PAIRS, &" + p + "_pairs[0][0]") << ", " << P
+    << "_DEGENERATE_PIVOT};\n\n"
     << "/* x = W d^2 + c from all " << A << " measured ranges. */\n"
     << "static inline void " << p << "_estimate(const " << real << " ranges[" << A << "], " << real
     << " position[" << D << "]) {\n"
-    << "  int r, i;\n"
-    << "  for (r = 0; r < " << D << "; ++r) {\n"
-    << "    " << real << " x = " << p << "_offset[r];\n"
-    << "    for (i = 1; i < " << A << "; ++i) x += " << p
-    << "_weights[r][i] * ((ranges[i] - ranges[0]) * (ranges[i] + ranges[0]));\n"
-    << "    position[r] = x;\n"
-    << "  }\n"
+    << "  " << p << "_estimate_with(&" << p << "_tables, ranges, position);\n"
     << "}\n\n"
     << "/* The estimate from the anchors heard (available[i] != 0), the same estimator on that subset:\n"
     << "   x = centroid - 1/2 G^-1 y with G the Gram matrix of the heard "
@@ -802,65 +816,7 @@ std::string c_header(const ControllerExport& e, const std::string& prefix, Heade
     << "static inline int " << p << "_estimate_available(const " << real << " ranges[" << A
     << "], const unsigned char available[" << A << "],\n"
     << std::string(p.size() + 38, ' ') << real << " position[" << D << "]) {\n"
-    << "  " << real << (e.all_pairs ? " mean[" + D + "], " : " ") << "gram[" << D << "][" << D << "], rhs["
-    << D << "], e[" << D << "];\n"
-    << "  " << real << " trace = " << zero << (e.all_pairs ? ", reference = " + zero : std::string())
-    << ", h;\n"
-    << "  int heard = 0, i, " << (e.all_pairs ? "" : "j, ") << "r, c, k;\n"
-    << "  for (i = 0; i < " << A << "; ++i) heard += available[i] != 0;\n"
-    << "  if (heard < " << D << " + 1) return 1;\n"
-    << "  for (r = 0; r < " << D << "; ++r) {\n"
-    << "    " << (e.all_pairs ? "mean[r] = " : "") << "rhs[r] = " << zero << ";\n"
-    << "    for (c = 0; c < " << D << "; ++c) gram[r][c] = " << zero << ";\n"
-    << "  }\n";
-  if (e.all_pairs) {
-    h << "  /* All pairs: G = q S about the heard anchors' mean, so one pass per anchor (Laplacian q I - 1 "
-         "1^T). */\n"
-      << "  heard = 0;\n"
-      << "  for (i = 0; i < " << A << "; ++i)\n"
-      << "    if (available[i]) {\n"
-      << "      if (heard++ == 0) reference = ranges[i];\n"
-      << "      for (r = 0; r < " << D << "; ++r) mean[r] += " << p << "_centred[i][r];\n"
-      << "    }\n"
-      << "  for (r = 0; r < " << D << "; ++r) mean[r] /= (" << real << ")heard;\n"
-      << "  for (i = 0; i < " << A << "; ++i)\n"
-      << "    if (available[i]) {\n"
-      << "      h = (ranges[i] - reference) * (ranges[i] + reference) - " << p << "_centred_norms[i];\n"
-      << "      for (r = 0; r < " << D << "; ++r) e[r] = " << p << "_centred[i][r] - mean[r];\n";
-  } else {
-    h << "  for (k = 0; k < " << P << "_PAIRS; ++k) {\n"
-      << "    i = " << p << "_pairs[k][0];\n"
-      << "    j = " << p << "_pairs[k][1];\n"
-      << "    if (available[i] && available[j]) {\n"
-      << "      h = (ranges[i] - ranges[j]) * (ranges[i] + ranges[j]) - (" << p << "_centred_norms[i] - " << p
-      << "_centred_norms[j]);\n"
-      << "      for (r = 0; r < " << D << "; ++r) e[r] = " << p << "_centred[i][r] - " << p
-      << "_centred[j][r];\n";
-  }
-  h << "      for (r = 0; r < " << D << "; ++r) {\n"
-    << "        rhs[r] += e[r] * h;\n"
-    << "        for (c = 0; c <= r; ++c) gram[r][c] += e[r] * e[c];\n"
-    << "      }\n"
-    << "    }\n";
-  if (!e.all_pairs) h << "  }\n";
-  h << "  /* G = L D L^T in place (L below the diagonal, D on it): no square root. */\n"
-    << "  for (r = 0; r < " << D << "; ++r) trace += gram[r][r];\n"
-    << "  for (k = 0; k < " << D << "; ++k) {\n"
-    << "    for (c = 0; c < k; ++c) gram[k][k] -= gram[k][c] * gram[k][c] * gram[c][c];\n"
-    << "    if (!(gram[k][k] > " << P << "_DEGENERATE_PIVOT * trace)) return 2;\n"
-    << "    for (r = k + 1; r < " << D << "; ++r) {\n"
-    << "      for (c = 0; c < k; ++c) gram[r][k] -= gram[r][c] * gram[k][c] * gram[c][c];\n"
-    << "      gram[r][k] /= gram[k][k];\n"
-    << "    }\n"
-    << "  }\n"
-    << "  for (r = 0; r < " << D << "; ++r)\n"
-    << "    for (c = 0; c < r; ++c) rhs[r] -= gram[r][c] * rhs[c];\n"
-    << "  for (r = 0; r < " << D << "; ++r) rhs[r] /= gram[r][r];\n"
-    << "  for (r = " << D << " - 1; r >= 0; --r)\n"
-    << "    for (c = r + 1; c < " << D << "; ++c) rhs[r] -= gram[c][r] * rhs[c];\n"
-    << "  for (r = 0; r < " << D << "; ++r) position[r] = " << p << "_centroid[r] - " << pr.literal("0.5")
-    << " * rhs[r];\n"
-    << "  return 0;\n"
+    << "  return " << p << "_estimate_available_with(&" << p << "_tables, ranges, available, position);\n"
     << "}\n\n"
     << "/* u = C (x - x_eq) for agent `agent` (0 <= agent < " << P << "_AGENTS) at estimate `position`.\n"
     << (e.control_period > 0.0

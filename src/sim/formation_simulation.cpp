@@ -8,6 +8,7 @@
 #include <string>
 #include <vector>
 
+#include "dcoupling/core/invalid_input.hpp"
 #include "dcoupling/core/shape_text.hpp"
 #include "dcoupling/sim/integrator.hpp"
 #include "dcoupling/sim/schedule.hpp"
@@ -454,31 +455,31 @@ FormationResult simulate_formation(const FormationProblem& problem, const Eigen:
   problem.control.validate_for(options.dt);
   const int n = problem.dimension(), m = problem.agent_count();
   if (start.rows() != n || start.cols() != m)
-    throw std::invalid_argument("start: expected " + std::to_string(m) + " agents of " + std::to_string(n) +
-                                " coordinates (" + std::to_string(n) + "x" + std::to_string(m) + "), got " +
-                                shape_text(start));
-  if (!start.allFinite()) throw std::invalid_argument("start: expected finite coordinates");
+    throw InvalidInput("start",
+                       std::to_string(m) + " agents of " + std::to_string(n) + " coordinates (" +
+                           std::to_string(n) + "x" + std::to_string(m) + ")",
+                       shape_text(start));
+  if (!start.allFinite()) throw InvalidInput("start", "finite coordinates");
   for (std::size_t i = 0; i < problem.schedule.size(); ++i) {
     const FormationPhase& phase = problem.schedule[i];
     const std::string key = "formation_schedule[" + std::to_string(i) + "]";
     const auto& shape = problem.target_in_force(static_cast<int>(i));
     if (phase.controller.index() != problem.controller.index() || shape.rows() != n || shape.cols() != m)
-      throw std::invalid_argument(key + ": expected the law of the scenario and " + std::to_string(m) +
-                                  " agents of " + std::to_string(n) + " coordinates, got " +
-                                  shape_text(shape));
+      throw InvalidInput(key,
+                         "the law of the scenario and " + std::to_string(m) + " agents of " +
+                             std::to_string(n) + " coordinates",
+                         shape_text(shape));
     if (i == 0 ? phase.t != 0.0 : !(phase.t > problem.schedule[i - 1].t) || !std::isfinite(phase.t))
-      throw std::invalid_argument(key + ".t: expected " +
-                                  (i == 0 ? std::string("0") : "a time after the previous") + ", got " +
-                                  std::to_string(phase.t));
+      throw InvalidInput(key + ".t", i == 0 ? std::string("0") : "a time after the previous",
+                         std::to_string(phase.t));
   }
 
   const AgentModel& model = problem.model;
   model.validate(n);
   if (problem.start_headings.size() != 0 && problem.start_headings.size() != m)
-    throw std::invalid_argument("start.heading: expected " + std::to_string(m) + " headings, got " +
-                                std::to_string(problem.start_headings.size()));
-  if (!problem.start_headings.allFinite())
-    throw std::invalid_argument("start.heading: expected finite headings");
+    throw InvalidInput("start.heading", std::to_string(m) + " headings",
+                       std::to_string(problem.start_headings.size()));
+  if (!problem.start_headings.allFinite()) throw InvalidInput("start.heading", "finite headings");
   Eigen::MatrixXd state(model.state_size(n), m);
   for (int k = 0; k < m; ++k)
     model.initial_state(start.col(k), problem.start_headings.size() ? problem.start_headings[k] : 0.0,
@@ -486,8 +487,8 @@ FormationResult simulate_formation(const FormationProblem& problem, const Eigen:
 
   GroupWorkspace ws(n, m, model.state_size(n), model.state_column_count(n), seed, problem.control.delay);
   if (link && !std::holds_alternative<DistanceCoupledFormation>(problem.controller))
-    throw std::invalid_argument("controller.law: expected distance-coupled with a control link, got " +
-                                std::string(problem.law_name()));
+    throw InvalidInput("controller.law", "distance-coupled with a control link",
+                       std::string(problem.law_name()));
   FormationResult result =
       link ? run(LinkedDynamics(*link, problem, ws), problem, state, options, seed, ws, observer)
            : std::visit(

@@ -6,6 +6,7 @@
 #include <stdexcept>
 #include <string>
 
+#include "dcoupling/core/invalid_input.hpp"
 #include "dcoupling/core/random.hpp"
 #include "dcoupling/estimation/range_subset_estimator.hpp"
 #include "dcoupling/sim/integrator.hpp"
@@ -35,32 +36,28 @@ struct AgentWorkspace {
 void check_sizes(const HomingProblem& problem, const std::vector<HomingAgent>& agents) {
   const int n = problem.estimator.dimension();
   if (problem.true_anchors.rows() != n || problem.true_anchors.cols() != problem.estimator.anchor_count())
-    throw std::invalid_argument("true anchors: expected " + std::to_string(n) + "x" +
-                                std::to_string(problem.estimator.anchor_count()) + ", got " +
-                                std::to_string(problem.true_anchors.rows()) + "x" +
-                                std::to_string(problem.true_anchors.cols()));
+    throw InvalidInput(
+        "true anchors", std::to_string(n) + "x" + std::to_string(problem.estimator.anchor_count()),
+        std::to_string(problem.true_anchors.rows()) + "x" + std::to_string(problem.true_anchors.cols()));
   problem.controller.validate(n);
   problem.model.validate(n);
   problem.noise.validate();
-  if (agents.empty()) throw std::invalid_argument("agents: expected at least one agent, got none");
+  if (agents.empty()) throw InvalidInput("agents", "at least one agent", "none");
   for (std::size_t k = 0; k < agents.size(); ++k) {
     const auto& a = agents[k];
     if (a.start.size() != n || a.target.size() != n || a.equilibrium.size() != n)
-      throw std::invalid_argument("agents[" + std::to_string(k) +
-                                  "]: expected start, target and equilibrium of " + std::to_string(n) +
-                                  " coordinates");
+      throw InvalidInput("agents", std::vector<std::size_t>{k},
+                         "start, target and equilibrium of " + std::to_string(n) + " coordinates");
     if (!std::isfinite(a.heading))
-      throw std::invalid_argument("agents[" + std::to_string(k) + "]: expected a finite heading");
+      throw InvalidInput("agents", std::vector<std::size_t>{k}, "a finite heading");
     for (std::size_t w = 0; w < a.waypoints.size(); ++w) {
       const auto& wp = a.waypoints[w];
       const std::string key = "agents[" + std::to_string(k) + "].waypoints[" + std::to_string(w) + "]";
       if (wp.target.size() != n || wp.equilibrium.size() != n)
-        throw std::invalid_argument(key + ": expected a target and equilibrium of " + std::to_string(n) +
-                                    " coordinates");
+        throw InvalidInput(key, "a target and equilibrium of " + std::to_string(n) + " coordinates");
       if (w == 0 ? wp.t != 0.0 : !(wp.t > a.waypoints[w - 1].t) || !std::isfinite(wp.t))
-        throw std::invalid_argument(key + ".t: expected " +
-                                    (w == 0 ? std::string("0") : "a time after the previous") + ", got " +
-                                    std::to_string(wp.t));
+        throw InvalidInput(key + ".t", w == 0 ? std::string("0") : "a time after the previous",
+                           std::to_string(wp.t));
     }
   }
 }

@@ -13,6 +13,7 @@
 #include "dcoupling/control/agent_model.hpp"
 #include "dcoupling/core/random.hpp"
 #include "dcoupling/io/c_header.hpp"
+#include "../../src/io/c_header_emulation.hpp"
 #include "dcoupling/io/input_error.hpp"
 #include "dcoupling/io/scenario.hpp"
 #include "dcoupling/sim/formation_simulation.hpp"

@@ -21,7 +21,8 @@ set(allowed_io ${core_folders} io)
 set(allowed_plot ${core_folders} io plot)
 set(allowed_experiments ${core_folders} io plot experiments)
 set(allowed_runtime ${core_folders} io runtime)  # beside plot and experiments: the live loop
-set(layers core geometry estimation control analysis sim studies localization io plot experiments runtime)
+set(allowed_codegen "")  # src/codegen/*.h: C kernels the exported header carries as they are
+set(layers core geometry estimation control analysis sim studies localization io plot experiments runtime codegen)
 
 set(violations "")
 # A new folder must take its place in the order above before anything checks it.
@@ -32,6 +33,15 @@ foreach(parent ${ROOT}/include/dcoupling ${ROOT}/src)
     if(IS_DIRECTORY ${child} AND NOT name IN_LIST layers)
       string(APPEND violations "  ${child}: a folder with no place in the layer order\n")
     endif()
+  endforeach()
+endforeach()
+# The kernels are copied into a self-contained header: they include nothing at all.
+file(GLOB kernels ${ROOT}/src/codegen/*.h)
+foreach(file IN LISTS kernels)
+  file(STRINGS ${file} lines REGEX "^[ \t]*#[ \t]*include")
+  foreach(line IN LISTS lines)
+    file(RELATIVE_PATH rel ${ROOT} ${file})
+    string(APPEND violations "  ${rel}: a kernel of the exported header includes nothing: ${line}\n")
   endforeach()
 endforeach()
 foreach(layer IN LISTS layers)

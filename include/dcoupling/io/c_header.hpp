@@ -87,15 +87,6 @@ struct HeaderAccuracy {
 /// Runs the header's arithmetic; `c_header` prints the result in its comment and macros.
 HeaderAccuracy header_accuracy(const ControllerExport& model, HeaderPrecision precision);
 
-/// The header's PREFIX_estimate, computed here exactly as the header computes it in `precision`
-/// (same operations, same order, the same rounded constants); for tests of the header.
-Eigen::VectorXd emulate_header_estimate(const ControllerExport& model, HeaderPrecision precision,
-                                        const Eigen::VectorXd& ranges);
-/// The header's PREFIX_estimate_available: returns its code (0, 1 fewer than n + 1 anchors
-/// heard, 2 degenerate subset) and sets `position` only on 0.
-int emulate_header_estimate_available(const ControllerExport& model, HeaderPrecision precision,
-                                      const Eigen::VectorXd& ranges,
-                                      const std::vector<unsigned char>& available, Eigen::VectorXd& position);
 /// Relative pivot below which PREFIX_estimate_available calls a subset degenerate
 /// (PREFIX_DEGENERATE_PIVOT: pivot of the L D L^T factor <= this x trace of the Gram matrix).
 double degenerate_pivot(HeaderPrecision precision);
