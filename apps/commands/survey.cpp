@@ -15,7 +15,8 @@ namespace dcoupling::cli {
 namespace {
 
 struct SurveyArgs {
-  std::string ranges = "-", prior, anchor_ranges, out, summary, loss = "huber", epochs, times;
+  std::string ranges = "-", prior, anchor_ranges, out, summary, loss = "huber", solver = "ceres", epochs,
+              times;
   int dimension = 2;
   std::optional<double> anchor_height, tag_height;
   double loss_scale = SurveyOptions{}.loss_scale;
@@ -31,6 +32,7 @@ int run_survey(const SurveyArgs& args) {
   settings.tag_height = args.tag_height;
   settings.loss = args.loss;
   settings.loss_scale = args.loss_scale;
+  settings.solver = args.solver;
   settings.prior_name = args.prior;
   if (!args.epochs.empty()) io::EpochWindow::parse_epochs(args.epochs, settings.window);
   if (!args.times.empty()) io::EpochWindow::parse_times(args.times, settings.window);
@@ -88,6 +90,10 @@ void register_survey(CLI::App* cmd, Action& action) {
   cmd->add_option("--summary", args->summary, "Write the summary as JSON to this file");
   cmd->add_option("--loss", args->loss, "Robust loss: huber (default) or cauchy")
       ->check(CLI::IsMember({"huber", "cauchy"}));
+  cmd->add_option("--solver", args->solver,
+                  "Least-squares solver: ceres (default) or schur (the survey's own Levenberg-Marquardt, "
+                  "positions eliminated one at a time: memory O(anchors + positions))")
+      ->check(CLI::IsMember({"ceres", "schur"}));
   cmd->add_option("--loss-scale", args->loss_scale, "Robust loss scale (m)")
       ->capture_default_str()
       ->check(positive_number());

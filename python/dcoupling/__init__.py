@@ -546,7 +546,7 @@ def calibrate(anchors, ranges, height=None, dimension=None, epochs=None, time=No
 
 
 def survey(ranges, dimension=2, anchor_height=None, tag_height=None, prior=None, anchor_ranges=None,
-           loss="huber", loss_scale=0.1, epochs=None, time=None, skip_bad=False, times=None):
+           loss="huber", loss_scale=0.1, epochs=None, time=None, skip_bad=False, times=None, solver="ceres"):
     """Anchor positions (and the tag path) from ranges alone, as ``dcoupling survey``.
 
     Robust nonlinear least squares (Ceres) over every anchor and every tag position (one
@@ -571,6 +571,9 @@ def survey(ranges, dimension=2, anchor_height=None, tag_height=None, prior=None,
         Measured anchor-to-anchor ranges (``--anchor-ranges``).
     loss : "huber" or "cauchy"; loss_scale : float, metres
         The robust loss (``--loss``, ``--loss-scale``).
+    solver : "ceres" or "schur"
+        ``--solver``: Ceres (default) or the survey's own Levenberg-Marquardt with the positions
+        eliminated one at a time (the same anchors to about 1e-8 m, a tenth of the memory).
     epochs, time : "FROM:TO" text, optional
         Only these epochs / times (``--epochs``, ``--time``; ``times=`` is deprecated).
     skip_bad : bool
@@ -605,8 +608,8 @@ def survey(ranges, dimension=2, anchor_height=None, tag_height=None, prior=None,
         _columns(anchor_ranges, "anchor_ranges", ("anchor_a", "anchor_b", "range")))
     out = _core._survey_csv(
         range_csv, prior_csv, pair_csv, int(dimension), None if anchor_height is None else float(anchor_height),
-        None if tag_height is None else float(tag_height), str(loss), float(loss_scale), epochs or "", time or "",
-        bool(skip_bad))
+        None if tag_height is None else float(tag_height), str(loss), float(loss_scale), str(solver), epochs or "",
+        time or "", bool(skip_bad))
     for message in out["warnings"]:
         _warnings.warn(message, stacklevel=2)
     axes = "xyz"[:dimension]

@@ -24,8 +24,8 @@ struct SurveyOut {
 py::dict survey_csv(const std::string& ranges_csv, const std::optional<std::string>& prior_csv,
                     const std::optional<std::string>& anchor_ranges_csv, int dimension,
                     std::optional<double> anchor_height, std::optional<double> tag_height,
-                    const std::string& loss, double loss_scale, const std::string& epochs,
-                    const std::string& times, bool skip_bad) {
+                    const std::string& loss, double loss_scale, const std::string& solver,
+                    const std::string& epochs, const std::string& times, bool skip_bad) {
   SurveyOut out = run_interruptible([&](const std::atomic<bool>& cancel) {
     SurveyOut o;
     io::SurveySettings settings;
@@ -34,6 +34,7 @@ py::dict survey_csv(const std::string& ranges_csv, const std::optional<std::stri
     settings.tag_height = tag_height;
     settings.loss = loss;
     settings.loss_scale = loss_scale;
+    settings.solver = solver;
     settings.ranges_name = "ranges";
     settings.prior_name = "prior";
     if (!epochs.empty()) io::EpochWindow::parse_epochs(epochs, settings.window);
@@ -92,7 +93,7 @@ py::dict survey_csv(const std::string& ranges_csv, const std::optional<std::stri
 void init_survey(py::module_& m) {
   m.def("_survey_csv", &survey_csv, py::arg("ranges_csv"), py::arg("prior_csv"), py::arg("anchor_ranges_csv"),
         py::arg("dimension"), py::arg("anchor_height"), py::arg("tag_height"), py::arg("loss"),
-        py::arg("loss_scale"), py::arg("epochs"), py::arg("times"), py::arg("skip_bad"));
+        py::arg("loss_scale"), py::arg("solver"), py::arg("epochs"), py::arg("times"), py::arg("skip_bad"));
 }
 
 }  // namespace dcoupling::python

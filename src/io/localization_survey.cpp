@@ -79,6 +79,8 @@ void prepare_survey(const SurveySettings& settings, CsvScanner& ranges, const An
     throw std::invalid_argument("--tag-height: expected together with --anchor-height, got it alone");
   if (!(settings.loss == "huber" || settings.loss == "cauchy"))
     throw std::invalid_argument("--loss: expected huber or cauchy, got '" + settings.loss + "'");
+  if (!(settings.solver == "ceres" || settings.solver == "schur"))
+    throw std::invalid_argument("--solver: expected ceres or schur, got '" + settings.solver + "'");
   if (!(settings.loss_scale > 0) || !std::isfinite(settings.loss_scale))
     throw std::invalid_argument("--loss-scale: expected a positive number of metres, got " +
                                 std::to_string(settings.loss_scale));
@@ -101,6 +103,7 @@ SurveyOptions survey_options(const SurveySettings& settings) {
   SurveyOptions options;
   options.loss = settings.loss == "cauchy" ? SurveyLoss::cauchy : SurveyLoss::huber;
   options.loss_scale = settings.loss_scale;
+  options.solver = settings.solver == "schur" ? SurveySolver::schur : SurveySolver::ceres;
   return options;
 }
 
@@ -140,6 +143,7 @@ nlohmann::json survey_summary(const SurveySettings& settings, const SurveyInput&
   j["termination"] = result.termination;
   j["seconds"] = result.seconds;
   j["loss"] = {{"type", settings.loss}, {"scale", settings.loss_scale}};
+  if (settings.solver != "ceres") j["solver"] = settings.solver;  // the default's summary unchanged
   j["frame"] = has_prior
                    ? "prior " + settings.prior_name
                    : std::string("gauge: first anchor at the origin, second on +x, third on the +y side");

@@ -9,6 +9,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstdio>
 #include <deque>
 #include <memory>
 
@@ -243,6 +244,274 @@ bool schur_anchor_covariance(const SurveyProblem& problem, const Layout& layout,
   return true;
 }
 
+/// The robust loss rho(s) at s = r^2 (Ceres' HuberLoss / CauchyLoss): the cost is 1/2 sum rho.
+double loss_value(const SurveyOptions& options, double r) {
+  const double s = r * r, a = options.loss_scale, a2 = a * a;
+  if (options.loss == SurveyLoss::cauchy) return a2 * std::log1p(s / a2);
+  return s <= a2 ? s : 2 * a * std::sqrt(s) - a2;
+}
+
+/// The gauge's free anchor coordinates (anchor 0 fixed; anchor 1 only along x; 3-D anchor 2 in
+/// z = 0), as indices into the d p anchor vector.
+std::vector<Eigen::Index> free_anchor_coordinates(int d, int p) {
+  std::vector<Eigen::Index> free;
+  for (int j = 0; j < p; ++j)
+    for (int c = 0; c < d; ++c)
+      if (!(j == 0 || (j == 1 && c > 0) || (d == 3 && j == 2 && c == 2))) free.push_back(d * j + c);
+  return free;
+}
+
+std::string three_digits(double v) {
+  char text[32];
+  std::snprintf(text, sizeof text, "%.3g", v);
+  return text;
+}
+
+struct SchurOutcome {
+  double cost = 0;
+  int iterations = 0;
+  bool converged = false;
+  std::string message;
+};
+
+/// Levenberg-Marquardt on 1/2 sum rho(e^2) over the tag ranges (and anchor-to-anchor ranges),
+/// e = sqrt(|p - a|^2 + dz^2) - r, with the robust weights w = rho'(e^2) in J^T W J (what Ceres'
+/// corrector does when rho'' <= 0: Huber beyond its scale, Cauchy everywhere, so the same
+/// stationary points). Each iteration is two passes over the positions: the first builds
+/// every position's d x d block H_pp (damped), eliminates it and accumulates the Schur
+/// complement S = H_aa - sum H_ap H_pp^-1 H_pa and its right-hand side onto the anchors'
+/// free coordinates; after S da = -b, the second recovers each position's step
+/// dp = -H_pp^-1 (g_p + H_pa da) and the trial cost. Nothing is stored per range or per
+/// position but the positions themselves (current and trial). The steps are accepted when
+/// they lower the cost; the damping follows the gain ratio (Nielsen), as Ceres' LM does; the
+/// stopping tests are Ceres': relative cost change, gradient max-norm, relative step.
+SchurOutcome schur_levenberg_marquardt(const SurveyProblem& problem, const Layout& layout, double dz,
+                                       const SurveyOptions& options, int max_iterations, bool anchors_held,
+                                       std::vector<double>& anchor_data, std::vector<double>& position_data) {
+  const int d = layout.d, p = problem.anchor_count;
+  const auto dp = static_cast<Eigen::Index>(d) * p;
+  const double dz2 = d == 2 ? dz * dz : 0.0;
+  const std::vector<Eigen::Index> free =
+      anchors_held ? std::vector<Eigen::Index>{} : free_anchor_coordinates(d, p);
+  const auto f = static_cast<Eigen::Index>(free.size());
+  std::vector<double> trial_anchors(anchor_data.size()), trial_positions(position_data.size());
+  Eigen::MatrixXd S(dp, dp), reduced(f, f);
+  Eigen::VectorXd b(dp), diag_aa(dp), gradient_a(dp), step_a = Eigen::VectorXd::Zero(dp), reduced_b(f);
+  Eigen::MatrixXd u(d, 8);
+  std::vector<double> w, e;
+  std::vector<int> anchor_of;
+  Eigen::MatrixXd hpp(d, d), damped(d, d), v;
+  Eigen::VectorXd gp(d), dpos(d);
+  constexpr double kMinDiagonal = 1e-6, kMaxDiagonal = 1e32;  // Ceres' LM clamps of diag(J^T J)
+
+  // The residuals of position k at (anchors, positions): e, u = de/dp (= -de/da), w = rho'.
+  const auto linearize = [&](const double* anchors, const double* positions, int k) {
+    const int begin = layout.position_begin[k], count = layout.position_begin[k + 1] - begin;
+    if (count > u.cols()) u.resize(d, count);
+    w.resize(static_cast<std::size_t>(count));
+    e.resize(static_cast<std::size_t>(count));
+    anchor_of.resize(static_cast<std::size_t>(count));
+    const Eigen::Map<const Eigen::VectorXd> position(positions + static_cast<std::size_t>(k) * d, d);
+    for (int i = 0; i < count; ++i) {
+      const SurveyRange& r =
+          problem.ranges[static_cast<std::size_t>(layout.by_position[static_cast<std::size_t>(begin + i)])];
+      const Eigen::Map<const Eigen::VectorXd> anchor(anchors + static_cast<std::size_t>(r.anchor) * d, d);
+      const double rho = std::sqrt((position - anchor).squaredNorm() + dz2 + 1e-12);  // as TagRangeResidual
+      u.col(i) = (position - anchor) / rho;
+      e[static_cast<std::size_t>(i)] = rho - r.range;
+      w[static_cast<std::size_t>(i)] = loss_weight(options, e[static_cast<std::size_t>(i)]);
+      anchor_of[static_cast<std::size_t>(i)] = r.anchor;
+    }
+    return count;
+  };
+  const auto anchor_range_cost = [&](const double* anchors) {
+    double c = 0;
+    for (const AnchorToAnchorRange& r : problem.anchor_ranges) {
+      const Eigen::Map<const Eigen::VectorXd> a(anchors + static_cast<std::size_t>(r.first) * d, d);
+      const Eigen::Map<const Eigen::VectorXd> b2(anchors + static_cast<std::size_t>(r.second) * d, d);
+      c += 0.5 * loss_value(options, std::sqrt((a - b2).squaredNorm() + 1e-12) - r.range);
+    }
+    return c;
+  };
+  const auto total_cost = [&](const double* anchors, const double* positions) {
+    double c = anchor_range_cost(anchors);
+    for (std::size_t k = 0; k < layout.included.size(); ++k) {
+      if (!layout.included[k]) continue;
+      const int count = linearize(anchors, positions, static_cast<int>(k));
+      for (int i = 0; i < count; ++i) c += 0.5 * loss_value(options, e[static_cast<std::size_t>(i)]);
+    }
+    return c;
+  };
+  // Position k's damped block and gradient from the last linearize(): H_pp + mu D, g_p.
+  const auto position_block = [&](int count, double mu) {
+    hpp.setZero();
+    gp.setZero();
+    for (int i = 0; i < count; ++i) {
+      const double wi = w[static_cast<std::size_t>(i)];
+      hpp.noalias() += wi * u.col(i) * u.col(i).transpose();
+      gp.noalias() += wi * e[static_cast<std::size_t>(i)] * u.col(i);
+    }
+    damped = hpp;
+    for (int c = 0; c < d; ++c) damped(c, c) += mu * std::clamp(hpp(c, c), kMinDiagonal, kMaxDiagonal);
+  };
+
+  SchurOutcome out;
+  out.cost = total_cost(anchor_data.data(), position_data.data());
+  double mu = 1e-4, nu = 2;  // Ceres: initial trust region radius 1e4 = 1 / mu
+  out.message = "maximum number of iterations reached";
+  for (; out.iterations < max_iterations; ++out.iterations) {
+    if (options.cancelled()) {
+      out.message = "cancelled";
+      return out;
+    }
+    // Pass 1: the Schur complement onto the anchors and the gradient.
+    S.setZero();
+    b.setZero();
+    diag_aa.setZero();
+    gradient_a.setZero();
+    double gradient_max = 0;
+    for (std::size_t k = 0; k < layout.included.size(); ++k) {
+      if (!layout.included[k]) continue;
+      const int count = linearize(anchor_data.data(), position_data.data(), static_cast<int>(k));
+      position_block(count, mu);
+      gradient_max = std::max(gradient_max, gp.cwiseAbs().maxCoeff());
+      const Eigen::LDLT<Eigen::MatrixXd> ldlt(damped);
+      v = ldlt.solve(u.leftCols(count));          // H_pp^-1 u_i
+      const Eigen::VectorXd vg = ldlt.solve(gp);  // H_pp^-1 g_p
+      for (int i = 0; i < count; ++i) {
+        const auto ai = static_cast<Eigen::Index>(d) * anchor_of[static_cast<std::size_t>(i)];
+        const double wi = w[static_cast<std::size_t>(i)];
+        S.block(ai, ai, d, d).noalias() += wi * u.col(i) * u.col(i).transpose();
+        diag_aa.segment(ai, d) += wi * u.col(i).cwiseAbs2();
+        // g_a = -w e u; minus H_ap H_pp^-1 g_p with H_ap = -w u u^T.
+        b.segment(ai, d) +=
+            -wi * e[static_cast<std::size_t>(i)] * u.col(i) + wi * u.col(i).dot(vg) * u.col(i);
+        gradient_a.segment(ai, d) -= wi * e[static_cast<std::size_t>(i)] * u.col(i);
+        for (int j = 0; j < count; ++j) {
+          const auto aj = static_cast<Eigen::Index>(d) * anchor_of[static_cast<std::size_t>(j)];
+          const double c = wi * w[static_cast<std::size_t>(j)] * u.col(i).dot(v.col(j));
+          S.block(ai, aj, d, d).noalias() -= c * u.col(i) * u.col(j).transpose();
+        }
+      }
+    }
+    for (const AnchorToAnchorRange& r : problem.anchor_ranges) {
+      const Eigen::Map<const Eigen::VectorXd> a(anchor_data.data() + static_cast<std::size_t>(r.first) * d,
+                                                d);
+      const Eigen::Map<const Eigen::VectorXd> c(anchor_data.data() + static_cast<std::size_t>(r.second) * d,
+                                                d);
+      const double rho = std::sqrt((a - c).squaredNorm() + 1e-12);
+      const Eigen::VectorXd g = (a - c) / rho;  // de/d(first) = g, de/d(second) = -g
+      const double wr = loss_weight(options, rho - r.range), er = rho - r.range;
+      const Eigen::MatrixXd block = wr * g * g.transpose();
+      const auto i1 = static_cast<Eigen::Index>(d) * r.first, i2 = static_cast<Eigen::Index>(d) * r.second;
+      S.block(i1, i1, d, d) += block;
+      S.block(i2, i2, d, d) += block;
+      S.block(i1, i2, d, d) -= block;
+      S.block(i2, i1, d, d) -= block;
+      diag_aa.segment(i1, d) += wr * g.cwiseAbs2();
+      diag_aa.segment(i2, d) += wr * g.cwiseAbs2();
+      b.segment(i1, d) += wr * er * g;
+      b.segment(i2, d) -= wr * er * g;
+      gradient_a.segment(i1, d) += wr * er * g;
+      gradient_a.segment(i2, d) -= wr * er * g;
+    }
+    for (Eigen::Index i = 0; i < f; ++i)
+      gradient_max = std::max(gradient_max, std::abs(gradient_a[free[static_cast<std::size_t>(i)]]));
+    if (gradient_max <= options.gradient_tolerance) {
+      out.converged = true;
+      out.message = "gradient tolerance reached (max-norm " + three_digits(gradient_max) + ")";
+      return out;
+    }
+    // The anchors' damped reduced system on the free coordinates.
+    step_a.setZero();
+    if (f > 0) {
+      for (Eigen::Index i = 0; i < f; ++i) {
+        const auto fi = free[static_cast<std::size_t>(i)];
+        reduced_b[i] = b[fi];
+        for (Eigen::Index j = 0; j < f; ++j) reduced(i, j) = S(fi, free[static_cast<std::size_t>(j)]);
+        reduced(i, i) += mu * std::clamp(diag_aa[fi], kMinDiagonal, kMaxDiagonal);
+      }
+      const Eigen::LDLT<Eigen::MatrixXd> ldlt(reduced);
+      const Eigen::VectorXd x = ldlt.solve(-reduced_b);
+      if (ldlt.info() != Eigen::Success || !x.allFinite()) {
+        mu *= nu;
+        nu *= 2;
+        continue;
+      }
+      for (Eigen::Index i = 0; i < f; ++i) step_a[free[static_cast<std::size_t>(i)]] = x[i];
+    }
+    // Pass 2: each position's step, the trial point and the model's predicted decrease
+    // 1/2 (mu h^T D h - h^T g) (Nielsen), with (H + mu D) h = -g.
+    double predicted = 0, step2 = 0, x2 = 0;
+    for (Eigen::Index i = 0; i < dp; ++i) {
+      trial_anchors[static_cast<std::size_t>(i)] = anchor_data[static_cast<std::size_t>(i)] + step_a[i];
+      step2 += step_a[i] * step_a[i];
+      x2 += anchor_data[static_cast<std::size_t>(i)] * anchor_data[static_cast<std::size_t>(i)];
+    }
+    for (Eigen::Index i = 0; i < f; ++i) {
+      const auto fi = free[static_cast<std::size_t>(i)];
+      predicted += 0.5 * (mu * std::clamp(diag_aa[fi], kMinDiagonal, kMaxDiagonal) * step_a[fi] * step_a[fi] -
+                          step_a[fi] * gradient_a[fi]);
+    }
+    double trial_cost = anchor_range_cost(trial_anchors.data());
+    for (std::size_t k = 0; k < layout.included.size(); ++k) {
+      const auto at = k * static_cast<std::size_t>(d);
+      if (!layout.included[k]) {
+        for (int c = 0; c < d; ++c)
+          trial_positions[at + static_cast<std::size_t>(c)] = position_data[at + static_cast<std::size_t>(c)];
+        continue;
+      }
+      const int count = linearize(anchor_data.data(), position_data.data(), static_cast<int>(k));
+      position_block(count, mu);
+      Eigen::VectorXd rhs = gp;  // g_p + H_pa da, H_pa = -w u u^T
+      for (int i = 0; i < count; ++i)
+        rhs -= w[static_cast<std::size_t>(i)] *
+               u.col(i).dot(
+                   step_a.segment(static_cast<Eigen::Index>(d) * anchor_of[static_cast<std::size_t>(i)], d)) *
+               u.col(i);
+      dpos = -damped.ldlt().solve(rhs);
+      for (int c = 0; c < d; ++c) {
+        const double x = position_data[at + static_cast<std::size_t>(c)];
+        trial_positions[at + static_cast<std::size_t>(c)] = x + dpos[c];
+        step2 += dpos[c] * dpos[c];
+        x2 += x * x;
+        predicted += 0.5 * (mu * std::clamp(hpp(c, c), kMinDiagonal, kMaxDiagonal) * dpos[c] * dpos[c] -
+                            dpos[c] * gp[c]);
+      }
+      const int again = linearize(trial_anchors.data(), trial_positions.data(), static_cast<int>(k));
+      for (int i = 0; i < again; ++i) trial_cost += 0.5 * loss_value(options, e[static_cast<std::size_t>(i)]);
+    }
+    const double step_norm = std::sqrt(step2), x_norm = std::sqrt(x2);
+    if (step_norm <= options.parameter_tolerance * (x_norm + options.parameter_tolerance)) {
+      out.converged = true;
+      out.message =
+          "parameter tolerance reached (relative step " + three_digits(step_norm / (x_norm + 1e-300)) + ")";
+      return out;
+    }
+    const double ratio = predicted > 0 ? (out.cost - trial_cost) / predicted : -1;
+    if (!(trial_cost < out.cost) || !(ratio > 1e-3)) {  // Ceres' min_relative_decrease
+      mu *= nu;
+      nu *= 2;
+      continue;
+    }
+    const double change = out.cost - trial_cost;
+    anchor_data.swap(trial_anchors);
+    position_data.swap(trial_positions);
+    const double previous = out.cost;
+    out.cost = trial_cost;
+    mu *= std::max(1.0 / 3.0, 1.0 - std::pow(2 * ratio - 1, 3));
+    nu = 2;
+    if (change <= options.function_tolerance * previous) {
+      ++out.iterations;
+      out.converged = true;
+      out.message =
+          "function tolerance reached (|cost change| / cost " + three_digits(change / previous) + ")";
+      return out;
+    }
+  }
+  return out;
+}
+
 }  // namespace
 
 void SurveyOptions::validate() const {
@@ -385,7 +654,9 @@ SurveyResult survey_anchors(const SurveyProblem& problem, const SurveyOptions& o
   struct Start {
     std::vector<double> anchors, positions;
     double cost = std::numeric_limits<double>::infinity();
-    ceres::Solver::Summary summary;
+    int iterations = 0;
+    bool converged = false;
+    std::string message;
   };
   std::vector<Start> solved;
   std::vector<RangeMeasurement> epoch;
@@ -440,7 +711,7 @@ SurveyResult survey_anchors(const SurveyProblem& problem, const SurveyOptions& o
   std::deque<TagRangeResidual<3>> tag_costs3;
   std::deque<AnchorRangeResidual<2>> anchor_costs2;
   std::deque<AnchorRangeResidual<3>> anchor_costs3;
-  for (int k = 0; k < m; ++k) {
+  for (int k = 0; k < m && options.solver == SurveySolver::ceres; ++k) {
     if (!layout.included[k]) continue;
     for (int i = layout.position_begin[k]; i < layout.position_begin[k + 1]; ++i) {
       const SurveyRange& r = problem.ranges[layout.by_position[i]];
@@ -491,6 +762,15 @@ SurveyResult survey_anchors(const SurveyProblem& problem, const SurveyOptions& o
   // anchors_held: only the tag positions move (each on its own: a cheap solve).
   const auto solve = [&](Start& s, int iterations, std::unique_ptr<ceres::Problem>& kept,
                          bool anchors_held = false) {
+    if (options.solver == SurveySolver::schur) {
+      const SchurOutcome o = schur_levenberg_marquardt(problem, layout, dz, options, iterations, anchors_held,
+                                                       s.anchors, s.positions);
+      s.cost = o.cost;
+      s.iterations = o.iterations;
+      s.converged = o.converged;
+      s.message = o.message;
+      return;
+    }
     auto cp = std::make_unique<ceres::Problem>(problem_options);
     build(s, *cp);
     if (anchors_held)
@@ -514,8 +794,12 @@ SurveyResult survey_anchors(const SurveyProblem& problem, const SurveyOptions& o
     so.logging_type = ceres::SILENT;
     CancelCallback cancel_callback(options);
     if (options.cancel) so.callbacks.push_back(&cancel_callback);
-    ceres::Solve(so, cp.get(), &s.summary);
-    s.cost = s.summary.final_cost;
+    ceres::Solver::Summary summary;
+    ceres::Solve(so, cp.get(), &summary);
+    s.cost = summary.final_cost;
+    s.iterations = static_cast<int>(summary.iterations.size()) - 1;
+    s.converged = summary.termination_type == ceres::CONVERGENCE;
+    s.message = summary.message;
     kept = std::move(cp);
   };
   std::unique_ptr<ceres::Problem> final_problem;
@@ -565,9 +849,9 @@ SurveyResult survey_anchors(const SurveyProblem& problem, const SurveyOptions& o
   final_problem.reset();  // the covariance works from the solution alone
   result.starts = static_cast<int>(solved.size());
   result.chosen_start = best;
-  result.iterations = static_cast<int>(chosen.summary.iterations.size()) - 1;
-  result.termination = chosen.summary.message;
-  result.converged = chosen.summary.termination_type == ceres::CONVERGENCE;
+  result.iterations = chosen.iterations;
+  result.termination = chosen.message;
+  result.converged = chosen.converged;
 
   Eigen::MatrixXd anchors = Eigen::Map<const Eigen::MatrixXd>(chosen.anchors.data(), d, p);
   Eigen::MatrixXd positions = Eigen::Map<const Eigen::MatrixXd>(chosen.positions.data(), d, m);

@@ -391,3 +391,43 @@ TEST(TrackCli, RigidBodyTracksTheTrolleyWithinTheTighterTarget) {
   EXPECT_EQ(one.exit_code, 2);
   EXPECT_NE(one.err.find("one.csv: tag_id: expected at least two tags"), std::string::npos) << one.err;
 }
+
+// survey --solver schur (the survey's own Levenberg-Marquardt, positions eliminated one at a
+// time) gives Ceres' anchors on the shipped recording: measured 2.3e-8 m apart without a prior
+// and 9.5e-9 m with it on all of dynamic_mid; here its first 300 epochs.
+TEST(SurveyCli, SchurSolverGivesCeresAnchorsOnTheRecording) {
+  const TempDir dir("schur");
+  std::vector<std::vector<double>> anchors;
+  for (const char* solver : {"ceres", "schur"}) {
+    const fs::path out = dir / (std::string(solver) + ".csv");
+    const CommandResult r =
+        run_dcoupling({"survey", "--ranges", data("dynamic_mid_ranges.csv"), "--anchor-height", "1.044",
+                       "--tag-height", "0.964", "--epochs", "0:300", "--solver", solver, "--out",
+                       out.string(), "--summary", (dir / "s.json").string()});
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+    EXPECT_TRUE(read_json(dir / "s.json")["converged"].get<bool>());
+    EXPECT_EQ(read_json(dir / "s.json").contains("solver"), std::string(solver) == "schur");
+    std::istringstream rows(read_file(out));
+    std::string line;
+    std::getline(rows, line);  // header anchor_id,x,y,z
+    std::vector<double> values;
+    while (std::getline(rows, line)) {
+      std::istringstream fields(line);
+      std::string id, x, y;
+      std::getline(fields, id, ',');
+      std::getline(fields, x, ',');
+      std::getline(fields, y, ',');
+      values.push_back(std::stod(x));
+      values.push_back(std::stod(y));
+    }
+    anchors.push_back(values);
+  }
+  ASSERT_EQ(anchors[0].size(), 16u);
+  ASSERT_EQ(anchors[1].size(), 16u);
+  // Both stop at a relative cost change of 1e-10: on 300 epochs that leaves 1e-6 m between them.
+  for (std::size_t i = 0; i < 16; ++i) EXPECT_NEAR(anchors[1][i], anchors[0][i], 1e-5) << i;
+  const CommandResult bad =
+      run_dcoupling({"survey", "--ranges", data("dynamic_mid_ranges.csv"), "--anchor-height", "1.044",
+                     "--tag-height", "0.964", "--solver", "gauss"});
+  EXPECT_EQ(bad.exit_code, 2);
+}

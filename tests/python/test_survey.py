@@ -22,16 +22,17 @@ def cli_survey(cli, tmp_path, *args):
         return read_columns(tmp_path / "a.csv"), json.load(f)
 
 
+@pytest.mark.parametrize("solver", ["ceres", "schur"])
 @pytest.mark.parametrize("with_prior", [False, True], ids=["gauge", "prior"])
-def test_same_anchors_and_statistics_as_the_cli(cli, tmp_path, with_prior):
-    args = ["--anchor-height", 1.044, "--tag-height", 0.964, "--epochs", "0:300"]
+def test_same_anchors_and_statistics_as_the_cli(cli, tmp_path, with_prior, solver):
+    args = ["--anchor-height", 1.044, "--tag-height", 0.964, "--epochs", "0:300", "--solver", solver]
     prior = None
     if with_prior:
         args += ["--prior", DATA / "anchors.csv"]
         prior = {k: v for k, v in uwb_columns("anchors.csv").items()}
     want_anchors, want = cli_survey(cli, tmp_path, *args)
     anchors, path, summary = dcoupling.survey(uwb_columns("dynamic_mid_ranges.csv"), anchor_height=1.044,
-                                              tag_height=0.964, epochs="0:300", prior=prior)
+                                              tag_height=0.964, epochs="0:300", prior=prior, solver=solver)
     # The anchors CSV: same columns first, same numbers to the last bit (shortest round-trip text).
     assert list(anchors)[:len(want_anchors)] == list(want_anchors) == ["anchor_id", "x", "y", "z"]
     assert anchors["anchor_id"].tolist() == want_anchors["anchor_id"]

@@ -317,3 +317,63 @@ TEST(AnchorSurvey, ToleranceOptionsReachTheSolver) {
     EXPECT_EQ(e.field(), "gradient tolerance");
   }
 }
+
+// The survey's own Levenberg-Marquardt (SurveySolver::schur: positions eliminated one at a
+// time, nothing stored per range) against Ceres on the same problems: the same anchors to
+// 1e-6 m (the solvers' tolerances, not the data, set the gap), the same residuals, and about
+// as many iterations (an exact Schur step is the Gauss-Newton step of the whole problem).
+TEST(AnchorSurvey, SchurSolverMatchesCeres) {
+  struct Case {
+    const char* name;
+    Scene scene;
+    SurveyOptions options;
+  };
+  std::vector<Case> cases;
+  cases.push_back({"planar, noisy", make_scene(11, 2, 8, 120, 0.03), {}});
+  {
+    Scene s = make_scene(12, 2, 7, 150, 0.02);
+    Rng rng(12, {5});
+    for (SurveyRange& r : s.problem.ranges)
+      if (rng.uniform01() < 0.05) r.range += rng.uniform(0.5, 3.0);
+    cases.push_back({"planar, 5 % NLOS, Huber", s, {}});
+    SurveyOptions cauchy;
+    cauchy.loss = SurveyLoss::cauchy;
+    cases.push_back({"planar, 5 % NLOS, Cauchy", s, cauchy});
+  }
+  {
+    Scene s = make_scene(13, 2, 6, 100, 0.02);
+    s.problem.prior = s.anchors + Eigen::MatrixXd::Constant(2, 6, 0.1);
+    cases.push_back({"planar, prior", s, {}});
+  }
+  {
+    Scene s = make_scene(14, 2, 5, 100, 0.01);
+    for (int a = 0; a < 5; ++a)
+      for (int b = a + 1; b < 5; ++b)
+        s.problem.anchor_ranges.push_back({a, b, (s.anchors.col(a) - s.anchors.col(b)).norm() + 0.01});
+    cases.push_back({"planar, anchor ranges", s, {}});
+  }
+  cases.push_back({"3-D, noisy, no prior", make_scene(15, 3, 7, 120, 0.02), {}});
+  for (const Case& c : cases) {
+    const SurveyResult ceres = survey_anchors(c.scene.problem, c.options);
+    SurveyOptions own = c.options;
+    own.solver = SurveySolver::schur;
+    const SurveyResult schur = survey_anchors(c.scene.problem, own);
+    EXPECT_TRUE(ceres.converged) << c.name << ": " << ceres.termination;
+    EXPECT_TRUE(schur.converged) << c.name << ": " << schur.termination;
+    EXPECT_LT((schur.anchors - ceres.anchors).cwiseAbs().maxCoeff(), 1e-6) << c.name;
+    EXPECT_NEAR(schur.residual_rms, ceres.residual_rms, 1e-6 * ceres.residual_rms) << c.name;
+    EXPECT_EQ(schur.ranges_rejected, ceres.ranges_rejected) << c.name;
+    EXPECT_LT((schur.anchor_std - ceres.anchor_std).cwiseAbs().maxCoeff(), 1e-6) << c.name;
+    EXPECT_EQ(schur.chosen_start, ceres.chosen_start) << c.name;
+    EXPECT_LE(schur.iterations, ceres.iterations + 5) << c.name;
+    // And against the truth: as close as Ceres is.
+    EXPECT_LT(aligned_rmsd(schur.anchors, c.scene.anchors),
+              aligned_rmsd(ceres.anchors, c.scene.anchors) + 1e-6)
+        << c.name;
+  }
+  // Exact ranges: the truth up to the gauge's rigid motion, to the tolerances.
+  const Scene exact = make_scene(16, 2, 6, 100, 0.0);
+  SurveyOptions own;
+  own.solver = SurveySolver::schur;
+  EXPECT_LT(aligned_rmsd(survey_anchors(exact.problem, own).anchors, exact.anchors), 1e-6);
+}

@@ -32,6 +32,7 @@ struct SurveySettings {
   std::optional<double> anchor_height, tag_height;
   std::string loss = "huber";  ///< "huber" or "cauchy"
   double loss_scale = SurveyOptions{}.loss_scale;
+  std::string solver = "ceres";  ///< "ceres" or "schur" (SurveySolver)
   EpochWindow window;
   std::string ranges_name;  ///< for messages and the summary
   std::string prior_name;   ///< with a prior

@@ -55,10 +55,18 @@ struct SurveyProblem {
 };
 
 enum class SurveyLoss { huber, cauchy };
+/// The nonlinear least-squares solver. `ceres`: Ceres' Levenberg-Marquardt with DENSE_SCHUR
+/// (a ceres::Problem: about 450 bytes a range). `schur`: the survey's own Levenberg-Marquardt
+/// on the same objective, each tag position eliminated as the pass over the positions visits
+/// it (its d x d block inverted, the Schur complement onto the anchors accumulated), so a
+/// solve holds the anchors' d p x d p system, two copies of the positions and nothing per
+/// range beyond the input (and the by-position index, 4 bytes a range).
+enum class SurveySolver { ceres, schur };
 
 struct SurveyOptions {
   SurveyLoss loss = SurveyLoss::huber;
   double loss_scale = 0.1;  ///< metres: residuals beyond it are down-weighted
+  SurveySolver solver = SurveySolver::ceres;
   int max_iterations = 200;
   int start_iterations = 15;  ///< per start before the best one is run to convergence
   /// 3-D: after convergence, tag positions fixed again from the solved anchors and the
