@@ -385,17 +385,8 @@ class Locator::Impl {
   void emit_body(double t, std::int64_t epoch, int tag, const TrackVector& x, const TrackMatrix& P,
                  int rejected, bool has_truth, const Eigen::Vector3d& truth) {
     const BodyTagEstimate e = body_tracker_->tag_estimate(x, P, tag);
-    record_.t = t;
-    record_.epoch = epoch;
-    record_.tag = tag;
-    record_.x = e.position;
-    record_.x_linear.resize(0);
-    record_.velocity = e.velocity;
-    record_.cov = e.covariance;
-    record_.rejected = rejected;
-    record_.robust = RobustVerdict::not_tested;
-    record_.used_mask = record_.measured_mask = 0;
-    record_.rejected_tdoa_a = record_.rejected_tdoa_b = -1;
+    set_record(t, epoch, tag, e.position, nullptr, &e.velocity, e.covariance, rejected,
+               RobustVerdict::not_tested, 0, 0);
     emit(has_truth, truth);
   }
 
@@ -410,21 +401,9 @@ class Locator::Impl {
     ++stats_.located;
     stats_.short_ranges += static_cast<std::uint64_t>(result.short_ranges);
     ++refine_counts_[static_cast<std::size_t>(result.refine_status)];
-    record_.t = fix.t;
-    record_.epoch = epoch;
-    record_.tag = fix.tag;
-    record_.x = result.refined;
-    if (refine_)
-      record_.x_linear = result.linear;
-    else
-      record_.x_linear.resize(0);
-    record_.velocity.resize(0);
-    record_.cov = result.refined_covariance;
-    record_.rejected = result.rejected;
-    record_.robust = result.robust;
-    record_.used_mask = result.used_mask;
-    record_.measured_mask = measured_anchor_mask(corrected_, anchor_count_);
-    record_.rejected_tdoa_a = record_.rejected_tdoa_b = -1;
+    set_record(fix.t, epoch, fix.tag, result.refined, refine_ ? &result.linear : nullptr, nullptr,
+               result.refined_covariance, result.rejected, result.robust, result.used_mask,
+               measured_anchor_mask(corrected_, anchor_count_));
     if (result.robust != RobustVerdict::not_tested) ++stats_.robust_verdicts[to_string(result.robust)];
     emit(fix.has_truth, fix.truth);
   }
@@ -440,21 +419,8 @@ class Locator::Impl {
     }
     ++stats_.located;
     ++refine_counts_[static_cast<std::size_t>(result.refine_status)];
-    record_.t = fix.t;
-    record_.epoch = epoch;
-    record_.tag = fix.tag;
-    record_.x = result.refined;
-    if (refine_)
-      record_.x_linear = result.linear;
-    else
-      record_.x_linear.resize(0);
-    record_.velocity.resize(0);
-    record_.cov = result.covariance;
-    record_.rejected = result.rejected;
-    record_.robust = result.robust;
-    record_.used_mask = result.used_mask;
-    record_.measured_mask = 0;
-    record_.rejected_tdoa_a = record_.rejected_tdoa_b = -1;
+    set_record(fix.t, epoch, fix.tag, result.refined, refine_ ? &result.linear : nullptr, nullptr,
+               result.covariance, result.rejected, result.robust, result.used_mask, 0);
     if (result.rejected_index >= 0) {
       record_.rejected_tdoa_a = tdoa_corrected_[static_cast<std::size_t>(result.rejected_index)].anchor_a;
       record_.rejected_tdoa_b = tdoa_corrected_[static_cast<std::size_t>(result.rejected_index)].anchor_b;
@@ -465,18 +431,36 @@ class Locator::Impl {
 
   void emit_track(double t, std::int64_t epoch, int tag, const TrackStep& step, bool has_truth,
                   const Eigen::Vector3d& truth) {
+    const SolvedPosition velocity = step.filtered.tail(n_);
+    set_record(t, epoch, tag, step.filtered.head(n_), nullptr, &velocity,
+               step.filtered_cov.topLeftCorner(n_, n_), step.rejected, RobustVerdict::not_tested, 0, 0);
+    emit(has_truth, truth);
+  }
+
+  // record_ for one fix: what every kind of fix sets (x_linear / velocity empty when null; the
+  // rejected TDoA pair cleared).
+  void set_record(double t, std::int64_t epoch, int tag, const SolvedPosition& x,
+                  const SolvedPosition* x_linear, const SolvedPosition* velocity,
+                  const PositionCovariance& cov, int rejected, RobustVerdict robust, std::uint64_t used_mask,
+                  std::uint64_t measured_mask) {
     record_.t = t;
     record_.epoch = epoch;
     record_.tag = tag;
-    record_.x = step.filtered.head(n_);
-    record_.x_linear.resize(0);
-    record_.velocity = step.filtered.tail(n_);
-    record_.cov = step.filtered_cov.topLeftCorner(n_, n_);
-    record_.rejected = step.rejected;
-    record_.robust = RobustVerdict::not_tested;
-    record_.used_mask = record_.measured_mask = 0;
+    record_.x = x;
+    if (x_linear)
+      record_.x_linear = *x_linear;
+    else
+      record_.x_linear.resize(0);
+    if (velocity)
+      record_.velocity = *velocity;
+    else
+      record_.velocity.resize(0);
+    record_.cov = cov;
+    record_.rejected = rejected;
+    record_.robust = robust;
+    record_.used_mask = used_mask;
+    record_.measured_mask = measured_mask;
     record_.rejected_tdoa_a = record_.rejected_tdoa_b = -1;
-    emit(has_truth, truth);
   }
 
   // Scores record_ against the truth (error, NEES) and hands it on.

@@ -1,4 +1,5 @@
 #include "dcoupling/localization/range_localizer.hpp"
+#include "gauss_newton.hpp"
 
 #include <Eigen/Cholesky>
 #include <bit>
@@ -328,7 +329,6 @@ double RangeLocalizer::weighted_cost(const Subset& subset, const SolvedPosition&
 }
 
 double RangeLocalizer::refine(const Subset& subset, double linear_cost, LocateResult& result) const {
-  const int n = solve_dimension_;
   SolvedPosition x = result.linear;
   double cost = linear_cost;
   result.refine_status = RefineStatus::max_iterations;
@@ -336,60 +336,22 @@ double RangeLocalizer::refine(const Subset& subset, double linear_cost, LocateRe
     result.refine_status = RefineStatus::failed;
     return linear_cost;
   }
-  SmallMatrix normal(n, n);
-  SolvedPosition gradient(n), step(n), trial(n);
-  for (int it = 0; it < options_.max_iterations; ++it) {
-    if (cost == 0.0) {
-      result.refine_status = RefineStatus::converged;
-      break;
-    }
-    // Normal equations of min sum w (r - rho)^2: (J^T W J) step = J^T W (r - rho), J = (x - a)^T / rho.
-    normal.setZero();
-    gradient.setZero();
+  // Normal equations of min sum w (r - rho)^2: (J^T W J) step = J^T W (r - rho), J = (x - a)^T / rho.
+  const auto accumulate = [&](const SolvedPosition& at, detail::SmallMatrix& normal,
+                              SolvedPosition& gradient) {
     for (int a : subset.anchors) {
       const double dz = height_offset_[a];
-      const SolvedPosition diff = x - solve_anchors_.col(a);
+      const SolvedPosition diff = at - solve_anchors_.col(a);
       const double rho = std::sqrt(diff.squaredNorm() + dz * dz);
       if (!(rho > 1e-12)) continue;  // at the anchor: the range has no direction
       const SolvedPosition jac = diff / rho;
       normal.noalias() += weight_[a] * jac * jac.transpose();
       gradient += weight_[a] * (range_[static_cast<std::size_t>(a)] - rho) * jac;
     }
-    const Eigen::LDLT<SmallMatrix> ldlt(normal);
-    if (ldlt.info() != Eigen::Success ||
-        !(ldlt.vectorD().minCoeff() > 1e-14 * std::max(1.0, ldlt.vectorD().maxCoeff()))) {
-      result.refine_status = RefineStatus::failed;
-      break;
-    }
-    step = ldlt.solve(gradient);
-    if (!step.allFinite()) {
-      result.refine_status = RefineStatus::failed;
-      break;
-    }
-    ++result.iterations;
-    // Backtrack until the cost does not increase (GN can overshoot far from the minimum).
-    double scale = 1.0, trial_cost = 0.0;
-    bool accepted = false;
-    for (int halving = 0; halving < 30; ++halving, scale *= 0.5) {
-      trial = x + scale * step;
-      trial_cost = weighted_cost(subset, trial);
-      if (trial_cost <= cost) {
-        accepted = true;
-        break;
-      }
-    }
-    if (!accepted) {  // no descent along the step: x is a minimum to rounding
-      result.refine_status = RefineStatus::converged;
-      break;
-    }
-    const bool small = scale * step.norm() <= options_.step_tolerance * (1.0 + x.norm());
-    x = trial;
-    cost = trial_cost;
-    if (small) {
-      result.refine_status = RefineStatus::converged;
-      break;
-    }
-  }
+  };
+  result.refine_status = detail::gauss_newton_with_halving(
+      x, cost, options_.max_iterations, options_.step_tolerance, result.iterations, accumulate,
+      [&](const SolvedPosition& trial) { return weighted_cost(subset, trial); });
   if (result.refine_status == RefineStatus::failed) return linear_cost;
   result.refined = x;
   return cost;

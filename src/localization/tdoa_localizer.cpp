@@ -1,4 +1,5 @@
 #include "dcoupling/localization/tdoa_localizer.hpp"
+#include "gauss_newton.hpp"
 
 #include <Eigen/Cholesky>
 #include <algorithm>
@@ -274,13 +275,11 @@ bool TdoaLocalizer::fit(std::span<const TdoaMeasurement> measurements, TdoaFix& 
   // 4. Gauss-Newton on m - (d_b - d_a), step halving.
   SolvedPosition x = fix.linear;
   double c = best_cost;
-  SmallMatrix normal(n, n);
-  SolvedPosition gradient(n), step(n), trial(n), u(n);
+  SolvedPosition u(n);
   fix.refine_status = RefineStatus::max_iterations;
   fix.iterations = 0;
-  const auto accumulate = [&](const SolvedPosition& at) {
-    normal.setZero();
-    gradient.setZero();
+  const auto accumulate = [&](const SolvedPosition& at, detail::SmallMatrix& normal,
+                              SolvedPosition& gradient) {
     for (std::size_t j = 0; j < measurements.size(); ++j) {
       if (!active_[j]) continue;
       const TdoaMeasurement& m = measurements[j];
@@ -293,55 +292,18 @@ bool TdoaLocalizer::fit(std::span<const TdoaMeasurement> measurements, TdoaFix& 
       gradient += (m.tdoa - (rb - ra)) * u;
     }
   };
-  const auto singular = [&](const Eigen::LDLT<SmallMatrix>& ldlt) {
-    return ldlt.info() != Eigen::Success ||
-           !(ldlt.vectorD().minCoeff() > 1e-14 * std::max(1.0, ldlt.vectorD().maxCoeff()));
-  };
-  for (int it = 0; it < options_.max_iterations && std::isfinite(c); ++it) {
-    if (c == 0.0) {
-      fix.refine_status = RefineStatus::converged;
-      break;
-    }
-    accumulate(x);
-    const Eigen::LDLT<SmallMatrix> ldlt(normal);
-    if (singular(ldlt)) {
-      fix.refine_status = RefineStatus::failed;
-      break;
-    }
-    step = ldlt.solve(gradient);
-    if (!step.allFinite()) {
-      fix.refine_status = RefineStatus::failed;
-      break;
-    }
-    ++fix.iterations;
-    double scale = 1.0, trial_cost = 0.0;
-    bool accepted = false;
-    for (int halving = 0; halving < 30; ++halving, scale *= 0.5) {
-      trial = x + scale * step;
-      trial_cost = cost(measurements, trial);
-      if (trial_cost <= c) {
-        accepted = true;
-        break;
-      }
-    }
-    if (!accepted) {
-      fix.refine_status = RefineStatus::converged;
-      break;
-    }
-    const bool small = scale * step.norm() <= options_.step_tolerance * (1.0 + x.norm());
-    x = trial;
-    c = trial_cost;
-    if (small) {
-      fix.refine_status = RefineStatus::converged;
-      break;
-    }
-  }
+  if (std::isfinite(c))
+    fix.refine_status = detail::gauss_newton_with_halving(
+        x, c, options_.max_iterations, options_.step_tolerance, fix.iterations, accumulate,
+        [&](const SolvedPosition& trial) { return cost(measurements, trial); });
   fix.refined = x;
   // The covariance at the fix; a singular information matrix means the differences do not
   // determine the position (e.g. every anchor on one hyperbola's axis).
-  accumulate(x);
+  SmallMatrix normal = SmallMatrix::Zero(n, n);
+  SolvedPosition gradient = SolvedPosition::Zero(n);
+  accumulate(x, normal, gradient);
   const Eigen::LDLT<SmallMatrix> information(normal);
-  if (!x.allFinite() || singular(information)) {
+  if (!x.allFinite() || detail::singular(information)) {
     fix.status = LocateStatus::degenerate_anchors;
     fix.reason = "the differences do not determine the position (singular Gauss-Newton normal matrix)";
     return false;
