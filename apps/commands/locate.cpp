@@ -27,6 +27,7 @@ struct LocateArgs {
   double min_flatness = LocalizerOptions{}.min_flatness;
   bool track = false, smooth = false;
   std::optional<std::string> smooth_covariance;
+  std::optional<double> smooth_lag;
   std::string robust = "on";
   double robust_threshold = LocalizerOptions{}.robust_threshold;
   std::optional<double> range_sigma;
@@ -129,6 +130,7 @@ int run_locate(const LocateArgs& args) {
   if (args.smooth_covariance)
     request.smooth_covariance =
         *args.smooth_covariance == "rts" ? SmoothCovariance::rts : SmoothCovariance::filtered;
+  request.smooth_lag = args.smooth_lag;
   request.process_noise = args.process_noise;
   request.gate = args.gate;
   request.pattern_min_speed = args.pattern_min_speed;
@@ -259,6 +261,9 @@ void register_locate(CLI::App* cmd, Action& action) {
          "Covariance of smoothed fixes: filtered (the forward filter's, default: honest on real ranges, "
          "whose errors are correlated over seconds) or rts (the smoother's own, for white errors)")
       ->check(CLI::IsMember({"filtered", "rts"}));
+  cmd->add_option("--smooth-lag", args->smooth_lag,
+                  "With --smooth: a fixed-lag smoother, each fix written once its track is this many seconds "
+                  "further (default: the whole track at the end of input)");
   cmd->add_option("--rigid-body", args->rigid_body,
                   "Tracking: tag offsets on one platform, CSV tag_id,x_body,y_body (metres, body frame): "
                   "track the platform's planar pose from all its tags' ranges (needs --track or --smooth)");

@@ -333,7 +333,7 @@ def locate(anchors, ranges, height=None, bias=None, dimension=None, refine=False
            epochs=None, time=None, min_flatness=0.05, skip_bad=False, robust=True, robust_threshold=0.5,
            range_sigma=None, track=False, smooth=False, process_noise=0.5, gate=3.0, inject_nlos=None,
            nlos_seed=None, nlos_extra=None, smooth_covariance=None, pattern_min_speed=0.1,
-           pattern_below="hold", pattern_jacobian=True, times=None, tdoa=False, rigid_body=None):
+           pattern_below="hold", pattern_jacobian=True, times=None, tdoa=False, rigid_body=None, smooth_lag=None):
     """Locate tags from ranges to known anchors, as ``dcoupling locate`` (same rows, same numbers).
 
     Single-epoch (default): one position per (epoch, tag) from the anchors that reported in
@@ -402,6 +402,9 @@ def locate(anchors, ranges, height=None, bias=None, dimension=None, refine=False
     pattern_jacobian : bool
         Include the pattern's derivative in the tracker's measurement Jacobian
         (``--pattern-jacobian on|off``).
+    smooth_lag : float, optional
+        With ``smooth``: a fixed-lag smoother, each fix smoothed with the track this many seconds
+        further (``--smooth-lag``); default the whole track.
     rigid_body : columns ``tag_id, x_body, y_body``, optional
         Tracking: the tags' offsets on one platform (metres, body frame): all its tags are
         tracked as one planar pose (``--rigid-body``; needs ``track`` or ``smooth``).
@@ -432,6 +435,7 @@ def locate(anchors, ranges, height=None, bias=None, dimension=None, refine=False
     request = _core._LocateRequest()
     request.tdoa, request.bias = bool(tdoa), bias is not None
     request.rigid_body = rigid_body is not None
+    request.smooth_lag = None if smooth_lag is None else float(smooth_lag)
     request.height = None if height is None else float(height)
     request.dimension = 0 if dimension is None else _integer(dimension, "dimension")
     request.refine, request.min_flatness = bool(refine), float(min_flatness)

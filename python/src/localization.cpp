@@ -292,6 +292,7 @@ void init_localization(py::module_& m) {
       .def_readwrite("tdoa", &LocateRequest::tdoa)
       .def_readwrite("bias", &LocateRequest::bias)
       .def_readwrite("rigid_body", &LocateRequest::rigid_body)
+      .def_readwrite("smooth_lag", &LocateRequest::smooth_lag)
       .def_readwrite("height", &LocateRequest::height)
       .def_readwrite("dimension", &LocateRequest::dimension)
       .def_readwrite("refine", &LocateRequest::refine)

@@ -328,6 +328,7 @@ nlohmann::json to_json(const LocateSummary& s) {
     j["rigid_body"] = {{"tags", s.rigid_body_tags},
                        {"angular_process_noise", s.tracker.angular_process_noise}};
   if (s.mode == "smooth") j["smoothed_covariance"] = to_string(s.smooth_covariance);
+  if (s.smooth_lag) j["smooth_lag"] = *s.smooth_lag;
   if (s.nlos)
     j["nlos_injection"] = {{"fraction", s.nlos->fraction},
                            {"min_extra", s.nlos->min_extra},
@@ -348,7 +349,9 @@ std::string format_summary(const LocateSummary& s) {
   if (s.tag_height) os << ", tag height " << *s.tag_height;
   os << (s.refine ? ", refined" : "") << (s.bias ? ", bias subtracted" : "")
      << (s.mode == "track"    ? ", tracked"
-         : s.mode == "smooth" ? ", tracked and smoothed"
+         : s.mode == "smooth" ? (s.smooth_lag ? ", tracked and smoothed with a fixed lag of " +
+                                                    format_number(*s.smooth_lag) + " s"
+                                              : std::string(", tracked and smoothed"))
                               : "")
      << (s.mode == "single" && s.robust ? ", robust" : "") << (s.tdoa ? ", TDoA" : "")
      << (s.rigid_body_tags ? ", " + std::to_string(s.rigid_body_tags) + " tags as one rigid body" : "")

@@ -5,8 +5,10 @@
 #include <bit>
 #include <cmath>
 #include <cstdio>
+#include <deque>
 #include <string>
 #include <tuple>
+#include <unordered_map>
 
 #include "dcoupling/core/invalid_input.hpp"
 
@@ -71,6 +73,9 @@ void LocateRequest::validate(int anchor_count, int anchor_dimension, const Optio
                        "no " + name("refine"));
   if (smooth_covariance && !smooth)
     throw InvalidInput(name("smooth_covariance"), "only with " + name("smooth"), "no " + name("smooth"));
+  if (smooth_lag && !smooth)
+    throw InvalidInput(name("smooth_lag"), "only with " + name("smooth"), "no " + name("smooth"));
+  if (smooth_lag) at_least("smooth_lag", *smooth_lag, 0, true, " (seconds)");
   if ((nlos_seed || nlos_extra) && !inject_nlos)
     throw InvalidInput(name(nlos_seed ? "nlos_seed" : "nlos_extra"), "only with " + name("inject_nlos"),
                        "no " + name("inject_nlos"));
@@ -124,6 +129,7 @@ LocateSettings resolve(const LocateRequest& request, int anchor_count, int ancho
   settings.tdoa = request.tdoa;
   settings.smooth = request.smooth;
   settings.smooth_covariance = request.smooth_covariance.value_or(SmoothCovariance::filtered);
+  settings.smooth_lag = request.smooth_lag;
   settings.tracker.process_noise = request.process_noise;
   settings.tracker.gate = request.gate;
   settings.tracker.robust_threshold = request.robust_threshold;
@@ -155,6 +161,21 @@ std::uint64_t LocateStatistics::skipped() const {
 /// Each (epoch, tag) gets its bias subtracted, optional NLOS injected, and a single-epoch
 /// fix or a tracker update; smoothing waits for finish().
 class Locator::Impl {
+  // Smoothing: a record waiting for its smoothed state, and a track step with its records.
+  struct Kept {
+    double t;
+    std::int64_t epoch;
+    int tag;
+    bool has_truth;
+    Eigen::Vector3d truth;
+    int rejected;
+    std::uint64_t seq;  ///< input order
+  };
+  struct Pending {
+    TrackStep step;
+    std::vector<Kept> records;
+  };
+
  public:
   Impl(const Eigen::MatrixXd& anchors, const LocateSettings& settings, int truth_dimension,
        LocateEvents events)
@@ -213,6 +234,7 @@ class Locator::Impl {
     s.mode = settings.smooth ? "smooth" : track ? "track" : "single";
     s.tdoa = settings.tdoa;
     s.smooth_covariance = settings.smooth_covariance;
+    s.smooth_lag = settings.smooth_lag;
     s.robust = settings.localizer.robust;
     s.nlos = settings.nlos;
     if (tracker_) s.tracker = tracker_->options();
@@ -314,7 +336,9 @@ class Locator::Impl {
     if (step.status == TrackStatus::restarted) ++stats_.track_restarts;
     if (step.status == TrackStatus::updated && !tdoa_tracker_) add_innovations(step);
     if (settings_.smooth) {
-      kept_.push_back({fix.t, epoch, fix.tag, fix.has_truth, fix.truth, std::move(step), -1});
+      const int rejected = step.rejected;
+      keep(fix.tag, std::move(step),
+           {{fix.t, epoch, fix.tag, fix.has_truth, fix.truth, rejected, next_seq_++}});
       return;
     }
     emit_track(fix.t, epoch, fix.tag, step, fix.has_truth, fix.truth);
@@ -365,14 +389,13 @@ class Locator::Impl {
       return static_cast<std::size_t>(tag) < rejected.size() ? rejected[static_cast<std::size_t>(tag)] : 0;
     };
     if (settings_.smooth) {
-      body_steps_.push_back(step);
+      std::vector<Kept> records;
       for (const TagFix* fix : epoch.fixes) {
         ++stats_.located;
-        TrackStep tag_step;
-        tag_step.rejected = rejected_of(fix->tag);
-        kept_.push_back({fix->t, epoch.epoch, fix->tag, fix->has_truth, fix->truth, std::move(tag_step),
-                         static_cast<int>(body_steps_.size() - 1)});
+        records.push_back(
+            {fix->t, epoch.epoch, fix->tag, fix->has_truth, fix->truth, rejected_of(fix->tag), next_seq_++});
       }
+      keep(0, std::move(step), std::move(records));
       return;
     }
     for (const TagFix* fix : epoch.fixes) {
@@ -514,38 +537,65 @@ class Locator::Impl {
     if (nees <= nees_bound_) ++nees_inside_;
   }
 
-  // The backward pass per tag (or over the rigid body's steps), then the records in input order.
-  void smooth_and_emit() {
-    if (body_tracker_) {
-      std::vector<TrackVector> smoothed;
-      std::vector<TrackMatrix> smoothed_cov;
-      rts_smooth(body_steps_, smoothed, smoothed_cov);
-      for (const Kept& k : kept_) {
-        const auto i = static_cast<std::size_t>(k.body_step);
-        emit_body(k.t, k.epoch, k.tag, smoothed[i],
-                  settings_.smooth_covariance == SmoothCovariance::rts ? smoothed_cov[i]
-                                                                       : body_steps_[i].filtered_cov,
-                  k.step.rejected, k.has_truth, k.truth);
+  // Smoothing: each track's steps wait in its window (a tag's, or the rigid body's) with the
+  // records they give. With smooth_lag, a step is smoothed and written once the track has a step
+  // smooth_lag seconds later: a fixed-lag smoother, the RTS pass over the window from its newest
+  // step (exactly the fixed-interval smoother of the track up to that step). Without, at finish().
+  void keep(int track, TrackStep step, std::vector<Kept> records) {
+    if (static_cast<std::size_t>(track) >= windows_.size())
+      windows_.resize(static_cast<std::size_t>(track) + 1);
+    auto& window = windows_[static_cast<std::size_t>(track)];
+    const double newest = step.t;
+    window.push_back({std::move(step), std::move(records)});
+    if (!settings_.smooth_lag) return;
+    std::size_t ready = 0;
+    while (ready < window.size() && window[ready].step.t <= newest - *settings_.smooth_lag) ++ready;
+    if (ready == 0) return;
+    std::vector<const Kept*> out;
+    smooth_window(window, ready, out);
+    for (const Kept* k : out) emit_smoothed(*k);
+    window.erase(window.begin(), window.begin() + static_cast<std::ptrdiff_t>(ready));
+  }
+
+  // The RTS pass over `window`; the records of its first `count` steps get their smoothed state
+  // (in `smoothed_x_` / `smoothed_cov_`, by record) and are appended to `out`.
+  void smooth_window(const std::deque<Pending>& window, std::size_t count, std::vector<const Kept*>& out) {
+    steps_.clear();
+    for (const Pending& pending : window) steps_.push_back(pending.step);
+    rts_smooth(steps_, smoothed_, smoothed_cov_step_);
+    for (std::size_t i = 0; i < count; ++i)
+      for (const Kept& k : window[i].records) {
+        smoothed_x_[k.seq] = smoothed_[i];
+        smoothed_cov_[k.seq] = settings_.smooth_covariance == SmoothCovariance::rts
+                                   ? smoothed_cov_step_[i]
+                                   : window[i].step.filtered_cov;
+        out.push_back(&k);
       }
+  }
+
+  void emit_smoothed(const Kept& k) {
+    const TrackVector x = smoothed_x_.at(k.seq);
+    const TrackMatrix P = smoothed_cov_.at(k.seq);
+    smoothed_x_.erase(k.seq);
+    smoothed_cov_.erase(k.seq);
+    if (body_tracker_) {
+      emit_body(k.t, k.epoch, k.tag, x, P, k.rejected, k.has_truth, k.truth);
       return;
     }
-    std::vector<std::vector<std::size_t>> by_tag(states_.size());
-    for (std::size_t i = 0; i < kept_.size(); ++i)
-      by_tag[static_cast<std::size_t>(kept_[i].tag)].push_back(i);
-    std::vector<TrackStep> steps;
-    std::vector<TrackVector> smoothed;
-    std::vector<TrackMatrix> smoothed_cov;
-    for (const auto& indices : by_tag) {
-      steps.clear();
-      for (std::size_t i : indices) steps.push_back(kept_[i].step);
-      rts_smooth(steps, smoothed, smoothed_cov);
-      for (std::size_t j = 0; j < indices.size(); ++j) {
-        kept_[indices[j]].step.filtered = smoothed[j];
-        if (settings_.smooth_covariance == SmoothCovariance::rts)
-          kept_[indices[j]].step.filtered_cov = smoothed_cov[j];
-      }
-    }
-    for (const Kept& k : kept_) emit_track(k.t, k.epoch, k.tag, k.step, k.has_truth, k.truth);
+    TrackStep step;
+    step.filtered = x;
+    step.filtered_cov = P;
+    step.rejected = k.rejected;
+    emit_track(k.t, k.epoch, k.tag, step, k.has_truth, k.truth);
+  }
+
+  // At the end of input: every window smoothed whole, the records in input order.
+  void smooth_and_emit() {
+    std::vector<const Kept*> out;
+    for (const auto& window : windows_) smooth_window(window, window.size(), out);
+    std::sort(out.begin(), out.end(), [](const Kept* a, const Kept* b) { return a->seq < b->seq; });
+    for (const Kept* k : out) emit_smoothed(*k);
+    windows_.clear();
   }
 
   std::string too_few(int used) const {
@@ -567,7 +617,6 @@ class Locator::Impl {
   std::vector<RangeMeasurement> body_ranges_;
   std::vector<std::size_t> body_bounds_;
   std::vector<BodyTagRanges> body_tags_;
-  std::vector<TrackStep> body_steps_;  // with smoothing
   std::optional<TdoaLocalizer> tdoa_localizer_;
   std::optional<TdoaTracker> tdoa_tracker_;
   std::optional<TdoaNlosInjector> tdoa_injector_;
@@ -590,16 +639,13 @@ class Locator::Impl {
   Eigen::VectorXd height_offset_;
   // Tracking state per tag; with smoothing, every step is kept for the backward pass.
   std::vector<TrackState> states_;
-  struct Kept {
-    double t;
-    std::int64_t epoch;
-    int tag;
-    bool has_truth;
-    Eigen::Vector3d truth;
-    TrackStep step;
-    int body_step = -1;  ///< rigid body: its step in body_steps_
-  };
-  std::vector<Kept> kept_;
+  std::vector<std::deque<Pending>> windows_;  ///< per tag, or [0] the rigid body
+  std::uint64_t next_seq_ = 0;
+  std::vector<TrackStep> steps_;
+  std::vector<TrackVector> smoothed_;
+  std::vector<TrackMatrix> smoothed_cov_step_;
+  std::unordered_map<std::uint64_t, TrackVector> smoothed_x_;
+  std::unordered_map<std::uint64_t, TrackMatrix> smoothed_cov_;
 };
 
 Locator::Locator(const Eigen::MatrixXd& anchors, const LocateSettings& settings, int truth_dimension,

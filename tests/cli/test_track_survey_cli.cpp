@@ -342,11 +342,25 @@ TEST(TrackCli, RigidBodyTracksTheTrolleyWithinTheTighterTarget) {
   };
   const std::string third = calibrate("0:430"), half = calibrate("0:645");
   const auto locate = [&](const std::string& epochs, const std::string& bias, const std::string& mode,
-                          std::string* out = nullptr) {
-    const CommandResult r =
-        run_dcoupling({"locate", "--anchors", data("anchors.csv"), "--ranges", data("dynamic_mid_ranges.csv"),
-                       "--height", "0.964", "--epochs", epochs, "--bias", bias, "--rigid-body",
-                       data("tag_offsets_body.csv"), mode, "--summary", (dir / "s.json").string()});
+                          std::string* out = nullptr, const std::vector<std::string>& extra = {}) {
+    std::vector<std::string> args = {"locate",
+                                     "--anchors",
+                                     data("anchors.csv"),
+                                     "--ranges",
+                                     data("dynamic_mid_ranges.csv"),
+                                     "--height",
+                                     "0.964",
+                                     "--epochs",
+                                     epochs,
+                                     "--bias",
+                                     bias,
+                                     "--rigid-body",
+                                     data("tag_offsets_body.csv"),
+                                     mode,
+                                     "--summary",
+                                     (dir / "s.json").string()};
+    args.insert(args.end(), extra.begin(), extra.end());
+    const CommandResult r = run_dcoupling(args);
     EXPECT_EQ(r.exit_code, 0) << r.err;
     if (out) *out = r.out;
     return read_json(dir / "s.json");
@@ -360,10 +374,14 @@ TEST(TrackCli, RigidBodyTracksTheTrolleyWithinTheTighterTarget) {
   const nlohmann::json second = locate("645:", half, "--track");
   EXPECT_NEAR(second["error"]["rmse"].get<double>(), 0.0550, 0.001);
   for (const auto& [epochs, bias] : {std::pair{"860:", third}, std::pair{"645:", half}}) {
-    const nlohmann::json smoothed = locate(epochs, bias, "--smooth");
-    EXPECT_LE(smoothed["error"]["rmse"].get<double>(), 0.055) << epochs;
-    EXPECT_GE(smoothed["nees"]["inside_95"].get<double>(), 0.90) << epochs;
-    EXPECT_LE(smoothed["nees"]["inside_95"].get<double>(), 0.98) << epochs;
+    // Offline, and with a fixed lag of 0.5 s (each fix written half a second later).
+    for (const std::vector<std::string>& lag : {std::vector<std::string>{}, {"--smooth-lag", "0.5"}}) {
+      const nlohmann::json smoothed = locate(epochs, bias, "--smooth", nullptr, lag);
+      EXPECT_LE(smoothed["error"]["rmse"].get<double>(), 0.055) << epochs << " lag " << lag.size();
+      EXPECT_GE(smoothed["nees"]["inside_95"].get<double>(), 0.90) << epochs;
+      EXPECT_LE(smoothed["nees"]["inside_95"].get<double>(), 0.98) << epochs;
+      EXPECT_EQ(smoothed.contains("smooth_lag"), !lag.empty());
+    }
   }
 
   // A tag the body file does not list, and the options it needs: exit 2, located.

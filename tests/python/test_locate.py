@@ -269,7 +269,7 @@ def test_tdoa_same_rows_as_the_cli(cli, source_dir, tmp_path):
                          bias={"anchor_id": ["0"], "tag_id": ["0"], "bias": [0.1]})
 
 
-@pytest.mark.parametrize("mode", ["track", "smooth"])
+@pytest.mark.parametrize("mode", ["track", "smooth", "smooth-lag"])
 def test_rigid_body_gives_the_cli_rows(cli, source_dir, tmp_path, mode):
     # rigid_body= is --rigid-body: the trolley's three tags as one pose, bit for bit the command's rows.
     anchors, ranges = load(source_dir)
@@ -279,10 +279,12 @@ def test_rigid_body_gives_the_cli_rows(cli, source_dir, tmp_path, mode):
             "y_body": np.array([float(v) for v in offsets["y_body"]])}
     out = tmp_path / "positions.csv"
     out.write_text(cli("locate", "--anchors", data / "anchors.csv", "--ranges", data / "dynamic_mid_ranges.csv",
-                       "--height", 0.964, "--epochs", "100:300", "--" + mode, "--inject-nlos", 0.05,
+                       "--height", 0.964, "--epochs", "100:300", *(["--smooth", "--smooth-lag", 0.5] if mode == "smooth-lag"
+                                                                   else ["--" + mode]), "--inject-nlos", 0.05,
                        "--rigid-body", data / "tag_offsets_body.csv").stdout)
     positions, summary = dcoupling.locate(anchors, ranges, height=0.964, epochs="100:300", track=mode == "track",
-                                          smooth=mode == "smooth", inject_nlos=0.05, rigid_body=body)
+                                          smooth=mode != "track", inject_nlos=0.05, rigid_body=body,
+                                          smooth_lag=0.5 if mode == "smooth-lag" else None)
     assert_same_columns(positions, read_columns(out))
     assert summary["rigid_body"]["tags"] == 3
     with pytest.raises(ValueError, match="^rigid_body: expected only with track or smooth"):

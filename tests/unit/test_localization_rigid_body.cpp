@@ -1,10 +1,13 @@
 // The rigid-body tracker (several tags on one platform, one planar pose filter): exact start
 // and convergence on exact ranges, NEES on its own model with known noise, the gain over
-// per-tag filters on the same ranges, the pipeline's records and the option rules.
+// per-tag filters on the same ranges, the pipeline's records and the option rules; the fixed-lag
+// smoother against the RTS smoother of the truncated track.
 #include <gtest/gtest.h>
 
 #include <Eigen/Cholesky>
+#include <algorithm>
 #include <cmath>
+#include <optional>
 #include <stdexcept>
 
 #include "dcoupling/core/invalid_input.hpp"
@@ -214,4 +217,113 @@ TEST(RigidBodyTracker, ThePipelineWritesOneRecordPerTagAndRefusesTagsOffTheBody)
   LocateRequest tdoa = request;
   tdoa.tdoa = true;
   EXPECT_THROW(tdoa.validate(8, 2), InvalidInput);
+}
+
+namespace {
+
+// Two tags walking the room, noisy ranges, epochs 0.1 s apart: the CompletedEpochs of a run.
+struct Walk {
+  std::vector<std::vector<TagFix>> fixes;  // per epoch, per tag
+  std::vector<CompletedEpoch> epochs;
+};
+
+Walk two_tag_walk(int count) {
+  const Eigen::MatrixXd anchors = square_room();
+  Rng rng(31, {2});
+  Walk w;
+  w.fixes.resize(static_cast<std::size_t>(count));
+  for (int k = 0; k < count; ++k) {
+    for (int tag = 0; tag < 2; ++tag) {
+      TagFix f;
+      f.tag = tag;
+      f.t = 0.1 * k;
+      const Eigen::Vector2d p(-2.0 + 0.02 * k + 0.5 * tag, std::sin(0.05 * k) + tag);
+      f.ranges = ranges_from(anchors, p, &rng, 0.05);
+      f.has_truth = true;
+      f.truth.head(2) = p;
+      w.fixes[static_cast<std::size_t>(k)].push_back(f);
+    }
+  }
+  for (int k = 0; k < count; ++k) {
+    CompletedEpoch e;
+    e.epoch = k;
+    for (const TagFix& f : w.fixes[static_cast<std::size_t>(k)]) e.fixes.push_back(&f);
+    w.epochs.push_back(e);
+  }
+  return w;
+}
+
+// The records of a smoothed run over the first `count` epochs, and after which epoch each came.
+std::vector<FixRecord> smoothed_records(const Walk& w, std::size_t count, std::optional<double> lag,
+                                        std::vector<std::int64_t>* written_after = nullptr) {
+  LocateRequest request;
+  request.smooth = true;
+  request.smooth_lag = lag;
+  const LocateSettings settings = resolve(request, 8, 2);
+  std::vector<FixRecord> records;
+  std::int64_t current = -1;
+  LocateEvents events;
+  events.record = [&](const FixRecord& r) {
+    records.push_back(r);
+    if (written_after) written_after->push_back(current);
+  };
+  Locator locator(square_room(), settings, 2, events);
+  for (std::size_t k = 0; k < count; ++k) {
+    current = static_cast<std::int64_t>(k);
+    locator.add(w.epochs[k]);
+  }
+  current = -1;  // at finish()
+  locator.finish();
+  return records;
+}
+
+}  // namespace
+
+// The fixed-lag smoother (--smooth-lag): each fix is the fixed-interval (RTS) smoother's of the
+// track up to the epoch at which it is written, one lag later, to the last bit; with a lag
+// longer than the track it is --smooth exactly (same records, same order).
+TEST(FixedLagSmoother, IsTheRtsSmootherOfTheTrackUpToOneLagLater) {
+  const Walk w = two_tag_walk(120);
+  std::vector<std::int64_t> written_after;
+  const std::vector<FixRecord> lagged = smoothed_records(w, w.epochs.size(), 0.95, &written_after);
+  ASSERT_EQ(lagged.size(), 240u);
+  for (std::size_t i = 0; i < lagged.size(); ++i) {
+    const FixRecord& r = lagged[i];
+    if (r.epoch + 10 < 120) {
+      EXPECT_EQ(written_after[i], r.epoch + 10) << "record " << i;  // 10 epochs = 1 s >= the lag
+    } else {
+      EXPECT_EQ(written_after[i], -1) << "record " << i;  // the last second: at the end of input
+    }
+  }
+  for (std::int64_t e : {0, 7, 50, 108}) {
+    const std::size_t upto = static_cast<std::size_t>(std::min<std::int64_t>(e + 10, 119)) + 1;
+    const std::vector<FixRecord> full = smoothed_records(w, upto, std::nullopt);
+    for (int tag = 0; tag < 2; ++tag) {
+      const auto find = [&](const std::vector<FixRecord>& v) {
+        return *std::find_if(v.begin(), v.end(),
+                             [&](const FixRecord& r) { return r.epoch == e && r.tag == tag; });
+      };
+      const FixRecord a = find(lagged), b = find(full);
+      EXPECT_EQ(Eigen::VectorXd(a.x), Eigen::VectorXd(b.x)) << "epoch " << e << " tag " << tag;
+      EXPECT_EQ(Eigen::MatrixXd(a.cov), Eigen::MatrixXd(b.cov)) << "epoch " << e << " tag " << tag;
+    }
+  }
+  // A lag longer than the track: --smooth, record for record.
+  const std::vector<FixRecord> whole = smoothed_records(w, w.epochs.size(), 1e6);
+  const std::vector<FixRecord> plain = smoothed_records(w, w.epochs.size(), std::nullopt);
+  ASSERT_EQ(whole.size(), plain.size());
+  for (std::size_t i = 0; i < whole.size(); ++i) {
+    EXPECT_EQ(plain[i].epoch, static_cast<std::int64_t>(i / 2));  // input order: epoch, then tag
+    EXPECT_EQ(plain[i].tag, static_cast<int>(i % 2));
+    EXPECT_EQ(whole[i].epoch, plain[i].epoch);
+    EXPECT_EQ(whole[i].tag, plain[i].tag);
+    EXPECT_EQ(Eigen::VectorXd(whole[i].x), Eigen::VectorXd(plain[i].x)) << i;
+  }
+  LocateRequest bad;
+  bad.track = true;
+  bad.smooth_lag = 1.0;
+  EXPECT_THROW(bad.validate(8, 2), InvalidInput);  // needs smooth
+  bad.smooth = true;
+  bad.smooth_lag = 0.0;
+  EXPECT_THROW(bad.validate(8, 2), InvalidInput);  // > 0
 }

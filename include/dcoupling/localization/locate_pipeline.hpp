@@ -84,6 +84,9 @@ struct LocateRequest {
   std::optional<double> range_sigma;
   bool track = false, smooth = false;
   std::optional<SmoothCovariance> smooth_covariance;  ///< needs smooth; default filtered
+  /// Needs smooth: a fixed-lag smoother that writes each fix once its track has a fix this many
+  /// seconds later (> 0); unset: the whole track at the end of input.
+  std::optional<double> smooth_lag;
   double process_noise = TrackerOptions{}.process_noise;
   double gate = TrackerOptions{}.gate;
   std::optional<double> inject_nlos;                    ///< fraction of ranges given extra NLOS length
@@ -117,6 +120,8 @@ struct LocateSettings {
   /// With track: RTS-smooth each tag's track; the records then come at finish().
   bool smooth = false;
   SmoothCovariance smooth_covariance = SmoothCovariance::filtered;
+  /// With smooth: each fix written once its track is this many seconds further (fixed lag).
+  std::optional<double> smooth_lag;
   TrackerOptions tracker;
   /// Seeded extra NLOS length added to ranges after bias subtraction (measurements, tests).
   std::optional<NlosInjection> nlos;
@@ -168,6 +173,7 @@ struct LocateStatistics {
   std::string mode = "single";                                      ///< "single", "track" or "smooth"
   bool tdoa = false;                                                ///< range differences in
   SmoothCovariance smooth_covariance = SmoothCovariance::filtered;  ///< with smooth
+  std::optional<double> smooth_lag;                                 ///< with smooth: the fixed lag (s)
   bool robust = false;
   std::uint64_t rejected_ranges = 0;  ///< ranges the fixes did not use (robust test or gate)
   /// Single-epoch robust fixes by RobustVerdict (consistent, rejected, unexplained).
