@@ -5,10 +5,12 @@
 #include <iostream>
 #include <memory>
 #include <sstream>
+#include <variant>
 
 #include "command.hpp"
 #include "dcoupling/io/scenario.hpp"
 #include "dcoupling/runtime/transport.hpp"
+#include "key_location.hpp"
 #include "number_checks.hpp"
 #ifdef DCOUPLING_HAVE_DDS
 #include "../dds/dds_module.hpp"
@@ -42,6 +44,27 @@ runtime::IdList id_list(const std::string& text, int count, const char* option, 
   return runtime::IdList(std::move(ids));
 }
 
+// What live refuses for a formation, and why (docs: README "On a robot").
+void check_live_formation(const io::Scenario& scenario, const FormationProblem& formation,
+                          const LiveArgs& args) {
+  if (!std::holds_alternative<DistanceCoupledFormation>(formation.controller))
+    throw io::InputError(key_location(scenario, {"controller", "law"}), "controller.law",
+                         "distance-coupled (live answers agent k's ranges alone; the gradient law's u_k = "
+                         "k sum_j (d_kj^2 - d*_kj^2) (x_j - x_k) also needs the directions x_j - x_k, "
+                         "which range lines do not carry)",
+                         std::string(formation.law_name()));
+  if (args.track)
+    throw io::InputError({}, "--track",
+                         "a homing scenario (the tracker fits a moving tag to fixed anchors, and a "
+                         "formation's anchors are the other agents, which move; the law's convergence "
+                         "rests on its affine estimate x_k = W d_k^2 + c, eq:formation_control, which "
+                         "live uses per epoch)",
+                         "a formation scenario");
+  if (!args.anchor_ids.empty())
+    throw io::InputError({}, "--anchor-ids",
+                         "a homing scenario (a formation's anchors are its agents: --tags)", args.anchor_ids);
+}
+
 int run_live(const LiveArgs& args) {
   const io::Scenario scenario = io::load_scenario(args.scenario);
   runtime::LiveOptions options;
@@ -53,10 +76,7 @@ int run_live(const LiveArgs& args) {
   std::optional<runtime::LiveController> built;
   if (scenario.is_formation()) {
     formation = scenario.formation_problem();
-    if (!args.anchor_ids.empty())
-      throw io::InputError({}, "--anchor-ids",
-                           "a homing scenario (a formation's anchors are its agents: --tags)",
-                           args.anchor_ids);
+    check_live_formation(scenario, *formation, args);
     built.emplace(*formation, options);
   } else {
     prepared = scenario.prepared_homing();

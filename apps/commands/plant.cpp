@@ -21,6 +21,7 @@
 #include "dcoupling/runtime/plant.hpp"
 #include "dcoupling/sim/formation_scenario.hpp"
 #include "dcoupling/studies/formation_prediction.hpp"
+#include "key_location.hpp"
 #include "number_checks.hpp"
 
 namespace dcoupling::cli {
@@ -103,13 +104,13 @@ int run_formation_plant(const PlantArgs& args, const io::Scenario& scenario) {
   const auto problem_owner = scenario.formation_problem();
   const FormationProblem& problem = *problem_owner;
   if (!std::holds_alternative<DistanceCoupledFormation>(problem.controller))
-    throw io::InputError({scenario.source, 0, 0}, "controller.law",
+    throw io::InputError(key_location(scenario, {"controller", "law"}), "controller.law",
                          "distance-coupled (the controller on the other end answers each agent's ranges with "
                          "its estimate and command; the gradient law needs relative positions, not ranges)",
                          std::string(problem.law_name()));
   if (problem.safety)
     throw io::InputError(
-        {scenario.source, 0, 0}, "safety",
+        key_location(scenario, {"safety"}), "safety",
         "no safety: block (the safety filter belongs to the controller, which plant does not run)",
         "a safety: block");
   const Eigen::MatrixXd start = formation_start(scenario.formation(), scenario.seed);

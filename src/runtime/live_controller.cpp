@@ -34,7 +34,9 @@ void check_dt(double dt) {
 
 const DistanceCoupledFormation& distance_coupled(const FormationLawVariant& law) {
   if (const auto* dc = std::get_if<DistanceCoupledFormation>(&law)) return *dc;
-  throw InvalidInput("controller.law", "distance-coupled (live needs the law's position estimates)",
+  // u_k of the gradient law sums (d_kj^2 - d*_kj^2) (x_j - x_k): directions no range carries.
+  throw InvalidInput("controller.law",
+                     "distance-coupled (the gradient law needs the directions x_j - x_k, not only ranges)",
                      std::string(law_name(law)));
 }
 
@@ -61,7 +63,10 @@ LiveController::LiveController(const PreparedHoming& prepared, LiveOptions optio
 LiveController::LiveController(const FormationProblem& formation, LiveOptions options)
     : formation_(&formation), control_(&formation.control), options_(std::move(options)) {
   check_dt(options_.dt);
-  if (options_.track) throw InvalidInput("--track", "a homing scenario (formations are estimated per epoch)");
+  // The tracker fits a moving tag to fixed anchors; a formation's "anchors" are the other agents,
+  // which move, and the law's stability rests on its affine estimate (eq:formation_control).
+  if (options_.track)
+    throw InvalidInput("--track", "a homing scenario (a formation's anchors, the other agents, move)");
   auto add_shape = [&](std::int64_t from, const FormationLawVariant& law) {
     const DistanceCoupledFormation& dc = distance_coupled(law);
     Shape shape{from, RangeSubsetEstimator(dc.estimator()), HomingController{dc.gain()}, {}, &dc};

@@ -488,22 +488,20 @@ FormationResult simulate_formation(const FormationProblem& problem, const Eigen:
   if (link && !std::holds_alternative<DistanceCoupledFormation>(problem.controller))
     throw std::invalid_argument("controller.law: expected distance-coupled with a control link, got " +
                                 std::string(problem.law_name()));
-  FormationResult result =
-      link ? run(LinkedDynamics(*link, problem, ws), problem, state, options, seed, ws, observer)
-           : std::visit(
-                 [&](const auto& law) {
-                   using Law = std::decay_t<decltype(law)>;
-                   // With a schedule the first shape's law starts.
-                   const Law& first =
-                       problem.schedule.empty() ? law : std::get<Law>(problem.schedule.front().controller);
-                   if constexpr (std::is_same_v<Law, DistanceCoupledFormation>)
-                     return run(DistanceCoupledDynamics(first, problem, ws), problem, state, options, seed,
-                                ws, observer);
-                   else
-                     return run(GradientDynamics(first, problem, ws), problem, state, options, seed, ws,
-                                observer);
-                 },
-                 problem.controller);
+  FormationResult result = std::visit(
+      [&](const auto& law) {
+        using Law = std::decay_t<decltype(law)>;
+        // With a schedule the first shape's law starts.
+        const Law& first =
+            problem.schedule.empty() ? law : std::get<Law>(problem.schedule.front().controller);
+        if constexpr (std::is_same_v<Law, DistanceCoupledFormation>)
+          return link ? run(LinkedDynamics(*link, problem, ws), problem, state, options, seed, ws, observer)
+                      : run(DistanceCoupledDynamics(first, problem, ws), problem, state, options, seed, ws,
+                            observer);
+        else
+          return run(GradientDynamics(first, problem, ws), problem, state, options, seed, ws, observer);
+      },
+      problem.controller);
   ws.aligner.align(result.final_positions, problem.target_in_force(result.shape));
   result.alignment = ws.aligner.alignment();
   result.aligned = result.alignment.apply(result.final_positions);

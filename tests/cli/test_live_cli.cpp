@@ -462,3 +462,33 @@ simulation: {dt: 0.01, duration: 0.1}
   EXPECT_NE(safe.err.find("safety: expected no safety: block"), std::string::npos) << safe.err;
   EXPECT_FALSE(fs::exists(dir / "out")) << "no half-written output";
 }
+
+TEST(LiveCli, AFormationRefusesTheGradientLawAndTrackSayingWhy) {
+  const TempDir dir("live_formation_refusals");
+  write_file(dir / "g.yaml", R"(task: formation
+formation: [[0, 0], [4, 0], [0, 3]]
+start: {perturbation: 0.5}
+controller:
+  law: gradient
+  gain: 1
+simulation: {dt: 0.01, duration: 0.1}
+)");
+  const auto gradient = run_dcoupling({"live", (dir / "g.yaml").string()}, "");
+  EXPECT_EQ(gradient.exit_code, 2);
+  // Located at the law's line and column: the directions are what ranges do not carry.
+  EXPECT_NE(gradient.err.find("g.yaml:5:8: controller.law: expected distance-coupled"), std::string::npos)
+      << gradient.err;
+  EXPECT_NE(gradient.err.find("needs the directions x_j - x_k"), std::string::npos) << gradient.err;
+  EXPECT_TRUE(gradient.out.empty()) << gradient.out;
+  const auto plant = run_dcoupling({"plant", (dir / "g.yaml").string(), "--lockstep", "--spawn", "cat"});
+  EXPECT_NE(plant.err.find("g.yaml:5:8: controller.law"), std::string::npos) << plant.err;
+
+  write_file(dir / "d.yaml", std::string(kFormationNoisy));
+  const auto track = run_dcoupling({"live", (dir / "d.yaml").string(), "--track"}, "");
+  EXPECT_EQ(track.exit_code, 2);
+  EXPECT_NE(
+      track.err.find("--track: expected a homing scenario (the tracker fits a moving tag to fixed anchors"),
+      std::string::npos)
+      << track.err;
+  EXPECT_NE(track.err.find("got a formation scenario"), std::string::npos) << track.err;
+}

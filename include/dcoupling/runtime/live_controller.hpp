@@ -18,7 +18,10 @@
 /// are the other agents, its ranges the inter-agent ones (entry k, its own, is not a range),
 /// its estimate x̃_k the law's estimator on them (the subset one under dropouts) and its
 /// command u_k = C (x̃_k - x_eq,k); a formation_schedule switches shapes on the step grid as
-/// waypoints do. The gradient law forms no estimate and is refused, as is --track.
+/// waypoints do. Refused: the gradient law (its u_k sums (d_kj^2 - d*_kj^2) (x_j - x_k), the
+/// directions to the others, which ranges do not carry) and --track (the tracker fits a moving
+/// tag to fixed anchors; a formation's anchors are the other agents, which move, and the law's
+/// convergence rests on the affine x̃_k = W d_k^2 + c it is given).
 #include <Eigen/Core>
 #include <cstdint>
 #include <optional>
