@@ -166,12 +166,13 @@ elseif(DCOUPLING_DDS STREQUAL "AUTO")
 endif()
 if(CycloneDDS_FOUND)
   enable_language(C)
-  idlc_generate(TARGET dcoupling_ros2_messages FILES ${CMAKE_CURRENT_SOURCE_DIR}/runtime/idl/ros2_messages.idl)
+  idlc_generate(TARGET dcoupling_ros2_messages FILES ${CMAKE_CURRENT_SOURCE_DIR}/runtime/idl/ros2_messages.idl
+                ${CMAKE_CURRENT_SOURCE_DIR}/runtime/idl/range_messages.idl)
   # idlc's C sources compiled on their own (the project's warning flags are C++'s).
   add_library(dcoupling_ros2_types STATIC)
   target_link_libraries(dcoupling_ros2_types PUBLIC CycloneDDS::ddsc PRIVATE dcoupling_ros2_messages)
   target_include_directories(dcoupling_ros2_types PUBLIC ${CMAKE_CURRENT_BINARY_DIR})
-  add_library(dcoupling_dds STATIC runtime/dds_publisher.cpp)
+  add_library(dcoupling_dds STATIC runtime/dds_publisher.cpp runtime/dds_ranges.cpp)
   target_link_libraries(dcoupling_dds PUBLIC dcoupling_runtime PRIVATE dcoupling_ros2_types
                         $<BUILD_INTERFACE:dcoupling_warnings>)
   target_compile_definitions(dcoupling_dds PUBLIC DCOUPLING_HAVE_DDS)

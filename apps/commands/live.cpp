@@ -2,6 +2,11 @@
 // range lines in (standard input, a file or FIFO, udp://, a serial device), one JSON command
 // line per completed epoch out, flushed at once. Exit: 0 at the end of the input, 2 for bad
 // options or (--strict) a malformed line, 130/143 after SIGINT/SIGTERM (zero commands first).
+#include <fcntl.h>
+#include <unistd.h>
+
+#include <cerrno>
+#include <cstring>
 #include <iostream>
 #include <memory>
 #include <sstream>
@@ -9,6 +14,7 @@
 
 #include "command.hpp"
 #include "dcoupling/io/scenario.hpp"
+#include "dcoupling/runtime/dds_ranges.hpp"
 #include "dcoupling/runtime/transport.hpp"
 #include "key_location.hpp"
 #include "number_checks.hpp"
@@ -65,6 +71,32 @@ void check_live_formation(const io::Scenario& scenario, const FormationProblem& 
                          "a homing scenario (a formation's anchors are its agents: --tags)", args.anchor_ids);
 }
 
+// `--input dds://TOPIC`: the range records of a DDS topic as range lines through a pipe, whose
+// read end becomes `input` (runtime/dds_ranges.hpp).
+std::unique_ptr<runtime::DdsRangeInput> subscribe_ranges(const std::string& spec, runtime::Channel& input) {
+#ifdef DCOUPLING_HAVE_DDS
+  const std::string topic = spec.substr(6);
+  if (topic.empty())
+    throw io::InputError({}, "--input", "dds://TOPIC, a DDS topic name (rt/NAME for a ROS 2 topic /NAME)",
+                         spec);
+  int fds[2];
+  if (::pipe2(fds, O_CLOEXEC) != 0)
+    throw std::runtime_error(std::string("cannot create a pipe: ") + std::strerror(errno));
+  input = runtime::Channel(fds[0], runtime::Channel::Kind::pipe, spec);
+  try {
+    return make_dds_range_input(topic, fds[1]);
+  } catch (...) {
+    ::close(fds[1]);
+    throw;
+  }
+#else
+  static_cast<void>(input);
+  throw io::InputError(
+      {}, "--input",
+      "a dcoupling built with Cyclone DDS for dds:// (Debian: cyclonedds-dev cyclonedds-tools)", spec);
+#endif
+}
+
 int run_live(const LiveArgs& args) {
   const io::Scenario scenario = io::load_scenario(args.scenario);
   runtime::LiveOptions options;
@@ -88,7 +120,12 @@ int run_live(const LiveArgs& args) {
                                                          : id_list(args.anchor_ids, controller.anchor_count(),
                                                                    "--anchor-ids", "anchor of the scenario"),
                                   tags);
-  const runtime::Channel input = runtime::open_input(args.input, args.baud);
+  runtime::Channel input;
+  std::unique_ptr<runtime::DdsRangeInput> dds_ranges;  // declared after input: unsubscribed first
+  if (args.input.rfind("dds://", 0) == 0)
+    dds_ranges = subscribe_ranges(args.input, input);
+  else
+    input = runtime::open_input(args.input, args.baud);
   const runtime::Channel output = runtime::open_output(args.output, args.baud, "--output");
   runtime::ChannelSink sink(output);
   runtime::LiveSessionOptions session_options;
@@ -113,7 +150,7 @@ int run_live(const LiveArgs& args) {
                          args.dds);
 #endif
   const runtime::StopSignals stop;
-  if (input.datagram()) std::cerr << "live: listening on " << input.name() << "\n";
+  if (input.datagram() || dds_ranges) std::cerr << "live: listening on " << input.name() << "\n";
   int code = kOk;
   try {
     code = runtime::run_live(session, input, stop);
@@ -134,7 +171,8 @@ void register_live(CLI::App* cmd, Action& action) {
       ->required();
   cmd->add_option("--input", args->input,
                   "Range lines t,epoch,anchor_id,tag_id,range: - (standard input), a file or FIFO, "
-                  "udp://127.0.0.1:PORT, or a serial device /dev/tty*")
+                  "udp://127.0.0.1:PORT, a serial device /dev/tty*, or dds://TOPIC (dcoupling_msgs/msg/Range "
+                  "records on a DDS topic, e.g. dds://rt/robot1/ranges)")
       ->capture_default_str();
   cmd->add_option("--output", args->output,
                   "Command lines: - (standard output), a file, or udp://127.0.0.1:PORT")

@@ -5,6 +5,7 @@
 #include <dds/dds.h>
 #include <fcntl.h>
 #include <gtest/gtest.h>
+#include <poll.h>
 #include <signal.h>
 #include <sys/stat.h>
 #include <sys/wait.h>
@@ -21,9 +22,11 @@
 
 #include "dcoupling/io/scenario.hpp"
 #include "dcoupling/runtime/dds_publisher.hpp"
+#include "dcoupling/runtime/dds_ranges.hpp"
 #include "dcoupling/runtime/live_session.hpp"
 
 extern "C" {
+#include "range_messages.h"
 #include "ros2_messages.h"
 }
 
@@ -64,6 +67,54 @@ bool matched(dds_entity_t reader) {
     std::this_thread::sleep_for(std::chrono::milliseconds(10));
   }
   return false;
+}
+
+bool writer_matched(dds_entity_t writer) {
+  for (int i = 0; i < 1000; ++i) {
+    dds_publication_matched_status_t status{};
+    dds_get_publication_matched_status(writer, &status);
+    if (status.current_count > 0) return true;
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+  return false;
+}
+
+// A writer of range records on `topic`, with ROS 2's default QoS (reliable, volatile, keep last 10).
+dds_entity_t range_writer(dds_entity_t participant, const std::string& topic) {
+  const dds_entity_t t =
+      dds_create_topic(participant, &dcoupling_msgs_msg_dds__Range__desc, topic.c_str(), nullptr, nullptr);
+  if (t < 0) return t;
+  dds_qos_t* qos = dds_create_qos();
+  dds_qset_reliability(qos, DDS_RELIABILITY_RELIABLE, DDS_MSECS(100));
+  dds_qset_history(qos, DDS_HISTORY_KEEP_LAST, 10);
+  const dds_entity_t writer = dds_create_writer(participant, t, qos, nullptr);
+  dds_delete_qos(qos);
+  return writer;
+}
+
+dds_return_t write_range(dds_entity_t writer, double t, std::int64_t epoch, const char* anchor,
+                         const char* tag, double range) {
+  dcoupling_msgs_msg_dds__Range_ r{};
+  r.t = t;
+  r.epoch = epoch;
+  r.anchor_id = const_cast<char*>(anchor);
+  r.tag_id = const_cast<char*>(tag);
+  r.range = range;
+  return dds_write(writer, &r);
+}
+
+// Reads `fd` (bounded wait) until it holds `wanted` bytes or ends.
+std::string read_bytes(int fd, std::size_t wanted) {
+  std::string text;
+  char buffer[4096];
+  for (int i = 0; i < 500 && text.size() < wanted; ++i) {
+    pollfd in{fd, POLLIN, 0};
+    if (::poll(&in, 1, 10) <= 0) continue;
+    const ssize_t n = ::read(fd, buffer, sizeof buffer);
+    if (n <= 0) break;
+    text.append(buffer, static_cast<std::size_t>(n));
+  }
+  return text;
 }
 
 }  // namespace
@@ -220,6 +271,117 @@ simulation: {integrator: euler, dt: 0.01, duration: 1}
   EXPECT_EQ(twist.linear.x, number(first, "\"command\"")) << first;
   EXPECT_NE(twist.linear.x, 0.0);
   EXPECT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 130);
+  dds_delete(participant);
+  std::filesystem::remove_all(dir);
+}
+
+TEST(Dds, RangeRecordsBecomeTheRangeLinesTheyStandFor) {
+  ASSERT_NE(std::getenv("CYCLONEDDS_URI"), nullptr);
+  const int domain = test_domain();
+  int fds[2];
+  ASSERT_EQ(::pipe(fds), 0);
+  const std::string topic = "rt/ranges" + std::to_string(::getpid());
+  auto input = subscribe_dds_ranges(topic, fds[1], domain);
+  const dds_entity_t participant =
+      dds_create_participant(static_cast<dds_domainid_t>(domain), nullptr, nullptr);
+  ASSERT_GT(participant, 0);
+  const dds_entity_t writer = range_writer(participant, topic);
+  ASSERT_GT(writer, 0);
+  char type_name[128];
+  ASSERT_GE(dds_get_type_name(dds_get_topic(writer), type_name, sizeof type_name), 0);
+  EXPECT_STREQ(type_name, kDdsRangeTypeName);
+  ASSERT_TRUE(writer_matched(writer)) << "no DDS match on loopback";
+  std::this_thread::sleep_for(std::chrono::milliseconds(500));  // the reader's side of discovery
+  // Numbers whose shortest decimals are long (0.1 + 0.2, 1/3), an epoch past 2^32, text ids, an end record.
+  const double t = 0.1 + 0.2, range = 1.0 / 3.0;
+  ASSERT_EQ(write_range(writer, t, 5000000000LL, "0x1a", "tag-7", range), DDS_RETCODE_OK);
+  ASSERT_EQ(write_range(writer, t, 5000000000LL, "b", "tag-7", 12.5), DDS_RETCODE_OK);
+  ASSERT_EQ(write_range(writer, t, 5000000000LL, "", "tag-7", 0.0), DDS_RETCODE_OK);
+  std::string expected;
+  append_range_line(expected, t, 5000000000LL, "0x1a", "tag-7", range);
+  append_range_line(expected, t, 5000000000LL, "b", "tag-7", 12.5);
+  append_end_line(expected, t, 5000000000LL, "tag-7");
+  EXPECT_EQ(read_bytes(fds[0], expected.size()), expected);
+  EXPECT_EQ(input->records(), 3u);
+  // Parsed back, the numbers are the records' bits.
+  RangeLineParser parser(IdList({"0x1a", "b"}), IdList({"tag-7"}));
+  RangeLine line;
+  LineFault fault;
+  ASSERT_EQ(parser.parse(expected.substr(0, expected.find('\n')), line, fault), LineKind::range);
+  EXPECT_EQ(line.t, t);
+  EXPECT_EQ(line.range, range);
+  EXPECT_EQ(line.epoch, 5000000000LL);
+  input.reset();  // unsubscribed: the write end is closed, the reader sees the end
+  char byte;
+  EXPECT_EQ(::read(fds[0], &byte, 1), 0);
+  ::close(fds[0]);
+  dds_delete(participant);
+}
+
+TEST(Dds, LiveReadsRangesFromATopicAndAnswersWithCommands) {
+  ASSERT_NE(std::getenv("CYCLONEDDS_URI"), nullptr);
+  const std::filesystem::path dir =
+      std::filesystem::temp_directory_path() / ("dcoupling_dds_in_" + std::to_string(::getpid()));
+  std::filesystem::create_directories(dir);
+  std::ofstream(dir / "s.yaml") << R"(task: homing
+anchors: [[-5, -5], [5, -5], [0, 5]]
+controller: {gain: -5, pairs: all}
+agents:
+  - {start: [3, 4], target: [0, 0]}
+simulation: {integrator: euler, dt: 0.01, duration: 1}
+)";
+  const std::string topic = "rt/robot" + std::to_string(::getpid()) + "/ranges";
+  const dds_entity_t participant = dds_create_participant(DDS_DOMAIN_DEFAULT, nullptr, nullptr);
+  ASSERT_GT(participant, 0);
+  const dds_entity_t writer = range_writer(participant, topic);
+  ASSERT_GT(writer, 0);
+  const pid_t pid = ::fork();
+  if (pid == 0) {
+    const std::string scenario = (dir / "s.yaml").string(), out = (dir / "out").string(),
+                      err = (dir / "err").string(), input = "dds://" + topic;
+    std::freopen(out.c_str(), "w", stdout);
+    std::freopen(err.c_str(), "w", stderr);
+    ::execl(DCOUPLING_BINARY, DCOUPLING_BINARY, "live", scenario.c_str(), "--input", input.c_str(),
+            static_cast<char*>(nullptr));
+    ::_exit(127);
+  }
+  const bool matched_live = writer_matched(writer);
+  std::this_thread::sleep_for(std::chrono::milliseconds(500));  // the reader's side of discovery
+  // Agent 0 at (2, 1): exact ranges to the three anchors, epoch 0 at t = 0.5.
+  const double a[3][2] = {{-5, -5}, {5, -5}, {0, 5}};
+  for (int i = 0; i < 3 && matched_live; ++i)
+    write_range(writer, 0.5, 0, std::to_string(i).c_str(), "0", std::hypot(2 - a[i][0], 1 - a[i][1]));
+  std::string first;
+  for (int i = 0; i < 500 && first.empty(); ++i) {
+    std::ifstream lines(dir / "out");
+    std::getline(lines, first);
+    if (first.empty()) std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+  ::kill(pid, SIGINT);
+  int status = 0;
+  ::waitpid(pid, &status, 0);
+  std::ifstream err_file(dir / "err");
+  const std::string err((std::istreambuf_iterator<char>(err_file)), std::istreambuf_iterator<char>());
+  ASSERT_TRUE(matched_live) << "dcoupling live's reader not matched over loopback; " << err;
+  ASSERT_FALSE(first.empty()) << "no command from dcoupling live; " << err;
+  const auto number = [](const std::string& line, const char* key, int index) {
+    const char* at = line.c_str() + line.find('[', line.find(key)) + 1;
+    char* end = nullptr;
+    double v = std::strtod(at, &end);
+    for (int i = 0; i < index; ++i) v = std::strtod(end + 1, &end);
+    return v;
+  };
+  EXPECT_NE(first.find("\"t\": 0.5, \"agent\": 0"), std::string::npos) << first;
+  EXPECT_NE(first.find("\"status\": \"ok\""), std::string::npos) << first;
+  EXPECT_NEAR(number(first, "\"estimate\"", 0), 2.0, 1e-9) << first;
+  EXPECT_NEAR(number(first, "\"estimate\"", 1), 1.0, 1e-9) << first;
+  // u = C (x - x*) with C = -5 I and x* = 0.
+  EXPECT_NEAR(number(first, "\"command\"", 0), -10.0, 1e-8) << first;
+  EXPECT_NEAR(number(first, "\"command\"", 1), -5.0, 1e-8) << first;
+  EXPECT_NE(err.find("live: listening on dds://" + topic), std::string::npos) << err;
+  EXPECT_NE(err.find("live: lines 3, ranges 3, epochs 1, commands 2"), std::string::npos)
+      << err;  // + the stop's
+  EXPECT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 130) << err;
   dds_delete(participant);
   std::filesystem::remove_all(dir);
 }
