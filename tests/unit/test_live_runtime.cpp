@@ -371,7 +371,7 @@ TEST(LiveSession, WithAPeriodCommandsComeAtTheSamplesDelayedByTheScenariosDelay)
   EXPECT_NEAR(commands[1].estimate[1], 1.0, 1e-12);  // the latest estimate is reported with it
 }
 
-TEST(LiveController, AFormationAgentIsTheLawsEstimateAndCommandOfItsOwnRanges) {
+TEST(LiveController, AFormationAgentIsTheLawsEstimateAndCommandOfItsOwnRangesBitForBit) {
   const auto s = scenario_from(R"(task: formation
 formation: [[0, 0], [10, 0], [10, 10], [0, 10]]
 start: {positions: [[1, 2], [9, 1], [11, 9], [0, 12]]}
@@ -403,8 +403,10 @@ simulation: {integrator: euler, dt: 0.01, duration: 1}
       const LiveCommand& out = c.step(k, 0.0, d);
       SCOPED_TRACE("trial " + std::to_string(trial) + " agent " + std::to_string(k));
       EXPECT_EQ(out.status, CommandStatus::ok);
-      EXPECT_NEAR((out.estimate - estimates.col(k)).norm(), 0.0, 1e-10);
-      EXPECT_NEAR((out.command - commands.col(k)).norm(), 0.0, 1e-9);
+      // Bit for bit (what makes plant --lockstep | live reproduce run).
+      EXPECT_TRUE((out.estimate.array() == estimates.col(k).array()).all());
+      EXPECT_TRUE((out.command.array() == commands.col(k).array()).all())
+          << (out.command - commands.col(k)).transpose();
     }
   }
   const auto gradient = scenario_from(R"(task: formation
