@@ -90,6 +90,15 @@ seed: 2
 simulation: {integrator: rk4, dt: 0.01, duration: 0.6}
 )";
 
+// Ideal ranges: run takes the law's affine exact path (estimate_exact), live estimates from ranges.
+const char* kFormationIdeal = R"(task: formation
+formation: [[0, 0], [4, 0], [4, 3], [0, 3]]
+start: {perturbation: 1}
+controller: {law: distance-coupled, gain: -3, pairs: all}
+seed: 2
+simulation: {integrator: euler, dt: 0.01, duration: 0.3}
+)";
+
 const char* kFormationFaulty = R"(task: formation
 formation_schedule:
   - {t: 0, formation: [[0, 0], [4, 0], [4, 3], [0, 3]]}
@@ -384,7 +393,8 @@ TEST(LiveCli, LockstepFormationPlantAndLiveReproduceRun) {
   };
   for (const auto& [yaml, live_flags, bit_for_bit] :
        {Case{kFormationNoisy, "", true}, Case{kFormationFaulty, " --tags a,b,c,d", true},
-        Case{kFormationSampled, " --per-epoch", true}, Case{kFormationNine, " --per-epoch", false}}) {
+        Case{kFormationSampled, " --per-epoch", true}, Case{kFormationNine, " --per-epoch", false},
+        Case{kFormationIdeal, "", false}}) {
     SCOPED_TRACE(live_flags);
     const TempDir dir("live_formation_lockstep");
     write_file(dir / "s.yaml", yaml);
