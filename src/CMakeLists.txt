@@ -137,6 +137,7 @@ add_library(dcoupling_experiments STATIC
   experiments/unicycle_formation_experiment.cpp
   experiments/range_faults_experiment.cpp
   experiments/formation_change_experiment.cpp
+  experiments/swap_experiment.cpp
 )
 add_library(dcoupling::experiments ALIAS dcoupling_experiments)
 target_link_libraries(dcoupling_experiments PUBLIC dcoupling_plot PRIVATE $<BUILD_INTERFACE:dcoupling_warnings>)

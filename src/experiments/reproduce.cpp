@@ -27,12 +27,13 @@ std::vector<ExperimentResult> reproduce_all(const ReproduceOptions& options, std
                                     homing_sampled_region,
                                     unicycle_formation,
                                     formation_range_faults,
-                                    formation_change};
+                                    formation_change,
+                                    antipodal_swaps};
   constexpr std::size_t count = std::size(experiments);
   // Experiments are independent (own folder, own seeds), and most of their wall time is
   // gnuplot rendering in a child process, so they run side by side. Longest first, so the
   // last to start is a short one; the log still lists them in the paper's order.
-  constexpr std::size_t longest_first[] = {0, 4, 5, 7, 1, 9, 3, 8, 10, 2, 6};
+  constexpr std::size_t longest_first[] = {0, 4, 5, 7, 1, 9, 3, 8, 10, 11, 2, 6};
   static_assert(std::size(longest_first) == count, "every experiment once in longest_first");
   std::vector<ExperimentResult> results(count);
   std::vector<double> seconds(count, 0.0);

@@ -75,7 +75,8 @@ PreparedHoming prepare_homing(const HomingScenario& scenario) {
         largest = std::max(largest, (problem.true_anchors.colwise() - c).colwise().norm().maxCoeff());
       }
       problem.safety->filter.margin =
-          auto_margin(problem.noise, problem.estimator.squared_distance_weights(), largest);
+          auto_margin(problem.noise, problem.estimator.squared_distance_weights(), largest) +
+          broadcast_delay_margin(scenario.model, scenario.control);
     }
   }
   return {std::move(problem), std::move(agents), std::move(prediction)};

@@ -38,6 +38,16 @@ double auto_margin(const NoiseModel& noise, const Eigen::MatrixXd& weights, doub
   return 0.5 * delta + norm * std::sqrt(p) * (2.0 * largest_range * delta + delta * delta);
 }
 
+double broadcast_delay_margin(const AgentModel& model, const SampledControl& control) {
+  if (!control.sampled() || !model.has_speed_limit()) return 0.0;
+  double speed = model.max_speed;
+  if (model.dynamics == AgentDynamics::unicycle) {
+    if (!std::isfinite(model.max_turn_rate)) return 0.0;
+    speed = std::hypot(model.max_speed, model.offset * model.max_turn_rate);
+  }
+  return speed * (control.delay + 1) * control.period;
+}
+
 SafetyLayer::SafetyLayer(const SafetySettings& settings, const AgentModel& model, const NoiseModel& noise,
                          int dimension, int agents, std::uint64_t seed)
     : settings_(settings),
@@ -88,6 +98,7 @@ void SafetyLayer::filter(const Eigen::MatrixXd& states, const Eigen::MatrixXd& p
   points_ = &points;
   own_points_ = &own;
   known_points_ = &known;
+  if (!settings_.filter_on) return;  // the record only: the body applies its own limits
   const bool di = model_.dynamics == AgentDynamics::double_integrator;
   // The barrier points and the commands the filter sees: p and u, or (double integrator)
   // q = p + v / κ and w = q' = v + (u - D v) / κ.
@@ -163,7 +174,9 @@ void SafetyLayer::filter(const Eigen::MatrixXd& states, const Eigen::MatrixXd& p
 void SafetyLayer::watch(const Eigen::MatrixXd& points) noexcept {
   // The pairs closer than 2 r among each agent's k nearest (true positions), and the walls.
   true_grid_.build(points, Eigen::MatrixXd());
-  const double contact = 2.0 * settings_.filter.radius;
+  // Closer than 2 r by more than rounding: a barrier held at h = 0 with exact ranges (margin 0)
+  // keeps pairs at D to the last bits, which is contact, not a collision.
+  const double contact = 2.0 * settings_.filter.radius * (1.0 - 1e-9);
   double closest = std::numeric_limits<double>::infinity();
   const int k = settings_.filter.neighbours;
   for (int i = 0; i < m_; ++i) {

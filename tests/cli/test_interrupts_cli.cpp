@@ -467,7 +467,7 @@ TEST(InterruptsCli, HeadOneOfReproduceExits141AndLeavesTheFolderUntouched) {
     std::size_t experiments = 0;
     for (const auto& e : fs::directory_iterator(out))
       experiments += e.is_directory() && e.path().filename() != ".dcoupling";
-    EXPECT_EQ(experiments, 11u);
+    EXPECT_EQ(experiments, 12u);
     EXPECT_EQ(meta(out), (std::vector<std::string>{"lock", "manifest"}));
   }
 }

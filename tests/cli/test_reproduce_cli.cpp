@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <map>
 
 #include <fcntl.h>
 #include <sys/file.h>
@@ -242,7 +243,7 @@ TEST(ReproduceCli, FormationNumbersAgreeWithThePaper) {
   EXPECT_EQ(csv.find("stable,unstable\n"), std::string::npos) << csv;  // gradient column never unstable
   EXPECT_NE(csv.find("\n180,"), std::string::npos);
   const auto report = nlohmann::json::parse(read_file(reproduced() / "report.json"));
-  EXPECT_EQ(report["experiments"].size(), 11u);
+  EXPECT_EQ(report["experiments"].size(), 12u);
   for (const auto& e : report["experiments"]) EXPECT_TRUE(e["agrees"]) << e["id"] << ": " << e["finding"];
 }
 
@@ -270,4 +271,72 @@ TEST(ReproduceCli, ReportHtmlLinksEveryExperimentAndTheInteractivePagesItWrote) 
   EXPECT_GE(pages, 6u) << "the sweep of 6, the runs of 3 and 4, the trajectory_<name>.csv of 1, 5, 9, 11";
   EXPECT_TRUE(fs::is_regular_file(reproduced() / "6-region-of-attraction" / "view.html"));
   EXPECT_TRUE(fs::is_regular_file(reproduced() / "1-homing-noise" / "view-eps0.html"));
+}
+
+TEST(ReproduceCli, AntipodalSwapsCollideWithoutTheFilterAndNeverWithIt) {
+  // Beyond the paper: 8, 16 and 32 robots swapping to antipodal points (issue 29).
+  const auto e = experiment("12-antipodal-swaps");
+  EXPECT_TRUE(e["agrees"]) << e["finding"];
+  const int trials = e["numbers"]["trials"].get<int>();
+  ASSERT_GE(trials, 1);
+  const double contact = 2 * e["numbers"]["radius"].get<double>();
+  EXPECT_GT(e["numbers"]["margin_32"].get<double>(), 0.0) << "margin: auto from the declared noise";
+  const fs::path dir = reproduced() / "12-antipodal-swaps";
+  const auto rows = csv_rows(read_file(dir / "trials.csv"));
+  ASSERT_FALSE(rows.empty());
+  EXPECT_EQ(rows[0], (std::vector<std::string>{"robots", "condition", "trial", "margin", "collisions",
+                                               "min_distance", "boundary_exits", "infeasible_steps",
+                                               "active_fraction", "deadlocked", "arrived", "time_to_goal"}));
+  ASSERT_EQ(rows.size(), 1u + 3u * 3u * static_cast<std::size_t>(trials));
+  // The deadlock rate recomputed from the per-trial rows: trials with some robot deadlocked.
+  std::map<std::string, int> deadlock_trials, seen;
+  for (std::size_t i = 1; i < rows.size(); ++i) {
+    const auto& row = rows[i];
+    SCOPED_TRACE(row[0] + " robots, " + row[1] + ", trial " + row[2]);
+    const int collisions = std::stoi(row[4]), deadlocked = std::stoi(row[9]), arrived = std::stoi(row[10]);
+    const double closest = std::stod(row[5]);
+    if (row[1] == "unfiltered") {
+      if (row[0] == "32") EXPECT_GT(collisions, 0);
+      if (collisions > 0) EXPECT_LT(closest, contact);
+    } else {
+      EXPECT_EQ(collisions, 0);
+      EXPECT_GE(closest, contact);
+      EXPECT_EQ(std::stoi(row[6]), 0) << "boundary exits";
+    }
+    EXPECT_GE(deadlocked, 0);
+    EXPECT_LE(deadlocked, std::stoi(row[0]));
+    EXPECT_LE(arrived, std::stoi(row[0]));
+    deadlock_trials[row[0] + "/" + row[1]] += deadlocked > 0;
+    ++seen[row[0] + "/" + row[1]];
+  }
+  EXPECT_EQ(seen.size(), 9u);
+  const auto summary = csv_rows(read_file(dir / "swaps.csv"));
+  ASSERT_EQ(summary.size(), 10u);
+  for (const std::string robots : {"8", "16", "32"})
+    for (const std::string condition : {"unfiltered", "filtered", "sidestep"}) {
+      SCOPED_TRACE(robots + " " + condition);
+      const double rate = e["numbers"]["robots"][robots][condition]["deadlock_rate"].get<double>();
+      EXPECT_GE(rate, 0.0);
+      EXPECT_LE(rate, 1.0);
+      EXPECT_EQ(seen[robots + "/" + condition], trials);
+      EXPECT_DOUBLE_EQ(rate, static_cast<double>(deadlock_trials[robots + "/" + condition]) / trials);
+      EXPECT_EQ(e["numbers"]["robots"][robots][condition]["deadlock_trials"].get<int>(),
+                deadlock_trials[robots + "/" + condition]);
+      bool listed = false;
+      for (const auto& row : summary)
+        if (row[0] == robots && row[1] == condition) {
+          listed = true;
+          EXPECT_DOUBLE_EQ(std::stod(row[6]), rate);
+        }
+      EXPECT_TRUE(listed);
+    }
+  // Unfiltered, nothing stops the robots: no deadlock, and they all arrive.
+  EXPECT_EQ(e["numbers"]["robots"]["32"]["unfiltered"]["deadlock_rate"].get<double>(), 0.0);
+  EXPECT_EQ(e["numbers"]["robots"]["32"]["unfiltered"]["arrived_all"].get<int>(), trials);
+  // The formation laws: the swap is the start rotated by pi, already an equilibrium.
+  for (const char* law : {"distance-coupled", "gradient"}) {
+    EXPECT_LT(e["numbers"]["formation"][law]["initial_W"].get<double>(), 1e-9) << law;
+    EXPECT_LT(e["numbers"]["formation"][law]["max_displacement"].get<double>(), 1e-9) << law;
+  }
+  EXPECT_EQ(csv_shape(dir / "min_distance_32_filtered.csv").first, "t,min_distance");
 }

@@ -176,3 +176,70 @@ TEST(SafetySimulation, FormationMirrorSwapKeepsAgentsApartUnderBothLaws) {
     EXPECT_GE(filtered.safety->min_distance, 0.4) << law;
   }
 }
+
+TEST(SafetySimulation, MarginAutoCoversTheBroadcastDelayWhenTheSpeedIsBounded) {
+  // §8.3: a neighbour's broadcast of sample s - d is in use until sample s + 1: the position
+  // it gives lags by at most v_max (d + 1) T.
+  HomingScenario s = swap_scenario(4, AgentDynamics::single_integrator, NoiseModel::uniform(0.02));
+  s.safety = settings(0.2, 0.0);
+  s.safety->margin_auto = true;
+  const double without = prepare_homing(s).problem.safety->filter.margin;
+  EXPECT_GT(without, 0.01);  // at least half the range bound
+  s.control.period = 0.1;
+  s.control.delay = 2;
+  EXPECT_NEAR(prepare_homing(s).problem.safety->filter.margin, without + 1.0 * 3 * 0.1, 1e-15);
+  s.model.max_speed = 0.5;
+  EXPECT_NEAR(prepare_homing(s).problem.safety->filter.margin, without + 0.5 * 3 * 0.1, 1e-15);
+  s.control.delay = 0;
+  EXPECT_NEAR(prepare_homing(s).problem.safety->filter.margin, without + 0.5 * 0.1, 1e-15);
+  // The unicycle's ranging point also swings about the axle: sqrt(s² + (ℓ ω)²) = 0.5 here.
+  AgentModel unicycle;
+  unicycle.dynamics = AgentDynamics::unicycle;
+  unicycle.offset = 0.1;
+  unicycle.max_speed = 0.3;
+  unicycle.max_turn_rate = 4.0;
+  s.control.delay = 2;
+  EXPECT_NEAR(broadcast_delay_margin(unicycle, s.control), 0.5 * 3 * 0.1, 1e-15);
+  // No speed bound, or continuous control (a broadcast every step): nothing to add.
+  s.model.max_speed = std::numeric_limits<double>::infinity();
+  EXPECT_EQ(prepare_homing(s).problem.safety->filter.margin, without);
+  s.model.max_speed = 1.0;
+  s.control = {};
+  EXPECT_EQ(prepare_homing(s).problem.safety->filter.margin, without);
+  // A number is kept as given.
+  s.control.period = 0.1;
+  s.safety->margin_auto = false;
+  s.safety->filter.margin = 0.05;
+  EXPECT_EQ(prepare_homing(s).problem.safety->filter.margin, 0.05);
+}
+
+TEST(SafetySimulation, WithTheFilterOffTheRecordIsKeptAndTheCommandsPassUnfiltered) {
+  // filter_on = false: the same run but for the filter (reproduce's unfiltered swaps).
+  PreparedHoming prepared = prepare_homing(swap_scenario(8, AgentDynamics::single_integrator, {}));
+  prepared.problem.safety = settings(0.25, 0.0);
+  prepared.problem.safety->filter_on = false;
+  MinDistance probe;
+  const HomingResult result = simulate_homing(prepared.problem, prepared.agents, swap_options(), 3, &probe);
+  ASSERT_TRUE(result.safety.has_value());
+  EXPECT_EQ(result.safety->collisions, 28);  // every pair of 8 meets at the centre
+  EXPECT_LT(result.safety->min_distance, 0.1);
+  EXPECT_NEAR(result.safety->min_distance, probe.closest(), 1e-12);
+  EXPECT_EQ(result.safety->active_fraction, 0.0);
+  EXPECT_EQ(result.safety->infeasible_steps, 0);
+  EXPECT_EQ(result.safety->deadlocked, 0);
+  for (const auto& a : result.agents) EXPECT_EQ(a.status, RunStatus::converged);
+}
+
+TEST(SafetySimulation, APairHeldAtContactByExactRangesIsNoCollision) {
+  // Exact ranges, margin 0: the jam holds pairs at h = 0, D = 2 r, to the last bits of rounding.
+  // Contact, not a collision (the record counts pairs closer by more than 1e-9 of 2 r).
+  PreparedHoming prepared = prepare_homing(swap_scenario(32, AgentDynamics::single_integrator, {}));
+  prepared.problem.safety = settings(0.2, 0.0);
+  SimulationOptions o = swap_options();
+  o.duration = 20.0;
+  MinDistance probe;
+  const HomingResult result = simulate_homing(prepared.problem, prepared.agents, o, 3, &probe);
+  EXPECT_EQ(result.safety->collisions, 0);
+  EXPECT_NEAR(probe.closest(), 0.4, 1e-9);  // the jam is at contact
+  EXPECT_GE(probe.closest(), 0.4 * (1 - 1e-9));
+}

@@ -84,5 +84,6 @@ ExperimentResult unicycle_formation(
 ExperimentResult formation_range_faults(
     const ReproduceOptions& options);                                // beyond: NLOS outliers and dropouts
 ExperimentResult formation_change(const ReproduceOptions& options);  // beyond: formation_schedule, 2 shapes
+ExperimentResult antipodal_swaps(const ReproduceOptions& options);   // beyond: swaps with the barrier filter
 
 }  // namespace dcoupling::experiments

@@ -15,6 +15,7 @@
 
 #include "dcoupling/control/agent_model.hpp"
 #include "dcoupling/control/barrier_filter.hpp"
+#include "dcoupling/control/sampled_control.hpp"
 #include "dcoupling/core/random.hpp"
 #include "dcoupling/sim/measurement.hpp"
 
@@ -30,6 +31,10 @@ struct SafetySettings {
   double deadlock_time = 5.0;    ///< s: stopped this long away from the target = deadlocked
   double deadlock_speed = 0.02;  ///< m/s: |applied command| below this is stopped
   bool sidestep = false;         ///< tie-breaking perturbation once stopped for half of deadlock_time
+  /// false: the record alone (collisions, distances, deadlocks) with the law's commands passed
+  /// through unfiltered, still held over each step: the same run as with the filter but for it
+  /// (reproduce's swaps compare the two).
+  bool filter_on = true;
   /// Throws InvalidInput (safety.<key>) for values out of range, and for a double integrator
   /// without agent_model.max_speed (its braking margin needs it).
   void validate(const AgentModel& model, int dimension, double dt) const;
@@ -42,6 +47,13 @@ double range_error_bound(const NoiseModel& noise);
 /// (§3.5) for weights W (n x p) and ranges up to d_max; W empty (the agent senses relative
 /// positions): δ / 2 alone.
 double auto_margin(const NoiseModel& noise, const Eigen::MatrixXd& weights, double largest_range);
+
+/// §8.3: homing's `margin: auto` term for late broadcasts: a neighbour's broadcast estimate of
+/// sample s - d is in use until sample s + 1, so the position it gives lags the range measured
+/// at the step by at most v_max (d + 1) T (d = control.delay, T = control.period), v_max the
+/// bound on the ranging point's speed (the unicycle's sqrt(max_speed² + (offset max_turn_rate)²)).
+/// 0 for continuous control (broadcasts every step) or without a speed bound.
+double broadcast_delay_margin(const AgentModel& model, const SampledControl& control);
 
 /// summary.json's `safety` record for one episode (true positions, ranging points).
 struct SafetyResult {
