@@ -15,6 +15,7 @@ packages=(
   help2man bash-completion zsh
   chromium chromium-driver python3-selenium python3-pil
   cyclonedds-dev cyclonedds-tools
+  python3-cvxopt
 )
 missing=()
 for p in "${packages[@]}"; do
