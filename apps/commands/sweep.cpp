@@ -226,13 +226,19 @@ int write_sweep_outputs(const SweepArgs& args, const SweepSetup& setup, const st
     renderer.render(figure, out_dir);
   }
   folder->commit();
-  int diverged = 0, total = 0;
-  for (const auto& c : cells) diverged += c.diverged, total += c.trials;
+  int diverged = 0, total = 0, recorded = 0, deadlocked = 0, collided = 0;
+  for (const auto& c : cells)
+    diverged += c.diverged, total += c.trials, recorded += c.safety_trials, deadlocked += c.deadlock_trials,
+        collided += c.collision_trials;
   if (checkpoint)
     std::cout << "checkpoint: " << checkpoint->done_count() << " of " << cells.size()
               << " points were done before this run (" << checkpoint->path().string() << ")\n";
   std::cout << "sweep: " << cells.size() << " points x " << spec.trials << " trials, " << diverged << "/"
-            << total << " diverged; wrote " << out_dir << "/roa.csv\n";
+            << total << " diverged";
+  if (recorded > 0)
+    std::cout << ", " << deadlocked << "/" << recorded << " deadlocked, " << collided << "/" << recorded
+              << " with a collision";
+  std::cout << "; wrote " << out_dir << "/roa.csv\n";
   return kOk;
 }
 

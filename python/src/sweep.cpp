@@ -81,9 +81,9 @@ py::dict sweep(const io::Scenario& scenario, py::handle rotations, py::handle pe
                           : io::make_scenario_sweep(s.text, s.source, spec, &cancel, io::KeySpelling::python);
     const TrialFunction trial = [&](const SweepPoint& p, std::uint64_t trial_seed) {
       if (cancel.load(std::memory_order_relaxed)) throw Cancelled();
-      const RunStatus status = sw.trial(p, trial_seed);
+      const TrialResult result = sw.trial(p, trial_seed);
       if (cancel.load(std::memory_order_relaxed)) throw Cancelled();  // its outcome is not a real one
-      return status;
+      return result;
     };
     return run_sweep(spec, trial, sw.predicted);
   });

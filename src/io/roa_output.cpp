@@ -38,6 +38,10 @@ std::string roa_csv(const std::vector<const std::vector<SweepCell>*>& series,
         case Field::diverged_fraction: append_number(csv, cell.diverged_fraction()); break;
         case Field::predicted_stable: csv += cell.predicted_stable ? '1' : '0'; break;
         case Field::prediction: csv += to_string(cell.prediction); break;
+        case Field::deadlock_trials: csv += std::to_string(cell.deadlock_trials); break;
+        case Field::deadlock_rate: append_number(csv, cell.deadlock_rate()); break;
+        case Field::collision_trials: csv += std::to_string(cell.collision_trials); break;
+        case Field::collision_rate: append_number(csv, cell.collision_rate()); break;
         case Field::key_value:
           if (columns[c].key >= cell.point.key_value.size())
             throw InvalidInput("roa.csv columns", {c},
@@ -53,7 +57,7 @@ std::string roa_csv(const std::vector<const std::vector<SweepCell>*>& series,
 }
 
 namespace {
-void append_count_columns(std::vector<RoaColumn>& columns) {
+void append_count_columns(std::vector<RoaColumn>& columns, const std::vector<SweepCell>& cells) {
   using Field = RoaColumn::Field;
   for (const auto& [name, field] : {std::pair{"trials", Field::trials},
                                     {"converged", Field::converged},
@@ -63,6 +67,15 @@ void append_count_columns(std::vector<RoaColumn>& columns) {
                                     {"predicted_stable", Field::predicted_stable},
                                     {"prediction", Field::prediction}})
     columns.push_back({name, field});
+  // A safety scenario's trials: the deadlock and collision counts per point (docs/scenarios.md).
+  bool safety = false;
+  for (const SweepCell& cell : cells) safety = safety || cell.safety_trials > 0;
+  if (!safety) return;
+  for (const auto& [name, field] : {std::pair{"deadlock_trials", Field::deadlock_trials},
+                                    {"deadlock_rate", Field::deadlock_rate},
+                                    {"collision_trials", Field::collision_trials},
+                                    {"collision_rate", Field::collision_rate}})
+    columns.push_back({name, field});
 }
 }  // namespace
 
@@ -71,7 +84,7 @@ std::string roa_csv(const std::vector<SweepCell>& cells, bool rotations, bool pe
   std::vector<RoaColumn> columns;
   if (rotations) columns.push_back({"rotation_deg", Field::rotation_deg});
   if (perturbations) columns.push_back({"perturbation", Field::perturbation});
-  append_count_columns(columns);
+  append_count_columns(columns, cells);
   return roa_csv({&cells}, columns);
 }
 
@@ -85,7 +98,7 @@ std::string roa_csv(const std::vector<SweepCell>& cells, const SweepSpec& spec) 
         columns.push_back({spec.keys[axis.key].key, Field::key_value, 0, axis.key});
         break;
     }
-  append_count_columns(columns);
+  append_count_columns(columns, cells);
   return roa_csv({&cells}, columns);
 }
 

@@ -140,19 +140,27 @@ SweepCheckpoint::SweepCheckpoint(fs::path path, const std::string& fingerprint, 
         return InputError({file, line_no, 1}, "cell", what, quoted(line));
       };
       if (line.rfind("cell ", 0) != 0) throw bad("'cell INDEX CONVERGED DIVERGED UNDECIDED'");
-      long long v[4] = {0, 0, 0, 0};
+      // Four numbers, or seven with a safety record (SAFETY DEADLOCKED COLLIDED).
+      long long v[7] = {0, 0, 0, 0, 0, 0, 0};
       const char* p = line.data() + 5;
       const char* end = line.data() + line.size();
-      for (int k = 0; k < 4; ++k) {
+      int read = 0;
+      for (int k = 0; k < 7; ++k) {
+        if (k == 4 && p == end) break;
         if (k > 0) {
-          if (p >= end || *p != ' ') throw bad("four whole numbers after 'cell'");
+          if (p >= end || *p != ' ')
+            throw bad("four whole numbers after 'cell' (seven with a safety record)");
           ++p;
         }
         const auto [q, err] = std::from_chars(p, end, v[k]);
-        if (err != std::errc() || q == p || v[k] < 0) throw bad("four whole numbers after 'cell'");
+        if (err != std::errc() || q == p || v[k] < 0)
+          throw bad("four whole numbers after 'cell' (seven with a safety record)");
         p = q;
+        read = k + 1;
       }
-      if (p != end) throw bad("four whole numbers after 'cell'");
+      if (p != end) throw bad("four whole numbers after 'cell' (seven with a safety record)");
+      if (read == 7 && (v[4] != trials || v[5] > v[4] || v[6] > v[4]))
+        throw bad("safety counts of at most " + std::to_string(trials) + " trials");
       if (static_cast<unsigned long long>(v[0]) >= cells)
         throw bad("a grid point index below " + std::to_string(cells));
       if (v[1] + v[2] + v[3] != trials)
@@ -160,7 +168,8 @@ SweepCheckpoint::SweepCheckpoint(fs::path path, const std::string& fingerprint, 
       const auto c = static_cast<std::size_t>(v[0]);
       if (done_[c]) throw bad("each grid point once (point " + std::to_string(c) + " is listed twice)");
       done_[c] = true;
-      counts_[c] = {static_cast<int>(v[1]), static_cast<int>(v[2]), static_cast<int>(v[3])};
+      counts_[c] = {static_cast<int>(v[1]), static_cast<int>(v[2]), static_cast<int>(v[3]),
+                    static_cast<int>(v[4]), static_cast<int>(v[5]), static_cast<int>(v[6])};
       pos = eol + 1;
       keep = pos;
     }
@@ -193,12 +202,19 @@ void SweepCheckpoint::fill(std::vector<SweepCell>& cells) const {
     cells[c].converged = counts_[c].converged;
     cells[c].diverged = counts_[c].diverged;
     cells[c].undecided = counts_[c].undecided;
+    cells[c].safety_trials = counts_[c].safety;
+    cells[c].deadlock_trials = counts_[c].deadlocked;
+    cells[c].collision_trials = counts_[c].collided;
   }
 }
 
 void SweepCheckpoint::append(std::size_t index, const SweepCell& cell) {
-  const std::string line = "cell " + std::to_string(index) + " " + std::to_string(cell.converged) + " " +
-                           std::to_string(cell.diverged) + " " + std::to_string(cell.undecided) + "\n";
+  std::string line = "cell " + std::to_string(index) + " " + std::to_string(cell.converged) + " " +
+                     std::to_string(cell.diverged) + " " + std::to_string(cell.undecided);
+  if (cell.safety_trials > 0)
+    line += " " + std::to_string(cell.safety_trials) + " " + std::to_string(cell.deadlock_trials) + " " +
+            std::to_string(cell.collision_trials);
+  line += "\n";
   // One write(2) per line: with O_APPEND a kill leaves at most this line torn.
   const ssize_t n = ::write(fd_, line.data(), line.size());
   if (n != static_cast<ssize_t>(line.size()) || ::fdatasync(fd_) != 0)

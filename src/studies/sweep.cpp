@@ -26,6 +26,35 @@ std::vector<double> inclusive_range(double from, double to, double step) {
   return values;
 }
 
+std::uint8_t encode_trial(const TrialResult& r) {
+  return static_cast<std::uint8_t>(static_cast<unsigned>(r.status) | (r.safety ? 4u : 0u) |
+                                   (r.deadlocked ? 8u : 0u) | (r.collided ? 16u : 0u));
+}
+
+TrialResult decode_trial(std::uint8_t byte) {
+  const unsigned status = byte & 3u;
+  if (byte > 31u || status > static_cast<unsigned>(RunStatus::diverged) || (!(byte & 4u) && (byte & 24u)))
+    throw InvalidInput("trial outcome", "converged, diverged or max_time (and the safety bits)",
+                       std::to_string(byte));
+  TrialResult r(static_cast<RunStatus>(status));
+  r.safety = byte & 4u;
+  r.deadlocked = byte & 8u;
+  r.collided = byte & 16u;
+  return r;
+}
+
+void count_trial(SweepCell& cell, const TrialResult& r) {
+  switch (r.status) {
+    case RunStatus::converged: ++cell.converged; break;
+    case RunStatus::diverged: ++cell.diverged; break;
+    case RunStatus::max_time: ++cell.undecided; break;
+  }
+  if (!r.safety) return;
+  ++cell.safety_trials;
+  cell.deadlock_trials += r.deadlocked;
+  cell.collision_trials += r.collided;
+}
+
 std::vector<SweepAxis> sweep_axes(const SweepSpec& spec) {
   std::vector<SweepAxis> axes;
   if (!spec.rotations_deg.empty()) axes.push_back({SweepAxis::Kind::rotation, 0});
@@ -93,7 +122,7 @@ std::vector<SweepCell> run_sweep(const SweepSpec& spec, const TrialFunction& tri
                                  const std::function<void(std::size_t, std::size_t)>& progress) {
   std::vector<SweepCell> cells = sweep_grid(spec, predicted);
   const std::size_t total = cells.size() * static_cast<std::size_t>(spec.trials);
-  std::vector<RunStatus> outcomes(total, RunStatus::max_time);
+  std::vector<TrialResult> outcomes(total);
   parallel_for(
       total, spec.threads,
       [&](std::size_t task, int) {
@@ -105,14 +134,8 @@ std::vector<SweepCell> run_sweep(const SweepSpec& spec, const TrialFunction& tri
       progress ? std::function<void(std::size_t)>([&](std::size_t done) { progress(done, total); })
                : std::function<void(std::size_t)>());
 
-  for (std::size_t task = 0; task < total; ++task) {
-    SweepCell& cell = cells[task / static_cast<std::size_t>(spec.trials)];
-    switch (outcomes[task]) {
-      case RunStatus::converged: ++cell.converged; break;
-      case RunStatus::diverged: ++cell.diverged; break;
-      case RunStatus::max_time: ++cell.undecided; break;
-    }
-  }
+  for (std::size_t task = 0; task < total; ++task)
+    count_trial(cells[task / static_cast<std::size_t>(spec.trials)], outcomes[task]);
   return cells;
 }
 
@@ -136,14 +159,15 @@ HomingScenario rotated(const HomingScenario& scenario, const SweepPoint& point, 
 }
 }  // namespace
 
-RunStatus homing_trial(const HomingScenario& scenario, const SimulationOptions& options,
-                       const SweepPoint& point, bool keep_rotation, std::uint64_t trial_seed) {
+TrialResult homing_trial(const HomingScenario& scenario, const SimulationOptions& options,
+                         const SweepPoint& point, bool keep_rotation, std::uint64_t trial_seed) {
   HomingScenario s = rotated(scenario, point, keep_rotation);
   Rng rng(trial_seed, {0});
   for (Eigen::Index k = 0; k < s.starts.size(); ++k)
     s.starts(k) += rng.uniform(-point.perturbation, point.perturbation);
   const PreparedHoming prepared = prepare_homing(s);
-  return simulate_homing(prepared.problem, prepared.agents, options, derive_seed(trial_seed, {1})).status;
+  return TrialResult::of(
+      simulate_homing(prepared.problem, prepared.agents, options, derive_seed(trial_seed, {1})));
 }
 
 Verdict homing_sweep_prediction(const HomingScenario& scenario, const SweepPoint& point, bool keep_rotation) {
@@ -166,14 +190,14 @@ Eigen::MatrixXd formation_trial_rotation(const FormationScenario& scenario, cons
   return rotation;
 }
 
-RunStatus formation_trial(const FormationProblem& problem, const FormationScenario& scenario,
-                          const SimulationOptions& options, const SweepPoint& point, bool sweep_rotation,
-                          bool sweep_perturbation, std::uint64_t trial_seed) {
+TrialResult formation_trial(const FormationProblem& problem, const FormationScenario& scenario,
+                            const SimulationOptions& options, const SweepPoint& point, bool sweep_rotation,
+                            bool sweep_perturbation, std::uint64_t trial_seed) {
   FormationScenario s = scenario;
   if (sweep_rotation) s.start.rotation = formation_trial_rotation(scenario, point, true);
   if (sweep_perturbation) s.start.perturbation = point.perturbation;
   const Eigen::MatrixXd start = formation_start(s, derive_seed(trial_seed, {0}));
-  return simulate_formation(problem, start, options, derive_seed(trial_seed, {1})).status;
+  return TrialResult::of(simulate_formation(problem, start, options, derive_seed(trial_seed, {1})));
 }
 
 Verdict formation_sweep_prediction(const FormationProblem& problem, const FormationScenario& scenario,

@@ -29,8 +29,7 @@ void run_trial_range(const SweepLayout& layout, std::uint64_t seed, const TrialF
                        "[" + std::to_string(range.begin) + ", " + std::to_string(range.end) + ")");
   for (std::size_t task = range.begin; task < range.end; ++task) {
     const SweepPoint& p = layout.cells()[layout.cell_of(task)].point;
-    outcomes[task - range.begin] =
-        static_cast<TrialOutcome>(trial(p, sweep_trial_seed(seed, p, layout.trial_of(task))));
+    outcomes[task - range.begin] = encode_trial(trial(p, sweep_trial_seed(seed, p, layout.trial_of(task))));
   }
 }
 
@@ -47,6 +46,7 @@ SweepScheduler::SweepScheduler(const SweepLayout& layout, int workers,
     SweepCell& cell = cells_[c];
     cell.trials = layout.trials();
     cell.converged = cell.diverged = cell.undecided = 0;
+    cell.safety_trials = cell.deadlock_trials = cell.collision_trials = 0;
     missing_[c] = layout.trials();
   }
 }
@@ -75,14 +75,14 @@ void SweepScheduler::record(TrialRange range, std::span<const TrialOutcome> outc
   for (std::size_t task = range.begin; task < range.end; ++task) {
     const std::size_t c = layout_.cell_of(task);
     SweepCell& cell = cells_[c];
-    switch (static_cast<RunStatus>(outcomes[task - range.begin])) {
-      case RunStatus::converged: ++cell.converged; break;
-      case RunStatus::diverged: ++cell.diverged; break;
-      case RunStatus::max_time: ++cell.undecided; break;
-      default:
-        throw InvalidInput("trial outcome", {task}, "converged, diverged or max_time",
-                           std::to_string(outcomes[task - range.begin]));
+    TrialResult result;
+    try {
+      result = decode_trial(outcomes[task - range.begin]);
+    } catch (const InvalidInput&) {
+      throw InvalidInput("trial outcome", {task}, "converged, diverged or max_time (and the safety bits)",
+                         std::to_string(outcomes[task - range.begin]));
     }
+    count_trial(cell, result);
     if (--missing_[c] == 0 && on_cell_done_) on_cell_done_(c, cell);
   }
   recorded_ += range.size();

@@ -285,3 +285,60 @@ TEST(SweepVaryCli, PredictionFollowsTheSampledLoopOfEachPeriod) {
     EXPECT_EQ(rows[i].substr(rows[i].rfind(',') + 1), stable ? "stable" : "unstable") << rows[i];
   }
 }
+
+TEST(SweepVaryCli, ASafetySweepReportsTheDeadlockAndCollisionRatesPerPoint) {
+  // The exact, symmetric swap of four robots pins at the centre (every trial deadlocks at
+  // radius 0.2); at radius 2.2 the discs overlap from the start (every trial collides).
+  TempDir dir("vary-safety");
+  write_file(
+      dir / "s.yaml",
+      "task: homing\n"
+      "anchors: [[-6, -6], [6, -6], [6, 6], [-6, 6]]\n"
+      "controller: {gain: -1}\n"
+      "agents:\n"
+      "  - {start: [2, 0], target: [-2, 0]}\n"
+      "  - {start: [-2, 0], target: [2, 0]}\n"
+      "  - {start: [0, 2], target: [0, -2]}\n"
+      "  - {start: [0, -2], target: [0, 2]}\n"
+      "agent_model: {max_speed: 1}\n"
+      "simulation: {dt: 0.02, duration: 5, converged_below: 0.01}\n"
+      "safety: {radius: 0.2, gamma: 5, boundary: [[-4, -4], [4, 4]], neighbours: 3, deadlock: {time: 1}}\n");
+  auto args = [&] {
+    return std::vector<std::string>{"sweep",        (dir / "s.yaml").string(),
+                                    "--vary",       "safety.radius=0.2:2.2:2",
+                                    "--trials",     "2",
+                                    "--figures",    "none",
+                                    "--checkpoint", (dir / "c.ckpt").string(),
+                                    "--out",        (dir / "o").string()};
+  };
+  const auto r = run_dcoupling(args());
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const std::string csv = read_file(dir / "o/roa.csv");
+  const auto rows = csv_rows(csv);
+  ASSERT_EQ(rows.size(), 3u) << csv;
+  EXPECT_EQ(rows[0], (std::vector<std::string>{"safety.radius", "trials", "converged", "diverged",
+                                               "undecided", "diverged_fraction", "predicted_stable",
+                                               "prediction", "deadlock_trials", "deadlock_rate",
+                                               "collision_trials", "collision_rate"}));
+  EXPECT_EQ(rows[1][0], "0.2");
+  EXPECT_EQ(rows[1][8], "2");  // both trials deadlocked
+  EXPECT_EQ(rows[1][9], "1");
+  EXPECT_EQ(rows[1][10], "0");  // and never collided
+  EXPECT_EQ(rows[1][11], "0");
+  EXPECT_EQ(rows[2][0], "2.2");
+  EXPECT_EQ(rows[2][10], "2");
+  EXPECT_EQ(rows[2][11], "1");
+  for (std::size_t i = 1; i < rows.size(); ++i)
+    EXPECT_DOUBLE_EQ(std::stod(rows[i][9]), std::stod(rows[i][8]) / std::stod(rows[i][1]));
+  const int deadlocked = std::stoi(rows[1][8]) + std::stoi(rows[2][8]);
+  EXPECT_NE(r.out.find(", " + std::to_string(deadlocked) + "/4 deadlocked, 2/4 with a collision"),
+            std::string::npos)
+      << r.out;
+  // The checkpoint keeps the three counts, and a rerun resumes the same table from it.
+  const std::string checkpoint = read_file(dir / "c.ckpt");
+  EXPECT_NE(checkpoint.find("\ncell 0 0 0 2 2 2 0\n"), std::string::npos) << checkpoint;
+  const auto again = run_dcoupling(args());
+  ASSERT_EQ(again.exit_code, 0) << again.err;
+  EXPECT_NE(again.out.find("checkpoint: 2 of 2 points were done"), std::string::npos) << again.out;
+  EXPECT_EQ(read_file(dir / "o/roa.csv"), csv);
+}

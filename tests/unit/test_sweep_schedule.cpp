@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <random>
 
+#include "dcoupling/core/invalid_input.hpp"
 #include "dcoupling/studies/sweep_schedule.hpp"
 
 using namespace dcoupling;
@@ -126,4 +127,39 @@ TEST(SweepSchedule, StoppedSchedulerHandsOutNothing) {
   scheduler.stop();
   EXPECT_FALSE(scheduler.next());
   EXPECT_FALSE(scheduler.complete());
+}
+
+TEST(SweepSchedule, TrialOutcomeBytesCarryTheSafetyRecordAndRoundTrip) {
+  // The byte ranks exchange: the status, then whether a safety record was kept, some agent
+  // deadlocked, some pair collided.
+  for (const RunStatus status : {RunStatus::converged, RunStatus::max_time, RunStatus::diverged})
+    for (int flags = 0; flags < 8; ++flags) {
+      TrialResult r(status);
+      r.safety = flags & 1;
+      r.deadlocked = r.safety && (flags & 2);
+      r.collided = r.safety && (flags & 4);
+      const TrialResult back = decode_trial(encode_trial(r));
+      EXPECT_EQ(back.status, status);
+      EXPECT_EQ(back.safety, r.safety);
+      EXPECT_EQ(back.deadlocked, r.deadlocked);
+      EXPECT_EQ(back.collided, r.collided);
+    }
+  EXPECT_EQ(encode_trial(TrialResult(RunStatus::diverged)), static_cast<std::uint8_t>(RunStatus::diverged));
+  for (const int bad : {3, 8, 16, 32, 255})
+    EXPECT_THROW(decode_trial(static_cast<std::uint8_t>(bad)), InvalidInput) << bad;
+  SweepCell cell;
+  TrialResult a(RunStatus::max_time), b(RunStatus::converged);
+  a.safety = b.safety = true;
+  a.deadlocked = true;
+  b.collided = true;
+  count_trial(cell, a);
+  count_trial(cell, b);
+  count_trial(cell, a);
+  EXPECT_EQ(cell.undecided, 2);
+  EXPECT_EQ(cell.converged, 1);
+  EXPECT_EQ(cell.safety_trials, 3);
+  EXPECT_EQ(cell.deadlock_trials, 2);
+  EXPECT_EQ(cell.collision_trials, 1);
+  EXPECT_DOUBLE_EQ(cell.deadlock_rate(), 2.0 / 3.0);
+  EXPECT_DOUBLE_EQ(cell.collision_rate(), 1.0 / 3.0);
 }

@@ -22,7 +22,11 @@ struct RoaColumn {
     diverged_fraction,
     predicted_stable,
     prediction,
-    key_value
+    key_value,
+    deadlock_trials,
+    deadlock_rate,
+    collision_trials,
+    collision_rate
   };
   std::string name;
   Field field = Field::trials;
@@ -37,7 +41,8 @@ std::string roa_csv(const std::vector<const std::vector<SweepCell>*>& series,
                     const std::vector<RoaColumn>& columns);
 
 /// `dcoupling sweep`'s file: [rotation_deg,][perturbation,]trials,converged,diverged,
-/// undecided,diverged_fraction,predicted_stable,prediction.
+/// undecided,diverged_fraction,predicted_stable,prediction, and when the trials kept a safety
+/// record: deadlock_trials,deadlock_rate,collision_trials,collision_rate.
 std::string roa_csv(const std::vector<SweepCell>& cells, bool rotations, bool perturbations);
 
 /// The same file for any grid: one column per axis of sweep_axes(spec), in that order

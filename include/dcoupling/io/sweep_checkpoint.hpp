@@ -9,6 +9,9 @@
 ///   fingerprint 0123456789abcdef
 ///   cells 75
 ///   cell 3 6 0 0
+///
+/// A safety scenario's lines add three numbers: the trials with a record, with a deadlock, with
+/// a collision (cell 3 6 0 0 6 2 0).
 #include <cstdint>
 #include <filesystem>
 #include <string>
@@ -54,6 +57,7 @@ class SweepCheckpoint {
  private:
   struct Counts {
     int converged = 0, diverged = 0, undecided = 0;
+    int safety = 0, deadlocked = 0, collided = 0;  ///< the optional three numbers (safety: sweeps)
   };
   std::filesystem::path path_;
   int trials_;

@@ -33,8 +33,42 @@ struct SweepCell {
   int trials = 0, converged = 0, diverged = 0, undecided = 0;
   Verdict prediction = Verdict::unstable;  ///< the shared classifier's verdict at this point
   bool predicted_stable = false;           ///< prediction == stable
+  /// With `safety:`: the trials that kept a record (all of them), those in which some agent
+  /// deadlocked, and those in which some pair collided (sim/safety.hpp).
+  int safety_trials = 0, deadlock_trials = 0, collision_trials = 0;
   double diverged_fraction() const { return trials ? static_cast<double>(diverged) / trials : 0.0; }
+  double deadlock_rate() const {
+    return safety_trials ? static_cast<double>(deadlock_trials) / safety_trials : 0.0;
+  }
+  double collision_rate() const {
+    return safety_trials ? static_cast<double>(collision_trials) / safety_trials : 0.0;
+  }
 };
+
+/// One trial's outcome: how it ended and, when the scenario has `safety:`, whether some agent
+/// deadlocked and some pair collided. A status converts implicitly (a trial without safety).
+struct TrialResult {
+  RunStatus status = RunStatus::max_time;
+  bool safety = false, deadlocked = false, collided = false;
+  TrialResult() = default;
+  TrialResult(RunStatus s) : status(s) {}  // NOLINT(google-explicit-constructor): a bare status is a result
+  /// A simulation's: its status, and its safety record when it has one.
+  template <class Result>
+  static TrialResult of(const Result& result) {
+    TrialResult r(result.status);
+    if (result.safety)
+      r.safety = true, r.deadlocked = result.safety->deadlocked > 0,
+      r.collided = result.safety->collisions > 0;
+    return r;
+  }
+};
+/// The byte ranks and threads exchange (sweep_schedule.hpp): the status in the low two bits,
+/// then safety, deadlocked and collided as bits 2, 3 and 4.
+std::uint8_t encode_trial(const TrialResult& result);
+/// The inverse; throws InvalidInput (field "trial outcome") for a byte encode_trial never writes.
+TrialResult decode_trial(std::uint8_t byte);
+/// Adds one trial to the cell's counts.
+void count_trial(SweepCell& cell, const TrialResult& result);
 
 /// A swept scenario key (`sweep --vary KEY=FROM:TO:STEP`). This layer knows only its name
 /// and values; the trial and prediction functions apply them (io/scenario_sweep.hpp).
@@ -53,7 +87,7 @@ struct SweepSpec {
 };
 
 /// One trial: (grid point, its derived seed) -> outcome (max_time counts as undecided).
-using TrialFunction = std::function<RunStatus(const SweepPoint&, std::uint64_t trial_seed)>;
+using TrialFunction = std::function<TrialResult(const SweepPoint&, std::uint64_t trial_seed)>;
 using PredictionFunction = std::function<Verdict(const SweepPoint&)>;
 
 /// One axis of the grid: which kind, and for a key its index in SweepSpec::keys.
@@ -90,8 +124,8 @@ AffineTransform with_rotation(const AffineTransform& transform, double degrees);
 /// Homing trial: the swept rotation composed with the scenario's anchor_error (unless
 /// `keep_rotation`), every agent's start moved by U[-perturbation, perturbation] per
 /// coordinate, fresh noise.
-RunStatus homing_trial(const HomingScenario& scenario, const SimulationOptions& options,
-                       const SweepPoint& point, bool keep_rotation, std::uint64_t trial_seed);
+TrialResult homing_trial(const HomingScenario& scenario, const SimulationOptions& options,
+                         const SweepPoint& point, bool keep_rotation, std::uint64_t trial_seed);
 /// The verdict on C (R(theta) T)^T (the composed map).
 Verdict homing_sweep_prediction(const HomingScenario& scenario, const SweepPoint& point, bool keep_rotation);
 
@@ -102,9 +136,9 @@ Eigen::MatrixXd formation_trial_rotation(const FormationScenario& scenario, cons
 /// Formation trial: the start rotated by formation_trial_rotation about the origin and
 /// perturbed by point.perturbation (when `sweep_perturbation`), else the scenario's own;
 /// fresh start perturbation and noise from `trial_seed`.
-RunStatus formation_trial(const FormationProblem& problem, const FormationScenario& scenario,
-                          const SimulationOptions& options, const SweepPoint& point, bool sweep_rotation,
-                          bool sweep_perturbation, std::uint64_t trial_seed);
+TrialResult formation_trial(const FormationProblem& problem, const FormationScenario& scenario,
+                            const SimulationOptions& options, const SweepPoint& point, bool sweep_rotation,
+                            bool sweep_perturbation, std::uint64_t trial_seed);
 /// The law's own linearisation (formation_linearization.hpp) at R X_eq, R the trial's start
 /// rotation, with the body and the sampled loop; reduced for a large distance-coupled group,
 /// `unknown` where it is not computed (a gradient group beyond kMaxLinearizedCoordinates).
