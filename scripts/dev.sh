@@ -48,14 +48,15 @@ case "$job" in
     # is compiled once, with coverage instrumentation, instead of twice).
     # The sanitizer pass covers the library through the unit and allocation tests, the
     # program through the CLI tests that feed it bad or odd input (SANITIZER_CLI_TESTS, a
-    # ctest regex), and the input readers through the fuzzers; the slow end-to-end cases
-    # (reproduce, firmware, MPI, Python, install) ran once above, in the release build.
+    # ctest regex; live and plant without the wall-clock cases), and the input readers through
+    # the fuzzers; the slow end-to-end cases (reproduce, firmware, MPI, Python, install) ran
+    # once above, in the release build.
     stage "ASan+UBSan build (clang: unit, alloc and CLI tests, the fuzzers)"
     cmake --preset asan -DDCOUPLING_WERROR=ON >/dev/null
     cmake --build --preset asan -j "$jobs" --target dcoupling_unit_tests dcoupling_alloc_tests \
       dcoupling_cli_tests fuzz_ranges fuzz_scenario
     stage "ASan+UBSan suite"
-    cli_subset="${SANITIZER_CLI_TESTS:-^(BadInputCli|CheckJson|StdinCli|ContractCli|LocateCli|TrackCli|SweepVaryCli|SweepCli|SampledCli|ScheduleCli|FormationCli|QuietCli|MessagesCli|NewCli|PredictionCli|SampledConvergenceCli|FarTargetCli|ViewCli|RangeFaultsCli)\.}"
+    cli_subset="${SANITIZER_CLI_TESTS:-^(BadInputCli|CheckJson|StdinCli|ContractCli|LocateCli|TrackCli|SweepVaryCli|SweepCli|SampledCli|ScheduleCli|FormationCli|QuietCli|MessagesCli|NewCli|PredictionCli|SampledConvergenceCli|FarTargetCli|ViewCli|RangeFaultsCli)\.|^LiveCli\.(Lockstep|OneJson|Signals|AFormation|FormationPlantRefuses)}"
     ASAN_OPTIONS=detect_leaks=1 UBSAN_OPTIONS=print_stacktrace=1 ctest --preset asan -j "$jobs" -L "unit|alloc"
     ASAN_OPTIONS=detect_leaks=1 UBSAN_OPTIONS=print_stacktrace=1 ctest --preset asan -j "$jobs" -R "$cli_subset"
     stage "fuzzers"
