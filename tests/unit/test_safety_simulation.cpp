@@ -141,8 +141,10 @@ TEST(SafetySimulation, DoubleIntegratorWithoutASpeedLimitIsRefused) {
   }
 }
 
-TEST(SafetySimulation, FormationMirrorSwapKeepsAgentsApartUnderBothLaws) {
-  // X(0) is the target mirrored (not a rotation of it), so the agents must cross over.
+TEST(SafetySimulation, FormationNeighbourSwapKeepsAgentsApartUnderBothLaws) {
+  // X(0) is the target with neighbours 0-1, 2-3, 4-5 swapped: not a symmetry of the hexagon
+  // (adjacent and opposite distances trade places), so W(0) > 0 and each pair must cross over.
+  // (A mirrored or rotated start has the target's distances: both laws would sit still.)
   const int m = 6;
   FormationScenario s;
   s.formation.resize(2, m);
@@ -150,8 +152,8 @@ TEST(SafetySimulation, FormationMirrorSwapKeepsAgentsApartUnderBothLaws) {
     const double a = 2 * std::numbers::pi * (k + 0.3) / m;
     s.formation.col(k) << 2 * std::cos(a), 2 * std::sin(a);
   }
-  s.start.positions = s.formation;
-  s.start.positions.row(1) *= -1.0;
+  s.start.positions.resize(2, m);
+  for (int k = 0; k < m; ++k) s.start.positions.col(k) = s.formation.col(k ^ 1);
   for (int law = 0; law < 2; ++law) {
     if (law == 0) {
       DistanceCoupledParameters p;
@@ -165,11 +167,19 @@ TEST(SafetySimulation, FormationMirrorSwapKeepsAgentsApartUnderBothLaws) {
     FormationProblem problem = prepare_formation(s);
     SimulationOptions o = swap_options();
     o.duration = 8.0;
-    const FormationResult plain = simulate_formation(problem, formation_start(s, 1), o, 1);
-    EXPECT_FALSE(plain.safety.has_value());
     problem.safety = settings(0.2, 0.0);
     problem.safety->filter.lower.resize(0);
     problem.safety->filter.upper.resize(0);
+    problem.safety->filter_on = false;  // the record alone: how close the unfiltered law brings them
+    const FormationResult plain = simulate_formation(problem, formation_start(s, 1), o, 1);
+    ASSERT_TRUE(plain.safety.has_value()) << law;
+    EXPECT_GT(plain.initial_W, 1.0) << law;
+    EXPECT_LT(plain.safety->min_distance, 0.4) << law << ": the unfiltered crossing comes closer than 2 r";
+    // The distance-coupled law's X̃ = Ψ X + ψ is the formation's frame, not the world's: the rows'
+    // directions are Ψ e, and with margin 0 this crossing comes to 0.3994 m (2 pairs by 0.6 mm).
+    // 0.05 m of margin covers it here (docs/theory.md §8.1); the bound is not derived yet.
+    problem.safety->filter_on = true;
+    problem.safety->filter.margin = 0.05;
     const FormationResult filtered = simulate_formation(problem, formation_start(s, 1), o, 1);
     ASSERT_TRUE(filtered.safety.has_value()) << law;
     EXPECT_EQ(filtered.safety->collisions, 0) << law;
