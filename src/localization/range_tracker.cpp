@@ -8,7 +8,6 @@
 #include <stdexcept>
 
 namespace dcoupling {
-namespace {
 
 LocalizerOptions starting_fix_options(const TrackerOptions& o) {
   LocalizerOptions l;
@@ -21,6 +20,28 @@ LocalizerOptions starting_fix_options(const TrackerOptions& o) {
   l.default_range_sigma = o.range_sigma;
   return l;
 }
+
+void start_track(TrackState& state, double t, const SolvedPosition& position,
+                 const PositionCovariance& covariance, double speed_sigma, int used, int rejected,
+                 TrackStep& step) {
+  const auto n = position.size();
+  state.started = true;
+  state.t = t;
+  state.lost_epochs = 0;
+  state.has_heading = false;
+  state.x = TrackVector::Zero(2 * n);
+  state.x.head(n) = position;
+  state.P = TrackMatrix::Zero(2 * n, 2 * n);
+  state.P.topLeftCorner(n, n) = covariance;
+  state.P.bottomRightCorner(n, n).diagonal().setConstant(speed_sigma * speed_sigma);
+  step.dt = 0;
+  step.predicted = step.filtered = state.x;
+  step.predicted_cov = step.filtered_cov = state.P;
+  step.used = used;
+  step.rejected = rejected;
+}
+
+namespace {
 
 void check_finite_positive(const char* name, double value, bool allow_zero) {
   if (!std::isfinite(value) || value < 0 || (!allow_zero && value == 0))
@@ -62,22 +83,8 @@ RangeTracker::RangeTracker(Eigen::MatrixXd anchors, TrackerOptions options)
 }
 
 void RangeTracker::start(TrackState& state, double t, const LocateResult& fix, TrackStep& step) const {
-  const int n = solve_dimension();
-  state.started = true;
-  state.t = t;
-  state.lost_epochs = 0;
-  state.has_heading = false;
-  state.x = TrackVector::Zero(2 * n);
-  state.x.head(n) = fix.refined;
-  state.P = TrackMatrix::Zero(2 * n, 2 * n);
-  state.P.topLeftCorner(n, n) = fix.refined_covariance;
-  state.P.bottomRightCorner(n, n).diagonal().setConstant(options_.initial_speed_sigma *
-                                                         options_.initial_speed_sigma);
-  step.dt = 0;
-  step.predicted = step.filtered = state.x;
-  step.predicted_cov = step.filtered_cov = state.P;
-  step.used = fix.anchors_used;
-  step.rejected = fix.rejected;
+  start_track(state, t, fix.refined, fix.refined_covariance, options_.initial_speed_sigma, fix.anchors_used,
+              fix.rejected, step);
 }
 
 TrackStep RangeTracker::update(TrackState& state, double t, std::span<const RangeMeasurement> measurements,

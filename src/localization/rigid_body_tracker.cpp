@@ -10,18 +10,6 @@
 namespace dcoupling {
 namespace {
 
-LocalizerOptions starting_fix_options(const TrackerOptions& o) {
-  LocalizerOptions l;
-  l.dimension = o.dimension;
-  l.tag_height = o.tag_height;
-  l.refine = true;
-  l.robust = true;
-  l.robust_threshold = o.robust_threshold;
-  l.min_flatness = o.min_flatness;
-  l.default_range_sigma = o.range_sigma;
-  return l;
-}
-
 // R(theta) o and J R(theta) o (J the rotation by +90 degrees: d(R o)/d theta).
 Eigen::Vector2d rotate(double theta, const Eigen::Vector2d& o) {
   const double c = std::cos(theta), s = std::sin(theta);

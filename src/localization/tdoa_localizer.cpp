@@ -36,7 +36,7 @@ std::string mask_to_list(std::uint64_t mask) {
   return "[" + s + "]";
 }
 
-TdoaOptions starting_fix_options(const TrackerOptions& o) {
+TdoaOptions starting_tdoa_fix_options(const TrackerOptions& o) {
   TdoaOptions t;
   t.dimension = o.dimension;
   t.tag_height = o.tag_height;
@@ -364,28 +364,14 @@ TdoaFix TdoaLocalizer::locate(std::span<const TdoaMeasurement> measurements) {
 }
 
 TdoaTracker::TdoaTracker(Eigen::MatrixXd anchors, TrackerOptions options)
-    : options_(std::move(options)), localizer_(anchors, starting_fix_options(options_)) {
+    : options_(std::move(options)), localizer_(anchors, starting_tdoa_fix_options(options_)) {
   options_.validate(static_cast<int>(anchors.cols()), static_cast<int>(anchors.rows()));
   order_.reserve(16);
 }
 
 void TdoaTracker::start(TrackState& state, double t, TrackStep& step) const {
-  const int n = solve_dimension();
-  state.started = true;
-  state.t = t;
-  state.lost_epochs = 0;
-  state.has_heading = false;
-  state.x = TrackVector::Zero(2 * n);
-  state.x.head(n) = fix_.refined;
-  state.P = TrackMatrix::Zero(2 * n, 2 * n);
-  state.P.topLeftCorner(n, n) = fix_.covariance;
-  state.P.bottomRightCorner(n, n).diagonal().setConstant(options_.initial_speed_sigma *
-                                                         options_.initial_speed_sigma);
-  step.dt = 0;
-  step.predicted = step.filtered = state.x;
-  step.predicted_cov = step.filtered_cov = state.P;
-  step.used = fix_.used;
-  step.rejected = fix_.rejected;
+  start_track(state, t, fix_.refined, fix_.covariance, options_.initial_speed_sigma, fix_.used, fix_.rejected,
+              step);
 }
 
 TrackStep TdoaTracker::update(TrackState& state, double t, std::span<const TdoaMeasurement> measurements) {

@@ -103,6 +103,16 @@ struct TrackStep {
   LocateStatus locate_status = LocateStatus::located;
 };
 
+/// Starts `state` at time t from a single-epoch fix (position, covariance): zero velocity with
+/// standard deviation speed_sigma per axis; `step` records it (dt 0, predicted = filtered).
+void start_track(TrackState& state, double t, const SolvedPosition& position,
+                 const PositionCovariance& covariance, double speed_sigma, int used, int rejected,
+                 TrackStep& step);
+
+/// The single-epoch localizer's options a track starts from: refined and robust, with the
+/// tracker's dimension, tag height, robust threshold, flatness and range sigma.
+LocalizerOptions starting_fix_options(const TrackerOptions& options);
+
 /// The model (anchors, noise, the single-epoch localizer that starts tracks); each tag
 /// has its own TrackState. update() does not allocate once the starting fix's anchor
 /// subsets are cached.
