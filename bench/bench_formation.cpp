@@ -90,7 +90,8 @@ void BM_FormationStep_b_Measured(benchmark::State& state) {
   Group g(static_cast<int>(state.range(0)));
   const DistanceCoupledFormation formation(g.target, -1.0);
   for (auto _ : state) {
-    measured_formation_estimates(formation, g.positions, kNoise, g.rngs.data(), g.ws, g.estimates);
+    measured_formation_estimates(formation.formation_estimator(), g.positions, kNoise, g.rngs.data(), g.ws,
+                                 g.estimates);
     formation.command(g.estimates, g.command);
     g.integrate();
     benchmark::DoNotOptimize(g.next.data());

@@ -53,7 +53,7 @@ case "$job" in
     # once above, in the release build.
     stage "ASan+UBSan build (clang: unit, alloc and CLI tests, the fuzzers)"
     cmake --preset asan -DDCOUPLING_WERROR=ON >/dev/null
-    cmake --build --preset asan -j "$jobs" --target dcoupling_unit_tests dcoupling_alloc_tests \
+    cmake --build --preset asan -j "$jobs" --target dcoupling_unit_tests dcoupling_extension_tests dcoupling_alloc_tests \
       dcoupling_cli_tests fuzz_ranges fuzz_scenario
     stage "ASan+UBSan suite"
     cli_subset="${SANITIZER_CLI_TESTS:-^(BadInputCli|CheckJson|StdinCli|ContractCli|LocateCli|TrackCli|SweepVaryCli|SweepCli|SampledCli|ScheduleCli|FormationCli|QuietCli|MessagesCli|NewCli|PredictionCli|SampledConvergenceCli|FarTargetCli|ViewCli|RangeFaultsCli)\.|^LiveCli\.(Lockstep|OneJson|Signals|AFormation|FormationPlantRefuses)}"

@@ -13,6 +13,9 @@ target_compile_definitions(dcoupling_unit_tests PRIVATE
   DCOUPLING_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 gtest_discover_tests(dcoupling_unit_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS unit)
 
+# A law and a body from outside the library through its simulator (tests/extension, labels unit + extension).
+add_subdirectory(extension)
+
 # End-to-end tests that run the real dcoupling binary (tests/cli/*.cpp).
 if(TARGET dcoupling_cli)
   file(GLOB DCOUPLING_CLI_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/cli/*.cpp)
@@ -78,7 +81,7 @@ endforeach()
 file(GLOB DCOUPLING_ALLOC_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/alloc/*.cpp)
 add_executable(dcoupling_alloc_tests ${DCOUPLING_ALLOC_TESTS})
 target_link_libraries(dcoupling_alloc_tests PRIVATE dcoupling::dcoupling dcoupling::runtime GTest::gtest_main)
-target_include_directories(dcoupling_alloc_tests PRIVATE support)
+target_include_directories(dcoupling_alloc_tests PRIVATE support extension)
 gtest_discover_tests(dcoupling_alloc_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS alloc)
 
 # Distributed and checkpointed sweeps (tests/mpi, label mpi): mpirun -np 2 and 3 when the

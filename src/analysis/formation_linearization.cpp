@@ -16,11 +16,6 @@
 #include "dcoupling/geometry/transform.hpp"
 
 namespace dcoupling {
-namespace {
-const Eigen::MatrixXd& law_target(const FormationLawVariant& law) {
-  return std::visit([](const auto& l) -> const Eigen::MatrixXd& { return l.target(); }, law);
-}
-}  // namespace
 
 bool linearization_affordable(const FormationLawVariant& law) {
   if (std::holds_alternative<DistanceCoupledFormation>(law)) return true;

@@ -12,11 +12,11 @@ namespace dcoupling {
 namespace {
 
 // The estimator's anchors are the agents of the target formation; its errors say so.
-DistanceCoupledEstimator formation_estimator(Eigen::MatrixXd target, PairSet pairs) {
+EstimatorOptions formation_estimator_options() {
   EstimatorOptions options;
   options.field = "formation";
   options.members = "agents";
-  return DistanceCoupledEstimator(std::move(target), std::move(pairs), options);
+  return options;
 }
 
 }  // namespace
@@ -30,11 +30,14 @@ FormationWorkspace::FormationWorkspace(int dimension, int agent_count)
       estimate_offset(dimension),
       noise_lanes(8 * std::max(agent_count - 1, 0)) {}
 
+FormationEstimator::FormationEstimator(Eigen::MatrixXd target, PairSet pairs)
+    : estimator_(std::move(target), std::move(pairs), formation_estimator_options()) {}
+
 DistanceCoupledFormation::DistanceCoupledFormation(Eigen::MatrixXd target, Eigen::MatrixXd gain,
                                                    PairSet pairs)
-    : estimator_(formation_estimator(std::move(target), std::move(pairs))), gain_(std::move(gain)) {
+    : estimates_(std::move(target), std::move(pairs)), gain_(std::move(gain)) {
   HomingController{gain_}.validate(dimension());
-  gain_times_target_ = gain_ * estimator_.anchors();
+  gain_times_target_ = gain_ * estimates_.target();
 }
 
 DistanceCoupledFormation::DistanceCoupledFormation(Eigen::MatrixXd target, double alpha, PairSet pairs)
@@ -72,8 +75,8 @@ void estimate_exact_fixed(const Eigen::MatrixXd& weights, const Eigen::VectorXd&
 
 }  // namespace
 
-void DistanceCoupledFormation::estimate_exact(const Eigen::MatrixXd& positions, FormationWorkspace& ws,
-                                              Eigen::MatrixXd& estimates_out) const noexcept {
+void FormationEstimator::estimate_exact(const Eigen::MatrixXd& positions, FormationWorkspace& ws,
+                                        Eigen::MatrixXd& estimates_out) const noexcept {
   DCOUPLING_CHECK_ARGUMENT_SHAPE(positions, dimension(), agent_count());
   DCOUPLING_CHECK_ARGUMENT_SHAPE(estimates_out, dimension(), agent_count());
   DCOUPLING_CHECK_ARGUMENT_SHAPE(ws.centred, dimension(), agent_count());
@@ -134,7 +137,7 @@ DistanceCoupledFormation::JacobianFactors DistanceCoupledFormation::jacobian_fac
   DCOUPLING_CHECK_ARGUMENT_SHAPE(at, dimension(), agent_count());
   JacobianFactors f;
   f.centred = at.colwise() - at.rowwise().mean();
-  const Eigen::MatrixXd& W = estimator_.squared_distance_weights();
+  const Eigen::MatrixXd& W = estimator().squared_distance_weights();
   f.loop = gain_ * (-2.0 * W * f.centred.transpose());
   f.coupling = -2.0 * gain_ * W;
   return f;

@@ -28,6 +28,14 @@ FormationLawVariant build_law(const FormationLawParameters& parameters, const Ei
   return std::visit([&shape](const auto& p) -> FormationLawVariant { return p.build(shape); }, parameters);
 }
 
+const Eigen::MatrixXd& law_target(const FormationLawVariant& law) {
+  return std::visit([](const auto& built) -> const Eigen::MatrixXd& { return built.target(); }, law);
+}
+
+const FormationEstimator* law_estimates(const FormationLawVariant& law) {
+  return std::visit([](const auto& built) { return law_estimates(built); }, law);
+}
+
 std::vector<std::string_view> law_names() {
   return variant_law_names(std::make_index_sequence<std::variant_size_v<FormationLawParameters>>{});
 }

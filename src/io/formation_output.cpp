@@ -211,9 +211,9 @@ std::vector<std::string> formation_warnings(const FormationProblem& problem,
                                             const std::optional<FormationPrediction>& prediction,
                                             const SimulationOptions& options) {
   std::vector<std::string> out;
-  if (const auto* dc = std::get_if<DistanceCoupledFormation>(&problem.controller))
-    if (dc->estimator().ill_conditioned())
-      out.push_back(conditioning_warning(dc->estimator().gram_condition_number()));
+  if (const FormationEstimator* estimates = law_estimates(problem.controller))
+    if (estimates->estimator().ill_conditioned())
+      out.push_back(conditioning_warning(estimates->estimator().gram_condition_number()));
   if (!prediction) out.push_back("prediction: unknown, " + linearization_skipped_reason(problem.controller));
   if (prediction && !prediction->sampled)
     if (auto w = integrator_warning(prediction->deciding().stability, prediction->integrator, options))

@@ -12,9 +12,12 @@
 #include "dcoupling/control/formation_controller.hpp"
 #include "dcoupling/control/gradient_formation.hpp"
 #include "dcoupling/geometry/kabsch.hpp"
+#include "dcoupling/sim/formation_loop.hpp"
 #include "dcoupling/sim/formation_scenario.hpp"
 #include "dcoupling/sim/formation_simulation.hpp"
 #include "formation_law_fixtures.hpp"
+#include "toy_body.hpp"
+#include "toy_law.hpp"
 
 #include "allocation_counter.hpp"
 
@@ -89,7 +92,7 @@ TEST(FormationNoAllocation, CommandsAndKabschOnPreallocatedBuffers) {
       const long before = allocations();
       dc.estimate_exact(X, ws, estimates);
       dc.command(estimates, U);
-      measured_formation_estimates(dc, X, noise, rngs.data(), ws, estimates);
+      measured_formation_estimates(dc.formation_estimator(), X, noise, rngs.data(), ws, estimates);
       dc.command(estimates, U);
       gradient.command(X, U);
       for (int k = 0; k < m; ++k) {
@@ -317,4 +320,32 @@ TEST(FormationNoAllocation, ScheduleSwitchAllocatesNothing) {
           ASSERT_EQ(probe.counts[i] - probe.counts[i - 1], 0)
               << "step " << i << " " << law << " " << noise.name() << " " << to_string(integrator);
       }
+}
+
+// A law and a body defined outside the library (tests/extension) through the same loop: its
+// step allocates nothing either (noise with dropouts: the subset estimators built per call).
+namespace {
+
+long extension_run_allocations(double duration) {
+  NoiseModel noise = NoiseModel::gaussian(0.02);
+  noise.dropout = 0.2;
+  BasicFormationProblem<toy::ProportionalEstimateLaw, toy::CarBody> problem{
+      toy::ProportionalEstimateLaw(ring(2, 8), 0.5), noise, true, toy::CarBody(0.2, 0.5)};
+  SimulationOptions o;
+  o.dt = 0.01;
+  o.duration = duration;
+  o.converged_below = 0.0;
+  const Eigen::MatrixXd start = ring(2, 8) * 1.1;
+  const long before = allocations();
+  const FormationResult r = simulate_formation(problem, start, o, 4);
+  const long used = allocations() - before;
+  EXPECT_EQ(r.steps, static_cast<std::int64_t>(duration / 0.01 + 0.5));
+  return used;
+}
+
+}  // namespace
+
+TEST(FormationNoAllocation, ALawAndABodyFromOutsideTheLibraryAllocateNothingPerStep) {
+  SKIP_WITHOUT_COUNTER();
+  EXPECT_EQ(extension_run_allocations(1.0), extension_run_allocations(0.5));
 }

@@ -517,6 +517,17 @@ TEST(AgentModel, SubsetEstimatorsPreparedOnceGiveTheBytesOfThoseBuiltPerCall) {
   EXPECT_EQ(a.final_W, b.final_W);
   EXPECT_NE(a.final_positions, start);
 
+  // A prepared set left from other shapes (the schedule's first shape swapped after preparing,
+  // same size) is not used: the run is the per-call one of the new shapes.
+  FormationProblem stale = prepared;
+  std::swap(stale.schedule[0].controller, stale.schedule[1].controller);
+  FormationProblem fresh = stale;
+  fresh.subset_estimators.clear();
+  const FormationResult e = simulate_formation(stale, start, o, 5),
+                        g = simulate_formation(fresh, start, o, 5);
+  EXPECT_EQ(e.final_positions, g.final_positions);
+  EXPECT_NE(e.final_positions, a.final_positions);
+
   HomingScenario h = homing_base();
   h.noise = NoiseModel::uniform(0.02);
   h.noise.dropout = 0.3;

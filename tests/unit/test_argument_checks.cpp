@@ -87,6 +87,7 @@ TEST(ArgumentChecksDeathTest, ControllersAndMeasurements) {
   const DistanceCoupledFormation formation(triangle(), -1.0);
   FormationWorkspace ws(2, 3);
   Rng rngs[3] = {Rng(1), Rng(2), Rng(3)};
-  EXPECT_DEATH(measured_formation_estimates(formation, X, NoiseModel::exact(), rngs, ws, unsized),
+  EXPECT_DEATH(measured_formation_estimates(formation.formation_estimator(), X, NoiseModel::exact(), rngs, ws,
+                                            unsized),
                "estimates_out\\)\\.rows\\(\\) is 0");
 }

@@ -424,7 +424,8 @@ TEST(RangeFaults, FormationEstimatesUseEachAgentsArrivedRanges) {
     RangeSubsetWorkspace sws(2, m);
     const Eigen::MatrixXd before = Eigen::MatrixXd::Constant(2, m, 42.0);
     Eigen::MatrixXd estimates = before;
-    measured_formation_estimates(law, subsets, X, noise, rngs.data(), fws, sws, estimates);
+    measured_formation_estimates(law.formation_estimator(), subsets, X, noise, rngs.data(), fws, sws,
+                                 estimates);
     int held = 0, estimated = 0;
     for (int k = 0; k < m; ++k) {
       Eigen::VectorXd d(m);
@@ -493,7 +494,7 @@ TEST(RangeFaults, GroupEstimatesWithUniformNoiseAreEachAgentsOwnBitForBit) {
       std::vector<Rng> alone = rngs;
       FormationWorkspace fws(2, m);
       Eigen::MatrixXd estimates(2, m);
-      measured_formation_estimates(law, X, noise, rngs.data(), fws, estimates);
+      measured_formation_estimates(law.formation_estimator(), X, noise, rngs.data(), fws, estimates);
       for (int k = 0; k < m; ++k) {
         Eigen::VectorXd d(m);
         Eigen::VectorXd expected(2);

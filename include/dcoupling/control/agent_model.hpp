@@ -15,6 +15,7 @@
 #include <Eigen/Core>
 #include <algorithm>
 #include <cmath>
+#include <concepts>
 #include <cstdint>
 #include <limits>
 #include <string>
@@ -53,6 +54,10 @@ struct AgentModel {
   double max_turn_rate = std::numeric_limits<double>::infinity();  ///< |ω|, rad/s (unicycle)
 
   bool is_single_integrator() const { return dynamics == AgentDynamics::single_integrator; }
+  /// The paper's unsaturated single integrator: the state is the ranging point and x' = u.
+  bool moves_as_commanded() const { return is_single_integrator() && !saturates(); }
+  /// Whether the state holds a velocity (double integrator): converged then also means stopped.
+  bool has_speed_state() const { return dynamics == AgentDynamics::double_integrator; }
   bool has_speed_limit() const { return std::isfinite(max_speed); }
   bool saturates() const { return std::isfinite(max_speed) || std::isfinite(max_turn_rate); }
 
@@ -310,5 +315,29 @@ struct AgentModel {
     return state.tail(state.size() / 2).norm();
   }
 };
+
+/// What the group simulator (sim/formation_loop.hpp) asks of a body, per agent and for the
+/// group (columns = agents; `cache` a 2 x m scratch that ranging_points may fill and derivatives
+/// of the same states read, as AgentModel keeps the unicycle's cos/sin). AgentModel, the
+/// library's three bodies, is one; a body defined outside the library can be another
+/// (tests/extension/toy_body.hpp). None of these may allocate or throw but validate.
+template <class B>
+concept AgentBody = requires(const B& body, int n, const Eigen::MatrixXd& states, Eigen::MatrixXd& out,
+                             Eigen::MatrixXd& cache, const Eigen::VectorXd& point, double heading) {
+  body.validate(n);  ///< throws InvalidInput when the body does not fit n-D
+  { body.state_size(n) } -> std::same_as<int>;
+  { body.state_column_names(n) } -> std::same_as<std::vector<std::string>>;
+  { body.moves_as_commanded() } -> std::same_as<bool>;
+  { body.has_speed_state() } -> std::same_as<bool>;
+  { body.constrains() } -> std::same_as<bool>;
+  body.initial_state(point, heading, out.col(0));
+  body.ranging_points(states, out, cache);
+  body.derivatives(states, states, out, cache);
+  body.derivatives(states, states, out);
+  body.constrain(out.col(0));
+  body.state_columns(states.col(0), out.col(0));
+  { body.speed(states.col(0)) } -> std::same_as<double>;
+};
+static_assert(AgentBody<AgentModel>);
 
 }  // namespace dcoupling

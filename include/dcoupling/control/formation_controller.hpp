@@ -42,21 +42,19 @@ struct FormationWorkspace {
   Eigen::VectorXd noise_lanes;
 };
 
-/// The constant description of the distance-coupled formation controller.
-class DistanceCoupledFormation {
+/// The estimate source of a formation (eq:formation_position): every agent's x̃_k from its
+/// ranges to the others, with the target formation X_eq as the anchors. It is not a law: any
+/// law that feeds back on the estimates holds one (the distance-coupled law, U = C (X̃ - X_eq);
+/// the simulator forms X̃ through it under every noise model, dropouts included).
+class FormationEstimator {
  public:
-  static constexpr std::string_view name = "distance-coupled";  ///< controller.law
-  static constexpr bool has_estimates = true;                   ///< it forms X̃
-  /// target: X_eq, n x m, one agent per column (m >= n + 1, not affinely dependent);
-  /// gain: C, n x n (the paper: C = alpha I, alpha < 0). Throws std::invalid_argument.
-  DistanceCoupledFormation(Eigen::MatrixXd target, Eigen::MatrixXd gain,
-                           PairSet pairs = PairSet::all_pairs());
-  DistanceCoupledFormation(Eigen::MatrixXd target, double alpha, PairSet pairs = PairSet::all_pairs());
+  /// target: X_eq, n x m, one agent per column (m >= n + 1, not affinely dependent).
+  /// Throws InvalidInput (field "formation" or "pairs").
+  explicit FormationEstimator(Eigen::MatrixXd target, PairSet pairs = PairSet::all_pairs());
 
   int dimension() const { return estimator_.dimension(); }
   int agent_count() const { return estimator_.anchor_count(); }
   const Eigen::MatrixXd& target() const { return estimator_.anchors(); }
-  const Eigen::MatrixXd& gain() const { return gain_; }
   const DistanceCoupledEstimator& estimator() const { return estimator_; }
 
   /// (b) Agent k's estimate from its own m measured distances (entry k is its distance to
@@ -71,6 +69,40 @@ class DistanceCoupledFormation {
   /// positions: X, n x m; estimates_out: n x m (not aliasing positions). O(m n^2), never allocates.
   void estimate_exact(const Eigen::MatrixXd& positions, FormationWorkspace& workspace,
                       Eigen::MatrixXd& estimates_out) const noexcept;
+
+ private:
+  DistanceCoupledEstimator estimator_;
+};
+
+/// The constant description of the distance-coupled formation controller: the formation's
+/// estimate source and the feedback U = C (X̃ - X_eq) on it.
+class DistanceCoupledFormation {
+ public:
+  static constexpr std::string_view name = "distance-coupled";  ///< controller.law
+  static constexpr bool has_estimates = true;                   ///< it forms X̃
+  /// target: X_eq, n x m, one agent per column (m >= n + 1, not affinely dependent);
+  /// gain: C, n x n (the paper: C = alpha I, alpha < 0). Throws std::invalid_argument.
+  DistanceCoupledFormation(Eigen::MatrixXd target, Eigen::MatrixXd gain,
+                           PairSet pairs = PairSet::all_pairs());
+  DistanceCoupledFormation(Eigen::MatrixXd target, double alpha, PairSet pairs = PairSet::all_pairs());
+
+  int dimension() const { return estimates_.dimension(); }
+  int agent_count() const { return estimates_.agent_count(); }
+  const Eigen::MatrixXd& target() const { return estimates_.target(); }
+  const Eigen::MatrixXd& gain() const { return gain_; }
+  const FormationEstimator& formation_estimator() const { return estimates_; }
+  const DistanceCoupledEstimator& estimator() const { return estimates_.estimator(); }
+
+  /// formation_estimator()'s (b) and (c).
+  template <class Distances, class Estimate>
+  void estimate_agent(const Eigen::MatrixBase<Distances>& distances,
+                      const Eigen::MatrixBase<Estimate>& estimate_out) const noexcept {
+    estimates_.estimate_agent(distances, estimate_out);
+  }
+  void estimate_exact(const Eigen::MatrixXd& positions, FormationWorkspace& workspace,
+                      Eigen::MatrixXd& estimates_out) const noexcept {
+    estimates_.estimate_exact(positions, workspace, estimates_out);
+  }
 
   /// U = C (X̃ - X_eq) (eq:formation_control); estimates and command_out n x m. Never allocates.
   void command(const Eigen::MatrixXd& estimates, Eigen::MatrixXd& command_out) const noexcept;
@@ -94,7 +126,7 @@ class DistanceCoupledFormation {
   JacobianFactors jacobian_factors(const Eigen::MatrixXd& at) const;
 
  private:
-  DistanceCoupledEstimator estimator_;
+  FormationEstimator estimates_;
   Eigen::MatrixXd gain_;
   Eigen::MatrixXd gain_times_target_;  ///< C X_eq, so U = C X̃ - C X_eq needs no temporary
 };

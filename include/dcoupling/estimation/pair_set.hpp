@@ -26,6 +26,7 @@ struct PairSet {
   /// The pairs this set stands for over p anchors (validated by the estimator).
   std::vector<std::pair<int, int>> expand(int anchor_count) const;
   std::string describe() const;
+  bool operator==(const PairSet&) const = default;
 };
 
 /// Checks index pairs over `count` items (the estimator's anchor pairs, the gradient law's

@@ -20,10 +20,15 @@ namespace dcoupling::io {
 /// The type of every array and argument in the header (`typedef float PREFIX_real;`).
 enum class HeaderPrecision { single_precision, double_precision };
 
+/// Which controller the header holds: one agent homing on anchors, or one of a formation.
+enum class ExportedTask { homing, formation };
+/// "homing", "formation" (the scenario's `task:` words, written in the header's comment).
+const char* to_string(ExportedTask task);
+
 /// What goes into the header, in the library's conventions (points are columns).
 struct ControllerExport {
   std::string source;                     ///< scenario file, named in the header's comment
-  std::string task;                       ///< "homing" or "formation"
+  ExportedTask task = ExportedTask::homing;
   Eigen::MatrixXd anchors;                ///< n x p: the believed anchors (homing) or X_eq (formation)
   Eigen::MatrixXd weights;                ///< W, n x p (its rows sum to 0: W 1 = 0 for every pair set)
   Eigen::VectorXd offset;                 ///< c, n

@@ -28,32 +28,47 @@ namespace dcoupling {
 inline constexpr std::uint64_t kFormationNoiseStream = 2;
 
 /// One shape of a formation_schedule: its law (policy matrices built once) in force from t.
-struct FormationPhase {
+template <class Law>
+struct BasicFormationPhase {
   double t = 0.0;
-  FormationLawVariant controller;
+  Law controller;
 };
 
-/// The constant description of a formation run (the "model").
-struct FormationProblem {
-  FormationLawVariant controller;
+/// The constant description of a formation run (the "model"), for a law and a body: the
+/// library's FormationProblem holds any of its laws (FormationLawVariant) and bodies
+/// (AgentModel); a law and a body defined outside the library run through the same loop as
+/// BasicFormationProblem<TheirLaw, TheirBody> (sim/formation_loop.hpp, tests/extension).
+template <class Law, class Body>
+struct BasicFormationProblem {
+  Law controller;
   NoiseModel noise;
   /// With exact distances the distance-coupled law takes the O(m n^2) affine path (c);
   /// false forces the per-agent measured path (b) (for tests and benchmarks).
   bool exact_fast_path = true;
-  AgentModel model{};                ///< the agents' body
+  Body model{};                      ///< the agents' body
   Eigen::VectorXd start_headings{};  ///< unicycle: θ_k(0), radians, m entries (empty: all 0)
   SampledControl control{};          ///< sampled-data control with delay (default: continuous)
   /// formation_schedule: every shape's law (the same law, m and n), schedule[0].t = 0, times
   /// strictly increasing; the shape in force at t is the last with t_k <= t (switch_step,
   /// sim/schedule.hpp). `controller` is then the last shape's (predictions are for it).
   /// Empty: `controller` throughout.
-  std::vector<FormationPhase> schedule{};
-  /// Dropouts under the distance-coupled law: each shape's RangeSubsetEstimator (schedule order;
+  std::vector<BasicFormationPhase<Law>> schedule{};
+  /// Dropouts under a law on estimates: each shape's RangeSubsetEstimator (schedule order;
   /// without a schedule, controller's alone), built once by prepare_subset_estimators (which
-  /// prepare_formation calls) so that the trials of a sweep share them. Empty: simulate_formation
-  /// builds them per call. Call it again after changing controller, schedule or noise.
+  /// prepare_formation calls) so that the trials of a sweep share them. Empty, or not built for
+  /// the shapes now in controller / schedule (anchors and pairs compared per call, O(m n)):
+  /// simulate_formation builds them per call.
   std::vector<RangeSubsetEstimator> subset_estimators{};
-  void prepare_subset_estimators();
+  void prepare_subset_estimators() {
+    subset_estimators.clear();
+    if (!(noise.dropout > 0.0)) return;
+    auto add = [this](const Law& law) {
+      if (const FormationEstimator* estimates = law_estimates(law))
+        subset_estimators.emplace_back(estimates->estimator());
+    };
+    if (schedule.empty()) add(controller);
+    for (const auto& phase : schedule) add(phase.controller);
+  }
   /// `safety:` (sim/safety.hpp): each agent's command filtered against the others' positions as
   /// the law knows them (distance-coupled: the estimates X̃; gradient: the relative positions
   /// it senses) and its measured ranges; the command is then held over each step.
@@ -62,12 +77,19 @@ struct FormationProblem {
   std::string_view law_name() const { return dcoupling::law_name(controller); }
   /// The law forms position estimates (FormationObserver::on_sample gets them).
   bool has_estimates() const { return law_has_estimates(controller); }
-  const Eigen::MatrixXd& target() const;
+  const Eigen::MatrixXd& target() const { return law_target(controller); }
   /// X_eq of schedule[shape] (target() without a schedule).
-  const Eigen::MatrixXd& target_in_force(int shape) const;
+  const Eigen::MatrixXd& target_in_force(int shape) const {
+    if (schedule.empty()) return target();
+    return law_target(schedule.at(static_cast<std::size_t>(shape)).controller);
+  }
   int dimension() const { return static_cast<int>(target().rows()); }
   int agent_count() const { return static_cast<int>(target().cols()); }
 };
+
+using FormationPhase = BasicFormationPhase<FormationLawVariant>;
+/// The library's formation problem: any of its laws, any of its bodies.
+using FormationProblem = BasicFormationProblem<FormationLawVariant, AgentModel>;
 
 struct FormationResult {
   RunStatus status = RunStatus::max_time;
@@ -114,7 +136,7 @@ class FormationControlLink {
 
 /// (b) for the whole group: each agent measures its ranges to the others (noise from its own
 /// generator rngs[k]) and forms x̃_k = W d_k^2 + c. O(m^2 n); never allocates.
-void measured_formation_estimates(const DistanceCoupledFormation& formation, const Eigen::MatrixXd& positions,
+void measured_formation_estimates(const FormationEstimator& formation, const Eigen::MatrixXd& positions,
                                   const NoiseModel& noise, Rng* rngs, FormationWorkspace& workspace,
                                   Eigen::MatrixXd& estimates_out) noexcept;
 
@@ -122,10 +144,9 @@ void measured_formation_estimates(const DistanceCoupledFormation& formation, con
 /// built on formation.estimator()); with fewer than n + 1, or arrived agents that do not span
 /// n-D, column k of estimates_out is left as it was (the agent holds its last command).
 /// Never allocates.
-void measured_formation_estimates(const DistanceCoupledFormation& formation,
-                                  const RangeSubsetEstimator& subsets, const Eigen::MatrixXd& positions,
-                                  const NoiseModel& noise, Rng* rngs, FormationWorkspace& workspace,
-                                  RangeSubsetWorkspace& subset_workspace,
+void measured_formation_estimates(const FormationEstimator& formation, const RangeSubsetEstimator& subsets,
+                                  const Eigen::MatrixXd& positions, const NoiseModel& noise, Rng* rngs,
+                                  FormationWorkspace& workspace, RangeSubsetWorkspace& subset_workspace,
                                   Eigen::MatrixXd& estimates_out) noexcept;
 
 /// Runs from X(0) = start (n x m ranging points; at rest, facing problem.start_headings)
@@ -140,7 +161,9 @@ void measured_formation_estimates(const DistanceCoupledFormation& formation,
 /// loop; O(m n^2 + n^3) per step. Nothing in the step loop (commands, integration, W,
 /// status checks) allocates; only the observer may (tests/alloc/test_formation_no_allocation.cpp).
 /// Throws std::invalid_argument on inconsistent sizes, a non-finite start or invalid options.
-/// With a link (distance-coupled law only) the estimates and commands come from it.
+/// With a link (a law on estimates only) the estimates and commands come from it.
+/// A law and a body of one's own: simulate_formation(BasicFormationProblem<Law, Body>, ...) in
+/// sim/formation_loop.hpp, the same loop.
 FormationResult simulate_formation(const FormationProblem& problem, const Eigen::MatrixXd& start,
                                    const SimulationOptions& options, std::uint64_t seed,
                                    FormationObserver* observer = nullptr,
