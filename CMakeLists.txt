@@ -11,7 +11,8 @@ option(DCOUPLING_BUILD_APPS "Build the dcoupling command-line program" ON)
 option(DCOUPLING_BUILD_BENCHMARKS "Build the Google Benchmark suite" OFF)
 option(DCOUPLING_BUILD_FUZZERS "Build the libFuzzer targets (clang only)" OFF)
 option(DCOUPLING_BUILD_IO "Build io, plot and experiments (yaml-cpp, nlohmann-json); OFF: the core alone" ON)
-option(DCOUPLING_BUILD_SURVEY "Build the anchor survey library dcoupling::survey (Ceres); the program and the Python package need it" ON)
+option(DCOUPLING_BUILD_SURVEY "Build the anchor survey library dcoupling::survey; the program and the Python package need it" ON)
+option(DCOUPLING_WITH_CERES "Give the survey Ceres' solver (--solver ceres) when Ceres is found; without it the survey has its own solver only" ON)
 option(DCOUPLING_UNITY_BUILD "Compile the libraries and the program as unity batches (faster cold builds)" OFF)
 option(BUILD_SHARED_LIBS "Build the libraries as shared objects (soname lib*.so.MAJOR.MINOR)" OFF)
 option(DCOUPLING_WERROR "Treat the project's own compiler warnings as errors (CI)" OFF)
@@ -21,7 +22,7 @@ if(NOT DCOUPLING_BUILD_IO AND (DCOUPLING_BUILD_APPS OR DCOUPLING_BUILD_TESTS OR 
                       "DCOUPLING_BUILD_TESTS, DCOUPLING_BUILD_FUZZERS and DCOUPLING_BUILD_BENCHMARKS to OFF")
 endif()
 if(NOT DCOUPLING_BUILD_SURVEY AND (DCOUPLING_BUILD_APPS OR DCOUPLING_BUILD_TESTS))
-  message(FATAL_ERROR "DCOUPLING_BUILD_SURVEY=OFF builds the libraries without Ceres: also set DCOUPLING_BUILD_APPS "
+  message(FATAL_ERROR "DCOUPLING_BUILD_SURVEY=OFF builds the libraries without the survey: also set DCOUPLING_BUILD_APPS "
                       "and DCOUPLING_BUILD_TESTS to OFF")
 endif()
 set(CMAKE_CXX_EXTENSIONS OFF)
@@ -92,6 +93,11 @@ include(CMakePackageConfigHelpers)
 install(DIRECTORY include/dcoupling DESTINATION ${CMAKE_INSTALL_INCLUDEDIR} PATTERN detail EXCLUDE
         PATTERN experiments EXCLUDE)
 install(FILES ${PROJECT_BINARY_DIR}/include/dcoupling/version.hpp DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/dcoupling)
+# The survey component needs Ceres only when it was built with it.
+set(DCOUPLING_SURVEY_PACKAGES "")
+if(DCOUPLING_HAVE_CERES)
+  set(DCOUPLING_SURVEY_PACKAGES "Ceres")
+endif()
 configure_package_config_file(cmake/dcouplingConfig.cmake.in
   ${CMAKE_CURRENT_BINARY_DIR}/dcouplingConfig.cmake
   INSTALL_DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/dcoupling)

@@ -3,8 +3,8 @@
 # data/uwb-planar's moving recording concatenated 32 times (epochs and t shifted so they keep
 # increasing: 991,488 ranges, 123,936 tag positions), surveyed with the hand-surveyed anchors as
 # the prior (one start) and without (three starts), under /usr/bin/time -v (peak RSS, CPU).
-# usage: bash bench/survey_memory.sh build/release/apps/dcoupling [COPIES] [SOLVER: ceres|schur]
-B=$1; N=${2:-32}; SOLVER=${3:-ceres}; D=data/uwb-planar; T=${TMPDIR:-/tmp}/dcoupling_survey_memory; mkdir -p $T
+# usage: bash bench/survey_memory.sh build/release/apps/dcoupling [COPIES] [SOLVER: schur (default) or ceres]
+B=$1; N=${2:-32}; SOLVER=${3:-schur}; D=data/uwb-planar; T=${TMPDIR:-/tmp}/dcoupling_survey_memory; mkdir -p $T
 awk -F, -v OFS=, 'FNR==1{copy=(NR==1?0:copy+1); if(NR==1)print; next}
   {$1=sprintf("%.3f",$1+copy*130); $2=$2+copy*1291; print}' \
   $(for i in $(seq $N); do echo $D/dynamic_mid_ranges.csv; done) > $T/ranges.csv

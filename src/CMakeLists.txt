@@ -103,17 +103,32 @@ target_link_libraries(dcoupling_io PUBLIC dcoupling yaml-cpp nlohmann_json::nloh
                       PRIVATE $<BUILD_INTERFACE:dcoupling_warnings>)
 dcoupling_package_library(dcoupling_io COMPONENT io EXPORT_NAME io)
 
-# Anchor survey (joint anchors + tag path, robust NLS): the only target that needs Ceres,
-# so the core stays Eigen-only, and Ceres is looked for only when it is built
-# (DCOUPLING_BUILD_SURVEY). Its own component: find_package(dcoupling COMPONENTS survey)
-# finds Ceres for it (cmake/dcouplingConfig.cmake.in).
+# Anchor survey (joint anchors + tag path, robust NLS): its own solver (SurveySolver::schur, the
+# default) needs Eigen alone; Ceres' (SurveySolver::ceres) is built in when Ceres is found
+# (looked for only with DCOUPLING_BUILD_SURVEY and DCOUPLING_WITH_CERES), so the core stays
+# Eigen-only and a build without Ceres still has the survey. Its own component:
+# find_package(dcoupling COMPONENTS survey) finds Ceres for it when it was built with Ceres
+# (cmake/dcouplingConfig.cmake.in).
+set(DCOUPLING_HAVE_CERES OFF)
 if(DCOUPLING_BUILD_SURVEY)
-  find_package(Ceres REQUIRED)
-  add_library(dcoupling_survey localization/anchor_survey.cpp)
+  if(DCOUPLING_WITH_CERES)
+    find_package(Ceres QUIET)
+  endif()
+  if(Ceres_FOUND)
+    set(DCOUPLING_HAVE_CERES ON)
+    add_library(dcoupling_survey localization/anchor_survey.cpp localization/anchor_survey_ceres.cpp)
+    target_link_libraries(dcoupling_survey PRIVATE Ceres::ceres)
+    message(STATUS "dcoupling: survey with Ceres ${Ceres_VERSION} (--solver ceres) and its own solver (the default)")
+  else()
+    add_library(dcoupling_survey localization/anchor_survey.cpp localization/anchor_survey_no_ceres.cpp)
+    message(STATUS "dcoupling: survey without Ceres (DCOUPLING_WITH_CERES=${DCOUPLING_WITH_CERES}): "
+                   "its own solver only; --solver ceres is refused (apt-get install libceres-dev)")
+  endif()
   add_library(dcoupling::survey ALIAS dcoupling_survey)
-  target_link_libraries(dcoupling_survey PUBLIC dcoupling PRIVATE Ceres::ceres $<BUILD_INTERFACE:dcoupling_warnings>)
+  target_link_libraries(dcoupling_survey PUBLIC dcoupling PRIVATE $<BUILD_INTERFACE:dcoupling_warnings>)
   dcoupling_package_library(dcoupling_survey COMPONENT survey EXPORT_NAME survey)
 endif()
+set(DCOUPLING_HAVE_CERES ${DCOUPLING_HAVE_CERES} PARENT_SCOPE)
 
 # Figures: data + gnuplot script + rendered SVG/PNG.
 # And the interactive viewer: viewer/'s page sources embedded as a generated header.

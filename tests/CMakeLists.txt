@@ -9,8 +9,17 @@ target_link_libraries(dcoupling_test_support PUBLIC dcoupling::dcoupling GTest::
 file(GLOB DCOUPLING_UNIT_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/unit/*.cpp)
 add_executable(dcoupling_unit_tests ${DCOUPLING_UNIT_TESTS})
 target_link_libraries(dcoupling_unit_tests PRIVATE dcoupling_test_support dcoupling_oracles dcoupling::io dcoupling::survey dcoupling::runtime GTest::gtest_main dcoupling_warnings)
+# DCOUPLING_TEST_CERES: the survey has Ceres' solver (the ceres-only cases skip without it).
+if(DCOUPLING_HAVE_CERES)
+  set(DCOUPLING_TEST_CERES 1)
+else()
+  set(DCOUPLING_TEST_CERES 0)
+endif()
 target_compile_definitions(dcoupling_unit_tests PRIVATE
   DCOUPLING_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+# On the survey's test files only, so the other test files keep their flags (and ccache's objects).
+set_source_files_properties(unit/test_localization_survey.cpp cli/test_track_survey_cli.cpp PROPERTIES
+                            COMPILE_DEFINITIONS DCOUPLING_TEST_CERES=${DCOUPLING_TEST_CERES})
 gtest_discover_tests(dcoupling_unit_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS unit)
 
 # End-to-end tests that run the real dcoupling binary (tests/cli/*.cpp).
@@ -73,6 +82,14 @@ foreach(mode static shared)
                    -P ${CMAKE_CURRENT_SOURCE_DIR}/consumer/run_consumer_test.cmake)
   set_tests_properties(install.find_package_consumer_${mode} PROPERTIES LABELS consumer)
 endforeach()
+
+# The project configures without Ceres and the survey's no-Ceres back end compiles (a scratch
+# configure, one object: a few seconds).
+add_test(NAME install.configures_without_ceres
+         COMMAND ${CMAKE_COMMAND} -D SOURCE_DIR=${PROJECT_SOURCE_DIR} -D WORK_DIR=${CMAKE_CURRENT_BINARY_DIR}/without_ceres
+                 -D CXX_COMPILER=${CMAKE_CXX_COMPILER} -D CMAKE_MAKE_PROGRAM=make
+                 -P ${CMAKE_CURRENT_SOURCE_DIR}/consumer/without_ceres.cmake)
+set_tests_properties(install.configures_without_ceres PROPERTIES LABELS consumer)
 
 # Allocation counting: a binary with a replaced global operator new (tests/alloc/*.cpp).
 file(GLOB DCOUPLING_ALLOC_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/alloc/*.cpp)

@@ -15,7 +15,7 @@ namespace dcoupling::cli {
 namespace {
 
 struct SurveyArgs {
-  std::string ranges = "-", prior, anchor_ranges, out, summary, loss = "huber", solver = "ceres", epochs,
+  std::string ranges = "-", prior, anchor_ranges, out, summary, loss = "huber", solver = "schur", epochs,
               times;
   int dimension = 2;
   std::optional<double> anchor_height, tag_height;
@@ -91,9 +91,10 @@ void register_survey(CLI::App* cmd, Action& action) {
   cmd->add_option("--loss", args->loss, "Robust loss: huber (default) or cauchy")
       ->check(CLI::IsMember({"huber", "cauchy"}));
   cmd->add_option("--solver", args->solver,
-                  "Least-squares solver: ceres (default) or schur (the survey's own Levenberg-Marquardt, "
-                  "positions eliminated one at a time: memory O(anchors + positions))")
-      ->check(CLI::IsMember({"ceres", "schur"}));
+                  "Least-squares solver: schur (default: the survey's own Levenberg-Marquardt, positions "
+                  "eliminated one at a time, memory O(anchors + positions)) or ceres (Ceres Solver's, in "
+                  "a build with Ceres)")
+      ->check(CLI::IsMember({"schur", "ceres"}));
   cmd->add_option("--loss-scale", args->loss_scale, "Robust loss scale (m)")
       ->capture_default_str()
       ->check(positive_number());

@@ -49,9 +49,12 @@ __all__ = [
     "locate",
     "calibrate",
     "survey",
+    "SURVEY_SOLVERS",
 ]
 
 __version__ = _core.__version__  # CMakeLists.txt project(VERSION)
+#: The survey's solvers in this build: "schur" (the default) always, "ceres" when built with Ceres.
+SURVEY_SOLVERS = tuple(_core._survey_solvers())
 
 
 def load_scenario(path):
@@ -550,10 +553,10 @@ def calibrate(anchors, ranges, height=None, dimension=None, epochs=None, time=No
 
 
 def survey(ranges, dimension=2, anchor_height=None, tag_height=None, prior=None, anchor_ranges=None,
-           loss="huber", loss_scale=0.1, epochs=None, time=None, skip_bad=False, times=None, solver="ceres"):
+           loss="huber", loss_scale=0.1, epochs=None, time=None, skip_bad=False, times=None, solver="schur"):
     """Anchor positions (and the tag path) from ranges alone, as ``dcoupling survey``.
 
-    Robust nonlinear least squares (Ceres) over every anchor and every tag position (one
+    Robust nonlinear least squares over every anchor and every tag position (one
     per (epoch, tag)); see docs/localization.md. Same problem, same solve, same numbers as
     the command line (the anchors to the last bit, the summary's statistics equal).
     Runs without the GIL; Ctrl-C raises ``KeyboardInterrupt`` (the solver is stopped at
@@ -575,9 +578,10 @@ def survey(ranges, dimension=2, anchor_height=None, tag_height=None, prior=None,
         Measured anchor-to-anchor ranges (``--anchor-ranges``).
     loss : "huber" or "cauchy"; loss_scale : float, metres
         The robust loss (``--loss``, ``--loss-scale``).
-    solver : "ceres" or "schur"
-        ``--solver``: Ceres (default) or the survey's own Levenberg-Marquardt with the positions
-        eliminated one at a time (the same anchors to about 1e-8 m, a tenth of the memory).
+    solver : "schur" or "ceres"
+        ``--solver``: the survey's own Levenberg-Marquardt with the positions eliminated one at a
+        time (default) or Ceres Solver's (the same anchors to about 1e-8 m, ten times the memory;
+        only in a build with Ceres: ``"ceres" in dcoupling.SURVEY_SOLVERS``).
     epochs, time : "FROM:TO" text, optional
         Only these epochs / times (``--epochs``, ``--time``; ``times=`` is deprecated).
     skip_bad : bool
@@ -601,7 +605,8 @@ def survey(ranges, dimension=2, anchor_height=None, tag_height=None, prior=None,
         Bad rows (``.line`` is the line of the generated CSV text: header + one row each).
     ValueError
         Bad options or data the survey cannot use (an anchor seen from too few positions or
-        from a collinear path), with the command line's message.
+        from a collinear path), with the command line's message; ``solver="ceres"`` in a
+        build without Ceres.
     """
     if dimension not in (2, 3):
         raise ValueError(f"dimension: expected 2 or 3, got {dimension!r}")

@@ -11,6 +11,7 @@ Pairs = Union[Literal["all", "reference"], Mapping[str, int], Sequence[Tuple[int
 Range = Tuple[float, float, float]
 
 __version__: str
+SURVEY_SOLVERS: Tuple[str, ...]
 
 class InputError(ValueError):
     file: str
@@ -184,4 +185,5 @@ def survey(
     time: str | None = None,
     skip_bad: bool = False,
     times: str | None = None,  # deprecated spelling of time
+    solver: Literal["schur", "ceres"] = "schur",
 ) -> Tuple[Columns, Columns, dict[str, Any]]: ...

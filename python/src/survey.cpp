@@ -1,4 +1,4 @@
-// survey(): the anchor survey behind `dcoupling survey` (library dcoupling::survey, Ceres),
+// survey(): the anchor survey behind `dcoupling survey` (library dcoupling::survey),
 // fed from memory. The package writes the columns as the CSV text the command reads; the
 // problem, the solve and the summary come from the same io functions as the command's, so
 // the anchors and the statistics are the same numbers.
@@ -94,6 +94,11 @@ void init_survey(py::module_& m) {
   m.def("_survey_csv", &survey_csv, py::arg("ranges_csv"), py::arg("prior_csv"), py::arg("anchor_ranges_csv"),
         py::arg("dimension"), py::arg("anchor_height"), py::arg("tag_height"), py::arg("loss"),
         py::arg("loss_scale"), py::arg("solver"), py::arg("epochs"), py::arg("times"), py::arg("skip_bad"));
+  m.def("_survey_solvers", [] {
+    std::vector<std::string> names{"schur"};
+    if (survey_solver_available(SurveySolver::ceres)) names.emplace_back("ceres");
+    return names;
+  });
 }
 
 }  // namespace dcoupling::python

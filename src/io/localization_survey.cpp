@@ -79,8 +79,8 @@ void prepare_survey(const SurveySettings& settings, CsvScanner& ranges, const An
     throw std::invalid_argument("--tag-height: expected together with --anchor-height, got it alone");
   if (!(settings.loss == "huber" || settings.loss == "cauchy"))
     throw std::invalid_argument("--loss: expected huber or cauchy, got '" + settings.loss + "'");
-  if (!(settings.solver == "ceres" || settings.solver == "schur"))
-    throw std::invalid_argument("--solver: expected ceres or schur, got '" + settings.solver + "'");
+  if (!(settings.solver == "schur" || settings.solver == "ceres"))
+    throw std::invalid_argument("--solver: expected schur or ceres, got '" + settings.solver + "'");
   if (!(settings.loss_scale > 0) || !std::isfinite(settings.loss_scale))
     throw std::invalid_argument("--loss-scale: expected a positive number of metres, got " +
                                 std::to_string(settings.loss_scale));
@@ -103,7 +103,7 @@ SurveyOptions survey_options(const SurveySettings& settings) {
   SurveyOptions options;
   options.loss = settings.loss == "cauchy" ? SurveyLoss::cauchy : SurveyLoss::huber;
   options.loss_scale = settings.loss_scale;
-  options.solver = settings.solver == "schur" ? SurveySolver::schur : SurveySolver::ceres;
+  options.solver = settings.solver == "ceres" ? SurveySolver::ceres : SurveySolver::schur;
   return options;
 }
 
@@ -111,6 +111,7 @@ std::string survey_error_message(const InvalidInput& error, const SurveyInput& i
                                  const std::string& ranges_name) {
   // The core names an anchor by its index (the error's entry); say the id from the file.
   const auto& entries = error.entries();
+  if (error.field() == "solver") return "--solver: " + error.detail();  // an option, not the data
   if (error.field() == "anchor" && entries.size() == 1 &&
       entries[0] < static_cast<std::size_t>(input.anchors.size()))
     return ranges_name + ": anchor '" + input.anchors.id(static_cast<int>(entries[0])) +
@@ -143,7 +144,7 @@ nlohmann::json survey_summary(const SurveySettings& settings, const SurveyInput&
   j["termination"] = result.termination;
   j["seconds"] = result.seconds;
   j["loss"] = {{"type", settings.loss}, {"scale", settings.loss_scale}};
-  if (settings.solver != "ceres") j["solver"] = settings.solver;  // the default's summary unchanged
+  j["solver"] = settings.solver;
   j["frame"] = has_prior
                    ? "prior " + settings.prior_name
                    : std::string("gauge: first anchor at the origin, second on +x, third on the +y side");

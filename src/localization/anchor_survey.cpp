@@ -1,17 +1,17 @@
-// Joint anchors + tag path by robust nonlinear least squares (Ceres). Only this file sees
-// Ceres: the public header is plain Eigen, so the core library stays Eigen-only.
+// Joint anchors + tag path by robust nonlinear least squares: the survey's own
+// Levenberg-Marquardt (SurveySolver::schur), or Ceres' through anchor_survey_ceres.cpp when
+// built with it. Neither this file nor the public header sees Ceres.
 #include "dcoupling/localization/anchor_survey.hpp"
 #include "dcoupling/core/invalid_input.hpp"
-
-#include <ceres/ceres.h>
 
 #include <Eigen/Eigenvalues>
 #include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
-#include <deque>
 #include <memory>
+
+#include "anchor_survey_solve.hpp"
 
 #include "dcoupling/geometry/kabsch.hpp"
 #include "dcoupling/localization/anchor_geometry.hpp"
@@ -19,63 +19,6 @@
 
 namespace dcoupling {
 namespace {
-
-// Analytic residuals (autodiff's jets and functor objects cost time and, at 10^6 ranges, about
-// 100 bytes a range), held by the survey in one array and lent to each ceres::Problem.
-template <int D>
-class TagRangeResidual final : public ceres::SizedCostFunction<1, D, D> {
- public:
-  TagRangeResidual(double range, double dz2) : range_(range), dz2_(dz2) {}
-  // r = range - sqrt(|p - a|^2 + dz^2); dr/da = (p - a) / rho, dr/dp = -(p - a) / rho.
-  bool Evaluate(double const* const* parameters, double* residual, double** jacobians) const override {
-    const double* anchor = parameters[0];
-    const double* position = parameters[1];
-    double diff[D];
-    double s = dz2_ + 1e-12;  // 1e-12: a finite derivative even at the anchor
-    for (int k = 0; k < D; ++k) {
-      diff[k] = position[k] - anchor[k];
-      s += diff[k] * diff[k];
-    }
-    const double rho = std::sqrt(s);
-    residual[0] = range_ - rho;
-    if (jacobians) {
-      for (int k = 0; k < D; ++k) {
-        if (jacobians[0]) jacobians[0][k] = diff[k] / rho;
-        if (jacobians[1]) jacobians[1][k] = -diff[k] / rho;
-      }
-    }
-    return true;
-  }
-
- private:
-  double range_, dz2_;
-};
-
-template <int D>
-class AnchorRangeResidual final : public ceres::SizedCostFunction<1, D, D> {
- public:
-  explicit AnchorRangeResidual(double range) : range_(range) {}
-  bool Evaluate(double const* const* parameters, double* residual, double** jacobians) const override {
-    double diff[D];
-    double s = 1e-12;
-    for (int k = 0; k < D; ++k) {
-      diff[k] = parameters[0][k] - parameters[1][k];
-      s += diff[k] * diff[k];
-    }
-    const double rho = std::sqrt(s);
-    residual[0] = range_ - rho;
-    if (jacobians) {
-      for (int k = 0; k < D; ++k) {
-        if (jacobians[0]) jacobians[0][k] = -diff[k] / rho;
-        if (jacobians[1]) jacobians[1][k] = diff[k] / rho;
-      }
-    }
-    return true;
-  }
-
- private:
-  double range_;
-};
 
 /// Classical MDS: d coordinates whose distances best match `distance` (p x p).
 Eigen::MatrixXd classical_mds(const Eigen::MatrixXd& distance, int d) {
@@ -135,24 +78,8 @@ void to_gauge(Eigen::MatrixXd& anchors, Eigen::MatrixXd& positions, bool reflect
   if (d == 3) anchors(2, 2) = 0.0;
 }
 
-// Stops a solve when the caller's cancel flag is set (Ctrl-C in the Python package).
-class CancelCallback final : public ceres::IterationCallback {
- public:
-  explicit CancelCallback(const SurveyOptions& options) : options_(options) {}
-  ceres::CallbackReturnType operator()(const ceres::IterationSummary&) override {
-    return options_.cancelled() ? ceres::SOLVER_ABORT : ceres::SOLVER_CONTINUE;
-  }
-
- private:
-  const SurveyOptions& options_;
-};
-
-struct Layout {
-  int d = 2;
-  std::vector<int> position_begin;  // CSR over ranges by position
-  std::vector<int> by_position;     // indices into problem.ranges
-  std::vector<char> included;       // position has >= d + 1 ranges
-};
+using detail::SurveyLayout;
+using detail::SurveyStart;
 
 /// The robust loss's weight rho'(s) at s = r^2: what Ceres' corrector scales a residual's
 /// Jacobian by (sqrt of it) when rho'' <= 0, as for Huber beyond its scale and Cauchy everywhere.
@@ -168,9 +95,9 @@ double loss_weight(const SurveyOptions& options, double r) {
 /// whole Jacobian (SPARSE_QR over every position: most of the survey's memory at 10^6 ranges).
 /// The gauge's fixed coordinates (anchor 0; anchor 1 off x; 3-D anchor 2's z) are left out of
 /// the inverse and get 0. False when the information is singular (as Covariance::Compute).
-bool schur_anchor_covariance(const SurveyProblem& problem, const Layout& layout, const double* anchor_data,
-                             const double* position_data, double dz, const SurveyOptions& options,
-                             std::vector<Eigen::MatrixXd>& cov) {
+bool schur_anchor_covariance(const SurveyProblem& problem, const SurveyLayout& layout,
+                             const double* anchor_data, const double* position_data, double dz,
+                             const SurveyOptions& options, std::vector<Eigen::MatrixXd>& cov) {
   const int d = layout.d, p = problem.anchor_count;
   const auto dp = static_cast<Eigen::Index>(d) * p;
   const Eigen::Map<const Eigen::MatrixXd> anchors(anchor_data, d, p);
@@ -285,7 +212,7 @@ struct SchurOutcome {
 /// position but the positions themselves (current and trial). The steps are accepted when
 /// they lower the cost; the damping follows the gain ratio (Nielsen), as Ceres' LM does; the
 /// stopping tests are Ceres': relative cost change, gradient max-norm, relative step.
-SchurOutcome schur_levenberg_marquardt(const SurveyProblem& problem, const Layout& layout, double dz,
+SchurOutcome schur_levenberg_marquardt(const SurveyProblem& problem, const SurveyLayout& layout, double dz,
                                        const SurveyOptions& options, int max_iterations, bool anchors_held,
                                        std::vector<double>& anchor_data, std::vector<double>& position_data) {
   const int d = layout.d, p = problem.anchor_count;
@@ -514,6 +441,10 @@ SchurOutcome schur_levenberg_marquardt(const SurveyProblem& problem, const Layou
 
 }  // namespace
 
+bool survey_solver_available(SurveySolver solver) {
+  return solver == SurveySolver::schur || detail::survey_has_ceres();
+}
+
 void SurveyOptions::validate() const {
   if (!(loss_scale > 0 && std::isfinite(loss_scale)))
     throw InvalidInput("loss scale", "a finite number > 0 (metres)", std::to_string(loss_scale));
@@ -569,7 +500,7 @@ SurveyResult survey_anchors(const SurveyProblem& problem, const SurveyOptions& o
   }
 
   // Ranges grouped by position; positions with too few ranges float and are left out.
-  Layout layout;
+  SurveyLayout layout;
   layout.d = d;
   layout.position_begin.assign(static_cast<std::size_t>(m) + 1, 0);
   for (const SurveyRange& r : problem.ranges)
@@ -651,14 +582,7 @@ SurveyResult survey_anchors(const SurveyProblem& problem, const SurveyOptions& o
   }
 
   // Solution storage per start: anchors then positions, d doubles each.
-  struct Start {
-    std::vector<double> anchors, positions;
-    double cost = std::numeric_limits<double>::infinity();
-    int iterations = 0;
-    bool converged = false;
-    std::string message;
-  };
-  std::vector<Start> solved;
+  std::vector<SurveyStart> solved;
   std::vector<RangeMeasurement> epoch;
   // Every tag position by the robust single-epoch fix from `anchors`; where there is none,
   // `positions` keeps what it held.
@@ -694,120 +618,29 @@ SurveyResult survey_anchors(const SurveyProblem& problem, const SurveyOptions& o
     Eigen::MatrixXd positions = anchors.rowwise().mean().replicate(1, m);
     fix_positions(anchors, positions);
     to_gauge(anchors, positions, !problem.prior.has_value());
-    Start s;
+    SurveyStart s;
     s.anchors.assign(anchors.data(), anchors.data() + anchors.size());
     s.positions.assign(positions.data(), positions.data() + positions.size());
     solved.push_back(std::move(s));
   }
 
-  // One loss shared by every residual of every problem; the problems do not own it.
-  const std::unique_ptr<ceres::LossFunction> shared_loss(
-      options.loss == SurveyLoss::huber
-          ? static_cast<ceres::LossFunction*>(new ceres::HuberLoss(options.loss_scale))
-          : static_cast<ceres::LossFunction*>(new ceres::CauchyLoss(options.loss_scale)));
-  // One residual object per range, in the order build() adds them, lent to every problem.
-  // (A deque: cost functions neither copy nor move, and a deque never moves its elements.)
-  std::deque<TagRangeResidual<2>> tag_costs2;
-  std::deque<TagRangeResidual<3>> tag_costs3;
-  std::deque<AnchorRangeResidual<2>> anchor_costs2;
-  std::deque<AnchorRangeResidual<3>> anchor_costs3;
-  for (int k = 0; k < m && options.solver == SurveySolver::ceres; ++k) {
-    if (!layout.included[k]) continue;
-    for (int i = layout.position_begin[k]; i < layout.position_begin[k + 1]; ++i) {
-      const SurveyRange& r = problem.ranges[layout.by_position[i]];
-      if (d == 2)
-        tag_costs2.emplace_back(r.range, dz * dz);
-      else
-        tag_costs3.emplace_back(r.range, 0.0);
-    }
-  }
-  for (const AnchorToAnchorRange& r : problem.anchor_ranges) {
-    if (d == 2)
-      anchor_costs2.emplace_back(r.range);
-    else
-      anchor_costs3.emplace_back(r.range);
-  }
-  const auto build = [&](Start& s, ceres::Problem& cp) {
-    ceres::LossFunction* loss = shared_loss.get();
-    std::size_t next = 0;
-    for (int k = 0; k < m; ++k) {
-      if (!layout.included[k]) continue;
-      if (options.cancelled()) return;  // building 10^5 residual blocks takes a while
-      double* position = s.positions.data() + static_cast<std::size_t>(k) * d;
-      for (int i = layout.position_begin[k]; i < layout.position_begin[k + 1]; ++i, ++next) {
-        const SurveyRange& r = problem.ranges[layout.by_position[i]];
-        double* anchor = s.anchors.data() + static_cast<std::size_t>(r.anchor) * d;
-        ceres::CostFunction* cost =
-            d == 2 ? static_cast<ceres::CostFunction*>(&tag_costs2[next]) : &tag_costs3[next];
-        cp.AddResidualBlock(cost, loss, anchor, position);
-      }
-    }
-    for (std::size_t i = 0; i < problem.anchor_ranges.size(); ++i) {
-      const AnchorToAnchorRange& r = problem.anchor_ranges[i];
-      double* a = s.anchors.data() + static_cast<std::size_t>(r.first) * d;
-      double* b = s.anchors.data() + static_cast<std::size_t>(r.second) * d;
-      ceres::CostFunction* cost =
-          d == 2 ? static_cast<ceres::CostFunction*>(&anchor_costs2[i]) : &anchor_costs3[i];
-      cp.AddResidualBlock(cost, loss, a, b);
-    }
-    // Gauge: anchor 0 fixed, anchor 1 only along x, (3-D) anchor 2 only in z = 0.
-    cp.SetParameterBlockConstant(s.anchors.data());
-    cp.SetManifold(s.anchors.data() + d,
-                   d == 2 ? new ceres::SubsetManifold(2, {1}) : new ceres::SubsetManifold(3, {1, 2}));
-    if (d == 3) cp.SetManifold(s.anchors.data() + 2 * d, new ceres::SubsetManifold(3, {2}));
-  };
-  ceres::Problem::Options problem_options;
-  problem_options.loss_function_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
-  problem_options.cost_function_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
   // anchors_held: only the tag positions move (each on its own: a cheap solve).
-  const auto solve = [&](Start& s, int iterations, std::unique_ptr<ceres::Problem>& kept,
-                         bool anchors_held = false) {
-    if (options.solver == SurveySolver::schur) {
-      const SchurOutcome o = schur_levenberg_marquardt(problem, layout, dz, options, iterations, anchors_held,
-                                                       s.anchors, s.positions);
-      s.cost = o.cost;
-      s.iterations = o.iterations;
-      s.converged = o.converged;
-      s.message = o.message;
-      return;
-    }
-    auto cp = std::make_unique<ceres::Problem>(problem_options);
-    build(s, *cp);
-    if (anchors_held)
-      for (int j = 0; j < p; ++j)
-        cp->SetParameterBlockConstant(s.anchors.data() + static_cast<std::size_t>(j) * d);
-    if (options.cancelled()) return;
-    ceres::Solver::Options so;
-    so.linear_solver_type = ceres::DENSE_SCHUR;
-    auto* ordering = new ceres::ParameterBlockOrdering;
-    for (int k = 0; k < m; ++k)
-      if (layout.included[k])
-        ordering->AddElementToGroup(s.positions.data() + static_cast<std::size_t>(k) * d, 0);
-    for (int j = 0; j < p; ++j)
-      ordering->AddElementToGroup(s.anchors.data() + static_cast<std::size_t>(j) * d, 1);
-    so.linear_solver_ordering.reset(ordering);
-    so.max_num_iterations = iterations;
-    so.num_threads = 1;  // same bytes whatever the machine
-    so.function_tolerance = options.function_tolerance;
-    so.gradient_tolerance = options.gradient_tolerance;
-    so.parameter_tolerance = options.parameter_tolerance;
-    so.logging_type = ceres::SILENT;
-    CancelCallback cancel_callback(options);
-    if (options.cancel) so.callbacks.push_back(&cancel_callback);
-    ceres::Solver::Summary summary;
-    ceres::Solve(so, cp.get(), &summary);
-    s.cost = summary.final_cost;
-    s.iterations = static_cast<int>(summary.iterations.size()) - 1;
-    s.converged = summary.termination_type == ceres::CONVERGENCE;
-    s.message = summary.message;
-    kept = std::move(cp);
+  const detail::SurveyStartSolver ceres_solve =
+      options.solver == SurveySolver::ceres ? detail::make_ceres_survey_solver(problem, layout, dz, options)
+                                            : detail::SurveyStartSolver();
+  const auto solve = [&](SurveyStart& s, int iterations, bool anchors_held = false) {
+    if (options.solver == SurveySolver::ceres) return ceres_solve(s, iterations, anchors_held);
+    const SchurOutcome o = schur_levenberg_marquardt(problem, layout, dz, options, iterations, anchors_held,
+                                                     s.anchors, s.positions);
+    s.cost = o.cost;
+    s.iterations = o.iterations;
+    s.converged = o.converged;
+    s.message = o.message;
   };
-  std::unique_ptr<ceres::Problem> final_problem;
   int best = 0;
   if (solved.size() > 1 && !options.cancelled()) {
     for (std::size_t i = 0; i < solved.size(); ++i) {
-      std::unique_ptr<ceres::Problem> cp;
-      solve(solved[i], options.start_iterations, cp);
+      solve(solved[i], options.start_iterations);
       if (solved[i].cost < solved[static_cast<std::size_t>(best)].cost) best = static_cast<int>(i);
     }
   }
@@ -817,8 +650,8 @@ SurveyResult survey_anchors(const SurveyProblem& problem, const SurveyOptions& o
     return result;
   };
   if (options.cancelled()) return cancelled();
-  Start& chosen = solved[static_cast<std::size_t>(best)];
-  solve(chosen, options.max_iterations, final_problem);
+  SurveyStart& chosen = solved[static_cast<std::size_t>(best)];
+  solve(chosen, options.max_iterations);
   if (options.cancelled()) return cancelled();
   // Tag positions started from poor anchors can stay in a local minimum of their own
   // ranges and hold the anchors there (the usual 3-D failure). Fix them again from the
@@ -828,25 +661,22 @@ SurveyResult survey_anchors(const SurveyProblem& problem, const SurveyOptions& o
   // Planar surveys skip it: a tag position's horizontal ranges to anchors around the room
   // leave it one basin, and the check costs a fix pass and a solve over every position.
   for (int round = 0; d == 3 && round < options.refix_rounds; ++round) {
-    Start again;
+    SurveyStart again;
     again.anchors = chosen.anchors;
     Eigen::MatrixXd positions = Eigen::Map<const Eigen::MatrixXd>(chosen.positions.data(), d, m);
     fix_positions(Eigen::Map<const Eigen::MatrixXd>(chosen.anchors.data(), d, p), positions);
     again.positions.assign(positions.data(), positions.data() + positions.size());
-    std::unique_ptr<ceres::Problem> cp;
-    solve(again, options.max_iterations, cp, /*anchors_held=*/true);
+    solve(again, options.max_iterations, /*anchors_held=*/true);
     if (options.cancelled()) return cancelled();
     if (!(again.cost < chosen.cost * (1 - 1e-3))) break;
-    solve(again, options.max_iterations, cp);
+    solve(again, options.max_iterations);
     if (options.cancelled()) return cancelled();
     if (!(again.cost < chosen.cost * (1 - 1e-3))) break;
     chosen.anchors = again.anchors;
     chosen.positions = again.positions;
-    solve(chosen, options.max_iterations,
-          final_problem);  // converged already (kept: the anchors are what this solve returns)
+    solve(chosen, options.max_iterations);  // converged already: its iterations and message
     ++result.refixes;
   }
-  final_problem.reset();  // the covariance works from the solution alone
   result.starts = static_cast<int>(solved.size());
   result.chosen_start = best;
   result.iterations = chosen.iterations;

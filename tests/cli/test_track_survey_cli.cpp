@@ -410,21 +410,33 @@ TEST(TrackCli, RigidBodyTracksTheTrolleyWithinTheTighterTarget) {
   EXPECT_NE(one.err.find("one.csv: tag_id: expected at least two tags"), std::string::npos) << one.err;
 }
 
-// survey --solver schur (the survey's own Levenberg-Marquardt, positions eliminated one at a
+// The default solver (schur: the survey's own Levenberg-Marquardt, positions eliminated one at a
 // time) gives Ceres' anchors on the shipped recording: measured 2.3e-8 m apart without a prior
 // and 9.5e-9 m with it on all of dynamic_mid; here its first 300 epochs.
-TEST(SurveyCli, SchurSolverGivesCeresAnchorsOnTheRecording) {
+TEST(SurveyCli, DefaultSolverGivesCeresAnchorsOnTheRecording) {
+  if (!DCOUPLING_TEST_CERES) GTEST_SKIP() << "built without Ceres (DCOUPLING_WITH_CERES=OFF or not found)";
   const TempDir dir("schur");
   std::vector<std::vector<double>> anchors;
-  for (const char* solver : {"ceres", "schur"}) {
-    const fs::path out = dir / (std::string(solver) + ".csv");
-    const CommandResult r =
-        run_dcoupling({"survey", "--ranges", data("dynamic_mid_ranges.csv"), "--anchor-height", "1.044",
-                       "--tag-height", "0.964", "--epochs", "0:300", "--solver", solver, "--out",
-                       out.string(), "--summary", (dir / "s.json").string()});
+  for (const std::string solver : {"", "ceres"}) {
+    const fs::path out = dir / (solver + "a.csv");
+    std::vector<std::string> args{"survey",
+                                  "--ranges",
+                                  data("dynamic_mid_ranges.csv"),
+                                  "--anchor-height",
+                                  "1.044",
+                                  "--tag-height",
+                                  "0.964",
+                                  "--epochs",
+                                  "0:300",
+                                  "--out",
+                                  out.string(),
+                                  "--summary",
+                                  (dir / "s.json").string()};
+    if (!solver.empty()) args.insert(args.end(), {"--solver", solver});
+    const CommandResult r = run_dcoupling(args);
     ASSERT_EQ(r.exit_code, 0) << r.err;
     EXPECT_TRUE(read_json(dir / "s.json")["converged"].get<bool>());
-    EXPECT_EQ(read_json(dir / "s.json").contains("solver"), std::string(solver) == "schur");
+    EXPECT_EQ(read_json(dir / "s.json")["solver"], solver.empty() ? "schur" : solver);
     std::istringstream rows(read_file(out));
     std::string line;
     std::getline(rows, line);  // header anchor_id,x,y,z
@@ -444,8 +456,28 @@ TEST(SurveyCli, SchurSolverGivesCeresAnchorsOnTheRecording) {
   ASSERT_EQ(anchors[1].size(), 16u);
   // Both stop at a relative cost change of 1e-10: on 300 epochs that leaves 1e-6 m between them.
   for (std::size_t i = 0; i < 16; ++i) EXPECT_NEAR(anchors[1][i], anchors[0][i], 1e-5) << i;
+}
+
+// --solver: schur or ceres; ceres in a build without Ceres is refused (exit 2, nothing written)
+// with a message that says why and what to do; an unknown solver is refused by the parser.
+TEST(SurveyCli, SolverChoiceIsCheckedAndCeresRefusedWithoutIt) {
+  const TempDir dir("solver");
   const CommandResult bad =
       run_dcoupling({"survey", "--ranges", data("dynamic_mid_ranges.csv"), "--anchor-height", "1.044",
                      "--tag-height", "0.964", "--solver", "gauss"});
   EXPECT_EQ(bad.exit_code, 2);
+  EXPECT_NE(bad.err.find("--solver: gauss not in {schur,ceres}"), std::string::npos) << bad.err;
+  const CommandResult ceres = run_dcoupling({"survey", "--ranges", data("dynamic_mid_ranges.csv"),
+                                             "--anchor-height", "1.044", "--tag-height", "0.964", "--epochs",
+                                             "0:40", "--solver", "ceres", "--out", (dir / "a.csv").string()});
+  if (DCOUPLING_TEST_CERES) {
+    EXPECT_EQ(ceres.exit_code, 0) << ceres.err;
+    return;
+  }
+  EXPECT_EQ(ceres.exit_code, 2);
+  EXPECT_NE(ceres.err.find("--solver: expected schur (this dcoupling was built without Ceres"),
+            std::string::npos)
+      << ceres.err;
+  EXPECT_NE(ceres.err.find("libdcoupling_survey_solver.so"), std::string::npos) << ceres.err;
+  EXPECT_FALSE(fs::exists(dir / "a.csv"));
 }

@@ -318,11 +318,12 @@ TEST(AnchorSurvey, ToleranceOptionsReachTheSolver) {
   }
 }
 
-// The survey's own Levenberg-Marquardt (SurveySolver::schur: positions eliminated one at a
-// time, nothing stored per range) against Ceres on the same problems: the same anchors to
-// 1e-6 m (the solvers' tolerances, not the data, set the gap), the same residuals, and about
+// The survey's own Levenberg-Marquardt (SurveySolver::schur, the default: positions eliminated
+// one at a time, nothing stored per range) against Ceres on the same problems: the same anchors
+// to 1e-6 m (the solvers' tolerances, not the data, set the gap), the same residuals, and about
 // as many iterations (an exact Schur step is the Gauss-Newton step of the whole problem).
 TEST(AnchorSurvey, SchurSolverMatchesCeres) {
+  if (!DCOUPLING_TEST_CERES) GTEST_SKIP() << "built without Ceres (DCOUPLING_WITH_CERES=OFF or not found)";
   struct Case {
     const char* name;
     Scene scene;
@@ -354,10 +355,10 @@ TEST(AnchorSurvey, SchurSolverMatchesCeres) {
   }
   cases.push_back({"3-D, noisy, no prior", make_scene(15, 3, 7, 120, 0.02), {}});
   for (const Case& c : cases) {
-    const SurveyResult ceres = survey_anchors(c.scene.problem, c.options);
-    SurveyOptions own = c.options;
-    own.solver = SurveySolver::schur;
-    const SurveyResult schur = survey_anchors(c.scene.problem, own);
+    const SurveyResult schur = survey_anchors(c.scene.problem, c.options);  // the default
+    SurveyOptions with_ceres = c.options;
+    with_ceres.solver = SurveySolver::ceres;
+    const SurveyResult ceres = survey_anchors(c.scene.problem, with_ceres);
     EXPECT_TRUE(ceres.converged) << c.name << ": " << ceres.termination;
     EXPECT_TRUE(schur.converged) << c.name << ": " << schur.termination;
     EXPECT_LT((schur.anchors - ceres.anchors).cwiseAbs().maxCoeff(), 1e-6) << c.name;
@@ -366,6 +367,9 @@ TEST(AnchorSurvey, SchurSolverMatchesCeres) {
     EXPECT_LT((schur.anchor_std - ceres.anchor_std).cwiseAbs().maxCoeff(), 1e-6) << c.name;
     EXPECT_EQ(schur.chosen_start, ceres.chosen_start) << c.name;
     EXPECT_LE(schur.iterations, ceres.iterations + 5) << c.name;
+    // Each solver's own termination text ("function tolerance reached (...)" against Ceres'
+    // "Function tolerance reached. ..."): both solvers ran.
+    EXPECT_NE(schur.termination, ceres.termination) << c.name;
     // And against the truth: as close as Ceres is.
     EXPECT_LT(aligned_rmsd(schur.anchors, c.scene.anchors),
               aligned_rmsd(ceres.anchors, c.scene.anchors) + 1e-6)
@@ -373,7 +377,28 @@ TEST(AnchorSurvey, SchurSolverMatchesCeres) {
   }
   // Exact ranges: the truth up to the gauge's rigid motion, to the tolerances.
   const Scene exact = make_scene(16, 2, 6, 100, 0.0);
-  SurveyOptions own;
-  own.solver = SurveySolver::schur;
-  EXPECT_LT(aligned_rmsd(survey_anchors(exact.problem, own).anchors, exact.anchors), 1e-6);
+  EXPECT_LT(aligned_rmsd(survey_anchors(exact.problem).anchors, exact.anchors), 1e-6);
+}
+
+// The default needs no Ceres; Ceres is there exactly when the build found it (CMake tells the
+// test, the library tells the caller), and a build without it refuses the ceres solver by name.
+TEST(AnchorSurvey, DefaultIsTheOwnSolverAndCeresIsThereWhenBuiltWithIt) {
+  EXPECT_EQ(SurveyOptions{}.solver, SurveySolver::schur);
+  EXPECT_TRUE(survey_solver_available(SurveySolver::schur));
+  EXPECT_EQ(survey_solver_available(SurveySolver::ceres), static_cast<bool>(DCOUPLING_TEST_CERES));
+  const Scene s = make_scene(17, 2, 5, 40, 0.01);
+  SurveyOptions with_ceres;
+  with_ceres.solver = SurveySolver::ceres;
+  if (DCOUPLING_TEST_CERES) {
+    EXPECT_TRUE(survey_anchors(s.problem, with_ceres).converged);
+    return;
+  }
+  try {
+    survey_anchors(s.problem, with_ceres);
+    ADD_FAILURE() << "a build without Ceres ran the ceres solver";
+  } catch (const InvalidInput& e) {
+    EXPECT_EQ(e.field(), "solver");
+    EXPECT_EQ(e.got(), "ceres");
+    EXPECT_NE(e.expected().find("built without Ceres"), std::string::npos) << e.what();
+  }
 }

@@ -32,7 +32,7 @@ struct SurveySettings {
   std::optional<double> anchor_height, tag_height;
   std::string loss = "huber";  ///< "huber" or "cauchy"
   double loss_scale = SurveyOptions{}.loss_scale;
-  std::string solver = "ceres";  ///< "ceres" or "schur" (SurveySolver)
+  std::string solver = "schur";  ///< "schur" (the default) or "ceres" (SurveySolver)
   EpochWindow window;
   std::string ranges_name;  ///< for messages and the summary
   std::string prior_name;   ///< with a prior
@@ -48,7 +48,8 @@ void prepare_survey(const SurveySettings& settings, CsvScanner& ranges, const An
 SurveyOptions survey_options(const SurveySettings& settings);
 
 /// A survey's InvalidInput as the command line reports it: "RANGES: anchor 'ID': ..." when it
-/// is about one anchor (field "anchor", its index the entry), else "RANGES: field: ...".
+/// is about one anchor (field "anchor", its index the entry), "--solver: ..." for the solver (ceres
+/// in a build without it), else "RANGES: field: ...".
 std::string survey_error_message(const InvalidInput& error, const SurveyInput& input,
                                  const std::string& ranges_name);
 

@@ -1,6 +1,7 @@
 #pragma once
 /// Anchors surveyed from ranges alone: the anchor positions and the tag path estimated
-/// jointly by robust nonlinear least squares (Ceres Solver; library dcoupling::survey).
+/// jointly by robust nonlinear least squares (library dcoupling::survey: its own
+/// Levenberg-Marquardt by default, Ceres Solver's when built with Ceres; SurveySolver).
 ///
 /// Unknowns: every anchor a_j and every tag position p_k (one per (epoch, tag)). Residuals:
 ///   r_jk - sqrt(|p_k - a_j|^2 + dz^2)   for each tag range (dz = ZA - ZT in planar mode)
@@ -55,18 +56,22 @@ struct SurveyProblem {
 };
 
 enum class SurveyLoss { huber, cauchy };
-/// The nonlinear least-squares solver. `ceres`: Ceres' Levenberg-Marquardt with DENSE_SCHUR
-/// (a ceres::Problem: about 450 bytes a range). `schur`: the survey's own Levenberg-Marquardt
-/// on the same objective, each tag position eliminated as the pass over the positions visits
-/// it (its d x d block inverted, the Schur complement onto the anchors accumulated), so a
-/// solve holds the anchors' d p x d p system, two copies of the positions and nothing per
-/// range beyond the input (and the by-position index, 4 bytes a range).
+/// The nonlinear least-squares solver. `schur` (the default): the survey's own
+/// Levenberg-Marquardt, each tag position eliminated as the pass over the positions visits it
+/// (its d x d block inverted, the Schur complement onto the anchors accumulated), so a solve
+/// holds the anchors' d p x d p system, two copies of the positions and nothing per range
+/// beyond the input (and the by-position index, 4 bytes a range). `ceres`: Ceres'
+/// Levenberg-Marquardt with DENSE_SCHUR on the same objective (a ceres::Problem: about 450
+/// bytes a range), only in a build with Ceres (survey_solver_available).
 enum class SurveySolver { ceres, schur };
+
+/// Whether this build has `solver`: schur always, ceres when CMake found Ceres.
+bool survey_solver_available(SurveySolver solver);
 
 struct SurveyOptions {
   SurveyLoss loss = SurveyLoss::huber;
   double loss_scale = 0.1;  ///< metres: residuals beyond it are down-weighted
-  SurveySolver solver = SurveySolver::ceres;
+  SurveySolver solver = SurveySolver::schur;
   int max_iterations = 200;
   int start_iterations = 15;  ///< per start before the best one is run to convergence
   /// 3-D: after convergence, tag positions fixed again from the solved anchors and the
@@ -75,7 +80,7 @@ struct SurveyOptions {
   /// exact synthetic scenes it took the bound-MDS starts from 9 to 1 failure in 30).
   int refix_rounds = 10;
   /// A tag position with fewer ranges than dimension + 1 is left out (it would float).
-  bool covariance = true;  ///< per-anchor standard deviations (ceres::Covariance)
+  bool covariance = true;  ///< per-anchor standard deviations (the information, positions eliminated)
   /// Ranges whose final |residual| exceeds this times loss_scale count as rejected.
   double reject_factor = 3.0;
   /// An anchor's tag positions flatter than this (AnchorGeometry flatness) are a
@@ -114,14 +119,14 @@ struct SurveyResult {
   int refixes = 0;  ///< refix rounds that lowered the cost
   double seconds = 0;
   bool converged = false;
-  std::string termination;                                       ///< Ceres' message
+  std::string termination;                                       ///< the solver's message
   double prior_rmsd = std::numeric_limits<double>::quiet_NaN();  ///< of the alignment to the prior
 };
 
 /// Throws InvalidInput for bad or insufficient data (field "anchor" with the anchor's index as
 /// its entry when it is about one anchor) (an index out of range, a range
 /// that is negative or not finite, an anchor seen from too few tag positions or from a
-/// collinear path), std::invalid_argument for bad options.
+/// collinear path), and for bad options (field "solver" for ceres in a build without Ceres).
 SurveyResult survey_anchors(const SurveyProblem& problem, const SurveyOptions& options = {});
 
 }  // namespace dcoupling
