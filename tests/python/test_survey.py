@@ -22,7 +22,11 @@ def cli_survey(cli, tmp_path, *args):
         return read_columns(tmp_path / "a.csv"), json.load(f)
 
 
-@pytest.mark.parametrize("solver", ["ceres", "schur"])
+WITHOUT_CERES = pytest.mark.skipif("ceres" not in dcoupling.SURVEY_SOLVERS,
+                                   reason="built without Ceres (DCOUPLING_WITH_CERES=OFF or not found)")
+
+
+@pytest.mark.parametrize("solver", [pytest.param("ceres", marks=WITHOUT_CERES), "schur"])
 @pytest.mark.parametrize("with_prior", [False, True], ids=["gauge", "prior"])
 def test_same_anchors_and_statistics_as_the_cli(cli, tmp_path, with_prior, solver):
     args = ["--anchor-height", 1.044, "--tag-height", 0.964, "--epochs", "0:300", "--solver", solver]
@@ -106,6 +110,23 @@ def test_bad_input_and_bad_data_raise_with_the_cli_messages():
         dcoupling.survey(ranges, dimension=3, anchor_height=1.0)
     with pytest.raises(ValueError, match="--loss: expected huber or cauchy"):
         dcoupling.survey(layout_ranges(anchors, path), loss="l2")
+    with pytest.raises(ValueError, match="--solver: expected schur or ceres, got 'gauss'"):
+        dcoupling.survey(layout_ranges(anchors, path), solver="gauss")
+
+
+def test_default_solver_is_schur_and_ceres_only_in_a_build_with_it():
+    anchors = np.array([[0.0, 0.0], [5.0, 0.0], [0.0, 5.0], [5.0, 5.0]])
+    turn = np.linspace(0, 2 * np.pi, 30, endpoint=False)
+    path = np.column_stack([2.5 + 1.5 * np.cos(turn), 2.5 + 1.0 * np.sin(turn)])
+    assert dcoupling.SURVEY_SOLVERS[0] == "schur" and set(dcoupling.SURVEY_SOLVERS) <= {"schur", "ceres"}
+    _, _, summary = dcoupling.survey(layout_ranges(anchors, path))
+    assert summary["solver"] == "schur"
+    if "ceres" in dcoupling.SURVEY_SOLVERS:
+        _, _, summary = dcoupling.survey(layout_ranges(anchors, path), solver="ceres")
+        assert summary["solver"] == "ceres" and summary["converged"]
+    else:
+        with pytest.raises(ValueError, match=r"--solver: expected schur \(this dcoupling was built without Ceres"):
+            dcoupling.survey(layout_ranges(anchors, path), solver="ceres")
 
 
 @pytest.mark.parametrize("delay", [0.5, 4.0], ids=["starts", "solve"])
