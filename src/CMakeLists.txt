@@ -25,6 +25,7 @@ add_library(dcoupling
   studies/sweep_schedule.cpp
   studies/formation_prediction.cpp
   localization/anchor_geometry.cpp
+  localization/anchor_subset.cpp
   localization/range_localizer.cpp
   localization/range_bias.cpp
   localization/range_tracker.cpp

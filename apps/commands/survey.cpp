@@ -53,7 +53,7 @@ int run_survey(const SurveyArgs& args) {
   try {
     result = solve_survey(input.problem, options);
   } catch (const InvalidInput& e) {
-    throw std::invalid_argument(io::survey_error_message(e, input, source.name()));
+    throw io::survey_error(e, input, source.name());
   }
   const std::optional<double> z = args.dimension == 2 ? args.anchor_height : std::nullopt;
   const std::string csv = io::format_anchors_csv(input.anchors, result.anchors, z);

@@ -238,7 +238,7 @@ py::tuple calibrate_csv(const std::string& anchors_csv, const std::string& range
 // About 50 times faster than formatting with repr() in Python.
 std::string csv_text(const std::vector<std::string>& names, const py::list& columns) {
   const std::size_t count = names.size();
-  if (py::len(columns) != count) throw std::invalid_argument("csv_text: expected one column per name");
+  if (py::len(columns) != count) throw InvalidInput("csv_text", "one column per name");
   std::vector<DoubleArray> floats(count);
   std::vector<py::array_t<std::int64_t, py::array::c_style | py::array::forcecast>> ints(count);
   std::vector<std::vector<std::string>> texts(count);
@@ -258,7 +258,7 @@ std::string csv_text(const std::vector<std::string>& names, const py::list& colu
       for (const py::handle item : column) texts[c].push_back(py::str(item));
       kind[c] = 2, n = static_cast<py::ssize_t>(texts[c].size());
     }
-    if (rows >= 0 && n != rows) throw std::invalid_argument("csv_text: expected columns of one length");
+    if (rows >= 0 && n != rows) throw InvalidInput("csv_text", "columns of one length");
     rows = n;
   }
   std::string out;

@@ -58,7 +58,7 @@ py::dict survey_csv(const std::string& ranges_csv, const std::optional<std::stri
     try {
       result = survey_anchors(input.problem, options);
     } catch (const InvalidInput& e) {
-      throw std::invalid_argument(io::survey_error_message(e, input, settings.ranges_name));
+      throw io::survey_error(e, input, settings.ranges_name);
     }
     if (cancel.load()) throw Cancelled();
     o.summary = io::survey_summary(settings, input, result, prior.has_value()).dump();

@@ -6,6 +6,7 @@
 #include <stdexcept>
 
 #include "csv_columns.hpp"
+#include "dcoupling/core/invalid_input.hpp"
 #include "dcoupling/io/number_format.hpp"
 
 namespace dcoupling::io {
@@ -248,9 +249,10 @@ std::string format_bias_pattern_csv(std::span<const BearingPatternFitter::TagPat
   std::string out;
   for (const char* term : kBiasPatternTerms)
     if (anchors.ids.find(term) >= 0)
-      throw std::invalid_argument(anchors.file + ": anchor_id: expected ids other than the pattern terms " +
-                                  "(@cos1, @sin1, @cos2, @sin2) to write a bearing pattern, got '" + term +
-                                  "'");
+      throw InvalidInput(
+          anchors.file + ": anchor_id",
+          "ids other than the pattern terms (@cos1, @sin1, @cos2, @sin2) to write a bearing pattern",
+          "'" + std::string(term) + "'");
   for (const auto& p : patterns)
     for (std::size_t k = 0; k < 4; ++k) {
       out += kBiasPatternTerms[k];

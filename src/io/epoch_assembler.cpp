@@ -4,6 +4,7 @@
 #include <limits>
 #include <stdexcept>
 
+#include "dcoupling/core/invalid_input.hpp"
 #include "dcoupling/io/number_format.hpp"
 
 namespace dcoupling::io {
@@ -12,9 +13,8 @@ namespace {
 void parse_window(std::string_view text, const char* what, auto parse_one, auto& from, auto& to) {
   const std::size_t colon = text.find(':');
   const auto fail = [&] {
-    throw std::invalid_argument(std::string(what) +
-                                ": expected FROM:TO (either side may be empty, TO excluded), got '" +
-                                std::string(text) + "'");
+    throw InvalidInput(what, "FROM:TO (either side may be empty, TO excluded)",
+                       "'" + std::string(text) + "'");
   };
   if (colon == std::string_view::npos || text.find(':', colon + 1) != std::string_view::npos) fail();
   const std::string_view a = text.substr(0, colon), b = text.substr(colon + 1);
@@ -24,8 +24,7 @@ void parse_window(std::string_view text, const char* what, auto parse_one, auto&
   if (!b.empty()) {
     if (!parse_one(b, to)) fail();
   }
-  if (from && to && !(*from < *to))
-    throw std::invalid_argument(std::string(what) + ": expected FROM < TO, got '" + std::string(text) + "'");
+  if (from && to && !(*from < *to)) throw InvalidInput(what, "FROM < TO", "'" + std::string(text) + "'");
 }
 }  // namespace
 
@@ -63,8 +62,8 @@ EpochAssembler::EpochAssembler(const AnchorTable& anchors, const IdIndex& tags, 
       window_(window),
       on_epoch_(std::move(on_epoch)) {
   if (anchors_.count() > kMaxLocalizerAnchors)
-    throw std::invalid_argument("anchors: expected at most " + std::to_string(kMaxLocalizerAnchors) +
-                                ", got " + std::to_string(anchors_.count()));
+    throw InvalidInput("anchors", "at most " + std::to_string(kMaxLocalizerAnchors),
+                       std::to_string(anchors_.count()));
 }
 
 void EpochAssembler::add(const RangeRow& row) {

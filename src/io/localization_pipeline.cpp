@@ -166,25 +166,37 @@ void check_anchor_geometry(const AnchorTable& anchors, const LocalizerOptions& o
     for (int i = 0; i < anchors.count(); ++i)
       for (int j = i + 1; j < anchors.count(); ++j)
         if ((plane.col(i) - plane.col(j)).norm() <= tolerance)
-          throw std::invalid_argument(
+          throw InvalidInput(
               anchors.file + ": anchors '" + anchors.ids.id(i) + "' " + point(anchors.positions.col(i)) +
-              " and '" + anchors.ids.id(j) + "' " + point(anchors.positions.col(j)) +
-              ": expected anchors distinct in the x-y plane " +
-              (options.tag_height ? "(" + height_flag + " solves x, y from horizontal ranges)"
-                                  : "(" + dimension_flag + " 2 drops z)") +
-              ", got the same projection " + point(plane.col(i)) + ", closer than the tolerance " +
-              six_digits(tolerance) + " (" + format_number(relative) + " x the projected anchors' extent)");
+                  " and '" + anchors.ids.id(j) + "' " + point(anchors.positions.col(j)),
+              "anchors distinct in the x-y plane " +
+                  (options.tag_height ? "(" + height_flag + " solves x, y from horizontal ranges)"
+                                      : "(" + dimension_flag + " 2 drops z)"),
+              "the same projection " + point(plane.col(i)) + ", closer than the tolerance " +
+                  six_digits(tolerance) + " (" + format_number(relative) +
+                  " x the projected anchors' extent)");
   }
   try {
     const RangeLocalizer probe(anchors.positions, options);
-  } catch (const std::invalid_argument& e) {
-    std::string message = anchors.file + ": " + e.what();
+  } catch (const InvalidInput& e) {
+    std::string got = e.got();
     if (anchors.dimension() == 3 && solve_dimension == 3 &&
         is_degenerate(analyze_anchor_geometry(anchors.positions), options.min_flatness))
-      message += ". A free 3-D solve is ill-posed here: give the tag height with " + height_flag +
-                 " Z to solve x, y in the plane from horizontal ranges sqrt(r^2 - (z_a - Z)^2), or " +
-                 dimension_flag + " 2 to take the ranges as horizontal";
-    throw std::invalid_argument(message);
+      got += ". A free 3-D solve is ill-posed here: give the tag height with " + height_flag +
+             " Z to solve x, y in the plane from horizontal ranges sqrt(r^2 - (z_a - Z)^2), or " +
+             dimension_flag + " 2 to take the ranges as horizontal";
+    // The core names anchors by index; the file's reader knows them by id.
+    std::string field = anchors.file + ": " + e.field();
+    std::vector<std::size_t> entries = e.entries();
+    if (e.field() == "anchors" && !entries.empty() && std::ranges::all_of(entries, [&](std::size_t k) {
+          return k < static_cast<std::size_t>(anchors.count());
+        })) {
+      field = anchors.file + ": anchor" + (entries.size() > 1 ? "s" : "");
+      for (std::size_t k = 0; k < entries.size(); ++k)
+        field += (k ? " and '" : " '") + anchors.ids.id(static_cast<int>(entries[k])) + "'";
+      entries.clear();
+    }
+    throw InvalidInput(field, std::move(entries), e.expected(), got);
   }
 }
 
@@ -489,7 +501,7 @@ CalibrateResult calibrate_stream(const AnchorTable& anchors, IdIndex& tags, cons
                      "ground-truth columns gt_x,gt_y[,gt_z] (calibrate compares ranges with true distances)",
                      "none");
   if (settings.tag_height && anchors.dimension() != 3)
-    throw std::invalid_argument("--height: expected anchors with a z column (" + anchors.file + " has none)");
+    throw InvalidInput("--height", "anchors with a z column (" + anchors.file + " has none)");
   // How the true distance is formed (see CalibrateSettings).
   enum class Truth { horizontal, with_gt_z, with_height } model;
   CalibrateResult result;
@@ -592,15 +604,14 @@ CalibrateResult calibrate_stream(const AnchorTable& anchors, IdIndex& tags, cons
 std::string calibration_table(const CalibrateResult& result, const CalibrateSettings& settings,
                               const AnchorTable& anchors, const IdIndex& tags, const std::string& source) {
   if (result.pairs.empty())
-    throw std::invalid_argument(source +
-                                ": expected ranges with ground truth in the chosen epochs, got none (" +
-                                std::to_string(result.epochs) + " epochs in the window, " +
-                                std::to_string(result.epochs_outside_window) + " outside)");
+    throw InvalidInput(source, "ranges with ground truth in the chosen epochs",
+                       "none (" + std::to_string(result.epochs) + " epochs in the window, " +
+                           std::to_string(result.epochs_outside_window) + " outside)");
   if (settings.pattern && result.patterns.empty())
-    throw std::invalid_argument(
-        source + ": bearing pattern: expected fixes moving faster than " +
-        format_number(settings.pattern_min_speed) +
-        " m/s with anchors spread in bearing, got too few to fit a pattern for any tag");
+    throw InvalidInput(source + ": bearing pattern",
+                       "fixes moving faster than " + format_number(settings.pattern_min_speed) +
+                           " m/s with anchors spread in bearing",
+                       "too few to fit a pattern for any tag");
   std::string text = format_bias_csv(result.pairs, anchors, tags);
   if (settings.pattern) text += format_bias_pattern_csv(result.patterns, anchors, tags);
   return text;

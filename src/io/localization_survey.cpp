@@ -71,24 +71,22 @@ void prepare_survey(const SurveySettings& settings, CsvScanner& ranges, const An
                     ByteSource* anchor_ranges, const std::string& anchor_ranges_name, BadRowPolicy& policy,
                     SurveyInput& input) {
   if (settings.dimension != 2 && settings.dimension != 3)
-    throw std::invalid_argument("--dimension: expected 2 or 3, got " + std::to_string(settings.dimension));
+    throw InvalidInput("--dimension", "2 or 3", std::to_string(settings.dimension));
   if (settings.dimension == 3 && (settings.anchor_height || settings.tag_height))
-    throw std::invalid_argument(
-        "--anchor-height/--tag-height: expected only with --dimension 2 (planar), got --dimension 3");
+    throw InvalidInput("--anchor-height/--tag-height", "only with --dimension 2 (planar)", "--dimension 3");
   if (settings.tag_height && !settings.anchor_height)
-    throw std::invalid_argument("--tag-height: expected together with --anchor-height, got it alone");
+    throw InvalidInput("--tag-height", "together with --anchor-height", "it alone");
   if (!(settings.loss == "huber" || settings.loss == "cauchy"))
-    throw std::invalid_argument("--loss: expected huber or cauchy, got '" + settings.loss + "'");
+    throw InvalidInput("--loss", "huber or cauchy", "'" + settings.loss + "'");
   if (!(settings.solver == "schur" || settings.solver == "ceres"))
-    throw std::invalid_argument("--solver: expected schur or ceres, got '" + settings.solver + "'");
+    throw InvalidInput("--solver", "schur or ceres", "'" + settings.solver + "'");
   if (!(settings.loss_scale > 0) || !std::isfinite(settings.loss_scale))
-    throw std::invalid_argument("--loss-scale: expected a positive number of metres, got " +
-                                std::to_string(settings.loss_scale));
+    throw InvalidInput("--loss-scale", "a positive number of metres", std::to_string(settings.loss_scale));
   if (prior && prior->dimension() < settings.dimension)
-    throw std::invalid_argument(settings.prior_name + ": expected anchors with " +
-                                std::to_string(settings.dimension) + " coordinates for a " +
-                                std::to_string(settings.dimension) + "-D survey, got " +
-                                std::to_string(prior->dimension()));
+    throw InvalidInput(settings.prior_name,
+                       "anchors with " + std::to_string(settings.dimension) + " coordinates for a " +
+                           std::to_string(settings.dimension) + "-D survey",
+                       std::to_string(prior->dimension()));
   read_survey_ranges(ranges, prior, policy, settings.window, input);
   SurveyProblem& problem = input.problem;
   problem.dimension = settings.dimension;
@@ -107,16 +105,16 @@ SurveyOptions survey_options(const SurveySettings& settings) {
   return options;
 }
 
-std::string survey_error_message(const InvalidInput& error, const SurveyInput& input,
-                                 const std::string& ranges_name) {
+InvalidInput survey_error(const InvalidInput& error, const SurveyInput& input,
+                          const std::string& ranges_name) {
   // The core names an anchor by its index (the error's entry); say the id from the file.
   const auto& entries = error.entries();
-  if (error.field() == "solver") return "--solver: " + error.detail();  // an option, not the data
+  if (error.field() == "solver") return error.renamed("--solver");  // an option, not the data
   if (error.field() == "anchor" && entries.size() == 1 &&
       entries[0] < static_cast<std::size_t>(input.anchors.size()))
-    return ranges_name + ": anchor '" + input.anchors.id(static_cast<int>(entries[0])) +
-           "': " + error.detail();
-  return ranges_name + ": " + error.what();
+    return InvalidInput(ranges_name + ": anchor '" + input.anchors.id(static_cast<int>(entries[0])) + "'",
+                        error.expected(), error.got());
+  return error.renamed(ranges_name + ": " + error.field());
 }
 
 nlohmann::json survey_summary(const SurveySettings& settings, const SurveyInput& input,

@@ -609,7 +609,7 @@ SurveyResult survey_anchors(const SurveyProblem& problem, const SurveyOptions& o
         const LocateResult fix = localizer.locate(epoch);
         if (fix.status == LocateStatus::located && fix.linear.allFinite()) positions.col(k) = fix.linear;
       }
-    } catch (const std::invalid_argument&) {
+    } catch (const InvalidInput&) {
       // A degenerate start (MDS collapsed): positions at the centroid; the solve may still recover.
     }
   };

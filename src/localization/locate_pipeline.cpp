@@ -186,8 +186,7 @@ class Locator::Impl {
       options.dimension = settings.localizer.dimension;
       options.tag_height = settings.localizer.tag_height;
       options.min_flatness = settings.localizer.min_flatness;
-      if (settings.tdoa && settings.rigid_body)
-        throw std::invalid_argument("rigid body: expected ranges, got TDoA");
+      if (settings.tdoa && settings.rigid_body) throw InvalidInput("rigid body", "ranges", "TDoA");
       if (settings.tdoa)
         tdoa_tracker_.emplace(anchors, options);
       else if (settings.rigid_body)
@@ -206,7 +205,7 @@ class Locator::Impl {
       tdoa_localizer_.emplace(anchors, options);
     }
     if (settings.tdoa && settings.bias)
-      throw std::invalid_argument("bias: expected ranges (a bias table is per anchor and tag), got TDoA");
+      throw InvalidInput("bias", "ranges (a bias table is per anchor and tag)", "TDoA");
     n_ = localizer_.solve_dimension();
     refine_ = settings.localizer.refine && !track;
     anchor_count_ = static_cast<int>(anchors.cols());
@@ -353,8 +352,8 @@ class Locator::Impl {
       const TagFix& fix = *epoch.fixes[i];
       ++stats_.fixes;
       if (!settings_.rigid_body->offset(fix.tag))
-        throw std::invalid_argument("rigid body: tag " + std::to_string(fix.tag) + " of epoch " +
-                                    std::to_string(epoch.epoch) + " is not on the body");
+        throw InvalidInput("rigid body", "every tag of the ranges on the body",
+                           "tag " + std::to_string(fix.tag) + " in epoch " + std::to_string(epoch.epoch));
       correct(fix);
       body_bounds_.push_back(body_ranges_.size());
       body_ranges_.insert(body_ranges_.end(), corrected_.begin(), corrected_.end());

@@ -1,4 +1,5 @@
 #include "dcoupling/localization/range_localizer.hpp"
+#include "anchor_subset.hpp"
 #include "gauss_newton.hpp"
 
 #include <Eigen/Cholesky>
@@ -7,20 +8,12 @@
 #include <limits>
 #include <stdexcept>
 #include "dcoupling/core/invalid_input.hpp"
-
 #include "dcoupling/estimation/distance_coupled_estimator.hpp"
 
 namespace dcoupling {
 namespace {
 
 using SmallMatrix = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, 3, 3>;
-
-std::string mask_to_list(std::uint64_t mask) {
-  std::string s;
-  for (int i = 0; i < 64; ++i)
-    if (mask >> i & 1U) s += (s.empty() ? "" : ", ") + std::to_string(i);
-  return "[" + s + "]";
-}
 
 }  // namespace
 
@@ -97,8 +90,7 @@ void LocalizerOptions::validate(int anchor_count, int anchor_dimension) const {
 RangeLocalizer::RangeLocalizer(Eigen::MatrixXd anchors, LocalizerOptions options)
     : anchors_(std::move(anchors)), options_(std::move(options)) {
   options_.validate(static_cast<int>(anchors_.cols()), static_cast<int>(anchors_.rows()));
-  if (!anchors_.allFinite())
-    throw std::invalid_argument("anchors: expected finite coordinates, got a NaN or inf");
+  if (!anchors_.allFinite()) throw InvalidInput("anchors", "finite coordinates", "a NaN or inf");
   solve_dimension_ = options_.dimension == 0 ? static_cast<int>(anchors_.rows()) : options_.dimension;
   solve_anchors_ = anchors_.topRows(solve_dimension_);
   height_offset_ = Eigen::VectorXd::Zero(anchors_.cols());
@@ -116,14 +108,20 @@ RangeLocalizer::RangeLocalizer(Eigen::MatrixXd anchors, LocalizerOptions options
 
   geometry_ = analyze_anchor_geometry(solve_anchors_);
   if (is_degenerate(geometry_, options_.min_flatness))
-    throw std::invalid_argument("anchors: expected anchors that span " + std::to_string(solve_dimension_) +
-                                "-D for a " + std::to_string(solve_dimension_) + "-D solve, got " +
-                                explain_degeneracy(geometry_, options_.min_flatness));
-  // Builds (and so checks: repeated anchors...) the full set's estimator up front.
+    throw InvalidInput("anchors",
+                       "anchors that span " + std::to_string(solve_dimension_) + "-D for a " +
+                           std::to_string(solve_dimension_) + "-D solve",
+                       explain_degeneracy(geometry_, options_.min_flatness));
+  // Builds (and so checks: repeated anchors...) the full set's estimator up front. The geometry
+  // passed, so a refusal is the estimator's: built again, it throws its own InvalidInput (which
+  // anchors, why).
   const std::uint64_t all =
       anchors_.cols() == 64 ? ~std::uint64_t{0} : (std::uint64_t{1} << anchors_.cols()) - 1;
   const Subset& full = subset_for(all);
-  if (!full.degenerate_reason.empty()) throw std::invalid_argument("anchors: " + full.degenerate_reason);
+  if (!full.degenerate_reason.empty()) {
+    const DistanceCoupledEstimator refused(solve_anchors_);
+    throw InvalidInput("anchors", "anchors the estimator accepts", full.degenerate_reason);
+  }
 }
 
 const RangeLocalizer::Subset& RangeLocalizer::subset_for(std::uint64_t mask) {
@@ -132,38 +130,30 @@ const RangeLocalizer::Subset& RangeLocalizer::subset_for(std::uint64_t mask) {
   Subset subset;
   for (int i = 0; i < anchor_count(); ++i)
     if (mask >> i & 1U) subset.anchors.push_back(i);
-  Eigen::MatrixXd chosen(solve_dimension_, static_cast<Eigen::Index>(subset.anchors.size()));
-  for (std::size_t j = 0; j < subset.anchors.size(); ++j)
-    chosen.col(static_cast<Eigen::Index>(j)) = solve_anchors_.col(subset.anchors[j]);
-  const AnchorGeometry g = analyze_anchor_geometry(chosen);
-  if (is_degenerate(g, options_.min_flatness)) {
-    subset.degenerate_reason =
-        "anchors " + mask_to_list(mask) + ": " + explain_degeneracy(g, options_.min_flatness);
-  } else {
-    try {
-      const DistanceCoupledEstimator estimator(chosen);
-      subset.weights = estimator.squared_distance_weights();
-      subset.offset = estimator.offset();
-    } catch (const std::invalid_argument& e) {
-      subset.degenerate_reason = "anchors " + mask_to_list(mask) + ": " + e.what();
-    }
-  }
+  detail::SubsetEstimator e =
+      detail::subset_estimator(solve_anchors_, subset.anchors, mask, options_.min_flatness);
+  subset.weights = std::move(e.weights);
+  subset.offset = std::move(e.offset);
+  subset.degenerate_reason = std::move(e.degenerate_reason);
   return cache_.emplace(mask, std::move(subset)).first->second;
 }
 
 std::uint64_t measured_anchor_mask(std::span<const RangeMeasurement> measurements, int anchor_count) {
   std::uint64_t mask = 0;
-  for (const RangeMeasurement& m : measurements) {
+  for (std::size_t j = 0; j < measurements.size(); ++j) {
+    const RangeMeasurement& m = measurements[j];
     if (m.anchor < 0 || m.anchor >= anchor_count)
-      throw std::invalid_argument("measurements: expected anchor indices in [0, " +
-                                  std::to_string(anchor_count - 1) + "], got " + std::to_string(m.anchor));
+      throw InvalidInput("measurements", std::vector<std::size_t>{j},
+                         "an anchor index in [0, " + std::to_string(anchor_count - 1) + "]",
+                         std::to_string(m.anchor));
     if (!(m.range >= 0) || !std::isfinite(m.range))
-      throw std::invalid_argument("measurements: expected a finite range >= 0 for anchor " +
-                                  std::to_string(m.anchor) + ", got " + std::to_string(m.range));
+      throw InvalidInput("measurements", std::vector<std::size_t>{j},
+                         "a finite range >= 0 for anchor " + std::to_string(m.anchor),
+                         std::to_string(m.range));
     const std::uint64_t bit = std::uint64_t{1} << m.anchor;
     if (mask & bit)
-      throw std::invalid_argument("measurements: expected each anchor once, got anchor " +
-                                  std::to_string(m.anchor) + " twice");
+      throw InvalidInput("measurements", std::vector<std::size_t>{j}, "each anchor once",
+                         "anchor " + std::to_string(m.anchor) + " again");
     mask |= bit;
   }
   return mask;

@@ -23,9 +23,8 @@ constexpr double kInitialTurnRateSigma = 1.0;
 }  // namespace
 
 void RigidBody::set(int tag, const Eigen::Vector2d& offset) {
-  if (tag < 0)
-    throw std::invalid_argument("rigid body: expected a tag index >= 0, got " + std::to_string(tag));
-  if (!offset.allFinite()) throw std::invalid_argument("rigid body: expected a finite tag offset");
+  if (tag < 0) throw InvalidInput("rigid body", "a tag index >= 0", std::to_string(tag));
+  if (!offset.allFinite()) throw InvalidInput("rigid body", "a finite tag offset");
   const auto index = static_cast<std::size_t>(tag);
   if (index >= offsets_.size()) {
     offsets_.resize(index + 1, Eigen::Vector2d::Zero());
@@ -64,7 +63,7 @@ RigidBodyTracker::RigidBodyTracker(Eigen::MatrixXd anchors, RigidBody body, Trac
 
 BodyTagEstimate RigidBodyTracker::tag_estimate(const TrackVector& x, const TrackMatrix& P, int tag) const {
   const Eigen::Vector2d* o = body_.offset(tag);
-  if (!o) throw std::invalid_argument("rigid body: tag " + std::to_string(tag) + " is not on the body");
+  if (!o) throw InvalidInput("rigid body", "a tag on the body", "tag " + std::to_string(tag));
   const Eigen::Vector2d r = rotate(x[2], *o), jr = perpendicular(r);
   BodyTagEstimate e;
   e.position = x.head(2) + r;

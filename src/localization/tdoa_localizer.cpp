@@ -1,4 +1,5 @@
 #include "dcoupling/localization/tdoa_localizer.hpp"
+#include "anchor_subset.hpp"
 #include "gauss_newton.hpp"
 
 #include <Eigen/Cholesky>
@@ -9,7 +10,6 @@
 #include <stdexcept>
 
 #include "dcoupling/core/invalid_input.hpp"
-#include "dcoupling/estimation/distance_coupled_estimator.hpp"
 
 namespace dcoupling {
 namespace {
@@ -27,13 +27,6 @@ LocalizerOptions geometry_options(const TdoaOptions& o) {
   l.robust_threshold = o.robust_threshold;
   l.robust_fit = o.robust_fit;
   return l;
-}
-
-std::string mask_to_list(std::uint64_t mask) {
-  std::string s;
-  for (int i = 0; i < 64; ++i)
-    if (mask >> i & 1U) s += (s.empty() ? "" : ", ") + std::to_string(i);
-  return "[" + s + "]";
 }
 
 TdoaOptions starting_tdoa_fix_options(const TrackerOptions& o) {
@@ -57,22 +50,24 @@ std::uint64_t tdoa_anchor_mask(std::span<const TdoaMeasurement> measurements, in
     const TdoaMeasurement& m = measurements[j];
     for (int a : {m.anchor_a, m.anchor_b})
       if (a < 0 || a >= anchor_count)
-        throw std::invalid_argument("measurements: expected anchor indices in [0, " +
-                                    std::to_string(anchor_count - 1) + "], got " + std::to_string(a));
+        throw InvalidInput("measurements", std::vector<std::size_t>{j},
+                           "anchor indices in [0, " + std::to_string(anchor_count - 1) + "]",
+                           std::to_string(a));
     if (m.anchor_a == m.anchor_b)
-      throw std::invalid_argument(
-          "measurements: expected two different anchors in a difference, got anchor " +
-          std::to_string(m.anchor_a) + " twice");
+      throw InvalidInput("measurements", std::vector<std::size_t>{j}, "two different anchors in a difference",
+                         "anchor " + std::to_string(m.anchor_a) + " twice");
     if (!std::isfinite(m.tdoa))
-      throw std::invalid_argument("measurements: expected a finite difference for anchors " +
-                                  std::to_string(m.anchor_a) + ", " + std::to_string(m.anchor_b));
+      throw InvalidInput(
+          "measurements", std::vector<std::size_t>{j},
+          "a finite difference for anchors " + std::to_string(m.anchor_a) + ", " + std::to_string(m.anchor_b),
+          std::to_string(m.tdoa));
     for (std::size_t i = 0; i < j; ++i) {
       const TdoaMeasurement& o = measurements[i];
       if ((o.anchor_a == m.anchor_a && o.anchor_b == m.anchor_b) ||
           (o.anchor_a == m.anchor_b && o.anchor_b == m.anchor_a))
-        throw std::invalid_argument("measurements: expected each anchor pair once, got anchors " +
-                                    std::to_string(m.anchor_a) + ", " + std::to_string(m.anchor_b) +
-                                    " twice");
+        throw InvalidInput(
+            "measurements", {i, j}, "each anchor pair once",
+            "anchors " + std::to_string(m.anchor_a) + ", " + std::to_string(m.anchor_b) + " twice");
     }
     mask |= std::uint64_t{1} << m.anchor_a | std::uint64_t{1} << m.anchor_b;
   }
@@ -104,27 +99,13 @@ TdoaLocalizer::TdoaLocalizer(Eigen::MatrixXd anchors, TdoaOptions options)
 const TdoaLocalizer::Subset& TdoaLocalizer::subset_for(std::uint64_t mask) {
   const auto found = cache_.find(mask);
   if (found != cache_.end()) return found->second;
-  Subset subset;
   std::vector<int> members;
   for (int i = 0; i < anchor_count(); ++i)
     if (mask >> i & 1U) members.push_back(i);
-  Eigen::MatrixXd chosen(solve_dimension_, static_cast<Eigen::Index>(members.size()));
-  for (std::size_t j = 0; j < members.size(); ++j)
-    chosen.col(static_cast<Eigen::Index>(j)) = solve_anchors_.col(members[j]);
-  const AnchorGeometry g = analyze_anchor_geometry(chosen);
-  if (is_degenerate(g, options_.min_flatness)) {
-    subset.degenerate_reason =
-        "anchors " + mask_to_list(mask) + ": " + explain_degeneracy(g, options_.min_flatness);
-  } else {
-    try {
-      const DistanceCoupledEstimator estimator(chosen);
-      subset.weights = estimator.squared_distance_weights();
-      subset.offset = estimator.offset();
-    } catch (const std::invalid_argument& e) {
-      subset.degenerate_reason = "anchors " + mask_to_list(mask) + ": " + e.what();
-    }
-  }
-  return cache_.emplace(mask, std::move(subset)).first->second;
+  detail::SubsetEstimator e = detail::subset_estimator(solve_anchors_, members, mask, options_.min_flatness);
+  return cache_
+      .emplace(mask, Subset{std::move(e.weights), std::move(e.offset), std::move(e.degenerate_reason)})
+      .first->second;
 }
 
 double TdoaLocalizer::predicted(const TdoaMeasurement& m, const SolvedPosition& p) const {

@@ -316,6 +316,21 @@ TEST(LocateCli, BiasFromFirstHalfBringsSecondHalfAndStaticRunsBelow10cm) {
   EXPECT_LT(rs["error"]["rmse"].get<double>(), rs["error_linear"]["rmse"].get<double>());
 }
 
+// Anchors the estimator refuses (two at one place): its own fault, with the anchors named by the
+// file's ids (the core names them by index).
+TEST(LocateCli, RepeatedAnchorsAreNamedByTheirIds) {
+  const TempDir dir("repeated_anchors");
+  write_file(dir / "a.csv", "anchor_id,x,y,z\na,0,0,0\nb,4,0,0.5\nc,0,4,2.5\nd,4,4,1\ne,4,0,0.5\n");
+  write_file(dir / "r.csv", "t,epoch,anchor_id,tag_id,range\n0,0,a,t,1\n0,0,b,t,1\n0,0,c,t,1\n0,0,d,t,1\n");
+  const CommandResult r = run_cli({"locate", "--anchors", (dir / "a.csv").string(), "--ranges",
+                                   (dir / "r.csv").string(), "--dimension", "3"});
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(
+      r.err.find("a.csv: anchors 'b' and 'e': expected distinct anchors, got [4, 0, 0.5] and [4, 0, 0.5]"),
+      std::string::npos)
+      << r.err;
+}
+
 TEST(LocateCli, FreeThreeDSolveOnCoplanarAnchorsIsRefusedWithTheExplanation) {
   const CommandResult r =
       run_cli({"locate", "--anchors", data("anchors.csv"), "--ranges", data("dynamic_mid_ranges.csv")});

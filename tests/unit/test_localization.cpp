@@ -10,6 +10,7 @@
 #include "dcoupling/localization/range_bias.hpp"
 #include "dcoupling/localization/range_localizer.hpp"
 #include "eigen_testing.hpp"
+#include "invalid_input_testing.hpp"
 
 using namespace dcoupling;
 using dcoupling::testing::random_matrix;
@@ -215,10 +216,19 @@ TEST(Localizer, GuardsItsContract) {
   const std::vector<RangeMeasurement> negative{{0, 1.0}, {1, -1.0}, {2, 2.0}};
   const std::vector<RangeMeasurement> outside{{0, 1.0}, {4, 1.0}, {2, 2.0}};
   const std::vector<RangeMeasurement> nan{{0, 1.0}, {1, std::nan("")}, {2, 2.0}};
-  EXPECT_THROW(localizer.locate(repeated), std::invalid_argument);
-  EXPECT_THROW(localizer.locate(negative), std::invalid_argument);
-  EXPECT_THROW(localizer.locate(outside), std::invalid_argument);
-  EXPECT_THROW(localizer.locate(nan), std::invalid_argument);
+  // Each names the measurement at fault by its index (InvalidInput: field, entries, got).
+  using dcoupling::testing::thrown_invalid_input;
+  const InvalidInput twice = thrown_invalid_input([&] { localizer.locate(repeated); });
+  EXPECT_EQ(twice.field(), "measurements");
+  EXPECT_EQ(twice.entries(), std::vector<std::size_t>{2});
+  EXPECT_EQ(twice.got(), "anchor 0 again");
+  const InvalidInput below = thrown_invalid_input([&] { localizer.locate(negative); });
+  EXPECT_EQ(below.entries(), std::vector<std::size_t>{1});
+  EXPECT_EQ(below.got(), "-1.000000");
+  const InvalidInput unknown = thrown_invalid_input([&] { localizer.locate(outside); });
+  EXPECT_EQ(unknown.entries(), std::vector<std::size_t>{1});
+  EXPECT_EQ(unknown.expected(), "an anchor index in [0, 3]");
+  EXPECT_EQ(thrown_invalid_input([&] { localizer.locate(nan); }).entries(), std::vector<std::size_t>{1});
 }
 
 TEST(Localizer, RangeShorterThanHeightDifferenceIsCountedAndStillSolved) {
@@ -318,8 +328,9 @@ TEST(RangeBias, SubtractsPerPairAndClampsAtZero) {
   std::vector<RangeMeasurement> other{{0, 1.0}};
   EXPECT_EQ(bias.subtract(0, other), 0);  // tag 0 has no entries
   EXPECT_DOUBLE_EQ(other[0].range, 1.0);
-  EXPECT_THROW(bias.set(3, 0, 0.1), std::invalid_argument);
-  EXPECT_THROW(bias.set(0, 0, std::nan("")), std::invalid_argument);
+  EXPECT_EQ(dcoupling::testing::thrown_invalid_input([&] { bias.set(3, 0, 0.1); }).what(),
+            std::string("bias: expected an anchor index in [0, 2], got 3"));
+  EXPECT_EQ(dcoupling::testing::thrown_invalid_input([&] { bias.set(0, 0, std::nan("")); }).field(), "bias");
 }
 
 TEST(BiasCalibrator, MedianPerPairIgnoresOutliers) {

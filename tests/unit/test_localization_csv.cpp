@@ -6,6 +6,7 @@
 #include <cstdio>
 #include <sstream>
 
+#include "dcoupling/core/invalid_input.hpp"
 #include "dcoupling/io/detail/localization_json.hpp"
 #include "dcoupling/io/localization_pipeline.hpp"
 #include "dcoupling/io/number_format.hpp"
@@ -219,9 +220,14 @@ TEST(EpochWindow, ParsesHalfOpenRanges) {
   EpochWindow::parse_times("1.5:2", v);
   EXPECT_FALSE(v.contains(5, 1.4));
   EXPECT_TRUE(v.contains(5, 1.5));
-  EXPECT_THROW(EpochWindow::parse_epochs("a:b", w), std::invalid_argument);
-  EXPECT_THROW(EpochWindow::parse_epochs("5", w), std::invalid_argument);
-  EXPECT_THROW(EpochWindow::parse_epochs("5:5", w), std::invalid_argument);
+  EXPECT_THROW(EpochWindow::parse_epochs("a:b", w), InvalidInput);
+  EXPECT_THROW(EpochWindow::parse_epochs("5", w), InvalidInput);
+  try {
+    EpochWindow::parse_epochs("5:5", w);
+    ADD_FAILURE() << "5:5 accepted";
+  } catch (const InvalidInput& e) {
+    EXPECT_EQ(e.what(), std::string("epochs: expected FROM < TO, got '5:5'"));
+  }
 }
 
 TEST(LocateStream, ExactRangesGiveExactPositionsAcrossBufferBoundaries) {

@@ -14,6 +14,7 @@
 #include "dcoupling/core/random.hpp"
 #include "dcoupling/localization/locate_pipeline.hpp"
 #include "dcoupling/localization/rigid_body_tracker.hpp"
+#include "invalid_input_testing.hpp"
 #include "localization_fixtures.hpp"
 
 using namespace dcoupling;
@@ -205,7 +206,9 @@ TEST(RigidBodyTracker, ThePipelineWritesOneRecordPerTagAndRefusesTagsOffTheBody)
   TagFix stranger = fixes[0];
   stranger.tag = 5;
   epoch.fixes = {&stranger};
-  EXPECT_THROW(locator.add(epoch), std::invalid_argument);
+  const InvalidInput off_body = dcoupling::testing::thrown_invalid_input([&] { locator.add(epoch); });
+  EXPECT_EQ(off_body.field(), "rigid body");
+  EXPECT_EQ(off_body.got().substr(0, 6), "tag 5 ");
 
   LocateRequest single = request;
   single.track = false;

@@ -12,6 +12,7 @@
 
 #include "dcoupling/core/random.hpp"
 #include "dcoupling/localization/tdoa_localizer.hpp"
+#include "invalid_input_testing.hpp"
 #include "localization_fixtures.hpp"
 
 using namespace dcoupling;
@@ -240,10 +241,15 @@ TEST(TdoaFix, ContractViolationsThrow) {
   TdoaLocalizer localizer(square_room());
   const std::vector<TdoaMeasurement> same{{1, 1, 0.0}}, outside{{0, 8, 0.0}},
       twice{{0, 1, 0.5}, {1, 0, -0.5}}, infinite{{0, 1, std::numeric_limits<double>::infinity()}};
-  EXPECT_THROW(localizer.locate(same), std::invalid_argument);
-  EXPECT_THROW(localizer.locate(outside), std::invalid_argument);
-  EXPECT_THROW(localizer.locate(twice), std::invalid_argument);
-  EXPECT_THROW(localizer.locate(infinite), std::invalid_argument);
+  using dcoupling::testing::thrown_invalid_input;
+  EXPECT_EQ(
+      thrown_invalid_input([&] { localizer.locate(same); }).what(),
+      std::string("measurements[0]: expected two different anchors in a difference, got anchor 1 twice"));
+  EXPECT_EQ(thrown_invalid_input([&] { localizer.locate(outside); }).got(), "8");
+  // The pair measured twice: both entries.
+  EXPECT_EQ(thrown_invalid_input([&] { localizer.locate(twice); }).entries(),
+            (std::vector<std::size_t>{0, 1}));
+  EXPECT_EQ(thrown_invalid_input([&] { localizer.locate(infinite); }).got(), "inf");
 }
 
 TEST(TdoaFix, RobustTestRejectsTheOutlierAndNeverAConsistentFit) {

@@ -47,11 +47,11 @@ void prepare_survey(const SurveySettings& settings, CsvScanner& ranges, const An
 
 SurveyOptions survey_options(const SurveySettings& settings);
 
-/// A survey's InvalidInput as the command line reports it: "RANGES: anchor 'ID': ..." when it
-/// is about one anchor (field "anchor", its index the entry), "--solver: ..." for the solver (ceres
-/// in a build without it), else "RANGES: field: ...".
-std::string survey_error_message(const InvalidInput& error, const SurveyInput& input,
-                                 const std::string& ranges_name);
+/// A survey's InvalidInput as the command line reports it: field "RANGES: anchor 'ID'" when it
+/// is about one anchor (field "anchor", its index the entry), "--solver" for the solver (ceres
+/// in a build without it), else "RANGES: field" (entries kept).
+InvalidInput survey_error(const InvalidInput& error, const SurveyInput& input,
+                          const std::string& ranges_name);
 
 /// The lines `dcoupling survey` prints on stderr.
 std::string format_survey_summary(const SurveySettings& settings, const SurveyInput& input,
