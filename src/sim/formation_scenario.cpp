@@ -99,6 +99,8 @@ FormationProblem prepare_formation(const FormationScenario& s) {
       const auto* law = std::get_if<DistanceCoupledFormation>(&problem.controller);
       problem.safety->filter.margin = auto_margin(
           problem.noise, law ? law->estimator().squared_distance_weights() : Eigen::MatrixXd(), largest);
+      // The distance-coupled law's rows point along L(X) e, not e (its frame, §8.3).
+      if (law) problem.safety->filter.margin += frame_margin(s.model, problem.safety->filter.gamma);
     }
   }
   return problem;

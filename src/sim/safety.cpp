@@ -38,14 +38,25 @@ double auto_margin(const NoiseModel& noise, const Eigen::MatrixXd& weights, doub
   return 0.5 * delta + norm * std::sqrt(p) * (2.0 * largest_range * delta + delta * delta);
 }
 
+double ranging_speed_bound(const AgentModel& model) {
+  const double infinite = std::numeric_limits<double>::infinity();
+  if (!model.has_speed_limit()) return infinite;
+  if (model.dynamics != AgentDynamics::unicycle) return model.max_speed;
+  if (!std::isfinite(model.max_turn_rate)) return infinite;
+  return std::hypot(model.max_speed, model.offset * model.max_turn_rate);
+}
+
 double broadcast_delay_margin(const AgentModel& model, const SampledControl& control) {
-  if (!control.sampled() || !model.has_speed_limit()) return 0.0;
-  double speed = model.max_speed;
-  if (model.dynamics == AgentDynamics::unicycle) {
-    if (!std::isfinite(model.max_turn_rate)) return 0.0;
-    speed = std::hypot(model.max_speed, model.offset * model.max_turn_rate);
-  }
+  const double speed = ranging_speed_bound(model);
+  if (!control.sampled() || !std::isfinite(speed)) return 0.0;
   return speed * (control.delay + 1) * control.period;
+}
+
+double frame_margin(const AgentModel& model, double gamma) {
+  const double speed = ranging_speed_bound(model);
+  if (!std::isfinite(speed)) return 0.0;
+  // ε V / (2 γ) with V = 2 v_max: the pairs' relative speed.
+  return kFrameDirectionError * speed / gamma;
 }
 
 SafetyLayer::SafetyLayer(const SafetySettings& settings, const AgentModel& model, const NoiseModel& noise,

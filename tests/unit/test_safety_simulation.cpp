@@ -141,6 +141,40 @@ TEST(SafetySimulation, DoubleIntegratorWithoutASpeedLimitIsRefused) {
   }
 }
 
+// Every step's true positions and the estimates the distance-coupled law used there.
+struct FrameProbe : FormationObserver {
+  std::vector<Eigen::MatrixXd> positions, estimates;
+  void on_sample(double, const Eigen::MatrixXd& p, const Eigen::MatrixXd* e, double) override {
+    positions.push_back(p);
+    if (e) estimates.push_back(*e);
+  }
+  // Over the steps and the pairs closer than `reach`: the largest direction error |n - n̂| of
+  // the known relative position, the largest |u_i - u_j| (the held command: x(k+1) - x(k) =
+  // dt u) and the largest frame loss η = (n̂ - n)ᵀ(u_i - u_j) of §8.3's bound.
+  struct Frame {
+    double direction = 0.0, relative_speed = 0.0, loss = 0.0;
+  };
+  Frame frame(double reach, double dt) const {
+    Frame f;
+    for (std::size_t k = 0; k + 1 < positions.size() && k < estimates.size(); ++k) {
+      const Eigen::MatrixXd& x = positions[k];
+      const Eigen::MatrixXd u = (positions[k + 1] - x) / dt;
+      for (Eigen::Index i = 0; i < x.cols(); ++i)
+        for (Eigen::Index j = i + 1; j < x.cols(); ++j) {
+          const Eigen::Vector2d e = x.col(i) - x.col(j);
+          if (!(e.norm() < reach)) continue;
+          const Eigen::Vector2d n = e.normalized();
+          const Eigen::Vector2d known = (estimates[k].col(i) - estimates[k].col(j)).normalized();
+          const Eigen::Vector2d du = u.col(i) - u.col(j);
+          f.direction = std::max(f.direction, (n - known).norm());
+          f.relative_speed = std::max(f.relative_speed, du.norm());
+          f.loss = std::max(f.loss, (known - n).dot(du));
+        }
+    }
+    return f;
+  }
+};
+
 TEST(SafetySimulation, FormationNeighbourSwapKeepsAgentsApartUnderBothLaws) {
   // X(0) is the target with neighbours 0-1, 2-3, 4-5 swapped: not a symmetry of the hexagon
   // (adjacent and opposite distances trade places), so W(0) > 0 and each pair must cross over.
@@ -154,6 +188,16 @@ TEST(SafetySimulation, FormationNeighbourSwapKeepsAgentsApartUnderBothLaws) {
   }
   s.start.positions.resize(2, m);
   for (int k = 0; k < m; ++k) s.start.positions.col(k) = s.formation.col(k ^ 1);
+  // A centimetre off the symmetric start, so the pairs slide past each other (the symmetric
+  // jam holds them at contact, the frame a pure scale, until rounding breaks it at ~7 s).
+  s.start.positions(0, 0) += 0.01;
+  s.model.max_speed = 1.0;
+  s.safety = settings(0.2, 0.0);
+  s.safety->filter.lower.resize(0);
+  s.safety->filter.upper.resize(0);
+  s.safety->margin_auto = true;
+  SimulationOptions o = swap_options();
+  o.duration = 8.0;
   for (int law = 0; law < 2; ++law) {
     if (law == 0) {
       DistanceCoupledParameters p;
@@ -165,25 +209,40 @@ TEST(SafetySimulation, FormationNeighbourSwapKeepsAgentsApartUnderBothLaws) {
       s.law = p;
     }
     FormationProblem problem = prepare_formation(s);
-    SimulationOptions o = swap_options();
-    o.duration = 8.0;
-    problem.safety = settings(0.2, 0.0);
-    problem.safety->filter.lower.resize(0);
-    problem.safety->filter.upper.resize(0);
+    // margin: auto with exact ranges is the frame's term alone: ε v_max / γ for the
+    // distance-coupled law's estimates X̃ = L(X) X + c; the gradient law senses e itself.
+    EXPECT_EQ(problem.safety->filter.margin, law == 0 ? kFrameDirectionError * 1.0 / 5.0 : 0.0) << law;
     problem.safety->filter_on = false;  // the record alone: how close the unfiltered law brings them
     const FormationResult plain = simulate_formation(problem, formation_start(s, 1), o, 1);
     ASSERT_TRUE(plain.safety.has_value()) << law;
     EXPECT_GT(plain.initial_W, 1.0) << law;
     EXPECT_LT(plain.safety->min_distance, 0.4) << law << ": the unfiltered crossing comes closer than 2 r";
-    // The distance-coupled law's X̃ = Ψ X + ψ is the formation's frame, not the world's: the rows'
-    // directions are Ψ e, and with margin 0 this crossing comes to 0.3994 m (2 pairs by 0.6 mm).
-    // 0.05 m of margin covers it here (docs/theory.md §8.1); the bound is not derived yet.
     problem.safety->filter_on = true;
-    problem.safety->filter.margin = 0.05;
-    const FormationResult filtered = simulate_formation(problem, formation_start(s, 1), o, 1);
+    FrameProbe probe;
+    const FormationResult filtered = simulate_formation(problem, formation_start(s, 1), o, 1, &probe);
     ASSERT_TRUE(filtered.safety.has_value()) << law;
     EXPECT_EQ(filtered.safety->collisions, 0) << law;
     EXPECT_GE(filtered.safety->min_distance, 0.4) << law;
+    if (law == 1) continue;
+    // The bound's hypotheses held: directions within ε of the truth, |u_i - u_j| <= 2 v_max;
+    // and the pairs came no closer than D - η / γ with this run's loss η.
+    const double D = problem.safety->filter.barrier_distance();
+    const FrameProbe::Frame f = probe.frame(2 * D, o.dt);
+    EXPECT_LE(f.direction, kFrameDirectionError);
+    EXPECT_GT(f.direction, 0.05);  // the frame is not the world's (0.12 here: 7°)
+    EXPECT_LE(f.relative_speed, 2.0 + 1e-12);
+    EXPECT_LT(filtered.safety->min_distance, D);  // the loss shows: inside D, not inside 2 r
+    EXPECT_GE(filtered.safety->min_distance, D - f.loss / 5.0);
+    // Margin 0: the frame's loss takes pairs inside D = 2 r, never deeper than the bound
+    // D - η / γ with the loss η this run had (docs/theory.md §8.3).
+    problem.safety->filter.margin = 0.0;
+    FrameProbe bare;
+    const FormationResult unmargined = simulate_formation(problem, formation_start(s, 1), o, 1, &bare);
+    const FrameProbe::Frame g = bare.frame(0.8, o.dt);  // reach 2 D
+    EXPECT_GT(unmargined.safety->collisions, 0);
+    EXPECT_LT(unmargined.safety->min_distance, 0.4);
+    EXPECT_GT(g.loss, 0.0);
+    EXPECT_GE(unmargined.safety->min_distance, 0.4 - g.loss / 5.0);
   }
 }
 
@@ -221,6 +280,40 @@ TEST(SafetySimulation, MarginAutoCoversTheBroadcastDelayWhenTheSpeedIsBounded) {
   s.safety->margin_auto = false;
   s.safety->filter.margin = 0.05;
   EXPECT_EQ(prepare_homing(s).problem.safety->filter.margin, 0.05);
+}
+
+TEST(SafetySimulation, MarginAutoCoversTheFormationsFrameWhenTheSpeedIsBounded) {
+  // §8.3: ε V / (2 γ) with ε = 2 sin 15° and V = 2 v_max, v_max the ranging point's bound.
+  AgentModel model;
+  EXPECT_EQ(frame_margin(model, 5.0), 0.0);  // no speed bound: not covered
+  model.max_speed = 0.5;
+  EXPECT_NEAR(frame_margin(model, 5.0), 2 * std::sin(15 * std::numbers::pi / 180) * 0.5 / 5.0, 1e-16);
+  model.dynamics = AgentDynamics::unicycle;
+  model.offset = 0.1;
+  model.max_turn_rate = 4.0;
+  model.max_speed = 0.3;  // sqrt(0.3² + (0.1 · 4)²) = 0.5
+  EXPECT_NEAR(frame_margin(model, 2.5), kFrameDirectionError * 0.5 / 2.5, 1e-16);
+  model.max_turn_rate = std::numeric_limits<double>::infinity();
+  EXPECT_EQ(frame_margin(model, 2.5), 0.0);
+  // Only the distance-coupled law's margin gets it, on top of the noise's terms.
+  FormationScenario s;
+  s.formation.resize(2, 4);
+  s.formation << 0, 2, 2, 0, 0, 0, 2, 2;
+  s.start.positions = s.formation;
+  s.noise = NoiseModel::uniform(0.02);
+  s.safety = settings(0.2, 0.0);
+  s.safety->margin_auto = true;
+  DistanceCoupledParameters coupled;
+  coupled.gain = -Eigen::MatrixXd::Identity(2, 2);
+  s.law = coupled;
+  const double unbounded = prepare_formation(s).safety->filter.margin;
+  EXPECT_GT(unbounded, 0.01);  // half the range bound and the estimate's term
+  s.model.max_speed = 1.0;
+  EXPECT_NEAR(prepare_formation(s).safety->filter.margin, unbounded + kFrameDirectionError / 5.0, 1e-15);
+  GradientParameters gradient;
+  gradient.gain = 0.2;
+  s.law = gradient;
+  EXPECT_EQ(prepare_formation(s).safety->filter.margin, 0.01);  // δ / 2 alone
 }
 
 TEST(SafetySimulation, WithTheFilterOffTheRecordIsKeptAndTheCommandsPassUnfiltered) {

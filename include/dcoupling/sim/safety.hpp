@@ -48,6 +48,20 @@ double range_error_bound(const NoiseModel& noise);
 /// positions): δ / 2 alone.
 double auto_margin(const NoiseModel& noise, const Eigen::MatrixXd& weights, double largest_range);
 
+/// The bound on the ranging point's speed: max_speed, the unicycle's
+/// sqrt(max_speed² + (offset max_turn_rate)²); infinite without a bound.
+double ranging_speed_bound(const AgentModel& model);
+
+/// §8.3: the direction error |n - n̂| that the frame term of `margin: auto` covers: the known
+/// relative positions turned by up to 30° (2 sin 15°).
+inline constexpr double kFrameDirectionError = 0.5176380902050415;
+
+/// §8.3: the distance-coupled formation's `margin: auto` term for its frame (X̃ = L(X) X + c, the
+/// rows' directions L e, not e): a pair whose known direction is off by at most ε with
+/// |u_i - u_j| <= V stays at least D - ε V / γ apart, so ε V / (2 γ) on the radius, with
+/// ε = kFrameDirectionError and V = 2 v_max (ranging_speed_bound). 0 without a speed bound.
+double frame_margin(const AgentModel& model, double gamma);
+
 /// §8.3: homing's `margin: auto` term for late broadcasts: a neighbour's broadcast estimate of
 /// sample s - d is in use until sample s + 1, so the position it gives lags the range measured
 /// at the step by at most v_max (d + 1) T (d = control.delay, T = control.period), v_max the
