@@ -253,7 +253,9 @@ def sweep(scenario, rotations=None, perturbations=None, trials=100, threads=None
     ``perturbation`` (when swept), ``trials``,
     ``converged``, ``diverged``, ``undecided`` (int64), ``diverged_fraction`` (float64),
     ``predicted_stable`` (bool), ``prediction`` (the verdict: stable | marginal | unstable |
-    unknown, the last only where nothing was computed).
+    unknown, the last only where nothing was computed); with ``safety:`` also
+    ``deadlock_trials``, ``deadlock_rate``, ``collision_trials``, ``collision_rate`` (the
+    trials in which some agent deadlocked / some pair collided, int64, and their fractions).
     """
     if not isinstance(scenario, Scenario):
         raise TypeError(f"scenario: expected a dcoupling.Scenario, got {type(scenario).__name__}")

@@ -122,6 +122,24 @@ py::dict sweep(const io::Scenario& scenario, py::handle rotations, py::handle pe
   out["diverged_fraction"] = fraction;
   out["predicted_stable"] = predicted;
   out["prediction"] = py::module_::import("numpy").attr("array")(verdicts);
+  // A safety scenario's trials: roa.csv's deadlock and collision columns (io/roa_output.cpp).
+  bool safety = false;
+  for (const SweepCell& c : cells) safety = safety || c.safety_trials > 0;
+  if (safety) {
+    py::array_t<std::int64_t> deadlock_trials(count), collision_trials(count);
+    py::array_t<double> deadlock_rate(count), collision_rate(count);
+    for (py::ssize_t i = 0; i < count; ++i) {
+      const SweepCell& c = cells[static_cast<std::size_t>(i)];
+      deadlock_trials.mutable_at(i) = c.deadlock_trials;
+      deadlock_rate.mutable_at(i) = c.deadlock_rate();
+      collision_trials.mutable_at(i) = c.collision_trials;
+      collision_rate.mutable_at(i) = c.collision_rate();
+    }
+    out["deadlock_trials"] = deadlock_trials;
+    out["deadlock_rate"] = deadlock_rate;
+    out["collision_trials"] = collision_trials;
+    out["collision_rate"] = collision_rate;
+  }
   return out;
 }
 

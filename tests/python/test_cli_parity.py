@@ -107,6 +107,49 @@ def test_sweep_counts_match_roa_csv(cli, source_dir, tmp_path, example, rotation
             assert hexes(columns[name]) == hexes(got)
 
 
+SAFETY_SWAP = """task: homing
+anchors: [[-6, -6], [6, -6], [6, 6], [-6, 6]]
+controller: {gain: -1}
+agents:
+  - {start: [2, 0], target: [-2, 0]}
+  - {start: [-2, 0], target: [2, 0]}
+  - {start: [0, 2], target: [0, -2]}
+  - {start: [0, -2], target: [0, 2]}
+agent_model: {max_speed: 1}
+simulation: {dt: 0.02, duration: 5, converged_below: 0.01}
+safety: {radius: 0.2, gamma: 5, boundary: [[-4, -4], [4, 4]], neighbours: 3, deadlock: {time: 1}}
+"""
+
+
+def test_a_safety_sweep_returns_the_deadlock_and_collision_columns(cli, tmp_path):
+    """roa.csv's deadlock/collision columns for a safety scenario, same counts as the command
+    line: the exact symmetric swap pins at the centre at radius 0.2 (every trial deadlocks,
+    none collides); at 2.2 the discs overlap from the start (every trial collides)."""
+    path = tmp_path / "swap.yaml"
+    path.write_text(SAFETY_SWAP)
+    cli("sweep", path, "--vary", "safety.radius=0.2:2.2:2", "--trials", 2, "--figures", "none",
+        "--out", tmp_path / "out")
+    header, rows = read_csv(tmp_path / "out" / "roa.csv")
+    columns = dcoupling.sweep(dcoupling.load_scenario(path), vary={"safety.radius": (0.2, 2.2, 2)},
+                              trials=2, threads=2)
+    assert list(columns) == header
+    assert header[-4:] == ["deadlock_trials", "deadlock_rate", "collision_trials", "collision_rate"]
+    for name in header[-4:]:
+        kind = columns[name].dtype.kind
+        assert kind == ("i" if name.endswith("_trials") else "f"), (name, columns[name].dtype)
+        want = [int(r[header.index(name)]) if kind == "i" else float(r[header.index(name)]) for r in rows]
+        assert columns[name].tolist() == want, name
+    assert columns["deadlock_trials"].tolist() == [2, columns["deadlock_trials"][1]]
+    assert columns["collision_trials"].tolist() == [0, 2]
+    assert columns["collision_rate"].tolist() == [0.0, 1.0]
+    assert np.array_equal(columns["deadlock_rate"], columns["deadlock_trials"] / columns["trials"])
+    # Without the block: none of these columns (as roa.csv).
+    no_safety = tmp_path / "plain.yaml"
+    no_safety.write_text(SAFETY_SWAP.split("safety:")[0])
+    assert "deadlock_trials" not in dcoupling.sweep(dcoupling.load_scenario(no_safety), rotations=(0, 0, 1),
+                                                    trials=1)
+
+
 def test_sweep_vary_on_a_dict_scenario():
     """A scenario built from a dict keeps its text, so its keys can be swept too; the values
     are the ones written (0.15, not 0.15000000000000002) and each value gets its own checks."""
