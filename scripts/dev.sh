@@ -56,7 +56,7 @@ case "$job" in
     cmake --build --preset asan -j "$jobs" --target dcoupling_unit_tests dcoupling_alloc_tests \
       dcoupling_cli_tests fuzz_ranges fuzz_scenario
     stage "ASan+UBSan suite"
-    cli_subset="${SANITIZER_CLI_TESTS:-^(BadInputCli|CheckJson|StdinCli|ContractCli|LocateCli|TrackCli|SweepVaryCli|SweepCli|SampledCli|ScheduleCli|FormationCli|QuietCli|MessagesCli|NewCli|PredictionCli|SampledConvergenceCli|FarTargetCli|ViewCli|RangeFaultsCli)\.|^LiveCli\.(Lockstep|OneJson|Signals|AFormation|FormationPlantRefuses)}"
+    cli_subset="${SANITIZER_CLI_TESTS:-^(BadInputCli|CheckJson|StdinCli|ContractCli|LocateCli|TrackCli|SweepVaryCli|SweepCli|SampledCli|ScheduleCli|FormationCli|QuietCli|MessagesCli|NewCli|PredictionCli|SampledConvergenceCli|FarTargetCli|ViewCli|RangeFaultsCli|SafetyCli)\.|^LiveCli\.(Lockstep|OneJson|Signals|AFormation|FormationPlantRefuses)}"
     ASAN_OPTIONS=detect_leaks=1 UBSAN_OPTIONS=print_stacktrace=1 ctest --preset asan -j "$jobs" -L "unit|alloc"
     ASAN_OPTIONS=detect_leaks=1 UBSAN_OPTIONS=print_stacktrace=1 ctest --preset asan -j "$jobs" -R "$cli_subset"
     stage "fuzzers"
