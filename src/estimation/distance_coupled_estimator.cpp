@@ -88,6 +88,23 @@ double squared_condition_number(const Eigen::MatrixXd& b) {
   return (hi / lo) * (hi / lo);
 }
 
+// The pseudo-inverse of the factored rows x cols matrix, cols x rows: what cod.pseudoInverse() gives,
+// bit for bit, without its rows x rows identity (512 KiB and ~130 page faults at 256 agents). The
+// solve maps each column of the identity on its own (Householder reflections, a triangular solve,
+// the permutation), so solving blocks of columns gives the same digits; blocks are multiples of 8
+// columns so that Eigen's matrix-vector kernel groups the columns as it does for the whole identity.
+Eigen::MatrixXd pseudo_inverse(const Eigen::CompleteOrthogonalDecomposition<Eigen::MatrixXd>& cod) {
+  const Eigen::Index rows = cod.rows();
+  constexpr Eigen::Index kBlock = 32;
+  Eigen::MatrixXd out(cod.cols(), rows);
+  for (Eigen::Index j = 0, width = 0; j < rows; j += width) {
+    // A last single column would take Eigen's dot-product path (another rounding): it joins the block before.
+    width = rows - j <= kBlock + 1 ? rows - j : kBlock;
+    out.middleCols(j, width) = cod.solve(Eigen::MatrixXd::Identity(rows, rows).middleCols(j, width));
+  }
+  return out;
+}
+
 }  // namespace
 
 DistanceCoupledEstimator::DistanceCoupledEstimator(Eigen::MatrixXd anchors, PairSet pair_set,
@@ -117,7 +134,7 @@ DistanceCoupledEstimator::DistanceCoupledEstimator(Eigen::MatrixXd anchors, Pair
   if (pair_set_.kind == PairSet::Kind::all) {
     condition_number_ = scatter_condition;  // AᵀA = 4 p S
     weights_ =
-        -0.5 * Eigen::CompleteOrthogonalDecomposition<Eigen::MatrixXd>(centred.transpose()).pseudoInverse();
+        -0.5 * pseudo_inverse(Eigen::CompleteOrthogonalDecomposition<Eigen::MatrixXd>(centred.transpose()));
     // W 1 = 0 holds exactly in exact arithmetic (M 1 = 0); rounded, the |x|^2 part of the
     // squared distances would leak through the smallest singular direction at eps cond(AᵀA).
     weights_.colwise() -= weights_.rowwise().mean();
@@ -131,12 +148,12 @@ DistanceCoupledEstimator::DistanceCoupledEstimator(Eigen::MatrixXd anchors, Pair
       throw InvalidInput("pairs", "a pair set that makes A full column rank " + std::to_string(n),
                          "a rank-deficient A from " + pair_set_.describe() +
                              " (cond(A^T A) = " + std::to_string(condition_number_) + ")");
-    const Eigen::MatrixXd pseudo_inverse =
-        Eigen::CompleteOrthogonalDecomposition<Eigen::MatrixXd>(differences).pseudoInverse();  // n x |I|
+    const Eigen::MatrixXd b_plus =
+        pseudo_inverse(Eigen::CompleteOrthogonalDecomposition<Eigen::MatrixXd>(differences));  // n x |I|
     weights_ = Eigen::MatrixXd::Zero(n, p);
     for (std::size_t r = 0; r < pairs_.size(); ++r) {
-      weights_.col(pairs_[r].first) -= 0.5 * pseudo_inverse.col(static_cast<Eigen::Index>(r));
-      weights_.col(pairs_[r].second) += 0.5 * pseudo_inverse.col(static_cast<Eigen::Index>(r));
+      weights_.col(pairs_[r].first) -= 0.5 * b_plus.col(static_cast<Eigen::Index>(r));
+      weights_.col(pairs_[r].second) += 0.5 * b_plus.col(static_cast<Eigen::Index>(r));
     }
   }
   weights_transposed_ = weights_.transpose();

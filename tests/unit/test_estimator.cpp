@@ -4,6 +4,7 @@
 
 #include <Eigen/Eigenvalues>
 #include <Eigen/LU>
+#include <Eigen/QR>
 #include <stdexcept>
 
 #include "dcoupling/estimation/distance_coupled_estimator.hpp"
@@ -176,4 +177,43 @@ TEST(Estimator, WrongDistanceCountIsRefused) {
   anchors << 0, 1, 0, 0, 0, 1;
   const DistanceCoupledEstimator estimator(anchors);
   EXPECT_THROW(estimator.estimate(Eigen::VectorXd::Ones(4)), std::invalid_argument);
+}
+
+// The weights are formed from the pseudo-inverse solved in blocks of identity columns; Eigen's
+// pseudoInverse() (the whole identity at once) must give the same bits, for widths that are and are
+// not multiples of the block, for all pairs (W = -1/2 (M^T)^+, centred) and a pair list (W = -1/2 B^+ P).
+TEST(Estimator, WeightsAreBitForBitThoseOfEigensWholePseudoInverse) {
+  for (int n : {1, 2, 3}) {
+    for (int p : {4, 9, 18, 31, 32, 33, 65, 70, 131}) {
+      Rng rng(19, {static_cast<std::uint64_t>(n), static_cast<std::uint64_t>(p)});
+      const Eigen::MatrixXd anchors = random_matrix(rng, n, p, 7.0);
+      const Eigen::MatrixXd centred = anchors.colwise() - anchors.rowwise().mean();
+      Eigen::MatrixXd all =
+          -0.5 * Eigen::CompleteOrthogonalDecomposition<Eigen::MatrixXd>(centred.transpose()).pseudoInverse();
+      all.colwise() -= all.rowwise().mean();
+      const Eigen::MatrixXd blocked = DistanceCoupledEstimator(anchors).squared_distance_weights();
+      ASSERT_EQ(blocked.rows(), all.rows());
+      ASSERT_EQ(blocked.cols(), all.cols());
+      EXPECT_TRUE((blocked.array() == all.array()).all()) << "all pairs, n=" << n << " p=" << p;
+
+      // Every anchor to anchor 0 and a path: |I| = 2 p - 2 rows of B.
+      std::vector<std::pair<int, int>> list;
+      for (int i = 1; i < p; ++i) list.emplace_back(0, i);
+      for (int i = 1; i + 1 < p; ++i) list.emplace_back(i, i + 1);
+      Eigen::MatrixXd b(static_cast<Eigen::Index>(list.size()), n);
+      for (std::size_t r = 0; r < list.size(); ++r)
+        b.row(static_cast<Eigen::Index>(r)) =
+            (anchors.col(list[r].first) - anchors.col(list[r].second)).transpose();
+      const Eigen::MatrixXd b_plus =
+          Eigen::CompleteOrthogonalDecomposition<Eigen::MatrixXd>(b).pseudoInverse();
+      Eigen::MatrixXd listed = Eigen::MatrixXd::Zero(n, p);
+      for (std::size_t r = 0; r < list.size(); ++r) {
+        listed.col(list[r].first) -= 0.5 * b_plus.col(static_cast<Eigen::Index>(r));
+        listed.col(list[r].second) += 0.5 * b_plus.col(static_cast<Eigen::Index>(r));
+      }
+      const Eigen::MatrixXd from_list =
+          DistanceCoupledEstimator(anchors, PairSet::from_list(list)).squared_distance_weights();
+      EXPECT_TRUE((from_list.array() == listed.array()).all()) << "pair list, n=" << n << " p=" << p;
+    }
+  }
 }
