@@ -85,7 +85,7 @@ void FormationCsvStream::on_sample(double t, const Eigen::MatrixXd& positions,
   if (!std::isfinite(W) || !positions.allFinite() ||
       (with_estimates_ && estimates && !estimates->allFinite()) || !state_columns_.allFinite())
     return;
-  char time[kMaxNumberChars];
+  char time[kMaxNumberChars] = {};
   const auto time_length = static_cast<std::size_t>(write_number(time, rounded_time(t)) - time);
   const bool with_state = state_columns_.cols() == positions.cols();
   const Eigen::Index numbers = positions.rows() + (with_estimates_ && estimates ? estimates->rows() : 0) +
@@ -96,7 +96,7 @@ void FormationCsvStream::on_sample(double t, const Eigen::MatrixXd& positions,
   char* p = reserve_trajectory(row_bytes * static_cast<std::size_t>(positions.cols()));
   char* const begin = p;
   for (Eigen::Index k = 0; k < positions.cols(); ++k) {
-    std::memcpy(p, time, time_length);
+    std::memcpy(p, time, kMaxNumberChars);  // a fixed-size copy, no call; the row's other bytes follow
     p += time_length;
     *p++ = ',';
     p = std::to_chars(p, p + 20, k).ptr;
