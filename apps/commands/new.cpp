@@ -35,8 +35,9 @@ KeyRow key(Section section, std::vector<std::string> paths, std::string type, st
           doc_only};
 }
 
-const std::vector<KeyRow>& key_rows() {
-  static const std::vector<KeyRow> rows = {
+// Keys of both tasks: seed, simulation, noise, agent_model, control.
+std::vector<KeyRow> common_rows() {
+  return {
       key(Section::common, {"task"}, "`homing` \\| `formation`", "required", "which experiment", true, "",
           ""),
       key(Section::common, {"name", "description"}, "text", "none", "free text, ignored", false,
@@ -101,7 +102,12 @@ const std::vector<KeyRow>& key_rows() {
       key(Section::common, {"control.delay"}, "integer >= 0 (periods; needs `period`)", "0",
           "whole periods between a measurement and the command it produces (0 is applied before the first)",
           false, "1", ""),
+  };
+}
 
+// Keys of `task: homing`: the anchors, their error, the controller, the agents.
+std::vector<KeyRow> homing_rows() {
+  return {
       key(Section::homing, {"anchors"}, "list of p points, each n numbers", "required",
           "ã: where the controller believes the anchors are; p >= n+1, not affinely dependent", true,
           "[[0, 0], [10, 0], [0, 10]]", "[[0, 0, 0], [10, 0, 0], [0, 10, 0], [0, 0, 10]]"),
@@ -133,7 +139,12 @@ const std::vector<KeyRow>& key_rows() {
           "[{start: [8, 6, 4], waypoints: [{t: 0, target: [2, 3, 1]}, {t: 5, target: [0, 0, 0]}]}, {start: "
           "[-4, 5, "
           "2]}]"),
+  };
+}
 
+// Keys of `task: formation`: the shape, the start, the law.
+std::vector<KeyRow> formation_rows() {
+  return {
       key(Section::formation, {"formation"}, "list of m points, each n numbers", "required",
           "X_eq, one row per agent. Distance-coupled: m >= n+1, not affinely dependent (2-D: not collinear). "
           "Gradient: m >= max(2, n). At most 10000 agents (distance-coupled; its model is O(m n)), 2000 for "
@@ -175,6 +186,16 @@ const std::vector<KeyRow>& key_rows() {
       key(Section::formation, {"noise"}, "as above", "`none`", "range error, one draw per measurement", false,
           "", "", "", kBothLaws, true),
   };
+}
+
+// Every row, in the document's order: common, homing, formation.
+const std::vector<KeyRow>& key_rows() {
+  static const std::vector<KeyRow> rows = [] {
+    std::vector<KeyRow> all = common_rows();
+    for (auto* section : {&homing_rows, &formation_rows})
+      for (KeyRow& row : section()) all.push_back(std::move(row));
+    return all;
+  }();
   return rows;
 }
 

@@ -73,10 +73,8 @@ ChangeRun run_change(const FormationLawParameters& law, const SimulationOptions&
   return run;
 }
 
-}  // namespace
-
-ExperimentResult formation_change(const ReproduceOptions& options) {
-  ExperimentResult r = new_experiment(
+ExperimentResult describe_change() {
+  return new_experiment(
       "11-formation-change",
       "Beyond the paper: a formation change (formation_schedule: pentagon, then a triangle at t = 10)",
       "Beyond the paper (no claim there): after the switch, both laws take the group to the second shape; W "
@@ -91,17 +89,10 @@ ExperimentResult formation_change(const ReproduceOptions& options) {
        "agrees when both laws end converged (W < 1e-6, counted only once the last shape is in force) with W "
        "< " +
            std::to_string(kChangeWithinW) + " to the second shape"});
-  const std::filesystem::path dir = options.out_dir / r.id;
-  SimulationOptions o;
-  o.dt = 0.01;
-  o.duration = 30.0;
-  o.converged_below = 1e-6;
-  o.diverged_above = 1e6;
-  const std::uint64_t seed = derive_seed(options.seed, {9});
-  const auto laws = compared_laws(0.05);
-  const ChangeRun dc = run_change(laws[0], o, seed);
-  const ChangeRun gradient = run_change(laws[1], o, seed);
+}
 
+// Both runs' CSVs and schedule.csv (the two shapes and when each starts), staged and swapped in.
+void write_change_data(const std::filesystem::path& dir, const ChangeRun& dc, const ChangeRun& gradient) {
   io::StagedOutput out(dir);
   out.write("trajectory_distance_coupled.csv", dc.trajectory);
   out.write("trajectory_gradient.csv", gradient.trajectory);
@@ -117,7 +108,9 @@ ExperimentResult formation_change(const ReproduceOptions& options) {
   }
   out.write("schedule.csv", shapes.str());
   out.commit();
+}
 
+void render_change_figures(const std::filesystem::path& dir, const ChangeRun& dc, const ChangeRun& gradient) {
   const std::string switch_line = "set arrow from " + std::to_string(kChangeSwitchTime) + ", graph 0 to " +
                                   std::to_string(kChangeSwitchTime) + ", graph 1 nohead dt 2 lc rgb 'gray40'";
   plot::Figure w =
@@ -141,23 +134,42 @@ ExperimentResult formation_change(const ReproduceOptions& options) {
         "trajectory_distance_coupled.csv", dc.result);
   paths("paths_gradient", "Gradient law: paths through the change", "trajectory_gradient.csv",
         gradient.result);
+}
+
+nlohmann::json change_numbers(const ChangeRun& run) {
+  return nlohmann::json{{"status", std::string(to_string(run.result.status))},
+                        {"time", run.result.time},
+                        {"initial_W", run.result.initial_W},
+                        {"W_before_switch", run.W_before_switch},
+                        {"W_after_switch", run.W_after_switch},
+                        {"final_W", run.result.final_W},
+                        {"shape_in_force", run.result.shape}};
+}
+
+}  // namespace
+
+ExperimentResult formation_change(const ReproduceOptions& options) {
+  ExperimentResult r = describe_change();
+  const std::filesystem::path dir = options.out_dir / r.id;
+  SimulationOptions o;
+  o.dt = 0.01;
+  o.duration = 30.0;
+  o.converged_below = 1e-6;
+  o.diverged_above = 1e6;
+  const std::uint64_t seed = derive_seed(options.seed, {9});
+  const auto laws = compared_laws(0.05);
+  const ChangeRun dc = run_change(laws[0], o, seed);
+  const ChangeRun gradient = run_change(laws[1], o, seed);
+  write_change_data(dir, dc, gradient);
+  render_change_figures(dir, dc, gradient);
   r.figures = {{r.id + "/paths_distance_coupled.png",
                 "Paths of the five agents under the distance-coupled law: the pentagon, then the triangle."},
                {r.id + "/paths_gradient.png", "The same start under the gradient law."},
                {r.id + "/formation_error.png",
                 "W(t) to the shape in force for both laws (log scale); it jumps at the switch (dashed)."}};
-  auto law_numbers = [](const ChangeRun& run) {
-    return nlohmann::json{{"status", std::string(to_string(run.result.status))},
-                          {"time", run.result.time},
-                          {"initial_W", run.result.initial_W},
-                          {"W_before_switch", run.W_before_switch},
-                          {"W_after_switch", run.W_after_switch},
-                          {"final_W", run.result.final_W},
-                          {"shape_in_force", run.result.shape}};
-  };
   r.numbers = {{"switch_time", kChangeSwitchTime},
-               {"distance_coupled", law_numbers(dc)},
-               {"gradient", law_numbers(gradient)}};
+               {"distance_coupled", change_numbers(dc)},
+               {"gradient", change_numbers(gradient)}};
   auto ok = [](const ChangeRun& run) {
     return run.result.status == RunStatus::converged && run.result.shape == 1 &&
            run.result.final_W < kChangeWithinW && run.W_after_switch > 1.0;

@@ -2,6 +2,7 @@
 // the distance-coupled law (eq:formation_control) against the gradient baseline under the
 // same measurement draws.
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <limits>
 #include <numbers>
@@ -52,23 +53,24 @@ struct TailAverage : FormationObserver {
   std::string csv;
 };
 
-}  // namespace
-}  // namespace field
+// The steps of experiment 10, in their own namespace (a unity batch holds the other experiments).
+namespace faulty_ranges {
 
-ExperimentResult formation_range_faults(const ReproduceOptions& options) {
-  using namespace field;
-  const int seeds = options.quick ? 5 : 20;
-  constexpr double duration = 30.0, tail_from = 20.0, perturbation = 1.0, settled_per_agent = 0.5;
-  const Eigen::MatrixXd target = room_formation();
-  const double agents = static_cast<double>(target.cols());
-  const double k_gradient = matched_gradient_gain(target);
-  NoiseModel conditions[3] = {NoiseModel::exact(), NoiseModel::uniform(0.05), NoiseModel::uniform(0.05)};
+constexpr double kDuration = 30.0, kTailFrom = 20.0, kPerturbation = 1.0, kSettledPerAgent = 0.5;
+const char* const kConditionNames[3] = {"noise-free", "noise", "faults"};
+
+std::array<NoiseModel, 3> range_conditions() {
+  std::array<NoiseModel, 3> conditions = {NoiseModel::exact(), NoiseModel::uniform(0.05),
+                                          NoiseModel::uniform(0.05)};
   conditions[2].dropout = 0.1;
   conditions[2].outlier_probability = 0.05;
   conditions[2].outlier_low = 0.5;
   conditions[2].outlier_high = 3.0;
-  const char* const condition_names[3] = {"noise-free", "noise", "faults"};
-  ExperimentResult r = new_experiment(
+  return conditions;
+}
+
+ExperimentResult describe_experiment(int seeds, double k_gradient) {
+  return new_experiment(
       "10-formation-range-faults",
       "Beyond the paper: a formation whose ranges have 5% NLOS outliers and 10% dropouts, distance-coupled "
       "against "
@@ -95,63 +97,69 @@ ExperimentResult formation_range_faults(const ReproduceOptions& options) {
            " (its slowest linearised rate at X_eq equals |alpha|), complete "
            "graph; both laws draw the same range errors (chosen here)",
        "figure of merit: W averaged over t in [20, 30] s, per seed; medians over the seeds (chosen here)"});
-  const std::filesystem::path dir = options.out_dir / r.id;
-  std::vector<FormationProblem> problems;  // [law * 3 + condition]
-  for (int law = 0; law < 2; ++law)
-    for (const NoiseModel& noise : conditions) {
-      FormationScenario s = law_scenario(target, law, k_gradient);
-      s.start.perturbation = perturbation;
-      s.noise = noise;
-      problems.push_back(prepare_formation(s));
-    }
+}
+
+struct Run {
+  RunStatus status = RunStatus::max_time;
+  double initial_W = 0, final_W = 0, tail_W = 0;
+};
+
+// Every seed under every problem ([law * 3 + condition]); the first seed's metrics rows in shown_csv.
+std::vector<Run> run_seeds(const std::vector<FormationProblem>& problems, const Eigen::MatrixXd& target,
+                           double k_gradient, int seeds, const ReproduceOptions& options,
+                           std::vector<std::string>& shown_csv) {
   SimulationOptions o;
   o.dt = kFieldDt;
-  o.duration = duration;
+  o.duration = kDuration;
   o.converged_below = 0.0;  // the whole duration: the tail is the measure
   o.diverged_above = 1e4;
   FormationScenario start_scenario = law_scenario(target, 0, k_gradient);
-  start_scenario.start.perturbation = perturbation;
-
-  struct Run {
-    RunStatus status = RunStatus::max_time;
-    double initial_W = 0, final_W = 0, tail_W = 0;
-  };
+  start_scenario.start.perturbation = kPerturbation;
   const std::size_t per_seed = problems.size();
   std::vector<Run> runs(static_cast<std::size_t>(seeds) * per_seed);
-  std::vector<std::string> shown_csv(per_seed);
+  shown_csv.assign(per_seed, "");
   parallel_for(runs.size(), options.threads, [&](std::size_t task, int) {
     const std::size_t t = task / per_seed, which = task % per_seed;
     const Eigen::MatrixXd start = formation_start(start_scenario, derive_seed(options.seed, {10, t}));
-    TailAverage tail(tail_from, t == 0 ? 5 : 0);
+    TailAverage tail(kTailFrom, t == 0 ? 5 : 0);
     const FormationResult res =
         simulate_formation(problems[which], start, o, derive_seed(options.seed, {10, t, 1}), &tail);
     runs[task] = {res.status, res.initial_W, res.final_W, tail.mean()};
     if (t == 0) shown_csv[which] = tail.csv;
   });
+  return runs;
+}
 
-  std::string table = "seed,law,ranges,status,initial_W,final_W,tail_mean_W\n";
+// seeds.csv and the counts per law and range condition ([law][condition]).
+struct Tally {
+  std::string table;
   std::vector<double> tails[2][3];
   int diverged[2][3] = {}, within[2][3] = {};
+  double median_tail[2][3] = {};
+};
+
+Tally tally(const std::vector<Run>& runs, std::size_t per_seed, double agents) {
+  Tally c;
+  c.table = "seed,law,ranges,status,initial_W,final_W,tail_mean_W\n";
   for (std::size_t task = 0; task < runs.size(); ++task) {
     const std::size_t t = task / per_seed, which = task % per_seed;
-    const int law = static_cast<int>(which / 3), c = static_cast<int>(which % 3);
+    const int law = static_cast<int>(which / 3), k = static_cast<int>(which % 3);
     const Run& run = runs[task];
-    table += std::to_string(t) + "," + kLawNames[law] + "," + condition_names[c] + "," +
-             std::string(to_string(run.status)) + "," + number(run.initial_W) + "," + number(run.final_W) +
-             "," + number(run.tail_W) + "\n";
-    diverged[law][c] += run.status == RunStatus::diverged;
+    c.table += std::to_string(t) + "," + kLawNames[law] + "," + kConditionNames[k] + "," +
+               std::string(to_string(run.status)) + "," + number(run.initial_W) + "," + number(run.final_W) +
+               "," + number(run.tail_W) + "\n";
+    c.diverged[law][k] += run.status == RunStatus::diverged;
     // A diverged run counts as not settled (its tail is not a number).
-    within[law][c] += run.status != RunStatus::diverged && run.tail_W < settled_per_agent * agents;
-    tails[law][c].push_back(run.status == RunStatus::diverged ? std::numeric_limits<double>::infinity()
-                                                              : run.tail_W);
+    c.within[law][k] += run.status != RunStatus::diverged && run.tail_W < kSettledPerAgent * agents;
+    c.tails[law][k].push_back(run.status == RunStatus::diverged ? std::numeric_limits<double>::infinity()
+                                                                : run.tail_W);
   }
-  io::StagedOutput out(dir);
-  out.write("seeds.csv", table);
-  for (std::size_t which = 0; which < per_seed; ++which)
-    out.write(std::string("metrics_") + kLawFiles[which / 3] + "_" + condition_names[which % 3] + ".csv",
-              shown_csv[which]);
-  out.commit();
+  for (int law = 0; law < 2; ++law)
+    for (int k = 0; k < 3; ++k) c.median_tail[law][k] = median(c.tails[law][k]);
+  return c;
+}
 
+void render_error_figure(const std::filesystem::path& dir) {
   plot::Figure w;
   w.name = "formation_error";
   w.title = "W(t), first seed: faults (5% NLOS, 10% dropouts), noise only, noise-free";
@@ -162,40 +170,38 @@ ExperimentResult formation_range_faults(const ReproduceOptions& options) {
   for (int law = 0; law < 2; ++law)
     for (int c = 2; c >= 0; --c)
       w.series.push_back(
-          {std::string("metrics_") + kLawFiles[law] + "_" + condition_names[c] + ".csv", "1:2",
-           std::string(kLawNames[law]) + ", " + condition_names[c],
+          {std::string("metrics_") + kLawFiles[law] + "_" + kConditionNames[c] + ".csv", "1:2",
+           std::string(kLawNames[law]) + ", " + kConditionNames[c],
            "lines" + dash[c] + " lc rgb '" + plot::colour(law ? (c == 1 ? 3 : 2) : (c == 1 ? 1 : 0)) + "'",
            ""});
   // The noise-free runs reach rounding (1e-14): cut there so the noisy levels stay readable.
   w.preamble.push_back("set yrange [1e-4:*]");
-  w.preamble.push_back("set arrow from first " + number(tail_from) + ", graph 0 to first " +
-                       number(tail_from) + ", graph 1 nohead dt 3 lc rgb '#888888'");
+  w.preamble.push_back("set arrow from first " + number(kTailFrom) + ", graph 0 to first " +
+                       number(kTailFrom) + ", graph 1 nohead dt 3 lc rgb '#888888'");
   render_or_warn(w, dir);
-  r.figures = {
-      {r.id + "/formation_error.png",
-       "W(t) (eq:formation_error) of both laws from the same start: with outliers and dropouts (thick), with "
-       "range noise only (thin), noise-free (dashed, cut at 1e-4); the tail average is taken right of the "
-       "dotted line."}};
+}
 
-  double med[2][3];
+nlohmann::json law_numbers(const Tally& c) {
   nlohmann::json laws = nlohmann::json::object();
   for (int law = 0; law < 2; ++law) {
     nlohmann::json by = nlohmann::json::object();
-    for (int c = 0; c < 3; ++c) {
-      med[law][c] = median(tails[law][c]);
-      by[condition_names[c]] = {
-          {"median_tail_mean_W", std::isfinite(med[law][c]) ? nlohmann::json(med[law][c]) : nlohmann::json()},
-          {"diverged", diverged[law][c]},
-          {"settled", within[law][c]}};
-    }
-    by["faults_over_noise"] = med[law][2] / med[law][1];
-    by["faults_minus_noise"] = med[law][2] - med[law][1];
+    const double* med = c.median_tail[law];
+    for (int k = 0; k < 3; ++k)
+      by[kConditionNames[k]] = {
+          {"median_tail_mean_W", std::isfinite(med[k]) ? nlohmann::json(med[k]) : nlohmann::json()},
+          {"diverged", c.diverged[law][k]},
+          {"settled", c.within[law][k]}};
+    by["faults_over_noise"] = med[2] / med[1];
+    by["faults_minus_noise"] = med[2] - med[1];
     laws[kLawNames[law]] = by;
   }
-  r.numbers = {{"seeds", seeds}, {"gradient_gain", k_gradient}, {"tail_from", tail_from}, {"laws", laws}};
-  r.agrees = diverged[0][2] == 0 && within[0][2] == seeds;
-  // Degradation: the W the faults add to the noise-only level (the two laws' noise-only
-  // levels differ, so a ratio would reward the noisier one); the ratio is reported too.
+  return laws;
+}
+
+// Degradation: the W the faults add to the noise-only level (the two laws' noise-only
+// levels differ, so a ratio would reward the noisier one); the ratio is reported too.
+std::string finding(const Tally& c, int seeds) {
+  const auto& med = c.median_tail;
   const double added[2] = {med[0][2] - med[0][1], med[1][2] - med[1][1]};
   const double ratio[2] = {med[0][2] / med[0][1], med[1][2] / med[1][1]};
   const int better = added[0] <= added[1] ? 0 : 1;
@@ -204,10 +210,57 @@ ExperimentResult formation_range_faults(const ReproduceOptions& options) {
     << " m with noise only, " << med[0][2] << " m with outliers and dropouts (x" << ratio[0] << "), gradient "
     << med[1][1] << " -> " << med[1][2] << " m (x" << ratio[1] << "); the " << kLawNames[better]
     << " law degrades less: the faults add " << added[better] << " m to its W against " << added[1 - better]
-    << " m (" << 100.0 * (1.0 - added[better] / added[1 - better]) << "% less); diverged: " << diverged[0][2]
-    << " distance-coupled, " << diverged[1][2] << " gradient; below 0.5 m per agent: " << within[0][2]
-    << " and " << within[1][2] << " of " << seeds << ".";
-  r.finding = f.str();
+    << " m (" << 100.0 * (1.0 - added[better] / added[1 - better])
+    << "% less); diverged: " << c.diverged[0][2] << " distance-coupled, " << c.diverged[1][2]
+    << " gradient; below 0.5 m per agent: " << c.within[0][2] << " and " << c.within[1][2] << " of " << seeds
+    << ".";
+  return f.str();
+}
+
+}  // namespace faulty_ranges
+}  // namespace
+}  // namespace field
+
+ExperimentResult formation_range_faults(const ReproduceOptions& options) {
+  using namespace field;
+  namespace steps = faulty_ranges;
+  const int seeds = options.quick ? 5 : 20;
+  const Eigen::MatrixXd target = room_formation();
+  const double k_gradient = matched_gradient_gain(target);
+  ExperimentResult r = steps::describe_experiment(seeds, k_gradient);
+  const std::filesystem::path dir = options.out_dir / r.id;
+  std::vector<FormationProblem> problems;  // [law * 3 + condition]
+  for (int law = 0; law < 2; ++law)
+    for (const NoiseModel& noise : steps::range_conditions()) {
+      FormationScenario s = law_scenario(target, law, k_gradient);
+      s.start.perturbation = steps::kPerturbation;
+      s.noise = noise;
+      problems.push_back(prepare_formation(s));
+    }
+  std::vector<std::string> shown_csv;
+  const std::vector<steps::Run> runs =
+      steps::run_seeds(problems, target, k_gradient, seeds, options, shown_csv);
+  const steps::Tally counts = steps::tally(runs, problems.size(), static_cast<double>(target.cols()));
+
+  io::StagedOutput out(dir);
+  out.write("seeds.csv", counts.table);
+  for (std::size_t which = 0; which < problems.size(); ++which)
+    out.write(
+        std::string("metrics_") + kLawFiles[which / 3] + "_" + steps::kConditionNames[which % 3] + ".csv",
+        shown_csv[which]);
+  out.commit();
+  steps::render_error_figure(dir);
+  r.figures = {
+      {r.id + "/formation_error.png",
+       "W(t) (eq:formation_error) of both laws from the same start: with outliers and dropouts (thick), with "
+       "range noise only (thin), noise-free (dashed, cut at 1e-4); the tail average is taken right of the "
+       "dotted line."}};
+  r.numbers = {{"seeds", seeds},
+               {"gradient_gain", k_gradient},
+               {"tail_from", steps::kTailFrom},
+               {"laws", steps::law_numbers(counts)}};
+  r.agrees = counts.diverged[0][2] == 0 && counts.within[0][2] == seeds;
+  r.finding = steps::finding(counts, seeds);
   return r;
 }
 

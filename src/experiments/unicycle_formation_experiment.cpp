@@ -111,22 +111,22 @@ Eigen::MatrixXd mirrored(Eigen::MatrixXd x) {
   return x;
 }
 
-}  // namespace
-}  // namespace field
+// The steps of experiment 9, in their own namespace: a unity batch also holds the swaps' Trial and kDuration.
+namespace unicycles {
 
-ExperimentResult unicycle_formation(const ReproduceOptions& options) {
-  using namespace field;
-  const int seeds = options.quick ? 6 : 20;
-  constexpr double threshold = 0.01, duration = 60.0;
-  const Eigen::MatrixXd target = robot_formation();
-  const int m = static_cast<int>(target.cols());
-  const double k_gradient = matched_gradient_gain(target);
+constexpr double kThreshold = 0.01, kDuration = 60.0;
+
+AgentModel robot_model() {
   AgentModel robot;
   robot.dynamics = AgentDynamics::unicycle;
   robot.offset = 0.08;
   robot.max_speed = 0.2;
   robot.max_turn_rate = 3.6;
-  ExperimentResult r = new_experiment(
+  return robot;
+}
+
+ExperimentResult describe_experiment(int seeds, double k_gradient) {
+  return new_experiment(
       "9-unicycle-formation",
       "Beyond the paper: a formation of differential-drive robots (unicycles) from random positions and "
       "headings",
@@ -154,29 +154,20 @@ ExperimentResult unicycle_formation(const ReproduceOptions& options) {
        "gradient law: k = " + number(k_gradient) +
            " (its slowest linearised rate at X_eq equals |alpha|), complete "
            "graph (chosen here)",
-       "converged: W < 0.01 m within " + number(duration) +
+       "converged: W < 0.01 m within " + number(kDuration) +
            " s; the shown runs (the first near start) go on to W < 1e-6 (chosen "
            "here)"});
-  const std::filesystem::path dir = options.out_dir / r.id;
+}
 
-  std::vector<FormationProblem> problems;
-  for (int law = 0; law < 2; ++law) {
-    FormationScenario s = law_scenario(target, law, k_gradient);
-    s.model = robot;
-    s.control.period = 0.03;
-    problems.push_back(prepare_formation(s));
-  }
-  SimulationOptions o;
-  o.dt = kFieldDt;
-  o.duration = duration;
-  o.converged_below = threshold;
-  o.diverged_above = 1e3;
+// One start (near or arena, a seed) under both laws.
+struct Trial {
+  RunStatus status[2];
+  double time[2], final_W[2], mirror_W[2];
+};
 
-  // Trials 0 .. seeds - 1 start near the shape, the next seeds anywhere in the arena.
-  struct Trial {
-    RunStatus status[2];
-    double time[2], final_W[2], mirror_W[2];
-  };
+// Trials 0 .. seeds - 1 start near the shape, the next seeds anywhere in the arena.
+std::vector<Trial> run_trials(const std::vector<FormationProblem>& problems, const Eigen::MatrixXd& target,
+                              const SimulationOptions& o, int seeds, const ReproduceOptions& options) {
   const StartFamily families[2] = {StartFamily::near, StartFamily::arena};
   std::vector<Trial> trials(2 * static_cast<std::size_t>(seeds));
   parallel_for(trials.size(), options.threads, [&](std::size_t task, int) {
@@ -185,7 +176,7 @@ ExperimentResult unicycle_formation(const ReproduceOptions& options) {
     Eigen::MatrixXd start;
     Eigen::VectorXd headings;
     robot_start(families[family], options.seed, t, target, start, headings);
-    KabschAligner aligner(2, m);
+    KabschAligner aligner(2, static_cast<int>(target.cols()));
     for (int law = 0; law < 2; ++law) {
       FormationProblem p = problems[law];
       p.start_headings = headings;
@@ -196,22 +187,26 @@ ExperimentResult unicycle_formation(const ReproduceOptions& options) {
       trials[task].mirror_W[law] = aligner.formation_error(res.final_positions, mirrored(target));
     }
   });
+  return trials;
+}
 
-  // The shown runs: the first start near the shape, both laws, recorded every 0.05 s to W < 1e-6.
+// The shown runs: the first start near the shape, both laws, recorded every 0.05 s to W < 1e-6;
+// their CSVs and path data staged in `out`, their figures appended to `figures`.
+std::vector<FormationResult> shown_runs(const std::vector<FormationProblem>& problems,
+                                        SimulationOptions shown, const Eigen::MatrixXd& target,
+                                        const ReproduceOptions& options, io::StagedOutput& out,
+                                        std::vector<plot::Figure>& figures) {
   Eigen::MatrixXd start;
   Eigen::VectorXd headings;
   robot_start(StartFamily::near, options.seed, 0, target, start, headings);
-  SimulationOptions shown = o;
   shown.converged_below = 1e-6;
   shown.record_every = 5;
-  io::StagedOutput out(dir);
-  std::vector<plot::Figure> figures;
-  std::vector<FormationResult> shown_result(2);
+  std::vector<FormationResult> results(2);
   for (int law = 0; law < 2; ++law) {
     FormationProblem p = problems[law];
     p.start_headings = headings;
-    ShownRun run(m, robot.state_column_names(2));
-    shown_result[law] = simulate_formation(p, start, shown, derive_seed(options.seed, {9, 0, 0}), &run);
+    ShownRun run(static_cast<int>(target.cols()), robot_model().state_column_names(2));
+    results[law] = simulate_formation(p, start, shown, derive_seed(options.seed, {9, 0, 0}), &run);
     const std::string file = kLawFiles[law];
     out.write("trajectory_" + file + ".csv", run.csv.trajectory_csv());
     out.write("metrics_" + file + ".csv", run.csv.metrics_csv());
@@ -219,33 +214,46 @@ ExperimentResult unicycle_formation(const ReproduceOptions& options) {
     figures.push_back(paths_figure(
         "paths_" + file,
         std::string("Unicycles under the ") + kLawNames[law] + " law from random headings (first seed)",
-        "paths_" + file + ".dat", p, shown_result[law], run, start, headings, 0.15));
+        "paths_" + file + ".dat", p, results[law], run, start, headings, 0.15));
   }
-  std::string table =
-      "start,seed,dc_status,dc_time,dc_final_W,dc_mirror_W,gradient_status,gradient_time,"
-      "gradient_final_W,gradient_mirror_W\n";
-  // [family][law]
+  return results;
+}
+
+// The counts per start family and law ([family][law]) and seeds.csv, a row per start.
+struct Tally {
   int converged[2][2] = {}, mirror[2][2] = {}, diverged[2][2] = {};
   std::vector<double> times[2][2];
+  double median_time[2][2] = {};
+  std::string table;
+};
+
+Tally tally(const std::vector<Trial>& trials, int seeds) {
+  Tally c;
+  c.table =
+      "start,seed,dc_status,dc_time,dc_final_W,dc_mirror_W,gradient_status,gradient_time,"
+      "gradient_final_W,gradient_mirror_W\n";
   for (std::size_t task = 0; task < trials.size(); ++task) {
     const std::size_t family = task / static_cast<std::size_t>(seeds);
     const Trial& tr = trials[task];
-    table +=
+    c.table +=
         std::string(family ? "arena" : "near") + "," + std::to_string(task % static_cast<std::size_t>(seeds));
     for (int law = 0; law < 2; ++law) {
-      table += "," + std::string(to_string(tr.status[law])) + "," + number(tr.time[law]) + "," +
-               number(tr.final_W[law]) + "," + number(tr.mirror_W[law]);
+      c.table += "," + std::string(to_string(tr.status[law])) + "," + number(tr.time[law]) + "," +
+                 number(tr.final_W[law]) + "," + number(tr.mirror_W[law]);
       const bool ok = tr.status[law] == RunStatus::converged;
-      converged[family][law] += ok;
-      diverged[family][law] += tr.status[law] == RunStatus::diverged;
-      mirror[family][law] += !ok && tr.mirror_W[law] < threshold;
-      if (ok) times[family][law].push_back(tr.time[law]);
+      c.converged[family][law] += ok;
+      c.diverged[family][law] += tr.status[law] == RunStatus::diverged;
+      c.mirror[family][law] += !ok && tr.mirror_W[law] < kThreshold;
+      if (ok) c.times[family][law].push_back(tr.time[law]);
     }
-    table += "\n";
+    c.table += "\n";
   }
-  out.write("seeds.csv", table);
-  out.commit();
-  for (const auto& f : figures) render_or_warn(f, dir);
+  for (int family = 0; family < 2; ++family)
+    for (int law = 0; law < 2; ++law) c.median_time[family][law] = median(c.times[family][law]);
+  return c;
+}
+
+void render_error_figure(const std::filesystem::path& dir) {
   plot::Figure w =
       plot::error_figure("formation_error", "W(t) of both laws from the same start and headings (first seed)",
                          "metrics_distance_coupled.csv", "W", 0, true);
@@ -253,11 +261,88 @@ ExperimentResult unicycle_formation(const ReproduceOptions& options) {
   plot::add_error_series(w, "metrics_gradient.csv", "W", 0, "gradient", plot::colour(2));
   w.ylabel = "W (m)";
   w.xlabel = "t (s)";
-  w.preamble.push_back("set arrow from graph 0, first " + number(threshold) + " to graph 1, first " +
-                       number(threshold) + " nohead dt 2 lc rgb '#555555'");
-  w.preamble.push_back("set label 'W = " + number(threshold) + " m' at graph 0.02, first " +
-                       number(threshold * 1.6) + " textcolor rgb '#555555'");
+  w.preamble.push_back("set arrow from graph 0, first " + number(kThreshold) + " to graph 1, first " +
+                       number(kThreshold) + " nohead dt 2 lc rgb '#555555'");
+  w.preamble.push_back("set label 'W = " + number(kThreshold) + " m' at graph 0.02, first " +
+                       number(kThreshold * 1.6) + " textcolor rgb '#555555'");
   render_or_warn(w, dir);
+}
+
+nlohmann::json experiment_numbers(const Tally& c, const std::vector<FormationResult>& shown, int seeds,
+                                  double k_gradient) {
+  nlohmann::json starts = nlohmann::json::object();
+  for (int family = 0; family < 2; ++family) {
+    nlohmann::json laws = nlohmann::json::object();
+    for (int law = 0; law < 2; ++law)
+      laws[kLawNames[law]] = {
+          {"converged", c.converged[family][law]},
+          {"converged_fraction", static_cast<double>(c.converged[family][law]) / seeds},
+          {"diverged", c.diverged[family][law]},
+          {"ended_in_mirror_image", c.mirror[family][law]},
+          {"median_time_to_threshold",
+           c.times[family][law].empty() ? nlohmann::json() : nlohmann::json(c.median_time[family][law])}};
+    starts[family ? "arena" : "near"] = laws;
+  }
+  nlohmann::json shown_numbers = nlohmann::json::object();
+  for (int law = 0; law < 2; ++law)
+    shown_numbers[kLawNames[law]] = {{"status", std::string(to_string(shown[law].status))},
+                                     {"time", shown[law].time},
+                                     {"final_W", shown[law].final_W}};
+  return {{"seeds", seeds},
+          {"threshold_W", kThreshold},
+          {"gradient_gain", k_gradient},
+          {"starts", starts},
+          {"shown", shown_numbers}};
+}
+
+std::string finding(const Tally& c, int seeds) {
+  std::ostringstream f;
+  f << "from " << seeds << " starts near the shape with random headings the distance-coupled law reaches W < "
+    << kThreshold << " m in " << c.converged[0][0] << " (median " << c.median_time[0][0]
+    << " s), the gradient law in " << c.converged[0][1];
+  if (!c.times[0][1].empty()) f << " (median " << c.median_time[0][1] << " s)";
+  f << ", " << c.mirror[0][1] << " of its runs ending in the mirror image; from " << seeds
+    << " starts anywhere in the arena the distance-coupled law converges in " << c.converged[1][0] << " ("
+    << c.diverged[1][0] << " diverge), the gradient law in " << c.converged[1][1] << " (" << c.mirror[1][1]
+    << " mirror images).";
+  return f.str();
+}
+
+}  // namespace unicycles
+}  // namespace
+}  // namespace field
+
+ExperimentResult unicycle_formation(const ReproduceOptions& options) {
+  using namespace field;
+  const int seeds = options.quick ? 6 : 20;
+  const Eigen::MatrixXd target = robot_formation();
+  const double k_gradient = matched_gradient_gain(target);
+  ExperimentResult r = unicycles::describe_experiment(seeds, k_gradient);
+  const std::filesystem::path dir = options.out_dir / r.id;
+
+  std::vector<FormationProblem> problems;
+  for (int law = 0; law < 2; ++law) {
+    FormationScenario s = law_scenario(target, law, k_gradient);
+    s.model = unicycles::robot_model();
+    s.control.period = 0.03;
+    problems.push_back(prepare_formation(s));
+  }
+  SimulationOptions o;
+  o.dt = kFieldDt;
+  o.duration = unicycles::kDuration;
+  o.converged_below = unicycles::kThreshold;
+  o.diverged_above = 1e3;
+  const std::vector<unicycles::Trial> trials = unicycles::run_trials(problems, target, o, seeds, options);
+
+  io::StagedOutput out(dir);
+  std::vector<plot::Figure> figures;
+  const std::vector<FormationResult> shown =
+      unicycles::shown_runs(problems, o, target, options, out, figures);
+  const unicycles::Tally counts = unicycles::tally(trials, seeds);
+  out.write("seeds.csv", counts.table);
+  out.commit();
+  for (const auto& f : figures) render_or_warn(f, dir);
+  unicycles::render_error_figure(dir);
   r.figures = {
       {r.id + "/paths_distance_coupled.png",
        "Ranging-point paths of the eight robots under the distance-coupled law, headings at t = 0 as arrows, "
@@ -265,43 +350,9 @@ ExperimentResult unicycle_formation(const ReproduceOptions& options) {
       {r.id + "/paths_gradient.png", "The same start and headings under the gradient law."},
       {r.id + "/formation_error.png",
        "W(t) (eq:formation_error) of both runs on a log scale; dashed: W = 0.01 m."}};
-  nlohmann::json starts = nlohmann::json::object();
-  double median_time[2][2];
-  for (int family = 0; family < 2; ++family) {
-    nlohmann::json laws = nlohmann::json::object();
-    for (int law = 0; law < 2; ++law) {
-      median_time[family][law] = median(times[family][law]);
-      laws[kLawNames[law]] = {
-          {"converged", converged[family][law]},
-          {"converged_fraction", static_cast<double>(converged[family][law]) / seeds},
-          {"diverged", diverged[family][law]},
-          {"ended_in_mirror_image", mirror[family][law]},
-          {"median_time_to_threshold",
-           times[family][law].empty() ? nlohmann::json() : nlohmann::json(median_time[family][law])}};
-    }
-    starts[family ? "arena" : "near"] = laws;
-  }
-  nlohmann::json shown_numbers = nlohmann::json::object();
-  for (int law = 0; law < 2; ++law)
-    shown_numbers[kLawNames[law]] = {{"status", std::string(to_string(shown_result[law].status))},
-                                     {"time", shown_result[law].time},
-                                     {"final_W", shown_result[law].final_W}};
-  r.numbers = {{"seeds", seeds},
-               {"threshold_W", threshold},
-               {"gradient_gain", k_gradient},
-               {"starts", starts},
-               {"shown", shown_numbers}};
-  r.agrees = converged[0][0] == seeds && shown_result[0].status == RunStatus::converged;
-  std::ostringstream f;
-  f << "from " << seeds << " starts near the shape with random headings the distance-coupled law reaches W < "
-    << threshold << " m in " << converged[0][0] << " (median " << median_time[0][0]
-    << " s), the gradient law in " << converged[0][1];
-  if (!times[0][1].empty()) f << " (median " << median_time[0][1] << " s)";
-  f << ", " << mirror[0][1] << " of its runs ending in the mirror image; from " << seeds
-    << " starts anywhere in the arena the distance-coupled law converges in " << converged[1][0] << " ("
-    << diverged[1][0] << " diverge), the gradient law in " << converged[1][1] << " (" << mirror[1][1]
-    << " mirror images).";
-  r.finding = f.str();
+  r.numbers = unicycles::experiment_numbers(counts, shown, seeds, k_gradient);
+  r.agrees = counts.converged[0][0] == seeds && shown[0].status == RunStatus::converged;
+  r.finding = unicycles::finding(counts, seeds);
   return r;
 }
 
