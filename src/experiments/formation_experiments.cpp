@@ -240,6 +240,61 @@ std::vector<ReproduceSweep> reproduce_sweeps(const ReproduceOptions& options) {
   return sweeps;
 }
 
+namespace {
+
+// roa.csv: both laws' cells and, as a third series on the same grid, the homing bound the
+// claim compares with (predicted_stable); then each law's own verdict.
+std::string roa_table(const std::vector<SweepCell> (&laws)[2]) {
+  std::vector<SweepCell> bound = laws[0];
+  for (SweepCell& cell : bound) {
+    cell.prediction =
+        homing_bound_prediction(kAlpha * Eigen::MatrixXd::Identity(2, 2), cell.point.rotation_deg);
+    cell.predicted_stable = cell.prediction == Verdict::stable;
+  }
+  using Field = io::RoaColumn::Field;
+  return io::roa_csv({&laws[0], &laws[1], &bound},
+                     {{"rotation_deg", Field::rotation_deg, 0},
+                      {"trials", Field::trials, 0},
+                      {"dc_diverged_fraction", Field::diverged_fraction, 0},
+                      {"dc_converged", Field::converged, 0},
+                      {"dc_diverged", Field::diverged, 0},
+                      {"dc_undecided", Field::undecided, 0},
+                      {"gradient_diverged_fraction", Field::diverged_fraction, 1},
+                      {"gradient_converged", Field::converged, 1},
+                      {"gradient_diverged", Field::diverged, 1},
+                      {"gradient_undecided", Field::undecided, 1},
+                      {"predicted_stable", Field::predicted_stable, 2},
+                      {"dc_prediction", Field::prediction, 0},
+                      {"gradient_prediction", Field::prediction, 1}});
+}
+
+// The diverged fraction against theta, the homing bound's unstable band shaded.
+plot::Figure roa_figure(int trials) {
+  plot::Figure f;
+  f.name = "roa";
+  f.title = "Diverged fraction against rotation theta, " + std::to_string(trials) + " trials per angle";
+  f.xlabel = "rotation theta (degrees)";
+  f.ylabel = "diverged fraction";
+  f.preamble = {"set yrange [-0.02:1.05]", "set xtics 90"};
+  // The exact band where C R^T = alpha R(theta)^T is not Hurwitz: alpha cos(theta) >= 0, i.e.
+  // cos(theta) <= 0 for alpha < 0, edges at 90 + 180 k degrees (not interpolated between grid points).
+  for (double lo = -270; lo < 360; lo += 360)
+    f.preamble.push_back(
+        "set object rectangle from " + io::format_number(std::max(-360.0, lo)) + ", graph 0 to " +
+        io::format_number(std::min(360.0, lo + 180)) +
+        ", graph 1 behind fillcolor rgb '#d62728' fillstyle transparent solid 0.25 noborder");
+  // Zero-height boxes: only the key entry of the band drawn by the rectangles above.
+  f.series = {{"roa.csv", "1:(0)", "homing bound: cos(theta) <= 0 (C R^T not Hurwitz)",
+               "boxes fs transparent solid 0.25 noborder lc rgb '#d62728'", ""},
+              {"roa.csv", "1:(column('dc_diverged_fraction'))", "distance-coupled",
+               "linespoints pt 7 ps 0.5 lw 2 lc rgb '" + plot::colour(0) + "'", ""},
+              {"roa.csv", "1:(column('gradient_diverged_fraction'))", "gradient baseline",
+               "linespoints pt 5 ps 0.5 lw 2 lc rgb '" + plot::colour(2) + "'", ""}};
+  return f;
+}
+
+}  // namespace
+
 ExperimentResult formation_region_of_attraction(const ReproduceOptions& options) {
   const std::vector<ReproduceSweep> built =
       options.sweeps ? std::vector<ReproduceSweep>{} : reproduce_sweeps(options);
@@ -266,29 +321,7 @@ ExperimentResult formation_region_of_attraction(const ReproduceOptions& options)
                     : run_scheduled_sweep(sweeps[law].spec, sweeps[law].grid, {}, sweeps[law].trial);
   double high_cos_diverged = 0, low_cos_diverged = 0, gradient_diverged = 0;
   int high_cos = 0, low_cos = 0;
-  // predicted_stable: the homing bound the claim compares with (a third series of
-  // predictions on the same grid); then each law's own verdict.
-  std::vector<SweepCell> bound = laws[0];
-  for (SweepCell& cell : bound) {
-    cell.prediction =
-        homing_bound_prediction(kAlpha * Eigen::MatrixXd::Identity(2, 2), cell.point.rotation_deg);
-    cell.predicted_stable = cell.prediction == Verdict::stable;
-  }
-  using Field = io::RoaColumn::Field;
-  const std::string csv =
-      io::roa_csv({&laws[0], &laws[1], &bound}, {{"rotation_deg", Field::rotation_deg, 0},
-                                                 {"trials", Field::trials, 0},
-                                                 {"dc_diverged_fraction", Field::diverged_fraction, 0},
-                                                 {"dc_converged", Field::converged, 0},
-                                                 {"dc_diverged", Field::diverged, 0},
-                                                 {"dc_undecided", Field::undecided, 0},
-                                                 {"gradient_diverged_fraction", Field::diverged_fraction, 1},
-                                                 {"gradient_converged", Field::converged, 1},
-                                                 {"gradient_diverged", Field::diverged, 1},
-                                                 {"gradient_undecided", Field::undecided, 1},
-                                                 {"predicted_stable", Field::predicted_stable, 2},
-                                                 {"dc_prediction", Field::prediction, 0},
-                                                 {"gradient_prediction", Field::prediction, 1}});
+  const std::string csv = roa_table(laws);
   for (std::size_t i = 0; i < laws[0].size(); ++i) {
     const SweepCell &dc = laws[0][i], &gr = laws[1][i];
     const double c = std::cos(dc.point.rotation_deg * std::numbers::pi / 180);
@@ -299,26 +332,7 @@ ExperimentResult formation_region_of_attraction(const ReproduceOptions& options)
   io::StagedOutput out(dir);
   out.write("roa.csv", csv);
   out.commit();
-  plot::Figure f;
-  f.name = "roa";
-  f.title = "Diverged fraction against rotation theta, " + std::to_string(trials) + " trials per angle";
-  f.xlabel = "rotation theta (degrees)";
-  f.ylabel = "diverged fraction";
-  f.preamble = {"set yrange [-0.02:1.05]", "set xtics 90"};
-  // The exact band where C R^T = alpha R(theta)^T is not Hurwitz: alpha cos(theta) >= 0, i.e.
-  // cos(theta) <= 0 for alpha < 0, edges at 90 + 180 k degrees (not interpolated between grid points).
-  for (double lo = -270; lo < 360; lo += 360)
-    f.preamble.push_back(
-        "set object rectangle from " + io::format_number(std::max(-360.0, lo)) + ", graph 0 to " +
-        io::format_number(std::min(360.0, lo + 180)) +
-        ", graph 1 behind fillcolor rgb '#d62728' fillstyle transparent solid 0.25 noborder");
-  // Zero-height boxes: only the key entry of the band drawn by the rectangles above.
-  f.series = {{"roa.csv", "1:(0)", "homing bound: cos(theta) <= 0 (C R^T not Hurwitz)",
-               "boxes fs transparent solid 0.25 noborder lc rgb '#d62728'", ""},
-              {"roa.csv", "1:(column('dc_diverged_fraction'))", "distance-coupled",
-               "linespoints pt 7 ps 0.5 lw 2 lc rgb '" + plot::colour(0) + "'", ""},
-              {"roa.csv", "1:(column('gradient_diverged_fraction'))", "gradient baseline",
-               "linespoints pt 5 ps 0.5 lw 2 lc rgb '" + plot::colour(2) + "'", ""}};
+  plot::Figure f = roa_figure(trials);
   render_or_warn(f, dir);
   r.figures = {
       {r.id + "/roa.png",
