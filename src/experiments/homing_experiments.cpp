@@ -325,6 +325,50 @@ ExperimentResult homing_steady_state_error(const ReproduceOptions& options) {
 
 namespace dcoupling::experiments {
 
+namespace {
+
+// Every (period, delay) point simulated noise-free from the ring starts: converged[task] 1 or 0,
+// and predicted[task] the lifted loop's verdict (1 stable, 2 marginal, 0 not), task = i delays + d.
+void simulate_sampled_grid(const std::vector<double>& period_values, int delays,
+                           const ReproduceOptions& options, std::vector<int>& converged,
+                           std::vector<int>& predicted) {
+  const std::size_t tasks = period_values.size() * static_cast<std::size_t>(delays);
+  converged.assign(tasks, 0);
+  predicted.assign(tasks, 0);
+  parallel_for(tasks, options.threads, [&](std::size_t task, int) {
+    const std::size_t i = task / delays;
+    const int d = static_cast<int>(task % delays);
+    HomingScenario s = base_scenario(ring_starts());
+    s.control = {period_values[i], d};
+    const PreparedHoming prepared = prepare_homing(s);
+    // The simulator's own verdict: converged when V and the held and queued commands are
+    // below converged_below at a sample instant (simulate_homing).
+    SimulationOptions o = homing_options(200.0);
+    o.converged_below = SimulationOptions{}.converged_below;
+    const HomingResult result = simulate_homing(prepared.problem, prepared.agents, o, options.seed);
+    converged[task] = result.status == RunStatus::converged ? 1 : 0;
+    const Verdict v = prepared.prediction.sampled->verdict;
+    predicted[task] = v == Verdict::stable ? 1 : v == Verdict::marginal ? 2 : 0;
+  });
+}
+
+plot::Figure sampled_region_figure(int delays) {
+  plot::Figure f;
+  f.name = "sampled_region";
+  f.title = "Homing with sampled-data control: simulated outcome and predicted boundary";
+  f.xlabel = "control.delay d (periods)";
+  f.ylabel = "control.period T (s)";
+  f.preamble = {"set datafile separator ','", "set xrange [-0.5:" + std::to_string(delays) + "]"};
+  f.series = {{"sampled_region.csv", "2:1", "converging",
+               "points pt 7 ps 0.8 lc rgb '" + plot::colour(0) + "'", "$3==1"},
+              {"sampled_region.csv", "2:1", "not converging", "points pt 6 ps 0.8 lc rgb '#d62728'", "$3==0"},
+              {"predicted_boundary.csv", "1:2", "predicted largest stable period",
+               "linespoints pt 5 lw 2 lc rgb '#333333'", ""}};
+  return f;
+}
+
+}  // namespace
+
 // Beyond the paper: sampled-data control with delay. Every grid point (period T, delay d)
 // is simulated noise-free from the ring starts with the command sampled every T and applied
 // d periods late; the run converges or diverges, and the lifted loop's Schur test
@@ -353,22 +397,8 @@ ExperimentResult homing_sampled_region(const ReproduceOptions& options) {
     period_values.push_back(steps * kDt);
   }
   const std::size_t tasks = period_values.size() * static_cast<std::size_t>(delays);
-  std::vector<int> converged(tasks, 0), predicted(tasks, 0);
-  parallel_for(tasks, options.threads, [&](std::size_t task, int) {
-    const std::size_t i = task / delays;
-    const int d = static_cast<int>(task % delays);
-    HomingScenario s = base_scenario(ring_starts());
-    s.control = {period_values[i], d};
-    const PreparedHoming prepared = prepare_homing(s);
-    // The simulator's own verdict: converged when V and the held and queued commands are
-    // below converged_below at a sample instant (simulate_homing).
-    SimulationOptions o = homing_options(200.0);
-    o.converged_below = SimulationOptions{}.converged_below;
-    const HomingResult result = simulate_homing(prepared.problem, prepared.agents, o, options.seed);
-    converged[task] = result.status == RunStatus::converged ? 1 : 0;
-    const Verdict v = prepared.prediction.sampled->verdict;
-    predicted[task] = v == Verdict::stable ? 1 : v == Verdict::marginal ? 2 : 0;
-  });
+  std::vector<int> converged, predicted;
+  simulate_sampled_grid(period_values, delays, options, converged, predicted);
   std::string grid = "period,delay,converged,predicted_stable\n", boundary = "delay,largest_stable_period\n";
   int agree = 0, marginal = 0;
   for (std::size_t task = 0; task < tasks; ++task) {
@@ -394,17 +424,7 @@ ExperimentResult homing_sampled_region(const ReproduceOptions& options) {
   out.write("sampled_region.csv", grid);
   out.write("predicted_boundary.csv", boundary);
   out.commit();
-  plot::Figure f;
-  f.name = "sampled_region";
-  f.title = "Homing with sampled-data control: simulated outcome and predicted boundary";
-  f.xlabel = "control.delay d (periods)";
-  f.ylabel = "control.period T (s)";
-  f.preamble = {"set datafile separator ','", "set xrange [-0.5:" + std::to_string(delays) + "]"};
-  f.series = {{"sampled_region.csv", "2:1", "converging",
-               "points pt 7 ps 0.8 lc rgb '" + plot::colour(0) + "'", "$3==1"},
-              {"sampled_region.csv", "2:1", "not converging", "points pt 6 ps 0.8 lc rgb '#d62728'", "$3==0"},
-              {"predicted_boundary.csv", "1:2", "predicted largest stable period",
-               "linespoints pt 5 lw 2 lc rgb '#333333'", ""}};
+  const plot::Figure f = sampled_region_figure(delays);
   render_or_warn(f, dir);
   r.figures = {
       {r.id + "/sampled_region.png",

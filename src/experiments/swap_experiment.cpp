@@ -81,15 +81,11 @@ struct Trial {
   double time_to_goal = std::numeric_limits<double>::quiet_NaN();  // all arrived: the last one's time
 };
 
-}  // namespace
-}  // namespace swaps
+using field::median;
+using field::number;
 
-ExperimentResult antipodal_swaps(const ReproduceOptions& options) {
-  using namespace swaps;
-  using field::median;
-  using field::number;
-  const int trials = options.quick ? 2 : 20;
-  ExperimentResult r = new_experiment(
+ExperimentResult describe_swaps(int trials) {
+  return new_experiment(
       "12-antipodal-swaps",
       "Beyond the paper: antipodal swaps of 8, 16 and 32 robots with the decentralised barrier filter",
       "Not in the paper (it has no collision avoidance). Every robot homing to the antipode of its start "
@@ -117,8 +113,10 @@ ExperimentResult antipodal_swaps(const ReproduceOptions& options) {
        "formation laws: the swap is not posed for them. Both see pairwise distances only, and the "
        "antipodal arrangement is the start rotated by pi, with the start's distances: X(0) is already "
        "an equilibrium of the distance-coupled and gradient laws (measured below), so nothing moves"});
-  const std::filesystem::path dir = options.out_dir / r.id;
+}
 
+// One prepared problem per size and condition, [size * 3 + condition].
+std::vector<PreparedHoming> prepare_conditions() {
   std::vector<PreparedHoming> prepared;  // [size * 3 + condition]
   for (const int m : kSizes)
     for (int c = 0; c < 3; ++c) {
@@ -127,6 +125,12 @@ ExperimentResult antipodal_swaps(const ReproduceOptions& options) {
       p.problem.safety->sidestep = c == 2;
       prepared.push_back(std::move(p));
     }
+  return prepared;
+}
+
+// Every trial of every size and condition; traces: the first trial of the 32-robot swap, each condition.
+std::vector<Trial> run_trials(const std::vector<PreparedHoming>& prepared, int trials,
+                              const ReproduceOptions& options, std::vector<std::string>& traces) {
   SimulationOptions o;
   o.dt = kDt;
   o.duration = kDuration;
@@ -135,7 +139,7 @@ ExperimentResult antipodal_swaps(const ReproduceOptions& options) {
 
   const std::size_t per_trial = prepared.size();
   std::vector<Trial> runs(static_cast<std::size_t>(trials) * per_trial);
-  std::vector<std::string> traces(3);  // the first trial of the 32-robot swap, each condition
+  traces.assign(3, "");
   parallel_for(runs.size(), options.threads, [&](std::size_t task, int) {
     const std::size_t t = task / per_trial, which = task % per_trial;
     const bool shown = t == 0 && which / 3 == 2;
@@ -150,45 +154,58 @@ ExperimentResult antipodal_swaps(const ReproduceOptions& options) {
     if (out.arrived == static_cast<int>(res.agents.size())) out.time_to_goal = io::rounded_time(res.time);
     if (shown) traces[which % 3] = std::move(trace.csv);
   });
+  return runs;
+}
 
-  // The formation laws on the swap: initial W and how far any agent moves in 2 s (noise-free).
-  double formation_W[2] = {0, 0}, formation_moved[2] = {0, 0};
-  {
-    const int m = kSizes[0];
-    const HomingScenario h = swap_scenario(m);
-    for (int law = 0; law < 2; ++law) {
-      FormationScenario s = field::law_scenario(h.targets, static_cast<std::size_t>(law), 1.0);
-      s.start.positions = h.starts;
-      const FormationProblem problem = prepare_formation(s);
-      struct Moved : FormationObserver {
-        Eigen::MatrixXd first;
-        double most = 0.0;
-        void on_sample(double, const Eigen::MatrixXd& X, const Eigen::MatrixXd*, double) override {
-          if (first.size() == 0) first = X;
-          most = std::max(most, (X - first).colwise().norm().maxCoeff());
-        }
-      } moved;
-      SimulationOptions fo;
-      fo.dt = kDt;
-      fo.duration = 2.0;
-      fo.converged_below = 0.0;
-      const FormationResult res =
-          simulate_formation(problem, formation_start(s, options.seed), fo, 1, &moved);
-      formation_W[law] = res.initial_W;
-      formation_moved[law] = moved.most;
-    }
+struct FormationOnSwap {
+  double W[2] = {0, 0}, moved[2] = {0, 0};
+};
+
+// The formation laws on the swap: initial W and how far any agent moves in 2 s (noise-free).
+FormationOnSwap formation_on_swap(const ReproduceOptions& options) {
+  FormationOnSwap result;
+  const int m = kSizes[0];
+  const HomingScenario h = swap_scenario(m);
+  for (int law = 0; law < 2; ++law) {
+    FormationScenario s = field::law_scenario(h.targets, static_cast<std::size_t>(law), 1.0);
+    s.start.positions = h.starts;
+    const FormationProblem problem = prepare_formation(s);
+    struct Moved : FormationObserver {
+      Eigen::MatrixXd first;
+      double most = 0.0;
+      void on_sample(double, const Eigen::MatrixXd& X, const Eigen::MatrixXd*, double) override {
+        if (first.size() == 0) first = X;
+        most = std::max(most, (X - first).colwise().norm().maxCoeff());
+      }
+    } moved;
+    SimulationOptions fo;
+    fo.dt = kDt;
+    fo.duration = 2.0;
+    fo.converged_below = 0.0;
+    const FormationResult res = simulate_formation(problem, formation_start(s, options.seed), fo, 1, &moved);
+    result.W[law] = res.initial_W;
+    result.moved[law] = moved.most;
   }
+  return result;
+}
 
-  std::string table =
-      "robots,condition,trial,margin,collisions,min_distance,boundary_exits,infeasible_steps,"
-      "active_fraction,deadlocked,arrived,time_to_goal\n";
-  std::string summary =
-      "robots,condition,trials,collisions_mean,collision_trials,min_distance_min,deadlock_rate,"
-      "arrived_all,time_to_goal_median\n";
+// trials.csv, swaps.csv and the counts per size and condition ([size][condition]).
+struct SwapTally {
+  std::string table, summary;
   nlohmann::json by_size = nlohmann::json::object();
   int filtered_collisions = 0, unfiltered_collisions_32 = 0;
   double margin_32 = 0.0;
   double rate[3][3] = {}, ttg[3][3] = {}, mean_collisions[3][3] = {}, closest[3][3] = {};
+};
+
+SwapTally tally(const std::vector<Trial>& runs, std::size_t per_trial, int trials) {
+  SwapTally counts;
+  counts.table =
+      "robots,condition,trial,margin,collisions,min_distance,boundary_exits,infeasible_steps,"
+      "active_fraction,deadlocked,arrived,time_to_goal\n";
+  counts.summary =
+      "robots,condition,trials,collisions_mean,collision_trials,min_distance_min,deadlock_rate,"
+      "arrived_all,time_to_goal_median\n";
   for (std::size_t which = 0; which < per_trial; ++which) {
     const int size = static_cast<int>(which / 3), c = static_cast<int>(which % 3), m = kSizes[size];
     int collisions = 0, collision_trials = 0, deadlock_trials = 0, all_arrived = 0;
@@ -197,12 +214,12 @@ ExperimentResult antipodal_swaps(const ReproduceOptions& options) {
     for (int t = 0; t < trials; ++t) {
       const Trial& run = runs[static_cast<std::size_t>(t) * per_trial + which];
       const SafetyResult& s = run.safety;
-      table += std::to_string(m) + "," + kConditions[c] + "," + std::to_string(t) + "," + number(s.margin) +
-               "," + std::to_string(s.collisions) + "," + number(s.min_distance) + "," +
-               std::to_string(s.boundary_exits) + "," + std::to_string(s.infeasible_steps) + "," +
-               number(s.active_fraction) + "," + std::to_string(s.deadlocked) + "," +
-               std::to_string(run.arrived) + "," +
-               (std::isfinite(run.time_to_goal) ? number(run.time_to_goal) : std::string("")) + "\n";
+      counts.table += std::to_string(m) + "," + kConditions[c] + "," + std::to_string(t) + "," +
+                      number(s.margin) + "," + std::to_string(s.collisions) + "," + number(s.min_distance) +
+                      "," + std::to_string(s.boundary_exits) + "," + std::to_string(s.infeasible_steps) +
+                      "," + number(s.active_fraction) + "," + std::to_string(s.deadlocked) + "," +
+                      std::to_string(run.arrived) + "," +
+                      (std::isfinite(run.time_to_goal) ? number(run.time_to_goal) : std::string("")) + "\n";
       collisions += s.collisions;
       collision_trials += s.collisions > 0;
       deadlock_trials += s.deadlocked > 0;
@@ -211,39 +228,41 @@ ExperimentResult antipodal_swaps(const ReproduceOptions& options) {
         ++all_arrived;
         times.push_back(run.time_to_goal);
       }
-      if (c != 0) filtered_collisions += s.collisions;
-      if (c == 0 && m == 32) unfiltered_collisions_32 += s.collisions;
-      if (m == 32) margin_32 = s.margin;
+      if (c != 0) counts.filtered_collisions += s.collisions;
+      if (c == 0 && m == 32) counts.unfiltered_collisions_32 += s.collisions;
+      if (m == 32) counts.margin_32 = s.margin;
     }
-    rate[size][c] = static_cast<double>(deadlock_trials) / trials;
-    ttg[size][c] = median(times);
-    mean_collisions[size][c] = static_cast<double>(collisions) / trials;
-    closest[size][c] = nearest;
-    summary += std::to_string(m) + "," + kConditions[c] + "," + std::to_string(trials) + "," +
-               number(mean_collisions[size][c]) + "," + std::to_string(collision_trials) + "," +
-               number(nearest) + "," + number(rate[size][c]) + "," + std::to_string(all_arrived) + "," +
-               (times.empty() ? std::string("") : number(ttg[size][c])) + "\n";
-    by_size[std::to_string(m)][kConditions[c]] = {
+    counts.rate[size][c] = static_cast<double>(deadlock_trials) / trials;
+    counts.ttg[size][c] = median(times);
+    counts.mean_collisions[size][c] = static_cast<double>(collisions) / trials;
+    counts.closest[size][c] = nearest;
+    counts.summary += std::to_string(m) + "," + kConditions[c] + "," + std::to_string(trials) + "," +
+                      number(counts.mean_collisions[size][c]) + "," + std::to_string(collision_trials) + "," +
+                      number(nearest) + "," + number(counts.rate[size][c]) + "," +
+                      std::to_string(all_arrived) + "," +
+                      (times.empty() ? std::string("") : number(counts.ttg[size][c])) + "\n";
+    counts.by_size[std::to_string(m)][kConditions[c]] = {
         {"collisions", collisions},
         {"collision_trials", collision_trials},
         {"min_distance", nearest},
         {"deadlock_trials", deadlock_trials},
-        {"deadlock_rate", rate[size][c]},
+        {"deadlock_rate", counts.rate[size][c]},
         {"arrived_all", all_arrived},
-        {"time_to_goal_median", times.empty() ? nlohmann::json() : nlohmann::json(ttg[size][c])}};
+        {"time_to_goal_median", times.empty() ? nlohmann::json() : nlohmann::json(counts.ttg[size][c])}};
   }
-  // The collision figure's data: one row per size, one column per condition.
-  std::string collisions_csv = "robots,unfiltered,filtered,sidestep\n";
-  for (int size = 0; size < 3; ++size)
-    collisions_csv += std::to_string(kSizes[size]) + "," + number(mean_collisions[size][0]) + "," +
-                      number(mean_collisions[size][1]) + "," + number(mean_collisions[size][2]) + "\n";
-  io::StagedOutput out(dir);
-  out.write("trials.csv", table);
-  out.write("swaps.csv", summary);
-  out.write("collisions.csv", collisions_csv);
-  for (int c = 0; c < 3; ++c) out.write(std::string("min_distance_32_") + kConditions[c] + ".csv", traces[c]);
-  out.commit();
+  return counts;
+}
 
+std::string collisions_table(const SwapTally& counts) {
+  // The collision figure's data: one row per size, one column per condition.
+  std::string csv = "robots,unfiltered,filtered,sidestep\n";
+  for (int size = 0; size < 3; ++size)
+    csv += std::to_string(kSizes[size]) + "," + number(counts.mean_collisions[size][0]) + "," +
+           number(counts.mean_collisions[size][1]) + "," + number(counts.mean_collisions[size][2]) + "\n";
+  return csv;
+}
+
+void render_swap_figures(const std::filesystem::path& dir) {
   plot::Figure d;
   d.name = "min_distance";
   d.title = "32-robot swap, first trial: minimum pairwise distance; dashed: contact at 2 radius";
@@ -267,6 +286,53 @@ ExperimentResult antipodal_swaps(const ReproduceOptions& options) {
   k.preamble.push_back("set xtics (8, 16, 32)");
   k.preamble.push_back("set logscale x 2");
   render_or_warn(k, dir);
+}
+
+std::string swap_finding(const SwapTally& counts, const FormationOnSwap& formation, int trials) {
+  auto seconds = [](double t) { return std::isnan(t) ? std::string("none") : number(t); };
+  std::ostringstream f;
+  f << "colliding pairs per trial, unfiltered: " << counts.mean_collisions[0][0] << " (8 robots), "
+    << counts.mean_collisions[1][0] << " (16), " << counts.mean_collisions[2][0]
+    << " (32); filtered: " << counts.filtered_collisions << " in all " << 2 * 3 * trials
+    << " filtered trials (closest pair "
+    << std::min({counts.closest[0][1], counts.closest[1][1], counts.closest[2][1], counts.closest[0][2],
+                 counts.closest[1][2], counts.closest[2][2]})
+    << " m, contact at " << 2 * kRadius << " m; margin: auto = " << counts.margin_32
+    << " m at 32 robots). Deadlock rate without the sidestep: " << counts.rate[0][1] << ", "
+    << counts.rate[1][1] << ", " << counts.rate[2][1] << "; with it: " << counts.rate[0][2] << ", "
+    << counts.rate[1][2] << ", " << counts.rate[2][2]
+    << ". Median time to goal unfiltered / filtered / sidestep (s): 8 robots " << seconds(counts.ttg[0][0])
+    << " / " << seconds(counts.ttg[0][1]) << " / " << seconds(counts.ttg[0][2])
+    << ", 16: " << seconds(counts.ttg[1][0]) << " / " << seconds(counts.ttg[1][1]) << " / "
+    << seconds(counts.ttg[1][2]) << ", 32: " << seconds(counts.ttg[2][0]) << " / "
+    << seconds(counts.ttg[2][1]) << " / " << seconds(counts.ttg[2][2])
+    << " (none: no trial in which every robot arrived)."
+    << " Formation laws on the 8-robot swap: initial W " << formation.W[0] << " (distance-coupled), "
+    << formation.W[1] << " (gradient); no agent moves more than "
+    << std::max(formation.moved[0], formation.moved[1]) << " m in 2 s.";
+  return f.str();
+}
+
+}  // namespace
+}  // namespace swaps
+
+ExperimentResult antipodal_swaps(const ReproduceOptions& options) {
+  using namespace swaps;
+  const int trials = options.quick ? 2 : 20;
+  ExperimentResult r = describe_swaps(trials);
+  const std::filesystem::path dir = options.out_dir / r.id;
+  const std::vector<PreparedHoming> prepared = prepare_conditions();
+  std::vector<std::string> traces;
+  const std::vector<Trial> runs = run_trials(prepared, trials, options, traces);
+  const FormationOnSwap formation = formation_on_swap(options);
+  const SwapTally counts = tally(runs, prepared.size(), trials);
+  io::StagedOutput out(dir);
+  out.write("trials.csv", counts.table);
+  out.write("swaps.csv", counts.summary);
+  out.write("collisions.csv", collisions_table(counts));
+  for (int c = 0; c < 3; ++c) out.write(std::string("min_distance_32_") + kConditions[c] + ".csv", traces[c]);
+  out.commit();
+  render_swap_figures(dir);
   r.figures = {{r.id + "/min_distance.png",
                 "The 32-robot swap's minimum pairwise distance over time in its first trial: unfiltered it "
                 "drops through contact (dashed) as the paths cross the centre; filtered it stays above it."},
@@ -277,30 +343,13 @@ ExperimentResult antipodal_swaps(const ReproduceOptions& options) {
   r.numbers = {
       {"trials", trials},
       {"radius", kRadius},
-      {"margin_32", margin_32},
-      {"robots", by_size},
+      {"margin_32", counts.margin_32},
+      {"robots", counts.by_size},
       {"formation",
-       {{"distance-coupled", {{"initial_W", formation_W[0]}, {"max_displacement", formation_moved[0]}}},
-        {"gradient", {{"initial_W", formation_W[1]}, {"max_displacement", formation_moved[1]}}}}}};
-  r.agrees = filtered_collisions == 0 && unfiltered_collisions_32 > 0;
-  auto seconds = [](double t) { return std::isnan(t) ? std::string("none") : number(t); };
-  std::ostringstream f;
-  f << "colliding pairs per trial, unfiltered: " << mean_collisions[0][0] << " (8 robots), "
-    << mean_collisions[1][0] << " (16), " << mean_collisions[2][0]
-    << " (32); filtered: " << filtered_collisions << " in all " << 2 * 3 * trials
-    << " filtered trials (closest pair "
-    << std::min({closest[0][1], closest[1][1], closest[2][1], closest[0][2], closest[1][2], closest[2][2]})
-    << " m, contact at " << 2 * kRadius << " m; margin: auto = " << margin_32
-    << " m at 32 robots). Deadlock rate without the sidestep: " << rate[0][1] << ", " << rate[1][1] << ", "
-    << rate[2][1] << "; with it: " << rate[0][2] << ", " << rate[1][2] << ", " << rate[2][2]
-    << ". Median time to goal unfiltered / filtered / sidestep (s): 8 robots " << seconds(ttg[0][0]) << " / "
-    << seconds(ttg[0][1]) << " / " << seconds(ttg[0][2]) << ", 16: " << seconds(ttg[1][0]) << " / "
-    << seconds(ttg[1][1]) << " / " << seconds(ttg[1][2]) << ", 32: " << seconds(ttg[2][0]) << " / "
-    << seconds(ttg[2][1]) << " / " << seconds(ttg[2][2]) << " (none: no trial in which every robot arrived)."
-    << " Formation laws on the 8-robot swap: initial W " << formation_W[0] << " (distance-coupled), "
-    << formation_W[1] << " (gradient); no agent moves more than "
-    << std::max(formation_moved[0], formation_moved[1]) << " m in 2 s.";
-  r.finding = f.str();
+       {{"distance-coupled", {{"initial_W", formation.W[0]}, {"max_displacement", formation.moved[0]}}},
+        {"gradient", {{"initial_W", formation.W[1]}, {"max_displacement", formation.moved[1]}}}}}};
+  r.agrees = counts.filtered_collisions == 0 && counts.unfiltered_collisions_32 > 0;
+  r.finding = swap_finding(counts, formation, trials);
   return r;
 }
 
