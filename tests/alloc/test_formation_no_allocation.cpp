@@ -149,16 +149,10 @@ TEST(FormationNoAllocation, SimulatorStepLoop) {
 // (Homing runs: tests/alloc/test_no_allocation.cpp.)
 namespace {
 
-long formation_run_allocations(std::string_view law, NoiseModel noise, bool fast_path, Integrator integrator,
-                               double duration, int agents = 12) {
-  FormationScenario s;
-  s.formation = ring(2, agents);
-  s.law = dcoupling::testing::law_named(law, -2.0 * Eigen::MatrixXd::Identity(2, 2), 0.001);
-  s.start.perturbation = 0.5;
-  s.noise = noise;
-  FormationProblem problem = prepare_formation(s);
-  problem.exact_fast_path = fast_path;
-  const Eigen::MatrixXd start = formation_start(s, 2);
+// Allocations of one whole run of `duration` s (dt 0.01, never converging early).
+template <class Problem>
+long whole_run_allocations(const Problem& problem, const Eigen::MatrixXd& start, Integrator integrator,
+                           double duration) {
   SimulationOptions o;
   o.integrator = integrator;
   o.dt = 0.01;
@@ -169,6 +163,18 @@ long formation_run_allocations(std::string_view law, NoiseModel noise, bool fast
   const long used = allocations() - before;
   EXPECT_EQ(r.steps, static_cast<std::int64_t>(duration / 0.01 + 0.5));
   return used;
+}
+
+long formation_run_allocations(std::string_view law, NoiseModel noise, bool fast_path, Integrator integrator,
+                               double duration, int agents = 12) {
+  FormationScenario s;
+  s.formation = ring(2, agents);
+  s.law = dcoupling::testing::law_named(law, -2.0 * Eigen::MatrixXd::Identity(2, 2), 0.001);
+  s.start.perturbation = 0.5;
+  s.noise = noise;
+  FormationProblem problem = prepare_formation(s);
+  problem.exact_fast_path = fast_path;
+  return whole_run_allocations(problem, formation_start(s, 2), integrator, duration);
 }
 
 }  // namespace
@@ -331,16 +337,7 @@ long extension_run_allocations(double duration) {
   noise.dropout = 0.2;
   BasicFormationProblem<toy::ProportionalEstimateLaw, toy::CarBody> problem{
       toy::ProportionalEstimateLaw(ring(2, 8), 0.5), noise, true, toy::CarBody(0.2, 0.5)};
-  SimulationOptions o;
-  o.dt = 0.01;
-  o.duration = duration;
-  o.converged_below = 0.0;
-  const Eigen::MatrixXd start = ring(2, 8) * 1.1;
-  const long before = allocations();
-  const FormationResult r = simulate_formation(problem, start, o, 4);
-  const long used = allocations() - before;
-  EXPECT_EQ(r.steps, static_cast<std::int64_t>(duration / 0.01 + 0.5));
-  return used;
+  return whole_run_allocations(problem, ring(2, 8) * 1.1, Integrator::euler, duration);
 }
 
 }  // namespace
