@@ -25,6 +25,11 @@ gtest_discover_tests(dcoupling_unit_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS
 # A law and a body from outside the library through its simulator (tests/extension, labels unit + extension).
 add_subdirectory(extension)
 
+# Every planted bug of tests/mutants still applies to the tree (read only, ~6 s): a refactor that
+# moves a mutant's lines fails here, not silently at the next mutation run.
+add_test(NAME mutants.all_apply COMMAND bash ${PROJECT_SOURCE_DIR}/scripts/mutants.sh --check)
+set_tests_properties(mutants.all_apply PROPERTIES LABELS cli)
+
 # End-to-end tests that run the real dcoupling binary (tests/cli/*.cpp).
 if(TARGET dcoupling_cli)
   file(GLOB DCOUPLING_CLI_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/cli/*.cpp)
