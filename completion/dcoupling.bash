@@ -5,13 +5,13 @@
 # no verb); the values of the flags below are listed here (and CLI11's {a,b} sets
 # in --help are read as well). Everything else completes as a file name.
 
-# Values of flags that take one of a few words.
+# Values of flags that take one of a few words (the formation laws, --law, come from the
+# CLI11 set in --help: their list is control/formation_laws.hpp).
 _dcoupling_flag_values() {
   case "$1" in
     --figures) echo "all png svg none" ;;
     --precision) echo "float double" ;;
     --integrator) echo "euler rk4" ;;
-    --law) echo "distance-coupled gradient" ;;
     --dimension) echo "2 3" ;;
     --keys) echo "common homing formation" ;;
   esac

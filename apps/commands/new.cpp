@@ -3,18 +3,23 @@
 // with its type, default and meaning. The key table below is the one source: it also
 // prints the key tables of docs/scenarios.md (`dcoupling new --keys SECTION`), and a test
 // checks that the document's generated blocks equal that output.
+#include <algorithm>
 #include <filesystem>
 #include <iostream>
 #include <set>
+#include <string_view>
+#include <utility>
+#include <vector>
 
 #include "command.hpp"
+#include "dcoupling/control/formation_laws.hpp"
 #include "dcoupling/io/output_files.hpp"
+#include "dcoupling/io/scenario.hpp"
 
 namespace dcoupling::cli {
 namespace {
 
 enum class Section { common, homing, formation };
-enum Laws : unsigned { kDistanceCoupled = 1, kGradient = 2, kBothLaws = 3 };
 
 struct KeyRow {
   Section section;
@@ -22,17 +27,93 @@ struct KeyRow {
   std::string type, default_value, meaning;  ///< Markdown, as in docs/scenarios.md
   bool set = false;                          ///< in use in the templates (else commented out)
   std::string value2, value3;                ///< the template's value in 2-D / 3-D (value3 empty: as 2-D)
-  std::string gradient_value;                ///< the value under the gradient law, when it differs
-  unsigned laws = kBothLaws;                 ///< formation rows: the laws the key applies to
   bool doc_only = false;                     ///< a row of the document with no key of its own
+  /// A law's key (io::formation_law_key_docs): the laws it belongs to, with the template's value
+  /// under each; empty for the keys of every law.
+  std::vector<std::pair<std::string, std::string>> law_values;
+
+  bool applies_to(std::string_view law) const { return law_values.empty() || value_for(law); }
+  const std::string* value_for(std::string_view law) const {
+    for (const auto& [name, value] : law_values)
+      if (name == law) return &value;
+    return nullptr;
+  }
 };
 
 KeyRow key(Section section, std::vector<std::string> paths, std::string type, std::string default_value,
            std::string meaning, bool set, std::string value2, std::string value3 = "",
-           std::string gradient_value = "", unsigned laws = kBothLaws, bool doc_only = false) {
-  return {section, std::move(paths),  std::move(type),   std::move(default_value),  std::move(meaning),
-          set,     std::move(value2), std::move(value3), std::move(gradient_value), laws,
-          doc_only};
+           bool doc_only = false) {
+  return {section,
+          std::move(paths),
+          std::move(type),
+          std::move(default_value),
+          std::move(meaning),
+          set,
+          std::move(value2),
+          std::move(value3),
+          doc_only,
+          {}};
+}
+
+std::string joined(const std::vector<std::string>& parts, std::string_view separator,
+                   std::string_view last_separator) {
+  std::string out;
+  for (std::size_t i = 0; i < parts.size(); ++i)
+    out.append(i == 0                  ? std::string_view()
+               : i + 1 == parts.size() ? last_separator
+                                       : separator)
+        .append(parts[i]);
+  return out;
+}
+
+std::vector<std::string> formation_law_names() {
+  std::vector<std::string> names;
+  for (const std::string_view name : law_names()) names.emplace_back(name);
+  return names;
+}
+
+// controller.law and every law's keys, from the law list: a key of several laws is one row whose
+// type names each law's, a key of some laws says whose it is.
+std::vector<KeyRow> law_rows() {
+  const std::vector<std::string> names = formation_law_names();
+  std::vector<std::string> choices;
+  for (const auto& name : names) choices.push_back("`" + name + "`");
+  KeyRow law = key(Section::formation, {"controller.law"}, joined(choices, " \\| ", " \\| "), choices.front(),
+                   "which law", true, names.front());
+  for (const auto& name : names) law.law_values.emplace_back(name, name);
+
+  struct LawKey {
+    std::string law;
+    io::LawKeyDoc doc;
+  };
+  std::vector<std::vector<LawKey>> keys;  // by path, in order of first appearance
+  for (const io::LawKeyDocs& law_keys : io::formation_law_key_docs())
+    for (const io::LawKeyDoc& doc : law_keys.keys) {
+      auto same =
+          std::find_if(keys.begin(), keys.end(), [&](const auto& k) { return k[0].doc.path == doc.path; });
+      if (same == keys.end()) same = keys.insert(keys.end(), std::vector<LawKey>{});
+      same->push_back({std::string(law_keys.law), doc});
+    }
+  std::vector<KeyRow> rows{law};
+  for (const auto& laws : keys) {
+    std::vector<std::string> types, defaults, meanings, whose;
+    KeyRow row = key(Section::formation, {laws[0].doc.path}, "", "", "", false, laws[0].doc.value);
+    for (const auto& [name, doc] : laws) {
+      types.push_back(laws.size() > 1 ? name + ": " + doc.type : doc.type);
+      if (std::find(defaults.begin(), defaults.end(), doc.default_value) == defaults.end())
+        defaults.push_back(doc.default_value);
+      meanings.push_back(doc.meaning);
+      whose.push_back(name);
+      row.set = row.set || doc.set;
+      row.law_values.emplace_back(name, doc.value);
+    }
+    row.type = joined(types, "; ", "; ");
+    row.default_value = joined(defaults, "; ", "; ");
+    row.meaning = (laws.size() < names.size() ? joined(whose, ", ", " and ") + " only: " : "") +
+                  joined(meanings, " or ", " or ");
+    rows.push_back(std::move(row));
+  }
+  return rows;
 }
 
 // Keys of both tasks: seed, simulation, noise, agent_model, control.
@@ -172,19 +253,6 @@ std::vector<KeyRow> formation_rows() {
       key(Section::formation, {"start.translation"}, "n numbers", "zeros", "r", true, "[5, 5]", "[5, 5, 5]"),
       key(Section::formation, {"start.heading"}, "degrees, or a list of m", "0",
           "unicycle only: theta_k(0), one for all agents or one each (with `positions` too)", false, "0", ""),
-      key(Section::formation, {"controller.law"}, "`distance-coupled` \\| `gradient`", "`distance-coupled`",
-          "which law", true, "distance-coupled", "", "gradient"),
-      key(Section::formation, {"controller.gain"},
-          "distance-coupled: number alpha (C = alpha I) or n x n matrix; gradient: number k", "required",
-          "C (stable for alpha < 0, the paper uses -5) or k (must be > 0)", true, "-5", "", "0.01"),
-      key(Section::formation, {"controller.pairs"},
-          "`all` \\| `reference` \\| `{reference: k}` \\| `[[i, j], ...]`", "`all`",
-          "distance-coupled only: the pair set I over the agents", false, "all", "", "", kDistanceCoupled),
-      key(Section::formation, {"controller.edges"}, "`complete` \\| `[[i, j], ...]`", "`complete`",
-          "gradient only: the undirected graph; d*_ij = \\|x_eq,i - x_eq,j\\|", false, "complete", "", "",
-          kGradient),
-      key(Section::formation, {"noise"}, "as above", "`none`", "range error, one draw per measurement", false,
-          "", "", "", kBothLaws, true),
   };
 }
 
@@ -192,8 +260,10 @@ std::vector<KeyRow> formation_rows() {
 const std::vector<KeyRow>& key_rows() {
   static const std::vector<KeyRow> rows = [] {
     std::vector<KeyRow> all = common_rows();
-    for (auto* section : {&homing_rows, &formation_rows})
+    for (auto* section : {&homing_rows, &formation_rows, &law_rows})
       for (KeyRow& row : section()) all.push_back(std::move(row));
+    all.push_back(key(Section::formation, {"noise"}, "as above", "`none`",
+                      "range error, one draw per measurement", false, "", "", true));
     return all;
   }();
   return rows;
@@ -224,7 +294,7 @@ std::string plain(const std::string& markdown) {
 struct TemplateSpec {
   std::string task;
   int dimension = 2;
-  std::string law = "distance-coupled";
+  std::string law;  ///< a name of law_names()
 };
 
 struct Entry {
@@ -236,7 +306,7 @@ std::string entry_line(const std::string& indent, const std::string& key, const 
                        const TemplateSpec& spec) {
   const KeyRow& row = *e.row;
   std::string value = spec.dimension == 3 && !row.value3.empty() ? row.value3 : row.value2;
-  if (spec.law == "gradient" && !row.gradient_value.empty()) value = row.gradient_value;
+  if (const std::string* law_value = row.value_for(spec.law)) value = *law_value;
   if (e.path == "task") value = spec.task;
   std::string line = (row.set ? indent : indent + "# ") + key + ": " + value;
   line.resize(std::max<std::size_t>(line.size() + 2, 44), ' ');
@@ -250,7 +320,6 @@ std::string entry_line(const std::string& indent, const std::string& key, const 
 
 std::string scenario_template(const TemplateSpec& spec) {
   const Section task = spec.task == "homing" ? Section::homing : Section::formation;
-  const unsigned law = spec.law == "gradient" ? kGradient : kDistanceCoupled;
   // Order: the common top-level keys, the task's keys, then simulation and noise.
   std::vector<Entry> entries;
   const auto is_tail = [](const std::string& p) {
@@ -258,7 +327,7 @@ std::string scenario_template(const TemplateSpec& spec) {
   };
   for (int pass = 0; pass < 3; ++pass)
     for (const KeyRow& row : key_rows()) {
-      if (row.doc_only || (row.section == Section::formation && !(row.laws & law))) continue;
+      if (row.doc_only || (row.section == Section::formation && !row.applies_to(spec.law))) continue;
       const bool wanted = pass == 1
                               ? row.section == task
                               : row.section == Section::common && is_tail(row.paths.front()) == (pass == 2);
@@ -320,7 +389,8 @@ int run_new(const NewArgs& args) {
     std::cerr << "error: --law: applies to formations only (homing has one law)\n";
     return kBadInput;
   }
-  TemplateSpec spec{args.task, args.dimension, args.law.empty() ? "distance-coupled" : args.law};
+  TemplateSpec spec{args.task, args.dimension,
+                    args.law.empty() ? std::string(law_names().front()) : args.law};
   const std::string text = scenario_template(spec);
   if (args.out.empty() || args.out == "-") {
     std::cout << text;
@@ -343,8 +413,11 @@ void register_new(CLI::App* cmd, Action& action) {
   auto args = std::make_shared<NewArgs>();
   cmd->add_option("task", args->task, "homing or formation")->check(CLI::IsMember({"homing", "formation"}));
   cmd->add_option("--dimension", args->dimension, "2 or 3 (default 2)")->check(CLI::IsMember({2, 3}));
-  cmd->add_option("--law", args->law, "Formation law: distance-coupled (default) or gradient")
-      ->check(CLI::IsMember({"distance-coupled", "gradient"}));
+  const std::vector<std::string> laws = formation_law_names();
+  std::vector<std::string> described = laws;
+  described.front() += " (default)";
+  cmd->add_option("--law", args->law, "Formation law: " + joined(described, ", ", " or "))
+      ->check(CLI::IsMember(laws));
   cmd->add_option("--out", args->out, "File to write (default: standard output)");
   cmd->add_flag("--force", args->force, "Replace an existing --out file");
   cmd->add_option("--keys", args->keys, "Print the key table of one section of docs/scenarios.md instead")

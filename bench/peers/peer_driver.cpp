@@ -87,7 +87,9 @@ int main(int argc, char** argv) {
   s.start.perturbation = 1.0;
   if (noise > 0.0) s.noise = NoiseModel::uniform(noise);
   FormationProblem problem = prepare_formation(s);
-  problem.exact_fast_path = path == "fast";
+  // Exact ranges through path (b): each an NLOS outlier of excess U[0, 0] (two draws a range,
+  // nothing added), so the loop cannot take the affine path (c).
+  if (path == "measured" && problem.noise.is_ideal()) problem.noise.outlier_probability = 1.0;
   const Eigen::MatrixXd start = formation_start(s, 1);
 
   SimulationOptions options;

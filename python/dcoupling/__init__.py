@@ -50,11 +50,14 @@ __all__ = [
     "calibrate",
     "survey",
     "SURVEY_SOLVERS",
+    "FORMATION_LAWS",
 ]
 
 __version__ = _core.__version__  # CMakeLists.txt project(VERSION)
 #: The survey's solvers in this build: "schur" (the default) always, "ceres" when built with Ceres.
 SURVEY_SOLVERS = tuple(_core._survey_solvers())
+#: The formation laws a scenario's controller.law names, the first the default (the library's list).
+FORMATION_LAWS = tuple(_core._formation_laws())
 
 
 def load_scenario(path):

@@ -12,6 +12,9 @@ Range = Tuple[float, float, float]
 
 __version__: str
 SURVEY_SOLVERS: Tuple[str, ...]
+# Checked against FORMATION_LAWS by tests/python/test_scenario.py.
+FormationLaw = Literal["distance-coupled", "gradient"]
+FORMATION_LAWS: Tuple[FormationLaw, ...]
 
 class InputError(ValueError):
     file: str
@@ -90,7 +93,7 @@ class Scenario:
     @property
     def formation(self) -> FloatArray | None: ...
     @property
-    def law(self) -> Literal["distance-coupled", "gradient"] | None: ...
+    def law(self) -> FormationLaw | None: ...
     @property
     def edges(self) -> Literal["complete"] | list[Tuple[int, int]] | None: ...
     @property

@@ -63,6 +63,11 @@ auto for_task(F f) {
 }  // namespace
 
 void init_scenario(py::module_& m) {
+  m.def("_formation_laws", [] {
+    std::vector<std::string> names;
+    for (const std::string_view name : law_names()) names.emplace_back(name);
+    return names;
+  });
   py::class_<Scenario, std::shared_ptr<Scenario>>(m, "Scenario", R"(
 A validated scenario (dcoupling.load_scenario / scenario_from_dict), read-only. Points as
 rows. Common: task, source, seed, dimension, agent_count, simulation (dict), noise (dict),

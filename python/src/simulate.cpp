@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <limits>
 #include <memory>
+#include <type_traits>
 #include <variant>
 
 #include "common.hpp"
@@ -148,8 +149,10 @@ double work_estimate(const Scenario& s) {
     return steps * agents * static_cast<double>(s.homing().believed_anchors.size());
   }
   const double m = s.formation().agent_count(), n = s.formation().dimension();
-  const bool quadratic =
-      std::holds_alternative<GradientParameters>(s.formation().law) || !s.formation().noise.is_exact();
+  // A law without estimates sums over every other agent (O(m^2)), as do measured ranges.
+  const bool relative_sensing = std::visit(
+      [](const auto& p) { return !std::decay_t<decltype(p)>::Law::has_estimates; }, s.formation().law);
+  const bool quadratic = relative_sensing || !s.formation().noise.is_exact();
   return steps * m * ((quadratic ? m : n * n) + n * n);
 }
 

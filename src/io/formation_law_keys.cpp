@@ -2,11 +2,13 @@
 
 #include <sstream>
 #include <string>
+#include <utility>
 
 #include "dcoupling/analysis/formation_linearization.hpp"
 #include "dcoupling/io/detail/summary_json.hpp"
 #include "dcoupling/io/homing_output.hpp"
 #include "dcoupling/io/number_format.hpp"
+#include "dcoupling/io/scenario.hpp"
 #include "scenario_fields.hpp"
 
 namespace dcoupling::io {
@@ -71,6 +73,13 @@ void write_check(const DistanceCoupledFormation& law, std::ostream& os) {
   os << "\n";
 }
 
+std::vector<LawKeyDoc> key_docs(const DistanceCoupledParameters&) {
+  return {{"controller.gain", "number alpha (C = alpha I) or n x n matrix", "required",
+           "C (stable for alpha < 0, the paper uses -5)", true, "-5"},
+          {"controller.pairs", "`all` \\| `reference` \\| `{reference: k}` \\| `[[i, j], ...]`", "`all`",
+           "the pair set I over the agents", false, "all"}};
+}
+
 // ---- gradient: gain k > 0, edges E ----
 
 void parse_keys(GradientParameters& p, const YamlValue& controller, const YamlValue& formation, int, int m) {
@@ -112,6 +121,12 @@ void write_check(const GradientFormation& law, std::ostream& os) {
   os << "\n";
 }
 
+std::vector<LawKeyDoc> key_docs(const GradientParameters&) {
+  return {{"controller.gain", "number k", "required", "k (must be > 0)", true, "0.01"},
+          {"controller.edges", "`complete` \\| `[[i, j], ...]`", "`complete`",
+           "the undirected graph; d*_ij = \\|x_eq,i - x_eq,j\\|", false, "complete"}};
+}
+
 // The alternative of FormationLawParameters whose name is `name`.
 template <std::size_t I = 0>
 FormationLawParameters parameters_named(std::string_view name) {
@@ -137,6 +152,17 @@ FormationLawParameters parse_law_keys(const YamlValue& controller, const YamlVal
   }
   std::visit([&](auto& p) { parse_keys(p, controller, formation, n, m); }, law);
   return law;
+}
+
+std::vector<LawKeyDocs> formation_law_key_docs() {
+  std::vector<LawKeyDocs> docs;
+  [&docs]<std::size_t... I>(std::index_sequence<I...>) {
+    (docs.push_back({std::variant_alternative_t<I, FormationLawParameters>::name,
+                     key_docs(std::variant_alternative_t<I, FormationLawParameters>{})}),
+     ...);
+  }
+  (std::make_index_sequence<std::variant_size_v<FormationLawParameters>>{});
+  return docs;
 }
 
 void write_law_summary(const FormationLawVariant& law, nlohmann::json& out) {

@@ -81,8 +81,8 @@ FormationProblem prepare_formation(const FormationScenario& s) {
     }
   }
   FormationLawVariant controller = phases.empty() ? law_for(s.formation) : phases.back().controller;
-  FormationProblem problem{std::move(controller), s.noise, true, s.model, s.start.headings, s.control,
-                           std::move(phases)};
+  FormationProblem problem{std::move(controller), s.noise,   s.model,
+                           s.start.headings,      s.control, std::move(phases)};
   problem.prepare_subset_estimators();  // dropouts: built once, not per simulate call
   if (s.safety) {
     problem.safety = s.safety;

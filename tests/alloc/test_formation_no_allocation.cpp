@@ -173,7 +173,7 @@ long formation_run_allocations(std::string_view law, NoiseModel noise, bool fast
   s.start.perturbation = 0.5;
   s.noise = noise;
   FormationProblem problem = prepare_formation(s);
-  problem.exact_fast_path = fast_path;
+  if (!fast_path && noise.is_ideal()) problem.noise = dcoupling::testing::exact_ranges_measured_per_agent();
   return whole_run_allocations(problem, formation_start(s, 2), integrator, duration);
 }
 
@@ -336,7 +336,7 @@ long extension_run_allocations(double duration) {
   NoiseModel noise = NoiseModel::gaussian(0.02);
   noise.dropout = 0.2;
   BasicFormationProblem<toy::ProportionalEstimateLaw, toy::CarBody> problem{
-      toy::ProportionalEstimateLaw(ring(2, 8), 0.5), noise, true, toy::CarBody(0.2, 0.5)};
+      toy::ProportionalEstimateLaw(ring(2, 8), 0.5), noise, toy::CarBody(0.2, 0.5)};
   return whole_run_allocations(problem, ring(2, 8) * 1.1, Integrator::euler, duration);
 }
 

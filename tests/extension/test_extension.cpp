@@ -170,7 +170,7 @@ TEST(ExtensionBody, CarNeverTurnsTighterThanItsRadius) {
 
 TEST(ExtensionBody, SafetyNeedsALibraryBodyAndABadRadiusIsLocated) {
   BasicFormationProblem<toy::ProportionalEstimateLaw, toy::CarBody> problem{
-      toy::ProportionalEstimateLaw(pentagon(), 1.0), NoiseModel::exact(), true, toy::CarBody(0.2, -1.0)};
+      toy::ProportionalEstimateLaw(pentagon(), 1.0), NoiseModel::exact(), toy::CarBody(0.2, -1.0)};
   try {
     simulate_formation(problem, pentagon(), short_run(), 1);
     FAIL() << "a negative radius ran";

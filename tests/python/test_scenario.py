@@ -1,4 +1,7 @@
 """Scenarios: the YAML loader's keys and messages, dicts through the same loader."""
+import re
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -23,6 +26,20 @@ def test_attributes_are_rows_as_points(tmp_path):
     assert s.pairs == "all" and s.anchors is None and s.noise == {"model": "none", "magnitude": 0.0}
     assert s.start["perturbation"] == 2 and s.start_positions.shape == (4, 2)
     assert s.source == str(path)
+
+
+def test_the_stubs_law_names_are_the_librarys_list(cli, tmp_path):
+    # The stub's Literal is text a type checker reads: it must spell exactly the library's list.
+    stub = (Path(dcoupling.__file__).parent / "__init__.pyi").read_text()
+    literal = re.search(r"^FormationLaw = Literal\[(.*)\]$", stub, re.M)
+    assert literal, "__init__.pyi has no FormationLaw = Literal[...] line"
+    assert tuple(re.findall(r'"([^"]+)"', literal.group(1))) == dcoupling.FORMATION_LAWS
+    assert dcoupling.FORMATION_LAWS[0] == "distance-coupled"
+    # Each named law is one a scenario takes and `dcoupling new --law` writes a template for.
+    for law in dcoupling.FORMATION_LAWS:
+        path = tmp_path / (law + ".yaml")
+        cli("new", "formation", "--law", law, "--out", path)
+        assert dcoupling.load_scenario(path).law == law
 
 
 def test_input_error_has_the_cli_message(cli, tmp_path):

@@ -17,6 +17,15 @@ inline FormationLawParameters law_named(std::string_view name, const Eigen::Matr
   return DistanceCoupledParameters{C, PairSet::all_pairs()};
 }
 
+/// Exact ranges that still go through the measured path (b): every range an NLOS outlier of
+/// excess U[0, 0] = 0, so the simulator cannot take the affine path (c) (NoiseModel::is_ideal
+/// is false) yet each agent sees the true distances. The draws change nothing else.
+inline NoiseModel exact_ranges_measured_per_agent() {
+  NoiseModel noise;
+  noise.outlier_probability = 1.0;
+  return noise;
+}
+
 /// The distance-coupled parameters of a scenario built with law_named (to edit its gain or pairs).
 inline DistanceCoupledParameters& distance_coupled(FormationLawParameters& law) {
   return std::get<DistanceCoupledParameters>(law);

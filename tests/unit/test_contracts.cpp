@@ -16,6 +16,7 @@
 #include "dcoupling/sim/formation_scenario.hpp"
 #include "dcoupling/sim/homing_scenario.hpp"
 #include "eigen_testing.hpp"
+#include "formation_law_fixtures.hpp"
 
 using namespace dcoupling;
 
@@ -135,7 +136,7 @@ TEST(FormationContract, RecordedEstimateUnderRk4IsTheFirstStage) {
   } samples;
   for (bool fast : {true, false}) {
     FormationProblem p = problem;
-    p.exact_fast_path = fast;
+    if (!fast) p.noise = dcoupling::testing::exact_ranges_measured_per_agent();
     samples.positions.clear(), samples.estimates.clear();
     simulate_formation(p, formation_start(s, 3), o, 3, &samples);
     ASSERT_GT(samples.positions.size(), 10u);

@@ -134,7 +134,7 @@ TEST(FormationSimulation, GradientLawConvergesToTheTargetDistances) {
 TEST(FormationSimulation, ExactFastPathAndMeasuredPathGiveTheSameRun) {
   const FormationScenario s = scenario(tetrahedron_plus(), DistanceCoupledFormation::name, 3.0);
   FormationProblem fast = prepare_formation(s), measured = prepare_formation(s);
-  measured.exact_fast_path = false;
+  measured.noise = dcoupling::testing::exact_ranges_measured_per_agent();
   const Eigen::MatrixXd X0 = formation_start(s, 3);
   Recorder a, b;
   SimulationOptions o = options(3.0, 0.0);

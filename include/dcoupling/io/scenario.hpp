@@ -4,7 +4,9 @@
 #include <memory>
 #include <optional>
 #include <string>
+#include <string_view>
 #include <variant>
+#include <vector>
 
 #include "dcoupling/io/yaml_reader.hpp"
 #include "dcoupling/sim/formation_scenario.hpp"
@@ -53,6 +55,23 @@ class Scenario {
 /// Reads and validates a scenario; every problem is an InputError with file, line, key.
 Scenario load_scenario(const std::string& path);
 Scenario parse_scenario(const YamlValue& root);
+
+/// One key of a formation law's `controller:` block, as docs/scenarios.md's table and the
+/// template of `dcoupling new` show it (type, default and meaning are Markdown cells).
+struct LawKeyDoc {
+  std::string path;  ///< e.g. "controller.gain"
+  std::string type, default_value, meaning;
+  bool set = false;   ///< set in the template (else written commented out)
+  std::string value;  ///< the template's value
+};
+/// A law's name (controller.law) and its keys.
+struct LawKeyDocs {
+  std::string_view law;
+  std::vector<LawKeyDoc> keys;
+};
+/// Every formation law's keys, in the order of control/formation_laws.hpp's list (the first
+/// is the default law); controller.law itself is not among them.
+std::vector<LawKeyDocs> formation_law_key_docs();
 
 /// A located InputError at the first time-varying target (formation_schedule, agents[k].waypoints),
 /// saying `why` that verb does not take one; nothing when the scenario has none.

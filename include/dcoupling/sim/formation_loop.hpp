@@ -80,7 +80,7 @@ class EstimateFeedbackDynamics {
       : laws_(std::move(shapes)),
         law_(laws_.front()),
         noise_(problem.noise),
-        exact_(problem.exact_fast_path && problem.noise.is_ideal()),
+        exact_(problem.noise.is_ideal()),
         ws_(ws) {
     if (noise_.dropout > 0.0) {
       // Dropouts: each agent estimates from the ranges that arrived, or holds (see

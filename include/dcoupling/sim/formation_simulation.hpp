@@ -41,10 +41,9 @@ struct BasicFormationPhase {
 template <class Law, class Body>
 struct BasicFormationProblem {
   Law controller;
+  /// With ideal ranges (NoiseModel::is_ideal) a law on estimates takes the O(m n^2) affine
+  /// path (c); otherwise each agent estimates from its measured ranges, path (b).
   NoiseModel noise;
-  /// With exact distances the distance-coupled law takes the O(m n^2) affine path (c);
-  /// false forces the per-agent measured path (b) (for tests and benchmarks).
-  bool exact_fast_path = true;
   Body model{};                      ///< the agents' body
   Eigen::VectorXd start_headings{};  ///< unicycle: θ_k(0), radians, m entries (empty: all 0)
   SampledControl control{};          ///< sampled-data control with delay (default: continuous)
