@@ -8,6 +8,7 @@
 
 #include "commands/command.hpp"
 #include "commands/verbs.hpp"
+#include "dcoupling/io/detail/interrupt_cleanup.hpp"
 #include "dcoupling/io/input_error.hpp"
 #include "dcoupling/io/output_files.hpp"
 #include "dcoupling/version.hpp"

@@ -24,6 +24,7 @@
 #include <thread>
 
 #include "dcoupling/core/invalid_input.hpp"
+#include "dcoupling/io/detail/interrupt_cleanup.hpp"
 
 namespace dcoupling::io {
 namespace fs = std::filesystem;

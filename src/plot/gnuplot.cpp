@@ -17,6 +17,7 @@
 #include <stdexcept>
 
 #include "dcoupling/core/invalid_input.hpp"
+#include "dcoupling/io/detail/interrupt_cleanup.hpp"
 
 namespace dcoupling::plot {
 namespace fs = std::filesystem;

@@ -13,6 +13,7 @@
 #include <stdexcept>
 #include <thread>
 
+#include "dcoupling/io/detail/interrupt_cleanup.hpp"
 #include "dcoupling/io/number_format.hpp"
 #include "dcoupling/io/output_files.hpp"
 
