@@ -1,7 +1,9 @@
 #pragma once
-// What survey_anchors (anchor_survey.cpp) shares with its optional Ceres back end
-// (anchor_survey_ceres.cpp, built only when Ceres is found; anchor_survey_no_ceres.cpp
-// otherwise): private to src/localization, so only the back end's file sees Ceres.
+// What survey_anchors (anchor_survey.cpp) shares with its own solver (anchor_survey_schur.cpp)
+// and its optional Ceres back end (anchor_survey_ceres.cpp, built only when Ceres is found;
+// anchor_survey_no_ceres.cpp otherwise): private to src/localization, so only the back end's
+// file sees Ceres.
+#include <Eigen/Core>
 #include <functional>
 #include <limits>
 #include <string>
@@ -32,6 +34,31 @@ struct SurveyStart {
 /// solve(start, max_iterations, anchors_held): runs the solver from `start`'s unknowns and
 /// leaves the solution and its summary there (anchors_held: only the positions move).
 using SurveyStartSolver = std::function<void(SurveyStart&, int, bool)>;
+
+/// How a run of the survey's own solver ended.
+struct SchurOutcome {
+  double cost = 0;
+  int iterations = 0;
+  bool converged = false;
+  std::string message;
+};
+
+/// The survey's own Levenberg-Marquardt (SurveySolver::schur, anchor_survey_schur.cpp) from
+/// the unknowns in anchor_data, position_data (gauge frame), which it leaves at the solution;
+/// anchors_held: only the positions move.
+SchurOutcome schur_levenberg_marquardt(const SurveyProblem& problem, const SurveyLayout& layout, double dz,
+                                       const SurveyOptions& options, int max_iterations, bool anchors_held,
+                                       std::vector<double>& anchor_data, std::vector<double>& position_data);
+
+/// Per-anchor covariance blocks (gauge frame, unscaled) of the robustified Gauss-Newton
+/// information J^T W J at the solution, the tag positions eliminated by their Schur complement
+/// one at a time: O(ranges) time and O((d p)^2) memory, where ceres::Covariance factorised the
+/// whole Jacobian (SPARSE_QR over every position: most of the survey's memory at 10^6 ranges).
+/// The gauge's fixed coordinates (anchor 0; anchor 1 off x; 3-D anchor 2's z) are left out of
+/// the inverse and get 0. False when the information is singular (as Covariance::Compute).
+bool schur_anchor_covariance(const SurveyProblem& problem, const SurveyLayout& layout,
+                             const double* anchor_data, const double* position_data, double dz,
+                             const SurveyOptions& options, std::vector<Eigen::MatrixXd>& cov);
 
 /// Whether this build has the Ceres back end.
 bool survey_has_ceres();
