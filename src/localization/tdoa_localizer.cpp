@@ -136,10 +136,10 @@ double TdoaLocalizer::cost(std::span<const TdoaMeasurement> measurements, const 
   return c;
 }
 
-bool TdoaLocalizer::fit(std::span<const TdoaMeasurement> measurements, TdoaFix& fix) {
-  const int n = solve_dimension_;
+// 1. The largest connected set of anchors in the pair graph (union-find over <= 64 anchors).
+std::uint64_t TdoaLocalizer::largest_connected_anchors(std::span<const TdoaMeasurement> measurements,
+                                                       TdoaFix& fix) {
   const int p = anchor_count();
-  // 1. The largest connected set of anchors in the pair graph (union-find over <= 64 anchors).
   component_.assign(static_cast<std::size_t>(p), -1);
   for (int a = 0; a < p; ++a) component_[static_cast<std::size_t>(a)] = a;
   const auto root = [&](int a) {
@@ -163,19 +163,15 @@ bool TdoaLocalizer::fit(std::span<const TdoaMeasurement> measurements, TdoaFix& 
       if ((present >> b & 1U) && root(b) == a) members |= std::uint64_t{1} << b;
     if (std::popcount(members) > std::popcount(best)) best = members;
   }
-  if (std::popcount(best) < n + 2) {
-    fix.status = LocateStatus::too_few_anchors;
-    fix.reason = too_few_reason_;
-    return false;
-  }
-  const Subset& subset = subset_for(best);
-  if (!subset.degenerate_reason.empty()) {
-    fix.status = LocateStatus::degenerate_anchors;
-    fix.reason = subset.degenerate_reason;
-    return false;
-  }
-  // 2. Potentials phi_i = d_i - d_r: least squares over the pairs inside the set, phi_r = 0,
-  // r the anchor with most pairs (the graph Laplacian with r's row and column removed).
+  return best;
+}
+
+// 2. Potentials phi_i = d_i - d_r: least squares over the pairs inside the set, phi_r = 0,
+// r the anchor with most pairs (the graph Laplacian with r's row and column removed).
+Eigen::Index TdoaLocalizer::potentials(std::span<const TdoaMeasurement> measurements, std::uint64_t set,
+                                       Eigen::VectorXd& phi) {
+  const int p = anchor_count();
+  const std::uint64_t best = set;
   order_.clear();
   for (int a = 0; a < p; ++a)
     if (best >> a & 1U) order_.push_back(a);
@@ -201,21 +197,27 @@ bool TdoaLocalizer::fit(std::span<const TdoaMeasurement> measurements, TdoaFix& 
   for (Eigen::Index i = 1; i < k; ++i)
     if (laplacian(i, i) > laplacian(r, r)) r = i;
   // Reduced system without r (phi_r = 0): swap r to the end and solve the leading block.
-  Eigen::VectorXd phi = Eigen::VectorXd::Zero(k);
-  {
-    Eigen::PermutationMatrix<Eigen::Dynamic> perm(k);
-    perm.setIdentity();
-    perm.indices()[r] = static_cast<int>(k - 1);
-    perm.indices()[k - 1] = static_cast<int>(r);
-    const Eigen::MatrixXd permuted = perm * laplacian * perm.transpose();
-    const Eigen::VectorXd prhs = perm * rhs;
-    const Eigen::LDLT<Eigen::MatrixXd> ldlt(permuted.topLeftCorner(k - 1, k - 1));
-    Eigen::VectorXd reduced = Eigen::VectorXd::Zero(k);
-    reduced.head(k - 1) = ldlt.solve(prhs.head(k - 1));
-    phi = perm.transpose() * reduced;
-  }
+  phi = Eigen::VectorXd::Zero(k);
+  Eigen::PermutationMatrix<Eigen::Dynamic> perm(k);
+  perm.setIdentity();
+  perm.indices()[r] = static_cast<int>(k - 1);
+  perm.indices()[k - 1] = static_cast<int>(r);
+  const Eigen::MatrixXd permuted = perm * laplacian * perm.transpose();
+  const Eigen::VectorXd prhs = perm * rhs;
+  const Eigen::LDLT<Eigen::MatrixXd> ldlt(permuted.topLeftCorner(k - 1, k - 1));
+  Eigen::VectorXd reduced = Eigen::VectorXd::Zero(k);
+  reduced.head(k - 1) = ldlt.solve(prhs.head(k - 1));
+  phi = perm.transpose() * reduced;
+  return r;
+}
+
+// 3. x(d_r) = x0 + d_r g (W 1 = 0 removes d_r^2), then |x(d_r) - a_r|^2 + dz_r^2 = d_r^2: the
+// root of lower cost is the linear estimate (fix.linear, fix.reference_range). Returns its cost.
+double TdoaLocalizer::linear_estimate(std::span<const TdoaMeasurement> measurements, const Subset& subset,
+                                      const Eigen::VectorXd& phi, Eigen::Index r, TdoaFix& fix) const {
+  const int n = solve_dimension_;
+  const auto k = static_cast<Eigen::Index>(order_.size());
   const int ref = order_[static_cast<std::size_t>(r)];
-  // 3. x(d_r) = x0 + d_r g (W 1 = 0 removes d_r^2), then |x(d_r) - a_r|^2 + dz_r^2 = d_r^2.
   SolvedPosition x0 = subset.offset, g = SolvedPosition::Zero(n);
   for (Eigen::Index i = 0; i < k; ++i) {
     const double dz = height_offset_[order_[static_cast<std::size_t>(i)]];
@@ -253,33 +255,44 @@ bool TdoaLocalizer::fit(std::span<const TdoaMeasurement> measurements, TdoaFix& 
     best_cost = cost(measurements, fix.linear);
   }
   fix.reference_anchor = ref;
-  // 4. Gauss-Newton on m - (d_b - d_a), step halving.
+  return best_cost;
+}
+
+// The Gauss-Newton normal matrix and gradient of m - (d_b - d_a) at `at` (u: workspace).
+void TdoaLocalizer::accumulate_normal(std::span<const TdoaMeasurement> measurements, const SolvedPosition& at,
+                                      PositionCovariance& normal, SolvedPosition& gradient,
+                                      SolvedPosition& u) const {
+  for (std::size_t j = 0; j < measurements.size(); ++j) {
+    if (!active_[j]) continue;
+    const TdoaMeasurement& m = measurements[j];
+    const double za = height_offset_[m.anchor_a], zb = height_offset_[m.anchor_b];
+    const SolvedPosition db = at - solve_anchors_.col(m.anchor_b), da = at - solve_anchors_.col(m.anchor_a);
+    const double rb = std::sqrt(db.squaredNorm() + zb * zb), ra = std::sqrt(da.squaredNorm() + za * za);
+    if (!(rb > 1e-12) || !(ra > 1e-12)) continue;  // at an anchor: no direction
+    u = db / rb - da / ra;
+    normal.noalias() += u * u.transpose();
+    gradient += (m.tdoa - (rb - ra)) * u;
+  }
+}
+
+// 4. Gauss-Newton on m - (d_b - d_a) from the linear estimate (cost c), step halving; then the
+// covariance at the fix: a singular information matrix means the differences do not
+// determine the position (e.g. every anchor on one hyperbola's axis).
+bool TdoaLocalizer::refine(std::span<const TdoaMeasurement> measurements, double c, TdoaFix& fix) const {
+  const int n = solve_dimension_;
   SolvedPosition x = fix.linear;
-  double c = best_cost;
   SolvedPosition u(n);
   fix.refine_status = RefineStatus::max_iterations;
   fix.iterations = 0;
   const auto accumulate = [&](const SolvedPosition& at, detail::SmallMatrix& normal,
                               SolvedPosition& gradient) {
-    for (std::size_t j = 0; j < measurements.size(); ++j) {
-      if (!active_[j]) continue;
-      const TdoaMeasurement& m = measurements[j];
-      const double za = height_offset_[m.anchor_a], zb = height_offset_[m.anchor_b];
-      const SolvedPosition db = at - solve_anchors_.col(m.anchor_b), da = at - solve_anchors_.col(m.anchor_a);
-      const double rb = std::sqrt(db.squaredNorm() + zb * zb), ra = std::sqrt(da.squaredNorm() + za * za);
-      if (!(rb > 1e-12) || !(ra > 1e-12)) continue;  // at an anchor: no direction
-      u = db / rb - da / ra;
-      normal.noalias() += u * u.transpose();
-      gradient += (m.tdoa - (rb - ra)) * u;
-    }
+    accumulate_normal(measurements, at, normal, gradient, u);
   };
   if (std::isfinite(c))
     fix.refine_status = detail::gauss_newton_with_halving(
         x, c, options_.max_iterations, options_.step_tolerance, fix.iterations, accumulate,
         [&](const SolvedPosition& trial) { return cost(measurements, trial); });
   fix.refined = x;
-  // The covariance at the fix; a singular information matrix means the differences do not
-  // determine the position (e.g. every anchor on one hyperbola's axis).
   SmallMatrix normal = SmallMatrix::Zero(n, n);
   SolvedPosition gradient = SolvedPosition::Zero(n);
   accumulate(x, normal, gradient);
@@ -296,6 +309,25 @@ bool TdoaLocalizer::fit(std::span<const TdoaMeasurement> measurements, TdoaFix& 
   fix.rms_residual = std::sqrt(c / std::max(1, used));
   fix.status = LocateStatus::located;
   return true;
+}
+
+bool TdoaLocalizer::fit(std::span<const TdoaMeasurement> measurements, TdoaFix& fix) {
+  const int n = solve_dimension_;
+  const std::uint64_t best = largest_connected_anchors(measurements, fix);
+  if (std::popcount(best) < n + 2) {
+    fix.status = LocateStatus::too_few_anchors;
+    fix.reason = too_few_reason_;
+    return false;
+  }
+  const Subset& subset = subset_for(best);
+  if (!subset.degenerate_reason.empty()) {
+    fix.status = LocateStatus::degenerate_anchors;
+    fix.reason = subset.degenerate_reason;
+    return false;
+  }
+  Eigen::VectorXd phi;
+  const Eigen::Index r = potentials(measurements, best, phi);
+  return refine(measurements, linear_estimate(measurements, subset, phi, r, fix), fix);
 }
 
 TdoaFix TdoaLocalizer::locate(std::span<const TdoaMeasurement> measurements) {

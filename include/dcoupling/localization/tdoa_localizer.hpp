@@ -120,6 +120,17 @@ class TdoaLocalizer {
   /// Linear estimate and Gauss-Newton over the measurements with active_[j] set; false with
   /// fix.status / fix.reason set when they cannot locate.
   bool fit(std::span<const TdoaMeasurement> measurements, TdoaFix& fix);
+  // fit's steps (tdoa_localizer.cpp): the largest set of anchors the differences connect; the
+  // potentials phi_i = d_i - d_r on it (returns r's index in order_); the linear estimate from
+  // the reference range (returns its cost); Gauss-Newton and the covariance.
+  std::uint64_t largest_connected_anchors(std::span<const TdoaMeasurement> measurements, TdoaFix& fix);
+  Eigen::Index potentials(std::span<const TdoaMeasurement> measurements, std::uint64_t set,
+                          Eigen::VectorXd& phi);
+  double linear_estimate(std::span<const TdoaMeasurement> measurements, const Subset& subset,
+                         const Eigen::VectorXd& phi, Eigen::Index r, TdoaFix& fix) const;
+  bool refine(std::span<const TdoaMeasurement> measurements, double c, TdoaFix& fix) const;
+  void accumulate_normal(std::span<const TdoaMeasurement> measurements, const SolvedPosition& at,
+                         PositionCovariance& normal, SolvedPosition& gradient, SolvedPosition& u) const;
   double cost(std::span<const TdoaMeasurement> measurements, const SolvedPosition& x) const;
 
   Eigen::MatrixXd anchors_;
