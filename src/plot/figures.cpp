@@ -126,138 +126,185 @@ std::string DecimatedBlocks::text() const {
   return out;
 }
 
+namespace {
+
+// How a path figure draws its agents (shared by its data blocks, plot lines and key).
+struct PathStyle {
+  int n = 0, m = 0;              // dimension, agents
+  bool per_agent = false;        // one colour and key entry each (else a palette by index)
+  bool closed_shapes = false;    // polygons through the agents
+  bool show_equilibria = false;  // predicted equilibria that differ from the targets
+  std::string ag, colour_using, colour_spec, estimates_title, file;
+};
+
+PathStyle path_style(const PathFigureSpec& spec, const DecimatedBlocks& paths) {
+  PathStyle s;
+  s.n = spec.dimension;
+  s.m = paths.blocks();
+  s.per_agent = s.m <= kLegendAgents;
+  const int agent_column = paths.width() + 1;
+  s.ag = "$" + std::to_string(agent_column);
+  s.colour_using = s.per_agent ? "(" + s.ag + "+1)" : "(" + s.ag + ")";
+  s.colour_spec = s.per_agent ? "lc variable" : "lc palette";
+  s.closed_shapes = s.m <= kShapeAgents;
+  // Homing estimates are in the anchor frame the controller believes in (not the world's).
+  s.estimates_title = spec.anchors.size() ? "estimates (anchor frame)" : "estimates";
+  s.show_equilibria =
+      spec.equilibria.size() && spec.targets.size() && !spec.equilibria.isApprox(spec.targets, 1e-9);
+  s.file = quoted(spec.data_file);
+  return s;
+}
+
+void add_path_preamble(Figure& f, const PathStyle& s) {
+  for (int k = 0; k < 8; ++k)
+    f.preamble.push_back("set linetype " + std::to_string(k + 1) + " lc rgb '" + colour(k) + "' lw 2");
+  f.preamble.push_back("set linetype cycle 8");
+  f.preamble.push_back("set size ratio -1");
+  if (!s.per_agent) {
+    f.preamble.push_back("set palette rgbformulae 33,13,10");
+    f.preamble.push_back("set cbrange [0:" + std::to_string(std::max(1, s.m - 1)) + "]");
+    f.preamble.push_back("set cblabel 'agent index' noenhanced");
+  }
+}
+
+void add_path_data_blocks(Figure& f, const PathFigureSpec& spec, const PathStyle& s) {
+  if (spec.anchors.size()) f.data_blocks.push_back({"anchors", point_rows(spec.anchors, false, false)});
+  if (spec.targets.size()) f.data_blocks.push_back({"targets", point_rows(spec.targets, true, false)});
+  if (s.show_equilibria) f.data_blocks.push_back({"equilibria", point_rows(spec.equilibria, true, false)});
+  if (spec.final_positions.size()) {
+    f.data_blocks.push_back({"final", point_rows(spec.final_positions, true, false)});
+    if (spec.target_outline.size() && s.closed_shapes)
+      f.data_blocks.push_back({"final_shape", point_rows(spec.final_positions, false, true)});
+  }
+  if (spec.target_outline.size())
+    f.data_blocks.push_back({"outline", point_rows(spec.target_outline, false, s.closed_shapes)});
+}
+
+// The plot command of the projection onto coordinates a, b: paths, estimates, starts, the
+// target outline and final shape, ends, anchors, targets, predicted equilibria.
+std::string projection_plot(const PathFigureSpec& spec, const DecimatedBlocks& paths, const PathStyle& s,
+                            int a, int b) {
+  const int n = s.n, m = s.m;
+  const bool per_agent = s.per_agent, closed_shapes = s.closed_shapes;
+  const std::string &ag = s.ag, &colour_using = s.colour_using, &colour_spec = s.colour_spec, &file = s.file;
+  const std::string A = std::to_string(a + 1), B = std::to_string(b + 1);
+  std::vector<std::string> parts;
+  if (paths.empty()) {
+    parts.push_back("NaN notitle");  // nothing recorded: empty axes, not an error
+  } else if (per_agent) {
+    parts.push_back("for [k=0:" + std::to_string(m - 1) + "] " + file + " using " + A + ":(" + ag +
+                    "==k ? $" + B + " : NaN) with lines lw 2 lt (k+1) title sprintf('agent %d', k)");
+  } else {
+    parts.push_back(file + " using " + A + ":" + B + ":" + colour_using + " with lines lw 1 " + colour_spec +
+                    " title 'paths (" + std::to_string(m) + " agents)'");
+  }
+  if (!paths.empty() && spec.with_estimates)
+    parts.push_back(file + " using " + std::to_string(n + a + 1) + ":" + std::to_string(n + b + 1) + ":" +
+                    colour_using + " with points pt 7 ps 0.3 " + colour_spec + " title '" +
+                    s.estimates_title + "'");
+  if (!paths.empty())
+    parts.push_back(file + " every ::0::0 using " + A + ":" + B + ":" + colour_using +
+                    " with points pt 4 ps " + (per_agent ? "1.6" : "0.7") + " lw 2 " + colour_spec +
+                    " title 'start'");
+  if (spec.target_outline.size())
+    parts.push_back(std::string("$outline using ") + A + ":" + B + " with " +
+                    (closed_shapes ? "linespoints dt 2 lw 1.5" : "points") +
+                    " pt 6 ps 1.4 lc rgb '#555555' title 'target formation'");
+  if (spec.final_positions.size() && spec.target_outline.size() && closed_shapes)
+    parts.push_back("$final_shape using " + A + ":" + B +
+                    " with lines lw 1.5 lc rgb 'black' title 'final shape'");
+  if (spec.final_positions.size())
+    parts.push_back("$final using " + A + ":" + B + ":(" + "$" + std::to_string(n + 1) +
+                    (per_agent ? "+1" : "") + ") with points pt 7 ps " + (per_agent ? "1.2" : "0.5") + " " +
+                    colour_spec + " title 'end'");
+  if (spec.anchors.size())
+    parts.push_back("$anchors using " + A + ":" + B +
+                    " with points pt 9 ps 2 lc rgb 'black' title 'anchors'");
+  if (spec.targets.size())
+    parts.push_back("$targets using " + A + ":" + B + ":(" + "$" + std::to_string(n + 1) +
+                    (per_agent ? "+1" : "") + ") with points pt 2 ps 2 lw 2 " + colour_spec +
+                    " title 'targets x_eq'");
+  if (s.show_equilibria)
+    parts.push_back("$equilibria using " + A + ":" + B + ":(" + "$" + std::to_string(n + 1) +
+                    (per_agent ? "+1" : "") + ") with points pt 6 ps 2 lw 2 " + colour_spec +
+                    " title 'predicted x*'");
+  std::string plot = "plot ";
+  for (std::size_t i = 0; i < parts.size(); ++i) plot += (i ? ", \\\n       " : "") + parts[i];
+  return plot;
+}
+
+// The projection onto coordinates a, b: its axes (labels, formats, ranges over everything
+// drawn, ticks) and its plot command.
+std::vector<std::string> projection(const PathFigureSpec& spec, const DecimatedBlocks& paths,
+                                    const PathStyle& s, int a, int b) {
+  const int n = s.n;
+  const std::string plot = projection_plot(spec, paths, s, a, b);
+  Bounds bx, by;
+  for (int column : {a, b}) {
+    Bounds& bounds = column == a ? bx : by;
+    if (!paths.empty()) {
+      bounds.add(paths.min(column)), bounds.add(paths.max(column));
+      if (spec.with_estimates) bounds.add(paths.min(n + column)), bounds.add(paths.max(n + column));
+    }
+    for (const Eigen::MatrixXd* points :
+         {&spec.anchors, &spec.targets, &spec.equilibria, &spec.final_positions, &spec.target_outline})
+      add_points(bounds, *points, column);
+  }
+  // Diverging runs reach 1e6 and beyond: SI prefixes ("500k", "1M") keep tick labels short.
+  auto format = [](const Bounds& bounds) {
+    const double big = std::max(std::abs(bounds.lo), std::abs(bounds.hi));
+    return std::isfinite(big) && big >= 1e4 ? std::string("'%.0s%c'") : std::string("'%.3g'");
+  };
+  static const char* names[] = {"x", "y", "z"};
+  const std::string xl = n <= 3 ? names[a] : "x" + std::to_string(a + 1);
+  const std::string yl = n <= 3 ? names[b] : "x" + std::to_string(b + 1);
+  std::vector<std::string> lines{"set xlabel '" + xl + "' noenhanced", "set ylabel '" + yl + "' noenhanced",
+                                 "set format x " + format(bx),         "set format y " + format(by),
+                                 "set xrange " + bx.range(),           "set yrange " + by.range()};
+  // Wide labels on a narrow equal-scale axis: at most four ticks, slanted.
+  if (format(bx) != "'%.3g'" && bx.lo < bx.hi)
+    lines.push_back("set xtics " + num(nice_step((bx.hi - bx.lo) / 3)) + " rotate by -30");
+  else
+    lines.push_back("set xtics autofreq norotate");
+  lines.push_back(plot);
+  return lines;
+}
+
+// The key's entries, for its placement (key_command): a colour box takes 80 pixels too.
+void add_path_key_titles(Figure& f, const PathFigureSpec& spec, const DecimatedBlocks& paths,
+                         const PathStyle& s) {
+  if (paths.empty()) {
+  } else if (s.per_agent) {
+    for (int k = 0; k < s.m; ++k) f.key_titles.push_back("agent " + std::to_string(k));
+  } else {
+    f.key_titles.push_back("paths (" + std::to_string(s.m) + " agents)");
+    f.right_reserved = 80;
+  }
+  if (!paths.empty() && spec.with_estimates) f.key_titles.push_back(s.estimates_title);
+  if (spec.target_outline.size()) f.key_titles.push_back("target formation");
+  if (spec.final_positions.size() && spec.target_outline.size() && s.closed_shapes)
+    f.key_titles.push_back("final shape");
+  if (spec.anchors.size()) f.key_titles.push_back("anchors");
+  if (spec.targets.size()) f.key_titles.push_back("targets x_eq");
+  if (s.show_equilibria) f.key_titles.push_back("predicted x*");
+}
+
+}  // namespace
+
 Figure path_figure(const PathFigureSpec& spec, const DecimatedBlocks& paths) {
   Figure f;
   f.name = spec.name;
   f.title = spec.title;
   f.csv_data = false;
-  const int n = spec.dimension, m = paths.blocks();
-  const bool per_agent = m <= kLegendAgents;
-  const int agent_column = paths.width() + 1;
-  const std::string ag = "$" + std::to_string(agent_column);
-  const std::string colour_using = per_agent ? "(" + ag + "+1)" : "(" + ag + ")";
-  const std::string colour_spec = per_agent ? "lc variable" : "lc palette";
-  const bool closed_shapes = m <= kShapeAgents;
-  // Homing estimates are in the anchor frame the controller believes in (not the world's).
-  const std::string estimates_title = spec.anchors.size() ? "estimates (anchor frame)" : "estimates";
-
-  for (int k = 0; k < 8; ++k)
-    f.preamble.push_back("set linetype " + std::to_string(k + 1) + " lc rgb '" + colour(k) + "' lw 2");
-  f.preamble.push_back("set linetype cycle 8");
-  f.preamble.push_back("set size ratio -1");
-  if (!per_agent) {
-    f.preamble.push_back("set palette rgbformulae 33,13,10");
-    f.preamble.push_back("set cbrange [0:" + std::to_string(std::max(1, m - 1)) + "]");
-    f.preamble.push_back("set cblabel 'agent index' noenhanced");
-  }
-  if (spec.anchors.size()) f.data_blocks.push_back({"anchors", point_rows(spec.anchors, false, false)});
-  if (spec.targets.size()) f.data_blocks.push_back({"targets", point_rows(spec.targets, true, false)});
-  const bool show_equilibria =
-      spec.equilibria.size() && spec.targets.size() && !spec.equilibria.isApprox(spec.targets, 1e-9);
-  if (show_equilibria) f.data_blocks.push_back({"equilibria", point_rows(spec.equilibria, true, false)});
-  if (spec.final_positions.size()) {
-    f.data_blocks.push_back({"final", point_rows(spec.final_positions, true, false)});
-    if (spec.target_outline.size() && closed_shapes)
-      f.data_blocks.push_back({"final_shape", point_rows(spec.final_positions, false, true)});
-  }
-  if (spec.target_outline.size())
-    f.data_blocks.push_back({"outline", point_rows(spec.target_outline, false, closed_shapes)});
-
-  const std::string file = quoted(spec.data_file);
-  auto projection = [&](int a, int b) {
-    const std::string A = std::to_string(a + 1), B = std::to_string(b + 1);
-    std::vector<std::string> parts;
-    if (paths.empty()) {
-      parts.push_back("NaN notitle");  // nothing recorded: empty axes, not an error
-    } else if (per_agent) {
-      parts.push_back("for [k=0:" + std::to_string(m - 1) + "] " + file + " using " + A + ":(" + ag +
-                      "==k ? $" + B + " : NaN) with lines lw 2 lt (k+1) title sprintf('agent %d', k)");
-    } else {
-      parts.push_back(file + " using " + A + ":" + B + ":" + colour_using + " with lines lw 1 " +
-                      colour_spec + " title 'paths (" + std::to_string(m) + " agents)'");
-    }
-    if (!paths.empty() && spec.with_estimates)
-      parts.push_back(file + " using " + std::to_string(n + a + 1) + ":" + std::to_string(n + b + 1) + ":" +
-                      colour_using + " with points pt 7 ps 0.3 " + colour_spec + " title '" +
-                      estimates_title + "'");
-    if (!paths.empty())
-      parts.push_back(file + " every ::0::0 using " + A + ":" + B + ":" + colour_using +
-                      " with points pt 4 ps " + (per_agent ? "1.6" : "0.7") + " lw 2 " + colour_spec +
-                      " title 'start'");
-    if (spec.target_outline.size())
-      parts.push_back(std::string("$outline using ") + A + ":" + B + " with " +
-                      (closed_shapes ? "linespoints dt 2 lw 1.5" : "points") +
-                      " pt 6 ps 1.4 lc rgb '#555555' title 'target formation'");
-    if (spec.final_positions.size() && spec.target_outline.size() && closed_shapes)
-      parts.push_back("$final_shape using " + A + ":" + B +
-                      " with lines lw 1.5 lc rgb 'black' title 'final shape'");
-    if (spec.final_positions.size())
-      parts.push_back("$final using " + A + ":" + B + ":(" + "$" + std::to_string(n + 1) +
-                      (per_agent ? "+1" : "") + ") with points pt 7 ps " + (per_agent ? "1.2" : "0.5") + " " +
-                      colour_spec + " title 'end'");
-    if (spec.anchors.size())
-      parts.push_back("$anchors using " + A + ":" + B +
-                      " with points pt 9 ps 2 lc rgb 'black' title 'anchors'");
-    if (spec.targets.size())
-      parts.push_back("$targets using " + A + ":" + B + ":(" + "$" + std::to_string(n + 1) +
-                      (per_agent ? "+1" : "") + ") with points pt 2 ps 2 lw 2 " + colour_spec +
-                      " title 'targets x_eq'");
-    if (show_equilibria)
-      parts.push_back("$equilibria using " + A + ":" + B + ":(" + "$" + std::to_string(n + 1) +
-                      (per_agent ? "+1" : "") + ") with points pt 6 ps 2 lw 2 " + colour_spec +
-                      " title 'predicted x*'");
-    std::string plot = "plot ";
-    for (std::size_t i = 0; i < parts.size(); ++i) plot += (i ? ", \\\n       " : "") + parts[i];
-
-    Bounds bx, by;
-    for (int column : {a, b}) {
-      Bounds& bounds = column == a ? bx : by;
-      if (!paths.empty()) {
-        bounds.add(paths.min(column)), bounds.add(paths.max(column));
-        if (spec.with_estimates) bounds.add(paths.min(n + column)), bounds.add(paths.max(n + column));
-      }
-      for (const Eigen::MatrixXd* points :
-           {&spec.anchors, &spec.targets, &spec.equilibria, &spec.final_positions, &spec.target_outline})
-        add_points(bounds, *points, column);
-    }
-    // Diverging runs reach 1e6 and beyond: SI prefixes ("500k", "1M") keep tick labels short.
-    auto format = [](const Bounds& bounds) {
-      const double big = std::max(std::abs(bounds.lo), std::abs(bounds.hi));
-      return std::isfinite(big) && big >= 1e4 ? std::string("'%.0s%c'") : std::string("'%.3g'");
-    };
-    static const char* names[] = {"x", "y", "z"};
-    const std::string xl = n <= 3 ? names[a] : "x" + std::to_string(a + 1);
-    const std::string yl = n <= 3 ? names[b] : "x" + std::to_string(b + 1);
-    std::vector<std::string> lines{"set xlabel '" + xl + "' noenhanced", "set ylabel '" + yl + "' noenhanced",
-                                   "set format x " + format(bx),         "set format y " + format(by),
-                                   "set xrange " + bx.range(),           "set yrange " + by.range()};
-    // Wide labels on a narrow equal-scale axis: at most four ticks, slanted.
-    if (format(bx) != "'%.3g'" && bx.lo < bx.hi)
-      lines.push_back("set xtics " + num(nice_step((bx.hi - bx.lo) / 3)) + " rotate by -30");
-    else
-      lines.push_back("set xtics autofreq norotate");
-    lines.push_back(plot);
-    return lines;
-  };
-  // The key's entries, for its placement (key_command): a colour box takes 80 pixels too.
-  if (paths.empty()) {
-  } else if (per_agent) {
-    for (int k = 0; k < m; ++k) f.key_titles.push_back("agent " + std::to_string(k));
-  } else {
-    f.key_titles.push_back("paths (" + std::to_string(m) + " agents)");
-    f.right_reserved = 80;
-  }
-  if (!paths.empty() && spec.with_estimates) f.key_titles.push_back(estimates_title);
-  if (spec.target_outline.size()) f.key_titles.push_back("target formation");
-  if (spec.final_positions.size() && spec.target_outline.size() && closed_shapes)
-    f.key_titles.push_back("final shape");
-  if (spec.anchors.size()) f.key_titles.push_back("anchors");
-  if (spec.targets.size()) f.key_titles.push_back("targets x_eq");
-  if (show_equilibria) f.key_titles.push_back("predicted x*");
+  const PathStyle s = path_style(spec, paths);
+  const int n = s.n;
+  add_path_preamble(f, s);
+  add_path_data_blocks(f, spec, s);
+  add_path_key_titles(f, spec, paths, s);
   if (n == 2 || n < 2) {
     f.xlabel = "x";
     f.ylabel = "y";
-    for (auto& c : projection(0, std::min(1, n - 1))) f.commands.push_back(c);
+    for (auto& c : projection(spec, paths, s, 0, std::min(1, n - 1))) f.commands.push_back(c);
   } else {
     // 3-D (or more): the x-y and x-z projections side by side.
     // Fixed margins give both panels the same size; the legend goes below them, at page
@@ -266,11 +313,11 @@ Figure path_figure(const PathFigureSpec& spec, const DecimatedBlocks& paths) {
                          " noenhanced margins 0.08,0.97,0.3,0.9 spacing 0.1");
     f.commands.push_back("set title 'x-y projection' noenhanced");
     f.commands.push_back("unset key");
-    for (auto& c : projection(0, 1)) f.commands.push_back(c);
+    for (auto& c : projection(spec, paths, s, 0, 1)) f.commands.push_back(c);
     f.commands.push_back("set title 'x-z projection' noenhanced");
     f.commands.push_back("set key at screen 0.5,0.12 center center horizontal maxrows 3 box noenhanced");
-    if (!per_agent) f.commands.push_back("set colorbox user origin screen 0.92,0.3 size screen 0.015,0.6");
-    for (auto& c : projection(0, 2)) f.commands.push_back(c);
+    if (!s.per_agent) f.commands.push_back("set colorbox user origin screen 0.92,0.3 size screen 0.015,0.6");
+    for (auto& c : projection(spec, paths, s, 0, 2)) f.commands.push_back(c);
     f.commands.push_back("unset multiplot");
     f.commands.push_back("set title " + quoted(spec.title) + " noenhanced");
   }
