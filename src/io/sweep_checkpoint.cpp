@@ -63,6 +63,84 @@ std::string quoted(const std::string& line) {
   return binary ? "bytes that are not text, starting " + out : out;
 }
 
+// The whole file, or nothing when there is none.
+std::string read_whole_file(const fs::path& path, const std::string& file) {
+  std::error_code ec;
+  const bool exists = fs::exists(path, ec);
+  std::string text;
+  if (exists) {
+    std::ifstream in(path, std::ios::binary);
+    if (!in) throw InputError({file, 0, 0}, "checkpoint", "cannot open the file for reading");
+    std::ostringstream buffer;
+    buffer << in.rdbuf();
+    text = buffer.str();
+  }
+  return text;
+}
+
+std::string checkpoint_header(const std::string& fingerprint, std::size_t cells) {
+  return std::string(kTitle) + "\nversion " + std::to_string(kFormatVersion) + "\nfingerprint " +
+         fingerprint + "\ncells " + std::to_string(cells) + "\n";
+}
+
+// The header: four lines, each compared whole; the fingerprint line names the mismatch.
+// Returns the offset after it (line_no: its lines).
+std::size_t check_header(const std::string& text, const std::string& header, const std::string& fingerprint,
+                         const std::string& file, int& line_no) {
+  std::size_t pos = 0;
+  std::istringstream expected(header);
+  std::string want;
+  while (std::getline(expected, want)) {
+    ++line_no;
+    const std::size_t eol = text.find('\n', pos);
+    const std::string got = text.substr(pos, eol == std::string::npos ? std::string::npos : eol - pos);
+    if (got != want || eol == std::string::npos) {
+      if (line_no == 1)
+        throw InputError({file, 1, 1}, "checkpoint",
+                         "a dcoupling sweep checkpoint (a text file starting '# dcoupling sweep checkpoint')",
+                         quoted(got));
+      if (line_no == 3 && got.rfind("fingerprint ", 0) == 0)
+        throw InputError(
+            {file, 3, 13}, "fingerprint",
+            fingerprint + " (this scenario, seed, grid and --vary keys, trials and version)",
+            got.substr(12) + ", a checkpoint of another sweep (use another file, or delete this one)");
+      throw InputError({file, line_no, 1}, "checkpoint", "'" + want + "'", quoted(got));
+    }
+    pos = eol + 1;
+  }
+  return pos;
+}
+
+// A "cell" line's numbers: four, or seven with a safety record (SAFETY DEADLOCKED COLLIDED),
+// the last three 0 without one; `read` says how many.
+struct CellNumbers {
+  long long v[7] = {0, 0, 0, 0, 0, 0, 0};
+  int read = 0;
+};
+
+template <class Bad>  // bad(what): the InputError naming this line
+CellNumbers cell_numbers(const std::string& line, const Bad& bad) {
+  if (line.rfind("cell ", 0) != 0) throw bad("'cell INDEX CONVERGED DIVERGED UNDECIDED'");
+  CellNumbers numbers;
+  long long* v = numbers.v;
+  const char* p = line.data() + 5;
+  const char* end = line.data() + line.size();
+  for (int k = 0; k < 7; ++k) {
+    if (k == 4 && p == end) break;
+    if (k > 0) {
+      if (p >= end || *p != ' ') throw bad("four whole numbers after 'cell' (seven with a safety record)");
+      ++p;
+    }
+    const auto [q, err] = std::from_chars(p, end, v[k]);
+    if (err != std::errc() || q == p || v[k] < 0)
+      throw bad("four whole numbers after 'cell' (seven with a safety record)");
+    p = q;
+    numbers.read = k + 1;
+  }
+  if (p != end) throw bad("four whole numbers after 'cell' (seven with a safety record)");
+  return numbers;
+}
+
 }  // namespace
 
 std::string sweep_fingerprint(const SweepIdentity& id) {
@@ -88,91 +166,16 @@ std::string sweep_fingerprint(const SweepIdentity& id) {
 SweepCheckpoint::SweepCheckpoint(fs::path path, const std::string& fingerprint, std::size_t cells, int trials)
     : path_(std::move(path)), trials_(trials), done_(cells, false), counts_(cells) {
   const std::string file = path_.string();
-  std::error_code ec;
-  const bool exists = fs::exists(path_, ec);
-  std::string text;
-  if (exists) {
-    std::ifstream in(path_, std::ios::binary);
-    if (!in) throw InputError({file, 0, 0}, "checkpoint", "cannot open the file for reading");
-    std::ostringstream buffer;
-    buffer << in.rdbuf();
-    text = buffer.str();
-  }
-  const std::string header = std::string(kTitle) + "\nversion " + std::to_string(kFormatVersion) +
-                             "\nfingerprint " + fingerprint + "\ncells " + std::to_string(cells) + "\n";
+  const std::string text = read_whole_file(path_, file);
+  const std::string header = checkpoint_header(fingerprint, cells);
   std::size_t keep = 0;  // bytes of whole lines to keep
   if (text.empty()) {
     write_file_atomically(path_, header);  // never a torn header
     keep = header.size();
   } else {
-    std::size_t pos = 0;
     int line_no = 0;
-    // Header: four lines, each compared whole; the fingerprint line names the mismatch.
-    std::istringstream expected(header);
-    std::string want;
-    while (std::getline(expected, want)) {
-      ++line_no;
-      const std::size_t eol = text.find('\n', pos);
-      const std::string got = text.substr(pos, eol == std::string::npos ? std::string::npos : eol - pos);
-      if (got != want || eol == std::string::npos) {
-        if (line_no == 1)
-          throw InputError(
-              {file, 1, 1}, "checkpoint",
-              "a dcoupling sweep checkpoint (a text file starting '# dcoupling sweep checkpoint')",
-              quoted(got));
-        if (line_no == 3 && got.rfind("fingerprint ", 0) == 0)
-          throw InputError(
-              {file, 3, 13}, "fingerprint",
-              fingerprint + " (this scenario, seed, grid and --vary keys, trials and version)",
-              got.substr(12) + ", a checkpoint of another sweep (use another file, or delete this one)");
-        throw InputError({file, line_no, 1}, "checkpoint", "'" + want + "'", quoted(got));
-      }
-      pos = eol + 1;
-    }
-    keep = pos;
-    for (;;) {
-      if (pos >= text.size()) break;
-      const std::size_t eol = text.find('\n', pos);
-      if (eol == std::string::npos) break;  // torn last line: dropped below
-      ++line_no;
-      const std::string line = text.substr(pos, eol - pos);
-      auto bad = [&](const std::string& what) {
-        return InputError({file, line_no, 1}, "cell", what, quoted(line));
-      };
-      if (line.rfind("cell ", 0) != 0) throw bad("'cell INDEX CONVERGED DIVERGED UNDECIDED'");
-      // Four numbers, or seven with a safety record (SAFETY DEADLOCKED COLLIDED).
-      long long v[7] = {0, 0, 0, 0, 0, 0, 0};
-      const char* p = line.data() + 5;
-      const char* end = line.data() + line.size();
-      int read = 0;
-      for (int k = 0; k < 7; ++k) {
-        if (k == 4 && p == end) break;
-        if (k > 0) {
-          if (p >= end || *p != ' ')
-            throw bad("four whole numbers after 'cell' (seven with a safety record)");
-          ++p;
-        }
-        const auto [q, err] = std::from_chars(p, end, v[k]);
-        if (err != std::errc() || q == p || v[k] < 0)
-          throw bad("four whole numbers after 'cell' (seven with a safety record)");
-        p = q;
-        read = k + 1;
-      }
-      if (p != end) throw bad("four whole numbers after 'cell' (seven with a safety record)");
-      if (read == 7 && (v[4] != trials || v[5] > v[4] || v[6] > v[4]))
-        throw bad("safety counts of at most " + std::to_string(trials) + " trials");
-      if (static_cast<unsigned long long>(v[0]) >= cells)
-        throw bad("a grid point index below " + std::to_string(cells));
-      if (v[1] + v[2] + v[3] != trials)
-        throw bad("counts that add up to " + std::to_string(trials) + " trials");
-      const auto c = static_cast<std::size_t>(v[0]);
-      if (done_[c]) throw bad("each grid point once (point " + std::to_string(c) + " is listed twice)");
-      done_[c] = true;
-      counts_[c] = {static_cast<int>(v[1]), static_cast<int>(v[2]), static_cast<int>(v[3]),
-                    static_cast<int>(v[4]), static_cast<int>(v[5]), static_cast<int>(v[6])};
-      pos = eol + 1;
-      keep = pos;
-    }
+    const std::size_t cells_begin = check_header(text, header, fingerprint, file, line_no);
+    keep = read_cells(text, cells_begin, line_no, file);
   }
   fd_ = ::open(path_.c_str(), O_WRONLY | O_APPEND | O_CLOEXEC);
   if (fd_ < 0)
@@ -180,6 +183,39 @@ SweepCheckpoint::SweepCheckpoint(fs::path path, const std::string& fingerprint, 
                              ")");
   if (!text.empty() && keep < text.size() && ::ftruncate(fd_, static_cast<off_t>(keep)) != 0)
     throw std::runtime_error(file + ": cannot drop the torn last line (" + std::strerror(errno) + ")");
+}
+
+std::size_t SweepCheckpoint::read_cells(const std::string& text, std::size_t pos, int line_no,
+                                        const std::string& file) {
+  const std::size_t cells = done_.size();
+  const int trials = trials_;
+  std::size_t keep = pos;
+  for (;;) {
+    if (pos >= text.size()) break;
+    const std::size_t eol = text.find('\n', pos);
+    if (eol == std::string::npos) break;  // torn last line: dropped by the caller
+    ++line_no;
+    const std::string line = text.substr(pos, eol - pos);
+    auto bad = [&](const std::string& what) {
+      return InputError({file, line_no, 1}, "cell", what, quoted(line));
+    };
+    const CellNumbers numbers = cell_numbers(line, bad);
+    const long long* v = numbers.v;
+    if (numbers.read == 7 && (v[4] != trials || v[5] > v[4] || v[6] > v[4]))
+      throw bad("safety counts of at most " + std::to_string(trials) + " trials");
+    if (static_cast<unsigned long long>(v[0]) >= cells)
+      throw bad("a grid point index below " + std::to_string(cells));
+    if (v[1] + v[2] + v[3] != trials)
+      throw bad("counts that add up to " + std::to_string(trials) + " trials");
+    const auto c = static_cast<std::size_t>(v[0]);
+    if (done_[c]) throw bad("each grid point once (point " + std::to_string(c) + " is listed twice)");
+    done_[c] = true;
+    counts_[c] = {static_cast<int>(v[1]), static_cast<int>(v[2]), static_cast<int>(v[3]),
+                  static_cast<int>(v[4]), static_cast<int>(v[5]), static_cast<int>(v[6])};
+    pos = eol + 1;
+    keep = pos;
+  }
+  return keep;
 }
 
 SweepCheckpoint::~SweepCheckpoint() {

@@ -59,6 +59,10 @@ class SweepCheckpoint {
     int converged = 0, diverged = 0, undecided = 0;
     int safety = 0, deadlocked = 0, collided = 0;  ///< the optional three numbers (safety: sweeps)
   };
+  /// Reads the "cell" lines of `text` from `pos` (after the header's line_no lines) into
+  /// done_ and counts_; returns the bytes of whole lines to keep (a torn last line is not).
+  std::size_t read_cells(const std::string& text, std::size_t pos, int line_no, const std::string& file);
+
   std::filesystem::path path_;
   int trials_;
   std::vector<bool> done_;
