@@ -118,12 +118,12 @@ if(DCOUPLING_BUILD_SURVEY)
   if(Ceres_FOUND)
     set(DCOUPLING_HAVE_CERES ON)
     add_library(dcoupling_survey localization/anchor_survey.cpp localization/anchor_survey_schur.cpp
-                localization/anchor_survey_ceres.cpp)
+                localization/anchor_survey_starts.cpp localization/anchor_survey_ceres.cpp)
     target_link_libraries(dcoupling_survey PRIVATE Ceres::ceres)
     message(STATUS "dcoupling: survey with Ceres ${Ceres_VERSION} (--solver ceres) and its own solver (the default)")
   else()
     add_library(dcoupling_survey localization/anchor_survey.cpp localization/anchor_survey_schur.cpp
-                localization/anchor_survey_no_ceres.cpp)
+                localization/anchor_survey_starts.cpp localization/anchor_survey_no_ceres.cpp)
     message(STATUS "dcoupling: survey without Ceres (DCOUPLING_WITH_CERES=${DCOUPLING_WITH_CERES}): "
                    "its own solver only; --solver ceres is refused (apt-get install libceres-dev)")
   endif()

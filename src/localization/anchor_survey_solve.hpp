@@ -1,8 +1,8 @@
 #pragma once
-// What survey_anchors (anchor_survey.cpp) shares with its own solver (anchor_survey_schur.cpp)
-// and its optional Ceres back end (anchor_survey_ceres.cpp, built only when Ceres is found;
-// anchor_survey_no_ceres.cpp otherwise): private to src/localization, so only the back end's
-// file sees Ceres.
+// What survey_anchors (anchor_survey.cpp) shares with its starts (anchor_survey_starts.cpp),
+// its own solver (anchor_survey_schur.cpp) and its optional Ceres back end (anchor_survey_ceres.cpp, built
+// only when Ceres is found; anchor_survey_no_ceres.cpp otherwise): private to src/localization, so only the
+// back end's file sees Ceres.
 #include <Eigen/Core>
 #include <functional>
 #include <limits>
@@ -34,6 +34,28 @@ struct SurveyStart {
 /// solve(start, max_iterations, anchors_held): runs the solver from `start`'s unknowns and
 /// leaves the solution and its summary there (anchors_held: only the positions move).
 using SurveyStartSolver = std::function<void(SurveyStart&, int, bool)>;
+
+/// What every step of one survey reads: the problem, its settings, its ranges grouped by
+/// position, and the anchors' height above the tag (2-D; 0 in 3-D).
+struct SurveyContext {
+  const SurveyProblem& problem;
+  const SurveyOptions& options;
+  SurveyLayout layout;
+  double dz = 0;
+  int d = 0, p = 0, m = 0;
+};
+
+/// The candidate starting anchors (anchor_survey_starts.cpp): the prior, or classical MDS on
+/// three guesses of the anchor-to-anchor distances.
+std::vector<Eigen::MatrixXd> candidate_starts(const SurveyContext& s);
+
+/// Every tag position by the robust single-epoch fix from `anchors`; where there is none,
+/// `positions` keeps what it held.
+void fix_positions(const SurveyContext& s, const Eigen::MatrixXd& anchors, Eigen::MatrixXd& positions);
+
+/// Each candidate's anchors with the positions fixed from them, in the gauge frame: the
+/// solver's starts.
+std::vector<SurveyStart> gauged_starts(const SurveyContext& s, const std::vector<Eigen::MatrixXd>& starts);
 
 /// How a run of the survey's own solver ended.
 struct SchurOutcome {
