@@ -289,12 +289,17 @@ struct RunFiles {
   std::string trajectory = "trajectory.csv", metrics = "metrics.csv";
 };
 
-Page run_page(const fs::path& folder, const ViewOptions& options, const RunFiles& files = {}) {
-  // summary.json (run) says the task and holds the scene; a reproduce experiment's folder has
-  // the CSVs only: the task is then read off metrics.csv (W: formation) and the dimension off
-  // the coordinate columns.
+// What a run folder is: its task and dimension.
+struct RunKind {
+  std::string task;
+  int dimension = 0;
+};
+
+// summary.json (run) says the task and holds the scene; a reproduce experiment's folder has the
+// CSVs only: the task is then read off metrics.csv (W: formation) and the dimension off the
+// coordinate columns.
+RunKind run_kind(const fs::path& folder, const json& summary, const RunFiles& files) {
   const fs::path summary_path = folder / "summary.json";
-  const json summary = fs::is_regular_file(summary_path) ? read_json_file(summary_path) : json::object();
   std::string task = summary.value("task", "");
   int n = summary.value("dimension", 0);
   if (!summary.contains("task")) {
@@ -311,107 +316,100 @@ Page run_page(const fs::path& folder, const ViewOptions& options, const RunFiles
   if (n < 1)
     throw io::InputError({summary_path.string(), 0, 0}, "dimension", "a positive integer",
                          summary.contains("dimension") ? summary["dimension"].dump() : "(missing)");
+  return {task, n};
+}
 
-  // Pass 1: the recorded times and the number of agents.
-  const fs::path trajectory_path = folder / files.trajectory;
-  std::vector<double> times;
+// Pass 1 over trajectory.csv: the channels drawn, the recorded times, the number of agents.
+struct RecordedRun {
+  std::vector<std::string> channels;  // x, y[, z], est_x, ...[, heading]
+  std::vector<double> times;          // ascending, each once
   int agents = 0;
-  std::vector<std::string> channels;
-  {
-    CsvReader csv(trajectory_path);
-    const std::size_t tc = csv.require("t"), ac = csv.require("agent");
-    static const char* axis[] = {"x", "y", "z"};
-    for (int i = 0; i < n; ++i) {
-      const std::string name = n <= 3 ? axis[i] : "x" + std::to_string(i + 1);
-      csv.require(name);
-      channels.push_back(name);
-    }
-    const bool estimates = csv.column("est_" + channels[0]).has_value();
-    if (estimates)
-      for (int i = 0; i < n; ++i)
-        channels.push_back("est_" + channels[static_cast<std::size_t>(i)]), csv.require(channels.back());
-    if (csv.column("heading")) channels.push_back("heading");
-    while (csv.next()) {
-      const double t = csv.number(tc);
-      const double a = csv.number(ac);
-      if (!(a >= 0 && a < 1e7 && a == std::floor(a)))
-        throw io::InputError({csv.path().string(), csv.line(), csv.column_of(ac)}, "agent",
-                             "an agent index >= 0", "'" + std::string(csv.field(ac)) + "'");
-      agents = std::max(agents, static_cast<int>(a) + 1);
-      if (times.empty() || t > times.back())
-        times.push_back(t);
-      else if (!time_index(times, t))
-        times.insert(std::lower_bound(times.begin(), times.end(), t), t);
-    }
-  }
-  const std::size_t width = channels.size();
-  const std::size_t m = static_cast<std::size_t>(agents);
-  const bool per_agent_metric = task == "homing";
-  const std::size_t metric_width = per_agent_metric ? m : 1;
-  const std::size_t per_frame = std::max<std::size_t>(1, m * width + metric_width);
-  const std::vector<long> frame_of = choose_frames(times.size(), options.value_budget / per_frame);
-  std::size_t frames = 0;
-  for (long f : frame_of) frames += f >= 0;
-  std::vector<double> frame_times(frames);
-  for (std::size_t i = 0; i < times.size(); ++i)
-    if (frame_of[i] >= 0) frame_times[static_cast<std::size_t>(frame_of[i])] = times[i];
+};
 
-  // Pass 2: the kept frames' values.
+RecordedRun recorded_run(const fs::path& trajectory_path, int n) {
+  RecordedRun run;
+  CsvReader csv(trajectory_path);
+  const std::size_t tc = csv.require("t"), ac = csv.require("agent");
+  static const char* axis[] = {"x", "y", "z"};
+  for (int i = 0; i < n; ++i) {
+    const std::string name = n <= 3 ? axis[i] : "x" + std::to_string(i + 1);
+    csv.require(name);
+    run.channels.push_back(name);
+  }
+  const bool estimates = csv.column("est_" + run.channels[0]).has_value();
+  if (estimates)
+    for (int i = 0; i < n; ++i)
+      run.channels.push_back("est_" + run.channels[static_cast<std::size_t>(i)]),
+          csv.require(run.channels.back());
+  if (csv.column("heading")) run.channels.push_back("heading");
+  std::vector<double>& times = run.times;
+  while (csv.next()) {
+    const double t = csv.number(tc);
+    const double a = csv.number(ac);
+    if (!(a >= 0 && a < 1e7 && a == std::floor(a)))
+      throw io::InputError({csv.path().string(), csv.line(), csv.column_of(ac)}, "agent",
+                           "an agent index >= 0", "'" + std::string(csv.field(ac)) + "'");
+    run.agents = std::max(run.agents, static_cast<int>(a) + 1);
+    if (times.empty() || t > times.back())
+      times.push_back(t);
+    else if (!time_index(times, t))
+      times.insert(std::lower_bound(times.begin(), times.end(), t), t);
+  }
+  return run;
+}
+
+// Pass 2: the kept frames' values (frames x agents x channels), a missing one held from before.
+std::vector<float> frame_values(const fs::path& trajectory_path, const RecordedRun& run,
+                                const std::vector<long>& frame_of, std::size_t frames) {
+  const std::size_t width = run.channels.size(), m = static_cast<std::size_t>(run.agents);
   std::vector<float> data(frames * m * width, kMissing);
-  {
-    CsvReader csv(trajectory_path);
-    const std::size_t tc = csv.require("t"), ac = csv.require("agent");
-    std::vector<std::size_t> cols;
-    for (const auto& c : channels) cols.push_back(csv.require(c));
-    while (csv.next()) {
-      const auto i = time_index(times, csv.number(tc));
-      if (!i || frame_of[*i] < 0) continue;
-      const auto k = static_cast<std::size_t>(csv.number(ac));
-      float* row = &data[(static_cast<std::size_t>(frame_of[*i]) * m + k) * width];
-      for (std::size_t c = 0; c < width; ++c) row[c] = static_cast<float>(csv.number(cols[c]));
-    }
+  CsvReader csv(trajectory_path);
+  const std::size_t tc = csv.require("t"), ac = csv.require("agent");
+  std::vector<std::size_t> cols;
+  for (const auto& c : run.channels) cols.push_back(csv.require(c));
+  while (csv.next()) {
+    const auto i = time_index(run.times, csv.number(tc));
+    if (!i || frame_of[*i] < 0) continue;
+    const auto k = static_cast<std::size_t>(csv.number(ac));
+    float* row = &data[(static_cast<std::size_t>(frame_of[*i]) * m + k) * width];
+    for (std::size_t c = 0; c < width; ++c) row[c] = static_cast<float>(csv.number(cols[c]));
   }
   hold_last(data, frames, m, width);
+  return data;
+}
 
-  // V (homing, per agent) or W (formation) at the kept frames, from metrics.csv.
-  std::vector<float> metric(frames * metric_width, kMissing);
-  const fs::path metrics_path = folder / files.metrics;
-  const std::string metric_name = per_agent_metric ? "V" : "W";
+// V (homing, per agent) or W (formation) at the kept frames, from metrics.csv; false when the
+// folder has none.
+bool frame_metric(const fs::path& metrics_path, const std::string& metric_name, const RecordedRun& run,
+                  const std::vector<long>& frame_of, std::size_t frames, std::size_t metric_width,
+                  std::vector<float>& metric) {
+  const bool per_agent_metric = metric_name == "V";
+  const std::size_t m = static_cast<std::size_t>(run.agents);
+  metric.assign(frames * metric_width, kMissing);
   bool have_metric = false;
-  if (fs::exists(metrics_path)) {
-    CsvReader csv(metrics_path);
-    const std::size_t tc = csv.require("t"), vc = csv.require(metric_name);
-    const auto ac = per_agent_metric ? std::optional<std::size_t>(csv.require("agent")) : std::nullopt;
-    while (csv.next()) {
-      const auto i = time_index(times, csv.number(tc));
-      if (!i || frame_of[*i] < 0) continue;
-      std::size_t k = 0;
-      if (ac) {
-        const double a = csv.number(*ac);
-        if (!(a >= 0 && a < static_cast<double>(m))) continue;
-        k = static_cast<std::size_t>(a);
-      }
-      metric[static_cast<std::size_t>(frame_of[*i]) * metric_width + k] = static_cast<float>(csv.number(vc));
-      have_metric = true;
+  if (!fs::exists(metrics_path)) return false;
+  CsvReader csv(metrics_path);
+  const std::size_t tc = csv.require("t"), vc = csv.require(metric_name);
+  const auto ac = per_agent_metric ? std::optional<std::size_t>(csv.require("agent")) : std::nullopt;
+  while (csv.next()) {
+    const auto i = time_index(run.times, csv.number(tc));
+    if (!i || frame_of[*i] < 0) continue;
+    std::size_t k = 0;
+    if (ac) {
+      const double a = csv.number(*ac);
+      if (!(a >= 0 && a < static_cast<double>(m))) continue;
+      k = static_cast<std::size_t>(a);
     }
-    hold_last(metric, frames, metric_width, 1);
+    metric[static_cast<std::size_t>(frame_of[*i]) * metric_width + k] = static_cast<float>(csv.number(vc));
+    have_metric = true;
   }
+  hold_last(metric, frames, metric_width, 1);
+  return have_metric;
+}
 
-  std::string title =
-      folder.filename().empty() ? folder.parent_path().filename().string() : folder.filename().string();
-  if (files.trajectory != "trajectory.csv") title += " / " + fs::path(files.trajectory).stem().string();
-  json meta{{"kind", "run"},
-            {"task", task},
-            {"title", title},
-            {"dimension", n},
-            {"agents", agents},
-            {"frames", frames},
-            {"recorded_steps", times.size()},
-            {"channels", channels},
-            {"status", summary.value("status", "")},
-            {"scenario", summary.value("scenario", "")},
-            {"metric", have_metric ? json(metric_name) : json(nullptr)},
-            {"metric_per_agent", per_agent_metric}};
+// The scene from summary.json: homing's anchors, targets, equilibria and waypoints, or the
+// formation's target shapes (a schedule's each from its time).
+void add_scene(const json& summary, const std::string& task, json& meta) {
   if (summary.contains("law")) meta["law"] = summary["law"];
   if (summary.contains("agent_model")) meta["agent_model"] = summary["agent_model"];
   // A `safety:` block (radius between agents) is drawn when the run has one.
@@ -438,6 +436,50 @@ Page run_page(const fs::path& folder, const ViewOptions& options, const RunFiles
       shapes.push_back({{"t", 0.0}, {"points", summary["target"]}});
     meta["shapes"] = shapes;
   }
+}
+
+Page run_page(const fs::path& folder, const ViewOptions& options, const RunFiles& files = {}) {
+  const fs::path summary_path = folder / "summary.json";
+  const json summary = fs::is_regular_file(summary_path) ? read_json_file(summary_path) : json::object();
+  const auto [task, n] = run_kind(folder, summary, files);
+  const fs::path trajectory_path = folder / files.trajectory;
+  const RecordedRun run = recorded_run(trajectory_path, n);
+
+  // The frames kept within the page's value budget.
+  const std::size_t width = run.channels.size();
+  const std::size_t m = static_cast<std::size_t>(run.agents);
+  const bool per_agent_metric = task == "homing";
+  const std::size_t metric_width = per_agent_metric ? m : 1;
+  const std::size_t per_frame = std::max<std::size_t>(1, m * width + metric_width);
+  const std::vector<long> frame_of = choose_frames(run.times.size(), options.value_budget / per_frame);
+  std::size_t frames = 0;
+  for (long f : frame_of) frames += f >= 0;
+  std::vector<double> frame_times(frames);
+  for (std::size_t i = 0; i < run.times.size(); ++i)
+    if (frame_of[i] >= 0) frame_times[static_cast<std::size_t>(frame_of[i])] = run.times[i];
+
+  const std::vector<float> data = frame_values(trajectory_path, run, frame_of, frames);
+  const std::string metric_name = per_agent_metric ? "V" : "W";
+  std::vector<float> metric;
+  const bool have_metric =
+      frame_metric(folder / files.metrics, metric_name, run, frame_of, frames, metric_width, metric);
+
+  std::string title =
+      folder.filename().empty() ? folder.parent_path().filename().string() : folder.filename().string();
+  if (files.trajectory != "trajectory.csv") title += " / " + fs::path(files.trajectory).stem().string();
+  json meta{{"kind", "run"},
+            {"task", task},
+            {"title", title},
+            {"dimension", n},
+            {"agents", run.agents},
+            {"frames", frames},
+            {"recorded_steps", run.times.size()},
+            {"channels", run.channels},
+            {"status", summary.value("status", "")},
+            {"scenario", summary.value("scenario", "")},
+            {"metric", have_metric ? json(metric_name) : json(nullptr)},
+            {"metric_per_agent", per_agent_metric}};
+  add_scene(summary, task, meta);
   Page page;
   page.meta = std::move(meta);
   page.blobs.push_back({"times", base64_doubles(frame_times)});
@@ -520,6 +562,72 @@ std::string view_html(const fs::path& folder, const ViewOptions& options) {
   return assemble(kind == ViewKind::run ? run_page(folder, options) : sweep_page(folder));
 }
 
+// Interactive pages of one experiment's folder: its roa.csv, trajectory.csv, and each
+// trajectory_<name>.csv (with metrics_<name>.csv), each as view.html or view-<name>.html beside
+// them. Returns (link text, page written) for each.
+std::vector<std::pair<std::string, fs::path>> write_experiment_views(const fs::path& dir,
+                                                                     const ViewOptions& options) {
+  std::vector<std::pair<std::string, fs::path>> views;
+  if (!fs::is_directory(dir)) return views;
+  if (is_sweep_folder(dir)) {
+    io::write_file_atomically(dir / "view.html", assemble(sweep_page(dir)));
+    views.emplace_back("region of attraction", dir / "view.html");
+  }
+  std::vector<std::string> trajectories;
+  for (const auto& entry : fs::directory_iterator(dir)) {
+    const std::string file = entry.path().filename().string();
+    if (entry.is_regular_file() && file.rfind("trajectory", 0) == 0 && entry.path().extension() == ".csv")
+      trajectories.push_back(file);
+  }
+  std::sort(trajectories.begin(), trajectories.end());
+  for (const auto& file : trajectories) {
+    const std::string name = fs::path(file).stem().string().substr(10);  // "", "_eps0", ...
+    const RunFiles files{file, "metrics" + name + ".csv"};
+    const fs::path page = dir / (name.empty() ? "view.html" : "view-" + name.substr(1) + ".html");
+    if (name.empty() && is_sweep_folder(dir)) continue;  // view.html is the sweep's
+    io::write_file_atomically(page, assemble(run_page(dir, options, files)));
+    views.emplace_back(name.empty() ? "run" : name.substr(1), page);
+  }
+  return views;
+}
+
+// One experiment's section of the report: the claim, the finding, its interactive pages, its
+// figures and parameters. `link` makes a path relative to the report.
+template <class Link>
+void write_experiment_section(std::ostream& body, const json& e, const fs::path& folder,
+                              const ViewOptions& options, const Link& link) {
+  const std::string id = e.value("id", "");
+  body << "<section id=\"" << html_escape(id) << "\"><h2>" << html_escape(id) << ": "
+       << html_escape(e.value("title", "")) << "</h2>\n<p><b>Paper's claim.</b> "
+       << html_escape(e.value("claim", "")) << "</p>\n<p><b>This run "
+       << (e.value("agrees", false) ? "agrees" : "does not agree") << ".</b> "
+       << html_escape(e.value("finding", "")) << "</p>\n";
+  const auto views = id.empty() ? std::vector<std::pair<std::string, fs::path>>{}
+                                : write_experiment_views(folder / id, options);
+  if (!views.empty()) {
+    body << "<p class=\"views\">Interactive: ";
+    for (const auto& [label, page] : views)
+      body << "<a href=\"" << link(page) << "\">" << html_escape(label) << "</a> ";
+    body << "</p>\n";
+  }
+  if (e.contains("figures"))
+    for (const auto& f : e["figures"]) {
+      const std::string file = f.value("file", ""), caption = f.value("caption", "");
+      if (f.value("drawn", true) && !file.empty())
+        body << "<figure><a href=\"" << link(folder / file) << "\"><img loading=\"lazy\" src=\""
+             << link(folder / file) << "\" alt=\"" << html_escape(caption) << "\"></a><figcaption>"
+             << html_escape(caption) << "</figcaption></figure>\n";
+      else
+        body << "<p class=\"missing\">Figure not drawn: " << html_escape(caption) << "</p>\n";
+    }
+  if (e.contains("parameters") && !e["parameters"].empty()) {
+    body << "<details><summary>Parameters</summary><ul>\n";
+    for (const auto& p : e["parameters"]) body << "<li>" << html_escape(p.get<std::string>()) << "</li>\n";
+    body << "</ul></details>\n";
+  }
+  body << "</section>\n";
+}
+
 fs::path write_report_html(const fs::path& folder, const fs::path& report_path, const ViewOptions& options) {
   const fs::path report_json = folder / "report.json";
   const json report = read_json_file(report_json);
@@ -545,61 +653,7 @@ fs::path write_report_html(const fs::path& folder, const fs::path& report_path, 
          << (e.value("agrees", false) ? "agrees" : "does not agree") << "</span></li>\n";
   }
   body << "</ul>\n";
-  for (const auto& e : experiments) {
-    const std::string id = e.value("id", "");
-    body << "<section id=\"" << html_escape(id) << "\"><h2>" << html_escape(id) << ": "
-         << html_escape(e.value("title", "")) << "</h2>\n<p><b>Paper's claim.</b> "
-         << html_escape(e.value("claim", "")) << "</p>\n<p><b>This run "
-         << (e.value("agrees", false) ? "agrees" : "does not agree") << ".</b> "
-         << html_escape(e.value("finding", "")) << "</p>\n";
-    // Interactive pages: the folder's roa.csv, trajectory.csv, and each trajectory_<name>.csv
-    // (with metrics_<name>.csv), each as view.html or view-<name>.html beside them.
-    const fs::path dir = folder / id;
-    std::vector<std::pair<std::string, fs::path>> views;  // link text, page written
-    if (!id.empty() && fs::is_directory(dir)) {
-      if (is_sweep_folder(dir)) {
-        io::write_file_atomically(dir / "view.html", assemble(sweep_page(dir)));
-        views.emplace_back("region of attraction", dir / "view.html");
-      }
-      std::vector<std::string> trajectories;
-      for (const auto& entry : fs::directory_iterator(dir)) {
-        const std::string file = entry.path().filename().string();
-        if (entry.is_regular_file() && file.rfind("trajectory", 0) == 0 && entry.path().extension() == ".csv")
-          trajectories.push_back(file);
-      }
-      std::sort(trajectories.begin(), trajectories.end());
-      for (const auto& file : trajectories) {
-        const std::string name = fs::path(file).stem().string().substr(10);  // "", "_eps0", ...
-        const RunFiles files{file, "metrics" + name + ".csv"};
-        const fs::path page = dir / (name.empty() ? "view.html" : "view-" + name.substr(1) + ".html");
-        if (name.empty() && is_sweep_folder(dir)) continue;  // view.html is the sweep's
-        io::write_file_atomically(page, assemble(run_page(dir, options, files)));
-        views.emplace_back(name.empty() ? "run" : name.substr(1), page);
-      }
-    }
-    if (!views.empty()) {
-      body << "<p class=\"views\">Interactive: ";
-      for (const auto& [label, page] : views)
-        body << "<a href=\"" << link(page) << "\">" << html_escape(label) << "</a> ";
-      body << "</p>\n";
-    }
-    if (e.contains("figures"))
-      for (const auto& f : e["figures"]) {
-        const std::string file = f.value("file", ""), caption = f.value("caption", "");
-        if (f.value("drawn", true) && !file.empty())
-          body << "<figure><a href=\"" << link(folder / file) << "\"><img loading=\"lazy\" src=\""
-               << link(folder / file) << "\" alt=\"" << html_escape(caption) << "\"></a><figcaption>"
-               << html_escape(caption) << "</figcaption></figure>\n";
-        else
-          body << "<p class=\"missing\">Figure not drawn: " << html_escape(caption) << "</p>\n";
-      }
-    if (e.contains("parameters") && !e["parameters"].empty()) {
-      body << "<details><summary>Parameters</summary><ul>\n";
-      for (const auto& p : e["parameters"]) body << "<li>" << html_escape(p.get<std::string>()) << "</li>\n";
-      body << "</ul></details>\n";
-    }
-    body << "</section>\n";
-  }
+  for (const auto& e : experiments) write_experiment_section(body, e, folder, options, link);
   std::string html(view_assets::report_html);
   const auto put = [&html](std::string_view marker, const std::string& with) {
     const std::size_t at = html.find(marker);
