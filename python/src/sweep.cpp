@@ -54,8 +54,10 @@ std::vector<SweepKeyAxis> key_axes_from(py::handle vary) {
   return axes;
 }
 
-py::dict sweep(const io::Scenario& scenario, py::handle rotations, py::handle perturbations, py::handle vary,
-               int trials, std::optional<int> threads, std::optional<std::uint64_t> seed) {
+// The grid and trial settings from the Python arguments, checked as `dcoupling sweep` checks its flags.
+SweepSpec sweep_spec(const io::Scenario& scenario, py::handle rotations, py::handle perturbations,
+                     py::handle vary, int trials, std::optional<int> threads,
+                     std::optional<std::uint64_t> seed) {
   SweepSpec spec;
   if (!rotations.is_none()) spec.rotations_deg = range_from(rotations, "rotations");
   if (!perturbations.is_none()) spec.perturbations = range_from(perturbations, "perturbations");
@@ -71,8 +73,56 @@ py::dict sweep(const io::Scenario& scenario, py::handle rotations, py::handle pe
   spec.trials = trials;
   spec.threads = threads ? *threads : hardware_threads();
   spec.seed = seed ? *seed : scenario.seed;
-  const bool by_rotation = !spec.rotations_deg.empty(), by_perturbation = !spec.perturbations.empty();
+  return spec;
+}
 
+// One numpy column of the cells: value(cell) for each.
+template <class T, class Value>
+py::array_t<T> cell_column(const std::vector<SweepCell>& cells, const Value& value) {
+  const auto count = static_cast<py::ssize_t>(cells.size());
+  py::array_t<T> column(count);
+  for (py::ssize_t i = 0; i < count; ++i) column.mutable_at(i) = value(cells[static_cast<std::size_t>(i)]);
+  return column;
+}
+
+// The columns of roa.csv, in its order, as numpy arrays.
+py::dict roa_columns(const SweepSpec& spec, const std::vector<SweepCell>& cells) {
+  py::dict out;
+  if (!spec.rotations_deg.empty())
+    out["rotation_deg"] = cell_column<double>(cells, [](const SweepCell& c) { return c.point.rotation_deg; });
+  for (std::size_t k = 0; k < spec.keys.size(); ++k)  // roa.csv: the keys after rotations
+    out[py::str(spec.keys[k].key)] =
+        cell_column<double>(cells, [k](const SweepCell& c) { return c.point.key_value[k]; });
+  if (!spec.perturbations.empty())
+    out["perturbation"] = cell_column<double>(cells, [](const SweepCell& c) { return c.point.perturbation; });
+  out["trials"] = cell_column<std::int64_t>(cells, [](const SweepCell& c) { return c.trials; });
+  out["converged"] = cell_column<std::int64_t>(cells, [](const SweepCell& c) { return c.converged; });
+  out["diverged"] = cell_column<std::int64_t>(cells, [](const SweepCell& c) { return c.diverged; });
+  out["undecided"] = cell_column<std::int64_t>(cells, [](const SweepCell& c) { return c.undecided; });
+  out["diverged_fraction"] =
+      cell_column<double>(cells, [](const SweepCell& c) { return c.diverged_fraction(); });
+  out["predicted_stable"] = cell_column<bool>(cells, [](const SweepCell& c) { return c.predicted_stable; });
+  py::list verdicts;
+  for (const SweepCell& c : cells) verdicts.append(std::string(to_string(c.prediction)));
+  out["prediction"] = py::module_::import("numpy").attr("array")(verdicts);
+  // A safety scenario's trials: roa.csv's deadlock and collision columns (io/roa_output.cpp).
+  bool safety = false;
+  for (const SweepCell& c : cells) safety = safety || c.safety_trials > 0;
+  if (safety) {
+    out["deadlock_trials"] =
+        cell_column<std::int64_t>(cells, [](const SweepCell& c) { return c.deadlock_trials; });
+    out["deadlock_rate"] = cell_column<double>(cells, [](const SweepCell& c) { return c.deadlock_rate(); });
+    out["collision_trials"] =
+        cell_column<std::int64_t>(cells, [](const SweepCell& c) { return c.collision_trials; });
+    out["collision_rate"] = cell_column<double>(cells, [](const SweepCell& c) { return c.collision_rate(); });
+  }
+  return out;
+}
+
+py::dict sweep(const io::Scenario& scenario, py::handle rotations, py::handle perturbations, py::handle vary,
+               int trials, std::optional<int> threads, std::optional<std::uint64_t> seed) {
+  const SweepSpec spec = sweep_spec(scenario, rotations, perturbations, vary, trials, threads, seed);
+  const bool by_rotation = !spec.rotations_deg.empty(), by_perturbation = !spec.perturbations.empty();
   const std::vector<SweepCell> cells = run_interruptible([&](const std::atomic<bool>& cancel) {
     io::Scenario s = scenario;
     s.simulation.cancel = &cancel;  // a trial under way stops within one step
@@ -87,60 +137,7 @@ py::dict sweep(const io::Scenario& scenario, py::handle rotations, py::handle pe
     };
     return run_sweep(spec, trial, sw.predicted);
   });
-
-  const auto count = static_cast<py::ssize_t>(cells.size());
-  py::array_t<double> rotation(count), perturbation(count), fraction(count);
-  py::array_t<std::int64_t> trial_count(count), converged(count), diverged(count), undecided(count);
-  py::array_t<bool> predicted(count);
-  py::list verdicts;
-  for (py::ssize_t i = 0; i < count; ++i) {
-    const SweepCell& c = cells[static_cast<std::size_t>(i)];
-    rotation.mutable_at(i) = c.point.rotation_deg;
-    perturbation.mutable_at(i) = c.point.perturbation;
-    trial_count.mutable_at(i) = c.trials;
-    converged.mutable_at(i) = c.converged;
-    diverged.mutable_at(i) = c.diverged;
-    undecided.mutable_at(i) = c.undecided;
-    fraction.mutable_at(i) = c.diverged_fraction();
-    predicted.mutable_at(i) = c.predicted_stable;
-    verdicts.append(std::string(to_string(c.prediction)));
-  }
-  // The columns of roa.csv, in its order.
-  py::dict out;
-  if (by_rotation) out["rotation_deg"] = rotation;
-  for (std::size_t k = 0; k < spec.keys.size(); ++k) {  // roa.csv: the keys after rotations
-    py::array_t<double> values(count);
-    for (py::ssize_t i = 0; i < count; ++i)
-      values.mutable_at(i) = cells[static_cast<std::size_t>(i)].point.key_value[k];
-    out[py::str(spec.keys[k].key)] = values;
-  }
-  if (by_perturbation) out["perturbation"] = perturbation;
-  out["trials"] = trial_count;
-  out["converged"] = converged;
-  out["diverged"] = diverged;
-  out["undecided"] = undecided;
-  out["diverged_fraction"] = fraction;
-  out["predicted_stable"] = predicted;
-  out["prediction"] = py::module_::import("numpy").attr("array")(verdicts);
-  // A safety scenario's trials: roa.csv's deadlock and collision columns (io/roa_output.cpp).
-  bool safety = false;
-  for (const SweepCell& c : cells) safety = safety || c.safety_trials > 0;
-  if (safety) {
-    py::array_t<std::int64_t> deadlock_trials(count), collision_trials(count);
-    py::array_t<double> deadlock_rate(count), collision_rate(count);
-    for (py::ssize_t i = 0; i < count; ++i) {
-      const SweepCell& c = cells[static_cast<std::size_t>(i)];
-      deadlock_trials.mutable_at(i) = c.deadlock_trials;
-      deadlock_rate.mutable_at(i) = c.deadlock_rate();
-      collision_trials.mutable_at(i) = c.collision_trials;
-      collision_rate.mutable_at(i) = c.collision_rate();
-    }
-    out["deadlock_trials"] = deadlock_trials;
-    out["deadlock_rate"] = deadlock_rate;
-    out["collision_trials"] = collision_trials;
-    out["collision_rate"] = collision_rate;
-  }
-  return out;
+  return roa_columns(spec, cells);
 }
 
 }  // namespace
