@@ -60,22 +60,11 @@ auto for_task(F f) {
   };
 }
 
-}  // namespace
+using ScenarioClass = py::class_<Scenario, std::shared_ptr<Scenario>>;
 
-void init_scenario(py::module_& m) {
-  m.def("_formation_laws", [] {
-    std::vector<std::string> names;
-    for (const std::string_view name : law_names()) names.emplace_back(name);
-    return names;
-  });
-  py::class_<Scenario, std::shared_ptr<Scenario>>(m, "Scenario", R"(
-A validated scenario (dcoupling.load_scenario / scenario_from_dict), read-only. Points as
-rows. Common: task, source, seed, dimension, agent_count, simulation (dict), noise (dict),
-gain, pairs. Homing: anchors (p, n) (believed), true_anchors (p, n), anchor_error,
-starts / targets (agents, n). Formation: formation (m, n) X_eq, law, edges, start (dict),
-start_positions (m, n) X(0). Attributes of the other task are None.
-)")
-      .def_property_readonly("task", [](const Scenario& s) { return homing(s) ? "homing" : "formation"; })
+// The attributes of both tasks.
+void bind_common_attributes(ScenarioClass& scenario) {
+  scenario.def_property_readonly("task", [](const Scenario& s) { return homing(s) ? "homing" : "formation"; })
       .def_property_readonly("source", [](const Scenario& s) { return s.source; })
       .def_property_readonly("seed", [](const Scenario& s) { return s.seed; })
       .def_property_readonly(
@@ -97,15 +86,18 @@ start_positions (m, n) X(0). Attributes of the other task are None.
                                return dc ? pairs_to(dc->pairs) : py::none();
                              })
       .def_property_readonly(
-          "gain",
-          [](const Scenario& s) -> py::object {
+          "gain", [](const Scenario& s) -> py::object {
             if (homing(s)) return matrix_to(s.homing().gain);
             return std::visit(
                 Overloaded{[](const DistanceCoupledParameters& p) -> py::object { return matrix_to(p.gain); },
                            [](const GradientParameters& p) -> py::object { return py::float_(p.gain); }},
                 s.formation().law);
-          })
-      // task: homing
+          });
+}
+
+// task: homing (None for a formation).
+void bind_homing_attributes(ScenarioClass& scenario) {
+  scenario
       .def_property_readonly("anchors", for_task<HomingScenario>([](const Scenario& s) {
                                return rows_of(s.homing().believed_anchors);
                              }))
@@ -121,8 +113,12 @@ start_positions (m, n) X(0). Attributes of the other task are None.
       .def_property_readonly(
           "starts", for_task<HomingScenario>([](const Scenario& s) { return rows_of(s.homing().starts); }))
       .def_property_readonly(
-          "targets", for_task<HomingScenario>([](const Scenario& s) { return rows_of(s.homing().targets); }))
-      // task: formation
+          "targets", for_task<HomingScenario>([](const Scenario& s) { return rows_of(s.homing().targets); }));
+}
+
+// task: formation (None for homing).
+void bind_formation_attributes(ScenarioClass& scenario) {
+  scenario
       .def_property_readonly("formation", for_task<FormationScenario>([](const Scenario& s) {
                                return rows_of(s.formation().formation);
                              }))
@@ -148,8 +144,29 @@ start_positions (m, n) X(0). Attributes of the other task are None.
           }))
       .def_property_readonly("start_positions", for_task<FormationScenario>([](const Scenario& s) {
                                return rows_of(formation_start(s.formation(), s.seed));
-                             }))
-      .def("__repr__", [](const Scenario& s) {
+                             }));
+}
+
+}  // namespace
+
+void init_scenario(py::module_& m) {
+  m.def("_formation_laws", [] {
+    std::vector<std::string> names;
+    for (const std::string_view name : law_names()) names.emplace_back(name);
+    return names;
+  });
+  ScenarioClass scenario(m, "Scenario", R"(
+A validated scenario (dcoupling.load_scenario / scenario_from_dict), read-only. Points as
+rows. Common: task, source, seed, dimension, agent_count, simulation (dict), noise (dict),
+gain, pairs. Homing: anchors (p, n) (believed), true_anchors (p, n), anchor_error,
+starts / targets (agents, n). Formation: formation (m, n) X_eq, law, edges, start (dict),
+start_positions (m, n) X(0). Attributes of the other task are None.
+)");
+  bind_common_attributes(scenario);
+  bind_homing_attributes(scenario);
+  bind_formation_attributes(scenario);
+  scenario.def(
+      "__repr__", [](const Scenario& s) {
         const int agents =
             homing(s) ? static_cast<int>(s.homing().starts.cols()) : s.formation().agent_count();
         const int n = homing(s) ? s.homing().dimension() : s.formation().dimension();
