@@ -20,15 +20,9 @@ namespace {
 constexpr int kSteps = 20;
 
 AgentModel model_of(int which) {
-  AgentModel model;
-  if (which == 1) {
-    model.dynamics = AgentDynamics::double_integrator;
-    model.damping = 3.0 * Eigen::MatrixXd::Identity(2, 2);
-  } else if (which == 2) {
-    model.dynamics = AgentDynamics::unicycle;
-    model.offset = 0.2;
-  }
-  return model;
+  if (which == 1) return DoubleIntegratorBody{.damping = 3.0 * Eigen::MatrixXd::Identity(2, 2)};
+  if (which == 2) return UnicycleBody{.offset = 0.2};
+  return {};
 }
 
 FormationScenario ring(int m, int which, bool noisy) {
@@ -64,8 +58,7 @@ void run(benchmark::State& state, bool noisy) {
   state.counters["step_ns"] =
       benchmark::Counter(static_cast<double>(kSteps) * 1e-9,
                          benchmark::Counter::kIsIterationInvariantRate | benchmark::Counter::kInvert);
-  state.SetLabel(scenario.model.is_single_integrator() ? "single-integrator"
-                                                       : std::string(to_string(scenario.model.dynamics)));
+  state.SetLabel(std::string(scenario.model.name()));
 }
 
 void BM_ModelStep_Exact(benchmark::State& state) { run(state, false); }

@@ -25,12 +25,8 @@ Eigen::MatrixXd random_shape(int m) {
 }
 
 AgentModel body(bool double_integrator) {
-  AgentModel model;
-  if (double_integrator) {
-    model.dynamics = AgentDynamics::double_integrator;
-    model.damping = Eigen::MatrixXd::Identity(2, 2);
-  }
-  return model;
+  if (double_integrator) return DoubleIntegratorBody{.damping = Eigen::MatrixXd::Identity(2, 2)};
+  return {};
 }
 
 // state.range(0): agents; range(1): 1 for a double integrator. Includes building the law

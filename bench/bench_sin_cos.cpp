@@ -93,9 +93,7 @@ void BM_StdSinCos(benchmark::State& state) {
 void BM_UnicyclePoints(benchmark::State& state) {
   const int m = static_cast<int>(state.range(0));
   const std::vector<double> angles = headings(m);
-  AgentModel model;
-  model.dynamics = AgentDynamics::unicycle;
-  model.offset = 0.2;
+  const AgentModel model = UnicycleBody{.offset = 0.2};
   Eigen::MatrixXd states(3, m), points(2, m), cos_sin(2, m);
   for (int k = 0; k < m; ++k) states.col(k) << 0.01 * k, -0.02 * k, angles[static_cast<std::size_t>(k)];
   for (auto _ : state) {

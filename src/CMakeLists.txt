@@ -74,6 +74,7 @@ add_library(dcoupling_io
   io/localization_survey.cpp
   io/formation_scenario.cpp
   io/formation_law_keys.cpp
+  io/agent_body_keys.cpp
   io/formation_output.cpp
   io/c_header.cpp
   io/sweep_checkpoint.cpp

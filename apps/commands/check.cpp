@@ -103,12 +103,7 @@ void print_sampled(const SampledLoopPrediction& s, const SimulationOptions& opti
 
 // The agents' body, for `check` (nothing for the paper's unsaturated single integrator).
 void print_agent_model(const AgentModel& model) {
-  if (!io::writes_agent_model(model)) return;
-  std::cout << "  agent model " << to_string(model.dynamics);
-  if (model.dynamics == AgentDynamics::unicycle) std::cout << ", offset " << model.offset;
-  if (model.has_speed_limit()) std::cout << ", max_speed " << model.max_speed;
-  if (std::isfinite(model.max_turn_rate)) std::cout << ", max_turn_rate " << model.max_turn_rate;
-  std::cout << "\n    prediction: " << model.prediction_note() << "\n";
+  if (io::writes_agent_model(model)) io::write_agent_model_check(model, std::cout);
 }
 
 // Dropouts and NLOS outliers, for `check` (nothing without them).
@@ -226,7 +221,8 @@ int check_homing(const io::Scenario& scenario, const std::string& path) {
             << (prepared.prediction.verdict == Verdict::unstable ? std::string("UNSTABLE")
                                                                  : prepared.prediction.stability.describe())
             << "\n    "
-            << verdict_words(prepared.prediction.stability, homing_loop_name(prepared.problem.model)) << "\n";
+            << verdict_words(prepared.prediction.stability, homing_loop_name(prepared.problem.model).c_str())
+            << "\n";
   print_integrator(
       check_integrator(prepared.prediction.stability, scenario.simulation.integrator, scenario.simulation.dt),
       scenario.simulation, prepared.prediction.verdict);

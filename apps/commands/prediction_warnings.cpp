@@ -4,9 +4,7 @@
 
 namespace dcoupling::cli {
 
-const char* homing_loop_name(const AgentModel& model) {
-  return model.dynamics == AgentDynamics::double_integrator ? "[[0, I], [C T^T, -D]]" : "C T^T";
-}
+std::string homing_loop_name(const AgentModel& model) { return model.closed_loop_text("C T^T"); }
 
 void warn_unstable(const HomingPrediction& prediction, const AgentModel& model) {
   if (prediction.verdict == Verdict::unstable)

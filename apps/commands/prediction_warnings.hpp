@@ -12,7 +12,7 @@
 namespace dcoupling::cli {
 
 /// The homing loop matrix's name in messages.
-const char* homing_loop_name(const AgentModel& model);
+std::string homing_loop_name(const AgentModel& model);
 void warn_unstable(const HomingPrediction& prediction, const AgentModel& model);
 void warn_formation_unstable(const std::optional<FormationPrediction>& prediction);
 void print_warnings(const std::vector<std::string>& warnings);

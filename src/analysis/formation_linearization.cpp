@@ -94,11 +94,7 @@ FormationLinearization linearize_reduced(const DistanceCoupledFormation& law, co
   for (const SpectralBlock& b : out.blocks)
     closed.push_back(
         {model.closed_loop_matrix(b.matrix, static_cast<int>(n)), b.multiplicity, b.invariant_zero_modes});
-  double norm = out.jacobian_norm;
-  if (model.dynamics == AgentDynamics::double_integrator)
-    norm = std::sqrt(norm * norm + static_cast<double>(at.size()) +
-                     static_cast<double>(at.cols()) * model.damping.squaredNorm());
-  out.stability = classify_blocks(closed, norm);
+  out.stability = classify_blocks(closed, model.closed_loop_norm(out.jacobian_norm, at.size(), at.cols()));
   out.eigenvalue_count = out.stability.eigenvalues.size();
   for (std::size_t i = 0; i < out.stability.eigenvalues.size() && out.eigenvalues.size() < kListedEigenvalues;
        ++i)

@@ -14,6 +14,13 @@
 namespace dcoupling {
 namespace {
 
+// The body's sampled loop per eigenvalue lambda of J: first order, p' = u (the single
+// integrator; the unicycle's ranging point), or second, x'' = u - D x' (the double integrator's
+// damping D). One overload per body (control/agent_model.hpp).
+const Eigen::MatrixXd* second_order_damping(const SingleIntegratorBody&) { return nullptr; }
+const Eigen::MatrixXd* second_order_damping(const DoubleIntegratorBody& body) { return &body.damping; }
+const Eigen::MatrixXd* second_order_damping(const UnicycleBody&) { return nullptr; }
+
 // A first guess of the largest stable period of one mode, for the scan's reach: the single
 // integrator's |1 + T λ| < 1 needs T < 2 / |λ|; a damped double integrator behaves like a
 // first-order loop of gain λ / δ at small |λ|, and like an oscillator of frequency sqrt|λ|.
@@ -79,13 +86,15 @@ SampledLoop::SampledLoop(const std::vector<SpectralBlock>& blocks, double scale,
       throw InvalidInput("position loop", "square blocks of k n rows",
                          std::to_string(b.matrix.rows()) + "x" + std::to_string(b.matrix.cols()));
   const StabilityClassification c = classify_blocks(blocks, scale);
-  const bool second = model.dynamics == AgentDynamics::double_integrator;
+  const Eigen::MatrixXd* damping =
+      std::visit([](const auto& b) { return second_order_damping(b); }, model.body);
+  const bool second = damping != nullptr;
   double delta = 0.0;
   bool modal = true;
   if (second) {
-    delta = model.damping(0, 0);
-    modal = (model.damping - delta * Eigen::MatrixXd::Identity(n, n)).norm() <=
-            1e-14 * std::max(1.0, std::abs(delta));
+    delta = (*damping)(0, 0);
+    modal =
+        (*damping - delta * Eigen::MatrixXd::Identity(n, n)).norm() <= 1e-14 * std::max(1.0, std::abs(delta));
   }
   double reach = std::numeric_limits<double>::infinity();
   const double same = 1e-12 * c.scale;
@@ -134,8 +143,7 @@ SampledLoop::SampledLoop(const std::vector<SpectralBlock>& blocks, double scale,
     Mode whole;
     whole.F = Eigen::MatrixXd::Zero(2 * size, 2 * size);
     whole.F.topRightCorner(size, size).setIdentity();
-    for (Eigen::Index k = 0; k < size / n; ++k)
-      whole.F.block(size + k * n, size + k * n, n, n) = -model.damping;
+    for (Eigen::Index k = 0; k < size / n; ++k) whole.F.block(size + k * n, size + k * n, n, n) = -*damping;
     whole.G = Eigen::MatrixXd::Zero(2 * size, size);
     whole.G.bottomRows(size).setIdentity();
     whole.K = Eigen::MatrixXcd::Zero(size, 2 * size);

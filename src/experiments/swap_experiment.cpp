@@ -52,7 +52,7 @@ HomingScenario swap_scenario(int m) {
   s.noise.dropout = kDropout;
   s.control.period = kPeriod;
   s.control.delay = kDelay;
-  s.model.max_speed = kSpeed;
+  s.model = SingleIntegratorBody{kSpeed};
   SafetySettings safety;
   safety.filter.radius = kRadius;
   safety.filter.gamma = kGamma;

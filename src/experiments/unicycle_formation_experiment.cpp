@@ -116,14 +116,7 @@ namespace unicycles {
 
 constexpr double kThreshold = 0.01, kDuration = 60.0;
 
-AgentModel robot_model() {
-  AgentModel robot;
-  robot.dynamics = AgentDynamics::unicycle;
-  robot.offset = 0.08;
-  robot.max_speed = 0.2;
-  robot.max_turn_rate = 3.6;
-  return robot;
-}
+AgentModel robot_model() { return UnicycleBody{.offset = 0.08, .max_speed = 0.2, .max_turn_rate = 3.6}; }
 
 ExperimentResult describe_experiment(int seeds, double k_gradient) {
   return new_experiment(

@@ -529,84 +529,118 @@ int emulate_header_estimate_available(const ControllerExport& model, HeaderPreci
 
 namespace {
 
-// The agent's body (agent_model) as the simulation applies it to u = C (x - x_eq).
-void append_body(std::ostringstream& h, const AgentModel& model, const Printer& pr, const std::string& p,
-                 const std::string& P, const std::string& real, const std::string& D) {
-  const std::string zero = pr.literal("0.0");
-  std::string max_speed, max_turn;
-  if (model.has_speed_limit()) pr.number(max_speed, model.max_speed);
-  if (std::isfinite(model.max_turn_rate)) pr.number(max_turn, model.max_turn_rate);
-  const auto clamp = [&](const std::string& v, const std::string& limit) {
+// Each body's part of the header: append_body, its step from u = C (x - x_eq) as the
+// simulation applies it (<prefix>_velocity, _acceleration, _wheel_command); step_calls_sqrt,
+// whether that step needs <math.h>; barrier_body, its record for the barrier kernel
+// (src/codegen/barrier_filter.h's dck_barrier_body). The build fails at the visit that lacks one.
+struct BodyText {
+  const Printer& pr;
+  std::string p, P, real, D;
+  std::string number(double v) const {
+    std::string out;
+    pr.number(out, v);
+    return out;
+  }
+  static std::string clamp(const std::string& v, const std::string& limit) {
     return "  if (" + v + " > " + limit + ") " + v + " = " + limit + ";\n  if (" + v + " < -" + limit + ") " +
            v + " = -" + limit + ";\n";
-  };
-  switch (model.dynamics) {
-    case AgentDynamics::single_integrator: {
-      if (!model.has_speed_limit()) return;  // the velocity is u itself
-      const std::string sqrt_name = pr.single() ? "sqrtf" : "sqrt";
-      h << "/* agent_model: single-integrator with max_speed. The velocity to command is u scaled down\n"
-        << "   to |u| <= " << P << "_MAX_SPEED, as the simulation applies it (x' = sat(u, max_speed)).\n"
-        << "   The one library call of this header: " << sqrt_name << " from <math.h>. */\n"
-        << "#include <math.h>\n"
-        << "#define " << P << "_MAX_SPEED " << max_speed << "\n"
-        << "static inline void " << p << "_velocity(const " << real << " command[" << D << "], " << real
-        << " velocity[" << D << "]) {\n"
-        << "  int r;\n"
-        << "  " << real << " norm2 = " << zero << ", scale = " << pr.literal("1.0") << ";\n"
-        << "  for (r = 0; r < " << D << "; ++r) norm2 += command[r] * command[r];\n"
-        << "  if (norm2 > " << P << "_MAX_SPEED * " << P << "_MAX_SPEED) scale = " << P << "_MAX_SPEED / "
-        << sqrt_name << "(norm2);\n"
-        << "  for (r = 0; r < " << D << "; ++r) velocity[r] = scale * command[r];\n"
-        << "}\n\n";
-      return;
-    }
-    case AgentDynamics::double_integrator:
-      h << "/* agent_model: double-integrator. u = C (x - x_eq) is the commanded acceleration; with the\n"
-        << "   agent's own velocity v (odometry) the acceleration applied is a = u - D v (D: " << p
-        << "_damping).\n";
-      if (model.has_speed_limit())
-        h << "   The simulation keeps |v| <= " << P
-          << "_MAX_SPEED (a limit of the vehicle, not computed here). */\n"
-          << "#define " << P << "_MAX_SPEED " << max_speed << "\n";
-      else
-        h << "   */\n";
-      h << "static const " << real << " " << p << "_damping[" << D << "][" << D
-        << "] = " << pr.array(model.damping, "    ") << ";\n"
-        << "static inline void " << p << "_acceleration(const " << real << " command[" << D << "], const "
-        << real << " velocity[" << D << "],\n"
-        << std::string(p.size() + 33, ' ') << real << " acceleration[" << D << "]) {\n"
-        << "  int r, c;\n"
-        << "  for (r = 0; r < " << D << "; ++r) {\n"
-        << "    " << real << " a = command[r];\n"
-        << "    for (c = 0; c < " << D << "; ++c) a -= " << p << "_damping[r][c] * velocity[c];\n"
-        << "    acceleration[r] = a;\n"
-        << "  }\n"
-        << "}\n\n";
-      return;
-    case AgentDynamics::unicycle: {
-      std::string offset;
-      pr.number(offset, model.offset);
-      h << "/* agent_model: unicycle. The ranging point p = (x, y) + offset (cos t, sin t) follows p' = u\n"
-        << "   exactly while no limit binds: the wheel command is the inverse of that map, linear speed\n"
-        << "   s = cos t u_x + sin t u_y and turn rate w = (cos t u_y - sin t u_x) / offset, then clipped\n"
-        << "   as the simulation clips them. Pass cos and sin of the heading t (no library call here). */\n"
-        << "#define " << P << "_OFFSET " << offset << " /* metres ahead of the axle */\n";
-      if (model.has_speed_limit()) h << "#define " << P << "_MAX_SPEED " << max_speed << "\n";
-      if (!max_turn.empty()) h << "#define " << P << "_MAX_TURN_RATE " << max_turn << " /* rad/s */\n";
-      h << "static inline void " << p << "_wheel_command(const " << real << " command[2], " << real
-        << " cos_heading, " << real << " sin_heading,\n"
-        << std::string(p.size() + 34, ' ') << real << "* speed, " << real << "* turn_rate) {\n"
-        << "  " << real << " s = cos_heading * command[0] + sin_heading * command[1];\n"
-        << "  " << real << " w = (cos_heading * command[1] - sin_heading * command[0]) / " << P
-        << "_OFFSET;\n";
-      if (model.has_speed_limit()) h << clamp("s", P + "_MAX_SPEED");
-      if (!max_turn.empty()) h << clamp("w", P + "_MAX_TURN_RATE");
-      h << "  *speed = s;\n"
-        << "  *turn_rate = w;\n"
-        << "}\n\n";
-      return;
-    }
   }
+};
+
+// dck_barrier_body: kind 0 (velocity commanded), 1 (unicycle wheels), 2 (double integrator, the
+// look-ahead point); a limit the body lacks is 0.
+struct BarrierBody {
+  int kind = 0;
+  double max_speed = 0.0, max_turn_rate = 0.0, offset = 0.0;
+  Eigen::MatrixXd damping;
+  double braking_speed = 0.0;  ///< the double integrator's max_speed: the margin max_speed / gamma
+};
+double limit_or_zero(double v) { return std::isfinite(v) ? v : 0.0; }
+
+// ---- single-integrator ----
+
+void append_body(std::ostringstream& h, const SingleIntegratorBody& b, const BodyText& t) {
+  if (!b.saturates()) return;  // the velocity is u itself
+  const std::string sqrt_name = t.pr.single() ? "sqrtf" : "sqrt", zero = t.pr.literal("0.0");
+  const std::string &p = t.p, &P = t.P, &real = t.real, &D = t.D;
+  h << "/* agent_model: single-integrator with max_speed. The velocity to command is u scaled down\n"
+    << "   to |u| <= " << P << "_MAX_SPEED, as the simulation applies it (x' = sat(u, max_speed)).\n"
+    << "   The one library call of this header: " << sqrt_name << " from <math.h>. */\n"
+    << "#include <math.h>\n"
+    << "#define " << P << "_MAX_SPEED " << t.number(b.max_speed) << "\n"
+    << "static inline void " << p << "_velocity(const " << real << " command[" << D << "], " << real
+    << " velocity[" << D << "]) {\n"
+    << "  int r;\n"
+    << "  " << real << " norm2 = " << zero << ", scale = " << t.pr.literal("1.0") << ";\n"
+    << "  for (r = 0; r < " << D << "; ++r) norm2 += command[r] * command[r];\n"
+    << "  if (norm2 > " << P << "_MAX_SPEED * " << P << "_MAX_SPEED) scale = " << P << "_MAX_SPEED / "
+    << sqrt_name << "(norm2);\n"
+    << "  for (r = 0; r < " << D << "; ++r) velocity[r] = scale * command[r];\n"
+    << "}\n\n";
+}
+bool step_calls_sqrt(const SingleIntegratorBody& b) { return b.saturates(); }
+BarrierBody barrier_body(const SingleIntegratorBody& b, int n) {
+  return {0, limit_or_zero(b.max_speed), 0.0, 0.0, Eigen::MatrixXd::Zero(n, n)};
+}
+
+// ---- double-integrator ----
+
+void append_body(std::ostringstream& h, const DoubleIntegratorBody& b, const BodyText& t) {
+  const std::string &p = t.p, &P = t.P, &real = t.real, &D = t.D;
+  h << "/* agent_model: double-integrator. u = C (x - x_eq) is the commanded acceleration; with the\n"
+    << "   agent's own velocity v (odometry) the acceleration applied is a = u - D v (D: " << p
+    << "_damping).\n";
+  if (b.saturates())
+    h << "   The simulation keeps |v| <= " << P
+      << "_MAX_SPEED (a limit of the vehicle, not computed here). */\n"
+      << "#define " << P << "_MAX_SPEED " << t.number(b.max_speed) << "\n";
+  else
+    h << "   */\n";
+  h << "static const " << real << " " << p << "_damping[" << D << "][" << D
+    << "] = " << t.pr.array(b.damping, "    ") << ";\n"
+    << "static inline void " << p << "_acceleration(const " << real << " command[" << D << "], const " << real
+    << " velocity[" << D << "],\n"
+    << std::string(p.size() + 33, ' ') << real << " acceleration[" << D << "]) {\n"
+    << "  int r, c;\n"
+    << "  for (r = 0; r < " << D << "; ++r) {\n"
+    << "    " << real << " a = command[r];\n"
+    << "    for (c = 0; c < " << D << "; ++c) a -= " << p << "_damping[r][c] * velocity[c];\n"
+    << "    acceleration[r] = a;\n"
+    << "  }\n"
+    << "}\n\n";
+}
+bool step_calls_sqrt(const DoubleIntegratorBody&) { return false; }
+BarrierBody barrier_body(const DoubleIntegratorBody& b, int) {
+  return {2, 0.0, 0.0, 0.0, b.damping, b.max_speed};
+}
+
+// ---- unicycle ----
+
+void append_body(std::ostringstream& h, const UnicycleBody& b, const BodyText& t) {
+  const std::string &p = t.p, &P = t.P, &real = t.real;
+  const bool speed = std::isfinite(b.max_speed), turn = std::isfinite(b.max_turn_rate);
+  h << "/* agent_model: unicycle. The ranging point p = (x, y) + offset (cos t, sin t) follows p' = u\n"
+    << "   exactly while no limit binds: the wheel command is the inverse of that map, linear speed\n"
+    << "   s = cos t u_x + sin t u_y and turn rate w = (cos t u_y - sin t u_x) / offset, then clipped\n"
+    << "   as the simulation clips them. Pass cos and sin of the heading t (no library call here). */\n"
+    << "#define " << P << "_OFFSET " << t.number(b.offset) << " /* metres ahead of the axle */\n";
+  if (speed) h << "#define " << P << "_MAX_SPEED " << t.number(b.max_speed) << "\n";
+  if (turn) h << "#define " << P << "_MAX_TURN_RATE " << t.number(b.max_turn_rate) << " /* rad/s */\n";
+  h << "static inline void " << p << "_wheel_command(const " << real << " command[2], " << real
+    << " cos_heading, " << real << " sin_heading,\n"
+    << std::string(p.size() + 34, ' ') << real << "* speed, " << real << "* turn_rate) {\n"
+    << "  " << real << " s = cos_heading * command[0] + sin_heading * command[1];\n"
+    << "  " << real << " w = (cos_heading * command[1] - sin_heading * command[0]) / " << P << "_OFFSET;\n";
+  if (speed) h << BodyText::clamp("s", P + "_MAX_SPEED");
+  if (turn) h << BodyText::clamp("w", P + "_MAX_TURN_RATE");
+  h << "  *speed = s;\n"
+    << "  *turn_rate = w;\n"
+    << "}\n\n";
+}
+bool step_calls_sqrt(const UnicycleBody&) { return false; }
+BarrierBody barrier_body(const UnicycleBody& b, int n) {
+  return {1, limit_or_zero(b.max_speed), limit_or_zero(b.max_turn_rate), b.offset,
+          Eigen::MatrixXd::Zero(n, n)};
 }
 
 // A kernel's text as the header carries it: its opening comment (about the file) dropped,
@@ -628,7 +662,9 @@ std::string kernel_text(std::string_view source, const std::string& p, const std
 void append_safety(std::ostringstream& h, const ControllerExport& e, const Printer& pr, const std::string& p,
                    const std::string& P, const std::string& real, const std::string& D) {
   BarrierFilterOptions f = e.safety->filter;
-  if (e.model.dynamics == AgentDynamics::double_integrator) f.body_margin = e.model.max_speed / f.gamma;
+  const int n = static_cast<int>(e.weights.rows());
+  const BarrierBody body = std::visit([n](const auto& b) { return barrier_body(b, n); }, e.model.body);
+  if (body.braking_speed > 0.0) f.body_margin = body.braking_speed / f.gamma;
   const bool single = pr.single();
   const auto number = [&](double v) {
     std::string out;
@@ -638,13 +674,7 @@ void append_safety(std::ostringstream& h, const ControllerExport& e, const Print
   const auto vector = [&](const Eigen::VectorXd& v) {
     return v.size() ? pr.vector(v) : pr.vector(Eigen::VectorXd::Zero(e.weights.rows()));
   };
-  const int kind = e.model.dynamics == AgentDynamics::unicycle            ? 1
-                   : e.model.dynamics == AgentDynamics::double_integrator ? 2
-                                                                          : 0;
-  const bool speed = kind != 2 && e.model.has_speed_limit();
-  const bool turn = kind == 1 && std::isfinite(e.model.max_turn_rate);
-  const Eigen::MatrixXd damping =
-      kind == 2 ? e.model.damping : Eigen::MatrixXd::Zero(e.weights.rows(), e.weights.rows());
+  const int kind = body.kind;
   h << "/* ---- Collision avoidance: the scenario's safety block, the decentralised barrier filter of\n"
     << "   docs/theory.md section 8 between u = " << p
     << "_command and the body. Each agent keeps a disc of\n"
@@ -666,10 +696,10 @@ void append_safety(std::ostringstream& h, const ControllerExport& e, const Print
     << number(single ? 1e-5 : 1e-12) << ", " << P << "_SAFETY_NEIGHBOURS, " << (f.has_boundary() ? 1 : 0)
     << ",\n    " << vector(f.lower) << ", " << vector(f.upper) << "};\n"
     << "static const " << p << "_barrier_body " << p << "_safety_body = {" << kind << ", "
-    << (speed ? number(e.model.max_speed) : pr.literal("0.0")) << ", "
-    << (turn ? number(e.model.max_turn_rate) : pr.literal("0.0")) << ", "
-    << (kind == 1 ? number(e.model.offset) : pr.literal("0.0")) << ",\n    " << pr.array(damping, "     ")
-    << "};\n\n"
+    << (body.max_speed > 0.0 ? number(body.max_speed) : pr.literal("0.0")) << ", "
+    << (body.max_turn_rate > 0.0 ? number(body.max_turn_rate) : pr.literal("0.0")) << ", "
+    << (body.offset > 0.0 ? number(body.offset) : pr.literal("0.0")) << ",\n    "
+    << pr.array(body.damping, "     ") << "};\n\n"
     << "/* The safe command of agent `agent` (0 <= agent < " << P << "_AGENTS): command in: the law's u,\n"
     << "   out: the nearest u the barrier allows. own: its position estimate; known[" << D
     << " * j + r]: agent j's\n"
@@ -734,7 +764,7 @@ std::string c_header(const ControllerExport& e, const std::string& prefix, Heade
     << "   Control (eq:" << (formation ? "formation_control" : "control")
     << "): u = C (x - x_eq), x_eq = " << p << "_targets[agent].\n"
     << "   C99 or C++, no allocation, "
-    << (e.model.dynamics == AgentDynamics::single_integrator && e.model.has_speed_limit()
+    << (std::visit([](const auto& b) { return step_calls_sqrt(b); }, e.model.body)
             ? "no library but sqrt (max_speed)"
             : "no library")
     << "; every number and argument is " << real << " (" << type << ").\n\n"
@@ -873,7 +903,7 @@ std::string c_header(const ControllerExport& e, const std::string& prefix, Heade
       << "  state->head = oldest;\n"
       << "}\n\n";
   }
-  append_body(h, e.model, pr, p, P, real, D);
+  std::visit([&](const auto& b) { append_body(h, b, BodyText{pr, p, P, real, D}); }, e.model.body);
   if (e.safety) append_safety(h, e, pr, p, P, real, D);
   h << "#endif /* " << P << "_H */\n";
   return h.str();

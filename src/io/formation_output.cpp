@@ -6,6 +6,7 @@
 #include <cstring>
 #include <cstdio>
 
+#include "agent_body_keys.hpp"
 #include "dcoupling/geometry/distance_error.hpp"
 #include "dcoupling/io/detail/summary_json.hpp"
 #include "dcoupling/io/homing_output.hpp"
@@ -254,7 +255,7 @@ nlohmann::json formation_summary(const Scenario& scenario, const FormationProble
                        {"rmsd", result.alignment.rmsd}}}};
   if (writes_agent_model(problem.model)) {
     out["agent_model"] = agent_model_json(problem.model);
-    if (problem.model.dynamics == AgentDynamics::unicycle) {
+    if (body_has_heading(problem.model)) {
       nlohmann::json headings = nlohmann::json::array();
       for (Eigen::Index k = 0; k < problem.agent_count(); ++k)
         headings.push_back(problem.start_headings.size()

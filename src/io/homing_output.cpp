@@ -3,6 +3,7 @@
 
 #include <cmath>
 
+#include "agent_body_keys.hpp"
 #include "dcoupling/io/number_format.hpp"
 
 namespace dcoupling::io {
@@ -294,21 +295,7 @@ nlohmann::json prediction_json(const HomingPrediction& prediction, const std::ve
   return out;
 }
 
-bool writes_agent_model(const AgentModel& model) {
-  return !model.is_single_integrator() || model.saturates();
-}
-
-nlohmann::json agent_model_json(const AgentModel& model) {
-  const auto limit = [](double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(nullptr); };
-  nlohmann::json out{{"dynamics", std::string(to_string(model.dynamics))},
-                     {"max_speed", limit(model.max_speed)}};
-  if (model.dynamics == AgentDynamics::double_integrator) out["damping"] = homing_gain_rows(model.damping);
-  if (model.dynamics == AgentDynamics::unicycle) {
-    out["offset"] = model.offset;
-    out["max_turn_rate"] = limit(model.max_turn_rate);
-  }
-  return out;
-}
+bool writes_agent_model(const AgentModel& model) { return !model.moves_as_commanded(); }
 
 void add_range_faults_json(nlohmann::json& summary, const NoiseModel& noise) {
   if (!noise.has_range_faults()) return;
@@ -374,7 +361,7 @@ nlohmann::json homing_summary(const Scenario& scenario, const PreparedHoming& pr
                       {"final_V", r.final_V},
                       {"status", std::string(to_string(r.status))},
                       {"steps", r.steps}});
-    if (prepared.problem.model.dynamics == AgentDynamics::unicycle)
+    if (body_has_heading(prepared.problem.model))
       agents.back()["heading"] = a.heading * (180.0 / 3.14159265358979323846);
     if (!a.waypoints.empty()) {
       // target / equilibrium: the last waypoint's (the prediction's); final_V is to the one in force at the

@@ -201,55 +201,6 @@ Eigen::MatrixXd parse_gain(const YamlValue& value, int n) {
   return value.as_matrix(n, n);
 }
 
-AgentModel parse_agent_model(const YamlValue& value, int n) {
-  if (!value.is_map()) value.fail("a mapping {dynamics, damping, offset, max_speed, max_turn_rate}");
-  value.expect_keys({"dynamics", "damping", "offset", "max_speed", "max_turn_rate"});
-  AgentModel model;
-  const auto dynamics = value.find("dynamics");
-  if (dynamics) {
-    const std::string name = dynamics->as_choice({"single-integrator", "double-integrator", "unicycle"});
-    model.dynamics = name == "unicycle"            ? AgentDynamics::unicycle
-                     : name == "double-integrator" ? AgentDynamics::double_integrator
-                                                   : AgentDynamics::single_integrator;
-  }
-  const std::string named =
-      "dynamics: " + std::string(to_string(model.dynamics)) + (dynamics ? "" : " (the default)");
-  // A key another model reads would be silently ignored: say which model it belongs to.
-  auto only_for = [&](const char* key, AgentDynamics owner) {
-    const auto v = value.find(key);
-    if (v && model.dynamics != owner)
-      v->fail_message(std::string("'") + key + "' belongs to dynamics: " + std::string(to_string(owner)) +
-                      ", not " + named);
-    return v;
-  };
-  if (model.dynamics == AgentDynamics::unicycle && n != 2)
-    dynamics->fail_message("the unicycle moves in the plane: expected a 2-D scenario, got " +
-                           std::to_string(n) + "-D");
-  if (const auto v = only_for("damping", AgentDynamics::double_integrator)) model.damping = parse_gain(*v, n);
-  if (model.dynamics == AgentDynamics::double_integrator && !value.find("damping"))
-    value.at("damping");  // required: the loop's behaviour hangs on it (0 is allowed, written out)
-  if (const auto v = only_for("offset", AgentDynamics::unicycle))
-    model.offset = v->as_number_at_least(0.0, false);
-  if (model.dynamics == AgentDynamics::unicycle && !value.find("offset")) value.at("offset");
-  if (const auto v = value.find("max_speed")) model.max_speed = v->as_number_at_least(0.0, false);
-  if (const auto v = only_for("max_turn_rate", AgentDynamics::unicycle))
-    model.max_turn_rate = v->as_number_at_least(0.0, false);
-  try {
-    model.validate(n);
-  } catch (const InvalidInput& e) {
-    value.fail_message(e.what());
-  }
-  return model;
-}
-
-std::optional<double> parse_heading(const std::optional<YamlValue>& value, const AgentModel& model) {
-  if (!value) return std::nullopt;
-  if (model.dynamics != AgentDynamics::unicycle)
-    value->fail_message("a heading belongs to agent_model.dynamics: unicycle, not " +
-                        std::string(to_string(model.dynamics)));
-  return value->as_number() * (std::numbers::pi / 180.0);
-}
-
 namespace {
 
 // A probability in [0, hi) (or [0, hi] when inclusive), with the value in the message.

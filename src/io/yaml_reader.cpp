@@ -193,6 +193,10 @@ std::size_t edit_distance(std::string_view a, std::string_view b) {
 }
 
 void YamlValue::expect_keys(std::initializer_list<std::string_view> allowed) const {
+  expect_keys(std::vector<std::string_view>(allowed));
+}
+
+void YamlValue::expect_keys(const std::vector<std::string_view>& allowed) const {
   if (!node_.IsMap()) fail("a mapping");
   for (auto it = node_.begin(); it != node_.end(); ++it) {
     const std::string key = it->first.IsScalar() ? it->first.Scalar() : std::string("?");

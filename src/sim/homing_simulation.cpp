@@ -378,7 +378,7 @@ HomingResult simulate_homing(const HomingProblem& problem, const std::vector<Hom
         model.ranging_point(state, ws.point);
         safe_points.col(c) = ws.point;
         away[k] = (ws.point - *ws.equilibrium).norm() > problem.safety->filter.radius ? 1 : 0;
-        if (model.dynamics == AgentDynamics::double_integrator)
+        if (model.has_speed_state())  // the state's velocity (x, v)
           safe_motion.col(c) = state.tail(n);
         else if (ws.active)
           safe_motion.col(c) = ws.command;

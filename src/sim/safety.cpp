@@ -10,13 +10,46 @@
 
 namespace dcoupling {
 
+namespace {
+
+// The barrier filter's part of each body (docs/theory.md §8), one overload per body
+// (control/agent_model.hpp). look_ahead: the double integrator's damping D, whose barrier is on
+// q = p + v / κ with w = q' (null: on p and u itself). scale_into_limits: a filtered command
+// scaled into the body's limits (a uniform scale keeps every row with b >= 0 met).
+const Eigen::MatrixXd* look_ahead(const SingleIntegratorBody&) { return nullptr; }
+const Eigen::MatrixXd* look_ahead(const DoubleIntegratorBody& body) { return &body.damping; }
+const Eigen::MatrixXd* look_ahead(const UnicycleBody&) { return nullptr; }
+
+template <class U>
+void scale_into_limits(const SingleIntegratorBody& body, const Eigen::MatrixXd&, Eigen::Index,
+                       U& u) noexcept {
+  if (!body.saturates()) return;
+  const double speed = u.norm();
+  if (speed > body.max_speed) u *= body.max_speed / speed;
+}
+template <class U>
+void scale_into_limits(const DoubleIntegratorBody&, const Eigen::MatrixXd&, Eigen::Index, U&) noexcept {}
+template <class U>
+void scale_into_limits(const UnicycleBody& body, const Eigen::MatrixXd& states, Eigen::Index k,
+                       U& u) noexcept {
+  const double c = std::cos(states(2, k)), s = std::sin(states(2, k));
+  const double speed = std::abs(c * u[0] + s * u[1]), turn = std::abs(c * u[1] - s * u[0]) / body.offset;
+  double scale = 1.0;
+  if (speed > body.max_speed) scale = std::min(scale, body.max_speed / speed);
+  if (turn > body.max_turn_rate) scale = std::min(scale, body.max_turn_rate / turn);
+  u *= scale;
+}
+
+}  // namespace
+
 void SafetySettings::validate(const AgentModel& model, int dimension, double dt) const {
   filter.validate(dimension, dt);
   if (!(deadlock_time > 0.0) || !std::isfinite(deadlock_time))
     throw InvalidInput("safety.deadlock.time", "a positive number of seconds", std::to_string(deadlock_time));
   if (!(deadlock_speed >= 0.0) || !std::isfinite(deadlock_speed))
     throw InvalidInput("safety.deadlock.speed", "a speed >= 0 (m/s)", std::to_string(deadlock_speed));
-  if (model.dynamics == AgentDynamics::double_integrator && !model.has_speed_limit())
+  if (std::visit([](const auto& b) { return look_ahead(b) != nullptr; }, model.body) &&
+      !model.has_speed_limit())
     throw InvalidInput(
         "safety", "agent_model.max_speed with a double-integrator (the braking margin max_speed / gamma)",
         "no max_speed");
@@ -38,13 +71,7 @@ double auto_margin(const NoiseModel& noise, const Eigen::MatrixXd& weights, doub
   return 0.5 * delta + norm * std::sqrt(p) * (2.0 * largest_range * delta + delta * delta);
 }
 
-double ranging_speed_bound(const AgentModel& model) {
-  const double infinite = std::numeric_limits<double>::infinity();
-  if (!model.has_speed_limit()) return infinite;
-  if (model.dynamics != AgentDynamics::unicycle) return model.max_speed;
-  if (!std::isfinite(model.max_turn_rate)) return infinite;
-  return std::hypot(model.max_speed, model.offset * model.max_turn_rate);
-}
+double ranging_speed_bound(const AgentModel& model) { return model.ranging_speed_bound(); }
 
 double broadcast_delay_margin(const AgentModel& model, const SampledControl& control) {
   const double speed = ranging_speed_bound(model);
@@ -84,7 +111,8 @@ SafetyLayer::SafetyLayer(const SafetySettings& settings, const AgentModel& model
       min_distance_(std::numeric_limits<double>::infinity()),
       last_min_distance_(std::numeric_limits<double>::infinity()) {
   settings.validate(model, dimension, 0.0);
-  if (model.dynamics == AgentDynamics::double_integrator) options_.body_margin = model.max_speed / kappa_;
+  if (std::visit([](const auto& b) { return look_ahead(b) != nullptr; }, model.body))
+    options_.body_margin = model.max_speed() / kappa_;
   ws_ = BarrierWorkspace(dimension, agents, options_);
   rngs_.reserve(static_cast<std::size_t>(agents));
   for (int k = 0; k < agents; ++k)
@@ -110,7 +138,8 @@ void SafetyLayer::filter(const Eigen::MatrixXd& states, const Eigen::MatrixXd& p
   own_points_ = &own;
   known_points_ = &known;
   if (!settings_.filter_on) return;  // the record only: the body applies its own limits
-  const bool di = model_.dynamics == AgentDynamics::double_integrator;
+  const Eigen::MatrixXd* damping = std::visit([](const auto& b) { return look_ahead(b); }, model_.body);
+  const bool di = damping != nullptr;
   // The barrier points and the commands the filter sees: p and u, or (double integrator)
   // q = p + v / κ and w = q' = v + (u - D v) / κ.
   if (di) {
@@ -119,7 +148,7 @@ void SafetyLayer::filter(const Eigen::MatrixXd& states, const Eigen::MatrixXd& p
     known_ = known + velocities_ / kappa_;
     nominal_ = velocities_;
     nominal_ += commands / kappa_;
-    nominal_.noalias() -= (1.0 / kappa_) * model_.damping * velocities_;
+    nominal_.noalias() -= (1.0 / kappa_) * *damping * velocities_;
   } else {
     own_ = own;
     known_ = known;
@@ -159,23 +188,11 @@ void SafetyLayer::filter(const Eigen::MatrixXd& states, const Eigen::MatrixXd& p
     if (moving && !moving[k]) continue;
     ++filtered_;
     auto u = nominal_.col(k);
-    if (model_.dynamics == AgentDynamics::unicycle) {
-      // Scale into the limits: a uniform scale keeps every row with b >= 0 met.
-      const double c = std::cos(states(2, k)), s = std::sin(states(2, k));
-      const double speed = std::abs(c * u[0] + s * u[1]),
-                   turn = std::abs(c * u[1] - s * u[0]) / model_.offset;
-      double scale = 1.0;
-      if (speed > model_.max_speed) scale = std::min(scale, model_.max_speed / speed);
-      if (turn > model_.max_turn_rate) scale = std::min(scale, model_.max_turn_rate / turn);
-      u *= scale;
-    } else if (!di && model_.has_speed_limit()) {
-      const double speed = u.norm();
-      if (speed > model_.max_speed) u *= model_.max_speed / speed;
-    }
+    std::visit([&](const auto& b) { scale_into_limits(b, states, k, u); }, model_.body);
     if (di) {
       // u = κ (w - v) + D v.
       commands.col(k) = kappa_ * (u - velocities_.col(k));
-      commands.col(k).noalias() += model_.damping * velocities_.col(k);
+      commands.col(k).noalias() += *damping * velocities_.col(k);
     } else {
       commands.col(k) = u;
     }

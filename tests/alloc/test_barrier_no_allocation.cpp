@@ -45,7 +45,7 @@ TEST(BarrierNoAllocation, FilterStepAllocatesNothing) {
 
 namespace {
 // A homing swap with `safety:` (every body), run for `duration`: what it allocates in total.
-std::size_t safe_homing_allocations(double duration, dcoupling::AgentDynamics body) {
+std::size_t safe_homing_allocations(double duration, const dcoupling::AgentModel& body) {
   using namespace dcoupling;
   HomingScenario s;
   s.believed_anchors.resize(2, 4);
@@ -57,10 +57,7 @@ std::size_t safe_homing_allocations(double duration, dcoupling::AgentDynamics bo
   s.targets = -s.starts;
   s.noise = NoiseModel::uniform(0.01);
   s.noise.dropout = 0.1;
-  s.model.dynamics = body;
-  s.model.max_speed = 1.0;
-  if (body == AgentDynamics::double_integrator) s.model.damping = Eigen::MatrixXd::Identity(2, 2);
-  if (body == AgentDynamics::unicycle) s.model.offset = 0.1;
+  s.model = body;
   SafetySettings safety;
   safety.filter.radius = 0.2;
   safety.filter.lower = Eigen::Vector2d(-4, -4);
@@ -81,7 +78,8 @@ std::size_t safe_homing_allocations(double duration, dcoupling::AgentDynamics bo
 TEST(BarrierNoAllocation, HomingStepWithSafetyAllocatesNothing) {
   if (!dcoupling::testing::allocation_counting())
     GTEST_SKIP() << "malloc cannot be counted in this build (sanitizer or not glibc)";
-  for (const auto body : {dcoupling::AgentDynamics::single_integrator, dcoupling::AgentDynamics::unicycle,
-                          dcoupling::AgentDynamics::double_integrator})
+  using namespace dcoupling;
+  for (const AgentModel& body : {AgentModel{SingleIntegratorBody{1.0}}, AgentModel{UnicycleBody{0.1, 1.0}},
+                                 AgentModel{DoubleIntegratorBody{Eigen::MatrixXd::Identity(2, 2), 1.0}}})
     EXPECT_EQ(safe_homing_allocations(2.0, body), safe_homing_allocations(4.0, body));
 }

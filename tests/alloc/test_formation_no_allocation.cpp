@@ -227,15 +227,9 @@ TEST(FormationNoAllocation, RunsDoAllocateAtSetUp) {
 // allocates nothing either.
 TEST(FormationNoAllocation, SimulatorStepLoopEveryAgentModel) {
   SKIP_WITHOUT_COUNTER();
-  std::vector<AgentModel> models(3);
-  models[0].max_speed = 0.5;
-  models[1].dynamics = AgentDynamics::double_integrator;
-  models[1].damping = 3.0 * Eigen::MatrixXd::Identity(2, 2);
-  models[1].max_speed = 0.5;
-  models[2].dynamics = AgentDynamics::unicycle;
-  models[2].offset = 0.2;
-  models[2].max_speed = 1.0;
-  models[2].max_turn_rate = 2.0;
+  const std::vector<AgentModel> models{SingleIntegratorBody{0.5},
+                                       DoubleIntegratorBody{3.0 * Eigen::MatrixXd::Identity(2, 2), 0.5},
+                                       UnicycleBody{0.2, 1.0, 2.0}};
   for (const AgentModel& model : models) {
     for (const std::string_view law : dcoupling::testing::kBothLaws) {
       for (bool noisy : {false, true}) {
@@ -256,8 +250,8 @@ TEST(FormationNoAllocation, SimulatorStepLoopEveryAgentModel) {
           ASSERT_EQ(probe.counts.size(), 51u);
           for (std::size_t i = 1; i + 1 < probe.counts.size(); ++i)
             ASSERT_EQ(probe.counts[i] - probe.counts[i - 1], 0)
-                << "step " << i << " " << to_string(model.dynamics) << " " << law
-                << (noisy ? " noisy " : " exact ") << to_string(integrator);
+                << "step " << i << " " << model.name() << " " << law << (noisy ? " noisy " : " exact ")
+                << to_string(integrator);
         }
       }
     }
@@ -267,11 +261,9 @@ TEST(FormationNoAllocation, SimulatorStepLoopEveryAgentModel) {
 // Sampled-data control: the held commands and the delay ring are sized before the loop.
 TEST(FormationNoAllocation, SampledStepLoopEveryAgentModelBothLaws) {
   SKIP_WITHOUT_COUNTER();
-  std::vector<AgentModel> models(3);
-  models[1].dynamics = AgentDynamics::double_integrator;
-  models[1].damping = 3.0 * Eigen::MatrixXd::Identity(2, 2);
-  models[2].dynamics = AgentDynamics::unicycle;
-  models[2].offset = 0.2;
+  const std::vector<AgentModel> models{SingleIntegratorBody{},
+                                       DoubleIntegratorBody{.damping = 3.0 * Eigen::MatrixXd::Identity(2, 2)},
+                                       UnicycleBody{.offset = 0.2}};
   for (const AgentModel& model : models)
     for (const std::string_view law : dcoupling::testing::kBothLaws)
       for (bool noisy : {false, true}) {
@@ -291,7 +283,7 @@ TEST(FormationNoAllocation, SampledStepLoopEveryAgentModelBothLaws) {
         ASSERT_EQ(probe.counts.size(), 51u);
         for (std::size_t i = 1; i + 1 < probe.counts.size(); ++i)
           ASSERT_EQ(probe.counts[i] - probe.counts[i - 1], 0)
-              << "step " << i << " " << to_string(model.dynamics) << " " << law << (noisy ? " noisy" : "");
+              << "step " << i << " " << model.name() << " " << law << (noisy ? " noisy" : "");
       }
 }
 

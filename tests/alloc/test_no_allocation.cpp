@@ -115,21 +115,15 @@ TEST(NoAllocation, HomingStepLoopWithRangeFaults) {
 
 TEST(NoAllocation, HomingStepLoopEveryAgentModel) {
   if (!dcoupling::testing::allocation_counting()) GTEST_SKIP() << "malloc cannot be counted in this build";
-  std::vector<AgentModel> models(3);
-  models[0].max_speed = 0.5;
-  models[1].dynamics = AgentDynamics::double_integrator;
-  models[1].damping = 3.0 * Eigen::MatrixXd::Identity(2, 2);
-  models[1].max_speed = 0.5;
-  models[2].dynamics = AgentDynamics::unicycle;
-  models[2].offset = 0.2;
-  models[2].max_speed = 1.0;
-  models[2].max_turn_rate = 2.0;
+  const std::vector<AgentModel> models{SingleIntegratorBody{0.5},
+                                       DoubleIntegratorBody{3.0 * Eigen::MatrixXd::Identity(2, 2), 0.5},
+                                       UnicycleBody{0.2, 1.0, 2.0}};
   for (const AgentModel& model : models)
     for (Integrator integrator : {Integrator::euler, Integrator::rk4})
       for (NoiseModel noise : {NoiseModel::exact(), NoiseModel::uniform(0.1)})
         EXPECT_EQ(homing_allocations(2.0, integrator, noise, model),
                   homing_allocations(1.0, integrator, noise, model))
-            << to_string(model.dynamics) << " " << to_string(integrator) << " " << noise.name();
+            << model.name() << " " << to_string(integrator) << " " << noise.name();
 }
 
 namespace {
@@ -166,17 +160,15 @@ std::size_t sampled_homing_allocations(double duration, Integrator integrator, c
 // The sample-and-hold and the delay ring are sized before the loop: nothing per step.
 TEST(NoAllocation, SampledHomingStepLoopEveryAgentModel) {
   if (!dcoupling::testing::allocation_counting()) GTEST_SKIP() << "malloc cannot be counted in this build";
-  std::vector<AgentModel> models(3);
-  models[1].dynamics = AgentDynamics::double_integrator;
-  models[1].damping = 3.0 * Eigen::MatrixXd::Identity(2, 2);
-  models[2].dynamics = AgentDynamics::unicycle;
-  models[2].offset = 0.2;
+  const std::vector<AgentModel> models{SingleIntegratorBody{},
+                                       DoubleIntegratorBody{.damping = 3.0 * Eigen::MatrixXd::Identity(2, 2)},
+                                       UnicycleBody{.offset = 0.2}};
   for (const AgentModel& model : models)
     for (Integrator integrator : {Integrator::euler, Integrator::rk4})
       for (const SampledControl control : {SampledControl{0.01, 0}, SampledControl{0.05, 3}})
         EXPECT_EQ(sampled_homing_allocations(2.0, integrator, model, control),
                   sampled_homing_allocations(1.0, integrator, model, control))
-            << to_string(model.dynamics) << " " << to_string(integrator) << " delay " << control.delay;
+            << model.name() << " " << to_string(integrator) << " delay " << control.delay;
 }
 
 // agents[].waypoints: a switch is an index bump, no allocation (N steps vs 2N steps).

@@ -667,7 +667,7 @@ int main(void) {
         state << 0, 0;
         model.derivative(state, u, dx);
         expected = dx;
-        limited += u.norm() > model.max_speed;
+        limited += u.norm() > model.max_speed();
       } else if (std::string(body.name) == "double") {
         state << 0, 0, c[2], c[3];
         model.derivative(state, u, dx);
@@ -677,7 +677,8 @@ int main(void) {
         model.derivative(state, u, dx);
         // The derivative is (s cos t, s sin t, w): recover s from it.
         expected << dx.head(2).dot(Eigen::Vector2d(std::cos(c[2]), std::sin(c[2]))), dx[2];
-        limited += std::abs(expected[0]) == model.max_speed || std::abs(expected[1]) == model.max_turn_rate;
+        limited += std::abs(expected[0]) == model.max_speed() ||
+                   std::abs(expected[1]) == std::get<dcoupling::UnicycleBody>(model.body).max_turn_rate;
       }
       EXPECT_LT((Eigen::Vector2d(v[0], v[1]) - expected).norm(), 1e-12 * std::max(1.0, expected.norm()))
           << line << " vs " << expected.transpose();

@@ -113,12 +113,7 @@ TEST(ExtensionLaw, ProportionalEstimateLawIsTheDistanceCoupledLawWithDropoutsAnd
   expect_toy_law_is_distance_coupled(noise, AgentModel{}, AgentModel{}, true);
 }
 
-AgentModel unicycle(double offset) {
-  AgentModel model;
-  model.dynamics = AgentDynamics::unicycle;
-  model.offset = offset;
-  return model;
-}
+AgentModel unicycle(double offset) { return UnicycleBody{.offset = offset}; }
 
 TEST(ExtensionBody, CarWithoutATurnLimitIsTheLibrarysUnicycle) {
   // Both extension points at once: the toy law drives the toy body as the library's law its unicycle.

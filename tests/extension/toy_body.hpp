@@ -18,11 +18,7 @@ class CarBody {
  public:
   /// offset ℓ > 0 (m), min_turn_radius R >= 0 (m; 0: no limit, the library's unicycle).
   explicit CarBody(double offset = 0.1, double min_turn_radius = 0.0, double max_speed = INFINITY)
-      : radius_(min_turn_radius) {
-    unicycle_.dynamics = dcoupling::AgentDynamics::unicycle;
-    unicycle_.offset = offset;
-    unicycle_.max_speed = max_speed;
-  }
+      : unicycle_{offset, max_speed}, radius_(min_turn_radius) {}
 
   void validate(int n) const {
     unicycle_.validate(n);
@@ -84,7 +80,7 @@ class CarBody {
     }
   }
 
-  dcoupling::AgentModel unicycle_;
+  dcoupling::UnicycleBody unicycle_;
   double radius_;
 };
 static_assert(dcoupling::AgentBody<CarBody>);

@@ -326,8 +326,8 @@ std::string c_number(double v, bool single) {
 
 std::string safety_vectors_header(const dcoupling::testing::BarrierCaseSet& set, bool single) {
   const int n = set.dimension, m = set.agents;
-  const bool unicycle = set.model.dynamics == dcoupling::AgentDynamics::unicycle;
-  const bool di = set.model.dynamics == dcoupling::AgentDynamics::double_integrator;
+  const bool unicycle = set.model.as<dcoupling::UnicycleBody>() != nullptr;
+  const bool di = set.model.as<dcoupling::DoubleIntegratorBody>() != nullptr;
   std::ostringstream h;
   h << "#define TV_SAFETY_COUNT " << set.cases.size() << "\n";
   const auto table = [&](const std::string& name, const std::string& size, auto&& row) {

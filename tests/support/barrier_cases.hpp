@@ -37,8 +37,8 @@ inline BarrierCaseSet make_barrier_cases(const SafetySettings& settings, const A
                                          int dimension, int agents, int groups, std::uint64_t seed) {
   BarrierCaseSet set{settings, model, dimension, agents, {}};
   const int n = dimension, m = agents;
-  const bool unicycle = model.dynamics == AgentDynamics::unicycle;
-  const bool di = model.dynamics == AgentDynamics::double_integrator;
+  const bool unicycle = model.as<UnicycleBody>() != nullptr;
+  const bool di = model.as<DoubleIntegratorBody>() != nullptr;
   Rng rng(seed, {static_cast<std::uint64_t>(n), static_cast<std::uint64_t>(m)});
   const double side = 0.45 * std::pow(static_cast<double>(m), 1.0 / n);
   for (int g = 0; g < groups; ++g) {

@@ -8,11 +8,16 @@
 #include <algorithm>
 #include <cmath>
 #include <complex>
+#include <map>
+#include <sstream>
 #include <string>
+#include <string_view>
+#include <variant>
 #include <vector>
 
 #include "dcoupling/analysis/formation_linearization.hpp"
 #include "dcoupling/control/formation_controller.hpp"
+#include "dcoupling/io/detail/summary_json.hpp"
 #include "dcoupling/io/formation_output.hpp"
 #include "dcoupling/io/homing_output.hpp"
 #include "dcoupling/io/scenario.hpp"
@@ -100,8 +105,8 @@ double wrapped_degrees(double radians) { return std::remainder(radians, 2.0 * kP
 
 TEST(AgentModel, DoubleIntegratorHomingFollowsTheLiteralEulerRecursion) {
   HomingScenario s = homing_base();
-  s.model.dynamics = AgentDynamics::double_integrator;
-  s.model.damping = (Eigen::MatrixXd(2, 2) << 3.0, 0.5, 0.0, 2.0).finished();
+  const Eigen::Matrix2d D = (Eigen::Matrix2d() << 3.0, 0.5, 0.0, 2.0).finished();
+  s.model = DoubleIntegratorBody{.damping = D};
   const PreparedHoming prepared = prepare_homing(s);
   AgentRecorder recorder;
   const SimulationOptions o = euler(2.0);
@@ -115,7 +120,7 @@ TEST(AgentModel, DoubleIntegratorHomingFollowsTheLiteralEulerRecursion) {
     ASSERT_EIGEN_NEAR(got.position, Eigen::VectorXd(x), 1e-10) << "step " << k;
     ASSERT_EIGEN_NEAR(got.columns, Eigen::VectorXd(v), 1e-10) << "step " << k;
     const Eigen::Vector2d u = s.gain * (estimate(x) - s.targets.col(0));
-    const Eigen::Vector2d a = u - s.model.damping * v;
+    const Eigen::Vector2d a = u - D * v;
     x += o.dt * v;
     v += o.dt * a;
   }
@@ -123,10 +128,7 @@ TEST(AgentModel, DoubleIntegratorHomingFollowsTheLiteralEulerRecursion) {
 
 TEST(AgentModel, UnicycleHomingFollowsTheLiteralEulerRecursionWithBothLimits) {
   HomingScenario s = homing_base();
-  s.model.dynamics = AgentDynamics::unicycle;
-  s.model.offset = 0.3;
-  s.model.max_speed = 0.8;
-  s.model.max_turn_rate = 1.0;
+  s.model = UnicycleBody{.offset = 0.3, .max_speed = 0.8, .max_turn_rate = 1.0};
   s.headings = Eigen::VectorXd::Constant(1, 120.0 * kPi / 180.0);
   const PreparedHoming prepared = prepare_homing(s);
   AgentRecorder recorder;
@@ -163,8 +165,7 @@ TEST(AgentModel, UnicycleHomingFollowsTheLiteralEulerRecursionWithBothLimits) {
 TEST(AgentModel, UnsaturatedUnicycleRangingPointFollowsTheSingleIntegratorSolution) {
   for (const double heading_deg : {0.0, 90.0, -150.0}) {
     HomingScenario s = homing_base();
-    s.model.dynamics = AgentDynamics::unicycle;
-    s.model.offset = 0.5;
+    s.model = UnicycleBody{.offset = 0.5};
     s.headings = Eigen::VectorXd::Constant(1, heading_deg * kPi / 180.0);
     const PreparedHoming prepared = prepare_homing(s);
     AgentRecorder recorder;
@@ -182,7 +183,7 @@ TEST(AgentModel, UnsaturatedUnicycleRangingPointFollowsTheSingleIntegratorSoluti
 
 TEST(AgentModel, SingleIntegratorSpeedLimitClipsTheCommandNorm) {
   HomingScenario s = homing_base();
-  s.model.max_speed = 1.5;
+  s.model = SingleIntegratorBody{.max_speed = 1.5};
   const PreparedHoming prepared = prepare_homing(s);
   AgentRecorder recorder;
   const SimulationOptions o = euler(4.0);
@@ -226,8 +227,7 @@ FormationScenario square(std::string_view law) {
 
 TEST(AgentModel, DoubleIntegratorFormationFollowsTheLiteralRecursion) {
   FormationScenario s = square(DistanceCoupledFormation::name);
-  s.model.dynamics = AgentDynamics::double_integrator;
-  s.model.damping = 2.5 * Eigen::MatrixXd::Identity(2, 2);
+  s.model = DoubleIntegratorBody{.damping = 2.5 * Eigen::MatrixXd::Identity(2, 2)};
   const FormationProblem problem = prepare_formation(s);
   const Eigen::MatrixXd start = formation_start(s, 7);
   GroupRecorder recorder;
@@ -241,7 +241,7 @@ TEST(AgentModel, DoubleIntegratorFormationFollowsTheLiteralRecursion) {
     ASSERT_EIGEN_NEAR(recorder.positions_[k], X, 1e-9) << "step " << k;
     ASSERT_EIGEN_NEAR(recorder.columns_[k], V, 1e-9) << "step " << k;
     const Eigen::MatrixXd U = literal.command(oracles::LiteralFormationController::exact_distances(X));
-    const Eigen::MatrixXd A = U - s.model.damping * V;
+    const Eigen::MatrixXd A = U - 2.5 * V;
     X += o.dt * V;
     V += o.dt * A;
   }
@@ -250,8 +250,7 @@ TEST(AgentModel, DoubleIntegratorFormationFollowsTheLiteralRecursion) {
 
 TEST(AgentModel, UnicycleGradientFormationFollowsTheLiteralRecursion) {
   FormationScenario s = square(GradientFormation::name);
-  s.model.dynamics = AgentDynamics::unicycle;
-  s.model.offset = 0.25;
+  s.model = UnicycleBody{.offset = 0.25};
   s.start.headings = (Eigen::VectorXd(4) << 0.0, 1.0, -2.0, 3.0).finished();
   const FormationProblem problem = prepare_formation(s);
   const Eigen::MatrixXd start = formation_start(s, 3);
@@ -292,10 +291,10 @@ TEST(AgentModel, ModelColumnsAndTheirHeaders) {
   AgentModel single;
   EXPECT_EQ(single.state_size(3), 3);
   EXPECT_TRUE(single.state_column_names(3).empty());
-  AgentModel twice{AgentDynamics::double_integrator, Eigen::MatrixXd::Identity(3, 3)};
+  AgentModel twice = DoubleIntegratorBody{.damping = Eigen::MatrixXd::Identity(3, 3)};
   EXPECT_EQ(twice.state_size(3), 6);
   EXPECT_EQ(twice.state_column_names(3), (std::vector<std::string>{"vx", "vy", "vz"}));
-  AgentModel unicycle{AgentDynamics::unicycle, {}, 0.2};
+  AgentModel unicycle = UnicycleBody{.offset = 0.2};
   EXPECT_EQ(unicycle.state_size(2), 3);
   EXPECT_EQ(unicycle.state_column_names(2), std::vector<std::string>{"heading"});
   EXPECT_EQ(io::trajectory_header(2, true, unicycle.state_column_names(2)),
@@ -327,10 +326,12 @@ TEST(AgentModelScenario, ReadsEveryKey) {
   const io::Scenario h = io::parse_scenario(io::load_yaml_text(
       kHoming + "agent_model: {dynamics: unicycle, offset: 0.2, max_speed: 1.5, max_turn_rate: 3}\n",
       "t.yaml"));
-  EXPECT_EQ(h.homing().model.dynamics, AgentDynamics::unicycle);
-  EXPECT_EQ(h.homing().model.offset, 0.2);
-  EXPECT_EQ(h.homing().model.max_speed, 1.5);
-  EXPECT_EQ(h.homing().model.max_turn_rate, 3.0);
+  const auto* unicycle = h.homing().model.as<UnicycleBody>();
+  ASSERT_NE(unicycle, nullptr);
+  EXPECT_EQ(h.homing().model.name(), "unicycle");
+  EXPECT_EQ(unicycle->offset, 0.2);
+  EXPECT_EQ(unicycle->max_speed, 1.5);
+  EXPECT_EQ(unicycle->max_turn_rate, 3.0);
   const io::Scenario f = io::parse_scenario(
       io::load_yaml_text(kFormation + "start: {perturbation: 1, heading: [0, 90, 180, -90]}\n"
                                       "agent_model: {dynamics: unicycle, offset: 0.5}\n",
@@ -341,9 +342,11 @@ TEST(AgentModelScenario, ReadsEveryKey) {
       kFormation +
           "start: {perturbation: 1}\nagent_model: {dynamics: double-integrator, damping: [[3, 0], [1, 2]]}\n",
       "t.yaml"));
-  EXPECT_EQ(d.formation().model.damping, (Eigen::MatrixXd(2, 2) << 3, 0, 1, 2).finished());
+  ASSERT_NE(d.formation().model.as<DoubleIntegratorBody>(), nullptr);
+  EXPECT_EQ(d.formation().model.as<DoubleIntegratorBody>()->damping,
+            (Eigen::MatrixXd(2, 2) << 3, 0, 1, 2).finished());
   const io::Scenario plain = io::parse_scenario(io::load_yaml_text(kHoming, "t.yaml"));
-  EXPECT_TRUE(plain.homing().model.is_single_integrator());
+  EXPECT_NE(plain.homing().model.as<SingleIntegratorBody>(), nullptr);
   EXPECT_FALSE(plain.homing().model.saturates());
 }
 
@@ -388,8 +391,7 @@ TEST(AgentModel, DoubleIntegratorHomingPredictionMatchesTheClosedFormAndTheSimul
   for (const double d : {0.5, 3.0}) {
     HomingScenario s = homing_base();
     s.world_T_anchor = {rotation_2d(60.0), Eigen::Vector2d(0.5, -0.5)};
-    s.model.dynamics = AgentDynamics::double_integrator;
-    s.model.damping = d * Eigen::MatrixXd::Identity(2, 2);
+    s.model = DoubleIntegratorBody{.damping = d * Eigen::MatrixXd::Identity(2, 2)};
     const PreparedHoming prepared = prepare_homing(s);
     std::vector<std::complex<double>> expected;
     for (const double sign : {1.0, -1.0}) {
@@ -426,9 +428,8 @@ TEST(AgentModel, DoubleIntegratorHomingPredictionMatchesTheClosedFormAndTheSimul
 // are the roots of lambda^2 + d lambda - mu for each, with the rigid zeros kept (set aside).
 TEST(AgentModel, DoubleIntegratorFormationPredictionLiftsEveryMode) {
   FormationScenario s = square(DistanceCoupledFormation::name);
-  s.model.dynamics = AgentDynamics::double_integrator;
   const double alpha = -2.0, d = 1.5;
-  s.model.damping = d * Eigen::MatrixXd::Identity(2, 2);
+  s.model = DoubleIntegratorBody{.damping = d * Eigen::MatrixXd::Identity(2, 2)};
   const FormationProblem problem = prepare_formation(s);
   const auto prediction = predict_formation(problem, s, euler(1.0), formation_start(s, 1));
   ASSERT_TRUE(prediction);
@@ -455,16 +456,12 @@ TEST(AgentModel, GroupFunctionsEqualThePerAgentOnes) {
   for (int body = 0; body < 5; ++body) {
     AgentModel model;
     const int n = body == 3 ? 3 : body == 4 ? 4 : 2;
-    if (body == 1 || body == 3 || body == 4) {
-      model.dynamics = AgentDynamics::double_integrator;
-      model.damping = Eigen::MatrixXd(n, n);
-      for (Eigen::Index i = 0; i < model.damping.size(); ++i) model.damping.data()[i] = rng.uniform(-1, 3);
-    } else if (body == 2) {
-      model.dynamics = AgentDynamics::unicycle;
-      model.offset = 0.3;
-      model.max_speed = 0.8;
-      model.max_turn_rate = 2.0;
-    }
+    Eigen::MatrixXd D(n, n);
+    for (Eigen::Index i = 0; i < D.size(); ++i) D.data()[i] = rng.uniform(-1, 3);
+    if (body == 1 || body == 3 || body == 4)
+      model = DoubleIntegratorBody{.damping = D};
+    else if (body == 2)
+      model = UnicycleBody{.offset = 0.3, .max_speed = 0.8, .max_turn_rate = 2.0};
     const int m = 7, rows = model.state_size(n);
     Eigen::MatrixXd states(rows, m), commands(n, m);
     for (Eigen::Index i = 0; i < states.size(); ++i) states.data()[i] = rng.uniform(-2, 2);
@@ -483,11 +480,10 @@ TEST(AgentModel, GroupFunctionsEqualThePerAgentOnes) {
       EXPECT_EQ(derivatives.col(k), derivative.col(0)) << "body " << body << ", agent " << k;
       EXPECT_EQ(points_kept.col(k), point.col(0)) << "body " << body << ", agent " << k;
       EXPECT_EQ(derivatives_kept.col(k), derivative.col(0)) << "body " << body << ", agent " << k;
-      if (model.dynamics == AgentDynamics::double_integrator) {  // x' = v, v' = u - D v, written here
+      if (model.as<DoubleIntegratorBody>()) {  // x' = v, v' = u - D v, written here
         const Eigen::VectorXd v = states.col(k).tail(n);
         EXPECT_EIGEN_NEAR(derivative.col(0).head(n), v, 0.0) << "body " << body;
-        EXPECT_EIGEN_NEAR(derivative.col(0).tail(n), commands.col(k) - model.damping * v, 1e-14)
-            << "body " << body;
+        EXPECT_EIGEN_NEAR(derivative.col(0).tail(n), commands.col(k) - D * v, 1e-14) << "body " << body;
       }
     }
   }
@@ -538,4 +534,40 @@ TEST(AgentModel, SubsetEstimatorsPreparedOnceGiveTheBytesOfThoseBuiltPerCall) {
   const HomingResult d = simulate_homing(homing.problem, homing.agents, o, 9);
   EXPECT_EQ(c.agents[0].final_position, d.agents[0].final_position);
   EXPECT_EQ(c.agents[0].final_V, d.agents[0].final_V);
+}
+
+// The list of bodies (control/agent_model.hpp) as scenario files see it: every body's name
+// parses (with the keys it requires, below: a body added to the list without its line here
+// fails), check and summary.json name it back with its max_speed, and an unknown name's error
+// lists every name.
+TEST(AgentBodyRegistry, EveryBodyParsesByNameAndComesBackInSummaryAndCheck) {
+  const std::map<std::string_view, std::string> required = {{SingleIntegratorBody::name, ""},
+                                                            {DoubleIntegratorBody::name, ", damping: 2"},
+                                                            {UnicycleBody::name, ", offset: 0.2"}};
+  const std::vector<std::string_view> names = body_names();
+  ASSERT_EQ(names.size(), std::variant_size_v<AgentBodyVariant>);
+  ASSERT_EQ(names.front(), SingleIntegratorBody::name);  // the default: no agent_model key
+  for (const std::string_view name : names) {
+    ASSERT_TRUE(required.count(name)) << name << ": give its required keys in this test";
+    const io::Scenario s =
+        io::parse_scenario(io::load_yaml_text(kHoming + "agent_model: {dynamics: " + std::string(name) +
+                                                  ", max_speed: 1.5" + required.at(name) + "}\n",
+                                              "t.yaml"));
+    const AgentModel& model = s.homing().model;
+    EXPECT_EQ(model.name(), name);
+    EXPECT_EQ(model.max_speed(), 1.5) << name;
+    EXPECT_EQ(model.body.index(),
+              static_cast<std::size_t>(std::find(names.begin(), names.end(), name) - names.begin()));
+    ASSERT_TRUE(io::writes_agent_model(model)) << name;  // saturated: never the paper's plain body
+    const nlohmann::json summary = io::agent_model_json(model);
+    EXPECT_EQ(summary.at("dynamics"), std::string(name));
+    EXPECT_EQ(summary.at("max_speed"), 1.5) << name;
+    std::ostringstream check;
+    io::write_agent_model_check(model, check);
+    EXPECT_THAT(check.str(), HasSubstr("  agent model " + std::string(name) + ","));
+    EXPECT_THAT(check.str(), HasSubstr("max_speed 1.5"));
+    EXPECT_THAT(check.str(), HasSubstr("prediction: " + model.prediction_note()));
+  }
+  const std::string unknown = error_of(kHoming + "agent_model: {dynamics: rocket}\n");
+  for (const std::string_view name : names) EXPECT_THAT(unknown, HasSubstr(std::string(name))) << unknown;
 }

@@ -8,6 +8,7 @@
 #include <cstdlib>
 #include <iostream>
 #include <string>
+#include <string_view>
 
 #include "barrier_cases.hpp"
 
@@ -40,7 +41,6 @@ using dck_real = float;
 
 namespace {
 
-using dcoupling::AgentDynamics;
 using dcoupling::AgentModel;
 using dcoupling::SafetySettings;
 using dcoupling::testing::BarrierCaseSet;
@@ -55,9 +55,11 @@ double largest_difference(const BarrierCaseSet& set, SafeCommand safe_command, s
                           const std::vector<int>* reference = nullptr) {
   const int n = set.dimension, m = set.agents;
   const auto& f = set.settings.filter;
-  const bool di = set.model.dynamics == AgentDynamics::double_integrator;
+  const auto* twice = set.model.as<dcoupling::DoubleIntegratorBody>();
+  const auto* unicycle = set.model.as<dcoupling::UnicycleBody>();
+  const bool di = twice != nullptr;
   Config config{};
-  const double body_margin = di ? set.model.max_speed / f.gamma : 0.0;
+  const double body_margin = di ? twice->max_speed / f.gamma : 0.0;
   config.distance = static_cast<Real>(2.0 * (f.radius + f.margin + body_margin));
   config.gamma = static_cast<Real>(f.gamma);
   config.tolerance = static_cast<Real>(sizeof(Real) == sizeof(float) ? 1e-5 : 1e-12);
@@ -69,13 +71,14 @@ double largest_difference(const BarrierCaseSet& set, SafeCommand safe_command, s
     config.upper[r] = static_cast<Real>(f.upper[r]);
   }
   Body body{};
-  body.kind = set.model.dynamics == AgentDynamics::unicycle ? 1 : di ? 2 : 0;
-  body.max_speed = set.model.has_speed_limit() && !di ? static_cast<Real>(set.model.max_speed) : 0;
-  body.max_turn_rate =
-      std::isfinite(set.model.max_turn_rate) ? static_cast<Real>(set.model.max_turn_rate) : Real{0};
-  body.offset = static_cast<Real>(set.model.offset);
+  body.kind = unicycle ? 1 : di ? 2 : 0;
+  body.max_speed = set.model.has_speed_limit() && !di ? static_cast<Real>(set.model.max_speed()) : 0;
+  body.max_turn_rate = unicycle && std::isfinite(unicycle->max_turn_rate)
+                           ? static_cast<Real>(unicycle->max_turn_rate)
+                           : Real{0};
+  body.offset = unicycle ? static_cast<Real>(unicycle->offset) : Real{0};
   for (int r = 0; r < n && di; ++r)
-    for (int c = 0; c < n; ++c) body.damping[r][c] = static_cast<Real>(set.model.damping(r, c));
+    for (int c = 0; c < n; ++c) body.damping[r][c] = static_cast<Real>(twice->damping(r, c));
   double worst = 0.0;
   std::vector<Real> own(n), known(n * m), velocities(n * m), ranges(m), command(n);
   std::vector<unsigned char> heard(m, 1);
@@ -119,21 +122,14 @@ SafetySettings crowd_settings(int dimension, bool walls, int neighbours) {
   return s;
 }
 
-AgentModel body_of(AgentDynamics dynamics, int dimension) {
-  AgentModel model;
-  model.dynamics = dynamics;
-  if (dynamics == AgentDynamics::unicycle) {
-    model.offset = 0.1;
-    model.max_speed = 0.8;
-    model.max_turn_rate = 2.5;
-  } else if (dynamics == AgentDynamics::double_integrator) {
-    model.damping = 0.5 * Eigen::MatrixXd::Identity(dimension, dimension);
-    model.damping(0, dimension - 1) = 0.1;
-    model.max_speed = 0.5;
-  } else {
-    model.max_speed = 1.2;
+AgentModel body_of(std::string_view dynamics, int dimension) {
+  if (dynamics == dcoupling::UnicycleBody::name) return dcoupling::UnicycleBody{0.1, 0.8, 2.5};
+  if (dynamics == dcoupling::DoubleIntegratorBody::name) {
+    Eigen::MatrixXd damping = 0.5 * Eigen::MatrixXd::Identity(dimension, dimension);
+    damping(0, dimension - 1) = 0.1;
+    return dcoupling::DoubleIntegratorBody{damping, 0.5};
   }
-  return model;
+  return dcoupling::SingleIntegratorBody{1.2};
 }
 
 struct Tally {
@@ -161,12 +157,12 @@ Tally run_both(const BarrierCaseSet& set) {
   return t;
 }
 
-void expect_header_is_the_simulator(AgentDynamics dynamics, int dimension, bool walls, int neighbours) {
+void expect_header_is_the_simulator(std::string_view dynamics, int dimension, bool walls, int neighbours) {
   const BarrierCaseSet set = make_barrier_cases(crowd_settings(dimension, walls, neighbours),
                                                 body_of(dynamics, dimension), dimension, 9, 60, 2029);
   const Tally t = run_both(set);
-  const std::string what = std::string(dcoupling::to_string(dynamics)) + " " + std::to_string(dimension) +
-                           "-D walls " + std::to_string(walls) + " k " + std::to_string(neighbours);
+  const std::string what = std::string(dynamics) + " " + std::to_string(dimension) + "-D walls " +
+                           std::to_string(walls) + " k " + std::to_string(neighbours);
   int count[3] = {0, 0, 0}, disagreements = 0;
   for (std::size_t c = 0; c < t.codes_double.size(); ++c) {
     ++count[t.codes_double[c]];
@@ -192,15 +188,15 @@ void expect_header_is_the_simulator(AgentDynamics dynamics, int dimension, bool 
 TEST(BarrierKernel, SingleIntegratorHeaderIsTheSimulatorsFilter) {
   for (int n : {2, 3})
     for (bool walls : {false, true})
-      expect_header_is_the_simulator(AgentDynamics::single_integrator, n, walls, 4);
+      expect_header_is_the_simulator(dcoupling::SingleIntegratorBody::name, n, walls, 4);
 }
 
 TEST(BarrierKernel, UnicycleHeaderIsTheSimulatorsFilterWithItsLimits) {
-  for (bool walls : {false, true}) expect_header_is_the_simulator(AgentDynamics::unicycle, 2, walls, 3);
+  for (bool walls : {false, true}) expect_header_is_the_simulator(dcoupling::UnicycleBody::name, 2, walls, 3);
 }
 
 TEST(BarrierKernel, DoubleIntegratorHeaderIsTheSimulatorsLookAheadFilter) {
-  for (int n : {2, 3}) expect_header_is_the_simulator(AgentDynamics::double_integrator, n, true, 8);
+  for (int n : {2, 3}) expect_header_is_the_simulator(dcoupling::DoubleIntegratorBody::name, n, true, 8);
 }
 
 TEST(BarrierKernel, NeighboursBeyondTheNearestKAreNotConstrained) {

@@ -9,6 +9,7 @@
 
 #include "dcoupling/sim/formation_scenario.hpp"
 #include "dcoupling/sim/homing_scenario.hpp"
+#include "library_bodies.hpp"
 
 using namespace dcoupling;
 
@@ -32,7 +33,7 @@ struct MinDistance : HomingObserver {
   }
 };
 
-HomingScenario swap_scenario(int m, AgentDynamics body, NoiseModel noise) {
+HomingScenario swap_scenario(int m, std::string_view body, NoiseModel noise) {
   HomingScenario s;
   s.believed_anchors.resize(2, 4);
   s.believed_anchors << -6, 6, 6, -6, -6, -6, 6, 6;
@@ -46,12 +47,8 @@ HomingScenario swap_scenario(int m, AgentDynamics body, NoiseModel noise) {
     s.targets.col(k) = -s.starts.col(k);
   }
   s.noise = noise;
-  s.model.dynamics = body;
-  s.model.max_speed = 1.0;
-  if (body == AgentDynamics::double_integrator) s.model.damping = 2.0 * Eigen::MatrixXd::Identity(2, 2);
-  if (body == AgentDynamics::unicycle) {
-    s.model.offset = 0.1;
-    s.model.max_turn_rate = 6.0;
+  s.model = dcoupling::testing::body_named(body, 2.0 * Eigen::MatrixXd::Identity(2, 2), 0.1, 1.0, 6.0);
+  if (body == UnicycleBody::name) {
     s.headings.resize(m);
     for (int k = 0; k < m; ++k) s.headings[k] = 2 * std::numbers::pi * k / m + std::numbers::pi;
   }
@@ -80,7 +77,7 @@ SimulationOptions swap_options() {
 }  // namespace
 
 TEST(SafetySimulation, HomingSwapsCollideWithoutTheFilter) {
-  const PreparedHoming prepared = prepare_homing(swap_scenario(8, AgentDynamics::single_integrator, {}));
+  const PreparedHoming prepared = prepare_homing(swap_scenario(8, SingleIntegratorBody::name, {}));
   MinDistance probe;
   simulate_homing(prepared.problem, prepared.agents, swap_options(), 1, &probe);
   EXPECT_LT(probe.closest(), 0.1);  // every path crosses the centre
@@ -88,8 +85,8 @@ TEST(SafetySimulation, HomingSwapsCollideWithoutTheFilter) {
 
 TEST(SafetySimulation, HomingSwapsKeepEveryPairApartForEachBody) {
   const double radius = 0.25;
-  for (const AgentDynamics body :
-       {AgentDynamics::single_integrator, AgentDynamics::unicycle, AgentDynamics::double_integrator}) {
+  for (const std::string_view body :
+       {SingleIntegratorBody::name, UnicycleBody::name, DoubleIntegratorBody::name}) {
     for (const bool noisy : {false, true}) {
       const NoiseModel noise = noisy ? NoiseModel::uniform(0.02) : NoiseModel::exact();
       PreparedHoming prepared = prepare_homing(swap_scenario(8, body, noise));
@@ -102,7 +99,7 @@ TEST(SafetySimulation, HomingSwapsKeepEveryPairApartForEachBody) {
       SimulationOptions o = swap_options();
       o.duration = 30.0;
       const HomingResult result = simulate_homing(prepared.problem, prepared.agents, o, 3, &probe);
-      SCOPED_TRACE(std::string(to_string(body)) + (noisy ? " noisy" : " exact"));
+      SCOPED_TRACE(std::string(body) + (noisy ? " noisy" : " exact"));
       ASSERT_TRUE(result.safety.has_value());
       const SafetyResult& safety = *result.safety;
       EXPECT_EQ(safety.collisions, 0);
@@ -120,7 +117,7 @@ TEST(SafetySimulation, HomingSwapsKeepEveryPairApartForEachBody) {
 }
 
 TEST(SafetySimulation, TheSymmetricSwapDeadlocksWithoutTheSidestepAndIsReported) {
-  PreparedHoming prepared = prepare_homing(swap_scenario(8, AgentDynamics::single_integrator, {}));
+  PreparedHoming prepared = prepare_homing(swap_scenario(8, SingleIntegratorBody::name, {}));
   prepared.problem.safety = settings(0.25, 0.0);
   prepared.problem.safety->deadlock_time = 1.0;
   const HomingResult result = simulate_homing(prepared.problem, prepared.agents, swap_options(), 3);
@@ -130,8 +127,8 @@ TEST(SafetySimulation, TheSymmetricSwapDeadlocksWithoutTheSidestepAndIsReported)
 }
 
 TEST(SafetySimulation, DoubleIntegratorWithoutASpeedLimitIsRefused) {
-  PreparedHoming prepared = prepare_homing(swap_scenario(4, AgentDynamics::double_integrator, {}));
-  prepared.problem.model.max_speed = std::numeric_limits<double>::infinity();
+  PreparedHoming prepared = prepare_homing(swap_scenario(4, DoubleIntegratorBody::name, {}));
+  prepared.problem.model.max_speed() = std::numeric_limits<double>::infinity();
   prepared.problem.safety = settings(0.2, 0.0);
   try {
     simulate_homing(prepared.problem, prepared.agents, swap_options(), 1);
@@ -191,7 +188,7 @@ TEST(SafetySimulation, FormationNeighbourSwapKeepsAgentsApartUnderBothLaws) {
   // A centimetre off the symmetric start, so the pairs slide past each other (the symmetric
   // jam holds them at contact, the frame a pure scale, until rounding breaks it at ~7 s).
   s.start.positions(0, 0) += 0.01;
-  s.model.max_speed = 1.0;
+  s.model.max_speed() = 1.0;
   s.safety = settings(0.2, 0.0);
   s.safety->filter.lower.resize(0);
   s.safety->filter.upper.resize(0);
@@ -249,7 +246,7 @@ TEST(SafetySimulation, FormationNeighbourSwapKeepsAgentsApartUnderBothLaws) {
 TEST(SafetySimulation, MarginAutoCoversTheBroadcastDelayWhenTheSpeedIsBounded) {
   // §8.3: a neighbour's broadcast of sample s - d is in use until sample s + 1: the position
   // it gives lags by at most v_max (d + 1) T.
-  HomingScenario s = swap_scenario(4, AgentDynamics::single_integrator, NoiseModel::uniform(0.02));
+  HomingScenario s = swap_scenario(4, SingleIntegratorBody::name, NoiseModel::uniform(0.02));
   s.safety = settings(0.2, 0.0);
   s.safety->margin_auto = true;
   const double without = prepare_homing(s).problem.safety->filter.margin;
@@ -257,22 +254,18 @@ TEST(SafetySimulation, MarginAutoCoversTheBroadcastDelayWhenTheSpeedIsBounded) {
   s.control.period = 0.1;
   s.control.delay = 2;
   EXPECT_NEAR(prepare_homing(s).problem.safety->filter.margin, without + 1.0 * 3 * 0.1, 1e-15);
-  s.model.max_speed = 0.5;
+  s.model.max_speed() = 0.5;
   EXPECT_NEAR(prepare_homing(s).problem.safety->filter.margin, without + 0.5 * 3 * 0.1, 1e-15);
   s.control.delay = 0;
   EXPECT_NEAR(prepare_homing(s).problem.safety->filter.margin, without + 0.5 * 0.1, 1e-15);
   // The unicycle's ranging point also swings about the axle: sqrt(s² + (ℓ ω)²) = 0.5 here.
-  AgentModel unicycle;
-  unicycle.dynamics = AgentDynamics::unicycle;
-  unicycle.offset = 0.1;
-  unicycle.max_speed = 0.3;
-  unicycle.max_turn_rate = 4.0;
+  const AgentModel unicycle = UnicycleBody{.offset = 0.1, .max_speed = 0.3, .max_turn_rate = 4.0};
   s.control.delay = 2;
   EXPECT_NEAR(broadcast_delay_margin(unicycle, s.control), 0.5 * 3 * 0.1, 1e-15);
   // No speed bound, or continuous control (a broadcast every step): nothing to add.
-  s.model.max_speed = std::numeric_limits<double>::infinity();
+  s.model.max_speed() = std::numeric_limits<double>::infinity();
   EXPECT_EQ(prepare_homing(s).problem.safety->filter.margin, without);
-  s.model.max_speed = 1.0;
+  s.model.max_speed() = 1.0;
   s.control = {};
   EXPECT_EQ(prepare_homing(s).problem.safety->filter.margin, without);
   // A number is kept as given.
@@ -286,14 +279,12 @@ TEST(SafetySimulation, MarginAutoCoversTheFormationsFrameWhenTheSpeedIsBounded) 
   // §8.3: ε V / (2 γ) with ε = 2 sin 15° and V = 2 v_max, v_max the ranging point's bound.
   AgentModel model;
   EXPECT_EQ(frame_margin(model, 5.0), 0.0);  // no speed bound: not covered
-  model.max_speed = 0.5;
+  model.max_speed() = 0.5;
   EXPECT_NEAR(frame_margin(model, 5.0), 2 * std::sin(15 * std::numbers::pi / 180) * 0.5 / 5.0, 1e-16);
-  model.dynamics = AgentDynamics::unicycle;
-  model.offset = 0.1;
-  model.max_turn_rate = 4.0;
-  model.max_speed = 0.3;  // sqrt(0.3² + (0.1 · 4)²) = 0.5
+  model =
+      UnicycleBody{.offset = 0.1, .max_speed = 0.3, .max_turn_rate = 4.0};  // sqrt(0.3² + (0.1 · 4)²) = 0.5
   EXPECT_NEAR(frame_margin(model, 2.5), kFrameDirectionError * 0.5 / 2.5, 1e-16);
-  model.max_turn_rate = std::numeric_limits<double>::infinity();
+  std::get<UnicycleBody>(model.body).max_turn_rate = std::numeric_limits<double>::infinity();
   EXPECT_EQ(frame_margin(model, 2.5), 0.0);
   // Only the distance-coupled law's margin gets it, on top of the noise's terms.
   FormationScenario s;
@@ -308,7 +299,7 @@ TEST(SafetySimulation, MarginAutoCoversTheFormationsFrameWhenTheSpeedIsBounded) 
   s.law = coupled;
   const double unbounded = prepare_formation(s).safety->filter.margin;
   EXPECT_GT(unbounded, 0.01);  // half the range bound and the estimate's term
-  s.model.max_speed = 1.0;
+  s.model.max_speed() = 1.0;
   EXPECT_NEAR(prepare_formation(s).safety->filter.margin, unbounded + kFrameDirectionError / 5.0, 1e-15);
   GradientParameters gradient;
   gradient.gain = 0.2;
@@ -318,7 +309,7 @@ TEST(SafetySimulation, MarginAutoCoversTheFormationsFrameWhenTheSpeedIsBounded) 
 
 TEST(SafetySimulation, WithTheFilterOffTheRecordIsKeptAndTheCommandsPassUnfiltered) {
   // filter_on = false: the same run but for the filter (reproduce's unfiltered swaps).
-  PreparedHoming prepared = prepare_homing(swap_scenario(8, AgentDynamics::single_integrator, {}));
+  PreparedHoming prepared = prepare_homing(swap_scenario(8, SingleIntegratorBody::name, {}));
   prepared.problem.safety = settings(0.25, 0.0);
   prepared.problem.safety->filter_on = false;
   MinDistance probe;
@@ -336,7 +327,7 @@ TEST(SafetySimulation, WithTheFilterOffTheRecordIsKeptAndTheCommandsPassUnfilter
 TEST(SafetySimulation, APairHeldAtContactByExactRangesIsNoCollision) {
   // Exact ranges, margin 0: the jam holds pairs at h = 0, D = 2 r, to the last bits of rounding.
   // Contact, not a collision (the record counts pairs closer by more than 1e-9 of 2 r).
-  PreparedHoming prepared = prepare_homing(swap_scenario(32, AgentDynamics::single_integrator, {}));
+  PreparedHoming prepared = prepare_homing(swap_scenario(32, SingleIntegratorBody::name, {}));
   prepared.problem.safety = settings(0.2, 0.0);
   SimulationOptions o = swap_options();
   o.duration = 20.0;

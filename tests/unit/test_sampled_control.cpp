@@ -21,6 +21,7 @@
 #include "dcoupling/sim/homing_scenario.hpp"
 #include "eigen_testing.hpp"
 #include "formation_law_fixtures.hpp"
+#include "library_bodies.hpp"
 
 using namespace dcoupling;
 using ::testing::HasSubstr;
@@ -205,9 +206,7 @@ TEST(SampledLoop, RotatedFrameWithoutDelayMatchesTheComplexEulerFactor) {
 // [[0, 1], [0, -delta]] written out here, its 2 x 2 loop Φ + Γ K against the prediction.
 TEST(SampledLoop, DoubleIntegratorUsesTheExactZeroOrderHold) {
   const double c = 3.0, delta = 2.0, T = 0.2;
-  AgentModel model;
-  model.dynamics = AgentDynamics::double_integrator;
-  model.damping = delta * Eigen::MatrixXd::Identity(2, 2);
+  DoubleIntegratorBody model{.damping = delta * Eigen::MatrixXd::Identity(2, 2)};
   const SampledLoopPrediction p = homing_sampled(c, T, 0, model);
   const double e = std::exp(-delta * T);
   Eigen::Matrix2d Phi;
@@ -267,12 +266,9 @@ TEST(SampledLoop, FormationMarginsFollowTheLargestTransverseEigenvalue) {
 
 // period = dt, delay 0, Euler: the sampled loop is the continuous Euler loop, bit for bit.
 TEST(SampledSimulation, OnePeriodPerStepWithoutDelayIsTheContinuousEulerLoop) {
-  for (const auto dynamics :
-       {AgentDynamics::single_integrator, AgentDynamics::double_integrator, AgentDynamics::unicycle}) {
+  for (const auto dynamics : {SingleIntegratorBody::name, DoubleIntegratorBody::name, UnicycleBody::name}) {
     HomingScenario s = homing_base();
-    s.model.dynamics = dynamics;
-    s.model.damping = 2.0 * Eigen::MatrixXd::Identity(2, 2);
-    s.model.offset = 0.3;
+    s.model = dcoupling::testing::body_named(dynamics, 2.0 * Eigen::MatrixXd::Identity(2, 2), 0.3);
     s.noise = NoiseModel::uniform(0.05);
     const PreparedHoming continuous = prepare_homing(s);
     s.control = {0.01, 0};
@@ -282,7 +278,7 @@ TEST(SampledSimulation, OnePeriodPerStepWithoutDelayIsTheContinuousEulerLoop) {
     simulate_homing(sampled.problem, sampled.agents, euler(1.0), 7, &b);
     ASSERT_EQ(a.samples.size(), b.samples.size());
     for (std::size_t k = 0; k < a.samples.size(); ++k)
-      ASSERT_EQ(a.samples[k].position, b.samples[k].position) << to_string(dynamics) << " step " << k;
+      ASSERT_EQ(a.samples[k].position, b.samples[k].position) << dynamics << " step " << k;
   }
 }
 
@@ -291,12 +287,9 @@ TEST(SampledSimulation, OnePeriodPerStepWithoutDelayIsTheContinuousEulerLoop) {
 TEST(SampledSimulation, HomingFollowsTheLiteralSampledLoopForEveryModel) {
   const int per = 5, delay = 2;
   const double dt = 0.01;
-  for (const auto dynamics :
-       {AgentDynamics::single_integrator, AgentDynamics::double_integrator, AgentDynamics::unicycle}) {
+  for (const auto dynamics : {SingleIntegratorBody::name, DoubleIntegratorBody::name, UnicycleBody::name}) {
     HomingScenario s = homing_base();
-    s.model.dynamics = dynamics;
-    s.model.damping = 2.0 * Eigen::MatrixXd::Identity(2, 2);
-    s.model.offset = 0.3;
+    s.model = dcoupling::testing::body_named(dynamics, 2.0 * Eigen::MatrixXd::Identity(2, 2), 0.3);
     s.control = {per * dt, delay};
     const PreparedHoming prepared = prepare_homing(s);
     AgentRecorder recorder;
@@ -306,25 +299,24 @@ TEST(SampledSimulation, HomingFollowsTheLiteralSampledLoopForEveryModel) {
     const double l = 0.3;
     Eigen::Vector2d x = s.starts.col(0), v = Eigen::Vector2d::Zero();
     double theta = 0.0;
-    if (dynamics == AgentDynamics::unicycle) x -= Eigen::Vector2d(l, 0.0);  // the axle behind p(0)
+    if (dynamics == UnicycleBody::name) x -= Eigen::Vector2d(l, 0.0);  // the axle behind p(0)
     std::vector<Eigen::Vector2d> computed;
     Eigen::Vector2d u = Eigen::Vector2d::Zero();
     ASSERT_EQ(recorder.samples.size(), 301u);
     for (std::size_t k = 0; k < recorder.samples.size(); ++k) {
       const Eigen::Vector2d p =
-          dynamics == AgentDynamics::unicycle
+          dynamics == UnicycleBody::name
               ? Eigen::Vector2d(x + l * Eigen::Vector2d(std::cos(theta), std::sin(theta)))
               : x;
-      ASSERT_EIGEN_NEAR(recorder.samples[k].position, Eigen::VectorXd(p), 1e-10)
-          << to_string(dynamics) << " step " << k;
+      ASSERT_EIGEN_NEAR(recorder.samples[k].position, Eigen::VectorXd(p), 1e-10) << dynamics << " step " << k;
       if (k % per == 0) {
         computed.push_back(s.gain * (estimate(p) - s.targets.col(0)));
         const std::size_t sample = k / per;
         u = sample >= static_cast<std::size_t>(delay) ? computed[sample - delay] : Eigen::Vector2d::Zero();
       }
-      if (dynamics == AgentDynamics::single_integrator) {
+      if (dynamics == SingleIntegratorBody::name) {
         x += dt * u;
-      } else if (dynamics == AgentDynamics::double_integrator) {
+      } else if (dynamics == DoubleIntegratorBody::name) {
         const Eigen::Vector2d a = u - 2.0 * v;
         x += dt * v;
         v += dt * a;
@@ -336,8 +328,7 @@ TEST(SampledSimulation, HomingFollowsTheLiteralSampledLoopForEveryModel) {
       }
     }
     // The first `delay` periods apply no command: the agent has not moved at t = 2 T - dt.
-    EXPECT_EQ(recorder.samples[per * delay - 1].position, recorder.samples[0].position)
-        << to_string(dynamics);
+    EXPECT_EQ(recorder.samples[per * delay - 1].position, recorder.samples[0].position) << dynamics;
   }
 }
 

@@ -19,7 +19,7 @@ using namespace dcoupling;
 
 namespace {
 
-HomingScenario homing(double gain, AgentDynamics dynamics, SampledControl control) {
+HomingScenario homing(double gain, const AgentModel& model, SampledControl control) {
   HomingScenario s;
   s.believed_anchors.resize(2, 3);
   s.believed_anchors << -5, 5, 0, -5, -5, 5;
@@ -28,9 +28,7 @@ HomingScenario homing(double gain, AgentDynamics dynamics, SampledControl contro
   s.pairs = PairSet::all_pairs();
   s.starts = Eigen::Vector2d(3, 4);
   s.targets = Eigen::Vector2d(0, 0);
-  s.model.dynamics = dynamics;
-  s.model.damping = 4.0 * Eigen::MatrixXd::Identity(2, 2);
-  s.model.offset = 0.2;
+  s.model = model;
   s.control = control;
   return s;
 }
@@ -58,8 +56,9 @@ FormationScenario square(double gain, SampledControl control) {
 // For each body: a loop the lifted Schur test calls unstable never ends `converged`, and a
 // stable one converges at a whole number of periods.
 TEST(SampledConvergence, HomingOutcomeFollowsTheSampledVerdictForEveryBody) {
-  for (const auto dynamics :
-       {AgentDynamics::single_integrator, AgentDynamics::double_integrator, AgentDynamics::unicycle}) {
+  for (const AgentModel& dynamics :
+       {AgentModel{}, AgentModel{DoubleIntegratorBody{.damping = 4.0 * Eigen::MatrixXd::Identity(2, 2)}},
+        AgentModel{UnicycleBody{.offset = 0.2}}}) {
     for (const SampledControl control :
          {SampledControl{0.5, 0}, SampledControl{0.2, 2}, SampledControl{0.05, 1}}) {
       const PreparedHoming p = prepare_homing(homing(-5.0, dynamics, control));
@@ -67,8 +66,8 @@ TEST(SampledConvergence, HomingOutcomeFollowsTheSampledVerdictForEveryBody) {
       const Verdict verdict = p.prediction.sampled->verdict;
       ASSERT_NE(verdict, Verdict::marginal);
       const HomingResult r = simulate_homing(p.problem, p.agents, options(60.0), 1);
-      const std::string what = std::string(to_string(dynamics)) + " T " + std::to_string(control.period) +
-                               " d " + std::to_string(control.delay);
+      const std::string what = std::string(dynamics.name()) + " T " + std::to_string(control.period) + " d " +
+                               std::to_string(control.delay);
       if (verdict == Verdict::stable) {
         EXPECT_EQ(r.status, RunStatus::converged) << what;
         EXPECT_EQ(r.steps % control.steps_per_period(0.01), 0) << what;

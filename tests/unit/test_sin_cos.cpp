@@ -143,9 +143,7 @@ TEST(SinCos, BeyondTheLimitAndForInfAndNaNTheStdFunctionsAnswer) {
 TEST(SinCos, TheUnicycleGroupKernelGivesTheNumbersOfTheAgentByAgentForm) {
   // ranging_points over contiguous columns (vectorised, sin_cos_reduced) against ranging_point
   // per agent (scalar sin_cos), bit for bit, with and without headings beyond the limit.
-  AgentModel model;
-  model.dynamics = AgentDynamics::unicycle;
-  model.offset = 0.25;
+  UnicycleBody model{.offset = 0.25};
   const int m = 37;
   std::mt19937_64 rng(11);
   std::uniform_real_distribution<double> uniform(-50.0, 50.0);
@@ -190,9 +188,7 @@ TEST(SinCos, TheUnicycleKernelGivesTheBitsOfTheScalarFormOverTheWholeRangeAndAny
   // their scalar remainders); sin_cos here is this file's baseline code. Group sizes around
   // the vector widths, headings up to the limit: every clone must give the baseline's bits
   // (no contraction into FMA, no reassociation).
-  AgentModel model;
-  model.dynamics = AgentDynamics::unicycle;
-  model.offset = 0.3;
+  UnicycleBody model{.offset = 0.3};
   std::mt19937_64 rng(20261216);
   std::uniform_real_distribution<double> position(-50.0, 50.0), heading(-kSinCosLimit, kSinCosLimit);
   for (const int m : {1, 3, 4, 7, 8, 9, 15, 16, 17, 1003}) {

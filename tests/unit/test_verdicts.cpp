@@ -144,9 +144,7 @@ TEST(Tolerance, OnlyADefectiveClusterGetsTheWideBand) {
 // The continuous case: a double integrator with damping 1e-7 under C = -I has
 // s² + 1e-7 s + 1 = 0 twice, Re s = -5e-8: stable, as with C = diag(-1, -1.1).
 TEST(Tolerance, LightlyDampedDoubleIntegratorIsStableWithARepeatedGain) {
-  AgentModel model;
-  model.dynamics = AgentDynamics::double_integrator;
-  model.damping = 1e-7 * Eigen::MatrixXd::Identity(2, 2);
+  const DoubleIntegratorBody model{.damping = 1e-7 * Eigen::MatrixXd::Identity(2, 2)};
   for (const Eigen::MatrixXd& C : {Eigen::MatrixXd(-Eigen::MatrixXd::Identity(2, 2)), diag({-1, -1.1})}) {
     HomingScenario s = homing(C);
     s.model = model;
@@ -156,8 +154,7 @@ TEST(Tolerance, LightlyDampedDoubleIntegratorIsStableWithARepeatedGain) {
   }
   // Damping -1e-7: the mirror image, unstable.
   HomingScenario s = homing(-Eigen::MatrixXd::Identity(2, 2));
-  s.model = model;
-  s.model.damping *= -1.0;
+  s.model = DoubleIntegratorBody{.damping = -model.damping};
   EXPECT_EQ(prepare_homing(s).prediction.verdict, Verdict::unstable);
 }
 
@@ -253,8 +250,7 @@ TEST(IntegratorVerdict, EulerOnAMarginalLoopIsUnstableAndSaysSo) {
 // the largest stable dt is 2 / |s₂|.
 TEST(IntegratorVerdict, OverdampedDoubleIntegratorUnderEulerWarnsWithTheLargestStableDt) {
   HomingScenario s = homing(-5 * Eigen::MatrixXd::Identity(2, 2));
-  s.model.dynamics = AgentDynamics::double_integrator;
-  s.model.damping = 1e4 * Eigen::MatrixXd::Identity(2, 2);
+  s.model = DoubleIntegratorBody{.damping = 1e4 * Eigen::MatrixXd::Identity(2, 2)};
   const PreparedHoming p = prepare_homing(s);
   ASSERT_NE(p.prediction.verdict, Verdict::unstable);
   SimulationOptions o;
@@ -397,9 +393,9 @@ TEST(Reduced, SpectrumVerdictIntegratorAndSampledMatchTheDenseSolve) {
     }
     AgentModel model;
     if (trial % 3 == 1) {
-      model.dynamics = AgentDynamics::double_integrator;
-      model.damping = (trial % 2 ? 1.5 : 2.0) * Eigen::MatrixXd::Identity(n, n);
-      if (trial % 2) model.damping(0, n - 1) = 0.3;  // a general D: the whole lift
+      Eigen::MatrixXd damping = (trial % 2 ? 1.5 : 2.0) * Eigen::MatrixXd::Identity(n, n);
+      if (trial % 2) damping(0, n - 1) = 0.3;  // a general D: the whole lift
+      model = DoubleIntegratorBody{.damping = damping};
     }
     const FormationLinearization dense = linearize_formation(FormationLawVariant(law), at, model);
     const FormationLinearization reduced = linearize_reduced(law, at, model);

@@ -51,6 +51,7 @@ class YamlValue {
   YamlValue at(std::string_view key) const;  ///< required key
   /// Fails on any key outside `allowed`, suggesting the nearest allowed key.
   void expect_keys(std::initializer_list<std::string_view> allowed) const;
+  void expect_keys(const std::vector<std::string_view>& allowed) const;
 
   /// A list of numbers; size checked when expected_size >= 0.
   Eigen::VectorXd as_vector(int expected_size = -1) const;

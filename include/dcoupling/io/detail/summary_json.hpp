@@ -4,6 +4,7 @@
 /// writes summaries through the CSV streams and `run`; see docs/architecture.md "Installed API").
 #include <nlohmann/json.hpp>
 #include <optional>
+#include <ostream>
 #include <string>
 #include <vector>
 
@@ -46,6 +47,8 @@ std::optional<std::string> integrator_warning(const StabilityClassification& loo
 /// model is not the default unsaturated single integrator, so default runs keep their bytes.
 bool writes_agent_model(const AgentModel& model);
 nlohmann::json agent_model_json(const AgentModel& model);
+/// `dcoupling check`'s lines of the body: "  agent model <name>, <its keys>" and its prediction.
+void write_agent_model_check(const AgentModel& model, std::ostream& os);
 /// Dropouts and outliers: adds noise.dropout / noise.outliers to summary["noise"] and the
 /// prediction's "scope" (the prediction is for the noise-free loop); nothing without them,
 /// so such summaries keep their bytes.
