@@ -69,6 +69,7 @@ add_library(dcoupling_io
   io/csv_stream.cpp
   io/anchor_tables.cpp
   io/ranges_reader.cpp
+  io/range_table.cpp
   io/epoch_assembler.cpp
   io/localization_pipeline.cpp
   io/localization_survey.cpp

@@ -21,8 +21,6 @@ Conventions
   localization), time in the scenario's time unit (``simulation.dt``), angles in degrees.
 """
 
-import csv as _csv
-import io as _io
 import json as _json
 import math as _math
 import operator as _operator
@@ -269,8 +267,10 @@ def sweep(scenario, rotations=None, perturbations=None, trials=100, threads=None
 
 
 # ---------------------------------------------------------------------------------------
-# Localization: the `dcoupling locate` stream, fed with columns instead of files.
-# Survey and tracking go the same way: columns -> CSV text -> the command's io functions.
+# Localization: the pipeline of `dcoupling locate`, `calibrate` and `survey`, fed with columns
+# instead of files: the ranges and anchors go in as typed columns (the file readers' rules, in
+# C++), the records come out as columns. The small tables (bias, weights, rigid body, anchor
+# ranges) still go as CSV text to the file readers.
 
 _RANGE_COLUMNS = ("t", "epoch", "anchor_id", "tag_id", "range", "gt_x", "gt_y", "gt_z")
 _TDOA_COLUMNS = ("t", "epoch", "anchor_a", "anchor_b", "tag_id", "tdoa", "gt_x", "gt_y", "gt_z")
@@ -291,39 +291,23 @@ def _columns(table, name, allowed):
     return {key: _np.atleast_1d(_np.asarray(col)) for key, col in columns.items() if key in allowed}
 
 
-def _require_finite(columns, name, keys):
-    """NaN is written as an empty cell (no truth on a row); where a value is required, say so here."""
-    for key in keys:
-        if key not in columns or columns[key].dtype.kind not in "fc":
-            continue
-        bad = _np.flatnonzero(~_np.isfinite(columns[key]))
-        if bad.size:
-            raise ValueError(f"{name}['{key}'][{bad[0]}]: expected a finite number, got {columns[key][bad[0]]!r}"
-                             f" ({bad.size} non-finite value{'s' if bad.size > 1 else ''} in the column)")
-    return columns
-
-
-def _range_text(ranges, allowed=_RANGE_COLUMNS):
-    return _csv_text(_require_finite(_columns(ranges, "ranges", allowed), "ranges", ("t", "range")))
-
-
 def _csv_text(columns):
     """Columns -> CSV text; floats in shortest round-trip form, so no value changes (NaN: empty)."""
     names = list(columns)
     return _core._csv_text(names, [columns[key] for key in names])
 
 
-def _anchor_text(anchors):
+def _anchor_columns(anchors):
+    """Columns anchor_id, x, y[, z]; a (p, n) array gets the ids 0 .. p-1."""
     if isinstance(anchors, _np.ndarray) and anchors.dtype.names or isinstance(anchors, dict):
-        columns = _columns(anchors, "anchors", ("anchor_id", "x", "y", "z"))
-    else:
-        points = _np.asarray(anchors, dtype=_np.float64)
-        if points.ndim != 2 or points.shape[1] not in (2, 3):
-            raise ValueError(f"anchors: expected an array of shape (p, 2) or (p, 3), got shape {points.shape}")
-        columns = {"anchor_id": _np.arange(len(points))}
-        for k, axis in enumerate("xyz"[: points.shape[1]]):
-            columns[axis] = points[:, k]
-    return _csv_text(_require_finite(columns, "anchors", ("x", "y", "z")))
+        return _columns(anchors, "anchors", ("anchor_id", "x", "y", "z"))
+    points = _np.asarray(anchors, dtype=_np.float64)
+    if points.ndim != 2 or points.shape[1] not in (2, 3):
+        raise ValueError(f"anchors: expected an array of shape (p, 2) or (p, 3), got shape {points.shape}")
+    columns = {"anchor_id": _np.arange(len(points))}
+    for k, axis in enumerate("xyz"[: points.shape[1]]):
+        columns[axis] = points[:, k]
+    return columns
 
 
 def _extra_range(extra):
@@ -348,7 +332,7 @@ def locate(anchors, ranges, height=None, bias=None, dimension=None, refine=False
     then a Rauch-Tung-Striebel pass per tag. See docs/localization.md.
 
     Runs without the GIL; Ctrl-C raises ``KeyboardInterrupt`` while the ranges are read
-    (every 64 KiB of CSV text).
+    (every 4096 rows).
 
     Parameters
     ----------
@@ -377,7 +361,7 @@ def locate(anchors, ranges, height=None, bias=None, dimension=None, refine=False
     min_flatness : float
         Anchor sets flatter than this are degenerate (``--min-flatness``).
     skip_bad : bool
-        Skip bad rows (counted, warned) instead of raising InputError.
+        Skip bad rows (counted, warned) instead of raising ValueError.
     robust : bool
         Robust single-epoch fixes (``--robust on|off``).
     robust_threshold : float
@@ -424,14 +408,18 @@ def locate(anchors, ranges, height=None, bias=None, dimension=None, refine=False
         single-epoch robust fixes ``robust`` (str: consistent, rejected, unexplained or
         not_tested) and ``rejected_anchors`` (str: the rejected anchors' ids, ';'-separated); with
         truth ``err`` (and ``err_linear``), NaN where a row has no truth. summary: dict (the
-        ``--summary`` JSON). Warnings (skipped epochs, missing biases) go to ``warnings.warn``.
+        ``--summary`` JSON; ``ranges`` is "ranges", ``bytes`` 0). Warnings (skipped epochs,
+        missing biases) go to ``warnings.warn``.
+
+    Raises
+    ------
+    ValueError
+        A bad value in a column, named with its row: ``ranges['range'][17]: expected a range
+        >= 0, got -2`` (``.field``, ``.entries``, ``.expected``, ``.got``), or bad options, named
+        by their keyword (``LocateRequest::validate``).
     """
     time = _renamed_window(time, times)
-    anchor_csv = _anchor_text(anchors)
-    if tdoa:  # range differences tdoa = d_b - d_a (``--tdoa``)
-        range_csv = _csv_text(_require_finite(_columns(ranges, "ranges", _TDOA_COLUMNS), "ranges", ("t", "tdoa")))
-    else:
-        range_csv = _range_text(ranges)
+    range_columns = _columns(ranges, "ranges", _TDOA_COLUMNS if tdoa else _RANGE_COLUMNS)
     bias_csv = None if bias is None else _csv_text(_columns(bias, "bias", ("anchor_id", "tag_id", "bias")))
     weights_csv = None if weights is None else _csv_text(_columns(weights, "weights", ("anchor_id", "sigma")))
     body_csv = None if rigid_body is None else _csv_text(
@@ -454,7 +442,7 @@ def locate(anchors, ranges, height=None, bias=None, dimension=None, refine=False
     request.nlos_extra = None if nlos_extra is None else _extra_range(nlos_extra)
     request.pattern_min_speed, request.pattern_below = float(pattern_min_speed), str(pattern_below)
     request.pattern_jacobian = bool(pattern_jacobian)
-    positions, summary, messages = _core._locate(anchor_csv, range_csv, bias_csv, weights_csv, body_csv, request,
+    positions, summary, messages = _core._locate(_anchor_columns(anchors), range_columns, bias_csv, weights_csv, body_csv, request,
                                                  epochs or "", time or "", bool(skip_bad))
     for name in ("robust", "rejected_anchors"):  # single-epoch robust fixes: what was rejected and why
         if name in positions:
@@ -504,7 +492,7 @@ def calibrate(anchors, ranges, height=None, dimension=None, epochs=None, time=No
         Calibrate on these epochs / first-row times only (``--epochs``, ``--time``); keep
         others for testing (``times=``: the deprecated old spelling of ``time=``).
     skip_bad : bool
-        Skip bad rows (counted, warned) instead of raising InputError.
+        Skip bad rows (counted, warned) instead of raising ValueError.
     pattern : None or "heading"
         Also fit each tag's bearing pattern (``--pattern heading``).
     pattern_harmonics : 2 or (1, 2)
@@ -536,21 +524,12 @@ def calibrate(anchors, ranges, height=None, dimension=None, epochs=None, time=No
     args.epochs, args.times, args.skip_bad = epochs or "", time or "", bool(skip_bad)
     args.pattern, args.pattern_first_harmonic = pattern == "heading", harmonics == (1, 2)
     args.pattern_min_speed = float(pattern_min_speed)
-    text, summary, messages = _core._calibrate_csv(_anchor_text(anchors),
-                                                   _range_text(ranges), args)
+    bias, summary, messages = _core._calibrate(_anchor_columns(anchors), _columns(ranges, "ranges", _RANGE_COLUMNS),
+                                               args)
     for message in messages:
         _warnings.warn(message, stacklevel=2)
-    rows = list(_csv.reader(_io.StringIO(text)))
-    header, body = rows[0], rows[1:]
-    bias = {}
-    for k, key in enumerate(header):
-        values = [row[k] for row in body]
-        if key in ("anchor_id", "tag_id"):
-            bias[key] = _np.array(values, dtype=str)
-        elif key == "n":
-            bias[key] = _np.array([int(v) for v in values], dtype=_np.int64)
-        else:
-            bias[key] = _np.array([float(v) if v else _math.nan for v in values], dtype=_np.float64)
+    for key in ("anchor_id", "tag_id"):
+        bias[key] = _np.array(bias[key], dtype=str)
     return bias, _json.loads(summary)
 
 
@@ -587,7 +566,7 @@ def survey(ranges, dimension=2, anchor_height=None, tag_height=None, prior=None,
     epochs, time : "FROM:TO" text, optional
         Only these epochs / times (``--epochs``, ``--time``; ``times=`` is deprecated).
     skip_bad : bool
-        Skip bad rows (warned, counted) instead of raising InputError.
+        Skip bad rows (warned, counted) instead of raising ValueError.
 
     Returns
     -------
@@ -603,22 +582,21 @@ def survey(ranges, dimension=2, anchor_height=None, tag_height=None, prior=None,
 
     Raises
     ------
-    InputError
-        Bad rows (``.line`` is the line of the generated CSV text: header + one row each).
     ValueError
-        Bad options or data the survey cannot use (an anchor seen from too few positions or
+        A bad value in a column, named with its row (``ranges['range'][5]: expected a range >= 0,
+        got -1``; ``.field``, ``.entries``, ``.expected``, ``.got``). Bad options or data the survey cannot use (an anchor seen from too few positions or
         from a collinear path), with the command line's message; ``solver="ceres"`` in a
         build without Ceres.
     """
     if dimension not in (2, 3):
         raise ValueError(f"dimension: expected 2 or 3, got {dimension!r}")
     time = _renamed_window(time, times)
-    range_csv = _range_text(ranges, _RANGE_COLUMNS[:5])
-    prior_csv = None if prior is None else _anchor_text(prior)
+    range_columns = _columns(ranges, "ranges", _RANGE_COLUMNS[:5])
+    prior_columns = None if prior is None else _anchor_columns(prior)
     pair_csv = None if anchor_ranges is None else _csv_text(
         _columns(anchor_ranges, "anchor_ranges", ("anchor_a", "anchor_b", "range")))
-    out = _core._survey_csv(
-        range_csv, prior_csv, pair_csv, int(dimension), None if anchor_height is None else float(anchor_height),
+    out = _core._survey(
+        range_columns, prior_columns, pair_csv, int(dimension), None if anchor_height is None else float(anchor_height),
         None if tag_height is None else float(tag_height), str(loss), float(loss_scale), str(solver), epochs or "",
         time or "", bool(skip_bad))
     for message in out["warnings"]:

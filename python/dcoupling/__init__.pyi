@@ -158,6 +158,8 @@ def locate(
     pattern_jacobian: bool = True,
     times: str | None = None,  # deprecated spelling of time
     tdoa: bool = False,
+    rigid_body: Any = None,
+    smooth_lag: float | None = None,
 ) -> Tuple[Columns, dict[str, Any]]: ...
 def calibrate(
     anchors: Any,

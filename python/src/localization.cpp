@@ -1,44 +1,28 @@
-// locate() and calibrate(): the streams behind `dcoupling locate` / `calibrate`, fed from memory. The package
-// turns numpy columns into the CSV text the command reads (shortest round-trip numbers, so no value changes)
-// and parses the positions it writes back into columns: same rows, same numbers, same validation and messages
-// as the command line. Runs without the GIL; Ctrl-C stops the read of the ranges (tracking and smoothing
-// included).
+// locate() and calibrate(): the pipeline behind `dcoupling locate` / `calibrate` on numpy columns. The
+// ranges and anchors go in as typed columns (io::RangeTable, io::anchor_table: the file readers' rules,
+// errors naming `ranges['range'][17]`), the records come out as numpy columns: same rows, same numbers as
+// the command line, no CSV text between. Runs without the GIL; Ctrl-C stops the read of the ranges
+// (tracking and smoothing included).
 #include <pybind11/stl.h>
 
 #include <algorithm>
+#include <bit>
 #include <cmath>
 #include <limits>
+#include <unordered_map>
 
 #include <nlohmann/json.hpp>
 
+#include "columns.hpp"
 #include "common.hpp"
 #include "dcoupling/core/invalid_input.hpp"
 #include "dcoupling/io/detail/localization_json.hpp"
 #include "dcoupling/io/localization_pipeline.hpp"
 #include "dcoupling/io/number_format.hpp"
+#include "dcoupling/io/range_table.hpp"
 
 namespace dcoupling::python {
 namespace {
-
-// The ranges from memory in 64 KiB reads, each a look at the cancel flag (Ctrl-C).
-class CancellableSource final : public io::ByteSource {
- public:
-  CancellableSource(std::string_view data, const std::atomic<bool>& cancel)
-      : source_(data, 1 << 16), cancel_(cancel) {}
-  std::size_t read(char* buffer, std::size_t capacity) override {
-    if (cancel_.load(std::memory_order_relaxed)) throw Cancelled();
-    return source_.read(buffer, capacity);
-  }
-
- private:
-  io::MemorySource source_;
-  const std::atomic<bool>& cancel_;
-};
-
-struct LocateOut {
-  std::string text, summary;
-  std::vector<std::string> warnings;
-};
 
 // The pipeline's records as columns, in the order of the positions CSV's header.
 struct FixColumns {
@@ -88,12 +72,12 @@ py::array_t<T> column(std::vector<T>&& v) {
   return adopt(std::move(v), {n});
 }
 
-// locate(): numpy columns of ranges in (through the ranges reader, so the same rows are
-// refused with the same messages), the pipeline's records out as numpy columns.
-py::tuple locate(const std::string& anchors_csv, const std::string& ranges_csv,
+// locate(): numpy columns of ranges in (a RangeTableSource: the ranges reader's rules on typed
+// values), the pipeline's records out as numpy columns.
+py::tuple locate(const py::dict& anchor_columns, const py::dict& range_columns,
                  const std::optional<std::string>& bias_csv, const std::optional<std::string>& weights_csv,
-                 const std::optional<std::string>& rigid_body_csv, const LocateRequest& request, const std::string& epochs, const std::string& time,
-                 bool skip_bad) {
+                 const std::optional<std::string>& rigid_body_csv, const LocateRequest& request,
+                 const std::string& epochs, const std::string& time, bool skip_bad) {
   struct Out {
     FixColumns columns;
     LocateStatistics statistics;
@@ -101,10 +85,10 @@ py::tuple locate(const std::string& anchors_csv, const std::string& ranges_csv,
     std::string summary;
     std::vector<std::string> warnings;
   };
+  const io::AnchorTable anchors = anchors_from(anchor_columns);
+  RangeColumnsIn ranges(range_columns, request.tdoa);
   Out out = run_interruptible([&](const std::atomic<bool>& cancel) {
     Out o;
-    io::MemorySource anchor_source(anchors_csv);
-    const io::AnchorTable anchors = io::parse_anchors_csv(anchor_source, "anchors");
     LocateRequest asked = request;
     if (weights_csv) {
       io::MemorySource source(*weights_csv);
@@ -128,13 +112,15 @@ py::tuple locate(const std::string& anchors_csv, const std::string& ranges_csv,
       settings.rigid_body = &*body;
       settings.rigid_body_file = "rigid_body";
     }
-    CancellableSource range_source(ranges_csv, cancel);
-    io::CsvScanner scanner(range_source, "ranges");
+    ranges.table.poll = [&cancel] {
+      if (cancel.load(std::memory_order_relaxed)) throw Cancelled();
+    };
     const io::Warn warn = [&](const std::string& message) { o.warnings.push_back(message); };
     io::BadRowPolicy policy(skip_bad, warn);
+    io::RangeTableSource source(ranges.table, anchors, tags, policy);
     o.columns.anchor_ids = &anchors.ids;
     const io::LocateSummary summary = io::locate_records(
-        anchors, tags, settings, scanner, policy, warn,
+        anchors, tags, settings, source, policy, warn,
         [&](const FixRecord& record, const LocateStatistics& s) { o.columns.add(record, s); });
     o.statistics = summary;
     for (int k = 0; k < tags.size(); ++k) o.tag_ids.push_back(tags.id(k));
@@ -187,14 +173,21 @@ struct CalibrateArgs {
   double pattern_min_speed = TrackerOptions{}.pattern_min_speed;
 };
 
-// calibrate(): the bias file `dcoupling calibrate` writes (the same text) and its summary as
-// JSON; the pandas-free columns are parsed back in the package.
-py::tuple calibrate_csv(const std::string& anchors_csv, const std::string& ranges_csv,
-                        const CalibrateArgs& args) {
-  LocateOut out = run_interruptible([&](const std::atomic<bool>& cancel) {
-    LocateOut o;
-    io::MemorySource anchor_source(anchors_csv);
-    const io::AnchorTable anchors = io::parse_anchors_csv(anchor_source, "anchors");
+// calibrate(): the table `dcoupling calibrate` writes (its rows and numbers) as numpy columns, and
+// its summary as JSON.
+py::tuple calibrate(const py::dict& anchor_columns, const py::dict& range_columns,
+                    const CalibrateArgs& args) {
+  struct Out {
+    std::vector<std::string> anchor_id, tag_id;
+    std::vector<double> bias, mad;
+    std::vector<std::int64_t> n;
+    std::string summary;
+    std::vector<std::string> warnings;
+  };
+  const io::AnchorTable anchors = anchors_from(anchor_columns);
+  RangeColumnsIn ranges(range_columns, false);
+  Out out = run_interruptible([&](const std::atomic<bool>& cancel) {
+    Out o;
     io::CalibrateSettings settings;
     settings.dimension = args.dimension;
     settings.tag_height = args.height;
@@ -204,12 +197,30 @@ py::tuple calibrate_csv(const std::string& anchors_csv, const std::string& range
     settings.pattern_first_harmonic = args.pattern_first_harmonic;
     settings.pattern_min_speed = args.pattern_min_speed;
     io::IdIndex tags;
-    CancellableSource range_source(ranges_csv, cancel);
-    io::CsvScanner scanner(range_source, "ranges");
+    ranges.table.poll = [&cancel] {
+      if (cancel.load(std::memory_order_relaxed)) throw Cancelled();
+    };
     const io::Warn warn = [&](const std::string& message) { o.warnings.push_back(message); };
     io::BadRowPolicy policy(args.skip_bad, warn);
-    const io::CalibrateResult result = io::calibrate_stream(anchors, tags, settings, scanner, policy);
-    o.text = io::calibration_table(result, settings, anchors, tags, "ranges");
+    io::RangeTableSource source(ranges.table, anchors, tags, policy);
+    const io::CalibrateResult result =
+        io::calibrate_records(anchors, tags, settings, source, io::SourceLocation{"ranges", 0, 0}, policy);
+    io::calibration_table(result, settings, anchors, tags, "ranges");  // its refusals; the rows follow
+    for (const auto& p : result.pairs) {
+      o.anchor_id.push_back(anchors.ids.id(p.anchor));
+      o.tag_id.push_back(tags.id(p.tag));
+      o.bias.push_back(p.bias);
+      o.n.push_back(static_cast<std::int64_t>(p.samples));
+      o.mad.push_back(p.spread);
+    }
+    for (const auto& p : result.patterns)  // format_bias_pattern_csv's rows: a term per anchor_id, no mad
+      for (std::size_t k = 0; k < 4; ++k) {
+        o.anchor_id.emplace_back(io::kBiasPatternTerms[k]);
+        o.tag_id.push_back(tags.id(p.tag));
+        o.bias.push_back(p.pattern.coefficients[k]);
+        o.n.push_back(static_cast<std::int64_t>(p.samples));
+        o.mad.push_back(std::numeric_limits<double>::quiet_NaN());
+      }
     nlohmann::json summary = {{"pairs", result.pairs.size()},
                               {"rows_read", result.rows_read},
                               {"rows_used", result.rows_used},
@@ -230,7 +241,13 @@ py::tuple calibrate_csv(const std::string& anchors_csv, const std::string& range
     o.summary = summary.dump();
     return o;
   });
-  return py::make_tuple(out.text, out.summary, out.warnings);
+  py::dict bias;
+  bias["anchor_id"] = py::cast(out.anchor_id);
+  bias["tag_id"] = py::cast(out.tag_id);
+  bias["bias"] = column(std::move(out.bias));
+  bias["n"] = column(std::move(out.n));
+  bias["mad"] = column(std::move(out.mad));
+  return py::make_tuple(bias, out.summary, out.warnings);
 }
 
 // Columns -> CSV text, as the package's inputs to the readers: float64 columns in shortest
@@ -330,8 +347,9 @@ void init_localization(py::module_& m) {
             r.pattern_below = v == "hold" ? PatternBelow::hold : PatternBelow::off;
           })
       .def_readwrite("pattern_jacobian", &LocateRequest::pattern_jacobian);
-  m.def("_locate", &locate, py::arg("anchors_csv"), py::arg("ranges_csv"), py::arg("bias_csv"),
-        py::arg("weights_csv"), py::arg("rigid_body_csv"), py::arg("request"), py::arg("epochs"), py::arg("time"), py::arg("skip_bad"));
+  m.def("_locate", &locate, py::arg("anchors"), py::arg("ranges"), py::arg("bias_csv"),
+        py::arg("weights_csv"), py::arg("rigid_body_csv"), py::arg("request"), py::arg("epochs"),
+        py::arg("time"), py::arg("skip_bad"));
   py::class_<CalibrateArgs>(m, "_CalibrateArgs")
       .def(py::init<>())
       .def_readwrite("height", &CalibrateArgs::height)
@@ -342,7 +360,7 @@ void init_localization(py::module_& m) {
       .def_readwrite("pattern", &CalibrateArgs::pattern)
       .def_readwrite("pattern_first_harmonic", &CalibrateArgs::pattern_first_harmonic)
       .def_readwrite("pattern_min_speed", &CalibrateArgs::pattern_min_speed);
-  m.def("_calibrate_csv", &calibrate_csv, py::arg("anchors_csv"), py::arg("ranges_csv"), py::arg("args"));
+  m.def("_calibrate", &calibrate, py::arg("anchors"), py::arg("ranges"), py::arg("args"));
 }
 
 }  // namespace dcoupling::python

@@ -1,6 +1,7 @@
 // dcoupling._core: the library's estimator, scenarios, simulators, sweeps and localization
 // for numpy users. The package's __init__.py re-exports it and documents the conventions.
 #include "common.hpp"
+#include "dcoupling/core/invalid_input.hpp"
 #include "dcoupling/io/input_error.hpp"
 #include "dcoupling/version.hpp"
 
@@ -37,6 +38,17 @@ PYBIND11_MODULE(_core, m) {
       value.attr("key") = e.key();
       value.attr("message") = e.message();  // without the location and key
       PyErr_SetObject(input_error_type, value.ptr());
+    } catch (const dcoupling::InvalidInput& e) {
+      // A ValueError as before, with the parts a caller points at the value by: the field
+      // ("ranges['range']", "smooth_lag"), the entries at fault (rows), what was expected and what came.
+      py::object value = py::reinterpret_borrow<py::object>(PyExc_ValueError)(e.what());
+      value.attr("field") = e.field();
+      py::list entries;
+      for (const std::size_t k : e.entries()) entries.append(k);
+      value.attr("entries") = entries;
+      value.attr("expected") = e.expected();
+      value.attr("got") = e.got();
+      PyErr_SetObject(PyExc_ValueError, value.ptr());
     } catch (const Cancelled&) {
       PyErr_SetString(PyExc_KeyboardInterrupt, "cancelled");
     }

@@ -1,9 +1,10 @@
-// survey(): the anchor survey behind `dcoupling survey` (library dcoupling::survey),
-// fed from memory. The package writes the columns as the CSV text the command reads; the
-// problem, the solve and the summary come from the same io functions as the command's, so
-// the anchors and the statistics are the same numbers.
+// survey(): the anchor survey behind `dcoupling survey` (library dcoupling::survey) on numpy
+// columns: the ranges and the prior go in typed (io::RangeTable, the ranges reader's rules), the
+// anchor-to-anchor ranges as CSV text; the problem, the solve and the summary come from the same
+// io functions as the command's, so the anchors and the statistics are the same numbers.
 #include <pybind11/stl.h>
 
+#include "columns.hpp"
 #include "common.hpp"
 #include "dcoupling/io/detail/localization_json.hpp"
 #include "dcoupling/io/localization_survey.hpp"
@@ -21,11 +22,14 @@ struct SurveyOut {
   std::vector<std::string> warnings;
 };
 
-py::dict survey_csv(const std::string& ranges_csv, const std::optional<std::string>& prior_csv,
-                    const std::optional<std::string>& anchor_ranges_csv, int dimension,
-                    std::optional<double> anchor_height, std::optional<double> tag_height,
-                    const std::string& loss, double loss_scale, const std::string& solver,
-                    const std::string& epochs, const std::string& times, bool skip_bad) {
+py::dict survey(const py::dict& range_columns, const std::optional<py::dict>& prior_columns,
+                const std::optional<std::string>& anchor_ranges_csv, int dimension,
+                std::optional<double> anchor_height, std::optional<double> tag_height,
+                const std::string& loss, double loss_scale, const std::string& solver,
+                const std::string& epochs, const std::string& times, bool skip_bad) {
+  std::optional<io::AnchorTable> prior;
+  if (prior_columns) prior = anchors_from(*prior_columns, "prior");
+  RangeColumnsIn ranges(range_columns, false);
   SurveyOut out = run_interruptible([&](const std::atomic<bool>& cancel) {
     SurveyOut o;
     io::SurveySettings settings;
@@ -39,18 +43,14 @@ py::dict survey_csv(const std::string& ranges_csv, const std::optional<std::stri
     settings.prior_name = "prior";
     if (!epochs.empty()) io::EpochWindow::parse_epochs(epochs, settings.window);
     if (!times.empty()) io::EpochWindow::parse_times(times, settings.window);
-    std::optional<io::AnchorTable> prior;
-    if (prior_csv) {
-      io::MemorySource source(*prior_csv);
-      prior = io::parse_anchors_csv(source, "prior");
-    }
-    io::MemorySource range_source(ranges_csv);
-    io::CsvScanner scanner(range_source, "ranges");
+    ranges.table.poll = [&cancel] {
+      if (cancel.load(std::memory_order_relaxed)) throw Cancelled();
+    };
     std::optional<io::MemorySource> anchor_ranges;
     if (anchor_ranges_csv) anchor_ranges.emplace(*anchor_ranges_csv);
     io::BadRowPolicy policy(skip_bad, [&](const std::string& message) { o.warnings.push_back(message); });
     io::SurveyInput input;
-    io::prepare_survey(settings, scanner, prior ? &*prior : nullptr,
+    io::prepare_survey(settings, ranges.table, prior ? &*prior : nullptr,
                        anchor_ranges ? &*anchor_ranges : nullptr, "anchor_ranges", policy, input);
     SurveyOptions options = io::survey_options(settings);
     options.cancel = &cancel;
@@ -91,7 +91,7 @@ py::dict survey_csv(const std::string& ranges_csv, const std::optional<std::stri
 }  // namespace
 
 void init_survey(py::module_& m) {
-  m.def("_survey_csv", &survey_csv, py::arg("ranges_csv"), py::arg("prior_csv"), py::arg("anchor_ranges_csv"),
+  m.def("_survey", &survey, py::arg("ranges"), py::arg("prior"), py::arg("anchor_ranges_csv"),
         py::arg("dimension"), py::arg("anchor_height"), py::arg("tag_height"), py::arg("loss"),
         py::arg("loss_scale"), py::arg("solver"), py::arg("epochs"), py::arg("times"), py::arg("skip_bad"));
   m.def("_survey_solvers", [] {

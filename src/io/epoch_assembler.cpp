@@ -53,11 +53,11 @@ void EpochWindow::parse_times(std::string_view text, EpochWindow& window) {
 }
 
 EpochAssembler::EpochAssembler(const AnchorTable& anchors, const IdIndex& tags, bool epoch_column,
-                               std::string file, BadRowPolicy& policy, EpochWindow window, OnEpoch on_epoch)
+                               RowNaming rows, BadRowPolicy& policy, EpochWindow window, OnEpoch on_epoch)
     : anchors_(anchors),
       tags_(tags),
       epoch_column_(epoch_column),
-      file_(std::move(file)),
+      rows_(std::move(rows)),
       policy_(policy),
       window_(window),
       on_epoch_(std::move(on_epoch)) {
@@ -72,18 +72,18 @@ void EpochAssembler::add(const RangeRow& row) {
     later = !started_ || row.epoch > epoch_key_;
     if (!later && row.epoch < epoch_key_) {
       policy_.reject(
-          InputError(SourceLocation{file_, row.line, row.key_column}, "epoch",
-                     "epochs in increasing order, the rows of each epoch together",
-                     "epoch " + std::to_string(row.epoch) + " after epoch " + std::to_string(epoch_key_)),
+          rows_.error(row.line, row.key_column, "epoch",
+                      "epochs in increasing order, the rows of each epoch together",
+                      "epoch " + std::to_string(row.epoch) + " after epoch " + std::to_string(epoch_key_)),
           "out_of_order");
       return;
     }
   } else {
     later = !started_ || row.t > t_key_;
     if (!later && row.t < t_key_) {
-      policy_.reject(InputError(SourceLocation{file_, row.line, row.key_column}, "t",
-                                "t non-decreasing, the rows of each t together (no epoch column)",
-                                format_number(row.t) + " after " + format_number(t_key_)),
+      policy_.reject(rows_.error(row.line, row.key_column, "t",
+                                 "t non-decreasing, the rows of each t together (no epoch column)",
+                                 format_number(row.t) + " after " + format_number(t_key_)),
                      "out_of_order");
       return;
     }
@@ -113,11 +113,10 @@ void EpochAssembler::add(const RangeRow& row) {
   const std::uint64_t bit = std::uint64_t{1} << row.anchor;
   if (slot.mask & bit) {
     policy_.reject(
-        InputError(SourceLocation{file_, row.line, row.anchor_column}, "anchor_id",
-                   "each anchor once per epoch and tag",
-                   "anchor '" + anchors_.ids.id(row.anchor) + "' again for tag '" + tags_.id(row.tag) +
-                       "' in epoch " + std::to_string(epoch_number_) + " (first on line " +
-                       std::to_string(slot.line_of_anchor[static_cast<std::size_t>(row.anchor)]) + ")"),
+        rows_.error(row.line, row.anchor_column, "anchor_id", "each anchor once per epoch and tag",
+                    "anchor '" + anchors_.ids.id(row.anchor) + "' again for tag '" + tags_.id(row.tag) +
+                        "' in epoch " + std::to_string(epoch_number_) + " (first on " +
+                        rows_.row(slot.line_of_anchor[static_cast<std::size_t>(row.anchor)]) + ")"),
         "duplicate_anchor");
     return;
   }
@@ -152,13 +151,13 @@ void EpochAssembler::add_difference(const RangeRow& row, Slot& slot) {
     const TdoaMeasurement& m = slot.fix.tdoas[i];
     if ((m.anchor_a == row.anchor && m.anchor_b == row.anchor_b) ||
         (m.anchor_a == row.anchor_b && m.anchor_b == row.anchor)) {
-      policy_.reject(InputError(SourceLocation{file_, row.line, row.anchor_b_column}, "anchor_b",
-                                "each anchor pair once per epoch and tag",
-                                "anchors '" + anchors_.ids.id(row.anchor) + "', '" +
-                                    anchors_.ids.id(row.anchor_b) + "' again for tag '" + tags_.id(row.tag) +
-                                    "' in epoch " + std::to_string(epoch_number_) + " (first on line " +
-                                    std::to_string(slot.tdoa_lines[i]) + ")"),
-                     "duplicate_pair");
+      policy_.reject(
+          rows_.error(row.line, row.anchor_b_column, "anchor_b", "each anchor pair once per epoch and tag",
+                      "anchors '" + anchors_.ids.id(row.anchor) + "', '" + anchors_.ids.id(row.anchor_b) +
+                          "' again for tag '" + tags_.id(row.tag) + "' in epoch " +
+                          std::to_string(epoch_number_) + " (first on " + rows_.row(slot.tdoa_lines[i]) +
+                          ")"),
+          "duplicate_pair");
       return;
     }
   }

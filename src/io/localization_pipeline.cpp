@@ -123,10 +123,10 @@ void append_positions_row(std::string& out, const FixRecord& r, const IdIndex& t
   out += '\n';
 }
 
-std::string skipped_message(const std::string& ranges_file, const TagFix& fix, std::int64_t epoch,
-                            const IdIndex& tags, const std::string& why) {
-  return ranges_file + ":" + std::to_string(fix.line) + ": epoch " + std::to_string(epoch) + ", tag '" +
-         tags.id(fix.tag) + "' skipped: " + why;
+std::string skipped_message(const RowNaming& rows, const TagFix& fix, std::int64_t epoch, const IdIndex& tags,
+                            const std::string& why) {
+  return rows.at(fix.line) + ": epoch " + std::to_string(epoch) + ", tag '" + tags.id(fix.tag) +
+         "' skipped: " + why;
 }
 
 std::string missing_bias_pair(const AnchorTable& anchors, const IdIndex& tags, int anchor, int tag) {
@@ -212,21 +212,24 @@ LocateStreamSettings locate_settings(const LocateRequest& request, const AnchorT
 }
 
 LocateSummary locate_records(const AnchorTable& anchors, IdIndex& tags, const LocateStreamSettings& settings,
-                             CsvScanner& ranges, BadRowPolicy& policy, const Warn& warn,
+                             RangeSource& reader, BadRowPolicy& policy, const Warn& warn,
                              const OnRecord& on_record,
                              const std::function<void(const LocateStatistics&)>& on_start) {
-  RangesReader reader(ranges, anchors, tags, policy, settings.tdoa);
   const RangeColumns columns = reader.columns();
+  if (columns.tdoa != settings.tdoa)
+    throw std::invalid_argument("locate_records: a source of " +
+                                std::string(columns.tdoa ? "TDoA" : "range") + " rows for settings of " +
+                                (settings.tdoa ? "TDoA" : "ranges"));
+  const RowNaming& rows = reader.naming();
   const int truth_dimension = columns.truth_z ? 3 : columns.truth ? 2 : 0;
   LocateSummary summary;
-  summary.ranges_file = ranges.file_name();
+  summary.ranges_file = rows.source();
   std::size_t skip_warnings = 0;
   LocateEvents events;
   const LocateStatistics* statistics = nullptr;
   events.record = [&](const FixRecord& record) { on_record(record, *statistics); };
   events.skipped = [&](const TagFix& fix, std::int64_t epoch, LocateStatus, const std::string& why) {
-    if (warn && skip_warnings++ < settings.max_warnings)
-      warn(skipped_message(summary.ranges_file, fix, epoch, tags, why));
+    if (warn && skip_warnings++ < settings.max_warnings) warn(skipped_message(rows, fix, epoch, tags, why));
   };
   events.missing_bias = [&](int anchor, int tag) {
     const std::string pair = missing_bias_pair(anchors, tags, anchor, tag);
@@ -234,33 +237,30 @@ LocateSummary locate_records(const AnchorTable& anchors, IdIndex& tags, const Lo
     if (warn) warn(settings.bias_file + ": no bias for " + pair + "; its ranges are used uncorrected");
   };
   events.time_backwards = [&](const TagFix& fix, std::int64_t epoch, double previous_t) {
-    throw InputError(SourceLocation{summary.ranges_file, fix.line, 0}, "t",
-                     "times that do not go backwards for a tracked tag (tag '" + tags.id(fix.tag) +
-                         "' was at t = " + format_number(previous_t) + "; epoch " + std::to_string(epoch) +
-                         ")",
-                     format_number(fix.t));
+    rows.fail(fix.line, 0, "t",
+              "times that do not go backwards for a tracked tag (tag '" + tags.id(fix.tag) +
+                  "' was at t = " + format_number(previous_t) + "; epoch " + std::to_string(epoch) + ")",
+              format_number(fix.t));
   };
   Locator locator(anchors.positions, settings, truth_dimension, std::move(events));
   statistics = &locator.statistics();
   if (columns.truth && !statistics->has_error)
     summary.error_note = "the ground truth has no gt_z: no error for a 3-D solve";
   if (on_start) on_start(*statistics);
-  EpochAssembler assembler(anchors, tags, columns.epoch, ranges.file_name(), policy, settings.window,
-                           [&](const CompletedEpoch& epoch) {
-                             if (settings.rigid_body)
-                               for (const TagFix* fix : epoch.fixes)
-                                 if (!settings.rigid_body->offset(fix->tag))
-                                   throw InputError(SourceLocation{summary.ranges_file, fix->line, 0},
-                                                    "tag_id",
-                                                    "a tag of the rigid body in " + settings.rigid_body_file,
-                                                    "'" + tags.id(fix->tag) + "'");
-                             locator.add(epoch);
-                           });
+  EpochAssembler assembler(
+      anchors, tags, columns.epoch, rows, policy, settings.window, [&](const CompletedEpoch& epoch) {
+        if (settings.rigid_body)
+          for (const TagFix* fix : epoch.fixes)
+            if (!settings.rigid_body->offset(fix->tag))
+              rows.fail(fix->line, 0, "tag_id", "a tag of the rigid body in " + settings.rigid_body_file,
+                        "'" + tags.id(fix->tag) + "'");
+        locator.add(epoch);
+      });
   RangeRow row;
   while (reader.next(row)) assembler.add(row);
   assembler.finish();
   static_cast<LocateStatistics&>(summary) = locator.finish();
-  summary.bytes = ranges.bytes_read();
+  summary.bytes = reader.bytes_read();
   summary.rows_read = reader.rows_read();
   summary.bad_rows = policy.skipped();
   for (const auto& [reason, count] : policy.by_reason()) summary.bad_rows_by_reason[reason] = count;
@@ -284,8 +284,9 @@ LocateSummary locate_stream(const AnchorTable& anchors, IdIndex& tags, const Loc
   };
   LocateSummary summary;
   try {
+    RangesReader reader(ranges, anchors, tags, policy, settings.tdoa);
     summary =
-        locate_records(anchors, tags, settings, ranges, policy, warn, on_record,
+        locate_records(anchors, tags, settings, reader, policy, warn, on_record,
                        [&](const LocateStatistics& statistics) { buffer = positions_header(statistics); });
   } catch (...) {
     flush();  // what was complete before the error, as a live pipe would have seen it
@@ -479,8 +480,7 @@ SimulateSummary simulate_stream(const AnchorTable& anchors, IdIndex& tags, const
       }
     }
   };
-  EpochAssembler assembler(anchors, tags, columns.epoch, ranges.file_name(), policy, settings.window,
-                           on_epoch);
+  EpochAssembler assembler(anchors, tags, columns.epoch, reader.naming(), policy, settings.window, on_epoch);
   RangeRow row;
   while (reader.next(row)) assembler.add(row);
   assembler.finish();
@@ -494,8 +494,14 @@ SimulateSummary simulate_stream(const AnchorTable& anchors, IdIndex& tags, const
 CalibrateResult calibrate_stream(const AnchorTable& anchors, IdIndex& tags, const CalibrateSettings& settings,
                                  CsvScanner& ranges, BadRowPolicy& policy) {
   RangesReader reader(ranges, anchors, tags, policy);
+  return calibrate_records(anchors, tags, settings, reader,
+                           SourceLocation{ranges.file_name(), ranges.line(), 0}, policy);
+}
+
+CalibrateResult calibrate_records(const AnchorTable& anchors, IdIndex& tags,
+                                  const CalibrateSettings& settings, RangeSource& reader,
+                                  const SourceLocation& header, BadRowPolicy& policy) {
   const RangeColumns columns = reader.columns();
-  const SourceLocation header{ranges.file_name(), ranges.line(), 0};
   if (!columns.truth)
     throw InputError(header, "header",
                      "ground-truth columns gt_x,gt_y[,gt_z] (calibrate compares ranges with true distances)",
@@ -551,8 +557,7 @@ CalibrateResult calibrate_stream(const AnchorTable& anchors, IdIndex& tags, cons
       }
     }
   };
-  EpochAssembler assembler(anchors, tags, columns.epoch, ranges.file_name(), policy, settings.window,
-                           on_epoch);
+  EpochAssembler assembler(anchors, tags, columns.epoch, reader.naming(), policy, settings.window, on_epoch);
   RangeRow row;
   while (reader.next(row)) assembler.add(row);
   assembler.finish();

@@ -20,6 +20,12 @@ void read_survey_ranges(CsvScanner& ranges, const AnchorTable* prior, BadRowPoli
     reader.emplace(ranges, *prior, input.tags, policy);
   else
     reader.emplace(ranges, input.anchors, input.tags, policy);
+  read_survey_rows(*reader, policy, window, input);
+}
+
+void read_survey_rows(RangeSource& source, BadRowPolicy& policy, const EpochWindow& window,
+                      SurveyInput& input) {
+  RangeSource* const reader = &source;
   const bool epoch_column = reader->columns().epoch;
   // Position = (epoch, tag); without an epoch column, rows with equal t share an epoch.
   std::map<std::pair<double, int>, int> position_of;
@@ -67,9 +73,12 @@ std::string format_anchors_csv(const IdIndex& ids, const Eigen::MatrixXd& anchor
   return out;
 }
 
-void prepare_survey(const SurveySettings& settings, CsvScanner& ranges, const AnchorTable* prior,
-                    ByteSource* anchor_ranges, const std::string& anchor_ranges_name, BadRowPolicy& policy,
-                    SurveyInput& input) {
+namespace {
+
+// The settings' rules, the rows (`read`), then the rest of the problem.
+template <class ReadRows>
+void prepare(const SurveySettings& settings, const AnchorTable* prior, ByteSource* anchor_ranges,
+             const std::string& anchor_ranges_name, SurveyInput& input, ReadRows read) {
   if (settings.dimension != 2 && settings.dimension != 3)
     throw InvalidInput("--dimension", "2 or 3", std::to_string(settings.dimension));
   if (settings.dimension == 3 && (settings.anchor_height || settings.tag_height))
@@ -87,7 +96,7 @@ void prepare_survey(const SurveySettings& settings, CsvScanner& ranges, const An
                        "anchors with " + std::to_string(settings.dimension) + " coordinates for a " +
                            std::to_string(settings.dimension) + "-D survey",
                        std::to_string(prior->dimension()));
-  read_survey_ranges(ranges, prior, policy, settings.window, input);
+  read();
   SurveyProblem& problem = input.problem;
   problem.dimension = settings.dimension;
   problem.anchor_height = settings.anchor_height.value_or(0.0);
@@ -95,6 +104,30 @@ void prepare_survey(const SurveySettings& settings, CsvScanner& ranges, const An
   if (prior) problem.prior = Eigen::MatrixXd(prior->positions.topRows(settings.dimension));
   if (anchor_ranges)
     problem.anchor_ranges = parse_anchor_ranges_csv(*anchor_ranges, anchor_ranges_name, input.anchors);
+}
+
+}  // namespace
+
+void prepare_survey(const SurveySettings& settings, CsvScanner& ranges, const AnchorTable* prior,
+                    ByteSource* anchor_ranges, const std::string& anchor_ranges_name, BadRowPolicy& policy,
+                    SurveyInput& input) {
+  prepare(settings, prior, anchor_ranges, anchor_ranges_name, input,
+          [&] { read_survey_ranges(ranges, prior, policy, settings.window, input); });
+}
+
+void prepare_survey(const SurveySettings& settings, const RangeTable& ranges, const AnchorTable* prior,
+                    ByteSource* anchor_ranges, const std::string& anchor_ranges_name, BadRowPolicy& policy,
+                    SurveyInput& input) {
+  prepare(settings, prior, anchor_ranges, anchor_ranges_name, input, [&] {
+    if (prior) {
+      input.anchors = prior->ids;
+      RangeTableSource source(ranges, *prior, input.tags, policy);
+      read_survey_rows(source, policy, settings.window, input);
+    } else {
+      RangeTableSource source(ranges, input.anchors, input.tags, policy);
+      read_survey_rows(source, policy, settings.window, input);
+    }
+  });
 }
 
 SurveyOptions survey_options(const SurveySettings& settings) {

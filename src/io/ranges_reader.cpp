@@ -1,10 +1,12 @@
 #include "dcoupling/io/ranges_reader.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 #include <stdexcept>
 
 #include "csv_columns.hpp"
+#include "dcoupling/core/invalid_input.hpp"
 #include "dcoupling/io/number_format.hpp"
 
 namespace dcoupling::io {
@@ -25,6 +27,43 @@ void BadRowPolicy::reject(const InputError& error, std::string_view reason) {
   if (warn_ && skipped_ <= max_warnings_) warn_(std::string(error.what()) + " (row skipped)");
 }
 
+void BadRowPolicy::reject(const std::exception_ptr& error, std::string_view reason) {
+  if (!skip_bad_) std::rethrow_exception(error);
+  std::string message;
+  try {
+    std::rethrow_exception(error);
+  } catch (const std::exception& e) {
+    message = e.what();
+  }
+  ++skipped_;
+  const auto it = by_reason_.find(reason);
+  if (it == by_reason_.end())
+    by_reason_.emplace(std::string(reason), 1);
+  else
+    ++it->second;
+  if (warn_ && skipped_ <= max_warnings_) warn_(message + " (row skipped)");
+}
+
+std::string RowNaming::row(int where) const { return (table_ ? "row " : "line ") + std::to_string(where); }
+
+std::string RowNaming::at(int where) const {
+  return table_ ? source_ + "[" + std::to_string(where) + "]" : source_ + ":" + std::to_string(where);
+}
+
+std::exception_ptr RowNaming::error(int where, int column, const std::string& key,
+                                    const std::string& expected, const std::string& got) const {
+  if (!table_)
+    return std::make_exception_ptr(InputError(SourceLocation{source_, where, column}, key, expected, got));
+  const std::string field = key.empty() ? source_ : source_ + "['" + key + "']";
+  return std::make_exception_ptr(
+      InvalidInput(field, {static_cast<std::size_t>(std::max(where, 0))}, expected, got));
+}
+
+void RowNaming::fail(int where, int column, const std::string& key, const std::string& expected,
+                     const std::string& got) const {
+  std::rethrow_exception(error(where, column, key, expected, got));
+}
+
 namespace {
 const AnchorTable& no_anchors() {
   static const AnchorTable empty;
@@ -34,18 +73,32 @@ const AnchorTable& no_anchors() {
 
 RangesReader::RangesReader(CsvScanner& scanner, const AnchorTable& anchors, IdIndex& tags,
                            BadRowPolicy& policy)
-    : scanner_(scanner), anchors_(anchors), tags_(tags), policy_(policy) {
+    : scanner_(scanner),
+      anchors_(anchors),
+      tags_(tags),
+      policy_(policy),
+      naming_(RowNaming::file(scanner.file_name())) {
   read_header();
 }
 
 RangesReader::RangesReader(CsvScanner& scanner, const AnchorTable& anchors, IdIndex& tags,
                            BadRowPolicy& policy, bool tdoa)
-    : scanner_(scanner), anchors_(anchors), tags_(tags), policy_(policy), tdoa_(tdoa) {
+    : scanner_(scanner),
+      anchors_(anchors),
+      tags_(tags),
+      policy_(policy),
+      tdoa_(tdoa),
+      naming_(RowNaming::file(scanner.file_name())) {
   read_header();
 }
 
 RangesReader::RangesReader(CsvScanner& scanner, IdIndex& anchor_ids, IdIndex& tags, BadRowPolicy& policy)
-    : scanner_(scanner), anchors_(no_anchors()), open_anchors_(&anchor_ids), tags_(tags), policy_(policy) {
+    : scanner_(scanner),
+      anchors_(no_anchors()),
+      open_anchors_(&anchor_ids),
+      tags_(tags),
+      policy_(policy),
+      naming_(RowNaming::file(scanner.file_name())) {
   read_header();
 }
 

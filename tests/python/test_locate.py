@@ -79,7 +79,7 @@ def test_tracking_gives_the_cli_rows(cli, source_dir, tmp_path, mode):
         want_summary = json.load(f)
     assert want_summary.pop("ranges") == str(source_dir / "data/uwb-planar/dynamic_mid_ranges.csv")
     assert summary.pop("ranges") == "ranges"
-    assert summary.pop("bytes") > 0 and want_summary.pop("bytes") > 0  # the file's bytes, not the generated text's
+    assert summary.pop("bytes") == 0 and want_summary.pop("bytes") > 0  # columns have no bytes: no text between
     assert summary == want_summary and summary["mode"] == mode
 
 
@@ -150,11 +150,13 @@ def test_structured_array_and_plain_anchor_array():
     assert summary["fixes"]["located"] == 1
 
 
-def test_bad_range_is_an_input_error():
+def test_bad_range_names_the_column_and_the_row():
     anchors = np.array([[0.0, 0.0], [5.0, 0.0], [0.0, 5.0]])
-    with pytest.raises(dcoupling.InputError) as e:
+    with pytest.raises(ValueError) as e:
         dcoupling.locate(anchors, {"t": [0, 0, 0], "anchor_id": [0, 1, 2], "range": [1.0, -2.0, 1.0]})
-    assert e.value.key == "range" and e.value.line == 3
+    assert str(e.value) == "ranges['range'][1]: expected a range >= 0, got -2"
+    assert (e.value.field, e.value.entries, e.value.expected, e.value.got) == (
+        "ranges['range']", [1], "a range >= 0", "-2")
 
 
 def test_anchor_geometry_messages_name_the_python_keywords():
@@ -232,7 +234,7 @@ def test_a_nan_range_is_named_not_an_empty_field():
     anchors = np.array([[0.0, 0.0], [5.0, 0.0], [0.0, 5.0]])
     with pytest.raises(ValueError) as e:
         dcoupling.locate(anchors, {"t": [0, 0, 0], "anchor_id": [0, 1, 2], "range": [1.0, np.nan, 1.0]})
-    assert str(e.value) == "ranges['range'][1]: expected a finite number, got nan (1 non-finite value in the column)"
+    assert str(e.value) == "ranges['range'][1]: expected a finite number, got nan"
     with pytest.raises(ValueError, match=r"anchors\['y'\]\[2\]: expected a finite number, got inf"):
         dcoupling.locate(np.array([[0.0, 0.0], [5.0, 0.0], [0.0, np.inf]]),
                          {"t": [0, 0, 0], "anchor_id": [0, 1, 2], "range": [1.0, 2.0, 1.0]})
@@ -289,3 +291,71 @@ def test_rigid_body_gives_the_cli_rows(cli, source_dir, tmp_path, mode):
     assert summary["rigid_body"]["tags"] == 3
     with pytest.raises(ValueError, match="^rigid_body: expected only with track or smooth"):
         dcoupling.locate(anchors, ranges, height=0.964, rigid_body=body)
+
+
+def test_whole_recording_default_options_bit_for_bit(cli, source_dir, tmp_path):
+    # The largest shipped recording, every epoch, the defaults (robust single-epoch fixes with their
+    # verdict columns): the rows of `dcoupling locate` to the bit, whether the ids come as text or
+    # as integers (both are the file's text: '3' is 3).
+    anchors, ranges = load(source_dir)
+    data = source_dir / "data/uwb-planar"
+    want = read_columns_text(cli("locate", "--anchors", data / "anchors.csv", "--ranges",
+                                 data / "dynamic_mid_ranges.csv", "--height", 0.964).stdout)
+    positions, summary = dcoupling.locate(anchors, ranges, height=0.964)
+    assert {"robust", "rejected_anchors", "err"} <= set(positions) and len(want["x"]) == 3873
+    assert_same_columns(positions, want)
+    as_integers = dict(ranges, anchor_id=ranges["anchor_id"].astype(np.int64), tag_id=ranges["tag_id"].astype(int))
+    as_integers["epoch"] = ranges["epoch"].astype(np.float64)  # whole numbers as floats are taken
+    numbered, _ = dcoupling.locate({"anchor_id": anchors["anchor_id"].astype(int), "x": anchors["x"],
+                                    "y": anchors["y"], "z": anchors["z"]}, as_integers, height=0.964)
+    assert_same_columns(numbered, want)
+    # Float ids are their shortest text, as a file holds them: 3.0 is '3' (the anchors' ids stay integers).
+    as_floats = dict(as_integers, anchor_id=ranges["anchor_id"].astype(np.float64))
+    floated, _ = dcoupling.locate({"anchor_id": anchors["anchor_id"].astype(int), "x": anchors["x"],
+                                   "y": anchors["y"], "z": anchors["z"]}, as_floats, height=0.964)
+    assert_same_columns(floated, want)
+
+
+def read_columns_text(text):
+    rows = list(csv.reader(text.splitlines()))
+    return {name: [r[k] for r in rows[1:]] for k, name in enumerate(rows[0])}
+
+
+def test_skip_bad_counts_bad_columns_as_the_cli_counts_bad_lines(cli, tmp_path):
+    # The same table as a file and as columns: every kind of bad row the columns can hold.
+    anchors = np.array([[0.0, 0.0], [4.0, 0.0], [0.0, 3.0], [4.0, 3.0]])
+    rows = [(0, 0, "0", 2.5), (0, 0, "1", 2.9), (0, 0, "2", 2.2), (0, 0, "3", 3.1),
+            (1, 1, "0", -1.0), (1, 1, "9", 2.0), (1, 1, "1", 2.0), (1, 1, "1", 2.1), (1, 1, "2", 2.4),
+            (1, 1, "3", 2.6), (math.nan, 1, "3", 2.6), (0.5, 0, "2", 1.0), (2, 2, "0", math.inf)]
+    names = ("t", "epoch", "anchor_id", "range")
+    (tmp_path / "anchors.csv").write_text("anchor_id,x,y\n" + "".join(
+        f"{k},{x!r},{y!r}\n" for k, (x, y) in enumerate(anchors)))
+    (tmp_path / "ranges.csv").write_text(",".join(names) + "\n" + "".join(
+        ",".join("" if isinstance(v, float) and math.isnan(v) else repr(v) if isinstance(v, float) else str(v)
+                 for v in row) + "\n" for row in rows))
+    cli("locate", "--anchors", tmp_path / "anchors.csv", "--ranges", tmp_path / "ranges.csv", "--skip-bad",
+        "--summary", tmp_path / "summary.json")
+    want = json.loads((tmp_path / "summary.json").read_text())
+    columns = {name: np.array([row[k] for row in rows]) for k, name in enumerate(names)}
+    columns["t"] = columns["t"].astype(float)
+    columns["range"] = columns["range"].astype(float)
+    columns["epoch"] = columns["epoch"].astype(int)
+    with pytest.warns(UserWarning, match=r"ranges\['range'\]\[4\]: expected a range >= 0, got -1 \(row skipped\)"):
+        _, summary = dcoupling.locate(anchors, columns, skip_bad=True)
+    assert summary["rows"] == want["rows"]
+    assert summary["rows"]["bad_by_reason"] == {"bad_range": 2, "bad_time": 1, "duplicate_anchor": 1,
+                                                "out_of_order": 1, "unknown_anchor": 1}
+    assert summary["fixes"] == want["fixes"]
+
+
+def test_bad_columns_name_the_argument():
+    anchors = np.array([[0.0, 0.0], [5.0, 0.0], [0.0, 5.0]])
+    good = {"t": [0, 0, 0], "anchor_id": [0, 1, 2], "range": [1.0, 2.0, 1.0]}
+    with pytest.raises(ValueError, match=r"^ranges\['range'\]: expected numbers, got dtype <U1$"):
+        dcoupling.locate(anchors, dict(good, range=["a", "b", "c"]))
+    with pytest.raises(ValueError, match=r"^ranges\['epoch'\]\[2\]: expected an integer, got 1.5$"):
+        dcoupling.locate(anchors, dict(good, epoch=[0.0, 0.0, 1.5]))
+    with pytest.raises(ValueError, match=r"^ranges: expected the columns t, anchor_id, range .*, got no 'range'$"):
+        dcoupling.locate(anchors, {"t": [0, 0, 0], "anchor_id": [0, 1, 2]})
+    with pytest.raises(ValueError, match=r"^anchors\['anchor_id'\]\[1\]: expected each anchor id once, got '0' again"):
+        dcoupling.locate({"anchor_id": [0, 0, 2], "x": [0.0, 5.0, 0.0], "y": [0.0, 0.0, 5.0]}, good)

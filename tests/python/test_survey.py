@@ -100,9 +100,10 @@ def test_bad_input_and_bad_data_raise_with_the_cli_messages():
     ranges = layout_ranges(anchors, path)
     ranges["range"] = ranges["range"].copy()
     ranges["range"][5] = -1.0
-    with pytest.raises(dcoupling.InputError) as e:
+    with pytest.raises(ValueError) as e:
         dcoupling.survey(ranges)
-    assert e.value.key == "range" and e.value.line == 7  # header + 6 rows
+    assert str(e.value) == "ranges['range'][5]: expected a range >= 0, got -1"
+    assert (e.value.field, e.value.entries) == ("ranges['range']", [5])
     straight = layout_ranges(anchors, np.column_stack([np.linspace(0, 4, 20), np.full(20, 1.0)]))
     with pytest.raises(ValueError, match=r"ranges: anchor '\d': expected ranges from tag positions that span 2-D"):
         dcoupling.survey(straight)
@@ -140,7 +141,7 @@ def test_survey_stops_on_ctrl_c(rng, monkeypatch, delay):
     ranges["range"] = np.abs(ranges["range"] + rng.normal(0, 0.1, size=ranges["range"].shape))
     ranges["range"][::17] += 2.0
     fired = {}
-    original = dcoupling._core._survey_csv
+    original = dcoupling._core._survey
 
     def interrupt():
         fired["at"] = time.monotonic()
@@ -151,7 +152,7 @@ def test_survey_stops_on_ctrl_c(rng, monkeypatch, delay):
         fired["timer"].start()
         return original(*args)
 
-    monkeypatch.setattr(dcoupling._core, "_survey_csv", timed)
+    monkeypatch.setattr(dcoupling._core, "_survey", timed)
     try:
         with pytest.raises(KeyboardInterrupt):
             dcoupling.survey(ranges)

@@ -39,8 +39,9 @@ using dcoupling::TagFix;
 class EpochAssembler {
  public:
   using OnEpoch = std::function<void(const CompletedEpoch&)>;
-  /// anchors and tags name the ids in messages; both must outlive the assembler.
-  EpochAssembler(const AnchorTable& anchors, const IdIndex& tags, bool epoch_column, std::string file,
+  /// anchors and tags name the ids in messages, `rows` the rows (the source's naming); anchors
+  /// and tags must outlive the assembler.
+  EpochAssembler(const AnchorTable& anchors, const IdIndex& tags, bool epoch_column, RowNaming rows,
                  BadRowPolicy& policy, EpochWindow window, OnEpoch on_epoch);
 
   void add(const RangeRow& row);
@@ -57,7 +58,7 @@ class EpochAssembler {
   const AnchorTable& anchors_;
   const IdIndex& tags_;
   bool epoch_column_;
-  std::string file_;
+  RowNaming rows_;
   BadRowPolicy& policy_;
   EpochWindow window_;
   OnEpoch on_epoch_;

@@ -66,8 +66,8 @@ void append_positions_row(std::string& out, const FixRecord& record, const IdInd
                           const LocateStatistics& statistics, const IdIndex* anchors = nullptr);
 
 /// The messages locate warns with: a skipped fix, a pair without a bias.
-std::string skipped_message(const std::string& ranges_file, const TagFix& fix, std::int64_t epoch,
-                            const IdIndex& tags, const std::string& why);
+std::string skipped_message(const RowNaming& rows, const TagFix& fix, std::int64_t epoch, const IdIndex& tags,
+                            const std::string& why);
 std::string missing_bias_pair(const AnchorTable& anchors, const IdIndex& tags, int anchor, int tag);
 
 /// Reads `ranges`, writes `t,epoch,tag_id,x,y[,z]` (with --refine `x_linear,...`; tracking
@@ -79,12 +79,14 @@ std::string missing_bias_pair(const AnchorTable& anchors, const IdIndex& tags, i
 LocateSummary locate_stream(const AnchorTable& anchors, IdIndex& tags, const LocateStreamSettings& settings,
                             CsvScanner& ranges, ByteSink& out, BadRowPolicy& policy, const Warn& warn);
 
-/// The pipeline over a ranges stream without a format on the output side: every record to
-/// `on_record` (with the run's statistics so far: dimension, mode, columns), `on_start` once
-/// before the first. Same reading, warnings and summary as locate_stream.
+/// The pipeline over any source of ranges rows (a file's RangesReader, columns in memory:
+/// RangeTableSource) without a format on either side: every record to `on_record` (with the
+/// run's statistics so far: dimension, mode, columns), `on_start` once before the first. The
+/// source's tdoa must be settings.tdoa; its RowNaming names rows in warnings and errors. What
+/// locate_stream runs, and Python's locate() with numpy columns.
 using OnRecord = std::function<void(const FixRecord&, const LocateStatistics&)>;
 LocateSummary locate_records(const AnchorTable& anchors, IdIndex& tags, const LocateStreamSettings& settings,
-                             CsvScanner& ranges, BadRowPolicy& policy, const Warn& warn,
+                             RangeSource& ranges, BadRowPolicy& policy, const Warn& warn,
                              const OnRecord& on_record,
                              const std::function<void(const LocateStatistics&)>& on_start = {});
 
@@ -141,6 +143,10 @@ struct CalibrateResult {
 /// Throws InputError when the file has no ground truth or the true distance cannot be formed.
 CalibrateResult calibrate_stream(const AnchorTable& anchors, IdIndex& tags, const CalibrateSettings& settings,
                                  CsvScanner& ranges, BadRowPolicy& policy);
+/// The same over any source of range rows; `header` locates the errors about missing truth.
+CalibrateResult calibrate_records(const AnchorTable& anchors, IdIndex& tags,
+                                  const CalibrateSettings& settings, RangeSource& ranges,
+                                  const SourceLocation& header, BadRowPolicy& policy);
 
 /// The bias file of a calibration (`dcoupling calibrate`'s standard output, what --bias and
 /// locate(bias=...) read): the per-pair rows, then with settings.pattern each tag's pattern rows.

@@ -10,6 +10,7 @@
 
 #include "dcoupling/core/invalid_input.hpp"
 #include "dcoupling/io/localization_csv.hpp"
+#include "dcoupling/io/range_table.hpp"
 #include "dcoupling/localization/anchor_survey.hpp"
 
 namespace dcoupling::io {
@@ -44,6 +45,10 @@ struct SurveySettings {
 void prepare_survey(const SurveySettings& settings, CsvScanner& ranges, const AnchorTable* prior,
                     ByteSource* anchor_ranges, const std::string& anchor_ranges_name, BadRowPolicy& policy,
                     SurveyInput& input);
+/// The same with the ranges as columns in memory (Python): InvalidInput for bad values.
+void prepare_survey(const SurveySettings& settings, const RangeTable& ranges, const AnchorTable* prior,
+                    ByteSource* anchor_ranges, const std::string& anchor_ranges_name, BadRowPolicy& policy,
+                    SurveyInput& input);
 
 SurveyOptions survey_options(const SurveySettings& settings);
 
@@ -61,6 +66,9 @@ std::string format_survey_summary(const SurveySettings& settings, const SurveyIn
 /// input (as for locate); without, ids are collected. Throws InputError.
 void read_survey_ranges(CsvScanner& ranges, const AnchorTable* prior, BadRowPolicy& policy,
                         const EpochWindow& window, SurveyInput& input);
+/// The rows of any source (made on `input`'s id tables: the prior's ids or open ones).
+void read_survey_rows(RangeSource& ranges, BadRowPolicy& policy, const EpochWindow& window,
+                      SurveyInput& input);
 
 /// `anchor_id,x,y[,z]`: z = `height` for 2-D coordinates when given.
 std::string format_anchors_csv(const IdIndex& ids, const Eigen::MatrixXd& anchors,

@@ -5,6 +5,7 @@
 /// row by row, and what happens to a bad row (docs/localization.md).
 #include <Eigen/Core>
 #include <cstdint>
+#include <exception>
 #include <functional>
 #include <map>
 #include <string>
@@ -27,6 +28,8 @@ class BadRowPolicy {
 
   /// Throws `error` unless skipping bad rows.
   void reject(const InputError& error, std::string_view reason);
+  /// The same for an error of any type (RowNaming::error).
+  void reject(const std::exception_ptr& error, std::string_view reason);
   bool skip_bad() const { return skip_bad_; }
   std::size_t skipped() const { return skipped_; }
   std::size_t unreported() const { return skipped_ > max_warnings_ ? skipped_ - max_warnings_ : 0; }
@@ -40,6 +43,30 @@ class BadRowPolicy {
   std::map<std::string, std::size_t, std::less<>> by_reason_;
 };
 
+/// How a source of rows names a bad value: a file by FILE:LINE:COL (InputError), columns in
+/// memory by NAME['column'][row] (InvalidInput whose entry is the 0-based row).
+class RowNaming {
+ public:
+  static RowNaming file(std::string name) { return RowNaming(std::move(name), false); }
+  static RowNaming table(std::string name) { return RowNaming(std::move(name), true); }
+  const std::string& source() const { return source_; }
+  bool is_table() const { return table_; }
+  /// Another row in a message: "line 7" (a file's) or "row 5" (a table's).
+  std::string row(int where) const;
+  /// What a message about a whole row starts with: "FILE:LINE" or "NAME[ROW]".
+  std::string at(int where) const;
+  /// The error about `key` of the row at `where`; column: a file's, 1-based (0: unknown).
+  std::exception_ptr error(int where, int column, const std::string& key, const std::string& expected,
+                           const std::string& got) const;
+  [[noreturn]] void fail(int where, int column, const std::string& key, const std::string& expected,
+                         const std::string& got) const;
+
+ private:
+  RowNaming(std::string source, bool table) : source_(std::move(source)), table_(table) {}
+  std::string source_;
+  bool table_ = false;
+};
+
 struct RangeColumns {
   bool epoch = false;    ///< an `epoch` column (else rows with equal t group)
   bool tag = false;      ///< a `tag_id` column (else one tag with the empty id)
@@ -50,7 +77,7 @@ struct RangeColumns {
 
 /// One valid ranges row. Text is not kept: ids are resolved to indices.
 struct RangeRow {
-  int line = 0;
+  int line = 0;           ///< a file's line, or a table's 0-based row (RowNaming)
   int anchor_column = 0;  ///< 1-based, for messages about the anchor
   int key_column = 0;     ///< 1-based column of epoch (or t without epoch)
   double t = 0.0;
@@ -64,8 +91,23 @@ struct RangeRow {
   Eigen::Vector3d truth = Eigen::Vector3d::Zero();  ///< z is NaN without gt_z
 };
 
+/// Valid ranges rows one by one, from a file (RangesReader) or from columns in memory
+/// (RangeTableSource): what the pipeline's readers (locate_records, calibrate, simulate) take.
+class RangeSource {
+ public:
+  virtual ~RangeSource() = default;
+  virtual const RangeColumns& columns() const = 0;
+  /// The next valid row; false at the end of input. Bad rows go to the policy.
+  virtual bool next(RangeRow& row) = 0;
+  /// Rows seen (valid and bad).
+  virtual std::uint64_t rows_read() const = 0;
+  /// Bytes of a file read so far (0 for columns).
+  virtual std::uint64_t bytes_read() const = 0;
+  virtual const RowNaming& naming() const = 0;
+};
+
 /// Streams a ranges file row by row. Bad rows go to the policy (error or counted skip).
-class RangesReader {
+class RangesReader final : public RangeSource {
  public:
   /// Reads the header. Throws InputError for an empty input, a missing required column
   /// (t, anchor_id, range) or half of the truth columns (gt_x without gt_y).
@@ -77,11 +119,13 @@ class RangesReader {
   /// in order of first appearance instead of looked up.
   RangesReader(CsvScanner& scanner, IdIndex& anchor_ids, IdIndex& tags, BadRowPolicy& policy);
 
-  const RangeColumns& columns() const { return columns_; }
+  const RangeColumns& columns() const override { return columns_; }
   /// The next valid row; false at the end of input.
-  bool next(RangeRow& row);
+  bool next(RangeRow& row) override;
   /// Data lines seen (valid and bad).
-  std::uint64_t rows_read() const { return rows_read_; }
+  std::uint64_t rows_read() const override { return rows_read_; }
+  std::uint64_t bytes_read() const override { return scanner_.bytes_read(); }
+  const RowNaming& naming() const override { return naming_; }
 
  private:
   bool parse(RangeRow& row);
@@ -99,6 +143,7 @@ class RangesReader {
   int anchor_b_ = -1;
   int t_ = -1, epoch_ = -1, anchor_ = -1, tag_ = -1, range_ = -1, gt_x_ = -1, gt_y_ = -1, gt_z_ = -1;
   std::uint64_t rows_read_ = 0;
+  RowNaming naming_;
 };
 
 }  // namespace dcoupling::io
