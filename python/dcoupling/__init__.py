@@ -269,8 +269,8 @@ def sweep(scenario, rotations=None, perturbations=None, trials=100, threads=None
 # ---------------------------------------------------------------------------------------
 # Localization: the pipeline of `dcoupling locate`, `calibrate` and `survey`, fed with columns
 # instead of files: the ranges and anchors go in as typed columns (the file readers' rules, in
-# C++), the records come out as columns. The small tables (bias, weights, rigid body, anchor
-# ranges) still go as CSV text to the file readers.
+# C++), the records come out as columns; so do the bias, weights and rigid-body tables (the
+# survey's anchor ranges still go as CSV text to the file reader).
 
 _RANGE_COLUMNS = ("t", "epoch", "anchor_id", "tag_id", "range", "gt_x", "gt_y", "gt_z")
 _TDOA_COLUMNS = ("t", "epoch", "anchor_a", "anchor_b", "tag_id", "tdoa", "gt_x", "gt_y", "gt_z")
@@ -420,10 +420,9 @@ def locate(anchors, ranges, height=None, bias=None, dimension=None, refine=False
     """
     time = _renamed_window(time, times)
     range_columns = _columns(ranges, "ranges", _TDOA_COLUMNS if tdoa else _RANGE_COLUMNS)
-    bias_csv = None if bias is None else _csv_text(_columns(bias, "bias", ("anchor_id", "tag_id", "bias")))
-    weights_csv = None if weights is None else _csv_text(_columns(weights, "weights", ("anchor_id", "sigma")))
-    body_csv = None if rigid_body is None else _csv_text(
-        _columns(rigid_body, "rigid_body", ("tag_id", "x_body", "y_body")))
+    bias_columns = None if bias is None else _columns(bias, "bias", ("anchor_id", "tag_id", "bias"))
+    weight_columns = None if weights is None else _columns(weights, "weights", ("anchor_id", "sigma"))
+    body_columns = None if rigid_body is None else _columns(rigid_body, "rigid_body", ("tag_id", "x_body", "y_body"))
     # The option rules are LocateRequest::validate()'s (the command line's too).
     request = _core._LocateRequest()
     request.tdoa, request.bias = bool(tdoa), bias is not None
@@ -442,7 +441,7 @@ def locate(anchors, ranges, height=None, bias=None, dimension=None, refine=False
     request.nlos_extra = None if nlos_extra is None else _extra_range(nlos_extra)
     request.pattern_min_speed, request.pattern_below = float(pattern_min_speed), str(pattern_below)
     request.pattern_jacobian = bool(pattern_jacobian)
-    positions, summary, messages = _core._locate(_anchor_columns(anchors), range_columns, bias_csv, weights_csv, body_csv, request,
+    positions, summary, messages = _core._locate(_anchor_columns(anchors), range_columns, bias_columns, weight_columns, body_columns, request,
                                                  epochs or "", time or "", bool(skip_bad))
     for name in ("robust", "rejected_anchors"):  # single-epoch robust fixes: what was rejected and why
         if name in positions:

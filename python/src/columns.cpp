@@ -141,4 +141,19 @@ io::AnchorTable anchors_from(const py::dict& columns, const std::string& name) {
   return io::anchor_table(name, row_ids, points);
 }
 
+SideTableIn::SideTableIn(const py::dict& columns, const std::string& name,
+                         const std::vector<std::string>& id_names,
+                         const std::vector<std::string>& number_names) {
+  std::string all;
+  for (const auto* names : {&id_names, &number_names})
+    for (const std::string& key : *names) all += (all.empty() ? "" : ", ") + key;
+  for (const auto* names : {&id_names, &number_names})
+    for (const std::string& key : *names)
+      if (!columns.contains(key)) throw InvalidInput(name, "the columns " + all, "no '" + key + "'");
+  for (const std::string& key : id_names)
+    ids.emplace(key, id_column(columns[key.c_str()], name + "['" + key + "']"));
+  for (const std::string& key : number_names)
+    numbers.emplace(key, number_column(columns[key.c_str()], name + "['" + key + "']"));
+}
+
 }  // namespace dcoupling::python

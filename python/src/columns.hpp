@@ -1,6 +1,8 @@
 #pragma once
 // Numpy columns as the localization pipeline's typed inputs (io::RangeTable, io::AnchorTable): shared by
 // locate/calibrate and survey. A column that cannot be one is an InvalidInput naming it.
+#include <map>
+#include <span>
 #include <string>
 #include <vector>
 
@@ -26,6 +28,18 @@ struct RangeColumnsIn {
   std::vector<py::object> keep;
 
   RangeColumnsIn(const py::dict& columns, bool tdoa);
+};
+
+/// A side table's columns (bias, weights, rigid body), each required: ids and numbers by name.
+struct SideTableIn {
+  std::map<std::string, io::IdColumn> ids;
+  std::map<std::string, DoubleArray> numbers;
+  SideTableIn(const py::dict& columns, const std::string& name, const std::vector<std::string>& id_names,
+              const std::vector<std::string>& number_names);
+  std::span<const double> number(const std::string& key) const {
+    const DoubleArray& a = numbers.at(key);
+    return {a.data(), static_cast<std::size_t>(a.size())};
+  }
 };
 
 /// Anchors from columns anchor_id, x, y[, z] named `name` (the package makes them for a (p, n) array).

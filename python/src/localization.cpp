@@ -75,8 +75,8 @@ py::array_t<T> column(std::vector<T>&& v) {
 // locate(): numpy columns of ranges in (a RangeTableSource: the ranges reader's rules on typed
 // values), the pipeline's records out as numpy columns.
 py::tuple locate(const py::dict& anchor_columns, const py::dict& range_columns,
-                 const std::optional<std::string>& bias_csv, const std::optional<std::string>& weights_csv,
-                 const std::optional<std::string>& rigid_body_csv, const LocateRequest& request,
+                 const std::optional<py::dict>& bias_columns, const std::optional<py::dict>& weight_columns,
+                 const std::optional<py::dict>& rigid_body_columns, const LocateRequest& request,
                  const std::string& epochs, const std::string& time, bool skip_bad) {
   struct Out {
     FixColumns columns;
@@ -87,28 +87,37 @@ py::tuple locate(const py::dict& anchor_columns, const py::dict& range_columns,
   };
   const io::AnchorTable anchors = anchors_from(anchor_columns);
   RangeColumnsIn ranges(range_columns, request.tdoa);
+  std::optional<SideTableIn> weights_in, bias_in, body_in;
+  if (weight_columns)
+    weights_in.emplace(*weight_columns, "weights", std::vector<std::string>{"anchor_id"},
+                       std::vector<std::string>{"sigma"});
+  if (bias_columns)
+    bias_in.emplace(*bias_columns, "bias", std::vector<std::string>{"anchor_id", "tag_id"},
+                    std::vector<std::string>{"bias"});
+  if (rigid_body_columns)
+    body_in.emplace(*rigid_body_columns, "rigid_body", std::vector<std::string>{"tag_id"},
+                    std::vector<std::string>{"x_body", "y_body"});
   Out out = run_interruptible([&](const std::atomic<bool>& cancel) {
     Out o;
     LocateRequest asked = request;
-    if (weights_csv) {
-      io::MemorySource source(*weights_csv);
-      asked.weights = io::parse_weights_csv(source, "weights", anchors);
-    }
+    if (weights_in)
+      asked.weights =
+          io::weights_table("weights", anchors, weights_in->ids.at("anchor_id"), weights_in->number("sigma"));
     io::LocateStreamSettings settings = io::locate_settings(asked, anchors, {});
     if (!epochs.empty()) io::EpochWindow::parse_epochs(epochs, settings.window);
     if (!time.empty()) io::EpochWindow::parse_times(time, settings.window);
     io::IdIndex tags;
     std::optional<RangeBias> bias;
-    if (bias_csv) {
-      io::MemorySource source(*bias_csv);
-      bias = io::parse_bias_csv(source, "bias", anchors, tags);
+    if (bias_in) {
+      bias = io::bias_table("bias", anchors, tags, bias_in->ids.at("anchor_id"), bias_in->ids.at("tag_id"),
+                            bias_in->number("bias"));
       settings.bias = &*bias;
       settings.bias_file = "bias";
     }
     std::optional<RigidBody> body;
-    if (rigid_body_csv) {
-      io::MemorySource source(*rigid_body_csv);
-      body = io::parse_rigid_body_csv(source, "rigid_body", tags);
+    if (body_in) {
+      body = io::rigid_body_table("rigid_body", tags, body_in->ids.at("tag_id"), body_in->number("x_body"),
+                                  body_in->number("y_body"));
       settings.rigid_body = &*body;
       settings.rigid_body_file = "rigid_body";
     }
@@ -347,9 +356,8 @@ void init_localization(py::module_& m) {
             r.pattern_below = v == "hold" ? PatternBelow::hold : PatternBelow::off;
           })
       .def_readwrite("pattern_jacobian", &LocateRequest::pattern_jacobian);
-  m.def("_locate", &locate, py::arg("anchors"), py::arg("ranges"), py::arg("bias_csv"),
-        py::arg("weights_csv"), py::arg("rigid_body_csv"), py::arg("request"), py::arg("epochs"),
-        py::arg("time"), py::arg("skip_bad"));
+  m.def("_locate", &locate, py::arg("anchors"), py::arg("ranges"), py::arg("bias"), py::arg("weights"),
+        py::arg("rigid_body"), py::arg("request"), py::arg("epochs"), py::arg("time"), py::arg("skip_bad"));
   py::class_<CalibrateArgs>(m, "_CalibrateArgs")
       .def(py::init<>())
       .def_readwrite("height", &CalibrateArgs::height)

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <limits>
 #include <stdexcept>
 
 #include "csv_columns.hpp"
@@ -95,63 +96,78 @@ RangeBias parse_bias_csv(ByteSource& source, const std::string& name, const Anch
   const int anchor_col = header.require("anchor_id");
   const int tag_col = header.require("tag_id");
   const int bias_col = header.require("bias");
-  RangeBias bias(anchors.count());
-  std::map<std::pair<int, int>, int> first_line;
-  // Pattern rows per tag: the coefficients, the line of each term (0 = not yet), where the first was.
-  struct PatternRows {
-    BearingPattern pattern;
-    std::array<int, 4> line{};
-    SourceLocation first;
-  };
-  std::map<int, PatternRows> patterns;
+  BiasRows rows(anchors, tags, RowNaming::file(name));
+  const auto column = [&](int i) { return scanner.where(static_cast<std::size_t>(i)).column; };
   while (scanner.next()) {
     if (scanner.field_count() != header.count()) throw wrong_field_count(scanner, header.count());
-    const auto anchor_field = static_cast<std::size_t>(anchor_col);
-    const std::string_view anchor_id = scanner.field(anchor_field);
-    const auto term = std::find(std::begin(kBiasPatternTerms), std::end(kBiasPatternTerms), anchor_id);
-    if (term != std::end(kBiasPatternTerms) && anchors.ids.find(anchor_id) < 0) {
+    const std::string_view anchor_id = scanner.field(static_cast<std::size_t>(anchor_col));
+    if (rows.is_term(anchor_id)) {
       const int tag = tags.intern(scanner.field(static_cast<std::size_t>(tag_col)));
-      const double value = finite_number(scanner, bias_col, "bias");
-      PatternRows& rows = patterns[tag];
-      const auto k = static_cast<std::size_t>(term - std::begin(kBiasPatternTerms));
-      if (rows.line[k])
-        throw InputError(scanner.where(anchor_field), "anchor_id", "each pattern term once per tag",
-                         "'" + std::string(anchor_id) + "' for tag '" + tags.id(tag) +
-                             "' again (first on line " + std::to_string(rows.line[k]) + ")");
-      if (rows.first.line == 0) rows.first = scanner.where(anchor_field);
-      rows.line[k] = scanner.line();
-      rows.pattern.coefficients[k] = value;
+      rows.add_term(scanner.line(), column(anchor_col), anchor_id, tag,
+                    finite_number(scanner, bias_col, "bias"));
       continue;
     }
-    if (!anchor_id.empty() && anchor_id.front() == '@' && anchors.ids.find(anchor_id) < 0)
-      throw InputError(scanner.where(anchor_field), "anchor_id",
-                       "one of the anchors in " + anchors.file + " (" + anchors.describe_ids() +
-                           ") or a pattern term (@cos1, @sin1, @cos2, @sin2)",
-                       quote_field(anchor_id));
-    const int anchor = known_anchor(scanner, anchor_col, anchors);
+    const int anchor = rows.anchor(scanner.line(), column(anchor_col), anchor_id);
     const int tag = tags.intern(scanner.field(static_cast<std::size_t>(tag_col)));
-    const double value = finite_number(scanner, bias_col, "bias");
-    const auto [it, fresh] = first_line.emplace(std::make_pair(anchor, tag), scanner.line());
-    if (!fresh)
-      throw InputError(scanner.where(static_cast<std::size_t>(anchor_col)), "anchor_id",
-                       "each (anchor_id, tag_id) once",
-                       "anchor '" + anchors.ids.id(anchor) + "', tag '" + tags.id(tag) +
-                           "' again (first on line " + std::to_string(it->second) + ")");
-    bias.set(anchor, tag, value);
+    rows.add(scanner.line(), column(anchor_col), anchor, tag, finite_number(scanner, bias_col, "bias"));
   }
-  for (const auto& [tag, rows] : patterns) {
+  return rows.finish();
+}
+
+bool BiasRows::is_term(std::string_view anchor_id) const {
+  return std::find(std::begin(kBiasPatternTerms), std::end(kBiasPatternTerms), anchor_id) !=
+             std::end(kBiasPatternTerms) &&
+         anchors_.ids.find(anchor_id) < 0;
+}
+
+int BiasRows::anchor(int where, int column, std::string_view id) const {
+  const int anchor = anchors_.ids.find(id);
+  if (anchor >= 0) return anchor;
+  rows_.fail(where, column, "anchor_id",
+             "one of the anchors in " + anchors_.file + " (" + anchors_.describe_ids() + ")" +
+                 (!id.empty() && id.front() == '@' ? " or a pattern term (@cos1, @sin1, @cos2, @sin2)" : ""),
+             quote_field(id));
+}
+
+void BiasRows::add(int where, int anchor_column, int anchor, int tag, double bias) {
+  const auto [it, fresh] = first_.emplace(std::make_pair(anchor, tag), where);
+  if (!fresh)
+    rows_.fail(where, anchor_column, "anchor_id", "each (anchor_id, tag_id) once",
+               "anchor '" + anchors_.ids.id(anchor) + "', tag '" + tags_.id(tag) + "' again (first on " +
+                   rows_.row(it->second) + ")");
+  bias_.set(anchor, tag, bias);
+}
+
+void BiasRows::add_term(int where, int anchor_column, std::string_view term, int tag, double coefficient) {
+  const auto k =
+      static_cast<std::size_t>(std::find(std::begin(kBiasPatternTerms), std::end(kBiasPatternTerms), term) -
+                               std::begin(kBiasPatternTerms));
+  Pattern& p = patterns_[tag];
+  if (p.given[k])
+    rows_.fail(where, anchor_column, "anchor_id", "each pattern term once per tag",
+               "'" + std::string(term) + "' for tag '" + tags_.id(tag) + "' again (first on " +
+                   rows_.row(p.where[k]) + ")");
+  if (std::none_of(p.given.begin(), p.given.end(), [](bool g) { return g; }))
+    p.first_where = where, p.first_column = anchor_column;
+  p.given[k] = true;
+  p.where[k] = where;
+  p.pattern.coefficients[k] = coefficient;
+}
+
+RangeBias BiasRows::finish() {
+  for (const auto& [tag, p] : patterns_) {
     std::string have, missing;
     for (std::size_t k = 0; k < 4; ++k) {
-      std::string& list = rows.line[k] ? have : missing;
+      std::string& list = p.given[k] ? have : missing;
       list += (list.empty() ? "" : ", ") + std::string(kBiasPatternTerms[k]);
     }
     if (!missing.empty())
-      throw InputError(rows.first, "anchor_id",
-                       "all four pattern terms @cos1, @sin1, @cos2, @sin2 for tag '" + tags.id(tag) + "'",
-                       "only " + have + " (missing " + missing + ")");
-    bias.set_pattern(tag, rows.pattern);
+      rows_.fail(p.first_where, p.first_column, "anchor_id",
+                 "all four pattern terms @cos1, @sin1, @cos2, @sin2 for tag '" + tags_.id(tag) + "'",
+                 "only " + have + " (missing " + missing + ")");
+    bias_.set_pattern(tag, p.pattern);
   }
-  return bias;
+  return bias_;
 }
 
 RigidBody read_rigid_body_csv(const std::string& path, IdIndex& tags) {
@@ -164,27 +180,42 @@ RigidBody parse_rigid_body_csv(ByteSource& source, const std::string& name, IdIn
   const Header header(scanner, "tag_id,x_body,y_body[,z_body]");
   const int tag_col = header.require("tag_id");
   const int x_col = header.require("x_body"), y_col = header.require("y_body");
-  RigidBody body;
-  std::vector<int> line_of;
+  RigidBodyRows rows(tags, RowNaming::file(name));
   while (scanner.next()) {
     if (scanner.field_count() != header.count()) throw wrong_field_count(scanner, header.count());
     const auto tag_field = static_cast<std::size_t>(tag_col);
+    // The id's checks come before the offset's numbers, as they always did.
     const std::string_view id = scanner.field(tag_field);
-    if (id.empty()) throw InputError(scanner.where(tag_field), "tag_id", "an id", "an empty field");
-    const int tag = tags.intern(id);
-    if (static_cast<std::size_t>(tag) >= line_of.size()) line_of.resize(static_cast<std::size_t>(tag) + 1, 0);
-    int& line = line_of[static_cast<std::size_t>(tag)];
-    if (line)
-      throw InputError(scanner.where(tag_field), "tag_id", "each tag once",
-                       quote_field(id) + " again (first on line " + std::to_string(line) + ")");
-    line = scanner.line();
-    body.set(tag, {finite_number(scanner, x_col, "x_body"), finite_number(scanner, y_col, "y_body")});
+    rows.check_tag(scanner.line(), scanner.where(tag_field).column, id);
+    const Eigen::Vector2d offset{finite_number(scanner, x_col, "x_body"),
+                                 finite_number(scanner, y_col, "y_body")};
+    rows.add(scanner.line(), scanner.where(tag_field).column, id, offset);
   }
-  if (body.count() < 2)
-    throw InputError(SourceLocation{name, 0, 0}, "tag_id",
-                     "at least two tags (the platform's heading comes from their offsets)",
-                     std::to_string(body.count()));
-  return body;
+  return rows.finish();
+}
+
+void RigidBodyRows::check_tag(int where, int tag_column, std::string_view id) {
+  if (id.empty()) rows_.fail(where, tag_column, "tag_id", "an id", "an empty field");
+  const int tag = tags_.intern(id);
+  if (static_cast<std::size_t>(tag) >= where_.size()) where_.resize(static_cast<std::size_t>(tag) + 1, -1);
+  const int first = where_[static_cast<std::size_t>(tag)];
+  if (first >= 0)
+    rows_.fail(where, tag_column, "tag_id", "each tag once",
+               quote_field(id) + " again (first on " + rows_.row(first) + ")");
+}
+
+void RigidBodyRows::add(int where, int tag_column, std::string_view id, const Eigen::Vector2d& offset) {
+  check_tag(where, tag_column, id);
+  const int tag = tags_.find(id);
+  where_[static_cast<std::size_t>(tag)] = where;
+  body_.set(tag, offset);
+}
+
+RigidBody RigidBodyRows::finish() const {
+  if (body_.count() < 2)
+    rows_.fail_table("tag_id", "at least two tags (the platform's heading comes from their offsets)",
+                     std::to_string(body_.count()));
+  return body_;
 }
 
 std::vector<double> read_weights_csv(const std::string& path, const AnchorTable& anchors) {
@@ -198,32 +229,55 @@ std::vector<double> parse_weights_csv(ByteSource& source, const std::string& nam
   const Header header(scanner, "anchor_id,sigma");
   const int anchor_col = header.require("anchor_id");
   const int sigma_col = header.require("sigma");
-  std::vector<double> sigma(static_cast<std::size_t>(anchors.count()),
-                            std::numeric_limits<double>::quiet_NaN());
-  std::vector<int> line_of(sigma.size(), 0);
+  WeightRows rows(anchors, RowNaming::file(name));
+  const auto column = [&](int i) { return scanner.where(static_cast<std::size_t>(i)).column; };
   while (scanner.next()) {
     if (scanner.field_count() != header.count()) throw wrong_field_count(scanner, header.count());
-    const int anchor = known_anchor(scanner, anchor_col, anchors);
+    const int anchor =
+        rows.anchor(scanner.line(), column(anchor_col), scanner.field(static_cast<std::size_t>(anchor_col)));
     const double value = finite_number(scanner, sigma_col, "sigma");
-    if (!(value > 0))
-      throw InputError(scanner.where(static_cast<std::size_t>(sigma_col)), "sigma",
-                       "a standard deviation > 0",
-                       quote_field(scanner.field(static_cast<std::size_t>(sigma_col))));
-    auto& line = line_of[static_cast<std::size_t>(anchor)];
-    if (line)
-      throw InputError(
-          scanner.where(static_cast<std::size_t>(anchor_col)), "anchor_id", "each anchor once",
-          "anchor '" + anchors.ids.id(anchor) + "' again (first on line " + std::to_string(line) + ")");
-    line = scanner.line();
-    sigma[static_cast<std::size_t>(anchor)] = value;
+    rows.add(scanner.line(), anchor, column(anchor_col), value, column(sigma_col),
+             quote_field(scanner.field(static_cast<std::size_t>(sigma_col))));
   }
+  return rows.finish();
+}
+
+WeightRows::WeightRows(const AnchorTable& anchors, RowNaming rows)
+    : anchors_(anchors),
+      rows_(std::move(rows)),
+      sigma_(static_cast<std::size_t>(anchors.count()), std::numeric_limits<double>::quiet_NaN()),
+      where_(sigma_.size(), 0),
+      given_(sigma_.size(), false) {}
+
+int WeightRows::anchor(int where, int column, std::string_view id) const {
+  const int anchor = anchors_.ids.find(id);
+  if (anchor < 0)
+    rows_.fail(where, column, "anchor_id",
+               "one of the anchors in " + anchors_.file + " (" + anchors_.describe_ids() + ")",
+               quote_field(id));
+  return anchor;
+}
+
+void WeightRows::add(int where, int anchor, int anchor_column, double sigma, int sigma_column,
+                     const std::string& got) {
+  if (!(sigma > 0)) rows_.fail(where, sigma_column, "sigma", "a standard deviation > 0", got);
+  const auto a = static_cast<std::size_t>(anchor);
+  if (given_[a])
+    rows_.fail(where, anchor_column, "anchor_id", "each anchor once",
+               "anchor '" + anchors_.ids.id(anchor) + "' again (first on " + rows_.row(where_[a]) + ")");
+  given_[a] = true;
+  where_[a] = where;
+  sigma_[a] = sigma;
+}
+
+std::vector<double> WeightRows::finish() const {
   std::string missing;
-  for (std::size_t a = 0; a < sigma.size(); ++a)
-    if (std::isnan(sigma[a])) missing += (missing.empty() ? "" : ", ") + anchors.ids.id(static_cast<int>(a));
+  for (std::size_t a = 0; a < sigma_.size(); ++a)
+    if (!given_[a]) missing += (missing.empty() ? "" : ", ") + anchors_.ids.id(static_cast<int>(a));
   if (!missing.empty())
-    throw InputError(SourceLocation{name, 0, 0}, "sigma", "a sigma for every anchor in " + anchors.file,
+    rows_.fail_table("sigma", "a sigma for every anchor in " + anchors_.file,
                      "none for anchor(s) " + missing);
-  return sigma;
+  return sigma_;
 }
 
 std::string format_bias_csv(std::span<const BiasCalibrator::PairBias> pairs, const AnchorTable& anchors,

@@ -1,5 +1,9 @@
 #include "dcoupling/io/input_error.hpp"
 
+#include <algorithm>
+
+#include "dcoupling/core/invalid_input.hpp"
+
 namespace dcoupling::io {
 
 std::string format_location(const SourceLocation& where) {
@@ -26,5 +30,31 @@ InputError::InputError(SourceLocation where, std::string key, std::string messag
       where_(std::move(where)),
       key_(std::move(key)),
       message_(std::move(message)) {}
+
+std::string RowNaming::row(int where) const { return (table_ ? "row " : "line ") + std::to_string(where); }
+
+std::string RowNaming::at(int where) const {
+  return table_ ? source_ + "[" + std::to_string(where) + "]" : source_ + ":" + std::to_string(where);
+}
+
+std::exception_ptr RowNaming::error(int where, int column, const std::string& key,
+                                    const std::string& expected, const std::string& got) const {
+  if (!table_)
+    return std::make_exception_ptr(InputError(SourceLocation{source_, where, column}, key, expected, got));
+  const std::string field = key.empty() ? source_ : source_ + "['" + key + "']";
+  return std::make_exception_ptr(
+      InvalidInput(field, {static_cast<std::size_t>(std::max(where, 0))}, expected, got));
+}
+
+void RowNaming::fail(int where, int column, const std::string& key, const std::string& expected,
+                     const std::string& got) const {
+  std::rethrow_exception(error(where, column, key, expected, got));
+}
+
+void RowNaming::fail_table(const std::string& key, const std::string& expected,
+                           const std::string& got) const {
+  if (!table_) throw InputError(SourceLocation{source_, 0, 0}, key, expected, got);
+  throw InvalidInput(key.empty() ? source_ : source_ + "['" + key + "']", expected, got);
+}
 
 }  // namespace dcoupling::io

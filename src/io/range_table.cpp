@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <initializer_list>
 #include <limits>
 
 #include "dcoupling/core/invalid_input.hpp"
@@ -218,6 +219,81 @@ AnchorTable anchor_table(const std::string& name, const std::vector<std::string>
   }
   table.positions = positions;
   return table;
+}
+
+namespace {
+
+// One length for a side table's columns, and each value finite.
+void check_lengths(const std::string& name, std::size_t rows,
+                   std::initializer_list<std::pair<const char*, std::size_t>> columns) {
+  for (const auto& [column, size] : columns)
+    if (size != rows)
+      throw InvalidInput(name + "['" + column + "']",
+                         "as many entries as the other columns (" + std::to_string(rows) + ")",
+                         std::to_string(size));
+}
+
+double finite_value(const RowNaming& rows, std::size_t i, const char* column, double v) {
+  if (!std::isfinite(v)) rows.fail(static_cast<int>(i), 0, column, "a finite number", value_text(v));
+  return v;
+}
+
+std::string_view id_of(const IdColumn& column, std::size_t i) {
+  const auto code = static_cast<std::size_t>(column.codes[i]);
+  return code < column.ids.size() ? std::string_view(column.ids[code]) : std::string_view();
+}
+
+}  // namespace
+
+std::vector<double> weights_table(const std::string& name, const AnchorTable& anchors,
+                                  const IdColumn& anchor_id, std::span<const double> sigma) {
+  const std::size_t n = anchor_id.codes.size();
+  check_lengths(name, n, {{"sigma", sigma.size()}});
+  const RowNaming naming = RowNaming::table(name);
+  WeightRows rows(anchors, naming);
+  for (std::size_t i = 0; i < n; ++i) {
+    const int where = static_cast<int>(i);
+    const int anchor = rows.anchor(where, 0, id_of(anchor_id, i));
+    rows.add(where, anchor, 0, finite_value(naming, i, "sigma", sigma[i]), 0, value_text(sigma[i]));
+  }
+  return rows.finish();
+}
+
+RigidBody rigid_body_table(const std::string& name, IdIndex& tags, const IdColumn& tag_id,
+                           std::span<const double> x_body, std::span<const double> y_body) {
+  const std::size_t n = tag_id.codes.size();
+  check_lengths(name, n, {{"x_body", x_body.size()}, {"y_body", y_body.size()}});
+  const RowNaming naming = RowNaming::table(name);
+  RigidBodyRows rows(tags, naming);
+  for (std::size_t i = 0; i < n; ++i) {
+    const int where = static_cast<int>(i);
+    rows.check_tag(where, 0, id_of(tag_id, i));
+    const Eigen::Vector2d offset{finite_value(naming, i, "x_body", x_body[i]),
+                                 finite_value(naming, i, "y_body", y_body[i])};
+    rows.add(where, 0, id_of(tag_id, i), offset);
+  }
+  return rows.finish();
+}
+
+RangeBias bias_table(const std::string& name, const AnchorTable& anchors, IdIndex& tags,
+                     const IdColumn& anchor_id, const IdColumn& tag_id, std::span<const double> bias) {
+  const std::size_t n = anchor_id.codes.size();
+  check_lengths(name, n, {{"tag_id", tag_id.codes.size()}, {"bias", bias.size()}});
+  const RowNaming naming = RowNaming::table(name);
+  BiasRows rows(anchors, tags, naming);
+  for (std::size_t i = 0; i < n; ++i) {
+    const int where = static_cast<int>(i);
+    const std::string_view id = id_of(anchor_id, i);
+    if (rows.is_term(id)) {
+      const int tag = tags.intern(id_of(tag_id, i));
+      rows.add_term(where, 0, id, tag, finite_value(naming, i, "bias", bias[i]));
+      continue;
+    }
+    const int anchor = rows.anchor(where, 0, id);
+    const int tag = tags.intern(id_of(tag_id, i));
+    rows.add(where, 0, anchor, tag, finite_value(naming, i, "bias", bias[i]));
+  }
+  return rows.finish();
 }
 
 }  // namespace dcoupling::io

@@ -44,26 +44,6 @@ void BadRowPolicy::reject(const std::exception_ptr& error, std::string_view reas
   if (warn_ && skipped_ <= max_warnings_) warn_(message + " (row skipped)");
 }
 
-std::string RowNaming::row(int where) const { return (table_ ? "row " : "line ") + std::to_string(where); }
-
-std::string RowNaming::at(int where) const {
-  return table_ ? source_ + "[" + std::to_string(where) + "]" : source_ + ":" + std::to_string(where);
-}
-
-std::exception_ptr RowNaming::error(int where, int column, const std::string& key,
-                                    const std::string& expected, const std::string& got) const {
-  if (!table_)
-    return std::make_exception_ptr(InputError(SourceLocation{source_, where, column}, key, expected, got));
-  const std::string field = key.empty() ? source_ : source_ + "['" + key + "']";
-  return std::make_exception_ptr(
-      InvalidInput(field, {static_cast<std::size_t>(std::max(where, 0))}, expected, got));
-}
-
-void RowNaming::fail(int where, int column, const std::string& key, const std::string& expected,
-                     const std::string& got) const {
-  std::rethrow_exception(error(where, column, key, expected, got));
-}
-
 namespace {
 const AnchorTable& no_anchors() {
   static const AnchorTable empty;

@@ -359,3 +359,29 @@ def test_bad_columns_name_the_argument():
         dcoupling.locate(anchors, {"t": [0, 0, 0], "anchor_id": [0, 1, 2]})
     with pytest.raises(ValueError, match=r"^anchors\['anchor_id'\]\[1\]: expected each anchor id once, got '0' again"):
         dcoupling.locate({"anchor_id": [0, 0, 2], "x": [0.0, 5.0, 0.0], "y": [0.0, 0.0, 5.0]}, good)
+
+
+def test_weights_and_bias_columns_give_the_cli_rows(cli, source_dir, tmp_path):
+    # Unequal weights and a bias table handed over as columns (no CSV text): the CLI's rows to the bit.
+    anchors, ranges = load(source_dir)
+    data = source_dir / "data/uwb-planar"
+    sigma = [0.05, 0.08, 0.12, 0.07, 0.2, 0.09, 0.06, 0.15]
+    (tmp_path / "w.csv").write_text("anchor_id,sigma\n" + "".join(f"{k},{s!r}\n" for k, s in enumerate(sigma)))
+    bias, _ = dcoupling.calibrate(anchors, ranges, height=0.964, epochs="0:645")
+    (tmp_path / "bias.csv").write_text(cli("calibrate", "--anchors", data / "anchors.csv", "--ranges",
+                                           data / "dynamic_mid_ranges.csv", "--height", 0.964, "--epochs", "0:645").stdout)
+    want = read_columns_text(cli("locate", "--anchors", data / "anchors.csv", "--ranges", data / "dynamic_mid_ranges.csv",
+                                 "--height", 0.964, "--epochs", "645:900", "--refine", "--weights", tmp_path / "w.csv",
+                                 "--bias", tmp_path / "bias.csv").stdout)
+    positions, summary = dcoupling.locate(anchors, ranges, height=0.964, epochs="645:900", refine=True,
+                                          weights={"anchor_id": np.arange(8), "sigma": np.array(sigma)}, bias=bias)
+    assert summary["bias"] and len(want["x"]) > 0
+    assert_same_columns(positions, want)
+    with pytest.raises(ValueError, match=r"^weights\['anchor_id'\]\[7\]: expected each anchor once, got anchor '0' again "
+                                         r"\(first on row 0\)$"):
+        dcoupling.locate(anchors, ranges, refine=True, weights={"anchor_id": [0, 1, 2, 3, 4, 5, 6, 0], "sigma": sigma})
+    bad = dict(bias, bias=bias["bias"].copy())
+    bad["bias"][3] = np.inf
+    with pytest.raises(ValueError, match=r"^bias\['bias'\]\[3\]: expected a finite number, got inf$") as e:
+        dcoupling.locate(anchors, ranges, height=0.964, bias=bad)
+    assert e.value.entries == [3]

@@ -278,3 +278,82 @@ TEST(RangeTable, AnchorTableFromColumnsKeepsTheFileRules) {
   bad(1, 2) = INFINITY;
   EXPECT_EQ(message({"A", "B", "C"}, bad), "anchors['y'][2]: expected a finite number, got inf");
 }
+
+TEST(RangeTable, SideTablesFromColumnsKeepTheFileRules) {
+  const AnchorTable anchors =
+      anchor_table("anchors", {"A", "B", "C"}, (Eigen::MatrixXd(2, 3) << 0, 4, 0, 0, 0, 3).finished());
+  const auto ids = [](std::initializer_list<const char*> texts) {
+    IdColumn c;
+    for (const char* t : texts) add_id(c, t);
+    return c;
+  };
+  const auto message = [](auto&& make) {
+    try {
+      make();
+    } catch (const InvalidInput& e) {
+      return std::string(e.what());
+    }
+    return std::string("(no error)");
+  };
+  // Weights: one sigma per anchor, in anchor order, whatever the rows' order.
+  const std::vector<double> sigma = {0.2, 0.1, 0.3};
+  EXPECT_EQ(weights_table("weights", anchors, ids({"C", "A", "B"}), sigma),
+            (std::vector<double>{0.1, 0.3, 0.2}));
+  EXPECT_EQ(message([&] {
+              weights_table("weights", anchors, ids({"C", "A", "C"}), sigma);
+            }),
+            "weights['anchor_id'][2]: expected each anchor once, got anchor 'C' again (first on row 0)");
+  EXPECT_EQ(message([&] {
+              weights_table("weights", anchors, ids({"C", "A"}), std::vector<double>{0.2, 0.1});
+            }),
+            "weights['sigma']: expected a sigma for every anchor in anchors, got none for anchor(s) B");
+  EXPECT_EQ(message([&] {
+              weights_table("weights", anchors, ids({"C", "A", "B"}), std::vector<double>{1, 0, 1});
+            }),
+            "weights['sigma'][1]: expected a standard deviation > 0, got 0");
+  // Bias: constants per pair and a tag's pattern from its four term rows.
+  IdIndex tags;
+  const RangeBias bias =
+      bias_table("bias", anchors, tags, ids({"A", "@cos1", "@sin1", "@cos2", "@sin2", "B"}),
+                 ids({"t1", "t1", "t1", "t1", "t1", "t2"}), std::vector<double>{0.25, 1, 2, 3, 4, -0.5});
+  EXPECT_EQ(tags.id(0), "t1");
+  EXPECT_EQ(bias.get(0, 0), 0.25);
+  EXPECT_EQ(bias.get(1, 1), -0.5);
+  ASSERT_NE(bias.pattern(0), nullptr);
+  EXPECT_EQ(bias.pattern(0)->coefficients[3], 4.0);
+  IdIndex more;
+  EXPECT_EQ(message([&] {
+              bias_table("bias", anchors, more, ids({"A", "@cos1"}), ids({"t1", "t1"}),
+                         std::vector<double>{0.25, 1});
+            }),
+            "bias['anchor_id'][1]: expected all four pattern terms @cos1, @sin1, @cos2, @sin2 for tag 't1', "
+            "got only "
+            "@cos1 (missing @sin1, @cos2, @sin2)");
+  EXPECT_EQ(
+      message([&] {
+        bias_table("bias", anchors, more, ids({"A", "Z"}), ids({"t1", "t1"}), std::vector<double>{0.25, NAN});
+      }),
+      "bias['anchor_id'][1]: expected one of the anchors in anchors (A, B, C), got 'Z'");
+  EXPECT_EQ(
+      message([&] {
+        bias_table("bias", anchors, more, ids({"A", "B"}), ids({"t1", "t1"}), std::vector<double>{0.25, NAN});
+      }),
+      "bias['bias'][1]: expected a finite number, got nan");
+  // Rigid body: an offset per tag, at least two.
+  IdIndex body_tags;
+  const RigidBody body = rigid_body_table("rigid_body", body_tags, ids({"p", "q"}),
+                                          std::vector<double>{0.1, -0.1}, std::vector<double>{0.2, 0.3});
+  ASSERT_NE(body.offset(1), nullptr);
+  EXPECT_EQ(*body.offset(1), Eigen::Vector2d(-0.1, 0.3));
+  EXPECT_EQ(message([&] {
+              rigid_body_table("rigid_body", body_tags, ids({"p", "p"}), std::vector<double>{0, 1},
+                               std::vector<double>{0, 1});
+            }),
+            "rigid_body['tag_id'][1]: expected each tag once, got 'p' again (first on row 0)");
+  EXPECT_EQ(message([&] {
+              rigid_body_table("rigid_body", body_tags, ids({"p"}), std::vector<double>{0},
+                               std::vector<double>{0});
+            }),
+            "rigid_body['tag_id']: expected at least two tags (the platform's heading comes from their "
+            "offsets), got 1");
+}

@@ -6,7 +6,9 @@
 /// Columns are looked up by header name (any order, extra columns ignored); bad input is an
 /// InputError "FILE:LINE:COL: column: expected ..., got ..." (docs/localization.md).
 #include <Eigen/Core>
+#include <array>
 #include <functional>
+#include <map>
 #include <span>
 #include <string>
 #include <string_view>
@@ -14,6 +16,7 @@
 #include <vector>
 
 #include "dcoupling/io/csv_stream.hpp"
+#include "dcoupling/io/input_error.hpp"
 #include "dcoupling/localization/anchor_survey.hpp"
 #include "dcoupling/localization/range_bias.hpp"
 #include "dcoupling/localization/rigid_body_tracker.hpp"
@@ -86,5 +89,71 @@ inline constexpr const char* kBiasPatternTerms[4] = {"@cos1", "@sin1", "@cos2", 
 /// std::invalid_argument when an anchor id is a term name (the rows would read as ranges to it).
 std::string format_bias_pattern_csv(std::span<const BearingPatternFitter::TagPattern> patterns,
                                     const AnchorTable& anchors, const IdIndex& tags);
+
+/// The rules of the side tables row by row, shared by their file readers (parse_*_csv) and by
+/// columns in memory (range_table.hpp): each reader hands a row's values here as it reads them;
+/// errors name the row through `rows` (a file's line and column, a table's row).
+class WeightRows {
+ public:
+  WeightRows(const AnchorTable& anchors, RowNaming rows);
+  /// The anchor `id` names (row `where`, column `column`): an error unless one of the anchors.
+  int anchor(int where, int column, std::string_view id) const;
+  /// sigma > 0 (`got`: the value as the row shows it), each anchor once.
+  void add(int where, int anchor, int anchor_column, double sigma, int sigma_column, const std::string& got);
+  /// One sigma per anchor, in anchor order: an error unless every anchor has one.
+  std::vector<double> finish() const;
+
+ private:
+  const AnchorTable& anchors_;
+  RowNaming rows_;
+  std::vector<double> sigma_;
+  std::vector<int> where_;
+  std::vector<bool> given_;
+};
+
+class RigidBodyRows {
+ public:
+  RigidBodyRows(IdIndex& tags, RowNaming rows) : tags_(tags), rows_(std::move(rows)) {}
+  /// A row's tag: an id, each tag once (interned into the tags).
+  void check_tag(int where, int tag_column, std::string_view id);
+  /// A tag's offset (check_tag's checks, then the offset).
+  void add(int where, int tag_column, std::string_view id, const Eigen::Vector2d& offset);
+  /// At least two tags.
+  RigidBody finish() const;
+
+ private:
+  IdIndex& tags_;
+  RowNaming rows_;
+  RigidBody body_;
+  std::vector<int> where_;  // per tag: its row, -1 none yet
+};
+
+class BiasRows {
+ public:
+  BiasRows(const AnchorTable& anchors, const IdIndex& tags, RowNaming rows)
+      : anchors_(anchors), tags_(tags), rows_(std::move(rows)), bias_(anchors.count()) {}
+  /// A pattern row: the anchor id is a term (kBiasPatternTerms) that is no anchor's id.
+  bool is_term(std::string_view anchor_id) const;
+  /// The anchor of a constant row: an error unless one of the anchors (or a term).
+  int anchor(int where, int column, std::string_view id) const;
+  void add(int where, int anchor_column, int anchor, int tag, double bias);
+  void add_term(int where, int anchor_column, std::string_view term, int tag, double coefficient);
+  /// Every pattern with its four terms.
+  RangeBias finish();
+
+ private:
+  const AnchorTable& anchors_;
+  const IdIndex& tags_;
+  RowNaming rows_;
+  RangeBias bias_;
+  std::map<std::pair<int, int>, int> first_;
+  struct Pattern {
+    BearingPattern pattern;
+    std::array<bool, 4> given{};
+    std::array<int, 4> where{};
+    int first_where = 0, first_column = 0;
+  };
+  std::map<int, Pattern> patterns_;
+};
 
 }  // namespace dcoupling::io

@@ -74,4 +74,14 @@ class RangeTableSource final : public RangeSource {
 AnchorTable anchor_table(const std::string& name, const std::vector<std::string>& ids,
                          const Eigen::MatrixXd& positions);
 
+/// The side tables from columns (one entry per row, `ids` and values of one length), with the
+/// file readers' rules (WeightRows, RigidBodyRows, BiasRows) as InvalidInput naming
+/// `name['column'][row]`, and a non-finite value named so.
+std::vector<double> weights_table(const std::string& name, const AnchorTable& anchors,
+                                  const IdColumn& anchor_id, std::span<const double> sigma);
+RigidBody rigid_body_table(const std::string& name, IdIndex& tags, const IdColumn& tag_id,
+                           std::span<const double> x_body, std::span<const double> y_body);
+RangeBias bias_table(const std::string& name, const AnchorTable& anchors, IdIndex& tags,
+                     const IdColumn& anchor_id, const IdColumn& tag_id, std::span<const double> bias);
+
 }  // namespace dcoupling::io

@@ -43,30 +43,6 @@ class BadRowPolicy {
   std::map<std::string, std::size_t, std::less<>> by_reason_;
 };
 
-/// How a source of rows names a bad value: a file by FILE:LINE:COL (InputError), columns in
-/// memory by NAME['column'][row] (InvalidInput whose entry is the 0-based row).
-class RowNaming {
- public:
-  static RowNaming file(std::string name) { return RowNaming(std::move(name), false); }
-  static RowNaming table(std::string name) { return RowNaming(std::move(name), true); }
-  const std::string& source() const { return source_; }
-  bool is_table() const { return table_; }
-  /// Another row in a message: "line 7" (a file's) or "row 5" (a table's).
-  std::string row(int where) const;
-  /// What a message about a whole row starts with: "FILE:LINE" or "NAME[ROW]".
-  std::string at(int where) const;
-  /// The error about `key` of the row at `where`; column: a file's, 1-based (0: unknown).
-  std::exception_ptr error(int where, int column, const std::string& key, const std::string& expected,
-                           const std::string& got) const;
-  [[noreturn]] void fail(int where, int column, const std::string& key, const std::string& expected,
-                         const std::string& got) const;
-
- private:
-  RowNaming(std::string source, bool table) : source_(std::move(source)), table_(table) {}
-  std::string source_;
-  bool table_ = false;
-};
-
 struct RangeColumns {
   bool epoch = false;    ///< an `epoch` column (else rows with equal t group)
   bool tag = false;      ///< a `tag_id` column (else one tag with the empty id)
