@@ -5,6 +5,7 @@
 /// row by row, and what happens to a bad row (docs/localization.md).
 #include <Eigen/Core>
 #include <cstdint>
+#include <exception>
 #include <functional>
 #include <map>
 #include <string>
@@ -27,6 +28,8 @@ class BadRowPolicy {
 
   /// Throws `error` unless skipping bad rows.
   void reject(const InputError& error, std::string_view reason);
+  /// The same for an error of any type (RowNaming::error).
+  void reject(const std::exception_ptr& error, std::string_view reason);
   bool skip_bad() const { return skip_bad_; }
   std::size_t skipped() const { return skipped_; }
   std::size_t unreported() const { return skipped_ > max_warnings_ ? skipped_ - max_warnings_ : 0; }
@@ -50,7 +53,7 @@ struct RangeColumns {
 
 /// One valid ranges row. Text is not kept: ids are resolved to indices.
 struct RangeRow {
-  int line = 0;
+  int line = 0;           ///< a file's line, or a table's 0-based row (RowNaming)
   int anchor_column = 0;  ///< 1-based, for messages about the anchor
   int key_column = 0;     ///< 1-based column of epoch (or t without epoch)
   double t = 0.0;
@@ -64,8 +67,23 @@ struct RangeRow {
   Eigen::Vector3d truth = Eigen::Vector3d::Zero();  ///< z is NaN without gt_z
 };
 
+/// Valid ranges rows one by one, from a file (RangesReader) or from columns in memory
+/// (RangeTableSource): what the pipeline's readers (locate_records, calibrate, simulate) take.
+class RangeSource {
+ public:
+  virtual ~RangeSource() = default;
+  virtual const RangeColumns& columns() const = 0;
+  /// The next valid row; false at the end of input. Bad rows go to the policy.
+  virtual bool next(RangeRow& row) = 0;
+  /// Rows seen (valid and bad).
+  virtual std::uint64_t rows_read() const = 0;
+  /// Bytes of a file read so far (0 for columns).
+  virtual std::uint64_t bytes_read() const = 0;
+  virtual const RowNaming& naming() const = 0;
+};
+
 /// Streams a ranges file row by row. Bad rows go to the policy (error or counted skip).
-class RangesReader {
+class RangesReader final : public RangeSource {
  public:
   /// Reads the header. Throws InputError for an empty input, a missing required column
   /// (t, anchor_id, range) or half of the truth columns (gt_x without gt_y).
@@ -77,11 +95,13 @@ class RangesReader {
   /// in order of first appearance instead of looked up.
   RangesReader(CsvScanner& scanner, IdIndex& anchor_ids, IdIndex& tags, BadRowPolicy& policy);
 
-  const RangeColumns& columns() const { return columns_; }
+  const RangeColumns& columns() const override { return columns_; }
   /// The next valid row; false at the end of input.
-  bool next(RangeRow& row);
+  bool next(RangeRow& row) override;
   /// Data lines seen (valid and bad).
-  std::uint64_t rows_read() const { return rows_read_; }
+  std::uint64_t rows_read() const override { return rows_read_; }
+  std::uint64_t bytes_read() const override { return scanner_.bytes_read(); }
+  const RowNaming& naming() const override { return naming_; }
 
  private:
   bool parse(RangeRow& row);
@@ -99,6 +119,7 @@ class RangesReader {
   int anchor_b_ = -1;
   int t_ = -1, epoch_ = -1, anchor_ = -1, tag_ = -1, range_ = -1, gt_x_ = -1, gt_y_ = -1, gt_z_ = -1;
   std::uint64_t rows_read_ = 0;
+  RowNaming naming_;
 };
 
 }  // namespace dcoupling::io
