@@ -113,8 +113,8 @@ void BM_FormationStep_b_Dropouts(benchmark::State& state) {
   noise.dropout = 0.1;
   g.estimates = g.target;  // an agent with too few ranges holds: start from x̃ = x_eq
   for (auto _ : state) {
-    measured_formation_estimates(formation, subsets, g.positions, noise, g.rngs.data(), g.ws, subset_ws,
-                                 g.estimates);
+    measured_formation_estimates(formation.formation_estimator(), subsets, g.positions, noise, g.rngs.data(),
+                                 g.ws, subset_ws, g.estimates);
     formation.command(g.estimates, g.command);
     g.integrate();
     benchmark::DoNotOptimize(g.next.data());

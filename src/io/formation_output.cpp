@@ -5,6 +5,7 @@
 #include <cmath>
 #include <cstring>
 #include <cstdio>
+#include <numbers>
 
 #include "agent_body_keys.hpp"
 #include "dcoupling/geometry/distance_error.hpp"
@@ -259,7 +260,7 @@ nlohmann::json formation_summary(const Scenario& scenario, const FormationProble
       nlohmann::json headings = nlohmann::json::array();
       for (Eigen::Index k = 0; k < problem.agent_count(); ++k)
         headings.push_back(problem.start_headings.size()
-                               ? problem.start_headings[k] * (180.0 / 3.14159265358979323846)
+                               ? problem.start_headings[k] * (180.0 / std::numbers::pi)
                                : 0.0);
       out["start_heading"] = headings;
     }

@@ -2,6 +2,7 @@
 #include "dcoupling/io/detail/summary_json.hpp"
 
 #include <cmath>
+#include <numbers>
 
 #include "agent_body_keys.hpp"
 #include "dcoupling/io/number_format.hpp"
@@ -362,7 +363,7 @@ nlohmann::json homing_summary(const Scenario& scenario, const PreparedHoming& pr
                       {"status", std::string(to_string(r.status))},
                       {"steps", r.steps}});
     if (body_has_heading(prepared.problem.model))
-      agents.back()["heading"] = a.heading * (180.0 / 3.14159265358979323846);
+      agents.back()["heading"] = a.heading * (180.0 / std::numbers::pi);
     if (!a.waypoints.empty()) {
       // target / equilibrium: the last waypoint's (the prediction's); final_V is to the one in force at the
       // end.

@@ -4,7 +4,7 @@
 /// of a BasicFormationProblem<Law, Body>; tests/extension holds such a pair). The library's
 /// simulate_formation(FormationProblem) is this loop with each law of FormationLawVariant and
 /// AgentModel. What the law and the body must provide: FormationLoopLaw
-/// (control/formation_laws.hpp) and AgentBody (control/agent_model.hpp).
+/// (control/formation_laws.hpp) and AgentBody (control/agent_body.hpp).
 ///
 /// The estimates are the loop's business, not the law's: a law on estimates
 /// (EstimateFeedbackLaw) gets X̃ formed through its formation_estimator() by the exact affine

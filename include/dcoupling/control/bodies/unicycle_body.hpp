@@ -7,6 +7,7 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <numbers>
 #include <string>
 #include <string_view>
 #include <vector>
@@ -176,7 +177,7 @@ struct UnicycleBody {
   void state_columns(const Eigen::MatrixBase<State>& state,
                      const Eigen::MatrixBase<Columns>& columns_out) const noexcept {
     auto& out = const_cast<Eigen::MatrixBase<Columns>&>(columns_out);
-    out[0] = std::remainder(state[2], 2.0 * 3.14159265358979323846) * (180.0 / 3.14159265358979323846);
+    out[0] = std::remainder(state[2], 2.0 * std::numbers::pi) * (180.0 / std::numbers::pi);
   }
   template <class State>
   double speed(const Eigen::MatrixBase<State>&) const noexcept {
