@@ -17,8 +17,17 @@ jobs=$(nproc 2>/dev/null || echo 2)
 # With ccache (used when installed), paths relative to this folder: a fresh clone anywhere
 # reuses what another clone compiled.
 export CCACHE_BASEDIR="${CCACHE_BASEDIR:-$PWD}"
-# Elapsed seconds at each stage, so a slow CI run shows where its time went.
-stage() { echo "== [$(date -u +%H:%M:%S), ${SECONDS} s] $*"; }
+# Elapsed seconds at each stage, so a slow CI run shows where its time went; also the CPU
+# seconds of the commands finished so far (user + system, the shell's `times`: comparable
+# across loads where wall time is not) and the load average (the machine may be shared).
+cpu_file=$(mktemp)
+trap 'rm -f "$cpu_file"' EXIT
+stage() {
+  times >"$cpu_file"
+  local cpu
+  cpu=$(awk 'END { n = split($0, t, /[ ms]+/); s = 0; for (i = 1; i + 1 <= n; i += 2) s += 60 * t[i] + t[i + 1]; printf "%.0f", s }' "$cpu_file")
+  echo "== [$(date -u +%H:%M:%S), ${SECONDS} s, ${cpu} CPU s, load $(cut -d' ' -f1-3 /proc/loadavg)] $*"
+}
 if [ "$job" = main ]; then
   # The main job runs only the program: build it and what it links, nothing else.
   stage "build the dcoupling program (preset app)"
