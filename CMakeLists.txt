@@ -13,7 +13,7 @@ option(DCOUPLING_BUILD_FUZZERS "Build the libFuzzer targets (clang only)" OFF)
 option(DCOUPLING_BUILD_IO "Build io, plot and experiments (yaml-cpp, nlohmann-json); OFF: the core alone" ON)
 option(DCOUPLING_BUILD_SURVEY "Build the anchor survey library dcoupling::survey; the program and the Python package need it" ON)
 option(DCOUPLING_WITH_CERES "Give the survey Ceres' solver (--solver ceres) when Ceres is found; without it the survey has its own solver only" ON)
-option(DCOUPLING_UNITY_BUILD "Compile the libraries and the program as unity batches (faster cold builds)" OFF)
+option(DCOUPLING_UNITY_BUILD "Compile the libraries, the program and the unit, CLI and allocation tests as unity batches (faster cold builds)" OFF)
 option(BUILD_SHARED_LIBS "Build the libraries as shared objects (soname lib*.so.MAJOR.MINOR)" OFF)
 option(DCOUPLING_WERROR "Treat the project's own compiler warnings as errors (CI)" OFF)
 if(NOT DCOUPLING_BUILD_IO AND (DCOUPLING_BUILD_APPS OR DCOUPLING_BUILD_TESTS OR DCOUPLING_BUILD_FUZZERS
@@ -56,8 +56,9 @@ if(DCOUPLING_WERROR)
   target_compile_options(dcoupling_warnings INTERFACE $<$<CXX_COMPILER_ID:GNU,Clang>:-Werror>)
 endif()
 
-# Unity batches (DCOUPLING_UNITY_BUILD) for the libraries and the program only: tests,
-# benchmarks and fuzzers keep one translation unit per file.
+# Unity batches (DCOUPLING_UNITY_BUILD) for the libraries and the program, and for the unit,
+# CLI and allocation tests in hand-checked groups (tests/CMakeLists.txt); benchmarks and
+# fuzzers keep one translation unit per file.
 include(cmake/UnityBatches.cmake)
 add_subdirectory(src)
 if(DCOUPLING_BUILD_APPS)

@@ -20,6 +20,30 @@ target_compile_definitions(dcoupling_unit_tests PRIVATE
 # On the survey's test files only, so the other test files keep their flags (and ccache's objects).
 set_source_files_properties(unit/test_localization_survey.cpp cli/test_track_survey_cli.cpp PROPERTIES
                             COMPILE_DEFINITIONS DCOUPLING_TEST_CERES=${DCOUPLING_TEST_CERES})
+# Unity batches (DCOUPLING_UNITY_BUILD): gtest, Eigen and the library's headers parsed once per
+# batch, not once per file. The files of a group define no helper of the same name (a file's
+# anonymous namespace is shared with the others of its batch), and one that includes gmock
+# comes before any that says `using namespace dcoupling` (dcoupling::testing would hide
+# ::testing); a file in no group (a new one, the survey's own flags) is compiled alone. Groups
+# of about equal cost (CPU seconds per file, -O3, 2026-12-24), so -j2 keeps both cores busy.
+dcoupling_unity_group(dcoupling_unit_tests 0 unit/test_argument_checks.cpp unit/test_estimator.cpp
+  unit/test_invalid_input.cpp unit/test_localization_csv.cpp unit/test_measurement.cpp
+  unit/test_sampled_convergence.cpp unit/test_theory.cpp)
+dcoupling_unity_group(dcoupling_unit_tests 1 unit/test_agent_model.cpp unit/test_cancel.cpp
+  unit/test_gradient_formation.cpp unit/test_localization.cpp unit/test_locate_pipeline.cpp
+  unit/test_range_faults.cpp unit/test_sweep_schedule.cpp)
+dcoupling_unity_group(dcoupling_unit_tests 2 unit/test_sampled_control.cpp
+  unit/test_barrier_filter.cpp unit/test_determinism.cpp unit/test_formation_scenario_file.cpp
+  unit/test_live_runtime.cpp unit/test_localization_tracking.cpp unit/test_sweep.cpp)
+dcoupling_unity_group(dcoupling_unit_tests 3 unit/test_barrier_kernel.cpp unit/test_contracts.cpp
+  unit/test_layer_homes.cpp unit/test_localization_rigid_body.cpp unit/test_prediction.cpp
+  unit/test_schedule.cpp unit/test_sweep_checkpoint.cpp)
+dcoupling_unity_group(dcoupling_unit_tests 4 unit/test_formation_csv_stream.cpp
+  unit/test_formation_simulation.cpp unit/test_kabsch.cpp unit/test_localization_pattern.cpp
+  unit/test_number_format.cpp unit/test_scenario_override.cpp unit/test_verdicts.cpp)
+dcoupling_unity_group(dcoupling_unit_tests 5 unit/test_formation_controller.cpp
+  unit/test_formation_linearization.cpp unit/test_homing.cpp unit/test_localization_tdoa.cpp
+  unit/test_safety_simulation.cpp unit/test_sin_cos.cpp unit/test_yaml_documents.cpp)
 gtest_discover_tests(dcoupling_unit_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS unit)
 
 # A law and a body from outside the library through its simulator (tests/extension, labels unit + extension).
@@ -45,6 +69,17 @@ if(TARGET dcoupling_cli)
     add_dependencies(dcoupling_cli_tests dcoupling_man)
     target_compile_definitions(dcoupling_cli_tests PRIVATE DCOUPLING_MAN_PAGE="$<TARGET_FILE_DIR:dcoupling_cli>/dcoupling.1")
   endif()
+  # Unity batches as for the unit tests (cli_harness.cpp and the survey's file alone).
+  dcoupling_unity_group(dcoupling_cli_tests 0 cli/test_bad_input_cli.cpp cli/test_interrupts_cli.cpp
+    cli/test_onboarding_cli.cpp cli/test_run_cli.cpp cli/test_sampled_convergence_cli.cpp
+    cli/test_view_cli.cpp)
+  dcoupling_unity_group(dcoupling_cli_tests 1 cli/test_export_cli.cpp cli/test_live_cli.cpp
+    cli/test_outputs_cli.cpp cli/test_range_faults_cli.cpp cli/test_schedule_cli.cpp
+    cli/test_tdoa_cli.cpp)
+  dcoupling_unity_group(dcoupling_cli_tests 2 cli/test_far_target_cli.cpp cli/test_locate_cli.cpp
+    cli/test_prediction_cli.cpp cli/test_safety_cli.cpp cli/test_sweep_cli.cpp)
+  dcoupling_unity_group(dcoupling_cli_tests 3 cli/test_formation_cli.cpp cli/test_messages_cli.cpp
+    cli/test_reproduce_cli.cpp cli/test_sampled_cli.cpp cli/test_sweep_vary_cli.cpp)
   gtest_discover_tests(dcoupling_cli_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS cli)
   # The exported header on an emulated Cortex-M4F (label firmware; skips without the cross tools).
   add_subdirectory(firmware)
@@ -104,6 +139,9 @@ file(GLOB DCOUPLING_ALLOC_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/al
 add_executable(dcoupling_alloc_tests ${DCOUPLING_ALLOC_TESTS})
 target_link_libraries(dcoupling_alloc_tests PRIVATE dcoupling::dcoupling dcoupling::runtime GTest::gtest_main)
 target_include_directories(dcoupling_alloc_tests PRIVATE support extension)
+# The tests in one batch; the counter alone (its DCOUPLING_COUNT_MALLOC is not the tests' macro).
+dcoupling_unity_group(dcoupling_alloc_tests 0 alloc/test_barrier_no_allocation.cpp alloc/test_formation_no_allocation.cpp
+  alloc/test_live_no_allocation.cpp alloc/test_localizer_no_allocation.cpp alloc/test_no_allocation.cpp)
 gtest_discover_tests(dcoupling_alloc_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS alloc)
 
 # Distributed and checkpointed sweeps (tests/mpi, label mpi): mpirun -np 2 and 3 when the
@@ -156,6 +194,19 @@ set_tests_properties(layers.rejects_installed_detail_include PROPERTIES
   PASS_REGULAR_EXPRESSION "an installed header includes a detail/ header")
 set_tests_properties(layers.include_direction layers.rejects_upward_include layers.rejects_installed_detail_include
   PROPERTIES LABELS unit)
+
+# The longest cases start first, also in a fresh build folder (a long one started last would
+# leave a core idle at the end): COST for the discovered gtest cases in test_costs.cmake
+# (included by ctest after their discovery), for the others here. Seconds, 2026-12-24.
+set_property(DIRECTORY APPEND PROPERTY TEST_INCLUDE_FILES ${CMAKE_CURRENT_SOURCE_DIR}/test_costs.cmake)
+set_tests_properties(install.find_package_consumer_shared PROPERTIES COST 60)
+set_tests_properties(mutants.all_apply PROPERTIES COST 23)
+if(TARGET dcoupling_cli)
+  set_tests_properties(completion.bash PROPERTIES COST 24)
+  set_tests_properties(completion.zsh PROPERTIES COST 11)
+  set_tests_properties(viewer.browser PROPERTIES COST 8)
+endif()
+set_tests_properties(install.find_package_consumer_static PROPERTIES COST 8)
 
 # DDS (dcoupling live --dds): a Cyclone DDS subscriber in the test; every test pinned to
 # loopback through CYCLONEDDS_URI (tests/dds/cyclonedds-loopback.xml). Label dds.
