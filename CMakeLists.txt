@@ -14,6 +14,8 @@ option(DCOUPLING_BUILD_IO "Build io, plot and experiments (yaml-cpp, nlohmann-js
 option(DCOUPLING_BUILD_SURVEY "Build the anchor survey library dcoupling::survey; the program and the Python package need it" ON)
 option(DCOUPLING_WITH_CERES "Give the survey Ceres' solver (--solver ceres) when Ceres is found; without it the survey has its own solver only" ON)
 option(DCOUPLING_UNITY_BUILD "Compile the libraries, the program and the unit, CLI and allocation tests as unity batches (faster cold builds)" OFF)
+# Test groups on their own: OFF recompiles only the edited test file (a group is 30-110 CPU s at -O3).
+option(DCOUPLING_UNITY_TESTS "With DCOUPLING_UNITY_BUILD, also compile the unit, CLI and allocation tests in unity groups" ON)
 option(BUILD_SHARED_LIBS "Build the libraries as shared objects (soname lib*.so.MAJOR.MINOR)" OFF)
 option(DCOUPLING_WERROR "Treat the project's own compiler warnings as errors (CI)" OFF)
 if(NOT DCOUPLING_BUILD_IO AND (DCOUPLING_BUILD_APPS OR DCOUPLING_BUILD_TESTS OR DCOUPLING_BUILD_FUZZERS

@@ -54,9 +54,10 @@ endfunction()
 # to the calling folder) as one batch, unity/TARGET_NAME.cpp, in the order given; for the test
 # binaries, whose files each define their own helpers in anonymous namespaces: a group lists
 # only files whose helpers do not clash (checked by compiling it), so a file not in a group
-# (a new one) is compiled alone. A listed file that no longer exists is skipped.
+# (a new one) is compiled alone. A listed file that no longer exists is skipped. Off with
+# DCOUPLING_UNITY_TESTS=OFF (editing one test file then recompiles that file only).
 function(dcoupling_unity_group target name)
-  if(NOT DCOUPLING_UNITY_BUILD)
+  if(NOT DCOUPLING_UNITY_BUILD OR NOT DCOUPLING_UNITY_TESTS)
     return()
   endif()
   set(batch_dir "${CMAKE_CURRENT_BINARY_DIR}/unity")
