@@ -116,15 +116,6 @@ std::string_view owner_of(std::string_view key) {
   return owner;
 }
 
-// The alternative of AgentBodyVariant whose name is `name`.
-template <std::size_t I = 0>
-AgentBodyVariant body_named(std::string_view name) {
-  using B = std::variant_alternative_t<I, AgentBodyVariant>;
-  if constexpr (I + 1 < std::variant_size_v<AgentBodyVariant>)
-    if (B::name != name) return body_named<I + 1>(name);
-  return B{};
-}
-
 }  // namespace
 
 AgentModel parse_agent_model(const YamlValue& value, int n) {
@@ -137,7 +128,7 @@ AgentModel parse_agent_model(const YamlValue& value, int n) {
   value.expect_keys(allowed);
   AgentModel model;  // the first body: single-integrator
   const auto dynamics = value.find("dynamics");
-  if (dynamics) model.body = body_named(dynamics->as_choice(body_names()));
+  if (dynamics) model.body = alternative_named<AgentBodyVariant>(dynamics->as_choice(body_names()));
   const std::string named = "dynamics: " + std::string(model.name()) + (dynamics ? "" : " (the default)");
   // A key another body reads would be silently ignored: say which body it belongs to.
   const std::vector<std::string_view> own = std::visit([](const auto& b) { return keys(b); }, model.body);

@@ -127,15 +127,6 @@ std::vector<LawKeyDoc> key_docs(const GradientParameters&) {
            "the undirected graph; d*_ij = \\|x_eq,i - x_eq,j\\|", false, "complete"}};
 }
 
-// The alternative of FormationLawParameters whose name is `name`.
-template <std::size_t I = 0>
-FormationLawParameters parameters_named(std::string_view name) {
-  using P = std::variant_alternative_t<I, FormationLawParameters>;
-  if constexpr (I + 1 < std::variant_size_v<FormationLawParameters>)
-    if (P::name != name) return parameters_named<I + 1>(name);
-  return P{};
-}
-
 }  // namespace
 
 nlohmann::json matrix_rows(const Eigen::MatrixXd& m) {
@@ -148,7 +139,7 @@ nlohmann::json matrix_rows(const Eigen::MatrixXd& m) {
 FormationLawParameters parse_law_keys(const YamlValue& controller, const YamlValue& formation, int n, int m) {
   FormationLawParameters law;  // the first alternative: distance-coupled
   if (const auto value = controller.find("law")) {
-    law = parameters_named(value->as_choice(law_names()));
+    law = alternative_named<FormationLawParameters>(value->as_choice(law_names()));
   }
   std::visit([&](auto& p) { parse_keys(p, controller, formation, n, m); }, law);
   return law;

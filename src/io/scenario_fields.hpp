@@ -5,6 +5,8 @@
 #include <memory>
 #include <optional>
 #include <string>
+#include <string_view>
+#include <variant>
 
 #include "dcoupling/core/invalid_input.hpp"
 #include "dcoupling/io/scenario.hpp"
@@ -44,5 +46,15 @@ FormationScenario parse_formation(const YamlValue& root, const SampledControl& c
 
 /// Levenshtein distance, for "did you mean" (yaml_reader.cpp).
 std::size_t edit_distance(std::string_view a, std::string_view b);
+
+/// The alternative of a list of named classes (the laws' parameters, the bodies) whose `name`
+/// is `name`, default-constructed; the first when none is (callers pass a checked choice).
+template <class Variant, std::size_t I = 0>
+Variant alternative_named(std::string_view name) {
+  using A = std::variant_alternative_t<I, Variant>;
+  if constexpr (I + 1 < std::variant_size_v<Variant>)
+    if (A::name != name) return alternative_named<Variant, I + 1>(name);
+  return A{};
+}
 
 }  // namespace dcoupling::io
