@@ -66,10 +66,12 @@ int reproduce_with(const ReproduceArgs& args, experiments::ReproduceOptions opti
   }
   const double elapsed = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   experiments::write_report(results, options, elapsed);
+  // report.html: the same report with every experiment's interactive page linked (plot/html_view).
+  // It reads the new experiments' files where they are staged and joins their commit: a kill
+  // never leaves the previous run's pages beside the new data.
+  for (const auto& page : plot::write_report_pages(folder.staging()))
+    folder.add(page.lexically_relative(folder.staging()));
   folder.commit();
-  // report.html: the same report with every experiment's interactive page linked (plot/html_view);
-  // it reads the committed experiments' files, so it comes after the commit.
-  plot::write_report_html(options.out_dir);
   int agreeing = 0;
   for (const auto& r : results) agreeing += r.agrees;
   std::cout << agreeing << "/" << results.size() << " experiments agree with the paper; " << elapsed

@@ -592,10 +592,10 @@ std::vector<std::pair<std::string, fs::path>> write_experiment_views(const fs::p
 }
 
 // One experiment's section of the report: the claim, the finding, its interactive pages, its
-// figures and parameters. `link` makes a path relative to the report.
+// figures and parameters. `link` makes a path relative to the report; `pages` gets the pages written.
 template <class Link>
 void write_experiment_section(std::ostream& body, const json& e, const fs::path& folder,
-                              const ViewOptions& options, const Link& link) {
+                              const ViewOptions& options, const Link& link, std::vector<fs::path>& pages) {
   const std::string id = e.value("id", "");
   body << "<section id=\"" << html_escape(id) << "\"><h2>" << html_escape(id) << ": "
        << html_escape(e.value("title", "")) << "</h2>\n<p><b>Paper's claim.</b> "
@@ -604,6 +604,7 @@ void write_experiment_section(std::ostream& body, const json& e, const fs::path&
        << html_escape(e.value("finding", "")) << "</p>\n";
   const auto views = id.empty() ? std::vector<std::pair<std::string, fs::path>>{}
                                 : write_experiment_views(folder / id, options);
+  for (const auto& view : views) pages.push_back(view.second);
   if (!views.empty()) {
     body << "<p class=\"views\">Interactive: ";
     for (const auto& [label, page] : views)
@@ -628,7 +629,8 @@ void write_experiment_section(std::ostream& body, const json& e, const fs::path&
   body << "</section>\n";
 }
 
-fs::path write_report_html(const fs::path& folder, const fs::path& report_path, const ViewOptions& options) {
+std::vector<fs::path> write_report_pages(const fs::path& folder, const fs::path& report_path,
+                                         const ViewOptions& options) {
   const fs::path report_json = folder / "report.json";
   const json report = read_json_file(report_json);
   const fs::path out = report_path.empty() ? folder / "report.html" : report_path;
@@ -653,7 +655,8 @@ fs::path write_report_html(const fs::path& folder, const fs::path& report_path, 
          << (e.value("agrees", false) ? "agrees" : "does not agree") << "</span></li>\n";
   }
   body << "</ul>\n";
-  for (const auto& e : experiments) write_experiment_section(body, e, folder, options, link);
+  std::vector<fs::path> pages{out};
+  for (const auto& e : experiments) write_experiment_section(body, e, folder, options, link, pages);
   std::string html(view_assets::report_html);
   const auto put = [&html](std::string_view marker, const std::string& with) {
     const std::size_t at = html.find(marker);
@@ -663,7 +666,11 @@ fs::path write_report_html(const fs::path& folder, const fs::path& report_path, 
   put("/*DCV_CSS*/", std::string(view_assets::report_css));
   put("<!--DCV_BODY-->", body.str());
   io::write_file_atomically(out, html);
-  return out;
+  return pages;
+}
+
+fs::path write_report_html(const fs::path& folder, const fs::path& report_path, const ViewOptions& options) {
+  return write_report_pages(folder, report_path, options).front();
 }
 
 fs::path write_view(const fs::path& folder, const fs::path& out, const ViewOptions& options) {

@@ -455,6 +455,31 @@ TEST(OutputsCli, ReproduceRerunHoldsOnlyTheNewRunsFiles) {
       << "the svg run drew no figure: nothing was checked";
 }
 
+// report.html and the experiments' pages join the one commit: were they written after it, a
+// kill between the two would leave the previous run's pages beside the new data.
+TEST(OutputsCli, ReproduceCommitsEveryFileItWritesPagesIncluded) {
+  TempDir dir("repro-manifest");
+  const fs::path out = dir / "r";
+  const auto r = run_dcoupling({"reproduce", "--quick", "--figures", "none", "--out", out.string(), "-q"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  std::vector<std::string> in_folder, in_manifest;
+  for (auto it = fs::recursive_directory_iterator(out); it != fs::recursive_directory_iterator(); ++it) {
+    if (it->path().filename() == ".dcoupling") {
+      it.disable_recursion_pending();
+      continue;
+    }
+    if (it->is_regular_file()) in_folder.push_back(fs::relative(it->path(), out).generic_string());
+  }
+  std::stringstream manifest(read_file(out / ".dcoupling" / "manifest"));
+  for (std::string line; std::getline(manifest, line);)
+    if (!line.empty() && line[0] != '#') in_manifest.push_back(line);
+  std::sort(in_folder.begin(), in_folder.end());
+  std::sort(in_manifest.begin(), in_manifest.end());
+  EXPECT_EQ(in_manifest, in_folder);
+  EXPECT_TRUE(std::count(in_manifest.begin(), in_manifest.end(), "report.html"));
+  EXPECT_TRUE(std::count(in_manifest.begin(), in_manifest.end(), "4-formation/view.html"));
+}
+
 TEST(OutputsCli, FigureDataIsThinnedToABoundKeepingTheFirstAndLastSample) {
   TempDir dir("thin");
   write_file(dir / "s.yaml",

@@ -6,6 +6,7 @@
 #include <cstddef>
 #include <filesystem>
 #include <string>
+#include <vector>
 
 namespace dcoupling::plot {
 
@@ -39,6 +40,11 @@ std::string view_html(const std::filesystem::path& folder, const ViewOptions& op
 std::filesystem::path write_report_html(const std::filesystem::path& folder,
                                         const std::filesystem::path& report_path = {},
                                         const ViewOptions& options = {});
+/// write_report_html, returning every page it wrote: the report first, then the experiments'
+/// pages (reproduce writes them in its staging folder and adds them to the commit).
+std::vector<std::filesystem::path> write_report_pages(const std::filesystem::path& folder,
+                                                      const std::filesystem::path& report_path = {},
+                                                      const ViewOptions& options = {});
 
 /// Writes the page for `folder` to `out` atomically (default: folder/view.html; for a
 /// reproduce folder, write_report_html). Returns the path written.
