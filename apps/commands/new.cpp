@@ -72,53 +72,103 @@ std::vector<std::string> formation_law_names() {
   return names;
 }
 
-// controller.law and every law's keys, from the law list: a key of several laws is one row whose
-// type names each law's, a key of some laws says whose it is.
-std::vector<KeyRow> law_rows() {
-  const std::vector<std::string> names = formation_law_names();
-  std::vector<std::string> choices;
-  for (const auto& name : names) choices.push_back("`" + name + "`");
-  KeyRow law = key(Section::formation, {"controller.law"}, joined(choices, " \\| ", " \\| "), choices.front(),
-                   "which law", true, names.front());
-  for (const auto& name : names) law.law_values.emplace_back(name, name);
-
-  struct LawKey {
-    std::string law;
-    io::LawKeyDoc doc;
+// The keys each owner (a law, a body) documents, merged: a key of several owners is one row.
+// Rows keep every owner's order (a key new to the list goes before the next key of its owner
+// already listed). A type several owners share is written once, else each owner's is named;
+// the meanings follow the types' lead (the owners named once, in the type or in the meaning);
+// a key of some owners says whose it is. `per_owner_values`: the row keeps each owner's
+// template value (laws: the template is written for one law).
+std::vector<KeyRow> owned_rows(Section section, const std::vector<io::OwnedKeyDocs>& owners,
+                               bool per_owner_values) {
+  struct Owned {
+    std::string owner;
+    io::KeyDoc doc;
   };
-  std::vector<std::vector<LawKey>> keys;  // by path, in order of first appearance
-  for (const io::LawKeyDocs& law_keys : io::formation_law_key_docs())
-    for (const io::LawKeyDoc& doc : law_keys.keys) {
-      auto same =
-          std::find_if(keys.begin(), keys.end(), [&](const auto& k) { return k[0].doc.path == doc.path; });
-      if (same == keys.end()) same = keys.insert(keys.end(), std::vector<LawKey>{});
-      same->push_back({std::string(law_keys.law), doc});
+  std::vector<std::vector<Owned>> keys;  // one entry a path
+  for (const io::OwnedKeyDocs& owned : owners)
+    for (std::size_t i = 0; i < owned.keys.size(); ++i) {
+      const auto path_is = [](const std::string& path) {
+        return [&path](const std::vector<Owned>& k) { return k[0].doc.path == path; };
+      };
+      auto same = std::find_if(keys.begin(), keys.end(), path_is(owned.keys[i].path));
+      if (same == keys.end()) {
+        same = keys.end();
+        for (std::size_t j = i + 1; j < owned.keys.size() && same == keys.end(); ++j)
+          same = std::find_if(keys.begin(), keys.end(), path_is(owned.keys[j].path));
+        same = keys.insert(same, std::vector<Owned>{});
+      }
+      same->push_back({std::string(owned.owner), owned.keys[i]});
     }
-  std::vector<KeyRow> rows{law};
-  for (const auto& laws : keys) {
+  const auto distinct = [](std::vector<std::string>& list, const std::string& item) {
+    if (std::find(list.begin(), list.end(), item) == list.end()) list.push_back(item);
+  };
+  std::vector<KeyRow> rows;
+  for (const auto& owned : keys) {
     std::vector<std::string> types, defaults, meanings, whose;
-    KeyRow row = key(Section::formation, {laws[0].doc.path}, "", "", "", false, laws[0].doc.value);
-    for (const auto& [name, doc] : laws) {
-      types.push_back(laws.size() > 1 ? name + ": " + doc.type : doc.type);
-      if (std::find(defaults.begin(), defaults.end(), doc.default_value) == defaults.end())
-        defaults.push_back(doc.default_value);
-      meanings.push_back(doc.meaning);
-      whose.push_back(name);
-      row.set = row.set || doc.set;
-      row.law_values.emplace_back(name, doc.value);
+    for (const auto& [owner, doc] : owned) {
+      distinct(types, doc.type);
+      distinct(defaults, doc.default_value);
+      distinct(meanings, doc.meaning);
+      whose.push_back(owner);
     }
-    row.type = joined(types, "; ", "; ");
-    row.default_value = joined(defaults, "; ", "; ");
-    row.meaning = (laws.size() < names.size() ? joined(whose, ", ", " and ") + " only: " : "") +
-                  joined(meanings, " or ", " or ");
+    const auto each = [&owned](std::string io::KeyDoc::*field, bool named) {
+      std::vector<std::string> out;
+      for (const auto& [owner, doc] : owned) out.push_back(named ? owner + ": " + doc.*field : doc.*field);
+      return out;
+    };
+    std::string type = types[0], meaning = meanings[0];
+    if (types.size() > 1) {  // each owner's type named, the meanings in the same order
+      type = joined(each(&io::KeyDoc::type, true), "; ", "; ");
+      meaning = joined(each(&io::KeyDoc::meaning, false), " or ", " or ");
+    } else if (meanings.size() > 1) {
+      meaning = joined(each(&io::KeyDoc::meaning, true), "; ", "; ");
+    }
+    if (owned.size() < owners.size()) meaning = joined(whose, ", ", " and ") + " only: " + meaning;
+    KeyRow row = key(section, {owned[0].doc.path}, type, joined(defaults, "; ", "; "), meaning, false,
+                     owned[0].doc.value);
+    for (const auto& [owner, doc] : owned) {
+      row.set = row.set || doc.set;
+      if (per_owner_values) row.law_values.emplace_back(owner, doc.value);
+    }
     rows.push_back(std::move(row));
   }
   return rows;
 }
 
+// The row of a key that names one of `owners` (controller.law, agent_model.dynamics), the first
+// being the default.
+KeyRow choice_row(Section section, const std::string& path, const std::vector<io::OwnedKeyDocs>& owners,
+                  std::string meaning, bool set) {
+  std::vector<std::string> choices;
+  for (const auto& owned : owners) choices.push_back("`" + std::string(owned.owner) + "`");
+  return key(section, {path}, joined(choices, " \\| ", " \\| "), choices.front(), std::move(meaning), set,
+             std::string(owners.front().owner));
+}
+
+// controller.law and every law's keys, from the law list.
+std::vector<KeyRow> law_rows() {
+  const auto laws = io::formation_law_key_docs();
+  KeyRow law = choice_row(Section::formation, "controller.law", laws, "which law", true);
+  for (const auto& owned : laws) law.law_values.emplace_back(owned.owner, owned.owner);
+  std::vector<KeyRow> rows{law};
+  for (KeyRow& row : owned_rows(Section::formation, laws, true)) rows.push_back(std::move(row));
+  return rows;
+}
+
+// agent_model.dynamics and every body's keys, from the body list.
+std::vector<KeyRow> body_rows() {
+  const auto bodies = io::agent_body_key_docs();
+  std::vector<KeyRow> rows{choice_row(Section::common, "agent_model.dynamics", bodies,
+                                      "the agents' body (see Agent models); positions are always the ranging "
+                                      "point's",
+                                      false)};
+  for (KeyRow& row : owned_rows(Section::common, bodies, false)) rows.push_back(std::move(row));
+  return rows;
+}
+
 // Keys of both tasks: seed, simulation, noise, agent_model, control.
 std::vector<KeyRow> common_rows() {
-  return {
+  std::vector<KeyRow> rows{
       key(Section::common, {"task"}, "`homing` \\| `formation`", "required", "which experiment", true, "",
           ""),
       key(Section::common, {"name", "description"}, "text", "none", "free text, ignored", false,
@@ -159,31 +209,23 @@ std::vector<KeyRow> common_rows() {
           "`{probability: p, magnitude: [lo, hi]}`, p in [0, 1], 0 <= lo <= hi", "none",
           "NLOS: a range reads d + noise + U[lo, hi] with probability p", false,
           "{probability: 0.05, magnitude: [0.5, 3.0]}", ""),
-      key(Section::common, {"agent_model.dynamics"},
-          "`single-integrator` \\| `double-integrator` \\| `unicycle`", "`single-integrator`",
-          "the agents' body (see Agent models); positions are always the ranging point's", false,
-          "single-integrator", ""),
-      key(Section::common, {"agent_model.damping"}, "number d (D = d I) or n x n matrix",
-          "required for `double-integrator`", "D of v' = u - D v (u: the commanded acceleration)", false, "3",
-          ""),
-      key(Section::common, {"agent_model.offset"}, "number > 0", "required for `unicycle`",
-          "l: the ranging point p = (x, y) + l (cos theta, sin theta) ahead of the axle (2-D only)", false,
-          "0.2", ""),
-      key(Section::common, {"agent_model.max_speed"}, "number > 0", "none",
-          "limit: \\|u\\| (single), \\|v\\| after each step (double), \\|linear speed\\| (unicycle)", false,
-          "1.5", ""),
-      key(Section::common, {"agent_model.max_turn_rate"}, "number > 0 (rad/s)", "none",
-          "unicycle only: \\|omega\\| limit", false, "3", ""),
-      key(Section::common, {"control.period"}, "number > 0, a whole multiple of `simulation.dt`",
-          "every step",
-          "sampled-data control: the ranges are sampled and the command computed every `period` seconds, "
-          "then held "
-          "(zero-order hold); `check` prints the largest stable period and delay",
-          false, "0.05", ""),
-      key(Section::common, {"control.delay"}, "integer >= 0 (periods; needs `period`)", "0",
-          "whole periods between a measurement and the command it produces (0 is applied before the first)",
-          false, "1", ""),
   };
+  for (KeyRow& row : body_rows()) rows.push_back(std::move(row));
+  for (KeyRow& row : std::vector<KeyRow>{
+           key(Section::common, {"control.period"}, "number > 0, a whole multiple of `simulation.dt`",
+               "every step",
+               "sampled-data control: the ranges are sampled and the command computed every `period` "
+               "seconds, "
+               "then held "
+               "(zero-order hold); `check` prints the largest stable period and delay",
+               false, "0.05", ""),
+           key(Section::common, {"control.delay"}, "integer >= 0 (periods; needs `period`)", "0",
+               "whole periods between a measurement and the command it produces (0 is applied before the "
+               "first)",
+               false, "1", ""),
+       })
+    rows.push_back(std::move(row));
+  return rows;
 }
 
 // Keys of `task: homing`: the anchors, their error, the controller, the agents.

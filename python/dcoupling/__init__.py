@@ -49,6 +49,7 @@ __all__ = [
     "survey",
     "SURVEY_SOLVERS",
     "FORMATION_LAWS",
+    "AGENT_BODIES",
 ]
 
 __version__ = _core.__version__  # CMakeLists.txt project(VERSION)
@@ -56,6 +57,8 @@ __version__ = _core.__version__  # CMakeLists.txt project(VERSION)
 SURVEY_SOLVERS = tuple(_core._survey_solvers())
 #: The formation laws a scenario's controller.law names, the first the default (the library's list).
 FORMATION_LAWS = tuple(_core._formation_laws())
+#: The bodies a scenario's agent_model.dynamics names, the first the default (the library's list).
+AGENT_BODIES = tuple(_core._agent_bodies())
 
 
 def load_scenario(path):

@@ -15,6 +15,9 @@ SURVEY_SOLVERS: Tuple[str, ...]
 # Checked against FORMATION_LAWS by tests/python/test_scenario.py.
 FormationLaw = Literal["distance-coupled", "gradient"]
 FORMATION_LAWS: Tuple[FormationLaw, ...]
+# Checked against AGENT_BODIES by tests/python/test_scenario.py.
+AgentBody = Literal["single-integrator", "double-integrator", "unicycle"]
+AGENT_BODIES: Tuple[AgentBody, ...]
 
 class InputError(ValueError):
     file: str
@@ -76,6 +79,8 @@ class Scenario:
     def simulation(self) -> dict[str, Any]: ...
     @property
     def noise(self) -> dict[str, Any]: ...
+    @property
+    def agent_model(self) -> dict[str, Any]: ...
     @property
     def pairs(self) -> Pairs | None: ...
     @property

@@ -82,6 +82,10 @@ py::array_t<double> matrix_to(const Eigen::MatrixXd& m) {
   return out;
 }
 
+py::object json_to_python(const nlohmann::json& j) {
+  return py::module_::import("json").attr("loads")(j.dump());
+}
+
 namespace {
 
 struct Job {

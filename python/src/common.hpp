@@ -11,6 +11,7 @@
 #include <exception>
 #include <functional>
 #include <mutex>
+#include <nlohmann/json.hpp>
 #include <optional>
 #include <string>
 #include <thread>
@@ -41,6 +42,8 @@ Eigen::MatrixXd matrix_from(py::handle obj, const char* name, int rows, int cols
 py::array_t<double> rows_of(const Eigen::MatrixXd& columns);
 py::array_t<double> vector_to(const Eigen::VectorXd& v);
 py::array_t<double> matrix_to(const Eigen::MatrixXd& m);
+/// A JSON value (a summary, a prediction) as Python's json module reads it.
+py::object json_to_python(const nlohmann::json& j);
 
 /// A numpy array owning `data` (moved, no copy) with a C-order `shape`.
 template <class T>

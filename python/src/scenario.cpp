@@ -6,6 +6,7 @@
 #include <type_traits>
 
 #include "common.hpp"
+#include "dcoupling/io/detail/summary_json.hpp"
 #include "dcoupling/io/scenario.hpp"
 #include "dcoupling/io/yaml_reader.hpp"
 
@@ -76,6 +77,11 @@ void bind_common_attributes(ScenarioClass& scenario) {
                                                 : s.formation().agent_count();
                              })
       .def_property_readonly("simulation", [](const Scenario& s) { return simulation_dict(s.simulation); })
+      .def_property_readonly(
+          "agent_model",
+          [](const Scenario& s) {
+            return json_to_python(io::agent_model_json(homing(s) ? s.homing().model : s.formation().model));
+          })
       .def_property_readonly(
           "noise",
           [](const Scenario& s) { return noise_dict(homing(s) ? s.homing().noise : s.formation().noise); })
@@ -150,6 +156,11 @@ void bind_formation_attributes(ScenarioClass& scenario) {
 }  // namespace
 
 void init_scenario(py::module_& m) {
+  m.def("_agent_bodies", [] {
+    std::vector<std::string> names;
+    for (const std::string_view name : body_names()) names.emplace_back(name);
+    return names;
+  });
   m.def("_formation_laws", [] {
     std::vector<std::string> names;
     for (const std::string_view name : law_names()) names.emplace_back(name);
@@ -158,7 +169,7 @@ void init_scenario(py::module_& m) {
   ScenarioClass scenario(m, "Scenario", R"(
 A validated scenario (dcoupling.load_scenario / scenario_from_dict), read-only. Points as
 rows. Common: task, source, seed, dimension, agent_count, simulation (dict), noise (dict),
-gain, pairs. Homing: anchors (p, n) (believed), true_anchors (p, n), anchor_error,
+gain, pairs, agent_model (dict, as summary.json's). Homing: anchors (p, n) (believed), true_anchors (p, n), anchor_error,
 starts / targets (agents, n). Formation: formation (m, n) X_eq, law, edges, start (dict),
 start_positions (m, n) X(0). Attributes of the other task are None.
 )");

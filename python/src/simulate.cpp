@@ -96,10 +96,6 @@ struct HomingRun {
   HomingResult result;
 };
 
-py::object json_to_python(const nlohmann::json& j) {
-  return py::module_::import("json").attr("loads")(j.dump());
-}
-
 /// What simulate() returns: arrays filled during the run, the summary built on request.
 struct Result {
   py::object t, positions, estimates, metric, recorded, states;

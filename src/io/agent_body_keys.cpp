@@ -26,14 +26,27 @@ void check_max_speed(double max_speed, std::ostream& os) {
 }
 nlohmann::json limit_json(double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(nullptr); }
 
-// Each body gives: keys (its agent_model keys besides dynamics, in the order messages list
-// them), parse_keys (those keys into the body, located errors), has_heading (whether an agent
-// may give a `heading`), write_summary (summary.json's agent_model) and write_check (`check`'s
-// line after the name).
+// Each body gives: key_docs (its agent_model keys besides dynamics, in the order messages list
+// them, with their documentation: the one list of its keys), parse_keys (those keys into the
+// body, located errors), has_heading (whether an agent may give a `heading`), write_summary
+// (summary.json's agent_model) and write_check (`check`'s line after the name).
+
+KeyDoc doc(std::string_view key, std::string type, std::string default_value, std::string meaning,
+           std::string value) {
+  return {"agent_model." + std::string(key),
+          std::move(type),
+          std::move(default_value),
+          std::move(meaning),
+          false,
+          std::move(value)};
+}
+KeyDoc max_speed_doc(std::string meaning) {
+  return doc("max_speed", "number > 0", "none", std::move(meaning), "1.5");
+}
 
 // ---- single-integrator: max_speed ----
 
-std::vector<std::string_view> keys(const SingleIntegratorBody&) { return {"max_speed"}; }
+std::vector<KeyDoc> key_docs(const SingleIntegratorBody&) { return {max_speed_doc("limit on \\|u\\|")}; }
 void parse_keys(SingleIntegratorBody& b, const YamlValue& value, int) { parse_max_speed(b.max_speed, value); }
 bool has_heading(const SingleIntegratorBody&) { return false; }
 void write_summary(const SingleIntegratorBody&, nlohmann::json&) {}
@@ -41,7 +54,11 @@ void write_check(const SingleIntegratorBody& b, std::ostream& os) { check_max_sp
 
 // ---- double-integrator: damping D (required), max_speed ----
 
-std::vector<std::string_view> keys(const DoubleIntegratorBody&) { return {"damping", "max_speed"}; }
+std::vector<KeyDoc> key_docs(const DoubleIntegratorBody&) {
+  return {doc("damping", "number d (D = d I) or n x n matrix", "required",
+              "D of v' = u - D v (u: the commanded acceleration)", "3"),
+          max_speed_doc("limit on \\|v\\|, after each step")};
+}
 void parse_keys(DoubleIntegratorBody& b, const YamlValue& value, int n) {
   b.damping =
       parse_gain(value.at("damping"), n);  // required: the loop hangs on it (0 is allowed, written out)
@@ -55,7 +72,13 @@ void write_check(const DoubleIntegratorBody& b, std::ostream& os) { check_max_sp
 
 // ---- unicycle (2-D): offset ℓ (required), max_speed, max_turn_rate ----
 
-std::vector<std::string_view> keys(const UnicycleBody&) { return {"offset", "max_speed", "max_turn_rate"}; }
+std::vector<KeyDoc> key_docs(const UnicycleBody&) {
+  return {
+      doc("offset", "number > 0", "required",
+          "l of the ranging point p = (x, y) + l (cos theta, sin theta) ahead of the axle (2-D only)", "0.2"),
+      max_speed_doc("limit on the linear speed \\|s\\|"),
+      doc("max_turn_rate", "number > 0 (rad/s)", "none", "\\|omega\\| limit", "3")};
+}
 void parse_keys(UnicycleBody& b, const YamlValue& value, int n) {
   if (n != 2)
     value.at("dynamics")
@@ -76,6 +99,18 @@ void write_check(const UnicycleBody& b, std::ostream& os) {
   if (std::isfinite(b.max_turn_rate)) os << ", max_turn_rate " << b.max_turn_rate;
 }
 
+// A body's keys (without "agent_model."), from its docs; kept for the program's lifetime.
+template <class Body>
+const std::vector<std::string_view>& keys(const Body&) {
+  static const std::vector<std::string> names = [] {
+    std::vector<std::string> out;
+    for (const KeyDoc& d : key_docs(Body{})) out.push_back(d.path.substr(d.path.find('.') + 1));
+    return out;
+  }();
+  static const std::vector<std::string_view> views(names.begin(), names.end());
+  return views;
+}
+
 // ---- over the list (AgentBodyVariant) ----
 
 template <class F, std::size_t... I>
@@ -92,7 +127,7 @@ void for_each_body(F&& f) {
 std::vector<std::string_view> all_keys() {
   std::vector<std::string_view> out;
   for_each_body([&out](const auto& body) {
-    const std::vector<std::string_view> own = keys(body);
+    const std::vector<std::string_view>& own = keys(body);
     for (std::size_t i = 0; i < own.size(); ++i) {
       if (std::find(out.begin(), out.end(), own[i]) != out.end()) continue;
       auto at = out.end();
@@ -109,7 +144,7 @@ std::vector<std::string_view> all_keys() {
 std::string_view owner_of(std::string_view key) {
   std::string_view owner;
   for_each_body([&](const auto& body) {
-    const std::vector<std::string_view> own = keys(body);
+    const std::vector<std::string_view>& own = keys(body);
     if (owner.empty() && std::find(own.begin(), own.end(), key) != own.end())
       owner = std::decay_t<decltype(body)>::name;
   });
@@ -117,6 +152,14 @@ std::string_view owner_of(std::string_view key) {
 }
 
 }  // namespace
+
+std::vector<OwnedKeyDocs> agent_body_key_docs() {
+  std::vector<OwnedKeyDocs> docs;
+  for_each_body([&docs](const auto& body) {
+    docs.push_back({std::decay_t<decltype(body)>::name, key_docs(body)});
+  });
+  return docs;
+}
 
 AgentModel parse_agent_model(const YamlValue& value, int n) {
   const std::vector<std::string_view> allowed = all_keys();
@@ -131,7 +174,8 @@ AgentModel parse_agent_model(const YamlValue& value, int n) {
   if (dynamics) model.body = alternative_named<AgentBodyVariant>(dynamics->as_choice(body_names()));
   const std::string named = "dynamics: " + std::string(model.name()) + (dynamics ? "" : " (the default)");
   // A key another body reads would be silently ignored: say which body it belongs to.
-  const std::vector<std::string_view> own = std::visit([](const auto& b) { return keys(b); }, model.body);
+  const std::vector<std::string_view>& own =
+      std::visit([](const auto& b) -> const std::vector<std::string_view>& { return keys(b); }, model.body);
   for (const auto key : allowed) {
     const auto v = value.find(key);
     if (!v || key == "dynamics" || std::find(own.begin(), own.end(), key) != own.end()) continue;

@@ -73,7 +73,7 @@ void write_check(const DistanceCoupledFormation& law, std::ostream& os) {
   os << "\n";
 }
 
-std::vector<LawKeyDoc> key_docs(const DistanceCoupledParameters&) {
+std::vector<KeyDoc> key_docs(const DistanceCoupledParameters&) {
   return {{"controller.gain", "number alpha (C = alpha I) or n x n matrix", "required",
            "C (stable for alpha < 0, the paper uses -5)", true, "-5"},
           {"controller.pairs", "`all` \\| `reference` \\| `{reference: k}` \\| `[[i, j], ...]`", "`all`",
@@ -121,7 +121,7 @@ void write_check(const GradientFormation& law, std::ostream& os) {
   os << "\n";
 }
 
-std::vector<LawKeyDoc> key_docs(const GradientParameters&) {
+std::vector<KeyDoc> key_docs(const GradientParameters&) {
   return {{"controller.gain", "number k", "required", "k (must be > 0)", true, "0.01"},
           {"controller.edges", "`complete` \\| `[[i, j], ...]`", "`complete`",
            "the undirected graph; d*_ij = \\|x_eq,i - x_eq,j\\|", false, "complete"}};
@@ -145,8 +145,8 @@ FormationLawParameters parse_law_keys(const YamlValue& controller, const YamlVal
   return law;
 }
 
-std::vector<LawKeyDocs> formation_law_key_docs() {
-  std::vector<LawKeyDocs> docs;
+std::vector<OwnedKeyDocs> formation_law_key_docs() {
+  std::vector<OwnedKeyDocs> docs;
   [&docs]<std::size_t... I>(std::index_sequence<I...>) {
     (docs.push_back({std::variant_alternative_t<I, FormationLawParameters>::name,
                      key_docs(std::variant_alternative_t<I, FormationLawParameters>{})}),

@@ -162,6 +162,66 @@ TEST(NewCli, TheTimeVaryingTargetLinesRunWhenUncommented) {
   }
 }
 
+// The agent_model rows come from each body's own key list: for every body `agent_model.dynamics`
+// names, its keys (the rows whose meaning names no other body "only") uncommented with their
+// template values check and run, and summary.json holds that body; a row given to the wrong
+// body would be refused ("belongs to dynamics: ...").
+TEST(NewCli, EveryBodysKeysRunWhenUncommented) {
+  const std::string table = run_dcoupling({"new", "--keys", "common"}).out;
+  const std::string row_start = "| `agent_model.dynamics` | ";
+  const std::size_t row = table.find(row_start);
+  ASSERT_NE(row, std::string::npos) << table;
+  const std::size_t from = row + row_start.size();
+  const std::string list = table.substr(from, table.find(" | ", from) - from);  // the type cell
+  std::vector<std::string> bodies;
+  const std::regex quoted("`([^`]+)`");
+  for (std::sregex_iterator it(list.begin(), list.end(), quoted), end; it != end; ++it)
+    bodies.push_back((*it)[1]);
+  ASSERT_EQ(bodies.size(), 3u) << list;
+  const std::string base = run_dcoupling({"new", "homing"}).out;
+  for (const auto& body : bodies) {
+    SCOPED_TRACE(body);
+    std::string yaml;
+    std::vector<std::string> keys;
+    std::istringstream lines(base);
+    bool in_model = false;
+    for (std::string line; std::getline(lines, line);) {
+      std::smatch m;
+      if (line.rfind("  ", 0) != 0) in_model = false;
+      if (line == "# agent_model:") {
+        line = "agent_model:";
+        in_model = true;
+      } else if (in_model &&
+                 std::regex_match(line, m, std::regex("  # (dynamics|[a-z_]+): ([^ ]+) +# (.*)"))) {
+        const std::string key = m[1], meaning = m[3];
+        const std::size_t only = meaning.find(" only: ");
+        const bool theirs =
+            only == std::string::npos || meaning.substr(0, only).find(body) != std::string::npos;
+        if (key == "dynamics") {
+          line = "  dynamics: " + body;
+        } else if (theirs) {
+          line = "  " + key + ": " + std::string(m[2]);
+          keys.push_back(key);
+        }
+      }
+      yaml += line + "\n";
+    }
+    ASSERT_NE(yaml.find("  dynamics: " + body), std::string::npos) << yaml;
+    TempDir dir("new-body");
+    write_file(dir / "s.yaml", yaml);
+    const auto checked = run_dcoupling({"check", (dir / "s.yaml").string()});
+    ASSERT_EQ(checked.exit_code, 0) << checked.err << "\n" << yaml;
+    const auto ran =
+        run_dcoupling({"run", (dir / "s.yaml").string(), "--out", (dir / "o").string(), "--figures", "none"});
+    ASSERT_EQ(ran.exit_code, 0) << ran.err << "\n" << yaml;
+    const json model = json::parse(read_file(dir / "o" / "summary.json"))["agent_model"];
+    EXPECT_EQ(model["dynamics"], body);
+    for (const auto& key : keys)
+      EXPECT_TRUE(model.contains(key) && !model[key].is_null()) << key << ": " << model.dump();
+    EXPECT_FALSE(keys.empty());
+  }
+}
+
 TEST(NewCli, DocumentTablesAreTheGeneratedText) {
   const std::string doc = read_file(source_dir() / "docs" / "scenarios.md");
   for (const std::string section : {"common", "homing", "formation"}) {

@@ -1,4 +1,5 @@
 """Scenarios: the YAML loader's keys and messages, dicts through the same loader."""
+import json
 import re
 from pathlib import Path
 
@@ -40,6 +41,29 @@ def test_the_stubs_law_names_are_the_librarys_list(cli, tmp_path):
         path = tmp_path / (law + ".yaml")
         cli("new", "formation", "--law", law, "--out", path)
         assert dcoupling.load_scenario(path).law == law
+
+
+def test_the_stubs_body_names_are_the_librarys_list(cli, tmp_path):
+    stub = (Path(dcoupling.__file__).parent / "__init__.pyi").read_text()
+    literal = re.search(r"^AgentBody = Literal\[(.*)\]$", stub, re.M)
+    assert literal, "__init__.pyi has no AgentBody = Literal[...] line"
+    assert tuple(re.findall(r'"([^"]+)"', literal.group(1))) == dcoupling.AGENT_BODIES
+    assert dcoupling.AGENT_BODIES[0] == "single-integrator"
+    # Each named body is one a scenario takes; Scenario.agent_model is summary.json's.
+    for body in dcoupling.AGENT_BODIES:
+        model = {"dynamics": body, "max_speed": 1.5, "damping": 3, "offset": 0.2}
+        if body != "double-integrator":
+            del model["damping"]
+        if body != "unicycle":
+            del model["offset"]
+        path = tmp_path / (body + ".yaml")
+        path.write_text(FORMATION.replace("controller: {gain: -5}", "controller: {gain: -5}\nagent_model: " +
+                                          json.dumps(model)))
+        scenario = dcoupling.load_scenario(path)
+        assert scenario.agent_model["dynamics"] == body and scenario.agent_model["max_speed"] == 1.5
+        out = tmp_path / (body + "-run")
+        cli("run", path, "--out", out, "--figures", "none")
+        assert json.loads((out / "summary.json").read_text())["agent_model"] == scenario.agent_model
 
 
 def test_input_error_has_the_cli_message(cli, tmp_path):

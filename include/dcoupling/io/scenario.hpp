@@ -56,22 +56,25 @@ class Scenario {
 Scenario load_scenario(const std::string& path);
 Scenario parse_scenario(const YamlValue& root);
 
-/// One key of a formation law's `controller:` block, as docs/scenarios.md's table and the
-/// template of `dcoupling new` show it (type, default and meaning are Markdown cells).
-struct LawKeyDoc {
+/// One key a law or a body owns (`controller:` / `agent_model:`), as docs/scenarios.md's table
+/// and the template of `dcoupling new` show it (type, default and meaning are Markdown cells).
+struct KeyDoc {
   std::string path;  ///< e.g. "controller.gain"
   std::string type, default_value, meaning;
   bool set = false;   ///< set in the template (else written commented out)
   std::string value;  ///< the template's value
 };
-/// A law's name (controller.law) and its keys.
-struct LawKeyDocs {
-  std::string_view law;
-  std::vector<LawKeyDoc> keys;
+/// A law's name (controller.law) or a body's (agent_model.dynamics) and the keys it owns.
+struct OwnedKeyDocs {
+  std::string_view owner;
+  std::vector<KeyDoc> keys;
 };
 /// Every formation law's keys, in the order of control/formation_laws.hpp's list (the first
 /// is the default law); controller.law itself is not among them.
-std::vector<LawKeyDocs> formation_law_key_docs();
+std::vector<OwnedKeyDocs> formation_law_key_docs();
+/// Every body's agent_model keys, in the order of control/agent_model.hpp's list (the first is
+/// the default body); agent_model.dynamics itself is not among them.
+std::vector<OwnedKeyDocs> agent_body_key_docs();
 
 /// A located InputError at the first time-varying target (formation_schedule, agents[k].waypoints),
 /// saying `why` that verb does not take one; nothing when the scenario has none.
