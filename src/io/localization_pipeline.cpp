@@ -321,7 +321,10 @@ nlohmann::json to_json(const LocateSummary& s) {
     j["bearing_pattern"] = {{"tags", s.pattern_tags},
                             {"applied", s.pattern_applied},
                             {"min_speed", s.tracker.pattern_min_speed},
-                            {"below_min_speed", s.tracker.pattern_hold_heading ? "hold" : "off"}};
+                            {"below", s.tracker.pattern_hold_heading ? "hold" : "off"}};
+  // The option's spelling (pattern_below, smooth_covariance); the older keys stay beside them
+  // for one release (docs/localization.md, "Summary keys").
+  if (s.pattern_tags) j["bearing_pattern"]["below_min_speed"] = j["bearing_pattern"]["below"];
   if (s.refine) j["refine_status"] = s.refine_status;
   j["error"] = s.has_error ? statistics_json(s.error) : nlohmann::json(nullptr);
   if (s.refine) j["error_linear"] = s.has_error ? statistics_json(s.error_linear) : nlohmann::json(nullptr);
@@ -340,7 +343,7 @@ nlohmann::json to_json(const LocateSummary& s) {
   if (s.rigid_body_tags)
     j["rigid_body"] = {{"tags", s.rigid_body_tags},
                        {"angular_process_noise", s.tracker.angular_process_noise}};
-  if (s.mode == "smooth") j["smoothed_covariance"] = to_string(s.smooth_covariance);
+  if (s.mode == "smooth") j["smooth_covariance"] = j["smoothed_covariance"] = to_string(s.smooth_covariance);
   if (s.smooth_lag) j["smooth_lag"] = *s.smooth_lag;
   if (s.nlos)
     j["nlos_injection"] = {{"fraction", s.nlos->fraction},

@@ -75,7 +75,8 @@ TEST(TrackCli, TrackedFixesBeatSingleEpochWithAnHonestCovariance) {
   std::string smoothed_rows, rts_rows;
   const nlohmann::json smooth = locate_second_half(dir, bias, {"--smooth"}, &smoothed_rows);
   EXPECT_EQ(smooth["mode"], "smooth");
-  EXPECT_EQ(smooth["smoothed_covariance"], "filtered");
+  EXPECT_EQ(smooth["smooth_covariance"], "filtered");
+  EXPECT_EQ(smooth["smoothed_covariance"], "filtered");  // the older spelling, for one release
   EXPECT_LT(smooth["error"]["rmse"].get<double>(), rmse);
   // The default keeps the filter's covariance: honest on these ranges (measured 0.977) ...
   const double smoothed_nees = smooth["nees"]["inside_95"];
@@ -84,6 +85,7 @@ TEST(TrackCli, TrackedFixesBeatSingleEpochWithAnHonestCovariance) {
   // ... where the smoother's own, right for white errors, is overconfident (measured 0.676).
   const nlohmann::json rts =
       locate_second_half(dir, bias, {"--smooth", "--smooth-covariance", "rts"}, &rts_rows);
+  EXPECT_EQ(rts["smooth_covariance"], "rts");
   EXPECT_EQ(rts["smoothed_covariance"], "rts");
   EXPECT_LT(rts["nees"]["inside_95"].get<double>(), 0.80);
   EXPECT_EQ(rts["error"]["rmse"], smooth["error"]["rmse"]) << "the covariance choice moves no position";
@@ -147,6 +149,8 @@ TEST(TrackCli, BearingPatternFromCalibrateMeetsTheTrackingTarget) {
   EXPECT_LT(nees, 0.995);
   EXPECT_EQ(after["bearing_pattern"]["tags"], 3);
   EXPECT_EQ(after["bearing_pattern"]["applied"], true);
+  EXPECT_EQ(after["bearing_pattern"]["below"], "hold");            // --pattern-below's default
+  EXPECT_EQ(after["bearing_pattern"]["below_min_speed"], "hold");  // the older spelling, for one release
   EXPECT_FALSE(before.contains("bearing_pattern"));
   const nlohmann::json nlos =
       locate_second_half(dir, dir / "pattern.csv", {"--track", "--inject-nlos", "0.05", "--nlos-seed", "1"});

@@ -111,10 +111,10 @@ def test_track_follows_a_constant_velocity_tag_with_exact_ranges():
     assert np.abs(smoothed["err"]).mean() <= np.abs(positions["err"]).mean()
     # Smoothed fixes keep the filter's covariance unless asked for the smoother's own,
     # which is never larger (RTS) and here smaller once the track has history.
-    assert summary["smoothed_covariance"] == "filtered"
+    assert summary["smooth_covariance"] == summary["smoothed_covariance"] == "filtered"
     np.testing.assert_array_equal(smoothed["cov_xx"], positions["cov_xx"])
     rts, summary = dcoupling.locate(anchors, ranges, smooth=True, smooth_covariance="rts")
-    assert summary["smoothed_covariance"] == "rts"
+    assert summary["smooth_covariance"] == summary["smoothed_covariance"] == "rts"
     np.testing.assert_array_equal(rts["x"], smoothed["x"])
     assert np.all(rts["cov_xx"] <= smoothed["cov_xx"] + 1e-15) and rts["cov_xx"][100] < smoothed["cov_xx"][100]
     with pytest.raises(ValueError, match="smooth_covariance"):
