@@ -59,15 +59,20 @@ case "$job" in
     # program through the CLI tests that feed it bad or odd input (SANITIZER_CLI_TESTS, a
     # ctest regex; live and plant without the wall-clock cases), and the input readers through
     # the fuzzers; the slow end-to-end cases (reproduce, firmware, MPI, Python, install) ran
-    # once above, in the release build.
-    stage "ASan+UBSan build (clang: unit, alloc and CLI tests, the fuzzers)"
+    # once above, in the release build. The CLI tests are the release build's binary run
+    # against the sanitized program (DCOUPLING_TEST_PROGRAM): what they check is the program,
+    # and their test code is not compiled a second time.
+    stage "ASan+UBSan build (clang: the program, unit and alloc tests, the fuzzers)"
     cmake --preset asan -DDCOUPLING_WERROR=ON >/dev/null
-    cmake --build --preset asan -j "$jobs" --target dcoupling_unit_tests dcoupling_extension_tests dcoupling_alloc_tests \
-      dcoupling_cli_tests fuzz_ranges fuzz_scenario
+    cmake --build --preset asan -j "$jobs" --target dcoupling_cli dcoupling_unit_tests dcoupling_extension_tests \
+      dcoupling_alloc_tests fuzz_ranges fuzz_scenario
     stage "ASan+UBSan suite"
     cli_subset="${SANITIZER_CLI_TESTS:-^(BadInputCli|CheckJson|StdinCli|ContractCli|LocateCli|TrackCli|SweepVaryCli|SweepCli|SampledCli|ScheduleCli|FormationCli|QuietCli|MessagesCli|NewCli|PredictionCli|SampledConvergenceCli|FarTargetCli|ViewCli|RangeFaultsCli|SafetyCli)\.|^LiveCli\.(Lockstep|OneJson|Signals|AFormation|FormationPlantRefuses)}"
     ASAN_OPTIONS=detect_leaks=1 UBSAN_OPTIONS=print_stacktrace=1 ctest --preset asan -j "$jobs" -L "unit|alloc"
-    ASAN_OPTIONS=detect_leaks=1 UBSAN_OPTIONS=print_stacktrace=1 ctest --preset asan -j "$jobs" -R "$cli_subset"
+    asan_program="$PWD/build/asan/apps/dcoupling"
+    nm "$asan_program" | grep -q __asan_init || { echo "$asan_program: not built with ASan" >&2; exit 1; }
+    ASAN_OPTIONS=detect_leaks=1 UBSAN_OPTIONS=print_stacktrace=1 DCOUPLING_TEST_PROGRAM="$asan_program" \
+      ctest --preset release -j "$jobs" -R "$cli_subset"
     stage "fuzzers"
     for fuzzer in build/asan/fuzz/fuzz_*; do
       name=$(basename "$fuzzer")

@@ -42,12 +42,12 @@ std::vector<std::string> list_files(const fs::path& dir) {
   return names;
 }
 
-fs::path source_dir() { return DCOUPLING_SOURCE_DIR; }
+fs::path source_dir() { return test_source_dir(); }
 
 TempDir::TempDir(const std::string& tag) {
   static std::atomic<int> counter{0};
-  path_ = fs::path(DCOUPLING_TEST_TMP) /
-          (tag + "-" + std::to_string(::getpid()) + "-" + std::to_string(counter++));
+  path_ =
+      fs::path(test_tmp_dir()) / (tag + "-" + std::to_string(::getpid()) + "-" + std::to_string(counter++));
   fs::remove_all(path_);
   fs::create_directories(path_);
 }
@@ -63,7 +63,7 @@ CommandResult run_dcoupling_with(const std::vector<std::string>& args, const std
   const fs::path out = io / "stdout", err = io / "stderr";
   std::string command = "env";
   for (const auto& e : env) command += " " + quote(e);
-  command += " " + quote(DCOUPLING_BINARY);
+  command += " " + quote(test_program());
   for (const auto& a : args) command += " " + quote(a);
   command +=
       " </dev/null >" + quote(stdout_path.empty() ? out.string() : stdout_path) + " 2>" + quote(err.string());
@@ -77,7 +77,7 @@ CommandResult run_dcoupling_with(const std::vector<std::string>& args, const std
 
 int spawn_dcoupling(const std::vector<std::string>& args, const fs::path& dir) {
   const std::string out = (dir / "spawn.stdout").string(), err = (dir / "spawn.stderr").string();
-  std::vector<std::string> argv_text{DCOUPLING_BINARY};
+  std::vector<std::string> argv_text{test_program()};
   argv_text.insert(argv_text.end(), args.begin(), args.end());
   std::vector<char*> argv;
   for (auto& a : argv_text) argv.push_back(a.data());
@@ -103,7 +103,7 @@ CommandResult run_dcoupling(const std::vector<std::string>& args, const std::str
   const TempDir io("cmd");
   const fs::path in = io / "stdin", out = io / "stdout", err = io / "stderr";
   write_file(in, stdin_text);
-  std::string command = quote(DCOUPLING_BINARY);
+  std::string command = quote(test_program());
   for (const auto& a : args) command += " " + quote(a);
   command += " <" + quote(in.string()) + " >" + quote(out.string()) + " 2>" + quote(err.string());
   const int status = std::system(command.c_str());

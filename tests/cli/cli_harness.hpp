@@ -4,6 +4,8 @@
 #include <string>
 #include <vector>
 
+#include "test_paths.hpp"
+
 namespace dcoupling::testing {
 
 struct CommandResult {

@@ -63,7 +63,7 @@ void copy_folder(const fs::path& from, const fs::path& to) {
 }
 
 std::string command_line(const std::vector<std::string>& args) {
-  std::string c = "'" + std::string(DCOUPLING_BINARY) + "'";
+  std::string c = "'" + std::string(test_program()) + "'";
   for (const auto& a : args) c += " '" + a + "'";
   return c;
 }

@@ -132,7 +132,7 @@ control: {period: 0.05, delay: 1}
 )";
 
 std::string sq(const std::string& s) { return "'" + s + "'"; }
-std::string binary() { return sq(DCOUPLING_BINARY); }
+std::string binary() { return sq(test_program()); }
 
 void expect_same_folder(const fs::path& a, const fs::path& b) {
   for (const char* f : {"trajectory.csv", "metrics.csv", "summary.json"}) {

@@ -207,7 +207,7 @@ TEST(LocateCli, StreamsEachEpochAsSoonAsItIsCompleteInAPipe) {
     const int devnull = open("/dev/null", O_WRONLY);
     dup2(devnull, 2);
     const std::string anchors = (dir / "anchors.csv").string();
-    execl(DCOUPLING_BINARY, DCOUPLING_BINARY, "locate", "--anchors", anchors.c_str(),
+    execl(test_program(), test_program(), "locate", "--anchors", anchors.c_str(),
           static_cast<char*>(nullptr));
     _exit(127);
   }

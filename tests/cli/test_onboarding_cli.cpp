@@ -2,6 +2,7 @@
 // standard input, --quiet, the progress line, --help and the man page.
 #include <gtest/gtest.h>
 
+#include <cstdlib>
 #include <nlohmann/json.hpp>
 #include <regex>
 #include <set>
@@ -397,7 +398,7 @@ TEST(ProgressCli, ALongRunShowsProgressOnATerminalOnly) {
   EXPECT_EQ(piped.err.find('\r'), std::string::npos) << piped.err;
   // On a terminal (script(1) gives the program a pseudo-terminal): the line with the counts.
   const fs::path log = dir / "tty.log";
-  const std::string command = "script -qefc \"'" + std::string(DCOUPLING_BINARY) + "' run '" +
+  const std::string command = "script -qefc \"'" + std::string(test_program()) + "' run '" +
                               (dir / "slow.yaml").string() + "' --out '" + (dir / "b").string() + "'\" '" +
                               log.string() + "' >/dev/null 2>&1";
   ASSERT_EQ(std::system(command.c_str()), 0);
@@ -466,8 +467,8 @@ TEST(HelpCli, TheVerbsAreTheTablesInItsOrder) {
 }
 
 TEST(HelpCli, ManPageIsMadeFromTheHelp) {
-#ifdef DCOUPLING_MAN_PAGE
-  const std::string page = read_file(DCOUPLING_MAN_PAGE);
+  if (!*test_man_page()) GTEST_SKIP() << "help2man is not installed: no man page";
+  const std::string page = read_file(test_man_page());
   ASSERT_FALSE(page.empty());
   EXPECT_NE(page.find(".TH DCOUPLING \"1\""), std::string::npos) << page.substr(0, 300);
   // Every verb of the table: its section of options, and its example.
@@ -478,15 +479,25 @@ TEST(HelpCli, ManPageIsMadeFromTheHelp) {
     EXPECT_NE(examples.find("dcoupling " + verb + " "), std::string::npos);
   }
   EXPECT_NE(page.find("\\-\\-json"), std::string::npos);
-#else
-  GTEST_SKIP() << "help2man is not installed: no man page";
-#endif
+}
+
+// CI's sanitizer pass runs these tests against the ASan build's program (scripts/dev.sh sets
+// DCOUPLING_TEST_PROGRAM): the program run is the one named, else the build's own.
+TEST(ContractCli, TheProgramRunIsTheOneTheEnvironmentNames) {
+  const char* named = std::getenv("DCOUPLING_TEST_PROGRAM");
+  if (named && *named)
+    EXPECT_EQ(std::string(test_program()), named);
+  else
+    EXPECT_EQ(fs::path(test_program()).filename(), "dcoupling");
+  const auto version = run_dcoupling({"--version"});
+  EXPECT_EQ(version.exit_code, 0) << version.err;
+  EXPECT_NE(version.out.find("dcoupling"), std::string::npos) << version.out;
 }
 
 // The MPI tests fail ranks through their own build of the program (tests/mpi/fault_injection);
 // the program that is shipped reads no test variable.
 TEST(ShippedProgramCli, HoldsNoTestHook) {
-  const std::string program = read_file(DCOUPLING_BINARY);
+  const std::string program = read_file(test_program());
   ASSERT_GT(program.size(), 100000u);
   EXPECT_EQ(program.find("DCOUPLING_TEST_FAULT"), std::string::npos);
   EXPECT_EQ(program.find("injected fault"), std::string::npos);

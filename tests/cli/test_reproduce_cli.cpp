@@ -22,9 +22,9 @@ namespace {
 // to take the lock runs it; the others wait and reuse it while the binary is unchanged.
 const fs::path& reproduced() {
   static const fs::path dir = [] {
-    const fs::path root = fs::path(DCOUPLING_TEST_TMP) / "reproduce-shared";
+    const fs::path root = fs::path(test_tmp_dir()) / "reproduce-shared";
     fs::create_directories(root.parent_path());
-    const fs::path binary = DCOUPLING_BINARY;
+    const fs::path binary = test_program();
     const std::string stamp = std::to_string(fs::file_size(binary)) + " " +
                               std::to_string(fs::last_write_time(binary).time_since_epoch().count()) + "\n";
     const fs::path stamp_file = root.string() + ".stamp";

@@ -30,6 +30,8 @@ extern "C" {
 #include "ros2_messages.h"
 }
 
+#include "test_paths.hpp"
+
 using namespace dcoupling;
 using namespace dcoupling::runtime;
 
@@ -241,8 +243,8 @@ simulation: {integrator: euler, dt: 0.01, duration: 1}
   if (pid == 0) {
     const std::string scenario = (dir / "s.yaml").string(), out = (dir / "out").string();
     std::freopen(out.c_str(), "w", stdout);
-    ::execl(DCOUPLING_BINARY, DCOUPLING_BINARY, "live", scenario.c_str(), "--input", fifo.c_str(), "--dds",
-            name.c_str(), static_cast<char*>(nullptr));
+    ::execl(dcoupling::testing::test_program(), dcoupling::testing::test_program(), "live", scenario.c_str(),
+            "--input", fifo.c_str(), "--dds", name.c_str(), static_cast<char*>(nullptr));
     ::_exit(127);
   }
   const int in = ::open(fifo.c_str(), O_WRONLY);
@@ -341,8 +343,8 @@ simulation: {integrator: euler, dt: 0.01, duration: 1}
                       err = (dir / "err").string(), input = "dds://" + topic;
     std::freopen(out.c_str(), "w", stdout);
     std::freopen(err.c_str(), "w", stderr);
-    ::execl(DCOUPLING_BINARY, DCOUPLING_BINARY, "live", scenario.c_str(), "--input", input.c_str(),
-            static_cast<char*>(nullptr));
+    ::execl(dcoupling::testing::test_program(), dcoupling::testing::test_program(), "live", scenario.c_str(),
+            "--input", input.c_str(), static_cast<char*>(nullptr));
     ::_exit(127);
   }
   const bool matched_live = writer_matched(writer);

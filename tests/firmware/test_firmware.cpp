@@ -178,7 +178,7 @@ Build build_firmware(const TempDir& dir, const fs::path& scenario, const std::st
                      const std::string& vectors_text = "") {
   Build b{dir.path(), dir / "dc.h", dir / "fw.elf"};
   const std::string make = kMake + " -s -C " + (source_dir() / "examples" / "firmware").string() +
-                           " BUILD=" + dir.path().string() + " DCOUPLING=" + DCOUPLING_BINARY +
+                           " BUILD=" + dir.path().string() + " DCOUPLING=" + test_program() +
                            " SCENARIO=" + scenario.string() + " PRECISION=" + precision;
   EXPECT_EQ(shell(make + " header > " + (dir / "export.log").string() + " 2>&1"), 0)
       << read_file(dir / "export.log");
@@ -459,7 +459,7 @@ TEST(Firmware, FloatBuildHasNoDoubleArithmeticAndTheEstimatorNeedsNoLibrary) {
   // undefined symbol at all, so no malloc, no soft-float, no libm. (The firmware image links
   // newlib's malloc only for its own stdio reentrancy behind write().)
   const std::string make = kMake + " -s -C " + (source_dir() / "examples" / "firmware").string() +
-                           " BUILD=" + dir.path().string() + " DCOUPLING=" + DCOUPLING_BINARY +
+                           " BUILD=" + dir.path().string() + " DCOUPLING=" + test_program() +
                            " SCENARIO=" + scenario.string() + " PRECISION=float";
   ASSERT_EQ(
       shell(make + " " + (dir / "estimator.o").string() + " > " + (dir / "size.log").string() + " 2>&1"), 0)
@@ -476,7 +476,7 @@ TEST(Firmware, EstimatorAndControllerFitInTwoKilobytesForEightAnchors) {
     for (const char* precision : {"float", "double"}) {
       TempDir dir("firmware");
       const std::string make = kMake + " -s -C " + (source_dir() / "examples" / "firmware").string() +
-                               " BUILD=" + dir.path().string() + " DCOUPLING=" + DCOUPLING_BINARY +
+                               " BUILD=" + dir.path().string() + " DCOUPLING=" + test_program() +
                                " SCENARIO=" + example(name).string() + " PRECISION=" + precision;
       ASSERT_EQ(shell(make + " size > " + (dir / "size.txt").string() + " 2>&1"), 0)
           << read_file(dir / "size.txt");
@@ -499,7 +499,7 @@ TEST(Firmware, DemoPrintsTheEstimateOfAKnownPoint) {
   TempDir dir("firmware");
   const Build b = build_firmware(dir, example("firmware/room_8_anchors.yaml"), "float");
   const std::string make = kMake + " -s -C " + (source_dir() / "examples" / "firmware").string() +
-                           " BUILD=" + dir.path().string() + " DCOUPLING=" + DCOUPLING_BINARY +
+                           " BUILD=" + dir.path().string() + " DCOUPLING=" + test_program() +
                            " SCENARIO=" + example("firmware/room_8_anchors.yaml").string() +
                            " PRECISION=float";
   ASSERT_EQ(shell(make + " firmware > " + (dir / "build.log").string() + " 2>&1"), 0)

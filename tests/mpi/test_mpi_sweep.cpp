@@ -53,9 +53,9 @@ std::string quote(const std::string& s) {
 CommandResult run_mpi(int ranks, const std::vector<std::string>& args, const std::string& fault = "") {
   const TempDir io("mpicmd");
   std::string command =
-      quote(DCOUPLING_MPIEXEC) + " --allow-run-as-root --oversubscribe -np " + std::to_string(ranks);
+      quote(test_mpiexec()) + " --allow-run-as-root --oversubscribe -np " + std::to_string(ranks);
   if (!fault.empty()) command = "DCOUPLING_TEST_FAULT=" + fault + " " + command + " -x DCOUPLING_TEST_FAULT";
-  command += " " + quote(fault.empty() ? DCOUPLING_BINARY : DCOUPLING_FAULT_BINARY);
+  command += " " + quote(fault.empty() ? test_program() : test_fault_program());
   for (const auto& a : args) command += " " + quote(a);
   command += " </dev/null >" + quote((io / "out").string()) + " 2>" + quote((io / "err").string());
   const int status = std::system(command.c_str());
@@ -308,7 +308,7 @@ TEST(SweepCheckpointCli, ARunKilledWithASignalResumesToTheBytesOfAnUninterrupted
 
   auto args = sweep_args(dir / "s.yaml", dir / "out", rotations, trials, 1);
   args.insert(args.end(), {"--checkpoint", (dir / "c.ckpt").string()});
-  std::vector<std::string> argv_text = {DCOUPLING_BINARY};
+  std::vector<std::string> argv_text = {test_program()};
   argv_text.insert(argv_text.end(), args.begin(), args.end());
   std::vector<char*> argv;
   for (auto& a : argv_text) argv.push_back(a.data());
@@ -317,7 +317,7 @@ TEST(SweepCheckpointCli, ARunKilledWithASignalResumesToTheBytesOfAnUninterrupted
   posix_spawn_file_actions_init(&actions);
   posix_spawn_file_actions_addopen(&actions, 1, "/dev/null", O_WRONLY, 0);
   pid_t pid = 0;
-  ASSERT_EQ(posix_spawn(&pid, DCOUPLING_BINARY, &actions, nullptr, argv.data(), environ), 0);
+  ASSERT_EQ(posix_spawn(&pid, test_program(), &actions, nullptr, argv.data(), environ), 0);
   posix_spawn_file_actions_destroy(&actions);
   // Header (4 lines) + a few finished points, then SIGKILL: nothing is flushed on the way out.
   const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(120);

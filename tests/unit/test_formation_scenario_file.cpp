@@ -8,6 +8,7 @@
 #include "dcoupling/io/formation_output.hpp"
 #include "dcoupling/io/scenario.hpp"
 #include "eigen_testing.hpp"
+#include "test_paths.hpp"
 
 using namespace dcoupling;
 using namespace dcoupling::io;
@@ -168,7 +169,8 @@ TEST(FormationScenarioFile, LocatedErrors) {
 
 TEST(FormationScenarioFile, ExamplesParseAndPrepare) {
   for (const char* name : {"formation.yaml", "formation_gradient.yaml"}) {
-    const Scenario s = load_scenario(std::string(DCOUPLING_SOURCE_DIR) + "/examples/" + name);
+    const Scenario s =
+        load_scenario(std::string(dcoupling::testing::test_source_dir()) + "/examples/" + name);
     EXPECT_TRUE(s.is_formation()) << name;
     EXPECT_NO_THROW(prepare_formation(s.formation())) << name;
   }

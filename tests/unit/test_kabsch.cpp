@@ -18,6 +18,7 @@
 #include "dcoupling/geometry/kabsch.hpp"
 #include "dcoupling/geometry/transform.hpp"
 #include "eigen_testing.hpp"
+#include "test_paths.hpp"
 
 using namespace dcoupling;
 using dcoupling::testing::random_matrix;
@@ -48,7 +49,7 @@ std::string expect_invalid(const std::function<void()>& f) {
 
 // Reads `i,atom,x,y,z` rows into a 3 x count matrix.
 Eigen::MatrixXd read_fixture(const std::string& name) {
-  const std::string path = std::string(DCOUPLING_SOURCE_DIR) + "/data/kabsch/" + name;
+  const std::string path = std::string(dcoupling::testing::test_source_dir()) + "/data/kabsch/" + name;
   std::ifstream in(path);
   if (!in) throw std::runtime_error("cannot open " + path);
   std::string line;
@@ -246,7 +247,7 @@ TEST(Kabsch, RefusesMismatchedSizesAndTooFewPoints) {
 
 // The rmsd package's own test values (data/kabsch/expected.csv), to the decimals it asserts.
 TEST(Kabsch, ReproducesTheRmsdPackageFixtures) {
-  const std::string path = std::string(DCOUPLING_SOURCE_DIR) + "/data/kabsch/expected.csv";
+  const std::string path = std::string(dcoupling::testing::test_source_dir()) + "/data/kabsch/expected.csv";
   std::ifstream in(path);
   ASSERT_TRUE(in) << "cannot open " << path;
   std::string line;

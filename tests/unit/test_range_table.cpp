@@ -12,6 +12,7 @@
 #include "dcoupling/io/detail/localization_json.hpp"
 #include "dcoupling/io/localization_pipeline.hpp"
 #include "dcoupling/io/range_table.hpp"
+#include "test_paths.hpp"
 
 using namespace dcoupling;
 using namespace dcoupling::io;
@@ -117,7 +118,7 @@ void expect_same_records(const TableRun& a, const TableRun& b) {
 }  // namespace
 
 TEST(RangeTable, GivesThePipelineTheRowsOfTheFile) {
-  const std::string data = std::string(DCOUPLING_SOURCE_DIR) + "/data/uwb-planar/";
+  const std::string data = std::string(dcoupling::testing::test_source_dir()) + "/data/uwb-planar/";
   const AnchorTable anchors = read_anchors_csv(data + "anchors.csv");
   const std::string text = read_text(data + "static_0814_ranges.csv");
   LocateRequest request;
