@@ -18,30 +18,26 @@ using csv_detail::wrong_field_count;
 
 void BadRowPolicy::reject(const InputError& error, std::string_view reason) {
   if (!skip_bad_) throw error;
-  ++skipped_;
-  const auto it = by_reason_.find(reason);
-  if (it == by_reason_.end())
-    by_reason_.emplace(std::string(reason), 1);
-  else
-    ++it->second;
-  if (warn_ && skipped_ <= max_warnings_) warn_(std::string(error.what()) + " (row skipped)");
+  count_and_warn(error.what(), reason);
 }
 
 void BadRowPolicy::reject(const std::exception_ptr& error, std::string_view reason) {
   if (!skip_bad_) std::rethrow_exception(error);
-  std::string message;
   try {
     std::rethrow_exception(error);
   } catch (const std::exception& e) {
-    message = e.what();
+    count_and_warn(e.what(), reason);
   }
+}
+
+void BadRowPolicy::count_and_warn(const char* message, std::string_view reason) {
   ++skipped_;
   const auto it = by_reason_.find(reason);
   if (it == by_reason_.end())
     by_reason_.emplace(std::string(reason), 1);
   else
     ++it->second;
-  if (warn_ && skipped_ <= max_warnings_) warn_(message + " (row skipped)");
+  if (warn_ && skipped_ <= max_warnings_) warn_(std::string(message) + " (row skipped)");
 }
 
 namespace {

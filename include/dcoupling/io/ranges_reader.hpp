@@ -36,6 +36,7 @@ class BadRowPolicy {
   const std::map<std::string, std::size_t, std::less<>>& by_reason() const { return by_reason_; }
 
  private:
+  void count_and_warn(const char* message, std::string_view reason);
   bool skip_bad_;
   Warn warn_;
   std::size_t max_warnings_;
