@@ -30,6 +30,92 @@ double reach_of(double modulus, bool second_order, double damping) {
                       : 2.0 / modulus;
 }
 
+// One mode's lifted matrix L and its roots (eigenvalues), each set aside or not, and on the
+// unit circle or not (mark_on_circle).
+struct LiftedRoot {
+  std::complex<double> z;
+  bool aside = false, on_circle = false;
+};
+struct LiftedRoots {
+  Eigen::MatrixXcd L;
+  std::vector<LiftedRoot> roots;
+};
+
+// The roots of L; the whole-lifted case (`aside_near_one` > 0) sets aside the rigid motions'
+// roots, the ones nearest z = 1.
+LiftedRoots lifted_roots(Eigen::MatrixXcd L, bool set_aside, int aside_near_one) {
+  LiftedRoots r{std::move(L), {}};
+  const Eigen::ComplexEigenSolver<Eigen::MatrixXcd> solver(r.L, false);
+  for (Eigen::Index i = 0; i < solver.eigenvalues().size(); ++i)
+    r.roots.push_back({solver.eigenvalues()[i], set_aside, false});
+  if (aside_near_one > 0) {
+    std::vector<std::size_t> order(r.roots.size());
+    std::iota(order.begin(), order.end(), std::size_t{0});
+    std::stable_sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) {
+      return std::abs(r.roots[a].z - 1.0) < std::abs(r.roots[b].z - 1.0);
+    });
+    for (std::size_t i = 0; i < order.size() && i < static_cast<std::size_t>(aside_near_one); ++i)
+      r.roots[order[i]].aside = true;
+  }
+  return r;
+}
+
+// A root within `tolerance` of the circle is on it; so is a cluster of the mode's roots within
+// `ctol` (10 sqrt(eps) scale) of it and of each other, when L is defective there (a defective
+// root splits by about sqrt(eps)). Copies of a mode are decoupled, so equal roots of two copies
+// are not a cluster: this sees one mode at a time.
+void mark_on_circle(LiftedRoots& r, double tolerance, double ctol) {
+  const std::size_t size = r.roots.size();
+  const auto off = [&](std::size_t i) { return std::abs(std::abs(r.roots[i].z) - 1.0); };
+  for (auto& root : r.roots) root.on_circle = std::abs(std::abs(root.z) - 1.0) <= tolerance;
+  std::vector<int> cluster(size, -1);
+  for (std::size_t i = 0, clusters = 0; i < size; ++i) {
+    if (off(i) > ctol || cluster[i] >= 0) continue;
+    std::vector<std::size_t> members{i}, stack{i};
+    cluster[i] = static_cast<int>(clusters);
+    while (!stack.empty()) {
+      const std::size_t a = stack.back();
+      stack.pop_back();
+      for (std::size_t b = 0; b < size; ++b)
+        if (cluster[b] < 0 && off(b) <= ctol && std::abs(r.roots[a].z - r.roots[b].z) <= 2.0 * ctol)
+          cluster[b] = static_cast<int>(clusters), stack.push_back(b), members.push_back(b);
+    }
+    ++clusters;
+    bool decides = false;
+    std::complex<double> mean = 0.0;
+    for (std::size_t k : members) decides = decides || !r.roots[k].aside, mean += r.roots[k].z;
+    if (members.size() < 2 || !decides) continue;
+    mean /= static_cast<double>(members.size());
+    double spread = 0.0;
+    for (std::size_t k : members) spread = std::max(spread, std::abs(r.roots[k].z - mean));
+    const Eigen::Index s = r.L.rows();
+    const Eigen::BDCSVD<Eigen::MatrixXcd> svd(r.L - mean * Eigen::MatrixXcd::Identity(s, s));
+    const auto nullity = (svd.singularValues().array() <= ctol + spread).count();
+    if (nullity < static_cast<Eigen::Index>(members.size()))
+      for (std::size_t k : members) r.roots[k].on_circle = true;
+  }
+}
+
+// The roots largest modulus first, the spectral radius of those not set aside, and the verdict:
+// unstable with one outside the circle, marginal with one on it, else stable.
+void classify(std::vector<LiftedRoot>& roots, SampledLoopPrediction& out) {
+  std::stable_sort(roots.begin(), roots.end(),
+                   [](const LiftedRoot& a, const LiftedRoot& b) { return std::abs(a.z) > std::abs(b.z); });
+  bool any_unstable = false, any_marginal = false;
+  for (const LiftedRoot& root : roots) {
+    out.eigenvalues.push_back(root.z);
+    out.set_aside.push_back(root.aside);
+    if (root.aside) continue;
+    const double modulus = std::abs(root.z);
+    out.spectral_radius = std::max(out.spectral_radius, modulus);
+    if (root.on_circle)
+      any_marginal = true;
+    else if (modulus > 1.0)
+      any_unstable = true;
+  }
+  out.verdict = any_unstable ? Verdict::unstable : any_marginal ? Verdict::marginal : Verdict::stable;
+}
+
 }  // namespace
 
 Eigen::MatrixXd SampledLoop::exponential(const Eigen::MatrixXd& A) {
@@ -175,94 +261,24 @@ SampledLoopPrediction SampledLoop::evaluate(double period, int delay) const {
       return out;
     }
   }
-  struct Root {
-    std::complex<double> z;
-    bool aside = false, on_circle = false;
-  };
-  struct ModeRoots {
-    Eigen::MatrixXcd L;
-    std::vector<Root> roots;
-  };
-  std::vector<ModeRoots> per_mode;
+  std::vector<LiftedRoots> per_mode;
   double scale = 1.0;
   for (const Mode& m : modes_) {
-    ModeRoots r;
-    r.L = lifted_matrix(m.F, m.G, m.K, period, delay);
-    scale = std::max(scale, r.L.norm());
-    const Eigen::ComplexEigenSolver<Eigen::MatrixXcd> solver(r.L, false);
-    for (Eigen::Index i = 0; i < solver.eigenvalues().size(); ++i)
-      r.roots.push_back({solver.eigenvalues()[i], m.set_aside, false});
-    // The whole-lifted case: the rigid motions' roots are the ones nearest z = 1.
-    if (m.roots_set_aside_near_one > 0) {
-      std::vector<std::size_t> order(r.roots.size());
-      std::iota(order.begin(), order.end(), std::size_t{0});
-      std::stable_sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) {
-        return std::abs(r.roots[a].z - 1.0) < std::abs(r.roots[b].z - 1.0);
-      });
-      for (std::size_t i = 0; i < order.size() && i < static_cast<std::size_t>(m.roots_set_aside_near_one);
-           ++i)
-        r.roots[order[i]].aside = true;
-    }
-    per_mode.push_back(std::move(r));
+    per_mode.push_back(
+        lifted_roots(lifted_matrix(m.F, m.G, m.K, period, delay), m.set_aside, m.roots_set_aside_near_one));
+    scale = std::max(scale, per_mode.back().L.norm());
   }
-  // As the continuous classifier: a root within 1e-9 scale of the circle is on it; a cluster of
-  // one mode's roots within 10 sqrt(eps) scale of it and of each other is, when that mode's
-  // lifted matrix is defective there (a defective root splits by about sqrt(eps)). Copies of a
-  // mode are decoupled, so equal roots of two copies are not a cluster. |z| - 1 is about
-  // T Re(lambda) for a short period, so the simple tolerance shrinks with T max(1, |J|) below 1:
+  // As the continuous classifier: a root within 1e-9 scale of the circle is on it; |z| - 1 is
+  // about T Re(lambda) for a short period, so the tolerance shrinks with T max(1, |J|) below 1:
   // the continuous convention |Re lambda| <= 1e-9 max(1, |J|) carried over.
   out.tolerance = 1e-9 * scale * std::max(1e-6, std::min(1.0, period * loop_scale_));
   const double ctol = 10.0 * std::sqrt(std::numeric_limits<double>::epsilon()) * scale;
-  for (ModeRoots& r : per_mode) {
-    const std::size_t size = r.roots.size();
-    const auto off = [&](std::size_t i) { return std::abs(std::abs(r.roots[i].z) - 1.0); };
-    for (auto& root : r.roots) root.on_circle = std::abs(std::abs(root.z) - 1.0) <= out.tolerance;
-    std::vector<int> cluster(size, -1);
-    for (std::size_t i = 0, clusters = 0; i < size; ++i) {
-      if (off(i) > ctol || cluster[i] >= 0) continue;
-      std::vector<std::size_t> members{i}, stack{i};
-      cluster[i] = static_cast<int>(clusters);
-      while (!stack.empty()) {
-        const std::size_t a = stack.back();
-        stack.pop_back();
-        for (std::size_t b = 0; b < size; ++b)
-          if (cluster[b] < 0 && off(b) <= ctol && std::abs(r.roots[a].z - r.roots[b].z) <= 2.0 * ctol)
-            cluster[b] = static_cast<int>(clusters), stack.push_back(b), members.push_back(b);
-      }
-      ++clusters;
-      bool decides = false;
-      std::complex<double> mean = 0.0;
-      for (std::size_t k : members) decides = decides || !r.roots[k].aside, mean += r.roots[k].z;
-      if (members.size() < 2 || !decides) continue;
-      mean /= static_cast<double>(members.size());
-      double spread = 0.0;
-      for (std::size_t k : members) spread = std::max(spread, std::abs(r.roots[k].z - mean));
-      const Eigen::Index s = r.L.rows();
-      const Eigen::BDCSVD<Eigen::MatrixXcd> svd(r.L - mean * Eigen::MatrixXcd::Identity(s, s));
-      const auto nullity = (svd.singularValues().array() <= ctol + spread).count();
-      if (nullity < static_cast<Eigen::Index>(members.size()))
-        for (std::size_t k : members) r.roots[k].on_circle = true;
-    }
-  }
-  std::vector<Root> roots;
+  for (LiftedRoots& r : per_mode) mark_on_circle(r, out.tolerance, ctol);
+  std::vector<LiftedRoot> roots;
   for (std::size_t k = 0; k < per_mode.size(); ++k)
     for (int copy = 0; copy < modes_[k].multiplicity; ++copy)
-      for (const Root& root : per_mode[k].roots) roots.push_back(root);
-  std::stable_sort(roots.begin(), roots.end(),
-                   [](const Root& a, const Root& b) { return std::abs(a.z) > std::abs(b.z); });
-  bool any_unstable = false, any_marginal = false;
-  for (const Root& root : roots) {
-    out.eigenvalues.push_back(root.z);
-    out.set_aside.push_back(root.aside);
-    if (root.aside) continue;
-    const double modulus = std::abs(root.z);
-    out.spectral_radius = std::max(out.spectral_radius, modulus);
-    if (root.on_circle)
-      any_marginal = true;
-    else if (modulus > 1.0)
-      any_unstable = true;
-  }
-  out.verdict = any_unstable ? Verdict::unstable : any_marginal ? Verdict::marginal : Verdict::stable;
+      for (const LiftedRoot& root : per_mode[k].roots) roots.push_back(root);
+  classify(roots, out);
   return out;
 }
 
