@@ -122,8 +122,6 @@ bool RangesReader::parse(RangeRow& row) {
     policy_.reject(wrong_field_count(s, field_count_), "malformed_line");
     return false;
   }
-  const auto field = [&s](int i) { return s.field(static_cast<std::size_t>(i)); };
-  const auto where = [&s](int i) { return s.where(static_cast<std::size_t>(i)); };
   row.line = s.line();
   row.anchor_column = where(anchor_).column;
   row.key_column = where(epoch_ >= 0 ? epoch_ : t_).column;
@@ -147,51 +145,62 @@ bool RangesReader::parse(RangeRow& row) {
     return false;
   }
   row.anchor_b = -1;
-  if (tdoa_) {
-    row.anchor_b_column = where(anchor_b_).column;
-    row.anchor_b = anchors_.ids.find(field(anchor_b_));
-    if (row.anchor_b < 0) {
-      policy_.reject(
-          InputError(where(anchor_b_), "anchor_b",
-                     "one of the anchors in " + anchors_.file + " (" + anchors_.describe_ids() + ")",
-                     quote_field(field(anchor_b_))),
-          "unknown_anchor");
-      return false;
-    }
-    if (row.anchor_b == row.anchor) {
-      policy_.reject(InputError(where(anchor_b_), "anchor_b", "an anchor other than anchor_a",
-                                quote_field(field(anchor_b_)) + " (anchor_a too)"),
-                     "same_anchor");
-      return false;
-    }
-    double tdoa = 0;
-    const std::string_view text = field(range_);
-    if (!parse_number(text, tdoa) || !std::isfinite(tdoa)) {
-      policy_.reject(
-          InputError(where(range_), "tdoa", "a finite number (metres, d_b - d_a)", quote_field(text)),
-          "bad_tdoa");
-      return false;
-    }
-    row.range = tdoa;
+  if (tdoa_ ? !parse_second_anchor_and_tdoa(row) : !parse_range(row)) return false;
+  if (!parse_truth(row)) return false;
+  // Interned last, so a rejected row adds no tag (or anchor).
+  row.tag = tag_ >= 0 ? tags_.intern(field(tag_)) : 0;
+  if (open_anchors_) row.anchor = open_anchors_->intern(field(anchor_));
+  return true;
+}
+
+bool RangesReader::parse_second_anchor_and_tdoa(RangeRow& row) {
+  row.anchor_b_column = where(anchor_b_).column;
+  row.anchor_b = anchors_.ids.find(field(anchor_b_));
+  if (row.anchor_b < 0) {
+    policy_.reject(InputError(where(anchor_b_), "anchor_b",
+                              "one of the anchors in " + anchors_.file + " (" + anchors_.describe_ids() + ")",
+                              quote_field(field(anchor_b_))),
+                   "unknown_anchor");
+    return false;
   }
-  if (!tdoa_) {
-    const std::string_view range_text = field(range_);
-    if (!parse_number(range_text, row.range)) {
-      policy_.reject(InputError(where(range_), "range", "a number (metres)", quote_field(range_text)),
-                     "bad_range");
-      return false;
-    }
-    if (!std::isfinite(row.range)) {
-      policy_.reject(InputError(where(range_), "range", "a finite number", quote_field(range_text)),
-                     "bad_range");
-      return false;
-    }
-    if (row.range < 0) {
-      policy_.reject(InputError(where(range_), "range", "a range >= 0", quote_field(range_text)),
-                     "bad_range");
-      return false;
-    }
+  if (row.anchor_b == row.anchor) {
+    policy_.reject(InputError(where(anchor_b_), "anchor_b", "an anchor other than anchor_a",
+                              quote_field(field(anchor_b_)) + " (anchor_a too)"),
+                   "same_anchor");
+    return false;
   }
+  double tdoa = 0;
+  const std::string_view text = field(range_);
+  if (!parse_number(text, tdoa) || !std::isfinite(tdoa)) {
+    policy_.reject(
+        InputError(where(range_), "tdoa", "a finite number (metres, d_b - d_a)", quote_field(text)),
+        "bad_tdoa");
+    return false;
+  }
+  row.range = tdoa;
+  return true;
+}
+
+bool RangesReader::parse_range(RangeRow& row) {
+  const std::string_view range_text = field(range_);
+  if (!parse_number(range_text, row.range)) {
+    policy_.reject(InputError(where(range_), "range", "a number (metres)", quote_field(range_text)),
+                   "bad_range");
+    return false;
+  }
+  if (!std::isfinite(row.range)) {
+    policy_.reject(InputError(where(range_), "range", "a finite number", quote_field(range_text)),
+                   "bad_range");
+    return false;
+  }
+  if (row.range < 0) {
+    policy_.reject(InputError(where(range_), "range", "a range >= 0", quote_field(range_text)), "bad_range");
+    return false;
+  }
+  return true;
+}
+
+bool RangesReader::parse_truth(RangeRow& row) {
   row.has_truth = false;
   if (gt_x_ >= 0) {
     const int cols[3] = {gt_x_, gt_y_, gt_z_};
@@ -221,9 +230,6 @@ bool RangesReader::parse(RangeRow& row) {
       row.has_truth = true;
     }
   }
-  // Interned last, so a rejected row adds no tag (or anchor).
-  row.tag = tag_ >= 0 ? tags_.intern(field(tag_)) : 0;
-  if (open_anchors_) row.anchor = open_anchors_->intern(field(anchor_));
   return true;
 }
 

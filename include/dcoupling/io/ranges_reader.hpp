@@ -106,6 +106,12 @@ class RangesReader final : public RangeSource {
 
  private:
   bool parse(RangeRow& row);
+  // The parts of a row parse() reads; each rejects its field (policy_) and returns false.
+  bool parse_second_anchor_and_tdoa(RangeRow& row);
+  bool parse_range(RangeRow& row);
+  bool parse_truth(RangeRow& row);
+  std::string_view field(int i) const { return scanner_.field(static_cast<std::size_t>(i)); }
+  auto where(int i) const { return scanner_.where(static_cast<std::size_t>(i)); }
 
   CsvScanner& scanner_;
   void read_header();
