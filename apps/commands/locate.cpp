@@ -174,13 +174,14 @@ int run_locate(const LocateArgs& args) {
 
 int run_calibrate(const LocateArgs& args) {
   const io::AnchorTable anchors = io::read_anchors_csv(args.anchors);
-  io::CalibrateSettings settings;
-  settings.dimension = args.dimension;
-  settings.tag_height = args.height;
+  CalibrateRequest request;
+  request.dimension = args.dimension;
+  request.height = args.height;
+  request.pattern = args.pattern == "heading";
+  request.pattern_harmonics = args.pattern_harmonics == "1,2" ? std::vector<int>{1, 2} : std::vector<int>{2};
+  request.pattern_min_speed = args.pattern_min_speed;
+  io::CalibrateSettings settings = io::calibrate_settings(request, anchors.dimension(), io::cli_spelling);
   settings.window = parse_window(args.epochs, args.times);
-  settings.pattern = args.pattern == "heading";
-  settings.pattern_min_speed = args.pattern_min_speed;
-  settings.pattern_first_harmonic = args.pattern_harmonics == "1,2";
   io::IdIndex tags;
   io::FileSource source(args.ranges);
   io::CsvScanner scanner(source, source.name());
@@ -219,20 +220,6 @@ void add_common(CLI::App* cmd, LocateArgs& args) {
 }
 
 }  // namespace
-
-// A height whose square overflows would make every fix non-finite.
-static CLI::Validator finite_height() {
-  return CLI::Validator(
-      [](std::string& text) -> std::string {
-        char* end = nullptr;
-        const double z = std::strtod(text.c_str(), &end);
-        if (end == text.c_str() || *end != '\0' || !(std::abs(z) <= 1e6))
-          return "expected a finite height within +-1e6 (a larger one overflows the squared ranges), got " +
-                 text;
-        return {};
-      },
-      "HEIGHT");
-}
 
 void register_locate(CLI::App* cmd, Action& action) {
   auto args = std::make_shared<LocateArgs>();
@@ -324,11 +311,10 @@ void register_locate(CLI::App* cmd, Action& action) {
 void register_calibrate(CLI::App* cmd, Action& action) {
   auto args = std::make_shared<LocateArgs>();
   add_common(cmd, *args);
-  cmd->add_option("--height", args->height, "Tag height Z for the true distance when the ranges have no gt_z")
-      ->check(finite_height());
+  cmd->add_option("--height", args->height,
+                  "Tag height Z for the true distance when the ranges have no gt_z");
   cmd->add_option("--dimension", args->dimension,
-                  "2: true distances horizontal (anchors' z ignored) unless --height")
-      ->check(CLI::IsMember({2, 3}));
+                  "2: true distances horizontal (anchors' z ignored) unless --height; or 3");
   cmd->add_option("--pattern", args->pattern,
                   "heading: also fit a per-tag bearing pattern (heading from the ground-truth path), "
                   "written as @cos1,@sin1,@cos2,@sin2 rows")
@@ -342,8 +328,7 @@ void register_calibrate(CLI::App* cmd, Action& action) {
       ->check(CLI::IsMember({"2", "1,2"}));
   cmd->add_option("--pattern-min-speed", args->pattern_min_speed,
                   "With --pattern: fit only fixes moving faster than this (m/s)")
-      ->capture_default_str()
-      ->check(nonnegative_number());
+      ->capture_default_str();
   cmd->callback([&action, args] { action = [args] { return run_calibrate(*args); }; });
 }
 

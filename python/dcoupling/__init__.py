@@ -515,22 +515,19 @@ def calibrate(anchors, ranges, height=None, dimension=None, epochs=None, time=No
         ``epochs_outside_window``, ``truth_model``, ``patterns`` (per tag: ``tag_id``,
         ``samples``, ``rms_before``, ``rms_after``) and ``pattern_skipped`` (tag ids).
     """
-    if dimension not in (None, 2, 3):
-        raise ValueError(f"dimension: expected 2 or 3, got {dimension!r}")
     if pattern not in (None, "heading"):
         raise ValueError(f"pattern: expected None or 'heading', got {pattern!r}")
-    harmonics = tuple(pattern_harmonics) if isinstance(pattern_harmonics, (tuple, list)) else (pattern_harmonics,)
-    if harmonics not in ((2,), (1, 2)):
-        raise ValueError(f"pattern_harmonics: expected 2 or (1, 2), got {pattern_harmonics!r}")
     time = _renamed_window(time, times)
-    args = _core._CalibrateArgs()
-    args.height = None if height is None else float(height)
-    args.dimension = 0 if dimension is None else int(dimension)
-    args.epochs, args.times, args.skip_bad = epochs or "", time or "", bool(skip_bad)
-    args.pattern, args.pattern_first_harmonic = pattern == "heading", harmonics == (1, 2)
-    args.pattern_min_speed = float(pattern_min_speed)
+    # The rules are CalibrateRequest.validate()'s, as for the command line.
+    request = _core._CalibrateRequest()
+    request.height = None if height is None else float(height)
+    request.dimension = 0 if dimension is None else int(dimension)
+    request.pattern = pattern == "heading"
+    request.pattern_harmonics = [int(h) for h in pattern_harmonics] if isinstance(pattern_harmonics, (tuple, list)) \
+        else [int(pattern_harmonics)]
+    request.pattern_min_speed = float(pattern_min_speed)
     bias, summary, messages = _core._calibrate(_anchor_columns(anchors), _columns(ranges, "ranges", _RANGE_COLUMNS),
-                                               args)
+                                               request, epochs or "", time or "", bool(skip_bad))
     for message in messages:
         _warnings.warn(message, stacklevel=2)
     for key in ("anchor_id", "tag_id"):

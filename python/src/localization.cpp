@@ -172,20 +172,11 @@ py::tuple locate(const py::dict& anchor_columns, const py::dict& range_columns,
   return py::make_tuple(positions, out.summary, out.warnings);
 }
 
-// The options of `dcoupling calibrate`, set as apps/commands/locate.cpp sets them.
-struct CalibrateArgs {
-  std::optional<double> height;
-  int dimension = 0;
-  std::string epochs, times;
-  bool skip_bad = false;
-  bool pattern = false, pattern_first_harmonic = false;
-  double pattern_min_speed = TrackerOptions{}.pattern_min_speed;
-};
-
 // calibrate(): the table `dcoupling calibrate` writes (its rows and numbers) as numpy columns, and
 // its summary as JSON.
 py::tuple calibrate(const py::dict& anchor_columns, const py::dict& range_columns,
-                    const CalibrateArgs& args) {
+                    const CalibrateRequest& request, const std::string& epochs, const std::string& times,
+                    bool skip_bad) {
   struct Out {
     std::vector<std::string> anchor_id, tag_id;
     std::vector<double> bias, mad;
@@ -197,20 +188,15 @@ py::tuple calibrate(const py::dict& anchor_columns, const py::dict& range_column
   RangeColumnsIn ranges(range_columns, false);
   Out out = run_interruptible([&](const std::atomic<bool>& cancel) {
     Out o;
-    io::CalibrateSettings settings;
-    settings.dimension = args.dimension;
-    settings.tag_height = args.height;
-    if (!args.epochs.empty()) io::EpochWindow::parse_epochs(args.epochs, settings.window);
-    if (!args.times.empty()) io::EpochWindow::parse_times(args.times, settings.window);
-    settings.pattern = args.pattern;
-    settings.pattern_first_harmonic = args.pattern_first_harmonic;
-    settings.pattern_min_speed = args.pattern_min_speed;
+    io::CalibrateSettings settings = io::calibrate_settings(request, anchors.dimension(), {});
+    if (!epochs.empty()) io::EpochWindow::parse_epochs(epochs, settings.window);
+    if (!times.empty()) io::EpochWindow::parse_times(times, settings.window);
     io::IdIndex tags;
     ranges.table.poll = [&cancel] {
       if (cancel.load(std::memory_order_relaxed)) throw Cancelled();
     };
     const io::Warn warn = [&](const std::string& message) { o.warnings.push_back(message); };
-    io::BadRowPolicy policy(args.skip_bad, warn);
+    io::BadRowPolicy policy(skip_bad, warn);
     io::RangeTableSource source(ranges.table, anchors, tags, policy);
     const io::CalibrateResult result =
         io::calibrate_records(anchors, tags, settings, source, io::SourceLocation{"ranges", 0, 0}, policy);
@@ -358,17 +344,15 @@ void init_localization(py::module_& m) {
       .def_readwrite("pattern_jacobian", &LocateRequest::pattern_jacobian);
   m.def("_locate", &locate, py::arg("anchors"), py::arg("ranges"), py::arg("bias"), py::arg("weights"),
         py::arg("rigid_body"), py::arg("request"), py::arg("epochs"), py::arg("time"), py::arg("skip_bad"));
-  py::class_<CalibrateArgs>(m, "_CalibrateArgs")
+  py::class_<CalibrateRequest>(m, "_CalibrateRequest")
       .def(py::init<>())
-      .def_readwrite("height", &CalibrateArgs::height)
-      .def_readwrite("dimension", &CalibrateArgs::dimension)
-      .def_readwrite("epochs", &CalibrateArgs::epochs)
-      .def_readwrite("times", &CalibrateArgs::times)
-      .def_readwrite("skip_bad", &CalibrateArgs::skip_bad)
-      .def_readwrite("pattern", &CalibrateArgs::pattern)
-      .def_readwrite("pattern_first_harmonic", &CalibrateArgs::pattern_first_harmonic)
-      .def_readwrite("pattern_min_speed", &CalibrateArgs::pattern_min_speed);
-  m.def("_calibrate", &calibrate, py::arg("anchors"), py::arg("ranges"), py::arg("args"));
+      .def_readwrite("height", &CalibrateRequest::height)
+      .def_readwrite("dimension", &CalibrateRequest::dimension)
+      .def_readwrite("pattern", &CalibrateRequest::pattern)
+      .def_readwrite("pattern_harmonics", &CalibrateRequest::pattern_harmonics)
+      .def_readwrite("pattern_min_speed", &CalibrateRequest::pattern_min_speed);
+  m.def("_calibrate", &calibrate, py::arg("anchors"), py::arg("ranges"), py::arg("request"),
+        py::arg("epochs"), py::arg("time"), py::arg("skip_bad"));
 }
 
 }  // namespace dcoupling::python

@@ -494,6 +494,18 @@ SimulateSummary simulate_stream(const AnchorTable& anchors, IdIndex& tags, const
   return summary;
 }
 
+CalibrateSettings calibrate_settings(const CalibrateRequest& request, int anchor_dimension,
+                                     const OptionSpelling& spell) {
+  request.validate(anchor_dimension, spell);
+  CalibrateSettings settings;
+  settings.dimension = request.dimension;
+  settings.tag_height = request.height;
+  settings.pattern = request.pattern;
+  settings.pattern_first_harmonic = request.pattern_harmonics.front() == 1;
+  settings.pattern_min_speed = request.pattern_min_speed;
+  return settings;
+}
+
 CalibrateResult calibrate_stream(const AnchorTable& anchors, IdIndex& tags, const CalibrateSettings& settings,
                                  CsvScanner& ranges, BadRowPolicy& policy) {
   RangesReader reader(ranges, anchors, tags, policy);
@@ -515,7 +527,7 @@ TruthModel calibration_truth(const AnchorTable& anchors, const CalibrateSettings
                      "ground-truth columns gt_x,gt_y[,gt_z] (calibrate compares ranges with true distances)",
                      "none");
   if (settings.tag_height && anchors.dimension() != 3)
-    throw InvalidInput("--height", "anchors with a z column (" + anchors.file + " has none)");
+    throw InvalidInput("tag_height", "anchors with a z column (" + anchors.file + " has none)");
   if (anchors.dimension() == 2 || (settings.dimension == 2 && !settings.tag_height)) {
     result.truth_model = "horizontal";
     return TruthModel::horizontal;

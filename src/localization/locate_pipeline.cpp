@@ -30,6 +30,38 @@ double nees_bound_95(int n) { return n == 2 ? 5.991464547107979 : 7.814727903251
 
 }  // namespace
 
+namespace {
+
+// The rules locate and calibrate share: the dimension, a height whose square does not overflow.
+void check_dimension_and_height(int dimension, const std::optional<double>& height,
+                                const OptionSpelling& spell) {
+  const auto name = [&](std::string_view option) { return spell ? spell(option) : std::string(option); };
+  if (dimension != 0 && dimension != 2 && dimension != 3)
+    throw InvalidInput(name("dimension"), "2 or 3", std::to_string(dimension));
+  if (height && !(std::abs(*height) <= 1e6))
+    throw InvalidInput(name("height"),
+                       "a finite height within +-1e6 (a larger one overflows the squared ranges)",
+                       request_number(*height));
+}
+
+}  // namespace
+
+void CalibrateRequest::validate(int anchor_dimension, const OptionSpelling& spell) const {
+  const auto name = [&](std::string_view option) { return spell ? spell(option) : std::string(option); };
+  check_dimension_and_height(dimension, height, spell);
+  if (height && anchor_dimension != 3)
+    throw InvalidInput(name("height"), "anchors with a z column (the height is the tag's z)",
+                       std::to_string(anchor_dimension) + "-D anchors");
+  if (pattern_harmonics != std::vector<int>{2} && pattern_harmonics != std::vector<int>{1, 2}) {
+    std::string got;
+    for (const int h : pattern_harmonics) got += (got.empty() ? "" : ",") + std::to_string(h);
+    throw InvalidInput(name("pattern_harmonics"), "2 or 1,2", got.empty() ? "none" : got);
+  }
+  if (!(std::isfinite(pattern_min_speed) && pattern_min_speed >= 0))
+    throw InvalidInput(name("pattern_min_speed"), "a finite number >= 0 (m/s)",
+                       request_number(pattern_min_speed));
+}
+
 void LocateRequest::validate(int anchor_count, int anchor_dimension, const OptionSpelling& spell) const {
   const auto name = [&](std::string_view option) { return spell ? spell(option) : std::string(option); };
   const auto at_least = [&](std::string_view option, double value, double low, bool strict,
@@ -39,12 +71,7 @@ void LocateRequest::validate(int anchor_count, int anchor_dimension, const Optio
                        std::string("a finite number ") + (strict ? "> " : ">= ") + request_number(low) + unit,
                        request_number(value));
   };
-  if (dimension != 0 && dimension != 2 && dimension != 3)
-    throw InvalidInput(name("dimension"), "2 or 3", std::to_string(dimension));
-  if (height && !(std::abs(*height) <= 1e6))
-    throw InvalidInput(name("height"),
-                       "a finite height within +-1e6 (a larger one overflows the squared ranges)",
-                       request_number(*height));
+  check_dimension_and_height(dimension, height, spell);
   if (tdoa && bias)
     throw InvalidInput(
         name("bias"),

@@ -122,6 +122,29 @@ double max_position_error(const std::string& out, const std::vector<Eigen::Vecto
 
 }  // namespace
 
+// calibrate's option rules are CalibrateRequest::validate()'s, the field spelled as the flag
+// (Python's calibrate() gets the same rules under its keywords: tests/python/test_locate.py).
+TEST(LocateCli, CalibrateOptionRulesNameTheFlag) {
+  TempDir dir("calibrate-rules");
+  write_file(dir / "planar.csv", "anchor_id,x,y\na,0,0\nb,5,0\nc,0,5\n");
+  const std::string anchors = data("anchors.csv"), ranges = data("dynamic_mid_ranges.csv");
+  const std::vector<std::pair<std::vector<std::string>, std::string>> cases = {
+      {{"--anchors", anchors, "--dimension", "4"}, "--dimension: expected 2 or 3, got 4"},
+      {{"--anchors", anchors, "--height", "1", "--pattern-min-speed", "-1"},
+       "--pattern-min-speed: expected a finite number >= 0 (m/s), got -1"},
+      {{"--anchors", anchors, "--height", "1e300"}, "--height: expected a finite height within +-1e6"},
+      {{"--anchors", (dir / "planar.csv").string(), "--height", "1"},
+       "--height: expected anchors with a z column (the height is the tag's z), got 2-D anchors"}};
+  for (const auto& [options, message] : cases) {
+    std::vector<std::string> args{"calibrate", "--ranges", ranges};
+    args.insert(args.end(), options.begin(), options.end());
+    const CommandResult r = run_cli(args);
+    EXPECT_EQ(r.exit_code, 2) << message;
+    EXPECT_NE(r.err.find("error: " + message), std::string::npos) << r.err;
+    EXPECT_TRUE(r.out.empty()) << r.out.substr(0, 200);
+  }
+}
+
 TEST(LocateCli, SyntheticExactRanges3DRecoverPositionsTo1e9) {
   const TempDir temp("locate");
   const fs::path& dir = temp.path();

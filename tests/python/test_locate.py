@@ -218,6 +218,12 @@ def test_calibrate_options_and_errors_are_checked(source_dir):
         dcoupling.calibrate(anchors, ranges, height=0.964, pattern="heading", pattern_harmonics=3)
     with pytest.raises(ValueError, match="pattern_below"):
         dcoupling.locate(anchors, ranges, height=0.964, track=True, pattern_below="keep")
+    # The request's rules (CalibrateRequest.validate, as for the command line), named as the keyword.
+    for options, field in [({"dimension": 4}, "dimension"), ({"pattern_min_speed": -1.0}, "pattern_min_speed"),
+                           ({"height": 1e300}, "height"), ({"pattern_harmonics": (2, 1)}, "pattern_harmonics")]:
+        with pytest.raises(ValueError) as error:
+            dcoupling.calibrate(anchors, ranges, **{"height": 0.964, **options})
+        assert error.value.field == field, str(error.value)
     # No truth in the window: the command's message, naming the input.
     no_truth = {key: column for key, column in ranges.items() if not key.startswith("gt_")}
     with pytest.raises(ValueError, match="ranges"):

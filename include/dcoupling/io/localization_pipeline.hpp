@@ -130,6 +130,10 @@ struct CalibrateSettings {
   double pattern_max_gap = 2.0;
 };
 
+/// request.validate(), then the settings (the window left for the caller).
+CalibrateSettings calibrate_settings(const CalibrateRequest& request, int anchor_dimension,
+                                     const OptionSpelling& spell = cli_spelling);
+
 struct CalibrateResult {
   std::vector<BiasCalibrator::PairBias> pairs;
   std::vector<BearingPatternFitter::TagPattern> patterns;  ///< with settings.pattern

@@ -104,6 +104,20 @@ struct LocateRequest {
   std::optional<NlosInjection> nlos() const;
 };
 
+/// What a user asks `calibrate` for, one field per option named as the option (as
+/// LocateRequest; the epoch window is the caller's).
+struct CalibrateRequest {
+  int dimension = 0;                      ///< 2: true distances horizontal unless a height; 3; 0: not given
+  std::optional<double> height;           ///< the tag height for the true distance (3-D anchors)
+  bool pattern = false;                   ///< also fit each tag's bearing pattern (`pattern: heading`)
+  std::vector<int> pattern_harmonics{2};  ///< the bearing's harmonics fitted: {2} or {1, 2}
+  double pattern_min_speed = TrackerOptions{}.pattern_min_speed;  ///< m/s: the fixes the pattern uses
+
+  /// The rules on the options, for anchors in `anchor_dimension` coordinates: throws
+  /// InvalidInput whose field is the option as `spell` writes it.
+  void validate(int anchor_dimension, const OptionSpelling& spell = {}) const;
+};
+
 /// A request resolved into the components' options (what the pipeline runs with).
 struct LocateSettings {
   LocalizerOptions localizer;
