@@ -70,7 +70,8 @@ case "$job" in
     cli_subset="${SANITIZER_CLI_TESTS:-^(BadInputCli|CheckJson|StdinCli|ContractCli|LocateCli|TrackCli|SweepVaryCli|SweepCli|SampledCli|ScheduleCli|FormationCli|QuietCli|MessagesCli|NewCli|PredictionCli|SampledConvergenceCli|FarTargetCli|ViewCli|RangeFaultsCli|SafetyCli)\.|^LiveCli\.(Lockstep|OneJson|Signals|AFormation|FormationPlantRefuses)}"
     ASAN_OPTIONS=detect_leaks=1 UBSAN_OPTIONS=print_stacktrace=1 ctest --preset asan -j "$jobs" -L "unit|alloc"
     asan_program="$PWD/build/asan/apps/dcoupling"
-    nm "$asan_program" | grep -q __asan_init || { echo "$asan_program: not built with ASan" >&2; exit 1; }
+    # (grep without -q reads nm's whole output: with pipefail, -q's early exit would fail nm on SIGPIPE)
+    nm "$asan_program" | grep __asan_init >/dev/null || { echo "$asan_program: not built with ASan" >&2; exit 1; }
     ASAN_OPTIONS=detect_leaks=1 UBSAN_OPTIONS=print_stacktrace=1 DCOUPLING_TEST_PROGRAM="$asan_program" \
       ctest --preset release -j "$jobs" -R "$cli_subset"
     stage "fuzzers"

@@ -78,6 +78,8 @@ add_library(dcoupling_io
   io/agent_body_keys.cpp
   io/formation_output.cpp
   io/c_header.cpp
+  io/c_header_emulation.cpp
+  io/c_header_export.cpp
   io/sweep_checkpoint.cpp
   io/scenario_sweep.cpp
   io/roa_output.cpp

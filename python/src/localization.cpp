@@ -72,6 +72,45 @@ py::array_t<T> column(std::vector<T>&& v) {
   return adopt(std::move(v), {n});
 }
 
+// The records' columns as locate() returns them (the positions CSV's columns: t, epoch, tag_id,
+// x.., their covariance, and what the mode adds), moved out of `c`.
+py::dict positions_dict(FixColumns& c, const LocateStatistics& statistics,
+                        const std::vector<std::string>& tag_ids) {
+  static const char* const axes[3] = {"x", "y", "z"};
+  const int n = statistics.dimension;
+  if (c.x.empty()) {  // no fix: the columns still come, empty
+    c.x.resize(static_cast<std::size_t>(n));
+    if (statistics.refine) c.x_linear.resize(static_cast<std::size_t>(n));
+    if (statistics.mode != "single") c.velocity.resize(static_cast<std::size_t>(n));
+    c.cov.resize(static_cast<std::size_t>(n * (n + 1) / 2));
+  }
+  py::dict positions;
+  positions["t"] = column(std::move(c.t));
+  positions["epoch"] = column(std::move(c.epoch));
+  py::list ids;
+  for (const auto& id : tag_ids) ids.append(py::str(id));
+  positions["tag_id"] = py::make_tuple(ids, column(std::vector<std::int64_t>(c.tag.begin(), c.tag.end())));
+  for (int k = 0; k < n; ++k) positions[axes[k]] = column(std::move(c.x[static_cast<std::size_t>(k)]));
+  for (std::size_t k = 0; k < c.x_linear.size(); ++k)
+    positions[py::str(std::string(axes[k]) + "_linear")] = column(std::move(c.x_linear[k]));
+  for (std::size_t k = 0; k < c.velocity.size(); ++k)
+    positions[py::str(std::string("v") + axes[k])] = column(std::move(c.velocity[k]));
+  std::size_t index = 0;
+  for (int i = 0; i < n; ++i)
+    for (int j = i; j < n; ++j)
+      positions[py::str(std::string("cov_") + axes[i] + axes[j])] = column(std::move(c.cov[index++]));
+  positions["rejected"] = column(std::move(c.rejected));
+  if (io::has_verdict_columns(statistics)) {
+    positions["robust"] = py::cast(c.robust);
+    positions["rejected_anchors"] = py::cast(c.rejected_anchors);
+  }
+  if (statistics.has_error) {
+    positions["err"] = column(std::move(c.err));
+    if (statistics.refine) positions["err_linear"] = column(std::move(c.err_linear));
+  }
+  return positions;
+}
+
 // locate(): numpy columns of ranges in (a RangeTableSource: the ranges reader's rules on typed
 // values), the pipeline's records out as numpy columns.
 py::tuple locate(const py::dict& anchor_columns, const py::dict& range_columns,
@@ -136,40 +175,7 @@ py::tuple locate(const py::dict& anchor_columns, const py::dict& range_columns,
     o.summary = io::to_json(summary).dump();
     return o;
   });
-  static const char* const axes[3] = {"x", "y", "z"};
-  const int n = out.statistics.dimension;
-  FixColumns& c = out.columns;
-  if (c.x.empty()) {  // no fix: the columns still come, empty
-    c.x.resize(static_cast<std::size_t>(n));
-    if (out.statistics.refine) c.x_linear.resize(static_cast<std::size_t>(n));
-    if (out.statistics.mode != "single") c.velocity.resize(static_cast<std::size_t>(n));
-    c.cov.resize(static_cast<std::size_t>(n * (n + 1) / 2));
-  }
-  py::dict positions;
-  positions["t"] = column(std::move(c.t));
-  positions["epoch"] = column(std::move(c.epoch));
-  py::list ids;
-  for (const auto& id : out.tag_ids) ids.append(py::str(id));
-  positions["tag_id"] = py::make_tuple(ids, column(std::vector<std::int64_t>(c.tag.begin(), c.tag.end())));
-  for (int k = 0; k < n; ++k) positions[axes[k]] = column(std::move(c.x[static_cast<std::size_t>(k)]));
-  for (std::size_t k = 0; k < c.x_linear.size(); ++k)
-    positions[py::str(std::string(axes[k]) + "_linear")] = column(std::move(c.x_linear[k]));
-  for (std::size_t k = 0; k < c.velocity.size(); ++k)
-    positions[py::str(std::string("v") + axes[k])] = column(std::move(c.velocity[k]));
-  std::size_t index = 0;
-  for (int i = 0; i < n; ++i)
-    for (int j = i; j < n; ++j)
-      positions[py::str(std::string("cov_") + axes[i] + axes[j])] = column(std::move(c.cov[index++]));
-  positions["rejected"] = column(std::move(c.rejected));
-  if (io::has_verdict_columns(out.statistics)) {
-    positions["robust"] = py::cast(c.robust);
-    positions["rejected_anchors"] = py::cast(c.rejected_anchors);
-  }
-  if (out.statistics.has_error) {
-    positions["err"] = column(std::move(c.err));
-    if (out.statistics.refine) positions["err_linear"] = column(std::move(c.err_linear));
-  }
-  return py::make_tuple(positions, out.summary, out.warnings);
+  return py::make_tuple(positions_dict(out.columns, out.statistics, out.tag_ids), out.summary, out.warnings);
 }
 
 // calibrate(): the table `dcoupling calibrate` writes (its rows and numbers) as numpy columns, and

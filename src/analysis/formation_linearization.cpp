@@ -166,6 +166,55 @@ RotatedLoop loop_at_rotation(const FormationLawVariant& law, const AgentModel& m
       SampledLoop(l.jacobian, model, 2, l.rigid_modes).evaluate(control.period, control.delay);
   return {p.verdict == Verdict::stable, p.spectral_radius - 1.0};
 }
+
+// One end of the band from `origin` (where the loop is `from`, stable) in direction `sign`, or
+// none within `limit` (a turn away): steps of |margin| / speed degrees (bounded to [0.05°, 10°])
+// until a rotation is unstable, then regula falsi on the margin to 1e-9°.
+template <class LoopAt>
+std::optional<double> band_end(const LoopAt& at, const RotatedLoop& from, double origin, double speed,
+                               double sign, double limit) {
+  constexpr double kDegree = std::numbers::pi / 180.0;
+  constexpr double kSmallestStep = 0.05, kLargestStep = 10.0, kResolution = 1e-9;  // degrees
+  double inside = origin, outside = origin;
+  RotatedLoop in = from, out;
+  for (;;) {
+    const double step = std::clamp(std::abs(in.margin) / speed / kDegree, kSmallestStep, kLargestStep);
+    const double theta = inside + sign * step;
+    if (sign * (theta - limit) >= 0.0) return std::nullopt;
+    out = at(theta);
+    if (!out.stable) {
+      outside = theta;
+      break;
+    }
+    inside = theta;
+    in = out;
+  }
+  // Regula falsi on the margin (Illinois: the side kept twice running has its margin halved;
+  // every 8th point a bisection), each point sorted by its verdict, to kResolution.
+  double f_in = in.margin, f_out = out.margin;
+  int last_side = 0;  // +1: the last point was stable, -1: not
+  for (int iteration = 0; iteration < 200 && std::abs(outside - inside) > kResolution; ++iteration) {
+    double theta = 0.5 * (inside + outside);
+    if (f_in < 0.0 && f_out > 0.0 && iteration % 8 != 7) {
+      const double falsi = inside + (outside - inside) * (f_in / (f_in - f_out));
+      const double guard = 0.01 * kResolution;
+      if (std::abs(falsi - inside) > guard && std::abs(falsi - outside) > guard) theta = falsi;
+    }
+    const RotatedLoop probe = at(theta);
+    if (probe.stable) {
+      inside = theta;
+      f_in = probe.margin;
+      if (last_side == 1) f_out *= 0.5;
+      last_side = 1;
+    } else {
+      outside = theta;
+      f_out = probe.margin;
+      if (last_side == -1) f_in *= 0.5;
+      last_side = -1;
+    }
+  }
+  return inside;
+}
 }  // namespace
 
 StableRotationBand stable_rotation_band(const FormationLawVariant& law, const AgentModel& model,
@@ -210,50 +259,9 @@ StableRotationBand stable_rotation_band(const FormationLawVariant& law, const Ag
   double speed =
       std::max(1e-300, Eigen::EigenSolver<Eigen::MatrixXd>(J, false).eigenvalues().cwiseAbs().maxCoeff());
   if (control.sampled()) speed *= control.period * (control.delay + 1);
-  constexpr double kDegree = std::numbers::pi / 180.0;
-  constexpr double kSmallestStep = 0.05, kLargestStep = 10.0, kResolution = 1e-9;  // degrees
   const double origin = band.grown_from_deg;
-  // The end in direction `sign`, or none within a turn of the origin (limit).
-  auto end_towards = [&](double sign, double limit) -> std::optional<double> {
-    double inside = origin, outside = origin;
-    RotatedLoop in = from, out;
-    for (;;) {
-      const double step = std::clamp(std::abs(in.margin) / speed / kDegree, kSmallestStep, kLargestStep);
-      const double theta = inside + sign * step;
-      if (sign * (theta - limit) >= 0.0) return std::nullopt;
-      out = at(theta);
-      if (!out.stable) {
-        outside = theta;
-        break;
-      }
-      inside = theta;
-      in = out;
-    }
-    // Regula falsi on the margin (Illinois: the side kept twice running has its margin halved;
-    // every 8th point a bisection), each point sorted by its verdict, to kResolution.
-    double f_in = in.margin, f_out = out.margin;
-    int last_side = 0;  // +1: the last point was stable, -1: not
-    for (int iteration = 0; iteration < 200 && std::abs(outside - inside) > kResolution; ++iteration) {
-      double theta = 0.5 * (inside + outside);
-      if (f_in < 0.0 && f_out > 0.0 && iteration % 8 != 7) {
-        const double falsi = inside + (outside - inside) * (f_in / (f_in - f_out));
-        const double guard = 0.01 * kResolution;
-        if (std::abs(falsi - inside) > guard && std::abs(falsi - outside) > guard) theta = falsi;
-      }
-      const RotatedLoop probe = at(theta);
-      if (probe.stable) {
-        inside = theta;
-        f_in = probe.margin;
-        if (last_side == 1) f_out *= 0.5;
-        last_side = 1;
-      } else {
-        outside = theta;
-        f_out = probe.margin;
-        if (last_side == -1) f_in *= 0.5;
-        last_side = -1;
-      }
-    }
-    return inside;
+  const auto end_towards = [&](double sign, double limit) {
+    return band_end(at, from, origin, speed, sign, limit);
   };
   const auto upper = end_towards(+1.0, origin + 360.0);
   if (!upper) {

@@ -101,23 +101,18 @@ int RangeTableSource::anchor_index(const IdColumn& column, std::size_t i, std::v
 // The rules of RangesReader::parse, on typed values: the same checks in the same order, with
 // the same reasons for the skip counts.
 bool RangeTableSource::parse(std::size_t i, RangeRow& row) {
-  const int where = static_cast<int>(i);
-  const auto reject = [&](const std::string& column, const std::string& expected, const std::string& got,
-                          std::string_view reason) {
-    policy_.reject(naming_.error(where, 0, column, expected, got), reason);
-    return false;
-  };
-  row.line = where;
+  row.line = static_cast<int>(i);
   row.anchor_column = row.key_column = row.anchor_b_column = 0;
   row.t = table_.t[i];
-  if (!std::isfinite(row.t)) return reject("t", "a finite number (seconds)", value_text(row.t), "bad_time");
+  if (!std::isfinite(row.t))
+    return reject(i, "t", "a finite number (seconds)", value_text(row.t), "bad_time");
   if (!table_.epoch.empty()) {
     row.epoch = table_.epoch[i];
   } else if (!table_.epoch_real.empty()) {
     const double e = table_.epoch_real[i];
     // Whole numbers inside int64 (2^63 is the first double outside).
     if (!(e == std::floor(e) && std::fabs(e) < 9223372036854775808.0))
-      return reject("epoch", "an integer", value_text(e), "bad_epoch");
+      return reject(i, "epoch", "an integer", value_text(e), "bad_epoch");
     row.epoch = static_cast<std::int64_t>(e);
   }
   const IdColumn& a = table_.anchor;
@@ -128,7 +123,7 @@ bool RangeTableSource::parse(std::size_t i, RangeRow& row) {
     return quote_field(code < c.ids.size() ? std::string_view(c.ids[code]) : std::string_view());
   };
   if (row.anchor < 0)
-    return reject(anchor_name,
+    return reject(i, anchor_name,
                   "one of the anchors in " + anchors_.file + " (" + anchors_.describe_ids() + ")",
                   id_text(a, i), "unknown_anchor");
   row.anchor_b = -1;
@@ -136,19 +131,31 @@ bool RangeTableSource::parse(std::size_t i, RangeRow& row) {
   if (table_.tdoa) {
     row.anchor_b = anchor_index(table_.anchor_b, i, anchor_b_of_);
     if (row.anchor_b < 0)
-      return reject("anchor_b",
+      return reject(i, "anchor_b",
                     "one of the anchors in " + anchors_.file + " (" + anchors_.describe_ids() + ")",
                     id_text(table_.anchor_b, i), "unknown_anchor");
     if (row.anchor_b == row.anchor)
-      return reject("anchor_b", "an anchor other than anchor_a",
+      return reject(i, "anchor_b", "an anchor other than anchor_a",
                     id_text(table_.anchor_b, i) + " (anchor_a too)", "same_anchor");
     if (!std::isfinite(row.range))
-      return reject("tdoa", "a finite number (metres, d_b - d_a)", value_text(row.range), "bad_tdoa");
+      return reject(i, "tdoa", "a finite number (metres, d_b - d_a)", value_text(row.range), "bad_tdoa");
   } else {
     if (!std::isfinite(row.range))
-      return reject("range", "a finite number", value_text(row.range), "bad_range");
-    if (row.range < 0) return reject("range", "a range >= 0", value_text(row.range), "bad_range");
+      return reject(i, "range", "a finite number", value_text(row.range), "bad_range");
+    if (row.range < 0) return reject(i, "range", "a range >= 0", value_text(row.range), "bad_range");
   }
+  if (!parse_truth(i, row)) return false;
+  intern_ids(i, row);
+  return true;
+}
+
+bool RangeTableSource::reject(std::size_t i, const std::string& column, const std::string& expected,
+                              const std::string& got, std::string_view reason) {
+  policy_.reject(naming_.error(static_cast<int>(i), 0, column, expected, got), reason);
+  return false;
+}
+
+bool RangeTableSource::parse_truth(std::size_t i, RangeRow& row) {
   row.has_truth = false;
   if (columns_.truth) {
     static const char* const names[3] = {"gt_x", "gt_y", "gt_z"};
@@ -161,7 +168,7 @@ bool RangeTableSource::parse(std::size_t i, RangeRow& row) {
         if (first_empty < 0) first_empty = k;
       }
     if (empty != 0 && empty != given)
-      return reject(names[first_empty],
+      return reject(i, names[first_empty],
                     std::string("gt_x, gt_y") + (given == 3 ? ", gt_z" : "") + " all numbers or all NaN",
                     std::to_string(given - empty) + " of " + std::to_string(given) + " given", "bad_truth");
     if (empty == 0) {
@@ -169,11 +176,16 @@ bool RangeTableSource::parse(std::size_t i, RangeRow& row) {
       for (int k = 0; k < given; ++k) {
         row.truth[k] = cols[k][i];
         if (!std::isfinite(row.truth[k]))
-          return reject(names[k], "a finite number (metres) or NaN", value_text(row.truth[k]), "bad_truth");
+          return reject(i, names[k], "a finite number (metres) or NaN", value_text(row.truth[k]),
+                        "bad_truth");
       }
       row.has_truth = true;
     }
   }
+  return true;
+}
+
+void RangeTableSource::intern_ids(std::size_t i, RangeRow& row) {
   // Interned last, so a rejected row adds no tag: tags come in the order a file gives them.
   if (columns_.tag) {
     const auto code = static_cast<std::size_t>(table_.tag.codes[i]);
@@ -189,7 +201,6 @@ bool RangeTableSource::parse(std::size_t i, RangeRow& row) {
     if (anchor < 0) anchor = open_anchors_->intern(table_.anchor.ids[code]);
     row.anchor = anchor;
   }
-  return true;
 }
 
 AnchorTable anchor_table(const std::string& name, const std::vector<std::string>& ids,

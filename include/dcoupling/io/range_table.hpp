@@ -55,6 +55,12 @@ class RangeTableSource final : public RangeSource {
 
  private:
   bool parse(std::size_t i, RangeRow& row);
+  // The parts of parse(): row i's truth (false: rejected), its tag and open anchor interned.
+  bool parse_truth(std::size_t i, RangeRow& row);
+  void intern_ids(std::size_t i, RangeRow& row);
+  /// Rejects row i (policy_) for `column`; returns false.
+  bool reject(std::size_t i, const std::string& column, const std::string& expected, const std::string& got,
+              std::string_view reason);
   int anchor_index(const IdColumn& column, std::size_t i, std::vector<int>& cache);
 
   const RangeTable& table_;
