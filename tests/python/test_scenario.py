@@ -29,12 +29,17 @@ def test_attributes_are_rows_as_points(tmp_path):
     assert s.source == str(path)
 
 
-def test_the_stubs_law_names_are_the_librarys_list(cli, tmp_path):
-    # The stub's Literal is text a type checker reads: it must spell exactly the library's list.
+def stub_literal(name):
+    """The names of the stub's `name = Literal[...]` line: text a type checker reads."""
     stub = (Path(dcoupling.__file__).parent / "__init__.pyi").read_text()
-    literal = re.search(r"^FormationLaw = Literal\[(.*)\]$", stub, re.M)
-    assert literal, "__init__.pyi has no FormationLaw = Literal[...] line"
-    assert tuple(re.findall(r'"([^"]+)"', literal.group(1))) == dcoupling.FORMATION_LAWS
+    literal = re.search(r"^" + name + r" = Literal\[(.*)\]$", stub, re.M)
+    assert literal, f"__init__.pyi has no {name} = Literal[...] line"
+    return tuple(re.findall(r'"([^"]+)"', literal.group(1)))
+
+
+def test_the_stubs_law_names_are_the_librarys_list(cli, tmp_path):
+    # The stub's Literal must spell exactly the library's list.
+    assert stub_literal("FormationLaw") == dcoupling.FORMATION_LAWS
     assert dcoupling.FORMATION_LAWS[0] == "distance-coupled"
     # Each named law is one a scenario takes and `dcoupling new --law` writes a template for.
     for law in dcoupling.FORMATION_LAWS:
@@ -44,10 +49,7 @@ def test_the_stubs_law_names_are_the_librarys_list(cli, tmp_path):
 
 
 def test_the_stubs_body_names_are_the_librarys_list(cli, tmp_path):
-    stub = (Path(dcoupling.__file__).parent / "__init__.pyi").read_text()
-    literal = re.search(r"^AgentBody = Literal\[(.*)\]$", stub, re.M)
-    assert literal, "__init__.pyi has no AgentBody = Literal[...] line"
-    assert tuple(re.findall(r'"([^"]+)"', literal.group(1))) == dcoupling.AGENT_BODIES
+    assert stub_literal("AgentBody") == dcoupling.AGENT_BODIES
     assert dcoupling.AGENT_BODIES[0] == "single-integrator"
     # Each named body is one a scenario takes; Scenario.agent_model is summary.json's.
     for body in dcoupling.AGENT_BODIES:
