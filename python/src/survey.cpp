@@ -51,14 +51,15 @@ py::dict survey(const py::dict& range_columns, const std::optional<py::dict>& pr
     io::BadRowPolicy policy(skip_bad, [&](const std::string& message) { o.warnings.push_back(message); });
     io::SurveyInput input;
     io::prepare_survey(settings, ranges.table, prior ? &*prior : nullptr,
-                       anchor_ranges ? &*anchor_ranges : nullptr, "anchor_ranges", policy, input);
+                       anchor_ranges ? &*anchor_ranges : nullptr, "anchor_ranges", policy, input,
+                       {});  // options as Python's keywords
     SurveyOptions options = io::survey_options(settings);
     options.cancel = &cancel;
     SurveyResult result;
     try {
       result = survey_anchors(input.problem, options);
     } catch (const InvalidInput& e) {
-      throw io::survey_error(e, input, settings.ranges_name);
+      throw io::survey_error(e, input, settings.ranges_name, {});
     }
     if (cancel.load()) throw Cancelled();
     o.summary = io::survey_summary(settings, input, result, prior.has_value()).dump();

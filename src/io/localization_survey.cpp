@@ -78,19 +78,23 @@ namespace {
 // The settings' rules, the rows (`read`), then the rest of the problem.
 template <class ReadRows>
 void prepare(const SurveySettings& settings, const AnchorTable* prior, ByteSource* anchor_ranges,
-             const std::string& anchor_ranges_name, SurveyInput& input, ReadRows read) {
+             const std::string& anchor_ranges_name, SurveyInput& input, const OptionSpelling& spell,
+             ReadRows read) {
+  const auto name = [&](std::string_view option) { return spell ? spell(option) : std::string(option); };
   if (settings.dimension != 2 && settings.dimension != 3)
-    throw InvalidInput("--dimension", "2 or 3", std::to_string(settings.dimension));
+    throw InvalidInput(name("dimension"), "2 or 3", std::to_string(settings.dimension));
   if (settings.dimension == 3 && (settings.anchor_height || settings.tag_height))
-    throw InvalidInput("--anchor-height/--tag-height", "only with --dimension 2 (planar)", "--dimension 3");
+    throw InvalidInput(name(settings.anchor_height ? "anchor_height" : "tag_height"),
+                       "only with " + name("dimension") + " 2 (planar)", name("dimension") + " 3");
   if (settings.tag_height && !settings.anchor_height)
-    throw InvalidInput("--tag-height", "together with --anchor-height", "it alone");
+    throw InvalidInput(name("tag_height"), "together with " + name("anchor_height"), "it alone");
   if (!(settings.loss == "huber" || settings.loss == "cauchy"))
-    throw InvalidInput("--loss", "huber or cauchy", "'" + settings.loss + "'");
+    throw InvalidInput(name("loss"), "huber or cauchy", "'" + settings.loss + "'");
   if (!(settings.solver == "schur" || settings.solver == "ceres"))
-    throw InvalidInput("--solver", "schur or ceres", "'" + settings.solver + "'");
+    throw InvalidInput(name("solver"), "schur or ceres", "'" + settings.solver + "'");
   if (!(settings.loss_scale > 0) || !std::isfinite(settings.loss_scale))
-    throw InvalidInput("--loss-scale", "a positive number of metres", std::to_string(settings.loss_scale));
+    throw InvalidInput(name("loss_scale"), "a positive number of metres",
+                       std::to_string(settings.loss_scale));
   if (prior && prior->dimension() < settings.dimension)
     throw InvalidInput(settings.prior_name,
                        "anchors with " + std::to_string(settings.dimension) + " coordinates for a " +
@@ -110,15 +114,15 @@ void prepare(const SurveySettings& settings, const AnchorTable* prior, ByteSourc
 
 void prepare_survey(const SurveySettings& settings, CsvScanner& ranges, const AnchorTable* prior,
                     ByteSource* anchor_ranges, const std::string& anchor_ranges_name, BadRowPolicy& policy,
-                    SurveyInput& input) {
-  prepare(settings, prior, anchor_ranges, anchor_ranges_name, input,
+                    SurveyInput& input, const OptionSpelling& spell) {
+  prepare(settings, prior, anchor_ranges, anchor_ranges_name, input, spell,
           [&] { read_survey_ranges(ranges, prior, policy, settings.window, input); });
 }
 
 void prepare_survey(const SurveySettings& settings, const RangeTable& ranges, const AnchorTable* prior,
                     ByteSource* anchor_ranges, const std::string& anchor_ranges_name, BadRowPolicy& policy,
-                    SurveyInput& input) {
-  prepare(settings, prior, anchor_ranges, anchor_ranges_name, input, [&] {
+                    SurveyInput& input, const OptionSpelling& spell) {
+  prepare(settings, prior, anchor_ranges, anchor_ranges_name, input, spell, [&] {
     if (prior) {
       input.anchors = prior->ids;
       RangeTableSource source(ranges, *prior, input.tags, policy);
@@ -138,11 +142,11 @@ SurveyOptions survey_options(const SurveySettings& settings) {
   return options;
 }
 
-InvalidInput survey_error(const InvalidInput& error, const SurveyInput& input,
-                          const std::string& ranges_name) {
+InvalidInput survey_error(const InvalidInput& error, const SurveyInput& input, const std::string& ranges_name,
+                          const OptionSpelling& spell) {
   // The core names an anchor by its index (the error's entry); say the id from the file.
   const auto& entries = error.entries();
-  if (error.field() == "solver") return error.renamed("--solver");  // an option, not the data
+  if (error.field() == "solver") return error.renamed(spell ? spell("solver") : "solver");  // an option
   if (error.field() == "anchor" && entries.size() == 1 &&
       entries[0] < static_cast<std::size_t>(input.anchors.size()))
     return InvalidInput(ranges_name + ": anchor '" + input.anchors.id(static_cast<int>(entries[0])) + "'",

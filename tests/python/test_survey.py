@@ -107,12 +107,16 @@ def test_bad_input_and_bad_data_raise_with_the_cli_messages():
     straight = layout_ranges(anchors, np.column_stack([np.linspace(0, 4, 20), np.full(20, 1.0)]))
     with pytest.raises(ValueError, match=r"ranges: anchor '\d': expected ranges from tag positions that span 2-D"):
         dcoupling.survey(straight)
-    with pytest.raises(ValueError, match="only with --dimension 2"):
+    # The settings' rules name Python's keywords (the command line's are its flags).
+    with pytest.raises(ValueError, match="^anchor_height: expected only with dimension 2"):
         dcoupling.survey(ranges, dimension=3, anchor_height=1.0)
-    with pytest.raises(ValueError, match="--loss: expected huber or cauchy"):
+    with pytest.raises(ValueError, match="^loss: expected huber or cauchy"):
         dcoupling.survey(layout_ranges(anchors, path), loss="l2")
-    with pytest.raises(ValueError, match="--solver: expected schur or ceres, got 'gauss'"):
+    with pytest.raises(ValueError, match="^solver: expected schur or ceres, got 'gauss'"):
         dcoupling.survey(layout_ranges(anchors, path), solver="gauss")
+    with pytest.raises(ValueError) as e:
+        dcoupling.survey(layout_ranges(anchors, path), loss_scale=-1.0)
+    assert e.value.field == "loss_scale"
 
 
 def test_default_solver_is_schur_and_ceres_only_in_a_build_with_it():
@@ -126,7 +130,7 @@ def test_default_solver_is_schur_and_ceres_only_in_a_build_with_it():
         _, _, summary = dcoupling.survey(layout_ranges(anchors, path), solver="ceres")
         assert summary["solver"] == "ceres" and summary["converged"]
     else:
-        with pytest.raises(ValueError, match=r"--solver: expected schur \(this dcoupling was built without Ceres"):
+        with pytest.raises(ValueError, match=r"^solver: expected schur \(this dcoupling was built without Ceres"):
             dcoupling.survey(layout_ranges(anchors, path), solver="ceres")
 
 

@@ -10,6 +10,7 @@
 
 #include "dcoupling/core/invalid_input.hpp"
 #include "dcoupling/io/localization_csv.hpp"
+#include "dcoupling/io/localization_pipeline.hpp"
 #include "dcoupling/io/range_table.hpp"
 #include "dcoupling/localization/anchor_survey.hpp"
 
@@ -41,22 +42,22 @@ struct SurveySettings {
 
 /// Checks the settings, reads the ranges (and the anchor-to-anchor ranges when given) and
 /// completes the problem: dimension, heights (ZT defaults to ZA) and the prior. Throws
-/// InputError for bad rows and std::invalid_argument for bad settings.
+/// InputError for bad rows and InvalidInput for bad settings, the option as `spell` writes it.
 void prepare_survey(const SurveySettings& settings, CsvScanner& ranges, const AnchorTable* prior,
                     ByteSource* anchor_ranges, const std::string& anchor_ranges_name, BadRowPolicy& policy,
-                    SurveyInput& input);
+                    SurveyInput& input, const OptionSpelling& spell = cli_spelling);
 /// The same with the ranges as columns in memory (Python): InvalidInput for bad values.
 void prepare_survey(const SurveySettings& settings, const RangeTable& ranges, const AnchorTable* prior,
                     ByteSource* anchor_ranges, const std::string& anchor_ranges_name, BadRowPolicy& policy,
-                    SurveyInput& input);
+                    SurveyInput& input, const OptionSpelling& spell = cli_spelling);
 
 SurveyOptions survey_options(const SurveySettings& settings);
 
-/// A survey's InvalidInput as the command line reports it: field "RANGES: anchor 'ID'" when it
-/// is about one anchor (field "anchor", its index the entry), "--solver" for the solver (ceres
-/// in a build without it), else "RANGES: field" (entries kept).
-InvalidInput survey_error(const InvalidInput& error, const SurveyInput& input,
-                          const std::string& ranges_name);
+/// A survey's InvalidInput as its caller reports it: field "RANGES: anchor 'ID'" when it is
+/// about one anchor (field "anchor", its index the entry), the solver option as `spell` writes
+/// it (ceres in a build without it), else "RANGES: field" (entries kept).
+InvalidInput survey_error(const InvalidInput& error, const SurveyInput& input, const std::string& ranges_name,
+                          const OptionSpelling& spell = cli_spelling);
 
 /// The lines `dcoupling survey` prints on stderr.
 std::string format_survey_summary(const SurveySettings& settings, const SurveyInput& input,
