@@ -144,7 +144,7 @@ namespace {
 void check_anchor_geometry(const AnchorTable& anchors, const LocalizerOptions& options,
                            const OptionSpelling& spell) {
   const int solve_dimension = options.dimension == 0 ? anchors.dimension() : options.dimension;
-  const auto name = [&](std::string_view option) { return spell ? spell(option) : std::string(option); };
+  const auto name = [&](std::string_view option) { return spelled(spell, option); };
   const std::string height_flag = name("height"), dimension_flag = name("dimension");
   // A 2-D solve on 3-D anchors drops z: anchors distinct in space may coincide in the plane.
   // Named here by their ids and both coordinates, since the estimator sees only the projection.

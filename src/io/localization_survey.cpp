@@ -80,7 +80,7 @@ template <class ReadRows>
 void prepare(const SurveySettings& settings, const AnchorTable* prior, ByteSource* anchor_ranges,
              const std::string& anchor_ranges_name, SurveyInput& input, const OptionSpelling& spell,
              ReadRows read) {
-  const auto name = [&](std::string_view option) { return spell ? spell(option) : std::string(option); };
+  const auto name = [&](std::string_view option) { return spelled(spell, option); };
   if (settings.dimension != 2 && settings.dimension != 3)
     throw InvalidInput(name("dimension"), "2 or 3", std::to_string(settings.dimension));
   if (settings.dimension == 3 && (settings.anchor_height || settings.tag_height))
@@ -146,7 +146,7 @@ InvalidInput survey_error(const InvalidInput& error, const SurveyInput& input, c
                           const OptionSpelling& spell) {
   // The core names an anchor by its index (the error's entry); say the id from the file.
   const auto& entries = error.entries();
-  if (error.field() == "solver") return error.renamed(spell ? spell("solver") : "solver");  // an option
+  if (error.field() == "solver") return error.renamed(spelled(spell, "solver"));  // an option, not the data
   if (error.field() == "anchor" && entries.size() == 1 &&
       entries[0] < static_cast<std::size_t>(input.anchors.size()))
     return InvalidInput(ranges_name + ": anchor '" + input.anchors.id(static_cast<int>(entries[0])) + "'",

@@ -17,6 +17,10 @@ namespace dcoupling {
 const char* to_string(SmoothCovariance c) { return c == SmoothCovariance::rts ? "rts" : "filtered"; }
 const char* to_string(PatternBelow p) { return p == PatternBelow::off ? "off" : "hold"; }
 
+std::string spelled(const OptionSpelling& spell, std::string_view option) {
+  return spell ? spell(option) : std::string(option);
+}
+
 namespace {
 
 std::string request_number(double v) {
@@ -35,7 +39,7 @@ namespace {
 // The rules locate and calibrate share: the dimension, a height whose square does not overflow.
 void check_dimension_and_height(int dimension, const std::optional<double>& height,
                                 const OptionSpelling& spell) {
-  const auto name = [&](std::string_view option) { return spell ? spell(option) : std::string(option); };
+  const auto name = [&](std::string_view option) { return spelled(spell, option); };
   if (dimension != 0 && dimension != 2 && dimension != 3)
     throw InvalidInput(name("dimension"), "2 or 3", std::to_string(dimension));
   if (height && !(std::abs(*height) <= 1e6))
@@ -47,7 +51,7 @@ void check_dimension_and_height(int dimension, const std::optional<double>& heig
 }  // namespace
 
 void CalibrateRequest::validate(int anchor_dimension, const OptionSpelling& spell) const {
-  const auto name = [&](std::string_view option) { return spell ? spell(option) : std::string(option); };
+  const auto name = [&](std::string_view option) { return spelled(spell, option); };
   check_dimension_and_height(dimension, height, spell);
   if (height && anchor_dimension != 3)
     throw InvalidInput(name("height"), "anchors with a z column (the height is the tag's z)",
@@ -63,7 +67,7 @@ void CalibrateRequest::validate(int anchor_dimension, const OptionSpelling& spel
 }
 
 void LocateRequest::validate(int anchor_count, int anchor_dimension, const OptionSpelling& spell) const {
-  const auto name = [&](std::string_view option) { return spell ? spell(option) : std::string(option); };
+  const auto name = [&](std::string_view option) { return spelled(spell, option); };
   const auto at_least = [&](std::string_view option, double value, double low, bool strict,
                             const char* unit) {
     if (std::isfinite(value) && (strict ? value > low : value >= low)) return;

@@ -61,6 +61,8 @@ const char* to_string(PatternBelow p);
 /// How a caller spells an option in messages: the command line "--smooth-covariance",
 /// Python "smooth_covariance". Empty: the option's own name.
 using OptionSpelling = std::function<std::string(std::string_view option)>;
+/// `option` as `spell` writes it (no spelling: the option's own name).
+std::string spelled(const OptionSpelling& spell, std::string_view option);
 
 /// What a user asks `locate` for: one field per option, named as the option
 /// (`smooth_covariance` is `--smooth-covariance` and `smooth_covariance=`). Unset optionals
