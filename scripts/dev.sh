@@ -28,17 +28,29 @@ stage() {
   cpu=$(awk 'END { n = split($0, t, /[ ms]+/); s = 0; for (i = 1; i + 1 <= n; i += 2) s += 60 * t[i] + t[i + 1]; printf "%.0f", s }' "$cpu_file")
   echo "== [$(date -u +%H:%M:%S), ${SECONDS} s, ${cpu} CPU s, load $(cut -d' ' -f1-3 /proc/loadavg)] $*"
 }
+# cmake --preset, afresh in a build folder another generator configured (the presets were
+# Unix Makefiles before Ninja; CMake refuses to switch generators in place).
+configure() {
+  local preset=$1
+  shift
+  local cache="build/$preset/CMakeCache.txt"
+  if [ -f "$cache" ] && ! grep -qx 'CMAKE_GENERATOR:INTERNAL=Ninja' "$cache"; then
+    echo "build/$preset: configured by another generator; configuring it afresh for Ninja"
+    rm -rf "$cache" "build/$preset/CMakeFiles"
+  fi
+  cmake --preset "$preset" "$@" >/dev/null
+}
 if [ "$job" = main ]; then
   # The main job runs only the program: build it and what it links, nothing else.
   stage "build the dcoupling program (preset app)"
-  cmake --preset app >/dev/null
+  configure app
   cmake --build --preset app -j "$jobs"
 else
   stage "release build"
   # CI (test) treats the project's warnings as errors; quick keeps what the build folder has.
   werror=()
   [ "$job" = test ] && werror=(-DDCOUPLING_WERROR=ON)
-  cmake --preset release "${werror[@]}" >/dev/null
+  configure release "${werror[@]}"
   cmake --build --preset release -j "$jobs"
 fi
 case "$job" in
@@ -63,7 +75,7 @@ case "$job" in
     # against the sanitized program (DCOUPLING_TEST_PROGRAM): what they check is the program,
     # and their test code is not compiled a second time.
     stage "ASan+UBSan build (clang: the program, unit and alloc tests, the fuzzers)"
-    cmake --preset asan -DDCOUPLING_WERROR=ON >/dev/null
+    configure asan -DDCOUPLING_WERROR=ON
     cmake --build --preset asan -j "$jobs" --target dcoupling_cli dcoupling_unit_tests dcoupling_extension_tests \
       dcoupling_alloc_tests fuzz_ranges fuzz_scenario
     stage "ASan+UBSan suite"
@@ -75,16 +87,34 @@ case "$job" in
     ASAN_OPTIONS=detect_leaks=1 UBSAN_OPTIONS=print_stacktrace=1 DCOUPLING_TEST_PROGRAM="$asan_program" \
       ctest --preset release -j "$jobs" -R "$cli_subset"
     stage "fuzzers"
+    # One fuzzer per core at once: each for FUZZ_SECONDS, its log shown if it fails.
+    fuzz_pids=()
+    fuzz_dirs=()
+    fuzz_names=()
     for fuzzer in build/asan/fuzz/fuzz_*; do
       name=$(basename "$fuzzer")
       corpus="fuzz/corpus/${name#fuzz_}"
       work=$(mktemp -d)
       echo "-- $name for ${FUZZ_SECONDS:-20} s"
       "$fuzzer" -max_total_time="${FUZZ_SECONDS:-20}" -timeout=10 -rss_limit_mb=2048 -print_final_stats=1 \
-        -artifact_prefix="$work/" "$work" "$corpus" 2>"$work/log" || { tail -50 "$work/log"; exit 1; }
-      grep -E "stat::number_of_executed_units|Done" "$work/log" | tail -2
+        -artifact_prefix="$work/" "$work" "$corpus" 2>"$work/log" &
+      fuzz_pids+=($!)
+      fuzz_dirs+=("$work")
+      fuzz_names+=("$name")
+    done
+    fuzz_failed=0
+    for i in "${!fuzz_pids[@]}"; do
+      work=${fuzz_dirs[$i]}
+      echo "-- ${fuzz_names[$i]}:"
+      if wait "${fuzz_pids[$i]}"; then
+        grep -E "stat::number_of_executed_units|Done" "$work/log" | tail -2
+      else
+        tail -50 "$work/log"
+        fuzz_failed=1
+      fi
       rm -rf "$work"
     done
+    [ "$fuzz_failed" -eq 0 ] || exit 1
     stage "all tests passed"
     ;;
   *)

@@ -138,12 +138,14 @@ if(TARGET dcoupling_cli)
 endif()
 
 # find_package(dcoupling) against an installed tree: this build (core + io, then core alone
-# with yaml-cpp and nlohmann_json unavailable), and the core alone built as a shared library.
+# with yaml-cpp and nlohmann_json unavailable), and the core alone built as a shared library
+# (in <this build folder>-shared-core, where ccache gives it this build's objects).
 foreach(mode static shared)
   add_test(NAME install.find_package_consumer_${mode}
            COMMAND ${CMAKE_COMMAND} -D MODE=${mode} -D BUILD_DIR=${PROJECT_BINARY_DIR} -D SOURCE_DIR=${PROJECT_SOURCE_DIR}
                    -D WORK_DIR=${CMAKE_CURRENT_BINARY_DIR}/consumer_${mode} -D VERSION=${PROJECT_VERSION}
-                   -D NM=${CMAKE_NM} -D CONSUMER_CXX_COMPILER=${CMAKE_CXX_COMPILER}
+                   -D NM=${CMAKE_NM} -D CONSUMER_CXX_COMPILER=${CMAKE_CXX_COMPILER} "-D GENERATOR=${CMAKE_GENERATOR}"
+                   -D WERROR=${DCOUPLING_WERROR} -D UNITY_BUILD=${DCOUPLING_UNITY_BUILD}
                    "-D CONSUMER_CXX_FLAGS=${CMAKE_CXX_FLAGS}" "-D CONSUMER_LINKER_FLAGS=${CMAKE_EXE_LINKER_FLAGS}"
                    "-D CONSUMER_SHARED_LINKER_FLAGS=${CMAKE_SHARED_LINKER_FLAGS}"
                    -P ${CMAKE_CURRENT_SOURCE_DIR}/consumer/run_consumer_test.cmake)

@@ -1,11 +1,12 @@
 # find_package(dcoupling) from outside, against an installed tree.
 #   -D MODE=static  install this build tree; build the consumer with core + io, then with the
 #                   core alone while yaml-cpp and nlohmann_json cannot be found
-#   -D MODE=shared  configure and build the core alone as a shared library
+#   -D MODE=shared  configure and build the core alone as a shared library, beside BUILD_DIR
 #                   (BUILD_SHARED_LIBS=ON, DCOUPLING_BUILD_IO=OFF), install it, build the
 #                   core-only consumer against it and check the soname and the export list
-# Also -D BUILD_DIR=... -D SOURCE_DIR=... -D WORK_DIR=... -D NM=... and the build's compiler
-# and flags (a sanitizer build's library needs a sanitizer-built consumer).
+# Also -D BUILD_DIR=... -D SOURCE_DIR=... -D WORK_DIR=... -D NM=... and the build's generator,
+# compiler, flags, DCOUPLING_WERROR and DCOUPLING_UNITY_BUILD (a sanitizer build's library
+# needs a sanitizer-built consumer).
 file(REMOVE_RECURSE ${WORK_DIR})
 
 include(${CMAKE_CURRENT_LIST_DIR}/../support/run_or_fail.cmake)
@@ -64,12 +65,18 @@ if(MODE STREQUAL "static")
     message(FATAL_ERROR "dcoupling --version printed '${run_output}', expected 'dcoupling ${VERSION}'")
   endif()
 elseif(MODE STREQUAL "shared")
-  run("shared core configure" ${CMAKE_COMMAND} -S ${SOURCE_DIR} -B ${WORK_DIR}/library ${flags}
+  # The shared core's build folder sits beside this build's, at the same depth, with the same
+  # generator, unity batches and flags: its compile commands are then this build's own, word
+  # for word once ccache (when installed) writes paths relative to the folder, so it reuses
+  # this build's objects instead of compiling the core again (~280 CPU s at -O3).
+  set(library_dir ${BUILD_DIR}-shared-core)
+  file(REMOVE_RECURSE ${library_dir})
+  run("shared core configure" ${CMAKE_COMMAND} -S ${SOURCE_DIR} -B ${library_dir} -G ${GENERATOR} ${flags}
       -DBUILD_SHARED_LIBS=ON -DDCOUPLING_BUILD_IO=OFF -DDCOUPLING_BUILD_APPS=OFF -DDCOUPLING_BUILD_TESTS=OFF
-      -DDCOUPLING_BUILD_FUZZERS=OFF -DDCOUPLING_BUILD_BENCHMARKS=OFF
-      -DDCOUPLING_UNITY_BUILD=ON)  # unity batches: the core in a few translation units, not one per file
-  run("shared core build" ${CMAKE_COMMAND} --build ${WORK_DIR}/library --parallel 2)
-  run("shared core install" ${CMAKE_COMMAND} --install ${WORK_DIR}/library --prefix ${prefix})
+      -DDCOUPLING_BUILD_FUZZERS=OFF -DDCOUPLING_BUILD_BENCHMARKS=OFF -DDCOUPLING_WERROR=${WERROR}
+      -DDCOUPLING_UNITY_BUILD=${UNITY_BUILD})
+  run("shared core build" ${CMAKE_COMMAND} --build ${library_dir} --parallel 2)
+  run("shared core install" ${CMAKE_COMMAND} --install ${library_dir} --prefix ${prefix})
   file(GLOB_RECURSE library ${prefix}/lib*/libdcoupling.so.${VERSION})
   if(NOT library)
     message(FATAL_ERROR "no libdcoupling.so.${VERSION} installed")
