@@ -33,11 +33,18 @@ if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
   set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
 endif()
 
-# ccache, when installed, makes rebuilds and fresh clones cheap; never required.
+# ccache, when installed, makes rebuilds and fresh clones cheap; never required. Its paths are
+# relative to CCACHE_BASEDIR, the source folder unless the configuring environment names one,
+# whatever environment the build later runs in: a fresh clone anywhere, and the shared-core
+# consumer test's build beside this one, then reuse what was compiled.
 find_program(DCOUPLING_CCACHE ccache)
 if(DCOUPLING_CCACHE AND NOT CMAKE_CXX_COMPILER_LAUNCHER)
-  set(CMAKE_CXX_COMPILER_LAUNCHER ${DCOUPLING_CCACHE})
-  set(CMAKE_C_COMPILER_LAUNCHER ${DCOUPLING_CCACHE})
+  set(DCOUPLING_CCACHE_BASEDIR "${PROJECT_SOURCE_DIR}")
+  if(DEFINED ENV{CCACHE_BASEDIR})
+    set(DCOUPLING_CCACHE_BASEDIR "$ENV{CCACHE_BASEDIR}")
+  endif()
+  set(CMAKE_CXX_COMPILER_LAUNCHER ${CMAKE_COMMAND} -E env "CCACHE_BASEDIR=${DCOUPLING_CCACHE_BASEDIR}" ${DCOUPLING_CCACHE})
+  set(CMAKE_C_COMPILER_LAUNCHER ${CMAKE_CXX_COMPILER_LAUNCHER})
 endif()
 
 include(GNUInstallDirs)

@@ -52,6 +52,8 @@ if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
   target_link_options(dcoupling_python PRIVATE -flto=auto)
 endif()
 target_link_libraries(dcoupling_python PRIVATE dcoupling::io dcoupling::survey dcoupling::runtime dcoupling_warnings)
+# Unity batches (DCOUPLING_UNITY_BUILD): pybind11's headers parsed twice instead of once a file.
+dcoupling_unity_batches(dcoupling_python)
 set_target_properties(dcoupling_python PROPERTIES OUTPUT_NAME _core
                       LIBRARY_OUTPUT_DIRECTORY ${DCOUPLING_PYTHON_PACKAGE_DIR})
 

@@ -207,6 +207,12 @@ stage() { echo "== [$(date -u +%H:%M:%S)] $*"; }
 updated=$(tool sync "$repo" "$tree")
 stage "scratch copy $tree ($updated files updated)"
 export CCACHE_BASEDIR="$tree"
+# A scratch build another generator configured (the presets were Unix Makefiles before Ninja):
+# configured afresh, as CMake refuses to switch generators in place.
+if [ -f "$tree/build/release/CMakeCache.txt" ] &&
+  ! grep -qx 'CMAKE_GENERATOR:INTERNAL=Ninja' "$tree/build/release/CMakeCache.txt"; then
+  rm -rf "$tree/build/release/CMakeCache.txt" "$tree/build/release/CMakeFiles"
+fi
 (cd "$tree" && cmake --preset release >"$logs/configure.log" 2>&1) ||
   { echo "mutants.sh: configure failed: $logs/configure.log" >&2; exit 2; }
 

@@ -31,7 +31,9 @@ add_library(dcoupling
   localization/range_tracker.cpp
   localization/rigid_body_tracker.cpp
   localization/tdoa_localizer.cpp
+  localization/measurement_simulator.cpp
   localization/error_statistics.cpp
+  localization/locate_request.cpp
   localization/locate_pipeline.cpp
   sim/formation_simulation.cpp
   sim/formation_scenario.cpp
@@ -40,6 +42,13 @@ add_library(dcoupling::dcoupling ALIAS dcoupling)
 # The range noise's AVX-512 lanes and the bodies' avx512f clones must round as the scalar
 # loops do: no fused multiply-add.
 set_source_files_properties(sim/measurement.cpp control/agent_model.cpp PROPERTIES COMPILE_OPTIONS -ffp-contract=off)
+# GCC 12 -O2 reports Eigen's packet loads on vectors of at most 3 rows (Matrix<double, Dynamic,
+# 1, 0, 3, 1>) as out of bounds: a known false positive (the loads are guarded by the size);
+# the sanitizer build checks these files for real out-of-bounds reads.
+set_source_files_properties(localization/range_tracker.cpp localization/rigid_body_tracker.cpp
+                            localization/tdoa_localizer.cpp localization/locate_pipeline.cpp
+                            io/localization_pipeline.cpp io/calibration_pipeline.cpp
+                            PROPERTIES COMPILE_OPTIONS "$<$<CXX_COMPILER_ID:GNU>:-Wno-array-bounds>")
 target_compile_features(dcoupling PUBLIC cxx_std_20)
 target_include_directories(dcoupling PUBLIC
   $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/include>
@@ -52,6 +61,9 @@ target_link_libraries(dcoupling PUBLIC Eigen3::Eigen Threads::Threads PRIVATE $<
 configure_file(${PROJECT_SOURCE_DIR}/cmake/version.hpp.in ${PROJECT_BINARY_DIR}/include/dcoupling/version.hpp @ONLY)
 dcoupling_package_library(dcoupling COMPONENT core)
 
+# Batched here, before a core-only build stops: a core built alone compiles the same batches.
+dcoupling_unity_batches(dcoupling)
+
 # The rest needs yaml-cpp and nlohmann-json; -DDCOUPLING_BUILD_IO=OFF stops at the core.
 if(NOT DCOUPLING_BUILD_IO)
   return()
@@ -63,6 +75,8 @@ find_package(nlohmann_json 3 REQUIRED)
 add_library(dcoupling_io
   io/input_error.cpp
   io/output_files.cpp
+  io/atomic_file.cpp
+  io/interrupt_cleanup.cpp
   io/yaml_reader.cpp
   io/scenario.cpp
   io/homing_output.cpp
@@ -72,6 +86,7 @@ add_library(dcoupling_io
   io/range_table.cpp
   io/epoch_assembler.cpp
   io/localization_pipeline.cpp
+  io/calibration_pipeline.cpp
   io/localization_survey.cpp
   io/formation_scenario.cpp
   io/formation_law_keys.cpp
@@ -98,12 +113,6 @@ add_custom_command(OUTPUT ${DCOUPLING_KERNELS_HEADER}
   COMMENT "Embedding the header's C kernels (src/codegen/)" VERBATIM)
 target_sources(dcoupling_io PRIVATE ${DCOUPLING_KERNELS_HEADER})
 target_include_directories(dcoupling_io PRIVATE $<BUILD_INTERFACE:${CMAKE_CURRENT_BINARY_DIR}/generated>)
-# GCC 12 -O2 reports Eigen's packet loads on vectors of at most 3 rows (Matrix<double, Dynamic,
-# 1, 0, 3, 1>) as out of bounds: a known false positive (the loads are guarded by the size);
-# the sanitizer build checks these files for real out-of-bounds reads.
-set_source_files_properties(localization/range_tracker.cpp localization/rigid_body_tracker.cpp localization/tdoa_localizer.cpp localization/locate_pipeline.cpp
-                            io/localization_pipeline.cpp
-                            PROPERTIES COMPILE_OPTIONS "$<$<CXX_COMPILER_ID:GNU>:-Wno-array-bounds>")
 target_link_libraries(dcoupling_io PUBLIC dcoupling yaml-cpp nlohmann_json::nlohmann_json
                       PRIVATE $<BUILD_INTERFACE:dcoupling_warnings>)
 dcoupling_package_library(dcoupling_io COMPONENT io EXPORT_NAME io)
@@ -155,7 +164,7 @@ add_custom_command(OUTPUT ${DCOUPLING_VIEWER_HEADER}
           "-D INPUTS=${DCOUPLING_VIEWER_INPUTS}" -P ${PROJECT_SOURCE_DIR}/cmake/EmbedFiles.cmake
   DEPENDS ${DCOUPLING_VIEWER_DEPENDS} ${PROJECT_SOURCE_DIR}/cmake/EmbedFiles.cmake
   COMMENT "Embedding the viewer's page (viewer/)" VERBATIM)
-add_library(dcoupling_plot plot/gnuplot.cpp plot/figures.cpp plot/html_view.cpp ${DCOUPLING_VIEWER_HEADER})
+add_library(dcoupling_plot plot/gnuplot.cpp plot/figures.cpp plot/html_view.cpp plot/report_page.cpp ${DCOUPLING_VIEWER_HEADER})
 add_library(dcoupling::plot ALIAS dcoupling_plot)
 target_include_directories(dcoupling_plot PRIVATE $<BUILD_INTERFACE:${CMAKE_CURRENT_BINARY_DIR}/generated>)
 target_link_libraries(dcoupling_plot PUBLIC dcoupling_io PRIVATE $<BUILD_INTERFACE:dcoupling_warnings>)
@@ -220,4 +229,4 @@ else()
   message(STATUS "dcoupling: DDS publisher off (DCOUPLING_DDS=${DCOUPLING_DDS}; Debian: cyclonedds-dev cyclonedds-tools)")
 endif()
 
-dcoupling_unity_batches(dcoupling dcoupling_io dcoupling_survey dcoupling_plot dcoupling_experiments dcoupling_runtime)
+dcoupling_unity_batches(dcoupling_io dcoupling_survey dcoupling_plot dcoupling_experiments dcoupling_runtime)

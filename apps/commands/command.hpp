@@ -4,6 +4,7 @@
 #include <CLI/CLI.hpp>
 #include <functional>
 #include <string>
+#include <string_view>
 #include <vector>
 
 namespace dcoupling::cli {
@@ -24,6 +25,14 @@ inline CLI::Option* add_figures_option(CLI::App* cmd, std::string& value) {
 inline CLI::Option* add_wait_flag(CLI::App* cmd, bool& value) {
   return cmd->add_flag("--wait", value,
                        "When another dcoupling is writing the output folder, wait for it instead of failing");
+}
+
+/// How the command line spells a library option (an OptionSpelling): "--smooth-covariance" for
+/// smooth_covariance. The library's messages name the option so; Python's keep its keyword.
+inline std::string cli_spelling(std::string_view option) {
+  std::string flag = "--";
+  for (char c : option) flag += c == '_' ? '-' : c;
+  return flag;
 }
 
 /// -q/--quiet on a verb; apply_quiet after parsing silences all but errors, and drops standard

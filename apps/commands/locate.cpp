@@ -88,7 +88,7 @@ int run_simulate(const LocateArgs& args) {
   outliers.inject_nlos = args.inject_nlos;
   outliers.nlos_seed = args.nlos_seed;
   outliers.nlos_extra = parse_nlos_extra(args.nlos_extra);
-  outliers.validate(0, 0, io::cli_spelling);
+  outliers.validate(0, 0, cli_spelling);
   settings.simulation.nlos = outliers.nlos();
   settings.tag_height = args.height;
   settings.window = parse_window(args.epochs, args.times);
@@ -141,10 +141,10 @@ int run_locate(const LocateArgs& args) {
   request.nlos_extra = parse_nlos_extra(args.nlos_extra);
   // The options first (as a parser would), then the files; the weights' count is checked
   // again with the anchors.
-  request.validate(0, 0, io::cli_spelling);
+  request.validate(0, 0, cli_spelling);
   const io::AnchorTable anchors = io::read_anchors_csv(args.anchors);
   if (!args.weights.empty()) request.weights = io::read_weights_csv(args.weights, anchors);
-  io::LocateStreamSettings settings = io::locate_settings(request, anchors, io::cli_spelling);
+  io::LocateStreamSettings settings = io::locate_settings(request, anchors, cli_spelling);
   settings.window = parse_window(args.epochs, args.times);
 
   io::IdIndex tags;
@@ -180,7 +180,7 @@ int run_calibrate(const LocateArgs& args) {
   request.pattern = args.pattern == "heading";
   request.pattern_harmonics = args.pattern_harmonics == "1,2" ? std::vector<int>{1, 2} : std::vector<int>{2};
   request.pattern_min_speed = args.pattern_min_speed;
-  io::CalibrateSettings settings = io::calibrate_settings(request, anchors.dimension(), io::cli_spelling);
+  io::CalibrateSettings settings = io::calibrate_settings(request, anchors.dimension(), cli_spelling);
   settings.window = parse_window(args.epochs, args.times);
   io::IdIndex tags;
   io::FileSource source(args.ranges);
@@ -219,6 +219,102 @@ void add_common(CLI::App* cmd, LocateArgs& args) {
   cmd->add_flag("--skip-bad", args.skip_bad, "Skip bad rows with a warning (counted) instead of stopping");
 }
 
+// The single-epoch solve: its height or dimension, refinement, weights and bias, degeneracy, the summary.
+void add_fix_options(CLI::App* cmd, LocateArgs& args) {
+  cmd->add_option("--height", args.height, "Known tag height Z: solve x, y in the plane (horizontal ranges)");
+  cmd->add_option("--dimension", args.dimension, "Coordinates to solve: 2 or 3 (default: the anchors')");
+  cmd->add_flag("--refine", args.refine, "Gauss-Newton on the range residuals after the linear estimate");
+  cmd->add_option("--weights", args.weights,
+                  "Per-anchor range sigma CSV anchor_id,sigma (weights the refinement; needs --refine)");
+  cmd->add_option("--bias", args.bias,
+                  "Per-pair bias CSV anchor_id,tag_id,bias (from calibrate) to subtract");
+  cmd->add_option("--summary", args.summary, "Write the summary as JSON to this file");
+  cmd->add_option("--min-flatness", args.min_flatness,
+                  "Anchor sets flatter than this (least / largest principal spread) are degenerate");
+}
+
+// Tracking and smoothing (--track, --smooth) and the range sigma they and the covariance columns use.
+void add_tracking_options(CLI::App* cmd, LocateArgs& args) {
+  cmd->add_flag("--track", args.track,
+                "Track each tag with an EKF on the ranges (constant velocity, NLOS gate); adds vx,vy");
+  cmd->add_flag("--smooth", args.smooth,
+                "Track, then RTS-smooth each tag offline (rows written at the end of input)");
+  cmd->add_option(
+         "--smooth-covariance", args.smooth_covariance,
+         "Covariance of smoothed fixes: filtered (the forward filter's, default: honest on real ranges, "
+         "whose errors are correlated over seconds) or rts (the smoother's own, for white errors)")
+      ->check(CLI::IsMember({"filtered", "rts"}));
+  cmd->add_option("--smooth-lag", args.smooth_lag,
+                  "With --smooth: a fixed-lag smoother, each fix written once its track is this many seconds "
+                  "further (default: the whole track at the end of input)");
+  cmd->add_option("--rigid-body", args.rigid_body,
+                  "Tracking: tag offsets on one platform, CSV tag_id,x_body,y_body (metres, body frame): "
+                  "track the platform's planar pose from all its tags' ranges (needs --track or --smooth)");
+  cmd->add_option("--process-noise", args.process_noise,
+                  "Tracking: white-acceleration spectral density q (m^2/s^3)")
+      ->capture_default_str();
+  cmd->add_option("--range-sigma", args.range_sigma,
+                  "Range standard deviation (m): covariance columns and tracker (default 0.09 single-epoch, "
+                  "0.12 tracking)");
+  cmd->add_option("--gate", args.gate, "Tracking: innovation gate in standard deviations (0: no gating)")
+      ->capture_default_str();
+}
+
+// Outliers: the robust single-epoch test and injected NLOS errors.
+void add_outlier_options(CLI::App* cmd, LocateArgs& args) {
+  cmd->add_option("--robust", args.robust,
+                  "Robust single-epoch fixes with >= n+2 anchors: on (default) or off")
+      ->check(CLI::IsMember({"on", "off"}));
+  cmd->add_option("--robust-threshold", args.robust_threshold,
+                  "Robust test: reject a range whose leave-one-out prediction error exceeds this (m)")
+      ->capture_default_str();
+  cmd->add_option("--inject-nlos", args.inject_nlos,
+                  "Add NLOS error to this fraction of the ranges (seeded; for measurements)");
+  cmd->add_option("--nlos-seed", args.nlos_seed, "Seed of --inject-nlos (default 1)");
+  cmd->add_option("--nlos-extra", args.nlos_extra, "Extra NLOS length MIN:MAX, uniform (m; default 0.5:3)");
+}
+
+// A bearing pattern in --bias while tracking.
+void add_pattern_options(CLI::App* cmd, LocateArgs& args) {
+  cmd->add_option("--pattern-min-speed", args.pattern_min_speed,
+                  "Tracking with a bearing pattern in --bias: speed (m/s) above which the track's velocity "
+                  "gives the heading")
+      ->capture_default_str();
+  cmd->add_option("--pattern-below", args.pattern_below,
+                  "Tracking with a bearing pattern, below --pattern-min-speed: hold the last heading or off "
+                  "(constants only)")
+      ->capture_default_str()
+      ->check(CLI::IsMember({"hold", "off"}));
+  cmd->add_option("--pattern-jacobian", args.pattern_jacobian,
+                  "Tracking with a bearing pattern: include its dependence on position (through the "
+                  "bearing) in the measurement Jacobian: on or off")
+      ->capture_default_str()
+      ->check(CLI::IsMember({"on", "off"}));
+}
+
+// Range differences in, or simulated measurements out.
+void add_tdoa_and_simulation_options(CLI::App* cmd, LocateArgs& args) {
+  cmd->add_flag("--tdoa", args.tdoa,
+                "Range differences instead of ranges: --ranges is t,epoch,anchor_a,anchor_b,tag_id,tdoa "
+                "(tdoa = d_b - d_a, metres, as Bitcraze LPS TDoA2/3)");
+  cmd->add_option(
+         "--simulate", args.simulate,
+         "Write simulated measurements instead of positions: twr (ranges) or tdoa (differences) "
+         "from the ground truth of --ranges, with its epochs and anchors; outliers with --inject-nlos")
+      ->check(CLI::IsMember({"twr", "tdoa"}));
+  cmd->add_option("--simulate-sigma", args.simulate_sigma,
+                  "--simulate: Gaussian error per arrival (m; a difference has sqrt(2) times it)")
+      ->capture_default_str()
+      ->check(nonnegative_number());
+  cmd->add_option("--simulate-seed", args.simulate_seed, "--simulate: seed of the errors")
+      ->capture_default_str();
+  cmd->add_option(
+         "--simulate-pairs", args.simulate_pairs,
+         "--simulate tdoa: chain (consecutive anchors, as TDoA2 slots) or star (each against the first)")
+      ->capture_default_str()
+      ->check(CLI::IsMember({"chain", "star"}));
+}
+
 }  // namespace
 
 void register_locate(CLI::App* cmd, Action& action) {
@@ -228,83 +324,11 @@ void register_locate(CLI::App* cmd, Action& action) {
   // ranges included (one home for the command line and Python, the same messages): here only
   // what parses text (numbers, the words of an enumeration). --simulate-sigma is the
   // simulation's, checked here.
-  cmd->add_option("--height", args->height,
-                  "Known tag height Z: solve x, y in the plane (horizontal ranges)");
-  cmd->add_option("--dimension", args->dimension, "Coordinates to solve: 2 or 3 (default: the anchors')");
-  cmd->add_flag("--refine", args->refine, "Gauss-Newton on the range residuals after the linear estimate");
-  cmd->add_option("--weights", args->weights,
-                  "Per-anchor range sigma CSV anchor_id,sigma (weights the refinement; needs --refine)");
-  cmd->add_option("--bias", args->bias,
-                  "Per-pair bias CSV anchor_id,tag_id,bias (from calibrate) to subtract");
-  cmd->add_option("--summary", args->summary, "Write the summary as JSON to this file");
-  cmd->add_option("--min-flatness", args->min_flatness,
-                  "Anchor sets flatter than this (least / largest principal spread) are degenerate");
-  cmd->add_flag("--track", args->track,
-                "Track each tag with an EKF on the ranges (constant velocity, NLOS gate); adds vx,vy");
-  cmd->add_flag("--smooth", args->smooth,
-                "Track, then RTS-smooth each tag offline (rows written at the end of input)");
-  cmd->add_option(
-         "--smooth-covariance", args->smooth_covariance,
-         "Covariance of smoothed fixes: filtered (the forward filter's, default: honest on real ranges, "
-         "whose errors are correlated over seconds) or rts (the smoother's own, for white errors)")
-      ->check(CLI::IsMember({"filtered", "rts"}));
-  cmd->add_option("--smooth-lag", args->smooth_lag,
-                  "With --smooth: a fixed-lag smoother, each fix written once its track is this many seconds "
-                  "further (default: the whole track at the end of input)");
-  cmd->add_option("--rigid-body", args->rigid_body,
-                  "Tracking: tag offsets on one platform, CSV tag_id,x_body,y_body (metres, body frame): "
-                  "track the platform's planar pose from all its tags' ranges (needs --track or --smooth)");
-  cmd->add_option("--process-noise", args->process_noise,
-                  "Tracking: white-acceleration spectral density q (m^2/s^3)")
-      ->capture_default_str();
-  cmd->add_option("--range-sigma", args->range_sigma,
-                  "Range standard deviation (m): covariance columns and tracker (default 0.09 single-epoch, "
-                  "0.12 tracking)");
-  cmd->add_option("--gate", args->gate, "Tracking: innovation gate in standard deviations (0: no gating)")
-      ->capture_default_str();
-  cmd->add_option("--robust", args->robust,
-                  "Robust single-epoch fixes with >= n+2 anchors: on (default) or off")
-      ->check(CLI::IsMember({"on", "off"}));
-  cmd->add_option("--robust-threshold", args->robust_threshold,
-                  "Robust test: reject a range whose leave-one-out prediction error exceeds this (m)")
-      ->capture_default_str();
-  cmd->add_option("--inject-nlos", args->inject_nlos,
-                  "Add NLOS error to this fraction of the ranges (seeded; for measurements)");
-  cmd->add_option("--nlos-seed", args->nlos_seed, "Seed of --inject-nlos (default 1)");
-  cmd->add_option("--nlos-extra", args->nlos_extra, "Extra NLOS length MIN:MAX, uniform (m; default 0.5:3)");
-  cmd->add_option("--pattern-min-speed", args->pattern_min_speed,
-                  "Tracking with a bearing pattern in --bias: speed (m/s) above which the track's velocity "
-                  "gives the heading")
-      ->capture_default_str();
-  cmd->add_option("--pattern-below", args->pattern_below,
-                  "Tracking with a bearing pattern, below --pattern-min-speed: hold the last heading or off "
-                  "(constants only)")
-      ->capture_default_str()
-      ->check(CLI::IsMember({"hold", "off"}));
-  cmd->add_option("--pattern-jacobian", args->pattern_jacobian,
-                  "Tracking with a bearing pattern: include its dependence on position (through the "
-                  "bearing) in the measurement Jacobian: on or off")
-      ->capture_default_str()
-      ->check(CLI::IsMember({"on", "off"}));
-  cmd->add_flag("--tdoa", args->tdoa,
-                "Range differences instead of ranges: --ranges is t,epoch,anchor_a,anchor_b,tag_id,tdoa "
-                "(tdoa = d_b - d_a, metres, as Bitcraze LPS TDoA2/3)");
-  cmd->add_option(
-         "--simulate", args->simulate,
-         "Write simulated measurements instead of positions: twr (ranges) or tdoa (differences) "
-         "from the ground truth of --ranges, with its epochs and anchors; outliers with --inject-nlos")
-      ->check(CLI::IsMember({"twr", "tdoa"}));
-  cmd->add_option("--simulate-sigma", args->simulate_sigma,
-                  "--simulate: Gaussian error per arrival (m; a difference has sqrt(2) times it)")
-      ->capture_default_str()
-      ->check(nonnegative_number());
-  cmd->add_option("--simulate-seed", args->simulate_seed, "--simulate: seed of the errors")
-      ->capture_default_str();
-  cmd->add_option(
-         "--simulate-pairs", args->simulate_pairs,
-         "--simulate tdoa: chain (consecutive anchors, as TDoA2 slots) or star (each against the first)")
-      ->capture_default_str()
-      ->check(CLI::IsMember({"chain", "star"}));
+  add_fix_options(cmd, *args);
+  add_tracking_options(cmd, *args);
+  add_outlier_options(cmd, *args);
+  add_pattern_options(cmd, *args);
+  add_tdoa_and_simulation_options(cmd, *args);
   cmd->callback([&action, args] { action = [args] { return run_locate(*args); }; });
 }
 

@@ -42,18 +42,26 @@ int run_survey(const SurveyArgs& args) {
   settings.ranges_name = source.name();
   io::CsvScanner scanner(source, source.name());
   io::BadRowPolicy policy(args.skip_bad, warn);
-  std::optional<io::FileSource> anchor_ranges;
-  if (!args.anchor_ranges.empty()) anchor_ranges.emplace(args.anchor_ranges);
+  // Opened now (a missing file is reported before the ranges are read), read once the ranges
+  // have named the anchors.
+  std::optional<io::FileSource> anchor_ranges_file;
+  io::AnchorRangesReader anchor_ranges;
+  if (!args.anchor_ranges.empty()) {
+    anchor_ranges_file.emplace(args.anchor_ranges);
+    anchor_ranges = [&](const io::IdIndex& anchors) {
+      return io::parse_anchor_ranges_csv(*anchor_ranges_file, args.anchor_ranges, anchors);
+    };
+  }
   io::SurveyInput input;
-  io::prepare_survey(settings, scanner, prior ? &*prior : nullptr, anchor_ranges ? &*anchor_ranges : nullptr,
-                     args.anchor_ranges, policy, input);
+  io::prepare_survey(settings, scanner, prior ? &*prior : nullptr, anchor_ranges, policy, input,
+                     cli_spelling);
 
   const SurveyOptions options = io::survey_options(settings);
   SurveyResult result;
   try {
     result = solve_survey(input.problem, options);
   } catch (const InvalidInput& e) {
-    throw io::survey_error(e, input, source.name());
+    throw io::survey_error(e, input, source.name(), cli_spelling);
   }
   const std::optional<double> z = args.dimension == 2 ? args.anchor_height : std::nullopt;
   const std::string csv = io::format_anchors_csv(input.anchors, result.anchors, z);

@@ -17,6 +17,8 @@
 #include <fstream>
 #include <iomanip>
 #include <iostream>
+#include <numbers>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -42,90 +44,103 @@ void write_rows(std::ostream& os, const Eigen::MatrixXd& m) {
   }
 }
 
-}  // namespace
-
-int main(int argc, char** argv) {
+struct DriverArgs {
   int agents = 16, repeat = 1;
   long steps = 100, snapshot_every = 0;
   double noise = 0.0;
   std::string path = "fast", start_file, out_file;
+};
+
+// The command line, or nothing (after a message) when it is not one.
+std::optional<DriverArgs> parse_args(int argc, char** argv) {
+  DriverArgs args;
   for (int a = 1; a + 1 < argc; a += 2) {
     const std::string key = argv[a], value = argv[a + 1];
     if (key == "--agents")
-      agents = std::stoi(value);
+      args.agents = std::stoi(value);
     else if (key == "--steps")
-      steps = std::stol(value);
+      args.steps = std::stol(value);
     else if (key == "--path")
-      path = value;
+      args.path = value;
     else if (key == "--noise")
-      noise = std::stod(value);
+      args.noise = std::stod(value);
     else if (key == "--repeat")
-      repeat = std::stoi(value);
+      args.repeat = std::stoi(value);
     else if (key == "--snapshot-every")
-      snapshot_every = std::stol(value);
+      args.snapshot_every = std::stol(value);
     else if (key == "--start")
-      start_file = value;
+      args.start_file = value;
     else if (key == "--out")
-      out_file = value;
+      args.out_file = value;
     else {
       std::cerr << "unknown option " << key << "\n";
-      return 2;
+      return std::nullopt;
     }
   }
-  if (path != "fast" && path != "measured") {
+  if (args.path != "fast" && args.path != "measured") {
     std::cerr << "--path: expected fast or measured\n";
-    return 2;
+    return std::nullopt;
   }
+  return args;
+}
+
+// m agents on a ring of radius 10, C = -I, X(0) = X_eq + U[-1, 1].
+FormationScenario ring_scenario(int agents, double noise) {
   FormationScenario s;
   s.formation.resize(2, agents);
   for (int k = 0; k < agents; ++k) {
-    const double angle = 6.283185307179586 * k / agents;
+    const double angle = 2.0 * std::numbers::pi * k / agents;
     s.formation(0, k) = 10.0 * std::cos(angle);
     s.formation(1, k) = 10.0 * std::sin(angle);
   }
   s.law = DistanceCoupledParameters{-Eigen::MatrixXd::Identity(2, 2)};
   s.start.perturbation = 1.0;
   if (noise > 0.0) s.noise = NoiseModel::uniform(noise);
+  return s;
+}
+
+void write_file(const std::string& path, const std::vector<Eigen::MatrixXd>& blocks) {
+  std::ofstream os(path);
+  os << std::setprecision(17);
+  for (const auto& block : blocks) write_rows(os, block);
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  const std::optional<DriverArgs> parsed = parse_args(argc, argv);
+  if (!parsed) return 2;
+  const DriverArgs& args = *parsed;
+  const FormationScenario s = ring_scenario(args.agents, args.noise);
   FormationProblem problem = prepare_formation(s);
   // Exact ranges through path (b): each an NLOS outlier of excess U[0, 0] (two draws a range,
   // nothing added), so the loop cannot take the affine path (c).
-  if (path == "measured" && problem.noise.is_ideal()) problem.noise.outlier_probability = 1.0;
+  if (args.path == "measured" && problem.noise.is_ideal()) problem.noise.outlier_probability = 1.0;
   const Eigen::MatrixXd start = formation_start(s, 1);
 
   SimulationOptions options;
   options.dt = 0.01;
-  options.duration = static_cast<double>(steps) * options.dt;
+  options.duration = static_cast<double>(args.steps) * options.dt;
   options.converged_below = 0.0;  // run every step
-  options.record_every = static_cast<int>(snapshot_every > 0 ? snapshot_every : steps + 1);
+  options.record_every = static_cast<int>(args.snapshot_every > 0 ? args.snapshot_every : args.steps + 1);
 
   std::vector<double> per_step;
   Snapshots snapshots;
-  for (int r = 0; r < repeat; ++r) {
-    Snapshots* observer = r == 0 && !out_file.empty() ? &snapshots : nullptr;
+  for (int r = 0; r < args.repeat; ++r) {
+    Snapshots* observer = r == 0 && !args.out_file.empty() ? &snapshots : nullptr;
     const std::clock_t t0 = std::clock();  // process CPU time: the machine may be shared
     const FormationResult result = simulate_formation(problem, start, options, 1, observer);
     const std::clock_t t1 = std::clock();
-    if (result.steps != steps) {
-      std::cerr << "run stopped after " << result.steps << " of " << steps << " steps\n";
+    if (result.steps != args.steps) {
+      std::cerr << "run stopped after " << result.steps << " of " << args.steps << " steps\n";
       return 1;
     }
-    per_step.push_back(static_cast<double>(t1 - t0) / CLOCKS_PER_SEC / static_cast<double>(steps));
+    per_step.push_back(static_cast<double>(t1 - t0) / CLOCKS_PER_SEC / static_cast<double>(args.steps));
   }
   std::sort(per_step.begin(), per_step.end());
   std::cout << std::setprecision(6) << "seconds_per_step " << per_step[per_step.size() / 2] << " "
             << per_step.front() << " " << per_step.back() << "\n";
-
-  std::cout << std::setprecision(17);
-  if (!start_file.empty()) {
-    std::ofstream os(start_file);
-    os << std::setprecision(17);
-    write_rows(os, s.formation);
-    write_rows(os, start);
-  }
-  if (!out_file.empty()) {
-    std::ofstream os(out_file);
-    os << std::setprecision(17);
-    for (const auto& x : snapshots.states) write_rows(os, x);
-  }
+  if (!args.start_file.empty()) write_file(args.start_file, {s.formation, start});
+  if (!args.out_file.empty()) write_file(args.out_file, snapshots.states);
   return 0;
 }

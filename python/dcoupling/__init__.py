@@ -297,12 +297,6 @@ def _columns(table, name, allowed):
     return {key: _np.atleast_1d(_np.asarray(col)) for key, col in columns.items() if key in allowed}
 
 
-def _csv_text(columns):
-    """Columns -> CSV text; floats in shortest round-trip form, so no value changes (NaN: empty)."""
-    names = list(columns)
-    return _core._csv_text(names, [columns[key] for key in names])
-
-
 def _anchor_columns(anchors):
     """Columns anchor_id, x, y[, z]; a (p, n) array gets the ids 0 .. p-1."""
     if isinstance(anchors, _np.ndarray) and anchors.dtype.names or isinstance(anchors, dict):
@@ -590,15 +584,13 @@ def survey(ranges, dimension=2, anchor_height=None, tag_height=None, prior=None,
         from a collinear path), with the command line's message; ``solver="ceres"`` in a
         build without Ceres.
     """
-    if dimension not in (2, 3):
-        raise ValueError(f"dimension: expected 2 or 3, got {dimension!r}")
     time = _renamed_window(time, times)
     range_columns = _columns(ranges, "ranges", _RANGE_COLUMNS[:5])
     prior_columns = None if prior is None else _anchor_columns(prior)
-    pair_csv = None if anchor_ranges is None else _csv_text(
-        _columns(anchor_ranges, "anchor_ranges", ("anchor_a", "anchor_b", "range")))
+    pair_columns = None if anchor_ranges is None else _columns(anchor_ranges, "anchor_ranges",
+                                                               ("anchor_a", "anchor_b", "range"))
     out = _core._survey(
-        range_columns, prior_columns, pair_csv, int(dimension), None if anchor_height is None else float(anchor_height),
+        range_columns, prior_columns, pair_columns, int(dimension), None if anchor_height is None else float(anchor_height),
         None if tag_height is None else float(tag_height), str(loss), float(loss_scale), str(solver), epochs or "",
         time or "", bool(skip_bad))
     for message in out["warnings"]:

@@ -105,9 +105,7 @@ py::array_t<double> estimate(const DistanceCoupledEstimator& est, py::handle dis
   return out;
 }
 
-}  // namespace
-
-void init_estimation(py::module_& m) {
+void bind_estimator(py::module_& m) {
   py::class_<DistanceCoupledEstimator, std::shared_ptr<DistanceCoupledEstimator>>(m, "Estimator", R"(
 Distance-coupled position estimate (eq:distance-coupled_position) from ranges to anchors.
 
@@ -162,7 +160,9 @@ rows they stop on Ctrl-C (KeyboardInterrupt).
         return "Estimator(" + std::to_string(e.anchor_count()) + " anchors in " +
                std::to_string(e.dimension()) + "-D, pairs " + e.pair_set().describe() + ")";
       });
+}
 
+void bind_kabsch(py::module_& m) {
   m.def(
       "kabsch",
       [](py::handle points, py::handle reference) {
@@ -193,6 +193,13 @@ Returns
 sum_k |R p_k + t - q_k|^2, i.e. points @ R.T + t ~ reference; and W = sum_k |R p_k + t - q_k|,
 the formation error (eq:formation_error).
 )");
+}
+
+}  // namespace
+
+void init_estimation(py::module_& m) {
+  bind_estimator(m);
+  bind_kabsch(m);
 }
 
 }  // namespace dcoupling::python

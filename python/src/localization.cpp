@@ -18,7 +18,6 @@
 #include "dcoupling/core/invalid_input.hpp"
 #include "dcoupling/io/detail/localization_json.hpp"
 #include "dcoupling/io/localization_pipeline.hpp"
-#include "dcoupling/io/number_format.hpp"
 #include "dcoupling/io/range_table.hpp"
 
 namespace dcoupling::python {
@@ -251,59 +250,9 @@ py::tuple calibrate(const py::dict& anchor_columns, const py::dict& range_column
   return py::make_tuple(bias, out.summary, out.warnings);
 }
 
-// Columns -> CSV text, as the package's inputs to the readers: float64 columns in shortest
-// round-trip form (NaN: an empty cell), int64 columns as integers, anything else as str().
-// About 50 times faster than formatting with repr() in Python.
-std::string csv_text(const std::vector<std::string>& names, const py::list& columns) {
-  const std::size_t count = names.size();
-  if (py::len(columns) != count) throw InvalidInput("csv_text", "one column per name");
-  std::vector<DoubleArray> floats(count);
-  std::vector<py::array_t<std::int64_t, py::array::c_style | py::array::forcecast>> ints(count);
-  std::vector<std::vector<std::string>> texts(count);
-  std::vector<int> kind(count);
-  py::ssize_t rows = -1;
-  for (std::size_t c = 0; c < count; ++c) {
-    const py::array column = py::array::ensure(columns[c]);
-    const char k = column.dtype().kind();
-    py::ssize_t n = 0;
-    if (k == 'f') {
-      floats[c] = DoubleArray::ensure(column);
-      kind[c] = 0, n = floats[c].size();
-    } else if (k == 'i' || k == 'u' || k == 'b') {
-      ints[c] = py::array_t<std::int64_t, py::array::c_style | py::array::forcecast>::ensure(column);
-      kind[c] = 1, n = ints[c].size();
-    } else {
-      for (const py::handle item : column) texts[c].push_back(py::str(item));
-      kind[c] = 2, n = static_cast<py::ssize_t>(texts[c].size());
-    }
-    if (rows >= 0 && n != rows) throw InvalidInput("csv_text", "columns of one length");
-    rows = n;
-  }
-  std::string out;
-  for (std::size_t c = 0; c < count; ++c) out += (c ? "," : "") + names[c];
-  out += '\n';
-  out.reserve(out.size() + static_cast<std::size_t>(std::max<py::ssize_t>(rows, 0)) * count * 12);
-  for (py::ssize_t r = 0; r < rows; ++r) {
-    for (std::size_t c = 0; c < count; ++c) {
-      if (c) out += ',';
-      if (kind[c] == 0) {
-        const double v = floats[c].data()[r];
-        if (!std::isnan(v)) io::append_number(out, v);
-      } else if (kind[c] == 1) {
-        out += std::to_string(ints[c].data()[r]);
-      } else {
-        out += texts[c][static_cast<std::size_t>(r)];
-      }
-    }
-    out += '\n';
-  }
-  return out;
-}
-
 }  // namespace
 
 void init_localization(py::module_& m) {
-  m.def("_csv_text", &csv_text, py::arg("names"), py::arg("columns"));
   // The request as the pipeline takes it: one attribute per option, named as the keyword.
   py::class_<LocateRequest>(m, "_LocateRequest")
       .def(py::init<>())

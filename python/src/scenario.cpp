@@ -48,6 +48,55 @@ py::dict noise_dict(const NoiseModel& noise) {
 
 bool homing(const Scenario& s) { return s.is_homing(); }
 
+// A controller key's value in Python: rows of floating-point numbers (a gain matrix) as a 2-D
+// array, rows of integers (pairs, edges) as a list of tuples, anything else as JSON reads.
+py::object controller_value(const nlohmann::json& value) {
+  const auto rows_where = [&value](auto entry_is) {
+    if (!value.is_array() || value.empty()) return false;
+    for (const auto& row : value) {
+      if (!row.is_array() || row.empty() || row.size() != value.front().size()) return false;
+      for (const auto& entry : row)
+        if (!entry_is(entry)) return false;
+    }
+    return true;
+  };
+  if (rows_where([](const nlohmann::json& e) { return e.is_number_float(); })) {
+    Eigen::MatrixXd m(value.size(), value.front().size());
+    for (Eigen::Index r = 0; r < m.rows(); ++r)
+      for (Eigen::Index c = 0; c < m.cols(); ++c) m(r, c) = value[r][c].get<double>();
+    return matrix_to(m);
+  }
+  if (rows_where([](const nlohmann::json& e) { return e.is_number_integer(); })) {
+    py::list rows;
+    for (const auto& row : value) {
+      py::tuple t(row.size());
+      for (std::size_t k = 0; k < row.size(); ++k) t[k] = row[k].get<std::int64_t>();
+      rows.append(std::move(t));
+    }
+    return rows;
+  }
+  return json_to_python(value);
+}
+
+// `controller:` as the scenario spells it, read and checked: a formation's law writes its own
+// keys (io::law_parameters_json), so a new law's keys come here with nothing named.
+py::dict controller_dict(const Scenario& s) {
+  const nlohmann::json controller = homing(s) ? nlohmann::json{{"gain", io::matrix_rows(s.homing().gain)},
+                                                               {"pairs", io::pair_set_json(s.homing().pairs)}}
+                                              : io::law_parameters_json(s.formation().law);
+  py::dict d;  // "law" first, as a scenario file writes it (JSON objects sort their keys)
+  if (controller.contains("law")) d["law"] = controller_value(controller["law"]);
+  for (const auto& [key, value] : controller.items())
+    if (key != "law") d[py::str(key)] = controller_value(value);
+  return d;
+}
+
+// One key of controller_dict; None when the law has no such key.
+py::object controller_key(const Scenario& s, const char* key) {
+  py::dict controller = controller_dict(s);
+  return controller.contains(key) ? py::object(controller[key]) : py::none();
+}
+
 // A task-specific attribute: None for the other task (Task: HomingScenario or FormationScenario).
 template <class Task, class F>
 auto for_task(F f) {
@@ -85,20 +134,9 @@ void bind_common_attributes(ScenarioClass& scenario) {
       .def_property_readonly(
           "noise",
           [](const Scenario& s) { return noise_dict(homing(s) ? s.homing().noise : s.formation().noise); })
-      .def_property_readonly("pairs",
-                             [](const Scenario& s) -> py::object {
-                               if (homing(s)) return pairs_to(s.homing().pairs);
-                               const auto* dc = std::get_if<DistanceCoupledParameters>(&s.formation().law);
-                               return dc ? pairs_to(dc->pairs) : py::none();
-                             })
-      .def_property_readonly(
-          "gain", [](const Scenario& s) -> py::object {
-            if (homing(s)) return matrix_to(s.homing().gain);
-            return std::visit(
-                Overloaded{[](const DistanceCoupledParameters& p) -> py::object { return matrix_to(p.gain); },
-                           [](const GradientParameters& p) -> py::object { return py::float_(p.gain); }},
-                s.formation().law);
-          });
+      .def_property_readonly("controller", controller_dict)
+      .def_property_readonly("pairs", [](const Scenario& s) { return controller_key(s, "pairs"); })
+      .def_property_readonly("gain", [](const Scenario& s) { return controller_key(s, "gain"); });
 }
 
 // task: homing (None for a formation).
@@ -131,12 +169,8 @@ void bind_formation_attributes(ScenarioClass& scenario) {
       .def_property_readonly("law", for_task<FormationScenario>([](const Scenario& s) {
                                return std::string(law_name(s.formation().law));
                              }))
-      .def_property_readonly("edges", for_task<FormationScenario>([](const Scenario& s) -> py::object {
-                               const auto* g = std::get_if<GradientParameters>(&s.formation().law);
-                               if (!g) return py::none();
-                               if (g->edges.empty()) return py::str("complete");
-                               return py::cast(g->edges);
-                             }))
+      .def_property_readonly(
+          "edges", for_task<FormationScenario>([](const Scenario& s) { return controller_key(s, "edges"); }))
       .def_property_readonly(
           "start", for_task<FormationScenario>([](const Scenario& s) {
             const FormationStart& st = s.formation().start;
@@ -169,7 +203,9 @@ void init_scenario(py::module_& m) {
   ScenarioClass scenario(m, "Scenario", R"(
 A validated scenario (dcoupling.load_scenario / scenario_from_dict), read-only. Points as
 rows. Common: task, source, seed, dimension, agent_count, simulation (dict), noise (dict),
-gain, pairs, agent_model (dict, as summary.json's). Homing: anchors (p, n) (believed), true_anchors (p, n), anchor_error,
+controller (dict: the scenario's controller keys, read and checked; a formation's law names
+its own), gain and pairs (its keys; None for a law without them), agent_model (dict, as
+summary.json's). Homing: anchors (p, n) (believed), true_anchors (p, n), anchor_error,
 starts / targets (agents, n). Formation: formation (m, n) X_eq, law, edges, start (dict),
 start_positions (m, n) X(0). Attributes of the other task are None.
 )");

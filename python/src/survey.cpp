@@ -1,13 +1,14 @@
 // survey(): the anchor survey behind `dcoupling survey` (library dcoupling::survey) on numpy
-// columns: the ranges and the prior go in typed (io::RangeTable, the ranges reader's rules), the
-// anchor-to-anchor ranges as CSV text; the problem, the solve and the summary come from the same
-// io functions as the command's, so the anchors and the statistics are the same numbers.
+// columns: the ranges, the prior and the anchor-to-anchor ranges go in typed (io::RangeTable,
+// io::anchor_ranges_table: the file readers' rules); the problem, the solve and the summary come
+// from the same io functions as the command's, so the anchors and the statistics are the same numbers.
 #include <pybind11/stl.h>
 
 #include "columns.hpp"
 #include "common.hpp"
 #include "dcoupling/io/detail/localization_json.hpp"
 #include "dcoupling/io/localization_survey.hpp"
+#include "dcoupling/io/range_table.hpp"
 
 namespace dcoupling::python {
 namespace {
@@ -23,13 +24,18 @@ struct SurveyOut {
 };
 
 py::dict survey(const py::dict& range_columns, const std::optional<py::dict>& prior_columns,
-                const std::optional<std::string>& anchor_ranges_csv, int dimension,
+                const std::optional<py::dict>& anchor_range_columns, int dimension,
                 std::optional<double> anchor_height, std::optional<double> tag_height,
                 const std::string& loss, double loss_scale, const std::string& solver,
                 const std::string& epochs, const std::string& times, bool skip_bad) {
   std::optional<io::AnchorTable> prior;
   if (prior_columns) prior = anchors_from(*prior_columns, "prior");
   RangeColumnsIn ranges(range_columns, false);
+  std::optional<SideTableIn> anchor_ranges_in;
+  if (anchor_range_columns)
+    anchor_ranges_in.emplace(*anchor_range_columns, "anchor_ranges",
+                             std::vector<std::string>{"anchor_a", "anchor_b"},
+                             std::vector<std::string>{"range"});
   SurveyOut out = run_interruptible([&](const std::atomic<bool>& cancel) {
     SurveyOut o;
     io::SurveySettings settings;
@@ -46,13 +52,17 @@ py::dict survey(const py::dict& range_columns, const std::optional<py::dict>& pr
     ranges.table.poll = [&cancel] {
       if (cancel.load(std::memory_order_relaxed)) throw Cancelled();
     };
-    std::optional<io::MemorySource> anchor_ranges;
-    if (anchor_ranges_csv) anchor_ranges.emplace(*anchor_ranges_csv);
+    io::AnchorRangesReader anchor_ranges;
+    if (anchor_ranges_in)
+      anchor_ranges = [&](const io::IdIndex& anchors) {
+        return io::anchor_ranges_table("anchor_ranges", anchors, anchor_ranges_in->ids.at("anchor_a"),
+                                       anchor_ranges_in->ids.at("anchor_b"),
+                                       anchor_ranges_in->number("range"));
+      };
     io::BadRowPolicy policy(skip_bad, [&](const std::string& message) { o.warnings.push_back(message); });
     io::SurveyInput input;
-    io::prepare_survey(settings, ranges.table, prior ? &*prior : nullptr,
-                       anchor_ranges ? &*anchor_ranges : nullptr, "anchor_ranges", policy, input,
-                       {});  // options as Python's keywords
+    io::prepare_survey(settings, ranges.table, prior ? &*prior : nullptr, anchor_ranges, policy,
+                       input);  // options as Python's keywords
     SurveyOptions options = io::survey_options(settings);
     options.cancel = &cancel;
     SurveyResult result;
@@ -92,7 +102,7 @@ py::dict survey(const py::dict& range_columns, const std::optional<py::dict>& pr
 }  // namespace
 
 void init_survey(py::module_& m) {
-  m.def("_survey", &survey, py::arg("ranges"), py::arg("prior"), py::arg("anchor_ranges_csv"),
+  m.def("_survey", &survey, py::arg("ranges"), py::arg("prior"), py::arg("anchor_ranges"),
         py::arg("dimension"), py::arg("anchor_height"), py::arg("tag_height"), py::arg("loss"),
         py::arg("loss_scale"), py::arg("solver"), py::arg("epochs"), py::arg("times"), py::arg("skip_bad"));
   m.def("_survey_solvers", [] {

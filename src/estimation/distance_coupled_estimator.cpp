@@ -3,14 +3,13 @@
 #include <Eigen/Cholesky>
 #include <Eigen/QR>
 #include <Eigen/SVD>
-#include <charconv>
 #include <cmath>
 #include <limits>
 #include <sstream>
 #include <stdexcept>
-#include <string_view>
 
 #include "dcoupling/core/invalid_input.hpp"
+#include "dcoupling/core/shape_text.hpp"
 
 namespace dcoupling {
 namespace {
@@ -19,11 +18,7 @@ std::string format_point(const Eigen::VectorXd& v) {
   std::ostringstream os;
   os << '[';
   // Shortest round-trip text, as given: two anchors 1e-12 apart must not print alike.
-  for (Eigen::Index i = 0; i < v.size(); ++i) {
-    char text[32];
-    const auto end = std::to_chars(text, text + sizeof text, v[i]).ptr;
-    os << (i ? ", " : "") << std::string_view(text, static_cast<std::size_t>(end - text));
-  }
+  for (Eigen::Index i = 0; i < v.size(); ++i) os << (i ? ", " : "") << number_text(v[i]);
   os << ']';
   return os.str();
 }

@@ -12,7 +12,6 @@
 
 #include "dcoupling/core/invalid_input.hpp"
 #include "dcoupling/io/detail/summary_json.hpp"
-#include "formation_law_keys.hpp"
 #include "scenario_fields.hpp"
 
 namespace dcoupling::io {

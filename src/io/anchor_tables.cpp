@@ -31,6 +31,11 @@ int IdIndex::intern(std::string_view id) {
   return index;
 }
 
+const AnchorTable& AnchorTable::none() {
+  static const AnchorTable empty;
+  return empty;
+}
+
 std::string AnchorTable::describe_ids() const {
   std::string s;
   const int n = count();
@@ -331,33 +336,40 @@ std::vector<AnchorToAnchorRange> parse_anchor_ranges_csv(ByteSource& source, con
   CsvScanner scanner(source, name);
   const Header header(scanner, "anchor_a,anchor_b,range");
   const int a = header.require("anchor_a"), b = header.require("anchor_b"), r = header.require("range");
-  std::vector<AnchorToAnchorRange> out;
-  std::string known;
-  for (int i = 0; i < anchors.size(); ++i) known += (i ? ", " : "") + anchors.id(i);
+  AnchorRangeRows rows(anchors, RowNaming::file(name));
+  const auto column = [&](int i) { return scanner.where(static_cast<std::size_t>(i)).column; };
+  const auto field = [&](int i) { return scanner.field(static_cast<std::size_t>(i)); };
   while (scanner.next()) {
     if (scanner.field_count() != header.count()) throw wrong_field_count(scanner, header.count());
-    AnchorToAnchorRange row;
-    int* ends[2] = {&row.first, &row.second};
-    const int cols[2] = {a, b};
-    const char* names[2] = {"anchor_a", "anchor_b"};
-    for (int k = 0; k < 2; ++k) {
-      const auto i = static_cast<std::size_t>(cols[k]);
-      *ends[k] = anchors.find(scanner.field(i));
-      if (*ends[k] < 0)
-        throw InputError(scanner.where(i), names[k], "one of the anchors in the ranges (" + known + ")",
-                         quote_field(scanner.field(i)));
-    }
-    if (row.first == row.second)
-      throw InputError(scanner.where(static_cast<std::size_t>(b)), "anchor_b",
-                       "an anchor other than anchor_a",
-                       quote_field(scanner.field(static_cast<std::size_t>(b))));
-    const auto ri = static_cast<std::size_t>(r);
-    if (!parse_number(scanner.field(ri), row.range) || !std::isfinite(row.range) || row.range < 0)
-      throw InputError(scanner.where(ri), "range", "a finite number >= 0 (metres)",
-                       quote_field(scanner.field(ri)));
-    out.push_back(row);
+    const int first = rows.anchor(scanner.line(), column(a), "anchor_a", field(a));
+    const int second = rows.anchor(scanner.line(), column(b), "anchor_b", field(b));
+    double range = 0;
+    if (!parse_number(field(r), range)) range = std::numeric_limits<double>::quiet_NaN();
+    rows.add(scanner.line(), first, second, column(b), quote_field(field(b)), range, column(r),
+             quote_field(field(r)));
   }
-  return out;
+  return rows.finish();
+}
+
+AnchorRangeRows::AnchorRangeRows(const IdIndex& anchors, RowNaming rows)
+    : anchors_(anchors), rows_(std::move(rows)) {
+  for (int i = 0; i < anchors.size(); ++i) known_ += (i ? ", " : "") + anchors.id(i);
+}
+
+int AnchorRangeRows::anchor(int where, int column, const char* key, std::string_view id) const {
+  const int anchor = anchors_.find(id);
+  if (anchor < 0)
+    rows_.fail(where, column, key, "one of the anchors in the ranges (" + known_ + ")", quote_field(id));
+  return anchor;
+}
+
+void AnchorRangeRows::add(int where, int first, int second, int second_column, const std::string& second_got,
+                          double range, int range_column, const std::string& range_got) {
+  if (first == second)
+    rows_.fail(where, second_column, "anchor_b", "an anchor other than anchor_a", second_got);
+  if (!std::isfinite(range) || range < 0)
+    rows_.fail(where, range_column, "range", "a finite number >= 0 (metres)", range_got);
+  ranges_.push_back({first, second, range});
 }
 
 }  // namespace dcoupling::io

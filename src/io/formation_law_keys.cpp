@@ -80,6 +80,11 @@ std::vector<KeyDoc> key_docs(const DistanceCoupledParameters&) {
            "the pair set I over the agents", false, "all"}};
 }
 
+void write_parameters(const DistanceCoupledParameters& p, nlohmann::json& out) {
+  out["gain"] = matrix_rows(p.gain);
+  out["pairs"] = pair_set_json(p.pairs);
+}
+
 // ---- gradient: gain k > 0, edges E ----
 
 void parse_keys(GradientParameters& p, const YamlValue& controller, const YamlValue& formation, int, int m) {
@@ -127,6 +132,12 @@ std::vector<KeyDoc> key_docs(const GradientParameters&) {
            "the undirected graph; d*_ij = \\|x_eq,i - x_eq,j\\|", false, "complete"}};
 }
 
+void write_parameters(const GradientParameters& p, nlohmann::json& out) {
+  out["gain"] = p.gain;
+  out["edges"] = p.edges.empty() ? nlohmann::json("complete") : nlohmann::json::array();
+  for (const auto& [i, j] : p.edges) out["edges"].push_back({i, j});
+}
+
 }  // namespace
 
 nlohmann::json matrix_rows(const Eigen::MatrixXd& m) {
@@ -154,6 +165,27 @@ std::vector<OwnedKeyDocs> formation_law_key_docs() {
   }
   (std::make_index_sequence<std::variant_size_v<FormationLawParameters>>{});
   return docs;
+}
+
+nlohmann::json pair_set_json(const PairSet& pairs) {
+  switch (pairs.kind) {
+    case PairSet::Kind::all: return "all";
+    case PairSet::Kind::reference:
+      if (pairs.reference_anchor == 0) return "reference";
+      return {{"reference", pairs.reference_anchor}};
+    case PairSet::Kind::explicit_list: {
+      nlohmann::json list = nlohmann::json::array();
+      for (const auto& [i, j] : pairs.pairs) list.push_back({i, j});
+      return list;
+    }
+  }
+  return nullptr;
+}
+
+nlohmann::json law_parameters_json(const FormationLawParameters& law) {
+  nlohmann::json out = {{"law", std::string(law_name(law))}};
+  std::visit([&out](const auto& p) { write_parameters(p, out); }, law);
+  return out;
 }
 
 void write_law_summary(const FormationLawVariant& law, nlohmann::json& out) {

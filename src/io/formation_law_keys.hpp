@@ -17,7 +17,4 @@ FormationLawParameters parse_law_keys(const YamlValue& controller, const YamlVal
 /// The law's fields of summary.json's "controller" (besides "law").
 void write_law_summary(const FormationLawVariant& law, nlohmann::json& out);
 
-/// A matrix as JSON rows; adding +0.0 writes the -0 entries of alpha I as 0.
-nlohmann::json matrix_rows(const Eigen::MatrixXd& m);
-
 }  // namespace dcoupling::io

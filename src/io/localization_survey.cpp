@@ -1,6 +1,7 @@
 #include "dcoupling/io/localization_survey.hpp"
 
 #include "dcoupling/core/invalid_input.hpp"
+#include "dcoupling/core/shape_text.hpp"
 #include "dcoupling/io/detail/localization_json.hpp"
 
 #include <cmath>
@@ -77,8 +78,8 @@ namespace {
 
 // The settings' rules, the rows (`read`), then the rest of the problem.
 template <class ReadRows>
-void prepare(const SurveySettings& settings, const AnchorTable* prior, ByteSource* anchor_ranges,
-             const std::string& anchor_ranges_name, SurveyInput& input, const OptionSpelling& spell,
+void prepare(const SurveySettings& settings, const AnchorTable* prior,
+             const AnchorRangesReader& anchor_ranges, SurveyInput& input, const OptionSpelling& spell,
              ReadRows read) {
   const auto name = [&](std::string_view option) { return spelled(spell, option); };
   if (settings.dimension != 2 && settings.dimension != 3)
@@ -93,8 +94,7 @@ void prepare(const SurveySettings& settings, const AnchorTable* prior, ByteSourc
   if (!(settings.solver == "schur" || settings.solver == "ceres"))
     throw InvalidInput(name("solver"), "schur or ceres", "'" + settings.solver + "'");
   if (!(settings.loss_scale > 0) || !std::isfinite(settings.loss_scale))
-    throw InvalidInput(name("loss_scale"), "a positive number of metres",
-                       std::to_string(settings.loss_scale));
+    throw InvalidInput(name("loss_scale"), "a positive number of metres", number_text(settings.loss_scale));
   if (prior && prior->dimension() < settings.dimension)
     throw InvalidInput(settings.prior_name,
                        "anchors with " + std::to_string(settings.dimension) + " coordinates for a " +
@@ -106,23 +106,22 @@ void prepare(const SurveySettings& settings, const AnchorTable* prior, ByteSourc
   problem.anchor_height = settings.anchor_height.value_or(0.0);
   problem.tag_height = settings.tag_height.value_or(settings.anchor_height.value_or(0.0));
   if (prior) problem.prior = Eigen::MatrixXd(prior->positions.topRows(settings.dimension));
-  if (anchor_ranges)
-    problem.anchor_ranges = parse_anchor_ranges_csv(*anchor_ranges, anchor_ranges_name, input.anchors);
+  if (anchor_ranges) problem.anchor_ranges = anchor_ranges(input.anchors);
 }
 
 }  // namespace
 
 void prepare_survey(const SurveySettings& settings, CsvScanner& ranges, const AnchorTable* prior,
-                    ByteSource* anchor_ranges, const std::string& anchor_ranges_name, BadRowPolicy& policy,
-                    SurveyInput& input, const OptionSpelling& spell) {
-  prepare(settings, prior, anchor_ranges, anchor_ranges_name, input, spell,
+                    const AnchorRangesReader& anchor_ranges, BadRowPolicy& policy, SurveyInput& input,
+                    const OptionSpelling& spell) {
+  prepare(settings, prior, anchor_ranges, input, spell,
           [&] { read_survey_ranges(ranges, prior, policy, settings.window, input); });
 }
 
 void prepare_survey(const SurveySettings& settings, const RangeTable& ranges, const AnchorTable* prior,
-                    ByteSource* anchor_ranges, const std::string& anchor_ranges_name, BadRowPolicy& policy,
-                    SurveyInput& input, const OptionSpelling& spell) {
-  prepare(settings, prior, anchor_ranges, anchor_ranges_name, input, spell, [&] {
+                    const AnchorRangesReader& anchor_ranges, BadRowPolicy& policy, SurveyInput& input,
+                    const OptionSpelling& spell) {
+  prepare(settings, prior, anchor_ranges, input, spell, [&] {
     if (prior) {
       input.anchors = prior->ids;
       RangeTableSource source(ranges, *prior, input.tags, policy);

@@ -20,16 +20,11 @@ std::string value_text(double v) {
 
 constexpr int kNotLookedUp = -2;
 
-const AnchorTable& no_anchors() {
-  static const AnchorTable empty;
-  return empty;
-}
-
 }  // namespace
 
 RangeTableSource::RangeTableSource(const RangeTable& table, IdIndex& anchor_ids, IdIndex& tags,
                                    BadRowPolicy& policy)
-    : RangeTableSource(table, no_anchors(), tags, policy) {
+    : RangeTableSource(table, AnchorTable::none(), tags, policy) {
   if (table.tdoa) throw InvalidInput(table.name, "ranges (a survey takes no TDoA rows)", "TDoA columns");
   open_anchors_ = &anchor_ids;
 }
@@ -266,6 +261,21 @@ std::vector<double> weights_table(const std::string& name, const AnchorTable& an
     const int where = static_cast<int>(i);
     const int anchor = rows.anchor(where, 0, id_of(anchor_id, i));
     rows.add(where, anchor, 0, finite_value(naming, i, "sigma", sigma[i]), 0, value_text(sigma[i]));
+  }
+  return rows.finish();
+}
+
+std::vector<AnchorToAnchorRange> anchor_ranges_table(const std::string& name, const IdIndex& anchors,
+                                                     const IdColumn& anchor_a, const IdColumn& anchor_b,
+                                                     std::span<const double> range) {
+  const std::size_t n = anchor_a.codes.size();
+  check_lengths(name, n, {{"anchor_b", anchor_b.codes.size()}, {"range", range.size()}});
+  AnchorRangeRows rows(anchors, RowNaming::table(name));
+  for (std::size_t i = 0; i < n; ++i) {
+    const int where = static_cast<int>(i);
+    const int first = rows.anchor(where, 0, "anchor_a", id_of(anchor_a, i));
+    const int second = rows.anchor(where, 0, "anchor_b", id_of(anchor_b, i));
+    rows.add(where, first, second, 0, quote_field(id_of(anchor_b, i)), range[i], 0, value_text(range[i]));
   }
   return rows.finish();
 }

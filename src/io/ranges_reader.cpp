@@ -40,13 +40,6 @@ void BadRowPolicy::count_and_warn(const char* message, std::string_view reason) 
   if (warn_ && skipped_ <= max_warnings_) warn_(std::string(message) + " (row skipped)");
 }
 
-namespace {
-const AnchorTable& no_anchors() {
-  static const AnchorTable empty;
-  return empty;
-}
-}  // namespace
-
 RangesReader::RangesReader(CsvScanner& scanner, const AnchorTable& anchors, IdIndex& tags,
                            BadRowPolicy& policy)
     : scanner_(scanner),
@@ -70,7 +63,7 @@ RangesReader::RangesReader(CsvScanner& scanner, const AnchorTable& anchors, IdIn
 
 RangesReader::RangesReader(CsvScanner& scanner, IdIndex& anchor_ids, IdIndex& tags, BadRowPolicy& policy)
     : scanner_(scanner),
-      anchors_(no_anchors()),
+      anchors_(AnchorTable::none()),
       open_anchors_(&anchor_ids),
       tags_(tags),
       policy_(policy),

@@ -45,7 +45,41 @@ def test_the_stubs_law_names_are_the_librarys_list(cli, tmp_path):
     for law in dcoupling.FORMATION_LAWS:
         path = tmp_path / (law + ".yaml")
         cli("new", "formation", "--law", law, "--out", path)
-        assert dcoupling.load_scenario(path).law == law
+        scenario = dcoupling.load_scenario(path)
+        assert scenario.law == law and scenario.controller["law"] == law
+        # Scenario.controller is the law's keys as read: written back, it reads the same.
+        again = dcoupling.scenario_from_dict({"task": "formation", "formation": scenario.formation.tolist(),
+                                              "start": {"perturbation": 0}, "controller": plain(scenario.controller)})
+        assert plain(again.controller) == plain(scenario.controller)
+        for key in ("gain", "pairs"):
+            assert plain(getattr(scenario, key)) == plain(scenario.controller.get(key))
+
+
+def plain(value):
+    """Scenario.controller's values as a dict for scenario_from_dict takes them."""
+    if isinstance(value, dict):
+        return {k: plain(v) for k, v in value.items()}
+    if isinstance(value, np.ndarray):
+        return value.tolist()
+    if isinstance(value, (list, tuple)):
+        return [plain(v) for v in value]
+    return value
+
+
+def test_controller_is_the_laws_keys_as_read():
+    s = dcoupling.scenario_from_dict({"task": "formation", "formation": [[0, 0], [1, 0], [0, 1]], "start": {"perturbation": 0},
+                                      "controller": {"gain": -2, "pairs": [[0, 1], [1, 2]]}})
+    assert list(s.controller) == ["law", "gain", "pairs"] and s.controller["law"] == "distance-coupled"
+    np.testing.assert_array_equal(s.controller["gain"], -2 * np.eye(2))
+    assert s.pairs == [(0, 1), (1, 2)] and s.edges is None
+    s = dcoupling.scenario_from_dict({"task": "formation", "formation": [[0, 0], [1, 0], [0, 1]], "start": {"perturbation": 0},
+                                      "controller": {"law": "gradient", "gain": 0.5, "edges": [[0, 2], [1, 2]]}})
+    assert s.controller == {"law": "gradient", "gain": 0.5, "edges": [(0, 2), (1, 2)]}
+    assert s.edges == [(0, 2), (1, 2)] and s.pairs is None and s.gain == 0.5
+    homing = dcoupling.scenario_from_dict({"task": "homing", "anchors": [[0, 0], [4, 0], [0, 4]],
+                                           "controller": {"gain": -1, "pairs": "reference"}, "agents": [{"start": [1, 1]}]})
+    assert list(homing.controller) == ["gain", "pairs"] and homing.pairs == "reference"
+    np.testing.assert_array_equal(homing.gain, -np.eye(2))
 
 
 def test_the_stubs_body_names_are_the_librarys_list(cli, tmp_path):

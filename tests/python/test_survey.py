@@ -54,6 +54,40 @@ def test_same_anchors_and_statistics_as_the_cli(cli, tmp_path, with_prior, solve
     assert np.all(path["z"] == 0.964)
 
 
+def test_anchor_ranges_go_in_typed_with_the_file_readers_rules(cli, tmp_path):
+    # Anchor-to-anchor ranges from the surveyed anchors' file: the same anchors as the command's
+    # --anchor-ranges, to the last bit, and the summary says it used them.
+    true = uwb_columns("anchors.csv")
+    ids = [str(i) for i in true["anchor_id"]]
+    pairs = [(a, b) for a in range(len(ids)) for b in range(a + 1, len(ids))][:6]
+    aa = {"anchor_a": [ids[a] for a, _ in pairs], "anchor_b": [ids[b] for _, b in pairs],
+          "range": [float(np.hypot(true["x"][a] - true["x"][b], true["y"][a] - true["y"][b])) for a, b in pairs]}
+    (tmp_path / "aa.csv").write_text("anchor_a,anchor_b,range\n" + "".join(
+        f"{a},{b},{r!r}\n" for a, b, r in zip(aa["anchor_a"], aa["anchor_b"], aa["range"])))
+    want_anchors, want = cli_survey(cli, tmp_path, "--epochs", "0:200", "--anchor-ranges", tmp_path / "aa.csv")
+    anchors, _, summary = dcoupling.survey(uwb_columns("dynamic_mid_ranges.csv"), epochs="0:200", anchor_ranges=aa)
+    for axis in "xy":
+        assert [v.hex() for v in anchors[axis].tolist()] == [float(v).hex() for v in want_anchors[axis]]
+    for key in ("ranges", "frame", "seconds"):
+        summary.pop(key), want.pop(key)
+    assert summary == want
+    # Bad rows are named by column and row, as the other side tables.
+    bad = dict(aa, range=list(aa["range"]))
+    bad["range"][2] = -1.0
+    with pytest.raises(ValueError) as e:
+        dcoupling.survey(uwb_columns("dynamic_mid_ranges.csv"), epochs="0:200", anchor_ranges=bad)
+    assert (e.value.field, e.value.entries, e.value.expected, e.value.got) == (
+        "anchor_ranges['range']", [2], "a finite number >= 0 (metres)", "-1")
+    bad = dict(aa, anchor_b=["0"] + aa["anchor_b"][1:])
+    with pytest.raises(ValueError) as e:
+        dcoupling.survey(uwb_columns("dynamic_mid_ranges.csv"), epochs="0:200", anchor_ranges=bad)
+    assert (e.value.field, e.value.entries, e.value.expected) == (
+        "anchor_ranges['anchor_b']", [0], "an anchor other than anchor_a")
+    bad = dict(aa, anchor_a=["nine"] + aa["anchor_a"][1:])
+    with pytest.raises(ValueError, match=r"^anchor_ranges\['anchor_a'\]\[0\]: expected one of the anchors in the ranges"):
+        dcoupling.survey(uwb_columns("dynamic_mid_ranges.csv"), epochs="0:200", anchor_ranges=bad)
+
+
 def layout_ranges(anchors, path):
     """Exact ranges from every path point to every anchor, as ranges CSV columns."""
     p, m = len(anchors), len(path)
@@ -108,6 +142,9 @@ def test_bad_input_and_bad_data_raise_with_the_cli_messages():
     with pytest.raises(ValueError, match=r"ranges: anchor '\d': expected ranges from tag positions that span 2-D"):
         dcoupling.survey(straight)
     # The settings' rules name Python's keywords (the command line's are its flags).
+    with pytest.raises(ValueError) as e:
+        dcoupling.survey(ranges, dimension=4)
+    assert str(e.value) == "dimension: expected 2 or 3, got 4" and e.value.field == "dimension"
     with pytest.raises(ValueError, match="^anchor_height: expected only with dimension 2"):
         dcoupling.survey(ranges, dimension=3, anchor_height=1.0)
     with pytest.raises(ValueError, match="^loss: expected huber or cauchy"):

@@ -358,3 +358,60 @@ TEST(RangeTable, SideTablesFromColumnsKeepTheFileRules) {
             "rigid_body['tag_id']: expected at least two tags (the platform's heading comes from their "
             "offsets), got 1");
 }
+
+TEST(RangeTable, AnchorRangesFromColumnsAreTheFilesRowsWithItsRules) {
+  IdIndex anchors;
+  for (const char* id : {"A", "B", "C"}) anchors.intern(id);
+  const auto ids = [](std::initializer_list<const char*> texts) {
+    IdColumn c;
+    for (const char* t : texts) add_id(c, t);
+    return c;
+  };
+  const auto from_file = [&](const std::string& text) {
+    MemorySource bytes(text);
+    return parse_anchor_ranges_csv(bytes, "aa.csv", anchors);
+  };
+  const auto same = [](const std::vector<AnchorToAnchorRange>& a, const std::vector<AnchorToAnchorRange>& b) {
+    if (a.size() != b.size()) return false;
+    for (std::size_t k = 0; k < a.size(); ++k)
+      if (a[k].first != b[k].first || a[k].second != b[k].second || a[k].range != b[k].range) return false;
+    return true;
+  };
+  const auto table =
+      anchor_ranges_table("aa", anchors, ids({"B", "A"}), ids({"C", "C"}), std::vector<double>{5, 0.25});
+  EXPECT_TRUE(same(table, from_file("anchor_a,anchor_b,range\nB,C,5\nA,C,0.25\n")));
+  ASSERT_EQ(table.size(), 2u);
+  EXPECT_EQ(table[0].first, 1);
+  EXPECT_EQ(table[0].second, 2);
+  // Each rule: the table names column and row, the file line and column.
+  const auto table_error = [&](IdColumn a, IdColumn b, std::vector<double> r) {
+    try {
+      anchor_ranges_table("aa", anchors, a, b, r);
+    } catch (const InvalidInput& e) {
+      return std::string(e.what());
+    }
+    return std::string("(no error)");
+  };
+  const auto file_error = [&](const std::string& row) {
+    try {
+      from_file("anchor_a,anchor_b,range\nA,B,1\n" + row + "\n");
+    } catch (const InputError& e) {
+      return std::string(e.what());
+    }
+    return std::string("(no error)");
+  };
+  EXPECT_EQ(table_error(ids({"A", "Z"}), ids({"B", "C"}), {1, 2}),
+            "aa['anchor_a'][1]: expected one of the anchors in the ranges (A, B, C), got 'Z'");
+  EXPECT_EQ(file_error("Z,C,2"),
+            "aa.csv:3:1: anchor_a: expected one of the anchors in the ranges (A, B, C), got 'Z'");
+  EXPECT_EQ(table_error(ids({"A", "C"}), ids({"B", "C"}), {1, 2}),
+            "aa['anchor_b'][1]: expected an anchor other than anchor_a, got 'C'");
+  EXPECT_EQ(file_error("C,C,2"), "aa.csv:3:3: anchor_b: expected an anchor other than anchor_a, got 'C'");
+  EXPECT_EQ(table_error(ids({"A", "B"}), ids({"B", "C"}), {1, -2}),
+            "aa['range'][1]: expected a finite number >= 0 (metres), got -2");
+  EXPECT_EQ(file_error("B,C,-2"), "aa.csv:3:5: range: expected a finite number >= 0 (metres), got '-2'");
+  EXPECT_EQ(table_error(ids({"A", "B"}), ids({"B", "C"}), {1, NAN}),
+            "aa['range'][1]: expected a finite number >= 0 (metres), got nan");
+  EXPECT_EQ(table_error(ids({"A", "B"}), ids({"B"}), {1, 2}),
+            "aa['anchor_b']: expected as many entries as the other columns (2), got 1");
+}

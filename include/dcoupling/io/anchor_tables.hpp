@@ -50,6 +50,8 @@ struct AnchorTable {
   int count() const { return static_cast<int>(positions.cols()); }
   /// "0, 1, 2, ..., 7" for messages.
   std::string describe_ids() const;
+  /// No anchors: what the range readers' open mode (ids interned as they come) starts from.
+  static const AnchorTable& none();
 };
 
 AnchorTable read_anchors_csv(const std::string& path);
@@ -109,6 +111,25 @@ class WeightRows {
   std::vector<double> sigma_;
   std::vector<int> where_;
   std::vector<bool> given_;
+};
+
+/// Anchor-to-anchor ranges row by row: both ends among the anchors, two different anchors, a
+/// finite range >= 0.
+class AnchorRangeRows {
+ public:
+  AnchorRangeRows(const IdIndex& anchors, RowNaming rows);
+  /// The anchor `id` names in column `key` (anchor_a or anchor_b): an error unless one of them.
+  int anchor(int where, int column, const char* key, std::string_view id) const;
+  /// `got`: the values as the row shows them.
+  void add(int where, int first, int second, int second_column, const std::string& second_got, double range,
+           int range_column, const std::string& range_got);
+  std::vector<AnchorToAnchorRange> finish() { return std::move(ranges_); }
+
+ private:
+  const IdIndex& anchors_;
+  RowNaming rows_;
+  std::string known_;  // the anchors' ids, for the message
+  std::vector<AnchorToAnchorRange> ranges_;
 };
 
 class RigidBodyRows {

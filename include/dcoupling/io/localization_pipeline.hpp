@@ -27,16 +27,13 @@ struct LocateStreamSettings : dcoupling::LocateSettings {
   std::size_t max_warnings = 10;  ///< skipped-epoch and missing-bias warnings shown
 };
 
-/// How the command line spells an option: "--smooth-covariance" for smooth_covariance.
-std::string cli_spelling(std::string_view option);
-
 /// The settings of `request` for `anchors` (window, bias and weights are the caller's):
 /// dcoupling::resolve (InvalidInput naming the option as `spell` writes it), then the
 /// anchors' geometry for the solve asked for: std::invalid_argument starting with the file,
 /// for 3-D anchors that coincide once z is dropped (both ids and points) or degenerate
 /// anchors (with the planar alternative when a free 3-D solve is ill-posed).
 LocateStreamSettings locate_settings(const LocateRequest& request, const AnchorTable& anchors,
-                                     const OptionSpelling& spell = cli_spelling);
+                                     const OptionSpelling& spell = {});
 
 /// The pipeline's statistics and what the stream adds (rows, bytes, window, names).
 struct LocateSummary : LocateStatistics {
@@ -132,7 +129,7 @@ struct CalibrateSettings {
 
 /// request.validate(), then the settings (the window left for the caller).
 CalibrateSettings calibrate_settings(const CalibrateRequest& request, int anchor_dimension,
-                                     const OptionSpelling& spell = cli_spelling);
+                                     const OptionSpelling& spell = {});
 
 struct CalibrateResult {
   std::vector<BiasCalibrator::PairBias> pairs;

@@ -4,6 +4,7 @@
 /// anchors CSV written from the result. The solve itself is dcoupling::survey.
 #include <Eigen/Core>
 #include <cstdint>
+#include <functional>
 #include <optional>
 #include <string>
 #include <vector>
@@ -40,16 +41,20 @@ struct SurveySettings {
   std::string prior_name;   ///< with a prior
 };
 
+/// Reads the anchor-to-anchor ranges once the ranges have named the anchors (a file:
+/// parse_anchor_ranges_csv; columns: anchor_ranges_table). Empty: none.
+using AnchorRangesReader = std::function<std::vector<AnchorToAnchorRange>(const IdIndex& anchors)>;
+
 /// Checks the settings, reads the ranges (and the anchor-to-anchor ranges when given) and
 /// completes the problem: dimension, heights (ZT defaults to ZA) and the prior. Throws
 /// InputError for bad rows and InvalidInput for bad settings, the option as `spell` writes it.
 void prepare_survey(const SurveySettings& settings, CsvScanner& ranges, const AnchorTable* prior,
-                    ByteSource* anchor_ranges, const std::string& anchor_ranges_name, BadRowPolicy& policy,
-                    SurveyInput& input, const OptionSpelling& spell = cli_spelling);
+                    const AnchorRangesReader& anchor_ranges, BadRowPolicy& policy, SurveyInput& input,
+                    const OptionSpelling& spell = {});
 /// The same with the ranges as columns in memory (Python): InvalidInput for bad values.
 void prepare_survey(const SurveySettings& settings, const RangeTable& ranges, const AnchorTable* prior,
-                    ByteSource* anchor_ranges, const std::string& anchor_ranges_name, BadRowPolicy& policy,
-                    SurveyInput& input, const OptionSpelling& spell = cli_spelling);
+                    const AnchorRangesReader& anchor_ranges, BadRowPolicy& policy, SurveyInput& input,
+                    const OptionSpelling& spell = {});
 
 SurveyOptions survey_options(const SurveySettings& settings);
 
@@ -57,7 +62,7 @@ SurveyOptions survey_options(const SurveySettings& settings);
 /// about one anchor (field "anchor", its index the entry), the solver option as `spell` writes
 /// it (ceres in a build without it), else "RANGES: field" (entries kept).
 InvalidInput survey_error(const InvalidInput& error, const SurveyInput& input, const std::string& ranges_name,
-                          const OptionSpelling& spell = cli_spelling);
+                          const OptionSpelling& spell = {});
 
 /// The lines `dcoupling survey` prints on stderr.
 std::string format_survey_summary(const SurveySettings& settings, const SurveyInput& input,

@@ -81,10 +81,14 @@ AnchorTable anchor_table(const std::string& name, const std::vector<std::string>
                          const Eigen::MatrixXd& positions);
 
 /// The side tables from columns (one entry per row, `ids` and values of one length), with the
-/// file readers' rules (WeightRows, RigidBodyRows, BiasRows) as InvalidInput naming
+/// file readers' rules (WeightRows, AnchorRangeRows, RigidBodyRows, BiasRows) as InvalidInput naming
 /// `name['column'][row]`, and a non-finite value named so.
 std::vector<double> weights_table(const std::string& name, const AnchorTable& anchors,
                                   const IdColumn& anchor_id, std::span<const double> sigma);
+/// Anchor-to-anchor ranges (AnchorRangeRows' rules) between anchors already in `anchors`.
+std::vector<AnchorToAnchorRange> anchor_ranges_table(const std::string& name, const IdIndex& anchors,
+                                                     const IdColumn& anchor_a, const IdColumn& anchor_b,
+                                                     std::span<const double> range);
 RigidBody rigid_body_table(const std::string& name, IdIndex& tags, const IdColumn& tag_id,
                            std::span<const double> x_body, std::span<const double> y_body);
 RangeBias bias_table(const std::string& name, const AnchorTable& anchors, IdIndex& tags,

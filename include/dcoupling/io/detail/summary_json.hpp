@@ -17,6 +17,9 @@ namespace dcoupling::io {
 
 nlohmann::json to_json(const Eigen::VectorXd& v);
 nlohmann::json to_json_points(const Eigen::MatrixXd& columns);
+/// A matrix as JSON rows (src/io/formation_law_keys.cpp); adding +0.0 writes the -0 entries of
+/// alpha I as 0.
+nlohmann::json matrix_rows(const Eigen::MatrixXd& m);
 /// The integrator check's fields (`integrator`, `dt`, `integrator_stable`, `integrator_verdict`
 /// (the discretised loop's), `largest_stable_dt`, null when every dt is stable) merged into `out`.
 void add_integrator_json(nlohmann::json& out, const IntegratorCheck& check, const SimulationOptions& options);
@@ -66,6 +69,12 @@ nlohmann::json homing_summary(const Scenario& scenario, const PreparedHoming& pr
                               const HomingResult& result);
 
 // ---- formation (src/io/formation_output.cpp, src/io/formation_law_keys.cpp) ----
+
+/// A formation scenario's `controller:` as the file spells it, read and checked: {"law": name,
+/// its keys} (matrices as rows, pairs and edges as lists [i, j]); each law writes its own keys.
+nlohmann::json law_parameters_json(const FormationLawParameters& law);
+/// `pairs:` as a scenario spells it: "all", "reference", {"reference": r} or [[i, j], ...].
+nlohmann::json pair_set_json(const PairSet& pairs);
 
 nlohmann::json formation_controller_json(const FormationProblem& problem);
 /// The law's lines of `dcoupling check` (gain, pairs or edges, conditioning or rigidity).
