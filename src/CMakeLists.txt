@@ -164,7 +164,7 @@ add_custom_command(OUTPUT ${DCOUPLING_VIEWER_HEADER}
           "-D INPUTS=${DCOUPLING_VIEWER_INPUTS}" -P ${PROJECT_SOURCE_DIR}/cmake/EmbedFiles.cmake
   DEPENDS ${DCOUPLING_VIEWER_DEPENDS} ${PROJECT_SOURCE_DIR}/cmake/EmbedFiles.cmake
   COMMENT "Embedding the viewer's page (viewer/)" VERBATIM)
-add_library(dcoupling_plot plot/gnuplot.cpp plot/figures.cpp plot/html_view.cpp plot/report_page.cpp ${DCOUPLING_VIEWER_HEADER})
+add_library(dcoupling_plot plot/gnuplot.cpp plot/figures.cpp plot/html_view.cpp plot/report_page.cpp plot/page_encoding.cpp ${DCOUPLING_VIEWER_HEADER})
 add_library(dcoupling::plot ALIAS dcoupling_plot)
 target_include_directories(dcoupling_plot PRIVATE $<BUILD_INTERFACE:${CMAKE_CURRENT_BINARY_DIR}/generated>)
 target_link_libraries(dcoupling_plot PUBLIC dcoupling_io PRIVATE $<BUILD_INTERFACE:dcoupling_warnings>)

@@ -168,25 +168,11 @@ int run_estimate_available(const Tables<Real>& t, const Real* ranges, const unsi
 #undef DCOUPLING_ESTIMATOR_DISPATCH
 #undef DCOUPLING_ESTIMATOR_CALL
 
-template <class Real>
-HeaderAccuracy accuracy_in(const ControllerExport& m) {
-  const Tables<Real> t = make_tables<Real>(m);
-  const int n = t.n, p = t.p;
-  HeaderAccuracy a;
-  const Eigen::VectorXd lo = m.anchors.rowwise().minCoeff(), hi = m.anchors.rowwise().maxCoeff();
-  const Eigen::VectorXd centre = (lo + hi) / 2, half = hi - lo;  // twice the box: half-width = width
-  a.grid_low = centre - half;
-  a.grid_high = centre + half;
-  int per_axis = static_cast<int>(std::lround(std::pow(1e4, 1.0 / n)));
-  if (per_axis % 2 == 0) ++per_axis;  // the box centre is a grid point
-  a.grid_per_axis = std::max(per_axis, 3);
-  long points = 1;
-  for (int r = 0; r < n; ++r) points *= a.grid_per_axis;
-
-  // Subsets: every one of >= n + 1 anchors when there are few, else those missing one.
+// The anchor subsets the accuracy check runs (as estimate_available's masks): every one of
+// >= n + 1 anchors when `every`, else all anchors and those missing one.
+std::vector<std::vector<unsigned char>> checked_subsets(int p, int n, bool every) {
   std::vector<std::vector<unsigned char>> subsets;
-  a.every_subset = p <= 8;
-  if (a.every_subset) {
+  if (every) {
     for (unsigned mask = 1; mask < (1u << p); ++mask)
       if (std::popcount(mask) >= n + 1) {
         std::vector<unsigned char> s(static_cast<std::size_t>(p));
@@ -202,7 +188,11 @@ HeaderAccuracy accuracy_in(const ControllerExport& m) {
         subsets.push_back(std::move(s));
       }
   }
+  return subsets;
+}
 
+// The grid of a's box, grid_per_axis points a side, the first axis fastest.
+std::vector<Eigen::VectorXd> grid_points(const HeaderAccuracy& a, int n, long points) {
   std::vector<Eigen::VectorXd> grid;
   grid.reserve(static_cast<std::size_t>(points));
   for (long k = 0; k < points; ++k) {
@@ -216,6 +206,27 @@ HeaderAccuracy accuracy_in(const ControllerExport& m) {
     }
     grid.push_back(std::move(x));
   }
+  return grid;
+}
+
+template <class Real>
+HeaderAccuracy accuracy_in(const ControllerExport& m) {
+  const Tables<Real> t = make_tables<Real>(m);
+  const int n = t.n, p = t.p;
+  HeaderAccuracy a;
+  const Eigen::VectorXd lo = m.anchors.rowwise().minCoeff(), hi = m.anchors.rowwise().maxCoeff();
+  const Eigen::VectorXd centre = (lo + hi) / 2, half = hi - lo;  // twice the box: half-width = width
+  a.grid_low = centre - half;
+  a.grid_high = centre + half;
+  int per_axis = static_cast<int>(std::lround(std::pow(1e4, 1.0 / n)));
+  if (per_axis % 2 == 0) ++per_axis;  // the box centre is a grid point
+  a.grid_per_axis = std::max(per_axis, 3);
+  long points = 1;
+  for (int r = 0; r < n; ++r) points *= a.grid_per_axis;
+
+  a.every_subset = p <= 8;
+  const std::vector<std::vector<unsigned char>> subsets = checked_subsets(p, n, a.every_subset);
+  const std::vector<Eigen::VectorXd> grid = grid_points(a, n, points);
   std::vector<Real> ranges(static_cast<std::size_t>(p)), estimate(static_cast<std::size_t>(n));
   auto set_ranges = [&](const Eigen::VectorXd& x) {
     for (int i = 0; i < p; ++i)

@@ -1,22 +1,22 @@
+// The interactive pages of run and sweep folders (dcoupling view): the data thinned to a budget,
+// as base64 float32 blocks, and the scene as JSON, in one self-contained page.
 #include "dcoupling/plot/html_view.hpp"
 
 #include <algorithm>
-#include <bit>
 #include <charconv>
 #include <cmath>
 #include <cstdint>
 #include <cstring>
-#include <fstream>
 #include <limits>
 #include <map>
 #include <nlohmann/json.hpp>
 #include <optional>
-#include <sstream>
 #include <vector>
 
 #include "dcoupling/io/input_error.hpp"
 #include "dcoupling/io/output_files.hpp"
 #include "view_assets.hpp"  // generated from viewer/ (cmake/EmbedFiles.cmake)
+#include "csv_reader.hpp"
 #include "view_pages.hpp"
 
 namespace dcoupling::plot {
@@ -27,183 +27,6 @@ using namespace detail;
 namespace {
 
 constexpr float kMissing = std::numeric_limits<float>::quiet_NaN();
-
-// ---- CSV reading, with located errors -------------------------------------------------
-
-/// One CSV file read line by line: the header's column names, then rows split on commas.
-class CsvReader {
- public:
-  explicit CsvReader(const fs::path& path) : path_(path), in_(path, std::ios::binary) {
-    if (!in_) throw io::InputError({path_.string(), 0, 0}, "", "cannot open the file for reading");
-    in_.rdbuf()->pubsetbuf(buffer_.data(), static_cast<std::streamsize>(buffer_.size()));
-    std::string header;
-    if (!std::getline(in_, header))
-      throw io::InputError({path_.string(), 1, 1}, "header", "a header line", "an empty file");
-    line_ = 1;
-    strip(header);
-    std::size_t begin = 0;
-    for (;;) {
-      const std::size_t comma = header.find(',', begin);
-      names_.push_back(header.substr(begin, comma == std::string::npos ? std::string::npos : comma - begin));
-      if (comma == std::string::npos) break;
-      begin = comma + 1;
-    }
-  }
-  const std::vector<std::string>& names() const { return names_; }
-  std::optional<std::size_t> column(const std::string& name) const {
-    const auto it = std::find(names_.begin(), names_.end(), name);
-    if (it == names_.end()) return std::nullopt;
-    return static_cast<std::size_t>(it - names_.begin());
-  }
-  std::size_t require(const std::string& name) const {
-    if (const auto c = column(name)) return *c;
-    std::string got;
-    for (const auto& n : names_) got += (got.empty() ? "" : ",") + n;
-    throw io::InputError({path_.string(), 1, 1}, "header", "a column '" + name + "'", "'" + got + "'");
-  }
-  /// The next non-empty row's fields (views into an internal buffer); false at the end.
-  bool next() {
-    for (;;) {
-      if (!std::getline(in_, text_)) return false;
-      ++line_;
-      strip(text_);
-      if (text_.empty()) continue;
-      fields_.clear();
-      std::size_t begin = 0;
-      for (;;) {
-        const std::size_t comma = text_.find(',', begin);
-        const std::size_t end = comma == std::string::npos ? text_.size() : comma;
-        fields_.emplace_back(text_.data() + begin, end - begin);
-        if (comma == std::string::npos) break;
-        begin = comma + 1;
-      }
-      if (fields_.size() != names_.size())
-        throw io::InputError({path_.string(), line_, 1}, "row",
-                             std::to_string(names_.size()) + " fields (as the header)",
-                             std::to_string(fields_.size()));
-      return true;
-    }
-  }
-  std::string_view field(std::size_t c) const { return fields_[c]; }
-  /// Field `c` as a number; nan/inf as written by a diverged run are accepted.
-  double number(std::size_t c) const {
-    const std::string_view s = fields_[c];
-    double v = 0;
-    const auto [ptr, ec] = std::from_chars(s.data(), s.data() + s.size(), v);
-    if (s.empty() || ec != std::errc() || ptr != s.data() + s.size())
-      throw io::InputError({path_.string(), line_, column_of(c)}, names_[c], "a number",
-                           "'" + std::string(s) + "'");
-    return v;
-  }
-  int line() const { return line_; }
-  const fs::path& path() const { return path_; }
-  int column_of(std::size_t c) const { return static_cast<int>(fields_[c].data() - text_.data()) + 1; }
-
- private:
-  static void strip(std::string& s) {
-    while (!s.empty() && (s.back() == '\r' || s.back() == '\n')) s.pop_back();
-  }
-  fs::path path_;
-  std::vector<char> buffer_ = std::vector<char>(1 << 20);
-  std::ifstream in_;
-  std::vector<std::string> names_;
-  std::string text_;
-  std::vector<std::string_view> fields_;
-  int line_ = 0;
-};
-
-}  // namespace
-
-namespace detail {
-
-json read_json_file(const fs::path& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw io::InputError({path.string(), 0, 0}, "", "cannot open the file for reading");
-  std::ostringstream text;
-  text << in.rdbuf();
-  try {
-    return json::parse(text.str());
-  } catch (const json::parse_error& e) {
-    // nlohmann counts bytes; the line is what a reader looks for.
-    const std::string s = text.str();
-    const std::size_t at = std::min<std::size_t>(e.byte == 0 ? 0 : e.byte - 1, s.size());
-    const int line =
-        1 + static_cast<int>(std::count(s.begin(), s.begin() + static_cast<std::ptrdiff_t>(at), '\n'));
-    const std::size_t line_start = s.rfind('\n', at == 0 ? 0 : at - 1);
-    const int column = static_cast<int>(at - (line_start == std::string::npos ? 0 : line_start + 1)) + 1;
-    throw io::InputError({path.string(), line, column}, "", "valid JSON (" + std::string(e.what()) + ")");
-  }
-}
-
-}  // namespace detail
-
-namespace {
-
-// ---- encoding -------------------------------------------------------------------------
-
-std::string base64(const void* data, std::size_t size) {
-  static const char table[] = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
-  const auto* bytes = static_cast<const unsigned char*>(data);
-  std::string out;
-  out.reserve((size + 2) / 3 * 4);
-  std::size_t i = 0;
-  for (; i + 2 < size; i += 3) {
-    const unsigned v = (bytes[i] << 16) | (bytes[i + 1] << 8) | bytes[i + 2];
-    out += table[v >> 18], out += table[(v >> 12) & 63], out += table[(v >> 6) & 63], out += table[v & 63];
-  }
-  if (i < size) {
-    const unsigned v = (bytes[i] << 16) | (i + 1 < size ? bytes[i + 1] << 8 : 0);
-    out += table[v >> 18], out += table[(v >> 12) & 63];
-    out += i + 1 < size ? table[(v >> 6) & 63] : '=';
-    out += '=';
-  }
-  return out;
-}
-
-static_assert(std::endian::native == std::endian::little, "the page reads little-endian float32");
-
-std::string base64_floats(const std::vector<float>& values) {
-  return base64(values.data(), values.size() * sizeof(float));
-}
-std::string base64_doubles(const std::vector<double>& values) {
-  return base64(values.data(), values.size() * sizeof(double));
-}
-
-// JSON inside <script type="application/json">: no '<' may start a closing tag.
-std::string script_json(const json& value) {
-  const std::string text = value.dump(-1, ' ', false, json::error_handler_t::replace);
-  std::string out;
-  out.reserve(text.size());
-  for (char c : text) {
-    if (c == '<')
-      out += "\\u003c";
-    else
-      out += c;
-  }
-  return out;
-}
-
-}  // namespace
-
-namespace detail {
-
-std::string html_escape(const std::string& s) {
-  std::string out;
-  for (char c : s) {
-    switch (c) {
-      case '&': out += "&amp;"; break;
-      case '<': out += "&lt;"; break;
-      case '>': out += "&gt;"; break;
-      case '"': out += "&quot;"; break;
-      default: out += c;
-    }
-  }
-  return out;
-}
-
-}  // namespace detail
-
-namespace {
 
 // ---- runs -----------------------------------------------------------------------------
 
