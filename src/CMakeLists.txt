@@ -35,6 +35,7 @@ add_library(dcoupling
   localization/error_statistics.cpp
   localization/locate_request.cpp
   localization/locate_pipeline.cpp
+  localization/calibration.cpp
   sim/formation_simulation.cpp
   sim/formation_scenario.cpp
 )
@@ -46,7 +47,7 @@ set_source_files_properties(sim/measurement.cpp control/agent_model.cpp PROPERTI
 # 1, 0, 3, 1>) as out of bounds: a known false positive (the loads are guarded by the size);
 # the sanitizer build checks these files for real out-of-bounds reads.
 set_source_files_properties(localization/range_tracker.cpp localization/rigid_body_tracker.cpp
-                            localization/tdoa_localizer.cpp localization/locate_pipeline.cpp
+                            localization/tdoa_localizer.cpp localization/locate_pipeline.cpp localization/calibration.cpp
                             io/localization_pipeline.cpp io/calibration_pipeline.cpp
                             PROPERTIES COMPILE_OPTIONS "$<$<CXX_COMPILER_ID:GNU>:-Wno-array-bounds>")
 target_compile_features(dcoupling PUBLIC cxx_std_20)

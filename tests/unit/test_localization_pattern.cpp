@@ -11,6 +11,7 @@
 #include "dcoupling/core/random.hpp"
 #include "dcoupling/io/localization_pipeline.hpp"
 #include "dcoupling/io/number_format.hpp"
+#include "dcoupling/localization/calibration.hpp"
 #include "dcoupling/localization/range_bias.hpp"
 #include "dcoupling/localization/range_tracker.hpp"
 #include "localization_fixtures.hpp"
@@ -348,4 +349,42 @@ TEST(CalibratePattern, FitsThePatternAfterTheMediansAsTheOracleDoes) {
         << "term " << k;
   // The medians took part of the pattern: the fit after them is not the pattern itself.
   EXPECT_GT(std::abs(result.patterns[0].pattern.coefficients[0] - truth.coefficients[0]), 1e-6);
+}
+
+// The core's Calibrator on epochs built in memory (no CSV): each truth model forms its own true
+// distance, so exact ranges plus a constant per anchor give that constant back as the median
+// for the model they were made with, and fixes without truth are counted, not used.
+TEST(Calibrator, EachTruthModelGivesTheConstantBiasesBackFromEpochsInMemory) {
+  Eigen::MatrixXd anchors(3, 4);
+  anchors << 0, 6, 6, 0,  //
+      0, 0, 5, 5,         //
+      2.5, 2.4, 2.6, 2.3;
+  const double bias[4] = {0.1, -0.05, 0.2, 0.07};
+  const double height = 0.9;
+  for (const CalibrationTruth model :
+       {CalibrationTruth::horizontal, CalibrationTruth::with_gt_z, CalibrationTruth::with_height}) {
+    CalibrationOptions options;
+    options.truth = model;
+    options.tag_height = height;
+    Calibrator calibrator(anchors, options);
+    for (int k = 0; k < 9; ++k) {
+      TagFix fix, untruthful;
+      fix.has_truth = true;
+      fix.truth = Eigen::Vector3d(1.0 + 0.4 * k, 2.0 + 0.3 * k, 0.5 + 0.1 * k);
+      for (int a = 0; a < 4; ++a) {
+        Eigen::Vector3d d = fix.truth - anchors.col(a);
+        if (model == CalibrationTruth::horizontal) d.z() = 0;
+        if (model == CalibrationTruth::with_height) d.z() = height - anchors(2, a);
+        fix.ranges.push_back({a, d.norm() + bias[a]});
+      }
+      untruthful.ranges = fix.ranges;  // has_truth false: counted, not used
+      calibrator.add(CompletedEpoch{k, {&fix, &untruthful}});
+    }
+    const Calibration c = calibrator.finish();
+    ASSERT_EQ(c.pairs.size(), 4u);
+    for (int a = 0; a < 4; ++a) EXPECT_NEAR(c.pairs[static_cast<std::size_t>(a)].bias, bias[a], 1e-12) << a;
+    EXPECT_EQ(c.rows_used, 36u);
+    EXPECT_EQ(c.rows_without_truth, 36u);
+    EXPECT_TRUE(c.patterns.empty());
+  }
 }
