@@ -219,8 +219,16 @@ fi
 # build_for LOG REGEX...: build what the tests matching a REGEX run (everything when one of
 # them is not a build-tree binary).
 build_for() {
-  local log="$1" info count targets=()
+  local log="$1" info count targets=() regex
   shift
+  # A regex that matches no test yet (a test new since its binary was last built is not in its
+  # list): everything, so the lists are current.
+  for regex in "$@"; do
+    if [ "$(test_count "$regex")" = 0 ]; then
+      cmake --build "$build" -j "$jobs" >>"$log" 2>&1
+      return
+    fi
+  done
   info=$(tool tests "$build" "$@") || return 1
   read -r count info <<<"$info"
   read -r -a targets <<<"$info"
