@@ -86,6 +86,34 @@ py::object json_to_python(const nlohmann::json& j) {
   return py::module_::import("json").attr("loads")(j.dump());
 }
 
+py::object json_value_to_python(const nlohmann::json& value) {
+  const auto rows_where = [&value](auto entry_is) {
+    if (!value.is_array() || value.empty()) return false;
+    for (const auto& row : value) {
+      if (!row.is_array() || row.empty() || row.size() != value.front().size()) return false;
+      for (const auto& entry : row)
+        if (!entry_is(entry)) return false;
+    }
+    return true;
+  };
+  if (rows_where([](const nlohmann::json& e) { return e.is_number_float(); })) {
+    Eigen::MatrixXd m(value.size(), value.front().size());
+    for (Eigen::Index r = 0; r < m.rows(); ++r)
+      for (Eigen::Index c = 0; c < m.cols(); ++c) m(r, c) = value[r][c].get<double>();
+    return matrix_to(m);
+  }
+  if (rows_where([](const nlohmann::json& e) { return e.is_number_integer(); })) {
+    py::list rows;
+    for (const auto& row : value) {
+      py::tuple t(row.size());
+      for (std::size_t k = 0; k < row.size(); ++k) t[k] = row[k].get<std::int64_t>();
+      rows.append(std::move(t));
+    }
+    return rows;
+  }
+  return json_to_python(value);
+}
+
 namespace {
 
 struct Job {

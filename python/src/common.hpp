@@ -44,6 +44,10 @@ py::array_t<double> vector_to(const Eigen::VectorXd& v);
 py::array_t<double> matrix_to(const Eigen::MatrixXd& m);
 /// A JSON value (a summary, a prediction) as Python's json module reads it.
 py::object json_to_python(const nlohmann::json& j);
+/// A scenario's value (a controller key, a pair set) in Python: rows of floating-point numbers
+/// (a gain matrix) as a 2-D array, rows of integers (pairs, edges) as a list of tuples,
+/// anything else as json_to_python.
+py::object json_value_to_python(const nlohmann::json& value);
 
 /// A numpy array owning `data` (moved, no copy) with a C-order `shape`.
 template <class T>

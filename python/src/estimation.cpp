@@ -6,6 +6,7 @@
 #include "common.hpp"
 #include "dcoupling/estimation/distance_coupled_estimator.hpp"
 #include "dcoupling/geometry/kabsch.hpp"
+#include "dcoupling/io/detail/summary_json.hpp"
 
 namespace dcoupling::python {
 
@@ -47,17 +48,6 @@ PairSet pairs_from(py::handle pairs, int count, const char* member) {
   if (list.empty())
     throw py::value_error("pairs: expected a non-empty list of (i, j) pairs, got an empty one");
   return PairSet::from_list(std::move(list));
-}
-
-py::object pairs_to(const PairSet& pairs) {
-  switch (pairs.kind) {
-    case PairSet::Kind::all: return py::str("all");
-    case PairSet::Kind::reference:
-      if (pairs.reference_anchor == 0) return py::str("reference");
-      return py::dict(py::arg("reference") = pairs.reference_anchor);
-    case PairSet::Kind::explicit_list: return py::cast(pairs.pairs);
-  }
-  return py::none();
 }
 
 namespace {
@@ -151,7 +141,9 @@ rows they stop on Ctrl-C (KeyboardInterrupt).
       .def_property_readonly("dimension", &DistanceCoupledEstimator::dimension)
       .def_property_readonly("anchor_count", &DistanceCoupledEstimator::anchor_count)
       .def_property_readonly("pairs",
-                             [](const DistanceCoupledEstimator& e) { return pairs_to(e.pair_set()); })
+                             [](const DistanceCoupledEstimator& e) {
+                               return json_value_to_python(io::pair_set_json(e.pair_set()));
+                             })
       .def_property_readonly("pair_list", &DistanceCoupledEstimator::pairs)
       .def("matrix_A", [](const DistanceCoupledEstimator& e) { return matrix_to(e.matrix_A()); })
       .def("vector_b", [](const DistanceCoupledEstimator& e) { return vector_to(e.vector_b()); })

@@ -12,8 +12,6 @@
 
 namespace dcoupling::python {
 
-py::object pairs_to(const PairSet& pairs);  // estimation.cpp
-
 namespace {
 
 using io::Scenario;
@@ -48,36 +46,6 @@ py::dict noise_dict(const NoiseModel& noise) {
 
 bool homing(const Scenario& s) { return s.is_homing(); }
 
-// A controller key's value in Python: rows of floating-point numbers (a gain matrix) as a 2-D
-// array, rows of integers (pairs, edges) as a list of tuples, anything else as JSON reads.
-py::object controller_value(const nlohmann::json& value) {
-  const auto rows_where = [&value](auto entry_is) {
-    if (!value.is_array() || value.empty()) return false;
-    for (const auto& row : value) {
-      if (!row.is_array() || row.empty() || row.size() != value.front().size()) return false;
-      for (const auto& entry : row)
-        if (!entry_is(entry)) return false;
-    }
-    return true;
-  };
-  if (rows_where([](const nlohmann::json& e) { return e.is_number_float(); })) {
-    Eigen::MatrixXd m(value.size(), value.front().size());
-    for (Eigen::Index r = 0; r < m.rows(); ++r)
-      for (Eigen::Index c = 0; c < m.cols(); ++c) m(r, c) = value[r][c].get<double>();
-    return matrix_to(m);
-  }
-  if (rows_where([](const nlohmann::json& e) { return e.is_number_integer(); })) {
-    py::list rows;
-    for (const auto& row : value) {
-      py::tuple t(row.size());
-      for (std::size_t k = 0; k < row.size(); ++k) t[k] = row[k].get<std::int64_t>();
-      rows.append(std::move(t));
-    }
-    return rows;
-  }
-  return json_to_python(value);
-}
-
 // `controller:` as the scenario spells it, read and checked: a formation's law writes its own
 // keys (io::law_parameters_json), so a new law's keys come here with nothing named.
 py::dict controller_dict(const Scenario& s) {
@@ -85,9 +53,9 @@ py::dict controller_dict(const Scenario& s) {
                                                                {"pairs", io::pair_set_json(s.homing().pairs)}}
                                               : io::law_parameters_json(s.formation().law);
   py::dict d;  // "law" first, as a scenario file writes it (JSON objects sort their keys)
-  if (controller.contains("law")) d["law"] = controller_value(controller["law"]);
+  if (controller.contains("law")) d["law"] = json_value_to_python(controller["law"]);
   for (const auto& [key, value] : controller.items())
-    if (key != "law") d[py::str(key)] = controller_value(value);
+    if (key != "law") d[py::str(key)] = json_value_to_python(value);
   return d;
 }
 
