@@ -16,10 +16,10 @@ CalibrateSettings calibrate_settings(const CalibrateRequest& request, int anchor
   request.validate(anchor_dimension, spell);
   CalibrateSettings settings;
   settings.dimension = request.dimension;
-  settings.tag_height = request.height;
-  settings.pattern = request.pattern;
-  settings.pattern_first_harmonic = request.pattern_harmonics.front() == 1;
-  settings.pattern_min_speed = request.pattern_min_speed;
+  settings.calibration.tag_height = request.height;
+  settings.calibration.pattern = request.pattern;
+  settings.calibration.pattern_first_harmonic = request.pattern_harmonics.front() == 1;
+  settings.calibration.pattern_min_speed = request.pattern_min_speed;
   return settings;
 }
 
@@ -42,9 +42,9 @@ CalibrationTruth calibration_truth(const AnchorTable& anchors, const CalibrateSe
     throw InputError(header, "header",
                      "ground-truth columns gt_x,gt_y[,gt_z] (calibrate compares ranges with true distances)",
                      "none");
-  if (settings.tag_height && anchors.dimension() != 3)
+  if (settings.calibration.tag_height && anchors.dimension() != 3)
     throw InvalidInput("tag_height", "anchors with a z column (" + anchors.file + " has none)");
-  if (anchors.dimension() == 2 || (settings.dimension == 2 && !settings.tag_height)) {
+  if (anchors.dimension() == 2 || (settings.dimension == 2 && !settings.calibration.tag_height)) {
     result.truth_model = "horizontal";
     return CalibrationTruth::horizontal;
   }
@@ -52,8 +52,8 @@ CalibrationTruth calibration_truth(const AnchorTable& anchors, const CalibrateSe
     result.truth_model = "3-D with gt_z";
     return CalibrationTruth::with_gt_z;
   }
-  if (settings.tag_height) {
-    result.truth_model = "3-D with tag height " + format_number(*settings.tag_height);
+  if (settings.calibration.tag_height) {
+    result.truth_model = "3-D with tag height " + format_number(*settings.calibration.tag_height);
     return CalibrationTruth::with_height;
   }
   throw InputError(header, "header",
@@ -68,13 +68,8 @@ CalibrateResult calibrate_records(const AnchorTable& anchors, IdIndex& tags,
                                   const SourceLocation& header, BadRowPolicy& policy) {
   const RangeColumns columns = reader.columns();
   CalibrateResult result;
-  CalibrationOptions options;
+  CalibrationOptions options = settings.calibration;
   options.truth = calibration_truth(anchors, settings, columns, header, result);
-  options.tag_height = settings.tag_height;
-  options.pattern = settings.pattern;
-  options.pattern_first_harmonic = settings.pattern_first_harmonic;
-  options.pattern_min_speed = settings.pattern_min_speed;
-  options.pattern_max_gap = settings.pattern_max_gap;
   Calibrator calibrator(anchors.positions, options);
   EpochAssembler assembler(anchors, tags, columns.epoch, reader.naming(), policy, settings.window,
                            [&](const CompletedEpoch& epoch) { calibrator.add(epoch); });
@@ -100,13 +95,13 @@ std::string calibration_table(const CalibrateResult& result, const CalibrateSett
     throw InvalidInput(source, "ranges with ground truth in the chosen epochs",
                        "none (" + std::to_string(result.epochs) + " epochs in the window, " +
                            std::to_string(result.epochs_outside_window) + " outside)");
-  if (settings.pattern && result.patterns.empty())
+  if (settings.calibration.pattern && result.patterns.empty())
     throw InvalidInput(source + ": bearing pattern",
-                       "fixes moving faster than " + format_number(settings.pattern_min_speed) +
+                       "fixes moving faster than " + format_number(settings.calibration.pattern_min_speed) +
                            " m/s with anchors spread in bearing",
                        "too few to fit a pattern for any tag");
   std::string text = format_bias_csv(result.pairs, anchors, tags);
-  if (settings.pattern) text += format_bias_pattern_csv(result.patterns, anchors, tags);
+  if (settings.calibration.pattern) text += format_bias_pattern_csv(result.patterns, anchors, tags);
   return text;
 }
 

@@ -306,8 +306,8 @@ TEST(CalibratePattern, FitsThePatternAfterTheMediansAsTheOracleDoes) {
     }
   }
   CalibrateSettings settings;
-  settings.pattern = true;
-  settings.pattern_first_harmonic = true;
+  settings.calibration.pattern = true;
+  settings.calibration.pattern_first_harmonic = true;
   IdIndex tags;
   MemorySource source(ranges);
   CsvScanner scanner(source, "ranges.csv");
@@ -331,7 +331,7 @@ TEST(CalibratePattern, FitsThePatternAfterTheMediansAsTheOracleDoes) {
   for (int k = 1; k + 1 < epochs; ++k) {
     const Eigen::Vector2d v =
         (loop.at(0.1 * (k + 1)) - loop.at(0.1 * (k - 1))) / (0.1 * (k + 1) - 0.1 * (k - 1));
-    if (v.norm() <= settings.pattern_min_speed) continue;
+    if (v.norm() <= settings.calibration.pattern_min_speed) continue;
     for (int a = 0; a < 8; ++a) {
       const double b = bearing_by_trig(room.col(a), loop.at(0.1 * k), v);
       rows.emplace_back(std::cos(b), std::sin(b), std::cos(2 * b), std::sin(2 * b));

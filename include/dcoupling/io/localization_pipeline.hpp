@@ -12,6 +12,7 @@
 #include <string_view>
 
 #include "dcoupling/io/localization_csv.hpp"
+#include "dcoupling/localization/calibration.hpp"
 #include "dcoupling/localization/locate_pipeline.hpp"
 
 namespace dcoupling::io {
@@ -113,18 +114,12 @@ SimulateSummary simulate_stream(const AnchorTable& anchors, IdIndex& tags, const
 
 struct CalibrateSettings {
   /// How the true distance is formed: 3-D |gt - a| with gt_z; else with the tag at
-  /// `tag_height`; dimension 2 without a height: horizontal (anchors' z ignored).
+  /// `calibration.tag_height`; dimension 2 without a height: horizontal (anchors' z ignored).
   int dimension = 0;
-  std::optional<double> tag_height;
   EpochWindow window;
-  /// Also fit a BearingPattern per tag to the residuals after the per-pair medians, with the
-  /// heading from the ground-truth path (central difference of the tag's neighbouring fixes
-  /// with truth, at most pattern_max_gap seconds apart), from the fixes moving faster than
-  /// pattern_min_speed (m/s).
-  bool pattern = false;
-  bool pattern_first_harmonic = false;  ///< also a1, b1 (BearingPatternFitter)
-  double pattern_min_speed = TrackerOptions{}.pattern_min_speed;
-  double pattern_max_gap = 2.0;
+  /// The core's options: the tag height and the bearing pattern (calibration.truth is set by
+  /// calibrate_records from the dimension, the height and the columns the ranges have).
+  CalibrationOptions calibration;
 };
 
 /// request.validate(), then the settings (the window left for the caller).

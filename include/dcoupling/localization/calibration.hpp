@@ -29,7 +29,7 @@ struct CalibrationOptions {
   /// fixes moving faster than pattern_min_speed (m/s).
   bool pattern = false;
   bool pattern_first_harmonic = false;  ///< also a1, b1 (BearingPatternFitter)
-  double pattern_min_speed = 0.1;
+  double pattern_min_speed = TrackerOptions{}.pattern_min_speed;
   double pattern_max_gap = 2.0;
 };
 
