@@ -56,7 +56,7 @@ void run(std::uint8_t mode, std::string_view text) {
     case 2: {
       io::CsvScanner scanner(source, "ranges.csv", 4096);
       io::CalibrateSettings settings;
-      if (mode & 8) settings.tag_height = 0.96;
+      if (mode & 8) settings.calibration.tag_height = 0.96;
       io::BadRowPolicy policy((mode & 16) != 0, nullptr);
       io::calibrate_stream(anchors(), tags, settings, scanner, policy);
       break;
