@@ -4,7 +4,7 @@ file(GLOB DCOUPLING_COMMANDS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/comma
 # rank_faults.hpp): the shipped program links the empty one, tests/mpi a build that fails ranks.
 list(REMOVE_ITEM DCOUPLING_COMMANDS ${CMAKE_CURRENT_SOURCE_DIR}/commands/rank_faults_none.cpp)
 add_library(dcoupling_cli_verbs OBJECT main.cpp ${DCOUPLING_COMMANDS})
-target_link_libraries(dcoupling_cli_verbs PUBLIC dcoupling::experiments dcoupling::runtime CLI11::CLI11 PRIVATE dcoupling_warnings)
+target_link_libraries(dcoupling_cli_verbs PUBLIC dcoupling::experiments dcoupling::codegen dcoupling::runtime CLI11::CLI11 PRIVATE dcoupling_warnings)
 target_include_directories(dcoupling_cli_verbs PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/commands)
 add_executable(dcoupling_cli commands/rank_faults_none.cpp)
 set_target_properties(dcoupling_cli PROPERTIES OUTPUT_NAME dcoupling)

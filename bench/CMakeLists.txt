@@ -12,5 +12,5 @@ target_link_libraries(dcoupling_bench_locate PRIVATE dcoupling::io)
 # The C++ side of the numpy comparison and the peak-RSS run (bench/peers/compare.py, bench/run.sh).
 add_executable(dcoupling_bench_peer_driver peers/peer_driver.cpp)
 target_link_libraries(dcoupling_bench_peer_driver PRIVATE dcoupling::dcoupling dcoupling_warnings)
-# bench_live runs the live session over UDP loopback (runtime) and reads a scenario (io).
-target_link_libraries(dcoupling_bench_live PRIVATE dcoupling::runtime)
+# bench_live runs the live session over UDP loopback (runtime) and reads a scenario (scenario).
+target_link_libraries(dcoupling_bench_live PRIVATE dcoupling::runtime dcoupling::scenario)

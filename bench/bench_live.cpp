@@ -19,9 +19,9 @@
 #include <thread>
 #include <vector>
 
-#include "dcoupling/io/scenario.hpp"
 #include "dcoupling/runtime/live_session.hpp"
 #include "dcoupling/runtime/transport.hpp"
+#include "dcoupling/scenario/scenario.hpp"
 
 using namespace dcoupling;
 using namespace dcoupling::runtime;
@@ -93,7 +93,7 @@ long resident_kib() {
 }
 
 void BM_LiveUdpLoopback(benchmark::State& state) {
-  const io::Scenario scenario = io::parse_scenario(io::load_yaml_text(kRoom));
+  const scenario::Scenario scenario = scenario::parse_scenario(scenario::load_yaml_text(kRoom));
   const auto prepared = scenario.prepared_homing();
   LiveController controller(*prepared, {false, {}, {}, scenario.simulation.dt});
   const int port = 41000 + static_cast<int>(::getpid() % 1000) * 3;
@@ -130,7 +130,7 @@ void BM_LiveUdpLoopback(benchmark::State& state) {
 BENCHMARK(BM_LiveUdpLoopback)->UseManualTime()->Iterations(5000)->Unit(benchmark::kMicrosecond);
 
 void BM_LiveHourOfInput(benchmark::State& state) {
-  const io::Scenario scenario = io::parse_scenario(io::load_yaml_text(kRoom));
+  const scenario::Scenario scenario = scenario::parse_scenario(scenario::load_yaml_text(kRoom));
   const auto prepared = scenario.prepared_homing();
   for (auto _ : state) {
     LiveController controller(*prepared, {false, {}, {}, scenario.simulation.dt});

@@ -6,12 +6,13 @@
 #include <cstdlib>
 #include <string>
 
-#include "dcoupling/io/scenario.hpp"
+#include "dcoupling/scenario/scenario.hpp"
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
   const std::string text(reinterpret_cast<const char*>(data), size);
   try {
-    const auto scenario = dcoupling::io::parse_scenario(dcoupling::io::load_yaml_text(text, "fuzz.yaml"));
+    const auto scenario =
+        dcoupling::scenario::parse_scenario(dcoupling::scenario::load_yaml_text(text, "fuzz.yaml"));
     (void)scenario;
   } catch (const dcoupling::io::InputError&) {
     // expected for bad input

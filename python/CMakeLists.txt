@@ -8,8 +8,8 @@ function(dcoupling_python_skip why)
   message(STATUS "dcoupling Python package: skipped (${why})")
 endfunction()
 
-# The bindings need the io layer (scenario files, summary.json).
-if(NOT TARGET dcoupling::io)
+# The bindings need the scenario layer (scenario files, summary.json) and io.
+if(NOT TARGET dcoupling::scenario)
   dcoupling_python_skip("the io library is not built (DCOUPLING_BUILD_IO=OFF)")
   return()
 endif()
@@ -51,7 +51,7 @@ pybind11_add_module(dcoupling_python MODULE ${DCOUPLING_PYTHON_SOURCES})
 if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
   target_link_options(dcoupling_python PRIVATE -flto=auto)
 endif()
-target_link_libraries(dcoupling_python PRIVATE dcoupling::io dcoupling::survey dcoupling::runtime dcoupling_warnings)
+target_link_libraries(dcoupling_python PRIVATE dcoupling::scenario dcoupling::survey dcoupling::runtime dcoupling_warnings)
 # Unity batches (DCOUPLING_UNITY_BUILD): pybind11's headers parsed twice instead of once a file.
 dcoupling_unity_batches(dcoupling_python)
 set_target_properties(dcoupling_python PROPERTIES OUTPUT_NAME _core

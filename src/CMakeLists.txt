@@ -70,17 +70,13 @@ if(NOT DCOUPLING_BUILD_IO)
   return()
 endif()
 
-# File formats and scenario files: the core plus yaml-cpp and nlohmann-json.
-find_package(yaml-cpp REQUIRED)
+# File formats and staged output: the core plus nlohmann-json (no yaml: scenarios are above).
 find_package(nlohmann_json 3 REQUIRED)
 add_library(dcoupling_io
   io/input_error.cpp
   io/output_files.cpp
   io/atomic_file.cpp
   io/interrupt_cleanup.cpp
-  io/yaml_reader.cpp
-  io/scenario.cpp
-  io/homing_output.cpp
   io/csv_stream.cpp
   io/anchor_tables.cpp
   io/ranges_reader.cpp
@@ -89,34 +85,49 @@ add_library(dcoupling_io
   io/localization_pipeline.cpp
   io/calibration_pipeline.cpp
   io/localization_survey.cpp
-  io/formation_scenario.cpp
-  io/formation_law_keys.cpp
-  io/agent_body_keys.cpp
-  io/formation_output.cpp
-  io/c_header.cpp
-  io/c_header_emulation.cpp
-  io/c_header_export.cpp
   io/sweep_checkpoint.cpp
-  io/scenario_sweep.cpp
   io/roa_output.cpp
-  io/scenario_override.cpp
 )
 add_library(dcoupling::io ALIAS dcoupling_io)
-# The header's C kernels (codegen/*.h), written once: embedded here for `dcoupling export`,
-# compiled as they are by the tests (tests/unit/test_barrier_kernel.cpp) and the firmware.
+target_link_libraries(dcoupling_io PUBLIC dcoupling nlohmann_json::nlohmann_json
+                      PRIVATE $<BUILD_INTERFACE:dcoupling_warnings>)
+dcoupling_package_library(dcoupling_io COMPONENT io EXPORT_NAME io)
+
+# Scenario files (yaml-cpp) and the records of their runs: load, override and sweep a scenario;
+# trajectory, metrics and summary.json. Each law's and body's keys and summary fields together.
+find_package(yaml-cpp REQUIRED)
+add_library(dcoupling_scenario
+  scenario/yaml_reader.cpp
+  scenario/scenario.cpp
+  scenario/formation_scenario.cpp
+  scenario/formation_law_keys.cpp
+  scenario/agent_body_keys.cpp
+  scenario/scenario_override.cpp
+  scenario/scenario_sweep.cpp
+  scenario/homing_output.cpp
+  scenario/formation_output.cpp
+)
+add_library(dcoupling::scenario ALIAS dcoupling_scenario)
+target_link_libraries(dcoupling_scenario PUBLIC dcoupling_io yaml-cpp PRIVATE $<BUILD_INTERFACE:dcoupling_warnings>)
+dcoupling_package_library(dcoupling_scenario COMPONENT scenario EXPORT_NAME scenario)
+
+# The exported C header (`dcoupling export`) and its emulation. The header's C kernels
+# (codegen/*.h), written once: embedded here for the header, compiled as they are by the
+# emulation, the tests (tests/unit/test_barrier_kernel.cpp) and the firmware.
 set(DCOUPLING_KERNELS_HEADER ${CMAKE_CURRENT_BINARY_DIR}/generated/codegen_kernels.hpp)
 add_custom_command(OUTPUT ${DCOUPLING_KERNELS_HEADER}
   COMMAND ${CMAKE_COMMAND} -D OUTPUT=${DCOUPLING_KERNELS_HEADER} -D NAMESPACE=dcoupling::codegen
-          "-D INPUTS=estimator_kernel=${CMAKE_CURRENT_SOURCE_DIR}/codegen/estimator.h;barrier_filter_kernel=${CMAKE_CURRENT_SOURCE_DIR}/codegen/barrier_filter.h"
+          "-D INPUTS=estimator_kernel_source=${CMAKE_CURRENT_SOURCE_DIR}/codegen/estimator.h;barrier_filter_kernel_source=${CMAKE_CURRENT_SOURCE_DIR}/codegen/barrier_filter.h"
           -P ${PROJECT_SOURCE_DIR}/cmake/EmbedFiles.cmake
   DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/codegen/estimator.h ${CMAKE_CURRENT_SOURCE_DIR}/codegen/barrier_filter.h
           ${PROJECT_SOURCE_DIR}/cmake/EmbedFiles.cmake
   COMMENT "Embedding the header's C kernels (src/codegen/)" VERBATIM)
-target_sources(dcoupling_io PRIVATE ${DCOUPLING_KERNELS_HEADER})
-target_include_directories(dcoupling_io PRIVATE $<BUILD_INTERFACE:${CMAKE_CURRENT_BINARY_DIR}/generated>)
-target_link_libraries(dcoupling_io PUBLIC dcoupling yaml-cpp nlohmann_json::nlohmann_json
-                      PRIVATE $<BUILD_INTERFACE:dcoupling_warnings>)
-dcoupling_package_library(dcoupling_io COMPONENT io EXPORT_NAME io)
+add_library(dcoupling_codegen codegen/c_header.cpp codegen/c_header_emulation.cpp codegen/c_header_export.cpp
+            ${DCOUPLING_KERNELS_HEADER})
+add_library(dcoupling::codegen ALIAS dcoupling_codegen)
+target_include_directories(dcoupling_codegen PRIVATE $<BUILD_INTERFACE:${CMAKE_CURRENT_BINARY_DIR}/generated>)
+target_link_libraries(dcoupling_codegen PUBLIC dcoupling_scenario PRIVATE $<BUILD_INTERFACE:dcoupling_warnings>)
+dcoupling_package_library(dcoupling_codegen COMPONENT codegen EXPORT_NAME codegen)
 
 # Anchor survey (joint anchors + tag path, robust NLS): its own solver (SurveySolver::schur, the
 # default) needs Eigen alone; Ceres' (SurveySolver::ceres) is built in when Ceres is found
@@ -186,7 +197,7 @@ add_library(dcoupling_experiments STATIC
   experiments/swap_experiment.cpp
 )
 add_library(dcoupling::experiments ALIAS dcoupling_experiments)
-target_link_libraries(dcoupling_experiments PUBLIC dcoupling_plot PRIVATE $<BUILD_INTERFACE:dcoupling_warnings>)
+target_link_libraries(dcoupling_experiments PUBLIC dcoupling_plot dcoupling_scenario PRIVATE $<BUILD_INTERFACE:dcoupling_warnings>)
 
 # The live runtime (dcoupling live / plant, the Python Live): the controller in a robot's
 # loop, streamed ranges in and commands out, over io's scenarios; POSIX sockets and termios.
@@ -230,4 +241,4 @@ else()
   message(STATUS "dcoupling: DDS publisher off (DCOUPLING_DDS=${DCOUPLING_DDS}; Debian: cyclonedds-dev cyclonedds-tools)")
 endif()
 
-dcoupling_unity_batches(dcoupling_io dcoupling_survey dcoupling_plot dcoupling_experiments dcoupling_runtime)
+dcoupling_unity_batches(dcoupling_io dcoupling_scenario dcoupling_codegen dcoupling_survey dcoupling_plot dcoupling_experiments dcoupling_runtime)

@@ -34,7 +34,7 @@ target_link_libraries(dcoupling_test_support PUBLIC dcoupling::dcoupling GTest::
 # Every tests/unit/*.cpp joins one binary; each TEST is its own ctest entry.
 file(GLOB DCOUPLING_UNIT_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/unit/*.cpp)
 add_executable(dcoupling_unit_tests ${DCOUPLING_UNIT_TESTS})
-target_link_libraries(dcoupling_unit_tests PRIVATE dcoupling_test_support dcoupling_oracles dcoupling::io dcoupling::survey dcoupling::runtime GTest::gtest_main dcoupling_warnings)
+target_link_libraries(dcoupling_unit_tests PRIVATE dcoupling_test_support dcoupling_oracles dcoupling::codegen dcoupling::survey dcoupling::runtime GTest::gtest_main dcoupling_warnings)
 # DCOUPLING_TEST_CERES: the survey has Ceres' solver (the ceres-only cases skip without it).
 if(DCOUPLING_HAVE_CERES)
   set(DCOUPLING_TEST_CERES 1)
@@ -84,7 +84,7 @@ if(TARGET dcoupling_cli)
   file(GLOB DCOUPLING_CLI_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/cli/*.cpp)
   add_executable(dcoupling_cli_tests ${DCOUPLING_CLI_TESTS})
   target_include_directories(dcoupling_cli_tests PRIVATE cli)
-  target_link_libraries(dcoupling_cli_tests PRIVATE dcoupling_test_support dcoupling::io GTest::gtest_main)
+  target_link_libraries(dcoupling_cli_tests PRIVATE dcoupling_test_support dcoupling::codegen GTest::gtest_main)
   add_dependencies(dcoupling_cli_tests dcoupling_cli)
   if(TARGET dcoupling_man)  # the man page, checked by tests/cli/test_onboarding_cli.cpp
     add_dependencies(dcoupling_cli_tests dcoupling_man)
@@ -163,7 +163,7 @@ set_tests_properties(install.configures_without_ceres PROPERTIES LABELS consumer
 # Allocation counting: a binary with a replaced global operator new (tests/alloc/*.cpp).
 file(GLOB DCOUPLING_ALLOC_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/alloc/*.cpp)
 add_executable(dcoupling_alloc_tests ${DCOUPLING_ALLOC_TESTS})
-target_link_libraries(dcoupling_alloc_tests PRIVATE dcoupling::dcoupling dcoupling::runtime GTest::gtest_main)
+target_link_libraries(dcoupling_alloc_tests PRIVATE dcoupling::dcoupling dcoupling::scenario dcoupling::runtime GTest::gtest_main)
 target_include_directories(dcoupling_alloc_tests PRIVATE support extension)
 # The tests in one batch; the counter alone (its DCOUPLING_COUNT_MALLOC is not the tests' macro).
 dcoupling_unity_group(dcoupling_alloc_tests 0 alloc/test_barrier_no_allocation.cpp alloc/test_formation_no_allocation.cpp
@@ -233,7 +233,7 @@ set_tests_properties(install.find_package_consumer_static PROPERTIES COST 8)
 # loopback through CYCLONEDDS_URI (tests/dds/cyclonedds-loopback.xml). Label dds.
 if(TARGET dcoupling_dds)
   add_executable(dcoupling_dds_tests dds/test_dds.cpp)
-  target_link_libraries(dcoupling_dds_tests PRIVATE dcoupling_dds dcoupling_ros2_types GTest::gtest_main)
+  target_link_libraries(dcoupling_dds_tests PRIVATE dcoupling_dds dcoupling_scenario dcoupling_ros2_types GTest::gtest_main)
   dcoupling_test_paths(dcoupling_dds_tests PROGRAM "$<TARGET_FILE:dcoupling_cli>")
   add_dependencies(dcoupling_dds_tests dcoupling_cli)
   gtest_discover_tests(dcoupling_dds_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS dds

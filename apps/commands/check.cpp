@@ -8,13 +8,13 @@
 #include <optional>
 
 #include "command.hpp"
-#include "dcoupling/io/detail/summary_json.hpp"
-#include "dcoupling/io/formation_output.hpp"
-#include "dcoupling/io/homing_output.hpp"
 #include "dcoupling/io/number_format.hpp"
 #include "dcoupling/io/output_files.hpp"
-#include "dcoupling/io/scenario.hpp"
 #include "dcoupling/plot/figures.hpp"
+#include "dcoupling/scenario/detail/summary_json.hpp"
+#include "dcoupling/scenario/formation_output.hpp"
+#include "dcoupling/scenario/homing_output.hpp"
+#include "dcoupling/scenario/scenario.hpp"
 #include "prediction_warnings.hpp"
 #include "run_progress.hpp"
 
@@ -103,7 +103,7 @@ void print_sampled(const SampledLoopPrediction& s, const SimulationOptions& opti
 
 // The agents' body, for `check` (nothing for the paper's unsaturated single integrator).
 void print_agent_model(const AgentModel& model) {
-  if (io::writes_agent_model(model)) io::write_agent_model_check(model, std::cout);
+  if (scenario::writes_agent_model(model)) scenario::write_agent_model_check(model, std::cout);
 }
 
 // Dropouts and NLOS outliers, for `check` (nothing without them).
@@ -115,7 +115,8 @@ void print_safety(const std::optional<SafetySettings>& safety) {
             << io::format_number(f.margin)
             << (safety->margin_auto ? " (auto: the range and estimate error bound)" : "") << ", gamma "
             << io::format_number(f.gamma) << ", " << f.neighbours << " neighbours"
-            << (f.has_boundary() ? ", arena walls" : "") << "\n    " << io::safety_prediction_note() << "\n";
+            << (f.has_boundary() ? ", arena walls" : "") << "\n    " << scenario::safety_prediction_note()
+            << "\n";
 }
 
 void print_range_faults(const NoiseModel& noise) {
@@ -139,7 +140,7 @@ void print_points(const char* label, const Eigen::MatrixXd& points, std::size_t 
   std::cout << "\n";
 }
 
-int check_formation(const io::Scenario& scenario, const std::string& path) {
+int check_formation(const scenario::Scenario& scenario, const std::string& path) {
   const FormationScenario& f = scenario.formation();
   const auto problem_owner = scenario.formation_problem();
   const FormationProblem& problem = *problem_owner;
@@ -149,7 +150,7 @@ int check_formation(const io::Scenario& scenario, const std::string& path) {
             << problem.law_name() << ", noise " << f.noise.name();
   if (!f.noise.is_exact()) std::cout << " (" << f.noise.magnitude << ")";
   std::cout << "\n" << std::setprecision(6);
-  std::cout << io::law_check_text(problem.controller);
+  std::cout << scenario::law_check_text(problem.controller);
   print_agent_model(problem.model);
   print_range_faults(f.noise);
   print_safety(problem.safety);
@@ -181,7 +182,7 @@ int check_formation(const io::Scenario& scenario, const std::string& path) {
     if (band.full_circle)
       std::cout << "  stable rotation band: every rotation R(theta) X_eq\n";
     else if (band.computed)
-      std::cout << "  stable rotation band: " << io::rotation_band_text(band)
+      std::cout << "  stable rotation band: " << scenario::rotation_band_text(band)
                 << " (the rotations theta of R(theta) "
                 << "X_eq where the loop is stable, around " << band.grown_from_deg << " deg)\n";
     else
@@ -199,11 +200,11 @@ int check_formation(const io::Scenario& scenario, const std::string& path) {
               << ")\n";
   }
   warn_formation_unstable(prediction);
-  print_warnings(io::formation_warnings(problem, prediction, scenario.simulation));
+  print_warnings(scenario::formation_warnings(problem, prediction, scenario.simulation));
   return kOk;
 }
 
-int check_homing(const io::Scenario& scenario, const std::string& path) {
+int check_homing(const scenario::Scenario& scenario, const std::string& path) {
   const auto prepared_owner = scenario.prepared_homing();
   const PreparedHoming& prepared = *prepared_owner;
   const auto& est = prepared.problem.estimator;
@@ -236,8 +237,8 @@ int check_homing(const io::Scenario& scenario, const std::string& path) {
     for (Eigen::Index i = 0; i < e.size(); ++i) std::cout << (i ? ", " : "") << e[i];
     std::cout << "]";
   };
-  if (io::has_waypoints(prepared.agents))
-    std::cout << "  waypoints: the equilibrium is that of " << io::waypoints_prediction_note() << "\n";
+  if (scenario::has_waypoints(prepared.agents))
+    std::cout << "  waypoints: the equilibrium is that of " << scenario::waypoints_prediction_note() << "\n";
   for (std::size_t k = 0; k < prepared.agents.size(); ++k) {
     std::cout << "  agent " << k << " equilibrium ";
     print_vector(prepared.agents[k].equilibrium);
@@ -251,19 +252,19 @@ int check_homing(const io::Scenario& scenario, const std::string& path) {
     }
   }
   warn_unstable(prepared.prediction, prepared.problem.model);
-  print_warnings(io::homing_warnings(prepared, scenario.simulation));
+  print_warnings(scenario::homing_warnings(prepared, scenario.simulation));
   return kOk;
 }
 
 int check_scenario(const std::string& path) {
-  const io::Scenario scenario = io::load_scenario(path);
+  const scenario::Scenario scenario = scenario::load_scenario(path);
   const std::string name = path == "-" ? "<stdin>" : path;  // as the messages name it
   return scenario.is_formation() ? check_formation(scenario, name) : check_homing(scenario, name);
 }
 
 // `check --json`: the validation result, the conditioning and the prediction, with the
 // prediction objects built by the same functions that write summary.json.
-nlohmann::json check_json(const io::Scenario& scenario) {
+nlohmann::json check_json(const scenario::Scenario& scenario) {
   nlohmann::json out{{"scenario", scenario.source}, {"valid", true}};
   if (scenario.is_formation()) {
     const auto problem_owner = scenario.formation_problem();
@@ -271,30 +272,31 @@ nlohmann::json check_json(const io::Scenario& scenario) {
     out["task"] = "formation";
     out["dimension"] = problem.dimension();
     out["agents"] = problem.agent_count();
-    out["controller"] = io::formation_controller_json(problem);
+    out["controller"] = scenario::formation_controller_json(problem);
     nlohmann::json conditioning = nlohmann::json::object();
     for (const char* key : {"condition_number", "rigidity_rank", "rigid_rank"})
       if (out["controller"].contains(key)) conditioning[key] = out["controller"][key];
     out["conditioning"] = conditioning;
     const Eigen::MatrixXd start = formation_start(scenario.formation(), scenario.seed);
-    out["start"] = io::to_json_points(start);
+    out["start"] = scenario::to_json_points(start);
     out["initial_W"] = formation_error(start, problem.target_in_force(0));
-    if (io::writes_agent_model(problem.model)) out["agent_model"] = io::agent_model_json(problem.model);
+    if (scenario::writes_agent_model(problem.model))
+      out["agent_model"] = scenario::agent_model_json(problem.model);
     if (const auto prediction =
             predict_formation(problem, scenario.formation(), scenario.simulation, start)) {
-      out["linearization"] = io::linearization_json(prediction->at_target);
-      out["prediction"] = io::formation_prediction_json(*prediction, scenario.simulation);
+      out["linearization"] = scenario::linearization_json(prediction->at_target);
+      out["prediction"] = scenario::formation_prediction_json(*prediction, scenario.simulation);
       if (const std::string note = problem.model.prediction_note(); !note.empty())
         out["prediction"]["note"] = note;
-      out["warnings"] = io::formation_warnings(problem, prediction, scenario.simulation);
-      io::add_range_faults_json(out, scenario.formation().noise);
-      if (problem.control.sampled()) out["control"] = io::control_json(problem.control);
+      out["warnings"] = scenario::formation_warnings(problem, prediction, scenario.simulation);
+      scenario::add_range_faults_json(out, scenario.formation().noise);
+      if (problem.control.sampled()) out["control"] = scenario::control_json(problem.control);
       if (!problem.schedule.empty())
         out["prediction"]["target"] =
             "the last shape of formation_schedule (t = " + io::format_number(problem.schedule.back().t) + ")";
     } else {
-      out["prediction"] = io::unknown_formation_prediction_json(problem);
-      out["warnings"] = io::formation_warnings(problem, std::nullopt, scenario.simulation);
+      out["prediction"] = scenario::unknown_formation_prediction_json(problem);
+      out["warnings"] = scenario::formation_warnings(problem, std::nullopt, scenario.simulation);
     }
   } else {
     const auto prepared_owner = scenario.prepared_homing();
@@ -303,13 +305,14 @@ nlohmann::json check_json(const io::Scenario& scenario) {
     out["dimension"] = scenario.homing().dimension();
     out["conditioning"] = {{"condition_number", prepared.problem.estimator.gram_condition_number()}};
     out["anchor_condition_number"] = prepared.problem.estimator.gram_condition_number();
-    out["prediction"] = io::prediction_json(prepared.prediction, prepared.agents, scenario.simulation);
-    if (io::has_waypoints(prepared.agents)) out["prediction"]["target"] = io::waypoints_prediction_note();
-    if (io::writes_agent_model(prepared.problem.model))
-      out["agent_model"] = io::agent_model_json(prepared.problem.model);
-    out["warnings"] = io::homing_warnings(prepared, scenario.simulation);
-    io::add_range_faults_json(out, scenario.homing().noise);
-    if (prepared.problem.control.sampled()) out["control"] = io::control_json(prepared.problem.control);
+    out["prediction"] = scenario::prediction_json(prepared.prediction, prepared.agents, scenario.simulation);
+    if (scenario::has_waypoints(prepared.agents))
+      out["prediction"]["target"] = scenario::waypoints_prediction_note();
+    if (scenario::writes_agent_model(prepared.problem.model))
+      out["agent_model"] = scenario::agent_model_json(prepared.problem.model);
+    out["warnings"] = scenario::homing_warnings(prepared, scenario.simulation);
+    scenario::add_range_faults_json(out, scenario.homing().noise);
+    if (prepared.problem.control.sampled()) out["control"] = scenario::control_json(prepared.problem.control);
   }
   const std::optional<SafetySettings> safety = scenario.is_formation()
                                                    ? scenario.formation_problem()->safety
@@ -320,7 +323,7 @@ nlohmann::json check_json(const io::Scenario& scenario) {
                      {"margin_auto", safety->margin_auto},
                      {"gamma", safety->filter.gamma},
                      {"neighbours", safety->filter.neighbours}};
-    out["prediction"]["safety"] = io::safety_prediction_note();
+    out["prediction"]["safety"] = scenario::safety_prediction_note();
   }
   out["simulation"] = {{"integrator", std::string(to_string(scenario.simulation.integrator))},
                        {"dt", scenario.simulation.dt},
@@ -345,7 +348,7 @@ nlohmann::json error_json(const std::string& file, int line, int column, const s
 int check_scenario_json(const std::string& path) {
   const std::string file = path == "-" ? "<stdin>" : path;
   try {
-    std::cout << check_json(io::load_scenario(path)).dump(2) << "\n";
+    std::cout << check_json(scenario::load_scenario(path)).dump(2) << "\n";
     return kOk;
   } catch (const io::InputError& e) {
     std::cout << error_json(e.where().file, e.where().line, e.where().column, e.key(), e.message()).dump(2)

@@ -3,9 +3,9 @@
 #include <iostream>
 
 #include "command.hpp"
-#include "dcoupling/io/c_header.hpp"
+#include "dcoupling/codegen/c_header.hpp"
 #include "dcoupling/io/output_files.hpp"
-#include "dcoupling/io/scenario.hpp"
+#include "dcoupling/scenario/scenario.hpp"
 
 namespace dcoupling::cli {
 namespace {
@@ -15,20 +15,20 @@ struct ExportArgs {
 };
 
 int run_export(const ExportArgs& args) {
-  if (!io::is_c_prefix(args.prefix)) {
+  if (!codegen::is_c_prefix(args.prefix)) {
     std::cerr
         << "error: --prefix: expected a C identifier ([A-Za-z_][A-Za-z0-9_]*, at most 32 characters), got '"
         << args.prefix << "'\n";
     return kBadInput;
   }
-  const auto precision = args.precision == "float" ? io::HeaderPrecision::single_precision
-                                                   : io::HeaderPrecision::double_precision;
-  const io::YamlValue root = io::load_yaml_file(args.scenario);
-  const io::Scenario scenario = io::parse_scenario(root);
-  const io::ControllerExport model = io::controller_export(scenario, &root);
-  io::check_representable(model, precision, &root);
-  io::HeaderAccuracy accuracy;
-  const std::string header = io::c_header(model, args.prefix, precision, &accuracy);
+  const auto precision = args.precision == "float" ? codegen::HeaderPrecision::single_precision
+                                                   : codegen::HeaderPrecision::double_precision;
+  const scenario::YamlValue root = scenario::load_yaml_file(args.scenario);
+  const scenario::Scenario scenario = scenario::parse_scenario(root);
+  const codegen::ControllerExport model = codegen::controller_export(scenario, &root);
+  codegen::check_representable(model, precision, &root);
+  codegen::HeaderAccuracy accuracy;
+  const std::string header = codegen::c_header(model, args.prefix, precision, &accuracy);
   if (args.out.empty()) {
     std::cout << header;
   } else {
@@ -38,7 +38,7 @@ int run_export(const ExportArgs& args) {
   // A firmware engineer reads this before flashing: the figure the header states.
   std::cerr << "accuracy (" << args.precision << ", exact ranges, twice the anchors' box): estimate "
             << accuracy.estimate_bound << " m, estimate_available " << accuracy.available_bound << " m\n";
-  if (precision == io::HeaderPrecision::single_precision && accuracy.available_bound > 1e-3)
+  if (precision == codegen::HeaderPrecision::single_precision && accuracy.available_bound > 1e-3)
     std::cerr
         << "warning: float arithmetic loses more than 1 mm for these anchors; consider --precision double\n";
   return kOk;

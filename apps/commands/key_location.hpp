@@ -5,16 +5,16 @@
 #include <optional>
 #include <string_view>
 
-#include "dcoupling/io/scenario.hpp"
-#include "dcoupling/io/yaml_reader.hpp"
+#include "dcoupling/scenario/scenario.hpp"
+#include "dcoupling/scenario/yaml_reader.hpp"
 
 namespace dcoupling::cli {
 
 /// The line and column of `path` (e.g. controller, law); of its deepest key present when the
 /// rest is missing; the file alone when none is.
-inline io::SourceLocation key_location(const io::Scenario& scenario,
+inline io::SourceLocation key_location(const scenario::Scenario& scenario,
                                        std::initializer_list<std::string_view> path) {
-  std::optional<io::YamlValue> at = io::load_yaml_text(scenario.text, scenario.source);
+  std::optional<scenario::YamlValue> at = scenario::load_yaml_text(scenario.text, scenario.source);
   io::SourceLocation where{scenario.source, 0, 0};
   for (const std::string_view key : path) {
     at = at->is_map() ? at->find(key) : std::nullopt;

@@ -13,9 +13,9 @@
 #include <variant>
 
 #include "command.hpp"
-#include "dcoupling/io/scenario.hpp"
 #include "dcoupling/runtime/dds_ranges.hpp"
 #include "dcoupling/runtime/transport.hpp"
+#include "dcoupling/scenario/scenario.hpp"
 #include "key_location.hpp"
 #include "number_checks.hpp"
 #ifdef DCOUPLING_HAVE_DDS
@@ -51,7 +51,7 @@ runtime::IdList id_list(const std::string& text, int count, const char* option, 
 }
 
 // What live refuses for a formation, and why (docs: README "On a robot").
-void check_live_formation(const io::Scenario& scenario, const FormationProblem& formation,
+void check_live_formation(const scenario::Scenario& scenario, const FormationProblem& formation,
                           const LiveArgs& args) {
   if (!std::holds_alternative<DistanceCoupledFormation>(formation.controller))
     throw io::InputError(key_location(scenario, {"controller", "law"}), "controller.law",
@@ -98,7 +98,7 @@ std::unique_ptr<runtime::DdsRangeInput> subscribe_ranges(const std::string& spec
 }
 
 int run_live(const LiveArgs& args) {
-  const io::Scenario scenario = io::load_scenario(args.scenario);
+  const scenario::Scenario scenario = scenario::load_scenario(args.scenario);
   runtime::LiveOptions options;
   options.track = args.track;
   options.range_sigma = args.range_sigma;

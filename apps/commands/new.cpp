@@ -14,7 +14,7 @@
 #include "command.hpp"
 #include "dcoupling/control/formation_laws.hpp"
 #include "dcoupling/io/output_files.hpp"
-#include "dcoupling/io/scenario.hpp"
+#include "dcoupling/scenario/scenario.hpp"
 
 namespace dcoupling::cli {
 namespace {
@@ -28,7 +28,7 @@ struct KeyRow {
   bool set = false;                          ///< in use in the templates (else commented out)
   std::string value2, value3;                ///< the template's value in 2-D / 3-D (value3 empty: as 2-D)
   bool doc_only = false;                     ///< a row of the document with no key of its own
-  /// A law's key (io::formation_law_key_docs): the laws it belongs to, with the template's value
+  /// A law's key (scenario::formation_law_key_docs): the laws it belongs to, with the template's value
   /// under each; empty for the keys of every law.
   std::vector<std::pair<std::string, std::string>> law_values;
 
@@ -78,14 +78,14 @@ std::vector<std::string> formation_law_names() {
 // the meanings follow the types' lead (the owners named once, in the type or in the meaning);
 // a key of some owners says whose it is. `per_owner_values`: the row keeps each owner's
 // template value (laws: the template is written for one law).
-std::vector<KeyRow> owned_rows(Section section, const std::vector<io::OwnedKeyDocs>& owners,
+std::vector<KeyRow> owned_rows(Section section, const std::vector<scenario::OwnedKeyDocs>& owners,
                                bool per_owner_values) {
   struct Owned {
     std::string owner;
-    io::KeyDoc doc;
+    scenario::KeyDoc doc;
   };
   std::vector<std::vector<Owned>> keys;  // one entry a path
-  for (const io::OwnedKeyDocs& owned : owners)
+  for (const scenario::OwnedKeyDocs& owned : owners)
     for (std::size_t i = 0; i < owned.keys.size(); ++i) {
       const auto path_is = [](const std::string& path) {
         return [&path](const std::vector<Owned>& k) { return k[0].doc.path == path; };
@@ -111,17 +111,17 @@ std::vector<KeyRow> owned_rows(Section section, const std::vector<io::OwnedKeyDo
       distinct(meanings, doc.meaning);
       whose.push_back(owner);
     }
-    const auto each = [&owned](std::string io::KeyDoc::*field, bool named) {
+    const auto each = [&owned](std::string scenario::KeyDoc::*field, bool named) {
       std::vector<std::string> out;
       for (const auto& [owner, doc] : owned) out.push_back(named ? owner + ": " + doc.*field : doc.*field);
       return out;
     };
     std::string type = types[0], meaning = meanings[0];
     if (types.size() > 1) {  // each owner's type named, the meanings in the same order
-      type = joined(each(&io::KeyDoc::type, true), "; ", "; ");
-      meaning = joined(each(&io::KeyDoc::meaning, false), " or ", " or ");
+      type = joined(each(&scenario::KeyDoc::type, true), "; ", "; ");
+      meaning = joined(each(&scenario::KeyDoc::meaning, false), " or ", " or ");
     } else if (meanings.size() > 1) {
-      meaning = joined(each(&io::KeyDoc::meaning, true), "; ", "; ");
+      meaning = joined(each(&scenario::KeyDoc::meaning, true), "; ", "; ");
     }
     if (owned.size() < owners.size()) meaning = joined(whose, ", ", " and ") + " only: " + meaning;
     KeyRow row = key(section, {owned[0].doc.path}, type, joined(defaults, "; ", "; "), meaning, false,
@@ -137,7 +137,7 @@ std::vector<KeyRow> owned_rows(Section section, const std::vector<io::OwnedKeyDo
 
 // The row of a key that names one of `owners` (controller.law, agent_model.dynamics), the first
 // being the default.
-KeyRow choice_row(Section section, const std::string& path, const std::vector<io::OwnedKeyDocs>& owners,
+KeyRow choice_row(Section section, const std::string& path, const std::vector<scenario::OwnedKeyDocs>& owners,
                   std::string meaning, bool set) {
   std::vector<std::string> choices;
   for (const auto& owned : owners) choices.push_back("`" + std::string(owned.owner) + "`");
@@ -147,7 +147,7 @@ KeyRow choice_row(Section section, const std::string& path, const std::vector<io
 
 // controller.law and every law's keys, from the law list.
 std::vector<KeyRow> law_rows() {
-  const auto laws = io::formation_law_key_docs();
+  const auto laws = scenario::formation_law_key_docs();
   KeyRow law = choice_row(Section::formation, "controller.law", laws, "which law", true);
   for (const auto& owned : laws) law.law_values.emplace_back(owned.owner, owned.owner);
   std::vector<KeyRow> rows{law};
@@ -157,7 +157,7 @@ std::vector<KeyRow> law_rows() {
 
 // agent_model.dynamics and every body's keys, from the body list.
 std::vector<KeyRow> body_rows() {
-  const auto bodies = io::agent_body_key_docs();
+  const auto bodies = scenario::agent_body_key_docs();
   std::vector<KeyRow> rows{choice_row(Section::common, "agent_model.dynamics", bodies,
                                       "the agents' body (see Agent models); positions are always the ranging "
                                       "point's",

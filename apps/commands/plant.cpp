@@ -12,13 +12,13 @@
 
 #include "command.hpp"
 #include "console.hpp"
-#include "dcoupling/io/detail/summary_json.hpp"
-#include "dcoupling/io/formation_output.hpp"
-#include "dcoupling/io/homing_output.hpp"
 #include "dcoupling/io/number_format.hpp"
 #include "dcoupling/io/output_files.hpp"
-#include "dcoupling/io/scenario.hpp"
 #include "dcoupling/runtime/plant.hpp"
+#include "dcoupling/scenario/detail/summary_json.hpp"
+#include "dcoupling/scenario/formation_output.hpp"
+#include "dcoupling/scenario/homing_output.hpp"
+#include "dcoupling/scenario/scenario.hpp"
 #include "dcoupling/sim/formation_scenario.hpp"
 #include "dcoupling/studies/formation_prediction.hpp"
 #include "key_location.hpp"
@@ -100,7 +100,7 @@ std::string plant_folder(const PlantArgs& args) {
 
 // A formation: the bodies and the inter-agent ranging here, the distance-coupled law's
 // estimates and commands from the controller (FormationControlLink); the folder is run's.
-int run_formation_plant(const PlantArgs& args, const io::Scenario& scenario) {
+int run_formation_plant(const PlantArgs& args, const scenario::Scenario& scenario) {
   const auto problem_owner = scenario.formation_problem();
   const FormationProblem& problem = *problem_owner;
   if (!std::holds_alternative<DistanceCoupledFormation>(problem.controller))
@@ -123,7 +123,7 @@ int run_formation_plant(const PlantArgs& args, const io::Scenario& scenario) {
   io::StagedOutput out(out_dir);
   std::ofstream& trajectory = out.open("trajectory.csv");
   std::ofstream& metrics = out.open("metrics.csv");
-  io::FormationCsvStream csv(trajectory, metrics, n, true, problem.model.state_column_names(n));
+  scenario::FormationCsvStream csv(trajectory, metrics, n, true, problem.model.state_column_names(n));
   ControllerEnds ends;
   open_ends(args, ends);
   runtime::PlantLink link(ends.to(), ends.from(), problem.target_in_force(0), options);
@@ -133,7 +133,7 @@ int run_formation_plant(const PlantArgs& args, const io::Scenario& scenario) {
   });
   csv.flush();
   out.write("summary.json",
-            io::formation_summary(scenario, problem, start, result, prediction).dump(2) + "\n");
+            scenario::formation_summary(scenario, problem, start, result, prediction).dump(2) + "\n");
   out.commit();
   folder.commit();
   std::cerr << "plant (" << (args.lockstep ? "lockstep" : "real time") << "): formation "
@@ -146,7 +146,7 @@ int run_formation_plant(const PlantArgs& args, const io::Scenario& scenario) {
 }
 
 int run_plant(const PlantArgs& args) {
-  const io::Scenario scenario = io::load_scenario(args.scenario);
+  const scenario::Scenario scenario = scenario::load_scenario(args.scenario);
   if (args.spawn.empty() == args.commands.empty())
     throw io::InputError({}, "--commands",
                          "either --commands (where the controller's command lines come from) or --spawn",
@@ -161,7 +161,7 @@ int run_plant(const PlantArgs& args) {
   io::StagedOutput out(out_dir);
   std::ofstream& trajectory = out.open("trajectory.csv");
   std::ofstream& metrics = out.open("metrics.csv");
-  io::HomingCsvStream csv(trajectory, metrics, n, prepared.problem.model.state_column_names(n));
+  scenario::HomingCsvStream csv(trajectory, metrics, n, prepared.problem.model.state_column_names(n));
   ControllerEnds ends;
   open_ends(args, ends);
   runtime::PlantLink link(ends.to(), ends.from(), n, prepared.agents, options);
@@ -171,7 +171,7 @@ int run_plant(const PlantArgs& args) {
         simulate_homing(prepared.problem, prepared.agents, scenario.simulation, scenario.seed, &csv, &link);
   });
   csv.flush();
-  out.write("summary.json", io::homing_summary(scenario, prepared, result).dump(2) + "\n");
+  out.write("summary.json", scenario::homing_summary(scenario, prepared, result).dump(2) + "\n");
   out.commit();
   folder.commit();
   std::cerr << "plant (" << (args.lockstep ? "lockstep" : "real time") << "): " << to_string(result.status)

@@ -8,13 +8,13 @@
 #include <optional>
 
 #include "command.hpp"
-#include "dcoupling/io/detail/summary_json.hpp"
-#include "dcoupling/io/formation_output.hpp"
-#include "dcoupling/io/homing_output.hpp"
 #include "dcoupling/io/number_format.hpp"
 #include "dcoupling/io/output_files.hpp"
-#include "dcoupling/io/scenario.hpp"
 #include "dcoupling/plot/figures.hpp"
+#include "dcoupling/scenario/detail/summary_json.hpp"
+#include "dcoupling/scenario/formation_output.hpp"
+#include "dcoupling/scenario/homing_output.hpp"
+#include "dcoupling/scenario/scenario.hpp"
 #include "prediction_warnings.hpp"
 #include "run_progress.hpp"
 
@@ -37,7 +37,7 @@ void warn_large_output(const io::OutputFolder& folder, const SimulationOptions& 
                        int trajectory_columns, int metrics_columns, std::int64_t metrics_rows) {
   const std::int64_t samples = sim.step_count() / sim.record_every + 2;
   const double bytes =
-      io::estimated_csv_bytes(samples, agents, trajectory_columns, metrics_columns, metrics_rows);
+      scenario::estimated_csv_bytes(samples, agents, trajectory_columns, metrics_columns, metrics_rows);
   folder.require_space(bytes, "this run's trajectory.csv and metrics.csv");
   if (bytes < 1e9) return;
   std::cerr << "note: this run writes about " << std::setprecision(3) << bytes / 1e9
@@ -107,7 +107,7 @@ class MinDistanceRecord {
 class HomingRunObserver : public HomingObserver {
  public:
   // figures false (--figures none): no figure data is kept.
-  HomingRunObserver(io::HomingCsvStream& csv, const io::StagedOutput& out, int agents, int dimension,
+  HomingRunObserver(scenario::HomingCsvStream& csv, const io::StagedOutput& out, int agents, int dimension,
                     bool figures)
       : csv_(csv),
         out_(out),
@@ -138,7 +138,7 @@ class HomingRunObserver : public HomingObserver {
   const plot::DecimatedBlocks& values() const { return values_; }
 
  private:
-  io::HomingCsvStream& csv_;
+  scenario::HomingCsvStream& csv_;
   const io::StagedOutput& out_;
   bool figures_;
   plot::DecimatedBlocks paths_, values_;
@@ -147,8 +147,8 @@ class HomingRunObserver : public HomingObserver {
 
 class FormationRunObserver : public FormationObserver {
  public:
-  FormationRunObserver(io::FormationCsvStream& csv, const io::StagedOutput& out, int agents, int dimension,
-                       bool with_estimates, bool figures)
+  FormationRunObserver(scenario::FormationCsvStream& csv, const io::StagedOutput& out, int agents,
+                       int dimension, bool with_estimates, bool figures)
       : csv_(csv),
         out_(out),
         figures_(figures),
@@ -183,7 +183,7 @@ class FormationRunObserver : public FormationObserver {
   const plot::DecimatedBlocks& values() const { return values_; }
 
  private:
-  io::FormationCsvStream& csv_;
+  scenario::FormationCsvStream& csv_;
   const io::StagedOutput& out_;
   bool figures_;
   plot::DecimatedBlocks paths_, values_;
@@ -191,13 +191,13 @@ class FormationRunObserver : public FormationObserver {
   bool with_estimates_;
 };
 
-int run_formation(const io::Scenario& scenario, const RunArgs& args) {
+int run_formation(const scenario::Scenario& scenario, const RunArgs& args) {
   const auto problem_owner = scenario.formation_problem();
   const FormationProblem& problem = *problem_owner;
   const Eigen::MatrixXd start = formation_start(scenario.formation(), scenario.seed);
   const auto prediction = predict_formation(problem, scenario.formation(), scenario.simulation, start);
   warn_formation_unstable(prediction);
-  print_warnings(io::formation_warnings(problem, prediction, scenario.simulation));
+  print_warnings(scenario::formation_warnings(problem, prediction, scenario.simulation));
   const bool with_estimates = problem.has_estimates();
   const int n = problem.dimension(), m = problem.agent_count();
   const auto state_columns = problem.model.state_column_names(n);
@@ -207,7 +207,7 @@ int run_formation(const io::Scenario& scenario, const RunArgs& args) {
   io::StagedOutput out(args.out_dir);
   std::ofstream& trajectory = out.open("trajectory.csv");
   std::ofstream& metrics = out.open("metrics.csv");
-  io::FormationCsvStream csv(trajectory, metrics, n, with_estimates, state_columns);
+  scenario::FormationCsvStream csv(trajectory, metrics, n, with_estimates, state_columns);
   FormationRunObserver observer(csv, out, m, n, with_estimates, args.formats.any());
   MinDistanceRecord distances(out, problem.safety);
   observer.distances = &distances;
@@ -219,7 +219,7 @@ int run_formation(const io::Scenario& scenario, const RunArgs& args) {
   }
   csv.flush();
   out.write("summary.json",
-            io::formation_summary(scenario, problem, start, result, prediction).dump(2) + "\n");
+            scenario::formation_summary(scenario, problem, start, result, prediction).dump(2) + "\n");
   plot::Renderer renderer(args.formats);
   std::vector<plot::Figure> figures;
   if (args.formats.any()) {
@@ -255,11 +255,11 @@ int run_formation(const io::Scenario& scenario, const RunArgs& args) {
   return kOk;
 }
 
-int run_homing(const io::Scenario& scenario, const RunArgs& args) {
+int run_homing(const scenario::Scenario& scenario, const RunArgs& args) {
   const auto prepared_owner = scenario.prepared_homing();
   const PreparedHoming& prepared = *prepared_owner;
   warn_unstable(prepared.prediction, prepared.problem.model);
-  print_warnings(io::homing_warnings(prepared, scenario.simulation));
+  print_warnings(scenario::homing_warnings(prepared, scenario.simulation));
   const int n = scenario.homing().dimension();
   const int agents = static_cast<int>(prepared.agents.size());
   const auto state_columns = prepared.problem.model.state_column_names(n);
@@ -269,7 +269,7 @@ int run_homing(const io::Scenario& scenario, const RunArgs& args) {
   io::StagedOutput out(args.out_dir);
   std::ofstream& trajectory = out.open("trajectory.csv");
   std::ofstream& metrics = out.open("metrics.csv");
-  io::HomingCsvStream csv(trajectory, metrics, n, state_columns);
+  scenario::HomingCsvStream csv(trajectory, metrics, n, state_columns);
   HomingRunObserver observer(csv, out, agents, n, args.formats.any());
   MinDistanceRecord distances(out, prepared.problem.safety);
   observer.distances = &distances;
@@ -281,7 +281,7 @@ int run_homing(const io::Scenario& scenario, const RunArgs& args) {
         simulate_homing(prepared.problem, prepared.agents, scenario.simulation, scenario.seed, &progress);
   }
   csv.flush();
-  out.write("summary.json", io::homing_summary(scenario, prepared, result).dump(2) + "\n");
+  out.write("summary.json", scenario::homing_summary(scenario, prepared, result).dump(2) + "\n");
   plot::Renderer renderer(args.formats);
   std::vector<plot::Figure> figures;
   if (args.formats.any()) {
@@ -314,7 +314,7 @@ int run_homing(const io::Scenario& scenario, const RunArgs& args) {
 }
 
 int run_scenario(const std::string& path, const RunArgs& args) {
-  const io::Scenario scenario = io::load_scenario(path);
+  const scenario::Scenario scenario = scenario::load_scenario(path);
   return scenario.is_formation() ? run_formation(scenario, args) : run_homing(scenario, args);
 }
 

@@ -18,11 +18,11 @@
 #include "dcoupling/io/number_format.hpp"
 #include "dcoupling/io/output_files.hpp"
 #include "dcoupling/io/roa_output.hpp"
-#include "dcoupling/io/scenario.hpp"
-#include "dcoupling/io/scenario_override.hpp"
 #include "dcoupling/io/sweep_checkpoint.hpp"
-#include "dcoupling/io/yaml_reader.hpp"
 #include "dcoupling/plot/gnuplot.hpp"
+#include "dcoupling/scenario/scenario.hpp"
+#include "dcoupling/scenario/scenario_override.hpp"
+#include "dcoupling/scenario/yaml_reader.hpp"
 #include "dcoupling/studies/parallel.hpp"
 #include "dcoupling/studies/sweep.hpp"
 #include "dcoupling/studies/sweep_schedule.hpp"
@@ -84,13 +84,14 @@ SweepKeyAxis parse_vary(const std::string& text) {
     throw InvalidInput("--vary", "KEY=FROM:TO:STEP (e.g. noise.magnitude=0:0.2:0.05)", "'" + text + "'");
   const std::string key = text.substr(0, eq), range = text.substr(eq + 1);
   try {
-    (void)io::parse_key_path(key);
+    (void)scenario::parse_key_path(key);
   } catch (const InvalidInput& e) {
     throw e.renamed("--vary");
   }
   const auto [from, to, step] = parse_range_numbers(range, "--vary " + key);
   try {
-    return io::key_axis(key, from, to, step);  // the one rounding of swept values (io/scenario_sweep.hpp)
+    return scenario::key_axis(key, from, to,
+                              step);  // the one rounding of swept values (scenario/scenario_sweep.hpp)
   } catch (const std::invalid_argument&) {
     throw range_error(range, "--vary " + key);
   }
@@ -160,9 +161,9 @@ std::string read_scenario_bytes(const std::string& path) {
 
 SweepSetup setup_sweep(const SweepArgs& args, const std::string& scenario_text, int threads) {
   const std::string name = args.scenario == "-" ? "<stdin>" : args.scenario;
-  const io::YamlValue root = io::load_yaml_text(scenario_text, name);
-  const io::Scenario scenario = io::parse_scenario(root);
-  io::refuse_time_varying_targets(root, kSweepRefusesSchedules);
+  const scenario::YamlValue root = scenario::load_yaml_text(scenario_text, name);
+  const scenario::Scenario scenario = scenario::parse_scenario(root);
+  scenario::refuse_time_varying_targets(root, kSweepRefusesSchedules);
   SweepSetup setup;
   SweepSpec& spec = setup.spec;
   if (!args.rotations.empty()) spec.rotations_deg = parse_range(args.rotations, "--rotations");

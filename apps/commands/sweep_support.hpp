@@ -3,16 +3,16 @@
 #include <string>
 
 #include "console.hpp"  // terminal_progress
-#include "dcoupling/io/scenario.hpp"
-#include "dcoupling/io/scenario_sweep.hpp"
 #include "dcoupling/plot/gnuplot.hpp"
+#include "dcoupling/scenario/scenario.hpp"
+#include "dcoupling/scenario/scenario_sweep.hpp"
 #include "dcoupling/studies/sweep.hpp"
 
 namespace dcoupling::cli {
 
 // The trial set-up moved to the io library (the Python bindings use it too).
-using io::make_scenario_sweep;
-using io::ScenarioSweep;
+using scenario::make_scenario_sweep;
+using scenario::ScenarioSweep;
 
 std::vector<double> parse_range(const std::string& text, const std::string& option);
 plot::Figure roa_figure(const std::string& name, const std::string& data_file, const std::string& title,

@@ -4,7 +4,7 @@
 
 #include "common.hpp"
 #include "dcoupling/estimation/distance_coupled_estimator.hpp"
-#include "dcoupling/io/scenario.hpp"
+#include "dcoupling/scenario/scenario.hpp"
 
 namespace dcoupling::python {
 namespace {
@@ -27,7 +27,7 @@ double seconds_since(std::chrono::steady_clock::time_point start) {
 }
 
 // Seconds per run of prepare + start + simulate_formation (recording, or not).
-double formation_core_seconds(const io::Scenario& s, bool record, int repeats) {
+double formation_core_seconds(const scenario::Scenario& s, bool record, int repeats) {
   py::gil_scoped_release release;
   const auto start = std::chrono::steady_clock::now();
   for (int i = 0; i < repeats; ++i) {

@@ -6,7 +6,7 @@
 #include "common.hpp"
 #include "dcoupling/estimation/distance_coupled_estimator.hpp"
 #include "dcoupling/geometry/kabsch.hpp"
-#include "dcoupling/io/detail/summary_json.hpp"
+#include "dcoupling/scenario/detail/summary_json.hpp"
 
 namespace dcoupling::python {
 
@@ -142,7 +142,7 @@ rows they stop on Ctrl-C (KeyboardInterrupt).
       .def_property_readonly("anchor_count", &DistanceCoupledEstimator::anchor_count)
       .def_property_readonly("pairs",
                              [](const DistanceCoupledEstimator& e) {
-                               return json_value_to_python(io::pair_set_json(e.pair_set()));
+                               return json_value_to_python(scenario::pair_set_json(e.pair_set()));
                              })
       .def_property_readonly("pair_list", &DistanceCoupledEstimator::pairs)
       .def("matrix_A", [](const DistanceCoupledEstimator& e) { return matrix_to(e.matrix_A()); })

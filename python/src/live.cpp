@@ -7,8 +7,8 @@
 #include <optional>
 
 #include "common.hpp"
-#include "dcoupling/io/scenario.hpp"
 #include "dcoupling/runtime/live_controller.hpp"
+#include "dcoupling/scenario/scenario.hpp"
 
 namespace dcoupling::python {
 namespace {
@@ -20,7 +20,7 @@ using runtime::LiveController;
 // Owns what the controller refers to (the scenario's prepared task) beside the controller.
 class Live {
  public:
-  Live(std::shared_ptr<io::Scenario> scenario, bool track, std::optional<double> range_sigma)
+  Live(std::shared_ptr<scenario::Scenario> scenario, bool track, std::optional<double> range_sigma)
       : scenario_(std::move(scenario)) {
     runtime::LiveOptions options;
     options.track = track;
@@ -77,7 +77,7 @@ class Live {
     return d;
   }
 
-  std::shared_ptr<io::Scenario> scenario_;
+  std::shared_ptr<scenario::Scenario> scenario_;
   std::shared_ptr<const PreparedHoming> homing_;
   std::shared_ptr<const FormationProblem> formation_;
   std::optional<LiveController> controller_;
@@ -95,7 +95,7 @@ and returns {"t", "agent", "estimate", "command", "status", "ranges", "covarianc
 "ok", or "held" (too few ranges: the last estimate held). zero(agent, t, "stale"|"stopped")
 is a zero command. The same estimator, tracker and controller as `dcoupling run`.
 )")
-      .def(py::init<std::shared_ptr<io::Scenario>, bool, std::optional<double>>(), py::arg("scenario"),
+      .def(py::init<std::shared_ptr<scenario::Scenario>, bool, std::optional<double>>(), py::arg("scenario"),
            py::arg("track") = false, py::arg("range_sigma") = py::none())
       .def("step", &Live::step, py::arg("agent"), py::arg("t"), py::arg("ranges"))
       .def("zero", &Live::zero, py::arg("agent"), py::arg("t"), py::arg("status") = "stopped")

@@ -6,15 +6,15 @@
 #include <type_traits>
 
 #include "common.hpp"
-#include "dcoupling/io/detail/summary_json.hpp"
-#include "dcoupling/io/scenario.hpp"
-#include "dcoupling/io/yaml_reader.hpp"
+#include "dcoupling/scenario/detail/summary_json.hpp"
+#include "dcoupling/scenario/scenario.hpp"
+#include "dcoupling/scenario/yaml_reader.hpp"
 
 namespace dcoupling::python {
 
 namespace {
 
-using io::Scenario;
+using scenario::Scenario;
 
 py::dict simulation_dict(const SimulationOptions& o) {
   py::dict d;
@@ -47,11 +47,12 @@ py::dict noise_dict(const NoiseModel& noise) {
 bool homing(const Scenario& s) { return s.is_homing(); }
 
 // `controller:` as the scenario spells it, read and checked: a formation's law writes its own
-// keys (io::law_parameters_json), so a new law's keys come here with nothing named.
+// keys (scenario::law_parameters_json), so a new law's keys come here with nothing named.
 py::dict controller_dict(const Scenario& s) {
-  const nlohmann::json controller = homing(s) ? nlohmann::json{{"gain", io::matrix_rows(s.homing().gain)},
-                                                               {"pairs", io::pair_set_json(s.homing().pairs)}}
-                                              : io::law_parameters_json(s.formation().law);
+  const nlohmann::json controller = homing(s)
+                                        ? nlohmann::json{{"gain", scenario::matrix_rows(s.homing().gain)},
+                                                         {"pairs", scenario::pair_set_json(s.homing().pairs)}}
+                                        : scenario::law_parameters_json(s.formation().law);
   py::dict d;  // "law" first, as a scenario file writes it (JSON objects sort their keys)
   if (controller.contains("law")) d["law"] = json_value_to_python(controller["law"]);
   for (const auto& [key, value] : controller.items())
@@ -94,11 +95,11 @@ void bind_common_attributes(ScenarioClass& scenario) {
                                                 : s.formation().agent_count();
                              })
       .def_property_readonly("simulation", [](const Scenario& s) { return simulation_dict(s.simulation); })
-      .def_property_readonly(
-          "agent_model",
-          [](const Scenario& s) {
-            return json_to_python(io::agent_model_json(homing(s) ? s.homing().model : s.formation().model));
-          })
+      .def_property_readonly("agent_model",
+                             [](const Scenario& s) {
+                               return json_to_python(scenario::agent_model_json(
+                                   homing(s) ? s.homing().model : s.formation().model));
+                             })
       .def_property_readonly(
           "noise",
           [](const Scenario& s) { return noise_dict(homing(s) ? s.homing().noise : s.formation().noise); })
@@ -192,12 +193,12 @@ start_positions (m, n) X(0). Attributes of the other task are None.
 
   m.def(
       "load_scenario",
-      [](const std::string& path) { return std::make_shared<Scenario>(io::load_scenario(path)); },
+      [](const std::string& path) { return std::make_shared<Scenario>(scenario::load_scenario(path)); },
       py::arg("path"));
   m.def(
       "_scenario_from_text",
       [](const std::string& text, const std::string& name) {
-        auto s = std::make_shared<Scenario>(io::parse_scenario(io::load_yaml_text(text, name)));
+        auto s = std::make_shared<Scenario>(scenario::parse_scenario(scenario::load_yaml_text(text, name)));
         s->text = text;
         return s;
       },

@@ -9,17 +9,17 @@
 #include <variant>
 
 #include "common.hpp"
-#include "dcoupling/io/detail/summary_json.hpp"
-#include "dcoupling/io/formation_output.hpp"
-#include "dcoupling/io/homing_output.hpp"
 #include "dcoupling/io/number_format.hpp"
-#include "dcoupling/io/scenario.hpp"
+#include "dcoupling/scenario/detail/summary_json.hpp"
+#include "dcoupling/scenario/formation_output.hpp"
+#include "dcoupling/scenario/homing_output.hpp"
+#include "dcoupling/scenario/scenario.hpp"
 #include "dcoupling/studies/formation_prediction.hpp"
 
 namespace dcoupling::python {
 namespace {
 
-using io::Scenario;
+using scenario::Scenario;
 
 // Samples a run records: every record_every-th step plus the final state.
 std::size_t expected_samples(const SimulationOptions& o) {
@@ -112,11 +112,11 @@ struct Result {
     if (const auto* f = std::get_if<FormationRun>(&run)) {
       const auto prediction =
           predict_formation(*f->problem, f->scenario->formation(), f->scenario->simulation, f->start);
-      summary_cache =
-          json_to_python(io::formation_summary(*f->scenario, *f->problem, f->start, f->result, prediction));
+      summary_cache = json_to_python(
+          scenario::formation_summary(*f->scenario, *f->problem, f->start, f->result, prediction));
     } else {
       const auto& h = std::get<HomingRun>(run);
-      summary_cache = json_to_python(io::homing_summary(*h.scenario, *h.prepared, h.result));
+      summary_cache = json_to_python(scenario::homing_summary(*h.scenario, *h.prepared, h.result));
     }
     return summary_cache;
   }
@@ -305,7 +305,7 @@ py::object predict(const Scenario& s) {
   if (s.is_homing()) {
     const auto prepared_owner = s.prepared_homing();
     const PreparedHoming& prepared = *prepared_owner;
-    return json_to_python(io::prediction_json(prepared.prediction, prepared.agents, s.simulation));
+    return json_to_python(scenario::prediction_json(prepared.prediction, prepared.agents, s.simulation));
   }
   const auto problem_owner = s.formation_problem();
   const FormationProblem& problem = *problem_owner;
@@ -313,8 +313,8 @@ py::object predict(const Scenario& s) {
     py::gil_scoped_release release;
     return predict_formation(problem, s.formation(), s.simulation, formation_start(s.formation(), s.seed));
   }();
-  if (!prediction) return json_to_python(io::unknown_formation_prediction_json(problem));
-  return json_to_python(io::formation_prediction_json(*prediction, s.simulation));
+  if (!prediction) return json_to_python(scenario::unknown_formation_prediction_json(problem));
+  return json_to_python(scenario::formation_prediction_json(*prediction, s.simulation));
 }
 
 }  // namespace

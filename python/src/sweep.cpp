@@ -3,7 +3,7 @@
 
 #include "common.hpp"
 #include "dcoupling/core/invalid_input.hpp"
-#include "dcoupling/io/scenario_sweep.hpp"
+#include "dcoupling/scenario/scenario_sweep.hpp"
 #include "dcoupling/studies/parallel.hpp"
 #include "dcoupling/studies/sweep.hpp"
 
@@ -46,7 +46,7 @@ std::vector<SweepKeyAxis> key_axes_from(py::handle vary) {
       throw py::value_error("vary['" + key + "']: expected (from, to, step), got " +
                             std::to_string(range.size()) + " numbers");
     try {
-      axes.push_back(io::key_axis(key, range[0], range[1], range[2]));
+      axes.push_back(scenario::key_axis(key, range[0], range[1], range[2]));
     } catch (const InvalidInput& e) {
       throw py::value_error(e.renamed("vary['" + key + "']").what());
     }
@@ -55,7 +55,7 @@ std::vector<SweepKeyAxis> key_axes_from(py::handle vary) {
 }
 
 // The grid and trial settings from the Python arguments, checked as `dcoupling sweep` checks its flags.
-SweepSpec sweep_spec(const io::Scenario& scenario, py::handle rotations, py::handle perturbations,
+SweepSpec sweep_spec(const scenario::Scenario& scenario, py::handle rotations, py::handle perturbations,
                      py::handle vary, int trials, std::optional<int> threads,
                      std::optional<std::uint64_t> seed) {
   SweepSpec spec;
@@ -119,16 +119,17 @@ py::dict roa_columns(const SweepSpec& spec, const std::vector<SweepCell>& cells)
   return out;
 }
 
-py::dict sweep(const io::Scenario& scenario, py::handle rotations, py::handle perturbations, py::handle vary,
-               int trials, std::optional<int> threads, std::optional<std::uint64_t> seed) {
+py::dict sweep(const scenario::Scenario& scenario, py::handle rotations, py::handle perturbations,
+               py::handle vary, int trials, std::optional<int> threads, std::optional<std::uint64_t> seed) {
   const SweepSpec spec = sweep_spec(scenario, rotations, perturbations, vary, trials, threads, seed);
   const bool by_rotation = !spec.rotations_deg.empty(), by_perturbation = !spec.perturbations.empty();
   const std::vector<SweepCell> cells = run_interruptible([&](const std::atomic<bool>& cancel) {
-    io::Scenario s = scenario;
+    scenario::Scenario s = scenario;
     s.simulation.cancel = &cancel;  // a trial under way stops within one step
-    const io::ScenarioSweep sw =
-        spec.keys.empty() ? io::make_scenario_sweep(s, by_rotation, by_perturbation)
-                          : io::make_scenario_sweep(s.text, s.source, spec, &cancel, io::KeySpelling::python);
+    const scenario::ScenarioSweep sw =
+        spec.keys.empty()
+            ? scenario::make_scenario_sweep(s, by_rotation, by_perturbation)
+            : scenario::make_scenario_sweep(s.text, s.source, spec, &cancel, scenario::KeySpelling::python);
     const TrialFunction trial = [&](const SweepPoint& p, std::uint64_t trial_seed) {
       if (cancel.load(std::memory_order_relaxed)) throw Cancelled();
       const TrialResult result = sw.trial(p, trial_seed);

@@ -1,7 +1,7 @@
 /* The distance-coupled position estimate (eq:distance-coupled_position, docs/theory.md §3),
    written once in C99 (also valid C++): `dcoupling export` copies this text into the header it
    emits (dck_ -> <prefix>_, DCK_ -> <PREFIX>_), and the library compiles the same text in float
-   and double for each dimension to state the header's accuracy (io/c_header.cpp). It expects
+   and double for each dimension to state the header's accuracy (codegen/c_header.cpp). It expects
    dck_real and DCK_DIMENSION to be defined; no include guard (included once per instantiation). */
 
 /* The estimator's tables: W and c of x = W d^2 + c, the anchors centred on their centroid. */

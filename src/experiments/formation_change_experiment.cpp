@@ -4,9 +4,9 @@
 #include <sstream>
 
 #include "dcoupling/experiments/reproduce.hpp"
-#include "dcoupling/io/formation_output.hpp"
 #include "dcoupling/io/output_files.hpp"
 #include "dcoupling/plot/figures.hpp"
+#include "dcoupling/scenario/formation_output.hpp"
 #include "dcoupling/sim/formation_scenario.hpp"
 #include "experiment_support.hpp"
 
@@ -40,7 +40,8 @@ struct ChangeRun {
 // Records W at the switch (the simulator measures to the shape in force) besides the CSV rows.
 class ChangeObserver : public FormationObserver {
  public:
-  ChangeObserver(ChangeRun& run, io::FormationCsvRecorder& csv, double dt) : run_(run), csv_(csv), dt_(dt) {}
+  ChangeObserver(ChangeRun& run, scenario::FormationCsvRecorder& csv, double dt)
+      : run_(run), csv_(csv), dt_(dt) {}
   void on_sample(double t, const Eigen::MatrixXd& positions, const Eigen::MatrixXd* estimates,
                  double W) override {
     if (std::abs(t - (kChangeSwitchTime - dt_)) < 0.5 * dt_) run_.W_before_switch = W;
@@ -50,7 +51,7 @@ class ChangeObserver : public FormationObserver {
 
  private:
   ChangeRun& run_;
-  io::FormationCsvRecorder& csv_;
+  scenario::FormationCsvRecorder& csv_;
   double dt_;
 };
 
@@ -64,7 +65,7 @@ ChangeRun run_change(const FormationLawParameters& law, const SimulationOptions&
   s.noise = NoiseModel::exact();
   const FormationProblem problem = prepare_formation(s);
   ChangeRun run;
-  io::FormationCsvRecorder csv(2, problem.has_estimates());
+  scenario::FormationCsvRecorder csv(2, problem.has_estimates());
   ChangeObserver observer(run, csv, options.dt);
   // The same X(0) for both laws: formation_start depends on the seed alone.
   run.result = simulate_formation(problem, formation_start(s, seed), options, seed, &observer);

@@ -7,13 +7,13 @@
 
 #include "dcoupling/experiments/reproduce.hpp"
 #include "dcoupling/geometry/transform.hpp"
-#include "dcoupling/io/detail/summary_json.hpp"
-#include "dcoupling/io/formation_output.hpp"
-#include "dcoupling/io/homing_output.hpp"
 #include "dcoupling/io/number_format.hpp"
 #include "dcoupling/io/output_files.hpp"
 #include "dcoupling/io/roa_output.hpp"
 #include "dcoupling/plot/figures.hpp"
+#include "dcoupling/scenario/detail/summary_json.hpp"
+#include "dcoupling/scenario/formation_output.hpp"
+#include "dcoupling/scenario/homing_output.hpp"
 #include "dcoupling/sim/formation_scenario.hpp"
 #include "dcoupling/studies/parallel.hpp"
 #include "dcoupling/studies/sweep.hpp"
@@ -94,7 +94,7 @@ ExperimentResult formation_large_perturbation(const ReproduceOptions& options) {
     if (!found && outcomes[t] == RunStatus::converged) shown = t, found = true;
   }
   const Eigen::MatrixXd start = formation_start(s, derive_seed(options.seed, {4, shown}));
-  io::FormationCsvRecorder recorder(2, true);
+  scenario::FormationCsvRecorder recorder(2, true);
   const FormationResult run =
       simulate_formation(problem, start, o, derive_seed(options.seed, {4, shown, 1}), &recorder);
   io::StagedOutput out(dir);
@@ -156,7 +156,7 @@ ExperimentResult formation_translated_groups(const ReproduceOptions& options) {
     }
   };
   Positions p1, p2;
-  io::FormationCsvRecorder rec1(2, false), rec2(2, false);
+  scenario::FormationCsvRecorder rec1(2, false), rec2(2, false);
   struct Both : FormationObserver {
     FormationObserver *a, *b;
     void on_sample(double t, const Eigen::MatrixXd& x, const Eigen::MatrixXd* e, double W) override {
@@ -202,7 +202,7 @@ ExperimentResult formation_translated_groups(const ReproduceOptions& options) {
   render_or_warn(w, dir);
   r.figures = {{r.id + "/trajectories.png", "Both groups' paths: the second is the first moved by r."},
                {r.id + "/formation_error.png", "W(X) of both groups over time: the curves coincide."}};
-  r.numbers = {{"r", io::to_json(r_offset)},
+  r.numbers = {{"r", scenario::to_json(r_offset)},
                {"max_offset_error_any_step", worst},
                {"final_offset_error", final_offset_error},
                {"samples", p1.samples.size()},

@@ -4,11 +4,11 @@
 #include <sstream>
 
 #include "dcoupling/experiments/reproduce.hpp"
-#include "dcoupling/io/detail/summary_json.hpp"
-#include "dcoupling/io/homing_output.hpp"
 #include "dcoupling/io/number_format.hpp"
 #include "dcoupling/io/output_files.hpp"
 #include "dcoupling/plot/figures.hpp"
+#include "dcoupling/scenario/detail/summary_json.hpp"
+#include "dcoupling/scenario/homing_output.hpp"
 #include "dcoupling/sim/homing_scenario.hpp"
 #include "dcoupling/studies/parallel.hpp"
 #include "experiment_support.hpp"
@@ -53,12 +53,12 @@ SimulationOptions homing_options(double duration) {
 struct HomingRun {
   PreparedHoming prepared;
   HomingResult result;
-  io::HomingCsvRecorder recorder{2};
+  scenario::HomingCsvRecorder recorder{2};
 };
 
 std::unique_ptr<HomingRun> run_homing(const HomingScenario& s, const SimulationOptions& o,
                                       std::uint64_t seed) {
-  auto run = std::unique_ptr<HomingRun>(new HomingRun{prepare_homing(s), {}, io::HomingCsvRecorder(2)});
+  auto run = std::unique_ptr<HomingRun>(new HomingRun{prepare_homing(s), {}, scenario::HomingCsvRecorder(2)});
   run->result = simulate_homing(run->prepared.problem, run->prepared.agents, o, seed, &run->recorder);
   return run;
 }
@@ -100,7 +100,7 @@ ExperimentResult homing_with_noise(const ReproduceOptions& options) {
     for (const auto& a : run->result.agents)
       worst_final_distance = std::max(worst_final_distance, std::sqrt(a.final_V));
     for (const auto& samples : run->recorder.samples())
-      for (const io::HomingSample& sample : samples) {
+      for (const scenario::HomingSample& sample : samples) {
         double sq = 0;
         for (Eigen::Index i = 0; i < sample.position.size(); ++i)
           sq += (sample.position[i] - sample.estimate[i]) * (sample.position[i] - sample.estimate[i]);
@@ -175,7 +175,7 @@ ExperimentResult homing_rotated_translated(const ReproduceOptions& options) {
     const auto run = run_homing(s, homing_options(4.0), options.seed);
     const Eigen::VectorXd final = run->result.agents[0].final_position;
     translation_worst = std::max(translation_worst, (final - translations[k]).norm());
-    moved.push_back({{"r", io::to_json(translations[k])}, {"final", io::to_json(final)}});
+    moved.push_back({{"r", scenario::to_json(translations[k])}, {"final", scenario::to_json(final)}});
     translation_csv += run->recorder.trajectory_rows(k);
   }
   out.write("trajectory_translations.csv", translation_csv);

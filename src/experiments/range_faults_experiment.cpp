@@ -10,10 +10,10 @@
 
 #include "dcoupling/analysis/formation_linearization.hpp"
 #include "dcoupling/experiments/reproduce.hpp"
-#include "dcoupling/io/formation_output.hpp"
 #include "dcoupling/io/number_format.hpp"
 #include "dcoupling/io/output_files.hpp"
 #include "dcoupling/plot/figures.hpp"
+#include "dcoupling/scenario/formation_output.hpp"
 #include "dcoupling/sim/formation_scenario.hpp"
 #include "dcoupling/studies/parallel.hpp"
 #include "experiment_support.hpp"

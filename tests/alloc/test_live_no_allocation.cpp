@@ -6,8 +6,8 @@
 #include <string>
 
 #include "allocation_counter.hpp"
-#include "dcoupling/io/scenario.hpp"
 #include "dcoupling/runtime/live_session.hpp"
+#include "dcoupling/scenario/scenario.hpp"
 
 using namespace dcoupling;
 using namespace dcoupling::runtime;
@@ -24,7 +24,7 @@ struct Discard : CommandSink {
 
 TEST(LiveNoAllocation, EpochsInCommandsOutAllocateNothingOnceWarm) {
   if (!dcoupling::testing::allocation_counting()) GTEST_SKIP() << "allocation counting unavailable";
-  const io::Scenario s = io::parse_scenario(io::load_yaml_text(R"(task: homing
+  const scenario::Scenario s = scenario::parse_scenario(scenario::load_yaml_text(R"(task: homing
 anchors: [[0, 0, 0], [8, 0, 0], [8, 6, 0], [0, 6, 0], [0, 0, 3], [8, 0, 3], [8, 6, 3], [0, 6, 3]]
 controller: {gain: -2, pairs: all}
 agents:
@@ -61,7 +61,7 @@ TEST(LiveNoAllocation, FormationEpochsAllocateNothingOnceWarm) {
   if (!dcoupling::testing::allocation_counting()) GTEST_SKIP() << "allocation counting unavailable";
   // A formation: each agent's ranges to the others, the law's command over the group; a
   // formation_schedule switching shapes inside the measured epochs.
-  const io::Scenario s = io::parse_scenario(io::load_yaml_text(R"(task: formation
+  const scenario::Scenario s = scenario::parse_scenario(scenario::load_yaml_text(R"(task: formation
 formation_schedule:
   - {t: 0, formation: [[0, 0], [4, 0], [4, 3], [0, 3]]}
   - {t: 0.2, formation: [[0, 0], [5, 0], [2, 3], [1, 1]]}

@@ -9,13 +9,13 @@
 #include <cstring>
 #include <sstream>
 
+#include "../../src/codegen/c_header_emulation.hpp"
 #include "cli_harness.hpp"
+#include "dcoupling/codegen/c_header.hpp"
 #include "dcoupling/control/agent_model.hpp"
 #include "dcoupling/core/random.hpp"
-#include "dcoupling/io/c_header.hpp"
-#include "../../src/io/c_header_emulation.hpp"
 #include "dcoupling/io/input_error.hpp"
-#include "dcoupling/io/scenario.hpp"
+#include "dcoupling/scenario/scenario.hpp"
 #include "dcoupling/sim/formation_simulation.hpp"
 
 using namespace dcoupling::testing;
@@ -77,7 +77,7 @@ std::vector<double> numbers(const std::string& line) {
 TEST(ExportCli, HomingHeaderRecoversExactPositionsAndTheLibrarysCommand) {
   for (const char* name : {"homing.yaml", "homing_3d.yaml"}) {
     const fs::path scenario = source_dir() / "examples" / name;
-    const dcoupling::io::Scenario s = dcoupling::io::load_scenario(scenario.string());
+    const dcoupling::scenario::Scenario s = dcoupling::scenario::load_scenario(scenario.string());
     const auto& h = s.homing();
     const Eigen::MatrixXd& anchors = h.believed_anchors;
     const int n = h.dimension(), agents = static_cast<int>(h.targets.cols());
@@ -113,7 +113,7 @@ TEST(ExportCli, HomingHeaderRecoversExactPositionsAndTheLibrarysCommand) {
 
 TEST(ExportCli, FormationHeaderMatchesTheLibrarysPerAgentEstimate) {
   const fs::path scenario = source_dir() / "examples" / "formation.yaml";
-  const dcoupling::io::Scenario s = dcoupling::io::load_scenario(scenario.string());
+  const dcoupling::scenario::Scenario s = dcoupling::scenario::load_scenario(scenario.string());
   const dcoupling::FormationProblem problem = dcoupling::prepare_formation(s.formation());
   const auto& law = std::get<dcoupling::DistanceCoupledFormation>(problem.controller);
   const int n = law.dimension(), m = law.agent_count();
@@ -323,12 +323,12 @@ TEST(ExportCli, HeaderArithmeticIsWhatTheToolEmulatesBitForBit) {
   const fs::path reference_pairs = write_scenario(scenario_dir, "{reference: 2}");
   scenarios.push_back(reference_pairs);
   for (const auto& scenario : scenarios) {
-    const dcoupling::io::Scenario s = dcoupling::io::load_scenario(scenario.string());
-    const auto model = dcoupling::io::controller_export(s);
-    for (const auto precision : {dcoupling::io::HeaderPrecision::single_precision,
-                                 dcoupling::io::HeaderPrecision::double_precision}) {
-      const bool single = precision == dcoupling::io::HeaderPrecision::single_precision;
-      write_file(dir / "dc.h", dcoupling::io::c_header(model, "dc", precision));
+    const dcoupling::scenario::Scenario s = dcoupling::scenario::load_scenario(scenario.string());
+    const auto model = dcoupling::codegen::controller_export(s);
+    for (const auto precision : {dcoupling::codegen::HeaderPrecision::single_precision,
+                                 dcoupling::codegen::HeaderPrecision::double_precision}) {
+      const bool single = precision == dcoupling::codegen::HeaderPrecision::single_precision;
+      write_file(dir / "dc.h", dcoupling::codegen::c_header(model, "dc", precision));
       write_file(dir / "driver.c", kBitsDriver);
       const std::string build = "cc -std=c99 -O2 -ffp-contract=off -Wall -Wextra -Werror -I" +
                                 dir.path().string() + " " + (dir / "driver.c").string() + " -o " +
@@ -366,15 +366,16 @@ TEST(ExportCli, HeaderArithmeticIsWhatTheToolEmulatesBitForBit) {
         ASSERT_LT(trial, ranges.size());
         std::string expected;
         char text[40];
-        const Eigen::VectorXd x = dcoupling::io::emulate_header_estimate(model, precision, ranges[trial]);
+        const Eigen::VectorXd x =
+            dcoupling::codegen::emulate_header_estimate(model, precision, ranges[trial]);
         for (Eigen::Index r = 0; r < n; ++r) {
           std::snprintf(text, sizeof text, single ? "%08llx " : "%016llx ",
                         static_cast<unsigned long long>(bits_of(x[r], single)));
           expected += text;
         }
         Eigen::VectorXd y = Eigen::VectorXd::Constant(n, -7.0);
-        const int code = dcoupling::io::emulate_header_estimate_available(model, precision, ranges[trial],
-                                                                          heard[trial], y);
+        const int code = dcoupling::codegen::emulate_header_estimate_available(
+            model, precision, ranges[trial], heard[trial], y);
         accepted += code == 0;
         expected += std::to_string(code) + " ";
         for (Eigen::Index r = 0; r < n; ++r) {
@@ -393,11 +394,11 @@ TEST(ExportCli, HeaderArithmeticIsWhatTheToolEmulatesBitForBit) {
 
 TEST(ExportCli, FloatHeaderStatesItsAccuracyAndKeepsIt) {
   const fs::path scenario = source_dir() / "examples" / "firmware" / "room_8_anchors.yaml";
-  const dcoupling::io::Scenario s = dcoupling::io::load_scenario(scenario.string());
-  const auto model = dcoupling::io::controller_export(s);
-  const auto single = dcoupling::io::HeaderPrecision::single_precision;
-  dcoupling::io::HeaderAccuracy accuracy;
-  const std::string header = dcoupling::io::c_header(model, "dc", single, &accuracy);
+  const dcoupling::scenario::Scenario s = dcoupling::scenario::load_scenario(scenario.string());
+  const auto model = dcoupling::codegen::controller_export(s);
+  const auto single = dcoupling::codegen::HeaderPrecision::single_precision;
+  dcoupling::codegen::HeaderAccuracy accuracy;
+  const std::string header = dcoupling::codegen::c_header(model, "dc", single, &accuracy);
   // Stated in the comment and as macros; under a millimetre for this room (float).
   EXPECT_NE(header.find("cond(A^T A) = "), std::string::npos);
   EXPECT_NE(header.find("101 x 101 grid over twice the anchors' bounding box [-5, 15] x [-3, 9]"),
@@ -418,12 +419,13 @@ TEST(ExportCli, FloatHeaderStatesItsAccuracyAndKeepsIt) {
     Eigen::Vector2d x(rng.uniform(-5, 15), rng.uniform(-3, 9));
     Eigen::VectorXd d(model.anchors.cols());
     for (Eigen::Index i = 0; i < d.size(); ++i) d[i] = (x - model.anchors.col(i)).norm();
-    worst = std::max(worst, (dcoupling::io::emulate_header_estimate(model, single, d) - x).norm());
+    worst = std::max(worst, (dcoupling::codegen::emulate_header_estimate(model, single, d) - x).norm());
   }
   EXPECT_LE(worst, accuracy.estimate_bound);
   // The double header's figure is at rounding level.
-  dcoupling::io::HeaderAccuracy in_double;
-  (void)dcoupling::io::c_header(model, "dc", dcoupling::io::HeaderPrecision::double_precision, &in_double);
+  dcoupling::codegen::HeaderAccuracy in_double;
+  (void)dcoupling::codegen::c_header(model, "dc", dcoupling::codegen::HeaderPrecision::double_precision,
+                                     &in_double);
   EXPECT_LT(in_double.estimate_bound, 1e-12);
   EXPECT_LT(in_double.estimate_bound, accuracy.estimate_bound * 1e-6);
 }
@@ -437,8 +439,10 @@ TEST(ExportCli, CentredFormKeepsFloatAccurateFarFromTheOrigin) {
   write_file(scenario,
              "task: homing\nanchors: [[1000, 1000], [1010, 1000], [1010, 1006], [1000, 1006]]\n"
              "controller: {gain: -1}\nagents:\n  - {start: [1001, 1001], target: [1005, 1003]}\n");
-  const auto model = dcoupling::io::controller_export(dcoupling::io::load_scenario(scenario.string()));
-  const auto acc = dcoupling::io::header_accuracy(model, dcoupling::io::HeaderPrecision::single_precision);
+  const auto model =
+      dcoupling::codegen::controller_export(dcoupling::scenario::load_scenario(scenario.string()));
+  const auto acc =
+      dcoupling::codegen::header_accuracy(model, dcoupling::codegen::HeaderPrecision::single_precision);
   EXPECT_LT(acc.estimate_bound, 1e-3);
   EXPECT_LT(acc.available_bound, 1e-3);
   // The oracle of the alternative: x = -1/2 S^-1 sum (a_i - mean)(d_i^2 - |a_i|^2), all in float.
@@ -474,9 +478,9 @@ TEST(ExportCli, RefusesWhatTheHeaderCannotExpressNamingTheKey) {
            {"noise: {model: none, dropout: 0.1}\n", "noise.dropout"},
            {"controller: {gain: -1, saturation: 2}\n", "controller.saturation"},
            {"agents:\n  - {target: [0, 0], speed: 1}\n", "agents[0].speed"}}) {
-    const auto root = dcoupling::io::load_yaml_text("task: homing\n" + text, "s.yaml");
+    const auto root = dcoupling::scenario::load_yaml_text("task: homing\n" + text, "s.yaml");
     try {
-      dcoupling::io::check_exportable_keys(root);
+      dcoupling::codegen::check_exportable_keys(root);
       ADD_FAILURE() << "accepted " << text;
     } catch (const dcoupling::io::InputError& e) {
       const std::string what = e.what();
@@ -485,14 +489,14 @@ TEST(ExportCli, RefusesWhatTheHeaderCannotExpressNamingTheKey) {
           << what;
     }
   }
-  const auto fine = dcoupling::io::load_yaml_text(
+  const auto fine = dcoupling::scenario::load_yaml_text(
       "task: homing\nanchors: [[0, 0], [1, 0], [0, 1]]\nanchor_error: {rotation: 10}\ncontroller: {gain: -1, "
       "pairs: all}\n"
       "agents:\n  - {start: [1, 1], target: [0, 0], heading: 90}\nnoise: {model: none}\nseed: 3\nsimulation: "
       "{dt: 0.1}\n"
       "agent_model: {dynamics: unicycle, offset: 0.1}\n",
       "s.yaml");
-  EXPECT_NO_THROW(dcoupling::io::check_exportable_keys(fine));
+  EXPECT_NO_THROW(dcoupling::codegen::check_exportable_keys(fine));
   // A precision the header does not have: a usage error, exit 2, nothing written.
   TempDir dir("export");
   const auto r = run_dcoupling({"export", (source_dir() / "examples" / "homing.yaml").string(), "--precision",
@@ -531,7 +535,7 @@ int main(void) {
   const auto r = run_dcoupling({"export", scenario.string(), "--out", (dir / "dc.h").string()});
   ASSERT_EQ(r.exit_code, 0) << r.err;
   write_file(dir / "driver.c", driver);
-  const dcoupling::io::Scenario s = dcoupling::io::load_scenario(scenario.string());
+  const dcoupling::scenario::Scenario s = dcoupling::scenario::load_scenario(scenario.string());
   const Eigen::MatrixXd& anchors = s.homing().believed_anchors;
   std::vector<Eigen::Vector2d> positions;
   std::ostringstream input;
@@ -630,7 +634,7 @@ int main(void) {
         run_dcoupling({"export", (dir / "s.yaml").string(), "--out", (dir / "dc.h").string()});
     ASSERT_EQ(exported.exit_code, 0) << exported.err;
     const dcoupling::AgentModel model =
-        dcoupling::io::load_scenario((dir / "s.yaml").string()).homing().model;
+        dcoupling::scenario::load_scenario((dir / "s.yaml").string()).homing().model;
     // Commands from inside to well past the limits; velocities / headings all round.
     Rng rng(43, {});
     std::ostringstream input;

@@ -1,5 +1,6 @@
 # find_package(dcoupling) from outside, against an installed tree.
-#   -D MODE=static  install this build tree; build the consumer with core + io, then with the
+#   -D MODE=static  install this build tree; build the consumer with core + scenario (which
+#                   brings io), with core + io while yaml-cpp cannot be found, then with the
 #                   core alone while yaml-cpp and nlohmann_json cannot be found
 #   -D MODE=shared  configure and build the core alone as a shared library, beside BUILD_DIR
 #                   (BUILD_SHARED_LIBS=ON, DCOUPLING_BUILD_IO=OFF), install it, build the
@@ -16,10 +17,12 @@ set(flags -DCMAKE_BUILD_TYPE=Release -DCMAKE_CXX_COMPILER=${CONSUMER_CXX_COMPILE
           "-DCMAKE_SHARED_LINKER_FLAGS=${CONSUMER_SHARED_LINKER_FLAGS}")
 set(prefix ${WORK_DIR}/prefix)
 
-# Configures, builds and runs the consumer: consumer(<name> <components> <expect io> [cmake args...]).
-function(consumer name components expect_io)
+# Configures, builds and runs the consumer:
+# consumer(<name> <components> <expect io> <expect scenario> [cmake args...]).
+function(consumer name components expect_io expect_scenario)
   run("consumer ${name} configure" ${CMAKE_COMMAND} -S ${SOURCE_DIR}/tests/consumer -B ${WORK_DIR}/${name}
-      -DCMAKE_PREFIX_PATH=${prefix} ${flags} "-DCONSUMER_COMPONENTS=${components}" -DEXPECT_IO=${expect_io} ${ARGN})
+      -DCMAKE_PREFIX_PATH=${prefix} ${flags} "-DCONSUMER_COMPONENTS=${components}" -DEXPECT_IO=${expect_io}
+      -DEXPECT_SCENARIO=${expect_scenario} ${ARGN})
   run("consumer ${name} build" ${CMAKE_COMMAND} --build ${WORK_DIR}/${name})
   run("consumer ${name} run" ${WORK_DIR}/${name}/consumer)
   message(STATUS "${name}: ${run_output}")
@@ -36,7 +39,8 @@ if(MODE STREQUAL "static")
     endif()
   endforeach()
   # Internals are not installed: the experiments (the program's reproduce) and detail/ headers.
-  foreach(f include/dcoupling/experiments include/dcoupling/io/detail include/dcoupling/export.hpp)
+  foreach(f include/dcoupling/experiments include/dcoupling/io/detail include/dcoupling/scenario/detail
+            include/dcoupling/export.hpp)
     if(EXISTS ${prefix}/${f})
       message(FATAL_ERROR "installed, but internal: ${f}")
     endif()
@@ -58,8 +62,9 @@ if(MODE STREQUAL "static")
       message(FATAL_ERROR "${f} names the build-only dcoupling_warnings target")
     endif()
   endforeach()
-  consumer(with_io "core,io" TRUE)  # commas: a ";" would split the argument
-  consumer(core_only "core" FALSE ${core_only})
+  consumer(with_scenario "core,scenario" TRUE TRUE)  # commas: a ";" would split the argument
+  consumer(io_without_yaml "core,io" TRUE FALSE -DCMAKE_DISABLE_FIND_PACKAGE_yaml-cpp=ON)
+  consumer(core_only "core" FALSE FALSE ${core_only})
   run("installed dcoupling --version" ${prefix}/bin/dcoupling --version)
   if(NOT run_output MATCHES "dcoupling ${VERSION}")
     message(FATAL_ERROR "dcoupling --version printed '${run_output}', expected 'dcoupling ${VERSION}'")
@@ -86,9 +91,11 @@ elseif(MODE STREQUAL "shared")
   if(NOT EXISTS ${libdir}/libdcoupling.so.${major_minor})
     message(FATAL_ERROR "no soname link libdcoupling.so.${major_minor}")
   endif()
-  if(EXISTS ${libdir}/libdcoupling_io.so OR EXISTS ${libdir}/cmake/dcoupling/dcoupling-io-targets.cmake)
-    message(FATAL_ERROR "DCOUPLING_BUILD_IO=OFF installed the io component")
-  endif()
+  foreach(component io scenario codegen)
+    if(EXISTS ${libdir}/libdcoupling_${component}.so OR EXISTS ${libdir}/cmake/dcoupling/dcoupling-${component}-targets.cmake)
+      message(FATAL_ERROR "DCOUPLING_BUILD_IO=OFF installed the ${component} component")
+    endif()
+  endforeach()
   # The export list: the API is there, Eigen's template instances are not.
   run("nm" ${NM} -D --defined-only ${library})
   if(NOT run_output MATCHES "_ZN9dcoupling24DistanceCoupledEstimatorC[12]E")
@@ -98,7 +105,7 @@ elseif(MODE STREQUAL "shared")
     string(REGEX MATCH "_ZNK?5Eigen[^\n]*" first "${run_output}")
     message(FATAL_ERROR "the shared core exports Eigen's template instances, e.g. ${first}")
   endif()
-  consumer(shared_core_only "core" FALSE ${core_only})
+  consumer(shared_core_only "core" FALSE FALSE ${core_only})
 else()
   message(FATAL_ERROR "MODE must be static or shared, got '${MODE}'")
 endif()

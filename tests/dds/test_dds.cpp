@@ -20,10 +20,10 @@
 #include <string>
 #include <thread>
 
-#include "dcoupling/io/scenario.hpp"
 #include "dcoupling/runtime/dds_publisher.hpp"
 #include "dcoupling/runtime/dds_ranges.hpp"
 #include "dcoupling/runtime/live_session.hpp"
+#include "dcoupling/scenario/scenario.hpp"
 
 extern "C" {
 #include "range_messages.h"
@@ -129,7 +129,7 @@ TEST(Dds, TheTestsArePinnedToLoopback) {
 
 TEST(Dds, PosesAndTwistsCarryEveryFieldUnderTheRos2Names) {
   ASSERT_NE(std::getenv("CYCLONEDDS_URI"), nullptr);
-  const io::Scenario s = io::parse_scenario(io::load_yaml_text(R"(task: homing
+  const scenario::Scenario s = scenario::parse_scenario(scenario::load_yaml_text(R"(task: homing
 anchors: [[-5, -5], [5, -5], [0, 5]]
 controller: {gain: -5, pairs: all}
 agents:

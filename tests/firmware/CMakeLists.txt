@@ -31,7 +31,7 @@ endif()
 
 add_executable(dcoupling_firmware_tests test_firmware.cpp ../cli/cli_harness.cpp)
 target_include_directories(dcoupling_firmware_tests PRIVATE ../cli ../support)
-target_link_libraries(dcoupling_firmware_tests PRIVATE dcoupling::io GTest::gtest_main dcoupling_warnings)
+target_link_libraries(dcoupling_firmware_tests PRIVATE dcoupling::codegen GTest::gtest_main dcoupling_warnings)
 target_compile_definitions(dcoupling_firmware_tests PRIVATE ${firmware_defs})
 dcoupling_test_paths(dcoupling_firmware_tests PROGRAM "$<TARGET_FILE:dcoupling_cli>")
 add_dependencies(dcoupling_firmware_tests dcoupling_cli)

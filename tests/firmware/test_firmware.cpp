@@ -16,7 +16,7 @@
 #include "cli_harness.hpp"
 #include "dcoupling/core/random.hpp"
 #include "dcoupling/estimation/distance_coupled_estimator.hpp"
-#include "dcoupling/io/scenario.hpp"
+#include "dcoupling/scenario/scenario.hpp"
 #include "dcoupling/sim/formation_simulation.hpp"
 #include "dcoupling/sim/homing_scenario.hpp"
 
@@ -51,7 +51,7 @@ struct Controller {
 };
 
 Controller controller_of(const fs::path& scenario) {
-  const dcoupling::io::Scenario s = dcoupling::io::load_scenario(scenario.string());
+  const dcoupling::scenario::Scenario s = dcoupling::scenario::load_scenario(scenario.string());
   if (s.is_homing()) {
     const auto prepared = dcoupling::prepare_homing(s.homing());
     return {prepared.problem.estimator, s.homing().gain, s.homing().targets};
@@ -372,7 +372,7 @@ void check_safety_against_library(const std::string& body, const std::string& pr
   TempDir dir("firmware_safety");
   const fs::path scenario = dir / "safety.yaml";
   write_file(scenario, safety_scenario(body));
-  const dcoupling::io::Scenario s = dcoupling::io::load_scenario(scenario.string());
+  const dcoupling::scenario::Scenario s = dcoupling::scenario::load_scenario(scenario.string());
   const auto set =
       dcoupling::testing::make_barrier_cases(*s.homing().safety, s.homing().model, 2, 9, 30, 2031);
   const Controller c = controller_of(scenario);

@@ -18,11 +18,13 @@ set(allowed_studies core geometry estimation control analysis sim studies)  # ru
 set(allowed_localization core geometry estimation localization)
 set(core_folders core geometry estimation control analysis sim studies localization)
 set(allowed_io ${core_folders} io)
+set(allowed_scenario ${core_folders} io scenario)  # yaml scenario files and their runs' records
+set(allowed_codegen ${core_folders} io scenario codegen)  # the exported header (its kernels: below)
 set(allowed_plot ${core_folders} io plot)
-set(allowed_experiments ${core_folders} io plot experiments)
+set(allowed_experiments ${core_folders} io scenario plot experiments)
 set(allowed_runtime ${core_folders} io runtime)  # beside plot and experiments: the live loop
-set(allowed_codegen "")  # src/codegen/*.h: C kernels the exported header carries as they are
-set(layers core geometry estimation control analysis sim studies localization io plot experiments runtime codegen)
+set(layers core geometry estimation control analysis sim studies localization io scenario codegen plot
+           experiments runtime)
 
 set(violations "")
 # A new folder must take its place in the order above before anything checks it.

@@ -17,10 +17,10 @@
 
 #include "dcoupling/analysis/formation_linearization.hpp"
 #include "dcoupling/control/formation_controller.hpp"
-#include "dcoupling/io/detail/summary_json.hpp"
-#include "dcoupling/io/formation_output.hpp"
-#include "dcoupling/io/homing_output.hpp"
-#include "dcoupling/io/scenario.hpp"
+#include "dcoupling/scenario/detail/summary_json.hpp"
+#include "dcoupling/scenario/formation_output.hpp"
+#include "dcoupling/scenario/homing_output.hpp"
+#include "dcoupling/scenario/scenario.hpp"
 #include "dcoupling/sim/formation_scenario.hpp"
 #include "dcoupling/sim/homing_scenario.hpp"
 #include "eigen_testing.hpp"
@@ -297,17 +297,17 @@ TEST(AgentModel, ModelColumnsAndTheirHeaders) {
   AgentModel unicycle = UnicycleBody{.offset = 0.2};
   EXPECT_EQ(unicycle.state_size(2), 3);
   EXPECT_EQ(unicycle.state_column_names(2), std::vector<std::string>{"heading"});
-  EXPECT_EQ(io::trajectory_header(2, true, unicycle.state_column_names(2)),
+  EXPECT_EQ(scenario::trajectory_header(2, true, unicycle.state_column_names(2)),
             "t,agent,x,y,est_x,est_y,heading\n");
-  EXPECT_EQ(io::trajectory_header(3, false, twice.state_column_names(3)), "t,agent,x,y,z,vx,vy,vz\n");
-  EXPECT_EQ(io::trajectory_header(2, true, {}), "t,agent,x,y,est_x,est_y\n");
+  EXPECT_EQ(scenario::trajectory_header(3, false, twice.state_column_names(3)), "t,agent,x,y,z,vx,vy,vz\n");
+  EXPECT_EQ(scenario::trajectory_header(2, true, {}), "t,agent,x,y,est_x,est_y\n");
 }
 
 namespace {
 
 std::string error_of(const std::string& text) {
   try {
-    io::parse_scenario(io::load_yaml_text(text, "test.yaml"));
+    scenario::parse_scenario(scenario::load_yaml_text(text, "test.yaml"));
   } catch (const io::InputError& e) {
     return e.what();
   }
@@ -323,7 +323,7 @@ const std::string kFormation =
 }  // namespace
 
 TEST(AgentModelScenario, ReadsEveryKey) {
-  const io::Scenario h = io::parse_scenario(io::load_yaml_text(
+  const scenario::Scenario h = scenario::parse_scenario(scenario::load_yaml_text(
       kHoming + "agent_model: {dynamics: unicycle, offset: 0.2, max_speed: 1.5, max_turn_rate: 3}\n",
       "t.yaml"));
   const auto* unicycle = h.homing().model.as<UnicycleBody>();
@@ -332,20 +332,20 @@ TEST(AgentModelScenario, ReadsEveryKey) {
   EXPECT_EQ(unicycle->offset, 0.2);
   EXPECT_EQ(unicycle->max_speed, 1.5);
   EXPECT_EQ(unicycle->max_turn_rate, 3.0);
-  const io::Scenario f = io::parse_scenario(
-      io::load_yaml_text(kFormation + "start: {perturbation: 1, heading: [0, 90, 180, -90]}\n"
-                                      "agent_model: {dynamics: unicycle, offset: 0.5}\n",
-                         "t.yaml"));
+  const scenario::Scenario f = scenario::parse_scenario(
+      scenario::load_yaml_text(kFormation + "start: {perturbation: 1, heading: [0, 90, 180, -90]}\n"
+                                            "agent_model: {dynamics: unicycle, offset: 0.5}\n",
+                               "t.yaml"));
   ASSERT_EQ(f.formation().start.headings.size(), 4);
   EXPECT_DOUBLE_EQ(f.formation().start.headings[1], kPi / 2);
-  const io::Scenario d = io::parse_scenario(io::load_yaml_text(
+  const scenario::Scenario d = scenario::parse_scenario(scenario::load_yaml_text(
       kFormation +
           "start: {perturbation: 1}\nagent_model: {dynamics: double-integrator, damping: [[3, 0], [1, 2]]}\n",
       "t.yaml"));
   ASSERT_NE(d.formation().model.as<DoubleIntegratorBody>(), nullptr);
   EXPECT_EQ(d.formation().model.as<DoubleIntegratorBody>()->damping,
             (Eigen::MatrixXd(2, 2) << 3, 0, 1, 2).finished());
-  const io::Scenario plain = io::parse_scenario(io::load_yaml_text(kHoming, "t.yaml"));
+  const scenario::Scenario plain = scenario::parse_scenario(scenario::load_yaml_text(kHoming, "t.yaml"));
   EXPECT_NE(plain.homing().model.as<SingleIntegratorBody>(), nullptr);
   EXPECT_FALSE(plain.homing().model.saturates());
 }
@@ -549,21 +549,21 @@ TEST(AgentBodyRegistry, EveryBodyParsesByNameAndComesBackInSummaryAndCheck) {
   ASSERT_EQ(names.front(), SingleIntegratorBody::name);  // the default: no agent_model key
   for (const std::string_view name : names) {
     ASSERT_TRUE(required.count(name)) << name << ": give its required keys in this test";
-    const io::Scenario s =
-        io::parse_scenario(io::load_yaml_text(kHoming + "agent_model: {dynamics: " + std::string(name) +
-                                                  ", max_speed: 1.5" + required.at(name) + "}\n",
-                                              "t.yaml"));
+    const scenario::Scenario s = scenario::parse_scenario(
+        scenario::load_yaml_text(kHoming + "agent_model: {dynamics: " + std::string(name) +
+                                     ", max_speed: 1.5" + required.at(name) + "}\n",
+                                 "t.yaml"));
     const AgentModel& model = s.homing().model;
     EXPECT_EQ(model.name(), name);
     EXPECT_EQ(model.max_speed(), 1.5) << name;
     EXPECT_EQ(model.body.index(),
               static_cast<std::size_t>(std::find(names.begin(), names.end(), name) - names.begin()));
-    ASSERT_TRUE(io::writes_agent_model(model)) << name;  // saturated: never the paper's plain body
-    const nlohmann::json summary = io::agent_model_json(model);
+    ASSERT_TRUE(scenario::writes_agent_model(model)) << name;  // saturated: never the paper's plain body
+    const nlohmann::json summary = scenario::agent_model_json(model);
     EXPECT_EQ(summary.at("dynamics"), std::string(name));
     EXPECT_EQ(summary.at("max_speed"), 1.5) << name;
     std::ostringstream check;
-    io::write_agent_model_check(model, check);
+    scenario::write_agent_model_check(model, check);
     EXPECT_THAT(check.str(), HasSubstr("  agent model " + std::string(name) + ","));
     EXPECT_THAT(check.str(), HasSubstr("max_speed 1.5"));
     EXPECT_THAT(check.str(), HasSubstr("prediction: " + model.prediction_note()));

@@ -14,7 +14,7 @@
 #include <string>
 #include <vector>
 
-#include "dcoupling/io/formation_output.hpp"
+#include "dcoupling/scenario/formation_output.hpp"
 
 using namespace dcoupling;
 
@@ -70,10 +70,10 @@ TEST(FormationCsvStream, EveryNumberRoundTripsInTheFewestDigits) {
   const int n = 3, m = 37, samples = 300;  // about 2 MB: the buffer is handed on several times
   std::mt19937_64 rng(27);
   std::ostringstream trajectory, metrics;
-  io::FormationCsvRecorder recorder(n, true, {"vx", "vy", "vz"});
+  scenario::FormationCsvRecorder recorder(n, true, {"vx", "vy", "vz"});
   std::vector<double> written;
   {
-    io::FormationCsvStream stream(trajectory, metrics, n, true, {"vx", "vy", "vz"});
+    scenario::FormationCsvStream stream(trajectory, metrics, n, true, {"vx", "vy", "vz"});
     std::size_t drawn = 0;
     for (int s = 0; s < samples; ++s) {
       Eigen::MatrixXd x(n, m), e(n, m), v(n, m);
@@ -133,7 +133,7 @@ TEST(FormationCsvStream, EveryNumberRoundTripsInTheFewestDigits) {
 TEST(FormationCsvStream, ANonFiniteSampleIsNotWritten) {
   std::ostringstream trajectory, metrics;
   {
-    io::FormationCsvStream stream(trajectory, metrics, 2, false);
+    scenario::FormationCsvStream stream(trajectory, metrics, 2, false);
     Eigen::MatrixXd x(2, 3);
     x << 1, 2, 3, 4, 5, 6;
     stream.on_sample(0.0, x, nullptr, 1.5);

@@ -5,13 +5,14 @@
 #include <string>
 
 #include "dcoupling/geometry/transform.hpp"
-#include "dcoupling/io/formation_output.hpp"
-#include "dcoupling/io/scenario.hpp"
+#include "dcoupling/scenario/formation_output.hpp"
+#include "dcoupling/scenario/scenario.hpp"
 #include "eigen_testing.hpp"
 #include "test_paths.hpp"
 
 using namespace dcoupling;
 using namespace dcoupling::io;
+using namespace dcoupling::scenario;
 
 namespace {
 

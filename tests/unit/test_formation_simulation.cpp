@@ -40,7 +40,7 @@ Eigen::MatrixXd tetrahedron_plus() {
   return (Eigen::MatrixXd(3, 5) << 0, 10, 0, 0, 5, 0, 0, 10, 0, 5, 0, 0, 0, 10, 5).finished();
 }
 
-FormationScenario scenario(const Eigen::MatrixXd& Xeq, std::string_view law, double eps) {
+FormationScenario scenario_of(const Eigen::MatrixXd& Xeq, std::string_view law, double eps) {
   FormationScenario s;
   s.formation = Xeq;
   s.law = dcoupling::testing::law_named(law, -5.0 * Eigen::MatrixXd::Identity(Xeq.rows(), Xeq.rows()), 0.01);
@@ -71,7 +71,7 @@ TEST(FormationSimulation, TranslatedCopiesFollowTrajectoriesOffsetByExactlyR) {
   for (const Eigen::MatrixXd& Xeq : {square(), tetrahedron_plus()}) {
     for (const std::string_view law : dcoupling::testing::kBothLaws) {
       for (Integrator integrator : {Integrator::euler, Integrator::rk4}) {
-        const FormationScenario s = scenario(Xeq, law, 5.0);
+        const FormationScenario s = scenario_of(Xeq, law, 5.0);
         const FormationProblem problem = prepare_formation(s);
         const Eigen::MatrixXd X1 = formation_start(s, 5);
         const Eigen::VectorXd r = Eigen::VectorXd::LinSpaced(Xeq.rows(), 30.0, -20.0);
@@ -103,7 +103,7 @@ TEST(FormationSimulation, TranslatedCopiesFollowTrajectoriesOffsetByExactlyR) {
 TEST(FormationSimulation, DistanceCoupledConvergesFromSmallPerturbations) {
   for (const Eigen::MatrixXd& Xeq : {square(), tetrahedron_plus()}) {
     for (std::uint64_t seed = 1; seed <= 10; ++seed) {
-      const FormationScenario s = scenario(Xeq, DistanceCoupledFormation::name, 0.1);
+      const FormationScenario s = scenario_of(Xeq, DistanceCoupledFormation::name, 0.1);
       const Eigen::MatrixXd X0 = formation_start(s, seed);
       const FormationResult r = simulate_formation(prepare_formation(s), X0, options(20.0), seed);
       EXPECT_EQ(r.status, RunStatus::converged) << "seed " << seed << " W = " << r.final_W;
@@ -119,7 +119,7 @@ TEST(FormationSimulation, DistanceCoupledConvergesFromSmallPerturbations) {
 TEST(FormationSimulation, GradientLawConvergesToTheTargetDistances) {
   for (const Eigen::MatrixXd& Xeq : {square(), tetrahedron_plus()}) {
     for (std::uint64_t seed = 1; seed <= 10; ++seed) {
-      const FormationScenario s = scenario(Xeq, GradientFormation::name, 0.5);
+      const FormationScenario s = scenario_of(Xeq, GradientFormation::name, 0.5);
       const Eigen::MatrixXd X0 = formation_start(s, seed);
       const FormationResult r = simulate_formation(prepare_formation(s), X0, options(60.0, 1e-8), seed);
       EXPECT_EQ(r.status, RunStatus::converged) << "seed " << seed << " W = " << r.final_W;
@@ -132,7 +132,7 @@ TEST(FormationSimulation, GradientLawConvergesToTheTargetDistances) {
 }
 
 TEST(FormationSimulation, ExactFastPathAndMeasuredPathGiveTheSameRun) {
-  const FormationScenario s = scenario(tetrahedron_plus(), DistanceCoupledFormation::name, 3.0);
+  const FormationScenario s = scenario_of(tetrahedron_plus(), DistanceCoupledFormation::name, 3.0);
   FormationProblem fast = prepare_formation(s), measured = prepare_formation(s);
   measured.noise = dcoupling::testing::exact_ranges_measured_per_agent();
   const Eigen::MatrixXd X0 = formation_start(s, 3);
@@ -154,7 +154,7 @@ TEST(FormationSimulation, BothLawsDrawTheDocumentedNoiseStreams) {
   const std::uint64_t seed = 77;
   const NoiseModel noise = NoiseModel::uniform(0.5);
   for (const std::string_view law : dcoupling::testing::kBothLaws) {
-    FormationScenario s = scenario(square(), law, 2.0);
+    FormationScenario s = scenario_of(square(), law, 2.0);
     s.noise = noise;
     const FormationProblem problem = prepare_formation(s);
     const Eigen::MatrixXd X0 = formation_start(s, seed);
@@ -183,7 +183,7 @@ TEST(FormationSimulation, BothLawsDrawTheDocumentedNoiseStreams) {
 }
 
 TEST(FormationSimulation, RunsAreDeterministicForASeed) {
-  FormationScenario s = scenario(square(), DistanceCoupledFormation::name, 5.0);
+  FormationScenario s = scenario_of(square(), DistanceCoupledFormation::name, 5.0);
   s.noise = NoiseModel::gaussian(0.3);
   const FormationProblem problem = prepare_formation(s);
   const FormationResult a = simulate_formation(problem, formation_start(s, 4), options(2.0), 4);
@@ -194,7 +194,7 @@ TEST(FormationSimulation, RunsAreDeterministicForASeed) {
 }
 
 TEST(FormationSimulation, RecordsEveryKthStepAndTheFinalStateWithTheirW) {
-  const FormationScenario s = scenario(square(), DistanceCoupledFormation::name, 5.0);
+  const FormationScenario s = scenario_of(square(), DistanceCoupledFormation::name, 5.0);
   SimulationOptions o = options(1.0, 0.0);
   o.record_every = 30;
   Recorder rec;
@@ -211,7 +211,7 @@ TEST(FormationSimulation, RecordsEveryKthStepAndTheFinalStateWithTheirW) {
 }
 
 TEST(FormationSimulation, StartingInFormationConvergesAtStepZero) {
-  const FormationScenario s = scenario(square(), DistanceCoupledFormation::name, 0.0);
+  const FormationScenario s = scenario_of(square(), DistanceCoupledFormation::name, 0.0);
   Recorder rec;
   const Eigen::MatrixXd X0 = (rotation_2d(40) * square()).colwise() + Eigen::Vector2d(3, 4);
   const FormationResult r = simulate_formation(prepare_formation(s), X0, options(1.0), 1, &rec);
@@ -221,7 +221,7 @@ TEST(FormationSimulation, StartingInFormationConvergesAtStepZero) {
 }
 
 TEST(FormationSimulation, UnstableGainDivergesAndStopsAtTheThreshold) {
-  FormationScenario s = scenario(square(), DistanceCoupledFormation::name, 1.0);
+  FormationScenario s = scenario_of(square(), DistanceCoupledFormation::name, 1.0);
   dcoupling::testing::distance_coupled(s.law).gain = 5.0 * Eigen::MatrixXd::Identity(2, 2);  // the wrong sign
   Recorder rec;
   const FormationResult r =
@@ -235,7 +235,7 @@ TEST(FormationSimulation, UnstableGainDivergesAndStopsAtTheThreshold) {
 }
 
 TEST(FormationSimulation, NonFiniteStateStopsAtTheLastFiniteOne) {
-  FormationScenario s = scenario(square(), DistanceCoupledFormation::name, 1.0);
+  FormationScenario s = scenario_of(square(), DistanceCoupledFormation::name, 1.0);
   dcoupling::testing::distance_coupled(s.law).gain = 1e300 * Eigen::MatrixXd::Identity(2, 2);
   SimulationOptions o = options(1.0);
   o.diverged_above = 1e308;
@@ -249,7 +249,7 @@ TEST(FormationSimulation, NonFiniteStateStopsAtTheLastFiniteOne) {
 }
 
 TEST(FormationSimulation, StartIsThePerturbedRotatedTranslatedTarget) {
-  FormationScenario s = scenario(square(), DistanceCoupledFormation::name, 0.5);
+  FormationScenario s = scenario_of(square(), DistanceCoupledFormation::name, 0.5);
   s.start.rotation = rotation_2d(30);
   s.start.translation = Eigen::Vector2d(100, -50);
   const Eigen::MatrixXd X0 = formation_start(s, 9);
@@ -274,7 +274,7 @@ TEST(FormationSimulation, StartIsThePerturbedRotatedTranslatedTarget) {
 }
 
 TEST(FormationSimulation, RefusesInconsistentInput) {
-  const FormationScenario s = scenario(square(), DistanceCoupledFormation::name, 0.5);
+  const FormationScenario s = scenario_of(square(), DistanceCoupledFormation::name, 0.5);
   const FormationProblem problem = prepare_formation(s);
   EXPECT_THROW(simulate_formation(problem, Eigen::MatrixXd::Zero(2, 3), options(1.0), 1),
                std::invalid_argument);
@@ -284,7 +284,7 @@ TEST(FormationSimulation, RefusesInconsistentInput) {
   SimulationOptions bad = options(1.0);
   bad.dt = 0.0;
   EXPECT_THROW(simulate_formation(problem, square(), bad, 1), std::invalid_argument);
-  FormationScenario thin = scenario(Eigen::MatrixXd::Random(3, 2), GradientFormation::name, 0.5);
+  FormationScenario thin = scenario_of(Eigen::MatrixXd::Random(3, 2), GradientFormation::name, 0.5);
   EXPECT_THROW(prepare_formation(thin), std::invalid_argument);
 }
 
@@ -292,7 +292,7 @@ TEST(FormationSimulation, WithRangeNoiseBothLawsSettleInANeighbourhoodThatScales
   for (const std::string_view law : dcoupling::testing::kBothLaws) {
     for (double eps : {0.1, 1.0}) {
       for (std::uint64_t seed = 1; seed <= 5; ++seed) {
-        FormationScenario s = scenario(square(), law, 1.0);
+        FormationScenario s = scenario_of(square(), law, 1.0);
         s.noise = NoiseModel::uniform(eps);
         const FormationResult r =
             simulate_formation(prepare_formation(s), formation_start(s, seed), options(20.0, 1e-9), seed);

@@ -12,7 +12,7 @@
 #include "dcoupling/core/invalid_input.hpp"
 #include "dcoupling/estimation/distance_coupled_estimator.hpp"
 #include "dcoupling/geometry/kabsch.hpp"
-#include "dcoupling/io/scenario_override.hpp"
+#include "dcoupling/scenario/scenario_override.hpp"
 #include "dcoupling/sim/measurement.hpp"
 #include "dcoupling/studies/sweep.hpp"
 
@@ -72,7 +72,7 @@ TEST(InvalidInput, LibraryArgumentChecksCarryTheirParts) {
   const InvalidInput few = caught([] { (void)kabsch(Eigen::MatrixXd::Zero(3, 2), Eigen::MatrixXd::Zero(3, 2)); });
   EXPECT_EQ(few.field(), "kabsch");
   EXPECT_EQ(few.got(), "2");
-  const InvalidInput path = caught([] { (void)io::parse_key_path("noise..magnitude"); });
+  const InvalidInput path = caught([] { (void)scenario::parse_key_path("noise..magnitude"); });
   EXPECT_EQ(path.field(), "key path");
   EXPECT_EQ(path.got(), "'noise..magnitude' (unexpected '.')");
   const InvalidInput trials = caught([] {

@@ -10,8 +10,8 @@
 #include "dcoupling/analysis/homing_prediction.hpp"
 #include "dcoupling/estimation/pair_set.hpp"
 #include "dcoupling/geometry/distance_error.hpp"
-#include "dcoupling/io/homing_output.hpp"
 #include "dcoupling/io/roa_output.hpp"
+#include "dcoupling/scenario/homing_output.hpp"
 
 namespace dcoupling {
 namespace {
@@ -124,7 +124,7 @@ TEST(ClassifyHomingLoop, RotatedAnchorsCrossTheImaginaryAxisAtNinetyDegrees) {
 
 // The experiments compute from the recorder's numbers; its text is written from the same numbers.
 TEST(HomingCsvRecorder, SamplesAsNumbersAndRowsRelabelled) {
-  io::HomingCsvRecorder recorder(2);
+  scenario::HomingCsvRecorder recorder(2);
   recorder.on_sample(0.0, 1, Eigen::Vector2d(1.5, -2), Eigen::Vector2d(1, 0), 0.25);
   recorder.on_sample(0.0, 0, Eigen::Vector2d(3, 4), Eigen::Vector2d(0, 0), 25);
   recorder.on_sample(0.1 + 0.2, 0, Eigen::Vector2d(3, 3), Eigen::Vector2d(3, 3), 1e-300);

@@ -10,9 +10,9 @@
 #include <vector>
 
 #include "dcoupling/core/invalid_input.hpp"
-#include "dcoupling/io/scenario.hpp"
 #include "dcoupling/runtime/live_session.hpp"
 #include "dcoupling/runtime/range_lines.hpp"
+#include "dcoupling/scenario/scenario.hpp"
 
 using namespace dcoupling;
 using namespace dcoupling::runtime;
@@ -21,7 +21,9 @@ namespace {
 
 const double kNaN = std::numeric_limits<double>::quiet_NaN();
 
-io::Scenario scenario_from(const std::string& yaml) { return io::parse_scenario(io::load_yaml_text(yaml)); }
+scenario::Scenario scenario_from(const std::string& yaml) {
+  return scenario::parse_scenario(scenario::load_yaml_text(yaml));
+}
 
 // Three anchors in the plane, two agents, gain -5, exact ranges: estimates are positions.
 const char* kHoming = R"(task: homing
@@ -72,7 +74,7 @@ struct Fixture {
     o.dt = dt;
     return o;
   }
-  io::Scenario scenario;
+  scenario::Scenario scenario;
   std::shared_ptr<const PreparedHoming> prepared;
   std::shared_ptr<const FormationProblem> formation;
   LiveController controller;

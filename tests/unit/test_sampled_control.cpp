@@ -13,10 +13,10 @@
 
 #include "dcoupling/analysis/formation_linearization.hpp"
 #include "dcoupling/analysis/sampled_loop.hpp"
-#include "dcoupling/io/detail/summary_json.hpp"
-#include "dcoupling/io/homing_output.hpp"
 #include "dcoupling/io/input_error.hpp"
-#include "dcoupling/io/scenario.hpp"
+#include "dcoupling/scenario/detail/summary_json.hpp"
+#include "dcoupling/scenario/homing_output.hpp"
+#include "dcoupling/scenario/scenario.hpp"
 #include "dcoupling/sim/formation_scenario.hpp"
 #include "dcoupling/sim/homing_scenario.hpp"
 #include "eigen_testing.hpp"
@@ -407,7 +407,7 @@ std::string scenario_error(const std::string& control, const std::string& dt = "
       "agents: [{start: [1, 2]}]\nsimulation: {dt: " +
       dt + "}\ncontrol:\n" + control;
   try {
-    io::parse_scenario(io::load_yaml_text(text, "bad.yaml"));
+    scenario::parse_scenario(scenario::load_yaml_text(text, "bad.yaml"));
   } catch (const io::InputError& e) {
     return e.what();
   }
@@ -434,9 +434,9 @@ TEST(SampledScenario, SummaryPredictionIsKindSampledWithMargins) {
   const std::string text =
       "task: homing\nanchors: [[0, 0], [10, 0], [0, 10]]\ncontroller: {gain: -5}\n"
       "agents: [{start: [1, 2]}]\ncontrol: {period: 0.05, delay: 1}\n";
-  const io::Scenario scenario = io::parse_scenario(io::load_yaml_text(text, "ok.yaml"));
+  const scenario::Scenario scenario = scenario::parse_scenario(scenario::load_yaml_text(text, "ok.yaml"));
   const PreparedHoming prepared = prepare_homing(scenario.homing());
-  const auto json = io::prediction_json(prepared.prediction, prepared.agents, scenario.simulation);
+  const auto json = scenario::prediction_json(prepared.prediction, prepared.agents, scenario.simulation);
   EXPECT_EQ(json["kind"], "sampled");
   EXPECT_EQ(json["verdict"], "stable");  // T c = 0.25 < 1
   EXPECT_EQ(json["continuous"]["verdict"], "stable");

@@ -3,8 +3,8 @@
 #include <gtest/gtest.h>
 
 #include "dcoupling/io/roa_output.hpp"
-#include "dcoupling/io/scenario.hpp"
-#include "dcoupling/io/scenario_override.hpp"
+#include "dcoupling/scenario/scenario.hpp"
+#include "dcoupling/scenario/scenario_override.hpp"
 #include "dcoupling/studies/sweep.hpp"
 
 using namespace dcoupling;
@@ -21,9 +21,9 @@ const char* kText =
     "noise:\n"
     "seed: 5\n";
 
-std::string error_of(const io::YamlValue& root, const std::string& path, double value) {
+std::string error_of(const scenario::YamlValue& root, const std::string& path, double value) {
   try {
-    io::set_scenario_number(root, path, value);
+    scenario::set_scenario_number(root, path, value);
   } catch (const io::InputError& e) {
     return e.what();
   } catch (const std::invalid_argument& e) {
@@ -35,24 +35,24 @@ std::string error_of(const io::YamlValue& root, const std::string& path, double 
 }  // namespace
 
 TEST(ScenarioOverride, KeyPathsParseIntoNamesAndIndices) {
-  const auto steps = io::parse_key_path("agents[1].start[0]");
+  const auto steps = scenario::parse_key_path("agents[1].start[0]");
   ASSERT_EQ(steps.size(), 4u);
   EXPECT_EQ(steps[0].key, "agents");
   EXPECT_EQ(steps[0].index, -1);
   EXPECT_EQ(steps[1].index, 1);
   EXPECT_EQ(steps[2].key, "start");
   EXPECT_EQ(steps[3].index, 0);
-  EXPECT_EQ(io::parse_key_path("controller.gain[1][0]").size(), 4u);
-  EXPECT_EQ(io::parse_key_path("max_turn_rate").size(), 1u);
+  EXPECT_EQ(scenario::parse_key_path("controller.gain[1][0]").size(), 4u);
+  EXPECT_EQ(scenario::parse_key_path("max_turn_rate").size(), 1u);
   for (const char* bad : {"", ".a", "a.", "a..b", "a[", "a[]", "a[-1]", "a[x]", "a]", "[0]", "a b", "a,b",
                           "a=1", "a[1234567890]"})
-    EXPECT_THROW(io::parse_key_path(bad), std::invalid_argument) << bad;
+    EXPECT_THROW(scenario::parse_key_path(bad), std::invalid_argument) << bad;
 }
 
 TEST(ScenarioOverride, ANumberReplacesTheOldOneAtItsLineAndColumn) {
-  const io::YamlValue root = io::load_yaml_text(kText, "s.yaml");
-  io::set_scenario_number(root, "controller.gain", -2.5);
-  io::set_scenario_number(root, "agents[1].start[0]", 0.15);
+  const scenario::YamlValue root = scenario::load_yaml_text(kText, "s.yaml");
+  scenario::set_scenario_number(root, "controller.gain", -2.5);
+  scenario::set_scenario_number(root, "agents[1].start[0]", 0.15);
   const auto gain = root.at("controller").at("gain");
   EXPECT_EQ(gain.node().Scalar(), "-2.5");
   EXPECT_EQ(gain.location().line, 3);
@@ -62,44 +62,44 @@ TEST(ScenarioOverride, ANumberReplacesTheOldOneAtItsLineAndColumn) {
   EXPECT_EQ(x.location().line, 6);
   EXPECT_EQ(x.location().column, 13);
   // The rest of the tree is untouched, and the scenario reads the new values.
-  const io::Scenario s = io::parse_scenario(root);
+  const scenario::Scenario s = scenario::parse_scenario(root);
   EXPECT_EQ(s.homing().gain(0, 0), -2.5);
   EXPECT_EQ(s.homing().gain(1, 1), -2.5);
   EXPECT_EQ(s.homing().starts(0, 1), 0.15);
   EXPECT_EQ(s.homing().starts(1, 1), 4.0);
   EXPECT_EQ(s.homing().starts(0, 0), 1.0);
   // Shortest round trip: the double written is the double read.
-  io::set_scenario_number(root, "controller.gain", 0.1 + 0.2);
-  EXPECT_EQ(io::parse_scenario(root).homing().gain(0, 0), 0.1 + 0.2);
+  scenario::set_scenario_number(root, "controller.gain", 0.1 + 0.2);
+  EXPECT_EQ(scenario::parse_scenario(root).homing().gain(0, 0), 0.1 + 0.2);
 }
 
 TEST(ScenarioOverride, MissingKeysAndEmptyMappingsAreCreatedForTheReaderToJudge) {
-  const io::YamlValue root = io::load_yaml_text(kText, "s.yaml");
-  io::set_scenario_number(root, "simulation.dt", 0.02);   // no simulation mapping at all
-  io::set_scenario_number(root, "noise.magnitude", 0.5);  // `noise:` left empty
+  const scenario::YamlValue root = scenario::load_yaml_text(kText, "s.yaml");
+  scenario::set_scenario_number(root, "simulation.dt", 0.02);   // no simulation mapping at all
+  scenario::set_scenario_number(root, "noise.magnitude", 0.5);  // `noise:` left empty
   const auto dt = root.at("simulation").at("dt");
   EXPECT_EQ(dt.as_number(), 0.02);
   EXPECT_EQ(dt.location().line, 1);  // created: the place of its mapping (here the root)
   EXPECT_EQ(root.at("noise").at("magnitude").as_number(), 0.5);
   // The reader then decides: a magnitude without a model is refused, with its own message.
   try {
-    (void)io::parse_scenario(root);
+    (void)scenario::parse_scenario(root);
     ADD_FAILURE() << "expected an InputError";
   } catch (const io::InputError& e) {
     EXPECT_EQ(e.key(), "noise.magnitude");
     EXPECT_NE(std::string(e.what()).find("a magnitude needs noise.model"), std::string::npos) << e.what();
   }
-  const io::YamlValue fresh = io::load_yaml_text(kText, "s.yaml");
-  io::set_scenario_number(fresh, "simulation.dt", 0.02);
-  EXPECT_EQ(io::parse_scenario(fresh).simulation.dt, 0.02);
+  const scenario::YamlValue fresh = scenario::load_yaml_text(kText, "s.yaml");
+  scenario::set_scenario_number(fresh, "simulation.dt", 0.02);
+  EXPECT_EQ(scenario::parse_scenario(fresh).simulation.dt, 0.02);
   // A whole number is written as an integer, for the integer keys (1e6 is not "1e+06").
-  io::set_scenario_number(fresh, "simulation.max_steps", 1e6);
+  scenario::set_scenario_number(fresh, "simulation.max_steps", 1e6);
   EXPECT_EQ(fresh.at("simulation").at("max_steps").node().Scalar(), "1000000");
-  EXPECT_EQ(io::parse_scenario(fresh).simulation.max_steps, 1000000);
+  EXPECT_EQ(scenario::parse_scenario(fresh).simulation.max_steps, 1000000);
 }
 
 TEST(ScenarioOverride, OnlyNumbersAreReplacedAndIndicesMustExist) {
-  const io::YamlValue root = io::load_yaml_text(kText, "s.yaml");
+  const scenario::YamlValue root = scenario::load_yaml_text(kText, "s.yaml");
   EXPECT_EQ(
       error_of(root, "task", 1),
       "s.yaml:1:7: task: expected a number (only numeric keys can be swept) (for --vary task), got 'homing'");

@@ -10,8 +10,8 @@
 
 #include "dcoupling/geometry/kabsch.hpp"
 #include "dcoupling/geometry/transform.hpp"
-#include "dcoupling/io/detail/summary_json.hpp"
-#include "dcoupling/io/homing_output.hpp"
+#include "dcoupling/scenario/detail/summary_json.hpp"
+#include "dcoupling/scenario/homing_output.hpp"
 #include "dcoupling/sim/formation_scenario.hpp"
 #include "dcoupling/sim/homing_scenario.hpp"
 #include "dcoupling/sim/schedule.hpp"
@@ -135,9 +135,9 @@ TEST(Schedule, HomingConvergesOnlyOnceTheLastWaypointIsInForce) {
   EXPECT_EIGEN_NEAR(result.agents[0].final_position, Eigen::Vector2d(-1, 2), 1e-5);
   EXPECT_NEAR(rows.rows[50].V, 5.0, 1e-9);  // at the switch to [2, 1], from rest on [0, 0]
   // The summary lists the waypoints and the one in force at the end.
-  io::Scenario scenario;
+  scenario::Scenario scenario;
   scenario.set_task(s);
-  const auto summary = io::homing_summary(scenario, prepared, result);
+  const auto summary = scenario::homing_summary(scenario, prepared, result);
   EXPECT_EQ(summary["agents"][0]["in_force"]["waypoint"], 2);
   EXPECT_EQ(summary["agents"][0]["waypoints"].size(), 3u);
 }

@@ -16,8 +16,8 @@
 #include "dcoupling/analysis/sampled_loop.hpp"
 #include "dcoupling/analysis/stability.hpp"
 #include "dcoupling/core/random.hpp"
-#include "dcoupling/io/detail/summary_json.hpp"
 #include "dcoupling/io/roa_output.hpp"
+#include "dcoupling/scenario/detail/summary_json.hpp"
 #include "dcoupling/sim/formation_scenario.hpp"
 #include "dcoupling/sim/homing_scenario.hpp"
 #include "dcoupling/studies/sweep.hpp"
@@ -230,19 +230,19 @@ TEST(IntegratorVerdict, EulerOnAMarginalLoopIsUnstableAndSaysSo) {
   EXPECT_EQ(check.verdict, Verdict::unstable);
   EXPECT_NEAR(check.worst_amplification, std::sqrt(1.0025), 1e-15);
   EXPECT_EQ(check.largest_stable_dt, 0.0);
-  const auto warnings = io::homing_warnings(p, o);
+  const auto warnings = scenario::homing_warnings(p, o);
   ASSERT_EQ(warnings.size(), 1u);
   EXPECT_NE(warnings[0].find("makes the marginal linearised loop unstable"), std::string::npos)
       << warnings[0];
   EXPECT_NE(warnings[0].find("no dt is stable with euler"), std::string::npos) << warnings[0];
   EXPECT_NE(warnings[0].find("rk4 is stable for dt below 0.565685"), std::string::npos) << warnings[0];
-  const nlohmann::json j = io::prediction_json(p.prediction, p.agents, o);
+  const nlohmann::json j = scenario::prediction_json(p.prediction, p.agents, o);
   EXPECT_EQ(j["integrator_verdict"], "unstable");
   EXPECT_EQ(j["verdict"], "marginal");
   // RK4 damps the axis slightly at this dt: its discretised loop converges, no warning.
   o.integrator = Integrator::rk4;
   EXPECT_EQ(check_integrator(p.prediction.stability, o.integrator, o.dt).verdict, Verdict::stable);
-  EXPECT_TRUE(io::homing_warnings(p, o).empty());
+  EXPECT_TRUE(scenario::homing_warnings(p, o).empty());
 }
 
 // An overdamped double integrator (damping 1e4, gain -5): s² + 1e4 s + 5 = 0 has a fast root
@@ -261,7 +261,7 @@ TEST(IntegratorVerdict, OverdampedDoubleIntegratorUnderEulerWarnsWithTheLargestS
   EXPECT_EQ(check.verdict, Verdict::unstable);
   EXPECT_NEAR(check.worst_amplification, 0.01 * fast - 1, 1e-9);
   EXPECT_NEAR(check.largest_stable_dt * fast / 2, 1.0, 1e-12);
-  const auto warnings = io::homing_warnings(p, o);
+  const auto warnings = scenario::homing_warnings(p, o);
   ASSERT_EQ(warnings.size(), 1u);
   EXPECT_NE(warnings[0].find("the largest stable dt is 0.0002"), std::string::npos) << warnings[0];
 }
@@ -278,7 +278,7 @@ TEST(IntegratorVerdict, ATinyStepIsStableNotUnstable) {
     EXPECT_EQ(check.verdict, Verdict::stable) << to_string(integrator);
     EXPECT_LT(check.worst_excess, 0.0);
     EXPECT_NEAR(check.worst_excess, -2 * 5e-17, 1e-30);
-    EXPECT_TRUE(io::homing_warnings(p, o).empty()) << to_string(integrator);
+    EXPECT_TRUE(scenario::homing_warnings(p, o).empty()) << to_string(integrator);
   }
 }
 
@@ -293,7 +293,7 @@ TEST(IntegratorVerdict, LongDelaysAreComputedOrUnknownWithTheLimit) {
   EXPECT_TRUE(std::isnan(far.spectral_radius));
   EXPECT_NE(far.note.find("above the limit of " + std::to_string(kMaxLiftedSize)), std::string::npos)
       << far.note;
-  const auto w = io::sampled_warnings(far);
+  const auto w = scenario::sampled_warnings(far);
   ASSERT_EQ(w.size(), 1u);
   EXPECT_NE(w[0].find("verdict is unknown"), std::string::npos) << w[0];
 }
@@ -310,7 +310,7 @@ TEST(Unknown, AGradientGroupBeyondTheDenseLimitIsUnknownWithItsReason) {
   EXPECT_FALSE(linearization_affordable(problem.controller));
   SweepPoint point;
   EXPECT_EQ(formation_sweep_prediction(problem, s, point, false), Verdict::unknown);
-  const nlohmann::json j = io::unknown_formation_prediction_json(problem);
+  const nlohmann::json j = scenario::unknown_formation_prediction_json(problem);
   EXPECT_EQ(j["verdict"], "unknown");
   EXPECT_EQ(j["stable"], false);
   EXPECT_NE(j["reason"].get<std::string>().find("n m <= 400"), std::string::npos);
@@ -341,7 +341,7 @@ TEST(Unknown, LargeDistanceCoupledGroupIsComputedWithItsIntegratorCheck) {
   EXPECT_NEAR(prediction->at_target.largest_transverse_real_part, -250, 1e-9);
   EXPECT_EQ(prediction->integrator.verdict, Verdict::unstable);
   EXPECT_NEAR(prediction->integrator.largest_stable_dt, 2.0 / 500, 1e-13);
-  const auto warnings = io::formation_warnings(problem, prediction, o);
+  const auto warnings = scenario::formation_warnings(problem, prediction, o);
   ASSERT_FALSE(warnings.empty());
   const std::string key = "the largest stable dt is ";
   const auto at = warnings.back().find(key);

@@ -5,9 +5,10 @@
 #include <string>
 
 #include "dcoupling/io/input_error.hpp"
-#include "dcoupling/io/yaml_reader.hpp"
+#include "dcoupling/scenario/yaml_reader.hpp"
 
 using namespace dcoupling::io;
+using namespace dcoupling::scenario;
 
 namespace {
 

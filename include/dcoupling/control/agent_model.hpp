@@ -4,8 +4,8 @@
 ///  - its class in control/bodies/ (an AgentBodyClass, control/agent_body.hpp): state size,
 ///    initial state, ranging point, derivative, limits, extra output columns and its prediction,
 ///  - its line in AgentBodyVariant below,
-///  - its scenario keys, summary fields and `check` line in src/io/agent_body_keys.cpp, and
-///    its step in `dcoupling export`'s header (src/io/c_header.cpp).
+///  - its scenario keys, summary fields and `check` line in src/scenario/agent_body_keys.cpp, and
+///    its step in `dcoupling export`'s header (src/codegen/c_header.cpp).
 /// Every place that depends on the body visits the variant, so adding an alternative makes the
 /// compiler list each place that must handle it (docs/architecture.md, "Adding a body").
 ///

@@ -5,7 +5,7 @@
 ///    dvec(U)/dvec(X) at an equilibrium, which `check` and the predictions linearise with,
 ///  - its Parameters below: what a scenario's `controller:` holds, the law's name there and how
 ///    the law is built on a shape,
-///  - its scenario keys and summary fields in src/io/formation_law_keys.cpp.
+///  - its scenario keys and summary fields in src/scenario/formation_law_keys.cpp.
 /// Every place that depends on the law visits these variants, so adding an alternative here
 /// makes the compiler list each place that must handle it (docs/architecture.md, "Adding a
 /// formation law", walks through it).

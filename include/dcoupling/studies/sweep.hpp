@@ -71,7 +71,7 @@ TrialResult decode_trial(std::uint8_t byte);
 void count_trial(SweepCell& cell, const TrialResult& result);
 
 /// A swept scenario key (`sweep --vary KEY=FROM:TO:STEP`). This layer knows only its name
-/// and values; the trial and prediction functions apply them (io/scenario_sweep.hpp).
+/// and values; the trial and prediction functions apply them (scenario/scenario_sweep.hpp).
 struct SweepKeyAxis {
   std::string key;  ///< the key path, e.g. noise.magnitude (roa.csv's column name)
   std::vector<double> values;

@@ -1,7 +1,7 @@
 #pragma once
 // The scenario readers' field parsers (every task's keys), shared by scenario.cpp and
 // formation_scenario.cpp. Private to src/io: not installed; the API is load_scenario /
-// parse_scenario (dcoupling/io/scenario.hpp).
+// parse_scenario (dcoupling/scenario/scenario.hpp).
 #include <memory>
 #include <optional>
 #include <string>
@@ -9,9 +9,9 @@
 #include <variant>
 
 #include "dcoupling/core/invalid_input.hpp"
-#include "dcoupling/io/scenario.hpp"
+#include "dcoupling/scenario/scenario.hpp"
 
-namespace dcoupling::io {
+namespace dcoupling::scenario {
 
 /// Pieces shared by the scenario readers of every task.
 SimulationOptions parse_simulation(const YamlValue& value);
@@ -57,4 +57,4 @@ Variant alternative_named(std::string_view name) {
   return A{};
 }
 
-}  // namespace dcoupling::io
+}  // namespace dcoupling::scenario

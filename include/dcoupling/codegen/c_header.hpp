@@ -12,10 +12,10 @@
 #include <utility>
 #include <vector>
 
-#include "dcoupling/io/scenario.hpp"
+#include "dcoupling/scenario/scenario.hpp"
 #include "dcoupling/sim/safety.hpp"
 
-namespace dcoupling::io {
+namespace dcoupling::codegen {
 
 /// The type of every array and argument in the header (`typedef float PREFIX_real;`).
 enum class HeaderPrecision { single_precision, double_precision };
@@ -53,23 +53,24 @@ struct ControllerExport {
   std::optional<SafetySettings> safety{};
 };
 
-/// The model of a scenario. Throws InputError (located at the key) for what the header
+/// The model of a scenario. Throws io::InputError (located at the key) for what the header
 /// cannot express: the gradient law (no position estimate), and any scenario key outside
 /// the ones the export reads or knowingly leaves to the simulated world (`root` given).
-ControllerExport controller_export(const Scenario& scenario, const YamlValue* root = nullptr);
+ControllerExport controller_export(const scenario::Scenario& scenario,
+                                   const scenario::YamlValue* root = nullptr);
 
-/// Throws InputError at the first key of `root` the exported header does not express.
+/// Throws io::InputError at the first key of `root` the exported header does not express.
 /// Keys read: anchors, formation, controller.{law, gain, pairs}, agents[].target, safety (but
 /// deadlock.sidestep). Keys of
 /// the simulated world, not of the controller: anchor_error, agents[].start, start, noise,
 /// seed, simulation, task, name, description.
-void check_exportable_keys(const YamlValue& root);
+void check_exportable_keys(const scenario::YamlValue& root);
 
-/// Throws InputError (located at the key that causes it when `root` is given) when a number of
+/// Throws io::InputError (located at the key that causes it when `root` is given) when a number of
 /// the header does not fit `precision`: in float, a magnitude above FLT_MAX would print as inf
 /// and a nonzero one below FLT_MIN would flush to zero (gain -1e300, anchors 1e-40 apart).
 void check_representable(const ControllerExport& model, HeaderPrecision precision,
-                         const YamlValue* root = nullptr);
+                         const scenario::YamlValue* root = nullptr);
 
 /// True when `prefix` is a C identifier prefix: [A-Za-z_][A-Za-z0-9_]*, at most 32 characters.
 bool is_c_prefix(const std::string& prefix);
@@ -103,4 +104,4 @@ std::string c_header(const ControllerExport& model, const std::string& prefix,
                      HeaderPrecision precision = HeaderPrecision::double_precision,
                      HeaderAccuracy* accuracy = nullptr);
 
-}  // namespace dcoupling::io
+}  // namespace dcoupling::codegen

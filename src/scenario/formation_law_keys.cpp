@@ -5,13 +5,13 @@
 #include <utility>
 
 #include "dcoupling/analysis/formation_linearization.hpp"
-#include "dcoupling/io/detail/summary_json.hpp"
-#include "dcoupling/io/homing_output.hpp"
 #include "dcoupling/io/number_format.hpp"
-#include "dcoupling/io/scenario.hpp"
+#include "dcoupling/scenario/detail/summary_json.hpp"
+#include "dcoupling/scenario/homing_output.hpp"
+#include "dcoupling/scenario/scenario.hpp"
 #include "scenario_fields.hpp"
 
-namespace dcoupling::io {
+namespace dcoupling::scenario {
 namespace {
 
 // The gradient law stores its graph (the complete graph has m(m-1)/2 edges): beyond this its
@@ -30,8 +30,8 @@ std::vector<std::pair<int, int>> parse_edges(const YamlValue& value, int m) {
     for (const auto& end : ij) {
       const std::int64_t k = end.as_integer();
       if (k < 0 || k >= m)
-        throw InputError(end.location(), end.key_path(),
-                         "an agent index in [0, " + std::to_string(m - 1) + "]", std::to_string(k));
+        throw io::InputError(end.location(), end.key_path(),
+                             "an agent index in [0, " + std::to_string(m - 1) + "]", std::to_string(k));
     }
     edges.emplace_back(static_cast<int>(ij[0].as_integer()), static_cast<int>(ij[1].as_integer()));
   }
@@ -96,10 +96,11 @@ void parse_keys(GradientParameters& p, const YamlValue& controller, const YamlVa
   if (!gain.is_scalar()) gain.fail("a number k > 0 (the gradient law takes a scalar gain)");
   p.gain = gain.as_number();
   if (!(p.gain > 0.0))
-    throw InputError(gain.location(), gain.key_path(),
-                     "k > 0 for law: gradient (u_i = -k sum (|x_i - x_j|^2 - d*_ij^2)(x_i - x_j); unlike the "
-                     "distance-coupled alpha, a negative k climbs away from the formation)",
-                     format_number(p.gain));
+    throw io::InputError(
+        gain.location(), gain.key_path(),
+        "k > 0 for law: gradient (u_i = -k sum (|x_i - x_j|^2 - d*_ij^2)(x_i - x_j); unlike the "
+        "distance-coupled alpha, a negative k climbs away from the formation)",
+        io::format_number(p.gain));
   if (const auto edges = controller.find("edges")) p.edges = parse_edges(*edges, m);
 }
 
@@ -199,4 +200,4 @@ std::string law_check_text(const FormationLawVariant& law) {
   return os.str();
 }
 
-}  // namespace dcoupling::io
+}  // namespace dcoupling::scenario

@@ -1,4 +1,4 @@
-#include "dcoupling/io/formation_output.hpp"
+#include "dcoupling/scenario/formation_output.hpp"
 
 #include <algorithm>
 #include <charconv>
@@ -9,12 +9,12 @@
 
 #include "agent_body_keys.hpp"
 #include "dcoupling/geometry/distance_error.hpp"
-#include "dcoupling/io/detail/summary_json.hpp"
-#include "dcoupling/io/homing_output.hpp"
 #include "dcoupling/io/number_format.hpp"
+#include "dcoupling/scenario/detail/summary_json.hpp"
+#include "dcoupling/scenario/homing_output.hpp"
 #include "formation_law_keys.hpp"
 
-namespace dcoupling::io {
+namespace dcoupling::scenario {
 
 FormationCsvRecorder::FormationCsvRecorder(int dimension, bool with_estimates,
                                            const std::vector<std::string>& state_columns)
@@ -28,24 +28,24 @@ void FormationCsvRecorder::on_sample(double t, const Eigen::MatrixXd& positions,
   if (agent_rows_.size() < static_cast<std::size_t>(positions.cols()))
     agent_rows_.resize(static_cast<std::size_t>(positions.cols()));
   std::string time;
-  append_time(time, t);
+  io::append_time(time, t);
   for (Eigen::Index k = 0; k < positions.cols(); ++k) {
     std::string& rows = agent_rows_[static_cast<std::size_t>(k)];
     rows += time;
     rows += ',';
     rows += std::to_string(k);
-    for (Eigen::Index i = 0; i < positions.rows(); ++i) rows += ',', append_number(rows, positions(i, k));
+    for (Eigen::Index i = 0; i < positions.rows(); ++i) rows += ',', io::append_number(rows, positions(i, k));
     if (with_estimates_ && estimates)
       for (Eigen::Index i = 0; i < estimates->rows(); ++i)
-        rows += ',', append_number(rows, (*estimates)(i, k));
+        rows += ',', io::append_number(rows, (*estimates)(i, k));
     if (state_columns_.cols() == positions.cols())
       for (Eigen::Index i = 0; i < state_columns_.rows(); ++i)
-        rows += ',', append_number(rows, state_columns_(i, k));
+        rows += ',', io::append_number(rows, state_columns_(i, k));
     rows += '\n';
   }
   metrics_ += time;
   metrics_ += ',';
-  append_number(metrics_, W);
+  io::append_number(metrics_, W);
   metrics_ += '\n';
 }
 
@@ -87,34 +87,34 @@ void FormationCsvStream::on_sample(double t, const Eigen::MatrixXd& positions,
   if (!std::isfinite(W) || !positions.allFinite() ||
       (with_estimates_ && estimates && !estimates->allFinite()) || !state_columns_.allFinite())
     return;
-  char time[kMaxNumberChars] = {};
-  const auto time_length = static_cast<std::size_t>(write_number(time, rounded_time(t)) - time);
+  char time[io::kMaxNumberChars] = {};
+  const auto time_length = static_cast<std::size_t>(io::write_number(time, io::rounded_time(t)) - time);
   const bool with_state = state_columns_.cols() == positions.cols();
   const Eigen::Index numbers = positions.rows() + (with_estimates_ && estimates ? estimates->rows() : 0) +
                                (with_state ? state_columns_.rows() : 0);
   // Each row at most: time, the agent index (20 digits), each number with its comma, the newline.
   const std::size_t row_bytes =
-      time_length + 1 + 20 + static_cast<std::size_t>(numbers) * (1 + kMaxNumberChars) + 1;
+      time_length + 1 + 20 + static_cast<std::size_t>(numbers) * (1 + io::kMaxNumberChars) + 1;
   char* p = reserve_trajectory(row_bytes * static_cast<std::size_t>(positions.cols()));
   char* const begin = p;
   for (Eigen::Index k = 0; k < positions.cols(); ++k) {
-    std::memcpy(p, time, kMaxNumberChars);  // a fixed-size copy, no call; the row's other bytes follow
+    std::memcpy(p, time, io::kMaxNumberChars);  // a fixed-size copy, no call; the row's other bytes follow
     p += time_length;
     *p++ = ',';
     p = std::to_chars(p, p + 20, k).ptr;
-    for (Eigen::Index i = 0; i < positions.rows(); ++i) *p++ = ',', p = write_number(p, positions(i, k));
+    for (Eigen::Index i = 0; i < positions.rows(); ++i) *p++ = ',', p = io::write_number(p, positions(i, k));
     if (with_estimates_ && estimates)
       for (Eigen::Index i = 0; i < estimates->rows(); ++i)
-        *p++ = ',', p = write_number(p, (*estimates)(i, k));
+        *p++ = ',', p = io::write_number(p, (*estimates)(i, k));
     if (with_state)
       for (Eigen::Index i = 0; i < state_columns_.rows(); ++i)
-        *p++ = ',', p = write_number(p, state_columns_(i, k));
+        *p++ = ',', p = io::write_number(p, state_columns_(i, k));
     *p++ = '\n';
   }
   used_ += static_cast<std::size_t>(p - begin);
   metrics_.append(time, time_length);
   metrics_ += ',';
-  append_number(metrics_, W);
+  io::append_number(metrics_, W);
   metrics_ += '\n';
 }
 
@@ -236,7 +236,7 @@ nlohmann::json formation_summary(const Scenario& scenario, const FormationProble
                      {"law", std::string(problem.law_name())},
                      {"status", std::string(to_string(result.status))},
                      {"steps", result.steps},
-                     {"time", rounded_time(result.time)},
+                     {"time", io::rounded_time(result.time)},
                      {"seed", scenario.seed},
                      {"dimension", problem.dimension()},
                      {"agents", problem.agent_count()},
@@ -284,7 +284,7 @@ nlohmann::json formation_summary(const Scenario& scenario, const FormationProble
     out["shape_in_force"] = result.shape;
     if (out.contains("prediction"))
       out["prediction"]["target"] =
-          "the last shape of formation_schedule (t = " + format_number(problem.schedule.back().t) + ")";
+          "the last shape of formation_schedule (t = " + io::format_number(problem.schedule.back().t) + ")";
   }
   out["warnings"] = formation_warnings(problem, prediction, scenario.simulation);
   add_range_faults_json(out, f.noise);
@@ -296,4 +296,4 @@ nlohmann::json formation_summary(const Scenario& scenario, const FormationProble
   return out;
 }
 
-}  // namespace dcoupling::io
+}  // namespace dcoupling::scenario

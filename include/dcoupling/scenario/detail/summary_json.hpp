@@ -8,16 +8,16 @@
 #include <string>
 #include <vector>
 
-#include "dcoupling/io/formation_output.hpp"
-#include "dcoupling/io/homing_output.hpp"
+#include "dcoupling/scenario/formation_output.hpp"
+#include "dcoupling/scenario/homing_output.hpp"
 
-namespace dcoupling::io {
+namespace dcoupling::scenario {
 
-// ---- homing (src/io/homing_output.cpp) ----
+// ---- homing (src/scenario/homing_output.cpp) ----
 
 nlohmann::json to_json(const Eigen::VectorXd& v);
 nlohmann::json to_json_points(const Eigen::MatrixXd& columns);
-/// A matrix as JSON rows (src/io/formation_law_keys.cpp); adding +0.0 writes the -0 entries of
+/// A matrix as JSON rows (src/scenario/formation_law_keys.cpp); adding +0.0 writes the -0 entries of
 /// alpha I as 0.
 nlohmann::json matrix_rows(const Eigen::MatrixXd& m);
 /// The integrator check's fields (`integrator`, `dt`, `integrator_stable`, `integrator_verdict`
@@ -68,7 +68,7 @@ std::string safety_prediction_note();
 nlohmann::json homing_summary(const Scenario& scenario, const PreparedHoming& prepared,
                               const HomingResult& result);
 
-// ---- formation (src/io/formation_output.cpp, src/io/formation_law_keys.cpp) ----
+// ---- formation (src/scenario/formation_output.cpp, src/scenario/formation_law_keys.cpp) ----
 
 /// A formation scenario's `controller:` as the file spells it, read and checked: {"law": name,
 /// its keys} (matrices as rows, pairs and edges as lists [i, j]); each law writes its own keys.
@@ -103,4 +103,4 @@ nlohmann::json formation_summary(const Scenario& scenario, const FormationProble
                                  const Eigen::MatrixXd& start, const FormationResult& result,
                                  const std::optional<FormationPrediction>& prediction);
 
-}  // namespace dcoupling::io
+}  // namespace dcoupling::scenario

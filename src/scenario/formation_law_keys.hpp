@@ -5,9 +5,9 @@
 #include <string>
 
 #include "dcoupling/control/formation_laws.hpp"
-#include "dcoupling/io/yaml_reader.hpp"
+#include "dcoupling/scenario/yaml_reader.hpp"
 
-namespace dcoupling::io {
+namespace dcoupling::scenario {
 
 /// controller: {law, gain, ...}: the law named by controller.law (default: the first law,
 /// distance-coupled) with its keys read and checked; formation is the node errors about the
@@ -17,4 +17,4 @@ FormationLawParameters parse_law_keys(const YamlValue& controller, const YamlVal
 /// The law's fields of summary.json's "controller" (besides "law").
 void write_law_summary(const FormationLawVariant& law, nlohmann::json& out);
 
-}  // namespace dcoupling::io
+}  // namespace dcoupling::scenario

@@ -1,4 +1,4 @@
-#include "dcoupling/io/scenario_sweep.hpp"
+#include "dcoupling/scenario/scenario_sweep.hpp"
 
 #include <algorithm>
 #include <memory>
@@ -6,10 +6,10 @@
 
 #include "dcoupling/core/invalid_input.hpp"
 #include "dcoupling/io/number_format.hpp"
-#include "dcoupling/io/scenario_override.hpp"
-#include "dcoupling/io/yaml_reader.hpp"
+#include "dcoupling/scenario/scenario_override.hpp"
+#include "dcoupling/scenario/yaml_reader.hpp"
 
-namespace dcoupling::io {
+namespace dcoupling::scenario {
 
 namespace {
 // Why a sweep refuses agents[].waypoints and formation_schedule (the program says it in its
@@ -36,8 +36,9 @@ ScenarioSweep make_scenario_sweep(const Scenario& scenario, bool sweep_rotation,
           std::find_if(h->waypoints.begin(), h->waypoints.end(), [](const auto& w) { return !w.empty(); });
       key = "agents[" + std::to_string(k - h->waypoints.begin()) + "].waypoints", what = "waypoints";
     }
-    throw InputError({scenario.source, 0, 0}, key,
-                     "a time-varying target (" + what + ") is not supported here: " + kSweepRefusesSchedules);
+    throw io::InputError(
+        {scenario.source, 0, 0}, key,
+        "a time-varying target (" + what + ") is not supported here: " + kSweepRefusesSchedules);
   }
   if (scenario.is_formation()) {
     const std::shared_ptr<const FormationProblem> problem = scenario.formation_problem();
@@ -99,7 +100,7 @@ ScenarioSweep make_scenario_sweep(const std::string& scenario_text, const std::s
       // Command line: "--vary a = 1, b = 2" (as before); Python: "vary['a'] = 1, vary['b'] = 2".
       const std::string key =
           spelling == KeySpelling::python ? spell_swept_key(spec.keys[k].key, spelling) : spec.keys[k].key;
-      swept += (k ? ", " : "") + key + " = " + format_number(values[k]);
+      swept += (k ? ", " : "") + key + " = " + io::format_number(values[k]);
     }
     const std::string context =
         values.empty()
@@ -109,10 +110,10 @@ ScenarioSweep make_scenario_sweep(const std::string& scenario_text, const std::s
       Scenario scenario = parse_scenario(root);
       scenario.simulation.cancel = cancel;
       return make_scenario_sweep(scenario, rotation, perturbation);
-    } catch (const InputError& e) {
-      throw InputError(e.where(), e.key(), e.message() + context);
+    } catch (const io::InputError& e) {
+      throw io::InputError(e.where(), e.key(), e.message() + context);
     } catch (const std::invalid_argument& e) {
-      throw InputError({name, 0, 0}, spec.keys.empty() ? "" : spec.keys.front().key, e.what() + context);
+      throw io::InputError({name, 0, 0}, spec.keys.empty() ? "" : spec.keys.front().key, e.what() + context);
     }
   };
   if (spec.keys.empty()) return read({});
@@ -141,8 +142,8 @@ ScenarioSweep make_scenario_sweep(const std::string& scenario_text, const std::s
 SweepKeyAxis key_axis(const std::string& key, double from, double to, double step) {
   SweepKeyAxis axis{key, {}};
   (void)parse_key_path(key);
-  for (double v : inclusive_range(from, to, step)) axis.values.push_back(rounded_time(v));
+  for (double v : inclusive_range(from, to, step)) axis.values.push_back(io::rounded_time(v));
   return axis;
 }
 
-}  // namespace dcoupling::io
+}  // namespace dcoupling::scenario

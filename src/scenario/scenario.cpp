@@ -1,4 +1,4 @@
-#include "dcoupling/io/scenario.hpp"
+#include "dcoupling/scenario/scenario.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -10,7 +10,7 @@
 #include "dcoupling/io/number_format.hpp"
 #include "scenario_fields.hpp"
 
-namespace dcoupling::io {
+namespace dcoupling::scenario {
 namespace {
 
 constexpr std::int64_t kMaxAgents = 1'000'000;
@@ -29,7 +29,7 @@ PairSet parse_pairs(const YamlValue& value, int anchor_count, const std::string&
     const auto ref = value.at("reference");
     const std::int64_t k = ref.as_integer();
     if (k < 0 || k >= anchor_count)
-      throw InputError(ref.location(), ref.key_path(), index_in_range, std::to_string(k));
+      throw io::InputError(ref.location(), ref.key_path(), index_in_range, std::to_string(k));
     return PairSet::reference_to(static_cast<int>(k));
   }
   std::vector<std::pair<int, int>> list;
@@ -39,7 +39,7 @@ PairSet parse_pairs(const YamlValue& value, int anchor_count, const std::string&
     const std::int64_t i = ij[0].as_integer(), j = ij[1].as_integer();
     for (const auto& [idx, node] : {std::pair{i, ij[0]}, std::pair{j, ij[1]}})
       if (idx < 0 || idx >= anchor_count)
-        throw InputError(node.location(), node.key_path(), index_in_range, std::to_string(idx));
+        throw io::InputError(node.location(), node.key_path(), index_in_range, std::to_string(idx));
     list.emplace_back(static_cast<int>(i), static_cast<int>(j));
   }
   if (list.empty()) value.fail("'all', 'reference', {reference: k} or a non-empty list of pairs");
@@ -207,9 +207,9 @@ namespace {
 double parse_probability(const YamlValue& value, bool inclusive_one) {
   const double v = value.as_number();
   if (!(v >= 0.0 && (inclusive_one ? v <= 1.0 : v < 1.0)))
-    throw InputError(value.location(), value.key_path(),
-                     std::string("a probability in ") + (inclusive_one ? "[0, 1]" : "[0, 1)"),
-                     format_number(v));
+    throw io::InputError(value.location(), value.key_path(),
+                         std::string("a probability in ") + (inclusive_one ? "[0, 1]" : "[0, 1)"),
+                         io::format_number(v));
   return v;
 }
 
@@ -228,8 +228,9 @@ void parse_range_faults(const YamlValue& value, NoiseModel& noise) {
   noise.outlier_low = bounds[0].as_number_at_least(0.0);
   noise.outlier_high = bounds[1].as_number();
   if (noise.outlier_high < noise.outlier_low)
-    throw InputError(bounds[1].location(), bounds[1].key_path(),
-                     "hi >= lo = " + format_number(noise.outlier_low), format_number(noise.outlier_high));
+    throw io::InputError(bounds[1].location(), bounds[1].key_path(),
+                         "hi >= lo = " + io::format_number(noise.outlier_low),
+                         io::format_number(noise.outlier_high));
 }
 
 }  // namespace
@@ -288,13 +289,13 @@ double parse_schedule_time(const YamlValue& item, std::size_t index, double prev
   const YamlValue t = item.at("t");
   const double v = t.as_number();
   if (index == 0 && v != 0.0)
-    throw InputError(t.location(), t.key_path(), "0 (the first entry is in force from the start)",
-                     format_number(v));
+    throw io::InputError(t.location(), t.key_path(), "0 (the first entry is in force from the start)",
+                         io::format_number(v));
   if (index > 0 && !(v > previous))
-    throw InputError(
+    throw io::InputError(
         t.location(), t.key_path(),
-        "a time after the previous entry's t = " + format_number(previous) + " (strictly increasing)",
-        format_number(v));
+        "a time after the previous entry's t = " + io::format_number(previous) + " (strictly increasing)",
+        io::format_number(v));
   return v;
 }
 
@@ -371,9 +372,9 @@ SampledControl parse_control(const YamlValue& value, double dt) {
     const double ratio = control.period / dt;
     const double whole = std::round(ratio);
     if (whole < 1.0 || std::abs(ratio - whole) > 1e-9 * std::max(1.0, ratio))
-      period->fail_message("expected a positive whole multiple of simulation.dt = " + format_number(dt) +
+      period->fail_message("expected a positive whole multiple of simulation.dt = " + io::format_number(dt) +
                            " (to within 1e-9: the controller runs on simulation steps), got " +
-                           format_number(control.period) + " = " + format_number(ratio) + " dt");
+                           io::format_number(control.period) + " = " + io::format_number(ratio) + " dt");
   }
   if (const auto delay = value.find("delay")) {
     const std::int64_t d = delay->as_integer();
@@ -396,10 +397,11 @@ void refuse_far_target(const YamlValue& item, const char* key, const Eigen::Vect
   if (!(std::max(target.norm(), far) > diverged_above)) return;
   const auto value = item.find(key);
   const YamlValue& at = value ? *value : item;
-  at.fail_message(
-      "expected a target whose equilibrium x* lies within simulation.diverged_above = " +
-      format_number(diverged_above) + " of the origin (the run would end diverged on its way), got " +
-      (far >= target.norm() ? "|x*| = " + format_number(far) : "|target| = " + format_number(target.norm())));
+  at.fail_message("expected a target whose equilibrium x* lies within simulation.diverged_above = " +
+                  io::format_number(diverged_above) +
+                  " of the origin (the run would end diverged on its way), got " +
+                  (far >= target.norm() ? "|x*| = " + io::format_number(far)
+                                        : "|target| = " + io::format_number(target.norm())));
 }
 }  // namespace
 
@@ -434,8 +436,8 @@ Scenario parse_scenario(const YamlValue& root) {
       if (!(h.starts.col(k).norm() <= s.simulation.diverged_above))
         agents[static_cast<std::size_t>(k)].at("start").fail_message(
             "expected a start within simulation.diverged_above = " +
-            format_number(s.simulation.diverged_above) + " of the origin, got norm " +
-            format_number(h.starts.col(k).norm()));
+            io::format_number(s.simulation.diverged_above) + " of the origin, got norm " +
+            io::format_number(h.starts.col(k).norm()));
     // A target (or waypoint) whose equilibrium x* is beyond diverged_above: the run would end
     // `diverged` while heading correctly for it.
     if (prepared)
@@ -460,9 +462,9 @@ Scenario parse_scenario(const YamlValue& root) {
     const Eigen::MatrixXd start = formation_start(f, s.seed);
     const double largest = start.size() ? start.cwiseAbs().maxCoeff() : 0.0;
     if (!(largest <= s.simulation.diverged_above))
-      root.at("start").fail_message(
-          "expected X(0) within simulation.diverged_above = " + format_number(s.simulation.diverged_above) +
-          " in every coordinate, got " + format_number(largest));
+      root.at("start").fail_message("expected X(0) within simulation.diverged_above = " +
+                                    io::format_number(s.simulation.diverged_above) +
+                                    " in every coordinate, got " + io::format_number(largest));
   }
   return s;
 }
@@ -485,4 +487,4 @@ Scenario load_scenario(const std::string& path) {
   return s;
 }
 
-}  // namespace dcoupling::io
+}  // namespace dcoupling::scenario

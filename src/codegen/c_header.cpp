@@ -1,4 +1,4 @@
-#include "dcoupling/io/c_header.hpp"
+#include "dcoupling/codegen/c_header.hpp"
 
 #include <algorithm>
 #include <bit>
@@ -21,7 +21,7 @@
 #include "dcoupling/sim/formation_scenario.hpp"
 #include "dcoupling/sim/formation_simulation.hpp"
 
-namespace dcoupling::io {
+namespace dcoupling::codegen {
 
 const char* to_string(ExportedTask task) { return task == ExportedTask::homing ? "homing" : "formation"; }
 namespace {
@@ -32,7 +32,7 @@ std::string upper(std::string s) {
 }
 
 // Exactly the library's double; -0 printed as 0 (same arithmetic, tidier text).
-void append_c_number(std::string& out, double value) { append_number(out, value == 0.0 ? 0.0 : value); }
+void append_c_number(std::string& out, double value) { io::append_number(out, value == 0.0 ? 0.0 : value); }
 
 // The nearest float, shortest round-trip, as a C float constant ("10.0f", "1e-05f").
 void append_c_float(std::string& out, double value) {
@@ -256,7 +256,7 @@ void append_safety(std::ostringstream& h, const ControllerExport& e, const Print
     << "#define " << P << "_SAFETY_GAMMA " << number(f.gamma)
     << " /* 1/s; call the filter at least every 1 / " << P << "_SAFETY_GAMMA s */\n"
     << "#define " << P << "_SAFETY_NEIGHBOURS " << f.neighbours << "\n\n"
-    << kernel_text(codegen::barrier_filter_kernel, p, P, single) << "\n"
+    << kernel_text(codegen::barrier_filter_kernel_source, p, P, single) << "\n"
     << "static const " << p << "_barrier_config " << p << "_safety = {" << number(f.barrier_distance())
     << ", " << P << "_SAFETY_GAMMA, " << number(single ? 1e-5 : 1e-12) << ", "
     << number(single ? 1e-5 : 1e-12) << ", " << P << "_SAFETY_NEIGHBOURS, " << (f.has_boundary() ? 1 : 0)
@@ -408,7 +408,7 @@ void append_header_tables(std::ostringstream& h, const ControllerExport& e, cons
 void append_estimate_and_command(std::ostringstream& h, const ControllerExport& e, const HeaderNames& t) {
   const auto& [pr, p, P, real, type, D, A, zero] = t;
   const bool single = pr.single();
-  h << kernel_text(codegen::estimator_kernel, p, P, single) << "\n"
+  h << kernel_text(codegen::estimator_kernel_source, p, P, single) << "\n"
     << "/* The tables the estimates read. */\n"
     << "static const " << p << "_estimator_tables " << p << "_tables = {" << A << ", &" << p
     << "_weights[0][0], " << p << "_offset, " << p << "_centroid, &" << p << "_centred[0][0],\n    " << p
@@ -519,4 +519,4 @@ std::string c_header(const ControllerExport& e, const std::string& prefix, Heade
   return h.str();
 }
 
-}  // namespace dcoupling::io
+}  // namespace dcoupling::codegen

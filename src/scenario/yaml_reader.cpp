@@ -1,4 +1,4 @@
-#include "dcoupling/io/yaml_reader.hpp"
+#include "dcoupling/scenario/yaml_reader.hpp"
 
 #include <algorithm>
 #include <charconv>
@@ -12,13 +12,13 @@
 #include "dcoupling/io/number_format.hpp"
 #include "scenario_fields.hpp"
 
-namespace dcoupling::io {
+namespace dcoupling::scenario {
 
 YamlValue::YamlValue(YAML::Node node, std::string key_path, std::shared_ptr<const std::string> file)
     : node_(std::move(node)), key_path_(std::move(key_path)), file_(std::move(file)) {}
 
-SourceLocation YamlValue::location() const {
-  SourceLocation where{file_ ? *file_ : std::string(), 0, 0};
+io::SourceLocation YamlValue::location() const {
+  io::SourceLocation where{file_ ? *file_ : std::string(), 0, 0};
   const YAML::Mark mark = node_.Mark();
   if (mark.line >= 0) {
     where.line = mark.line + 1;
@@ -41,10 +41,10 @@ std::string YamlValue::describe() const {
 }
 
 void YamlValue::fail(const std::string& expected) const {
-  throw InputError(location(), key_path_, expected, describe());
+  throw io::InputError(location(), key_path_, expected, describe());
 }
 void YamlValue::fail_message(const std::string& message) const {
-  throw InputError(location(), key_path_, message);
+  throw io::InputError(location(), key_path_, message);
 }
 
 namespace {
@@ -73,9 +73,9 @@ double YamlValue::as_number() const {
 double YamlValue::as_number_at_least(double lower, bool inclusive) const {
   const double v = as_number();
   if (inclusive ? v < lower : v <= lower)
-    throw InputError(location(), key_path_,
-                     std::string("a number ") + (inclusive ? ">= " : "> ") + format_number(lower),
-                     format_number(v));
+    throw io::InputError(location(), key_path_,
+                         std::string("a number ") + (inclusive ? ">= " : "> ") + io::format_number(lower),
+                         io::format_number(v));
   return v;
 }
 
@@ -101,7 +101,7 @@ std::int64_t YamlValue::as_whole_number() const {
   double number = 0.0;
   try {
     number = as_number();
-  } catch (const InputError&) {
+  } catch (const io::InputError&) {
     fail("a whole number");
   }
   if (std::trunc(number) != number || !(std::abs(number) <= 9007199254740992.0))
@@ -171,8 +171,8 @@ YamlValue YamlValue::at(std::string_view key) const {
   auto v = find(key);
   if (!v) {
     const std::string k(key);
-    throw InputError(location(), key_path_.empty() ? k : key_path_ + "." + k, "a value (the key is required)",
-                     "no such key");
+    throw io::InputError(location(), key_path_.empty() ? k : key_path_ + "." + k,
+                         "a value (the key is required)", "no such key");
   }
   return *v;
 }
@@ -285,8 +285,8 @@ void require_text(const std::string& text, const std::string& name) {
     if (!ok) {
       char code[8];
       std::snprintf(code, sizeof code, "0x%02x", c);
-      throw InputError({name, line, column}, "",
-                       std::string("not a text file (byte ") + code + " here); expected a YAML scenario");
+      throw io::InputError({name, line, column}, "",
+                           std::string("not a text file (byte ") + code + " here); expected a YAML scenario");
     }
     i += length;
     ++column;
@@ -303,8 +303,8 @@ void reject_duplicate_keys(const YAML::Node& node, const std::string& name) {
         for (const auto& [k, mark] : seen)
           if (k == key) {
             const YAML::Mark here = it->first.Mark();
-            throw InputError({name, here.line + 1, here.column + 1}, key,
-                             "duplicate key (first given at line " + std::to_string(mark.line + 1) + ")");
+            throw io::InputError({name, here.line + 1, here.column + 1}, key,
+                                 "duplicate key (first given at line " + std::to_string(mark.line + 1) + ")");
           }
         seen.emplace_back(key, it->first.Mark());
       }
@@ -345,15 +345,15 @@ YamlValue parse(const std::string& text, const std::string& name) {
     // on some malformed input (found by fuzz_scenario).
     YAML::Node root = YAML::Load(text);
     if (const int line = second_document_line(text); line > 0)
-      throw InputError({name, line, 1}, "",
-                       "expected one YAML document, got a second one (after '---'); a scenario is one "
-                       "document: put each scenario in its own file");
+      throw io::InputError({name, line, 1}, "",
+                           "expected one YAML document, got a second one (after '---'); a scenario is one "
+                           "document: put each scenario in its own file");
     reject_duplicate_keys(root, name);
     return YamlValue(root, "", file);
   } catch (const YAML::Exception& e) {
-    SourceLocation where{name, e.mark.line >= 0 ? e.mark.line + 1 : 0,
-                         e.mark.column >= 0 ? e.mark.column + 1 : 0};
-    throw InputError(where, "", "YAML syntax error: " + e.msg);
+    io::SourceLocation where{name, e.mark.line >= 0 ? e.mark.line + 1 : 0,
+                             e.mark.column >= 0 ? e.mark.column + 1 : 0};
+    throw io::InputError(where, "", "YAML syntax error: " + e.msg);
   }
 }
 }  // namespace
@@ -366,9 +366,9 @@ std::string read_yaml_source(const std::string& path) {
   }
   std::error_code ec;
   if (std::filesystem::is_directory(path, ec))
-    throw InputError({path, 0, 0}, "", "expected a file, got a directory");
+    throw io::InputError({path, 0, 0}, "", "expected a file, got a directory");
   std::ifstream in(path, std::ios::binary);
-  if (!in) throw InputError({path, 0, 0}, "", "cannot open the file for reading");
+  if (!in) throw io::InputError({path, 0, 0}, "", "cannot open the file for reading");
   buffer << in.rdbuf();
   return buffer.str();
 }
@@ -379,4 +379,4 @@ YamlValue load_yaml_file(const std::string& path) {
 
 YamlValue load_yaml_text(const std::string& text, const std::string& name) { return parse(text, name); }
 
-}  // namespace dcoupling::io
+}  // namespace dcoupling::scenario

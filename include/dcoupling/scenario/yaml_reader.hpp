@@ -14,14 +14,14 @@
 
 #include "dcoupling/io/input_error.hpp"
 
-namespace dcoupling::io {
+namespace dcoupling::scenario {
 
 class YamlValue {
  public:
   YamlValue(YAML::Node node, std::string key_path, std::shared_ptr<const std::string> file);
 
   const std::string& key_path() const { return key_path_; }
-  SourceLocation location() const;
+  io::SourceLocation location() const;
   const YAML::Node& node() const { return node_; }
 
   bool is_map() const { return node_.IsMap(); }
@@ -67,7 +67,7 @@ class YamlValue {
   std::shared_ptr<const std::string> file_;
 };
 
-/// Parses `path` ("-": standard input, named "<stdin>" in messages); throws InputError with
+/// Parses `path` ("-": standard input, named "<stdin>" in messages); throws io::InputError with
 /// the line and column on a syntax error.
 YamlValue load_yaml_file(const std::string& path);
 /// The text load_yaml_file parses (same "-" and error rules), for callers that keep it.
@@ -75,4 +75,4 @@ std::string read_yaml_source(const std::string& path);
 /// Parses text (for tests and fuzzing); `name` is used in messages.
 YamlValue load_yaml_text(const std::string& text, const std::string& name = "<text>");
 
-}  // namespace dcoupling::io
+}  // namespace dcoupling::scenario

@@ -11,10 +11,10 @@
 #include <vector>
 
 #include "dcoupling/core/invalid_input.hpp"
-#include "dcoupling/io/detail/summary_json.hpp"
+#include "dcoupling/scenario/detail/summary_json.hpp"
 #include "scenario_fields.hpp"
 
-namespace dcoupling::io {
+namespace dcoupling::scenario {
 namespace {
 
 void parse_max_speed(double& max_speed, const YamlValue& value) {
@@ -219,4 +219,4 @@ void write_agent_model_check(const AgentModel& model, std::ostream& os) {
   os << "\n    prediction: " << model.prediction_note() << "\n";
 }
 
-}  // namespace dcoupling::io
+}  // namespace dcoupling::scenario

@@ -1,4 +1,4 @@
-#include "dcoupling/io/scenario_override.hpp"
+#include "dcoupling/scenario/scenario_override.hpp"
 
 #include <algorithm>
 #include <cctype>
@@ -8,7 +8,7 @@
 #include "dcoupling/core/invalid_input.hpp"
 #include "dcoupling/io/number_format.hpp"
 
-namespace dcoupling::io {
+namespace dcoupling::scenario {
 
 std::vector<KeyStep> parse_key_path(const std::string& path) {
   auto bad = [&](const std::string& why) {
@@ -56,7 +56,7 @@ YAML::Node node_at(const YAML::Mark& mark, const std::string& text) {
 std::string number_text(double value) {
   if (std::trunc(value) == value && std::abs(value) < 9007199254740992.0)  // 2^53: exact
     return std::to_string(static_cast<long long>(value));
-  return format_number(value);
+  return io::format_number(value);
 }
 
 }  // namespace
@@ -106,7 +106,7 @@ void set_scenario_number(const YamlValue& root, const std::string& path, double 
     bool number = node.IsScalar();
     try {
       if (number) (void)target.as_number();
-    } catch (const InputError&) {
+    } catch (const io::InputError&) {
       number = false;
     }
     if (!number) target.fail("a number (only numeric keys can be swept)" + what);
@@ -114,4 +114,4 @@ void set_scenario_number(const YamlValue& root, const std::string& path, double 
   node = node_at(node.Mark(), number_text(value));  // replaces the value in the tree
 }
 
-}  // namespace dcoupling::io
+}  // namespace dcoupling::scenario

@@ -10,10 +10,10 @@
 #include <vector>
 
 #include "c_header_emulation.hpp"
+#include "dcoupling/codegen/c_header.hpp"
 #include "dcoupling/core/invalid_input.hpp"
-#include "dcoupling/io/c_header.hpp"
 
-namespace dcoupling::io {
+namespace dcoupling::codegen {
 namespace {
 
 // Pivots of L D L^T at or below this x trace(Gram) mean a degenerate subset. In float a
@@ -323,4 +323,4 @@ int emulate_header_estimate_available(const ControllerExport& model, HeaderPreci
              : emulate_available_in<double>(model, ranges, available, position);
 }
 
-}  // namespace dcoupling::io
+}  // namespace dcoupling::codegen

@@ -5,9 +5,9 @@
 #include <string>
 #include <vector>
 
-#include "dcoupling/io/yaml_reader.hpp"
+#include "dcoupling/scenario/yaml_reader.hpp"
 
-namespace dcoupling::io {
+namespace dcoupling::scenario {
 
 /// One step of a key path: a mapping key, or (index >= 0) a list item.
 struct KeyStep {
@@ -26,12 +26,12 @@ std::string spell_swept_key(const std::string& key, KeySpelling spelling);
 
 /// Writes `value` (a whole number as an integer, else the shortest round-trip decimal) at `path` under
 /// `root`, in place: the tree is changed, so pass a fresh load. A value already there must be a number (else
-/// an InputError at it: only numeric keys can be swept); a missing mapping key (and missing or empty mappings
-/// on the way) is created, and the scenario reader then accepts it or names the nearest known key; a list
-/// index must exist. The new number keeps the line and column of the one it replaces (a created key those of
-/// its mapping), so a complaint about it points into the file. Throws InputError (located) or
+/// an io::InputError at it: only numeric keys can be swept); a missing mapping key (and missing or empty
+/// mappings on the way) is created, and the scenario reader then accepts it or names the nearest known key; a
+/// list index must exist. The new number keeps the line and column of the one it replaces (a created key
+/// those of its mapping), so a complaint about it points into the file. Throws io::InputError (located) or
 /// std::invalid_argument (a malformed path).
 void set_scenario_number(const YamlValue& root, const std::string& path, double value,
                          KeySpelling spelling = KeySpelling::command_line);
 
-}  // namespace dcoupling::io
+}  // namespace dcoupling::scenario

@@ -6,10 +6,10 @@
 #include <string>
 #include <vector>
 
-#include "dcoupling/io/scenario.hpp"
+#include "dcoupling/scenario/scenario.hpp"
 #include "dcoupling/sim/homing_scenario.hpp"
 
-namespace dcoupling::io {
+namespace dcoupling::scenario {
 
 /// Coordinate column names: x,y (2-D), x,y,z (3-D), x1..xn otherwise; `prefix` is prepended.
 std::string coordinate_header(int dimension, const std::string& prefix = "");
@@ -76,4 +76,4 @@ std::string trajectory_header(int dimension, bool with_estimates,
 double estimated_csv_bytes(std::int64_t samples, std::int64_t rows_per_sample, int trajectory_columns,
                            int metrics_columns, std::int64_t metrics_rows_per_sample);
 
-}  // namespace dcoupling::io
+}  // namespace dcoupling::scenario

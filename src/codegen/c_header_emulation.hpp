@@ -4,9 +4,9 @@
 #include <Eigen/Core>
 #include <vector>
 
-#include "dcoupling/io/c_header.hpp"
+#include "dcoupling/codegen/c_header.hpp"
 
-namespace dcoupling::io {
+namespace dcoupling::codegen {
 
 /// The header's PREFIX_estimate in `precision` (the same kernel, the same rounded constants).
 Eigen::VectorXd emulate_header_estimate(const ControllerExport& model, HeaderPrecision precision,
@@ -17,4 +17,4 @@ int emulate_header_estimate_available(const ControllerExport& model, HeaderPreci
                                       const Eigen::VectorXd& ranges,
                                       const std::vector<unsigned char>& available, Eigen::VectorXd& position);
 
-}  // namespace dcoupling::io
+}  // namespace dcoupling::codegen

@@ -4,11 +4,11 @@
 #include <atomic>
 #include <string>
 
-#include "dcoupling/io/scenario.hpp"
-#include "dcoupling/io/scenario_override.hpp"
+#include "dcoupling/scenario/scenario.hpp"
+#include "dcoupling/scenario/scenario_override.hpp"
 #include "dcoupling/studies/sweep.hpp"
 
-namespace dcoupling::io {
+namespace dcoupling::scenario {
 
 struct ScenarioSweep {
   std::string label;
@@ -17,7 +17,7 @@ struct ScenarioSweep {
 };
 
 /// Trial and prediction for the scenario's task. A time-varying target (agents[].waypoints,
-/// formation_schedule) is refused with an InputError at its key (located when the scenario
+/// formation_schedule) is refused with an io::InputError at its key (located when the scenario
 /// has its text). Homing: the swept rotation is applied on
 /// top of the scenario's anchor_error (T becomes R T) and the perturbation axis jitters the
 /// starts. Formation: the swept rotation is applied on top of start.rotation and the
@@ -32,7 +32,7 @@ ScenarioSweep make_scenario_sweep(const Scenario& scenario, bool sweep_rotation,
 /// scenario's trial and prediction then serve the cells with those values. So a key added
 /// to the scenario format later is sweepable unchanged, with its own checks. Every
 /// combination is read here, before any trial: a value the scenario refuses is an
-/// InputError at the key's place in the file, naming the swept values. `name` is the
+/// io::InputError at the key's place in the file, naming the swept values. `name` is the
 /// file's name for messages; `cancel` (may be null) goes into every trial's options;
 /// `spelling` how the messages name a swept key (`--vary KEY` or Python's `vary['KEY']`).
 ScenarioSweep make_scenario_sweep(const std::string& scenario_text, const std::string& name,
@@ -45,4 +45,4 @@ ScenarioSweep make_scenario_sweep(const std::string& scenario_text, const std::s
 /// the key. `sweep --vary KEY=FROM:TO:STEP` and Python's `sweep(vary=...)`.
 SweepKeyAxis key_axis(const std::string& key, double from, double to, double step);
 
-}  // namespace dcoupling::io
+}  // namespace dcoupling::scenario

@@ -1,5 +1,5 @@
-#include "dcoupling/io/homing_output.hpp"
-#include "dcoupling/io/detail/summary_json.hpp"
+#include "dcoupling/scenario/homing_output.hpp"
+#include "dcoupling/scenario/detail/summary_json.hpp"
 
 #include <cmath>
 #include <numbers>
@@ -7,7 +7,7 @@
 #include "agent_body_keys.hpp"
 #include "dcoupling/io/number_format.hpp"
 
-namespace dcoupling::io {
+namespace dcoupling::scenario {
 
 std::string coordinate_header(int dimension, const std::string& prefix) {
   static const char* names[] = {"x", "y", "z"};
@@ -44,15 +44,15 @@ std::string HomingCsvRecorder::trajectory_rows(std::optional<int> agent_label) c
   std::string out;
   for (std::size_t k = 0; k < agents_.size(); ++k)
     for (const HomingSample& sample : agents_[k]) {
-      append_time(out, sample.t);
+      io::append_time(out, sample.t);
       out += ',';
       out += std::to_string(agent_label ? *agent_label : static_cast<int>(k));
       for (Eigen::Index i = 0; i < sample.position.size(); ++i)
-        out += ',', append_number(out, sample.position[i]);
+        out += ',', io::append_number(out, sample.position[i]);
       for (Eigen::Index i = 0; i < sample.estimate.size(); ++i)
-        out += ',', append_number(out, sample.estimate[i]);
+        out += ',', io::append_number(out, sample.estimate[i]);
       for (Eigen::Index i = 0; i < sample.state_columns.size(); ++i)
-        out += ',', append_number(out, sample.state_columns[i]);
+        out += ',', io::append_number(out, sample.state_columns[i]);
       out += '\n';
     }
   return out;
@@ -64,11 +64,11 @@ std::string HomingCsvRecorder::metrics_csv() const {
   std::string out = "t,agent,V\n";
   for (std::size_t k = 0; k < agents_.size(); ++k)
     for (const HomingSample& sample : agents_[k]) {
-      append_time(out, sample.t);
+      io::append_time(out, sample.t);
       out += ',';
       out += std::to_string(k);
       out += ',';
-      append_number(out, sample.V);
+      io::append_number(out, sample.V);
       out += '\n';
     }
   return out;
@@ -88,22 +88,22 @@ HomingCsvStream::HomingCsvStream(std::ostream& trajectory, std::ostream& metrics
 void HomingCsvStream::on_sample(double t, int agent, const Eigen::VectorXd& position,
                                 const Eigen::VectorXd& estimate, double V) {
   const std::size_t row_start = trajectory_.size(), metrics_start = metrics_.size();
-  append_time(trajectory_, t);
+  io::append_time(trajectory_, t);
   trajectory_ += ',';
   trajectory_ += std::to_string(agent);
   metrics_.append(trajectory_, row_start, std::string::npos);
   bool finite = std::isfinite(V);
   for (Eigen::Index i = 0; i < position.size(); ++i) {
     finite = finite && std::isfinite(position[i]);
-    trajectory_ += ',', append_number(trajectory_, position[i]);
+    trajectory_ += ',', io::append_number(trajectory_, position[i]);
   }
   for (Eigen::Index i = 0; i < estimate.size(); ++i) {
     finite = finite && std::isfinite(estimate[i]);
-    trajectory_ += ',', append_number(trajectory_, estimate[i]);
+    trajectory_ += ',', io::append_number(trajectory_, estimate[i]);
   }
   for (Eigen::Index i = 0; i < state_columns_.size(); ++i) {
     finite = finite && std::isfinite(state_columns_[i]);
-    trajectory_ += ',', append_number(trajectory_, state_columns_[i]);
+    trajectory_ += ',', io::append_number(trajectory_, state_columns_[i]);
   }
   if (!finite) {  // never written (the simulator ends such a run as diverged)
     trajectory_.resize(row_start);
@@ -112,7 +112,7 @@ void HomingCsvStream::on_sample(double t, int agent, const Eigen::VectorXd& posi
   }
   trajectory_ += '\n';
   metrics_ += ',';
-  append_number(metrics_, V);
+  io::append_number(metrics_, V);
   metrics_ += '\n';
   if (trajectory_.size() > kFlushBytes || metrics_.size() > kFlushBytes) flush();
 }
@@ -168,10 +168,10 @@ void add_integrator_json(nlohmann::json& out, const IntegratorCheck& check,
 }
 
 std::string conditioning_warning(double condition_number) {
-  return "anchors: cond(A^T A) = " + format_number(condition_number) + " > " +
-         format_number(kIllConditionedAnchors) +
+  return "anchors: cond(A^T A) = " + io::format_number(condition_number) + " > " +
+         io::format_number(kIllConditionedAnchors) +
          ": nearly affinely dependent anchors; range errors are amplified by about sqrt(cond) = " +
-         format_number(std::sqrt(condition_number));
+         io::format_number(std::sqrt(condition_number));
 }
 
 namespace {
@@ -186,20 +186,20 @@ std::optional<std::string> integrator_warning(const StabilityClassification& loo
       check.verdict == Verdict::unknown || severity(check.verdict) <= severity(loop.verdict))
     return std::nullopt;
   std::string text = "simulation: " + std::string(to_string(options.integrator)) +
-                     " at dt = " + format_number(options.dt) + " makes the " +
+                     " at dt = " + io::format_number(options.dt) + " makes the " +
                      std::string(to_string(loop.verdict)) + " linearised loop " +
                      std::string(to_string(check.verdict)) +
-                     " (|R(dt lambda)| = " + format_number(check.worst_amplification) +
+                     " (|R(dt lambda)| = " + io::format_number(check.worst_amplification) +
                      (check.verdict == Verdict::unstable ? " > 1" : " = 1") + "); ";
   if (check.largest_stable_dt > 0.0 && std::isfinite(check.largest_stable_dt)) {
-    text += "the largest stable dt is " + format_number(check.largest_stable_dt) + " (use a smaller dt)";
+    text += "the largest stable dt is " + io::format_number(check.largest_stable_dt) + " (use a smaller dt)";
   } else {
     text += "no dt is stable with " + std::string(to_string(options.integrator));
     if (options.integrator == Integrator::euler) {
       const IntegratorCheck rk4 = check_integrator(loop, Integrator::rk4, options.dt);
       if (rk4.largest_stable_dt > 0.0 && std::isfinite(rk4.largest_stable_dt))
         text += " (an eigenvalue on the imaginary axis); rk4 is stable for dt below " +
-                format_number(rk4.largest_stable_dt);
+                io::format_number(rk4.largest_stable_dt);
     }
   }
   return text;
@@ -239,15 +239,16 @@ void apply_sampled_prediction(nlohmann::json& out, const SampledLoopPrediction& 
 std::vector<std::string> sampled_warnings(const SampledLoopPrediction& s) {
   if (s.verdict == Verdict::stable) return {};
   if (s.verdict == Verdict::unknown)
-    return {"control: the sampled-data loop (period " + format_number(s.period) + " s, delay " +
+    return {"control: the sampled-data loop (period " + io::format_number(s.period) + " s, delay " +
             std::to_string(s.delay) +
             ") is not analysed, its verdict is unknown: " + s.note.substr(s.note.find("not computed"))};
-  std::string text = "control: the sampled-data loop (period " + format_number(s.period) + " s, delay " +
+  std::string text = "control: the sampled-data loop (period " + io::format_number(s.period) + " s, delay " +
                      std::to_string(s.delay) + ") is " + std::string(to_string(s.verdict)) +
-                     " (spectral radius " + format_number(s.spectral_radius) + ")";
+                     " (spectral radius " + io::format_number(s.spectral_radius) + ")";
   if (s.margins_computed) {
     if (s.largest_stable_period > 0.0 && std::isfinite(s.largest_stable_period))
-      text += "; the largest stable period at this delay is " + format_number(s.largest_stable_period) + " s";
+      text +=
+          "; the largest stable period at this delay is " + io::format_number(s.largest_stable_period) + " s";
     if (s.largest_stable_delay >= 0)
       text += "; the largest stable delay at this period is " + std::to_string(s.largest_stable_delay);
     else
@@ -383,7 +384,7 @@ nlohmann::json homing_summary(const Scenario& scenario, const PreparedHoming& pr
       {"scenario", scenario.source},
       {"status", std::string(to_string(result.status))},
       {"steps", result.steps},
-      {"time", rounded_time(result.time)},
+      {"time", io::rounded_time(result.time)},
       {"seed", scenario.seed},
       {"dimension", scenario.homing().dimension()},
       {"noise",
@@ -410,4 +411,4 @@ nlohmann::json homing_summary(const Scenario& scenario, const PreparedHoming& pr
   return out;
 }
 
-}  // namespace dcoupling::io
+}  // namespace dcoupling::scenario

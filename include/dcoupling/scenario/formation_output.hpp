@@ -7,11 +7,11 @@
 #include <string>
 #include <vector>
 
-#include "dcoupling/io/scenario.hpp"
+#include "dcoupling/scenario/scenario.hpp"
 #include "dcoupling/sim/formation_simulation.hpp"
 #include "dcoupling/studies/formation_prediction.hpp"
 
-namespace dcoupling::io {
+namespace dcoupling::scenario {
 
 /// trajectory: t,agent,<coords>[,est_<coords>], one row per agent per sample, grouped by
 /// agent as for homing (agent 0's rows first, each agent's in time order); the est_ columns
@@ -61,4 +61,4 @@ class FormationCsvStream : public FormationObserver {
   Eigen::MatrixXd state_columns_;
 };
 
-}  // namespace dcoupling::io
+}  // namespace dcoupling::scenario

@@ -8,12 +8,12 @@
 #include <variant>
 #include <vector>
 
-#include "dcoupling/io/yaml_reader.hpp"
+#include "dcoupling/scenario/yaml_reader.hpp"
 #include "dcoupling/sim/formation_scenario.hpp"
 #include "dcoupling/sim/homing_scenario.hpp"
 #include "dcoupling/sim/simulation_options.hpp"
 
-namespace dcoupling::io {
+namespace dcoupling::scenario {
 
 /// What a scenario file describes (its `task:`).
 using ScenarioTask = std::variant<HomingScenario, FormationScenario>;
@@ -52,7 +52,7 @@ class Scenario {
   std::variant<std::shared_ptr<const PreparedHoming>, std::shared_ptr<const FormationProblem>> prepared_;
 };
 
-/// Reads and validates a scenario; every problem is an InputError with file, line, key.
+/// Reads and validates a scenario; every problem is an io::InputError with file, line, key.
 Scenario load_scenario(const std::string& path);
 Scenario parse_scenario(const YamlValue& root);
 
@@ -76,8 +76,8 @@ std::vector<OwnedKeyDocs> formation_law_key_docs();
 /// the default body); agent_model.dynamics itself is not among them.
 std::vector<OwnedKeyDocs> agent_body_key_docs();
 
-/// A located InputError at the first time-varying target (formation_schedule, agents[k].waypoints),
+/// A located io::InputError at the first time-varying target (formation_schedule, agents[k].waypoints),
 /// saying `why` that verb does not take one; nothing when the scenario has none.
 void refuse_time_varying_targets(const YamlValue& root, const std::string& why);
 
-}  // namespace dcoupling::io
+}  // namespace dcoupling::scenario

@@ -6,22 +6,23 @@
 #include <string>
 #include <variant>
 
+#include "dcoupling/codegen/c_header.hpp"
 #include "dcoupling/core/invalid_input.hpp"
-#include "dcoupling/io/c_header.hpp"
 #include "dcoupling/io/input_error.hpp"
 #include "dcoupling/io/number_format.hpp"
 #include "dcoupling/sim/formation_scenario.hpp"
 #include "dcoupling/sim/formation_simulation.hpp"
 
-namespace dcoupling::io {
+namespace dcoupling::codegen {
 namespace {
 
-void expect_only(const YamlValue& map, std::initializer_list<std::string_view> keys, const std::string& why) {
+void expect_only(const scenario::YamlValue& map, std::initializer_list<std::string_view> keys,
+                 const std::string& why) {
   if (!map.is_map()) return;
   for (const auto& item : map.node()) {
     const std::string key = item.first.as<std::string>();
     if (std::find(keys.begin(), keys.end(), key) == keys.end()) {
-      YamlValue value = map.at(key);
+      scenario::YamlValue value = map.at(key);
       // Name the setting itself (control.period), not only its section.
       if (value.is_map() && value.node().size() > 0)
         value = value.at(value.node().begin()->first.as<std::string>());
@@ -33,7 +34,7 @@ void expect_only(const YamlValue& map, std::initializer_list<std::string_view> k
 
 }  // namespace
 
-void check_exportable_keys(const YamlValue& root) {
+void check_exportable_keys(const scenario::YamlValue& root) {
   refuse_time_varying_targets(
       root, "the exported header's targets are constants (export refuses rather than drop it)");
   // Read by the export, or left to the simulated world (where the anchors really are, the
@@ -65,7 +66,7 @@ void check_exportable_keys(const YamlValue& root) {
       expect_only(agent, {"start", "target", "heading"}, "each agent is a target x_eq");
 }
 
-ControllerExport controller_export(const Scenario& scenario, const YamlValue* root) {
+ControllerExport controller_export(const scenario::Scenario& scenario, const scenario::YamlValue* root) {
   ControllerExport e;
   e.source = scenario.source;
   const DistanceCoupledEstimator* est = nullptr;
@@ -114,7 +115,8 @@ ControllerExport controller_export(const Scenario& scenario, const YamlValue* ro
   return e;
 }
 
-void check_representable(const ControllerExport& e, HeaderPrecision precision, const YamlValue* root) {
+void check_representable(const ControllerExport& e, HeaderPrecision precision,
+                         const scenario::YamlValue* root) {
   if (precision != HeaderPrecision::single_precision) return;  // the scenario's doubles, as read
   constexpr double kMax = std::numeric_limits<float>::max(), kMin = std::numeric_limits<float>::min();
   const bool homing = e.task == ExportedTask::homing;
@@ -136,21 +138,21 @@ void check_representable(const ControllerExport& e, HeaderPrecision precision, c
       const double v = std::abs(t.values.data()[i]);
       if (v <= kMax && (v == 0.0 || v >= kMin)) continue;
       std::string message =
-          std::string(t.what) + " holds " + format_number(t.values.data()[i]) + ", which " +
+          std::string(t.what) + " holds " + io::format_number(t.values.data()[i]) + ", which " +
           (v > kMax ? "is beyond float's largest magnitude 3.40282e+38 (the header would say inf)"
                     : "is below float's smallest normal 1.17549e-38 (the header would flush it to 0)") +
           "; expected every number of a --precision float header within float's range "
           "(use --precision double, or rescale the scenario)";
       if (root) {
-        const YamlValue node = root->at(t.key);
+        const scenario::YamlValue node = root->at(t.key);
         if (t.key == "controller") node.at("gain").fail_message(message);
         node.fail_message(message);
       }
       throw InvalidInput(t.key,
                          "every number of a --precision float header within float's range (use --precision "
                          "double, or rescale the scenario)",
-                         std::string(t.what) + " holds " + format_number(t.values.data()[i]));
+                         std::string(t.what) + " holds " + io::format_number(t.values.data()[i]));
     }
 }
 
-}  // namespace dcoupling::io
+}  // namespace dcoupling::codegen

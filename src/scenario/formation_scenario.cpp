@@ -3,11 +3,11 @@
 #include <string>
 
 #include "dcoupling/io/number_format.hpp"
-#include "dcoupling/io/scenario.hpp"
+#include "dcoupling/scenario/scenario.hpp"
 #include "formation_law_keys.hpp"
 #include "scenario_fields.hpp"
 
-namespace dcoupling::io {
+namespace dcoupling::scenario {
 namespace {
 
 // The distance-coupled model is O(m n) (its all-pairs set is generated on demand), but its set-up
@@ -83,9 +83,10 @@ std::vector<FormationShape> parse_schedule(const YamlValue& value) {
     const YamlValue points = item.at("formation");
     shape.formation = points.as_points(i == 0 ? -1 : static_cast<int>(out.front().formation.rows()), 2);
     if (i > 0 && shape.formation.cols() != out.front().formation.cols())
-      throw InputError(points.location(), points.key_path(),
-                       std::to_string(out.front().formation.cols()) + " agents, as in formation_schedule[0]",
-                       std::to_string(shape.formation.cols()) + " agents");
+      throw io::InputError(
+          points.location(), points.key_path(),
+          std::to_string(out.front().formation.cols()) + " agents, as in formation_schedule[0]",
+          std::to_string(shape.formation.cols()) + " agents");
     out.push_back(std::move(shape));
   }
   return out;
@@ -132,4 +133,4 @@ FormationScenario parse_formation(const YamlValue& root, const SampledControl& c
   return s;
 }
 
-}  // namespace dcoupling::io
+}  // namespace dcoupling::scenario
