@@ -122,7 +122,8 @@ add_custom_command(OUTPUT ${DCOUPLING_KERNELS_HEADER}
   DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/codegen/estimator.h ${CMAKE_CURRENT_SOURCE_DIR}/codegen/barrier_filter.h
           ${PROJECT_SOURCE_DIR}/cmake/EmbedFiles.cmake
   COMMENT "Embedding the header's C kernels (src/codegen/)" VERBATIM)
-add_library(dcoupling_codegen codegen/c_header.cpp codegen/c_header_emulation.cpp codegen/c_header_export.cpp
+add_library(dcoupling_codegen codegen/c_header.cpp codegen/body_steps.cpp codegen/c_header_emulation.cpp
+            codegen/c_header_export.cpp
             ${DCOUPLING_KERNELS_HEADER})
 add_library(dcoupling::codegen ALIAS dcoupling_codegen)
 target_include_directories(dcoupling_codegen PRIVATE $<BUILD_INTERFACE:${CMAKE_CURRENT_BINARY_DIR}/generated>)

@@ -5,7 +5,7 @@
 ///    initial state, ranging point, derivative, limits, extra output columns and its prediction,
 ///  - its line in AgentBodyVariant below,
 ///  - its scenario keys, summary fields and `check` line in src/scenario/agent_body_keys.cpp, and
-///    its step in `dcoupling export`'s header (src/codegen/c_header.cpp).
+///    its step in `dcoupling export`'s header (src/codegen/body_steps.cpp).
 /// Every place that depends on the body visits the variant, so adding an alternative makes the
 /// compiler list each place that must handle it (docs/architecture.md, "Adding a body").
 ///
