@@ -20,16 +20,6 @@ double nees_bound_95(int n) { return n == 2 ? 5.991464547107979 : 7.814727903251
 
 }  // namespace
 
-bool LocateStatistics::looks_uncalibrated() const {
-  return mode != "single" && !bias && innovation_count > 0 && innovation_mean > kUncalibratedInnovation;
-}
-
-std::uint64_t LocateStatistics::skipped() const {
-  std::uint64_t n = 0;
-  for (const auto& [reason, count] : skipped_by_reason) n += count;
-  return n;
-}
-
 /// Each (epoch, tag) gets its bias subtracted, optional NLOS injected, and a single-epoch
 /// fix or a tracker update; smoothing waits for finish().
 class Locator::Impl {
@@ -54,10 +44,7 @@ class Locator::Impl {
       : settings_(settings), events_(std::move(events)), localizer_(anchors, settings.localizer) {
     const bool track = settings.track || settings.smooth;
     if (track) {
-      TrackerOptions options = settings.tracker;  // the solve's geometry is the localizer's
-      options.dimension = settings.localizer.dimension;
-      options.tag_height = settings.localizer.tag_height;
-      options.min_flatness = settings.localizer.min_flatness;
+      const TrackerOptions options = settings.tracker_options();
       if (settings.tdoa && settings.rigid_body) throw InvalidInput("rigid body", "ranges", "TDoA");
       if (settings.tdoa)
         tdoa_tracker_.emplace(anchors, options);
@@ -66,15 +53,7 @@ class Locator::Impl {
       else
         tracker_.emplace(anchors, options);
     } else if (settings.tdoa) {
-      TdoaOptions options;
-      options.dimension = settings.localizer.dimension;
-      options.tag_height = settings.localizer.tag_height;
-      options.min_flatness = settings.localizer.min_flatness;
-      options.sigma = settings.localizer.default_range_sigma;
-      options.robust = settings.localizer.robust;
-      options.robust_threshold = settings.localizer.robust_threshold;
-      options.robust_fit = settings.localizer.robust_fit;
-      tdoa_localizer_.emplace(anchors, options);
+      tdoa_localizer_.emplace(anchors, settings.tdoa_options());
     }
     if (settings.tdoa && settings.bias)
       throw InvalidInput("bias", "ranges (a bias table is per anchor and tag)", "TDoA");

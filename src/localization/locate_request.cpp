@@ -1,5 +1,6 @@
 // The requests' rules (LocateRequest::validate, CalibrateRequest::validate: the one home of
-// the options' rules for the command line and Python) and resolve(): a request into settings.
+// the options' rules for the command line and Python), resolve(): a request into settings,
+// and what each filter runs with from the settings.
 #include <cmath>
 #include <string>
 #include <tuple>
@@ -125,6 +126,36 @@ std::optional<NlosInjection> LocateRequest::nlos() const {
   n.fraction = *inject_nlos;
   if (nlos_seed) n.seed = *nlos_seed;
   if (nlos_extra) std::tie(n.min_extra, n.max_extra) = *nlos_extra;
+  return n;
+}
+
+TrackerOptions LocateSettings::tracker_options() const {
+  TrackerOptions options = tracker;  // the solve's geometry is the localizer's
+  options.dimension = localizer.dimension;
+  options.tag_height = localizer.tag_height;
+  options.min_flatness = localizer.min_flatness;
+  return options;
+}
+
+TdoaOptions LocateSettings::tdoa_options() const {
+  TdoaOptions options;
+  options.dimension = localizer.dimension;
+  options.tag_height = localizer.tag_height;
+  options.min_flatness = localizer.min_flatness;
+  options.sigma = localizer.default_range_sigma;
+  options.robust = localizer.robust;
+  options.robust_threshold = localizer.robust_threshold;
+  options.robust_fit = localizer.robust_fit;
+  return options;
+}
+
+bool LocateStatistics::looks_uncalibrated() const {
+  return mode != "single" && !bias && innovation_count > 0 && innovation_mean > kUncalibratedInnovation;
+}
+
+std::uint64_t LocateStatistics::skipped() const {
+  std::uint64_t n = 0;
+  for (const auto& [reason, count] : skipped_by_reason) n += count;
   return n;
 }
 

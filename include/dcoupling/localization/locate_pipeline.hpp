@@ -141,6 +141,13 @@ struct LocateSettings {
   TrackerOptions tracker;
   /// Seeded extra NLOS length added to ranges after bias subtraction (measurements, tests).
   std::optional<NlosInjection> nlos;
+
+  /// What the trackers run with: `tracker` with the solve's geometry (dimension, height,
+  /// flatness) taken from `localizer`.
+  TrackerOptions tracker_options() const;
+  /// What the single-epoch TDoA localizer runs with: the localizer's geometry, range sigma and
+  /// robust test.
+  TdoaOptions tdoa_options() const;
 };
 
 /// request.validate(), then the settings (bias left for the caller).
