@@ -6,6 +6,12 @@ foreach(source ${DCOUPLING_BENCHES})
   get_filename_component(name ${source} NAME_WE)
   add_executable(dcoupling_${name} ${source})
   target_link_libraries(dcoupling_${name} PRIVATE dcoupling::dcoupling dcoupling_oracles benchmark::benchmark dcoupling_warnings)
+  # With the tests (the release preset): each binary's smoke run, so the suite cannot rot unseen.
+  if(DCOUPLING_BUILD_TESTS)
+    add_test(NAME bench.${name} COMMAND ${CMAKE_COMMAND} -D BINARY=$<TARGET_FILE:dcoupling_${name}>
+                                        -P ${CMAKE_CURRENT_SOURCE_DIR}/smoke.cmake)
+    set_tests_properties(bench.${name} PROPERTIES LABELS bench)
+  endif()
 endforeach()
 # bench_locate also streams CSV through the io layer.
 target_link_libraries(dcoupling_bench_locate PRIVATE dcoupling::io)
