@@ -10,7 +10,7 @@ endfunction()
 
 # The bindings need the scenario layer (scenario files, summary.json) and io.
 if(NOT TARGET dcoupling::scenario)
-  dcoupling_python_skip("the io library is not built (DCOUPLING_BUILD_IO=OFF)")
+  dcoupling_python_skip("the scenario library is not built (DCOUPLING_BUILD_IO=OFF)")
   return()
 endif()
 

@@ -201,7 +201,8 @@ add_library(dcoupling::experiments ALIAS dcoupling_experiments)
 target_link_libraries(dcoupling_experiments PUBLIC dcoupling_plot dcoupling_scenario PRIVATE $<BUILD_INTERFACE:dcoupling_warnings>)
 
 # The live runtime (dcoupling live / plant, the Python Live): the controller in a robot's
-# loop, streamed ranges in and commands out, over io's scenarios; POSIX sockets and termios.
+# loop, streamed ranges in and commands out, over the core's controllers and io's formats;
+# POSIX sockets and termios (the verbs load the scenario and hand the runtime its problem).
 add_library(dcoupling_runtime
   runtime/live_controller.cpp
   runtime/range_lines.cpp

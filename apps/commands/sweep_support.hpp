@@ -10,7 +10,7 @@
 
 namespace dcoupling::cli {
 
-// The trial set-up moved to the io library (the Python bindings use it too).
+// The trial set-up moved to the scenario library (the Python bindings use it too).
 using scenario::make_scenario_sweep;
 using scenario::ScenarioSweep;
 

@@ -1,4 +1,5 @@
 #include "dcoupling/analysis/formation_linearization.hpp"
+#include "dcoupling/core/shape_text.hpp"
 
 #include <Eigen/Cholesky>
 #include <algorithm>
@@ -26,9 +27,9 @@ bool linearization_affordable(const FormationLawVariant& law) {
 std::string linearization_skipped_reason(const FormationLawVariant& law) {
   const Eigen::MatrixXd& target = law_target(law);
   return "not computed: the " + std::string(law_name(law)) +
-         " law is linearised for n m <= " + std::to_string(kMaxLinearizedCoordinates) +
+         " law is linearised for n m <= " + value_text(kMaxLinearizedCoordinates) +
          " coordinates (a dense eigenvalue problem), this group has " +
-         std::to_string(target.rows() * target.cols());
+         value_text(target.rows() * target.cols());
 }
 
 namespace {
@@ -82,9 +83,9 @@ FormationLinearization linearize_reduced(const DistanceCoupledFormation& law, co
   const Eigen::Index n = at.rows();
   if (at.rows() != law.dimension() || at.cols() != law.agent_count() || at.cols() <= n + 1)
     throw InvalidInput("reduced linearisation",
-                       std::to_string(law.agent_count()) + " agents of " + std::to_string(law.dimension()) +
+                       value_text(law.agent_count()) + " agents of " + value_text(law.dimension()) +
                            " coordinates (more than n + 1)",
-                       std::to_string(at.cols()) + "x" + std::to_string(at.rows()));
+                       value_text(at.cols()) + "x" + value_text(at.rows()));
   FormationLinearization out;
   out.dimension = static_cast<int>(n);
   out.rigid_modes = static_cast<int>(n * (n + 1) / 2);
@@ -115,10 +116,9 @@ FormationLinearization linearize_formation(const FormationLawVariant& law, const
                                            const AgentModel& model) {
   const Eigen::MatrixXd& target = law_target(law);
   if (at.rows() != target.rows() || at.cols() != target.cols())
-    throw InvalidInput(
-        "linearisation point",
-        std::to_string(target.cols()) + " agents of " + std::to_string(target.rows()) + " coordinates",
-        std::to_string(at.cols()) + "x" + std::to_string(at.rows()));
+    throw InvalidInput("linearisation point",
+                       value_text(target.cols()) + " agents of " + value_text(target.rows()) + " coordinates",
+                       value_text(at.cols()) + "x" + value_text(at.rows()));
   FormationLinearization out;
   const int n = static_cast<int>(target.rows());
   out.dimension = n;
@@ -224,13 +224,13 @@ StableRotationBand stable_rotation_band(const FormationLawVariant& law, const Ag
   const Eigen::MatrixXd& target = law_target(law);
   const int n = static_cast<int>(target.rows()), m = static_cast<int>(target.cols());
   if (n != 2) {
-    band.note = "a rotation in " + std::to_string(n) + "-D is not one angle (2-D only)";
+    band.note = "a rotation in " + value_text(n) + "-D is not one angle (2-D only)";
     return band;
   }
   const int loop_size = model.state_size(n) * m;
   if (!linearization_affordable(law) || loop_size > kMaxRotationBandLoopSize) {
-    band.note = "the loop has " + std::to_string(loop_size) + " coordinates (> " +
-                std::to_string(kMaxRotationBandLoopSize) +
+    band.note = "the loop has " + value_text(loop_size) + " coordinates (> " +
+                value_text(kMaxRotationBandLoopSize) +
                 "): each rotation is one O((n m)^3) linearisation, about 60 of them; not computed";
     return band;
   }

@@ -1,4 +1,5 @@
 #include "dcoupling/analysis/sampled_loop.hpp"
+#include "dcoupling/core/shape_text.hpp"
 
 #include <Eigen/Eigenvalues>
 #include <Eigen/SVD>
@@ -160,7 +161,7 @@ SampledLoop::SampledLoop(const Eigen::MatrixXd& J, const AgentModel& model, int 
           [&] {
             if (J.rows() != J.cols() || n <= 0 || J.rows() % n != 0)
               throw InvalidInput("position loop", "a square matrix of n m rows",
-                                 std::to_string(J.rows()) + "x" + std::to_string(J.cols()));
+                                 value_text(J.rows()) + "x" + value_text(J.cols()));
             return std::vector<SpectralBlock>{SpectralBlock{J, 1, invariant_zero_modes}};
           }(),
           J.norm(), model, n) {}
@@ -170,7 +171,7 @@ SampledLoop::SampledLoop(const std::vector<SpectralBlock>& blocks, double scale,
   for (const SpectralBlock& b : blocks)
     if (b.matrix.rows() != b.matrix.cols() || n <= 0 || b.matrix.rows() % n != 0)
       throw InvalidInput("position loop", "square blocks of k n rows",
-                         std::to_string(b.matrix.rows()) + "x" + std::to_string(b.matrix.cols()));
+                         value_text(b.matrix.rows()) + "x" + value_text(b.matrix.cols()));
   const StabilityClassification c = classify_blocks(blocks, scale);
   const Eigen::MatrixXd* damping =
       std::visit([](const auto& b) { return second_order_damping(b); }, model.body);
@@ -254,9 +255,9 @@ SampledLoopPrediction SampledLoop::evaluate(double period, int delay) const {
     const Eigen::Index size = m.F.rows() + m.G.cols() * delay;
     if (size > kMaxLiftedSize) {
       out.verdict = Verdict::unknown;
-      out.note += "; not computed: the lifted loop would be " + std::to_string(size) + " x " +
-                  std::to_string(size) + ", above the limit of " + std::to_string(kMaxLiftedSize) +
-                  " (delay " + std::to_string(delay) + " periods)";
+      out.note += "; not computed: the lifted loop would be " + value_text(size) + " x " + value_text(size) +
+                  ", above the limit of " + value_text(kMaxLiftedSize) + " (delay " + value_text(delay) +
+                  " periods)";
       out.spectral_radius = std::numeric_limits<double>::quiet_NaN();
       return out;
     }

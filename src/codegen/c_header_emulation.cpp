@@ -12,6 +12,7 @@
 #include "c_header_emulation.hpp"
 #include "dcoupling/codegen/c_header.hpp"
 #include "dcoupling/core/invalid_input.hpp"
+#include "dcoupling/core/shape_text.hpp"
 
 namespace dcoupling::codegen {
 namespace {
@@ -97,7 +98,7 @@ Tables<Real> make_tables(const ControllerExport& m) {
   Tables<Real> t;
   t.n = static_cast<int>(m.weights.rows());
   t.p = static_cast<int>(m.weights.cols());
-  if (t.n < 1 || t.n > 3) throw InvalidInput("anchors", "1, 2 or 3 coordinates", std::to_string(t.n));
+  if (t.n < 1 || t.n > 3) throw InvalidInput("anchors", "1, 2 or 3 coordinates", value_text(t.n));
   for (int r = 0; r < t.n; ++r)
     for (int i = 0; i < t.p; ++i) t.weights.push_back(static_cast<Real>(m.weights(r, i)));
   for (int r = 0; r < t.n; ++r) {
@@ -280,8 +281,7 @@ template <class Real>
 Eigen::VectorXd emulate_estimate_in(const ControllerExport& model, const Eigen::VectorXd& ranges) {
   const Tables<Real> t = make_tables<Real>(model);
   if (ranges.size() != t.p)
-    throw InvalidInput("ranges", "one per anchor (" + std::to_string(t.p) + ")",
-                       std::to_string(ranges.size()));
+    throw InvalidInput("ranges", "one per anchor (" + value_text(t.p) + ")", value_text(ranges.size()));
   std::vector<Real> d(static_cast<std::size_t>(t.p)), x(static_cast<std::size_t>(t.n));
   for (int i = 0; i < t.p; ++i) d[static_cast<std::size_t>(i)] = static_cast<Real>(ranges[i]);
   run_estimate(t, d.data(), x.data());
@@ -295,8 +295,8 @@ int emulate_available_in(const ControllerExport& model, const Eigen::VectorXd& r
                          const std::vector<unsigned char>& available, Eigen::VectorXd& position) {
   const Tables<Real> t = make_tables<Real>(model);
   if (ranges.size() != t.p || available.size() != static_cast<std::size_t>(t.p))
-    throw InvalidInput("ranges, available", "one per anchor (" + std::to_string(t.p) + ") each",
-                       std::to_string(ranges.size()) + " and " + std::to_string(available.size()));
+    throw InvalidInput("ranges, available", "one per anchor (" + value_text(t.p) + ") each",
+                       value_text(ranges.size()) + " and " + value_text(available.size()));
   std::vector<Real> d(static_cast<std::size_t>(t.p)), x(static_cast<std::size_t>(t.n));
   for (int i = 0; i < t.p; ++i) d[static_cast<std::size_t>(i)] = static_cast<Real>(ranges[i]);
   const int code = run_estimate_available(t, d.data(), available.data(), x.data());

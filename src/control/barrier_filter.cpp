@@ -1,4 +1,5 @@
 #include "dcoupling/control/barrier_filter.hpp"
+#include "dcoupling/core/shape_text.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -8,13 +9,6 @@
 
 namespace dcoupling {
 namespace {
-
-std::string barrier_number_text(double x) {
-  std::string s = std::to_string(x);
-  s.erase(s.find_last_not_of('0') + 1);
-  if (!s.empty() && s.back() == '.') s.pop_back();
-  return s;
-}
 
 // Every row met at u within the tolerance of its scale.
 template <class U>
@@ -77,31 +71,29 @@ bool candidate(const Eigen::Ref<const Eigen::MatrixXd>& rows, const Eigen::Ref<c
 
 void BarrierFilterOptions::validate(int dimension, double dt) const {
   if (dimension != 2 && dimension != 3)
-    throw InvalidInput("safety", "a planar or spatial scenario (n = 2 or 3)",
-                       std::to_string(dimension) + "-D");
+    throw InvalidInput("safety", "a planar or spatial scenario (n = 2 or 3)", value_text(dimension) + "-D");
   if (!(radius > 0.0) || !std::isfinite(radius))
-    throw InvalidInput("safety.radius", "a positive number of metres", barrier_number_text(radius));
+    throw InvalidInput("safety.radius", "a positive number of metres", number_text(radius));
   if (!(margin >= 0.0) || !std::isfinite(margin))
-    throw InvalidInput("safety.margin", "a number of metres >= 0 or auto", barrier_number_text(margin));
+    throw InvalidInput("safety.margin", "a number of metres >= 0 or auto", number_text(margin));
   if (!(body_margin >= 0.0) || !std::isfinite(body_margin))
-    throw InvalidInput("safety", "a finite braking margin (agent_model.max_speed)",
-                       barrier_number_text(body_margin));
+    throw InvalidInput("safety", "a finite braking margin (agent_model.max_speed)", number_text(body_margin));
   if (!(gamma > 0.0) || !std::isfinite(gamma))
-    throw InvalidInput("safety.gamma", "a positive rate (1/s)", barrier_number_text(gamma));
+    throw InvalidInput("safety.gamma", "a positive rate (1/s)", number_text(gamma));
   if (gamma * dt > 1.0 + 1e-12)
     throw InvalidInput("safety.gamma",
                        "gamma * simulation.dt <= 1 (the discrete-time barrier condition), so at most " +
-                           barrier_number_text(1.0 / dt),
-                       barrier_number_text(gamma));
-  if (neighbours < 1) throw InvalidInput("safety.neighbours", "at least 1", std::to_string(neighbours));
+                           number_text(1.0 / dt),
+                       number_text(gamma));
+  if (neighbours < 1) throw InvalidInput("safety.neighbours", "at least 1", value_text(neighbours));
   if (lower.size() != upper.size() || (has_boundary() && lower.size() != dimension))
-    throw InvalidInput("safety.boundary", "two corners of " + std::to_string(dimension) + " coordinates",
-                       std::to_string(lower.size()) + " and " + std::to_string(upper.size()));
+    throw InvalidInput("safety.boundary", "two corners of " + value_text(dimension) + " coordinates",
+                       value_text(lower.size()) + " and " + value_text(upper.size()));
   for (Eigen::Index c = 0; c < lower.size(); ++c)
     if (!(upper[c] - lower[c] > barrier_distance()) || !std::isfinite(lower[c]) || !std::isfinite(upper[c]))
       throw InvalidInput("safety.boundary", {static_cast<std::size_t>(c)},
-                         "a box wider than 2 (radius + margin) = " + barrier_number_text(barrier_distance()),
-                         barrier_number_text(upper[c] - lower[c]));
+                         "a box wider than 2 (radius + margin) = " + number_text(barrier_distance()),
+                         number_text(upper[c] - lower[c]));
 }
 
 BarrierQpStatus solve_barrier_qp(const Eigen::Ref<const Eigen::MatrixXd>& rows,

@@ -1,8 +1,8 @@
 #include "dcoupling/control/gradient_formation.hpp"
+#include "dcoupling/core/shape_text.hpp"
 
 #include <Eigen/SVD>
 #include <cmath>
-#include <sstream>
 #include <stdexcept>
 #include <string>
 
@@ -12,13 +12,7 @@
 namespace dcoupling {
 namespace {
 
-std::string pair_text(int i, int j) { return "[" + std::to_string(i) + ", " + std::to_string(j) + "]"; }
-
-std::string number_text(double v) {
-  std::ostringstream os;
-  os << v;
-  return os.str();
-}
+std::string pair_text(int i, int j) { return "[" + value_text(i) + ", " + value_text(j) + "]"; }
 
 }  // namespace
 
@@ -34,7 +28,7 @@ GradientFormation::GradientFormation(Eigen::MatrixXd target, double gain,
     : target_(std::move(target)), gain_(gain), edges_(std::move(edges)) {
   const int n = dimension(), m = agent_count();
   if (n < 1) throw InvalidInput("formation", "points with at least 1 coordinate", "0");
-  if (m < 2) throw InvalidInput("formation", "at least 2 agents", std::to_string(m));
+  if (m < 2) throw InvalidInput("formation", "at least 2 agents", value_text(m));
   if (!target_.allFinite()) throw InvalidInput("formation", "finite coordinates");
   if (!std::isfinite(gain_) || gain_ <= 0.0)
     throw InvalidInput(

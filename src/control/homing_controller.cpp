@@ -1,4 +1,5 @@
 #include "dcoupling/control/homing_controller.hpp"
+#include "dcoupling/core/shape_text.hpp"
 
 #include <stdexcept>
 #include <string>
@@ -9,8 +10,8 @@ namespace dcoupling {
 
 void HomingController::validate(int n) const {
   if (gain.rows() != n || gain.cols() != n)
-    throw InvalidInput("gain", "a scalar or a " + std::to_string(n) + "x" + std::to_string(n) + " matrix",
-                       std::to_string(gain.rows()) + "x" + std::to_string(gain.cols()));
+    throw InvalidInput("gain", "a scalar or a " + value_text(n) + "x" + value_text(n) + " matrix",
+                       value_text(gain.rows()) + "x" + value_text(gain.cols()));
   if (!gain.allFinite()) throw InvalidInput("gain", "finite numbers");
 }
 

@@ -33,7 +33,7 @@ std::string affine_dependence_name(int n) {
   if (n == 1) return "all at one point";
   if (n == 2) return "collinear";
   if (n == 3) return "coplanar";
-  return "on one affine subspace of dimension < " + std::to_string(n);
+  return "on one affine subspace of dimension < " + value_text(n);
 }
 
 void check_anchor_values(const Eigen::MatrixXd& anchors, const EstimatorOptions& options) {
@@ -42,10 +42,10 @@ void check_anchor_values(const Eigen::MatrixXd& anchors, const EstimatorOptions&
   const std::string& field = options.field;
   if (n < 1) throw InvalidInput(field, "dimension n >= 1", "0 coordinates");
   if (p < n + 1)
-    throw InvalidInput(field,
-                       "at least n + 1 = " + std::to_string(n + 1) + " " + options.members + " in " +
-                           std::to_string(n) + "-D",
-                       std::to_string(p));
+    throw InvalidInput(
+        field,
+        "at least n + 1 = " + value_text(n + 1) + " " + options.members + " in " + value_text(n) + "-D",
+        value_text(p));
   if (!anchors.allFinite()) {
     for (int i = 0; i < p; ++i)
       if (!anchors.col(i).allFinite())
@@ -66,8 +66,8 @@ void check_anchor_values(const Eigen::MatrixXd& anchors, const EstimatorOptions&
 
 std::vector<std::pair<int, int>> checked_pairs(const PairSet& set, int p) {
   if (set.kind == PairSet::Kind::reference && (set.reference_anchor < 0 || set.reference_anchor >= p))
-    throw InvalidInput("pairs", "a reference anchor in [0, " + std::to_string(p - 1) + "]",
-                       std::to_string(set.reference_anchor));
+    throw InvalidInput("pairs", "a reference anchor in [0, " + value_text(p - 1) + "]",
+                       value_text(set.reference_anchor));
   auto pairs = set.expand(p);
   check_index_pairs(pairs, p, "pairs", "anchor", "pair");
   return pairs;
@@ -120,9 +120,9 @@ DistanceCoupledEstimator::DistanceCoupledEstimator(Eigen::MatrixXd anchors, Pair
   const double scatter_condition = squared_condition_number(centred.transpose());  // cond(S)
   if (!(scatter_condition <= options.max_condition_number))
     throw InvalidInput(options.field,
-                       options.members + " that span " + std::to_string(n) + "-D (not affinely dependent)",
-                       std::to_string(p) + " " + options.members + " " + affine_dependence_name(n) +
-                           " (cond(S) = " + std::to_string(scatter_condition) + ")");
+                       options.members + " that span " + value_text(n) + "-D (not affinely dependent)",
+                       value_text(p) + " " + options.members + " " + affine_dependence_name(n) +
+                           " (cond(S) = " + value_text(scatter_condition) + ")");
 
   // W = -1/2 (Ã L Ãᵀ)^{-1} Ã L with L = PᵀP. For all pairs L = p I - 1 1ᵀ, so W = -1/2 (Mᵀ)⁺;
   // otherwise with B = P Ãᵀ (row r: (a_i - a_j)ᵀ for pair r = (i, j)), W = -1/2 B⁺ P.
@@ -140,9 +140,9 @@ DistanceCoupledEstimator::DistanceCoupledEstimator(Eigen::MatrixXd anchors, Pair
           (anchors_.col(pairs_[r].first) - anchors_.col(pairs_[r].second)).transpose();
     condition_number_ = squared_condition_number(differences);
     if (!(condition_number_ <= options.max_condition_number))
-      throw InvalidInput("pairs", "a pair set that makes A full column rank " + std::to_string(n),
+      throw InvalidInput("pairs", "a pair set that makes A full column rank " + value_text(n),
                          "a rank-deficient A from " + pair_set_.describe() +
-                             " (cond(A^T A) = " + std::to_string(condition_number_) + ")");
+                             " (cond(A^T A) = " + value_text(condition_number_) + ")");
     const Eigen::MatrixXd b_plus =
         pseudo_inverse(Eigen::CompleteOrthogonalDecomposition<Eigen::MatrixXd>(differences));  // n x |I|
     weights_ = Eigen::MatrixXd::Zero(n, p);
@@ -184,8 +184,7 @@ std::vector<std::pair<int, int>> DistanceCoupledEstimator::pairs() const {
 
 Eigen::VectorXd DistanceCoupledEstimator::estimate(const Eigen::VectorXd& distances) const {
   if (distances.size() != anchor_count())
-    throw InvalidInput("distances", std::to_string(anchor_count()) + " values",
-                       std::to_string(distances.size()));
+    throw InvalidInput("distances", value_text(anchor_count()) + " values", value_text(distances.size()));
   Eigen::VectorXd x(dimension());
   estimate(distances, x);
   return x;

@@ -1,4 +1,5 @@
 #include "dcoupling/estimation/pair_set.hpp"
+#include "dcoupling/core/shape_text.hpp"
 
 #include "dcoupling/core/invalid_input.hpp"
 
@@ -28,15 +29,15 @@ std::vector<std::pair<int, int>> PairSet::expand(int anchor_count) const {
 std::string PairSet::describe() const {
   switch (kind) {
     case Kind::all: return "all";
-    case Kind::reference: return "reference(" + std::to_string(reference_anchor) + ")";
-    case Kind::explicit_list: return "list of " + std::to_string(pairs.size()) + " pairs";
+    case Kind::reference: return "reference(" + value_text(reference_anchor) + ")";
+    case Kind::explicit_list: return "list of " + value_text(pairs.size()) + " pairs";
   }
   return "?";
 }
 
 void check_index_pairs(const std::vector<std::pair<int, int>>& pairs, int count, std::string_view list,
                        std::string_view item, std::string_view entry) {
-  const auto text = [](int i, int j) { return "[" + std::to_string(i) + ", " + std::to_string(j) + "]"; };
+  const auto text = [](int i, int j) { return "[" + value_text(i) + ", " + value_text(j) + "]"; };
   std::set<std::pair<int, int>> seen;
   for (std::size_t r = 0; r < pairs.size(); ++r) {
     const auto [i, j] = pairs[r];
@@ -44,7 +45,7 @@ void check_index_pairs(const std::vector<std::pair<int, int>>& pairs, int count,
       throw InvalidInput(std::string(list), {r}, expected, got);
     };
     if (i < 0 || i >= count || j < 0 || j >= count)
-      fail(std::string(item) + " indices in [0, " + std::to_string(count - 1) + "]", text(i, j));
+      fail(std::string(item) + " indices in [0, " + value_text(count - 1) + "]", text(i, j));
     if (i == j) fail("two different " + std::string(item) + "s", text(i, j));
     if (!seen.insert({std::min(i, j), std::max(i, j)}).second)
       fail("each " + std::string(entry) + " once", text(i, j) + " again");

@@ -17,10 +17,10 @@ void check_pair(const Eigen::MatrixXd& points, const Eigen::MatrixXd& reference)
   const auto n = points.rows(), m = points.cols();
   if (n < 1) throw InvalidInput("kabsch", "points of dimension n >= 1", "0 rows");
   if (m < n)
-    throw InvalidInput("kabsch",
-                       "at least n = " + std::to_string(n) + " points in " + std::to_string(n) +
-                           "-D to determine a rotation",
-                       std::to_string(m));
+    throw InvalidInput(
+        "kabsch",
+        "at least n = " + value_text(n) + " points in " + value_text(n) + "-D to determine a rotation",
+        value_text(m));
   if (!points.allFinite() || !reference.allFinite())
     throw InvalidInput("kabsch", "finite coordinates", "a NaN or infinity");
 }
@@ -28,10 +28,9 @@ void check_pair(const Eigen::MatrixXd& points, const Eigen::MatrixXd& reference)
 // A point set this aligner can take: its n x m. `what` names it in the message.
 void check_sized(const Eigen::MatrixXd& points, Eigen::Index n, Eigen::Index m, const char* what) {
   if (points.rows() != n || points.cols() != m)
-    throw InvalidInput(
-        "kabsch",
-        std::to_string(n) + "x" + std::to_string(m) + " point sets (this aligner was sized for them)",
-        what + shape_text(points));
+    throw InvalidInput("kabsch",
+                       value_text(n) + "x" + value_text(m) + " point sets (this aligner was sized for them)",
+                       what + shape_text(points));
 }
 
 // Finite coordinates, checked on their centroid: a NaN or an infinity among the points makes
@@ -47,8 +46,8 @@ void check_finite_centroid(const Eigen::VectorXd& centroid) {
 
 Eigen::MatrixXd RigidAlignment::apply(const Eigen::MatrixXd& points) const {
   if (points.rows() != rotation.rows())
-    throw InvalidInput("alignment", "points with " + std::to_string(rotation.rows()) + " coordinates",
-                       std::to_string(points.rows()));
+    throw InvalidInput("alignment", "points with " + value_text(rotation.rows()) + " coordinates",
+                       value_text(points.rows()));
   return (rotation * points).colwise() + translation;
 }
 
@@ -64,12 +63,12 @@ KabschAligner::KabschAligner(int dimension, int point_count)
       translation_(Eigen::VectorXd::Zero(dimension)),
       svd_(dimension, dimension, Eigen::ComputeFullU | Eigen::ComputeFullV),
       lu_(dimension) {
-  if (dimension < 1) throw InvalidInput("kabsch", "dimension n >= 1", std::to_string(dimension));
+  if (dimension < 1) throw InvalidInput("kabsch", "dimension n >= 1", value_text(dimension));
   if (point_count < dimension)
     throw InvalidInput("kabsch",
-                       "at least n = " + std::to_string(dimension) + " points in " +
-                           std::to_string(dimension) + "-D to determine a rotation",
-                       std::to_string(point_count));
+                       "at least n = " + value_text(dimension) + " points in " + value_text(dimension) +
+                           "-D to determine a rotation",
+                       value_text(point_count));
 }
 
 void KabschAligner::set_reference(const Eigen::MatrixXd& reference) {

@@ -1,4 +1,5 @@
 #include "dcoupling/geometry/transform.hpp"
+#include "dcoupling/core/shape_text.hpp"
 
 #include <Eigen/Geometry>
 #include <Eigen/LU>
@@ -21,7 +22,7 @@ Eigen::Matrix2d rotation_2d(double degrees) {
 Eigen::Matrix3d rotation_3d(const Eigen::Vector3d& axis, double degrees) {
   const double length = axis.norm();
   if (!(length > 0.0) || !std::isfinite(length))
-    throw InvalidInput("rotation axis", "a finite non-zero vector", "length " + std::to_string(length));
+    throw InvalidInput("rotation axis", "a finite non-zero vector", "length " + value_text(length));
   return Eigen::AngleAxisd(degrees * std::numbers::pi / 180.0, axis / length).toRotationMatrix();
 }
 
@@ -29,14 +30,14 @@ void AffineTransform::validate() const {
   const auto n = linear.rows();
   if (linear.cols() != n)
     throw InvalidInput("transform matrix", "a square matrix",
-                       std::to_string(n) + "x" + std::to_string(linear.cols()));
+                       value_text(n) + "x" + value_text(linear.cols()));
   if (translation.size() != n)
-    throw InvalidInput("translation", std::to_string(n) + " coordinates", std::to_string(translation.size()));
+    throw InvalidInput("translation", value_text(n) + " coordinates", value_text(translation.size()));
   if (!linear.allFinite() || !translation.allFinite()) throw InvalidInput("transform", "finite numbers");
   const Eigen::FullPivLU<Eigen::MatrixXd> lu(linear);
   if (!lu.isInvertible())
     throw InvalidInput("transform matrix", "an invertible matrix",
-                       "rank " + std::to_string(lu.rank()) + " of " + std::to_string(n));
+                       "rank " + value_text(lu.rank()) + " of " + value_text(n));
 }
 
 }  // namespace dcoupling

@@ -1,4 +1,5 @@
 #include "dcoupling/io/anchor_tables.hpp"
+#include "dcoupling/core/shape_text.hpp"
 
 #include <algorithm>
 #include <array>
@@ -74,7 +75,7 @@ AnchorTable parse_anchors_csv(ByteSource& source, const std::string& name) {
     if (existing >= 0)
       throw InputError(scanner.where(static_cast<std::size_t>(id_col)), "anchor_id", "each anchor id once",
                        quote_field(id) + " again (first on line " +
-                           std::to_string(lines[static_cast<std::size_t>(existing)]) + ")");
+                           value_text(lines[static_cast<std::size_t>(existing)]) + ")");
     Eigen::Vector3d p = Eigen::Vector3d::Zero();
     static const char* const names[3] = {"x", "y", "z"};
     for (int k = 0; k < dimension; ++k) p[k] = finite_number(scanner, coord[k], names[k]);
@@ -219,7 +220,7 @@ void RigidBodyRows::add(int where, int tag_column, std::string_view id, const Ei
 RigidBody RigidBodyRows::finish() const {
   if (body_.count() < 2)
     rows_.fail_table("tag_id", "at least two tags (the platform's heading comes from their offsets)",
-                     std::to_string(body_.count()));
+                     value_text(body_.count()));
   return body_;
 }
 
@@ -295,7 +296,7 @@ std::string format_bias_csv(std::span<const BiasCalibrator::PairBias> pairs, con
     out += ',';
     append_number(out, p.bias);
     out += ',';
-    out += std::to_string(p.samples);
+    out += value_text(p.samples);
     out += ',';
     append_number(out, p.spread);
     out += '\n';
@@ -320,7 +321,7 @@ std::string format_bias_pattern_csv(std::span<const BearingPatternFitter::TagPat
       out += ',';
       append_number(out, p.pattern.coefficients[k]);
       out += ',';
-      out += std::to_string(p.samples);
+      out += value_text(p.samples);
       out += ",\n";
     }
   return out;

@@ -12,6 +12,7 @@
 #include <system_error>
 
 #include "dcoupling/core/invalid_input.hpp"
+#include "dcoupling/core/shape_text.hpp"
 #include "dcoupling/io/detail/interrupt_cleanup.hpp"
 #include "dcoupling/io/output_files.hpp"
 #include "output_internals.hpp"
@@ -20,7 +21,7 @@ namespace dcoupling::io {
 namespace fs = std::filesystem;
 
 fs::path temporary_name(const fs::path& directory, const std::string& name) {
-  return directory / ("." + name + ".partial-" + std::to_string(::getpid()));
+  return directory / ("." + name + ".partial-" + value_text(::getpid()));
 }
 
 std::string reason(int error) { return std::strerror(error); }
@@ -146,7 +147,7 @@ void replace_regular(const fs::path& file, const std::string& content, const fs:
   if (!named) {
     // The unnamed file gets its temporary name only now, complete.
     slot = register_temporary(temp);
-    const std::string self = "/proc/self/fd/" + std::to_string(fd);
+    const std::string self = "/proc/self/fd/" + value_text(fd);
     ::unlink(temp.c_str());  // one left by a killed process with our pid
     if (::linkat(AT_FDCWD, self.c_str(), AT_FDCWD, temp.c_str(), AT_SYMLINK_FOLLOW) != 0) {
       unregister_temporary(slot);

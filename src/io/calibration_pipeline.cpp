@@ -4,6 +4,7 @@
 #include <utility>
 
 #include "dcoupling/core/invalid_input.hpp"
+#include "dcoupling/core/shape_text.hpp"
 #include "dcoupling/io/anchor_tables.hpp"
 #include "dcoupling/io/localization_pipeline.hpp"
 #include "dcoupling/io/number_format.hpp"
@@ -93,8 +94,8 @@ std::string calibration_table(const CalibrateResult& result, const CalibrateSett
                               const AnchorTable& anchors, const IdIndex& tags, const std::string& source) {
   if (result.pairs.empty())
     throw InvalidInput(source, "ranges with ground truth in the chosen epochs",
-                       "none (" + std::to_string(result.epochs) + " epochs in the window, " +
-                           std::to_string(result.epochs_outside_window) + " outside)");
+                       "none (" + value_text(result.epochs) + " epochs in the window, " +
+                           value_text(result.epochs_outside_window) + " outside)");
   if (settings.calibration.pattern && result.patterns.empty())
     throw InvalidInput(source + ": bearing pattern",
                        "fixes moving faster than " + format_number(settings.calibration.pattern_min_speed) +

@@ -5,6 +5,7 @@
 #include <map>
 #include <string>
 
+#include "dcoupling/core/shape_text.hpp"
 #include "dcoupling/io/anchor_tables.hpp"
 #include "dcoupling/io/csv_stream.hpp"
 #include "dcoupling/io/input_error.hpp"
@@ -53,8 +54,8 @@ class Header {
 
 inline InputError wrong_field_count(const CsvScanner& scanner, std::size_t expected) {
   return InputError(
-      scanner.where_line(), "", std::to_string(expected) + " comma-separated fields (as in the header)",
-      std::to_string(scanner.field_count()) + " in '" + std::string(scanner.line_text().substr(0, 60)) +
+      scanner.where_line(), "", value_text(expected) + " comma-separated fields (as in the header)",
+      value_text(scanner.field_count()) + " in '" + std::string(scanner.line_text().substr(0, 60)) +
           (scanner.line_text().size() > 60 ? "...'" : "'"));
 }
 

@@ -1,4 +1,5 @@
 #include "dcoupling/io/csv_stream.hpp"
+#include "dcoupling/core/shape_text.hpp"
 
 #include <fcntl.h>
 #include <sys/stat.h>
@@ -75,9 +76,8 @@ bool CsvScanner::fill() {
     begin_ = 0;
   }
   if (end_ == buffer_.size())
-    throw InputError(
-        SourceLocation{file_name_, line_ + 1, 0}, "",
-        "expected lines of at most " + std::to_string(buffer_.size()) + " bytes, got a longer one");
+    throw InputError(SourceLocation{file_name_, line_ + 1, 0}, "",
+                     "expected lines of at most " + value_text(buffer_.size()) + " bytes, got a longer one");
   if (before_read_) before_read_();
   const std::size_t n = source_.read(buffer_.data() + end_, buffer_.size() - end_);
   bytes_read_ += n;

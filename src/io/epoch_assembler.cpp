@@ -1,4 +1,5 @@
 #include "dcoupling/io/epoch_assembler.hpp"
+#include "dcoupling/core/shape_text.hpp"
 
 #include <cmath>
 #include <limits>
@@ -62,8 +63,8 @@ EpochAssembler::EpochAssembler(const AnchorTable& anchors, const IdIndex& tags, 
       window_(window),
       on_epoch_(std::move(on_epoch)) {
   if (anchors_.count() > kMaxLocalizerAnchors)
-    throw InvalidInput("anchors", "at most " + std::to_string(kMaxLocalizerAnchors),
-                       std::to_string(anchors_.count()));
+    throw InvalidInput("anchors", "at most " + value_text(kMaxLocalizerAnchors),
+                       value_text(anchors_.count()));
 }
 
 void EpochAssembler::add(const RangeRow& row) {
@@ -71,11 +72,10 @@ void EpochAssembler::add(const RangeRow& row) {
   if (epoch_column_) {
     later = !started_ || row.epoch > epoch_key_;
     if (!later && row.epoch < epoch_key_) {
-      policy_.reject(
-          rows_.error(row.line, row.key_column, "epoch",
-                      "epochs in increasing order, the rows of each epoch together",
-                      "epoch " + std::to_string(row.epoch) + " after epoch " + std::to_string(epoch_key_)),
-          "out_of_order");
+      policy_.reject(rows_.error(row.line, row.key_column, "epoch",
+                                 "epochs in increasing order, the rows of each epoch together",
+                                 "epoch " + value_text(row.epoch) + " after epoch " + value_text(epoch_key_)),
+                     "out_of_order");
       return;
     }
   } else {
@@ -115,7 +115,7 @@ void EpochAssembler::add(const RangeRow& row) {
     policy_.reject(
         rows_.error(row.line, row.anchor_column, "anchor_id", "each anchor once per epoch and tag",
                     "anchor '" + anchors_.ids.id(row.anchor) + "' again for tag '" + tags_.id(row.tag) +
-                        "' in epoch " + std::to_string(epoch_number_) + " (first on " +
+                        "' in epoch " + value_text(epoch_number_) + " (first on " +
                         rows_.row(slot.line_of_anchor[static_cast<std::size_t>(row.anchor)]) + ")"),
         "duplicate_anchor");
     return;
@@ -155,8 +155,7 @@ void EpochAssembler::add_difference(const RangeRow& row, Slot& slot) {
           rows_.error(row.line, row.anchor_b_column, "anchor_b", "each anchor pair once per epoch and tag",
                       "anchors '" + anchors_.ids.id(row.anchor) + "', '" + anchors_.ids.id(row.anchor_b) +
                           "' again for tag '" + tags_.id(row.tag) + "' in epoch " +
-                          std::to_string(epoch_number_) + " (first on " + rows_.row(slot.tdoa_lines[i]) +
-                          ")"),
+                          value_text(epoch_number_) + " (first on " + rows_.row(slot.tdoa_lines[i]) + ")"),
           "duplicate_pair");
       return;
     }

@@ -1,4 +1,5 @@
 #include "dcoupling/io/input_error.hpp"
+#include "dcoupling/core/shape_text.hpp"
 
 #include <algorithm>
 
@@ -8,8 +9,8 @@ namespace dcoupling::io {
 
 std::string format_location(const SourceLocation& where) {
   std::string out = where.file.empty() ? std::string("<input>") : where.file;
-  if (where.line > 0) out.append(1, ':').append(std::to_string(where.line));
-  if (where.line > 0 && where.column > 0) out.append(1, ':').append(std::to_string(where.column));
+  if (where.line > 0) out.append(1, ':').append(value_text(where.line));
+  if (where.line > 0 && where.column > 0) out.append(1, ':').append(value_text(where.column));
   return out;
 }
 
@@ -31,10 +32,10 @@ InputError::InputError(SourceLocation where, std::string key, std::string messag
       key_(std::move(key)),
       message_(std::move(message)) {}
 
-std::string RowNaming::row(int where) const { return (table_ ? "row " : "line ") + std::to_string(where); }
+std::string RowNaming::row(int where) const { return (table_ ? "row " : "line ") + value_text(where); }
 
 std::string RowNaming::at(int where) const {
-  return table_ ? source_ + "[" + std::to_string(where) + "]" : source_ + ":" + std::to_string(where);
+  return table_ ? source_ + "[" + value_text(where) + "]" : source_ + ":" + value_text(where);
 }
 
 std::exception_ptr RowNaming::error(int where, int column, const std::string& key,

@@ -1,4 +1,5 @@
 #include "dcoupling/io/localization_pipeline.hpp"
+#include "dcoupling/core/shape_text.hpp"
 #include "dcoupling/io/detail/localization_json.hpp"
 
 #include <Eigen/Cholesky>
@@ -39,7 +40,7 @@ nlohmann::json statistics_json(const ErrorStatistics& s) {
 
 std::string counts_text(const std::map<std::string, std::uint64_t>& counts) {
   std::string s;
-  for (const auto& [reason, n] : counts) s += (s.empty() ? "" : ", ") + reason + " " + std::to_string(n);
+  for (const auto& [reason, n] : counts) s += (s.empty() ? "" : ", ") + reason + " " + value_text(n);
   return s;
 }
 
@@ -125,7 +126,7 @@ void append_positions_row(std::string& out, const FixRecord& r, const IdIndex& t
 
 std::string skipped_message(const RowNaming& rows, const TagFix& fix, std::int64_t epoch, const IdIndex& tags,
                             const std::string& why) {
-  return rows.at(fix.line) + ": epoch " + std::to_string(epoch) + ", tag '" + tags.id(fix.tag) +
+  return rows.at(fix.line) + ": epoch " + value_text(epoch) + ", tag '" + tags.id(fix.tag) +
          "' skipped: " + why;
 }
 
@@ -233,7 +234,7 @@ LocateSummary locate_records(const AnchorTable& anchors, IdIndex& tags, const Lo
   events.time_backwards = [&](const TagFix& fix, std::int64_t epoch, double previous_t) {
     rows.fail(fix.line, 0, "t",
               "times that do not go backwards for a tracked tag (tag '" + tags.id(fix.tag) +
-                  "' was at t = " + format_number(previous_t) + "; epoch " + std::to_string(epoch) + ")",
+                  "' was at t = " + format_number(previous_t) + "; epoch " + value_text(epoch) + ")",
               format_number(fix.t));
   };
   Locator locator(anchors.positions, settings, truth_dimension, std::move(events));
@@ -364,8 +365,7 @@ std::string format_summary(const LocateSummary& s) {
                                               : std::string(", tracked and smoothed"))
                               : "")
      << (s.mode == "single" && s.robust ? ", robust" : "") << (s.tdoa ? ", TDoA" : "")
-     << (s.rigid_body_tags ? ", " + std::to_string(s.rigid_body_tags) + " tags as one rigid body" : "")
-     << ")\n";
+     << (s.rigid_body_tags ? ", " + value_text(s.rigid_body_tags) + " tags as one rigid body" : "") << ")\n";
   if (s.pattern_tags)
     os << "  bearing pattern of " << s.pattern_tags << " tag(s): "
        << (s.pattern_applied ? "applied with the track's heading"

@@ -83,7 +83,7 @@ void prepare(const SurveySettings& settings, const AnchorTable* prior,
              ReadRows read) {
   const auto name = [&](std::string_view option) { return spelled(spell, option); };
   if (settings.dimension != 2 && settings.dimension != 3)
-    throw InvalidInput(name("dimension"), "2 or 3", std::to_string(settings.dimension));
+    throw InvalidInput(name("dimension"), "2 or 3", value_text(settings.dimension));
   if (settings.dimension == 3 && (settings.anchor_height || settings.tag_height))
     throw InvalidInput(name(settings.anchor_height ? "anchor_height" : "tag_height"),
                        "only with " + name("dimension") + " 2 (planar)", name("dimension") + " 3");
@@ -97,9 +97,9 @@ void prepare(const SurveySettings& settings, const AnchorTable* prior,
     throw InvalidInput(name("loss_scale"), "a positive number of metres", number_text(settings.loss_scale));
   if (prior && prior->dimension() < settings.dimension)
     throw InvalidInput(settings.prior_name,
-                       "anchors with " + std::to_string(settings.dimension) + " coordinates for a " +
-                           std::to_string(settings.dimension) + "-D survey",
-                       std::to_string(prior->dimension()));
+                       "anchors with " + value_text(settings.dimension) + " coordinates for a " +
+                           value_text(settings.dimension) + "-D survey",
+                       value_text(prior->dimension()));
   read();
   SurveyProblem& problem = input.problem;
   problem.dimension = settings.dimension;

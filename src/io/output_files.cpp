@@ -1,6 +1,7 @@
 // OutputFolder (a verb's folder as a transaction: lock, staging, manifest, commit) and
 // StagedOutput (a group of files replaced together); dcoupling/io/output_files.hpp.
 #include "dcoupling/io/output_files.hpp"
+#include "dcoupling/core/shape_text.hpp"
 
 #include <fcntl.h>
 #include <sys/file.h>
@@ -187,7 +188,7 @@ void OutputFolder::lock(bool wait) {
     if (::fstat(fd, &held) == 0 && ::stat(path.c_str(), &named) == 0 && held.st_dev == named.st_dev &&
         held.st_ino == named.st_ino) {
       locked_ = true;
-      const std::string pid = std::to_string(::getpid()) + "\n";
+      const std::string pid = value_text(::getpid()) + "\n";
       if (::ftruncate(fd, 0) != 0 || ::pwrite(fd, pid.data(), pid.size(), 0) < 0) {
         // the lock holds without the pid; a second writer then names no pid
       }

@@ -1,4 +1,5 @@
 #include "dcoupling/io/range_table.hpp"
+#include "dcoupling/core/shape_text.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -48,8 +49,8 @@ RangeTableSource::RangeTableSource(const RangeTable& table, const AnchorTable& a
     if (size == 0) missing(column);
     if (size != rows_)
       throw InvalidInput(table.name + "['" + column + "']",
-                         "as many entries as the other columns (" + std::to_string(rows_) + ")",
-                         std::to_string(size));
+                         "as many entries as the other columns (" + value_text(rows_) + ")",
+                         value_text(size));
   };
   check(table.t.size(), "t", true);
   check(table.anchor.codes.size(), anchor_name, true);
@@ -165,7 +166,7 @@ bool RangeTableSource::parse_truth(std::size_t i, RangeRow& row) {
     if (empty != 0 && empty != given)
       return reject(i, names[first_empty],
                     std::string("gt_x, gt_y") + (given == 3 ? ", gt_z" : "") + " all numbers or all NaN",
-                    std::to_string(given - empty) + " of " + std::to_string(given) + " given", "bad_truth");
+                    value_text(given - empty) + " of " + value_text(given) + " given", "bad_truth");
     if (empty == 0) {
       row.truth.z() = std::numeric_limits<double>::quiet_NaN();
       for (int k = 0; k < given; ++k) {
@@ -201,10 +202,10 @@ void RangeTableSource::intern_ids(std::size_t i, RangeRow& row) {
 AnchorTable anchor_table(const std::string& name, const std::vector<std::string>& ids,
                          const Eigen::MatrixXd& positions) {
   if (positions.rows() != 2 && positions.rows() != 3)
-    throw InvalidInput(name, "x, y or x, y, z per anchor", std::to_string(positions.rows()) + " coordinates");
+    throw InvalidInput(name, "x, y or x, y, z per anchor", value_text(positions.rows()) + " coordinates");
   if (static_cast<std::size_t>(positions.cols()) != ids.size())
-    throw InvalidInput(name + "['anchor_id']", "one id per anchor (" + std::to_string(positions.cols()) + ")",
-                       std::to_string(ids.size()));
+    throw InvalidInput(name + "['anchor_id']", "one id per anchor (" + value_text(positions.cols()) + ")",
+                       value_text(ids.size()));
   if (ids.empty()) throw InvalidInput(name, "at least one anchor", "none");
   AnchorTable table;
   table.file = name;
@@ -215,7 +216,7 @@ AnchorTable anchor_table(const std::string& name, const std::vector<std::string>
     const int existing = table.ids.find(ids[j]);
     if (existing >= 0)
       throw InvalidInput(name + "['anchor_id']", entry, "each anchor id once",
-                         quote_field(ids[j]) + " again (first in row " + std::to_string(existing) + ")");
+                         quote_field(ids[j]) + " again (first in row " + value_text(existing) + ")");
     for (Eigen::Index k = 0; k < positions.rows(); ++k) {
       const double v = positions(k, static_cast<Eigen::Index>(j));
       if (!std::isfinite(v))
@@ -235,8 +236,7 @@ void check_lengths(const std::string& name, std::size_t rows,
   for (const auto& [column, size] : columns)
     if (size != rows)
       throw InvalidInput(name + "['" + column + "']",
-                         "as many entries as the other columns (" + std::to_string(rows) + ")",
-                         std::to_string(size));
+                         "as many entries as the other columns (" + value_text(rows) + ")", value_text(size));
 }
 
 double finite_value(const RowNaming& rows, std::size_t i, const char* column, double v) {

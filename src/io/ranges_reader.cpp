@@ -1,4 +1,5 @@
 #include "dcoupling/io/ranges_reader.hpp"
+#include "dcoupling/core/shape_text.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -205,7 +206,7 @@ bool RangesReader::parse_truth(RangeRow& row) {
       policy_.reject(
           InputError(where(first_empty), "ground truth",
                      "gt_x,gt_y" + std::string(given == 3 ? ",gt_z" : "") + " all given or all empty",
-                     std::to_string(given - empty) + " of " + std::to_string(given) + " given"),
+                     value_text(given - empty) + " of " + value_text(given) + " given"),
           "bad_truth");
       return false;
     }

@@ -1,4 +1,5 @@
 #include "dcoupling/io/roa_output.hpp"
+#include "dcoupling/core/shape_text.hpp"
 
 #include <stdexcept>
 
@@ -12,13 +13,12 @@ std::string roa_csv(const std::vector<const std::vector<SweepCell>*>& series,
   const std::size_t rows = series.empty() ? 0 : series.front()->size();
   for (const auto* cells : series)
     if (cells->size() != rows)
-      throw InvalidInput("roa.csv", "series of " + std::to_string(rows) + " cells",
-                         std::to_string(cells->size()));
+      throw InvalidInput("roa.csv", "series of " + value_text(rows) + " cells", value_text(cells->size()));
   std::string csv;
   for (std::size_t c = 0; c < columns.size(); ++c) {
     if (columns[c].series >= series.size())
-      throw InvalidInput("roa.csv columns", {c}, "a series below " + std::to_string(series.size()),
-                         std::to_string(columns[c].series) + " (column " + columns[c].name + ")");
+      throw InvalidInput("roa.csv columns", {c}, "a series below " + value_text(series.size()),
+                         value_text(columns[c].series) + " (column " + columns[c].name + ")");
     csv += c ? "," : "";
     csv += columns[c].name;
   }
@@ -31,22 +31,22 @@ std::string roa_csv(const std::vector<const std::vector<SweepCell>*>& series,
       switch (columns[c].field) {
         case Field::rotation_deg: append_number(csv, cell.point.rotation_deg); break;
         case Field::perturbation: append_number(csv, cell.point.perturbation); break;
-        case Field::trials: csv += std::to_string(cell.trials); break;
-        case Field::converged: csv += std::to_string(cell.converged); break;
-        case Field::diverged: csv += std::to_string(cell.diverged); break;
-        case Field::undecided: csv += std::to_string(cell.undecided); break;
+        case Field::trials: csv += value_text(cell.trials); break;
+        case Field::converged: csv += value_text(cell.converged); break;
+        case Field::diverged: csv += value_text(cell.diverged); break;
+        case Field::undecided: csv += value_text(cell.undecided); break;
         case Field::diverged_fraction: append_number(csv, cell.diverged_fraction()); break;
         case Field::predicted_stable: csv += cell.predicted_stable ? '1' : '0'; break;
         case Field::prediction: csv += to_string(cell.prediction); break;
-        case Field::deadlock_trials: csv += std::to_string(cell.deadlock_trials); break;
+        case Field::deadlock_trials: csv += value_text(cell.deadlock_trials); break;
         case Field::deadlock_rate: append_number(csv, cell.deadlock_rate()); break;
-        case Field::collision_trials: csv += std::to_string(cell.collision_trials); break;
+        case Field::collision_trials: csv += value_text(cell.collision_trials); break;
         case Field::collision_rate: append_number(csv, cell.collision_rate()); break;
         case Field::key_value:
           if (columns[c].key >= cell.point.key_value.size())
             throw InvalidInput("roa.csv columns", {c},
-                               "a key below " + std::to_string(cell.point.key_value.size()),
-                               std::to_string(columns[c].key) + " (column " + columns[c].name + ")");
+                               "a key below " + value_text(cell.point.key_value.size()),
+                               value_text(columns[c].key) + " (column " + columns[c].name + ")");
           append_number(csv, cell.point.key_value[columns[c].key]);
           break;
       }

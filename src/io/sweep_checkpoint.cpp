@@ -1,4 +1,5 @@
 #include "dcoupling/io/sweep_checkpoint.hpp"
+#include "dcoupling/core/shape_text.hpp"
 
 #include <fcntl.h>
 #include <unistd.h>
@@ -79,8 +80,8 @@ std::string read_whole_file(const fs::path& path, const std::string& file) {
 }
 
 std::string checkpoint_header(const std::string& fingerprint, std::size_t cells) {
-  return std::string(kTitle) + "\nversion " + std::to_string(kFormatVersion) + "\nfingerprint " +
-         fingerprint + "\ncells " + std::to_string(cells) + "\n";
+  return std::string(kTitle) + "\nversion " + value_text(kFormatVersion) + "\nfingerprint " + fingerprint +
+         "\ncells " + value_text(cells) + "\n";
 }
 
 // The header: four lines, each compared whole; the fingerprint line names the mismatch.
@@ -144,7 +145,7 @@ CellNumbers cell_numbers(const std::string& line, const Bad& bad) {
 }  // namespace
 
 std::string sweep_fingerprint(const SweepIdentity& id) {
-  std::string s = "dcoupling-sweep/" + std::to_string(kFormatVersion) + "/" + id.version + "/";
+  std::string s = "dcoupling-sweep/" + value_text(kFormatVersion) + "/" + id.version + "/";
   put_u64(s, id.scenario_bytes.size());
   s += id.scenario_bytes;
   put_u64(s, id.seed);
@@ -202,13 +203,12 @@ std::size_t SweepCheckpoint::read_cells(const std::string& text, std::size_t pos
     const CellNumbers numbers = cell_numbers(line, bad);
     const long long* v = numbers.v;
     if (numbers.read == 7 && (v[4] != trials || v[5] > v[4] || v[6] > v[4]))
-      throw bad("safety counts of at most " + std::to_string(trials) + " trials");
+      throw bad("safety counts of at most " + value_text(trials) + " trials");
     if (static_cast<unsigned long long>(v[0]) >= cells)
-      throw bad("a grid point index below " + std::to_string(cells));
-    if (v[1] + v[2] + v[3] != trials)
-      throw bad("counts that add up to " + std::to_string(trials) + " trials");
+      throw bad("a grid point index below " + value_text(cells));
+    if (v[1] + v[2] + v[3] != trials) throw bad("counts that add up to " + value_text(trials) + " trials");
     const auto c = static_cast<std::size_t>(v[0]);
-    if (done_[c]) throw bad("each grid point once (point " + std::to_string(c) + " is listed twice)");
+    if (done_[c]) throw bad("each grid point once (point " + value_text(c) + " is listed twice)");
     done_[c] = true;
     counts_[c] = {static_cast<int>(v[1]), static_cast<int>(v[2]), static_cast<int>(v[3]),
                   static_cast<int>(v[4]), static_cast<int>(v[5]), static_cast<int>(v[6])};
@@ -230,8 +230,7 @@ std::size_t SweepCheckpoint::done_count() const {
 
 void SweepCheckpoint::fill(std::vector<SweepCell>& cells) const {
   if (cells.size() != done_.size())
-    throw InvalidInput("checkpoint", std::to_string(done_.size()) + " grid points",
-                       std::to_string(cells.size()));
+    throw InvalidInput("checkpoint", value_text(done_.size()) + " grid points", value_text(cells.size()));
   for (std::size_t c = 0; c < cells.size(); ++c) {
     if (!done_[c]) continue;
     cells[c].trials = trials_;
@@ -245,11 +244,11 @@ void SweepCheckpoint::fill(std::vector<SweepCell>& cells) const {
 }
 
 void SweepCheckpoint::append(std::size_t index, const SweepCell& cell) {
-  std::string line = "cell " + std::to_string(index) + " " + std::to_string(cell.converged) + " " +
-                     std::to_string(cell.diverged) + " " + std::to_string(cell.undecided);
+  std::string line = "cell " + value_text(index) + " " + value_text(cell.converged) + " " +
+                     value_text(cell.diverged) + " " + value_text(cell.undecided);
   if (cell.safety_trials > 0)
-    line += " " + std::to_string(cell.safety_trials) + " " + std::to_string(cell.deadlock_trials) + " " +
-            std::to_string(cell.collision_trials);
+    line += " " + value_text(cell.safety_trials) + " " + value_text(cell.deadlock_trials) + " " +
+            value_text(cell.collision_trials);
   line += "\n";
   // One write(2) per line: with O_APPEND a kill leaves at most this line torn.
   const ssize_t n = ::write(fd_, line.data(), line.size());

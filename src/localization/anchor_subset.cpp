@@ -1,6 +1,7 @@
 #include "anchor_subset.hpp"
 
 #include "dcoupling/core/invalid_input.hpp"
+#include "dcoupling/core/shape_text.hpp"
 #include "dcoupling/estimation/distance_coupled_estimator.hpp"
 #include "dcoupling/localization/anchor_geometry.hpp"
 
@@ -9,7 +10,7 @@ namespace dcoupling::detail {
 std::string mask_to_list(std::uint64_t mask) {
   std::string s;
   for (int i = 0; i < 64; ++i)
-    if (mask >> i & 1U) s += (s.empty() ? "" : ", ") + std::to_string(i);
+    if (mask >> i & 1U) s += (s.empty() ? "" : ", ") + value_text(i);
   return "[" + s + "]";
 }
 

@@ -5,6 +5,7 @@
 // public header sees Ceres.
 #include "dcoupling/localization/anchor_survey.hpp"
 #include "dcoupling/core/invalid_input.hpp"
+#include "dcoupling/core/shape_text.hpp"
 
 #include <algorithm>
 #include <chrono>
@@ -29,37 +30,35 @@ void validate_survey_problem(const SurveyProblem& problem) {
   const int d = problem.dimension;
   const int p = problem.anchor_count;
   const int m = problem.position_count;
-  if (d != 2 && d != 3) throw InvalidInput("dimension", "2 or 3", std::to_string(d));
+  if (d != 2 && d != 3) throw InvalidInput("dimension", "2 or 3", value_text(d));
   if (p < d + 1)
-    throw InvalidInput("anchors",
-                       "at least " + std::to_string(d + 1) + " for a " + std::to_string(d) + "-D survey",
-                       std::to_string(p));
+    throw InvalidInput("anchors", "at least " + value_text(d + 1) + " for a " + value_text(d) + "-D survey",
+                       value_text(p));
   if (p > kMaxLocalizerAnchors)
-    throw InvalidInput("anchors", "at most " + std::to_string(kMaxLocalizerAnchors), std::to_string(p));
-  if (m < 0) throw InvalidInput("positions", "a count >= 0", std::to_string(m));
+    throw InvalidInput("anchors", "at most " + value_text(kMaxLocalizerAnchors), value_text(p));
+  if (m < 0) throw InvalidInput("positions", "a count >= 0", value_text(m));
   if (problem.prior &&
       (problem.prior->rows() != d || problem.prior->cols() != p || !problem.prior->allFinite()))
-    throw InvalidInput("prior", std::to_string(d) + " x " + std::to_string(p) + " finite coordinates",
-                       std::to_string(problem.prior->rows()) + " x " + std::to_string(problem.prior->cols()));
+    throw InvalidInput("prior", value_text(d) + " x " + value_text(p) + " finite coordinates",
+                       value_text(problem.prior->rows()) + " x " + value_text(problem.prior->cols()));
   const double dz = d == 2 ? problem.anchor_height - problem.tag_height : 0.0;
   if (!std::isfinite(dz)) throw InvalidInput("heights", "finite numbers");
   for (std::size_t i = 0; i < problem.ranges.size(); ++i) {
     const SurveyRange& r = problem.ranges[i];
     if (r.anchor < 0 || r.anchor >= p || r.position < 0 || r.position >= m)
-      throw InvalidInput(
-          "ranges", {i},
-          "anchor in [0, " + std::to_string(p) + ") and position in [0, " + std::to_string(m) + ")",
-          std::to_string(r.anchor) + ", " + std::to_string(r.position));
+      throw InvalidInput("ranges", {i},
+                         "anchor in [0, " + value_text(p) + ") and position in [0, " + value_text(m) + ")",
+                         value_text(r.anchor) + ", " + value_text(r.position));
     if (!(r.range >= 0) || !std::isfinite(r.range))
-      throw InvalidInput("ranges", {i}, "a finite range >= 0", std::to_string(r.range));
+      throw InvalidInput("ranges", {i}, "a finite range >= 0", value_text(r.range));
   }
   for (std::size_t i = 0; i < problem.anchor_ranges.size(); ++i) {
     const AnchorToAnchorRange& r = problem.anchor_ranges[i];
     if (r.first < 0 || r.first >= p || r.second < 0 || r.second >= p || r.first == r.second)
       throw InvalidInput("anchor_ranges", std::vector<std::size_t>{i},
-                         "two different anchors in [0, " + std::to_string(p) + ")");
+                         "two different anchors in [0, " + value_text(p) + ")");
     if (!(r.range >= 0) || !std::isfinite(r.range))
-      throw InvalidInput("anchor_ranges", {i}, "a finite range >= 0", std::to_string(r.range));
+      throw InvalidInput("anchor_ranges", {i}, "a finite range >= 0", value_text(r.range));
   }
 }
 
@@ -106,9 +105,9 @@ std::vector<int> anchor_sightings(const SurveyContext& s) {
   for (int j = 0; j < p; ++j)
     if (seen_from[j] < d + 1)
       throw InvalidInput("anchor", {static_cast<std::size_t>(j)},
-                         "ranges from at least " + std::to_string(d + 1) + " tag positions (each with " +
-                             std::to_string(d + 1) + " or more anchors)",
-                         std::to_string(seen_from[j]));
+                         "ranges from at least " + value_text(d + 1) + " tag positions (each with " +
+                             value_text(d + 1) + " or more anchors)",
+                         value_text(seen_from[j]));
   return seen_from;
 }
 
@@ -249,10 +248,10 @@ void check_mirror_images(const SurveyContext& s, const std::vector<int>& seen_fr
     const AnchorGeometry g = analyze_anchor_geometry(seen);
     if (g.flatness < options.min_path_flatness)
       throw InvalidInput("anchor", {static_cast<std::size_t>(j)},
-                         "ranges from tag positions that span " + std::to_string(d) + "-D",
+                         "ranges from tag positions that span " + value_text(d) + "-D",
                          std::string("a (nearly) ") + (d == 2 ? "collinear" : "coplanar") +
-                             " path (flatness " + std::to_string(g.flatness) + " < " +
-                             std::to_string(options.min_path_flatness) +
+                             " path (flatness " + value_text(g.flatness) + " < " +
+                             value_text(options.min_path_flatness) +
                              "): the anchor's mirror image across it fits the ranges as well");
   }
 }
@@ -312,17 +311,17 @@ bool survey_solver_available(SurveySolver solver) {
 
 void SurveyOptions::validate() const {
   if (!(loss_scale > 0 && std::isfinite(loss_scale)))
-    throw InvalidInput("loss scale", "a finite number > 0 (metres)", std::to_string(loss_scale));
-  if (max_iterations < 1) throw InvalidInput("max iterations", ">= 1", std::to_string(max_iterations));
-  if (start_iterations < 1) throw InvalidInput("start iterations", ">= 1", std::to_string(start_iterations));
-  if (refix_rounds < 0) throw InvalidInput("refix rounds", ">= 0", std::to_string(refix_rounds));
-  if (!(reject_factor > 0)) throw InvalidInput("reject factor", "> 0", std::to_string(reject_factor));
+    throw InvalidInput("loss scale", "a finite number > 0 (metres)", value_text(loss_scale));
+  if (max_iterations < 1) throw InvalidInput("max iterations", ">= 1", value_text(max_iterations));
+  if (start_iterations < 1) throw InvalidInput("start iterations", ">= 1", value_text(start_iterations));
+  if (refix_rounds < 0) throw InvalidInput("refix rounds", ">= 0", value_text(refix_rounds));
+  if (!(reject_factor > 0)) throw InvalidInput("reject factor", "> 0", value_text(reject_factor));
   for (const auto& [name, value] : {std::pair{"function tolerance", function_tolerance},
                                     std::pair{"gradient tolerance", gradient_tolerance},
                                     std::pair{"parameter tolerance", parameter_tolerance}})
-    if (!(value > 0 && value < 1)) throw InvalidInput(name, "a number in (0, 1)", std::to_string(value));
+    if (!(value > 0 && value < 1)) throw InvalidInput(name, "a number in (0, 1)", value_text(value));
   if (!(min_path_flatness >= 0 && min_path_flatness < 1))
-    throw InvalidInput("min path flatness", "[0, 1)", std::to_string(min_path_flatness));
+    throw InvalidInput("min path flatness", "[0, 1)", value_text(min_path_flatness));
 }
 
 SurveyResult survey_anchors(const SurveyProblem& problem, const SurveyOptions& options) {

@@ -1,6 +1,7 @@
 // Locator: the pipeline of `dcoupling locate` and Python's locate over assembled epochs (bias,
 // NLOS injection, single-epoch fixes or tracking, smoothing, statistics).
 #include "dcoupling/localization/locate_pipeline.hpp"
+#include "dcoupling/core/shape_text.hpp"
 
 #include <Eigen/Cholesky>
 #include <algorithm>
@@ -19,6 +20,16 @@ namespace {
 double nees_bound_95(int n) { return n == 2 ? 5.991464547107979 : 7.814727903251178; }
 
 }  // namespace
+
+bool LocateStatistics::looks_uncalibrated() const {
+  return mode != "single" && !bias && innovation_count > 0 && innovation_mean > kUncalibratedInnovation;
+}
+
+std::uint64_t LocateStatistics::skipped() const {
+  std::uint64_t n = 0;
+  for (const auto& [reason, count] : skipped_by_reason) n += count;
+  return n;
+}
 
 /// Each (epoch, tag) gets its bias subtracted, optional NLOS injected, and a single-epoch
 /// fix or a tracker update; smoothing waits for finish().
@@ -204,7 +215,7 @@ class Locator::Impl {
       ++stats_.fixes;
       if (!settings_.rigid_body->offset(fix.tag))
         throw InvalidInput("rigid body", "every tag of the ranges on the body",
-                           "tag " + std::to_string(fix.tag) + " in epoch " + std::to_string(epoch.epoch));
+                           "tag " + value_text(fix.tag) + " in epoch " + value_text(epoch.epoch));
       correct(fix);
       body_bounds_.push_back(body_ranges_.size());
       body_ranges_.insert(body_ranges_.end(), corrected_.begin(), corrected_.end());
@@ -286,8 +297,8 @@ class Locator::Impl {
     if (result.status != LocateStatus::located) {
       skipped(result.status, fix, epoch,
               std::string(result.reason) + " (" +
-                  std::to_string(std::popcount(tdoa_anchor_mask(tdoa_corrected_, anchor_count_))) +
-                  " anchors in " + std::to_string(tdoa_corrected_.size()) + " differences)");
+                  value_text(std::popcount(tdoa_anchor_mask(tdoa_corrected_, anchor_count_))) +
+                  " anchors in " + value_text(tdoa_corrected_.size()) + " differences)");
       return;
     }
     ++stats_.located;
@@ -449,8 +460,8 @@ class Locator::Impl {
   }
 
   std::string too_few(int used) const {
-    return std::to_string(used) + " anchor(s) reported, a " + std::to_string(n_) +
-           "-D solve needs at least " + std::to_string(n_ + 1);
+    return value_text(used) + " anchor(s) reported, a " + value_text(n_) + "-D solve needs at least " +
+           value_text(n_ + 1);
   }
 
   void skipped(LocateStatus status, const TagFix& fix, std::int64_t epoch, const std::string& why) {

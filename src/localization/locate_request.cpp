@@ -25,7 +25,7 @@ void check_dimension_and_height(int dimension, const std::optional<double>& heig
                                 const OptionSpelling& spell) {
   const auto name = [&](std::string_view option) { return spelled(spell, option); };
   if (dimension != 0 && dimension != 2 && dimension != 3)
-    throw InvalidInput(name("dimension"), "2 or 3", std::to_string(dimension));
+    throw InvalidInput(name("dimension"), "2 or 3", value_text(dimension));
   if (height && !(std::abs(*height) <= 1e6))
     throw InvalidInput(name("height"),
                        "a finite height within +-1e6 (a larger one overflows the squared ranges)",
@@ -39,10 +39,10 @@ void CalibrateRequest::validate(int anchor_dimension, const OptionSpelling& spel
   check_dimension_and_height(dimension, height, spell);
   if (height && anchor_dimension != 3)
     throw InvalidInput(name("height"), "anchors with a z column (the height is the tag's z)",
-                       std::to_string(anchor_dimension) + "-D anchors");
+                       value_text(anchor_dimension) + "-D anchors");
   if (pattern_harmonics != std::vector<int>{2} && pattern_harmonics != std::vector<int>{1, 2}) {
     std::string got;
-    for (const int h : pattern_harmonics) got += (got.empty() ? "" : ",") + std::to_string(h);
+    for (const int h : pattern_harmonics) got += (got.empty() ? "" : ",") + value_text(h);
     throw InvalidInput(name("pattern_harmonics"), "2 or 1,2", got.empty() ? "none" : got);
   }
   if (!(std::isfinite(pattern_min_speed) && pattern_min_speed >= 0))
@@ -111,8 +111,8 @@ void LocateRequest::validate(int anchor_count, int anchor_dimension, const Optio
   }
   if (!weights.empty()) {
     if (static_cast<int>(weights.size()) != anchor_count)
-      throw InvalidInput(name("weights"), "one sigma per anchor (" + std::to_string(anchor_count) + ")",
-                         std::to_string(weights.size()));
+      throw InvalidInput(name("weights"), "one sigma per anchor (" + value_text(anchor_count) + ")",
+                         value_text(weights.size()));
     for (std::size_t i = 0; i < weights.size(); ++i)
       if (!(weights[i] > 0 && std::isfinite(weights[i])))
         throw InvalidInput(name("weights"), {i}, "a finite sigma > 0 (metres)", number_text(weights[i]));
@@ -147,16 +147,6 @@ TdoaOptions LocateSettings::tdoa_options() const {
   options.robust_threshold = localizer.robust_threshold;
   options.robust_fit = localizer.robust_fit;
   return options;
-}
-
-bool LocateStatistics::looks_uncalibrated() const {
-  return mode != "single" && !bias && innovation_count > 0 && innovation_mean > kUncalibratedInnovation;
-}
-
-std::uint64_t LocateStatistics::skipped() const {
-  std::uint64_t n = 0;
-  for (const auto& [reason, count] : skipped_by_reason) n += count;
-  return n;
 }
 
 LocateSettings resolve(const LocateRequest& request, int anchor_count, int anchor_dimension,

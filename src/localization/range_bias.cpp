@@ -1,4 +1,5 @@
 #include "dcoupling/localization/range_bias.hpp"
+#include "dcoupling/core/shape_text.hpp"
 
 #include <Eigen/Cholesky>
 #include <Eigen/Core>
@@ -17,16 +18,16 @@ namespace {
 
 void check_pair(int anchor, int tag, int anchor_count) {
   if (anchor < 0 || anchor >= anchor_count)
-    throw InvalidInput("bias", "an anchor index in [0, " + std::to_string(anchor_count - 1) + "]",
-                       std::to_string(anchor));
-  if (tag < 0) throw InvalidInput("bias", "a tag index >= 0", std::to_string(tag));
+    throw InvalidInput("bias", "an anchor index in [0, " + value_text(anchor_count - 1) + "]",
+                       value_text(anchor));
+  if (tag < 0) throw InvalidInput("bias", "a tag index >= 0", value_text(tag));
 }
 
 }  // namespace
 
 void RangeBias::set(int anchor, int tag, double bias) {
   check_pair(anchor, tag, anchor_count_);
-  if (!std::isfinite(bias)) throw InvalidInput("bias", "a finite value", std::to_string(bias));
+  if (!std::isfinite(bias)) throw InvalidInput("bias", "a finite value", value_text(bias));
   const std::size_t index = static_cast<std::size_t>(tag) * static_cast<std::size_t>(anchor_count_) +
                             static_cast<std::size_t>(anchor);
   if (index >= bias_.size()) bias_.resize(index + 1, std::numeric_limits<double>::quiet_NaN());
@@ -63,8 +64,7 @@ int RangeBias::subtract(int tag, std::span<RangeMeasurement> measurements) const
 
 void BiasCalibrator::add(int anchor, int tag, double residual) {
   check_pair(anchor, tag, anchor_count_);
-  if (!std::isfinite(residual))
-    throw InvalidInput("bias residual", "a finite value", std::to_string(residual));
+  if (!std::isfinite(residual)) throw InvalidInput("bias residual", "a finite value", value_text(residual));
   const std::size_t index = static_cast<std::size_t>(tag) * static_cast<std::size_t>(anchor_count_) +
                             static_cast<std::size_t>(anchor);
   if (index >= residuals_.size()) residuals_.resize(index + 1);
@@ -92,9 +92,9 @@ std::vector<BiasCalibrator::PairBias> BiasCalibrator::estimate() const {
 }
 
 void RangeBias::set_pattern(int tag, const BearingPattern& pattern) {
-  if (tag < 0) throw InvalidInput("bias", "a tag index >= 0", std::to_string(tag));
+  if (tag < 0) throw InvalidInput("bias", "a tag index >= 0", value_text(tag));
   for (double c : pattern.coefficients)
-    if (!std::isfinite(c)) throw InvalidInput("bias pattern", "finite coefficients", std::to_string(c));
+    if (!std::isfinite(c)) throw InvalidInput("bias pattern", "finite coefficients", value_text(c));
   const auto index = static_cast<std::size_t>(tag);
   if (index >= patterns_.size()) {
     patterns_.resize(index + 1);
@@ -113,11 +113,11 @@ const BearingPattern* RangeBias::pattern(int tag) const {
 }
 
 void BearingPatternFitter::add(int tag, double residual, double cos_b, double sin_b) {
-  if (tag < 0) throw InvalidInput("pattern", "a tag index >= 0", std::to_string(tag));
+  if (tag < 0) throw InvalidInput("pattern", "a tag index >= 0", value_text(tag));
   if (!std::isfinite(residual) || !std::isfinite(cos_b) || !std::isfinite(sin_b))
-    throw InvalidInput("pattern sample", "finite values",
-                       "residual " + std::to_string(residual) + ", cos " + std::to_string(cos_b) + ", sin " +
-                           std::to_string(sin_b));
+    throw InvalidInput(
+        "pattern sample", "finite values",
+        "residual " + value_text(residual) + ", cos " + value_text(cos_b) + ", sin " + value_text(sin_b));
   const auto index = static_cast<std::size_t>(tag);
   if (index >= sums_.size()) sums_.resize(index + 1);
   Sums& s = sums_[index];

@@ -1,5 +1,6 @@
 #include "dcoupling/localization/range_localizer.hpp"
 #include "anchor_subset.hpp"
+#include "dcoupling/core/shape_text.hpp"
 #include "gauss_newton.hpp"
 
 #include <Eigen/Cholesky>
@@ -48,42 +49,41 @@ const char* to_string(RefineStatus status) {
 
 void LocalizerOptions::validate(int anchor_count, int anchor_dimension) const {
   if (anchor_dimension != 2 && anchor_dimension != 3)
-    throw InvalidInput("anchors", "2 or 3 coordinates per anchor", std::to_string(anchor_dimension));
+    throw InvalidInput("anchors", "2 or 3 coordinates per anchor", value_text(anchor_dimension));
   if (anchor_count < 1 || anchor_count > kMaxLocalizerAnchors)
-    throw InvalidInput("anchors", "1 to " + std::to_string(kMaxLocalizerAnchors) + " anchors",
-                       std::to_string(anchor_count));
+    throw InvalidInput("anchors", "1 to " + value_text(kMaxLocalizerAnchors) + " anchors",
+                       value_text(anchor_count));
   if (dimension != 0 && dimension != 2 && dimension != 3)
-    throw InvalidInput("dimension", "2 or 3 (or 0 for the anchors' dimension)", std::to_string(dimension));
+    throw InvalidInput("dimension", "2 or 3 (or 0 for the anchors' dimension)", value_text(dimension));
   if (dimension > anchor_dimension)
-    throw InvalidInput("dimension", "at most the anchors' dimension " + std::to_string(anchor_dimension),
-                       std::to_string(dimension));
+    throw InvalidInput("dimension", "at most the anchors' dimension " + value_text(anchor_dimension),
+                       value_text(dimension));
   if (tag_height) {
     if (anchor_dimension != 3)
       throw InvalidInput("tag height", "3-D anchors (a height needs anchor heights)",
-                         std::to_string(anchor_dimension) + "-D anchors");
+                         value_text(anchor_dimension) + "-D anchors");
     if (dimension == 3)
       throw InvalidInput("tag height", "dimension 2 (a known height fixes z)", "dimension 3");
     if (!std::isfinite(*tag_height))
-      throw InvalidInput("tag height", "a finite number", std::to_string(*tag_height));
+      throw InvalidInput("tag height", "a finite number", value_text(*tag_height));
   }
-  if (max_iterations < 1) throw InvalidInput("max iterations", ">= 1", std::to_string(max_iterations));
-  if (!(step_tolerance > 0)) throw InvalidInput("step tolerance", "> 0", std::to_string(step_tolerance));
+  if (max_iterations < 1) throw InvalidInput("max iterations", ">= 1", value_text(max_iterations));
+  if (!(step_tolerance > 0)) throw InvalidInput("step tolerance", "> 0", value_text(step_tolerance));
   if (!(min_flatness >= 0 && min_flatness < 1))
-    throw InvalidInput("min flatness", "a number in [0, 1)", std::to_string(min_flatness));
+    throw InvalidInput("min flatness", "a number in [0, 1)", value_text(min_flatness));
   if (!(default_range_sigma > 0 && std::isfinite(default_range_sigma)))
-    throw InvalidInput("range sigma", "a finite number > 0", std::to_string(default_range_sigma));
+    throw InvalidInput("range sigma", "a finite number > 0", value_text(default_range_sigma));
   if (!(robust_fit > 0 && robust_fit <= 1))
-    throw InvalidInput("robust fit", "a fraction in (0, 1] of the robust threshold",
-                       std::to_string(robust_fit));
+    throw InvalidInput("robust fit", "a fraction in (0, 1] of the robust threshold", value_text(robust_fit));
   if (!(robust_threshold > 0 && std::isfinite(robust_threshold)))
-    throw InvalidInput("robust threshold", "a finite number > 0 (metres)", std::to_string(robust_threshold));
+    throw InvalidInput("robust threshold", "a finite number > 0 (metres)", value_text(robust_threshold));
   if (!range_sigma.empty()) {
     if (static_cast<int>(range_sigma.size()) != anchor_count)
-      throw InvalidInput("range sigma", "one per anchor (" + std::to_string(anchor_count) + ")",
-                         std::to_string(range_sigma.size()));
+      throw InvalidInput("range sigma", "one per anchor (" + value_text(anchor_count) + ")",
+                         value_text(range_sigma.size()));
     for (std::size_t i = 0; i < range_sigma.size(); ++i)
       if (!(range_sigma[i] > 0 && std::isfinite(range_sigma[i])))
-        throw InvalidInput("range sigma", {i}, "a finite number > 0", std::to_string(range_sigma[i]));
+        throw InvalidInput("range sigma", {i}, "a finite number > 0", value_text(range_sigma[i]));
   }
 }
 
@@ -109,8 +109,8 @@ RangeLocalizer::RangeLocalizer(Eigen::MatrixXd anchors, LocalizerOptions options
   geometry_ = analyze_anchor_geometry(solve_anchors_);
   if (is_degenerate(geometry_, options_.min_flatness))
     throw InvalidInput("anchors",
-                       "anchors that span " + std::to_string(solve_dimension_) + "-D for a " +
-                           std::to_string(solve_dimension_) + "-D solve",
+                       "anchors that span " + value_text(solve_dimension_) + "-D for a " +
+                           value_text(solve_dimension_) + "-D solve",
                        explain_degeneracy(geometry_, options_.min_flatness));
   // Builds (and so checks: repeated anchors...) the full set's estimator up front. The geometry
   // passed, so a refusal is the estimator's: built again, it throws its own InvalidInput (which
@@ -144,16 +144,15 @@ std::uint64_t measured_anchor_mask(std::span<const RangeMeasurement> measurement
     const RangeMeasurement& m = measurements[j];
     if (m.anchor < 0 || m.anchor >= anchor_count)
       throw InvalidInput("measurements", std::vector<std::size_t>{j},
-                         "an anchor index in [0, " + std::to_string(anchor_count - 1) + "]",
-                         std::to_string(m.anchor));
+                         "an anchor index in [0, " + value_text(anchor_count - 1) + "]",
+                         value_text(m.anchor));
     if (!(m.range >= 0) || !std::isfinite(m.range))
       throw InvalidInput("measurements", std::vector<std::size_t>{j},
-                         "a finite range >= 0 for anchor " + std::to_string(m.anchor),
-                         std::to_string(m.range));
+                         "a finite range >= 0 for anchor " + value_text(m.anchor), value_text(m.range));
     const std::uint64_t bit = std::uint64_t{1} << m.anchor;
     if (mask & bit)
       throw InvalidInput("measurements", std::vector<std::size_t>{j}, "each anchor once",
-                         "anchor " + std::to_string(m.anchor) + " again");
+                         "anchor " + value_text(m.anchor) + " again");
     mask |= bit;
   }
   return mask;

@@ -1,5 +1,6 @@
 #include "dcoupling/localization/range_tracker.hpp"
 #include "dcoupling/core/invalid_input.hpp"
+#include "dcoupling/core/shape_text.hpp"
 
 #include <Eigen/Cholesky>
 #include <algorithm>
@@ -46,7 +47,7 @@ namespace {
 void check_finite_positive(const char* name, double value, bool allow_zero) {
   if (!std::isfinite(value) || value < 0 || (!allow_zero && value == 0))
     throw InvalidInput(name, std::string("a finite number ") + (allow_zero ? ">= 0" : "> 0"),
-                       std::to_string(value));
+                       value_text(value));
 }
 
 }  // namespace
@@ -67,7 +68,7 @@ void TrackerOptions::validate(int anchor_count, int anchor_dimension) const {
   check_finite_positive("gate", gate, true);
   check_finite_positive("initial speed sigma", initial_speed_sigma, false);
   check_finite_positive("pattern min speed", pattern_min_speed, true);
-  if (restart_after < 1) throw InvalidInput("restart after", ">= 1 epochs", std::to_string(restart_after));
+  if (restart_after < 1) throw InvalidInput("restart after", ">= 1 epochs", value_text(restart_after));
   starting_fix_options(*this).validate(anchor_count, anchor_dimension);
 }
 
@@ -244,10 +245,10 @@ void rts_smooth(std::span<const TrackStep> steps, std::vector<TrackVector>& smoo
 
 void NlosInjection::validate() const {
   if (!(fraction >= 0 && fraction <= 1))
-    throw InvalidInput("NLOS fraction", "a number in [0, 1]", std::to_string(fraction));
+    throw InvalidInput("NLOS fraction", "a number in [0, 1]", value_text(fraction));
   if (!(std::isfinite(min_extra) && std::isfinite(max_extra) && min_extra >= 0 && max_extra >= min_extra))
     throw InvalidInput("NLOS extra range", "0 <= min <= max (metres)",
-                       std::to_string(min_extra) + ":" + std::to_string(max_extra));
+                       value_text(min_extra) + ":" + value_text(max_extra));
 }
 
 NlosInjector::NlosInjector(const NlosInjection& injection)

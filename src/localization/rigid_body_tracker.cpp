@@ -1,4 +1,5 @@
 #include "dcoupling/localization/rigid_body_tracker.hpp"
+#include "dcoupling/core/shape_text.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -23,7 +24,7 @@ constexpr double kInitialTurnRateSigma = 1.0;
 }  // namespace
 
 void RigidBody::set(int tag, const Eigen::Vector2d& offset) {
-  if (tag < 0) throw InvalidInput("rigid body", "a tag index >= 0", std::to_string(tag));
+  if (tag < 0) throw InvalidInput("rigid body", "a tag index >= 0", value_text(tag));
   if (!offset.allFinite()) throw InvalidInput("rigid body", "a finite tag offset");
   const auto index = static_cast<std::size_t>(tag);
   if (index >= offsets_.size()) {
@@ -48,13 +49,13 @@ RigidBodyTracker::RigidBodyTracker(Eigen::MatrixXd anchors, RigidBody body, Trac
   options_.validate(localizer_.anchor_count(), static_cast<int>(localizer_.anchors().rows()));
   if (!std::isfinite(options_.angular_process_noise) || options_.angular_process_noise < 0)
     throw InvalidInput("angular process noise", "a finite number >= 0 (rad^2/s^3)",
-                       std::to_string(options_.angular_process_noise));
+                       value_text(options_.angular_process_noise));
   if (localizer_.solve_dimension() != 2)
     throw InvalidInput("rigid body", "a planar solve (a tag height, or 2-D anchors)",
-                       std::to_string(localizer_.solve_dimension()) + "-D");
+                       value_text(localizer_.solve_dimension()) + "-D");
   if (body_.count() < 2)
     throw InvalidInput("rigid body", "at least two tags (the heading comes from their offsets)",
-                       std::to_string(body_.count()));
+                       value_text(body_.count()));
   solve_anchors_ = localizer_.anchors().topRows(2);
   height_offset_ = Eigen::VectorXd::Zero(localizer_.anchor_count());
   if (options_.tag_height)
@@ -63,7 +64,7 @@ RigidBodyTracker::RigidBodyTracker(Eigen::MatrixXd anchors, RigidBody body, Trac
 
 BodyTagEstimate RigidBodyTracker::tag_estimate(const TrackVector& x, const TrackMatrix& P, int tag) const {
   const Eigen::Vector2d* o = body_.offset(tag);
-  if (!o) throw InvalidInput("rigid body", "a tag on the body", "tag " + std::to_string(tag));
+  if (!o) throw InvalidInput("rigid body", "a tag on the body", "tag " + value_text(tag));
   const Eigen::Vector2d r = rotate(x[2], *o), jr = perpendicular(r);
   BodyTagEstimate e;
   e.position = x.head(2) + r;

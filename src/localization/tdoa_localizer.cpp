@@ -1,5 +1,6 @@
 #include "dcoupling/localization/tdoa_localizer.hpp"
 #include "anchor_subset.hpp"
+#include "dcoupling/core/shape_text.hpp"
 #include "gauss_newton.hpp"
 
 #include <Eigen/Cholesky>
@@ -51,23 +52,21 @@ std::uint64_t tdoa_anchor_mask(std::span<const TdoaMeasurement> measurements, in
     for (int a : {m.anchor_a, m.anchor_b})
       if (a < 0 || a >= anchor_count)
         throw InvalidInput("measurements", std::vector<std::size_t>{j},
-                           "anchor indices in [0, " + std::to_string(anchor_count - 1) + "]",
-                           std::to_string(a));
+                           "anchor indices in [0, " + value_text(anchor_count - 1) + "]", value_text(a));
     if (m.anchor_a == m.anchor_b)
       throw InvalidInput("measurements", std::vector<std::size_t>{j}, "two different anchors in a difference",
-                         "anchor " + std::to_string(m.anchor_a) + " twice");
+                         "anchor " + value_text(m.anchor_a) + " twice");
     if (!std::isfinite(m.tdoa))
       throw InvalidInput(
           "measurements", std::vector<std::size_t>{j},
-          "a finite difference for anchors " + std::to_string(m.anchor_a) + ", " + std::to_string(m.anchor_b),
-          std::to_string(m.tdoa));
+          "a finite difference for anchors " + value_text(m.anchor_a) + ", " + value_text(m.anchor_b),
+          value_text(m.tdoa));
     for (std::size_t i = 0; i < j; ++i) {
       const TdoaMeasurement& o = measurements[i];
       if ((o.anchor_a == m.anchor_a && o.anchor_b == m.anchor_b) ||
           (o.anchor_a == m.anchor_b && o.anchor_b == m.anchor_a))
-        throw InvalidInput(
-            "measurements", {i, j}, "each anchor pair once",
-            "anchors " + std::to_string(m.anchor_a) + ", " + std::to_string(m.anchor_b) + " twice");
+        throw InvalidInput("measurements", {i, j}, "each anchor pair once",
+                           "anchors " + value_text(m.anchor_a) + ", " + value_text(m.anchor_b) + " twice");
     }
     mask |= std::uint64_t{1} << m.anchor_a | std::uint64_t{1} << m.anchor_b;
   }
@@ -88,8 +87,8 @@ TdoaLocalizer::TdoaLocalizer(Eigen::MatrixXd anchors, TdoaOptions options)
   solve_anchors_ = anchors_.topRows(solve_dimension_);
   height_offset_ = Eigen::VectorXd::Zero(anchors_.cols());
   if (options_.tag_height) height_offset_ = anchors_.row(2).transpose().array() - *options_.tag_height;
-  too_few_reason_ = "a " + std::to_string(solve_dimension_) + "-D TDoA fix needs at least " +
-                    std::to_string(solve_dimension_ + 2) + " anchors connected by differences";
+  too_few_reason_ = "a " + value_text(solve_dimension_) + "-D TDoA fix needs at least " +
+                    value_text(solve_dimension_ + 2) + " anchors connected by differences";
   const auto p = static_cast<std::size_t>(anchors_.cols());
   component_.reserve(p);
   order_.reserve(p);

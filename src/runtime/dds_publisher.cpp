@@ -1,4 +1,5 @@
 #include "dcoupling/runtime/dds_publisher.hpp"
+#include "dcoupling/core/shape_text.hpp"
 
 #include <dds/dds.h>
 
@@ -30,10 +31,10 @@ dds_entity_t checked(dds_entity_t entity, const std::string& what) {
 }  // namespace
 
 std::string DdsPublisher::pose_topic(const std::string& name, int agent) {
-  return "rt/" + name + "/agent" + std::to_string(agent) + "/pose";
+  return "rt/" + name + "/agent" + value_text(agent) + "/pose";
 }
 std::string DdsPublisher::twist_topic(const std::string& name, int agent) {
-  return "rt/" + name + "/agent" + std::to_string(agent) + "/cmd_vel";
+  return "rt/" + name + "/agent" + value_text(agent) + "/cmd_vel";
 }
 
 DdsPublisher::DdsPublisher(int agent_count, DdsOptions options) : impl_(std::make_unique<Impl>()) {

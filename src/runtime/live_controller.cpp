@@ -1,4 +1,5 @@
 #include "dcoupling/runtime/live_controller.hpp"
+#include "dcoupling/core/shape_text.hpp"
 
 #include <cmath>
 #include <limits>
@@ -29,7 +30,7 @@ double noise_sigma(const NoiseModel& noise, double fallback) {
 
 void check_dt(double dt) {
   if (!(dt > 0.0) || !std::isfinite(dt))
-    throw InvalidInput("simulation.dt", "a finite number > 0", std::to_string(dt));
+    throw InvalidInput("simulation.dt", "a finite number > 0", value_text(dt));
 }
 
 const DistanceCoupledFormation& distance_coupled(const FormationLawVariant& law) {

@@ -1,4 +1,5 @@
 #include "dcoupling/runtime/live_session.hpp"
+#include "dcoupling/core/shape_text.hpp"
 
 #include <cmath>
 #include <limits>
@@ -8,12 +9,12 @@
 namespace dcoupling::runtime {
 
 std::string LiveCounters::describe() const {
-  return "lines " + std::to_string(lines) + ", ranges " + std::to_string(ranges) + ", epochs " +
-         std::to_string(epochs) + ", commands " + std::to_string(commands) + ", malformed " +
-         std::to_string(malformed) + ", late epochs dropped " + std::to_string(late_epochs) + " (" +
-         std::to_string(late_lines) + " lines), duplicate ranges " + std::to_string(duplicate_ranges) +
-         ", other tags " + std::to_string(foreign_lines) + ", held " + std::to_string(held) + ", stale " +
-         std::to_string(stale) + ", stopped " + std::to_string(stopped);
+  return "lines " + value_text(lines) + ", ranges " + value_text(ranges) + ", epochs " + value_text(epochs) +
+         ", commands " + value_text(commands) + ", malformed " + value_text(malformed) +
+         ", late epochs dropped " + value_text(late_epochs) + " (" + value_text(late_lines) +
+         " lines), duplicate ranges " + value_text(duplicate_ranges) + ", other tags " +
+         value_text(foreign_lines) + ", held " + value_text(held) + ", stale " + value_text(stale) +
+         ", stopped " + value_text(stopped);
 }
 
 LiveSession::LiveSession(LiveController& controller, RangeLineParser parser, CommandSink& sink,

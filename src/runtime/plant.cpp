@@ -1,4 +1,5 @@
 #include "dcoupling/runtime/plant.hpp"
+#include "dcoupling/core/shape_text.hpp"
 
 #include <fcntl.h>
 #include <poll.h>
@@ -20,10 +21,10 @@
 namespace dcoupling::runtime {
 
 std::string PlantCounters::describe() const {
-  return "epochs " + std::to_string(epochs) + ", ranges sent " + std::to_string(ranges) + ", ranges lost " +
-         std::to_string(lost_ranges) + ", commands " + std::to_string(commands) + ", bad command lines " +
-         std::to_string(bad_commands) + ", evaluations without a fresh command " +
-         std::to_string(without_fresh) + ", stale/stopped commands " + std::to_string(stale_commands);
+  return "epochs " + value_text(epochs) + ", ranges sent " + value_text(ranges) + ", ranges lost " +
+         value_text(lost_ranges) + ", commands " + value_text(commands) + ", bad command lines " +
+         value_text(bad_commands) + ", evaluations without a fresh command " + value_text(without_fresh) +
+         ", stale/stopped commands " + value_text(stale_commands);
 }
 
 namespace {
@@ -68,8 +69,8 @@ void PlantLink::take_line(std::string_view line) {
     return;
   }
   if (static_cast<int>(parsed_.command.size()) != n_ || static_cast<int>(parsed_.estimate.size()) != n_)
-    throw std::runtime_error(in_.name() + ": a command of " + std::to_string(parsed_.command.size()) +
-                             " components for a scenario in " + std::to_string(n_) + "-D");
+    throw std::runtime_error(in_.name() + ": a command of " + value_text(parsed_.command.size()) +
+                             " components for a scenario in " + value_text(n_) + "-D");
   ++counters_.commands;
   if (parsed_.status == CommandStatus::stale || parsed_.status == CommandStatus::stopped) {
     ++counters_.stale_commands;
@@ -152,7 +153,7 @@ void PlantLink::exchange(double t, int agent, const Eigen::VectorXd& ranges, Eig
     const int a = static_cast<int>(i);
     append_range_line(
         lines_, t, epoch_,
-        options_.anchors.size() ? std::string_view(options_.anchors[a]) : std::string_view(std::to_string(a)),
+        options_.anchors.size() ? std::string_view(options_.anchors[a]) : std::string_view(value_text(a)),
         tag, ranges[i]);
   }
   if (lost > 0) append_end_line(lines_, t, epoch_, tag);
@@ -168,7 +169,7 @@ void PlantLink::exchange(double t, int agent, const Eigen::VectorXd& ranges, Eig
     while (answers_ < wanted || !l.any) {
       const double left = deadline - monotonic_seconds();
       if (left <= 0)
-        throw std::runtime_error("no command from the controller for agent " + std::to_string(agent) +
+        throw std::runtime_error("no command from the controller for agent " + value_text(agent) +
                                  " at t = " + io::format_number(t) + " within " +
                                  io::format_number(options_.timeout) + " s (--timeout)");
       if (!read_some(left))

@@ -1,4 +1,5 @@
 #include "dcoupling/runtime/range_lines.hpp"
+#include "dcoupling/core/shape_text.hpp"
 
 #include <algorithm>
 #include <array>
@@ -10,7 +11,7 @@ namespace dcoupling::runtime {
 
 IdList IdList::numbered(int count) {
   std::vector<std::string> ids;
-  for (int i = 0; i < count; ++i) ids.push_back(std::to_string(i));
+  for (int i = 0; i < count; ++i) ids.push_back(value_text(i));
   return IdList(std::move(ids));
 }
 
@@ -23,7 +24,7 @@ int IdList::find(std::string_view id) const {
 std::string IdList::describe() const {
   std::string s;
   for (std::size_t i = 0; i < ids_.size() && i < 8; ++i) s += (i ? ", " : "") + ids_[i];
-  if (ids_.size() > 8) s += ", ... (" + std::to_string(ids_.size()) + ")";
+  if (ids_.size() > 8) s += ", ... (" + value_text(ids_.size()) + ")";
   return s;
 }
 

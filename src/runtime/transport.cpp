@@ -1,4 +1,5 @@
 #include "dcoupling/runtime/transport.hpp"
+#include "dcoupling/core/shape_text.hpp"
 
 #include <arpa/inet.h>
 #include <fcntl.h>
@@ -100,7 +101,7 @@ speed_t baud_constant(int baud, const std::string& option) {
     default: break;
   }
   refuse("--baud", "one of 9600, 19200, 38400, 57600, 115200, 230400, 460800, 921600, 1000000, 2000000",
-         std::to_string(baud) + " (for " + option + ")");
+         value_text(baud) + " (for " + option + ")");
 }
 
 Channel open_serial(const std::string& spec, int baud, const std::string& option) {

@@ -11,6 +11,7 @@
 #include <vector>
 
 #include "dcoupling/core/invalid_input.hpp"
+#include "dcoupling/core/shape_text.hpp"
 #include "dcoupling/scenario/detail/summary_json.hpp"
 #include "scenario_fields.hpp"
 
@@ -81,7 +82,7 @@ std::vector<KeyDoc> key_docs(const UnicycleBody&) {
 void parse_keys(UnicycleBody& b, const YamlValue& value, int n) {
   if (n != 2)
     value.at("dynamics")
-        .fail_message("the unicycle moves in the plane: expected a 2-D scenario, got " + std::to_string(n) +
+        .fail_message("the unicycle moves in the plane: expected a 2-D scenario, got " + value_text(n) +
                       "-D");
   b.offset = value.at("offset").as_number_at_least(0.0, false);
   parse_max_speed(b.max_speed, value);

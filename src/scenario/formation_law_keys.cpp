@@ -5,6 +5,7 @@
 #include <utility>
 
 #include "dcoupling/analysis/formation_linearization.hpp"
+#include "dcoupling/core/shape_text.hpp"
 #include "dcoupling/io/number_format.hpp"
 #include "dcoupling/scenario/detail/summary_json.hpp"
 #include "dcoupling/scenario/homing_output.hpp"
@@ -31,7 +32,7 @@ std::vector<std::pair<int, int>> parse_edges(const YamlValue& value, int m) {
       const std::int64_t k = end.as_integer();
       if (k < 0 || k >= m)
         throw io::InputError(end.location(), end.key_path(),
-                             "an agent index in [0, " + std::to_string(m - 1) + "]", std::to_string(k));
+                             "an agent index in [0, " + value_text(m - 1) + "]", value_text(k));
     }
     edges.emplace_back(static_cast<int>(ij[0].as_integer()), static_cast<int>(ij[1].as_integer()));
   }
@@ -89,7 +90,7 @@ void write_parameters(const DistanceCoupledParameters& p, nlohmann::json& out) {
 
 void parse_keys(GradientParameters& p, const YamlValue& controller, const YamlValue& formation, int, int m) {
   if (m > kMaxGradientAgents)
-    formation.fail("at most " + std::to_string(kMaxGradientAgents) + " agents for law: gradient");
+    formation.fail("at most " + value_text(kMaxGradientAgents) + " agents for law: gradient");
   const YamlValue gain = controller.at("gain");
   if (const auto pairs = controller.find("pairs"))
     pairs->fail_message("'pairs' belongs to law: distance-coupled; the gradient law takes 'edges'");

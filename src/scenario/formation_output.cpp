@@ -1,4 +1,5 @@
 #include "dcoupling/scenario/formation_output.hpp"
+#include "dcoupling/core/shape_text.hpp"
 
 #include <algorithm>
 #include <charconv>
@@ -33,7 +34,7 @@ void FormationCsvRecorder::on_sample(double t, const Eigen::MatrixXd& positions,
     std::string& rows = agent_rows_[static_cast<std::size_t>(k)];
     rows += time;
     rows += ',';
-    rows += std::to_string(k);
+    rows += value_text(k);
     for (Eigen::Index i = 0; i < positions.rows(); ++i) rows += ',', io::append_number(rows, positions(i, k));
     if (with_estimates_ && estimates)
       for (Eigen::Index i = 0; i < estimates->rows(); ++i)
@@ -143,8 +144,8 @@ nlohmann::json linearization_json(const FormationLinearization& lin) {
                      {"eigenvalues", eig}};
   if (lin.reduced) {
     out["eigenvalue_count"] = lin.eigenvalue_count;
-    out["eigenvalues_listed"] = "the " + std::to_string(lin.eigenvalues.size()) + " rightmost of " +
-                                std::to_string(lin.eigenvalue_count) +
+    out["eigenvalues_listed"] = "the " + value_text(lin.eigenvalues.size()) + " rightmost of " +
+                                value_text(lin.eigenvalue_count) +
                                 ", rigid motions set aside (reduced: affine fields and I (x) C L(Y))";
   }
   return out;

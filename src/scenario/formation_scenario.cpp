@@ -2,6 +2,7 @@
 #include <stdexcept>
 #include <string>
 
+#include "dcoupling/core/shape_text.hpp"
 #include "dcoupling/io/number_format.hpp"
 #include "dcoupling/scenario/scenario.hpp"
 #include "formation_law_keys.hpp"
@@ -21,7 +22,7 @@ Eigen::VectorXd parse_start_headings(const YamlValue& start, int m, const AgentM
   if (value->is_sequence()) {
     const auto items = value->items();
     if (static_cast<int>(items.size()) != m)
-      value->fail("one heading for every agent or a list of " + std::to_string(m) + " headings (degrees)");
+      value->fail("one heading for every agent or a list of " + value_text(m) + " headings (degrees)");
     Eigen::VectorXd out(m);
     for (int k = 0; k < m; ++k) out[k] = *parse_heading(items[static_cast<std::size_t>(k)], model);
     return out;
@@ -41,7 +42,7 @@ FormationStart parse_start(const YamlValue& value, int n, int m, const AgentMode
         v->fail_message("give either 'positions' or 'perturbation'/'rotation'/'translation', not both");
     start.positions = positions->as_points(n, 1);
     if (start.positions.cols() != m)
-      positions->fail("a list of " + std::to_string(m) + " points, one per agent of 'formation'");
+      positions->fail("a list of " + value_text(m) + " points, one per agent of 'formation'");
     return start;
   }
   if (const auto v = value.find("perturbation")) start.perturbation = v->as_number_at_least(0.0);
@@ -83,10 +84,9 @@ std::vector<FormationShape> parse_schedule(const YamlValue& value) {
     const YamlValue points = item.at("formation");
     shape.formation = points.as_points(i == 0 ? -1 : static_cast<int>(out.front().formation.rows()), 2);
     if (i > 0 && shape.formation.cols() != out.front().formation.cols())
-      throw io::InputError(
-          points.location(), points.key_path(),
-          std::to_string(out.front().formation.cols()) + " agents, as in formation_schedule[0]",
-          std::to_string(shape.formation.cols()) + " agents");
+      throw io::InputError(points.location(), points.key_path(),
+                           value_text(out.front().formation.cols()) + " agents, as in formation_schedule[0]",
+                           value_text(shape.formation.cols()) + " agents");
     out.push_back(std::move(shape));
   }
   return out;
@@ -110,7 +110,7 @@ FormationScenario parse_formation(const YamlValue& root, const SampledControl& c
   }
   const int n = s.dimension(), m = s.agent_count();
   if (m > kMaxDistanceCoupledAgents)
-    formation.fail("at most " + std::to_string(kMaxDistanceCoupledAgents) + " agents");
+    formation.fail("at most " + value_text(kMaxDistanceCoupledAgents) + " agents");
 
   const YamlValue controller = root.at("controller");
   controller.expect_keys({"law", "gain", "pairs", "edges"});

@@ -1,4 +1,5 @@
 #include "dcoupling/scenario/homing_output.hpp"
+#include "dcoupling/core/shape_text.hpp"
 #include "dcoupling/scenario/detail/summary_json.hpp"
 
 #include <cmath>
@@ -14,7 +15,7 @@ std::string coordinate_header(int dimension, const std::string& prefix) {
   std::string out;
   for (int i = 0; i < dimension; ++i) {
     if (i) out += ',';
-    out += prefix + (dimension <= 3 ? std::string(names[i]) : "x" + std::to_string(i + 1));
+    out += prefix + (dimension <= 3 ? std::string(names[i]) : "x" + value_text(i + 1));
   }
   return out;
 }
@@ -46,7 +47,7 @@ std::string HomingCsvRecorder::trajectory_rows(std::optional<int> agent_label) c
     for (const HomingSample& sample : agents_[k]) {
       io::append_time(out, sample.t);
       out += ',';
-      out += std::to_string(agent_label ? *agent_label : static_cast<int>(k));
+      out += value_text(agent_label ? *agent_label : static_cast<int>(k));
       for (Eigen::Index i = 0; i < sample.position.size(); ++i)
         out += ',', io::append_number(out, sample.position[i]);
       for (Eigen::Index i = 0; i < sample.estimate.size(); ++i)
@@ -66,7 +67,7 @@ std::string HomingCsvRecorder::metrics_csv() const {
     for (const HomingSample& sample : agents_[k]) {
       io::append_time(out, sample.t);
       out += ',';
-      out += std::to_string(k);
+      out += value_text(k);
       out += ',';
       io::append_number(out, sample.V);
       out += '\n';
@@ -90,7 +91,7 @@ void HomingCsvStream::on_sample(double t, int agent, const Eigen::VectorXd& posi
   const std::size_t row_start = trajectory_.size(), metrics_start = metrics_.size();
   io::append_time(trajectory_, t);
   trajectory_ += ',';
-  trajectory_ += std::to_string(agent);
+  trajectory_ += value_text(agent);
   metrics_.append(trajectory_, row_start, std::string::npos);
   bool finite = std::isfinite(V);
   for (Eigen::Index i = 0; i < position.size(); ++i) {
@@ -240,17 +241,17 @@ std::vector<std::string> sampled_warnings(const SampledLoopPrediction& s) {
   if (s.verdict == Verdict::stable) return {};
   if (s.verdict == Verdict::unknown)
     return {"control: the sampled-data loop (period " + io::format_number(s.period) + " s, delay " +
-            std::to_string(s.delay) +
+            value_text(s.delay) +
             ") is not analysed, its verdict is unknown: " + s.note.substr(s.note.find("not computed"))};
   std::string text = "control: the sampled-data loop (period " + io::format_number(s.period) + " s, delay " +
-                     std::to_string(s.delay) + ") is " + std::string(to_string(s.verdict)) +
+                     value_text(s.delay) + ") is " + std::string(to_string(s.verdict)) +
                      " (spectral radius " + io::format_number(s.spectral_radius) + ")";
   if (s.margins_computed) {
     if (s.largest_stable_period > 0.0 && std::isfinite(s.largest_stable_period))
       text +=
           "; the largest stable period at this delay is " + io::format_number(s.largest_stable_period) + " s";
     if (s.largest_stable_delay >= 0)
-      text += "; the largest stable delay at this period is " + std::to_string(s.largest_stable_delay);
+      text += "; the largest stable delay at this period is " + value_text(s.largest_stable_delay);
     else
       text += "; no delay is stable at this period";
   }

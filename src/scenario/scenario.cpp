@@ -1,4 +1,5 @@
 #include "dcoupling/scenario/scenario.hpp"
+#include "dcoupling/core/shape_text.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -18,8 +19,7 @@ constexpr std::int64_t kMaxAgents = 1'000'000;
 }  // namespace
 
 PairSet parse_pairs(const YamlValue& value, int anchor_count, const std::string& member) {
-  const std::string index_in_range =
-      "an " + member + " index in [0, " + std::to_string(anchor_count - 1) + "]";
+  const std::string index_in_range = "an " + member + " index in [0, " + value_text(anchor_count - 1) + "]";
   if (value.is_scalar()) {
     const std::string kind = value.as_choice({"all", "reference"});
     return kind == "all" ? PairSet::all_pairs() : PairSet::reference_to(0);
@@ -29,7 +29,7 @@ PairSet parse_pairs(const YamlValue& value, int anchor_count, const std::string&
     const auto ref = value.at("reference");
     const std::int64_t k = ref.as_integer();
     if (k < 0 || k >= anchor_count)
-      throw io::InputError(ref.location(), ref.key_path(), index_in_range, std::to_string(k));
+      throw io::InputError(ref.location(), ref.key_path(), index_in_range, value_text(k));
     return PairSet::reference_to(static_cast<int>(k));
   }
   std::vector<std::pair<int, int>> list;
@@ -39,7 +39,7 @@ PairSet parse_pairs(const YamlValue& value, int anchor_count, const std::string&
     const std::int64_t i = ij[0].as_integer(), j = ij[1].as_integer();
     for (const auto& [idx, node] : {std::pair{i, ij[0]}, std::pair{j, ij[1]}})
       if (idx < 0 || idx >= anchor_count)
-        throw io::InputError(node.location(), node.key_path(), index_in_range, std::to_string(idx));
+        throw io::InputError(node.location(), node.key_path(), index_in_range, value_text(idx));
     list.emplace_back(static_cast<int>(i), static_cast<int>(j));
   }
   if (list.empty()) value.fail("'all', 'reference', {reference: k} or a non-empty list of pairs");
@@ -107,12 +107,12 @@ Eigen::MatrixXd parse_agent_field(const std::vector<YamlValue>& agents, const ch
 // agents[k].waypoints: [{t, target}, ...] replacing `target`.
 std::vector<HomingWaypoint> parse_waypoints(const YamlValue& value, int n) {
   if (!value.is_sequence() || value.node().size() == 0)
-    value.fail("a non-empty list of waypoints {t: seconds, target: [" + std::to_string(n) + " coordinates]}");
+    value.fail("a non-empty list of waypoints {t: seconds, target: [" + value_text(n) + " coordinates]}");
   std::vector<HomingWaypoint> out;
   const auto items = value.items();
   for (std::size_t w = 0; w < items.size(); ++w) {
     const YamlValue& item = items[w];
-    if (!item.is_map()) item.fail("a waypoint {t: seconds, target: [" + std::to_string(n) + " coordinates]}");
+    if (!item.is_map()) item.fail("a waypoint {t: seconds, target: [" + value_text(n) + " coordinates]}");
     item.expect_keys({"t", "target"});
     HomingWaypoint wp;
     wp.t = parse_schedule_time(item, w, w == 0 ? 0.0 : out.back().t);
@@ -142,7 +142,7 @@ HomingScenario parse_homing(const YamlValue& root, const SampledControl& control
   const auto agents = agents_value.items();
   if (agents.empty()) agents_value.fail("a list of at least 1 agent {start, target}");
   if (static_cast<std::int64_t>(agents.size()) > kMaxAgents)
-    agents_value.fail("at most " + std::to_string(kMaxAgents) + " agents");
+    agents_value.fail("at most " + value_text(kMaxAgents) + " agents");
   for (const auto& a : agents) a.expect_keys({"start", "target", "waypoints", "heading"});
   s.starts = parse_agent_field(agents, "start", n, nullptr);
   const Eigen::VectorXd origin = Eigen::VectorXd::Zero(n);
@@ -190,14 +190,13 @@ Eigen::MatrixXd parse_rotation(const YamlValue& value, int n) {
     if (axis.norm() == 0.0) axis_value.fail("a non-zero axis");
     return rotation_3d(axis, value.at("angle").as_number());
   }
-  value.fail_message("a rotation is defined here for 2-D and 3-D only; give 'matrix' in " +
-                     std::to_string(n) + "-D");
+  value.fail_message("a rotation is defined here for 2-D and 3-D only; give 'matrix' in " + value_text(n) +
+                     "-D");
 }
 
 Eigen::MatrixXd parse_gain(const YamlValue& value, int n) {
   if (value.is_scalar()) return value.as_number() * Eigen::MatrixXd::Identity(n, n);
-  if (!value.is_sequence())
-    value.fail("a number or a " + std::to_string(n) + "x" + std::to_string(n) + " matrix");
+  if (!value.is_sequence()) value.fail("a number or a " + value_text(n) + "x" + value_text(n) + " matrix");
   return value.as_matrix(n, n);
 }
 

@@ -1,4 +1,5 @@
 #include "dcoupling/scenario/scenario_override.hpp"
+#include "dcoupling/core/shape_text.hpp"
 
 #include <algorithm>
 #include <cctype>
@@ -55,7 +56,7 @@ YAML::Node node_at(const YAML::Mark& mark, const std::string& text) {
 // as simulation.max_steps would refuse); anything else as the shortest round trip.
 std::string number_text(double value) {
   if (std::trunc(value) == value && std::abs(value) < 9007199254740992.0)  // 2^53: exact
-    return std::to_string(static_cast<long long>(value));
+    return value_text(static_cast<long long>(value));
   return io::format_number(value);
 }
 
@@ -76,11 +77,10 @@ void set_scenario_number(const YamlValue& root, const std::string& path, double 
     const bool last = s + 1 == steps.size();
     const YamlValue here(node, at, file);
     if (step.index >= 0) {
-      if (!node.IsSequence())
-        here.fail("a list, to take item [" + std::to_string(step.index) + "] of it" + what);
+      if (!node.IsSequence()) here.fail("a list, to take item [" + value_text(step.index) + "] of it" + what);
       if (static_cast<std::size_t>(step.index) >= node.size())
-        here.fail("a list with an item [" + std::to_string(step.index) + "]" + what);
-      at += "[" + std::to_string(step.index) + "]";
+        here.fail("a list with an item [" + value_text(step.index) + "]" + what);
+      at += "[" + value_text(step.index) + "]";
       node.reset(node[static_cast<std::size_t>(step.index)]);
       continue;
     }

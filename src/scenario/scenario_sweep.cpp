@@ -1,4 +1,5 @@
 #include "dcoupling/scenario/scenario_sweep.hpp"
+#include "dcoupling/core/shape_text.hpp"
 
 #include <algorithm>
 #include <memory>
@@ -34,7 +35,7 @@ ScenarioSweep make_scenario_sweep(const Scenario& scenario, bool sweep_rotation,
     if (const auto* h = std::get_if<HomingScenario>(&scenario.task())) {
       const auto k =
           std::find_if(h->waypoints.begin(), h->waypoints.end(), [](const auto& w) { return !w.empty(); });
-      key = "agents[" + std::to_string(k - h->waypoints.begin()) + "].waypoints", what = "waypoints";
+      key = "agents[" + value_text(k - h->waypoints.begin()) + "].waypoints", what = "waypoints";
     }
     throw io::InputError(
         {scenario.source, 0, 0}, key,

@@ -1,4 +1,5 @@
 #include "dcoupling/scenario/yaml_reader.hpp"
+#include "dcoupling/core/shape_text.hpp"
 
 #include <algorithm>
 #include <charconv>
@@ -35,7 +36,7 @@ std::string YamlValue::describe() const {
     return "'" + s + "'";
   }
   if (node_.IsSequence())
-    return "a list of " + std::to_string(node_.size()) + " item" + (node_.size() == 1 ? "" : "s");
+    return "a list of " + value_text(node_.size()) + " item" + (node_.size() == 1 ? "" : "s");
   if (node_.IsMap()) return "a mapping";
   return "an unknown node";
 }
@@ -154,7 +155,7 @@ std::vector<YamlValue> YamlValue::items() const {
   std::vector<YamlValue> out;
   out.reserve(node_.size());
   for (std::size_t i = 0; i < node_.size(); ++i)
-    out.emplace_back(node_[i], key_path_ + "[" + std::to_string(i) + "]", file_);
+    out.emplace_back(node_[i], key_path_ + "[" + value_text(i) + "]", file_);
   return out;
 }
 
@@ -220,7 +221,7 @@ void YamlValue::expect_keys(const std::vector<std::string_view>& allowed) const 
 Eigen::VectorXd YamlValue::as_vector(int expected_size) const {
   const auto list = items();
   if (expected_size >= 0 && static_cast<int>(list.size()) != expected_size)
-    fail("a list of " + std::to_string(expected_size) + " number" + (expected_size == 1 ? "" : "s"));
+    fail("a list of " + value_text(expected_size) + " number" + (expected_size == 1 ? "" : "s"));
   Eigen::VectorXd v(static_cast<Eigen::Index>(list.size()));
   for (std::size_t i = 0; i < list.size(); ++i) v[static_cast<Eigen::Index>(i)] = list[i].as_number();
   return v;
@@ -229,7 +230,7 @@ Eigen::VectorXd YamlValue::as_vector(int expected_size) const {
 Eigen::MatrixXd YamlValue::as_points(int dimension, int min_count) const {
   const auto list = items();
   if (static_cast<int>(list.size()) < min_count)
-    fail("a list of at least " + std::to_string(min_count) + " point" + (min_count == 1 ? "" : "s"));
+    fail("a list of at least " + value_text(min_count) + " point" + (min_count == 1 ? "" : "s"));
   if (list.empty()) return Eigen::MatrixXd(std::max(dimension, 0), 0);
   if (dimension < 0) {
     if (!list[0].is_sequence() || list[0].node().size() == 0) list[0].fail("a point [x, y, ...]");
@@ -238,7 +239,7 @@ Eigen::MatrixXd YamlValue::as_points(int dimension, int min_count) const {
   Eigen::MatrixXd points(dimension, static_cast<Eigen::Index>(list.size()));
   for (std::size_t i = 0; i < list.size(); ++i) {
     if (!list[i].is_sequence() || static_cast<int>(list[i].node().size()) != dimension)
-      list[i].fail("a point of " + std::to_string(dimension) + " coordinates");
+      list[i].fail("a point of " + value_text(dimension) + " coordinates");
     points.col(static_cast<Eigen::Index>(i)) = list[i].as_vector(dimension);
   }
   return points;
@@ -246,13 +247,13 @@ Eigen::MatrixXd YamlValue::as_points(int dimension, int min_count) const {
 
 Eigen::MatrixXd YamlValue::as_matrix(int rows, int cols) const {
   const auto list = items();
-  const std::string shape = std::to_string(rows) + "x" + std::to_string(cols) + " matrix (a list of " +
-                            std::to_string(rows) + " rows of " + std::to_string(cols) + ")";
+  const std::string shape = value_text(rows) + "x" + value_text(cols) + " matrix (a list of " +
+                            value_text(rows) + " rows of " + value_text(cols) + ")";
   if (static_cast<int>(list.size()) != rows) fail("a " + shape);
   Eigen::MatrixXd m(rows, cols);
   for (int r = 0; r < rows; ++r) {
     if (!list[r].is_sequence() || static_cast<int>(list[r].node().size()) != cols)
-      list[r].fail("a row of " + std::to_string(cols) + " numbers");
+      list[r].fail("a row of " + value_text(cols) + " numbers");
     m.row(r) = list[r].as_vector(cols).transpose();
   }
   return m;
@@ -304,7 +305,7 @@ void reject_duplicate_keys(const YAML::Node& node, const std::string& name) {
           if (k == key) {
             const YAML::Mark here = it->first.Mark();
             throw io::InputError({name, here.line + 1, here.column + 1}, key,
-                                 "duplicate key (first given at line " + std::to_string(mark.line + 1) + ")");
+                                 "duplicate key (first given at line " + value_text(mark.line + 1) + ")");
           }
         seen.emplace_back(key, it->first.Mark());
       }

@@ -18,20 +18,19 @@ void check_start(const FormationScenario& s) {
   const FormationStart& start = s.start;
   if (start.positions.size() > 0) {
     if (start.positions.rows() != n || start.positions.cols() != m)
-      throw InvalidInput("start.positions",
-                         std::to_string(m) + " agents of " + std::to_string(n) + " coordinates",
+      throw InvalidInput("start.positions", value_text(m) + " agents of " + value_text(n) + " coordinates",
                          shape_text(start.positions));
     if (!start.positions.allFinite()) throw InvalidInput("start.positions", "finite coordinates");
     return;
   }
   if (!std::isfinite(start.perturbation) || start.perturbation < 0.0)
-    throw InvalidInput("start.perturbation", "a finite eps >= 0", std::to_string(start.perturbation));
+    throw InvalidInput("start.perturbation", "a finite eps >= 0", value_text(start.perturbation));
   if (start.rotation.size() > 0 && (start.rotation.rows() != n || start.rotation.cols() != n))
-    throw InvalidInput("start.rotation", "a " + std::to_string(n) + "x" + std::to_string(n) + " matrix",
+    throw InvalidInput("start.rotation", "a " + value_text(n) + "x" + value_text(n) + " matrix",
                        shape_text(start.rotation));
   if (start.translation.size() > 0 && start.translation.size() != n)
-    throw InvalidInput("start.translation", std::to_string(n) + " coordinates",
-                       std::to_string(start.translation.size()));
+    throw InvalidInput("start.translation", value_text(n) + " coordinates",
+                       value_text(start.translation.size()));
 }
 
 }  // namespace
@@ -54,15 +53,15 @@ FormationProblem prepare_formation(const FormationScenario& s) {
   s.noise.validate();
   if (s.agent_count() < s.dimension())
     throw InvalidInput("formation",
-                       "at least n = " + std::to_string(s.dimension()) + " agents in " +
-                           std::to_string(s.dimension()) + "-D (W needs them to fix a rotation)",
-                       std::to_string(s.agent_count()));
+                       "at least n = " + value_text(s.dimension()) + " agents in " +
+                           value_text(s.dimension()) + "-D (W needs them to fix a rotation)",
+                       value_text(s.agent_count()));
   s.model.validate(s.dimension());
   if (s.control.delay < 0 || s.control.period < 0.0 || (s.control.delay > 0 && !s.control.sampled()))
     throw InvalidInput("control", "period >= 0 and delay >= 0 (a delay needs a period)");
   if (s.start.headings.size() != 0 && s.start.headings.size() != s.agent_count())
-    throw InvalidInput("start.heading", std::to_string(s.agent_count()) + " headings",
-                       std::to_string(s.start.headings.size()));
+    throw InvalidInput("start.heading", value_text(s.agent_count()) + " headings",
+                       value_text(s.start.headings.size()));
   auto law_for = [&](const Eigen::MatrixXd& shape) { return build_law(s.law, shape); };
   // formation_schedule: each shape's policy matrices built once, here; the last is `controller`.
   std::vector<FormationPhase> phases;
@@ -71,7 +70,7 @@ FormationProblem prepare_formation(const FormationScenario& s) {
     if (shape.formation.rows() != s.dimension() || shape.formation.cols() != s.agent_count())
       throw InvalidInput(
           "formation_schedule", std::vector<std::size_t>{i},
-          std::to_string(s.agent_count()) + " agents of " + std::to_string(s.dimension()) + " coordinates",
+          value_text(s.agent_count()) + " agents of " + value_text(s.dimension()) + " coordinates",
           shape_text(shape.formation));
     try {
       phases.push_back({shape.t, law_for(shape.formation)});

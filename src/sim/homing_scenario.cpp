@@ -1,4 +1,5 @@
 #include "dcoupling/sim/homing_scenario.hpp"
+#include "dcoupling/core/shape_text.hpp"
 
 #include <algorithm>
 #include <stdexcept>
@@ -11,16 +12,16 @@ namespace dcoupling {
 PreparedHoming prepare_homing(const HomingScenario& scenario) {
   scenario.world_T_anchor.validate();
   if (scenario.world_T_anchor.dimension() != scenario.dimension())
-    throw InvalidInput("anchor_error", "a " + std::to_string(scenario.dimension()) + "-D transform",
-                       std::to_string(scenario.world_T_anchor.dimension()) + "-D");
+    throw InvalidInput("anchor_error", "a " + value_text(scenario.dimension()) + "-D transform",
+                       value_text(scenario.world_T_anchor.dimension()) + "-D");
   DistanceCoupledEstimator estimator(scenario.believed_anchors, scenario.pairs);
   HomingController controller{scenario.gain};
   controller.validate(scenario.dimension());
   scenario.model.validate(scenario.dimension());
   if (scenario.headings.size() > 0 && scenario.headings.size() != scenario.starts.cols())
-    throw InvalidInput("agents", "one heading per agent",
-                       std::to_string(scenario.headings.size()) + " for " +
-                           std::to_string(scenario.starts.cols()) + " agents");
+    throw InvalidInput(
+        "agents", "one heading per agent",
+        value_text(scenario.headings.size()) + " for " + value_text(scenario.starts.cols()) + " agents");
   Eigen::MatrixXd true_anchors = scenario.world_T_anchor.apply(scenario.believed_anchors);
   if (scenario.control.delay < 0 || scenario.control.period < 0.0 ||
       (scenario.control.delay > 0 && !scenario.control.sampled()))
@@ -40,7 +41,7 @@ PreparedHoming prepare_homing(const HomingScenario& scenario) {
       for (auto& wp : agent.waypoints) {
         if (wp.target.size() != scenario.dimension())
           throw InvalidInput("agents", std::vector<std::size_t>{static_cast<std::size_t>(k)},
-                             "waypoint targets of " + std::to_string(scenario.dimension()) + " coordinates");
+                             "waypoint targets of " + value_text(scenario.dimension()) + " coordinates");
         wp.equilibrium = predicted_equilibrium(prediction, scenario.world_T_anchor, wp.target);
       }
       agent.target = agent.waypoints.back().target;

@@ -1,4 +1,5 @@
 #include "dcoupling/sim/homing_simulation.hpp"
+#include "dcoupling/core/shape_text.hpp"
 
 #include <cmath>
 #include <optional>
@@ -37,8 +38,8 @@ void check_sizes(const HomingProblem& problem, const std::vector<HomingAgent>& a
   const int n = problem.estimator.dimension();
   if (problem.true_anchors.rows() != n || problem.true_anchors.cols() != problem.estimator.anchor_count())
     throw InvalidInput(
-        "true anchors", std::to_string(n) + "x" + std::to_string(problem.estimator.anchor_count()),
-        std::to_string(problem.true_anchors.rows()) + "x" + std::to_string(problem.true_anchors.cols()));
+        "true anchors", value_text(n) + "x" + value_text(problem.estimator.anchor_count()),
+        value_text(problem.true_anchors.rows()) + "x" + value_text(problem.true_anchors.cols()));
   problem.controller.validate(n);
   problem.model.validate(n);
   problem.noise.validate();
@@ -47,17 +48,17 @@ void check_sizes(const HomingProblem& problem, const std::vector<HomingAgent>& a
     const auto& a = agents[k];
     if (a.start.size() != n || a.target.size() != n || a.equilibrium.size() != n)
       throw InvalidInput("agents", std::vector<std::size_t>{k},
-                         "start, target and equilibrium of " + std::to_string(n) + " coordinates");
+                         "start, target and equilibrium of " + value_text(n) + " coordinates");
     if (!std::isfinite(a.heading))
       throw InvalidInput("agents", std::vector<std::size_t>{k}, "a finite heading");
     for (std::size_t w = 0; w < a.waypoints.size(); ++w) {
       const auto& wp = a.waypoints[w];
-      const std::string key = "agents[" + std::to_string(k) + "].waypoints[" + std::to_string(w) + "]";
+      const std::string key = "agents[" + value_text(k) + "].waypoints[" + value_text(w) + "]";
       if (wp.target.size() != n || wp.equilibrium.size() != n)
-        throw InvalidInput(key, "a target and equilibrium of " + std::to_string(n) + " coordinates");
+        throw InvalidInput(key, "a target and equilibrium of " + value_text(n) + " coordinates");
       if (w == 0 ? wp.t != 0.0 : !(wp.t > a.waypoints[w - 1].t) || !std::isfinite(wp.t))
         throw InvalidInput(key + ".t", w == 0 ? std::string("0") : "a time after the previous",
-                           std::to_string(wp.t));
+                           value_text(wp.t));
     }
   }
 }

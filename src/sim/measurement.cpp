@@ -1,4 +1,5 @@
 #include "dcoupling/sim/measurement.hpp"
+#include "dcoupling/core/shape_text.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -148,15 +149,15 @@ void draw_uniform_noise_lanes(Rng* rngs, double lo, double hi, double* draws, Ei
 
 void NoiseModel::validate() const {
   if (!std::isfinite(magnitude) || magnitude < 0.0)
-    throw InvalidInput("noise", "a finite noise magnitude >= 0", std::to_string(magnitude));
+    throw InvalidInput("noise", "a finite noise magnitude >= 0", value_text(magnitude));
   if (!(dropout >= 0.0 && dropout < 1.0))
-    throw InvalidInput("noise", "a dropout probability in [0, 1)", std::to_string(dropout));
+    throw InvalidInput("noise", "a dropout probability in [0, 1)", value_text(dropout));
   if (!(outlier_probability >= 0.0 && outlier_probability <= 1.0))
-    throw InvalidInput("noise", "an outlier probability in [0, 1]", std::to_string(outlier_probability));
+    throw InvalidInput("noise", "an outlier probability in [0, 1]", value_text(outlier_probability));
   if (!(std::isfinite(outlier_low) && std::isfinite(outlier_high) && 0.0 <= outlier_low &&
         outlier_low <= outlier_high))
     throw InvalidInput("noise", "outlier magnitudes 0 <= lo <= hi",
-                       "[" + std::to_string(outlier_low) + ", " + std::to_string(outlier_high) + "]");
+                       "[" + value_text(outlier_low) + ", " + value_text(outlier_high) + "]");
 }
 
 std::string NoiseModel::prediction_scope() const {

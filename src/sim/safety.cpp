@@ -1,4 +1,5 @@
 #include "dcoupling/sim/safety.hpp"
+#include "dcoupling/core/shape_text.hpp"
 
 #include <Eigen/SVD>
 #include <algorithm>
@@ -45,9 +46,9 @@ void scale_into_limits(const UnicycleBody& body, const Eigen::MatrixXd& states, 
 void SafetySettings::validate(const AgentModel& model, int dimension, double dt) const {
   filter.validate(dimension, dt);
   if (!(deadlock_time > 0.0) || !std::isfinite(deadlock_time))
-    throw InvalidInput("safety.deadlock.time", "a positive number of seconds", std::to_string(deadlock_time));
+    throw InvalidInput("safety.deadlock.time", "a positive number of seconds", value_text(deadlock_time));
   if (!(deadlock_speed >= 0.0) || !std::isfinite(deadlock_speed))
-    throw InvalidInput("safety.deadlock.speed", "a speed >= 0 (m/s)", std::to_string(deadlock_speed));
+    throw InvalidInput("safety.deadlock.speed", "a speed >= 0 (m/s)", value_text(deadlock_speed));
   if (std::visit([](const auto& b) { return look_ahead(b) != nullptr; }, model.body) &&
       !model.has_speed_limit())
     throw InvalidInput(

@@ -1,4 +1,5 @@
 #include "dcoupling/sim/simulation_options.hpp"
+#include "dcoupling/core/shape_text.hpp"
 
 #include <cmath>
 #include <sstream>
@@ -39,10 +40,10 @@ void SimulationOptions::validate() const {
   if (!(diverged_above > 0.0))
     throw InvalidInput("simulation.diverged_above", "a number > 0", show(diverged_above));
   if (record_every < 1)
-    throw InvalidInput("simulation.record_every", "an integer >= 1", std::to_string(record_every));
+    throw InvalidInput("simulation.record_every", "an integer >= 1", value_text(record_every));
   if (duration / dt > static_cast<double>(max_steps))
     throw InvalidInput("simulation.duration",
-                       "at most simulation.max_steps = " + std::to_string(max_steps) +
+                       "at most simulation.max_steps = " + value_text(max_steps) +
                            " steps of dt (raise max_steps to allow more)",
                        show(duration / dt) + " steps");
 }

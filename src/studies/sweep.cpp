@@ -1,4 +1,5 @@
 #include "dcoupling/studies/sweep.hpp"
+#include "dcoupling/core/shape_text.hpp"
 
 #include <cmath>
 #include <stdexcept>
@@ -18,9 +19,9 @@ std::vector<double> inclusive_range(double from, double to, double step) {
   if (!std::isfinite(from) || !std::isfinite(to) || !std::isfinite(step))
     throw InvalidInput("range", "finite FROM:TO:STEP");
   if (step == 0.0 || (to - from) / step < -1e-9)
-    throw InvalidInput("range", "a STEP that goes from FROM towards TO", "step " + std::to_string(step));
+    throw InvalidInput("range", "a STEP that goes from FROM towards TO", "step " + value_text(step));
   const double count = std::floor((to - from) / step + 1e-9) + 1;
-  if (count > 1e6) throw InvalidInput("range", "at most 1e6 values", std::to_string(count));
+  if (count > 1e6) throw InvalidInput("range", "at most 1e6 values", value_text(count));
   std::vector<double> values;
   for (long i = 0; i < static_cast<long>(count); ++i) values.push_back(from + static_cast<double>(i) * step);
   return values;
@@ -35,7 +36,7 @@ TrialResult decode_trial(std::uint8_t byte) {
   const unsigned status = byte & 3u;
   if (byte > 31u || status > static_cast<unsigned>(RunStatus::diverged) || (!(byte & 4u) && (byte & 24u)))
     throw InvalidInput("trial outcome", "converged, diverged or max_time (and the safety bits)",
-                       std::to_string(byte));
+                       value_text(byte));
   TrialResult r(static_cast<RunStatus>(status));
   r.safety = byte & 4u;
   r.deadlocked = byte & 8u;
@@ -66,12 +67,12 @@ std::vector<SweepAxis> sweep_axes(const SweepSpec& spec) {
   if (!spec.perturbations.empty()) axes.push_back({SweepAxis::Kind::perturbation, 0});
   if (axes.size() > 2)
     throw InvalidInput("sweep", "at most two axes (rotations, perturbations and keys together)",
-                       std::to_string(axes.size()));
+                       value_text(axes.size()));
   return axes;
 }
 
 std::vector<SweepCell> sweep_grid(const SweepSpec& spec, const PredictionFunction& predicted) {
-  if (spec.trials < 1) throw InvalidInput("trials", "at least 1", std::to_string(spec.trials));
+  if (spec.trials < 1) throw InvalidInput("trials", "at least 1", value_text(spec.trials));
   const std::vector<SweepAxis> axes = sweep_axes(spec);
   auto size_of = [&](const SweepAxis& a) {
     switch (a.kind) {
@@ -142,7 +143,7 @@ std::vector<SweepCell> run_sweep(const SweepSpec& spec, const TrialFunction& tri
 Eigen::MatrixXd sweep_rotation_matrix(int n, double degrees) {
   if (n == 2) return rotation_2d(degrees);
   if (n == 3) return rotation_3d(Eigen::Vector3d::UnitZ(), degrees);
-  throw InvalidInput("rotation sweep", "a 2-D or 3-D scenario", std::to_string(n) + "-D");
+  throw InvalidInput("rotation sweep", "a 2-D or 3-D scenario", value_text(n) + "-D");
 }
 
 AffineTransform with_rotation(const AffineTransform& transform, double degrees) {

@@ -1,4 +1,5 @@
 #include "dcoupling/studies/sweep_schedule.hpp"
+#include "dcoupling/core/shape_text.hpp"
 
 #include <algorithm>
 #include <atomic>
@@ -13,10 +14,9 @@ namespace dcoupling {
 
 SweepLayout::SweepLayout(std::vector<SweepCell> cells, int trials, const std::vector<bool>& done)
     : cells_(std::move(cells)), trials_(trials) {
-  if (trials_ < 1) throw InvalidInput("trials", "at least 1", std::to_string(trials_));
+  if (trials_ < 1) throw InvalidInput("trials", "at least 1", value_text(trials_));
   if (!done.empty() && done.size() != cells_.size())
-    throw InvalidInput("sweep layout", std::to_string(cells_.size()) + " done flags",
-                       std::to_string(done.size()));
+    throw InvalidInput("sweep layout", value_text(cells_.size()) + " done flags", value_text(done.size()));
   for (std::size_t c = 0; c < cells_.size(); ++c)
     if (done.empty() || !done[c]) pending_.push_back(c);
 }
@@ -24,9 +24,8 @@ SweepLayout::SweepLayout(std::vector<SweepCell> cells, int trials, const std::ve
 void run_trial_range(const SweepLayout& layout, std::uint64_t seed, const TrialFunction& trial,
                      TrialRange range, std::span<TrialOutcome> outcomes) {
   if (range.end > layout.tasks() || range.begin > range.end || outcomes.size() != range.size())
-    throw InvalidInput("trial range",
-                       "a range within the " + std::to_string(layout.tasks()) + " pending trials",
-                       "[" + std::to_string(range.begin) + ", " + std::to_string(range.end) + ")");
+    throw InvalidInput("trial range", "a range within the " + value_text(layout.tasks()) + " pending trials",
+                       "[" + value_text(range.begin) + ", " + value_text(range.end) + ")");
   for (std::size_t task = range.begin; task < range.end; ++task) {
     const SweepPoint& p = layout.cells()[layout.cell_of(task)].point;
     outcomes[task - range.begin] = encode_trial(trial(p, sweep_trial_seed(seed, p, layout.trial_of(task))));
@@ -68,10 +67,9 @@ std::optional<TrialRange> SweepScheduler::next() {
 void SweepScheduler::record(TrialRange range, std::span<const TrialOutcome> outcomes) {
   std::lock_guard lock(mutex_);
   if (range.end > layout_.tasks() || range.begin > range.end || outcomes.size() != range.size())
-    throw InvalidInput("trial range",
-                       "a range within the " + std::to_string(layout_.tasks()) + " pending trials",
-                       "[" + std::to_string(range.begin) + ", " + std::to_string(range.end) + ") with " +
-                           std::to_string(outcomes.size()) + " outcomes");
+    throw InvalidInput("trial range", "a range within the " + value_text(layout_.tasks()) + " pending trials",
+                       "[" + value_text(range.begin) + ", " + value_text(range.end) + ") with " +
+                           value_text(outcomes.size()) + " outcomes");
   for (std::size_t task = range.begin; task < range.end; ++task) {
     const std::size_t c = layout_.cell_of(task);
     SweepCell& cell = cells_[c];
@@ -80,7 +78,7 @@ void SweepScheduler::record(TrialRange range, std::span<const TrialOutcome> outc
       result = decode_trial(outcomes[task - range.begin]);
     } catch (const InvalidInput&) {
       throw InvalidInput("trial outcome", {task}, "converged, diverged or max_time (and the safety bits)",
-                         std::to_string(outcomes[task - range.begin]));
+                         value_text(outcomes[task - range.begin]));
     }
     count_trial(cell, result);
     if (--missing_[c] == 0 && on_cell_done_) on_cell_done_(c, cell);

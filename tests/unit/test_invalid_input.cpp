@@ -10,6 +10,7 @@
 #include "dcoupling/control/gradient_formation.hpp"
 #include "dcoupling/control/homing_controller.hpp"
 #include "dcoupling/core/invalid_input.hpp"
+#include "dcoupling/core/shape_text.hpp"
 #include "dcoupling/estimation/distance_coupled_estimator.hpp"
 #include "dcoupling/geometry/kabsch.hpp"
 #include "dcoupling/scenario/scenario_override.hpp"
@@ -63,12 +64,27 @@ TEST(InvalidInput, RenamedIsTheSameFaultUnderAnotherName) {
   EXPECT_EQ(e.field(), "key path");
 }
 
+// A value in a message reads back as what was given: integers as std::to_string writes them,
+// floating point in the shortest round-trip form (std::to_string's six decimals made -1e-9
+// "-0.000000", a value that reads as zero and hides why it was refused).
+TEST(InvalidInput, ValuesInMessagesReadBackAsGiven) {
+  EXPECT_EQ(value_text(7), "7");
+  EXPECT_EQ(value_text(std::size_t{12}), "12");
+  EXPECT_EQ(value_text(-3LL), "-3");
+  EXPECT_EQ(value_text(-0.5), "-0.5");
+  EXPECT_EQ(value_text(1e-9), "1e-09");
+  EXPECT_EQ(value_text(0.1 + 0.2), "0.30000000000000004");
+  EXPECT_EQ(value_text(2.5f), "2.5");
+  const InvalidInput tiny = caught([] { (void)inclusive_range(0.0, 1.0, -1e-9); });
+  EXPECT_EQ(tiny.got(), "step -1e-09");
+}
+
 // The library's argument checks are InvalidInputs whose parts a caller reads, not messages.
 TEST(InvalidInput, LibraryArgumentChecksCarryTheirParts) {
   const InvalidInput step = caught([] { (void)inclusive_range(0.0, 1.0, -0.5); });
   EXPECT_EQ(step.field(), "range");
   EXPECT_EQ(step.expected(), "a STEP that goes from FROM towards TO");
-  EXPECT_EQ(step.got(), "step -0.500000");
+  EXPECT_EQ(step.got(), "step -0.5");
   const InvalidInput few = caught([] { (void)kabsch(Eigen::MatrixXd::Zero(3, 2), Eigen::MatrixXd::Zero(3, 2)); });
   EXPECT_EQ(few.field(), "kabsch");
   EXPECT_EQ(few.got(), "2");

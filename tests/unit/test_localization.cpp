@@ -224,7 +224,7 @@ TEST(Localizer, GuardsItsContract) {
   EXPECT_EQ(twice.got(), "anchor 0 again");
   const InvalidInput below = thrown_invalid_input([&] { localizer.locate(negative); });
   EXPECT_EQ(below.entries(), std::vector<std::size_t>{1});
-  EXPECT_EQ(below.got(), "-1.000000");
+  EXPECT_EQ(below.got(), "-1");
   const InvalidInput unknown = thrown_invalid_input([&] { localizer.locate(outside); });
   EXPECT_EQ(unknown.entries(), std::vector<std::size_t>{1});
   EXPECT_EQ(unknown.expected(), "an anchor index in [0, 3]");

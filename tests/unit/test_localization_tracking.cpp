@@ -373,7 +373,7 @@ TEST(RangeTracker, GuardsItsContractAndOptions) {
     ADD_FAILURE() << "range sigma 0 accepted";
   } catch (const InvalidInput& e) {
     EXPECT_EQ(e.field(), "range sigma");
-    EXPECT_STREQ(e.what(), "range sigma: expected a finite number > 0, got 0.000000");
+    EXPECT_STREQ(e.what(), "range sigma: expected a finite number > 0, got 0");
   }
   EXPECT_THROW(RangeTracker(anchors, options), std::invalid_argument);
 }

@@ -12,6 +12,7 @@
 #include <string>
 
 #include "dcoupling/core/invalid_input.hpp"
+#include "dcoupling/core/shape_text.hpp"
 
 namespace dcoupling {
 
@@ -33,7 +34,7 @@ struct SampledControl {
       os << v;
       return os.str();
     };
-    if (delay < 0) throw InvalidInput("control.delay", "an integer >= 0", std::to_string(delay));
+    if (delay < 0) throw InvalidInput("control.delay", "an integer >= 0", value_text(delay));
     if (period == 0.0) {
       if (delay > 0) throw InvalidInput("control.delay", "a control.period to count the delay in");
       return;

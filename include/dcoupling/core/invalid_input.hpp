@@ -8,6 +8,8 @@
 #include <utility>
 #include <vector>
 
+#include "dcoupling/core/shape_text.hpp"
+
 namespace dcoupling {
 
 class InvalidInput : public std::invalid_argument {
@@ -49,7 +51,7 @@ class InvalidInput : public std::invalid_argument {
                              const std::string& expected, const std::string& got) {
     std::string subject = entries.empty() ? field : std::string();
     for (std::size_t k = 0; k < entries.size(); ++k)
-      subject += (k == 0 ? "" : " and ") + field + "[" + std::to_string(entries[k]) + "]";
+      subject += (k == 0 ? "" : " and ") + field + "[" + value_text(entries[k]) + "]";
     return subject + ": " + compose_detail(expected, got);
   }
 

@@ -319,29 +319,29 @@ FormationResult simulate_group(const Problem& problem, const Eigen::MatrixXd& st
   const int n = problem.dimension(), m = problem.agent_count();
   if (start.rows() != n || start.cols() != m)
     throw InvalidInput("start",
-                       std::to_string(m) + " agents of " + std::to_string(n) + " coordinates (" +
-                           std::to_string(n) + "x" + std::to_string(m) + ")",
+                       value_text(m) + " agents of " + value_text(n) + " coordinates (" + value_text(n) +
+                           "x" + value_text(m) + ")",
                        shape_text(start));
   if (!start.allFinite()) throw InvalidInput("start", "finite coordinates");
   for (std::size_t i = 0; i < problem.schedule.size(); ++i) {
     const auto& phase = problem.schedule[i];
-    const std::string key = "formation_schedule[" + std::to_string(i) + "]";
+    const std::string key = "formation_schedule[" + value_text(i) + "]";
     const auto& shape = problem.target_in_force(static_cast<int>(i));
     if (!same_law(phase.controller, problem.controller) || shape.rows() != n || shape.cols() != m)
-      throw InvalidInput(key,
-                         "the law of the scenario and " + std::to_string(m) + " agents of " +
-                             std::to_string(n) + " coordinates",
-                         shape_text(shape));
+      throw InvalidInput(
+          key,
+          "the law of the scenario and " + value_text(m) + " agents of " + value_text(n) + " coordinates",
+          shape_text(shape));
     if (i == 0 ? phase.t != 0.0 : !(phase.t > problem.schedule[i - 1].t) || !std::isfinite(phase.t))
       throw InvalidInput(key + ".t", i == 0 ? std::string("0") : "a time after the previous",
-                         std::to_string(phase.t));
+                         value_text(phase.t));
   }
 
   const auto& model = problem.model;
   model.validate(n);
   if (problem.start_headings.size() != 0 && problem.start_headings.size() != m)
-    throw InvalidInput("start.heading", std::to_string(m) + " headings",
-                       std::to_string(problem.start_headings.size()));
+    throw InvalidInput("start.heading", value_text(m) + " headings",
+                       value_text(problem.start_headings.size()));
   if (!problem.start_headings.allFinite()) throw InvalidInput("start.heading", "finite headings");
   Eigen::MatrixXd state(model.state_size(n), m);
   for (int k = 0; k < m; ++k)

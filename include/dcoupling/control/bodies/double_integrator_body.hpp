@@ -10,6 +10,7 @@
 
 #include "dcoupling/control/agent_body.hpp"
 #include "dcoupling/core/invalid_input.hpp"
+#include "dcoupling/core/shape_text.hpp"
 
 namespace dcoupling {
 
@@ -26,12 +27,11 @@ struct DoubleIntegratorBody {
   bool constrains() const { return std::isfinite(max_speed); }
   int state_size(int n) const { return 2 * n; }
   void validate(int n) const {
-    if (!(max_speed > 0.0))
-      throw InvalidInput("agent_model.max_speed", "a speed > 0", std::to_string(max_speed));
+    if (!(max_speed > 0.0)) throw InvalidInput("agent_model.max_speed", "a speed > 0", value_text(max_speed));
     if (damping.rows() != n || damping.cols() != n)
       throw InvalidInput("agent_model.damping",
-                         "a scalar or a " + std::to_string(n) + "x" + std::to_string(n) + " matrix",
-                         std::to_string(damping.rows()) + "x" + std::to_string(damping.cols()));
+                         "a scalar or a " + value_text(n) + "x" + value_text(n) + " matrix",
+                         value_text(damping.rows()) + "x" + value_text(damping.cols()));
     if (!damping.allFinite()) throw InvalidInput("agent_model.damping", "finite numbers");
   }
   /// [[0, I], [J, -(I_m ⊗ D)]] over (positions, velocities).
@@ -59,7 +59,7 @@ struct DoubleIntegratorBody {
   std::vector<std::string> state_column_names(int n) const {
     static const char* names[] = {"vx", "vy", "vz"};
     std::vector<std::string> out;
-    for (int i = 0; i < n; ++i) out.push_back(n <= 3 ? std::string(names[i]) : "vx" + std::to_string(i + 1));
+    for (int i = 0; i < n; ++i) out.push_back(n <= 3 ? std::string(names[i]) : "vx" + value_text(i + 1));
     return out;
   }
 

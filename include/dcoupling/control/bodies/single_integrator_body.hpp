@@ -9,6 +9,7 @@
 
 #include "dcoupling/control/agent_body.hpp"
 #include "dcoupling/core/invalid_input.hpp"
+#include "dcoupling/core/shape_text.hpp"
 
 namespace dcoupling {
 
@@ -23,8 +24,7 @@ struct SingleIntegratorBody {
   bool constrains() const { return false; }
   int state_size(int n) const { return n; }
   void validate(int) const {
-    if (!(max_speed > 0.0))
-      throw InvalidInput("agent_model.max_speed", "a speed > 0", std::to_string(max_speed));
+    if (!(max_speed > 0.0)) throw InvalidInput("agent_model.max_speed", "a speed > 0", value_text(max_speed));
   }
   /// J itself: x' = u (eq:formation_control's loop).
   Eigen::MatrixXd closed_loop_matrix(const Eigen::MatrixXd& J, int) const { return J; }

@@ -14,6 +14,7 @@
 
 #include "dcoupling/control/agent_body.hpp"
 #include "dcoupling/core/invalid_input.hpp"
+#include "dcoupling/core/shape_text.hpp"
 #include "dcoupling/core/sin_cos.hpp"
 
 namespace dcoupling {
@@ -46,17 +47,16 @@ struct UnicycleBody {
   bool constrains() const { return false; }
   int state_size(int) const { return 3; }
   void validate(int n) const {
-    if (!(max_speed > 0.0))
-      throw InvalidInput("agent_model.max_speed", "a speed > 0", std::to_string(max_speed));
+    if (!(max_speed > 0.0)) throw InvalidInput("agent_model.max_speed", "a speed > 0", value_text(max_speed));
     if (!(max_turn_rate > 0.0))
-      throw InvalidInput("agent_model.max_turn_rate", "a rate > 0", std::to_string(max_turn_rate));
+      throw InvalidInput("agent_model.max_turn_rate", "a rate > 0", value_text(max_turn_rate));
     if (n != 2)
-      throw InvalidInput("agent_model.dynamics", "a 2-D scenario for unicycle", std::to_string(n) + "-D");
+      throw InvalidInput("agent_model.dynamics", "a 2-D scenario for unicycle", value_text(n) + "-D");
     if (!(offset > 0.0) || !std::isfinite(offset))
       throw InvalidInput("agent_model.offset",
                          "a finite offset > 0 (the ranging point ahead of the axle; 0 makes the point "
                          "uncontrollable sideways)",
-                         std::to_string(offset));
+                         value_text(offset));
   }
   /// J itself: the ranging point obeys p' = u exactly while unsaturated.
   Eigen::MatrixXd closed_loop_matrix(const Eigen::MatrixXd& J, int) const { return J; }
