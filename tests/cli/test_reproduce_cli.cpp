@@ -274,7 +274,7 @@ TEST(ReproduceCli, ReportHtmlLinksEveryExperimentAndTheInteractivePagesItWrote) 
 }
 
 TEST(ReproduceCli, AntipodalSwapsCollideWithoutTheFilterAndNeverWithIt) {
-  // Beyond the paper: 8, 16 and 32 robots swapping to antipodal points (issue 29).
+  // Beyond the paper: 8, 16 and 32 robots swapping to antipodal points (the barrier filter).
   const auto e = experiment("12-antipodal-swaps");
   EXPECT_TRUE(e["agrees"]) << e["finding"];
   const int trials = e["numbers"]["trials"].get<int>();

@@ -331,7 +331,7 @@ TEST(SurveyCli, BadDataNamesTheAnchorAndExits2) {
 }
 
 // --rigid-body: the three tags of the trolley (data/uwb-planar/tag_offsets_body.csv) tracked as
-// one planar pose. The tighter tracker's target (issue 30): <= 0.055 m with NEES 0.90-0.98 on
+// one planar pose. The rigid-body tracker's target: <= 0.055 m with NEES 0.90-0.98 on
 // both held-out protocols; measured --track 0.0515 / 0.0550 m (NEES 0.957 / 0.899), --smooth
 // 0.0498 / 0.0534 m (NEES 0.974 / 0.923), against 0.0604 / 0.0634 m per tag.
 TEST(TrackCli, RigidBodyTracksTheTrolleyWithinTheTighterTarget) {
