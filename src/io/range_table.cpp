@@ -1,5 +1,4 @@
 #include "dcoupling/io/range_table.hpp"
-#include "dcoupling/core/shape_text.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -7,13 +6,15 @@
 #include <limits>
 
 #include "dcoupling/core/invalid_input.hpp"
+#include "dcoupling/core/shape_text.hpp"
 #include "dcoupling/io/number_format.hpp"
 
 namespace dcoupling::io {
 
 namespace {
 
-std::string value_text(double v) {
+// A column's cell as a refusal quotes it (NaN and infinities by name).
+std::string cell_text(double v) {
   if (std::isnan(v)) return "nan";
   if (std::isinf(v)) return v > 0 ? "inf" : "-inf";
   return format_number(v);
@@ -100,15 +101,14 @@ bool RangeTableSource::parse(std::size_t i, RangeRow& row) {
   row.line = static_cast<int>(i);
   row.anchor_column = row.key_column = row.anchor_b_column = 0;
   row.t = table_.t[i];
-  if (!std::isfinite(row.t))
-    return reject(i, "t", "a finite number (seconds)", value_text(row.t), "bad_time");
+  if (!std::isfinite(row.t)) return reject(i, "t", "a finite number (seconds)", cell_text(row.t), "bad_time");
   if (!table_.epoch.empty()) {
     row.epoch = table_.epoch[i];
   } else if (!table_.epoch_real.empty()) {
     const double e = table_.epoch_real[i];
     // Whole numbers inside int64 (2^63 is the first double outside).
     if (!(e == std::floor(e) && std::fabs(e) < 9223372036854775808.0))
-      return reject(i, "epoch", "an integer", value_text(e), "bad_epoch");
+      return reject(i, "epoch", "an integer", cell_text(e), "bad_epoch");
     row.epoch = static_cast<std::int64_t>(e);
   }
   const IdColumn& a = table_.anchor;
@@ -134,11 +134,11 @@ bool RangeTableSource::parse(std::size_t i, RangeRow& row) {
       return reject(i, "anchor_b", "an anchor other than anchor_a",
                     id_text(table_.anchor_b, i) + " (anchor_a too)", "same_anchor");
     if (!std::isfinite(row.range))
-      return reject(i, "tdoa", "a finite number (metres, d_b - d_a)", value_text(row.range), "bad_tdoa");
+      return reject(i, "tdoa", "a finite number (metres, d_b - d_a)", cell_text(row.range), "bad_tdoa");
   } else {
     if (!std::isfinite(row.range))
-      return reject(i, "range", "a finite number", value_text(row.range), "bad_range");
-    if (row.range < 0) return reject(i, "range", "a range >= 0", value_text(row.range), "bad_range");
+      return reject(i, "range", "a finite number", cell_text(row.range), "bad_range");
+    if (row.range < 0) return reject(i, "range", "a range >= 0", cell_text(row.range), "bad_range");
   }
   if (!parse_truth(i, row)) return false;
   intern_ids(i, row);
@@ -172,8 +172,7 @@ bool RangeTableSource::parse_truth(std::size_t i, RangeRow& row) {
       for (int k = 0; k < given; ++k) {
         row.truth[k] = cols[k][i];
         if (!std::isfinite(row.truth[k]))
-          return reject(i, names[k], "a finite number (metres) or NaN", value_text(row.truth[k]),
-                        "bad_truth");
+          return reject(i, names[k], "a finite number (metres) or NaN", cell_text(row.truth[k]), "bad_truth");
       }
       row.has_truth = true;
     }
@@ -220,7 +219,7 @@ AnchorTable anchor_table(const std::string& name, const std::vector<std::string>
     for (Eigen::Index k = 0; k < positions.rows(); ++k) {
       const double v = positions(k, static_cast<Eigen::Index>(j));
       if (!std::isfinite(v))
-        throw InvalidInput(name + "['" + axes[k] + "']", entry, "a finite number", value_text(v));
+        throw InvalidInput(name + "['" + axes[k] + "']", entry, "a finite number", cell_text(v));
     }
     table.ids.intern(ids[j]);
   }
@@ -240,7 +239,7 @@ void check_lengths(const std::string& name, std::size_t rows,
 }
 
 double finite_value(const RowNaming& rows, std::size_t i, const char* column, double v) {
-  if (!std::isfinite(v)) rows.fail(static_cast<int>(i), 0, column, "a finite number", value_text(v));
+  if (!std::isfinite(v)) rows.fail(static_cast<int>(i), 0, column, "a finite number", cell_text(v));
   return v;
 }
 
@@ -260,7 +259,7 @@ std::vector<double> weights_table(const std::string& name, const AnchorTable& an
   for (std::size_t i = 0; i < n; ++i) {
     const int where = static_cast<int>(i);
     const int anchor = rows.anchor(where, 0, id_of(anchor_id, i));
-    rows.add(where, anchor, 0, finite_value(naming, i, "sigma", sigma[i]), 0, value_text(sigma[i]));
+    rows.add(where, anchor, 0, finite_value(naming, i, "sigma", sigma[i]), 0, cell_text(sigma[i]));
   }
   return rows.finish();
 }
@@ -275,7 +274,7 @@ std::vector<AnchorToAnchorRange> anchor_ranges_table(const std::string& name, co
     const int where = static_cast<int>(i);
     const int first = rows.anchor(where, 0, "anchor_a", id_of(anchor_a, i));
     const int second = rows.anchor(where, 0, "anchor_b", id_of(anchor_b, i));
-    rows.add(where, first, second, 0, quote_field(id_of(anchor_b, i)), range[i], 0, value_text(range[i]));
+    rows.add(where, first, second, 0, quote_field(id_of(anchor_b, i)), range[i], 0, cell_text(range[i]));
   }
   return rows.finish();
 }
